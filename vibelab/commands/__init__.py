@@ -1,0 +1,1 @@
+"""Sub-commands of the ``vibelab`` console script, one module each (see :mod:`vibelab.cli`)."""

@@ -1,0 +1,382 @@
+"""`Recording`: uniformly sampled channels that share one clock.
+
+This is the one container that flows between vibelab's stages (DESIGN.md section 3),
+modelled on obspy's ``Trace`` (samples + a header that travels with them) and on
+python-control's result objects (raw arrays + ``to_frame`` at the edge).
+
+* ``data`` is ``(n_samples, n_channels)`` float64 and read-only; time is derived as
+  ``t0 + arange(n) / fs``, never stored.
+* every method returns a **new** Recording and appends what it did to ``history``.
+* a file whose channels run on different clocks gives one Recording per clock;
+  putting them on one clock is an explicit resample, never implicit.
+
+Conventional ``meta`` keys written by :mod:`vibelab.io` (all optional):
+
+``source``
+    path of the file the data came from;
+``group``
+    TDMS group (or text-file segment) the clock belongs to;
+``start_time``
+    absolute time of ``t0``, ISO 8601 UTC string, or ``None``;
+``file_properties``, ``group_properties``, ``channel_properties``
+    the file's, group's and (per channel) channel's own properties;
+``channel_sources``
+    ``{canonical name: name in the file}``;
+``unknown_units``
+    ``{channel: unit string}`` for units vibelab did not recognise;
+``skipped_channels``
+    ``{file channel: why it was not read}``;
+``timing``
+    the :class:`vibelab.timing.TimingReport` of a time column, as a dict.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from .errors import ChannelError, ParameterError, TimebaseError
+
+__all__ = ["Recording"]
+
+# Column names from_frame takes as a time column in seconds, in order of preference.
+TIME_COLUMNS = ("time_s", "time", "t", "Time", "Time (s)", "X_Value")
+
+
+def _freeze_meta(meta) -> Mapping:
+    return MappingProxyType(dict(meta or {}))
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Recording:
+    """Uniformly sampled channels on one clock.
+
+    Parameters
+    ----------
+    data : array_like, shape (n_samples, n_channels) or (n_samples,)
+        Samples in SI units. Stored as a read-only float64 array; a float64,
+        C-ordered input is wrapped without a copy (so keep long recordings cheap).
+    fs : float
+        Sample rate. [Hz]
+    channels : sequence of str
+        Channel names, unique (canonical names of DESIGN.md section 4 where known).
+    units : sequence of str
+        One unit string per channel (SI, e.g. ``"rad"``, ``"m/s^2"``).
+    t0 : float
+        Time of the first sample. [s]
+    meta : mapping
+        Provenance: source file, group, start time, properties (see module docs).
+    history : sequence of str
+        What was done to the data, oldest first.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rec = Recording(np.zeros((1000, 1)), fs=1000.0, channels=["motor_angle"], units=["rad"])
+    >>> rec.duration
+    1.0
+    >>> rec["motor_angle"].shape
+    (1000,)
+    """
+
+    data: np.ndarray
+    fs: float
+    channels: tuple[str, ...]
+    units: tuple[str, ...]
+    t0: float = 0.0
+    meta: Mapping = field(default_factory=dict)
+    history: tuple[str, ...] = ()
+
+    def __post_init__(self):
+        data = np.asarray(self.data, dtype=np.float64)
+        if data.ndim == 1:
+            data = data[:, np.newaxis]
+        if data.ndim != 2:
+            raise ParameterError(
+                f"data must be 2-D (n_samples, n_channels), got shape {data.shape}"
+            )
+        if isinstance(self.channels, str) or isinstance(self.units, str):
+            raise ParameterError("channels and units must be sequences of str, not one str")
+        channels = tuple(str(c) for c in self.channels)
+        units = tuple(str(u) for u in self.units)
+        if len(channels) != data.shape[1]:
+            raise ParameterError(
+                f"{len(channels)} channel name(s) for {data.shape[1]} data column(s)"
+            )
+        if len(units) != len(channels):
+            raise ParameterError(f"{len(units)} unit(s) for {len(channels)} channel(s)")
+        if len(set(channels)) != len(channels):
+            dup = sorted({c for c in channels if channels.count(c) > 1})
+            raise ParameterError(f"channel names must be unique, repeated: {dup}")
+        if isinstance(self.fs, bool) or not isinstance(self.fs, numbers.Real):
+            raise TimebaseError(f"fs must be a number in Hz, got {self.fs!r}")
+        fs = float(self.fs)
+        if not (math.isfinite(fs) and fs > 0):
+            raise TimebaseError(f"fs must be a finite positive sample rate in Hz, got {fs}")
+        t0 = float(self.t0)
+        if not math.isfinite(t0):
+            raise TimebaseError(f"t0 must be finite, got {t0}")
+        view = data.view()
+        view.flags.writeable = False
+        object.__setattr__(self, "data", view)
+        object.__setattr__(self, "fs", fs)
+        object.__setattr__(self, "t0", t0)
+        object.__setattr__(self, "channels", channels)
+        object.__setattr__(self, "units", units)
+        object.__setattr__(self, "meta", _freeze_meta(self.meta))
+        object.__setattr__(self, "history", tuple(str(h) for h in self.history))
+
+    # ------------------------------------------------------------------ derived
+    @property
+    def n_samples(self) -> int:
+        """Number of samples per channel."""
+        return self.data.shape[0]
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times ``t0 + arange(n) / fs``. [s]"""
+        return self.t0 + np.arange(self.n_samples) / self.fs
+
+    @property
+    def dt(self) -> float:
+        """Sample step ``1 / fs``. [s]"""
+        return 1.0 / self.fs
+
+    @property
+    def duration(self) -> float:
+        """Length of the record, ``n_samples / fs`` (one step per sample). [s]"""
+        return self.n_samples / self.fs
+
+    @property
+    def nyquist(self) -> float:
+        """Nyquist frequency ``fs / 2``. [Hz]"""
+        return self.fs / 2.0
+
+    def __len__(self) -> int:
+        return self.n_samples
+
+    def __contains__(self, name) -> bool:
+        return name in self.channels
+
+    def index(self, name: str) -> int:
+        """Column of channel ``name``; raises :class:`ChannelError` listing the channels."""
+        try:
+            return self.channels.index(name)
+        except ValueError:
+            raise ChannelError(
+                f"no channel {name!r}",
+                path=self.meta.get("source"),
+                hint=f"channels are {list(self.channels)}",
+            ) from None
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        """A channel's samples as a read-only 1-D array (a view, no copy)."""
+        if not isinstance(name, str):
+            raise TypeError(
+                f"index a Recording by channel name, got {type(name).__name__}; "
+                "use .data for positional access"
+            )
+        return self.data[:, self.index(name)]
+
+    def unit(self, name: str) -> str:
+        """Unit string of channel ``name``."""
+        return self.units[self.index(name)]
+
+    def __repr__(self) -> str:
+        chans = ", ".join(f"{c} [{u}]" for c, u in zip(self.channels, self.units, strict=True))
+        return (
+            f"Recording({self.n_samples} samples at {self.fs:g} Hz, t0={self.t0:g} s, "
+            f"{self.duration:g} s: {chans})"
+        )
+
+    # ------------------------------------------------------------------ new objects
+    def replace(self, step: str, **changes) -> Recording:
+        """A copy with ``changes`` applied (dataclass fields) and ``step`` appended to history.
+
+        This is how every method (and :mod:`vibelab.signal`) derives a new Recording;
+        ``meta`` given in ``changes`` is merged into the old one.
+        """
+        if "meta" in changes:
+            changes["meta"] = {**self.meta, **changes["meta"]}
+        fields = {
+            "data": self.data,
+            "fs": self.fs,
+            "channels": self.channels,
+            "units": self.units,
+            "t0": self.t0,
+            "meta": self.meta,
+            "history": self.history + (step,),
+        }
+        fields.update(changes)
+        return Recording(**fields)
+
+    def select(self, channels: str | Iterable[str]) -> Recording:
+        """Only the named channels, in the order given.
+
+        Parameters
+        ----------
+        channels : str or iterable of str
+            Channel name(s). An unknown name raises :class:`ChannelError`.
+        """
+        names = [channels] if isinstance(channels, str) else list(channels)
+        if not names:
+            raise ParameterError("select needs at least one channel name")
+        cols = [self.index(n) for n in names]
+        data = self.data[:, cols]
+        return self.replace(
+            f"select({names})",
+            data=data,
+            channels=tuple(names),
+            units=tuple(self.units[c] for c in cols),
+        )
+
+    def _first_index_at_or_after(self, t: float) -> int:
+        # 1e-9 of a step absorbs rounding, so a time exactly on a sample keeps it.
+        k = math.ceil((t - self.t0) * self.fs - 1e-9)
+        return int(min(max(k, 0), self.n_samples))
+
+    def slice_time(self, start: float | None = None, stop: float | None = None) -> Recording:
+        """Samples with ``start <= t < stop``. [s]
+
+        ``None`` means the beginning or the end. The new ``t0`` is the time of the
+        first kept sample, so absolute time is preserved. The data is a view.
+        """
+        n = self.n_samples
+        i0 = 0 if start is None else self._first_index_at_or_after(start)
+        i1 = n if stop is None else self._first_index_at_or_after(stop)
+        if start is not None and stop is not None and stop < start:
+            raise ParameterError(f"slice_time: stop ({stop} s) is before start ({start} s)")
+        i1 = max(i1, i0)
+        return self.replace(
+            f"slice_time(start={start}, stop={stop})",
+            data=self.data[i0:i1],
+            t0=self.t0 + i0 / self.fs,
+        )
+
+    def to_frame(self):
+        """A pandas DataFrame: index ``time_s`` [s], one column per channel.
+
+        Units and the sample rate go in ``df.attrs`` (``units``: {channel: unit},
+        ``fs``, ``t0``), so :meth:`from_frame` can take the frame back.
+        """
+        import pandas as pd
+
+        df = pd.DataFrame(
+            np.array(self.data),
+            index=pd.Index(self.time, name="time_s"),
+            columns=list(self.channels),
+        )
+        df.attrs["units"] = dict(zip(self.channels, self.units, strict=True))
+        df.attrs["fs"] = self.fs
+        df.attrs["t0"] = self.t0
+        return df
+
+    @classmethod
+    def from_frame(
+        cls,
+        df,
+        units: Mapping[str, str] | Sequence[str] | None = None,
+        fs: float | None = None,
+        *,
+        meta: Mapping | None = None,
+        rtol: float = 0.01,
+    ) -> Recording:
+        """Build a Recording from a DataFrame.
+
+        Parameters
+        ----------
+        df : pandas.DataFrame
+            One column per channel. Time comes from ``fs`` if given; else from a
+            time column in seconds (one of ``time_s``, ``time``, ``t``...), or from
+            a numeric, ``DatetimeIndex`` or ``TimedeltaIndex`` index.
+        units : mapping or sequence of str, optional
+            Unit per channel; defaults to ``df.attrs["units"]`` if present.
+        fs : float, optional
+            Sample rate. [Hz] Given, the time column/index is ignored (``t0 = 0``).
+        meta : mapping, optional
+            Provenance to keep.
+        rtol : float
+            Allowed timestamp deviation from a uniform clock, as a fraction of a step.
+
+        Raises
+        ------
+        TimebaseError
+            If the time is not uniform (the message says how far off it is and
+            points to :func:`vibelab.signal.resample`), or there is no time at all.
+        """
+        import pandas as pd
+
+        from .timing import check_timing
+
+        frame = df
+        time = None
+        start_time = None
+        if fs is None:
+            time_col = next((c for c in TIME_COLUMNS if c in frame.columns), None)
+            if time_col is not None:
+                time = frame[time_col].to_numpy(dtype=np.float64)
+                frame = frame.drop(columns=[time_col])
+            elif isinstance(frame.index, pd.DatetimeIndex):
+                idx = frame.index
+                if idx.tz is not None:
+                    idx = idx.tz_convert("UTC").tz_localize(None)
+                time = (idx - idx[0]) / pd.Timedelta(seconds=1)
+                time = np.asarray(time, dtype=np.float64)
+                start_time = idx[0].isoformat() + "Z" if len(idx) else None
+            elif isinstance(frame.index, pd.TimedeltaIndex):
+                time = np.asarray(frame.index / pd.Timedelta(seconds=1), dtype=np.float64)
+            elif pd.api.types.is_numeric_dtype(frame.index) and not isinstance(
+                frame.index, pd.RangeIndex
+            ):
+                time = frame.index.to_numpy(dtype=np.float64)
+            else:
+                raise TimebaseError(
+                    "the frame has no time column or time index",
+                    hint=f"add a column named one of {list(TIME_COLUMNS[:3])} in seconds, "
+                    "or pass fs=",
+                )
+        names = [str(c) for c in frame.columns]
+        if units is None:
+            attrs_units = frame.attrs.get("units", df.attrs.get("units"))
+            if attrs_units is None:
+                raise ParameterError(
+                    "from_frame needs units", hint="pass units={channel: unit, ...}"
+                )
+            units = attrs_units
+        if isinstance(units, Mapping):
+            missing = [n for n in names if n not in units]
+            if missing:
+                raise ParameterError(f"no unit given for channel(s) {missing}")
+            unit_list = [units[n] for n in names]
+        else:
+            unit_list = list(units)
+        t0 = 0.0
+        info = dict(meta or {})
+        if time is not None:
+            report = check_timing(time, rtol=rtol)
+            if not report.uniform:
+                raise TimebaseError(
+                    f"time is not uniform ({report.summary()}; allowed deviation "
+                    f"{report.tolerance_s:.3g} s)",
+                    hint="resample it onto a uniform clock first with "
+                    "vibelab.signal.resample(time, values, fs)",
+                )
+            fs = report.fs_hz
+            t0 = float(time[0])
+            info["timing"] = report.to_dict()
+            if start_time is not None:
+                info.setdefault("start_time", start_time)
+        return cls(
+            frame.to_numpy(dtype=np.float64),
+            fs=fs,
+            channels=names,
+            units=unit_list,
+            t0=t0,
+            meta=info,
+            history=("from_frame",),
+        )

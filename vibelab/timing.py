@@ -1,0 +1,136 @@
+"""Timing diagnostics for sampled time columns and timestamp channels.
+
+The thesis found timing errors when logging at 1 kHz (Cloutier 2014, section 5.1.1):
+a software-timed loop does not sample uniformly. Before a time column is turned
+into one sample rate, :func:`check_timing` measures how far it is from a uniform
+clock, so nothing non-uniform is silently averaged into an ``fs``
+(DESIGN.md section 3). Re-exported as :func:`vibelab.io.check_timing`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .errors import TimebaseError
+
+__all__ = ["TimingReport", "check_timing"]
+
+# A step longer than this many median steps is a gap (dropped samples), not jitter.
+_GAP_FACTOR = 1.5
+
+
+@dataclass(frozen=True)
+class TimingReport:
+    """What :func:`check_timing` found. Times in [s], rates in [Hz]."""
+
+    samples: int  #: number of timestamps
+    fs_hz: float  #: mean sample rate from a least-squares clock fit [Hz]
+    dt_s: float  #: median step [s]
+    jitter_rms_s: float  #: RMS deviation of the timestamps from the fitted clock [s]
+    jitter_max_s: float  #: largest such deviation [s]
+    gaps: tuple = field(default_factory=tuple)  #: (index, time [s], missing samples) per gap
+    dropped_samples: int = 0  #: total samples missing in the gaps
+    non_monotonic_steps: int = 0  #: steps with dt <= 0
+    drift_ppm: float = 0.0  #: fitted rate vs the nominal (or median) rate [ppm]
+    tolerance_s: float = 0.0  #: the deviation allowed for a uniform clock [s]
+    uniform: bool = True  #: no gaps, no backward steps, jitter within tolerance
+
+    def summary(self) -> str:
+        """One line for people: rate, jitter, gaps, drift."""
+        state = "uniform" if self.uniform else "NOT uniform"
+        return (
+            f"{state}: fs {self.fs_hz:.6g} Hz, jitter rms {self.jitter_rms_s:.3g} s "
+            f"(max {self.jitter_max_s:.3g} s), {len(self.gaps)} gap(s) / "
+            f"{self.dropped_samples} dropped sample(s), {self.non_monotonic_steps} backward "
+            f"step(s), drift {self.drift_ppm:.3g} ppm"
+        )
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (gaps as lists)."""
+        out = asdict(self)
+        out["gaps"] = [list(g) for g in self.gaps]
+        return out
+
+
+def check_timing(time, *, fs_nominal=None, rtol=0.01, atol=0.0, max_gaps_listed=100):
+    """Measure how far a time column is from a uniform sample clock.
+
+    Parameters
+    ----------
+    time : array_like, shape (n,)
+        Timestamps. [s] (``datetime64`` values are converted to seconds from the first.)
+    fs_nominal : float, optional
+        The rate the acquisition was set to, for the drift figure. [Hz]
+    rtol : float
+        Allowed deviation from the fitted clock, as a fraction of one sample step.
+    atol : float
+        Extra allowed deviation, e.g. half the last printed digit of a text file. [s]
+    max_gaps_listed : int
+        How many gaps to list individually (all are counted).
+
+    Returns
+    -------
+    TimingReport
+
+    Notes
+    -----
+    The clock is fitted as ``t_k = t0 + dt * m_k`` by least squares, where ``m_k``
+    counts the nominal sample slots (a gap of ``g`` missing samples advances
+    ``m`` by ``g + 1``), so gaps do not bias the rate. Jitter is the residual of
+    that fit. Drift is ``(dt_ref / dt_fit - 1) * 1e6`` with ``dt_ref = 1/fs_nominal``
+    when given, else the median step.
+    """
+    t = np.asarray(time)
+    if np.issubdtype(t.dtype, np.datetime64):
+        t = (t - t[0]) / np.timedelta64(1, "ns") * 1e-9
+    t = np.asarray(t, dtype=np.float64).ravel()
+    if t.size < 2:
+        raise TimebaseError(
+            f"a time column needs at least 2 samples to give a rate, got {t.size}",
+            hint="pass the sample rate with fs=",
+        )
+    if not np.all(np.isfinite(t)):
+        bad = int(np.count_nonzero(~np.isfinite(t)))
+        raise TimebaseError(f"the time column holds {bad} non-finite value(s)")
+    steps = np.diff(t)
+    forward = steps[steps > 0]
+    if forward.size == 0:
+        raise TimebaseError("the time column never increases")
+    dt_median = float(np.median(forward))
+    non_monotonic = int(np.count_nonzero(steps <= 0))
+
+    # Nominal slots per step: 1 for a normal step, g+1 across a gap of g samples.
+    slots = np.where(steps > _GAP_FACTOR * dt_median, np.rint(steps / dt_median), 1.0)
+    gap_idx = np.flatnonzero(slots > 1)
+    missing = slots[gap_idx] - 1
+    m = np.concatenate(([0.0], np.cumsum(slots)))
+    m_mean = m.mean()
+    t_mean = t.mean()
+    dm = m - m_mean
+    dt_fit = float(np.dot(dm, t - t_mean) / np.dot(dm, dm))
+    residual = t - (t_mean + dt_fit * dm)
+    jitter_rms = float(np.sqrt(np.mean(residual**2)))
+    jitter_max = float(np.max(np.abs(residual)))
+    dt_ref = 1.0 / fs_nominal if fs_nominal else dt_median
+    drift_ppm = float((dt_ref / dt_fit - 1.0) * 1e6) if dt_fit > 0 else float("nan")
+    tolerance = rtol * dt_median + atol
+    gaps = tuple(
+        (int(i + 1), float(t[i + 1]), int(g))
+        for i, g in zip(gap_idx[:max_gaps_listed], missing[:max_gaps_listed], strict=False)
+    )
+    uniform = bool(gap_idx.size == 0 and non_monotonic == 0 and jitter_max <= tolerance)
+    return TimingReport(
+        samples=int(t.size),
+        fs_hz=1.0 / dt_fit if dt_fit > 0 else float("nan"),
+        dt_s=dt_median,
+        jitter_rms_s=jitter_rms,
+        jitter_max_s=jitter_max,
+        gaps=gaps,
+        dropped_samples=int(missing.sum()),
+        non_monotonic_steps=non_monotonic,
+        drift_ppm=drift_ppm,
+        tolerance_s=float(tolerance),
+        uniform=uniform,
+    )
