@@ -717,6 +717,8 @@ THESIS_RIG_TOML = """\
 # The feed-drive bench of J. Cloutier, "Simulation and Control of a Ball Screw System
 # Actuated by a Stepper Motor with Feedback", University of Guelph, 2014 (Tables 4-1 to 4-5).
 # Values marked "assumed" are not in the thesis; their source is given.
+# Sources are bare channel names, so they match in whichever TDMS group the logger put them
+# ("Dev1/ai0" also matches a channel whose NI_ChannelName property is Dev1/ai0).
 [rig]
 name = "Cloutier 2014 FDS bench"
 
@@ -748,12 +750,12 @@ nut_efficiency = 0.9          # assumed: typical ball nut
 rate_hz = 1000.0
 
 [channels.motor_angle]
-source = "Encoders/Motor Encoder"
+source = "Motor Encoder"
 kind = "encoder"
 counts_per_rev = 2400         # 600 PPR, X4 (Table 4-5)
 
 [channels.screw_angle]
-source = "Encoders/Screw Encoder"
+source = "Screw Encoder"
 kind = "encoder"
 counts_per_rev = 2400
 
