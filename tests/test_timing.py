@@ -1,0 +1,79 @@
+"""check_timing: rate, jitter, gaps, drift and backward steps of a time column, on clocks with known faults."""
+
+import numpy as np
+import pytest
+
+from vibelab.errors import TimebaseError
+from vibelab.io import check_timing
+
+
+def test_uniform_clock():
+    rep = check_timing(5.0 + np.arange(10_000) / 1000.0)
+    assert rep.uniform
+    assert rep.fs_hz == pytest.approx(1000.0, rel=1e-12)
+    assert rep.gaps == () and rep.dropped_samples == 0 and rep.non_monotonic_steps == 0
+    assert abs(rep.drift_ppm) < 1e-3
+
+
+def test_dropped_samples_are_gaps_and_do_not_bias_the_rate():
+    t = np.arange(10_000) / 1000.0
+    t = np.delete(t, [1000, 1001, 1002, 7000])  # 3 samples lost, then 1
+    rep = check_timing(t)
+    assert not rep.uniform
+    assert rep.dropped_samples == 4
+    assert [g[2] for g in rep.gaps] == [3, 1]
+    assert rep.gaps[0][0] == 1000 and rep.gaps[0][1] == pytest.approx(1.003)
+    assert rep.fs_hz == pytest.approx(1000.0, rel=1e-9)  # slots are counted across gaps
+
+
+def test_jitter_of_a_software_timed_loop():
+    rng = np.random.default_rng(1)
+    sigma = 50e-6  # 5 % of a 1 ms step: the thesis's 1 kHz logging trouble (section 5.1.1)
+    t = np.arange(20_000) / 1000.0 + rng.normal(0.0, sigma, 20_000)
+    rep = check_timing(t)
+    assert not rep.uniform  # 1 % of a step is the default tolerance
+    # The fit removes only 2 parameters from 20 000 residuals: the RMS is sigma within a few %.
+    assert rep.jitter_rms_s == pytest.approx(sigma, rel=0.05)
+    assert check_timing(t, atol=6 * sigma).uniform  # a tolerance above the jitter accepts it
+
+
+def test_drift_against_the_nominal_rate():
+    # A clock 100 ppm fast: 1000 Hz nominal, 1000.1 Hz real.
+    t = np.arange(50_000) / 1000.1
+    rep = check_timing(t, fs_nominal=1000.0)
+    assert rep.drift_ppm == pytest.approx(100.0, rel=1e-6)
+    assert rep.uniform  # drift alone keeps the clock uniform
+
+
+def test_backward_steps_are_counted():
+    t = np.arange(100) / 10.0
+    t[40] = t[38]
+    rep = check_timing(t)
+    assert rep.non_monotonic_steps == 1
+    assert not rep.uniform
+    assert "NOT uniform" in rep.summary()
+
+
+def test_datetime64_timestamps():
+    t = np.datetime64("2014-01-01T00:00:00", "ns") + np.arange(1000) * np.timedelta64(500, "us")
+    assert check_timing(t).fs_hz == pytest.approx(2000.0)
+
+
+def test_to_dict_is_json_ready():
+    import json
+
+    t = np.delete(np.arange(100) / 10.0, [5])
+    json.dumps(check_timing(t).to_dict())
+
+
+@pytest.mark.parametrize(
+    "t, match",
+    [
+        ([1.0], "at least 2 samples"),
+        ([0.0, np.nan, 2.0], "non-finite"),
+        ([1.0, 1.0, 1.0], "never increases"),
+    ],
+)
+def test_bad_time_columns(t, match):
+    with pytest.raises(TimebaseError, match=match):
+        check_timing(np.array(t))
