@@ -1,0 +1,961 @@
+"""Firmware of the bench: step timing (FFC), pre-processing filter (PPF, MIPPF), P/PD controllers.
+
+Everything here is pure: it turns what the firmware is asked (a velocity profile, a
+control signal, an encoder reading) into STEP/DIR pulse times, with the timing
+imperfections of the ATmega that generated them. No physics is integrated here; the
+closed loop that couples a controller to the simulated motor lives in
+:mod:`vibelab.drive.experiments`.
+
+Three programs of the thesis (Cloutier 2014, sections 3.3, 4.1.3 and Appendix A):
+
+**FFC** (feed-forward controller)
+    The step interval for a set-point velocity ``omega`` is ``alpha / omega`` with
+    ``alpha`` the angle of one pulse (a full step ``2 pi / 200`` or a microstep). The
+    ATmega waits that long with a timer of finite resolution and spends a constant time
+    in its loop on every pulse, so the real interval is longer and the real velocity
+    falls short of the set-point at high speed (thesis Table 5-1, section 5.1.3):
+    see :func:`realise_intervals` and :func:`achieved_velocity`. :class:`FfcProgram`
+    composes constant velocity, N steps, linear ramps and jumps.
+**PPF** (pre-processing filter, thesis eq. 3.13-3.14, Figs. 3-23 and 3-24)
+    maps a control signal ``u`` in ``[-32767, 32767]`` to a velocity (linear, with
+    ``omega_max`` at full scale, gain ``K_PPF`` and a dead-zone) and ramps its internal
+    signal so a jump of ``delta u`` is spread over ``alpha_rate`` ramp updates
+    (:func:`ppf_velocity`, :func:`ppf_ramp_update`, :func:`ppf_pulses`).
+**MIPPF** (manual-input PPF)
+    a user-set control signal re-sent to the PPF every 10 ms (Appendix A's I2C loop),
+    :func:`mippf_signal` and :func:`run_ppf`.
+**FBC** (feedback controller, P or PD on the encoder counts)
+    :func:`controller_update`, run at its own, slower rate.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError
+
+__all__ = [
+    "U_MAX",
+    "FirmwareTiming",
+    "PulseTrain",
+    "FfcProgram",
+    "PpfConfig",
+    "PpfState",
+    "ControllerConfig",
+    "ControllerState",
+    "pulse_angle",
+    "realise_intervals",
+    "achieved_velocity",
+    "ffc_constant_velocity",
+    "ffc_steps",
+    "ffc_ramp",
+    "ffc_jump",
+    "ramp_pulse_times",
+    "ppf_velocity",
+    "ppf_pulse_frequency",
+    "ppf_ramp_update",
+    "ppf_pulses",
+    "mippf_signal",
+    "run_ppf",
+    "controller_update",
+]
+
+#: Full scale of the 16-bit signed control signal sent to the PPF over I2C (Fig. 3-23).
+U_MAX = 32767
+
+
+def _positive(name, value, *, allow_zero=False):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        need = ">= 0" if allow_zero else "> 0"
+        raise ParameterError(f"{name} must be finite and {need}, got {value!r}")
+    return v
+
+
+def _finite(name, value):
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if not math.isfinite(v):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    return v
+
+
+# --------------------------------------------------------------------------- timing
+@dataclass(frozen=True)
+class FirmwareTiming:
+    """Timing of the microcontroller that issues the pulses.
+
+    Parameters
+    ----------
+    timer_resolution_s : float
+        Resolution of the timer the delays are counted in. [s] 4 us is Arduino's
+        ``micros()`` on a 16 MHz AVR (the issue's value; on the thesis's 8 MHz
+        ATmega328 it would be 8 us). ``0`` means exact delays.
+    loop_overhead_s : float
+        Time the loop spends per pulse on top of the delay (computing the next delay,
+        toggling the STEP pin, polling I2C). [s] The default 18 us is the
+        least-squares fit of this model (with 4 us rounding) to thesis Table 5-1:
+        residuals below 0.025 rad/s at every set-point up to 40 rad/s.
+
+    Notes
+    -----
+    A requested interval ``T`` is realised as ``q round(T / q) + t_o``
+    (:func:`realise_intervals`); :meth:`ideal` gives exact timing (``q = t_o = 0``).
+    """
+
+    timer_resolution_s: float = 4e-6
+    loop_overhead_s: float = 18e-6
+
+    def __post_init__(self):
+        _positive("timer_resolution_s", self.timer_resolution_s, allow_zero=True)
+        _positive("loop_overhead_s", self.loop_overhead_s, allow_zero=True)
+
+    @classmethod
+    def ideal(cls) -> FirmwareTiming:
+        """Exact timing: no timer quantisation and no loop overhead."""
+        return cls(timer_resolution_s=0.0, loop_overhead_s=0.0)
+
+
+def pulse_angle(steps_per_rev: int, microsteps: int = 1) -> float:
+    """Motor angle of one STEP pulse. [rad]
+
+    Parameters
+    ----------
+    steps_per_rev : int
+        Full steps per revolution (200 for a 1.8 deg hybrid stepper).
+    microsteps : int
+        Microsteps per full step set on the driver (1, 2, 8, 16).
+
+    Returns
+    -------
+    float
+        ``2 pi / (steps_per_rev * microsteps)``. [rad]
+    """
+    if int(steps_per_rev) <= 0 or int(microsteps) <= 0:
+        raise ParameterError(
+            f"steps_per_rev and microsteps must be positive, got {steps_per_rev}, {microsteps}"
+        )
+    return 2.0 * math.pi / (int(steps_per_rev) * int(microsteps))
+
+
+def realise_intervals(intervals, timing: FirmwareTiming = FirmwareTiming()) -> np.ndarray:
+    """Intervals the firmware really produces for requested intervals. [s]
+
+    Parameters
+    ----------
+    intervals : array_like
+        Requested pulse intervals (or delays). [s]
+    timing : FirmwareTiming
+        Timer resolution and loop overhead.
+
+    Returns
+    -------
+    ndarray
+        ``q round(T / q) + t_o`` (``T + t_o`` when ``q = 0``). [s]
+
+    Notes
+    -----
+    The FFC computes each delay from its set-point, waits it out on a timer counting
+    in ticks of ``q`` and then spends ``t_o`` in the rest of its loop, so the pulse
+    period is ``q round(T/q) + t_o`` and the velocity ``alpha / (q round(T/q) + t_o)``:
+    the shortfall ``omega^2 t_o / alpha`` grows with the square of the set-point
+    (thesis section 5.1.3, Table 5-1: "the decrease in the delay makes the calculation
+    time affect the actual operating velocity").
+    """
+    t = np.asarray(intervals, dtype=np.float64)
+    if np.any(~np.isfinite(t)) or np.any(t < 0):
+        raise ParameterError("intervals must be finite and >= 0 [s]")
+    q = timing.timer_resolution_s
+    if q > 0:
+        t = q * np.round(t / q)
+    return t + timing.loop_overhead_s
+
+
+def achieved_velocity(velocity, alpha: float, timing: FirmwareTiming = FirmwareTiming()):
+    """Velocity the FFC really commands for a constant set-point. [rad/s]
+
+    Parameters
+    ----------
+    velocity : array_like
+        Set-point velocity, signed. [rad/s]
+    alpha : float
+        Angle of one pulse (:func:`pulse_angle`). [rad]
+    timing : FirmwareTiming
+        Timer resolution and loop overhead.
+
+    Returns
+    -------
+    ndarray
+        ``sign(omega) alpha / realise(alpha / |omega|)``; 0 where ``omega = 0``. [rad/s]
+
+    References
+    ----------
+    Cloutier 2014, Table 5-1 and eq. 5.1 (measured vs FFC velocity).
+    """
+    v = np.asarray(velocity, dtype=np.float64)
+    mag = np.abs(v)
+    out = np.zeros_like(mag)
+    nz = mag > 0
+    out[nz] = alpha / realise_intervals(alpha / mag[nz], timing)
+    return np.sign(v) * out
+
+
+# --------------------------------------------------------------------------- pulse train
+@dataclass(frozen=True, eq=False)
+class PulseTrain:
+    """STEP/DIR pulses with the commanded velocity that produced them.
+
+    Attributes
+    ----------
+    times : ndarray
+        Pulse times, sorted. [s]
+    directions : ndarray
+        +1 or -1 per pulse (the DIR pin).
+    command_times, command_velocity : ndarray
+        The commanded (set-point) velocity, piecewise constant: ``command_velocity[i]``
+        holds from ``command_times[i]`` to the next knot; 0 before the first. [s], [rad/s]
+    alpha : float
+        Motor angle of one pulse. [rad]
+    t_end : float
+        When the program ends. [s]
+    """
+
+    times: np.ndarray
+    directions: np.ndarray
+    command_times: np.ndarray
+    command_velocity: np.ndarray
+    alpha: float
+    t_end: float
+
+    def __post_init__(self):
+        t = np.asarray(self.times, dtype=np.float64)
+        d = np.asarray(self.directions, dtype=np.float64)
+        if t.shape != d.shape:
+            raise ParameterError("times and directions must have the same length")
+        if np.any(np.diff(t) < 0):
+            raise ParameterError("pulse times must be sorted")
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "directions", d)
+        object.__setattr__(self, "command_times", np.asarray(self.command_times, float))
+        object.__setattr__(self, "command_velocity", np.asarray(self.command_velocity, float))
+
+    @property
+    def n_pulses(self) -> int:
+        """Number of pulses."""
+        return self.times.size
+
+    def command_at(self, t) -> np.ndarray:
+        """Commanded velocity at times ``t`` (0 before the first knot). [rad/s]"""
+        t = np.asarray(t, dtype=np.float64)
+        if self.command_times.size == 0:
+            return np.zeros_like(t)
+        i = np.searchsorted(self.command_times, t, side="right") - 1
+        out = self.command_velocity[np.clip(i, 0, None)]
+        return np.where(i >= 0, out, 0.0)
+
+    def steps_at(self, t) -> np.ndarray:
+        """Signed pulses issued up to and including ``t`` (cumulative). [step]"""
+        t = np.asarray(t, dtype=np.float64)
+        cum = np.concatenate([[0.0], np.cumsum(self.directions)])
+        return cum[np.searchsorted(self.times, t, side="right")]
+
+    def angle_at(self, t) -> np.ndarray:
+        """Commanded motor angle ``alpha * steps_at(t)``. [rad]"""
+        return self.alpha * self.steps_at(t)
+
+    def to_schedule(self):
+        """The pulses as a :class:`vibelab.drive.StepSchedule` for the physics."""
+        from . import StepSchedule
+
+        return StepSchedule(times=self.times, directions=self.directions.astype(np.int64))
+
+    def to_frame(self):
+        """A DataFrame of the pulses: ``time_s``, ``direction``, ``command_velocity``."""
+        import pandas as pd
+
+        return pd.DataFrame(
+            {
+                "time_s": self.times,
+                "direction": self.directions,
+                "command_velocity": self.command_at(self.times),
+            }
+        )
+
+    def plot(self, ax=None):
+        """Commanded velocity and the achieved pulse rate against time."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        if self.command_times.size:
+            ax.step(self.command_times, self.command_velocity, where="post", label="command")
+        if self.n_pulses > 1:
+            rate = self.alpha * self.directions[1:] / np.diff(self.times)
+            ax.plot(self.times[1:], rate, ".", ms=2, label="pulse rate x alpha")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("velocity [rad/s]")
+        ax.legend()
+        return ax
+
+
+def concatenate_trains(trains: Sequence[PulseTrain]) -> PulseTrain:
+    """Join pulse trains that follow each other in time (same ``alpha``)."""
+    if not trains:
+        raise ParameterError("concatenate_trains needs at least one train")
+    alpha = trains[0].alpha
+    return PulseTrain(
+        times=np.concatenate([p.times for p in trains]),
+        directions=np.concatenate([p.directions for p in trains]),
+        command_times=np.concatenate([p.command_times for p in trains]),
+        command_velocity=np.concatenate([p.command_velocity for p in trains]),
+        alpha=alpha,
+        t_end=max(p.t_end for p in trains),
+    )
+
+
+# --------------------------------------------------------------------------- FFC
+def ramp_pulse_times(v0: float, v1: float, rate: float, alpha: float) -> np.ndarray:
+    """Ideal times of the pulses of a linear velocity ramp, pulse 0 at t = 0. [s]
+
+    Parameters
+    ----------
+    v0, v1 : float
+        Start and end velocity magnitudes, >= 0. [rad/s]
+    rate : float
+        Acceleration magnitude, > 0. [rad/s^2]
+    alpha : float
+        Angle of one pulse. [rad]
+
+    Returns
+    -------
+    ndarray
+        ``t_n`` for ``n = 0 .. N`` with ``N = floor(|v1^2 - v0^2| / (2 a alpha))``, the
+        pulses that fall inside the ramp (the interval into a following hold at ``v1``
+        is ``alpha / v1``). [s]
+
+    Notes
+    -----
+    Pulse ``n`` falls where the ideal angle ``v0 t + a t^2 / 2`` reaches ``n alpha``:
+    ``t_n = (-v0 + sqrt(v0^2 + 2 a n alpha)) / a`` (domain-facts section 6.2, AVR446
+    appendix 5.1 with a non-zero start velocity). Deceleration uses ``a < 0``. This is
+    the exact trapezoid, not Austin's recursion with its 0.676 first-interval factor.
+    """
+    v0 = _positive("v0", v0, allow_zero=True)
+    v1 = _positive("v1", v1, allow_zero=True)
+    rate = _positive("ramp rate", rate)
+    if v1 == v0:
+        return np.zeros(1)
+    a = rate if v1 > v0 else -rate
+    theta = (v1 * v1 - v0 * v0) / (2.0 * a)
+    n_max = math.floor(theta / alpha + 1e-9)
+    n = np.arange(n_max + 1, dtype=np.float64)
+    disc = np.maximum(v0 * v0 + 2.0 * a * n * alpha, 0.0)
+    return (-v0 + np.sqrt(disc)) / a
+
+
+class FfcProgram:
+    """Builder of a feed-forward (FFC) pulse program, thesis section 4.2.
+
+    The program is a chain of segments, each continuing from the state the last left:
+
+    * :meth:`hold` -- constant velocity for a duration or a number of pulses. A hold
+      right after a hold (or ramp) at another velocity is the thesis's **jump**: the
+      interval after the last pulse at ``v0`` is already ``alpha / v1`` ("jump from v0
+      to v1 in one step", section 4.2.2);
+    * :meth:`ramp` -- linear ramp to a velocity at a rate;
+    * :meth:`rest` -- no pulses for a while (the motor is told to stop).
+
+    Parameters
+    ----------
+    alpha : float
+        Angle of one pulse (:func:`pulse_angle`). [rad]
+    timing : FirmwareTiming
+        Timer resolution and loop overhead applied to every interval.
+    t_start : float
+        Time of the program's start. [s]
+
+    Examples
+    --------
+    >>> prog = FfcProgram(2 * np.pi / 200, FirmwareTiming.ideal())
+    >>> train = prog.hold(1.0, steps=200).build()
+    >>> train.n_pulses
+    200
+    """
+
+    def __init__(self, alpha: float, timing: FirmwareTiming = FirmwareTiming(),
+                 t_start: float = 0.0):
+        self.alpha = _positive("alpha", alpha)
+        self.timing = timing
+        self.t_start = _finite("t_start", t_start)
+        # events: ideal gap before the event [s], is it a pulse, direction, command after it
+        self._gaps: list[np.ndarray] = []
+        self._pulse: list[np.ndarray] = []
+        self._dirs: list[np.ndarray] = []
+        self._cmd: list[np.ndarray] = []
+        self._v = 0.0  # signed velocity of the running chain (0: at rest)
+        self._pending = 0.0  # rest time before the next event [s]
+
+    # ---------------------------------------------------------------- internals
+    def _add(self, gaps, pulse, direction, cmd):
+        gaps = np.asarray(gaps, dtype=np.float64)
+        self._gaps.append(gaps)
+        self._pulse.append(np.full(gaps.size, bool(pulse)))
+        self._dirs.append(np.full(gaps.size, float(direction)))
+        self._cmd.append(np.broadcast_to(np.asarray(cmd, dtype=np.float64), gaps.shape).copy())
+
+    def _stop(self):
+        if self._v != 0.0:
+            # the last interval runs out at the old velocity, then the command is 0
+            self._add([self.alpha / abs(self._v)], False, 0.0, 0.0)
+            self._v = 0.0
+
+    # ---------------------------------------------------------------- segments
+    def hold(self, velocity: float, duration: float | None = None, *,
+             steps: int | None = None) -> FfcProgram:
+        """Constant velocity for ``duration`` [s] or for ``steps`` pulses.
+
+        Parameters
+        ----------
+        velocity : float
+            Set-point, signed (the sign sets DIR). [rad/s] 0 is a :meth:`rest`.
+        duration : float, optional
+            How long to hold; the number of pulses is ``max(1, round(d |v| / alpha))``. [s]
+        steps : int, optional
+            Number of pulses instead of a duration.
+        """
+        v = _finite("velocity", velocity)
+        if (duration is None) == (steps is None):
+            raise ParameterError("hold needs exactly one of duration= or steps=")
+        if v == 0.0:
+            if steps is not None:
+                raise ParameterError("hold(0, steps=...) issues no pulses; use rest(duration)")
+            return self.rest(duration)
+        if steps is None:
+            d = _positive("duration", duration, allow_zero=True)
+            n = max(1, int(round(d * abs(v) / self.alpha)))
+        else:
+            n = int(steps)
+            if n < 1 or n != steps:
+                raise ParameterError(f"steps must be a positive whole number, got {steps!r}")
+        period = self.alpha / abs(v)
+        if self._v != 0.0 and np.sign(self._v) != np.sign(v):
+            self._stop()
+        first = period if self._v != 0.0 else self._pending
+        gaps = np.full(n, period)
+        gaps[0] = first
+        self._add(gaps, True, np.sign(v), v)
+        self._pending = 0.0
+        self._v = v
+        return self
+
+    def ramp(self, velocity: float, rate: float) -> FfcProgram:
+        """Linear ramp from the current velocity to ``velocity`` at ``rate``.
+
+        Parameters
+        ----------
+        velocity : float
+            End velocity, signed; same sign as the current velocity or either zero
+            (a ramp through zero is two ramps). [rad/s]
+        rate : float
+            Acceleration magnitude. [rad/s^2]
+
+        Notes
+        -----
+        Pulse times from :func:`ramp_pulse_times`; the commanded velocity after each
+        pulse is the ideal velocity of the interval that starts there, ``alpha / dt``.
+        """
+        v1 = _finite("velocity", velocity)
+        rate = _positive("rate", rate)
+        v0 = self._v
+        if v0 != 0.0 and v1 != 0.0 and np.sign(v0) != np.sign(v1):
+            raise ParameterError(
+                f"ramp from {v0} to {v1} rad/s passes through zero",
+                hint="ramp to 0, then ramp to the other direction",
+            )
+        sign = np.sign(v1) if v1 != 0.0 else np.sign(v0)
+        if sign == 0:
+            return self
+        t = ramp_pulse_times(abs(v0), abs(v1), rate, self.alpha)
+        if t.size <= 1:
+            return self
+        gaps = np.diff(t)
+        speeds = self.alpha / gaps  # ideal velocity of each interval, in order
+        if v0 == 0.0:
+            # from rest: pulse 0 at the ramp's start, then the ramp's pulses
+            all_gaps = np.concatenate([[self._pending], gaps])
+            cmd = np.concatenate([speeds, [abs(v1)]])
+        else:
+            # pulse 0 of the ramp is the chain's last pulse
+            all_gaps = gaps
+            cmd = np.concatenate([speeds[1:], [abs(v1)]])
+        if v1 == 0.0:
+            cmd[-1] = 0.0
+        self._add(all_gaps, True, sign, sign * cmd)
+        self._pending = 0.0
+        self._v = float(v1)
+        return self
+
+    def rest(self, duration: float) -> FfcProgram:
+        """No pulses for ``duration`` [s] (the chain, if running, stops first)."""
+        d = _positive("duration", duration, allow_zero=True)
+        self._stop()
+        self._pending += d
+        return self
+
+    # ---------------------------------------------------------------- result
+    def build(self) -> PulseTrain:
+        """The pulses, realised with the firmware's timing (:func:`realise_intervals`)."""
+        self._stop()
+        if not self._gaps:
+            t_end = self.t_start + self._pending
+            return PulseTrain(np.zeros(0), np.zeros(0), np.zeros(0), np.zeros(0),
+                              self.alpha, t_end)
+        gaps = np.concatenate(self._gaps)
+        is_pulse = np.concatenate(self._pulse)
+        dirs = np.concatenate(self._dirs)
+        cmd = np.concatenate(self._cmd)
+        real = realise_intervals(gaps, self.timing)
+        # a zero gap (the first pulse of a chain from rest) is not a wait: no overhead
+        real[gaps == 0] = 0.0
+        times = self.t_start + np.cumsum(real)
+        t_end = float(times[-1]) + self._pending
+        return PulseTrain(
+            times=times[is_pulse],
+            directions=dirs[is_pulse],
+            command_times=times,
+            command_velocity=cmd,
+            alpha=self.alpha,
+            t_end=t_end,
+        )
+
+
+def ffc_constant_velocity(velocity: float, duration: float, alpha: float,
+                          timing: FirmwareTiming = FirmwareTiming(),
+                          t_start: float = 0.0) -> PulseTrain:
+    """FFC at a constant set-point from rest, then stop. [rad/s], [s], [rad]"""
+    return FfcProgram(alpha, timing, t_start).hold(velocity, duration).build()
+
+
+def ffc_steps(n_steps: int, velocity: float, alpha: float,
+              timing: FirmwareTiming = FirmwareTiming(), t_start: float = 0.0) -> PulseTrain:
+    """FFC move of ``n_steps`` pulses at ``velocity`` [rad/s] (thesis displacement validation)."""
+    return FfcProgram(alpha, timing, t_start).hold(velocity, steps=n_steps).build()
+
+
+def ffc_ramp(v0: float, v1: float, rate: float, alpha: float,
+             timing: FirmwareTiming = FirmwareTiming(), t_start: float = 0.0,
+             hold_s: float = 0.0) -> PulseTrain:
+    """FFC linear ramp ``v0 -> v1`` at ``rate`` [rad/s^2], holding ``v1`` for ``hold_s`` [s].
+
+    ``v0 > 0`` starts with one pulse at ``v0`` (the ramp's pulse 0) at ``t_start``.
+    """
+    prog = FfcProgram(alpha, timing, t_start)
+    if v0 != 0:
+        prog.hold(v0, steps=1)
+    prog.ramp(v1, rate)
+    if hold_s > 0 and v1 != 0:
+        prog.hold(v1, hold_s)
+    return prog.build()
+
+
+def ffc_jump(v0: float, v1: float, alpha: float, *, hold0_s: float, hold1_s: float,
+             timing: FirmwareTiming = FirmwareTiming(), t_start: float = 0.0,
+             approach_rate: float | None = None) -> PulseTrain:
+    """FFC jump from ``v0`` to ``v1`` [rad/s] in one step (thesis section 4.2.2).
+
+    Parameters
+    ----------
+    v0, v1 : float
+        Initial and target velocity. [rad/s]
+    alpha : float
+        Angle of one pulse. [rad]
+    hold0_s, hold1_s : float
+        Time at ``v0`` before the jump and at ``v1`` after it. [s]
+    approach_rate : float, optional
+        Reach ``v0`` from rest by a ramp at this rate [rad/s^2]; None starts at ``v0``
+        directly (itself a jump from 0).
+    """
+    prog = FfcProgram(alpha, timing, t_start)
+    if v0 != 0:
+        if approach_rate is not None:
+            prog.ramp(v0, approach_rate)
+        prog.hold(v0, hold0_s)
+    else:
+        prog.rest(hold0_s)
+    prog.hold(v1, hold1_s)
+    return prog.build()
+
+
+# --------------------------------------------------------------------------- PPF
+@dataclass(frozen=True)
+class PpfConfig:
+    """Configuration of the pre-processing filter (thesis Fig. 3-23).
+
+    Parameters
+    ----------
+    omega_max_rad_s : float
+        Velocity at full-scale control signal. [rad/s]
+    alpha_rate : float
+        Ramp divisor of eq. 3.14: a jump ``delta u`` of the input is spread over
+        ``alpha_rate`` ramp updates (>= 1; 1 = no ramp). [1]
+    dead_zone : float
+        Control signals with ``|u| <= dead_zone`` give no motion (Fig. 3-24). [1]
+    gain : float
+        ``K_PPF`` of eq. 3.13 (experimentally determined; 1 makes ``omega_max`` the
+        full-scale velocity in rad/s). [1]
+    ramp_period_s : float
+        Time between ramp updates. [s] 10 ms is the MIPPF's I2C period (Appendix A:
+        ``delayMicroseconds(10000 - ...)``). With it, Table 5-4's ``alpha_rate = 25``
+        spreads the +30000 -> -30000 switch at 58 rad/s over 0.25 s, 430 rad/s^2
+        (measured 400), and Table 5-5's 35 at 64 rad/s over 0.35 s, 335 rad/s^2
+        (measured 300).
+    """
+
+    omega_max_rad_s: float = 50.0
+    alpha_rate: float = 25.0
+    dead_zone: float = 500.0
+    gain: float = 1.0
+    ramp_period_s: float = 0.01
+
+    def __post_init__(self):
+        _positive("omega_max_rad_s", self.omega_max_rad_s)
+        a = _positive("alpha_rate", self.alpha_rate)
+        if a < 1:
+            raise ParameterError(f"alpha_rate must be >= 1 (ramp updates), got {a}")
+        dz = _positive("dead_zone", self.dead_zone, allow_zero=True)
+        if dz >= U_MAX:
+            raise ParameterError(f"dead_zone must be below {U_MAX}, got {dz}")
+        _positive("gain", self.gain)
+        _positive("ramp_period_s", self.ramp_period_s)
+
+
+@dataclass(frozen=True)
+class PpfState:
+    """State of the PPF ramp: internal signal, its target and increment per update."""
+
+    u: float = 0.0  #: ramped internal control signal [1]
+    target: float = 0.0  #: last input received [1]
+    increment: float = 0.0  #: change per ramp update [1]
+
+
+def ppf_velocity(u, config: PpfConfig) -> np.ndarray:
+    """Velocity mapping with dead-zone, thesis eq. 3.13 and Fig. 3-24. [rad/s]
+
+    Parameters
+    ----------
+    u : array_like
+        Control signal, clipped to ``[-32767, 32767]``. [1]
+    config : PpfConfig
+        ``omega_max``, gain and dead-zone.
+
+    Returns
+    -------
+    ndarray
+        ``K_PPF omega_max u / 32767`` for ``|u| > dead_zone``, else 0. [rad/s]
+
+    Notes
+    -----
+    Eq. 3.13 writes ``f_P = K_PPF (omega_MAX) |u(t)|`` with the sign of ``u`` setting
+    the direction. Here the normalisation by the full scale is explicit, so
+    ``omega_max`` is the velocity at ``u = 32767`` when ``K_PPF = 1``; the pulse
+    frequency is :func:`ppf_pulse_frequency`. Fig. 3-24 shows the dead-zone cutting the
+    line through the origin (a step up to ``K omega_max dz / 32767`` at its edge),
+    which is what is implemented.
+    """
+    u = np.clip(np.asarray(u, dtype=np.float64), -U_MAX, U_MAX)
+    v = config.gain * config.omega_max_rad_s * u / U_MAX
+    return np.where(np.abs(u) > config.dead_zone, v, 0.0)
+
+
+def ppf_pulse_frequency(u, config: PpfConfig, alpha: float) -> np.ndarray:
+    """Pulse frequency ``f_P = |omega(u)| / alpha`` of eq. 3.13. [Hz]"""
+    return np.abs(ppf_velocity(u, config)) / alpha
+
+
+def ppf_ramp_update(state: PpfState, u_in: float, config: PpfConfig) -> PpfState:
+    """One ramp update of the PPF, thesis eq. 3.14.
+
+    Parameters
+    ----------
+    state : PpfState
+        State before the update.
+    u_in : float
+        Control signal received (clipped to full scale). [1]
+    config : PpfConfig
+        ``alpha_rate``.
+
+    Returns
+    -------
+    PpfState
+        After the update.
+
+    Notes
+    -----
+    A new input sets the increment ``delta f_size = delta u / alpha_rate`` (eq. 3.14,
+    with ``delta u = u_in - u``); every update then moves the internal signal by that
+    increment until it reaches the input, so any jump takes ``ceil(alpha_rate)``
+    updates: a linear ramp of the velocity at
+    ``K omega_max delta u / (32767 alpha_rate T_ramp)``.
+    """
+    u_in = float(np.clip(u_in, -U_MAX, U_MAX))
+    target, inc = state.target, state.increment
+    if u_in != target:
+        target = u_in
+        inc = (u_in - state.u) / config.alpha_rate
+    if inc == 0.0:
+        return PpfState(u=state.u, target=target, increment=0.0)
+    u = state.u + inc
+    if (inc > 0 and u >= target) or (inc < 0 and u <= target):
+        return PpfState(u=target, target=target, increment=0.0)
+    return PpfState(u=u, target=target, increment=inc)
+
+
+def ppf_pulses(t_a: float, t_b: float, velocity: float, t_last: float | None, alpha: float,
+               timing: FirmwareTiming = FirmwareTiming()) -> tuple[np.ndarray, float | None]:
+    """Pulses of the PPF step loop while its velocity is constant on ``[t_a, t_b)``.
+
+    Parameters
+    ----------
+    t_a, t_b : float
+        The interval. [s]
+    velocity : float
+        Commanded velocity on it, signed (sign is DIR). [rad/s]
+    t_last : float or None
+        Time of the previous pulse (None: none yet). [s]
+    alpha : float
+        Angle of one pulse. [rad]
+    timing : FirmwareTiming
+        Applied to the period ``alpha / |v|``.
+
+    Returns
+    -------
+    times : ndarray
+        Pulse times in ``[t_a, t_b)``. [s]
+    t_last : float or None
+        Time of the last pulse so far. [s]
+
+    Notes
+    -----
+    The loop fires when the time since the last pulse reaches the current period
+    ``P``, so the first pulse is at ``max(t_a, t_last + P)`` (a shorter new period fires
+    at once) and the next ones ``P`` apart.
+    """
+    if velocity == 0.0 or t_b <= t_a:
+        return np.zeros(0), t_last
+    period = float(realise_intervals(alpha / abs(velocity), timing))
+    first = t_a if t_last is None else max(t_a, t_last + period)
+    if first >= t_b:
+        return np.zeros(0), t_last
+    n = int(math.ceil((t_b - first) / period - 1e-12))
+    times = first + period * np.arange(max(n, 0))
+    times = times[times < t_b]
+    if times.size == 0:
+        return times, t_last
+    return times, float(times[-1])
+
+
+def mippf_signal(t_end: float, changes: Sequence[tuple[float, float]],
+                 send_period_s: float = 0.01, t_start: float = 0.0):
+    """The control signal the MIPPF sends: user values re-sent every ``send_period_s``.
+
+    Parameters
+    ----------
+    t_end : float
+        End of the run. [s]
+    changes : sequence of (time [s], u)
+        When the user sets a new value; the value holds until the next change
+        (0 before the first).
+    send_period_s : float
+        The MIPPF's I2C loop period (Appendix A: 10 ms). [s]
+    t_start : float
+        First send. [s]
+
+    Returns
+    -------
+    times, u : ndarray
+        Send times [s] and the value sent at each. [1]
+    """
+    send_period_s = _positive("send_period_s", send_period_s)
+    times = t_start + send_period_s * np.arange(int(math.floor((t_end - t_start) / send_period_s
+                                                               + 1e-9)) + 1)
+    times = times[times < t_end]
+    ch = sorted((float(t), float(v)) for t, v in changes)
+    kt = np.array([c[0] for c in ch])
+    kv = np.array([c[1] for c in ch])
+    if kt.size == 0:
+        return times, np.zeros_like(times)
+    i = np.searchsorted(kt, times, side="right") - 1
+    u = np.where(i >= 0, kv[np.clip(i, 0, None)], 0.0)
+    return times, np.clip(np.round(u), -U_MAX, U_MAX)
+
+
+@dataclass
+class PpfRunner:
+    """The PPF as a running program: ramp updates and pulses, chunk by chunk.
+
+    Used open loop by :func:`run_ppf` (MIPPF) and closed loop by the experiments
+    (the controller sets :attr:`u_in` between chunks).
+    """
+
+    config: PpfConfig
+    alpha: float
+    timing: FirmwareTiming = field(default_factory=FirmwareTiming)
+    state: PpfState = field(default_factory=PpfState)
+    t_last: float | None = None
+    u_in: float = 0.0
+    _next_tick: float = 0.0
+
+    def advance(self, t_a: float, t_b: float):
+        """Run from ``t_a`` to ``t_b`` [s]: pulses, and the (time, velocity) of each update."""
+        times, dirs, kt, kv = [], [], [], []
+        t = t_a
+        period = self.config.ramp_period_s
+        while t < t_b:
+            if self._next_tick <= t + 1e-12:
+                self.state = ppf_ramp_update(self.state, self.u_in, self.config)
+                self._next_tick += period
+                while self._next_tick <= t + 1e-12:
+                    self._next_tick += period
+            v = float(ppf_velocity(self.state.u, self.config))
+            kt.append(t)
+            kv.append(v)
+            t_next = min(t_b, self._next_tick)
+            p, self.t_last = ppf_pulses(t, t_next, v, self.t_last, self.alpha, self.timing)
+            times.append(p)
+            dirs.append(np.full(p.size, 1.0 if v >= 0 else -1.0))
+            t = t_next
+        return (np.concatenate(times) if times else np.zeros(0),
+                np.concatenate(dirs) if dirs else np.zeros(0),
+                np.asarray(kt), np.asarray(kv))
+
+
+def run_ppf(send_times, u_values, config: PpfConfig, alpha: float, t_end: float,
+            timing: FirmwareTiming = FirmwareTiming(), t_start: float = 0.0):
+    """Run the PPF open loop on a received control signal (the MIPPF experiment).
+
+    Parameters
+    ----------
+    send_times, u_values : array_like
+        When each control value arrives and its value (:func:`mippf_signal`). [s], [1]
+    config : PpfConfig
+        PPF configuration.
+    alpha : float
+        Angle of one pulse. [rad]
+    t_end : float
+        End of the run. [s]
+    timing : FirmwareTiming
+        Pulse timing.
+    t_start : float
+        Start of the run. [s]
+
+    Returns
+    -------
+    train : PulseTrain
+        The pulses, with the PPF's (ramped) velocity as the command.
+    control : tuple of ndarray
+        ``(times, u)`` of the received signal, for a ``control_signal`` channel.
+    """
+    st = np.asarray(send_times, dtype=np.float64)
+    uv = np.asarray(u_values, dtype=np.float64)
+    if st.shape != uv.shape:
+        raise ParameterError("send_times and u_values must have the same length")
+    runner = PpfRunner(config, alpha, timing, _next_tick=t_start)
+    edges = np.concatenate([[t_start], st[(st > t_start) & (st < t_end)], [t_end]])
+    parts = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        i = np.searchsorted(st, a, side="right") - 1
+        runner.u_in = float(uv[i]) if i >= 0 else 0.0
+        parts.append(runner.advance(float(a), float(b)))
+    times = np.concatenate([p[0] for p in parts])
+    dirs = np.concatenate([p[1] for p in parts])
+    kt = np.concatenate([p[2] for p in parts])
+    kv = np.concatenate([p[3] for p in parts])
+    train = PulseTrain(times, dirs, kt, kv, alpha, t_end)
+    return train, (st, uv)
+
+
+# --------------------------------------------------------------------------- FBC
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Feedback controller on the encoder position (thesis section 4.2.3).
+
+    Parameters
+    ----------
+    kind : {"p", "pd"}
+        Proportional or proportional-derivative.
+    kp : float
+        Proportional gain, control units per encoder count (thesis: 0.8 to 10). [1/count]
+    kd : float
+        Derivative gain on the change of the error over one feedback period
+        (thesis: 0.1 to 40). [1/count]
+    feedback_rate_hz : float
+        How often the controller reads the encoder and updates the PPF. [Hz]
+    """
+
+    kind: str = "p"
+    kp: float = 1.0
+    kd: float = 0.0
+    feedback_rate_hz: float = 50.0
+
+    def __post_init__(self):
+        if self.kind not in ("p", "pd"):
+            raise ParameterError(f"controller kind must be 'p' or 'pd', got {self.kind!r}")
+        _positive("kp", self.kp, allow_zero=True)
+        _positive("kd", self.kd, allow_zero=True)
+        _positive("feedback_rate_hz", self.feedback_rate_hz)
+        if self.kind == "p" and self.kd != 0:
+            raise ParameterError(
+                f"a P controller has no derivative gain, got kd={self.kd}",
+                hint="use kind='pd' or kd=0",
+            )
+
+
+@dataclass(frozen=True)
+class ControllerState:
+    """What the controller remembers between updates."""
+
+    previous_error: float | None = None  #: error at the previous update [count]
+
+
+def controller_update(config: ControllerConfig, state: ControllerState, setpoint_counts: float,
+                      measured_counts: float) -> tuple[int, ControllerState]:
+    """One update of the P or PD controller.
+
+    Parameters
+    ----------
+    config : ControllerConfig
+        Gains and kind.
+    state : ControllerState
+        The previous error.
+    setpoint_counts, measured_counts : float
+        Position set-point and encoder reading. [count]
+
+    Returns
+    -------
+    u : int
+        Control signal sent to the PPF, rounded and saturated to ``[-32767, 32767]``. [1]
+    state : ControllerState
+        For the next update.
+
+    Notes
+    -----
+    ``e_k = r - y_k``; P: ``u_k = K_p e_k``; PD: ``u_k = K_p e_k + K_d (e_k - e_{k-1})``
+    (the first update has no derivative term). The thesis does not give the units of
+    its gains; taking the error in encoder counts makes its range of ``K_p`` (0.8 to
+    10) drive the PPF from a fraction of full scale to saturation for its set-points.
+    """
+    e = float(setpoint_counts) - float(measured_counts)
+    u = config.kp * e
+    if config.kind == "pd" and state.previous_error is not None:
+        u += config.kd * (e - state.previous_error)
+    u = int(np.clip(round(u), -U_MAX, U_MAX))
+    return u, ControllerState(previous_error=e)
