@@ -1,0 +1,379 @@
+"""Tests of vibelab.modal.theory against closed forms, catalogue examples and a FE model."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+import numpy as np
+import pytest
+from fe_beam import beam_frequencies, rod_frequencies
+
+from vibelab.errors import ConfigError, ParameterError
+from vibelab.io.rig import THESIS_RIG_TOML, parse_rig, thesis_rig
+from vibelab.modal import theory as th
+
+matplotlib.use("Agg")
+
+RPM = 2 * math.pi / 60
+
+
+# --------------------------------------------------------------------------- lateral
+# Thomson, Theory of Vibration, Appendix D (6 significant figures).
+PUBLISHED_BETA_L = {
+    "fixed-free": (1.87510, 4.69409, 7.85476),
+    "supported-supported": (math.pi, 2 * math.pi, 3 * math.pi),
+    "fixed-supported": (3.92660, 7.06858, 10.21018),
+    "fixed-fixed": (4.73004, 7.85320, 10.99561),
+}
+
+
+@pytest.mark.parametrize("mounting", th.MOUNTINGS)
+def test_beam_eigenvalues_match_published_table(mounting):
+    # the table has 6 significant figures: 1e-5 absolute is its rounding
+    np.testing.assert_allclose(th.beam_eigenvalues(mounting, 3), PUBLISHED_BETA_L[mounting],
+                               atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "mounting, equation, asymptote",
+    [
+        ("fixed-free", lambda x: np.cos(x) * np.cosh(x) + 1, lambda n: (n - 0.5) * np.pi),
+        ("fixed-supported", lambda x: np.tan(x) - np.tanh(x), lambda n: (n + 0.25) * np.pi),
+        ("fixed-fixed", lambda x: np.cos(x) * np.cosh(x) - 1, lambda n: (n + 0.5) * np.pi),
+    ],
+)
+def test_beam_eigenvalues_solve_their_equation_and_approach_asymptote(mounting, equation,
+                                                                      asymptote):
+    roots = th.beam_eigenvalues(mounting, 8)
+    # relative residual: the unscaled equations grow like cosh(x)
+    assert np.all(np.abs(equation(roots)) / np.cosh(roots) < 1e-12)
+    assert np.all(np.diff(roots) > 0)
+    # high modes tend to the asymptote exponentially (error ~ 2 exp(-x)): < 1e-6 by mode 8
+    assert abs(roots[-1] - asymptote(8)) < 1e-6
+
+
+@pytest.mark.parametrize("mounting", th.MOUNTINGS)
+@pytest.mark.parametrize("diameter, length", [(0.0175, 1.22), (0.0125, 0.79)])
+def test_lateral_frequencies_match_finite_elements(mounting, diameter, length):
+    fe = beam_frequencies(diameter, length, mounting, 206e9, 7850.0, n_modes=3,
+                          n_elements=40)
+    closed = th.lateral_frequencies(diameter, length, mounting, 206e9, 7850.0, n_modes=3)
+    # cubic elements converge as h^4: 40 elements are within 1e-5 on modes 1-3, so
+    # 0.1 % (tighter than the issue's 1 %) can only fail if the closed form is wrong
+    np.testing.assert_allclose(closed, fe, rtol=1e-3)
+
+
+def test_lateral_frequencies_scaling_laws():
+    base = th.lateral_frequencies(0.02, 1.0, "fixed-supported")
+    # f ~ d / L^2 and ~ sqrt(E / rho)
+    np.testing.assert_allclose(th.lateral_frequencies(0.04, 1.0, "fixed-supported"), 2 * base)
+    np.testing.assert_allclose(th.lateral_frequencies(0.02, 2.0, "fixed-supported"), base / 4)
+    np.testing.assert_allclose(
+        th.lateral_frequencies(0.02, 1.0, "fixed-supported", 4 * 206e9), 2 * base)
+
+
+def test_domain_facts_pinned_pinned_numbers():
+    # domain-facts 2.5 [checked numerically]: 23.65, 94.61, 212.9 Hz for d = 17.5 mm, L = 1.22 m
+    f = th.lateral_frequencies(0.0175, 1.22, "supported-supported")
+    np.testing.assert_allclose(f, [23.65, 94.61, 212.9], rtol=5e-4)  # 4-digit quotes
+
+
+def test_critical_speeds_are_two_pi_f():
+    f = th.lateral_frequencies(0.0175, 1.22, "fixed-fixed", n_modes=2)
+    np.testing.assert_allclose(th.critical_speeds(0.0175, 1.22, "fixed-fixed", n_modes=2),
+                               2 * np.pi * f)
+
+
+# --------------------------------------------------------------------------- catalogue
+def test_misumi_example_a_permissible_speed_3024_rpm():
+    # MISUMI: F15, lead 5, fixed-support, l = 790 mm, d = 12.5 mm -> Nc = 3024 min^-1
+    n = th.catalogue_permissible_speed(0.0125, 0.790, "fixed-supported") / RPM
+    assert n == pytest.approx(3024.36, abs=0.01)
+    # the exact beam with MISUMI's rho = 7.8e-6 kg/mm^3 and the 0.8 applied once agrees
+    # within THK's rounding of lambda (15.1 vs 15.12: 0.2 %)
+    exact = th.permissible_speed(0.0125, 0.790, "fixed-supported", 0.8, 206e9, 7800.0)
+    assert exact / RPM == pytest.approx(3024, rel=3e-3)
+    # ... and the 0.8 is not applied twice: without the factor it is 3789 rpm
+    theoretical = th.permissible_speed(0.0125, 0.790, "fixed-supported", 1.0, 206e9, 7800.0)
+    assert theoretical / RPM == pytest.approx(3789, rel=3e-3)
+
+
+@pytest.mark.parametrize("mounting, tol", [
+    # THK rounds lambda_2: 3.44 -> 3.4 (1.2 %), 9.66 -> 9.7, 15.09 -> 15.1, 21.89 -> 21.9
+    ("fixed-free", 0.013), ("supported-supported", 0.005),
+    ("fixed-supported", 0.002), ("fixed-fixed", 0.002),
+])
+def test_catalogue_speed_equals_exact_theory_times_0_8(mounting, tol):
+    cat = th.catalogue_permissible_speed(0.0175, 1.22, mounting)
+    exact = th.permissible_speed(0.0175, 1.22, mounting)
+    assert cat == pytest.approx(exact, rel=tol)
+
+
+def test_misumi_example_b_buckling_3630_n():
+    # MISUMI: F15, fixed-support (m = 10), l1 = 820 mm, d = 12.5 mm -> P = 3630 N
+    assert th.catalogue_buckling_load(0.0125, 0.820, "fixed-supported") == pytest.approx(
+        3630.9, abs=0.1)
+    # exact Euler with SF 0.5: eta_1 = 2.0457, THK rounds it to 2 -> 2.3 % above catalogue
+    exact = th.buckling_load(0.0125, 0.820, "fixed-supported")
+    assert exact / 3630.9 == pytest.approx(2.0457 / 2 * 4.99 / 5.0, rel=2e-3)
+
+
+@pytest.mark.parametrize("mounting", ["fixed-free", "fixed-fixed"])
+def test_buckling_matches_thk_factors(mounting):
+    # THK eta_2 = eta_1 * pi^2 E (pi/64) 0.5 1e-4 = 4.99 eta_1 (domain-facts 1.1), rounded
+    cat = th.catalogue_buckling_load(0.0175, 1.22, mounting)
+    exact = th.buckling_load(0.0175, 1.22, mounting)
+    expected_ratio = th.THK_ETA2[mounting] / (4.99 * th.EULER_END_FACTOR[mounting])
+    assert cat / exact == pytest.approx(expected_ratio, rel=2e-3)
+
+
+def test_domain_facts_buckling_and_yield_numbers():
+    # domain-facts 1.4: fixed-free 819 N, fixed-fixed 12603 N (catalogue eta_2), P2 = 35525 N
+    assert th.catalogue_buckling_load(0.0175, 1.22, "fixed-free") == pytest.approx(819, abs=1)
+    assert th.catalogue_buckling_load(0.0175, 1.22, "fixed-fixed") == pytest.approx(12603,
+                                                                                   abs=1)
+    # THK's 116 d1^2 is 147 MPa * pi / 4 rounded (115.45): 0.5 %
+    assert th.yield_axial_load(0.0175) == pytest.approx(116 * 17.5**2, rel=6e-3)
+    p = th.permissible_axial_load(0.0175, 1.22, "fixed-free")
+    assert p == th.buckling_load(0.0175, 1.22, "fixed-free")
+    assert th.permissible_axial_load(0.0175, 0.05, "fixed-fixed") == th.yield_axial_load(0.0175)
+
+
+def test_dn_limit():
+    # THK precision screws: N2 = 70000 / D; domain-facts: D = 20.75 mm -> 3373 rpm
+    assert th.dn_limit_speed(0.02075) / RPM == pytest.approx(3373.5, abs=0.1)
+    assert th.dn_limit_speed(0.02, 76200) / RPM == pytest.approx(3810)
+
+
+# --------------------------------------------------------------------------- axial
+EA = 206e9 * math.pi * 0.0175**2 / 4
+
+
+def test_series_stiffness_is_thesis_eq_3_1():
+    kc, ks = 3e7, 5e7
+    assert th.series_stiffness(kc, ks) == pytest.approx(kc * ks / (kc + ks))
+    assert th.series_stiffness(kc, math.inf) == pytest.approx(kc)
+    np.testing.assert_allclose(th.series_stiffness([1.0, 2.0], 2.0), [2 / 3, 1.0])
+
+
+@pytest.mark.parametrize("mounting", ["fixed-free", "fixed-supported", "supported-supported"])
+def test_axial_stiffness_one_thrust_end_limits(mounting):
+    x = np.array([0.0, 0.61, 1.22])
+    k = th.screw_axial_stiffness(x, 1.22, mounting, 0.0175)
+    assert np.isinf(k[0])  # nut on the thrust bearing
+    assert k[2] == pytest.approx(EA / 1.22)
+    assert k[2] / 1e6 == pytest.approx(40.6, abs=0.05)  # domain-facts 2.1: 40.6 N/um
+    assert k[1] == pytest.approx(2 * k[2])
+    # with nut and bearing in series, the nut on the bearing leaves those two
+    kb, kn = 2e8, 3e8
+    kt = th.axial_stiffness(x, 1.22, mounting, 0.0175, nut_stiffness_n_per_m=kn,
+                            bearing_stiffness_n_per_m=kb)
+    assert kt[0] == pytest.approx(kb * kn / (kb + kn))
+    assert kt[2] == pytest.approx(1 / (1.22 / EA + 1 / kb + 1 / kn))
+
+
+def test_axial_stiffness_fixed_fixed_minimum_at_mid_span():
+    x = np.linspace(0.01, 1.21, 121)
+    k = th.screw_axial_stiffness(x, 1.22, "fixed-fixed", 0.0175)
+    assert x[np.argmin(k)] == pytest.approx(0.61)
+    assert k.min() == pytest.approx(4 * EA / 1.22)
+    assert k.min() / 1e6 == pytest.approx(162.5, abs=0.1)  # domain-facts 2.1
+    np.testing.assert_allclose(k, k[::-1])  # symmetric
+    # parallel branches with bearings: at mid-span each branch is (L/2/EA + 1/kb)^-1
+    kb = 1e8
+    kt = th.axial_stiffness(0.61, 1.22, "fixed-fixed", 0.0175, bearing_stiffness_n_per_m=kb)
+    assert kt == pytest.approx(2 / (0.61 / EA + 1 / kb))
+    assert np.isinf(th.screw_axial_stiffness(0.0, 1.22, "fixed-fixed", 0.0175))
+
+
+@pytest.mark.parametrize("mounting, fixed_ends, x_frac", [
+    (m, ends, xf)
+    for m, ends in [("fixed-free", ("left",)), ("fixed-supported", ("left",)),
+                    ("fixed-fixed", ("left", "right"))]
+    for xf in (0.25, 0.5, 1.0)
+    if not (m == "fixed-fixed" and xf == 1.0)  # nut on the far thrust bearing
+])
+def test_axial_frequency_rayleigh_matches_fe_rod(mounting, fixed_ends, x_frac):
+    # light screw (d = 8 mm, 0.48 kg) under a 5 kg carriage: Rayleigh's share is within
+    # 0.3 % of the continuous rod (its error grows with the screw/carriage mass ratio)
+    d, length, mc = 0.008, 1.22, 5.0
+    x = x_frac * length
+    area = math.pi * d**2 / 4
+    fe = rod_frequencies(length, 206e9 * area, 7850 * area, {x: mc}, fixed_ends)[0]
+    rayleigh = th.axial_frequencies(x, length, mounting, d, mc)
+    assert rayleigh == pytest.approx(fe, rel=3e-3)
+
+
+def test_axial_frequency_thesis_rig_within_rayleigh_accuracy():
+    # the thesis screw (3 kg) is heavier than its carriage (1.5 kg): Rayleigh overestimates
+    # by < 3 % against the FE rod (documented accuracy of eq. 2.1 + mass share)
+    area = math.pi * 0.0175**2 / 4
+    fe = rod_frequencies(1.22, 206e9 * area, 7850 * area, {1.22: 1.5}, ("left",))[0]
+    f = th.axial_frequencies(1.22, 1.22, "fixed-supported", 0.0175, 1.5)
+    assert 0 < f / fe - 1 < 0.03
+    assert th.axial_frequency(4e7, 2.0) == pytest.approx(math.sqrt(2e7) / (2 * math.pi))
+
+
+# --------------------------------------------------------------------------- torsional
+def test_chain_two_inertias_free_free_closed_form():
+    j1, j2, k = 4.8e-5, 1.5e-4, 600.0
+    f = th.chain_frequencies([j1, j2], [k])
+    assert f[0] == pytest.approx(0.0, abs=1e-3)
+    assert f[1] == pytest.approx(math.sqrt(k * (j1 + j2) / (j1 * j2)) / (2 * math.pi))
+
+
+def test_chain_merges_rigid_links_and_ground_spring():
+    f = th.chain_frequencies([1e-4, 2e-4, 0.0], [math.inf, math.inf], 100.0)
+    assert f.size == 1
+    assert f[0] == pytest.approx(math.sqrt(100.0 / 3e-4) / (2 * math.pi))
+
+
+def test_chain_against_hand_solved_two_dof_with_ground():
+    # [[k0+k, -k], [-k, k]] v = w^2 diag(j1, j2) v: characteristic polynomial
+    j1, j2, k0, k = 1.0, 2.0, 3.0, 5.0
+    a, b, c = j1 * j2, -((k0 + k) * j2 + k * j1), k0 * k
+    w2 = np.sort(np.roots([a, b, c]))
+    np.testing.assert_allclose(th.chain_frequencies([j1, j2], [k], k0),
+                               np.sqrt(w2) / (2 * np.pi))
+
+
+def test_torsional_rigid_shaft_limit_is_motor_natural_frequency():
+    # G -> huge, rigid axial path: one mode, sqrt(k_m / J_total) exactly
+    jr, km, mc, lead, d, length = 4.8e-5, 134.9, 1.5, 0.02, 0.02, 1.22
+    # G = 1e16 Pa: shaft 3e8 N m/rad against k_m = 135, the first mode is within
+    # k_m / K ~ 1e-6 of the rigid limit (G = inf is not allowed, and far larger G
+    # only makes the eigenproblem ill-conditioned)
+    f = th.torsional_frequencies([0.3, 1.22], length, d, lead, jr, km, mc,
+                                 shear_modulus_pa=1e16)
+    j_total = jr + th.screw_inertia(d, length) + th.reflected_inertia(mc, lead)
+    expected = th.motor_natural_frequency(50, km / 50, j_total)
+    np.testing.assert_allclose(f[:, 0], expected, rtol=1e-5)
+    # domain-facts 3.2: 480 g cm^2 rotor + 1504 g cm^2 screw -> 131 Hz
+    assert th.motor_natural_frequency(50, 2.6975, 4.8e-5 + 1.504e-4) == pytest.approx(131, abs=1)
+
+
+def test_torsional_modes_fall_with_nut_distance_and_include_axial_dof():
+    x = np.linspace(0.1, 1.22, 6)
+    kax = th.axial_stiffness(x, 1.22, "fixed-supported", 0.0175)
+    f = th.torsional_frequencies(x, 1.22, 0.0175, 0.02, 4.8e-5, 134.9, 1.5,
+                                 axial_stiffness_n_per_m=kax,
+                                 coupling_stiffness_nm_per_rad=5000.0,
+                                 coupling_inertia_kg_m2=1e-5)
+    assert f.shape == (6, 4)  # rotor, coupling/screw end, nut end, carriage
+    assert np.all(np.diff(f[:, 1]) < 0)  # the shaft softens as the nut moves away
+    # adding the carriage's axial compliance lowers the modes (Rayleigh: more freedom)
+    stiff = th.torsional_frequencies(x, 1.22, 0.0175, 0.02, 4.8e-5, 134.9, 1.5,
+                                     coupling_stiffness_nm_per_rad=5000.0,
+                                     coupling_inertia_kg_m2=1e-5)
+    assert stiff.shape == (6, 3)
+    assert np.all(f[:, :3] <= stiff * (1 + 1e-12))
+    # nut at the motor end: the shaft segment is rigid, one DOF fewer, padded with NaN
+    at0 = th.torsional_frequencies([0.0], 1.22, 0.0175, 0.02, 4.8e-5, 134.9, 1.5)
+    assert at0.shape == (1, 1)
+
+
+def test_peak_static_torque_and_resonant_velocities():
+    assert th.peak_static_torque(2.6975) == 2.6975
+    assert th.peak_static_torque(2.6975, 16) == pytest.approx(2.6975 / math.sqrt(2))
+    assert th.peak_static_torque(2.6975, 1, 0.5) == pytest.approx(2.6975 / 2)
+    # domain-facts 3.2: bare 480 g cm^2 rotor, k = 50 x 2.6975 -> 267 Hz
+    fn = th.motor_natural_frequency(50, 2.6975, 4.8e-5)
+    assert fn == pytest.approx(266.8, abs=0.1)
+    np.testing.assert_allclose(th.resonant_step_rates(fn, 3), [fn, fn / 2, fn / 3])
+    v = th.motor_resonant_velocities(fn, 200, 2)
+    # 200 full steps per revolution: omega = 2 pi f / 200
+    np.testing.assert_allclose(v, 2 * np.pi * np.array([fn, fn / 2]) / 200)
+    assert th.motor_stiffness(50, 2.6975) == pytest.approx(134.875)
+
+
+# --------------------------------------------------------------------------- rig level
+def test_drive_modes_of_thesis_rig():
+    rig = thesis_rig()
+    r = th.drive_modes(rig)
+    doc = r.to_dict()
+    assert list(doc) == ["lateral", "permissible_speed_rad_s", "dn_limit_speed_rad_s",
+                         "buckling_load_n", "axial", "torsional",
+                         "motor_natural_frequency_hz"]
+    assert list(doc["lateral"][0]) == ["mode", "frequency_hz", "critical_speed_rad_s",
+                                       "critical_speed_rpm"]
+    assert list(doc["axial"][0]) == ["nut_position_m", "frequency_hz"]
+    # fixed-supported, d1 = 17.5 mm, L = 1.22 m: 37.0 Hz, 2219 rpm (domain-facts 1.4)
+    assert doc["lateral"][0]["frequency_hz"] == pytest.approx(36.95, abs=0.01)
+    assert doc["lateral"][0]["critical_speed_rpm"] == pytest.approx(2217, abs=3)
+    assert doc["permissible_speed_rad_s"] == pytest.approx(
+        0.8 * doc["lateral"][0]["critical_speed_rad_s"])  # DN is not the limit here
+    # rotor + screw (Ø20, 1504 g cm^2) + 1.5 kg carriage -> just below 131 Hz
+    assert 120 < doc["motor_natural_frequency_hz"] < 131
+    frame = r.to_frame()
+    assert len(frame) == 10 and "axial_frequency_hz" in frame
+    ax = r.plot()
+    assert ax.get_xlabel() == "nut position [m]"
+
+
+def test_rig_microstepping_lowers_rotor_frequency_by_fourth_root_two():
+    full = thesis_rig()
+    micro = parse_rig(THESIS_RIG_TOML.replace("microsteps = 1", "microsteps = 16"))
+    ratio = th.rig_motor_natural_frequency(full) / th.rig_motor_natural_frequency(micro)
+    assert ratio == pytest.approx(2**0.25)
+    bare = th.rig_motor_natural_frequency(full, with_load=False)
+    assert bare == pytest.approx(266.8, abs=0.1)
+
+
+def test_rig_without_motor_inertia_gives_nan_motor_results():
+    rig = parse_rig(THESIS_RIG_TOML.replace("rotor_inertia_kg_m2 = 4.8e-5", ""))
+    doc = th.drive_modes(rig).to_dict()
+    assert doc["motor_natural_frequency_hz"] is None
+    assert doc["torsional"][0]["frequency_hz"] is None
+    with pytest.raises(ConfigError, match="rotor_inertia_kg_m2 is not given"):
+        th.rig_motor_natural_frequency(rig)
+
+
+def test_rig_errors():
+    no_screw = parse_rig(THESIS_RIG_TOML.split("[screw]")[0])
+    with pytest.raises(ConfigError, match="no \\[screw\\] section"):
+        th.drive_modes(no_screw)
+    no_motor = parse_rig("[screw]\nlead_m = 0.02\ndiameter_m = 0.02\nlength_m = 1.0\n"
+                         'mounting = "fixed-fixed"\n')
+    with pytest.raises(ConfigError, match="no \\[motor\\] section"):
+        th.rig_drive_inertia(no_motor)
+    with pytest.raises(ConfigError, match="no \\[motor\\] section"):
+        th.rig_peak_static_torque(no_motor)
+    assert th.drive_modes(no_motor).to_dict()["motor_natural_frequency_hz"] is None
+
+
+# --------------------------------------------------------------------------- validation
+@pytest.mark.parametrize("call, match", [
+    (lambda: th.lateral_frequencies(0.02, 1.0, "pinned-pinned"), "not a known mounting"),
+    (lambda: th.lateral_frequencies(-0.02, 1.0, "fixed-free"), "diameter_m must be positive"),
+    (lambda: th.lateral_frequencies(0.02, np.nan, "fixed-free"), "length_m must be positive"),
+    (lambda: th.beam_eigenvalues("fixed-free", 0), "n_modes must be a whole number"),
+    (lambda: th.beam_eigenvalues("fixed-free", 1.5), "n_modes must be a whole number"),
+    (lambda: th.permissible_speed(0.02, 1.0, "fixed-free", 1.2), "safety_factor must be in"),
+    (lambda: th.buckling_load(0.02, 1.0, "fixed-free", 0.0), "safety_factor must be in"),
+    (lambda: th.series_stiffness(), "at least one stiffness"),
+    (lambda: th.series_stiffness(1.0, -2.0), "stiffnesses must be positive"),
+    (lambda: th.screw_axial_stiffness(1.5, 1.22, "fixed-free", 0.02), "must lie in"),
+    (lambda: th.axial_frequency(-1.0, 1.0), "stiffness_n_per_m must be positive"),
+    (lambda: th.chain_frequencies([1.0, 1.0], []), "2 inertias need 1 stiffnesses"),
+    (lambda: th.chain_frequencies([1.0, -1.0], [1.0]), "inertias must be >= 0"),
+    (lambda: th.chain_frequencies([1.0, 1.0], [0.0]), "stiffnesses must be positive"),
+    (lambda: th.chain_frequencies([1.0, 1.0], [1.0], -1.0), "ground_stiffness must be"),
+    (lambda: th.chain_frequencies([1.0, 0.0], [1.0]), "zero after merging"),
+    (lambda: th.torsional_frequencies(0.5, 1.0, 0.02, 0.02, 1e-4, -1.0, 1.0),
+     "motor_stiffness_nm_per_rad must be"),
+    (lambda: th.torsional_frequencies(0.5, 1.0, 0.02, 0.02, 1e-4, 1.0, 1.0,
+                                      coupling_stiffness_nm_per_rad=0.0),
+     "coupling_stiffness_nm_per_rad must be positive"),
+    (lambda: th.torsional_frequencies(0.5, 1.0, 0.02, 0.02, 1e-4, 1.0, 1.0,
+                                      coupling_inertia_kg_m2=-1.0),
+     "coupling_inertia_kg_m2 must be"),
+    (lambda: th.torsional_frequencies(0.5, 1.0, 0.02, 0.02, 1e-4, 1.0, 1.0,
+                                      axial_stiffness_n_per_m=-1.0),
+     "axial_stiffness_n_per_m must be positive"),
+    (lambda: th.peak_static_torque(2.7, 0), "microsteps must be a whole number"),
+    (lambda: th.step_rate_velocity(-1.0, 200), "step_rate_hz must be"),
+])
+def test_invalid_parameters_raise(call, match):
+    with pytest.raises(ParameterError, match=match):
+        call()
