@@ -1,0 +1,124 @@
+"""``vibelab critical-speed`` and ``vibelab modes``: predicted and measured modes.
+
+Handlers only parse arguments, call :mod:`vibelab.modal` and print (issue 5).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    """Add the ``critical-speed`` and ``modes`` sub-commands."""
+    p = subparsers.add_parser(
+        "critical-speed",
+        help="predicted lateral, axial and torsional modes and speed limits of a rig",
+        description=(
+            "Lateral (whirl) critical speeds of the screw for its mounting, the permissible "
+            "speed (safety factor applied once, and the DN limit), the buckling load, the "
+            "axial and torsional natural frequencies against nut position and the stepper "
+            "rotor's natural frequency, from the rig's [motor], [driver] and [screw]."
+        ),
+    )
+    p.add_argument("--rig", required=True, metavar="R", help="rig.toml with a [screw] section")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--modes", type=int, default=3, metavar="N",
+                   help="lateral modes to list (default 3)")
+    p.add_argument("--safety-factor", type=float, default=0.8, metavar="F",
+                   help="fraction of the first critical speed allowed (default 0.8, THK)")
+    p.add_argument("--dn", type=float, default=70000.0, metavar="DN",
+                   help="DN value [mm rpm] of the nut (default 70000, THK precision screws)")
+    p.set_defaults(func=_critical_speed)
+
+    m = subparsers.add_parser(
+        "modes",
+        help="modes, resonant velocities and velocities to avoid from a recorded run",
+        description=(
+            "Modes (frequency, damping ratio, kind) of the accelerometer channels of a run; "
+            "with an encoder channel, the vibration level against shaft speed, the resonant "
+            "velocities and the bands to avoid (rad/s). Modes are classified against the "
+            "rig's predicted modes when --rig is given."
+        ),
+    )
+    m.add_argument("path", metavar="PATH", help="recorded or simulated run (TDMS or CSV)")
+    m.add_argument("--rig", metavar="R", help="rig.toml: channel map and predicted modes")
+    m.add_argument("--group", metavar="G", help="TDMS group to read")
+    m.add_argument("--fs", type=float, metavar="HZ", help="sample rate, if the file lacks it")
+    m.add_argument("--plot", metavar="PNG", help="write a figure of the result")
+    m.add_argument("--json", action="store_true", help="print the result as JSON")
+    m.add_argument("--threshold-db", type=float, default=6.0, metavar="DB",
+                   help="avoid-band threshold over the baseline level (default 6 dB)")
+    m.set_defaults(func=_modes)
+
+
+def _critical_speed(args) -> int:
+    from ..io.rig import load_rig
+    from ..modal.theory import drive_modes
+
+    rig = load_rig(args.rig)
+    result = drive_modes(rig, n_modes=args.modes, safety_factor=args.safety_factor,
+                         dn_value=args.dn)
+    doc = result.to_dict()
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    out = sys.stdout
+    s = rig.screw
+    print(f"{rig.name}: {s.mounting} screw, span {s.length_m:g} m, "
+          f"root diameter {s.effective_diameter_m * 1e3:g} mm", file=out)
+    print("lateral (bending) modes, undamped, no safety factor:", file=out)
+    for row in doc["lateral"]:
+        print(f"  mode {row['mode']}: {row['frequency_hz']:9.2f} Hz  "
+              f"{row['critical_speed_rad_s']:9.1f} rad/s  {row['critical_speed_rpm']:9.0f} rpm",
+              file=out)
+    print(f"permissible speed: {doc['permissible_speed_rad_s']:.1f} rad/s "
+          f"(safety factor {args.safety_factor:g} on the first critical speed, "
+          f"DN limit {doc['dn_limit_speed_rad_s']:.1f} rad/s)", file=out)
+    print(f"buckling load: {doc['buckling_load_n']:.0f} N (safety factor 0.5)", file=out)
+    print("nut position [m]   axial [Hz]   torsional [Hz]", file=out)
+    for a, t in zip(doc["axial"], doc["torsional"], strict=True):
+        print(f"  {a['nut_position_m']:8.3f}      {_fmt(a['frequency_hz'])}   "
+              f"{_fmt(t['frequency_hz'])}", file=out)
+    print(f"motor natural frequency: {_fmt(doc['motor_natural_frequency_hz'])} Hz "
+          "(rotor + coupling + screw + carriage on the stepper's stiffness)", file=out)
+    return 0
+
+
+def _fmt(value) -> str:
+    return "      n/a" if value is None or not math.isfinite(value) else f"{value:9.1f}"
+
+
+def _modes(args) -> int:
+    from .. import io as vio
+    from ..modal.estimate import analyse_run
+
+    rig = None
+    if args.rig:
+        from ..io.rig import load_rig
+
+        rig = load_rig(args.rig)
+    rec = vio.read(args.path, rig=rig, group=args.group, fs=args.fs)
+    result = analyse_run(rec, rig=rig, threshold_db=args.threshold_db)
+    if args.plot:
+        result.save_plot(args.plot)
+    doc = result.to_dict()
+    if args.json:
+        print(json.dumps(doc, indent=2))
+        return 0
+    print(f"{args.path}: {len(doc['modes'])} mode(s)")
+    for mode in doc["modes"]:
+        zeta = mode["damping_ratio"]
+        z = "  n/a" if zeta is None else f"{zeta:.4f}"
+        print(f"  {mode['frequency_hz']:9.2f} Hz  damping {z}  {mode['kind']}")
+    if doc.get("note"):
+        print(f"no velocities: {doc['note']}")
+    else:
+        v = ", ".join(f"{x:.1f}" for x in doc["resonant_velocities_rad_s"]) or "none"
+        print(f"resonant velocities [rad/s]: {v}")
+        b = ", ".join(f"[{lo:.1f}, {hi:.1f}]" for lo, hi in doc["avoid_bands_rad_s"])
+        print(f"avoid bands [rad/s]: {b or 'none'}")
+    return 0
