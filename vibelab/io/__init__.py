@@ -3,19 +3,32 @@
 Public entry points:
 
 * :func:`load_rig`, :func:`load_runs` -- ``rig.toml`` and ``runs.toml`` (:mod:`vibelab.io.rig`);
-* :func:`check_timing` -- timing diagnostics of a time column (:mod:`vibelab.timing`).
+* :func:`check_timing` -- timing diagnostics of a time column (:mod:`vibelab.timing`);
+* :func:`read`, :func:`read_all`, :func:`iter_chunks`, :func:`write`, :func:`describe`
+  -- recorded runs in TDMS, LabVIEW text and CSV (:mod:`vibelab.io.core`).
 """
 
 from ..timing import TimingReport, check_timing
+from .core import FileSummary, describe, iter_chunks, read, read_all, write
+from .csv import TimingWarning
 from .rig import Campaign, Rig, RunSpec, load_rig, load_runs, thesis_rig
+from .tdms import TruncatedFileWarning
 
 __all__ = [
     "Campaign",
+    "FileSummary",
     "Rig",
     "RunSpec",
     "TimingReport",
+    "TimingWarning",
+    "TruncatedFileWarning",
     "check_timing",
+    "describe",
+    "iter_chunks",
     "load_rig",
     "load_runs",
+    "read",
+    "read_all",
     "thesis_rig",
+    "write",
 ]

@@ -1,0 +1,241 @@
+"""Pieces shared by the TDMS and text readers/writers (not public API).
+
+* :class:`ClockInfo` -- what a file says about one clock (a set of channels that share
+  a sample rate, start offset, start time and length), from metadata only;
+* ISO 8601 UTC time strings <-> integer nanoseconds <-> TDMS timestamps;
+* JSON encoding of ``meta`` values for file properties;
+* atomic writing (temporary file in the target folder, then :func:`os.replace`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from collections.abc import Mapping
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FileFormatError, ParameterError
+
+#: ``meta`` keys that the readers fill in from the file itself; the writers do not store
+#: them as vibelab meta (they are re-derived on reading).
+READER_KEYS = frozenset({
+    "source", "group", "start_time", "file_properties", "group_properties",
+    "channel_properties", "channel_sources", "unknown_units", "skipped_channels",
+    "timing", "format", "fs_source", "comments",
+})
+
+# Relative agreement needed between two descriptions of the same sample rate (e.g. the
+# exact rate vibelab wrote and 1 / wf_increment): a few float64 ulps.
+RATE_RTOL = 1e-12
+
+
+@dataclass(frozen=True)
+class ClockInfo:
+    """One clock of a file, as its metadata describes it (no sample data read).
+
+    ``fs`` is ``None`` when the file gives no time base for these channels.
+    Times in [s], rates in [Hz].
+    """
+
+    key: str  #: key of this clock in :func:`vibelab.io.read_all` (the TDMS group name)
+    group: str | None  #: TDMS group, or None for text files
+    channels: tuple[str, ...]  #: channel names in the file
+    units: tuple[str, ...]  #: units as written in the file ("" if none)
+    fs: float | None  #: sample rate [Hz], None without a time base
+    t0: float  #: time of the first sample [s]
+    n_samples: int  #: samples per channel
+    start_time: str | None  #: absolute time of t0, ISO 8601 UTC, or None
+    channel_properties: Mapping = field(default_factory=dict)
+    group_properties: Mapping = field(default_factory=dict)
+    skipped: Mapping = field(default_factory=dict)  #: {channel: why not read}
+    time_channel: str | None = None  #: a timestamp channel giving the clock, if any
+    timing: Mapping | None = None  #: check_timing report of the time channel, as a dict
+    kind: str = "tdms"  #: "tdms", "lvm" or "csv"
+
+    @property
+    def duration(self) -> float | None:
+        """``n_samples / fs`` [s], or None without a time base."""
+        return None if self.fs is None else self.n_samples / self.fs
+
+
+# ----------------------------------------------------------------------------- time
+_EPOCH_1904_NS = int(np.datetime64("1904-01-01T00:00:00", "ns").astype(np.int64))
+
+
+def ns_to_iso(ns: int) -> str:
+    """Integer nanoseconds since 1970 (UTC) -> ISO 8601 string with ``Z``.
+
+    The fraction is written with as few digits as keep the value exact (none for whole
+    seconds, up to 9), so the same instant always gives the same string.
+    """
+    ns = int(ns)
+    sec, frac = divmod(ns, 1_000_000_000)
+    text = str(np.datetime64(sec, "s"))
+    if frac:
+        text += "." + f"{frac:09d}".rstrip("0")
+    return text + "Z"
+
+
+def iso_to_ns(text: str, *, path=None, what: str = "start_time") -> int:
+    """ISO 8601 string (``Z``, ``+hh:mm`` or naive = UTC) -> integer ns since 1970 (UTC)."""
+    s = str(text).strip()
+    offset_ns = 0
+    if s.endswith("Z") or s.endswith("z"):
+        s = s[:-1]
+    else:
+        # a trailing +hh:mm / -hh:mm offset after the time part
+        tpos = s.find("T") if "T" in s else s.find(" ")
+        for sign in ("+", "-"):
+            pos = s.rfind(sign)
+            if tpos >= 0 and pos > tpos:
+                hh, _, mm = s[pos + 1:].partition(":")
+                try:
+                    off = int(hh) * 3600 + int(mm or 0) * 60
+                except ValueError:
+                    break
+                offset_ns = (off if sign == "+" else -off) * 1_000_000_000
+                s = s[:pos]
+                break
+    try:
+        value = np.datetime64(s.replace(" ", "T"), "ns")
+    except ValueError:
+        raise ParameterError(
+            f"{what} {text!r} is not an ISO 8601 time", path=path,
+            hint="write it like 2024-05-01T12:00:00.5Z",
+        ) from None
+    return int(value.astype(np.int64)) - offset_ns
+
+
+def tdms_timestamp_to_ns(ts) -> int:
+    """A :class:`nptdms.timestamp.TdmsTimestamp` -> integer ns since 1970 (exact rounding)."""
+    frac_ns = (int(ts.second_fractions) * 1_000_000_000 + (1 << 63)) >> 64
+    return _EPOCH_1904_NS + int(ts.seconds) * 1_000_000_000 + frac_ns
+
+
+def ns_to_tdms_timestamp(ns: int):
+    """Integer ns since 1970 -> :class:`nptdms.timestamp.TdmsTimestamp` (2^-64 s fractions)."""
+    from nptdms.timestamp import TdmsTimestamp
+
+    rel = int(ns) - _EPOCH_1904_NS
+    sec, frac_ns = divmod(rel, 1_000_000_000)
+    fractions = (frac_ns << 64) // 1_000_000_000
+    # round up so that converting back (round to nearest) gives frac_ns exactly
+    if ((fractions * 1_000_000_000 + (1 << 63)) >> 64) != frac_ns:
+        fractions += 1
+    return TdmsTimestamp(sec, fractions)
+
+
+def datetime64_to_ns(value) -> int:
+    """A numpy datetime64 (any unit) -> integer ns since 1970."""
+    return int(np.datetime64(value, "ns").astype(np.int64))
+
+
+# ----------------------------------------------------------------------------- meta <-> JSON
+def json_default(obj):
+    """``json.dumps`` fallback: numpy scalars/arrays, mappings, tuples, sets, paths."""
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, Mapping):
+        return dict(obj)
+    if isinstance(obj, set | frozenset):
+        return sorted(obj)
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if hasattr(obj, "to_dict"):
+        return obj.to_dict()
+    raise TypeError(f"{type(obj).__name__} is not JSON serialisable")
+
+
+def to_json(value) -> str:
+    """Compact JSON text of a meta value (NaN/inf allowed, as Python's json writes them)."""
+    return json.dumps(value, default=json_default, separators=(",", ":"), sort_keys=False)
+
+
+def is_scalar_property(value) -> bool:
+    """A value a file property can hold as is (str, bool, int, finite or not float)."""
+    return isinstance(value, str | bool | int | float) and not isinstance(value, np.generic)
+
+
+def plain(value):
+    """Property values as plain Python (numpy scalars -> Python, timestamps -> ISO text)."""
+    from nptdms.timestamp import TdmsTimestamp
+
+    if isinstance(value, TdmsTimestamp):
+        return ns_to_iso(tdms_timestamp_to_ns(value))
+    if isinstance(value, np.datetime64):
+        return ns_to_iso(datetime64_to_ns(value))
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, bytes):
+        return value.decode("utf-8", "replace")
+    return value
+
+
+def rates_agree(a: float, b: float, rtol: float = RATE_RTOL) -> bool:
+    """Whether two sample rates describe the same clock (to a few ulps by default)."""
+    return math.isclose(a, b, rel_tol=rtol, abs_tol=0.0)
+
+
+# ----------------------------------------------------------------------------- writing
+def check_target(rec, path: Path) -> None:
+    """Refuse to write over a file the recording came from."""
+    target = Path(path).resolve()
+    sources = []
+    src = rec.meta.get("source")
+    if src:
+        sources.append(src)
+    for s in rec.meta.get("sources", ()) or ():
+        sources.append(s)
+    for s in sources:
+        try:
+            same = Path(os.fspath(s)).resolve() == target
+        except (TypeError, ValueError, OSError):
+            same = False
+        if same:
+            raise ParameterError(
+                "refusing to overwrite the file this recording was read from",
+                path=path,
+                hint="write to another path; vibelab never modifies its input files",
+            )
+
+
+@contextmanager
+def atomic_output(path: Path, mode: str = "wb"):
+    """Open a temporary file next to ``path``; on success it replaces ``path`` atomically.
+
+    On any error the temporary file is removed and ``path`` is left as it was.
+    """
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise ParameterError(
+            "the folder to write into does not exist", path=path,
+            hint="create the folder first",
+        )
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        kwargs = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
+        with os.fdopen(fd, mode, **kwargs) as fh:
+            yield fh
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def file_error(path, message: str, hint: str | None = None) -> FileFormatError:
+    """A :class:`FileFormatError` for ``path``."""
+    return FileFormatError(message, path=path, hint=hint)

@@ -1,0 +1,689 @@
+"""LabVIEW measurement text files (LVM, "Write To Measurement File") and plain CSV.
+
+**LabVIEW text** (NI, "Specification for the LabVIEW Measurement File (.lvm)";
+domain-facts section 4.5) is recognised by ``LabVIEW Measurement`` on its first line:
+a file header (``Separator`` Tab/Comma, ``Decimal_Separator``, ``X_Columns``
+No/One/Multi, ``Date``/``Time``...) ending in ``***End_of_Header***``, then one or more
+segments, each with an optional header (``Channels``, ``Samples``, ``Y_Unit_Label``,
+``X0``, ``Delta_X``, per channel and aligned with the data columns), a heading row
+(``X_Value``, channel names, ``Comment``) and the data rows. Handled:
+
+* tab or comma separator, decimal comma;
+* ``X_Columns`` ``One`` (one time column), ``Multi`` (a time column before every
+  channel) and ``No`` (an empty time column, so rows start with the separator);
+* the ``Comment`` column (non-empty comments are kept in ``meta["comments"]``);
+* channels that were never written (``Samples`` 0, or no values) are skipped with a
+  note; channel names are trimmed of padding;
+* channels whose ``Delta_X``/``Samples`` differ from the others are a separate clock;
+* several segments with the same channels are joined (they must continue each other).
+
+The time base comes from the X (time) column when there is one, checked by
+:func:`vibelab.timing.check_timing` with the printed precision as extra tolerance:
+the header's ``Delta_X``/``X0`` are used when they reproduce the X column within that
+tolerance over the whole record (then the rate is exactly ``1 / Delta_X``), otherwise
+**the data wins** and a :class:`TimingWarning` says so (``Delta_X`` is printed with 6
+decimals, so 1/1024 s becomes 0.000977, which drifts 0.45 s over 1000 s). Without an
+X column, ``Delta_X`` and ``X0`` give the clock. LVM ``Date``/``Time`` are the PC's
+local time without a zone, so ``meta["start_time"]`` stays None; they are kept in
+``meta["file_properties"]``.
+
+**Plain CSV** (comma, semicolon or tab; a header row of names; optional ``#`` comment
+lines before it): a time column (``time_s``, ``time``, ``t``, ``Time``, ``Time (s)``,
+``X_Value``, or any ``... [s]``) in seconds, uniform within ``rtol`` of a step plus
+the printed precision, or ``fs=``. A name written ``"name [unit]"`` gives the unit.
+
+**vibelab CSV** (what :func:`write_csv` writes, a plain CSV that :func:`read_text`
+takes back exactly)::
+
+    # vibelab CSV 1
+    # fs_hz: 1000.0
+    # t0_s: 0.0
+    # start_time: 2024-05-01T12:00:00Z
+    # meta: {"run": 3}
+    # history: ["..."]
+    time_s,motor_angle [rad],accel_bearing_y [m/s^2]
+    0.0,0.0,0.125
+    0.001,0.0026179938779914945,0.11
+
+Values are written with Python's shortest round-trip ``repr``, so reading gives the
+same float64 values bit for bit; ``fs_hz`` is used when it reproduces the time column.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FileFormatError, TimebaseError
+from ..recording import TIME_COLUMNS, Recording
+from ..timing import check_timing
+from ..units import normalize_unit
+from ._common import (
+    READER_KEYS,
+    ClockInfo,
+    atomic_output,
+    check_target,
+    iso_to_ns,
+    ns_to_iso,
+    to_json,
+)
+
+__all__ = ["TimingWarning", "read_text", "text_clocks", "text_recording", "write_csv",
+           "is_labview_text"]
+
+LVM_TAG = "LabVIEW Measurement"
+_END = "***End_of_Header***"
+_UNIT_RE = re.compile(r"^(.*?)\s*\[([^\[\]]*)\]\s*$")
+_TIME_NAMES = {c.lower() for c in TIME_COLUMNS} | {"time [s]", "timestamp"}
+# Allowed deviation of timestamps from a uniform clock, as a fraction of one step
+# (on top of half the last printed digit).
+_RTOL = 0.01
+
+
+class TimingWarning(UserWarning):
+    """A file's stated time base disagrees with its time column (the data was used)."""
+
+
+# ============================================================================ helpers
+def _read_lines(path: Path) -> list[str]:
+    raw = path.read_bytes()
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = raw.decode("cp1252", errors="replace")  # LabVIEW on Windows
+    return text.splitlines()
+
+
+def is_labview_text(path) -> bool:
+    """Whether a text file starts with ``LabVIEW Measurement`` (an LVM header)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(64)
+    except OSError:
+        return False
+    return head.lstrip(b"\xef\xbb\xbf").startswith(LVM_TAG.encode())
+
+
+def _to_float(cells: list[str], decimal: str, path, where: str) -> np.ndarray:
+    """Strings -> float64 (empty -> NaN), exact for repr-printed values."""
+    arr = np.array([c.strip() for c in cells], dtype=object)
+    if decimal == ",":
+        arr = np.array([c.replace(",", ".") for c in arr], dtype=object)
+    arr = np.where(arr == "", "nan", arr).astype(str)
+    try:
+        return arr.astype(np.float64)
+    except ValueError:
+        for i, c in enumerate(arr):
+            try:
+                float(c)
+            except ValueError:
+                raise FileFormatError(
+                    f"{where}, row {i + 1}: {c!r} is not a number", path=path,
+                    hint="every cell of a channel column must be a number (or empty)",
+                ) from None
+        raise
+
+
+def _resolution(cells, decimal: str) -> float:
+    """Coarsest printed resolution (one unit of the last digit) among number strings. [s]"""
+    worst = 0.0
+    for c in cells[:2000]:
+        c = c.strip().replace(decimal, ".") if decimal == "," else c.strip()
+        if not c:
+            continue
+        mant, _, exp = c.lower().partition("e")
+        digits = len(mant.split(".", 1)[1]) if "." in mant else 0
+        try:
+            e = int(exp) if exp else 0
+        except ValueError:
+            continue
+        worst = max(worst, 10.0 ** (e - digits))
+    return worst
+
+
+def _unique(names: list[str]) -> list[str]:
+    seen: dict[str, int] = {}
+    out = []
+    for n in names:
+        if n in seen:
+            seen[n] += 1
+            out.append(f"{n} #{seen[n]}")
+        else:
+            seen[n] = 1
+            out.append(n)
+    return out
+
+
+def _time_base(x: np.ndarray, resolution: float, header_dt, header_x0, where: str,
+               path) -> tuple[float | None, float, dict]:
+    """Sample rate and t0 from an X/time column, preferring the header when it agrees."""
+    atol = 0.5 * resolution
+    report = check_timing(x, rtol=_RTOL, atol=atol)
+    timing = {"source": where, **report.to_dict()}
+    if not report.uniform:
+        return None, float(x[0]), timing
+    k = np.arange(x.size)
+    if header_dt is not None and header_dt > 0:
+        x0 = float(header_x0) if header_x0 is not None else float(x[0])
+        dev = float(np.max(np.abs(x - (x0 + k * header_dt))))
+        if dev <= report.tolerance_s:
+            return 1.0 / header_dt, x0, timing
+        warnings.warn(
+            f"{path}: the header says a step of {header_dt:.9g} s but the time column "
+            f"gives {1.0 / report.fs_hz:.9g} s (they part by {dev:.3g} s over the "
+            f"record); using the time column",
+            TimingWarning,
+            stacklevel=5,
+        )
+    return report.fs_hz, float(x[0]), timing
+
+
+# ============================================================================ LVM
+def _split(line: str, sep: str) -> list[str]:
+    return line.split(sep)
+
+
+def _parse_lvm(path: Path, lines: list[str]):
+    first = lines[0].lstrip("\ufeff")
+    sep = "\t"
+    for ln in lines[:30]:
+        if ln.startswith("Separator"):
+            sep = "," if ln[len("Separator"):len("Separator") + 1] == "," else "\t"
+            break
+    # ---- file header
+    file_props: dict[str, str] = {}
+    i = 1
+    while i < len(lines) and not lines[i].startswith(_END):
+        cells = _split(lines[i], sep)
+        if cells and cells[0].strip():
+            file_props[cells[0].strip()] = (cells[1].strip() if len(cells) > 1 else "")
+        i += 1
+    if i >= len(lines):
+        raise FileFormatError(
+            "LabVIEW file header has no ***End_of_Header***", path=path,
+            hint="the file is cut or not a LabVIEW measurement file",
+        )
+    i += 1
+    if not first.startswith(LVM_TAG):
+        raise FileFormatError("not a LabVIEW measurement file", path=path)
+    decimal = file_props.get("Decimal_Separator", ".") or "."
+    if decimal not in (".", ","):
+        decimal = "."
+    if sep == "," and decimal == ",":
+        raise FileFormatError(
+            "comma separator with decimal comma cannot be told apart", path=path,
+            hint="write the file with Separator Tab or Decimal_Separator '.'",
+        )
+    x_columns = file_props.get("X_Columns", "One").strip() or "One"
+    segments = []
+    n_lines = len(lines)
+    while i < n_lines:
+        # skip blank lines between blocks
+        while i < n_lines and not lines[i].strip(sep + " \r\n"):
+            i += 1
+        if i >= n_lines:
+            break
+        header: dict[str, list[str]] = {}
+        notes = []
+        # a segment header: tag lines up to ***End_of_Header***
+        if not lines[i].startswith("X_Value") and not _looks_numeric(lines[i], sep, decimal):
+            while i < n_lines and not lines[i].startswith(_END):
+                cells = _split(lines[i], sep)
+                tag = cells[0].strip()
+                if tag == "Notes":
+                    notes.append(sep.join(cells[1:]).strip(sep))
+                elif tag:
+                    header[tag] = cells
+                i += 1
+            i += 1
+        heading = None
+        if i < n_lines and lines[i].startswith("X_Value"):
+            heading = [c.strip() for c in _split(lines[i], sep)]
+            i += 1
+        rows = []
+        while i < n_lines:
+            ln = lines[i]
+            if not ln.strip(sep + " \r\n"):
+                # a blank line ends the segment if a header follows, else skip it
+                j = i + 1
+                while j < n_lines and not lines[j].strip(sep + " \r\n"):
+                    j += 1
+                if j >= n_lines or not _looks_numeric(lines[j], sep, decimal):
+                    i = j
+                    break
+                i = j
+                continue
+            if not _looks_numeric(ln, sep, decimal):
+                break
+            rows.append(_split(ln, sep))
+            i += 1
+        segments.append((header, heading, rows, notes))
+    return file_props, sep, decimal, x_columns, segments
+
+
+def _looks_numeric(line: str, sep: str, decimal: str) -> bool:
+    for cell in _split(line, sep)[:3]:
+        c = cell.strip()
+        if not c:
+            continue
+        if decimal == ",":
+            c = c.replace(",", ".")
+        try:
+            float(c)
+            return True
+        except ValueError:
+            return False
+    return bool(line.strip()) and line.startswith(sep)
+
+
+def _lvm_layout(heading, n_cols: int, x_columns: str, header):
+    """(channel columns, {channel column: X column or None}, comment column or None)."""
+    if heading is None:
+        n_chan = None
+        if "Channels" in header and len(header["Channels"]) > 1:
+            try:
+                n_chan = int(header["Channels"][1])
+            except ValueError:
+                n_chan = None
+        heading = []
+        if x_columns == "Multi":
+            for k in range(n_chan or n_cols // 2):
+                heading += ["X_Value", f"Untitled {k}" if k else "Untitled"]
+        else:
+            heading = ["X_Value"] + [f"Untitled {k}" if k else "Untitled"
+                                     for k in range(n_chan or max(n_cols - 1, 0))]
+    comment = None
+    chan_cols = []
+    x_of = {}
+    last_x = None
+    for c, name in enumerate(heading):
+        if name == "X_Value":
+            last_x = c
+            continue
+        if name == "Comment" and c == len(heading) - 1:
+            comment = c
+            continue
+        chan_cols.append(c)
+        x_of[c] = last_x if x_columns in ("One", "Multi") else None
+    return heading, chan_cols, x_of, comment
+
+
+def _hval(header, tag, col):
+    cells = header.get(tag)
+    if cells is None or col >= len(cells):
+        return None
+    v = cells[col].strip()
+    return v or None
+
+
+def _lvm_clocks(path: Path, lines: list[str]):
+    file_props, sep, decimal, x_columns, segments = _parse_lvm(path, lines)
+    segments = [s for s in segments if s[2] or s[0]]
+    if not segments or not any(s[2] for s in segments):
+        raise FileFormatError("the LabVIEW file holds no data rows", path=path)
+    base_header, base_heading = segments[0][0], segments[0][1]
+    heading, chan_cols, x_of, comment_col = _lvm_layout(
+        base_heading, max(len(r) for r in segments[0][2]) if segments[0][2] else 0,
+        x_columns, base_header)
+    names = _unique([heading[c].strip() or f"Untitled {k}" for k, c in enumerate(chan_cols)])
+    # join the segments' rows (same channels required)
+    all_rows = []
+    seg_starts = []
+    for _header, seg_heading, rows, _notes in segments:
+        if seg_heading is not None and base_heading is not None and seg_heading != base_heading:
+            raise FileFormatError(
+                "segments of the file have different channels", path=path,
+                hint="split the file into one file per channel set",
+            )
+        seg_starts.append(len(all_rows))
+        all_rows.extend(rows)
+    width = max(len(heading), max(len(r) for r in all_rows))
+    table = [r + [""] * (width - len(r)) for r in all_rows]
+    columns = list(zip(*table, strict=True)) if table else []
+    n_rows = len(table)
+    comments = {}
+    if comment_col is not None and comment_col < width:
+        for r, txt in enumerate(columns[comment_col]):
+            if txt.strip() and len(comments) < 1000:
+                comments[r] = txt.strip()
+    skipped = {}
+    groups: dict[tuple, list] = {}
+    for name, c in zip(names, chan_cols, strict=True):
+        cells = columns[c] if c < width else ("",) * n_rows
+        values = _to_float(list(cells), decimal, path, f"column {name!r}")
+        present = ~np.isnan(values)
+        n_present = int(present.sum())
+        samples = _hval(base_header, "Samples", c)
+        date = _hval(base_header, "Date", c)
+        if n_present == 0 or samples == "0" or (date or "").startswith("1903/12/31"):
+            skipped[name] = "empty channel (no samples)"
+            continue
+        unit = _hval(base_header, "Y_Unit_Label", c) or ""
+        dx = _hval(base_header, "Delta_X", c)
+        x0 = _hval(base_header, "X0", c)
+        dxf = float(dx.replace(",", ".")) if dx else None
+        x0f = float(x0.replace(",", ".")) if x0 else None
+        full = n_present == n_rows
+        if not full:
+            values = values[present]
+        xc = x_of.get(c) if full else None
+        key = (full, xc if full else None, dxf, x0f, values.size)
+        groups.setdefault(key, []).append((name, unit, values, dx))
+    clocks = []
+    arrays = {}
+    several = len(groups) > 1
+    stem = path.stem
+    for idx, ((_full, xc, dxf, x0f, n), members) in enumerate(groups.items()):
+        fs = None
+        t0 = x0f or 0.0
+        timing = None
+        xcells = columns[xc] if (xc is not None and xc < width) else None
+        if xcells is not None and any(s.strip() for s in xcells):
+            x = _to_float(list(xcells), decimal, path, "X_Value column")
+            if np.isnan(x).any():
+                raise FileFormatError(
+                    "the X_Value column has empty cells", path=path,
+                    hint="every row needs its time, or no time column at all",
+                )
+            if x.size >= 2:
+                fs, t0, timing = _time_base(x, _resolution(list(xcells), decimal), dxf,
+                                            x0f, "X_Value column", path)
+        elif dxf is not None and dxf > 0:
+            fs = 1.0 / dxf
+            if len(segments) > 1:
+                _check_segments_continue(path, segments, seg_starts, dxf, x0f, decimal,
+                                         members, heading)
+        label = f"{fs:g} Hz" if fs is not None else "no time base"
+        key = f"{stem} ({label})" if several else stem
+        if several and any(k == key for k in (c.key for c in clocks)):
+            key = f"{stem} ({label}, clock {idx + 1})"
+        clocks.append(ClockInfo(
+            key=key, group=None, channels=tuple(m[0] for m in members),
+            units=tuple(m[1] for m in members), fs=fs, t0=float(t0), n_samples=int(n),
+            start_time=None, channel_properties={
+                m[0]: {k: v for k, v in {
+                    "Delta_X": m[3], "Y_Unit_Label": m[1] or None,
+                }.items() if v is not None} for m in members},
+            group_properties={}, skipped=dict(skipped), timing=timing, kind="lvm",
+        ))
+        arrays[key] = np.column_stack([m[2] for m in members])
+    extra = {"comments": comments} if comments else {}
+    return clocks, arrays, {"file_properties": file_props, "meta": extra, "history": ()}
+
+
+def _check_segments_continue(path, segments, seg_starts, dxf, x0f, decimal, members,
+                             heading):
+    """Without X columns, later segments' X0 must continue the first's clock."""
+    name = members[0][0]
+    c = heading.index(name) if name in heading else None
+    for s, start in zip(segments[1:], seg_starts[1:], strict=True):
+        x0 = _hval(s[0], "X0", c) if c is not None else None
+        if x0 is None:
+            continue
+        expected = (x0f or 0.0) + start * dxf
+        if abs(float(x0.replace(",", ".")) - expected) > 0.5 * dxf:
+            raise TimebaseError(
+                f"segment starting at row {start + 1} begins at X0 = {x0} s, "
+                f"not {expected:.9g} s: the segments do not continue each other",
+                path=path, hint="read the segments as separate files",
+            )
+
+
+# ============================================================================ plain CSV
+def _plain_clocks(path: Path, lines: list[str]):
+    header_meta: dict[str, str] = {}
+    i = 0
+    while i < len(lines) and (lines[i].startswith("#") or not lines[i].strip()):
+        body = lines[i].lstrip("#").strip()
+        k, sep_, v = body.partition(":")
+        if sep_:
+            header_meta[k.strip().lower()] = v.strip()
+        i += 1
+    if i >= len(lines):
+        raise FileFormatError("the CSV file holds no rows", path=path)
+    first = lines[i]
+    sep = "\t" if "\t" in first else (";" if ";" in first else ",")
+    rows = [ln.split(sep) for ln in lines[i:] if ln.strip()]
+    head = [c.strip() for c in rows[0]]
+    decimal = "."
+
+    def numeric(cell):
+        c = cell.strip()
+        if decimal == ",":
+            c = c.replace(",", ".")
+        try:
+            float(c)
+            return True
+        except ValueError:
+            return c == ""
+
+    if sep != "," and len(rows) > 1 and any("," in c for c in rows[1]) and not any(
+            "." in c for c in rows[1]):
+        decimal = ","
+    has_names = not all(numeric(c) for c in head)
+    if has_names:
+        data_rows = rows[1:]
+        raw_names = head
+    else:
+        data_rows = rows
+        raw_names = [f"column {k + 1}" for k in range(len(head))]
+    unit_row = None
+    if data_rows and not all(numeric(c) for c in data_rows[0]):
+        unit_row = [c.strip() for c in data_rows[0]]
+        data_rows = data_rows[1:]
+    if not data_rows:
+        raise FileFormatError("the CSV file has a header but no data rows", path=path)
+    width = len(raw_names)
+    bad = next((r for r, row in enumerate(data_rows) if len(row) != width), None)
+    if bad is not None:
+        raise FileFormatError(
+            f"row {bad + 1 + (2 if unit_row else 1)} has {len(data_rows[bad])} cells, "
+            f"the header has {width}", path=path,
+            hint="every row needs one cell per column",
+        )
+    names, units = [], []
+    for k, raw in enumerate(raw_names):
+        m = _UNIT_RE.match(raw)
+        if m:
+            names.append(m.group(1).strip())
+            units.append(m.group(2).strip())
+        else:
+            names.append(raw)
+            units.append(unit_row[k] if unit_row and k < len(unit_row) else "")
+    columns = list(zip(*data_rows, strict=True))
+    tcol = None
+    for k, (n, u) in enumerate(zip(names, units, strict=True)):
+        if n.lower() in _TIME_NAMES or (u in ("s", "ms") and "time" in n.lower()):
+            tcol = k
+            break
+    names = _unique(names)
+    fs_header = header_meta.get("fs_hz") or header_meta.get("sample_rate_hz")
+    fs_h = float(fs_header) if fs_header else None
+    t0_h = float(header_meta["t0_s"]) if header_meta.get("t0_s") else None
+    start_time = header_meta.get("start_time") or None
+    fs = fs_h
+    t0 = t0_h if t0_h is not None else 0.0
+    timing = None
+    if tcol is not None:
+        cells = list(columns[tcol])
+        tunit = normalize_unit(units[tcol] or "s")
+        try:
+            x = _to_float(cells, decimal, path, f"time column {names[tcol]!r}")
+            x = x * tunit.factor
+            resolution = _resolution(cells, decimal) * tunit.factor
+        except FileFormatError:
+            x, resolution, start_time = _datetimes(cells, path, names[tcol])
+        if np.isnan(x).any():
+            raise FileFormatError(f"the time column {names[tcol]!r} has empty cells",
+                                  path=path)
+        if x.size >= 2:
+            fs, t0, timing = _time_base(
+                x, resolution, None if fs_h is None else 1.0 / fs_h, t0_h,
+                f"time column {names[tcol]!r}", path)
+            if fs is not None and fs_h is not None and math.isclose(
+                    1.0 / fs, 1.0 / fs_h, rel_tol=1e-15, abs_tol=0.0):
+                fs = fs_h
+        else:
+            t0 = float(x[0])
+    chan_idx = [k for k in range(width) if k != tcol]
+    skipped = {}
+    values, kept = [], []
+    for k in chan_idx:
+        v = _to_float(list(columns[k]), decimal, path, f"column {names[k]!r}")
+        if np.isnan(v).all() and not all(c.strip().lower() == "nan" for c in columns[k]):
+            skipped[names[k]] = "empty channel (no samples)"
+            continue
+        values.append(v)
+        kept.append(k)
+    meta_extra = {}
+    if header_meta.get("meta"):
+        try:
+            meta_extra = json.loads(header_meta["meta"])
+        except ValueError:
+            raise FileFormatError("the '# meta:' line is not valid JSON", path=path) from None
+    history = ()
+    if header_meta.get("history"):
+        try:
+            history = tuple(json.loads(header_meta["history"]))
+        except ValueError:
+            history = ()
+    file_props = {k: v for k, v in header_meta.items()
+                  if k not in ("meta", "history", "fs_hz", "t0_s", "start_time")}
+    if isinstance(meta_extra, dict) and isinstance(meta_extra.get("file_properties"), dict):
+        file_props = meta_extra.pop("file_properties")
+    if start_time is not None:
+        start_time = ns_to_iso(iso_to_ns(start_time, path=path))
+    clock = ClockInfo(
+        key=path.stem, group=None, channels=tuple(names[k] for k in kept),
+        units=tuple(units[k] for k in kept), fs=fs, t0=float(t0),
+        n_samples=len(data_rows), start_time=start_time,
+        channel_properties={names[k]: ({"unit": units[k]} if units[k] else {}) for k in kept},
+        group_properties={}, skipped=skipped,
+        time_channel=names[tcol] if tcol is not None else None, timing=timing, kind="csv",
+    )
+    data = np.column_stack(values) if values else np.empty((len(data_rows), 0))
+    return [clock], {clock.key: data}, {"file_properties": file_props, "meta": meta_extra,
+                                         "history": history}
+
+
+def _datetimes(cells, path, name):
+    try:
+        ns = np.array([iso_to_ns(c) for c in cells], dtype=np.int64)
+    except Exception:
+        raise FileFormatError(
+            f"the time column {name!r} holds neither seconds nor ISO 8601 times",
+            path=path,
+        ) from None
+    rel = (ns - ns[0]).astype(np.float64) * 1e-9
+    return rel, 1e-9, ns_to_iso(int(ns[0]))
+
+
+# ============================================================================ public
+def text_clocks(path):
+    """Parse a LabVIEW or plain CSV text file.
+
+    Returns
+    -------
+    clocks : list of ClockInfo
+    arrays : dict
+        ``{clock key: (n, channels) float64 in the file's units}``.
+    file_info : dict
+        ``file_properties``, ``meta`` (restored vibelab meta, comments), ``history``.
+    """
+    path = Path(path)
+    try:
+        lines = _read_lines(path)
+    except FileNotFoundError:
+        raise FileFormatError("file not found", path=path) from None
+    if not lines:
+        raise FileFormatError("the file is empty", path=path)
+    if lines[0].lstrip("\ufeff").startswith(LVM_TAG):
+        return _lvm_clocks(path, lines)
+    return _plain_clocks(path, lines)
+
+
+def text_recording(path, clock: ClockInfo, array: np.ndarray, names, rate: float,
+                   file_info: dict) -> Recording:
+    """A Recording of the named channels of one text clock (values converted to SI)."""
+    cols = [clock.channels.index(n) for n in names]
+    data = np.array(array[:, cols], dtype=np.float64, order="F")
+    units, unknown = [], {}
+    for j, n in enumerate(names):
+        unit = clock.units[cols[j]]
+        conv = normalize_unit(unit)
+        if not conv.known:
+            unknown[n] = unit
+        if conv.factor != 1.0:
+            data[:, j] *= conv.factor
+        units.append(conv.unit)
+    meta = dict(file_info["meta"])
+    meta.update({
+        "source": os.fspath(path),
+        "format": clock.kind,
+        "group": clock.group,
+        "start_time": clock.start_time,
+        "file_properties": dict(file_info["file_properties"]),
+        "group_properties": {},
+        "channel_properties": {n: dict(clock.channel_properties.get(n, {})) for n in names},
+        "channel_sources": {n: n for n in names},
+        "unknown_units": unknown,
+        "skipped_channels": dict(clock.skipped),
+    })
+    if clock.timing is not None:
+        meta["timing"] = dict(clock.timing)
+    step = f"read({Path(path).name})"
+    return Recording(data, fs=rate, channels=list(names), units=units, t0=clock.t0,
+                     meta=meta, history=tuple(file_info.get("history", ())) + (step,))
+
+
+def read_text(path, fs=None) -> dict[str, Recording]:
+    """Every clock of a text file as Recordings (see :func:`vibelab.io.read_all`)."""
+    from .tdms import _clock_rate
+
+    clocks, arrays, info = text_clocks(path)
+    return {c.key: text_recording(path, c, arrays[c.key], c.channels,
+                                  _clock_rate(c, fs, path), info)
+            for c in clocks if c.channels}
+
+
+def write_csv(rec: Recording, path) -> Path:
+    """Write a Recording as a vibelab CSV (see the module docs), atomically.
+
+    ``time_s`` is ``t0 + k / fs``; every value is written as its shortest round-trip
+    ``repr``, so :func:`vibelab.io.read` gives back the same values, ``fs``, ``t0``,
+    units, channel names and meta (JSON types; tuples come back as lists).
+    """
+    path = Path(path)
+    check_target(rec, path)
+    for name in rec.channels:
+        if any(ch in name for ch in ",\n\r[]") or name.startswith("#"):
+            raise FileFormatError(
+                f"channel name {name!r} cannot be a CSV column name", path=path,
+                hint="rename it (no commas, brackets or line breaks) or write TDMS",
+            )
+    meta = {k: v for k, v in rec.meta.items() if k not in READER_KEYS}
+    if rec.meta.get("file_properties"):
+        meta["file_properties"] = dict(rec.meta["file_properties"])
+    lines = ["# vibelab CSV 1", f"# fs_hz: {rec.fs!r}", f"# t0_s: {rec.t0!r}"]
+    if rec.meta.get("start_time"):
+        lines.append(f"# start_time: {ns_to_iso(iso_to_ns(rec.meta['start_time'], path=path))}")
+    if meta:
+        lines.append(f"# meta: {to_json(meta)}")
+    lines.append(f"# history: {to_json(list(rec.history))}")
+    head = ["time_s"] + [f"{n} [{u}]" if u else n
+                         for n, u in zip(rec.channels, rec.units, strict=True)]
+    lines.append(",".join(head))
+    time = rec.time
+    with atomic_output(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+        block = 1 << 16
+        for a in range(0, rec.n_samples, block):
+            rows = np.column_stack([time[a:a + block], rec.data[a:a + block]]).tolist()
+            fh.write("".join(",".join(map(repr, r)) + "\n" for r in rows))
+    return path

@@ -1,0 +1,877 @@
+"""NI TDMS files: metadata, fast reading into SI arrays, streaming, writing.
+
+Reading goes through `nptdms <https://nptdms.readthedocs.io>`_ for the file structure
+(segments, incremental metadata, DAQmx raw data and its scaling, big-endian and
+interleaved layouts). The sample data of plain numeric channels in contiguous
+segments is then read straight from the file into one preallocated
+``(n_samples, n_channels)`` array (column-major, so each channel is one contiguous
+block that the bytes are read into without any intermediate copy); everything
+else (DAQmx raw data, scaled channels, interleaved segments) is read chunk by chunk
+through nptdms's ``TdmsChannel.read_data`` into the same array. Either way the peak
+memory is the data returned plus at most one block of ``_BLOCK`` samples.
+
+What a file's metadata means (domain-facts section 4.3, 4.4):
+
+* ``wf_increment`` is the sample step, ``fs = 1 / wf_increment`` [Hz];
+* ``wf_start_offset`` is ``t0`` [s]; it may be missing (SignalExpress files), then
+  ``t0 = 0`` (so ``time = t0 + k / fs`` still works where ``TdmsChannel.time_track``
+  raises);
+* ``wf_start_time`` is the absolute time of ``t0`` (UTC), kept as an ISO 8601 string;
+* ``wf_samples`` is **not** the channel length (DAQmx writes 1) and is never used;
+* ``unit_string`` is the unit, normalised to SI by :func:`vibelab.units.normalize_unit`;
+* ``NI_ChannelName`` (the DAQmx physical channel, ``"Dev1/ai0"``) is kept in the
+  channel properties, where :meth:`vibelab.io.rig.Rig.match` looks for it.
+
+Channels of one group that differ in sample step, start offset, start time or
+length run on different clocks and become different Recordings (keys
+``"<group> (<fs> Hz)"``). Empty channels, string channels, timestamp channels and
+data types nptdms cannot give as numbers are skipped with a note in
+``meta["skipped_channels"]``. A timestamp channel of the same length gives the
+clock of a group that has no ``wf_increment`` (if it is uniform, by
+:func:`vibelab.timing.check_timing`) and the timing diagnostics otherwise.
+
+**Truncated files.** A file that ends inside a segment (LabVIEW or the PC stopped
+while logging; the segment's declared length runs past the end of the file, its
+length is the "unknown" ``0xFFFFFFFFFFFFFFFF``, or the file ends inside a lead-in)
+is read up to the end of the last complete segment, and a
+:class:`TruncatedFileWarning` says how many bytes were left out. A file with no
+complete segment at all raises :class:`~vibelab.errors.FileFormatError`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import struct
+import sys
+import warnings
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ChannelError, FileFormatError, TimebaseError
+from ..recording import Recording
+from ..timing import check_timing
+from ..units import normalize_unit
+from ._common import (
+    READER_KEYS,
+    ClockInfo,
+    atomic_output,
+    check_target,
+    datetime64_to_ns,
+    is_scalar_property,
+    iso_to_ns,
+    ns_to_iso,
+    ns_to_tdms_timestamp,
+    plain,
+    rates_agree,
+    tdms_timestamp_to_ns,
+    to_json,
+)
+
+__all__ = [
+    "TruncatedFileWarning",
+    "TdmsScan",
+    "scan_segments",
+    "tdms_clocks",
+    "read_tdms",
+    "iter_tdms",
+    "write_tdms",
+]
+
+_LEAD_IN = 28
+_UNKNOWN_LENGTH = 0xFFFFFFFFFFFFFFFF
+_TOC_RAW_DATA = 1 << 3
+_TOC_INTERLEAVED = 1 << 5
+_TOC_BIG_ENDIAN = 1 << 6
+# Samples per block when a channel is converted (dtype cast, scaling) on its way in.
+_BLOCK = 1 << 20
+# Properties vibelab writes itself, and the prefix of stored ``meta`` keys.
+_FS_PROPERTY = "vibelab.fs_hz"
+_HISTORY_PROPERTY = "vibelab.history"
+_JSON_KEYS_PROPERTY = "vibelab.json_meta_keys"
+_META_PREFIX = "meta."
+# Channel properties that describe the stored data and are re-made on writing.
+_WAVEFORM_PROPS = ("wf_increment", "wf_start_offset", "wf_start_time", "wf_samples",
+                   "unit_string", "NI_UnitDescription", "NI_Scaling_Status")
+
+
+class TruncatedFileWarning(UserWarning):
+    """The TDMS file ends inside a segment; only the complete segments were read."""
+
+
+# ============================================================================ segments
+@dataclass(frozen=True)
+class TdmsScan:
+    """Where the complete segments of a TDMS file end (from the segment lead-ins only)."""
+
+    file_size: int  #: size of the file [byte]
+    complete_end: int  #: end of the last complete segment [byte]
+    segments: int  #: number of complete segments
+    reason: str | None  #: why the file is truncated, or None
+
+    @property
+    def truncated(self) -> bool:
+        """Whether bytes after the last complete segment were left out."""
+        return self.complete_end < self.file_size
+
+
+def scan_segments(path) -> TdmsScan:
+    """Walk the segment lead-ins of a TDMS file (28 bytes each) to find where it is complete.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.tdms`` file.
+
+    Returns
+    -------
+    TdmsScan
+
+    Raises
+    ------
+    FileFormatError
+        If the file does not start with a TDMS lead-in (``TDSm``), or a segment
+        in the middle of the file has a bad tag.
+    """
+    path = Path(path)
+    size = path.stat().st_size
+    pos = 0
+    count = 0
+    reason = None
+    with open(path, "rb") as fh:
+        while pos < size:
+            if size - pos < _LEAD_IN:
+                reason = f"the file ends inside the lead-in of segment {count + 1}"
+                break
+            fh.seek(pos)
+            lead = fh.read(_LEAD_IN)
+            tag = lead[:4]
+            if tag != b"TDSm":
+                if pos == 0:
+                    if tag == b"TDSh":
+                        raise FileFormatError(
+                            "this is a TDMS index file, not the data file", path=path,
+                            hint="read the .tdms file next to it",
+                        )
+                    raise FileFormatError(
+                        "not a TDMS file (it does not start with 'TDSm')", path=path,
+                        hint="give a .tdms file written by LabVIEW, DAQmx or nptdms",
+                    )
+                raise FileFormatError(
+                    f"segment {count + 1} at byte {pos} does not start with 'TDSm'",
+                    path=path, hint="the file is damaged",
+                )
+            toc = struct.unpack("<i", lead[4:8])[0]
+            endian = ">" if toc & _TOC_BIG_ENDIAN else "<"
+            next_offset, _raw_offset = struct.unpack(endian + "QQ", lead[12:28])
+            if next_offset == _UNKNOWN_LENGTH:
+                reason = (f"segment {count + 1} has an unknown length (the writer stopped "
+                          "before closing the file)")
+                break
+            end = pos + _LEAD_IN + next_offset
+            if end > size:
+                reason = (f"segment {count + 1} declares {next_offset} bytes but the file "
+                          f"ends {end - size} bytes short")
+                break
+            pos = end
+            count += 1
+    return TdmsScan(file_size=size, complete_end=pos, segments=count, reason=reason)
+
+
+class _LimitedFile:
+    """A read-only view of the first ``limit`` bytes of an open binary file."""
+
+    def __init__(self, fh, limit: int):
+        self._fh = fh
+        self._limit = limit
+        self._pos = 0
+
+    def tell(self):
+        return self._pos
+
+    def seek(self, offset, whence=os.SEEK_SET):
+        if whence == os.SEEK_SET:
+            pos = offset
+        elif whence == os.SEEK_CUR:
+            pos = self._pos + offset
+        else:
+            pos = self._limit + offset
+        self._pos = max(0, pos)
+        return self._pos
+
+    def read(self, size=-1):
+        remaining = max(0, self._limit - self._pos)
+        if size is None or size < 0 or size > remaining:
+            size = remaining
+        self._fh.seek(self._pos)
+        data = self._fh.read(size)
+        self._pos += len(data)
+        return data
+
+    def readinto(self, buffer):
+        view = memoryview(buffer).cast("B")
+        remaining = max(0, self._limit - self._pos)
+        n = min(len(view), remaining)
+        self._fh.seek(self._pos)
+        got = self._fh.readinto(view[:n])
+        self._pos += got
+        return got
+
+    def close(self):
+        pass
+
+
+@contextmanager
+def _opened(path, *, warn: bool = True):
+    """``(TdmsFile opened for streaming, raw file handle, TdmsScan)`` for a path."""
+    from nptdms import TdmsFile
+
+    path = Path(path)
+    scan = scan_segments(path)
+    if scan.segments == 0:
+        raise FileFormatError(
+            f"the file holds no complete TDMS segment ({scan.reason})", path=path,
+            hint="the file was cut before its first segment was written; nothing to read",
+        )
+    if scan.truncated and warn:
+        warnings.warn(
+            f"{path}: {scan.reason}; read the first {scan.segments} complete segment(s) "
+            f"and left out the last {scan.file_size - scan.complete_end} byte(s)",
+            TruncatedFileWarning,
+            stacklevel=4,
+        )
+    with open(path, "rb") as fh:
+        source = _LimitedFile(fh, scan.complete_end) if scan.truncated else fh
+        try:
+            tdms = TdmsFile.open(source, raw_timestamps=True)
+        except (ValueError, KeyError, IndexError, EOFError, struct.error) as exc:
+            raise FileFormatError(
+                f"cannot read the TDMS metadata: {exc}", path=path,
+                hint="the file is damaged or uses a feature nptdms does not support",
+            ) from None
+        try:
+            yield tdms, fh, scan
+        finally:
+            tdms.close()
+
+
+# ============================================================================ metadata
+def _plain_props(props: Mapping) -> dict:
+    return {str(k): plain(v) for k, v in props.items()}
+
+
+def _strip_vibelab(props: dict) -> dict:
+    return {k: v for k, v in props.items()
+            if not (k.startswith("vibelab.") or k.startswith(_META_PREFIX))}
+
+
+def _skip_reason(channel) -> str | None:
+    from nptdms import types
+
+    dt = channel.data_type
+    if len(channel) == 0:
+        return "empty channel (no samples)"
+    if dt is types.String:
+        return "string channel"
+    if dt is types.TimeStamp:
+        return "timestamp channel (used for timing diagnostics)"
+    if dt is None:  # DAQmx raw data: scaled to numbers by nptdms
+        return None
+    if dt.nptype is None:
+        return f"data type {dt.__name__} cannot be read as numbers"
+    if dt.nptype.kind == "c":
+        return "complex data"
+    if dt.nptype.kind not in "biuf":
+        return f"data type {dt.__name__} is not numeric"
+    return None
+
+
+def _prop(channel, group, name):
+    if name in channel.properties:
+        return channel.properties[name]
+    return group.properties.get(name)
+
+
+def _start_ns(value) -> int | None:
+    from nptdms.timestamp import TdmsTimestamp
+
+    if value is None:
+        return None
+    if isinstance(value, TdmsTimestamp):
+        return tdms_timestamp_to_ns(value)
+    if isinstance(value, np.datetime64):
+        return datetime64_to_ns(value)
+    return None
+
+
+def _rate(increment, exact) -> float | None:
+    """fs from wf_increment; vibelab's exact stored rate when it agrees."""
+    try:
+        inc = float(increment)
+    except (TypeError, ValueError):
+        return None
+    if not (math.isfinite(inc) and inc > 0):
+        return None
+    fs = 1.0 / inc
+    if exact is not None:
+        try:
+            ex = float(exact)
+        except (TypeError, ValueError):
+            ex = None
+        if ex is not None and ex > 0 and rates_agree(1.0 / ex, inc):
+            return ex
+    return fs
+
+
+def _timestamps_seconds(channel) -> tuple[np.ndarray, int]:
+    """A timestamp channel as seconds from its first value, and the first value [ns]."""
+    raw = channel.read_data(scaled=False)
+    seconds = np.asarray(raw["seconds"], dtype=np.int64)
+    fractions = np.asarray(raw["second_fractions"], dtype=np.uint64)
+    rel = (seconds - seconds[0]).astype(np.float64) + fractions.astype(np.float64) * 2.0**-64
+    first = raw[0]
+    first_ns = tdms_timestamp_to_ns(first)
+    return rel - rel[0], first_ns
+
+
+def _group_clocks(tdms, group, *, with_timing: bool = True) -> list[ClockInfo]:
+    gprops = _strip_vibelab(_plain_props(group.properties))
+    exact_fs = group.properties.get(_FS_PROPERTY)
+    skipped: dict[str, str] = {}
+    clocks: dict[tuple, list] = {}
+    time_channels = []
+    for ch in group.channels():
+        why = _skip_reason(ch)
+        if why is not None:
+            skipped[ch.name] = why
+            if why.startswith("timestamp"):
+                time_channels.append(ch)
+            continue
+        inc = _prop(ch, group, "wf_increment")
+        fs = _rate(inc, exact_fs)
+        offset = _prop(ch, group, "wf_start_offset")
+        try:
+            t0 = float(offset) if offset is not None else 0.0
+        except (TypeError, ValueError):
+            t0 = 0.0
+        start = _start_ns(_prop(ch, group, "wf_start_time"))
+        key = (fs, t0, start, len(ch))
+        clocks.setdefault(key, []).append(ch)
+    out = []
+    several = len(clocks) > 1
+    for i, ((fs, t0, start, n), chans) in enumerate(clocks.items()):
+        if several:
+            label = f"{fs:g} Hz" if fs is not None else "no time base"
+            key = f"{group.name} ({label})"
+            if any(k[0] == fs for j, k in enumerate(clocks) if j != i):
+                key = f"{group.name} ({label}, clock {i + 1})"
+        else:
+            key = group.name
+        units = tuple(str(plain(_prop(c, group, "unit_string")) or "") for c in chans)
+        time_channel = None
+        timing = None
+        time_chan = next((t for t in time_channels if len(t) == n), None)
+        if time_chan is not None and with_timing and n >= 2:
+            rel, first_ns = _timestamps_seconds(time_chan)
+            report = check_timing(rel, fs_nominal=fs)
+            time_channel = time_chan.name
+            timing = {"source": f"timestamp channel {time_chan.name!r}", **report.to_dict()}
+            if fs is None and report.uniform:
+                fs = report.fs_hz
+                t0 = 0.0
+                start = first_ns
+        out.append(ClockInfo(
+            key=key,
+            group=group.name,
+            channels=tuple(c.name for c in chans),
+            units=units,
+            fs=fs,
+            t0=t0,
+            n_samples=n,
+            start_time=None if start is None else ns_to_iso(start),
+            channel_properties={c.name: _plain_props(c.properties) for c in chans},
+            group_properties=gprops,
+            skipped=dict(skipped),
+            time_channel=time_channel,
+            timing=timing,
+        ))
+    if not clocks and skipped:
+        out.append(ClockInfo(
+            key=group.name, group=group.name, channels=(), units=(), fs=None, t0=0.0,
+            n_samples=0, start_time=None, channel_properties={}, group_properties=gprops,
+            skipped=dict(skipped),
+        ))
+    return out
+
+
+def _file_meta(tdms) -> tuple[dict, dict, tuple]:
+    """(file properties without vibelab's own, restored vibelab meta, stored history)."""
+    import json
+
+    props = _plain_props(tdms.properties)
+    json_keys = set()
+    if _JSON_KEYS_PROPERTY in props:
+        try:
+            json_keys = set(json.loads(props[_JSON_KEYS_PROPERTY]))
+        except (TypeError, ValueError):
+            json_keys = set()
+    meta = {}
+    for k, v in props.items():
+        if k.startswith(_META_PREFIX):
+            name = k[len(_META_PREFIX):]
+            if name in json_keys:
+                try:
+                    v = json.loads(v)
+                except (TypeError, ValueError):
+                    pass
+            meta[name] = v
+    history: tuple = ()
+    if _HISTORY_PROPERTY in props:
+        try:
+            history = tuple(json.loads(props[_HISTORY_PROPERTY]))
+        except (TypeError, ValueError):
+            history = ()
+    return _strip_vibelab(props), meta, history
+
+
+def tdms_clocks(path, *, with_timing: bool = True) -> tuple[list[ClockInfo], dict]:
+    """The clocks of a TDMS file from its metadata (no channel data read).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    with_timing : bool
+        Also read timestamp channels (only those) for the timing diagnostics.
+
+    Returns
+    -------
+    clocks : list of ClockInfo
+        One per clock, groups in file order.
+    file_info : dict
+        ``file_properties``, ``meta`` (vibelab meta stored by :func:`write_tdms`),
+        ``history``, ``scan`` (:class:`TdmsScan`).
+    """
+    with _opened(path) as (tdms, _fh, scan):
+        clocks = []
+        for group in tdms.groups():
+            clocks.extend(_group_clocks(tdms, group, with_timing=with_timing))
+        fprops, meta, history = _file_meta(tdms)
+    return clocks, {"file_properties": fprops, "meta": meta, "history": history, "scan": scan}
+
+
+# ============================================================================ data
+def _fast_extents(channel):
+    """``[(positions, count, dtype)]`` of a channel's data in the file, or None.
+
+    Only for plain numeric data in contiguous (non-interleaved, non-DAQmx) segments
+    without scaling; None sends the channel through nptdms's reader instead.
+    """
+    from nptdms import scaling
+
+    try:
+        if scaling.get_scaling(channel.properties, channel._group_properties,
+                               channel._file_properties) is not None:
+            return None
+        segments = channel._reader._segments
+        path = channel.path
+        extents = []
+        for seg in segments:
+            if not (seg.toc_mask & _TOC_RAW_DATA) or not seg.num_chunks:
+                continue
+            objs = [o for o in seg.ordered_objects if o.has_data]
+            offset = 0
+            target = None
+            for o in objs:
+                if o.path == path:
+                    target = o
+                    break
+                offset += o.data_size
+            if target is None:
+                continue
+            if seg.toc_mask & _TOC_INTERLEAVED or seg.final_chunk_lengths_override is not None:
+                return None
+            if type(target).__name__ != "TdmsSegmentObject" or target.data_type.nptype is None:
+                return None
+            chunk = sum(o.data_size for o in objs)
+            endian = ">" if seg.toc_mask & _TOC_BIG_ENDIAN else "<"
+            dtype = np.dtype(target.data_type.nptype).newbyteorder(endian)
+            positions = seg.data_position + offset + chunk * np.arange(seg.num_chunks,
+                                                                      dtype=np.int64)
+            extents.append((positions, int(target.number_values), dtype))
+        return extents
+    except AttributeError:  # nptdms internals changed: use the public reader
+        return None
+
+
+def _readinto_exact(fh, view: memoryview, path) -> None:
+    got = 0
+    total = len(view)
+    while got < total:
+        n = fh.readinto(view[got:])
+        if not n:
+            raise FileFormatError(
+                f"the data ends {total - got} bytes early", path=path,
+                hint="the file is damaged",
+            )
+        got += n
+
+
+_NATIVE_F8 = np.dtype("<f8") if sys.byteorder == "little" else np.dtype(">f8")
+
+
+def _read_values(fh, dtype: np.dtype, dest: np.ndarray, path) -> None:
+    """Read ``len(dest)`` values of ``dtype`` at the file position into float64 ``dest``."""
+    if dtype == _NATIVE_F8:
+        _readinto_exact(fh, memoryview(dest).cast("B"), path)
+        return
+    if dtype.kind == "f" and dtype.itemsize == 8:  # float64 of the other byte order
+        _readinto_exact(fh, memoryview(dest).cast("B"), path)
+        dest.byteswap(inplace=True)
+        return
+    n = len(dest)
+    buf = np.empty(min(n, _BLOCK), dtype=dtype)
+    for i in range(0, n, _BLOCK):
+        m = min(_BLOCK, n - i)
+        part = buf[:m]
+        _readinto_exact(fh, memoryview(part.view(np.uint8)), path)
+        dest[i:i + m] = part
+
+
+def _read_channel(channel, fh, dest: np.ndarray, start: int, path) -> None:
+    """Samples ``start .. start + len(dest)`` of a channel into float64 ``dest``."""
+    stop = start + len(dest)
+    extents = _fast_extents(channel)
+    if extents is None:
+        for a in range(start, stop, _BLOCK):
+            m = min(_BLOCK, stop - a)
+            values = channel.read_data(offset=a, length=m)
+            if len(values) != m:
+                raise FileFormatError(
+                    f"channel {channel.name!r} gave {len(values)} of {m} samples at {a}",
+                    path=path, hint="the file is damaged",
+                )
+            dest[a - start:a - start + m] = values
+        return
+    idx = 0
+    for positions, count, dtype in extents:
+        seg_len = count * len(positions)
+        if idx + seg_len <= start:
+            idx += seg_len
+            continue
+        if idx >= stop:
+            break
+        first = max(0, (start - idx) // count) if count else 0
+        for k in range(first, len(positions)):
+            c0 = idx + k * count
+            if c0 >= stop:
+                break
+            a = max(start, c0)
+            b = min(stop, c0 + count)
+            if b <= a:
+                continue
+            fh.seek(int(positions[k]) + (a - c0) * dtype.itemsize)
+            _read_values(fh, dtype, dest[a - start:b - start], path)
+        idx += seg_len
+
+
+def _find_clock(clocks: Sequence[ClockInfo], group, channels, path) -> ClockInfo:
+    """The clock to read: by key/group name, or the one holding all ``channels``."""
+    readable = [c for c in clocks if c.channels]
+    if group is not None:
+        matches = [c for c in readable if c.key == group or c.group == group]
+        if not matches:
+            keys = sorted({c.key for c in clocks} | {c.group for c in clocks if c.group})
+            raise ChannelError(
+                f"no group {group!r} with readable channels", path=path,
+                hint=f"groups are {keys}",
+            )
+        if len(matches) > 1 and channels:
+            holding = [c for c in matches if all(n in c.channels for n in channels)]
+            if len(holding) == 1:
+                return holding[0]
+        if len(matches) > 1:
+            raise TimebaseError(
+                f"group {group!r} holds {len(matches)} clocks", path=path,
+                hint=f"pass group= one of {[c.key for c in matches]}",
+            )
+        return matches[0]
+    if channels:
+        holding = [c for c in readable if all(n in c.channels for n in channels)]
+        if len(holding) == 1:
+            return holding[0]
+    if len(readable) == 1:
+        return readable[0]
+    if not readable:
+        raise FileFormatError(
+            "the file holds no numeric channel with samples", path=path,
+            hint="see `vibelab info` for what it contains",
+        )
+    raise TimebaseError(
+        f"the file holds {len(readable)} clocks (groups {[c.key for c in readable]})",
+        path=path,
+        hint="pass group= (or --group) to choose one, or use vibelab.io.read_all",
+    )
+
+
+def _clock_rate(clock: ClockInfo, fs, path) -> float:
+    if clock.fs is None:
+        if fs is None:
+            if clock.timing is not None and not clock.timing.get("uniform", True):
+                raise TimebaseError(
+                    f"{clock.key!r}: the time is not uniform "
+                    f"({_timing_summary(clock.timing)})",
+                    path=path,
+                    hint="resample it onto a uniform clock with "
+                         "vibelab.signal.resample(time, values, fs), or pass fs= (--fs)",
+                )
+            what = (f"group {clock.key!r} has no time base (no wf_increment)"
+                    if clock.kind == "tdms" else
+                    "the file has no time base (no time column, Delta_X or fs_hz header)")
+            raise TimebaseError(
+                what, path=path,
+                hint="pass the sample rate with fs= (or --fs HZ on the command line)",
+            )
+        return float(fs)
+    if fs is not None and not rates_agree(float(fs), clock.fs, rtol=1e-9):
+        raise TimebaseError(
+            f"fs={fs:g} Hz was given but {clock.key!r} says {clock.fs:.12g} Hz "
+            "(from the file's time base)",
+            path=path,
+            hint="leave fs= out; it is only for files without a time base",
+        )
+    return clock.fs
+
+
+def _timing_summary(timing: Mapping) -> str:
+    return (f"fs {timing.get('fs_hz', float('nan')):.6g} Hz, jitter max "
+            f"{timing.get('jitter_max_s', float('nan')):.3g} s, "
+            f"{len(timing.get('gaps', ()))} gap(s), "
+            f"{timing.get('non_monotonic_steps', 0)} backward step(s)")
+
+
+def _clock_meta(path, clock: ClockInfo, names, file_info, fs_given: bool) -> dict:
+    conv = {}
+    unknown = {}
+    for name in names:
+        unit = clock.units[clock.channels.index(name)]
+        c = normalize_unit(unit)
+        conv[name] = c
+        if not c.known:
+            unknown[name] = unit
+    meta = dict(file_info["meta"])
+    meta.update({
+        "source": os.fspath(path),
+        "format": "tdms",
+        "group": clock.group,
+        "start_time": clock.start_time,
+        "file_properties": file_info["file_properties"],
+        "group_properties": dict(clock.group_properties),
+        "channel_properties": {n: dict(clock.channel_properties[n]) for n in names},
+        "channel_sources": {n: f"{clock.group}/{n}" for n in names},
+        "unknown_units": unknown,
+        "skipped_channels": dict(clock.skipped),
+    })
+    if clock.timing is not None:
+        meta["timing"] = dict(clock.timing)
+    if fs_given and clock.fs is None:
+        meta["fs_source"] = "given (fs=)"
+    return meta, conv
+
+
+def _select_names(clock: ClockInfo, channels, path) -> list[str]:
+    if channels is None:
+        return list(clock.channels)
+    names = [channels] if isinstance(channels, str) else list(channels)
+    missing = [n for n in names if n not in clock.channels]
+    if missing:
+        raise ChannelError(
+            f"group {clock.key!r} has no channel {missing}", path=path,
+            hint=f"channels are {list(clock.channels)}",
+        )
+    return names
+
+
+def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
+              stop: int | None = None) -> Recording:
+    """Read one clock of a TDMS file into a :class:`Recording` (file channel names).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+    group : str, optional
+        Group name (or clock key, see :func:`tdms_clocks`); needed when the file
+        holds more than one clock, unless ``channels`` are all in one.
+    channels : sequence of str, optional
+        File channel names to read (others are not read); default all.
+    fs : float, optional
+        Sample rate for a group without ``wf_increment``. [Hz]
+    start, stop : int
+        Sample range to read (for chunked reading).
+
+    Returns
+    -------
+    Recording
+        Values in SI (unit factors applied), ``meta`` as documented in
+        :mod:`vibelab.recording`.
+
+    Raises
+    ------
+    TimebaseError
+        Several clocks and no ``group``; a group without time base and no ``fs``.
+    ChannelError
+        Unknown group or channel (the message lists the ones there are).
+    FileFormatError
+        Not a TDMS file, or damaged.
+    """
+    with _opened(path) as (tdms, fh, _scan):
+        clocks = []
+        for g in tdms.groups():
+            clocks.extend(_group_clocks(tdms, g))
+        fprops, vmeta, history = _file_meta(tdms)
+        file_info = {"file_properties": fprops, "meta": vmeta}
+        names = None if channels is None else (
+            [channels] if isinstance(channels, str) else list(channels))
+        clock = _find_clock(clocks, group, names, path)
+        rate = _clock_rate(clock, fs, path)
+        names = _select_names(clock, names, path)
+        n = clock.n_samples
+        stop = n if stop is None else min(int(stop), n)
+        start = max(0, min(int(start), stop))
+        meta, conv = _clock_meta(path, clock, names, file_info, fs is not None)
+        data = np.empty((stop - start, len(names)), dtype=np.float64, order="F")
+        group_obj = tdms[clock.group]
+        for j, name in enumerate(names):
+            col = data[:, j]
+            _read_channel(group_obj[name], fh, col, start, path)
+            factor = conv[name].factor
+            if factor != 1.0:
+                col *= factor
+    units = [conv[nm].unit for nm in names]
+    step = f"read({Path(path).name}, group={clock.group!r})"
+    return Recording(
+        data, fs=rate, channels=names, units=units, t0=clock.t0 + start / rate,
+        meta=meta, history=tuple(history) + (step,),
+    )
+
+
+def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=None
+              ) -> Iterator[Recording]:
+    """Read one clock of a TDMS file in chunks of ``chunk_samples`` samples.
+
+    Each chunk is a :class:`Recording` whose ``t0`` is the time of its first sample;
+    only one chunk's data is in memory at a time.
+    """
+    clocks, _ = tdms_clocks(path, with_timing=False)
+    names = None if channels is None else (
+        [channels] if isinstance(channels, str) else list(channels))
+    clock = _find_clock(clocks, group, names, path)
+    for a in range(0, clock.n_samples, int(chunk_samples)):
+        yield read_tdms(path, group=clock.key, channels=names, fs=fs, start=a,
+                        stop=a + int(chunk_samples))
+
+
+# ============================================================================ writing
+def _property_value(value):
+    """A value a TDMS property can hold: scalars as they are, anything else as JSON."""
+    if is_scalar_property(value):
+        if isinstance(value, int) and not isinstance(value, bool) and not (
+                -(2**63) <= value < 2**63):
+            return to_json(value)
+        return value
+    if isinstance(value, np.generic):
+        return value.item()
+    return to_json(value)
+
+
+def write_tdms(rec: Recording, path, *, segment_samples: int = 1 << 20) -> Path:
+    """Write a Recording to a TDMS file (atomically), readable back exactly.
+
+    Layout: one group (``rec.meta["group"]`` or ``"data"``), one float64 channel per
+    Recording channel, with ``wf_increment = 1 / fs``, ``wf_start_offset = t0``,
+    ``wf_samples``, ``unit_string`` and ``wf_start_time`` (from ``meta["start_time"]``).
+    The group property ``vibelab.fs_hz`` keeps ``fs`` exactly (``1 / (1 / fs)`` is not
+    always ``fs`` in floating point). ``meta["file_properties"]``,
+    ``["group_properties"]`` and ``["channel_properties"]`` become the file's, the
+    group's and the channels' properties (scaling properties are dropped: the data
+    is written scaled). Every other ``meta`` key ``k`` becomes the file property
+    ``meta.k`` (JSON text for values that are not str/bool/int/float; the keys are
+    listed in ``vibelab.json_meta_keys``), and ``history`` goes in ``vibelab.history``.
+
+    Parameters
+    ----------
+    rec : Recording
+    path : str or os.PathLike
+        The ``.tdms`` file to write; never the file ``rec`` was read from.
+    segment_samples : int
+        Samples per channel per segment (bounds the memory of writing).
+
+    Returns
+    -------
+    pathlib.Path
+    """
+    from nptdms import ChannelObject, GroupObject, RootObject, TdmsWriter
+
+    path = Path(path)
+    check_target(rec, path)
+    meta = rec.meta
+    group = meta.get("group") or "data"
+    if not isinstance(group, str):
+        group = str(group)
+    root_props = {str(k): _property_value(v)
+                  for k, v in dict(meta.get("file_properties") or {}).items()}
+    json_keys = []
+    for k, v in meta.items():
+        if k in READER_KEYS:
+            continue
+        value = _property_value(v)
+        if not is_scalar_property(v) or (isinstance(value, str) and not isinstance(v, str)):
+            json_keys.append(k)
+        root_props[_META_PREFIX + str(k)] = value
+    root_props[_JSON_KEYS_PROPERTY] = to_json(json_keys)
+    root_props[_HISTORY_PROPERTY] = to_json(list(rec.history))
+    group_props = {str(k): _property_value(v)
+                   for k, v in dict(meta.get("group_properties") or {}).items()
+                   if not str(k).startswith("vibelab.")}
+    group_props[_FS_PROPERTY] = float(rec.fs)
+    start = meta.get("start_time")
+    start_ts = None if start is None else ns_to_tdms_timestamp(iso_to_ns(start, path=path))
+    chan_meta = dict(meta.get("channel_properties") or {})
+    sources = dict(meta.get("channel_sources") or {})
+    n = rec.n_samples
+    chan_props = []
+    for name, unit in zip(rec.channels, rec.units, strict=True):
+        own = chan_meta.get(name)
+        if own is None and name in sources:
+            own = chan_meta.get(str(sources[name]).rsplit("/", 1)[-1])
+        props = {str(k): _property_value(v) for k, v in dict(own or {}).items()
+                 if k not in _WAVEFORM_PROPS and not str(k).startswith("NI_Scale")
+                 and k != "NI_Number_Of_Scales"}
+        props.update({
+            "wf_increment": 1.0 / rec.fs,
+            "wf_start_offset": float(rec.t0),
+            "wf_samples": n,
+            "unit_string": unit,
+        })
+        if start_ts is not None:
+            props["wf_start_time"] = start_ts
+        chan_props.append(props)
+    step = max(1, int(segment_samples))
+    with atomic_output(path, "wb") as fh, TdmsWriter(fh) as writer:
+        first = True
+        for a in range(0, max(n, 1), step):
+            b = min(n, a + step)
+            objects = []
+            if first:
+                objects.append(RootObject(root_props))
+                objects.append(GroupObject(group, group_props))
+            for j, name in enumerate(rec.channels):
+                block = np.ascontiguousarray(rec.data[a:b, j])
+                objects.append(ChannelObject(group, name, block,
+                                             chan_props[j] if first else None))
+            writer.write_segment(objects)
+            first = False
+    return path
