@@ -22,6 +22,7 @@ from .errors import VibelabError
 
 # Sub-command modules, in the order `vibelab --help` lists them.
 COMMAND_MODULES = (
+    "vibelab.commands.info",
     "vibelab.commands.modal",
 )
 

@@ -1,0 +1,116 @@
+"""``vibelab info PATH [--rig RIG] [--fs HZ] [--json]``: what a recorded run holds.
+
+The handler parses the arguments, calls :func:`vibelab.io.describe` (metadata only for
+TDMS, so it is instant on big files) and prints: per clock, the group, sample rate,
+``t0``, samples, duration, start time, channels (name, source in the file, unit) and
+the timing diagnostics; then the file's properties. ``--json`` prints
+``{"path": ..., "recordings": [{"group", "fs_hz", "t0_s", "samples", "duration_s",
+"start_time", "channels": [{"name", "source", "unit"}], "timing": {...}}]}``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    """Add the ``info`` sub-command."""
+    p = subparsers.add_parser(
+        "info",
+        help="describe a recorded run: clocks, channels, units, timing, properties",
+        description=(
+            "Describe a TDMS, LabVIEW text (LVM) or CSV file: per clock (TDMS group), the "
+            "sample rate, start, samples, duration, the channels with their source name and "
+            "SI unit, timing diagnostics of time columns, and the file properties. TDMS "
+            "files are described from their metadata only."
+        ),
+    )
+    p.add_argument("path", metavar="PATH", help="the file to describe")
+    p.add_argument("--rig", metavar="RIG", help="rig.toml: show canonical names and SI units")
+    p.add_argument("--fs", type=float, metavar="HZ",
+                   help="sample rate for data without a time base [Hz]")
+    p.add_argument("--json", action="store_true", help="print the description as JSON")
+    p.set_defaults(func=_info)
+
+
+def _json_safe(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value
+
+
+def _fmt_s(value) -> str:
+    if value is None:
+        return "-"
+    if value == 0:
+        return "0 s"
+    if abs(value) < 1e-3:
+        return f"{value * 1e6:.4g} us"
+    if abs(value) < 1:
+        return f"{value * 1e3:.4g} ms"
+    return f"{value:.6g} s"
+
+
+def _timing_line(timing: dict) -> str:
+    source = timing.get("source")
+    if source is None:
+        return "no time base (pass --fs HZ)"
+    if "jitter_rms_s" not in timing:
+        return f"from {source}"
+    state = "uniform" if timing.get("uniform") else "NOT uniform"
+    gaps = timing.get("gaps") or []
+    return (f"{source}: {state}, fs {timing['fs_hz']:.9g} Hz, jitter rms "
+            f"{_fmt_s(timing['jitter_rms_s'])} (max {_fmt_s(timing['jitter_max_s'])}), "
+            f"{len(gaps)} gap(s) / {timing.get('dropped_samples', 0)} dropped, "
+            f"{timing.get('non_monotonic_steps', 0)} backward step(s), drift "
+            f"{timing.get('drift_ppm', 0.0):.3g} ppm")
+
+
+def _print_text(summary, out) -> None:
+    w = out.write
+    w(f"{summary.path}  ({summary.format.upper()}, {len(summary.recordings)} clock(s))\n")
+    for note in summary.notes:
+        w(f"  note: {note}\n")
+    for r in summary.recordings:
+        fs = "no time base" if r.fs_hz is None else f"{r.fs_hz:.9g} Hz"
+        w(f"\n[{r.group}]  {fs}, {r.samples} samples, duration {_fmt_s(r.duration_s)}, "
+          f"t0 {_fmt_s(r.t0_s)}\n")
+        w(f"  start time  {r.start_time or '-'}\n")
+        w(f"  timing      {_timing_line(r.timing)}\n")
+        if r.channels:
+            width_n = max(len(c["name"]) for c in r.channels)
+            width_s = max(len(c["source"]) for c in r.channels)
+            w("  channels\n")
+            for c in r.channels:
+                file_unit = c.get("file_unit") or ""
+                conv = f"  (file: {file_unit})" if file_unit and file_unit != c["unit"] else ""
+                ni = f"  [{c['ni_channel']}]" if c.get("ni_channel") else ""
+                w(f"    {c['name']:<{width_n}}  <- {c['source']:<{width_s}}  "
+                  f"{c['unit']}{conv}{ni}\n")
+        for name, why in r.skipped.items():
+            w(f"  skipped     {name}: {why}\n")
+    if summary.file_properties:
+        w("\nfile properties\n")
+        width = max(len(k) for k in summary.file_properties)
+        for k, v in summary.file_properties.items():
+            w(f"  {k:<{width}}  {v}\n")
+
+
+def _info(args) -> int:
+    from ..io import describe
+
+    summary = describe(args.path, rig=args.rig, fs=args.fs)
+    if args.json:
+        json.dump(_json_safe(summary.to_dict()), sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        _print_text(summary, sys.stdout)
+    return 0
