@@ -1,0 +1,1136 @@
+"""Signal conditioning on arrays: filter, cutoff selection, differentiation, integration.
+
+Array functions ``(x, fs, ...)`` with ``fs`` in Hz, SI values, no files
+(DESIGN.md sections 2 and 7). :class:`vibelab.recording.Recording` wraps
+:func:`butter_filter` and :func:`differentiate` as ``Recording.filter`` and
+``Recording.differentiate``.
+
+The thesis (Cloutier 2014, sections 4.2.1 and 5.1.3) differentiated the encoder
+displacement and applied a fourth-order Butterworth filter "tuned until the velocity
+setpoint could be identified". Here the cutoff comes from a stated criterion
+(:func:`select_cutoff`), the double-pass cutoff shift is documented and can be
+corrected (:func:`butter_filter`), and the velocity comes with a bound on the error
+the encoder's quantisation can cause (:func:`velocity_error_bound`,
+:func:`encoder_velocity`).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+from scipy import signal as _sig
+
+from .errors import ParameterError, TimebaseError
+from .units import counts_to_rad
+
+__all__ = [
+    "butter_sos",
+    "butter_filter",
+    "cutoff_correction",
+    "padlen_for",
+    "select_cutoff",
+    "CutoffSelection",
+    "differentiate",
+    "encoder_velocity",
+    "VelocityEstimate",
+    "velocity_error_bound",
+    "integrate",
+    "detrend",
+    "resample",
+    "counts_to_angle",
+]
+
+_BTYPES = ("lowpass", "highpass", "bandpass", "bandstop")
+
+
+# --------------------------------------------------------------------------- checks
+def _check_fs(fs) -> float:
+    if isinstance(fs, bool) or not isinstance(fs, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"fs must be a sample rate in Hz, got {fs!r}")
+    fs = float(fs)
+    if not (math.isfinite(fs) and fs > 0):
+        raise ParameterError(f"fs must be a finite positive sample rate in Hz, got {fs}")
+    return fs
+
+
+def _check_array(x, name="x") -> np.ndarray:
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim == 0:
+        raise ParameterError(f"{name} must be an array of samples, got a scalar")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(
+            f"{name} contains NaN or inf", hint="remove or interpolate the bad samples first"
+        )
+    return arr
+
+
+def _check_axis(arr, axis) -> int:
+    if int(axis) != axis or not -arr.ndim <= axis < arr.ndim:
+        raise ParameterError(f"axis {axis!r} is out of range for shape {arr.shape}")
+    return int(axis) % arr.ndim
+
+
+# --------------------------------------------------------------------------- Butterworth
+def cutoff_correction(order: int, n_passes: int = 2) -> float:
+    """Butterworth cutoff correction factor ``C`` for ``n_passes`` passes of an ``order`` filter.
+
+    Parameters
+    ----------
+    order : int
+        Order ``N`` of the Butterworth filter run in each pass.
+    n_passes : int
+        Number of passes (2 for forward-backward, zero-phase filtering).
+
+    Returns
+    -------
+    float
+        ``C = (2**(1/n_passes) - 1)**(1/(2 N))``; 0.802 for N = 2, 0.8957 for N = 4
+        (two passes). The design frequency on the pre-warped axis is
+        ``tan(pi f_c / fs) / C`` for a low-pass.
+
+    Notes
+    -----
+    ``n`` passes of ``|H|^2 = 1 / (1 + (W / W_d)^(2N))`` give
+    ``|H|^(2n) = 1/2`` (-3 dB) at ``W / W_d = (2^(1/n) - 1)^(1/(2N))``.
+    The often-quoted exponent 1/4 (Winter) holds only for N = 2 sections
+    (domain-facts 5.2, trap 7).
+
+    References
+    ----------
+    .. [1] D. G. E. Robertson and J. J. Dowling, "Design and responses of Butterworth and
+       critically damped digital filters", J. Electromyogr. Kinesiol. 13, 569-573, 2003.
+    .. [2] D. A. Winter, *Biomechanics and Motor Control of Human Movement*, 4th ed.,
+       Wiley 2009, sec. 3.4.4.
+    """
+    order = int(order)
+    n_passes = int(n_passes)
+    if order < 1 or n_passes < 1:
+        raise ParameterError(f"order and n_passes must be >= 1, got {order}, {n_passes}")
+    return (2.0 ** (1.0 / n_passes) - 1.0) ** (1.0 / (2.0 * order))
+
+
+def _cutoffs(cutoff, btype, fs):
+    if btype not in _BTYPES:
+        raise ParameterError(f"btype must be one of {list(_BTYPES)}, got {btype!r}")
+    edges = np.atleast_1d(np.asarray(cutoff, dtype=np.float64))
+    need = 1 if btype in ("lowpass", "highpass") else 2
+    if edges.size != need:
+        raise ParameterError(
+            f"{btype} needs {'one cutoff' if need == 1 else 'two cutoffs (low, high)'} in Hz, "
+            f"got {cutoff!r}"
+        )
+    nyq = fs / 2.0
+    if not np.all(np.isfinite(edges)) or np.any(edges <= 0):
+        raise ParameterError(f"cutoff must be positive and finite, got {cutoff!r} Hz")
+    if np.any(edges >= nyq):
+        raise ParameterError(
+            f"cutoff {cutoff!r} Hz is at or above the Nyquist frequency {nyq:g} Hz "
+            f"(fs = {fs:g} Hz)",
+            hint="use a cutoff below fs/2, or a higher sample rate",
+        )
+    if need == 2 and not edges[0] < edges[1]:
+        raise ParameterError(f"{btype} cutoffs must be (low, high) with low < high, got {cutoff!r}")
+    return edges
+
+
+def _corrected_edges(edges, btype, fs, order, n_passes):
+    """Design frequencies so that ``n_passes`` passes are -3 dB at ``edges`` (warped axis)."""
+    c = cutoff_correction(order, n_passes)
+    w = np.tan(np.pi * edges / fs)  # pre-warped analogue frequencies
+    if btype == "lowpass":
+        wd = w / c
+    elif btype == "highpass":
+        wd = w * c
+    else:
+        w0 = math.sqrt(w[0] * w[1])
+        bw = (w[1] - w[0]) / c if btype == "bandpass" else (w[1] - w[0]) * c
+        hi = 0.5 * bw + math.sqrt(0.25 * bw**2 + w0**2)
+        wd = np.array([w0**2 / hi, hi])
+    fd = np.arctan(wd) * fs / np.pi
+    if np.any(fd >= fs / 2.0 * (1 - 1e-9)):
+        raise ParameterError(
+            f"the corrected design cutoff {fd.tolist()} Hz reaches the Nyquist frequency "
+            f"{fs / 2:g} Hz",
+            hint="use a lower cutoff or correct_cutoff=False",
+        )
+    return fd
+
+
+def butter_sos(fs, cutoff, btype="lowpass", order=4, *, zero_phase=True, correct_cutoff=False):
+    """Second-order sections of the Butterworth filter :func:`butter_filter` applies.
+
+    Parameters are those of :func:`butter_filter`. Returns ``sos`` of shape
+    ``(n_sections, 6)`` (:func:`scipy.signal.butter` with ``output="sos"``).
+    """
+    fs = _check_fs(fs)
+    if int(order) != order or order < 1:
+        raise ParameterError(f"order must be a positive integer, got {order!r}")
+    order = int(order)
+    edges = _cutoffs(cutoff, btype, fs)
+    if correct_cutoff:
+        edges = _corrected_edges(edges, btype, fs, order, 2 if zero_phase else 1)
+    wn = float(edges[0]) if edges.size == 1 else edges.tolist()
+    return _sig.butter(order, wn, btype=btype, fs=fs, output="sos")
+
+
+def padlen_for(sos) -> int:
+    """Edge padding (samples) forward-backward filtering uses, as :func:`scipy.signal.sosfiltfilt`.
+
+    ``3 * (2 n_sections + 1 - min(#b2 == 0, #a2 == 0))``; a signal must be longer.
+    """
+    sos = np.asarray(sos)
+    ntaps = 2 * sos.shape[0] + 1
+    ntaps -= min(int((sos[:, 2] == 0).sum()), int((sos[:, 5] == 0).sum()))
+    return 3 * ntaps
+
+
+def _numba_kernel():
+    import numba
+
+    @numba.njit(cache=True, nogil=True)
+    def run(sos, z, src, dst, reverse):  # pragma: no cover - compiled
+        # Direct form II transposed cascade, the recursion of scipy's sosfilt.
+        nsec = sos.shape[0]
+        n = src.shape[0]
+        for idx in range(n):
+            i = n - 1 - idx if reverse else idx
+            v = src[i]
+            for s in range(nsec):
+                y = sos[s, 0] * v + z[s, 0]
+                z[s, 0] = sos[s, 1] * v - sos[s, 4] * y + z[s, 1]
+                z[s, 1] = sos[s, 2] * v - sos[s, 5] * y
+                v = y
+            dst[i] = v
+
+    @numba.njit(cache=True, nogil=True)
+    def filtfilt_cols(sos, zi, x, out, pad):  # pragma: no cover - compiled
+        # Forward-backward filtering of each column of x (n, m) into out, with odd
+        # extension of `pad` samples at both ends, initial states zi * first value:
+        # the same arithmetic as scipy.signal.sosfiltfilt, without its copies.
+        n, m = x.shape
+        nsec = sos.shape[0]
+        left = np.empty(pad)
+        right = np.empty(pad)
+        junk = np.empty(pad)
+        z = np.empty((nsec, 2))
+        for c in range(m):
+            col = x[:, c]
+            dst = out[:, c]
+            for k in range(pad):
+                left[k] = 2.0 * col[0] - col[pad - k]
+                right[k] = 2.0 * col[n - 1] - col[n - 2 - k]
+            x0 = left[0] if pad > 0 else col[0]
+            for s in range(nsec):
+                z[s, 0] = zi[s, 0] * x0
+                z[s, 1] = zi[s, 1] * x0
+            run(sos, z, left, junk, False)
+            run(sos, z, col, dst, False)
+            run(sos, z, right, right, False)
+            y0 = right[pad - 1] if pad > 0 else dst[n - 1]
+            for s in range(nsec):
+                z[s, 0] = zi[s, 0] * y0
+                z[s, 1] = zi[s, 1] * y0
+            run(sos, z, right, junk, True)
+            run(sos, z, dst, dst, True)
+
+    return filtfilt_cols
+
+
+_KERNEL = None
+
+
+def _filtfilt_2d(sos, x2, out2, pad):
+    global _KERNEL
+    if _KERNEL is None:
+        _KERNEL = _numba_kernel()
+    zi = _sig.sosfilt_zi(sos)
+    _KERNEL(np.ascontiguousarray(sos, dtype=np.float64), zi, x2, out2, pad)
+
+
+def butter_filter(x, fs, cutoff, btype="lowpass", order=4, zero_phase=True, axis=0, *,
+                  correct_cutoff=False):
+    """Butterworth filter in second-order sections, zero-phase by default.
+
+    Parameters
+    ----------
+    x : array_like
+        Samples, finite; filtered along ``axis``. [any unit]
+    fs : float
+        Sample rate. [Hz]
+    cutoff : float or (float, float)
+        -3 dB frequency of one pass (``correct_cutoff=False``) or of the whole filter
+        (``correct_cutoff=True``); two values (low, high) for band-pass/band-stop. [Hz]
+    btype : {"lowpass", "highpass", "bandpass", "bandstop"}
+    order : int
+        Order ``N`` of the Butterworth design (per pass). The thesis used N = 4.
+    zero_phase : bool
+        Forward-backward filtering (no phase shift, magnitude ``|H|^2``); else one
+        causal pass (:func:`scipy.signal.sosfilt`, zero initial state).
+    axis : int
+        Time axis.
+    correct_cutoff : bool
+        Move the design frequency so that the filter as applied (both passes when
+        ``zero_phase``) is -3 dB exactly at ``cutoff``.
+
+    Returns
+    -------
+    ndarray
+        Filtered samples, same shape, float64 (a new array; ``x`` is not modified).
+
+    Raises
+    ------
+    ParameterError
+        Cutoff at or above Nyquist, bad btype/order, non-finite samples, or a signal
+        not longer than the edge padding (the message gives the length needed).
+
+    Notes
+    -----
+    Zero phase applies ``|H(f)|^2``: the roll-off doubles to ``40 N`` dB/decade
+    (like order 2N, though it is not a 2N-order Butterworth) and at the design cutoff
+    the response is -6 dB, not -3 dB; the -3 dB point of N = 4 lies at 0.897 x
+    cutoff (44.9 Hz for 50 Hz at 1 kHz). With ``correct_cutoff`` the design
+    frequency on the bilinear (pre-warped) axis is
+    ``tan(pi f_d / fs) = tan(pi f_c / fs) / C``, ``C = (2^(1/n) - 1)^(1/(2N))``
+    (:func:`cutoff_correction`; C = 0.8957 for N = 4 and two passes, 0.802 for N = 2);
+    for band filters the bandwidth on the warped axis is divided (band-pass) or
+    multiplied (band-stop) by C about the same geometric centre. One pass:
+    ``C = 1``, no change.
+
+    The zero-phase pass is a compiled (numba) forward-backward recursion with the
+    same odd edge extension and initial conditions as
+    :func:`scipy.signal.sosfiltfilt` (equal to rounding), but it writes straight into
+    the output, so the memory used is the output plus a few small arrays.
+
+    References
+    ----------
+    .. [1] D. G. E. Robertson and J. J. Dowling, J. Electromyogr. Kinesiol. 13, 569-573,
+       2003 (the correction factor).
+    .. [2] F. Gustafsson, "Determining the initial states in forward-backward filtering",
+       IEEE Trans. Signal Process. 44(4), 988-992, 1996.
+    .. [3] J. Cloutier, MSc thesis, University of Guelph, 2014, sections 4.2.1, 5.1.3
+       (fourth-order Butterworth on the differentiated encoder signal).
+    """
+    fs = _check_fs(fs)
+    arr = _check_array(x)
+    ax = _check_axis(arr, axis)
+    sos = butter_sos(fs, cutoff, btype, order, zero_phase=zero_phase,
+                     correct_cutoff=correct_cutoff)
+    n = arr.shape[ax]
+    if not zero_phase:
+        if n < 1:
+            raise ParameterError("x has no samples")
+        return _sig.sosfilt(sos, arr, axis=ax)
+    pad = padlen_for(sos)
+    if n <= pad:
+        raise ParameterError(
+            f"signal of {n} samples is too short for zero-phase filtering with this "
+            f"filter: it needs more than {pad} samples (the edge padding)",
+            hint=f"use at least {pad + 1} samples, a lower order, or zero_phase=False",
+        )
+    moved = np.moveaxis(arr, ax, 0)
+    shape = moved.shape
+    x2 = moved.reshape(n, -1)
+    out = np.empty(shape, dtype=np.float64)
+    _filtfilt_2d(sos, x2, out.reshape(n, -1), pad)
+    return np.moveaxis(out, 0, ax)
+
+
+def _zero_phase_gain2(freqs, fs, fc, order):
+    """``|H|^2`` of a zero-phase Butterworth low-pass (bilinear) at ``freqs``: ``|H_1|^4``."""
+    ratio = np.tan(np.pi * np.minimum(freqs, fs / 2 * (1 - 1e-12)) / fs) / np.tan(np.pi * fc / fs)
+    h2 = 1.0 / (1.0 + ratio ** (2 * order))  # one pass, |H|^2
+    return h2 * h2  # forward-backward: |H|^4 power gain
+
+
+# --------------------------------------------------------------------------- cutoff choice
+@dataclass(frozen=True, eq=False)
+class CutoffSelection:
+    """Chosen low-pass cutoff and the evidence for it.
+
+    Attributes
+    ----------
+    cutoff_hz : float
+        The chosen cutoff, to pass to :func:`butter_filter` with the same ``order``
+        and ``correct_cutoff``. [Hz]
+    method : str
+        ``"residual"`` (Winter), ``"spectrum"`` (PSD meets the estimated noise floor)
+        or ``"quantisation"`` (PSD meets the encoder's quantisation floor).
+    cutoffs : ndarray
+        Candidate cutoffs (residual method; empty otherwise). [Hz]
+    residuals : ndarray
+        RMS residual ``R(fc)`` at each candidate. [unit of x]
+    noise_rms : float
+        Estimated noise RMS: the intercept of the residual line, or
+        ``sqrt(floor * fs / 2)`` for the spectrum methods. [unit of x]
+    fit : tuple
+        (slope [unit/Hz], intercept [unit]) of the line through the noise-only part.
+    fit_range : tuple
+        (low, high) frequencies the line was fitted over. [Hz]
+    frequencies, psd : ndarray
+        The Welch PSD used (spectrum methods; empty otherwise). [Hz], [unit^2/Hz]
+    noise_floor : float
+        PSD noise floor level (spectrum methods; nan otherwise). [unit^2/Hz]
+    parameters : mapping
+    """
+
+    cutoff_hz: float
+    method: str
+    cutoffs: np.ndarray
+    residuals: np.ndarray
+    noise_rms: float
+    fit: tuple
+    fit_range: tuple
+    frequencies: np.ndarray
+    psd: np.ndarray
+    noise_floor: float
+    parameters: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        for name in ("cutoffs", "residuals", "frequencies", "psd"):
+            arr = np.array(getattr(self, name), dtype=np.float64)
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    def to_frame(self):
+        """The evidence curve: ``cutoff_hz``/``residual`` or ``frequency_hz``/``psd``."""
+        import pandas as pd
+
+        if self.method == "residual":
+            df = pd.DataFrame({"cutoff_hz": self.cutoffs, "residual": self.residuals})
+        else:
+            df = pd.DataFrame({"frequency_hz": self.frequencies, "psd": self.psd})
+        df.attrs.update(method=self.method, cutoff_hz=self.cutoff_hz, noise_rms=self.noise_rms,
+                        parameters=dict(self.parameters))
+        return df
+
+    def plot(self, ax=None):
+        """Why this cutoff: the residual curve with its noise line, or the PSD and its floor."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        if self.method == "residual":
+            ax.plot(self.cutoffs, self.residuals, "k-", label="residual R(fc)")
+            slope, icpt = self.fit
+            ax.plot(self.cutoffs, icpt + slope * self.cutoffs, "b--", label="noise line")
+            ax.axhline(icpt, color="b", lw=0.8, label=f"intercept a = {icpt:.3g}")
+            ax.axvspan(*self.fit_range, color="0.9", label="fit range")
+            ax.set_xlabel("cutoff [Hz]")
+            ax.set_ylabel("RMS residual")
+        else:
+            ax.semilogy(self.frequencies, self.psd, "k-", label="PSD")
+            ax.axhline(self.noise_floor, color="b", ls="--", label="noise floor")
+            ax.set_xlabel("frequency [Hz]")
+            ax.set_ylabel("PSD")
+        ax.axvline(self.cutoff_hz, color="C3", label=f"cutoff {self.cutoff_hz:.4g} Hz")
+        ax.set_title(f"cutoff selection ({self.method})")
+        ax.legend(fontsize=7)
+        return ax
+
+
+def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=None,
+                  counts_per_rev=None, nperseg=None, floor_factor=2.0,
+                  floor_band=(0.6, 0.95)) -> CutoffSelection:
+    """Choose a low-pass cutoff for ``x`` by a stated criterion.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        One channel (e.g. an encoder angle [rad] or a raw velocity [rad/s]).
+    fs : float
+        Sample rate. [Hz]
+    method : {"residual", "spectrum", "quantisation"}
+        ``"residual"``: Winter's residual analysis. ``"spectrum"``: the first frequency
+        above the PSD maximum where the PSD falls to ``floor_factor`` x the noise floor,
+        the floor being the median PSD in ``floor_band`` (fractions of Nyquist).
+        ``"quantisation"``: the same crossing with the floor of uniform quantisation
+        noise of an encoder, ``q^2 / (6 fs)``, ``q = 2 pi / counts_per_rev``.
+    order : int
+        Butterworth order of the zero-phase filter the cutoff is for (residual method).
+    cutoffs : array_like, optional
+        Candidate grid; default 200 points from ``fs/400`` to ``0.45 fs``. [Hz]
+    fit_range : (float, float), optional
+        Band of the straight, noise-only part of ``R(fc)``; default the upper half of
+        the grid. [Hz]
+    counts_per_rev : float, optional
+        Encoder counts per revolution (``"quantisation"``).
+    nperseg : int, optional
+        Welch segment (spectrum methods); default about n/8.
+    floor_factor : float
+        Crossing level above the floor for the spectrum methods (2 = 3 dB).
+    floor_band : (float, float)
+        Band of the floor estimate, fractions of Nyquist (``"spectrum"``).
+
+    Returns
+    -------
+    CutoffSelection
+        ``cutoff_hz`` and the evidence, with ``plot()``.
+
+    Notes
+    -----
+    Residual analysis: ``R(fc) = sqrt(mean((x - x_fc)^2))`` for each candidate; a line
+    fitted to ``R`` over the noise-only range is extrapolated to ``fc = 0``; its
+    intercept ``a`` estimates the noise RMS, and the chosen cutoff is the lowest ``fc``
+    with ``R(fc) <= a`` (Winter 2009, sec. 3.4.4). ``R`` is computed from one FFT via
+    Parseval with the zero-phase gain ``|H|^4 = (1 + (tan(pi f/fs)/tan(pi fc/fs))^(2N))^-2``
+    after removing the line through the end points (a lowpass passes it unchanged), which
+    equals time-domain filtering apart from the edge transients. The linear part is
+    a judgement (domain-facts 5.1); Yu et al. (1999) found residual cutoffs low for second
+    derivatives -- prefer a spectrum method there.
+
+    Uniform quantisation with step ``q`` has variance ``q^2/12`` spread white over
+    ``[0, fs/2]``: one-sided PSD ``q^2 / (6 fs)`` (Widrow & Kollar 2008, ch. 4); it
+    holds when the shaft moves at least a few counts per sample.
+
+    References
+    ----------
+    .. [1] D. A. Winter, *Biomechanics and Motor Control of Human Movement*, 4th ed.,
+       Wiley 2009, sec. 3.4.4.
+    .. [2] B. Yu, D. Gabriel, L. Noble and K.-N. An, "Estimate of the optimum cutoff
+       frequency for the Butterworth low-pass digital filter", J. Appl. Biomech. 15,
+       318-329, 1999.
+    .. [3] B. Widrow and I. Kollar, *Quantization Noise*, Cambridge University Press 2008.
+    """
+    fs = _check_fs(fs)
+    arr = _check_array(x)
+    if arr.ndim != 1:
+        raise ParameterError(f"x must be 1-D (one channel), got shape {arr.shape}")
+    n = arr.size
+    if n < 16:
+        raise ParameterError(f"x has {n} samples; cutoff selection needs at least 16")
+    params = {"fs": fs, "order": order, "n": n}
+    if method == "residual":
+        grid = (np.linspace(fs / 400.0, 0.45 * fs, 200) if cutoffs is None
+                else np.sort(np.asarray(cutoffs, dtype=np.float64)))
+        if grid.size < 4 or np.any(grid <= 0) or np.any(grid >= fs / 2):
+            raise ParameterError(
+                "cutoffs must hold at least 4 frequencies inside (0, fs/2)",
+                hint=f"fs/2 = {fs / 2:g} Hz",
+            )
+        line = arr[0] + (arr[-1] - arr[0]) * np.arange(n) / max(n - 1, 1)
+        spec = np.fft.rfft(arr - line)
+        pw = np.abs(spec) ** 2
+        pw[1 : (n + 1) // 2] *= 2.0  # one-sided: both halves of the spectrum
+        f = np.fft.rfftfreq(n, 1.0 / fs)
+        res = np.empty(grid.size)
+        for i, fc in enumerate(grid):
+            g = _zero_phase_gain2(f, fs, fc, order)
+            res[i] = math.sqrt(np.sum(pw * (1.0 - np.sqrt(g)) ** 2) / n**2)
+        if fit_range is None:
+            fit_range = (grid[grid.size // 2], grid[-1])
+        lo, hi = float(fit_range[0]), float(fit_range[1])
+        sel = (grid >= lo) & (grid <= hi)
+        if sel.sum() < 2:
+            raise ParameterError(f"fit_range {fit_range} holds fewer than 2 candidate cutoffs")
+        slope, icpt = np.polyfit(grid[sel], res[sel], 1)
+        below = np.nonzero(res <= icpt)[0]
+        if below.size == 0:
+            warnings.warn(
+                "residual never falls to the noise intercept; taking the highest candidate",
+                stacklevel=2,
+            )
+            fc = float(grid[-1])
+        elif below[0] == 0:
+            fc = float(grid[0])
+        else:
+            j = below[0]
+            # linear interpolation of the crossing between candidates j-1 and j
+            r0, r1 = res[j - 1], res[j]
+            fc = float(grid[j - 1] + (r0 - icpt) / (r0 - r1) * (grid[j] - grid[j - 1]))
+        return CutoffSelection(fc, "residual", grid, res, float(icpt), (float(slope), float(icpt)),
+                               (lo, hi), np.empty(0), np.empty(0), float("nan"), params)
+    if method not in ("spectrum", "quantisation"):
+        raise ParameterError(
+            f"method must be 'residual', 'spectrum' or 'quantisation', got {method!r}"
+        )
+    from .spectral import welch_psd
+
+    spec = welch_psd(arr, fs, nperseg=nperseg, detrend="linear")
+    f, p = spec.frequencies, spec.values
+    if method == "quantisation":
+        if counts_per_rev is None or not counts_per_rev > 0:
+            raise ParameterError(
+                "method='quantisation' needs counts_per_rev (encoder counts per revolution)",
+                hint="e.g. counts_per_rev=2400 for a 600 PPR encoder decoded X4",
+            )
+        q = 2.0 * math.pi / float(counts_per_rev)
+        floor = q**2 / (6.0 * fs)
+        params["counts_per_rev"] = float(counts_per_rev)
+    else:
+        a, b = floor_band
+        band = (f >= a * fs / 2) & (f <= b * fs / 2)
+        if band.sum() < 3:
+            raise ParameterError(f"floor_band {floor_band} holds fewer than 3 PSD bins")
+        floor = float(np.median(p[band]))
+    smooth = np.convolve(p, np.ones(5) / 5.0, mode="same")
+    start = int(np.argmax(p[1:])) + 1
+    hits = np.nonzero(smooth[start:] <= floor_factor * floor)[0]
+    if hits.size == 0:
+        warnings.warn("the PSD never reaches the noise floor; taking 0.45 fs", stacklevel=2)
+        fc = 0.45 * fs
+    else:
+        fc = float(max(f[start + hits[0]], f[1]))
+    params.update(nperseg=spec.parameters["nperseg"], floor_factor=floor_factor)
+    return CutoffSelection(fc, method, np.empty(0), np.empty(0), math.sqrt(floor * fs / 2),
+                           (0.0, math.sqrt(floor * fs / 2)), tuple(floor_band), f, p, floor,
+                           params)
+
+
+# --------------------------------------------------------------------------- derivatives
+_METHODS = ("central", "savgol", "encoder")
+
+
+def _central(arr, fs, ax, deriv):
+    x = np.moveaxis(arr, ax, 0)
+    n = x.shape[0]
+    if n < deriv + 2:
+        raise ParameterError(
+            f"central differences of order {deriv} need at least {deriv + 2} samples, got {n}"
+        )
+    out = np.empty(x.shape, dtype=np.float64)
+    if deriv == 1:
+        np.subtract(x[2:], x[:-2], out=out[1:-1])
+        out[1:-1] *= 0.5 * fs
+        out[0] = (x[1] - x[0]) * fs
+        out[-1] = (x[-1] - x[-2]) * fs
+    else:
+        np.subtract(x[2:], x[1:-1], out=out[1:-1])
+        out[1:-1] -= x[1:-1]
+        out[1:-1] += x[:-2]
+        out[1:-1] *= fs * fs
+        out[0] = out[1]
+        out[-1] = out[-2]
+    return np.moveaxis(out, 0, ax)
+
+
+def _check_window(window, polyorder, deriv, n):
+    if int(window) != window or window < 3 or window % 2 == 0:
+        raise ParameterError(f"window must be an odd integer >= 3 samples, got {window!r}")
+    if int(polyorder) != polyorder or not deriv <= polyorder < window:
+        raise ParameterError(
+            f"polyorder must be an integer with {deriv} <= polyorder < window ({window}), "
+            f"got {polyorder!r}"
+        )
+    if window > n:
+        raise ParameterError(f"window ({window}) is longer than the signal ({n} samples)")
+    return int(window), int(polyorder)
+
+
+def differentiate(x, fs, method="central", order=1, *, window=None, polyorder=None, axis=0,
+                  counts_per_rev=None, **encoder_options):
+    """First or second time derivative of sampled data.
+
+    Parameters
+    ----------
+    x : array_like
+        Samples along ``axis``, finite (e.g. an angle [rad]).
+    fs : float
+        Sample rate. [Hz]
+    method : {"central", "savgol", "encoder"}
+        ``"central"``: central differences (one-sided at the ends), as
+        :func:`numpy.gradient` for ``order=1``; three-point ``x[i+1] - 2 x[i] + x[i-1]``
+        for ``order=2``. ``"savgol"``: Savitzky-Golay derivative (``window`` samples,
+        odd, default 21; ``polyorder`` default 3). ``"encoder"``: the quantisation-aware
+        local fit of :func:`encoder_velocity` (needs ``counts_per_rev``; 1-D only).
+    order : {1, 2}
+        Derivative order.
+    window, polyorder : int, optional
+        Savitzky-Golay window length (samples) and polynomial order.
+    axis : int
+        Time axis.
+    counts_per_rev : float, optional
+        Encoder resolution for ``"encoder"``.
+    **encoder_options
+        Passed to :func:`encoder_velocity`.
+
+    Returns
+    -------
+    ndarray
+        Derivative in [unit of x / s^order], same shape.
+
+    Notes
+    -----
+    Central difference ``(x[i+1] - x[i-1]) fs / 2`` has gain ``sin(w)/w`` relative to an
+    ideal differentiator (w = 2 pi f / fs) and amplifies white noise by ``fs / sqrt(2)``.
+    Savitzky-Golay: least-squares polynomial over the window, derivative at the centre
+    (Savitzky & Golay 1964), :func:`scipy.signal.savgol_filter` with ``delta = 1/fs``.
+
+    References
+    ----------
+    .. [1] A. Savitzky and M. J. E. Golay, Anal. Chem. 36(8), 1627-1639, 1964.
+    """
+    fs = _check_fs(fs)
+    arr = _check_array(x)
+    ax = _check_axis(arr, axis)
+    if order not in (1, 2):
+        raise ParameterError(f"order must be 1 or 2, got {order!r}")
+    if method == "central":
+        return _central(arr, fs, ax, order)
+    if method == "savgol":
+        window = 21 if window is None else window
+        polyorder = 3 if polyorder is None else polyorder
+        window, polyorder = _check_window(window, polyorder, order, arr.shape[ax])
+        return _sig.savgol_filter(arr, window, polyorder, deriv=order, delta=1.0 / fs, axis=ax,
+                                  mode="interp")
+    if method == "encoder":
+        if arr.ndim != 1:
+            raise ParameterError("method='encoder' works on one channel (1-D x)")
+        if counts_per_rev is None:
+            raise ParameterError(
+                "method='encoder' needs counts_per_rev",
+                hint="e.g. counts_per_rev=2400 for a 600 PPR encoder decoded X4",
+            )
+        est = encoder_velocity(arr, fs, counts_per_rev, order=order, **encoder_options)
+        return est.values
+    raise ParameterError(f"method must be one of {list(_METHODS)}, got {method!r}")
+
+
+def _kernel_bound(kernel, q):
+    return 0.5 * q * float(np.sum(np.abs(kernel)))
+
+
+def velocity_error_bound(counts_per_rev, fs, method="central", order=1, *, window=None,
+                         polyorder=None, cutoff=None, filter_order=4, correct_cutoff=False):
+    """Worst-case derivative error an encoder's quantisation can cause. [rad/s or rad/s^2]
+
+    Parameters
+    ----------
+    counts_per_rev : float
+        Encoder counts per revolution (2400 for 600 PPR decoded X4).
+    fs : float
+        Sample rate. [Hz]
+    method : {"central", "savgol", "encoder"}
+        The estimator (``"encoder"`` with its ``window``: the bound for that window).
+    order : {1, 2}
+        Derivative order.
+    window, polyorder : int, optional
+        As :func:`differentiate` (``"encoder"`` uses polyorder 2).
+    cutoff : float, optional
+        Low-pass cutoff applied after differentiation (zero-phase :func:`butter_filter`
+        of ``filter_order``); the bound is then that of the combined filter. [Hz]
+
+    Returns
+    -------
+    float
+        ``(q / 2) sum |h|``, ``q = 2 pi / counts_per_rev``, ``h`` the impulse response of
+        the whole linear estimator [1/s^order]. For the central difference this is
+        ``q fs / 2 = q / T`` with ``T = 2 / fs`` the span; for a least-squares line
+        over ``M`` samples ``1.5 q fs / M``.
+
+    Notes
+    -----
+    A quantised angle is ``theta + e`` with ``e`` in ``[-q/2, q/2)`` (rounding) or
+    ``[0, q)`` (truncating counters; the constant part drops out of a derivative
+    since ``sum h = 0``). The output error is ``sum h_k e_k``, at most
+    ``(q/2) sum |h_k|`` -- the "quantisation step / effective window" bound of the
+    fixed-time method (domain-facts 5.4), here with the effective window
+    ``T_eff = 2 fs^(order-1) / sum |h|``. It bounds the quantisation part only, not
+    the estimator's own smoothing (truncation) error.
+
+    References
+    ----------
+    .. [1] R. H. Brown, S. C. Schneider and M. G. Mulligan, "Analysis of algorithms for
+       velocity estimation from discrete position versus time data", IEEE Trans. Ind.
+       Electron. 39(1), 11-19, 1992.
+    .. [2] S. M. Phillips and M. S. Branicky, "Velocity estimation using quantized
+       measurements", Proc. 42nd IEEE CDC, 2003.
+    """
+    fs = _check_fs(fs)
+    if not (counts_per_rev and counts_per_rev > 0):
+        raise ParameterError(f"counts_per_rev must be > 0, got {counts_per_rev!r}")
+    if order not in (1, 2):
+        raise ParameterError(f"order must be 1 or 2, got {order!r}")
+    q = 2.0 * math.pi / float(counts_per_rev)
+    if method == "central":
+        h = np.array([-0.5, 0.0, 0.5]) * fs if order == 1 else np.array([1.0, -2.0, 1.0]) * fs**2
+    elif method in ("savgol", "encoder"):
+        if method == "encoder":
+            if window is None:
+                raise ParameterError("method='encoder' needs the window (samples) it used")
+            polyorder = 2
+        window = 21 if window is None else window
+        polyorder = 3 if polyorder is None else polyorder
+        window, polyorder = _check_window(window, polyorder, order, window)
+        h = _sig.savgol_coeffs(window, polyorder, deriv=order, delta=1.0 / fs)
+    else:
+        raise ParameterError(f"method must be one of {list(_METHODS)}, got {method!r}")
+    if cutoff is not None:
+        sos = butter_sos(fs, cutoff, "lowpass", filter_order, correct_cutoff=correct_cutoff)
+        # impulse response of the zero-phase filter, long enough to decay
+        half = int(max(64, 40 * fs / float(cutoff))) + padlen_for(sos)
+        imp = np.zeros(2 * half + 1)
+        imp[half] = 1.0
+        hz = butter_filter(imp, fs, cutoff, order=filter_order, correct_cutoff=correct_cutoff)
+        h = np.convolve(hz, h)
+    return _kernel_bound(h, q)
+
+
+@dataclass(frozen=True, eq=False)
+class VelocityEstimate:
+    """Derivative of a quantised encoder angle, with its quantisation error bound.
+
+    Attributes
+    ----------
+    values : ndarray
+        Velocity [rad/s] (``order=1``) or acceleration [rad/s^2] (``order=2``).
+    bound : ndarray
+        Per-sample worst-case quantisation error ``(q/2) sum |h_i|``. [same unit]
+    window : ndarray of int
+        Window (samples) used at each sample.
+    truncation : ndarray
+        Estimated smoothing (model) error at each sample, ``|v''| T^2 / 10`` for the
+        first derivative. [same unit]
+    fs, counts_per_rev : float
+    order : int
+    parameters : mapping
+    """
+
+    values: np.ndarray
+    bound: np.ndarray
+    window: np.ndarray
+    truncation: np.ndarray
+    fs: float
+    counts_per_rev: float
+    order: int
+    parameters: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        for name in ("values", "bound", "window", "truncation"):
+            arr = np.array(getattr(self, name))
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    @property
+    def max_bound(self) -> float:
+        """Largest per-sample quantisation bound. [rad/s or rad/s^2]"""
+        return float(np.max(self.bound))
+
+    @property
+    def time(self) -> np.ndarray:
+        """Sample times from the first sample. [s]"""
+        return np.arange(self.values.size) / self.fs
+
+    def to_frame(self):
+        """Columns ``value``, ``bound``, ``window``, ``truncation``, indexed by ``time_s``."""
+        import pandas as pd
+
+        return pd.DataFrame(
+            {"value": self.values, "bound": self.bound, "window": self.window,
+             "truncation": self.truncation},
+            index=pd.Index(self.time, name="time_s"),
+        )
+
+    def plot(self, ax=None):
+        """The estimate with its +/- bound band; returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        t = self.time
+        ax.plot(t, self.values, "k-", lw=0.8, label="estimate")
+        ax.fill_between(t, self.values - self.bound, self.values + self.bound, color="C0",
+                        alpha=0.3, label="quantisation bound")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("rad/s" if self.order == 1 else "rad/s^2")
+        ax.legend()
+        return ax
+
+
+def encoder_velocity(angle, fs, counts_per_rev, *, order=1, min_counts=4, min_window=5,
+                     max_window=None, n_windows=16) -> VelocityEstimate:
+    """Velocity (or acceleration) of a quantised encoder angle by an adaptive local fit.
+
+    Parameters
+    ----------
+    angle : array_like, shape (n,)
+        Encoder angle, quantised in steps of ``q = 2 pi / counts_per_rev``. [rad]
+    fs : float
+        Sample rate. [Hz]
+    counts_per_rev : float
+        Encoder counts per revolution.
+    order : {1, 2}
+        1: velocity [rad/s]; 2: acceleration [rad/s^2].
+    min_counts : float
+        A window must span at least this many counts at the local speed, so slow motion
+        is not read as a staircase.
+    min_window, max_window : int
+        Window limits, odd samples; ``max_window`` defaults to ``fs / 5`` (0.2 s).
+    n_windows : int
+        Number of geometrically spaced candidate windows.
+
+    Returns
+    -------
+    VelocityEstimate
+
+    Notes
+    -----
+    At each sample a quadratic is least-squares fitted to ``M = 2m + 1`` samples
+    around it (a Savitzky-Golay derivative) and differentiated at the centre. ``M``
+    is the smaller-error side of two opposite needs:
+
+    * quantisation: the bound ``(q/2) sum |h| ~ 1.5 q fs / M`` falls with ``M``;
+    * truncation: a quadratic fitted to a cubic motion errs by ``|v''| (m/fs)^2 / 10``
+      (``sum k^4 / sum k^2 ~ 3 m^2 / 5``), which grows with ``M``.
+
+    Their sum is smallest at ``m^3 = 3.75 q fs^3 / |v''|``, with ``|v''|`` from a
+    pilot fit (5th-order Savitzky-Golay, third derivative, largest window, taken
+    as its running maximum over that window to stay conservative). ``M`` is then
+    raised so the window spans ``min_counts`` counts at the local speed, and clipped
+    to ``[min_window, max_window]``. This is the least-squares estimator family of
+    Brown et al. (1992) with the window chosen from speed and quantisation; near the
+    ends the fit is one-sided (``mode="interp"``).
+
+    References
+    ----------
+    .. [1] R. H. Brown, S. C. Schneider and M. G. Mulligan, IEEE Trans. Ind. Electron.
+       39(1), 11-19, 1992.
+    .. [2] J. Sachs, "How to estimate encoder velocity without making stupid mistakes",
+       embeddedrelated.com, 2012.
+    """
+    fs = _check_fs(fs)
+    theta = _check_array(angle, "angle")
+    if theta.ndim != 1:
+        raise ParameterError(f"angle must be 1-D, got shape {theta.shape}")
+    if not (counts_per_rev and counts_per_rev > 0):
+        raise ParameterError(f"counts_per_rev must be > 0, got {counts_per_rev!r}")
+    if order not in (1, 2):
+        raise ParameterError(f"order must be 1 or 2, got {order!r}")
+    n = theta.size
+    max_window = int(fs / 5) if max_window is None else int(max_window)
+    max_window = min(max_window, n if n % 2 else n - 1)
+    max_window -= 1 - max_window % 2
+    min_window = max(int(min_window) | 1, 3 if order == 1 else 5)
+    if max_window < min_window:
+        raise ParameterError(
+            f"angle has {n} samples; the encoder estimator needs at least {min_window}"
+        )
+    q = 2.0 * math.pi / float(counts_per_rev)
+    polyorder = 2
+    # pilot estimates over the largest window
+    pilot_w = max_window
+    pilot_po = min(5, pilot_w - 1)
+    dt = 1.0 / fs
+    v_pilot = _sig.savgol_filter(theta, pilot_w, min(3, pilot_w - 1), deriv=1, delta=dt,
+                                 mode="interp")
+    if pilot_po >= 3:
+        jerk_src = _sig.savgol_filter(theta, pilot_w, pilot_po, deriv=3, delta=dt, mode="interp")
+    else:
+        jerk_src = np.zeros(n)
+    from scipy.ndimage import maximum_filter1d
+
+    vpp = maximum_filter1d(np.abs(jerk_src), size=pilot_w, mode="nearest")
+    vpp = np.maximum(vpp, 1e-12)
+    m_opt = np.cbrt(3.75 * q * fs**3 / vpp)
+    speed = maximum_filter1d(np.abs(v_pilot), size=pilot_w, mode="nearest")
+    with np.errstate(divide="ignore"):
+        m_counts = 0.5 * min_counts * q * fs / np.maximum(speed, 1e-300)
+    m_want = np.maximum(m_opt, m_counts)
+    cands = np.unique(
+        np.round(np.geomspace(min_window, max_window, int(n_windows))).astype(int) | 1
+    )
+    cands = cands[(cands >= min_window) & (cands <= max_window)]
+    target = 2 * m_want + 1
+    # smallest candidate >= target, else the largest
+    pick = np.searchsorted(cands, target, side="left")
+    pick = np.minimum(pick, cands.size - 1)
+    values = np.empty(n)
+    bound = np.empty(n)
+    win = cands[pick]
+    view_cache = np.lib.stride_tricks.sliding_window_view
+    for j, w in enumerate(cands):
+        idx = np.nonzero(pick == j)[0]
+        if idx.size == 0:
+            continue
+        m = w // 2
+        coeffs = _sig.savgol_coeffs(w, polyorder, deriv=order, delta=dt, use="dot")
+        b_int = _kernel_bound(coeffs, q)
+        inner = idx[(idx >= m) & (idx < n - m)]
+        if inner.size:
+            windows = view_cache(theta, w)[inner - m]
+            values[inner] = windows @ coeffs
+            bound[inner] = b_int
+        edge = idx[(idx < m) | (idx >= n - m)]
+        for i in edge:
+            lo = 0 if i < m else n - w
+            pos = i - lo
+            c = _sig.savgol_coeffs(w, polyorder, deriv=order, delta=dt, pos=pos, use="dot")
+            values[i] = theta[lo : lo + w] @ c
+            bound[i] = _kernel_bound(c, q)
+    half_t = (win // 2) / fs
+    truncation = vpp * half_t**2 / 10.0 if order == 1 else vpp * half_t / 2.0
+    return VelocityEstimate(
+        values, bound, win, truncation, fs, float(counts_per_rev), order,
+        {"min_counts": min_counts, "min_window": min_window, "max_window": max_window,
+         "polyorder": polyorder, "candidates": cands.tolist()},
+    )
+
+
+# --------------------------------------------------------------------------- integration
+def integrate(x, fs, *, detrend=None, highpass=None, highpass_order=2, initial=0.0, axis=0):
+    """Cumulative time integral (acceleration -> velocity -> displacement).
+
+    Parameters
+    ----------
+    x : array_like
+        Samples along ``axis``, finite. [unit]
+    fs : float
+        Sample rate. [Hz]
+    detrend : {None, "constant", "linear"}
+        Removed from ``x`` *before* integrating (an accelerometer offset integrates
+        to a ramp). Not done unless asked.
+    highpass : float, optional
+        Zero-phase Butterworth high-pass cutoff applied *after* integrating, to remove
+        the drift integration of low-frequency noise causes. Not done unless asked. [Hz]
+    highpass_order : int
+        Order of that high-pass (per pass).
+    initial : float
+        Value of the integral at the first sample. [unit s]
+
+    Returns
+    -------
+    ndarray
+        Integral in [unit s], same shape.
+
+    Notes
+    -----
+    Trapezoidal rule ``y[i] = y[i-1] + (x[i] + x[i-1]) / (2 fs)``
+    (:func:`scipy.integrate.cumulative_trapezoid`); its gain relative to ``1/(i w)``
+    is ``(w/2) / tan(w/2)``, w = 2 pi f / fs.
+    """
+    from scipy.integrate import cumulative_trapezoid
+
+    fs = _check_fs(fs)
+    arr = _check_array(x)
+    ax = _check_axis(arr, axis)
+    if arr.shape[ax] < 2:
+        raise ParameterError("integration needs at least 2 samples")
+    if detrend is not None:
+        if detrend not in ("constant", "linear"):
+            raise ParameterError(f"detrend must be None, 'constant' or 'linear', got {detrend!r}")
+        arr = _sig.detrend(arr, type=detrend, axis=ax)
+    y = cumulative_trapezoid(arr, dx=1.0 / fs, axis=ax, initial=0.0) + float(initial)
+    if highpass is not None:
+        y = butter_filter(y, fs, highpass, btype="highpass", order=highpass_order, axis=ax)
+    return y
+
+
+def detrend(x, type="linear", axis=0):  # noqa: A002 - scipy's name
+    """Remove the mean (``type="constant"``) or least-squares line (``"linear"``) along ``axis``.
+
+    Returns a new float64 array (:func:`scipy.signal.detrend`); ``x`` is not modified.
+    """
+    arr = _check_array(x)
+    ax = _check_axis(arr, axis)
+    if type not in ("constant", "linear"):
+        raise ParameterError(f"type must be 'constant' or 'linear', got {type!r}")
+    return _sig.detrend(arr, type=type, axis=ax)
+
+
+def resample(time, values, fs, *, method="linear", t0=None, max_gap=None):
+    """Interpolate samples at non-uniform timestamps onto a uniform clock.
+
+    Parameters
+    ----------
+    time : array_like, shape (n,)
+        Timestamps, strictly increasing. [s]
+    values : array_like, shape (n,) or (n, n_channels)
+        Samples at those times.
+    fs : float
+        Sample rate of the new clock. [Hz]
+    method : {"linear", "cubic"}
+        Linear interpolation, or a not-a-knot cubic spline.
+    t0 : float, optional
+        First sample time of the new clock; default ``time[0]``. [s]
+    max_gap : float, optional
+        Largest step allowed to interpolate across; default 5 median steps (a longer gap
+        gives a warning: the values in it are invented). [s]
+
+    Returns
+    -------
+    uniform_time : ndarray, shape (m,)
+        ``t0 + arange(m) / fs`` up to ``time[-1]``. [s]
+    values : ndarray, shape (m,) or (m, n_channels)
+        Interpolated values.
+
+    Notes
+    -----
+    This is the explicit step :meth:`vibelab.recording.Recording.from_frame` asks for
+    when timestamps are not uniform (DESIGN.md section 3): nothing is averaged into an
+    ``fs`` behind the user's back. Interpolation does not low-pass; if ``fs`` is below
+    the original rate, filter first.
+    """
+    fs = _check_fs(fs)
+    t = _check_array(time, "time")
+    v = _check_array(values, "values")
+    if t.ndim != 1 or t.size < 2:
+        raise TimebaseError(f"time must be 1-D with at least 2 timestamps, got shape {t.shape}")
+    if v.shape[0] != t.size or v.ndim > 2:
+        raise ParameterError(
+            f"values shape {v.shape} does not match {t.size} timestamps (n,) or (n, channels)"
+        )
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0))
+        raise TimebaseError(
+            f"time is not strictly increasing at index {k + 1} ({t[k]!r} -> {t[k + 1]!r} s)",
+            hint="sort the samples and drop duplicate timestamps before resampling",
+        )
+    gap_limit = 5.0 * float(np.median(steps)) if max_gap is None else float(max_gap)
+    if np.max(steps) > gap_limit:
+        warnings.warn(
+            f"resample interpolates across a gap of {np.max(steps):.3g} s "
+            f"(> {gap_limit:.3g} s) at t = {t[int(np.argmax(steps))]:.6g} s",
+            stacklevel=2,
+        )
+    start = t[0] if t0 is None else float(t0)
+    if start < t[0] or start > t[-1]:
+        raise ParameterError(f"t0 = {start} s is outside the data [{t[0]}, {t[-1]}] s")
+    m = int(math.floor((t[-1] - start) * fs + 1e-9)) + 1
+    tu = start + np.arange(m) / fs
+    if method == "linear":
+        if v.ndim == 1:
+            out = np.interp(tu, t, v)
+        else:
+            out = np.column_stack([np.interp(tu, t, v[:, j]) for j in range(v.shape[1])])
+    elif method == "cubic":
+        from scipy.interpolate import CubicSpline
+
+        out = CubicSpline(t, v, axis=0)(tu)
+    else:
+        raise ParameterError(f"method must be 'linear' or 'cubic', got {method!r}")
+    return tu, out
+
+
+def counts_to_angle(counts, counts_per_rev, *, counter_bits=None):
+    """Encoder counts to shaft angle. [rad]
+
+    Parameters
+    ----------
+    counts : array_like
+        Counter values (X4-decoded counts).
+    counts_per_rev : float
+        Counts per revolution (4 x PPR for X4; 2400 for the thesis's 600 PPR encoder).
+    counter_bits : int, optional
+        Width of a counter that wraps (32 for NI X-series counters read as unsigned);
+        jumps of more than half the range are unwrapped before conversion.
+
+    Returns
+    -------
+    ndarray
+        ``counts * 2 pi / counts_per_rev``. [rad]
+    """
+    c = _check_array(counts, "counts")
+    if not (counts_per_rev and counts_per_rev > 0):
+        raise ParameterError(f"counts_per_rev must be > 0, got {counts_per_rev!r}")
+    if counter_bits is not None:
+        if int(counter_bits) != counter_bits or not 1 <= counter_bits <= 64:
+            raise ParameterError(f"counter_bits must be an integer 1..64, got {counter_bits!r}")
+        c = np.unwrap(c, period=float(2 ** int(counter_bits)), axis=0)
+    return counts_to_rad(c, float(counts_per_rev))

@@ -1,0 +1,1241 @@
+"""Spectra whose scaling is stated: amplitude spectrum, Welch PSD, spectrogram, FRF, peaks, orders.
+
+Every spectrum comes back as a :class:`Spectrum` that names its ``kind``
+(``"amplitude"``, ``"psd"``, ``"spectrogram"``, ``"frf"``), its ``scaling``
+(``"peak"``, ``"rms"``, ``"density"``, ``"H1"``, ``"H2"``), the window and the
+frequency resolution, so nobody has to reverse-engineer a factor of 2 or sqrt(2).
+
+Array functions take ``(x, fs, ...)`` with ``fs`` in Hz (DESIGN.md section 7, rule 2)
+and know nothing of files. The building blocks other modules use
+(:mod:`vibelab.modal.estimate`) are
+
+* :func:`find_peaks` / :func:`peaks_from_arrays` -- peaks with sub-bin frequency,
+  half-power damping, SNR and prominence thresholds, excitation lines left out;
+* :func:`excitation_lines` -- shaft orders, full-step rate and microstep lines of a
+  stepper at a given shaft speed;
+* :func:`order_analysis` -- order amplitudes and overall level against shaft speed
+  for a run-up, with the encoder angle as the tachometer.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+from scipy import signal as _sig
+
+from .errors import ParameterError
+
+__all__ = [
+    "Spectrum",
+    "Peak",
+    "Peaks",
+    "ExcitationLines",
+    "OrderResult",
+    "amplitude_spectrum",
+    "welch_psd",
+    "spectrogram",
+    "frf",
+    "find_peaks",
+    "peaks_from_arrays",
+    "excitation_lines",
+    "order_analysis",
+    "power_unit",
+]
+
+
+# --------------------------------------------------------------------------- helpers
+def _frozen(a, dtype=None) -> np.ndarray:
+    arr = np.array(a, dtype=dtype, copy=True)
+    arr.flags.writeable = False
+    return arr
+
+
+def _check_fs(fs) -> float:
+    if isinstance(fs, bool) or not isinstance(fs, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"fs must be a sample rate in Hz, got {fs!r}")
+    fs = float(fs)
+    if not (math.isfinite(fs) and fs > 0):
+        raise ParameterError(f"fs must be a finite positive sample rate in Hz, got {fs}")
+    return fs
+
+
+def _check_signal(x, name="x", min_len=2) -> np.ndarray:
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim != 1:
+        raise ParameterError(
+            f"{name} must be 1-D (one channel), got shape {arr.shape}",
+            hint="pass one channel, e.g. rec['motor_angle']",
+        )
+    if arr.size < min_len:
+        raise ParameterError(f"{name} has {arr.size} sample(s); at least {min_len} are needed")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(
+            f"{name} contains NaN or inf", hint="remove or interpolate the bad samples first"
+        )
+    return arr
+
+
+def power_unit(unit: str, density: bool = True) -> str:
+    """Unit of a power spectrum of a quantity in ``unit`` (``m/s^2`` -> ``(m/s^2)^2/Hz``)."""
+    if not unit or unit == "1":
+        base = "1"
+    elif any(c in unit for c in "/ ^*"):
+        base = f"({unit})^2"
+    else:
+        base = f"{unit}^2"
+    if not density:
+        return base
+    return "1/Hz" if base == "1" else f"{base}/Hz"
+
+
+def _window(window, n: int) -> np.ndarray:
+    try:
+        return _sig.get_window(window, n, fftbins=True)
+    except (ValueError, TypeError) as exc:
+        raise ParameterError(
+            f"unknown window {window!r}: {exc}",
+            hint="use a scipy.signal.get_window name such as 'hann', 'boxcar', 'flattop'",
+        ) from None
+
+
+def _window_name(window) -> str:
+    return window if isinstance(window, str) else str(tuple(window))
+
+
+# --------------------------------------------------------------------------- Spectrum
+@dataclass(frozen=True, eq=False)
+class Spectrum:
+    """A spectrum that says what it is.
+
+    Attributes
+    ----------
+    frequencies : ndarray, shape (n_freq,)
+        Bin frequencies. [Hz]
+    values : ndarray
+        ``(n_freq,)`` for amplitude/PSD/FRF (complex for an FRF), ``(n_freq, n_times)``
+        for a spectrogram. Unit in ``unit``.
+    channel : str
+        Channel the spectrum is of (``"out/in"`` for an FRF).
+    unit : str
+        Unit of ``values`` (``"m/s^2"`` for an amplitude spectrum, ``"(m/s^2)^2/Hz"``
+        for a PSD, output/input unit for an FRF).
+    kind : str
+        ``"amplitude"``, ``"psd"``, ``"spectrogram"`` or ``"frf"``.
+    scaling : str
+        ``"peak"`` or ``"rms"`` (amplitude), ``"density"`` (PSD, spectrogram),
+        ``"H1"`` or ``"H2"`` (FRF).
+    window : str
+        Window name as given to :func:`scipy.signal.get_window`.
+    resolution : float
+        Frequency resolution ``fs / segment length`` (the data's, not the zero-padded
+        bin spacing, which is ``frequencies[1] - frequencies[0]``). [Hz]
+    parameters : mapping
+        Everything else that produced it (``fs``, ``nperseg``, ``nfft``, ``enbw_bins``...).
+    times : ndarray or None
+        Segment centre times of a spectrogram. [s]
+    coherence : ndarray or None
+        Ordinary coherence of an FRF, ``(n_freq,)``, in [0, 1].
+    """
+
+    frequencies: np.ndarray
+    values: np.ndarray
+    channel: str
+    unit: str
+    kind: str
+    scaling: str
+    window: str
+    resolution: float
+    parameters: Mapping = field(default_factory=dict)
+    times: np.ndarray | None = None
+    coherence: np.ndarray | None = None
+
+    def __post_init__(self):
+        object.__setattr__(self, "frequencies", _frozen(self.frequencies, np.float64))
+        object.__setattr__(self, "values", _frozen(self.values))
+        if self.times is not None:
+            object.__setattr__(self, "times", _frozen(self.times, np.float64))
+        if self.coherence is not None:
+            object.__setattr__(self, "coherence", _frozen(self.coherence, np.float64))
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    @property
+    def is_power(self) -> bool:
+        """True when ``values`` are a power quantity (PSD, spectrogram density)."""
+        return self.scaling == "density"
+
+    @property
+    def fs(self) -> float:
+        """Sample rate of the data the spectrum came from. [Hz]"""
+        return float(self.parameters["fs"])
+
+    @property
+    def magnitude(self) -> np.ndarray:
+        """``|values|`` (the FRF gain for an FRF)."""
+        return np.abs(self.values)
+
+    def to_frame(self):
+        """A DataFrame indexed by ``frequency_hz``.
+
+        One column named after ``kind`` (``amplitude``/``psd``; an FRF gives
+        ``magnitude``, ``phase_rad`` and ``coherence``; a spectrogram one column per
+        segment time). ``attrs`` carry unit, scaling, window, resolution, parameters.
+        """
+        import pandas as pd
+
+        idx = pd.Index(self.frequencies, name="frequency_hz")
+        if self.kind == "frf":
+            cols = {"magnitude": np.abs(self.values), "phase_rad": np.angle(self.values)}
+            if self.coherence is not None:
+                cols["coherence"] = self.coherence
+            df = pd.DataFrame(cols, index=idx)
+        elif self.values.ndim == 2:
+            df = pd.DataFrame(self.values, index=idx, columns=pd.Index(self.times, name="time_s"))
+        else:
+            df = pd.DataFrame({self.kind: self.values}, index=idx)
+        df.attrs.update(
+            channel=self.channel,
+            unit=self.unit,
+            kind=self.kind,
+            scaling=self.scaling,
+            window=self.window,
+            resolution_hz=self.resolution,
+            parameters=dict(self.parameters),
+        )
+        return df
+
+    def plot(self, ax=None, *, db: bool | None = None):
+        """Plot on ``ax`` (a new figure if None); returns the axes.
+
+        Amplitude and PSD on a log magnitude axis (``db=True``: in dB re 1 unit), a
+        spectrogram as an image, an FRF as its magnitude.
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        label = f"{self.channel} {self.kind} ({self.scaling})"
+        if self.values.ndim == 2:
+            vals = 10 * np.log10(np.maximum(self.values, np.finfo(float).tiny))
+            mesh = ax.pcolormesh(self.times, self.frequencies, vals, shading="auto")
+            ax.figure.colorbar(mesh, ax=ax, label=f"dB re 1 {self.unit}")
+            ax.set_xlabel("time [s]")
+            ax.set_ylabel("frequency [Hz]")
+            ax.set_title(label)
+            return ax
+        mag = np.abs(self.values)
+        if db:
+            factor = 10 if self.is_power else 20
+            ax.plot(self.frequencies, factor * np.log10(np.maximum(mag, np.finfo(float).tiny)),
+                    label=label)
+            ax.set_ylabel(f"dB re 1 {self.unit}")
+        else:
+            ax.semilogy(self.frequencies, np.maximum(mag, np.finfo(float).tiny), label=label)
+            ax.set_ylabel(f"[{self.unit}]")
+        ax.set_xlabel("frequency [Hz]")
+        ax.legend()
+        return ax
+
+
+# --------------------------------------------------------------------------- amplitude
+def amplitude_spectrum(x, fs, *, window="hann", scaling="peak", nfft=None, detrend="constant",
+                       channel="", unit="") -> Spectrum:
+    """One-sided amplitude spectrum with the window's amplitude (coherent-gain) correction.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        One channel, finite. [unit]
+    fs : float
+        Sample rate. [Hz]
+    window : str or tuple
+        :func:`scipy.signal.get_window` spec (periodic). ``"hann"`` by default;
+        ``"flattop"`` for amplitude accuracy between bins, ``"boxcar"`` for transients
+        that decay within the record.
+    scaling : {"peak", "rms"}
+        ``"peak"``: a sine ``A sin(2 pi f t)`` with ``f`` on a bin reads ``A``;
+        ``"rms"``: it reads ``A / sqrt(2)``. DC (and the Nyquist bin) read the mean
+        value in both.
+    nfft : int, optional
+        FFT length >= n (zero padding interpolates the spectrum; it does not add
+        resolution).
+    detrend : {"constant", "linear", None}
+        Removed before windowing.
+    channel, unit : str
+        Carried into the result.
+
+    Returns
+    -------
+    Spectrum
+        ``kind="amplitude"``, values in ``unit``, ``resolution = fs / n``.
+
+    Notes
+    -----
+    With window ``w`` and DFT ``X_k = sum_n w_n x_n exp(-2 pi i k n / N)``, the
+    one-sided peak amplitude is ``A_k = 2 |X_k| / sum(w)`` for ``0 < k < N/2`` and
+    ``|X_k| / sum(w)`` at DC and Nyquist; ``sum(w) / n`` is the window's coherent gain.
+    Between bins the reading drops by the window's scalloping loss (1.42 dB for Hann);
+    :func:`find_peaks` corrects it.
+
+    References
+    ----------
+    .. [1] F. J. Harris, "On the use of windows for harmonic analysis with the discrete
+       Fourier transform", Proc. IEEE 66(1), 51-83, 1978.
+    """
+    fs = _check_fs(fs)
+    x = _check_signal(x)
+    if scaling not in ("peak", "rms"):
+        raise ParameterError(f"scaling must be 'peak' or 'rms', got {scaling!r}")
+    n = x.size
+    nfft = n if nfft is None else int(nfft)
+    if nfft < n:
+        raise ParameterError(f"nfft ({nfft}) must be >= the number of samples ({n})")
+    if detrend:
+        x = _sig.detrend(x, type=detrend)
+    w = _window(window, n)
+    spec = np.abs(np.fft.rfft(x * w, nfft)) / w.sum()
+    spec[1 : (nfft + 1) // 2] *= 2.0  # one-sided: fold the negative frequencies
+    if scaling == "rms":
+        spec[1 : (nfft + 1) // 2] /= math.sqrt(2.0)
+    freqs = np.fft.rfftfreq(nfft, 1.0 / fs)
+    enbw = n * np.sum(w**2) / np.sum(w) ** 2
+    return Spectrum(
+        freqs, spec, channel, unit, "amplitude", scaling, _window_name(window), fs / n,
+        {"fs": fs, "n": n, "nfft": nfft, "detrend": detrend, "enbw_bins": float(enbw),
+         "coherent_gain": float(w.sum() / n)},
+    )
+
+
+# --------------------------------------------------------------------------- Welch PSD
+def _segments(n, nperseg, noverlap):
+    step = nperseg - noverlap
+    nseg = 1 + (n - nperseg) // step
+    return step, nseg
+
+
+def _resolve_nperseg(n, fs, nperseg, resolution_hz):
+    if nperseg is not None and resolution_hz is not None:
+        raise ParameterError("give nperseg or resolution_hz, not both")
+    if resolution_hz is not None:
+        if not resolution_hz > 0:
+            raise ParameterError(f"resolution_hz must be > 0, got {resolution_hz}")
+        nperseg = int(math.ceil(fs / resolution_hz))
+    if nperseg is None:
+        # about 8 segments: 15 averages at 50 % overlap
+        nperseg = max(min(n, 256), 2 ** int(math.floor(math.log2(max(n / 8, 1)))))
+    nperseg = int(nperseg)
+    if nperseg < 2:
+        raise ParameterError(f"nperseg must be >= 2, got {nperseg}")
+    if nperseg > n:
+        raise ParameterError(
+            f"segment of {nperseg} samples is longer than the signal ({n} samples)",
+            hint="use a smaller nperseg (coarser resolution) or a longer record",
+        )
+    return nperseg
+
+
+def welch_psd(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",
+              detrend="constant", channel="", unit="", block_samples=2**21) -> Spectrum:
+    """One-sided power spectral density by Welch's method, computed in blocks.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        One channel, finite. [unit]
+    fs : float
+        Sample rate. [Hz]
+    nperseg : int, optional
+        Segment length; default about n/8 (a power of two). Alternatively
+    resolution_hz : float, optional
+        Wanted resolution; ``nperseg = ceil(fs / resolution_hz)``. [Hz]
+    noverlap : int, optional
+        Overlap; default ``nperseg // 2``.
+    window : str or tuple
+        Segment window (periodic), ``"hann"`` by default.
+    detrend : {"constant", "linear", None}
+        Per-segment detrend (as :func:`scipy.signal.welch`).
+    channel, unit : str
+        Carried into the result; the PSD unit is ``power_unit(unit)``.
+    block_samples : int
+        Segments are transformed a block of about this many samples at a time, so the
+        memory used is a few blocks, not several copies of ``x``.
+
+    Returns
+    -------
+    Spectrum
+        ``kind="psd"``, ``scaling="density"``, values in unit^2/Hz,
+        ``resolution = fs / nperseg``.
+
+    Notes
+    -----
+    ``P_k = c / (K fs sum(w^2)) sum_segments |X_k|^2`` with ``c = 2`` except at DC and
+    Nyquist. Parseval: ``sum(P) * fs / nperseg`` equals the mean of the windowed,
+    normalised segment powers, which for a stationary signal is its variance.
+    Identical (to rounding) to ``scipy.signal.welch(..., scaling="density", average="mean")``.
+
+    References
+    ----------
+    .. [1] P. D. Welch, "The use of fast Fourier transform for the estimation of power
+       spectra", IEEE Trans. Audio Electroacoust. 15(2), 70-73, 1967.
+    """
+    fs = _check_fs(fs)
+    x = _check_signal(x)
+    n = x.size
+    nperseg = _resolve_nperseg(n, fs, nperseg, resolution_hz)
+    noverlap = nperseg // 2 if noverlap is None else int(noverlap)
+    if not 0 <= noverlap < nperseg:
+        raise ParameterError(f"noverlap must be in [0, nperseg), got {noverlap}")
+    if detrend not in ("constant", "linear", None, False):
+        raise ParameterError(f"detrend must be 'constant', 'linear' or None, got {detrend!r}")
+    w = _window(window, nperseg)
+    step, nseg = _segments(n, nperseg, noverlap)
+    acc = np.zeros(nperseg // 2 + 1)
+    view = np.lib.stride_tricks.sliding_window_view(x, nperseg)[::step][:nseg]
+    per_block = max(1, int(block_samples) // nperseg)
+    for i in range(0, nseg, per_block):
+        seg = view[i : i + per_block]
+        if detrend == "constant":
+            seg = seg - seg.mean(axis=1, keepdims=True)
+        elif detrend == "linear":
+            seg = _sig.detrend(seg, type="linear", axis=1)
+        else:
+            seg = np.array(seg)
+        seg *= w
+        spec = np.fft.rfft(seg, axis=1)
+        acc += np.sum(spec.real**2 + spec.imag**2, axis=0)
+    psd = acc / (nseg * fs * np.sum(w**2))
+    psd[1 : (nperseg + 1) // 2] *= 2.0
+    freqs = np.fft.rfftfreq(nperseg, 1.0 / fs)
+    enbw = nperseg * np.sum(w**2) / np.sum(w) ** 2
+    return Spectrum(
+        freqs, psd, channel, power_unit(unit), "psd", "density", _window_name(window),
+        fs / nperseg,
+        {"fs": fs, "n": n, "nperseg": nperseg, "noverlap": noverlap, "n_segments": nseg,
+         "detrend": detrend, "enbw_bins": float(enbw), "signal_unit": unit},
+    )
+
+
+def spectrogram(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",
+                detrend="constant", channel="", unit="") -> Spectrum:
+    """Short-time PSD (density, unit^2/Hz) of one channel.
+
+    Parameters are as :func:`welch_psd` (default ``nperseg`` about n/32). Each column
+    of ``values`` is the one-sided PSD of one segment; ``times`` are segment centres
+    from the first sample. [s]
+
+    Returns
+    -------
+    Spectrum
+        ``kind="spectrogram"``, ``scaling="density"``, ``values`` shape (n_freq, n_times).
+
+    Notes
+    -----
+    Wraps :func:`scipy.signal.spectrogram` with ``scaling="density"``, ``mode="psd"``.
+    """
+    fs = _check_fs(fs)
+    x = _check_signal(x)
+    n = x.size
+    if nperseg is None and resolution_hz is None:
+        nperseg = max(min(n, 64), 2 ** int(math.floor(math.log2(max(n / 32, 1)))))
+    nperseg = _resolve_nperseg(n, fs, nperseg, resolution_hz)
+    noverlap = nperseg // 2 if noverlap is None else int(noverlap)
+    if not 0 <= noverlap < nperseg:
+        raise ParameterError(f"noverlap must be in [0, nperseg), got {noverlap}")
+    w = _window(window, nperseg)
+    f, t, sxx = _sig.spectrogram(x, fs=fs, window=w, nperseg=nperseg, noverlap=noverlap,
+                                 detrend=detrend, scaling="density", mode="psd")
+    return Spectrum(
+        f, sxx, channel, power_unit(unit), "spectrogram", "density", _window_name(window),
+        fs / nperseg,
+        {"fs": fs, "n": n, "nperseg": nperseg, "noverlap": noverlap, "detrend": detrend,
+         "signal_unit": unit},
+        times=t,
+    )
+
+
+# --------------------------------------------------------------------------- FRF
+def frf(x, y, fs, *, estimator="H1", nperseg=None, resolution_hz=None, noverlap=None,
+        window="hann", detrend="constant", input_channel="input", output_channel="output",
+        input_unit="", output_unit="") -> Spectrum:
+    """Frequency response function from input ``x`` to output ``y``, with coherence.
+
+    Parameters
+    ----------
+    x, y : array_like, shape (n,)
+        Input (excitation) and output (response) on the same clock. [their units]
+    fs : float
+        Sample rate. [Hz]
+    estimator : {"H1", "H2"}
+        ``H1 = G_xy / G_xx`` (unbiased by output noise, the usual choice);
+        ``H2 = G_yy / G_yx`` (unbiased by input noise; better at resonances).
+    nperseg, resolution_hz, noverlap, window, detrend
+        Welch averaging, as :func:`welch_psd`.
+
+    Returns
+    -------
+    Spectrum
+        ``kind="frf"``, complex ``values`` in output/input unit, ``scaling`` the
+        estimator, ``coherence`` ``|G_xy|^2 / (G_xx G_yy)``.
+
+    References
+    ----------
+    .. [1] J. S. Bendat and A. G. Piersol, *Random Data*, 4th ed., Wiley 2010, sec. 9.2.
+    """
+    fs = _check_fs(fs)
+    x = _check_signal(x, "x (input)")
+    y = _check_signal(y, "y (output)")
+    if x.size != y.size:
+        raise ParameterError(f"input has {x.size} samples and output {y.size}; they must match")
+    if estimator not in ("H1", "H2"):
+        raise ParameterError(f"estimator must be 'H1' or 'H2', got {estimator!r}")
+    nperseg = _resolve_nperseg(x.size, fs, nperseg, resolution_hz)
+    noverlap = nperseg // 2 if noverlap is None else int(noverlap)
+    w = _window(window, nperseg)
+    kw = dict(fs=fs, window=w, nperseg=nperseg, noverlap=noverlap, detrend=detrend)
+    f, gxx = _sig.welch(x, **kw)
+    _, gyy = _sig.welch(y, **kw)
+    _, gxy = _sig.csd(x, y, **kw)  # scipy: conj(X) * Y
+    tiny = np.finfo(float).tiny
+    if estimator == "H1":
+        h = gxy / np.maximum(gxx, tiny)
+    else:
+        h = gyy / np.where(np.abs(gxy) > 0, np.conj(gxy), tiny)
+    coh = np.abs(gxy) ** 2 / np.maximum(gxx * gyy, tiny)
+    unit = f"({output_unit or '1'})/({input_unit or '1'})"
+    return Spectrum(
+        f, h, f"{output_channel}/{input_channel}", unit, "frf", estimator, _window_name(window),
+        fs / nperseg,
+        {"fs": fs, "n": x.size, "nperseg": nperseg, "noverlap": noverlap, "detrend": detrend,
+         "input_unit": input_unit, "output_unit": output_unit},
+        coherence=np.clip(coh, 0.0, 1.0),
+    )
+
+
+# --------------------------------------------------------------------------- excitation
+@dataclass(frozen=True, eq=False)
+class ExcitationLines:
+    """Frequencies a stepper drive excites at one shaft speed.
+
+    Attributes
+    ----------
+    frequencies : ndarray
+        Line frequencies, ascending. [Hz]
+    labels : tuple of str
+        ``"1x"``, ``"2x"`` (shaft orders), ``"electrical"``, ``"full-step"``,
+        ``"full-step x2"``, ``"microstep"``...
+    kinds : tuple of str
+        ``"order"``, ``"electrical"``, ``"step"`` or ``"microstep"`` per line.
+    shaft_speed : float
+        Shaft speed. [rad/s]
+    parameters : mapping
+    """
+
+    frequencies: np.ndarray
+    labels: tuple
+    kinds: tuple
+    shaft_speed: float
+    parameters: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "frequencies", _frozen(self.frequencies, np.float64))
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    def __len__(self):
+        return self.frequencies.size
+
+    def near(self, frequency_hz: float, tolerance_hz: float) -> str | None:
+        """Label of the line within ``tolerance_hz`` of ``frequency_hz`` (closest), or None."""
+        if self.frequencies.size == 0:
+            return None
+        d = np.abs(self.frequencies - frequency_hz)
+        i = int(np.argmin(d))
+        return self.labels[i] if d[i] <= tolerance_hz else None
+
+    def to_frame(self):
+        """DataFrame with ``frequency_hz``, ``label``, ``kind``."""
+        import pandas as pd
+
+        return pd.DataFrame({"frequency_hz": self.frequencies, "label": list(self.labels),
+                             "kind": list(self.kinds)})
+
+    def plot(self, ax=None):
+        """Vertical lines on ``ax`` (new figure if None); returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        for f, lab in zip(self.frequencies, self.labels, strict=True):
+            ax.axvline(f, color="0.6", lw=0.8, ls=":")
+            ax.annotate(lab, (f, 1.0), xycoords=("data", "axes fraction"), rotation=90,
+                        va="top", fontsize=7)
+        ax.set_xlabel("frequency [Hz]")
+        return ax
+
+
+def excitation_lines(shaft_speed, *, steps_per_rev=200, microsteps=1, n_orders=10,
+                     n_step_harmonics=3, electrical=True, fmax=None) -> ExcitationLines:
+    """Known drive excitation lines at a shaft speed, to leave out of automatic mode picking.
+
+    Parameters
+    ----------
+    shaft_speed : float
+        Shaft speed (sign ignored). [rad/s]
+    steps_per_rev : int
+        Full steps per revolution (200 for a 1.8 deg hybrid stepper).
+    microsteps : int
+        Microsteps per full step of the driver (1 = full stepping).
+    n_orders : int
+        Shaft orders 1x .. n_orders x.
+    n_step_harmonics : int
+        Harmonics of the full-step rate (1 = the full-step rate only).
+    electrical : bool
+        Include the electrical (phase-current) frequency ``steps_per_rev / 4`` x rev/s.
+    fmax : float, optional
+        Drop lines above this. [Hz]
+
+    Returns
+    -------
+    ExcitationLines
+
+    Notes
+    -----
+    With shaft speed ``n = |omega| / (2 pi)`` [rev/s]: shaft orders ``k n``; the
+    full-step rate ``f_step = steps_per_rev n`` (thesis section 2: the rotor advances
+    one tooth pitch / 4 per full step) and its harmonics; the electrical frequency
+    ``N_r n = f_step / 4`` (one current cycle per rotor tooth, four full steps);
+    the microstep rate ``microsteps f_step``, where the driver's current staircase
+    repeats. Lines that fall on the same frequency keep the first label in this order.
+
+    References
+    ----------
+    .. [1] P. Acarnley, *Stepping Motors: A Guide to Theory and Practice*, 4th ed., IET
+       2002, ch. 3 (step rate, resonance and its harmonics).
+    .. [2] J. Cloutier, *Simulation and Control of a Ball Screw System Actuated by a
+       Stepper Motor with Feedback*, MSc thesis, University of Guelph, 2014, Table 4-3.
+    """
+    speed = float(shaft_speed)
+    if not math.isfinite(speed):
+        raise ParameterError(f"shaft_speed must be finite, got {shaft_speed!r}")
+    if int(steps_per_rev) != steps_per_rev or steps_per_rev <= 0:
+        raise ParameterError(f"steps_per_rev must be a positive integer, got {steps_per_rev!r}")
+    if int(microsteps) != microsteps or microsteps < 1:
+        raise ParameterError(f"microsteps must be an integer >= 1, got {microsteps!r}")
+    rev_s = abs(speed) / (2.0 * math.pi)
+    f_step = steps_per_rev * rev_s
+    lines: list[tuple[float, str, str]] = []
+    for k in range(1, int(n_orders) + 1):
+        lines.append((k * rev_s, f"{k}x", "order"))
+    if electrical:
+        lines.append((f_step / 4.0, "electrical", "electrical"))
+    for k in range(1, int(n_step_harmonics) + 1):
+        lines.append((k * f_step, "full-step" if k == 1 else f"full-step x{k}", "step"))
+    if microsteps > 1:
+        lines.append((microsteps * f_step, "microstep", "microstep"))
+    out: list[tuple[float, str, str]] = []
+    for f, lab, kind in lines:
+        if f <= 0 or (fmax is not None and f > fmax):
+            continue
+        if any(abs(f - g) <= 1e-9 * max(f, 1.0) for g, _, _ in out):
+            continue
+        out.append((f, lab, kind))
+    out.sort(key=lambda t: t[0])
+    return ExcitationLines(
+        np.array([o[0] for o in out]), tuple(o[1] for o in out), tuple(o[2] for o in out),
+        speed,
+        {"steps_per_rev": int(steps_per_rev), "microsteps": int(microsteps),
+         "n_orders": int(n_orders), "n_step_harmonics": int(n_step_harmonics),
+         "electrical": bool(electrical), "fmax": fmax},
+    )
+
+
+# --------------------------------------------------------------------------- peaks
+@dataclass(frozen=True)
+class Peak:
+    """One spectral peak.
+
+    Attributes
+    ----------
+    frequency_hz : float
+        Interpolated peak frequency. [Hz]
+    amplitude : float
+        Interpolated peak value in the spectrum's unit and scaling (an amplitude for an
+        amplitude spectrum or FRF, a density for a PSD).
+    damping_ratio : float or None
+        Half-power estimate ``(f2 - f1) / (2 f_n)``; None when the peak is not resolved
+        (bandwidth below ``min_bandwidth_bins`` resolutions, or a half-power point not
+        reached before a neighbouring peak or the band edge). [1]
+    bandwidth_hz : float or None
+        ``f2 - f1``. [Hz]
+    snr_db : float
+        Peak power over the local noise floor. [dB]
+    prominence_db : float
+        Height above the higher of the two surrounding valleys. [dB]
+    index : int
+        Bin of the local maximum.
+    label : str
+        Excitation line the peak sits on ("" if none).
+    """
+
+    frequency_hz: float
+    amplitude: float
+    damping_ratio: float | None
+    bandwidth_hz: float | None
+    snr_db: float
+    prominence_db: float
+    index: int
+    label: str = ""
+
+    def to_dict(self) -> dict:
+        """The three keys the CLI prints: frequency_hz, amplitude, damping_ratio."""
+        return {"frequency_hz": self.frequency_hz, "amplitude": self.amplitude,
+                "damping_ratio": self.damping_ratio}
+
+
+@dataclass(frozen=True, eq=False)
+class Peaks:
+    """Peaks found in a spectrum, strongest first, and those left out as drive excitation.
+
+    Attributes
+    ----------
+    peaks : tuple of Peak
+        Accepted peaks, strongest (highest ``amplitude``) first.
+    excluded : tuple of Peak
+        Peaks on an excitation line (their ``label`` says which).
+    spectrum : Spectrum or None
+        The spectrum searched (for plotting).
+    parameters : mapping
+        Thresholds and options used.
+    """
+
+    peaks: tuple
+    excluded: tuple = ()
+    spectrum: Spectrum | None = None
+    parameters: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    def __len__(self):
+        return len(self.peaks)
+
+    def __iter__(self):
+        return iter(self.peaks)
+
+    def __getitem__(self, i):
+        return self.peaks[i]
+
+    @property
+    def frequencies(self) -> np.ndarray:
+        """Frequencies of the accepted peaks. [Hz]"""
+        return np.array([p.frequency_hz for p in self.peaks])
+
+    def to_frame(self, include_excluded: bool = False):
+        """One row per peak: the :class:`Peak` fields plus ``excluded``."""
+        import pandas as pd
+
+        rows = [{**p.__dict__, "excluded": False} for p in self.peaks]
+        if include_excluded:
+            rows += [{**p.__dict__, "excluded": True} for p in self.excluded]
+        cols = list(Peak.__dataclass_fields__) + ["excluded"]
+        return pd.DataFrame(rows, columns=cols)
+
+    def plot(self, ax=None):
+        """The spectrum with accepted peaks (o) and excluded lines (x); returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        if self.spectrum is not None:
+            self.spectrum.plot(ax=ax)
+        for p in self.peaks:
+            ax.plot(p.frequency_hz, p.amplitude, "o", color="C3")
+            ax.annotate(f"{p.frequency_hz:.4g} Hz", (p.frequency_hz, p.amplitude), fontsize=7,
+                        textcoords="offset points", xytext=(3, 3))
+        for p in self.excluded:
+            ax.plot(p.frequency_hz, p.amplitude, "x", color="0.4")
+        return ax
+
+
+def _noise_floor(power: np.ndarray, floor_bins: int) -> np.ndarray:
+    """Local noise floor: medians of blocks of ``floor_bins`` bins, interpolated in log."""
+    n = power.size
+    nb = max(1, n // floor_bins)
+    edges = np.linspace(0, n, nb + 1).astype(int)
+    centres = 0.5 * (edges[:-1] + edges[1:] - 1)
+    tiny = np.finfo(float).tiny
+    meds = np.array([np.median(power[a:b]) for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    logm = np.log(np.maximum(meds, tiny))
+    return np.exp(np.interp(np.arange(n), centres, logm))
+
+
+def _half_power_crossing(freq, power, k, level, direction):
+    """Frequency where ``power`` first falls below ``level`` walking from bin k, or None.
+
+    Stops (None) at the band edge or if the curve turns up again (a neighbouring peak)
+    before the level is reached; crossing interpolated linearly in power.
+    """
+    n = power.size
+    i = k
+    lowest = power[k]
+    while True:
+        j = i + direction
+        if j < 0 or j >= n:
+            return None
+        if power[j] < level:
+            # linear interpolation between bins i (above) and j (below)
+            frac = (power[i] - level) / (power[i] - power[j])
+            return freq[i] + frac * (freq[j] - freq[i])
+        if power[j] > lowest * 1.000001 and power[j] > power[i]:
+            # the curve rises again before reaching half power: a neighbour in the way
+            if power[j] > 1.5 * lowest:
+                return None
+        lowest = min(lowest, power[j])
+        i = j
+
+
+def _grandke_hann(mag, k):
+    """Exact sine estimator for a periodic Hann window: (delta, amplitude factor)."""
+    left, right = mag[k - 1], mag[k + 1]
+    if right >= left:
+        alpha, sign = right / mag[k], 1.0
+    else:
+        alpha, sign = left / mag[k], -1.0
+    delta = (2.0 * alpha - 1.0) / (alpha + 1.0)
+    delta = min(max(delta, 0.0), 0.5)
+    if delta == 0.0:
+        gain = 1.0
+    else:
+        gain = math.sin(math.pi * delta) / (math.pi * delta * (1.0 - delta**2))
+    return sign * delta, 1.0 / gain
+
+
+def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n_peaks=None,
+                      fmin=None, fmax=None, min_snr_db=6.0, min_prominence_db=6.0,
+                      min_bandwidth_bins=4.0, floor_bins=None, exclude=None,
+                      exclude_tolerance_hz=None, interpolation="parabolic") -> tuple:
+    """Peaks of a magnitude or power curve (the array layer of :func:`find_peaks`).
+
+    Parameters
+    ----------
+    frequencies : array_like, shape (n,)
+        Uniformly spaced bin frequencies. [Hz]
+    values : array_like, shape (n,)
+        Magnitudes (``power=False``: amplitude, |FRF|) or powers (``power=True``: PSD).
+    power : bool
+        Whether ``values`` are a power quantity; decides the half-power level
+        (``peak / 2`` for power, ``peak / sqrt(2)`` for magnitude).
+    resolution_hz : float, optional
+        True resolution (``fs / segment length``); default the bin spacing. [Hz]
+    n_peaks : int, optional
+        Keep at most this many (strongest).
+    fmin, fmax : float, optional
+        Search band. [Hz]
+    min_snr_db : float
+        Minimum peak power over the local noise floor (block median). [dB]
+    min_prominence_db : float
+        Minimum prominence of the peak in 10 log10(power). [dB]
+    min_bandwidth_bins : float
+        Damping is reported only when the half-power bandwidth spans at least this many
+        resolutions; a narrower peak is the window's, not the structure's.
+    floor_bins : int, optional
+        Block length for the noise floor median; default ``max(31, n // 32)``.
+    exclude : ExcitationLines or sequence of float, optional
+        Lines to leave out. [Hz]
+    exclude_tolerance_hz : float, optional
+        Distance to a line that counts as on it; default 2 resolutions. [Hz]
+    interpolation : {"parabolic", "hann"}
+        Sub-bin estimator: ``"parabolic"`` fits a parabola to 10 log10(power) at the
+        three top bins (any window, resonance peaks); ``"hann"`` is Grandke's exact
+        estimator for a sine under a periodic Hann window (amplitude spectra).
+
+    Returns
+    -------
+    (peaks, excluded) : tuple of tuple of Peak
+        Both strongest first.
+
+    Notes
+    -----
+    Parabolic interpolation on log power at bins ``k-1, k, k+1`` with values
+    ``a, b, c``: ``delta = (a - c) / (2 (a - 2 b + c))``, peak ``b - (a - c) delta / 4``.
+    Grandke (Hann): with ``alpha = |X_{k+1}| / |X_k|`` (larger neighbour)
+    ``delta = (2 alpha - 1) / (alpha + 1)``, amplitude ``|X_k| / W(delta)``,
+    ``W(d) = sinc(d) / (1 - d^2)``. Half-power damping ``zeta = (f2 - f1) / (2 f_n)``
+    with ``f1, f2`` where the power falls to half its peak (domain-facts 5.5);
+    reliable for zeta below about 0.1.
+
+    References
+    ----------
+    .. [1] T. Grandke, "Interpolation algorithms for discrete Fourier transforms of
+       weighted signals", IEEE Trans. Instrum. Meas. 32(2), 350-355, 1983.
+    .. [2] J. O. Smith, *Spectral Audio Signal Processing*, "Quadratic Interpolation of
+       Spectral Peaks", CCRMA 2011.
+    .. [3] D. J. Ewins, *Modal Testing*, 2nd ed., Research Studies Press 2000, sec. 4.3
+       (half-power points).
+    """
+    freq = np.asarray(frequencies, dtype=np.float64)
+    vals = np.abs(np.asarray(values))
+    if freq.ndim != 1 or vals.shape != freq.shape:
+        raise ParameterError(
+            f"frequencies {freq.shape} and values {vals.shape} must be 1-D of the same length"
+        )
+    if freq.size < 3:
+        raise ParameterError("a peak search needs at least 3 frequency bins")
+    if interpolation not in ("parabolic", "hann"):
+        raise ParameterError(f"interpolation must be 'parabolic' or 'hann', got {interpolation!r}")
+    if n_peaks is not None and int(n_peaks) < 1:
+        raise ParameterError(f"n_peaks must be >= 1, got {n_peaks}")
+    df = float(freq[1] - freq[0])
+    res = df if resolution_hz is None else float(resolution_hz)
+    pw = vals**2 if not power else vals.astype(np.float64)
+    tiny = np.finfo(float).tiny
+    logp = 10.0 * np.log10(np.maximum(pw, tiny))
+    floor = _noise_floor(pw, int(floor_bins or max(31, freq.size // 32)))
+    lo = 0 if fmin is None else int(np.searchsorted(freq, fmin, side="left"))
+    hi = freq.size if fmax is None else int(np.searchsorted(freq, fmax, side="right"))
+    if hi - lo < 3:
+        raise ParameterError(f"band [{fmin}, {fmax}] Hz holds fewer than 3 bins")
+    idx, props = _sig.find_peaks(logp[lo:hi], prominence=min_prominence_db)
+    idx = idx + lo
+    if isinstance(exclude, ExcitationLines):
+        lines = exclude
+    elif exclude is not None:
+        fl = np.sort(np.asarray(list(exclude), dtype=np.float64))
+        lines = ExcitationLines(fl, tuple(f"{f:g} Hz" for f in fl), ("given",) * fl.size, 0.0)
+    else:
+        lines = None
+    tol = 2.0 * res if exclude_tolerance_hz is None else float(exclude_tolerance_hz)
+    found, excluded = [], []
+    for k, prom in zip(idx, props["prominences"], strict=True):
+        snr = float(10.0 * np.log10(max(pw[k], tiny) / max(floor[k], tiny)))
+        if snr < min_snr_db or k == 0 or k == freq.size - 1:
+            continue
+        if interpolation == "hann" and not power:
+            delta, corr = _grandke_hann(vals, k)
+            f_pk = freq[k] + delta * df
+            p_pk = (vals[k] * corr) ** 2
+        else:
+            a, b, c = logp[k - 1], logp[k], logp[k + 1]
+            den = a - 2.0 * b + c
+            delta = 0.0 if den == 0 else 0.5 * (a - c) / den
+            delta = min(max(delta, -0.5), 0.5)
+            f_pk = freq[k] + delta * df
+            p_pk = 10.0 ** ((b - 0.25 * (a - c) * delta) / 10.0)
+        level = 0.5 * p_pk
+        f1 = _half_power_crossing(freq, pw, k, level, -1)
+        f2 = _half_power_crossing(freq, pw, k, level, +1)
+        if f1 is None or f2 is None or (f2 - f1) < min_bandwidth_bins * res:
+            zeta, bw = None, None
+        else:
+            bw = float(f2 - f1)
+            zeta = bw / (2.0 * f_pk)
+        amp = p_pk if power else math.sqrt(p_pk)
+        label = lines.near(f_pk, tol) if lines is not None else None
+        pk = Peak(float(f_pk), float(amp), zeta, bw, snr, float(prom), int(k), label or "")
+        (excluded if label else found).append(pk)
+    found.sort(key=lambda p: -p.amplitude)
+    excluded.sort(key=lambda p: -p.amplitude)
+    if n_peaks is not None:
+        found = found[: int(n_peaks)]
+    return tuple(found), tuple(excluded)
+
+
+def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_snr_db=6.0,
+               min_prominence_db=6.0, min_bandwidth_bins=4.0, floor_bins=None, exclude=None,
+               exclude_tolerance_hz=None, interpolation=None) -> Peaks:
+    """Resonance/tone peaks of a :class:`Spectrum`, strongest first.
+
+    Parameters
+    ----------
+    spectrum : Spectrum
+        Amplitude spectrum, PSD or FRF (a spectrogram is refused).
+    n_peaks : int, optional
+        At most this many peaks.
+    fmin, fmax : float, optional
+        Search band. [Hz]
+    min_snr_db, min_prominence_db, min_bandwidth_bins, floor_bins
+        See :func:`peaks_from_arrays`.
+    exclude : ExcitationLines or sequence of float, optional
+        Drive excitation lines (:func:`excitation_lines`) to leave out. [Hz]
+    exclude_tolerance_hz : float, optional
+        Default two resolutions. [Hz]
+    interpolation : {"parabolic", "hann"}, optional
+        Default: ``"hann"`` for an un-padded Hann amplitude spectrum (exact for sines),
+        ``"parabolic"`` otherwise.
+
+    Returns
+    -------
+    Peaks
+        ``amplitude`` of each peak is in the spectrum's unit and scaling; for a PSD it
+        is a density and the half-power points are at peak/2, for an amplitude spectrum
+        at peak/sqrt(2).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> fs = 1000.0; t = np.arange(4000) / fs
+    >>> spec = amplitude_spectrum(2.0 * np.sin(2 * np.pi * 123.4 * t), fs)
+    >>> p = find_peaks(spec, n_peaks=1)[0]
+    >>> round(p.frequency_hz, 1), round(p.amplitude, 2)
+    (123.4, 2.0)
+    """
+    if not isinstance(spectrum, Spectrum):
+        raise ParameterError(f"find_peaks needs a Spectrum, got {type(spectrum).__name__}",
+                             hint="use peaks_from_arrays for bare arrays")
+    if spectrum.values.ndim != 1:
+        raise ParameterError("find_peaks works on one spectrum, not a spectrogram",
+                             hint="average the spectrogram or use welch_psd")
+    if interpolation is None:
+        p = spectrum.parameters
+        plain_hann = (spectrum.kind == "amplitude" and spectrum.window == "hann"
+                      and p.get("nfft") == p.get("n"))
+        interpolation = "hann" if plain_hann else "parabolic"
+    peaks, excluded = peaks_from_arrays(
+        spectrum.frequencies, spectrum.values, power=spectrum.is_power,
+        resolution_hz=spectrum.resolution, n_peaks=n_peaks, fmin=fmin, fmax=fmax,
+        min_snr_db=min_snr_db, min_prominence_db=min_prominence_db,
+        min_bandwidth_bins=min_bandwidth_bins, floor_bins=floor_bins, exclude=exclude,
+        exclude_tolerance_hz=exclude_tolerance_hz, interpolation=interpolation,
+    )
+    return Peaks(peaks, excluded, spectrum, {
+        "n_peaks": n_peaks, "fmin": fmin, "fmax": fmax, "min_snr_db": min_snr_db,
+        "min_prominence_db": min_prominence_db, "min_bandwidth_bins": min_bandwidth_bins,
+        "interpolation": interpolation, "power": spectrum.is_power,
+    })
+
+
+# --------------------------------------------------------------------------- orders
+@dataclass(frozen=True, eq=False)
+class OrderResult:
+    """Order amplitudes and overall level against shaft speed (one row per block).
+
+    Attributes
+    ----------
+    time : ndarray, shape (n_blocks,)
+        Block centre times from the first sample. [s]
+    speed : ndarray, shape (n_blocks,)
+        Mean shaft speed over each block. [rad/s]
+    orders : ndarray, shape (n_orders,)
+        The orders asked for. [1]
+    amplitudes : ndarray, shape (n_blocks, n_orders)
+        Order amplitudes in ``unit``, ``scaling`` peak or rms.
+    overall : ndarray, shape (n_blocks,)
+        RMS of the (mean-removed) signal over each block's time span. [unit]
+    order_axis : ndarray, shape (n_bins,)
+        Orders of the full order spectra. [1]
+    order_spectra : ndarray, shape (n_blocks, n_bins)
+        Full order amplitude spectra. [unit]
+    channel, unit, scaling, window : str
+    parameters : mapping
+        ``samples_per_rev``, ``revs_per_block``, ``overlap``, ``min_speed``...
+    """
+
+    time: np.ndarray
+    speed: np.ndarray
+    orders: np.ndarray
+    amplitudes: np.ndarray
+    overall: np.ndarray
+    order_axis: np.ndarray
+    order_spectra: np.ndarray
+    channel: str
+    unit: str
+    scaling: str
+    window: str
+    parameters: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        for name in ("time", "speed", "orders", "amplitudes", "overall", "order_axis",
+                     "order_spectra"):
+            object.__setattr__(self, name, _frozen(getattr(self, name), np.float64))
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    @property
+    def speed_hz(self) -> np.ndarray:
+        """Shaft speed in rev/s (= the frequency of order 1). [Hz]"""
+        return self.speed / (2.0 * math.pi)
+
+    def to_frame(self):
+        """One row per block: ``time_s``, ``speed_rad_s``, ``overall``, ``order_<o>``."""
+        import pandas as pd
+
+        cols = {"time_s": self.time, "speed_rad_s": self.speed, "overall": self.overall}
+        for j, o in enumerate(self.orders):
+            cols[f"order_{o:g}"] = self.amplitudes[:, j]
+        df = pd.DataFrame(cols)
+        df.attrs.update(channel=self.channel, unit=self.unit, scaling=self.scaling,
+                        parameters=dict(self.parameters))
+        return df
+
+    def plot(self, ax=None):
+        """Order amplitudes and overall level against shaft speed; returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        ax.plot(self.speed, self.overall, "k-", label="overall (rms)")
+        for j, o in enumerate(self.orders):
+            ax.plot(self.speed, self.amplitudes[:, j], label=f"order {o:g} ({self.scaling})")
+        ax.set_xlabel("shaft speed [rad/s]")
+        ax.set_ylabel(f"{self.channel} [{self.unit}]")
+        ax.legend()
+        return ax
+
+
+def order_analysis(x, angle, fs, *, orders=(1, 2, 3), revs_per_block=8, overlap=0.5,
+                   samples_per_rev=None, min_speed=None, window="hann", scaling="peak",
+                   channel="", unit="") -> OrderResult:
+    """Computed order tracking of a run-up with the encoder angle as the tachometer.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        Vibration channel (e.g. ``accel_bearing_y``). [unit]
+    angle : array_like, shape (n,)
+        Shaft angle on the same clock (encoder, quantised is fine); it must move in one
+        direction overall. [rad]
+    fs : float
+        Sample rate. [Hz]
+    orders : sequence of float
+        Orders to report; each ``order * revs_per_block`` must be an integer (a bin).
+    revs_per_block : int
+        Revolutions per analysis block; the order resolution is ``1 / revs_per_block``.
+    overlap : float
+        Block overlap fraction in [0, 1).
+    samples_per_rev : int, optional
+        Angle-domain samples per revolution; default a power of two at least
+        ``fs / n_min`` (no down-sampling at the slowest analysed speed ``n_min`` [rev/s])
+        and at least 8 x the highest order.
+    min_speed : float, optional
+        Blocks slower than this are dropped; default 5 % of the top speed. [rad/s]
+    window : str
+        Block window; ``"hann"``.
+    scaling : {"peak", "rms"}
+        Order amplitude scaling.
+    channel, unit : str
+        Carried into the result.
+
+    Returns
+    -------
+    OrderResult
+
+    Notes
+    -----
+    The angle is smoothed (zero-phase 2nd-order Butterworth at ``fs / 20``) to undo the
+    count staircase, made monotonic, and inverted to ``t(theta)``; ``x`` is then
+    resampled (cubic spline) at equal angle steps ``2 pi / samples_per_rev``. In the
+    angle domain an order is a fixed "frequency", so each block's Hann-windowed FFT
+    gives order amplitudes ``2 |X_k| / sum(w)`` at ``k = order * revs_per_block``
+    without the smearing a time-domain FFT has during a run-up. Content above
+    ``samples_per_rev / 2`` orders is low-pass filtered out before resampling when the
+    angle-domain rate at ``n_min`` is below ``fs``.
+
+    References
+    ----------
+    .. [1] K. R. Fyfe and E. D. S. Munck, "Analysis of computed order tracking",
+       Mech. Syst. Signal Process. 11(2), 187-205, 1997.
+    """
+    fs = _check_fs(fs)
+    x = _check_signal(x)
+    theta = _check_signal(angle, "angle")
+    if theta.size != x.size:
+        raise ParameterError(f"angle has {theta.size} samples and x {x.size}; they must match")
+    if scaling not in ("peak", "rms"):
+        raise ParameterError(f"scaling must be 'peak' or 'rms', got {scaling!r}")
+    if not 0 <= overlap < 1:
+        raise ParameterError(f"overlap must be in [0, 1), got {overlap}")
+    revs_per_block = int(revs_per_block)
+    if revs_per_block < 1:
+        raise ParameterError(f"revs_per_block must be >= 1, got {revs_per_block}")
+    orders = np.atleast_1d(np.asarray(orders, dtype=np.float64))
+    bins = orders * revs_per_block
+    if np.any(orders <= 0) or np.any(np.abs(bins - np.round(bins)) > 1e-9):
+        raise ParameterError(
+            f"orders {orders.tolist()} must be positive multiples of 1/revs_per_block "
+            f"(1/{revs_per_block})",
+            hint="choose revs_per_block so that order * revs_per_block is an integer",
+        )
+    bins = np.round(bins).astype(int)
+    from .signal import butter_filter  # lazy: signal imports nothing from here
+
+    theta = theta - theta[0]
+    if theta[-1] < 0:
+        theta = -theta
+    t = np.arange(x.size) / fs
+    smooth = butter_filter(theta, fs, fs / 20.0, order=2)
+    mono = np.maximum.accumulate(smooth)
+    keep = np.concatenate(([True], np.diff(mono) > 0))
+    th_k, t_k = mono[keep], t[keep]
+    total_rev = (th_k[-1] - th_k[0]) / (2 * math.pi)
+    if th_k.size < 4 or total_rev < revs_per_block:
+        raise ParameterError(
+            f"the shaft turns {total_rev:.3g} rev; a block needs {revs_per_block}",
+            hint="use a longer run-up or fewer revs_per_block",
+        )
+    inst = np.gradient(smooth, 1.0 / fs)
+    top = float(np.percentile(np.abs(inst), 99.5))
+    min_speed = 0.05 * top if min_speed is None else float(min_speed)
+    if min_speed <= 0:
+        raise ParameterError(f"min_speed must be > 0 rad/s, got {min_speed}")
+    n_min = min_speed / (2 * math.pi)
+    if samples_per_rev is None:
+        need = max(8.0 * orders.max(), fs / n_min)
+        samples_per_rev = int(2 ** math.ceil(math.log2(need)))
+        samples_per_rev = min(samples_per_rev, 2**16)
+    samples_per_rev = int(samples_per_rev)
+    if samples_per_rev < 2 * orders.max() + 2:
+        raise ParameterError(
+            f"samples_per_rev ({samples_per_rev}) too small for order {orders.max():g}",
+            hint="use at least 2 * max(orders) + 2",
+        )
+    xs = x - x.mean()
+    angle_rate_min = samples_per_rev * n_min
+    if angle_rate_min < fs:
+        cut = 0.4 * angle_rate_min
+        if cut < fs / 2:
+            xs = butter_filter(xs, fs, cut, order=4)
+    from scipy.interpolate import CubicSpline
+
+    dtheta = 2 * math.pi / samples_per_rev
+    grid = np.arange(th_k[0], th_k[-1], dtheta)
+    t_grid = np.interp(grid, th_k, t_k)
+    x_grid = CubicSpline(t, xs)(t_grid)
+    block = revs_per_block * samples_per_rev
+    hop = max(1, int(round(block * (1 - overlap))))
+    if grid.size < block:
+        raise ParameterError("record shorter than one block", hint="lower revs_per_block")
+    starts = np.arange(0, grid.size - block + 1, hop)
+    w = _window(window, block)
+    gain = w.sum() / 2.0
+    rows, times, speeds, overall = [], [], [], []
+    for s in starts:
+        ta, tb = t_grid[s], t_grid[s + block - 1]
+        if tb <= ta:
+            continue
+        spd = (block - 1) * dtheta / (tb - ta)
+        if spd < min_speed:
+            continue
+        seg = x_grid[s : s + block]
+        spec = np.abs(np.fft.rfft((seg - seg.mean()) * w)) / gain
+        if scaling == "rms":
+            spec = spec / math.sqrt(2.0)
+        rows.append(spec)
+        times.append(0.5 * (ta + tb))
+        speeds.append(spd)
+        ia, ib = int(math.ceil(ta * fs)), int(math.floor(tb * fs)) + 1
+        raw = x[ia:ib] - x[ia:ib].mean()
+        overall.append(math.sqrt(float(np.mean(raw**2))) if raw.size else float("nan"))
+    if not rows:
+        raise ParameterError(
+            f"no block reaches min_speed {min_speed:g} rad/s", hint="lower min_speed"
+        )
+    spectra = np.array(rows)
+    sign = 1.0 if angle[-1] >= angle[0] else -1.0
+    return OrderResult(
+        np.array(times), sign * np.array(speeds), orders, spectra[:, bins], np.array(overall),
+        np.arange(spectra.shape[1]) / revs_per_block, spectra, channel, unit, scaling,
+        _window_name(window),
+        {"fs": fs, "samples_per_rev": samples_per_rev, "revs_per_block": revs_per_block,
+         "overlap": overlap, "min_speed": min_speed},
+    )
