@@ -1,0 +1,326 @@
+"""Firmware: FFC step timing, PPF/MIPPF mapping and ramp, P/PD controller updates."""
+
+import math
+
+import numpy as np
+import pytest
+
+from vibelab.drive.firmware import (
+    U_MAX,
+    ControllerConfig,
+    ControllerState,
+    FfcProgram,
+    FirmwareTiming,
+    PpfConfig,
+    PpfState,
+    PulseTrain,
+    achieved_velocity,
+    controller_update,
+    ffc_constant_velocity,
+    ffc_jump,
+    ffc_ramp,
+    ffc_steps,
+    mippf_signal,
+    ppf_pulse_frequency,
+    ppf_pulses,
+    ppf_ramp_update,
+    ppf_velocity,
+    pulse_angle,
+    ramp_pulse_times,
+    realise_intervals,
+    run_ppf,
+)
+from vibelab.errors import ParameterError
+
+FULL = 2 * math.pi / 200  # one full step of a 200 step/rev motor [rad]
+IDEAL = FirmwareTiming.ideal()
+
+
+# ----------------------------------------------------------------------------- timing
+def test_achieved_velocity_reproduces_thesis_table_5_1():
+    # Thesis Table 5-1: FFC set-point and the difference to the measured velocity (full
+    # steps, ATmega FFC). The "Experimental Value" column is rounded to 3 figures (19.8 for
+    # a difference of 0.25), so the "Difference" column is the reference.
+    setpoint = np.array([2, 5, 10, 20, 30, 40.0])
+    difference = np.array([1e-4, 1e-3, 0.03, 0.25, 0.53, 0.83])
+    shortfall = setpoint - achieved_velocity(setpoint, FULL)
+    # a one-parameter overhead model (plus the 4 us timer) of a filtered-derivative
+    # measurement: within 0.025 rad/s at every set-point (the worst is 10 rad/s)
+    assert np.max(np.abs(shortfall - difference)) < 0.025
+    # the shortfall grows with the square of the speed: omega^2 t_o / alpha (eq. 5.1's growth)
+    assert np.all(np.diff(shortfall) > 0)
+    # closed form v - alpha / (alpha / v + t_o + dq), the timer rounding dq within +/- 2 us
+    v = setpoint
+    lo = v - FULL / (FULL / v + 18e-6 - 2e-6)
+    hi = v - FULL / (FULL / v + 18e-6 + 2e-6)
+    assert np.all((lo - 1e-12 <= shortfall) & (shortfall <= hi + 1e-12))
+
+
+def test_achieved_velocity_is_odd_and_exact_without_overhead():
+    v = np.array([-40.0, -3.0, 0.0, 3.0, 40.0])
+    got = achieved_velocity(v, FULL)
+    assert got[2] == 0.0
+    np.testing.assert_allclose(got[:2], -got[:-3:-1])
+    np.testing.assert_allclose(achieved_velocity(v, FULL, IDEAL), v, rtol=1e-15)
+
+
+def test_realise_intervals_rounds_to_the_timer_and_adds_the_overhead():
+    t = np.linspace(1e-4, 1e-2, 997)
+    timing = FirmwareTiming(timer_resolution_s=4e-6, loop_overhead_s=18e-6)
+    real = realise_intervals(t, timing)
+    ticks = (real - 18e-6) / 4e-6
+    np.testing.assert_allclose(ticks, np.round(ticks), atol=1e-6)  # whole timer ticks
+    assert np.max(np.abs(real - 18e-6 - t)) <= 2e-6 + 1e-15  # rounding: within half a tick
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: realise_intervals([-1e-3]), "finite and >= 0"),
+        (lambda: FirmwareTiming(timer_resolution_s=-1), "timer_resolution_s"),
+        (lambda: FirmwareTiming(loop_overhead_s=float("nan")), "loop_overhead_s"),
+        (lambda: pulse_angle(0), "positive"),
+        (lambda: ramp_pulse_times(0, 10, 0, FULL), "ramp rate"),
+        (lambda: ramp_pulse_times(-1, 10, 5, FULL), "v0"),
+        (lambda: FfcProgram(FULL).hold(1.0), "exactly one of"),
+        (lambda: FfcProgram(FULL).hold(1.0, 1.0, steps=3), "exactly one of"),
+        (lambda: FfcProgram(FULL).hold(1.0, steps=2.5), "whole number"),
+        (lambda: FfcProgram(FULL).hold(0.0, steps=2), "rest"),
+        (lambda: FfcProgram(FULL).hold("x", 1.0), "velocity must be a number"),
+        (lambda: FfcProgram(FULL).hold(5, 0.1).ramp(-5, 100), "passes through zero"),
+        (lambda: FfcProgram(FULL).rest(-1), "duration"),
+        (lambda: FfcProgram(0.0), "alpha"),
+        (lambda: PulseTrain([1.0, 0.5], [1, 1], [], [], FULL, 1.0), "sorted"),
+        (lambda: PulseTrain([1.0], [1, 1], [], [], FULL, 1.0), "same length"),
+    ],
+)
+def test_ffc_errors_name_the_parameter(call, match):
+    with pytest.raises(ParameterError, match=match):
+        call()
+
+
+# ----------------------------------------------------------------------------- FFC
+def test_pulse_angle_divides_the_full_step():
+    assert pulse_angle(200) == pytest.approx(math.radians(1.8))
+    for m in (1, 2, 8, 16):
+        assert pulse_angle(200, m) * m == pytest.approx(math.radians(1.8))
+
+
+def test_ffc_steps_moves_n_steps_at_the_set_point():
+    # thesis displacement validation: 200 steps at 1 rad/s = one revolution, 2 pi rad
+    train = ffc_steps(200, 1.0, FULL, IDEAL)
+    assert train.n_pulses == 200
+    assert train.angle_at(train.t_end) == pytest.approx(2 * math.pi)
+    np.testing.assert_allclose(np.diff(train.times), FULL / 1.0, rtol=1e-12)
+    # the command is 1 rad/s while moving, 0 after the last interval
+    assert train.command_at(0.5 * train.t_end) == 1.0
+    assert train.command_at(train.t_end + 1e-9) == 0.0
+    assert train.t_end == pytest.approx(200 * FULL)
+
+
+def test_ffc_constant_velocity_real_timing_is_slower_by_the_overhead():
+    train = ffc_constant_velocity(40.0, 0.5, FULL)
+    rate = FULL / np.diff(train.times)
+    np.testing.assert_allclose(rate, achieved_velocity(40.0, FULL), rtol=1e-12)
+    assert train.command_at(0.1) == 40.0  # the set-point, not the achieved velocity
+
+
+def test_ramp_pulse_times_match_avr446_exact_counter_values():
+    # domain-facts 6.2 (AVR446 appendix 5.1): a = 1000 steps/s^2, 1 MHz timer:
+    # exact counter values 44721, 18524, 14214, 11983, 10557
+    t = ramp_pulse_times(0.0, 1000.0, 1000.0, 1.0)
+    c = np.round(np.diff(t[:6]) * 1e6)
+    np.testing.assert_array_equal(c, [44721, 18524, 14214, 11983, 10557])
+
+
+def test_ramp_pulses_lie_on_the_ideal_parabola_and_reach_the_end_velocity():
+    v0, v1, a = 5.0, 30.0, 200.0
+    t = ramp_pulse_times(v0, v1, a, FULL)
+    n = np.arange(t.size)
+    np.testing.assert_allclose(v0 * t + 0.5 * a * t**2, n * FULL, rtol=1e-10, atol=1e-12)
+    # the ramp lasts (v1 - v0) / a to within one pulse interval at v1
+    assert (v1 - v0) / a - FULL / v1 <= t[-1] <= (v1 - v0) / a
+    # deceleration: the same parabola with a < 0
+    td = ramp_pulse_times(v1, v0, a, FULL)
+    nd = np.arange(td.size)
+    np.testing.assert_allclose(v1 * td - 0.5 * a * td**2, nd * FULL, rtol=1e-10, atol=1e-12)
+
+
+def test_ffc_ramp_command_follows_the_linear_profile():
+    train = ffc_ramp(0.0, 40.0, 100.0, FULL, IDEAL, hold_s=0.2)
+    t = np.linspace(0.05, 0.39, 50)
+    # the command is the mean velocity of the interval in progress: within one interval's
+    # velocity change (a * alpha / v, at most ~0.2 rad/s here... 1 rad/s at the slow start)
+    np.testing.assert_allclose(train.command_at(t), 100.0 * t, atol=1.0)
+    assert train.command_at(0.5) == 40.0
+    # angle: a^2 t^2 / 2 on the ramp, to within one pulse
+    assert abs(train.angle_at(0.3) - 0.5 * 100 * 0.3**2) <= FULL
+
+
+def test_ffc_ramp_down_to_rest_and_negative_direction():
+    train = FfcProgram(FULL, IDEAL).hold(-20.0, 0.1).ramp(0.0, 200.0).build()
+    assert set(train.directions) == {-1.0}
+    assert train.command_velocity[-1] == 0.0
+    # stopping distance v^2 / (2 a) = 1 rad after the hold, to within one pulse
+    hold_angle = -round(0.1 * 20 / FULL) * FULL
+    assert abs(train.angle_at(train.t_end) - (hold_angle - 1.0)) <= FULL
+
+
+def test_ffc_jump_changes_the_interval_in_one_step():
+    train = ffc_jump(5.0, 25.0, FULL, hold0_s=0.1, hold1_s=0.1, timing=IDEAL)
+    v = FULL / np.diff(train.times)
+    n0 = round(0.1 * 5 / FULL)
+    np.testing.assert_allclose(v[: n0 - 1], 5.0)
+    np.testing.assert_allclose(v[n0 - 1:], 25.0)  # the interval after the last v0 pulse
+    # from rest: the first two pulses are already alpha / v1 apart
+    train0 = ffc_jump(0.0, 25.0, FULL, hold0_s=0.05, hold1_s=0.1, timing=IDEAL)
+    assert train0.times[0] == pytest.approx(0.05)
+    np.testing.assert_allclose(FULL / np.diff(train0.times), 25.0)
+
+
+def test_ffc_jump_with_approach_ramp_and_direction_change_stops_first():
+    train = ffc_jump(10.0, 20.0, FULL, hold0_s=0.1, hold1_s=0.1, timing=IDEAL,
+                     approach_rate=100.0)
+    assert train.command_at(0.05) < 10.0 and train.command_at(0.15) == 10.0
+    rev = FfcProgram(FULL, IDEAL).hold(10.0, 0.05).hold(-10.0, 0.05).build()
+    gap = np.diff(rev.times)[np.argmax(np.diff(rev.directions) != 0)]
+    assert gap == pytest.approx(FULL / 10.0)  # the reversal waits one interval, then reverses
+    assert rev.steps_at(rev.t_end) == 0
+
+
+def test_pulse_train_frame_and_plot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    train = ffc_steps(10, 2.0, FULL, IDEAL)
+    df = train.to_frame()
+    assert list(df.columns) == ["time_s", "direction", "command_velocity"]
+    assert len(df) == 10
+    assert train.plot() is not None
+
+
+# ----------------------------------------------------------------------------- PPF
+def test_ppf_velocity_is_linear_with_a_dead_zone_and_saturates():
+    cfg = PpfConfig(omega_max_rad_s=60.0, dead_zone=500.0, gain=1.0)
+    u = np.array([-40000, -U_MAX, -501, -500, 0, 500, 501, U_MAX / 2, U_MAX, 40000])
+    v = ppf_velocity(u, cfg)
+    np.testing.assert_allclose(v[[3, 4, 5]], 0.0)  # inside the dead-zone
+    assert v[6] == pytest.approx(60.0 * 501 / U_MAX)  # the line through the origin
+    assert v[7] == pytest.approx(30.0)
+    assert v[8] == v[9] == 60.0 and v[0] == v[1] == -60.0  # saturation
+    np.testing.assert_allclose(ppf_pulse_frequency(U_MAX, cfg, FULL), 60.0 / FULL)
+    # K_PPF scales the whole line
+    assert ppf_velocity(U_MAX, PpfConfig(omega_max_rad_s=60.0, gain=0.5)) == pytest.approx(30)
+
+
+def test_ppf_ramp_spreads_a_jump_over_alpha_rate_updates():
+    cfg = PpfConfig(alpha_rate=25.0)
+    st = PpfState()
+    trace = []
+    for _ in range(30):
+        st = ppf_ramp_update(st, 30000, cfg)
+        trace.append(st.u)
+    trace = np.array(trace)
+    np.testing.assert_allclose(trace[:25], 30000 * np.arange(1, 26) / 25)  # linear
+    assert np.all(trace[24:] == 30000)
+    # reversing mid-ramp: a new increment from where the ramp is
+    st = ppf_ramp_update(PpfState(u=10000, target=30000, increment=1200), -30000, cfg)
+    assert st.increment == pytest.approx(-40000 / 25) and st.u == pytest.approx(10000 - 1600)
+
+
+def test_ppf_ramp_rate_is_close_to_thesis_tables_5_4_and_5_5():
+    # MIPPF switch +30000 -> -30000 (thesis section 4.2.3); the ramp's velocity slope with
+    # the 10 ms update period, vs the measured accelerations of Tables 5-4 / 5-5.
+    for omega_max, alpha_rate, measured in ((58.0, 25.0, 400.0), (64.0, 35.0, 300.0)):
+        cfg = PpfConfig(omega_max_rad_s=omega_max, alpha_rate=alpha_rate)
+        dv = float(ppf_velocity(30000, cfg) - ppf_velocity(-30000, cfg))
+        slope = dv / (alpha_rate * cfg.ramp_period_s)
+        # measured values come from filtered, differentiated encoder data (and the thesis
+        # blames timing issues of the three-stage chain): agreement within 15 % is all
+        # this ramp model can claim.
+        assert slope == pytest.approx(measured, rel=0.15)
+
+
+def test_ppf_pulses_fire_when_the_current_period_is_reached():
+    p, last = ppf_pulses(0.0, 0.1, 10.0, None, FULL, IDEAL)
+    np.testing.assert_allclose(np.diff(p), FULL / 10.0)
+    assert p[0] == 0.0 and last == p[-1]
+    # faster command: the pending pulse fires at once if its new period has passed
+    p2, _ = ppf_pulses(last + 0.004, 0.2, 20.0, last, FULL, IDEAL)
+    assert p2[0] == pytest.approx(last + 0.004)
+    # slower command: it waits the new period from the last pulse
+    p3, _ = ppf_pulses(last + 0.001, 0.2, 5.0, last, FULL, IDEAL)
+    assert p3[0] == pytest.approx(last + FULL / 5.0)
+    assert ppf_pulses(0.0, 1.0, 0.0, None, FULL)[0].size == 0
+
+
+def test_run_ppf_integrates_the_ramped_velocity():
+    cfg = PpfConfig(omega_max_rad_s=50.0, alpha_rate=10.0, dead_zone=0.0)
+    t, u = mippf_signal(1.0, [(0.1, 20000), (0.6, -20000)])
+    assert t[1] - t[0] == pytest.approx(0.01)
+    train, (st, uv) = run_ppf(t, u, cfg, FULL, 1.0, IDEAL)
+    # the pulses integrate the PPF's velocity: the angle equals the integral of the command
+    # to within one pulse per velocity change (each change restarts a partial interval)
+    grid = np.linspace(0, 1.0, 200001)
+    integral = np.trapezoid(train.command_at(grid), grid)
+    changes = np.count_nonzero(np.diff(train.command_velocity))
+    assert abs(train.angle_at(1.0) - integral) <= FULL * (changes + 1)
+    assert train.command_at(0.5) == pytest.approx(50.0 * 20000 / U_MAX)
+    assert train.command_at(0.95) == pytest.approx(-50.0 * 20000 / U_MAX)
+    with pytest.raises(ParameterError, match="same length"):
+        run_ppf([0.0, 0.1], [1.0], cfg, FULL, 1.0)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"alpha_rate": 0.5}, "alpha_rate must be >= 1"),
+        ({"dead_zone": 40000}, "dead_zone must be below"),
+        ({"omega_max_rad_s": 0}, "omega_max_rad_s"),
+        ({"ramp_period_s": -1}, "ramp_period_s"),
+    ],
+)
+def test_ppf_config_errors(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        PpfConfig(**kwargs)
+
+
+def test_mippf_signal_holds_values_between_changes():
+    t, u = mippf_signal(0.1, [(0.05, 123.4)], send_period_s=0.01)
+    assert t.size == 10
+    np.testing.assert_array_equal(u, [0] * 5 + [123] * 5)
+    with pytest.raises(ParameterError, match="send_period_s"):
+        mippf_signal(1.0, [], send_period_s=0)
+
+
+# ----------------------------------------------------------------------------- FBC
+def test_p_controller_is_proportional_and_saturates():
+    cfg = ControllerConfig(kind="p", kp=2.5)
+    u, st = controller_update(cfg, ControllerState(), 1000, 200)
+    assert u == 2000 and st.previous_error == 800
+    u, _ = controller_update(cfg, st, 100000, 0)
+    assert u == U_MAX
+    u, _ = controller_update(cfg, st, -100000, 0)
+    assert u == -U_MAX
+
+
+def test_pd_controller_adds_the_change_of_error():
+    cfg = ControllerConfig(kind="pd", kp=2.0, kd=5.0)
+    u1, st = controller_update(cfg, ControllerState(), 1000, 0)
+    assert u1 == 2000  # no derivative on the first update
+    u2, st = controller_update(cfg, st, 1000, 300)
+    assert u2 == round(2.0 * 700 + 5.0 * (700 - 1000))
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"kind": "pid"}, "'p' or 'pd'"),
+        ({"kind": "p", "kd": 1.0}, "no derivative gain"),
+        ({"kp": -1}, "kp"),
+        ({"feedback_rate_hz": 0}, "feedback_rate_hz"),
+    ],
+)
+def test_controller_config_errors(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        ControllerConfig(**kwargs)
