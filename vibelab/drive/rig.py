@@ -1,0 +1,1012 @@
+"""The drive in software: parameters, step schedule, state, trajectory and :func:`simulate`.
+
+``system="motor"`` is the stepper alone (the thesis's "PMSM" runs); ``system="drive"``
+the stepper with coupling, ball screw and carriage (the "FDS"). The models are in
+:mod:`vibelab.drive.stepper`, :mod:`vibelab.drive.driver` and
+:mod:`vibelab.drive.ballscrew`; the integrator in :mod:`vibelab.drive._kernel` (a
+numba-compiled fixed-step loop; the step size is justified in ``docs/simulator.md``).
+
+Typical use, closed loop in chunks of the feedback period::
+
+    params = DriveParams.from_rig(thesis_rig(), system="drive")
+    traj = simulate(params, sched, 0.01)
+    traj2 = simulate(params, sched2, 0.02, initial_state=traj.final_state, t_start=traj.t_end)
+
+Chunked simulation equals one long run to floating-point precision: the integrator
+works on the global grid ``k dt`` and carries its whole state (including the chopper's
+PWM state and the energy counters) in :class:`DriveState`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError, SimulationError
+from . import _kernel as K
+from .ballscrew import (
+    first_lateral_frequency,
+    lateral_modal_mass,
+    screw_inertia,
+    shaft_polar_moment,
+)
+from .driver import (
+    CHOPPER_MODES,
+    CHOPPERS,
+    DECAYS,
+    MICROSTEPS,
+    current_table,
+    rest_electrical_angle,
+)
+from .stepper import small_signal_stiffness
+
+__all__ = [
+    "SYSTEMS",
+    "DEFAULT_DT_S",
+    "DriveParams",
+    "StepSchedule",
+    "DriveState",
+    "Trajectory",
+    "simulate",
+]
+
+SYSTEMS = ("motor", "drive")
+
+#: Default integration step of the averaged / ideal / none choppers [s] (see
+#: ``docs/simulator.md``: converged to < 0.1 % in ringing frequency and < 0.5 % of a
+#: full step in angle against a 2.5 us reference).
+DEFAULT_DT_S = 20e-6
+#: Steps per PWM period of the switching chopper.
+SWITCHING_STEPS_PER_PERIOD = 40
+
+_CHOPPER_CODES = {"averaged": K.CH_AVERAGED, "switching": K.CH_SWITCHING,
+                  "ideal": K.CH_IDEAL, "none": K.CH_NONE}
+
+
+# --------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class DriveParams:
+    """Every physical parameter of the simulated drive, in SI.
+
+    Build it with :meth:`from_rig`; change any field with ``overrides`` there or with
+    :meth:`replace`. Values the rig does not give take the typical values documented
+    per field (marked *assumed*, with their source); they are what the thesis does not
+    report. Screw fields are ``None`` when the rig has no ``[screw]``; they are unused
+    when ``system == "motor"``.
+    """
+
+    system: str  #: "motor" (stepper alone) or "drive" (stepper + screw + carriage)
+    # ---- motor (rig [motor])
+    steps_per_rev: int  #: full steps per revolution [1]
+    resistance_ohm: float  #: phase resistance R [ohm]
+    inductance_h: float  #: phase inductance L [H]
+    torque_constant_nm_per_a: float  #: K_m = T_H / (sqrt(2) I_rated) [N m/A]
+    rated_current_a: float  #: rated phase current [A]
+    supply_voltage_v: float  #: driver bus voltage; the phase voltage saturates at it [V]
+    #: rotor inertia [kg m^2]; assumed 4.8e-5 (480 g cm^2, 382 oz-in NEMA 23 datasheets)
+    rotor_inertia_kg_m2: float = 4.8e-5
+    #: rotor viscous friction B [N m s/rad]; assumed 2e-3 (a few percent ring-down damping)
+    motor_viscous_nm_s_per_rad: float = 2.0e-3
+    #: rotor bearing Coulomb friction [N m]; assumed 5e-3 (~0.2 % of T_H, two ball bearings)
+    motor_coulomb_nm: float = 5.0e-3
+    #: detent torque amplitude T_d [N m]; assumed 5 % of T_H (Zribi & Chiasson: 5-10 %)
+    detent_torque_nm: float = 0.135
+    load_torque_nm: float = 0.0  #: constant external torque on the motor shaft [N m]
+    #: width of the smooth sign of every Coulomb term (stepper.smooth_sign) [rad/s]
+    coulomb_smoothing_rad_s: float = 0.05
+    # ---- driver (rig [driver])
+    microsteps: int = 1  #: microsteps per full step; one STEP pulse = one microstep
+    current_a: float = 3.0  #: current set-point I (DriverSpec.current_a, else rated) [A]
+    standstill_current_fraction: float = 1.0  #: set-point factor at standstill (1: none)
+    #: time without pulses after which the standstill reduction applies [s]; assumed 0.5
+    standstill_delay_s: float = 0.5
+    enabled: bool = True  #: driver enabled; False: every set-point is zero
+    #: PWM chopping frequency [Hz]; assumed 20 kHz (TB6560 boards: tens of kHz)
+    chopper_frequency_hz: float = 20e3
+    decay: str = "mixed"  #: "slow", "fast" or "mixed" (switching chopper)
+    #: share of the off time in fast decay for "mixed"; assumed 0.25 (TB6560 DCY 25 %)
+    fast_decay_fraction: float = 0.25
+    chopper_mode: str = "fixed_frequency"  #: "fixed_frequency" (TB6560) or "fixed_off_time"
+    off_time_s: float = 25e-6  #: off time of the fixed-off-time chopper [s]
+    #: time constant of the averaged chopper's current loop [s]; default 1 PWM period
+    current_loop_time_constant_s: float = 50e-6
+    # ---- screw (rig [screw]); None without a screw
+    lead_m: float | None = None  #: lead [m]
+    screw_length_m: float | None = None  #: span between supports [m]
+    mounting: str | None = None  #: fixed-free | supported-supported | fixed-supported | fixed-fixed
+    screw_diameter_m: float | None = None  #: nominal diameter (inertia, mass) [m]
+    screw_root_diameter_m: float | None = None  #: root diameter (stiffness, bending) [m]
+    youngs_modulus_pa: float = 206e9  #: [Pa] (THK)
+    density_kg_m3: float = 7850.0  #: [kg/m^3] (THK)
+    shear_modulus_pa: float = 79.3e9  #: [Pa] (steel)
+    screw_inertia_kg_m2: float | None = None  #: rho pi d^4 L / 32 of the nominal d [kg m^2]
+    #: coupling inertia, split half to rotor, half to screw [kg m^2]; assumed 5e-6
+    coupling_inertia_kg_m2: float = 5e-6
+    #: coupling torsional stiffness K_C (eq. 3.1) [N m/rad]; assumed 1000 (small jaw /
+    #: bellows coupling catalogue order of magnitude)
+    coupling_stiffness_nm_per_rad: float = 1000.0
+    #: damping ratio of the torsional (coupling + screw) spring [1]; assumed 0.02 (the
+    #: thesis assumes 0; a little keeps the torsional mode from ringing forever)
+    torsional_damping_ratio: float = 0.02
+    #: screw bearing viscous damping C_BB (eq. 3.3) [N m s/rad]; assumed 5e-4
+    screw_bearing_viscous_nm_s_per_rad: float = 5e-4
+    #: screw bearing + seal dry drag [N m]; assumed 0.01 (preloaded thrust pair)
+    screw_bearing_coulomb_nm: float = 0.01
+    nut_efficiency: float = 0.9  #: forward nut efficiency eta (eq. 3.7) [1]
+    #: nut axial stiffness [N/m]; assumed 1.5e8 (150 N/um, small ball nut)
+    nut_axial_stiffness_n_per_m: float = 1.5e8
+    #: thrust bearing axial stiffness [N/m]; assumed 2e8 (angular-contact pair)
+    bearing_axial_stiffness_n_per_m: float = 2.0e8
+    axial_damping_ratio: float = 0.05  #: damping ratio of the axial spring [1]; assumed
+    carriage_mass_kg: float | None = None  #: carriage + nut + payload M_C (eq. 3.6) [kg]
+    #: linear bearing damping C_LB (eq. 3.6) [N s/m]; assumed 20
+    linear_bearing_damping_n_s_per_m: float = 20.0
+    linear_bearing_friction_n: float = 1.0  #: linear bearing dry friction [N]; assumed
+    carriage_start_m: float | None = None  #: nut distance from the motor-end bearing at t=0 [m]
+    # ---- lateral whirl and the structure the accelerometer sits on
+    lateral_frequency_hz: float | None = None  #: first bending mode (modal.theory) [Hz]
+    lateral_damping_ratio: float = 0.02  #: of the first bending mode [1]; assumed
+    #: unbalance eccentricity / bow e [m]; assumed 20 um (rolled-screw run-out order)
+    unbalance_eccentricity_m: float = 20e-6
+    lateral_modal_mass_kg: float | None = None  #: rho A L / 2 [kg]
+    support_force_fraction: float = 0.5  #: share of the modal force the bearing block takes
+    #: bearing block / frame mode seen by the accelerometer [Hz]; assumed 300
+    structure_frequency_hz: float = 300.0
+    structure_damping_ratio: float = 0.05  #: [1]; assumed
+    structure_mass_kg: float = 1.0  #: effective mass of the bearing block [kg]; assumed
+    #: force on the block per N m of motor reaction torque [N/(N m)]; assumed 5 (0.2 m lever)
+    reaction_force_per_torque_n_per_nm: float = 5.0
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_rig(cls, rig, system: str = "drive", **overrides) -> DriveParams:
+        """Parameters of a rig (``vibelab.io.rig.Rig`` or a path to a rig.toml).
+
+        Parameters
+        ----------
+        rig : Rig or str or os.PathLike
+            The apparatus; its ``[motor]`` is required, ``[screw]`` for ``"drive"``.
+        system : str
+            ``"motor"`` or ``"drive"``.
+        **overrides
+            Any field of :class:`DriveParams`, in SI (e.g. ``supply_voltage_v=36.0``).
+
+        Raises
+        ------
+        ParameterError
+            Unknown system or override, or ``"drive"`` without a ``[screw]``.
+        """
+        from ..io.rig import Rig, load_rig
+
+        if not isinstance(rig, Rig):
+            if not isinstance(rig, str | os.PathLike):
+                raise ParameterError(
+                    f"rig must be a vibelab.io.rig.Rig or a path, got {type(rig).__name__}"
+                )
+            rig = load_rig(rig)
+        if system not in SYSTEMS:
+            raise ParameterError(f"system = {system!r} is not 'motor' or 'drive'",
+                                 hint="use system='motor' (stepper alone) or 'drive'")
+        m = rig.motor
+        if m is None:
+            raise ParameterError("the rig has no [motor] section", path=rig.path,
+                                 hint="add the motor's datasheet values under [motor]")
+        d = rig.driver
+        defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+        kw = dict(
+            system=system,
+            steps_per_rev=m.steps_per_rev,
+            resistance_ohm=m.resistance_ohm,
+            inductance_h=m.inductance_h,
+            torque_constant_nm_per_a=m.torque_constant_nm_per_a,
+            rated_current_a=m.rated_current_a,
+            supply_voltage_v=m.supply_voltage_v,
+            rotor_inertia_kg_m2=_or(m.rotor_inertia_kg_m2, defaults["rotor_inertia_kg_m2"]),
+            motor_viscous_nm_s_per_rad=_or(m.damping_nm_s_per_rad,
+                                           defaults["motor_viscous_nm_s_per_rad"]),
+            motor_coulomb_nm=_or(m.coulomb_friction_nm, defaults["motor_coulomb_nm"]),
+            detent_torque_nm=_or(m.detent_torque_nm, 0.05 * m.holding_torque_nm),
+            microsteps=d.microsteps,
+            current_a=_or(d.current_a, m.rated_current_a),
+            standstill_current_fraction=d.standstill_current_fraction,
+            decay=d.decay,
+        )
+        f_chop = _or(d.chopper_frequency_hz, defaults["chopper_frequency_hz"])
+        kw["chopper_frequency_hz"] = f_chop
+        kw["current_loop_time_constant_s"] = 1.0 / f_chop
+        kw["off_time_s"] = 0.5 / f_chop
+        if d.fast_decay_fraction is not None:
+            kw["fast_decay_fraction"] = d.fast_decay_fraction
+        s = rig.screw
+        if s is not None:
+            d_root = s.effective_diameter_m
+            kw.update(
+                lead_m=s.lead_m,
+                screw_length_m=s.length_m,
+                mounting=s.mounting,
+                screw_diameter_m=s.diameter_m,
+                screw_root_diameter_m=d_root,
+                youngs_modulus_pa=s.youngs_modulus_pa,
+                density_kg_m3=s.density_kg_m3,
+                shear_modulus_pa=s.shear_modulus_pa,
+                nut_efficiency=s.nut_efficiency,
+                carriage_mass_kg=s.carriage_mass_kg,
+                carriage_start_m=0.5 * s.length_m,
+            )
+            for rig_key, key in (
+                ("coupling_inertia_kg_m2", "coupling_inertia_kg_m2"),
+                ("coupling_torsional_stiffness_nm_per_rad", "coupling_stiffness_nm_per_rad"),
+                ("nut_axial_stiffness_n_per_m", "nut_axial_stiffness_n_per_m"),
+                ("bearing_axial_stiffness_n_per_m", "bearing_axial_stiffness_n_per_m"),
+            ):
+                value = getattr(s, rig_key)
+                if value is not None:
+                    kw[key] = value
+        elif system == "drive":
+            raise ParameterError(
+                "system='drive' needs the rig's [screw] section", path=rig.path,
+                hint="add [screw] to the rig.toml, or simulate system='motor'",
+            )
+        valid = sorted(f.name for f in dataclasses.fields(cls))
+        unknown = sorted(set(overrides) - set(valid))
+        if unknown:
+            raise ParameterError(f"unknown DriveParams field(s) {unknown}",
+                                 hint=f"valid fields are {valid}")
+        kw.update(overrides)
+        return cls(**kw)
+
+    def replace(self, **changes) -> DriveParams:
+        """A copy with ``changes`` (fields of :class:`DriveParams`), validated again.
+
+        Derived screw values (screw inertia, lateral frequency, modal mass) are
+        recomputed from the geometry unless given in ``changes``.
+        """
+        valid = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - valid)
+        if unknown:
+            raise ParameterError(f"unknown DriveParams field(s) {unknown}",
+                                 hint=f"valid fields are {sorted(valid)}")
+        derived = ("screw_inertia_kg_m2", "lateral_frequency_hz", "lateral_modal_mass_kg")
+        base = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        geometry = {"screw_diameter_m", "screw_root_diameter_m", "screw_length_m", "mounting",
+                    "youngs_modulus_pa", "density_kg_m3"}
+        if geometry & set(changes):
+            for name in derived:
+                base[name] = None
+        base.update(changes)
+        return DriveParams(**base)
+
+    def __post_init__(self):
+        if self.system not in SYSTEMS:
+            raise ParameterError(f"system = {self.system!r} is not 'motor' or 'drive'")
+        if self.microsteps not in MICROSTEPS or isinstance(self.microsteps, bool):
+            raise ParameterError(f"microsteps = {self.microsteps!r} is not a driver step mode",
+                                 hint=f"use one of {list(MICROSTEPS)}")
+        if (isinstance(self.steps_per_rev, bool) or int(self.steps_per_rev) != self.steps_per_rev
+                or self.steps_per_rev < 4 or self.steps_per_rev % 4):
+            raise ParameterError(
+                f"steps_per_rev = {self.steps_per_rev!r} must be a positive multiple of 4",
+                hint="a two-phase hybrid stepper has 4 full steps per rotor tooth (200, 400)",
+            )
+        if self.decay not in DECAYS:
+            raise ParameterError(f"decay = {self.decay!r} is not a decay mode",
+                                 hint=f"use one of {list(DECAYS)}")
+        if self.chopper_mode not in CHOPPER_MODES:
+            raise ParameterError(f"chopper_mode = {self.chopper_mode!r} is not known",
+                                 hint=f"use one of {list(CHOPPER_MODES)}")
+        positive = ("resistance_ohm", "inductance_h", "torque_constant_nm_per_a",
+                    "rated_current_a", "supply_voltage_v", "rotor_inertia_kg_m2",
+                    "coulomb_smoothing_rad_s", "standstill_delay_s", "chopper_frequency_hz",
+                    "off_time_s", "current_loop_time_constant_s", "structure_frequency_hz",
+                    "structure_mass_kg")
+        non_negative = ("motor_viscous_nm_s_per_rad", "motor_coulomb_nm", "detent_torque_nm",
+                        "current_a", "structure_damping_ratio",
+                        "reaction_force_per_torque_n_per_nm")
+        for name in positive:
+            _check(name, getattr(self, name), lower=0.0, strict=True)
+        for name in non_negative:
+            _check(name, getattr(self, name), lower=0.0)
+        _check("load_torque_nm", self.load_torque_nm)
+        _check("standstill_current_fraction", self.standstill_current_fraction, lower=0.0,
+               upper=1.0)
+        _check("fast_decay_fraction", self.fast_decay_fraction, lower=0.0, upper=1.0)
+        if self.system == "drive":
+            needed = ("lead_m", "screw_length_m", "mounting", "screw_diameter_m",
+                      "screw_root_diameter_m", "carriage_mass_kg", "carriage_start_m")
+            missing = [n for n in needed if getattr(self, n) is None]
+            if missing:
+                raise ParameterError(
+                    f"system='drive' needs the screw field(s) {missing}",
+                    hint="build the parameters with DriveParams.from_rig from a rig with [screw]",
+                )
+        if self.lead_m is not None:
+            for name in ("lead_m", "screw_length_m", "screw_diameter_m",
+                         "screw_root_diameter_m", "youngs_modulus_pa", "density_kg_m3",
+                         "shear_modulus_pa", "carriage_mass_kg", "coupling_inertia_kg_m2",
+                         "coupling_stiffness_nm_per_rad", "nut_axial_stiffness_n_per_m",
+                         "bearing_axial_stiffness_n_per_m"):
+                _check(name, getattr(self, name), lower=0.0, strict=True)
+            for name in ("torsional_damping_ratio", "screw_bearing_viscous_nm_s_per_rad",
+                         "screw_bearing_coulomb_nm", "axial_damping_ratio",
+                         "linear_bearing_damping_n_s_per_m", "linear_bearing_friction_n",
+                         "lateral_damping_ratio", "unbalance_eccentricity_m",
+                         "support_force_fraction"):
+                _check(name, getattr(self, name), lower=0.0)
+            _check("nut_efficiency", self.nut_efficiency, lower=0.0, upper=1.0, strict=True)
+            _check("carriage_start_m", self.carriage_start_m, lower=0.0,
+                   upper=self.screw_length_m)
+            if self.screw_inertia_kg_m2 is None:
+                object.__setattr__(self, "screw_inertia_kg_m2", screw_inertia(
+                    self.screw_diameter_m, self.screw_length_m, self.density_kg_m3))
+            if self.lateral_frequency_hz is None:
+                object.__setattr__(self, "lateral_frequency_hz", first_lateral_frequency(
+                    self.screw_root_diameter_m, self.screw_length_m, self.mounting,
+                    self.youngs_modulus_pa, self.density_kg_m3))
+            if self.lateral_modal_mass_kg is None:
+                object.__setattr__(self, "lateral_modal_mass_kg", lateral_modal_mass(
+                    self.screw_diameter_m, self.screw_length_m, self.density_kg_m3))
+            for name in ("screw_inertia_kg_m2", "lateral_frequency_hz", "lateral_modal_mass_kg"):
+                _check(name, getattr(self, name), lower=0.0, strict=True)
+
+    # ------------------------------------------------------------------ derived values
+    @property
+    def rotor_teeth(self) -> int:
+        """``N_r = steps_per_rev / 4``. [1]"""
+        return self.steps_per_rev // 4
+
+    @property
+    def step_angle_rad(self) -> float:
+        """Full-step angle ``2 pi / steps_per_rev``. [rad]"""
+        return 2.0 * math.pi / self.steps_per_rev
+
+    @property
+    def microstep_angle_rad(self) -> float:
+        """Motor angle of one STEP pulse. [rad]"""
+        return self.step_angle_rad / self.microsteps
+
+    @property
+    def holding_torque_nm(self) -> float:
+        """``sqrt(2) K_m I_rated``: the two-phase-on peak static torque at rated current. [N m]"""
+        return math.sqrt(2.0) * self.torque_constant_nm_per_a * self.rated_current_a
+
+    @property
+    def peak_static_torque_nm(self) -> float:
+        """Peak of the static torque-angle curve at the set-point, without detent. [N m]
+
+        ``sqrt(2) K_m I`` in full step (two-phase-on), ``K_m I`` in microstep modes.
+        """
+        factor = math.sqrt(2.0) if self.microsteps == 1 else 1.0
+        return factor * self.torque_constant_nm_per_a * self.current_a
+
+    @property
+    def electrical_time_constant_s(self) -> float:
+        """``L / R``. [s]"""
+        return self.inductance_h / self.resistance_ohm
+
+    @property
+    def gamma_m_per_rad(self) -> float | None:
+        """Kinematic coupling ``gamma = lead / 2 pi`` (thesis eq. 3.5). [m/rad]"""
+        return None if self.lead_m is None else self.lead_m / (2.0 * math.pi)
+
+    @property
+    def motor_side_inertia_kg_m2(self) -> float:
+        """Inertia on the rotor node: rotor (+ half the coupling for the drive). [kg m^2]"""
+        if self.system == "drive":
+            return self.rotor_inertia_kg_m2 + 0.5 * self.coupling_inertia_kg_m2
+        return self.rotor_inertia_kg_m2
+
+    @property
+    def screw_side_inertia_kg_m2(self) -> float | None:
+        """Screw + half the coupling. [kg m^2]"""
+        if self.screw_inertia_kg_m2 is None:
+            return None
+        return self.screw_inertia_kg_m2 + 0.5 * self.coupling_inertia_kg_m2
+
+    @property
+    def total_inertia_kg_m2(self) -> float:
+        """All inertia seen by the rotor in the stiff limit (carriage reflected). [kg m^2]"""
+        j = self.motor_side_inertia_kg_m2
+        if self.system == "drive":
+            j += self.screw_side_inertia_kg_m2 + self.carriage_mass_kg * self.gamma_m_per_rad**2
+        return j
+
+    def holding_stiffness_nm_per_rad(self) -> float:
+        """Electromagnetic stiffness about the rest position of index 0. [N m/rad]
+
+        ``N_r (T_pk - 4 T_d)`` two-phase-on (full step), ``N_r (T_pk + 4 T_d)`` at the
+        one-phase-on index 0 of the microstep tables (:func:`small_signal_stiffness`).
+        """
+        return small_signal_stiffness(self.rotor_teeth, self.peak_static_torque_nm,
+                                      self.detent_torque_nm, two_phase_on=self.microsteps == 1)
+
+    # ------------------------------------------------------------------ kernel vector
+    def _vector(self) -> np.ndarray:
+        p = np.zeros(K.N_P)
+        p[K.P_R] = self.resistance_ohm
+        p[K.P_L] = self.inductance_h
+        p[K.P_KM] = self.torque_constant_nm_per_a
+        p[K.P_NR] = self.rotor_teeth
+        p[K.P_THOFF] = rest_electrical_angle(self.microsteps) / self.rotor_teeth
+        p[K.P_ISET] = self.current_a
+        p[K.P_V] = self.supply_voltage_v
+        p[K.P_JM] = self.motor_side_inertia_kg_m2
+        p[K.P_BM] = self.motor_viscous_nm_s_per_rad
+        p[K.P_TCM] = self.motor_coulomb_nm
+        p[K.P_TDET] = self.detent_torque_nm
+        p[K.P_TLOAD] = self.load_torque_nm
+        p[K.P_EPS] = self.coulomb_smoothing_rad_s
+        p[K.P_SSFRAC] = self.standstill_current_fraction
+        p[K.P_SSDELAY] = self.standstill_delay_s
+        p[K.P_ENABLED] = 1.0 if self.enabled else 0.0
+        p[K.P_TAUC] = self.current_loop_time_constant_s
+        p[K.P_TPWM] = 1.0 / self.chopper_frequency_hz
+        p[K.P_FF] = {"slow": 0.0, "fast": 1.0}.get(self.decay, self.fast_decay_fraction)
+        p[K.P_TOFF] = self.off_time_s
+        p[K.P_FIXEDOFF] = 1.0 if self.chopper_mode == "fixed_off_time" else 0.0
+        p[K.P_STEPANG] = self.step_angle_rad
+        p[K.P_USTEPANG] = self.microstep_angle_rad
+        # safe placeholders for the motor system (never used there)
+        p[K.P_JS] = p[K.P_KC] = p[K.P_GJP] = p[K.P_EA] = 1.0
+        p[K.P_KNUT] = p[K.P_KB] = p[K.P_LSCREW] = p[K.P_ETA] = p[K.P_GAMMA] = 1.0
+        p[K.P_MC] = p[K.P_WL] = p[K.P_MQ] = 1.0
+        p[K.P_XMIN] = 0.1
+        if self.system == "drive":
+            p[K.P_JS] = self.screw_side_inertia_kg_m2
+            p[K.P_KC] = self.coupling_stiffness_nm_per_rad
+            p[K.P_GJP] = self.shear_modulus_pa * shaft_polar_moment(self.screw_root_diameter_m)
+            p[K.P_EA] = self.youngs_modulus_pa * math.pi * self.screw_root_diameter_m**2 / 4
+            p[K.P_KNUT] = self.nut_axial_stiffness_n_per_m
+            p[K.P_KB] = self.bearing_axial_stiffness_n_per_m
+            p[K.P_FIXFIX] = 1.0 if self.mounting == "fixed-fixed" else 0.0
+            p[K.P_LSCREW] = self.screw_length_m
+            p[K.P_XMIN] = min(0.02, 0.25 * self.screw_length_m)
+            p[K.P_ZT] = self.torsional_damping_ratio
+            p[K.P_ZA] = self.axial_damping_ratio
+            p[K.P_CBB] = self.screw_bearing_viscous_nm_s_per_rad
+            p[K.P_TCB] = self.screw_bearing_coulomb_nm
+            p[K.P_ETA] = self.nut_efficiency
+            p[K.P_GAMMA] = self.gamma_m_per_rad
+            p[K.P_MC] = self.carriage_mass_kg
+            p[K.P_CLB] = self.linear_bearing_damping_n_s_per_m
+            p[K.P_FCL] = self.linear_bearing_friction_n
+            p[K.P_X0] = self.carriage_start_m
+            p[K.P_WL] = 2.0 * math.pi * self.lateral_frequency_hz
+            p[K.P_ZL] = self.lateral_damping_ratio
+            p[K.P_ECC] = self.unbalance_eccentricity_m
+            p[K.P_MQ] = self.lateral_modal_mass_kg
+            p[K.P_SUPFRAC] = self.support_force_fraction
+        p[K.P_WB] = 2.0 * math.pi * self.structure_frequency_hz
+        p[K.P_ZB] = self.structure_damping_ratio
+        p[K.P_MB] = self.structure_mass_kg
+        p[K.P_REACT] = self.reaction_force_per_torque_n_per_nm
+        return p
+
+
+def _or(value, default):
+    return default if value is None else value
+
+
+def _check(name, value, lower=None, upper=None, strict=False):
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"{name} must be finite, got {value!r}")
+    if lower is not None and (value <= lower if strict else value < lower):
+        raise ParameterError(f"{name} must be {'>' if strict else '>='} {lower}, got {value!r}",
+                             hint="DriveParams values are SI")
+    if upper is not None and value > upper:
+        raise ParameterError(f"{name} must be <= {upper}, got {value!r}")
+
+
+# --------------------------------------------------------------------------- schedule
+@dataclass(frozen=True)
+class StepSchedule:
+    """The STEP/DIR pulses the firmware sends to the driver.
+
+    Parameters
+    ----------
+    times : array_like
+        Pulse times, sorted (non-decreasing). [s]
+    directions : array_like or int
+        +1 or -1 per pulse (DIR line); a scalar applies to every pulse. [1]
+
+    Notes
+    -----
+    One pulse advances the driver by one microstep (``DriveParams.microsteps``), i.e.
+    the motor by ``DriveParams.microstep_angle_rad``. The simulator applies each pulse
+    exactly at its time (the integration step is split there).
+    """
+
+    times: np.ndarray
+    directions: np.ndarray = 1
+
+    def __post_init__(self):
+        t = np.array(self.times, dtype=np.float64).ravel()
+        if t.size and not np.all(np.isfinite(t)):
+            raise ParameterError("StepSchedule times must be finite",
+                                 hint="remove NaN/inf pulse times")
+        if t.size > 1 and np.any(np.diff(t) < 0):
+            raise ParameterError("StepSchedule times must be sorted",
+                                 hint="sort the pulse times (np.sort) before building the schedule")
+        d = np.asarray(self.directions)
+        if d.ndim == 0:
+            d = np.full(t.size, int(d), dtype=np.int64)
+        d = np.array(d, dtype=np.int64).ravel()
+        if d.size != t.size:
+            raise ParameterError(
+                f"StepSchedule has {t.size} time(s) but {d.size} direction(s)",
+                hint="give one direction per pulse, or one for all")
+        if d.size and not np.all(np.abs(d) == 1):
+            raise ParameterError("StepSchedule directions must be +1 or -1",
+                                 hint="the DIR line is +1 (forward) or -1 (reverse)")
+        t.flags.writeable = False
+        d.flags.writeable = False
+        object.__setattr__(self, "times", t)
+        object.__setattr__(self, "directions", d)
+
+    def __len__(self) -> int:
+        return self.times.size
+
+    @classmethod
+    def empty(cls) -> StepSchedule:
+        """No pulses (the motor holds its position)."""
+        return cls(np.zeros(0), np.zeros(0, dtype=np.int64))
+
+    @classmethod
+    def linear_ramp(cls, v0_rad_s: float, v1_rad_s: float, ramp_rate_rad_s2: float,
+                    pulse_angle_rad: float, t0: float = 0.0,
+                    hold_s: float = 0.0) -> StepSchedule:
+        """Ideal pulses of a linear velocity ramp (exact times, no firmware effects).
+
+        Parameters
+        ----------
+        v0_rad_s, v1_rad_s : float
+            Start and end velocity, ``0 <= v0 < v1``. [rad/s]
+        ramp_rate_rad_s2 : float
+            Acceleration. [rad/s^2]
+        pulse_angle_rad : float
+            Motor angle per pulse (``DriveParams.microstep_angle_rad``). [rad]
+        t0 : float
+            Time of the ramp start. [s]
+        hold_s : float
+            Time to continue at ``v1`` after the ramp. [s]
+
+        Notes
+        -----
+        Pulse ``n`` (1-based) at ``t_n = (-f0 + sqrt(f0^2 + 2 a n)) / a`` with
+        ``f0 = v0 / alpha`` and ``a`` the ramp in pulses/s^2 (domain-facts 6.2). The
+        firmware's timer and loop effects are in ``vibelab.drive.firmware``.
+        """
+        if not (0 <= v0_rad_s < v1_rad_s) or ramp_rate_rad_s2 <= 0 or pulse_angle_rad <= 0:
+            raise ParameterError(
+                "linear_ramp needs 0 <= v0_rad_s < v1_rad_s, ramp_rate_rad_s2 > 0 and "
+                f"pulse_angle_rad > 0, got {v0_rad_s}, {v1_rad_s}, {ramp_rate_rad_s2}, "
+                f"{pulse_angle_rad}")
+        f0 = v0_rad_s / pulse_angle_rad
+        f1 = v1_rad_s / pulse_angle_rad
+        a = ramp_rate_rad_s2 / pulse_angle_rad
+        n_ramp = int(math.floor((f1 * f1 - f0 * f0) / (2 * a)))
+        n = np.arange(1, n_ramp + 1, dtype=np.float64)
+        t = (-f0 + np.sqrt(f0 * f0 + 2 * a * n)) / a
+        t_ramp = (f1 - f0) / a
+        if hold_s > 0:
+            t_hold = t[-1] + np.arange(1, int(hold_s * f1) + 1) / f1 if t.size else \
+                np.arange(1, int(hold_s * f1) + 1) / f1
+            t = np.concatenate([t, t_hold[t_hold > t_ramp - 1e-12] if t.size else t_hold])
+        return cls(t0 + t, 1)
+
+
+# --------------------------------------------------------------------------- state
+_STATE_NAMES = ("motor_angle", "motor_velocity", "phase_a_current", "phase_b_current",
+                "screw_angle", "screw_velocity", "carriage_position", "carriage_velocity",
+                "whirl_displacement", "whirl_velocity", "structure_displacement",
+                "structure_velocity", "energy_electrical", "energy_copper", "energy_friction",
+                "last_pulse_time", "_stall", "phase_a_voltage", "phase_b_voltage",
+                "accel_structure", "_toff_a", "_toff_b")
+assert len(_STATE_NAMES) == K.N_S
+
+
+@dataclass(frozen=True)
+class DriveState:
+    """The complete state of the simulated drive at time ``t``.
+
+    Pass ``traj.final_state`` as ``initial_state`` (with ``t_start=traj.t_end``) to
+    continue a simulation; the result equals one long run. Physical values are
+    available as attributes (``motor_angle`` [rad], ``motor_velocity`` [rad/s],
+    ``phase_a_current`` [A], ``screw_angle``, ``carriage_position`` [m], the cumulative
+    ``energy_*`` terms [J] ...); ``microstep_index`` is the driver's counter (the
+    cumulative pulses with their DIR sign).
+    """
+
+    t: float  #: time [s]
+    step_index: int  #: integration step count: t = step_index * dt
+    dt: float  #: integration step [s]
+    system: str
+    chopper: str
+    microstep_index: int
+    values: np.ndarray = field(repr=False)  #: float state vector (read-only)
+    modes: tuple = (0, 0, -1)  #: switching chopper: phase A/B modes, PWM period index
+
+    def __getattr__(self, name):
+        # only called when normal lookup fails: the named state values
+        if name in _STATE_NAMES and not name.startswith("_"):
+            return float(self.__dict__["values"][_STATE_NAMES.index(name)])
+        raise AttributeError(name)
+
+    @property
+    def stall_time(self) -> float | None:
+        """First time the rotor lagged the command by over 2 full steps, ever. [s]"""
+        v = float(self.values[_STATE_NAMES.index("_stall")])
+        return None if math.isnan(v) else v
+
+    @property
+    def commanded_angle(self) -> float:
+        """Not stored: ``microstep_index * microstep angle``; see :meth:`commanded`."""
+        raise AttributeError("use state.commanded(params)")
+
+    def commanded(self, params: DriveParams) -> float:
+        """Commanded motor angle ``microstep_index * params.microstep_angle_rad``. [rad]"""
+        return self.microstep_index * params.microstep_angle_rad
+
+    @classmethod
+    def at_rest(cls, params: DriveParams, *, t: float = 0.0, dt: float | None = None,
+                chopper: str = "averaged", currents: str = "setpoint",
+                microstep_index: int = 0, fs_out: float = 1000.0) -> DriveState:
+        """The drive at rest in the equilibrium of ``microstep_index``.
+
+        Parameters
+        ----------
+        params : DriveParams
+        t : float
+            Time of the state (on the integration grid ``k dt``). [s]
+        dt : float, optional
+            Integration step (default: as :func:`simulate` chooses for ``fs_out``). [s]
+        chopper : str
+            Chopper the state will be simulated with.
+        currents : str
+            ``"setpoint"`` (the phase currents already at their set-points) or ``"zero"``
+            (driver just enabled: currents start at 0 A).
+        microstep_index : int
+            Driver counter; the rotor rests at ``microstep_index * microstep angle``
+            (detent ignored, exact without it).
+        fs_out : float
+            Output rate used to choose the default ``dt``. [Hz]
+        """
+        _check_chopper(chopper)
+        if currents not in ("setpoint", "zero"):
+            raise ParameterError(f"currents = {currents!r} is not 'setpoint' or 'zero'")
+        dt = _choose_dt(params, chopper, fs_out, dt)
+        k = _grid_index(t, dt, "t")
+        x = np.zeros(K.N_S)
+        x[K.S_TH] = microstep_index * params.microstep_angle_rad
+        if params.system == "drive":
+            x[K.S_THS] = x[K.S_TH]
+            x[K.S_XC] = params.carriage_start_m + params.gamma_m_per_rad * x[K.S_THS]
+        if currents == "setpoint" and params.enabled:
+            a, b = current_table(params.microsteps)
+            kk = microstep_index % a.size
+            x[K.S_IA] = params.current_a * a[kk]
+            x[K.S_IB] = params.current_a * b[kk]
+        x[K.S_VA] = params.resistance_ohm * x[K.S_IA]
+        x[K.S_VB] = params.resistance_ohm * x[K.S_IB]
+        x[K.S_TLAST] = k * dt
+        x[K.S_STALL] = np.nan
+        x[K.S_TOFFA] = x[K.S_TOFFB] = -np.inf
+        x.flags.writeable = False
+        return cls(t=k * dt, step_index=k, dt=dt, system=params.system, chopper=chopper,
+                   microstep_index=int(microstep_index), values=x)
+
+
+# --------------------------------------------------------------------------- trajectory
+_ARRAYS = ("t", "motor_angle", "motor_velocity", "commanded_angle", "commanded_microsteps",
+           "phase_a_current", "phase_b_current", "phase_a_voltage", "phase_b_voltage",
+           "motor_torque", "screw_angle", "screw_velocity", "carriage_position",
+           "carriage_velocity", "accel_structure", "energy_electrical", "energy_copper",
+           "energy_friction", "energy_kinetic", "energy_stored")
+
+_UNITS = {"t": "s", "motor_angle": "rad", "motor_velocity": "rad/s", "commanded_angle": "rad",
+          "commanded_microsteps": "step", "phase_a_current": "A", "phase_b_current": "A",
+          "phase_a_voltage": "V", "phase_b_voltage": "V", "motor_torque": "N m",
+          "screw_angle": "rad", "screw_velocity": "rad/s", "carriage_position": "m",
+          "carriage_velocity": "m/s", "accel_structure": "m/s^2", "energy_electrical": "J",
+          "energy_copper": "J", "energy_friction": "J", "energy_kinetic": "J",
+          "energy_stored": "J"}
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """The simulated truth, sampled at ``fs_out`` (instantaneous samples, like a DAQ).
+
+    Sample ``j`` is the state at ``t[j] = t_start + j / fs_out``, ``t_start <= t < t_end``.
+    Arrays (read-only, SI): ``motor_angle`` [rad] (from the rest position of index 0),
+    ``motor_velocity`` [rad/s], ``commanded_angle`` [rad] (pulses x microstep angle),
+    ``commanded_microsteps`` [step], ``phase_a/b_current`` [A], ``phase_a/b_voltage``
+    [V] (the bridge voltage being applied at that instant; PWM levels for the
+    switching chopper), ``motor_torque`` [N m] (electromagnetic incl. detent), and for
+    ``system="drive"`` ``screw_angle``, ``screw_velocity``, ``carriage_position`` [m]
+    (nut distance from the motor-end bearing), ``carriage_velocity`` [m/s] (``None``
+    for the motor alone). ``accel_structure`` [m/s^2] is the true structural
+    acceleration at the bearing accelerometer (whirl + the motor's reaction; motor
+    alone: reaction only). Energies [J], cumulative since the first state of the
+    chain (``DriveState.at_rest``): ``energy_electrical`` (``int v i``),
+    ``energy_copper`` (``int R i^2``), ``energy_friction`` (every mechanical loss and
+    the load's work), and instantaneous ``energy_kinetic`` and ``energy_stored``
+    (magnetic, detent and elastic potential).
+    """
+
+    params: DriveParams
+    chopper: str
+    fs_out: float
+    dt: float
+    t_start: float
+    t_end: float
+    t: np.ndarray
+    motor_angle: np.ndarray
+    motor_velocity: np.ndarray
+    commanded_angle: np.ndarray
+    commanded_microsteps: np.ndarray
+    phase_a_current: np.ndarray
+    phase_b_current: np.ndarray
+    phase_a_voltage: np.ndarray
+    phase_b_voltage: np.ndarray
+    motor_torque: np.ndarray
+    screw_angle: np.ndarray | None
+    screw_velocity: np.ndarray | None
+    carriage_position: np.ndarray | None
+    carriage_velocity: np.ndarray | None
+    accel_structure: np.ndarray
+    energy_electrical: np.ndarray
+    energy_copper: np.ndarray
+    energy_friction: np.ndarray
+    energy_kinetic: np.ndarray
+    energy_stored: np.ndarray
+    stall_time: float | None  #: first time in this run |commanded - actual| > 2 full steps [s]
+    final_state: DriveState = field(repr=False)
+
+    @property
+    def system(self) -> str:
+        return self.params.system
+
+    @property
+    def stalled(self) -> bool:
+        """True if the rotor lost synchronism in this run."""
+        return self.stall_time is not None
+
+    def energy_residual(self) -> np.ndarray:
+        """Energy balance residual since the first sample. [J]
+
+        ``dE_el - dE_cu - dE_friction - dE_kinetic - dE_stored``: zero for an exact
+        integrator; see ``docs/simulator.md``.
+        """
+        d = lambda a: a - a[0]  # noqa: E731
+        return (d(self.energy_electrical) - d(self.energy_copper) - d(self.energy_friction)
+                - d(self.energy_kinetic) - d(self.energy_stored))
+
+    def to_frame(self):
+        """A pandas DataFrame indexed by ``t`` [s], one column per array (units in ``attrs``)."""
+        import pandas as pd
+
+        cols = {n: getattr(self, n) for n in _ARRAYS[1:] if getattr(self, n) is not None}
+        frame = pd.DataFrame(cols, index=pd.Index(self.t, name="t"))
+        frame.attrs["units"] = {n: _UNITS[n] for n in cols}
+        frame.attrs["stall_time"] = self.stall_time
+        return frame
+
+    def plot(self, ax=None):
+        """Commanded and actual motor angle, and the phase currents, against time.
+
+        Returns the matplotlib axes (two: angle, currents) or the given ``ax`` (angle
+        only, currents on a twin axis).
+        """
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, (ax, ax2) = plt.subplots(2, 1, sharex=True, figsize=(8, 5))
+        else:
+            ax2 = ax.twinx()
+        ax.plot(self.t, self.commanded_angle, label="commanded", lw=1)
+        ax.plot(self.t, self.motor_angle, label="motor", lw=1)
+        if self.screw_angle is not None:
+            ax.plot(self.t, self.screw_angle, label="screw", lw=1)
+        if self.stall_time is not None:
+            ax.axvline(self.stall_time, color="r", ls="--", label="stall")
+        ax.set_ylabel("angle [rad]")
+        ax.legend(loc="best")
+        ax2.plot(self.t, self.phase_a_current, lw=0.8, label="i_A")
+        ax2.plot(self.t, self.phase_b_current, lw=0.8, label="i_B")
+        ax2.set_ylabel("current [A]")
+        ax2.set_xlabel("t [s]")
+        return ax
+
+
+# --------------------------------------------------------------------------- simulate
+def _check_chopper(chopper):
+    if chopper not in CHOPPERS:
+        raise ParameterError(f"chopper = {chopper!r} is not a chopper model",
+                             hint=f"use one of {list(CHOPPERS)}")
+
+
+def _choose_dt(params: DriveParams, chopper: str, fs_out: float, dt: float | None) -> float:
+    """The integration step: ``dt`` checked, or the default; it divides ``1/fs_out``."""
+    period = 1.0 / fs_out
+    if dt is None:
+        dt_max = DEFAULT_DT_S
+        if chopper == "switching":
+            dt_max = min(dt_max, 1.0 / (params.chopper_frequency_hz * SWITCHING_STEPS_PER_PERIOD))
+        m = max(1, math.ceil(period / dt_max - 1e-9))
+        return period / m
+    if isinstance(dt, bool) or not isinstance(dt, int | float) or not (dt > 0) \
+            or not math.isfinite(dt):
+        raise ParameterError(f"dt must be a positive step in s, got {dt!r}")
+    m = period / dt
+    if abs(m - round(m)) > 1e-6 * m or round(m) < 1:
+        m_ok = max(1, math.ceil(m))
+        raise ParameterError(
+            f"dt = {dt!r} s does not divide the output period 1/fs_out = {period!r} s",
+            hint=f"use dt = {period / m_ok!r} (or any 1/(fs_out n))")
+    return period / round(m)
+
+
+def _grid_index(t: float, dt: float, name: str) -> int:
+    k = round(t / dt)
+    if abs(k * dt - t) > 1e-9 * max(dt, abs(t)):
+        raise ParameterError(f"{name} = {t!r} s is not on the integration grid k*dt (dt = {dt!r})",
+                             hint="start at a multiple of the output period 1/fs_out")
+    return int(k)
+
+
+def simulate(params: DriveParams, schedule: StepSchedule, t_end: float, *,
+             fs_out: float = 1000.0, dt: float | None = None, chopper: str = "averaged",
+             initial_state: DriveState | None = None, t_start: float = 0.0,
+             progress: Callable[[float], None] | None = None) -> Trajectory:
+    """Simulate the drive under a STEP/DIR pulse schedule.
+
+    Parameters
+    ----------
+    params : DriveParams
+        The drive (:meth:`DriveParams.from_rig`).
+    schedule : StepSchedule
+        Pulses; those before ``t_start`` (already in ``initial_state``) and from the
+        end of the run on are ignored.
+    t_end : float
+        End time; rounded **up** to the output grid ``t_start + n / fs_out``
+        (``Trajectory.t_end`` is the value used). [s]
+    fs_out : float
+        Output sample rate (instantaneous samples). [Hz]
+    dt : float, optional
+        Integration step; it must divide ``1 / fs_out``. Default ``DEFAULT_DT_S``
+        (20 us) for the averaged, ideal and "none" choppers, and 1/40 of the PWM
+        period for the switching chopper, each reduced to divide ``1/fs_out``. [s]
+    chopper : str
+        ``"averaged"``, ``"switching"``, ``"ideal"`` or ``"none"``
+        (:mod:`vibelab.drive.driver`).
+    initial_state : DriveState, optional
+        State to start from (``traj.final_state`` of a previous run, same ``dt``,
+        chopper and system). Default: at rest at index 0, currents at set-point.
+    t_start : float
+        Start time; must equal ``initial_state.t`` when that is given. [s]
+    progress : callable, optional
+        Called with the fraction done (0..1) as the run proceeds (for a progress bar).
+
+    Returns
+    -------
+    Trajectory
+
+    Raises
+    ------
+    ParameterError
+        Bad arguments, or an ``initial_state`` that does not fit.
+    SimulationError
+        The integration diverged (non-finite state).
+
+    Notes
+    -----
+    Models: :mod:`vibelab.drive.stepper`, :mod:`vibelab.drive.driver`,
+    :mod:`vibelab.drive.ballscrew`; integrator: :mod:`vibelab.drive._kernel` (exact
+    phase circuits, semi-implicit Euler mechanics, pulses applied at their times).
+    """
+    if not isinstance(params, DriveParams):
+        raise ParameterError(f"params must be DriveParams, got {type(params).__name__}",
+                             hint="build them with DriveParams.from_rig(rig, system=...)")
+    if not isinstance(schedule, StepSchedule):
+        raise ParameterError(f"schedule must be a StepSchedule, got {type(schedule).__name__}")
+    _check_chopper(chopper)
+    for name, value in (("fs_out", fs_out), ("t_end", t_end), ("t_start", t_start)):
+        if isinstance(value, bool) or not isinstance(value, int | float | np.floating) \
+                or not math.isfinite(value):
+            raise ParameterError(f"{name} must be a finite number, got {value!r}")
+    if fs_out <= 0:
+        raise ParameterError(f"fs_out must be positive, got {fs_out!r} Hz")
+    if not t_end > t_start:
+        raise ParameterError(f"t_end = {t_end!r} must be after t_start = {t_start!r}")
+    fs_out = float(fs_out)
+    if initial_state is None:
+        state = DriveState.at_rest(params, t=t_start, dt=dt, chopper=chopper, fs_out=fs_out)
+    else:
+        state = initial_state
+        if not isinstance(state, DriveState):
+            raise ParameterError("initial_state must be a DriveState (traj.final_state)")
+        if state.system != params.system or state.chopper != chopper:
+            raise ParameterError(
+                f"initial_state is for system={state.system!r}, chopper={state.chopper!r}, "
+                f"not {params.system!r}, {chopper!r}",
+                hint="continue with the same system and chopper")
+        dt_here = _choose_dt(params, chopper, fs_out, dt if dt is not None else state.dt)
+        if dt_here != state.dt:
+            raise ParameterError(f"initial_state has dt = {state.dt!r}, this run {dt_here!r}",
+                                 hint="continue with the same fs_out and dt")
+        if abs(t_start - state.t) > 1e-9 * max(1.0, abs(state.t)):
+            raise ParameterError(f"t_start = {t_start!r} is not initial_state.t = {state.t!r}",
+                                 hint="pass t_start=traj.t_end with initial_state=traj.final_state")
+    dt = state.dt
+    m_dec = round(1.0 / (fs_out * dt))
+    k0 = state.step_index
+    t0 = k0 * dt
+    n_out = max(1, math.ceil((t_end - t0) * fs_out - 1e-9))
+    n_steps = n_out * m_dec
+    t_stop = (k0 + n_steps) * dt
+
+    i0 = np.searchsorted(schedule.times, t0, side="left")
+    i1 = np.searchsorted(schedule.times, t_stop, side="left")
+    pt = np.ascontiguousarray(schedule.times[i0:i1])
+    pd_ = np.ascontiguousarray(schedule.directions[i0:i1])
+    tab_a, tab_b = current_table(params.microsteps)
+    p = params._vector()
+    s = np.array(state.values, dtype=np.float64)
+    si = np.array([state.microstep_index, state.modes[0], state.modes[1], state.modes[2]],
+                  dtype=np.int64)
+    out = np.empty((n_out, K.N_O))
+    is_drive = params.system == "drive"
+    code = _CHOPPER_CODES[chopper]
+    stall_before = s[K.S_STALL]
+
+    # run in blocks (progress), the state carried exactly: same result as one call
+    block = n_out if progress is None else max(1, min(n_out, 2000))
+    j = 0
+    ip = 0
+    while j < n_out:
+        nb = min(block, n_out - j)
+        ip += K.run(p, tab_a, tab_b, s, si, pt[ip:], pd_[ip:], k0 + j * m_dec, nb * m_dec,
+                    m_dec, dt, out[j:j + nb], is_drive, code)
+        j += nb
+        if progress is not None:
+            progress(j / n_out)
+    if not np.all(np.isfinite(s[:K.S_TLAST])):
+        raise SimulationError(
+            "the integration diverged (non-finite state)",
+            hint=f"reduce dt (now {dt!r} s) or check the parameters for extreme values")
+
+    s.flags.writeable = False
+    final = DriveState(t=t_stop, step_index=k0 + n_steps, dt=dt, system=params.system,
+                       chopper=chopper, microstep_index=int(si[K.I_IDX]), values=s,
+                       modes=(int(si[K.I_MODEA]), int(si[K.I_MODEB]), int(si[K.I_PERIOD])))
+    stall = s[K.S_STALL]
+    stall_time = None if (math.isnan(stall) or not math.isnan(stall_before)) else float(stall)
+
+    def col(c):
+        a = out[:, c].copy()
+        a.flags.writeable = False
+        return a
+
+    t_arr = (k0 + np.arange(n_out) * m_dec) * dt
+    t_arr.flags.writeable = False
+    drive = {}
+    for name, c in (("screw_angle", K.O_THS), ("screw_velocity", K.O_OMS),
+                    ("carriage_position", K.O_XC), ("carriage_velocity", K.O_VC)):
+        drive[name] = col(c) if is_drive else None
+    return Trajectory(
+        params=params, chopper=chopper, fs_out=fs_out, dt=dt, t_start=t0, t_end=t_stop,
+        t=t_arr, motor_angle=col(K.O_TH), motor_velocity=col(K.O_OM),
+        commanded_angle=col(K.O_CMD), commanded_microsteps=col(K.O_IDX),
+        phase_a_current=col(K.O_IA), phase_b_current=col(K.O_IB),
+        phase_a_voltage=col(K.O_VA), phase_b_voltage=col(K.O_VB), motor_torque=col(K.O_TQ),
+        accel_structure=col(K.O_ACC), energy_electrical=col(K.O_EEL),
+        energy_copper=col(K.O_ECU), energy_friction=col(K.O_EFR),
+        energy_kinetic=col(K.O_EKIN), energy_stored=col(K.O_ESTO),
+        stall_time=stall_time, final_state=final, **drive,
+    )
