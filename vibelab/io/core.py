@@ -125,9 +125,7 @@ def _as_list(channels):
 
 # ============================================================================ reading
 def _read_clock(path, fmt, clock, arrays, info, names, fs, start=0, stop=None):
-    if fmt == "tdms":
-        return _tdms.read_tdms(path, group=clock.key, channels=names, fs=fs,
-                               start=start, stop=stop)
+    """A text clock as a Recording (TDMS clocks are read by :func:`_read_tdms`)."""
     rate = _tdms._clock_rate(clock, fs, path)
     rec = _text.text_recording(path, clock, arrays[clock.key], names, rate, info)
     if start or stop is not None:
@@ -136,17 +134,22 @@ def _read_clock(path, fmt, clock, arrays, info, names, fs, start=0, stop=None):
     return rec
 
 
-def _plan(path, rig, group, channels):
-    fmt, clocks, arrays, info = _clocks(path)
+def _chooser(path, rig, group, channels):
+    """``clocks -> (clock, file channel names)`` for group/channels, rig-resolved."""
     names = _as_list(channels)
-    pool = clocks
-    if group is not None:
-        pool = [c for c in clocks if c.key == group or c.group == group] or clocks
-    if rig is not None and names is not None:
-        clock, file_names = _resolve(rig, [c for c in pool if c.channels], names, path)
-        return fmt, clock, arrays, info, file_names
-    clock = _tdms._find_clock(clocks, group, names, path)
-    return fmt, clock, arrays, info, names if names is not None else list(clock.channels)
+
+    def choose(clocks):
+        pool = clocks
+        if group is not None:
+            pool = [c for c in clocks if c.key == group or c.group == group]
+            if not pool:
+                _tdms._find_clock(clocks, group, None, path)  # raises, listing the groups
+        if rig is not None and names is not None:
+            return _resolve(rig, [c for c in pool if c.channels], names, path)
+        clock = _tdms._find_clock(clocks, group, names, path)
+        return clock, _tdms._select_names(clock, names, path)
+
+    return choose
 
 
 def read(path, rig=None, group=None, channels=None, fs=None) -> Recording:
@@ -190,8 +193,13 @@ def read(path, rig=None, group=None, channels=None, fs=None) -> Recording:
     ...            channels=["motor_angle", "screw_angle"])  # doctest: +SKIP
     """
     rig = _rig(rig)
-    fmt, clock, arrays, info, names = _plan(path, rig, group, channels)
-    rec = _read_clock(path, fmt, clock, arrays, info, names, fs)
+    choose = _chooser(path, rig, group, channels)
+    if file_format(path) == "tdms":
+        rec = _tdms.read_tdms(path, fs=fs, chooser=choose)
+    else:
+        clocks, arrays, info = _text.text_clocks(path)
+        clock, names = choose(clocks)
+        rec = _read_clock(path, "text", clock, arrays, info, names, fs)
     return rig.apply(rec) if rig is not None else rec
 
 
@@ -203,13 +211,16 @@ def read_all(path, rig=None, *, fs=None) -> dict[str, Recording]:
     :class:`~vibelab.errors.TimebaseError` naming it.
     """
     rig = _rig(rig)
-    fmt, clocks, arrays, info = _clocks(path)
+    fmt, clocks, arrays, info = _clocks(path, with_timing=False)
     out = {}
     for clock in clocks:
         if not clock.channels:
             continue
         rate_fs = fs if clock.fs is None else None
-        rec = _read_clock(path, fmt, clock, arrays, info, list(clock.channels), rate_fs)
+        if fmt == "tdms":
+            rec = _tdms.read_tdms(path, group=clock.key, fs=rate_fs)
+        else:
+            rec = _read_clock(path, fmt, clock, arrays, info, list(clock.channels), rate_fs)
         out[clock.key] = rig.apply(rec) if rig is not None else rec
     if not out:
         raise FileFormatError("the file holds no numeric channel with samples", path=path,
@@ -238,20 +249,16 @@ def iter_chunks(path, channels=None, chunk_samples: int = 1 << 20, *, rig=None,
     if int(chunk_samples) < 1:
         raise ParameterError(f"chunk_samples must be >= 1, got {chunk_samples}")
     rig = _rig(rig)
-    fmt, clock, arrays, info, names = _plan(path, rig, group, channels)
-    if fmt != "tdms":
-        rec = _read_clock(path, fmt, clock, arrays, info, names, fs)
-        if rig is not None:
-            rec = rig.apply(rec)
-        for a in range(0, rec.n_samples, int(chunk_samples)):
-            b = a + int(chunk_samples)
-            yield rec.replace(f"chunk[{a}:{b}]", data=rec.data[a:b], t0=rec.t0 + a / rec.fs)
+    step = int(chunk_samples)
+    if file_format(path) == "tdms":
+        for rec in _tdms.iter_tdms(path, chunk_samples=step, fs=fs,
+                                   chooser=_chooser(path, rig, group, channels)):
+            yield rig.apply(rec) if rig is not None else rec
         return
-    _tdms._clock_rate(clock, fs, path)
-    for a in range(0, clock.n_samples, int(chunk_samples)):
-        rec = _tdms.read_tdms(path, group=clock.key, channels=names, fs=fs, start=a,
-                              stop=a + int(chunk_samples))
-        yield rig.apply(rec) if rig is not None else rec
+    rec = read(path, rig=rig, group=group, channels=channels, fs=fs)
+    for a in range(0, rec.n_samples, step):
+        b = a + step
+        yield rec.replace(f"chunk[{a}:{b}]", data=rec.data[a:b], t0=rec.t0 + a / rec.fs)
 
 
 # ============================================================================ writing

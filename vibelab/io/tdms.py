@@ -279,7 +279,7 @@ def _skip_reason(channel) -> str | None:
         return "string channel"
     if dt is types.TimeStamp:
         return "timestamp channel (used for timing diagnostics)"
-    if dt is None:  # DAQmx raw data: scaled to numbers by nptdms
+    if dt is None or dt is types.DaqMxRawData:  # DAQmx raw data: nptdms scales it
         return None
     if dt.nptype is None:
         return f"data type {dt.__name__} cannot be read as numbers"
@@ -317,6 +317,12 @@ def _rate(increment, exact) -> float | None:
     if not (math.isfinite(inc) and inc > 0):
         return None
     fs = 1.0 / inc
+    # A writer stores wf_increment = 1 / fs rounded to float64; when a whole rate
+    # reproduces the stored step exactly, it is the rate that was set (1 / 2e-5 gives
+    # 49999.99999999999, but 1 / 50000 is exactly 2e-5).
+    whole = float(round(fs))
+    if whole > 0 and whole != fs and 1.0 / whole == inc:
+        fs = whole
     if exact is not None:
         try:
             ex = float(exact)
@@ -695,8 +701,48 @@ def _select_names(clock: ClockInfo, channels, path) -> list[str]:
     return names
 
 
+def _default_chooser(group, channels, path):
+    def choose(clocks):
+        names = None if channels is None else (
+            [channels] if isinstance(channels, str) else list(channels))
+        clock = _find_clock(clocks, group, names, path)
+        return clock, _select_names(clock, names, path)
+    return choose
+
+
+def _read_range(path, tdms, fh, clock, names, rate, file_info, history, fs_given,
+                start, stop) -> Recording:
+    meta, conv = _clock_meta(path, clock, names, file_info, fs_given)
+    data = np.empty((stop - start, len(names)), dtype=np.float64, order="F")
+    group_obj = tdms[clock.group]
+    for j, name in enumerate(names):
+        col = data[:, j]
+        _read_channel(group_obj[name], fh, col, start, path)
+        factor = conv[name].factor
+        if factor != 1.0:
+            col *= factor
+    units = [conv[nm].unit for nm in names]
+    step = f"read({Path(path).name}, group={clock.group!r})"
+    if start or stop != clock.n_samples:
+        step += f"[{start}:{stop}]"
+    return Recording(
+        data, fs=rate, channels=names, units=units, t0=clock.t0 + start / rate,
+        meta=meta, history=tuple(history) + (step,),
+    )
+
+
+def _open_clock(tdms, path, chooser, fs):
+    clocks = []
+    for g in tdms.groups():
+        clocks.extend(_group_clocks(tdms, g))
+    fprops, vmeta, history = _file_meta(tdms)
+    clock, names = chooser(clocks)
+    rate = _clock_rate(clock, fs, path)
+    return clock, names, rate, {"file_properties": fprops, "meta": vmeta}, history
+
+
 def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
-              stop: int | None = None) -> Recording:
+              stop: int | None = None, chooser=None) -> Recording:
     """Read one clock of a TDMS file into a :class:`Recording` (file channel names).
 
     Parameters
@@ -710,7 +756,10 @@ def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
     fs : float, optional
         Sample rate for a group without ``wf_increment``. [Hz]
     start, stop : int
-        Sample range to read (for chunked reading).
+        Sample range to read.
+    chooser : callable, optional
+        ``chooser(clocks) -> (clock, file channel names)``, replacing ``group`` and
+        ``channels`` (used by :mod:`vibelab.io.core` to resolve rig names).
 
     Returns
     -------
@@ -727,51 +776,31 @@ def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
     FileFormatError
         Not a TDMS file, or damaged.
     """
+    chooser = chooser or _default_chooser(group, channels, path)
     with _opened(path) as (tdms, fh, _scan):
-        clocks = []
-        for g in tdms.groups():
-            clocks.extend(_group_clocks(tdms, g))
-        fprops, vmeta, history = _file_meta(tdms)
-        file_info = {"file_properties": fprops, "meta": vmeta}
-        names = None if channels is None else (
-            [channels] if isinstance(channels, str) else list(channels))
-        clock = _find_clock(clocks, group, names, path)
-        rate = _clock_rate(clock, fs, path)
-        names = _select_names(clock, names, path)
+        clock, names, rate, file_info, history = _open_clock(tdms, path, chooser, fs)
         n = clock.n_samples
         stop = n if stop is None else min(int(stop), n)
         start = max(0, min(int(start), stop))
-        meta, conv = _clock_meta(path, clock, names, file_info, fs is not None)
-        data = np.empty((stop - start, len(names)), dtype=np.float64, order="F")
-        group_obj = tdms[clock.group]
-        for j, name in enumerate(names):
-            col = data[:, j]
-            _read_channel(group_obj[name], fh, col, start, path)
-            factor = conv[name].factor
-            if factor != 1.0:
-                col *= factor
-    units = [conv[nm].unit for nm in names]
-    step = f"read({Path(path).name}, group={clock.group!r})"
-    return Recording(
-        data, fs=rate, channels=names, units=units, t0=clock.t0 + start / rate,
-        meta=meta, history=tuple(history) + (step,),
-    )
+        return _read_range(path, tdms, fh, clock, names, rate, file_info, history,
+                           fs is not None, start, stop)
 
 
-def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=None
-              ) -> Iterator[Recording]:
+def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=None, *,
+              chooser=None) -> Iterator[Recording]:
     """Read one clock of a TDMS file in chunks of ``chunk_samples`` samples.
 
-    Each chunk is a :class:`Recording` whose ``t0`` is the time of its first sample;
-    only one chunk's data is in memory at a time.
+    The file stays open between chunks; each chunk is a :class:`Recording` whose
+    ``t0`` is the time of its first sample, and only one chunk's data is in memory.
     """
-    clocks, _ = tdms_clocks(path, with_timing=False)
-    names = None if channels is None else (
-        [channels] if isinstance(channels, str) else list(channels))
-    clock = _find_clock(clocks, group, names, path)
-    for a in range(0, clock.n_samples, int(chunk_samples)):
-        yield read_tdms(path, group=clock.key, channels=names, fs=fs, start=a,
-                        stop=a + int(chunk_samples))
+    chooser = chooser or _default_chooser(group, channels, path)
+    step = int(chunk_samples)
+    with _opened(path) as (tdms, fh, _scan):
+        clock, names, rate, file_info, history = _open_clock(tdms, path, chooser, fs)
+        for a in range(0, clock.n_samples, step):
+            b = min(clock.n_samples, a + step)
+            yield _read_range(path, tdms, fh, clock, names, rate, file_info, history,
+                              fs is not None, a, b)
 
 
 # ============================================================================ writing

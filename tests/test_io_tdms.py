@@ -1,0 +1,298 @@
+"""Reading TDMS: generated scenarios with known answers, nptdms as second implementation,
+error paths, truncation, chunked and subset reading, rig mapping."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import tdms_scenarios as S
+from nptdms import ChannelObject, TdmsFile, TdmsWriter
+
+from vibelab import io
+from vibelab.errors import ChannelError, FileFormatError, TimebaseError
+from vibelab.io import tdms as vtdms
+from vibelab.io.rig import THESIS_RIG_TOML, thesis_rig
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "data" / "example" / "run.tdms"
+RIG = ROOT / "data" / "rig.toml"
+
+
+def _check(rec, exp: S.Expected):
+    assert rec.fs == exp.fs
+    assert rec.t0 == exp.t0
+    assert rec.meta["start_time"] == exp.start_time
+    assert set(exp.skipped) <= set(rec.meta["skipped_channels"])
+    assert rec.meta["unknown_units"] == exp.unknown_units
+    assert list(rec.channels) == list(exp.channels)
+    for name, (values, unit) in exp.channels.items():
+        assert rec.unit(name) == unit
+        # unit conversion is one float multiplication on both sides: exact
+        np.testing.assert_array_equal(rec[name], values)
+
+
+@pytest.mark.parametrize("name", sorted(S.SCENARIOS))
+def test_scenarios_read_all(tmp_path, name):
+    path, expected = S.SCENARIOS[name](tmp_path)
+    timed = {k: e for k, e in expected.items() if e.fs is not None}
+    recs = io.read_all(path)
+    assert set(recs) == set(timed)
+    for key, exp in timed.items():
+        _check(recs[key], exp)
+        _check(io.read(path, group=key), exp)
+
+
+@pytest.mark.parametrize("name", sorted(S.SCENARIOS))
+def test_fast_reader_matches_nptdms_reader(tmp_path, name, monkeypatch):
+    """The direct byte reader and nptdms's read_data path give identical arrays."""
+    path, expected = S.SCENARIOS[name](tmp_path)
+    fast = io.read_all(path)
+    monkeypatch.setattr(vtdms, "_fast_extents", lambda channel: None)
+    slow = io.read_all(path)
+    for key in fast:
+        np.testing.assert_array_equal(fast[key].data, slow[key].data)
+
+
+@pytest.mark.parametrize("name", sorted(S.SCENARIOS))
+def test_against_nptdms_read(tmp_path, name):
+    """Second implementation: nptdms's TdmsFile.read + channel[:] (times the unit factor)."""
+    path, _ = S.SCENARIOS[name](tmp_path)
+    ref = TdmsFile.read(path)
+    for rec in io.read_all(path).values():
+        for name_ in rec.channels:
+            raw = np.asarray(ref[rec.meta["group"]][name_][:], dtype=np.float64)
+            factor = io.core.normalize_unit(
+                rec.meta["channel_properties"][name_].get("unit_string")).factor
+            np.testing.assert_array_equal(rec[name_], raw * factor)
+
+
+def test_fast_path_is_used_for_plain_segments(tmp_path, monkeypatch):
+    path, _ = S.fragmented(tmp_path)
+    calls = []
+    real = vtdms._fast_extents
+
+    def spy(channel):
+        out = real(channel)
+        calls.append(out is not None)
+        return out
+
+    monkeypatch.setattr(vtdms, "_fast_extents", spy)
+    io.read(path)
+    assert calls == [True, True]
+
+
+def test_daqmx_goes_through_nptdms_scaling(tmp_path):
+    path, _ = S.daqmx_raw(tmp_path)
+    with TdmsFile.open(path) as f:
+        assert vtdms._fast_extents(f["Dev"]["ai0"]) is None
+    rec = io.read(path)
+    assert rec.meta["channel_properties"]["ai0"]["NI_ChannelName"] == "Dev1/ai0"
+    # 1 / 2e-5 is 49999.99999999999 in float64; 50000 reproduces wf_increment exactly
+    assert rec.fs == 50000.0
+
+
+def test_several_clocks_need_a_group(tmp_path):
+    path, _ = S.two_groups_rates_units(tmp_path)
+    with pytest.raises(TimebaseError, match=r"2 clocks \(groups \['Fast', 'Slow'\]\)"):
+        io.read(path)
+    # channels that are all in one group choose it
+    assert io.read(path, channels=["speed"]).meta["group"] == "Slow"
+
+
+def test_group_with_several_clocks_needs_the_clock_key(tmp_path):
+    path, _ = S.mixed_rates_in_group(tmp_path)
+    with pytest.raises(TimebaseError, match=r"holds 2 clocks.*G \(10 Hz\)"):
+        io.read(path, group="G")
+    assert io.read(path, group="G", channels=["b"]).fs == 5.0
+
+
+def test_unknown_group_and_channel(tmp_path):
+    path, _ = S.two_groups_rates_units(tmp_path)
+    with pytest.raises(ChannelError, match=r"no group 'Nope'.*groups are \['Fast', 'Slow'\]"):
+        io.read(path, group="Nope")
+    with pytest.raises(ChannelError, match=r"has no channel \['nope'\].*channels are"):
+        io.read(path, group="Fast", channels=["nope"])
+
+
+def test_group_without_time_base_needs_fs(tmp_path):
+    path, expected = S.no_time_base(tmp_path)
+    with pytest.raises(TimebaseError, match=r"'Untimed' has no time base.*fs=.*--fs"):
+        io.read(path, group="Untimed")
+    with pytest.raises(TimebaseError, match="'Untimed' has no time base"):
+        io.read_all(path)
+    rec = io.read(path, group="Untimed", fs=4.0)
+    assert rec.fs == 4.0 and rec.meta["fs_source"] == "given (fs=)"
+    np.testing.assert_array_equal(rec["b"], expected["Untimed"].channels["b"][0])
+    both = io.read_all(path, fs=4.0)
+    assert both["Timed"].fs == 10.0 and both["Untimed"].fs == 4.0
+
+
+def test_fs_that_contradicts_the_file_is_refused(tmp_path):
+    path, _ = S.no_time_base(tmp_path)
+    with pytest.raises(TimebaseError, match="only for files without a time base"):
+        io.read(path, group="Timed", fs=11.0)
+    assert io.read(path, group="Timed", fs=10.0).fs == 10.0
+
+
+def test_non_uniform_timestamps_are_refused(tmp_path):
+    path, _ = S.timestamp_clock(tmp_path, jitter=True)
+    with pytest.raises(TimebaseError, match=r"not uniform.*vibelab\.signal\.resample"):
+        io.read(path)
+    info = io.describe(path)
+    assert info.recordings[0].fs_hz is None
+    assert info.recordings[0].timing["uniform"] is False
+
+
+def test_truncated_file_reads_complete_segments_with_a_warning(tmp_path):
+    path, expected = S.truncated(tmp_path)
+    with pytest.warns(io.TruncatedFileWarning, match="ends 20 bytes short.*2 complete"):
+        rec = io.read(path)
+    _check(rec, expected["G"])
+
+
+def test_unknown_length_segment_is_left_out(tmp_path):
+    x = np.arange(4.0)
+    wf = {"wf_increment": 1.0}
+    seg1 = S.segment(S.TOC_META | S.TOC_RAW | S.TOC_NEW_OBJ,
+                     [S.obj("/", S.no_data()), S.obj(S.grp("G"), S.no_data()),
+                      S.obj(S.ch("G", "x"), S.raw_index(S.T_DOUBLE, 4), wf)], x.tobytes())
+    seg2 = S.segment(S.TOC_RAW, None, (x + 4).tobytes(), unknown_length=True)
+    path = tmp_path / "crash.tdms"
+    path.write_bytes(seg1 + seg2)
+    with pytest.warns(io.TruncatedFileWarning, match="unknown length"):
+        rec = io.read(path)
+    np.testing.assert_array_equal(rec["x"], x)
+
+
+def test_file_without_a_complete_segment(tmp_path):
+    path, _ = S.truncated(tmp_path)
+    path.write_bytes(path.read_bytes()[:40])
+    with pytest.raises(FileFormatError, match="no complete TDMS segment"):
+        io.read(path)
+    path.write_bytes(b"TDSm")
+    with pytest.raises(FileFormatError, match="no complete TDMS segment"):
+        io.read(path)
+
+
+def test_not_tdms(tmp_path):
+    bad = tmp_path / "x.tdms"
+    bad.write_bytes(b"hello world, not tdms at all....")
+    with pytest.raises(FileFormatError, match="not a TDMS file"):
+        io.read(bad)
+    index = tmp_path / "x.tdms_index"
+    index.write_bytes(b"TDSh" + bytes(24))
+    with pytest.raises(FileFormatError, match="index file"):
+        io.read(index)
+    path, _ = S.fragmented(tmp_path, 3)
+    data = bytearray(path.read_bytes())
+    second = data.index(b"TDSm", 4)
+    data[second:second + 4] = b"XXXX"
+    path.write_bytes(bytes(data))
+    with pytest.raises(FileFormatError, match="segment 2 .* does not start with 'TDSm'"):
+        io.read(path)
+
+
+def test_missing_file():
+    with pytest.raises(FileFormatError, match="file not found"):
+        io.read("/nonexistent/run.tdms")
+
+
+def test_iter_chunks_bounded_and_complete(tmp_path):
+    path, expected = S.fragmented(tmp_path)
+    chunks = list(io.iter_chunks(path, ["y"], 1000))
+    assert [len(c) for c in chunks] == [1000] * 5 + [100]
+    for i, c in enumerate(chunks):
+        assert c.channels == ("y",)
+        assert c.t0 == i * 1000 / 100.0
+    np.testing.assert_array_equal(np.concatenate([c["y"] for c in chunks]),
+                                  expected["G"].channels["y"][0])
+
+
+def test_iter_chunks_rejects_bad_size(tmp_path):
+    path, _ = S.fragmented(tmp_path, 2)
+    with pytest.raises(io.core.ParameterError, match="chunk_samples must be >= 1"):
+        next(io.iter_chunks(path, None, 0))
+
+
+def test_channel_subset_reads_only_those_channels(tmp_path, monkeypatch):
+    path, _ = S.two_groups_rates_units(tmp_path)
+    read = []
+    real = vtdms._read_channel
+
+    def spy(channel, fh, dest, start, p):
+        read.append(channel.name)
+        return real(channel, fh, dest, start, p)
+
+    monkeypatch.setattr(vtdms, "_read_channel", spy)
+    rec = io.read(path, channels=["odd", "disp"])
+    assert read == ["odd", "disp"] and rec.channels == ("odd", "disp")
+
+
+def test_describe_reads_no_sample_data(monkeypatch):
+    def boom(*a, **k):
+        raise AssertionError("sample data read")
+
+    monkeypatch.setattr(vtdms, "_read_channel", boom)
+    info = io.describe(EXAMPLE, rig=RIG)
+    assert [r.group for r in info.recordings] == ["Encoders", "Analog"]
+
+
+# ----------------------------------------------------------------------------- example + rig
+def test_data_rig_toml_is_the_thesis_rig():
+    assert RIG.read_text(encoding="utf-8") == THESIS_RIG_TOML
+
+
+def test_example_with_rig_gives_canonical_si_channels():
+    enc = io.read(EXAMPLE, rig=RIG, channels=["motor_angle", "screw_angle", "command_velocity"])
+    ref = TdmsFile.read(EXAMPLE)
+    counts = ref["Encoders"]["Motor Encoder"][:].astype(float)
+    np.testing.assert_array_equal(enc["motor_angle"], counts * (2 * math.pi / 2400))
+    assert enc.units == ("rad", "rad", "rad/s") and enc.fs == 1000.0
+    assert enc.meta["channel_sources"]["motor_angle"] == "Encoders/Motor Encoder"
+    acc = io.read(EXAMPLE, rig=thesis_rig(), channels=["accel_bearing_y"])  # via NI_ChannelName
+    volts = ref["Analog"]["Accel Bearing Y"][:]
+    # one multiplication by 9.80665 / 0.00977 each side (in either order): 1 ulp
+    np.testing.assert_allclose(acc["accel_bearing_y"], volts * 9.80665 / 0.00977,
+                               rtol=2e-16 * 4, atol=0)
+    assert acc.fs == 5000.0 and acc.meta["start_time"] == "2014-03-12T14:05:00.25Z"
+
+
+def test_rig_channel_missing_from_file_lists_the_file_channels():
+    with pytest.raises(ChannelError, match=r"no channel 'carriage_position'.*Encoders/Motor"):
+        io.read(EXAMPLE, rig=RIG, channels=["carriage_position"])
+
+
+def test_rig_channels_on_two_clocks(tmp_path):
+    with pytest.raises(TimebaseError, match="on different clocks"):
+        io.read(EXAMPLE, rig=RIG, channels=["motor_angle", "accel_bearing_y"])
+
+
+def test_read_all_with_rig_and_iter_chunks_with_rig():
+    recs = io.read_all(EXAMPLE, rig=RIG)
+    assert set(recs["Encoders"].channels) == {"motor_angle", "screw_angle", "command_velocity"}
+    pieces = list(io.iter_chunks(EXAMPLE, ["accel_bearing_y"], 7000, rig=RIG))
+    np.testing.assert_array_equal(np.concatenate([p["accel_bearing_y"] for p in pieces]),
+                                  recs["Analog"]["accel_bearing_y"])
+
+
+def test_nptdms_logging_stays_quiet(tmp_path, caplog):
+    """nptdms logs a warning for segments it has to guess at; we never hand it such bytes."""
+    path, _ = S.truncated(tmp_path)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        io.read(path)
+    assert not [r for r in caplog.records if r.name.startswith("nptdms")]
+
+
+def test_writer_made_files_with_many_segments_and_int_types(tmp_path):
+    path = tmp_path / "ints.tdms"
+    k = np.arange(5000, dtype=np.uint32)
+    with TdmsWriter(path) as w:
+        for i in range(5):
+            w.write_segment([ChannelObject("G", "k", k[i * 1000:(i + 1) * 1000],
+                                           {"wf_increment": 0.5} if i == 0 else None)])
+    np.testing.assert_array_equal(io.read(path)["k"], k.astype(float))
