@@ -124,7 +124,7 @@ def _to_float(cells: list[str], decimal: str, path, where: str) -> np.ndarray:
                 float(c)
             except ValueError:
                 raise FileFormatError(
-                    f"{where}, row {i + 1}: {c!r} is not a number", path=path,
+                    f"{where}, row {i + 1}: {str(c)!r} is not a number", path=path,
                     hint="every cell of a channel column must be a number (or empty)",
                 ) from None
         raise
@@ -201,7 +201,11 @@ def _parse_lvm(path: Path, lines: list[str]):
     i = 1
     while i < len(lines) and not lines[i].startswith(_END):
         cells = _split(lines[i], sep)
-        if cells and cells[0].strip():
+        if cells and cells[0].strip() == "Decimal_Separator":
+            # the value may be the separator character itself (',' in a comma file)
+            file_props["Decimal_Separator"] = lines[i][len("Decimal_Separator") + 1:].strip(
+                " \t")[:1]
+        elif cells and cells[0].strip():
             file_props[cells[0].strip()] = (cells[1].strip() if len(cells) > 1 else "")
         i += 1
     if i >= len(lines):
@@ -373,13 +377,16 @@ def _lvm_clocks(path: Path, lines: list[str]):
         if not full:
             values = values[present]
         xc = x_of.get(c) if full else None
-        key = (full, xc if full else None, dxf, x0f, values.size)
-        groups.setdefault(key, []).append((name, unit, values, dx))
+        # channels whose X columns hold the same times share a clock (X_Columns Multi)
+        xkey = hash(columns[xc]) if (xc is not None and xc < width) else None
+        key = (full, xkey, dxf, x0f, values.size)
+        groups.setdefault(key, []).append((name, unit, values, dx, xc))
     clocks = []
     arrays = {}
     several = len(groups) > 1
     stem = path.stem
-    for idx, ((_full, xc, dxf, x0f, n), members) in enumerate(groups.items()):
+    for idx, ((_full, _xkey, dxf, x0f, n), members) in enumerate(groups.items()):
+        xc = members[0][4]
         fs = None
         t0 = x0f or 0.0
         timing = None
@@ -463,8 +470,8 @@ def _plain_clocks(path: Path, lines: list[str]):
         except ValueError:
             return c == ""
 
-    if sep != "," and len(rows) > 1 and any("," in c for c in rows[1]) and not any(
-            "." in c for c in rows[1]):
+    if sep != "," and len(rows) > 1 and any("," in c for c in rows[-1]) and not any(
+            "." in c for c in rows[-1]):
         decimal = ","
     has_names = not all(numeric(c) for c in head)
     if has_names:
@@ -474,7 +481,8 @@ def _plain_clocks(path: Path, lines: list[str]):
         data_rows = rows
         raw_names = [f"column {k + 1}" for k in range(len(head))]
     unit_row = None
-    if data_rows and not all(numeric(c) for c in data_rows[0]):
+    # a row of units under the names: no cell of it is a number
+    if data_rows and not any(numeric(c) and c.strip() for c in data_rows[0]):
         unit_row = [c.strip() for c in data_rows[0]]
         data_rows = data_rows[1:]
     if not data_rows:

@@ -1,0 +1,290 @@
+"""LabVIEW measurement text (LVM / "Write To Measurement File") and plain CSV.
+
+The LabVIEW files are written here from the format description (NI, "Specification for
+the LabVIEW Measurement File (.lvm)"; domain-facts section 4.5; the layout of the real
+files in ladisk/lvm_read's data folder): file header, segment header with per-column
+values aligned with the data columns, heading row, data rows, ``Comment`` last.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vibelab import io
+from vibelab.errors import FileFormatError, TimebaseError
+
+G0 = 9.80665
+
+
+def lvm(path, columns, *, sep="\t", decimal=".", x_columns="One", dt=0.001, x0=0.0,
+        units=None, names=None, n=None, delta_x_text=None, comments=None, samples=None,
+        x_decimals=6, extra_header="", write_heading=True):
+    """Write a LabVIEW measurement file with the given channel columns (lists of floats)."""
+    names = names or [f"ch{i}" for i in range(len(columns))]
+    units = units or ["Volts"] * len(columns)
+    n = n if n is not None else max(len(c) for c in columns)
+
+    def num(v, fmt="{:.6f}"):
+        if v is None:
+            return ""
+        s = fmt.format(v)
+        return s.replace(".", ",") if decimal == "," else s
+
+    dxt = delta_x_text if delta_x_text is not None else num(dt, "{:.6E}")
+    file_header = [
+        "LabVIEW Measurement", "Writer_Version" + sep + "2", "Reader_Version" + sep + "2",
+        "Separator" + sep + ("Tab" if sep == "\t" else "Comma"),
+        "Decimal_Separator" + sep + decimal, "Multi_Headings" + sep + "No",
+        "X_Columns" + sep + x_columns, "Time_Pref" + sep + "Relative",
+        "Operator" + sep + "vibelab", "Date" + sep + "2013/02/19",
+        "Time" + sep + "09:51:39" + ("," if decimal == "," else ".") + "1970510124996275989",
+        "***End_of_Header***" + sep, "",
+    ]
+    # column layout
+    layout = []  # (kind, index)
+    if x_columns == "Multi":
+        for k in range(len(columns)):
+            layout += [("x", k), ("c", k)]
+    else:
+        layout = [("x", None)] + [("c", k) for k in range(len(columns))]
+    samples = samples or [len(c) for c in columns]
+
+    def hdr(tag, per_channel):
+        # the tag takes the place of the first (X) column: values align with data columns
+        cells = [tag] + [per_channel(k) if kind == "c" else "" for kind, k in layout[1:]]
+        return sep.join(cells)
+
+    seg_header = [
+        "Channels" + sep + str(len(columns)),
+        hdr("Samples", lambda k: str(samples[k])),
+        hdr("Date", lambda k: "2013/02/19"),
+        hdr("Y_Unit_Label", lambda k: units[k]),
+        hdr("X_Dimension", lambda k: "Time"),
+        hdr("X0", lambda k: num(x0, "{:.16E}")),
+        hdr("Delta_X", lambda k: dxt),
+    ]
+    if extra_header:
+        seg_header.append(extra_header)
+    seg_header.append("***End_of_Header***" + sep)
+    heading = sep.join(["X_Value" if kind == "x" else f"  {names[k]}  " for kind, k in layout]
+                       + ["Comment"])
+    rows = []
+    for r in range(n):
+        cells = []
+        for kind, k in layout:
+            if kind == "x":
+                cells.append("" if x_columns == "No" else num(x0 + r * dt,
+                                                             f"{{:.{x_decimals}f}}"))
+            else:
+                col = columns[k]
+                cells.append(num(col[r]) if r < len(col) and col[r] is not None else "")
+        if comments and r in comments:
+            cells.append(comments[r])
+        rows.append(sep.join(cells))
+    lines = file_header + seg_header + ([heading] if write_heading else []) + rows
+    path.write_text("\r\n".join(lines) + "\r\n", encoding="utf-8")
+    return path
+
+
+def _values(n=50, seed=0):
+    rng = np.random.default_rng(seed)
+    # round to the 6 decimals LabVIEW prints, so the expected values are exact
+    return np.round(rng.uniform(-5, 5, n), 6)
+
+
+# comma separator with decimal comma cannot be parsed (see test_lvm_errors)
+@pytest.mark.parametrize("sep, decimal", [("\t", "."), ("\t", ","), (",", ".")])
+@pytest.mark.parametrize("x_columns", ["No", "One", "Multi"])
+def test_lvm_layouts(tmp_path, sep, decimal, x_columns):
+    a, b = _values(seed=1), _values(seed=2)
+    path = lvm(tmp_path / "m.lvm", [list(a), list(b)], sep=sep, decimal=decimal,
+               x_columns=x_columns, units=["Volts", "g"], names=["Force", "Accel"])
+    rec = io.read(path)
+    assert rec.channels == ("Force", "Accel")  # padding trimmed
+    assert rec.units == ("V", "m/s^2")
+    # values printed with 6 decimals are parsed to the nearest float64: exact
+    np.testing.assert_array_equal(rec["Force"], a)
+    np.testing.assert_array_equal(rec["Accel"], b * G0)
+    assert rec.fs == 1000.0 and rec.t0 == 0.0
+    assert rec.meta["format"] == "lvm"
+    assert rec.meta["file_properties"]["Operator"] == "vibelab"
+    assert rec.meta["start_time"] is None  # LabVIEW's Date/Time is local time
+    if x_columns == "No":
+        assert "timing" not in rec.meta
+    else:
+        assert rec.meta["timing"]["uniform"] is True
+
+
+def test_lvm_comment_column_and_empty_channel(tmp_path):
+    a = _values(seed=3)
+    path = lvm(tmp_path / "c.lvm", [list(a), [None] * 50], names=["Dev1/ai0", "Untitled"],
+               samples=[50, 0], comments={0: "OK", 7: "LOST COMMUNICATION"})
+    rec = io.read(path)
+    assert rec.channels == ("Dev1/ai0",)
+    assert rec.meta["skipped_channels"] == {"Untitled": "empty channel (no samples)"}
+    assert rec.meta["comments"] == {0: "OK", 7: "LOST COMMUNICATION"}
+    np.testing.assert_array_equal(rec["Dev1/ai0"], a)
+
+
+def test_lvm_channel_on_its_own_clock(tmp_path):
+    """A channel with fewer samples and its own Delta_X (sparse rows) is a second clock."""
+    a = _values(40, seed=4)
+    slow = [float(k) if r % 4 == 0 else None for k, r in enumerate(range(40))]
+    path = lvm(tmp_path / "s.lvm", [list(a), slow], samples=[40, 10])
+    recs = io.read_all(path)
+    assert len(recs) == 2
+    with pytest.raises(TimebaseError, match="2 clocks"):
+        io.read(path)
+
+
+def test_lvm_delta_x_disagreeing_with_x_column_warns_and_data_wins(tmp_path):
+    a = _values(seed=5)
+    path = lvm(tmp_path / "d.lvm", [list(a)], dt=0.001, delta_x_text="2.000000E-3")
+    with pytest.warns(io.TimingWarning, match="header says a step of 0.002 s.*time column"):
+        rec = io.read(path)
+    # fit to times printed with 6 decimals (error <= 5e-7 s over 49 ms)
+    assert rec.fs == pytest.approx(1000.0, rel=1e-5)
+
+
+def test_lvm_rounded_delta_x_of_1024_hz(tmp_path):
+    """Delta_X = 0.000977 (1/1024 s rounded to 6 decimals) drifts; the X column wins."""
+    n = 4000
+    a = [0.0] * n
+    path = lvm(tmp_path / "r.lvm", [a], dt=1 / 1024, delta_x_text="0.000977", x_decimals=9)
+    with pytest.warns(io.TimingWarning):
+        rec = io.read(path)
+    # least-squares fit to times printed with 9 decimals: error ~1e-9 s / 3.9 s
+    assert rec.fs == pytest.approx(1024.0, rel=1e-8)
+
+
+def test_lvm_x_column_agreeing_with_delta_x_gives_exact_rate(tmp_path):
+    path = lvm(tmp_path / "e.lvm", [list(_values(seed=6))], dt=0.0002, x0=0.5)
+    rec = io.read(path)
+    assert rec.fs == 5000.0 and rec.t0 == 0.5
+
+
+def test_lvm_non_uniform_x_column(tmp_path):
+    path = lvm(tmp_path / "j.lvm", [list(_values(seed=7))])
+    lines = path.read_bytes().decode().split("\r\n")
+    k = next(i for i, ln in enumerate(lines) if ln.startswith("0.010000"))
+    lines[k] = lines[k].replace("0.010000", "0.010400", 1)
+    path.write_text("\r\n".join(lines))
+    with pytest.raises(TimebaseError, match=r"not uniform.*vibelab\.signal\.resample"):
+        io.read(path)
+    assert io.describe(path).recordings[0].fs_hz is None
+
+
+def test_lvm_two_segments_are_joined(tmp_path):
+    a = _values(20, seed=8)
+    one = lvm(tmp_path / "one.lvm", [list(a[:10])], x_columns="No").read_bytes().decode()
+    header, _, body = one.partition("***End_of_Header***\t\r\n\r\n")
+    seg2 = lvm(tmp_path / "two.lvm", [list(a[10:])], x_columns="No",
+               x0=0.01).read_bytes().decode()
+    seg2 = seg2.partition("***End_of_Header***\t\r\n\r\n")[2]
+    path = tmp_path / "joined.lvm"
+    path.write_bytes((one + "\r\n" + seg2).encode())
+    rec = io.read(path)
+    np.testing.assert_array_equal(rec["ch0"], a)
+    bad = tmp_path / "gap.lvm"
+    seg3 = lvm(tmp_path / "three.lvm", [list(a[10:])], x_columns="No",
+               x0=5.0).read_bytes().decode()
+    bad.write_bytes((one + "\r\n" + seg3.partition("***End_of_Header***\t\r\n\r\n")[2]).encode())
+    with pytest.raises(TimebaseError, match="do not continue each other"):
+        io.read(bad)
+
+
+def test_lvm_errors(tmp_path):
+    p = tmp_path / "h.lvm"
+    p.write_text("LabVIEW Measurement\t\nWriter_Version\t2\n")
+    with pytest.raises(FileFormatError, match="no \\*\\*\\*End_of_Header"):
+        io.read(p)
+    p.write_text("LabVIEW Measurement\t\nSeparator,Comma\nDecimal_Separator,,\n"
+                 "***End_of_Header***,\n")
+    with pytest.raises(FileFormatError, match="cannot be told apart"):
+        io.read(p)
+    p.write_text("LabVIEW Measurement\t\nSeparator\tTab\n***End_of_Header***\t\n\n")
+    with pytest.raises(FileFormatError, match="no data rows"):
+        io.read(p)
+    path = lvm(tmp_path / "x.lvm", [[1.0, 2.0, 3.0]])
+    path.write_text(path.read_text().replace("2.000000", "2.0q"))
+    with pytest.raises(FileFormatError, match=r"'2.0q' is not a number"):
+        io.read(path)
+
+
+# ----------------------------------------------------------------------------- plain CSV
+def test_plain_csv_time_column(tmp_path):
+    t = np.arange(100) / 200.0
+    v = np.sin(t)
+    path = tmp_path / "p.csv"
+    lines = ["Time (s),disp [mm],v"] + [f"{ti:.6f},{float(vi)!r},{float(vi)!r}"
+                                       for ti, vi in zip(t, v, strict=True)]
+    path.write_text("\n".join(lines))
+    rec = io.read(path)
+    # uniform within 1 % of a step plus half the printed digit; fit of 6-decimal times
+    assert rec.fs == pytest.approx(200.0, rel=1e-6)
+    assert rec.units == ("m", "1") and rec.channels == ("disp", "v")
+    np.testing.assert_array_equal(rec["v"], v)
+    np.testing.assert_array_equal(rec["disp"], v * 1e-3)
+
+
+def test_plain_csv_semicolon_decimal_comma_and_unit_row(tmp_path):
+    path = tmp_path / "eu.csv"
+    path.write_text("time;Kraft\ns;Newtons\n0,000;1,5\n0,010;2,5\n0,020;3,5\n")
+    rec = io.read(path)
+    np.testing.assert_array_equal(rec["Kraft"], [1.5, 2.5, 3.5])
+    assert rec.unit("Kraft") == "N" and rec.fs == pytest.approx(100.0, rel=1e-12)
+
+
+def test_plain_csv_without_time_needs_fs(tmp_path):
+    path = tmp_path / "n.csv"
+    path.write_text("a,b\n1,2\n3,4\n5,6\n")
+    with pytest.raises(TimebaseError, match="no time base.*fs="):
+        io.read(path)
+    rec = io.read(path, fs=10.0)
+    np.testing.assert_array_equal(rec.data, [[1, 2], [3, 4], [5, 6]])
+    headerless = tmp_path / "h.csv"
+    headerless.write_text("1,2\n3,4\n")
+    assert io.read(headerless, fs=1.0).channels == ("column 1", "column 2")
+
+
+def test_plain_csv_non_uniform_time(tmp_path):
+    path = tmp_path / "nu.csv"
+    t = np.arange(50) / 1000.0
+    t[20:] += 0.003  # three dropped samples
+    path.write_text("time_s,v\n" + "\n".join(f"{float(x)!r},1.0" for x in t))
+    with pytest.raises(TimebaseError, match=r"1 gap\(s\).*vibelab\.signal\.resample"):
+        io.read(path)
+
+
+def test_plain_csv_iso_time_column(tmp_path):
+    path = tmp_path / "iso.csv"
+    path.write_text("timestamp,v\n2024-01-01T00:00:00Z,1\n2024-01-01T00:00:00.5Z,2\n"
+                    "2024-01-01T00:00:01Z,3\n")
+    rec = io.read(path)
+    assert rec.fs == 2.0 and rec.meta["start_time"] == "2024-01-01T00:00:00Z"
+
+
+def test_plain_csv_errors(tmp_path):
+    p = tmp_path / "r.csv"
+    p.write_text("time_s,a\n0,1\n0.1\n")
+    with pytest.raises(FileFormatError, match="row 3 has 1 cells, the header has 2"):
+        io.read(p)
+    p.write_text("# only a comment\n")
+    with pytest.raises(FileFormatError, match="holds no rows"):
+        io.read(p)
+    p.write_text("")
+    with pytest.raises(FileFormatError, match="the file is empty"):
+        io.read(p)
+    p.write_text("a,b\n")
+    with pytest.raises(FileFormatError, match="header but no data rows"):
+        io.read(p)
+    p.write_text("time_s,a\n0,1\n,2\n")
+    with pytest.raises(FileFormatError, match="time column 'time_s' has empty cells"):
+        io.read(p)
+    p.write_text("# meta: {nope\ntime_s,a\n0,1\n1,2\n")
+    with pytest.raises(FileFormatError, match="not valid JSON"):
+        io.read(p)
+    p.write_text("timestamp,a\nnoon,1\nlater,2\n")
+    with pytest.raises(FileFormatError, match="neither seconds nor ISO 8601"):
+        io.read(p)

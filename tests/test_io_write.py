@@ -1,0 +1,151 @@
+"""Writing: exact write -> read round trips (TDMS and CSV), atomic writes, refusals."""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from vibelab import io
+from vibelab.errors import FileFormatError, ParameterError
+from vibelab.recording import Recording
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "data" / "example" / "run.tdms"
+
+META = {
+    "run_id": "maxvel_01",
+    "run_number": 3,
+    "ok": True,
+    "gain": 0.125,
+    "params": {"start_velocity_rad_s": 30.0, "steps": [1, 2, 3], "note": None},
+    "start_time": "2024-05-01T12:00:00.123456789Z",
+    "file_properties": {"operator": "JC", "setpoint_velocity_rad_s": 60.0},
+}
+
+
+def _rec(n=257, fs=1000.0 / 3.0, t0=-0.125, meta=META):
+    rng = np.random.default_rng(5)
+    data = rng.standard_normal((n, 3)) * np.array([1e-3, 1.0, 1e6])
+    data[0, 0] = -0.0
+    data[1, 1] = np.nan
+    data[2, 2] = np.inf
+    data[3, 0] = 5e-324  # smallest subnormal
+    return Recording(data, fs=fs, channels=["motor_angle", "accel_bearing_y", "x"],
+                     units=["rad", "m/s^2", "furlongs"], t0=t0, meta=meta,
+                     history=("simulate(seed=5)",))
+
+
+def _same(a: Recording, b: Recording):
+    # exact: same bits (NaN in the same places, -0.0 kept)
+    assert a.data.tobytes() == np.ascontiguousarray(b.data).tobytes() or (
+        np.array_equal(a.data, b.data, equal_nan=True)
+        and np.array_equal(np.signbit(a.data), np.signbit(b.data)))
+    assert a.fs == b.fs and a.t0 == b.t0
+    assert a.channels == b.channels and a.units == b.units
+
+
+@pytest.mark.parametrize("suffix", [".tdms", ".csv"])
+def test_round_trip_exact(tmp_path, suffix):
+    rec = _rec()
+    path = io.write(rec, tmp_path / f"out{suffix}")
+    back = io.read(path)
+    _same(back, rec)
+    for key in ("run_id", "run_number", "ok", "gain", "params", "start_time"):
+        assert back.meta[key] == rec.meta[key], key
+    assert back.meta["file_properties"] == rec.meta["file_properties"]
+    assert back.history[:-1] == rec.history
+    assert back.meta["unknown_units"] == {"x": "furlongs"}
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    data=arrays(np.float64, st.tuples(st.integers(1, 40), st.integers(1, 3)),
+                elements=st.floats(allow_nan=False, width=64)),
+    fs=st.floats(1e-3, 1e7, allow_nan=False),
+    t0=st.floats(-1e6, 1e6, allow_nan=False),
+    suffix=st.sampled_from([".tdms", ".csv"]),
+)
+def test_round_trip_property(data, fs, t0, suffix):
+    rec = Recording(data, fs=fs, channels=[f"c{i}" for i in range(data.shape[1])],
+                    units=["V"] * data.shape[1], t0=t0, meta={"k": [fs, t0]})
+    with tempfile.TemporaryDirectory() as d:
+        back = io.read(io.write(rec, Path(d) / f"r{suffix}"))
+    np.testing.assert_array_equal(back.data, rec.data)
+    assert back.fs == rec.fs and back.t0 == rec.t0 and back.meta["k"] == [fs, t0]
+
+
+def test_rewrite_of_a_read_run_keeps_its_properties(tmp_path):
+    enc = io.read(EXAMPLE, group="Encoders")
+    out = io.write(enc, tmp_path / "copy.tdms")
+    back = io.read(out)
+    assert back.meta["file_properties"] == enc.meta["file_properties"]
+    assert back.meta["start_time"] == enc.meta["start_time"]
+    assert back.meta["group"] == "Encoders"
+    assert back.meta["channel_properties"]["Motor Encoder"]["NI_ChannelName"] == "Dev1/ctr0"
+    np.testing.assert_array_equal(back.data, enc.data)
+
+
+def test_write_in_many_segments(tmp_path):
+    rec = _rec(n=1000)
+    path = io.tdms.write_tdms(rec, tmp_path / "seg.tdms", segment_samples=64)
+    assert io.tdms.scan_segments(path).segments == 16
+    _same(io.read(path), rec)
+
+
+def test_refuses_to_overwrite_the_source(tmp_path):
+    src = io.write(_rec(), tmp_path / "a.tdms")
+    rec = io.read(src)
+    before = src.read_bytes()
+    with pytest.raises(ParameterError, match="refusing to overwrite the file"):
+        io.write(rec, src)
+    with pytest.raises(ParameterError, match="refusing to overwrite the file"):
+        io.write(rec, tmp_path / "." / "a.tdms")
+    assert src.read_bytes() == before
+
+
+def test_atomic_write_leaves_old_file_on_failure(tmp_path, monkeypatch):
+    target = io.write(_rec(n=10), tmp_path / "b.tdms")
+    before = target.read_bytes()
+    import nptdms
+
+    def fail(self, *a, **k):
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(nptdms.TdmsWriter, "write_segment", fail)
+    with pytest.raises(RuntimeError, match="disk full"):
+        io.write(_rec(n=20), target)
+    assert target.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["b.tdms"]
+
+
+def test_write_errors(tmp_path):
+    with pytest.raises(ParameterError, match="cannot tell the format"):
+        io.write(_rec(), tmp_path / "x.lvm")
+    with pytest.raises(ParameterError, match="needs a Recording"):
+        io.write(np.zeros(3), tmp_path / "x.tdms")
+    with pytest.raises(ParameterError, match="folder to write into does not exist"):
+        io.write(_rec(), tmp_path / "nope" / "x.tdms")
+    bad = Recording(np.zeros((2, 1)), fs=1.0, channels=["a,b"], units=["V"])
+    with pytest.raises(FileFormatError, match="cannot be a CSV column name"):
+        io.write(bad, tmp_path / "x.csv")
+    with pytest.raises(ParameterError, match="not an ISO 8601 time"):
+        io.write(_rec(meta={"start_time": "yesterday"}), tmp_path / "y.tdms")
+
+
+def test_csv_layout_is_documented_plain_csv(tmp_path):
+    import pandas as pd
+
+    rec = _rec(n=5, fs=4.0, t0=0.0, meta={})
+    path = io.write(rec, tmp_path / "p.csv")
+    text = path.read_text()
+    assert text.startswith("# vibelab CSV 1\n# fs_hz: 4.0\n# t0_s: 0.0\n")
+    df = pd.read_csv(path, comment="#")
+    assert list(df.columns) == ["time_s", "motor_angle [rad]", "accel_bearing_y [m/s^2]",
+                                "x [furlongs]"]
+    np.testing.assert_array_equal(df["time_s"], [0.0, 0.25, 0.5, 0.75, 1.0])
