@@ -420,7 +420,7 @@ class FfcProgram:
 
     # ---------------------------------------------------------------- segments
     def hold(self, velocity: float, duration: float | None = None, *,
-             steps: int | None = None) -> FfcProgram:
+             steps: int | None = None, command: float | None = None) -> FfcProgram:
         """Constant velocity for ``duration`` [s] or for ``steps`` pulses.
 
         Parameters
@@ -431,6 +431,9 @@ class FfcProgram:
             How long to hold; the number of pulses is ``max(1, round(d |v| / alpha))``. [s]
         steps : int, optional
             Number of pulses instead of a duration.
+        command : float, optional
+            The set-point to record instead of ``velocity`` (a single step is not a
+            velocity command: 0). [rad/s]
         """
         v = _finite("velocity", velocity)
         if (duration is None) == (steps is None):
@@ -452,7 +455,7 @@ class FfcProgram:
         first = period if self._v != 0.0 else self._pending
         gaps = np.full(n, period)
         gaps[0] = first
-        self._add(gaps, True, np.sign(v), v)
+        self._add(gaps, True, np.sign(v), v if command is None else float(command))
         self._pending = 0.0
         self._v = v
         return self

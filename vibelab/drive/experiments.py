@@ -1,0 +1,1176 @@
+"""The thesis's experiments (Cloutier 2014, section 4.2) run on the simulated rig.
+
+Each experiment of DESIGN.md section 6 is a function ``f(rig, system, *, seed, ...,
+**params)`` that builds the firmware's pulse program (:mod:`vibelab.drive.firmware`),
+integrates the physics (:func:`vibelab.drive.simulate`), samples it through the sensors
+and the DAQ (:mod:`vibelab.drive.sensors`) and returns a :class:`SimulatedRun`: the raw
+:class:`~vibelab.recording.Recording` a bench would log (the rig's source names, counts,
+volts), the true state, and the parameters. ``run.write(path)`` writes it through
+:func:`vibelab.io.write`, with the parameters as file properties of the same names
+(DESIGN.md section 5), so ``vibelab.io.read(path, rig=...)`` reads it like a recorded run.
+
+:func:`campaign` runs the thesis's whole programme for both systems and writes the files,
+a ``runs.toml`` manifest, the ``rig.toml`` and a README of the true parameters.
+
+Parameters every experiment takes (besides its own, :data:`EXPERIMENT_PARAMS`):
+``daq_rate_hz`` (default: the rig's ``[daq] rate_hz``). Velocities are motor shaft
+velocities [rad/s]; "steps" are full steps (the driver gets ``microsteps`` pulses each).
+
+References
+----------
+J. Cloutier, *Simulation and Control of a Ball Screw System Actuated by a Stepper Motor
+with Feedback*, MSc thesis, University of Guelph, 2014: procedures section 4.2, results
+Tables 5-1 to 5-9.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from ..errors import ParameterError, SimulationError
+from ..io.rig import THESIS_RIG_TOML, Rig, load_rig, thesis_rig
+from ..recording import Recording
+from .firmware import (
+    ControllerConfig,
+    ControllerState,
+    FfcProgram,
+    FirmwareTiming,
+    PpfConfig,
+    PpfRunner,
+    PulseTrain,
+    controller_update,
+    mippf_signal,
+    pulse_angle,
+    run_ppf,
+)
+from .sensors import (
+    SensorModel,
+    build_recording,
+    daq_sample_times,
+    encoder_counts,
+    sample_at,
+)
+
+__all__ = [
+    "EXPERIMENT_PARAMS",
+    "EXPERIMENTS",
+    "SimulatedRun",
+    "CampaignResult",
+    "daq_validation",
+    "displacement_validation",
+    "velocity_validation",
+    "max_velocity",
+    "max_acceleration",
+    "vibration_sweep",
+    "single_step",
+    "ppf_tuning",
+    "step_response",
+    "run_experiment",
+    "max_jump",
+    "campaign",
+]
+
+#: Parameters of every experiment and their defaults (SI, unit in the name).
+#: ``None`` for ``daq_rate_hz`` means the rig's ``[daq] rate_hz``.
+EXPERIMENT_PARAMS: Mapping[str, Mapping] = MappingProxyType({
+    "daq_validation": {"step_interval_s": 0.5, "duration_s": 2.5,
+                       "throughput_limit_hz": 500.0},
+    "displacement_validation": {"steps": 200, "velocity_rad_s": 1.0, "settle_s": 0.5},
+    "velocity_validation": {"velocity_rad_s": 20.0, "ramp_rate_rad_s2": 200.0, "hold_s": 1.0},
+    "max_velocity": {"start_velocity_rad_s": 30.0, "end_velocity_rad_s": 100.0,
+                     "ramp_rate_rad_s2": 2.5, "approach_rate_rad_s2": 100.0},
+    "max_acceleration": {"initial_velocity_rad_s": 0.0, "target_velocity_rad_s": 30.0,
+                         "approach_rate_rad_s2": 100.0, "hold_initial_s": 0.3,
+                         "hold_target_s": 0.3},
+    "vibration_sweep": {"start_velocity_rad_s": 2.0, "end_velocity_rad_s": 50.0,
+                        "velocity_step_rad_s": 2.0, "dwell_s": 0.5,
+                        "ramp_rate_rad_s2": 100.0},
+    "single_step": {"duration_s": 0.5, "step_time_s": 0.02},
+    "ppf_tuning": {"omega_max_rad_s": 50.0, "alpha_rate": 25.0, "dead_zone": 500.0,
+                   "ppf_gain": 1.0, "control_signal": 30000.0, "hold_s": 1.0},
+    "step_response": {"controller": "p", "kp": 5.0, "kd": 0.0, "feedback_rate_hz": 50.0,
+                      "setpoint_rad": 20.0, "duration_s": 2.0, "omega_max_rad_s": 50.0,
+                      "alpha_rate": 25.0, "dead_zone": 500.0, "ppf_gain": 1.0},
+})
+COMMON_PARAMS: Mapping = MappingProxyType({"daq_rate_hz": None})
+
+_TRUTH_UNITS = {
+    "motor_angle": "rad", "motor_velocity": "rad/s", "commanded_angle": "rad",
+    "phase_a_current": "A", "phase_b_current": "A", "phase_a_voltage": "V",
+    "phase_b_voltage": "V", "motor_torque": "N m", "screw_angle": "rad",
+    "screw_velocity": "rad/s", "carriage_position": "m", "carriage_velocity": "m/s",
+    "accel": "m/s^2",
+}
+#: Fixed nominal start time of simulated files, so the same seed gives identical files.
+SIM_START_TIME = "2014-01-01T00:00:00Z"
+
+
+# --------------------------------------------------------------------------- the result
+@dataclass(frozen=True, eq=False)
+class SimulatedRun:
+    """One simulated run: what the bench logs, the truth, and the parameters.
+
+    Attributes
+    ----------
+    experiment, system : str
+        Experiment name (DESIGN.md section 6) and ``"motor"`` or ``"drive"``.
+    params : mapping
+        The experiment's parameters, defaults filled in (these go in the file).
+    recording : Recording
+        Raw channels under the rig's source names (counts, V, the set-point's unit).
+    truth : mapping of ndarray
+        The true state at the simulator's output rate, ``t`` [s] plus ``motor_angle``
+        [rad], ``motor_velocity`` [rad/s], ``commanded_angle`` [rad], phase currents [A]
+        and voltages [V], ``motor_torque`` [N m] and, for the drive, ``screw_angle``,
+        ``screw_velocity``, ``carriage_position`` [m], ``carriage_velocity`` [m/s] and
+        ``accel`` [m/s^2].
+    pulses : PulseTrain
+        The firmware's STEP/DIR pulses and commanded velocity.
+    sample_times : ndarray
+        True times of the DAQ samples in the recording. [s]
+    stall_time : float or None
+        When the rotor lost synchronism (None: it never did). [s]
+    seed : int or None
+        Seed of the noise.
+    """
+
+    experiment: str
+    system: str
+    params: Mapping
+    recording: Recording
+    truth: Mapping
+    pulses: PulseTrain
+    sample_times: np.ndarray
+    stall_time: float | None
+    seed: int | None = None
+    extra: Mapping = field(default_factory=dict)
+
+    @property
+    def stalled(self) -> bool:
+        """Whether the rotor lost synchronism."""
+        return self.stall_time is not None
+
+    def write(self, path) -> Path:
+        """Write the recording with :func:`vibelab.io.write` (``.tdms`` or ``.csv``)."""
+        from .. import io
+
+        return io.write(self.recording, path)
+
+    def to_frame(self):
+        """The truth as a DataFrame indexed by ``time_s``, with the commanded velocity."""
+        import pandas as pd
+
+        t = np.asarray(self.truth["t"])
+        cols = {k: np.asarray(v) for k, v in self.truth.items() if k != "t"}
+        cols["command_velocity"] = self.pulses.command_at(t)
+        return pd.DataFrame(cols, index=pd.Index(t, name="time_s"))
+
+    def plot(self, ax=None):
+        """True motor velocity and the commanded velocity against time."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        t = np.asarray(self.truth["t"])
+        ax.plot(t, self.truth["motor_velocity"], lw=0.8, label="motor velocity (true)")
+        ax.plot(t, self.pulses.command_at(t), lw=1.0, label="command")
+        if self.stall_time is not None:
+            ax.axvline(self.stall_time, color="r", ls="--", label="stall")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("velocity [rad/s]")
+        ax.set_title(f"{self.experiment} ({self.system})")
+        ax.legend()
+        return ax
+
+
+# --------------------------------------------------------------------------- plumbing
+def _check_params(experiment: str, given: Mapping) -> dict:
+    """Defaults filled in; an unknown name is an error listing the valid ones."""
+    if experiment not in EXPERIMENT_PARAMS:
+        raise ParameterError(
+            f"unknown experiment {experiment!r}",
+            hint=f"experiments are {sorted(EXPERIMENT_PARAMS)} and 'campaign'",
+        )
+    valid = {**EXPERIMENT_PARAMS[experiment], **COMMON_PARAMS}
+    unknown = sorted(set(given) - set(valid))
+    if unknown:
+        raise ParameterError(
+            f"unknown parameter(s) {unknown} for experiment {experiment!r}",
+            hint=f"valid parameters are {sorted(valid)}",
+        )
+    out = dict(valid)
+    for k, v in given.items():
+        default = valid[k]
+        if isinstance(default, str):
+            out[k] = str(v)
+        elif v is None:
+            out[k] = None
+        else:
+            try:
+                num = float(v)
+            except (TypeError, ValueError):
+                raise ParameterError(f"parameter {k} must be a number, got {v!r}") from None
+            if not math.isfinite(num):
+                raise ParameterError(f"parameter {k} must be finite, got {v!r}")
+            if isinstance(default, int) and not isinstance(default, bool):
+                if not num.is_integer():
+                    raise ParameterError(f"parameter {k} must be a whole number, got {v!r}")
+                num = int(num)
+            out[k] = num
+    return out
+
+
+def _need_positive(params: Mapping, *names, allow_zero=False):
+    for n in names:
+        v = params[n]
+        if v is None or v < 0 or (v == 0 and not allow_zero):
+            need = ">= 0" if allow_zero else "> 0"
+            raise ParameterError(f"parameter {n} must be {need}, got {v!r}")
+
+
+def _rig(rig) -> Rig:
+    if rig is None:
+        return thesis_rig()
+    return load_rig(rig)
+
+
+def _physics():
+    try:
+        from . import DriveParams, StepSchedule, simulate
+    except ImportError as exc:  # pragma: no cover - only while the physics is missing
+        raise SimulationError(
+            "the drive physics (vibelab.drive.simulate) is not available",
+            hint=str(exc),
+        ) from None
+    return DriveParams, StepSchedule, simulate
+
+
+def _truth_of(traj, system: str) -> dict:
+    out = {"t": np.asarray(traj.t, dtype=np.float64)}
+    for name in ("motor_angle", "motor_velocity", "commanded_angle", "phase_a_current",
+                 "phase_b_current", "phase_a_voltage", "phase_b_voltage", "motor_torque"):
+        out[name] = np.asarray(getattr(traj, name), dtype=np.float64)
+    if system == "drive":
+        for name in ("screw_angle", "screw_velocity", "carriage_position",
+                     "carriage_velocity"):
+            out[name] = np.asarray(getattr(traj, name), dtype=np.float64)
+        out["accel"] = np.asarray(traj.accel_structure, dtype=np.float64)
+    return out
+
+
+def _join(parts: Sequence[dict]) -> dict:
+    """Concatenate chunked truths, dropping a sample repeated at a chunk boundary."""
+    keep = []
+    last_t = -np.inf
+    for p in parts:
+        m = p["t"] > last_t + 1e-12
+        keep.append({k: v[m] for k, v in p.items()})
+        if p["t"].size:
+            last_t = max(last_t, float(p["t"][-1]))
+    return {k: np.concatenate([p[k] for p in keep]) for k in parts[0]}
+
+
+@dataclass(frozen=True)
+class _Setup:
+    rig: Rig
+    system: str
+    drive: object  # DriveParams
+    alpha: float
+    microsteps: int
+    steps_per_rev: int
+    timing: FirmwareTiming
+    fs: float
+    fs_out: float
+    sensor: SensorModel
+    rng: np.random.Generator
+    seed: int | None
+    chopper: str
+    include_truth: bool
+    progress: Callable | None
+
+
+def _setup(rig, system, params, *, seed, noise, chopper, include_truth, sensor, timing,
+           progress, drive_overrides) -> _Setup:
+    rig = _rig(rig)
+    if system not in ("motor", "drive"):
+        raise ParameterError(f"system must be 'motor' or 'drive', got {system!r}")
+    if rig.motor is None:
+        raise ParameterError("the rig has no [motor]", path=rig.path,
+                             hint="a simulation needs the motor's datasheet values")
+    if system == "drive" and rig.screw is None:
+        raise ParameterError("system 'drive' needs a [screw] in the rig", path=rig.path,
+                             hint="add the ball screw, or simulate system='motor'")
+    DriveParams, _, _ = _physics()
+    drive = DriveParams.from_rig(rig, system=system, **dict(drive_overrides or {}))
+    fs = params.get("daq_rate_hz") or rig.daq.rate_hz
+    if not fs > 0:
+        raise ParameterError(f"parameter daq_rate_hz must be > 0, got {fs!r}")
+    if sensor is None:
+        sensor = SensorModel() if noise else SensorModel.exact()
+    # exact samples come from an output grid that contains the DAQ grid; jitter needs a
+    # finer grid to interpolate on (10 points per sample step keeps the linear
+    # interpolation error of a 50 Hz ringing below 0.2 %)
+    fs_out = float(fs) * (10.0 if sensor.jitter_rms_s > 0 else 1.0)
+    micro = int(rig.driver.microsteps)
+    return _Setup(
+        rig=rig, system=system, drive=drive,
+        alpha=pulse_angle(rig.motor.steps_per_rev, micro), microsteps=micro,
+        steps_per_rev=rig.motor.steps_per_rev,
+        timing=timing if timing is not None else FirmwareTiming(),
+        fs=float(fs), fs_out=fs_out, sensor=sensor, rng=np.random.default_rng(seed),
+        seed=seed, chopper=chopper, include_truth=include_truth, progress=progress,
+    )
+
+
+def _simulate(st: _Setup, pulses: PulseTrain, t_end: float, *, initial_state=None,
+              t_start: float = 0.0, fs_out: float | None = None):
+    _, StepSchedule, simulate = _physics()
+    sched = StepSchedule(times=pulses.times, directions=pulses.directions.astype(np.int64))
+    return simulate(st.drive, sched, t_end, fs_out=fs_out or st.fs_out, chopper=st.chopper,
+                    initial_state=initial_state, t_start=t_start, progress=st.progress)
+
+
+def _finish(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, truth: dict,
+            stall_time, t_end: float, *, extra_channels: Mapping | None = None,
+            sensor: SensorModel | None = None) -> SimulatedRun:
+    sensor = sensor or st.sensor
+    n = int(math.floor(t_end * st.fs + 1e-9))
+    t_s = daq_sample_times(n, st.fs, sensor, rng=st.rng)
+    tt = truth["t"]
+    at = {k: sample_at(tt, v, t_s) for k, v in truth.items() if k != "t"}
+    # the encoders and the accelerometer are sampled; the set-point and step count are
+    # the firmware's state at the sample time
+    extra = {"command_steps": (pulses.steps_at(t_s) / st.microsteps * 1.0, "step")}
+    for name, fn_unit in (extra_channels or {}).items():
+        fn, unit = fn_unit
+        extra[name] = (fn(t_s), unit)
+    file_props = {"experiment": experiment, "system": st.system,
+                  "seed": -1 if st.seed is None else int(st.seed),
+                  "simulated": True}
+    file_props.update({k: v for k, v in params.items() if v is not None})
+    file_props["daq_rate_hz"] = st.fs
+    truth_for_file = at if st.include_truth else {k: at[k] for k in
+                                                  ("motor_angle", "screw_angle", "accel")
+                                                  if k in at}
+    rec = build_recording(
+        st.rig, st.system, st.fs, t_s, truth_for_file, pulses.command_at(t_s),
+        extra=extra, model=sensor, rng=st.rng,
+        meta={"file_properties": file_props, "start_time": SIM_START_TIME},
+        include_truth=st.include_truth, truth_units=_TRUTH_UNITS,
+    )
+    clean = {k: v for k, v in params.items() if v is not None}
+    clean["daq_rate_hz"] = st.fs
+    return SimulatedRun(
+        experiment=experiment, system=st.system, params=MappingProxyType(clean),
+        recording=rec, truth=MappingProxyType(truth), pulses=pulses,
+        sample_times=t_s, stall_time=None if stall_time is None else float(stall_time),
+        seed=st.seed,
+    )
+
+
+def _open_loop(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, t_end: float,
+               **kw) -> SimulatedRun:
+    traj = _simulate(st, pulses, t_end)
+    truth = _truth_of(traj, st.system)
+    return _finish(st, experiment, params, pulses, truth, traj.stall_time, t_end, **kw)
+
+
+def _program(st: _Setup) -> FfcProgram:
+    return FfcProgram(st.alpha, st.timing)
+
+
+_KW_DOC = """
+    rig : Rig, path or None
+        The rig (``rig.toml`` path or :class:`~vibelab.io.rig.Rig`); None: the thesis rig.
+    system : {"motor", "drive"}
+        The motor alone or the motor with the ball screw.
+    seed : int, optional
+        Seed of the sensor noise; the same seed gives identical runs.
+    noise : bool
+        False: no accelerometer noise, no DAQ jitter or random loss (exact sampling).
+    chopper : {"averaged", "switching", "ideal"}
+        Current-regulation model of the driver.
+    include_truth : bool
+        Also write the true state as ``true_<name>`` channels.
+    sensor : SensorModel, optional
+        Overrides the noise model (and ``noise``).
+    timing : FirmwareTiming, optional
+        Firmware timing (default: the ATmega's, fitted to thesis Table 5-1).
+    progress : callable, optional
+        Passed to :func:`vibelab.drive.simulate`.
+    drive_overrides : mapping, optional
+        Passed to ``DriveParams.from_rig`` (e.g. a different supply voltage).
+"""
+
+
+def _kw(seed=None, noise=True, chopper="averaged", include_truth=False, sensor=None,
+        timing=None, progress=None, drive_overrides=None):
+    return {"seed": seed, "noise": noise, "chopper": chopper, "include_truth": include_truth,
+            "sensor": sensor, "timing": timing, "progress": progress,
+            "drive_overrides": drive_overrides}
+
+
+# --------------------------------------------------------------------------- experiments
+def daq_validation(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
+                   include_truth=False, sensor=None, timing=None, progress=None,
+                   drive_overrides=None, **params) -> SimulatedRun:
+    """DAQ validation (thesis section 4.2.1): one full step every ``step_interval_s``.
+
+    Parameters (``**params``): ``step_interval_s`` [s] (0.5), ``duration_s`` [s] (2.5),
+    ``throughput_limit_hz`` [Hz] (500; 0: none) and ``daq_rate_hz`` [Hz]. The thesis
+    recorded at 1 kHz, 333.3 Hz and 166.7 Hz and found timing errors at 1 kHz
+    (section 5.1.1): the logger here loses samples evenly above ``throughput_limit_hz``
+    (an assumed value between the thesis's clean 333 Hz and faulty 1 kHz), so the file,
+    which still claims ``daq_rate_hz``, runs fast.
+    """
+    p = _check_params("daq_validation", params)
+    _need_positive(p, "step_interval_s", "duration_s")
+    _need_positive(p, "throughput_limit_hz", allow_zero=True)
+    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
+                                      progress, drive_overrides))
+    prog = _program(st)
+    n = int(math.floor(p["duration_s"] / p["step_interval_s"] + 1e-9))
+    prog.rest(p["step_interval_s"])
+    for _ in range(max(n - 1, 0)):
+        _full_step(prog, st)
+        prog.rest(p["step_interval_s"])
+    limit = p["throughput_limit_hz"] or None
+    sens = SensorModel(**{**asdict(st.sensor), "throughput_limit_hz": limit})
+    return _open_loop(st, "daq_validation", p, prog.build(), p["duration_s"], sensor=sens)
+
+
+def _full_step(prog: FfcProgram, st: _Setup) -> None:
+    """One full step: ``microsteps`` pulses at the firmware's fastest rate."""
+    fastest = max(st.timing.loop_overhead_s + st.timing.timer_resolution_s, 20e-6)
+    prog.hold(st.alpha / fastest, steps=st.microsteps, command=0.0)
+    prog.rest(0.0)
+
+
+def single_step(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
+                include_truth=False, sensor=None, timing=None, progress=None,
+                drive_overrides=None, **params) -> SimulatedRun:
+    """One full step from rest, recorded until the rotor settles (thesis Fig. 3-21, 5-10).
+
+    Parameters (``**params``): ``step_time_s`` [s] (0.02), when the step is issued;
+    ``duration_s`` [s] (0.5, at least 0.5), recorded after it.
+    """
+    p = _check_params("single_step", params)
+    _need_positive(p, "duration_s")
+    _need_positive(p, "step_time_s", allow_zero=True)
+    if p["duration_s"] < 0.5:
+        raise ParameterError(
+            f"parameter duration_s must be at least 0.5 s, got {p['duration_s']}",
+            hint="the rotor needs about half a second to settle after a step",
+        )
+    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
+                                      progress, drive_overrides))
+    prog = _program(st).rest(p["step_time_s"])
+    _full_step(prog, st)
+    t_end = p["step_time_s"] + p["duration_s"]
+    return _open_loop(st, "single_step", p, prog.build(), t_end)
+
+
+def displacement_validation(rig=None, system="motor", *, seed=None, noise=True,
+                            chopper="averaged", include_truth=False, sensor=None, timing=None,
+                            progress=None, drive_overrides=None, **params) -> SimulatedRun:
+    """Displacement and FFC validation (thesis section 4.2.1): N full steps at a velocity.
+
+    Parameters (``**params``): ``steps`` (200 full steps = one revolution),
+    ``velocity_rad_s`` [rad/s] (1.0; the thesis ranged 1 to 60), ``settle_s`` [s] (0.5)
+    recorded after the move. The move starts at 0.1 s.
+    """
+    p = _check_params("displacement_validation", params)
+    _need_positive(p, "steps", "velocity_rad_s")
+    _need_positive(p, "settle_s", allow_zero=True)
+    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
+                                      progress, drive_overrides))
+    pulses = (_program(st).rest(0.1)
+              .hold(p["velocity_rad_s"], steps=int(p["steps"]) * st.microsteps).build())
+    t_end = pulses.t_end + p["settle_s"]
+    return _open_loop(st, "displacement_validation", p, pulses, t_end)
+
+
+def velocity_validation(rig=None, system="motor", *, seed=None, noise=True,
+                        chopper="averaged", include_truth=False, sensor=None, timing=None,
+                        progress=None, drive_overrides=None, **params) -> SimulatedRun:
+    """Velocity validation (thesis section 4.2.1, Table 5-1): a constant FFC set-point.
+
+    Parameters (``**params``): ``velocity_rad_s`` [rad/s] (20; the thesis used 0 to 40),
+    reached by a ramp at ``ramp_rate_rad_s2`` [rad/s^2] (200; a jump from rest above
+    ~30 rad/s would stall, thesis Table 5-2) and held for ``hold_s`` [s] (1.0); the
+    record ends at speed. The FFC's timing makes the true velocity fall short of the
+    set-point (Table 5-1).
+    """
+    p = _check_params("velocity_validation", params)
+    _need_positive(p, "velocity_rad_s", "ramp_rate_rad_s2", "hold_s")
+    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
+                                      progress, drive_overrides))
+    v, a = p["velocity_rad_s"], p["ramp_rate_rad_s2"]
+    pulses = _program(st).rest(0.05).ramp(v, a).hold(v, p["hold_s"]).build()
+    return _open_loop(st, "velocity_validation", p, pulses, pulses.t_end)
+
+
+def max_velocity(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
+                 include_truth=False, sensor=None, timing=None, progress=None,
+                 drive_overrides=None, **params) -> SimulatedRun:
+    """Maximum velocity (thesis section 4.2.2, Fig. 5-8): a slow ramp until the rotor stalls.
+
+    Parameters (``**params``): ``start_velocity_rad_s`` [rad/s] (30) reached from rest at
+    ``approach_rate_rad_s2`` [rad/s^2] (100), then a ramp at ``ramp_rate_rad_s2``
+    [rad/s^2] (2.5: the thesis's 30 -> 100 rad/s in about 30 s) to
+    ``end_velocity_rad_s`` [rad/s] (100), then the pulses stop.
+    """
+    p = _check_params("max_velocity", params)
+    _need_positive(p, "end_velocity_rad_s", "ramp_rate_rad_s2", "approach_rate_rad_s2")
+    _need_positive(p, "start_velocity_rad_s", allow_zero=True)
+    if p["end_velocity_rad_s"] <= p["start_velocity_rad_s"]:
+        raise ParameterError(
+            f"end_velocity_rad_s ({p['end_velocity_rad_s']}) must exceed "
+            f"start_velocity_rad_s ({p['start_velocity_rad_s']})")
+    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
+                                      progress, drive_overrides))
+    prog = _program(st).rest(0.05)
+    if p["start_velocity_rad_s"] > 0:
+        prog.ramp(p["start_velocity_rad_s"], p["approach_rate_rad_s2"])
+    pulses = prog.ramp(p["end_velocity_rad_s"], p["ramp_rate_rad_s2"]).build()
+    return _open_loop(st, "max_velocity", p, pulses, pulses.t_end + 0.2)
+
+
+def _jump_program(st: _Setup, p: Mapping) -> tuple[PulseTrain, float]:
+    """The pulses of a jump run and the time of the jump. [s]"""
+    v0, v1 = p["initial_velocity_rad_s"], p["target_velocity_rad_s"]
+    a = p["approach_rate_rad_s2"]
+    prog = _program(st).rest(0.05)
+    if v0 > 0:
+        prog.ramp(v0, a).hold(v0, p["hold_initial_s"])
+    else:
+        prog.rest(p["hold_initial_s"])
+    # the jump: the interval after the last v0 pulse is already alpha / v1
+    prog.hold(v1, p["hold_target_s"])
+    pulses = prog.build()
+    t_jump = float(pulses.command_times[np.flatnonzero(pulses.command_velocity == v1)[0]])
+    return pulses, t_jump
+
+
+def max_acceleration(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
+                     include_truth=False, sensor=None, timing=None, progress=None,
+                     drive_overrides=None, **params) -> SimulatedRun:
+    """Maximum acceleration (thesis section 4.2.2, Tables 5-2/5-3): a jump in one step.
+
+    Parameters (``**params``): ``initial_velocity_rad_s`` [rad/s] (0), reached by a ramp
+    at ``approach_rate_rad_s2`` [rad/s^2] (100) and held ``hold_initial_s`` [s] (0.3);
+    then the FFC jumps to ``target_velocity_rad_s`` [rad/s] (30) in one step and holds
+    it ``hold_target_s`` [s] (0.3). The record ends at the end of that hold, still at
+    speed (as the thesis's Fig. 5-11 window does): no deceleration follows that could
+    stall the rotor, so ``run.stalled`` is the verdict on the jump. :func:`max_jump`
+    finds the largest jump that survives.
+    """
+    p = _check_params("max_acceleration", params)
+    _need_positive(p, "target_velocity_rad_s", "approach_rate_rad_s2", "hold_target_s")
+    _need_positive(p, "initial_velocity_rad_s", "hold_initial_s", allow_zero=True)
+    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
+                                      progress, drive_overrides))
+    pulses, _ = _jump_program(st, p)
+    return _open_loop(st, "max_acceleration", p, pulses, pulses.t_end)
+
+
+def vibration_sweep(rig=None, system="drive", *, seed=None, noise=True, chopper="averaged",
+                    include_truth=False, sensor=None, timing=None, progress=None,
+                    drive_overrides=None, **params) -> SimulatedRun:
+    """Vibration sweep: constant-velocity plateaus across a velocity range.
+
+    Parameters (``**params``): plateaus from ``start_velocity_rad_s`` to
+    ``end_velocity_rad_s`` [rad/s] (2 to 50) every ``velocity_step_rad_s`` [rad/s] (2),
+    each held ``dwell_s`` [s] (0.5), joined by ramps at ``ramp_rate_rad_s2`` [rad/s^2]
+    (100); the record ends on the last plateau. The commanded velocity channel tells
+    which plateau a sample belongs to.
+    """
+    p = _check_params("vibration_sweep", params)
+    _need_positive(p, "start_velocity_rad_s", "end_velocity_rad_s", "velocity_step_rad_s",
+                   "dwell_s", "ramp_rate_rad_s2")
+    if p["end_velocity_rad_s"] < p["start_velocity_rad_s"]:
+        raise ParameterError("end_velocity_rad_s must not be below start_velocity_rad_s")
+    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
+                                      progress, drive_overrides))
+    levels = np.arange(p["start_velocity_rad_s"], p["end_velocity_rad_s"] + 1e-9,
+                       p["velocity_step_rad_s"])
+    prog = _program(st).rest(0.05)
+    for v in levels:
+        prog.ramp(float(v), p["ramp_rate_rad_s2"]).hold(float(v), p["dwell_s"])
+    pulses = prog.build()
+    return _open_loop(st, "vibration_sweep", p, pulses, pulses.t_end)
+
+
+def _ppf_config(p: Mapping) -> PpfConfig:
+    return PpfConfig(omega_max_rad_s=p["omega_max_rad_s"], alpha_rate=p["alpha_rate"],
+                     dead_zone=p["dead_zone"], gain=p["ppf_gain"])
+
+
+def ppf_tuning(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
+               include_truth=False, sensor=None, timing=None, progress=None,
+               drive_overrides=None, **params) -> SimulatedRun:
+    """PPF tuning with the MIPPF (thesis section 4.2.3): +u to steady state, then -u.
+
+    Parameters (``**params``): the PPF's ``omega_max_rad_s`` [rad/s] (50), ``alpha_rate``
+    (25), ``dead_zone`` (500) and ``ppf_gain`` (1); the MIPPF's ``control_signal`` (30000)
+    held ``hold_s`` [s] (1.0) positive, then switched at once to the negative value for
+    ``hold_s``, then 0 for 0.5 s. The control signal is written as ``control_signal``.
+    """
+    p = _check_params("ppf_tuning", params)
+    _need_positive(p, "hold_s", "control_signal")
+    cfg = _ppf_config(p)
+    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
+                                      progress, drive_overrides))
+    u, h = p["control_signal"], p["hold_s"]
+    t_end = 0.1 + 2 * h + 0.5
+    send_t, send_u = mippf_signal(t_end, [(0.1, u), (0.1 + h, -u), (0.1 + 2 * h, 0.0)])
+    pulses, _ = run_ppf(send_t, send_u, cfg, st.alpha, t_end, st.timing)
+
+    def control(t):
+        i = np.searchsorted(send_t, t, side="right") - 1
+        return np.where(i >= 0, send_u[np.clip(i, 0, None)], 0.0)
+
+    return _open_loop(st, "ppf_tuning", p, pulses, t_end,
+                      extra_channels={"control_signal": (control, "1")})
+
+
+def step_response(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
+                  include_truth=False, sensor=None, timing=None, progress=None,
+                  drive_overrides=None, **params) -> SimulatedRun:
+    """Position step response under P or PD feedback through the PPF (thesis 4.2.3).
+
+    Parameters (``**params``): ``controller`` ("p" or "pd"), ``kp`` [1/count] (5),
+    ``kd`` [1/count] (0), ``feedback_rate_hz`` [Hz] (50), ``setpoint_rad`` [rad] (20,
+    motor angle), ``duration_s`` [s] (2), and the PPF's ``omega_max_rad_s``,
+    ``alpha_rate``, ``dead_zone``, ``ppf_gain``.
+
+    Notes
+    -----
+    The loop runs in chunks of the feedback period ``T``: at ``t_k = k T`` the controller
+    reads the motor encoder's count (:func:`~vibelab.drive.sensors.encoder_counts`),
+    computes ``u_k`` (:func:`~vibelab.drive.firmware.controller_update`) and sends it to
+    the PPF, which ramps and pulses over ``[t_k, t_k + T)`` while the physics is
+    integrated over the same chunk from the previous chunk's final state.
+    """
+    p = _check_params("step_response", params)
+    _need_positive(p, "feedback_rate_hz", "duration_s")
+    ctrl = ControllerConfig(kind=p["controller"], kp=p["kp"], kd=p["kd"],
+                            feedback_rate_hz=p["feedback_rate_hz"])
+    cfg = _ppf_config(p)
+    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
+                                      progress, drive_overrides))
+    enc = st.rig.channels.get("motor_angle")
+    cpr = enc.counts_per_rev if enc is not None and enc.counts_per_rev else 2400.0
+    setpoint_counts = float(encoder_counts(p["setpoint_rad"], cpr))
+    T = 1.0 / p["feedback_rate_hz"]
+    t_end = p["duration_s"]
+    runner = PpfRunner(cfg, st.alpha, st.timing)
+    cstate = ControllerState()
+    state, angle, stall = None, 0.0, None
+    parts, trains, u_t, u_v = [], [], [], []
+    # chunk boundaries on the simulator's output grid (multiples of 1 / fs_out), so each
+    # chunk continues exactly from the last; the controller's update times are therefore
+    # k T rounded to the output period
+    fs_out = st.fs_out
+    t_a, k = 0.0, 0
+    while t_a < t_end - 1e-12:
+        k += 1
+        t_b = min(round(k * T * fs_out) / fs_out, t_end)
+        if t_b <= t_a + 1e-12:
+            continue
+        u, cstate = controller_update(ctrl, cstate, setpoint_counts,
+                                      float(encoder_counts(angle, cpr)))
+        runner.u_in = u
+        u_t.append(t_a)
+        u_v.append(u)
+        times, dirs, kt, kv = runner.advance(t_a, t_b)
+        train = PulseTrain(times, dirs, kt, kv, st.alpha, t_b)
+        trains.append(train)
+        traj = _simulate(st, train, t_b, initial_state=state, t_start=t_a, fs_out=fs_out)
+        parts.append(_truth_of(traj, st.system))
+        state = traj.final_state
+        angle = _final_angle(traj)
+        if stall is None and traj.stall_time is not None:
+            stall = traj.stall_time
+        t_a = float(traj.t_end)
+    from .firmware import concatenate_trains
+
+    pulses = concatenate_trains(trains)
+    truth = _regrid(_join(parts), fs_out, t_end)
+    u_t, u_v = np.asarray(u_t), np.asarray(u_v, dtype=np.float64)
+
+    def control(t):
+        i = np.searchsorted(u_t, t, side="right") - 1
+        return np.where(i >= 0, u_v[np.clip(i, 0, None)], 0.0)
+
+    run = _finish(st, "step_response", p, pulses, truth, stall, t_end,
+                  extra_channels={"control_signal": (control, "1")})
+    return run
+
+
+def _final_angle(traj) -> float:
+    """True motor angle at the end of a chunk (from the state carried on). [rad]"""
+    return float(traj.final_state.motor_angle)
+
+
+def _regrid(truth: dict, fs: float, t_end: float) -> dict:
+    """Truth on the uniform grid ``k / fs`` (chunks may start off the grid)."""
+    n = int(math.floor(t_end * fs + 1e-9)) + 1
+    t = np.arange(n) / fs
+    t = t[t <= truth["t"][-1] + 1e-12]
+    return {"t": t, **{k: sample_at(truth["t"], v, t) for k, v in truth.items() if k != "t"}}
+
+
+#: The experiments by name (DESIGN.md section 6).
+EXPERIMENTS: Mapping[str, Callable[..., SimulatedRun]] = MappingProxyType({
+    "daq_validation": daq_validation,
+    "displacement_validation": displacement_validation,
+    "velocity_validation": velocity_validation,
+    "max_velocity": max_velocity,
+    "max_acceleration": max_acceleration,
+    "vibration_sweep": vibration_sweep,
+    "single_step": single_step,
+    "ppf_tuning": ppf_tuning,
+    "step_response": step_response,
+})
+
+
+def run_experiment(experiment: str, rig=None, system: str = "motor",
+                   params: Mapping | None = None, **kwargs) -> SimulatedRun:
+    """Run an experiment by name with a parameter mapping (what the CLI calls).
+
+    Raises
+    ------
+    ParameterError
+        For an unknown experiment or parameter (the message lists the valid ones).
+    """
+    if experiment not in EXPERIMENTS:
+        raise ParameterError(
+            f"unknown experiment {experiment!r}",
+            hint=f"experiments are {sorted(EXPERIMENTS)} and 'campaign'",
+        )
+    return EXPERIMENTS[experiment](rig, system, **kwargs, **dict(params or {}))
+
+
+# --------------------------------------------------------------------------- max jump
+@dataclass(frozen=True)
+class MaxJump:
+    """Largest one-step velocity jump the rotor survives from an initial velocity.
+
+    Attributes
+    ----------
+    initial_velocity_rad_s : float
+        [rad/s]
+    survived_rad_s : float
+        Largest target that survived (``initial`` itself if none above it did). [rad/s]
+    stalled_rad_s : float or None
+        Smallest target found to stall (None: none up to the search limit). [rad/s]
+    runs : int
+        Simulations used.
+    """
+
+    initial_velocity_rad_s: float
+    survived_rad_s: float
+    stalled_rad_s: float | None
+    runs: int
+
+    @property
+    def max_jump_rad_s(self) -> float:
+        """``survived - initial``: the thesis's "difference" (rad/s per step). [rad/s]"""
+        return self.survived_rad_s - self.initial_velocity_rad_s
+
+
+def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.0, *,
+             tolerance_rad_s: float = 0.5, limit_rad_s: float = 150.0,
+             chopper: str = "averaged", drive_overrides=None, timing=None,
+             **params) -> MaxJump:
+    """The largest jump from ``initial_velocity_rad_s`` that does not stall, by bisection.
+
+    Parameters
+    ----------
+    rig, system, chopper, drive_overrides, timing
+        As for the experiments.
+    initial_velocity_rad_s : float
+        [rad/s]
+    tolerance_rad_s : float
+        Bisection stops when the bracket is this narrow. [rad/s]
+    limit_rad_s : float
+        Highest target tried. [rad/s]
+    **params
+        Other :func:`max_acceleration` parameters (holds, approach rate).
+
+    Notes
+    -----
+    The thesis found it "through several trial and error experiments" (section 4.2.2);
+    here each trial is a noise-free :func:`max_acceleration` physics run judged by the
+    simulator's stall criterion (lag over two full steps). Bisection assumes survival
+    is monotone in the target, which the thesis's own 4 rad/s exception (Table 5-2)
+    shows is not always so: the result is the edge of the first stalling region found.
+    """
+    p = _check_params("max_acceleration",
+                      {**params, "initial_velocity_rad_s": initial_velocity_rad_s})
+    _need_positive(p, "approach_rate_rad_s2", "hold_target_s")
+    _need_positive(p, "initial_velocity_rad_s", "hold_initial_s", allow_zero=True)
+    if not tolerance_rad_s > 0:
+        raise ParameterError(f"tolerance_rad_s must be > 0, got {tolerance_rad_s!r}")
+    st = _setup(rig, system, p, **_kw(None, False, chopper, False, None, timing, None,
+                                      drive_overrides))
+    v0 = p["initial_velocity_rad_s"]
+    runs = 0
+
+    def survives(v1: float) -> bool:
+        nonlocal runs
+        runs += 1
+        pulses, _ = _jump_program(st, {**p, "target_velocity_rad_s": v1})
+        traj = _simulate(st, pulses, pulses.t_end)
+        return traj.stall_time is None
+
+    lo, hi = v0, None
+    step = 8.0
+    v = v0 + step
+    while v <= limit_rad_s:  # bracket: coarse steps up
+        if survives(v):
+            lo = v
+            v += step
+        else:
+            hi = v
+            break
+    if hi is None:
+        return MaxJump(v0, lo, None, runs)
+    while hi - lo > tolerance_rad_s:
+        mid = 0.5 * (lo + hi)
+        if survives(mid):
+            lo = mid
+        else:
+            hi = mid
+    return MaxJump(v0, lo, hi, runs)
+
+
+# --------------------------------------------------------------------------- campaign
+@dataclass(frozen=True)
+class CampaignResult:
+    """What :func:`campaign` wrote.
+
+    Attributes
+    ----------
+    directory : Path
+        The campaign folder (``runs.toml``, ``rig.toml``, ``README.md``, the runs).
+    runs : tuple of dict
+        ``{"file", "experiment", "system", "params", "stalled"}`` per run, in manifest order.
+    truth : mapping
+        Per system: ``stall_velocity_rad_s`` (commanded velocity when the max_velocity
+        ramp stalled), ``max_jump`` (list of :class:`MaxJump`), ``drive_params``.
+    elapsed_s : float
+        Wall time. [s]
+    """
+
+    directory: Path
+    runs: tuple
+    truth: Mapping
+    elapsed_s: float
+
+    def to_frame(self):
+        """One row per run: file, experiment, system, stalled, and the parameters."""
+        import pandas as pd
+
+        return pd.DataFrame([{k: v for k, v in r.items() if k != "params"} | dict(r["params"])
+                             for r in self.runs])
+
+    def plot(self, ax=None):
+        """The max-jump curves (jump vs initial velocity) of the systems."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        for system, info in self.truth.items():
+            mj = info.get("max_jump") or []
+            if mj:
+                ax.plot([m.initial_velocity_rad_s for m in mj], [m.max_jump_rad_s for m in mj],
+                        "o-", label=system)
+        ax.set_xlabel("initial velocity [rad/s]")
+        ax.set_ylabel("max jump [rad/s per step]")
+        ax.legend()
+        return ax
+
+
+#: The thesis's programme (section 4.2, Fig. 4-3) as run by :func:`campaign`.
+#: ``reduced`` keeps one or two points per experiment, for tests.
+def _programme(system: str, reduced: bool) -> list[tuple[str, dict]]:
+    runs: list[tuple[str, dict]] = []
+    rates = (1000.0, 333.3) if reduced else (1000.0, 333.3, 166.7)
+    for r in rates:
+        runs.append(("daq_validation", {"daq_rate_hz": r,
+                                        "duration_s": 1.0 if reduced else 2.5}))
+    runs.append(("single_step", {}))
+    for v in ((1.0, 30.0) if reduced else (1.0, 5, 10, 15, 20, 25, 30, 35, 40, 50, 60)):
+        runs.append(("displacement_validation",
+                     {"velocity_rad_s": float(v), "steps": 20 if reduced else 200}))
+    for v in ((10.0,) if reduced else (2.0, 5, 10, 20, 30, 40)):
+        runs.append(("velocity_validation", {"velocity_rad_s": float(v),
+                                             "hold_s": 0.3 if reduced else 1.0}))
+    runs.append(("max_velocity", {"start_velocity_rad_s": 30.0, "end_velocity_rad_s": 100.0,
+                                  "ramp_rate_rad_s2": 20.0 if reduced else 2.5}))
+    if system == "drive":
+        runs.append(("vibration_sweep", {"end_velocity_rad_s": 10.0 if reduced else 50.0,
+                                         "dwell_s": 0.2 if reduced else 0.5}))
+    ppf = ((50.0, 25.0),) if reduced else ((40.0, 25.0), (50.0, 25.0), (60.0, 25.0),
+                                           (50.0, 10.0), (50.0, 50.0))
+    for om, ar in ppf:
+        runs.append(("ppf_tuning", {"omega_max_rad_s": om, "alpha_rate": ar,
+                                    "hold_s": 0.5 if reduced else 1.0}))
+    ctrl = ((("p", 5.0, 0.0),) if reduced else
+            (("p", 1.0, 0.0), ("p", 2.5, 0.0), ("p", 5.0, 0.0), ("p", 7.0, 0.0),
+             ("p", 10.0, 0.0), ("pd", 4.0, 1.0), ("pd", 4.0, 5.0), ("pd", 4.0, 10.0)))
+    for kind, kp, kd in ctrl:
+        runs.append(("step_response", {"controller": kind, "kp": kp, "kd": kd,
+                                       "duration_s": 0.6 if reduced else 2.0}))
+    return runs
+
+
+#: Initial velocities of the max-jump grid: thesis Table 5-2 (motor) and 5-3 (drive).
+JUMP_GRID = {"motor": (0.0, 4.0, 8.0, 12.0, 16.0, 20.0, 24.0),
+             "drive": (0.0, 4.0, 8.0, 12.0, 16.0, 20.0, 24.0, 28.0, 32.0)}
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, list | tuple):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise ParameterError(f"cannot write {v!r} to TOML")
+
+
+def _manifest(entries, rig_file: str | None) -> str:
+    lines = ["# Simulated campaign (vibelab.drive.experiments.campaign); see README.md.", ""]
+    if rig_file:
+        lines += [f"rig = {_toml_value(rig_file)}", ""]
+    for e in entries:
+        lines += ["[[runs]]", f"file = {_toml_value(e['file'])}",
+                  f"experiment = {_toml_value(e['experiment'])}",
+                  f"system = {_toml_value(e['system'])}", "[runs.params]"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in e["params"].items()]
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _rig_text(rig: Rig) -> str | None:
+    if rig.path is not None:
+        return Path(rig.path).read_text(encoding="utf-8")
+    if rig == thesis_rig():
+        return THESIS_RIG_TOML
+    return None
+
+
+def _atomic_write_text(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor", "drive"),
+             seed: int = 0, suffix: str = ".tdms", reduced: bool = False,
+             chopper: str = "averaged", progress: Callable[[float, str], None] | None = None,
+             jump_tolerance_rad_s: float = 1.0) -> CampaignResult:
+    """The thesis's whole programme for both systems, written as a campaign folder.
+
+    Parameters
+    ----------
+    rig : Rig, path or None
+        The rig (None: the thesis rig).
+    out_dir : str or os.PathLike
+        Folder to write (created).
+    systems : sequence of {"motor", "drive"}
+        Which systems.
+    seed : int
+        Base seed; run ``i`` uses ``seed + i``, so the campaign is reproducible.
+    suffix : {".tdms", ".csv"}
+        File format of the runs.
+    reduced : bool
+        A small version (one or two points per experiment, short runs) for tests.
+    chopper : str
+        Chopper model.
+    progress : callable, optional
+        ``progress(fraction, what)`` after each run.
+    jump_tolerance_rad_s : float
+        Bisection tolerance of the max-jump search. [rad/s]
+
+    Returns
+    -------
+    CampaignResult
+
+    Notes
+    -----
+    Per system (thesis section 4.2, Fig. 4-3; grids in :func:`_programme`): DAQ
+    validation at 1 kHz, 333.3 Hz and 166.7 Hz; one single step; displacement
+    validation (200 steps) from 1 to 60 rad/s; velocity validation at 2 to 40 rad/s;
+    one max-velocity ramp 30 -> 100 rad/s at 2.5 rad/s^2 (Fig. 5-8); for each initial
+    velocity of :data:`JUMP_GRID` the max-jump bracket found by :func:`max_jump`, written
+    as two max-acceleration runs (largest survived, smallest stalled target); the
+    vibration sweep (drive); PPF tuning at five (omega_max, alpha_rate) settings; step
+    responses of P (kp 1 to 10) and PD (kp 4, kd 1 to 10) controllers.
+    """
+    t_wall = time.perf_counter()
+    rig = _rig(rig)
+    suffix = suffix if suffix.startswith(".") else "." + suffix
+    if suffix not in (".tdms", ".csv"):
+        raise ParameterError(f"suffix must be '.tdms' or '.csv', got {suffix!r}")
+    for s in systems:
+        if s not in ("motor", "drive"):
+            raise ParameterError(f"system must be 'motor' or 'drive', got {s!r}")
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plan = []
+    for system in systems:
+        for experiment, params in _programme(system, reduced):
+            plan.append((system, experiment, params))
+    grids = {s: (JUMP_GRID[s][:2] if reduced else JUMP_GRID[s]) for s in systems}
+    total = len(plan) + sum(len(g) for g in grids.values())
+    done = 0
+    entries = []
+    counters: dict = {}
+    truth: dict = {s: {} for s in systems}
+
+    def emit(run: SimulatedRun):
+        key = (run.experiment, run.system)
+        counters[key] = counters.get(key, 0) + 1
+        name = f"{run.experiment}_{run.system}_{counters[key]:02d}{suffix}"
+        run.write(out / name)
+        entries.append({"file": name, "experiment": run.experiment, "system": run.system,
+                        "params": dict(run.params), "stalled": run.stalled})
+
+    def tick(what):
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done / total, what)
+
+    for i, (system, experiment, params) in enumerate(plan):
+        run = run_experiment(experiment, rig, system, params, seed=seed + i, chopper=chopper)
+        emit(run)
+        if experiment == "max_velocity":
+            truth[system]["stall_velocity_rad_s"] = (
+                None if run.stall_time is None
+                else float(run.pulses.command_at(run.stall_time)))
+        tick(f"{experiment} ({system})")
+    k = len(plan)
+    for system in systems:
+        jumps = []
+        for v0 in grids[system]:
+            mj = max_jump(rig, system, v0, tolerance_rad_s=jump_tolerance_rad_s,
+                          chopper=chopper)
+            jumps.append(mj)
+            for v1 in (mj.survived_rad_s, mj.stalled_rad_s):
+                if v1 is None or v1 <= v0:
+                    continue
+                k += 1
+                emit(max_acceleration(rig, system, seed=seed + k, chopper=chopper,
+                                      initial_velocity_rad_s=v0,
+                                      target_velocity_rad_s=round(v1, 6)))
+            tick(f"max_acceleration v0={v0:g} ({system})")
+        truth[system]["max_jump"] = jumps
+        from . import DriveParams
+
+        truth[system]["drive_params"] = DriveParams.from_rig(rig, system=system)
+    rig_text = _rig_text(rig)
+    if rig_text is not None:
+        _atomic_write_text(out / "rig.toml", rig_text)
+    _atomic_write_text(out / "runs.toml",
+                       _manifest(entries, "rig.toml" if rig_text is not None else None))
+    elapsed = time.perf_counter() - t_wall
+    _atomic_write_text(out / "README.md", _readme(rig, truth, entries, seed, reduced, elapsed))
+    return CampaignResult(directory=out, runs=tuple(entries),
+                          truth=MappingProxyType(truth), elapsed_s=elapsed)
+
+
+_THESIS = {
+    "motor": {"stall": 56.7, "jump": {0: 30, 4: 38, 6: 26.5, 8: 24, 8.5: 24.5, 9: 26,
+                                      10: 28, 12: 30.6, 16: 32.2, 20: 30, 24: 27.5}},
+    "drive": {"stall": 62.85, "jump": {0: 40.5, 4: 37.5, 8: 34.5, 12: 32.5, 16: 29.5,
+                                       20: 28.4, 24: 27.0, 28: 25.1, 32: 23.0}},
+}
+
+
+def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed) -> str:
+    lines = [
+        "# Simulated campaign: the thesis programme on the simulated rig",
+        "",
+        "Written by `vibelab.drive.experiments.campaign` (`vibelab simulate campaign`) "
+        f"for the rig *{rig.name}*, base seed {seed}"
+        + (" (reduced programme, for tests)" if reduced else "") + ".",
+        f"{len(entries)} runs, listed in `runs.toml` (DESIGN.md section 5) with their "
+        "parameters (also stored as file properties); read any of them with "
+        "`vibelab.io.read(file, rig='rig.toml')`.",
+        "",
+        "Every run is what the bench logs: the encoders as counts, the accelerometer in V, "
+        "the velocity set-point in the rig's unit, plus `command_steps` (full steps "
+        "commanded, cumulative) and, for PPF/feedback runs, `control_signal`.",
+        "",
+        "## What the campaign contains (thesis section 4.2)",
+        "",
+    ]
+    counts: dict = {}
+    for e in entries:
+        counts[(e["experiment"], e["system"])] = counts.get((e["experiment"], e["system"]), 0) + 1
+    lines += ["| experiment | system | runs |", "|---|---|---|"]
+    lines += [f"| {ex} | {sy} | {n} |" for (ex, sy), n in counts.items()]
+    lines += ["", "## The truth the identification should recover", ""]
+    for system, info in truth.items():
+        th = _THESIS[system]
+        sv = info.get("stall_velocity_rad_s")
+        lines += [f"### {system}", ""]
+        lines.append(f"- stall velocity of the max_velocity ramp (commanded velocity at the "
+                     f"stall): {'none' if sv is None else f'{sv:.2f} rad/s'} "
+                     f"(thesis: {th['stall']} rad/s)")
+        mj = info.get("max_jump") or []
+        if mj:
+            lines += ["", "| initial velocity [rad/s] | max jump, simulated [rad/s/step] | "
+                      "first stalling target [rad/s] | thesis jump [rad/s/step] |",
+                      "|---|---|---|---|"]
+            for m in mj:
+                thv = th["jump"].get(m.initial_velocity_rad_s,
+                                     th["jump"].get(int(m.initial_velocity_rad_s)))
+                st = "-" if m.stalled_rad_s is None else f"{m.stalled_rad_s:.2f}"
+                lines.append(f"| {m.initial_velocity_rad_s:g} | {m.max_jump_rad_s:.2f} | {st} "
+                             f"| {'-' if thv is None else thv} |")
+        dp = info.get("drive_params")
+        if dp is not None:
+            lines += ["", "True drive parameters (`DriveParams.from_rig`, SI):", "", "```"]
+            for k, v in asdict(dp).items():
+                if v is not None:
+                    lines.append(f"{k} = {v!r}")
+            lines += ["```", ""]
+    ft = FirmwareTiming()
+    sm = SensorModel()
+    lines += [
+        "## Firmware and sensors",
+        "",
+        f"- FFC timing: timer resolution {ft.timer_resolution_s * 1e6:g} us, loop overhead "
+        f"{ft.loop_overhead_s * 1e6:g} us per pulse (fitted to thesis Table 5-1).",
+        "- PPF: velocity = gain * omega_max * u / 32767 outside the dead-zone; a jump of u is "
+        f"ramped over alpha_rate updates of {PpfConfig().ramp_period_s * 1e3:g} ms.",
+        "- Controllers: u = kp e (+ kd (e - e_prev)), e in motor-encoder counts, at "
+        "feedback_rate_hz; set-point in motor rad.",
+        f"- Accelerometer noise {sm.accel_noise_v_rms * 1e3:g} mV rms; ADC "
+        f"+/-{rig.daq.ai_range_v:g} V, {rig.daq.ai_resolution_bits} bit.",
+        "- DAQ validation runs lose samples evenly above a 500 Hz logging throughput (so 1 kHz "
+        "files run fast, as the thesis saw); all other runs sample exactly.",
+        "",
+        f"Wall time to write: {elapsed:.1f} s.",
+        "",
+    ]
+    return "\n".join(lines)
