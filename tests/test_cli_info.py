@@ -1,0 +1,86 @@
+"""``vibelab info``: text and JSON output, exit codes, one-line errors."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import tdms_scenarios as S
+
+from vibelab.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = str(ROOT / "data" / "example" / "run.tdms")
+RIG = str(ROOT / "data" / "rig.toml")
+
+
+def test_info_main_job(capsys):
+    assert main(["info", EXAMPLE, "--rig", RIG]) == 0
+    out = capsys.readouterr().out
+    assert "[Encoders]  1000 Hz, 6000 samples, duration 6 s" in out
+    assert "motor_angle" in out and "Encoders/Motor Encoder" in out
+    assert "accel_bearing_y" in out and "[Dev1/ai0]" in out and "m/s^2  (file: Volts)" in out
+    assert "2014-03-12T14:05:00.25Z" in out
+    assert "setpoint_velocity_rad_s" in out  # file properties
+
+
+def test_info_json_keys_exactly(capsys):
+    assert main(["info", EXAMPLE, "--rig", RIG, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert set(doc) == {"path", "recordings"}
+    assert doc["path"] == EXAMPLE
+    first = doc["recordings"][0]
+    assert set(first) == {"group", "fs_hz", "t0_s", "samples", "duration_s", "start_time",
+                          "channels", "timing"}
+    assert first["group"] == "Encoders" and first["fs_hz"] == 1000.0
+    assert first["samples"] == 6000 and first["duration_s"] == 6.0 and first["t0_s"] == 0.0
+    assert first["channels"][0] == {"name": "motor_angle", "source": "Encoders/Motor Encoder",
+                                    "unit": "rad"}
+    assert doc["recordings"][1]["channels"] == [
+        {"name": "accel_bearing_y", "source": "Analog/Accel Bearing Y", "unit": "m/s^2"}]
+
+
+def test_info_group_without_time_base(tmp_path, capsys):
+    path, _ = S.no_time_base(tmp_path)
+    assert main(["info", str(path), "--json"]) == 0
+    recs = {r["group"]: r for r in json.loads(capsys.readouterr().out)["recordings"]}
+    assert recs["Untimed"]["fs_hz"] is None and recs["Untimed"]["duration_s"] is None
+    assert recs["Timed"]["fs_hz"] == 10.0
+    assert main(["info", str(path), "--fs", "4", "--json"]) == 0
+    recs = {r["group"]: r for r in json.loads(capsys.readouterr().out)["recordings"]}
+    assert recs["Untimed"]["fs_hz"] == 4.0 and recs["Untimed"]["duration_s"] == 5.0
+    assert main(["info", str(path)]) == 0
+    assert "no time base (pass --fs HZ)" in capsys.readouterr().out
+
+
+def test_info_timing_of_a_time_column(tmp_path, capsys):
+    p = tmp_path / "t.csv"
+    t = np.arange(20) / 100.0
+    p.write_text("time_s,v\n" + "\n".join(f"{float(x)!r},{k}" for k, x in enumerate(t)))
+    assert main(["info", str(p), "--json"]) == 0
+    timing = json.loads(capsys.readouterr().out)["recordings"][0]["timing"]
+    assert timing["uniform"] is True and timing["samples"] == 20
+    assert timing["source"] == "time column 'time_s'"
+    assert main(["info", str(p)]) == 0
+    assert "time column 'time_s': uniform, fs 100 Hz" in capsys.readouterr().out
+
+
+def test_info_truncated_file_notes_it(tmp_path, capsys):
+    path, _ = S.truncated(tmp_path)
+    assert main(["info", str(path)]) == 0
+    assert "note: " in capsys.readouterr().out
+
+
+def test_info_errors_are_one_line_exit_2(tmp_path, capsys):
+    assert main(["info", str(tmp_path / "missing.tdms")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert err.startswith("vibelab: error: ") and "missing.tdms: file not found" in err
+    bad = tmp_path / "bad.tdms"
+    bad.write_bytes(b"x" * 40)
+    assert main(["info", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "not a TDMS file" in err
+    assert main(["info", EXAMPLE, "--rig", str(tmp_path / "none.toml")]) == 2
+    assert "rig file not found" in capsys.readouterr().err
