@@ -24,6 +24,7 @@ from .errors import VibelabError
 COMMAND_MODULES = (
     "vibelab.commands.info",
     "vibelab.commands.modal",
+    "vibelab.commands.simulate",
 )
 
 

@@ -332,11 +332,12 @@ def _setup(rig, system, params, *, seed, noise, chopper, include_truth, sensor, 
 
 
 def _simulate(st: _Setup, pulses: PulseTrain, t_end: float, *, initial_state=None,
-              t_start: float = 0.0, fs_out: float | None = None):
+              t_start: float = 0.0, fs_out: float | None = None, progress="run"):
     _, StepSchedule, simulate = _physics()
     sched = StepSchedule(times=pulses.times, directions=pulses.directions.astype(np.int64))
     return simulate(st.drive, sched, t_end, fs_out=fs_out or st.fs_out, chopper=st.chopper,
-                    initial_state=initial_state, t_start=t_start, progress=st.progress)
+                    initial_state=initial_state, t_start=t_start,
+                    progress=st.progress if progress == "run" else progress)
 
 
 def _finish(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, truth: dict,
@@ -695,7 +696,10 @@ def step_response(rig=None, system="motor", *, seed=None, noise=True, chopper="a
         times, dirs, kt, kv = runner.advance(t_a, t_b)
         train = PulseTrain(times, dirs, kt, kv, st.alpha, t_b)
         trains.append(train)
-        traj = _simulate(st, train, t_b, initial_state=state, t_start=t_a, fs_out=fs_out)
+        traj = _simulate(st, train, t_b, initial_state=state, t_start=t_a, fs_out=fs_out,
+                         progress=None)
+        if st.progress is not None:
+            st.progress(min(1.0, float(traj.t_end) / t_end))
         parts.append(_truth_of(traj, st.system))
         state = traj.final_state
         angle = _final_angle(traj)
@@ -831,7 +835,7 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
         nonlocal runs
         runs += 1
         pulses, _ = _jump_program(st, {**p, "target_velocity_rad_s": v1})
-        traj = _simulate(st, pulses, pulses.t_end)
+        traj = _simulate(st, pulses, pulses.t_end, progress=None)
         return traj.stall_time is None
 
     lo, hi = v0, None

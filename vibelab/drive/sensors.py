@@ -210,10 +210,10 @@ def daq_sample_times(n: int, fs: float, model: SensorModel = SensorModel(), t0: 
 
     Notes
     -----
-    Throughput loss keeps sample ``k`` when ``floor((k+1) r) > floor(k r)`` with
+    Throughput loss keeps sample ``k`` when ``floor(k r) > floor((k-1) r)`` with
     ``r = limit / fs`` (evenly spread, deterministic); random loss keeps it with
-    probability ``1 - drop_fraction``; jitter adds ``N(0, sigma)`` clipped to
-    ``+/- 0.45 / fs`` so the order is kept.
+    probability ``1 - drop_fraction``; the first sample of the task is always kept.
+    Jitter adds ``N(0, sigma)`` clipped to ``+/- 0.45 / fs`` so the order is kept.
     """
     if not fs > 0:
         raise ParameterError(f"fs must be > 0, got {fs!r}")
@@ -228,9 +228,10 @@ def daq_sample_times(n: int, fs: float, model: SensorModel = SensorModel(), t0: 
         t = t + jit
     if model.throughput_limit_hz is not None and model.throughput_limit_hz < fs:
         r = model.throughput_limit_hz / fs
-        keep &= np.floor((k + 1) * r) > np.floor(k * r)
+        keep &= np.floor(k * r) > np.floor((k - 1) * r)
     if model.drop_fraction > 0:
         keep &= rng.random(k.size) >= model.drop_fraction
+    keep[:1] = True
     return t[keep]
 
 
@@ -311,7 +312,7 @@ def build_recording(rig, system: str, fs: float, sample_times, truth: Mapping[st
     Returns
     -------
     Recording
-        ``t0`` = the nominal time of the first sample, ``fs`` as given, group
+        ``t0`` = the nominal (grid) time of the first sample, ``fs`` as given, group
         :data:`DAQ_GROUP`.
     """
     t = np.asarray(sample_times, dtype=np.float64)
@@ -351,8 +352,7 @@ def build_recording(rig, system: str, fs: float, sample_times, truth: Mapping[st
             cols.append(np.broadcast_to(np.asarray(values, dtype=np.float64), (n,)))
     data = np.column_stack(cols) if cols else np.empty((n, 0))
     info = {"group": DAQ_GROUP, **dict(meta or {})}
-    t0 = float(t[0]) if n else 0.0
-    if n and model.jitter_rms_s > 0:
-        t0 = float(np.round(t[0] * fs) / fs)
+    # the file's clock starts at the nominal time of the task's first sample
+    t0 = float(np.round(t[0] * fs) / fs) if n else 0.0
     return Recording(np.ascontiguousarray(data), fs=fs, channels=names, units=units, t0=t0,
                      meta=info, history=(f"simulated ({system})",))

@@ -1,0 +1,141 @@
+"""``vibelab simulate``: run a thesis experiment on the simulated rig and write the run.
+
+::
+
+    vibelab simulate EXPERIMENT [--rig R] [--system motor|drive] [--param key=value ...]
+                     [--seed N] [--no-noise] [--truth] [--chopper averaged] --out PATH
+    vibelab simulate campaign [--rig R] [--seed N] [--format tdms|csv] --out DIR
+
+``PATH`` is a ``.tdms`` or ``.csv`` file (format by suffix). ``--rig`` is a rig.toml
+(default: the thesis rig, also spelled ``thesis``). ``--param`` takes the experiment's
+parameters and ``daq_rate_hz``; an unknown one is an error that lists the valid ones.
+A progress bar (tqdm, on stderr) appears for simulations that take more than half a
+second. The handler only parses and calls :mod:`vibelab.drive.experiments`.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..errors import ParameterError
+
+EXPERIMENT_CHOICES = (
+    "daq_validation", "displacement_validation", "velocity_validation", "max_velocity",
+    "max_acceleration", "vibration_sweep", "single_step", "ppf_tuning", "step_response",
+    "campaign",
+)
+
+
+def register(subparsers) -> None:
+    """Add the ``simulate`` sub-command."""
+    p = subparsers.add_parser(
+        "simulate",
+        help="simulate a thesis experiment (or the whole campaign) and write the run(s)",
+        description="Run an experiment of the thesis programme on the simulated rig and "
+        "write it as a recorded run (.tdms or .csv), or write the whole campaign.",
+    )
+    p.add_argument("experiment", choices=EXPERIMENT_CHOICES, metavar="EXPERIMENT",
+                   help=f"one of {', '.join(EXPERIMENT_CHOICES)}")
+    p.add_argument("--rig", default="thesis",
+                   help="rig.toml of the bench (default: the thesis rig, 'thesis')")
+    p.add_argument("--system", choices=("motor", "drive"), default=None,
+                   help="the motor alone or the motor with the ball screw "
+                   "(default: motor; drive for vibration_sweep)")
+    p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
+                   help="an experiment parameter, e.g. --param target_velocity_rad_s=35 "
+                   "(repeatable; daq_rate_hz too)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the sensor noise")
+    p.add_argument("--no-noise", action="store_true",
+                   help="no accelerometer noise, DAQ jitter or random loss")
+    p.add_argument("--truth", action="store_true",
+                   help="also write the true state as true_<name> channels")
+    p.add_argument("--chopper", choices=("averaged", "switching", "ideal"),
+                   default="averaged", help="current-regulation model of the driver")
+    p.add_argument("--format", choices=("tdms", "csv"), default="tdms",
+                   help="file format of a campaign's runs (default tdms)")
+    p.add_argument("--out", required=True,
+                   help="output file (.tdms or .csv), or the campaign's folder")
+    p.set_defaults(func=handler)
+
+
+def _parse_params(items) -> dict:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ParameterError(f"--param {item!r} is not KEY=VALUE",
+                                 hint="write e.g. --param ramp_rate_rad_s2=2.5")
+        value = value.strip()
+        try:
+            out[key] = float(value) if any(c in value for c in ".eE") else int(value)
+        except ValueError:
+            out[key] = value
+    return out
+
+
+def _rig(arg):
+    from ..io.rig import load_rig, thesis_rig
+
+    if arg == "thesis" and not Path(arg).exists():
+        return thesis_rig()
+    return load_rig(arg)
+
+
+class _Bar:
+    """A tqdm bar on stderr driven by a fraction, shown only for runs longer than 0.5 s."""
+
+    def __init__(self, desc):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=1000, desc=desc, file=sys.stderr, delay=0.5, leave=False,
+                        bar_format="{l_bar}{bar}| {elapsed}<{remaining}")
+
+    def __call__(self, fraction, what=None):
+        n = int(round(1000 * min(max(float(fraction), 0.0), 1.0)))
+        if what is not None:
+            self.bar.set_postfix_str(str(what), refresh=False)
+        self.bar.update(n - self.bar.n)
+
+    def close(self):
+        self.bar.close()
+
+
+def handler(args) -> int:
+    """Parse the arguments and call :mod:`vibelab.drive.experiments`."""
+    from ..drive import experiments as ex
+
+    rig = _rig(args.rig)
+    params = _parse_params(args.param)
+    if args.experiment == "campaign":
+        if params:
+            raise ParameterError("simulate campaign takes no --param",
+                                 hint="the campaign runs the thesis programme as it is")
+        bar = _Bar("campaign")
+        try:
+            res = ex.campaign(rig, args.out, seed=0 if args.seed is None else args.seed,
+                              suffix="." + args.format, chopper=args.chopper, progress=bar)
+        finally:
+            bar.close()
+        print(f"wrote {len(res.runs)} runs, runs.toml and README.md to {res.directory} "
+              f"in {res.elapsed_s:.1f} s")
+        return 0
+    out = Path(args.out)
+    if out.suffix.lower() not in (".tdms", ".csv"):
+        raise ParameterError(f"--out {args.out!r} must end in .tdms or .csv",
+                             hint="the suffix chooses the file format")
+    system = args.system or ("drive" if args.experiment == "vibration_sweep" else "motor")
+    bar = _Bar(args.experiment)
+    try:
+        run = ex.run_experiment(args.experiment, rig, system, params, seed=args.seed,
+                                noise=not args.no_noise, include_truth=args.truth,
+                                chopper=args.chopper, progress=bar)
+    finally:
+        bar.close()
+    path = run.write(out)
+    rec = run.recording
+    stall = "no stall" if run.stall_time is None else f"stalled at {run.stall_time:.4f} s"
+    print(f"wrote {path}: {args.experiment} ({system}), {rec.n_samples} samples at "
+          f"{rec.fs:g} Hz, {stall}")
+    return 0
