@@ -1,0 +1,242 @@
+"""Tests of vibelab.modal.estimate on synthetic scenarios with known modes and resonances."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+import numpy as np
+import pytest
+from modal_scenarios import MODES, RUNUP_RESONANCES, multimode_response, runup, runup_recording
+
+from vibelab.errors import ChannelError, ParameterError
+from vibelab.io.rig import THESIS_RIG_TOML, parse_rig, thesis_rig
+from vibelab.modal import estimate as es
+from vibelab.modal import theory as th
+from vibelab.recording import Recording
+
+matplotlib.use("Agg")
+
+FS = 1000.0
+
+
+def _match(est, f_true):
+    """The estimated mode nearest to f_true."""
+    return min(est.modes, key=lambda m: abs(m.frequency_hz - f_true))
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_psd_modes_recovered(seed):
+    _, y = multimode_response(seed)
+    est = es.estimate_modes(y, FS)
+    assert len(est) == len(MODES)
+    for f, zeta, _ in MODES:
+        m = _match(est, f)
+        # issue 5: frequency within 0.5 %, damping within 15 %. A 120 s record with the
+        # default n/8 segments (0.12 Hz, ~15 averages) gives ~0.2 % and ~10 % scatter.
+        assert m.frequency_hz == pytest.approx(f, rel=5e-3)
+        assert m.damping_ratio == pytest.approx(zeta, rel=0.15)
+
+
+def test_frf_modes_recovered_with_output_noise():
+    force, y = multimode_response(3, noise=0.05)
+    est = es.estimate_modes(y, FS, input=force, channel="accel", unit="m")
+    assert est.parameters["source"] == "frf"
+    assert est.spectrum.kind == "frf"
+    for f, zeta, gain in MODES:
+        m = _match(est, f)
+        assert m.frequency_hz == pytest.approx(f, rel=5e-3)
+        assert m.damping_ratio == pytest.approx(zeta, rel=0.15)
+        # FRF peak of a mode with static gain g is about g / (2 zeta) (neighbours add a
+        # few %); 20 % covers them and the H1 noise bias
+        assert m.amplitude == pytest.approx(gain / (2 * zeta), rel=0.2)
+
+
+def test_fit_beats_plain_half_power():
+    # the plain half-power points of a noisy Welch PSD bias zeta low; the fit does not
+    errs_fit, errs_hp = [], []
+    for seed in range(3):
+        _, y = multimode_response(seed)
+        fit = es.estimate_modes(y, FS)
+        hp = es.estimate_modes(y, FS, fit=False)
+        for f, zeta, _ in MODES:
+            errs_fit.append(abs(_match(fit, f).damping_ratio / zeta - 1))
+            z = _match(hp, f).damping_ratio
+            errs_hp.append(1.0 if z is None else abs(z / zeta - 1))
+    assert np.mean(errs_fit) < np.mean(errs_hp)
+
+
+def test_modal_estimate_frame_and_plot():
+    _, y = multimode_response(0, duration=60.0)
+    est = es.estimate_modes(y, FS, n_modes=2, channel="accel_bearing_y", unit="m/s^2")
+    assert len(est) == 2
+    df = est.to_frame()
+    assert list(df.columns) == ["frequency_hz", "damping_ratio", "amplitude", "kind",
+                                "channel"]
+    np.testing.assert_allclose(df["frequency_hz"], est.frequencies_hz)
+    assert est.plot().get_xlabel() == "frequency [Hz]"
+    assert np.all(np.isfinite(est.damping_ratios))
+
+
+# --------------------------------------------------------------------------- run-up
+@pytest.fixture(scope="module")
+def runup_result():
+    _, acc, angle, _ = runup(0)
+    return es.runup_resonances(acc, angle, 2000.0, orders=(1, 2))
+
+
+def test_runup_resonant_velocities_and_bands(runup_result):
+    r = runup_result
+    truth = sorted(2 * math.pi * f / k for f, _, k, _ in RUNUP_RESONANCES)
+    assert len(r.resonances) == len(truth)
+    for v_true, res, band in zip(truth, r.resonances, r.avoid_bands_rad_s, strict=True):
+        # issue 5: within 3 %. The run-up (4.7 rad/s^2) delays the response peak past
+        # the resonance by ~1 %, block averaging adds < 0.5 %.
+        assert res.velocity_rad_s == pytest.approx(v_true, rel=0.03)
+        assert band[0] < v_true < band[1]
+        assert band[0] <= res.velocity_rad_s <= band[1]
+        assert res.excess_db > r.threshold_db
+    # the dominant tracked order tells the excitation: 2x for the 45 Hz mode, 1x for 35 Hz
+    assert [res.order for res in r.resonances] == [2.0, 1.0]
+    assert r.resonances[1].frequency_hz == pytest.approx(35.0, rel=0.03)
+
+
+def test_runup_level_outside_bands_is_below_threshold(runup_result):
+    r = runup_result
+    inside = np.zeros(r.speed_rad_s.size, bool)
+    for lo, hi in r.avoid_bands_rad_s:
+        inside |= (r.speed_rad_s >= lo) & (r.speed_rad_s <= hi)
+    assert np.all(r.excess_db[~inside] <= r.threshold_db)
+    assert np.all(np.diff(r.speed_rad_s) >= 0)
+    df = r.to_frame()
+    assert {"speed_rad_s", "level", "baseline", "excess_db", "order_1", "order_2"} <= set(df)
+    assert r.plot().get_xlabel() == "shaft speed [rad/s]"
+
+
+def test_higher_threshold_gives_narrower_bands(runup_result):
+    _, acc, angle, _ = runup(0)
+    strict = es.runup_resonances(acc, angle, 2000.0, orders=(1, 2), threshold_db=12.0)
+    assert len(strict.resonances) <= len(runup_result.resonances)
+    wide = runup_result.avoid_bands_rad_s
+    for lo, hi in strict.avoid_bands_rad_s:
+        assert any(a <= lo and hi <= b for a, b in wide)
+
+
+def test_runup_classified_against_thesis_rig():
+    rig = thesis_rig()
+    pred = th.drive_modes(rig)
+    f_lat = pred.lateral_frequencies_hz[0]  # 36.95 Hz, 232 rad/s whirl speed
+    _, acc, angle, _ = runup(1, resonances=((f_lat, 0.01, 1, 2e-5), (45.0, 0.015, 2, 2e-5)))
+    r = es.runup_resonances(acc, angle, 2000.0, predicted=pred)
+    kinds = {round(x.velocity_rad_s): x.kind for x in r.resonances}
+    assert sorted(kinds.values()) == ["lateral_critical_speed", "structural"]
+    lat = next(x for x in r.resonances if x.kind == "lateral_critical_speed")
+    assert lat.velocity_rad_s == pytest.approx(pred.critical_speeds_rad_s[0], rel=0.03)
+
+
+def test_classify_frequency_cases():
+    pred = th.drive_modes(thesis_rig())
+    assert es.classify_frequency(pred.motor_natural_frequency_hz * 1.05, pred) == \
+        "motor_resonance"
+    assert es.classify_frequency(pred.lateral_frequencies_hz[1], pred) == "lateral"
+    assert es.classify_frequency(float(np.median(pred.axial_frequencies_hz)), pred) in (
+        "axial", "torsional")  # the two ranges overlap on this rig
+    assert es.classify_frequency(3.0, pred) == "structural"
+    assert es.classify_frequency(100.0, None) == "unclassified"
+    v = pred.motor_resonant_velocities_rad_s[0]
+    assert es.classify_velocity(v, None, pred) == "motor_resonance"
+    assert es.classify_velocity(1000.0, None, None) == "unclassified"
+    assert es.classify_velocity(3.0, 2.0, pred) == "structural"
+
+
+# --------------------------------------------------------------------------- recordings
+def test_analyse_run_with_encoder():
+    rec = runup_recording(0)
+    res = es.analyse_run(rec, thesis_rig(), threshold_db=6.0)
+    doc = res.to_dict()
+    assert list(doc) == ["modes", "resonant_velocities_rad_s", "avoid_bands_rad_s"]
+    assert res.note is None
+    truth = sorted(2 * math.pi * f / k for f, _, k, _ in RUNUP_RESONANCES)
+    np.testing.assert_allclose(doc["resonant_velocities_rad_s"], truth, rtol=0.03)
+    for (lo, hi), v in zip(doc["avoid_bands_rad_s"], truth, strict=True):
+        assert lo < v < hi
+    assert all(set(m) == {"frequency_hz", "damping_ratio", "kind"} for m in doc["modes"])
+    assert all(m["kind"] in es.KINDS for m in doc["modes"])
+
+
+def test_analyse_run_without_encoder_says_why():
+    rec = runup_recording(0, with_encoder=False, duration=20.0)
+    res = es.analyse_run(rec)
+    doc = res.to_dict()
+    assert doc["resonant_velocities_rad_s"] == [] and doc["avoid_bands_rad_s"] == []
+    assert "no encoder channel" in res.note
+    assert res.runup is None
+
+
+def test_analyse_run_modes_from_frf_and_plot(tmp_path):
+    force, y = multimode_response(0, duration=60.0)
+    rec = Recording(np.column_stack([y, force]), FS, ["accel_carriage_x", "motor_torque"],
+                    ["m/s^2", "N m"])
+    res = es.analyse_run(rec, input_channel="motor_torque")
+    assert len(res.modes) == 3
+    for (f, _, _), m in zip(MODES, res.modes, strict=True):
+        assert m.frequency_hz == pytest.approx(f, rel=5e-3)
+        assert m.kind == "unclassified"
+    out = tmp_path / "modes.png"
+    res.save_plot(out)
+    assert out.stat().st_size > 1000 and not list(tmp_path.glob("*.tmp-*"))
+    assert len(res.to_frame()) == 3
+
+
+def test_short_run_notes_why_no_velocities():
+    t, acc, angle, _ = runup(0, duration=1.0, w0=1.0, w1=2.0)
+    rec = Recording(np.column_stack([acc, angle]), 2000.0, ["accel_bearing_y", "motor_angle"],
+                    ["m/s^2", "rad"])
+    res = es.analyse_run(rec)
+    assert res.runup is None and "no run-up analysis on motor_angle" in res.note
+
+
+def test_modes_vs_position_overlay():
+    rig = thesis_rig()
+    x = np.array([0.3, 0.6, 0.9])
+    pred = th.drive_modes(rig, nut_positions_m=x)
+    # "measured" modes: the predicted axial frequencies, 2 % off
+    measured = [[es.Mode(f * 1.02, 0.02, 1.0)] for f in pred.axial_frequencies_hz]
+    mv = es.modes_vs_position(x, measured, pred)
+    df = mv.to_frame()
+    assert len(df) == 3
+    assert set(df["kind"]) <= {"axial", "torsional"}
+    ax = mv.plot()
+    assert ax.get_xlabel() == "nut position [m]"
+    assert len(es.modes_vs_position(x, measured).to_frame()) == 3
+
+
+# --------------------------------------------------------------------------- errors
+def test_errors():
+    _, acc, angle, _ = runup(0, duration=10.0)
+    with pytest.raises(ParameterError, match="threshold_db must be a positive number"):
+        es.runup_resonances(acc, angle, 2000.0, threshold_db=0.0)
+    with pytest.raises(ParameterError, match="baseline_fraction must be in"):
+        es.runup_resonances(acc, angle, 2000.0, baseline_fraction=2.0)
+    with pytest.raises(ParameterError, match="at least 5 are needed"):
+        es.runup_resonances(acc[:1200], angle[:1200], 2000.0, revs_per_block=1, overlap=0.0)
+    rec = Recording(np.column_stack([acc, angle]), 2000.0, ["accel_bearing_y", "screw_angle"],
+                    ["m/s^2", "rad"])
+    with pytest.raises(ChannelError, match="no channel \\['accel_x'\\]"):
+        es.analyse_run(rec, accel_channels="accel_x")
+    with pytest.raises(ChannelError, match="no accelerometer channel"):
+        es.analyse_run(rec.select("screw_angle"))
+    with pytest.raises(ChannelError, match="no input channel 'force'"):
+        es.analyse_run(rec, input_channel="force")
+    with pytest.raises(ChannelError, match="no channel 'motor_angle'"):
+        es.analyse_run(rec, angle_channel="motor_angle")
+    with pytest.raises(ParameterError, match="2 positions for 1 estimates"):
+        es.modes_vs_position([0.1, 0.2], [[]])
+
+
+def test_rig_without_screw_classifies_nothing():
+    rig = parse_rig(THESIS_RIG_TOML.split("[screw]")[0])
+    rec = runup_recording(0, duration=20.0, w1=120.0)
+    res = es.analyse_run(rec, rig)
+    assert res.predicted is None
+    assert all(m.kind == "unclassified" for m in res.modes)

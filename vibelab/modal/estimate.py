@@ -1,0 +1,839 @@
+"""Measured modes of the feed drive: modes from accelerometer records, critical speeds from run-ups.
+
+Spectra, peaks, FRFs and order tracking come from :mod:`vibelab.spectral`; this module
+adds what makes them *modal*:
+
+* :func:`estimate_modes` -- frequency, damping ratio and amplitude of each mode of one
+  channel (Welch PSD, or the H1 FRF when an input channel is given), peaks picked by
+  :func:`vibelab.spectral.find_peaks` and each refined by a single-mode curve fit
+  (private helper :func:`_fit_mode`, see its Notes);
+* :func:`runup_resonances` -- vibration level and chosen orders against shaft speed from
+  the encoder (:func:`vibelab.spectral.order_analysis`), the resonant velocities where
+  the level rises above a running-median baseline by a stated threshold, and the bands
+  to avoid, in rad/s;
+* :func:`classify_frequency` / :func:`classify_velocity` -- which predicted mode of
+  :func:`vibelab.modal.theory.drive_modes` a measured one is (motor resonance, screw
+  lateral critical speed, axial, torsional, or structural);
+* :func:`analyse_run` -- all of it for a :class:`~vibelab.recording.Recording` and a rig
+  (what ``vibelab modes`` prints);
+* :func:`modes_vs_position` -- measured modes against carriage position, overlaid on
+  the predicted curves.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from types import MappingProxyType
+
+import numpy as np
+
+from .. import spectral as sp
+from ..errors import ChannelError, ParameterError
+
+__all__ = [
+    "KINDS",
+    "Mode",
+    "ModalEstimate",
+    "Resonance",
+    "RunupResult",
+    "RunAnalysis",
+    "ModesVsPosition",
+    "estimate_modes",
+    "runup_resonances",
+    "classify_frequency",
+    "classify_velocity",
+    "analyse_run",
+    "modes_vs_position",
+]
+
+#: Classes a measured mode is put in (``"unclassified"`` when there is no prediction).
+KINDS = ("motor_resonance", "lateral_critical_speed", "lateral", "axial", "torsional",
+         "structural", "unclassified")
+
+_ANGLE_CHANNELS = ("screw_angle", "motor_angle")
+
+
+# --------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class Mode:
+    """One identified mode."""
+
+    frequency_hz: float  #: natural (peak) frequency [Hz]
+    damping_ratio: float | None  #: viscous damping ratio, None if not resolved [1]
+    amplitude: float  #: fitted peak value, in the spectrum's unit (density for a PSD)
+    kind: str = "unclassified"  #: one of :data:`KINDS`
+    channel: str = ""  #: channel the mode was found in
+
+    def to_dict(self) -> dict:
+        """The keys ``vibelab modes --json`` prints: frequency_hz, damping_ratio, kind."""
+        zeta = None if self.damping_ratio is None else float(self.damping_ratio)
+        return {"frequency_hz": float(self.frequency_hz), "damping_ratio": zeta,
+                "kind": self.kind}
+
+
+def _modes_frame(modes):
+    import pandas as pd
+
+    cols = list(Mode.__dataclass_fields__)
+    return pd.DataFrame([{c: getattr(m, c) for c in cols} for m in modes], columns=cols)
+
+
+@dataclass(frozen=True, eq=False)
+class ModalEstimate:
+    """Modes of one channel, with the spectrum and the peaks they came from."""
+
+    modes: tuple  #: :class:`Mode`, ascending frequency
+    spectrum: sp.Spectrum  #: PSD or FRF that was searched
+    peaks: sp.Peaks  #: raw peaks from :func:`vibelab.spectral.find_peaks`
+    parameters: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    def __len__(self):
+        return len(self.modes)
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        """[Hz]"""
+        return np.array([m.frequency_hz for m in self.modes])
+
+    @property
+    def damping_ratios(self) -> np.ndarray:
+        """NaN where not resolved. [1]"""
+        return np.array([np.nan if m.damping_ratio is None else m.damping_ratio
+                         for m in self.modes])
+
+    def to_frame(self):
+        """One row per mode."""
+        return _modes_frame(self.modes)
+
+    def plot(self, ax=None):
+        """The spectrum with the identified modes marked; returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        self.spectrum.plot(ax=ax)
+        for m in self.modes:
+            ax.axvline(m.frequency_hz, color="C3", lw=0.8, ls="--")
+            z = "" if m.damping_ratio is None else f", zeta {m.damping_ratio:.3g}"
+            ax.annotate(f"{m.frequency_hz:.4g} Hz{z}\n{m.kind}", (m.frequency_hz, 0.95),
+                        xycoords=("data", "axes fraction"), fontsize=7, va="top")
+        return ax
+
+
+@dataclass(frozen=True)
+class Resonance:
+    """A resonance passed in a run-up."""
+
+    velocity_rad_s: float  #: shaft speed at the level maximum [rad/s]
+    excess_db: float  #: level over the baseline there [dB]
+    order: float | None  #: the tracked order strongest at the peak [1]
+    frequency_hz: float | None  #: order x speed / 2 pi, the vibration frequency [Hz]
+    kind: str = "unclassified"  #: one of :data:`KINDS`
+
+
+@dataclass(frozen=True, eq=False)
+class RunupResult:
+    """Vibration level against shaft speed, resonances and avoid bands of a run-up."""
+
+    speed_rad_s: np.ndarray  #: block shaft speeds (absolute) [rad/s]
+    level: np.ndarray  #: overall RMS per block [unit]
+    baseline: np.ndarray  #: running-median baseline of the level [unit]
+    orders: np.ndarray  #: tracked orders [1]
+    order_amplitudes: np.ndarray  #: (n_blocks, n_orders) [unit]
+    resonances: tuple  #: :class:`Resonance`, ascending speed
+    avoid_bands_rad_s: np.ndarray  #: (n_bands, 2) [lo, hi] [rad/s]
+    threshold_db: float  #: level over baseline that defines a band [dB]
+    unit: str = ""
+    parameters: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    @property
+    def resonant_velocities_rad_s(self) -> np.ndarray:
+        """[rad/s]"""
+        return np.array([r.velocity_rad_s for r in self.resonances])
+
+    @property
+    def excess_db(self) -> np.ndarray:
+        """Level over baseline per block. [dB]"""
+        return 20.0 * np.log10(self.level / self.baseline)
+
+    def to_frame(self):
+        """One row per block: speed, level, baseline, excess, order amplitudes."""
+        import pandas as pd
+
+        cols = {"speed_rad_s": self.speed_rad_s, "level": self.level,
+                "baseline": self.baseline, "excess_db": self.excess_db}
+        for j, o in enumerate(self.orders):
+            cols[f"order_{o:g}"] = self.order_amplitudes[:, j]
+        return pd.DataFrame(cols)
+
+    def plot(self, ax=None):
+        """Level, baseline, threshold and avoid bands against speed; returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        ax.semilogy(self.speed_rad_s, self.level, "k-", label="overall level (rms)")
+        ax.semilogy(self.speed_rad_s, self.baseline, "0.5", ls="--", label="baseline")
+        ax.semilogy(self.speed_rad_s, self.baseline * 10 ** (self.threshold_db / 20), "0.5",
+                    ls=":", label=f"baseline + {self.threshold_db:g} dB")
+        for j, o in enumerate(self.orders):
+            ax.semilogy(self.speed_rad_s, self.order_amplitudes[:, j], lw=0.8,
+                        label=f"order {o:g}")
+        for lo, hi in self.avoid_bands_rad_s:
+            ax.axvspan(lo, hi, color="C3", alpha=0.15)
+        for r in self.resonances:
+            ax.annotate(f"{r.velocity_rad_s:.1f} rad/s\n{r.kind}", (r.velocity_rad_s, 1.0),
+                        xycoords=("data", "axes fraction"), fontsize=7, va="top")
+        ax.set_xlabel("shaft speed [rad/s]")
+        ax.set_ylabel(f"level [{self.unit}]")
+        ax.legend(fontsize=7)
+        return ax
+
+
+@dataclass(frozen=True, eq=False)
+class RunAnalysis:
+    """What ``vibelab modes`` reports for one run."""
+
+    modes: tuple  #: :class:`Mode` over all accelerometer channels, ascending frequency
+    estimates: Mapping  #: channel -> :class:`ModalEstimate`
+    runup: RunupResult | None  #: None without an encoder channel
+    note: str | None  #: why there is no run-up result, if there is none
+    predicted: object | None = None  #: :class:`vibelab.modal.theory.DriveModes` or None
+    parameters: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "estimates", MappingProxyType(dict(self.estimates)))
+        object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    def to_dict(self) -> dict:
+        """``{"modes": [...], "resonant_velocities_rad_s": [...], "avoid_bands_rad_s": [...]}``."""
+        if self.runup is None:
+            vel, bands = [], []
+        else:
+            vel = [float(v) for v in self.runup.resonant_velocities_rad_s]
+            bands = [[float(lo), float(hi)] for lo, hi in self.runup.avoid_bands_rad_s]
+        return {"modes": [m.to_dict() for m in self.modes],
+                "resonant_velocities_rad_s": vel, "avoid_bands_rad_s": bands}
+
+    def to_frame(self):
+        """One row per mode."""
+        return _modes_frame(self.modes)
+
+    def plot(self, fig=None):
+        """Spectra with modes (top) and, with an encoder, level vs speed (bottom)."""
+        import matplotlib.pyplot as plt
+
+        rows = 2 if self.runup is not None else 1
+        if fig is None:
+            fig = plt.figure(figsize=(8, 3.5 * rows))
+        ax = fig.add_subplot(rows, 1, 1)
+        for est in self.estimates.values():
+            est.plot(ax=ax)
+        if self.runup is not None:
+            self.runup.plot(ax=fig.add_subplot(rows, 1, 2))
+        fig.tight_layout()
+        return fig
+
+    def save_plot(self, path) -> None:
+        """Write :meth:`plot` to a PNG atomically (temporary file, then rename).
+
+        Uses a bare :class:`matplotlib.figure.Figure`, so no GUI backend is touched.
+        """
+        from matplotlib.figure import Figure
+
+        rows = 2 if self.runup is not None else 1
+        fig = Figure(figsize=(8, 3.5 * rows))
+        self.plot(fig=fig)
+        path = os.fspath(path)
+        tmp = f"{path}.tmp-{os.getpid()}.png"
+        try:
+            fig.savefig(tmp, dpi=110)
+            os.replace(tmp, path)
+        finally:
+            if os.path.exists(tmp):
+                os.remove(tmp)
+
+
+# --------------------------------------------------------------------------- mode fit
+def _fit_mode(freq, power, f0, zeta0, resolution):
+    """Refine one mode by a least-squares fit of a single-mode response to a power spectrum.
+
+    Model, in the band ``f0 +- 5`` half-power bandwidths (at least +- 20 resolutions),
+    fitted to ``log(power)``::
+
+        P(f) = c |1 / (1 - r^2 + 2 i zeta r) + rho|^2 + b,     r = f / f_n
+
+    ``rho`` is the residual of the other modes (real: they are mass- or stiffness-line
+    below or above resonance), which adds coherently when one input drives all modes,
+    and ``b >= 0`` an incoherent floor. Without ``rho`` a neighbour's tail skews the
+    peak; the plain half-power points of a noisy Welch estimate bias ``zeta`` low (the
+    first bin under half power is taken). This is modal curve fitting (Ewins,
+    *Modal Testing*, 2nd ed., sec. 4.3-4.4, single-DOF fit with residual terms),
+    not a spectral estimator; the spectrum and the peak come from vibelab.spectral.
+
+    Returns ``(f_n, zeta, peak)`` or None if the fit failed or left the band.
+    """
+    from scipy.optimize import least_squares
+
+    half_bw = max(zeta0 * f0, 2.0 * resolution)
+    lo, hi = f0 - 5.0 * 2.0 * half_bw, f0 + 5.0 * 2.0 * half_bw
+    lo, hi = min(lo, f0 - 20 * resolution), max(hi, f0 + 20 * resolution)
+    m = (freq > max(lo, 0.0)) & (freq < hi) & (power > 0)
+    if np.count_nonzero(m) < 8:
+        return None
+    ff, lp = freq[m], np.log(power[m])
+    p0 = float(np.interp(f0, ff, np.exp(lp)))
+    lc0 = math.log(p0 * (2.0 * zeta0) ** 2)
+    tiny = np.finfo(float).tiny
+
+    def residual(q):
+        fn, zeta, lc, rho, lb = q
+        r = ff / fn
+        h2 = np.abs(1.0 / (1.0 - r * r + 2j * zeta * r) + rho) ** 2
+        return np.logaddexp(lc + np.log(np.maximum(h2, tiny)), lb) - lp
+
+    start = [f0, zeta0, lc0, 0.0, lc0 - 12.0]
+    bounds = ([ff[0], 1e-5, -np.inf, -50.0, -np.inf], [ff[-1], 0.5, np.inf, 50.0, np.inf])
+    try:
+        res = least_squares(residual, start, bounds=bounds, x_scale="jac")
+    except (ValueError, np.linalg.LinAlgError):  # pragma: no cover - degenerate band
+        return None
+    fn, zeta, lc, rho, _ = res.x
+    if not (res.success and ff[0] < fn < ff[-1]):
+        return None
+    peak = math.exp(lc) * abs(1.0 / (2j * zeta) + rho) ** 2
+    return float(fn), float(zeta), float(peak)
+
+
+# --------------------------------------------------------------------------- modes
+def estimate_modes(
+    x,
+    fs: float,
+    *,
+    input=None,  # noqa: A002 - the FRF's input channel
+    n_modes: int | None = None,
+    fmin: float | None = None,
+    fmax: float | None = None,
+    resolution_hz: float | None = None,
+    nperseg: int | None = None,
+    min_snr_db: float = 10.0,
+    min_prominence_db: float = 6.0,
+    exclude=None,
+    fit: bool = True,
+    channel: str = "",
+    unit: str = "",
+    input_unit: str = "",
+) -> ModalEstimate:
+    """Modes (frequency, damping, amplitude) of one response channel.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        Response, e.g. an accelerometer channel. [unit]
+    fs : float
+        Sample rate. [Hz]
+    input : array_like, shape (n,), optional
+        Excitation on the same clock (force, motor torque or command); when given,
+        modes are found in the H1 FRF ``x / input`` instead of the PSD of ``x``.
+    n_modes : int, optional
+        Keep at most this many (the strongest).
+    fmin, fmax : float, optional
+        Search band. [Hz]
+    resolution_hz, nperseg
+        Welch segment length (see :func:`vibelab.spectral.welch_psd`); the resolution
+        should be a fifth of the narrowest half-power bandwidth ``2 zeta f_n`` or finer.
+    min_snr_db, min_prominence_db : float
+        Peak thresholds (:func:`vibelab.spectral.find_peaks`). [dB]
+    exclude : ExcitationLines or sequence of float, optional
+        Drive excitation lines to leave out (:func:`vibelab.spectral.excitation_lines`).
+    fit : bool
+        Refine each peak by a single-mode fit (recommended); False keeps the half-power
+        estimates of :func:`vibelab.spectral.find_peaks`.
+    channel, unit, input_unit : str
+        Carried into the result.
+
+    Returns
+    -------
+    ModalEstimate
+        Modes ascending in frequency, ``kind="unclassified"``.
+
+    Notes
+    -----
+    A response to broadband excitation has ``G_yy = |H|^2 G_xx``; near a lightly damped
+    mode ``|H|^2 ~ 1 / ((1 - r^2)^2 + (2 zeta r)^2)``, whose half-power points give
+    ``zeta = (f_2 - f_1) / (2 f_n)`` (domain-facts 5.5; on a PSD the half-power level is
+    peak/2). The fit of :func:`_fit_mode` estimates the same ``f_n, zeta`` from the whole
+    peak rather than two noisy crossings.
+    """
+    xv = np.asarray(x, dtype=np.float64)
+    if input is not None:
+        spec = sp.frf(input, xv, fs, nperseg=nperseg, resolution_hz=resolution_hz,
+                      output_channel=channel or "output", output_unit=unit,
+                      input_unit=input_unit)
+        power = np.abs(spec.values) ** 2
+    else:
+        spec = sp.welch_psd(xv, fs, nperseg=nperseg, resolution_hz=resolution_hz,
+                            channel=channel, unit=unit)
+        power = spec.values
+    peaks = sp.find_peaks(spec, fmin=fmin, fmax=fmax, min_snr_db=min_snr_db,
+                          min_prominence_db=min_prominence_db, exclude=exclude,
+                          n_peaks=n_modes)
+    modes = []
+    for p in peaks:
+        f_n, zeta, amp = p.frequency_hz, p.damping_ratio, p.amplitude
+        if fit:
+            z0 = zeta if zeta is not None else 3.0 * spec.resolution / max(f_n, 1e-12)
+            got = _fit_mode(spec.frequencies, power, f_n, min(max(z0, 1e-4), 0.3),
+                            spec.resolution)
+            if got is not None:
+                f_n, zeta, peak_power = got
+                amp = peak_power if spec.is_power else math.sqrt(peak_power)
+        modes.append(Mode(f_n, zeta, amp, "unclassified", channel))
+    modes.sort(key=lambda m: m.frequency_hz)
+    return ModalEstimate(tuple(modes), spec, peaks, {
+        "fs": float(fs), "source": "frf" if input is not None else "psd", "fit": fit,
+        "resolution_hz": spec.resolution, "fmin": fmin, "fmax": fmax,
+        "min_snr_db": min_snr_db, "min_prominence_db": min_prominence_db,
+    })
+
+
+# --------------------------------------------------------------------------- classification
+def _near(value, targets):
+    """Smallest relative distance of value to any finite positive target (inf if none)."""
+    t = np.asarray([v for v in np.ravel(targets) if v is not None and np.isfinite(v) and v > 0])
+    if t.size == 0:
+        return math.inf
+    return float(np.min(np.abs(value - t) / t))
+
+
+def _in_range(value, values):
+    """0 inside the span of the finite ``values``, else relative distance to its nearer end."""
+    v = np.asarray([u for u in np.ravel(values) if np.isfinite(u) and u > 0])
+    if v.size == 0:
+        return math.inf
+    lo, hi = float(v.min()), float(v.max())
+    if lo <= value <= hi:
+        return 0.0
+    return min(abs(value - lo) / lo, abs(value - hi) / hi)
+
+
+def classify_frequency(frequency_hz: float, predicted, tolerance: float = 0.1) -> str:
+    """Which predicted mode a measured natural frequency is.
+
+    Parameters
+    ----------
+    frequency_hz : float
+        Measured mode frequency. [Hz]
+    predicted : vibelab.modal.theory.DriveModes or None
+        :func:`vibelab.modal.theory.drive_modes` of the rig; None gives "unclassified".
+    tolerance : float
+        Relative distance accepted (the theory's inputs -- root diameter, fixity,
+        carriage mass -- are rarely known better than 10 %). [1]
+
+    Returns
+    -------
+    str
+        ``"motor_resonance"`` (the rotor on the stepper's stiffness), ``"lateral"``
+        (a bending mode of the screw), ``"axial"`` / ``"torsional"`` (within the
+        range the predictions span over the nut positions), else ``"structural"``.
+        The closest match wins.
+    """
+    if predicted is None:
+        return "unclassified"
+    f = float(frequency_hz)
+    cands = {
+        "motor_resonance": _near(f, [predicted.motor_natural_frequency_hz]),
+        "lateral": _near(f, predicted.lateral_frequencies_hz),
+        "axial": _in_range(f, predicted.axial_frequencies_hz),
+        "torsional": _in_range(f, predicted.torsional_frequencies_hz[:, 1:]),
+    }
+    kind, dist = min(cands.items(), key=lambda kv: kv[1])
+    return kind if dist <= tolerance else "structural"
+
+
+def classify_velocity(velocity_rad_s: float, frequency_hz: float | None, predicted,
+                      tolerance: float = 0.1, steps_per_rev: int = 200) -> str:
+    """Which predicted mode a resonance met at a shaft speed in a run-up is.
+
+    Parameters
+    ----------
+    velocity_rad_s : float
+        Shaft speed of the resonance. [rad/s]
+    frequency_hz : float or None
+        Vibration frequency there (dominant order x speed / 2 pi), if known. [Hz]
+    predicted : DriveModes or None
+        None gives "unclassified".
+    tolerance : float
+        Relative distance accepted. [1]
+    steps_per_rev : int
+        Full steps per revolution, for the full-step excitation frequency.
+
+    Returns
+    -------
+    str
+        ``"lateral_critical_speed"`` when the speed is a whirl speed of the screw
+        (1x unbalance at a bending mode); ``"motor_resonance"`` when the full-step rate
+        or a sub-harmonic of it meets the rotor's natural frequency; ``"axial"`` /
+        ``"torsional"`` when the full-step rate or the vibration frequency falls in their
+        predicted range; otherwise :func:`classify_frequency` of ``frequency_hz``
+        (``"lateral"`` for a bending mode excited by a higher order), else
+        ``"structural"``.
+    """
+    if predicted is None:
+        return "unclassified"
+    v = abs(float(velocity_rad_s))
+    step_rate = v * steps_per_rev / (2.0 * math.pi)
+    cands = {
+        "lateral_critical_speed": _near(v, predicted.critical_speeds_rad_s),
+        "motor_resonance": _near(v, predicted.motor_resonant_velocities_rad_s),
+        "axial": _in_range(step_rate, predicted.axial_frequencies_hz),
+        "torsional": _in_range(step_rate, predicted.torsional_frequencies_hz[:, 1:]),
+    }
+    kind, dist = min(cands.items(), key=lambda kv: kv[1])
+    if dist <= tolerance:
+        return kind
+    if frequency_hz is not None:
+        return classify_frequency(frequency_hz, predicted, tolerance)
+    return "structural"
+
+
+# --------------------------------------------------------------------------- run-up
+def _running_median(values, width):
+    n = values.size
+    half = max(1, width // 2)
+    return np.array([np.median(values[max(0, i - half): min(n, i + half + 1)])
+                     for i in range(n)])
+
+
+def _crossing(x0, y0, x1, y1, level):
+    return x0 if y1 == y0 else x0 + (level - y0) * (x1 - x0) / (y1 - y0)
+
+
+def runup_resonances(
+    x,
+    angle,
+    fs: float,
+    *,
+    threshold_db: float = 6.0,
+    orders=(1, 2),
+    revs_per_block: int = 4,
+    overlap: float = 0.75,
+    baseline_fraction: float = 0.3,
+    min_speed: float | None = None,
+    predicted=None,
+    tolerance: float = 0.1,
+    steps_per_rev: int = 200,
+    unit: str = "",
+) -> RunupResult:
+    """Resonant velocities and avoid bands from a run-up (a ``vibration_sweep`` run).
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        Vibration (accelerometer) channel. [unit]
+    angle : array_like, shape (n,)
+        Shaft angle from the encoder, same clock. [rad]
+    fs : float
+        Sample rate. [Hz]
+    threshold_db : float
+        A band to avoid is where the level exceeds the baseline by more than this. [dB]
+    orders : sequence of float
+        Orders tracked (1x: unbalance, the whirl of the screw). [1]
+    revs_per_block : int
+        Revolutions per analysis block (speed resolution against sweep rate).
+    overlap : float
+        Block overlap. [1]
+    baseline_fraction : float
+        Width of the running median that gives the baseline, as a fraction of the
+        number of blocks (wider than any resonance, narrower than the trend). [1]
+    min_speed : float, optional
+        Ignore blocks slower than this (see :func:`vibelab.spectral.order_analysis`). [rad/s]
+    predicted : DriveModes, optional
+        For the classification (:func:`classify_velocity`).
+    tolerance : float
+        Classification tolerance. [1]
+    steps_per_rev : int
+        Full steps per revolution (classification).
+    unit : str
+        Unit of ``x``.
+
+    Returns
+    -------
+    RunupResult
+
+    Notes
+    -----
+    The level is the overall RMS of ``x`` per block of :func:`~vibelab.spectral.
+    order_analysis` (computed order tracking on the encoder angle), against the block's
+    mean shaft speed. The baseline is its running median (in dB) over
+    ``baseline_fraction`` of the blocks, which follows the slow rise of vibration with
+    speed and ignores resonances narrower than half the window. Avoid bands are the
+    speed intervals where ``20 log10(level / baseline) > threshold_db``, their edges
+    interpolated linearly between blocks; each band's resonance is its level maximum,
+    refined by a parabola through the three blocks around it.
+    """
+    if not (math.isfinite(threshold_db) and threshold_db > 0):
+        raise ParameterError(f"threshold_db must be a positive number, got {threshold_db!r}",
+                             hint="e.g. 6 dB: twice the baseline amplitude")
+    if not 0 < baseline_fraction <= 1:
+        raise ParameterError(f"baseline_fraction must be in (0, 1], got {baseline_fraction!r}")
+    res = sp.order_analysis(x, angle, fs, orders=orders, revs_per_block=revs_per_block,
+                            overlap=overlap, min_speed=min_speed, unit=unit)
+    order_idx = np.argsort(np.abs(res.speed))
+    speed = np.abs(res.speed)[order_idx]
+    level = res.overall[order_idx]
+    amps = res.amplitudes[order_idx]
+    if speed.size < 5:
+        raise ParameterError(
+            f"only {speed.size} blocks in the run-up; at least 5 are needed",
+            hint="use a longer run-up or fewer revs_per_block",
+        )
+    tiny = np.finfo(float).tiny
+    level_db = 20.0 * np.log10(np.maximum(level, tiny))
+    width = max(5, int(round(baseline_fraction * speed.size)))
+    base_db = _running_median(level_db, width)
+    excess = level_db - base_db
+    above = excess > threshold_db
+    bands, resonances = [], []
+    i = 0
+    n = speed.size
+    while i < n:
+        if not above[i]:
+            i += 1
+            continue
+        j = i
+        while j + 1 < n and above[j + 1]:
+            j += 1
+        lo = speed[i] if i == 0 else _crossing(speed[i - 1], excess[i - 1], speed[i],
+                                               excess[i], threshold_db)
+        hi = speed[j] if j == n - 1 else _crossing(speed[j], excess[j], speed[j + 1],
+                                                   excess[j + 1], threshold_db)
+        k = i + int(np.argmax(level_db[i:j + 1]))
+        v_pk = speed[k]
+        if 0 < k < n - 1:
+            xs, ys = speed[k - 1:k + 2], level_db[k - 1:k + 2]
+            coef = np.polyfit(xs, ys, 2)
+            if coef[0] < 0:
+                v_pk = float(np.clip(-coef[1] / (2 * coef[0]), xs[0], xs[2]))
+        dom = int(np.argmax(amps[k])) if amps.shape[1] else None
+        order = float(res.orders[dom]) if dom is not None else None
+        freq = None if order is None else order * v_pk / (2 * math.pi)
+        kind = classify_velocity(v_pk, freq, predicted, tolerance, steps_per_rev)
+        bands.append((float(lo), float(hi)))
+        resonances.append(Resonance(float(v_pk), float(excess[k]), order, freq, kind))
+        i = j + 1
+    return RunupResult(
+        speed, level, 10 ** (base_db / 20.0), res.orders, amps, tuple(resonances),
+        np.array(bands, dtype=np.float64).reshape(-1, 2), float(threshold_db), unit,
+        {"fs": float(fs), "revs_per_block": revs_per_block, "overlap": overlap,
+         "baseline_fraction": baseline_fraction, "baseline_blocks": width,
+         "orders": list(np.atleast_1d(orders)), "tolerance": tolerance},
+    )
+
+
+# --------------------------------------------------------------------------- recordings
+def _accel_channels(rec, wanted):
+    if wanted is not None:
+        wanted = [wanted] if isinstance(wanted, str) else list(wanted)
+        missing = [c for c in wanted if c not in rec.channels]
+        if missing:
+            raise ChannelError(f"the recording has no channel {missing}",
+                               hint=f"channels are {list(rec.channels)}")
+        return wanted
+    found = [c for c in rec.channels if c.startswith("accel_")]
+    if not found:
+        raise ChannelError(
+            "the recording has no accelerometer channel (accel_<place>_<axis>)",
+            path=rec.meta.get("source"),
+            hint=f"channels are {list(rec.channels)}; map one in the rig's [channels]",
+        )
+    return found
+
+
+def _merge_modes(modes, tolerance=0.02):
+    """One mode per frequency cluster across channels: the strongest in each."""
+    out = []
+    for m in sorted(modes, key=lambda m: -m.amplitude):
+        if all(abs(m.frequency_hz - o.frequency_hz) > tolerance * o.frequency_hz for o in out):
+            out.append(m)
+    return sorted(out, key=lambda m: m.frequency_hz)
+
+
+def analyse_run(
+    rec,
+    rig=None,
+    *,
+    threshold_db: float = 6.0,
+    accel_channels=None,
+    input_channel: str | None = None,
+    angle_channel: str | None = None,
+    n_modes: int | None = None,
+    resolution_hz: float | None = None,
+    fmin: float | None = None,
+    fmax: float | None = None,
+    orders=(1, 2),
+    revs_per_block: int = 4,
+    tolerance: float = 0.1,
+) -> RunAnalysis:
+    """Modes, resonant velocities and avoid bands of one recorded or simulated run.
+
+    Parameters
+    ----------
+    rec : vibelab.recording.Recording
+        With one or more ``accel_*`` channels (m/s^2) and, for velocities, an encoder
+        angle (``screw_angle`` or ``motor_angle``, rad).
+    rig : vibelab.io.rig.Rig, optional
+        For classification against :func:`vibelab.modal.theory.drive_modes` (needs a
+        ``[screw]``; a rig without one classifies nothing) and the motor's steps/rev.
+    threshold_db : float
+        Avoid-band threshold over the baseline. [dB]
+    accel_channels : str or sequence of str, optional
+        Default: every ``accel_*`` channel.
+    input_channel : str, optional
+        Excitation channel; modes then come from the FRF.
+    angle_channel : str, optional
+        Default ``screw_angle``, else ``motor_angle``.
+    n_modes, resolution_hz, fmin, fmax
+        See :func:`estimate_modes`.
+    orders, revs_per_block
+        See :func:`runup_resonances`.
+    tolerance : float
+        Classification tolerance. [1]
+
+    Returns
+    -------
+    RunAnalysis
+        ``runup`` is None and ``note`` says why when the run has no encoder channel
+        or the shaft does not turn enough for order tracking.
+    """
+    predicted = None
+    steps = 200
+    if rig is not None:
+        if rig.motor is not None:
+            steps = rig.motor.steps_per_rev
+        if rig.screw is not None:
+            from .theory import drive_modes
+
+            predicted = drive_modes(rig)
+    channels = _accel_channels(rec, accel_channels)
+    inp = None
+    if input_channel is not None:
+        if input_channel not in rec.channels:
+            raise ChannelError(f"the recording has no input channel {input_channel!r}",
+                               hint=f"channels are {list(rec.channels)}")
+        inp = rec.data[:, rec.channels.index(input_channel)]
+    estimates, modes = {}, []
+    for ch in channels:
+        i = rec.channels.index(ch)
+        est = estimate_modes(rec.data[:, i], rec.fs, input=inp, n_modes=n_modes,
+                             resolution_hz=resolution_hz, fmin=fmin, fmax=fmax,
+                             channel=ch, unit=rec.units[i])
+        estimates[ch] = est
+        modes += [Mode(m.frequency_hz, m.damping_ratio, m.amplitude,
+                       classify_frequency(m.frequency_hz, predicted, tolerance), ch)
+                  for m in est.modes]
+    modes = _merge_modes(modes)
+    angle_name = angle_channel or next((c for c in _ANGLE_CHANNELS if c in rec.channels), None)
+    runup, note = None, None
+    if angle_name is None:
+        note = ("the run has no encoder channel (screw_angle or motor_angle), so the shaft "
+                "speed is unknown and no resonant velocities can be given")
+    elif angle_name not in rec.channels:
+        raise ChannelError(f"the recording has no channel {angle_name!r}",
+                           hint=f"channels are {list(rec.channels)}")
+    else:
+        ia = rec.channels.index(angle_name)
+        ix = rec.channels.index(channels[0]) if len(channels) == 1 else \
+            rec.channels.index(max(channels, key=lambda c: float(
+                np.std(rec.data[:, rec.channels.index(c)]))))
+        try:
+            runup = runup_resonances(rec.data[:, ix], rec.data[:, ia], rec.fs,
+                                     threshold_db=threshold_db, orders=orders,
+                                     revs_per_block=revs_per_block, predicted=predicted,
+                                     tolerance=tolerance, steps_per_rev=steps,
+                                     unit=rec.units[ix])
+        except ParameterError as exc:
+            note = f"no run-up analysis on {angle_name}: {exc.message}"
+    return RunAnalysis(tuple(modes), estimates, runup, note, predicted, {
+        "threshold_db": threshold_db, "accel_channels": channels,
+        "angle_channel": angle_name, "input_channel": input_channel, "tolerance": tolerance,
+    })
+
+
+# --------------------------------------------------------------------------- vs position
+@dataclass(frozen=True, eq=False)
+class ModesVsPosition:
+    """Measured modes at several carriage positions, with the predicted curves."""
+
+    nut_positions_m: np.ndarray  #: [m]
+    estimates: tuple  #: one :class:`ModalEstimate` (or sequence of Mode) per position
+    predicted: object | None = None  #: DriveModes, for the overlay
+
+    def to_frame(self):
+        """One row per (position, mode)."""
+        import pandas as pd
+
+        rows = []
+        for x, est in zip(self.nut_positions_m, self.estimates, strict=True):
+            for m in getattr(est, "modes", est):
+                rows.append({"nut_position_m": float(x), "frequency_hz": m.frequency_hz,
+                             "damping_ratio": m.damping_ratio, "kind": m.kind})
+        return pd.DataFrame(rows, columns=["nut_position_m", "frequency_hz",
+                                           "damping_ratio", "kind"])
+
+    def plot(self, ax=None):
+        """Predicted curves (lines) with measured modes (markers); returns the axes."""
+        import matplotlib.pyplot as plt
+
+        if ax is None:
+            _, ax = plt.subplots()
+        if self.predicted is not None:
+            self.predicted.plot(ax=ax)
+        df = self.to_frame()
+        ax.plot(df["nut_position_m"], df["frequency_hz"], "kx", ms=6, label="measured")
+        ax.set_xlabel("nut position [m]")
+        ax.set_ylabel("frequency [Hz]")
+        ax.legend(fontsize=7)
+        return ax
+
+
+def modes_vs_position(nut_positions_m: Sequence[float], estimates: Sequence,
+                      predicted=None, tolerance: float = 0.1) -> ModesVsPosition:
+    """Collect measured modes against carriage (nut) position for comparison with theory.
+
+    Parameters
+    ----------
+    nut_positions_m : sequence of float
+        Nut position of each measurement, from the motor-end support. [m]
+    estimates : sequence
+        One :class:`ModalEstimate` (or sequence of :class:`Mode`) per position.
+    predicted : DriveModes, optional
+        ``drive_modes(rig, nut_positions_m=...)``; the modes are classified against it.
+    tolerance : float
+        Classification tolerance. [1]
+
+    Returns
+    -------
+    ModesVsPosition
+    """
+    x = np.asarray(nut_positions_m, dtype=np.float64)
+    if x.ndim != 1 or x.size != len(estimates):
+        raise ParameterError(
+            f"{x.size} positions for {len(estimates)} estimates; give one position each")
+    out = []
+    for est in estimates:
+        modes = tuple(getattr(est, "modes", est))
+        out.append(tuple(Mode(m.frequency_hz, m.damping_ratio, m.amplitude,
+                              classify_frequency(m.frequency_hz, predicted, tolerance)
+                              if predicted is not None else m.kind, m.channel)
+                         for m in modes))
+    return ModesVsPosition(x, tuple(out), predicted)
