@@ -1,0 +1,174 @@
+"""Benchmark: reading big TDMS files with vibelab against nptdms's defaults (issue 2, "Show").
+
+Writes a four-channel float64 TDMS file of ``--size-gb`` GB (one segment) and the same
+data in ``--segments`` segments under ``--dir`` (default /tmp), then times, each in a
+fresh subprocess on a warm page cache, with the peak resident memory above the
+process's baseline (``VmHWM`` minus the RSS after imports, both from /proc/self/status):
+
+* ``nptdms read``      -- ``TdmsFile.read(path)`` then ``channel[:]`` for each channel
+                          (the baseline);
+* ``nptdms chunks``    -- ``TdmsFile.open`` + ``data_chunks()`` into a preallocated array;
+* ``raw bytes``        -- ``np.fromfile`` of the whole file (the upper bound);
+* ``vibelab read``     -- ``vibelab.io.read(path)``;
+* ``vibelab subset``   -- ``vibelab.io.read(path, channels=["c1"])``;
+* ``vibelab chunks``   -- ``vibelab.io.iter_chunks(path, ["c1"], 2**20)`` (sum of values).
+
+It prints the times, the speed-up of each against the baseline, and peak memory as a
+multiple of the data returned. The files are deleted at the end.
+
+Usage::
+
+    .venv/bin/python benchmarks/bench_io.py --size-gb 1.0 --segments 100
+    .venv/bin/python benchmarks/bench_io.py --size-gb 0.05   # quick look
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+N_CHANNELS = 4
+
+
+def _status_bytes(key: str) -> int:
+    """A memory figure of this process from /proc/self/status (VmRSS, VmHWM) [byte].
+
+    VmHWM (the peak RSS of this process image) is used rather than ``ru_maxrss``,
+    which Linux carries over from the parent across fork + exec.
+    """
+    with open("/proc/self/status") as fh:
+        for line in fh:
+            if line.startswith(key + ":"):
+                return int(line.split()[1]) * 1024
+    return 0
+
+
+def child(mode: str, path: str) -> None:
+    import numpy as np
+    from nptdms import TdmsFile
+
+    import vibelab.io as vio
+
+    base = _status_bytes("VmRSS")
+    t = time.perf_counter()
+    returned = 0
+    if mode == "nptdms_read":
+        f = TdmsFile.read(path)
+        arrays = [ch[:] for ch in f["G"].channels()]
+        returned = sum(a.nbytes for a in arrays)
+    elif mode == "nptdms_chunks":
+        with TdmsFile.open(path) as f:
+            chans = f["G"].channels()
+            out = np.empty((len(chans[0]), len(chans)))
+            for j, ch in enumerate(chans):
+                for chunk in ch.data_chunks():
+                    out[chunk.offset:chunk.offset + len(chunk), j] = chunk[:]
+        returned = out.nbytes
+    elif mode == "raw":
+        raw = np.fromfile(path, dtype=np.uint8)
+        returned = raw.nbytes
+    elif mode == "vibelab_read":
+        rec = vio.read(path)
+        returned = rec.data.nbytes
+    elif mode == "vibelab_subset":
+        rec = vio.read(path, channels=["c1"])
+        returned = rec.data.nbytes
+    elif mode == "vibelab_chunks":
+        total = 0.0
+        for piece in vio.iter_chunks(path, ["c1"], 1 << 20):
+            total += float(piece.data.sum())
+            returned = max(returned, piece.data.nbytes)
+    else:
+        raise SystemExit(f"unknown mode {mode}")
+    elapsed = time.perf_counter() - t
+    peak = _status_bytes("VmHWM") - base
+    print(json.dumps({"mode": mode, "seconds": elapsed, "peak_bytes": peak,
+                      "returned_bytes": returned}))
+
+
+def _run(mode: str, path: Path, repeat: int) -> dict:
+    best = None
+    for _ in range(repeat):
+        out = subprocess.run([sys.executable, __file__, "--child", mode, str(path)],
+                             check=True, capture_output=True, text=True)
+        res = json.loads(out.stdout.strip().splitlines()[-1])
+        if best is None or res["seconds"] < best["seconds"]:
+            best = res
+    return best
+
+
+def _write(path: Path, n: int, segments: int) -> None:
+    import numpy as np
+    from nptdms import ChannelObject, TdmsWriter
+
+    per = -(-n // segments)
+    rng = np.random.default_rng(0)
+    with TdmsWriter(path) as w:
+        for s in range(segments):
+            a, b = s * per, min(n, (s + 1) * per)
+            if a >= b:
+                break
+            objs = []
+            for c in range(N_CHANNELS):
+                props = {"wf_increment": 1e-5, "unit_string": "V"} if s == 0 else None
+                objs.append(ChannelObject("G", f"c{c}", rng.standard_normal(b - a), props))
+            w.write_segment(objs)
+
+
+def _warm(path: Path) -> None:
+    with open(path, "rb") as fh:
+        while fh.read(1 << 24):
+            pass
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--size-gb", type=float, default=1.0)
+    p.add_argument("--segments", type=int, default=100)
+    p.add_argument("--dir", default="/tmp")
+    p.add_argument("--repeat", type=int, default=2, help="runs per measurement (best kept)")
+    p.add_argument("--child", nargs=2, metavar=("MODE", "PATH"), help=argparse.SUPPRESS)
+    args = p.parse_args(argv)
+    if args.child:
+        child(*args.child)
+        return 0
+    n = int(args.size_gb * 1e9 / (8 * N_CHANNELS))
+    files = {
+        "1 segment": Path(args.dir) / "vibelab_bench_contiguous.tdms",
+        f"{args.segments} segments": Path(args.dir) / "vibelab_bench_fragmented.tdms",
+    }
+    try:
+        _write(files["1 segment"], n, 1)
+        _write(files[f"{args.segments} segments"], n, args.segments)
+        modes = ["nptdms_read", "nptdms_chunks", "raw", "vibelab_read", "vibelab_subset",
+                 "vibelab_chunks"]
+        for label, path in files.items():
+            _warm(path)
+            size = os.path.getsize(path)
+            print(f"\n{label}: {path} ({size / 1e9:.3f} GB, {N_CHANNELS} x {n} float64)")
+            results = {m: _run(m, path, args.repeat) for m in modes}
+            base = results["nptdms_read"]["seconds"]
+            print(f"  {'mode':<16}{'time [s]':>10}{'speed-up':>10}{'peak [MB]':>11}"
+                  f"{'returned [MB]':>15}{'peak/returned':>15}")
+            for m, r in results.items():
+                ratio = r["peak_bytes"] / r["returned_bytes"] if r["returned_bytes"] else 0
+                print(f"  {m:<16}{r['seconds']:>10.3f}{base / r['seconds']:>10.2f}"
+                      f"{r['peak_bytes'] / 1e6:>11.1f}{r['returned_bytes'] / 1e6:>15.1f}"
+                      f"{ratio:>15.3f}")
+            v = results["vibelab_read"]["seconds"]
+            raw = results["raw"]["seconds"]
+            print(f"  vibelab read: {base / v:.2f}x the nptdms default, "
+                  f"{raw / v:.2f} of the raw-read speed")
+    finally:
+        for path in files.values():
+            path.unlink(missing_ok=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
