@@ -106,6 +106,8 @@ def _modes(args) -> int:
     if args.plot:
         result.save_plot(args.plot)
     doc = result.to_dict()
+    if result.note:  # a run without an encoder: say why there are no velocities
+        print(f"vibelab: note: {result.note}", file=sys.stderr)
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
@@ -114,11 +116,10 @@ def _modes(args) -> int:
         zeta = mode["damping_ratio"]
         z = "  n/a" if zeta is None else f"{zeta:.4f}"
         print(f"  {mode['frequency_hz']:9.2f} Hz  damping {z}  {mode['kind']}")
-    if doc.get("note"):
-        print(f"no velocities: {doc['note']}")
-    else:
+    if result.runup is not None:
         v = ", ".join(f"{x:.1f}" for x in doc["resonant_velocities_rad_s"]) or "none"
         print(f"resonant velocities [rad/s]: {v}")
         b = ", ".join(f"[{lo:.1f}, {hi:.1f}]" for lo, hi in doc["avoid_bands_rad_s"])
-        print(f"avoid bands [rad/s]: {b or 'none'}")
+        print(f"avoid bands [rad/s] (level > baseline + {args.threshold_db:g} dB): "
+              f"{b or 'none'}")
     return 0
