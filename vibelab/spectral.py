@@ -41,6 +41,7 @@ __all__ = [
     "frf",
     "find_peaks",
     "peaks_from_arrays",
+    "snr_threshold_db",
     "excitation_lines",
     "order_analysis",
     "power_unit",
@@ -408,14 +409,34 @@ def welch_psd(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, window=
         acc += np.sum(spec.real**2 + spec.imag**2, axis=0)
     psd = acc / (nseg * fs * np.sum(w**2))
     psd[1 : (nperseg + 1) // 2] *= 2.0
+    averages = _equivalent_averages(w, nseg, step)
+    # variance of the power kernel |W(f)|^2 / sum w^2, in bins^2 (Parseval on w')
+    kvar = nperseg**2 * np.sum(np.diff(np.append(w, w[0])) ** 2) / (4 * np.pi**2 * np.sum(w**2))
     freqs = np.fft.rfftfreq(nperseg, 1.0 / fs)
     enbw = nperseg * np.sum(w**2) / np.sum(w) ** 2
     return Spectrum(
         freqs, psd, channel, power_unit(unit), "psd", "density", _window_name(window),
         fs / nperseg,
         {"fs": fs, "n": n, "nperseg": nperseg, "noverlap": noverlap, "n_segments": nseg,
-         "detrend": detrend, "enbw_bins": float(enbw), "signal_unit": unit},
+         "detrend": detrend, "enbw_bins": float(enbw), "signal_unit": unit,
+         "averages": averages, "kernel_variance_bins2": float(kvar)},
     )
+
+
+def _equivalent_averages(w, nseg, step) -> float:
+    """Welch's equivalent number of independent averages (variance ratio 1/K_eff).
+
+    ``K_eff = K / (1 + 2 sum_j (1 - j/K) rho_j)``, ``rho_j = (sum w_n w_{n+jD})^2 /
+    (sum w^2)^2`` for overlapping segments (Welch 1967, eq. 12, white noise).
+    """
+    n = w.size
+    corr = 0.0
+    j = 1
+    while j * step < n and j < nseg:
+        rho = (np.dot(w[: n - j * step], w[j * step :]) / np.dot(w, w)) ** 2
+        corr += (1 - j / nseg) * rho
+        j += 1
+    return float(nseg / (1.0 + 2.0 * corr))
 
 
 def spectrogram(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",
@@ -759,41 +780,80 @@ class Peaks:
         return ax
 
 
-def _noise_floor(power: np.ndarray, floor_bins: int) -> np.ndarray:
-    """Local noise floor: medians of blocks of ``floor_bins`` bins, interpolated in log."""
+def _noise_floor(power: np.ndarray, floor_bins: int, averages: float = 1.0) -> np.ndarray:
+    """Local noise floor (median level of the noise) from a low quantile of each block.
+
+    The 25th percentile of each block of ``floor_bins`` bins, scaled by the noise-only
+    ratio median / 25th percentile of a gamma(K, 1/K) variable (K = ``averages``), and
+    interpolated in log between block centres: peaks covering up to 3/4 of a block do
+    not raise it, as they would raise a plain median.
+    """
+    from scipy import stats
+
     n = power.size
     nb = max(1, n // floor_bins)
     edges = np.linspace(0, n, nb + 1).astype(int)
     centres = 0.5 * (edges[:-1] + edges[1:] - 1)
     tiny = np.finfo(float).tiny
-    meds = np.array([np.median(power[a:b]) for a, b in zip(edges[:-1], edges[1:], strict=True)])
-    logm = np.log(np.maximum(meds, tiny))
+    k = max(float(averages), 1.0)
+    ratio = stats.gamma.median(k, scale=1 / k) / stats.gamma.ppf(0.25, k, scale=1 / k)
+    low = np.array([np.percentile(power[a:b], 25.0)
+                    for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    logm = np.log(np.maximum(low * ratio, tiny))
     return np.exp(np.interp(np.arange(n), centres, logm))
 
 
-def _half_power_crossing(freq, power, k, level, direction):
+def _half_power_crossing(freq, power, k, level, direction, others):
     """Frequency where ``power`` first falls below ``level`` walking from bin k, or None.
 
-    Stops (None) at the band edge or if the curve turns up again (a neighbouring peak)
-    before the level is reached; crossing interpolated linearly in power.
+    None at the band edge, or when the walk reaches another candidate peak (bin in
+    ``others``) first: the two modes overlap and the bandwidth is not this peak's.
+    The crossing is interpolated linearly in power.
     """
     n = power.size
     i = k
-    lowest = power[k]
     while True:
         j = i + direction
-        if j < 0 or j >= n:
+        if j < 0 or j >= n or j in others:
             return None
         if power[j] < level:
-            # linear interpolation between bins i (above) and j (below)
             frac = (power[i] - level) / (power[i] - power[j])
             return freq[i] + frac * (freq[j] - freq[i])
-        if power[j] > lowest * 1.000001 and power[j] > power[i]:
-            # the curve rises again before reaching half power: a neighbour in the way
-            if power[j] > 1.5 * lowest:
-                return None
-        lowest = min(lowest, power[j])
         i = j
+
+
+def _leakage_envelope(w: np.ndarray):
+    """``env(d)``: largest ``|W(x)|^2 / |W(0)|^2`` for ``|x| >= d`` bins, as a function."""
+    n = w.size
+    pad = 4
+    mag = np.abs(np.fft.rfft(w, pad * n)) ** 2
+    mag /= mag[0]
+    env = np.maximum.accumulate(mag[::-1])[::-1]  # running max from far to near
+    step = 1.0 / pad
+
+    def lookup(d):
+        i = int(math.floor(d / step))
+        return float(env[i]) if i < env.size else float(env[-1])
+
+    return lookup
+
+
+def _lorentz_fit(freq, power, f1, f2):
+    """Fit ``1/P = a (f - f0)^2 + b`` to bins in [f1, f2]; (f0, half-power bandwidth) or None."""
+    sel = (freq >= f1) & (freq <= f2)
+    if sel.sum() < 4:
+        return None
+    f = freq[sel]
+    y = 1.0 / power[sel]
+    fc = 0.5 * (f1 + f2)
+    c2, c1, c0 = np.polyfit(f - fc, y, 2, w=power[sel])  # weight ~ 1/y: relative errors
+    if c2 <= 0:
+        return None
+    f0 = -c1 / (2.0 * c2)
+    b = c0 - c1**2 / (4.0 * c2)
+    if b <= 0 or abs(f0) > 0.5 * (f2 - f1):
+        return None
+    return float(fc + f0), float(2.0 * math.sqrt(b / c2))
 
 
 def _grandke_hann(mag, k):
@@ -812,10 +872,29 @@ def _grandke_hann(mag, k):
     return sign * delta, 1.0 / gain
 
 
+def snr_threshold_db(n_bins: int, averages: float = 1.0, false_alarm: float = 0.01) -> float:
+    """Peak-over-median level white noise exceeds in a fraction ``false_alarm`` of spectra. [dB]
+
+    A PSD bin of white noise averaged over ``K`` independent segments is distributed as
+    ``chi^2_{2K} / (2K)`` (gamma with shape K, scale 1/K); one of ``n_bins`` bins
+    exceeds ``x`` with probability about ``n_bins P(X > x)``. The threshold is that
+    ``x`` over the distribution's median, as the noise floor is a median.
+    (A single FFT has K = 1: 13.7 dB for 10^5 bins.)
+    """
+    from scipy import stats
+
+    k = max(float(averages), 1.0)
+    p = min(max(false_alarm / max(int(n_bins), 1), 1e-300), 0.5)
+    x = stats.gamma.isf(p, k, scale=1.0 / k)
+    return float(10.0 * np.log10(x / stats.gamma.median(k, scale=1.0 / k)))
+
+
 def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n_peaks=None,
-                      fmin=None, fmax=None, min_snr_db=6.0, min_prominence_db=6.0,
+                      fmin=None, fmax=None, min_snr_db=None, min_prominence_db=None,
                       min_bandwidth_bins=4.0, floor_bins=None, exclude=None,
-                      exclude_tolerance_hz=None, interpolation="parabolic") -> tuple:
+                      exclude_tolerance_hz=None, interpolation="parabolic", averages=1.0,
+                      false_alarm=0.01, damping_method="fit", kernel_var_bins2=0.0,
+                      window=None, leakage_margin_db=6.0) -> tuple:
     """Peaks of a magnitude or power curve (the array layer of :func:`find_peaks`).
 
     Parameters
@@ -833,15 +912,24 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
         Keep at most this many (strongest).
     fmin, fmax : float, optional
         Search band. [Hz]
-    min_snr_db : float
-        Minimum peak power over the local noise floor (block median). [dB]
-    min_prominence_db : float
-        Minimum prominence of the peak in 10 log10(power). [dB]
+    min_snr_db : float, optional
+        Minimum peak power over the local noise floor (block median). [dB] Default:
+        :func:`snr_threshold_db` for the number of bins searched, ``averages`` and
+        ``false_alarm``, so white noise gives a spurious peak in about ``false_alarm``
+        of spectra.
+    min_prominence_db : float, optional
+        Minimum prominence of the peak in 10 log10(power). [dB] Default: the larger of
+        6 dB and the SNR threshold, because the dips of an un-averaged noisy spectrum are
+        as deep as its peaks are high.
     min_bandwidth_bins : float
         Damping is reported only when the half-power bandwidth spans at least this many
         resolutions; a narrower peak is the window's, not the structure's.
     floor_bins : int, optional
-        Block length for the noise floor median; default ``max(31, n // 32)``.
+        Block length of the noise floor estimate (a scaled 25th percentile per block);
+        default the whole search band (one level). Blocks must be much wider than the peaks
+        *and their skirts* -- the skirts of a mode with zeta = 0.05 stay above a 20 dB
+        noise floor for 10 half-bandwidths -- so give a block length only for a strongly
+        sloping floor.
     exclude : ExcitationLines or sequence of float, optional
         Lines to leave out. [Hz]
     exclude_tolerance_hz : float, optional
@@ -850,6 +938,31 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
         Sub-bin estimator: ``"parabolic"`` fits a parabola to 10 log10(power) at the
         three top bins (any window, resonance peaks); ``"hann"`` is Grandke's exact
         estimator for a sine under a periodic Hann window (amplitude spectra).
+    averages : float
+        Equivalent independent averages behind each bin (1 for one FFT; Welch's
+        ``parameters["averages"]``).
+    false_alarm : float
+        Wanted probability of a noise peak per spectrum (for the default SNR threshold).
+    damping_method : {"fit", "crossing"}
+        How the half-power bandwidth is read once the raw half-power crossings show the
+        peak is resolved. ``"crossing"``: the interpolated crossings themselves.
+        ``"fit"``: the half-power bandwidth of a least-squares fit of
+        ``1 / P = a (f - f_0)^2 + b`` (the single-mode shape near resonance) to the bins
+        inside the crossings, which uses every bin of the peak instead of the noisy
+        maximum and two crossings; its ``f_0`` then replaces the interpolated frequency.
+        The fit uses the bins down to a quarter of the peak when no neighbour is closer.
+    kernel_var_bins2 : float
+        Variance of the spectral window's power kernel in bins^2 (Welch's
+        ``parameters["kernel_variance_bins2"]``, 1/3 for Hann); the bandwidth is corrected
+        to first order for the smearing, ``g = g_obs - 1.5 s^2 / g_obs`` (half-widths).
+        0 for spectra of transients that decay inside a boxcar record (no smearing).
+    window : array_like, optional
+        The window samples the spectrum was made with. A candidate below a stronger
+        peak's sidelobe envelope (the window's ``|W|^2`` beyond that distance) plus
+        ``leakage_margin_db`` is leakage and is dropped; without noise, every sidelobe
+        of a pure tone would otherwise pass the thresholds.
+    leakage_margin_db : float
+        Margin over the sidelobe envelope. [dB]
 
     Returns
     -------
@@ -862,7 +975,10 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
     ``a, b, c``: ``delta = (a - c) / (2 (a - 2 b + c))``, peak ``b - (a - c) delta / 4``.
     Grandke (Hann): with ``alpha = |X_{k+1}| / |X_k|`` (larger neighbour)
     ``delta = (2 alpha - 1) / (alpha + 1)``, amplitude ``|X_k| / W(delta)``,
-    ``W(d) = sinc(d) / (1 - d^2)``. Half-power damping ``zeta = (f2 - f1) / (2 f_n)``
+    ``W(d) = sinc(d) / (1 - d^2)``. Near a lightly damped resonance
+    ``1 / |H|^2 ~ 4 w_n^2 ((w - w_n)^2 + (zeta w_n)^2)``, a parabola in ``f`` whose
+    half-power points are ``f_0 +/- sqrt(b/a)`` (the ``"fit"`` method).
+    Half-power damping ``zeta = (f2 - f1) / (2 f_n)``
     with ``f1, f2`` where the power falls to half its peak (domain-facts 5.5);
     reliable for zeta below about 0.1.
 
@@ -883,6 +999,8 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
         )
     if freq.size < 3:
         raise ParameterError("a peak search needs at least 3 frequency bins")
+    if damping_method not in ("fit", "crossing"):
+        raise ParameterError(f"damping_method must be 'fit' or 'crossing', got {damping_method!r}")
     if interpolation not in ("parabolic", "hann"):
         raise ParameterError(f"interpolation must be 'parabolic' or 'hann', got {interpolation!r}")
     if n_peaks is not None and int(n_peaks) < 1:
@@ -892,11 +1010,20 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
     pw = vals**2 if not power else vals.astype(np.float64)
     tiny = np.finfo(float).tiny
     logp = 10.0 * np.log10(np.maximum(pw, tiny))
-    floor = _noise_floor(pw, int(floor_bins or max(31, freq.size // 32)))
     lo = 0 if fmin is None else int(np.searchsorted(freq, fmin, side="left"))
     hi = freq.size if fmax is None else int(np.searchsorted(freq, fmax, side="right"))
     if hi - lo < 3:
         raise ParameterError(f"band [{fmin}, {fmax}] Hz holds fewer than 3 bins")
+    floor = np.empty_like(pw)
+    floor[lo:hi] = _noise_floor(pw[lo:hi], int(floor_bins or (hi - lo)), averages)
+    floor[:lo] = floor[lo]
+    floor[hi:] = floor[hi - 1]
+    # independent bins: zero padding (bin spacing < resolution) adds none
+    n_indep = max(1, int((hi - lo) * min(df / res, 1.0)))
+    if min_snr_db is None:
+        min_snr_db = snr_threshold_db(n_indep, averages, false_alarm)
+    if min_prominence_db is None:
+        min_prominence_db = max(6.0, snr_threshold_db(n_indep, averages, false_alarm))
     idx, props = _sig.find_peaks(logp[lo:hi], prominence=min_prominence_db)
     idx = idx + lo
     if isinstance(exclude, ExcitationLines):
@@ -908,10 +1035,20 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
         lines = None
     tol = 2.0 * res if exclude_tolerance_hz is None else float(exclude_tolerance_hz)
     found, excluded = [], []
-    for k, prom in zip(idx, props["prominences"], strict=True):
+    strong = pw[idx] >= floor[idx] * 10.0 ** (min_snr_db / 10.0)
+    candidates = set(int(i) for i in idx[strong])  # peaks that block a half-power walk
+    env = None if window is None else _leakage_envelope(np.asarray(window, dtype=np.float64))
+    margin = 10.0 ** (leakage_margin_db / 10.0)
+    kept: list[tuple[float, float]] = []  # (frequency, power) of stronger accepted peaks
+    order = np.argsort(-pw[idx], kind="stable")
+    for k, prom in zip(idx[order], props["prominences"][order], strict=True):
         snr = float(10.0 * np.log10(max(pw[k], tiny) / max(floor[k], tiny)))
         if snr < min_snr_db or k == 0 or k == freq.size - 1:
             continue
+        if env is not None and any(
+            pw[k] < p_i * margin * env(abs(freq[k] - f_i) / res) for f_i, p_i in kept
+        ):
+            continue  # a sidelobe of a stronger line, not a peak of its own
         if interpolation == "hann" and not power:
             delta, corr = _grandke_hann(vals, k)
             f_pk = freq[k] + delta * df
@@ -924,17 +1061,34 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
             f_pk = freq[k] + delta * df
             p_pk = 10.0 ** ((b - 0.25 * (a - c) * delta) / 10.0)
         level = 0.5 * p_pk
-        f1 = _half_power_crossing(freq, pw, k, level, -1)
-        f2 = _half_power_crossing(freq, pw, k, level, +1)
+        others = candidates - {int(k)}
+        f1 = _half_power_crossing(freq, pw, k, level, -1, others)
+        f2 = _half_power_crossing(freq, pw, k, level, +1, others)
         if f1 is None or f2 is None or (f2 - f1) < min_bandwidth_bins * res:
             zeta, bw = None, None
         else:
             bw = float(f2 - f1)
+            if damping_method == "fit":
+                # fit over the band down to a quarter of the peak where it is clear of
+                # neighbours (more bins, less scatter), else the half-power band
+                g1 = _half_power_crossing(freq, pw, k, 0.25 * p_pk, -1, others)
+                g2 = _half_power_crossing(freq, pw, k, 0.25 * p_pk, +1, others)
+                fit = _lorentz_fit(freq, pw, g1 if g1 is not None else f1,
+                                   g2 if g2 is not None else f2)
+                if fit is not None:
+                    f_pk, bw = fit
+            if kernel_var_bins2:
+                # first-order removal of the window's spectral smearing (variance s^2):
+                # half-width g_obs = g + 1.5 s^2 / g for a Lorentzian
+                g_obs = 0.5 * bw
+                s2 = kernel_var_bins2 * res**2
+                bw = 2.0 * max(g_obs - 1.5 * s2 / g_obs, 0.5 * g_obs)
             zeta = bw / (2.0 * f_pk)
         amp = p_pk if power else math.sqrt(p_pk)
         label = lines.near(f_pk, tol) if lines is not None else None
         pk = Peak(float(f_pk), float(amp), zeta, bw, snr, float(prom), int(k), label or "")
         (excluded if label else found).append(pk)
+        kept.append((float(freq[k]), float(pw[k])))
     found.sort(key=lambda p: -p.amplitude)
     excluded.sort(key=lambda p: -p.amplitude)
     if n_peaks is not None:
@@ -942,9 +1096,23 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
     return tuple(found), tuple(excluded)
 
 
-def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_snr_db=6.0,
-               min_prominence_db=6.0, min_bandwidth_bins=4.0, floor_bins=None, exclude=None,
-               exclude_tolerance_hz=None, interpolation=None) -> Peaks:
+def _spectrum_window(spectrum: Spectrum):
+    """The window samples behind a Spectrum (None when unknown)."""
+    n = spectrum.parameters.get("nperseg", spectrum.parameters.get("n"))
+    if n is None or spectrum.kind == "frf":
+        return None
+    if spectrum.window.startswith("("):
+        return None  # a tuple window spec kept as text: no leakage test
+    try:
+        return _sig.get_window(spectrum.window, int(n), fftbins=True)
+    except ValueError:
+        return None
+
+
+def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_snr_db=None,
+               min_prominence_db=None, min_bandwidth_bins=4.0, floor_bins=None, exclude=None,
+               exclude_tolerance_hz=None, interpolation=None, false_alarm=0.01,
+               damping_method="fit") -> Peaks:
     """Resonance/tone peaks of a :class:`Spectrum`, strongest first.
 
     Parameters
@@ -955,8 +1123,9 @@ def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_sn
         At most this many peaks.
     fmin, fmax : float, optional
         Search band. [Hz]
-    min_snr_db, min_prominence_db, min_bandwidth_bins, floor_bins
-        See :func:`peaks_from_arrays`.
+    min_snr_db, min_prominence_db, min_bandwidth_bins, floor_bins, false_alarm, damping_method
+        See :func:`peaks_from_arrays`; the default SNR threshold uses the spectrum's
+        ``parameters["averages"]`` (1 for an amplitude spectrum).
     exclude : ExcitationLines or sequence of float, optional
         Drive excitation lines (:func:`excitation_lines`) to leave out. [Hz]
     exclude_tolerance_hz : float, optional
@@ -998,11 +1167,16 @@ def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_sn
         min_snr_db=min_snr_db, min_prominence_db=min_prominence_db,
         min_bandwidth_bins=min_bandwidth_bins, floor_bins=floor_bins, exclude=exclude,
         exclude_tolerance_hz=exclude_tolerance_hz, interpolation=interpolation,
+        averages=float(spectrum.parameters.get("averages", 1.0)), false_alarm=false_alarm,
+        damping_method=damping_method,
+        kernel_var_bins2=float(spectrum.parameters.get("kernel_variance_bins2", 0.0)),
+        window=_spectrum_window(spectrum),
     )
     return Peaks(peaks, excluded, spectrum, {
         "n_peaks": n_peaks, "fmin": fmin, "fmax": fmax, "min_snr_db": min_snr_db,
         "min_prominence_db": min_prominence_db, "min_bandwidth_bins": min_bandwidth_bins,
         "interpolation": interpolation, "power": spectrum.is_power,
+        "damping_method": damping_method, "false_alarm": false_alarm,
     })
 
 
