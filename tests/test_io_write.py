@@ -149,3 +149,12 @@ def test_csv_layout_is_documented_plain_csv(tmp_path):
     assert list(df.columns) == ["time_s", "motor_angle [rad]", "accel_bearing_y [m/s^2]",
                                 "x [furlongs]"]
     np.testing.assert_array_equal(df["time_s"], [0.0, 0.25, 0.5, 0.75, 1.0])
+
+
+def test_written_file_has_the_usual_mode(tmp_path):
+    import os
+
+    umask = os.umask(0)
+    os.umask(umask)
+    path = io.write(_rec(n=4), tmp_path / "m.csv")
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask
