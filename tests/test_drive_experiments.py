@@ -1,0 +1,295 @@
+"""The thesis's experiments on the simulated rig: kinematics, files, reproducibility, campaign.
+
+The physics (vibelab.drive.simulate) is tested in its own files; here the firmware's
+pulse programmes, the sensors and the files they make are checked against what the
+procedures of thesis section 4.2 must produce.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+import vibelab.io as vio
+from vibelab.drive import experiments as E
+from vibelab.drive.firmware import U_MAX, FirmwareTiming, achieved_velocity
+from vibelab.drive.sensors import adc_quantise, encoder_counts
+from vibelab.errors import ConfigError, ParameterError
+from vibelab.io.rig import THESIS_RIG_TOML, parse_rig
+
+FULL = 2 * math.pi / 200
+CPR = 2400
+
+
+@pytest.fixture(scope="module")
+def rig_toml(tmp_path_factory):
+    p = tmp_path_factory.mktemp("rig") / "rig.toml"
+    p.write_text(THESIS_RIG_TOML)
+    return p
+
+
+# ----------------------------------------------------------------------------- files
+def test_simulated_file_reads_like_a_recorded_one(tmp_path, rig_toml):
+    run = E.max_acceleration(rig_toml, "drive", seed=4, initial_velocity_rad_s=5.0,
+                             target_velocity_rad_s=12.0, hold_target_s=0.1)
+    # raw channels under the rig's source names, in raw units
+    assert run.recording.channels[:4] == ("Motor Encoder", "Screw Encoder", "Dev1/ai0",
+                                          "Velocity Setpoint")
+    assert run.recording.units[:4] == ("counts", "counts", "V", "rad/s")
+    for suffix in (".tdms", ".csv"):
+        path = run.write(tmp_path / f"run{suffix}")
+        rec = vio.read(path, rig=rig_toml)
+        assert rec.channels[:4] == ("motor_angle", "screw_angle", "accel_bearing_y",
+                                    "command_velocity")
+        assert rec.fs == run.recording.fs and rec.n_samples == run.recording.n_samples
+        # counts -> rad by the rig: the true angle, lagging by less than one count
+        err = run.truth["motor_angle"][: rec.n_samples] - rec["motor_angle"]
+        assert np.all((err > -1e-9) & (err < 2 * np.pi / CPR))
+        if suffix == ".tdms":
+            props = rec.meta["file_properties"]
+            # DESIGN.md section 5: parameters as file properties of the same names
+            assert props["initial_velocity_rad_s"] == 5.0
+            assert props["target_velocity_rad_s"] == 12.0
+            assert props["experiment"] == "max_acceleration" and props["system"] == "drive"
+
+
+def test_same_seed_gives_identical_files_and_noise_off_is_exact(tmp_path):
+    kw = {"initial_velocity_rad_s": 3.0, "target_velocity_rad_s": 9.0, "hold_target_s": 0.1}
+    a = E.max_acceleration(None, "drive", seed=11, **kw).write(tmp_path / "a.tdms")
+    b = E.max_acceleration(None, "drive", seed=11, **kw).write(tmp_path / "b.tdms")
+    c = E.max_acceleration(None, "drive", seed=12, **kw).write(tmp_path / "c.tdms")
+    assert a.read_bytes() == b.read_bytes()
+    assert a.read_bytes() != c.read_bytes()  # the accelerometer noise differs
+    # noise off: the channels are exactly the sensors of the true state, whatever the seed
+    r1 = E.max_acceleration(None, "drive", seed=1, noise=False, **kw)
+    r2 = E.max_acceleration(None, "drive", seed=2, noise=False, **kw)
+    np.testing.assert_array_equal(r1.recording.data, r2.recording.data)
+    t = r1.sample_times
+    np.testing.assert_array_equal(t, np.arange(t.size) / 1000.0)
+    i = np.searchsorted(r1.truth["t"], t)  # the DAQ grid is the simulator's output grid
+    np.testing.assert_array_equal(r1.recording["Motor Encoder"],
+                                  encoder_counts(r1.truth["motor_angle"][i], CPR))
+    volts = adc_quantise(r1.truth["accel"][i] / 9.80665 * 0.00977, 10.0, 16)
+    np.testing.assert_array_equal(r1.recording["Dev1/ai0"], volts)
+
+
+def test_include_truth_writes_true_channels():
+    run = E.single_step(None, "motor", noise=False, include_truth=True)
+    rec = run.recording
+    assert "true_motor_velocity" in rec.channels and rec.unit("true_motor_torque") == "N m"
+    np.testing.assert_array_equal(rec["true_motor_angle"], run.truth["motor_angle"][:rec.n_samples])
+
+
+# ----------------------------------------------------------------------------- kinematics
+def test_displacement_validation_moves_one_revolution(rig_toml):
+    # thesis 5.1.2: 200 steps at 1 rad/s read 6.283 rad on the encoder, for both systems
+    for system in ("motor", "drive"):
+        run = E.displacement_validation(rig_toml, system, noise=False)
+        rec = vio.read(run.write(rig_toml.parent / f"d_{system}.csv"), rig=rig_toml)
+        assert rec["motor_angle"][-1] == pytest.approx(2 * np.pi, abs=2 * np.pi / CPR)
+        assert run.recording["command_steps"][-1] == 200
+        if system == "drive":
+            tr = run.truth
+            # the carriage moves lead x screw revolutions (nut kinematics gamma = l / 2 pi);
+            # axial compliance at rest under the small friction load is below 1 um
+            travel = tr["carriage_position"][-1] - tr["carriage_position"][0]
+            revs = (tr["screw_angle"][-1] - tr["screw_angle"][0]) / (2 * np.pi)
+            assert travel == pytest.approx(0.020 * revs, abs=1e-6)
+            assert revs == pytest.approx(1.0, abs=1e-3)
+
+
+def test_velocity_validation_falls_short_as_thesis_table_5_1():
+    run = E.velocity_validation(None, "motor", noise=False, velocity_rad_s=20.0, hold_s=1.0)
+    tr = run.truth
+    t = tr["t"]
+    i0 = np.searchsorted(t, run.pulses.t_end - 0.6)
+    i1 = t.size - 1
+    mean = (tr["motor_angle"][i1] - tr["motor_angle"][i0]) / (t[i1] - t[i0])
+    # a synchronous rotor averages the pulse rate exactly; the residual ringing over 0.6 s
+    # moves the mean by less than 0.02 step / 0.6 s ~ 0.001 rad/s
+    assert mean == pytest.approx(float(achieved_velocity(20.0, FULL)), abs=0.005)
+    assert 20.0 - mean == pytest.approx(0.25, abs=0.03)  # Table 5-1: 0.25 rad/s short at 20
+    # the logged set-point is the FFC's, not the achieved one
+    assert run.recording["Velocity Setpoint"][-1] == 20.0
+
+
+def test_max_velocity_command_is_the_thesis_ramp():
+    # ideal firmware timing: the ATmega's overhead stretches every interval by 18 us, so a
+    # ramp by step index runs late on the clock (its velocity still follows the pulses)
+    run = E.max_velocity(None, "motor", noise=False, start_velocity_rad_s=30.0,
+                         end_velocity_rad_s=40.0, ramp_rate_rad_s2=20.0,
+                         timing=FirmwareTiming.ideal())
+    rec = run.recording
+    cmd = rec["Velocity Setpoint"]
+    t = rec.time
+    t_start_ramp = 0.05 + 30.0 / 100.0  # rest, then the approach at 100 rad/s^2
+    on_ramp = (t > t_start_ramp + 0.01) & (t < t_start_ramp + 0.49)
+    # the command is the mean velocity of the pulse interval in progress: within one
+    # interval's change, a * alpha / v < 0.03 rad/s, of the line v0 + a (t - t1)
+    np.testing.assert_allclose(cmd[on_ramp], 30.0 + 20.0 * (t[on_ramp] - t_start_ramp),
+                               atol=0.05)
+    assert run.params["ramp_rate_rad_s2"] == 20.0
+
+
+def test_max_acceleration_jumps_in_one_step():
+    run = E.max_acceleration(None, "motor", noise=False, initial_velocity_rad_s=6.0,
+                             target_velocity_rad_s=14.0, hold_target_s=0.1)
+    p = run.pulses
+    rate = FULL / np.diff(p.times)
+    v0, v1 = achieved_velocity([6.0, 14.0], FULL)
+    k = np.flatnonzero(np.isclose(rate, v1, rtol=1e-9))[0]
+    # every interval before the jump is at v0 (after the approach), every one after at v1
+    assert np.allclose(rate[k - 20:k], v0, rtol=1e-9) and np.allclose(rate[k:], v1, rtol=1e-9)
+    # the record ends at the end of the hold at v1, still at speed
+    assert run.truth["t"][-1] >= p.times[-1] - 1e-3
+    assert not run.stalled
+
+
+def test_single_step_rings_and_settles_one_step_on():
+    run = E.single_step(None, "motor", noise=False)
+    assert run.recording.duration >= 0.5 + 0.02
+    tr = run.truth
+    assert tr["motor_angle"][-1] == pytest.approx(FULL, rel=1e-3)  # one full step, 1.8 deg
+    after = tr["motor_angle"][tr["t"] > 0.02]
+    assert after.max() > FULL * 1.05  # it overshoots (the ringing of Fig. 3-21)
+    assert run.recording["Velocity Setpoint"].max() == 0.0  # a step is not a velocity command
+
+
+def test_daq_validation_loses_samples_above_the_logger_throughput():
+    # thesis 5.1.1: timing errors at 1 kHz, clean at 333 Hz (a 500 Hz logger here)
+    clean = E.daq_validation(None, "motor", noise=False, daq_rate_hz=333.3)
+    fast = E.daq_validation(None, "motor", noise=False, daq_rate_hz=1000.0)
+
+    def step_times(run):
+        # file time at which the count first comes within one count of k full steps
+        # (12 counts each): the rotor swings there within ~2 ms of its pulse
+        c = run.recording["Motor Encoder"]
+        return [run.recording.time[np.argmax(c >= 12 * k - 1)] for k in (1, 2, 3, 4)]
+
+    # a step every 0.5 s
+    np.testing.assert_allclose(step_times(clean), [0.5, 1.0, 1.5, 2.0], atol=0.01)
+    # half the samples lost: the file's clock runs at twice the true time
+    np.testing.assert_allclose(step_times(fast), [0.25, 0.5, 0.75, 1.0], atol=0.01)
+    assert fast.recording.n_samples == 1250
+
+
+def test_ppf_tuning_ramps_the_velocity_as_the_ppf_config_says():
+    run = E.ppf_tuning(None, "motor", noise=False, omega_max_rad_s=20.0, alpha_rate=10.0,
+                       hold_s=0.4)
+    rec = run.recording
+    v = 20.0 * 30000 / U_MAX
+    cmd = rec["Velocity Setpoint"]
+    assert cmd.max() == pytest.approx(v) and cmd.min() == pytest.approx(-v)
+    # +v -> -v over alpha_rate updates of 10 ms: slope 2 v / 0.1 s
+    t = rec.time
+    falling = (cmd < 0.9 * v) & (cmd > -0.9 * v) & (t > 0.3) & (t < 0.7)
+    slope = np.polyfit(t[falling], cmd[falling], 1)[0]
+    assert slope == pytest.approx(-2 * v / (10 * 0.01), rel=0.1)  # sampled staircase: 10 %
+    assert set(np.unique(rec["control_signal"])) == {0.0, 30000.0, -30000.0}
+
+
+def test_p_controller_settles_inside_the_dead_zone():
+    run = E.step_response(None, "motor", noise=False, controller="p", kp=5.0,
+                          setpoint_rad=2.0, omega_max_rad_s=50.0, duration_s=1.5)
+    assert not run.stalled
+    sp = encoder_counts(2.0, CPR)
+    final = run.recording["Motor Encoder"][-1]
+    # it stops once kp |e| is inside the dead-zone (500): |e| <= 100 counts
+    assert abs(sp - final) <= 500 / 5.0 + 1
+    u = run.recording["control_signal"]
+    assert u[0] == round(5.0 * sp) and abs(u[-1]) <= 500
+    pd_run = E.step_response(None, "motor", noise=False, controller="pd", kp=5.0, kd=5.0,
+                             setpoint_rad=2.0, omega_max_rad_s=50.0, duration_s=0.3)
+    assert pd_run.params["kd"] == 5.0 and pd_run.params["controller"] == "pd"
+
+
+def test_vibration_sweep_plateaus():
+    run = E.vibration_sweep(None, "drive", noise=False, start_velocity_rad_s=2.0,
+                            end_velocity_rad_s=6.0, velocity_step_rad_s=2.0, dwell_s=0.2)
+    levels = np.unique(run.pulses.command_velocity[run.pulses.command_velocity > 0])
+    for v in (2.0, 4.0, 6.0):
+        assert v in levels
+    assert "Dev1/ai0" in run.recording.channels
+
+
+def test_run_object_frame_and_plot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    run = E.single_step(None, "motor", noise=False)
+    df = run.to_frame()
+    assert "command_velocity" in df.columns and df.index.name == "time_s"
+    assert run.plot() is not None
+
+
+# ----------------------------------------------------------------------------- errors
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: E.max_velocity(None, "motor", bogus=1.0), r"unknown parameter.*valid parameters"),
+        (lambda: E.run_experiment("nope"), "unknown experiment"),
+        (lambda: E.max_velocity(None, "motor", ramp_rate_rad_s2="fast"), "must be a number"),
+        (lambda: E.max_velocity(None, "motor", ramp_rate_rad_s2=float("inf")), "finite"),
+        (lambda: E.max_velocity(None, "motor", ramp_rate_rad_s2=-1), "must be > 0"),
+        (lambda: E.max_velocity(None, "motor", start_velocity_rad_s=50, end_velocity_rad_s=40),
+         "must exceed"),
+        (lambda: E.displacement_validation(None, "motor", steps=2.5), "whole number"),
+        (lambda: E.single_step(None, "motor", duration_s=0.2), "at least 0.5"),
+        (lambda: E.vibration_sweep(None, "drive", start_velocity_rad_s=9, end_velocity_rad_s=3),
+         "must not be below"),
+        (lambda: E.single_step(None, "both"), "'motor' or 'drive'"),
+        (lambda: E.single_step(None, "motor", daq_rate_hz=-5), "daq_rate_hz"),
+        (lambda: E.max_jump(None, "motor", 0.0, tolerance_rad_s=0), "tolerance_rad_s"),
+        (lambda: E.campaign(None, "/nonexistent/never", suffix=".h5"), "suffix"),
+        (lambda: E.campaign(None, "/nonexistent/never", systems=("bench",)), "system"),
+        (lambda: E.step_response(None, "motor", controller="pid"), "'p' or 'pd'"),
+    ],
+)
+def test_experiment_errors_name_the_parameter(call, match):
+    with pytest.raises(ParameterError, match=match):
+        call()
+
+
+def test_drive_needs_a_screw():
+    motor_only = parse_rig(THESIS_RIG_TOML.split("[screw]")[0] + THESIS_RIG_TOML.split(
+        'nut_efficiency = 0.9          # assumed: typical ball nut\n')[1])
+    assert motor_only.screw is None
+    with pytest.raises(ParameterError, match=r"needs a \[screw\]"):
+        E.single_step(motor_only, "drive")
+    with pytest.raises(ConfigError, match="not found"):
+        E.single_step("/no/such/rig.toml", "motor")
+
+
+# ----------------------------------------------------------------------------- max jump
+def test_max_jump_brackets_the_stall():
+    mj = E.max_jump(None, "motor", 0.0, tolerance_rad_s=1.0)
+    assert mj.stalled_rad_s is not None and mj.stalled_rad_s - mj.survived_rad_s <= 1.0
+    ok = E.max_acceleration(None, "motor", noise=False, target_velocity_rad_s=mj.survived_rad_s)
+    bad = E.max_acceleration(None, "motor", noise=False, target_velocity_rad_s=mj.stalled_rad_s)
+    assert not ok.stalled and bad.stalled
+    assert mj.max_jump_rad_s == mj.survived_rad_s
+
+
+# ----------------------------------------------------------------------------- campaign
+def test_reduced_campaign_writes_a_readable_manifest(tmp_path):
+    seen = []
+    res = E.campaign(None, tmp_path / "camp", reduced=True, suffix=".csv",
+                     progress=lambda f, what: seen.append(f))
+    assert seen[-1] == pytest.approx(1.0) and np.all(np.diff(seen) > 0)
+    camp = vio.load_runs(tmp_path / "camp")
+    assert len(camp) == len(res.runs)
+    experiments = {r.experiment for r in camp}
+    assert experiments == set(E.EXPERIMENTS)  # every experiment of DESIGN.md section 6
+    assert {r.system for r in camp} == {"motor", "drive"}
+    for spec in camp:
+        rec = vio.read(spec.path, rig=camp.rig)
+        assert "motor_angle" in rec.channels and "command_velocity" in rec.channels
+        assert set(spec.params) <= set(E.EXPERIMENT_PARAMS[spec.experiment]) | {"daq_rate_hz"}
+    mv = next(r for r in camp if r.experiment == "max_velocity")
+    assert {"start_velocity_rad_s", "end_velocity_rad_s", "ramp_rate_rad_s2"} <= set(mv.params)
+    ma = [r for r in camp if r.experiment == "max_acceleration"]
+    assert ma and all({"initial_velocity_rad_s", "target_velocity_rad_s"} <= set(r.params)
+                      for r in ma)
+    readme = (tmp_path / "camp" / "README.md").read_text()
+    assert "max jump" in readme and "torque_constant_nm_per_a" in readme
+    assert res.to_frame().shape[0] == len(res.runs)
