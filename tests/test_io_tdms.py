@@ -296,3 +296,10 @@ def test_writer_made_files_with_many_segments_and_int_types(tmp_path):
             w.write_segment([ChannelObject("G", "k", k[i * 1000:(i + 1) * 1000],
                                            {"wf_increment": 0.5} if i == 0 else None)])
     np.testing.assert_array_equal(io.read(path)["k"], k.astype(float))
+
+
+def test_describe_to_frame_lists_every_channel():
+    df = io.describe(EXAMPLE, rig=RIG).to_frame()
+    assert list(df["name"]) == ["motor_angle", "screw_angle", "command_velocity",
+                                "accel_bearing_y"]
+    assert list(df["fs_hz"]) == [1000.0, 1000.0, 1000.0, 5000.0]
