@@ -52,6 +52,8 @@ def _fmt_s(value) -> str:
         return "-"
     if value == 0:
         return "0 s"
+    if abs(value) < 1e-9:  # rounding-level residuals of a fit
+        return f"{value:.2g} s"
     if abs(value) < 1e-3:
         return f"{value * 1e6:.4g} us"
     if abs(value) < 1:
