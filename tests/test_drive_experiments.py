@@ -73,6 +73,19 @@ def test_same_seed_gives_identical_files_and_noise_off_is_exact(tmp_path):
     np.testing.assert_array_equal(r1.recording["Dev1/ai0"], volts)
 
 
+def test_jittered_daq_samples_the_truth_at_the_true_sample_times():
+    from vibelab.drive.sensors import SensorModel, sample_at
+
+    model = SensorModel(accel_noise_v_rms=0.0, jitter_rms_s=2e-4)
+    run = E.single_step(None, "motor", seed=3, sensor=model)
+    t = run.sample_times
+    assert np.std(t - np.round(t * 1000) / 1000) == pytest.approx(2e-4, rel=0.15)
+    # the encoder is read at the true (jittered) times; the file still claims 1 kHz
+    truth = sample_at(run.truth["t"], run.truth["motor_angle"], t)
+    np.testing.assert_array_equal(run.recording["Motor Encoder"], encoder_counts(truth, CPR))
+    assert run.recording.fs == 1000.0 and run.recording.t0 == 0.0
+
+
 def test_include_truth_writes_true_channels():
     run = E.single_step(None, "motor", noise=False, include_truth=True)
     rec = run.recording

@@ -30,7 +30,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from types import MappingProxyType
 
@@ -152,7 +152,6 @@ class SimulatedRun:
     sample_times: np.ndarray
     stall_time: float | None
     seed: int | None = None
-    extra: Mapping = field(default_factory=dict)
 
     @property
     def stalled(self) -> bool:
@@ -1087,9 +1086,7 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
                                       target_velocity_rad_s=round(v1, 6)))
             tick(f"max_acceleration v0={v0:g} ({system})")
         truth[system]["max_jump"] = jumps
-        from . import DriveParams
-
-        truth[system]["drive_params"] = DriveParams.from_rig(rig, system=system)
+        truth[system]["drive_params"] = _physics()[0].from_rig(rig, system=system)
     rig_text = _rig_text(rig)
     if rig_text is not None:
         _atomic_write_text(out / "rig.toml", rig_text)

@@ -1,0 +1,96 @@
+"""`vibelab simulate`: experiments and the campaign from the command line."""
+
+import re
+
+import numpy as np
+import pytest
+
+import vibelab.io as vio
+from vibelab.cli import main
+from vibelab.io.rig import THESIS_RIG_TOML
+
+
+@pytest.fixture()
+def rig_toml(tmp_path):
+    p = tmp_path / "rig.toml"
+    p.write_text(THESIS_RIG_TOML)
+    return p
+
+
+def test_simulate_writes_a_run_the_rig_reads(tmp_path, rig_toml, capsys):
+    out = tmp_path / "jump.tdms"
+    rc = main(["simulate", "max_acceleration", "--rig", str(rig_toml), "--system", "drive",
+               "--param", "initial_velocity_rad_s=4", "--param", "target_velocity_rad_s=10",
+               "--param", "hold_target_s=0.1", "--param", "daq_rate_hz=500",
+               "--seed", "3", "--out", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "wrote" in text and "max_acceleration (drive)" in text
+    rec = vio.read(out, rig=rig_toml)
+    assert rec.fs == 500.0
+    assert {"motor_angle", "screw_angle", "accel_bearing_y", "command_velocity"} <= set(
+        rec.channels)
+    props = rec.meta["file_properties"]
+    assert props["initial_velocity_rad_s"] == 4.0 and props["target_velocity_rad_s"] == 10.0
+    assert props["daq_rate_hz"] == 500.0
+
+
+def test_simulate_same_seed_same_file_and_csv_by_suffix(tmp_path):
+    args = ["simulate", "single_step", "--seed", "5", "--param", "duration_s=0.5"]
+    assert main(args + ["--out", str(tmp_path / "a.csv")]) == 0
+    assert main(args + ["--out", str(tmp_path / "b.csv")]) == 0
+    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+    rec = vio.read(tmp_path / "a.csv")
+    assert "Motor Encoder" in rec.channels  # no rig: the file's own (source) names
+
+
+def test_simulate_truth_and_no_noise(tmp_path):
+    out = tmp_path / "t.tdms"
+    assert main(["simulate", "single_step", "--no-noise", "--truth", "--out", str(out)]) == 0
+    rec = vio.read(out)
+    assert "true_motor_angle" in rec.channels
+    q = 2 * np.pi / 2400
+    err = rec["true_motor_angle"] - rec["Motor Encoder"] * q
+    assert np.all((err > -1e-9) & (err < q))
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        (["simulate", "max_velocity", "--param", "bogus=1", "--out", "x.tdms"],
+         r"unknown parameter\(s\) \['bogus'\].*valid parameters are \['approach_rate_rad_s2', "
+         r"'daq_rate_hz', 'end_velocity_rad_s', 'ramp_rate_rad_s2', 'start_velocity_rad_s'\]"),
+        (["simulate", "single_step", "--param", "duration_s", "--out", "x.tdms"],
+         "is not KEY=VALUE"),
+        (["simulate", "single_step", "--out", "x.h5"], "must end in .tdms or .csv"),
+        (["simulate", "campaign", "--param", "a=1", "--out", "d"], "takes no --param"),
+        (["simulate", "single_step", "--rig", "/no/such/rig.toml", "--out", "x.tdms"],
+         "rig file not found"),
+    ],
+)
+def test_simulate_errors_are_one_line_exit_2(argv, match, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vibelab: error:") and len(err.strip().splitlines()) == 1
+    assert re.search(match, err)
+
+
+def test_simulate_unknown_experiment_is_a_usage_error(capsys):
+    assert main(["simulate", "warp_drive", "--out", "x.tdms"]) == 2
+    assert "invalid choice" in capsys.readouterr().err
+
+
+def test_simulate_campaign_cli(tmp_path, monkeypatch, capsys):
+    # the full campaign is the CLI's job; the reduced one keeps this test short
+    from vibelab.drive import experiments
+
+    real = experiments.campaign
+    monkeypatch.setattr(experiments, "campaign",
+                        lambda *a, **k: real(*a, **{**k, "reduced": True}))
+    rc = main(["simulate", "campaign", "--format", "csv", "--out", str(tmp_path / "c")])
+    assert rc == 0
+    assert "runs.toml" in capsys.readouterr().out
+    camp = vio.load_runs(tmp_path / "c")
+    assert all(r.file.endswith(".csv") for r in camp)
+    assert (tmp_path / "c" / "README.md").exists()
