@@ -10,6 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import tdms_scenarios as S
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 from nptdms import ChannelObject, TdmsFile, TdmsWriter
 
 from vibelab import io
@@ -223,9 +225,9 @@ def test_channel_subset_reads_only_those_channels(tmp_path, monkeypatch):
     read = []
     real = vtdms._read_channel
 
-    def spy(channel, fh, dest, start, p):
+    def spy(channel, fh, dest, start, p, **kw):
         read.append(channel.name)
-        return real(channel, fh, dest, start, p)
+        return real(channel, fh, dest, start, p, **kw)
 
     monkeypatch.setattr(vtdms, "_read_channel", spy)
     rec = io.read(path, channels=["odd", "disp"])
@@ -303,3 +305,20 @@ def test_describe_to_frame_lists_every_channel():
     assert list(df["name"]) == ["motor_angle", "screw_angle", "command_velocity",
                                 "accel_bearing_y"]
     assert list(df["fs_hz"]) == [1000.0, 1000.0, 1000.0, 5000.0]
+
+
+@pytest.fixture(scope="module")
+def fragmented_file(tmp_path_factory):
+    return S.fragmented(tmp_path_factory.mktemp("frag"), 40)
+
+
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(start=st.integers(0, 700), length=st.integers(0, 700))
+def test_any_sample_range_matches_the_whole_read(fragmented_file, start, length):
+    """Ranges that start and end anywhere inside 17-sample segments read the right samples."""
+    path, expected = fragmented_file
+    whole = expected["G"].channels["y"][0]
+    rec = vtdms.read_tdms(path, channels=["y"], start=start, stop=start + length)
+    np.testing.assert_array_equal(rec["y"], whole[start:start + length])
+    assert rec.t0 == min(start, len(whole)) / 100.0

@@ -547,11 +547,27 @@ def _read_values(fh, dtype: np.dtype, dest: np.ndarray, path) -> None:
         dest[i:i + m] = part
 
 
-def _read_channel(channel, fh, dest: np.ndarray, start: int, path) -> None:
-    """Samples ``start .. start + len(dest)`` of a channel into float64 ``dest``."""
+_FALLBACK = object()
+
+
+def _read_channel(channel, fh, dest: np.ndarray, start: int, path, cache=None) -> None:
+    """Samples ``start .. start + len(dest)`` of a channel into float64 ``dest``.
+
+    ``cache`` (a dict kept while the file is open) holds each channel's data extents,
+    so reading a file chunk by chunk does not walk its segments again for every chunk.
+    """
     stop = start + len(dest)
-    extents = _fast_extents(channel)
-    if extents is None:
+    plan = None if cache is None else cache.get(channel.path)
+    if plan is None:
+        extents = _fast_extents(channel)
+        if extents is None:
+            plan = _FALLBACK
+        else:
+            sizes = [count * len(pos) for pos, count, _ in extents]
+            plan = (extents, np.concatenate(([0], np.cumsum(sizes, dtype=np.int64))))
+        if cache is not None:
+            cache[channel.path] = plan
+    if plan is _FALLBACK:
         for a in range(start, stop, _BLOCK):
             m = min(_BLOCK, stop - a)
             values = channel.read_data(offset=a, length=m)
@@ -562,16 +578,16 @@ def _read_channel(channel, fh, dest: np.ndarray, start: int, path) -> None:
                 )
             dest[a - start:a - start + m] = values
         return
-    idx = 0
-    for positions, count, dtype in extents:
-        seg_len = count * len(positions)
-        if idx + seg_len <= start:
-            idx += seg_len
-            continue
+    extents, starts = plan
+    first_extent = max(0, int(np.searchsorted(starts, start, side="right")) - 1)
+    for e in range(first_extent, len(extents)):
+        positions, count, dtype = extents[e]
+        idx = int(starts[e])
         if idx >= stop:
             break
-        first = max(0, (start - idx) // count) if count else 0
-        for k in range(first, len(positions)):
+        if not count:
+            continue
+        for k in range(max(0, (start - idx) // count), len(positions)):
             c0 = idx + k * count
             if c0 >= stop:
                 break
@@ -581,7 +597,6 @@ def _read_channel(channel, fh, dest: np.ndarray, start: int, path) -> None:
                 continue
             fh.seek(int(positions[k]) + (a - c0) * dtype.itemsize)
             _read_values(fh, dtype, dest[a - start:b - start], path)
-        idx += seg_len
 
 
 def _find_clock(clocks: Sequence[ClockInfo], group, channels, path) -> ClockInfo:
@@ -711,13 +726,13 @@ def _default_chooser(group, channels, path):
 
 
 def _read_range(path, tdms, fh, clock, names, rate, file_info, history, fs_given,
-                start, stop) -> Recording:
+                start, stop, cache=None) -> Recording:
     meta, conv = _clock_meta(path, clock, names, file_info, fs_given)
     data = np.empty((stop - start, len(names)), dtype=np.float64, order="F")
     group_obj = tdms[clock.group]
     for j, name in enumerate(names):
         col = data[:, j]
-        _read_channel(group_obj[name], fh, col, start, path)
+        _read_channel(group_obj[name], fh, col, start, path, cache=cache)
         factor = conv[name].factor
         if factor != 1.0:
             col *= factor
@@ -797,10 +812,11 @@ def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=
     step = int(chunk_samples)
     with _opened(path) as (tdms, fh, _scan):
         clock, names, rate, file_info, history = _open_clock(tdms, path, chooser, fs)
+        cache: dict = {}
         for a in range(0, clock.n_samples, step):
             b = min(clock.n_samples, a + step)
             yield _read_range(path, tdms, fh, clock, names, rate, file_info, history,
-                              fs is not None, a, b)
+                              fs is not None, a, b, cache)
 
 
 # ============================================================================ writing
