@@ -288,3 +288,27 @@ def test_plain_csv_errors(tmp_path):
     p.write_text("timestamp,a\nnoon,1\nlater,2\n")
     with pytest.raises(FileFormatError, match="neither seconds nor ISO 8601"):
         io.read(p)
+
+
+def test_lvm_empty_time_column_uses_delta_x(tmp_path):
+    """'Empty time column': X_Columns One but no times in it; Delta_X and X0 give the clock."""
+    p = tmp_path / "e.lvm"
+    p.write_text("LabVIEW Measurement\t\nWriter_Version\t2\nSeparator\tTab\n"
+                 "Decimal_Separator\t.\nX_Columns\tOne\n***End_of_Header***\t\n\n"
+                 "Channels\t1\t\nSamples\t3\t\nY_Unit_Label\tmm\t\nX0\t0.5\t\n"
+                 "Delta_X\t0.25\t\n***End_of_Header***\t\nX_Value\tDisp\tComment\n"
+                 "\t1.0\n\t2.0\n\t3.0\n")
+    rec = io.read(p)
+    assert rec.fs == 4.0 and rec.t0 == 0.5 and rec.units == ("m",)
+    np.testing.assert_array_equal(rec["Disp"], np.array([1.0, 2.0, 3.0]) * 1e-3)
+
+
+def test_lvm_without_segment_header(tmp_path):
+    """'No headers': the heading row follows the file header; the X column gives the clock."""
+    p = tmp_path / "n.lvm"
+    p.write_text("LabVIEW Measurement\t\nSeparator\tTab\nDecimal_Separator\t.\n"
+                 "X_Columns\tOne\n***End_of_Header***\t\n\nX_Value\tA\tComment\n"
+                 "0.0\t1.0\n0.1\t2.0\n0.2\t3.0\n")
+    rec = io.read(p)
+    # 3 times printed with 1 decimal: fit exact to rounding
+    assert rec.fs == pytest.approx(10.0, rel=1e-12) and rec.channels == ("A",)
