@@ -47,6 +47,14 @@ takes back exactly)::
 
 Values are written with Python's shortest round-trip ``repr``, so reading gives the
 same float64 values bit for bit; ``fs_hz`` is used when it reproduces the time column.
+
+References
+----------
+.. [1] National Instruments, "Specification for the LabVIEW Measurement File (.lvm)",
+   https://www.ni.com/en/support/documentation/supplemental/06/specification-for-the-labview-measurement-file---lvm-.html
+.. [2] Real LVM files in ladisk/lvm_read (``data/*.lvm``): header values are aligned
+   with the data columns (the tag takes the first X column's place).
+.. [3] vibelab ``domain-facts.md`` section 4.5 (decimal comma, rounded ``Delta_X``).
 """
 
 from __future__ import annotations

@@ -35,7 +35,17 @@ while logging; the segment's declared length runs past the end of the file, its
 length is the "unknown" ``0xFFFFFFFFFFFFFFFF``, or the file ends inside a lead-in)
 is read up to the end of the last complete segment, and a
 :class:`TruncatedFileWarning` says how many bytes were left out. A file with no
-complete segment at all raises :class:`~vibelab.errors.FileFormatError`.
+complete segment at all raises :class:`~vibelab.errors.FileFormatError`. (nptdms itself
+would read a partial last chunk, giving channels of unequal length; leaving the whole
+incomplete segment out keeps every channel of a clock the same length.)
+
+References
+----------
+.. [1] National Instruments, "TDMS File Format Internal Structure",
+   https://www.ni.com/en/support/documentation/supplemental/07/tdms-file-format-internal-structure.html
+.. [2] A. Reeve et al., npTDMS documentation, "Reading TDMS files",
+   https://nptdms.readthedocs.io/en/stable/reading.html (repository adamreeve/npTDMS).
+.. [3] vibelab ``domain-facts.md`` sections 4.3 (what DAQmx logging writes) and 4.4.
 """
 
 from __future__ import annotations
@@ -668,10 +678,16 @@ def _clock_rate(clock: ClockInfo, fs, path) -> float:
 
 
 def _timing_summary(timing: Mapping) -> str:
-    return (f"fs {timing.get('fs_hz', float('nan')):.6g} Hz, jitter max "
-            f"{timing.get('jitter_max_s', float('nan')):.3g} s, "
-            f"{len(timing.get('gaps', ()))} gap(s), "
-            f"{timing.get('non_monotonic_steps', 0)} backward step(s)")
+    """:meth:`TimingReport.summary` of a report stored as a dict, and its tolerance."""
+    from dataclasses import fields
+
+    from ..timing import TimingReport
+
+    names = {f.name for f in fields(TimingReport)}
+    values = {k: v for k, v in timing.items() if k in names}
+    values["gaps"] = tuple(tuple(g) for g in values.get("gaps", ()))
+    report = TimingReport(**values)
+    return f"{report.summary()}; allowed deviation {report.tolerance_s:.3g} s"
 
 
 def _clock_meta(path, clock: ClockInfo, names, file_info, fs_given: bool) -> dict:
