@@ -281,6 +281,10 @@ def test_max_jump_brackets_the_stall():
     bad = E.max_acceleration(None, "motor", noise=False, target_velocity_rad_s=mj.stalled_rad_s)
     assert not ok.stalled and bad.stalled
     assert mj.max_jump_rad_s == mj.survived_rad_s
+    # an initial velocity far above the pull-out rate of a 24 V supply is not even held
+    # (back EMF K_m * 140 = 89 V): there is no jump to find
+    none = E.max_jump(None, "motor", 140.0, approach_rate_rad_s2=400.0)
+    assert none.survived_rad_s is None and none.max_jump_rad_s is None
 
 
 # ----------------------------------------------------------------------------- campaign

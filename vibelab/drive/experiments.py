@@ -773,8 +773,9 @@ class MaxJump:
     ----------
     initial_velocity_rad_s : float
         [rad/s]
-    survived_rad_s : float
-        Largest target that survived (``initial`` itself if none above it did). [rad/s]
+    survived_rad_s : float or None
+        Largest target that survived (``initial`` itself if none above it did; None if
+        the rotor cannot even hold the initial velocity). [rad/s]
     stalled_rad_s : float or None
         Smallest target found to stall (None: none up to the search limit). [rad/s]
     runs : int
@@ -782,13 +783,15 @@ class MaxJump:
     """
 
     initial_velocity_rad_s: float
-    survived_rad_s: float
+    survived_rad_s: float | None
     stalled_rad_s: float | None
     runs: int
 
     @property
-    def max_jump_rad_s(self) -> float:
+    def max_jump_rad_s(self) -> float | None:
         """``survived - initial``: the thesis's "difference" (rad/s per step). [rad/s]"""
+        if self.survived_rad_s is None:
+            return None
         return self.survived_rad_s - self.initial_velocity_rad_s
 
 
@@ -837,6 +840,8 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
         traj = _simulate(st, pulses, pulses.t_end, progress=None)
         return traj.stall_time is None
 
+    if v0 > 0 and not survives(v0):  # the approach and hold alone already stall
+        return MaxJump(v0, None, v0, runs)
     lo, hi = v0, None
     step = 8.0
     v = v0 + step
@@ -874,12 +879,15 @@ class CampaignResult:
         ramp stalled), ``max_jump`` (list of :class:`MaxJump`), ``drive_params``.
     elapsed_s : float
         Wall time. [s]
+    simulated_s : float
+        Total duration of the runs written (the max-jump searches not counted). [s]
     """
 
     directory: Path
     runs: tuple
     truth: Mapping
     elapsed_s: float
+    simulated_s: float = 0.0
 
     def to_frame(self):
         """One row per run: file, experiment, system, stalled, and the parameters."""
@@ -897,8 +905,9 @@ class CampaignResult:
         for system, info in self.truth.items():
             mj = info.get("max_jump") or []
             if mj:
-                ax.plot([m.initial_velocity_rad_s for m in mj], [m.max_jump_rad_s for m in mj],
-                        "o-", label=system)
+                ok = [m for m in mj if m.max_jump_rad_s is not None]
+            ax.plot([m.initial_velocity_rad_s for m in ok], [m.max_jump_rad_s for m in ok],
+                    "o-", label=system)
         ax.set_xlabel("initial velocity [rad/s]")
         ax.set_ylabel("max jump [rad/s per step]")
         ax.legend()
@@ -1054,7 +1063,8 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         name = f"{run.experiment}_{run.system}_{counters[key]:02d}{suffix}"
         run.write(out / name)
         entries.append({"file": name, "experiment": run.experiment, "system": run.system,
-                        "params": dict(run.params), "stalled": run.stalled})
+                        "params": dict(run.params), "stalled": run.stalled,
+                        "duration_s": float(run.truth["t"][-1])})
 
     def tick(what):
         nonlocal done
@@ -1079,7 +1089,7 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
             jumps.append(mj)
             for v1 in (mj.survived_rad_s, mj.stalled_rad_s):
                 if v1 is None or v1 <= v0:
-                    continue
+                    continue  # no jump to write (a jump of zero is not a max_acceleration run)
                 k += 1
                 emit(max_acceleration(rig, system, seed=seed + k, chopper=chopper,
                                       initial_velocity_rad_s=v0,
@@ -1095,7 +1105,8 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
     elapsed = time.perf_counter() - t_wall
     _atomic_write_text(out / "README.md", _readme(rig, truth, entries, seed, reduced, elapsed))
     return CampaignResult(directory=out, runs=tuple(entries),
-                          truth=MappingProxyType(truth), elapsed_s=elapsed)
+                          truth=MappingProxyType(truth), elapsed_s=elapsed,
+                          simulated_s=sum(e["duration_s"] for e in entries))
 
 
 _THESIS = {
@@ -1146,7 +1157,9 @@ def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed) -> str:
                 thv = th["jump"].get(m.initial_velocity_rad_s,
                                      th["jump"].get(int(m.initial_velocity_rad_s)))
                 st = "-" if m.stalled_rad_s is None else f"{m.stalled_rad_s:.2f}"
-                lines.append(f"| {m.initial_velocity_rad_s:g} | {m.max_jump_rad_s:.2f} | {st} "
+                jump = ("initial velocity not held" if m.max_jump_rad_s is None
+                        else f"{m.max_jump_rad_s:.2f}")
+                lines.append(f"| {m.initial_velocity_rad_s:g} | {jump} | {st} "
                              f"| {'-' if thv is None else thv} |")
         dp = info.get("drive_params")
         if dp is not None:
