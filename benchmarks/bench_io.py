@@ -11,7 +11,9 @@ process's baseline (``VmHWM`` minus the RSS after imports, both from /proc/self/
 * ``raw bytes``        -- ``np.fromfile`` of the whole file (the upper bound);
 * ``vibelab read``     -- ``vibelab.io.read(path)``;
 * ``vibelab subset``   -- ``vibelab.io.read(path, channels=["c1"])``;
-* ``vibelab chunks``   -- ``vibelab.io.iter_chunks(path, ["c1"], 2**20)`` (sum of values).
+* ``vibelab chunks``   -- ``vibelab.io.iter_chunks(path, ["c1"], 2**20)`` (sum of values);
+* ``vibelab describe`` -- ``vibelab.io.describe(path)`` (what ``vibelab info`` does:
+                          metadata only).
 
 It prints the times, the speed-up of each against the baseline, and peak memory as a
 multiple of the data returned. The files are deleted at the end.
@@ -78,6 +80,10 @@ def child(mode: str, path: str) -> None:
     elif mode == "vibelab_subset":
         rec = vio.read(path, channels=["c1"])
         returned = rec.data.nbytes
+    elif mode == "vibelab_describe":
+        summary = vio.describe(path)
+        returned = 0
+        assert summary.recordings[0].samples > 0
     elif mode == "vibelab_chunks":
         total = 0.0
         for piece in vio.iter_chunks(path, ["c1"], 1 << 20):
@@ -146,7 +152,7 @@ def main(argv=None) -> int:
         _write(files["1 segment"], n, 1)
         _write(files[f"{args.segments} segments"], n, args.segments)
         modes = ["nptdms_read", "nptdms_chunks", "raw", "vibelab_read", "vibelab_subset",
-                 "vibelab_chunks"]
+                 "vibelab_chunks", "vibelab_describe"]
         for label, path in files.items():
             _warm(path)
             size = os.path.getsize(path)
