@@ -102,7 +102,10 @@ def test_sample_at_is_exact_on_the_source_grid():
 
 def test_recorded_channels_depend_on_the_system():
     rig = thesis_rig()
-    assert set(recorded_channels(rig, "motor")) == {"motor_angle", "command_velocity"}
+    assert set(recorded_channels(rig, "motor")) == {"motor_angle", "accel_bearing_y",
+                                                     "command_velocity"}
+    assert set(recorded_channels(rig, "motor", has_accel=False)) == {"motor_angle",
+                                                                     "command_velocity"}
     assert set(recorded_channels(rig, "drive")) == {
         "motor_angle", "screw_angle", "accel_bearing_y", "command_velocity"}
 
@@ -133,5 +136,6 @@ def test_build_recording_uses_rig_sources_and_raw_units_and_rig_apply_inverts_it
     lsb_ms2 = 10 / 32767 / 0.00977 * 9.80665
     assert np.max(np.abs(si["accel_bearing_y"] - truth["accel"])) <= lsb_ms2 / 2 + 1e-9
     np.testing.assert_array_equal(si["command_velocity"], 3.0)
-    motor_only = build_recording(rig, "motor", fs, t, truth, np.zeros(t.size))
+    motor_only = build_recording(rig, "motor", fs, t, {"motor_angle": truth["motor_angle"]},
+                                 np.zeros(t.size))
     assert motor_only.channels == ("Motor Encoder", "Velocity Setpoint")

@@ -262,7 +262,8 @@ def _truth_of(traj, system: str) -> dict:
         for name in ("screw_angle", "screw_velocity", "carriage_position",
                      "carriage_velocity"):
             out[name] = np.asarray(getattr(traj, name), dtype=np.float64)
-        out["accel"] = np.asarray(traj.accel_structure, dtype=np.float64)
+    # at the bearing block (drive) or the motor mount (motor alone: reaction torque only)
+    out["accel"] = np.asarray(traj.accel_structure, dtype=np.float64)
     return out
 
 
@@ -389,6 +390,8 @@ def _program(st: _Setup) -> FfcProgram:
 
 
 _KW_DOC = """
+    Other Parameters
+    ----------------
     rig : Rig, path or None
         The rig (``rig.toml`` path or :class:`~vibelab.io.rig.Rig`); None: the thesis rig.
     system : {"motor", "drive"}
@@ -409,6 +412,15 @@ _KW_DOC = """
         Passed to :func:`vibelab.drive.simulate`.
     drive_overrides : mapping, optional
         Passed to ``DriveParams.from_rig`` (e.g. a different supply voltage).
+
+    Returns
+    -------
+    SimulatedRun
+
+    Raises
+    ------
+    ParameterError
+        An unknown parameter (the message lists the valid ones) or a value out of range.
 """
 
 
@@ -745,6 +757,10 @@ EXPERIMENTS: Mapping[str, Callable[..., SimulatedRun]] = MappingProxyType({
     "ppf_tuning": ppf_tuning,
     "step_response": step_response,
 })
+
+
+for _f in EXPERIMENTS.values():
+    _f.__doc__ = (_f.__doc__ or "").rstrip() + "\n" + _KW_DOC
 
 
 def run_experiment(experiment: str, rig=None, system: str = "motor",

@@ -42,6 +42,7 @@ __all__ = [
     "U_MAX",
     "FirmwareTiming",
     "PulseTrain",
+    "PpfRunner",
     "FfcProgram",
     "PpfConfig",
     "PpfState",
@@ -55,6 +56,7 @@ __all__ = [
     "ffc_ramp",
     "ffc_jump",
     "ramp_pulse_times",
+    "concatenate_trains",
     "ppf_velocity",
     "ppf_pulse_frequency",
     "ppf_ramp_update",
@@ -815,7 +817,7 @@ class PpfRunner:
     state: PpfState = field(default_factory=PpfState)
     t_last: float | None = None
     u_in: float = 0.0
-    _next_tick: float = 0.0
+    next_tick: float = 0.0  #: time of the next ramp update [s]
 
     def advance(self, t_a: float, t_b: float):
         """Run from ``t_a`` to ``t_b`` [s]: pulses, and the (time, velocity) of each update."""
@@ -823,15 +825,15 @@ class PpfRunner:
         t = t_a
         period = self.config.ramp_period_s
         while t < t_b:
-            if self._next_tick <= t + 1e-12:
+            if self.next_tick <= t + 1e-12:
                 self.state = ppf_ramp_update(self.state, self.u_in, self.config)
-                self._next_tick += period
-                while self._next_tick <= t + 1e-12:
-                    self._next_tick += period
+                self.next_tick += period
+                while self.next_tick <= t + 1e-12:
+                    self.next_tick += period
             v = float(ppf_velocity(self.state.u, self.config))
             kt.append(t)
             kv.append(v)
-            t_next = min(t_b, self._next_tick)
+            t_next = min(t_b, self.next_tick)
             p, self.t_last = ppf_pulses(t, t_next, v, self.t_last, self.alpha, self.timing)
             times.append(p)
             dirs.append(np.full(p.size, 1.0 if v >= 0 else -1.0))
@@ -871,7 +873,7 @@ def run_ppf(send_times, u_values, config: PpfConfig, alpha: float, t_end: float,
     uv = np.asarray(u_values, dtype=np.float64)
     if st.shape != uv.shape:
         raise ParameterError("send_times and u_values must have the same length")
-    runner = PpfRunner(config, alpha, timing, _next_tick=t_start)
+    runner = PpfRunner(config, alpha, timing, next_tick=t_start)
     edges = np.concatenate([[t_start], st[(st > t_start) & (st < t_end)], [t_end]])
     parts = []
     for a, b in zip(edges[:-1], edges[1:], strict=True):

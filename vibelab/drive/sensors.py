@@ -256,9 +256,10 @@ def sample_at(t_src, x_src, t) -> np.ndarray:
 def recorded_channels(rig, system: str, *, has_accel: bool = True) -> dict:
     """The rig channels a run of ``system`` records, ``{canonical name: ChannelSpec}``.
 
-    The motor encoder and the set-point always; the screw encoder and accelerometers
-    only for ``system="drive"`` (the motor alone has no screw) and when the simulation
-    gives a structural acceleration.
+    The motor encoder and the set-point always; the screw encoder only for
+    ``system="drive"`` (the motor alone has no screw); the accelerometers when the
+    simulation gives a structural acceleration (for the motor alone, the frame's response
+    to the motor's reaction torque).
     """
     out = {}
     for name, spec in rig.channels.items():
@@ -266,7 +267,7 @@ def recorded_channels(rig, system: str, *, has_accel: bool = True) -> dict:
             out[name] = spec
         elif name == "screw_angle" and system == "drive":
             out[name] = spec
-        elif spec.kind == "accelerometer" and system == "drive" and has_accel:
+        elif spec.kind == "accelerometer" and has_accel:
             out[name] = spec
     return out
 
