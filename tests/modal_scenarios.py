@@ -19,10 +19,11 @@ from vibelab.recording import Recording
 
 
 def sdof_acceleration(force, fs, f_n, zeta, gain=1.0, method="zoh"):
-    """Acceleration response of ``x'' + 2 zeta w x' + w^2 x = gain w^2 F`` [same unit]."""
+    """Acceleration ``x''`` of ``x'' + 2 zeta w x' + w^2 x = gain F`` (F a force per mass)."""
     wn = 2 * np.pi * f_n
-    # a / F = gain w^2 s^2 / (s^2 + 2 zeta w s + w^2)
-    num, den, _ = signal.cont2discrete(([gain * wn**2, 0.0, 0.0], [1.0, 2 * zeta * wn, wn**2]),
+    # a / F = gain s^2 / (s^2 + 2 zeta w s + w^2): 0 at DC, gain far above resonance,
+    # gain / (2 zeta) at resonance
+    num, den, _ = signal.cont2discrete(([gain, 0.0, 0.0], [1.0, 2 * zeta * wn, wn**2]),
                                        1.0 / fs, method=method)
     return signal.lfilter(np.ravel(num), np.ravel(den), np.asarray(force, dtype=np.float64))
 
@@ -79,3 +80,25 @@ def runup_recording(seed=0, with_encoder=True, **kw) -> Recording:
         return Recording(np.column_stack([acc, angle]), fs, ["accel_bearing_y", "screw_angle"],
                          ["m/s^2", "rad"], meta={"source": "synthetic run-up"})
     return Recording(acc, fs, ["accel_bearing_y"], ["m/s^2"], meta={"source": "synthetic"})
+
+
+SWEEP_LEVELS = np.arange(180.0, 262.0, 4.0)  #: plateau speeds of the stepped sweep [rad/s]
+
+
+def stepped_sweep(seed=0, fs=2000.0, levels=SWEEP_LEVELS, dwell=2.0,
+                  ramp=20.0, f_n=35.0, zeta=0.02, gain=2e-5, counts_per_rev=2400,
+                  noise=0.3):
+    """A ``vibration_sweep``-like run: constant-speed plateaus joined by ramps [rad/s^2],
+    1x unbalance through one mode at f_n. Returns (acceleration, angle, speed profile)."""
+    rng = np.random.default_rng(seed)
+    speeds = [levels[0]]
+    for v_prev, v in zip(levels[:-1], levels[1:], strict=True):
+        n_ramp = int(abs(v - v_prev) / ramp * fs)
+        speeds.append(np.linspace(v_prev, v, n_ramp, endpoint=False))
+        speeds.append(np.full(int(dwell * fs), v))
+    omega = np.concatenate([np.full(int(dwell * fs), levels[0])] + speeds[1:])
+    theta = np.cumsum(omega) / fs
+    acc = sdof_acceleration(gain * omega**2 * np.cos(theta), fs, f_n, zeta, method="foh")
+    acc += noise * rng.standard_normal(omega.size)
+    q = 2 * np.pi / counts_per_rev
+    return acc, np.floor(theta / q) * q, omega

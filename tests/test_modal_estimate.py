@@ -240,3 +240,22 @@ def test_rig_without_screw_classifies_nothing():
     res = es.analyse_run(rec, rig)
     assert res.predicted is None
     assert all(m.kind == "unclassified" for m in res.modes)
+
+
+def test_stepped_sweep_plateaus_become_points():
+    from modal_scenarios import stepped_sweep
+
+    acc, angle, _ = stepped_sweep(0)
+    r = es.runup_resonances(acc, angle, 2000.0, orders=(1,))
+    # 21 plateaus (180..260 every 4 rad/s), each one point; the blocks that straddle a
+    # ramp (about 2 per ramp) add points in between
+    levels = np.arange(180.0, 262.0, 4.0)
+    assert all(np.min(np.abs(r.speed_rad_s / v - 1)) < 1e-3 for v in levels)
+    assert r.speed_rad_s.size < 4 * levels.size
+    assert len(r.resonances) == 1
+    v_true = 2 * math.pi * 35.0
+    # plateaus 4 rad/s apart (1.8 %) around a mode 2 zeta = 4 % wide: the parabola
+    # through the three plateaus round the maximum is well within the 3 %
+    assert r.resonances[0].velocity_rad_s == pytest.approx(v_true, rel=0.03)
+    lo, hi = r.avoid_bands_rad_s[0]
+    assert lo < v_true < hi

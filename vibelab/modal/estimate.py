@@ -507,11 +507,25 @@ def classify_velocity(velocity_rad_s: float, frequency_hz: float | None, predict
 
 
 # --------------------------------------------------------------------------- run-up
-def _running_median(values, width):
+def _running_percentile(values, width, q):
     n = values.size
     half = max(1, width // 2)
-    return np.array([np.median(values[max(0, i - half): min(n, i + half + 1)])
+    return np.array([np.percentile(values[max(0, i - half): min(n, i + half + 1)], q)
                      for i in range(n)])
+
+
+def _merge_equal_speeds(speed, level, amps, tolerance):
+    """Median level and order amplitudes of runs of blocks within ``tolerance`` in speed."""
+    if tolerance <= 0 or speed.size == 0:
+        return speed, level, amps
+    groups, start = [], 0
+    for i in range(1, speed.size + 1):
+        if i == speed.size or speed[i] > speed[start] * (1 + tolerance):
+            groups.append(slice(start, i))
+            start = i
+    return (np.array([np.median(speed[g]) for g in groups]),
+            np.array([np.median(level[g]) for g in groups]),
+            np.array([np.median(amps[g], axis=0) for g in groups]).reshape(len(groups), -1))
 
 
 def _crossing(x0, y0, x1, y1, level):
@@ -527,11 +541,15 @@ def runup_resonances(
     orders=(1, 2),
     revs_per_block: int = 4,
     overlap: float = 0.75,
-    baseline_fraction: float = 0.3,
+    baseline_fraction: float = 0.5,
+    baseline_percentile: float = 25.0,
+    baseline_level: float | None = None,
     min_speed: float | None = None,
     predicted=None,
     tolerance: float = 0.1,
     steps_per_rev: int = 200,
+    merge_tolerance: float = 0.005,
+    merge_gap: float = 0.02,
     unit: str = "",
 ) -> RunupResult:
     """Resonant velocities and avoid bands from a run-up (a ``vibration_sweep`` run).
@@ -553,8 +571,14 @@ def runup_resonances(
     overlap : float
         Block overlap. [1]
     baseline_fraction : float
-        Width of the running median that gives the baseline, as a fraction of the
-        number of blocks (wider than any resonance, narrower than the trend). [1]
+        Width of the running window that gives the baseline, as a fraction of the
+        number of speed points (wider than any resonance, narrower than the trend). [1]
+    baseline_percentile : float
+        Percentile of the level (in dB) in that window taken as the baseline: 25 keeps
+        a resonance's own skirts, which fill much of the window in a short sweep, out of
+        the baseline. [%]
+    baseline_level : float, optional
+        A fixed baseline instead (e.g. the RMS of a run at standstill). [unit]
     min_speed : float, optional
         Ignore blocks slower than this (see :func:`vibelab.spectral.order_analysis`). [rad/s]
     predicted : DriveModes, optional
@@ -563,6 +587,13 @@ def runup_resonances(
         Classification tolerance. [1]
     steps_per_rev : int
         Full steps per revolution (classification).
+    merge_tolerance : float
+        Blocks whose speeds differ by less than this fraction are one point (median
+        level): the plateaus of a stepped sweep become one point each, a continuous
+        run-up keeps this speed resolution. [1]
+    merge_gap : float
+        Avoid bands closer than this fraction of their speed are joined into one (the
+        drive cannot hold a speed between them reliably). [1]
     unit : str
         Unit of ``x``.
 
@@ -574,35 +605,51 @@ def runup_resonances(
     -----
     The level is the overall RMS of ``x`` per block of :func:`~vibelab.spectral.
     order_analysis` (computed order tracking on the encoder angle), against the block's
-    mean shaft speed. The baseline is its running median (in dB) over
-    ``baseline_fraction`` of the blocks, which follows the slow rise of vibration with
-    speed and ignores resonances narrower than half the window. Avoid bands are the
-    speed intervals where ``20 log10(level / baseline) > threshold_db``, their edges
-    interpolated linearly between blocks; each band's resonance is its level maximum,
-    refined by a parabola through the three blocks around it.
+    mean shaft speed (blocks at one speed, the plateaus of a stepped sweep, are merged).
+    The baseline is the running ``baseline_percentile`` of the level in dB over
+    ``baseline_fraction`` of the points, which follows the slow rise of vibration with
+    speed and stays under resonances narrower than the window, or ``baseline_level``.
+    Avoid bands are the speed intervals where ``20 log10(level / baseline) >
+    threshold_db``, their edges interpolated linearly between points; each band's
+    resonance is its level maximum, refined by a parabola through the three points
+    around it.
     """
     if not (math.isfinite(threshold_db) and threshold_db > 0):
         raise ParameterError(f"threshold_db must be a positive number, got {threshold_db!r}",
                              hint="e.g. 6 dB: twice the baseline amplitude")
     if not 0 < baseline_fraction <= 1:
         raise ParameterError(f"baseline_fraction must be in (0, 1], got {baseline_fraction!r}")
+    if not 0 <= baseline_percentile <= 100:
+        raise ParameterError(
+            f"baseline_percentile must be in [0, 100], got {baseline_percentile!r}")
+    if baseline_level is not None and not (math.isfinite(baseline_level)
+                                           and baseline_level > 0):
+        raise ParameterError(f"baseline_level must be positive, got {baseline_level!r}",
+                             hint="give the RMS level of a quiet run in the signal's unit")
     res = sp.order_analysis(x, angle, fs, orders=orders, revs_per_block=revs_per_block,
                             overlap=overlap, min_speed=min_speed, unit=unit)
     order_idx = np.argsort(np.abs(res.speed))
-    speed = np.abs(res.speed)[order_idx]
-    level = res.overall[order_idx]
-    amps = res.amplitudes[order_idx]
+    speed, level, amps = _merge_equal_speeds(np.abs(res.speed)[order_idx],
+                                             res.overall[order_idx],
+                                             res.amplitudes[order_idx], merge_tolerance)
     if speed.size < 5:
         raise ParameterError(
-            f"only {speed.size} blocks in the run-up; at least 5 are needed",
+            f"only {speed.size} distinct speeds in the run-up; at least 5 are needed",
             hint="use a longer run-up or fewer revs_per_block",
         )
     tiny = np.finfo(float).tiny
     level_db = 20.0 * np.log10(np.maximum(level, tiny))
     width = max(5, int(round(baseline_fraction * speed.size)))
-    base_db = _running_median(level_db, width)
+    if baseline_level is None:
+        base_db = _running_percentile(level_db, width, baseline_percentile)
+    else:
+        base_db = np.full(speed.size, 20.0 * math.log10(baseline_level))
     excess = level_db - base_db
     above = excess > threshold_db
+    true_idx = np.flatnonzero(above)
+    for a, b in zip(true_idx[:-1], true_idx[1:], strict=True):
+        if b > a + 1 and speed[b] - speed[a] < merge_gap * speed[a]:
+            above[a:b] = True  # bands closer than merge_gap are one band
     bands, resonances = [], []
     i = 0
     n = speed.size
@@ -636,7 +683,10 @@ def runup_resonances(
         np.array(bands, dtype=np.float64).reshape(-1, 2), float(threshold_db), unit,
         {"fs": float(fs), "revs_per_block": revs_per_block, "overlap": overlap,
          "baseline_fraction": baseline_fraction, "baseline_blocks": width,
-         "orders": list(np.atleast_1d(orders)), "tolerance": tolerance},
+         "baseline_percentile": baseline_percentile, "baseline_level": baseline_level,
+         "orders": list(np.atleast_1d(orders)), "tolerance": tolerance,
+         "merge_tolerance": merge_tolerance,
+         "merge_gap": merge_gap},
     )
 
 
