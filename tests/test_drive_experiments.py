@@ -91,6 +91,9 @@ def test_include_truth_writes_true_channels():
     rec = run.recording
     assert "true_motor_velocity" in rec.channels and rec.unit("true_motor_torque") == "N m"
     np.testing.assert_array_equal(rec["true_motor_angle"], run.truth["motor_angle"][:rec.n_samples])
+    assert rec.meta["file_properties"]["true_stall_time_s"] == -1.0
+    assert "true_stall_time_s" not in E.single_step(None, "motor").recording.meta[
+        "file_properties"]
 
 
 # ----------------------------------------------------------------------------- kinematics

@@ -359,6 +359,8 @@ def _finish(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, truth
                   "simulated": True}
     file_props.update({k: v for k, v in params.items() if v is not None})
     file_props["daq_rate_hz"] = st.fs
+    if st.include_truth:  # never by default: identification must find it from the data
+        file_props["true_stall_time_s"] = -1.0 if stall_time is None else float(stall_time)
     truth_for_file = at if st.include_truth else {k: at[k] for k in
                                                   ("motor_angle", "screw_angle", "accel")
                                                   if k in at}
@@ -403,7 +405,8 @@ _KW_DOC = """
     chopper : {"averaged", "switching", "ideal"}
         Current-regulation model of the driver.
     include_truth : bool
-        Also write the true state as ``true_<name>`` channels.
+        Also write the true state as ``true_<name>`` channels, and the stall time as
+        the file property ``true_stall_time_s`` (-1: none).
     sensor : SensorModel, optional
         Overrides the noise model (and ``noise``).
     timing : FirmwareTiming, optional
@@ -1046,7 +1049,8 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
     Per system (thesis section 4.2, Fig. 4-3; grids in :func:`_programme`): DAQ
     validation at 1 kHz, 333.3 Hz and 166.7 Hz; one single step; displacement
     validation (200 steps) from 1 to 60 rad/s; velocity validation at 2 to 40 rad/s;
-    one max-velocity ramp 30 -> 100 rad/s at 2.5 rad/s^2 (Fig. 5-8); for each initial
+    one max-velocity ramp 30 -> 100 rad/s at 2.5 rad/s^2 (Fig. 5-8) and its refinement
+    from 5 % below the stall found, at 1 rad/s^2 (section 4.2.2); for each initial
     velocity of :data:`JUMP_GRID` the max-jump bracket found by :func:`max_jump`, written
     as two max-acceleration runs (largest survived, smallest stalled target); the
     vibration sweep (drive); PPF tuning at five (omega_max, alpha_rate) settings; step
@@ -1088,15 +1092,22 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         if progress is not None:
             progress(done / total, what)
 
+    k = len(plan)
     for i, (system, experiment, params) in enumerate(plan):
         run = run_experiment(experiment, rig, system, params, seed=seed + i, chopper=chopper)
         emit(run)
         if experiment == "max_velocity":
-            truth[system]["stall_velocity_rad_s"] = (
-                None if run.stall_time is None
-                else float(run.pulses.command_at(run.stall_time)))
+            v_stall = (None if run.stall_time is None
+                       else float(run.pulses.command_at(run.stall_time)))
+            truth[system]["stall_velocity_rad_s"] = v_stall
+            if v_stall is not None and v_stall > 10.0:
+                # the thesis's refinement: start 5 % below the first estimate, ramp slower
+                k += 1
+                emit(max_velocity(rig, system, seed=seed + k, chopper=chopper,
+                                  start_velocity_rad_s=round(0.95 * v_stall, 3),
+                                  end_velocity_rad_s=round(1.15 * v_stall, 3),
+                                  ramp_rate_rad_s2=1.0 if not reduced else 10.0))
         tick(f"{experiment} ({system})")
-    k = len(plan)
     for system in systems:
         jumps = []
         for v0 in grids[system]:
