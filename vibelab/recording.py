@@ -27,7 +27,13 @@ Conventional ``meta`` keys written by :mod:`vibelab.io` (all optional):
 ``skipped_channels``
     ``{file channel: why it was not read}``;
 ``timing``
-    the :class:`vibelab.timing.TimingReport` of a time column, as a dict.
+    the :class:`vibelab.timing.TimingReport` of a time column, as a dict;
+``format``
+    the file format read: ``"tdms"``, ``"lvm"`` or ``"csv"``;
+``fs_source``
+    present when the caller's ``fs=`` supplied the sample rate;
+``comments``
+    LabVIEW text files' Comment column, ``{row: text}``.
 """
 
 from __future__ import annotations
@@ -258,6 +264,75 @@ class Recording:
             t0=self.t0 + i0 / self.fs,
         )
 
+    def filter(self, cutoff, btype: str = "lowpass", order: int = 4, *, zero_phase: bool = True,
+               correct_cutoff: bool = False, channels=None) -> Recording:
+        """Butterworth-filter channels (all by default); names and units stay.
+
+        Delegates to :func:`vibelab.signal.butter_filter` (see it for the parameters
+        and the cutoff of a zero-phase filter). [Hz]
+        """
+        from .signal import butter_filter
+
+        if channels is None:
+            channels = self.channels
+        names = [channels] if isinstance(channels, str) else list(channels)
+        cols = [self.index(n) for n in names]
+        data = np.array(self.data)
+        data[:, cols] = butter_filter(self.data[:, cols], self.fs, cutoff, btype, order,
+                                      zero_phase, axis=0, correct_cutoff=correct_cutoff)
+        return self.replace(
+            f"filter({names}, cutoff={cutoff!r} Hz, btype={btype}, order={order}, "
+            f"zero_phase={zero_phase}, correct_cutoff={correct_cutoff})",
+            data=data,
+        )
+
+    def differentiate(self, channels=None, method: str = "central", order: int = 1,
+                      **options) -> Recording:
+        """Time-derivative of channels (all by default), renamed and re-united.
+
+        ``*_angle`` -> ``*_velocity`` -> ``*_acceleration`` (``carriage_position`` ->
+        ``carriage_velocity``), units through :func:`vibelab.units.derivative_unit`
+        (rad -> rad/s -> rad/s^2); other names get ``_rate``. ``order=2`` applies the
+        renaming twice. Delegates to :func:`vibelab.signal.differentiate`
+        (``method``, ``window``, ``polyorder``, ``counts_per_rev``...).
+        """
+        from .signal import differentiate
+        from .units import derivative_unit
+
+        def renamed(name):
+            for old, new in (("_angle", "_velocity"), ("_velocity", "_acceleration"),
+                             ("_position", "_velocity")):
+                if name.endswith(old):
+                    return name[: -len(old)] + new
+            return f"{name}_rate"
+
+        if channels is None:
+            channels = self.channels
+        names = [channels] if isinstance(channels, str) else list(channels)
+        new_names = list(self.channels)
+        new_units = list(self.units)
+        data = np.array(self.data)
+        for name in names:
+            i = self.index(name)
+            data[:, i] = differentiate(self.data[:, i], self.fs, method, order, **options)
+            for _ in range(order):
+                new_names[i] = renamed(new_names[i])
+                new_units[i] = derivative_unit(new_units[i])
+        dup = sorted({n for n in new_names if new_names.count(n) > 1})
+        if dup:
+            raise ChannelError(
+                f"differentiating {names} would give channel name(s) {dup} twice",
+                path=self.meta.get("source"),
+                hint="select the channels first, e.g. rec.select(['motor_angle'])",
+            )
+        return self.replace(
+            f"differentiate({names}, method={method}, order={order}"
+            + "".join(f", {k}={v!r}" for k, v in options.items()) + ")",
+            data=data,
+            channels=tuple(new_names),
+            units=tuple(new_units),
+        )
+
     def to_frame(self):
         """A pandas DataFrame: index ``time_s`` [s], one column per channel.
 
@@ -380,3 +455,4 @@ class Recording:
             meta=info,
             history=("from_frame",),
         )
+

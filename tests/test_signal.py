@@ -1,0 +1,516 @@
+"""vibelab.signal against closed forms, scipy/numpy as second implementations, and properties."""
+
+import math
+import warnings
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy import signal as ss
+
+from vibelab import Recording
+from vibelab import signal as vs
+from vibelab.errors import ChannelError, ParameterError, TimebaseError
+
+Q2400 = 2 * math.pi / 2400
+
+
+def closed_form_gain2(f, fs, fc, order):
+    """|H|^2 of a bilinear Butterworth low-pass: 1 / (1 + (tan(pi f/fs) / tan(pi fc/fs))^2N)."""
+    r = np.tan(np.pi * f / fs) / np.tan(np.pi * fc / fs)
+    return 1.0 / (1.0 + r ** (2 * order))
+
+
+def measured_gain(fs, cutoff, f, **kw):
+    """Steady-state gain of butter_filter on a sine at f (edges dropped)."""
+    n = int(20 * fs)
+    t = np.arange(n) / fs
+    x = np.sin(2 * np.pi * f * t)
+    y = vs.butter_filter(x, fs, cutoff, **kw)
+    mid = slice(n // 4, 3 * n // 4)
+    # least-squares sine amplitude and phase over an integer number of cycles
+    c, s = np.cos(2 * np.pi * f * t[mid]), np.sin(2 * np.pi * f * t[mid])
+    a, b = np.linalg.lstsq(np.column_stack([s, c]), y[mid], rcond=None)[0]
+    return math.hypot(a, b), math.atan2(b, a)
+
+
+# ----------------------------------------------------------------- Butterworth
+def test_zero_phase_filter_equals_scipy_sosfiltfilt_multichannel_and_axes():
+    rng = np.random.default_rng(0)
+    x = rng.standard_normal((3000, 3))
+    for btype, cut in (("lowpass", 50.0), ("highpass", 20.0), ("bandpass", (20.0, 80.0)),
+                       ("bandstop", (40.0, 60.0))):
+        sos = vs.butter_sos(1000.0, cut, btype, 4)
+        ref = ss.sosfiltfilt(sos, x, axis=0)
+        # the compiled recursion does scipy's arithmetic in scipy's order: 1e-12
+        np.testing.assert_allclose(vs.butter_filter(x, 1000.0, cut, btype), ref, atol=1e-12)
+    np.testing.assert_allclose(vs.butter_filter(x.T, 1000.0, 50.0, axis=1),
+                               ss.sosfiltfilt(vs.butter_sos(1000.0, 50.0), x.T, axis=1),
+                               atol=1e-12)
+    causal = vs.butter_filter(x, 1000.0, 50.0, zero_phase=False)
+    np.testing.assert_allclose(causal, ss.sosfilt(vs.butter_sos(1000.0, 50.0), x, axis=0))
+
+
+def test_gain_at_cutoff_matches_sosfreqz_and_correction_gives_minus_3_db():
+    fs, fc = 1000.0, 50.0
+    for order in (2, 4):
+        sos = vs.butter_sos(fs, fc, order=order)
+        _, h = ss.sosfreqz(sos, worN=[fc], fs=fs)
+        g, _ = measured_gain(fs, fc, fc, order=order)
+        # zero phase: |H|^2 of one pass; steady-state sine fit: 1e-4 relative
+        assert g == pytest.approx(abs(h[0]) ** 2, rel=1e-4)
+        assert 20 * math.log10(g) == pytest.approx(-6.0206, abs=1e-3)
+        gc, _ = measured_gain(fs, fc, fc, order=order, correct_cutoff=True)
+        assert 20 * math.log10(gc) == pytest.approx(-3.0103, abs=1e-3)
+    for btype, cut in (("highpass", 50.0), ("bandpass", (50.0, 120.0)),
+                       ("bandstop", (50.0, 120.0))):
+        for edge in np.atleast_1d(cut):
+            g, _ = measured_gain(fs, cut, edge, btype=btype, correct_cutoff=True)
+            assert 20 * math.log10(g) == pytest.approx(-3.0103, abs=2e-3)
+
+
+def test_uncorrected_minus_3_db_points_of_domain_facts_table():
+    # domain-facts 5.2 (checked numerically): 50 Hz at 1 kHz, -3 dB of |H|^2 at
+    # 40.23 Hz (N=2) and 44.86 Hz (N=4); corrected on the warped axis: 50.000 Hz
+    from scipy.optimize import brentq
+
+    for order, f3 in ((2, 40.23), (4, 44.86)):
+        sos = vs.butter_sos(1000.0, 50.0, order=order)
+
+        def db(f, sos=sos):
+            return 20 * np.log10(abs(ss.sosfreqz(sos, worN=[f], fs=1000.0)[1][0]) ** 2) + 3.0103
+
+        assert brentq(db, 10.0, 60.0) == pytest.approx(f3, abs=0.01)
+        sos_c = vs.butter_sos(1000.0, 50.0, order=order, correct_cutoff=True)
+        assert brentq(lambda f, s=sos_c: db(f, s), 10.0, 60.0) == pytest.approx(50.0, abs=1e-3)
+
+
+def test_cutoff_correction_factor_values():
+    # Robertson & Dowling 2003: 0.802 for N = 2 two passes; general (2^(1/n)-1)^(1/2N)
+    assert vs.cutoff_correction(2, 2) == pytest.approx(0.802, abs=5e-4)
+    assert vs.cutoff_correction(4, 2) == pytest.approx(0.8957, abs=5e-5)
+    assert vs.cutoff_correction(4, 1) == 1.0
+    with pytest.raises(ParameterError, match="order and n_passes"):
+        vs.cutoff_correction(0)
+
+
+def test_response_follows_the_closed_form_and_rolls_off_40n_db_per_decade():
+    fs, fc, order = 10_000.0, 10.0, 4
+    n = 2**16
+    imp = np.zeros(n)
+    imp[n // 2] = 1.0
+    h = vs.butter_filter(imp, fs, fc, order=order)
+    f = np.fft.rfftfreq(n, 1 / fs)
+    g2 = np.abs(np.fft.rfft(h))  # zero-phase: |H|^2 of one pass, real
+    sel = (f > 1) & (f < 200)
+    # the impulse response decays well inside 2^16 samples: 1e-6 absolute
+    np.testing.assert_allclose(g2[sel], closed_form_gain2(f[sel], fs, fc, order), atol=1e-6)
+    i1, i2 = np.searchsorted(f, 100.0), np.searchsorted(f, 1000.0)
+    slope = 20 * math.log10(g2[i2] / g2[i1]) / math.log10(f[i2] / f[i1])
+    # far above fc (but well below fs/2, little warping) the double pass gives -40 N
+    # dB/decade; warping at 1 kHz makes it 1.5 % steeper: 4 dB
+    assert slope == pytest.approx(-40 * order, abs=4.0)
+
+
+def test_zero_phase_has_no_delay_and_a_symmetric_impulse_response():
+    _, phase = measured_gain(1000.0, 50.0, 20.0)
+    assert abs(phase) < 1e-6
+    _, causal_phase = measured_gain(1000.0, 50.0, 20.0, zero_phase=False)
+    assert abs(causal_phase) > 0.1
+    imp = np.zeros(2001)
+    imp[1000] = 1.0
+    h = vs.butter_filter(imp, 1000.0, 50.0)
+    np.testing.assert_allclose(h, h[::-1], atol=1e-12)
+
+
+def test_filter_errors_name_the_problem():
+    x = np.zeros(100)
+    with pytest.raises(ParameterError, match="at or above the Nyquist"):
+        vs.butter_filter(x, 100.0, 50.0)
+    with pytest.raises(ParameterError, match="needs more than 15 samples"):
+        vs.butter_filter(np.zeros(15), 100.0, 10.0)
+    with pytest.raises(ParameterError, match="btype must be"):
+        vs.butter_filter(x, 100.0, 10.0, btype="notch")
+    with pytest.raises(ParameterError, match="two cutoffs"):
+        vs.butter_filter(x, 100.0, 10.0, btype="bandpass")
+    with pytest.raises(ParameterError, match="low < high"):
+        vs.butter_filter(x, 100.0, (20.0, 10.0), btype="bandpass")
+    with pytest.raises(ParameterError, match="positive and finite"):
+        vs.butter_filter(x, 100.0, -1.0)
+    with pytest.raises(ParameterError, match="order must be"):
+        vs.butter_filter(x, 100.0, 10.0, order=0)
+    with pytest.raises(ParameterError, match="NaN"):
+        vs.butter_filter(np.r_[x, np.nan], 100.0, 10.0)
+    # the corrected design edge maps back through arctan: always below Nyquist
+    assert np.all(np.isfinite(vs.butter_filter(np.ones(100), 100.0, 49.9, correct_cutoff=True)))
+    with pytest.raises(ParameterError, match="axis"):
+        vs.butter_filter(x, 100.0, 10.0, axis=2)
+    with pytest.raises(ParameterError, match="fs must be"):
+        vs.butter_filter(x, 0.0, 10.0)
+    with pytest.raises(ParameterError, match="no samples"):
+        vs.butter_filter(np.zeros(0), 100.0, 10.0, zero_phase=False)
+
+
+finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(finite, min_size=40, max_size=300))
+def test_filter_gives_finite_output_for_finite_input(values):
+    y = vs.butter_filter(np.array(values), 100.0, 10.0)
+    assert np.all(np.isfinite(y))
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-100, 100), st.floats(-10, 10),
+       st.lists(st.floats(-1, 1), min_size=3, max_size=3))
+def test_filter_preserves_shape_of_slow_signals_and_ramps(offset, slope, amps):
+    # content far below the cutoff (<= 1 Hz vs 40 Hz) passes unchanged: |H|^2 - 1 is
+    # (1/40)^8 ~ 1e-13 there; a ramp too (zero phase: no lag).
+    # The initial states (steady state for a constant) and the odd extension make an
+    # edge transient for ramps and curvature, which
+    # has died out (e^-19) 0.2 s in: compare the interior.
+    fs = 1000.0
+    t = np.arange(3000) / fs
+    x = offset + slope * t + sum(a * np.sin(2 * np.pi * (k + 1) * 0.33 * t)
+                                 for k, a in enumerate(amps))
+    y = vs.butter_filter(x, fs, 40.0)
+    np.testing.assert_allclose(y[200:-200], x[200:-200], atol=1e-6 * (1 + abs(offset) + abs(slope)))
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.floats(-5, 5), st.floats(-5, 5), st.integers(0, 2**31))
+def test_filter_is_linear(a, b, seed):
+    rng = np.random.default_rng(seed)
+    x, y = rng.standard_normal((2, 500))
+    lhs = vs.butter_filter(a * x + b * y, 100.0, 10.0)
+    rhs = a * vs.butter_filter(x, 100.0, 10.0) + b * vs.butter_filter(y, 100.0, 10.0)
+    np.testing.assert_allclose(lhs, rhs, atol=1e-9)
+
+
+# ----------------------------------------------------------------- cutoff selection
+def test_residual_curve_matches_time_domain_filtering_and_noise_intercept():
+    fs = 1000.0
+    t = np.arange(10_000) / fs
+    rng = np.random.default_rng(0)
+    x = np.sin(2 * np.pi * 2 * t) + 0.5 * np.sin(2 * np.pi * 5 * t)
+    x = x + 0.05 * rng.standard_normal(t.size)
+    grid = [5.0, 10.0, 20.0, 50.0, 100.0]
+    sel = vs.select_cutoff(x, fs, cutoffs=grid, fit_range=(20.0, 100.0))
+    inner = slice(1000, -1000)
+    direct = [math.sqrt(np.mean((x - vs.butter_filter(x, fs, fc))[inner] ** 2)) for fc in grid]
+    # Parseval with |H|^4 vs time-domain filtfilt away from its edge transients: 2 %
+    np.testing.assert_allclose(sel.residuals, direct, rtol=0.02)
+    auto = vs.select_cutoff(x, fs)
+    # the intercept estimates the noise RMS (0.05) within 20 % (Winter's line is
+    # an approximation: R^2 = sigma^2 (1 - 2 fc / fs) is not straight)
+    assert auto.noise_rms == pytest.approx(0.05, rel=0.2)
+    # the signal is below 5 Hz; the cutoff must keep it and stop well below Nyquist
+    assert 5.0 < auto.cutoff_hz < 50.0
+    assert auto.method == "residual" and auto.fit_range[1] == pytest.approx(450.0)
+
+
+def encoder_run(fs=1000.0, duration=10.0, counts=2400):
+    """Smooth velocity profile v = 5 + 3 sin(pi t) rad/s, quantised encoder angle."""
+    t = np.arange(int(duration * fs)) / fs
+    v = 5.0 + 3.0 * np.sin(np.pi * t)
+    theta = 5.0 * t + (3.0 / np.pi) * (1.0 - np.cos(np.pi * t))
+    q = 2 * np.pi / counts
+    return t, np.floor(theta / q) * q, theta, v
+
+
+def test_residual_intercept_of_a_quantised_angle_is_q_over_sqrt12():
+    _, angle, _, _ = encoder_run()
+    sel = vs.select_cutoff(angle, 1000.0)
+    # at 2 counts per sample the quantisation error is close to uniform white noise,
+    # RMS q / sqrt(12) (Widrow & Kollar); 5 %
+    assert sel.noise_rms == pytest.approx(Q2400 / math.sqrt(12), rel=0.05)
+
+
+def test_spectrum_and_quantisation_criteria():
+    _, angle, _, _ = encoder_run()
+    qsel = vs.select_cutoff(angle, 1000.0, method="quantisation", counts_per_rev=2400)
+    ssel = vs.select_cutoff(angle, 1000.0, method="spectrum")
+    assert qsel.noise_floor == pytest.approx(Q2400**2 / 6000.0)
+    # the estimated floor of the angle PSD is the quantisation floor (white, q^2/(6 fs)): 30 %
+    assert ssel.noise_floor == pytest.approx(qsel.noise_floor, rel=0.3)
+    # the motion (0.5 Hz sine on a ramp) lies below 2 Hz: both cutoffs above it, far below Nyquist
+    for sel in (qsel, ssel):
+        assert 2.0 < sel.cutoff_hz < 100.0
+        assert sel.to_frame().columns.tolist() == ["frequency_hz", "psd"]
+    with pytest.raises(ParameterError, match="needs counts_per_rev"):
+        vs.select_cutoff(angle, 1000.0, method="quantisation")
+    with pytest.raises(ParameterError, match="method must be"):
+        vs.select_cutoff(angle, 1000.0, method="guess")
+    with pytest.raises(ParameterError, match="floor_band"):
+        vs.select_cutoff(angle, 1000.0, method="spectrum", floor_band=(0.999, 1.0))
+
+
+def test_select_cutoff_errors_and_plot(tmp_path):
+    x = np.random.default_rng(1).standard_normal(2000)
+    with pytest.raises(ParameterError, match="at least 4 frequencies"):
+        vs.select_cutoff(x, 100.0, cutoffs=[1.0, 60.0])
+    with pytest.raises(ParameterError, match="fit_range"):
+        vs.select_cutoff(x, 100.0, fit_range=(1.0, 1.01))
+    with pytest.raises(ParameterError, match="at least 16"):
+        vs.select_cutoff(x[:10], 100.0)
+    with pytest.raises(ParameterError, match="1-D"):
+        vs.select_cutoff(np.zeros((100, 2)), 100.0)
+    sel = vs.select_cutoff(np.cumsum(x), 100.0)
+    ax = sel.plot()
+    ax.figure.savefig(tmp_path / "cut.png")
+    assert sel.to_frame().columns.tolist() == ["cutoff_hz", "residual"]
+    vs.select_cutoff(np.cumsum(x), 100.0, method="spectrum").plot()
+
+
+# ----------------------------------------------------------------- derivatives
+def test_central_difference_equals_numpy_gradient_and_second_derivative_is_exact():
+    rng = np.random.default_rng(2)
+    x = rng.standard_normal((500, 2))
+    np.testing.assert_allclose(vs.differentiate(x, 250.0), np.gradient(x, 1 / 250.0, axis=0),
+                               rtol=1e-12)
+    t = np.arange(200) / 100.0
+    # three-point second difference is exact for a quadratic (interior): 1e-9
+    d2 = vs.differentiate(3.0 * t**2 - t, 100.0, order=2)
+    np.testing.assert_allclose(d2[1:-1], 6.0, atol=1e-9)
+
+
+def test_savgol_derivative_is_exact_for_polynomials_of_its_order():
+    t = np.arange(400) / 200.0
+    x = 2 * t**3 - t**2 + 4
+    d1 = vs.differentiate(x, 200.0, "savgol", window=21, polyorder=3)
+    d2 = vs.differentiate(x, 200.0, "savgol", 2, window=21, polyorder=3)
+    np.testing.assert_allclose(d1, 6 * t**2 - 2 * t, atol=1e-8)
+    np.testing.assert_allclose(d2, 12 * t - 2, atol=1e-6)
+
+
+def test_quantised_2400_count_encoder_velocity_within_005_and_the_bound():
+    t, angle, _, v = encoder_run()
+    est = vs.encoder_velocity(angle, 1000.0, 2400)
+    err = est.values - v
+    rms = math.sqrt(np.mean(err**2))
+    assert rms < 0.05  # the issue's requirement
+    assert rms < est.max_bound
+    # the bound is a worst case for the quantisation part; with the (small) smoothing
+    # error added it still holds sample by sample
+    assert np.all(np.abs(err) <= est.bound + est.truncation + 1e-12)
+    # the same through differentiate(method="encoder")
+    np.testing.assert_allclose(vs.differentiate(angle, 1000.0, "encoder", counts_per_rev=2400),
+                               est.values)
+    df = est.to_frame()
+    assert df.columns.tolist() == ["value", "bound", "window", "truncation"]
+    est.plot()
+
+
+def test_encoder_window_grows_at_low_speed():
+    fs, n = 1000.0, 10_000
+    t = np.arange(n) / fs
+    theta = 0.05 * t  # 0.05 rad/s: one count every 52 ms
+    angle = np.floor(theta / Q2400) * Q2400
+    est = vs.encoder_velocity(angle, fs, 2400, min_counts=4)
+    # a window must span >= 4 counts = 0.21 s at this speed, capped at fs/5 = 199 samples
+    assert np.all(est.window[200:-200] == est.window.max())
+    assert abs(np.mean(est.values[500:-500]) - 0.05) < 0.01
+    acc = vs.encoder_velocity(angle, fs, 2400, order=2)
+    assert np.all(np.isfinite(acc.values))
+
+
+def test_bound_closed_forms_and_central_difference_on_a_quantised_ramp():
+    fs = 1000.0
+    # central difference: q fs / 2 (= q / T, T = 2 / fs, domain-facts 5.4)
+    assert vs.velocity_error_bound(2400, fs) == pytest.approx(Q2400 * fs / 2)
+    # least-squares line (savgol polyorder 1) over M samples: 1.5 q fs / M
+    assert vs.velocity_error_bound(2400, fs, "savgol", window=31, polyorder=1) == pytest.approx(
+        1.5 * Q2400 * fs / 31)
+    # savgol polyorder 2 has the same centre slope as a line
+    assert vs.velocity_error_bound(2400, fs, "encoder", window=31) == pytest.approx(
+        1.5 * Q2400 * fs / 31)
+    t = np.arange(5000) / fs
+    angle = np.floor(7.3 * t / Q2400) * Q2400
+    err = vs.differentiate(angle, fs)[1:-1] - 7.3
+    assert np.max(np.abs(err)) <= vs.velocity_error_bound(2400, fs) + 1e-9
+    # with a low-pass after differentiating the bound is (q/2) sum |h| of the chain;
+    # second implementation: scipy's sosfiltfilt impulse response convolved with the stencil
+    imp = np.zeros(8001)
+    imp[4000] = 1.0
+    h = np.convolve(ss.sosfiltfilt(vs.butter_sos(fs, 20.0), imp), [fs / 2, 0.0, -fs / 2])
+    chained = vs.velocity_error_bound(2400, fs, cutoff=20.0)
+    assert chained == pytest.approx(Q2400 / 2 * np.sum(np.abs(h)), rel=1e-6)
+    assert chained < 0.2 * vs.velocity_error_bound(2400, fs)
+    assert vs.velocity_error_bound(2400, fs, order=2) == pytest.approx(Q2400 / 2 * 4 * fs**2)
+    with pytest.raises(ParameterError, match="counts_per_rev must be"):
+        vs.velocity_error_bound(0, fs)
+    with pytest.raises(ParameterError, match="needs the window"):
+        vs.velocity_error_bound(2400, fs, "encoder")
+    with pytest.raises(ParameterError, match="method must be"):
+        vs.velocity_error_bound(2400, fs, "magic")
+    with pytest.raises(ParameterError, match="order must be"):
+        vs.velocity_error_bound(2400, fs, order=3)
+
+
+def test_differentiate_errors():
+    x = np.arange(50.0)
+    with pytest.raises(ParameterError, match="order must be"):
+        vs.differentiate(x, 10.0, order=3)
+    with pytest.raises(ParameterError, match="method must be"):
+        vs.differentiate(x, 10.0, "spline")
+    with pytest.raises(ParameterError, match="odd integer"):
+        vs.differentiate(x, 10.0, "savgol", window=10)
+    with pytest.raises(ParameterError, match="polyorder"):
+        vs.differentiate(x, 10.0, "savgol", window=11, polyorder=11)
+    with pytest.raises(ParameterError, match="longer than the signal"):
+        vs.differentiate(x, 10.0, "savgol", window=51)
+    with pytest.raises(ParameterError, match="needs counts_per_rev"):
+        vs.differentiate(x, 10.0, "encoder")
+    with pytest.raises(ParameterError, match="one channel"):
+        vs.differentiate(np.zeros((50, 2)), 10.0, "encoder", counts_per_rev=100)
+    with pytest.raises(ParameterError, match="at least 3 samples"):
+        vs.differentiate(x[:2], 10.0)
+    with pytest.raises(ParameterError, match="at least"):
+        vs.encoder_velocity(x[:2], 10.0, 100)
+    with pytest.raises(ParameterError, match="counts_per_rev must be"):
+        vs.encoder_velocity(x, 10.0, -5)
+    with pytest.raises(ParameterError, match="1-D"):
+        vs.encoder_velocity(np.zeros((50, 2)), 10.0, 100)
+    with pytest.raises(ParameterError, match="order must be"):
+        vs.encoder_velocity(x, 10.0, 100, order=3)
+    with pytest.raises(ParameterError, match="scalar"):
+        vs.differentiate(1.0, 10.0)
+
+
+# ----------------------------------------------------------------- integration
+def test_integrate_cosine_and_explicit_drift_steps():
+    fs = 1000.0
+    t = np.arange(20_000) / fs
+    w = 2 * np.pi * 3.0
+    a = np.cos(w * t)
+    v = vs.integrate(a, fs)
+    # trapezoid gain (w/2)/tan(w/2) at 3 Hz / 1 kHz: error ~ 3e-5 relative
+    np.testing.assert_allclose(v, np.sin(w * t) / w, atol=2e-6)
+    offset = a + 0.01
+    drift = vs.integrate(offset, fs)
+    assert drift[-1] == pytest.approx(0.01 * t[-1], rel=0.01)  # the offset integrates to a ramp
+    clean = vs.integrate(offset, fs, detrend="constant")
+    assert abs(clean[-1] - np.sin(w * t[-1]) / w) < 1e-3
+    hp = vs.integrate(offset, fs, highpass=0.5)
+    assert abs(np.mean(hp[2000:-2000])) < 1e-3
+    assert vs.integrate(a, fs, initial=2.0)[0] == 2.0
+    with pytest.raises(ParameterError, match="detrend must be"):
+        vs.integrate(a, fs, detrend="cubic")
+    with pytest.raises(ParameterError, match="at least 2 samples"):
+        vs.integrate(a[:1], fs)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-1, 1), min_size=4, max_size=4),
+       st.lists(st.floats(0, 2 * math.pi), min_size=4, max_size=4))
+def test_differentiate_integrate_is_identity_for_band_limited_signals(amps, phases):
+    # frequencies <= fs/50: central difference x trapezoid error 1 - cos(w/2)^2 sinc(w)
+    # is < 0.7 % of the amplitude there; edges use one-sided differences (skip 1 sample)
+    fs = 500.0
+    t = np.arange(2000) / fs
+    freqs = [1.0, 2.5, 5.0, 10.0]
+    x = sum(a * np.cos(2 * np.pi * f * t + p) for a, f, p in zip(amps, freqs, phases,
+                                                                   strict=True))
+    back = vs.differentiate(vs.integrate(x, fs), fs)
+    np.testing.assert_allclose(back[1:-1], x[1:-1], atol=0.01 * (1 + sum(map(abs, amps))))
+
+
+# ----------------------------------------------------------------- resample, detrend, counts
+def test_resample_is_exact_for_linear_data_and_checks_time():
+    rng = np.random.default_rng(3)
+    t = np.cumsum(0.001 + 0.0002 * rng.random(1000))
+    vals = np.column_stack([2 * t + 1, -t])
+    tu, vu = vs.resample(t, vals, 1000.0)
+    assert tu[0] == t[0] and tu[-1] <= t[-1] and np.allclose(np.diff(tu), 1e-3)
+    np.testing.assert_allclose(vu[:, 0], 2 * tu + 1, atol=1e-12)
+    _, cub = vs.resample(t, np.sin(t), 1000.0, method="cubic")
+    np.testing.assert_allclose(cub, np.sin(tu), atol=1e-9)
+    with pytest.raises(TimebaseError, match="not strictly increasing at index 3"):
+        vs.resample([0.0, 1.0, 2.0, 2.0], [1, 2, 3, 4], 1.0)
+    with pytest.raises(ParameterError, match="does not match"):
+        vs.resample(t, vals[:-1], 1000.0)
+    with pytest.raises(ParameterError, match="method must be"):
+        vs.resample(t, vals, 1000.0, method="nearest")
+    with pytest.raises(ParameterError, match="outside the data"):
+        vs.resample(t, vals, 1000.0, t0=-1.0)
+    with pytest.raises(TimebaseError, match="at least 2 timestamps"):
+        vs.resample([1.0], [1.0], 1.0)
+    with pytest.warns(UserWarning, match="gap"):
+        vs.resample([0.0, 0.1, 0.2, 5.0], [0, 1, 2, 3], 10.0)
+
+
+def test_resample_makes_a_recording_from_a_jittered_frame():
+    import pandas as pd
+
+    rng = np.random.default_rng(4)
+    t = np.arange(2000) * 1e-3 + rng.normal(0, 2e-4, 2000)
+    t.sort()
+    df = pd.DataFrame({"time_s": t, "motor_angle": 3 * t})
+    with pytest.raises(TimebaseError, match="vibelab.signal.resample"):
+        Recording.from_frame(df, units={"motor_angle": "rad"})
+    tu, vu = vs.resample(t, df["motor_angle"].to_numpy(), 1000.0)
+    rec = Recording(vu, fs=1000.0, channels=["motor_angle"], units=["rad"], t0=tu[0])
+    np.testing.assert_allclose(rec["motor_angle"], 3 * rec.time, atol=1e-12)
+
+
+def test_detrend_and_counts_to_angle():
+    t = np.arange(100.0)
+    np.testing.assert_allclose(vs.detrend(3 * t + 2), 0.0, atol=1e-10)
+    np.testing.assert_allclose(vs.detrend(np.full(10, 4.0), "constant"), 0.0)
+    with pytest.raises(ParameterError, match="type must be"):
+        vs.detrend(t, "quadratic")
+    assert vs.counts_to_angle(2400, 2400) == pytest.approx(2 * math.pi)
+    wrapped = np.array([2**32 - 2, 2**32 - 1, 0, 1], dtype=float)
+    np.testing.assert_allclose(vs.counts_to_angle(wrapped, 2400, counter_bits=32),
+                               (np.arange(4) + 2**32 - 2) * Q2400)
+    with pytest.raises(ParameterError, match="counts_per_rev must be"):
+        vs.counts_to_angle([1, 2], 0)
+    with pytest.raises(ParameterError, match="counter_bits"):
+        vs.counts_to_angle([1, 2], 2400, counter_bits=65)
+
+
+# ----------------------------------------------------------------- Recording methods
+def test_recording_differentiate_renames_reunits_and_records_history():
+    t, angle, _, v = encoder_run(duration=2.0)
+    rec = Recording(np.column_stack([angle, np.sin(t)]), fs=1000.0,
+                    channels=["motor_angle", "accel_bearing_y"], units=["rad", "m/s^2"])
+    vel = rec.differentiate("motor_angle", method="encoder", counts_per_rev=2400)
+    assert vel.channels == ("motor_velocity", "accel_bearing_y")
+    assert vel.units == ("rad/s", "m/s^2")
+    assert "differentiate(['motor_angle'], method=encoder" in vel.history[-1]
+    np.testing.assert_array_equal(vel["accel_bearing_y"], rec["accel_bearing_y"])
+    acc = rec.select("motor_angle").differentiate(order=2)
+    assert acc.channels == ("motor_acceleration",) and acc.units == ("rad/s^2",)
+    pos = Recording(np.arange(10.0), fs=10.0, channels=["carriage_position"], units=["m"])
+    assert pos.differentiate().channels == ("carriage_velocity",)
+    assert pos.differentiate().units == ("m/s",)
+    other = Recording(np.arange(10.0), fs=10.0, channels=["control_signal"], units=["1"])
+    assert other.differentiate().channels == ("control_signal_rate",)
+    both = Recording(np.zeros((10, 2)), fs=10.0, channels=["motor_angle", "motor_velocity"],
+                     units=["rad", "rad/s"])
+    with pytest.raises(ChannelError, match="twice"):
+        both.differentiate("motor_angle")
+    with pytest.raises(ChannelError, match="no channel"):
+        rec.differentiate("screw_angle")
+    assert rec.data.flags.writeable is False  # the input is untouched
+
+
+def test_recording_filter_delegates_and_keeps_names():
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal((1000, 2))
+    rec = Recording(x, fs=1000.0, channels=["a", "b"], units=["V", "V"])
+    out = rec.filter(50.0, channels="b")
+    np.testing.assert_array_equal(out["a"], rec["a"])
+    np.testing.assert_allclose(out["b"], vs.butter_filter(x[:, 1], 1000.0, 50.0))
+    assert out.channels == rec.channels and "filter(['b'], cutoff=50.0 Hz" in out.history[-1]
+    allf = rec.filter((10.0, 100.0), btype="bandpass", correct_cutoff=True)
+    assert allf.units == ("V", "V")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        rec.filter(50.0)
