@@ -283,37 +283,42 @@ class ChannelSpec:
             return "m/s^2"
         return normalize_unit(self.unit).unit
 
-    def convert(self, values: np.ndarray, file_unit: str = "") -> tuple[np.ndarray, str, str]:
-        """Convert file values to SI.
+    def scale(self, file_unit: str = "") -> tuple[float, str, str]:
+        """How file values of this channel become SI: ``si = value * factor``.
 
         Parameters
         ----------
-        values : ndarray
-            Values as read (already unit-normalised by the reader).
         file_unit : str
             The SI-normalised unit the reader found for the channel ("" if none).
+            An encoder already given as an angle, or an accelerometer already in an
+            acceleration unit, is taken as it is.
 
         Returns
         -------
-        values : ndarray
-            SI values (a new array).
+        factor : float
+            Multiplier to SI.
         unit : str
-            Their unit.
+            The SI unit.
         how : str
             A short note of the conversion, for ``history``.
         """
         if self.kind == "encoder":
             if file_unit == "rad":
-                return np.array(values, dtype=np.float64), "rad", "angle from file unit"
-            factor = 2.0 * math.pi / self.counts_per_rev
-            return values * factor, "rad", f"counts * 2 pi / {self.counts_per_rev:g}"
+                return 1.0, "rad", "angle from file unit"
+            return (2.0 * math.pi / self.counts_per_rev, "rad",
+                    f"counts * 2 pi / {self.counts_per_rev:g}")
         if self.kind == "accelerometer":
             if file_unit == "m/s^2":
-                return np.array(values, dtype=np.float64), "m/s^2", "acceleration from file"
-            factor = STANDARD_GRAVITY / self.sensitivity_v_per_g
-            return values * factor, "m/s^2", f"V / {self.sensitivity_v_per_g:g} V/g * g0"
+                return 1.0, "m/s^2", "acceleration from file"
+            return (STANDARD_GRAVITY / self.sensitivity_v_per_g, "m/s^2",
+                    f"V / {self.sensitivity_v_per_g:g} V/g * g0")
         conv = normalize_unit(self.unit)
-        return values * conv.factor, conv.unit, f"{self.unit} -> {conv.unit}"
+        return conv.factor, conv.unit, f"{self.unit} -> {conv.unit}"
+
+    def convert(self, values: np.ndarray, file_unit: str = "") -> tuple[np.ndarray, str, str]:
+        """Convert file values to SI (a new array); see :meth:`scale`."""
+        factor, unit, how = self.scale(file_unit)
+        return np.multiply(values, factor, dtype=np.float64), unit, how
 
 
 @dataclass(frozen=True)
@@ -359,17 +364,17 @@ class Rig:
         group = rec.meta.get("group")
         props = rec.meta.get("channel_properties", {}) or {}
         sources = dict(rec.meta.get("channel_sources", {}) or {})
-        columns, names, units, notes = [], [], [], []
-        for i, (name, unit) in enumerate(zip(rec.channels, rec.units, strict=True)):
+        factors, names, units, notes = [], [], [], []
+        for name, unit in zip(rec.channels, rec.units, strict=True):
             ni_name = (props.get(name) or {}).get("NI_ChannelName")
             spec = self.match(name, group, ni_name)
             if spec is None:
-                columns.append(rec.data[:, i])
+                factors.append(1.0)
                 names.append(name)
                 units.append(unit)
                 continue
-            values, si_unit, how = spec.convert(rec.data[:, i], unit)
-            columns.append(values)
+            factor, si_unit, how = spec.scale(unit)
+            factors.append(factor)
             names.append(spec.name)
             units.append(si_unit)
             sources[spec.name] = sources.pop(name, name)
@@ -381,7 +386,11 @@ class Rig:
                 path=self.path,
                 hint="a rig channel's name clashes with an unmapped file channel; rename one",
             )
-        data = np.column_stack(columns) if columns else np.empty((rec.n_samples, 0))
+        # One output array, filled column by column: peak memory is input + output,
+        # and column-major like the readers' arrays, so each column is contiguous.
+        data = np.empty(rec.data.shape, dtype=np.float64, order="F")
+        for j, factor in enumerate(factors):
+            np.multiply(rec.data[:, j], factor, out=data[:, j])
         return rec.replace(
             f"rig({self.name}: {'; '.join(notes) or 'no channel mapped'})",
             data=data,
