@@ -218,6 +218,10 @@ def test_errors():
         es.runup_resonances(acc, angle, 2000.0, threshold_db=0.0)
     with pytest.raises(ParameterError, match="baseline_fraction must be in"):
         es.runup_resonances(acc, angle, 2000.0, baseline_fraction=2.0)
+    with pytest.raises(ParameterError, match="baseline_percentile must be in"):
+        es.runup_resonances(acc, angle, 2000.0, baseline_percentile=120.0)
+    with pytest.raises(ParameterError, match="baseline_level must be positive"):
+        es.runup_resonances(acc, angle, 2000.0, baseline_level=-1.0)
     with pytest.raises(ParameterError, match="at least 5 are needed"):
         es.runup_resonances(acc[:1200], angle[:1200], 2000.0, revs_per_block=1, overlap=0.0)
     rec = Recording(np.column_stack([acc, angle]), 2000.0, ["accel_bearing_y", "screw_angle"],
@@ -259,3 +263,14 @@ def test_stepped_sweep_plateaus_become_points():
     assert r.resonances[0].velocity_rad_s == pytest.approx(v_true, rel=0.03)
     lo, hi = r.avoid_bands_rad_s[0]
     assert lo < v_true < hi
+
+
+def test_fixed_baseline_level():
+    _, acc, angle, _ = runup(0)
+    r = es.runup_resonances(acc, angle, 2000.0, baseline_level=1e9)
+    assert r.resonances == () and r.avoid_bands_rad_s.shape == (0, 2)
+    np.testing.assert_allclose(r.baseline, 1e9)
+    # a low fixed baseline puts the whole run above it: one band over every speed
+    low = es.runup_resonances(acc, angle, 2000.0, baseline_level=1e-6)
+    assert low.avoid_bands_rad_s.shape == (1, 2)
+    assert low.avoid_bands_rad_s[0, 0] == low.speed_rad_s[0]
