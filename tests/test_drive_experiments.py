@@ -255,6 +255,7 @@ def test_run_object_frame_and_plot():
          "must not be below"),
         (lambda: E.single_step(None, "both"), "'motor' or 'drive'"),
         (lambda: E.single_step(None, "motor", daq_rate_hz=-5), "daq_rate_hz"),
+        (lambda: E.single_step(None, "motor", daq_rate_hz=0), "daq_rate_hz"),
         (lambda: E.max_jump(None, "motor", 0.0, tolerance_rad_s=0), "tolerance_rad_s"),
         (lambda: E.campaign(None, "/nonexistent/never", suffix=".h5"), "suffix"),
         (lambda: E.campaign(None, "/nonexistent/never", systems=("bench",)), "system"),

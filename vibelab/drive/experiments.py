@@ -311,14 +311,15 @@ def _setup(rig, system, params, *, seed, noise, chopper, include_truth, sensor, 
                              hint="add the ball screw, or simulate system='motor'")
     DriveParams, _, _ = _physics()
     drive = DriveParams.from_rig(rig, system=system, **dict(drive_overrides or {}))
-    fs = params.get("daq_rate_hz") or rig.daq.rate_hz
+    fs = params.get("daq_rate_hz")
+    fs = rig.daq.rate_hz if fs is None else fs
     if not fs > 0:
         raise ParameterError(f"parameter daq_rate_hz must be > 0, got {fs!r}")
     if sensor is None:
         sensor = SensorModel() if noise else SensorModel.exact()
     # exact samples come from an output grid that contains the DAQ grid; jitter needs a
-    # finer grid to interpolate on (10 points per sample step keeps the linear
-    # interpolation error of a 50 Hz ringing below 0.2 %)
+    # finer grid to interpolate on: 10 points per sample step keep the linear
+    # interpolation error (w h)^2 / 8 of a 300 Hz oscillation below 0.05 % at 1 kHz
     fs_out = float(fs) * (10.0 if sensor.jitter_rms_s > 0 else 1.0)
     micro = int(rig.driver.microsteps)
     return _Setup(
