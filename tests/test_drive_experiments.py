@@ -267,6 +267,16 @@ def test_experiment_errors_name_the_parameter(call, match):
         call()
 
 
+def test_rig_without_motor_and_unwritable_toml_value():
+    no_motor = parse_rig(THESIS_RIG_TOML.split("[motor]")[0] + "[driver]" + THESIS_RIG_TOML.split(
+        "[driver]", 1)[1])
+    assert no_motor.motor is None
+    with pytest.raises(ParameterError, match=r"no \[motor\]"):
+        E.single_step(no_motor, "motor")
+    with pytest.raises(ParameterError, match="cannot write"):
+        E._toml_value(object())
+
+
 def test_drive_needs_a_screw():
     motor_only = parse_rig(THESIS_RIG_TOML.split("[screw]")[0] + THESIS_RIG_TOML.split(
         'nut_efficiency = 0.9          # assumed: typical ball nut\n')[1])

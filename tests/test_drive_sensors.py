@@ -27,6 +27,8 @@ def test_encoder_counts_quantise_to_the_thesis_resolution():
     angle = np.array([0.0, 0.4 * q, 0.999 * q, q, 2 * math.pi, -0.5 * q, -q])
     np.testing.assert_array_equal(encoder_counts(angle, 2400), [0, 0, 0, 1, 2400, -1, -1])
     assert encoder_counts(0.0, 2400, offset_counts=7) == 7
+    with pytest.raises(ParameterError, match="counts_per_rev"):
+        encoder_counts(0.0, 0)
     # the reading never differs from the angle by more than one count, and lags it
     x = np.linspace(-10, 10, 10001)
     err = x - encoder_counts(x, 2400) * q
@@ -76,6 +78,8 @@ def test_daq_sample_times_exact_grid_and_losses():
     assert np.std(dev) == pytest.approx(1e-4, rel=0.05)
     with pytest.raises(ParameterError, match="random generator"):
         daq_sample_times(10, 1000.0, SensorModel(jitter_rms_s=1e-4))
+    with pytest.raises(ParameterError, match="fs must be > 0"):
+        daq_sample_times(10, 0.0)
 
 
 @pytest.mark.parametrize(

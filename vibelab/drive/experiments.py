@@ -36,7 +36,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..errors import ParameterError, SimulationError
+from ..errors import ParameterError
 from ..io.rig import THESIS_RIG_TOML, Rig, load_rig, thesis_rig
 from ..recording import Recording
 from .firmware import (
@@ -194,11 +194,6 @@ class SimulatedRun:
 # --------------------------------------------------------------------------- plumbing
 def _check_params(experiment: str, given: Mapping) -> dict:
     """Defaults filled in; an unknown name is an error listing the valid ones."""
-    if experiment not in EXPERIMENT_PARAMS:
-        raise ParameterError(
-            f"unknown experiment {experiment!r}",
-            hint=f"experiments are {sorted(EXPERIMENT_PARAMS)} and 'campaign'",
-        )
     valid = {**EXPERIMENT_PARAMS[experiment], **COMMON_PARAMS}
     unknown = sorted(set(given) - set(valid))
     if unknown:
@@ -243,13 +238,9 @@ def _rig(rig) -> Rig:
 
 
 def _physics():
-    try:
-        from . import DriveParams, StepSchedule, simulate
-    except ImportError as exc:  # pragma: no cover - only while the physics is missing
-        raise SimulationError(
-            "the drive physics (vibelab.drive.simulate) is not available",
-            hint=str(exc),
-        ) from None
+    # imported here: vibelab.drive's __init__ imports this module
+    from .rig import DriveParams, StepSchedule, simulate
+
     return DriveParams, StepSchedule, simulate
 
 
