@@ -4,6 +4,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from vibelab.drive.firmware import (
     U_MAX,
@@ -327,3 +329,42 @@ def test_pd_controller_adds_the_change_of_error():
 def test_controller_config_errors(kwargs, match):
     with pytest.raises(ParameterError, match=match):
         ControllerConfig(**kwargs)
+
+
+# ----------------------------------------------------------------------------- properties
+
+_segment = st.one_of(
+    st.tuples(st.just("hold"), st.floats(-60, 60).filter(lambda v: abs(v) > 0.5),
+              st.floats(0.0, 0.05)),
+    st.tuples(st.just("ramp"), st.floats(0, 60), st.floats(50, 2000)),
+    st.tuples(st.just("rest"), st.floats(0, 0.05), st.just(0.0)),
+)
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.lists(_segment, min_size=1, max_size=6), st.booleans())
+def test_ffc_program_is_consistent_for_any_segment_chain(segments, ideal):
+    prog = FfcProgram(FULL, IDEAL if ideal else FirmwareTiming())
+    for kind, a, b in segments:
+        if kind == "hold":
+            prog.hold(a, b)
+        elif kind == "ramp":
+            # a ramp keeps the current direction (through zero is two ramps)
+            v = prog.velocity
+            prog.ramp(math.copysign(a, v) if v != 0 else a, b)
+        else:
+            prog.rest(a)
+    train = prog.build()
+    assert np.all(np.diff(train.times) >= 0)
+    assert np.all(np.diff(train.command_times) >= 0)
+    assert train.t_end >= (train.times[-1] if train.n_pulses else 0.0)
+    assert set(np.unique(train.directions)) <= {-1.0, 1.0}
+    # the angle is alpha times the signed pulse count, and the command is 0 at the end
+    assert train.angle_at(train.t_end) == pytest.approx(FULL * train.directions.sum())
+    assert train.command_at(train.t_end + 1.0) == 0.0
+    # consecutive pulses in one direction are never closer than the fastest commanded
+    # interval (the firmware cannot issue pulses faster than it was asked)
+    if train.n_pulses > 1 and ideal:
+        vmax = np.max(np.abs(train.command_velocity))
+        same = np.diff(train.directions) == 0
+        assert np.all(np.diff(train.times)[same] >= FULL / max(vmax, 1e-9) * (1 - 1e-9))

@@ -420,6 +420,11 @@ class FfcProgram:
             self._add([self.alpha / abs(self._v)], False, 0.0, 0.0)
             self._v = 0.0
 
+    @property
+    def velocity(self) -> float:
+        """Signed set-point of the running pulse chain (0 at rest). [rad/s]"""
+        return self._v
+
     # ---------------------------------------------------------------- segments
     def hold(self, velocity: float, duration: float | None = None, *,
              steps: int | None = None, command: float | None = None) -> FfcProgram:
