@@ -23,6 +23,7 @@ from .errors import VibelabError
 # Sub-command modules, in the order `vibelab --help` lists them.
 COMMAND_MODULES = (
     "vibelab.commands.info",
+    "vibelab.commands.signal",
     "vibelab.commands.modal",
     "vibelab.commands.simulate",
 )

@@ -39,6 +39,7 @@ __all__ = [
     "encoder_velocity",
     "VelocityEstimate",
     "velocity_error_bound",
+    "velocity",
     "integrate",
     "detrend",
     "resample",
@@ -963,6 +964,102 @@ def encoder_velocity(angle, fs, counts_per_rev, *, order=1, min_counts=4, min_wi
         values, bound, win, truncation, fs, float(counts_per_rev), order,
         {"min_counts": min_counts, "min_window": min_window, "max_window": max_window,
          "polyorder": polyorder, "candidates": cands.tolist()},
+    )
+
+
+def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
+             filter_order=4, correct_cutoff=False, cutoff_method="residual", window=None,
+             polyorder=None) -> VelocityEstimate:
+    """Velocity of an angle channel: differentiate, low-pass, and bound the quantisation error.
+
+    The thesis's procedure (differentiate the encoder displacement, then a fourth-order
+    Butterworth) with the cutoff chosen by a stated criterion instead of by eye.
+
+    Parameters
+    ----------
+    angle : array_like, shape (n,)
+        Shaft angle. [rad]
+    fs : float
+        Sample rate. [Hz]
+    method : {"central", "savgol", "encoder"}
+        Differentiator (:func:`differentiate`; ``"encoder"`` needs ``counts_per_rev``).
+    cutoff : "auto", float or None
+        Zero-phase low-pass after differentiating: ``"auto"`` chooses it from the angle
+        with :func:`select_cutoff` (``cutoff_method``), a number is used as given [Hz],
+        None means no filter.
+    counts_per_rev : float, optional
+        Encoder resolution; without it the bound is None (``nan`` in the arrays).
+    filter_order, correct_cutoff
+        Of the low-pass (:func:`butter_filter`); the thesis used order 4.
+    cutoff_method : str
+        ``method`` of :func:`select_cutoff` for ``cutoff="auto"``.
+    window, polyorder : int, optional
+        Savitzky-Golay parameters.
+
+    Returns
+    -------
+    VelocityEstimate
+        ``values`` [rad/s]; ``bound`` the quantisation bound of the whole chain
+        (:func:`velocity_error_bound`; for ``"encoder"`` its per-sample bound times
+        ``sum |h|`` of the low-pass); ``parameters`` has ``method``, ``cutoff_hz``
+        (None when not filtered) and ``cutoff_selection`` (the evidence, or None).
+
+    References
+    ----------
+    .. [1] J. Cloutier, MSc thesis, University of Guelph, 2014, sections 4.2.1, 5.1.3.
+    """
+    fs = _check_fs(fs)
+    theta = _check_array(angle, "angle")
+    if theta.ndim != 1:
+        raise ParameterError(f"angle must be 1-D, got shape {theta.shape}")
+    selection = None
+    if isinstance(cutoff, str):
+        if cutoff != "auto":
+            raise ParameterError(
+                f"cutoff must be 'auto', a frequency in Hz or None, got {cutoff!r}"
+            )
+        selection = select_cutoff(theta, fs, cutoff_method, order=filter_order,
+                                  counts_per_rev=counts_per_rev)
+        fc = selection.cutoff_hz
+    else:
+        fc = None if cutoff is None else float(cutoff)
+    n = theta.size
+    if method == "encoder":
+        if counts_per_rev is None:
+            raise ParameterError(
+                "method='encoder' needs counts_per_rev",
+                hint="give the encoder's counts per revolution (or a rig that has it)",
+            )
+        est = encoder_velocity(theta, fs, counts_per_rev)
+        values, bound, win = est.values, np.array(est.bound), est.window
+        truncation = est.truncation
+    else:
+        values = differentiate(theta, fs, method, window=window, polyorder=polyorder)
+        bound = np.full(n, np.nan)
+        width = 3 if method == "central" else (21 if window is None else int(window))
+        win = np.full(n, width)
+        truncation = np.full(n, np.nan)
+        if counts_per_rev is not None:
+            bound[:] = velocity_error_bound(counts_per_rev, fs, method, window=window,
+                                            polyorder=polyorder, cutoff=fc,
+                                            filter_order=filter_order,
+                                            correct_cutoff=correct_cutoff)
+    if fc is not None:
+        values = butter_filter(values, fs, fc, order=filter_order, correct_cutoff=correct_cutoff)
+        if method == "encoder":
+            sos = butter_sos(fs, fc, "lowpass", filter_order, correct_cutoff=correct_cutoff)
+            half = int(max(64, 40 * fs / fc)) + padlen_for(sos)
+            imp = np.zeros(2 * half + 1)
+            imp[half] = 1.0
+            habs = np.abs(butter_filter(imp, fs, fc, order=filter_order,
+                                        correct_cutoff=correct_cutoff))
+            # |sum h_k e_(i-k)| <= sum |h_k| b_(i-k): the bound convolved with |h|
+            bound = _sig.fftconvolve(np.pad(bound, half, mode="edge"), habs, mode="valid")
+    return VelocityEstimate(
+        values, bound, win, truncation, fs,
+        float("nan") if counts_per_rev is None else float(counts_per_rev), 1,
+        {"method": method, "cutoff_hz": fc, "filter_order": filter_order,
+         "correct_cutoff": correct_cutoff, "cutoff_selection": selection},
     )
 
 
