@@ -321,6 +321,12 @@ def test_reduced_campaign_writes_a_readable_manifest(tmp_path):
     ma = [r for r in camp if r.experiment == "max_acceleration"]
     assert ma and all({"initial_velocity_rad_s", "target_velocity_rad_s"} <= set(r.params)
                       for r in ma)
+    # the same seed gives the same campaign, file for file
+    again = E.campaign(None, tmp_path / "again", reduced=True, suffix=".csv",
+                       systems=("motor",))
+    for entry in again.runs:
+        assert (tmp_path / "again" / entry["file"]).read_bytes() == (
+            tmp_path / "camp" / entry["file"]).read_bytes()
     readme = (tmp_path / "camp" / "README.md").read_text()
     assert "max jump" in readme and "torque_constant_nm_per_a" in readme
     assert res.to_frame().shape[0] == len(res.runs)

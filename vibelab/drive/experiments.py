@@ -1020,7 +1020,8 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
     systems : sequence of {"motor", "drive"}
         Which systems.
     seed : int
-        Base seed; run ``i`` uses ``seed + i``, so the campaign is reproducible.
+        Base seed; the ``i``-th run of system ``s`` uses ``seed + 100000 s + i``, so the
+        campaign is reproducible and a system's runs do not depend on the other's.
     suffix : {".tdms", ".csv"}
         File format of the runs.
     reduced : bool
@@ -1084,9 +1085,15 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         if progress is not None:
             progress(done / total, what)
 
-    k = len(plan)
-    for i, (system, experiment, params) in enumerate(plan):
-        run = run_experiment(experiment, rig, system, params, seed=seed + i, chopper=chopper)
+    n_of = {s: 0 for s in systems}
+
+    def next_seed(system):
+        n_of[system] += 1
+        return seed + 100000 * ("motor", "drive").index(system) + n_of[system]
+
+    for system, experiment, params in plan:
+        run = run_experiment(experiment, rig, system, params, seed=next_seed(system),
+                             chopper=chopper)
         emit(run)
         if experiment == "max_velocity":
             v_stall = (None if run.stall_time is None
@@ -1094,8 +1101,7 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
             truth[system]["stall_velocity_rad_s"] = v_stall
             if v_stall is not None and v_stall > 10.0:
                 # the thesis's refinement: start 5 % below the first estimate, ramp slower
-                k += 1
-                emit(max_velocity(rig, system, seed=seed + k, chopper=chopper,
+                emit(max_velocity(rig, system, seed=next_seed(system), chopper=chopper,
                                   start_velocity_rad_s=round(0.95 * v_stall, 3),
                                   end_velocity_rad_s=round(1.15 * v_stall, 3),
                                   ramp_rate_rad_s2=1.0 if not reduced else 10.0))
@@ -1109,8 +1115,7 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
             for v1 in (mj.survived_rad_s, mj.stalled_rad_s):
                 if v1 is None or v1 <= v0:
                     continue  # no jump to write (a jump of zero is not a max_acceleration run)
-                k += 1
-                emit(max_acceleration(rig, system, seed=seed + k, chopper=chopper,
+                emit(max_acceleration(rig, system, seed=next_seed(system), chopper=chopper,
                                       initial_velocity_rad_s=v0,
                                       target_velocity_rad_s=round(v1, 6)))
             tick(f"max_acceleration v0={v0:g} ({system})")
