@@ -514,3 +514,43 @@ def test_recording_filter_delegates_and_keeps_names():
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         rec.filter(50.0)
+
+
+# ----------------------------------------------------------------- in place, velocity chain
+def test_overwrite_x_computes_in_place_and_matches():
+    rng = np.random.default_rng(6)
+    x = rng.standard_normal((2000, 2))
+    y = x.copy()
+    assert vs.butter_filter(y, 1000.0, 50.0, overwrite_x=True) is y
+    np.testing.assert_allclose(y, ss.sosfiltfilt(vs.butter_sos(1000.0, 50.0), x, axis=0),
+                               atol=1e-12)
+    z = x.T.copy()
+    assert vs.differentiate(z, 1000.0, axis=1, overwrite_x=True) is z
+    np.testing.assert_allclose(z, np.gradient(x.T, 1e-3, axis=1), rtol=1e-12)
+    # a list cannot be overwritten: a new array, input untouched
+    lst = list(x[:, 0])
+    out = vs.differentiate(lst, 1000.0, overwrite_x=True)
+    assert isinstance(out, np.ndarray) and lst[0] == x[0, 0]
+
+
+def test_velocity_chain_cutoff_choices_and_errors():
+    _, angle, _, v = encoder_run()
+    auto = vs.velocity(angle, 1000.0, counts_per_rev=2400)
+    sel = auto.parameters["cutoff_selection"]
+    assert auto.parameters["cutoff_hz"] == sel.cutoff_hz and sel.method == "residual"
+    inner = slice(500, -500)
+    # central difference + Winter cutoff: RMS < 0.05 rad/s and below the chain's bound
+    rms = math.sqrt(np.mean((auto.values - v)[inner] ** 2))
+    assert rms < min(0.05, auto.max_bound)
+    assert auto.max_bound == pytest.approx(
+        vs.velocity_error_bound(2400, 1000.0, cutoff=sel.cutoff_hz))
+    enc = vs.velocity(angle, 1000.0, "encoder", cutoff=20.0, counts_per_rev=2400)
+    assert math.sqrt(np.mean((enc.values - v)[inner] ** 2)) < min(0.05, enc.max_bound)
+    raw = vs.velocity(angle, 1000.0, cutoff=None)
+    assert raw.parameters["cutoff_hz"] is None and np.isnan(raw.max_bound)
+    with pytest.raises(ParameterError, match="cutoff must be 'auto'"):
+        vs.velocity(angle, 1000.0, cutoff="fast")
+    with pytest.raises(ParameterError, match="needs counts_per_rev"):
+        vs.velocity(angle, 1000.0, "encoder")
+    with pytest.raises(ParameterError, match="1-D"):
+        vs.velocity(np.zeros((10, 2)), 1000.0)

@@ -233,22 +233,53 @@ def _numba_kernel():
             run(sos, z, right, junk, True)
             run(sos, z, dst, dst, True)
 
-    return filtfilt_cols
+    @numba.njit(cache=True, nogil=True)
+    def central_cols(x, fs):  # pragma: no cover - compiled
+        # first derivative by central differences, in place, each column of x (n, m)
+        n, m = x.shape
+        for c in range(m):
+            prev = x[0, c]
+            x[0, c] = (x[1, c] - prev) * fs
+            for i in range(1, n - 1):
+                cur = x[i, c]
+                x[i, c] = (x[i + 1, c] - prev) * (0.5 * fs)
+                prev = cur
+            x[n - 1, c] = (x[n - 1, c] - prev) * fs
+
+    return filtfilt_cols, central_cols
 
 
 _KERNEL = None
+_CENTRAL = None
+
+
+def _kernels():
+    global _KERNEL, _CENTRAL
+    if _KERNEL is None:
+        _KERNEL, _CENTRAL = _numba_kernel()
+
+
+def _inplace_2d(arr, ax):
+    """``arr`` with ``ax`` first as an (n, m) view sharing memory, or None if that needs a copy."""
+    if not (isinstance(arr, np.ndarray) and arr.dtype == np.float64 and arr.flags.writeable):
+        return None
+    moved = np.moveaxis(arr, ax, 0)
+    try:
+        view = moved.view()
+        view.shape = (moved.shape[0], -1)  # raises instead of copying
+    except AttributeError:
+        return None
+    return view
 
 
 def _filtfilt_2d(sos, x2, out2, pad):
-    global _KERNEL
-    if _KERNEL is None:
-        _KERNEL = _numba_kernel()
+    _kernels()
     zi = _sig.sosfilt_zi(sos)
     _KERNEL(np.ascontiguousarray(sos, dtype=np.float64), zi, x2, out2, pad)
 
 
 def butter_filter(x, fs, cutoff, btype="lowpass", order=4, zero_phase=True, axis=0, *,
-                  correct_cutoff=False):
+                  correct_cutoff=False, overwrite_x=False):
     """Butterworth filter in second-order sections, zero-phase by default.
 
     Parameters
@@ -271,11 +302,14 @@ def butter_filter(x, fs, cutoff, btype="lowpass", order=4, zero_phase=True, axis
     correct_cutoff : bool
         Move the design frequency so that the filter as applied (both passes when
         ``zero_phase``) is -3 dB exactly at ``cutoff``.
+    overwrite_x : bool
+        Filter a float64 array in place and return it (zero phase only; saves the
+        output copy for long records). Otherwise ``x`` is never modified.
 
     Returns
     -------
     ndarray
-        Filtered samples, same shape, float64 (a new array; ``x`` is not modified).
+        Filtered samples, same shape, float64 (a new array unless ``overwrite_x``).
 
     Raises
     ------
@@ -327,6 +361,11 @@ def butter_filter(x, fs, cutoff, btype="lowpass", order=4, zero_phase=True, axis
             f"filter: it needs more than {pad} samples (the edge padding)",
             hint=f"use at least {pad + 1} samples, a lower order, or zero_phase=False",
         )
+    if overwrite_x and arr is x:
+        view = _inplace_2d(arr, ax)
+        if view is not None:
+            _filtfilt_2d(sos, view, view, pad)
+            return arr
     moved = np.moveaxis(arr, ax, 0)
     shape = moved.shape
     x2 = moved.reshape(n, -1)
@@ -618,7 +657,7 @@ def _check_window(window, polyorder, deriv, n):
 
 
 def differentiate(x, fs, method="central", order=1, *, window=None, polyorder=None, axis=0,
-                  counts_per_rev=None, **encoder_options):
+                  counts_per_rev=None, overwrite_x=False, **encoder_options):
     """First or second time derivative of sampled data.
 
     Parameters
@@ -641,6 +680,9 @@ def differentiate(x, fs, method="central", order=1, *, window=None, polyorder=No
         Time axis.
     counts_per_rev : float, optional
         Encoder resolution for ``"encoder"``.
+    overwrite_x : bool
+        ``"central"``, ``order=1`` only: compute in place in a float64 ``x`` and return
+        it (no output copy for long records). Otherwise ``x`` is never modified.
     **encoder_options
         Passed to :func:`encoder_velocity`.
 
@@ -666,6 +708,12 @@ def differentiate(x, fs, method="central", order=1, *, window=None, polyorder=No
     if order not in (1, 2):
         raise ParameterError(f"order must be 1 or 2, got {order!r}")
     if method == "central":
+        if overwrite_x and order == 1 and arr is x and arr.shape[ax] >= 3:
+            view = _inplace_2d(arr, ax)
+            if view is not None:
+                _kernels()
+                _CENTRAL(view, fs)
+                return arr
         return _central(arr, fs, ax, order)
     if method == "savgol":
         window = 21 if window is None else window
