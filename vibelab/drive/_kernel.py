@@ -17,25 +17,33 @@ Why numba, and why this scheme (see ``docs/simulator.md`` for the convergence st
   electrical time constant ``L/R`` and the averaged chopper's fast loop ``tau_c`` set
   no stability limit, and copper loss, magnetic energy and ``int v i dt`` are exact
   within the step;
-* the mechanics use **semi-implicit (symplectic) Euler**: velocities first, then
-  positions with the new velocities. It is stable for the undamped oscillators while
-  ``w dt < 2``, has no amplitude drift on them (unlike explicit Euler, which pumps
-  energy in, or RK2, which damps), keeps their frequency to ``(w dt)^2 / 24``, and
-  costs one force evaluation per step (RK4 costs four);
+* the mechanics use **velocity Verlet** (kick-drift-kick, second order): half a
+  velocity kick with the accelerations at the start of the step, the positions drift
+  with the half-step velocity, the phase circuits are integrated over the step with the
+  back EMF at the half-step velocity and the mean of the start and end electrical
+  angles, then the forces at the end of the step (velocity-dependent terms at the
+  Euler-predicted velocity) give the second half kick and are reused at the next step
+  (first-same-as-last, so one force evaluation and one ``sin``/``cos`` pair per step).
+  It is stable for the undamped oscillators while ``w dt < 2``, keeps their energy
+  without drift and their frequency to ``(w dt)^2 / 24``; mechanical losses are
+  accumulated with the trapezoidal rule on the mean velocity, so the energy balance
+  closes to second order in ``dt``;
 * step pulses are applied **exactly at their times** by splitting the step there;
   PWM switching (``switching`` chopper) is resolved on the step grid, so its
   comparator fires at most one step late.
 
 The axial (nut / carriage) and torsional (coupling / screw) dynamics are kept as
 dynamics, not treated quasi-statically: at the thesis rig's stiffnesses their modes
-sit at about 0.6-1 kHz, which the default 20 us step resolves with ``w dt < 0.13``.
+sit at about 0.6-1 kHz, which the default 50 us step resolves with ``w dt < 0.3``.
 """
 
 from __future__ import annotations
 
 import math
+import types
 
 import numba
+import numpy as np
 
 # ---- parameter vector indices
 P_R = 0
@@ -115,7 +123,19 @@ S_VB = 18
 S_ACC = 19
 S_TOFFA = 20
 S_TOFFB = 21
-N_S = 22
+S_AM = 22   # FSAL: accelerations and dissipative forces at the current state
+S_AS = 23
+S_AC = 24
+S_QA = 25
+S_YA = 26
+S_TQ = 27
+S_DM = 28
+S_DC = 29
+S_DA = 30
+S_DS = 31
+S_DL = 32
+S_FSAL = 33  # 1.0 when S_AM..S_DL are valid
+N_S = 34
 
 # ---- int state indices
 I_IDX = 0
@@ -153,6 +173,133 @@ O_IDX = 18
 N_O = 19
 
 
+def _forces_py(p, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, csc, cax):
+    """Accelerations and dissipative forces of the mechanics at one state.
+
+    ``s1, c1`` are ``sin, cos`` of the electrical angle ``N_r (theta + offset)``.
+    Returns ``(a_motor, a_screw, a_carriage, T_motor, D_motor, D_coupling, D_axial,
+    D_screw, D_linear)``: accelerations [rad/s^2, m/s^2], the electromagnetic + detent
+    torque [N m] and the dissipative forces whose power is ``D_motor w_m +
+    D_coupling (w_m - w_s) + D_axial (gamma w_s - v) + D_screw w_s + D_linear v``.
+    """
+    km = p[P_KM]
+    eps = p[P_EPS]
+    s2 = 2.0 * s1 * c1
+    c2 = c1 * c1 - s1 * s1
+    tq = km * (-ia * s1 + ib * c1) - p[P_TDET] * 2.0 * s2 * c2
+    dm = p[P_BM] * om + p[P_TCM] * om / math.sqrt(om * om + eps * eps) + p[P_TLOAD]
+    if is_drive:
+        gam = p[P_GAMMA]
+        tw = th - ths
+        dtw = om - oms
+        dc = csc * dtw
+        tk = ksc * tw + dc
+        dl = gam * ths - (xc - p[P_X0])
+        ddl = gam * oms - vc
+        da = cax * ddl
+        fax = kax * dl + da
+        sgs = oms / math.sqrt(oms * oms + eps * eps)
+        ds = (1.0 / p[P_ETA] - 1.0) * abs(gam * fax) * sgs + p[P_CBB] * oms + p[P_TCB] * sgs
+        ev = gam * eps
+        dlin = p[P_CLB] * vc + p[P_FCL] * vc / math.sqrt(vc * vc + ev * ev)
+        am = (tq - dm - tk) / p[P_JM]
+        als = (tk - gam * fax - ds) / p[P_JS]
+        ac = (fax - dlin) / p[P_MC]
+        return am, als, ac, tq, dm, dc, da, ds, dlin
+    am = (tq - dm) / p[P_JM]
+    return am, 0.0, 0.0, tq, dm, 0.0, 0.0, 0.0, 0.0
+
+
+def _rotation_py(d):
+    """``(cos d, sin d)`` by Taylor series to ``d^12`` / ``d^11`` (for ``|d| < 0.25``:
+    error below ``0.25^13 / 13! = 2.4e-18``), cheaper than ``math.sin`` + ``math.cos``."""
+    d2 = d * d
+    c = 1.0 - d2 * (1.0 / 2.0 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 * (
+        1.0 / 40320.0 - d2 * (1.0 / 3628800.0 - d2 / 479001600.0)))))
+    s = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 * (1.0 / 5040.0 - d2 * (
+        1.0 / 362880.0 - d2 / 39916800.0)))))
+    return c, s
+
+
+def _averaged_phase_py(i0, iref, e, h, R, L, tau_c, vsup, a_h, oma_h, g_h):
+    """Exact step of one phase under the averaged chopper, back EMF ``e`` held.
+
+    The continuous law ``L di/dt = clip(e + R i + L (i_ref - i) / tau_c, -V, V) - R i - e``
+    is piecewise linear: unsaturated, ``i`` relaxes to ``i_ref`` with ``tau_c``; saturated,
+    to ``(+/-V - e) / R`` with ``L/R``. Each piece is solved in closed form and the switch
+    time between them exactly (at most two switches in a step). ``a_h, oma_h, g_h`` are
+    ``exp(-h R/L)``, ``1 - exp(-h R/L)`` and ``exp(-h/tau_c)`` for the whole step.
+
+    Returns ``(i_end, int i dt, int i^2 dt, int v i dt, v_start)`` [A, A s, A^2 s, J, V].
+    """
+    tau_e = L / R
+    lt = L / tau_c
+    slope = R - lt  # d(demand)/di in the unsaturated regime
+    left = h
+    i = i0
+    q1 = 0.0
+    q2 = 0.0
+    w = 0.0
+    v_start = 0.0
+    for piece in range(4):
+        if left <= 0.0:
+            break
+        demand = e + R * i + lt * (iref - i)
+        if piece == 0:
+            v_start = demand
+            if v_start > vsup:
+                v_start = vsup
+            elif v_start < -vsup:
+                v_start = -vsup
+        if abs(demand) <= vsup:
+            # unsaturated: i = iref + d exp(-t/tau_c); demand -> e + R iref monotonically
+            d = i - iref
+            v_inf = e + R * iref
+            tau = left
+            if abs(v_inf) > vsup and slope != 0.0 and d != 0.0:
+                vb = vsup if v_inf > 0.0 else -vsup
+                ratio = (vb - e - R * iref) / slope / d
+                # the switch falls in this piece iff exp(-left/tau_c) < ratio < 1
+                if ratio < 1.0 and ratio > (g_h if left == h else math.exp(-left / tau_c)):
+                    tau = -tau_c * math.log(ratio)
+            if tau == h:
+                g = g_h
+            else:
+                g = math.exp(-tau / tau_c)
+            om_g = 1.0 - g
+            p1 = iref * tau + d * tau_c * om_g
+            p2 = iref * iref * tau + 2.0 * iref * d * tau_c * om_g + d * d * 0.5 * tau_c * om_g * (1.0 + g)
+            q1 += p1
+            q2 += p2
+            # v i = (e + R i + L (iref - i) / tau_c) i
+            w += e * p1 + R * p2 + lt * (iref * p1 - p2)
+            i = iref + d * g
+        else:
+            vb = vsup if demand > 0.0 else -vsup
+            i_inf = (vb - e) / R
+            d = i - i_inf
+            tau = left
+            if slope != 0.0 and d != 0.0:
+                i_star = (vb - e - lt * iref) / slope
+                ratio = (i_star - i_inf) / d
+                if ratio < 1.0 and ratio > (a_h if left == h else math.exp(-left / tau_e)):
+                    tau = -tau_e * math.log(ratio)
+            if tau == h:
+                a = a_h
+                oma = oma_h
+            else:
+                oma = -math.expm1(-tau / tau_e)
+                a = 1.0 - oma
+            p1 = i_inf * tau + d * tau_e * oma
+            p2 = i_inf * i_inf * tau + 2.0 * i_inf * d * tau_e * oma + d * d * 0.5 * tau_e * oma * (1.0 + a)
+            q1 += p1
+            q2 += p2
+            w += vb * p1
+            i = i_inf + d * a
+        left -= tau
+    return i, q1, q2, w, v_start
+
+
 def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out,
            is_drive, chopper):
     """Integrate ``n_steps`` steps of ``dt`` from step ``k0`` (time ``k0 dt``).
@@ -160,7 +307,8 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     ``s`` (float) and ``si`` (int) hold the state and are updated in place; row ``j`` of
     ``out`` receives the instantaneous state at step ``k0 + j m_dec`` (before it is
     taken). ``pulse_t``/``pulse_d`` are the STEP pulses (times [s], directions +/-1)
-    in ``[k0 dt, (k0 + n_steps) dt)``, sorted.
+    in ``[k0 dt, (k0 + n_steps) dt)``, sorted. ``k0`` must be a multiple of ``m_dec``.
+    Returns the number of pulses applied.
     """
     # ------------------------------------------------------------ parameters
     R = p[P_R]
@@ -171,11 +319,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     i_set = p[P_ISET]
     vsup = p[P_V]
     jm = p[P_JM]
-    bm = p[P_BM]
-    tcm = p[P_TCM]
     tdet = p[P_TDET]
-    tload = p[P_TLOAD]
-    eps = p[P_EPS]
     ss_frac = p[P_SSFRAC]
     ss_delay = p[P_SSDELAY]
     enabled = p[P_ENABLED]
@@ -190,20 +334,13 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     kc = p[P_KC]
     gjp = p[P_GJP]
     ea_ax = p[P_EA]
-    knut = p[P_KNUT]
-    kbear = p[P_KB]
     fixfix = p[P_FIXFIX] > 0.5
     lscrew = p[P_LSCREW]
     xmin = p[P_XMIN]
     zt = p[P_ZT]
     za = p[P_ZA]
-    cbb = p[P_CBB]
-    tcb = p[P_TCB]
-    eta = p[P_ETA]
     gam = p[P_GAMMA]
     mc = p[P_MC]
-    clb = p[P_CLB]
-    fcl = p[P_FCL]
     x0 = p[P_X0]
     wl = p[P_WL]
     zl = p[P_ZL]
@@ -219,12 +356,18 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     a_full = math.exp(-dt / tau_e)
     oma_full = -math.expm1(-dt / tau_e)
     g_full = math.exp(-dt / tau_c)
-    nut_loss = 1.0 / eta - 1.0
-    eps_v = gam * eps
     j_red = jm * js / (jm + js) if is_drive else 0.0
     m_red = mc * (js / (gam * gam)) / (mc + js / (gam * gam)) if is_drive else 0.0
     h_min = 1e-12 * dt
     ntab = tab_a.shape[0]
+    inv_r = 1.0 / R
+    inv_mb = 1.0 / mb
+    wb2 = wb * wb
+    wl2 = wl * wl
+    zbwb2 = 2.0 * zb * wb
+    zlwl2 = 2.0 * zl * wl
+    kfix = 1.0 / p[P_KNUT] + 1.0 / p[P_KB]
+    whirl = is_drive and ecc > 0.0
 
     # ------------------------------------------------------------ state
     th = s[S_TH]
@@ -242,38 +385,82 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     e_fr = s[S_EFR]
     t_last = s[S_TLAST]
     stall = s[S_STALL]
-    acc_out = s[S_ACC]
     idx = si[I_IDX]
     period = si[I_PERIOD]
-    cur = [s[S_IA], s[S_IB]]
-    volt = [s[S_VA], s[S_VB]]
-    toff_start = [s[S_TOFFA], s[S_TOFFB]]
-    mode = [si[I_MODEA], si[I_MODEB]]
-    emf = [0.0, 0.0]
-    ibar = [0.0, 0.0]
-    base = [0.0, 0.0]
+    cur = np.empty(2)
+    cur[0] = s[S_IA]
+    cur[1] = s[S_IB]
+    volt = np.empty(2)
+    volt[0] = s[S_VA]
+    volt[1] = s[S_VB]
+    toff_start = np.empty(2)
+    toff_start[0] = s[S_TOFFA]
+    toff_start[1] = s[S_TOFFB]
+    mode = np.empty(2, dtype=np.int64)
+    mode[0] = si[I_MODEA]
+    mode[1] = si[I_MODEB]
+    emf = np.zeros(2)
+    base = np.zeros(2)
     kk = idx % ntab
     base[0] = i_set * enabled * tab_a[kk]
     base[1] = i_set * enabled * tab_b[kk]
 
+    # position-dependent stiffness (refreshed at every output sample)
+    xe = min(max(xc, xmin), lscrew - xmin)
+    ksc = 1.0 / (1.0 / kc + xe / gjp)
+    ksa = ea_ax * lscrew / (xe * (lscrew - xe)) if fixfix else ea_ax / xe
+    kax = 1.0 / (1.0 / ksa + kfix)
+    csc = 2.0 * zt * math.sqrt(ksc * j_red)
+    cax = 2.0 * za * math.sqrt(kax * m_red)
+    x = nr * (th + th_off)
+    s1 = math.sin(x)
+    c1 = math.cos(x)
+    sn_s = math.sin(ths)
+    cs_s = math.cos(ths)
+    if s[S_FSAL] > 0.5:
+        am = s[S_AM]
+        als = s[S_AS]
+        ac = s[S_AC]
+        qa = s[S_QA]
+        ya = s[S_YA]
+        tq = s[S_TQ]
+        dm = s[S_DM]
+        dc = s[S_DC]
+        da = s[S_DA]
+        ds = s[S_DS]
+        dlin = s[S_DL]
+    else:
+        am, als, ac, tq, dm, dc, da, ds, dlin = _forces(
+            p, is_drive, s1, c1, th, om, ths, oms, xc, vc, cur[0], cur[1], ksc, kax, csc, cax)
+        qa = 0.0
+        if whirl:
+            qa = ecc * (oms * oms * cs_s + als * sn_s) - zlwl2 * qd - wl2 * q
+        ya = (supfrac * mq * wl2 * q - react * tq) * inv_mb - zbwb2 * ybd - wb2 * yb
+
     ip = 0
     npulse = pulse_t.shape[0]
     t_in = 0.0
-    fb = 0.0
+    cnt = 0
 
     for n in range(n_steps):
         k = k0 + n
         t = k * dt
         t_step_end = (k + 1) * dt
-        if n % m_dec == 0:
+        if cnt == 0:
             # -------------------------------------------- instantaneous sample
             row = n // m_dec
             x = nr * (th + th_off)
             s1 = math.sin(x)
             c1 = math.cos(x)
-            s2 = 2.0 * s1 * c1
-            c2 = c1 * c1 - s1 * s1
-            tq = km * (-cur[0] * s1 + cur[1] * c1) - tdet * 2.0 * s2 * c2
+            if is_drive:
+                xe = min(max(xc, xmin), lscrew - xmin)
+                ksc = 1.0 / (1.0 / kc + xe / gjp)
+                ksa = ea_ax * lscrew / (xe * (lscrew - xe)) if fixfix else ea_ax / xe
+                kax = 1.0 / (1.0 / ksa + kfix)
+                csc = 2.0 * zt * math.sqrt(ksc * j_red)
+                cax = 2.0 * za * math.sqrt(kax * m_red)
+                sn_s = math.sin(ths)
+                cs_s = math.cos(ths)
             out[row, O_TH] = th
             out[row, O_OM] = om
             out[row, O_CMD] = idx * ustep_ang
@@ -282,7 +469,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
             out[row, O_VA] = volt[0]
             out[row, O_VB] = volt[1]
             out[row, O_TQ] = tq
-            out[row, O_ACC] = acc_out
+            out[row, O_ACC] = ya
             out[row, O_EEL] = e_el
             out[row, O_ECU] = e_cu
             out[row, O_EFR] = e_fr
@@ -290,6 +477,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
             ekin = 0.5 * jm * om * om
             esto = 0.5 * L * (cur[0] * cur[0] + cur[1] * cur[1])
             # detent potential -T_d cos(4x) / (4 N_r), cos(4x) = 1 - 2 sin(2x)^2
+            s2 = 2.0 * s1 * c1
             esto += -tdet * (1.0 - 2.0 * s2 * s2) / (4.0 * nr)
             if is_drive:
                 out[row, O_THS] = ths
@@ -297,18 +485,14 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                 out[row, O_XC] = xc
                 out[row, O_VC] = vc
                 ekin += 0.5 * js * oms * oms + 0.5 * mc * vc * vc
-                xe = min(max(xc, xmin), lscrew - xmin)
-                ksc = 1.0 / (1.0 / kc + xe / gjp)
-                if fixfix:
-                    ksa = ea_ax * lscrew / (xe * (lscrew - xe))
-                else:
-                    ksa = ea_ax / xe
-                kax = 1.0 / (1.0 / ksa + 1.0 / knut + 1.0 / kbear)
                 tw = th - ths
                 dl = gam * ths - (xc - x0)
                 esto += 0.5 * ksc * tw * tw + 0.5 * kax * dl * dl
             out[row, O_EKIN] = ekin
             out[row, O_ESTO] = esto
+        cnt += 1
+        if cnt == m_dec:
+            cnt = 0
 
         while True:
             # ------------------------------------------------ next event in this step
@@ -321,8 +505,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                     t_next = tp if tp > t else t
             h = t_next - t
             if h > h_min:
-                whole = (t == k * dt) and (not is_pulse)
-                if whole:
+                if (t == k * dt) and (not is_pulse):
                     a = a_full
                     oma = oma_full
                     g = g_full
@@ -330,26 +513,61 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                     a = math.exp(-h / tau_e)
                     oma = -math.expm1(-h / tau_e)
                     g = math.exp(-h / tau_c)
-                # ---------------------------------------- set-points
+                hh = 0.5 * h
+                # ---------------------------------------- half kick, drift
+                omh = om + hh * am
+                th1 = th + h * omh
+                dx = nr * h * omh
+                if abs(dx) < 0.25:
+                    # rotate (sin, cos) of the electrical angle by dx: Taylor to dx^12,
+                    # error < dx^13/13! < 3e-18; exact sin/cos again at every output sample
+                    cd, sd = _rotation(dx)
+                    s1n = s1 * cd + c1 * sd
+                    c1n = c1 * cd - s1 * sd
+                else:
+                    x = nr * (th1 + th_off)
+                    s1n = math.sin(x)
+                    c1n = math.cos(x)
+                if is_drive:
+                    omsh = oms + hh * als
+                    vch = vc + hh * ac
+                    dth = h * omsh
+                    ths1 = ths + dth
+                    xc1 = xc + h * vch
+                    if whirl:
+                        # rotate (sin, cos) of the screw angle; exact trig on big steps
+                        if abs(dth) < 0.25:
+                            cd, sd = _rotation(dth)
+                            sn_new = sn_s * cd + cs_s * sd
+                            cs_s = cs_s * cd - sn_s * sd
+                            sn_s = sn_new
+                        else:
+                            sn_s = math.sin(ths1)
+                            cs_s = math.cos(ths1)
+                # ---------------------------------------- set-points, back EMF (midpoint)
                 red = ss_frac if (t - t_last) > ss_delay else 1.0
-                # ---------------------------------------- electrical angle, back EMF
-                x = nr * (th + th_off)
-                s1 = math.sin(x)
-                c1 = math.cos(x)
-                emf[0] = -km * om * s1
-                emf[1] = km * om * c1
-                if chopper == CH_SWITCHING:
-                    if fixed_off:
-                        t_in = 0.0
-                    else:
-                        per = int(math.floor(t / t_pwm))
-                        if per != period:
-                            period = per
-                            mode[0] = 0
-                            mode[1] = 0
-                        t_in = t - per * t_pwm
+                emf[0] = -km * omh * 0.5 * (s1 + s1n)
+                emf[1] = km * omh * 0.5 * (c1 + c1n)
+                if chopper == CH_SWITCHING and not fixed_off:
+                    per = int(math.floor(t / t_pwm))
+                    if per != period:
+                        period = per
+                        mode[0] = 0
+                        mode[1] = 0
+                    t_in = t - per * t_pwm
                 # ---------------------------------------- phase circuits (exact)
-                for ph in range(2):
+                if chopper == CH_AVERAGED:
+                    ia1, q1, q2a, w, va = _averaged_phase(cur[0], base[0] * red, emf[0], h, R, L,
+                                                          tau_c, vsup, a, oma, g)
+                    ib1, q1, q2b, w2, vb_ = _averaged_phase(cur[1], base[1] * red, emf[1], h, R,
+                                                            L, tau_c, vsup, a, oma, g)
+                    cur[0] = ia1
+                    cur[1] = ib1
+                    volt[0] = va
+                    volt[1] = vb_
+                    e_el += w + w2
+                    e_cu += R * (q2a + q2b)
+                for ph in range(2 if chopper != CH_AVERAGED else 0):
                     iref = base[ph] * red
                     i0 = cur[ph]
                     e = emf[ph]
@@ -357,20 +575,11 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                         v = R * iref + e
                         volt[ph] = v
                         cur[ph] = iref
-                        ibar[ph] = iref
                         e_el += v * iref * h
                         e_cu += R * iref * iref * h
                         continue
                     clamp_zero = False
-                    open_circuit = False
-                    if chopper == CH_AVERAGED:
-                        i_tgt = iref + (i0 - iref) * g
-                        v = e + R * (i_tgt - i0 * a) / oma
-                        if v > vsup:
-                            v = vsup
-                        elif v < -vsup:
-                            v = -vsup
-                    elif chopper == CH_NONE:
+                    if chopper == CH_NONE:
                         v = R * iref
                     else:
                         dirn = 0.0
@@ -393,18 +602,15 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                                 fast = t_in >= (1.0 - ff) * t_pwm
                             if fast:
                                 if i0 == 0.0:
-                                    open_circuit = True
-                                    v = e
-                                else:
-                                    v = -vsup if i0 > 0.0 else vsup
-                                    clamp_zero = True
+                                    # bridge off, no current: the terminals float at e
+                                    volt[ph] = e
+                                    continue
+                                v = -vsup if i0 > 0.0 else vsup
+                                clamp_zero = True
                             else:
                                 v = 0.0
                     volt[ph] = v
-                    if open_circuit:
-                        ibar[ph] = 0.0
-                        continue
-                    i_inf = (v - e) / R
+                    i_inf = (v - e) * inv_r
                     d0 = i0 - i_inf
                     if clamp_zero and (i_inf * i0 < 0.0) and (d0 * a + i_inf) * i0 < 0.0:
                         # fast decay through the diodes stops at zero current
@@ -421,70 +627,58 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                               + d0 * d0 * 0.5 * tau_e * oma * (1.0 + a))
                         i1 = i_inf + d0 * a
                     cur[ph] = i1
-                    ibar[ph] = q1 / h
                     e_el += v * q1
                     e_cu += R * q2
-                # ---------------------------------------- torques
-                s2 = 2.0 * s1 * c1
-                c2 = c1 * c1 - s1 * s1
-                te = km * (-ibar[0] * s1 + ibar[1] * c1)
-                td = -tdet * 2.0 * s2 * c2
-                tf = bm * om + tcm * om / math.sqrt(om * om + eps * eps)
+                # ---------------------------------------- forces at the end, kick
                 if is_drive:
-                    xe = min(max(xc, xmin), lscrew - xmin)
-                    ksc = 1.0 / (1.0 / kc + xe / gjp)
-                    if fixfix:
-                        ksa = ea_ax * lscrew / (xe * (lscrew - xe))
-                    else:
-                        ksa = ea_ax / xe
-                    kax = 1.0 / (1.0 / ksa + 1.0 / knut + 1.0 / kbear)
-                    csc = 2.0 * zt * math.sqrt(ksc * j_red)
-                    cax = 2.0 * za * math.sqrt(kax * m_red)
-                    tw = th - ths
-                    dtw = om - oms
-                    tk = ksc * tw + csc * dtw
-                    dl = gam * ths - (xc - x0)
-                    ddl = gam * oms - vc
-                    fax = kax * dl + cax * ddl
-                    sgs = oms / math.sqrt(oms * oms + eps * eps)
-                    tnut = nut_loss * abs(gam * fax) * sgs
-                    tb = cbb * oms + tcb * sgs
-                    fl = clb * vc + fcl * vc / math.sqrt(vc * vc + eps_v * eps_v)
-                    am = (te + td - tf - tload - tk) / jm
-                    als = (tk - gam * fax - tnut - tb) / js
-                    ac = (fax - fl) / mc
-                    om1 = om + h * am
-                    oms1 = oms + h * als
-                    vc1 = vc + h * ac
+                    am1, als1, ac1, tq1, dm1, dc1, da1, ds1, dl1 = _forces(
+                        p, True, s1n, c1n, th1, omh + hh * am, ths1, omsh + hh * als, xc1,
+                        vch + hh * ac, cur[0], cur[1], ksc, kax, csc, cax)
+                    om1 = omh + hh * am1
+                    oms1 = omsh + hh * als1
+                    vc1 = vch + hh * ac1
                     omb = 0.5 * (om + om1)
                     osb = 0.5 * (oms + oms1)
                     vcb = 0.5 * (vc + vc1)
-                    e_fr += h * ((tf + tload) * omb + csc * dtw * (omb - osb)
-                                 + cax * ddl * (gam * osb - vcb) + (tnut + tb) * osb + fl * vcb)
-                    # lateral whirl of the screw (one-way coupled)
-                    fw = ecc * (oms * oms * math.cos(ths) + als * math.sin(ths))
-                    qa = fw - 2.0 * zl * wl * qd - wl * wl * q
-                    qd += h * qa
-                    q += h * qd
-                    fb = supfrac * mq * wl * wl * q - react * (te + td)
-                    om = om1
+                    e_fr += hh * ((dm + dm1) * omb + (dc + dc1) * (omb - osb)
+                                  + (da + da1) * (gam * osb - vcb) + (ds + ds1) * osb
+                                  + (dlin + dl1) * vcb)
+                    if whirl:
+                        # lateral whirl (one-way coupled), velocity Verlet
+                        qdh = qd + hh * qa
+                        q += h * qdh
+                        qa = (ecc * (oms1 * oms1 * cs_s + als1 * sn_s)
+                              - zlwl2 * (qdh + hh * qa) - wl2 * q)
+                        qd = qdh + hh * qa
                     oms = oms1
                     vc = vc1
-                    th += h * om
-                    ths += h * oms
-                    xc += h * vc
+                    ths = ths1
+                    xc = xc1
+                    als = als1
+                    ac = ac1
+                    dc = dc1
+                    da = da1
+                    ds = ds1
+                    dlin = dl1
                 else:
-                    am = (te + td - tf - tload) / jm
-                    om1 = om + h * am
-                    omb = 0.5 * (om + om1)
-                    e_fr += h * (tf + tload) * omb
-                    om = om1
-                    th += h * om
-                    fb = -react * (te + td)
+                    am1, als1, ac1, tq1, dm1, dc1, da1, ds1, dl1 = _forces(
+                        p, False, s1n, c1n, th1, omh + hh * am, 0.0, 0.0, 0.0, 0.0,
+                        cur[0], cur[1], 0.0, 0.0, 0.0, 0.0)
+                    om1 = omh + hh * am1
+                    e_fr += hh * (dm + dm1) * 0.5 * (om + om1)
+                om = om1
+                th = th1
+                am = am1
+                dm = dm1
+                tq = tq1
+                s1 = s1n
+                c1 = c1n
                 # ---------------------------------------- bearing block (accelerometer)
-                acc_out = fb / mb - 2.0 * zb * wb * ybd - wb * wb * yb
-                ybd += h * acc_out
-                yb += h * ybd
+                ybh = ybd + hh * ya
+                yb += h * ybh
+                ya = ((supfrac * mq * wl2 * q - react * tq) * inv_mb
+                      - zbwb2 * (ybh + hh * ya) - wb2 * yb)
+                ybd = ybh + hh * ya
             t = t_next
             if is_pulse:
                 idx += pulse_d[ip]
@@ -520,9 +714,21 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     s[S_STALL] = stall
     s[S_VA] = volt[0]
     s[S_VB] = volt[1]
-    s[S_ACC] = acc_out
+    s[S_ACC] = ya
     s[S_TOFFA] = toff_start[0]
     s[S_TOFFB] = toff_start[1]
+    s[S_AM] = am
+    s[S_AS] = als
+    s[S_AC] = ac
+    s[S_QA] = qa
+    s[S_YA] = ya
+    s[S_TQ] = tq
+    s[S_DM] = dm
+    s[S_DC] = dc
+    s[S_DA] = da
+    s[S_DS] = ds
+    s[S_DL] = dlin
+    s[S_FSAL] = 1.0
     si[I_IDX] = idx
     si[I_MODEA] = mode[0]
     si[I_MODEB] = mode[1]
@@ -530,5 +736,15 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     return ip
 
 
-#: The compiled integrator (same source as :func:`run_py`), cached on disk.
-run = numba.njit(cache=True, fastmath=False)(run_py)
+#: The compiled force evaluation and integrator (same source as the ``_py`` ones).
+_forces = numba.njit(cache=True, inline="always")(_forces_py)
+_rotation = numba.njit(cache=True, inline="always")(_rotation_py)
+_averaged_phase = numba.njit(cache=True, inline="always")(_averaged_phase_py)
+run = numba.njit(cache=True)(run_py)
+
+#: The same integrator as plain CPython (the benchmark's baseline): ``run_py``'s code
+#: with the pure-Python force function bound in its globals.
+run_python = types.FunctionType(run_py.__code__, {**globals(), "_forces": _forces_py,
+                                                     "_averaged_phase": _averaged_phase_py,
+                                                     "_rotation": _rotation_py},
+                                "run_python")

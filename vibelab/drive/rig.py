@@ -57,10 +57,10 @@ __all__ = [
 
 SYSTEMS = ("motor", "drive")
 
-#: Default integration step of the averaged / ideal / none choppers [s] (see
-#: ``docs/simulator.md``: converged to < 0.1 % in ringing frequency and < 0.5 % of a
-#: full step in angle against a 2.5 us reference).
-DEFAULT_DT_S = 20e-6
+#: Default integration step of the averaged / ideal / none choppers [s]. The convergence
+#: study of ``docs/simulator.md`` gives, against a 1 us reference: single-step angle
+#: error < 0.3 % of a full step, ringing frequency < 0.05 %, energy balance < 0.2 %.
+DEFAULT_DT_S = 50e-6
 #: Steps per PWM period of the switching chopper.
 SWITCHING_STEPS_PER_PERIOD = 40
 
@@ -607,7 +607,8 @@ _STATE_NAMES = ("motor_angle", "motor_velocity", "phase_a_current", "phase_b_cur
                 "whirl_displacement", "whirl_velocity", "structure_displacement",
                 "structure_velocity", "energy_electrical", "energy_copper", "energy_friction",
                 "last_pulse_time", "_stall", "phase_a_voltage", "phase_b_voltage",
-                "accel_structure", "_toff_a", "_toff_b")
+                "accel_structure", "_toff_a", "_toff_b", "_am", "_as", "_ac", "_qa", "_ya",
+                "motor_torque", "_dm", "_dc", "_da", "_ds", "_dl", "_fsal")
 assert len(_STATE_NAMES) == K.N_S
 
 
@@ -697,6 +698,7 @@ class DriveState:
         x[K.S_TLAST] = k * dt
         x[K.S_STALL] = np.nan
         x[K.S_TOFFA] = x[K.S_TOFFB] = -np.inf
+        x[K.S_FSAL] = 0.0
         x.flags.writeable = False
         return cls(t=k * dt, step_index=k, dt=dt, system=params.system, chopper=chopper,
                    microstep_index=int(microstep_index), values=x)
@@ -880,7 +882,7 @@ def simulate(params: DriveParams, schedule: StepSchedule, t_end: float, *,
         Output sample rate (instantaneous samples). [Hz]
     dt : float, optional
         Integration step; it must divide ``1 / fs_out``. Default ``DEFAULT_DT_S``
-        (20 us) for the averaged, ideal and "none" choppers, and 1/40 of the PWM
+        (50 us) for the averaged, ideal and "none" choppers, and 1/40 of the PWM
         period for the switching chopper, each reduced to divide ``1/fs_out``. [s]
     chopper : str
         ``"averaged"``, ``"switching"``, ``"ideal"`` or ``"none"``
@@ -976,7 +978,7 @@ def simulate(params: DriveParams, schedule: StepSchedule, t_end: float, *,
         j += nb
         if progress is not None:
             progress(j / n_out)
-    if not np.all(np.isfinite(s[:K.S_TLAST])):
+    if not np.all(np.isfinite(s[:K.S_TLAST])) or not np.all(np.isfinite(s[K.S_AM:])):
         raise SimulationError(
             "the integration diverged (non-finite state)",
             hint=f"reduce dt (now {dt!r} s) or check the parameters for extreme values")

@@ -1,0 +1,68 @@
+"""Convergence study of the drive integrator's step size (docs/simulator.md, section 4).
+
+Runs the thesis rig with decreasing ``dt`` and compares each run with a reference at
+``dt = 1 us``: a single full step from rest (motor alone and drive), and a slow ramp to
+loss of synchronism (both systems, averaged chopper). Prints one table row per dt.
+
+    .venv/bin/python benchmarks/convergence_drive.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from vibelab.drive import DriveParams, StepSchedule, simulate
+from vibelab.io.rig import thesis_rig
+
+DTS = (100e-6, 50e-6, 25e-6, 20e-6, 10e-6, 5e-6)
+DT_REF = 1e-6
+FS = 10_000.0
+
+
+def single_step(params, dt):
+    sched = StepSchedule(np.array([0.0101]), 1)
+    return simulate(params, sched, 0.1, fs_out=FS, dt=dt)
+
+
+def ramp(params, dt):
+    sched = StepSchedule.linear_ramp(10.0, 120.0, 20.0, params.microstep_angle_rad)
+    return simulate(params, sched, sched.times[-1], fs_out=1000.0, dt=dt)
+
+
+def stall_velocity(tr):
+    if tr.stall_time is None:
+        return float("nan")
+    v = np.gradient(tr.commanded_angle, 1.0 / tr.fs_out)
+    i = int(round((tr.stall_time - tr.t_start) * tr.fs_out))
+    return float(v[max(0, i - 20):i].mean())
+
+
+def main():
+    rig = thesis_rig()
+    print(f"{'system':7s} {'dt [us]':>8s} {'step: max|dth| [% step]':>24s} "
+          f"{'ramp: stall v [rad/s]':>22s} {'ramp: energy resid [% of E_mech]':>33s} "
+          f"{'wall [s]':>9s}")
+    for system in ("motor", "drive"):
+        p = DriveParams.from_rig(rig, system=system)
+        ref_step = single_step(p, DT_REF)
+        ref_ramp = ramp(p, DT_REF)
+        for dt in DTS + (DT_REF,):
+            t0 = time.perf_counter()
+            st = single_step(p, dt)
+            rp = ramp(p, dt)
+            wall = time.perf_counter() - t0
+            err = np.max(np.abs(st.motor_angle - ref_step.motor_angle)) / p.step_angle_rad
+            n = len(rp.t) if rp.stall_time is None else int(rp.stall_time * rp.fs_out) - 5
+            r = rp.energy_residual()[n - 1]
+            mech = (rp.energy_electrical[n - 1] - rp.energy_copper[n - 1]
+                    - rp.energy_stored[n - 1] + rp.energy_stored[0])
+            print(f"{system:7s} {dt * 1e6:8.1f} {100 * err:24.3f} {stall_velocity(rp):22.2f} "
+                  f"{100 * r / mech:33.3f} {wall:9.2f}")
+        print(f"{system:7s} reference stall velocity at dt = {DT_REF * 1e6:.0f} us: "
+              f"{stall_velocity(ref_ramp):.2f} rad/s")
+
+
+if __name__ == "__main__":
+    main()
