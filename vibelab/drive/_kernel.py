@@ -268,7 +268,8 @@ def _averaged_phase_py(i0, iref, e, h, R, L, tau_c, vsup, a_h, oma_h, g_h):
                 g = math.exp(-tau / tau_c)
             om_g = 1.0 - g
             p1 = iref * tau + d * tau_c * om_g
-            p2 = iref * iref * tau + 2.0 * iref * d * tau_c * om_g + d * d * 0.5 * tau_c * om_g * (1.0 + g)
+            p2 = (iref * iref * tau + 2.0 * iref * d * tau_c * om_g
+                  + d * d * 0.5 * tau_c * om_g * (1.0 + g))
             q1 += p1
             q2 += p2
             # v i = (e + R i + L (iref - i) / tau_c) i
@@ -291,7 +292,8 @@ def _averaged_phase_py(i0, iref, e, h, R, L, tau_c, vsup, a_h, oma_h, g_h):
                 oma = -math.expm1(-tau / tau_e)
                 a = 1.0 - oma
             p1 = i_inf * tau + d * tau_e * oma
-            p2 = i_inf * i_inf * tau + 2.0 * i_inf * d * tau_e * oma + d * d * 0.5 * tau_e * oma * (1.0 + a)
+            p2 = (i_inf * i_inf * tau + 2.0 * i_inf * d * tau_e * oma
+                  + d * d * 0.5 * tau_e * oma * (1.0 + a))
             q1 += p1
             q2 += p2
             w += vb * p1
