@@ -274,3 +274,16 @@ def test_fixed_baseline_level():
     low = es.runup_resonances(acc, angle, 2000.0, baseline_level=1e-6)
     assert low.avoid_bands_rad_s.shape == (1, 2)
     assert low.avoid_bands_rad_s[0, 0] == low.speed_rad_s[0]
+
+
+def test_order_peaks_find_a_whirl_the_level_misses():
+    # a weak 1x resonance under strong broadband noise: the overall level stays within
+    # the threshold, the 1x order stands 16 dB over its baseline
+    _, acc, angle, _ = runup(0, resonances=((35.0, 0.01, 1, 1e-6),), noise=1.0)
+    plain = es.runup_resonances(acc, angle, 2000.0, orders=(1, 2))
+    assert plain.resonances == ()
+    r = es.runup_resonances(acc, angle, 2000.0, orders=(1, 2), order_peaks=True)
+    v_true = 2 * math.pi * 35.0
+    hit = [x for x in r.resonances if abs(x.velocity_rad_s / v_true - 1) < 0.03]
+    assert len(hit) == 1 and hit[0].source == "order 1" and hit[0].order == 1.0
+    assert any(lo < v_true < hi for lo, hi in r.avoid_bands_rad_s)

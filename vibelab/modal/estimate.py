@@ -135,6 +135,7 @@ class Resonance:
     order: float | None  #: the tracked order strongest at the peak [1]
     frequency_hz: float | None  #: order x speed / 2 pi, the vibration frequency [Hz]
     kind: str = "unclassified"  #: one of :data:`KINDS`
+    source: str = "level"  #: where it was found: "level" or "order <k>"
 
 
 @dataclass(frozen=True, eq=False)
@@ -514,18 +515,33 @@ def _running_percentile(values, width, q):
                      for i in range(n)])
 
 
-def _merge_equal_speeds(speed, level, amps, tolerance):
-    """Median level and order amplitudes of runs of blocks within ``tolerance`` in speed."""
+def _merge_equal_speeds(speed, *columns, tolerance):
+    """Medians of runs of points within ``tolerance`` in speed (speed first, then columns)."""
     if tolerance <= 0 or speed.size == 0:
-        return speed, level, amps
+        return (speed, *columns)
     groups, start = [], 0
     for i in range(1, speed.size + 1):
         if i == speed.size or speed[i] > speed[start] * (1 + tolerance):
             groups.append(slice(start, i))
             start = i
-    return (np.array([np.median(speed[g]) for g in groups]),
-            np.array([np.median(level[g]) for g in groups]),
-            np.array([np.median(amps[g], axis=0) for g in groups]).reshape(len(groups), -1))
+    out = [np.array([np.median(speed[g]) for g in groups])]
+    for col in columns:
+        med = np.array([np.median(col[g], axis=0) for g in groups])
+        out.append(med.reshape((len(groups),) + col.shape[1:]))
+    return tuple(out)
+
+
+def _order_noise_floor(order_spectra, bins, half_width=6):
+    """Median of the order-spectrum bins around each order's bin (the bin and its two
+    neighbours, where a Hann window spreads the order, left out): the level an order
+    amplitude reads from noise alone."""
+    n_blocks, n_bins = order_spectra.shape
+    out = np.empty((n_blocks, len(bins)))
+    for m, b in enumerate(np.asarray(bins, dtype=int)):
+        idx = [i for i in range(b - half_width, b + half_width + 1)
+               if 0 < i < n_bins and abs(i - b) > 1]
+        out[:, m] = np.median(order_spectra[:, idx], axis=1) if idx else 0.0
+    return out
 
 
 def _crossing(x0, y0, x1, y1, level):
@@ -550,6 +566,8 @@ def runup_resonances(
     steps_per_rev: int = 200,
     merge_tolerance: float = 0.005,
     merge_gap: float = 0.02,
+    order_peaks: bool = False,
+    order_snr_db: float = 10.0,
     unit: str = "",
 ) -> RunupResult:
     """Resonant velocities and avoid bands from a run-up (a ``vibration_sweep`` run).
@@ -594,6 +612,13 @@ def runup_resonances(
     merge_gap : float
         Avoid bands closer than this fraction of their speed are joined into one (the
         drive cannot hold a speed between them reliably). [1]
+    order_peaks : bool
+        Also search each tracked order's amplitude for resonances the overall level
+        does not show (a weak 1x whirl under broadband vibration). Off by default: on
+        steeply rising order curves near their noise floor it can report spurious peaks.
+    order_snr_db : float
+        With ``order_peaks``, an order's amplitude counts only this far above the noise
+        of the neighbouring order bins. [dB]
     unit : str
         Unit of ``x``.
 
@@ -608,7 +633,8 @@ def runup_resonances(
     mean shaft speed (blocks at one speed, the plateaus of a stepped sweep, are merged).
     The baseline is the running ``baseline_percentile`` of the level in dB over
     ``baseline_fraction`` of the points, which follows the slow rise of vibration with
-    speed and stays under resonances narrower than the window, or ``baseline_level``.
+    speed and stays under resonances narrower than the window; ``baseline_level``
+    replaces it by a constant.
     Avoid bands are the speed intervals where ``20 log10(level / baseline) >
     threshold_db``, their edges interpolated linearly between points; each band's
     resonance is its level maximum, refined by a parabola through the three points
@@ -628,31 +654,42 @@ def runup_resonances(
                              hint="give the RMS level of a quiet run in the signal's unit")
     res = sp.order_analysis(x, angle, fs, orders=orders, revs_per_block=revs_per_block,
                             overlap=overlap, min_speed=min_speed, unit=unit)
+    floors = _order_noise_floor(res.order_spectra,
+                                np.round(np.atleast_1d(res.orders) * revs_per_block))
     order_idx = np.argsort(np.abs(res.speed))
-    speed, level, amps = _merge_equal_speeds(np.abs(res.speed)[order_idx],
-                                             res.overall[order_idx],
-                                             res.amplitudes[order_idx], merge_tolerance)
+    speed, level, amps, floors = _merge_equal_speeds(
+        np.abs(res.speed)[order_idx], res.overall[order_idx], res.amplitudes[order_idx],
+        floors[order_idx], tolerance=merge_tolerance)
     if speed.size < 5:
         raise ParameterError(
             f"only {speed.size} distinct speeds in the run-up; at least 5 are needed",
             hint="use a longer run-up or fewer revs_per_block",
         )
-    tiny = np.finfo(float).tiny
-    level_db = 20.0 * np.log10(np.maximum(level, tiny))
-    width = max(5, int(round(baseline_fraction * speed.size)))
-    if baseline_level is None:
-        base_db = _running_percentile(level_db, width, baseline_percentile)
-    else:
-        base_db = np.full(speed.size, 20.0 * math.log10(baseline_level))
-    excess = level_db - base_db
+    base, resonances, bands, width = _resonances(
+        speed, level, amps, floors, res.orders, threshold_db=threshold_db,
+        order_snr_db=order_snr_db, order_peaks=order_peaks,
+        baseline_fraction=baseline_fraction, baseline_percentile=baseline_percentile,
+        baseline_level=baseline_level, merge_gap=merge_gap, predicted=predicted,
+        tolerance=tolerance, steps_per_rev=steps_per_rev)
+    return RunupResult(
+        speed, level, base, res.orders, amps, resonances, bands, float(threshold_db), unit,
+        {"fs": float(fs), "method": "order blocks", "revs_per_block": revs_per_block,
+         "overlap": overlap, "baseline_fraction": baseline_fraction,
+         "baseline_points": width, "baseline_percentile": baseline_percentile,
+         "baseline_level": baseline_level, "orders": list(np.atleast_1d(orders)),
+         "tolerance": tolerance, "merge_tolerance": merge_tolerance, "merge_gap": merge_gap,
+         "order_peaks": order_peaks, "order_snr_db": order_snr_db},
+    )
+
+
+def _excess_runs(speed, excess, threshold_db, merge_gap):
+    """(lo, hi, i, j) of each run of points above threshold, near runs joined."""
     above = excess > threshold_db
-    true_idx = np.flatnonzero(above)
-    for a, b in zip(true_idx[:-1], true_idx[1:], strict=True):
+    idx = np.flatnonzero(above)
+    for a, b in zip(idx[:-1], idx[1:], strict=True):
         if b > a + 1 and speed[b] - speed[a] < merge_gap * speed[a]:
             above[a:b] = True  # bands closer than merge_gap are one band
-    bands, resonances = [], []
-    i = 0
-    n = speed.size
+    runs, i, n = [], 0, speed.size
     while i < n:
         if not above[i]:
             i += 1
@@ -664,30 +701,107 @@ def runup_resonances(
                                                excess[i], threshold_db)
         hi = speed[j] if j == n - 1 else _crossing(speed[j], excess[j], speed[j + 1],
                                                    excess[j + 1], threshold_db)
-        k = i + int(np.argmax(level_db[i:j + 1]))
-        v_pk = speed[k]
-        if 0 < k < n - 1:
-            xs, ys = speed[k - 1:k + 2], level_db[k - 1:k + 2]
-            coef = np.polyfit(xs, ys, 2)
-            if coef[0] < 0:
-                v_pk = float(np.clip(-coef[1] / (2 * coef[0]), xs[0], xs[2]))
-        dom = int(np.argmax(amps[k])) if amps.shape[1] else None
-        order = float(res.orders[dom]) if dom is not None else None
-        freq = None if order is None else order * v_pk / (2 * math.pi)
-        kind = classify_velocity(v_pk, freq, predicted, tolerance, steps_per_rev)
-        bands.append((float(lo), float(hi)))
-        resonances.append(Resonance(float(v_pk), float(excess[k]), order, freq, kind))
+        runs.append((float(lo), float(hi), i, j))
         i = j + 1
-    return RunupResult(
-        speed, level, 10 ** (base_db / 20.0), res.orders, amps, tuple(resonances),
-        np.array(bands, dtype=np.float64).reshape(-1, 2), float(threshold_db), unit,
-        {"fs": float(fs), "revs_per_block": revs_per_block, "overlap": overlap,
-         "baseline_fraction": baseline_fraction, "baseline_blocks": width,
-         "baseline_percentile": baseline_percentile, "baseline_level": baseline_level,
-         "orders": list(np.atleast_1d(orders)), "tolerance": tolerance,
-         "merge_tolerance": merge_tolerance,
-         "merge_gap": merge_gap},
-    )
+    return runs
+
+
+def _peak_speed(speed, curve_db, i, j):
+    """Speed of the maximum of curve_db in [i, j], refined by a 3-point parabola."""
+    k = i + int(np.argmax(curve_db[i:j + 1]))
+    v = float(speed[k])
+    if 0 < k < speed.size - 1:
+        xs, ys = speed[k - 1:k + 2], curve_db[k - 1:k + 2]
+        coef = np.polyfit(xs, ys, 2)
+        if coef[0] < 0:
+            v = float(np.clip(-coef[1] / (2 * coef[0]), xs[0], xs[2]))
+    return k, v
+
+
+def _robust_trend(x, y, degree=2, scale_db=3.0):
+    """Quadratic trend of y(x) by a robust (soft-L1, 3 dB scale) least-squares fit, so
+    that resonance peaks barely lift it; the median of y for very few points."""
+    from scipy.optimize import least_squares
+
+    if x.size < degree + 5:
+        return np.full(y.size, float(np.median(y)))
+    xc = (x - x.mean()) / max(float(np.ptp(x)), 1e-12)
+    a = np.vander(xc, degree + 1)
+    start = np.linalg.lstsq(a, y, rcond=None)[0]
+    fit = least_squares(lambda c: a @ c - y, start, loss="soft_l1", f_scale=scale_db)
+    return a @ fit.x
+
+
+def _union(bands):
+    out = []
+    for lo, hi in sorted(bands):
+        if out and lo <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], hi)
+        else:
+            out.append([lo, hi])
+    return np.array(out, dtype=np.float64).reshape(-1, 2)
+
+
+def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_db,
+                order_peaks, baseline_fraction,
+                baseline_percentile, baseline_level, merge_gap, predicted, tolerance,
+                steps_per_rev):
+    """Baseline, resonances and avoid bands from level and order curves against speed.
+
+    The overall level is searched first. With ``order_peaks`` each tracked order is
+    then searched against its own baseline (robust quadratic trend in log speed plus
+    the running percentile of the residual: order amplitudes rise steeply with speed),
+    counting only points where the order stands ``order_snr_db`` above the noise of
+    the neighbouring order bins and runs of two points or more; a peak found there that
+    no level band holds is added (a whirl seen only in the 1x order is still a speed to
+    avoid).
+    """
+    tiny = np.finfo(float).tiny
+    width = max(5, int(round(baseline_fraction * speed.size)))
+
+    def baseline_db(curve_db):
+        return _running_percentile(curve_db, width, baseline_percentile)
+
+    def detrended_baseline_db(curve_db):
+        trend = _robust_trend(np.log(speed), curve_db)
+        return trend + _running_percentile(curve_db - trend, width, baseline_percentile)
+
+    level_db = 20.0 * np.log10(np.maximum(level, tiny))
+    base_db = (baseline_db(level_db) if baseline_level is None
+               else np.full(speed.size, 20.0 * math.log10(baseline_level)))
+    excess = level_db - base_db
+    resonances, bands = [], []
+    for lo, hi, i, j in _excess_runs(speed, excess, threshold_db, merge_gap):
+        k, v = _peak_speed(speed, level_db, i, j)
+        order = float(orders[int(np.argmax(amps[k]))]) if amps.shape[1] else None
+        freq = None if order is None else order * v / (2 * math.pi)
+        kind = classify_velocity(v, freq, predicted, tolerance, steps_per_rev)
+        resonances.append(Resonance(v, float(excess[k]), order, freq, kind, "level"))
+        bands.append((lo, hi))
+    for m, order in enumerate(np.atleast_1d(orders) if order_peaks else ()):
+        # an order reads its noise floor unless it stands order_snr_db above it: noise in
+        # a single order bin (Rayleigh) would otherwise make peaks everywhere
+        floor = np.maximum(floors[:, m], tiny)
+        significant = amps[:, m] >= floor * 10 ** (order_snr_db / 20.0)
+        if np.count_nonzero(significant) < 5:
+            continue
+        curve = 20.0 * np.log10(np.maximum(amps[:, m], tiny))
+        # below the noise the excess is set far under any threshold (finite, so band
+        # edges still interpolate)
+        ex = np.where(significant, curve - detrended_baseline_db(curve), -100.0)
+        for lo, hi, i, j in _excess_runs(speed, ex, threshold_db, merge_gap):
+            if j == i:
+                continue  # one point: order-bin scatter, not a resonance passed
+            k, v = _peak_speed(speed, curve, i, j)
+            if any(b[0] <= v <= b[1] for b in bands):
+                continue
+            freq = float(order) * v / (2 * math.pi)
+            kind = classify_velocity(v, freq, predicted, tolerance, steps_per_rev)
+            resonances.append(Resonance(v, float(ex[k]), float(order), freq, kind,
+                                        f"order {order:g}"))
+            bands.append((lo, hi))
+    resonances.sort(key=lambda r: r.velocity_rad_s)
+    return 10 ** (base_db / 20.0), tuple(resonances), _union(bands), width
 
 
 # --------------------------------------------------------------------------- recordings
