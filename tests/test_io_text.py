@@ -28,6 +28,8 @@ def lvm(path, columns, *, sep="\t", decimal=".", x_columns="One", dt=0.001, x0=0
     def num(v, fmt="{:.6f}"):
         if v is None:
             return ""
+        if v != v:
+            return "NaN"  # LabVIEW's spelling of a NaN sample
         s = fmt.format(v)
         return s.replace(".", ",") if decimal == "," else s
 
@@ -312,3 +314,16 @@ def test_lvm_without_segment_header(tmp_path):
     rec = io.read(p)
     # 3 times printed with 1 decimal: fit exact to rounding
     assert rec.fs == pytest.approx(10.0, rel=1e-12) and rec.channels == ("A",)
+
+
+def test_lvm_nan_samples_stay_in_place(tmp_path):
+    """LabVIEW prints a NaN sample as 'NaN': it is a sample, not a missing cell, so the
+    channel keeps its clock and every other sample its time."""
+    a = [1.0, 2.0, float("nan"), 4.0, 5.0]
+    b = [1.0, 2.0, 3.0, 4.0, 5.0]
+    path = lvm(tmp_path / "nan.lvm", [a, b], dt=0.1)
+    assert "NaN" in path.read_text()  # the generator prints nan as LabVIEW does
+    rec = io.read(path)
+    assert rec.channels == ("ch0", "ch1") and rec.fs == 10.0
+    np.testing.assert_array_equal(rec["ch0"], a)  # assert_array_equal: NaN == NaN
+    np.testing.assert_array_equal(rec["ch1"], b)

@@ -138,6 +138,11 @@ def _to_float(cells: list[str], decimal: str, path, where: str) -> np.ndarray:
         raise
 
 
+def _empty(cells) -> np.ndarray:
+    """Which cells are empty (a missing sample, unlike a printed ``NaN``)."""
+    return np.fromiter((not c.strip() for c in cells), dtype=bool, count=len(cells))
+
+
 def _resolution(cells, decimal: str) -> float:
     """Coarsest printed resolution (one unit of the last digit) among number strings. [s]"""
     worst = 0.0
@@ -369,7 +374,8 @@ def _lvm_clocks(path: Path, lines: list[str]):
     for name, c in zip(names, chan_cols, strict=True):
         cells = columns[c] if c < width else ("",) * n_rows
         values = _to_float(list(cells), decimal, path, f"column {name!r}")
-        present = ~np.isnan(values)
+        # empty cells are samples the channel does not have; a printed NaN is a sample
+        present = ~_empty(cells)
         n_present = int(present.sum())
         samples = _hval(base_header, "Samples", c)
         date = _hval(base_header, "Date", c)
@@ -552,7 +558,7 @@ def _plain_clocks(path: Path, lines: list[str]):
     values, kept = [], []
     for k in chan_idx:
         v = _to_float(list(columns[k]), decimal, path, f"column {names[k]!r}")
-        if np.isnan(v).all() and not all(c.strip().lower() == "nan" for c in columns[k]):
+        if _empty(columns[k]).all():
             skipped[names[k]] = "empty channel (no samples)"
             continue
         values.append(v)
