@@ -84,3 +84,10 @@ def test_info_errors_are_one_line_exit_2(tmp_path, capsys):
     assert err.count("\n") == 1 and "not a TDMS file" in err
     assert main(["info", EXAMPLE, "--rig", str(tmp_path / "none.toml")]) == 2
     assert "rig file not found" in capsys.readouterr().err
+
+
+def test_info_fs_zero_is_a_one_line_error(tmp_path, capsys):
+    path, _ = S.no_time_base(tmp_path)
+    assert main(["info", str(path), "--fs", "0"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "fs=0.0 is not a sample rate" in err

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from nptdms import ChannelObject, TdmsFile, TdmsWriter
 
 from vibelab import io
-from vibelab.errors import ChannelError, FileFormatError, TimebaseError
+from vibelab.errors import ChannelError, FileFormatError, ParameterError, TimebaseError
 from vibelab.io import tdms as vtdms
 from vibelab.io.rig import THESIS_RIG_TOML, thesis_rig
 
@@ -322,3 +322,17 @@ def test_any_sample_range_matches_the_whole_read(fragmented_file, start, length)
     rec = vtdms.read_tdms(path, channels=["y"], start=start, stop=start + length)
     np.testing.assert_array_equal(rec["y"], whole[start:start + length])
     assert rec.t0 == min(start, len(whole)) / 100.0
+
+
+@pytest.mark.parametrize("bad", [0, -4.0, float("nan"), float("inf"), "fast", True])
+def test_fs_that_is_not_a_rate_is_refused_at_the_boundary(tmp_path, bad):
+    path, _ = S.no_time_base(tmp_path)
+    match = r"fs=.* is not a sample rate.*finite positive"
+    with pytest.raises(ParameterError, match=match):
+        io.read(path, group="Untimed", fs=bad)
+    with pytest.raises(ParameterError, match=match):
+        io.read_all(path, fs=bad)
+    with pytest.raises(ParameterError, match=match):
+        next(io.iter_chunks(path, group="Untimed", fs=bad))
+    with pytest.raises(ParameterError, match=match):  # was a ZeroDivisionError for 0
+        io.describe(path, fs=bad)

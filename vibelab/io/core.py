@@ -15,6 +15,7 @@ only the file channels they map to are read.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -114,6 +115,22 @@ def _resolve(rig: Rig, clocks: Sequence[ClockInfo], wanted: Sequence[str], path)
     return found[0][0], [ch for _, ch in found]
 
 
+def _check_fs(fs):
+    """``fs=`` as a float [Hz], or None; refuses what is not a finite positive rate."""
+    if fs is None:
+        return None
+    try:
+        value = float(fs)
+    except (TypeError, ValueError):
+        value = math.nan
+    if isinstance(fs, bool) or not (math.isfinite(value) and value > 0):
+        raise ParameterError(
+            f"fs={fs!r} is not a sample rate",
+            hint="give fs= (or --fs HZ) as a finite positive number of samples per second",
+        )
+    return value
+
+
 def _as_list(channels):
     if channels is None:
         return None
@@ -192,6 +209,7 @@ def read(path, rig=None, group=None, channels=None, fs=None) -> Recording:
     >>> rec = read("data/example/run.tdms", rig="data/rig.toml",
     ...            channels=["motor_angle", "screw_angle"])  # doctest: +SKIP
     """
+    fs = _check_fs(fs)
     rig = _rig(rig)
     choose = _chooser(path, rig, group, channels)
     if file_format(path) == "tdms":
@@ -210,6 +228,7 @@ def read_all(path, rig=None, *, fs=None) -> dict[str, Recording]:
     only for clocks without a time base; without it such a clock raises
     :class:`~vibelab.errors.TimebaseError` naming it.
     """
+    fs = _check_fs(fs)
     rig = _rig(rig)
     fmt, clocks, arrays, info = _clocks(path, with_timing=False)
     out = {}
@@ -248,6 +267,7 @@ def iter_chunks(path, channels=None, chunk_samples: int = 1 << 20, *, rig=None,
     """
     if int(chunk_samples) < 1:
         raise ParameterError(f"chunk_samples must be >= 1, got {chunk_samples}")
+    fs = _check_fs(fs)
     rig = _rig(rig)
     step = int(chunk_samples)
     if file_format(path) == "tdms":
@@ -366,6 +386,7 @@ def describe(path, rig=None, fs=None) -> FileSummary:
     """
     import warnings
 
+    fs = _check_fs(fs)
     rig = _rig(rig)
     notes = []
     with warnings.catch_warnings(record=True) as caught:
@@ -375,7 +396,7 @@ def describe(path, rig=None, fs=None) -> FileSummary:
         notes.append(str(w.message))
     out = []
     for c in clocks:
-        rate = c.fs if c.fs is not None else (float(fs) if fs is not None else None)
+        rate = c.fs if c.fs is not None else fs
         chans = []
         for name, unit in zip(c.channels, c.units, strict=True):
             ni = _ni_name(c, name)
@@ -394,7 +415,7 @@ def describe(path, rig=None, fs=None) -> FileSummary:
             timing = {"source": "wf_increment" if c.kind == "tdms" else "Delta_X header",
                       "uniform": True, "fs_hz": c.fs}
         elif fs is not None:
-            timing = {"source": "fs given", "uniform": True, "fs_hz": float(fs)}
+            timing = {"source": "fs given", "uniform": True, "fs_hz": fs}
         else:
             timing = {"source": None}
         out.append(ClockSummary(
