@@ -158,3 +158,22 @@ def test_written_file_has_the_usual_mode(tmp_path):
     os.umask(umask)
     path = io.write(_rec(n=4), tmp_path / "m.csv")
     assert path.stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+@pytest.mark.parametrize("text", [
+    "2024-01-01T05:30:00+05:30", "2024-01-01T05:30:00+0530", "2024-01-01T05:00:00+05",
+    "2023-12-31T19:00:00-05:00", "2023-12-31T19:00:00-0500", "2024-01-01 00:00:00Z",
+    "2024-01-01T00:00:00", "2024-01-01T00:00:00.000000000z",
+])
+def test_iso_times_with_every_utc_offset_form(text):
+    """ISO 8601 allows +hh:mm, +hhmm and +hh; all name the same instant (2024-01-01 UTC)."""
+    from vibelab.io._common import iso_to_ns, ns_to_iso
+
+    assert ns_to_iso(iso_to_ns(text)) == "2024-01-01T00:00:00Z"
+
+
+def test_iso_time_with_an_impossible_offset_is_refused():
+    from vibelab.io._common import iso_to_ns
+
+    with pytest.raises(ParameterError, match="UTC offset out of range"):
+        iso_to_ns("2024-01-01T00:00:00+2500")

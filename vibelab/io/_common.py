@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import tempfile
 from collections.abc import Mapping
 from contextlib import contextmanager
@@ -82,26 +83,29 @@ def ns_to_iso(ns: int) -> str:
     return text + "Z"
 
 
+_OFFSET_RE = re.compile(r"([+-])(\d{2})(?::?(\d{2}))?$")
+
+
 def iso_to_ns(text: str, *, path=None, what: str = "start_time") -> int:
-    """ISO 8601 string (``Z``, ``+hh:mm`` or naive = UTC) -> integer ns since 1970 (UTC)."""
+    """ISO 8601 text (``Z``, ``+hh:mm``, ``+hhmm``, ``+hh``; naive = UTC) -> ns since 1970 UTC."""
     s = str(text).strip()
     offset_ns = 0
     if s.endswith("Z") or s.endswith("z"):
         s = s[:-1]
     else:
-        # a trailing +hh:mm / -hh:mm offset after the time part
+        # a trailing UTC offset after the time part (the date's own '-' come before it)
         tpos = s.find("T") if "T" in s else s.find(" ")
-        for sign in ("+", "-"):
-            pos = s.rfind(sign)
-            if tpos >= 0 and pos > tpos:
-                hh, _, mm = s[pos + 1:].partition(":")
-                try:
-                    off = int(hh) * 3600 + int(mm or 0) * 60
-                except ValueError:
-                    break
-                offset_ns = (off if sign == "+" else -off) * 1_000_000_000
-                s = s[:pos]
-                break
+        m = _OFFSET_RE.search(s) if tpos >= 0 else None
+        if m is not None and m.start() > tpos:
+            hh, mm = int(m.group(2)), int(m.group(3) or 0)
+            if hh > 23 or mm > 59:
+                raise ParameterError(
+                    f"{what} {text!r} has a UTC offset out of range", path=path,
+                    hint="write the offset as +hh:mm (at most +23:59), or use Z for UTC",
+                )
+            off = (hh * 3600 + mm * 60) * 1_000_000_000
+            offset_ns = off if m.group(1) == "+" else -off
+            s = s[:m.start()]
     try:
         value = np.datetime64(s.replace(" ", "T"), "ns")
     except ValueError:
