@@ -187,7 +187,14 @@ def padlen_for(sos) -> int:
 def _numba_kernel():
     import numba
 
-    @numba.njit(cache=True, nogil=True)
+    # explicit signatures with "A" (any-stride) layouts: one compilation (cached on disk)
+    # serves contiguous arrays, columns and moved-axis views alike
+    a1 = numba.types.Array(numba.float64, 1, "A")
+    a1_ro = numba.types.Array(numba.float64, 1, "A", readonly=True)
+    a2w = numba.types.Array(numba.float64, 2, "A")
+    run_sigs = [numba.void(a2w, a2w, a1_ro, a1, numba.boolean)]
+
+    @numba.njit(run_sigs, cache=True, nogil=True)
     def run(sos, z, src, dst, reverse):  # pragma: no cover - compiled
         # Direct form II transposed cascade, the recursion of scipy's sosfilt.
         nsec = sos.shape[0]
@@ -202,7 +209,12 @@ def _numba_kernel():
                 v = y
             dst[i] = v
 
-    @numba.njit(cache=True, nogil=True)
+    a2 = numba.types.Array(numba.float64, 2, "A")
+    a2_ro = numba.types.Array(numba.float64, 2, "A", readonly=True)
+    # x typed read-only: writable arrays (and Recording's read-only data) both match
+    sigs = [numba.void(a2, a2, a2_ro, a2, numba.int64)]
+
+    @numba.njit(sigs, cache=True, nogil=True)
     def filtfilt_cols(sos, zi, x, out, pad):  # pragma: no cover - compiled
         # Forward-backward filtering of each column of x (n, m) into out, with odd
         # extension of `pad` samples at both ends, initial states zi * first value:
@@ -233,7 +245,7 @@ def _numba_kernel():
             run(sos, z, right, junk, True)
             run(sos, z, dst, dst, True)
 
-    @numba.njit(cache=True, nogil=True)
+    @numba.njit("void(f8[:, :], f8)", cache=True, nogil=True)
     def central_cols(x, fs):  # pragma: no cover - compiled
         # first derivative by central differences, in place, each column of x (n, m)
         n, m = x.shape
@@ -274,8 +286,8 @@ def _inplace_2d(arr, ax):
 
 def _filtfilt_2d(sos, x2, out2, pad):
     _kernels()
-    zi = _sig.sosfilt_zi(sos)
-    _KERNEL(np.ascontiguousarray(sos, dtype=np.float64), zi, x2, out2, pad)
+    zi = np.ascontiguousarray(_sig.sosfilt_zi(sos), dtype=np.float64)
+    _KERNEL(np.ascontiguousarray(sos, dtype=np.float64), zi, x2, out2, int(pad))
 
 
 def butter_filter(x, fs, cutoff, btype="lowpass", order=4, zero_phase=True, axis=0, *,
@@ -712,7 +724,7 @@ def differentiate(x, fs, method="central", order=1, *, window=None, polyorder=No
             view = _inplace_2d(arr, ax)
             if view is not None:
                 _kernels()
-                _CENTRAL(view, fs)
+                _CENTRAL(view, float(fs))
                 return arr
         return _central(arr, fs, ax, order)
     if method == "savgol":
