@@ -43,6 +43,8 @@ __all__ = [
     "ModesVsPosition",
     "estimate_modes",
     "runup_resonances",
+    "plateaus",
+    "sweep_resonances",
     "classify_frequency",
     "classify_velocity",
     "analyse_run",
@@ -509,10 +511,16 @@ def classify_velocity(velocity_rad_s: float, frequency_hz: float | None, predict
 
 # --------------------------------------------------------------------------- run-up
 def _running_percentile(values, width, q):
+    """Running percentile over ``width`` points, ignoring NaN (NaN where all are)."""
     n = values.size
     half = max(1, width // 2)
-    return np.array([np.percentile(values[max(0, i - half): min(n, i + half + 1)], q)
-                     for i in range(n)])
+    out = np.full(n, np.nan)
+    for i in range(n):
+        w = values[max(0, i - half): min(n, i + half + 1)]
+        w = w[np.isfinite(w)]
+        if w.size:
+            out[i] = np.percentile(w, q)
+    return out
 
 
 def _merge_equal_speeds(speed, *columns, tolerance):
@@ -745,7 +753,7 @@ def _union(bands):
 def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_db,
                 order_peaks, baseline_fraction,
                 baseline_percentile, baseline_level, merge_gap, predicted, tolerance,
-                steps_per_rev):
+                steps_per_rev, min_points=2):
     """Baseline, resonances and avoid bands from level and order curves against speed.
 
     The overall level is searched first. With ``order_peaks`` each tracked order is
@@ -762,9 +770,12 @@ def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_d
     def baseline_db(curve_db):
         return _running_percentile(curve_db, width, baseline_percentile)
 
-    def detrended_baseline_db(curve_db):
-        trend = _robust_trend(np.log(speed), curve_db)
-        return trend + _running_percentile(curve_db - trend, width, baseline_percentile)
+    def detrended_baseline_db(curve_db, mask):
+        """Trend and percentile from the points in mask only (NaN elsewhere)."""
+        x = np.log(speed)
+        trend = np.interp(x, x[mask], _robust_trend(x[mask], curve_db[mask]))
+        resid = np.where(mask, curve_db - trend, np.nan)
+        return trend + _running_percentile(resid, width, baseline_percentile)
 
     level_db = 20.0 * np.log10(np.maximum(level, tiny))
     base_db = (baseline_db(level_db) if baseline_level is None
@@ -783,15 +794,18 @@ def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_d
         # a single order bin (Rayleigh) would otherwise make peaks everywhere
         floor = np.maximum(floors[:, m], tiny)
         significant = amps[:, m] >= floor * 10 ** (order_snr_db / 20.0)
-        if np.count_nonzero(significant) < 5:
+        if np.count_nonzero(amps[:, m] > 0) < 5 or not significant.any():
             continue
         curve = 20.0 * np.log10(np.maximum(amps[:, m], tiny))
         # below the noise the excess is set far under any threshold (finite, so band
         # edges still interpolate)
-        ex = np.where(significant, curve - detrended_baseline_db(curve), -100.0)
+        with np.errstate(invalid="ignore"):
+            measured = amps[:, m] > 0  # NaN (no whole revolution) came in as 0
+            ex = np.where(significant, curve - detrended_baseline_db(curve, measured),
+                          -100.0)
         for lo, hi, i, j in _excess_runs(speed, ex, threshold_db, merge_gap):
-            if j == i:
-                continue  # one point: order-bin scatter, not a resonance passed
+            if j - i + 1 < min_points:
+                continue  # one block: order-bin scatter, not a resonance passed
             k, v = _peak_speed(speed, curve, i, j)
             if any(b[0] <= v <= b[1] for b in bands):
                 continue
@@ -802,6 +816,152 @@ def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_d
             bands.append((lo, hi))
     resonances.sort(key=lambda r: r.velocity_rad_s)
     return 10 ** (base_db / 20.0), tuple(resonances), _union(bands), width
+
+
+def plateaus(command_velocity, fs: float, *, min_dwell_s: float = 0.2,
+             settle_fraction: float = 0.2) -> list[slice]:
+    """Sample ranges where the commanded velocity holds still (a stepped sweep's plateaus).
+
+    Parameters
+    ----------
+    command_velocity : array_like, shape (n,)
+        The ``command_velocity`` channel. [rad/s]
+    fs : float
+        Sample rate. [Hz]
+    min_dwell_s : float
+        Shorter holds are ignored. [s]
+    settle_fraction : float
+        Leading share of each hold dropped, while the drive settles on the new speed. [1]
+
+    Returns
+    -------
+    list of slice
+        One per plateau with a non-zero command, in time order.
+    """
+    v = np.asarray(command_velocity, dtype=np.float64)
+    if v.ndim != 1 or v.size < 2:
+        raise ParameterError("command_velocity must be a 1-D array of at least 2 samples")
+    if not 0 <= settle_fraction < 1:
+        raise ParameterError(f"settle_fraction must be in [0, 1), got {settle_fraction!r}")
+    tol = 1e-9 * max(float(np.max(np.abs(v))), 1.0)
+    change = np.flatnonzero(np.abs(np.diff(v)) > tol) + 1
+    edges = np.concatenate(([0], change, [v.size]))
+    out = []
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        if (b - a) / fs >= min_dwell_s and abs(v[a]) > tol:
+            out.append(slice(a + int(settle_fraction * (b - a)), b))
+    return out
+
+
+def sweep_resonances(
+    x,
+    angle,
+    command_velocity,
+    fs: float,
+    *,
+    threshold_db: float = 6.0,
+    orders=(1, 2),
+    min_dwell_s: float = 0.2,
+    settle_fraction: float = 0.2,
+    baseline_fraction: float = 0.5,
+    baseline_percentile: float = 25.0,
+    baseline_level: float | None = None,
+    predicted=None,
+    tolerance: float = 0.1,
+    steps_per_rev: int = 200,
+    merge_tolerance: float = 0.005,
+    merge_gap: float = 0.02,
+    order_peaks: bool = True,
+    order_snr_db: float = 10.0,
+    unit: str = "",
+) -> RunupResult:
+    """Resonant velocities and avoid bands of a stepped ``vibration_sweep`` (plateaus).
+
+    The thesis's vibration sweep (section 4.2, DESIGN.md section 6) holds the drive at a
+    series of velocities. Each plateau of ``command_velocity`` (:func:`plateaus`) gives
+    one point: the shaft speed measured by the encoder over it (the firmware's step
+    timing makes it differ from the command), the RMS level of ``x``, and the order
+    amplitudes by :func:`vibelab.spectral.order_analysis` over the whole revolutions of
+    the plateau (NaN below one revolution). The points then go through the same
+    baseline, band and classification steps as :func:`runup_resonances`; order peaks
+    are searched by default and one plateau is enough (a plateau is a steady
+    measurement, not one noisy block).
+
+    Parameters
+    ----------
+    x, angle : array_like, shape (n,)
+        Vibration [unit] and encoder angle [rad] on one clock.
+    command_velocity : array_like, shape (n,)
+        Commanded velocity, same clock. [rad/s]
+    fs : float
+        Sample rate. [Hz]
+    min_dwell_s, settle_fraction
+        See :func:`plateaus`.
+    Others
+        As :func:`runup_resonances`.
+
+    Returns
+    -------
+    RunupResult
+    """
+    if not (math.isfinite(threshold_db) and threshold_db > 0):
+        raise ParameterError(f"threshold_db must be a positive number, got {threshold_db!r}",
+                             hint="e.g. 6 dB: twice the baseline amplitude")
+    xv = np.asarray(x, dtype=np.float64)
+    th = np.asarray(angle, dtype=np.float64)
+    if xv.shape != th.shape or xv.shape != np.shape(command_velocity):
+        raise ParameterError("x, angle and command_velocity must have the same length")
+    segs = plateaus(command_velocity, fs, min_dwell_s=min_dwell_s,
+                    settle_fraction=settle_fraction)
+    orders_arr = np.atleast_1d(np.asarray(orders, dtype=np.float64))
+    speed, level, amps, floors = [], [], [], []
+    for seg in segs:
+        n = seg.stop - seg.start
+        turned = th[seg.stop - 1] - th[seg.start]
+        spd = abs(turned) / ((n - 1) / fs)
+        xs = xv[seg] - xv[seg].mean()
+        revs = int(abs(turned) / (2 * math.pi))
+        a = f = np.full(orders_arr.size, np.nan)
+        if revs >= 1 and np.all(np.abs(orders_arr * revs - np.round(orders_arr * revs)) < 1e-9):
+            try:
+                res = sp.order_analysis(xs, th[seg], fs, orders=orders_arr,
+                                        revs_per_block=revs, overlap=0.0,
+                                        min_speed=0.5 * spd)
+                a = np.median(res.amplitudes, axis=0)
+                f = np.median(_order_noise_floor(res.order_spectra,
+                                                 np.round(orders_arr * revs)), axis=0)
+            except ParameterError:
+                pass
+        speed.append(spd)
+        level.append(math.sqrt(float(np.mean(xs**2))))
+        amps.append(a)
+        floors.append(f)
+    if len(speed) < 5:
+        raise ParameterError(
+            f"only {len(speed)} plateaus of at least {min_dwell_s:g} s in the command",
+            hint="a stepped sweep needs 5 or more; use runup_resonances for a ramp",
+        )
+    idx = np.argsort(speed)
+    speed, level, amps, floors = _merge_equal_speeds(
+        np.array(speed)[idx], np.array(level)[idx], np.array(amps)[idx],
+        np.array(floors)[idx], tolerance=merge_tolerance)
+    base, resonances, bands, width = _resonances(
+        speed, level, np.nan_to_num(amps, nan=0.0), np.nan_to_num(floors, nan=np.inf),
+        orders_arr, threshold_db=threshold_db, order_snr_db=order_snr_db,
+        order_peaks=order_peaks, baseline_fraction=baseline_fraction,
+        baseline_percentile=baseline_percentile, baseline_level=baseline_level,
+        merge_gap=merge_gap, predicted=predicted, tolerance=tolerance,
+        steps_per_rev=steps_per_rev, min_points=1)
+    return RunupResult(
+        speed, level, base, orders_arr, amps, resonances, bands, float(threshold_db), unit,
+        {"fs": float(fs), "method": "plateaus", "n_plateaus": len(segs),
+         "min_dwell_s": min_dwell_s, "settle_fraction": settle_fraction,
+         "baseline_fraction": baseline_fraction, "baseline_points": width,
+         "baseline_percentile": baseline_percentile, "baseline_level": baseline_level,
+         "orders": orders_arr.tolist(), "tolerance": tolerance,
+         "merge_tolerance": merge_tolerance, "merge_gap": merge_gap,
+         "order_peaks": order_peaks, "order_snr_db": order_snr_db},
+    )
 
 
 # --------------------------------------------------------------------------- recordings
