@@ -327,3 +327,74 @@ def test_lvm_nan_samples_stay_in_place(tmp_path):
     assert rec.channels == ("ch0", "ch1") and rec.fs == 10.0
     np.testing.assert_array_equal(rec["ch0"], a)  # assert_array_equal: NaN == NaN
     np.testing.assert_array_equal(rec["ch1"], b)
+
+
+def test_plain_csv_header_numbers_that_are_not_numbers(tmp_path):
+    p = tmp_path / "h.csv"
+    p.write_text("# fs_hz: 1 kHz\na\n1\n2\n")
+    with pytest.raises(FileFormatError, match=r"'# fs_hz:' line.*'1 kHz' is not a number"):
+        io.read(p)
+    p.write_text("# fs_hz: -5\na\n1\n2\n")
+    with pytest.raises(FileFormatError, match=r"'# fs_hz:' line.*positive"):
+        io.read(p)
+    p.write_text("# fs_hz: 10\n# t0_s: soon\na\n1\n2\n")
+    with pytest.raises(FileFormatError, match=r"'# t0_s:' line.*'soon' is not a number"):
+        io.read(p)
+
+
+def test_plain_csv_trailing_separators(tmp_path):
+    """Spreadsheet exports often end every row (or only the data rows) with the separator."""
+    expected = [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]
+    for text in ("time_s,a,b,\n0,1,2,\n0.5,3,4,\n1,5,6,\n",
+                 "time_s,a,b\n0,1,2,\n0.5,3,4,\n1,5,6,\n",
+                 "time_s\ta\tb\t\r\n0\t1\t2\t\r\n0.5\t3\t4\t\r\n1\t5\t6\t\r\n"):
+        p = tmp_path / "t.csv"
+        p.write_text(text)
+        rec = io.read(p)
+        assert rec.channels == ("a", "b") and rec.fs == 2.0
+        assert rec.meta["skipped_channels"] == {}
+        np.testing.assert_array_equal(rec.data, expected)
+
+
+def test_plain_csv_decimal_comma_seen_in_any_row(tmp_path):
+    """The decimal comma is told from every data cell, not the last row only."""
+    p = tmp_path / "eu.csv"
+    p.write_text("time;a\n0;1,5\n1;2,5\n2;3\n")
+    rec = io.read(p)
+    np.testing.assert_array_equal(rec["a"], [1.5, 2.5, 3.0])
+    assert rec.fs == 1.0
+
+
+def test_plain_csv_quoted_cells(tmp_path):
+    """Quoted header and data cells (R, Excel), with the separator inside quotes."""
+    p = tmp_path / "q.csv"
+    p.write_text('"time","v [mm]","note, text"\n0,"1.5",\n0.25,2.5,\n0.5,3.5,\n')
+    rec = io.read(p)
+    assert rec.channels == ("v",) and rec.units == ("m",) and rec.fs == 4.0
+    assert rec.meta["skipped_channels"] == {"note, text": "empty channel (no samples)"}
+    # one multiplication by 1e-3 on each side: exact
+    np.testing.assert_array_equal(rec["v"], np.array([1.5, 2.5, 3.5]) * 1e-3)
+
+
+def test_plain_csv_units_in_parentheses(tmp_path):
+    """'Force (N)' and 'Time (ms)' give units when vibelab knows the unit."""
+    p = tmp_path / "u.csv"
+    p.write_text("Time (ms),Force (N),Accel (bearing)\n0,1,7\n1,2,8\n2,3,9\n")
+    rec = io.read(p)
+    assert rec.fs == 1000.0  # time in ms: 1 ms steps
+    assert rec.channels == ("Force", "Accel (bearing)")
+    assert rec.units == ("N", "1")
+
+
+def test_plain_csv_text_and_bool_columns(tmp_path):
+    """A column of words is skipped with a note (like TDMS string channels); True/False is 1/0;
+    a numeric column with one bad cell is still an error."""
+    p = tmp_path / "t.csv"
+    p.write_text("time_s,v,status,flag\n0,1,ok,True\n0.5,2,ok,False\n1,3,lost,true\n")
+    rec = io.read(p)
+    assert rec.channels == ("v", "flag")
+    assert rec.meta["skipped_channels"] == {"status": "text column (not numbers)"}
+    np.testing.assert_array_equal(rec["flag"], [1.0, 0.0, 1.0])
+    p.write_text("time_s,v\n0,1\n0.5,x2\n1,3\n")
+    with pytest.raises(FileFormatError, match=r"column 'v', row 2: 'x2' is not a number"):
+        io.read(p)

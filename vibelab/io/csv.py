@@ -27,10 +27,16 @@ X column, ``Delta_X`` and ``X0`` give the clock. LVM ``Date``/``Time`` are the P
 local time without a zone, so ``meta["start_time"]`` stays None; they are kept in
 ``meta["file_properties"]``.
 
-**Plain CSV** (comma, semicolon or tab; a header row of names; optional ``#`` comment
-lines before it): a time column (``time_s``, ``time``, ``t``, ``Time``, ``Time (s)``,
-``X_Value``, or any ``... [s]``) in seconds, uniform within ``rtol`` of a step plus
-the printed precision, or ``fs=``. A name written ``"name [unit]"`` gives the unit.
+**Plain CSV** (comma, semicolon or tab, told by which one splits the first lines
+evenly; decimal comma when a body cell has a comma and none a decimal point; a header
+row of names; optional ``#`` comment lines before it; quoted cells; rows that end with
+a separator; a row of units under the names): a time column (``time_s``, ``time``,
+``t``, ``Time``, ``Time (s)``, ``X_Value``, or any ``time [s]``/``Time (ms)`` with a
+time unit) uniform within ``rtol`` of a step plus the printed precision, or ``fs=``.
+A name written ``"name [unit]"``, or ``"name (unit)"`` with a unit vibelab knows, gives
+the unit. ``True``/``False`` columns read as 1/0; a column without any number is
+skipped with a note in ``meta["skipped_channels"]``; a number column with a bad cell
+is an error naming the cell.
 
 **vibelab CSV** (what :func:`write_csv` writes, a plain CSV that :func:`read_text`
 takes back exactly)::
@@ -457,6 +463,83 @@ def _check_segments_continue(path, segments, seg_starts, dxf, x0f, decimal, memb
 
 
 # ============================================================================ plain CSV
+_DECIMAL_POINT = re.compile(r"\d\.|\.\d")
+_PAREN_UNIT_RE = re.compile(r"^(.*?)\s*\(([^()]*)\)\s*$")
+_BOOLS = {"true": 1.0, "false": 0.0}
+
+
+def _sniff_separator(sample: list[str]) -> str:
+    """Tab, semicolon or comma: the one that splits the first lines into equal counts."""
+    sample = [ln for ln in sample if ln.strip()]
+    for sep in ("\t", ";", ","):
+        counts = {ln.rstrip(sep).count(sep) for ln in sample}
+        if len(counts) == 1 and counts.pop() > 0:
+            return sep
+    first = sample[0] if sample else ""
+    return "\t" if "\t" in first else (";" if ";" in first else ",")
+
+
+def _split_rows(lines: list[str], sep: str) -> list[list[str]]:
+    """Lines -> cells; quoted cells (``"a, b"``) through :mod:`csv` when there are quotes."""
+    if any('"' in ln for ln in lines):
+        import csv as _csv
+
+        return [list(r) for r in _csv.reader(lines, delimiter=sep)]
+    return [ln.split(sep) for ln in lines]
+
+
+def _trim_trailing(rows: list[list[str]]) -> list[list[str]]:
+    """Drop empty cells after the last column (rows ended with a separator)."""
+    head = rows[0]
+    width = len(head)
+    # trailing empty names whose column is empty in every row are not columns
+    while width > 1 and not head[width - 1].strip() and not any(
+            len(r) >= width and r[width - 1].strip() for r in rows[1:]):
+        width -= 1
+    out = [head[:width]]
+    for r in rows[1:]:
+        if len(r) > width and not any(c.strip() for c in r[width:]):
+            r = r[:width]
+        out.append(r)
+    return out
+
+
+def _header_number(header_meta: dict, key: str, path, *, positive: bool = False):
+    """A number from a ``# key: value`` line, or None when there is no such line."""
+    text = header_meta.get(key)
+    if not text:
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise FileFormatError(
+            f"the '# {key}:' line: {text!r} is not a number", path=path,
+            hint=f"write it as a plain number, e.g. '# {key}: 1000'",
+        ) from None
+    if not math.isfinite(value) or (positive and value <= 0):
+        raise FileFormatError(
+            f"the '# {key}:' line gives {text!r}, not a finite"
+            + (" positive" if positive else "") + " number", path=path,
+        )
+    return value
+
+
+def _words_to_float(cells, decimal: str):
+    """A column that is not all numbers: True/False -> 1/0 (float64), a column without any
+    number -> the reason to skip it (str), a numeric column with bad cells -> None."""
+    words = [c.strip().lower() for c in cells]
+    if all(w in _BOOLS or not w for w in words):
+        return np.array([_BOOLS.get(w, math.nan) for w in words], dtype=np.float64)
+    for w in words:
+        try:
+            float(w.replace(",", ".") if decimal == "," else w)
+        except ValueError:
+            continue
+        if w:
+            return None
+    return "text column (not numbers)"
+
+
 def _plain_clocks(path: Path, lines: list[str]):
     header_meta: dict[str, str] = {}
     i = 0
@@ -468,9 +551,10 @@ def _plain_clocks(path: Path, lines: list[str]):
         i += 1
     if i >= len(lines):
         raise FileFormatError("the CSV file holds no rows", path=path)
-    first = lines[i]
-    sep = "\t" if "\t" in first else (";" if ";" in first else ",")
-    rows = [ln.split(sep) for ln in lines[i:] if ln.strip()]
+    vibelab_csv = lines[0].startswith("# vibelab CSV")
+    sep = "," if vibelab_csv else _sniff_separator(lines[i:i + 6])
+    rows = _split_rows([ln for ln in lines[i:] if ln.strip()], sep)
+    rows = _trim_trailing(rows)
     head = [c.strip() for c in rows[0]]
     decimal = "."
 
@@ -484,8 +568,9 @@ def _plain_clocks(path: Path, lines: list[str]):
         except ValueError:
             return c == ""
 
-    if sep != "," and len(rows) > 1 and any("," in c for c in rows[-1]) and not any(
-            "." in c for c in rows[-1]):
+    # decimal comma: some cell of the body has a comma and none a decimal point
+    if sep != "," and any("," in c for r in rows[1:] for c in r) and not any(
+            _DECIMAL_POINT.search(c) for r in rows[1:] for c in r):
         decimal = ","
     has_names = not all(numeric(c) for c in head)
     if has_names:
@@ -512,22 +597,27 @@ def _plain_clocks(path: Path, lines: list[str]):
     names, units = [], []
     for k, raw in enumerate(raw_names):
         m = _UNIT_RE.match(raw)
+        p = None if m else _PAREN_UNIT_RE.match(raw)
         if m:
             names.append(m.group(1).strip())
             units.append(m.group(2).strip())
+        elif p and p.group(1).strip() and normalize_unit(p.group(2)).known:
+            names.append(p.group(1).strip())
+            units.append(p.group(2).strip())
         else:
             names.append(raw)
             units.append(unit_row[k] if unit_row and k < len(unit_row) else "")
     columns = list(zip(*data_rows, strict=True))
     tcol = None
     for k, (n, u) in enumerate(zip(names, units, strict=True)):
-        if n.lower() in _TIME_NAMES or (u in ("s", "ms") and "time" in n.lower()):
+        if n.lower() in _TIME_NAMES or (
+                normalize_unit(u).unit == "s" and u and ("time" in n.lower() or n == "t")):
             tcol = k
             break
     names = _unique(names)
-    fs_header = header_meta.get("fs_hz") or header_meta.get("sample_rate_hz")
-    fs_h = float(fs_header) if fs_header else None
-    t0_h = float(header_meta["t0_s"]) if header_meta.get("t0_s") else None
+    fs_key = "fs_hz" if header_meta.get("fs_hz") else "sample_rate_hz"
+    fs_h = _header_number(header_meta, fs_key, path, positive=True)
+    t0_h = _header_number(header_meta, "t0_s", path)
     start_time = header_meta.get("start_time") or None
     fs = fs_h
     t0 = t0_h if t0_h is not None else 0.0
@@ -557,10 +647,18 @@ def _plain_clocks(path: Path, lines: list[str]):
     skipped = {}
     values, kept = [], []
     for k in chan_idx:
-        v = _to_float(list(columns[k]), decimal, path, f"column {names[k]!r}")
         if _empty(columns[k]).all():
             skipped[names[k]] = "empty channel (no samples)"
             continue
+        try:
+            v = _to_float(list(columns[k]), decimal, path, f"column {names[k]!r}")
+        except FileFormatError:
+            v = _words_to_float(columns[k], decimal)
+            if v is None:
+                raise
+            if isinstance(v, str):
+                skipped[names[k]] = v
+                continue
         values.append(v)
         kept.append(k)
     meta_extra = {}
