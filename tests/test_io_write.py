@@ -177,3 +177,50 @@ def test_iso_time_with_an_impossible_offset_is_refused():
 
     with pytest.raises(ParameterError, match="UTC offset out of range"):
         iso_to_ns("2024-01-01T00:00:00+2500")
+
+
+@pytest.mark.parametrize("suffix", [".tdms", ".csv"])
+def test_round_trip_of_awkward_names_and_units(tmp_path, suffix):
+    """Separators of other CSV dialects, parentheses, unicode, an empty name.
+
+    (An empty unit reads back as "1": the readers normalise units, and "" is dimensionless.)
+    """
+    names = ["a;b", "a\tb", "Force (N)", "é/ü'x µ", ""]
+    units = ["V", "count", "N", "m/s^2", "1"]
+    rec = Recording(np.arange(15.0).reshape(5, 3).repeat([2, 2, 1], axis=1), fs=8.0,
+                    channels=names, units=units)
+    back = io.read(io.write(rec, tmp_path / f"n{suffix}"))
+    assert back.channels == tuple(names) and back.units == tuple(units)
+    np.testing.assert_array_equal(back.data, rec.data)
+
+
+@pytest.mark.parametrize("name, unit, match", [
+    (" pad", "V", "channel name ' pad' cannot be a CSV column name"),
+    ("time_s", "s", "channel name 'time_s' cannot be a CSV column name"),
+    ('say "x"', "V", "cannot be a CSV column name"),
+    ("c", "V,x", "unit 'V,x' of channel 'c' cannot be written"),
+    ("c", "a]b", "unit 'a]b' of channel 'c' cannot be written"),
+])
+def test_csv_refuses_names_it_cannot_give_back(tmp_path, name, unit, match):
+    rec = Recording(np.zeros((2, 1)), fs=1.0, channels=[name], units=[unit])
+    with pytest.raises(FileFormatError, match=match):
+        io.write(rec, tmp_path / "x.csv")
+    assert list(tmp_path.iterdir()) == []  # refused before any temporary file
+
+
+@pytest.mark.parametrize("suffix", [".tdms", ".csv"])
+def test_empty_recording_is_refused(tmp_path, suffix):
+    rec = Recording(np.empty((0, 2)), fs=2.0, channels=["a", "b"], units=["V", "V"])
+    with pytest.raises(ParameterError, match="has no samples"):
+        io.write(rec, tmp_path / f"e{suffix}")
+
+
+def test_format_argument_is_case_blind(tmp_path):
+    path = io.write(_rec(n=4), tmp_path / "x.dat", format="TDMS")
+    assert path.read_bytes()[:4] == b"TDSm"
+
+
+def test_csv_name_with_parentheses_and_no_unit_keeps_its_name(tmp_path):
+    rec = Recording(np.arange(3.0), fs=1.0, channels=["Gain (V)"], units=[""])
+    back = io.read(io.write(rec, tmp_path / "g.csv"))
+    assert back.channels == ("Gain (V)",) and back.units == ("1",)

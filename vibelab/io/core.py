@@ -302,7 +302,13 @@ def write(rec: Recording, path, *, format: str | None = None) -> Path:
     if not isinstance(rec, Recording):
         raise ParameterError(f"write needs a Recording, got {type(rec).__name__}")
     p = Path(path)
-    fmt = format or {".tdms": "tdms", ".csv": "csv", ".txt": "csv"}.get(p.suffix.lower())
+    if rec.n_samples == 0:
+        raise ParameterError(
+            "the recording has no samples; a file of it would not read back", path=p,
+            hint="write a recording with at least one sample",
+        )
+    fmt = (format.lower() if isinstance(format, str) else None) or {
+        ".tdms": "tdms", ".csv": "csv", ".txt": "csv"}.get(p.suffix.lower())
     if fmt == "tdms":
         return _tdms.write_tdms(rec, p)
     if fmt == "csv":

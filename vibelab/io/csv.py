@@ -781,11 +781,20 @@ def write_csv(rec: Recording, path) -> Path:
     """
     path = Path(path)
     check_target(rec, path)
-    for name in rec.channels:
-        if any(ch in name for ch in ",\n\r[]") or name.startswith("#"):
+    for name, unit in zip(rec.channels, rec.units, strict=True):
+        # what the reader could not give back exactly: separators, quotes, brackets,
+        # padding (trimmed on reading), a comment mark, the time column's own name
+        if (any(ch in name for ch in ',"\n\r[]') or name.startswith("#")
+                or name != name.strip() or name == "time_s"):
             raise FileFormatError(
                 f"channel name {name!r} cannot be a CSV column name", path=path,
-                hint="rename it (no commas, brackets or line breaks) or write TDMS",
+                hint="rename it (no commas, quotes, brackets, line breaks or padding, "
+                     "not 'time_s') or write TDMS",
+            )
+        if any(ch in unit for ch in ',"\n\r[]') or unit != unit.strip():
+            raise FileFormatError(
+                f"unit {unit!r} of channel {name!r} cannot be written in a CSV header",
+                path=path, hint="write TDMS, or a unit without commas, quotes or brackets",
             )
     meta = {k: v for k, v in rec.meta.items() if k not in READER_KEYS}
     if rec.meta.get("file_properties"):
@@ -796,8 +805,8 @@ def write_csv(rec: Recording, path) -> Path:
     if meta:
         lines.append(f"# meta: {to_json(meta)}")
     lines.append(f"# history: {to_json(list(rec.history))}")
-    head = ["time_s"] + [f"{n} [{u}]" if u else n
-                         for n, u in zip(rec.channels, rec.units, strict=True)]
+    # always "name [unit]" (also "[]"), so a name like "Force (N)" is not read as a unit
+    head = ["time_s"] + [f"{n} [{u}]" for n, u in zip(rec.channels, rec.units, strict=True)]
     lines.append(",".join(head))
     time = rec.time
     with atomic_output(path, "w") as fh:
