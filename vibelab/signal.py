@@ -199,6 +199,25 @@ def _numba_kernel():
         # Direct form II transposed cascade, the recursion of scipy's sosfilt.
         nsec = sos.shape[0]
         n = src.shape[0]
+        if nsec == 2:
+            # order 3-4 low/high-pass (the thesis's filter): states and coefficients in
+            # scalars (registers), the same operations in the same order
+            b00, b01, b02, a01, a02 = sos[0, 0], sos[0, 1], sos[0, 2], sos[0, 4], sos[0, 5]
+            b10, b11, b12, a11, a12 = sos[1, 0], sos[1, 1], sos[1, 2], sos[1, 4], sos[1, 5]
+            z00, z01, z10, z11 = z[0, 0], z[0, 1], z[1, 0], z[1, 1]
+            for idx in range(n):
+                i = n - 1 - idx if reverse else idx
+                v = src[i]
+                y = b00 * v + z00
+                z00 = b01 * v - a01 * y + z01
+                z01 = b02 * v - a02 * y
+                v = y
+                y = b10 * v + z10
+                z10 = b11 * v - a11 * y + z11
+                z11 = b12 * v - a12 * y
+                dst[i] = y
+            z[0, 0], z[0, 1], z[1, 0], z[1, 1] = z00, z01, z10, z11
+            return
         for idx in range(n):
             i = n - 1 - idx if reverse else idx
             v = src[i]
