@@ -102,3 +102,11 @@ def stepped_sweep(seed=0, fs=2000.0, levels=SWEEP_LEVELS, dwell=2.0,
     acc += noise * rng.standard_normal(omega.size)
     q = 2 * np.pi / counts_per_rev
     return acc, np.floor(theta / q) * q, omega
+
+
+def stepped_sweep_recording(seed=0, **kw) -> Recording:
+    """:func:`stepped_sweep` as a Recording with the commanded velocity."""
+    acc, angle, omega = stepped_sweep(seed, **kw)
+    return Recording(np.column_stack([acc, angle, omega]), kw.get("fs", 2000.0),
+                     ["accel_bearing_y", "screw_angle", "command_velocity"],
+                     ["m/s^2", "rad", "rad/s"], meta={"source": "synthetic stepped sweep"})

@@ -287,3 +287,48 @@ def test_order_peaks_find_a_whirl_the_level_misses():
     hit = [x for x in r.resonances if abs(x.velocity_rad_s / v_true - 1) < 0.03]
     assert len(hit) == 1 and hit[0].source == "order 1" and hit[0].order == 1.0
     assert any(lo < v_true < hi for lo, hi in r.avoid_bands_rad_s)
+
+
+def test_plateaus_of_a_command():
+    fs = 100.0
+    cmd = np.concatenate([np.zeros(50), np.full(100, 2.0), np.linspace(2, 4, 10),
+                          np.full(15, 4.0), np.full(100, 6.0)])
+    segs = es.plateaus(cmd, fs, min_dwell_s=0.2, settle_fraction=0.2)
+    # the zero hold and the 0.15 s hold at 4 rad/s are left out; 20 % settling dropped;
+    # the ramp's first sample still equals 2.0, so the first hold is 101 samples
+    assert [(s.start, s.stop) for s in segs] == [(70, 151), (195, 275)]
+    with pytest.raises(ParameterError, match="settle_fraction must be in"):
+        es.plateaus(cmd, fs, settle_fraction=1.0)
+    with pytest.raises(ParameterError, match="1-D array of at least 2"):
+        es.plateaus([1.0], fs)
+
+
+def test_sweep_resonances_on_stepped_sweep():
+    from modal_scenarios import SWEEP_LEVELS, stepped_sweep
+
+    acc, angle, cmd = stepped_sweep(2)
+    r = es.sweep_resonances(acc, angle, cmd, 2000.0, orders=(1,))
+    assert r.parameters["method"] == "plateaus"
+    assert r.speed_rad_s.size == SWEEP_LEVELS.size  # one point per plateau, ramps left out
+    np.testing.assert_allclose(r.speed_rad_s, SWEEP_LEVELS, rtol=2e-3)
+    v_true = 2 * math.pi * 35.0
+    hits = [x for x in r.resonances if abs(x.velocity_rad_s / v_true - 1) < 0.03]
+    assert len(hits) == 1
+    assert any(lo < v_true < hi for lo, hi in r.avoid_bands_rad_s)
+    # 1x dominates at the whirl, and its amplitude there is the largest of the sweep
+    assert hits[0].order == 1.0
+    with pytest.raises(ParameterError, match="only 0 plateaus"):
+        es.sweep_resonances(acc, angle, np.linspace(0, 1, acc.size), 2000.0)
+    with pytest.raises(ParameterError, match="same length"):
+        es.sweep_resonances(acc, angle[:-1], cmd, 2000.0)
+    with pytest.raises(ParameterError, match="threshold_db must be a positive"):
+        es.sweep_resonances(acc, angle, cmd, 2000.0, threshold_db=-1)
+
+
+def test_analyse_run_uses_plateaus_when_the_command_steps():
+    from modal_scenarios import stepped_sweep_recording
+
+    res = es.analyse_run(stepped_sweep_recording(0))
+    assert res.runup.parameters["method"] == "plateaus"
+    v = res.to_dict()["resonant_velocities_rad_s"]
+    assert any(abs(x / (2 * math.pi * 35.0) - 1) < 0.03 for x in v)

@@ -1037,7 +1037,10 @@ def analyse_run(
     -------
     RunAnalysis
         ``runup`` is None and ``note`` says why when the run has no encoder channel
-        or the shaft does not turn enough for order tracking.
+        or the shaft does not turn enough for order tracking. A run whose
+        ``command_velocity`` holds five or more plateaus (a stepped ``vibration_sweep``)
+        is analysed plateau by plateau (:func:`sweep_resonances`), any other by order
+        blocks (:func:`runup_resonances`).
     """
     predicted = None
     steps = 200
@@ -1079,12 +1082,17 @@ def analyse_run(
         ix = rec.channels.index(channels[0]) if len(channels) == 1 else \
             rec.channels.index(max(channels, key=lambda c: float(
                 np.std(rec.data[:, rec.channels.index(c)]))))
+        x, ang = rec.data[:, ix], rec.data[:, ia]
+        common = dict(threshold_db=threshold_db, orders=orders, predicted=predicted,
+                      tolerance=tolerance, steps_per_rev=steps, unit=rec.units[ix])
+        cmd = (rec.data[:, rec.channels.index("command_velocity")]
+               if "command_velocity" in rec.channels else None)
         try:
-            runup = runup_resonances(rec.data[:, ix], rec.data[:, ia], rec.fs,
-                                     threshold_db=threshold_db, orders=orders,
-                                     revs_per_block=revs_per_block, predicted=predicted,
-                                     tolerance=tolerance, steps_per_rev=steps,
-                                     unit=rec.units[ix])
+            if cmd is not None and len(plateaus(cmd, rec.fs)) >= 5:
+                runup = sweep_resonances(x, ang, cmd, rec.fs, **common)
+            else:
+                runup = runup_resonances(x, ang, rec.fs, revs_per_block=revs_per_block,
+                                         **common)
         except ParameterError as exc:
             note = f"no run-up analysis on {angle_name}: {exc.message}"
     return RunAnalysis(tuple(modes), estimates, runup, note, predicted, {
