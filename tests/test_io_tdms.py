@@ -336,3 +336,30 @@ def test_fs_that_is_not_a_rate_is_refused_at_the_boundary(tmp_path, bad):
         next(io.iter_chunks(path, group="Untimed", fs=bad))
     with pytest.raises(ParameterError, match=match):  # was a ZeroDivisionError for 0
         io.describe(path, fs=bad)
+
+
+def test_unreadable_file_is_a_file_error_not_a_crash(tmp_path, monkeypatch):
+    """Tests run as root (CI), where chmod 000 does not stop reading: make open() fail."""
+    path, _ = S.fragmented(tmp_path, 2)
+
+    def denied(*a, **k):
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(io.core, "open", denied, raising=False)
+    with pytest.raises(FileFormatError, match=r"cannot open the file \(Permission denied\)"):
+        io.read(path)
+    with pytest.raises(FileFormatError, match="cannot open the file"):
+        io.describe(path)
+
+
+def test_empty_tdms_file_says_it_is_empty(tmp_path):
+    path = tmp_path / "empty.tdms"
+    path.write_bytes(b"")
+    with pytest.raises(FileFormatError, match=r"no complete TDMS segment \(the file is empty\)"):
+        io.read(path)
+
+
+def test_missing_channel_in_a_file_of_several_clocks_is_a_channel_error(tmp_path):
+    path, _ = S.two_groups_rates_units(tmp_path)
+    with pytest.raises(ChannelError, match=r"no channel \['nope'\].*'Fast/disp'.*'Slow/speed'"):
+        io.read(path, channels=["disp", "nope"])

@@ -47,8 +47,14 @@ def file_format(path) -> str:
         raise FileFormatError("file not found", path=p, hint="check the path")
     if p.is_dir():
         raise FileFormatError("is a folder, not a data file", path=p)
-    with open(p, "rb") as fh:
-        head = fh.read(32)
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(32)
+    except OSError as exc:  # permissions, a device that fails: the user's to fix, no bug
+        raise FileFormatError(
+            f"cannot open the file ({exc.strerror or exc})", path=p,
+            hint="check that it exists and that you may read it",
+        ) from None
     if head[:4] in (b"TDSm", b"TDSh") or p.suffix.lower() in (".tdms", ".tdms_index"):
         return "tdms"
     if _text.is_labview_text(p) or p.suffix.lower() == ".lvm":

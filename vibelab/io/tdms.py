@@ -151,7 +151,7 @@ def scan_segments(path) -> TdmsScan:
     size = path.stat().st_size
     pos = 0
     count = 0
-    reason = None
+    reason = "the file is empty" if size == 0 else None
     with open(path, "rb") as fh:
         while pos < size:
             if size - pos < _LEAD_IN:
@@ -634,6 +634,12 @@ def _find_clock(clocks: Sequence[ClockInfo], group, channels, path) -> ClockInfo
         holding = [c for c in readable if all(n in c.channels for n in channels)]
         if len(holding) == 1:
             return holding[0]
+        known = {n for c in readable for n in c.channels}
+        missing = [n for n in channels if n not in known]
+        if missing and len(readable) > 1:
+            there = [f"{c.group}/{n}" if c.group else n for c in readable for n in c.channels]
+            raise ChannelError(f"the file has no channel {missing}", path=path,
+                               hint=f"channels are {there}")
     if len(readable) == 1:
         return readable[0]
     if not readable:
