@@ -363,3 +363,18 @@ def test_missing_channel_in_a_file_of_several_clocks_is_a_channel_error(tmp_path
     path, _ = S.two_groups_rates_units(tmp_path)
     with pytest.raises(ChannelError, match=r"no channel \['nope'\].*'Fast/disp'.*'Slow/speed'"):
         io.read(path, channels=["disp", "nope"])
+
+
+def test_read_all_fs_is_only_for_clocks_without_any_time_base(tmp_path):
+    """fs= fills in a group without time base; it must not be forced on a group whose clock
+    comes from its timestamp channel."""
+    path = tmp_path / "mixed_bases.tdms"
+    n = 50
+    times = np.datetime64("2022-02-02T02:02:02", "us") + np.arange(n) * np.timedelta64(1000, "us")
+    with TdmsWriter(path) as w:
+        w.write_segment([ChannelObject("Stamped", "time", times, {}),
+                         ChannelObject("Stamped", "v", np.arange(n, dtype=float), {}),
+                         ChannelObject("Untimed", "b", np.arange(7.0), {})])
+    recs = io.read_all(path, fs=4.0)
+    assert recs["Stamped"].fs == 1000.0 and recs["Untimed"].fs == 4.0
+    assert recs["Stamped"].meta["start_time"] == "2022-02-02T02:02:02Z"

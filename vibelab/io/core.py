@@ -236,17 +236,18 @@ def read_all(path, rig=None, *, fs=None) -> dict[str, Recording]:
     """
     fs = _check_fs(fs)
     rig = _rig(rig)
-    fmt, clocks, arrays, info = _clocks(path, with_timing=False)
-    out = {}
-    for clock in clocks:
-        if not clock.channels:
-            continue
-        rate_fs = fs if clock.fs is None else None
-        if fmt == "tdms":
-            rec = _tdms.read_tdms(path, group=clock.key, fs=rate_fs)
-        else:
-            rec = _read_clock(path, fmt, clock, arrays, info, list(clock.channels), rate_fs)
-        out[clock.key] = rig.apply(rec) if rig is not None else rec
+    if file_format(path) == "tdms":
+        out = _tdms.read_tdms_all(path, fs=fs)
+    else:
+        clocks, arrays, info = _text.text_clocks(path)
+        out = {}
+        for clock in clocks:
+            if clock.channels:
+                rate_fs = fs if clock.fs is None else None
+                out[clock.key] = _read_clock(path, "text", clock, arrays, info,
+                                             list(clock.channels), rate_fs)
+    if rig is not None:
+        out = {k: rig.apply(rec) for k, rec in out.items()}
     if not out:
         raise FileFormatError("the file holds no numeric channel with samples", path=path,
                               hint="see `vibelab info` for what it contains")

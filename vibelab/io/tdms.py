@@ -88,6 +88,7 @@ __all__ = [
     "scan_segments",
     "tdms_clocks",
     "read_tdms",
+    "read_tdms_all",
     "iter_tdms",
     "write_tdms",
 ]
@@ -821,6 +822,31 @@ def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
         start = max(0, min(int(start), stop))
         return _read_range(path, tdms, fh, clock, names, rate, file_info, history,
                            fs is not None, start, stop)
+
+
+def read_tdms_all(path, fs=None) -> dict[str, Recording]:
+    """Every clock of a TDMS file, ``{clock key: Recording}``, from one pass over its metadata.
+
+    ``fs`` [Hz] is used only for clocks without any time base (no ``wf_increment`` and no
+    uniform timestamp channel); such a clock without ``fs`` raises
+    :class:`~vibelab.errors.TimebaseError`.
+    """
+    with _opened(path) as (tdms, fh, _scan):
+        clocks = []
+        for g in tdms.groups():
+            clocks.extend(_group_clocks(tdms, g))
+        fprops, vmeta, history = _file_meta(tdms)
+        file_info = {"file_properties": fprops, "meta": vmeta}
+        out = {}
+        for clock in clocks:
+            if not clock.channels:
+                continue
+            given = fs if clock.fs is None else None
+            rate = _clock_rate(clock, given, path)
+            out[clock.key] = _read_range(path, tdms, fh, clock, list(clock.channels), rate,
+                                         file_info, history, given is not None, 0,
+                                         clock.n_samples)
+    return out
 
 
 def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=None, *,
