@@ -261,6 +261,11 @@ def test_select_cutoff_errors_and_plot(tmp_path):
         vs.select_cutoff(x[:10], 100.0)
     with pytest.raises(ParameterError, match="1-D"):
         vs.select_cutoff(np.zeros((100, 2)), 100.0)
+    with pytest.warns(UserWarning, match="never reaches the noise floor"):
+        odd = vs.select_cutoff(np.cumsum(x), 100.0, method="spectrum", floor_factor=1e-3)
+    assert odd.cutoff_hz == 45.0
+    # white noise is all noise: the residual is below the intercept from the lowest cutoff
+    assert vs.select_cutoff(x, 100.0).cutoff_hz == pytest.approx(100.0 / 400)
     sel = vs.select_cutoff(np.cumsum(x), 100.0)
     ax = sel.plot()
     ax.figure.savefig(tmp_path / "cut.png")

@@ -595,7 +595,7 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
             raise ParameterError(f"fit_range {fit_range} holds fewer than 2 candidate cutoffs")
         slope, icpt = np.polyfit(grid[sel], res[sel], 1)
         below = np.nonzero(res <= icpt)[0]
-        if below.size == 0:
+        if below.size == 0:  # pragma: no cover - R is non-increasing, so the top passes
             warnings.warn(
                 "residual never falls to the noise intercept; taking the highest candidate",
                 stacklevel=2,

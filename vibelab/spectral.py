@@ -525,12 +525,14 @@ def frf(x, y, fs, *, estimator="H1", nperseg=None, resolution_hz=None, noverlap=
     else:
         h = gyy / np.where(np.abs(gxy) > 0, np.conj(gxy), tiny)
     coh = np.abs(gxy) ** 2 / np.maximum(gxx * gyy, tiny)
+    step, nseg = _segments(x.size, nperseg, noverlap)
+    averages = _equivalent_averages(w, nseg, step)
     unit = f"({output_unit or '1'})/({input_unit or '1'})"
     return Spectrum(
         f, h, f"{output_channel}/{input_channel}", unit, "frf", estimator, _window_name(window),
         fs / nperseg,
         {"fs": fs, "n": x.size, "nperseg": nperseg, "noverlap": noverlap, "detrend": detrend,
-         "input_unit": input_unit, "output_unit": output_unit},
+         "input_unit": input_unit, "output_unit": output_unit, "averages": averages},
         coherence=np.clip(coh, 0.0, 1.0),
     )
 
