@@ -378,3 +378,73 @@ def test_read_all_fs_is_only_for_clocks_without_any_time_base(tmp_path):
     recs = io.read_all(path, fs=4.0)
     assert recs["Stamped"].fs == 1000.0 and recs["Untimed"].fs == 4.0
     assert recs["Stamped"].meta["start_time"] == "2022-02-02T02:02:02Z"
+
+
+# Every scenario function in tdms_scenarios, with how to read it: (make, fs for untimed
+# groups, whether vibelab truncates). The jittered timestamp file is refused (checked above).
+ALL_SCENARIOS = {
+    **{name: (make, None) for name, make in S.SCENARIOS.items()},
+    "no_time_base": (S.no_time_base, 4.0),
+    "truncated": (S.truncated, None),
+}
+
+
+def _numeric(channel) -> bool:
+    from nptdms import types
+
+    dt = channel.data_type
+    if len(channel) == 0 or dt in (types.String, types.TimeStamp):
+        return False
+    return dt is types.DaqMxRawData or (dt.nptype is not None and dt.nptype.kind in "biuf")
+
+
+@pytest.mark.parametrize("name", sorted(ALL_SCENARIOS))
+def test_every_scenario_against_plain_nptdms(tmp_path, name):
+    """Second implementation: TdmsFile.read + channel[:] * unit factor, and nptdms's own
+    time_track, on every scenario; no numeric channel may be dropped or read twice."""
+    make, fs = ALL_SCENARIOS[name]
+    path, _ = make(tmp_path)
+    scan = vtdms.scan_segments(path)
+    ref_path = path
+    if scan.truncated:  # nptdms reads a partial last chunk; compare the complete part
+        ref_path = tmp_path / "complete_part.tdms"
+        ref_path.write_bytes(path.read_bytes()[:scan.complete_end])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", io.TruncatedFileWarning)
+        recs = io.read_all(path, fs=fs)
+    ref = TdmsFile.read(ref_path)
+    seen = {}
+    for key, rec in recs.items():
+        group = rec.meta["group"]
+        for ch_name in rec.channels:
+            assert (group, ch_name) not in seen, f"{group}/{ch_name} in {key} and {seen}"
+            seen[(group, ch_name)] = key
+            ch = ref[group][ch_name]
+            unit = ch.properties.get("unit_string")
+            want = np.asarray(ch[:], dtype=np.float64) * io.core.normalize_unit(unit).factor
+            # one float multiplication on each side: exact
+            np.testing.assert_array_equal(rec[ch_name], want)
+            inc = ch.properties.get("wf_increment")
+            if inc is not None:
+                # the rate vibelab keeps is 1/wf_increment up to its rounding to float64
+                assert math.isclose(1.0 / rec.fs, inc, rel_tol=2**-52)
+                assert rec.t0 == ch.properties.get("wf_start_offset", 0.0)
+                track = ch.time_track() if "wf_start_offset" in ch.properties else None
+                if track is not None:
+                    # time_track is a linspace, rec.time t0 + k/fs: a few ulps of the span
+                    np.testing.assert_allclose(rec.time, track, rtol=0,
+                                               atol=8 * np.spacing(max(abs(track[-1]), 1.0)))
+                if "wf_start_time" in ch.properties and track is not None:
+                    first = ch.time_track(absolute_time=True, accuracy="ns")[0]
+                    start = np.datetime64(rec.meta["start_time"].rstrip("Z"), "ns")
+                    assert start + np.timedelta64(round(rec.t0 * 1e9), "ns") == first
+            elif fs is not None and group in ("Untimed",):
+                assert rec.fs == fs
+    for group in ref.groups():
+        for ch in group.channels():
+            if _numeric(ch):
+                assert (group.name, ch.name) in seen, f"{group.name}/{ch.name} dropped"
+            else:
+                skipped = [r.meta["skipped_channels"] for r in recs.values()
+                           if r.meta["group"] == group.name]
+                assert any(ch.name in s for s in skipped), f"{ch.name} neither read nor noted"
