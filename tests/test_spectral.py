@@ -8,6 +8,8 @@ matplotlib.use("Agg")
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy import signal as ss
 
 from vibelab import spectral as sp
@@ -402,3 +404,17 @@ def test_results_plot_and_frame(tmp_path):
     assert sp.frf(x, x, fs).plot() is not None
     with pytest.raises(ValueError):
         s.values[0] = 1.0  # read-only
+
+
+finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.lists(finite, min_size=16, max_size=400))
+def test_spectra_and_peaks_are_finite_for_finite_input(values):
+    x = np.array(values)
+    for spec in (sp.amplitude_spectrum(x, 100.0), sp.welch_psd(x, 100.0, nperseg=16)):
+        assert np.all(np.isfinite(spec.values))
+        for p in sp.find_peaks(spec):
+            assert math.isfinite(p.frequency_hz) and math.isfinite(p.amplitude)
+            assert p.damping_ratio is None or p.damping_ratio > 0
