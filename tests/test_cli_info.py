@@ -91,3 +91,12 @@ def test_info_fs_zero_is_a_one_line_error(tmp_path, capsys):
     assert main(["info", str(path), "--fs", "0"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "fs=0.0 is not a sample rate" in err
+
+
+def test_info_names_the_header_that_gave_the_rate(tmp_path, capsys):
+    p = tmp_path / "h.csv"
+    p.write_text("# fs_hz: 100\na\n1\n2\n3\n")
+    assert main(["info", str(p), "--json"]) == 0
+    rec = json.loads(capsys.readouterr().out)["recordings"][0]
+    assert rec["fs_hz"] == 100.0 and rec["duration_s"] == 0.03
+    assert rec["timing"]["source"] == "fs_hz header"

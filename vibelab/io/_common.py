@@ -51,7 +51,9 @@ class ClockInfo:
     fs: float | None  #: sample rate [Hz], None without a time base
     t0: float  #: time of the first sample [s]
     n_samples: int  #: samples per channel
-    start_time: str | None  #: absolute time of t0, ISO 8601 UTC, or None
+    #: absolute (UTC, ISO 8601) time of relative time 0, or None: sample k was taken at
+    #: ``start_time + t0 + k / fs`` (as nptdms's ``time_track(absolute_time=True)``)
+    start_time: str | None
     channel_properties: Mapping = field(default_factory=dict)
     group_properties: Mapping = field(default_factory=dict)
     skipped: Mapping = field(default_factory=dict)  #: {channel: why not read}

@@ -425,8 +425,9 @@ def describe(path, rig=None, fs=None) -> FileSummary:
         if c.timing is not None:
             timing = dict(c.timing)
         elif c.fs is not None:
-            timing = {"source": "wf_increment" if c.kind == "tdms" else "Delta_X header",
-                      "uniform": True, "fs_hz": c.fs}
+            source = {"tdms": "wf_increment", "lvm": "Delta_X header"}.get(c.kind,
+                                                                         "fs_hz header")
+            timing = {"source": source, "uniform": True, "fs_hz": c.fs}
         elif fs is not None:
             timing = {"source": "fs given", "uniform": True, "fs_hz": fs}
         else:

@@ -16,7 +16,9 @@ What a file's metadata means (domain-facts section 4.3, 4.4):
 * ``wf_start_offset`` is ``t0`` [s]; it may be missing (SignalExpress files), then
   ``t0 = 0`` (so ``time = t0 + k / fs`` still works where ``TdmsChannel.time_track``
   raises);
-* ``wf_start_time`` is the absolute time of ``t0`` (UTC), kept as an ISO 8601 string;
+* ``wf_start_time`` is the absolute time (UTC) of relative time 0, kept as an ISO 8601
+  string in ``meta["start_time"]``: sample ``k`` was taken at ``start_time + t0 + k / fs``
+  (as nptdms's ``time_track(absolute_time=True)``), so chunks keep the same start time;
 * ``wf_samples`` is **not** the channel length (DAQmx writes 1) and is never used;
 * ``unit_string`` is the unit, normalised to SI by :func:`vibelab.units.normalize_unit`;
 * ``NI_ChannelName`` (the DAQmx physical channel, ``"Dev1/ai0"``) is kept in the
