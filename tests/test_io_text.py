@@ -398,3 +398,96 @@ def test_plain_csv_text_and_bool_columns(tmp_path):
     p.write_text("time_s,v\n0,1\n0.5,x2\n1,3\n")
     with pytest.raises(FileFormatError, match=r"column 'v', row 2: 'x2' is not a number"):
         io.read(p)
+
+
+# ----------------------------------------------------------------------------- hand-made LVMs
+# Literal files in the layouts of real LabVIEW output (NI LVM spec; the files in
+# ladisk/lvm_read's data folder), with numbers of our own, each read by vibelab and by the
+# small independent parse below.
+_LVM_MULTI_E = (
+    "LabVIEW Measurement\t\nWriter_Version\t2\nReader_Version\t2\nSeparator\tTab\n"
+    "Decimal_Separator\t.\nMulti_Headings\tYes\nX_Columns\tMulti\nTime_Pref\tAbsolute\n"
+    "Operator\tbench\nDate\t2014/03/12\nTime\t14:05:00.25\n***End_of_Header***\t\n\t\n"
+    "Channels\t2\t\t\t\nSamples\t4\t\t4\t\nDate\t2014/03/12\t\t2014/03/12\t\n"
+    "Y_Unit_Label\tVolts\t\tg\t\nX_Dimension\tTime\t\tTime\t\n"
+    "X0\t0.0000000000000000E+0\t\t0.0000000000000000E+0\t\n"
+    "Delta_X\t1.953125E-5\t\t1.953125E-5\t\n***End_of_Header***\t\t\t\t\n"
+    "X_Value\tVoltage\tX_Value\tAcceleration\tComment\n"
+    "0.000000\t-0.035229\t0.000000\t0.532608\n1.953125E-5\t-0.034882\t1.953125E-5\t0.502991\n"
+    "3.906250E-5\t-0.034191\t3.906250E-5\t0.467541\n5.859375E-5\t-0.033000\t5.859375E-5\t0.4\n"
+)
+_LVM_V1_NO_DECIMAL = (  # LVM 1.0: no Decimal_Separator, ',' in the header time only
+    "LabVIEW Measurement\t\nWriter_Version\t0.92\nReader_Version\t1\nSeparator\tTab\n"
+    "Multi_Headings\tYes\nX_Columns\tMulti\nTime_Pref\tAbsolute\nDate\t2016/12/12\n"
+    "Time\t09:54:07,284627\n***End_of_Header***\t\n\t\nChannels\t2\t\t\t\n"
+    "Samples\t3\t\t3\t\nY_Unit_Label\tg\t\tmm\t\nX0\t0.0000000000000000E+0\t\t"
+    "0.0000000000000000E+0\t\nDelta_X\t0.000250\t\t0.000250\t\n***End_of_Header***\t\t\t\t\n"
+    "X_Value\tax\tX_Value\tdisp\tComment\n0.000000\t-0.008807\t0.000000\t1.5\n"
+    "0.000250\t-0.025979\t0.000250\t1.25\n0.000500\t-0.011987\t0.000500\t1.125\n"
+)
+_LVM_NO_X_DECIMAL_COMMA = (
+    "LabVIEW Measurement\t\nWriter_Version\t2\nReader_Version\t2\nSeparator\tTab\n"
+    "Decimal_Separator\t,\nMulti_Headings\tNo\nX_Columns\tNo\nTime_Pref\tRelative\n"
+    "Date\t2013/02/19\nTime\t09:51:39,1970510124996275989\n***End_of_Header***\t\n\t\n"
+    "Channels\t2\t\t\nSamples\t3\t3\t\nY_Unit_Label\tNewtons\tm/s^2\t\n"
+    "X0\t5,0000000000000000E-1\t5,0000000000000000E-1\t\nDelta_X\t3,906250E-5\t3,906250E-5\t\n"
+    "***End_of_Header***\t\t\t\nX_Value\tExcitation (Trigger)\tResponse (Trigger)\tComment\n"
+    "\t0,914018\t1,204792\n\t-0,5\t2,25\n\t0,125\t-3\n"
+)
+_LVM_COMMA_EMPTY_CHANNEL = (
+    "LabVIEW Measurement,\nWriter_Version,2\nReader_Version,2\nSeparator,Comma\n"
+    "Decimal_Separator,.\nMulti_Headings,No\nX_Columns,One\nTime_Pref,Relative\n"
+    "***End_of_Header***,\n,\nNotes,X values guaranteed valid only for Dev0/Ai0\n"
+    "Channels,3\nSamples,3,0,3\nDate,2016/08/11,1903/12/31,2016/08/11\n"
+    "Y_Unit_Label,Volts,Volts,mV\nX0,0.0000000000000000E+0,0.0000000000000000E+0,"
+    "0.0000000000000000E+0\nDelta_X,0.001000,1.000000,0.001000\n***End_of_Header***,,,,\n"
+    "X_Value,Dev0/Ai0,Untitled,Dev0/Ai1,Comment\n0.000000,-0.011923,,7.254639,OK\n"
+    "0.001000,-0.009206,,7.25,\n0.002000,-0.014640,,7.250977,LOST COMMUNICATION\n"
+)
+
+
+def _hand_parse(text: str):
+    """Independent minimal LVM parse: {channel: (values in file units, unit, Delta_X, X0)}."""
+    lines = text.splitlines()
+    sep = "," if "Separator,Comma" in lines[:6] else "\t"
+    dec = "," if f"Decimal_Separator{sep}," in lines else "."
+
+    def num(cell):
+        return float(cell.replace(",", ".")) if dec == "," else float(cell)
+
+    last_end = max(i for i, ln in enumerate(lines) if ln.startswith("***End_of_Header***"))
+    header = {ln.split(sep)[0]: ln.split(sep) for ln in lines[:last_end]}
+    heading = lines[last_end + 1].split(sep)
+    rows = [ln.split(sep) for ln in lines[last_end + 2:] if ln.strip()]
+    out = {}
+    for c, name in enumerate(heading):
+        if name in ("X_Value", "Comment"):
+            continue
+        cells = [r[c] if c < len(r) else "" for r in rows]
+        if not any(cells):
+            continue
+        out[name.strip()] = (np.array([num(x) for x in cells]), header["Y_Unit_Label"][c],
+                             num(header["Delta_X"][c]), num(header["X0"][c]))
+    return out
+
+
+@pytest.mark.parametrize("text", [_LVM_MULTI_E, _LVM_V1_NO_DECIMAL, _LVM_NO_X_DECIMAL_COMMA,
+                                  _LVM_COMMA_EMPTY_CHANNEL],
+                         ids=["multi-x-e-notation", "lvm1-no-decimal", "no-x-decimal-comma",
+                              "comma-empty-channel"])
+def test_lvm_variants_against_a_hand_parse(tmp_path, text):
+    path = tmp_path / "v.lvm"
+    path.write_bytes(text.replace("\n", "\r\n").encode())  # LabVIEW writes CR-LF
+    ref = _hand_parse(text)
+    rec = io.read(path)
+    assert rec.channels == tuple(ref)
+    for name, (values, unit, dx, x0) in ref.items():
+        conv = io.core.normalize_unit(unit)
+        # one multiplication by the unit factor on each side: exact
+        np.testing.assert_array_equal(rec[name], values * conv.factor)
+        assert rec.unit(name) == conv.unit
+        # the X column (where there is one) agrees with Delta_X, so the rate is 1 / Delta_X
+        assert rec.fs == 1.0 / dx and rec.t0 == x0
+    if text is _LVM_COMMA_EMPTY_CHANNEL:
+        assert rec.meta["skipped_channels"] == {"Untitled": "empty channel (no samples)"}
+        assert rec.meta["comments"] == {0: "OK", 2: "LOST COMMUNICATION"}
