@@ -167,7 +167,7 @@ def test_spectrum_errors_exit_2_with_one_line(lvm_run, rig, capsys):
 # ----------------------------------------------------------------- velocity command
 @pytest.mark.parametrize("method", ["central", "savgol", "encoder"])
 def test_velocity_json_and_written_recording(tdms_run, rig, capsys, tmp_path, method):
-    out = tmp_path / f"vel_{method}.csv"
+    out = tmp_path / (f"vel_{method}" + (".tdms" if method == "encoder" else ".csv"))
     code = main(["velocity", str(tdms_run), "--channel", "motor_angle", "--rig", str(rig),
                  "--method", method, "--out", str(out), "--json"])
     assert code == 0
