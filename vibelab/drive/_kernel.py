@@ -170,7 +170,8 @@ O_EFR = 15
 O_EKIN = 16
 O_ESTO = 17
 O_IDX = 18
-N_O = 19
+O_Q = 19
+N_O = 20
 
 
 def _forces_py(p, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, csc, cax):
@@ -486,6 +487,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                 out[row, O_OMS] = oms
                 out[row, O_XC] = xc
                 out[row, O_VC] = vc
+                out[row, O_Q] = q
                 ekin += 0.5 * js * oms * oms + 0.5 * mc * vc * vc
                 tw = th - ths
                 dl = gam * ths - (xc - x0)

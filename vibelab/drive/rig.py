@@ -645,11 +645,6 @@ class DriveState:
         v = float(self.values[_STATE_NAMES.index("_stall")])
         return None if math.isnan(v) else v
 
-    @property
-    def commanded_angle(self) -> float:
-        """Not stored: ``microstep_index * microstep angle``; see :meth:`commanded`."""
-        raise AttributeError("use state.commanded(params)")
-
     def commanded(self, params: DriveParams) -> float:
         """Commanded motor angle ``microstep_index * params.microstep_angle_rad``. [rad]"""
         return self.microstep_index * params.microstep_angle_rad
@@ -708,14 +703,16 @@ class DriveState:
 _ARRAYS = ("t", "motor_angle", "motor_velocity", "commanded_angle", "commanded_microsteps",
            "phase_a_current", "phase_b_current", "phase_a_voltage", "phase_b_voltage",
            "motor_torque", "screw_angle", "screw_velocity", "carriage_position",
-           "carriage_velocity", "accel_structure", "energy_electrical", "energy_copper",
-           "energy_friction", "energy_kinetic", "energy_stored")
+           "carriage_velocity", "lateral_displacement", "accel_structure",
+           "energy_electrical", "energy_copper", "energy_friction", "energy_kinetic",
+           "energy_stored")
 
 _UNITS = {"t": "s", "motor_angle": "rad", "motor_velocity": "rad/s", "commanded_angle": "rad",
           "commanded_microsteps": "step", "phase_a_current": "A", "phase_b_current": "A",
           "phase_a_voltage": "V", "phase_b_voltage": "V", "motor_torque": "N m",
           "screw_angle": "rad", "screw_velocity": "rad/s", "carriage_position": "m",
-          "carriage_velocity": "m/s", "accel_structure": "m/s^2", "energy_electrical": "J",
+          "carriage_velocity": "m/s", "lateral_displacement": "m", "accel_structure": "m/s^2",
+          "energy_electrical": "J",
           "energy_copper": "J", "energy_friction": "J", "energy_kinetic": "J",
           "energy_stored": "J"}
 
@@ -732,10 +729,12 @@ class Trajectory:
     switching chopper), ``motor_torque`` [N m] (electromagnetic incl. detent), and for
     ``system="drive"`` ``screw_angle``, ``screw_velocity``, ``carriage_position`` [m]
     (nut distance from the motor-end bearing), ``carriage_velocity`` [m/s] (``None``
-    for the motor alone). ``accel_structure`` [m/s^2] is the true structural
-    acceleration at the bearing accelerometer (whirl + the motor's reaction; motor
-    alone: reaction only). Energies [J], cumulative since the first state of the
-    chain (``DriveState.at_rest``): ``energy_electrical`` (``int v i``),
+    for the motor alone), and ``lateral_displacement`` [m] (the first bending mode's
+    modal coordinate: the screw's whirl deflection at its antinode).
+    ``accel_structure`` [m/s^2] is the true structural acceleration at the bearing
+    accelerometer (whirl + the motor's reaction; motor alone: reaction only).
+    Energies [J], cumulative since the first state of the chain
+    (``DriveState.at_rest``): ``energy_electrical`` (``int v i``),
     ``energy_copper`` (``int R i^2``), ``energy_friction`` (every mechanical loss and
     the load's work), and instantaneous ``energy_kinetic`` and ``energy_stored``
     (magnetic, detent and elastic potential).
@@ -761,6 +760,7 @@ class Trajectory:
     screw_velocity: np.ndarray | None
     carriage_position: np.ndarray | None
     carriage_velocity: np.ndarray | None
+    lateral_displacement: np.ndarray | None
     accel_structure: np.ndarray
     energy_electrical: np.ndarray
     energy_copper: np.ndarray
@@ -999,7 +999,8 @@ def simulate(params: DriveParams, schedule: StepSchedule, t_end: float, *,
     t_arr.flags.writeable = False
     drive = {}
     for name, c in (("screw_angle", K.O_THS), ("screw_velocity", K.O_OMS),
-                    ("carriage_position", K.O_XC), ("carriage_velocity", K.O_VC)):
+                    ("carriage_position", K.O_XC), ("carriage_velocity", K.O_VC),
+                    ("lateral_displacement", K.O_Q)):
         drive[name] = col(c) if is_drive else None
     return Trajectory(
         params=params, chopper=chopper, fs_out=fs_out, dt=dt, t_start=t0, t_end=t_stop,
