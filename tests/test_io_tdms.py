@@ -20,6 +20,7 @@ from vibelab.io import tdms as vtdms
 from vibelab.io.rig import THESIS_RIG_TOML, thesis_rig
 
 ROOT = Path(__file__).resolve().parents[1]
+_RPM = 2 * math.pi / 60
 EXAMPLE = ROOT / "data" / "example" / "run.tdms"
 RIG = ROOT / "data" / "rig.toml"
 
@@ -448,3 +449,30 @@ def test_every_scenario_against_plain_nptdms(tmp_path, name):
                 skipped = [r.meta["skipped_channels"] for r in recs.values()
                            if r.meta["group"] == group.name]
                 assert any(ch.name in s for s in skipped), f"{ch.name} neither read nor noted"
+
+
+def _rpm_file(tmp_path, unit_string):
+    path = tmp_path / f"rpm_{unit_string or 'none'}.tdms"
+    props = {"wf_increment": 0.5, **({"unit_string": unit_string} if unit_string else {})}
+    with TdmsWriter(path) as w:
+        w.write_segment([ChannelObject("G", "vel", np.array([60.0, 120.0]), props)])
+    rig = io.rig.parse_rig('[rig]\nname = "t"\n[channels.command_velocity]\n'
+                           'source = "G/vel"\nkind = "direct"\nunit = "rpm"\n')
+    return path, rig
+
+
+def test_direct_rig_channel_without_file_unit_is_converted_once(tmp_path):
+    path, rig = _rpm_file(tmp_path, None)
+    rec = io.read(path, rig=rig)
+    # 60 rpm = 2 pi rad/s; one multiplication by 2 pi / 60 on each side: exact
+    np.testing.assert_array_equal(rec["command_velocity"], np.array([60.0, 120.0]) * _RPM)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "vibelab/io/rig.py (lead's): ChannelSpec.scale ignores the file unit for kind='direct', "
+    "so a file unit_string 'rpm' is converted by the reader and again by the rig; "
+    "remove this marker with the fix"))
+def test_direct_rig_channel_with_the_same_file_unit_is_converted_once(tmp_path):
+    path, rig = _rpm_file(tmp_path, "rpm")
+    rec = io.read(path, rig=rig)
+    np.testing.assert_array_equal(rec["command_velocity"], np.array([60.0, 120.0]) * _RPM)
