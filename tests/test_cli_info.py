@@ -69,7 +69,9 @@ def test_info_timing_of_a_time_column(tmp_path, capsys):
 def test_info_truncated_file_notes_it(tmp_path, capsys):
     path, _ = S.truncated(tmp_path)
     assert main(["info", str(path)]) == 0
-    assert "note: " in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "note: " in out and "read the first 2 complete segment(s)" in out
+    assert "[G]  1 Hz, 16 samples" in out  # the two complete segments
 
 
 def test_info_errors_are_one_line_exit_2(tmp_path, capsys):

@@ -4,6 +4,7 @@ error paths, truncation, chunked and subset reading, rig mapping."""
 from __future__ import annotations
 
 import math
+import struct
 import warnings
 from pathlib import Path
 
@@ -476,3 +477,41 @@ def test_direct_rig_channel_with_the_same_file_unit_is_converted_once(tmp_path):
     path, rig = _rpm_file(tmp_path, "rpm")
     rec = io.read(path, rig=rig)
     np.testing.assert_array_equal(rec["command_velocity"], np.array([60.0, 120.0]) * _RPM)
+
+
+def test_more_tdms_error_paths(tmp_path, monkeypatch):
+    import io as pyio
+
+    # metadata that nptdms cannot parse inside a complete segment
+    bad_meta = S.segment(S.TOC_META | S.TOC_RAW | S.TOC_NEW_OBJ,
+                         [S.obj(S.ch("G", "x"), struct.pack("<I", 12345))], b"")
+    path = tmp_path / "meta.tdms"
+    path.write_bytes(bad_meta)
+    with pytest.raises(FileFormatError, match="cannot read the TDMS metadata"):
+        io.read(path)
+    # the bytes of a contiguous channel end early (the fast reader's own check)
+    with pytest.raises(FileFormatError, match="the data ends 8 bytes early"):
+        vtdms._readinto_exact(pyio.BytesIO(bytes(8)), memoryview(bytearray(16)), path)
+    # nptdms gives fewer values than asked (DAQmx data goes through nptdms)
+    daqmx, _ = S.daqmx_raw(tmp_path)
+    import nptdms
+
+    real = nptdms.TdmsChannel.read_data
+    monkeypatch.setattr(nptdms.TdmsChannel, "read_data",
+                        lambda self, *a, **k: real(self, *a, **k)[:-1])
+    with pytest.raises(FileFormatError, match=r"channel 'ai0' gave 3 of 4 samples at 0"):
+        io.read(daqmx)
+
+
+def test_files_without_numbers_folders_and_empty_channel_lists(tmp_path):
+    path = tmp_path / "words.tdms"
+    with TdmsWriter(path) as w:
+        w.write_segment([ChannelObject("G", "label", np.array(["a", "b"]), {})])
+    with pytest.raises(FileFormatError, match="holds no numeric channel with samples"):
+        io.read(path)
+    with pytest.raises(FileFormatError, match="holds no numeric channel with samples"):
+        io.read_all(path)
+    with pytest.raises(FileFormatError, match="is a folder, not a data file"):
+        io.read(tmp_path)
+    with pytest.raises(ParameterError, match="channels= is empty"):
+        io.read(EXAMPLE, channels=[])

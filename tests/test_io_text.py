@@ -136,6 +136,10 @@ def test_lvm_channel_on_its_own_clock(tmp_path):
     path = lvm(tmp_path / "s.lvm", [list(a), slow], samples=[40, 10])
     recs = io.read_all(path)
     assert len(recs) == 2
+    fast, sparse = (recs[k] for k in sorted(recs, key=lambda k: -recs[k].n_samples))
+    np.testing.assert_array_equal(fast["ch0"], a)
+    assert sparse.channels == ("ch1",) and sparse.n_samples == 10
+    np.testing.assert_array_equal(sparse["ch1"], np.arange(0.0, 40.0, 4.0))
     with pytest.raises(TimebaseError, match="2 clocks"):
         io.read(path)
 
@@ -235,6 +239,7 @@ def test_plain_csv_semicolon_decimal_comma_and_unit_row(tmp_path):
     path.write_text("time;Kraft\ns;Newtons\n0,000;1,5\n0,010;2,5\n0,020;3,5\n")
     rec = io.read(path)
     np.testing.assert_array_equal(rec["Kraft"], [1.5, 2.5, 3.5])
+    # 3 times printed exactly to 3 decimals: the least-squares rate is off by rounding only
     assert rec.unit("Kraft") == "N" and rec.fs == pytest.approx(100.0, rel=1e-12)
 
 
@@ -491,3 +496,18 @@ def test_lvm_variants_against_a_hand_parse(tmp_path, text):
     if text is _LVM_COMMA_EMPTY_CHANNEL:
         assert rec.meta["skipped_channels"] == {"Untitled": "empty channel (no samples)"}
         assert rec.meta["comments"] == {0: "OK", 2: "LOST COMMUNICATION"}
+
+
+def test_lvm_more_error_paths(tmp_path):
+    path = lvm(tmp_path / "x.lvm", [[1.0, 2.0, 3.0]])
+    text = path.read_text()
+    # a time cell missing from the X column
+    path.write_text(text.replace("\n0.001000\t", "\n\t", 1))
+    with pytest.raises(FileFormatError, match="X_Value column has empty cells"):
+        io.read(path)
+    # a second segment with other channels
+    one = lvm(tmp_path / "a.lvm", [[1.0, 2.0]], names=["A"]).read_text()
+    two = lvm(tmp_path / "b.lvm", [[1.0, 2.0]], names=["B"]).read_text()
+    path.write_text(one + two.partition("***End_of_Header***\t\n\n")[2])
+    with pytest.raises(FileFormatError, match="segments of the file have different channels"):
+        io.read(path)

@@ -209,7 +209,6 @@ def _split(line: str, sep: str) -> list[str]:
 
 
 def _parse_lvm(path: Path, lines: list[str]):
-    first = lines[0].lstrip("\ufeff")
     sep = "\t"
     for ln in lines[:30]:
         if ln.startswith("Separator"):
@@ -233,8 +232,6 @@ def _parse_lvm(path: Path, lines: list[str]):
             hint="the file is cut or not a LabVIEW measurement file",
         )
     i += 1
-    if not first.startswith(LVM_TAG):
-        raise FileFormatError("not a LabVIEW measurement file", path=path)
     decimal = file_props.get("Decimal_Separator", ".") or "."
     if decimal not in (".", ","):
         decimal = "."
