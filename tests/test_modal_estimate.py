@@ -332,3 +332,14 @@ def test_analyse_run_uses_plateaus_when_the_command_steps():
     assert res.runup.parameters["method"] == "plateaus"
     v = res.to_dict()["resonant_velocities_rad_s"]
     assert any(abs(x / (2 * math.pi * 35.0) - 1) < 0.03 for x in v)
+
+
+def test_tones_are_not_modes():
+    # a pure sine on top of the modes (an excitation line) is set apart as a tone
+    _, y = multimode_response(0)
+    t = np.arange(y.size) / FS
+    est = es.estimate_modes(y + 0.5 * np.sin(2 * np.pi * 180.0 * t), FS)
+    assert len(est) == len(MODES)
+    assert all(abs(m.frequency_hz - 180.0) > 1 for m in est.modes)
+    assert [round(m.frequency_hz, 1) for m in est.tones] == [180.0]
+    assert est.tones[0].kind == "tone" and est.tones[0].damping_ratio is None

@@ -111,13 +111,15 @@ def _modes(args) -> int:
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
-    print(f"{args.path}: {len(doc['modes'])} mode(s)")
+    tones = sum(len(e.tones) for e in result.estimates.values())
+    print(f"{args.path}: {len(doc['modes'])} mode(s), {tones} tone(s) set apart")
     for mode in doc["modes"]:
         zeta = mode["damping_ratio"]
         z = "  n/a" if zeta is None else f"{zeta:.4f}"
         print(f"  {mode['frequency_hz']:9.2f} Hz  damping {z}  {mode['kind']}")
     if result.runup is not None:
-        v = ", ".join(f"{x:.1f}" for x in doc["resonant_velocities_rad_s"]) or "none"
+        v = ", ".join(f"{r.velocity_rad_s:.1f} ({r.kind}, {r.source})"
+                      for r in result.runup.resonances) or "none"
         print(f"resonant velocities [rad/s]: {v}")
         b = ", ".join(f"[{lo:.1f}, {hi:.1f}]" for lo, hi in doc["avoid_bands_rad_s"])
         print(f"avoid bands [rad/s] (level > baseline + {args.threshold_db:g} dB): "

@@ -91,6 +91,7 @@ class ModalEstimate:
     spectrum: sp.Spectrum  #: PSD or FRF that was searched
     peaks: sp.Peaks  #: raw peaks from :func:`vibelab.spectral.find_peaks`
     parameters: Mapping = field(default_factory=dict)
+    tones: tuple = ()  #: peaks narrower than the resolution (kind "tone"), not modes
 
     def __post_init__(self):
         object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
@@ -318,6 +319,18 @@ def _fit_mode(freq, power, f0, zeta0, resolution):
 
 
 # --------------------------------------------------------------------------- modes
+def _bins_above_half(power, k):
+    """Number of contiguous bins around bin k whose power exceeds power[k] / 2."""
+    half = 0.5 * power[k]
+    lo = k
+    while lo > 0 and power[lo - 1] > half:
+        lo -= 1
+    hi = k
+    while hi < power.size - 1 and power[hi + 1] > half:
+        hi += 1
+    return hi - lo + 1
+
+
 def estimate_modes(
     x,
     fs: float,
@@ -332,6 +345,7 @@ def estimate_modes(
     min_prominence_db: float = 6.0,
     exclude=None,
     fit: bool = True,
+    tone_bandwidth_bins: int = 2,
     channel: str = "",
     unit: str = "",
     input_unit: str = "",
@@ -361,13 +375,20 @@ def estimate_modes(
     fit : bool
         Refine each peak by a single-mode fit (recommended); False keeps the half-power
         estimates of :func:`vibelab.spectral.find_peaks`.
+    tone_bandwidth_bins : int
+        A peak whose half-power bandwidth :func:`~vibelab.spectral.find_peaks` could not
+        resolve and that has no more than this many contiguous bins above half its
+        power is a tone (a drive excitation line, mains), not a mode: a Hann window's
+        main lobe is 1.4 bins wide at half power. So is a peak whose fitted bandwidth
+        ``2 zeta f_n`` is under 1.5 resolutions. Tones go to ``tones``. [1]
     channel, unit, input_unit : str
         Carried into the result.
 
     Returns
     -------
     ModalEstimate
-        Modes ascending in frequency, ``kind="unclassified"``.
+        Modes ascending in frequency, ``kind="unclassified"`` (the ``n_modes``
+        strongest), and the tones set apart.
 
     Notes
     -----
@@ -388,11 +409,15 @@ def estimate_modes(
                             channel=channel, unit=unit)
         power = spec.values
     peaks = sp.find_peaks(spec, fmin=fmin, fmax=fmax, min_snr_db=min_snr_db,
-                          min_prominence_db=min_prominence_db, exclude=exclude,
-                          n_peaks=n_modes)
-    modes = []
+                          min_prominence_db=min_prominence_db, exclude=exclude)
+    modes, tones = [], []
     for p in peaks:
         f_n, zeta, amp = p.frequency_hz, p.damping_ratio, p.amplitude
+        if zeta is None and _bins_above_half(power, p.index) <= tone_bandwidth_bins:
+            # unresolved and no wider than a window's main lobe: a tone (an excitation
+            # line of the drive, mains), not a mode whose damping could be measured
+            tones.append(Mode(f_n, None, amp, "tone", channel))
+            continue
         if fit:
             z0 = zeta if zeta is not None else 3.0 * spec.resolution / max(f_n, 1e-12)
             got = _fit_mode(spec.frequencies, power, f_n, min(max(z0, 1e-4), 0.3),
@@ -400,13 +425,20 @@ def estimate_modes(
             if got is not None:
                 f_n, zeta, peak_power = got
                 amp = peak_power if spec.is_power else math.sqrt(peak_power)
+                if 2.0 * zeta * f_n < 1.5 * spec.resolution:
+                    tones.append(Mode(f_n, None, amp, "tone", channel))  # fitted as a line
+                    continue
         modes.append(Mode(f_n, zeta, amp, "unclassified", channel))
+    modes.sort(key=lambda m: -m.amplitude)
+    if n_modes is not None:
+        modes = modes[: int(n_modes)]
     modes.sort(key=lambda m: m.frequency_hz)
     return ModalEstimate(tuple(modes), spec, peaks, {
         "fs": float(fs), "source": "frf" if input is not None else "psd", "fit": fit,
         "resolution_hz": spec.resolution, "fmin": fmin, "fmax": fmax,
         "min_snr_db": min_snr_db, "min_prominence_db": min_prominence_db,
-    })
+        "tone_bandwidth_bins": tone_bandwidth_bins,
+    }, tuple(sorted(tones, key=lambda m: m.frequency_hz)))
 
 
 # --------------------------------------------------------------------------- classification
@@ -464,7 +496,7 @@ def classify_frequency(frequency_hz: float, predicted, tolerance: float = 0.1) -
 
 
 def classify_velocity(velocity_rad_s: float, frequency_hz: float | None, predicted,
-                      tolerance: float = 0.1, steps_per_rev: int = 200) -> str:
+                      tolerance: float = 0.1) -> str:
     """Which predicted mode a resonance met at a shaft speed in a run-up is.
 
     Parameters
@@ -477,29 +509,30 @@ def classify_velocity(velocity_rad_s: float, frequency_hz: float | None, predict
         None gives "unclassified".
     tolerance : float
         Relative distance accepted. [1]
-    steps_per_rev : int
-        Full steps per revolution, for the full-step excitation frequency.
 
     Returns
     -------
     str
         ``"lateral_critical_speed"`` when the speed is a whirl speed of the screw
         (1x unbalance at a bending mode); ``"motor_resonance"`` when the full-step rate
-        or a sub-harmonic of it meets the rotor's natural frequency; ``"axial"`` /
-        ``"torsional"`` when the full-step rate or the vibration frequency falls in their
-        predicted range; otherwise :func:`classify_frequency` of ``frequency_hz``
-        (``"lateral"`` for a bending mode excited by a higher order), else
-        ``"structural"``.
+        (steps/rev x rev/s) or a sub-harmonic of it meets the rotor's natural
+        frequency (the predicted velocities of
+        :func:`vibelab.modal.theory.motor_resonant_velocities`); otherwise
+        :func:`classify_frequency` of ``frequency_hz`` (``"lateral"``, ``"axial"``,
+        ``"torsional"`` when the vibration frequency matches), else ``"structural"``.
+
+    Notes
+    -----
+    Axial and torsional modes are not matched by the full-step rate alone: their
+    predictions span a factor of three over the nut positions, so almost any speed in
+    the operating range would match; they need the measured vibration frequency.
     """
     if predicted is None:
         return "unclassified"
     v = abs(float(velocity_rad_s))
-    step_rate = v * steps_per_rev / (2.0 * math.pi)
     cands = {
         "lateral_critical_speed": _near(v, predicted.critical_speeds_rad_s),
         "motor_resonance": _near(v, predicted.motor_resonant_velocities_rad_s),
-        "axial": _in_range(step_rate, predicted.axial_frequencies_hz),
-        "torsional": _in_range(step_rate, predicted.torsional_frequencies_hz[:, 1:]),
     }
     kind, dist = min(cands.items(), key=lambda kv: kv[1])
     if dist <= tolerance:
@@ -571,7 +604,6 @@ def runup_resonances(
     min_speed: float | None = None,
     predicted=None,
     tolerance: float = 0.1,
-    steps_per_rev: int = 200,
     merge_tolerance: float = 0.005,
     merge_gap: float = 0.02,
     order_peaks: bool = False,
@@ -611,8 +643,6 @@ def runup_resonances(
         For the classification (:func:`classify_velocity`).
     tolerance : float
         Classification tolerance. [1]
-    steps_per_rev : int
-        Full steps per revolution (classification).
     merge_tolerance : float
         Blocks whose speeds differ by less than this fraction are one point (median
         level): the plateaus of a stepped sweep become one point each, a continuous
@@ -678,7 +708,7 @@ def runup_resonances(
         order_snr_db=order_snr_db, order_peaks=order_peaks,
         baseline_fraction=baseline_fraction, baseline_percentile=baseline_percentile,
         baseline_level=baseline_level, merge_gap=merge_gap, predicted=predicted,
-        tolerance=tolerance, steps_per_rev=steps_per_rev)
+        tolerance=tolerance)
     return RunupResult(
         speed, level, base, res.orders, amps, resonances, bands, float(threshold_db), unit,
         {"fs": float(fs), "method": "order blocks", "revs_per_block": revs_per_block,
@@ -753,7 +783,7 @@ def _union(bands):
 def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_db,
                 order_peaks, baseline_fraction,
                 baseline_percentile, baseline_level, merge_gap, predicted, tolerance,
-                steps_per_rev, min_points=2):
+                min_points=2):
     """Baseline, resonances and avoid bands from level and order curves against speed.
 
     The overall level is searched first. With ``order_peaks`` each tracked order is
@@ -786,7 +816,7 @@ def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_d
         k, v = _peak_speed(speed, level_db, i, j)
         order = float(orders[int(np.argmax(amps[k]))]) if amps.shape[1] else None
         freq = None if order is None else order * v / (2 * math.pi)
-        kind = classify_velocity(v, freq, predicted, tolerance, steps_per_rev)
+        kind = classify_velocity(v, freq, predicted, tolerance)
         resonances.append(Resonance(v, float(excess[k]), order, freq, kind, "level"))
         bands.append((lo, hi))
     for m, order in enumerate(np.atleast_1d(orders) if order_peaks else ()):
@@ -810,7 +840,7 @@ def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_d
             if any(b[0] <= v <= b[1] for b in bands):
                 continue
             freq = float(order) * v / (2 * math.pi)
-            kind = classify_velocity(v, freq, predicted, tolerance, steps_per_rev)
+            kind = classify_velocity(v, freq, predicted, tolerance)
             resonances.append(Resonance(v, float(ex[k]), float(order), freq, kind,
                                         f"order {order:g}"))
             bands.append((lo, hi))
@@ -868,7 +898,6 @@ def sweep_resonances(
     baseline_level: float | None = None,
     predicted=None,
     tolerance: float = 0.1,
-    steps_per_rev: int = 200,
     merge_tolerance: float = 0.005,
     merge_gap: float = 0.02,
     order_peaks: bool = True,
@@ -951,7 +980,7 @@ def sweep_resonances(
         order_peaks=order_peaks, baseline_fraction=baseline_fraction,
         baseline_percentile=baseline_percentile, baseline_level=baseline_level,
         merge_gap=merge_gap, predicted=predicted, tolerance=tolerance,
-        steps_per_rev=steps_per_rev, min_points=1)
+        min_points=1)
     return RunupResult(
         speed, level, base, orders_arr, amps, resonances, bands, float(threshold_db), unit,
         {"fs": float(fs), "method": "plateaus", "n_plateaus": len(segs),
@@ -1017,7 +1046,7 @@ def analyse_run(
         angle (``screw_angle`` or ``motor_angle``, rad).
     rig : vibelab.io.rig.Rig, optional
         For classification against :func:`vibelab.modal.theory.drive_modes` (needs a
-        ``[screw]``; a rig without one classifies nothing) and the motor's steps/rev.
+        ``[screw]``; a rig without one classifies nothing).
     threshold_db : float
         Avoid-band threshold over the baseline. [dB]
     accel_channels : str or sequence of str, optional
@@ -1043,10 +1072,7 @@ def analyse_run(
         blocks (:func:`runup_resonances`).
     """
     predicted = None
-    steps = 200
     if rig is not None:
-        if rig.motor is not None:
-            steps = rig.motor.steps_per_rev
         if rig.screw is not None:
             from .theory import drive_modes
 
@@ -1084,7 +1110,7 @@ def analyse_run(
                 np.std(rec.data[:, rec.channels.index(c)]))))
         x, ang = rec.data[:, ix], rec.data[:, ia]
         common = dict(threshold_db=threshold_db, orders=orders, predicted=predicted,
-                      tolerance=tolerance, steps_per_rev=steps, unit=rec.units[ix])
+                      tolerance=tolerance, unit=rec.units[ix])
         cmd = (rec.data[:, rec.channels.index("command_velocity")]
                if "command_velocity" in rec.channels else None)
         try:
