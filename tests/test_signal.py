@@ -206,6 +206,9 @@ def test_residual_curve_matches_time_domain_filtering_and_noise_intercept():
     direct = [math.sqrt(np.mean((x - vs.butter_filter(x, fs, fc))[inner] ** 2)) for fc in grid]
     # Parseval with |H|^4 vs time-domain filtfilt away from its edge transients: 2 %
     np.testing.assert_allclose(sel.residuals, direct, rtol=0.02)
+    banded = vs.select_cutoff(x, fs, cutoffs=grid, fit_range=(20.0, 100.0), max_bins=1000)
+    # 1000 bands of 0.5 Hz: the |H|^2 change across a band is < 1 % at fc = 5 Hz
+    np.testing.assert_allclose(banded.residuals, sel.residuals, rtol=0.01)
     auto = vs.select_cutoff(x, fs)
     # the intercept estimates the noise RMS (0.05) within 20 % (Winter's line is
     # an approximation: R^2 = sigma^2 (1 - 2 fc / fs) is not straight)

@@ -501,7 +501,7 @@ class CutoffSelection:
 
 def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=None,
                   counts_per_rev=None, nperseg=None, floor_factor=2.0,
-                  floor_band=(0.6, 0.95)) -> CutoffSelection:
+                  floor_band=(0.6, 0.95), max_bins=2**16) -> CutoffSelection:
     """Choose a low-pass cutoff for ``x`` by a stated criterion.
 
     Parameters
@@ -531,6 +531,10 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
         Crossing level above the floor for the spectrum methods (2 = 3 dB).
     floor_band : (float, float)
         Band of the floor estimate, fractions of Nyquist (``"spectrum"``).
+    max_bins : int or None
+        Residual method on long records: the FFT power is summed into this many uniform
+        bands before the residual curve is evaluated (bands of ``fs / (2 max_bins)``,
+        0.6 % of the lowest default candidate at 2^16); None: every bin.
 
     Returns
     -------
@@ -569,7 +573,7 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
     n = arr.size
     if n < 16:
         raise ParameterError(f"x has {n} samples; cutoff selection needs at least 16")
-    params = {"fs": fs, "order": order, "n": n}
+    params = {"fs": fs, "order": order, "n": n, "max_bins": max_bins}
     if method == "residual":
         grid = (np.linspace(fs / 400.0, 0.45 * fs, 200) if cutoffs is None
                 else np.sort(np.asarray(cutoffs, dtype=np.float64)))
@@ -583,6 +587,16 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
         pw = np.abs(spec) ** 2
         pw[1 : (n + 1) // 2] *= 2.0  # one-sided: both halves of the spectrum
         f = np.fft.rfftfreq(n, 1.0 / fs)
+        if max_bins is not None and f.size > max_bins:
+            # sum the power into max_bins uniform bands (centre frequency weighted by
+            # power): the gain changes little across a band far narrower than the lowest
+            # candidate cutoff, and the loop below costs n_cutoffs x max_bins, not x n
+            edges = np.linspace(0, f.size, int(max_bins) + 1).astype(int)
+            band_pw = np.add.reduceat(pw, edges[:-1])
+            band_f = np.add.reduceat(pw * f, edges[:-1]) / np.maximum(band_pw, 1e-300)
+            empty = band_pw <= 0
+            band_f[empty] = 0.5 * (f[edges[:-1]] + f[edges[1:] - 1])[empty]
+            pw, f = band_pw, band_f
         res = np.empty(grid.size)
         for i, fc in enumerate(grid):
             g = _zero_phase_gain2(f, fs, fc, order)
