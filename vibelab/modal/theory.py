@@ -23,6 +23,24 @@ deflection, no slope, takes thrust), ``"supported"`` a single radial bearing
 (pinned: no deflection, free slope, axially free), ``"free"`` no bearing.
 The first name is the motor end; nut positions ``x`` are measured from it.
 
+Comparison with the thesis
+--------------------------
+Cloutier (2014, section 6.1) reports a ball-screw natural frequency of 138 Hz, a
+PMSM natural frequency of 35 Hz, a critical velocity of 74 rad/s and a motor resonance
+at 13 rad/s, without showing how the frequencies were computed. For the thesis bench
+(:func:`vibelab.io.rig.thesis_rig`: fixed-supported, root diameter 17.5 mm assumed,
+span 1.22 m) :func:`drive_modes` gives a first bending mode of 36.9 Hz, i.e. a whirl
+speed of 232 rad/s (permissible 186 rad/s), and a rotor natural frequency of 126 Hz
+(rotor 480 g cm^2 assumed + Ø20 screw + carriage on ``k_m = 50 x 2.70 N m/rad``), met
+by the full-step rate at 4.0 rad/s. The differences: the thesis's eq. 3.4 is not
+dimensionally consistent (here replaced by the Euler-Bernoulli beam); no mounting of
+the Ø20 (or Ø17.5 root) shaft puts its first whirl speed at 74 rad/s (fixed-free gives
+53-61 rad/s, supported-supported 149-170 rad/s), but 74 rad/s is half the
+supported-supported whirl speed on the root diameter (148.6 rad/s), where a twice-per-
+revolution excitation (coupling misalignment, a bent screw) would meet it. 138 Hz is
+within 1 % of the second bending mode of a fixed-supported Ø20 shaft (136.8 Hz) and
+9 % above the rotor mode here; which the thesis meant cannot be told from its text.
+
 References
 ----------
 .. [1] J. Cloutier, *Simulation and Control of a Ball Screw System Actuated by a
