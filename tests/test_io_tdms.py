@@ -469,10 +469,6 @@ def test_direct_rig_channel_without_file_unit_is_converted_once(tmp_path):
     np.testing.assert_array_equal(rec["command_velocity"], np.array([60.0, 120.0]) * _RPM)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "vibelab/io/rig.py (lead's): ChannelSpec.scale ignores the file unit for kind='direct', "
-    "so a file unit_string 'rpm' is converted by the reader and again by the rig; "
-    "remove this marker with the fix"))
 def test_direct_rig_channel_with_the_same_file_unit_is_converted_once(tmp_path):
     path, rig = _rpm_file(tmp_path, "rpm")
     rec = io.read(path, rig=rig)

@@ -313,6 +313,10 @@ class ChannelSpec:
             return (STANDARD_GRAVITY / self.sensitivity_v_per_g, "m/s^2",
                     f"V / {self.sensitivity_v_per_g:g} V/g * g0")
         conv = normalize_unit(self.unit)
+        if file_unit == conv.unit:
+            # The reader already converted the file's own unit (e.g. 'rpm') to this SI
+            # unit: converting again would apply the factor twice.
+            return 1.0, conv.unit, f"{conv.unit} from file unit"
         return conv.factor, conv.unit, f"{self.unit} -> {conv.unit}"
 
     def convert(self, values: np.ndarray, file_unit: str = "") -> tuple[np.ndarray, str, str]:
@@ -739,7 +743,7 @@ inductance_h = 7.0e-3         # datasheet 7.0 mH (Table 3-1's 1.6 uH is a typo)
 holding_torque_nm = 2.6975    # 382 oz-in, two phases at rated current
 supply_voltage_v = 24.0       # assumed: a common TB6560 board supply (abs. max 40 V)
 rotor_inertia_kg_m2 = 4.8e-5  # assumed: 480 g cm^2, typical 382 oz-in NEMA 23 datasheets
-damping_nm_s_per_rad = 2.0e-3 # assumed: gives a few-percent damped step ring-down
+damping_nm_s_per_rad = 1.0e-2 # thesis: Cm = .01 in its simulation code (Appendix), Fig. 3-21
 detent_torque_nm = 0.135      # assumed: 5 % of the holding torque (Zribi & Chiasson 1991: 5-10 %)
 
 [driver]                      # TB6560 board
