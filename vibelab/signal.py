@@ -931,6 +931,21 @@ class VelocityEstimate:
         return ax
 
 
+def _correlate_valid(x, c):
+    """``y[i] = sum_k c[k] x[i + k]`` for the full windows; FFT (overlap-add) when long."""
+    if x.size * c.size > 2e7:
+        return _sig.oaconvolve(x, c[::-1], mode="valid")
+    return np.convolve(x, c[::-1], mode="valid")
+
+
+def _savgol_fast(x, window, polyorder, deriv, delta):
+    """Savitzky-Golay derivative, odd-reflected ends; FFT convolution for long records."""
+    m = window // 2
+    c = _sig.savgol_coeffs(window, polyorder, deriv=deriv, delta=delta, use="dot")
+    ext = np.pad(x, m, mode="reflect", reflect_type="odd")
+    return _correlate_valid(ext, c)
+
+
 def encoder_velocity(angle, fs, counts_per_rev, *, order=1, min_counts=4, min_window=5,
                      max_window=None, n_windows=16) -> VelocityEstimate:
     """Velocity (or acceleration) of a quantised encoder angle by an adaptive local fit.
@@ -1001,14 +1016,16 @@ def encoder_velocity(angle, fs, counts_per_rev, *, order=1, min_counts=4, min_wi
         )
     q = 2.0 * math.pi / float(counts_per_rev)
     polyorder = 2
-    # pilot estimates over the largest window
+    # pilot estimates over the largest window, on the angle less the line through its
+    # end points (small numbers for the FFT convolution; the line's slope is added back)
     pilot_w = max_window
     pilot_po = min(5, pilot_w - 1)
     dt = 1.0 / fs
-    v_pilot = _sig.savgol_filter(theta, pilot_w, min(3, pilot_w - 1), deriv=1, delta=dt,
-                                 mode="interp")
+    slope = (theta[-1] - theta[0]) * fs / max(n - 1, 1)
+    resid = theta - (theta[0] + slope * dt * np.arange(n))
+    v_pilot = _savgol_fast(resid, pilot_w, min(3, pilot_w - 1), 1, dt) + slope
     if pilot_po >= 3:
-        jerk_src = _sig.savgol_filter(theta, pilot_w, pilot_po, deriv=3, delta=dt, mode="interp")
+        jerk_src = _savgol_fast(resid, pilot_w, pilot_po, 3, dt)
     else:
         jerk_src = np.zeros(n)
     from scipy.ndimage import maximum_filter1d
@@ -1031,7 +1048,6 @@ def encoder_velocity(angle, fs, counts_per_rev, *, order=1, min_counts=4, min_wi
     values = np.empty(n)
     bound = np.empty(n)
     win = cands[pick]
-    view_cache = np.lib.stride_tricks.sliding_window_view
     for j, w in enumerate(cands):
         idx = np.nonzero(pick == j)[0]
         if idx.size == 0:
@@ -1041,8 +1057,8 @@ def encoder_velocity(angle, fs, counts_per_rev, *, order=1, min_counts=4, min_wi
         b_int = _kernel_bound(coeffs, q)
         inner = idx[(idx >= m) & (idx < n - m)]
         if inner.size:
-            windows = view_cache(theta, w)[inner - m]
-            values[inner] = windows @ coeffs
+            full = _correlate_valid(resid, coeffs)  # centres m .. n-m-1
+            values[inner] = full[inner - m] + (slope if order == 1 else 0.0)
             bound[inner] = b_int
         edge = idx[(idx < m) | (idx >= n - m)]
         for i in edge:
