@@ -418,3 +418,16 @@ def test_spectra_and_peaks_are_finite_for_finite_input(values):
         for p in sp.find_peaks(spec):
             assert math.isfinite(p.frequency_hz) and math.isfinite(p.amplitude)
             assert p.damping_ratio is None or p.damping_ratio > 0
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-0.5, 0.5), st.floats(0.01, 100.0), st.floats(0, 2 * math.pi))
+def test_hann_interpolation_anywhere_between_bins(offset, amp, phase):
+    fs, n = 1000.0, 4000
+    f = (500 + offset) * fs / n  # bin 500 + offset
+    s = sp.amplitude_spectrum(tone(f, amp, fs, n, phase), fs)
+    p = sp.find_peaks(s, n_peaks=1)[0]
+    # Grandke's estimator is exact for one sine up to the other lobe's leakage (~1e-5
+    # at bin 500): 1e-3 bin, 1e-4 relative amplitude
+    assert p.frequency_hz == pytest.approx(f, abs=1e-3 * s.resolution)
+    assert p.amplitude == pytest.approx(amp, rel=1e-4)
