@@ -511,3 +511,36 @@ def test_lvm_more_error_paths(tmp_path):
     path.write_text(one + two.partition("***End_of_Header***\t\n\n")[2])
     with pytest.raises(FileFormatError, match="segments of the file have different channels"):
         io.read(path)
+
+
+_CSV_VARIANTS = {
+    "plain": "time_s,a [mm],b\n0,1.5,-2\n0.5,2.5,3e-3\n1.0,nan,inf\n1.5,,4\n",
+    "semicolon-comma": "Time (s);Kraft (N)\n0,0;1,5\n0,1;NaN\n0,2;3\n",
+    "tab-trailing": "time\ta\tb\t\n0\t1\t\t\n1\t2\t\t\n2\t3\t\t\n",
+    "units-row": "time;Kraft\ns;Newtons\n0,000;1,5\n0,010;2,5\n0,020;3,5\n",
+    "headerless": "# fs_hz: 10\n1,2\n3,4\n5,6\n",
+    "vibelab": "# vibelab CSV 1\n# fs_hz: 3.0\n# t0_s: -1.0\ntime_s,x [V],y []\n"
+               "-1.0,5e-324,-0.0\n-0.6666666666666667,1.7976931348623157e+308,0.1\n",
+}
+
+
+@pytest.mark.parametrize("name", sorted(_CSV_VARIANTS))
+def test_csv_fast_reader_matches_the_cell_by_cell_reader(tmp_path, name, monkeypatch):
+    """pandas' C parser (regular all-number files) against the cell-by-cell reader (the
+    second implementation, also the one used for ragged or worded files): same bits."""
+    from vibelab.io import csv as vcsv
+
+    path = tmp_path / f"{name}.csv"
+    path.write_text(_CSV_VARIANTS[name])
+    used = []
+    real = vcsv._fast_numbers
+    monkeypatch.setattr(vcsv, "_fast_numbers",
+                        lambda *a: used.append(real(*a) is not None) or real(*a))
+    fast = io.read(path)
+    assert used == [True]  # every variant here is regular: the fast path read it
+    monkeypatch.setattr(vcsv, "_fast_numbers", lambda *a: None)
+    slow = io.read(path)
+    assert fast.data.tobytes() == slow.data.tobytes()  # same bits, NaN and -0.0 included
+    assert (fast.fs, fast.t0, fast.channels, fast.units) == (
+        slow.fs, slow.t0, slow.channels, slow.units)
+    assert dict(fast.meta) == dict(slow.meta)

@@ -501,6 +501,62 @@ def _trim_trailing(rows: list[list[str]]) -> list[list[str]]:
     return out
 
 
+# Cells read as NaN by the fast path, as ``float()`` reads them (empty: a missing sample).
+_NAN_TEXT = ["", "nan", "NaN", "NAN", "-nan", "-NaN", "+nan", "+NaN"]
+
+
+def _fast_numbers(data_lines: list[str], sep: str, decimal: str, width: int):
+    """``[float64 column, ...]`` of a regular, all-number body, or None for the cell-by-cell
+    reader (ragged rows, words, quotes: it gives the errors and notes).
+
+    pandas' C parser reads the numbers as Python's ``float`` does (correctly rounded), in
+    a fraction of the time and memory of splitting every cell into a Python string.
+    """
+    import csv as _csv
+    import io as _io
+    import itertools
+
+    import pandas as pd
+
+    if not data_lines:
+        return None
+    counts = set(map(str.count, data_lines, itertools.repeat(sep)))
+    if len(counts) != 1:
+        return None
+    n_cells = counts.pop() + 1
+    if n_cells < width:
+        return None
+    if n_cells > width:  # rows that end with separators: the extra cells must be empty
+        tail = sep * (n_cells - width)
+        if not all(map(str.endswith, data_lines, itertools.repeat(tail))):
+            return None
+    try:
+        frame = pd.read_csv(
+            _io.StringIO("\n".join(data_lines)), sep=sep, header=None, decimal=decimal,
+            dtype=np.float64, keep_default_na=False, na_values=_NAN_TEXT,
+            skip_blank_lines=False, quoting=_csv.QUOTE_NONE, engine="c",
+            usecols=range(width))
+    except (ValueError, pd.errors.ParserError):
+        return None
+    if frame.shape != (len(data_lines), width):
+        return None
+    return [frame[k].to_numpy(dtype=np.float64, copy=True) for k in range(width)]
+
+
+class _LazyColumns:
+    """Cells of single columns of the data lines, split only when asked for."""
+
+    def __init__(self, lines: list[str], sep: str):
+        self._lines = lines
+        self._sep = sep
+
+    def __getitem__(self, k: int) -> list[str]:
+        return [ln.split(self._sep)[k] for ln in self._lines]
+
+    def head(self, k: int, n: int) -> list[str]:
+        return [ln.split(self._sep)[k] for ln in self._lines[:n]]
+
+
 def _header_number(header_meta: dict, key: str, path, *, positive: bool = False):
     """A number from a ``# key: value`` line, or None when there is no such line."""
     text = header_meta.get(key)
@@ -550,8 +606,10 @@ def _plain_clocks(path: Path, lines: list[str]):
         raise FileFormatError("the CSV file holds no rows", path=path)
     vibelab_csv = lines[0].startswith("# vibelab CSV")
     sep = "," if vibelab_csv else _sniff_separator(lines[i:i + 6])
-    rows = _split_rows([ln for ln in lines[i:] if ln.strip()], sep)
-    rows = _trim_trailing(rows)
+    body_lines = [ln for ln in lines[i:] if ln.strip()]
+    quoted = any('"' in ln for ln in body_lines)
+    # the first rows (names, units) are split here; the data rows by pandas when regular
+    rows = _trim_trailing(_split_rows(body_lines if quoted else body_lines[:3], sep))
     head = [c.strip() for c in rows[0]]
     decimal = "."
 
@@ -566,25 +624,33 @@ def _plain_clocks(path: Path, lines: list[str]):
             return c == ""
 
     # decimal comma: some cell of the body has a comma and none a decimal point
-    if sep != "," and any("," in c for r in rows[1:] for c in r) and not any(
-            _DECIMAL_POINT.search(c) for r in rows[1:] for c in r):
-        decimal = ","
+    if sep != ",":
+        rest = "\n".join(body_lines[1:])
+        if "," in rest and not _DECIMAL_POINT.search(rest):
+            decimal = ","
+        del rest
     has_names = not all(numeric(c) for c in head)
-    if has_names:
-        data_rows = rows[1:]
-        raw_names = head
-    else:
-        data_rows = rows
-        raw_names = [f"column {k + 1}" for k in range(len(head))]
+    skip = 1 if has_names else 0
+    raw_names = head if has_names else [f"column {k + 1}" for k in range(len(head))]
     unit_row = None
     # a row of units under the names: no cell of it is a number
-    if data_rows and not any(numeric(c) and c.strip() for c in data_rows[0]):
-        unit_row = [c.strip() for c in data_rows[0]]
-        data_rows = data_rows[1:]
-    if not data_rows:
-        raise FileFormatError("the CSV file has a header but no data rows", path=path)
+    if len(rows) > skip and not any(numeric(c) and c.strip() for c in rows[skip]):
+        unit_row = [c.strip() for c in rows[skip]]
+        skip += 1
     width = len(raw_names)
-    bad = next((r for r, row in enumerate(data_rows) if len(row) != width), None)
+    numbers = None if quoted else _fast_numbers(body_lines[skip:], sep, decimal, width)
+    if numbers is None:
+        if not quoted:
+            rows = _trim_trailing(_split_rows(body_lines, sep))
+        data_rows = rows[skip:]
+        n_rows = len(data_rows)
+    else:
+        data_rows = None
+        n_rows = len(body_lines) - skip
+    if not n_rows:
+        raise FileFormatError("the CSV file has a header but no data rows", path=path)
+    bad = None if numbers is not None else next(
+        (r for r, row in enumerate(data_rows) if len(row) != width), None)
     if bad is not None:
         raise FileFormatError(
             f"row {bad + 1 + (2 if unit_row else 1)} has {len(data_rows[bad])} cells, "
@@ -604,7 +670,10 @@ def _plain_clocks(path: Path, lines: list[str]):
         else:
             names.append(raw)
             units.append(unit_row[k] if unit_row and k < len(unit_row) else "")
-    columns = list(zip(*data_rows, strict=True))
+    if numbers is None:
+        columns = list(zip(*data_rows, strict=True))
+    else:  # only the cells that are looked at as text: the first rows, an all-NaN column
+        columns = _LazyColumns(body_lines[skip:], sep)
     tcol = None
     for k, (n, u) in enumerate(zip(names, units, strict=True)):
         if n.lower() in _TIME_NAMES or (
@@ -620,14 +689,18 @@ def _plain_clocks(path: Path, lines: list[str]):
     t0 = t0_h if t0_h is not None else 0.0
     timing = None
     if tcol is not None:
-        cells = list(columns[tcol])
         tunit = normalize_unit(units[tcol] or "s")
-        try:
-            x = _to_float(cells, decimal, path, f"time column {names[tcol]!r}")
-            x = x * tunit.factor
-            resolution = _resolution(cells, decimal) * tunit.factor
-        except FileFormatError:
-            x, resolution, start_time = _datetimes(cells, path, names[tcol])
+        if numbers is not None:
+            x = numbers[tcol] * tunit.factor
+            resolution = _resolution(columns.head(tcol, 2000), decimal) * tunit.factor
+        else:
+            cells = list(columns[tcol])
+            try:
+                x = _to_float(cells, decimal, path, f"time column {names[tcol]!r}")
+                x = x * tunit.factor
+                resolution = _resolution(cells, decimal) * tunit.factor
+            except FileFormatError:
+                x, resolution, start_time = _datetimes(cells, path, names[tcol])
         if np.isnan(x).any():
             raise FileFormatError(f"the time column {names[tcol]!r} has empty cells",
                                   path=path)
@@ -644,6 +717,14 @@ def _plain_clocks(path: Path, lines: list[str]):
     skipped = {}
     values, kept = [], []
     for k in chan_idx:
+        if numbers is not None:
+            v = numbers[k]
+            if np.isnan(v).all() and _empty(columns[k]).all():
+                skipped[names[k]] = "empty channel (no samples)"
+                continue
+            values.append(v)
+            kept.append(k)
+            continue
         if _empty(columns[k]).all():
             skipped[names[k]] = "empty channel (no samples)"
             continue
@@ -679,12 +760,12 @@ def _plain_clocks(path: Path, lines: list[str]):
     clock = ClockInfo(
         key=path.stem, group=None, channels=tuple(names[k] for k in kept),
         units=tuple(units[k] for k in kept), fs=fs, t0=float(t0),
-        n_samples=len(data_rows), start_time=start_time,
+        n_samples=n_rows, start_time=start_time,
         channel_properties={names[k]: ({"unit": units[k]} if units[k] else {}) for k in kept},
         group_properties={}, skipped=skipped,
         time_channel=names[tcol] if tcol is not None else None, timing=timing, kind="csv",
     )
-    data = np.column_stack(values) if values else np.empty((len(data_rows), 0))
+    data = np.column_stack(values) if values else np.empty((n_rows, 0))
     return [clock], {clock.key: data}, {"file_properties": file_props, "meta": meta_extra,
                                          "history": history}
 
