@@ -377,3 +377,32 @@ def test_rig_errors():
 def test_invalid_parameters_raise(call, match):
     with pytest.raises(ParameterError, match=match):
         call()
+
+
+# --------------------------------------------------------------------------- properties
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_pos = st.floats(1e-3, 1e3, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(_pos, min_size=1, max_size=5))
+def test_series_stiffness_is_below_its_softest_part(ks):
+    k = float(th.series_stiffness(*ks))
+    assert k <= min(ks) * (1 + 1e-12)
+    assert k >= min(ks) / len(ks) * (1 - 1e-12)
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(_pos, min_size=2, max_size=4), st.lists(_pos, min_size=3, max_size=3),
+       st.floats(0.0, 1e3), st.integers(0, 3), st.floats(1.01, 10.0))
+def test_chain_adding_inertia_lowers_every_frequency(j, k, kg, which, factor):
+    # Rayleigh: more inertia, same stiffness -> no natural frequency rises
+    k = k[: len(j) - 1]
+    heavier = list(j)
+    heavier[which % len(j)] *= factor
+    f0 = th.chain_frequencies(j, k, kg)
+    f1 = th.chain_frequencies(heavier, k, kg)
+    # the free chain's rigid-body mode is sqrt of a round-off eigenvalue (~1e-8 Hz)
+    assert np.all(f1 <= f0 * (1 + 1e-9) + 1e-6)
