@@ -248,7 +248,10 @@ def lateral_frequencies(
     App. D). The first mode's angular frequency is the shaft's first whirling
     (critical) speed, :func:`critical_speeds`. Gyroscopic, shear and rotary-inertia
     effects are neglected: for a slender screw (L/d ~ 60) they change ``f_1`` by
-    well under 1 %.
+    well under 1 %. Like THK, both ``I`` and ``A`` are taken on the one diameter given;
+    a threaded shaft's mass is nearer its nominal section, which would lower ``f`` by
+    up to ``d1 / d0`` (12 % for 17.5 / 20 mm), so on the root diameter the result is
+    on the high side.
 
     The thesis gives the simply supported case as eq. 3.4, ``f = n pi sqrt(EI/(mL))``;
     that equation is not dimensionally consistent (DESIGN.md section 1). The correct
