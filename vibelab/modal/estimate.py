@@ -7,13 +7,16 @@ adds what makes them *modal*:
   channel (Welch PSD, or the H1 FRF when an input channel is given), peaks picked by
   :func:`vibelab.spectral.find_peaks` and each refined by a single-mode curve fit
   (private helper :func:`_fit_mode`, see its Notes);
-* :func:`runup_resonances` -- vibration level and chosen orders against shaft speed from
-  the encoder (:func:`vibelab.spectral.order_analysis`), the resonant velocities where
-  the level rises above a running-median baseline by a stated threshold, and the bands
+* :func:`runup_resonances` (a ramp) and :func:`sweep_resonances` (the plateaus of a
+  stepped ``vibration_sweep``) -- vibration level and chosen orders against shaft speed
+  from the encoder (:func:`vibelab.spectral.order_analysis`), the resonant velocities
+  where the level rises above a running baseline by a stated threshold, and the bands
   to avoid, in rad/s;
 * :func:`classify_frequency` / :func:`classify_velocity` -- which predicted mode of
   :func:`vibelab.modal.theory.drive_modes` a measured one is (motor resonance, screw
   lateral critical speed, axial, torsional, or structural);
+* peaks narrower than the analysis resolution are tones (drive excitation lines), set
+  apart from the modes;
 * :func:`analyse_run` -- all of it for a :class:`~vibelab.recording.Recording` and a rig
   (what ``vibelab modes`` prints);
 * :func:`modes_vs_position` -- measured modes against carriage position, overlaid on
