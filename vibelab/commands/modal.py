@@ -79,7 +79,9 @@ def _critical_speed(args) -> int:
           f"(safety factor {args.safety_factor:g} on the first critical speed, "
           f"DN limit {doc['dn_limit_speed_rad_s']:.1f} rad/s)", file=out)
     print(f"buckling load: {doc['buckling_load_n']:.0f} N (safety factor 0.5)", file=out)
-    print("nut position [m]   axial [Hz]   torsional [Hz]", file=out)
+    print("nut position [m]   axial [Hz]   torsional [Hz]  (axial: eq. 2.1 with the screw's "
+          "mass share; torsional: first elastic mode of rotor-coupling-screw-carriage)",
+          file=out)
     for a, t in zip(doc["axial"], doc["torsional"], strict=True):
         print(f"  {a['nut_position_m']:8.3f}      {_fmt(a['frequency_hz'])}   "
               f"{_fmt(t['frequency_hz'])}", file=out)
