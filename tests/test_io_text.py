@@ -8,6 +8,8 @@ values aligned with the data columns, heading row, data rows, ``Comment`` last.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -544,3 +546,24 @@ def test_csv_fast_reader_matches_the_cell_by_cell_reader(tmp_path, name, monkeyp
     assert (fast.fs, fast.t0, fast.channels, fast.units) == (
         slow.fs, slow.t0, slow.channels, slow.units)
     assert dict(fast.meta) == dict(slow.meta)
+
+
+def test_lvm_delta_x_printed_from_a_whole_rate_gives_that_rate(tmp_path):
+    """Delta_X 0.000977 is 1/1024 s printed with 6 decimals (domain-facts 4.5): without an X
+    column, 1/0.000977 = 1023.54 Hz would drift 0.45 s over 1000 s; 1024 Hz is what was set."""
+    p = lvm(tmp_path / "r.lvm", [[0.0] * 8], x_columns="No", delta_x_text="0.000977")
+    with pytest.warns(io.TimingWarning, match=r"0.000977 s is 1/1024 s rounded.*1024 Hz"):
+        rec = io.read(p)
+    assert rec.fs == 1024.0
+    # a short X column that agrees with the rounded Delta_X: the same whole rate
+    p = lvm(tmp_path / "x.lvm", [[0.0] * 8], dt=1 / 1024, delta_x_text="0.000977")
+    with pytest.warns(io.TimingWarning, match="1/1024 s rounded"):
+        assert io.read(p).fs == 1024.0
+    # a step written by hand that no whole rate prints as: 1 / Delta_X as it is
+    p = lvm(tmp_path / "h.lvm", [[0.0] * 8], x_columns="No", delta_x_text="0.3")
+    assert io.read(p).fs == 1 / 0.3
+    # an exact step needs no warning (1 / 2e-5 is 49999.99999999999 in float64)
+    p = lvm(tmp_path / "e.lvm", [[0.0] * 8], x_columns="No", delta_x_text="2.000000E-5")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert io.read(p).fs == 50000.0

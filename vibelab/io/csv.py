@@ -23,7 +23,9 @@ the header's ``Delta_X``/``X0`` are used when they reproduce the X column within
 tolerance over the whole record (then the rate is exactly ``1 / Delta_X``), otherwise
 **the data wins** and a :class:`TimingWarning` says so (``Delta_X`` is printed with 6
 decimals, so 1/1024 s becomes 0.000977, which drifts 0.45 s over 1000 s). Without an
-X column, ``Delta_X`` and ``X0`` give the clock. LVM ``Date``/``Time`` are the PC's
+X column, ``Delta_X`` and ``X0`` give the clock; a ``Delta_X`` that is the printed
+rounding of a whole rate's step (0.000977 for 1024 Hz) gives that whole rate, with a
+:class:`TimingWarning`. LVM ``Date``/``Time`` are the PC's
 local time without a zone, so ``meta["start_time"]`` stays None; they are kept in
 ``meta["file_properties"]``.
 
@@ -179,8 +181,34 @@ def _unique(names: list[str]) -> list[str]:
     return out
 
 
+def _rate_of_printed_step(dx: float, text: str | None, decimal: str, path) -> float:
+    """``1 / Delta_X``, or the whole rate whose step ``Delta_X`` is the printed rounding of.
+
+    LabVIEW prints ``Delta_X`` with 6 decimals, so 1/1024 s is written 0.000977 and
+    ``1 / 0.000977 = 1023.54`` Hz, which drifts 0.45 s over 1000 s (domain-facts 4.5).
+    When a whole rate ``r`` reproduces the printed text (``|1/r - Delta_X|`` at most half
+    its last digit, and within 0.1 %), ``r`` is the rate that was set; a
+    :class:`TimingWarning` says so unless the two differ by float rounding only.
+    """
+    fs = 1.0 / dx
+    r = float(round(fs))
+    if text is None or r <= 0 or r == fs:
+        return fs
+    gap = abs(1.0 / r - dx)
+    if gap <= 4 * np.finfo(float).eps * dx:
+        return r  # 1 / 2e-5 = 49999.99999999999: float rounding of 50000
+    if gap <= 0.5 * _resolution([text], decimal) and gap <= 1e-3 * dx:
+        warnings.warn(
+            f"{path}: Delta_X {text.strip()} s is 1/{r:g} s rounded to its printed digits; "
+            f"using {r:g} Hz (1/Delta_X would be {fs:.9g} Hz)",
+            TimingWarning, stacklevel=5,
+        )
+        return r
+    return fs
+
+
 def _time_base(x: np.ndarray, resolution: float, header_dt, header_x0, where: str,
-               path) -> tuple[float | None, float, dict]:
+               path, header_text=None, decimal=".") -> tuple[float | None, float, dict]:
     """Sample rate and t0 from an X/time column, preferring the header when it agrees."""
     atol = 0.5 * resolution
     report = check_timing(x, rtol=_RTOL, atol=atol)
@@ -192,7 +220,7 @@ def _time_base(x: np.ndarray, resolution: float, header_dt, header_x0, where: st
         x0 = float(header_x0) if header_x0 is not None else float(x[0])
         dev = float(np.max(np.abs(x - (x0 + k * header_dt))))
         if dev <= report.tolerance_s:
-            return 1.0 / header_dt, x0, timing
+            return _rate_of_printed_step(header_dt, header_text, decimal, path), x0, timing
         warnings.warn(
             f"{path}: the header says a step of {header_dt:.9g} s but the time column "
             f"gives {1.0 / report.fs_hz:.9g} s (they part by {dev:.3g} s over the "
@@ -397,7 +425,7 @@ def _lvm_clocks(path: Path, lines: list[str]):
         # channels whose X columns hold the same times share a clock (X_Columns Multi)
         xkey = hash(columns[xc]) if (xc is not None and xc < width) else None
         key = (full, xkey, dxf, x0f, values.size)
-        groups.setdefault(key, []).append((name, unit, values, dx, xc))
+        groups.setdefault(key, []).append((name, unit, values, dx, xc))  # dx: as printed
     clocks = []
     arrays = {}
     several = len(groups) > 1
@@ -417,9 +445,10 @@ def _lvm_clocks(path: Path, lines: list[str]):
                 )
             if x.size >= 2:
                 fs, t0, timing = _time_base(x, _resolution(list(xcells), decimal), dxf,
-                                            x0f, "X_Value column", path)
+                                            x0f, "X_Value column", path,
+                                            header_text=members[0][3], decimal=decimal)
         elif dxf is not None and dxf > 0:
-            fs = 1.0 / dxf
+            fs = _rate_of_printed_step(dxf, members[0][3], decimal, path)
             if len(segments) > 1:
                 _check_segments_continue(path, segments, seg_starts, dxf, x0f, decimal,
                                          members, heading)
