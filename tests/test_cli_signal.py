@@ -150,6 +150,11 @@ def test_spectrum_band_psd_text_and_plot(lvm_run, rig, capsys, tmp_path):
     # resolution 3.9 Hz: the parabolic estimate is within a tenth of a bin
     assert "psd spectrum (density)" in out and " 213.6" in out and "60.0" not in out
     code = main(["spectrum", str(lvm_run), "--channel", "accel_bearing_y", "--rig", str(rig),
+                 "--min-separation", "200", "--json"])
+    # 213.7 Hz lies within 200 Hz of the stronger 60 Hz tone
+    doc = json.loads(capsys.readouterr().out)
+    assert code == 0 and [round(p["frequency_hz"]) for p in doc["peaks"]] == [60, 487]
+    code = main(["spectrum", str(lvm_run), "--channel", "accel_bearing_y", "--rig", str(rig),
                  "--fmin", "700", "--fmax", "900"])
     assert code == 0 and "no peaks" in capsys.readouterr().out
 

@@ -249,6 +249,9 @@ def test_peaks_strongest_first_and_n_peaks():
     peaks = sp.find_peaks(sp.amplitude_spectrum(x, fs))
     assert [round(p.frequency_hz) for p in peaks] == [130, 310, 50]
     assert len(sp.find_peaks(sp.amplitude_spectrum(x, fs), n_peaks=2)) == 2
+    # the 50 Hz tone is within 100 Hz of the stronger 130 Hz one: dropped
+    sep = sp.find_peaks(sp.amplitude_spectrum(x, fs), min_separation_hz=100.0)
+    assert [round(p.frequency_hz) for p in sep] == [130, 310]
 
 
 def test_tone_damping_is_none_because_not_resolved():

@@ -896,7 +896,7 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
                       min_bandwidth_bins=4.0, floor_bins=None, exclude=None,
                       exclude_tolerance_hz=None, interpolation="parabolic", averages=1.0,
                       false_alarm=0.01, damping_method="fit", kernel_var_bins2=0.0,
-                      window=None, leakage_margin_db=6.0) -> tuple:
+                      window=None, leakage_margin_db=6.0, min_separation_hz=0.0) -> tuple:
     """Peaks of a magnitude or power curve (the array layer of :func:`find_peaks`).
 
     Parameters
@@ -965,6 +965,9 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
         of a pure tone would otherwise pass the thresholds.
     leakage_margin_db : float
         Margin over the sidelobe envelope. [dB]
+    min_separation_hz : float
+        A candidate closer than this to a stronger accepted peak is dropped (one broad or
+        rippled peak, e.g. a resonance swept through in a run-up, reported once). [Hz]
 
     Returns
     -------
@@ -1051,6 +1054,8 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
             pw[k] < p_i * margin * env(abs(freq[k] - f_i) / res) for f_i, p_i in kept
         ):
             continue  # a sidelobe of a stronger line, not a peak of its own
+        if min_separation_hz and any(abs(freq[k] - f_i) < min_separation_hz for f_i, _ in kept):
+            continue
         if interpolation == "hann" and not power:
             delta, corr = _grandke_hann(vals, k)
             f_pk = freq[k] + delta * df
@@ -1114,7 +1119,7 @@ def _spectrum_window(spectrum: Spectrum):
 def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_snr_db=None,
                min_prominence_db=None, min_bandwidth_bins=4.0, floor_bins=None, exclude=None,
                exclude_tolerance_hz=None, interpolation=None, false_alarm=0.01,
-               damping_method="fit") -> Peaks:
+               damping_method="fit", min_separation_hz=0.0) -> Peaks:
     """Resonance/tone peaks of a :class:`Spectrum`, strongest first.
 
     Parameters
@@ -1125,7 +1130,8 @@ def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_sn
         At most this many peaks.
     fmin, fmax : float, optional
         Search band. [Hz]
-    min_snr_db, min_prominence_db, min_bandwidth_bins, floor_bins, false_alarm, damping_method
+    min_snr_db, min_prominence_db, min_bandwidth_bins, floor_bins, false_alarm, damping_method,
+    min_separation_hz
         See :func:`peaks_from_arrays`; the default SNR threshold uses the spectrum's
         ``parameters["averages"]`` (1 for an amplitude spectrum).
     exclude : ExcitationLines or sequence of float, optional
@@ -1172,13 +1178,14 @@ def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_sn
         averages=float(spectrum.parameters.get("averages", 1.0)), false_alarm=false_alarm,
         damping_method=damping_method,
         kernel_var_bins2=float(spectrum.parameters.get("kernel_variance_bins2", 0.0)),
-        window=_spectrum_window(spectrum),
+        window=_spectrum_window(spectrum), min_separation_hz=min_separation_hz,
     )
     return Peaks(peaks, excluded, spectrum, {
         "n_peaks": n_peaks, "fmin": fmin, "fmax": fmax, "min_snr_db": min_snr_db,
         "min_prominence_db": min_prominence_db, "min_bandwidth_bins": min_bandwidth_bins,
         "interpolation": interpolation, "power": spectrum.is_power,
         "damping_method": damping_method, "false_alarm": false_alarm,
+        "min_separation_hz": min_separation_hz,
     })
 
 

@@ -10,9 +10,9 @@ Handlers parse the arguments, read through :func:`vibelab.io.read`, call
   "velocity_error_bound_rad_s"}`` where ``channel`` is the velocity channel written and the
   bound is ``null`` without an encoder resolution (``--counts-per-rev`` or the rig's).
 * ``vibelab spectrum PATH --channel C [--rig R] [--group G] [--fs HZ] [--fmin HZ] [--fmax HZ]
-  [--peaks N] [--kind amplitude|psd] [--plot PNG] [--json]``; ``--json`` prints
-  ``{"channel", "unit", "fs_hz", "resolution_hz", "scaling", "peaks": [{"frequency_hz",
-  "amplitude", "damping_ratio"}]}``, peaks strongest first.
+  [--peaks N] [--kind amplitude|psd] [--min-separation HZ] [--plot PNG] [--json]``;
+  ``--json`` prints ``{"channel", "unit", "fs_hz", "resolution_hz", "scaling",
+  "peaks": [{"frequency_hz", "amplitude", "damping_ratio"}]}``, peaks strongest first.
 """
 
 from __future__ import annotations
@@ -65,6 +65,8 @@ def register(subparsers) -> None:
                    help="amplitude spectrum (default) or Welch PSD")
     s.add_argument("--resolution", type=float, metavar="HZ",
                    help="Welch resolution for --kind psd [Hz]")
+    s.add_argument("--min-separation", type=float, default=0.0, metavar="HZ",
+                   help="report one peak per this band (a rippled, swept resonance) [Hz]")
     s.add_argument("--plot", metavar="PNG", help="write a figure of the spectrum and peaks")
     s.add_argument("--json", action="store_true", help="print the result as JSON")
     s.set_defaults(func=_spectrum)
@@ -164,7 +166,8 @@ def _spectrum(args) -> int:
     else:
         spec = spectral.amplitude_spectrum(x, rec.fs, channel=args.channel, unit=unit)
     found = spectral.find_peaks(spec, fmin=args.fmin, fmax=args.fmax,
-                                n_peaks=args.peaks or None)
+                                n_peaks=args.peaks or None,
+                                min_separation_hz=args.min_separation)
     peaks = list(found)[: args.peaks]
     doc = {"channel": args.channel, "unit": spec.unit, "fs_hz": rec.fs,
            "resolution_hz": spec.resolution, "scaling": spec.scaling,
