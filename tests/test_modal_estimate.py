@@ -40,7 +40,7 @@ def test_psd_modes_recovered(seed):
 
 def test_frf_modes_recovered_with_output_noise():
     force, y = multimode_response(3, noise=0.05)
-    est = es.estimate_modes(y, FS, input=force, channel="accel", unit="m")
+    est = es.estimate_modes(y, FS, excitation=force, channel="accel", unit="m")
     assert est.parameters["source"] == "frf"
     assert est.spectrum.kind == "frf"
     for f, zeta, gain in MODES:

@@ -338,7 +338,7 @@ def estimate_modes(
     x,
     fs: float,
     *,
-    input=None,  # noqa: A002 - the FRF's input channel
+    excitation=None,
     n_modes: int | None = None,
     fmin: float | None = None,
     fmax: float | None = None,
@@ -361,9 +361,9 @@ def estimate_modes(
         Response, e.g. an accelerometer channel. [unit]
     fs : float
         Sample rate. [Hz]
-    input : array_like, shape (n,), optional
+    excitation : array_like, shape (n,), optional
         Excitation on the same clock (force, motor torque or command); when given,
-        modes are found in the H1 FRF ``x / input`` instead of the PSD of ``x``.
+        modes are found in the H1 FRF ``x / excitation`` instead of the PSD of ``x``.
     n_modes : int, optional
         Keep at most this many (the strongest).
     fmin, fmax : float, optional
@@ -402,8 +402,8 @@ def estimate_modes(
     peak rather than two noisy crossings.
     """
     xv = np.asarray(x, dtype=np.float64)
-    if input is not None:
-        spec = sp.frf(input, xv, fs, nperseg=nperseg, resolution_hz=resolution_hz,
+    if excitation is not None:
+        spec = sp.frf(excitation, xv, fs, nperseg=nperseg, resolution_hz=resolution_hz,
                       output_channel=channel or "output", output_unit=unit,
                       input_unit=input_unit)
         power = np.abs(spec.values) ** 2
@@ -437,7 +437,7 @@ def estimate_modes(
         modes = modes[: int(n_modes)]
     modes.sort(key=lambda m: m.frequency_hz)
     return ModalEstimate(tuple(modes), spec, peaks, {
-        "fs": float(fs), "source": "frf" if input is not None else "psd", "fit": fit,
+        "fs": float(fs), "source": "frf" if excitation is not None else "psd", "fit": fit,
         "resolution_hz": spec.resolution, "fmin": fmin, "fmax": fmax,
         "min_snr_db": min_snr_db, "min_prominence_db": min_prominence_db,
         "tone_bandwidth_bins": tone_bandwidth_bins,
@@ -1090,7 +1090,7 @@ def analyse_run(
     estimates, modes = {}, []
     for ch in channels:
         i = rec.channels.index(ch)
-        est = estimate_modes(rec.data[:, i], rec.fs, input=inp, n_modes=n_modes,
+        est = estimate_modes(rec.data[:, i], rec.fs, excitation=inp, n_modes=n_modes,
                              resolution_hz=resolution_hz, fmin=fmin, fmax=fmax,
                              channel=ch, unit=rec.units[i])
         estimates[ch] = est
