@@ -567,3 +567,10 @@ def test_lvm_delta_x_printed_from_a_whole_rate_gives_that_rate(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert io.read(p).fs == 50000.0
+
+
+def test_binary_file_with_a_text_suffix(tmp_path):
+    p = tmp_path / "book.csv"
+    p.write_bytes(b"PK\x03\x04" + bytes(range(256)) * 4)  # e.g. an .xlsx renamed .csv
+    with pytest.raises(FileFormatError, match="not a text file .*NUL bytes.*nor a TDMS"):
+        io.read(p)

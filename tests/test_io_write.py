@@ -224,3 +224,16 @@ def test_csv_name_with_parentheses_and_no_unit_keeps_its_name(tmp_path):
     rec = Recording(np.arange(3.0), fs=1.0, channels=["Gain (V)"], units=[""])
     back = io.read(io.write(rec, tmp_path / "g.csv"))
     assert back.channels == ("Gain (V)",) and back.units == ("1",)
+
+
+def test_write_over_a_folder_or_into_a_read_only_one(tmp_path, monkeypatch):
+    (tmp_path / "x.tdms").mkdir()
+    with pytest.raises(ParameterError, match="is a folder; cannot write a file over it"):
+        io.write(_rec(n=4), tmp_path / "x.tdms")
+
+    def denied(*a, **k):  # tests run as root, where a chmod'ed folder is still writable
+        raise PermissionError(13, "Permission denied")
+
+    monkeypatch.setattr(tempfile, "mkstemp", denied)
+    with pytest.raises(ParameterError, match=r"cannot write into the folder \(Permission denied"):
+        io.write(_rec(n=4), tmp_path / "y.csv")

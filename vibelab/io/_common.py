@@ -226,7 +226,18 @@ def atomic_output(path: Path, mode: str = "wb"):
             "the folder to write into does not exist", path=path,
             hint="create the folder first",
         )
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    if path.is_dir():
+        raise ParameterError(
+            "is a folder; cannot write a file over it", path=path,
+            hint="give the path of a file inside it",
+        )
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    except OSError as exc:  # a read-only folder: the user's to fix, not a bug
+        raise ParameterError(
+            f"cannot write into the folder ({exc.strerror or exc})", path=path,
+            hint="write somewhere you may write",
+        ) from None
     try:
         kwargs = {} if "b" in mode else {"encoding": "utf-8", "newline": ""}
         with os.fdopen(fd, mode, **kwargs) as fh:

@@ -109,6 +109,11 @@ class TimingWarning(UserWarning):
 # ============================================================================ helpers
 def _read_lines(path: Path) -> list[str]:
     raw = path.read_bytes()
+    if b"\x00" in raw[:4096]:
+        raise FileFormatError(
+            "not a text file (it holds NUL bytes), nor a TDMS file", path=path,
+            hint="vibelab reads TDMS, LabVIEW measurement (LVM) and CSV files",
+        )
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError:
