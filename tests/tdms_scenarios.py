@@ -310,6 +310,26 @@ def daqmx_raw(folder: Path):
     return path, {"Dev": Expected(50000.0, {"ai0": (v[:, 0], "V"), "ai1": (v[:, 1], "V")})}
 
 
+def scaled_int(folder: Path):
+    """nptdms writer: int16 channels with a linear NI scale, one on the channel, one given
+    by the group's properties (nptdms looks for scaling on the channel, group, then file)."""
+    from nptdms import ChannelObject, GroupObject
+
+    raw = np.array([-32768, -1, 0, 1, 32767], dtype=np.int16)
+    lin = {"NI_Scaling_Status": "unscaled", "NI_Number_Of_Scales": 1,
+           "NI_Scale[0]_Scale_Type": "Linear", "NI_Scale[0]_Linear_Slope": 0.25,
+           "NI_Scale[0]_Linear_Y_Intercept": -1.5}
+    grp_scale = {**lin, "NI_Scale[0]_Linear_Slope": 2.0, "NI_Scale[0]_Linear_Y_Intercept": 3.0}
+    wf = {"wf_increment": 0.125, "unit_string": "mm"}
+    path = folder / "scaled.tdms"
+    _writer(path, [[GroupObject("G", grp_scale),
+                    ChannelObject("G", "own", raw, {**wf, **lin}),
+                    ChannelObject("G", "by_group", raw, wf)]])
+    r = raw.astype(float)
+    return path, {"G": Expected(8.0, {"own": ((r * 0.25 - 1.5) * 1e-3, "m"),
+                                      "by_group": ((r * 2.0 + 3.0) * 1e-3, "m")})}
+
+
 def truncated(folder: Path):
     """Three segments of 8 samples; the file is cut in the middle of the third one."""
     from nptdms import ChannelObject
@@ -334,4 +354,5 @@ SCENARIOS = {
     "big_endian": big_endian,
     "interleaved": interleaved,
     "daqmx_raw": daqmx_raw,
+    "scaled_int": scaled_int,
 }

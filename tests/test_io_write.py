@@ -237,3 +237,17 @@ def test_write_over_a_folder_or_into_a_read_only_one(tmp_path, monkeypatch):
     monkeypatch.setattr(tempfile, "mkstemp", denied)
     with pytest.raises(ParameterError, match=r"cannot write into the folder \(Permission denied"):
         io.write(_rec(n=4), tmp_path / "y.csv")
+
+
+def test_rewrite_of_a_scaled_file_is_not_scaled_again(tmp_path):
+    """The data is written scaled, so no NI scale may follow it into the new file (on the
+    channel, the group or the file: nptdms would apply it on reading)."""
+    import tdms_scenarios as S
+
+    src, expected = S.scaled_int(tmp_path)
+    rec = io.read(src)
+    back = io.read(io.write(rec, tmp_path / "copy.tdms"))
+    for name, (values, _unit) in expected["G"].channels.items():
+        # (raw * slope + intercept) * 1e-3 on both sides, in the same order: exact
+        np.testing.assert_array_equal(back[name], values)
+    assert not any(k.startswith("NI_Scal") for k in back.meta["group_properties"])

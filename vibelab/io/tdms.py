@@ -882,6 +882,13 @@ def _property_value(value):
     return to_json(value)
 
 
+def _is_scaling(key) -> bool:
+    """An NI scaling property: the data is written scaled, so none may be written with it
+    (nptdms looks for scaling on the channel, then the group, then the file)."""
+    k = str(key)
+    return k.startswith("NI_Scale") or k in ("NI_Number_Of_Scales", "NI_Scaling_Status")
+
+
 def write_tdms(rec: Recording, path, *, segment_samples: int = 1 << 20) -> Path:
     """Write a Recording to a TDMS file (atomically), readable back exactly.
 
@@ -917,7 +924,8 @@ def write_tdms(rec: Recording, path, *, segment_samples: int = 1 << 20) -> Path:
     if not isinstance(group, str):
         group = str(group)
     root_props = {str(k): _property_value(v)
-                  for k, v in dict(meta.get("file_properties") or {}).items()}
+                  for k, v in dict(meta.get("file_properties") or {}).items()
+                  if not _is_scaling(k)}
     json_keys = []
     for k, v in meta.items():
         if k in READER_KEYS:
@@ -930,7 +938,7 @@ def write_tdms(rec: Recording, path, *, segment_samples: int = 1 << 20) -> Path:
     root_props[_HISTORY_PROPERTY] = to_json(list(rec.history))
     group_props = {str(k): _property_value(v)
                    for k, v in dict(meta.get("group_properties") or {}).items()
-                   if not str(k).startswith("vibelab.")}
+                   if not str(k).startswith("vibelab.") and not _is_scaling(k)}
     group_props[_FS_PROPERTY] = float(rec.fs)
     start = meta.get("start_time")
     start_ts = None if start is None else ns_to_tdms_timestamp(iso_to_ns(start, path=path))
@@ -943,8 +951,7 @@ def write_tdms(rec: Recording, path, *, segment_samples: int = 1 << 20) -> Path:
         if own is None and name in sources:
             own = chan_meta.get(str(sources[name]).rsplit("/", 1)[-1])
         props = {str(k): _property_value(v) for k, v in dict(own or {}).items()
-                 if k not in _WAVEFORM_PROPS and not str(k).startswith("NI_Scale")
-                 and k != "NI_Number_Of_Scales"}
+                 if k not in _WAVEFORM_PROPS and not _is_scaling(k)}
         props.update({
             "wf_increment": 1.0 / rec.fs,
             "wf_start_offset": float(rec.t0),
