@@ -343,3 +343,24 @@ def test_tones_are_not_modes():
     assert all(abs(m.frequency_hz - 180.0) > 1 for m in est.modes)
     assert [round(m.frequency_hz, 1) for m in est.tones] == [180.0]
     assert est.tones[0].kind == "tone" and est.tones[0].damping_ratio is None
+
+
+def test_simulated_vibration_sweep_resonance_at_structure_mode():
+    # End to end on the simulator (issue 4): its bearing block is a 300 Hz mode that
+    # the full-step rate meets at omega = 2 pi f_s / steps_per_rev (9.42 rad/s). The
+    # screw's whirl cannot be the check here: on the thesis bench it is at 232 rad/s,
+    # beyond the stepper, and a 4-5 Hz whirl force moves the stiff block by ~1e-5 m/s^2.
+    experiments = pytest.importorskip("vibelab.drive.experiments")
+    from vibelab.drive.rig import DriveParams
+
+    rig = parse_rig(THESIS_RIG_TOML.replace("microsteps = 1", "microsteps = 16"))
+    f_s = DriveParams.from_rig(rig, "drive").structure_frequency_hz
+    v_true = 2 * math.pi * f_s / rig.motor.steps_per_rev
+    run = experiments.vibration_sweep(rig, seed=0, start_velocity_rad_s=6.0,
+                                      end_velocity_rad_s=14.0, velocity_step_rad_s=0.5,
+                                      dwell_s=0.5)
+    res = es.analyse_run(rig.apply(run.recording), rig)
+    assert res.runup.parameters["method"] == "plateaus"
+    hits = [r for r in res.runup.resonances if abs(r.velocity_rad_s / v_true - 1) < 0.03]
+    assert len(hits) == 1 and hits[0].kind == "structural"
+    assert any(lo < v_true < hi for lo, hi in res.runup.avoid_bands_rad_s)
