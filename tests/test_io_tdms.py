@@ -511,3 +511,25 @@ def test_files_without_numbers_folders_and_empty_channel_lists(tmp_path):
         io.read(tmp_path)
     with pytest.raises(ParameterError, match="channels= is empty"):
         io.read(EXAMPLE, channels=[])
+
+
+def test_what_nptdms_raises_on_damaged_files_is_a_file_error(tmp_path):
+    """nptdms raises KeyError, NotImplementedError, OSError ... on damaged files; the user
+    gets one FileFormatError naming the file and what could not be read."""
+    # a DAQmx channel whose linear scale lost its slope
+    path, _ = S.daqmx_raw(tmp_path)
+    data = path.read_bytes()
+    name = b"NI_Scale[1]_Linear_Slope"
+    path.write_bytes(data.replace(name, b"NI_Scale[1]_Linear_Slopf", 1))
+    with pytest.raises(FileFormatError, match=r"cannot read channel 'Dev/ai0' \(KeyError"):
+        io.read_all(path)
+    # a property whose type byte nptdms does not know (Void)
+    bad = S.segment(S.TOC_META | S.TOC_NEW_OBJ,
+                    [S.obj("/", S.no_data()), S.obj(S.grp("G"), S.no_data())
+                     + b""], b"")
+    bad = bad[:-4] + struct.pack("<I", 1) + S._s("p", "<") + struct.pack("<I", 0)
+    bad = bad[:12] + struct.pack("<QQ", len(bad) - 28, len(bad) - 28) + bad[28:]
+    p2 = tmp_path / "void.tdms"
+    p2.write_bytes(bad)
+    with pytest.raises(FileFormatError, match=r"cannot read the TDMS metadata \(\w+Error"):
+        io.describe(p2)

@@ -64,7 +64,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ChannelError, FileFormatError, TimebaseError
+from ..errors import ChannelError, FileFormatError, TimebaseError, VibelabError
 from ..recording import Recording
 from ..timing import check_timing
 from ..units import normalize_unit
@@ -239,6 +239,23 @@ class _LimitedFile:
 
 
 @contextmanager
+def _nptdms_errors(path, what: str):
+    """Turn what nptdms raises on a damaged file (KeyError for a missing scale property,
+    NotImplementedError for a type byte it does not know, OSError for a seek past the end,
+    ...) into a :class:`FileFormatError`. Wrap only calls into nptdms: vibelab's own bugs
+    must keep their traceback."""
+    try:
+        yield
+    except (VibelabError, MemoryError):
+        raise
+    except Exception as exc:
+        raise FileFormatError(
+            f"cannot read {what} ({type(exc).__name__}: {exc})", path=path,
+            hint="the file is damaged or uses a feature nptdms does not support",
+        ) from exc
+
+
+@contextmanager
 def _opened(path, *, warn: bool = True):
     """``(TdmsFile opened for streaming, raw file handle, TdmsScan)`` for a path."""
     from nptdms import TdmsFile
@@ -259,13 +276,8 @@ def _opened(path, *, warn: bool = True):
         )
     with open(path, "rb") as fh:
         source = _LimitedFile(fh, scan.complete_end) if scan.truncated else fh
-        try:
+        with _nptdms_errors(path, "the TDMS metadata"):
             tdms = TdmsFile.open(source, raw_timestamps=True)
-        except (ValueError, KeyError, IndexError, EOFError, struct.error) as exc:
-            raise FileFormatError(
-                f"cannot read the TDMS metadata: {exc}", path=path,
-                hint="the file is damaged or uses a feature nptdms does not support",
-            ) from None
         try:
             yield tdms, fh, scan
         finally:
@@ -477,7 +489,8 @@ def tdms_clocks(path, *, with_timing: bool = True) -> tuple[list[ClockInfo], dic
     with _opened(path) as (tdms, _fh, scan):
         clocks = []
         for group in tdms.groups():
-            clocks.extend(_group_clocks(tdms, group, with_timing=with_timing))
+            with _nptdms_errors(path, "the TDMS metadata"):
+                clocks.extend(_group_clocks(tdms, group, with_timing=with_timing))
         fprops, meta, history = _file_meta(tdms)
     return clocks, {"file_properties": fprops, "meta": meta, "history": history, "scan": scan}
 
@@ -757,7 +770,8 @@ def _read_range(path, tdms, fh, clock, names, rate, file_info, history, fs_given
     group_obj = tdms[clock.group]
     for j, name in enumerate(names):
         col = data[:, j]
-        _read_channel(group_obj[name], fh, col, start, path, cache=cache)
+        with _nptdms_errors(path, f"channel '{clock.group}/{name}'"):
+            _read_channel(group_obj[name], fh, col, start, path, cache=cache)
         factor = conv[name].factor
         if factor != 1.0:
             col *= factor
@@ -774,7 +788,8 @@ def _read_range(path, tdms, fh, clock, names, rate, file_info, history, fs_given
 def _open_clock(tdms, path, chooser, fs):
     clocks = []
     for g in tdms.groups():
-        clocks.extend(_group_clocks(tdms, g))
+        with _nptdms_errors(path, "the TDMS metadata"):
+            clocks.extend(_group_clocks(tdms, g))
     fprops, vmeta, history = _file_meta(tdms)
     clock, names = chooser(clocks)
     rate = _clock_rate(clock, fs, path)
@@ -836,7 +851,8 @@ def read_tdms_all(path, fs=None) -> dict[str, Recording]:
     with _opened(path) as (tdms, fh, _scan):
         clocks = []
         for g in tdms.groups():
-            clocks.extend(_group_clocks(tdms, g))
+            with _nptdms_errors(path, "the TDMS metadata"):
+                clocks.extend(_group_clocks(tdms, g))
         fprops, vmeta, history = _file_meta(tdms)
         file_info = {"file_properties": fprops, "meta": vmeta}
         out = {}
