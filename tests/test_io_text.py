@@ -574,3 +574,14 @@ def test_binary_file_with_a_text_suffix(tmp_path):
     p.write_bytes(b"PK\x03\x04" + bytes(range(256)) * 4)  # e.g. an .xlsx renamed .csv
     with pytest.raises(FileFormatError, match="not a text file .*NUL bytes.*nor a TDMS"):
         io.read(p)
+
+
+def test_lvm_header_numbers_that_are_not_numbers(tmp_path):
+    path = lvm(tmp_path / "x.lvm", [[1.0, 2.0, 3.0]], x_columns="No")
+    text = path.read_text()
+    path.write_text(text.replace("1.000000E-03", "1.0000O0E-03"))
+    with pytest.raises(FileFormatError, match=r"Delta_X for channel 'ch0' is '1.0000O0E-03'"):
+        io.read(path)
+    path.write_text(text.replace("0.0000000000000000E+00", "0.0O0E+0"))
+    with pytest.raises(FileFormatError, match=r"X0 for channel 'ch0' is '0.0O0E\+0', not a"):
+        io.describe(path)

@@ -367,6 +367,19 @@ def _lvm_layout(heading, n_cols: int, x_columns: str, header):
     return heading, chan_cols, x_of, comment
 
 
+def _tag_number(text, tag: str, channel: str, path) -> float | None:
+    """A number of a segment header tag (``Delta_X``, ``X0``), or None when it is empty."""
+    if not text:
+        return None
+    try:
+        return float(text.replace(",", "."))
+    except ValueError:
+        raise FileFormatError(
+            f"the segment header's {tag} for channel {channel!r} is {text!r}, not a number",
+            path=path, hint="the header is damaged; fix or delete that value",
+        ) from None
+
+
 def _hval(header, tag, col):
     cells = header.get(tag)
     if cells is None or col >= len(cells):
@@ -421,8 +434,8 @@ def _lvm_clocks(path: Path, lines: list[str]):
         unit = _hval(base_header, "Y_Unit_Label", c) or ""
         dx = _hval(base_header, "Delta_X", c)
         x0 = _hval(base_header, "X0", c)
-        dxf = float(dx.replace(",", ".")) if dx else None
-        x0f = float(x0.replace(",", ".")) if x0 else None
+        dxf = _tag_number(dx, "Delta_X", name, path)
+        x0f = _tag_number(x0, "X0", name, path)
         full = n_present == n_rows
         if not full:
             values = values[present]
@@ -485,7 +498,7 @@ def _check_segments_continue(path, segments, seg_starts, dxf, x0f, decimal, memb
         if x0 is None:
             continue
         expected = (x0f or 0.0) + start * dxf
-        if abs(float(x0.replace(",", ".")) - expected) > 0.5 * dxf:
+        if abs(_tag_number(x0, "X0", name, path) - expected) > 0.5 * dxf:
             raise TimebaseError(
                 f"segment starting at row {start + 1} begins at X0 = {x0} s, "
                 f"not {expected:.9g} s: the segments do not continue each other",
