@@ -146,6 +146,24 @@ def test_dn_limit():
     assert th.dn_limit_speed(0.02, 76200) / RPM == pytest.approx(3810)
 
 
+def test_thk_span_rule():
+    # fixed-fixed: the larger of the two nut-to-support distances (the smaller speed)
+    assert th.thk_span(1.2, "fixed-fixed", 0.3) == pytest.approx(0.9)
+    assert th.thk_span(1.2, "fixed-fixed", 0.9, use="buckling") == pytest.approx(0.9)
+    # nut position unknown: the bearing span, the conservative choice
+    assert th.thk_span(1.2, "fixed-fixed") == 1.2
+    # one thrust end: buckling from the thrust support to the nut, speed over the span
+    assert th.thk_span(1.2, "fixed-supported", 0.5, use="buckling") == pytest.approx(0.5)
+    assert th.thk_span(1.2, "fixed-supported", 0.5) == 1.2
+    assert th.thk_span(1.2, "supported-supported", 0.5, use="buckling") == 1.2
+    # a shorter span can only raise the speed: the rule is never below the full span's
+    f_full = th.permissible_speed(0.0175, 1.2, "fixed-fixed")
+    f_rule = th.permissible_speed(0.0175, th.thk_span(1.2, "fixed-fixed", 0.4), "fixed-fixed")
+    assert f_rule > f_full
+    with pytest.raises(ParameterError, match="use must be 'speed' or 'buckling'"):
+        th.thk_span(1.2, "fixed-fixed", 0.3, use="whirl")
+
+
 # --------------------------------------------------------------------------- axial
 EA = 206e9 * math.pi * 0.0175**2 / 4
 

@@ -77,6 +77,7 @@ __all__ = [
     "beam_eigenvalues",
     "lateral_frequencies",
     "critical_speeds",
+    "thk_span",
     "catalogue_permissible_speed",
     "permissible_speed",
     "dn_limit_speed",
@@ -368,9 +369,8 @@ def catalogue_permissible_speed(root_diameter_m: float, span_m: float, mounting:
     The theoretical counterpart is :func:`permissible_speed` (exact roots, any E, rho);
     the two agree within 0.1 % for THK's E and gamma.
 
-    For a fixed-fixed screw THK works out the speed for both distances from the
-    mounting surfaces and takes the smaller; pass the larger span then. This function
-    does not guess which span is meant.
+    Which span to pass (THK's rule for fixed-fixed screws, the nut as a support) is
+    :func:`thk_span`; this function does not guess it.
 
     References
     ----------
@@ -382,6 +382,56 @@ def catalogue_permissible_speed(root_diameter_m: float, span_m: float, mounting:
     d_mm = float(_positive("root_diameter_m", root_diameter_m)) * 1e3
     lb_mm = float(_positive("span_m", span_m)) * 1e3
     return THK_LAMBDA2[mounting] * d_mm / lb_mm**2 * 1e7 * _RPM
+
+
+def thk_span(length_m: float, mounting: str, nut_position_m: float | None = None,
+             use: str = "speed") -> float:
+    """The span THK's formulas take, from the bearing span and the nut position.
+
+    Parameters
+    ----------
+    length_m : float
+        Distance between the two supports (mounting surfaces). [m]
+    mounting : str
+        One of :data:`MOUNTINGS`.
+    nut_position_m : float, optional
+        Nut position from the motor-end support; None: not known (worst case). [m]
+    use : {"speed", "buckling"}
+        For :func:`permissible_speed` / :func:`catalogue_permissible_speed` or for
+        :func:`buckling_load` / :func:`catalogue_buckling_load`.
+
+    Returns
+    -------
+    float
+        [m]
+
+    Notes
+    -----
+    THK ("Method for Mounting the Ball Screw Shaft"): for a fixed-fixed screw the
+    speed (and buckling) is worked out for both distances A and B from the nut to the
+    supports and the smaller result taken, i.e. the span is ``max(x, L - x)``; the nut
+    then counts as a support, which is only as good as the nut's stiffness, so with the
+    nut position unknown the full ``L`` is used (the bearing-to-bearing span, always
+    conservative). For buckling of a screw with one thrust end the span is from that
+    support to the nut (the load point), ``x``. Otherwise ``L``.
+
+    References
+    ----------
+    .. [2] THK General Catalog, "Method for Mounting the Ball Screw Shaft";
+       domain-facts 1.1.
+    """
+    _check_mounting(mounting)
+    length = float(_positive("length_m", length_m))
+    if use not in ("speed", "buckling"):
+        raise ParameterError(f"use must be 'speed' or 'buckling', got {use!r}")
+    if nut_position_m is None:
+        return length
+    x = float(_nut_positions(nut_position_m, length))
+    if mounting == "fixed-fixed":
+        return max(x, length - x)
+    if use == "buckling" and mounting in ("fixed-free", "fixed-supported"):
+        return x
+    return length
 
 
 def permissible_speed(
@@ -1486,7 +1536,8 @@ def drive_modes(
     -----
     Spans: the full bearing-to-bearing length for the critical speed and for buckling
     (the nut is not counted as a support, and for buckling the worst nut position
-    is at the far end), which is the conservative reading of THK's span rule.
+    is at the far end), which is :func:`thk_span` with the nut position unknown, the
+    conservative reading of THK's span rule.
     """
     s = _require_screw(rig)
     length = s.length_m
