@@ -367,7 +367,8 @@ def catalogue_permissible_speed(root_diameter_m: float, span_m: float, mounting:
     contains the 0.8 factor; do not multiply by 0.8 again** (Engineers Edge and others
     print the same numbers as "critical speed"; domain-facts section 1, trap 1).
     The theoretical counterpart is :func:`permissible_speed` (exact roots, any E, rho);
-    the two agree within 0.1 % for THK's E and gamma.
+    for THK's E and gamma the two agree to THK's rounding of ``lambda_2``: 0.1 %
+    (fixed-supported, fixed-fixed) to 1.2 % (fixed-free, 3.4 for 3.44).
 
     Which span to pass (THK's rule for fixed-fixed screws, the nut as a support) is
     :func:`thk_span`; this function does not guess it.
