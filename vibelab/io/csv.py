@@ -132,7 +132,12 @@ def is_labview_text(path) -> bool:
 
 
 def _to_float(cells: list[str], decimal: str, path, where: str) -> np.ndarray:
-    """Strings -> float64 (empty -> NaN), exact for repr-printed values."""
+    """Strings -> float64 (empty -> NaN), exact for repr-printed values (as ``float``)."""
+    try:  # the common case, no empty cell: Python's float, correctly rounded
+        strings = cells if decimal != "," else (c.replace(",", ".") for c in cells)
+        return np.fromiter(map(float, strings), dtype=np.float64, count=len(cells))
+    except ValueError:
+        pass
     arr = np.array([c.strip() for c in cells], dtype=object)
     if decimal == ",":
         arr = np.array([c.replace(",", ".") for c in arr], dtype=object)
@@ -151,9 +156,17 @@ def _to_float(cells: list[str], decimal: str, path, where: str) -> np.ndarray:
         raise
 
 
-def _empty(cells) -> np.ndarray:
-    """Which cells are empty (a missing sample, unlike a printed ``NaN``)."""
-    return np.fromiter((not c.strip() for c in cells), dtype=bool, count=len(cells))
+def _empty(cells, values: np.ndarray | None = None) -> np.ndarray:
+    """Which cells are empty (a missing sample, unlike a printed ``NaN``).
+
+    With ``values`` (the cells as numbers, empty -> NaN) only the NaN cells are looked at.
+    """
+    if values is None:
+        return np.fromiter((not c.strip() for c in cells), dtype=bool, count=len(cells))
+    mask = np.zeros(len(cells), dtype=bool)
+    for i in np.flatnonzero(np.isnan(values)):
+        mask[i] = not cells[i].strip()
+    return mask
 
 
 def _resolution(cells, decimal: str) -> float:
@@ -321,6 +334,8 @@ def _parse_lvm(path: Path, lines: list[str]):
 
 
 def _looks_numeric(line: str, sep: str, decimal: str) -> bool:
+    if line[:1].isdigit() or (line[:1] in "+-." and line[1:2].isdigit()):
+        return True  # a number starts the line (the usual data row)
     for cell in _split(line, sep)[:3]:
         c = cell.strip()
         if not c:
@@ -409,8 +424,10 @@ def _lvm_clocks(path: Path, lines: list[str]):
             )
         seg_starts.append(len(all_rows))
         all_rows.extend(rows)
-    width = max(len(heading), max(len(r) for r in all_rows))
-    table = [r + [""] * (width - len(r)) for r in all_rows]
+    # the heading's Comment column is usually not in the rows: columns past the widest row
+    # are empty (the checks below treat them so) rather than padded into every row
+    width = max(len(r) for r in all_rows)
+    table = [r if len(r) == width else r + [""] * (width - len(r)) for r in all_rows]
     columns = list(zip(*table, strict=True)) if table else []
     n_rows = len(table)
     comments = {}
@@ -424,7 +441,7 @@ def _lvm_clocks(path: Path, lines: list[str]):
         cells = columns[c] if c < width else ("",) * n_rows
         values = _to_float(list(cells), decimal, path, f"column {name!r}")
         # empty cells are samples the channel does not have; a printed NaN is a sample
-        present = ~_empty(cells)
+        present = ~_empty(cells, values)
         n_present = int(present.sum())
         samples = _hval(base_header, "Samples", c)
         date = _hval(base_header, "Date", c)
