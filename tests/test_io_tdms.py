@@ -533,3 +533,13 @@ def test_what_nptdms_raises_on_damaged_files_is_a_file_error(tmp_path):
     p2.write_bytes(bad)
     with pytest.raises(FileFormatError, match=r"cannot read the TDMS metadata \(\w+Error"):
         io.describe(p2)
+
+
+def test_timestamp_channel_errors_name_the_file_and_channel(tmp_path):
+    path = tmp_path / "frozen.tdms"
+    times = np.full(5, np.datetime64("2022-02-02T02:02:02", "us"))
+    with TdmsWriter(path) as w:
+        w.write_segment([ChannelObject("G", "time", times, {}),
+                         ChannelObject("G", "v", np.arange(5.0), {})])
+    with pytest.raises(TimebaseError, match=r"frozen\.tdms: timestamp channel 'G/time': .*never"):
+        io.describe(path)

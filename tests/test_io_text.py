@@ -585,3 +585,10 @@ def test_lvm_header_numbers_that_are_not_numbers(tmp_path):
     path.write_text(text.replace("0.0000000000000000E+00", "0.0O0E+0"))
     with pytest.raises(FileFormatError, match=r"X0 for channel 'ch0' is '0.0O0E\+0', not a"):
         io.describe(path)
+
+
+def test_time_column_errors_name_the_file_and_column(tmp_path):
+    p = tmp_path / "flat.csv"
+    p.write_text("time_s,v\n0,1\n0,2\n0,3\n")
+    with pytest.raises(TimebaseError, match=r"flat\.csv: time column 'time_s': .*never increases"):
+        io.read(p)

@@ -229,7 +229,10 @@ def _time_base(x: np.ndarray, resolution: float, header_dt, header_x0, where: st
                path, header_text=None, decimal=".") -> tuple[float | None, float, dict]:
     """Sample rate and t0 from an X/time column, preferring the header when it agrees."""
     atol = 0.5 * resolution
-    report = check_timing(x, rtol=_RTOL, atol=atol)
+    try:
+        report = check_timing(x, rtol=_RTOL, atol=atol)
+    except TimebaseError as exc:  # name the file and the column
+        raise TimebaseError(f"{where}: {exc.message}", path=path, hint=exc.hint) from None
     timing = {"source": where, **report.to_dict()}
     if not report.uniform:
         return None, float(x[0]), timing

@@ -369,7 +369,7 @@ def _timestamps_seconds(channel) -> tuple[np.ndarray, int]:
     return rel - rel[0], first_ns
 
 
-def _group_clocks(tdms, group, *, with_timing: bool = True) -> list[ClockInfo]:
+def _group_clocks(tdms, group, *, with_timing: bool = True, path=None) -> list[ClockInfo]:
     gprops = _strip_vibelab(_plain_props(group.properties))
     exact_fs = group.properties.get(_FS_PROPERTY)
     skipped: dict[str, str] = {}
@@ -408,7 +408,11 @@ def _group_clocks(tdms, group, *, with_timing: bool = True) -> list[ClockInfo]:
         time_chan = next((t for t in time_channels if len(t) == n), None)
         if time_chan is not None and with_timing and n >= 2:
             rel, first_ns = _timestamps_seconds(time_chan)
-            report = check_timing(rel, fs_nominal=fs)
+            try:
+                report = check_timing(rel, fs_nominal=fs)
+            except TimebaseError as exc:  # name the file and the channel
+                raise TimebaseError(f"timestamp channel '{group.name}/{time_chan.name}': "
+                                    f"{exc.message}", path=path, hint=exc.hint) from None
             time_channel = time_chan.name
             timing = {"source": f"timestamp channel {time_chan.name!r}", **report.to_dict()}
             if fs is None and report.uniform:
@@ -490,7 +494,7 @@ def tdms_clocks(path, *, with_timing: bool = True) -> tuple[list[ClockInfo], dic
         clocks = []
         for group in tdms.groups():
             with _nptdms_errors(path, "the TDMS metadata"):
-                clocks.extend(_group_clocks(tdms, group, with_timing=with_timing))
+                clocks.extend(_group_clocks(tdms, group, with_timing=with_timing, path=path))
         fprops, meta, history = _file_meta(tdms)
     return clocks, {"file_properties": fprops, "meta": meta, "history": history, "scan": scan}
 
@@ -789,7 +793,7 @@ def _open_clock(tdms, path, chooser, fs):
     clocks = []
     for g in tdms.groups():
         with _nptdms_errors(path, "the TDMS metadata"):
-            clocks.extend(_group_clocks(tdms, g))
+            clocks.extend(_group_clocks(tdms, g, path=path))
     fprops, vmeta, history = _file_meta(tdms)
     clock, names = chooser(clocks)
     rate = _clock_rate(clock, fs, path)
@@ -852,7 +856,7 @@ def read_tdms_all(path, fs=None) -> dict[str, Recording]:
         clocks = []
         for g in tdms.groups():
             with _nptdms_errors(path, "the TDMS metadata"):
-                clocks.extend(_group_clocks(tdms, g))
+                clocks.extend(_group_clocks(tdms, g, path=path))
         fprops, vmeta, history = _file_meta(tdms)
         file_info = {"file_properties": fprops, "meta": vmeta}
         out = {}
