@@ -511,6 +511,8 @@ def test_files_without_numbers_folders_and_empty_channel_lists(tmp_path):
         io.read(tmp_path)
     with pytest.raises(ParameterError, match="channels= is empty"):
         io.read(EXAMPLE, channels=[])
+    with pytest.raises(ParameterError, match=r"channels= names \['Motor Encoder'\] more than"):
+        io.read(EXAMPLE, channels=["Motor Encoder", "Motor Encoder"])
 
 
 def test_what_nptdms_raises_on_damaged_files_is_a_file_error(tmp_path):

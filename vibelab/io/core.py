@@ -143,6 +143,10 @@ def _as_list(channels):
     names = [channels] if isinstance(channels, str) else list(channels)
     if not names:
         raise ParameterError("channels= is empty", hint="leave it out to read every channel")
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ParameterError(f"channels= names {twice} more than once",
+                             hint="name each channel once")
     return names
 
 
