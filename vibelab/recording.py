@@ -17,7 +17,8 @@ Conventional ``meta`` keys written by :mod:`vibelab.io` (all optional):
 ``group``
     TDMS group (or text-file segment) the clock belongs to;
 ``start_time``
-    absolute time of ``t0``, ISO 8601 UTC string, or ``None``;
+    absolute time of relative time 0 (ISO 8601 UTC string, or ``None``): sample ``k``
+    was taken at ``start_time + t0 + k / fs``, as nptdms's ``time_track`` has it;
 ``file_properties``, ``group_properties``, ``channel_properties``
     the file's, group's and (per channel) channel's own properties;
 ``channel_sources``

@@ -228,7 +228,8 @@ def read(path, rig=None, group=None, channels=None, fs=None) -> Recording:
         clocks, arrays, info = _text.text_clocks(path)
         clock, names = choose(clocks)
         rec = _read_clock(path, "text", clock, arrays, info, names, fs)
-    return rig.apply(rec) if rig is not None else rec
+    # The reader's array is ours alone: scale it in place rather than copy it.
+    return rig.apply(rec, in_place=True) if rig is not None else rec
 
 
 def read_all(path, rig=None, *, fs=None) -> dict[str, Recording]:
@@ -251,7 +252,7 @@ def read_all(path, rig=None, *, fs=None) -> dict[str, Recording]:
                 out[clock.key] = _read_clock(path, "text", clock, arrays, info,
                                              list(clock.channels), rate_fs)
     if rig is not None:
-        out = {k: rig.apply(rec) for k, rec in out.items()}
+        out = {k: rig.apply(rec, in_place=True) for k, rec in out.items()}
     if not out:
         raise FileFormatError("the file holds no numeric channel with samples", path=path,
                               hint="see `vibelab info` for what it contains")

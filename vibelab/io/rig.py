@@ -358,12 +358,17 @@ class Rig:
                 return spec
         return None
 
-    def apply(self, rec: Recording) -> Recording:
+    def apply(self, rec: Recording, *, in_place: bool = False) -> Recording:
         """Rename and convert the channels of a Recording read from a file.
 
         The Recording's channel names are the file's; ``rec.meta["group"]`` and
         ``rec.meta["channel_properties"][name]["NI_ChannelName"]`` are used for
         matching. Unmapped channels keep their names and values.
+
+        ``in_place=True`` is for readers that have just made ``rec`` and hold no other
+        reference to its array: the conversion then scales that array itself (when it
+        is the whole, writable base of ``rec.data``), so reading with a rig costs no
+        second copy of the data. ``rec`` must not be used afterwards.
         """
         group = rec.meta.get("group")
         props = rec.meta.get("channel_properties", {}) or {}
@@ -390,11 +395,19 @@ class Rig:
                 path=self.path,
                 hint="a rig channel's name clashes with an unmapped file channel; rename one",
             )
-        # One output array, filled column by column: peak memory is input + output,
-        # and column-major like the readers' arrays, so each column is contiguous.
-        data = np.empty(rec.data.shape, dtype=np.float64, order="F")
-        for j, factor in enumerate(factors):
-            np.multiply(rec.data[:, j], factor, out=data[:, j])
+        base = rec.data.base
+        if (in_place and isinstance(base, np.ndarray) and base.flags.writeable
+                and base.dtype == np.float64 and base.shape == rec.data.shape):
+            data = base
+            for j, factor in enumerate(factors):
+                if factor != 1.0:
+                    data[:, j] *= factor
+        else:
+            # One output array, filled column by column: peak memory is input + output,
+            # column-major like the readers' arrays, so each column is contiguous.
+            data = np.empty(rec.data.shape, dtype=np.float64, order="F")
+            for j, factor in enumerate(factors):
+                np.multiply(rec.data[:, j], factor, out=data[:, j])
         return rec.replace(
             f"rig({self.name}: {'; '.join(notes) or 'no channel mapped'})",
             data=data,
