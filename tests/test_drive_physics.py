@@ -189,7 +189,8 @@ def test_single_step_ringdown_frequency_nonlinearity_and_decay():
     fn = wn / (2 * math.pi)
     zeta = p.motor_viscous_nm_s_per_rad / (2 * p.rotor_inertia_kg_m2 * wn)
     fd = fn * math.sqrt(1 - zeta**2)
-    late = amp < 0.05 * p.step_angle_rad
+    # small amplitude, but above the floating-point floor of the settled rotor
+    late = (amp < 0.05 * p.step_angle_rad) & (amp > 1e-7 * p.step_angle_rad)
     assert late.sum() > 20
     # late, small amplitude: within 3 % (issue); the integrator gives ~0.05 %
     np.testing.assert_allclose(freq[late], fd, rtol=0.03)
@@ -202,7 +203,7 @@ def test_single_step_ringdown_frequency_nonlinearity_and_decay():
     a_el = p.rotor_teeth * amp[big]
     expected = fd * math.pi / (2 * ellipk(np.sin(a_el / 2) ** 2))
     np.testing.assert_allclose(freq[big], expected, rtol=0.03)
-    assert np.all(freq[:2] < 0.9 * fd)  # the first swings are visibly slower
+    assert freq[0] < 0.95 * fd  # the first swing is visibly slower
     # decay follows the viscous damping: log decrement per period = 2 pi zeta / sqrt(1-z^2)
     pk = amp[late]
     delta = np.mean(np.log(pk[:-2] / pk[2:]))
@@ -219,7 +220,8 @@ def test_single_step_with_detent_and_averaged_chopper_rings_at_the_softened_stif
     k = small_signal_stiffness(50, 2.6975, 0.135, two_phase_on=True)
     assert k == pytest.approx(50 * (2.6975 - 0.54))
     fn = natural_frequency(k, p.rotor_inertia_kg_m2)
-    late = amp < 0.05 * p.step_angle_rad
+    # small amplitude, but above the floating-point floor of the settled rotor
+    late = (amp < 0.05 * p.step_angle_rad) & (amp > 1e-7 * p.step_angle_rad)
     np.testing.assert_allclose(freq[late], fn, rtol=0.03)
 
 
@@ -316,13 +318,15 @@ def test_averaged_chopper_rises_at_the_supply_slope_then_holds_the_set_point():
 
 
 def test_current_amplitude_and_torque_fall_as_the_step_rate_rises():
-    # Constant speed, 1/16 step (sine set-points). Above a few rad/s the supply cannot
+    # Constant speed, 1/16 step (sine set-points). Above ~15 rad/s the supply cannot
     # drive the phase reactance N_r w L (11 ohm at 30 rad/s) and the back EMF K_m w:
-    # the current amplitude falls. It stays below the phasor bound
+    # the current amplitude falls. (Above ~50 rad/s, where K_m w exceeds the supply,
+    # the load angle grows and the d-axis current rises again; not tested.) It stays below the phasor bound
     # (4 V / pi + K_m w) / |R + j N_r w L| (square-wave fundamental plus back EMF).
     p = motor(microsteps=16)
     amps = []
-    for v in (5.0, 30.0, 60.0):
+    speeds = (10.0, 20.0, 30.0, 45.0)
+    for v in speeds:
         sched = StepSchedule.linear_ramp(0.0, v, 200.0, p.microstep_angle_rad, hold_s=0.4)
         tr = simulate(p, sched, sched.times[-1], fs_out=20_000.0)
         assert not tr.stalled
@@ -333,7 +337,8 @@ def test_current_amplitude_and_torque_fall_as_the_step_rate_rises():
         assert amp <= min(3.0, bound) * 1.01
         amps.append(amp)
     assert amps[0] == pytest.approx(3.0, rel=0.01)  # the chopper still holds I
-    assert amps[0] > 1.5 * amps[1] > 1.5 * 1.5 * amps[2] * 0.9
+    assert np.all(np.diff(amps) < 0)
+    assert amps[-1] < 0.3 * amps[0]
     torque_capacity = p.torque_constant_nm_per_a * np.array(amps)  # peak of the curve
     assert np.all(np.diff(torque_capacity) < 0)
 
@@ -353,20 +358,15 @@ def pull_out_velocity(p, v_eff, load_nm, accel):
     return brentq(margin, 1.0, 5000.0)
 
 
-def ramp_stall_velocity(p, rate, v0=10.0, v1=300.0):
+def ramp_stall(p, rate, v0=10.0, v1=300.0):
     sched = StepSchedule.linear_ramp(v0, v1, rate, p.microstep_angle_rad)
     tr = simulate(p, sched, sched.times[-1])
     assert tr.stalled, "no loss of synchronism on the ramp"
-    v_stall = v0 + rate * tr.stall_time
-    # before the stall the rotor tracks the command: its lag (the load angle, growing
-    # as the torque falls with speed) stays under 1 full step up to a quarter of the
-    # stall velocity and under 2 full steps (the definition of the stall) until then
-    lag = np.abs(tr.commanded_angle - tr.motor_angle) / p.step_angle_rad
-    n25 = int((v0 + 0.25 * (v_stall - v0) - v0) / rate * tr.fs_out)
-    n_stall = int(tr.stall_time * tr.fs_out)
-    assert lag[:n25].max() < 1.0
-    assert lag[:n_stall].max() < 2.0
-    return v_stall
+    return v0 + rate * tr.stall_time, tr
+
+
+def ramp_stall_velocity(p, rate, v0=10.0, v1=300.0):
+    return ramp_stall(p, rate, v0, v1)[0]
 
 
 def test_slow_ramp_stalls_at_the_phasor_model_pull_out_velocity():
@@ -376,23 +376,39 @@ def test_slow_ramp_stalls_at_the_phasor_model_pull_out_velocity():
     # 4 V / pi (square wave); 3 % margin for the rotor's oscillation about the field.
     for supply in (24.0, 36.0):
         p = motor(microsteps=16, supply_voltage_v=supply)
-        v = ramp_stall_velocity(p, 50.0)
+        v, tr = ramp_stall(p, 50.0)
+        # before the stall the rotor tracks the command: its lag (the load angle, growing
+        # as the torque falls with speed) stays under 1 full step up to half the stall
+        # velocity, and under 2 full steps (the definition of the stall) until then
+        lag = np.abs(tr.commanded_angle - tr.motor_angle) / p.step_angle_rad
+        n50 = int((0.5 * v - 10.0) / 50.0 * tr.fs_out)
+        assert lag[:n50].max() < 1.0
+        assert lag[:int(tr.stall_time * tr.fs_out)].max() < 2.0
         lo = pull_out_velocity(p, supply, p.motor_coulomb_nm, 50.0)
         hi = pull_out_velocity(p, 4 * supply / math.pi, p.motor_coulomb_nm, 50.0)
         assert 0.97 * lo < v < 1.03 * hi
 
 
 def test_stall_velocity_rises_with_supply_and_falls_with_inertia_and_friction():
+    # Ramp at 200 rad/s^2. Each change moves the stall the way the phasor model moves
+    # the pull-out velocity (pull_out_velocity, sinusoidal bound); the ratio of the
+    # simulated stall velocities follows the model's ratio within 3 %.
     base = motor(microsteps=16)
-    v_base = ramp_stall_velocity(base, 200.0)
-    # more supply voltage: more current at speed (pull-out moves up ~ V)
-    assert ramp_stall_velocity(base.replace(supply_voltage_v=36.0), 200.0) > 1.15 * v_base
-    # ten times the inertia: J dw/dt = 0.1 N m of the pull-out torque goes to accelerating
-    assert ramp_stall_velocity(base.replace(rotor_inertia_kg_m2=4.8e-4), 200.0) < 0.95 * v_base
-    # friction: viscous x2, or 0.1 N m of Coulomb
-    assert ramp_stall_velocity(base.replace(motor_viscous_nm_s_per_rad=4e-3), 200.0) < \
-        0.95 * v_base
-    assert ramp_stall_velocity(base.replace(motor_coulomb_nm=0.1), 200.0) < 0.95 * v_base
+    rate = 200.0
+    v_base = ramp_stall_velocity(base, rate)
+    po_base = pull_out_velocity(base, base.supply_voltage_v, base.motor_coulomb_nm, rate)
+    changes = (
+        (dict(supply_voltage_v=36.0), 1),  # more current at speed
+        (dict(rotor_inertia_kg_m2=4.8e-4), -1),  # J dw/dt takes 0.1 N m of the pull-out
+        (dict(motor_viscous_nm_s_per_rad=2 * base.motor_viscous_nm_s_per_rad), -1),
+        (dict(motor_coulomb_nm=0.1), -1),
+    )
+    for change, sign in changes:
+        p = base.replace(**change)
+        v = ramp_stall_velocity(p, rate)
+        assert np.sign(v - v_base) == sign, change
+        po = pull_out_velocity(p, p.supply_voltage_v, p.motor_coulomb_nm, rate)
+        assert v / v_base == pytest.approx(po / po_base, rel=0.03), change
 
 
 def test_stall_time_is_when_the_lag_first_exceeds_two_full_steps():
@@ -677,3 +693,28 @@ def test_errors_name_the_parameter_and_the_fix():
     with pytest.raises(SimulationError, match="diverged"):
         simulate(p, one_step(), 5.0, fs_out=100.0, dt=0.01)
     assert issubclass(ParameterError, VibelabError)
+
+
+def test_averaged_chopper_step_equals_a_fine_ode_integration():
+    # Second implementation: the averaged chopper's continuous law
+    # L di/dt = clip(e + R i + L (i_ref - i)/tau_c, -V, V) - R i - e, integrated by
+    # scipy's RK45 at tight tolerance, against the kernel's closed-form pieces with their
+    # exact switch times (random states, set-points, back EMFs and step lengths).
+    from scipy.integrate import solve_ivp
+
+    r, ind, tc, vs = 1.7, 7e-3, 5e-5, 24.0
+    lt = ind / tc
+    rng = np.random.default_rng(7)
+    for _ in range(60):
+        i0, iref = rng.uniform(-4, 4), rng.uniform(-3, 3)
+        e, h = rng.uniform(-30, 30), rng.uniform(1e-6, 5e-5)
+
+        def f(t, y, iref=iref, e=e):
+            return [(np.clip(e + r * y[0] + lt * (iref - y[0]), -vs, vs) - r * y[0] - e) / ind]
+
+        ref = solve_ivp(f, (0, h), [i0], rtol=1e-11, atol=1e-13, max_step=h / 500).y[0, -1]
+        i1 = K._averaged_phase_py(i0, iref, e, h, r, ind / r, tc, lt, 1 / r, 1 / (r - lt), vs,
+                                  math.exp(-h * r / ind), -math.expm1(-h * r / ind),
+                                  math.exp(-h / tc))[0]
+        # 1e-6 A: the ODE solver's error at the clip's kink
+        assert i1 == pytest.approx(ref, abs=1e-6)

@@ -174,7 +174,8 @@ O_Q = 19
 N_O = 20
 
 
-def _forces_py(p, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, csc, cax):
+def _forces_py(p, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, csc, cax,
+               inv_jm, inv_js, inv_mc, nut_loss, eps2, ev2):
     """Accelerations and dissipative forces of the mechanics at one state.
 
     ``s1, c1`` are ``sin, cos`` of the electrical angle ``N_r (theta + offset)``.
@@ -182,13 +183,14 @@ def _forces_py(p, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, 
     D_screw, D_linear)``: accelerations [rad/s^2, m/s^2], the electromagnetic + detent
     torque [N m] and the dissipative forces whose power is ``D_motor w_m +
     D_coupling (w_m - w_s) + D_axial (gamma w_s - v) + D_screw w_s + D_linear v``.
+    ``inv_*`` are ``1/J_m, 1/J_s, 1/M_C``, ``nut_loss`` is ``1/eta - 1``, ``eps2, ev2`` the
+    squared smoothing widths (rotary, linear).
     """
     km = p[P_KM]
-    eps = p[P_EPS]
     s2 = 2.0 * s1 * c1
     c2 = c1 * c1 - s1 * s1
     tq = km * (-ia * s1 + ib * c1) - p[P_TDET] * 2.0 * s2 * c2
-    dm = p[P_BM] * om + p[P_TCM] * om / math.sqrt(om * om + eps * eps) + p[P_TLOAD]
+    dm = p[P_BM] * om + p[P_TCM] * om / math.sqrt(om * om + eps2) + p[P_TLOAD]
     if is_drive:
         gam = p[P_GAMMA]
         tw = th - ths
@@ -199,15 +201,14 @@ def _forces_py(p, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, 
         ddl = gam * oms - vc
         da = cax * ddl
         fax = kax * dl + da
-        sgs = oms / math.sqrt(oms * oms + eps * eps)
-        ds = (1.0 / p[P_ETA] - 1.0) * abs(gam * fax) * sgs + p[P_CBB] * oms + p[P_TCB] * sgs
-        ev = gam * eps
-        dlin = p[P_CLB] * vc + p[P_FCL] * vc / math.sqrt(vc * vc + ev * ev)
-        am = (tq - dm - tk) / p[P_JM]
-        als = (tk - gam * fax - ds) / p[P_JS]
-        ac = (fax - dlin) / p[P_MC]
+        sgs = oms / math.sqrt(oms * oms + eps2)
+        ds = nut_loss * abs(gam * fax) * sgs + p[P_CBB] * oms + p[P_TCB] * sgs
+        dlin = p[P_CLB] * vc + p[P_FCL] * vc / math.sqrt(vc * vc + ev2)
+        am = (tq - dm - tk) * inv_jm
+        als = (tk - gam * fax - ds) * inv_js
+        ac = (fax - dlin) * inv_mc
         return am, als, ac, tq, dm, dc, da, ds, dlin
-    am = (tq - dm) / p[P_JM]
+    am = (tq - dm) * inv_jm
     return am, 0.0, 0.0, tq, dm, 0.0, 0.0, 0.0, 0.0
 
 
@@ -222,47 +223,45 @@ def _rotation_py(d):
     return c, s
 
 
-def _averaged_phase_py(i0, iref, e, h, R, L, tau_c, vsup, a_h, oma_h, g_h):
+def _averaged_phase_py(i0, iref, e, h, R, tau_e, tau_c, lt, inv_r, inv_slope, vsup, a_h,
+                       oma_h, g_h):
     """Exact step of one phase under the averaged chopper, back EMF ``e`` held.
 
     The continuous law ``L di/dt = clip(e + R i + L (i_ref - i) / tau_c, -V, V) - R i - e``
     is piecewise linear: unsaturated, ``i`` relaxes to ``i_ref`` with ``tau_c``; saturated,
     to ``(+/-V - e) / R`` with ``L/R``. Each piece is solved in closed form and the switch
     time between them exactly (at most two switches in a step). ``a_h, oma_h, g_h`` are
-    ``exp(-h R/L)``, ``1 - exp(-h R/L)`` and ``exp(-h/tau_c)`` for the whole step.
+    ``exp(-h R/L)``, ``1 - exp(-h R/L)`` and ``exp(-h/tau_c)`` for the whole step;
+    ``tau_e = L/R``, ``lt = L/tau_c``, ``inv_r = 1/R``, ``inv_slope = 1/(R - L/tau_c)``.
 
     Returns ``(i_end, int i dt, int i^2 dt, int v i dt, v_start)`` [A, A s, A^2 s, J, V].
     """
-    tau_e = L / R
-    lt = L / tau_c
-    slope = R - lt  # d(demand)/di in the unsaturated regime
     left = h
     i = i0
     q1 = 0.0
     q2 = 0.0
     w = 0.0
-    v_start = 0.0
-    for piece in range(4):
-        if left <= 0.0:
-            break
-        demand = e + R * i + lt * (iref - i)
-        if piece == 0:
-            v_start = demand
-            if v_start > vsup:
-                v_start = vsup
-            elif v_start < -vsup:
-                v_start = -vsup
-        if abs(demand) <= vsup:
+    demand = e + R * i0 + lt * (iref - i0)
+    sat = abs(demand) > vsup
+    vb = vsup if demand > 0.0 else -vsup
+    v_start = vb if sat else demand
+    # the regime is carried across a switch (not re-tested: at the switch the demand is
+    # exactly on the bound, and rounding must not undo the switch)
+    for _piece in range(3):
+        switch = False
+        if not sat:
             # unsaturated: i = iref + d exp(-t/tau_c); demand -> e + R iref monotonically
             d = i - iref
             v_inf = e + R * iref
             tau = left
-            if abs(v_inf) > vsup and slope != 0.0 and d != 0.0:
-                vb = vsup if v_inf > 0.0 else -vsup
-                ratio = (vb - e - R * iref) / slope / d
+            if abs(v_inf) > vsup and inv_slope != 0.0 and d != 0.0:
+                vb_next = vsup if v_inf > 0.0 else -vsup
+                ratio = (vb_next - e - R * iref) * inv_slope / d
                 # the switch falls in this piece iff exp(-left/tau_c) < ratio < 1
                 if ratio < 1.0 and ratio > (g_h if left == h else math.exp(-left / tau_c)):
-                    tau = -tau_c * math.log(ratio)
+                    tau = min(-tau_c * math.log(ratio), left)
+                    switch = True
+                    vb = vb_next
             if tau == h:
                 g = g_h
             else:
@@ -277,15 +276,15 @@ def _averaged_phase_py(i0, iref, e, h, R, L, tau_c, vsup, a_h, oma_h, g_h):
             w += e * p1 + R * p2 + lt * (iref * p1 - p2)
             i = iref + d * g
         else:
-            vb = vsup if demand > 0.0 else -vsup
-            i_inf = (vb - e) / R
+            i_inf = (vb - e) * inv_r
             d = i - i_inf
             tau = left
-            if slope != 0.0 and d != 0.0:
-                i_star = (vb - e - lt * iref) / slope
+            if inv_slope != 0.0 and d != 0.0:
+                i_star = (vb - e - lt * iref) * inv_slope
                 ratio = (i_star - i_inf) / d
                 if ratio < 1.0 and ratio > (a_h if left == h else math.exp(-left / tau_e)):
-                    tau = -tau_e * math.log(ratio)
+                    tau = min(-tau_e * math.log(ratio), left)
+                    switch = True
             if tau == h:
                 a = a_h
                 oma = oma_h
@@ -300,6 +299,9 @@ def _averaged_phase_py(i0, iref, e, h, R, L, tau_c, vsup, a_h, oma_h, g_h):
             w += vb * p1
             i = i_inf + d * a
         left -= tau
+        if not switch or left <= 0.0:
+            break
+        sat = not sat
     return i, q1, q2, w, v_start
 
 
@@ -370,6 +372,16 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     zbwb2 = 2.0 * zb * wb
     zlwl2 = 2.0 * zl * wl
     kfix = 1.0 / p[P_KNUT] + 1.0 / p[P_KB]
+    inv_jm = 1.0 / jm
+    inv_js = 1.0 / js
+    inv_mc = 1.0 / mc
+    nut_loss = 1.0 / p[P_ETA] - 1.0
+    eps2 = p[P_EPS] * p[P_EPS]
+    ev2 = (gam * p[P_EPS]) ** 2
+    lt = L / tau_c
+    # the averaged loop's demand slope R - L/tau_c (0 only if tau_c = L/R exactly)
+    slope = R - lt
+    inv_slope = 1.0 / slope if slope != 0.0 else 0.0
     whirl = is_drive and ecc > 0.0
 
     # ------------------------------------------------------------ state
@@ -405,8 +417,12 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     emf = np.zeros(2)
     base = np.zeros(2)
     kk = idx % ntab
-    base[0] = i_set * enabled * tab_a[kk]
-    base[1] = i_set * enabled * tab_b[kk]
+    ba = i_set * enabled * tab_a[kk]
+    bb = i_set * enabled * tab_b[kk]
+    ia = cur[0]
+    ib = cur[1]
+    va = volt[0]
+    vb = volt[1]
 
     # position-dependent stiffness (refreshed at every output sample)
     xe = min(max(xc, xmin), lscrew - xmin)
@@ -434,7 +450,8 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
         dlin = s[S_DL]
     else:
         am, als, ac, tq, dm, dc, da, ds, dlin = _forces(
-            p, is_drive, s1, c1, th, om, ths, oms, xc, vc, cur[0], cur[1], ksc, kax, csc, cax)
+            p, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, csc, cax,
+            inv_jm, inv_js, inv_mc, nut_loss, eps2, ev2)
         qa = 0.0
         if whirl:
             qa = ecc * (oms * oms * cs_s + als * sn_s) - zlwl2 * qd - wl2 * q
@@ -467,10 +484,10 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
             out[row, O_TH] = th
             out[row, O_OM] = om
             out[row, O_CMD] = idx * ustep_ang
-            out[row, O_IA] = cur[0]
-            out[row, O_IB] = cur[1]
-            out[row, O_VA] = volt[0]
-            out[row, O_VB] = volt[1]
+            out[row, O_IA] = ia
+            out[row, O_IB] = ib
+            out[row, O_VA] = va
+            out[row, O_VB] = vb
             out[row, O_TQ] = tq
             out[row, O_ACC] = ya
             out[row, O_EEL] = e_el
@@ -478,7 +495,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
             out[row, O_EFR] = e_fr
             out[row, O_IDX] = idx
             ekin = 0.5 * jm * om * om
-            esto = 0.5 * L * (cur[0] * cur[0] + cur[1] * cur[1])
+            esto = 0.5 * L * (ia * ia + ib * ib)
             # detent potential -T_d cos(4x) / (4 N_r), cos(4x) = 1 - 2 sin(2x)^2
             s2 = 2.0 * s1 * c1
             esto += -tdet * (1.0 - 2.0 * s2 * s2) / (4.0 * nr)
@@ -550,8 +567,8 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                             cs_s = math.cos(ths1)
                 # ---------------------------------------- set-points, back EMF (midpoint)
                 red = ss_frac if (t - t_last) > ss_delay else 1.0
-                emf[0] = -km * omh * 0.5 * (s1 + s1n)
-                emf[1] = km * omh * 0.5 * (c1 + c1n)
+                ea = -km * omh * 0.5 * (s1 + s1n)
+                eb = km * omh * 0.5 * (c1 + c1n)
                 if chopper == CH_SWITCHING and not fixed_off:
                     per = int(math.floor(t / t_pwm))
                     if per != period:
@@ -561,16 +578,21 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                     t_in = t - per * t_pwm
                 # ---------------------------------------- phase circuits (exact)
                 if chopper == CH_AVERAGED:
-                    ia1, q1, q2a, w, va = _averaged_phase(cur[0], base[0] * red, emf[0], h, R, L,
-                                                          tau_c, vsup, a, oma, g)
-                    ib1, q1, q2b, w2, vb_ = _averaged_phase(cur[1], base[1] * red, emf[1], h, R,
-                                                            L, tau_c, vsup, a, oma, g)
-                    cur[0] = ia1
-                    cur[1] = ib1
-                    volt[0] = va
-                    volt[1] = vb_
+                    ia, q1, q2a, w, va = _averaged_phase(
+                        ia, ba * red, ea, h, R, tau_e, tau_c, lt, inv_r, inv_slope,
+                        vsup, a, oma, g)
+                    ib, q1, q2b, w2, vb = _averaged_phase(
+                        ib, bb * red, eb, h, R, tau_e, tau_c, lt, inv_r, inv_slope,
+                        vsup, a, oma, g)
                     e_el += w + w2
                     e_cu += R * (q2a + q2b)
+                else:
+                    cur[0] = ia
+                    cur[1] = ib
+                    emf[0] = ea
+                    emf[1] = eb
+                    base[0] = ba
+                    base[1] = bb
                 for ph in range(2 if chopper != CH_AVERAGED else 0):
                     iref = base[ph] * red
                     i0 = cur[ph]
@@ -633,11 +655,17 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                     cur[ph] = i1
                     e_el += v * q1
                     e_cu += R * q2
+                if chopper != CH_AVERAGED:
+                    ia = cur[0]
+                    ib = cur[1]
+                    va = volt[0]
+                    vb = volt[1]
                 # ---------------------------------------- forces at the end, kick
                 if is_drive:
                     am1, als1, ac1, tq1, dm1, dc1, da1, ds1, dl1 = _forces(
                         p, True, s1n, c1n, th1, omh + hh * am, ths1, omsh + hh * als, xc1,
-                        vch + hh * ac, cur[0], cur[1], ksc, kax, csc, cax)
+                        vch + hh * ac, ia, ib, ksc, kax, csc, cax, inv_jm, inv_js,
+                        inv_mc, nut_loss, eps2, ev2)
                     om1 = omh + hh * am1
                     oms1 = omsh + hh * als1
                     vc1 = vch + hh * ac1
@@ -667,7 +695,8 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                 else:
                     am1, als1, ac1, tq1, dm1, dc1, da1, ds1, dl1 = _forces(
                         p, False, s1n, c1n, th1, omh + hh * am, 0.0, 0.0, 0.0, 0.0,
-                        cur[0], cur[1], 0.0, 0.0, 0.0, 0.0)
+                        ia, ib, 0.0, 0.0, 0.0, 0.0, inv_jm, inv_js, inv_mc, nut_loss,
+                        eps2, ev2)
                     om1 = omh + hh * am1
                     e_fr += hh * (dm + dm1) * 0.5 * (om + om1)
                 om = om1
@@ -689,8 +718,8 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                 t_last = pulse_t[ip]
                 ip += 1
                 kk = idx % ntab
-                base[0] = i_set * enabled * tab_a[kk]
-                base[1] = i_set * enabled * tab_b[kk]
+                ba = i_set * enabled * tab_a[kk]
+                bb = i_set * enabled * tab_b[kk]
                 continue
             break
         # ---------------------------------------------------- loss of synchronism
@@ -701,8 +730,8 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     # ------------------------------------------------------------ write back
     s[S_TH] = th
     s[S_OM] = om
-    s[S_IA] = cur[0]
-    s[S_IB] = cur[1]
+    s[S_IA] = ia
+    s[S_IB] = ib
     s[S_THS] = ths
     s[S_OMS] = oms
     s[S_XC] = xc
@@ -716,8 +745,8 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     s[S_EFR] = e_fr
     s[S_TLAST] = t_last
     s[S_STALL] = stall
-    s[S_VA] = volt[0]
-    s[S_VB] = volt[1]
+    s[S_VA] = va
+    s[S_VB] = vb
     s[S_ACC] = ya
     s[S_TOFFA] = toff_start[0]
     s[S_TOFFB] = toff_start[1]
@@ -740,11 +769,18 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     return ip
 
 
+#: Compiler options: no Python division-by-zero checks (``error_model="numpy"``) and the
+#: fast-math flags that only reorder or contract arithmetic (no ``nnan``/``ninf``: the
+#: kernel tests NaN). Results are deterministic on a machine; they differ from the
+#: pure-Python loop in the last bits only.
+_JIT = dict(cache=True, error_model="numpy",
+            fastmath={"nsz", "arcp", "contract", "afn", "reassoc"})
+
 #: The compiled force evaluation and integrator (same source as the ``_py`` ones).
-_forces = numba.njit(cache=True, inline="always")(_forces_py)
-_rotation = numba.njit(cache=True, inline="always")(_rotation_py)
-_averaged_phase = numba.njit(cache=True, inline="always")(_averaged_phase_py)
-run = numba.njit(cache=True)(run_py)
+_forces = numba.njit(inline="always", **_JIT)(_forces_py)
+_rotation = numba.njit(inline="always", **_JIT)(_rotation_py)
+_averaged_phase = numba.njit(inline="always", **_JIT)(_averaged_phase_py)
+run = numba.njit(**_JIT)(run_py)
 
 #: The same integrator as plain CPython (the benchmark's baseline): ``run_py``'s code
 #: with the pure-Python force function bound in its globals.
