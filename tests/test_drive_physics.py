@@ -500,12 +500,13 @@ def test_energy_balance_closes_with_the_switching_chopper():
     assert abs(resid) < 1e-3 * mech
 
 
-@pytest.mark.parametrize(("decay", "tol_steps"), [("fast", 0.4), ("mixed", 1.0)])
+@pytest.mark.parametrize(("decay", "tol_steps"), [("fast", 0.15), ("mixed", 0.6)])
 def test_averaged_and_switching_choppers_agree_on_a_ramp(decay, tol_steps):
     # 1/16 step, ramp 2 -> 25 rad/s. The averaged model assumes a decay fast enough to
-    # follow falling set-points; with fast decay the two agree to 0.4 full step, with
-    # the TB6560's 25 % mixed decay to 1 full step (slow decay cannot pull the current
-    # down on falling microsteps, so the switching rotor lags more).
+    # follow falling set-points: with fast decay the two agree to 0.15 full step (0.05
+    # measured), with the TB6560's 25 % mixed decay to 0.6 (0.42 measured; slow decay
+    # cannot pull the current down on falling microsteps, so the switching rotor lags
+    # more: 0.88 with pure slow decay).
     p = motor(microsteps=16, decay=decay)
     sched = StepSchedule.linear_ramp(2.0, 25.0, 25.0, p.microstep_angle_rad)
     ta = simulate(p, sched, sched.times[-1] + 0.1)
