@@ -538,6 +538,13 @@ def test_simulation_is_deterministic_and_chunks_equal_one_long_run():
     for f in fields + ("t",):
         joined = np.concatenate([getattr(q, f) for q in parts])
         np.testing.assert_array_equal(joined, getattr(long, f))
+    # the state survives pickling (process pools) and continues identically
+    import pickle
+
+    mid = simulate(p, sched, 0.3)
+    rest = simulate(p, sched, t_end, initial_state=pickle.loads(pickle.dumps(mid.final_state)),
+                    t_start=mid.t_end)
+    np.testing.assert_array_equal(np.r_[mid.motor_angle, rest.motor_angle], long.motor_angle)
     # a progress callback runs the kernel in blocks: same result
     seen = []
     prog = simulate(p, sched, t_end, progress=seen.append)
@@ -594,6 +601,21 @@ def test_standstill_reduction_disable_and_trajectory_helpers():
     e_a, e_b = back_emf(0.0, 10.0, 0.5, 50)
     assert (float(e_a), float(e_b)) == (0.0, 5.0)
     assert float(friction_torque(2.0, 0.1, 0.0, 1.0)) == pytest.approx(0.2)
+
+
+def test_linear_ramp_pulses_follow_the_closed_form():
+    # pulse n at t_n = (-f0 + sqrt(f0^2 + 2 a n)) / a (domain-facts 6.2): the commanded
+    # velocity (pulse rate) rises linearly from v0 at the ramp rate, then holds v1
+    alpha = 0.01
+    sched = StepSchedule.linear_ramp(5.0, 25.0, 50.0, alpha, hold_s=0.1)
+    t = sched.times
+    rate = alpha / np.diff(t)
+    mid = 0.5 * (t[1:] + t[:-1])
+    ramp = mid < 0.4 - 1e-3
+    np.testing.assert_allclose(rate[ramp], 5.0 + 50.0 * mid[ramp], rtol=2e-3)
+    np.testing.assert_allclose(rate[-20:], 25.0, rtol=1e-9)
+    assert t[-1] == pytest.approx(0.4 + 0.1, abs=alpha / 25.0)
+    assert len(StepSchedule.empty()) == 0
 
 
 def test_t_end_is_rounded_up_to_the_output_grid():

@@ -593,11 +593,10 @@ class StepSchedule:
         n_ramp = int(math.floor((f1 * f1 - f0 * f0) / (2 * a)))
         n = np.arange(1, n_ramp + 1, dtype=np.float64)
         t = (-f0 + np.sqrt(f0 * f0 + 2 * a * n)) / a
-        t_ramp = (f1 - f0) / a
         if hold_s > 0:
-            t_hold = t[-1] + np.arange(1, int(hold_s * f1) + 1) / f1 if t.size else \
-                np.arange(1, int(hold_s * f1) + 1) / f1
-            t = np.concatenate([t, t_hold[t_hold > t_ramp - 1e-12] if t.size else t_hold])
+            # then one pulse every 1/f1 after the last ramp pulse
+            last = t[-1] if t.size else 0.0
+            t = np.concatenate([t, last + np.arange(1, int(hold_s * f1) + 1) / f1])
         return cls(t0 + t, 1)
 
 
@@ -635,9 +634,10 @@ class DriveState:
 
     def __getattr__(self, name):
         # only called when normal lookup fails: the named state values
-        if name in _STATE_NAMES and not name.startswith("_"):
-            return float(self.__dict__["values"][_STATE_NAMES.index(name)])
-        raise AttributeError(name)
+        values = self.__dict__.get("values")
+        if values is not None and name in _STATE_NAMES and not name.startswith("_"):
+            return float(values[_STATE_NAMES.index(name)])
+        raise AttributeError(f"DriveState has no attribute {name!r}")
 
     @property
     def stall_time(self) -> float | None:
