@@ -741,3 +741,32 @@ def test_averaged_chopper_step_equals_a_fine_ode_integration():
                                   math.exp(-h / tc))[0]
         # 1e-6 A: the ODE solver's error at the clip's kink
         assert i1 == pytest.approx(ref, abs=1e-6)
+
+
+def test_axial_stiffness_follows_the_carriage_position():
+    # At constant speed the nut carries, on average, the linear bearing's force
+    # F = C_LB v + F_c sgn_eps(v), so its mean axial deflection gamma th_s - (x - x0) is
+    # F / k_ax(x) with 1/k_ax = x / (E A) + 1/k_nut + 1/k_bearing (thesis eq. 3.1 applied
+    # axially): it grows with the nut's distance from the thrust bearing. The microsteps
+    # shake the carriage axially (tens of N), so F is averaged over the sampled velocity
+    # (10 kHz, 1.2 s) rather than taken at the mean speed.
+    defl = {}
+    for x0 in (0.2, 1.0):
+        p = drive(microsteps=16, carriage_start_m=x0)
+        sched = StepSchedule.linear_ramp(0.0, 2 * math.pi, 20.0, p.microstep_angle_rad,
+                                         hold_s=1.5)
+        tr = simulate(p, sched, sched.times[-1], fs_out=10_000.0)
+        tail = slice(len(tr.t) - 12_000, None)
+        x = tr.carriage_position[tail]
+        v = tr.carriage_velocity[tail]
+        d = p.gamma_m_per_rad * tr.screw_angle[tail] - (x - x0)
+        ev = p.gamma_m_per_rad * p.coulomb_smoothing_rad_s
+        force = (p.linear_bearing_damping_n_s_per_m * v
+                 + p.linear_bearing_friction_n * v / np.sqrt(v * v + ev * ev))
+        ea = p.youngs_modulus_pa * math.pi * p.screw_root_diameter_m**2 / 4
+        compliance = (x / ea + 1 / p.nut_axial_stiffness_n_per_m
+                      + 1 / p.bearing_axial_stiffness_n_per_m)
+        # 3 %: the sampled average of the oscillating force
+        assert np.mean(d / compliance) == pytest.approx(np.mean(force), rel=0.03)
+        defl[x0] = np.mean(d)
+    assert defl[1.0] > 1.5 * defl[0.2]
