@@ -515,6 +515,9 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
         if cnt == m_dec:
             cnt = 0
 
+        # exp(-h/tau) of what remains of this step (updated at each pulse split)
+        a_rem = a_full
+        g_rem = g_full
         while True:
             # ------------------------------------------------ next event in this step
             is_pulse = False
@@ -526,14 +529,22 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                     t_next = tp if tp > t else t
             h = t_next - t
             if h > h_min:
-                if (t == k * dt) and (not is_pulse):
-                    a = a_full
-                    oma = oma_full
-                    g = g_full
+                if not is_pulse:
+                    if t == k * dt:
+                        a = a_full
+                        oma = oma_full
+                        g = g_full
+                    else:
+                        # the rest of a split step: exp(-h/tau) = exp(-dt/tau) / exp(-h1/tau)
+                        a = a_rem
+                        oma = 1.0 - a_rem
+                        g = g_rem
                 else:
                     a = math.exp(-h / tau_e)
                     oma = -math.expm1(-h / tau_e)
                     g = math.exp(-h / tau_c)
+                    a_rem /= a
+                    g_rem /= g
                 hh = 0.5 * h
                 # ---------------------------------------- half kick, drift
                 omh = om + hh * am
