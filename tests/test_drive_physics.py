@@ -81,8 +81,16 @@ def test_params_from_thesis_rig_derive_motor_constant_from_holding_torque():
     d = drive(supply_voltage_v=36.0)
     assert d.supply_voltage_v == 36.0
     assert d.gamma_m_per_rad == pytest.approx(0.020 / (2 * math.pi))
-    # from a path too
     assert DriveParams.from_rig(RIG, system="drive") == drive()
+
+
+def test_params_from_a_rig_toml_path(tmp_path):
+    from vibelab.io.rig import THESIS_RIG_TOML
+
+    path = tmp_path / "rig.toml"
+    path.write_text(THESIS_RIG_TOML, encoding="utf-8")
+    assert DriveParams.from_rig(path, system="drive") == drive()
+    assert DriveParams.from_rig(str(path), system="motor") == motor()
 
 
 def test_drive_params_replace_recomputes_derived_screw_values():
