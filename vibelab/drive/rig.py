@@ -59,7 +59,8 @@ SYSTEMS = ("motor", "drive")
 
 #: Default integration step of the averaged / ideal / none choppers [s]. The convergence
 #: study of ``docs/simulator.md`` gives, against a 1 us reference: single-step angle
-#: error < 0.3 % of a full step, ringing frequency < 0.05 %, energy balance < 0.2 %.
+#: error < 0.1 % of a full step, ringing frequency < 0.02 %, stall velocity < 0.6 %,
+#: energy balance < 0.4 % of the mechanical work (all second order in dt).
 DEFAULT_DT_S = 50e-6
 #: Steps per PWM period of the switching chopper.
 SWITCHING_STEPS_PER_PERIOD = 40
@@ -90,8 +91,9 @@ class DriveParams:
     supply_voltage_v: float  #: driver bus voltage; the phase voltage saturates at it [V]
     #: rotor inertia [kg m^2]; assumed 4.8e-5 (480 g cm^2, 382 oz-in NEMA 23 datasheets)
     rotor_inertia_kg_m2: float = 4.8e-5
-    #: rotor viscous friction B [N m s/rad]; assumed 2e-3 (a few percent ring-down damping)
-    motor_viscous_nm_s_per_rad: float = 2.0e-3
+    #: rotor viscous friction B [N m s/rad]; default 0.01, the thesis's own simulation
+    #: value (Cm = .01, Appendix A; thesis Table 3-1 gives 1e-3)
+    motor_viscous_nm_s_per_rad: float = 1.0e-2
     #: rotor bearing Coulomb friction [N m]; assumed 5e-3 (~0.2 % of T_H, two ball bearings)
     motor_coulomb_nm: float = 5.0e-3
     #: detent torque amplitude T_d [N m]; assumed 5 % of T_H (Zribi & Chiasson: 5-10 %)
