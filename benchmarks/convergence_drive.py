@@ -43,13 +43,14 @@ def stall_velocity(tr):
 
 
 def ring_frequency(tr, params):
-    """Median ring-down frequency of the motor velocity, small-amplitude part. [Hz]"""
+    """Median ring-down frequency of the motor velocity at 2-10 % of its peak (small, but
+    well above the Coulomb smoothing width). [Hz]"""
     x = tr.motor_velocity
     zc = np.where(np.diff(np.signbit(x)))[0]
     tz = (zc + x[zc] / (x[zc] - x[zc + 1])) / tr.fs_out
     amp = np.array([np.max(np.abs(x[zc[i]:zc[i + 1] + 1])) for i in range(len(zc) - 1)])
     f = 1.0 / (2.0 * np.diff(tz))
-    late = (amp < 0.1 * amp.max()) & (amp > 1e-6 * amp.max()) & (np.arange(amp.size)
+    late = (amp < 0.1 * amp.max()) & (amp > 0.02 * amp.max()) & (np.arange(amp.size)
                                                                   > np.argmax(amp))
     return float(np.median(f[late]))
 
