@@ -176,6 +176,13 @@ def test_step_angle_is_1_8_degrees_and_microsteps_divide_it():
         # three pulses: three microsteps; the ring-down after 0.9 s is e^-(zeta w t) < 1e-5
         assert tr.motor_angle[-1] == pytest.approx(3 * math.radians(1.8) / ms, rel=1e-4)
         assert tr.commanded_angle[-1] == pytest.approx(3 * math.radians(1.8) / ms, rel=1e-12)
+    # DIR = -1 steps back: index -1 is the table's last entry (two-phase-on A+, B-)
+    p = motor(detent_torque_nm=0.0, motor_coulomb_nm=0.0)
+    tr = simulate(p, StepSchedule(np.array([0.0, 0.1, 0.2]), np.array([-1, -1, 1])), 0.5)
+    assert list(tr.commanded_microsteps[[50, 150, 250]]) == [-1.0, -2.0, -1.0]
+    assert (tr.phase_a_current[99], tr.phase_b_current[99]) == (3.0, -3.0)
+    np.testing.assert_allclose(tr.motor_angle[[99, 199, 499]] / p.step_angle_rad,
+                               [-1, -2, -1], atol=1e-4)
     assert rest_electrical_angle(1) == pytest.approx(math.pi / 4)
     ia, ib = phase_current_setpoints([0, 1, 2, 3, 4, -1], 1, 3.0)
     assert list(ia) == [3.0, -3.0, -3.0, 3.0, 3.0, 3.0]
