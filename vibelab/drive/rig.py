@@ -802,10 +802,10 @@ class Trajectory:
         return frame
 
     def plot(self, ax=None):
-        """Commanded and actual motor angle, and the phase currents, against time.
+        """Commanded and actual motor (and screw) angle, and the phase currents, vs time.
 
-        Returns the matplotlib axes (two: angle, currents) or the given ``ax`` (angle
-        only, currents on a twin axis).
+        Without ``ax``: a new figure with two axes (angle above, currents below). With
+        ``ax``: the angles on it and the currents on a twin axis. Returns the angle axes.
         """
         import matplotlib.pyplot as plt
 
