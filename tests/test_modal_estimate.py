@@ -136,7 +136,9 @@ def test_runup_classified_against_thesis_rig():
 
 def test_classify_frequency_cases():
     pred = th.drive_modes(thesis_rig())
-    assert es.classify_frequency(pred.motor_natural_frequency_hz * 1.05, pred) == \
+    # 3 % below the rotor mode (113 Hz with the detent); 5 % above would land within
+    # 1 % of the screw's second bending mode (119.7 Hz), and the closest match wins.
+    assert es.classify_frequency(pred.motor_natural_frequency_hz * 0.97, pred) == \
         "motor_resonance"
     assert es.classify_frequency(pred.lateral_frequencies_hz[1], pred) == "lateral"
     assert es.classify_frequency(float(np.median(pred.axial_frequencies_hz)), pred) in (

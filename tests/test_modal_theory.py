@@ -321,8 +321,13 @@ def test_drive_modes_of_thesis_rig():
     assert doc["lateral"][0]["critical_speed_rpm"] == pytest.approx(2217, abs=3)
     assert doc["permissible_speed_rad_s"] == pytest.approx(
         0.8 * doc["lateral"][0]["critical_speed_rad_s"])  # DN is not the limit here
-    # rotor + screw (Ø20, 1504 g cm^2) + 1.5 kg carriage -> just below 131 Hz
-    assert 120 < doc["motor_natural_frequency_hz"] < 131
+    # rotor + screw (Ø20, 1504 g cm^2) + 1.5 kg carriage: 126.5 Hz without detent
+    # (domain-facts 3.2 gives 131 Hz without the carriage); the assumed 5 % detent takes
+    # 4 T_d / T_H = 20 % of the stiffness at full-step rest: 126.5 * sqrt(0.8) = 113.1 Hz.
+    j = 4.8e-5 + th.screw_inertia(0.020, 1.22) + th.reflected_inertia(1.5, 0.020)
+    expected = math.sqrt(50 * (2.6975 - 4 * 0.135) / j) / (2 * math.pi)
+    assert doc["motor_natural_frequency_hz"] == pytest.approx(expected, rel=1e-9)
+    assert 112 < doc["motor_natural_frequency_hz"] < 114
     frame = r.to_frame()
     assert len(frame) == 10 and "axial_frequency_hz" in frame
     ax = r.plot()
@@ -333,9 +338,26 @@ def test_rig_microstepping_lowers_rotor_frequency_by_fourth_root_two():
     full = thesis_rig()
     micro = parse_rig(THESIS_RIG_TOML.replace("microsteps = 1", "microsteps = 16"))
     ratio = th.rig_motor_natural_frequency(full) / th.rig_motor_natural_frequency(micro)
-    assert ratio == pytest.approx(2**0.25)
-    bare = th.rig_motor_natural_frequency(full, with_load=False)
-    assert bare == pytest.approx(266.8, abs=0.1)
+    # Full step: N (T_H - 4 T_d) (the detent at its unstable point); microstep: N T_H / sqrt 2
+    # (the detent averages out over the microstep positions). Without detent: 2**0.25.
+    assert ratio == pytest.approx(math.sqrt((2.6975 - 4 * 0.135) / (2.6975 / math.sqrt(2))))
+    no_detent = parse_rig(THESIS_RIG_TOML.replace("detent_torque_nm = 0.135", ""))
+    micro_nd = parse_rig(THESIS_RIG_TOML.replace("microsteps = 1", "microsteps = 16")
+                         .replace("detent_torque_nm = 0.135", ""))
+    ratio_nd = th.rig_motor_natural_frequency(no_detent) / th.rig_motor_natural_frequency(micro_nd)
+    assert ratio_nd == pytest.approx(2**0.25)
+    # domain-facts 3.2: bare 480 g cm^2 rotor, k = 134.9 N m/rad -> 267 Hz
+    assert th.rig_motor_natural_frequency(no_detent, with_load=False) == pytest.approx(266.8, abs=0.1)
+    assert th.rig_motor_natural_frequency(full, with_load=False) == pytest.approx(238.6, abs=0.1)
+
+
+def test_motor_stiffness_detent_and_its_errors():
+    assert th.motor_stiffness(50, 2.6975, 0.135) == pytest.approx(50 * (2.6975 - 0.54))
+    assert th.motor_stiffness(50, 2.6975, 0.135, two_phase_on=False) == pytest.approx(50 * 3.2375)
+    with pytest.raises(ParameterError, match="detent_torque_nm must be >= 0"):
+        th.motor_stiffness(50, 2.6975, -0.1)
+    with pytest.raises(ParameterError, match="too strong for the peak torque"):
+        th.motor_stiffness(50, 1.0, 0.3)
 
 
 def test_rig_without_motor_inertia_gives_nan_motor_results():

@@ -52,6 +52,8 @@ import math
 
 import numpy as np
 
+from ..modal.theory import motor_stiffness
+
 __all__ = [
     "torque_constant",
     "back_emf",
@@ -229,8 +231,7 @@ def small_signal_stiffness(rotor_teeth: int, peak_torque_nm: float, detent_nm: f
     :func:`electromagnetic_torque` at equilibrium; domain-facts 3.2 without detent).
     Microstep positions between the two lie between the two values.
     """
-    sign = -1.0 if two_phase_on else 1.0
-    return rotor_teeth * (peak_torque_nm + sign * 4.0 * detent_nm)
+    return motor_stiffness(rotor_teeth, peak_torque_nm, detent_nm, two_phase_on)
 
 
 def natural_frequency(stiffness_nm_per_rad: float, inertia_kg_m2: float) -> float:

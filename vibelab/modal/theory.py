@@ -1184,8 +1184,9 @@ def peak_static_torque(holding_torque_nm: float, microsteps: int = 1,
     return th * frac if microsteps == 1 else th * frac / math.sqrt(2.0)
 
 
-def motor_stiffness(rotor_teeth: int, peak_torque_nm: float) -> float:
-    """Small-signal electromagnetic stiffness of the stepper, ``k_m = N_r T_pk``. [N m/rad]
+def motor_stiffness(rotor_teeth: int, peak_torque_nm: float, detent_torque_nm: float = 0.0,
+                    two_phase_on: bool = True) -> float:
+    """Small-signal stiffness of the stepper about a rest position. [N m/rad]
 
     Parameters
     ----------
@@ -1193,18 +1194,37 @@ def motor_stiffness(rotor_teeth: int, peak_torque_nm: float) -> float:
         ``N_r`` (50 for a 200 step/rev hybrid motor). [1]
     peak_torque_nm : float
         :func:`peak_static_torque`. [N m]
+    detent_torque_nm : float
+        Amplitude ``T_d`` of the detent torque ``-T_d sin(4 N_r theta)``. [N m]
+    two_phase_on : bool
+        True when the rest position is a two-phase-on (full-step) position, where the
+        detent sits at an unstable point and takes stiffness away; False at a
+        one-phase-on position, where it adds stiffness.
 
     Notes
     -----
-    ``T = -T_pk sin(N_r delta)`` linearised at ``delta = 0`` (domain-facts 3.2; Jones,
-    *Stepping Motor Physics*, "Resonance").
+    ``T = -T_pk sin(N_r delta)`` linearised at ``delta = 0`` gives ``N_r T_pk``
+    (domain-facts 3.2; Jones, *Stepping Motor Physics*, "Resonance"); the detent adds
+    ``-/+ 4 N_r T_d``: ``k = N_r (T_pk -/+ 4 T_d)``. Microstep rest positions lie
+    between the two values.
     """
     nr = float(_positive("rotor_teeth", rotor_teeth))
-    return nr * float(_positive("peak_torque_nm", peak_torque_nm))
+    td = float(detent_torque_nm)
+    if not math.isfinite(td) or td < 0:
+        raise ParameterError(f"detent_torque_nm must be >= 0, got {detent_torque_nm!r}")
+    k = nr * (float(_positive("peak_torque_nm", peak_torque_nm))
+              + (-4.0 if two_phase_on else 4.0) * td)
+    if k <= 0:
+        raise ParameterError(
+            f"the detent ({td} N m) is too strong for the peak torque ({peak_torque_nm} N m): "
+            "no stable rest position",
+            hint="two-phase-on needs T_pk > 4 T_d",
+        )
+    return k
 
 
 def motor_natural_frequency(rotor_teeth: int, peak_torque_nm: float,
-                            inertia_kg_m2: float) -> float:
+                            inertia_kg_m2: float, detent_torque_nm: float = 0.0) -> float:
     """Rotor natural frequency ``f_n = sqrt(N_r T_pk / J) / (2 pi)``.
 
     Parameters
@@ -1217,6 +1237,9 @@ def motor_natural_frequency(rotor_teeth: int, peak_torque_nm: float,
         Everything that turns with the rotor: rotor + coupling + screw + reflected
         carriage (:func:`rig_drive_inertia`), or the rotor alone for the bare motor.
         [kg m^2]
+    detent_torque_nm : float
+        Detent amplitude; full-step rest positions lose ``4 N_r T_d`` of stiffness
+        (:func:`motor_stiffness`). [N m]
 
     Returns
     -------
@@ -1231,7 +1254,7 @@ def motor_natural_frequency(rotor_teeth: int, peak_torque_nm: float,
     ----------
     .. [5] D. W. Jones, *Stepping Motor Physics*, "Resonance"; domain-facts 3.2.
     """
-    k = motor_stiffness(rotor_teeth, peak_torque_nm)
+    k = motor_stiffness(rotor_teeth, peak_torque_nm, detent_torque_nm)
     j = float(_positive("inertia_kg_m2", inertia_kg_m2))
     return math.sqrt(k / j) / (2.0 * math.pi)
 
@@ -1335,6 +1358,21 @@ def rig_peak_static_torque(rig) -> float:
                               current / motor.rated_current_a)
 
 
+def rig_motor_stiffness(rig) -> float:
+    """:func:`motor_stiffness` of the rig's motor in its drive mode. [N m/rad]
+
+    Full step rests at two-phase-on positions, where the detent (``[motor]
+    detent_torque_nm``) takes ``4 N_r T_d`` away. Microstepping visits every position
+    of the detent cycle, so its stiffness swings by ``+/- 4 N_r T_d`` about
+    ``N_r T_pk``; the nominal ``N_r T_pk`` is returned.
+    """
+    motor = rig.motor
+    if motor is None:
+        raise ConfigError("the rig has no [motor] section", path=rig.path)
+    detent = (motor.detent_torque_nm or 0.0) if rig.driver.microsteps == 1 else 0.0
+    return motor_stiffness(motor.rotor_teeth, rig_peak_static_torque(rig), detent)
+
+
 def rig_drive_inertia(rig) -> float:
     """Inertia turning with the rotor: rotor + coupling + screw + reflected carriage.
 
@@ -1359,7 +1397,7 @@ def rig_motor_natural_frequency(rig, with_load: bool = True) -> float:
     """
     motor = _require_motor(rig)
     j = rig_drive_inertia(rig) if with_load else motor.rotor_inertia_kg_m2
-    return motor_natural_frequency(motor.rotor_teeth, rig_peak_static_torque(rig), j)
+    return math.sqrt(rig_motor_stiffness(rig) / j) / (2.0 * math.pi)
 
 
 def rig_axial_frequencies(rig, nut_position_m) -> np.ndarray:
@@ -1384,13 +1422,13 @@ def _or_inf(value):
 def rig_torsional_frequencies(rig, nut_position_m) -> np.ndarray:
     """:func:`torsional_frequencies` for the rig (all modes, rows = nut positions). [Hz]
 
-    ``k_m`` from :func:`rig_peak_static_torque`; the axial path of
+    ``k_m`` from :func:`rig_motor_stiffness`; the axial path of
     :func:`axial_stiffness` couples the carriage; coupling stiffness and inertia from
     ``[screw]`` (rigid and massless when not given).
     """
     s = _require_screw(rig)
     motor = _require_motor(rig)
-    km = motor_stiffness(motor.rotor_teeth, rig_peak_static_torque(rig))
+    km = rig_motor_stiffness(rig)
     kax = axial_stiffness(nut_position_m, s.length_m, s.mounting, s.effective_diameter_m,
                           s.youngs_modulus_pa, _or_inf(s.nut_axial_stiffness_n_per_m),
                           _or_inf(s.bearing_axial_stiffness_n_per_m))
