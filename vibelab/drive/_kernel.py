@@ -98,7 +98,8 @@ P_WB = 47
 P_ZB = 48
 P_MB = 49
 P_REACT = 50
-N_P = 51
+P_INVMW = 51
+N_P = 52
 
 # ---- float state indices
 S_TH = 0
@@ -356,6 +357,8 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     zb = p[P_ZB]
     mb = p[P_MB]
     react = p[P_REACT]
+    # whirl reaction at the support over the frame's effective mass (0: grounded frame)
+    kw_acc = supfrac * mq * wl * wl * p[P_INVMW] if is_drive else 0.0
 
     tau_e = L / R
     a_full = math.exp(-dt / tau_e)
@@ -489,7 +492,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
             out[row, O_VA] = va
             out[row, O_VB] = vb
             out[row, O_TQ] = tq
-            out[row, O_ACC] = ya
+            out[row, O_ACC] = ya + kw_acc * q
             out[row, O_EEL] = e_el
             out[row, O_ECU] = e_cu
             out[row, O_EFR] = e_fr
@@ -758,7 +761,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     s[S_STALL] = stall
     s[S_VA] = va
     s[S_VB] = vb
-    s[S_ACC] = ya
+    s[S_ACC] = ya + kw_acc * q
     s[S_TOFFA] = toff_start[0]
     s[S_TOFFB] = toff_start[1]
     s[S_AM] = am

@@ -35,8 +35,13 @@ modal oscillator of natural frequency ``f_1`` and damping ratio ``zeta_l``, forc
 once per revolution by an unbalance (mass eccentricity / bow) ``e``:
 ``q'' + 2 zeta_l w_1 q' + w_1^2 q = e (w_s^2 cos theta_s + w_s' sin theta_s)``, so its
 amplitude grows as ``e (W/w_1)^2 / |1 - (W/w_1)^2 + 2 i zeta_l W/w_1|`` and peaks at
-the critical speed ``W = w_1`` (whirl). The support (bearing block, where the
-accelerometer is) reacts part of the modal force ``m_q w_1^2 q``.
+the critical speed ``W = w_1`` (whirl). The default ``e`` is the residual unbalance of a
+balance grade at the first critical speed, ``e = G / w_1`` (ISO 21940-11, G6.3;
+:func:`balance_grade_eccentricity`). The instrumented support reacts a share of the
+modal elastic force, ``R = f_s m_q w_1^2 q`` (:func:`support_reaction`; ``f_s = 2/pi``
+is the end shear of the supported-supported sine mode), and the accelerometer sees it
+through the frame that carries the support: ``a = R / M_w`` (the mass line of a frame on
+feet, above their mount frequency), besides the bearing block's own stiff mode.
 
 References
 ----------
@@ -44,6 +49,9 @@ References
 .. [2] THK General Catalog, "Rigidity" (axial stiffness ``EA/L``, series combination).
 .. [3] W. T. Thomson, *Theory of Vibration with Applications*, ch. 3 (rotating
    unbalance, whirling of shafts) and App. D (beam roots).
+.. [4] ISO 21940-11:2016, *Mechanical vibration - Rotor balancing - Part 11: Procedures
+   and tolerances for rotors with rigid behaviour* (balance quality grades
+   ``G = e w`` in mm/s; G6.3 for general machinery and machine-tool parts).
 """
 
 from __future__ import annotations
@@ -64,6 +72,8 @@ __all__ = [
     "first_lateral_frequency",
     "unbalance_forcing",
     "whirl_amplitude",
+    "balance_grade_eccentricity",
+    "support_reaction",
 ]
 
 
@@ -242,3 +252,57 @@ def whirl_amplitude(omega_s, natural_frequency_hz: float, damping_ratio: float,
     """
     r = np.asarray(omega_s, dtype=float) / (2 * math.pi * natural_frequency_hz)
     return eccentricity_m * r * r / np.sqrt((1 - r * r) ** 2 + (2 * damping_ratio * r) ** 2)
+
+
+def balance_grade_eccentricity(grade_mm_s: float, speed_rad_s: float) -> float:
+    """Permissible residual eccentricity of a balance grade at a speed. [m]
+
+    Parameters
+    ----------
+    grade_mm_s : float
+        Balance quality grade ``G`` (ISO 21940-11: 0.4, 1, 2.5, 6.3, 16, ...). [mm/s]
+    speed_rad_s : float
+        Maximum service speed; for a screw, its first critical speed (the speed it
+        must never reach). [rad/s]
+
+    Returns
+    -------
+    float
+        ``e = G / w`` with ``G`` in m/s. [m]
+
+    Notes
+    -----
+    ISO 21940-11 defines the grade as the product of the specific unbalance ``e`` and
+    the maximum service angular velocity, ``G = e w`` (mm/s). G6.3 at the thesis rig's
+    232 rad/s gives 27 um; at a slender screw's 30-40 rad/s, 0.15-0.2 mm, the order of
+    the bow of a rolled screw over a metre or two.
+    """
+    return grade_mm_s * 1e-3 / speed_rad_s
+
+
+def support_reaction(q, modal_mass_kg: float, natural_frequency_hz: float,
+                     support_fraction: float = 2.0 / math.pi):
+    """Force on the instrumented support from the first bending mode's deflection. [N]
+
+    Parameters
+    ----------
+    q : array_like
+        Modal coordinate (deflection at the antinode). [m]
+    modal_mass_kg : float
+        ``m_q`` normalised to the antinode (:func:`lateral_modal_mass`). [kg]
+    natural_frequency_hz : float
+        ``f_1``. [Hz]
+    support_fraction : float
+        Share of the modal elastic force the support takes. [1]
+
+    Notes
+    -----
+    ``R = f_s m_q w_1^2 q``. For the supported-supported sine mode
+    ``phi = sin(pi x / L)``, ``m_q = m L / 2`` and the end shear is
+    ``EI (d^3 phi / dx^3)(0) q = EI (pi/L)^3 q = (2/pi) m_q w_1^2 q`` (with
+    ``w_1^2 = (pi/L)^4 EI/m``), so ``f_s = 2/pi``; the same value is used for the other
+    mountings (their end shear differs by tens of percent, which scales the
+    accelerometer's whirl line only).
+    """
+    w1 = 2.0 * math.pi * natural_frequency_hz
+    return support_fraction * modal_mass_kg * w1 * w1 * np.asarray(q, dtype=float)

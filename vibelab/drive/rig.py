@@ -30,6 +30,7 @@ import numpy as np
 from ..errors import ParameterError, SimulationError
 from . import _kernel as K
 from .ballscrew import (
+    balance_grade_eccentricity,
     first_lateral_frequency,
     lateral_modal_mass,
     screw_inertia,
@@ -152,11 +153,28 @@ class DriveParams:
     carriage_start_m: float | None = None  #: nut distance from the motor-end bearing at t=0 [m]
     # ---- lateral whirl and the structure the accelerometer sits on
     lateral_frequency_hz: float | None = None  #: first bending mode (modal.theory) [Hz]
-    lateral_damping_ratio: float = 0.02  #: of the first bending mode [1]; assumed
-    #: unbalance eccentricity / bow e [m]; assumed 20 um (rolled-screw run-out order)
-    unbalance_eccentricity_m: float = 20e-6
+    #: damping ratio of the first bending mode [1]; 0.02: the middle of the 1-3 % that
+    #: API 684 (2005) and Genta (Dynamics of Rotating Systems, 2005) give for steel
+    #: shafts in rolling-element bearings with no added damper
+    lateral_damping_ratio: float = 0.02
+    #: unbalance eccentricity / bow e [m]; None: the residual unbalance of balance grade
+    #: ``balance_grade_mm_s`` at the first critical speed, ``e = G / w_1``
+    #: (ISO 21940-11; thesis rig: 6.3 mm/s / 232 rad/s = 27 um)
+    unbalance_eccentricity_m: float | None = None
+    #: ISO 21940-11 balance quality grade ``G = e w`` [mm/s]; 6.3 (G6.3: general machinery,
+    #: machine-tool parts); used only when ``unbalance_eccentricity_m`` is None
+    balance_grade_mm_s: float = 6.3
     lateral_modal_mass_kg: float | None = None  #: rho A L / 2 [kg]
-    support_force_fraction: float = 0.5  #: share of the modal force the bearing block takes
+    #: share of the modal elastic force ``m_q w_1^2 q`` the instrumented support reacts [1];
+    #: 2/pi: the end shear of the supported-supported sine mode
+    #: (``EI (pi/L)^3 q = (2/pi) m_q w_1^2 q``, ballscrew.support_reaction)
+    support_force_fraction: float = 2.0 / math.pi
+    #: effective mass the support reaction accelerates at the whirl frequency [kg]: the
+    #: frame carrying the supports on its feet, above their mount frequency (mass line);
+    #: assumed 5 kg (1-2 m aluminium bench with motor and supports; not in the thesis).
+    #: ``inf``: a rigidly grounded frame (the whirl then reaches the accelerometer only
+    #: through the bearing block's own stiff mode)
+    whirl_structure_mass_kg: float = 5.0
     #: bearing block / frame mode seen by the accelerometer [Hz]; assumed 300
     structure_frequency_hz: float = 300.0
     structure_damping_ratio: float = 0.05  #: [1]; assumed
@@ -273,13 +291,17 @@ class DriveParams:
         if unknown:
             raise ParameterError(f"unknown DriveParams field(s) {unknown}",
                                  hint=f"valid fields are {sorted(valid)}")
-        derived = ("screw_inertia_kg_m2", "lateral_frequency_hz", "lateral_modal_mass_kg")
+        derived = ("screw_inertia_kg_m2", "lateral_frequency_hz", "lateral_modal_mass_kg",
+                   "unbalance_eccentricity_m")
         base = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         geometry = {"screw_diameter_m", "screw_root_diameter_m", "screw_length_m", "mounting",
                     "youngs_modulus_pa", "density_kg_m3"}
         if geometry & set(changes):
             for name in derived:
                 base[name] = None
+        if {"lateral_frequency_hz", "balance_grade_mm_s"} & set(changes):
+            # the eccentricity of a balance grade follows the critical speed
+            base["unbalance_eccentricity_m"] = None
         base.update(changes)
         return DriveParams(**base)
 
@@ -336,9 +358,10 @@ class DriveParams:
             for name in ("torsional_damping_ratio", "screw_bearing_viscous_nm_s_per_rad",
                          "screw_bearing_coulomb_nm", "axial_damping_ratio",
                          "linear_bearing_damping_n_s_per_m", "linear_bearing_friction_n",
-                         "lateral_damping_ratio", "unbalance_eccentricity_m",
-                         "support_force_fraction"):
+                         "lateral_damping_ratio", "support_force_fraction"):
                 _check(name, getattr(self, name), lower=0.0)
+            _check("balance_grade_mm_s", self.balance_grade_mm_s, lower=0.0)
+            _check_mass("whirl_structure_mass_kg", self.whirl_structure_mass_kg)
             _check("nut_efficiency", self.nut_efficiency, lower=0.0, upper=1.0, strict=True)
             _check("carriage_start_m", self.carriage_start_m, lower=0.0,
                    upper=self.screw_length_m)
@@ -354,6 +377,10 @@ class DriveParams:
                     self.screw_diameter_m, self.screw_length_m, self.density_kg_m3))
             for name in ("screw_inertia_kg_m2", "lateral_frequency_hz", "lateral_modal_mass_kg"):
                 _check(name, getattr(self, name), lower=0.0, strict=True)
+            if self.unbalance_eccentricity_m is None:
+                object.__setattr__(self, "unbalance_eccentricity_m", balance_grade_eccentricity(
+                    self.balance_grade_mm_s, 2.0 * math.pi * self.lateral_frequency_hz))
+            _check("unbalance_eccentricity_m", self.unbalance_eccentricity_m, lower=0.0)
 
     # ------------------------------------------------------------------ derived values
     @property
@@ -482,6 +509,7 @@ class DriveParams:
             p[K.P_ECC] = self.unbalance_eccentricity_m
             p[K.P_MQ] = self.lateral_modal_mass_kg
             p[K.P_SUPFRAC] = self.support_force_fraction
+            p[K.P_INVMW] = 1.0 / self.whirl_structure_mass_kg  # 0 for inf: grounded
         p[K.P_WB] = 2.0 * math.pi * self.structure_frequency_hz
         p[K.P_ZB] = self.structure_damping_ratio
         p[K.P_MB] = self.structure_mass_kg
@@ -491,6 +519,15 @@ class DriveParams:
 
 def _or(value, default):
     return default if value is None else value
+
+
+def _check_mass(name, value):
+    """A positive mass [kg]; ``inf`` allowed (rigid ground)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise ParameterError(f"{name} must be a number, got {value!r}")
+    if not value > 0 or math.isnan(value):
+        raise ParameterError(f"{name} must be > 0 (or inf for a grounded frame), got {value!r}",
+                             hint="DriveParams values are SI")
 
 
 def _check(name, value, lower=None, upper=None, strict=False):
