@@ -336,7 +336,9 @@ def test_controller_config_errors(kwargs, match):
 _segment = st.one_of(
     st.tuples(st.just("hold"), st.floats(-60, 60).filter(lambda v: abs(v) > 0.5),
               st.floats(0.0, 0.05)),
-    st.tuples(st.just("ramp"), st.floats(0, 60), st.floats(50, 2000)),
+    # ramp targets: rest, or a set-point the firmware can time (tiny ones are refused,
+    # see test_set_points_too_slow_to_time_are_refused)
+    st.tuples(st.just("ramp"), st.one_of(st.just(0.0), st.floats(1e-3, 60)), st.floats(50, 2000)),
     st.tuples(st.just("rest"), st.floats(0, 0.05), st.just(0.0)),
 )
 
@@ -368,3 +370,25 @@ def test_ffc_program_is_consistent_for_any_segment_chain(segments, ideal):
         vmax = np.max(np.abs(train.command_velocity))
         same = np.diff(train.directions) == 0
         assert np.all(np.diff(train.times)[same] >= FULL / max(vmax, 1e-9) * (1 - 1e-9))
+
+
+def test_a_hold_after_a_ramp_to_rest_does_not_pulse_on_top_of_the_ramps_last_pulse():
+    # Found by the property test above: hold(2, 0 s) -> ramp to 0 at 50 rad/s^2 -> hold(1)
+    # issued the new chain's first pulse at the same instant as the ramp's last one.
+    prog = FfcProgram(FULL, IDEAL)
+    prog.hold(2.0, 0.0).ramp(0.0, 50.0).hold(1.0, 0.0)
+    train = prog.build()
+    gaps = np.diff(train.times)
+    assert gaps.min() >= FULL / 2.0 * (1 - 1e-9)  # never faster than the fastest command
+    # the stop lasts the ramp's last interval, as a stop from a hold lasts its period
+    assert gaps[-1] == pytest.approx(gaps[-2])
+
+
+@pytest.mark.parametrize("segment", ["hold", "ramp"])
+def test_set_points_too_slow_to_time_are_refused(segment):
+    prog = FfcProgram(FULL, IDEAL).hold(2.0, 0.1)
+    with pytest.raises(ParameterError, match="too slow to issue pulses"):
+        if segment == "hold":
+            prog.hold(5e-324, 1.0)
+        else:
+            prog.ramp(5e-324, 50.0)

@@ -91,6 +91,23 @@ def _finite(name, value):
     return v
 
 
+#: Longest pulse interval a set-point may ask for [s]: slower than one pulse in ~11 days
+#: is not a velocity the firmware can time (its 16-bit timer overflows long before).
+_MAX_PULSE_INTERVAL_S = 1e6
+
+
+def _set_point(name, value, alpha):
+    """A signed velocity set-point: 0, or one whose pulse interval is finite."""
+    v = _finite(name, value)
+    if v != 0.0 and not alpha / abs(v) <= _MAX_PULSE_INTERVAL_S:
+        raise ParameterError(
+            f"{name} = {v!r} rad/s is too slow to issue pulses (one every "
+            f"{alpha / abs(v):.3g} s)",
+            hint="use 0 (rest) for a stopped motor",
+        )
+    return v
+
+
 # --------------------------------------------------------------------------- timing
 @dataclass(frozen=True)
 class FirmwareTiming:
@@ -442,7 +459,7 @@ class FfcProgram:
             The set-point to record instead of ``velocity`` (a single step is not a
             velocity command: 0). [rad/s]
         """
-        v = _finite("velocity", velocity)
+        v = _set_point("velocity", velocity, self.alpha)
         if (duration is None) == (steps is None):
             raise ParameterError("hold needs exactly one of duration= or steps=")
         if v == 0.0:
@@ -483,7 +500,7 @@ class FfcProgram:
         Pulse times from :func:`ramp_pulse_times`; the commanded velocity after each
         pulse is the ideal velocity of the interval that starts there, ``alpha / dt``.
         """
-        v1 = _finite("velocity", velocity)
+        v1 = _set_point("velocity", velocity, self.alpha)
         rate = _positive("rate", rate)
         v0 = self._v
         if v0 != 0.0 and v1 != 0.0 and np.sign(v0) != np.sign(v1):
@@ -510,6 +527,10 @@ class FfcProgram:
         if v1 == 0.0:
             cmd[-1] = 0.0
         self._add(all_gaps, True, sign, sign * cmd)
+        if v1 == 0.0:
+            # Stopped: as in _stop, the last interval runs out before anything else can
+            # happen, so a chain started next never issues a pulse on top of this one.
+            self._add([gaps[-1]], False, 0.0, 0.0)
         self._pending = 0.0
         self._v = float(v1)
         return self
