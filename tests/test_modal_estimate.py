@@ -350,8 +350,9 @@ def test_tones_are_not_modes():
 def test_simulated_vibration_sweep_resonance_at_structure_mode():
     # End to end on the simulator (issue 4): its bearing block is a 300 Hz mode that
     # the full-step rate meets at omega = 2 pi f_s / steps_per_rev (9.42 rad/s). The
-    # screw's whirl cannot be the check here: on the thesis bench it is at 232 rad/s,
-    # beyond the stepper, and a 4-5 Hz whirl force moves the stiff block by ~1e-5 m/s^2.
+    # screw's whirl cannot be the check on this rig: on the thesis bench it is at
+    # 232 rad/s, beyond the stepper (the whirl round trip, on a slender screw whose
+    # critical speed the stepper reaches, is tests/test_modal_simulated.py).
     experiments = pytest.importorskip("vibelab.drive.experiments")
     from vibelab.drive.rig import DriveParams
 

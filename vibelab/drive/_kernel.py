@@ -175,7 +175,7 @@ O_Q = 19
 N_O = 20
 
 
-def _forces_py(p, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, csc, cax,
+def _forces_py(fc, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, csc, cax,
                inv_jm, inv_js, inv_mc, nut_loss, eps2, ev2):
     """Accelerations and dissipative forces of the mechanics at one state.
 
@@ -185,32 +185,48 @@ def _forces_py(p, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, 
     torque [N m] and the dissipative forces whose power is ``D_motor w_m +
     D_coupling (w_m - w_s) + D_axial (gamma w_s - v) + D_screw w_s + D_linear v``.
     ``inv_*`` are ``1/J_m, 1/J_s, 1/M_C``, ``nut_loss`` is ``1/eta - 1``, ``eps2, ev2`` the
-    squared smoothing widths (rotary, linear).
+    squared smoothing widths (rotary, linear). ``fc`` holds the constant parameters
+    ``(K_m, 2 T_d, B_m, T_cm, T_load, gamma, x_0, C_BB, T_cb, C_LB, F_cl)``, read once
+    per run (:func:`_force_constants_py`) instead of from the parameter array per call.
     """
-    km = p[P_KM]
     s2 = 2.0 * s1 * c1
     c2 = c1 * c1 - s1 * s1
-    tq = km * (-ia * s1 + ib * c1) - p[P_TDET] * 2.0 * s2 * c2
-    dm = p[P_BM] * om + p[P_TCM] * om / math.sqrt(om * om + eps2) + p[P_TLOAD]
+    tq = fc[0] * (-ia * s1 + ib * c1) - fc[1] * s2 * c2
+    dm = fc[2] * om + fc[3] * om / math.sqrt(om * om + eps2) + fc[4]
     if is_drive:
-        gam = p[P_GAMMA]
+        gam = fc[5]
         tw = th - ths
         dtw = om - oms
         dc = csc * dtw
         tk = ksc * tw + dc
-        dl = gam * ths - (xc - p[P_X0])
+        dl = gam * ths - (xc - fc[6])
         ddl = gam * oms - vc
         da = cax * ddl
         fax = kax * dl + da
         sgs = oms / math.sqrt(oms * oms + eps2)
-        ds = nut_loss * abs(gam * fax) * sgs + p[P_CBB] * oms + p[P_TCB] * sgs
-        dlin = p[P_CLB] * vc + p[P_FCL] * vc / math.sqrt(vc * vc + ev2)
+        ds = nut_loss * abs(gam * fax) * sgs + fc[7] * oms + fc[8] * sgs
+        dlin = fc[9] * vc + fc[10] * vc / math.sqrt(vc * vc + ev2)
         am = (tq - dm - tk) * inv_jm
         als = (tk - gam * fax - ds) * inv_js
         ac = (fax - dlin) * inv_mc
         return am, als, ac, tq, dm, dc, da, ds, dlin
     am = (tq - dm) * inv_jm
     return am, 0.0, 0.0, tq, dm, 0.0, 0.0, 0.0, 0.0
+
+
+def _rotation_small_py(d):
+    """``(cos d, sin d)`` by Taylor series to ``d^8`` / ``d^7`` for ``|d| < 0.02`` (error
+    below ``0.02^9 / 9! = 1.4e-21``): the screw's turn per step."""
+    d2 = d * d
+    c = 1.0 - d2 * (1.0 / 2.0 - d2 * (1.0 / 24.0 - d2 * (1.0 / 720.0 - d2 / 40320.0)))
+    s = d * (1.0 - d2 * (1.0 / 6.0 - d2 * (1.0 / 120.0 - d2 / 5040.0)))
+    return c, s
+
+
+def _force_constants_py(p):
+    """The constant parameters :func:`_forces_py` uses, as one tuple."""
+    return (p[P_KM], 2.0 * p[P_TDET], p[P_BM], p[P_TCM], p[P_TLOAD], p[P_GAMMA], p[P_X0],
+            p[P_CBB], p[P_TCB], p[P_CLB], p[P_FCL])
 
 
 def _rotation_py(d):
@@ -386,6 +402,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
     slope = R - lt
     inv_slope = 1.0 / slope if slope != 0.0 else 0.0
     whirl = is_drive and ecc > 0.0
+    fc = _force_constants(p)
 
     # ------------------------------------------------------------ state
     th = s[S_TH]
@@ -453,7 +470,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
         dlin = s[S_DL]
     else:
         am, als, ac, tq, dm, dc, da, ds, dlin = _forces(
-            p, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, csc, cax,
+            fc, is_drive, s1, c1, th, om, ths, oms, xc, vc, ia, ib, ksc, kax, csc, cax,
             inv_jm, inv_js, inv_mc, nut_loss, eps2, ev2)
         qa = 0.0
         if whirl:
@@ -543,8 +560,9 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                         oma = 1.0 - a_rem
                         g = g_rem
                 else:
-                    a = math.exp(-h / tau_e)
+                    # one transcendental per time constant: exp(x) = 1 + expm1(x)
                     oma = -math.expm1(-h / tau_e)
+                    a = 1.0 - oma
                     g = math.exp(-h / tau_c)
                     a_rem /= a
                     g_rem /= g
@@ -571,7 +589,12 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                     xc1 = xc + h * vch
                     if whirl:
                         # rotate (sin, cos) of the screw angle; exact trig on big steps
-                        if abs(dth) < 0.25:
+                        if abs(dth) < 0.02:
+                            cd, sd = _rotation_small(dth)
+                            sn_new = sn_s * cd + cs_s * sd
+                            cs_s = cs_s * cd - sn_s * sd
+                            sn_s = sn_new
+                        elif abs(dth) < 0.25:
                             cd, sd = _rotation(dth)
                             sn_new = sn_s * cd + cs_s * sd
                             cs_s = cs_s * cd - sn_s * sd
@@ -677,7 +700,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                 # ---------------------------------------- forces at the end, kick
                 if is_drive:
                     am1, als1, ac1, tq1, dm1, dc1, da1, ds1, dl1 = _forces(
-                        p, True, s1n, c1n, th1, omh + hh * am, ths1, omsh + hh * als, xc1,
+                        fc, True, s1n, c1n, th1, omh + hh * am, ths1, omsh + hh * als, xc1,
                         vch + hh * ac, ia, ib, ksc, kax, csc, cax, inv_jm, inv_js,
                         inv_mc, nut_loss, eps2, ev2)
                     om1 = omh + hh * am1
@@ -708,7 +731,7 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                     dlin = dl1
                 else:
                     am1, als1, ac1, tq1, dm1, dc1, da1, ds1, dl1 = _forces(
-                        p, False, s1n, c1n, th1, omh + hh * am, 0.0, 0.0, 0.0, 0.0,
+                        fc, False, s1n, c1n, th1, omh + hh * am, 0.0, 0.0, 0.0, 0.0,
                         ia, ib, 0.0, 0.0, 0.0, 0.0, inv_jm, inv_js, inv_mc, nut_loss,
                         eps2, ev2)
                     om1 = omh + hh * am1
@@ -793,6 +816,8 @@ _JIT = dict(cache=True, error_model="numpy",
 #: The compiled force evaluation and integrator (same source as the ``_py`` ones).
 _forces = numba.njit(inline="always", **_JIT)(_forces_py)
 _rotation = numba.njit(inline="always", **_JIT)(_rotation_py)
+_force_constants = numba.njit(inline="always", **_JIT)(_force_constants_py)
+_rotation_small = numba.njit(inline="always", **_JIT)(_rotation_small_py)
 _averaged_phase = numba.njit(inline="always", **_JIT)(_averaged_phase_py)
 run = numba.njit(**_JIT)(run_py)
 
@@ -800,5 +825,7 @@ run = numba.njit(**_JIT)(run_py)
 #: with the pure-Python force function bound in its globals.
 run_python = types.FunctionType(run_py.__code__, {**globals(), "_forces": _forces_py,
                                                      "_averaged_phase": _averaged_phase_py,
-                                                     "_rotation": _rotation_py},
+                                                     "_rotation": _rotation_py,
+                                                     "_force_constants": _force_constants_py,
+                                                     "_rotation_small": _rotation_small_py},
                                 "run_python")

@@ -153,9 +153,10 @@ class DriveParams:
     carriage_start_m: float | None = None  #: nut distance from the motor-end bearing at t=0 [m]
     # ---- lateral whirl and the structure the accelerometer sits on
     lateral_frequency_hz: float | None = None  #: first bending mode (modal.theory) [Hz]
-    #: damping ratio of the first bending mode [1]; 0.02: the middle of the 1-3 % that
-    #: API 684 (2005) and Genta (Dynamics of Rotating Systems, 2005) give for steel
-    #: shafts in rolling-element bearings with no added damper
+    #: damping ratio of the first bending mode [1]; assumed 0.02 (no measured value for
+    #: this rig, none in the thesis): a bare steel shaft in rolling bearings is lightly
+    #: damped; amplification factor 1/(2 zeta) = 25, far above API 684's 2.5 below
+    #: which a critical speed counts as critically damped
     lateral_damping_ratio: float = 0.02
     #: unbalance eccentricity / bow e [m]; None: the residual unbalance of balance grade
     #: ``balance_grade_mm_s`` at the first critical speed, ``e = G / w_1``
