@@ -367,3 +367,31 @@ def test_simulated_vibration_sweep_resonance_at_structure_mode():
     hits = [r for r in res.runup.resonances if abs(r.velocity_rad_s / v_true - 1) < 0.03]
     assert len(hits) == 1 and hits[0].kind == "structural"
     assert any(lo < v_true < hi for lo, hi in res.runup.avoid_bands_rad_s)
+
+
+
+def _plateau_sweep(amp_of_level, fs=1000.0, dwell=2.0, noise=0.3, seed=0):
+    """Plateaus 10, 11, ... 30 rad/s (exact speeds), 1x of amplitude amp_of_level(v)."""
+    rng = np.random.default_rng(seed)
+    levels = np.arange(10.0, 31.0, 1.0)
+    omega = np.repeat(levels, int(dwell * fs))
+    theta = np.cumsum(omega) / fs
+    amp = np.repeat([amp_of_level(v) for v in levels], int(dwell * fs))
+    acc = amp * np.cos(theta) + noise * rng.standard_normal(omega.size)
+    return acc, theta, omega
+
+
+def test_lone_order_point_with_quiet_neighbours_is_not_a_resonance():
+    # A 1x line 5x stronger on one plateau only (20 rad/s; the overall level rises by
+    # 3.6 dB, under the 6 dB threshold): its order stands 14 dB above its baseline and
+    # far above the noise, but both neighbouring plateaus (5 % away) sit at the
+    # baseline, so a resonance there would have to be narrower than the plateau
+    # spacing (and would be missed between plateaus anyway): scatter, rejected. The
+    # same line over three neighbouring plateaus is a resonance.
+    lone = _plateau_sweep(lambda v: 0.5 if v == 20.0 else 0.1)
+    r = es.sweep_resonances(*lone, 1000.0, orders=(1,), order_peaks=True)
+    assert r.resonances == ()
+    three = _plateau_sweep(lambda v: 0.5 if abs(v - 20.0) <= 1.0 else 0.1)
+    r3 = es.sweep_resonances(*three, 1000.0, orders=(1,), order_peaks=True)
+    assert len(r3.resonances) == 1
+    assert r3.resonances[0].velocity_rad_s == pytest.approx(20.0, abs=1.0)

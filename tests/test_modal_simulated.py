@@ -107,9 +107,10 @@ def test_vibration_sweep_critical_speed_within_3_percent(rig):
     assert run.stall_time is None
     res = es.analyse_run(rig.apply(run.recording), rig)  # what `vibelab modes` runs
     assert res.runup.parameters["method"] == "plateaus"
-    crit = [r for r in res.runup.resonances
-            if r.kind == "lateral_critical_speed" and r.order == 1.0]
+    # one resonance, the whirl: found in the 1x order and classified against the theory
+    crit = res.runup.resonances
     assert len(crit) == 1
+    assert crit[0].kind == "lateral_critical_speed" and crit[0].order == 1.0
     # 3 %: the figure; the measured plateaus are ~3 % apart here (4 us timer
     # ticks at 1/8 step), the parabola through the three round the peak refines it
     assert crit[0].velocity_rad_s == pytest.approx(w_true, rel=0.03)

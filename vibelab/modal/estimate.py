@@ -773,6 +773,11 @@ def _robust_trend(x, y, degree=2, scale_db=3.0):
     return a @ fit.x
 
 
+def _has_raised_neighbour(excess, i, level_db):
+    """True if a point next to ``i`` stands more than ``level_db`` over its baseline."""
+    return any(0 <= k < excess.size and excess[k] > level_db for k in (i - 1, i + 1))
+
+
 def _union(bands):
     out = []
     for lo, hi in sorted(bands):
@@ -839,6 +844,11 @@ def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_d
         for lo, hi, i, j in _excess_runs(speed, ex, threshold_db, merge_gap):
             if j - i + 1 < min_points:
                 continue  # one block: order-bin scatter, not a resonance passed
+            if j == i and not _has_raised_neighbour(ex, i, 0.5 * threshold_db):
+                # a lone point whose neighbours sit at the baseline: a resonance as
+                # narrow as the point spacing would be missed between points anyway,
+                # so this is scatter (e.g. a whirl transient beating with the 1x line)
+                continue
             k, v = _peak_speed(speed, curve, i, j)
             if any(b[0] <= v <= b[1] for b in bands):
                 continue
