@@ -927,7 +927,10 @@ def sweep_resonances(
     the plateau (NaN below one revolution). The points then go through the same
     baseline, band and classification steps as :func:`runup_resonances`; order peaks
     are searched by default and one plateau is enough (a plateau is a steady
-    measurement, not one noisy block).
+    measurement, not one noisy block) provided a neighbouring plateau stands at least
+    half the threshold over its baseline too: a peak narrower than the plateau spacing
+    could not be located by the sweep, and a lone high point with quiet neighbours is
+    scatter (a lightly damped mode's free transient beating with the order line).
 
     Parameters
     ----------
