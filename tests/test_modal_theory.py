@@ -271,24 +271,60 @@ def test_torsional_rigid_shaft_limit_is_motor_natural_frequency():
     assert th.motor_natural_frequency(50, 2.6975, 4.8e-5 + 1.504e-4) == pytest.approx(131, abs=1)
 
 
-def test_torsional_modes_fall_with_nut_distance_and_include_axial_dof():
+C_TORSION = math.sqrt(79.3e9 / 7850.0)  # torsional wave speed sqrt(G / rho) [m/s]
+
+
+@pytest.mark.parametrize("x_frac", [0.0, 0.5, 1.0])
+def test_torsional_clamped_free_shaft_matches_continuous_closed_form(x_frac):
+    # Rotor held (k_m huge, rotor and carriage negligible, rigid axial path): the screw is
+    # a shaft clamped at the motor end and free at the far end (a radial support does
+    # not restrain twist), f_1 = c / (4 L), f_2 = 3 c / (4 L) (Rao ch. 8), wherever the
+    # massless nut sits. 16 lumped elements per side converge from below as h^2:
+    # (pi/2 / 16)^2 / 24 = 4e-4 on f_1, so 0.2 % (f_1) and 1 % (f_2) can only fail if the
+    # model drops the shaft's distributed inertia or the part beyond the nut.
+    length = 1.22
+    f = th.torsional_frequencies(x_frac * length, length, 0.0175, 0.02, 1e-12, 1e12, 1e-9)
+    assert f[0, 0] == pytest.approx(C_TORSION / (4 * length), rel=2e-3)
+    assert f[0, 1] == pytest.approx(3 * C_TORSION / (4 * length), rel=1e-2)
+
+
+def test_torsional_free_free_shaft_and_convergence():
+    # free rotor (k_m = 0), negligible rotor and carriage: a free-free shaft, rigid-body
+    # mode 0 and f_1 = c / (2 L)
+    f = th.torsional_frequencies(0.4, 1.22, 0.0175, 0.02, 1e-12, 0.0, 1e-9)
+    assert f[0, 0] == pytest.approx(0.0, abs=1e-2)
+    assert f[0, 1] == pytest.approx(C_TORSION / (2 * 1.22), rel=2e-3)
+    # thesis-like drive line: the rotor mode and the first elastic one with 16 elements
+    # per side within 0.2 % of 128 (h^2 convergence; the next mode is within 0.5 %)
+    args = ([0.3, 1.22], 1.22, 0.0175, 0.02, 4.8e-5, 107.8, 1.5)
+    coarse = th.torsional_frequencies(*args, inertia_diameter_m=0.02)
+    fine = th.torsional_frequencies(*args, inertia_diameter_m=0.02, n_elements=128)
+    np.testing.assert_allclose(coarse[:, :2], fine[:, :2], rtol=2e-3)
+
+
+def test_torsional_axial_coupling_lowers_modes_and_nut_at_motor_end():
     x = np.linspace(0.1, 1.22, 6)
     kax = th.axial_stiffness(x, 1.22, "fixed-supported", 0.0175)
+    kw = dict(coupling_stiffness_nm_per_rad=5000.0, coupling_inertia_kg_m2=1e-5)
     f = th.torsional_frequencies(x, 1.22, 0.0175, 0.02, 4.8e-5, 134.9, 1.5,
-                                 axial_stiffness_n_per_m=kax,
-                                 coupling_stiffness_nm_per_rad=5000.0,
-                                 coupling_inertia_kg_m2=1e-5)
-    assert f.shape == (6, 4)  # rotor, coupling/screw end, nut end, carriage
-    assert np.all(np.diff(f[:, 1]) < 0)  # the shaft softens as the nut moves away
-    # adding the carriage's axial compliance lowers the modes (Rayleigh: more freedom)
-    stiff = th.torsional_frequencies(x, 1.22, 0.0175, 0.02, 4.8e-5, 134.9, 1.5,
-                                     coupling_stiffness_nm_per_rad=5000.0,
-                                     coupling_inertia_kg_m2=1e-5)
-    assert stiff.shape == (6, 3)
-    assert np.all(f[:, :3] <= stiff * (1 + 1e-12))
-    # nut at the motor end: the shaft segment is rigid, one DOF fewer, padded with NaN
+                                 axial_stiffness_n_per_m=kax, n_modes=4, **kw)
+    assert f.shape == (6, 4)
+    # the carriage's axial compliance adds freedom: no mode rises (Rayleigh)
+    stiff = th.torsional_frequencies(x, 1.22, 0.0175, 0.02, 4.8e-5, 134.9, 1.5, n_modes=4,
+                                     **kw)
+    assert np.all(f <= stiff * (1 + 1e-9))
+    # a softer coupling lowers every mode
+    soft = th.torsional_frequencies(x, 1.22, 0.0175, 0.02, 4.8e-5, 134.9, 1.5,
+                                    axial_stiffness_n_per_m=kax, n_modes=4,
+                                    coupling_stiffness_nm_per_rad=500.0,
+                                    coupling_inertia_kg_m2=1e-5)
+    assert np.all(soft <= f * (1 + 1e-9))
+    # nut at the motor end: the whole shaft beyond it still twists
     at0 = th.torsional_frequencies([0.0], 1.22, 0.0175, 0.02, 4.8e-5, 134.9, 1.5)
-    assert at0.shape == (1, 1)
+    assert at0.shape == (1, 3) and np.all(np.isfinite(at0))
+    with pytest.raises(ParameterError, match="more than the model's 2 degrees of freedom"):
+        th.torsional_frequencies([0.0], 1.22, 0.0175, 0.02, 4.8e-5, 134.9, 1.5,
+                                 n_elements=1)
 
 
 def test_peak_static_torque_and_resonant_velocities():

@@ -982,6 +982,36 @@ def chain_frequencies(inertias, stiffnesses, ground_stiffness: float = 0.0) -> n
     return np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
 
 
+def _network_frequencies(inertias, edges) -> np.ndarray:
+    """Natural frequencies [Hz] of inertias joined by springs ``(i, j, k)``; ``j = -1``
+    is ground. Solves ``K v = omega^2 J v`` with ``scipy.linalg.eigh``."""
+    from scipy.linalg import eigh
+
+    n = len(inertias)
+    kmat = np.zeros((n, n))
+    for i, j, k in edges:
+        kmat[i, i] += k
+        if j >= 0:
+            kmat[j, j] += k
+            kmat[i, j] -= k
+            kmat[j, i] -= k
+    w2 = eigh(kmat, np.diag(inertias), eigvals_only=True)
+    return np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
+
+
+def _add_shaft(inertias, edges, start, seg, n_el, gj, jp_mass) -> int:
+    """Append ``n_el`` shaft elements from node ``start`` over ``seg`` metres (rigidity
+    ``gj`` [N m^2], inertia per length ``jp_mass`` [kg m]); return the end node."""
+    h = seg / n_el
+    inertias[start] += jp_mass * h / 2.0
+    node = start
+    for i in range(n_el):
+        inertias.append(jp_mass * h / (2.0 if i == n_el - 1 else 1.0))
+        edges.append((node, len(inertias) - 1, gj / h))
+        node = len(inertias) - 1
+    return node
+
+
 def torsional_frequencies(
     nut_position_m,
     length_m: float,
@@ -996,6 +1026,8 @@ def torsional_frequencies(
     coupling_inertia_kg_m2: float = 0.0,
     axial_stiffness_n_per_m=math.inf,
     inertia_diameter_m: float | None = None,
+    n_modes: int = 3,
+    n_elements: int = 16,
 ) -> np.ndarray:
     """Torsional (and coupled axial) modes of rotor + coupling + screw + carriage.
 
@@ -1006,7 +1038,7 @@ def torsional_frequencies(
     length_m : float
         Screw length between the supports. [m]
     diameter_m : float
-        Diameter for the torsional stiffness ``G J_p / x`` (root diameter). [m]
+        Diameter for the torsional stiffness ``G J_p`` (root diameter). [m]
     lead_m : float
         Screw lead; ``gamma = lead / (2 pi)`` (thesis eq. 3.5). [m]
     rotor_inertia_kg_m2 : float
@@ -1029,31 +1061,38 @@ def torsional_frequencies(
     inertia_diameter_m : float, optional
         Diameter for the screw's inertia (default ``diameter_m``; the nominal diameter
         is closer to the real inertia of a threaded shaft). [m]
+    n_modes : int
+        Modes returned per position (the lowest ones). [1]
+    n_elements : int
+        Shaft elements on each side of the nut (the shaft is a distributed inertia;
+        16 elements put the rotor mode and the first elastic mode within 0.2 % of the
+        continuous shaft, the next within 0.5 %). [1]
 
     Returns
     -------
-    ndarray, shape (n_positions, n_dof)
-        Ascending natural frequencies at each nut position. [Hz] With a rigid coupling
-        and rigid axial path the model has 2 DOF (rotor+screw drive end, screw nut end
-        + carriage); a finite coupling or axial stiffness adds one DOF each. Where
-        the nut sits at the motor end (x = 0) the shaft segment is rigid and the row has
-        one DOF fewer; the missing entries are NaN.
+    ndarray, shape (n_positions, n_modes)
+        Ascending natural frequencies at each nut position. [Hz] Mode 1 is the drive
+        line swinging on ``k_m`` (0 with ``k_m = 0``), the next ones are elastic.
 
     Notes
     -----
-    Lumped chain, solved by :func:`chain_frequencies`::
+    Lumped model of the drive line, solved as ``K v = omega^2 J v``::
 
-        ground --k_m-- [J_r + J_c/2] --K_c-- [J_c/2 + J_seg/2]
-               --G J_p / x-- [J_seg/2 + J_rest + ...] --K_ax gamma^2-- [M gamma^2]
+        ground --k_m-- [J_r + J_c/2] --K_c-- [J_c/2] --shaft 0..x-- [nut]
+                                             [nut] --shaft x..L-- (free end)
+                                             [nut] --K_ax gamma^2-- [M gamma^2]
 
-    with ``J_p = pi d^4 / 32``, ``J_seg = rho J_p x`` the screw between coupling and
-    nut (half at each end), ``J_rest = rho J_p (L - x)`` the part beyond the nut,
-    which turns with it. Carriage translation ``u = gamma theta`` gives the reflected
-    inertia ``M gamma^2`` and the axial spring ``K gamma^2`` (kinetic and strain
-    energy are the same in both coordinates), so the chain contains the axial-torsional
-    coupling ``1/K_eq = 1/K_ax + gamma^2/K_theta`` of domain-facts 2.3. The thesis
-    (eq. 3.2, ``K_T = n G J / L``) gives the shaft stiffness and eq. 3.1 the series
-    with the coupling; it does not build the chain.
+    Each shaft part (coupling to nut, nut to the free far end: a radial support does
+    not restrain twist) is ``n_elements`` springs ``G J_p / h`` (``J_p = pi d^4 / 32``)
+    with the element inertia ``rho J_p h`` shared by its two nodes. A single spring
+    with half the segment's inertia at each end, or the part beyond the nut taken as
+    rigid, under-estimates the first elastic mode by 10-26 % on the thesis bench;
+    lumped elements converge from below as ``h^2``. Carriage translation
+    ``u = gamma theta`` gives the reflected inertia ``M gamma^2`` and the axial spring
+    ``K gamma^2`` (kinetic and strain energy are the same in both coordinates), so the
+    model contains the axial-torsional coupling ``1/K_eq = 1/K_ax + gamma^2/K_theta`` of
+    domain-facts 2.3. The thesis (eq. 3.2, ``K_T = n G J / L``) gives the shaft
+    stiffness and eq. 3.1 the series with the coupling; it does not build the chain.
 
     The lowest mode is the rotor and drive line swinging on ``k_m`` (close to
     :func:`motor_natural_frequency` with the whole inertia); the next ones are the
@@ -1062,6 +1101,8 @@ def torsional_frequencies(
     References
     ----------
     .. [1] Cloutier 2014, eqs. 3.1, 3.2, 3.5.
+    .. [4] S. S. Rao, *Mechanical Vibrations*, ch. 8 (torsional vibration of shafts:
+       clamped-free ``f_1 = sqrt(G / rho) / (4 L)``).
     .. [6] A. Vicente et al., "Modeling and vibration mode analysis of a ball screw
        drive", Int. J. Adv. Manuf. Technol., 2012 (domain-facts 2.3).
     """
@@ -1087,20 +1128,37 @@ def torsional_frequencies(
     kax = np.broadcast_to(np.asarray(axial_stiffness_n_per_m, dtype=np.float64), x.shape)
     if np.any(np.isnan(kax)) or np.any(kax <= 0):
         raise ParameterError("axial_stiffness_n_per_m must be positive (inf for rigid)")
-    jp_stiff = math.pi * d**4 / 32.0
+    n_modes = _check_modes(n_modes)
+    n_el = _check_modes(n_elements)
+    gj = g * math.pi * d**4 / 32.0  # torsional rigidity [N m^2]
     jp_mass = rho * math.pi * dm**4 / 32.0  # inertia per unit length [kg m]
-    rows = []
-    for xi, ki in zip(x, kax, strict=True):
-        j_seg = jp_mass * xi
-        j_rest = jp_mass * (length - xi)
-        shaft_k = math.inf if xi == 0 else g * jp_stiff / xi
-        inertias = [jr + jc / 2.0, jc / 2.0 + j_seg / 2.0, j_seg / 2.0 + j_rest,
-                    mc * gamma**2]
-        springs = [kc, shaft_k, ki * gamma**2]
-        rows.append(chain_frequencies(inertias, springs, km))
-    out = np.full((x.size, max(r.size for r in rows)), np.nan)
-    for i, r in enumerate(rows):
-        out[i, : r.size] = r
+    out = np.empty((x.size, n_modes))
+    for row, (xi, ki) in enumerate(zip(x, kax, strict=True)):
+        inertias = [jr + jc / 2.0]
+        edges = [(0, -1, km)] if km > 0 else []
+        if math.isinf(kc):
+            inertias[0] += jc / 2.0
+        else:
+            inertias.append(jc / 2.0)
+            edges.append((0, 1, kc))
+        drive = len(inertias) - 1  # the screw's drive end
+
+
+        nut = _add_shaft(inertias, edges, drive, xi, n_el, gj, jp_mass) if xi > 0 else drive
+        if length - xi > 0:
+            _add_shaft(inertias, edges, nut, length - xi, n_el, gj, jp_mass)
+        if math.isinf(ki):
+            inertias[nut] += mc * gamma**2
+        else:
+            inertias.append(mc * gamma**2)
+            edges.append((nut, len(inertias) - 1, ki * gamma**2))
+        f = _network_frequencies(inertias, edges)
+        if f.size < n_modes:
+            raise ParameterError(
+                f"n_modes = {n_modes} is more than the model's {f.size} degrees of freedom",
+                hint="ask for fewer modes or more n_elements",
+            )
+        out[row] = f[:n_modes]
     return out
 
 
@@ -1420,7 +1478,7 @@ def _or_inf(value):
 
 
 def rig_torsional_frequencies(rig, nut_position_m) -> np.ndarray:
-    """:func:`torsional_frequencies` for the rig (all modes, rows = nut positions). [Hz]
+    """:func:`torsional_frequencies` for the rig: lowest three modes, rows = nut positions. [Hz]
 
     ``k_m`` from :func:`rig_motor_stiffness`; the axial path of
     :func:`axial_stiffness` couples the carriage; coupling stiffness and inertia from
@@ -1600,7 +1658,7 @@ def drive_modes(
         fn = rig_motor_natural_frequency(rig)
         velocities = motor_resonant_velocities(fn, motor.steps_per_rev, n_subharmonics)
     else:
-        torsional = np.full((x.size, 2), np.nan)
+        torsional = np.full((x.size, 3), np.nan)
         fn = math.nan
         velocities = np.array([])
     return DriveModes(
