@@ -66,6 +66,21 @@ def test_critical_speed_errors(tmp_path, capsys):
     assert cli.main(["critical-speed"]) == 2  # --rig is required
 
 
+@pytest.mark.parametrize("flags, match", [
+    (["--modes", "0"], "--modes must be >= 1"),
+    (["--safety-factor", "1.5"], "--safety-factor must be in (0, 1]"),
+    (["--safety-factor", "nan"], "--safety-factor must be in (0, 1]"),
+    (["--dn", "-5"], "--dn must be positive and finite, got -5 (a DN value in mm x rpm"),
+    (["--dn", "inf"], "--dn must be positive and finite"),
+])
+def test_critical_speed_bad_flag_values_name_the_flag(rig_file, capsys, flags, match):
+    # the library's own messages name its parameters (n_modes, dn_value ...); the user
+    # typed a flag, so the one-line error names the flag and its unit
+    assert cli.main(["critical-speed", "--rig", str(rig_file), *flags]) == 2
+    err = capsys.readouterr().err
+    assert match in err and err.count("\n") == 1 and err.startswith("vibelab: error:")
+
+
 @pytest.fixture(scope="module")
 def runup_file(tmp_path_factory):
     path = tmp_path_factory.mktemp("runs") / "sweep.tdms"

@@ -59,6 +59,7 @@ def _critical_speed(args) -> int:
     from ..io.rig import load_rig
     from ..modal.theory import drive_modes
 
+    _check_flags(args)
     rig = load_rig(args.rig)
     result = drive_modes(rig, n_modes=args.modes, safety_factor=args.safety_factor,
                          dn_value=args.dn)
@@ -88,6 +89,21 @@ def _critical_speed(args) -> int:
     print(f"motor natural frequency: {_fmt(doc['motor_natural_frequency_hz'])} Hz "
           "(rotor + coupling + screw + carriage on the stepper's stiffness)", file=out)
     return 0
+
+
+def _check_flags(args) -> None:
+    """Refuse bad flag values by the flag's name, before any work (one line, exit 2)."""
+    from ..errors import ParameterError
+
+    if args.modes < 1:
+        raise ParameterError(f"--modes must be >= 1, got {args.modes}",
+                             hint="the number of lateral modes to list, e.g. 3")
+    if not 0.0 < args.safety_factor <= 1.0:  # also refuses nan
+        raise ParameterError(f"--safety-factor must be in (0, 1], got {args.safety_factor:g}",
+                             hint="THK and MISUMI use 0.8; 1 gives the undamped critical speed")
+    if not 0.0 < args.dn < math.inf:
+        raise ParameterError(f"--dn must be positive and finite, got {args.dn:g}",
+                             hint="a DN value in mm x rpm, e.g. 70000 (THK precision screws)")
 
 
 def _fmt(value) -> str:
