@@ -94,3 +94,17 @@ def test_simulate_campaign_cli(tmp_path, monkeypatch, capsys):
     camp = vio.load_runs(tmp_path / "c")
     assert all(r.file.endswith(".csv") for r in camp)
     assert (tmp_path / "c" / "README.md").exists()
+
+
+@pytest.mark.parametrize("argv", [["simulate", "single_step", "--seed", "-1", "--out", "x.tdms"],
+                                  ["simulate", "campaign", "--seed", "-3", "--out", "c"]])
+def test_a_negative_seed_is_a_one_line_error_not_a_traceback(argv, capsys, tmp_path,
+                                                             monkeypatch):
+    # numpy's generators take non-negative seeds only; before the fix -1 reached
+    # np.random.default_rng and left a ValueError traceback (exit 1)
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vibelab: error:") and len(err.strip().splitlines()) == 1
+    assert re.search(r"--seed must be a whole number >= 0, got -\d", err)
+    assert not any(tmp_path.iterdir())  # nothing written, no campaign folder made

@@ -102,10 +102,19 @@ class _Bar:
         self.bar.close()
 
 
+def _check_seed(seed) -> None:
+    # numpy's generators take non-negative seeds only (np.random.default_rng(-1) raises
+    # a bare ValueError deep in the simulation); say so before anything runs
+    if seed is not None and seed < 0:
+        raise ParameterError(f"--seed must be a whole number >= 0, got {seed}",
+                             hint="numpy random generators take non-negative seeds")
+
+
 def handler(args) -> int:
     """Parse the arguments and call :mod:`vibelab.drive.experiments`."""
     from ..drive import experiments as ex
 
+    _check_seed(args.seed)
     rig = _rig(args.rig)
     params = _parse_params(args.param)
     if args.experiment == "campaign":
