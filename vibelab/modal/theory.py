@@ -510,7 +510,12 @@ def dn_limit_speed(diameter_m: float, dn_value: float = THK_PRECISION_DN) -> flo
     .. [2] THK General Catalog, eqs. (8)-(17) ("N2 = 70000 / D").
     """
     d_mm = float(_positive("diameter_m", diameter_m)) * 1e3
-    dn = float(_positive("dn_value", dn_value))
+    dn = float(dn_value)
+    if not 0.0 < dn < math.inf:
+        raise ParameterError(
+            f"dn_value must be positive and finite, got {dn_value!r}",
+            hint="the DN value is in mm x rpm (not SI), e.g. 70000 for THK precision screws",
+        )
     return dn / d_mm * _RPM
 
 
