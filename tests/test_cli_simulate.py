@@ -108,3 +108,49 @@ def test_a_negative_seed_is_a_one_line_error_not_a_traceback(argv, capsys, tmp_p
     assert err.startswith("vibelab: error:") and len(err.strip().splitlines()) == 1
     assert re.search(r"--seed must be a whole number >= 0, got -\d", err)
     assert not any(tmp_path.iterdir())  # nothing written, no campaign folder made
+
+
+def test_simulate_refuses_to_overwrite_its_rig_file(tmp_path, capsys):
+    # the rig is the run's input: a rig file that happens to carry a .csv suffix must not
+    # be replaced by the simulated run (before the fix it was, silently)
+    rig = tmp_path / "bench.csv"
+    rig.write_text(THESIS_RIG_TOML)
+    assert main(["simulate", "single_step", "--rig", str(rig), "--out", str(rig)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert "refusing to overwrite the rig file" in err
+    assert rig.read_text() == THESIS_RIG_TOML
+
+
+@pytest.mark.parametrize("where, match", [("missing/run.tdms", "folder to write into does "
+                                                               "not exist"),
+                                          ("adir.tdms", "is a folder")])
+def test_simulate_checks_the_output_path_before_simulating(where, match, tmp_path,
+                                                           monkeypatch, capsys):
+    # a bad --out used to be found only when writing, after the whole simulation (minutes
+    # for a slow max_velocity ramp); now nothing is simulated
+    from vibelab.drive import experiments
+
+    (tmp_path / "adir.tdms").mkdir()
+
+    def never(*a, **k):
+        raise AssertionError("simulated although --out cannot be written")
+
+    monkeypatch.setattr(experiments, "run_experiment", never)
+    assert main(["simulate", "single_step", "--out", str(tmp_path / where)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vibelab: error:") and len(err.strip().splitlines()) == 1
+    assert match in err
+
+
+def test_simulate_campaign_out_must_be_a_folder(tmp_path, monkeypatch, capsys):
+    from vibelab.drive import experiments
+
+    monkeypatch.setattr(experiments, "campaign", lambda *a, **k: pytest.fail("ran"))
+    f = tmp_path / "rig.toml"
+    f.write_text(THESIS_RIG_TOML)
+    # before the fix: FileExistsError traceback from mkdir, exit 1
+    assert main(["simulate", "campaign", "--rig", str(f), "--out", str(f)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "is a file, not a folder" in err
+    assert f.read_text() == THESIS_RIG_TOML

@@ -110,6 +110,31 @@ def _check_seed(seed) -> None:
                              hint="numpy random generators take non-negative seeds")
 
 
+def _check_out_file(out: Path, rig) -> None:
+    """Refuse an ``--out`` that cannot be written, before minutes of simulation."""
+    if out.suffix.lower() not in (".tdms", ".csv"):
+        raise ParameterError(f"--out {str(out)!r} must end in .tdms or .csv",
+                             hint="the suffix chooses the file format")
+    folder = out.parent if str(out.parent) else Path(".")
+    if not folder.is_dir():
+        raise ParameterError("the folder to write into does not exist", path=out,
+                             hint="create the folder first")
+    if out.is_dir():
+        raise ParameterError("is a folder; cannot write a file over it", path=out,
+                             hint="give the path of a file inside it")
+    rig_path = getattr(rig, "path", None)
+    if rig_path is not None and out.resolve() == Path(rig_path).resolve():
+        raise ParameterError("refusing to overwrite the rig file with the run", path=out,
+                             hint="write the run to another path; inputs are never modified")
+
+
+def _check_out_folder(out: Path) -> None:
+    """The campaign's ``--out`` is a folder (made if missing), never an existing file."""
+    if out.exists() and not out.is_dir():
+        raise ParameterError("is a file, not a folder; a campaign writes a folder of runs",
+                             path=out, hint="give a new or existing folder")
+
+
 def handler(args) -> int:
     """Parse the arguments and call :mod:`vibelab.drive.experiments`."""
     from ..drive import experiments as ex
@@ -121,6 +146,7 @@ def handler(args) -> int:
         if params:
             raise ParameterError("simulate campaign takes no --param",
                                  hint="the campaign runs the thesis programme as it is")
+        _check_out_folder(Path(args.out))
         bar = _Bar("campaign")
         try:
             res = ex.campaign(rig, args.out, seed=0 if args.seed is None else args.seed,
@@ -131,9 +157,7 @@ def handler(args) -> int:
               f"in {res.elapsed_s:.1f} s")
         return 0
     out = Path(args.out)
-    if out.suffix.lower() not in (".tdms", ".csv"):
-        raise ParameterError(f"--out {args.out!r} must end in .tdms or .csv",
-                             hint="the suffix chooses the file format")
+    _check_out_file(out, rig)
     system = args.system or ("drive" if args.experiment == "vibration_sweep" else "motor")
     bar = _Bar(args.experiment)
     try:
