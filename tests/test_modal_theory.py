@@ -485,3 +485,29 @@ def test_chain_adding_inertia_lowers_every_frequency(j, k, kg, which, factor):
     f1 = th.chain_frequencies(heavier, k, kg)
     # the free chain's rigid-body mode is sqrt of a round-off eigenvalue (~1e-8 Hz)
     assert np.all(f1 <= f0 * (1 + 1e-9) + 1e-6)
+
+
+# --------------------------------------------------------------------------- the note
+def test_module_note_quotes_the_numbers_the_code_gives():
+    # the comparison with the thesis (issue 5, "Show") must quote what drive_modes
+    # computes for the thesis rig; a model change that moves a number must move the note
+    doc = " ".join(th.__doc__.split())
+    r = th.drive_modes(thesis_rig())
+    v = r.motor_resonant_velocities_rad_s
+    quoted = [
+        f"first bending mode of {r.lateral_frequencies_hz[0]:.1f} Hz",
+        f"whirl speed of {r.critical_speeds_rad_s[0]:.0f} rad/s",
+        f"permissible {r.permissible_speed_rad_s:.0f} rad/s",
+        f"rotor natural frequency of {r.motor_natural_frequency_hz:.0f} Hz",
+        f"full-step rate at {v[0]:.2f} rad/s (sub-harmonics {v[1]:.2f}, {v[2]:.2f} rad/s)",
+        f"{(138 / r.motor_natural_frequency_hz - 1) * 100:.0f} % above the rotor mode",
+        f"second bending mode of a fixed-supported Ø20 shaft "
+        f"({th.lateral_frequencies(0.02, 1.22, 'fixed-supported')[1]:.1f} Hz)",
+        f"({th.critical_speeds(0.0175, 1.22, 'supported-supported')[0]:.1f} rad/s)",
+    ]
+    for phrase in quoted:
+        assert phrase in doc, phrase
+    # eq. 3.4 as printed, n pi sqrt(E I / (m L)), for the Ø20 shaft
+    d = 0.02
+    eq34 = math.pi * math.sqrt(206e9 * math.pi * d**4 / 64 / (7850 * math.pi * d**2 / 4 * 1.22))
+    assert f"evaluates to {eq34:.1f}" in doc

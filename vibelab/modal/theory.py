@@ -25,21 +25,28 @@ The first name is the motor end; nut positions ``x`` are measured from it.
 
 Comparison with the thesis
 --------------------------
-Cloutier (2014, section 6.1) reports a ball-screw natural frequency of 138 Hz, a
-PMSM natural frequency of 35 Hz, a critical velocity of 74 rad/s and a motor resonance
-at 13 rad/s, without showing how the frequencies were computed. For the thesis bench
-(:func:`vibelab.io.rig.thesis_rig`: fixed-supported, root diameter 17.5 mm assumed,
-span 1.22 m) :func:`drive_modes` gives a first bending mode of 36.9 Hz, i.e. a whirl
-speed of 232 rad/s (permissible 186 rad/s), and a rotor natural frequency of 126 Hz
-(rotor 480 g cm^2 assumed + Ø20 screw + carriage on ``k_m = 50 x 2.70 N m/rad``), met
-by the full-step rate at 4.0 rad/s. The differences: the thesis's eq. 3.4 is not
-dimensionally consistent (here replaced by the Euler-Bernoulli beam); no mounting of
-the Ø20 (or Ø17.5 root) shaft puts its first whirl speed at 74 rad/s (fixed-free gives
-53-61 rad/s, supported-supported 149-170 rad/s), but 74 rad/s is half the
-supported-supported whirl speed on the root diameter (148.6 rad/s), where a twice-per-
-revolution excitation (coupling misalignment, a bent screw) would meet it. 138 Hz is
-within 1 % of the second bending mode of a fixed-supported Ø20 shaft (136.8 Hz) and
-9 % above the rotor mode here; which the thesis meant cannot be told from its text.
+Cloutier (2014, section 6.1) reports that the critical velocity of the drive "was found
+to be at a velocity of 74 rad/s" and the motor resonance at 13 rad/s, and that "the
+models adapted from the literature identified the natural frequency of the BSS to be
+138 Hz and that of the PMSM 35 Hz", without showing how the frequencies were computed.
+For the thesis bench (:func:`vibelab.io.rig.thesis_rig`: fixed-supported, root diameter
+17.5 mm assumed, span 1.22 m) :func:`drive_modes` gives a first bending mode of 36.9 Hz,
+i.e. a whirl speed of 232 rad/s (permissible 186 rad/s), and a rotor natural frequency
+of 113 Hz (rotor 480 g cm^2 assumed + Ø20 screw + carriage on ``k_m = N_r (T_H - 4 T_d)
+= 50 (2.70 - 0.54) N m/rad``, the assumed 5 % detent included), met by the full-step
+rate at 3.55 rad/s (sub-harmonics 1.78, 1.18 rad/s). The differences: the thesis's
+eq. 3.4 is not dimensionally consistent (here replaced by the Euler-Bernoulli beam); no
+mounting of the Ø20 (or Ø17.5 root) shaft puts its first whirl speed at 74 rad/s
+(fixed-free gives 53-61 rad/s, supported-supported 149-170 rad/s). Two readings fit:
+74 rad/s is half the supported-supported whirl speed on the root diameter (148.6 rad/s),
+where a twice-per-revolution excitation (coupling misalignment, a bent screw) would meet
+it; and eq. 3.4 as printed, ``n pi sqrt(E I / (m L))`` with n = 1 and the Ø20 shaft,
+evaluates to 72.9 (in m^1.5/s, not a frequency), 1.5 % from 74. 138 Hz is within 1 % of
+the second bending mode of a fixed-supported Ø20 shaft (136.8 Hz) and 22 % above the
+rotor mode here; which the thesis meant cannot be told from its text. Its 35 Hz for the
+PMSM would need 2.2e-3 kg m^2 on this stiffness, 46 times the assumed rotor, and its
+13 rad/s is a full-step rate of 414 Hz, far above the predicted 113 Hz (the electrical
+frequency ``N_r omega`` there, 103 Hz, is 9 % below it).
 
 References
 ----------
