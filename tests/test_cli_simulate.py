@@ -154,3 +154,22 @@ def test_simulate_campaign_out_must_be_a_folder(tmp_path, monkeypatch, capsys):
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "is a file, not a folder" in err
     assert f.read_text() == THESIS_RIG_TOML
+
+
+def test_a_run_too_large_for_memory_is_one_line(monkeypatch, tmp_path, capsys):
+    # `--param daq_rate_hz=1e9` asked numpy for 77 GiB and ended in a MemoryError
+    # traceback; an over-sized request is the user's to change, not a bug. (Monkeypatched:
+    # really allocating would depend on the machine's memory.)
+    from vibelab.drive import experiments
+
+    def huge(*a, **k):
+        raise MemoryError("Unable to allocate 77.5 GiB")
+
+    monkeypatch.setattr(experiments, "run_experiment", huge)
+    rc = main(["simulate", "single_step", "--param", "daq_rate_hz=1e9",
+               "--out", str(tmp_path / "x.tdms")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert re.search(r"too large for memory.*Unable to allocate 77.5 GiB", err)
+    assert not (tmp_path / "x.tdms").exists()

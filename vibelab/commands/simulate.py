@@ -151,6 +151,9 @@ def handler(args) -> int:
         try:
             res = ex.campaign(rig, args.out, seed=0 if args.seed is None else args.seed,
                               suffix="." + args.format, chopper=args.chopper, progress=bar)
+        except MemoryError as exc:
+            raise ParameterError(f"the campaign is too large for memory ({exc})",
+                                 hint="free memory and run it again") from None
         finally:
             bar.close()
         print(f"wrote {len(res.runs)} runs, runs.toml and README.md to {res.directory} "
@@ -164,6 +167,12 @@ def handler(args) -> int:
         run = ex.run_experiment(args.experiment, rig, system, params, seed=args.seed,
                                 noise=not args.no_noise, include_truth=args.truth,
                                 chopper=args.chopper, progress=bar)
+    except MemoryError as exc:
+        # an over-sized request (daq_rate_hz, duration_s) is the user's to change
+        raise ParameterError(
+            f"the run is too large for memory ({exc})",
+            hint="lower daq_rate_hz or the run's duration",
+        ) from None
     finally:
         bar.close()
     path = run.write(out)
