@@ -122,6 +122,17 @@ def test_modes_without_encoder_says_why(tmp_path, capsys):
     assert "mode(s)" in capsys.readouterr().out
 
 
+@pytest.mark.parametrize("value", ["-5", "0", "nan"])
+def test_modes_bad_threshold_is_an_error_not_a_note(runup_file, capsys, value):
+    # the run-up analysis reports its own failures as a note (exit 0, no velocities); a
+    # bad flag value must not end up there
+    assert cli.main(["modes", str(runup_file), "--threshold-db", value, "--json"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""
+    assert captured.err.startswith("vibelab: error: --threshold-db must be positive")
+    assert captured.err.count("\n") == 1
+
+
 def test_modes_errors(tmp_path, capsys):
     assert cli.main(["modes", str(tmp_path / "missing.tdms")]) == 2
     assert capsys.readouterr().err.startswith("vibelab: error:")

@@ -114,6 +114,13 @@ def _modes(args) -> int:
     from .. import io as vio
     from ..modal.estimate import analyse_run
 
+    if not 0.0 < args.threshold_db < math.inf:  # estimate turns this into a note, exit 0
+        from ..errors import ParameterError
+
+        raise ParameterError(f"--threshold-db must be positive and finite, got "
+                             f"{args.threshold_db:g}",
+                             hint="the level over the baseline that makes a band to avoid, "
+                                  "e.g. 6 (dB)")
     rig = None
     if args.rig:
         from ..io.rig import load_rig
