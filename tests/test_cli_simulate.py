@@ -173,3 +173,39 @@ def test_a_run_too_large_for_memory_is_one_line(monkeypatch, tmp_path, capsys):
     assert len(err.strip().splitlines()) == 1
     assert re.search(r"too large for memory.*Unable to allocate 77.5 GiB", err)
     assert not (tmp_path / "x.tdms").exists()
+
+
+@pytest.mark.parametrize(
+    "param, match",
+    [
+        # Python's float() reads "0_5" as 5 and "１" (full-width) as 1: a typo of 0.5 ran
+        # silently at ten times the duration. Only plain decimal numbers are numbers here.
+        ("duration_s=0_5", r"parameter duration_s must be a number, got '0_5'"),
+        ("duration_s=\uff11", "parameter duration_s must be a number"),
+        ("duration_s=0x10", "parameter duration_s must be a number, got '0x10'"),
+        ("duration_s=-0.5", "parameter duration_s must be > 0, got -0.5"),
+    ],
+)
+def test_simulate_param_values_must_be_plain_numbers(param, match, tmp_path, capsys):
+    assert main(["simulate", "single_step", "--param", param,
+                 "--out", str(tmp_path / "x.csv")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and re.search(match, err)
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_simulate_param_given_twice_is_an_error(tmp_path, capsys):
+    # the last one used to win silently
+    assert main(["simulate", "single_step", "--param", "duration_s=0.5",
+                 "--param", "duration_s=0.6", "--out", str(tmp_path / "x.csv")]) == 2
+    assert "--param duration_s given twice" in capsys.readouterr().err
+
+
+def test_simulate_string_and_numeric_params_parse(tmp_path, capsys):
+    out = tmp_path / "s.csv"
+    assert main(["simulate", "step_response", "--param", "controller=pd",
+                 "--param", "kd=1", "--param", "kp=2.5e0", "--param", "duration_s=.1",
+                 "--param", "daq_rate_hz=500", "--out", str(out)]) == 0
+    props = vio.read(out).meta["file_properties"]
+    assert props["controller"] == "pd" and props["kp"] == 2.5 and props["kd"] == 1.0
+    assert props["duration_s"] == 0.1 and props["daq_rate_hz"] == 500.0

@@ -15,6 +15,7 @@ second. The handler only parses and calls :mod:`vibelab.drive.experiments`.
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -59,7 +60,20 @@ def register(subparsers) -> None:
     p.set_defaults(func=handler)
 
 
-def _parse_params(items) -> dict:
+#: A plain decimal number, as a user types it. Python's ``float``/``int`` also accept
+#: ``0_5`` (= 5) and full-width digits, which are typos here; those are refused.
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
+
+
+def _parse_params(items, experiment: str | None = None) -> dict:
+    """``KEY=VALUE`` strings to a dict: plain numbers to int/float, the rest as text.
+
+    A value that is not a plain decimal number is an error for a parameter whose
+    default (``EXPERIMENT_PARAMS``) is a number; each key may be given once.
+    """
+    from ..drive.experiments import EXPERIMENT_PARAMS
+
+    defaults = EXPERIMENT_PARAMS.get(experiment, {})
     out = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -67,11 +81,18 @@ def _parse_params(items) -> dict:
         if not sep or not key:
             raise ParameterError(f"--param {item!r} is not KEY=VALUE",
                                  hint="write e.g. --param ramp_rate_rad_s2=2.5")
+        if key in out:
+            raise ParameterError(f"--param {key} given twice",
+                                 hint="give each parameter once")
         value = value.strip()
-        try:
-            out[key] = float(value) if any(c in value for c in ".eE") else int(value)
-        except ValueError:
-            out[key] = value
+        if value.isascii() and _NUMBER.fullmatch(value):
+            out[key] = int(value) if value.lstrip("+-").isdigit() else float(value)
+        elif isinstance(defaults.get(key), str) or (key not in defaults
+                                                    and key != "daq_rate_hz"):
+            out[key] = value  # text parameter, or unknown (refused, with the valid list)
+        else:
+            raise ParameterError(f"parameter {key} must be a number, got {value!r}",
+                                 hint="write a plain decimal number, e.g. 0.5 or 2e-3")
     return out
 
 
@@ -141,7 +162,7 @@ def handler(args) -> int:
 
     _check_seed(args.seed)
     rig = _rig(args.rig)
-    params = _parse_params(args.param)
+    params = _parse_params(args.param, args.experiment)
     if args.experiment == "campaign":
         if params:
             raise ParameterError("simulate campaign takes no --param",
