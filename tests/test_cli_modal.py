@@ -52,7 +52,12 @@ def test_critical_speed_options_and_text(rig_file, capsys):
     assert cli.main(["critical-speed", "--rig", str(rig_file)]) == 0
     out = capsys.readouterr().out
     assert "lateral (bending) modes" in out and "permissible speed" in out
-    assert "motor natural frequency" in out
+    assert "motor natural frequency: 113.1 Hz" in out
+    # the DN limit names its value and the diameter it divides (sources differ on which)
+    assert "DN limit (366.5 rad/s = 70000 mm rpm / 20 mm)" in out
+    # the velocities that excite the rotor: 2 pi f_n / (k 200), k = 1, 2, 3
+    v = drive_modes(thesis_rig()).motor_resonant_velocities_rad_s
+    assert f"full-step rate at {v[0]:.2f} rad/s, sub-harmonics {v[1]:.2f}, {v[2]:.2f}" in out
 
 
 def test_critical_speed_errors(tmp_path, capsys):

@@ -76,9 +76,11 @@ def _critical_speed(args) -> int:
         print(f"  mode {row['mode']}: {row['frequency_hz']:9.2f} Hz  "
               f"{row['critical_speed_rad_s']:9.1f} rad/s  {row['critical_speed_rpm']:9.0f} rpm",
               file=out)
-    print(f"permissible speed: {doc['permissible_speed_rad_s']:.1f} rad/s "
-          f"(safety factor {args.safety_factor:g} on the first critical speed, "
-          f"DN limit {doc['dn_limit_speed_rad_s']:.1f} rad/s)", file=out)
+    print(f"permissible speed: {doc['permissible_speed_rad_s']:.1f} rad/s, the smaller of "
+          f"{args.safety_factor:g} x the first critical speed "
+          f"({result.critical_permissible_speed_rad_s:.1f} rad/s) and the DN limit "
+          f"({doc['dn_limit_speed_rad_s']:.1f} rad/s = {args.dn:g} mm rpm / "
+          f"{result.parameters['dn_diameter_m'] * 1e3:g} mm)", file=out)
     print(f"buckling load: {doc['buckling_load_n']:.0f} N (safety factor 0.5)", file=out)
     print("nut position [m]   axial [Hz]   torsional [Hz]  (axial: eq. 2.1 with the screw's "
           "mass share; torsional: first elastic mode of rotor-coupling-screw-carriage)",
@@ -86,8 +88,12 @@ def _critical_speed(args) -> int:
     for a, t in zip(doc["axial"], doc["torsional"], strict=True):
         print(f"  {a['nut_position_m']:8.3f}      {_fmt(a['frequency_hz'])}   "
               f"{_fmt(t['frequency_hz'])}", file=out)
-    print(f"motor natural frequency: {_fmt(doc['motor_natural_frequency_hz'])} Hz "
+    print(f"motor natural frequency: {_fmt(doc['motor_natural_frequency_hz']).strip()} Hz "
           "(rotor + coupling + screw + carriage on the stepper's stiffness)", file=out)
+    v = result.motor_resonant_velocities_rad_s
+    if v.size:
+        print(f"  met by the full-step rate at {v[0]:.2f} rad/s, sub-harmonics "
+              + ", ".join(f"{w:.2f}" for w in v[1:]) + " rad/s", file=out)
     return 0
 
 
