@@ -233,17 +233,45 @@ def test_ppf_ramp_spreads_a_jump_over_alpha_rate_updates():
     assert st.increment == pytest.approx(-40000 / 25) and st.u == pytest.approx(10000 - 1600)
 
 
-def test_ppf_ramp_rate_is_close_to_thesis_tables_5_4_and_5_5():
-    # MIPPF switch +30000 -> -30000 (thesis section 4.2.3); the ramp's velocity slope with
-    # the 10 ms update period, vs the measured accelerations of Tables 5-4 / 5-5.
-    for omega_max, alpha_rate, measured in ((58.0, 25.0, 400.0), (64.0, 35.0, 300.0)):
-        cfg = PpfConfig(omega_max_rad_s=omega_max, alpha_rate=alpha_rate)
-        dv = float(ppf_velocity(30000, cfg) - ppf_velocity(-30000, cfg))
-        slope = dv / (alpha_rate * cfg.ramp_period_s)
-        # measured values come from filtered, differentiated encoder data (and the thesis
-        # blames timing issues of the three-stage chain): agreement within 15 % is all
-        # this ramp model can claim.
-        assert slope == pytest.approx(measured, rel=0.15)
+@pytest.mark.parametrize(
+    "omega_ppf, v_meas, alpha_rate, a_meas",
+    [(80.0, 58.0, 25.0, 400.0),  # Table 5-4 (motor alone)
+     (60.0, 64.0, 35.0, 300.0)],  # Table 5-5 (drive)
+)
+def test_ppf_ramp_of_the_mippf_switch_against_thesis_tables_5_4_and_5_5(
+        omega_ppf, v_meas, alpha_rate, a_meas):
+    # The tuning procedure (thesis 4.2.3): MIPPF at +30000 to steady state, then -30000.
+    # The PPF value of omega_max with K_PPF = measured / PPF value (eq. 3.13, "determined
+    # experimentally") makes the full-scale velocity the measured one. The ramp is run
+    # through the real PPF program (mippf_signal -> run_ppf), not recomputed.
+    cfg = PpfConfig(omega_max_rad_s=omega_ppf, gain=v_meas / omega_ppf, alpha_rate=alpha_rate,
+                    dead_zone=500.0)
+    assert ppf_velocity(U_MAX, cfg) == pytest.approx(v_meas, rel=1e-12)
+    t_switch = 0.5
+    t, u = mippf_signal(1.5, [(0.0, 30000), (t_switch, -30000)])
+    train, _ = run_ppf(t, u, cfg, FULL, 1.5, IDEAL)
+    kt = train.command_times
+    v_hi = v_meas * 30000 / U_MAX
+    assert train.command_at(t_switch - 1e-6) == pytest.approx(v_hi, rel=1e-12)
+    ticks = np.unique(np.round(kt[(kt >= t_switch - 1e-9) & (kt < 1.4)], 9))
+    kv_tick = train.command_at(ticks + 1e-6)
+    # eq. 3.14: the jump of 60000 is spread over alpha_rate updates of 60000 / alpha_rate,
+    # the first at the switch, the last reaching -v_hi
+    reached = np.flatnonzero(np.isclose(kv_tick, -v_hi, rtol=1e-12))
+    assert reached[0] == alpha_rate - 1
+    ticks, kv_tick = ticks[:int(alpha_rate)], kv_tick[:int(alpha_rate)]
+    np.testing.assert_allclose(np.diff(ticks), cfg.ramp_period_s, rtol=1e-9)
+    # staircase: a least-squares line through its knots has the ramp's slope
+    # 2 v_hi / (alpha_rate T) (exact for equal steps of 60000 / alpha_rate)
+    slope = -np.polyfit(ticks, kv_tick, 1)[0]
+    expected = 2 * v_hi / (alpha_rate * cfg.ramp_period_s)
+    # exact up to rounding: the steps of 2400 and 1714 step over the dead-zone of 500
+    # (1200 -> -1200, 857 -> -857), so no knot is zeroed
+    assert np.all(kv_tick != 0.0)
+    assert slope == pytest.approx(expected, rel=1e-9)
+    # against the measured accelerations (filtered, differentiated encoder data; the
+    # thesis blames timing issues of the three-stage chain): within 15 %
+    assert slope == pytest.approx(a_meas, rel=0.15)
 
 
 def test_ppf_pulses_fire_when_the_current_period_is_reached():
