@@ -511,3 +511,19 @@ def test_module_note_quotes_the_numbers_the_code_gives():
     d = 0.02
     eq34 = math.pi * math.sqrt(206e9 * math.pi * d**4 / 64 / (7850 * math.pi * d**2 / 4 * 1.22))
     assert f"evaluates to {eq34:.1f}" in doc
+
+
+def test_every_public_function_is_exported_and_cites_its_source():
+    # issue 5: "the equation and its source in each docstring"; the rig_ wrappers only
+    # call a function that does, and say which
+    import inspect
+
+    public = [n for n, o in vars(th).items() if inspect.isfunction(o)
+              and not n.startswith("_") and o.__module__ == th.__name__]
+    assert sorted(set(public) - set(th.__all__)) == []
+    missing = [n for n in public if not n.startswith("rig_")
+               and "References" not in (getattr(th, n).__doc__ or "")]
+    assert missing == []
+    for n in public:
+        if n.startswith("rig_"):
+            assert ":func:`" in getattr(th, n).__doc__, n

@@ -104,6 +104,7 @@ __all__ = [
     "reflected_inertia",
     "peak_static_torque",
     "motor_stiffness",
+    "rig_motor_stiffness",
     "motor_natural_frequency",
     "resonant_step_rates",
     "step_rate_velocity",
@@ -308,6 +309,11 @@ def critical_speeds(
     frequency (the unbalance force turns at 1x): ``Omega_c,n = (beta_n L / L)^2
     sqrt(EI / (rho A))``. Divide by ``2 pi / 60`` for rpm. The manufacturers'
     permissible speed (:func:`permissible_speed`) is 0.8 of the first one.
+
+    References
+    ----------
+    .. [4] W. T. Thomson, *Theory of Vibration with Applications*, Appendix D and
+       sec. on whirling of rotating shafts; domain-facts 1.4.
     """
     return 2.0 * math.pi * lateral_frequencies(
         diameter_m, length_m, mounting, youngs_modulus_pa, density_kg_m3, n_modes
@@ -642,6 +648,16 @@ def permissible_axial_load(
     """Permissible axial load: the smaller of buckling and yield, ``min(P1, P2)``. [N]
 
     Parameters are those of :func:`buckling_load` and :func:`yield_axial_load`.
+
+    Notes
+    -----
+    ``P = min(P1, P2)`` with ``P1 = f_b eta_1 pi^2 E I / la^2`` (:func:`buckling_load`)
+    and ``P2 = sigma pi d1^2 / 4`` (:func:`yield_axial_load`).
+
+    References
+    ----------
+    .. [2] THK General Catalog 514E p. A15-30, eq. (5) and the permissible
+       tensile/compressive load.
     """
     return min(
         buckling_load(root_diameter_m, span_m, mounting, buckling_safety_factor,
@@ -954,6 +970,11 @@ def chain_frequencies(inertias, stiffnesses, ground_stiffness: float = 0.0) -> n
     Solves ``K v = omega^2 J v`` (``scipy.linalg.eigh``) for the tridiagonal stiffness
     matrix ``K`` and diagonal ``J``; for two inertias and no ground spring this is
     ``omega = sqrt(k (J1 + J2) / (J1 J2))`` (domain-facts 2.4).
+
+    References
+    ----------
+    .. [4] S. S. Rao, *Mechanical Vibrations*, ch. 6 (multi-degree-of-freedom systems,
+       the generalised eigenproblem); domain-facts 2.4.
     """
     from scipy.linalg import eigh
 
@@ -1246,6 +1267,11 @@ def peak_static_torque(holding_torque_nm: float, microsteps: int = 1,
     Full step, two phases at ``I``: vector magnitude ``sqrt(2) I``, ``T_pk =
     sqrt(2) K_m I = T_H``. Microstepping keeps the vector magnitude at ``I``:
     ``T_pk = K_m I = T_H / sqrt(2)``. Both scale linearly with the current.
+
+    References
+    ----------
+    .. [5] D. W. Jones, *Stepping Motor Physics*; domain-facts 3.1 (``K_m`` from the
+       datasheet: two-phase-on holding torque ``sqrt(2) K_m I``) and 3.2.
     """
     th = float(_positive("holding_torque_nm", holding_torque_nm))
     frac = float(_positive("current_fraction", current_fraction))
@@ -1277,6 +1303,11 @@ def motor_stiffness(rotor_teeth: int, peak_torque_nm: float, detent_torque_nm: f
     (domain-facts 3.2; Jones, *Stepping Motor Physics*, "Resonance"); the detent adds
     ``-/+ 4 N_r T_d``: ``k = N_r (T_pk -/+ 4 T_d)``. Microstep rest positions lie
     between the two values.
+
+    References
+    ----------
+    .. [5] D. W. Jones, *Stepping Motor Physics*, "Resonance"; domain-facts 3.1 (detent
+       ``-T_d sin(4 N_r theta)``, Zribi & Chiasson 1991) and 3.2.
     """
     nr = float(_positive("rotor_teeth", rotor_teeth))
     td = float(detent_torque_nm)
@@ -1346,6 +1377,11 @@ def resonant_step_rates(natural_frequency_hz: float, n_subharmonics: int = 3) ->
     (Acarnley ch. 4, low-speed resonances and sub-harmonics; Jones, "Resonance").
     With microstepping the excitation is the residual ripple at the full-step rate,
     so the same velocities apply with smaller amplitude.
+
+    References
+    ----------
+    .. [5] D. W. Jones, *Stepping Motor Physics*, "Resonance"; P. Acarnley, *Stepping
+       Motors: A Guide to Theory and Practice*, 4th ed., ch. 4 (domain-facts 3.3).
     """
     f = float(_positive("natural_frequency_hz", natural_frequency_hz))
     n = _check_modes(n_subharmonics)
@@ -1361,6 +1397,14 @@ def step_rate_velocity(step_rate_hz, steps_per_rev: int) -> np.ndarray:
         Full steps per second. [Hz]
     steps_per_rev : int
         Full steps per revolution (200). [1]
+
+    Notes
+    -----
+    One full step turns the shaft ``2 pi / steps_per_rev``.
+
+    References
+    ----------
+    .. [5] D. W. Jones, *Stepping Motor Physics*; DESIGN.md section 1 (200 steps/rev).
     """
     f = np.asarray(step_rate_hz, dtype=np.float64)
     if np.any(~np.isfinite(f)) or np.any(f < 0):
@@ -1374,6 +1418,10 @@ def motor_resonant_velocities(natural_frequency_hz: float, steps_per_rev: int,
 
     ``omega_k = 2 pi (f_n / k) / steps_per_rev`` for k = 1 .. n_subharmonics
     (:func:`resonant_step_rates`, :func:`step_rate_velocity`).
+
+    References
+    ----------
+    .. [5] D. W. Jones, *Stepping Motor Physics*, "Resonance"; Acarnley ch. 4.
     """
     return step_rate_velocity(resonant_step_rates(natural_frequency_hz, n_subharmonics),
                               steps_per_rev)
@@ -1448,7 +1496,8 @@ def rig_drive_inertia(rig) -> float:
 
     The screw's inertia uses the nominal diameter (the thread removes little of the
     shaft's mass, the root diameter would under-estimate it by 40 %). Without a screw,
-    the rotor alone. [kg m^2]
+    the rotor alone: ``J = J_r + J_c + rho pi d0^4 L / 32 + M gamma^2``
+    (:func:`screw_inertia`, :func:`reflected_inertia`; domain-facts 3.2). [kg m^2]
     """
     motor = _require_motor(rig)
     j = motor.rotor_inertia_kg_m2
@@ -1647,6 +1696,11 @@ def drive_modes(
     (the nut is not counted as a support, and for buckling the worst nut position
     is at the far end), which is :func:`thk_span` with the nut position unknown, the
     conservative reading of THK's span rule.
+
+    References
+    ----------
+    .. [1] Cloutier 2014, sections 3.1.1 and 6.1 (the numbers compared in the module
+       note); the functions called name their own sources.
     """
     s = _require_screw(rig)
     length = s.length_m
