@@ -452,6 +452,10 @@ def test_rig_errors():
      "axial_stiffness_n_per_m must be positive"),
     (lambda: th.peak_static_torque(2.7, 0), "microsteps must be a whole number"),
     (lambda: th.step_rate_velocity(-1.0, 200), "step_rate_hz must be"),
+    # the message names the argument that is wrong, not a neighbour's
+    (lambda: th.resonant_step_rates(100.0, 0), "n_subharmonics must be a whole number"),
+    (lambda: th.torsional_frequencies(0.5, 1.0, 0.02, 0.02, 1e-4, 1.0, 1.0, n_elements=0),
+     "n_elements must be a whole number"),
 ])
 def test_invalid_parameters_raise(call, match):
     with pytest.raises(ParameterError, match=match):

@@ -149,9 +149,9 @@ def _positive(name: str, value) -> np.ndarray:
     return arr
 
 
-def _check_modes(n_modes) -> int:
+def _check_modes(n_modes, name: str = "n_modes") -> int:
     if isinstance(n_modes, bool) or not float(n_modes).is_integer() or int(n_modes) < 1:
-        raise ParameterError(f"n_modes must be a whole number >= 1, got {n_modes!r}")
+        raise ParameterError(f"{name} must be a whole number >= 1, got {n_modes!r}")
     return int(n_modes)
 
 
@@ -1162,7 +1162,7 @@ def torsional_frequencies(
     if np.any(np.isnan(kax)) or np.any(kax <= 0):
         raise ParameterError("axial_stiffness_n_per_m must be positive (inf for rigid)")
     n_modes = _check_modes(n_modes)
-    n_el = _check_modes(n_elements)
+    n_el = _check_modes(n_elements, "n_elements")
     gj = g * math.pi * d**4 / 32.0  # torsional rigidity [N m^2]
     jp_mass = rho * math.pi * dm**4 / 32.0  # inertia per unit length [kg m]
     out = np.empty((x.size, n_modes))
@@ -1384,7 +1384,7 @@ def resonant_step_rates(natural_frequency_hz: float, n_subharmonics: int = 3) ->
        Motors: A Guide to Theory and Practice*, 4th ed., ch. 4 (domain-facts 3.3).
     """
     f = float(_positive("natural_frequency_hz", natural_frequency_hz))
-    n = _check_modes(n_subharmonics)
+    n = _check_modes(n_subharmonics, "n_subharmonics")
     return f / np.arange(1, n + 1)
 
 
