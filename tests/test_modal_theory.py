@@ -373,6 +373,17 @@ def test_drive_modes_of_thesis_rig():
     assert ax.get_xlabel() == "nut position [m]"
 
 
+@pytest.mark.parametrize("mounting", th.MOUNTINGS)
+def test_drive_modes_default_positions_give_finite_predictions(mounting):
+    # the default nut positions must not sit on a thrust support (axial K = inf, the
+    # JSON would say null): fixed-fixed has one at each end
+    rig = parse_rig(THESIS_RIG_TOML.replace('mounting = "fixed-supported"',
+                                            f'mounting = "{mounting}"'))
+    doc = th.drive_modes(rig).to_dict()
+    assert all(a["frequency_hz"] is not None for a in doc["axial"])
+    assert all(t["frequency_hz"] is not None for t in doc["torsional"])
+
+
 def test_rig_microstepping_lowers_rotor_frequency_by_fourth_root_two():
     full = thesis_rig()
     micro = parse_rig(THESIS_RIG_TOML.replace("microsteps = 1", "microsteps = 16"))

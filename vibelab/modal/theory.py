@@ -1673,7 +1673,9 @@ def drive_modes(
         With a ``[screw]``; the motor entries are used when the motor has a rotor
         inertia (otherwise the torsional and rotor results are NaN).
     nut_positions_m : array_like, optional
-        Nut positions from the motor-end support; default ten points from L/10 to L. [m]
+        Nut positions from the motor-end support; default ten points from L/10 to L
+        (fixed-fixed: nine from L/10 to 9L/10, as the far end is a thrust support where
+        the axial stiffness is infinite). [m]
     n_modes : int
         Lateral modes.
     safety_factor : float
@@ -1704,8 +1706,11 @@ def drive_modes(
     """
     s = _require_screw(rig)
     length = s.length_m
-    x = (np.linspace(0.1, 1.0, 10) * length if nut_positions_m is None
-         else np.atleast_1d(_nut_positions(nut_positions_m, length)))
+    if nut_positions_m is None:  # fixed-fixed: x = L is on a thrust support (K = inf)
+        x = np.linspace(0.1, 0.9 if s.mounting == "fixed-fixed" else 1.0,
+                        9 if s.mounting == "fixed-fixed" else 10) * length
+    else:
+        x = np.atleast_1d(_nut_positions(nut_positions_m, length))
     d1 = s.effective_diameter_m
     lateral = rig_lateral_frequencies(s, n_modes)
     crit_perm = permissible_speed(d1, length, s.mounting, safety_factor,
