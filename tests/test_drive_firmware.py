@@ -412,6 +412,27 @@ def test_a_hold_after_a_ramp_to_rest_does_not_pulse_on_top_of_the_ramps_last_pul
     assert gaps[-1] == pytest.approx(gaps[-2])
 
 
+def test_a_ramp_to_rest_shorter_than_one_pulse_still_stops_the_chain():
+    # From 1 rad/s at 1000 rad/s^2 the stop takes v^2 / (2 a) = 0.5 mrad, less than one
+    # full step: the ramp has no pulse of its own. Before the fix it then changed
+    # nothing, so the program still ran at 1 rad/s and the next hold was a *jump* 1 -> 5
+    # (its first pulse alpha / 5 after the last one) instead of a start from rest.
+    prog = FfcProgram(FULL, IDEAL).hold(1.0, steps=3).ramp(0.0, 1000.0)
+    assert prog.velocity == 0.0
+    train = prog.hold(5.0, steps=3).build()
+    gaps = np.diff(train.times)
+    # stopped: the last 1 rad/s interval runs out, then the new chain starts at once
+    assert gaps[2] == pytest.approx(FULL / 1.0)
+    np.testing.assert_allclose(gaps[3:], FULL / 5.0)
+    # the command: 1 rad/s to the end of that interval, 0 (the stop), then 5 rad/s
+    assert list(train.command_velocity) == [1.0, 1.0, 1.0, 0.0, 5.0, 5.0, 5.0, 0.0]
+    # a ramp between two set-points too close for a pulse moves the set-point all the same
+    prog = FfcProgram(FULL, IDEAL).hold(10.0, steps=2).ramp(10.001, 100.0)
+    assert prog.velocity == 10.001
+    # from rest, a ramp too short for a pulse issues nothing and stays at rest
+    assert FfcProgram(FULL, IDEAL).ramp(1e-3, 50.0).velocity == 0.0
+
+
 @pytest.mark.parametrize("segment", ["hold", "ramp"])
 def test_set_points_too_slow_to_time_are_refused(segment):
     prog = FfcProgram(FULL, IDEAL).hold(2.0, 0.1)

@@ -513,6 +513,13 @@ class FfcProgram:
             return self
         t = ramp_pulse_times(abs(v0), abs(v1), rate, self.alpha)
         if t.size <= 1:
+            # too short for a pulse of its own: the set-point still becomes v1 (a ramp to
+            # rest is then a stop, whose last interval runs out); from rest nothing runs
+            if v0 != 0.0:
+                if v1 == 0.0:
+                    self._stop()
+                else:
+                    self._v = float(v1)
             return self
         gaps = np.diff(t)
         speeds = self.alpha / gaps  # ideal velocity of each interval, in order
