@@ -1574,8 +1574,8 @@ class DriveModes:
     nut_positions_m: np.ndarray  #: [m]
     axial_stiffness_n_per_m: np.ndarray  #: at each nut position [N/m]
     axial_frequencies_hz: np.ndarray  #: eq. 2.1 at each nut position [Hz]
-    torsional_frequencies_hz: np.ndarray  #: (n_positions, n_dof) chain modes [Hz]
-    motor_natural_frequency_hz: float  #: sqrt(N_r T_pk / J_total) / 2 pi [Hz]
+    torsional_frequencies_hz: np.ndarray  #: (n_positions, 3) lowest drive-line modes [Hz]
+    motor_natural_frequency_hz: float  #: sqrt(k_m / J_total) / 2 pi, k_m with detent [Hz]
     motor_resonant_velocities_rad_s: np.ndarray  #: f_n / k step rates as velocities [rad/s]
     parameters: Mapping = field(default_factory=dict)
 
