@@ -83,6 +83,16 @@ def test_realise_intervals_rounds_to_the_timer_and_adds_the_overhead():
         (lambda: FirmwareTiming(timer_resolution_s=-1), "timer_resolution_s"),
         (lambda: FirmwareTiming(loop_overhead_s=float("nan")), "loop_overhead_s"),
         (lambda: pulse_angle(0), "positive"),
+        # 2.5 microsteps used to be int()-truncated to 2 silently; "x" was a bare ValueError
+        (lambda: pulse_angle(200, 2.5), r"microsteps must be a positive whole number, got 2\.5"),
+        (lambda: pulse_angle("x"), "steps_per_rev must be a positive whole number"),
+        # NaN inputs: a bare 'cannot convert float NaN to integer', or a NaN PPF state
+        (lambda: controller_update(ControllerConfig(), ControllerState(), float("nan"), 0),
+         "setpoint_counts must be finite"),
+        (lambda: controller_update(ControllerConfig(), ControllerState(), 0, float("inf")),
+         "measured_counts must be finite"),
+        (lambda: ppf_ramp_update(PpfState(), float("nan"), PpfConfig()), "u_in must be finite"),
+        (lambda: mippf_signal(float("nan"), []), "t_end must be finite"),
         (lambda: ramp_pulse_times(0, 10, 0, FULL), "ramp rate"),
         (lambda: ramp_pulse_times(-1, 10, 5, FULL), "v0"),
         (lambda: FfcProgram(FULL).hold(1.0), "exactly one of"),

@@ -159,11 +159,20 @@ def pulse_angle(steps_per_rev: int, microsteps: int = 1) -> float:
     float
         ``2 pi / (steps_per_rev * microsteps)``. [rad]
     """
-    if int(steps_per_rev) <= 0 or int(microsteps) <= 0:
-        raise ParameterError(
-            f"steps_per_rev and microsteps must be positive, got {steps_per_rev}, {microsteps}"
-        )
-    return 2.0 * math.pi / (int(steps_per_rev) * int(microsteps))
+    spr = _whole("steps_per_rev", steps_per_rev)
+    micro = _whole("microsteps", microsteps)
+    return 2.0 * math.pi / (spr * micro)
+
+
+def _whole(name, value) -> int:
+    """A positive whole number (``int(2.5)`` would silently be 2)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if isinstance(value, bool) or not (math.isfinite(v) and v.is_integer() and v > 0):
+        raise ParameterError(f"{name} must be a positive whole number, got {value!r}")
+    return int(v)
 
 
 def realise_intervals(intervals, timing: FirmwareTiming = FirmwareTiming()) -> np.ndarray:
@@ -744,7 +753,7 @@ def ppf_ramp_update(state: PpfState, u_in: float, config: PpfConfig) -> PpfState
     updates: a linear ramp of the velocity at
     ``K omega_max delta u / (32767 alpha_rate T_ramp)``.
     """
-    u_in = float(np.clip(u_in, -U_MAX, U_MAX))
+    u_in = float(np.clip(_finite("u_in", u_in), -U_MAX, U_MAX))
     target, inc = state.target, state.increment
     if u_in != target:
         target = u_in
@@ -823,6 +832,8 @@ def mippf_signal(t_end: float, changes: Sequence[tuple[float, float]],
         Send times [s] and the value sent at each. [1]
     """
     send_period_s = _positive("send_period_s", send_period_s)
+    t_end = _finite("t_end", t_end)
+    t_start = _finite("t_start", t_start)
     times = t_start + send_period_s * np.arange(int(math.floor((t_end - t_start) / send_period_s
                                                                + 1e-9)) + 1)
     times = times[times < t_end]
@@ -991,7 +1002,8 @@ def controller_update(config: ControllerConfig, state: ControllerState, setpoint
     its gains; taking the error in encoder counts makes its range of ``K_p`` (0.8 to
     10) drive the PPF from a fraction of full scale to saturation for its set-points.
     """
-    e = float(setpoint_counts) - float(measured_counts)
+    e = _finite("setpoint_counts", setpoint_counts) - _finite("measured_counts",
+                                                               measured_counts)
     u = config.kp * e
     if config.kind == "pd" and state.previous_error is not None:
         u += config.kd * (e - state.previous_error)
