@@ -62,6 +62,12 @@ def test_lateral_frequencies_match_finite_elements(mounting, diameter, length):
     # cubic elements converge as h^4: 40 elements are within 1e-5 on modes 1-3, so
     # 0.1 % (tighter than the 1 %) can only fail if the closed form is wrong
     np.testing.assert_allclose(closed, fe, rtol=1e-3)
+    # and the FE on its own against the published roots (Thomson App. D, 6 figures),
+    # so the reference is checked without modal.theory: measured 2e-6..4e-6 at 40 elements
+    published = (np.array(PUBLISHED_BETA_L[mounting]) ** 2 / (2 * math.pi * length**2)
+                 * math.sqrt(206e9 * (math.pi * diameter**4 / 64)
+                             / (7850.0 * math.pi * diameter**2 / 4)))
+    np.testing.assert_allclose(fe, published, rtol=3e-5)
 
 
 def test_lateral_frequencies_scaling_laws():
