@@ -69,6 +69,13 @@ def test_critical_speed_errors(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no [screw] section" in err and err.count("\n") == 1
     assert cli.main(["critical-speed"]) == 2  # --rig is required
+    bad = tmp_path / "bad.toml"
+    bad.write_text(THESIS_RIG_TOML.replace("length_m = 1.220", "length_m = -1.22"),
+                   encoding="utf-8")
+    assert cli.main(["critical-speed", "--rig", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert "[screw] length_m must be positive" in err and str(bad) in err
+    assert err.count("\n") == 1
 
 
 @pytest.mark.parametrize("flags, match", [
