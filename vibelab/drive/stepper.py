@@ -52,6 +52,7 @@ import math
 
 import numpy as np
 
+from ..errors import ParameterError
 from ..modal.theory import motor_stiffness
 
 __all__ = [
@@ -64,6 +65,16 @@ __all__ = [
     "small_signal_stiffness",
     "natural_frequency",
 ]
+
+
+def _positive(name: str, value) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+    if not (math.isfinite(v) and v > 0):
+        raise ParameterError(f"{name} must be > 0 and finite, got {value!r}")
+    return v
 
 
 def torque_constant(holding_torque_nm: float, rated_current_a: float) -> float:
@@ -87,7 +98,8 @@ def torque_constant(holding_torque_nm: float, rated_current_a: float) -> float:
     ``sqrt(2) I`` (domain-facts 3.1). The thesis's eq. 3.11, ``T_H / I``, is ``sqrt(2)``
     larger; see the module notes.
     """
-    return holding_torque_nm / (math.sqrt(2.0) * rated_current_a)
+    t_h = _positive("holding_torque_nm", holding_torque_nm)
+    return t_h / (math.sqrt(2.0) * _positive("rated_current_a", rated_current_a))
 
 
 def back_emf(theta, omega, km: float, rotor_teeth: int):
@@ -186,6 +198,7 @@ def smooth_sign(x, eps: float):
     integrator stays stable while ``dt T_c / (eps J) < 2``. It is cheaper than ``tanh``
     in the compiled loop. ``x * sgn_eps(x) >= 0``, so the friction always dissipates.
     """
+    eps = _positive("eps", eps)
     x = np.asarray(x, dtype=float)
     return x / np.sqrt(x * x + eps * eps)
 
@@ -244,4 +257,5 @@ def natural_frequency(stiffness_nm_per_rad: float, inertia_kg_m2: float) -> floa
     inertia_kg_m2 : float
         Inertia on the rotor (rotor + everything rigidly attached). [kg m^2]
     """
-    return math.sqrt(stiffness_nm_per_rad / inertia_kg_m2) / (2.0 * math.pi)
+    k = _positive("stiffness_nm_per_rad", stiffness_nm_per_rad)
+    return math.sqrt(k / _positive("inertia_kg_m2", inertia_kg_m2)) / (2.0 * math.pi)
