@@ -69,6 +69,7 @@ def test_critical_speed_errors(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "no [screw] section" in err and err.count("\n") == 1
     assert cli.main(["critical-speed"]) == 2  # --rig is required
+    assert "--rig" in capsys.readouterr().err
     bad = tmp_path / "bad.toml"
     bad.write_text(THESIS_RIG_TOML.replace("length_m = 1.220", "length_m = -1.22"),
                    encoding="utf-8")
