@@ -209,3 +209,29 @@ def test_simulate_string_and_numeric_params_parse(tmp_path, capsys):
     props = vio.read(out).meta["file_properties"]
     assert props["controller"] == "pd" and props["kp"] == 2.5 and props["kd"] == 1.0
     assert props["duration_s"] == 0.1 and props["daq_rate_hz"] == 500.0
+
+
+@pytest.mark.parametrize("seconds", [0.0, 0.7])
+def test_progress_bar_on_stderr_only_for_long_runs(seconds, tmp_path, monkeypatch, capsys):
+    # tqdm's delay of 0.5 s: a run that takes 0.7 s shows the bar, an instant one does
+    # not; the bar never reaches stdout (which carries the one-line summary)
+    import time
+
+    from vibelab.drive import experiments
+
+    real = experiments.run_experiment
+
+    def slow(*a, progress=None, **k):
+        for f in (0.25, 0.5, 0.75, 1.0):
+            time.sleep(seconds / 4)
+            progress(f)
+        return real(*a, **k)
+
+    monkeypatch.setattr(experiments, "run_experiment", slow)
+    assert main(["simulate", "single_step", "--param", "duration_s=0.5",
+                 "--out", str(tmp_path / "x.csv")]) == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("wrote ") and len(out.splitlines()) == 1 and "%|" not in out
+    assert ("single_step:" in err and "%|" in err) is (seconds > 0)
+    if seconds == 0:
+        assert err == ""
