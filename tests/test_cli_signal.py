@@ -196,9 +196,10 @@ def test_velocity_cutoff_none_and_number_text_output(lvm_run, rig, capsys):
     assert main(["velocity", str(lvm_run), "--channel", "motor_angle", "--rig", str(rig),
                  "--cutoff", "none", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    # no filter: the central-difference bound q fs / 2
+    # no filter: the central difference's q fs / 2 inside, but the one-sided end
+    # differences (x1 - x0) fs can err by q fs, and the bound covers every sample written
     assert doc["cutoff_hz"] is None
-    assert doc["velocity_error_bound_rad_s"] == pytest.approx(2 * math.pi / 2400 * FS / 2)
+    assert doc["velocity_error_bound_rad_s"] == pytest.approx(2 * math.pi / 2400 * FS)
     assert main(["velocity", str(lvm_run), "--channel", "motor_angle", "--rig", str(rig),
                  "--cutoff", "25"]) == 0
     text = capsys.readouterr().out

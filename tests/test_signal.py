@@ -549,11 +549,14 @@ def test_velocity_chain_cutoff_choices_and_errors():
     inner = slice(500, -500)
     # central difference + Winter cutoff: RMS < 0.05 rad/s and below the chain's bound
     rms = math.sqrt(np.mean((auto.values - v)[inner] ** 2))
-    assert rms < min(0.05, auto.max_bound)
-    assert auto.max_bound == pytest.approx(
+    assert rms < min(0.05, auto.settled_bound)
+    # away from the ends the chain's bound is the interior kernel's; the ends (one-sided
+    # stencil, filter start-up) are worse, and max_bound covers them too
+    assert auto.settled_bound == pytest.approx(
         vs.velocity_error_bound(2400, 1000.0, cutoff=sel.cutoff_hz))
+    assert auto.max_bound > auto.settled_bound
     enc = vs.velocity(angle, 1000.0, "encoder", cutoff=20.0, counts_per_rev=2400)
-    assert math.sqrt(np.mean((enc.values - v)[inner] ** 2)) < min(0.05, enc.max_bound)
+    assert math.sqrt(np.mean((enc.values - v)[inner] ** 2)) < min(0.05, enc.settled_bound)
     raw = vs.velocity(angle, 1000.0, cutoff=None)
     assert raw.parameters["cutoff_hz"] is None and np.isnan(raw.max_bound)
     with pytest.raises(ParameterError, match="cutoff must be 'auto'"):
@@ -562,3 +565,31 @@ def test_velocity_chain_cutoff_choices_and_errors():
         vs.velocity(angle, 1000.0, "encoder")
     with pytest.raises(ParameterError, match="1-D"):
         vs.velocity(np.zeros((10, 2)), 1000.0)
+
+
+def test_velocity_bound_holds_at_every_sample_including_the_ends():
+    # On a quantised ramp every estimator is exact for the motion itself (central and
+    # Savitzky-Golay differences of a line, a zero-phase low-pass of a constant), so the
+    # error is quantisation only and the per-sample bound must hold everywhere -- at the
+    # one-sided end stencils and the filter's start-up too. The worst phase of the
+    # staircase is hunted over seeds; 1e-12 is rounding.
+    fs = 1000.0
+    t = np.arange(3000) / fs
+    rng = np.random.default_rng(8)
+    worst = 0.0
+    for _ in range(12):
+        v = (0.2 + 1.6 * rng.random()) * Q2400 * fs
+        angle = np.floor(v * t / Q2400 + rng.random()) * Q2400
+        for method, cutoff in (("central", None), ("savgol", None), ("central", 40.0),
+                               ("savgol", 40.0), ("encoder", 40.0)):
+            est = vs.velocity(angle, fs, method, cutoff=cutoff, counts_per_rev=2400)
+            err = np.abs(est.values - v)
+            assert np.all(err <= est.bound + 1e-12), (method, cutoff, np.argmax(err - est.bound))
+            worst = max(worst, float(np.max(err[:5] / est.bound[:5])))
+    # the ends really are worse than the interior kernel says (before: up to 6x over)
+    assert worst > 0.5
+    # away from the ends the operator's rows are the interior kernel's: 1e-4 (e^-14 tails)
+    est = vs.velocity(angle, fs, "central", cutoff=40.0, counts_per_rev=2400)
+    inner = vs.velocity_error_bound(2400, fs, cutoff=40.0)
+    np.testing.assert_allclose(est.bound[400:-400], inner, rtol=1e-12)
+    np.testing.assert_allclose(est.bound[[300, -300]], inner, rtol=1e-4)

@@ -859,6 +859,74 @@ def velocity_error_bound(counts_per_rev, fs, method="central", order=1, *, windo
     return _kernel_bound(h, q)
 
 
+def _decay_samples(fs, cutoff, order) -> int:
+    """Samples over which a zero-phase Butterworth low-pass's impulse response falls by e^-14.
+
+    The slowest pole of an order-N Butterworth decays at ``sigma = 2 pi f_c sin(pi / 2N)``
+    [1/s] (analogue prototype; the bilinear map and a corrected, higher design frequency
+    only make it faster).
+    """
+    sigma = 2.0 * math.pi * float(cutoff) * math.sin(math.pi / (2.0 * int(order)))
+    return int(math.ceil(14.0 * fs / sigma))
+
+
+def _edge_row_sums(apply, n, span, weights=None):
+    """``sum_k |A_ik| w_k`` for the rows near both ends of a linear operator ``A``.
+
+    ``apply(E)`` applies ``A`` (on signals of length ``m``) to each row of ``E``
+    (shape ``(b, m)``, C order, so the compiled filter runs along contiguous memory).
+    Rows and columns farther apart than ``span`` samples couple by less than e^-14 of
+    the peak and are left out, so the rows within ``span`` of an end are computed on a
+    signal of ``m = 3 span`` samples from ``2 span`` impulse responses (all ``n`` rows
+    from ``n`` impulse responses when ``n <= 3 span``).
+
+    Returns ``(left, right)``: the sums of rows ``[0, span)`` and ``[n - span, n)``;
+    ``right`` is None when ``left`` already holds all ``n`` rows.
+    """
+    w = np.ones(n) if weights is None else np.asarray(weights, dtype=np.float64)
+    edge, k_cols, m = span, 2 * span, 3 * span
+    full = n <= m
+    if full:
+        edge = k_cols = m = n
+
+    def side(right):
+        acc = np.zeros(edge)
+        for a in range(0, k_cols, 64):
+            cols = np.arange(a, min(a + 64, k_cols))
+            imp = np.zeros((cols.size, m))
+            imp[np.arange(cols.size), m - 1 - cols if right else cols] = 1.0
+            out = np.abs(apply(imp))
+            rows = out[:, m - edge :] if right else out[:, :edge]
+            acc += (w[n - 1 - cols] if right else w[cols]) @ rows
+        return acc
+
+    return (side(False), None) if full else (side(False), side(True))
+
+
+# longest end region whose operator rows are computed (at most 2 x 2 span x 3 span
+# samples filtered, about 0.4 s here); a longer filter start-up gets no bound (nan)
+_EDGE_SPAN_MAX = 1500
+
+
+def _set_edges(bound, apply, span, q_half, weights=None):
+    """Replace the per-sample bound near the ends by ``q_half * sum_k |A_ik| w_k``.
+
+    When ``span`` exceeds ``_EDGE_SPAN_MAX`` the end regions are set to nan instead:
+    no bound is claimed there.
+    """
+    n = bound.size
+    if span > _EDGE_SPAN_MAX:
+        bound[: min(span, n)] = np.nan
+        bound[max(n - span, 0) :] = np.nan
+        return
+    left, right = _edge_row_sums(apply, n, span, weights)
+    if right is None:
+        bound[:] = q_half * left
+        return
+    bound[: left.size] = q_half * left
+    bound[n - right.size :] = q_half * right
+
+
 @dataclass(frozen=True, eq=False)
 class VelocityEstimate:
     """Derivative of a quantised encoder angle, with its quantisation error bound.
@@ -897,8 +965,23 @@ class VelocityEstimate:
 
     @property
     def max_bound(self) -> float:
-        """Largest per-sample quantisation bound. [rad/s or rad/s^2]"""
-        return float(np.max(self.bound))
+        """Largest per-sample quantisation bound; nan samples (no bound) skipped. [rad/s]"""
+        if not np.any(np.isfinite(self.bound)):
+            return float("nan")
+        return float(np.nanmax(self.bound))
+
+    @property
+    def settled_bound(self) -> float:
+        """Largest bound away from the ends. [rad/s or rad/s^2]
+
+        Over the samples more than ``parameters["edge_samples"]`` from either end,
+        where the one-sided end stencils and the filter's start-up no longer act (there
+        the per-sample ``bound`` is larger); :attr:`max_bound` covers every sample.
+        """
+        e = int(self.parameters.get("edge_samples", 0))
+        if self.bound.size <= 2 * e:
+            return self.max_bound
+        return float(np.max(self.bound[e : self.bound.size - e]))
 
     @property
     def time(self) -> np.ndarray:
@@ -1072,7 +1155,7 @@ def encoder_velocity(angle, fs, counts_per_rev, *, order=1, min_counts=4, min_wi
     return VelocityEstimate(
         values, bound, win, truncation, fs, float(counts_per_rev), order,
         {"min_counts": min_counts, "min_window": min_window, "max_window": max_window,
-         "polyorder": polyorder, "candidates": cands.tolist()},
+         "polyorder": polyorder, "candidates": cands.tolist(), "edge_samples": max_window // 2},
     )
 
 
@@ -1108,10 +1191,17 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
     Returns
     -------
     VelocityEstimate
-        ``values`` [rad/s]; ``bound`` the quantisation bound of the whole chain
-        (:func:`velocity_error_bound`; for ``"encoder"`` its per-sample bound times
-        ``sum |h|`` of the low-pass); ``parameters`` has ``method``, ``cutoff_hz``
-        (None when not filtered) and ``cutoff_selection`` (the evidence, or None).
+        ``values`` [rad/s]; ``bound`` the per-sample quantisation bound of the whole
+        chain: in the interior :func:`velocity_error_bound` (for ``"encoder"`` its
+        per-sample bound convolved with ``|h|`` of the low-pass); within
+        ``parameters["edge_samples"]`` of the ends, where the stencils are one-sided and
+        the filter starts from its padded initial state, ``(q/2) sum_k |A_ik|`` of the
+        chain's operator rows (``sum_k |F_ik| b_k`` for ``"encoder"``), computed from
+        its response to impulses -- the first samples can err several times the
+        interior figure. When that end region is longer than 1500 samples (a cutoff
+        below about fs / 250 for order 4) it is not computed and ``bound`` is nan
+        there. ``parameters`` has ``method``, ``cutoff_hz`` (None when not filtered),
+        ``cutoff_selection`` (the evidence, or None) and ``edge_samples``.
 
     References
     ----------
@@ -1142,10 +1232,13 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
         est = encoder_velocity(theta, fs, counts_per_rev)
         values, bound, win = est.values, np.array(est.bound), est.window
         truncation = est.truncation
+        edge = int(est.parameters["edge_samples"])
     else:
         values = differentiate(theta, fs, method, window=window, polyorder=polyorder)
         bound = np.full(n, np.nan)
         width = 3 if method == "central" else (21 if window is None else int(window))
+        edge = width // 2 + (0 if fc is None else _decay_samples(fs, fc, filter_order)
+                             + padlen_for(butter_sos(fs, fc, "lowpass", filter_order)))
         win = np.full(n, width)
         truncation = np.full(n, np.nan)
         if counts_per_rev is not None:
@@ -1153,6 +1246,19 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
                                             polyorder=polyorder, cutoff=fc,
                                             filter_order=filter_order,
                                             correct_cutoff=correct_cutoff)
+
+            # near the ends the stencils are one-sided and the filter starts from its
+            # padded initial state: the rows of the chain's operator, not the interior
+            # kernel, give the bound there
+            def chain(imp):
+                d = np.ascontiguousarray(differentiate(imp, fs, method, window=window,
+                                                       polyorder=polyorder, axis=1))
+                if fc is None:
+                    return d
+                return butter_filter(d, fs, fc, order=filter_order, axis=1,
+                                     correct_cutoff=correct_cutoff, overwrite_x=True)
+
+            _set_edges(bound, chain, edge, math.pi / float(counts_per_rev))
     if fc is not None:
         values = butter_filter(values, fs, fc, order=filter_order, correct_cutoff=correct_cutoff)
         if method == "encoder":
@@ -1163,12 +1269,21 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
             habs = np.abs(butter_filter(imp, fs, fc, order=filter_order,
                                         correct_cutoff=correct_cutoff))
             # |sum h_k e_(i-k)| <= sum |h_k| b_(i-k): the bound convolved with |h|
+            b_enc = bound
             bound = _sig.fftconvolve(np.pad(bound, half, mode="edge"), habs, mode="valid")
+            # near the ends the filter's rows are not |h|: sum_k |F_ik| b_k there
+            span = _decay_samples(fs, fc, filter_order) + padlen_for(sos)
+            _set_edges(bound, lambda imp: butter_filter(imp, fs, fc, order=filter_order,
+                                                        axis=1, correct_cutoff=correct_cutoff,
+                                                        overwrite_x=True),
+                       span, 1.0, weights=b_enc)
+            edge += span
     return VelocityEstimate(
         values, bound, win, truncation, fs,
         float("nan") if counts_per_rev is None else float(counts_per_rev), 1,
         {"method": method, "cutoff_hz": fc, "filter_order": filter_order,
-         "correct_cutoff": correct_cutoff, "cutoff_selection": selection},
+         "correct_cutoff": correct_cutoff, "cutoff_selection": selection,
+         "edge_samples": edge},
     )
 
 

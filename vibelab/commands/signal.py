@@ -8,7 +8,11 @@ Handlers parse the arguments, read through :func:`vibelab.io.read`, call
   velocity (``motor_angle`` -> ``motor_velocity``, rad/s) to ``--out`` (TDMS or CSV by
   suffix); ``--json`` prints ``{"channel", "fs_hz", "cutoff_hz", "method",
   "velocity_error_bound_rad_s"}`` where ``channel`` is the velocity channel written and the
-  bound is ``null`` without an encoder resolution (``--counts-per-rev`` or the rig's).
+  bound is ``null`` without an encoder resolution (``--counts-per-rev`` or the rig's). The
+  bound is the largest per-sample quantisation bound over the samples written, ends
+  included (:attr:`vibelab.signal.VelocityEstimate.max_bound`; samples of a filter
+  start-up too long to bound are left out); the text output also gives the figure away
+  from the ends.
 * ``vibelab spectrum PATH --channel C [--rig R] [--group G] [--fs HZ] [--fmin HZ] [--fmax HZ]
   [--peaks N] [--kind amplitude|psd] [--min-separation HZ] [--plot PNG] [--json]``;
   ``--json`` prints ``{"channel", "unit", "fs_hz", "resolution_hz", "scaling",
@@ -144,8 +148,15 @@ def _velocity(args) -> int:
         return 0
     cut = "none" if fc is None else f"{fc:.4g} Hz"
     print(f"{name}: from {args.channel} at {rec.fs:g} Hz, method {args.method}, cutoff {cut}")
-    print("velocity error bound: " + ("unknown (no counts per revolution)" if bound is None
-                                      else f"{bound:.4g} rad/s"))
+    if bound is None:
+        print("velocity error bound: unknown (no counts per revolution)")
+    else:
+        line = f"velocity error bound: {bound:.4g} rad/s"
+        settled = _num(est.settled_bound)
+        edge = est.parameters["edge_samples"]
+        if settled is not None and settled < bound:
+            line += f" ({settled:.4g} rad/s more than {edge} samples from the ends)"
+        print(line)
     if args.out:
         print(f"written: {args.out}")
     return 0
