@@ -37,9 +37,16 @@ def test_simulate_writes_a_run_the_rig_reads(tmp_path, rig_toml, capsys):
 
 def test_simulate_same_seed_same_file_and_csv_by_suffix(tmp_path):
     args = ["simulate", "single_step", "--seed", "5", "--param", "duration_s=0.5"]
-    assert main(args + ["--out", str(tmp_path / "a.csv")]) == 0
-    assert main(args + ["--out", str(tmp_path / "b.csv")]) == 0
-    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
+    for suffix in (".csv", ".tdms"):
+        assert main(args + ["--out", str(tmp_path / f"a{suffix}")]) == 0
+        assert main(args + ["--out", str(tmp_path / f"b{suffix}")]) == 0
+        assert (tmp_path / f"a{suffix}").read_bytes() == (tmp_path / f"b{suffix}").read_bytes()
+    # ...and the seed is really used: another seed gives other noise, so other bytes
+    # (without this the equality above would also hold for a seed that is ignored)
+    other = ["simulate", "single_step", "--seed", "6", "--param", "duration_s=0.5"]
+    assert main(other + ["--out", str(tmp_path / "c.csv")]) == 0
+    assert (tmp_path / "c.csv").read_bytes() != (tmp_path / "a.csv").read_bytes()
+    assert vio.read(tmp_path / "a.tdms").meta["file_properties"]["seed"] == 5
     rec = vio.read(tmp_path / "a.csv")
     assert "Motor Encoder" in rec.channels  # no rig: the file's own (source) names
 
