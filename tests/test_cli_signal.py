@@ -226,3 +226,29 @@ def test_velocity_errors(lvm_run, rig, capsys):
     code = main(["velocity", str(lvm_run), "--channel", "motor_angle", "--rig", str(rig),
                  "--cutoff", "5000"])
     assert code == 2 and "Nyquist" in capsys.readouterr().err
+
+
+def test_spectrum_plot_is_written_atomically(lvm_run, rig, capsys, tmp_path, monkeypatch):
+    # a figure that fails half-way must leave the old file as it was, and no temporary
+    # file behind (DESIGN.md 7.7); a missing folder is one error line, exit 2
+    from matplotlib.figure import Figure
+
+    png = tmp_path / "s.png"
+    png.write_bytes(b"old figure")
+
+    def broken(self, fname, **kw):
+        (open(fname, "wb") if isinstance(fname, (str, bytes)) or hasattr(fname, "__fspath__")
+         else fname).write(b"half a PNG")
+        raise RuntimeError("disk full")
+
+    monkeypatch.setattr(Figure, "savefig", broken)
+    argv = ["spectrum", str(lvm_run), "--channel", "accel_bearing_y", "--rig", str(rig),
+            "--plot", str(png)]
+    with pytest.raises(RuntimeError, match="disk full"):
+        main(argv)
+    assert png.read_bytes() == b"old figure"
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["rig.toml", "run.lvm", "s.png"])
+    monkeypatch.undo()
+    assert main(argv[:-1] + [str(tmp_path / "no_such_dir" / "s.png")]) == 2
+    err = capsys.readouterr().err
+    assert "folder to write into does not exist" in err and err.count("\n") == 1

@@ -184,16 +184,7 @@ def _spectrum(args) -> int:
            "resolution_hz": spec.resolution, "scaling": spec.scaling,
            "peaks": [p.to_dict() for p in peaks]}
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        ax = found.plot()
-        if args.fmin is not None or args.fmax is not None:
-            ax.set_xlim(args.fmin or 0.0, args.fmax or rec.fs / 2)
-        ax.figure.savefig(args.plot, dpi=120)
-        import matplotlib.pyplot as plt
-
-        plt.close(ax.figure)
+        _plot(found, args, rec.fs)
     if args.json:
         print(json.dumps(doc))
         return 0
@@ -206,3 +197,26 @@ def _spectrum(args) -> int:
         zeta = "-" if p.damping_ratio is None else f"{p.damping_ratio:.4g}"
         print(f"  {p.frequency_hz:10.4f} Hz  {p.amplitude:10.4g}  damping ratio {zeta}", file=out)
     return 0
+
+
+def _plot(found, args, fs) -> None:
+    """Write the figure to ``--plot`` atomically (temporary file, then rename)."""
+    from pathlib import Path
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ..io._common import atomic_output
+
+    path = Path(args.plot)
+    fmt = path.suffix[1:].lower() or "png"
+    ax = found.plot()
+    try:
+        if args.fmin is not None or args.fmax is not None:
+            ax.set_xlim(args.fmin or 0.0, args.fmax or fs / 2)
+        with atomic_output(path, "wb") as fh:
+            ax.figure.savefig(fh, format=fmt, dpi=120)
+    finally:
+        plt.close(ax.figure)
