@@ -74,7 +74,10 @@ def test_daq_sample_times_exact_grid_and_losses():
     jit = daq_sample_times(10000, 1000.0, SensorModel(jitter_rms_s=1e-4),
                            rng=np.random.default_rng(2))
     dev = jit - np.arange(10000) / 1000.0
+    # the jitter is clipped to +/- 0.45 / fs (0.45 ms) so the samples keep their order
     assert np.all(np.diff(jit) > 0) and np.max(np.abs(dev)) <= 0.45e-3
+    # the clip sits at 4.5 sigma (removes < 1e-4 of the variance); the standard error of
+    # an RMS from 10000 samples is 1/sqrt(2e4) = 0.7 %, so 5 % is 7 standard errors
     assert np.std(dev) == pytest.approx(1e-4, rel=0.05)
     with pytest.raises(ParameterError, match="random generator"):
         daq_sample_times(10, 1000.0, SensorModel(jitter_rms_s=1e-4))
@@ -101,7 +104,9 @@ def test_sample_at_is_exact_on_the_source_grid():
     t = np.arange(0, 1, 1e-3)
     np.testing.assert_array_equal(sample_at(ts, xs, t), xs[::10])
     mid = sample_at(ts, xs, ts[:-1] + 5e-5)
-    np.testing.assert_allclose(mid, 0.5 * (xs[:-1] + xs[1:]))
+    # linear interpolation half-way: the mean of the neighbours, up to the rounding of
+    # the fraction (5e-5 / 1e-4 from arange times: ~1e-12 relative)
+    np.testing.assert_allclose(mid, 0.5 * (xs[:-1] + xs[1:]), rtol=1e-9, atol=1e-12)
 
 
 def test_recorded_channels_depend_on_the_system():
