@@ -856,6 +856,8 @@ def axial_moving_mass(
     Rayleigh's method with a linear static deflection shape: a segment stretched
     between a thrust support and the nut adds 1/3 of its mass; a segment beyond the
     nut that no thrust support holds moves rigidly with the nut and adds all of it.
+    With compliant support bearings the screw also moves bodily, so its share is
+    larger than this (the frequency a little lower).
     One thrust end: ``M = M_c + m' (x / 3 + (L - x))``; fixed-fixed:
     ``M = M_c + m' L / 3`` (``m' = rho pi d^2 / 4``). For a rod of mass ratio 0.5 to
     the tip mass this is within 0.3 % of the exact rod solution.
@@ -1117,10 +1119,12 @@ def torsional_frequencies(
 
     Each shaft part (coupling to nut, nut to the free far end: a radial support does
     not restrain twist) is ``n_elements`` springs ``G J_p / h`` (``J_p = pi d^4 / 32``)
-    with the element inertia ``rho J_p h`` shared by its two nodes. A single spring
-    with half the segment's inertia at each end, or the part beyond the nut taken as
-    rigid, under-estimates the first elastic mode by 10-26 % on the thesis bench;
-    lumped elements converge from below as ``h^2``. Carriage translation
+    with the element inertia ``rho J_p h`` shared by its two nodes; lumped elements
+    converge from below as ``h^2``. A single spring with half the segment's inertia at
+    each end and the part beyond the nut taken as rigid (this function before
+    2026-12) put the first elastic mode of the thesis bench 20 % low with the nut at
+    the far end and 2.5 times too high near the motor, where the free part beyond
+    the nut rings on its own (``sqrt(G / rho) / (4 (L - x))``). Carriage translation
     ``u = gamma theta`` gives the reflected inertia ``M gamma^2`` and the axial spring
     ``K gamma^2`` (kinetic and strain energy are the same in both coordinates), so the
     model contains the axial-torsional coupling ``1/K_eq = 1/K_ax + gamma^2/K_theta`` of
