@@ -593,3 +593,26 @@ def test_velocity_bound_holds_at_every_sample_including_the_ends():
     inner = vs.velocity_error_bound(2400, fs, cutoff=40.0)
     np.testing.assert_allclose(est.bound[400:-400], inner, rtol=1e-12)
     np.testing.assert_allclose(est.bound[[300, -300]], inner, rtol=1e-4)
+
+
+def test_complex_and_non_numeric_samples_are_refused_not_cast():
+    # numpy would drop the imaginary part with only a ComplexWarning (a silent change of
+    # what was asked) and give a bare ValueError for text
+    z = np.exp(1j * np.arange(200) / 10.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(ParameterError, match="x is complex"):
+            vs.butter_filter(z, 100.0, 10.0)
+        with pytest.raises(ParameterError, match="angle is complex"):
+            vs.encoder_velocity(z, 100.0, 2400)
+        with pytest.raises(ParameterError, match="counts is complex"):
+            vs.counts_to_angle(z, 2400)
+        from vibelab import spectral as sp
+
+        with pytest.raises(ParameterError, match="x is complex"):
+            sp.amplitude_spectrum(z, 100.0)
+    with pytest.raises(ParameterError, match="x must hold numbers"):
+        vs.differentiate(np.array(["1.0", "a"] * 10), 100.0)
+    # integer and boolean samples are numbers: converted, not refused
+    ints = np.arange(200, dtype=np.int16)
+    np.testing.assert_allclose(vs.differentiate(ints, 100.0), 100.0)

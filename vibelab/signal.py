@@ -59,8 +59,21 @@ def _check_fs(fs) -> float:
     return fs
 
 
+def _as_float(x, name) -> np.ndarray:
+    """``x`` as float64 (no copy when it already is); complex or non-numeric data refused."""
+    if np.iscomplexobj(x):
+        raise ParameterError(
+            f"{name} is complex; these functions take real samples",
+            hint="pass the real part, the magnitude or each component explicitly",
+        )
+    try:
+        return np.asarray(x, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"{name} must hold numbers: {exc}") from None
+
+
 def _check_array(x, name="x") -> np.ndarray:
-    arr = np.asarray(x, dtype=np.float64)
+    arr = _as_float(x, name)
     if arr.ndim == 0:
         raise ParameterError(f"{name} must be an array of samples, got a scalar")
     if not np.all(np.isfinite(arr)):
@@ -1441,7 +1454,7 @@ def counts_to_angle(counts, counts_per_rev, *, counter_bits=None):
     ndarray
         ``counts * 2 pi / counts_per_rev``. [rad]
     """
-    c = np.asarray(counts, dtype=np.float64)
+    c = _as_float(counts, "counts")
     if not np.all(np.isfinite(c)):
         raise ParameterError("counts contain NaN or inf")
     if not (counts_per_rev and counts_per_rev > 0):

@@ -65,7 +65,9 @@ def _check_fs(fs) -> float:
 
 
 def _check_signal(x, name="x", min_len=2) -> np.ndarray:
-    arr = np.asarray(x, dtype=np.float64)
+    from .signal import _as_float  # signal imports spectral only lazily
+
+    arr = _as_float(x, name)
     if arr.ndim != 1:
         raise ParameterError(
             f"{name} must be 1-D (one channel), got shape {arr.shape}",
