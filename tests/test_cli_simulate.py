@@ -242,3 +242,25 @@ def test_progress_bar_on_stderr_only_for_long_runs(seconds, tmp_path, monkeypatc
     assert ("single_step:" in err and "%|" in err) is (seconds > 0)
     if seconds == 0:
         assert err == ""
+
+
+@pytest.mark.parametrize(
+    "argv, match",
+    [
+        # options that do not apply were silently dropped ("never silently change what
+        # was asked"): a campaign runs both systems, with noise, and writes no truth
+        (["simulate", "campaign", "--system", "drive", "--out", "c"], "--system"),
+        (["simulate", "campaign", "--truth", "--out", "c"], "--truth"),
+        (["simulate", "campaign", "--no-noise", "--out", "c"], "--no-noise"),
+        # a single run's format is its suffix; a contradicting --format was ignored
+        (["simulate", "single_step", "--format", "csv", "--out", "x.tdms"],
+         "--format csv contradicts the suffix of --out"),
+    ],
+)
+def test_simulate_refuses_options_that_do_not_apply(argv, match, tmp_path, monkeypatch,
+                                                    capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and match in err
+    assert not any(tmp_path.iterdir())

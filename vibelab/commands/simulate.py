@@ -53,8 +53,9 @@ def register(subparsers) -> None:
                    help="also write the true state as true_<name> channels")
     p.add_argument("--chopper", choices=("averaged", "switching", "ideal"),
                    default="averaged", help="current-regulation model of the driver")
-    p.add_argument("--format", choices=("tdms", "csv"), default="tdms",
-                   help="file format of a campaign's runs (default tdms)")
+    p.add_argument("--format", choices=("tdms", "csv"), default=None,
+                   help="file format of a campaign's runs (default tdms); a single run's "
+                   "format is the suffix of --out")
     p.add_argument("--out", required=True,
                    help="output file (.tdms or .csv), or the campaign's folder")
     p.set_defaults(func=handler)
@@ -167,11 +168,19 @@ def handler(args) -> int:
         if params:
             raise ParameterError("simulate campaign takes no --param",
                                  hint="the campaign runs the thesis programme as it is")
+        for flag, given in (("--system", args.system is not None), ("--truth", args.truth),
+                            ("--no-noise", args.no_noise)):
+            if given:
+                raise ParameterError(
+                    f"simulate campaign takes no {flag}",
+                    hint="the campaign runs both systems, with noise, like a bench campaign",
+                )
         _check_out_folder(Path(args.out))
         bar = _Bar("campaign")
         try:
             res = ex.campaign(rig, args.out, seed=0 if args.seed is None else args.seed,
-                              suffix="." + args.format, chopper=args.chopper, progress=bar)
+                              suffix="." + (args.format or "tdms"), chopper=args.chopper,
+                              progress=bar)
         except MemoryError as exc:
             raise ParameterError(f"the campaign is too large for memory ({exc})",
                                  hint="free memory and run it again") from None
@@ -182,6 +191,11 @@ def handler(args) -> int:
         return 0
     out = Path(args.out)
     _check_out_file(out, rig)
+    if args.format is not None and out.suffix.lower() != "." + args.format:
+        raise ParameterError(
+            f"--format {args.format} contradicts the suffix of --out {str(out)!r}",
+            hint="a single run's format is its suffix; drop --format",
+        )
     system = args.system or ("drive" if args.experiment == "vibration_sweep" else "motor")
     bar = _Bar(args.experiment)
     try:
