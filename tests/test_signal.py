@@ -616,3 +616,24 @@ def test_complex_and_non_numeric_samples_are_refused_not_cast():
     # integer and boolean samples are numbers: converted, not refused
     ints = np.arange(200, dtype=np.int16)
     np.testing.assert_allclose(vs.differentiate(ints, 100.0), 100.0)
+
+
+def test_residual_curve_is_that_of_the_filter_as_applied_with_correct_cutoff():
+    # the selection's evidence must describe the filter velocity() then applies: with
+    # correct_cutoff the design frequency moves up by 1/C (1.12 for N = 4), and the
+    # residual must follow time-domain filtering with the same flag (2 %: Parseval vs
+    # filtfilt away from its edge transients, as the uncorrected case above)
+    fs = 1000.0
+    t = np.arange(10_000) / fs
+    x = (np.sin(2 * np.pi * 2 * t) + 0.5 * np.sin(2 * np.pi * 9 * t)
+         + 0.05 * np.random.default_rng(0).standard_normal(t.size))
+    grid = [5.0, 10.0, 20.0, 50.0, 100.0]
+    sel = vs.select_cutoff(x, fs, cutoffs=grid, fit_range=(20.0, 100.0), correct_cutoff=True)
+    inner = slice(1000, -1000)
+    direct = [math.sqrt(np.mean((x - vs.butter_filter(x, fs, fc, correct_cutoff=True))[inner]
+                                ** 2)) for fc in grid]
+    np.testing.assert_allclose(sel.residuals, direct, rtol=0.02)
+    plain = vs.select_cutoff(x, fs, cutoffs=grid, fit_range=(20.0, 100.0))
+    assert sel.residuals[1] < 0.8 * plain.residuals[1]  # the 9 Hz tone passes better
+    est = vs.velocity(x, fs, correct_cutoff=True)
+    assert est.parameters["cutoff_selection"].parameters["correct_cutoff"] is True

@@ -418,9 +418,16 @@ def butter_filter(x, fs, cutoff, btype="lowpass", order=4, zero_phase=True, axis
     return np.moveaxis(out, 0, ax)
 
 
-def _zero_phase_gain2(freqs, fs, fc, order):
-    """``|H|^2`` of a zero-phase Butterworth low-pass (bilinear) at ``freqs``: ``|H_1|^4``."""
-    ratio = np.tan(np.pi * np.minimum(freqs, fs / 2 * (1 - 1e-12)) / fs) / np.tan(np.pi * fc / fs)
+def _zero_phase_gain2(freqs, fs, fc, order, correct_cutoff=False):
+    """``|H|^2`` of a zero-phase Butterworth low-pass (bilinear) at ``freqs``: ``|H_1|^4``.
+
+    ``correct_cutoff``: the design frequency of :func:`butter_filter` with the same flag,
+    ``tan(pi f_d / fs) = tan(pi fc / fs) / C``.
+    """
+    wd = np.tan(np.pi * fc / fs)
+    if correct_cutoff:
+        wd = wd / cutoff_correction(order, 2)
+    ratio = np.tan(np.pi * np.minimum(freqs, fs / 2 * (1 - 1e-12)) / fs) / wd
     h2 = 1.0 / (1.0 + ratio ** (2 * order))  # one pass, |H|^2
     return h2 * h2  # forward-backward: |H|^4 power gain
 
@@ -514,7 +521,8 @@ class CutoffSelection:
 
 def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=None,
                   counts_per_rev=None, nperseg=None, floor_factor=2.0,
-                  floor_band=(0.6, 0.95), max_bins=2**16) -> CutoffSelection:
+                  floor_band=(0.6, 0.95), max_bins=2**16,
+                  correct_cutoff=False) -> CutoffSelection:
     """Choose a low-pass cutoff for ``x`` by a stated criterion.
 
     Parameters
@@ -531,6 +539,9 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
         noise of an encoder, ``q^2 / (6 fs)``, ``q = 2 pi / counts_per_rev``.
     order : int
         Butterworth order of the zero-phase filter the cutoff is for (residual method).
+    correct_cutoff : bool
+        Whether that filter will be applied with ``correct_cutoff`` (:func:`butter_filter`);
+        the residual curve is then that of the corrected filter (residual method).
     cutoffs : array_like, optional
         Candidate grid; default 200 points from ``fs/400`` to ``0.45 fs``. [Hz]
     fit_range : (float, float), optional
@@ -586,7 +597,8 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
     n = arr.size
     if n < 16:
         raise ParameterError(f"x has {n} samples; cutoff selection needs at least 16")
-    params = {"fs": fs, "order": order, "n": n, "max_bins": max_bins}
+    params = {"fs": fs, "order": order, "n": n, "max_bins": max_bins,
+              "correct_cutoff": bool(correct_cutoff)}
     if method == "residual":
         grid = (np.linspace(fs / 400.0, 0.45 * fs, 200) if cutoffs is None
                 else np.sort(np.asarray(cutoffs, dtype=np.float64)))
@@ -612,7 +624,7 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
             pw, f = band_pw, band_f
         res = np.empty(grid.size)
         for i, fc in enumerate(grid):
-            g = _zero_phase_gain2(f, fs, fc, order)
+            g = _zero_phase_gain2(f, fs, fc, order, correct_cutoff)
             res[i] = math.sqrt(np.sum(pw * (1.0 - np.sqrt(g)) ** 2) / n**2)
         if fit_range is None:
             fit_range = (grid[grid.size // 2], grid[-1])
@@ -1231,7 +1243,7 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
                 f"cutoff must be 'auto', a frequency in Hz or None, got {cutoff!r}"
             )
         selection = select_cutoff(theta, fs, cutoff_method, order=filter_order,
-                                  counts_per_rev=counts_per_rev)
+                                  counts_per_rev=counts_per_rev, correct_cutoff=correct_cutoff)
         fc = selection.cutoff_hz
     else:
         fc = None if cutoff is None else float(cutoff)
