@@ -166,6 +166,14 @@ def test_analyse_run_with_encoder():
     assert all(m["kind"] in es.KINDS for m in doc["modes"])
 
 
+@pytest.mark.parametrize("bad", [0.0, -5.0, float("nan"), "6"])
+def test_analyse_run_refuses_a_bad_threshold(bad):
+    # Even without an encoder (where the run-up step, which would check it, never runs).
+    rec = runup_recording(0, with_encoder=False, duration=2.0)
+    with pytest.raises(ParameterError, match="threshold_db must be a positive number"):
+        es.analyse_run(rec, threshold_db=bad)
+
+
 def test_analyse_run_without_encoder_says_why():
     rec = runup_recording(0, with_encoder=False, duration=20.0)
     res = es.analyse_run(rec)

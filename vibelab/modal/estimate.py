@@ -1087,6 +1087,12 @@ def analyse_run(
         is analysed plateau by plateau (:func:`sweep_resonances`), any other by order
         blocks (:func:`runup_resonances`).
     """
+    # Checked here, before the run-up step turns data problems into a note: a bad
+    # threshold is the caller's mistake, not a property of the run.
+    if not (isinstance(threshold_db, int | float) and math.isfinite(threshold_db)
+            and threshold_db > 0):
+        raise ParameterError(f"threshold_db must be a positive number, got {threshold_db!r}",
+                             hint="the level over the baseline that defines a band, e.g. 6 dB")
     predicted = None
     if rig is not None:
         if rig.screw is not None:
