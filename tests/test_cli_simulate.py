@@ -264,3 +264,50 @@ def test_simulate_refuses_options_that_do_not_apply(argv, match, tmp_path, monke
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and match in err
     assert not any(tmp_path.iterdir())
+
+
+def test_simulate_campaign_will_not_overwrite_a_recorded_campaign(tmp_path, monkeypatch,
+                                                                   capsys):
+    # --out pointing at the bench's own data folder replaced its runs.toml and rig.toml
+    # (the inputs of every later `vibelab identify`) with the simulated ones
+    from vibelab.drive import experiments
+
+    monkeypatch.setattr(experiments, "campaign", lambda *a, **k: pytest.fail("ran"))
+    bench = tmp_path / "bench"
+    bench.mkdir()
+    manifest = '[[runs]]\nfile = "maxvel_motor_01.tdms"\nexperiment = "max_velocity"\n'
+    (bench / "runs.toml").write_text(manifest)
+    (bench / "rig.toml").write_text(THESIS_RIG_TOML)
+    assert main(["simulate", "campaign", "--out", str(bench)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1
+    assert "holds a campaign that was not simulated" in err
+    assert (bench / "runs.toml").read_text() == manifest
+    # a rig.toml alone (a bench folder before its manifest) is protected too
+    (bench / "runs.toml").unlink()
+    assert main(["simulate", "campaign", "--out", str(bench)]) == 2
+    assert "holds a campaign that was not simulated" in capsys.readouterr().err
+    # ...unless that rig.toml is the --rig itself (copied onto itself unchanged)
+    from vibelab.errors import ParameterError
+
+    def ran(*a, **k):
+        raise ParameterError("the campaign ran")
+
+    monkeypatch.setattr(experiments, "campaign", ran)
+    assert main(["simulate", "campaign", "--rig", str(bench / "rig.toml"),
+                 "--out", str(bench)]) == 2
+    assert "the campaign ran" in capsys.readouterr().err
+
+
+def test_simulate_campaign_may_rewrite_a_simulated_campaign(tmp_path, monkeypatch):
+    from vibelab.drive import experiments
+
+    real = experiments.campaign
+    monkeypatch.setattr(experiments, "campaign",
+                        lambda *a, **k: real(*a, **{**k, "reduced": True,
+                                                    "systems": ("motor",)}))
+    out = tmp_path / "sim"
+    assert main(["simulate", "campaign", "--out", str(out)]) == 0
+    first = (out / "runs.toml").read_bytes()
+    assert main(["simulate", "campaign", "--out", str(out)]) == 0  # its own output: fine
+    assert (out / "runs.toml").read_bytes() == first  # same seed, same manifest

@@ -150,11 +150,34 @@ def _check_out_file(out: Path, rig) -> None:
                              hint="write the run to another path; inputs are never modified")
 
 
-def _check_out_folder(out: Path) -> None:
-    """The campaign's ``--out`` is a folder (made if missing), never an existing file."""
+#: First line of the runs.toml that :func:`vibelab.drive.experiments.campaign` writes.
+_SIMULATED_MANIFEST = "# Simulated campaign (vibelab.drive.experiments.campaign)"
+
+
+def _check_out_folder(out: Path, rig_spec=None) -> None:
+    """The campaign's ``--out``: a new folder, or one that holds a simulated campaign.
+
+    A campaign writes ``runs.toml`` and ``rig.toml``; in a bench's data folder those are
+    the recorded campaign's inputs, so a folder with either that the simulator did not
+    write is refused (inputs are never modified). The ``--rig`` file itself may be the
+    folder's rig.toml: the campaign copies it onto itself unchanged.
+    """
     if out.exists() and not out.is_dir():
         raise ParameterError("is a file, not a folder; a campaign writes a folder of runs",
                              path=out, hint="give a new or existing folder")
+    manifest, rig_file = out / "runs.toml", out / "rig.toml"
+    if manifest.is_file():
+        with open(manifest, encoding="utf-8", errors="replace") as fh:
+            simulated = fh.readline().startswith(_SIMULATED_MANIFEST)
+    else:
+        simulated = False
+    own_rig = (getattr(rig_spec, "path", None) is not None and rig_file.exists()
+               and Path(rig_spec.path).resolve() == rig_file.resolve())
+    if (manifest.exists() or (rig_file.exists() and not own_rig)) and not simulated:
+        raise ParameterError(
+            "holds a campaign that was not simulated (its runs.toml / rig.toml would be "
+            "overwritten)", path=out, hint="write the simulated campaign to another folder",
+        )
 
 
 def handler(args) -> int:
@@ -175,7 +198,7 @@ def handler(args) -> int:
                     f"simulate campaign takes no {flag}",
                     hint="the campaign runs both systems, with noise, like a bench campaign",
                 )
-        _check_out_folder(Path(args.out))
+        _check_out_folder(Path(args.out), rig)
         bar = _Bar("campaign")
         try:
             res = ex.campaign(rig, args.out, seed=0 if args.seed is None else args.seed,
