@@ -637,3 +637,26 @@ def test_residual_curve_is_that_of_the_filter_as_applied_with_correct_cutoff():
     assert sel.residuals[1] < 0.8 * plain.residuals[1]  # the 9 Hz tone passes better
     est = vs.velocity(x, fs, correct_cutoff=True)
     assert est.parameters["cutoff_selection"].parameters["correct_cutoff"] is True
+
+
+def test_recording_filter_makes_no_hidden_full_copies():
+    # Recording.filter must hold the new recording's array and little else: the selected
+    # columns were copied out, filtered into a third array and copied back (3x the data).
+    # numpy's allocations are traced by tracemalloc; the new array is 1x, per-column
+    # temporaries add at most: zero phase (in place) a finite-check mask, 1/8 column,
+    # < 0.1x with 4 channels; one causal pass (scipy's sosfilt) a contiguous copy of the
+    # column and its output, 2 columns = 0.5x.
+    import tracemalloc
+
+    x = np.random.default_rng(9).standard_normal((200_000, 4))
+    rec = Recording(x, fs=1000.0, channels=["a", "b", "c", "d"], units=["V"] * 4)
+    rec.filter(50.0)  # compile / warm up outside the measurement
+    for zero_phase in (True, False):
+        tracemalloc.start()
+        out = rec.filter(50.0, zero_phase=zero_phase)
+        _, peak = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        assert peak < (1.2 if zero_phase else 1.6) * x.nbytes, (zero_phase, peak / x.nbytes)
+        sos = vs.butter_sos(1000.0, 50.0)
+        ref = ss.sosfiltfilt(sos, x, axis=0) if zero_phase else ss.sosfilt(sos, x, axis=0)
+        np.testing.assert_allclose(out.data, ref, atol=1e-12)  # scipy's arithmetic

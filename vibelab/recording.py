@@ -278,9 +278,13 @@ class Recording:
             channels = self.channels
         names = [channels] if isinstance(channels, str) else list(channels)
         cols = [self.index(n) for n in names]
-        data = np.array(self.data)
-        data[:, cols] = butter_filter(self.data[:, cols], self.fs, cutoff, btype, order,
-                                      zero_phase, axis=0, correct_cutoff=correct_cutoff)
+        data = np.array(self.data)  # the new recording's array: the only full copy
+        for c in cols:
+            col = data[:, c]
+            out = butter_filter(col, self.fs, cutoff, btype, order, zero_phase, axis=0,
+                                correct_cutoff=correct_cutoff, overwrite_x=True)
+            if out is not col:  # one causal pass returns a new column
+                col[:] = out
         return self.replace(
             f"filter({names}, cutoff={cutoff!r} Hz, btype={btype}, order={order}, "
             f"zero_phase={zero_phase}, correct_cutoff={correct_cutoff})",
