@@ -258,6 +258,8 @@ def test_select_cutoff_errors_and_plot(tmp_path):
     x = np.random.default_rng(1).standard_normal(2000)
     with pytest.raises(ParameterError, match="at least 4 frequencies"):
         vs.select_cutoff(x, 100.0, cutoffs=[1.0, 60.0])
+    with pytest.raises(ParameterError, match="at least 4 frequencies"):
+        vs.select_cutoff(x, 100.0, cutoffs=[1.0, 2.0, 3.0, 4.0, np.nan])
     with pytest.raises(ParameterError, match="fit_range"):
         vs.select_cutoff(x, 100.0, fit_range=(1.0, 1.01))
     with pytest.raises(ParameterError, match="at least 16"):

@@ -173,6 +173,13 @@ def test_frf_h1_matches_the_known_filter_and_h2_is_biased_by_output_noise():
         sp.frf(x, y, fs, estimator="H3")
     with pytest.raises(ParameterError, match="must match"):
         sp.frf(x, y[:-1], fs)
+    # scipy's bare ValueErrors (no VibelabError: a traceback from the CLI) named here
+    with pytest.raises(ParameterError, match="noverlap must be"):
+        sp.frf(x, y, fs, nperseg=100, noverlap=200)
+    with pytest.raises(ParameterError, match="detrend must be"):
+        sp.frf(x, y, fs, detrend="cubic")
+    with pytest.raises(ParameterError, match="detrend must be"):
+        sp.spectrogram(x, fs, detrend="cubic")
 
 
 # ----------------------------------------------------------------- peaks: modes
@@ -405,8 +412,8 @@ def test_results_plot_and_frame(tmp_path):
     xo, angle, fso, _ = run_up(duration=8.0, n1=20.0)
     assert sp.order_analysis(xo, angle, fso).plot() is not None
     assert sp.frf(x, x, fs).plot() is not None
-    with pytest.raises(ValueError):
-        s.values[0] = 1.0  # read-only
+    with pytest.raises(ValueError, match="read-only"):
+        s.values[0] = 1.0
 
 
 finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)

@@ -602,7 +602,7 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
     if method == "residual":
         grid = (np.linspace(fs / 400.0, 0.45 * fs, 200) if cutoffs is None
                 else np.sort(np.asarray(cutoffs, dtype=np.float64)))
-        if grid.size < 4 or np.any(grid <= 0) or np.any(grid >= fs / 2):
+        if grid.size < 4 or not np.all((grid > 0) & (grid < fs / 2)):  # nan fails too
             raise ParameterError(
                 "cutoffs must hold at least 4 frequencies inside (0, fs/2)",
                 hint=f"fs/2 = {fs / 2:g} Hz",

@@ -319,6 +319,16 @@ def _segments(n, nperseg, noverlap):
     return step, nseg
 
 
+def _check_overlap(nperseg, noverlap, detrend) -> int:
+    """Default and check ``noverlap`` and ``detrend`` (scipy would raise a bare ValueError)."""
+    noverlap = nperseg // 2 if noverlap is None else int(noverlap)
+    if not 0 <= noverlap < nperseg:
+        raise ParameterError(f"noverlap must be in [0, nperseg), got {noverlap}")
+    if detrend not in ("constant", "linear", None, False):
+        raise ParameterError(f"detrend must be 'constant', 'linear' or None, got {detrend!r}")
+    return noverlap
+
+
 def _resolve_nperseg(n, fs, nperseg, resolution_hz):
     if nperseg is not None and resolution_hz is not None:
         raise ParameterError("give nperseg or resolution_hz, not both")
@@ -464,9 +474,7 @@ def spectrogram(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, windo
     if nperseg is None and resolution_hz is None:
         nperseg = max(min(n, 64), 2 ** int(math.floor(math.log2(max(n / 32, 1)))))
     nperseg = _resolve_nperseg(n, fs, nperseg, resolution_hz)
-    noverlap = nperseg // 2 if noverlap is None else int(noverlap)
-    if not 0 <= noverlap < nperseg:
-        raise ParameterError(f"noverlap must be in [0, nperseg), got {noverlap}")
+    noverlap = _check_overlap(nperseg, noverlap, detrend)
     w = _window(window, nperseg)
     f, t, sxx = _sig.spectrogram(x, fs=fs, window=w, nperseg=nperseg, noverlap=noverlap,
                                  detrend=detrend, scaling="density", mode="psd")
@@ -515,7 +523,7 @@ def frf(x, y, fs, *, estimator="H1", nperseg=None, resolution_hz=None, noverlap=
     if estimator not in ("H1", "H2"):
         raise ParameterError(f"estimator must be 'H1' or 'H2', got {estimator!r}")
     nperseg = _resolve_nperseg(x.size, fs, nperseg, resolution_hz)
-    noverlap = nperseg // 2 if noverlap is None else int(noverlap)
+    noverlap = _check_overlap(nperseg, noverlap, detrend)
     w = _window(window, nperseg)
     kw = dict(fs=fs, window=w, nperseg=nperseg, noverlap=noverlap, detrend=detrend)
     f, gxx = _sig.welch(x, **kw)
