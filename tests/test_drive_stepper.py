@@ -79,3 +79,22 @@ def test_stepper_functions_refuse_bad_parameters(call, match):
     # before: ZeroDivisionError, NaN at zero velocity, 'math domain error'
     with pytest.raises(ParameterError, match=match):
         call()
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.floats(-10, 10), st.floats(-200, 200), st.floats(-4, 4), st.floats(-4, 4))
+def test_two_phase_form_is_thesis_eq_3_9_and_3_10_with_its_phase_offsets(theta, omega, i_a,
+                                                                         i_b):
+    # Second implementation: the thesis's per-phase sums, e_j = K sin(phi_j + N theta) w
+    # (eq. 3.9) and T = sum_j K sin(phi_j + N theta) I_j (eq. 3.10), with phi_A = pi and
+    # phi_B = pi/2 (the module docstring's claim; it used to say 0 and -pi/2, which
+    # flips both signs). Rounding: a few ulp of terms of size ~1e3.
+    km, nr = 0.636, 50
+    phi = (math.pi, math.pi / 2)
+    x = nr * theta
+    e_thesis = [km * math.sin(p + x) * omega for p in phi]
+    t_thesis = sum(km * math.sin(p + x) * i for p, i in zip(phi, (i_a, i_b), strict=True))
+    e_a, e_b = back_emf(theta, omega, km, nr)
+    np.testing.assert_allclose([float(e_a), float(e_b)], e_thesis, rtol=1e-12, atol=1e-9)
+    assert float(electromagnetic_torque(theta, i_a, i_b, km, nr)) == pytest.approx(
+        t_thesis, rel=1e-12, abs=1e-9)

@@ -22,8 +22,11 @@ Departures from the thesis, and why:
 * eq. 3.11 takes ``K_M = tau_H / I_R``; with the two-phase-on holding torque that
   over-states the torque of one phase by ``sqrt(2)``, so we divide by ``sqrt(2)``
   (domain-facts 3.1, "K_m from the datasheet").
-* eq. 3.9/3.10 are written per phase with a phase offset ``phi_j``; we use the
-  explicit two-phase form above (identical for ``phi_A = 0``, ``phi_B = -pi/2``).
+* eq. 3.9/3.10 are written per phase, ``e_j = K_M sin(phi_j + N theta) omega`` and
+  ``T = sum_j K_M sin(phi_j + N theta) I_j``; we use the explicit two-phase form above,
+  which is eq. 3.9/3.10 with ``phi_A = pi``, ``phi_B = pi/2``. (With ``phi_A = 0``,
+  ``phi_B = -pi/2`` both signs flip: the same motor with the rotor angle counted from a
+  position two full steps away.)
 * eq. 3.12 has viscous friction only. A real rotor also has bearing drag (Coulomb
   friction); we add it with a *smooth* sign, ``sgn_eps(w) = w / sqrt(w^2 + eps^2)``,
   so that the fixed-step integrator sees a Lipschitz right-hand side (a hard sign
