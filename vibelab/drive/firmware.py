@@ -658,13 +658,16 @@ class PpfConfig:
         Control signals with ``|u| <= dead_zone`` give no motion (Fig. 3-24). [1]
     gain : float
         ``K_PPF`` of eq. 3.13 (experimentally determined; 1 makes ``omega_max`` the
-        full-scale velocity in rad/s). [1]
+        full-scale velocity in rad/s). [1] The thesis's tuned PPF values (Tables 5-4,
+        5-5: ``omega_max`` 80 and 60) gave 58 and 64 rad/s measured, i.e.
+        ``K_PPF = 0.725`` (motor) and ``1.07`` (drive): the thesis does not report its
+        gains, and blames timing in the three-stage chain (section 5.3.1).
     ramp_period_s : float
         Time between ramp updates. [s] 10 ms is the MIPPF's I2C period (Appendix A:
         ``delayMicroseconds(10000 - ...)``). With it, Table 5-4's ``alpha_rate = 25``
-        spreads the +30000 -> -30000 switch at 58 rad/s over 0.25 s, 430 rad/s^2
-        (measured 400), and Table 5-5's 35 at 64 rad/s over 0.35 s, 335 rad/s^2
-        (measured 300).
+        spreads the +30000 -> -30000 switch at 58 rad/s full scale over 0.25 s,
+        425 rad/s^2 (measured 400), and Table 5-5's 35 at 64 rad/s over 0.35 s,
+        335 rad/s^2 (measured 300).
     """
 
     omega_max_rad_s: float = 50.0
