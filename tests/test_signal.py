@@ -662,3 +662,17 @@ def test_recording_filter_makes_no_hidden_full_copies():
         sos = vs.butter_sos(1000.0, 50.0)
         ref = ss.sosfiltfilt(sos, x, axis=0) if zero_phase else ss.sosfilt(sos, x, axis=0)
         np.testing.assert_allclose(out.data, ref, atol=1e-12)  # scipy's arithmetic
+
+
+def test_recording_methods_name_each_channel_once_and_history_says_what_changed():
+    t, angle, _, _ = encoder_run(duration=1.0)
+    rec = Recording(np.column_stack([angle, np.sin(2 * np.pi * 5 * t)]), fs=1000.0,
+                    channels=["motor_angle", "a"], units=["rad", "V"])
+    # a channel named twice is processed once (not filtered or differentiated twice)
+    np.testing.assert_array_equal(rec.filter(50.0, channels=["a", "a"])["a"],
+                                  rec.filter(50.0, channels="a")["a"])
+    vel = rec.differentiate(["motor_angle", "motor_angle"])
+    np.testing.assert_array_equal(vel["motor_velocity"], vs.differentiate(angle, 1000.0))
+    # the history names the rename and the new unit, as the velocity command's does
+    acc = rec.differentiate("motor_angle", order=2)
+    assert acc.history[-1].endswith("motor_angle [rad] -> motor_acceleration [rad/s^2]")

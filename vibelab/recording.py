@@ -277,7 +277,7 @@ class Recording:
         if channels is None:
             channels = self.channels
         names = [channels] if isinstance(channels, str) else list(channels)
-        cols = [self.index(n) for n in names]
+        cols = list(dict.fromkeys(self.index(n) for n in names))  # each column once
         data = np.array(self.data)  # the new recording's array: the only full copy
         for c in cols:
             col = data[:, c]
@@ -314,6 +314,7 @@ class Recording:
         if channels is None:
             channels = self.channels
         names = [channels] if isinstance(channels, str) else list(channels)
+        names = list(dict.fromkeys(names))  # a channel named twice is differentiated once
         new_names = list(self.channels)
         new_units = list(self.units)
         data = np.array(self.data)
@@ -330,9 +331,12 @@ class Recording:
                 path=self.meta.get("source"),
                 hint="select the channels first, e.g. rec.select(['motor_angle'])",
             )
+        changed = ", ".join(
+            f"{name} [{self.units[self.index(name)]}] -> {new_names[self.index(name)]} "
+            f"[{new_units[self.index(name)]}]" for name in names)
         return self.replace(
             f"differentiate({names}, method={method}, order={order}"
-            + "".join(f", {k}={v!r}" for k, v in options.items()) + ")",
+            + "".join(f", {k}={v!r}" for k, v in options.items()) + f"): {changed}",
             data=data,
             channels=tuple(new_names),
             units=tuple(new_units),
