@@ -8,7 +8,15 @@
 
 ``PATH`` is a ``.tdms`` or ``.csv`` file (format by suffix). ``--rig`` is a rig.toml
 (default: the thesis rig, also spelled ``thesis``). ``--param`` takes the experiment's
-parameters and ``daq_rate_hz``; an unknown one is an error that lists the valid ones.
+parameters and ``daq_rate_hz``; an unknown one is an error that lists the valid ones,
+a value must be a plain decimal number (text for ``controller``), and each is given
+once. ``--seed`` is a whole number >= 0 (numpy's seeds). ``--out`` is checked before
+anything is simulated: its folder must exist, and it must not be the rig file (inputs
+are never overwritten); the file is written atomically by :func:`vibelab.io.write`. A
+campaign's ``DIR`` is a new folder or one holding a simulated campaign, never a bench's
+folder with its own ``runs.toml``/``rig.toml``. Options that do not apply
+(``--system``/``--truth``/``--no-noise`` for a campaign, a ``--format`` against the
+suffix) are refused rather than ignored. Every error is one line, exit code 2.
 A progress bar (tqdm, on stderr) appears for simulations that take more than half a
 second. The handler only parses and calls :mod:`vibelab.drive.experiments`.
 """
