@@ -676,3 +676,11 @@ def test_recording_methods_name_each_channel_once_and_history_says_what_changed(
     # the history names the rename and the new unit, as the velocity command's does
     acc = rec.differentiate("motor_angle", order=2)
     assert acc.history[-1].endswith("motor_angle [rad] -> motor_acceleration [rad/s^2]")
+
+
+def test_encoder_method_refuses_savgol_options_it_would_ignore():
+    _, angle, _, _ = encoder_run(duration=1.0)
+    with pytest.raises(ParameterError, match="chooses its own window"):
+        vs.differentiate(angle, 1000.0, "encoder", window=31, counts_per_rev=2400)
+    with pytest.raises(ParameterError, match="chooses its own window"):
+        vs.velocity(angle, 1000.0, "encoder", polyorder=3, counts_per_rev=2400)

@@ -726,6 +726,15 @@ def _check_window(window, polyorder, deriv, n):
     return int(window), int(polyorder)
 
 
+def _refuse_fit_options(window, polyorder):
+    if window is not None or polyorder is not None:
+        raise ParameterError(
+            "method='encoder' chooses its own window (a quadratic fit per sample); "
+            "window/polyorder would be ignored",
+            hint="use min_window / max_window / min_counts, or method='savgol'",
+        )
+
+
 def differentiate(x, fs, method="central", order=1, *, window=None, polyorder=None, axis=0,
                   counts_per_rev=None, overwrite_x=False, **encoder_options):
     """First or second time derivative of sampled data.
@@ -794,6 +803,7 @@ def differentiate(x, fs, method="central", order=1, *, window=None, polyorder=No
     if method == "encoder":
         if arr.ndim != 1:
             raise ParameterError("method='encoder' works on one channel (1-D x)")
+        _refuse_fit_options(window, polyorder)
         if counts_per_rev is None:
             raise ParameterError(
                 "method='encoder' needs counts_per_rev",
@@ -1249,6 +1259,7 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
         fc = None if cutoff is None else float(cutoff)
     n = theta.size
     if method == "encoder":
+        _refuse_fit_options(window, polyorder)
         if counts_per_rev is None:
             raise ParameterError(
                 "method='encoder' needs counts_per_rev",
