@@ -105,6 +105,11 @@ def test_realise_intervals_rounds_to_the_timer_and_adds_the_overhead():
         (lambda: FfcProgram(0.0), "alpha"),
         (lambda: FfcProgram(FULL, t_start=float("nan")), "t_start must be finite"),
         (lambda: concatenate_trains([]), "at least one train"),
+        # a full-step and a 1/16 train joined took the first alpha for all pulses, so
+        # angle_at() of the 1/16 part was 16x too large
+        (lambda: concatenate_trains([ffc_steps(2, 1.0, FULL), ffc_steps(2, 1.0, FULL / 16,
+                                                                         t_start=1.0)]),
+         "same pulse angle"),
         (lambda: PulseTrain([1.0, 0.5], [1, 1], [], [], FULL, 1.0), "sorted"),
         (lambda: PulseTrain([1.0], [1, 1], [], [], FULL, 1.0), "same length"),
     ],
@@ -211,7 +216,11 @@ def test_pulse_train_frame_and_plot():
     df = train.to_frame()
     assert list(df.columns) == ["time_s", "direction", "command_velocity"]
     assert len(df) == 10
-    assert train.plot() is not None
+    import matplotlib.pyplot as plt
+
+    ax = train.plot()
+    assert ax.get_ylabel() == "velocity [rad/s]" and len(ax.lines) == 2
+    plt.close("all")
 
 
 # ----------------------------------------------------------------------------- PPF

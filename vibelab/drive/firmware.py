@@ -340,6 +340,12 @@ def concatenate_trains(trains: Sequence[PulseTrain]) -> PulseTrain:
     if not trains:
         raise ParameterError("concatenate_trains needs at least one train")
     alpha = trains[0].alpha
+    if any(p.alpha != alpha for p in trains):
+        raise ParameterError(
+            f"concatenate_trains needs trains of the same pulse angle, got "
+            f"{sorted({p.alpha for p in trains})} rad",
+            hint="build every part with the same steps_per_rev and microsteps",
+        )
     return PulseTrain(
         times=np.concatenate([p.times for p in trains]),
         directions=np.concatenate([p.directions for p in trains]),
