@@ -93,6 +93,11 @@ def test_realise_intervals_rounds_to_the_timer_and_adds_the_overhead():
          "measured_counts must be finite"),
         (lambda: ppf_ramp_update(PpfState(), float("nan"), PpfConfig()), "u_in must be finite"),
         (lambda: mippf_signal(float("nan"), []), "t_end must be finite"),
+        # a manual value beyond the 16-bit range was clipped silently (the MIPPF's
+        # `z + 32768` cannot carry it at all)
+        (lambda: mippf_signal(1.0, [(0.1, 40000)]), r"outside the control range"),
+        (lambda: mippf_signal(1.0, [(0.1, float("inf"))]), r"outside the control range"),
+        (lambda: mippf_signal(1.0, [(float("nan"), 5)]), "change time must be finite"),
         (lambda: ramp_pulse_times(0, 10, 0, FULL), "ramp rate"),
         (lambda: ramp_pulse_times(-1, 10, 5, FULL), "v0"),
         (lambda: FfcProgram(FULL).hold(1.0), "exactly one of"),

@@ -838,7 +838,12 @@ def mippf_signal(t_end: float, changes: Sequence[tuple[float, float]],
     Returns
     -------
     times, u : ndarray
-        Send times [s] and the value sent at each. [1]
+        Send times [s] and the value sent at each (rounded to a whole number). [1]
+
+    Raises
+    ------
+    ParameterError
+        A value outside ``[-32767, 32767]`` (the 16-bit signal cannot carry it).
     """
     send_period_s = _positive("send_period_s", send_period_s)
     t_end = _finite("t_end", t_end)
@@ -846,14 +851,20 @@ def mippf_signal(t_end: float, changes: Sequence[tuple[float, float]],
     times = t_start + send_period_s * np.arange(int(math.floor((t_end - t_start) / send_period_s
                                                                + 1e-9)) + 1)
     times = times[times < t_end]
-    ch = sorted((float(t), float(v)) for t, v in changes)
+    ch = sorted((_finite("change time", t), float(v)) for t, v in changes)
+    for _, v in ch:
+        if not abs(v) <= U_MAX:
+            raise ParameterError(
+                f"MIPPF value {v!r} is outside the control range [-{U_MAX}, {U_MAX}]",
+                hint="the 16-bit signal sent over I2C cannot carry it",
+            )
     kt = np.array([c[0] for c in ch])
     kv = np.array([c[1] for c in ch])
     if kt.size == 0:
         return times, np.zeros_like(times)
     i = np.searchsorted(kt, times, side="right") - 1
     u = np.where(i >= 0, kv[np.clip(i, 0, None)], 0.0)
-    return times, np.clip(np.round(u), -U_MAX, U_MAX)
+    return times, np.round(u)
 
 
 @dataclass
