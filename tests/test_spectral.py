@@ -441,3 +441,18 @@ def test_hann_interpolation_anywhere_between_bins(offset, amp, phase):
     # at bin 500): 1e-3 bin, 1e-4 relative amplitude
     assert p.frequency_hz == pytest.approx(f, abs=1e-3 * s.resolution)
     assert p.amplitude == pytest.approx(amp, rel=1e-4)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-0.5, 0.5), st.floats(0.01, 100.0), st.floats(0, 2 * math.pi))
+def test_boxcar_interpolation_anywhere_between_bins(offset, amp, phase):
+    # the parabola on log power was biased by up to 0.17 bin and -2.7 dB for a sine
+    # under a boxcar; Grandke's rectangular estimator is exact up to the image lobe at
+    # -f, whose 1/f sidelobe is ~1/(2 pi 500) = 3e-4 of the peak at bin 500: 2e-3 bin
+    # and 0.2 % amplitude
+    fs, n = 1000.0, 4000
+    f = (500 + offset) * fs / n
+    s = sp.amplitude_spectrum(tone(f, amp, fs, n, phase), fs, window="boxcar")
+    p = sp.find_peaks(s, n_peaks=1)[0]
+    assert p.frequency_hz == pytest.approx(f, abs=2e-3 * s.resolution)
+    assert p.amplitude == pytest.approx(amp, rel=2e-3)

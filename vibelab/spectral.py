@@ -884,6 +884,18 @@ def _grandke_hann(mag, k):
     return sign * delta, 1.0 / gain
 
 
+def _grandke_boxcar(mag, k):
+    """Exact sine estimator for a rectangular window: (delta, amplitude factor)."""
+    left, right = mag[k - 1], mag[k + 1]
+    if right >= left:
+        alpha, sign = right / mag[k], 1.0
+    else:
+        alpha, sign = left / mag[k], -1.0
+    delta = min(max(alpha / (1.0 + alpha), 0.0), 0.5)  # |X_k+1 / X_k| = delta / (1 - delta)
+    gain = 1.0 if delta == 0.0 else math.sin(math.pi * delta) / (math.pi * delta)
+    return sign * delta, 1.0 / gain
+
+
 def snr_threshold_db(n_bins: int, averages: float = 1.0, false_alarm: float = 0.01) -> float:
     """Peak-over-median level white noise exceeds in a fraction ``false_alarm`` of spectra. [dB]
 
@@ -946,10 +958,12 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
         Lines to leave out. [Hz]
     exclude_tolerance_hz : float, optional
         Distance to a line that counts as on it; default 2 resolutions. [Hz]
-    interpolation : {"parabolic", "hann"}
+    interpolation : {"parabolic", "hann", "boxcar"}
         Sub-bin estimator: ``"parabolic"`` fits a parabola to 10 log10(power) at the
-        three top bins (any window, resonance peaks); ``"hann"`` is Grandke's exact
-        estimator for a sine under a periodic Hann window (amplitude spectra).
+        three top bins (any window, resonance peaks; for a *sine* it is biased by the
+        window's shape: up to 0.17 bin and -2.7 dB under a boxcar, about 0.02 bin on a
+        Hann Welch PSD); ``"hann"`` / ``"boxcar"`` are Grandke's exact estimators for a
+        sine under a periodic Hann / rectangular window (amplitude spectra).
     averages : float
         Equivalent independent averages behind each bin (1 for one FFT; Welch's
         ``parameters["averages"]``).
@@ -990,7 +1004,8 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
     ``a, b, c``: ``delta = (a - c) / (2 (a - 2 b + c))``, peak ``b - (a - c) delta / 4``.
     Grandke (Hann): with ``alpha = |X_{k+1}| / |X_k|`` (larger neighbour)
     ``delta = (2 alpha - 1) / (alpha + 1)``, amplitude ``|X_k| / W(delta)``,
-    ``W(d) = sinc(d) / (1 - d^2)``. Near a lightly damped resonance
+    ``W(d) = sinc(d) / (1 - d^2)``; (rectangular) ``delta = alpha / (1 + alpha)``,
+    ``W(d) = sinc(d)``. Near a lightly damped resonance
     ``1 / |H|^2 ~ 4 w_n^2 ((w - w_n)^2 + (zeta w_n)^2)``, a parabola in ``f`` whose
     half-power points are ``f_0 +/- sqrt(b/a)`` (the ``"fit"`` method).
     Half-power damping ``zeta = (f2 - f1) / (2 f_n)``
@@ -1016,8 +1031,9 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
         raise ParameterError("a peak search needs at least 3 frequency bins")
     if damping_method not in ("fit", "crossing"):
         raise ParameterError(f"damping_method must be 'fit' or 'crossing', got {damping_method!r}")
-    if interpolation not in ("parabolic", "hann"):
-        raise ParameterError(f"interpolation must be 'parabolic' or 'hann', got {interpolation!r}")
+    if interpolation not in ("parabolic", "hann", "boxcar"):
+        raise ParameterError(
+            f"interpolation must be 'parabolic', 'hann' or 'boxcar', got {interpolation!r}")
     if n_peaks is not None and int(n_peaks) < 1:
         raise ParameterError(f"n_peaks must be >= 1, got {n_peaks}")
     df = float(freq[1] - freq[0])
@@ -1066,8 +1082,9 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
             continue  # a sidelobe of a stronger line, not a peak of its own
         if min_separation_hz and any(abs(freq[k] - f_i) < min_separation_hz for f_i, _ in kept):
             continue
-        if interpolation == "hann" and not power:
-            delta, corr = _grandke_hann(vals, k)
+        if interpolation in ("hann", "boxcar") and not power:
+            est = _grandke_hann if interpolation == "hann" else _grandke_boxcar
+            delta, corr = est(vals, k)
             f_pk = freq[k] + delta * df
             p_pk = (vals[k] * corr) ** 2
         else:
@@ -1148,9 +1165,9 @@ def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_sn
         Drive excitation lines (:func:`excitation_lines`) to leave out. [Hz]
     exclude_tolerance_hz : float, optional
         Default two resolutions. [Hz]
-    interpolation : {"parabolic", "hann"}, optional
-        Default: ``"hann"`` for an un-padded Hann amplitude spectrum (exact for sines),
-        ``"parabolic"`` otherwise.
+    interpolation : {"parabolic", "hann", "boxcar"}, optional
+        Default: ``"hann"`` / ``"boxcar"`` for an un-padded Hann / boxcar amplitude
+        spectrum (exact for sines), ``"parabolic"`` otherwise.
 
     Returns
     -------
@@ -1176,9 +1193,9 @@ def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_sn
                              hint="average the spectrogram or use welch_psd")
     if interpolation is None:
         p = spectrum.parameters
-        plain_hann = (spectrum.kind == "amplitude" and spectrum.window == "hann"
-                      and p.get("nfft") == p.get("n"))
-        interpolation = "hann" if plain_hann else "parabolic"
+        plain = spectrum.kind == "amplitude" and p.get("nfft") == p.get("n")
+        interpolation = (spectrum.window if plain and spectrum.window in ("hann", "boxcar")
+                         else "parabolic")
     peaks, excluded = peaks_from_arrays(
         spectrum.frequencies, spectrum.values, power=spectrum.is_power,
         resolution_hz=spectrum.resolution, n_peaks=n_peaks, fmin=fmin, fmax=fmax,
