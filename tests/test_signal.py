@@ -684,3 +684,30 @@ def test_encoder_method_refuses_savgol_options_it_would_ignore():
         vs.differentiate(angle, 1000.0, "encoder", window=31, counts_per_rev=2400)
     with pytest.raises(ParameterError, match="chooses its own window"):
         vs.velocity(angle, 1000.0, "encoder", polyorder=3, counts_per_rev=2400)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(finite, min_size=40, max_size=300), st.sampled_from(["central", "savgol"]),
+       st.integers(1, 2))
+def test_derivatives_and_integrals_are_finite_for_finite_input(values, method, order):
+    x = np.array(values)
+    assert np.all(np.isfinite(vs.differentiate(x, 100.0, method, order)))
+    assert np.all(np.isfinite(vs.integrate(x, 100.0, detrend="linear", highpass=1.0)))
+    assert np.all(np.isfinite(vs.velocity(x, 100.0, method, cutoff=10.0).values))
+
+
+def test_two_dimensional_input_along_either_axis_equals_each_channel_alone():
+    # every array function that takes axis= must act on each channel independently:
+    # the same numbers as the 1-D call, exactly (same arithmetic per column)
+    x = np.random.default_rng(10).standard_normal((3, 600)).cumsum(axis=1)
+    calls = [lambda a, ax: vs.butter_filter(a, 100.0, 10.0, axis=ax),
+             lambda a, ax: vs.butter_filter(a, 100.0, (5.0, 20.0), "bandpass", axis=ax,
+                                            correct_cutoff=True),
+             lambda a, ax: vs.differentiate(a, 100.0, axis=ax),
+             lambda a, ax: vs.differentiate(a, 100.0, "savgol", 2, axis=ax),
+             lambda a, ax: vs.integrate(a, 100.0, detrend="linear", highpass=0.5, axis=ax),
+             lambda a, ax: vs.detrend(a, axis=ax)]
+    for call in calls:
+        rows = np.array([call(r, 0) for r in x])
+        np.testing.assert_allclose(call(x, 1), rows, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(call(x.T, 0), rows.T, rtol=1e-12, atol=1e-12)

@@ -261,7 +261,8 @@ def amplitude_spectrum(x, fs, *, window="hann", scaling="peak", nfft=None, detre
     scaling : {"peak", "rms"}
         ``"peak"``: a sine ``A sin(2 pi f t)`` with ``f`` on a bin reads ``A``;
         ``"rms"``: it reads ``A / sqrt(2)``. DC (and the Nyquist bin) read the mean
-        value in both.
+        value in both -- with ``detrend=None``; the default removes the mean first, so
+        DC then reads about 0.
     nfft : int, optional
         FFT length >= n (zero padding interpolates the spectrum; it does not add
         resolution).
