@@ -190,6 +190,8 @@ def test_filter_is_linear(a, b, seed):
     x, y = rng.standard_normal((2, 500))
     lhs = vs.butter_filter(a * x + b * y, 100.0, 10.0)
     rhs = a * vs.butter_filter(x, 100.0, 10.0) + b * vs.butter_filter(y, 100.0, 10.0)
+    # exact in exact arithmetic; |a|, |b| <= 5 and unit-variance data keep rounding of
+    # the recursion (gain ~ 1) near 1e-14: 1e-9 leaves room
     np.testing.assert_allclose(lhs, rhs, atol=1e-9)
 
 
@@ -325,6 +327,8 @@ def test_encoder_window_grows_at_low_speed():
     est = vs.encoder_velocity(angle, fs, 2400, min_counts=4)
     # a window must span >= 4 counts = 0.21 s at this speed, capped at fs/5 = 199 samples
     assert np.all(est.window[200:-200] == est.window.max())
+    # 199-sample windows span 3.8 counts here: single estimates scatter by up to the
+    # bound 1.5 q fs / 199 = 0.02 rad/s, their mean over 9 s by far less: 0.01 (20 %)
     assert abs(np.mean(est.values[500:-500]) - 0.05) < 0.01
     acc = vs.encoder_velocity(angle, fs, 2400, order=2)
     assert np.all(np.isfinite(acc.values))
@@ -404,11 +408,18 @@ def test_integrate_cosine_and_explicit_drift_steps():
     np.testing.assert_allclose(v, np.sin(w * t) / w, atol=2e-6)
     offset = a + 0.01
     drift = vs.integrate(offset, fs)
-    assert drift[-1] == pytest.approx(0.01 * t[-1], rel=0.01)  # the offset integrates to a ramp
+    # the offset integrates to a ramp 0.01 t; the cosine adds at most 1/w = 0.053 to the
+    # 0.2 at the end: 1 % would miss that, so compare with the cosine's part removed
+    assert drift[-1] - np.sin(w * t[-1]) / w == pytest.approx(0.01 * t[-1], rel=1e-4)
     clean = vs.integrate(offset, fs, detrend="constant")
-    assert abs(clean[-1] - np.sin(w * t[-1]) / w) < 1e-3
+    # the record holds 60 whole cycles, so the mean removed is the 0.01 offset (the
+    # cosine's mean is ~1e-17) and what is left is the trapezoid error (~1e-7 here);
+    # without the detrend the end would be off by 0.2: 1e-5 separates the two
+    assert abs(clean[-1] - np.sin(w * t[-1]) / w) < 1e-5
     hp = vs.integrate(offset, fs, highpass=0.5)
-    assert abs(np.mean(hp[2000:-2000])) < 1e-3
+    # the 0.5 Hz high-pass (zero DC gain) takes out the ramp, whose mean would be 0.1,
+    # leaving ~5e-6 in the interior (the edge transients are cut): 1e-4 separates them
+    assert abs(np.mean(hp[2000:-2000])) < 1e-4
     assert vs.integrate(a, fs, initial=2.0)[0] == 2.0
     with pytest.raises(ParameterError, match="detrend must be"):
         vs.integrate(a, fs, detrend="cubic")
@@ -532,6 +543,8 @@ def test_overwrite_x_computes_in_place_and_matches():
     x = rng.standard_normal((2000, 2))
     y = x.copy()
     assert vs.butter_filter(y, 1000.0, 50.0, overwrite_x=True) is y
+    # in place is the same compiled recursion as the copying path (scipy's arithmetic):
+    # rounding only, 1e-12 on unit-variance data
     np.testing.assert_allclose(y, ss.sosfiltfilt(vs.butter_sos(1000.0, 50.0), x, axis=0),
                                atol=1e-12)
     z = x.T.copy()
