@@ -204,6 +204,12 @@ def test_velocity_cutoff_none_and_number_text_output(lvm_run, rig, capsys):
                  "--cutoff", "25"]) == 0
     text = capsys.readouterr().out
     assert "motor_velocity" in text and "cutoff 25 Hz" in text and "rad/s" in text
+    # the ends (one-sided difference, filter start-up) have their own, larger bound
+    assert "more than" in text and "samples from the ends" in text
+    assert main(["velocity", str(lvm_run), "--channel", "motor_angle", "--rig", str(rig),
+                 "--cutoff", "3"]) == 0
+    # a 3 Hz start-up at 2 kHz is too long to bound sample by sample: said, not hidden
+    assert "none within" in capsys.readouterr().out
 
 
 def test_velocity_without_resolution_has_no_bound(tmp_path, capsys):

@@ -111,6 +111,8 @@ def _cutoff(text: str):
 
 
 def _velocity(args) -> int:
+    import numpy as np
+
     from .. import io
     from ..errors import ChannelError
     from ..signal import velocity
@@ -135,8 +137,6 @@ def _velocity(args) -> int:
     doc = {"channel": name, "fs_hz": rec.fs, "cutoff_hz": _num(fc), "method": args.method,
            "velocity_error_bound_rad_s": bound}
     if args.out:
-        import numpy as np
-
         out = rec.replace(
             f"velocity({args.channel} -> {name}, method={args.method}, cutoff={fc} Hz)",
             data=np.column_stack([rec[args.channel], est.values]),
@@ -156,6 +156,8 @@ def _velocity(args) -> int:
         edge = est.parameters["edge_samples"]
         if settled is not None and settled < bound:
             line += f" ({settled:.4g} rad/s more than {edge} samples from the ends)"
+        if np.isnan(est.bound).any():
+            line += f" (none within {edge} samples of the ends: the filter start-up)"
         print(line)
     if args.out:
         print(f"written: {args.out}")
