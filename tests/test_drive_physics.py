@@ -618,6 +618,34 @@ def test_standstill_reduction_disable_and_trajectory_helpers():
     assert float(friction_torque(2.0, 0.1, 0.0, 1.0)) == pytest.approx(0.2)
 
 
+@pytest.mark.parametrize("chopper", ["switching", "none", "averaged", "ideal"])
+def test_disabled_driver_does_not_brake_a_spinning_rotor(chopper):
+    # A disabled TB6560 turns its bridge off (high impedance): the winding is never
+    # shorted. A current left in it decays through the body diodes against the supply
+    # (fast decay, L di/dt = -V - R i - e) and then stays at zero while the back EMF
+    # k_m w = 0.64 * 30 = 19 V is below the 24 V supply. The decay ends before
+    # t0 = (L/R) ln(1 + R i0 / (V - |e|max)) = 4.1 ms * ln(1 + 1.7 * 2 / 4.9) = 2.2 ms;
+    # we look from 3 ms on. Before the fix the "none" and "switching" choppers shorted
+    # the winding (slow decay / zero voltage) and drove 1-3.7 A of braking current.
+    p = drive(enabled=False)
+    fs = 20000.0
+    st = DriveState.at_rest(p, chopper=chopper, fs_out=fs)
+    v = np.array(st.values)
+    v[K.S_OM] = v[K.S_OMS] = 30.0
+    v[K.S_VC] = 30.0 * p.gamma_m_per_rad
+    v[K.S_IA] = 2.0  # a current left in phase A when the driver was disabled
+    st = DriveState(t=st.t, step_index=st.step_index, dt=st.dt, system=st.system,
+                    chopper=chopper, microstep_index=0, values=v)
+    tr = simulate(p, StepSchedule.empty(), 0.01, chopper=chopper, initial_state=st, fs_out=fs)
+    late = tr.t >= 0.003
+    i = np.hypot(tr.phase_a_current, tr.phase_b_current)[late]
+    # bridge models clamp the diode decay at exactly zero; the averaged model's fast
+    # current loop relaxes to zero with tau_c, far below 1 uA after 3 ms
+    assert np.max(i) < (1e-6 if chopper == "averaged" else 1e-300)
+    assert tr.motor_velocity[late][0] > 20.0  # still spinning: the EMF was present
+    assert np.all(np.abs(tr.phase_a_voltage) <= p.supply_voltage_v + 1e-9)
+
+
 def test_linear_ramp_pulses_follow_the_closed_form():
     # pulse n at t_n = (-f0 + sqrt(f0^2 + 2 a n)) / a (domain-facts 6.2): the commanded
     # velocity (pulse rate) rises linearly from v0 at the ramp rate, then holds v1

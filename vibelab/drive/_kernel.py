@@ -642,7 +642,23 @@ def run_py(p, tab_a, tab_b, s, si, pulse_t, pulse_d, k0, n_steps, m_dec, dt, out
                         e_cu += R * iref * iref * h
                         continue
                     clamp_zero = False
-                    if chopper == CH_NONE:
+                    if enabled < 0.5:
+                        # disabled: the bridge is off (high impedance), it never shorts
+                        # the winding. A current left decays through the body diodes
+                        # against the supply (fast decay) and stops at zero; with no
+                        # current the terminals float at the back EMF, unless it exceeds
+                        # the supply, where the diodes conduct (regeneration).
+                        if i0 > 0.0:
+                            v = -vsup
+                        elif i0 < 0.0:
+                            v = vsup
+                        elif abs(e) > vsup:
+                            v = vsup if e > 0.0 else -vsup
+                        else:
+                            volt[ph] = e
+                            continue
+                        clamp_zero = True
+                    elif chopper == CH_NONE:
                         v = R * iref
                     else:
                         dirn = 0.0

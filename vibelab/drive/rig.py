@@ -108,7 +108,8 @@ class DriveParams:
     standstill_current_fraction: float = 1.0  #: set-point factor at standstill (1: none)
     #: time without pulses after which the standstill reduction applies [s]; assumed 0.5
     standstill_delay_s: float = 0.5
-    enabled: bool = True  #: driver enabled; False: every set-point is zero
+    #: driver enabled; False: bridge off (high impedance), currents decay to 0 via the diodes
+    enabled: bool = True
     #: PWM chopping frequency [Hz]; assumed 20 kHz (TB6560 boards: tens of kHz)
     chopper_frequency_hz: float = 20e3
     decay: str = "mixed"  #: "slow", "fast" or "mixed" (switching chopper)
