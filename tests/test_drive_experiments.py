@@ -219,6 +219,26 @@ def test_p_controller_settles_inside_the_dead_zone():
     assert pd_run.params["kd"] == 5.0 and pd_run.params["controller"] == "pd"
 
 
+def test_step_response_control_updates_land_on_their_sample():
+    # 50 Hz feedback sampled at 1 kHz: update k happens at t_k = k / 50 s = sample 20 k,
+    # from the encoder count the controller read at that instant (noise off: the
+    # recorded count is that reading), so every change of control_signal is at a
+    # multiple of 20 samples and u[20 k] = clip(round(kp (r - y[20 k]))). Before the
+    # fix, float chunk ends slightly above k T put 12 of 50 updates one sample late.
+    kp = 5.0
+    run = E.step_response(None, "motor", noise=False, controller="p", kp=kp,
+                          setpoint_rad=2.0, omega_max_rad_s=50.0, duration_s=1.0,
+                          feedback_rate_hz=50.0)
+    rec = run.recording
+    u = rec["control_signal"]
+    assert run.params["daq_rate_hz"] == 1000.0 and u.size == 1000
+    changes = np.flatnonzero(np.diff(u) != 0) + 1
+    assert changes.size > 10 and np.all(changes % 20 == 0)
+    y = rec["Motor Encoder"][::20]
+    expected = np.clip(np.round(kp * (encoder_counts(2.0, CPR) - y)), -U_MAX, U_MAX)
+    np.testing.assert_array_equal(u[::20], expected)
+
+
 def test_vibration_sweep_plateaus():
     run = E.vibration_sweep(None, "drive", noise=False, start_velocity_rad_s=2.0,
                             end_velocity_rad_s=6.0, velocity_step_rad_s=2.0, dwell_s=0.2)

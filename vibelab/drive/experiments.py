@@ -683,10 +683,11 @@ def step_response(rig=None, system="motor", *, seed=None, noise=True, chopper="a
     runner = PpfRunner(cfg, st.alpha, st.timing)
     cstate = ControllerState()
     state, angle, stall = None, 0.0, None
-    parts, trains, u_t, u_v = [], [], [], []
+    parts, trains, u_m, u_v = [], [], [], []
     # chunk boundaries on the simulator's output grid (multiples of 1 / fs_out), so each
     # chunk continues exactly from the last; the controller's update times are therefore
-    # k T rounded to the output period
+    # k T rounded to the output period, kept as integer indices m of that grid (u_m): the
+    # float chunk ends differ from the sample times j / fs in the last bits
     fs_out = st.fs_out
     t_a, k = 0.0, 0
     while t_a < t_end - 1e-12:
@@ -697,7 +698,7 @@ def step_response(rig=None, system="motor", *, seed=None, noise=True, chopper="a
         u, cstate = controller_update(ctrl, cstate, setpoint_counts,
                                       float(encoder_counts(angle, cpr)))
         runner.u_in = u
-        u_t.append(t_a)
+        u_m.append(round(t_a * fs_out))
         u_v.append(u)
         times, dirs, kt, kv = runner.advance(t_a, t_b)
         train = PulseTrain(times, dirs, kt, kv, st.alpha, t_b)
@@ -716,10 +717,12 @@ def step_response(rig=None, system="motor", *, seed=None, noise=True, chopper="a
 
     pulses = concatenate_trains(trains)
     truth = _regrid(_join(parts), fs_out, t_end)
-    u_t, u_v = np.asarray(u_t), np.asarray(u_v, dtype=np.float64)
+    u_m, u_v = np.asarray(u_m, dtype=np.float64), np.asarray(u_v, dtype=np.float64)
 
     def control(t):
-        i = np.searchsorted(u_t, t, side="right") - 1
+        # a sample at (or within 1e-6 output periods of) update m sees that update; the
+        # tolerance is far above rounding and far below any DAQ jitter (<= 0.45 / fs)
+        i = np.searchsorted(u_m, np.asarray(t) * fs_out + 1e-6, side="right") - 1
         return np.where(i >= 0, u_v[np.clip(i, 0, None)], 0.0)
 
     run = _finish(st, "step_response", p, pulses, truth, stall, t_end,
