@@ -174,15 +174,15 @@ def test_spectrum_errors_exit_2_with_one_line(lvm_run, rig, capsys):
 def test_velocity_json_and_written_recording(tdms_run, rig, capsys, tmp_path, method):
     out = tmp_path / (f"vel_{method}" + (".tdms" if method == "encoder" else ".csv"))
     code = main(["velocity", str(tdms_run), "--channel", "motor_angle", "--rig", str(rig),
-                 "--method", method, "--out", str(out), "--json"])
+                 "--method", method, "--cutoff", "20", "--out", str(out), "--json"])
     assert code == 0
     doc = json.loads(capsys.readouterr().out)
     assert list(doc) == ["channel", "fs_hz", "cutoff_hz", "method", "velocity_error_bound_rad_s"]
     assert doc["channel"] == "motor_velocity" and doc["method"] == method
-    assert doc["fs_hz"] == FS and doc["cutoff_hz"] > 1.0
-    # the rig's counts_per_rev gives the bound; with the low-pass it is far below the
-    # raw central-difference bound q fs / 2 = 2.6 rad/s
-    assert 0 < doc["velocity_error_bound_rad_s"] < 0.5
+    assert doc["fs_hz"] == FS and doc["cutoff_hz"] == 20.0
+    # the rig's counts_per_rev gives the bound, over every sample written (the ends'
+    # start-up included, where it is largest); inside it is far lower (text output)
+    assert 0 < doc["velocity_error_bound_rad_s"] < 10.0
     rec = io.read(out)
     assert rec.channels == ("motor_angle", "motor_velocity")
     assert rec.units == ("rad", "rad/s")
@@ -190,6 +190,13 @@ def test_velocity_json_and_written_recording(tdms_run, rig, capsys, tmp_path, me
     err = rec["motor_velocity"][400:-400] - v[400:-400]
     # quantised 2400-count encoder on a smooth profile: RMS < 0.05 rad/s and < the bound
     assert math.sqrt(np.mean(err**2)) < min(0.05, doc["velocity_error_bound_rad_s"])
+    # --cutoff auto: Winter's residual crossing, about 1.3 Hz for this 4 s run (above the
+    # 0.5 Hz motion); the record is then all filter start-up (5.8 fs / fc samples, too
+    # long to bound sample by sample): the bound is null, not a guess
+    assert main(["velocity", str(tdms_run), "--channel", "motor_angle", "--rig", str(rig),
+                 "--method", method, "--json"]) == 0
+    auto = json.loads(capsys.readouterr().out)
+    assert 1.0 < auto["cutoff_hz"] < 5.0 and auto["velocity_error_bound_rad_s"] is None
 
 
 def test_velocity_cutoff_none_and_number_text_output(lvm_run, rig, capsys):

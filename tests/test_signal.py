@@ -271,8 +271,10 @@ def test_select_cutoff_errors_and_plot(tmp_path):
     with pytest.warns(UserWarning, match="never reaches the noise floor"):
         odd = vs.select_cutoff(np.cumsum(x), 100.0, method="spectrum", floor_factor=1e-3)
     assert odd.cutoff_hz == 45.0
-    # white noise is all noise: the residual is below the intercept from the lowest cutoff
-    assert vs.select_cutoff(x, 100.0).cutoff_hz == pytest.approx(100.0 / 400)
+    # white noise is all noise: the residual is below the intercept from the lowest
+    # cutoff on, even after looking down to 4 cycles per record -- said, and that taken
+    with pytest.warns(UserWarning, match="already at the lowest candidate"):
+        assert vs.select_cutoff(x, 100.0).cutoff_hz == pytest.approx(4 * 100.0 / x.size)
     sel = vs.select_cutoff(np.cumsum(x), 100.0)
     ax = sel.plot()
     ax.figure.savefig(tmp_path / "cut.png")
@@ -724,3 +726,21 @@ def test_two_dimensional_input_along_either_axis_equals_each_channel_alone():
         rows = np.array([call(r, 0) for r in x])
         np.testing.assert_allclose(call(x, 1), rows, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(call(x.T, 0), rows.T, rtol=1e-12, atol=1e-12)
+
+
+def test_residual_crossing_below_the_default_grid_is_found_not_clamped():
+    # a 4 s run at 2 kHz (the CLI's test file): Winter's crossing is near 1.3 Hz, below
+    # the default grid's fs/400 = 5 Hz, which was returned as if it were the answer.
+    # Reference: the same analysis on an explicit fine grid reaching 0.2 Hz, same fit
+    # band; the default's coarser low grid (40 log steps, 4 % apart) agrees within 5 %
+    fs, n = 2000.0, 8000
+    t = np.arange(n) / fs
+    theta = 5.0 * t + (3.0 / np.pi) * (1.0 - np.cos(np.pi * t))
+    angle = np.floor(theta / Q2400) * Q2400
+    auto = vs.select_cutoff(angle, fs)
+    lin = np.linspace(fs / 400, 0.45 * fs, 200)
+    fine = vs.select_cutoff(angle, fs, cutoffs=np.r_[np.linspace(0.2, 4.9, 60), lin],
+                            fit_range=(lin[100], lin[-1]))
+    assert fine.cutoff_hz < 0.5 * fs / 400
+    assert auto.cutoff_hz == pytest.approx(fine.cutoff_hz, rel=0.05)
+    assert auto.cutoffs[0] == pytest.approx(4 * fs / n)

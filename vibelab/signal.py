@@ -543,7 +543,9 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
         Whether that filter will be applied with ``correct_cutoff`` (:func:`butter_filter`);
         the residual curve is then that of the corrected filter (residual method).
     cutoffs : array_like, optional
-        Candidate grid; default 200 points from ``fs/400`` to ``0.45 fs``. [Hz]
+        Candidate grid; default 200 points from ``fs/400`` to ``0.45 fs``, extended down
+        to 4 cycles per record when the crossing lies below ``fs/400``. A crossing below
+        the lowest candidate gives a warning and that candidate. [Hz]
     fit_range : (float, float), optional
         Band of the straight, noise-only part of ``R(fc)``; default the upper half of
         the grid. [Hz]
@@ -622,10 +624,16 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
             empty = band_pw <= 0
             band_f[empty] = 0.5 * (f[edges[:-1]] + f[edges[1:] - 1])[empty]
             pw, f = band_pw, band_f
-        res = np.empty(grid.size)
-        for i, fc in enumerate(grid):
-            g = _zero_phase_gain2(f, fs, fc, order, correct_cutoff)
-            res[i] = math.sqrt(np.sum(pw * (1.0 - np.sqrt(g)) ** 2) / n**2)
+        banded = max_bins is not None and f.size > max_bins
+
+        def residuals(cands):
+            out = np.empty(cands.size)
+            for i, fc in enumerate(cands):
+                g = _zero_phase_gain2(f, fs, fc, order, correct_cutoff)
+                out[i] = math.sqrt(np.sum(pw * (1.0 - np.sqrt(g)) ** 2) / n**2)
+            return out
+
+        res = residuals(grid)
         if fit_range is None:
             fit_range = (grid[grid.size // 2], grid[-1])
         lo, hi = float(fit_range[0]), float(fit_range[1])
@@ -634,6 +642,14 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
             raise ParameterError(f"fit_range {fit_range} holds fewer than 2 candidate cutoffs")
         slope, icpt = np.polyfit(grid[sel], res[sel], 1)
         below = np.nonzero(res <= icpt)[0]
+        # the default grid starts at fs/400; if R is already below the intercept there,
+        # Winter's crossing lies lower: look down to 4 cycles per record (and 20 of the
+        # bands the power was summed into) rather than report the grid's end as the answer
+        lowest = max(4.0 * fs / n, 20.0 * fs / (2 * max_bins) if banded else 0.0)
+        if cutoffs is None and below.size and below[0] == 0 and lowest < grid[0]:
+            low = np.geomspace(lowest, grid[0], 41)[:-1]
+            grid, res = np.concatenate([low, grid]), np.concatenate([residuals(low), res])
+            below = np.nonzero(res <= icpt)[0]
         if below.size == 0:  # pragma: no cover - R is non-increasing, so the top passes
             warnings.warn(
                 "residual never falls to the noise intercept; taking the highest candidate",
@@ -641,6 +657,12 @@ def select_cutoff(x, fs, method="residual", *, order=4, cutoffs=None, fit_range=
             )
             fc = float(grid[-1])
         elif below[0] == 0:
+            warnings.warn(
+                f"the residual is below the noise intercept already at the lowest candidate "
+                f"cutoff {grid[0]:.4g} Hz: Winter's crossing is not inside the candidates "
+                f"(all noise, or a record too short); taking {grid[0]:.4g} Hz",
+                stacklevel=2,
+            )
             fc = float(grid[0])
         else:
             j = below[0]
