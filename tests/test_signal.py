@@ -744,3 +744,16 @@ def test_residual_crossing_below_the_default_grid_is_found_not_clamped():
     assert fine.cutoff_hz < 0.5 * fs / 400
     assert auto.cutoff_hz == pytest.approx(fine.cutoff_hz, rel=0.05)
     assert auto.cutoffs[0] == pytest.approx(4 * fs / n)
+
+
+def test_velocity_bound_of_a_short_record_is_the_dense_operators_row_sums():
+    # a record shorter than three filter start-ups is bounded from all its impulse
+    # responses at once; second implementation: the dense matrix of the chain
+    # (scipy's sosfiltfilt of numpy's gradient of each unit vector), rows summed
+    fs, n = 1000.0, 200
+    eye = np.eye(n)
+    dense = ss.sosfiltfilt(vs.butter_sos(fs, 20.0), np.gradient(eye, 1 / fs, axis=0), axis=0)
+    angle = np.floor(np.linspace(0.0, 0.3, n) / Q2400) * Q2400
+    est = vs.velocity(angle, fs, cutoff=20.0, counts_per_rev=2400)
+    # same linear map, different arithmetic order: 1e-9 relative
+    np.testing.assert_allclose(est.bound, Q2400 / 2 * np.abs(dense).sum(axis=1), rtol=1e-9)
