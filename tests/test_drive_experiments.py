@@ -321,6 +321,28 @@ def test_max_jump_brackets_the_stall():
     assert none.survived_rad_s is None and none.max_jump_rad_s is None
 
 
+def test_true_velocity_at_stall_is_the_achieved_pulse_rate_not_the_setpoint():
+    # Until it slips, the rotor runs in synchronism with the pulses: its true velocity at
+    # the stall equals the pulse rate the firmware really achieved, alpha N / (t_i - t_{i-N})
+    # over the last N = 50 pulses (an independent estimate from the pulse times alone),
+    # carried from the window's centre t_c to the stall along the ramp (+ a (t_s - t_c)),
+    # which the ATmega's loop overhead keeps ~2 rad/s below the set-point near 60 rad/s.
+    # Tolerance 0.25 rad/s: the 4 us timer makes the achieved rate a staircase of
+    # v^2 * 4 us / alpha = 0.45 rad/s steps at 60 rad/s; about half a step.
+    run = E.max_velocity(None, "motor", noise=False, start_velocity_rad_s=30.0,
+                         end_velocity_rad_s=100.0, ramp_rate_rad_s2=20.0)
+    assert run.stalled
+    ts = run.stall_time
+    pt = run.pulses.times
+    i = np.searchsorted(pt, ts)
+    t_c = 0.5 * (pt[i - 1] + pt[i - 51])
+    pulse_rate = FULL * 50 / (pt[i - 1] - pt[i - 51]) + 20.0 * (ts - t_c)
+    tv = E._true_velocity_at_stall(run)
+    sp = float(run.pulses.command_at(ts))
+    assert tv == pytest.approx(pulse_rate, abs=0.25)
+    assert 1.0 < sp - tv < 4.0
+
+
 # ----------------------------------------------------------------------------- campaign
 def test_reduced_campaign_writes_a_readable_manifest(tmp_path):
     seen = []
@@ -349,4 +371,11 @@ def test_reduced_campaign_writes_a_readable_manifest(tmp_path):
             tmp_path / "camp" / entry["file"]).read_bytes()
     readme = (tmp_path / "camp" / "README.md").read_text()
     assert "max jump" in readme and "torque_constant_nm_per_a" in readme
+    # the stall is recorded both as the set-point and as the rotor's true velocity, which
+    # the firmware's loop overhead keeps ~2 rad/s lower near 60 rad/s (thesis Table 5-1)
+    for info in res.truth.values():
+        sp, tv = info["setpoint_at_stall_rad_s"], info["true_velocity_at_stall_rad_s"]
+        assert 1.0 < sp - tv < 4.0
+        assert "set-point at stall (" in readme and f"{sp:.2f} rad/s" in readme
+        assert "true velocity at stall (" in readme and f"{tv:.2f} rad/s" in readme
     assert res.to_frame().shape[0] == len(res.runs)

@@ -889,8 +889,13 @@ class CampaignResult:
     runs : tuple of dict
         ``{"file", "experiment", "system", "params", "stalled"}`` per run, in manifest order.
     truth : mapping
-        Per system: ``stall_velocity_rad_s`` (commanded velocity when the max_velocity
-        ramp stalled), ``max_jump`` (list of :class:`MaxJump`), ``drive_params``.
+        Per system: ``setpoint_at_stall_rad_s`` (the velocity set-point when the
+        max_velocity ramp stalled) and ``true_velocity_at_stall_rad_s`` (the rotor's
+        true velocity then, what its encoder shows: below the set-point by the firmware's
+        loop overhead and timer resolution, about 2 rad/s near 60 rad/s; see
+        :func:`_true_velocity_at_stall`) [rad/s], ``max_jump`` (list of
+        :class:`MaxJump`), ``drive_params``. ``stall_velocity_rad_s`` is the old name of
+        ``setpoint_at_stall_rad_s``, kept for existing readers.
     elapsed_s : float
         Wall time. [s]
     simulated_s : float
@@ -1101,7 +1106,9 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         if experiment == "max_velocity":
             v_stall = (None if run.stall_time is None
                        else float(run.pulses.command_at(run.stall_time)))
-            truth[system]["stall_velocity_rad_s"] = v_stall
+            truth[system]["setpoint_at_stall_rad_s"] = v_stall
+            truth[system]["true_velocity_at_stall_rad_s"] = _true_velocity_at_stall(run)
+            truth[system]["stall_velocity_rad_s"] = v_stall  # old name of the set-point
             if v_stall is not None and v_stall > 10.0:
                 # the thesis's refinement: start 5 % below the first estimate, ramp slower
                 emit(max_velocity(rig, system, seed=next_seed(system), chopper=chopper,
@@ -1144,6 +1151,28 @@ _THESIS = {
 }
 
 
+def _true_velocity_at_stall(run: SimulatedRun) -> float | None:
+    """The rotor's true velocity at the stall of a ramp, from its true angle. [rad/s]
+
+    Notes
+    -----
+    A quadratic ``theta(t) = c_0 + c_1 (t - t_s) + c_2 (t - t_s)^2`` is fitted by least
+    squares to the true motor angle over ``[t_s - 0.1, t_s - 0.02]`` s, where the rotor
+    still runs in synchronism (the last 20 ms hold the slip that defines the stall
+    ``t_s``), and ``c_1`` is its velocity extrapolated to ``t_s``: the fit averages the
+    ringing at the step rate and follows the ramp. None if there is no stall or less
+    than 0.1 s of record before it.
+    """
+    ts = run.stall_time
+    if ts is None:
+        return None
+    t = np.asarray(run.truth["t"])
+    sel = (t >= ts - 0.1) & (t <= ts - 0.02)
+    if ts < 0.1 or np.count_nonzero(sel) < 3:
+        return None
+    return float(np.polyfit(t[sel] - ts, np.asarray(run.truth["motor_angle"])[sel], 2)[1])
+
+
 def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed) -> str:
     lines = [
         "# Simulated campaign: the thesis programme on the simulated rig",
@@ -1170,11 +1199,15 @@ def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed) -> str:
     lines += ["", "## The truth the identification should recover", ""]
     for system, info in truth.items():
         th = _THESIS[system]
-        sv = info.get("stall_velocity_rad_s")
+        sv = info.get("setpoint_at_stall_rad_s")
+        tv = info.get("true_velocity_at_stall_rad_s")
         lines += [f"### {system}", ""]
-        lines.append(f"- stall velocity of the max_velocity ramp (commanded velocity at the "
-                     f"stall): {'none' if sv is None else f'{sv:.2f} rad/s'} "
-                     f"(thesis: {th['stall']} rad/s)")
+        lines.append(f"- set-point at stall (the max_velocity ramp's velocity set-point when "
+                     f"the rotor stalled): {'none' if sv is None else f'{sv:.2f} rad/s'}")
+        lines.append(f"- true velocity at stall (the rotor's true encoder velocity then, "
+                     f"below the set-point by the firmware's loop overhead and 4 us timer): "
+                     f"{'none' if tv is None else f'{tv:.2f} rad/s'}")
+        lines.append(f"- thesis stall velocity (Tables 5-2/5-3): {th['stall']} rad/s")
         mj = info.get("max_jump") or []
         if mj:
             lines += ["", "| initial velocity [rad/s] | max jump, simulated [rad/s/step] | "
