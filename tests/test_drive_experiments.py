@@ -287,6 +287,32 @@ def test_experiment_errors_name_the_parameter(call, match):
         call()
 
 
+@pytest.mark.parametrize("seed", [-1, 1.5, "3", True])
+def test_seed_must_be_none_or_a_non_negative_integer(seed):
+    with pytest.raises(ParameterError, match=r"seed must be None or an integer >= 0"):
+        E.single_step(None, "motor", seed=seed)
+    with pytest.raises(ParameterError, match=r"seed must be an integer >= 0"):
+        E.campaign(None, "/nonexistent/never", seed=seed)
+
+
+def test_daq_rate_is_capped_by_the_usb6341_aggregate_rate():
+    # domain-facts 4.1: 500 kS/s single channel and multi-channel aggregate, so N AI
+    # channels get <= 500/N kS/s each; the thesis rig has one AI channel (Dev1/ai0)
+    with pytest.raises(ParameterError, match=r"500 kS/s aggregate over 1 AI channel.*= 500000 Hz"):
+        E.single_step(None, "motor", daq_rate_hz=500001.0)
+    two = parse_rig(THESIS_RIG_TOML + """
+[channels.accel_nut_z]
+source = "Dev1/ai1"
+kind = "accelerometer"
+sensitivity_v_per_g = 0.00977
+""")
+    with pytest.raises(ParameterError, match=r"over 2 AI channel.*= 250000 Hz.*per channel"):
+        E.single_step(two, "motor", daq_rate_hz=300e3)
+    # a valid seed of numpy's integer type is accepted
+    run = E.single_step(None, "motor", seed=np.int64(3), duration_s=0.5)
+    assert run.seed == 3
+
+
 def test_rig_without_motor_and_unwritable_toml_value():
     no_motor = parse_rig(THESIS_RIG_TOML.split("[motor]")[0] + "[driver]" + THESIS_RIG_TOML.split(
         "[driver]", 1)[1])

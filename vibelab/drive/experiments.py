@@ -289,6 +289,22 @@ class _Setup:
     progress: Callable | None
 
 
+#: The NI USB-6341's analogue-input rate, single channel and multi-channel aggregate
+#: (X Series User Manual Table 4-5; domain-facts 4.1): N channels get <= 500/N kS/s. [S/s]
+DAQ_AGGREGATE_RATE_HZ = 500e3
+
+
+def _check_seed(seed, allow_none: bool = True) -> None:
+    """A seed is None or an integer >= 0 (what ``numpy.random.default_rng`` takes)."""
+    ok = (seed is None and allow_none) or (
+        isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) and seed >= 0)
+    if not ok:
+        what = "None or an integer >= 0" if allow_none else "an integer >= 0"
+        raise ParameterError(f"seed must be {what}, got {seed!r}",
+                             hint="pass e.g. seed=0" + (", or seed=None for fresh noise"
+                                                        if allow_none else ""))
+
+
 def _setup(rig, system, params, *, seed, noise, chopper, include_truth, sensor, timing,
            progress, drive_overrides) -> _Setup:
     rig = _rig(rig)
@@ -302,10 +318,22 @@ def _setup(rig, system, params, *, seed, noise, chopper, include_truth, sensor, 
                              hint="add the ball screw, or simulate system='motor'")
     DriveParams, _, _ = _physics()
     drive = DriveParams.from_rig(rig, system=system, **dict(drive_overrides or {}))
+    _check_seed(seed)
     fs = params.get("daq_rate_hz")
     fs = rig.daq.rate_hz if fs is None else fs
     if not fs > 0:
         raise ParameterError(f"parameter daq_rate_hz must be > 0, got {fs!r}")
+    # the USB-6341 multiplexes its AI channels into one ADC of 500 kS/s, single channel
+    # and multi-channel aggregate (X Series User Manual Table 4-5, domain-facts 4.1); the
+    # encoders are counters and the set-point is the firmware's, so the AI channels are
+    # the accelerometers
+    n_ai = max(1, sum(1 for c in rig.channels.values() if c.kind == "accelerometer"))
+    fs_max = DAQ_AGGREGATE_RATE_HZ / n_ai
+    if fs > fs_max:
+        raise ParameterError(
+            f"parameter daq_rate_hz = {fs!r} Hz exceeds the NI USB-6341's limit: 500 kS/s "
+            f"aggregate over {n_ai} AI channel(s) = {fs_max:g} Hz per channel",
+            hint=f"use daq_rate_hz <= {fs_max:g}")
     if sensor is None:
         sensor = SensorModel() if noise else SensorModel.exact()
     # exact samples come from an output grid that contains the DAQ grid; jitter needs a
@@ -391,7 +419,8 @@ _KW_DOC = """
     system : {"motor", "drive"}
         The motor alone or the motor with the ball screw.
     seed : int, optional
-        Seed of the sensor noise; the same seed gives identical runs.
+        Seed of the sensor noise (None or an integer >= 0); the same seed gives
+        identical runs.
     noise : bool
         False: no accelerometer noise, no DAQ jitter or random loss (exact sampling).
     chopper : {"averaged", "switching", "ideal"}
@@ -415,7 +444,9 @@ _KW_DOC = """
     Raises
     ------
     ParameterError
-        An unknown parameter (the message lists the valid ones) or a value out of range.
+        An unknown parameter (the message lists the valid ones) or a value out of range,
+        such as a bad ``seed`` or a ``daq_rate_hz`` above the NI USB-6341's 500 kS/s
+        aggregate shared by the rig's AI (accelerometer) channels.
 """
 
 
@@ -1058,6 +1089,7 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
     responses of P (kp 1 to 10) and PD (kp 4, kd 1 to 10) controllers.
     """
     t_wall = time.perf_counter()
+    _check_seed(seed, allow_none=False)
     rig = _rig(rig)
     suffix = suffix if suffix.startswith(".") else "." + suffix
     if suffix not in (".tdms", ".csv"):
