@@ -369,6 +369,16 @@ def test_true_velocity_at_stall_is_the_achieved_pulse_rate_not_the_setpoint():
     assert 1.0 < sp - tv < 4.0
 
 
+def test_runs_toml_header_is_what_the_cli_recognises_as_simulated():
+    # `vibelab simulate campaign` writes into an existing folder only if its runs.toml
+    # starts with the CLI's marker: the exported header must keep satisfying it
+    from vibelab.commands.simulate import _SIMULATED_MANIFEST
+
+    assert E.RUNS_TOML_HEADER.startswith(_SIMULATED_MANIFEST)
+    assert E._manifest([], None).splitlines()[0] == E.RUNS_TOML_HEADER
+    assert "\n" not in E.RUNS_TOML_HEADER and E.RUNS_TOML_HEADER.startswith("# ")
+
+
 # ----------------------------------------------------------------------------- campaign
 def test_reduced_campaign_writes_a_readable_manifest(tmp_path):
     seen = []
@@ -377,6 +387,8 @@ def test_reduced_campaign_writes_a_readable_manifest(tmp_path):
     assert seen[-1] == pytest.approx(1.0) and np.all(np.diff(seen) > 0)
     camp = vio.load_runs(tmp_path / "camp")
     assert len(camp) == len(res.runs)
+    first = (tmp_path / "camp" / "runs.toml").read_text(encoding="utf-8").splitlines()[0]
+    assert first == E.RUNS_TOML_HEADER
     experiments = {r.experiment for r in camp}
     assert experiments == set(E.EXPERIMENTS)  # every experiment of DESIGN.md section 6
     assert {r.system for r in camp} == {"motor", "drive"}

@@ -77,6 +77,8 @@ __all__ = [
     "run_experiment",
     "max_jump",
     "campaign",
+    "RUNS_TOML_HEADER",
+    "DAQ_AGGREGATE_RATE_HZ",
 ]
 
 #: Parameters of every experiment and their defaults (SI, unit in the name).
@@ -1017,8 +1019,14 @@ def _toml_value(v) -> str:
     raise ParameterError(f"cannot write {v!r} to TOML")
 
 
+#: First line of the ``runs.toml`` that :func:`campaign` writes: what tells a simulated
+#: campaign's folder from a recorded one (``vibelab simulate campaign`` checks its start
+#: before it writes into an existing folder).
+RUNS_TOML_HEADER = "# Simulated campaign (vibelab.drive.experiments.campaign); see README.md."
+
+
 def _manifest(entries, rig_file: str | None) -> str:
-    lines = ["# Simulated campaign (vibelab.drive.experiments.campaign); see README.md.", ""]
+    lines = [RUNS_TOML_HEADER, ""]
     if rig_file:
         lines += [f"rig = {_toml_value(rig_file)}", ""]
     for e in entries:
