@@ -239,6 +239,17 @@ def test_step_response_control_updates_land_on_their_sample():
     np.testing.assert_array_equal(u[::20], expected)
 
 
+@pytest.mark.parametrize("hold_s", [0.3, 0.7])
+def test_ppf_tuning_control_switches_land_on_their_sample(hold_s):
+    # the MIPPF sends +u at 0.1 s, -u at 0.1 + h and 0 at 0.1 + 2 h: at 1 kHz samples
+    # 100, 100 + 1000 h, 100 + 2000 h, whatever the float sum rounds to
+    run = E.ppf_tuning(None, "motor", noise=False, hold_s=hold_s)
+    u = run.recording["control_signal"]
+    changes = np.flatnonzero(np.diff(u) != 0) + 1
+    np.testing.assert_array_equal(changes, [100, 100 + round(1000 * hold_s),
+                                            100 + round(2000 * hold_s)])
+
+
 def test_vibration_sweep_plateaus():
     run = E.vibration_sweep(None, "drive", noise=False, start_velocity_rad_s=2.0,
                             end_velocity_rad_s=6.0, velocity_step_rad_s=2.0, dwell_s=0.2)

@@ -676,7 +676,9 @@ def ppf_tuning(rig=None, system="motor", *, seed=None, noise=True, chopper="aver
     pulses, _ = run_ppf(send_t, send_u, cfg, st.alpha, t_end, st.timing)
 
     def control(t):
-        i = np.searchsorted(send_t, t, side="right") - 1
+        # as in step_response: a sample within 1e-6 output periods of a send time sees it
+        # (0.1 + 2 * 0.3 s is 0.7000000000000001 in floats, and was shown at 0.701 s)
+        i = np.searchsorted(send_t, np.asarray(t) + 1e-6 / st.fs_out, side="right") - 1
         return np.where(i >= 0, send_u[np.clip(i, 0, None)], 0.0)
 
     return _open_loop(st, "ppf_tuning", p, pulses, t_end,
