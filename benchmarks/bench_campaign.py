@@ -28,8 +28,8 @@ def main():
     print(f"baseline max_velocity drive run: {sim:.1f} s simulated in {t_mv:.3f} s "
           f"({sim / t_mv:.0f}x real time); campaign / baseline = {res.elapsed_s / t_mv:.1f}")
     for system, info in res.truth.items():
-        sv = info.get("stall_velocity_rad_s")
-        print(f"{system}: stall velocity {sv}")
+        print(f"{system}: stall at set-point {info.get('setpoint_at_stall_rad_s')} rad/s, "
+              f"true velocity {info.get('true_velocity_at_stall_rad_s')} rad/s")
         for m in info.get("max_jump", []):
             print(f"  v0 {m.initial_velocity_rad_s:5.1f}  max jump {m.max_jump_rad_s}  "
                   f"(first stall at {m.stalled_rad_s})")

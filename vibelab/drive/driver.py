@@ -40,7 +40,9 @@ available (domain-facts 3.5); the ideal one is used.
 
 Standstill current reduction: when no pulse has arrived for
 ``standstill_delay_s`` the set-point is multiplied by ``standstill_current_fraction``
-(1.0 = no reduction). Disabled driver (``enabled=False``): all set-points are zero.
+(1.0 = no reduction). Disabled driver (``enabled=False``): the bridge is off (outputs
+high-impedance): a leftover winding current decays through the body diodes against the
+supply, then no current flows and the terminals float at the back EMF.
 
 References
 ----------
