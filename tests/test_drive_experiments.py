@@ -350,7 +350,8 @@ def test_max_jump_brackets_the_stall():
     assert mj.stalled_rad_s is not None and mj.stalled_rad_s - mj.survived_rad_s <= 1.0
     ok = E.max_acceleration(None, "motor", noise=False, target_velocity_rad_s=mj.survived_rad_s)
     bad = E.max_acceleration(None, "motor", noise=False, target_velocity_rad_s=mj.stalled_rad_s)
-    assert not ok.stalled and bad.stalled
+    assert ok.holds_target() and not bad.holds_target()
+    assert bad.stalled
     assert mj.max_jump_rad_s == mj.survived_rad_s
     # an initial velocity far above the pull-out rate of a 24 V supply is not even held
     # (back EMF K_m * 140 = 89 V): there is no jump to find
@@ -428,3 +429,32 @@ def test_reduced_campaign_writes_a_readable_manifest(tmp_path):
         assert "set-point at stall (" in readme and f"{sp:.2f} rad/s" in readme
         assert "true velocity at stall (" in readme and f"{tv:.2f} rad/s" in readme
     assert res.to_frame().shape[0] == len(res.runs)
+
+
+def test_a_jump_that_slips_in_its_transient_but_locks_in_counts_as_survived():
+    # From 24 rad/s to 40 rad/s on the thesis rig: the lag passes two full steps during
+    # the transient (stall_time set), yet the rotor then runs at the target in step with
+    # the pulses, as the thesis's encoder would show. To 50 rad/s it falls out for good.
+    locks = E.max_acceleration(None, "motor", noise=False, initial_velocity_rad_s=24.0,
+                               target_velocity_rad_s=40.0)
+    assert locks.stalled and locks.holds_target()
+    t, w = locks.truth["t"], locks.truth["motor_velocity"]
+    end = t > t[-1] - 0.15
+    # mean velocity at the end: the set-point less the firmware's loop-overhead shortfall
+    # (Table 5-1: about 1 rad/s at 40 rad/s), not zero
+    assert 38.0 < float(np.mean(w[end])) < 40.0
+    lost = E.max_acceleration(None, "motor", noise=False, initial_velocity_rad_s=24.0,
+                              target_velocity_rad_s=50.0)
+    assert lost.stalled and not lost.holds_target()
+
+
+def test_holds_target_counts_steps_over_the_window():
+    t = np.arange(0, 1.0, 1e-3)
+    cmd = 10.0 * t
+    step = 2 * np.pi / 200
+    assert E.holds_target(t, cmd, cmd - 0.5 * step, 0.2, step)  # a steady lag is in step
+    slipped = cmd - np.where(t > 0.9, 4 * step, 0.0)  # one pole pitch lost in the window
+    assert not E.holds_target(t, cmd, slipped, 0.2, step)
+    assert E.holds_target(t, cmd, slipped, 0.05, step)  # the slip is before this window
+    with pytest.raises(ParameterError, match="fewer than two samples"):
+        E.holds_target(t, cmd, cmd, 1e-4, step)

@@ -154,11 +154,25 @@ class SimulatedRun:
     sample_times: np.ndarray
     stall_time: float | None
     seed: int | None = None
+    step_angle_rad: float = 2.0 * np.pi / 200  #: one full step of the rig's motor [rad]
 
     @property
     def stalled(self) -> bool:
-        """Whether the rotor lost synchronism."""
+        """Whether the rotor lost synchronism at some point (lag over two full steps)."""
         return self.stall_time is not None
+
+    def holds_target(self, window_s: float | None = None) -> bool:
+        """Whether the rotor ends the run in synchronism with the pulses (:func:`holds_target`).
+
+        ``window_s`` defaults to half the ``hold_target_s`` of a ``max_acceleration``
+        run (0.1 s otherwise). A jump can lose synchronism in its transient
+        (:attr:`stalled`) and still lock in at the target: the thesis counted that as
+        survived.
+        """
+        if window_s is None:
+            window_s = 0.5 * self.params.get("hold_target_s", 0.2)
+        return holds_target(self.truth["t"], self.truth["commanded_angle"],
+                            self.truth["motor_angle"], window_s, self.step_angle_rad)
 
     def write(self, path) -> Path:
         """Write the recording with :func:`vibelab.io.write` (``.tdms`` or ``.csv``)."""
@@ -398,7 +412,7 @@ def _finish(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, truth
         experiment=experiment, system=st.system, params=MappingProxyType(clean),
         recording=rec, truth=MappingProxyType(truth), pulses=pulses,
         sample_times=t_s, stall_time=None if stall_time is None else float(stall_time),
-        seed=st.seed,
+        seed=st.seed, step_angle_rad=st.drive.step_angle_rad,
     )
 
 
@@ -844,6 +858,37 @@ class MaxJump:
         return self.survived_rad_s - self.initial_velocity_rad_s
 
 
+def holds_target(t, commanded_angle, motor_angle, window_s: float,
+                 step_angle_rad: float) -> bool:
+    """Whether the rotor runs in synchronism with the pulses over the last ``window_s``.
+
+    Parameters
+    ----------
+    t, commanded_angle, motor_angle : array_like
+        Sample times [s], the angle the pulses command [rad] and the rotor's true angle
+        [rad] (a trajectory's or a :class:`SimulatedRun`'s truth).
+    window_s : float
+        Length of the end window judged. [s]
+    step_angle_rad : float
+        One full step. [rad]
+
+    Returns
+    -------
+    bool
+        True when, over the window, the rotor advanced by the commanded advance within
+        one full step. A motor that slips a pole pitch loses four full steps each time,
+        a stalled one all of them. This is what the thesis read off the encoder to call
+        a jump survived (section 4.2.2).
+    """
+    t = np.asarray(t)
+    k = int(np.searchsorted(t, t[-1] - window_s))
+    if k >= t.size - 1:
+        raise ParameterError(f"window_s = {window_s} s holds fewer than two samples")
+    advance_cmd = float(commanded_angle[-1] - commanded_angle[k])
+    advance_rotor = float(motor_angle[-1] - motor_angle[k])
+    return abs(advance_cmd - advance_rotor) < step_angle_rad
+
+
 def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.0, *,
              tolerance_rad_s: float = 0.5, limit_rad_s: float = 150.0,
              chopper: str = "averaged", drive_overrides=None, timing=None,
@@ -865,11 +910,15 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
 
     Notes
     -----
-    The thesis found it "through several trial and error experiments" (section 4.2.2);
-    here each trial is a noise-free :func:`max_acceleration` physics run judged by the
-    simulator's stall criterion (lag over two full steps). Bisection assumes survival
-    is monotone in the target, which the thesis's own 4 rad/s exception (Table 5-2)
-    shows is not always so: the result is the edge of the first stalling region found.
+    The thesis found it "through several trial and error experiments" (section 4.2.2),
+    judging whether the motor went on at the new velocity. Here each trial is a
+    noise-free :func:`max_acceleration` physics run judged the same way
+    (:func:`holds_target`): the rotor must run in synchronism with the pulses over the
+    second half of the target hold. A jump whose transient lag passes two full steps
+    (the simulator's ``stall_time``, lost synchronism) but which then locks in at the
+    target counts as survived, as it would on the bench. Bisection assumes survival is
+    monotone in the target, which the thesis's own 4 rad/s exception (Table 5-2) shows
+    is not always so: the result is the edge of the first failing region found.
     """
     p = _check_params("max_acceleration",
                       {**params, "initial_velocity_rad_s": initial_velocity_rad_s})
@@ -887,7 +936,8 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
         runs += 1
         pulses, _ = _jump_program(st, {**p, "target_velocity_rad_s": v1})
         traj = _simulate(st, pulses, pulses.t_end, progress=None)
-        return traj.stall_time is None
+        return holds_target(traj.t, traj.commanded_angle, traj.motor_angle,
+                            0.5 * p["hold_target_s"], st.drive.step_angle_rad)
 
     if v0 > 0 and not survives(v0):  # the approach and hold alone already stall
         return MaxJump(v0, None, v0, runs)
