@@ -592,6 +592,24 @@ def _crossing(x0, y0, x1, y1, level):
     return x0 if y1 == y0 else x0 + (level - y0) * (x1 - x0) / (y1 - y0)
 
 
+def _check_band_params(threshold_db, baseline_fraction=0.5, baseline_percentile=25.0,
+                       baseline_level=None) -> None:
+    """Validate the avoid-band parameters shared by the run-up and sweep analyses."""
+    if not (isinstance(threshold_db, int | float) and math.isfinite(threshold_db)
+            and threshold_db > 0):
+        raise ParameterError(f"threshold_db must be a positive number, got {threshold_db!r}",
+                             hint="e.g. 6 dB: twice the baseline amplitude")
+    if not 0 < baseline_fraction <= 1:
+        raise ParameterError(f"baseline_fraction must be in (0, 1], got {baseline_fraction!r}")
+    if not 0 <= baseline_percentile <= 100:
+        raise ParameterError(
+            f"baseline_percentile must be in [0, 100], got {baseline_percentile!r}")
+    if baseline_level is not None and not (math.isfinite(baseline_level)
+                                           and baseline_level > 0):
+        raise ParameterError(f"baseline_level must be positive, got {baseline_level!r}",
+                             hint="give the RMS level of a quiet run in the signal's unit")
+
+
 def runup_resonances(
     x,
     angle,
@@ -681,18 +699,7 @@ def runup_resonances(
     resonance is its level maximum, refined by a parabola through the three points
     around it.
     """
-    if not (math.isfinite(threshold_db) and threshold_db > 0):
-        raise ParameterError(f"threshold_db must be a positive number, got {threshold_db!r}",
-                             hint="e.g. 6 dB: twice the baseline amplitude")
-    if not 0 < baseline_fraction <= 1:
-        raise ParameterError(f"baseline_fraction must be in (0, 1], got {baseline_fraction!r}")
-    if not 0 <= baseline_percentile <= 100:
-        raise ParameterError(
-            f"baseline_percentile must be in [0, 100], got {baseline_percentile!r}")
-    if baseline_level is not None and not (math.isfinite(baseline_level)
-                                           and baseline_level > 0):
-        raise ParameterError(f"baseline_level must be positive, got {baseline_level!r}",
-                             hint="give the RMS level of a quiet run in the signal's unit")
+    _check_band_params(threshold_db, baseline_fraction, baseline_percentile, baseline_level)
     res = sp.order_analysis(x, angle, fs, orders=orders, revs_per_block=revs_per_block,
                             overlap=overlap, min_speed=min_speed, unit=unit)
     floors = _order_noise_floor(res.order_spectra,
@@ -949,9 +956,7 @@ def sweep_resonances(
     -------
     RunupResult
     """
-    if not (math.isfinite(threshold_db) and threshold_db > 0):
-        raise ParameterError(f"threshold_db must be a positive number, got {threshold_db!r}",
-                             hint="e.g. 6 dB: twice the baseline amplitude")
+    _check_band_params(threshold_db, baseline_fraction, baseline_percentile, baseline_level)
     xv = np.asarray(x, dtype=np.float64)
     th = np.asarray(angle, dtype=np.float64)
     if xv.shape != th.shape or xv.shape != np.shape(command_velocity):
@@ -1089,10 +1094,7 @@ def analyse_run(
     """
     # Checked here, before the run-up step turns data problems into a note: a bad
     # threshold is the caller's mistake, not a property of the run.
-    if not (isinstance(threshold_db, int | float) and math.isfinite(threshold_db)
-            and threshold_db > 0):
-        raise ParameterError(f"threshold_db must be a positive number, got {threshold_db!r}",
-                             hint="the level over the baseline that defines a band, e.g. 6 dB")
+    _check_band_params(threshold_db)
     predicted = None
     if rig is not None:
         if rig.screw is not None:
