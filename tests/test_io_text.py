@@ -533,17 +533,17 @@ _CSV_VARIANTS = {
 def test_csv_fast_reader_matches_the_cell_by_cell_reader(tmp_path, name, monkeypatch):
     """pandas' C parser (regular all-number files) against the cell-by-cell reader (the
     second implementation, also the one used for ragged or worded files): same bits."""
-    from vibelab.io import csv as vcsv
+    from vibelab.io import text as vtext
 
     path = tmp_path / f"{name}.csv"
     path.write_text(_CSV_VARIANTS[name])
     used = []
-    real = vcsv._fast_numbers
-    monkeypatch.setattr(vcsv, "_fast_numbers",
+    real = vtext._fast_numbers
+    monkeypatch.setattr(vtext, "_fast_numbers",
                         lambda *a: used.append(real(*a) is not None) or real(*a))
     fast = io.read(path)
     assert used == [True]  # every variant here is regular: the fast path read it
-    monkeypatch.setattr(vcsv, "_fast_numbers", lambda *a: None)
+    monkeypatch.setattr(vtext, "_fast_numbers", lambda *a: None)
     slow = io.read(path)
     assert fast.data.tobytes() == slow.data.tobytes()  # same bits, NaN and -0.0 included
     assert (fast.fs, fast.t0, fast.channels, fast.units) == (

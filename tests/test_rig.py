@@ -260,23 +260,25 @@ def test_runs_missing_manifest(tmp_path):
         load_runs(tmp_path)
 
 
-def test_apply_in_place_scales_the_readers_array_without_a_copy():
+def test_apply_returns_a_new_read_only_recording_and_leaves_the_input_alone():
     rig = parse_rig(DESIGN_RIG)
     raw = np.asfortranarray(np.full((4, 2), 600.0))
     rec = Recording(raw, fs=1.0, channels=["Dev1/ctr0", "x"], units=["", "V"])
-    out = rig.apply(rec, in_place=True)
-    assert np.shares_memory(out.data, raw)
+    out = rig.apply(rec)
     np.testing.assert_allclose(out["motor_angle"], np.pi / 2)  # 600 of 2400 counts
     np.testing.assert_array_equal(out["x"], 600.0)
-    # Without in_place (the default) the input is left alone.
-    raw2 = np.full((4, 2), 600.0)
-    out2 = rig.apply(Recording(raw2, fs=1.0, channels=["Dev1/ctr0", "x"], units=["", "V"]))
-    assert not np.shares_memory(out2.data, raw2) and raw2[0, 0] == 600.0
-    # A view of part of a larger buffer is never scaled in place.
-    big = np.full((8, 2), 600.0)
-    out3 = rig.apply(Recording(big[:4], fs=1.0, channels=["Dev1/ctr0", "x"], units=["", "V"]),
-                     in_place=True)
-    assert big[0, 0] == 600.0 and out3["motor_angle"][0] == pytest.approx(np.pi / 2)
+    # the input and its array are left as they were
+    assert not np.shares_memory(out.data, raw) and raw[0, 0] == 600.0
+    assert rec.channels == ("Dev1/ctr0", "x") and rec["Dev1/ctr0"][0] == 600.0
+    # the new array is read-only itself: neither it nor its view can be written
+    with pytest.raises(ValueError, match="read-only"):
+        out.data[0, 0] = 1.0
+    with pytest.raises(ValueError, match="WRITEABLE"):
+        out.data.flags.writeable = True
+    # nothing to scale (no channel mapped): the read-only data is shared, not copied
+    plain = Recording(raw, fs=1.0, channels=["a", "b"], units=["", "V"])
+    same = rig.apply(plain)
+    assert np.shares_memory(same.data, plain.data) and same.history[-1].startswith("rig(")
 
 
 # ----------------------------------------------------------------------------- writing

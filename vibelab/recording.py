@@ -59,6 +59,17 @@ def _freeze_meta(meta) -> Mapping:
     return MappingProxyType(dict(meta or {}))
 
 
+def _freeze(data: np.ndarray) -> np.ndarray:
+    """Make an array made for a new Recording read-only, down to the array that owns its
+    memory (fancy indexing returns a view of a new array), so that no view of it can be
+    made writable again."""
+    a = data
+    while isinstance(a, np.ndarray):
+        a.flags.writeable = False
+        a = a.base
+    return data
+
+
 @dataclass(frozen=True, eq=False, repr=False)
 class Recording:
     """Uniformly sampled channels on one clock.
@@ -66,8 +77,11 @@ class Recording:
     Parameters
     ----------
     data : array_like, shape (n_samples, n_channels) or (n_samples,)
-        Samples in SI units. Stored as a read-only float64 array; a float64,
-        C-ordered input is wrapped without a copy (so keep long recordings cheap).
+        Samples in SI units. Stored as a read-only float64 array; a float64 input
+        is wrapped without a copy (so keep long recordings cheap): a read-only view
+        of it, so the caller's own array stays as writable as it was. Arrays that
+        vibelab makes for a Recording (the readers', the methods') are read-only
+        themselves, so nothing writes into their samples after they are made.
     fs : float
         Sample rate. [Hz]
     channels : sequence of str
@@ -100,7 +114,11 @@ class Recording:
     history: tuple[str, ...] = ()
 
     def __post_init__(self):
-        data = np.asarray(self.data, dtype=np.float64)
+        source = self.data
+        data = np.asarray(source, dtype=np.float64)
+        if isinstance(source, list | tuple) or (
+                isinstance(source, np.ndarray) and not np.may_share_memory(data, source)):
+            _freeze(data)  # a copy made here (another dtype, a list): this Recording's alone
         if data.ndim == 1:
             data = data[:, np.newaxis]
         if data.ndim != 2:
@@ -230,7 +248,7 @@ class Recording:
         if not names:
             raise ParameterError("select needs at least one channel name")
         cols = [self.index(n) for n in names]
-        data = self.data[:, cols]
+        data = _freeze(self.data[:, cols])  # a new array (fancy indexing)
         return self.replace(
             f"select({names})",
             data=data,
@@ -281,6 +299,7 @@ class Recording:
                                 correct_cutoff=correct_cutoff, overwrite_x=True)
             if out is not col:  # one causal pass returns a new column
                 col[:] = out
+        _freeze(data)
         return self.replace(
             f"filter({names}, cutoff={cutoff!r} Hz, btype={btype}, order={order}, "
             f"zero_phase={zero_phase}, correct_cutoff={correct_cutoff})",
@@ -333,6 +352,7 @@ class Recording:
                 path=self.meta.get("source"),
                 hint="select the channels first, e.g. rec.select(['motor_angle'])",
             )
+        _freeze(data)
         changed = ", ".join(
             f"{name} [{self.units[self.index(name)]}] -> {new_names[self.index(name)]} "
             f"[{new_units[self.index(name)]}]" for name in names)

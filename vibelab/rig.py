@@ -60,6 +60,7 @@ __all__ = [
     "ScrewSpec",
     "DaqSpec",
     "ChannelSpec",
+    "ChannelMapping",
     "Rig",
     "RunSpec",
     "Campaign",
@@ -262,6 +263,22 @@ class ChannelSpec:
 
 
 @dataclass(frozen=True)
+class ChannelMapping:
+    """How :meth:`Rig.apply` renames and converts a file's channels (see :meth:`Rig.mapping`).
+
+    ``channels``, ``units`` and ``factors`` are per file channel, in the file's order:
+    the SI value is ``value * factor``. ``meta`` is merged into the recording's
+    (``rig``, ``channel_sources``) and ``step`` is its ``history`` entry.
+    """
+
+    channels: tuple[str, ...]  #: names after mapping (canonical where mapped)
+    units: tuple[str, ...]  #: SI units after mapping
+    factors: tuple[float, ...]  #: multipliers to SI, 1.0 for unmapped channels
+    meta: Mapping  #: ``{"rig": ..., "channel_sources": {...}}``
+    step: str  #: the history entry
+
+
+@dataclass(frozen=True)
 class Rig:
     """The apparatus: motor, driver, screw, DAQ and the channel map of one bench."""
 
@@ -302,34 +319,48 @@ class Rig:
         hits = [spec for spec in self.channels.values() if spec.source.strip() in trimmed]
         return hits[0] if len(hits) == 1 else None
 
-    def apply(self, rec: Recording, *, in_place: bool = False) -> Recording:
-        """Rename and convert the channels of a Recording read from a file.
+    def mapping(self, channels, units, meta=None) -> ChannelMapping:
+        """What :meth:`apply` does to channels read from a file, without touching data.
 
-        The Recording's channel names are the file's; ``rec.meta["group"]`` and
-        ``rec.meta["channel_properties"][name]["NI_ChannelName"]`` are used for
-        matching. Unmapped channels keep their names and values.
+        Parameters
+        ----------
+        channels : sequence of str
+            The channel names as the file gives them.
+        units : sequence of str
+            Their SI-normalised units as the reader found them ("" if none), one per
+            channel.
+        meta : mapping, optional
+            The recording's ``meta``: ``meta["group"]`` and
+            ``meta["channel_properties"][name]["NI_ChannelName"]`` are used for
+            matching, ``meta["channel_sources"]`` is carried over.
 
-        ``in_place=True`` is for readers that have just made ``rec`` and hold no other
-        reference to its array: the conversion then scales that array itself (when it
-        is the whole, writable base of ``rec.data``), so reading with a rig costs no
-        second copy of the data. ``rec`` must not be used afterwards.
+        Returns
+        -------
+        ChannelMapping
+            New names, SI units and per-channel factors (``si = value * factor``).
+
+        Raises
+        ------
+        ConfigError
+            If a mapped name would clash with an unmapped file channel.
         """
-        group = rec.meta.get("group")
-        props = rec.meta.get("channel_properties", {}) or {}
-        sources = dict(rec.meta.get("channel_sources", {}) or {})
-        factors, names, units, notes = [], [], [], []
-        for name, unit in zip(rec.channels, rec.units, strict=True):
+        meta = meta or {}
+        group = meta.get("group")
+        props = meta.get("channel_properties", {}) or {}
+        sources = dict(meta.get("channel_sources", {}) or {})
+        factors, names, new_units, notes = [], [], [], []
+        for name, unit in zip(channels, units, strict=True):
             ni_name = (props.get(name) or {}).get("NI_ChannelName")
             spec = self.match(name, group, ni_name)
             if spec is None:
                 factors.append(1.0)
                 names.append(name)
-                units.append(unit)
+                new_units.append(unit)
                 continue
             factor, si_unit, how = spec.scale(unit)
             factors.append(factor)
             names.append(spec.name)
-            units.append(si_unit)
+            new_units.append(si_unit)
             sources[spec.name] = sources.pop(name, name)
             notes.append(f"{name}->{spec.name} ({how})")
         dup = sorted({n for n in names if names.count(n) > 1})
@@ -339,26 +370,41 @@ class Rig:
                 path=self.path,
                 hint="a rig channel's name clashes with an unmapped file channel; rename one",
             )
-        base = rec.data.base
-        if (in_place and isinstance(base, np.ndarray) and base.flags.writeable
-                and base.dtype == np.float64 and base.shape == rec.data.shape):
-            data = base
-            for j, factor in enumerate(factors):
-                if factor != 1.0:
-                    data[:, j] *= factor
+        return ChannelMapping(
+            channels=tuple(names), units=tuple(new_units), factors=tuple(factors),
+            meta={"rig": self.path or self.name, "channel_sources": sources},
+            step=f"rig({self.name}: {'; '.join(notes) or 'no channel mapped'})",
+        )
+
+    def apply(self, rec: Recording) -> Recording:
+        """Rename and convert the channels of a Recording read from a file.
+
+        Parameters
+        ----------
+        rec : Recording
+            Channels with the file's names; matched as :meth:`mapping` says.
+            Unmapped channels keep their names and values.
+
+        Returns
+        -------
+        Recording
+            A new, read-only Recording; ``rec`` is left as it is. When no channel
+            is scaled its (read-only) data is shared, else the result has one new
+            array. :func:`vibelab.io.read` with a rig converts the reader's own
+            buffer before the Recording is made, so reading costs no second copy.
+        """
+        m = self.mapping(rec.channels, rec.units, rec.meta)
+        if all(f == 1.0 for f in m.factors):
+            data = rec.data  # read-only: sharing it is safe, and costs nothing
         else:
             # One output array, filled column by column: peak memory is input + output,
             # column-major like the readers' arrays, so each column is contiguous.
             data = np.empty(rec.data.shape, dtype=np.float64, order="F")
-            for j, factor in enumerate(factors):
+            for j, factor in enumerate(m.factors):
                 np.multiply(rec.data[:, j], factor, out=data[:, j])
-        return rec.replace(
-            f"rig({self.name}: {'; '.join(notes) or 'no channel mapped'})",
-            data=data,
-            channels=tuple(names),
-            units=tuple(units),
-            meta={"rig": self.path or self.name, "channel_sources": sources},
-        )
+            data.flags.writeable = False
+        return rec.replace(m.step, data=data, channels=m.channels, units=m.units,
+                           meta=m.meta)
 
     def missing_channels_error(self, wanted, available, path=None) -> ChannelError:
         """The error for canonical channels that the file does not hold."""

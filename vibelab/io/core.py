@@ -25,8 +25,9 @@ from ..errors import FileFormatError, ParameterError, TimebaseError
 from ..recording import Recording
 from ..rig import Rig
 from ..units import TIME_UNITS, normalize_unit
-from . import csv as _text
 from . import tdms as _tdms
+from . import text as _text
+from ._clock import clock_rate, find_clock, group_pool, select_names
 from ._common import (
     FS_MAX_HZ,
     FS_MIN_HZ,
@@ -46,6 +47,17 @@ __all__ = ["read", "read_all", "iter_chunks", "write", "describe", "file_format"
 # ============================================================================ format
 def file_format(path) -> str:
     """``"tdms"``, ``"lvm"`` or ``"csv"`` for a file, by its first bytes then its suffix.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file.
+
+    Returns
+    -------
+    str
+        ``"tdms"`` (``TDSm`` or ``TDSh`` first, or a ``.tdms`` suffix), ``"lvm"``
+        (``LabVIEW Measurement`` first, or ``.lvm``), else ``"csv"``.
 
     Raises
     ------
@@ -219,15 +231,11 @@ def _as_list(channels):
 
 
 # ============================================================================ reading
-def _read_clock(path, fmt, clock, arrays, info, names, fs, start=0, stop=None):
-    """A text clock as a Recording (TDMS clocks are read by :func:`_read_tdms`)."""
-    rate = _tdms._clock_rate(clock, fs, path)
-    rec = _text.text_recording(path, clock, arrays[clock.key], names, rate, info,
-                               fs_given=fs is not None)
-    if start or stop is not None:
-        rec = rec.replace(f"samples[{start}:{stop}]",
-                          data=rec.data[start:stop], t0=rec.t0 + start / rec.fs)
-    return rec
+def _read_clock(path, clock, arrays, info, names, fs, rig=None):
+    """A text clock as a Recording (TDMS clocks are read by :mod:`vibelab.io.tdms`)."""
+    return _text.text_recording(path, clock, arrays[clock.key], names,
+                                clock_rate(clock, fs, path), info,
+                                fs_given=fs is not None, rig=rig)
 
 
 def _chooser(path, rig, group, channels):
@@ -239,13 +247,13 @@ def _chooser(path, rig, group, channels):
         if rig is not None and names is None:
             _warn_if_rig_matches_nothing(rig, clocks, path)
         if group is not None:
-            pool = _tdms.group_pool(clocks, group)
+            pool = group_pool(clocks, group)
             if not pool:
-                _tdms._find_clock(clocks, group, None, path)  # raises, listing the groups
+                find_clock(clocks, group, None, path)  # raises, listing the groups
         if rig is not None and names is not None:
             return _resolve(rig, [c for c in pool if c.channels], names, path)
-        clock = _tdms._find_clock(clocks, group, names, path)
-        return clock, _tdms._select_names(clock, names, path)
+        clock = find_clock(clocks, group, names, path)
+        return clock, select_names(clock, names, path)
 
     return choose
 
@@ -299,41 +307,59 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
     time_unit = _check_time_unit(time_unit)
     rig = _rig(rig)
     choose = _chooser(path, rig, group, channels)
+    # The rig converts the reader's own buffer before the Recording is made: no copy.
     if _format_for(path, time_unit) == "tdms":
-        rec = _tdms.read_tdms(path, fs=fs, chooser=choose)
-    else:
-        clocks, arrays, info = _text.text_clocks(path, time_unit, fs_given=fs is not None)
-        clock, names = choose(clocks)
-        rec = _read_clock(path, "text", clock, arrays, info, names, fs)
-    # The reader's array is ours alone: scale it in place rather than copy it.
-    return rig.apply(rec, in_place=True) if rig is not None else rec
+        return _tdms.read_tdms(path, fs=fs, chooser=choose, rig=rig)
+    clocks, arrays, info = _text.text_clocks(path, time_unit, fs_given=fs is not None)
+    clock, names = choose(clocks)
+    return _read_clock(path, clock, arrays, info, names, fs, rig)
 
 
 def read_all(path, rig=None, *, fs=None, time_unit=None) -> dict[str, Recording]:
     """Every clock of a file, as ``{key: Recording}`` (TDMS: keyed by group name).
 
-    A group holding several clocks gives keys ``"<group> (<fs> Hz)"``. ``fs`` [Hz] is
-    the rate of clocks without a usable time base, and of the file's only clock when it
-    has one (overriding it, as in :func:`read`); with several timed clocks those keep
-    the file's rates. A clock without a time base and no ``fs`` raises
-    :class:`~vibelab.errors.TimebaseError` naming it. ``time_unit`` as for :func:`read`.
+    A group holding several clocks gives keys ``"<group> (<fs> Hz)"``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (format by content, then suffix).
+    rig : str, os.PathLike or Rig, optional
+        As for :func:`read`: every clock's channels get canonical names and SI values.
+    fs : float, optional
+        Sample rate [Hz] of the clocks without a usable time base, and of the file's
+        only clock when it has one (overriding it, as in :func:`read`); with several
+        timed clocks those keep the file's rates.
+    time_unit : {"s", "ms", "us", "ns"}, optional
+        As for :func:`read`.
+
+    Returns
+    -------
+    dict of str to Recording
+        ``{clock key: Recording}`` (TDMS: keyed by group name), read-only.
+
+    Raises
+    ------
+    TimebaseError
+        A clock without a time base and no ``fs`` (the message names it).
+    FileFormatError
+        The file cannot be read, or holds no numeric channel with samples.
     """
     fs = _check_fs(fs)
     time_unit = _check_time_unit(time_unit)
     rig = _rig(rig)
     if _format_for(path, time_unit) == "tdms":
-        out = _tdms.read_tdms_all(path, fs=fs)
+        out = _tdms.read_tdms_all(path, fs=fs, rig=rig)
     else:
         clocks, arrays, info = _text.text_clocks(path, time_unit, fs_given=fs is not None)
         out = {}
         for clock in clocks:
             if clock.channels:
                 rate_fs = fs if fs_applies(clock, clocks, fs) else None
-                out[clock.key] = _read_clock(path, "text", clock, arrays, info,
-                                             list(clock.channels), rate_fs)
+                out[clock.key] = _read_clock(path, clock, arrays, info,
+                                             list(clock.channels), rate_fs, rig)
     if rig is not None:
         _warn_if_rig_matches_nothing(rig, _clocks_of(out.values()), path)
-        out = {k: rig.apply(rec, in_place=True) for k, rec in out.items()}
     if not out:
         raise FileFormatError("the file holds no numeric channel with samples", path=path,
                               hint="see `vibelab info` for what it contains")
@@ -365,9 +391,8 @@ def iter_chunks(path, channels=None, chunk_samples: int = 1 << 20, *, rig=None,
     rig = _rig(rig)
     step = int(chunk_samples)
     if _format_for(path, time_unit) == "tdms":
-        for rec in _tdms.iter_tdms(path, chunk_samples=step, fs=fs,
-                                   chooser=_chooser(path, rig, group, channels)):
-            yield rig.apply(rec) if rig is not None else rec
+        yield from _tdms.iter_tdms(path, chunk_samples=step, fs=fs, rig=rig,
+                                   chooser=_chooser(path, rig, group, channels))
         return
     rec = read(path, rig=rig, group=group, channels=channels, fs=fs, time_unit=time_unit)
     for a in range(0, rec.n_samples, step):
@@ -384,7 +409,7 @@ def write(rec: Recording, path, *, format: str | None = None) -> Path:
     come back as lists). The file is written to a temporary file in the same folder
     and renamed over ``path`` only when complete; the file ``rec`` was read from is
     never overwritten. See :func:`vibelab.io.tdms.write_tdms` and
-    :func:`vibelab.io.csv.write_csv` for the layouts.
+    :func:`vibelab.io.text.write_csv` for the layouts.
 
     Parameters
     ----------

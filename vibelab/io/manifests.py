@@ -88,16 +88,20 @@ class _Section:
     def _where(self, key):
         return f"[{self.section}] {key}"
 
+    def _absent(self, key, required, default, example):
+        """``default`` for a key the table does not have; a required one is an error."""
+        if required:
+            raise ConfigError(
+                f"{self._where(key)} is missing",
+                path=self.path,
+                hint=f"add `{key} = {example}` to [{self.section}]",
+            )
+        return default
+
     def number(self, key, *, required=False, default=None, positive=True, minimum=None,
                maximum=None, integer=False):
         if key not in self.table:
-            if required:
-                raise ConfigError(
-                    f"{self._where(key)} is missing",
-                    path=self.path,
-                    hint=f"add `{key} = <value>` to [{self.section}]",
-                )
-            return default
+            return self._absent(key, required, default, "<value>")
         value = self.table[key]
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise ConfigError(
@@ -126,13 +130,7 @@ class _Section:
 
     def string(self, key, *, required=False, default=None, choices=None):
         if key not in self.table:
-            if required:
-                raise ConfigError(
-                    f"{self._where(key)} is missing",
-                    path=self.path,
-                    hint=f'add `{key} = "..."` to [{self.section}]',
-                )
-            return default
+            return self._absent(key, required, default, '"..."')
         value = self.table[key]
         if not isinstance(value, str):
             raise ConfigError(
@@ -297,7 +295,26 @@ def _parse_channel(path, name, table) -> ChannelSpec:
 
 
 def parse_rig(text: str, path: str | os.PathLike | None = None) -> Rig:
-    """Parse the text of a ``rig.toml`` (see :func:`load_rig`)."""
+    """Parse the text of a ``rig.toml`` (see :func:`load_rig`).
+
+    Parameters
+    ----------
+    text : str
+        The TOML text.
+    path : str or os.PathLike, optional
+        Where the text came from: named in errors and kept as :attr:`Rig.path`.
+
+    Returns
+    -------
+    Rig
+        Every value in SI.
+
+    Raises
+    ------
+    ConfigError
+        Not TOML, an unknown section or key, a value out of range, a source mapped
+        twice (the message names the key and the fix).
+    """
     where = None if path is None else os.fspath(path)
     try:
         doc = tomllib.loads(text)
@@ -353,6 +370,15 @@ def _read_toml_text(p: Path, what: str) -> str:
 def load_rig(path: str | os.PathLike | Rig) -> Rig:
     """Read a ``rig.toml`` (README, *File contracts*); a :class:`Rig` passes through.
 
+    Parameters
+    ----------
+    path : str, os.PathLike or Rig
+        The ``rig.toml`` file (UTF-8 TOML), or a rig already made.
+
+    Returns
+    -------
+    Rig
+
     Raises
     ------
     ConfigError
@@ -378,7 +404,26 @@ def load_rig(path: str | os.PathLike | Rig) -> Rig:
 
 
 def parse_runs(text: str, path: str | os.PathLike | None = None) -> Campaign:
-    """Parse the text of a ``runs.toml`` (see :func:`load_runs`)."""
+    """Parse the text of a ``runs.toml`` (see :func:`load_runs`).
+
+    Parameters
+    ----------
+    text : str
+        The TOML text.
+    path : str or os.PathLike, optional
+        Where the text came from: named in errors; run files and ``rig`` are
+        resolved against its folder (the current folder without it).
+
+    Returns
+    -------
+    Campaign
+
+    Raises
+    ------
+    ConfigError
+        Not TOML, no ``[[runs]]``, a run without ``file``/``experiment``/``system``,
+        an unknown experiment or system, a file listed twice.
+    """
     where = None if path is None else os.fspath(path)
     base = Path(where).parent if where else Path(".")
     try:
@@ -446,6 +491,20 @@ def load_runs(path: str | os.PathLike) -> Campaign:
     A folder is taken to hold a ``runs.toml``. Files are resolved against the
     manifest's folder but not opened: a missing file is one failed run for the
     pipeline, not a bad manifest.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``runs.toml`` file, or the folder that holds it.
+
+    Returns
+    -------
+    Campaign
+
+    Raises
+    ------
+    ConfigError
+        The manifest is missing, not UTF-8, or not valid (see :func:`parse_runs`).
     """
     p = Path(path)
     if p.is_dir():
@@ -541,6 +600,17 @@ def thesis_rig() -> Rig:
 def toml_value(v) -> str:
     """A Python value as a TOML value: bool, int, finite float, str, list/tuple, mapping.
 
+    Parameters
+    ----------
+    v : bool, int, float, str, list, tuple or mapping
+        The value; lists and mappings of these, nested (a mapping becomes an inline
+        table).
+
+    Returns
+    -------
+    str
+        TOML text that :mod:`tomllib` reads back as ``v`` (tuples as lists).
+
     Raises
     ------
     ParameterError
@@ -568,7 +638,17 @@ def toml_value(v) -> str:
 
 
 def toml_key(k) -> str:
-    """A TOML key: bare when it can be, quoted otherwise."""
+    """A TOML key: bare when it can be, quoted otherwise.
+
+    Parameters
+    ----------
+    k : object
+        The key; written as ``str(k)``.
+
+    Returns
+    -------
+    str
+    """
     k = str(k)
     return k if re.fullmatch(r"[A-Za-z0-9_-]+", k) else toml_value(k)
 
@@ -609,6 +689,15 @@ def rig_toml_text(rig: Rig) -> str | None:
 
     The file's own text when the rig was loaded from one (comments and all), the
     built-in :data:`THESIS_RIG_TOML` for :func:`thesis_rig`, None for a rig built in code.
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig.
+
+    Returns
+    -------
+    str or None
     """
     if rig.path is not None:
         return Path(rig.path).read_text(encoding="utf-8")

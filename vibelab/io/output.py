@@ -183,9 +183,7 @@ def write_text(path, text: str, *, protect: Iterable = ()) -> Path:
     protect : iterable of str or os.PathLike, optional
         Inputs that must not be replaced.
     """
-    with atomic_output(path, "w", protect=protect) as fh:
-        fh.write(text)
-    return Path(path)
+    return write_bytes(path, text.encode("utf-8"), protect=protect)
 
 
 def write_bytes(path, data: bytes, *, protect: Iterable = ()) -> Path:

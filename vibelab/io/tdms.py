@@ -69,7 +69,7 @@ import struct
 import sys
 import threading
 import warnings
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass
 from fractions import Fraction
@@ -77,30 +77,26 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ChannelError, FileFormatError, TimebaseError, VibelabError
+from ..errors import FileFormatError, TimebaseError, VibelabError
 from ..recording import Recording
 from ..timing import check_timing
-from ..units import normalize_unit
+from ._clock import clock_meta, clock_rate, default_chooser, new_recording
 from ._common import (
     READER_KEYS,
     ClockInfo,
     FileFormatWarning,
-    TimingWarning,
     atomic_output,
     check_target,
     datetime64_to_ns,
     fs_applies,
     is_scalar_property,
     iso_to_ns,
-    near_hint,
     ns_to_iso,
     ns_to_tdms_timestamp,
-    physical_rate,
     plain,
     rates_agree,
     tdms_timestamp_to_ns,
     to_json,
-    trimmed_match,
 )
 
 __all__ = [
@@ -256,55 +252,48 @@ def _metadata_problem(meta: bytes, e: str) -> str | None:
     n = len(meta)
     at = 0
 
-    def short(what, count, each):
-        return (f"{what} declares {count} x {each} bytes but {n - at} are left in the "
-                "metadata (a damaged length field)")
+    def word() -> int:
+        """The next uint32 (``struct.error`` past the end)."""
+        nonlocal at
+        (value,) = u32(meta, at)
+        at += 4
+        return value
+
+    def take(what, count, each) -> str | None:
+        """Step over ``count`` items of ``each`` bytes, or say that fewer are left."""
+        nonlocal at
+        if count * each > n - at:
+            return (f"{what} declares {count} x {each} bytes but {n - at} are left in "
+                    "the metadata (a damaged length field)")
+        at += count * each
+        return None
 
     try:
-        (objects,) = u32(meta, 0)
-        at = 4
-        for _ in range(objects):
-            (length,) = u32(meta, at)
-            at += 4
-            if length > n - at:
-                return short("an object path", length, 1)
-            at += length
-            (index,) = u32(meta, at)
-            at += 4
+        for _ in range(word()):  # objects
+            bad = take("an object path", word(), 1)
+            if bad:
+                return bad
+            index = word()
             if index == 0xFFFFFFFF or index == 0:
                 pass
             elif index == 0x1269 or index == 0x126A:
                 at += 16  # data type, dimension, values <Q
-                (scalers,) = u32(meta, at)
-                at += 4
-                each = 20 if index == 0x1269 else 17
-                if scalers * each > n - at:
-                    return short("a DAQmx scaler list", scalers, each)
-                at += scalers * each
-                (widths,) = u32(meta, at)
-                at += 4
-                if widths * 4 > n - at:
-                    return short("a DAQmx raw data width list", widths, 4)
-                at += widths * 4
+                bad = (take("a DAQmx scaler list", word(), 20 if index == 0x1269 else 17)
+                       or take("a DAQmx raw data width list", word(), 4))
+                if bad:
+                    return bad
             else:  # the index's length counts itself; nptdms reads its fields, as here
-                (kind,) = u32(meta, at)
-                at += 16 + (8 if kind == _TYPE_STRING else 0)  # type, dim, values [, bytes]
-            (props,) = u32(meta, at)
-            at += 4
-            for _ in range(props):
-                (length,) = u32(meta, at)
-                at += 4
-                if length > n - at:
-                    return short("a property name", length, 1)
-                at += length
-                (kind,) = u32(meta, at)
-                at += 4
+                kind = word()
+                at += 12 + (8 if kind == _TYPE_STRING else 0)  # dim, values [, bytes]
+            for _ in range(word()):  # properties
+                bad = take("a property name", word(), 1)
+                if bad:
+                    return bad
+                kind = word()
                 if kind == _TYPE_STRING:
-                    (length,) = u32(meta, at)
-                    at += 4
-                    if length > n - at:
-                        return short("a string property", length, 1)
-                    at += length
+                    bad = take("a string property", word(), 1)
+                    if bad:
+                        return bad
                 elif kind in _TYPE_SIZES:
                     at += _TYPE_SIZES[kind]
                 else:
@@ -1133,233 +1122,45 @@ def _read_columns(tdms, fh, clock, names, data: np.ndarray, start: int, path,
             _read_through_nptdms(group_obj[name], col, start, path)
 
 
-def group_pool(clocks: Sequence[ClockInfo], group: str) -> list[ClockInfo]:
-    """The clocks of a group (or clock key) by name; names padded with spaces in the file
-    (``" traj_000 "``) match after trimming when only one group trims to ``group``."""
-    exact = [c for c in clocks if c.key == group or c.group == group]
-    if exact:
-        return exact
-    names = {c.group for c in clocks if c.group} | {c.key for c in clocks}
-    hit = trimmed_match(group, names)
-    if hit is None:
-        return []
-    return [c for c in clocks if c.key == hit or c.group == hit]
-
-
-def _find_clock(clocks: Sequence[ClockInfo], group, channels, path) -> ClockInfo:
-    """The clock to read: by key/group name, or the one holding all ``channels``."""
-    readable = [c for c in clocks if c.channels]
-    if group is not None:
-        matches = group_pool(readable, group)
-        if not matches:
-            keys = sorted({c.key for c in clocks} | {c.group for c in clocks if c.group})
-            raise ChannelError(
-                f"no group {group!r} with readable channels", path=path,
-                hint=near_hint([group], keys, "groups"),
-            )
-        if len(matches) > 1 and channels:
-            holding = [c for c in matches if all(n in c.channels for n in channels)]
-            if len(holding) == 1:
-                return holding[0]
-        if len(matches) > 1:
-            raise TimebaseError(
-                f"group {group!r} holds {len(matches)} clocks", path=path,
-                hint=f"pass group= one of {[c.key for c in matches]}",
-            )
-        return matches[0]
-    if channels:
-        holding = [c for c in readable if all(n in c.channels for n in channels)]
-        if len(holding) == 1:
-            return holding[0]
-        known = {n for c in readable for n in c.channels}
-        missing = [n for n in channels if n not in known and trimmed_match(n, known) is None]
-        if missing and len(readable) > 1:
-            there = [f"{c.group}/{n}" if c.group else n for c in readable for n in c.channels]
-            raise ChannelError(f"the file has no channel {missing}", path=path,
-                               hint=near_hint(missing, there, "channels"))
-        holding = [c for c in readable
-                   if all(trimmed_match(n, c.channels) or n in c.channels for n in channels)]
-        if len(holding) == 1:
-            return holding[0]
-    if len(readable) == 1:
-        return readable[0]
-    if not readable:
-        raise FileFormatError(
-            "the file holds no numeric channel with samples", path=path,
-            hint="see `vibelab info` for what it contains",
-        )
-    raise TimebaseError(
-        f"the file holds {len(readable)} clocks (groups {[c.key for c in readable]})",
-        path=path,
-        hint="pass group= (or --group) to choose one, or use vibelab.io.read_all",
-    )
-
-
-def _clock_rate(clock: ClockInfo, fs, path) -> float:
-    """The sample rate to read a clock at [Hz]: ``fs`` when given (it overrides the file's
-    time base, with a :class:`TimingWarning` when the two disagree), else the file's.
-
-    Raises
-    ------
-    TimebaseError
-        No ``fs`` and the clock has no usable time base: none at all, a time column
-        that is not uniform or cannot be a clock, or a rate that is not physical.
-    """
-    timing = clock.timing or {}
-    if fs is not None:
-        fs = float(fs)
-        if clock.fs is not None and not rates_agree(fs, clock.fs, rtol=1e-9):
-            source = timing.get("source") or {"tdms": "wf_increment",
-                                              "lvm": "Delta_X"}.get(clock.kind, "header")
-            warnings.warn(
-                f"{path}: {clock.key!r}: using fs={fs:g} Hz as given; the file's time base "
-                f"({source}) says {clock.fs:.9g} Hz",
-                TimingWarning, stacklevel=4,
-            )
-        return fs
-    if clock.fs is None:
-        if timing.get("error"):
-            raise TimebaseError(
-                f"{clock.key!r}: {timing['source']} cannot be a clock: {timing['error']}",
-                path=path,
-                hint="pass the sample rate with fs= (or --fs HZ on the command line)",
-            )
-        if timing and not timing.get("uniform", True):
-            raise TimebaseError(
-                f"{clock.key!r}: the time is not uniform "
-                f"({_timing_summary(timing)})",
-                path=path,
-                hint="resample it onto a uniform clock with "
-                     "vibelab.signal.resample(time, values, fs), or pass fs= (--fs)",
-            )
-        what = (f"group {clock.key!r} has no time base (no wf_increment)"
-                if clock.kind == "tdms" else
-                "the file has no time base (no time column, Delta_X or fs_hz header)")
-        raise TimebaseError(
-            what, path=path,
-            hint="pass the sample rate with fs= (or --fs HZ on the command line)",
-        )
-    if not physical_rate(clock.fs):
-        raise TimebaseError(
-            f"{clock.key!r}: the file's time base gives {clock.fs:.3g} Hz, not a physical "
-            "sample rate", path=path,
-            hint="the time base is damaged or in another unit; pass the sample rate with "
-                 "fs= (--fs HZ), or time_unit= (--time-unit) for a time column",
-        )
-    return clock.fs
-
-
-def _timing_summary(timing: Mapping) -> str:
-    """:meth:`TimingReport.summary` of a report stored as a dict, and its tolerance."""
-    from dataclasses import fields
-
-    from ..timing import TimingReport
-
-    names = {f.name for f in fields(TimingReport)}
-    values = {k: v for k, v in timing.items() if k in names}
-    values["gaps"] = tuple(tuple(g) for g in values.get("gaps", ()))
-    report = TimingReport(**values)
-    return f"{report.summary()}; allowed deviation {report.tolerance_s:.3g} s"
-
-
-def _clock_meta(path, clock: ClockInfo, names, file_info, fs_given: bool) -> dict:
-    conv = {}
-    unknown = {}
-    unit_of = dict(zip(clock.channels, clock.units, strict=True))
-    for name in names:
-        unit = unit_of[name]
-        c = normalize_unit(unit)
-        conv[name] = c
-        if not c.known:
-            unknown[name] = unit
-    meta = dict(file_info["meta"])
-    meta.update({
-        "source": os.fspath(path),
-        "format": "tdms",
-        "group": clock.group,
-        "start_time": clock.start_time,
-        "file_properties": file_info["file_properties"],
-        "group_properties": dict(clock.group_properties),
-        "channel_properties": {n: dict(clock.channel_properties[n]) for n in names},
-        "channel_sources": {n: f"{clock.group}/{n}" for n in names},
-        "unknown_units": unknown,
-        "skipped_channels": dict(clock.skipped),
-    })
-    if clock.timing is not None:
-        meta["timing"] = dict(clock.timing)
-    if fs_given:
-        meta["fs_source"] = "given (fs=)"
-    flags = {n: clock.flags[n] for n in names if n in clock.flags}
-    if flags:
-        meta["channel_flags"] = flags
-        for n, why in flags.items():
-            warnings.warn(f"{path}: channel '{clock.group}/{n}': {why}", FileFormatWarning,
-                          stacklevel=5)
-    return meta, conv
-
-
-def _select_names(clock: ClockInfo, channels, path) -> list[str]:
-    if channels is None:
-        return list(clock.channels)
-    names = [channels] if isinstance(channels, str) else list(channels)
-    names = [n if n in clock.channels else (trimmed_match(n, clock.channels) or n)
-             for n in names]
-    missing = [n for n in names if n not in clock.channels]
-    if missing:
-        raise ChannelError(
-            f"group {clock.key!r} has no channel {missing}", path=path,
-            hint=near_hint(missing, clock.channels, "channels"),
-        )
-    return names
-
-
-def _default_chooser(group, channels, path):
-    def choose(clocks):
-        names = None if channels is None else (
-            [channels] if isinstance(channels, str) else list(channels))
-        clock = _find_clock(clocks, group, names, path)
-        return clock, _select_names(clock, names, path)
-    return choose
 
 
 def _read_range(path, tdms, fh, clock, names, rate, file_info, history, fs_given,
-                start, stop, cache=None) -> Recording:
-    meta, conv = _clock_meta(path, clock, names, file_info, fs_given)
+                start, stop, cache=None, rig=None) -> Recording:
+    meta, conv = clock_meta(path, clock, names, file_info, fs_given)
     data = np.empty((stop - start, len(names)), dtype=np.float64, order="F")
     with np.errstate(all="ignore"):  # a scale that makes NaN/inf is flagged, not a warning
         _read_columns(tdms, fh, clock, names, data, start, path, cache)
-    for j, name in enumerate(names):
-        factor = conv[name].factor
-        if factor != 1.0:
-            data[:, j] *= factor
-    units = [conv[nm].unit for nm in names]
     step = f"read({Path(path).name}, group={clock.group!r})"
     if start or stop != clock.n_samples:
         step += f"[{start}:{stop}]"
-    return Recording(
-        data, fs=rate, channels=names, units=units, t0=clock.t0 + start / rate,
-        meta=meta, history=tuple(history) + (step,),
-    )
+    return new_recording(data, names, conv, fs=rate, t0=clock.t0 + start / rate, meta=meta,
+                         history=tuple(history) + (step,), rig=rig)
 
 
-def _open_clock(tdms, path, chooser, fs):
+def _file_clocks(tdms, path):
+    """``(clocks, file_info, history)`` of an open TDMS file, from its metadata."""
     clocks = []
     for g in tdms.groups():
         with _nptdms_errors(path, "the TDMS metadata"):
             clocks.extend(_group_clocks(tdms, g, path=path))
     fprops, vmeta, history = _file_meta(tdms)
+    return clocks, {"file_properties": fprops, "meta": vmeta}, history
+
+
+def _open_clock(tdms, path, chooser, fs):
+    clocks, file_info, history = _file_clocks(tdms, path)
     clock, names = chooser(clocks)
-    rate = _clock_rate(clock, fs, path)
-    return clock, names, rate, {"file_properties": fprops, "meta": vmeta}, history
+    return clock, names, clock_rate(clock, fs, path), file_info, history
 
 
 def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
-              stop: int | None = None, chooser=None) -> Recording:
+              stop: int | None = None, chooser=None, rig=None) -> Recording:
     """Read one clock of a TDMS file into a :class:`Recording` (file channel names).
 
     Parameters
     ----------
     path : str or os.PathLike
+        The ``.tdms`` file.
     group : str, optional
         Group name (or clock key, see :func:`tdms_clocks`); needed when the file
         holds more than one clock, unless ``channels`` are all in one.
@@ -1368,15 +1169,18 @@ def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
     fs : float, optional
         Sample rate for a group without ``wf_increment``. [Hz]
     start, stop : int
-        Sample range to read.
+        Sample range to read (indices of samples, ``stop`` exclusive; default all).
     chooser : callable, optional
         ``chooser(clocks) -> (clock, file channel names)``, replacing ``group`` and
         ``channels`` (used by :mod:`vibelab.io.core` to resolve rig names).
+    rig : Rig, optional
+        Rename and convert the channels read (:meth:`vibelab.rig.Rig.apply`), in
+        the buffer just read (no second copy).
 
     Returns
     -------
     Recording
-        Values in SI (unit factors applied), ``meta`` as documented in
+        Values in SI (unit factors applied), read-only, ``meta`` as documented in
         :mod:`vibelab.recording`.
 
     Raises
@@ -1388,50 +1192,87 @@ def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
     FileFormatError
         Not a TDMS file, or damaged.
     """
-    chooser = chooser or _default_chooser(group, channels, path)
+    chooser = chooser or default_chooser(group, channels, path)
     with _opened(path) as (tdms, fh, _scan):
         clock, names, rate, file_info, history = _open_clock(tdms, path, chooser, fs)
         n = clock.n_samples
         stop = n if stop is None else min(int(stop), n)
         start = max(0, min(int(start), stop))
         return _read_range(path, tdms, fh, clock, names, rate, file_info, history,
-                           fs is not None, start, stop)
+                           fs is not None, start, stop, rig=rig)
 
 
-def read_tdms_all(path, fs=None) -> dict[str, Recording]:
+def read_tdms_all(path, fs=None, *, rig=None) -> dict[str, Recording]:
     """Every clock of a TDMS file, ``{clock key: Recording}``, from one pass over its metadata.
 
-    ``fs`` [Hz] is used only for clocks without any time base (no ``wf_increment`` and no
-    uniform timestamp channel); such a clock without ``fs`` raises
-    :class:`~vibelab.errors.TimebaseError`.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.tdms`` file.
+    fs : float, optional
+        Sample rate [Hz] of the clocks without any time base (no ``wf_increment`` and
+        no uniform timestamp channel), and of the file's only clock when it has one
+        (see :func:`vibelab.io.read_all`).
+    rig : Rig, optional
+        Rename and convert every clock's channels, as for :func:`read_tdms`.
+
+    Returns
+    -------
+    dict of str to Recording
+        One read-only Recording per clock that has channels, in file order.
+
+    Raises
+    ------
+    TimebaseError
+        A clock without a time base and no ``fs``.
+    FileFormatError
+        Not a TDMS file, or damaged.
     """
     with _opened(path) as (tdms, fh, _scan):
-        clocks = []
-        for g in tdms.groups():
-            with _nptdms_errors(path, "the TDMS metadata"):
-                clocks.extend(_group_clocks(tdms, g, path=path))
-        fprops, vmeta, history = _file_meta(tdms)
-        file_info = {"file_properties": fprops, "meta": vmeta}
+        clocks, file_info, history = _file_clocks(tdms, path)
         out = {}
         for clock in clocks:
             if not clock.channels:
                 continue
             given = fs if fs_applies(clock, clocks, fs) else None
-            rate = _clock_rate(clock, given, path)
+            rate = clock_rate(clock, given, path)
             out[clock.key] = _read_range(path, tdms, fh, clock, list(clock.channels), rate,
                                          file_info, history, given is not None, 0,
-                                         clock.n_samples)
+                                         clock.n_samples, rig=rig)
     return out
 
 
 def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=None, *,
-              chooser=None) -> Iterator[Recording]:
+              chooser=None, rig=None) -> Iterator[Recording]:
     """Read one clock of a TDMS file in chunks of ``chunk_samples`` samples.
 
-    The file stays open between chunks; each chunk is a :class:`Recording` whose
-    ``t0`` is the time of its first sample, and only one chunk's data is in memory.
+    The file stays open between chunks; each chunk is a read-only :class:`Recording`
+    whose ``t0`` is the time of its first sample [s], and only one chunk's data is in
+    memory.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The ``.tdms`` file.
+    group : str, optional
+        As for :func:`read_tdms`.
+    channels : sequence of str, optional
+        As for :func:`read_tdms`.
+    chunk_samples : int
+        Samples per chunk (the last one may be shorter).
+    fs : float, optional
+        Sample rate for a group without ``wf_increment``. [Hz]
+    chooser : callable, optional
+        As for :func:`read_tdms`.
+    rig : Rig, optional
+        Rename and convert each chunk's channels in its own buffer.
+
+    Yields
+    ------
+    Recording
+        The next chunk, values in SI.
     """
-    chooser = chooser or _default_chooser(group, channels, path)
+    chooser = chooser or default_chooser(group, channels, path)
     step = int(chunk_samples)
     with _opened(path) as (tdms, fh, _scan):
         clock, names, rate, file_info, history = _open_clock(tdms, path, chooser, fs)
@@ -1439,7 +1280,7 @@ def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=
         for a in range(0, clock.n_samples, step):
             b = min(clock.n_samples, a + step)
             yield _read_range(path, tdms, fh, clock, names, rate, file_info, history,
-                              fs is not None, a, b, cache)
+                              fs is not None, a, b, cache, rig=rig)
 
 
 # ============================================================================ writing

@@ -68,7 +68,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import warnings
 from fractions import Fraction
@@ -80,6 +79,7 @@ from ..errors import FileFormatError, TimebaseError
 from ..recording import TIME_COLUMNS, Recording
 from ..timing import check_timing
 from ..units import normalize_unit
+from ._clock import clock_meta, clock_rate, new_recording
 from ._common import (
     READER_KEYS,
     ClockInfo,
@@ -121,7 +121,17 @@ def _read_lines(path: Path) -> list[str]:
 
 
 def is_labview_text(path) -> bool:
-    """Whether a text file starts with ``LabVIEW Measurement`` (an LVM header)."""
+    """Whether a text file starts with ``LabVIEW Measurement`` (an LVM header).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file; one that cannot be opened is not LabVIEW text.
+
+    Returns
+    -------
+    bool
+    """
     try:
         with open(path, "rb") as fh:
             head = fh.read(64)
@@ -253,7 +263,7 @@ def _time_base(x: np.ndarray, resolution: float, header_dt, header_x0, where: st
         report = check_timing(x, rtol=_RTOL, atol=atol, span_s=span, tick_s=Fraction(0))
     except TimebaseError as exc:
         # a column that cannot be a clock (constant, damaged): no time base, and why;
-        # reading it then needs fs= (see tdms._clock_rate), and t0 is 0 (its values are
+        # reading it then needs fs= (see _clock.clock_rate), and t0 is 0 (its values are
         # not to be trusted, the first one included)
         return None, 0.0, {"source": where, "uniform": False, "error": exc.message}
     timing = {"source": where, **report.to_dict()}
@@ -379,20 +389,24 @@ def _starts_segment(lines: list[str], i: int, sep: str) -> bool:
     return first in _SEGMENT_TAGS or lines[i].startswith(_END)
 
 
+def _is_number(cell: str, decimal: str) -> bool:
+    """Whether a cell (padding trimmed) is a number, with ``decimal`` as decimal mark."""
+    c = cell.strip()
+    if decimal == ",":
+        c = c.replace(",", ".")
+    try:
+        float(c)
+    except ValueError:
+        return False
+    return True
+
+
 def _looks_numeric(line: str, sep: str, decimal: str) -> bool:
     if line[:1].isdigit() or (line[:1] in "+-." and line[1:2].isdigit()):
         return True  # a number starts the line (the usual data row)
     for cell in _split(line, sep)[:3]:
-        c = cell.strip()
-        if not c:
-            continue
-        if decimal == ",":
-            c = c.replace(",", ".")
-        try:
-            float(c)
-            return True
-        except ValueError:
-            return False
+        if cell.strip():
+            return _is_number(cell, decimal)
     return bool(line.strip()) and line.startswith(sep)
 
 
@@ -760,15 +774,8 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
     head = [c.strip() for c in rows[0]]
     decimal = "."
 
-    def numeric(cell):
-        c = cell.strip()
-        if decimal == ",":
-            c = c.replace(",", ".")
-        try:
-            float(c)
-            return True
-        except ValueError:
-            return c == ""
+    def numeric(cell):  # a number, or empty (with the decimal mark found below)
+        return not cell.strip() or _is_number(cell, decimal)
 
     # decimal comma: some cell of the body has a comma and none a decimal point
     if sep != ",":
@@ -980,12 +987,19 @@ def _datetimes(cells, path, name):
 
 # ============================================================================ public
 def text_clocks(path, time_unit: str | None = None, *, fs_given: bool = False):
-    """Parse a LabVIEW or plain CSV text file.
+    """Parse a LabVIEW or plain CSV text file into its clocks and their values.
 
-    ``time_unit`` (``"s"``, ``"ms"``, ``"us"``, ``"ns"``) is the unit of the time column's
-    values where the header does not say it (``time``, ``X_Value``); a header's unit
-    (``time_ms``, ``t [ms]``, ``Time (us)``) is used otherwise. ``fs_given``: the caller
-    gives the rate, so a unit-less time column is not worth a warning about its unit.
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The text file (LabVIEW measurement when its first line says so, else CSV).
+    time_unit : {"s", "ms", "us", "ns"}, optional
+        Unit of the time column's values where the header does not say it (``time``,
+        ``X_Value``); a header's unit (``time_ms``, ``t [ms]``, ``Time (us)``) is used
+        otherwise. Default seconds.
+    fs_given : bool
+        The caller gives the sample rate, so a unit-less time column is not worth a
+        warning about its unit.
 
     Returns
     -------
@@ -994,6 +1008,13 @@ def text_clocks(path, time_unit: str | None = None, *, fs_given: bool = False):
         ``{clock key: (n, channels) float64 in the file's units}``.
     file_info : dict
         ``file_properties``, ``meta`` (restored vibelab meta, comments), ``history``.
+
+    Raises
+    ------
+    FileFormatError
+        The file is missing, empty, not text, or not laid out as LVM or CSV.
+    TimebaseError
+        LabVIEW segments that do not continue each other.
     """
     path = Path(path)
     try:
@@ -1008,48 +1029,61 @@ def text_clocks(path, time_unit: str | None = None, *, fs_given: bool = False):
 
 
 def text_recording(path, clock: ClockInfo, array: np.ndarray, names, rate: float,
-                   file_info: dict, *, fs_given: bool = False) -> Recording:
-    """A Recording of the named channels of one text clock (values converted to SI)."""
+                   file_info: dict, *, fs_given: bool = False, rig=None) -> Recording:
+    """A read-only Recording of the named channels of one text clock, in SI.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file the clock was parsed from (kept in ``meta["source"]``).
+    clock : ClockInfo
+        One clock of :func:`text_clocks`.
+    array : numpy.ndarray
+        Its values, ``arrays[clock.key]`` of :func:`text_clocks` (file units); not
+        changed.
+    names : sequence of str
+        The channels of ``clock`` to keep, in this order.
+    rate : float
+        The sample rate to give the Recording. [Hz]
+    file_info : dict
+        The ``file_info`` of :func:`text_clocks`.
+    fs_given : bool
+        ``rate`` is the caller's ``fs=`` (noted in ``meta["fs_source"]``).
+    rig : Rig, optional
+        Rename and convert the channels (:meth:`vibelab.rig.Rig.apply`) in the new
+        array, before the Recording is made.
+
+    Returns
+    -------
+    Recording
+    """
     cols = [clock.channels.index(n) for n in names]
-    data = np.array(array[:, cols], dtype=np.float64, order="F")
-    units, unknown = [], {}
-    for j, n in enumerate(names):
-        unit = clock.units[cols[j]]
-        conv = normalize_unit(unit)
-        if not conv.known:
-            unknown[n] = unit
-        if conv.factor != 1.0:
-            data[:, j] *= conv.factor
-        units.append(conv.unit)
-    meta = dict(file_info["meta"])
-    meta.update({
-        "source": os.fspath(path),
-        "format": clock.kind,
-        "group": clock.group,
-        "start_time": clock.start_time,
-        "file_properties": dict(file_info["file_properties"]),
-        "group_properties": {},
-        "channel_properties": {n: dict(clock.channel_properties.get(n, {})) for n in names},
-        "channel_sources": {n: n for n in names},
-        "unknown_units": unknown,
-        "skipped_channels": dict(clock.skipped),
-    })
-    if clock.timing is not None:
-        meta["timing"] = dict(clock.timing)
-    if fs_given:
-        meta["fs_source"] = "given (fs=)"
-    step = f"read({Path(path).name})"
-    return Recording(data, fs=rate, channels=list(names), units=units, t0=clock.t0,
-                     meta=meta, history=tuple(file_info.get("history", ())) + (step,))
+    meta, conv = clock_meta(path, clock, names, file_info, fs_given)
+    data = np.array(array[:, cols], dtype=np.float64, order="F")  # ours: converted in place
+    return new_recording(data, names, conv, fs=rate, t0=clock.t0, meta=meta,
+                         history=tuple(file_info.get("history", ()))
+                         + (f"read({Path(path).name})",), rig=rig)
 
 
 def read_text(path, fs=None) -> dict[str, Recording]:
-    """Every clock of a text file as Recordings (see :func:`vibelab.io.read_all`)."""
-    from .tdms import _clock_rate
+    """Every clock of a text file as Recordings (see :func:`vibelab.io.read_all`).
 
+    Parameters
+    ----------
+    path : str or os.PathLike
+        A LabVIEW measurement or CSV file.
+    fs : float, optional
+        Sample rate [Hz] of every clock read; it overrides the file's time base
+        (with a :class:`TimingWarning` when the two disagree).
+
+    Returns
+    -------
+    dict of str to Recording
+        ``{clock key: Recording}`` of the clocks that have channels.
+    """
     clocks, arrays, info = text_clocks(path)
     return {c.key: text_recording(path, c, arrays[c.key], c.channels,
-                                  _clock_rate(c, fs, path), info)
+                                  clock_rate(c, fs, path), info)
             for c in clocks if c.channels}
 
 
@@ -1059,6 +1093,25 @@ def write_csv(rec: Recording, path) -> Path:
     ``time_s`` is ``t0 + k / fs``; every value is written as its shortest round-trip
     ``repr``, so :func:`vibelab.io.read` gives back the same values, ``fs``, ``t0``,
     units, channel names and meta (JSON types; tuples come back as lists).
+
+    Parameters
+    ----------
+    rec : Recording
+        What to write (at least one sample).
+    path : str or os.PathLike
+        The ``.csv`` file to write; never the file ``rec`` was read from.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+
+    Raises
+    ------
+    FileFormatError
+        A channel name or unit a CSV header cannot hold exactly.
+    ParameterError
+        ``path`` is the file ``rec`` was read from.
     """
     path = Path(path)
     check_target(rec, path)

@@ -1,0 +1,162 @@
+"""A Recording's samples are read-only everywhere outside the readers.
+
+Every public way to get a Recording -- the readers (TDMS, LabVIEW text, CSV; whole,
+``read_all``, in chunks; with and without a rig), :meth:`Rig.apply` and the Recording's
+own methods -- gives data that cannot be written, and whose read-only flag cannot be
+switched back on: the arrays vibelab makes for a Recording are read-only themselves,
+not only behind a read-only view. The readers convert their own freshly read buffer
+(unit factors, then the rig's) before the Recording is made, so reading with a rig
+holds one array of the data, not two.
+"""
+
+from __future__ import annotations
+
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from vibelab import io
+from vibelab.io.manifests import parse_rig
+from vibelab.recording import Recording
+
+RIG = """
+[rig]
+name = "bench"
+
+[channels.motor_angle]
+source = "counts"
+kind = "encoder"
+counts_per_rev = 2400
+
+[channels.accel_bearing_y]
+source = "volts"
+kind = "accelerometer"
+sensitivity_v_per_g = 0.00977
+"""
+
+G0 = 9.80665
+
+
+def _raw(n=64):
+    k = np.arange(n, dtype=np.float64)
+    return Recording(np.column_stack([600.0 + k, 0.00977 * np.sin(k)]), fs=1000.0,
+                     channels=["counts", "volts"], units=["", "V"])
+
+
+def _lvm(path, n=16):
+    rows = "\n".join(f"{k * 0.001:.6f}\t{600 + k:.6f}\t{0.5:.6f}" for k in range(n))
+    path.write_text(
+        "LabVIEW Measurement\t\nWriter_Version\t2\nReader_Version\t2\nSeparator\tTab\n"
+        "Decimal_Separator\t.\nMulti_Headings\tNo\nX_Columns\tOne\n***End_of_Header***\t\n\n"
+        f"Channels\t2\nSamples\t{n}\t{n}\nY_Unit_Label\t\tVolts\nX_Dimension\tTime\tTime\n"
+        "X0\t0.0000000000000000E+0\t0.0000000000000000E+0\n"
+        "Delta_X\t1.000000E-3\t1.000000E-3\n***End_of_Header***\t\n"
+        f"X_Value\tcounts\tvolts\tComment\n{rows}\n")
+    return path
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    d = tmp_path_factory.mktemp("readonly")
+    rec = _raw()
+    return {"tdms": io.write(rec, d / "run.tdms"), "csv": io.write(rec, d / "run.csv"),
+            "lvm": _lvm(d / "run.lvm")}
+
+
+def assert_frozen(rec: Recording, *, own: bool = True) -> None:
+    """``rec.data`` is read-only and writing raises; with ``own`` (an array vibelab made)
+    its flag cannot be switched on again either, because the array itself is read-only."""
+    assert isinstance(rec, Recording)
+    assert not rec.data.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        rec.data[0, 0] = 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        rec[rec.channels[0]][:] = 0.0
+    if own:
+        with pytest.raises(ValueError, match="WRITEABLE"):
+            rec.data.flags.writeable = True
+        base = rec.data.base
+        assert base is None or not base.flags.writeable
+
+
+@pytest.mark.parametrize("kind", ["tdms", "csv", "lvm"])
+@pytest.mark.parametrize("with_rig", [False, True])
+def test_every_reader_gives_read_only_recordings(files, kind, with_rig):
+    rig = parse_rig(RIG) if with_rig else None
+    path = files[kind]
+    got = [io.read(path, rig=rig)]
+    got += list(io.read_all(path, rig=rig).values())
+    got += list(io.iter_chunks(path, chunk_samples=5, rig=rig))
+    for rec in got:
+        assert_frozen(rec)
+    if with_rig:  # and the rig's conversion was applied to the reader's buffer
+        rec = got[0]
+        assert rec.channels == ("motor_angle", "accel_bearing_y")
+        # 600 counts of 2400 per rev = pi / 2 rad, to float rounding
+        assert rec["motor_angle"][0] == pytest.approx(np.pi / 2, rel=1e-15)
+        volts = 0.5 if kind == "lvm" else 0.0
+        assert rec["accel_bearing_y"][0] == pytest.approx(volts / 0.00977 * G0, rel=1e-15)
+
+
+def test_rig_apply_and_the_methods_give_read_only_recordings(files):
+    rec = io.read(files["tdms"])
+    rig = parse_rig(RIG)
+    mapped = rig.apply(rec)
+    assert_frozen(mapped)
+    assert mapped["motor_angle"][1] == pytest.approx(601 * 2 * np.pi / 2400, rel=1e-15)
+    for out in (mapped.select(["accel_bearing_y"]), mapped.slice_time(0.01, 0.03),
+                mapped.replace("same"), mapped.filter(100.0),
+                mapped.differentiate(["motor_angle"])):
+        assert_frozen(out)
+    # the input of each is untouched: its values are still the file's
+    np.testing.assert_array_equal(rec["counts"][:3], [600.0, 601.0, 602.0])
+
+
+def test_a_recording_of_the_callers_array_is_read_only_and_leaves_it_writable():
+    raw = np.zeros((8, 1))
+    rec = Recording(raw, fs=1.0, channels=["x"], units=["m"])
+    assert_frozen(rec, own=False)
+    raw[0, 0] = 2.0  # the caller's own array stays theirs (wrapped, not copied)
+    assert rec.data[0, 0] == 2.0
+    # a copy the constructor makes (another dtype, a list) is the Recording's alone
+    assert_frozen(Recording(np.zeros((8, 1), dtype=np.float32), fs=1.0, channels=["x"],
+                            units=["m"]))
+    assert_frozen(Recording([[0.0], [1.0]], fs=1.0, channels=["x"], units=["m"]))
+
+
+def _peak_of_read(path, rig):
+    tracemalloc.start()
+    try:
+        out = io.read(path, rig=rig)
+        return out, tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_reading_with_a_rig_holds_one_copy_of_the_data(tmp_path):
+    # 2^21 samples of one channel = 16 MiB, read straight into the Recording's array
+    # (no staging buffer). The rig scales that buffer, so reading with it peaks where
+    # reading without it does (numpy's allocations, traced by tracemalloc);
+    # converting afterwards (a Rig.apply of the read Recording) holds a second data
+    # array, +1.0x. 0.25x leaves room for metadata on either side.
+    n = 1 << 21
+    rec = Recording(np.full(n, 600.0), fs=1e4, channels=["counts"], units=[""])
+    path = io.write(rec, tmp_path / "big.tdms")
+    del rec
+    rig = parse_rig(RIG)
+    plain, peak_plain = _peak_of_read(path, None)
+    nbytes = plain.data.nbytes
+    del plain
+    out, peak_rig = _peak_of_read(path, rig)
+    assert out["motor_angle"][0] == pytest.approx(np.pi / 2, rel=1e-15)
+    assert peak_rig < peak_plain + 0.25 * nbytes, (peak_plain / nbytes, peak_rig / nbytes)
+    # the measurement can see a second copy: reading and then applying the rig holds two
+    del out
+    tracemalloc.start()
+    try:
+        rig.apply(io.read(path))
+        peak_apply = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak_apply > peak_plain + 0.75 * nbytes, (peak_plain / nbytes, peak_apply / nbytes)
