@@ -17,6 +17,9 @@ process's baseline (``VmHWM`` minus the RSS after imports, both from /proc/self/
                           either: page-aligned, but faulted in 4 KB pages, where
                           numpy's large arrays get transparent huge pages;
 * ``vibelab read``     -- ``vibelab.io.read(path)``;
+* ``vibelab rig``      -- ``vibelab.io.read(path, rig=...)`` with a rig converting two of
+                          the channels (an accelerometer in V, an encoder): the reader
+                          converts its own buffer, so the peak stays that of a read;
 * ``vibelab subset``   -- ``vibelab.io.read(path, channels=["c1"])``;
 * ``vibelab chunks``   -- ``vibelab.io.iter_chunks(path, ["c1"], 2**20)`` (sum of values);
 * ``vibelab describe`` -- ``vibelab.io.describe(path)`` (what ``vibelab info`` does:
@@ -32,6 +35,7 @@ Usage::
 
     .venv/bin/python benchmarks/bench_io.py --size-gb 1.0 --segments 100
     .venv/bin/python benchmarks/bench_io.py --size-gb 0.05   # quick look
+    .venv/bin/python benchmarks/bench_io.py --size-gb 0.2 --modes vibelab_read,vibelab_rig
 """
 
 from __future__ import annotations
@@ -45,6 +49,22 @@ import time
 from pathlib import Path
 
 N_CHANNELS = 4
+
+# A rig for the ``vibelab_rig`` mode: two of the four channels converted to SI.
+BENCH_RIG = """
+[rig]
+name = "bench"
+
+[channels.accel_bearing_y]
+source = "c0"
+kind = "accelerometer"
+sensitivity_v_per_g = 0.00977
+
+[channels.motor_angle]
+source = "c1"
+kind = "encoder"
+counts_per_rev = 2400
+"""
 
 
 def _status_bytes(key: str) -> int:
@@ -99,6 +119,14 @@ def child(mode: str, path: str) -> None:
         returned = raw.nbytes
     elif mode == "vibelab_read":
         rec = vio.read(path)
+        returned = rec.data.nbytes
+    elif mode == "vibelab_rig":
+        from vibelab.io.manifests import parse_rig
+
+        rig = parse_rig(BENCH_RIG)
+        t = time.perf_counter()  # the rig's parse is not the read
+        rec = vio.read(path, rig=rig)
+        assert rec.channels[:2] == ("accel_bearing_y", "motor_angle")
         returned = rec.data.nbytes
     elif mode == "vibelab_subset":
         rec = vio.read(path, channels=["c1"])
@@ -173,6 +201,9 @@ def main(argv=None) -> int:
     p.add_argument("--segments", type=int, default=100)
     p.add_argument("--dir", default="/tmp")
     p.add_argument("--repeat", type=int, default=2, help="runs per measurement (best kept)")
+    p.add_argument("--modes", default=None,
+                   help="comma-separated modes to run (default all; the paired whole-process "
+                        "runs need vibelab_read and raw)")
     p.add_argument("--child", nargs=2, metavar=("MODE", "PATH"), help=argparse.SUPPRESS)
     args = p.parse_args(argv)
     if args.child:
@@ -186,21 +217,26 @@ def main(argv=None) -> int:
     try:
         _write(files["1 segment"], n, 1)
         _write(files[f"{args.segments} segments"], n, args.segments)
-        modes = ["nptdms_read", "nptdms_chunks", "raw", "vibelab_read", "vibelab_subset",
-                 "vibelab_chunks", "vibelab_describe"]
+        modes = ["nptdms_read", "nptdms_chunks", "raw", "vibelab_read", "vibelab_rig",
+                 "vibelab_subset", "vibelab_chunks", "vibelab_describe"]
+        if args.modes:
+            modes = [m for m in modes if m in args.modes.split(",")]
         for label, path in files.items():
             _warm(path)
             size = os.path.getsize(path)
             print(f"\n{label}: {path} ({size / 1e9:.3f} GB, {N_CHANNELS} x {n} float64)")
             results = {m: _run(m, path, args.repeat) for m in modes}
-            base = results["nptdms_read"]["seconds"]
+            base = results["nptdms_read"]["seconds"] if "nptdms_read" in results else None
             print(f"  {'mode':<16}{'time [s]':>10}{'speed-up':>10}{'peak [MB]':>11}"
                   f"{'returned [MB]':>15}{'peak/returned':>15}")
             for m, r in results.items():
                 ratio = r["peak_bytes"] / r["returned_bytes"] if r["returned_bytes"] else 0
-                print(f"  {m:<16}{r['seconds']:>10.3f}{base / r['seconds']:>10.2f}"
+                speed = f"{base / r['seconds']:>10.2f}" if base else f"{'-':>10}"
+                print(f"  {m:<16}{r['seconds']:>10.3f}{speed}"
                       f"{r['peak_bytes'] / 1e6:>11.1f}{r['returned_bytes'] / 1e6:>15.1f}"
                       f"{ratio:>15.3f}")
+            if not {"nptdms_read", "vibelab_read", "raw"} <= set(results):
+                continue
             v = results["vibelab_read"]["seconds"]
             raw = results["raw"]["seconds"]
             print(f"  vibelab read: {base / v:.2f}x the nptdms default, "
