@@ -286,7 +286,9 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
     Returns
     -------
     Recording
-        SI values; ``meta`` as in :mod:`vibelab.recording`.
+        SI values, read-only; ``meta`` as in :mod:`vibelab.recording`. With a rig
+        the reader's own buffer is converted before the Recording is made (one
+        copy of the data in memory, not two).
 
     Raises
     ------
