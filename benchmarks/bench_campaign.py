@@ -14,7 +14,7 @@ from vibelab.drive import experiments as E
 
 
 def main():
-    E.single_step(None, "motor", noise=False)  # numba compile / cache load, not timed
+    E.single_step(None, "motor", E.SimOptions(noise=False))  # numba compile / cache load, not timed
     t = time.perf_counter()
     mv = E.max_velocity(None, "drive", seed=0)
     t_mv = time.perf_counter() - t

@@ -22,7 +22,7 @@ import time
 import numpy as np
 
 from vibelab.drive import DriveParams, StepSchedule, simulate
-from vibelab.drive.experiments import max_jump
+from vibelab.drive.experiments import SimOptions, max_jump
 from vibelab.io.manifests import thesis_rig
 
 RIG = thesis_rig()
@@ -40,7 +40,7 @@ def stall_velocity(system: str, chopper: str = "averaged", **overrides) -> float
 
 
 def jump_curve(system: str, **overrides) -> list:
-    return [max_jump(RIG, system, v0, drive_overrides=overrides or None).survived_rad_s
+    return [max_jump(RIG, system, v0, SimOptions(drive_overrides=overrides or None)).survived_rad_s
             for v0 in JUMP_FROM]
 
 

@@ -111,12 +111,12 @@ def main(argv=None):
     plt.close(fig)
 
     try:
-        from vibelab.drive.experiments import max_jump, max_velocity
+        from vibelab.drive.experiments import SimOptions, max_jump, max_velocity
     except ImportError:
         max_jump = max_velocity = None
     if max_velocity is not None:
         for p in (pm, pd):
-            run = max_velocity(RIG, p.system, noise=False)
+            run = max_velocity(RIG, p.system, SimOptions(noise=False))
             v = None if run.stall_time is None else float(run.pulses.command_at(run.stall_time))
             print(f"  firmware max_velocity (approach 100 rad/s^2 to 30, then 2.5 rad/s^2), "
                   f"{p.system}: set-point at the slip {v}")
@@ -203,7 +203,8 @@ def main(argv=None):
     print("max jump (largest target survived) [rad/s] from 0, 8, 16, 24, 32 rad/s")
     for system in ("motor", "drive"):
         for v in (24.0, 36.0):
-            row = [max_jump(RIG, system, v0, drive_overrides={"supply_voltage_v": v}).survived_rad_s
+            row = [max_jump(RIG, system, v0,
+                            SimOptions(drive_overrides={"supply_voltage_v": v})).survived_rad_s
                    for v0 in (0.0, 8.0, 16.0, 24.0, 32.0)]
             print(f"  {system} {v:.0f} V: {row}")
 

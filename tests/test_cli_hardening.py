@@ -231,10 +231,10 @@ def _slow_single_step(monkeypatch, seconds=0.7):
 
     real = experiments.run_experiment
 
-    def slow(*a, progress=None, **k):
+    def slow(*a, **k):
         for f in (0.25, 0.5, 0.75, 1.0):
             time.sleep(seconds / 4)
-            progress(f)
+            a[4].progress(f)  # run_experiment(experiment, rig, system, params, options)
         return real(*a, **k)
 
     monkeypatch.setattr(experiments, "run_experiment", slow)

@@ -20,6 +20,8 @@ from vibelab.io.manifests import THESIS_RIG_TOML, parse_rig
 
 FULL = 2 * math.pi / 200
 CPR = 2400
+#: exact sampling: no accelerometer noise, no DAQ jitter or loss
+EXACT = E.SimOptions(noise=False)
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +64,8 @@ def test_same_seed_gives_identical_files_and_noise_off_is_exact(tmp_path):
     assert a.read_bytes() == b.read_bytes()
     assert a.read_bytes() != c.read_bytes()  # the accelerometer noise differs
     # noise off: the channels are exactly the sensors of the true state, whatever the seed
-    r1 = E.max_acceleration(None, "drive", seed=1, noise=False, **kw)
-    r2 = E.max_acceleration(None, "drive", seed=2, noise=False, **kw)
+    r1 = E.max_acceleration(None, "drive", EXACT, seed=1, **kw)
+    r2 = E.max_acceleration(None, "drive", EXACT, seed=2, **kw)
     np.testing.assert_array_equal(r1.recording.data, r2.recording.data)
     t = r1.sample_times
     np.testing.assert_array_equal(t, np.arange(t.size) / 1000.0)
@@ -78,7 +80,7 @@ def test_jittered_daq_samples_the_truth_at_the_true_sample_times():
     from vibelab.drive.sensors import SensorModel, sample_at
 
     model = SensorModel(accel_noise_v_rms=0.0, jitter_rms_s=2e-4)
-    run = E.single_step(None, "motor", seed=3, sensor=model)
+    run = E.single_step(None, "motor", E.SimOptions(sensor=model), seed=3)
     t = run.sample_times
     assert np.std(t - np.round(t * 1000) / 1000) == pytest.approx(2e-4, rel=0.15)
     # the encoder is read at the true (jittered) times; the file still claims 1 kHz
@@ -88,7 +90,7 @@ def test_jittered_daq_samples_the_truth_at_the_true_sample_times():
 
 
 def test_include_truth_writes_true_channels():
-    run = E.single_step(None, "motor", noise=False, include_truth=True)
+    run = E.single_step(None, "motor", E.SimOptions(noise=False, include_truth=True))
     rec = run.recording
     assert "true_motor_velocity" in rec.channels and rec.unit("true_motor_torque") == "N m"
     np.testing.assert_array_equal(rec["true_motor_angle"], run.truth["motor_angle"][:rec.n_samples])
@@ -101,7 +103,7 @@ def test_include_truth_writes_true_channels():
 def test_displacement_validation_moves_one_revolution(rig_toml):
     # thesis 5.1.2: 200 steps at 1 rad/s read 6.283 rad on the encoder, for both systems
     for system in ("motor", "drive"):
-        run = E.displacement_validation(rig_toml, system, noise=False)
+        run = E.displacement_validation(rig_toml, system, EXACT)
         rec = vio.read(run.write(rig_toml.parent / f"d_{system}.csv"), rig=rig_toml)
         assert rec["motor_angle"][-1] == pytest.approx(2 * np.pi, abs=2 * np.pi / CPR)
         assert run.recording["command_steps"][-1] == 200
@@ -116,7 +118,7 @@ def test_displacement_validation_moves_one_revolution(rig_toml):
 
 
 def test_velocity_validation_falls_short_as_thesis_table_5_1():
-    run = E.velocity_validation(None, "motor", noise=False, velocity_rad_s=20.0, hold_s=1.0)
+    run = E.velocity_validation(None, "motor", EXACT, velocity_rad_s=20.0, hold_s=1.0)
     tr = run.truth
     t = tr["t"]
     i0 = np.searchsorted(t, run.pulses.t_end - 0.6)
@@ -133,9 +135,9 @@ def test_velocity_validation_falls_short_as_thesis_table_5_1():
 def test_max_velocity_command_is_the_thesis_ramp():
     # ideal firmware timing: the ATmega's overhead stretches every interval by 18 us, so a
     # ramp by step index runs late on the clock (its velocity still follows the pulses)
-    run = E.max_velocity(None, "motor", noise=False, start_velocity_rad_s=30.0,
-                         end_velocity_rad_s=40.0, ramp_rate_rad_s2=20.0,
-                         timing=FirmwareTiming.ideal())
+    run = E.max_velocity(None, "motor", E.SimOptions(noise=False, timing=FirmwareTiming.ideal()),
+                         start_velocity_rad_s=30.0, end_velocity_rad_s=40.0,
+                         ramp_rate_rad_s2=20.0)
     rec = run.recording
     cmd = rec["Velocity Setpoint"]
     t = rec.time
@@ -149,7 +151,7 @@ def test_max_velocity_command_is_the_thesis_ramp():
 
 
 def test_max_acceleration_jumps_in_one_step():
-    run = E.max_acceleration(None, "motor", noise=False, initial_velocity_rad_s=6.0,
+    run = E.max_acceleration(None, "motor", EXACT, initial_velocity_rad_s=6.0,
                              target_velocity_rad_s=14.0, hold_target_s=0.1)
     p = run.pulses
     rate = FULL / np.diff(p.times)
@@ -163,7 +165,7 @@ def test_max_acceleration_jumps_in_one_step():
 
 
 def test_single_step_rings_and_settles_one_step_on():
-    run = E.single_step(None, "motor", noise=False)
+    run = E.single_step(None, "motor", EXACT)
     assert run.recording.duration >= 0.5 + 0.02
     tr = run.truth
     assert tr["motor_angle"][-1] == pytest.approx(FULL, rel=1e-3)  # one full step, 1.8 deg
@@ -174,8 +176,8 @@ def test_single_step_rings_and_settles_one_step_on():
 
 def test_daq_validation_loses_samples_above_the_logger_throughput():
     # thesis 5.1.1: timing errors at 1 kHz, clean at 333 Hz (a 500 Hz logger here)
-    clean = E.daq_validation(None, "motor", noise=False, daq_rate_hz=333.3)
-    fast = E.daq_validation(None, "motor", noise=False, daq_rate_hz=1000.0)
+    clean = E.daq_validation(None, "motor", EXACT, daq_rate_hz=333.3)
+    fast = E.daq_validation(None, "motor", EXACT, daq_rate_hz=1000.0)
 
     def step_times(run):
         # file time at which the count first comes within one count of k full steps
@@ -191,7 +193,7 @@ def test_daq_validation_loses_samples_above_the_logger_throughput():
 
 
 def test_ppf_tuning_ramps_the_velocity_as_the_ppf_config_says():
-    run = E.ppf_tuning(None, "motor", noise=False, omega_max_rad_s=20.0, alpha_rate=10.0,
+    run = E.ppf_tuning(None, "motor", EXACT, omega_max_rad_s=20.0, alpha_rate=10.0,
                        hold_s=0.4)
     rec = run.recording
     v = 20.0 * 30000 / U_MAX
@@ -206,7 +208,7 @@ def test_ppf_tuning_ramps_the_velocity_as_the_ppf_config_says():
 
 
 def test_p_controller_settles_inside_the_dead_zone():
-    run = E.step_response(None, "motor", noise=False, controller="p", kp=5.0,
+    run = E.step_response(None, "motor", EXACT, controller="p", kp=5.0,
                           setpoint_rad=2.0, omega_max_rad_s=50.0, duration_s=1.5)
     assert not run.stalled
     sp = encoder_counts(2.0, CPR)
@@ -215,7 +217,7 @@ def test_p_controller_settles_inside_the_dead_zone():
     assert abs(sp - final) <= 500 / 5.0 + 1
     u = run.recording["control_signal"]
     assert u[0] == round(5.0 * sp) and abs(u[-1]) <= 500
-    pd_run = E.step_response(None, "motor", noise=False, controller="pd", kp=5.0, kd=5.0,
+    pd_run = E.step_response(None, "motor", EXACT, controller="pd", kp=5.0, kd=5.0,
                              setpoint_rad=2.0, omega_max_rad_s=50.0, duration_s=0.3)
     assert pd_run.params["kd"] == 5.0 and pd_run.params["controller"] == "pd"
 
@@ -227,7 +229,7 @@ def test_step_response_control_updates_land_on_their_sample():
     # multiple of 20 samples and u[20 k] = clip(round(kp (r - y[20 k]))). Before the
     # fix, float chunk ends slightly above k T put 12 of 50 updates one sample late.
     kp = 5.0
-    run = E.step_response(None, "motor", noise=False, controller="p", kp=kp,
+    run = E.step_response(None, "motor", EXACT, controller="p", kp=kp,
                           setpoint_rad=2.0, omega_max_rad_s=50.0, duration_s=1.0,
                           feedback_rate_hz=50.0)
     rec = run.recording
@@ -244,7 +246,7 @@ def test_step_response_control_updates_land_on_their_sample():
 def test_ppf_tuning_control_switches_land_on_their_sample(hold_s):
     # the MIPPF sends +u at 0.1 s, -u at 0.1 + h and 0 at 0.1 + 2 h: at 1 kHz samples
     # 100, 100 + 1000 h, 100 + 2000 h, whatever the float sum rounds to
-    run = E.ppf_tuning(None, "motor", noise=False, hold_s=hold_s)
+    run = E.ppf_tuning(None, "motor", EXACT, hold_s=hold_s)
     u = run.recording["control_signal"]
     changes = np.flatnonzero(np.diff(u) != 0) + 1
     np.testing.assert_array_equal(changes, [100, 100 + round(1000 * hold_s),
@@ -252,7 +254,7 @@ def test_ppf_tuning_control_switches_land_on_their_sample(hold_s):
 
 
 def test_vibration_sweep_plateaus():
-    run = E.vibration_sweep(None, "drive", noise=False, start_velocity_rad_s=2.0,
+    run = E.vibration_sweep(None, "drive", EXACT, start_velocity_rad_s=2.0,
                             end_velocity_rad_s=6.0, velocity_step_rad_s=2.0, dwell_s=0.2)
     levels = np.unique(run.pulses.command_velocity[run.pulses.command_velocity > 0])
     for v in (2.0, 4.0, 6.0):
@@ -264,7 +266,7 @@ def test_run_object_frame_and_plot():
     import matplotlib
 
     matplotlib.use("Agg")
-    run = E.single_step(None, "motor", noise=False)
+    run = E.single_step(None, "motor", EXACT)
     df = run.to_frame()
     assert "command_velocity" in df.columns and df.index.name == "time_s"
     assert run.plot() is not None
@@ -292,6 +294,25 @@ def test_run_object_frame_and_plot():
         (lambda: P.campaign(None, "/nonexistent/never", suffix=".h5"), "suffix"),
         (lambda: P.campaign(None, "/nonexistent/never", systems=("bench",)), "system"),
         (lambda: E.step_response(None, "motor", controller="pid"), "'p' or 'pd'"),
+        # the simulation options: a SimOptions, checked when it is made
+        (lambda: E.single_step(None, "motor", noise=False), r"simulation option.*SimOptions"),
+        (lambda: E.single_step(None, "motor", {"noise": False}), "must be a SimOptions"),
+        (lambda: E.run_experiment("single_step", options="exact"), "must be a SimOptions"),
+        (lambda: E.max_jump(None, "motor", 0.0, options=1), "must be a SimOptions"),
+        (lambda: E.SimOptions(noise="no"), "noise must be True or False"),
+        (lambda: E.SimOptions(include_truth=1), "include_truth must be True or False"),
+        (lambda: E.SimOptions(chopper="pwm"), "not a chopper model"),
+        (lambda: E.SimOptions(sensor={"jitter_rms_s": 1e-4}), "sensor must be a SensorModel"),
+        (lambda: E.SimOptions(timing="ideal"), "timing must be a FirmwareTiming"),
+        (lambda: E.SimOptions(progress=0.5), "progress must be callable"),
+        (lambda: E.SimOptions(drive_overrides=[("supply_voltage_v", 36.0)]),
+         "drive_overrides must be a mapping"),
+        (lambda: E.SimOptions(drive_overrides={"supply_v": 36.0}),
+         r"unknown DriveParams field.*valid fields"),
+        (lambda: E.single_step(None, "motor", E.SimOptions(
+            drive_overrides={"supply_voltage_v": -1.0})), "supply_voltage_v must be >"),
+        (lambda: E.single_step(None, "motor", seed=-1), "seed must be"),
+        (lambda: P.campaign(None, "/nonexistent/never", chopper="pwm"), "not a chopper model"),
     ],
 )
 def test_experiment_errors_name_the_parameter(call, match):
@@ -349,8 +370,8 @@ def test_drive_needs_a_screw():
 def test_max_jump_brackets_the_stall():
     mj = E.max_jump(None, "motor", 0.0, tolerance_rad_s=1.0)
     assert mj.stalled_rad_s is not None and mj.stalled_rad_s - mj.survived_rad_s <= 1.0
-    ok = E.max_acceleration(None, "motor", noise=False, target_velocity_rad_s=mj.survived_rad_s)
-    bad = E.max_acceleration(None, "motor", noise=False, target_velocity_rad_s=mj.stalled_rad_s)
+    ok = E.max_acceleration(None, "motor", EXACT, target_velocity_rad_s=mj.survived_rad_s)
+    bad = E.max_acceleration(None, "motor", EXACT, target_velocity_rad_s=mj.stalled_rad_s)
     assert ok.holds_target() and not bad.holds_target()
     assert bad.stalled
     assert mj.max_jump_rad_s == mj.survived_rad_s
@@ -371,9 +392,11 @@ def test_true_velocity_at_stall_is_the_achieved_pulse_rate_not_the_setpoint():
     # B = 0.01 puts the stall near 70 rad/s, where the loop overhead is large; with the
     # rig's bearings alone the rotor falls out at 38 rad/s by mid-band instability, in
     # a swing of +/-1.4 full steps that a quadratic fit cannot average
-    run = E.max_velocity(None, "motor", noise=False, start_velocity_rad_s=30.0,
-                         end_velocity_rad_s=100.0, ramp_rate_rad_s2=20.0,
-                         drive_overrides={"motor_viscous_nm_s_per_rad": 1e-2})
+    run = E.max_velocity(None, "motor",
+                         E.SimOptions(noise=False,
+                                      drive_overrides={"motor_viscous_nm_s_per_rad": 1e-2}),
+                         start_velocity_rad_s=30.0, end_velocity_rad_s=100.0,
+                         ramp_rate_rad_s2=20.0)
     assert run.stalled
     ts = run.stall_time
     pt = run.pulses.times
@@ -450,7 +473,7 @@ def test_a_jump_that_slips_in_its_transient_but_locks_in_counts_as_survived():
     # transient (stall_time set: the lag reached 4 full steps), yet then runs at the
     # target in step with the pulses, as the thesis's encoder would show. To 50 rad/s it
     # falls out for good.
-    locks = E.max_acceleration(None, "motor", noise=False, initial_velocity_rad_s=8.0,
+    locks = E.max_acceleration(None, "motor", EXACT, initial_velocity_rad_s=8.0,
                                target_velocity_rad_s=34.0)
     assert locks.stalled and locks.holds_target()
     t, w = locks.truth["t"], locks.truth["motor_velocity"]
@@ -461,7 +484,7 @@ def test_a_jump_that_slips_in_its_transient_but_locks_in_counts_as_survived():
     # mean velocity at the end: the set-point less the firmware's loop-overhead shortfall
     # (Table 5-1: about 1 rad/s at 34 rad/s), not zero
     assert 32.0 < float(np.mean(w[end])) < 34.0
-    lost = E.max_acceleration(None, "motor", noise=False, initial_velocity_rad_s=8.0,
+    lost = E.max_acceleration(None, "motor", EXACT, initial_velocity_rad_s=8.0,
                               target_velocity_rad_s=50.0)
     assert lost.stalled and not lost.holds_target()
 

@@ -102,12 +102,11 @@ def test_max_jump_looks_past_a_resonance_band():
     # At 36 V a jump from rest to 8 rad/s fails (the step rate 255/s sits in the motor's
     # resonance band at 7-7.5 rad/s: 239 Hz), while jumps to 16-45 rad/s survive; the
     # search must report the largest survived jump, not the edge of the band (0.5 rad/s)
-    from vibelab.drive.experiments import max_acceleration, max_jump
+    from vibelab.drive.experiments import SimOptions, max_acceleration, max_jump
 
-    over = {"supply_voltage_v": 36.0}
-    assert not max_acceleration(RIG, "motor", noise=False, target_velocity_rad_s=8.0,
-                                drive_overrides=over).holds_target()
-    mj = max_jump(RIG, "motor", 0.0, drive_overrides=over)
+    over = SimOptions(noise=False, drive_overrides={"supply_voltage_v": 36.0})
+    assert not max_acceleration(RIG, "motor", over, target_velocity_rad_s=8.0).holds_target()
+    mj = max_jump(RIG, "motor", 0.0, over)
     assert mj.survived_rad_s > 40.0 and mj.stalled_rad_s - mj.survived_rad_s <= 0.5
 
 

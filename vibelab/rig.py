@@ -55,6 +55,7 @@ __all__ = [
     "SYSTEMS",
     "CHANNEL_KINDS",
     "MICROSTEPS",
+    "StepperGeometry",
     "MotorSpec",
     "DriverSpec",
     "ScrewSpec",
@@ -87,8 +88,30 @@ CHANNEL_KINDS = ("encoder", "accelerometer", "direct")
 MICROSTEPS = (1, 2, 8, 16)
 
 
+class StepperGeometry:
+    """What follows from a two-phase stepper's ``steps_per_rev`` alone.
+
+    A mixin for the classes that hold ``steps_per_rev`` (:class:`MotorSpec`, the
+    simulator's :class:`vibelab.drive.DriveParams`), so each derived value is defined
+    once; the formulas are :mod:`vibelab.mechanics.stepper`'s.
+    """
+
+    __slots__ = ()
+    steps_per_rev: int  #: full steps per revolution (200 for a 1.8 deg motor)
+
+    @property
+    def rotor_teeth(self) -> int:
+        """Rotor teeth ``N_r = steps_per_rev / 4`` (50 for 200 steps/rev). [1]"""
+        return rotor_teeth(self.steps_per_rev)
+
+    @property
+    def step_angle_rad(self) -> float:
+        """Full-step angle ``2 pi / steps_per_rev``. [rad]"""
+        return step_angle(self.steps_per_rev)
+
+
 @dataclass(frozen=True)
-class MotorSpec:
+class MotorSpec(StepperGeometry):
     """Two-phase hybrid stepper, datasheet values in SI ([motor] of rig.toml).
 
     ``holding_torque_nm`` is the datasheet holding torque with **two phases at rated
@@ -108,16 +131,6 @@ class MotorSpec:
     #: cogging component once per tooth pitch (one electrical cycle), ``-T_d1 sin(N_r th)``,
     #: from rotor eccentricity or magnet/tooth asymmetry [N m]; None: 0 (ideal motor)
     detent_electrical_harmonic_nm: float | None = None
-
-    @property
-    def rotor_teeth(self) -> int:
-        """Rotor teeth ``N_r = steps_per_rev / 4`` (50 for 200 steps/rev)."""
-        return rotor_teeth(self.steps_per_rev)
-
-    @property
-    def step_angle_rad(self) -> float:
-        """Full-step angle ``2 pi / steps_per_rev``. [rad]"""
-        return step_angle(self.steps_per_rev)
 
     @property
     def torque_constant_nm_per_a(self) -> float:

@@ -291,9 +291,10 @@ def handler(args) -> int:
         params = simulation_params(load_ppf(args.ppf), args.experiment, params)
     bar = _Bar(args.experiment)
     try:
-        run = ex.run_experiment(args.experiment, rig, system, params, seed=args.seed,
-                                noise=not args.no_noise, include_truth=args.truth,
+        options = ex.SimOptions(noise=not args.no_noise, include_truth=args.truth,
                                 chopper=args.chopper, progress=bar)
+        run = ex.run_experiment(args.experiment, rig, system, params, options,
+                                seed=args.seed)
     except MemoryError as exc:
         # an over-sized request (daq_rate_hz, duration_s) is the user's to change
         raise ParameterError(

@@ -1,13 +1,19 @@
 """The thesis's experiments (Cloutier 2014, section 4.2) run on the simulated rig.
 
-Each experiment of the thesis (section 4.2) is a function ``f(rig, system, *, seed, ...,
-**params)`` that builds the firmware's pulse program (:mod:`vibelab.drive.firmware`),
+Each experiment of the thesis (section 4.2) is a function ``f(rig, system, options, *,
+seed, **params)`` that builds the firmware's pulse program (:mod:`vibelab.drive.firmware`),
 integrates the physics (:func:`vibelab.drive.simulate`), samples it through the sensors
 and the DAQ (:mod:`vibelab.drive.sensors`) and returns a :class:`SimulatedRun`: the raw
 :class:`~vibelab.recording.Recording` a bench would log (the rig's source names, counts,
 volts), the true state, and the parameters. ``run.write(path)`` writes it through
 :func:`vibelab.io.write`, with the parameters as file properties of the same names
 (README, *File contracts*), so ``vibelab.io.read(path, rig=...)`` reads it like a recorded run.
+
+``options`` (a :class:`SimOptions`) says how the run is simulated, the same for every
+experiment: the noise, the driver's current-regulation model, the truth channels, the
+sensor and firmware models, a progress callback and changes to the drive's physical
+parameters. ``seed`` stays a keyword of its own: it is what changes from run to run
+(a campaign gives each run its seed and all of them one ``SimOptions``).
 
 The thesis's whole programme, written as a campaign folder, is
 :func:`vibelab.drive.programme.campaign`.
@@ -25,6 +31,7 @@ Tables 5-1 to 5-9.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
@@ -38,6 +45,7 @@ from ..io.manifests import load_rig, thesis_rig
 from ..recording import Recording
 from ..rig import EXPERIMENTS as EXPERIMENT_NAMES
 from ..rig import Rig
+from .driver import CHOPPERS
 from .firmware import (
     ControllerConfig,
     ControllerState,
@@ -51,6 +59,7 @@ from .firmware import (
     pulse_angle,
     run_ppf,
 )
+from .rig import DriveParams, StepSchedule, simulate
 from .sensors import (
     SensorModel,
     build_recording,
@@ -59,21 +68,17 @@ from .sensors import (
     sample_at,
 )
 
+# the procedures are named by vibelab.rig.EXPERIMENTS, the one list of them
 __all__ = [
     "EXPERIMENT_PARAMS",
     "EXPERIMENTS",
+    "SimOptions",
     "SimulatedRun",
-    "daq_validation",
-    "displacement_validation",
-    "velocity_validation",
-    "max_velocity",
-    "max_acceleration",
-    "vibration_sweep",
-    "single_step",
-    "ppf_tuning",
-    "step_response",
+    *EXPERIMENT_NAMES,
     "run_experiment",
     "max_jump",
+    "MaxJump",
+    "holds_target",
     "DAQ_AGGREGATE_RATE_HZ",
 ]
 
@@ -119,6 +124,109 @@ _TRUTH_UNITS = {
 }
 #: Fixed nominal start time of simulated files, so the same seed gives identical files.
 SIM_START_TIME = "2014-01-01T00:00:00Z"
+
+
+# --------------------------------------------------------------------------- the options
+@dataclass(frozen=True, eq=False)
+class SimOptions:
+    """How a run is simulated, the same for every experiment (not what it does).
+
+    Parameters
+    ----------
+    noise : bool
+        True: the sensors' noise (:class:`~vibelab.drive.sensors.SensorModel`'s
+        defaults: accelerometer noise, no jitter or loss); False: exact sampling
+        (:meth:`SensorModel.exact <vibelab.drive.sensors.SensorModel.exact>`: no noise,
+        no DAQ jitter, no random loss; the counts' quantisation stays).
+    chopper : {"averaged", "switching", "ideal", "none"}
+        Current-regulation model of the driver (:func:`vibelab.drive.simulate`).
+    include_truth : bool
+        Also write the true state as ``true_<name>`` channels, and the stall time as the
+        file property ``true_stall_time_s`` (-1: none). Off by default: identification
+        must find them from the data.
+    sensor : SensorModel, optional
+        The sensor and DAQ model; given, it replaces the one ``noise`` chooses.
+    timing : FirmwareTiming, optional
+        The firmware's timing; None: :class:`~vibelab.drive.firmware.FirmwareTiming`'s
+        defaults (the ATmega's, fitted to thesis Table 5-1).
+    progress : callable, optional
+        Called with the fraction of the run done (a float in [0, 1]) as it proceeds
+        (:func:`vibelab.drive.simulate`), e.g. to drive a progress bar.
+    drive_overrides : mapping of str to value, optional
+        Fields of :class:`~vibelab.drive.DriveParams` to change, in SI (e.g.
+        ``{"supply_voltage_v": 36.0}``), applied by
+        :meth:`DriveParams.from_rig <vibelab.drive.DriveParams.from_rig>`: the names are
+        checked here, the values when the run builds its parameters.
+
+    Raises
+    ------
+    ParameterError
+        A field of the wrong type, an unknown ``chopper`` or an unknown
+        ``drive_overrides`` name (the message lists the valid ones).
+
+    Notes
+    -----
+    The options are shared by the runs of a campaign; the noise ``seed`` is not among
+    them because it is what changes from run to run (each experiment takes it as a
+    keyword). ``eq=False``: two options are the same object or different, since a
+    callable ``progress`` has no meaningful equality.
+
+    Examples
+    --------
+    >>> exact = SimOptions(noise=False, chopper="ideal")
+    >>> exact.noise, exact.chopper
+    (False, 'ideal')
+    """
+
+    noise: bool = True
+    chopper: str = "averaged"
+    include_truth: bool = False
+    sensor: SensorModel | None = None
+    timing: FirmwareTiming | None = None
+    progress: Callable | None = None
+    drive_overrides: Mapping | None = None
+
+    def __post_init__(self):
+        for name in ("noise", "include_truth"):
+            if not isinstance(getattr(self, name), bool | np.bool_):
+                raise ParameterError(f"{name} must be True or False, got {getattr(self, name)!r}",
+                                     hint=f"pass {name}=True or {name}=False")
+        if self.chopper not in CHOPPERS:
+            raise ParameterError(f"chopper = {self.chopper!r} is not a chopper model",
+                                 hint=f"use one of {list(CHOPPERS)}")
+        for name, kind in (("sensor", SensorModel), ("timing", FirmwareTiming)):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, kind):
+                raise ParameterError(
+                    f"{name} must be a {kind.__name__} or None, got {type(value).__name__}",
+                    hint=f"build it with vibelab.drive.{kind.__name__}(...)")
+        if self.progress is not None and not callable(self.progress):
+            raise ParameterError(f"progress must be callable or None, got {self.progress!r}",
+                                 hint="pass a function of the fraction done, e.g. bar.update")
+        if self.drive_overrides is not None:
+            if not isinstance(self.drive_overrides, Mapping):
+                raise ParameterError(
+                    f"drive_overrides must be a mapping of DriveParams fields, got "
+                    f"{type(self.drive_overrides).__name__}",
+                    hint='pass e.g. drive_overrides={"supply_voltage_v": 36.0}')
+            DriveParams.check_fields(self.drive_overrides)
+            object.__setattr__(self, "drive_overrides",
+                               MappingProxyType(dict(self.drive_overrides)))
+
+    @property
+    def sensor_model(self) -> SensorModel:
+        """The sensor model the runs use: ``sensor``, else the one ``noise`` chooses."""
+        if self.sensor is not None:
+            return self.sensor
+        return SensorModel() if self.noise else SensorModel.exact()
+
+    def replace(self, **changes) -> SimOptions:
+        """A copy with ``changes`` (fields of :class:`SimOptions`), validated again."""
+        return dataclasses.replace(self, **changes)
+
+
+#: The names of :class:`SimOptions`' fields (an experiment refuses them as ``**params``).
+SIM_OPTION_NAMES = tuple(f.name for f in dataclasses.fields(SimOptions))
 
 
 # --------------------------------------------------------------------------- the result
@@ -218,6 +326,13 @@ def _check_params(experiment: str, given: Mapping) -> dict:
     """Defaults filled in; an unknown name is an error listing the valid ones."""
     valid = {**EXPERIMENT_PARAMS[experiment], **COMMON_PARAMS}
     unknown = sorted(set(given) - set(valid))
+    options = [k for k in unknown if k in SIM_OPTION_NAMES]
+    if options:
+        raise ParameterError(
+            f"{options} is not a parameter of experiment {experiment!r} but a simulation "
+            "option",
+            hint=f"pass options=SimOptions({options[0]}=...)",
+        )
     if unknown:
         raise ParameterError(
             f"unknown parameter(s) {unknown} for experiment {experiment!r}",
@@ -257,13 +372,6 @@ def _rig(rig) -> Rig:
     if rig is None:
         return thesis_rig()
     return load_rig(rig)
-
-
-def _physics():
-    # imported here: vibelab.drive's __init__ imports this module
-    from .rig import DriveParams, StepSchedule, simulate
-
-    return DriveParams, StepSchedule, simulate
 
 
 def _truth_of(traj, system: str) -> dict:
@@ -306,9 +414,7 @@ class _Setup:
     sensor: SensorModel
     rng: np.random.Generator
     seed: int | None
-    chopper: str
-    include_truth: bool
-    progress: Callable | None
+    options: SimOptions
 
 
 #: The NI USB-6341's analogue-input rate, single channel and multi-channel aggregate
@@ -327,8 +433,19 @@ def _check_seed(seed, allow_none: bool = True) -> None:
                                                         if allow_none else ""))
 
 
-def _setup(rig, system, params, *, seed, noise, chopper, include_truth, sensor, timing,
-           progress, drive_overrides) -> _Setup:
+def _options(options) -> SimOptions:
+    """``options``, or the defaults for None; anything else is refused."""
+    if options is None:
+        return SimOptions()
+    if not isinstance(options, SimOptions):
+        raise ParameterError(f"options must be a SimOptions or None, got "
+                             f"{type(options).__name__}",
+                             hint="pass options=SimOptions(noise=False, ...)")
+    return options
+
+
+def _setup(rig, system, params, options: SimOptions | None, seed) -> _Setup:
+    options = _options(options)
     rig = _rig(rig)
     if system not in ("motor", "drive"):
         raise ParameterError(f"system must be 'motor' or 'drive', got {system!r}")
@@ -338,8 +455,7 @@ def _setup(rig, system, params, *, seed, noise, chopper, include_truth, sensor, 
     if system == "drive" and rig.screw is None:
         raise ParameterError("system 'drive' needs a [screw] in the rig", path=rig.path,
                              hint="add the ball screw, or simulate system='motor'")
-    DriveParams, _, _ = _physics()
-    drive = DriveParams.from_rig(rig, system=system, **dict(drive_overrides or {}))
+    drive = DriveParams.from_rig(rig, system=system, **dict(options.drive_overrides or {}))
     _check_seed(seed)
     fs = params.get("daq_rate_hz")
     fs = rig.daq.rate_hz if fs is None else fs
@@ -356,8 +472,7 @@ def _setup(rig, system, params, *, seed, noise, chopper, include_truth, sensor, 
             f"parameter daq_rate_hz = {fs!r} Hz exceeds the NI USB-6341's limit: 500 kS/s "
             f"aggregate over {n_ai} AI channel(s) = {fs_max:g} Hz per channel",
             hint=f"use daq_rate_hz <= {fs_max:g}")
-    if sensor is None:
-        sensor = SensorModel() if noise else SensorModel.exact()
+    sensor = options.sensor_model
     # exact samples come from an output grid that contains the DAQ grid; jitter needs a
     # finer grid to interpolate on: 10 points per sample step keep the linear
     # interpolation error (w h)^2 / 8 of a 300 Hz oscillation below 0.05 % at 1 kHz
@@ -367,19 +482,19 @@ def _setup(rig, system, params, *, seed, noise, chopper, include_truth, sensor, 
         rig=rig, system=system, drive=drive,
         alpha=pulse_angle(rig.motor.steps_per_rev, micro), microsteps=micro,
         steps_per_rev=rig.motor.steps_per_rev,
-        timing=timing if timing is not None else FirmwareTiming(),
+        timing=options.timing if options.timing is not None else FirmwareTiming(),
         fs=float(fs), fs_out=fs_out, sensor=sensor, rng=np.random.default_rng(seed),
-        seed=seed, chopper=chopper, include_truth=include_truth, progress=progress,
+        seed=seed, options=options,
     )
 
 
 def _simulate(st: _Setup, pulses: PulseTrain, t_end: float, *, initial_state=None,
               t_start: float = 0.0, fs_out: float | None = None, progress="run"):
-    _, StepSchedule, simulate = _physics()
     sched = StepSchedule(times=pulses.times, directions=pulses.directions.astype(np.int64))
-    return simulate(st.drive, sched, t_end, fs_out=fs_out or st.fs_out, chopper=st.chopper,
-                    initial_state=initial_state, t_start=t_start,
-                    progress=st.progress if progress == "run" else progress)
+    return simulate(st.drive, sched, t_end, fs_out=fs_out or st.fs_out,
+                    chopper=st.options.chopper, initial_state=initial_state,
+                    t_start=t_start,
+                    progress=st.options.progress if progress == "run" else progress)
 
 
 def _finish(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, truth: dict,
@@ -401,16 +516,16 @@ def _finish(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, truth
                   "simulated": True}
     file_props.update({k: v for k, v in params.items() if v is not None})
     file_props["daq_rate_hz"] = st.fs
-    if st.include_truth:  # never by default: identification must find it from the data
+    if st.options.include_truth:  # never by default: identification must find it from the data
         file_props["true_stall_time_s"] = -1.0 if stall_time is None else float(stall_time)
-    truth_for_file = at if st.include_truth else {k: at[k] for k in
+    truth_for_file = at if st.options.include_truth else {k: at[k] for k in
                                                   ("motor_angle", "screw_angle", "accel")
                                                   if k in at}
     rec = build_recording(
         st.rig, st.system, st.fs, t_s, truth_for_file, pulses.command_at(t_s),
         extra=extra, model=sensor, rng=st.rng,
         meta={"file_properties": file_props, "start_time": SIM_START_TIME},
-        include_truth=st.include_truth, truth_units=_TRUTH_UNITS,
+        include_truth=st.options.include_truth, truth_units=_TRUTH_UNITS,
     )
     clean = {k: v for k, v in params.items() if v is not None}
     clean["daq_rate_hz"] = st.fs
@@ -433,70 +548,41 @@ def _program(st: _Setup) -> FfcProgram:
     return FfcProgram(st.alpha, st.timing)
 
 
-_KW_DOC = """
-    Other Parameters
-    ----------------
-    rig : Rig, path or None
-        The rig (``rig.toml`` path or :class:`~vibelab.rig.Rig`); None: the thesis rig.
-    system : {"motor", "drive"}
-        The motor alone or the motor with the ball screw.
-    seed : int, optional
-        Seed of the sensor noise (None or an integer >= 0); the same seed gives
-        identical runs.
-    noise : bool
-        False: no accelerometer noise, no DAQ jitter or random loss (exact sampling).
-    chopper : {"averaged", "switching", "ideal"}
-        Current-regulation model of the driver.
-    include_truth : bool
-        Also write the true state as ``true_<name>`` channels, and the stall time as
-        the file property ``true_stall_time_s`` (-1: none).
-    sensor : SensorModel, optional
-        Overrides the noise model (and ``noise``).
-    timing : FirmwareTiming, optional
-        Firmware timing (default: the ATmega's, fitted to thesis Table 5-1).
-    progress : callable, optional
-        Passed to :func:`vibelab.drive.simulate`.
-    drive_overrides : mapping, optional
-        Passed to ``DriveParams.from_rig`` (e.g. a different supply voltage).
+# --------------------------------------------------------------------------- experiments
+def daq_validation(rig=None, system="motor", options: SimOptions | None = None, *,
+                   seed: int | None = None, **params) -> SimulatedRun:
+    """DAQ validation (thesis section 4.2.1): one full step every ``step_interval_s``.
+
+    The thesis recorded at 1 kHz, 333.3 Hz and 166.7 Hz and found timing errors at 1 kHz
+    (section 5.1.1): the logger here loses samples evenly above ``throughput_limit_hz``
+    (an assumed value between the thesis's clean 333 Hz and faulty 1 kHz), so the file,
+    which still claims ``daq_rate_hz``, runs fast.
+
+    Parameters
+    ----------
+    rig, system, options, seed
+        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
+        the noise seed: see :func:`run_experiment`.
+    **params
+        ``step_interval_s`` [s] (default 0.5), ``duration_s`` [s] (2.5),
+        ``throughput_limit_hz`` [Hz] (500; 0: no limit) and ``daq_rate_hz`` [Hz] (the
+        rig's ``[daq] rate_hz``).
 
     Returns
     -------
     SimulatedRun
+        ``duration_s`` of steps, sampled through the rate-limited logger.
 
     Raises
     ------
     ParameterError
-        An unknown parameter (the message lists the valid ones) or a value out of range,
-        such as a bad ``seed`` or a ``daq_rate_hz`` above the NI USB-6341's 500 kS/s
-        aggregate shared by the rig's AI (accelerometer) channels.
-"""
-
-
-def _kw(seed=None, noise=True, chopper="averaged", include_truth=False, sensor=None,
-        timing=None, progress=None, drive_overrides=None):
-    return {"seed": seed, "noise": noise, "chopper": chopper, "include_truth": include_truth,
-            "sensor": sensor, "timing": timing, "progress": progress,
-            "drive_overrides": drive_overrides}
-
-
-# --------------------------------------------------------------------------- experiments
-def daq_validation(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
-                   include_truth=False, sensor=None, timing=None, progress=None,
-                   drive_overrides=None, **params) -> SimulatedRun:
-    """DAQ validation (thesis section 4.2.1): one full step every ``step_interval_s``.
-
-    Parameters (``**params``): ``step_interval_s`` [s] (0.5), ``duration_s`` [s] (2.5),
-    ``throughput_limit_hz`` [Hz] (500; 0: none) and ``daq_rate_hz`` [Hz]. The thesis
-    recorded at 1 kHz, 333.3 Hz and 166.7 Hz and found timing errors at 1 kHz
-    (section 5.1.1): the logger here loses samples evenly above ``throughput_limit_hz``
-    (an assumed value between the thesis's clean 333 Hz and faulty 1 kHz), so the file,
-    which still claims ``daq_rate_hz``, runs fast.
+        A non-positive ``step_interval_s`` or ``duration_s``, a negative
+        ``throughput_limit_hz``, or a bad common argument (:func:`run_experiment`).
     """
     p = _check_params("daq_validation", params)
     _need_positive(p, "step_interval_s", "duration_s")
     _need_positive(p, "throughput_limit_hz", allow_zero=True)
-    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
-                                      progress, drive_overrides))
+    st = _setup(rig, system, p, options, seed)
     prog = _program(st)
     n = int(math.floor(p["duration_s"] / p["step_interval_s"] + 1e-9))
     prog.rest(p["step_interval_s"])
@@ -515,13 +601,29 @@ def _full_step(prog: FfcProgram, st: _Setup) -> None:
     prog.rest(0.0)
 
 
-def single_step(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
-                include_truth=False, sensor=None, timing=None, progress=None,
-                drive_overrides=None, **params) -> SimulatedRun:
+def single_step(rig=None, system="motor", options: SimOptions | None = None, *,
+                seed: int | None = None, **params) -> SimulatedRun:
     """One full step from rest, recorded until the rotor settles (thesis Fig. 3-21, 5-10).
 
-    Parameters (``**params``): ``step_time_s`` [s] (0.02), when the step is issued;
-    ``duration_s`` [s] (0.5, at least 0.5), recorded after it.
+    Parameters
+    ----------
+    rig, system, options, seed
+        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
+        the noise seed: see :func:`run_experiment`.
+    **params
+        ``step_time_s`` [s] (default 0.02), when the step is issued, and ``duration_s``
+        [s] (0.5, at least 0.5), recorded after it; ``daq_rate_hz`` [Hz].
+
+    Returns
+    -------
+    SimulatedRun
+        The step and the rotor's ring-down (``step_time_s + duration_s`` long).
+
+    Raises
+    ------
+    ParameterError
+        ``duration_s`` below 0.5 s (the rotor needs it to settle), a negative
+        ``step_time_s``, or a bad common argument (:func:`run_experiment`).
     """
     p = _check_params("single_step", params)
     _need_positive(p, "duration_s")
@@ -531,63 +633,111 @@ def single_step(rig=None, system="motor", *, seed=None, noise=True, chopper="ave
             f"parameter duration_s must be at least 0.5 s, got {p['duration_s']}",
             hint="the rotor needs about half a second to settle after a step",
         )
-    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
-                                      progress, drive_overrides))
+    st = _setup(rig, system, p, options, seed)
     prog = _program(st).rest(p["step_time_s"])
     _full_step(prog, st)
     t_end = p["step_time_s"] + p["duration_s"]
     return _open_loop(st, "single_step", p, prog.build(), t_end)
 
 
-def displacement_validation(rig=None, system="motor", *, seed=None, noise=True,
-                            chopper="averaged", include_truth=False, sensor=None, timing=None,
-                            progress=None, drive_overrides=None, **params) -> SimulatedRun:
+def displacement_validation(rig=None, system="motor", options: SimOptions | None = None, *,
+                            seed: int | None = None, **params) -> SimulatedRun:
     """Displacement and FFC validation (thesis section 4.2.1): N full steps at a velocity.
 
-    Parameters (``**params``): ``steps`` (200 full steps = one revolution),
-    ``velocity_rad_s`` [rad/s] (1.0; the thesis ranged 1 to 60), ``settle_s`` [s] (0.5)
-    recorded after the move. The move starts at 0.1 s.
+    The move starts at 0.1 s.
+
+    Parameters
+    ----------
+    rig, system, options, seed
+        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
+        the noise seed: see :func:`run_experiment`.
+    **params
+        ``steps`` (default 200 full steps = one revolution), ``velocity_rad_s`` [rad/s]
+        (1.0; the thesis ranged 1 to 60), ``settle_s`` [s] (0.5) recorded after the
+        move; ``daq_rate_hz`` [Hz].
+
+    Returns
+    -------
+    SimulatedRun
+        The move and the settling after it.
+
+    Raises
+    ------
+    ParameterError
+        Non-positive ``steps`` or ``velocity_rad_s``, a negative ``settle_s``, or a bad
+        common argument (:func:`run_experiment`).
     """
     p = _check_params("displacement_validation", params)
     _need_positive(p, "steps", "velocity_rad_s")
     _need_positive(p, "settle_s", allow_zero=True)
-    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
-                                      progress, drive_overrides))
+    st = _setup(rig, system, p, options, seed)
     pulses = (_program(st).rest(0.1)
               .hold(p["velocity_rad_s"], steps=int(p["steps"]) * st.microsteps).build())
     t_end = pulses.t_end + p["settle_s"]
     return _open_loop(st, "displacement_validation", p, pulses, t_end)
 
 
-def velocity_validation(rig=None, system="motor", *, seed=None, noise=True,
-                        chopper="averaged", include_truth=False, sensor=None, timing=None,
-                        progress=None, drive_overrides=None, **params) -> SimulatedRun:
+def velocity_validation(rig=None, system="motor", options: SimOptions | None = None, *,
+                        seed: int | None = None, **params) -> SimulatedRun:
     """Velocity validation (thesis section 4.2.1, Table 5-1): a constant FFC set-point.
 
-    Parameters (``**params``): ``velocity_rad_s`` [rad/s] (20; the thesis used 0 to 40),
-    reached by a ramp at ``ramp_rate_rad_s2`` [rad/s^2] (200; a jump from rest above
-    ~30 rad/s would stall, thesis Table 5-2) and held for ``hold_s`` [s] (1.0); the
-    record ends at speed. The FFC's timing makes the true velocity fall short of the
-    set-point (Table 5-1).
+    The FFC's timing makes the true velocity fall short of the set-point (Table 5-1).
+
+    Parameters
+    ----------
+    rig, system, options, seed
+        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
+        the noise seed: see :func:`run_experiment`.
+    **params
+        ``velocity_rad_s`` [rad/s] (default 20; the thesis used 0 to 40), reached by a
+        ramp at ``ramp_rate_rad_s2`` [rad/s^2] (200; a jump from rest above ~30 rad/s
+        would stall, thesis Table 5-2) and held for ``hold_s`` [s] (1.0); the record
+        ends at speed. ``daq_rate_hz`` [Hz].
+
+    Returns
+    -------
+    SimulatedRun
+        The ramp and the hold at the set-point.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive velocity, ramp rate or hold, or a bad common argument
+        (:func:`run_experiment`).
     """
     p = _check_params("velocity_validation", params)
     _need_positive(p, "velocity_rad_s", "ramp_rate_rad_s2", "hold_s")
-    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
-                                      progress, drive_overrides))
+    st = _setup(rig, system, p, options, seed)
     v, a = p["velocity_rad_s"], p["ramp_rate_rad_s2"]
     pulses = _program(st).rest(0.05).ramp(v, a).hold(v, p["hold_s"]).build()
     return _open_loop(st, "velocity_validation", p, pulses, pulses.t_end)
 
 
-def max_velocity(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
-                 include_truth=False, sensor=None, timing=None, progress=None,
-                 drive_overrides=None, **params) -> SimulatedRun:
+def max_velocity(rig=None, system="motor", options: SimOptions | None = None, *,
+                 seed: int | None = None, **params) -> SimulatedRun:
     """Maximum velocity (thesis section 4.2.2, Fig. 5-8): a slow ramp until the rotor stalls.
 
-    Parameters (``**params``): ``start_velocity_rad_s`` [rad/s] (30) reached from rest at
-    ``approach_rate_rad_s2`` [rad/s^2] (100), then a ramp at ``ramp_rate_rad_s2``
-    [rad/s^2] (2.5: the thesis's 30 -> 100 rad/s in about 30 s) to
-    ``end_velocity_rad_s`` [rad/s] (100), then the pulses stop.
+    Parameters
+    ----------
+    rig, system, options, seed
+        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
+        the noise seed: see :func:`run_experiment`.
+    **params
+        ``start_velocity_rad_s`` [rad/s] (default 30) reached from rest at
+        ``approach_rate_rad_s2`` [rad/s^2] (100), then a ramp at ``ramp_rate_rad_s2``
+        [rad/s^2] (2.5: the thesis's 30 -> 100 rad/s in about 30 s) to
+        ``end_velocity_rad_s`` [rad/s] (100), then the pulses stop; ``daq_rate_hz`` [Hz].
+
+    Returns
+    -------
+    SimulatedRun
+        The ramp; ``stall_time`` is when the rotor lost synchronism.
+
+    Raises
+    ------
+    ParameterError
+        Non-positive rates or end velocity, a negative start velocity, an end velocity
+        not above the start, or a bad common argument (:func:`run_experiment`).
     """
     p = _check_params("max_velocity", params)
     _need_positive(p, "end_velocity_rad_s", "ramp_rate_rad_s2", "approach_rate_rad_s2")
@@ -596,8 +746,7 @@ def max_velocity(rig=None, system="motor", *, seed=None, noise=True, chopper="av
         raise ParameterError(
             f"end_velocity_rad_s ({p['end_velocity_rad_s']}) must exceed "
             f"start_velocity_rad_s ({p['start_velocity_rad_s']})")
-    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
-                                      progress, drive_overrides))
+    st = _setup(rig, system, p, options, seed)
     prog = _program(st).rest(0.05)
     if p["start_velocity_rad_s"] > 0:
         prog.ramp(p["start_velocity_rad_s"], p["approach_rate_rad_s2"])
@@ -621,46 +770,80 @@ def _jump_program(st: _Setup, p: Mapping) -> tuple[PulseTrain, float]:
     return pulses, t_jump
 
 
-def max_acceleration(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
-                     include_truth=False, sensor=None, timing=None, progress=None,
-                     drive_overrides=None, **params) -> SimulatedRun:
+def max_acceleration(rig=None, system="motor", options: SimOptions | None = None, *,
+                     seed: int | None = None, **params) -> SimulatedRun:
     """Maximum acceleration (thesis section 4.2.2, Tables 5-2/5-3): a jump in one step.
 
-    Parameters (``**params``): ``initial_velocity_rad_s`` [rad/s] (0), reached by a ramp
-    at ``approach_rate_rad_s2`` [rad/s^2] (100) and held ``hold_initial_s`` [s] (0.3);
-    then the FFC jumps to ``target_velocity_rad_s`` [rad/s] (30) in one step and holds
-    it ``hold_target_s`` [s] (0.3). The record ends at the end of that hold, still at
-    speed (as the thesis's Fig. 5-11 window does): no deceleration follows that could
-    stall the rotor, so ``run.stalled`` is the verdict on the jump. :func:`max_jump`
-    finds the largest jump that survives.
+    The record ends at the end of the target hold, still at speed (as the thesis's Fig.
+    5-11 window does): no deceleration follows that could stall the rotor, so
+    ``run.stalled`` is the verdict on the jump. :func:`max_jump` finds the largest jump
+    that survives.
+
+    Parameters
+    ----------
+    rig, system, options, seed
+        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
+        the noise seed: see :func:`run_experiment`.
+    **params
+        ``initial_velocity_rad_s`` [rad/s] (default 0), reached by a ramp at
+        ``approach_rate_rad_s2`` [rad/s^2] (100) and held ``hold_initial_s`` [s] (0.3);
+        then the FFC jumps to ``target_velocity_rad_s`` [rad/s] (30) in one step and
+        holds it ``hold_target_s`` [s] (0.3); ``daq_rate_hz`` [Hz].
+
+    Returns
+    -------
+    SimulatedRun
+        The approach, the jump and the target hold.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive target, approach rate or target hold, a negative initial velocity
+        or initial hold, or a bad common argument (:func:`run_experiment`).
     """
     p = _check_params("max_acceleration", params)
     _need_positive(p, "target_velocity_rad_s", "approach_rate_rad_s2", "hold_target_s")
     _need_positive(p, "initial_velocity_rad_s", "hold_initial_s", allow_zero=True)
-    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
-                                      progress, drive_overrides))
+    st = _setup(rig, system, p, options, seed)
     pulses, _ = _jump_program(st, p)
     return _open_loop(st, "max_acceleration", p, pulses, pulses.t_end)
 
 
-def vibration_sweep(rig=None, system="drive", *, seed=None, noise=True, chopper="averaged",
-                    include_truth=False, sensor=None, timing=None, progress=None,
-                    drive_overrides=None, **params) -> SimulatedRun:
+def vibration_sweep(rig=None, system="drive", options: SimOptions | None = None, *,
+                    seed: int | None = None, **params) -> SimulatedRun:
     """Vibration sweep: constant-velocity plateaus across a velocity range.
 
-    Parameters (``**params``): plateaus from ``start_velocity_rad_s`` to
-    ``end_velocity_rad_s`` [rad/s] (2 to 50) every ``velocity_step_rad_s`` [rad/s] (2),
-    each held ``dwell_s`` [s] (0.5), joined by ramps at ``ramp_rate_rad_s2`` [rad/s^2]
-    (100); the record ends on the last plateau. The commanded velocity channel tells
-    which plateau a sample belongs to.
+    The record ends on the last plateau. The commanded velocity channel tells which
+    plateau a sample belongs to.
+
+    Parameters
+    ----------
+    rig, system, options, seed
+        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
+        the noise seed: see :func:`run_experiment`.
+    **params
+        Plateaus from ``start_velocity_rad_s`` to ``end_velocity_rad_s`` [rad/s]
+        (default 2 to 50) every ``velocity_step_rad_s`` [rad/s] (2), each held
+        ``dwell_s`` [s] (0.5), joined by ramps at ``ramp_rate_rad_s2`` [rad/s^2] (100);
+        ``daq_rate_hz`` [Hz].
+
+    Returns
+    -------
+    SimulatedRun
+        The plateaus and the ramps between them.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive velocity, step, dwell or rate, an end velocity below the start,
+        or a bad common argument (:func:`run_experiment`).
     """
     p = _check_params("vibration_sweep", params)
     _need_positive(p, "start_velocity_rad_s", "end_velocity_rad_s", "velocity_step_rad_s",
                    "dwell_s", "ramp_rate_rad_s2")
     if p["end_velocity_rad_s"] < p["start_velocity_rad_s"]:
         raise ParameterError("end_velocity_rad_s must not be below start_velocity_rad_s")
-    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
-                                      progress, drive_overrides))
+    st = _setup(rig, system, p, options, seed)
     levels = np.arange(p["start_velocity_rad_s"], p["end_velocity_rad_s"] + 1e-9,
                        p["velocity_step_rad_s"])
     prog = _program(st).rest(0.05)
@@ -675,21 +858,40 @@ def _ppf_config(p: Mapping) -> PpfConfig:
                      dead_zone=p["dead_zone"], gain=p["ppf_gain"])
 
 
-def ppf_tuning(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
-               include_truth=False, sensor=None, timing=None, progress=None,
-               drive_overrides=None, **params) -> SimulatedRun:
+def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
+               seed: int | None = None, **params) -> SimulatedRun:
     """PPF tuning with the MIPPF (thesis section 4.2.3): +u to steady state, then -u.
 
-    Parameters (``**params``): the PPF's ``omega_max_rad_s`` [rad/s] (50), ``alpha_rate``
-    (25), ``dead_zone`` (500) and ``ppf_gain`` (1); the MIPPF's ``control_signal`` (30000)
-    held ``hold_s`` [s] (1.0) positive, then switched at once to the negative value for
-    ``hold_s``, then 0 for 0.5 s. The control signal is written as ``control_signal``.
+    The control signal is written as the channel ``control_signal``.
+
+    Parameters
+    ----------
+    rig, system, options, seed
+        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
+        the noise seed: see :func:`run_experiment`.
+    **params
+        The PPF's ``omega_max_rad_s`` [rad/s] (default 50), ``alpha_rate`` [1] (25),
+        ``dead_zone`` [1] (500) and ``ppf_gain`` [1] (1); the MIPPF's
+        ``control_signal`` [1] (30000) held ``hold_s`` [s] (1.0) positive, then
+        switched at once to the negative value for ``hold_s``, then 0 for 0.5 s;
+        ``daq_rate_hz`` [Hz].
+
+    Returns
+    -------
+    SimulatedRun
+        The response to the control signal, with its ``control_signal`` channel.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive ``hold_s`` or ``control_signal``, a PPF setting out of range
+        (:class:`~vibelab.drive.firmware.PpfConfig`), or a bad common argument
+        (:func:`run_experiment`).
     """
     p = _check_params("ppf_tuning", params)
     _need_positive(p, "hold_s", "control_signal")
     cfg = _ppf_config(p)
-    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
-                                      progress, drive_overrides))
+    st = _setup(rig, system, p, options, seed)
     u, h = p["control_signal"], p["hold_s"]
     t_end = 0.1 + 2 * h + 0.5
     send_t, send_u = mippf_signal(t_end, [(0.1, u), (0.1 + h, -u), (0.1 + 2 * h, 0.0)])
@@ -705,15 +907,32 @@ def ppf_tuning(rig=None, system="motor", *, seed=None, noise=True, chopper="aver
                       extra_channels={"control_signal": (control, "1")})
 
 
-def step_response(rig=None, system="motor", *, seed=None, noise=True, chopper="averaged",
-                  include_truth=False, sensor=None, timing=None, progress=None,
-                  drive_overrides=None, **params) -> SimulatedRun:
+def step_response(rig=None, system="motor", options: SimOptions | None = None, *,
+                  seed: int | None = None, **params) -> SimulatedRun:
     """Position step response under P or PD feedback through the PPF (thesis 4.2.3).
 
-    Parameters (``**params``): ``controller`` ("p" or "pd"), ``kp`` [1/count] (5),
-    ``kd`` [1/count] (0), ``feedback_rate_hz`` [Hz] (50), ``setpoint_rad`` [rad] (20,
-    motor angle), ``duration_s`` [s] (2), and the PPF's ``omega_max_rad_s``,
-    ``alpha_rate``, ``dead_zone``, ``ppf_gain``.
+    Parameters
+    ----------
+    rig, system, options, seed
+        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
+        the noise seed: see :func:`run_experiment`.
+    **params
+        ``controller`` ("p" or "pd", default "p"), ``kp`` [1/count] (5), ``kd``
+        [1/count] (0), ``feedback_rate_hz`` [Hz] (50), ``setpoint_rad`` [rad] (20,
+        motor angle), ``duration_s`` [s] (2), the PPF's ``omega_max_rad_s`` [rad/s]
+        (50), ``alpha_rate`` [1] (25), ``dead_zone`` [1] (500), ``ppf_gain`` [1] (1);
+        ``daq_rate_hz`` [Hz].
+
+    Returns
+    -------
+    SimulatedRun
+        The closed-loop response, with the controller's output as ``control_signal``.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive ``feedback_rate_hz`` or ``duration_s``, an unknown controller or
+        PPF setting out of range, or a bad common argument (:func:`run_experiment`).
 
     Notes
     -----
@@ -728,8 +947,7 @@ def step_response(rig=None, system="motor", *, seed=None, noise=True, chopper="a
     ctrl = ControllerConfig(kind=p["controller"], kp=p["kp"], kd=p["kd"],
                             feedback_rate_hz=p["feedback_rate_hz"])
     cfg = _ppf_config(p)
-    st = _setup(rig, system, p, **_kw(seed, noise, chopper, include_truth, sensor, timing,
-                                      progress, drive_overrides))
+    st = _setup(rig, system, p, options, seed)
     enc = st.rig.channels.get("motor_angle")
     cpr = enc.counts_per_rev if enc is not None and enc.counts_per_rev else 2400.0
     setpoint_counts = float(encoder_counts(p["setpoint_rad"], cpr))
@@ -760,8 +978,8 @@ def step_response(rig=None, system="motor", *, seed=None, noise=True, chopper="a
         trains.append(train)
         traj = _simulate(st, train, t_b, initial_state=state, t_start=t_a, fs_out=fs_out,
                          progress=None)
-        if st.progress is not None:
-            st.progress(min(1.0, float(traj.t_end) / t_end))
+        if st.options.progress is not None:
+            st.options.progress(min(1.0, float(traj.t_end) / t_end))
         parts.append(_truth_of(traj, st.system))
         state = traj.final_state
         angle = _final_angle(traj)
@@ -803,25 +1021,51 @@ EXPERIMENTS: Mapping[str, Callable[..., SimulatedRun]] = MappingProxyType(
     {name: globals()[name] for name in EXPERIMENT_NAMES})
 
 
-for _f in EXPERIMENTS.values():
-    _f.__doc__ = (_f.__doc__ or "").rstrip() + "\n" + _KW_DOC
-
-
 def run_experiment(experiment: str, rig=None, system: str = "motor",
-                   params: Mapping | None = None, **kwargs) -> SimulatedRun:
+                   params: Mapping | None = None, options: SimOptions | None = None, *,
+                   seed: int | None = None) -> SimulatedRun:
     """Run an experiment by name with a parameter mapping (what the CLI calls).
+
+    Parameters
+    ----------
+    experiment : str
+        One of :data:`EXPERIMENTS` (the thesis's procedures, section 4.2).
+    rig : Rig, str, os.PathLike or None
+        The apparatus (a :class:`~vibelab.rig.Rig` or a ``rig.toml`` path); None: the
+        thesis rig (:func:`vibelab.io.manifests.thesis_rig`). Its ``[motor]`` is
+        required, and its ``[screw]`` for ``system="drive"``.
+    system : {"motor", "drive"}
+        The motor alone, or the motor with coupling, ball screw and carriage.
+    params : mapping, optional
+        The experiment's parameters (:data:`EXPERIMENT_PARAMS`, SI with the unit in the
+        name, plus ``daq_rate_hz`` [Hz]); the missing ones take their defaults.
+    options : SimOptions, optional
+        How the run is simulated: noise, chopper model, truth channels, sensor and
+        firmware models, progress callback, drive overrides. None: ``SimOptions()``.
+    seed : int, optional
+        Seed of the noise (None or an integer >= 0): the same seed, options and
+        parameters give identical runs, byte for byte once written.
+
+    Returns
+    -------
+    SimulatedRun
+        The raw recording, the truth and the parameters (defaults filled in).
 
     Raises
     ------
     ParameterError
-        For an unknown experiment or parameter (the message lists the valid ones).
+        An unknown experiment or parameter (the message lists the valid ones), a
+        simulation option given as a parameter, a value out of range, a bad ``seed``,
+        ``options`` that is not a :class:`SimOptions`, a rig without ``[motor]`` (or
+        ``[screw]`` for the drive), or a ``daq_rate_hz`` above the NI USB-6341's
+        500 kS/s aggregate shared by the rig's AI (accelerometer) channels.
     """
     if experiment not in EXPERIMENTS:
         raise ParameterError(
             f"unknown experiment {experiment!r}",
             hint=f"experiments are {sorted(EXPERIMENTS)} and 'campaign'",
         )
-    return EXPERIMENTS[experiment](rig, system, **kwargs, **dict(params or {}))
+    return EXPERIMENTS[experiment](rig, system, options, seed=seed, **dict(params or {}))
 
 
 # --------------------------------------------------------------------------- max jump
@@ -888,24 +1132,40 @@ def holds_target(t, commanded_angle, motor_angle, window_s: float,
     return abs(advance_cmd - advance_rotor) < 2.0 * step_angle_rad
 
 
-def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.0, *,
-             tolerance_rad_s: float = 0.5, limit_rad_s: float = 150.0,
-             chopper: str = "averaged", drive_overrides=None, timing=None,
-             **params) -> MaxJump:
+def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.0,
+             options: SimOptions | None = None, *, tolerance_rad_s: float = 0.5,
+             limit_rad_s: float = 150.0, **params) -> MaxJump:
     """The largest jump from ``initial_velocity_rad_s`` that does not stall, by bisection.
 
     Parameters
     ----------
-    rig, system, chopper, drive_overrides, timing
-        As for the experiments.
+    rig, system
+        As for :func:`run_experiment`.
     initial_velocity_rad_s : float
-        [rad/s]
+        Velocity the jump starts from. [rad/s]
+    options : SimOptions, optional
+        Its ``chopper``, ``timing`` and ``drive_overrides`` apply to every trial. Each
+        trial is judged on the true rotor angle of a noise-free physics run, so the
+        sensor fields (``noise``, ``sensor``, ``include_truth``) do not enter and
+        ``progress`` is not called.
     tolerance_rad_s : float
         Bisection stops when the bracket is this narrow. [rad/s]
     limit_rad_s : float
         Highest target tried. [rad/s]
     **params
-        Other :func:`max_acceleration` parameters (holds, approach rate).
+        Other :func:`max_acceleration` parameters: ``approach_rate_rad_s2`` [rad/s^2],
+        ``hold_initial_s`` [s], ``hold_target_s`` [s], ``daq_rate_hz`` [Hz].
+
+    Returns
+    -------
+    MaxJump
+        The bracket found and the number of simulations it took.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive ``tolerance_rad_s``, a :func:`max_acceleration` parameter out of
+        range, or a bad ``rig``, ``system`` or ``options``.
 
     Notes
     -----
@@ -929,8 +1189,10 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
     _need_positive(p, "initial_velocity_rad_s", "hold_initial_s", allow_zero=True)
     if not tolerance_rad_s > 0:
         raise ParameterError(f"tolerance_rad_s must be > 0, got {tolerance_rad_s!r}")
-    st = _setup(rig, system, p, **_kw(None, False, chopper, False, None, timing, None,
-                                      drive_overrides))
+    base = _options(options)
+    trial = SimOptions(noise=False, chopper=base.chopper, timing=base.timing,
+                       drive_overrides=base.drive_overrides)
+    st = _setup(rig, system, p, trial, None)
     v0 = p["initial_velocity_rad_s"]
     runs = 0
 

@@ -32,8 +32,9 @@ from ..io.output import write_text
 from ..rig import Rig
 from ..thesis_data import STALL_VELOCITY, TABLE_5_2, TABLE_5_3
 from . import experiments as _ex
-from .experiments import MAX_VELOCITY_APPROACH, SimulatedRun
+from .experiments import MAX_VELOCITY_APPROACH, SimOptions, SimulatedRun
 from .firmware import FirmwareTiming, PpfConfig
+from .rig import DriveParams
 from .sensors import SensorModel
 
 __all__ = ["CampaignResult", "campaign", "JUMP_GRID", "RUNS_TOML_HEADER"]
@@ -183,8 +184,10 @@ def _carry_over(final: Path, stage: Path, rig) -> None:
         os.replace(final / "rig.toml", stage / "rig.toml")
 
 
-def _check_campaign_args(*, seed=0, suffix=".tdms", systems=("motor", "drive"), **_) -> None:
+def _check_campaign_args(*, seed=0, suffix=".tdms", systems=("motor", "drive"),
+                         chopper="averaged", **_) -> None:
     _ex._check_seed(seed, allow_none=False)
+    SimOptions(chopper=chopper)  # a bad chopper is refused before minutes of simulation
     suffix = suffix if suffix.startswith(".") else "." + suffix
     if suffix not in (".tdms", ".csv"):
         raise ParameterError(f"suffix must be '.tdms' or '.csv', got {suffix!r}")
@@ -305,9 +308,10 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         n_of[system] += 1
         return seed + 100000 * ("motor", "drive").index(system) + n_of[system]
 
+    options = SimOptions(chopper=chopper)  # every run's; the seed is each run's own
     for system, experiment, params in plan:
-        run = _ex.run_experiment(experiment, rig, system, params, seed=next_seed(system),
-                             chopper=chopper)
+        run = _ex.run_experiment(experiment, rig, system, params, options,
+                                 seed=next_seed(system))
         emit(run)
         if experiment == "max_velocity":
             v_stall = (None if run.stall_time is None
@@ -317,28 +321,28 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
             truth[system]["stall_velocity_rad_s"] = v_stall  # old name of the set-point
             if v_stall is not None and v_stall > 10.0:
                 # the thesis's refinement: start 5 % below the first estimate, ramp slower
-                emit(_ex.max_velocity(rig, system, seed=next_seed(system), chopper=chopper,
-                                  start_velocity_rad_s=round(0.95 * v_stall, 3),
-                                  end_velocity_rad_s=round(1.15 * v_stall, 3),
-                                  ramp_rate_rad_s2=1.0 if not reduced else 10.0,
-                                  approach_rate_rad_s2=MAX_VELOCITY_APPROACH[system][
-                                      "approach_rate_rad_s2"]))
+                emit(_ex.max_velocity(rig, system, options, seed=next_seed(system),
+                                      start_velocity_rad_s=round(0.95 * v_stall, 3),
+                                      end_velocity_rad_s=round(1.15 * v_stall, 3),
+                                      ramp_rate_rad_s2=1.0 if not reduced else 10.0,
+                                      approach_rate_rad_s2=MAX_VELOCITY_APPROACH[system][
+                                          "approach_rate_rad_s2"]))
         tick(f"{experiment} ({system})")
     for system in systems:
         jumps = []
         for v0 in grids[system]:
-            mj = _ex.max_jump(rig, system, v0, tolerance_rad_s=jump_tolerance_rad_s,
-                          chopper=chopper)
+            mj = _ex.max_jump(rig, system, v0, options,
+                              tolerance_rad_s=jump_tolerance_rad_s)
             jumps.append(mj)
             for v1 in (mj.survived_rad_s, mj.stalled_rad_s):
                 if v1 is None or v1 <= v0:
                     continue  # no jump to write (a jump of zero is not a max_acceleration run)
-                emit(_ex.max_acceleration(rig, system, seed=next_seed(system), chopper=chopper,
-                                      initial_velocity_rad_s=v0,
-                                      target_velocity_rad_s=round(v1, 6)))
+                emit(_ex.max_acceleration(rig, system, options, seed=next_seed(system),
+                                          initial_velocity_rad_s=v0,
+                                          target_velocity_rad_s=round(v1, 6)))
             tick(f"max_acceleration v0={v0:g} ({system})")
         truth[system]["max_jump"] = jumps
-        truth[system]["drive_params"] = _ex._physics()[0].from_rig(rig, system=system)
+        truth[system]["drive_params"] = DriveParams.from_rig(rig, system=system)
     rig_text = rig_toml_text(rig)
     if rig_text is not None:
         write_text(out / "rig.toml", rig_text)

@@ -24,6 +24,7 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 
@@ -41,8 +42,8 @@ from ..mechanics.screw import (
     screw_inertia,
     shaft_polar_moment,
 )
-from ..mechanics.stepper import motor_stiffness, peak_static_torque, rotor_teeth, step_angle
-from ..rig import MICROSTEPS, SYSTEMS
+from ..mechanics.stepper import motor_stiffness, peak_static_torque
+from ..rig import MICROSTEPS, SYSTEMS, StepperGeometry
 from . import _kernel as K
 from .ballscrew import first_lateral_frequency
 from .driver import (
@@ -57,6 +58,10 @@ __all__ = [
     "SYSTEMS",
     "DEFAULT_DT_S",
     "DriveParams",
+    "SpecField",
+    "SPEC_FIELDS",
+    "DERIVED_FIELDS",
+    "UNSIMULATED_SPEC_FIELDS",
     "StepSchedule",
     "DriveState",
     "Trajectory",
@@ -76,9 +81,109 @@ _CHOPPER_CODES = {"averaged": K.CH_AVERAGED, "switching": K.CH_SWITCHING,
                   "ideal": K.CH_IDEAL, "none": K.CH_NONE}
 
 
+# --------------------------------------------------------------------------- rig -> params
+@dataclass(frozen=True)
+class SpecField:
+    """How one value of the rig's specs becomes a :class:`DriveParams` field.
+
+    Parameters
+    ----------
+    section : {"motor", "driver", "screw"}
+        The :class:`~vibelab.rig.Rig` attribute that holds the spec
+        (:class:`~vibelab.rig.MotorSpec`, :class:`~vibelab.rig.DriverSpec`,
+        :class:`~vibelab.rig.ScrewSpec`).
+    spec : str
+        The spec's field.
+    param : str
+        The :class:`DriveParams` field it sets.
+    fallback : callable, optional
+        ``fallback(rig)``: the value when the spec's is None. None: the
+        :class:`DriveParams` field's own (documented, assumed) default.
+    convert : callable, optional
+        ``convert(spec)``: the value when it is not the spec's field itself (the motor
+        constant from the holding torque, say). None: the field as it is.
+    """
+
+    section: str
+    spec: str
+    param: str
+    fallback: Callable | None = None
+    convert: Callable | None = None
+
+    def read(self, spec):
+        """The value this row takes from ``spec`` (None: the spec leaves it out)."""
+        return getattr(spec, self.spec) if self.convert is None else self.convert(spec)
+
+
+def _row(section: str, spec: str, param: str | None = None, **kw) -> SpecField:
+    return SpecField(section, spec, spec if param is None else param, **kw)
+
+
+#: Every rig value the simulator uses, and the :class:`DriveParams` field it sets
+#: (the one mapping :meth:`DriveParams.from_rig` applies).
+SPEC_FIELDS: tuple[SpecField, ...] = (
+    _row("motor", "steps_per_rev"),
+    _row("motor", "rated_current_a"),
+    _row("motor", "resistance_ohm"),
+    _row("motor", "inductance_h"),
+    # K_m = T_H / (sqrt(2) I_rated); DriveParams.holding_torque_nm gives T_H back
+    _row("motor", "holding_torque_nm", "torque_constant_nm_per_a",
+         convert=lambda m: m.torque_constant_nm_per_a),
+    _row("motor", "supply_voltage_v"),
+    _row("motor", "rotor_inertia_kg_m2"),
+    _row("motor", "damping_nm_s_per_rad", "motor_viscous_nm_s_per_rad"),
+    _row("motor", "coulomb_friction_nm", "motor_coulomb_nm"),
+    # assumed 5 % of the holding torque (Zribi & Chiasson: 5-10 %)
+    _row("motor", "detent_torque_nm", fallback=lambda rig: 0.05 * rig.motor.holding_torque_nm),
+    _row("motor", "detent_electrical_harmonic_nm"),
+    _row("driver", "microsteps"),
+    _row("driver", "standstill_current_fraction"),
+    _row("driver", "current_a", fallback=lambda rig: rig.motor.rated_current_a),
+    _row("driver", "chopper_frequency_hz"),
+    _row("driver", "decay"),
+    _row("driver", "fast_decay_fraction"),
+    _row("driver", "phase_current_offset_a"),
+    _row("driver", "phase_current_imbalance"),
+    _row("driver", "microstep_table_error"),
+    _row("driver", "bridge_resistance_ohm"),
+    _row("screw", "lead_m"),
+    _row("screw", "length_m", "screw_length_m"),
+    _row("screw", "mounting"),
+    _row("screw", "diameter_m", "screw_diameter_m"),
+    # stiffness and bending use the root diameter; the nominal one if it is not given
+    _row("screw", "root_diameter_m", "screw_root_diameter_m",
+         fallback=lambda rig: rig.screw.diameter_m),
+    _row("screw", "youngs_modulus_pa"),
+    _row("screw", "density_kg_m3"),
+    _row("screw", "shear_modulus_pa"),
+    _row("screw", "nut_efficiency"),
+    _row("screw", "carriage_mass_kg"),
+    _row("screw", "nut_axial_stiffness_n_per_m"),
+    _row("screw", "bearing_axial_stiffness_n_per_m"),
+    _row("screw", "coupling_torsional_stiffness_nm_per_rad", "coupling_stiffness_nm_per_rad"),
+    _row("screw", "coupling_inertia_kg_m2"),
+)
+
+#: Fields that follow from another field the rig set: ``name: (source, rule)``, applied
+#: by :meth:`DriveParams.from_rig` before its overrides. The averaged chopper's current
+#: loop responds in one PWM period and the fixed-off-time chopper's off time is half of
+#: one (both assumed); the carriage starts mid-span.
+DERIVED_FIELDS = MappingProxyType({
+    "current_loop_time_constant_s": ("chopper_frequency_hz", lambda f: 1.0 / f),
+    "off_time_s": ("chopper_frequency_hz", lambda f: 0.5 / f),
+    "carriage_start_m": ("screw_length_m", lambda length: 0.5 * length),
+})
+
+#: Rig values the simulator does not use, and why (``(section, field): reason``).
+UNSIMULATED_SPEC_FIELDS = MappingProxyType({
+    ("screw", "ball_circle_diameter_m"):
+        "enters only the DN speed limit of the catalogue (a rating, not the dynamics)",
+})
+
+
 # --------------------------------------------------------------------------- parameters
 @dataclass(frozen=True)
-class DriveParams:
+class DriveParams(StepperGeometry):
     """Every physical parameter of the simulated drive, in SI.
 
     Build it with :meth:`from_rig`; change any field with ``overrides`` there or with
@@ -227,10 +332,22 @@ class DriveParams:
         **overrides
             Any field of :class:`DriveParams`, in SI (e.g. ``supply_voltage_v=36.0``).
 
+        Returns
+        -------
+        DriveParams
+
         Raises
         ------
         ParameterError
             Unknown system or override, or ``"drive"`` without a ``[screw]``.
+
+        Notes
+        -----
+        Each rig value reaches its field through one row of :data:`SPEC_FIELDS`; a
+        value the rig leaves out takes the row's fallback (the field's documented
+        *assumed* default, or a rule of the rig); :data:`DERIVED_FIELDS` then sets the
+        fields that follow from others; ``overrides`` come last. The rig values the
+        simulator does not use are :data:`UNSIMULATED_SPEC_FIELDS`.
         """
         from ..io.manifests import load_rig
         from ..rig import Rig
@@ -238,86 +355,56 @@ class DriveParams:
         if not isinstance(rig, Rig):
             if not isinstance(rig, str | os.PathLike):
                 raise ParameterError(
-                    f"rig must be a vibelab.io.rig.Rig or a path, got {type(rig).__name__}"
-                )
+                    f"rig must be a vibelab.rig.Rig or a path, got {type(rig).__name__}",
+                    hint="pass a Rig, or the path of a rig.toml")
             rig = load_rig(rig)
         if system not in SYSTEMS:
             raise ParameterError(f"system = {system!r} is not 'motor' or 'drive'",
                                  hint="use system='motor' (stepper alone) or 'drive'")
-        m = rig.motor
-        if m is None:
+        if rig.motor is None:
             raise ParameterError("the rig has no [motor] section", path=rig.path,
                                  hint="add the motor's datasheet values under [motor]")
-        d = rig.driver
-        defaults = {f.name: f.default for f in dataclasses.fields(cls)}
-        kw = dict(
-            system=system,
-            steps_per_rev=m.steps_per_rev,
-            resistance_ohm=m.resistance_ohm,
-            inductance_h=m.inductance_h,
-            torque_constant_nm_per_a=m.torque_constant_nm_per_a,
-            rated_current_a=m.rated_current_a,
-            supply_voltage_v=m.supply_voltage_v,
-            rotor_inertia_kg_m2=_or(m.rotor_inertia_kg_m2, defaults["rotor_inertia_kg_m2"]),
-            motor_viscous_nm_s_per_rad=_or(m.damping_nm_s_per_rad,
-                                           defaults["motor_viscous_nm_s_per_rad"]),
-            motor_coulomb_nm=_or(m.coulomb_friction_nm, defaults["motor_coulomb_nm"]),
-            detent_torque_nm=_or(m.detent_torque_nm, 0.05 * m.holding_torque_nm),
-            microsteps=d.microsteps,
-            current_a=_or(d.current_a, m.rated_current_a),
-            standstill_current_fraction=d.standstill_current_fraction,
-            decay=d.decay,
-        )
-        for key, value in (("detent_electrical_harmonic_nm", m.detent_electrical_harmonic_nm),
-                           ("phase_current_offset_a", d.phase_current_offset_a),
-                           ("phase_current_imbalance", d.phase_current_imbalance),
-                           ("microstep_table_error", d.microstep_table_error),
-                           ("bridge_resistance_ohm", d.bridge_resistance_ohm)):
-            if value is not None:
-                kw[key] = value
-        f_chop = _or(d.chopper_frequency_hz, defaults["chopper_frequency_hz"])
-        kw["chopper_frequency_hz"] = f_chop
-        kw["current_loop_time_constant_s"] = 1.0 / f_chop
-        kw["off_time_s"] = 0.5 / f_chop
-        if d.fast_decay_fraction is not None:
-            kw["fast_decay_fraction"] = d.fast_decay_fraction
-        s = rig.screw
-        if s is not None:
-            d_root = s.effective_diameter_m
-            kw.update(
-                lead_m=s.lead_m,
-                screw_length_m=s.length_m,
-                mounting=s.mounting,
-                screw_diameter_m=s.diameter_m,
-                screw_root_diameter_m=d_root,
-                youngs_modulus_pa=s.youngs_modulus_pa,
-                density_kg_m3=s.density_kg_m3,
-                shear_modulus_pa=s.shear_modulus_pa,
-                nut_efficiency=s.nut_efficiency,
-                carriage_mass_kg=s.carriage_mass_kg,
-                carriage_start_m=0.5 * s.length_m,
-            )
-            for rig_key, key in (
-                ("coupling_inertia_kg_m2", "coupling_inertia_kg_m2"),
-                ("coupling_torsional_stiffness_nm_per_rad", "coupling_stiffness_nm_per_rad"),
-                ("nut_axial_stiffness_n_per_m", "nut_axial_stiffness_n_per_m"),
-                ("bearing_axial_stiffness_n_per_m", "bearing_axial_stiffness_n_per_m"),
-            ):
-                value = getattr(s, rig_key)
-                if value is not None:
-                    kw[key] = value
-        elif system == "drive":
+        if rig.screw is None and system == "drive":
             raise ParameterError(
                 "system='drive' needs the rig's [screw] section", path=rig.path,
                 hint="add [screw] to the rig.toml, or simulate system='motor'",
             )
+        cls.check_fields(overrides)
+        defaults = {f.name: f.default for f in dataclasses.fields(cls)}
+        kw = {"system": system}
+        for row in SPEC_FIELDS:
+            spec = getattr(rig, row.section)
+            if spec is None:
+                continue  # no [screw]: its fields keep their None defaults
+            value = row.read(spec)
+            if value is None:
+                value = defaults[row.param] if row.fallback is None else row.fallback(rig)
+            kw[row.param] = value
+        for name, (source, rule) in DERIVED_FIELDS.items():
+            if source in kw:
+                kw[name] = rule(kw[source])
+        kw.update(overrides)
+        return cls(**kw)
+
+    @classmethod
+    def check_fields(cls, names) -> None:
+        """Refuse names that are not fields of :class:`DriveParams`.
+
+        Parameters
+        ----------
+        names : iterable of str
+            Field names, e.g. the keys of ``overrides`` or of ``drive_overrides``.
+
+        Raises
+        ------
+        ParameterError
+            Some name is not a field (the message lists the valid ones).
+        """
         valid = sorted(f.name for f in dataclasses.fields(cls))
-        unknown = sorted(set(overrides) - set(valid))
+        unknown = sorted(set(names) - set(valid))
         if unknown:
             raise ParameterError(f"unknown DriveParams field(s) {unknown}",
                                  hint=f"valid fields are {valid}")
-        kw.update(overrides)
-        return cls(**kw)
 
     def replace(self, **changes) -> DriveParams:
         """A copy with ``changes`` (fields of :class:`DriveParams`), validated again.
@@ -325,11 +412,7 @@ class DriveParams:
         Derived screw values (screw inertia, lateral frequency, modal mass) are
         recomputed from the geometry unless given in ``changes``.
         """
-        valid = {f.name for f in dataclasses.fields(self)}
-        unknown = sorted(set(changes) - valid)
-        if unknown:
-            raise ParameterError(f"unknown DriveParams field(s) {unknown}",
-                                 hint=f"valid fields are {sorted(valid)}")
+        self.check_fields(changes)
         derived = ("screw_inertia_kg_m2", "lateral_frequency_hz", "lateral_modal_mass_kg",
                    "unbalance_eccentricity_m")
         base = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
@@ -428,16 +511,7 @@ class DriveParams:
             _check("unbalance_eccentricity_m", self.unbalance_eccentricity_m, lower=0.0)
 
     # ------------------------------------------------------------------ derived values
-    @property
-    def rotor_teeth(self) -> int:
-        """``N_r = steps_per_rev / 4``. [1]"""
-        return rotor_teeth(self.steps_per_rev)
-
-    @property
-    def step_angle_rad(self) -> float:
-        """Full-step angle ``2 pi / steps_per_rev``. [rad]"""
-        return step_angle(self.steps_per_rev)
-
+    # rotor_teeth and step_angle_rad: vibelab.rig.StepperGeometry
     @property
     def microstep_angle_rad(self) -> float:
         """Motor angle of one STEP pulse. [rad]"""
@@ -636,10 +710,6 @@ class DriveParams:
         p[K.P_REACT] = self.reaction_force_per_torque_n_per_nm
         p[K.P_GDEC] = self.averaged_decay_conductance_s
         return p
-
-
-def _or(value, default):
-    return default if value is None else value
 
 
 def _check_mass(name, value):
