@@ -42,12 +42,6 @@ from pathlib import Path
 
 from ..errors import ParameterError
 
-EXPERIMENT_CHOICES = (
-    "daq_validation", "displacement_validation", "velocity_validation", "max_velocity",
-    "max_acceleration", "vibration_sweep", "single_step", "ppf_tuning", "step_response",
-    "campaign",
-)
-
 
 def register(subparsers) -> None:
     """Add the ``simulate`` sub-command."""
@@ -57,8 +51,11 @@ def register(subparsers) -> None:
         description="Run an experiment of the thesis programme on the simulated rig and "
         "write it as a recorded run (.tdms or .csv), or write the whole campaign.",
     )
-    p.add_argument("experiment", choices=EXPERIMENT_CHOICES, metavar="EXPERIMENT",
-                   help=f"one of {', '.join(EXPERIMENT_CHOICES)}")
+    from ..rig import EXPERIMENTS  # light: the parser must not import the simulator
+
+    choices = (*EXPERIMENTS, "campaign")
+    p.add_argument("experiment", choices=choices, metavar="EXPERIMENT",
+                   help=f"one of {', '.join(choices)}")
     p.add_argument("--rig", default="thesis",
                    help="rig.toml of the bench (default: the thesis rig, 'thesis')")
     p.add_argument("--system", choices=("motor", "drive"), default=None,

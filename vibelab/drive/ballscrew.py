@@ -99,6 +99,24 @@ def first_lateral_frequency(root_diameter_m: float, length_m: float, mounting: s
     Delegates to :func:`vibelab.mechanics.beam.lateral_frequencies` (Euler-Bernoulli
     with the exact ``beta_1 L`` of the mounting; the thesis's eq. 3.4 is not
     dimensionally consistent, see the module notes).
+
+    Parameters
+    ----------
+    root_diameter_m : float
+        Thread root (minor) diameter, the bending section. [m]
+    length_m : float
+        Span between the supports. [m]
+    mounting : {"fixed-free", "supported-supported", "fixed-supported", "fixed-fixed"}
+        How the screw's ends are held (:data:`vibelab.mechanics.beam.MOUNTINGS`).
+    youngs_modulus_pa : float
+        Young's modulus of the screw. [Pa]
+    density_kg_m3 : float
+        Density of the screw. [kg/m^3]
+
+    Returns
+    -------
+    float
+        ``f_1 = (beta_1 L)^2 / (2 pi L^2) sqrt(E I / (rho A))``. [Hz]
     """
     return float(lateral_frequencies(root_diameter_m, length_m, mounting,
                                      youngs_modulus_pa, density_kg_m3, 1)[0])

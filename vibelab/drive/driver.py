@@ -154,6 +154,17 @@ def rest_electrical_angle(microsteps: int) -> float:
 
     ``pi/4`` for two-phase-on full stepping, 0 for the sine/cosine tables. The
     simulator measures ``motor_angle`` from this position, so the rotor starts at 0.
+
+    Parameters
+    ----------
+    microsteps : int
+        Driver step mode, microsteps per full step (one of
+        :data:`vibelab.rig.MICROSTEPS`; 1 is two-phase-on full stepping). [1]
+
+    Returns
+    -------
+    float
+        The electrical angle of the rest position. [rad]
     """
     return math.pi / 4 if _check_microsteps(microsteps) == 1 else 0.0
 

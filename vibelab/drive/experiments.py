@@ -54,6 +54,7 @@ from .firmware import (
     PpfConfig,
     PpfRunner,
     PulseTrain,
+    _finite,
     controller_update,
     mippf_signal,
     pulse_angle,
@@ -346,12 +347,7 @@ def _check_params(experiment: str, given: Mapping) -> dict:
         elif v is None:
             out[k] = None
         else:
-            try:
-                num = float(v)
-            except (TypeError, ValueError):
-                raise ParameterError(f"parameter {k} must be a number, got {v!r}") from None
-            if not math.isfinite(num):
-                raise ParameterError(f"parameter {k} must be finite, got {v!r}")
+            num = _finite(f"parameter {k}", v)
             if isinstance(default, int) and not isinstance(default, bool):
                 if not num.is_integer():
                     raise ParameterError(f"parameter {k} must be a whole number, got {v!r}")
@@ -561,8 +557,7 @@ def daq_validation(rig=None, system="motor", options: SimOptions | None = None, 
     Parameters
     ----------
     rig, system, options, seed
-        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
-        the noise seed: see :func:`run_experiment`.
+        As for :func:`run_experiment` (how to simulate: :class:`SimOptions`).
     **params
         ``step_interval_s`` [s] (default 0.5), ``duration_s`` [s] (2.5),
         ``throughput_limit_hz`` [Hz] (500; 0: no limit) and ``daq_rate_hz`` [Hz] (the
@@ -608,8 +603,7 @@ def single_step(rig=None, system="motor", options: SimOptions | None = None, *,
     Parameters
     ----------
     rig, system, options, seed
-        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
-        the noise seed: see :func:`run_experiment`.
+        As for :func:`run_experiment` (how to simulate: :class:`SimOptions`).
     **params
         ``step_time_s`` [s] (default 0.02), when the step is issued, and ``duration_s``
         [s] (0.5, at least 0.5), recorded after it; ``daq_rate_hz`` [Hz].
@@ -649,8 +643,7 @@ def displacement_validation(rig=None, system="motor", options: SimOptions | None
     Parameters
     ----------
     rig, system, options, seed
-        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
-        the noise seed: see :func:`run_experiment`.
+        As for :func:`run_experiment` (how to simulate: :class:`SimOptions`).
     **params
         ``steps`` (default 200 full steps = one revolution), ``velocity_rad_s`` [rad/s]
         (1.0; the thesis ranged 1 to 60), ``settle_s`` [s] (0.5) recorded after the
@@ -686,8 +679,7 @@ def velocity_validation(rig=None, system="motor", options: SimOptions | None = N
     Parameters
     ----------
     rig, system, options, seed
-        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
-        the noise seed: see :func:`run_experiment`.
+        As for :func:`run_experiment` (how to simulate: :class:`SimOptions`).
     **params
         ``velocity_rad_s`` [rad/s] (default 20; the thesis used 0 to 40), reached by a
         ramp at ``ramp_rate_rad_s2`` [rad/s^2] (200; a jump from rest above ~30 rad/s
@@ -720,8 +712,7 @@ def max_velocity(rig=None, system="motor", options: SimOptions | None = None, *,
     Parameters
     ----------
     rig, system, options, seed
-        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
-        the noise seed: see :func:`run_experiment`.
+        As for :func:`run_experiment` (how to simulate: :class:`SimOptions`).
     **params
         ``start_velocity_rad_s`` [rad/s] (default 30) reached from rest at
         ``approach_rate_rad_s2`` [rad/s^2] (100), then a ramp at ``ramp_rate_rad_s2``
@@ -782,8 +773,7 @@ def max_acceleration(rig=None, system="motor", options: SimOptions | None = None
     Parameters
     ----------
     rig, system, options, seed
-        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
-        the noise seed: see :func:`run_experiment`.
+        As for :func:`run_experiment` (how to simulate: :class:`SimOptions`).
     **params
         ``initial_velocity_rad_s`` [rad/s] (default 0), reached by a ramp at
         ``approach_rate_rad_s2`` [rad/s^2] (100) and held ``hold_initial_s`` [s] (0.3);
@@ -819,8 +809,7 @@ def vibration_sweep(rig=None, system="drive", options: SimOptions | None = None,
     Parameters
     ----------
     rig, system, options, seed
-        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
-        the noise seed: see :func:`run_experiment`.
+        As for :func:`run_experiment` (how to simulate: :class:`SimOptions`).
     **params
         Plateaus from ``start_velocity_rad_s`` to ``end_velocity_rad_s`` [rad/s]
         (default 2 to 50) every ``velocity_step_rad_s`` [rad/s] (2), each held
@@ -867,8 +856,7 @@ def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
     Parameters
     ----------
     rig, system, options, seed
-        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
-        the noise seed: see :func:`run_experiment`.
+        As for :func:`run_experiment` (how to simulate: :class:`SimOptions`).
     **params
         The PPF's ``omega_max_rad_s`` [rad/s] (default 50), ``alpha_rate`` [1] (25),
         ``dead_zone`` [1] (500) and ``ppf_gain`` [1] (1); the MIPPF's
@@ -914,8 +902,7 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
     Parameters
     ----------
     rig, system, options, seed
-        The rig, ``"motor"`` or ``"drive"``, how to simulate (:class:`SimOptions`) and
-        the noise seed: see :func:`run_experiment`.
+        As for :func:`run_experiment` (how to simulate: :class:`SimOptions`).
     **params
         ``controller`` ("p" or "pd", default "p"), ``kp`` [1/count] (5), ``kd``
         [1/count] (0), ``feedback_rate_hz`` [Hz] (50), ``setpoint_rad`` [rad] (20,

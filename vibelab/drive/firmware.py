@@ -336,7 +336,24 @@ class PulseTrain:
 
 
 def concatenate_trains(trains: Sequence[PulseTrain]) -> PulseTrain:
-    """Join pulse trains that follow each other in time (same ``alpha``)."""
+    """Join pulse trains that follow each other in time (same ``alpha``).
+
+    Parameters
+    ----------
+    trains : sequence of PulseTrain
+        The trains in time order, each made with the same pulse angle ``alpha`` [rad]
+        (e.g. the chunks of a closed-loop run).
+
+    Returns
+    -------
+    PulseTrain
+        Their pulses and set-points one after the other, ending at the latest ``t_end``.
+
+    Raises
+    ------
+    ParameterError
+        No train, or trains of different pulse angles.
+    """
     if not trains:
         raise ParameterError("concatenate_trains needs at least one train")
     alpha = trains[0].alpha
@@ -594,22 +611,72 @@ class FfcProgram:
 def ffc_constant_velocity(velocity: float, duration: float, alpha: float,
                           timing: FirmwareTiming = FirmwareTiming(),
                           t_start: float = 0.0) -> PulseTrain:
-    """FFC at a constant set-point from rest, then stop. [rad/s], [s], [rad]"""
+    """FFC at a constant set-point from rest, then stop.
+
+    Parameters
+    ----------
+    velocity : float
+        The set-point, signed. [rad/s]
+    duration : float
+        How long it is held. [s]
+    alpha : float
+        Motor angle of one pulse. [rad]
+    timing : FirmwareTiming
+        The firmware's timer resolution and loop overhead.
+    t_start : float
+        When the move starts. [s]
+
+    Returns
+    -------
+    PulseTrain
+        The pulses at the set-point, then the set-point 0.
+    """
     return FfcProgram(alpha, timing, t_start).hold(velocity, duration).build()
 
 
 def ffc_steps(n_steps: int, velocity: float, alpha: float,
               timing: FirmwareTiming = FirmwareTiming(), t_start: float = 0.0) -> PulseTrain:
-    """FFC move of ``n_steps`` pulses at ``velocity`` [rad/s] (thesis displacement validation)."""
+    """FFC move of ``n_steps`` pulses at ``velocity`` (thesis displacement validation).
+
+    Parameters
+    ----------
+    n_steps : int
+        Pulses to issue (microsteps when the driver microsteps). [1]
+    velocity, alpha, timing, t_start
+        As for :func:`ffc_constant_velocity`: the signed set-point [rad/s], the motor
+        angle of one pulse [rad], the firmware's timing and the start time [s].
+
+    Returns
+    -------
+    PulseTrain
+        ``n_steps`` pulses, then the set-point falls to 0.
+    """
     return FfcProgram(alpha, timing, t_start).hold(velocity, steps=n_steps).build()
 
 
 def ffc_ramp(v0: float, v1: float, rate: float, alpha: float,
              timing: FirmwareTiming = FirmwareTiming(), t_start: float = 0.0,
              hold_s: float = 0.0) -> PulseTrain:
-    """FFC linear ramp ``v0 -> v1`` at ``rate`` [rad/s^2], holding ``v1`` for ``hold_s`` [s].
+    """FFC linear ramp ``v0 -> v1`` at ``rate``, holding ``v1`` for ``hold_s``.
 
     ``v0 > 0`` starts with one pulse at ``v0`` (the ramp's pulse 0) at ``t_start``.
+
+    Parameters
+    ----------
+    v0, v1 : float
+        Start and end set-points. [rad/s]
+    rate : float
+        Acceleration magnitude, > 0. [rad/s^2]
+    alpha, timing, t_start
+        As for :func:`ffc_constant_velocity`: the motor angle of one pulse [rad], the
+        firmware's timing and when the ramp starts [s].
+    hold_s : float
+        How long ``v1`` is held after the ramp. [s]
+
+    Returns
+    -------
+    PulseTrain
+        The ramp's pulses and set-points, then the hold.
     """
     prog = FfcProgram(alpha, timing, t_start)
     if v0 != 0:
@@ -737,7 +804,22 @@ def ppf_velocity(u, config: PpfConfig) -> np.ndarray:
 
 
 def ppf_pulse_frequency(u, config: PpfConfig, alpha: float) -> np.ndarray:
-    """Pulse frequency ``f_P = |omega(u)| / alpha`` of eq. 3.13. [Hz]"""
+    """Pulse frequency ``f_P = |omega(u)| / alpha`` of eq. 3.13. [Hz]
+
+    Parameters
+    ----------
+    u : float or array_like
+        Control signal, in the PPF's 16-bit counts (full scale ``U_MAX``). [1]
+    config : PpfConfig
+        The PPF's ``omega_max_rad_s``, ``dead_zone`` and ``gain``.
+    alpha : float
+        Motor angle of one pulse. [rad]
+
+    Returns
+    -------
+    ndarray
+        The pulse frequency the PPF issues at ``u`` (0 in the dead zone). [Hz]
+    """
     return np.abs(ppf_velocity(u, config)) / alpha
 
 

@@ -241,6 +241,20 @@ def sample_at(t_src, x_src, t) -> np.ndarray:
 
     Where ``t`` falls on a source sample (no jitter, the DAQ rate a divisor of the
     simulation's output rate) the value is that sample exactly.
+
+    Parameters
+    ----------
+    t_src : array_like
+        Times of the source samples, increasing. [s]
+    x_src : array_like
+        The source samples (any unit), one per time.
+    t : array_like
+        Times to sample at. [s]
+
+    Returns
+    -------
+    ndarray
+        ``x_src`` at ``t``, in its unit.
     """
     t_src = np.asarray(t_src, dtype=np.float64)
     x_src = np.asarray(x_src, dtype=np.float64)
@@ -261,6 +275,20 @@ def recorded_channels(rig, system: str, *, has_accel: bool = True) -> dict:
     ``system="drive"`` (the motor alone has no screw); the accelerometers when the
     simulation gives a structural acceleration (for the motor alone, the frame's response
     to the motor's reaction torque).
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig whose channel map (``[channels]``) the run follows.
+    system : {"motor", "drive"}
+        The motor alone or with the ball screw.
+    has_accel : bool
+        Whether the run gives an acceleration for the accelerometer channels.
+
+    Returns
+    -------
+    dict
+        ``{canonical name: ChannelSpec}``, in the rig's order.
     """
     out = {}
     for name, spec in rig.channels.items():

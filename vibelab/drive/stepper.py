@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..mechanics._validate import _positive_number as _positive
+from .._validation import check_positive
 
 __all__ = [
     "back_emf",
@@ -160,7 +160,7 @@ def smooth_sign(x, eps: float):
     integrator stays stable while ``dt T_c / (eps J) < 2``. It is cheaper than ``tanh``
     in the compiled loop. ``x * sgn_eps(x) >= 0``, so the friction always dissipates.
     """
-    eps = _positive("eps", eps)
+    eps = check_positive(eps, "eps", hint="the smoothing width is a velocity > 0 [rad/s]")
     x = np.asarray(x, dtype=float)
     return x / np.sqrt(x * x + eps * eps)
 
