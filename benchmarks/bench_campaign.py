@@ -11,6 +11,7 @@ import tempfile
 import time
 
 from vibelab.drive import experiments as E
+from vibelab.drive import programme
 
 
 def main():
@@ -19,7 +20,7 @@ def main():
     mv = E.max_velocity(None, "drive", seed=0)
     t_mv = time.perf_counter() - t
     with tempfile.TemporaryDirectory() as d:
-        res = E.campaign(None, d)
+        res = programme.campaign(None, d)
     print(f"campaign: {len(res.runs)} runs, {res.simulated_s:.1f} s simulated, "
           f"wall {res.elapsed_s:.2f} s = {res.elapsed_s / 60.0:.3f} of the 60 s budget")
     print(f"campaign: {res.simulated_s / res.elapsed_s:.0f} simulated s per wall s "
