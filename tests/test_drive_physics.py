@@ -710,7 +710,7 @@ def test_errors_name_the_parameter_and_the_fix():
         DriveParams.from_rig(RIG, system="bench")
     with pytest.raises(ParameterError, match="system = 'x'"):
         p.replace(system="x")
-    with pytest.raises(ParameterError, match="must be a vibelab.io.rig.Rig or a path"):
+    with pytest.raises(ParameterError, match="must be a vibelab.rig.Rig or a path"):
         DriveParams.from_rig(3.0)
     import dataclasses
 
