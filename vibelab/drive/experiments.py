@@ -45,7 +45,6 @@ from ..io.manifests import load_rig, thesis_rig
 from ..recording import Recording
 from ..rig import EXPERIMENTS as EXPERIMENT_NAMES
 from ..rig import Rig
-from .driver import CHOPPERS
 from .firmware import (
     ControllerConfig,
     ControllerState,
@@ -60,7 +59,7 @@ from .firmware import (
     pulse_angle,
     run_ppf,
 )
-from .rig import DriveParams, StepSchedule, simulate
+from .rig import DriveParams, StepSchedule, _check_chopper, simulate
 from .sensors import (
     SensorModel,
     build_recording,
@@ -192,9 +191,7 @@ class SimOptions:
             if not isinstance(getattr(self, name), bool | np.bool_):
                 raise ParameterError(f"{name} must be True or False, got {getattr(self, name)!r}",
                                      hint=f"pass {name}=True or {name}=False")
-        if self.chopper not in CHOPPERS:
-            raise ParameterError(f"chopper = {self.chopper!r} is not a chopper model",
-                                 hint=f"use one of {list(CHOPPERS)}")
+        _check_chopper(self.chopper)
         for name, kind in (("sensor", SensorModel), ("timing", FirmwareTiming)):
             value = getattr(self, name)
             if value is not None and not isinstance(value, kind):
@@ -226,8 +223,8 @@ class SimOptions:
         return dataclasses.replace(self, **changes)
 
 
-#: The names of :class:`SimOptions`' fields (an experiment refuses them as ``**params``).
-SIM_OPTION_NAMES = tuple(f.name for f in dataclasses.fields(SimOptions))
+# the names of SimOptions' fields: an experiment refuses them as **params, with a hint
+_OPTION_NAMES = tuple(f.name for f in dataclasses.fields(SimOptions))
 
 
 # --------------------------------------------------------------------------- the result
@@ -327,7 +324,7 @@ def _check_params(experiment: str, given: Mapping) -> dict:
     """Defaults filled in; an unknown name is an error listing the valid ones."""
     valid = {**EXPERIMENT_PARAMS[experiment], **COMMON_PARAMS}
     unknown = sorted(set(given) - set(valid))
-    options = [k for k in unknown if k in SIM_OPTION_NAMES]
+    options = [k for k in unknown if k in _OPTION_NAMES]
     if options:
         raise ParameterError(
             f"{options} is not a parameter of experiment {experiment!r} but a simulation "
