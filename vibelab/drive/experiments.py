@@ -327,9 +327,10 @@ def _check_params(experiment: str, given: Mapping) -> dict:
     options = [k for k in unknown if k in _OPTION_NAMES]
     if options:
         raise ParameterError(
-            f"{options} is not a parameter of experiment {experiment!r} but a simulation "
-            "option",
-            hint=f"pass options=SimOptions({options[0]}=...)",
+            f"{', '.join(options)}: a simulation option, not a parameter of experiment "
+            f"{experiment!r}",
+            hint=f"pass options=SimOptions({options[0]}=...) (vibelab simulate: the flags "
+                 "--no-noise, --truth, --chopper)",
         )
     if unknown:
         raise ParameterError(
@@ -509,16 +510,17 @@ def _finish(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, truth
                   "simulated": True}
     file_props.update({k: v for k, v in params.items() if v is not None})
     file_props["daq_rate_hz"] = st.fs
-    if st.options.include_truth:  # never by default: identification must find it from the data
+    include_truth = st.options.include_truth
+    if include_truth:  # never by default: identification must find it from the data
         file_props["true_stall_time_s"] = -1.0 if stall_time is None else float(stall_time)
-    truth_for_file = at if st.options.include_truth else {k: at[k] for k in
-                                                  ("motor_angle", "screw_angle", "accel")
-                                                  if k in at}
+    truth_for_file = at if include_truth else {k: at[k] for k in
+                                               ("motor_angle", "screw_angle", "accel")
+                                               if k in at}
     rec = build_recording(
         st.rig, st.system, st.fs, t_s, truth_for_file, pulses.command_at(t_s),
         extra=extra, model=sensor, rng=st.rng,
         meta={"file_properties": file_props, "start_time": SIM_START_TIME},
-        include_truth=st.options.include_truth, truth_units=_TRUTH_UNITS,
+        include_truth=include_truth, truth_units=_TRUTH_UNITS,
     )
     clean = {k: v for k, v in params.items() if v is not None}
     clean["daq_rate_hz"] = st.fs
