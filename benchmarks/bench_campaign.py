@@ -11,15 +11,16 @@ import tempfile
 import time
 
 from vibelab.drive import experiments as E
+from vibelab.drive import programme
 
 
 def main():
-    E.single_step(None, "motor", noise=False)  # numba compile / cache load, not timed
+    E.single_step(None, "motor", E.SimOptions(noise=False))  # numba compile / cache load, not timed
     t = time.perf_counter()
     mv = E.max_velocity(None, "drive", seed=0)
     t_mv = time.perf_counter() - t
     with tempfile.TemporaryDirectory() as d:
-        res = E.campaign(None, d)
+        res = programme.campaign(None, d)
     print(f"campaign: {len(res.runs)} runs, {res.simulated_s:.1f} s simulated, "
           f"wall {res.elapsed_s:.2f} s = {res.elapsed_s / 60.0:.3f} of the 60 s budget")
     print(f"campaign: {res.simulated_s / res.elapsed_s:.0f} simulated s per wall s "

@@ -42,12 +42,6 @@ from pathlib import Path
 
 from ..errors import ParameterError
 
-EXPERIMENT_CHOICES = (
-    "daq_validation", "displacement_validation", "velocity_validation", "max_velocity",
-    "max_acceleration", "vibration_sweep", "single_step", "ppf_tuning", "step_response",
-    "campaign",
-)
-
 
 def register(subparsers) -> None:
     """Add the ``simulate`` sub-command."""
@@ -57,8 +51,11 @@ def register(subparsers) -> None:
         description="Run an experiment of the thesis programme on the simulated rig and "
         "write it as a recorded run (.tdms or .csv), or write the whole campaign.",
     )
-    p.add_argument("experiment", choices=EXPERIMENT_CHOICES, metavar="EXPERIMENT",
-                   help=f"one of {', '.join(EXPERIMENT_CHOICES)}")
+    from ..rig import EXPERIMENTS  # light: the parser must not import the simulator
+
+    choices = (*EXPERIMENTS, "campaign")
+    p.add_argument("experiment", choices=choices, metavar="EXPERIMENT",
+                   help=f"one of {', '.join(choices)}")
     p.add_argument("--rig", default="thesis",
                    help="rig.toml of the bench (default: the thesis rig, 'thesis')")
     p.add_argument("--system", choices=("motor", "drive"), default=None,
@@ -291,9 +288,10 @@ def handler(args) -> int:
         params = simulation_params(load_ppf(args.ppf), args.experiment, params)
     bar = _Bar(args.experiment)
     try:
-        run = ex.run_experiment(args.experiment, rig, system, params, seed=args.seed,
-                                noise=not args.no_noise, include_truth=args.truth,
+        options = ex.SimOptions(noise=not args.no_noise, include_truth=args.truth,
                                 chopper=args.chopper, progress=bar)
+        run = ex.run_experiment(args.experiment, rig, system, params, options,
+                                seed=args.seed)
     except MemoryError as exc:
         # an over-sized request (daq_rate_hz, duration_s) is the user's to change
         raise ParameterError(
