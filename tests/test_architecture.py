@@ -193,6 +193,20 @@ def test_function_level_cycles_are_only_those_listed():
     assert not new, f"new cycles through function-level imports: {new}"
 
 
+#: What each layer may import at all (its own modules besides): the rules above say
+#: what a layer must not import; these say everything else is forbidden too.
+ALLOWED = {
+    "mechanics": {"errors", "_validation"},
+}
+
+
+def test_layers_import_only_what_they_may():
+    bad = sorted((s, d) for s, d, _, _ in EDGES
+                 if _layer(s) in ALLOWED and _layer(d) != _layer(s)
+                 and _layer(d) not in ALLOWED[_layer(s)])
+    assert not bad, f"imports outside the allowed layers: {bad}"
+
+
 def test_drive_imports_no_modal():
     # the rule the restructuring was for, stated on its own
     assert not [(s, d) for s, d, _, _ in EDGES if _layer(s) == "drive" and _layer(d) == "modal"]
@@ -219,3 +233,202 @@ def test_the_checker_sees_a_forbidden_edge():
 ])
 def test_relative_imports_resolve(module, is_pkg, level, target, expected):
     assert _resolve(module, is_pkg, level, target) == expected
+
+
+# --------------------------------------------------------------------------- public surface
+# A package or a public module states its public surface in ``__all__``; a package's
+# ``__init__`` binds no other public name (its submodules, bound by importing them,
+# excepted). Private modules (a component starting with "_") and ``__main__`` state none.
+
+#: Modules of the packages other branches are changing, with what their surface lacks
+#: today, as (module, problem): "no __all__", "__all__ lists <name> it lacks" or
+#: "binds <name> outside __all__". The lead empties this at the merge; a fixed entry
+#: fails test_tolerated_surface_problems_still_exist, so the set stays true.
+TOLERATED_SURFACE: frozenset = frozenset({
+    # drive/__init__ re-exports these with ``import x as x`` but does not list them
+    *(("vibelab.drive", f"binds {n} outside __all__") for n in (
+        "ControllerConfig", "EXPERIMENTS", "EXPERIMENT_PARAMS", "FfcProgram",
+        "FirmwareTiming", "PpfConfig", "PulseTrain", "SensorModel", "SimulatedRun",
+        "campaign", "max_jump", "run_experiment")),
+    ("vibelab.io.rig", "no __all__"),  # the former home of the rig model
+})
+
+
+def _is_private(name: str) -> bool:
+    return any(p.startswith("_") for p in name.split(".")[1:])
+
+
+def _surface_problems(name: str, module) -> set[tuple[str, str]]:
+    import __future__
+
+    import types
+
+    names = getattr(module, "__all__", None)
+    if names is None:
+        return {(name, "no __all__")}
+    out = {(name, f"__all__ lists {n} it lacks") for n in names if not hasattr(module, n)}
+    if Path(module.__file__).name == "__init__.py":
+        for n, v in vars(module).items():
+            if n.startswith("_") or n in names:
+                continue
+            if isinstance(v, types.ModuleType) and v.__name__ == f"{name}.{n}":
+                continue  # a submodule, bound by importing it
+            if isinstance(v, __future__._Feature):
+                continue  # ``from __future__ import annotations``: a compiler directive
+            out.add((name, f"binds {n} outside __all__"))
+    return out
+
+
+def _all_surface_problems() -> set[tuple[str, str]]:
+    found = set()
+    for name in MODULES:
+        if not _is_private(name):
+            found |= _surface_problems(name, importlib.import_module(name))
+    return found
+
+
+SURFACE_PROBLEMS = _all_surface_problems()
+
+
+def test_every_public_module_states_its_surface():
+    new = sorted(SURFACE_PROBLEMS - TOLERATED_SURFACE)
+    assert not new, "public surface: " + "; ".join(f"{m}: {p}" for m, p in new)
+
+
+def test_tolerated_surface_problems_still_exist():
+    gone = sorted(TOLERATED_SURFACE - SURFACE_PROBLEMS)
+    assert not gone, f"fixed, take off TOLERATED_SURFACE: {gone}"
+
+
+def test_the_surface_check_sees_a_problem():
+    # a package that re-exports a name it does not list, and one that lists a name it
+    # lacks, are both reported; a submodule bound by its import is not
+    import types
+
+    pkg = types.ModuleType("vibelab.fake")
+    pkg.__file__ = "/x/vibelab/fake/__init__.py"
+    pkg.__all__ = ["there", "gone"]
+    pkg.there = 1
+    pkg.extra = 2
+    pkg.sub = types.ModuleType("vibelab.fake.sub")
+    assert _surface_problems("vibelab.fake", pkg) == {
+        ("vibelab.fake", "__all__ lists gone it lacks"),
+        ("vibelab.fake", "binds extra outside __all__")}
+    del pkg.__all__
+    assert _surface_problems("vibelab.fake", pkg) == {("vibelab.fake", "no __all__")}
+
+
+# --------------------------------------------------------------------------- private names
+# An underscored name (function, class, constant, or a private module) is used only
+# inside the package that defines it. The units are vibelab's packages (``io``,
+# ``drive`` ...) and its top-level modules (``signal``, ``kinematics`` ...); the
+# top-level private modules (``_validation``, ``_kernels``, ``_hints``) are shared by
+# design, so importing a public name from them crosses no boundary, but their own
+# underscored names stay inside them.
+
+#: Uses of another package's private names in files other branches are changing, as
+#: (importing module, the private name it reaches). The lead empties this at the
+#: merge (each has a public replacement named in its comment).
+TOLERATED_PRIVATE: frozenset = frozenset({
+    # commands/modal.py's stored-spectrum path reaches into modal.estimate, which
+    # another branch is reshaping; both want a public name there
+    ("vibelab.commands.modal", "vibelab.modal.estimate._accel_channels"),
+    ("vibelab.commands.modal", "vibelab.modal.estimate._merge_modes"),
+    # -> vibelab._validation.check_positive(value, name)
+    ("vibelab.drive.stepper", "vibelab.mechanics._validate._positive_number"),
+    # -> vibelab.mechanics.screw.check_nut_position
+    ("vibelab.modal.predict", "vibelab.mechanics._validate._nut_positions"),
+    # -> vibelab.mechanics.catalogue.RAD_S_PER_RPM
+    ("vibelab.modal.predict", "vibelab.mechanics.catalogue._RPM"),
+})
+
+
+def _private(part: str) -> bool:
+    return part.startswith("_") and not (part.startswith("__") and part.endswith("__"))
+
+
+def _crosses(src: str, dotted: str) -> bool:
+    """Whether module ``src`` naming ``dotted`` (a module or module.attribute) reaches
+    an underscored name of another unit."""
+    if _layer(src) == _layer(dotted):
+        return False
+    parts = dotted.split(".")
+    # parts[1] is the unit; a top-level private module (vibelab._validation) is shared
+    first = 2 if len(parts) > 1 and _private(parts[1]) and \
+        ".".join(parts[:2]) in MODULES else 1
+    return any(_private(p) for p in parts[first:])
+
+
+def _private_uses(name: str, source: str, is_pkg: bool) -> set[tuple[str, str]]:
+    """(module, dotted private name of another unit) for each import of one and each
+    attribute read through a module bound by an import."""
+    tree = ast.parse(source)
+    bound: dict[str, str] = {}  # local name -> vibelab module it is bound to
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            for a in node.names:
+                if a.name == "vibelab" or a.name.startswith("vibelab."):
+                    out |= {(name, a.name)} if _crosses(name, a.name) else set()
+                    bound[a.asname or "vibelab"] = a.name if a.asname else "vibelab"
+        elif isinstance(node, ast.ImportFrom):
+            base = _resolve(name, is_pkg, node.level, node.module)
+            if not (base == "vibelab" or base.startswith("vibelab.")):
+                continue
+            for a in node.names:
+                full = f"{base}.{a.name}"
+                if _crosses(name, full):
+                    out.add((name, full))
+                if full in MODULES:
+                    bound[a.asname or a.name] = full
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Attribute):
+            chain, value = [], node
+            while isinstance(value, ast.Attribute):
+                chain.append(value.attr)
+                value = value.value
+            if isinstance(value, ast.Name) and value.id in bound:
+                full = ".".join([bound[value.id], *reversed(chain)])
+                if _crosses(name, full):
+                    out.add((name, full))
+    return out
+
+
+PRIVATE_USES = set().union(*(
+    _private_uses(n, p.read_text(encoding="utf-8"), p.name == "__init__.py")
+    for n, p in MODULES.items()))
+
+
+def test_no_private_name_crosses_a_package():
+    new = sorted(PRIVATE_USES - TOLERATED_PRIVATE)
+    assert not new, "private names used outside their package: " + ", ".join(
+        f"{s} uses {d}" for s, d in new)
+
+
+def test_tolerated_private_uses_still_exist():
+    gone = sorted(TOLERATED_PRIVATE - PRIVATE_USES)
+    assert not gone, f"fixed, take off TOLERATED_PRIVATE: {gone}"
+
+
+@pytest.mark.parametrize("module,source,expected", [
+    # a private function of another top-level module, by a relative import
+    ("vibelab.kinematics", "from .signal import _check_window\n",
+     {("vibelab.kinematics", "vibelab.signal._check_window")}),
+    # a private module of another package, then an attribute through an alias
+    ("vibelab.drive.rig", "import vibelab.io.core as m\nm._find_clock()\n",
+     {("vibelab.drive.rig", "vibelab.io.core._find_clock")}),
+    ("vibelab.modal.predict", "from ..mechanics._validate import positive\n",
+     {("vibelab.modal.predict", "vibelab.mechanics._validate.positive")}),
+    ("vibelab.commands.x", "def f():\n    from ..io import core\n    core._y\n",
+     {("vibelab.commands.x", "vibelab.io.core._y")}),
+    # public names of a shared private module, private names inside one's own package,
+    # and dunders are fine
+    ("vibelab.signal", "from ._validation import check_fs\n", set()),
+    ("vibelab.io.core", "from ._common import _clock\nfrom . import _common\n", set()),
+    ("vibelab.cli", "import vibelab\nvibelab.__version__\n", set()),
+    # an underscored name of a shared private module is still private to it
+    ("vibelab.signal", "from ._validation import _finite\n",
+     {("vibelab.signal", "vibelab._validation._finite")}),
+])
+def test_the_private_check_sees_what_it_should(module, source, expected):
+    assert _private_uses(module, source, False) == expected

@@ -6,14 +6,14 @@ them, compute spectra and modes, simulate the rig, and identify the stepper's
 pre-processing filter. See ``README.md`` and ``docs/architecture.md`` for the layout.
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from importlib import metadata as _metadata
 
 from .errors import VibelabError
 from .recording import Recording
 
 try:
-    __version__ = version("vibelab")
-except PackageNotFoundError:  # running from a source tree that was not installed
+    __version__ = _metadata.version("vibelab")
+except _metadata.PackageNotFoundError:  # running from a source tree that was not installed
     __version__ = "0.0.0+unknown"
 
 __all__ = ["Recording", "VibelabError", "__version__"]

@@ -24,11 +24,16 @@ __all__ = [
     "as_float",
     "check_array",
     "check_axis",
+    "check_count",
     "check_fs",
+    "check_fraction",
     "check_int",
+    "check_nut_position",
     "check_positive",
+    "check_positive_array",
     "check_range",
     "check_signal",
+    "check_window",
 ]
 
 
@@ -120,6 +125,69 @@ def check_positive(value, name, *, allow_zero=False, hint=None) -> float:
     return v
 
 
+def check_positive_array(value, name, *, hint=None) -> np.ndarray:
+    """Finite values ``> 0`` as a float64 array (a scalar as a 0-d one), for formulas
+    that broadcast over their arguments.
+
+    >>> check_positive_array([0.02, 0.025], "diameter_m")
+    array([0.02 , 0.025])
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must hold numbers, got {value!r}", hint=hint) from None
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ParameterError(
+            f"{name} must be positive and finite, got {value!r}",
+            hint=hint or f"give {name} in SI units (m, Pa, kg/m^3 ...)",
+        )
+    return arr
+
+
+def check_fraction(value, name, *, hint=None) -> float:
+    """A fraction in ``(0, 1]`` (a safety factor, a share) as a float.
+
+    >>> check_fraction(0.8, "safety_factor")
+    0.8
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (
+            0.0 < float(value) <= 1.0):
+        raise ParameterError(f"{name} must be in (0, 1], got {value!r}", hint=hint)
+    return float(value)
+
+
+def check_nut_position(nut_position_m, length_m) -> np.ndarray:
+    """The nut's position(s) [m] from the motor-end (fixed) support as a float64 array,
+    each within ``[0, length_m]`` (``length_m`` [m] the span between the supports).
+
+    >>> check_nut_position(0.25, 0.5)
+    array(0.25)
+    """
+    x = np.asarray(nut_position_m, dtype=np.float64)
+    length = float(check_positive_array(length_m, "length_m"))
+    if not np.all(np.isfinite(x)) or np.any(x < 0) or np.any(x > length):
+        raise ParameterError(
+            f"nut_position_m must lie in [0, length_m = {length}], got {nut_position_m!r}",
+            hint="measure the nut position from the motor-end (fixed) support",
+        )
+    return x
+
+
+def check_count(value, name, *, minimum=1, hint=None) -> int:
+    """A count (of modes, elements, microsteps ...): a whole number ``>= minimum``.
+
+    One message for every way it can be wrong (a bool, a fraction, too small).
+
+    >>> check_count(3.0, "n_modes")
+    3
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (
+            math.isfinite(value) and float(value).is_integer() and value >= minimum):
+        raise ParameterError(f"{name} must be a whole number >= {minimum}, got {value!r}",
+                             hint=hint)
+    return int(value)
+
+
 def check_int(value, name, *, minimum=None, hint=None) -> int:
     """An integer (a bool refused; a float that is integral accepted), at least ``minimum``.
 
@@ -144,3 +212,25 @@ def check_range(value, name, low, high, *, hint=None) -> float:
     if not (math.isfinite(v) and low <= v <= high):
         raise ParameterError(f"{name} must be within [{low:g}, {high:g}], got {v}", hint=hint)
     return v
+
+
+def check_window(window, polyorder, deriv, n) -> tuple[int, int]:
+    """A Savitzky-Golay window and polynomial order as ints, checked against the data.
+
+    ``window`` [samples] must be an odd integer ``>= 3`` and at most ``n`` (the samples
+    along the time axis); ``polyorder`` an integer with ``deriv <= polyorder < window``
+    (``deriv`` the derivative the filter gives).
+
+    >>> check_window(21.0, 3, 1, 1000)
+    (21, 3)
+    """
+    if int(window) != window or window < 3 or window % 2 == 0:
+        raise ParameterError(f"window must be an odd integer >= 3 samples, got {window!r}")
+    if int(polyorder) != polyorder or not deriv <= polyorder < window:
+        raise ParameterError(
+            f"polyorder must be an integer with {deriv} <= polyorder < window ({window}), "
+            f"got {polyorder!r}"
+        )
+    if window > n:
+        raise ParameterError(f"window ({window}) is longer than the signal ({n} samples)")
+    return int(window), int(polyorder)

@@ -33,6 +33,8 @@ from pathlib import Path
 from . import __version__
 from .errors import VibelabError
 
+__all__ = ["build_parser", "command_inputs", "main"]
+
 # Sub-command modules, in the order `vibelab --help` lists them.
 COMMAND_MODULES = (
     "vibelab.commands.info",
@@ -92,6 +94,11 @@ def command_inputs(args) -> list[Path]:
     The arguments of :data:`INPUT_ARGS` that name existing paths; for a TDMS file its
     ``.tdms_index``; for a campaign (a folder, or a ``runs.toml``) the manifest, its
     ``rig.toml``, the rig it names and every run file it lists.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (of :func:`build_parser`).
     """
     found: list[Path] = []
     for name in INPUT_ARGS:
@@ -171,7 +178,13 @@ def _run(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the ``vibelab`` command line; returns the exit code."""
+    """Run the ``vibelab`` command line; returns the exit code.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after ``vibelab``; ``sys.argv[1:]`` when None.
+    """
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

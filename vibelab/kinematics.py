@@ -35,9 +35,9 @@ from scipy.special import expit as _expit
 from ._validation import check_array as _check_array
 from ._validation import check_axis as _check_axis
 from ._validation import check_fs as _check_fs
+from ._validation import check_window as _check_window
 from .errors import ParameterError
 from .signal import (
-    _check_window,
     butter_filter,
     butter_sos,
     cutoff_correction,

@@ -28,6 +28,7 @@ from ._validation import as_float as _as_float
 from ._validation import check_array as _check_array
 from ._validation import check_axis as _check_axis
 from ._validation import check_fs as _check_fs
+from ._validation import check_window as _check_window
 from .errors import ParameterError, TimebaseError
 from .units import counts_to_rad
 
@@ -402,19 +403,6 @@ def _central(arr, fs, ax, deriv):
         out[0] = out[1]
         out[-1] = out[-2]
     return np.moveaxis(out, 0, ax)
-
-
-def _check_window(window, polyorder, deriv, n):
-    if int(window) != window or window < 3 or window % 2 == 0:
-        raise ParameterError(f"window must be an odd integer >= 3 samples, got {window!r}")
-    if int(polyorder) != polyorder or not deriv <= polyorder < window:
-        raise ParameterError(
-            f"polyorder must be an integer with {deriv} <= polyorder < window ({window}), "
-            f"got {polyorder!r}"
-        )
-    if window > n:
-        raise ParameterError(f"window ({window}) is longer than the signal ({n} samples)")
-    return int(window), int(polyorder)
 
 
 def differentiate(x, fs, method="central", order=1, *, window=None, polyorder=None, axis=0,

@@ -24,7 +24,13 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    """Add the ``identify`` sub-command."""
+    """Add the ``identify`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+    """
     p = subparsers.add_parser(
         "identify",
         help="identify a campaign folder: every run, each system's limits and PPF config, "

@@ -25,7 +25,13 @@ _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 
 
 def register(subparsers) -> None:
-    """Add the ``identify-run`` sub-command."""
+    """Add the ``identify-run`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+    """
     from ..rig import EXPERIMENTS  # light: the parser must not import the identification
 
     p = subparsers.add_parser(

@@ -24,7 +24,13 @@ __all__ = ["register", "add_clock_arguments"]
 def add_clock_arguments(p) -> None:
     """``--fs HZ`` and ``--time-unit U``, meaning the same on every command that reads a
     run (passed to :func:`vibelab.io.read` / :func:`vibelab.io.describe` as ``fs=``,
-    ``time_unit=``)."""
+    ``time_unit=``).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The sub-command's parser the two options are added to.
+    """
     p.add_argument("--fs", type=float, metavar="HZ",
                    help="sample rate [Hz]: for data without a usable time base, and "
                         "overriding the file's own (a warning says when they disagree)")
@@ -34,7 +40,13 @@ def add_clock_arguments(p) -> None:
 
 
 def register(subparsers) -> None:
-    """Add the ``info`` sub-command."""
+    """Add the ``info`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+    """
     p = subparsers.add_parser(
         "info",
         help="describe a recorded run: clocks, channels, units, timing, properties",

@@ -21,7 +21,13 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    """Add the ``levels`` sub-command."""
+    """Add the ``levels`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+    """
     p = subparsers.add_parser(
         "levels",
         help="overall levels per channel: RMS, peak, peak-to-peak, crest factor, band RMS",

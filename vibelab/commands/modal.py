@@ -22,7 +22,13 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    """Add the ``critical-speed`` and ``modes`` sub-commands."""
+    """Add the ``critical-speed`` and ``modes`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+    """
     p = subparsers.add_parser(
         "critical-speed",
         help="predicted lateral, axial and torsional modes and speed limits of a rig",

@@ -14,7 +14,13 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    """Add the ``report`` sub-command."""
+    """Add the ``report`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+    """
     p = subparsers.add_parser(
         "report",
         help="write the HTML report of an identified campaign (vibelab identify's --out)",

@@ -41,7 +41,13 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    """Add the ``velocity`` and ``spectrum`` sub-commands."""
+    """Add the ``velocity`` and ``spectrum`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+    """
     v = subparsers.add_parser(
         "velocity",
         help="velocity of an angle (encoder) channel, filtered, with its error bound",

@@ -42,6 +42,8 @@ from pathlib import Path
 
 from ..errors import ParameterError
 
+__all__ = ["register"]
+
 EXPERIMENT_CHOICES = (
     "daq_validation", "displacement_validation", "velocity_validation", "max_velocity",
     "max_acceleration", "vibration_sweep", "single_step", "ppf_tuning", "step_response",
@@ -50,7 +52,13 @@ EXPERIMENT_CHOICES = (
 
 
 def register(subparsers) -> None:
-    """Add the ``simulate`` sub-command."""
+    """Add the ``simulate`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+    """
     p = subparsers.add_parser(
         "simulate",
         help="simulate a thesis experiment (or the whole campaign) and write the run(s)",

@@ -15,3 +15,7 @@ Both the simulator (:mod:`vibelab.drive`) and the predictions
 (:mod:`vibelab.modal.predict`) import these; this package imports nothing of vibelab's
 but its errors.
 """
+
+from . import beam, bearing, catalogue, materials, screw, stepper, torsion
+
+__all__ = ["beam", "bearing", "catalogue", "materials", "screw", "stepper", "torsion"]

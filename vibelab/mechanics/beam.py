@@ -22,8 +22,8 @@ import math
 
 import numpy as np
 
+from .._validation import check_count, check_positive_array
 from ..errors import ParameterError
-from ._validate import _check_modes, _positive
 from .materials import STEEL_DENSITY_KG_M3, STEEL_YOUNGS_MODULUS_PA
 
 __all__ = ["MOUNTINGS", "EULER_END_FACTOR", "beam_eigenvalues", "lateral_frequencies",
@@ -91,7 +91,7 @@ def beam_eigenvalues(mounting: str, n_modes: int = 3) -> np.ndarray:
        S. S. Rao, *Mechanical Vibrations*, Table 8.4.
     """
     _check_mounting(mounting)
-    n_modes = _check_modes(n_modes)
+    n_modes = check_count(n_modes, "n_modes")
     n = np.arange(1, n_modes + 1)
     if mounting == "supported-supported":
         return n * math.pi
@@ -167,10 +167,10 @@ def lateral_frequencies(
     >>> lateral_frequencies(0.0175, 1.22, "supported-supported").round(2)
     array([ 23.65,  94.61, 212.87])
     """
-    d = _positive("diameter_m", diameter_m)
-    length = _positive("length_m", length_m)
-    e = _positive("youngs_modulus_pa", youngs_modulus_pa)
-    rho = _positive("density_kg_m3", density_kg_m3)
+    d = check_positive_array(diameter_m, "diameter_m")
+    length = check_positive_array(length_m, "length_m")
+    e = check_positive_array(youngs_modulus_pa, "youngs_modulus_pa")
+    rho = check_positive_array(density_kg_m3, "density_kg_m3")
     bl = beam_eigenvalues(mounting, n_modes)
     radius_of_gyration = d / 4.0  # sqrt(I/A) of a solid circle
     return bl**2 / (2.0 * math.pi * length**2) * radius_of_gyration * np.sqrt(e / rho)

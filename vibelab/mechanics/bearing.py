@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from .._validation import check_positive
 from ..errors import ParameterError
 
 __all__ = [
@@ -35,13 +36,7 @@ __all__ = [
 #: SKF's constant coefficient of friction for deep groove ball bearings (M = 0.5 mu P d).
 SKF_MU_DEEP_GROOVE = 0.0015
 
-
-def _positive(name, value, allow_zero=False):
-    v = float(value)
-    if not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
-        raise ParameterError(f"{name} must be {'>= 0' if allow_zero else '> 0'} and finite, "
-                             f"got {value!r}", hint="bearing values are SI")
-    return v
+_SI = "bearing values are SI"
 
 
 def rolling_frictional_moment(speed_rad_s, mean_diameter_m: float, radial_load_n: float,
@@ -84,11 +79,11 @@ def rolling_frictional_moment(speed_rad_s, mean_diameter_m: float, radial_load_n
     ----------
     SKF, *Rolling bearings*, 2018, "Friction", the SKF model.
     """
-    dm = _positive("mean_diameter_m", mean_diameter_m) * 1e3
-    fr = _positive("radial_load_n", radial_load_n, allow_zero=True)
-    fa = _positive("axial_load_n", axial_load_n, allow_zero=True)
-    c0 = _positive("static_load_rating_n", static_load_rating_n)
-    nu = _positive("viscosity_mm2_s", viscosity_mm2_s)
+    dm = check_positive(mean_diameter_m, "mean_diameter_m", hint=_SI) * 1e3
+    fr = check_positive(radial_load_n, "radial_load_n", allow_zero=True, hint=_SI)
+    fa = check_positive(axial_load_n, "axial_load_n", allow_zero=True, hint=_SI)
+    c0 = check_positive(static_load_rating_n, "static_load_rating_n", hint=_SI)
+    nu = check_positive(viscosity_mm2_s, "viscosity_mm2_s", hint=_SI)
     if fa > 0:
         alpha = math.radians(24.6 * (fa / c0) ** 0.24)
         load = fr + r2 / math.sin(alpha) * fa
@@ -115,8 +110,9 @@ def load_frictional_moment(equivalent_load_n: float, bore_m: float,
     mu : float
         Constant coefficient of friction (0.0015: deep groove ball bearings). [1]
     """
-    return 0.5 * _positive("mu", mu) * _positive("equivalent_load_n", equivalent_load_n,
-                                                 allow_zero=True) * _positive("bore_m", bore_m)
+    load = check_positive(equivalent_load_n, "equivalent_load_n", allow_zero=True, hint=_SI)
+    return 0.5 * check_positive(mu, "mu", hint=_SI) * load * check_positive(bore_m, "bore_m",
+                                                                           hint=_SI)
 
 
 def linear_friction_fit(moment_fn, speed_lo_rad_s: float, speed_hi_rad_s: float,
@@ -137,8 +133,8 @@ def linear_friction_fit(moment_fn, speed_lo_rad_s: float, speed_hi_rad_s: float,
     coulomb_nm, viscous_nm_s_per_rad : float
         ``T_c`` [N m] and ``B`` [N m s/rad].
     """
-    lo = _positive("speed_lo_rad_s", speed_lo_rad_s)
-    hi = _positive("speed_hi_rad_s", speed_hi_rad_s)
+    lo = check_positive(speed_lo_rad_s, "speed_lo_rad_s", hint=_SI)
+    hi = check_positive(speed_hi_rad_s, "speed_hi_rad_s", hint=_SI)
     if not hi > lo:
         raise ParameterError(f"speed_hi_rad_s ({hi}) must exceed speed_lo_rad_s ({lo})")
     w = np.linspace(lo, hi, n)

@@ -14,12 +14,13 @@ from __future__ import annotations
 
 import math
 
+from .._validation import check_fraction, check_nut_position, check_positive_array
 from ..errors import ParameterError
-from ._validate import _nut_positions, _positive
 from .beam import _check_mounting, critical_speeds
 from .materials import STEEL_DENSITY_KG_M3, STEEL_YOUNGS_MODULUS_PA
 
 __all__ = ["THK_LAMBDA2", "THK_ETA2", "THK_ALLOWABLE_STRESS_PA", "THK_PRECISION_DN",
+           "RAD_S_PER_RPM",
            "thk_span", "catalogue_permissible_speed", "permissible_speed", "dn_limit_speed",
            "catalogue_buckling_load"]
 
@@ -43,7 +44,9 @@ THK_ALLOWABLE_STRESS_PA = 147e6
 #: THK's DN constant for precision, standard-lead ball screws (N2 = 70000 / D). [mm rpm]
 THK_PRECISION_DN = 70000.0
 
-_RPM = 2.0 * math.pi / 60.0
+#: One revolution per minute in rad/s (the catalogues give speeds in rpm). [rad/s]
+RAD_S_PER_RPM = 2.0 * math.pi / 60.0
+_RPM = RAD_S_PER_RPM  # the name modal.predict imports until it takes the public one
 
 
 def catalogue_permissible_speed(root_diameter_m: float, span_m: float, mounting: str) -> float:
@@ -88,9 +91,9 @@ def catalogue_permissible_speed(root_diameter_m: float, span_m: float, mounting:
        fixed-supported, l = 790 mm, d = 12.5 mm -> 3024 min^-1).
     """
     _check_mounting(mounting)
-    d_mm = float(_positive("root_diameter_m", root_diameter_m)) * 1e3
-    lb_mm = float(_positive("span_m", span_m)) * 1e3
-    return THK_LAMBDA2[mounting] * d_mm / lb_mm**2 * 1e7 * _RPM
+    d_mm = float(check_positive_array(root_diameter_m, "root_diameter_m")) * 1e3
+    lb_mm = float(check_positive_array(span_m, "span_m")) * 1e3
+    return THK_LAMBDA2[mounting] * d_mm / lb_mm**2 * 1e7 * RAD_S_PER_RPM
 
 
 def thk_span(length_m: float, mounting: str, nut_position_m: float | None = None,
@@ -129,12 +132,12 @@ def thk_span(length_m: float, mounting: str, nut_position_m: float | None = None
     .. [2] THK General Catalog, "Method for Mounting the Ball Screw Shaft".
     """
     _check_mounting(mounting)
-    length = float(_positive("length_m", length_m))
+    length = float(check_positive_array(length_m, "length_m"))
     if use not in ("speed", "buckling"):
         raise ParameterError(f"use must be 'speed' or 'buckling', got {use!r}")
     if nut_position_m is None:
         return length
-    x = float(_nut_positions(nut_position_m, length))
+    x = float(check_nut_position(nut_position_m, length))
     if mounting == "fixed-fixed":
         return max(x, length - x)
     if use == "buckling" and mounting in ("fixed-free", "fixed-supported"):
@@ -182,12 +185,8 @@ def permissible_speed(
     ----------
     .. [2] THK General Catalog, eq. (7).
     """
-    sf = float(safety_factor)
-    if not 0.0 < sf <= 1.0:
-        raise ParameterError(
-            f"safety_factor must be in (0, 1], got {safety_factor!r}",
-            hint="THK and MISUMI use 0.8; 1.0 gives the undamped critical speed",
-        )
+    sf = check_fraction(safety_factor, "safety_factor", hint="THK and MISUMI use 0.8; "
+                        "1.0 gives the undamped critical speed")
     omega = critical_speeds(root_diameter_m, span_m, mounting, youngs_modulus_pa,
                             density_kg_m3, n_modes=1)
     return float(sf * omega[0])
@@ -216,14 +215,14 @@ def dn_limit_speed(diameter_m: float, dn_value: float = THK_PRECISION_DN) -> flo
     ----------
     .. [2] THK General Catalog, eqs. (8)-(17) ("N2 = 70000 / D").
     """
-    d_mm = float(_positive("diameter_m", diameter_m)) * 1e3
+    d_mm = float(check_positive_array(diameter_m, "diameter_m")) * 1e3
     dn = float(dn_value)
     if not 0.0 < dn < math.inf:
         raise ParameterError(
             f"dn_value must be positive and finite, got {dn_value!r}",
             hint="the DN value is in mm x rpm (not SI), e.g. 70000 for THK precision screws",
         )
-    return dn / d_mm * _RPM
+    return dn / d_mm * RAD_S_PER_RPM
 
 
 def catalogue_buckling_load(root_diameter_m: float, span_m: float, mounting: str) -> float:
@@ -250,6 +249,6 @@ def catalogue_buckling_load(root_diameter_m: float, span_m: float, mounting: str
     .. [3] MISUMI worked example: F15, fixed-supported, l = 820 mm, d = 12.5 mm -> 3630 N.
     """
     _check_mounting(mounting)
-    d_mm = float(_positive("root_diameter_m", root_diameter_m)) * 1e3
-    la_mm = float(_positive("span_m", span_m)) * 1e3
+    d_mm = float(check_positive_array(root_diameter_m, "root_diameter_m")) * 1e3
+    la_mm = float(check_positive_array(span_m, "span_m")) * 1e3
     return THK_ETA2[mounting] * d_mm**4 / la_mm**2 * 1e4

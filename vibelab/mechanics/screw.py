@@ -34,8 +34,8 @@ import math
 
 import numpy as np
 
+from .._validation import check_fraction, check_nut_position, check_positive_array
 from ..errors import ParameterError
-from ._validate import _nut_positions, _positive
 from .beam import EULER_END_FACTOR, _check_mounting
 from .catalogue import THK_ALLOWABLE_STRESS_PA
 from .materials import STEEL_DENSITY_KG_M3, STEEL_YOUNGS_MODULUS_PA
@@ -203,13 +203,10 @@ def buckling_load(
     .. [2] THK General Catalog 514E p. A15-30, eq. (5).
     """
     _check_mounting(mounting)
-    d = float(_positive("root_diameter_m", root_diameter_m))
-    la = float(_positive("span_m", span_m))
-    e = float(_positive("youngs_modulus_pa", youngs_modulus_pa))
-    sf = float(safety_factor)
-    if not 0.0 < sf <= 1.0:
-        raise ParameterError(f"safety_factor must be in (0, 1], got {safety_factor!r}",
-                             hint="THK uses 0.5")
+    d = float(check_positive_array(root_diameter_m, "root_diameter_m"))
+    la = float(check_positive_array(span_m, "span_m"))
+    e = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa"))
+    sf = check_fraction(safety_factor, "safety_factor", hint="THK uses 0.5")
     inertia = math.pi * d**4 / 64.0
     return sf * EULER_END_FACTOR[mounting] * math.pi**2 * e * inertia / la**2
 
@@ -234,8 +231,8 @@ def yield_axial_load(root_diameter_m: float,
     ----------
     .. [2] THK General Catalog 514E p. A15-30.
     """
-    d = float(_positive("root_diameter_m", root_diameter_m))
-    sigma = float(_positive("allowable_stress_pa", allowable_stress_pa))
+    d = float(check_positive_array(root_diameter_m, "root_diameter_m"))
+    sigma = float(check_positive_array(allowable_stress_pa, "allowable_stress_pa"))
     return sigma * math.pi * d**2 / 4.0
 
 
@@ -344,10 +341,10 @@ def screw_axial_stiffness(
     .. [2] THK "Axial rigidity of the screw shaft"; ME EN 7960 notes (Univ. of Utah).
     """
     _check_mounting(mounting)
-    x = _nut_positions(nut_position_m, length_m)
+    x = check_nut_position(nut_position_m, length_m)
     length = float(length_m)
-    d = float(_positive("diameter_m", diameter_m))
-    ea = float(_positive("youngs_modulus_pa", youngs_modulus_pa)) * math.pi * d**2 / 4.0
+    d = float(check_positive_array(diameter_m, "diameter_m"))
+    ea = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa")) * math.pi * d**2 / 4.0
     with np.errstate(divide="ignore"):
         if mounting == "fixed-fixed":
             return ea / x + ea / (length - x)
@@ -399,9 +396,9 @@ def axial_stiffness(
     .. [2] THK "Studying the Rigidity"; WY catalogue p. 53.
     """
     _check_mounting(mounting)
-    x = _nut_positions(nut_position_m, length_m)
-    d = float(_positive("diameter_m", diameter_m))
-    ea = float(_positive("youngs_modulus_pa", youngs_modulus_pa)) * math.pi * d**2 / 4.0
+    x = check_nut_position(nut_position_m, length_m)
+    d = float(check_positive_array(diameter_m, "diameter_m"))
+    ea = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa")) * math.pi * d**2 / 4.0
     k_nut = series_stiffness(nut_stiffness_n_per_m, coupling_stiffness_n_per_m)
     kb = series_stiffness(bearing_stiffness_n_per_m)
     return _chain(x, float(length_m), mounting, ea, float(k_nut), float(kb), 0.0)[0]
@@ -475,13 +472,14 @@ def axial_moving_mass(
        effect of the spring's mass).
     """
     _check_mounting(mounting)
-    x = _nut_positions(nut_position_m, length_m)
-    mc = float(_positive("carriage_mass_kg", carriage_mass_kg))
-    d = float(_positive("diameter_m", diameter_m))
-    m_per_length = float(_positive("density_kg_m3", density_kg_m3)) * math.pi * d**2 / 4.0
-    ds = d if stiffness_diameter_m is None else float(_positive("stiffness_diameter_m",
-                                                                stiffness_diameter_m))
-    ea = float(_positive("youngs_modulus_pa", youngs_modulus_pa)) * math.pi * ds**2 / 4.0
+    x = check_nut_position(nut_position_m, length_m)
+    mc = float(check_positive_array(carriage_mass_kg, "carriage_mass_kg"))
+    d = float(check_positive_array(diameter_m, "diameter_m"))
+    rho = float(check_positive_array(density_kg_m3, "density_kg_m3"))
+    m_per_length = rho * math.pi * d**2 / 4.0
+    ds = d if stiffness_diameter_m is None else float(
+        check_positive_array(stiffness_diameter_m, "stiffness_diameter_m"))
+    ea = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa")) * math.pi * ds**2 / 4.0
     k_nut = float(series_stiffness(nut_stiffness_n_per_m, coupling_stiffness_n_per_m))
     kb = float(series_stiffness(bearing_stiffness_n_per_m))
     return mc + _chain(x, float(length_m), mounting, ea, k_nut, kb, m_per_length)[1]
@@ -513,7 +511,7 @@ def axial_frequency(stiffness_n_per_m, mass_kg) -> np.ndarray:
     .. [1] Cloutier 2014, eq. 2.1.
     """
     k = np.asarray(stiffness_n_per_m, dtype=np.float64)
-    m = _positive("mass_kg", mass_kg)
+    m = check_positive_array(mass_kg, "mass_kg")
     if np.any(np.isnan(k)) or np.any(k <= 0):
         raise ParameterError("stiffness_n_per_m must be positive")
     return np.sqrt(k / m) / (2.0 * math.pi)
@@ -578,9 +576,9 @@ def screw_inertia(diameter_m: float, length_m: float,
     A solid cylinder of mass ``m = rho pi d^2 L / 4`` has ``J = m d^2 / 8`` about its
     axis; a Ø20 x 1.22 m steel shaft has 1.50e-4 kg m^2.
     """
-    d = float(_positive("diameter_m", diameter_m))
-    length = float(_positive("length_m", length_m))
-    rho = float(_positive("density_kg_m3", density_kg_m3))
+    d = float(check_positive_array(diameter_m, "diameter_m"))
+    length = float(check_positive_array(length_m, "length_m"))
+    rho = float(check_positive_array(density_kg_m3, "density_kg_m3"))
     return rho * math.pi * d**4 * length / 32.0
 
 
@@ -603,8 +601,8 @@ def reflected_inertia(mass_kg: float, lead_m: float) -> float:
     ----------
     .. [1] Cloutier 2014, eq. 3.5 (``gamma = L / 2 pi``, L the lead).
     """
-    gamma = float(_positive("lead_m", lead_m)) / (2.0 * math.pi)
-    return float(_positive("mass_kg", mass_kg)) * gamma**2
+    gamma = float(check_positive_array(lead_m, "lead_m")) / (2.0 * math.pi)
+    return float(check_positive_array(mass_kg, "mass_kg")) * gamma**2
 
 
 def shaft_polar_moment(diameter_m: float) -> float:

@@ -17,8 +17,8 @@ import math
 
 import numpy as np
 
+from .._validation import check_count, check_positive, check_positive_array
 from ..errors import ParameterError
-from ._validate import _check_modes, _positive, _positive_number
 
 __all__ = ["peak_static_torque", "motor_stiffness",
            "motor_natural_frequency", "resonant_step_rates", "step_rate_velocity",
@@ -56,10 +56,9 @@ def peak_static_torque(holding_torque_nm: float, microsteps: int = 1,
     .. [5] D. W. Jones, *Stepping Motor Physics* (``K_m`` from the datasheet:
        two-phase-on holding torque ``sqrt(2) K_m I``).
     """
-    th = float(_positive("holding_torque_nm", holding_torque_nm))
-    frac = float(_positive("current_fraction", current_fraction))
-    if isinstance(microsteps, bool) or int(microsteps) != microsteps or microsteps < 1:
-        raise ParameterError(f"microsteps must be a whole number >= 1, got {microsteps!r}")
+    th = float(check_positive_array(holding_torque_nm, "holding_torque_nm"))
+    frac = float(check_positive_array(current_fraction, "current_fraction"))
+    microsteps = check_count(microsteps, "microsteps")
     return th * frac if microsteps == 1 else th * frac / math.sqrt(2.0)
 
 
@@ -92,11 +91,11 @@ def motor_stiffness(rotor_teeth: int, peak_torque_nm: float, detent_torque_nm: f
     .. [5] D. W. Jones, *Stepping Motor Physics*, "Resonance"; detent
        ``-T_d sin(4 N_r theta)``: Zribi & Chiasson 1991.
     """
-    nr = float(_positive("rotor_teeth", rotor_teeth))
+    nr = float(check_positive_array(rotor_teeth, "rotor_teeth"))
     td = float(detent_torque_nm)
     if not math.isfinite(td) or td < 0:
         raise ParameterError(f"detent_torque_nm must be >= 0, got {detent_torque_nm!r}")
-    k = nr * (float(_positive("peak_torque_nm", peak_torque_nm))
+    k = nr * (float(check_positive_array(peak_torque_nm, "peak_torque_nm"))
               + (-4.0 if two_phase_on else 4.0) * td)
     if k <= 0:
         raise ParameterError(
@@ -139,7 +138,7 @@ def motor_natural_frequency(rotor_teeth: int, peak_torque_nm: float,
     .. [5] D. W. Jones, *Stepping Motor Physics*, "Resonance".
     """
     k = motor_stiffness(rotor_teeth, peak_torque_nm, detent_torque_nm)
-    j = float(_positive("inertia_kg_m2", inertia_kg_m2))
+    j = float(check_positive_array(inertia_kg_m2, "inertia_kg_m2"))
     return math.sqrt(k / j) / (2.0 * math.pi)
 
 
@@ -166,8 +165,8 @@ def resonant_step_rates(natural_frequency_hz: float, n_subharmonics: int = 3) ->
     .. [5] D. W. Jones, *Stepping Motor Physics*, "Resonance"; P. Acarnley, *Stepping
        Motors: A Guide to Theory and Practice*, 4th ed., ch. 4.
     """
-    f = float(_positive("natural_frequency_hz", natural_frequency_hz))
-    n = _check_modes(n_subharmonics, "n_subharmonics")
+    f = float(check_positive_array(natural_frequency_hz, "natural_frequency_hz"))
+    n = check_count(n_subharmonics, "n_subharmonics")
     return f / np.arange(1, n + 1)
 
 
@@ -192,7 +191,7 @@ def step_rate_velocity(step_rate_hz, steps_per_rev: int) -> np.ndarray:
     f = np.asarray(step_rate_hz, dtype=np.float64)
     if np.any(~np.isfinite(f)) or np.any(f < 0):
         raise ParameterError("step_rate_hz must be >= 0 and finite")
-    return 2.0 * math.pi * f / float(_positive("steps_per_rev", steps_per_rev))
+    return 2.0 * math.pi * f / float(check_positive_array(steps_per_rev, "steps_per_rev"))
 
 
 def motor_resonant_velocities(natural_frequency_hz: float, steps_per_rev: int,
@@ -231,8 +230,8 @@ def torque_constant(holding_torque_nm: float, rated_current_a: float) -> float:
     ``sqrt(2) I`` (Jones, *Stepping Motor Physics*). The thesis's eq. 3.11, ``T_H / I``,
     is ``sqrt(2)`` larger; see the module notes.
     """
-    t_h = _positive_number("holding_torque_nm", holding_torque_nm)
-    return t_h / (math.sqrt(2.0) * _positive_number("rated_current_a", rated_current_a))
+    t_h = check_positive(holding_torque_nm, "holding_torque_nm")
+    return t_h / (math.sqrt(2.0) * check_positive(rated_current_a, "rated_current_a"))
 
 
 def natural_frequency(stiffness_nm_per_rad: float, inertia_kg_m2: float) -> float:
@@ -245,8 +244,8 @@ def natural_frequency(stiffness_nm_per_rad: float, inertia_kg_m2: float) -> floa
     inertia_kg_m2 : float
         Inertia on the rotor (rotor + everything rigidly attached). [kg m^2]
     """
-    k = _positive_number("stiffness_nm_per_rad", stiffness_nm_per_rad)
-    return math.sqrt(k / _positive_number("inertia_kg_m2", inertia_kg_m2)) / (2.0 * math.pi)
+    k = check_positive(stiffness_nm_per_rad, "stiffness_nm_per_rad")
+    return math.sqrt(k / check_positive(inertia_kg_m2, "inertia_kg_m2")) / (2.0 * math.pi)
 
 
 def rotor_teeth(steps_per_rev: int) -> int:

@@ -16,8 +16,8 @@ import math
 
 import numpy as np
 
+from .._validation import check_count, check_nut_position, check_positive_array
 from ..errors import ParameterError
-from ._validate import _check_modes, _nut_positions, _positive
 from .materials import STEEL_DENSITY_KG_M3, STEEL_SHEAR_MODULUS_PA
 
 __all__ = ["chain_frequencies", "torsional_frequencies"]
@@ -217,19 +217,19 @@ def torsional_frequencies(
     .. [6] A. Vicente et al., "Modeling and vibration mode analysis of a ball screw
        drive", Int. J. Adv. Manuf. Technol., 2012.
     """
-    x = np.atleast_1d(_nut_positions(nut_position_m, length_m))
+    x = np.atleast_1d(check_nut_position(nut_position_m, length_m))
     length = float(length_m)
-    d = float(_positive("diameter_m", diameter_m))
-    dm = d if inertia_diameter_m is None else float(_positive("inertia_diameter_m",
-                                                              inertia_diameter_m))
-    gamma = float(_positive("lead_m", lead_m)) / (2.0 * math.pi)
-    jr = float(_positive("rotor_inertia_kg_m2", rotor_inertia_kg_m2))
+    d = float(check_positive_array(diameter_m, "diameter_m"))
+    dm = d if inertia_diameter_m is None else float(
+        check_positive_array(inertia_diameter_m, "inertia_diameter_m"))
+    gamma = float(check_positive_array(lead_m, "lead_m")) / (2.0 * math.pi)
+    jr = float(check_positive_array(rotor_inertia_kg_m2, "rotor_inertia_kg_m2"))
     km = float(motor_stiffness_nm_per_rad)
     if not math.isfinite(km) or km < 0:
         raise ParameterError(f"motor_stiffness_nm_per_rad must be >= 0, got {km}")
-    mc = float(_positive("carriage_mass_kg", carriage_mass_kg))
-    g = float(_positive("shear_modulus_pa", shear_modulus_pa))
-    rho = float(_positive("density_kg_m3", density_kg_m3))
+    mc = float(check_positive_array(carriage_mass_kg, "carriage_mass_kg"))
+    g = float(check_positive_array(shear_modulus_pa, "shear_modulus_pa"))
+    rho = float(check_positive_array(density_kg_m3, "density_kg_m3"))
     kc = float(coupling_stiffness_nm_per_rad)
     jc = float(coupling_inertia_kg_m2)
     if math.isnan(kc) or kc <= 0:
@@ -239,8 +239,8 @@ def torsional_frequencies(
     kax = np.broadcast_to(np.asarray(axial_stiffness_n_per_m, dtype=np.float64), x.shape)
     if np.any(np.isnan(kax)) or np.any(kax <= 0):
         raise ParameterError("axial_stiffness_n_per_m must be positive (inf for rigid)")
-    n_modes = _check_modes(n_modes)
-    n_el = _check_modes(n_elements, "n_elements")
+    n_modes = check_count(n_modes, "n_modes")
+    n_el = check_count(n_elements, "n_elements")
     gj = g * math.pi * d**4 / 32.0  # torsional rigidity [N m^2]
     jp_mass = rho * math.pi * dm**4 / 32.0  # inertia per unit length [kg m]
     out = np.empty((x.size, n_modes))
