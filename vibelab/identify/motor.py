@@ -222,6 +222,12 @@ def ringdown_fit(t, angle, *, start_s: float | None = None, quantum_rad: float |
 def rotor_stiffness(rig) -> tuple[float, dict]:
     """Small-signal electromagnetic stiffness from the rig's datasheet values. [N m/rad]
 
+    Parameters
+    ----------
+    rig : Rig
+        The rig: its ``[motor]`` holding torque [N m], rated current [A], rotor teeth and
+        detent torque [N m], and its driver's microsteps and set-point current [A].
+
     Returns
     -------
     k : float
@@ -237,6 +243,12 @@ def rotor_stiffness(rig) -> tuple[float, dict]:
     else 5 % of ``T_H`` (Zribi & Chiasson: 5-10 %), which a warning must report. The
     linearised torque ``-T_pk sin(N_r delta) + T_d sin(4 N_r delta)`` at ``delta = 0`` gives
     ``k = N_r T_pk - 4 N_r T_d`` (Jones; Zribi & Chiasson).
+
+    References
+    ----------
+    .. [1] D. W. Jones, *Stepping Motor Physics*, "Static torque" and "Resonance".
+    .. [2] M. Zribi and J. Chiasson, "Position control of a PM stepper motor by exact
+       linearization", IEEE Trans. Automatic Control 36(5):620-625, 1991.
     """
     from ..modal.predict import motor_stiffness, peak_static_torque
 

@@ -135,7 +135,21 @@ def _values(config: PpfConfig) -> dict:
 
 
 def ppf_toml(config: PpfConfig, provenance: Mapping | None = None) -> str:
-    """The text of ``ppf_<system>.toml``: ``[ppf]`` and ``[provenance]``."""
+    """The text of ``ppf_<system>.toml``: ``[ppf]`` and ``[provenance]``.
+
+    Parameters
+    ----------
+    config : PpfConfig
+        The configuration; the absent (not identified) values are left out.
+    provenance : mapping, optional
+        Entries added to ``[provenance]`` after the vibelab version, the creation time
+        and the configuration's own provenance (later ones win).
+
+    Returns
+    -------
+    str
+        TOML that :func:`load_ppf` reads back to the same configuration.
+    """
     from .. import __version__
 
     prov = {"vibelab_version": __version__,
@@ -175,6 +189,16 @@ def ppf_header(config: PpfConfig) -> str:
 
     Velocities become step frequencies only on the target (it knows its step angle);
     the header gives SI values as float literals plus the integers the PPF compares.
+
+    Parameters
+    ----------
+    config : PpfConfig
+        The configuration to write.
+
+    Returns
+    -------
+    str
+        The header's text, with an include guard named for the system.
     """
     g = f"VIBELAB_PPF_{config.system.upper()}_H"
     d = config.dead_zone
@@ -232,6 +256,16 @@ def write_ppf(config: PpfConfig, toml_path, header_path=None, *,
 
 def load_ppf(path) -> PpfConfig:
     """Read and validate a ``ppf_<system>.toml``.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file (as :func:`write_ppf` writes it).
+
+    Returns
+    -------
+    PpfConfig
+        The configuration, with the file's ``[provenance]``.
 
     Raises
     ------

@@ -31,7 +31,18 @@ def _analysers():
 
 
 def run_properties(recordings) -> dict:
-    """The file properties of a run (``meta["file_properties"]`` of its first clock)."""
+    """The file properties of a run (``meta["file_properties"]`` of its first clock).
+
+    Parameters
+    ----------
+    recordings : Recording or mapping of str to Recording
+        One clock of a run, or all of them (as :func:`vibelab.io.read_all` gives).
+
+    Returns
+    -------
+    dict
+        A copy of the first clock's file properties that has any; empty without.
+    """
     if isinstance(recordings, Recording):
         recs = [recordings]
     elif isinstance(recordings, Mapping):
@@ -102,8 +113,24 @@ def analyse_file(path, *, experiment: str | None = None, system: str | None = No
                  channel: str | None = None) -> RunAnalysis:
     """Read a run (TDMS/CSV) with the rig and analyse it (:func:`analyse_run`).
 
-    ``rig`` is a ``rig.toml`` path or a :class:`~vibelab.rig.Rig`; None means the
-    thesis rig (a warning in the result says so).
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The run's file (every clock is read, :func:`vibelab.io.read_all`).
+    experiment, system : str or None
+        None: from the file properties.
+    params : mapping, optional
+        Override the file properties.
+    rig : Rig or str or os.PathLike, optional
+        The apparatus, or its ``rig.toml``; None means the thesis rig (a warning in the
+        result says so).
+    channel : str, optional
+        The response channel of a step_response run (default ``motor_angle``).
+
+    Returns
+    -------
+    RunAnalysis
+        As :func:`analyse_run`.
     """
     from .. import io
 

@@ -389,6 +389,17 @@ def controller_table(run_dicts: Sequence[Mapping]):
     ``overshoot_saturation_corrected_percent``, ``stable``, ``stability``, ``file``;
     sorted by controller, ``kp``, ``kd``. (The thesis prints "NA" where there is no
     overshoot; here the overshoot is 0 and the peak time empty.)
+
+    Parameters
+    ----------
+    run_dicts : sequence of mapping
+        Per-run dicts (``experiment``, ``result``, ``file``); runs of other experiments
+        are ignored.
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per step_response run, with the columns above.
     """
     import pandas as pd
 

@@ -122,7 +122,14 @@ def daq_validation(recordings, *, system: str, params: Mapping, rig=None,
 
 
 def largest_clean_rate(run_dicts: Sequence[Mapping]) -> float | None:
-    """The largest DAQ rate whose daq_validation runs are all clean (None: none). [Hz]"""
+    """The largest DAQ rate whose daq_validation runs are all clean (None: none). [Hz]
+
+    Parameters
+    ----------
+    run_dicts : sequence of mapping
+        Per-run dicts; only the daq_validation runs count, each by its result's
+        ``daq_rate_hz`` [Hz] and ``clean``.
+    """
     by_rate: dict = {}
     for r in run_dicts:
         if r.get("experiment") == "daq_validation":

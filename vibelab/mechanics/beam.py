@@ -176,17 +176,22 @@ def lateral_frequencies(
     return bl**2 / (2.0 * math.pi * length**2) * radius_of_gyration * np.sqrt(e / rho)
 
 
-def critical_speeds(
-    diameter_m: float,
-    length_m: float,
-    mounting: str,
-    youngs_modulus_pa: float = STEEL_YOUNGS_MODULUS_PA,
-    density_kg_m3: float = STEEL_DENSITY_KG_M3,
-    n_modes: int = 3,
-) -> np.ndarray:
+def critical_speeds(diameter_m: float, length_m: float, mounting: str,
+                    youngs_modulus_pa: float = STEEL_YOUNGS_MODULUS_PA,
+                    density_kg_m3: float = STEEL_DENSITY_KG_M3, n_modes: int = 3) -> np.ndarray:
     """Critical (whirling) speeds of the screw: the bending natural frequencies in rad/s.
 
-    Same parameters as :func:`lateral_frequencies`.
+    Parameters
+    ----------
+    diameter_m, length_m : float
+        The shaft's (thread root) diameter and its span between the supports, as in
+        :func:`lateral_frequencies`. [m]
+    mounting : str
+        One of :data:`MOUNTINGS`.
+    youngs_modulus_pa, density_kg_m3 : float
+        The shaft's Young's modulus [Pa] and density [kg/m^3].
+    n_modes : int
+        How many speeds, from the lowest.
 
     Returns
     -------
@@ -242,8 +247,36 @@ def whirl_amplitude(omega_s, natural_frequency_hz: float, damping_ratio: float,
                     eccentricity_m: float):
     """Steady-state whirl amplitude at constant speed (closed form). [m]
 
-    ``|q| = e r^2 / sqrt((1 - r^2)^2 + (2 zeta r)^2)``, ``r = W / w_1`` (Thomson ch. 3):
-    the reference the simulated whirl is tested against.
+    Parameters
+    ----------
+    omega_s : float or array_like
+        Shaft speed ``W``. [rad/s]
+    natural_frequency_hz : float
+        The first bending natural frequency ``f_1`` (:func:`lateral_frequencies`). [Hz]
+    damping_ratio : float
+        Modal damping ratio ``zeta`` of the bending mode. [1]
+    eccentricity_m : float
+        Unbalance eccentricity ``e`` (mass centre offset or bow). [m]
+
+    Returns
+    -------
+    ndarray
+        The modal deflection's amplitude ``|q|`` at each speed. [m]
+
+    Notes
+    -----
+    The rotating-unbalance response of a single-degree-of-freedom mode:
+
+    .. math:: |q| = \\frac{e r^2}{\\sqrt{(1 - r^2)^2 + (2 \\zeta r)^2}},
+              \\qquad r = \\frac{W}{2 \\pi f_1}
+
+    which tends to ``e`` far above the critical speed and peaks at ``e / (2 zeta)``
+    at it; it is the reference the simulated whirl is tested against.
+
+    References
+    ----------
+    .. [4] W. T. Thomson, *Theory of Vibration with Applications*, ch. 3 (rotating
+       unbalance) and the section on whirling of rotating shafts.
     """
     r = np.asarray(omega_s, dtype=float) / (2 * math.pi * natural_frequency_hz)
     return eccentricity_m * r * r / np.sqrt((1 - r * r) ** 2 + (2 * damping_ratio * r) ** 2)

@@ -154,11 +154,49 @@ def drive_chain_matrices(rotor_inertia, screw_inertia, carriage_mass, motor_stif
     return m, k
 
 
-def drive_chain_frequencies(*args) -> np.ndarray:
-    """Natural frequencies of :func:`drive_chain_matrices` (same arguments), ascending. [Hz]"""
+def drive_chain_frequencies(rotor_inertia, screw_inertia, carriage_mass, motor_stiffness,
+                            torsional_stiffness, axial_stiffness, gamma,
+                            screw_axial_mass) -> np.ndarray:
+    """Natural frequencies of the lumped drive line, ascending. [Hz]
+
+    Parameters
+    ----------
+    rotor_inertia, screw_inertia : float
+        Rotor side and screw side inertia, as :func:`drive_chain_matrices`. [kg m^2]
+    carriage_mass : float
+        ``M_C``. [kg]
+    motor_stiffness, torsional_stiffness : float
+        The motor's magnetic stiffness and the coupling + screw twist. [N m/rad]
+    axial_stiffness : float
+        ``k_ax`` of :func:`axial_chain`. [N/m]
+    gamma : float
+        ``lead / 2 pi``. [m/rad]
+    screw_axial_mass : float
+        ``m_e`` of :func:`axial_chain`. [kg]
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        The three natural frequencies ``f_i``. [Hz]
+
+    Notes
+    -----
+    The generalised eigenproblem of the matrices of :func:`drive_chain_matrices`,
+    ``K phi = w^2 M phi``, ``f_i = w_i / 2 pi``; a rigid-body mode (no motor stiffness)
+    gives 0.
+
+    References
+    ----------
+    .. [1] Cloutier 2014, eqs. 3.1 and 3.5 (the chain's springs in series, the lead's
+       transmission ratio ``gamma``).
+    .. [3] S. S. Rao, *Mechanical Vibrations*, ch. 6 (multi-degree-of-freedom systems:
+       the eigenvalue problem).
+    """
     from scipy.linalg import eigh
 
-    m, k = drive_chain_matrices(*args)
+    m, k = drive_chain_matrices(rotor_inertia, screw_inertia, carriage_mass,
+                                motor_stiffness, torsional_stiffness, axial_stiffness,
+                                gamma, screw_axial_mass)
     w2 = eigh(k, m, eigvals_only=True)
     return np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
 
@@ -246,7 +284,20 @@ def permissible_axial_load(
 ) -> float:
     """Permissible axial load: the smaller of buckling and yield, ``min(P1, P2)``. [N]
 
-    Parameters are those of :func:`buckling_load` and :func:`yield_axial_load`.
+    Parameters
+    ----------
+    root_diameter_m : float
+        Thread root diameter ``d1``. [m]
+    span_m : float
+        THK ``la``, as :func:`buckling_load`. [m]
+    mounting : str
+        One of :data:`MOUNTINGS`.
+    buckling_safety_factor : float
+        The buckling load's safety factor ``f_b`` (THK 0.5). [1]
+    youngs_modulus_pa : float
+        [Pa]
+    allowable_stress_pa : float
+        The shaft's allowable tensile/compressive stress ``sigma`` (THK 147 MPa). [Pa]
 
     Notes
     -----
@@ -532,14 +583,35 @@ def axial_frequencies(
 ) -> np.ndarray:
     """Axial natural frequency of the carriage against nut position (thesis eq. 2.1).
 
-    ``f(x) = sqrt(K(x) / M(x)) / (2 pi)`` with :func:`axial_stiffness` (on
-    ``diameter_m``, the root diameter) and :func:`axial_moving_mass` (on
-    ``mass_diameter_m``, default ``diameter_m``). Parameters as those functions.
+    Parameters
+    ----------
+    nut_position_m : float or array_like
+        Nut position(s) from the motor-end support. [m]
+    length_m : float
+        Span between the supports. [m]
+    mounting : str
+        One of :data:`MOUNTINGS`.
+    diameter_m : float
+        The diameter of the shaft's axial rigidity ``E A`` (the thread root). [m]
+    carriage_mass_kg : float
+        Carriage + nut + payload. [kg]
+    youngs_modulus_pa, density_kg_m3 : float
+        [Pa], [kg/m^3].
+    nut_stiffness_n_per_m, bearing_stiffness_n_per_m, coupling_stiffness_n_per_m : float
+        The nut's, each thrust bearing's and a further element's axial stiffness, as
+        :func:`axial_stiffness` (``inf``: rigid). [N/m]
+    mass_diameter_m : float, optional
+        The diameter of the shaft's mass (the nominal one); ``diameter_m`` when None. [m]
 
     Returns
     -------
     ndarray
         [Hz]; ``inf`` where the nut sits on a thrust support and nothing else yields.
+
+    Notes
+    -----
+    ``f(x) = sqrt(K(x) / M(x)) / (2 pi)`` with ``K`` of :func:`axial_stiffness` and
+    ``M`` of :func:`axial_moving_mass` (the carriage plus the screw's Rayleigh share).
 
     References
     ----------
@@ -606,12 +678,36 @@ def reflected_inertia(mass_kg: float, lead_m: float) -> float:
 
 
 def shaft_polar_moment(diameter_m: float) -> float:
-    """Polar second moment of area of a solid round shaft ``pi d^4 / 32``. [m^4]"""
+    """Polar second moment of area of a solid round shaft ``pi d^4 / 32``. [m^4]
+
+    Parameters
+    ----------
+    diameter_m : float
+        Shaft diameter (the thread root for a screw's torsional stiffness). [m]
+
+    Notes
+    -----
+    ``J_p = pi d^4 / 32``, the ``J`` of thesis eq. 3.2 (``K_T = G J / L``).
+
+    References
+    ----------
+    .. [1] Cloutier 2014, eq. 3.2.
+    """
     return math.pi * diameter_m**4 / 32.0
 
 
 def screw_mass(diameter_m: float, length_m: float, density_kg_m3: float) -> float:
-    """Mass of a solid screw ``rho pi d^2 L / 4``. [kg]"""
+    """Mass of a solid screw ``rho pi d^2 L / 4``. [kg]
+
+    Parameters
+    ----------
+    diameter_m : float
+        Diameter (the nominal one is nearer a threaded shaft's mass). [m]
+    length_m : float
+        Length. [m]
+    density_kg_m3 : float
+        Density. [kg/m^3]
+    """
     return density_kg_m3 * math.pi * diameter_m**2 / 4.0 * length_m
 
 
@@ -639,11 +735,25 @@ def screw_torsional_stiffness(twist_length_m, root_diameter_m: float,
 def lateral_modal_mass(diameter_m: float, length_m: float, density_kg_m3: float) -> float:
     """Modal mass of the first bending mode, normalised to its largest deflection. [kg]
 
+    Parameters
+    ----------
+    diameter_m : float
+        Shaft diameter. [m]
+    length_m : float
+        Span between the supports. [m]
+    density_kg_m3 : float
+        Density. [kg/m^3]
+
     Notes
     -----
     ``m_q = rho A L / 2``: exact for the pinned-pinned sine mode
     (``int sin^2 = L/2``); within about 10 % for the other mountings' first modes
     (their mode shapes have ``int phi^2 / max phi^2`` between 0.25 L and 0.5 L), which
     only scales the force passed to the support.
+
+    References
+    ----------
+    .. [3] S. S. Rao, *Mechanical Vibrations*, ch. 8 (the modes of a pinned-pinned
+       beam, ``phi = sin(pi x / L)``).
     """
     return 0.5 * screw_mass(diameter_m, length_m, density_kg_m3)

@@ -198,6 +198,18 @@ def motor_resonant_velocities(natural_frequency_hz: float, steps_per_rev: int,
                               n_subharmonics: int = 3) -> np.ndarray:
     """Shaft velocities whose full-step rate excites the rotor resonance. [rad/s]
 
+    Parameters
+    ----------
+    natural_frequency_hz : float
+        The rotor's natural frequency on its magnetic spring
+        (:func:`natural_frequency`). [Hz]
+    steps_per_rev : int
+        Full steps per revolution. [1/rev]
+    n_subharmonics : int
+        How many step rates ``f_n / k``, ``k = 1 ..``.
+
+    Notes
+    -----
     ``omega_k = 2 pi (f_n / k) / steps_per_rev`` for k = 1 .. n_subharmonics
     (:func:`resonant_step_rates`, :func:`step_rate_velocity`).
 
