@@ -30,7 +30,8 @@ def register(subparsers) -> None:
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+        What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned: ``identify-run``
+        is added to it.
     """
     from ..rig import EXPERIMENTS  # light: the parser must not import the identification
 

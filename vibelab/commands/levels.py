@@ -26,7 +26,8 @@ def register(subparsers) -> None:
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+        What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned: ``levels``
+        is added to it.
     """
     p = subparsers.add_parser(
         "levels",

@@ -46,7 +46,8 @@ def register(subparsers) -> None:
     Parameters
     ----------
     subparsers : argparse._SubParsersAction
-        The ``add_subparsers()`` object of the ``vibelab`` parser (:mod:`vibelab.cli`).
+        What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned:
+        ``velocity`` and ``spectrum`` are added to it.
     """
     v = subparsers.add_parser(
         "velocity",
