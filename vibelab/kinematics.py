@@ -63,6 +63,22 @@ _METHODS = ("central", "savgol", "encoder")
 
 
 # --------------------------------------------------------------------------- kernels
+@njit(cache=True, inline="always")
+def _filter_step(f, k, x, p, zi):  # pragma: no cover - compiled
+    """One steady-state Kalman step in place: predict ``p = F x`` (``F`` upper
+    triangular), update ``x = p + k (z_i - p[0])``; returns the innovation."""
+    d = x.size
+    for a in range(d):
+        acc = 0.0
+        for b in range(a, d):
+            acc += f[a, b] * x[b]
+        p[a] = acc
+    e = zi - p[0]
+    for a in range(d):
+        x[a] = p[a] + k[a] * e
+    return e
+
+
 @njit(cache=True)
 def _forward(z, x0, f, k, out, store=True):  # pragma: no cover - compiled
     """Steady-state Kalman filter (state dimension d); filtered states into ``out``
@@ -75,16 +91,10 @@ def _forward(z, x0, f, k, out, store=True):  # pragma: no cover - compiled
     p = np.empty(d)
     ss = 0.0
     for i in range(z.size):
-        for a in range(d):
-            acc = 0.0
-            for b in range(a, d):
-                acc += f[a, b] * x[b]
-            p[a] = acc
-        e = z[i] - p[0]
+        e = _filter_step(f, k, x, p, z[i])
         ss += e * e
-        for a in range(d):
-            x[a] = p[a] + k[a] * e
-            if store:
+        if store:
+            for a in range(d):
                 out[i, a] = x[a]
     return ss
 
@@ -130,14 +140,7 @@ def _smooth_blocks(z, x0, f, k, c, col, block, out):  # pragma: no cover - compi
         if i % block == 0:
             for a in range(d):
                 ck[i // block, a] = x[a]
-        for a in range(d):
-            acc = 0.0
-            for b in range(a, d):
-                acc += f[a, b] * x[b]
-            p[a] = acc
-        e = z[i] - p[0]
-        for a in range(d):
-            x[a] = p[a] + k[a] * e
+        _filter_step(f, k, x, p, z[i])
     buf = np.empty((block, d))
     xs = np.empty(d)
     dlt = np.empty(d)
@@ -147,14 +150,8 @@ def _smooth_blocks(z, x0, f, k, c, col, block, out):  # pragma: no cover - compi
         for a in range(d):
             x[a] = ck[bi, a]
         for i in range(lo, hi):
+            _filter_step(f, k, x, p, z[i])
             for a in range(d):
-                acc = 0.0
-                for b in range(a, d):
-                    acc += f[a, b] * x[b]
-                p[a] = acc
-            e = z[i] - p[0]
-            for a in range(d):
-                x[a] = p[a] + k[a] * e
                 buf[i - lo, a] = x[a]
         for i in range(hi - 1, lo - 1, -1):
             if i == n - 1:

@@ -446,19 +446,24 @@ def axial_stiffness(
     .. [1] Cloutier 2014, eq. 3.1.
     .. [2] THK "Studying the Rigidity"; WY catalogue p. 53.
     """
+    return _chain(nut_position_m, length_m, mounting, diameter_m, "diameter_m",
+                  youngs_modulus_pa, nut_stiffness_n_per_m, bearing_stiffness_n_per_m,
+                  coupling_stiffness_n_per_m, 0.0)[0]
+
+
+def _chain(nut_position_m, length_m, mounting, diameter_m, diameter_name, youngs_modulus_pa,
+           nut_stiffness_n_per_m, bearing_stiffness_n_per_m, coupling_stiffness_n_per_m,
+           mass_per_length):
+    """:func:`axial_chain` over an array of nut positions, from the public arguments
+    (``diameter_m`` that of ``E A``, named ``diameter_name`` in messages)."""
     _check_mounting(mounting)
     x = check_nut_position(nut_position_m, length_m)
-    d = float(check_positive_array(diameter_m, "diameter_m"))
+    d = float(check_positive_array(diameter_m, diameter_name))
     ea = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa")) * math.pi * d**2 / 4.0
-    k_nut = series_stiffness(nut_stiffness_n_per_m, coupling_stiffness_n_per_m)
-    kb = series_stiffness(bearing_stiffness_n_per_m)
-    return _chain(x, float(length_m), mounting, ea, float(k_nut), float(kb), 0.0)[0]
-
-
-def _chain(x, length, mounting, ea, k_nut, k_bearing, mass_per_length):
-    """:func:`vibelab.mechanics.screw.axial_chain` over an array of nut positions."""
-    out = [axial_chain(float(xi), length, mounting == "fixed-fixed", ea, k_nut, k_bearing,
-                       mass_per_length) for xi in np.ravel(x)]
+    k_nut = float(series_stiffness(nut_stiffness_n_per_m, coupling_stiffness_n_per_m))
+    k_bearing = float(series_stiffness(bearing_stiffness_n_per_m))
+    out = [axial_chain(float(xi), float(length_m), mounting == "fixed-fixed", ea, k_nut,
+                       k_bearing, mass_per_length) for xi in np.ravel(x)]
     k = np.array([o[0] for o in out]).reshape(np.shape(x))
     m = np.array([o[1] for o in out]).reshape(np.shape(x))
     return k, m
@@ -522,18 +527,15 @@ def axial_moving_mass(
     .. [4] S. S. Rao, *Mechanical Vibrations*, sec. 2.8 (Rayleigh's energy method,
        effect of the spring's mass).
     """
-    _check_mounting(mounting)
-    x = check_nut_position(nut_position_m, length_m)
     mc = float(check_positive_array(carriage_mass_kg, "carriage_mass_kg"))
     d = float(check_positive_array(diameter_m, "diameter_m"))
     rho = float(check_positive_array(density_kg_m3, "density_kg_m3"))
     m_per_length = rho * math.pi * d**2 / 4.0
-    ds = d if stiffness_diameter_m is None else float(
-        check_positive_array(stiffness_diameter_m, "stiffness_diameter_m"))
-    ea = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa")) * math.pi * ds**2 / 4.0
-    k_nut = float(series_stiffness(nut_stiffness_n_per_m, coupling_stiffness_n_per_m))
-    kb = float(series_stiffness(bearing_stiffness_n_per_m))
-    return mc + _chain(x, float(length_m), mounting, ea, k_nut, kb, m_per_length)[1]
+    ds, ds_name = ((diameter_m, "diameter_m") if stiffness_diameter_m is None
+                   else (stiffness_diameter_m, "stiffness_diameter_m"))
+    return mc + _chain(nut_position_m, length_m, mounting, ds, ds_name, youngs_modulus_pa,
+                       nut_stiffness_n_per_m, bearing_stiffness_n_per_m,
+                       coupling_stiffness_n_per_m, m_per_length)[1]
 
 
 def axial_frequency(stiffness_n_per_m, mass_kg) -> np.ndarray:
