@@ -144,6 +144,17 @@ def _angle_and_setpoint(recordings, what: str, path):
     return rec, rec.time, channel(rec, "motor_angle"), channel(rec, "command_velocity")
 
 
+def _plot_setpoint_and_encoder(ax, t, setpoint, angle, fs, span_s):
+    """The set-point and the encoder's velocity as a difference over ``span_s`` [s]
+    (at least 3 samples), the evidence of both limits' figures."""
+    ax.plot(t, setpoint, lw=1.0, label="set-point")
+    n = max(3, int(round(span_s * fs)))
+    if angle.size > n:
+        v = (angle[n:] - angle[:-n]) * fs / n
+        ax.plot(t[n // 2:n // 2 + v.size], v, lw=0.7,
+                label=f"encoder velocity ({1e3 * span_s:g} ms)")
+
+
 def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: float = 0.05,
                  path=None) -> RunAnalysis:
     """Stall velocity of a max-velocity ramp (thesis section 4.2.2, 5.2.1).
@@ -235,11 +246,7 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
     ev["max_following_error_steps"] = float(np.max(np.abs(err)) / alpha)
 
     def plot(ax):
-        ax.plot(t, sp, lw=1.0, label="set-point")
-        n = max(3, int(round(0.02 * rec.fs)))
-        if th.size > n:
-            v = (th[n:] - th[:-n]) * rec.fs / n
-            ax.plot(t[n // 2:n // 2 + v.size], v, lw=0.7, label="encoder velocity (20 ms)")
+        _plot_setpoint_and_encoder(ax, t, sp, th, rec.fs, 0.02)
         if k is not None:
             ax.axvline(t[k], color="r", ls="--", label=f"loss of synchronism, "
                        f"{res['stall_velocity_rad_s']:.2f} rad/s set-point")
@@ -337,11 +344,7 @@ def max_acceleration(recordings, *, system: str, params: Mapping, rig=None,
           "encoder_advance_rad": adv_enc, "jump_sample": kj + 1, **ev_extra}
 
     def plot(ax):
-        ax.plot(t, sp, lw=1.0, label="set-point")
-        n = max(3, int(round(0.01 * rec.fs)))
-        if th.size > n:
-            v = (th[n:] - th[:-n]) * rec.fs / n
-            ax.plot(t[n // 2:n // 2 + v.size], v, lw=0.7, label="encoder velocity (10 ms)")
+        _plot_setpoint_and_encoder(ax, t, sp, th, rec.fs, 0.01)
         ax.axvspan(t[k], t[-1], color="g" if survived else "r", alpha=0.15,
                    label="judged window: " + ("survived" if survived else "stalled"))
         ax.set_xlabel("time [s]")
