@@ -94,3 +94,47 @@ def test_the_sample_rate_check_is_written_once():
     # io.core's is the reader's bounds (FS_MIN_HZ..FS_MAX_HZ) over the shared check
     src = (root / "io" / "core.py").read_text(encoding="utf-8")
     assert "check_fs(fs, minimum=FS_MIN_HZ, maximum=FS_MAX_HZ" in src
+
+
+def test_the_checks_mechanics_and_kinematics_share():
+    # the array check keeps the shape (formulas broadcast) and refuses any bad element
+    np.testing.assert_array_equal(v.check_positive_array([1, 2], "d"), [1.0, 2.0])
+    with pytest.raises(ParameterError, match=r"d must be positive and finite, got \[1, 0\]"):
+        v.check_positive_array([1, 0], "d")
+    with pytest.raises(ParameterError, match="d must hold numbers"):
+        v.check_positive_array("wide", "d")
+    with pytest.raises(ParameterError) as info:
+        v.check_positive_array(math.nan, "d")
+    assert "SI units" in info.value.hint  # the default hint says what to give
+    # a count: one message for a bool, a fraction and too small
+    assert v.check_count(np.int64(3), "n_modes") == 3
+    for bad in (True, 2.5, 0, math.inf, "3"):
+        with pytest.raises(ParameterError, match="n_modes must be a whole number >= 1"):
+            v.check_count(bad, "n_modes")
+    assert v.check_fraction(1, "sf") == 1.0  # (0, 1]: one is allowed, zero is not
+    for bad in (0, 1.5, math.nan, True):
+        with pytest.raises(ParameterError, match=r"sf must be in \(0, 1\]"):
+            v.check_fraction(bad, "sf")
+    np.testing.assert_array_equal(v.check_nut_position([0.0, 1.2], 1.2), [0.0, 1.2])
+    with pytest.raises(ParameterError, match=r"nut_position_m must lie in \[0, length_m"):
+        v.check_nut_position([0.1, 1.3], 1.2)
+    with pytest.raises(ParameterError, match="length_m must be positive"):
+        v.check_nut_position(0.1, -1.0)
+    assert v.check_window(5.0, 2, 1, 10) == (5, 2)
+    with pytest.raises(ParameterError, match="window must be an odd integer >= 3"):
+        v.check_window(4, 2, 1, 10)
+    with pytest.raises(ParameterError, match=r"polyorder must be an integer with 2 <= polyorder"):
+        v.check_window(5, 1, 2, 10)
+    with pytest.raises(ParameterError, match=r"window \(11\) is longer than the signal"):
+        v.check_window(11, 2, 1, 10)
+
+
+def test_mechanics_writes_no_check_of_its_own():
+    # the formulas take their argument checks from _validation; the private module that
+    # held mechanics' own copies keeps only calls of the shared ones for outside callers
+    root = Path(vibelab.__file__).parent / "mechanics"
+    defs = {(p.name, n.name) for p in root.glob("*.py")
+            for n in ast.walk(ast.parse(p.read_text(encoding="utf-8")))
+            if isinstance(n, ast.FunctionDef)
+            and n.name.startswith(("_positive", "_check_modes", "_nut_positions", "check_"))}
+    assert defs <= {("_validate.py", "_positive_number")}, defs
