@@ -5,6 +5,10 @@ source parsed with ``ast``; every ``import`` and ``from ... import`` statement, 
 module level or inside a function, is an edge from the module to the vibelab module it
 names. The rules are checked on those edges; cycles are looked for among the
 module-level edges only (a function-level import runs after both modules exist).
+
+Two rules on names complete the layers: each public module and package states its
+surface in ``__all__`` (a package's ``__init__`` binds nothing public beyond it), and an
+underscored name is used only inside the package that defines it.
 """
 
 from __future__ import annotations
