@@ -26,36 +26,10 @@ MODULES = ["vibelab"] + [info.name for info in
 #: Functions not yet documented in full; shortened as they are fixed (the test below
 #: fails when a listed function documents every parameter, so the list stays true).
 UNDOCUMENTED = frozenset({
-    "vibelab.commands.identify.register",
-    "vibelab.commands.identify_run.register",
-    "vibelab.commands.info.add_clock_arguments",
-    "vibelab.commands.info.register",
-    "vibelab.commands.levels.register",
-    "vibelab.commands.modal.register",
-    "vibelab.commands.report.register",
-    "vibelab.commands.signal.register",
-    "vibelab.identify.motor.rotor_stiffness",
-    "vibelab.identify.ppf.load_ppf",
-    "vibelab.identify.ppf.ppf_header",
-    "vibelab.identify.ppf.ppf_toml",
-    "vibelab.identify.run.analyse_file",
-    "vibelab.identify.run.run_properties",
-    "vibelab.identify.step_response.controller_table",
-    "vibelab.identify.validation.largest_clean_rate",
-    "vibelab.mechanics.beam.critical_speeds",
-    "vibelab.mechanics.beam.whirl_amplitude",
-    "vibelab.mechanics.screw.axial_frequencies",
-    "vibelab.mechanics.screw.drive_chain_frequencies",
-    "vibelab.mechanics.screw.lateral_modal_mass",
-    "vibelab.mechanics.screw.permissible_axial_load",
-    "vibelab.mechanics.screw.screw_mass",
-    "vibelab.mechanics.screw.shaft_polar_moment",
-    "vibelab.mechanics.stepper.motor_resonant_velocities",
     "vibelab.modal.decay.decay_envelope_db",
     "vibelab.modal.estimate.modes_from_spectrum",
     "vibelab.modal.estimate.sweep_resonances",
     "vibelab.modal.predict.rig_drive_inertia",
-    "vibelab.report.write_report",
 })
 
 _HEADER = re.compile(r"^\s*Parameters\s*\n\s*-{3,}\s*\n", re.M)

@@ -24,7 +24,14 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    """Add the ``identify`` sub-command."""
+    """Add the ``identify`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned: ``identify``
+        is added to it.
+    """
     p = subparsers.add_parser(
         "identify",
         help="identify a campaign folder: every run, each system's limits and PPF config, "

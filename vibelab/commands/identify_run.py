@@ -25,7 +25,14 @@ _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
 
 
 def register(subparsers) -> None:
-    """Add the ``identify-run`` sub-command."""
+    """Add the ``identify-run`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned: ``identify-run``
+        is added to it.
+    """
     from ..rig import EXPERIMENTS  # light: the parser must not import the identification
 
     p = subparsers.add_parser(

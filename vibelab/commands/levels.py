@@ -21,7 +21,14 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    """Add the ``levels`` sub-command."""
+    """Add the ``levels`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned: ``levels``
+        is added to it.
+    """
     p = subparsers.add_parser(
         "levels",
         help="overall levels per channel: RMS, peak, peak-to-peak, crest factor, band RMS",

@@ -22,7 +22,14 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    """Add the ``critical-speed`` and ``modes`` sub-commands."""
+    """Add the ``critical-speed`` and ``modes`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned:
+        ``critical-speed`` and ``modes`` are added to it.
+    """
     p = subparsers.add_parser(
         "critical-speed",
         help="predicted lateral, axial and torsional modes and speed limits of a rig",

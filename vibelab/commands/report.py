@@ -14,7 +14,14 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    """Add the ``report`` sub-command."""
+    """Add the ``report`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned: ``report``
+        is added to it.
+    """
     p = subparsers.add_parser(
         "report",
         help="write the HTML report of an identified campaign (vibelab identify's --out)",

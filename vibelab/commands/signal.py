@@ -41,7 +41,14 @@ __all__ = ["register"]
 
 
 def register(subparsers) -> None:
-    """Add the ``velocity`` and ``spectrum`` sub-commands."""
+    """Add the ``velocity`` and ``spectrum`` sub-commands.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned:
+        ``velocity`` and ``spectrum`` are added to it.
+    """
     v = subparsers.add_parser(
         "velocity",
         help="velocity of an angle (encoder) channel, filtered, with its error bound",

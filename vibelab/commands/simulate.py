@@ -42,9 +42,18 @@ from pathlib import Path
 
 from ..errors import ParameterError
 
+__all__ = ["register"]
+
 
 def register(subparsers) -> None:
-    """Add the ``simulate`` sub-command."""
+    """Add the ``simulate`` sub-command.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned: ``simulate``
+        is added to it.
+    """
     p = subparsers.add_parser(
         "simulate",
         help="simulate a thesis experiment (or the whole campaign) and write the run(s)",

@@ -34,8 +34,8 @@ import math
 
 import numpy as np
 
+from .._validation import check_fraction, check_nut_position, check_positive_array
 from ..errors import ParameterError
-from ._validate import _nut_positions, _positive
 from .beam import EULER_END_FACTOR, _check_mounting
 from .catalogue import THK_ALLOWABLE_STRESS_PA
 from .materials import STEEL_DENSITY_KG_M3, STEEL_YOUNGS_MODULUS_PA
@@ -154,11 +154,49 @@ def drive_chain_matrices(rotor_inertia, screw_inertia, carriage_mass, motor_stif
     return m, k
 
 
-def drive_chain_frequencies(*args) -> np.ndarray:
-    """Natural frequencies of :func:`drive_chain_matrices` (same arguments), ascending. [Hz]"""
+def drive_chain_frequencies(rotor_inertia, screw_inertia, carriage_mass, motor_stiffness,
+                            torsional_stiffness, axial_stiffness, gamma,
+                            screw_axial_mass) -> np.ndarray:
+    """Natural frequencies of the lumped drive line, ascending. [Hz]
+
+    Parameters
+    ----------
+    rotor_inertia, screw_inertia : float
+        Rotor side and screw side inertia, as :func:`drive_chain_matrices`. [kg m^2]
+    carriage_mass : float
+        ``M_C``. [kg]
+    motor_stiffness, torsional_stiffness : float
+        The motor's magnetic stiffness and the coupling + screw twist. [N m/rad]
+    axial_stiffness : float
+        ``k_ax`` of :func:`axial_chain`. [N/m]
+    gamma : float
+        ``lead / 2 pi``. [m/rad]
+    screw_axial_mass : float
+        ``m_e`` of :func:`axial_chain`. [kg]
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        The three natural frequencies ``f_i``. [Hz]
+
+    Notes
+    -----
+    The generalised eigenproblem of the matrices of :func:`drive_chain_matrices`,
+    ``K phi = w^2 M phi``, ``f_i = w_i / 2 pi``; a rigid-body mode (no motor stiffness)
+    gives 0.
+
+    References
+    ----------
+    .. [1] Cloutier 2014, eqs. 3.1 and 3.5 (the chain's springs in series, the lead's
+       transmission ratio ``gamma``).
+    .. [3] S. S. Rao, *Mechanical Vibrations*, ch. 6 (multi-degree-of-freedom systems:
+       the eigenvalue problem).
+    """
     from scipy.linalg import eigh
 
-    m, k = drive_chain_matrices(*args)
+    m, k = drive_chain_matrices(rotor_inertia, screw_inertia, carriage_mass,
+                                motor_stiffness, torsional_stiffness, axial_stiffness,
+                                gamma, screw_axial_mass)
     w2 = eigh(k, m, eigvals_only=True)
     return np.sqrt(np.clip(w2, 0.0, None)) / (2.0 * math.pi)
 
@@ -203,13 +241,10 @@ def buckling_load(
     .. [2] THK General Catalog 514E p. A15-30, eq. (5).
     """
     _check_mounting(mounting)
-    d = float(_positive("root_diameter_m", root_diameter_m))
-    la = float(_positive("span_m", span_m))
-    e = float(_positive("youngs_modulus_pa", youngs_modulus_pa))
-    sf = float(safety_factor)
-    if not 0.0 < sf <= 1.0:
-        raise ParameterError(f"safety_factor must be in (0, 1], got {safety_factor!r}",
-                             hint="THK uses 0.5")
+    d = float(check_positive_array(root_diameter_m, "root_diameter_m"))
+    la = float(check_positive_array(span_m, "span_m"))
+    e = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa"))
+    sf = check_fraction(safety_factor, "safety_factor", hint="THK uses 0.5")
     inertia = math.pi * d**4 / 64.0
     return sf * EULER_END_FACTOR[mounting] * math.pi**2 * e * inertia / la**2
 
@@ -234,8 +269,8 @@ def yield_axial_load(root_diameter_m: float,
     ----------
     .. [2] THK General Catalog 514E p. A15-30.
     """
-    d = float(_positive("root_diameter_m", root_diameter_m))
-    sigma = float(_positive("allowable_stress_pa", allowable_stress_pa))
+    d = float(check_positive_array(root_diameter_m, "root_diameter_m"))
+    sigma = float(check_positive_array(allowable_stress_pa, "allowable_stress_pa"))
     return sigma * math.pi * d**2 / 4.0
 
 
@@ -249,7 +284,20 @@ def permissible_axial_load(
 ) -> float:
     """Permissible axial load: the smaller of buckling and yield, ``min(P1, P2)``. [N]
 
-    Parameters are those of :func:`buckling_load` and :func:`yield_axial_load`.
+    Parameters
+    ----------
+    root_diameter_m : float
+        Thread root diameter ``d1``. [m]
+    span_m : float
+        THK ``la``, as :func:`buckling_load`. [m]
+    mounting : str
+        One of :data:`MOUNTINGS`.
+    buckling_safety_factor : float
+        The buckling load's safety factor ``f_b`` (THK 0.5). [1]
+    youngs_modulus_pa : float
+        [Pa]
+    allowable_stress_pa : float
+        The shaft's allowable tensile/compressive stress ``sigma`` (THK 147 MPa). [Pa]
 
     Notes
     -----
@@ -344,10 +392,10 @@ def screw_axial_stiffness(
     .. [2] THK "Axial rigidity of the screw shaft"; ME EN 7960 notes (Univ. of Utah).
     """
     _check_mounting(mounting)
-    x = _nut_positions(nut_position_m, length_m)
+    x = check_nut_position(nut_position_m, length_m)
     length = float(length_m)
-    d = float(_positive("diameter_m", diameter_m))
-    ea = float(_positive("youngs_modulus_pa", youngs_modulus_pa)) * math.pi * d**2 / 4.0
+    d = float(check_positive_array(diameter_m, "diameter_m"))
+    ea = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa")) * math.pi * d**2 / 4.0
     with np.errstate(divide="ignore"):
         if mounting == "fixed-fixed":
             return ea / x + ea / (length - x)
@@ -398,19 +446,24 @@ def axial_stiffness(
     .. [1] Cloutier 2014, eq. 3.1.
     .. [2] THK "Studying the Rigidity"; WY catalogue p. 53.
     """
+    return _chain(nut_position_m, length_m, mounting, diameter_m, "diameter_m",
+                  youngs_modulus_pa, nut_stiffness_n_per_m, bearing_stiffness_n_per_m,
+                  coupling_stiffness_n_per_m, 0.0)[0]
+
+
+def _chain(nut_position_m, length_m, mounting, diameter_m, diameter_name, youngs_modulus_pa,
+           nut_stiffness_n_per_m, bearing_stiffness_n_per_m, coupling_stiffness_n_per_m,
+           mass_per_length):
+    """:func:`axial_chain` over an array of nut positions, from the public arguments
+    (``diameter_m`` that of ``E A``, named ``diameter_name`` in messages)."""
     _check_mounting(mounting)
-    x = _nut_positions(nut_position_m, length_m)
-    d = float(_positive("diameter_m", diameter_m))
-    ea = float(_positive("youngs_modulus_pa", youngs_modulus_pa)) * math.pi * d**2 / 4.0
-    k_nut = series_stiffness(nut_stiffness_n_per_m, coupling_stiffness_n_per_m)
-    kb = series_stiffness(bearing_stiffness_n_per_m)
-    return _chain(x, float(length_m), mounting, ea, float(k_nut), float(kb), 0.0)[0]
-
-
-def _chain(x, length, mounting, ea, k_nut, k_bearing, mass_per_length):
-    """:func:`vibelab.mechanics.screw.axial_chain` over an array of nut positions."""
-    out = [axial_chain(float(xi), length, mounting == "fixed-fixed", ea, k_nut, k_bearing,
-                       mass_per_length) for xi in np.ravel(x)]
+    x = check_nut_position(nut_position_m, length_m)
+    d = float(check_positive_array(diameter_m, diameter_name))
+    ea = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa")) * math.pi * d**2 / 4.0
+    k_nut = float(series_stiffness(nut_stiffness_n_per_m, coupling_stiffness_n_per_m))
+    k_bearing = float(series_stiffness(bearing_stiffness_n_per_m))
+    out = [axial_chain(float(xi), float(length_m), mounting == "fixed-fixed", ea, k_nut,
+                       k_bearing, mass_per_length) for xi in np.ravel(x)]
     k = np.array([o[0] for o in out]).reshape(np.shape(x))
     m = np.array([o[1] for o in out]).reshape(np.shape(x))
     return k, m
@@ -474,17 +527,15 @@ def axial_moving_mass(
     .. [4] S. S. Rao, *Mechanical Vibrations*, sec. 2.8 (Rayleigh's energy method,
        effect of the spring's mass).
     """
-    _check_mounting(mounting)
-    x = _nut_positions(nut_position_m, length_m)
-    mc = float(_positive("carriage_mass_kg", carriage_mass_kg))
-    d = float(_positive("diameter_m", diameter_m))
-    m_per_length = float(_positive("density_kg_m3", density_kg_m3)) * math.pi * d**2 / 4.0
-    ds = d if stiffness_diameter_m is None else float(_positive("stiffness_diameter_m",
-                                                                stiffness_diameter_m))
-    ea = float(_positive("youngs_modulus_pa", youngs_modulus_pa)) * math.pi * ds**2 / 4.0
-    k_nut = float(series_stiffness(nut_stiffness_n_per_m, coupling_stiffness_n_per_m))
-    kb = float(series_stiffness(bearing_stiffness_n_per_m))
-    return mc + _chain(x, float(length_m), mounting, ea, k_nut, kb, m_per_length)[1]
+    mc = float(check_positive_array(carriage_mass_kg, "carriage_mass_kg"))
+    d = float(check_positive_array(diameter_m, "diameter_m"))
+    rho = float(check_positive_array(density_kg_m3, "density_kg_m3"))
+    m_per_length = rho * math.pi * d**2 / 4.0
+    ds, ds_name = ((diameter_m, "diameter_m") if stiffness_diameter_m is None
+                   else (stiffness_diameter_m, "stiffness_diameter_m"))
+    return mc + _chain(nut_position_m, length_m, mounting, ds, ds_name, youngs_modulus_pa,
+                       nut_stiffness_n_per_m, bearing_stiffness_n_per_m,
+                       coupling_stiffness_n_per_m, m_per_length)[1]
 
 
 def axial_frequency(stiffness_n_per_m, mass_kg) -> np.ndarray:
@@ -513,7 +564,7 @@ def axial_frequency(stiffness_n_per_m, mass_kg) -> np.ndarray:
     .. [1] Cloutier 2014, eq. 2.1.
     """
     k = np.asarray(stiffness_n_per_m, dtype=np.float64)
-    m = _positive("mass_kg", mass_kg)
+    m = check_positive_array(mass_kg, "mass_kg")
     if np.any(np.isnan(k)) or np.any(k <= 0):
         raise ParameterError("stiffness_n_per_m must be positive")
     return np.sqrt(k / m) / (2.0 * math.pi)
@@ -534,14 +585,35 @@ def axial_frequencies(
 ) -> np.ndarray:
     """Axial natural frequency of the carriage against nut position (thesis eq. 2.1).
 
-    ``f(x) = sqrt(K(x) / M(x)) / (2 pi)`` with :func:`axial_stiffness` (on
-    ``diameter_m``, the root diameter) and :func:`axial_moving_mass` (on
-    ``mass_diameter_m``, default ``diameter_m``). Parameters as those functions.
+    Parameters
+    ----------
+    nut_position_m : float or array_like
+        Nut position(s) from the motor-end support. [m]
+    length_m : float
+        Span between the supports. [m]
+    mounting : str
+        One of :data:`MOUNTINGS`.
+    diameter_m : float
+        The diameter of the shaft's axial rigidity ``E A`` (the thread root). [m]
+    carriage_mass_kg : float
+        Carriage + nut + payload. [kg]
+    youngs_modulus_pa, density_kg_m3 : float
+        [Pa], [kg/m^3].
+    nut_stiffness_n_per_m, bearing_stiffness_n_per_m, coupling_stiffness_n_per_m : float
+        The nut's, each thrust bearing's and a further element's axial stiffness, as
+        :func:`axial_stiffness` (``inf``: rigid). [N/m]
+    mass_diameter_m : float, optional
+        The diameter of the shaft's mass (the nominal one); ``diameter_m`` when None. [m]
 
     Returns
     -------
     ndarray
         [Hz]; ``inf`` where the nut sits on a thrust support and nothing else yields.
+
+    Notes
+    -----
+    ``f(x) = sqrt(K(x) / M(x)) / (2 pi)`` with ``K`` of :func:`axial_stiffness` and
+    ``M`` of :func:`axial_moving_mass` (the carriage plus the screw's Rayleigh share).
 
     References
     ----------
@@ -578,9 +650,9 @@ def screw_inertia(diameter_m: float, length_m: float,
     A solid cylinder of mass ``m = rho pi d^2 L / 4`` has ``J = m d^2 / 8`` about its
     axis; a Ø20 x 1.22 m steel shaft has 1.50e-4 kg m^2.
     """
-    d = float(_positive("diameter_m", diameter_m))
-    length = float(_positive("length_m", length_m))
-    rho = float(_positive("density_kg_m3", density_kg_m3))
+    d = float(check_positive_array(diameter_m, "diameter_m"))
+    length = float(check_positive_array(length_m, "length_m"))
+    rho = float(check_positive_array(density_kg_m3, "density_kg_m3"))
     return rho * math.pi * d**4 * length / 32.0
 
 
@@ -603,17 +675,41 @@ def reflected_inertia(mass_kg: float, lead_m: float) -> float:
     ----------
     .. [1] Cloutier 2014, eq. 3.5 (``gamma = L / 2 pi``, L the lead).
     """
-    gamma = float(_positive("lead_m", lead_m)) / (2.0 * math.pi)
-    return float(_positive("mass_kg", mass_kg)) * gamma**2
+    gamma = float(check_positive_array(lead_m, "lead_m")) / (2.0 * math.pi)
+    return float(check_positive_array(mass_kg, "mass_kg")) * gamma**2
 
 
 def shaft_polar_moment(diameter_m: float) -> float:
-    """Polar second moment of area of a solid round shaft ``pi d^4 / 32``. [m^4]"""
+    """Polar second moment of area of a solid round shaft ``pi d^4 / 32``. [m^4]
+
+    Parameters
+    ----------
+    diameter_m : float
+        Shaft diameter (the thread root for a screw's torsional stiffness). [m]
+
+    Notes
+    -----
+    ``J_p = pi d^4 / 32``, the ``J`` of thesis eq. 3.2 (``K_T = G J / L``).
+
+    References
+    ----------
+    .. [1] Cloutier 2014, eq. 3.2.
+    """
     return math.pi * diameter_m**4 / 32.0
 
 
 def screw_mass(diameter_m: float, length_m: float, density_kg_m3: float) -> float:
-    """Mass of a solid screw ``rho pi d^2 L / 4``. [kg]"""
+    """Mass of a solid screw ``rho pi d^2 L / 4``. [kg]
+
+    Parameters
+    ----------
+    diameter_m : float
+        Diameter (the nominal one is nearer a threaded shaft's mass). [m]
+    length_m : float
+        Length. [m]
+    density_kg_m3 : float
+        Density. [kg/m^3]
+    """
     return density_kg_m3 * math.pi * diameter_m**2 / 4.0 * length_m
 
 
@@ -641,11 +737,25 @@ def screw_torsional_stiffness(twist_length_m, root_diameter_m: float,
 def lateral_modal_mass(diameter_m: float, length_m: float, density_kg_m3: float) -> float:
     """Modal mass of the first bending mode, normalised to its largest deflection. [kg]
 
+    Parameters
+    ----------
+    diameter_m : float
+        Shaft diameter. [m]
+    length_m : float
+        Span between the supports. [m]
+    density_kg_m3 : float
+        Density. [kg/m^3]
+
     Notes
     -----
     ``m_q = rho A L / 2``: exact for the pinned-pinned sine mode
     (``int sin^2 = L/2``); within about 10 % for the other mountings' first modes
     (their mode shapes have ``int phi^2 / max phi^2`` between 0.25 L and 0.5 L), which
     only scales the force passed to the support.
+
+    References
+    ----------
+    .. [3] S. S. Rao, *Mechanical Vibrations*, ch. 8 (the modes of a pinned-pinned
+       beam, ``phi = sin(pi x / L)``).
     """
     return 0.5 * screw_mass(diameter_m, length_m, density_kg_m3)
