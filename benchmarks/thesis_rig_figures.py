@@ -24,6 +24,7 @@ from vibelab.drive import DriveParams, StepSchedule, simulate
 from vibelab.drive.ballscrew import first_lateral_frequency
 from vibelab.io.manifests import thesis_rig
 from vibelab.io.output import save_figure
+from vibelab.mechanics.beam import lateral_frequencies
 from vibelab.mechanics.screw import screw_inertia
 
 RIG = thesis_rig()
@@ -191,12 +192,8 @@ def main(argv=None):
     eq34 = math.pi * math.sqrt(pd.youngs_modulus_pa * math.pi * d**4 / 64
                                / (pd.density_kg_m3 * math.pi * d**2 / 4 * pd.screw_length_m))
     print(f"  thesis eq. 3.4 taken literally with d = {d * 1e3:.0f} mm: {eq34:.2f}")
-    f2 = first_lateral_frequency  # second mode: modal.theory
-    from vibelab.modal.theory import lateral_frequencies
-
     print(f"  second bending mode, fixed-supported Ø20: "
           f"{lateral_frequencies(0.02, 1.22, 'fixed-supported')[1]:.1f} Hz")
-    del f2
 
     if max_jump is None or "--no-jump" in argv:
         return

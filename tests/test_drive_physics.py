@@ -33,8 +33,8 @@ from vibelab.mechanics.screw import (
     screw_torsional_stiffness,
     series_stiffness,
 )
+from vibelab.mechanics.stepper import holding_torque, natural_frequency, torque_constant
 from vibelab.mechanics.stepper import motor_stiffness as small_signal_stiffness
-from vibelab.mechanics.stepper import natural_frequency, torque_constant
 
 matplotlib.use("Agg")
 
@@ -76,9 +76,13 @@ def test_params_from_thesis_rig_derive_motor_constant_from_holding_torque():
     assert p.torque_constant_nm_per_a == pytest.approx(2.6975 / (math.sqrt(2) * 3.0), rel=1e-12)
     assert p.holding_torque_nm == pytest.approx(2.6975, rel=1e-12)
     assert torque_constant(2.6975, 3.0) == pytest.approx(p.torque_constant_nm_per_a, rel=1e-12)
+    # holding_torque is its inverse (rel 1e-12: two roundings of sqrt 2)
+    assert holding_torque(torque_constant(2.6975, 3.0), 3.0) == pytest.approx(2.6975, rel=1e-12)
+    with pytest.raises(ParameterError, match="rated_current_a"):
+        holding_torque(0.6, 0.0)
     assert p.rotor_teeth == 50
     # winding 1.7 ohm + the bridge's 0.6 ohm on-resistance (TB6560 datasheet)
-    assert p.electrical_time_constant_s == pytest.approx(7e-3 / (1.7 + 0.6))
+    assert p.circuit_time_constant_s == pytest.approx(7e-3 / (1.7 + 0.6))
     d = drive(supply_voltage_v=36.0)
     assert d.supply_voltage_v == 36.0
     assert d.gamma_m_per_rad == pytest.approx(0.020 / (2 * math.pi))
@@ -291,7 +295,7 @@ def test_without_chopper_the_current_rises_with_the_electrical_time_constant():
     st = DriveState.at_rest(p, chopper="none", currents="zero", fs_out=10_000.0)
     tr = simulate(p, StepSchedule.empty(), 0.03, fs_out=10_000.0, chopper="none",
                   initial_state=st)
-    tau = p.electrical_time_constant_s
+    tau = p.circuit_time_constant_s
     expected = 3.0 * (1 - np.exp(-tr.t / tau))
     np.testing.assert_allclose(tr.phase_a_current, expected, rtol=1e-6, atol=1e-9)
     np.testing.assert_allclose(tr.phase_b_current, expected, rtol=1e-6, atol=1e-9)

@@ -554,3 +554,17 @@ def test_every_public_function_is_exported_and_cites_its_source():
     for n in public:
         if n.startswith("rig_"):
             assert ":func:`" in getattr(th, n).__doc__, n
+
+
+def test_kinematic_coupling_is_lead_over_two_pi_and_reflects_the_carriage():
+    # thesis eq. 3.5: a 20 mm lead moves the carriage 20 mm per screw turn
+    from vibelab.mechanics.screw import kinematic_coupling, reflected_inertia
+
+    gamma = kinematic_coupling(0.020)
+    assert gamma * 2.0 * math.pi == pytest.approx(0.020, rel=1e-15)  # one rounding
+    # M gamma^2 (energy: 1/2 M v^2 = 1/2 (M gamma^2) w^2 with v = gamma w)
+    assert reflected_inertia(1.5, 0.020) == pytest.approx(1.5 * gamma**2, rel=1e-15)
+    rig = thesis_rig()
+    assert rig.screw.gamma_m_per_rad == kinematic_coupling(rig.screw.lead_m)
+    with pytest.raises(ParameterError, match="lead_m"):
+        kinematic_coupling(-0.01)

@@ -46,8 +46,9 @@ from pathlib import Path
 
 from . import __version__
 from .errors import ConfigError, ParameterError, VibelabError
+from .io.manifests import load_rig, load_runs
 from .io.output import protecting, write_bytes, write_text
-from .io.rig import EXPERIMENTS, Campaign, Rig, load_rig, load_runs
+from .rig import EXPERIMENTS, Campaign, Rig
 
 __all__ = [
     "CampaignIdentification",

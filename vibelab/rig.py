@@ -45,6 +45,7 @@ from .mechanics.materials import (
     STEEL_SHEAR_MODULUS_PA,
     STEEL_YOUNGS_MODULUS_PA,
 )
+from .mechanics.screw import kinematic_coupling
 from .mechanics.stepper import rotor_teeth, step_angle, torque_constant
 from .recording import Recording
 from .units import STANDARD_GRAVITY, normalize_unit
@@ -201,7 +202,7 @@ class ScrewSpec:
     @property
     def gamma_m_per_rad(self) -> float:
         """Kinematic coupling ``gamma = lead / (2 pi)`` (thesis eq. 3.5). [m/rad]"""
-        return self.lead_m / (2.0 * math.pi)
+        return kinematic_coupling(self.lead_m)
 
 
 @dataclass(frozen=True)

@@ -38,11 +38,12 @@ from ..mechanics.materials import (
 from ..mechanics.screw import (
     axial_chain,
     drive_chain_frequencies,
+    kinematic_coupling,
     lateral_modal_mass,
     screw_inertia,
     shaft_polar_moment,
 )
-from ..mechanics.stepper import motor_stiffness, peak_static_torque
+from ..mechanics.stepper import holding_torque, motor_stiffness, peak_static_torque
 from ..rig import MICROSTEPS, SYSTEMS, StepperGeometry
 from . import _kernel as K
 from .ballscrew import first_lateral_frequency
@@ -520,7 +521,7 @@ class DriveParams(StepperGeometry):
     @property
     def holding_torque_nm(self) -> float:
         """``sqrt(2) K_m I_rated``: the two-phase-on peak static torque at rated current. [N m]"""
-        return math.sqrt(2.0) * self.torque_constant_nm_per_a * self.rated_current_a
+        return holding_torque(self.torque_constant_nm_per_a, self.rated_current_a)
 
     @property
     def peak_static_torque_nm(self) -> float:
@@ -565,14 +566,18 @@ class DriveParams(StepperGeometry):
         return self.resistance_ohm + self.bridge_resistance_ohm
 
     @property
-    def electrical_time_constant_s(self) -> float:
-        """``L / R`` of the phase circuit (winding + bridge). [s]"""
+    def circuit_time_constant_s(self) -> float:
+        """``L / (R + R_bridge)`` of the phase circuit (winding + bridge). [s]
+
+        Not :attr:`vibelab.rig.MotorSpec.electrical_time_constant_s`, the winding's
+        own ``L / R``: the driver's bridge adds its on-resistance in series.
+        """
         return self.inductance_h / self.circuit_resistance_ohm
 
     @property
     def gamma_m_per_rad(self) -> float | None:
         """Kinematic coupling ``gamma = lead / 2 pi`` (thesis eq. 3.5). [m/rad]"""
-        return None if self.lead_m is None else self.lead_m / (2.0 * math.pi)
+        return None if self.lead_m is None else kinematic_coupling(self.lead_m)
 
     @property
     def motor_side_inertia_kg_m2(self) -> float:

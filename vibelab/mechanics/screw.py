@@ -43,7 +43,8 @@ from .materials import STEEL_DENSITY_KG_M3, STEEL_YOUNGS_MODULUS_PA
 __all__ = ["axial_chain", "drive_chain_matrices", "drive_chain_frequencies", "buckling_load",
            "yield_axial_load", "permissible_axial_load", "series_stiffness",
            "screw_axial_stiffness", "axial_stiffness", "axial_moving_mass", "axial_frequency",
-           "axial_frequencies", "screw_inertia", "reflected_inertia", "shaft_polar_moment",
+           "axial_frequencies", "screw_inertia", "kinematic_coupling", "reflected_inertia",
+           "shaft_polar_moment",
            "screw_mass", "screw_torsional_stiffness", "lateral_modal_mass"]
 
 
@@ -656,6 +657,27 @@ def screw_inertia(diameter_m: float, length_m: float,
     return rho * math.pi * d**4 * length / 32.0
 
 
+def kinematic_coupling(lead_m: float) -> float:
+    """Carriage travel per screw radian, ``gamma = lead / (2 pi)``. [m/rad]
+
+    Parameters
+    ----------
+    lead_m : float
+        Screw lead: carriage travel per screw revolution. [m]
+
+    Returns
+    -------
+    float
+        ``gamma`` [m/rad]; a screw torque ``T`` pushes the nut with ``T / gamma``
+        (lossless) and a carriage mass ``M`` is seen at the screw as ``M gamma^2``.
+
+    References
+    ----------
+    .. [1] Cloutier 2014, eq. 3.5 (``gamma = L / 2 pi``, L the lead).
+    """
+    return float(check_positive_array(lead_m, "lead_m")) / (2.0 * math.pi)
+
+
 def reflected_inertia(mass_kg: float, lead_m: float) -> float:
     """Translating mass seen at the screw, ``M gamma^2`` with ``gamma = lead / 2 pi``.
 
@@ -675,8 +697,7 @@ def reflected_inertia(mass_kg: float, lead_m: float) -> float:
     ----------
     .. [1] Cloutier 2014, eq. 3.5 (``gamma = L / 2 pi``, L the lead).
     """
-    gamma = float(check_positive_array(lead_m, "lead_m")) / (2.0 * math.pi)
-    return float(check_positive_array(mass_kg, "mass_kg")) * gamma**2
+    return float(check_positive_array(mass_kg, "mass_kg")) * kinematic_coupling(lead_m)**2
 
 
 def shaft_polar_moment(diameter_m: float) -> float:

@@ -22,8 +22,9 @@ from ..errors import ParameterError
 
 __all__ = ["peak_static_torque", "motor_stiffness",
            "motor_natural_frequency", "resonant_step_rates", "step_rate_velocity",
-           "motor_resonant_velocities", "torque_constant", "natural_frequency", "rotor_teeth",
-           "step_angle"]
+           "motor_resonant_velocities", "torque_constant", "holding_torque",
+           "natural_frequency", "rotor_teeth", "step_angle"]
+
 
 def peak_static_torque(holding_torque_nm: float, microsteps: int = 1,
                        current_fraction: float = 1.0) -> float:
@@ -244,6 +245,31 @@ def torque_constant(holding_torque_nm: float, rated_current_a: float) -> float:
     """
     t_h = check_positive(holding_torque_nm, "holding_torque_nm")
     return t_h / (math.sqrt(2.0) * check_positive(rated_current_a, "rated_current_a"))
+
+
+def holding_torque(torque_constant_nm_per_a: float, rated_current_a: float) -> float:
+    """Two-phase-on holding torque from the motor constant, the inverse of
+    :func:`torque_constant`.
+
+    Parameters
+    ----------
+    torque_constant_nm_per_a : float
+        Motor constant ``K_m``. [N m/A]
+    rated_current_a : float
+        Rated phase current. [A]
+
+    Returns
+    -------
+    float
+        ``T_H = sqrt(2) K_m I`` [N m].
+
+    Notes
+    -----
+    Two phases at ``I`` make a current vector of magnitude ``sqrt(2) I`` (Jones,
+    *Stepping Motor Physics*).
+    """
+    k_m = check_positive(torque_constant_nm_per_a, "torque_constant_nm_per_a")
+    return math.sqrt(2.0) * k_m * check_positive(rated_current_a, "rated_current_a")
 
 
 def natural_frequency(stiffness_nm_per_rad: float, inertia_kg_m2: float) -> float:

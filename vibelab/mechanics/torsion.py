@@ -19,6 +19,7 @@ import numpy as np
 from .._validation import check_count, check_nut_position, check_positive_array
 from ..errors import ParameterError
 from .materials import STEEL_DENSITY_KG_M3, STEEL_SHEAR_MODULUS_PA
+from .screw import kinematic_coupling
 
 __all__ = ["chain_frequencies", "torsional_frequencies"]
 
@@ -222,7 +223,7 @@ def torsional_frequencies(
     d = float(check_positive_array(diameter_m, "diameter_m"))
     dm = d if inertia_diameter_m is None else float(
         check_positive_array(inertia_diameter_m, "inertia_diameter_m"))
-    gamma = float(check_positive_array(lead_m, "lead_m")) / (2.0 * math.pi)
+    gamma = kinematic_coupling(lead_m)
     jr = float(check_positive_array(rotor_inertia_kg_m2, "rotor_inertia_kg_m2"))
     km = float(motor_stiffness_nm_per_rad)
     if not math.isfinite(km) or km < 0:
