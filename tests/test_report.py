@@ -140,3 +140,17 @@ def test_write_report_and_cli(tmp_path, capsys):
     assert main(["report", str(out), "--html", str(tmp_path / "r.html")]) == 0
     assert capsys.readouterr().out.strip() == f"report: {tmp_path / 'r.html'}"
     assert (tmp_path / "r.html").read_text() == path.read_text()
+
+
+@pytest.mark.parametrize("name", ["results.json", "details.json", "ppf_motor.toml",
+                                  "fig/run000.png"])
+def test_report_never_replaces_what_it_is_made_from(tmp_path, capsys, name):
+    out = _folder(tmp_path)
+    before = (out / name).read_bytes()
+    with pytest.raises(ParameterError, match="refusing to write over an input"):
+        write_report(out, out / name)
+    assert main(["report", str(out), "--html", str(out / name)]) == 2
+    assert "vibelab: error:" in capsys.readouterr().err
+    assert (out / name).read_bytes() == before
+    # its own earlier page is no input: writing it again is allowed
+    assert write_report(out, out / "report.html") == out / "report.html"

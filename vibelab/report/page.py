@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from pathlib import Path
 
 from ..errors import FileFormatError, ParameterError
-from ..io.output import write_text
+from ..io.output import protecting, write_text
 
 __all__ = ["load_output", "render_report", "write_report", "SECTION_IDS"]
 
@@ -385,6 +385,17 @@ def write_report(out, html_path=None) -> Path:
     -------
     pathlib.Path
         The file written (atomically, by :func:`vibelab.io.output.write_text`).
+
+    Raises
+    ------
+    ParameterError
+        ``html_path`` is a file of ``out`` other than ``report.html`` (the results, a
+        PPF file or a figure the report is made from), or cannot be written.
     """
-    target = Path(out) / "report.html" if html_path is None else Path(html_path)
-    return write_text(target, render_report(out))
+    out = Path(out)
+    target = out / "report.html" if html_path is None else Path(html_path)
+    page = render_report(out)
+    # what identify wrote is the report's input: only the report itself may be replaced
+    inputs = [p for p in out.rglob("*") if p.is_file() and p.name != "report.html"]
+    with protecting(inputs):
+        return write_text(target, page)
