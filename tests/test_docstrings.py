@@ -86,10 +86,6 @@ UNDOCUMENTED = frozenset({
     "vibelab.mechanics.screw.screw_mass",
     "vibelab.mechanics.screw.shaft_polar_moment",
     "vibelab.mechanics.stepper.motor_resonant_velocities",
-    "vibelab.modal.decay.decay_envelope_db",
-    "vibelab.modal.estimate.modes_from_spectrum",
-    "vibelab.modal.estimate.sweep_resonances",
-    "vibelab.modal.predict.rig_drive_inertia",
     "vibelab.report.write_report",
 })
 

@@ -109,7 +109,8 @@ def test_stationary_random_response_through_half_power_agrees():
         y += ss.lfilter(b.ravel(), den, u)
     y += rng.standard_normal(n) * y.std() / 10
     assert not decay.is_free_decay(y, fs)
-    rand = sp.find_peaks(sp.welch_psd(y, fs, resolution_hz=0.1), fmin=10, fmax=450)
+    rand = sp.find_peaks(sp.welch_psd(y, fs, resolution_hz=0.1),
+                         sp.PeakCriteria(fmin=10, fmax=450))
     # the same modes ringing down: 20 decay constants of the slowest, 30 dB
     x = free_decay(modes, fs, 20 * tau(60.0, 0.005), 30.0, seed=1)
     ring = estimate_modes(x, fs)

@@ -84,7 +84,7 @@ def test_modal_estimate_frame_and_plot():
 @pytest.fixture(scope="module")
 def runup_result():
     _, acc, angle, _ = runup(0)
-    return es.runup_resonances(acc, angle, 2000.0, orders=(1, 2))
+    return es.runup_resonances(acc, angle, 2000.0, es.ResonanceCriteria(orders=(1, 2)))
 
 
 def test_runup_resonant_velocities_and_bands(runup_result):
@@ -117,7 +117,8 @@ def test_runup_level_outside_bands_is_below_threshold(runup_result):
 
 def test_higher_threshold_gives_narrower_bands(runup_result):
     _, acc, angle, _ = runup(0)
-    strict = es.runup_resonances(acc, angle, 2000.0, orders=(1, 2), threshold_db=12.0)
+    strict = es.runup_resonances(acc, angle, 2000.0,
+                                 es.ResonanceCriteria(orders=(1, 2), threshold_db=12.0))
     assert len(strict.resonances) <= len(runup_result.resonances)
     wide = runup_result.avoid_bands_rad_s
     for lo, hi in strict.avoid_bands_rad_s:
@@ -234,22 +235,22 @@ def test_modes_vs_position_overlay():
 def test_errors():
     _, acc, angle, _ = runup(0, duration=10.0)
     with pytest.raises(ParameterError, match="threshold_db must be a positive number"):
-        es.runup_resonances(acc, angle, 2000.0, threshold_db=0.0)
+        es.ResonanceCriteria(threshold_db=0.0)
     with pytest.raises(ParameterError, match="baseline_fraction must be in"):
-        es.runup_resonances(acc, angle, 2000.0, baseline_fraction=2.0)
+        es.ResonanceCriteria(baseline_fraction=2.0)
     with pytest.raises(ParameterError, match="baseline_percentile must be in"):
-        es.runup_resonances(acc, angle, 2000.0, baseline_percentile=120.0)
-    with pytest.raises(ParameterError, match="baseline_level must be positive"):
-        es.runup_resonances(acc, angle, 2000.0, baseline_level=-1.0)
+        es.ResonanceCriteria(baseline_percentile=120.0)
+    with pytest.raises(ParameterError, match="baseline_level must be a positive number"):
+        es.ResonanceCriteria(baseline_level=-1.0)
     with pytest.raises(ParameterError, match="at least 5 are needed"):
-        es.runup_resonances(acc[:1200], angle[:1200], 2000.0, revs_per_block=1, overlap=0.0,
-                            method="order blocks")
+        es.runup_resonances(acc[:1200], angle[:1200], 2000.0,
+                            blocks=es.RunupBlocks(revs_per_block=1, overlap=0.0, method="order blocks"))
     with pytest.raises(ParameterError, match="method must be 'speed blocks' or"):
-        es.runup_resonances(acc, angle, 2000.0, method="fft")
+        es.RunupBlocks(method="fft")
     with pytest.raises(ParameterError, match="rel_resolution must be a positive number"):
-        es.runup_resonances(acc, angle, 2000.0, rel_resolution=0.0)
+        es.RunupBlocks(rel_resolution=0.0)
     with pytest.raises(ParameterError, match="overlap must be in"):
-        es.runup_resonances(acc, angle, 2000.0, overlap=1.0)
+        es.RunupBlocks(overlap=1.0)
     with pytest.raises(ParameterError, match="no block reaches the lowest resolvable speed"):
         es.runup_resonances(acc, np.floor(np.arange(acc.size) * 1e-5 / 2.6e-3) * 2.6e-3,
                             2000.0)
@@ -279,7 +280,7 @@ def test_stepped_sweep_plateaus_become_points():
     from modal_scenarios import stepped_sweep
 
     acc, angle, _ = stepped_sweep(0)
-    r = es.runup_resonances(acc, angle, 2000.0, orders=(1,))
+    r = es.runup_resonances(acc, angle, 2000.0, es.ResonanceCriteria(orders=(1,)))
     # 21 plateaus (180..260 every 4 rad/s), each one point; the blocks that straddle a
     # ramp (about 2 per ramp) add points in between
     levels = np.arange(180.0, 262.0, 4.0)
@@ -296,11 +297,11 @@ def test_stepped_sweep_plateaus_become_points():
 
 def test_fixed_baseline_level():
     _, acc, angle, _ = runup(0)
-    r = es.runup_resonances(acc, angle, 2000.0, baseline_level=1e9)
+    r = es.runup_resonances(acc, angle, 2000.0, es.ResonanceCriteria(baseline_level=1e9))
     assert r.resonances == () and r.avoid_bands_rad_s.shape == (0, 2)
     np.testing.assert_allclose(r.baseline, 1e9)
     # a low fixed baseline puts the whole run above it: one band over every speed
-    low = es.runup_resonances(acc, angle, 2000.0, baseline_level=1e-6)
+    low = es.runup_resonances(acc, angle, 2000.0, es.ResonanceCriteria(baseline_level=1e-6))
     assert low.avoid_bands_rad_s.shape == (1, 2)
     assert low.avoid_bands_rad_s[0, 0] == low.speed_rad_s[0]
 
@@ -309,9 +310,9 @@ def test_order_peaks_find_a_whirl_the_level_misses():
     # a weak 1x resonance under strong broadband noise: the overall level stays within
     # the threshold, the 1x order stands 16 dB over its baseline
     _, acc, angle, _ = runup(0, resonances=((35.0, 0.01, 1, 1e-6),), noise=1.0)
-    plain = es.runup_resonances(acc, angle, 2000.0, orders=(1, 2))
+    plain = es.runup_resonances(acc, angle, 2000.0, es.ResonanceCriteria(orders=(1, 2)))
     assert plain.resonances == ()
-    r = es.runup_resonances(acc, angle, 2000.0, orders=(1, 2), order_peaks=True)
+    r = es.runup_resonances(acc, angle, 2000.0, es.ResonanceCriteria(orders=(1, 2), order_peaks=True))
     v_true = 2 * math.pi * 35.0
     hit = [x for x in r.resonances if abs(x.velocity_rad_s / v_true - 1) < 0.03]
     assert len(hit) == 1 and hit[0].source == "order 1" and hit[0].order == 1.0
@@ -336,7 +337,7 @@ def test_sweep_resonances_on_stepped_sweep():
     from modal_scenarios import SWEEP_LEVELS, stepped_sweep
 
     acc, angle, cmd = stepped_sweep(2)
-    r = es.sweep_resonances(acc, angle, cmd, 2000.0, orders=(1,))
+    r = es.sweep_resonances(acc, angle, cmd, 2000.0, es.ResonanceCriteria(orders=(1,)))
     assert r.parameters["method"] == "plateaus"
     assert r.speed_rad_s.size == SWEEP_LEVELS.size  # one point per plateau, ramps left out
     np.testing.assert_allclose(r.speed_rad_s, SWEEP_LEVELS, rtol=2e-3)
@@ -351,7 +352,7 @@ def test_sweep_resonances_on_stepped_sweep():
     with pytest.raises(ParameterError, match="same length"):
         es.sweep_resonances(acc, angle[:-1], cmd, 2000.0)
     with pytest.raises(ParameterError, match="threshold_db must be a positive"):
-        es.sweep_resonances(acc, angle, cmd, 2000.0, threshold_db=-1)
+        es.sweep_resonances(acc, angle, cmd, 2000.0, es.ResonanceCriteria(threshold_db=-1))
 
 
 def test_analyse_run_uses_plateaus_when_the_command_steps():
@@ -416,9 +417,9 @@ def test_lone_order_point_with_quiet_neighbours_is_not_a_resonance():
     # spacing (and would be missed between plateaus anyway): scatter, rejected. The
     # same line over three neighbouring plateaus is a resonance.
     lone = _plateau_sweep(lambda v: 0.5 if v == 20.0 else 0.1)
-    r = es.sweep_resonances(*lone, 1000.0, orders=(1,), order_peaks=True)
+    r = es.sweep_resonances(*lone, 1000.0, es.ResonanceCriteria(orders=(1,), order_peaks=True))
     assert r.resonances == ()
     three = _plateau_sweep(lambda v: 0.5 if abs(v - 20.0) <= 1.0 else 0.1)
-    r3 = es.sweep_resonances(*three, 1000.0, orders=(1,), order_peaks=True)
+    r3 = es.sweep_resonances(*three, 1000.0, es.ResonanceCriteria(orders=(1,), order_peaks=True))
     assert len(r3.resonances) == 1
     assert r3.resonances[0].velocity_rad_s == pytest.approx(20.0, abs=1.0)

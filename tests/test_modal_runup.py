@@ -69,7 +69,8 @@ def test_runup_resonances_from_the_lowest_resolvable_speed(name):
     res = kw.pop("resonances")
     acc, angle = ramp_run(res, **kw)
     alpha = kw.get("w1", 120.0) / kw.get("duration", 60.0)
-    r = es.runup_resonances(acc, angle, kw.get("fs", 5000.0), orders=(1, 2, 200))
+    r = es.runup_resonances(acc, angle, kw.get("fs", 5000.0),
+                            es.ResonanceCriteria(orders=(1, 2, 200)))
     truth = sorted((2 * math.pi * f / k, k) for f, _, k, _ in res)
     assert all(lag(f, z, k, alpha) < 0.013 for f, z, k, _ in res)
     # the curve starts at the lowest speed the encoder resolves: 20 counts in 1 s
@@ -97,7 +98,7 @@ def test_a_maximum_on_the_first_point_is_an_edge_not_a_resonance():
     # the run starts at 5.35 rad/s, 3 % above the 200x resonance at 5.18 rad/s (its
     # half-power band is +/- 3 %): the first points are high only because they are its tail
     acc, angle = cropped_run()
-    r = es.runup_resonances(acc, angle, 5000.0, orders=(1, 2, 200))
+    r = es.runup_resonances(acc, angle, 5000.0, es.ResonanceCriteria(orders=(1, 2, 200)))
     assert [x.velocity_rad_s for x in r.resonances] == pytest.approx([74.0], rel=0.03)
     assert len(r.edge_maxima) == 1 and r.edge_maxima[0].velocity_rad_s < 5.5
     # the band it makes is still one to avoid

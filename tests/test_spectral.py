@@ -227,7 +227,7 @@ def test_free_decay_modes_frequencies_and_damping_at_20_db(seed):
     fs = 4000.0
     x = free_decay(modes, fs, 6.0, 20.0, seed=seed)
     spec = sp.amplitude_spectrum(x, fs, window="boxcar", nfft=2**17, detrend=None)
-    peaks = sp.find_peaks(spec, fmin=20, fmax=1500)
+    peaks = sp.find_peaks(spec, sp.PeakCriteria(fmin=20, fmax=1500))
     check_modes(peaks, modes)
 
 
@@ -238,11 +238,12 @@ def test_noise_driven_modes_from_welch_psd_at_20_db():
     fs = 1000.0
     y = noise_driven(modes, fs, 1000.0, 20.0, seed=0)
     psd = sp.welch_psd(y, fs, resolution_hz=0.1)
-    peaks = sp.find_peaks(psd, fmin=10, fmax=450)
+    peaks = sp.find_peaks(psd, sp.PeakCriteria(fmin=10, fmax=450))
     check_modes(peaks, modes)
     # half power of a PSD is peak/2: the same data in amplitude (sqrt) must agree
-    amp = sp.peaks_from_arrays(psd.frequencies, np.sqrt(psd.values), power=False,
-                               resolution_hz=psd.resolution, fmin=10, fmax=450,
+    amp = sp.peaks_from_arrays(psd.frequencies, np.sqrt(psd.values),
+                               sp.PeakCriteria(fmin=10, fmax=450), power=False,
+                               resolution_hz=psd.resolution,
                                averages=psd.parameters["averages"],
                                kernel_var_bins2=psd.parameters["kernel_variance_bins2"])[0]
     for p, q in zip(sorted(peaks, key=lambda p: p.frequency_hz),
@@ -257,7 +258,7 @@ def test_peaks_strongest_first_and_n_peaks():
     assert [round(p.frequency_hz) for p in peaks] == [130, 310, 50]
     assert len(sp.find_peaks(sp.amplitude_spectrum(x, fs), n_peaks=2)) == 2
     # the 50 Hz tone is within 100 Hz of the stronger 130 Hz one: dropped
-    sep = sp.find_peaks(sp.amplitude_spectrum(x, fs), min_separation_hz=100.0)
+    sep = sp.find_peaks(sp.amplitude_spectrum(x, fs), sp.PeakCriteria(min_separation_hz=100.0))
     assert [round(p.frequency_hz) for p in sep] == [130, 310]
 
 
@@ -287,7 +288,7 @@ def test_snr_threshold_closed_form_for_one_average():
 def test_peak_search_errors():
     s = sp.amplitude_spectrum(tone(100.0, 1.0, 1000.0, 1000), 1000.0)
     with pytest.raises(ParameterError, match="fewer than 3 bins"):
-        sp.find_peaks(s, fmin=100.0, fmax=100.5)
+        sp.find_peaks(s, sp.PeakCriteria(fmin=100.0, fmax=100.5))
     with pytest.raises(ParameterError, match="needs a Spectrum"):
         sp.find_peaks(np.zeros(10))
     with pytest.raises(ParameterError, match="spectrogram"):
@@ -297,9 +298,9 @@ def test_peak_search_errors():
     with pytest.raises(ParameterError, match="at least 3"):
         sp.peaks_from_arrays(np.arange(2.0), np.ones(2), power=True)
     with pytest.raises(ParameterError, match="interpolation"):
-        sp.find_peaks(s, interpolation="cubic")
+        sp.PeakCriteria(interpolation="cubic")
     with pytest.raises(ParameterError, match="damping_method"):
-        sp.find_peaks(s, damping_method="circle")
+        sp.PeakCriteria(damping_method="circle")
     with pytest.raises(ParameterError, match="n_peaks"):
         sp.find_peaks(s, n_peaks=0)
 
@@ -332,12 +333,12 @@ def test_drive_lines_are_left_out_of_the_modes():
     x = (tone(400.0, 2.0, fs, n) + tone(100.0, 1.0, fs, n) + tone(733.0, 1.5, fs, n)
          + 0.01 * rng.standard_normal(n))
     spec = sp.amplitude_spectrum(x, fs)
-    peaks = sp.find_peaks(spec, exclude=sp.excitation_lines(speed))
+    peaks = sp.find_peaks(spec, sp.PeakCriteria(exclude=sp.excitation_lines(speed)))
     assert [round(p.frequency_hz) for p in peaks] == [733]
     assert sorted(p.label for p in peaks.excluded) == ["electrical", "full-step"]
     df = peaks.to_frame(include_excluded=True)
     assert df["excluded"].sum() == 2
-    plain = sp.find_peaks(spec, exclude=[400.0])
+    plain = sp.find_peaks(spec, sp.PeakCriteria(exclude=[400.0]))
     assert sorted(round(p.frequency_hz) for p in plain) == [100, 733]
 
 

@@ -23,14 +23,17 @@ and know nothing of files. The building blocks other modules use
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
 import numpy as np
 from scipy import signal as _sig
 
 from ._validation import check_fs as _check_fs
+from ._validation import check_int as _check_int
+from ._validation import check_positive as _check_positive
 from ._validation import check_signal as _check_signal
 from .errors import ParameterError
 from .signal import butter_filter
@@ -39,6 +42,7 @@ __all__ = [
     "Spectrum",
     "Peak",
     "Peaks",
+    "PeakCriteria",
     "ExcitationLines",
     "OrderResult",
     "amplitude_spectrum",
@@ -1018,63 +1022,56 @@ def snr_threshold_db(n_bins: int, averages: float = 1.0, false_alarm: float = 0.
     return float(10.0 * np.log10(x / stats.gamma.median(k, scale=1.0 / k)))
 
 
-def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n_peaks=None,
-                      fmin=None, fmax=None, min_snr_db=None, min_prominence_db=None,
-                      min_bandwidth_bins=4.0, floor_bins=None, exclude=None,
-                      exclude_tolerance_hz=None, interpolation="parabolic", averages=1.0,
-                      false_alarm=0.01, damping_method="fit", kernel_var_bins2=0.0,
-                      window=None, leakage_margin_db=6.0, min_separation_hz=0.0,
-                      window_length=None) -> tuple:
-    """Peaks of a magnitude or power curve (the array layer of :func:`find_peaks`).
+@dataclass(frozen=True)
+class PeakCriteria:
+    """What makes a local maximum of a spectrum a peak, and how the peak is measured.
 
-    Parameters
+    The acceptance criteria of :func:`find_peaks` and :func:`peaks_from_arrays` (search
+    band, thresholds, the lines to leave out) and the estimators they use (sub-bin
+    interpolation, half-power damping), in one frozen object: build it once, change a
+    field with :func:`dataclasses.replace`. What describes the data (frequencies,
+    resolution, averages, window) comes from the spectrum. Every field is checked on
+    construction.
+
+    Attributes
     ----------
-    frequencies : array_like, shape (n,)
-        Uniformly spaced bin frequencies. [Hz]
-    values : array_like, shape (n,)
-        Magnitudes (``power=False``: amplitude, |FRF|) or powers (``power=True``: PSD).
-    power : bool
-        Whether ``values`` are a power quantity; decides the half-power level
-        (``peak / 2`` for power, ``peak / sqrt(2)`` for magnitude).
-    resolution_hz : float, optional
-        True resolution (``fs / segment length``); default the bin spacing. [Hz]
-    n_peaks : int, optional
-        Keep at most this many (strongest).
-    fmin, fmax : float, optional
-        Search band. [Hz]
-    min_snr_db : float, optional
-        Minimum peak power over the local noise floor (block median). [dB] Default:
-        :func:`snr_threshold_db` for the number of bins searched, ``averages`` and
-        ``false_alarm``, so white noise gives a spurious peak in about ``false_alarm``
-        of spectra.
-    min_prominence_db : float, optional
-        Minimum prominence of the peak in 10 log10(power). [dB] Default: the larger of
+    fmin, fmax : float or None
+        Search band, inclusive; None: from the first bin / to the last. [Hz]
+    min_snr_db : float or None
+        Minimum peak power over the local noise floor (block median). Default (None):
+        :func:`snr_threshold_db` for the number of independent bins searched, the
+        spectrum's averages and ``false_alarm``, so white noise gives a spurious peak in
+        about ``false_alarm`` of spectra. [dB]
+    min_prominence_db : float or None
+        Minimum prominence of the peak in 10 log10(power). Default (None): the larger of
         6 dB and the SNR threshold, because the dips of an un-averaged noisy spectrum are
-        as deep as its peaks are high.
+        as deep as its peaks are high. [dB]
     min_bandwidth_bins : float
         Damping is reported only when the half-power bandwidth spans at least this many
-        resolutions; a narrower peak is the window's, not the structure's.
-    floor_bins : int, optional
+        resolutions; a narrower peak is the window's, not the structure's. [1]
+    floor_bins : int or None
         Block length of the noise floor estimate (a scaled 25th percentile per block);
-        default the whole search band (one level). Blocks must be much wider than the peaks
-        *and their skirts* -- the skirts of a mode with zeta = 0.05 stay above a 20 dB
-        noise floor for 10 half-bandwidths -- so give a block length only for a strongly
-        sloping floor.
-    exclude : ExcitationLines or sequence of float, optional
-        Lines to leave out. [Hz]
-    exclude_tolerance_hz : float, optional
-        Distance to a line that counts as on it; default 2 resolutions. [Hz]
-    interpolation : {"parabolic", "hann", "boxcar"}
+        None: the whole search band (one level). Blocks must be much wider than the
+        peaks *and their skirts* -- the skirts of a mode with zeta = 0.05 stay above a
+        20 dB noise floor for 10 half-bandwidths -- so give a block length only for a
+        strongly sloping floor. [bins]
+    false_alarm : float
+        Wanted probability of a noise peak per spectrum, in (0, 1) (for the default SNR
+        and prominence thresholds). [1]
+    exclude : ExcitationLines or tuple of float or None
+        Drive excitation lines (:func:`excitation_lines`) or bare frequencies to leave
+        out; a sequence is kept as a sorted tuple of float. [Hz]
+    exclude_tolerance_hz : float or None
+        Distance to a line that counts as on it; None: two resolutions. [Hz]
+    interpolation : {"parabolic", "hann", "boxcar"} or None
         Sub-bin estimator: ``"parabolic"`` fits a parabola to 10 log10(power) at the
         three top bins (any window, resonance peaks; for a *sine* it is biased by the
         window's shape: up to 0.17 bin and -2.7 dB under a boxcar, about 0.02 bin on a
         Hann Welch PSD); ``"hann"`` / ``"boxcar"`` are Grandke's exact estimators for a
-        sine under a periodic Hann / rectangular window (amplitude spectra).
-    averages : float
-        Equivalent independent averages behind each bin (1 for one FFT; Welch's
-        ``parameters["averages"]``).
-    false_alarm : float
-        Wanted probability of a noise peak per spectrum (for the default SNR threshold).
+        sine under a periodic Hann / rectangular window (amplitude spectra). None:
+        :func:`find_peaks` takes ``"hann"`` / ``"boxcar"`` for an un-padded Hann /
+        boxcar amplitude spectrum and ``"parabolic"`` otherwise;
+        :func:`peaks_from_arrays` takes ``"parabolic"``.
     damping_method : {"fit", "crossing"}
         How the half-power bandwidth is read once the raw half-power crossings show the
         peak is resolved. ``"crossing"``: the interpolated crossings themselves.
@@ -1083,25 +1080,141 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
         inside the crossings, which uses every bin of the peak instead of the noisy
         maximum and two crossings; its ``f_0`` then replaces the interpolated frequency.
         The fit uses the bins down to a quarter of the peak when no neighbour is closer.
+    leakage_margin_db : float
+        A candidate below a stronger peak's sidelobe envelope (the window's ``|W|^2``
+        beyond that distance) plus this margin is leakage and is dropped; without noise,
+        every sidelobe of a pure tone would otherwise pass the thresholds. Applies when
+        the window is known. [dB]
+    min_separation_hz : float
+        A candidate closer than this to a stronger accepted peak is dropped (one broad or
+        rippled peak, e.g. a resonance swept through in a run-up, reported once). [Hz]
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> c = PeakCriteria(fmin=5.0, min_snr_db=10.0)
+    >>> replace(c, fmax=400.0).fmax
+    400.0
+    """
+
+    fmin: float | None = None
+    fmax: float | None = None
+    min_snr_db: float | None = None
+    min_prominence_db: float | None = None
+    min_bandwidth_bins: float = 4.0
+    floor_bins: int | None = None
+    false_alarm: float = 0.01
+    exclude: ExcitationLines | tuple | None = None
+    exclude_tolerance_hz: float | None = None
+    interpolation: str | None = None
+    damping_method: str = "fit"
+    leakage_margin_db: float = 6.0
+    min_separation_hz: float = 0.0
+
+    def __post_init__(self):
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        def optional(name, check, **kw):
+            value = getattr(self, name)
+            if value is not None:
+                put(name, check(value, name, **kw))
+
+        optional("fmin", _check_positive, allow_zero=True, hint="the lowest frequency, in Hz")
+        optional("fmax", _check_positive, hint="the highest frequency, in Hz")
+        if self.fmin is not None and self.fmax is not None and not self.fmin < self.fmax:
+            raise ParameterError(f"fmin={self.fmin:g} Hz must be below fmax={self.fmax:g} Hz",
+                                 hint="give the search band as fmin < fmax")
+        for name in ("min_snr_db", "min_prominence_db"):
+            optional(name, _check_positive, allow_zero=True,
+                     hint="a level in dB, or None for the false-alarm threshold")
+        put("min_bandwidth_bins", _check_positive(self.min_bandwidth_bins,
+                                                  "min_bandwidth_bins", allow_zero=True))
+        optional("floor_bins", _check_int, minimum=3,
+                 hint="a block of bins much wider than the peaks, or None for one level")
+        fa = self.false_alarm
+        if not (isinstance(fa, numbers.Real) and not isinstance(fa, bool) and 0 < fa < 1):
+            raise ParameterError(f"false_alarm must be a probability in (0, 1), got {fa!r}",
+                                 hint="e.g. 0.01: one noise peak in a hundred spectra")
+        put("false_alarm", float(fa))
+        if self.exclude is not None and not isinstance(self.exclude, ExcitationLines):
+            try:
+                lines = np.sort(np.asarray(list(self.exclude), dtype=np.float64))
+            except (TypeError, ValueError):
+                raise ParameterError(
+                    f"exclude must be ExcitationLines or a sequence of frequencies in Hz, "
+                    f"got {self.exclude!r}", hint="e.g. excitation_lines(speed) or [50.0]"
+                ) from None
+            if lines.ndim != 1 or not np.all(np.isfinite(lines)):
+                raise ParameterError(f"exclude must hold finite frequencies in Hz, got "
+                                     f"{self.exclude!r}", hint="e.g. [50.0, 100.0]")
+            put("exclude", tuple(float(f) for f in lines))
+        optional("exclude_tolerance_hz", _check_positive, allow_zero=True)
+        if self.interpolation not in (None, "parabolic", "hann", "boxcar"):
+            raise ParameterError(
+                f"interpolation must be 'parabolic', 'hann' or 'boxcar', got "
+                f"{self.interpolation!r}", hint="or None to pick from the spectrum's window")
+        if self.damping_method not in ("fit", "crossing"):
+            raise ParameterError(
+                f"damping_method must be 'fit' or 'crossing', got {self.damping_method!r}",
+                hint="'fit' uses every bin of the peak, 'crossing' the half-power points")
+        put("leakage_margin_db", _check_positive(self.leakage_margin_db, "leakage_margin_db",
+                                                 allow_zero=True))
+        put("min_separation_hz", _check_positive(self.min_separation_hz, "min_separation_hz",
+                                                 allow_zero=True,
+                                                 hint="0 (every peak) or a band in Hz"))
+
+
+_DEFAULT_PEAKS = PeakCriteria()
+
+
+def _criteria(criteria) -> PeakCriteria:
+    """``criteria`` checked to be a :class:`PeakCriteria` (None: the defaults)."""
+    if criteria is None:
+        return _DEFAULT_PEAKS
+    if not isinstance(criteria, PeakCriteria):
+        raise ParameterError(f"criteria must be a PeakCriteria, got {type(criteria).__name__}",
+                             hint="e.g. PeakCriteria(fmin=5.0, min_snr_db=10.0)")
+    return criteria
+
+
+def peaks_from_arrays(frequencies, values, criteria: PeakCriteria | None = None, *,
+                      power: bool, resolution_hz=None, averages=1.0, kernel_var_bins2=0.0,
+                      window=None, window_length=None, n_peaks=None) -> tuple:
+    """Peaks of a magnitude or power curve (the array layer of :func:`find_peaks`).
+
+    Parameters
+    ----------
+    frequencies : array_like, shape (n,)
+        Uniformly spaced bin frequencies. [Hz]
+    values : array_like, shape (n,)
+        Magnitudes (``power=False``: amplitude, |FRF|) or powers (``power=True``: PSD).
+    criteria : PeakCriteria, optional
+        Search band, thresholds, lines to leave out and estimators; default
+        ``PeakCriteria()`` (``interpolation=None`` is ``"parabolic"`` here).
+    power : bool
+        Whether ``values`` are a power quantity; decides the half-power level
+        (``peak / 2`` for power, ``peak / sqrt(2)`` for magnitude).
+    resolution_hz : float, optional
+        True resolution (``fs / segment length``); default the bin spacing. [Hz]
+    averages : float
+        Equivalent independent averages behind each bin (1 for one FFT; Welch's
+        ``parameters["averages"]``), for the default SNR threshold. [1]
     kernel_var_bins2 : float
         Variance of the spectral window's power kernel in bins^2 (Welch's
         ``parameters["kernel_variance_bins2"]``, 1/3 for Hann); the bandwidth is corrected
         to first order for the smearing, ``g = g_obs - 1.5 s^2 / g_obs`` (half-widths).
         0 for spectra of transients that decay inside a boxcar record (no smearing).
+        [bins^2]
     window : array_like, optional
-        The window samples the spectrum was made with. A candidate below a stronger
-        peak's sidelobe envelope (the window's ``|W|^2`` beyond that distance) plus
-        ``leakage_margin_db`` is leakage and is dropped; without noise, every sidelobe
-        of a pure tone would otherwise pass the thresholds.
-    leakage_margin_db : float
-        Margin over the sidelobe envelope. [dB]
+        The window samples the spectrum was made with, for the leakage test of
+        ``criteria.leakage_margin_db``; None: no leakage test.
     window_length : int, optional
         Length of the window the spectrum was made with, when ``window`` holds a shorter
         sampling of the same shape (``find_peaks`` passes 2^16 samples of a long window);
         default ``len(window)``.
-    min_separation_hz : float
-        A candidate closer than this to a stronger accepted peak is dropped (one broad or
-        rippled peak, e.g. a resonance swept through in a run-up, reported once). [Hz]
+    n_peaks : int, optional
+        Keep at most this many (strongest).
 
     Returns
     -------
@@ -1131,6 +1244,8 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
     .. [3] D. J. Ewins, *Modal Testing*, 2nd ed., Research Studies Press 2000, sec. 4.3
        (half-power points).
     """
+    crit = _criteria(criteria)
+    interpolation = crit.interpolation or "parabolic"
     freq = np.asarray(frequencies, dtype=np.float64)
     vals = np.asarray(values)
     if np.iscomplexobj(vals) or (vals.size and vals.min() < 0):  # else no copy to make
@@ -1141,13 +1256,8 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
         )
     if freq.size < 3:
         raise ParameterError("a peak search needs at least 3 frequency bins")
-    if damping_method not in ("fit", "crossing"):
-        raise ParameterError(f"damping_method must be 'fit' or 'crossing', got {damping_method!r}")
-    if interpolation not in ("parabolic", "hann", "boxcar"):
-        raise ParameterError(
-            f"interpolation must be 'parabolic', 'hann' or 'boxcar', got {interpolation!r}")
-    if n_peaks is not None and int(n_peaks) < 1:
-        raise ParameterError(f"n_peaks must be >= 1, got {n_peaks}")
+    if n_peaks is not None:
+        n_peaks = _check_int(n_peaks, "n_peaks", minimum=1, hint="or None for every peak")
     df = float(freq[1] - freq[0])
     res = df if resolution_hz is None else float(resolution_hz)
     pw = vals**2 if not power else np.asarray(vals, dtype=np.float64)  # read only below
@@ -1155,34 +1265,35 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
     logp = np.maximum(pw, tiny)
     np.log10(logp, out=logp)
     logp *= 10.0
-    lo = 0 if fmin is None else int(np.searchsorted(freq, fmin, side="left"))
-    hi = freq.size if fmax is None else int(np.searchsorted(freq, fmax, side="right"))
+    lo = 0 if crit.fmin is None else int(np.searchsorted(freq, crit.fmin, side="left"))
+    hi = freq.size if crit.fmax is None else int(np.searchsorted(freq, crit.fmax, side="right"))
     if hi - lo < 3:
-        raise ParameterError(f"band [{fmin}, {fmax}] Hz holds fewer than 3 bins")
+        raise ParameterError(f"band [{crit.fmin}, {crit.fmax}] Hz holds fewer than 3 bins")
     # independent bins: zero padding (bin spacing < resolution) adds none
     n_indep = max(1, int((hi - lo) * min(df / res, 1.0)))
+    min_snr_db, min_prominence_db = crit.min_snr_db, crit.min_prominence_db
     if min_snr_db is None:
-        min_snr_db = snr_threshold_db(n_indep, averages, false_alarm)
+        min_snr_db = snr_threshold_db(n_indep, averages, crit.false_alarm)
     if min_prominence_db is None:
-        min_prominence_db = max(6.0, snr_threshold_db(n_indep, averages, false_alarm))
+        min_prominence_db = max(6.0, snr_threshold_db(n_indep, averages, crit.false_alarm))
     idx, props = _sig.find_peaks(logp[lo:hi], prominence=min_prominence_db)
     # the noise floor at the candidate bins only (it is read nowhere else)
-    floor = _noise_floor(pw[lo:hi], int(floor_bins or (hi - lo)), averages, at=idx)
+    floor = _noise_floor(pw[lo:hi], int(crit.floor_bins or (hi - lo)), averages, at=idx)
     idx = idx + lo
-    if isinstance(exclude, ExcitationLines):
-        lines = exclude
-    elif exclude is not None:
-        fl = np.sort(np.asarray(list(exclude), dtype=np.float64))
+    if isinstance(crit.exclude, ExcitationLines):
+        lines = crit.exclude
+    elif crit.exclude is not None:  # PeakCriteria keeps them sorted
+        fl = np.asarray(crit.exclude, dtype=np.float64)
         lines = ExcitationLines(fl, tuple(f"{f:g} Hz" for f in fl), ("given",) * fl.size, 0.0)
     else:
         lines = None
-    tol = 2.0 * res if exclude_tolerance_hz is None else float(exclude_tolerance_hz)
+    tol = 2.0 * res if crit.exclude_tolerance_hz is None else float(crit.exclude_tolerance_hz)
     found, excluded = [], []
     strong = pw[idx] >= floor * 10.0 ** (min_snr_db / 10.0)
     candidates = set(int(i) for i in idx[strong])  # peaks that block a half-power walk
     env = None if window is None else _leakage_envelope(np.asarray(window, dtype=np.float64),
                                                         window_length)
-    margin = 10.0 ** (leakage_margin_db / 10.0)
+    margin = 10.0 ** (crit.leakage_margin_db / 10.0)
     kept: list[tuple[float, float]] = []  # (frequency, power) of stronger accepted peaks
     order = np.argsort(-pw[idx], kind="stable")
     # the loop's first test, for every candidate at once: a noise spectrum of 10^7 bins
@@ -1200,7 +1311,8 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
             pw[k] < p_i * margin * env(abs(freq[k] - f_i) / res) for f_i, p_i in kept
         ):
             continue  # a sidelobe of a stronger line, not a peak of its own
-        if min_separation_hz and any(abs(freq[k] - f_i) < min_separation_hz for f_i, _ in kept):
+        if crit.min_separation_hz and any(abs(freq[k] - f_i) < crit.min_separation_hz
+                                       for f_i, _ in kept):
             continue
         if interpolation in ("hann", "boxcar") and not power:
             est = _grandke_hann if interpolation == "hann" else _grandke_boxcar
@@ -1218,11 +1330,11 @@ def peaks_from_arrays(frequencies, values, *, power: bool, resolution_hz=None, n
         others = candidates - {int(k)}
         f1 = _half_power_crossing(freq, pw, k, level, -1, others)
         f2 = _half_power_crossing(freq, pw, k, level, +1, others)
-        if f1 is None or f2 is None or (f2 - f1) < min_bandwidth_bins * res:
+        if f1 is None or f2 is None or (f2 - f1) < crit.min_bandwidth_bins * res:
             zeta, bw = None, None
         else:
             bw = float(f2 - f1)
-            if damping_method == "fit":
+            if crit.damping_method == "fit":
                 # fit over the band down to a quarter of the peak where it is clear of
                 # neighbours (more bins, less scatter), else the half-power band
                 g1 = _half_power_crossing(freq, pw, k, 0.25 * p_pk, -1, others)
@@ -1267,31 +1379,21 @@ def _spectrum_window(spectrum: Spectrum):
         return None, None
 
 
-def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_snr_db=None,
-               min_prominence_db=None, min_bandwidth_bins=4.0, floor_bins=None, exclude=None,
-               exclude_tolerance_hz=None, interpolation=None, false_alarm=0.01,
-               damping_method="fit", min_separation_hz=0.0) -> Peaks:
+def find_peaks(spectrum: Spectrum, criteria: PeakCriteria | None = None, *,
+               n_peaks: int | None = None) -> Peaks:
     """Resonance/tone peaks of a :class:`Spectrum`, strongest first.
 
     Parameters
     ----------
     spectrum : Spectrum
         Amplitude spectrum, PSD or FRF (a spectrogram is refused).
+    criteria : PeakCriteria, optional
+        Search band, thresholds, lines to leave out and estimators; default
+        ``PeakCriteria()``. The default SNR threshold uses the spectrum's
+        ``parameters["averages"]`` (1 for an amplitude spectrum); ``interpolation=None``
+        picks the estimator from the spectrum's window.
     n_peaks : int, optional
-        At most this many peaks.
-    fmin, fmax : float, optional
-        Search band. [Hz]
-    min_snr_db, min_prominence_db, min_bandwidth_bins, floor_bins, false_alarm, damping_method,
-    min_separation_hz
-        See :func:`peaks_from_arrays`; the default SNR threshold uses the spectrum's
-        ``parameters["averages"]`` (1 for an amplitude spectrum).
-    exclude : ExcitationLines or sequence of float, optional
-        Drive excitation lines (:func:`excitation_lines`) to leave out. [Hz]
-    exclude_tolerance_hz : float, optional
-        Default two resolutions. [Hz]
-    interpolation : {"parabolic", "hann", "boxcar"}, optional
-        Default: ``"hann"`` / ``"boxcar"`` for an un-padded Hann / boxcar amplitude
-        spectrum (exact for sines), ``"parabolic"`` otherwise.
+        At most this many peaks (the strongest).
 
     Returns
     -------
@@ -1315,29 +1417,28 @@ def find_peaks(spectrum: Spectrum, *, n_peaks=None, fmin=None, fmax=None, min_sn
     if spectrum.values.ndim != 1:
         raise ParameterError("find_peaks works on one spectrum, not a spectrogram",
                              hint="average the spectrogram or use welch_psd")
+    c = _criteria(criteria)
+    interpolation = c.interpolation
     if interpolation is None:
         p = spectrum.parameters
         plain = spectrum.kind == "amplitude" and p.get("nfft") == p.get("n")
         interpolation = (spectrum.window if plain and spectrum.window in ("hann", "boxcar")
                          else "parabolic")
+        c = replace(c, interpolation=interpolation)
     win, win_n = _spectrum_window(spectrum)
     peaks, excluded = peaks_from_arrays(
-        spectrum.frequencies, spectrum.values, power=spectrum.is_power,
-        resolution_hz=spectrum.resolution, n_peaks=n_peaks, fmin=fmin, fmax=fmax,
-        min_snr_db=min_snr_db, min_prominence_db=min_prominence_db,
-        min_bandwidth_bins=min_bandwidth_bins, floor_bins=floor_bins, exclude=exclude,
-        exclude_tolerance_hz=exclude_tolerance_hz, interpolation=interpolation,
-        averages=float(spectrum.parameters.get("averages", 1.0)), false_alarm=false_alarm,
-        damping_method=damping_method,
+        spectrum.frequencies, spectrum.values, c, power=spectrum.is_power,
+        resolution_hz=spectrum.resolution,
+        averages=float(spectrum.parameters.get("averages", 1.0)),
         kernel_var_bins2=float(spectrum.parameters.get("kernel_variance_bins2", 0.0)),
-        window=win, window_length=win_n, min_separation_hz=min_separation_hz,
+        window=win, window_length=win_n, n_peaks=n_peaks,
     )
     return Peaks(peaks, excluded, spectrum, {
-        "n_peaks": n_peaks, "fmin": fmin, "fmax": fmax, "min_snr_db": min_snr_db,
-        "min_prominence_db": min_prominence_db, "min_bandwidth_bins": min_bandwidth_bins,
+        "n_peaks": n_peaks, "fmin": c.fmin, "fmax": c.fmax, "min_snr_db": c.min_snr_db,
+        "min_prominence_db": c.min_prominence_db, "min_bandwidth_bins": c.min_bandwidth_bins,
         "interpolation": interpolation, "power": spectrum.is_power,
-        "damping_method": damping_method, "false_alarm": false_alarm,
-        "min_separation_hz": min_separation_hz,
+        "damping_method": c.damping_method, "false_alarm": c.false_alarm,
+        "min_separation_hz": c.min_separation_hz, "criteria": c,
     })
 
 

@@ -279,9 +279,10 @@ def _spectrum(args) -> int:
     else:
         spec = spectral.amplitude_spectrum(x, rec.fs, channel=args.channel, unit=unit,
                                            scaling=args.scaling)
-    found = spectral.find_peaks(spec, fmin=args.fmin, fmax=args.fmax,
-                                n_peaks=args.peaks,
-                                min_separation_hz=args.min_separation)
+    found = spectral.find_peaks(
+        spec, spectral.PeakCriteria(fmin=args.fmin, fmax=args.fmax,
+                                    min_separation_hz=args.min_separation),
+        n_peaks=args.peaks)
     peaks = list(found)[: args.peaks]
     damping_from = None
     if stored is None:

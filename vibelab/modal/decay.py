@@ -84,6 +84,15 @@ class FreeDecay:
 def decay_envelope_db(x, fs, n_blocks: int = 32) -> tuple[np.ndarray, np.ndarray]:
     """RMS level of ``x`` (mean removed) in ``n_blocks`` equal blocks.
 
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        The record, e.g. an accelerometer channel. [unit]
+    fs : float
+        Sample rate. [Hz]
+    n_blocks : int
+        Number of blocks, kept within [4, n / 8] (at least 8 samples a block). [1]
+
     Returns
     -------
     (times, level_db) : ndarray, ndarray
@@ -321,7 +330,7 @@ def free_decay_modes(x, fs, *, fmin=None, fmax=None, n_modes=None, min_snr_db=10
                                  channel=channel, unit=unit)
     fmax_eff = 0.45 * fs if fmax is None else min(float(fmax), 0.45 * fs)
     fmin_eff = 2.0 * spec.resolution if fmin is None else max(float(fmin), 2.0 * spec.resolution)
-    peaks = sp.find_peaks(spec, fmin=fmin_eff, fmax=fmax_eff)
+    peaks = sp.find_peaks(spec, sp.PeakCriteria(fmin=fmin_eff, fmax=fmax_eff))
     t_rec = seg.size / fs
     t_all = np.arange(n) / fs
     modes, refused, tones = [], [], []

@@ -53,6 +53,9 @@ __all__ = [
     "analyse_run",
     "modes_vs_position",
     "modes_from_spectrum",
+    "MODE_CRITERIA",
+    "ResonanceCriteria",
+    "RunupBlocks",
 ]
 
 #: Classes a measured mode is put in (``"unclassified"`` when there is no prediction).
@@ -429,19 +432,21 @@ def _bins_above_half(power, k):
     return hi - lo + 1
 
 
+#: The peak criteria of :func:`estimate_modes` by default: a mode stands 10 dB over the
+#: noise floor and 6 dB over its valleys (a Welch PSD of a 120 s record has about 15
+#: averages, whose false-alarm threshold is lower than that).
+MODE_CRITERIA = sp.PeakCriteria(min_snr_db=10.0, min_prominence_db=6.0)
+
+
 def estimate_modes(
     x,
     fs: float,
+    criteria: sp.PeakCriteria | None = None,
     *,
     excitation=None,
     n_modes: int | None = None,
-    fmin: float | None = None,
-    fmax: float | None = None,
     resolution_hz: float | None = None,
     nperseg: int | None = None,
-    min_snr_db: float = 10.0,
-    min_prominence_db: float = 6.0,
-    exclude=None,
     fit: bool = True,
     tone_bandwidth_bins: int = 2,
     channel: str = "",
@@ -458,20 +463,21 @@ def estimate_modes(
         Response, e.g. an accelerometer channel. [unit]
     fs : float
         Sample rate. [Hz]
+    criteria : vibelab.spectral.PeakCriteria, optional
+        Search band, thresholds and drive excitation lines to leave out
+        (:func:`vibelab.spectral.excitation_lines`) of the peak search
+        (:func:`vibelab.spectral.find_peaks`); default :data:`MODE_CRITERIA`. A free
+        decay uses its ``fmin``, ``fmax`` and ``min_snr_db`` (10 dB when None).
     excitation : array_like, shape (n,), optional
         Excitation on the same clock (force, motor torque or command); when given,
         modes are found in the H1 FRF ``x / excitation`` instead of the PSD of ``x``.
     n_modes : int, optional
         Keep at most this many (the strongest).
-    fmin, fmax : float, optional
-        Search band. [Hz]
-    resolution_hz, nperseg
-        Welch segment length (see :func:`vibelab.spectral.welch_psd`); the resolution
-        should be a fifth of the narrowest half-power bandwidth ``2 zeta f_n`` or finer.
-    min_snr_db, min_prominence_db : float
-        Peak thresholds (:func:`vibelab.spectral.find_peaks`). [dB]
-    exclude : ExcitationLines or sequence of float, optional
-        Drive excitation lines to leave out (:func:`vibelab.spectral.excitation_lines`).
+    resolution_hz : float, optional
+        Welch resolution (see :func:`vibelab.spectral.welch_psd`); it should be a fifth
+        of the narrowest half-power bandwidth ``2 zeta f_n`` or finer. [Hz]
+    nperseg : int, optional
+        Welch segment length instead of ``resolution_hz``. [samples]
     fit : bool
         Refine each peak by a single-mode fit (recommended); False keeps the half-power
         estimates of :func:`vibelab.spectral.find_peaks`.
@@ -494,7 +500,7 @@ def estimate_modes(
         reliable for ``zeta`` below about 0.1 and the single-mode fit's peak is lost in
         its neighbours' and the floor's above 0.2 or so. So is a peak below five
         resolutions (its skirt runs into the window's DC lobe), or one whose peak does
-        not stand ``min_snr_db`` over the noise floor. [1]
+        not stand ``criteria.min_snr_db`` over the noise floor. [1]
 
     Returns
     -------
@@ -511,6 +517,7 @@ def estimate_modes(
     peak rather than two noisy crossings.
     """
     xv = np.asarray(x, dtype=np.float64)
+    c = _peak_criteria(criteria, MODE_CRITERIA)
     if not 0 < max_damping < 1:
         raise ParameterError(f"max_damping must be in (0, 1), got {max_damping!r}",
                              hint="e.g. 0.2: half-power and the single-mode fit resolve less")
@@ -522,9 +529,9 @@ def estimate_modes(
         if excitation is not None:
             raise ParameterError("a free decay is analysed without an excitation channel",
                                  hint="drop the input channel, or pass transient=False")
-        return _free_decay_estimate(xv, fs, n_modes=n_modes, fmin=fmin, fmax=fmax,
-                                    min_snr_db=min_snr_db, max_damping=max_damping,
-                                    channel=channel, unit=unit)
+        return _free_decay_estimate(xv, fs, n_modes=n_modes, fmin=c.fmin, fmax=c.fmax,
+                                    min_snr_db=10.0 if c.min_snr_db is None else c.min_snr_db,
+                                    max_damping=max_damping, channel=channel, unit=unit)
     if excitation is not None:
         spec = sp.frf(excitation, xv, fs, nperseg=nperseg, resolution_hz=resolution_hz,
                       output_channel=channel or "output", output_unit=unit,
@@ -534,8 +541,7 @@ def estimate_modes(
         spec = sp.welch_psd(xv, fs, nperseg=nperseg, resolution_hz=resolution_hz,
                             channel=channel, unit=unit)
         power = spec.values
-    peaks = sp.find_peaks(spec, fmin=fmin, fmax=fmax, min_snr_db=min_snr_db,
-                          min_prominence_db=min_prominence_db, exclude=exclude)
+    peaks = sp.find_peaks(spec, c)
     method = "frf" if excitation is not None else "psd"
     modes, refused = [], []
     tones = [Mode(p.frequency_hz, None, p.amplitude, "tone", channel, method=method,
@@ -575,22 +581,43 @@ def estimate_modes(
     modes.sort(key=lambda m: m.frequency_hz)
     return ModalEstimate(tuple(modes), spec, peaks, {
         "fs": float(fs), "source": "frf" if excitation is not None else "psd", "fit": fit,
-        "resolution_hz": spec.resolution, "fmin": fmin, "fmax": fmax,
-        "min_snr_db": min_snr_db, "min_prominence_db": min_prominence_db,
+        "resolution_hz": spec.resolution, "fmin": c.fmin, "fmax": c.fmax,
+        "min_snr_db": c.min_snr_db, "min_prominence_db": c.min_prominence_db,
         "tone_bandwidth_bins": tone_bandwidth_bins, "max_damping": max_damping,
+        "criteria": c,
     }, tuple(sorted(tones, key=lambda m: m.frequency_hz)), tuple(refused))
 
 
-def modes_from_spectrum(spectrum, *, channel="", fmin=None, fmax=None,
-                        max_damping=0.2) -> ModalEstimate:
+def modes_from_spectrum(spectrum, criteria: sp.PeakCriteria | None = None, *,
+                        channel: str = "", max_damping: float = 0.2) -> ModalEstimate:
     """Modes of a spectrum that was stored as such (a LabVIEW FFT result), not computed here.
 
     Peaks by :func:`vibelab.spectral.find_peaks` (half-power damping, SNR and prominence
     thresholds); an unresolved peak is a tone ("narrower than the resolution"), a peak
     with ``zeta > max_damping`` or below five resolutions is refused, as in
     :func:`estimate_modes`.
+
+    Parameters
+    ----------
+    spectrum : vibelab.spectral.Spectrum
+        The stored amplitude spectrum or PSD.
+    criteria : vibelab.spectral.PeakCriteria, optional
+        Search band and thresholds of the peak search; default ``PeakCriteria()`` (the
+        false-alarm thresholds: a stored spectrum's averaging is not known).
+    channel : str
+        Carried into the modes.
+    max_damping : float
+        Peaks with a larger half-power damping ratio are refused. [1]
+
+    Returns
+    -------
+    ModalEstimate
+        Modes ascending in frequency, the tones set apart and the refused peaks.
     """
-    peaks = sp.find_peaks(spectrum, fmin=fmin, fmax=fmax)
+    if not 0 < max_damping < 1:
+        raise ParameterError(f"max_damping must be in (0, 1), got {max_damping!r}",
+                             hint="e.g. 0.2: half-power damping is reliable below 0.1")
+    peaks = sp.find_peaks(spectrum, criteria)
     modes, tones, refused = [], [], []
     for p in peaks:
         if p.damping_ratio is None:
@@ -608,6 +635,17 @@ def modes_from_spectrum(spectrum, *, channel="", fmin=None, fmax=None,
     return ModalEstimate(tuple(sorted(modes, key=lambda m: m.frequency_hz)), spectrum, peaks,
                          {"source": "stored spectrum", "resolution_hz": spectrum.resolution},
                          tuple(sorted(tones, key=lambda m: m.frequency_hz)), tuple(refused))
+
+
+def _peak_criteria(criteria, default):
+    """``criteria`` checked to be a PeakCriteria (None: ``default``)."""
+    if criteria is None:
+        return default
+    if not isinstance(criteria, sp.PeakCriteria):
+        raise ParameterError(
+            f"criteria must be a vibelab.spectral.PeakCriteria, got {type(criteria).__name__}",
+            hint="e.g. PeakCriteria(fmin=5.0, min_snr_db=10.0)")
+    return criteria
 
 
 def _free_decay_estimate(xv, fs, *, n_modes, fmin, fmax, min_snr_db, max_damping, channel,
@@ -778,22 +816,190 @@ def _crossing(x0, y0, x1, y1, level):
     return x0 if y1 == y0 else x0 + (level - y0) * (x1 - x0) / (y1 - y0)
 
 
-def _check_band_params(threshold_db, baseline_fraction=0.5, baseline_percentile=25.0,
-                       baseline_level=None) -> None:
-    """Validate the avoid-band parameters shared by the run-up and sweep analyses."""
-    if not (isinstance(threshold_db, int | float) and math.isfinite(threshold_db)
-            and threshold_db > 0):
-        raise ParameterError(f"threshold_db must be a positive number, got {threshold_db!r}",
-                             hint="e.g. 6 dB: twice the baseline amplitude")
-    if not 0 < baseline_fraction <= 1:
-        raise ParameterError(f"baseline_fraction must be in (0, 1], got {baseline_fraction!r}")
-    if not 0 <= baseline_percentile <= 100:
+def _positive(value, name, hint=None, allow_zero=False) -> float:
+    """A finite number ``> 0`` (``>= 0`` with ``allow_zero``) as a float, else ParameterError."""
+    if not (isinstance(value, int | float) and not isinstance(value, bool)
+            and math.isfinite(value) and (value >= 0 if allow_zero else value > 0)):
         raise ParameterError(
-            f"baseline_percentile must be in [0, 100], got {baseline_percentile!r}")
-    if baseline_level is not None and not (math.isfinite(baseline_level)
-                                           and baseline_level > 0):
-        raise ParameterError(f"baseline_level must be positive, got {baseline_level!r}",
-                             hint="give the RMS level of a quiet run in the signal's unit")
+            f"{name} must be a {'non-negative' if allow_zero else 'positive'} number, "
+            f"got {value!r}", hint=hint)
+    return float(value)
+
+
+@dataclass(frozen=True)
+class ResonanceCriteria:
+    """When a rise of the vibration level against shaft speed is a resonance to avoid.
+
+    The criteria :func:`runup_resonances` (a ramp) and :func:`sweep_resonances` (a
+    stepped sweep) share: the orders tracked, the baseline the level is compared with,
+    the threshold over it, how points and bands are merged, the order-by-order search
+    and the classification tolerance. Frozen: change a field with
+    :func:`dataclasses.replace`. Every field is checked on construction.
+
+    Attributes
+    ----------
+    threshold_db : float
+        A band to avoid is where the level exceeds the baseline by more than this
+        (6 dB: twice the baseline amplitude). [dB]
+    orders : tuple of float
+        Orders tracked (1x: unbalance, the whirl of the screw; 200x: the full-step rate
+        of a 200-step motor); a sequence is kept as a tuple of float. [1]
+    baseline_fraction : float
+        Width of the running window that gives the baseline, as a fraction of the
+        number of speed points, in (0, 1] (wider than any resonance, narrower than the
+        trend). [1]
+    baseline_percentile : float
+        Percentile of the level (in dB) in that window taken as the baseline, in
+        [0, 100]: 25 keeps a resonance's own skirts, which fill much of the window in a
+        short sweep, out of the baseline. [%]
+    baseline_level : float or None
+        A fixed baseline instead (e.g. the RMS of a run at standstill). [unit of x]
+    tolerance : float
+        Relative distance to a predicted mode accepted by the classification
+        (:func:`classify_velocity`). [1]
+    merge_tolerance : float
+        Points whose speeds differ by less than this fraction are one point (median
+        level): the plateaus of a stepped sweep become one point each. [1]
+    merge_gap : float
+        Avoid bands closer than this fraction of their speed are joined into one (the
+        drive cannot hold a speed between them reliably). [1]
+    order_peaks : bool or None
+        Also search each tracked order's amplitude for resonances the overall level does
+        not show (a weak 1x whirl under broadband vibration). None: the analysis's own
+        choice, off for a run-up (on steeply rising order curves near their noise floor
+        it can report spurious peaks) and on for a stepped sweep (a plateau is a steady
+        measurement).
+    order_snr_db : float
+        With ``order_peaks``, an order's amplitude counts only this far above the noise
+        of the neighbouring orders. [dB]
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> replace(ResonanceCriteria(), threshold_db=12.0).orders
+    (1.0, 2.0)
+    """
+
+    threshold_db: float = 6.0
+    orders: tuple = (1.0, 2.0)
+    baseline_fraction: float = 0.5
+    baseline_percentile: float = 25.0
+    baseline_level: float | None = None
+    tolerance: float = 0.1
+    merge_tolerance: float = 0.005
+    merge_gap: float = 0.02
+    order_peaks: bool | None = None
+    order_snr_db: float = 10.0
+
+    def __post_init__(self):
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        put("threshold_db", _positive(self.threshold_db, "threshold_db",
+                                      "e.g. 6 dB: twice the baseline amplitude"))
+        try:
+            orders = np.atleast_1d(np.asarray(self.orders, dtype=np.float64))
+        except (TypeError, ValueError):
+            orders = np.array([np.nan])
+        if orders.ndim != 1 or orders.size == 0 or not np.all(np.isfinite(orders) & (orders > 0)):
+            raise ParameterError(f"orders must be one or more positive numbers, got "
+                                 f"{self.orders!r}", hint="e.g. (1, 2): the 1x and 2x orders")
+        put("orders", tuple(float(o) for o in orders))
+        f = self.baseline_fraction
+        if not (isinstance(f, int | float) and 0 < f <= 1):
+            raise ParameterError(f"baseline_fraction must be in (0, 1], got {f!r}",
+                                 hint="e.g. 0.5: half of the speed points")
+        put("baseline_fraction", float(f))
+        q = self.baseline_percentile
+        if not (isinstance(q, int | float) and 0 <= q <= 100):
+            raise ParameterError(f"baseline_percentile must be in [0, 100], got {q!r}",
+                                 hint="e.g. 25: the skirts of a resonance stay out of it")
+        put("baseline_percentile", float(q))
+        if self.baseline_level is not None:
+            put("baseline_level", _positive(
+                self.baseline_level, "baseline_level",
+                "give the RMS level of a quiet run in the signal's unit"))
+        put("tolerance", _positive(self.tolerance, "tolerance", "e.g. 0.1: 10 %"))
+        for name in ("merge_tolerance", "merge_gap"):
+            put(name, _positive(getattr(self, name), name, "a fraction of the speed, e.g. 0.02",
+                                allow_zero=True))
+        if self.order_peaks not in (None, True, False):
+            raise ParameterError(f"order_peaks must be True, False or None, got "
+                                 f"{self.order_peaks!r}", hint="None: the analysis's choice")
+        put("order_snr_db", _positive(self.order_snr_db, "order_snr_db", "e.g. 10 dB",
+                                      allow_zero=True))
+
+
+@dataclass(frozen=True)
+class RunupBlocks:
+    """How :func:`runup_resonances` cuts a ramp into speed points.
+
+    Attributes
+    ----------
+    method : {"speed blocks", "order blocks"}
+        ``"speed blocks"`` (default): time blocks whose length follows the speed, from
+        the lowest speed the encoder resolves. ``"order blocks"``: computed order
+        tracking in blocks of ``revs_per_block`` revolutions
+        (:func:`vibelab.spectral.order_analysis`), which cannot start below about 5 %
+        of the top speed (a block of a few revolutions lasts seconds there).
+    revs_per_block : int
+        Revolutions per order block (``method="order blocks"`` only). [1]
+    overlap : float
+        Block overlap, in [0, 1). [1]
+    min_speed : float or None
+        Ignore points slower than this. None: the lowest speed the encoder resolves
+        (``"speed blocks"``), 5 % of the top speed (``"order blocks"``). [rad/s]
+    rel_resolution : float
+        Wanted speed resolution of a point as a fraction of its speed (the speed change
+        over the block; ``"speed blocks"``). [1]
+    min_counts : float
+        Counts a block must hold: the lowest resolvable speed is
+        ``min_counts q / max_block_s``, ``q`` the encoder quantum read from the angle. [1]
+    max_block_s : float
+        Longest block. [s]
+    smooth_hz : float
+        Bandwidth of the cubic fit to the angle that gives the speed profile (the fit
+        spans ``1 / smooth_hz``). [Hz]
+    """
+
+    method: str = "speed blocks"
+    revs_per_block: int = 4
+    overlap: float = 0.75
+    min_speed: float | None = None
+    rel_resolution: float = 0.005
+    min_counts: float = 20.0
+    max_block_s: float = 1.0
+    smooth_hz: float = 2.0
+
+    def __post_init__(self):
+        if self.method not in ("speed blocks", "order blocks"):
+            raise ParameterError(f"method must be 'speed blocks' or 'order blocks', got "
+                                 f"{self.method!r}", hint="'speed blocks' reaches lower speeds")
+        r = self.revs_per_block
+        if isinstance(r, bool) or not isinstance(r, int | float) or r != int(r) or r < 1:
+            raise ParameterError(f"revs_per_block must be a whole number >= 1, got {r!r}",
+                                 hint="e.g. 4 revolutions per order block")
+        object.__setattr__(self, "revs_per_block", int(r))
+        o = self.overlap
+        if not (isinstance(o, int | float) and 0 <= o < 1):
+            raise ParameterError(f"overlap must be in [0, 1), got {o!r}",
+                                 hint="e.g. 0.75: each block starts a quarter after the last")
+        object.__setattr__(self, "overlap", float(o))
+        if self.min_speed is not None:
+            object.__setattr__(self, "min_speed", _positive(self.min_speed, "min_speed",
+                                                            "a shaft speed in rad/s"))
+        for name in ("rel_resolution", "min_counts", "max_block_s", "smooth_hz"):
+            object.__setattr__(self, name, _positive(getattr(self, name), name))
+
+
+def _band_criteria(criteria) -> ResonanceCriteria:
+    if criteria is None:
+        return ResonanceCriteria()
+    if not isinstance(criteria, ResonanceCriteria):
+        raise ParameterError(f"criteria must be a ResonanceCriteria, got "
+                             f"{type(criteria).__name__}",
+                             hint="e.g. ResonanceCriteria(threshold_db=6.0, orders=(1, 2))")
+    return criteria
 
 
 def _encoder_quantum(theta):
@@ -906,27 +1112,11 @@ def runup_resonances(
     x,
     angle,
     fs: float,
+    criteria: ResonanceCriteria | None = None,
     *,
-    threshold_db: float = 6.0,
-    orders=(1, 2),
-    revs_per_block: int = 4,
-    overlap: float = 0.75,
-    baseline_fraction: float = 0.5,
-    baseline_percentile: float = 25.0,
-    baseline_level: float | None = None,
-    min_speed: float | None = None,
+    blocks: RunupBlocks | None = None,
     predicted=None,
-    tolerance: float = 0.1,
-    merge_tolerance: float = 0.005,
-    merge_gap: float = 0.02,
-    order_peaks: bool = False,
-    order_snr_db: float = 10.0,
     unit: str = "",
-    method: str = "speed blocks",
-    rel_resolution: float = 0.005,
-    min_counts: float = 20.0,
-    max_block_s: float = 1.0,
-    smooth_hz: float = 2.0,
 ) -> RunupResult:
     """Resonant velocities and avoid bands from a run-up (a ``vibration_sweep`` run).
 
@@ -938,62 +1128,15 @@ def runup_resonances(
         Shaft angle from the encoder, same clock. [rad]
     fs : float
         Sample rate. [Hz]
-    threshold_db : float
-        A band to avoid is where the level exceeds the baseline by more than this. [dB]
-    orders : sequence of float
-        Orders tracked (1x: unbalance, the whirl of the screw; 200x: the full-step rate
-        of a 200-step motor). [1]
-    revs_per_block : int
-        Revolutions per order block (``method="order blocks"`` only).
-    overlap : float
-        Block overlap. [1]
-    baseline_fraction : float
-        Width of the running window that gives the baseline, as a fraction of the
-        number of speed points (wider than any resonance, narrower than the trend). [1]
-    baseline_percentile : float
-        Percentile of the level (in dB) in that window taken as the baseline: 25 keeps
-        a resonance's own skirts, which fill much of the window in a short sweep, out of
-        the baseline. [%]
-    baseline_level : float, optional
-        A fixed baseline instead (e.g. the RMS of a run at standstill). [unit]
-    min_speed : float, optional
-        Ignore points slower than this. Default: the lowest speed the encoder resolves
-        (``"speed blocks"``), 5 % of the top speed (``"order blocks"``). [rad/s]
+    criteria : ResonanceCriteria, optional
+        Orders, baseline, threshold, merging and classification tolerance; default
+        ``ResonanceCriteria()`` (``order_peaks=None`` is off here).
+    blocks : RunupBlocks, optional
+        How the ramp is cut into speed points; default ``RunupBlocks()``.
     predicted : DriveModes, optional
         For the classification (:func:`classify_velocity`).
-    tolerance : float
-        Classification tolerance. [1]
-    merge_tolerance : float
-        Points whose speeds differ by less than this fraction are one point (median
-        level): the plateaus of a stepped sweep become one point each. [1]
-    merge_gap : float
-        Avoid bands closer than this fraction of their speed are joined into one (the
-        drive cannot hold a speed between them reliably). [1]
-    order_peaks : bool
-        Also search each tracked order's amplitude for resonances the overall level
-        does not show (a weak 1x whirl under broadband vibration). Off by default: on
-        steeply rising order curves near their noise floor it can report spurious peaks.
-    order_snr_db : float
-        With ``order_peaks``, an order's amplitude counts only this far above the noise
-        of the neighbouring orders. [dB]
     unit : str
         Unit of ``x``.
-    method : {"speed blocks", "order blocks"}
-        ``"speed blocks"`` (default): time blocks whose length follows the speed, from
-        the lowest speed the encoder resolves. ``"order blocks"``: computed order
-        tracking in blocks of ``revs_per_block`` revolutions
-        (:func:`vibelab.spectral.order_analysis`), which cannot start below about 5 %
-        of the top speed (a block of a few revolutions lasts seconds there).
-    rel_resolution : float
-        Wanted speed resolution of a point as a fraction of its speed (the speed change
-        over the block). [1]
-    min_counts : float
-        Counts a block must hold: the lowest resolvable speed is
-        ``min_counts q / max_block_s``, ``q`` the encoder quantum read from the angle. [1]
-    max_block_s : float
-        Longest block. [s]
-    smooth_hz : float
-        Cutoff of the zero-phase low-pass on the angle that gives the speed profile. [Hz]
 
     Returns
     -------
@@ -1032,51 +1175,50 @@ def runup_resonances(
     .. [1] K. R. Fyfe and E. D. S. Munck, "Analysis of computed order tracking",
        Mech. Syst. Signal Process. 11(2), 187-205, 1997.
     """
-    _check_band_params(threshold_db, baseline_fraction, baseline_percentile, baseline_level)
-    if method not in ("speed blocks", "order blocks"):
-        raise ParameterError(f"method must be 'speed blocks' or 'order blocks', got {method!r}")
-    for name, val in (("rel_resolution", rel_resolution), ("min_counts", min_counts),
-                      ("max_block_s", max_block_s), ("smooth_hz", smooth_hz)):
-        if not (isinstance(val, int | float) and math.isfinite(val) and val > 0):
-            raise ParameterError(f"{name} must be a positive number, got {val!r}")
-    if not 0 <= overlap < 1:
-        raise ParameterError(f"overlap must be in [0, 1), got {overlap!r}")
-    orders_arr = np.atleast_1d(np.asarray(orders, dtype=np.float64))
-    extra, blocks = {}, {}
-    if method == "order blocks":
-        res = sp.order_analysis(x, angle, fs, orders=orders, revs_per_block=revs_per_block,
-                                overlap=overlap, min_speed=min_speed, unit=unit)
+    c = _band_criteria(criteria)
+    if blocks is None:
+        blocks = RunupBlocks()
+    elif not isinstance(blocks, RunupBlocks):
+        raise ParameterError(f"blocks must be a RunupBlocks, got {type(blocks).__name__}",
+                             hint="e.g. RunupBlocks(method='order blocks')")
+    b = blocks
+    order_peaks = bool(c.order_peaks)  # None: off for a ramp
+    orders_arr = np.array(c.orders)
+    extra, block_opts = {}, {}
+    if b.method == "order blocks":
+        res = sp.order_analysis(x, angle, fs, orders=orders_arr, revs_per_block=b.revs_per_block,
+                                overlap=b.overlap, min_speed=b.min_speed, unit=unit)
         floors = _order_noise_floor(res.order_spectra,
-                                    np.round(np.atleast_1d(res.orders) * revs_per_block))
+                                    np.round(np.atleast_1d(res.orders) * b.revs_per_block))
         spd = np.abs(res.speed)
         # a block of revs_per_block revolutions spans its speed change
         dt = np.gradient(res.time) if res.time.size > 1 else np.ones(1)
         sres = np.abs(np.gradient(spd)) / np.maximum(dt, 1e-12) * \
-            (revs_per_block * 2 * math.pi / np.maximum(spd, 1e-12))
+            (b.revs_per_block * 2 * math.pi / np.maximum(spd, 1e-12))
         order_idx = np.argsort(spd)
         speed, level, amps, floors, sres = _merge_equal_speeds(
             spd[order_idx], res.overall[order_idx], res.amplitudes[order_idx],
-            floors[order_idx], sres[order_idx], tolerance=merge_tolerance)
+            floors[order_idx], sres[order_idx], tolerance=c.merge_tolerance)
         orders_arr = res.orders
     else:
         xv = check_signal(x)
         th = check_signal(angle, "angle")
         fs = check_fs(fs)
         spd, sres, lev, amps, floors, extra = _speed_blocks(
-            xv, th, fs, orders_arr, rel_resolution=rel_resolution, min_counts=min_counts,
-            max_block_s=max_block_s, smooth_hz=smooth_hz, overlap=overlap,
+            xv, th, fs, orders_arr, rel_resolution=b.rel_resolution, min_counts=b.min_counts,
+            max_block_s=b.max_block_s, smooth_hz=b.smooth_hz, overlap=b.overlap,
             with_floors=order_peaks)
-        keep = spd >= (min_speed or 0.0)
+        keep = spd >= (b.min_speed or 0.0)
         idx = np.argsort(spd[keep])
         speed, level, amps, floors, sres = _merge_equal_speeds(
             spd[keep][idx], lev[keep][idx], amps[keep][idx], floors[keep][idx],
-            sres[keep][idx], tolerance=merge_tolerance)
+            sres[keep][idx], tolerance=c.merge_tolerance)
         # overlapping blocks: after merging, a block still spans about this many points,
         # so a run needs that many (and two at least) and an edge is that many wide
-        step = max(merge_tolerance, rel_resolution * (1.0 - overlap))
-        per_block = max(1, int(round(rel_resolution / step)))
-        blocks = {"detrend_level": True, "min_level_points": max(2, per_block),
-                  "edge_points": per_block}
+        step = max(c.merge_tolerance, b.rel_resolution * (1.0 - b.overlap))
+        per_block = max(1, int(round(b.rel_resolution / step)))
+        block_opts = {"detrend_level": True, "min_level_points": max(2, per_block),
+                      "edge_points": per_block}
     if speed.size < 5:
         raise ParameterError(
             f"only {speed.size} distinct speeds in the run-up; at least 5 are needed",
@@ -1084,23 +1226,26 @@ def runup_resonances(
         )
     base, resonances, bands, width, edges = _resonances(
         speed, level, np.nan_to_num(amps, nan=0.0), np.nan_to_num(floors, nan=np.inf),
-        orders_arr, threshold_db=threshold_db,
-        order_snr_db=order_snr_db, order_peaks=order_peaks,
-        baseline_fraction=baseline_fraction, baseline_percentile=baseline_percentile,
-        baseline_level=baseline_level, merge_gap=merge_gap, predicted=predicted,
-        tolerance=tolerance, speed_res=sres, **blocks)
+        orders_arr, c, order_peaks=order_peaks, predicted=predicted, speed_res=sres,
+        **block_opts)
     return RunupResult(
-        speed, level, base, orders_arr, amps, resonances, bands, float(threshold_db), unit,
-        {"fs": float(fs), "method": method, "revs_per_block": revs_per_block,
-         "overlap": overlap, "baseline_fraction": baseline_fraction,
-         "baseline_points": width, "baseline_percentile": baseline_percentile,
-         "baseline_level": baseline_level, "orders": list(np.atleast_1d(orders)),
-         "tolerance": tolerance, "merge_tolerance": merge_tolerance, "merge_gap": merge_gap,
-         "order_peaks": order_peaks, "order_snr_db": order_snr_db,
-         "rel_resolution": rel_resolution, "min_counts": min_counts,
-         "max_block_s": max_block_s, "smooth_hz": smooth_hz, **extra},
+        speed, level, base, orders_arr, amps, resonances, bands, c.threshold_db, unit,
+        {"fs": float(fs), "method": b.method, "revs_per_block": b.revs_per_block,
+         "overlap": b.overlap, "baseline_points": width, **_criteria_parameters(c),
+         "order_peaks": order_peaks, "rel_resolution": b.rel_resolution,
+         "min_counts": b.min_counts, "max_block_s": b.max_block_s, "smooth_hz": b.smooth_hz,
+         "criteria": c, "blocks": b, **extra},
         speed_resolution_rad_s=sres, edge_maxima=edges,
     )
+
+
+def _criteria_parameters(c: ResonanceCriteria) -> dict:
+    """The criteria as a result's ``parameters`` have them (one key per field)."""
+    return {"threshold_db": c.threshold_db, "orders": list(c.orders),
+            "baseline_fraction": c.baseline_fraction,
+            "baseline_percentile": c.baseline_percentile, "baseline_level": c.baseline_level,
+            "tolerance": c.tolerance, "merge_tolerance": c.merge_tolerance,
+            "merge_gap": c.merge_gap, "order_snr_db": c.order_snr_db}
 
 
 def _excess_runs(speed, excess, threshold_db, merge_gap):
@@ -1168,12 +1313,14 @@ def _union(bands):
     return np.array(out, dtype=np.float64).reshape(-1, 2)
 
 
-def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_db,
-                order_peaks, baseline_fraction,
-                baseline_percentile, baseline_level, merge_gap, predicted, tolerance,
+def _resonances(speed, level, amps, floors, orders, criteria, *, order_peaks, predicted,
                 min_points=2, speed_res=None, detrend_level=False, min_level_points=1,
                 edge_points=1):
     """Baseline, resonances and avoid bands from level and order curves against speed.
+
+    ``criteria`` (a :class:`ResonanceCriteria`) gives the threshold, baseline, merge gap,
+    order SNR and classification tolerance; ``order_peaks`` is its ``order_peaks`` as the
+    caller resolved it.
 
     The overall level is searched first. With ``order_peaks`` each tracked order is
     then searched against its own baseline (robust quadratic trend in log speed plus
@@ -1191,21 +1338,21 @@ def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_d
     res_at = (lambda k: None) if speed_res is None else (lambda k: float(speed_res[k]))
     edges = []
     tiny = np.finfo(float).tiny
-    width = max(5, int(round(baseline_fraction * speed.size)))
+    width = max(5, int(round(criteria.baseline_fraction * speed.size)))
 
     def baseline_db(curve_db):
-        return _running_percentile(curve_db, width, baseline_percentile)
+        return _running_percentile(curve_db, width, criteria.baseline_percentile)
 
     def detrended_baseline_db(curve_db, mask):
         """Trend and percentile from the points in mask only (NaN elsewhere)."""
         x = np.log(speed)
         trend = np.interp(x, x[mask], _robust_trend(x[mask], curve_db[mask]))
         resid = np.where(mask, curve_db - trend, np.nan)
-        return trend + _running_percentile(resid, width, baseline_percentile)
+        return trend + _running_percentile(resid, width, criteria.baseline_percentile)
 
     level_db = 20.0 * np.log10(np.maximum(level, tiny))
-    if baseline_level is not None:
-        base_db = np.full(speed.size, 20.0 * math.log10(baseline_level))
+    if criteria.baseline_level is not None:
+        base_db = np.full(speed.size, 20.0 * math.log10(criteria.baseline_level))
     elif detrend_level:
         base_db = detrended_baseline_db(level_db, np.ones(speed.size, bool))
     else:
@@ -1216,21 +1363,21 @@ def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_d
     def at_edge(k):
         return k < edge_points or k >= speed.size - edge_points
 
-    for lo, hi, i, j in _excess_runs(speed, excess, threshold_db, merge_gap):
+    for lo, hi, i, j in _excess_runs(speed, excess, criteria.threshold_db, criteria.merge_gap):
         if j - i + 1 < min_level_points:
             continue  # fewer points than one block spans (overlapping blocks): scatter
         k, v = _peak_speed(speed, level_db, i, j)
         order = float(orders[int(np.argmax(amps[k]))]) if amps.shape[1] else None
         freq = None if order is None else order * v / (2 * math.pi)
-        kind = classify_velocity(v, freq, predicted, tolerance)
+        kind = classify_velocity(v, freq, predicted, criteria.tolerance)
         r = Resonance(v, float(excess[k]), order, freq, kind, "level", res_at(k))
         (edges if at_edge(k) else resonances).append(r)
         bands.append((lo, hi))
     for m, order in enumerate(np.atleast_1d(orders) if order_peaks else ()):
-        # an order reads its noise floor unless it stands order_snr_db above it: noise in
+        # an order reads its noise floor unless it stands criteria.order_snr_db above it: noise in
         # a single order bin (Rayleigh) would otherwise make peaks everywhere
         floor = np.maximum(floors[:, m], tiny)
-        significant = amps[:, m] >= floor * 10 ** (order_snr_db / 20.0)
+        significant = amps[:, m] >= floor * 10 ** (criteria.order_snr_db / 20.0)
         if np.count_nonzero(amps[:, m] > 0) < 5 or not significant.any():
             continue
         curve = 20.0 * np.log10(np.maximum(amps[:, m], tiny))
@@ -1240,10 +1387,10 @@ def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_d
             measured = amps[:, m] > 0  # NaN (no whole revolution) came in as 0
             ex = np.where(significant, curve - detrended_baseline_db(curve, measured),
                           -100.0)
-        for lo, hi, i, j in _excess_runs(speed, ex, threshold_db, merge_gap):
+        for lo, hi, i, j in _excess_runs(speed, ex, criteria.threshold_db, criteria.merge_gap):
             if j - i + 1 < min_points:
                 continue  # one block: order-bin scatter, not a resonance passed
-            if j == i and not _has_raised_neighbour(ex, i, 0.5 * threshold_db):
+            if j == i and not _has_raised_neighbour(ex, i, 0.5 * criteria.threshold_db):
                 # a lone point whose neighbours sit at the baseline: a resonance as
                 # narrow as the point spacing would be missed between points anyway,
                 # so this is scatter (e.g. a whirl transient beating with the 1x line)
@@ -1252,7 +1399,7 @@ def _resonances(speed, level, amps, floors, orders, *, threshold_db, order_snr_d
             if any(b[0] <= v <= b[1] for b in bands):
                 continue
             freq = float(order) * v / (2 * math.pi)
-            kind = classify_velocity(v, freq, predicted, tolerance)
+            kind = classify_velocity(v, freq, predicted, criteria.tolerance)
             r = Resonance(v, float(ex[k]), float(order), freq, kind, f"order {order:g}",
                           res_at(k))
             (edges if at_edge(k) else resonances).append(r)
@@ -1301,20 +1448,11 @@ def sweep_resonances(
     angle,
     command_velocity,
     fs: float,
+    criteria: ResonanceCriteria | None = None,
     *,
-    threshold_db: float = 6.0,
-    orders=(1, 2),
     min_dwell_s: float = 0.2,
     settle_fraction: float = 0.2,
-    baseline_fraction: float = 0.5,
-    baseline_percentile: float = 25.0,
-    baseline_level: float | None = None,
     predicted=None,
-    tolerance: float = 0.1,
-    merge_tolerance: float = 0.005,
-    merge_gap: float = 0.02,
-    order_peaks: bool = True,
-    order_snr_db: float = 10.0,
     unit: str = "",
 ) -> RunupResult:
     """Resonant velocities and avoid bands of a stepped ``vibration_sweep`` (plateaus).
@@ -1334,29 +1472,39 @@ def sweep_resonances(
 
     Parameters
     ----------
-    x, angle : array_like, shape (n,)
-        Vibration [unit] and encoder angle [rad] on one clock.
+    x : array_like, shape (n,)
+        Vibration (accelerometer) channel. [unit]
+    angle : array_like, shape (n,)
+        Shaft angle from the encoder, same clock. [rad]
     command_velocity : array_like, shape (n,)
         Commanded velocity, same clock. [rad/s]
     fs : float
         Sample rate. [Hz]
-    min_dwell_s, settle_fraction
-        See :func:`plateaus`.
-    Others
-        As :func:`runup_resonances`.
+    criteria : ResonanceCriteria, optional
+        Orders, baseline, threshold, merging and classification tolerance; default
+        ``ResonanceCriteria()`` (``order_peaks=None`` is on here).
+    min_dwell_s : float
+        Shorter holds of the command are not plateaus (:func:`plateaus`). [s]
+    settle_fraction : float
+        Leading share of each plateau dropped while the drive settles. [1]
+    predicted : DriveModes, optional
+        For the classification (:func:`classify_velocity`).
+    unit : str
+        Unit of ``x``.
 
     Returns
     -------
     RunupResult
     """
-    _check_band_params(threshold_db, baseline_fraction, baseline_percentile, baseline_level)
+    c = _band_criteria(criteria)
+    order_peaks = c.order_peaks is not False  # None: on for plateaus
     xv = np.asarray(x, dtype=np.float64)
     th = np.asarray(angle, dtype=np.float64)
     if xv.shape != th.shape or xv.shape != np.shape(command_velocity):
         raise ParameterError("x, angle and command_velocity must have the same length")
     segs = plateaus(command_velocity, fs, min_dwell_s=min_dwell_s,
                     settle_fraction=settle_fraction)
-    orders_arr = np.atleast_1d(np.asarray(orders, dtype=np.float64))
+    orders_arr = np.array(c.orders)
     speed, level, amps, floors = [], [], [], []
     for seg in segs:
         n = seg.stop - seg.start
@@ -1387,23 +1535,16 @@ def sweep_resonances(
     idx = np.argsort(speed)
     speed, level, amps, floors = _merge_equal_speeds(
         np.array(speed)[idx], np.array(level)[idx], np.array(amps)[idx],
-        np.array(floors)[idx], tolerance=merge_tolerance)
+        np.array(floors)[idx], tolerance=c.merge_tolerance)
     base, resonances, bands, width, edges = _resonances(
         speed, level, np.nan_to_num(amps, nan=0.0), np.nan_to_num(floors, nan=np.inf),
-        orders_arr, threshold_db=threshold_db, order_snr_db=order_snr_db,
-        order_peaks=order_peaks, baseline_fraction=baseline_fraction,
-        baseline_percentile=baseline_percentile, baseline_level=baseline_level,
-        merge_gap=merge_gap, predicted=predicted, tolerance=tolerance,
-        min_points=1)
+        orders_arr, c, order_peaks=order_peaks, predicted=predicted, min_points=1)
     return RunupResult(
-        speed, level, base, orders_arr, amps, resonances, bands, float(threshold_db), unit,
+        speed, level, base, orders_arr, amps, resonances, bands, c.threshold_db, unit,
         {"fs": float(fs), "method": "plateaus", "n_plateaus": len(segs),
          "min_dwell_s": min_dwell_s, "settle_fraction": settle_fraction,
-         "baseline_fraction": baseline_fraction, "baseline_points": width,
-         "baseline_percentile": baseline_percentile, "baseline_level": baseline_level,
-         "orders": orders_arr.tolist(), "tolerance": tolerance,
-         "merge_tolerance": merge_tolerance, "merge_gap": merge_gap,
-         "order_peaks": order_peaks, "order_snr_db": order_snr_db},
+         "baseline_points": width, **_criteria_parameters(c), "order_peaks": order_peaks,
+         "criteria": c},
         edge_maxima=edges,
     )
 
@@ -1509,14 +1650,15 @@ def analyse_run(
         is analysed plateau by plateau (:func:`sweep_resonances`), any other by order
         blocks (:func:`runup_resonances`).
     """
-    # Checked here, before the run-up step turns data problems into a note: a bad
-    # threshold is the caller's mistake, not a property of the run.
-    _check_band_params(threshold_db)
     step_order = None
     if orders is None:
         motor = getattr(rig, "motor", None)
         step_order = int(motor.steps_per_rev) if motor is not None else 200
         orders = (1, 2)
+    # Checked here, before the run-up step turns data problems into a note: a bad
+    # threshold is the caller's mistake, not a property of the run.
+    criteria = ResonanceCriteria(threshold_db=threshold_db, orders=orders, tolerance=tolerance)
+    blocks = RunupBlocks(revs_per_block=revs_per_block)
     predicted = None
     if rig is not None:
         if rig.screw is not None:
@@ -1524,6 +1666,7 @@ def analyse_run(
 
             predicted = drive_modes(rig)
     channels = _accel_channels(rec, accel_channels)
+    peak_criteria = replace(MODE_CRITERIA, fmin=fmin, fmax=fmax)
     inp = None
     if input_channel is not None:
         if input_channel not in rec.channels:
@@ -1533,9 +1676,9 @@ def analyse_run(
     estimates, modes = {}, []
     for ch in channels:
         i = rec.channels.index(ch)
-        est = estimate_modes(rec.data[:, i], rec.fs, excitation=inp, n_modes=n_modes,
-                             resolution_hz=resolution_hz, fmin=fmin, fmax=fmax,
-                             channel=ch, unit=rec.units[i])
+        est = estimate_modes(rec.data[:, i], rec.fs, peak_criteria, excitation=inp,
+                             n_modes=n_modes, resolution_hz=resolution_hz, channel=ch,
+                             unit=rec.units[i])
         estimates[ch] = est
         modes += [replace(m, kind=classify_frequency(m.frequency_hz, predicted, tolerance),
                           channel=ch) for m in est.modes]
@@ -1554,18 +1697,17 @@ def analyse_run(
             rec.channels.index(max(channels, key=lambda c: float(
                 np.std(rec.data[:, rec.channels.index(c)]))))
         x, ang = rec.data[:, ix], rec.data[:, ia]
-        common = dict(threshold_db=threshold_db, orders=orders, predicted=predicted,
-                      tolerance=tolerance, unit=rec.units[ix])
         cmd = (rec.data[:, rec.channels.index("command_velocity")]
                if "command_velocity" in rec.channels else None)
         try:
             if cmd is not None and len(plateaus(cmd, rec.fs)) >= 5:
-                runup = sweep_resonances(x, ang, cmd, rec.fs, **common)
+                runup = sweep_resonances(x, ang, cmd, rec.fs, criteria, predicted=predicted,
+                                         unit=rec.units[ix])
             else:
                 if step_order is not None:  # a ramp passes the low-speed step-rate ones
-                    common["orders"] = (*common["orders"], step_order)
-                runup = runup_resonances(x, ang, rec.fs, revs_per_block=revs_per_block,
-                                         **common)
+                    criteria = replace(criteria, orders=(*criteria.orders, step_order))
+                runup = runup_resonances(x, ang, rec.fs, criteria, blocks=blocks,
+                                         predicted=predicted, unit=rec.units[ix])
         except ParameterError as exc:
             note = f"no run-up analysis on {angle_name}: {exc.message}"
     return RunAnalysis(tuple(modes), estimates, runup, note, predicted, {

@@ -274,6 +274,16 @@ def rig_drive_inertia(rig) -> float:
     shaft's mass, the root diameter would under-estimate it by 40 %). Without a screw,
     the rotor alone: ``J = J_r + J_c + rho pi d0^4 L / 32 + M gamma^2``
     (:func:`screw_inertia`, :func:`reflected_inertia`; Jones, *Stepping Motor Physics*). [kg m^2]
+
+    Parameters
+    ----------
+    rig : Rig
+        The rig (its ``[motor]``, and its ``[screw]`` when it has one).
+
+    Returns
+    -------
+    float
+        The inertia on the motor shaft. [kg m^2]
     """
     motor = _require_motor(rig)
     j = motor.rotor_inertia_kg_m2
