@@ -1,0 +1,304 @@
+"""The option objects of the peak and resonance searches: frozen, checked, and the same
+numbers as the keyword arguments they replace.
+
+``PINNED`` holds what the keyword-argument versions of ``find_peaks``,
+``peaks_from_arrays``, ``estimate_modes``, ``modes_from_spectrum``, ``runup_resonances``
+and ``sweep_resonances`` returned for the cases below (run on the code before the option
+objects; the arrays of a run-up are pinned by their length and exact sums). On the
+machine they were recorded on the new code returns them to the bit; the tests allow a
+relative 1e-9, room only for a different BLAS or libm under the least-squares fits,
+far below any change of logic (a bin, a threshold, a merged point moves them by 1e-4
+or more).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from modal_scenarios import multimode_response, runup, stepped_sweep
+
+from vibelab import spectral as sp
+from vibelab.errors import ParameterError
+from vibelab.modal import estimate as es
+
+PC, RC, RB = sp.PeakCriteria, es.ResonanceCriteria, es.RunupBlocks
+REL = 1e-9  # see the module docstring
+
+PINNED = {'find_peaks_amp': [[[50.29999538035441, 0.9998595192221854, None, 76.8165480340444, ''],
+                     [123.70000544481451, 0.2999698531266133, None, 66.35932051083384, ''],
+                     [130.20000000000002, 0.09986358745424677, None, 56.80591163606037, '']],
+                    [[400.00015612649946,
+                      0.04998768418894215,
+                      None,
+                      50.794974096859306,
+                      '400 Hz']]],
+ 'find_peaks_psd': [[[50.2939380053897, 0.700382372924509, None, 64.40800151559627, ''],
+                     [123.70607764751375, 0.06305604717670617, None, 53.95045995805056, ''],
+                     [130.2059250143467, 0.006993910753813727, None, 44.40505395497603, '']],
+                    [[399.999825630917,
+                      0.0016613475243590226,
+                      None,
+                      39.280128067429644,
+                      '400 Hz']]],
+ 'peaks_from_arrays': [[[248.53152896450385, 1.305148263312134, None, 17.569517754640508, ''],
+                        [119.98782606511143,
+                         1.231453958316431,
+                         0.007281401029013704,
+                         31.511845454722337,
+                         ''],
+                        [36.84035237429177, 1.128110503576586, None, 28.622683797601045, '']],
+                       []],
+ 'estimate_modes': [[22.749999999999996, 0.13449532920722684, 0.005096885373969115],
+                    [83.54168708694473, 0.03053356004747732, 0.004190875604509569],
+                    [115.24999999999999, 0.033083892922455095, 0.06816348363659933],
+                    [120.19739217635835, 0.010922622438146654, 0.9999504505750859],
+                    [250.67469180913622, 0.016285090349350755, 1.008799570395148]],
+ 'modes_from_spectrum': [[119.98782606511143, 0.007281401087985083, 1.5164788514532062]],
+ 'runup_speed_blocks': {'n': 501,
+                        'speed': 51868.305070000984,
+                        'level': 931.3010612850339,
+                        'baseline': 545.4591968024871,
+                        'res': [[49.5662463257651, 9.880073794517937, 1.0, 'order 1'],
+                                [53.13798719128678, 10.075959618625419, 1.0, 'order 1'],
+                                [58.633036111602635, 7.530905995138738, 2.0, 'order 2'],
+                                [67.72912764595485, 10.581851713517182, 2.0, 'order 2'],
+                                [78.44844374329993, 6.076542416746534, 2.0, 'order 2'],
+                                [145.27374997568447, 16.995893879077045, 2.0, 'level'],
+                                [225.74097982258542, 19.487621865428913, 1.0, 'level']],
+                        'bands': [[48.95191843187925, 50.34267584972548],
+                                  [51.96294313434233, 52.8574242785353],
+                                  [58.24721194431349, 59.12512409933182],
+                                  [67.40652204770153, 68.15090773610024],
+                                  [78.86450088334954, 79.74699981229122],
+                                  [132.724925342937, 156.0651823946865],
+                                  [204.74291644177356, 240.8898357332077]],
+                        'edges': []},
+ 'runup_order_blocks': {'n': 165,
+                        'speed': 28930.139787442055,
+                        'level': 614.3318548004858,
+                        'baseline': 299.7946210397396,
+                        'res': [[145.11791749629273, 18.38950263638838, 2.0, 'level'],
+                                [225.65883280489132, 19.33513624899619, 1.0, 'level']],
+                        'bands': [[128.52534384092917, 149.9131035043166],
+                                  [202.44442235955876, 236.90125889159816]],
+                        'edges': []},
+ 'sweep': {'n': 21,
+           'speed': 4620.004612406635,
+           'level': 114.0484285595242,
+           'baseline': 62.80662642605336,
+           'res': [[220.3195312768789, 11.734584527712528, 1.0, 'level']],
+           'bands': [[180.0010417459312, 181.64678763157977],
+                     [201.0954279392865, 230.39938190707565]],
+           'edges': [[180.0010417459312, 6.063732117970468]]}}
+
+
+def _same(got, want):
+    """Nested lists equal, floats within REL."""
+    if isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), (got, want)
+        for g, w in zip(got, want, strict=True):
+            _same(g, w)
+    elif isinstance(want, float):
+        assert got == pytest.approx(want, rel=REL, abs=1e-300)
+    else:
+        assert got == want
+
+
+def _peaks(found):
+    return [[p.frequency_hz, p.amplitude, p.damping_ratio, p.snr_db, p.label] for p in found]
+
+
+def _lines():
+    rng = np.random.default_rng(7)
+    fs = 1000.0
+    t = np.arange(20000) / fs
+    return fs, (1.0 * np.sin(2 * np.pi * 50.3 * t) + 0.3 * np.sin(2 * np.pi * 123.7 * t)
+                + 0.1 * np.sin(2 * np.pi * 130.2 * t) + 0.05 * np.sin(2 * np.pi * 400.0 * t)
+                + 0.01 * rng.standard_normal(t.size))
+
+
+def _runup_digest(r):
+    return {"n": r.speed_rad_s.size, "speed": math.fsum(r.speed_rad_s),
+            "level": math.fsum(r.level), "baseline": math.fsum(r.baseline),
+            "res": [[q.velocity_rad_s, q.excess_db, q.order, q.source] for q in r.resonances],
+            "bands": r.avoid_bands_rad_s.tolist(),
+            "edges": [[q.velocity_rad_s, q.excess_db] for q in r.edge_maxima]}
+
+
+def _same_runup(r, key):
+    want = PINNED[key]
+    got = _runup_digest(r)
+    assert got["n"] == want["n"]
+    for k in ("speed", "level", "baseline", "res", "bands", "edges"):
+        _same(got[k], want[k])
+
+
+# --------------------------------------------------------------------------- pinned
+def test_find_peaks_with_criteria_equals_the_keyword_version():
+    fs, x = _lines()
+    amp = sp.find_peaks(sp.amplitude_spectrum(x, fs),
+                        PC(fmin=20.0, fmax=450.0, exclude=[400.0], min_separation_hz=2.0),
+                        n_peaks=3)
+    _same([_peaks(amp.peaks), _peaks(amp.excluded)], PINNED["find_peaks_amp"])
+    psd = sp.find_peaks(sp.welch_psd(x, fs, resolution_hz=0.5),
+                        PC(min_snr_db=12.0, min_prominence_db=8.0, damping_method="crossing",
+                           exclude_tolerance_hz=1.0, exclude=[400.0], false_alarm=0.001))
+    _same([_peaks(psd.peaks), _peaks(psd.excluded)], PINNED["find_peaks_psd"])
+    # the criteria used are recorded, with the estimator find_peaks picked
+    assert amp.parameters["criteria"].interpolation == "hann"
+    assert psd.parameters["criteria"].interpolation == "parabolic"
+
+
+def test_peaks_from_arrays_and_modes_with_criteria_equal_the_keyword_version():
+    _, y = multimode_response(0, duration=30.0)
+    fs = 1000.0
+    ypsd = sp.welch_psd(y, fs, resolution_hz=0.25)
+    found = sp.peaks_from_arrays(
+        ypsd.frequencies, np.sqrt(ypsd.values),
+        PC(fmin=5.0, fmax=450.0, min_bandwidth_bins=3.0, floor_bins=200,
+           interpolation="parabolic", damping_method="fit", min_separation_hz=1.0),
+        power=False, resolution_hz=ypsd.resolution, averages=ypsd.parameters["averages"],
+        kernel_var_bins2=1 / 3)
+    _same([_peaks(found[0]), _peaks(found[1])], PINNED["peaks_from_arrays"])
+    est = es.estimate_modes(y, fs, PC(fmin=5.0, fmax=450.0, min_snr_db=8.0,
+                                      min_prominence_db=5.0), resolution_hz=0.25)
+    _same([[m.frequency_hz, m.damping_ratio, m.amplitude] for m in est.modes],
+          PINNED["estimate_modes"])
+    stored = es.modes_from_spectrum(ypsd, PC(fmin=5.0, fmax=450.0), channel="a")
+    _same([[m.frequency_hz, m.damping_ratio, m.amplitude] for m in stored.modes],
+          PINNED["modes_from_spectrum"])
+
+
+def test_runup_and_sweep_with_criteria_equal_the_keyword_version():
+    _, acc, angle, _ = runup(0, duration=20.0)
+    r = es.runup_resonances(
+        acc, angle, 2000.0,
+        RC(threshold_db=5.0, orders=(1, 2), baseline_percentile=30.0, order_peaks=True,
+           order_snr_db=8.0, merge_gap=0.03, merge_tolerance=0.004),
+        blocks=RB(rel_resolution=0.006, min_counts=15.0, max_block_s=0.8, smooth_hz=2.5,
+                  overlap=0.7))
+    _same_runup(r, "runup_speed_blocks")
+    assert r.parameters["criteria"].order_peaks is True
+    r = es.runup_resonances(acc, angle, 2000.0, RC(baseline_fraction=0.4),
+                            blocks=RB(method="order blocks", revs_per_block=4, overlap=0.5,
+                                      min_speed=30.0))
+    _same_runup(r, "runup_order_blocks")
+    assert r.parameters["order_peaks"] is False  # None: off for a ramp
+    acc, angle, cmd = stepped_sweep(2)
+    r = es.sweep_resonances(acc, angle, cmd, 2000.0,
+                            RC(orders=(1,), threshold_db=5.0, baseline_fraction=0.6,
+                               order_snr_db=9.0), min_dwell_s=0.3, settle_fraction=0.25)
+    _same_runup(r, "sweep")
+    assert r.parameters["order_peaks"] is True  # None: on for plateaus
+
+
+# --------------------------------------------------------------------------- objects
+@pytest.mark.parametrize("obj, field", [(PC(), "fmin"), (RC(), "threshold_db"),
+                                        (RB(), "method")])
+def test_criteria_are_frozen_and_replace_checks_again(obj, field):
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        setattr(obj, field, None)
+    assert dataclasses.replace(obj) == obj
+
+
+def test_replace_and_normalised_fields():
+    c = PC(fmin=5, exclude=[300, 100.0])
+    assert c.fmin == 5.0 and isinstance(c.fmin, float)
+    assert c.exclude == (100.0, 300.0)  # sorted, hashable
+    assert hash(c) == hash(PC(fmin=5.0, exclude=(100.0, 300.0)))
+    d = dataclasses.replace(c, fmax=400.0)
+    assert (d.fmin, d.fmax, c.fmax) == (5.0, 400.0, None)
+    with pytest.raises(ParameterError, match="must be below fmax"):
+        dataclasses.replace(d, fmin=500.0)  # replace runs the checks again
+    lines = sp.excitation_lines(10.0)
+    assert PC(exclude=lines).exclude is lines
+    r = RC(orders=[1, 2, 200])
+    assert r.orders == (1.0, 2.0, 200.0)
+    assert dataclasses.replace(r, threshold_db=12.0).orders == r.orders
+    assert RB(revs_per_block=8.0).revs_per_block == 8
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"fmin": -1.0}, "fmin must be >= 0"),
+    ({"fmax": 0.0}, "fmax must be > 0"),
+    ({"fmin": "low"}, "fmin must be a number"),
+    ({"fmin": 100.0, "fmax": 50.0}, "fmin=100 Hz must be below fmax=50 Hz"),
+    ({"min_snr_db": -3.0}, "min_snr_db must be >= 0"),
+    ({"min_prominence_db": math.nan}, "min_prominence_db must be >= 0"),
+    ({"min_bandwidth_bins": -1.0}, "min_bandwidth_bins must be >= 0"),
+    ({"floor_bins": 2}, "floor_bins must be >= 3"),
+    ({"floor_bins": 10.5}, "floor_bins must be an integer"),
+    ({"false_alarm": 0.0}, "false_alarm must be a probability in"),
+    ({"false_alarm": True}, "false_alarm must be a probability in"),
+    ({"exclude": ["a"]}, "exclude must be ExcitationLines or a sequence"),
+    ({"exclude": [50.0, math.inf]}, "exclude must hold finite frequencies"),
+    ({"exclude": [[1.0, 2.0]]}, "exclude must hold finite frequencies"),
+    ({"exclude_tolerance_hz": -0.1}, "exclude_tolerance_hz must be >= 0"),
+    ({"interpolation": "cubic"}, "interpolation must be 'parabolic', 'hann' or 'boxcar'"),
+    ({"damping_method": "circle"}, "damping_method must be 'fit' or 'crossing'"),
+    ({"leakage_margin_db": -6.0}, "leakage_margin_db must be >= 0"),
+    ({"min_separation_hz": -1.0}, "min_separation_hz must be >= 0"),
+])
+def test_peak_criteria_refuse_bad_fields(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        PC(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"threshold_db": 0.0}, "threshold_db must be a positive number"),
+    ({"threshold_db": math.inf}, "threshold_db must be a positive number"),
+    ({"orders": ()}, "orders must be one or more positive numbers"),
+    ({"orders": (1, -2)}, "orders must be one or more positive numbers"),
+    ({"orders": ("x",)}, "orders must be one or more positive numbers"),
+    ({"baseline_fraction": 0.0}, "baseline_fraction must be in"),
+    ({"baseline_percentile": -1.0}, "baseline_percentile must be in"),
+    ({"baseline_level": 0.0}, "baseline_level must be a positive number"),
+    ({"tolerance": 0.0}, "tolerance must be a positive number"),
+    ({"merge_tolerance": -0.1}, "merge_tolerance must be a non-negative number"),
+    ({"merge_gap": math.nan}, "merge_gap must be a non-negative number"),
+    ({"order_peaks": "yes"}, "order_peaks must be True, False or None"),
+    ({"order_snr_db": -1.0}, "order_snr_db must be a non-negative number"),
+])
+def test_resonance_criteria_refuse_bad_fields(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        RC(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"method": "fft"}, "method must be 'speed blocks' or 'order blocks'"),
+    ({"revs_per_block": 0}, "revs_per_block must be a whole number >= 1"),
+    ({"revs_per_block": 2.5}, "revs_per_block must be a whole number >= 1"),
+    ({"overlap": -0.1}, "overlap must be in"),
+    ({"min_speed": 0.0}, "min_speed must be a positive number"),
+    ({"rel_resolution": 0.0}, "rel_resolution must be a positive number"),
+    ({"min_counts": -1.0}, "min_counts must be a positive number"),
+    ({"max_block_s": math.inf}, "max_block_s must be a positive number"),
+    ({"smooth_hz": 0}, "smooth_hz must be a positive number"),
+])
+def test_runup_blocks_refuse_bad_fields(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        RB(**kwargs)
+
+
+def test_functions_refuse_what_is_not_their_option_object():
+    fs, x = _lines()
+    spec = sp.amplitude_spectrum(x[:2000], fs)
+    with pytest.raises(ParameterError, match="criteria must be a PeakCriteria"):
+        sp.find_peaks(spec, {"fmin": 5.0})
+    with pytest.raises(ParameterError, match="criteria must be a PeakCriteria"):
+        sp.peaks_from_arrays(spec.frequencies, spec.values, RC(), power=False)
+    with pytest.raises(ParameterError, match="n_peaks must be >= 1"):
+        sp.find_peaks(spec, n_peaks=0)
+    with pytest.raises(ParameterError, match="criteria must be a vibelab.spectral.PeakCriteria"):
+        es.estimate_modes(x, fs, RC())
+    with pytest.raises(ParameterError, match="max_damping must be in"):
+        es.modes_from_spectrum(spec, max_damping=1.0)
+    with pytest.raises(ParameterError, match="criteria must be a ResonanceCriteria"):
+        es.runup_resonances(x, x, fs, PC())
+    with pytest.raises(ParameterError, match="criteria must be a ResonanceCriteria"):
+        es.sweep_resonances(x, x, x, fs, {"threshold_db": 6.0})
+    with pytest.raises(ParameterError, match="blocks must be a RunupBlocks"):
+        es.runup_resonances(x, x, fs, blocks=RC())
