@@ -963,13 +963,18 @@ def _lorentz_fit(freq, power, f1, f2):
     return float(fc + f0), float(2.0 * math.sqrt(b / c2))
 
 
-def _grandke_hann(mag, k):
-    """Exact sine estimator for a periodic Hann window: (delta, amplitude factor)."""
+def _larger_neighbour(mag, k):
+    """``(|X_{k+-1}| / |X_k|, +-1)`` for the larger of the two neighbours of bin k (the
+    right one on a tie): the side the true frequency lies on, and how far."""
     left, right = mag[k - 1], mag[k + 1]
     if right >= left:
-        alpha, sign = right / mag[k], 1.0
-    else:
-        alpha, sign = left / mag[k], -1.0
+        return right / mag[k], 1.0
+    return left / mag[k], -1.0
+
+
+def _grandke_hann(mag, k):
+    """Exact sine estimator for a periodic Hann window: (delta, amplitude factor)."""
+    alpha, sign = _larger_neighbour(mag, k)
     delta = (2.0 * alpha - 1.0) / (alpha + 1.0)
     delta = min(max(delta, 0.0), 0.5)
     if delta == 0.0:
@@ -981,11 +986,7 @@ def _grandke_hann(mag, k):
 
 def _grandke_boxcar(mag, k):
     """Exact sine estimator for a rectangular window: (delta, amplitude factor)."""
-    left, right = mag[k - 1], mag[k + 1]
-    if right >= left:
-        alpha, sign = right / mag[k], 1.0
-    else:
-        alpha, sign = left / mag[k], -1.0
+    alpha, sign = _larger_neighbour(mag, k)
     delta = min(max(alpha / (1.0 + alpha), 0.0), 0.5)  # |X_k+1 / X_k| = delta / (1 - delta)
     gain = 1.0 if delta == 0.0 else math.sin(math.pi * delta) / (math.pi * delta)
     return sign * delta, 1.0 / gain
@@ -1455,7 +1456,7 @@ def rms(x, *, remove_mean=True) -> float:
     x : array_like, shape (n,)
         One channel. [unit]
     remove_mean : bool
-        Take the level about the mean (the AC level).
+        The RMS about the mean (the AC level); False: about zero, the mean counts.
     """
     arr = _check_signal(x)
     if remove_mean:
@@ -1473,11 +1474,12 @@ def peak(x, *, remove_mean=True) -> float:
     x : array_like, shape (n,)
         One channel. [unit]
     remove_mean : bool
-        Take the level about the mean (the AC level).
+        The peak from the mean (the AC peak); False: from zero.
     """
     arr = _check_signal(x)
     if remove_mean:
-        return float(max(arr.max() - arr.mean(), arr.mean() - arr.min()))
+        m = arr.mean()
+        return float(max(arr.max() - m, m - arr.min()))
     return float(np.max(np.abs(arr)))
 
 
@@ -1504,7 +1506,7 @@ def crest_factor(x, *, remove_mean=True) -> float:
     x : array_like, shape (n,)
         One channel. [unit]
     remove_mean : bool
-        Take the level about the mean (the AC level).
+        Both levels about the mean (the AC crest factor); False: both about zero.
     """
     r = rms(x, remove_mean=remove_mean)
     p = peak(x, remove_mean=remove_mean)

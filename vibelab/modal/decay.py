@@ -87,9 +87,9 @@ def decay_envelope_db(x, fs, n_blocks: int = 32) -> tuple[np.ndarray, np.ndarray
     Parameters
     ----------
     x : array_like, shape (n,)
-        The record, e.g. an accelerometer channel. [unit]
+        The record, e.g. an accelerometer channel; its mean is removed. [unit]
     fs : float
-        Sample rate. [Hz]
+        Sample rate, for the block times. [Hz]
     n_blocks : int
         Number of blocks, kept within [4, n / 8] (at least 8 samples a block). [1]
 
@@ -122,9 +122,10 @@ def is_free_decay(x, fs, *, margin_db: float = 10.0) -> bool:
     Parameters
     ----------
     x : array_like, shape (n,)
-        One channel. [unit]
+        The record to test; one that is not 1-D or has fewer than 64 samples is not a
+        decay. [unit]
     fs : float
-        Sample rate. [Hz]
+        Sample rate of ``x``. [Hz]
     margin_db : float
         Fall of the envelope that makes a decay. [dB]
     """

@@ -152,16 +152,16 @@ class ModalEstimate:
         if ax is None:
             _, ax = plt.subplots()
         self.spectrum.plot(ax=ax)
-        for m in self.modes:
-            ax.axvline(m.frequency_hz, color="C3", lw=0.8, ls="--")
-        for t in self.tones:
-            ax.axvline(t.frequency_hz, color="0.6", lw=0.8, ls=":")
-        _mode_table(ax, self.modes, self.tones)
+        _mark_modes(ax, self.modes, self.tones)
         return ax
 
 
-def _mode_table(ax, modes, tones):
-    """Modes (dashed lines) and tones (dotted) listed beside the axes, not on them."""
+def _mark_modes(ax, modes, tones):
+    """Modes as dashed lines and tones as dotted ones on ``ax``, listed beside it."""
+    for m in modes:
+        ax.axvline(m.frequency_hz, color="C3", lw=0.8, ls="--")
+    for t in tones:
+        ax.axvline(t.frequency_hz, color="0.6", lw=0.8, ls=":")
     several = len({m.channel for m in (*modes, *tones)}) > 1
     rows = [f"{m.frequency_hz:7.4g} Hz zeta "
             + (" n/a  " if m.damping_ratio is None else f"{m.damping_ratio:.4f}")
@@ -333,11 +333,7 @@ class RunAnalysis:
         ax = fig.add_subplot(rows, 1, 1)
         for est in self.estimates.values():
             est.spectrum.plot(ax=ax)
-        for m in self.modes:
-            ax.axvline(m.frequency_hz, color="C3", lw=0.8, ls="--")
-        for t in self.tones:
-            ax.axvline(t.frequency_hz, color="0.6", lw=0.8, ls=":")
-        _mode_table(ax, self.modes, self.tones)
+        _mark_modes(ax, self.modes, self.tones)
         from pathlib import PurePath
 
         source = PurePath(str(self.parameters.get("source") or "")).name or "run"
@@ -1472,10 +1468,8 @@ def sweep_resonances(
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        Vibration (accelerometer) channel. [unit]
-    angle : array_like, shape (n,)
-        Shaft angle from the encoder, same clock. [rad]
+    x, angle : array_like, shape (n,)
+        Vibration [unit] and encoder angle [rad] on one clock.
     command_velocity : array_like, shape (n,)
         Commanded velocity, same clock. [rad/s]
     fs : float
@@ -1488,13 +1482,15 @@ def sweep_resonances(
     settle_fraction : float
         Leading share of each plateau dropped while the drive settles. [1]
     predicted : DriveModes, optional
-        For the classification (:func:`classify_velocity`).
+        Predicted modes of the rig, to classify each resonance against.
     unit : str
         Unit of ``x``.
 
     Returns
     -------
     RunupResult
+        One point per plateau (plateaus at one speed merged); ``speed_resolution_rad_s``
+        is None.
     """
     c = _band_criteria(criteria)
     order_peaks = c.order_peaks is not False  # None: on for plateaus

@@ -322,9 +322,9 @@ def rig_axial_frequencies(rig, nut_position_m) -> np.ndarray:
     Parameters
     ----------
     rig : Rig
-        The rig (its ``[motor]`` and ``[screw]``).
+        The rig; only its ``[screw]`` enters (the motor does not move axially).
     nut_position_m : float or array_like
-        Nut position(s) along the screw. [m]
+        Nut position(s) from the motor-end support. [m]
     """
     s = _require_screw(rig)
     return axial_frequencies(
