@@ -219,6 +219,9 @@ def test_replace_and_normalised_fields():
     assert r.orders == (1.0, 2.0, 200.0)
     assert dataclasses.replace(r, threshold_db=12.0).orders == r.orders
     assert RB(revs_per_block=8.0).revs_per_block == 8
+    # numpy scalars are numbers too
+    assert RC(baseline_fraction=np.float32(0.5)).baseline_fraction == 0.5
+    assert RB(overlap=np.float64(0.5)).overlap == 0.5
 
 
 @pytest.mark.parametrize("kwargs, match", [
@@ -248,19 +251,21 @@ def test_peak_criteria_refuse_bad_fields(kwargs, match):
 
 
 @pytest.mark.parametrize("kwargs, match", [
-    ({"threshold_db": 0.0}, "threshold_db must be a positive number"),
-    ({"threshold_db": math.inf}, "threshold_db must be a positive number"),
+    ({"threshold_db": 0.0}, "threshold_db must be > 0"),
+    ({"threshold_db": math.inf}, "threshold_db must be > 0"),
+    ({"threshold_db": "6"}, "threshold_db must be a number"),
     ({"orders": ()}, "orders must be one or more positive numbers"),
     ({"orders": (1, -2)}, "orders must be one or more positive numbers"),
     ({"orders": ("x",)}, "orders must be one or more positive numbers"),
     ({"baseline_fraction": 0.0}, "baseline_fraction must be in"),
-    ({"baseline_percentile": -1.0}, "baseline_percentile must be in"),
-    ({"baseline_level": 0.0}, "baseline_level must be a positive number"),
-    ({"tolerance": 0.0}, "tolerance must be a positive number"),
-    ({"merge_tolerance": -0.1}, "merge_tolerance must be a non-negative number"),
-    ({"merge_gap": math.nan}, "merge_gap must be a non-negative number"),
+    ({"baseline_fraction": True}, "baseline_fraction must be in"),
+    ({"baseline_percentile": -1.0}, r"baseline_percentile must be within \[0, 100\]"),
+    ({"baseline_level": 0.0}, "baseline_level must be > 0"),
+    ({"tolerance": 0.0}, "tolerance must be > 0"),
+    ({"merge_tolerance": -0.1}, "merge_tolerance must be >= 0"),
+    ({"merge_gap": math.nan}, "merge_gap must be >= 0"),
     ({"order_peaks": "yes"}, "order_peaks must be True, False or None"),
-    ({"order_snr_db": -1.0}, "order_snr_db must be a non-negative number"),
+    ({"order_snr_db": -1.0}, "order_snr_db must be >= 0"),
 ])
 def test_resonance_criteria_refuse_bad_fields(kwargs, match):
     with pytest.raises(ParameterError, match=match):
@@ -269,14 +274,15 @@ def test_resonance_criteria_refuse_bad_fields(kwargs, match):
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"method": "fft"}, "method must be 'speed blocks' or 'order blocks'"),
-    ({"revs_per_block": 0}, "revs_per_block must be a whole number >= 1"),
-    ({"revs_per_block": 2.5}, "revs_per_block must be a whole number >= 1"),
+    ({"revs_per_block": 0}, "revs_per_block must be >= 1"),
+    ({"revs_per_block": 2.5}, "revs_per_block must be an integer"),
     ({"overlap": -0.1}, "overlap must be in"),
-    ({"min_speed": 0.0}, "min_speed must be a positive number"),
-    ({"rel_resolution": 0.0}, "rel_resolution must be a positive number"),
-    ({"min_counts": -1.0}, "min_counts must be a positive number"),
-    ({"max_block_s": math.inf}, "max_block_s must be a positive number"),
-    ({"smooth_hz": 0}, "smooth_hz must be a positive number"),
+    ({"overlap": "0.5"}, "overlap must be in"),
+    ({"min_speed": 0.0}, "min_speed must be > 0"),
+    ({"rel_resolution": 0.0}, "rel_resolution must be > 0"),
+    ({"min_counts": -1.0}, "min_counts must be > 0"),
+    ({"max_block_s": math.inf}, "max_block_s must be > 0"),
+    ({"smooth_hz": 0}, "smooth_hz must be > 0"),
 ])
 def test_runup_blocks_refuse_bad_fields(kwargs, match):
     with pytest.raises(ParameterError, match=match):

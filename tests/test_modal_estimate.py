@@ -179,7 +179,7 @@ def test_analyse_run_with_encoder():
 def test_analyse_run_refuses_a_bad_threshold(bad):
     # Even without an encoder (where the run-up step, which would check it, never runs).
     rec = runup_recording(0, with_encoder=False, duration=2.0)
-    with pytest.raises(ParameterError, match="threshold_db must be a positive number"):
+    with pytest.raises(ParameterError, match="threshold_db must be (> 0|a number)"):
         es.analyse_run(rec, threshold_db=bad)
 
 
@@ -234,20 +234,20 @@ def test_modes_vs_position_overlay():
 # --------------------------------------------------------------------------- errors
 def test_errors():
     _, acc, angle, _ = runup(0, duration=10.0)
-    with pytest.raises(ParameterError, match="threshold_db must be a positive number"):
+    with pytest.raises(ParameterError, match="threshold_db must be > 0"):
         es.ResonanceCriteria(threshold_db=0.0)
     with pytest.raises(ParameterError, match="baseline_fraction must be in"):
         es.ResonanceCriteria(baseline_fraction=2.0)
-    with pytest.raises(ParameterError, match="baseline_percentile must be in"):
+    with pytest.raises(ParameterError, match="baseline_percentile must be within"):
         es.ResonanceCriteria(baseline_percentile=120.0)
-    with pytest.raises(ParameterError, match="baseline_level must be a positive number"):
+    with pytest.raises(ParameterError, match="baseline_level must be > 0"):
         es.ResonanceCriteria(baseline_level=-1.0)
     with pytest.raises(ParameterError, match="at least 5 are needed"):
         es.runup_resonances(acc[:1200], angle[:1200], 2000.0,
                             blocks=es.RunupBlocks(revs_per_block=1, overlap=0.0, method="order blocks"))
     with pytest.raises(ParameterError, match="method must be 'speed blocks' or"):
         es.RunupBlocks(method="fft")
-    with pytest.raises(ParameterError, match="rel_resolution must be a positive number"):
+    with pytest.raises(ParameterError, match="rel_resolution must be > 0"):
         es.RunupBlocks(rel_resolution=0.0)
     with pytest.raises(ParameterError, match="overlap must be in"):
         es.RunupBlocks(overlap=1.0)
@@ -351,7 +351,7 @@ def test_sweep_resonances_on_stepped_sweep():
         es.sweep_resonances(acc, angle, np.linspace(0, 1, acc.size), 2000.0)
     with pytest.raises(ParameterError, match="same length"):
         es.sweep_resonances(acc, angle[:-1], cmd, 2000.0)
-    with pytest.raises(ParameterError, match="threshold_db must be a positive"):
+    with pytest.raises(ParameterError, match="threshold_db must be > 0"):
         es.sweep_resonances(acc, angle, cmd, 2000.0, es.ResonanceCriteria(threshold_db=-1))
 
 

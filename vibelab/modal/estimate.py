@@ -26,6 +26,7 @@ adds what makes them *modal*:
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
@@ -33,7 +34,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .. import spectral as sp
-from .._validation import check_fs, check_signal
+from .._validation import check_fs, check_int, check_positive, check_range, check_signal
 from ..errors import ChannelError, ParameterError
 
 __all__ = [
@@ -812,14 +813,9 @@ def _crossing(x0, y0, x1, y1, level):
     return x0 if y1 == y0 else x0 + (level - y0) * (x1 - x0) / (y1 - y0)
 
 
-def _positive(value, name, hint=None, allow_zero=False) -> float:
-    """A finite number ``> 0`` (``>= 0`` with ``allow_zero``) as a float, else ParameterError."""
-    if not (isinstance(value, int | float) and not isinstance(value, bool)
-            and math.isfinite(value) and (value >= 0 if allow_zero else value > 0)):
-        raise ParameterError(
-            f"{name} must be a {'non-negative' if allow_zero else 'positive'} number, "
-            f"got {value!r}", hint=hint)
-    return float(value)
+def _real(value) -> bool:
+    """A real number, not a bool (numpy scalars included)."""
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 @dataclass(frozen=True)
@@ -891,8 +887,8 @@ class ResonanceCriteria:
         def put(name, value):
             object.__setattr__(self, name, value)
 
-        put("threshold_db", _positive(self.threshold_db, "threshold_db",
-                                      "e.g. 6 dB: twice the baseline amplitude"))
+        put("threshold_db", check_positive(self.threshold_db, "threshold_db",
+                                           hint="e.g. 6 dB: twice the baseline amplitude"))
         try:
             orders = np.atleast_1d(np.asarray(self.orders, dtype=np.float64))
         except (TypeError, ValueError):
@@ -902,28 +898,26 @@ class ResonanceCriteria:
                                  f"{self.orders!r}", hint="e.g. (1, 2): the 1x and 2x orders")
         put("orders", tuple(float(o) for o in orders))
         f = self.baseline_fraction
-        if not (isinstance(f, int | float) and 0 < f <= 1):
+        if not (_real(f) and 0 < f <= 1):
             raise ParameterError(f"baseline_fraction must be in (0, 1], got {f!r}",
                                  hint="e.g. 0.5: half of the speed points")
         put("baseline_fraction", float(f))
-        q = self.baseline_percentile
-        if not (isinstance(q, int | float) and 0 <= q <= 100):
-            raise ParameterError(f"baseline_percentile must be in [0, 100], got {q!r}",
-                                 hint="e.g. 25: the skirts of a resonance stay out of it")
-        put("baseline_percentile", float(q))
+        put("baseline_percentile", check_range(
+            self.baseline_percentile, "baseline_percentile", 0.0, 100.0,
+            hint="e.g. 25: the skirts of a resonance stay out of it"))
         if self.baseline_level is not None:
-            put("baseline_level", _positive(
+            put("baseline_level", check_positive(
                 self.baseline_level, "baseline_level",
-                "give the RMS level of a quiet run in the signal's unit"))
-        put("tolerance", _positive(self.tolerance, "tolerance", "e.g. 0.1: 10 %"))
+                hint="give the RMS level of a quiet run in the signal's unit"))
+        put("tolerance", check_positive(self.tolerance, "tolerance", hint="e.g. 0.1: 10 %"))
         for name in ("merge_tolerance", "merge_gap"):
-            put(name, _positive(getattr(self, name), name, "a fraction of the speed, e.g. 0.02",
-                                allow_zero=True))
+            put(name, check_positive(getattr(self, name), name, allow_zero=True,
+                                     hint="a fraction of the speed, e.g. 0.02"))
         if self.order_peaks not in (None, True, False):
             raise ParameterError(f"order_peaks must be True, False or None, got "
                                  f"{self.order_peaks!r}", hint="None: the analysis's choice")
-        put("order_snr_db", _positive(self.order_snr_db, "order_snr_db", "e.g. 10 dB",
-                                      allow_zero=True))
+        put("order_snr_db", check_positive(self.order_snr_db, "order_snr_db", allow_zero=True,
+                                           hint="e.g. 10 dB"))
 
 
 @dataclass(frozen=True)
@@ -971,21 +965,19 @@ class RunupBlocks:
         if self.method not in ("speed blocks", "order blocks"):
             raise ParameterError(f"method must be 'speed blocks' or 'order blocks', got "
                                  f"{self.method!r}", hint="'speed blocks' reaches lower speeds")
-        r = self.revs_per_block
-        if isinstance(r, bool) or not isinstance(r, int | float) or r != int(r) or r < 1:
-            raise ParameterError(f"revs_per_block must be a whole number >= 1, got {r!r}",
-                                 hint="e.g. 4 revolutions per order block")
-        object.__setattr__(self, "revs_per_block", int(r))
+        object.__setattr__(self, "revs_per_block", check_int(
+            self.revs_per_block, "revs_per_block", minimum=1,
+            hint="e.g. 4 revolutions per order block"))
         o = self.overlap
-        if not (isinstance(o, int | float) and 0 <= o < 1):
+        if not (_real(o) and 0 <= o < 1):
             raise ParameterError(f"overlap must be in [0, 1), got {o!r}",
                                  hint="e.g. 0.75: each block starts a quarter after the last")
         object.__setattr__(self, "overlap", float(o))
         if self.min_speed is not None:
-            object.__setattr__(self, "min_speed", _positive(self.min_speed, "min_speed",
-                                                            "a shaft speed in rad/s"))
+            object.__setattr__(self, "min_speed", check_positive(
+                self.min_speed, "min_speed", hint="a shaft speed in rad/s"))
         for name in ("rel_resolution", "min_counts", "max_block_s", "smooth_hz"):
-            object.__setattr__(self, name, _positive(getattr(self, name), name))
+            object.__setattr__(self, name, check_positive(getattr(self, name), name))
 
 
 def _band_criteria(criteria) -> ResonanceCriteria:
