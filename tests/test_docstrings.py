@@ -23,15 +23,6 @@ MODULES = ["vibelab"] + [info.name for info in
                          pkgutil.walk_packages(vibelab.__path__, prefix="vibelab.")
                          if not any(part.startswith("_") for part in info.name.split("."))]
 
-#: Functions not yet documented in full; shortened as they are fixed (the test below
-#: fails when a listed function documents every parameter, so the list stays true).
-UNDOCUMENTED = frozenset({
-    "vibelab.modal.decay.decay_envelope_db",
-    "vibelab.modal.estimate.modes_from_spectrum",
-    "vibelab.modal.estimate.sweep_resonances",
-    "vibelab.modal.predict.rig_drive_inertia",
-})
-
 _HEADER = re.compile(r"^\s*Parameters\s*\n\s*-{3,}\s*\n", re.M)
 _SECTION_END = re.compile(r"^\s*([A-Z][A-Za-z ]+)\s*\n\s*-{3,}\s*$", re.M)
 
@@ -109,13 +100,12 @@ def test_the_parser_reads_numpydoc():
     assert documented("No section.") is None
 
 
-@pytest.mark.parametrize("qualname", sorted(set(FUNCTIONS) - UNDOCUMENTED))
+def test_the_public_functions_are_found():
+    # the walk sees the package's public functions (a broken walk would pass vacuously)
+    assert len(FUNCTIONS) > 150 and "vibelab.spectral.find_peaks" in FUNCTIONS
+
+
+@pytest.mark.parametrize("qualname", sorted(FUNCTIONS))
 def test_every_parameter_is_documented(qualname):
     assert not missing(FUNCTIONS[qualname]), \
         f"{qualname}: undocumented {missing(FUNCTIONS[qualname])}"
-
-
-@pytest.mark.parametrize("qualname", sorted(UNDOCUMENTED))
-def test_listed_offenders_still_offend(qualname):
-    assert qualname in FUNCTIONS and missing(FUNCTIONS[qualname]), \
-        f"{qualname} is documented now: take it off UNDOCUMENTED"

@@ -84,6 +84,15 @@ class FreeDecay:
 def decay_envelope_db(x, fs, n_blocks: int = 32) -> tuple[np.ndarray, np.ndarray]:
     """RMS level of ``x`` (mean removed) in ``n_blocks`` equal blocks.
 
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        The record, e.g. an accelerometer channel; its mean is removed. [unit]
+    fs : float
+        Sample rate, for the block times. [Hz]
+    n_blocks : int
+        Number of blocks, kept within [4, n / 8] (at least 8 samples a block). [1]
+
     Returns
     -------
     (times, level_db) : ndarray, ndarray
@@ -113,9 +122,10 @@ def is_free_decay(x, fs, *, margin_db: float = 10.0) -> bool:
     Parameters
     ----------
     x : array_like, shape (n,)
-        One channel. [unit]
+        The record to test; one that is not 1-D or has fewer than 64 samples is not a
+        decay. [unit]
     fs : float
-        Sample rate. [Hz]
+        Sample rate of ``x``. [Hz]
     margin_db : float
         Fall of the envelope that makes a decay. [dB]
     """
@@ -321,7 +331,7 @@ def free_decay_modes(x, fs, *, fmin=None, fmax=None, n_modes=None, min_snr_db=10
                                  channel=channel, unit=unit)
     fmax_eff = 0.45 * fs if fmax is None else min(float(fmax), 0.45 * fs)
     fmin_eff = 2.0 * spec.resolution if fmin is None else max(float(fmin), 2.0 * spec.resolution)
-    peaks = sp.find_peaks(spec, fmin=fmin_eff, fmax=fmax_eff)
+    peaks = sp.find_peaks(spec, sp.PeakCriteria(fmin=fmin_eff, fmax=fmax_eff))
     t_rec = seg.size / fs
     t_all = np.arange(n) / fs
     modes, refused, tones = [], [], []
