@@ -200,7 +200,7 @@ def test_function_level_cycles_are_only_those_listed():
 #: What each layer may import at all (its own modules besides): the rules above say
 #: what a layer must not import; these say everything else is forbidden too.
 ALLOWED = {
-    "mechanics": {"errors", "_validation"},
+    "mechanics": {"errors", "_validation", "units"},
 }
 
 
@@ -323,19 +323,9 @@ def test_the_surface_check_sees_a_problem():
 # design, so importing a public name from them crosses no boundary, but their own
 # underscored names stay inside them.
 
-#: Uses of another package's private names in files other branches are changing, as
-#: (importing module, the private name it reaches). The lead empties this at the
-#: merge (each has a public replacement named in its comment).
-TOLERATED_PRIVATE: frozenset = frozenset({
-    # commands/modal.py's stored-spectrum path reaches into modal.estimate, which
-    # another branch is reshaping; both want a public name there
-    ("vibelab.commands.modal", "vibelab.modal.estimate._accel_channels"),
-    ("vibelab.commands.modal", "vibelab.modal.estimate._merge_modes"),
-    # -> vibelab.mechanics.screw.check_nut_position
-    ("vibelab.modal.predict", "vibelab.mechanics._validate._nut_positions"),
-    # -> vibelab.mechanics.catalogue.RAD_S_PER_RPM
-    ("vibelab.modal.predict", "vibelab.mechanics.catalogue._RPM"),
-})
+#: Uses of another package's private names that are tolerated, as (importing module,
+#: the private name it reaches); empty, and the test below keeps it true.
+TOLERATED_PRIVATE: frozenset = frozenset()
 
 
 def _private(part: str) -> bool:

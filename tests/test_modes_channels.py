@@ -87,3 +87,32 @@ def test_machine_off_noise_floor_gives_no_mode(seed):
     assert res.modes == ()
     # what was refused says why (low, broad or not above the floor)
     assert all(isinstance(why, str) and why for _, _, why in res.refused)
+
+
+def test_merge_modes_keeps_the_strongest_of_each_cluster():
+    from vibelab.modal.estimate import Mode, merge_modes
+
+    modes = [Mode(100.0, 0.01, 1.0, channel="a"), Mode(101.5, 0.01, 3.0, channel="b"),
+             Mode(250.0, 0.02, 0.5, channel="a"), Mode(103.0, 0.01, 2.0, channel="a")]
+    kept = merge_modes(modes)
+    # 100 and 103 Hz are within 2 % of the strongest (101.5 Hz, b); 250 Hz stands alone
+    assert [(m.frequency_hz, m.channel) for m in kept] == [(101.5, "b"), (250.0, "a")]
+    # a tighter tolerance (0.5 %) keeps the three near 100 Hz apart
+    assert len(merge_modes(modes, tolerance=0.005)) == 4
+
+
+def test_vibration_channels_refuses_a_channel_that_is_not_vibration():
+    from vibelab import Recording
+    from vibelab.errors import ChannelError
+    from vibelab.modal.estimate import vibration_channels
+
+    rec = Recording(np.zeros((4, 3)), fs=1e3, channels=("accel_nut_z", "enc", "mic"),
+                    units=("m/s^2", "rad", "V"))
+    assert vibration_channels(rec) == ["accel_nut_z"]
+    assert vibration_channels(rec, "mic") == ["mic"]  # volts: a sensor's raw output
+    with pytest.raises(ChannelError, match="'enc' is in 'rad'"):
+        vibration_channels(rec, ["enc"])
+    with pytest.raises(ChannelError, match="no channel"):
+        vibration_channels(rec, "nope")
+    with pytest.raises(ChannelError, match="no accelerometer channel"):
+        vibration_channels(rec.select(["enc"]))

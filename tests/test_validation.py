@@ -130,11 +130,10 @@ def test_the_checks_mechanics_and_kinematics_share():
 
 
 def test_mechanics_writes_no_check_of_its_own():
-    # the formulas take their argument checks from _validation; the private module that
-    # held mechanics' own copies keeps only calls of the shared ones for outside callers
+    # the formulas take their argument checks from _validation, written once
     root = Path(vibelab.__file__).parent / "mechanics"
     defs = {(p.name, n.name) for p in root.glob("*.py")
             for n in ast.walk(ast.parse(p.read_text(encoding="utf-8")))
             if isinstance(n, ast.FunctionDef)
             and n.name.startswith(("_positive", "_check_modes", "_nut_positions", "check_"))}
-    assert defs <= {("_validate.py", "_positive_number")}, defs
+    assert not defs, defs

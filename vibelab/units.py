@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 __all__ = [
+    "RAD_S_PER_RPM",
     "STANDARD_GRAVITY",
     "TIME_UNITS",
     "UnitConversion",
@@ -37,7 +38,8 @@ class UnitConversion:
     known: bool  #: False when the unit string was not recognised
 
 
-_RPM = 2.0 * math.pi / 60.0
+#: One rev/min in rad/s, ``2 pi / 60``. [rad/s per rev/min]
+RAD_S_PER_RPM = 2.0 * math.pi / 60.0
 
 #: Units a time column may be given in (``time_unit=``, ``--time-unit``): seconds per unit.
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
@@ -69,7 +71,7 @@ _add("rad", 1.0, "rad", "radian", "radians")
 _add("rad", math.pi / 180.0, "deg", "degree", "degrees", "°")
 _add("rad", 2.0 * math.pi, "rev", "revs", "revolution", "revolutions", "turn", "turns")
 _add("rad/s", 1.0, "rad/s", "radians per second")
-_add("rad/s", _RPM, "rpm", "rev/min", "1/min", "min^-1", "min-1")
+_add("rad/s", RAD_S_PER_RPM, "rpm", "rev/min", "1/min", "min^-1", "min-1")
 _add("rad/s", 2.0 * math.pi, "rev/s", "rps")
 _add("rad/s", math.pi / 180.0, "deg/s")
 _add("rad/s^2", 1.0, "rad/s^2", "rad/s2")
@@ -152,7 +154,7 @@ def rpm_to_rad_s(speed_rpm):
     speed_rpm : float or array_like
         Shaft speed. [rev/min]
     """
-    return speed_rpm * _RPM
+    return speed_rpm * RAD_S_PER_RPM
 
 
 def rad_s_to_rpm(speed_rad_s):
@@ -163,7 +165,7 @@ def rad_s_to_rpm(speed_rad_s):
     speed_rad_s : float or array_like
         Shaft speed. [rad/s]
     """
-    return speed_rad_s / _RPM
+    return speed_rad_s / RAD_S_PER_RPM
 
 
 def counts_to_rad(counts, counts_per_rev):

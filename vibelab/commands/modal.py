@@ -231,15 +231,15 @@ def _modes(args) -> int:
 
 def _stored(rec, args):
     """A :class:`RunAnalysis` of channels the file stores as spectra (X in Hz), else None."""
-    from ..modal.estimate import RunAnalysis, _accel_channels, _merge_modes, modes_from_spectrum
+    from ..modal.estimate import RunAnalysis, merge_modes, modes_from_spectrum, vibration_channels
     from .signal import stored_spectrum
 
-    channels = _accel_channels(rec, args.channel)
+    channels = vibration_channels(rec, args.channel)
     specs = {c: stored_spectrum(rec, c, args.x_unit, rec[c], rec.unit(c)) for c in channels}
     if any(v is None for v in specs.values()):
         return None
     estimates = {c: modes_from_spectrum(s, channel=c) for c, s in specs.items()}
-    modes = _merge_modes([m for e in estimates.values() for m in e.modes])
+    modes = merge_modes([m for e in estimates.values() for m in e.modes])
     return RunAnalysis(tuple(modes), estimates, None,
                        "the file holds a spectrum (X in Hz): no time series, no run-up", None,
                        {"threshold_db": args.threshold_db, "accel_channels": channels,

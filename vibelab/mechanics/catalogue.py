@@ -16,11 +16,11 @@ import math
 
 from .._validation import check_fraction, check_nut_position, check_positive_array
 from ..errors import ParameterError
+from ..units import RAD_S_PER_RPM  # the catalogues give speeds in rpm
 from .beam import _check_mounting, critical_speeds
 from .materials import STEEL_DENSITY_KG_M3, STEEL_YOUNGS_MODULUS_PA
 
 __all__ = ["THK_LAMBDA2", "THK_ETA2", "THK_ALLOWABLE_STRESS_PA", "THK_PRECISION_DN",
-           "RAD_S_PER_RPM",
            "thk_span", "catalogue_permissible_speed", "permissible_speed", "dn_limit_speed",
            "catalogue_buckling_load"]
 
@@ -43,10 +43,6 @@ THK_ETA2 = {
 THK_ALLOWABLE_STRESS_PA = 147e6
 #: THK's DN constant for precision, standard-lead ball screws (N2 = 70000 / D). [mm rpm]
 THK_PRECISION_DN = 70000.0
-
-#: One revolution per minute in rad/s (the catalogues give speeds in rpm). [rad/s]
-RAD_S_PER_RPM = 2.0 * math.pi / 60.0
-_RPM = RAD_S_PER_RPM  # the name modal.predict imports until it takes the public one
 
 
 def catalogue_permissible_speed(root_diameter_m: float, span_m: float, mounting: str) -> float:

@@ -46,6 +46,8 @@ __all__ = [
     "RunAnalysis",
     "ModesVsPosition",
     "estimate_modes",
+    "vibration_channels",
+    "merge_modes",
     "runup_resonances",
     "plateaus",
     "sweep_resonances",
@@ -1542,9 +1544,29 @@ def sweep_resonances(
 VIBRATION_UNITS = ("m/s^2", "g", "V")
 
 
-def _accel_channels(rec, wanted):
-    """The channels to search: those asked for (any unit of :data:`VIBRATION_UNITS`), else
-    every ``accel_*`` channel, else every channel in m/s^2 or g."""
+def vibration_channels(rec, wanted=None) -> list[str]:
+    """The channels of ``rec`` to search for modes.
+
+    Parameters
+    ----------
+    rec : vibelab.Recording
+        The run.
+    wanted : str or sequence of str, optional
+        The channels asked for (``--channel``); each must be in a unit of
+        :data:`VIBRATION_UNITS`. None: every ``accel_*`` channel, else every channel
+        in m/s^2 or g.
+
+    Returns
+    -------
+    list of str
+        Channel names, in the order asked for or of the recording.
+
+    Raises
+    ------
+    ChannelError
+        A channel asked for is missing or not a vibration channel, or (``wanted``
+        None) the recording has no accelerometer channel.
+    """
     if wanted is not None:
         wanted = [wanted] if isinstance(wanted, str) else list(wanted)
         missing = [c for c in wanted if c not in rec.channels]
@@ -1575,8 +1597,22 @@ def _accel_channels(rec, wanted):
     return found
 
 
-def _merge_modes(modes, tolerance=0.02):
-    """One mode per frequency cluster across channels: the strongest in each."""
+def merge_modes(modes, tolerance: float = 0.02) -> list:
+    """One mode per frequency cluster across channels: the strongest in each.
+
+    Parameters
+    ----------
+    modes : iterable of Mode
+        The modes found in every channel.
+    tolerance : float, optional
+        Relative distance ``|f - f_kept| / f_kept`` within which a weaker mode is the
+        same mode as a stronger one already kept. [1]
+
+    Returns
+    -------
+    list of Mode
+        The strongest mode of each cluster, by rising frequency.
+    """
     out = []
     for m in sorted(modes, key=lambda m: -m.amplitude):
         if all(abs(m.frequency_hz - o.frequency_hz) > tolerance * o.frequency_hz for o in out):
@@ -1653,7 +1689,7 @@ def analyse_run(
             from .theory import drive_modes
 
             predicted = drive_modes(rig)
-    channels = _accel_channels(rec, accel_channels)
+    channels = vibration_channels(rec, accel_channels)
     peak_criteria = replace(MODE_CRITERIA, fmin=fmin, fmax=fmax)
     inp = None
     if input_channel is not None:
@@ -1670,7 +1706,7 @@ def analyse_run(
         estimates[ch] = est
         modes += [replace(m, kind=classify_frequency(m.frequency_hz, predicted, tolerance),
                           channel=ch) for m in est.modes]
-    modes = _merge_modes(modes)
+    modes = merge_modes(modes)
     angle_name = angle_channel or next((c for c in _ANGLE_CHANNELS if c in rec.channels), None)
     runup, note = None, None
     if angle_name is None:

@@ -83,8 +83,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._validation import check_nut_position
 from ..errors import ConfigError
-from ..mechanics._validate import _nut_positions
 from ..mechanics.beam import (
     EULER_END_FACTOR,
     MOUNTINGS,
@@ -93,7 +93,6 @@ from ..mechanics.beam import (
     lateral_frequencies,
 )
 from ..mechanics.catalogue import (
-    _RPM,
     THK_ALLOWABLE_STRESS_PA,
     THK_ETA2,
     THK_LAMBDA2,
@@ -133,6 +132,7 @@ from ..mechanics.stepper import (
     step_rate_velocity,
 )
 from ..mechanics.torsion import chain_frequencies, torsional_frequencies
+from ..units import RAD_S_PER_RPM
 
 __all__ = [
     "MOUNTINGS",
@@ -374,7 +374,7 @@ def rig_drive_chain_frequencies(rig, nut_position_m=None) -> np.ndarray:
         raise ConfigError(f"[screw] has no {missing}", path=getattr(rig, "path", None),
                           hint="give them in the rig.toml (the thesis rig's are assumed values)")
     x = 0.5 * s.length_m if nut_position_m is None else float(nut_position_m)
-    x = float(_nut_positions(x, s.length_m))
+    x = float(check_nut_position(x, s.length_m))
     jc = s.coupling_inertia_kg_m2
     ea = s.youngs_modulus_pa * math.pi * s.effective_diameter_m**2 / 4.0
     mpl = s.density_kg_m3 * math.pi * s.diameter_m**2 / 4.0
@@ -453,7 +453,7 @@ class DriveModes:
         lateral = [
             {"mode": i + 1, "frequency_hz": float(f),
              "critical_speed_rad_s": float(2 * math.pi * f),
-             "critical_speed_rpm": float(2 * math.pi * f / _RPM)}
+             "critical_speed_rpm": float(2 * math.pi * f / RAD_S_PER_RPM)}
             for i, f in enumerate(self.lateral_frequencies_hz)
         ]
         return {
@@ -567,7 +567,7 @@ def drive_modes(
         x = np.linspace(0.1, 0.9 if s.mounting == "fixed-fixed" else 1.0,
                         9 if s.mounting == "fixed-fixed" else 10) * length
     else:
-        x = np.atleast_1d(_nut_positions(nut_positions_m, length))
+        x = np.atleast_1d(check_nut_position(nut_positions_m, length))
     d1 = s.effective_diameter_m
     lateral = rig_lateral_frequencies(s, n_modes)
     crit_perm = permissible_speed(d1, length, s.mounting, safety_factor,
