@@ -13,7 +13,7 @@ adds what makes them *modal*:
   where the level rises above a running baseline by a stated threshold, and the bands
   to avoid, in rad/s;
 * :func:`classify_frequency` / :func:`classify_velocity` -- which predicted mode of
-  :func:`vibelab.modal.theory.drive_modes` a measured one is (motor resonance, screw
+  :func:`vibelab.modal.predict.drive_modes` a measured one is (motor resonance, screw
   lateral critical speed, axial, torsional, or structural);
 * peaks narrower than the analysis resolution are tones (drive excitation lines), set
   apart from the modes;
@@ -278,7 +278,7 @@ class RunAnalysis:
     estimates: Mapping  #: channel -> :class:`ModalEstimate`
     runup: RunupResult | None  #: None without an encoder channel
     note: str | None  #: why there is no run-up result, if there is none
-    predicted: object | None = None  #: :class:`vibelab.modal.theory.DriveModes` or None
+    predicted: object | None = None  #: :class:`vibelab.modal.predict.DriveModes` or None
     parameters: Mapping = field(default_factory=dict)
 
     def __post_init__(self):
@@ -694,8 +694,8 @@ def classify_frequency(frequency_hz: float, predicted, tolerance: float = 0.1) -
     ----------
     frequency_hz : float
         Measured mode frequency. [Hz]
-    predicted : vibelab.modal.theory.DriveModes or None
-        :func:`vibelab.modal.theory.drive_modes` of the rig; None gives "unclassified".
+    predicted : vibelab.modal.predict.DriveModes or None
+        :func:`vibelab.modal.predict.drive_modes` of the rig; None gives "unclassified".
     tolerance : float
         Relative distance accepted (the theory's inputs -- root diameter, fixity,
         carriage mass -- are rarely known better than 10 %). [1]
@@ -743,7 +743,7 @@ def classify_velocity(velocity_rad_s: float, frequency_hz: float | None, predict
         (1x unbalance at a bending mode); ``"motor_resonance"`` when the full-step rate
         (steps/rev x rev/s) or a sub-harmonic of it meets the rotor's natural
         frequency (the predicted velocities of
-        :func:`vibelab.modal.theory.motor_resonant_velocities`); otherwise
+        :func:`vibelab.mechanics.stepper.motor_resonant_velocities`); otherwise
         :func:`classify_frequency` of ``frequency_hz`` (``"lateral"``, ``"axial"``,
         ``"torsional"`` when the vibration frequency matches), else ``"structural"``.
 
@@ -1644,7 +1644,7 @@ def analyse_run(
         With one or more ``accel_*`` channels (m/s^2) and, for velocities, an encoder
         angle (``screw_angle`` or ``motor_angle``, rad).
     rig : vibelab.io.rig.Rig, optional
-        For classification against :func:`vibelab.modal.theory.drive_modes` (needs a
+        For classification against :func:`vibelab.modal.predict.drive_modes` (needs a
         ``[screw]``; a rig without one classifies nothing).
     threshold_db : float
         Avoid-band threshold over the baseline. [dB]
@@ -1686,7 +1686,7 @@ def analyse_run(
     predicted = None
     if rig is not None:
         if rig.screw is not None:
-            from .theory import drive_modes
+            from .predict import drive_modes
 
             predicted = drive_modes(rig)
     channels = vibration_channels(rec, accel_channels)
