@@ -7,7 +7,7 @@ the integrator's source (``vibelab.drive._kernel.run_py``) executed by CPython
 (``_kernel.run_python``) instead of its numba compilation (``_kernel.run``), timed in the
 same run on a shorter piece of the same ramp (it is ~1000x slower).
 
-Targets (issue 4): >= 500x real time and >= 10x the pure-Python loop.
+Targets: >= 500x real time and >= 10x the pure-Python loop.
 
     .venv/bin/python benchmarks/bench_drive.py
 

@@ -1,4 +1,4 @@
-"""Benchmark: reading big TDMS files with vibelab against nptdms's defaults (issue 2, "Show").
+"""Benchmark: reading big TDMS files with vibelab against nptdms's defaults.
 
 Writes a four-channel float64 TDMS file of ``--size-gb`` GB (one segment) and the same
 data in ``--segments`` segments under ``--dir`` (default /tmp), then times, each in a

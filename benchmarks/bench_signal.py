@@ -12,7 +12,7 @@ Usage::
     .venv/bin/python benchmarks/bench_signal.py --n 1e7    # smaller
 
 It prints one line per pipeline and the ratios vibelab / baseline (time, peak memory),
-and checks both give the same PSD. Targets (issue 3): time <= 1.2x, memory <= 3x input.
+and checks both give the same PSD. Targets: time <= 1.2x, memory <= 3x input.
 """
 
 from __future__ import annotations

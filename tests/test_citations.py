@@ -17,25 +17,22 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Citations of things outside the repository.
 FORBIDDEN = re.compile(r"domain[- ]facts|DESIGN\.md|issue #?[0-9]", re.IGNORECASE)
 
-#: TEMPORARY allow-list, to be emptied by the lead: these files were being edited on
-#: another branch while the rest was swept, so their citations are fixed there and not
-#: here (``_kernels.py`` does not exist yet on this branch). Remove each entry once its
-#: file is clean; then this set must stay empty.
-ALLOWED_FOR_NOW = frozenset()
 
 
 def scanned_files(root: Path = ROOT) -> list[Path]:
-    """Every ``.py`` under ``vibelab/`` and every ``docs/*.md``."""
-    return sorted(root.glob("vibelab/**/*.py")) + sorted(root.glob("docs/*.md"))
+    """Every ``.py`` under ``vibelab/``, ``tests/`` and ``benchmarks/``, the README, the
+    notebooks and ``docs/*.md`` (this file excepted: it holds the patterns and examples)."""
+    files = [p for pattern in ("vibelab/**/*.py", "tests/**/*.py", "benchmarks/**/*.py",
+                               "README.md", "notebooks/*.ipynb", "docs/*.md")
+             for p in sorted(root.glob(pattern))]
+    return [p for p in files if p.resolve() != Path(__file__).resolve()]
 
 
-def offending_lines(files, root: Path = ROOT, allowed=frozenset()) -> list[str]:
+def offending_lines(files, root: Path = ROOT) -> list[str]:
     """``file:line: text`` for each line citing something outside the repository."""
     found = []
     for path in files:
         rel = path.relative_to(root).as_posix()
-        if rel in allowed:
-            continue
         for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
             if FORBIDDEN.search(line):
                 found.append(f"{rel}:{n}: {line.strip()}")
@@ -47,6 +44,9 @@ def test_the_scan_covers_the_package_and_the_docs():
     assert "vibelab/__init__.py" in files
     assert "vibelab/mechanics/stepper.py" in files  # subpackages are included
     assert "docs/architecture.md" in files
+    assert "tests/test_spectral.py" in files and "benchmarks/bench_io.py" in files
+    assert "tests/test_citations.py" not in files
+    assert "README.md" in files and "notebooks/01_tour.ipynb" in files
 
 
 @pytest.mark.parametrize("line", [
@@ -72,7 +72,7 @@ def test_primary_citations_pass_the_scan(tmp_path):
 
 
 def test_no_citation_of_files_outside_the_repository():
-    found = offending_lines(scanned_files(), allowed=ALLOWED_FOR_NOW)
+    found = offending_lines(scanned_files())
     assert not found, (
         "cite the primary source (thesis equation/table/section, catalogue and page, paper,"
         " datasheet, standard) or a README/docs section instead of:\n" + "\n".join(found))

@@ -1,4 +1,4 @@
-"""Physics of the simulated drive (issue 4, items 1-3 and 8): stepper, chopper, ball screw.
+"""Physics of the simulated drive: stepper, chopper, ball screw.
 
 Each test states the physics it checks and the independent reference (closed form,
 published number, or a second model) next to its tolerance.

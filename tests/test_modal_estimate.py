@@ -33,7 +33,7 @@ def test_psd_modes_recovered(seed):
     assert len(est) == len(MODES)
     for f, zeta, _ in MODES:
         m = _match(est, f)
-        # issue 5: frequency within 0.5 %, damping within 15 %. A 120 s record with the
+        # required: frequency within 0.5 %, damping within 15 %. A 120 s record with the
         # default n/8 segments (0.12 Hz, ~15 averages) gives ~0.2 % and ~10 % scatter.
         assert m.frequency_hz == pytest.approx(f, rel=5e-3)
         assert m.damping_ratio == pytest.approx(zeta, rel=0.15)
@@ -92,7 +92,7 @@ def test_runup_resonant_velocities_and_bands(runup_result):
     truth = sorted(2 * math.pi * f / k for f, _, k, _ in RUNUP_RESONANCES)
     assert len(r.resonances) == len(truth)
     for v_true, res, band in zip(truth, r.resonances, r.avoid_bands_rad_s, strict=True):
-        # issue 5: within 3 %. The run-up (4.7 rad/s^2) delays the response peak past
+        # required: within 3 %. The run-up (4.7 rad/s^2) delays the response peak past
         # the resonance by ~1 %, block averaging adds < 0.5 %.
         assert res.velocity_rad_s == pytest.approx(v_true, rel=0.03)
         assert band[0] < v_true < band[1]
@@ -376,7 +376,7 @@ def test_tones_are_not_modes():
 
 
 def test_simulated_vibration_sweep_resonance_at_structure_mode():
-    # End to end on the simulator (issue 4): its bearing block is a 300 Hz mode that
+    # End to end on the simulator: its bearing block is a 300 Hz mode that
     # the full-step rate meets at omega = 2 pi f_s / steps_per_rev (9.42 rad/s). The
     # screw's whirl cannot be the check on this rig: on the thesis bench it is at
     # 232 rad/s, beyond the stepper (the whirl round trip, on a slender screw whose

@@ -1,5 +1,5 @@
 """Simulate -> identify: the critical speed of a simulated screw, found as ``vibelab modes``
-finds it (issue 5, last "Show" item), and the whirl's path to the accelerometer (issue 4).
+finds it, and the whirl's path to the accelerometer.
 
 The rig is a long slender screw (12 mm, root 10 mm, 2 m between two simple supports)
 whose first whirl speed, 31.6 rad/s, lies inside the stepper's range; 1/8 microstepping

@@ -510,7 +510,7 @@ def test_chain_adding_inertia_lowers_every_frequency(j, k, kg, which, factor):
 
 # --------------------------------------------------------------------------- the note
 def test_module_note_quotes_the_numbers_the_code_gives():
-    # the comparison with the thesis (issue 5, "Show") must quote what drive_modes
+    # the module note's comparison with the thesis must quote what drive_modes
     # computes for the thesis rig; a model change that moves a number must move the note
     doc = " ".join(th.__doc__.split())
     r = th.drive_modes(thesis_rig())
@@ -541,7 +541,7 @@ def test_module_note_quotes_the_numbers_the_code_gives():
 
 
 def test_every_public_function_is_exported_and_cites_its_source():
-    # issue 5: "the equation and its source in each docstring"; the rig_ wrappers only
+    # the equation and its source in each docstring; the rig_ wrappers only
     # call a function that does, and say which
     import inspect
 

@@ -211,7 +211,7 @@ def check_modes(peaks, modes):
     assert len(peaks) == len(modes), [(p.frequency_hz, p.damping_ratio) for p in peaks]
     for f, z, _ in modes:
         p = min(peaks, key=lambda p: abs(p.frequency_hz - f))
-        # issue 3: frequencies within 0.5 %, damping within 15 %
+        # required: frequencies within 0.5 %, damping within 15 %
         assert p.frequency_hz == pytest.approx(f, rel=0.005)
         assert p.damping_ratio is not None
         assert p.damping_ratio == pytest.approx(z, rel=0.15)
