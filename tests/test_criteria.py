@@ -261,7 +261,7 @@ def test_peak_criteria_refuse_bad_fields(kwargs, match):
     ({"baseline_fraction": True}, "baseline_fraction must be in"),
     ({"baseline_percentile": -1.0}, r"baseline_percentile must be within \[0, 100\]"),
     ({"baseline_level": 0.0}, "baseline_level must be > 0"),
-    ({"tolerance": 0.0}, "tolerance must be > 0"),
+    ({"tolerance": math.nan}, "tolerance must be >= 0"),
     ({"merge_tolerance": -0.1}, "merge_tolerance must be >= 0"),
     ({"merge_gap": math.nan}, "merge_gap must be >= 0"),
     ({"order_peaks": "yes"}, "order_peaks must be True, False or None"),
@@ -278,7 +278,7 @@ def test_resonance_criteria_refuse_bad_fields(kwargs, match):
     ({"revs_per_block": 2.5}, "revs_per_block must be an integer"),
     ({"overlap": -0.1}, "overlap must be in"),
     ({"overlap": "0.5"}, "overlap must be in"),
-    ({"min_speed": 0.0}, "min_speed must be > 0"),
+    ({"min_speed": -0.5}, "min_speed must be >= 0"),
     ({"rel_resolution": 0.0}, "rel_resolution must be > 0"),
     ({"min_counts": -1.0}, "min_counts must be > 0"),
     ({"max_block_s": math.inf}, "max_block_s must be > 0"),
@@ -308,3 +308,142 @@ def test_functions_refuse_what_is_not_their_option_object():
         es.sweep_resonances(x, x, x, fs, {"threshold_db": 6.0})
     with pytest.raises(ParameterError, match="blocks must be a RunupBlocks"):
         es.runup_resonances(x, x, fs, blocks=RC())
+
+
+# --------------------------------------------------------------------------- review fixes
+def _three_plateau_whirl(fs=1000.0, dwell=2.0, noise=0.3, seed=0):
+    """Plateaus 10, 11, ... 30 rad/s; a 1x line 5x stronger on 19, 20 and 21 rad/s. The
+    overall level rises 3.5 dB there (under the 6 dB threshold): only the order search
+    finds the resonance."""
+    rng = np.random.default_rng(seed)
+    levels = np.arange(10.0, 31.0, 1.0)
+    omega = np.repeat(levels, int(dwell * fs))
+    theta = np.cumsum(omega) / fs
+    amp = np.where(np.abs(omega - 20.0) <= 1.0, 0.5, 0.1)
+    return amp * np.cos(theta) + noise * rng.standard_normal(omega.size), theta, omega
+
+
+@pytest.mark.parametrize("flag, want", [(np.False_, False), (np.True_, True), (False, False),
+                                        (True, True), (None, None)])
+def test_order_peaks_numpy_bools_are_normalised(flag, want):
+    got = RC(order_peaks=flag).order_peaks
+    assert got is want  # a Python bool (or None), so `is` tests mean what they say
+
+
+@pytest.mark.parametrize("flag", [0, 1, 0.0, np.int64(0), "False", np.array([True])])
+def test_order_peaks_refuses_what_only_compares_equal_to_a_bool(flag):
+    with pytest.raises(ParameterError, match="order_peaks must be True, False or None"):
+        RC(order_peaks=flag)
+
+
+def test_sweep_with_numpy_false_skips_the_order_search_as_false_does():
+    run = _three_plateau_whirl()
+    on = es.sweep_resonances(*run, 1000.0, RC(orders=(1,), order_peaks=True))
+    assert [q.source for q in on.resonances] == ["order 1"]  # the search has something
+    off = es.sweep_resonances(*run, 1000.0, RC(orders=(1,), order_peaks=False))
+    assert off.resonances == () and off.parameters["order_peaks"] is False
+    np_off = es.sweep_resonances(*run, 1000.0, RC(orders=(1,), order_peaks=np.False_))
+    assert _runup_digest(np_off) == _runup_digest(off)  # the same computation: exact
+    assert np_off.parameters["order_peaks"] is False
+    np_on = es.sweep_resonances(*run, 1000.0, RC(orders=(1,), order_peaks=np.True_))
+    assert _runup_digest(np_on) == _runup_digest(on)
+
+
+def test_runup_with_numpy_bools_is_the_python_bool_run():
+    _, acc, angle, _ = runup(0, duration=10.0)
+    for flag in (np.False_, np.True_):
+        got = es.runup_resonances(acc, angle, 2000.0, RC(order_peaks=flag))
+        want = es.runup_resonances(acc, angle, 2000.0, RC(order_peaks=bool(flag)))
+        assert _runup_digest(got) == _runup_digest(want)  # same computation: exact
+        assert got.parameters["order_peaks"] is bool(flag)
+
+
+def test_inputs_the_keywords_took_mean_what_they_meant():
+    # fmax=inf was no upper bound (searchsorted past the last bin): it is None now
+    assert PC(fmax=math.inf).fmax is None
+    assert PC(fmin=5.0, fmax=np.float64(np.inf)) == PC(fmin=5.0)
+    # floor_bins=0 was the whole band (`int(floor_bins or n)`): it is None now
+    assert PC(floor_bins=0).floor_bins is None and PC(floor_bins=0.0) == PC()
+    fs, x = _lines()
+    spec = sp.amplitude_spectrum(x, fs)
+    want = sp.find_peaks(spec, PC(fmin=20.0))
+    got = sp.find_peaks(spec, PC(fmin=20.0, fmax=math.inf, floor_bins=0))
+    assert _peaks(got.peaks) == _peaks(want.peaks)  # the same computation: exact
+    # tolerance 0 classified only exact matches; it still does
+    assert RC(tolerance=0).tolerance == 0.0
+    # min_speed 0 kept every speed block, as None; order blocks need a floor
+    assert RB(min_speed=0).min_speed == 0.0
+    _, acc, angle, _ = runup(0, duration=10.0)
+    r0 = es.runup_resonances(acc, angle, 2000.0, blocks=RB(min_speed=0.0))
+    rn = es.runup_resonances(acc, angle, 2000.0)
+    assert _runup_digest(r0) == _runup_digest(rn)  # the same blocks: exact
+
+
+def test_analyse_run_takes_tolerance_zero():
+    from modal_scenarios import stepped_sweep_recording
+
+    rec = stepped_sweep_recording(0)
+    res = es.analyse_run(rec, tolerance=0)
+    assert res.parameters["tolerance"] == 0
+    assert res.runup is not None and res.runup.parameters["tolerance"] == 0.0
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"exclude": "50"}, "exclude must be ExcitationLines or a sequence"),
+    ({"exclude": b"50"}, "exclude must be ExcitationLines or a sequence"),
+    ({"exclude": 50.0}, "exclude must be ExcitationLines or a sequence"),  # old: TypeError
+    ({"min_snr_db": -1.0}, "below 0 dB the threshold lies under the noise floor"),
+    ({"min_prominence_db": -1.0}, "below 0 dB the threshold lies under the noise floor"),
+    ({"fmax": -math.inf}, "fmax must be > 0"),
+    ({"fmax": math.nan}, "fmax must be > 0"),
+    ({"floor_bins": 1}, "floor_bins must be >= 3.*or None \\(or 0\\) for one level"),
+    ({"min_bandwidth_bins": -1.0}, "min_bandwidth_bins must be >= 0.*number of resolutions"),
+    ({"leakage_margin_db": -1.0}, "leakage_margin_db must be >= 0.*sidelobe envelope"),
+    ({"exclude_tolerance_hz": -1.0}, "exclude_tolerance_hz must be >= 0.*two resolutions"),
+])
+def test_peak_criteria_refusals_say_what_to_do(kwargs, match):
+    with pytest.raises(ParameterError, match=match):
+        PC(**kwargs)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"rel_resolution": 0.0}, "rel_resolution must be > 0.*fraction of the speed"),
+    ({"min_counts": 0.0}, "min_counts must be > 0.*encoder counts per block"),
+    ({"max_block_s": -1.0}, "max_block_s must be > 0.*block length in s"),
+    ({"smooth_hz": math.nan}, "smooth_hz must be > 0.*bandwidth of the speed profile"),
+    ({"min_speed": -1.0}, "min_speed must be >= 0.*None for every block"),
+    ({"method": "order blocks", "min_speed": 0.0},
+     "min_speed must be > 0.*None for 5 % of the top speed"),
+    ({"tolerance": -0.1}, "tolerance must be >= 0"),
+])
+def test_runup_blocks_and_tolerance_refusals_say_what_to_do(kwargs, match):
+    cls = RC if "tolerance" in kwargs else RB
+    with pytest.raises(ParameterError, match=match):
+        cls(**kwargs)
+
+
+#: ``estimate_modes(y, 1000.0, fmin=5.0, resolution_hz=0.25)`` of the keyword version, on
+#: the 20 s, 30 % output-noise response of _fmin_case: (frequency, damping, amplitude)
+#: of each mode. Its 10 dB / 6 dB defaults keep two modes; the false-alarm thresholds
+#: (about 5 dB at 39 averages) would keep seven noise peaks more.
+OLD_FMIN5 = [[120.15162595919793, 0.009920696675083763, 1.2096697193634864],
+             [250.30013123689974, 0.015034319144236134, 1.0003329538521495]]
+
+
+def _fmin_case():
+    from modal_scenarios import MODES
+
+    _, y = multimode_response(0, duration=20.0, noise=0.3, modes=(*MODES, (180.0, 0.01, 0.03)))
+    return y
+
+
+def test_estimate_modes_with_a_bare_band_equals_the_old_band_keywords():
+    y = _fmin_case()
+    est = es.estimate_modes(y, 1000.0, PC(fmin=5.0), resolution_hz=0.25)
+    _same([[m.frequency_hz, m.damping_ratio, m.amplitude] for m in est.modes], OLD_FMIN5)
+    c = est.parameters["criteria"]
+    assert (c.fmin, c.min_snr_db, c.min_prominence_db) == (5.0, 10.0, 6.0)
+    # thresholds the caller gives are kept
+    mine = es.estimate_modes(y, 1000.0, PC(fmin=5.0, min_snr_db=12.0), resolution_hz=0.25)
+    assert mine.parameters["criteria"].min_snr_db == 12.0
+    assert mine.parameters["criteria"].min_prominence_db == 6.0

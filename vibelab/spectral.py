@@ -965,7 +965,9 @@ def _lorentz_fit(freq, power, f1, f2):
 
 def _larger_neighbour(mag, k):
     """``(|X_{k+-1}| / |X_k|, +-1)`` for the larger of the two neighbours of bin k (the
-    right one on a tie): the side the true frequency lies on, and how far."""
+    right one on a tie): the sign is the side the true frequency lies on; the ratio is
+    what a window's estimator turns into the distance from bin k (it is not a distance
+    itself)."""
     left, right = mag[k - 1], mag[k + 1]
     if right >= left:
         return right / mag[k], 1.0
@@ -1037,12 +1039,14 @@ class PeakCriteria:
     Attributes
     ----------
     fmin, fmax : float or None
-        Search band, inclusive; None: from the first bin / to the last. [Hz]
+        Search band, inclusive; None: from the first bin / to the last (``fmax=inf`` is
+        kept as None). [Hz]
     min_snr_db : float or None
         Minimum peak power over the local noise floor (block median). Default (None):
         :func:`snr_threshold_db` for the number of independent bins searched, the
         spectrum's averages and ``false_alarm``, so white noise gives a spurious peak in
-        about ``false_alarm`` of spectra. [dB]
+        about ``false_alarm`` of spectra. At least 0 dB: a threshold under the floor
+        would accept noise. [dB]
     min_prominence_db : float or None
         Minimum prominence of the peak in 10 log10(power). Default (None): the larger of
         6 dB and the SNR threshold, because the dips of an un-averaged noisy spectrum are
@@ -1052,16 +1056,17 @@ class PeakCriteria:
         resolutions; a narrower peak is the window's, not the structure's. [1]
     floor_bins : int or None
         Block length of the noise floor estimate (a scaled 25th percentile per block);
-        None: the whole search band (one level). Blocks must be much wider than the
-        peaks *and their skirts* -- the skirts of a mode with zeta = 0.05 stay above a
-        20 dB noise floor for 10 half-bandwidths -- so give a block length only for a
-        strongly sloping floor. [bins]
+        None (or 0, kept as None): the whole search band (one level). Blocks must be
+        much wider than the peaks *and their skirts* -- the skirts of a mode with
+        zeta = 0.05 stay above a 20 dB noise floor for 10 half-bandwidths -- so give a
+        block length only for a strongly sloping floor. [bins]
     false_alarm : float
         Wanted probability of a noise peak per spectrum, in (0, 1) (for the default SNR
         and prominence thresholds). [1]
     exclude : ExcitationLines or tuple of float or None
         Drive excitation lines (:func:`excitation_lines`) or bare frequencies to leave
-        out; a sequence is kept as a sorted tuple of float. [Hz]
+        out; a sequence is kept as a sorted tuple of float (a string or a bare number
+        is refused: give ``[50.0]``). [Hz]
     exclude_tolerance_hz : float or None
         Distance to a line that counts as on it; None: two resolutions. [Hz]
     interpolation : {"parabolic", "hann", "boxcar"} or None
@@ -1122,17 +1127,27 @@ class PeakCriteria:
                 put(name, check(value, name, **kw))
 
         optional("fmin", _check_positive, allow_zero=True, hint="the lowest frequency, in Hz")
-        optional("fmax", _check_positive, hint="the highest frequency, in Hz")
+        if self.fmax is not None and not isinstance(self.fmax, bool) and (
+                isinstance(self.fmax, numbers.Real) and self.fmax == math.inf):
+            put("fmax", None)  # no upper bound, as None
+        optional("fmax", _check_positive, hint="the highest frequency in Hz, or None (or inf) "
+                                               "for the last bin")
         if self.fmin is not None and self.fmax is not None and not self.fmin < self.fmax:
             raise ParameterError(f"fmin={self.fmin:g} Hz must be below fmax={self.fmax:g} Hz",
                                  hint="give the search band as fmin < fmax")
         for name in ("min_snr_db", "min_prominence_db"):
             optional(name, _check_positive, allow_zero=True,
-                     hint="a level in dB, or None for the false-alarm threshold")
-        put("min_bandwidth_bins", _check_positive(self.min_bandwidth_bins,
-                                                  "min_bandwidth_bins", allow_zero=True))
+                     hint="a level in dB, or None for the false-alarm threshold; below "
+                          "0 dB the threshold lies under the noise floor and accepts noise")
+        put("min_bandwidth_bins", _check_positive(
+            self.min_bandwidth_bins, "min_bandwidth_bins", allow_zero=True,
+            hint="a number of resolutions, e.g. 4; 0 reports every damping"))
+        if self.floor_bins is not None and not isinstance(self.floor_bins, bool) and (
+                isinstance(self.floor_bins, numbers.Real) and self.floor_bins == 0):
+            put("floor_bins", None)  # 0: the whole band, as None
         optional("floor_bins", _check_int, minimum=3,
-                 hint="a block of bins much wider than the peaks, or None for one level")
+                 hint="a block of bins much wider than the peaks, or None (or 0) for one "
+                      "level")
         fa = self.false_alarm
         if not (isinstance(fa, numbers.Real) and not isinstance(fa, bool) and 0 < fa < 1):
             raise ParameterError(f"false_alarm must be a probability in (0, 1), got {fa!r}",
@@ -1140,6 +1155,8 @@ class PeakCriteria:
         put("false_alarm", float(fa))
         if self.exclude is not None and not isinstance(self.exclude, ExcitationLines):
             try:
+                if isinstance(self.exclude, str | bytes):  # "50" is not [5.0, 0.0]
+                    raise TypeError
                 lines = np.sort(np.asarray(list(self.exclude), dtype=np.float64))
             except (TypeError, ValueError):
                 raise ParameterError(
@@ -1150,7 +1167,8 @@ class PeakCriteria:
                 raise ParameterError(f"exclude must hold finite frequencies in Hz, got "
                                      f"{self.exclude!r}", hint="e.g. [50.0, 100.0]")
             put("exclude", tuple(float(f) for f in lines))
-        optional("exclude_tolerance_hz", _check_positive, allow_zero=True)
+        optional("exclude_tolerance_hz", _check_positive, allow_zero=True,
+                 hint="a distance in Hz, or None for two resolutions")
         if self.interpolation not in (None, "parabolic", "hann", "boxcar"):
             raise ParameterError(
                 f"interpolation must be 'parabolic', 'hann' or 'boxcar', got "
@@ -1159,8 +1177,9 @@ class PeakCriteria:
             raise ParameterError(
                 f"damping_method must be 'fit' or 'crossing', got {self.damping_method!r}",
                 hint="'fit' uses every bin of the peak, 'crossing' the half-power points")
-        put("leakage_margin_db", _check_positive(self.leakage_margin_db, "leakage_margin_db",
-                                                 allow_zero=True))
+        put("leakage_margin_db", _check_positive(
+            self.leakage_margin_db, "leakage_margin_db", allow_zero=True,
+            hint="a level in dB over the sidelobe envelope, e.g. 6"))
         put("min_separation_hz", _check_positive(self.min_separation_hz, "min_separation_hz",
                                                  allow_zero=True,
                                                  hint="0 (every peak) or a band in Hz"))

@@ -465,8 +465,13 @@ def estimate_modes(
     criteria : vibelab.spectral.PeakCriteria, optional
         Search band, thresholds and drive excitation lines to leave out
         (:func:`vibelab.spectral.excitation_lines`) of the peak search
-        (:func:`vibelab.spectral.find_peaks`); default :data:`MODE_CRITERIA`. A free
-        decay uses its ``fmin``, ``fmax`` and ``min_snr_db`` (10 dB when None).
+        (:func:`vibelab.spectral.find_peaks`); default :data:`MODE_CRITERIA`. An unset
+        (None) ``min_snr_db`` or ``min_prominence_db`` is taken from
+        :data:`MODE_CRITERIA` (10 dB and 6 dB), not the false-alarm thresholds of
+        :func:`~vibelab.spectral.find_peaks`, so ``PeakCriteria(fmin=5.0)`` changes
+        only the band (for the false-alarm thresholds, search the spectrum with
+        :func:`~vibelab.spectral.find_peaks` or :func:`modes_from_spectrum`). A free
+        decay uses its ``fmin``, ``fmax`` and ``min_snr_db``.
     excitation : array_like, shape (n,), optional
         Excitation on the same clock (force, motor torque or command); when given,
         modes are found in the H1 FRF ``x / excitation`` instead of the PSD of ``x``.
@@ -517,6 +522,10 @@ def estimate_modes(
     """
     xv = np.asarray(x, dtype=np.float64)
     c = _peak_criteria(criteria, MODE_CRITERIA)
+    # thresholds left unset are the modes' defaults, not the false-alarm ones: the same
+    # peaks as before the criteria object, whatever else the caller set
+    c = replace(c, **{name: getattr(MODE_CRITERIA, name) for name in
+                      ("min_snr_db", "min_prominence_db") if getattr(c, name) is None})
     if not 0 < max_damping < 1:
         raise ParameterError(f"max_damping must be in (0, 1), got {max_damping!r}",
                              hint="e.g. 0.2: half-power and the single-mode fit resolve less")
@@ -529,7 +538,7 @@ def estimate_modes(
             raise ParameterError("a free decay is analysed without an excitation channel",
                                  hint="drop the input channel, or pass transient=False")
         return _free_decay_estimate(xv, fs, n_modes=n_modes, fmin=c.fmin, fmax=c.fmax,
-                                    min_snr_db=10.0 if c.min_snr_db is None else c.min_snr_db,
+                                    min_snr_db=c.min_snr_db,
                                     max_damping=max_damping, channel=channel, unit=unit)
     if excitation is not None:
         spec = sp.frf(excitation, xv, fs, nperseg=nperseg, resolution_hz=resolution_hz,
@@ -850,7 +859,7 @@ class ResonanceCriteria:
         A fixed baseline instead (e.g. the RMS of a run at standstill). [unit of x]
     tolerance : float
         Relative distance to a predicted mode accepted by the classification
-        (:func:`classify_velocity`). [1]
+        (:func:`classify_velocity`), ``>= 0`` (0: only an exact match). [1]
     merge_tolerance : float
         Points whose speeds differ by less than this fraction are one point (median
         level): the plateaus of a stepped sweep become one point each. [1]
@@ -911,13 +920,19 @@ class ResonanceCriteria:
             put("baseline_level", check_positive(
                 self.baseline_level, "baseline_level",
                 hint="give the RMS level of a quiet run in the signal's unit"))
-        put("tolerance", check_positive(self.tolerance, "tolerance", hint="e.g. 0.1: 10 %"))
+        put("tolerance", check_positive(self.tolerance, "tolerance", allow_zero=True,
+                                        hint="e.g. 0.1: 10 %"))
         for name in ("merge_tolerance", "merge_gap"):
             put(name, check_positive(getattr(self, name), name, allow_zero=True,
                                      hint="a fraction of the speed, e.g. 0.02"))
-        if self.order_peaks not in (None, True, False):
-            raise ParameterError(f"order_peaks must be True, False or None, got "
-                                 f"{self.order_peaks!r}", hint="None: the analysis's choice")
+        # bools only (a numpy bool too): 0 and 1 compare equal to False and True, but a
+        # count or a flag array is a mistake, and a kept np.False_ is not ``False``
+        if self.order_peaks is not None:
+            if not isinstance(self.order_peaks, bool | np.bool_):
+                raise ParameterError(f"order_peaks must be True, False or None, got "
+                                     f"{self.order_peaks!r}",
+                                     hint="None: the analysis's choice")
+            put("order_peaks", bool(self.order_peaks))
         put("order_snr_db", check_positive(self.order_snr_db, "order_snr_db", allow_zero=True,
                                            hint="e.g. 10 dB"))
 
@@ -940,7 +955,8 @@ class RunupBlocks:
         Block overlap, in [0, 1). [1]
     min_speed : float or None
         Ignore points slower than this. None: the lowest speed the encoder resolves
-        (``"speed blocks"``), 5 % of the top speed (``"order blocks"``). [rad/s]
+        (``"speed blocks"``, where 0 means the same), 5 % of the top speed
+        (``"order blocks"``, where it must be ``> 0``). [rad/s]
     rel_resolution : float
         Wanted speed resolution of a point as a fraction of its speed (the speed change
         over the block; ``"speed blocks"``). [1]
@@ -976,10 +992,19 @@ class RunupBlocks:
                                  hint="e.g. 0.75: each block starts a quarter after the last")
         object.__setattr__(self, "overlap", float(o))
         if self.min_speed is not None:
+            # 0 keeps every speed block (as None does); an order block needs a floor
+            order_blocks = self.method == "order blocks"
             object.__setattr__(self, "min_speed", check_positive(
-                self.min_speed, "min_speed", hint="a shaft speed in rad/s"))
-        for name in ("rel_resolution", "min_counts", "max_block_s", "smooth_hz"):
-            object.__setattr__(self, name, check_positive(getattr(self, name), name))
+                self.min_speed, "min_speed", allow_zero=not order_blocks,
+                hint="a shaft speed in rad/s, or None for 5 % of the top speed"
+                if order_blocks else "a shaft speed in rad/s, or None for every block"))
+        hints = {"rel_resolution": "a fraction of the speed, e.g. 0.005",
+                 "min_counts": "encoder counts per block, e.g. 20",
+                 "max_block_s": "a block length in s, e.g. 1.0",
+                 "smooth_hz": "the bandwidth of the speed profile in Hz, e.g. 2.0"}
+        for name, hint in hints.items():
+            object.__setattr__(self, name, check_positive(getattr(self, name), name,
+                                                          hint=hint))
 
 
 def _band_criteria(criteria) -> ResonanceCriteria:
@@ -1172,7 +1197,7 @@ def runup_resonances(
         raise ParameterError(f"blocks must be a RunupBlocks, got {type(blocks).__name__}",
                              hint="e.g. RunupBlocks(method='order blocks')")
     b = blocks
-    order_peaks = bool(c.order_peaks)  # None: off for a ramp
+    order_peaks = c.order_peaks is not None and c.order_peaks  # None: off for a ramp
     orders_arr = np.array(c.orders)
     extra, block_opts = {}, {}
     if b.method == "order blocks":
@@ -1487,7 +1512,7 @@ def sweep_resonances(
         is None.
     """
     c = _band_criteria(criteria)
-    order_peaks = c.order_peaks is not False  # None: on for plateaus
+    order_peaks = c.order_peaks is None or c.order_peaks  # None: on for plateaus
     xv = np.asarray(x, dtype=np.float64)
     th = np.asarray(angle, dtype=np.float64)
     if xv.shape != th.shape or xv.shape != np.shape(command_velocity):
@@ -1643,7 +1668,7 @@ def analyse_run(
     rec : vibelab.recording.Recording
         With one or more ``accel_*`` channels (m/s^2) and, for velocities, an encoder
         angle (``screw_angle`` or ``motor_angle``, rad).
-    rig : vibelab.io.rig.Rig, optional
+    rig : vibelab.rig.Rig, optional
         For classification against :func:`vibelab.modal.predict.drive_modes` (needs a
         ``[screw]``; a rig without one classifies nothing).
     threshold_db : float
@@ -1656,14 +1681,20 @@ def analyse_run(
         Default ``screw_angle``, else ``motor_angle``.
     n_modes, resolution_hz, fmin, fmax
         See :func:`estimate_modes`.
-    orders, revs_per_block
-        See :func:`runup_resonances`; default 1x and 2x, and for a ramp also the
-        full-step rate (the rig's ``steps_per_rev``, 200 without a rig), whose
-        resonances are the low-speed ones (a stepped sweep keeps 1x and 2x: its order
-        peaks may rest on single plateaus, too few points to tell a step-rate resonance
-        from scatter).
+    orders : sequence of float, optional
+        Orders tracked (:attr:`ResonanceCriteria.orders`); default 1x and 2x, and for a
+        ramp also the full-step rate (the rig's ``steps_per_rev``, 200 without a rig),
+        whose resonances are the low-speed ones (a stepped sweep keeps 1x and 2x: its
+        order peaks may rest on single plateaus, too few points to tell a step-rate
+        resonance from scatter). [1]
+    revs_per_block : int
+        :attr:`RunupBlocks.revs_per_block`: checked and recorded in the run-up's
+        ``parameters``, but without effect on the result, because a ramp is cut into
+        speed blocks (:class:`RunupBlocks`' default ``method``) and it counts only for
+        ``"order blocks"``; for those call :func:`runup_resonances` with
+        ``RunupBlocks(method="order blocks", revs_per_block=...)``. [1]
     tolerance : float
-        Classification tolerance. [1]
+        Classification tolerance (:attr:`ResonanceCriteria.tolerance`), ``>= 0``. [1]
 
     Returns
     -------
@@ -1671,7 +1702,7 @@ def analyse_run(
         ``runup`` is None and ``note`` says why when the run has no encoder channel
         or the shaft does not turn enough for order tracking. A run whose
         ``command_velocity`` holds five or more plateaus (a stepped ``vibration_sweep``)
-        is analysed plateau by plateau (:func:`sweep_resonances`), any other by order
+        is analysed plateau by plateau (:func:`sweep_resonances`), any other in speed
         blocks (:func:`runup_resonances`).
     """
     step_order = None
