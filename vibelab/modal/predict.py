@@ -116,10 +116,13 @@ from ..mechanics.screw import (
     axial_stiffness,
     buckling_load,
     drive_chain_frequencies,
+    kinematic_coupling,
     permissible_axial_load,
     reflected_inertia,
     screw_axial_stiffness,
     screw_inertia,
+    screw_mass,
+    screw_torsional_stiffness,
     series_stiffness,
     yield_axial_load,
 )
@@ -377,15 +380,16 @@ def rig_drive_chain_frequencies(rig, nut_position_m=None) -> np.ndarray:
     x = float(check_nut_position(x, s.length_m))
     jc = s.coupling_inertia_kg_m2
     ea = s.youngs_modulus_pa * math.pi * s.effective_diameter_m**2 / 4.0
-    mpl = s.density_kg_m3 * math.pi * s.diameter_m**2 / 4.0
+    mpl = screw_mass(s.diameter_m, 1.0, s.density_kg_m3)  # of one metre: [kg/m]
     kax, me = axial_chain(x, s.length_m, s.mounting == "fixed-fixed", ea,
                           s.nut_axial_stiffness_n_per_m, s.bearing_axial_stiffness_n_per_m, mpl)
-    gjp = s.shear_modulus_pa * math.pi * s.effective_diameter_m**4 / 32.0
-    ksc = 1.0 / (1.0 / s.coupling_torsional_stiffness_nm_per_rad + x / gjp)
+    with np.errstate(divide="ignore"):  # the nut at the coupling: no twist, rigid (inf)
+        kscrew = screw_torsional_stiffness(x, s.effective_diameter_m, s.shear_modulus_pa)
+    ksc = float(series_stiffness(s.coupling_torsional_stiffness_nm_per_rad, kscrew))
     jr = _require_motor(rig).rotor_inertia_kg_m2 + 0.5 * jc
     js = screw_inertia(s.diameter_m, s.length_m, s.density_kg_m3) + 0.5 * jc
     return drive_chain_frequencies(jr, js, s.carriage_mass_kg, rig_motor_stiffness(rig), ksc,
-                                   kax, s.lead_m / (2.0 * math.pi), me)
+                                   kax, kinematic_coupling(s.lead_m), me)
 
 
 def rig_torsional_frequencies(rig, nut_position_m) -> np.ndarray:
