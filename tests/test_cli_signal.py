@@ -18,7 +18,8 @@ import pytest
 from nptdms import ChannelObject, GroupObject, RootObject, TdmsWriter
 
 from vibelab import io
-from vibelab.cli import main
+from vibelab.cli import build_parser, main
+from vibelab.errors import ParameterError
 from vibelab.spectral import amplitude_spectrum, find_peaks
 
 G0 = 9.80665
@@ -168,6 +169,21 @@ def test_spectrum_errors_exit_2_with_one_line(lvm_run, rig, capsys):
                  "--peaks", "-1"])
     assert code == 2 and "--peaks must be" in capsys.readouterr().err
     assert main(["spectrum", str(lvm_run)]) == 2  # --channel is required
+
+
+@pytest.mark.parametrize("fmin, fmax", [("300", "100"), ("100", "100")])
+def test_spectrum_band_the_wrong_way_round_names_the_flags(lvm_run, rig, capsys, fmin, fmax):
+    code = main(["spectrum", str(lvm_run), "--channel", "accel_bearing_y", "--rig", str(rig),
+                 "--fmin", fmin, "--fmax", fmax])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert err.startswith(f"vibelab: error: --fmin {fmin} Hz must be below --fmax {fmax} Hz")
+    assert "--fmin < --fmax" in err  # the hint, in flag names too
+    # the command itself raises the ParameterError the CLI prints
+    args = build_parser().parse_args(["spectrum", str(lvm_run), "--channel", "accel_bearing_y",
+                                      "--fmin", "300", "--fmax", "100"])
+    with pytest.raises(ParameterError, match="--fmin 300 Hz must be below --fmax 100 Hz"):
+        args.func(args)
 
 
 # ----------------------------------------------------------------- velocity command

@@ -22,7 +22,7 @@ Handlers parse the arguments, read through :func:`vibelab.io.read`, call
   ``--json`` prints ``{"channel", "unit", "fs_hz", "resolution_hz", "scaling",
   "peaks": [{"frequency_hz", "amplitude", "damping_ratio"}], "kind"}``, peaks strongest
   first. ``--peaks`` is >= 1; ``--fmin``/``--fmax``/``--min-separation``/``--resolution``
-  are finite and not negative.
+  are finite and not negative, and ``--fmin`` < ``--fmax`` when both are given.
 
 Output paths (``--out``, ``--plot``) are checked before any work and never replace an
 input of the command (:mod:`vibelab.io.output`).
@@ -266,6 +266,9 @@ def _spectrum(args) -> int:
                              hint="the number of peaks to report, e.g. 5")
     _check_number("--fmin", args.fmin, hint="the lowest frequency searched, in Hz")
     _check_number("--fmax", args.fmax, strict=True, hint="the highest frequency searched, in Hz")
+    if args.fmin is not None and args.fmax is not None and not args.fmin < args.fmax:
+        raise ParameterError(f"--fmin {args.fmin:g} Hz must be below --fmax {args.fmax:g} Hz",
+                             hint="give the search band as --fmin < --fmax")
     _check_number("--min-separation", args.min_separation,
                   hint="0 (every peak) or a band in Hz")
     _check_number("--resolution", args.resolution, strict=True,
