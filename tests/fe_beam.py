@@ -1,7 +1,7 @@
-"""A small finite-element Euler-Bernoulli beam and rod, the independent check of modal.theory.
+"""A small finite-element Euler-Bernoulli beam and rod, the independent check of mechanics.
 
 Written for the tests only, from the textbook element matrices, sharing no code with
-:mod:`vibelab.modal.theory` (which uses closed forms and the roots of the frequency
+:mod:`vibelab.mechanics` (which uses closed forms and the roots of the frequency
 equations).
 
 * Beam: two-node Hermite-cubic elements, DOFs (w, theta) per node, consistent mass

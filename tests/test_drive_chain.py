@@ -3,7 +3,7 @@
 :func:`vibelab.mechanics.screw.axial_chain` (shaft, thrust bearing and nut in series,
 the screw's axial mass by Rayleigh) and
 :func:`vibelab.mechanics.screw.drive_chain_frequencies` are used by the simulator
-(``vibelab.drive``) and by the prediction (``vibelab.modal.theory``). The simulated
+(``vibelab.drive``) and by the prediction (``vibelab.modal.predict``). The simulated
 drive, rung by a single step, rings at the predicted frequencies.
 """
 

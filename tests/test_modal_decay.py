@@ -170,6 +170,26 @@ def test_free_decay_errors():
         estimate_modes(x, 1000.0, excitation=x, transient=True)
 
 
+@pytest.mark.parametrize("n", [32, 40, 63, 64, 1000])
+def test_decay_envelope_blocks_hold_at_least_8_samples(n):
+    x = np.sin(np.arange(n))
+    times, lev = decay.decay_envelope_db(x, 1000.0)
+    nb = times.size
+    assert 4 <= nb <= 32 and n / nb >= 8 and np.all(np.isfinite(lev))
+    assert nb == min(32, n // 8)
+
+
+def test_decay_envelope_refuses_what_cannot_hold_4_blocks_of_8():
+    with pytest.raises(ParameterError, match="at least 32 samples \\(4 blocks of 8\\)"):
+        decay.decay_envelope_db(np.ones(31), 1000.0)
+    with pytest.raises(ParameterError, match="at least 32 samples"):
+        decay.decay_envelope_db(np.ones((8, 8)), 1000.0)
+    with pytest.raises(ParameterError, match="n_blocks must be a whole number >= 4"):
+        decay.decay_envelope_db(np.ones(64), 1000.0, n_blocks=2)
+    # a short record is still "not a free decay", not an error
+    assert decay.is_free_decay(np.ones(31), 1000.0) is False
+
+
 # ----------------------------------------------------------------- through the commands
 @pytest.fixture(scope="module")
 def decay_files(tmp_path_factory):

@@ -80,7 +80,7 @@ def rig():
 
 
 def test_true_critical_speed_is_the_beam_theory_one(rig):
-    # the simulator's whirl mode is the Euler-Bernoulli first mode of vibelab.modal.theory;
+    # the simulator's whirl mode is the Euler-Bernoulli first mode of vibelab.mechanics.beam;
     # pinned-pinned closed form f_1 = pi / (2 L^2) sqrt(EI / m) on the root diameter
     p = DriveParams.from_rig(rig, "drive")
     d, length = 0.010, 2.0

@@ -1,4 +1,5 @@
-"""Tests of vibelab.modal.theory against closed forms, catalogue examples and a FE model."""
+"""Tests of vibelab.modal.predict (over vibelab.mechanics) against closed forms, catalogue
+examples and a FE model."""
 
 from __future__ import annotations
 
@@ -63,7 +64,7 @@ def test_lateral_frequencies_match_finite_elements(mounting, diameter, length):
     # 0.1 % (tighter than the issue's 1 %) can only fail if the closed form is wrong
     np.testing.assert_allclose(closed, fe, rtol=1e-3)
     # and the FE on its own against the published roots (Thomson App. D, 6 figures),
-    # so the reference is checked without modal.theory: measured 2e-6..4e-6 at 40 elements
+    # so the reference is checked without modal.predict: measured 2e-6..4e-6 at 40 elements
     published = (np.array(PUBLISHED_BETA_L[mounting]) ** 2 / (2 * math.pi * length**2)
                  * math.sqrt(206e9 * (math.pi * diameter**4 / 64)
                              / (7850.0 * math.pi * diameter**2 / 4)))

@@ -25,7 +25,7 @@ import numpy as np
 from scipy import signal as _sig
 
 from .. import spectral as sp
-from .._validation import check_fs, check_signal
+from .._validation import check_count, check_fs, check_signal
 from ..errors import ParameterError
 
 __all__ = ["DecayMode", "FreeDecay", "decay_envelope_db", "is_free_decay", "free_decay_modes"]
@@ -91,7 +91,8 @@ def decay_envelope_db(x, fs, n_blocks: int = 32) -> tuple[np.ndarray, np.ndarray
     fs : float
         Sample rate, for the block times. [Hz]
     n_blocks : int
-        Number of blocks, kept within [4, n / 8] (at least 8 samples a block). [1]
+        Number of blocks, at least 4; fewer are taken when a block would hold fewer
+        than 8 samples (at most ``n // 8`` blocks), so ``x`` needs 32 samples or more. [1]
 
     Returns
     -------
@@ -100,7 +101,10 @@ def decay_envelope_db(x, fs, n_blocks: int = 32) -> tuple[np.ndarray, np.ndarray
     """
     xv = np.asarray(x, dtype=np.float64)
     n = xv.size
-    nb = max(4, min(int(n_blocks), n // 8))
+    if xv.ndim != 1 or n < 32:
+        raise ParameterError(f"x must be one channel of at least 32 samples (4 blocks of 8), "
+                             f"got shape {xv.shape}", hint="give a longer record")
+    nb = min(check_count(n_blocks, "n_blocks", minimum=4, hint="e.g. 32 blocks"), n // 8)
     edges = np.linspace(0, n, nb + 1).astype(int)
     xm = xv - xv.mean()
     rms = np.array([math.sqrt(float(np.mean(xm[a:b] ** 2))) for a, b in
