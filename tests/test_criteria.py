@@ -424,8 +424,9 @@ def test_runup_blocks_and_tolerance_refusals_say_what_to_do(kwargs, match):
 
 #: ``estimate_modes(y, 1000.0, fmin=5.0, resolution_hz=0.25)`` of the keyword version, on
 #: the 20 s, 30 % output-noise response of _fmin_case: (frequency, damping, amplitude)
-#: of each mode. Its 10 dB / 6 dB defaults keep two modes; the false-alarm thresholds
-#: (about 5 dB at 39 averages) would keep seven noise peaks more.
+#: of each mode (run on the code before the option objects). Its 10 dB / 6 dB defaults
+#: keep two modes; the false-alarm thresholds (5.3 dB SNR, 6 dB prominence at 8.6
+#: averages) would keep five modes more, so the test tells the two apart.
 OLD_FMIN5 = [[120.15162595919793, 0.009920696675083763, 1.2096697193634864],
              [250.30013123689974, 0.015034319144236134, 1.0003329538521495]]
 
