@@ -298,6 +298,22 @@ def test_run_object_frame_and_plot():
         (lambda: E.single_step(None, "motor", noise=False), r"simulation option.*SimOptions"),
         (lambda: E.single_step(None, "motor", {"noise": False}), "must be a SimOptions"),
         (lambda: E.run_experiment("single_step", options="exact"), "must be a SimOptions"),
+        # run_experiment gives a keyword the experiment's own check (the same error as
+        # calling the experiment), not a TypeError
+        (lambda: E.run_experiment("single_step", None, "motor", noise=False),
+         r"noise: a simulation option, not a parameter of experiment 'single_step'"
+         r" \(pass options=SimOptions\(noise=\.\.\.\)"),
+        (lambda: E.run_experiment("single_step", None, "motor", bogus=1),
+         r"unknown parameter\(s\) \['bogus'\] for experiment 'single_step'"),
+        (lambda: E.run_experiment("single_step", None, "motor", duration_s=1.0),
+         r"takes the parameters of 'single_step' in params"),
+        # max_jump's messages name max_jump, not the experiment it runs
+        (lambda: E.max_jump(None, "motor", 0.0, chopper="ideal"),
+         r"chopper: a simulation option, not a parameter of max_jump \(pass options"),
+        (lambda: E.max_jump(None, "motor", 0.0, bogus=1),
+         r"unknown parameter\(s\) \['bogus'\] for max_jump \(valid.*'limit_rad_s'"),
+        (lambda: E.max_jump(None, "motor", 0.0, target_velocity_rad_s=9.0),
+         "max_jump searches the target velocity"),
         (lambda: E.max_jump(None, "motor", 0.0, options=1), "must be a SimOptions"),
         (lambda: E.SimOptions(noise="no"), "noise must be True or False"),
         (lambda: E.SimOptions(include_truth=1), "include_truth must be True or False"),

@@ -161,8 +161,10 @@ class SimOptions:
     Raises
     ------
     ParameterError
-        A field of the wrong type, an unknown ``chopper`` or an unknown
-        ``drive_overrides`` name (the message lists the valid ones).
+        A field of the wrong type, an unknown ``chopper``, or a ``drive_overrides``
+        name that is not a string, not a :class:`~vibelab.drive.DriveParams` field
+        (the message lists the valid ones) or is ``"system"`` (an argument of the
+        run, not an override).
 
     Notes
     -----
@@ -208,6 +210,11 @@ class SimOptions:
                     f"{type(self.drive_overrides).__name__}",
                     hint='pass e.g. drive_overrides={"supply_voltage_v": 36.0}')
             DriveParams.check_fields(self.drive_overrides)
+            if "system" in self.drive_overrides:
+                raise ParameterError(
+                    "drive_overrides cannot set 'system': it is an argument of the run",
+                    hint="pass system='motor' or 'drive' to the experiment (vibelab "
+                         "simulate: --system), not in drive_overrides")
             object.__setattr__(self, "drive_overrides",
                                MappingProxyType(dict(self.drive_overrides)))
 
@@ -219,7 +226,19 @@ class SimOptions:
         return SensorModel() if self.noise else SensorModel.exact()
 
     def replace(self, **changes) -> SimOptions:
-        """A copy with ``changes`` (fields of :class:`SimOptions`), validated again."""
+        """A copy with ``changes`` (fields of :class:`SimOptions`), validated again.
+
+        Raises
+        ------
+        ParameterError
+            A name that is not a field (the message lists the valid ones), or a value
+            the constructor refuses.
+        """
+        valid = [f.name for f in dataclasses.fields(self)]
+        unknown = sorted(set(changes) - set(valid))
+        if unknown:
+            raise ParameterError(f"unknown SimOptions field(s) {unknown}",
+                                 hint=f"valid fields are {valid}")
         return dataclasses.replace(self, **changes)
 
 
@@ -320,22 +339,27 @@ class SimulatedRun:
 
 
 # --------------------------------------------------------------------------- plumbing
-def _check_params(experiment: str, given: Mapping) -> dict:
-    """Defaults filled in; an unknown name is an error listing the valid ones."""
+def _check_params(experiment: str, given: Mapping, caller: str | None = None,
+                  extra: Sequence[str] = ()) -> dict:
+    """Defaults filled in; an unknown name is an error listing the valid ones.
+
+    ``caller`` names the function in the messages (default: the experiment);
+    ``extra`` are the caller's own keywords, listed among the valid names.
+    """
     valid = {**EXPERIMENT_PARAMS[experiment], **COMMON_PARAMS}
+    who = f"experiment {experiment!r}" if caller is None else caller
     unknown = sorted(set(given) - set(valid))
     options = [k for k in unknown if k in _OPTION_NAMES]
     if options:
         raise ParameterError(
-            f"{', '.join(options)}: a simulation option, not a parameter of experiment "
-            f"{experiment!r}",
+            f"{', '.join(options)}: a simulation option, not a parameter of {who}",
             hint=f"pass options=SimOptions({options[0]}=...) (vibelab simulate: the flags "
                  "--no-noise, --truth, --chopper)",
         )
     if unknown:
         raise ParameterError(
-            f"unknown parameter(s) {unknown} for experiment {experiment!r}",
-            hint=f"valid parameters are {sorted(valid)}",
+            f"unknown parameter(s) {unknown} for {who}",
+            hint=f"valid parameters are {sorted([*valid, *extra])}",
         )
     out = dict(valid)
     for k, v in given.items():
@@ -1009,7 +1033,7 @@ EXPERIMENTS: Mapping[str, Callable[..., SimulatedRun]] = MappingProxyType(
 
 def run_experiment(experiment: str, rig=None, system: str = "motor",
                    params: Mapping | None = None, options: SimOptions | None = None, *,
-                   seed: int | None = None) -> SimulatedRun:
+                   seed: int | None = None, **kwargs) -> SimulatedRun:
     """Run an experiment by name with a parameter mapping (what the CLI calls).
 
     Parameters
@@ -1031,6 +1055,11 @@ def run_experiment(experiment: str, rig=None, system: str = "motor",
     seed : int, optional
         Seed of the noise (None or an integer >= 0): the same seed, options and
         parameters give identical runs, byte for byte once written.
+    **kwargs
+        None is accepted: the parameters go in ``params``, the simulation options in
+        ``options``. A keyword is refused with the error the experiment itself gives
+        (a simulation option such as ``noise=False``: pass
+        ``options=SimOptions(noise=False)``).
 
     Returns
     -------
@@ -1041,7 +1070,8 @@ def run_experiment(experiment: str, rig=None, system: str = "motor",
     ------
     ParameterError
         An unknown experiment or parameter (the message lists the valid ones), a
-        simulation option given as a parameter, a value out of range, a bad ``seed``,
+        simulation option given as a parameter or keyword, an experiment parameter
+        given as a keyword instead of in ``params``, a value out of range, a bad ``seed``,
         ``options`` that is not a :class:`SimOptions`, a rig without ``[motor]`` (or
         ``[screw]`` for the drive), or a ``daq_rate_hz`` above the NI USB-6341's
         500 kS/s aggregate shared by the rig's AI (accelerometer) channels.
@@ -1051,6 +1081,13 @@ def run_experiment(experiment: str, rig=None, system: str = "motor",
             f"unknown experiment {experiment!r}",
             hint=f"experiments are {sorted(EXPERIMENTS)} and 'campaign'",
         )
+    if kwargs:
+        # the experiment's own check: a simulation option or an unknown name
+        _check_params(experiment, kwargs)
+        raise ParameterError(
+            f"run_experiment takes the parameters of {experiment!r} in params, not as "
+            f"keywords: {sorted(kwargs)}",
+            hint=f"pass params={{{', '.join(f'{k!r}: ...' for k in sorted(kwargs))}}}")
     return EXPERIMENTS[experiment](rig, system, options, seed=seed, **dict(params or {}))
 
 
@@ -1151,7 +1188,8 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
     ------
     ParameterError
         A non-positive ``tolerance_rad_s``, a :func:`max_acceleration` parameter out of
-        range, or a bad ``rig``, ``system`` or ``options``.
+        range, ``target_velocity_rad_s`` (what the search finds), a simulation option
+        as a keyword, or a bad ``rig``, ``system`` or ``options``.
 
     Notes
     -----
@@ -1169,8 +1207,15 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
     last survived and the first failed target then assumes monotony, and the result is
     the edge of the first failing region wider than two coarse steps.
     """
+    if "target_velocity_rad_s" in params:
+        raise ParameterError(
+            "max_jump searches the target velocity: target_velocity_rad_s is not its "
+            "parameter",
+            hint="give the search's ceiling as limit_rad_s, or run max_acceleration "
+                 "for one target")
     p = _check_params("max_acceleration",
-                      {**params, "initial_velocity_rad_s": initial_velocity_rad_s})
+                      {**params, "initial_velocity_rad_s": initial_velocity_rad_s},
+                      caller="max_jump", extra=("limit_rad_s", "tolerance_rad_s"))
     _need_positive(p, "approach_rate_rad_s2", "hold_target_s")
     _need_positive(p, "initial_velocity_rad_s", "hold_initial_s", allow_zero=True)
     if not tolerance_rad_s > 0:

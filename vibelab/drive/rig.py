@@ -340,7 +340,8 @@ class DriveParams(StepperGeometry):
         Raises
         ------
         ParameterError
-            Unknown system or override, or ``"drive"`` without a ``[screw]``.
+            ``rig`` is not a Rig or a path, the rig has no ``[motor]``, an unknown
+            system or override, or ``"drive"`` without a ``[screw]``.
 
         Notes
         -----
@@ -399,9 +400,14 @@ class DriveParams(StepperGeometry):
         Raises
         ------
         ParameterError
-            Some name is not a field (the message lists the valid ones).
+            Some name is not a string, or not a field (the message lists the valid ones).
         """
         valid = sorted(f.name for f in dataclasses.fields(cls))
+        names = list(names)
+        odd = [n for n in names if not isinstance(n, str)]
+        if odd:
+            raise ParameterError(f"DriveParams field names must be strings, got {odd!r}",
+                                 hint=f"name the fields as strings, e.g. {valid[0]!r}")
         unknown = sorted(set(names) - set(valid))
         if unknown:
             raise ParameterError(f"unknown DriveParams field(s) {unknown}",
