@@ -1,12 +1,14 @@
 """A Recording's samples are read-only everywhere outside the readers.
 
 Every public way to get a Recording -- the readers (TDMS, LabVIEW text, CSV; whole,
-``read_all``, in chunks; with and without a rig), :meth:`Rig.apply` and the Recording's
-own methods -- gives data that cannot be written, and whose read-only flag cannot be
+``read_all``, in chunks; with and without a rig), :meth:`Rig.apply`, the Recording's
+own methods, a simulated run's recording and :meth:`Recording.from_frame` when it
+copies -- gives data that cannot be written, and whose read-only flag cannot be
 switched back on: the arrays vibelab makes for a Recording are read-only themselves,
 not only behind a read-only view. The readers convert their own freshly read buffer
 (unit factors, then the rig's) before the Recording is made, so reading with a rig
-holds one array of the data, not two.
+holds one array of the data, not two; ``read_all`` and ``iter_chunks`` give exactly
+what ``read`` gives.
 """
 
 from __future__ import annotations
@@ -85,18 +87,54 @@ def assert_frozen(rec: Recording, *, own: bool = True) -> None:
 def test_every_reader_gives_read_only_recordings(files, kind, with_rig):
     rig = parse_rig(RIG) if with_rig else None
     path = files[kind]
-    got = [io.read(path, rig=rig)]
-    got += list(io.read_all(path, rig=rig).values())
-    got += list(io.iter_chunks(path, chunk_samples=5, rig=rig))
-    for rec in got:
+    whole = io.read(path, rig=rig)
+    groups = list(io.read_all(path, rig=rig).values())
+    chunks = list(io.iter_chunks(path, chunk_samples=5, rig=rig))
+    for rec in [whole, *groups, *chunks]:
         assert_frozen(rec)
+    # read_all and the chunks hold what read does, to the bit: the same conversion
+    n = 16 if kind == "lvm" else 64
+    assert len(groups) == 1 and len(chunks) == -(-n // 5) and whole.n_samples == n
+    for rec in (groups[0], chunks[0]):
+        assert (rec.channels, rec.units) == (whole.channels, whole.units)
+    np.testing.assert_array_equal(groups[0].data, whole.data, strict=True)
+    np.testing.assert_array_equal(np.concatenate([c.data for c in chunks]), whole.data,
+                                  strict=True)
     if with_rig:  # and the rig's conversion was applied to the reader's buffer
-        rec = got[0]
-        assert rec.channels == ("motor_angle", "accel_bearing_y")
-        # 600 counts of 2400 per rev = pi / 2 rad, to float rounding
-        assert rec["motor_angle"][0] == pytest.approx(np.pi / 2, rel=1e-15)
-        volts = 0.5 if kind == "lvm" else 0.0
-        assert rec["accel_bearing_y"][0] == pytest.approx(volts / 0.00977 * G0, rel=1e-15)
+        assert whole.channels == ("motor_angle", "accel_bearing_y")
+        assert whole.units == ("rad", "m/s^2")
+        # 601 counts of 2400 per rev, to float rounding (one product, one division)
+        assert whole["motor_angle"][1] == pytest.approx(601 * 2 * np.pi / 2400, rel=1e-15)
+        # a nonzero sample (sample 0 of the TDMS and CSV files is sin(0) = 0, which any
+        # factor maps to 0): sample 1 is 0.00977 sin(1) V, i.e. sin(1) g; the LVM's 0.5 V.
+        # 1e-15 (~4 ulp): the reader multiplies by G0 / 0.00977, the expectation divides
+        # then multiplies, so the two differ by a few roundings (the CSV's decimal text
+        # round-trips float64 exactly); a wrong factor (mV, g) is off by orders
+        volts = 0.5 if kind == "lvm" else 0.00977 * np.sin(1.0)
+        assert volts != 0.0
+        assert whole["accel_bearing_y"][1] == pytest.approx(volts / 0.00977 * G0, rel=1e-15)
+    else:
+        assert whole.channels == ("counts", "volts")
+        assert whole["counts"][1] == 601.0
+
+
+def test_simulated_runs_and_frames_give_arrays_that_stay_read_only():
+    import pandas as pd
+
+    from vibelab.drive.experiments import SimOptions, single_step
+
+    run = single_step(None, "motor", SimOptions(noise=False))
+    assert_frozen(run.recording)  # every SimulatedRun.recording: vibelab's own array
+    # a frame to_numpy has to copy (mixed dtypes): the copy is the Recording's, frozen
+    mixed = pd.DataFrame({"a": np.arange(8), "b": np.ones(8)})
+    assert_frozen(Recording.from_frame(mixed, units=["m", "m"], fs=10.0))
+    # a float64 frame is wrapped (a view of the caller's memory): read-only through the
+    # Recording, and the caller's frame stays writable
+    frame = pd.DataFrame(np.zeros((8, 2)), columns=["a", "b"])
+    rec = Recording.from_frame(frame, units=["m", "m"], fs=10.0)
+    assert_frozen(rec, own=False)
+    frame.iloc[0, 0] = 3.0
+    assert frame.iloc[0, 0] == 3.0
 
 
 def test_rig_apply_and_the_methods_give_read_only_recordings(files):

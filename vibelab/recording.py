@@ -409,6 +409,17 @@ class Recording:
         rtol : float
             Allowed timestamp deviation from a uniform clock, as a fraction of a step.
 
+        Returns
+        -------
+        Recording
+            Read-only data. When ``DataFrame.to_numpy`` can give a view of the
+            frame's own float64 memory (channels stored as one float64 block), the
+            Recording wraps that view without a copy, as the constructor wraps a
+            float64 array: the frame stays writable and what is later written into
+            it shows in the Recording (pass ``df.copy()`` for a snapshot). When it
+            has to copy (integer or mixed dtypes, several blocks), the copy is the
+            Recording's alone and read-only itself.
+
         Raises
         ------
         TimebaseError
@@ -477,8 +488,12 @@ class Recording:
             info["timing"] = report.to_dict()
             if start_time is not None:
                 info.setdefault("start_time", start_time)
+        values = frame.to_numpy(dtype=np.float64)
+        if not any(np.may_share_memory(values, frame.iloc[:, j].to_numpy())
+                   for j in range(frame.shape[1])):
+            _freeze(values)  # a copy to_numpy made: this Recording's alone
         return cls(
-            frame.to_numpy(dtype=np.float64),
+            values,
             fs=fs,
             channels=names,
             units=unit_list,

@@ -384,5 +384,9 @@ def build_recording(rig, system: str, fs: float, sample_times, truth: Mapping[st
     info = {"group": DAQ_GROUP, **dict(meta or {})}
     # the file's clock starts at the nominal time of the task's first sample
     t0 = float(np.round(t[0] * fs) / fs) if n else 0.0
-    return Recording(np.ascontiguousarray(data), fs=fs, channels=names, units=units, t0=t0,
+    # the array is made here for this Recording alone (column_stack copies every column):
+    # read-only itself, so no view of it can be made writable again
+    data = np.ascontiguousarray(data)
+    data.flags.writeable = False
+    return Recording(data, fs=fs, channels=names, units=units, t0=t0,
                      meta=info, history=(f"simulated ({system})",))
