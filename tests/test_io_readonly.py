@@ -198,3 +198,39 @@ def test_reading_with_a_rig_holds_one_copy_of_the_data(tmp_path):
     finally:
         tracemalloc.stop()
     assert peak_apply > peak_plain + 0.75 * nbytes, (peak_plain / nbytes, peak_apply / nbytes)
+
+
+def test_a_channel_mapping_cannot_be_changed_and_its_users_get_plain_meta(files):
+    rig = parse_rig(RIG)
+    m = rig.mapping(["counts", "volts", "other"], ["", "V", "m"],
+                    {"channel_sources": {"other": "g/other"}})
+    assert m.channels == ("motor_angle", "accel_bearing_y", "other")
+    assert m.factors[0] == 2 * np.pi / 2400 and m.factors[2] == 1.0
+    with pytest.raises(TypeError):
+        m.meta["rig"] = "x"
+    with pytest.raises(TypeError):
+        m.meta["channel_sources"]["motor_angle"] = "x"
+    # lists given to the constructor are stored as tuples
+    made = type(m)(channels=["a"], units=["m"], factors=[1], meta={"rig": "r"}, step="s")
+    assert made.channels == ("a",) and made.factors == (1.0,)
+    assert isinstance(made.units, tuple)
+    # a plain copy for the Recording: what the readers and apply store is a dict
+    assert m.meta_dict() == {"rig": "bench", "channel_sources": {
+        "other": "g/other", "motor_angle": "counts", "accel_bearing_y": "volts"}}
+    assert type(m.meta_dict()["channel_sources"]) is dict
+    for rec in (io.read(files["tdms"], rig=rig), rig.apply(io.read(files["tdms"]))):
+        assert type(rec.meta["channel_sources"]) is dict
+        assert rec.meta["channel_sources"]["motor_angle"].endswith("counts")
+    # and the Recording still writes (the TDMS writer stores channel_sources)
+    io.write(rig.apply(io.read(files["tdms"])), files["tdms"].parent / "mapped.tdms")
+
+
+def test_apply_without_scaling_shares_a_callers_array():
+    # what Rig.apply documents: nothing scaled, the data is shared, and a caller who
+    # wrapped a writable array can still change it under both Recordings
+    raw = np.zeros((4, 1))
+    rec = Recording(raw, fs=1.0, channels=["other"], units=["m"])
+    out = parse_rig(RIG).apply(rec)
+    assert np.shares_memory(out.data, raw) and not out.data.flags.writeable
+    raw[0, 0] = 5.0
+    assert out.data[0, 0] == rec.data[0, 0] == 5.0

@@ -282,7 +282,9 @@ class ChannelMapping:
 
     ``channels``, ``units`` and ``factors`` are per file channel, in the file's order:
     the SI value is ``value * factor``. ``meta`` is merged into the recording's
-    (``rig``, ``channel_sources``) and ``step`` is its ``history`` entry.
+    (``rig``, ``channel_sources``) and ``step`` is its ``history`` entry. Immutable
+    like the Recording it describes: the sequences are stored as tuples, ``meta`` and
+    its nested mappings as read-only mappings (:meth:`meta_dict` gives a plain copy).
     """
 
     channels: tuple[str, ...]  #: names after mapping (canonical where mapped)
@@ -290,6 +292,18 @@ class ChannelMapping:
     factors: tuple[float, ...]  #: multipliers to SI, 1.0 for unmapped channels
     meta: Mapping  #: ``{"rig": ..., "channel_sources": {...}}``
     step: str  #: the history entry
+
+    def __post_init__(self):
+        object.__setattr__(self, "channels", tuple(self.channels))
+        object.__setattr__(self, "units", tuple(self.units))
+        object.__setattr__(self, "factors", tuple(float(f) for f in self.factors))
+        object.__setattr__(self, "meta", MappingProxyType({
+            k: MappingProxyType(dict(v)) if isinstance(v, Mapping) else v
+            for k, v in dict(self.meta).items()}))
+
+    def meta_dict(self) -> dict:
+        """``meta`` as plain dicts (nested ones too), to merge into a Recording's meta."""
+        return {k: dict(v) if isinstance(v, Mapping) else v for k, v in self.meta.items()}
 
 
 @dataclass(frozen=True)
@@ -402,9 +416,12 @@ class Rig:
         Returns
         -------
         Recording
-            A new, read-only Recording; ``rec`` is left as it is. When no channel
-            is scaled its (read-only) data is shared, else the result has one new
-            array. :func:`vibelab.io.read` with a rig converts the reader's own
+            A new, read-only Recording; ``rec`` is left as it is. When a channel is
+            scaled, the result has one new array, read-only itself. When none is,
+            the result shares ``rec``'s data: read-only through either Recording,
+            but if ``rec`` wraps a caller's writable array (a Recording made from
+            one), the caller can still write into it and both Recordings show the
+            change. :func:`vibelab.io.read` with a rig converts the reader's own
             buffer before the Recording is made, so reading costs no second copy.
         """
         m = self.mapping(rec.channels, rec.units, rec.meta)
@@ -418,7 +435,7 @@ class Rig:
                 np.multiply(rec.data[:, j], factor, out=data[:, j])
             data.flags.writeable = False
         return rec.replace(m.step, data=data, channels=m.channels, units=m.units,
-                           meta=m.meta)
+                           meta=m.meta_dict())
 
     def missing_channels_error(self, wanted, available, path=None) -> ChannelError:
         """The error for canonical channels that the file does not hold."""

@@ -227,7 +227,7 @@ def new_recording(data: np.ndarray, names, conversions, *, fs: float, t0: float,
             if factor != 1.0:
                 data[:, j] *= factor
         channels, units = m.channels, m.units
-        meta = {**meta, **m.meta}
+        meta = {**meta, **m.meta_dict()}
         history = tuple(history) + (m.step,)
     data.flags.writeable = False
     return Recording(data, fs=fs, channels=channels, units=units, t0=t0, meta=meta,
