@@ -7,7 +7,7 @@ copies -- gives data that cannot be written, and whose read-only flag cannot be
 switched back on: the arrays vibelab makes for a Recording are read-only themselves,
 not only behind a read-only view. The readers convert their own freshly read buffer
 (unit factors, then the rig's) before the Recording is made, so reading with a rig
-holds one array of the data, not two; ``read_all`` and ``iter_chunks`` give exactly
+adds no copy of the data; ``read_all`` and ``iter_chunks`` give exactly
 what ``read`` gives.
 """
 

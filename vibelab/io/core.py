@@ -287,8 +287,12 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
     -------
     Recording
         SI values, read-only; ``meta`` as in :mod:`vibelab.recording`. With a rig
-        the reader's own buffer is converted before the Recording is made (one
-        copy of the data in memory, not two).
+        the reader's own buffer is converted in place before the Recording is made,
+        so the rig adds no copy. Peak memory: TDMS values are read straight into
+        the Recording's array (one copy of the data); a text file is first parsed
+        whole (every column, time included), so the parsed values and the
+        Recording's array of the chosen channels are held together, about two
+        copies, until ``read`` returns and the parsed ones are freed.
 
     Raises
     ------
@@ -309,7 +313,8 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
     time_unit = _check_time_unit(time_unit)
     rig = _rig(rig)
     choose = _chooser(path, rig, group, channels)
-    # The rig converts the reader's own buffer before the Recording is made: no copy.
+    # The rig converts the reader's own buffer before the Recording is made: no copy
+    # of its own (text files still hold the parsed values besides that buffer).
     if _format_for(path, time_unit) == "tdms":
         return _tdms.read_tdms(path, fs=fs, chooser=choose, rig=rig)
     clocks, arrays, info = _text.text_clocks(path, time_unit, fs_given=fs is not None)
