@@ -597,3 +597,12 @@ def test_time_column_errors_name_the_file_and_column(tmp_path):
                                             r"be a clock: .*never increases"):
         io.read(p)
     assert io.read(p, fs=2.0).fs == 2.0  # a column that cannot be a clock: fs= gives it
+
+
+def test_the_former_module_name_binds_the_text_readers():
+    import vibelab.io.csv as former
+    import vibelab.io.text as text
+
+    assert former.read_text is text.read_text and former.write_csv is text.write_csv
+    assert former.__all__ == text.__all__
+    assert all(getattr(former, n) is getattr(text, n) for n in text.__all__)
