@@ -336,6 +336,13 @@ def test_experiment_errors_name_the_parameter(call, match):
         call()
 
 
+def test_max_jump_lists_its_own_parameters():
+    with pytest.raises(ParameterError, match="for max_jump") as err:
+        E.max_jump(None, "motor", 0.0, bogus=1)
+    assert "'limit_rad_s'" in err.value.hint and "'tolerance_rad_s'" in err.value.hint
+    assert "target_velocity_rad_s" not in err.value.hint  # what the search finds
+
+
 @pytest.mark.parametrize("seed", [-1, 1.5, "3", True])
 def test_seed_must_be_none_or_a_non_negative_integer(seed):
     with pytest.raises(ParameterError, match=r"seed must be None or an integer >= 0"):

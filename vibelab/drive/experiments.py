@@ -340,11 +340,12 @@ class SimulatedRun:
 
 # --------------------------------------------------------------------------- plumbing
 def _check_params(experiment: str, given: Mapping, caller: str | None = None,
-                  extra: Sequence[str] = ()) -> dict:
+                  extra: Sequence[str] = (), omit: Sequence[str] = ()) -> dict:
     """Defaults filled in; an unknown name is an error listing the valid ones.
 
     ``caller`` names the function in the messages (default: the experiment);
-    ``extra`` are the caller's own keywords, listed among the valid names.
+    ``extra`` are the caller's own keywords, listed among the valid names, ``omit``
+    the experiment's parameters it sets itself, left out of that list.
     """
     valid = {**EXPERIMENT_PARAMS[experiment], **COMMON_PARAMS}
     who = f"experiment {experiment!r}" if caller is None else caller
@@ -359,7 +360,7 @@ def _check_params(experiment: str, given: Mapping, caller: str | None = None,
     if unknown:
         raise ParameterError(
             f"unknown parameter(s) {unknown} for {who}",
-            hint=f"valid parameters are {sorted([*valid, *extra])}",
+            hint=f"valid parameters are {sorted({*valid, *extra} - set(omit))}",
         )
     out = dict(valid)
     for k, v in given.items():
@@ -1215,7 +1216,8 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
                  "for one target")
     p = _check_params("max_acceleration",
                       {**params, "initial_velocity_rad_s": initial_velocity_rad_s},
-                      caller="max_jump", extra=("limit_rad_s", "tolerance_rad_s"))
+                      caller="max_jump", extra=("limit_rad_s", "tolerance_rad_s"),
+                      omit=("target_velocity_rad_s",))
     _need_positive(p, "approach_rate_rad_s2", "hold_target_s")
     _need_positive(p, "initial_velocity_rad_s", "hold_initial_s", allow_zero=True)
     if not tolerance_rad_s > 0:
