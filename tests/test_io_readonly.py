@@ -234,3 +234,25 @@ def test_apply_without_scaling_shares_a_callers_array():
     assert np.shares_memory(out.data, raw) and not out.data.flags.writeable
     raw[0, 0] = 5.0
     assert out.data[0, 0] == rec.data[0, 0] == 5.0
+
+
+def test_reading_text_with_a_rig_adds_no_copy_either(tmp_path):
+    # A text file's peak is its parsing (the lines as strings: many times the data,
+    # what read's docstring states); the rig converts the parsed buffer in place, so
+    # it adds nothing to that. 2^16 samples of two channels (1 MiB of float64) keep
+    # the file small; 0.25x the data leaves room for metadata, as for TDMS. A warm-up
+    # read first: the first read of a process allocates caches the others do not.
+    n = 1 << 16
+    rec = Recording(np.column_stack([np.full(n, 600.0), np.linspace(0.0, 1.0, n)]),
+                    fs=1e4, channels=["counts", "volts"], units=["", "V"])
+    path = io.write(rec, tmp_path / "big.csv")
+    rig = parse_rig(RIG)
+    io.read(path, rig=rig)
+    plain, peak_plain = _peak_of_read(path, None)
+    nbytes = plain.data.nbytes
+    del plain
+    out, peak_rig = _peak_of_read(path, rig)
+    assert out["motor_angle"][0] == pytest.approx(np.pi / 2, rel=1e-15)
+    assert peak_rig < peak_plain + 0.25 * nbytes, (peak_plain / nbytes, peak_rig / nbytes)
+    # and the docstring's "many times the data": the parse dominates (measured ~17x)
+    assert peak_plain > 4 * nbytes, peak_plain / nbytes

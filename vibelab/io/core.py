@@ -289,10 +289,11 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
         SI values, read-only; ``meta`` as in :mod:`vibelab.recording`. With a rig
         the reader's own buffer is converted in place before the Recording is made,
         so the rig adds no copy. Peak memory: TDMS values are read straight into
-        the Recording's array (one copy of the data); a text file is first parsed
-        whole (every column, time included), so the parsed values and the
-        Recording's array of the chosen channels are held together, about two
-        copies, until ``read`` returns and the parsed ones are freed.
+        the Recording's array (one copy of the data). A text file is parsed whole:
+        while ``read`` runs it holds the file's lines as strings, the parsed values
+        of every column (time included) and the Recording's array of the chosen
+        ones -- many times the data (about 17x for a two-column CSV, most of it the
+        lines); after it returns, only the Recording's array is left.
 
     Raises
     ------
