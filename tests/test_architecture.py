@@ -16,6 +16,7 @@ from __future__ import annotations
 import ast
 import importlib
 import pkgutil
+import re
 from pathlib import Path
 
 import pytest
@@ -41,16 +42,6 @@ RULES = (
                      "spectral", "kinematics", "mechanics", "recording", "units"),
      "the shared argument checks are a foundation: they import only the errors"),
 )
-
-#: Edges that break a rule today (none: the restructuring removed the last, modal's
-#: figure saving; a new forbidden edge fails test_no_forbidden_import_edge).
-KNOWN_VIOLATIONS: frozenset = frozenset()
-#: Module-level import cycles that exist today (each as its sorted module names).
-KNOWN_CYCLES: frozenset = frozenset()
-#: Groups of modules that form cycles through function-level imports today (none: a
-#: new lazy cycle fails the test below).
-KNOWN_LAZY_CYCLES: tuple = ()
-
 
 def _modules() -> dict[str, Path]:
     found = {"vibelab": Path(vibelab.__file__)}
@@ -163,52 +154,114 @@ def test_every_module_is_found_and_parsed():
 
 
 def test_no_forbidden_import_edge():
-    new = sorted(_violations() - KNOWN_VIOLATIONS)
-    assert not new, "forbidden imports (importer -> imported): " + ", ".join(
-        f"{s} -> {d}" for s, d in new)
-
-
-def test_no_known_violation_is_left():
-    # the list of tolerated edges is empty: a new forbidden edge cannot hide in it
-    assert not KNOWN_VIOLATIONS
-    assert not _violations()
-
-
-def test_known_violations_are_exactly_those_listed():
-    # a listed edge that is gone must leave the list (which then ends the xfail above)
-    assert KNOWN_VIOLATIONS <= _violations()
+    bad = sorted(_violations())
+    assert not bad, "forbidden imports (importer -> imported): " + ", ".join(
+        f"{s} -> {d}" for s, d in bad)
 
 
 def test_no_import_cycle():
-    new = sorted(_cycles() - KNOWN_CYCLES)
-    assert not new, f"module-level import cycles: {new}"
+    assert not _cycles(), f"module-level import cycles: {sorted(_cycles())}"
 
 
 def test_no_cycle_even_through_function_level_imports():
     # signal, spectral, kinematics and drive.firmware import each other inside functions
     # no more: the package is a DAG even counting the lazy imports
-    assert not KNOWN_LAZY_CYCLES
-    assert not _cycles(module_level_only=False)
-
-
-def test_function_level_cycles_are_only_those_listed():
     found = _cycles(module_level_only=False)
-    new = [c for c in found if not any(set(c) <= group for group in KNOWN_LAZY_CYCLES)]
-    assert not new, f"new cycles through function-level imports: {new}"
+    assert not found, f"cycles through function-level imports: {sorted(found)}"
 
 
-#: What each layer may import at all (its own modules besides): the rules above say
-#: what a layer must not import; these say everything else is forbidden too.
-ALLOWED = {
-    "mechanics": {"errors", "_validation", "units"},
-}
+# --------------------------------------------------------------------------- allow-list
+# RULES above say what a layer must not import; the table "Who may import what" of
+# docs/architecture.md says what each layer may import, and every other edge is
+# forbidden. The test reads the table from the page, so the page and the test are one
+# source: a layer with no row, or an edge the row does not allow, fails.
+
+DOC = Path(__file__).resolve().parent.parent / "docs" / "architecture.md"
+#: the package ``vibelab/__init__.py`` itself, whose layer name is empty
+PACKAGE = "vibelab"
+
+
+def _names(cell: str) -> set[str]:
+    return set(re.findall(r"`([^`]+)`", cell))
+
+
+def _allowed_from_doc(text: str) -> tuple[dict[str, set[str]], dict[str, set[str]]]:
+    """(layer -> layers it may import, layer -> layers it may import inside functions
+    only) from the table after the heading "Who may import what"."""
+    section = text.split("## Who may import what", 1)[1].split("\n#", 1)[0]
+    rows = [ln for ln in section.splitlines() if ln.startswith("|")][2:]  # header, rule
+    everything = {_layer(m) or PACKAGE for m in MODULES}
+    allowed: dict[str, set[str]] = {}
+    lazy: dict[str, set[str]] = {}
+    for row in rows:
+        cells = [c.strip() for c in row.strip().strip("|").split("|")]
+        layers, may, in_functions = _names(cells[0]), cells[1], cells[2]
+        for layer in layers:
+            assert layer not in allowed, f"{layer} has two rows in {DOC.name}"
+            allowed[layer] = everything if may == "everything" else _names(may)
+            lazy[layer] = _names(in_functions)
+    return allowed, lazy
+
+
+ALLOWED, ALLOWED_IN_FUNCTIONS = _allowed_from_doc(DOC.read_text(encoding="utf-8"))
+
+
+def _outside_allowed(edges=None) -> list[tuple[str, str]]:
+    bad = set()
+    for src, dst, top, _ in (EDGES if edges is None else edges):
+        a, b = _layer(src) or PACKAGE, _layer(dst) or PACKAGE
+        if a == b or b in ALLOWED.get(a, set()):
+            continue
+        if not top and b in ALLOWED_IN_FUNCTIONS.get(a, set()):
+            continue
+        bad.add((src, dst))
+    return sorted(bad)
+
+
+def test_every_layer_has_a_row_in_the_table():
+    layers = {_layer(m) or PACKAGE for m in MODULES}
+    assert sorted(layers - set(ALLOWED)) == [], f"layers with no row in {DOC.name}"
+    assert sorted(set(ALLOWED) - layers) == [], f"rows of {DOC.name} naming no layer"
+    named = set().union(*ALLOWED.values(), *ALLOWED_IN_FUNCTIONS.values())
+    assert named <= layers, f"{DOC.name} allows imports of {sorted(named - layers)}"
 
 
 def test_layers_import_only_what_they_may():
-    bad = sorted((s, d) for s, d, _, _ in EDGES
-                 if _layer(s) in ALLOWED and _layer(d) != _layer(s)
-                 and _layer(d) not in ALLOWED[_layer(s)])
-    assert not bad, f"imports outside the allowed layers: {bad}"
+    bad = _outside_allowed()
+    assert not bad, f"imports outside the allowed layers ({DOC.name}): {bad}"
+
+
+def test_the_table_allows_no_forbidden_edge():
+    # the allow-list and the rules of the issue say the same: no allowed edge is forbidden
+    clash = [(layer, b) for layer, forbidden, _ in RULES
+             for b in ALLOWED[layer] | ALLOWED_IN_FUNCTIONS[layer] if b in forbidden]
+    assert not clash, clash
+
+
+def test_signal_is_the_leaf_of_the_analysis():
+    # signal imports no other analysis module, nor anything above it, even in a function
+    above = {"spectral", "kinematics", "modal", "identify", "pipeline", "report", "rig",
+             "recording", "mechanics", "drive", "io", "commands", "cli"}
+    assert not (ALLOWED["signal"] | ALLOWED_IN_FUNCTIONS["signal"]) & above
+    assert not (ALLOWED["modal"] | ALLOWED_IN_FUNCTIONS["modal"]) & {
+        "identify", "pipeline", "report", "drive", "io"}
+
+
+def test_the_allow_list_sees_an_edge_it_does_not_name():
+    fake = [("vibelab.signal", "vibelab.modal.predict", False, 3),
+            ("vibelab.modal.predict", "vibelab.identify.run", True, 1),
+            ("vibelab.recording", "vibelab.signal", False, 9),  # in a function: allowed
+            ("vibelab.recording", "vibelab.kinematics", True, 9),  # at module level: not
+            ("vibelab.commands.x", "vibelab.pipeline", True, 1),
+            ("vibelab.spectral", "vibelab.signal", True, 1)]
+    assert _outside_allowed(fake) == [("vibelab.modal.predict", "vibelab.identify.run"),
+                                      ("vibelab.recording", "vibelab.kinematics"),
+                                      ("vibelab.signal", "vibelab.modal.predict")]
+    allowed, lazy = _allowed_from_doc(
+        "## Who may import what\n\n| layer | may | in functions | why |\n|---|---|---|---|\n"
+        "| `a`, `b` | `errors`, `units` | `c` | because |\n| `cli` | everything | - | top |\n")
+    assert allowed["a"] == allowed["b"] == {"errors", "units"} and lazy["a"] == {"c"}
+    assert "mechanics" in allowed["cli"] and lazy["cli"] == set()
 
 
 def test_drive_imports_no_modal():
@@ -243,13 +296,6 @@ def test_relative_imports_resolve(module, is_pkg, level, target, expected):
 # A package or a public module states its public surface in ``__all__``; a package's
 # ``__init__`` binds no other public name (its submodules, bound by importing them,
 # excepted). Private modules (a component starting with "_") and ``__main__`` state none.
-
-#: Modules of the packages other branches are changing, with what their surface lacks
-#: today, as (module, problem): "no __all__", "__all__ lists <name> it lacks" or
-#: "binds <name> outside __all__". The lead empties this at the merge; a fixed entry
-#: fails test_tolerated_surface_problems_still_exist, so the set stays true.
-TOLERATED_SURFACE: frozenset = frozenset()
-
 
 def _is_private(name: str) -> bool:
     return any(p.startswith("_") for p in name.split(".")[1:])
@@ -288,13 +334,8 @@ SURFACE_PROBLEMS = _all_surface_problems()
 
 
 def test_every_public_module_states_its_surface():
-    new = sorted(SURFACE_PROBLEMS - TOLERATED_SURFACE)
-    assert not new, "public surface: " + "; ".join(f"{m}: {p}" for m, p in new)
-
-
-def test_tolerated_surface_problems_still_exist():
-    gone = sorted(TOLERATED_SURFACE - SURFACE_PROBLEMS)
-    assert not gone, f"fixed, take off TOLERATED_SURFACE: {gone}"
+    bad = sorted(SURFACE_PROBLEMS)
+    assert not bad, "public surface: " + "; ".join(f"{m}: {p}" for m, p in bad)
 
 
 def test_the_surface_check_sees_a_problem():
@@ -323,11 +364,6 @@ def test_the_surface_check_sees_a_problem():
 # design, so importing a public name from them crosses no boundary, but their own
 # underscored names stay inside them.
 
-#: Uses of another package's private names that are tolerated, as (importing module,
-#: the private name it reaches); empty, and the test below keeps it true.
-TOLERATED_PRIVATE: frozenset = frozenset()
-
-
 def _private(part: str) -> bool:
     return part.startswith("_") and not (part.startswith("__") and part.endswith("__"))
 
@@ -344,28 +380,54 @@ def _crosses(src: str, dotted: str) -> bool:
     return any(_private(p) for p in parts[first:])
 
 
+_REFLECTION = ("getattr", "hasattr", "setattr", "delattr")
+
+
+def _star_names(module: str) -> list[str]:
+    """The names ``from module import *`` binds: its ``__all__``, else its public names."""
+    mod = importlib.import_module(module)
+    return list(getattr(mod, "__all__", [n for n in vars(mod) if not n.startswith("_")]))
+
+
 def _private_uses(name: str, source: str, is_pkg: bool) -> set[tuple[str, str]]:
-    """(module, dotted private name of another unit) for each import of one and each
-    attribute read through a module bound by an import."""
+    """(module, dotted private name of another unit) for each use of one.
+
+    Seen: an import of one (``import``, ``from ... import``, a star import whose
+    ``__all__`` lists one); an attribute read ``X._y`` or ``X.a._y`` through a name ``X``
+    an import bound to a vibelab module, class, function or constant; a constant-string
+    ``getattr``/``hasattr``/``setattr``/``delattr`` of ``"_y"`` on such a name; and
+    ``importlib.import_module("vibelab....")`` (or ``__import__``) of a private module.
+    Dunder names are never private, and ``self._x`` (a name no import binds) is the
+    object's own. Not seen: a private attribute of an instance (``rec._x`` where
+    ``rec = Recording(...)``), which needs types, not syntax.
+    """
     tree = ast.parse(source)
-    bound: dict[str, str] = {}  # local name -> vibelab module it is bound to
+    bound: dict[str, str] = {}  # local name -> the vibelab module or object it is bound to
     out = set()
+
+    def use(dotted: str) -> None:
+        if _crosses(name, dotted):
+            out.add((name, dotted))
+
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             for a in node.names:
                 if a.name == "vibelab" or a.name.startswith("vibelab."):
-                    out |= {(name, a.name)} if _crosses(name, a.name) else set()
+                    use(a.name)
                     bound[a.asname or "vibelab"] = a.name if a.asname else "vibelab"
         elif isinstance(node, ast.ImportFrom):
             base = _resolve(name, is_pkg, node.level, node.module)
             if not (base == "vibelab" or base.startswith("vibelab.")):
                 continue
             for a in node.names:
+                if a.name == "*":
+                    for n in _star_names(base):
+                        use(f"{base}.{n}")
+                        bound[n] = f"{base}.{n}"
+                    continue
                 full = f"{base}.{a.name}"
-                if _crosses(name, full):
-                    out.add((name, full))
-                if full in MODULES:
-                    bound[a.asname or a.name] = full
+                use(full)
+                bound[a.asname or a.name] = full
     for node in ast.walk(tree):
         if isinstance(node, ast.Attribute):
             chain, value = [], node
@@ -373,9 +435,26 @@ def _private_uses(name: str, source: str, is_pkg: bool) -> set[tuple[str, str]]:
                 chain.append(value.attr)
                 value = value.value
             if isinstance(value, ast.Name) and value.id in bound:
-                full = ".".join([bound[value.id], *reversed(chain)])
-                if _crosses(name, full):
-                    out.add((name, full))
+                use(".".join([bound[value.id], *reversed(chain)]))
+        elif isinstance(node, ast.Call) and node.args:
+            func = node.func
+            fname = func.id if isinstance(func, ast.Name) else (
+                func.attr if isinstance(func, ast.Attribute) else "")
+            first = node.args[0]
+            if fname in _REFLECTION and len(node.args) > 1 and \
+                    isinstance(node.args[1], ast.Constant) and \
+                    isinstance(node.args[1].value, str):
+                target, attr = first, node.args[1].value
+                chain = []
+                while isinstance(target, ast.Attribute):
+                    chain.append(target.attr)
+                    target = target.value
+                if isinstance(target, ast.Name) and target.id in bound:
+                    use(".".join([bound[target.id], *reversed(chain), attr]))
+            elif fname in ("import_module", "__import__") and \
+                    isinstance(first, ast.Constant) and isinstance(first.value, str) and \
+                    (first.value == "vibelab" or first.value.startswith("vibelab.")):
+                use(first.value)
     return out
 
 
@@ -385,14 +464,9 @@ PRIVATE_USES = set().union(*(
 
 
 def test_no_private_name_crosses_a_package():
-    new = sorted(PRIVATE_USES - TOLERATED_PRIVATE)
-    assert not new, "private names used outside their package: " + ", ".join(
-        f"{s} uses {d}" for s, d in new)
-
-
-def test_tolerated_private_uses_still_exist():
-    gone = sorted(TOLERATED_PRIVATE - PRIVATE_USES)
-    assert not gone, f"fixed, take off TOLERATED_PRIVATE: {gone}"
+    bad = sorted(PRIVATE_USES)
+    assert not bad, "private names used outside their package: " + ", ".join(
+        f"{s} uses {d}" for s, d in bad)
 
 
 @pytest.mark.parametrize("module,source,expected", [
@@ -414,6 +488,36 @@ def test_tolerated_private_uses_still_exist():
     # an underscored name of a shared private module is still private to it
     ("vibelab.signal", "from ._validation import _finite\n",
      {("vibelab.signal", "vibelab._validation._finite")}),
+    # reflection with a constant name, on a module bound by an import
+    ("vibelab.drive.rig", "from ..io import core\ngetattr(core, '_find_clock')()\n",
+     {("vibelab.drive.rig", "vibelab.io.core._find_clock")}),
+    ("vibelab.drive.rig", "import vibelab.io.core as c\nhasattr(c.x, '_y')\n",
+     {("vibelab.drive.rig", "vibelab.io.core.x._y")}),
+    # a private module of another package reached by importlib, either spelling
+    ("vibelab.commands.x", "import importlib\nimportlib.import_module('vibelab.io._clock')\n",
+     {("vibelab.commands.x", "vibelab.io._clock")}),
+    ("vibelab.commands.x", "from importlib import import_module\n"
+     "import_module('vibelab.drive._kernel')\n",
+     {("vibelab.commands.x", "vibelab.drive._kernel")}),
+    # a private attribute of a class (or any object) imported from another package
+    ("vibelab.io.core", "from ..recording import Recording\nRecording._from_buffer()\n",
+     {("vibelab.io.core", "vibelab.recording.Recording._from_buffer")}),
+    ("vibelab.modal.predict", "from ..drive.rig import DriveParams as P\nP._vector\n",
+     {("vibelab.modal.predict", "vibelab.drive.rig.DriveParams._vector")}),
+    ("vibelab.io.core", "from ..recording import Recording\n"
+     "getattr(Recording, '_from_buffer')\n",
+     {("vibelab.io.core", "vibelab.recording.Recording._from_buffer")}),
+    # a star import binds the module's __all__, whose names are then followed
+    ("vibelab.commands.x", "from ..recording import *\nRecording._from_buffer\n",
+     {("vibelab.commands.x", "vibelab.recording.Recording._from_buffer")}),
+    # not private: a dunder of an imported class, self's own attribute, a non-constant
+    # getattr, an import_module of a public module, and a class of one's own package
+    ("vibelab.io.core", "from ..recording import Recording\nRecording.__init__\n"
+     "class A:\n    def f(self):\n        self._x = getattr(Recording, name)\n"
+     "import importlib\nimportlib.import_module('vibelab.io.tdms')\n", set()),
+    ("vibelab.drive.stepper", "from .rig import DriveParams\nDriveParams._vector\n", set()),
 ])
+
+
 def test_the_private_check_sees_what_it_should(module, source, expected):
     assert _private_uses(module, source, False) == expected
