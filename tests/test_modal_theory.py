@@ -151,7 +151,7 @@ def test_dn_limit():
     assert th.dn_limit_speed(0.02075) / RPM == pytest.approx(3373.5, abs=0.1)
     assert th.dn_limit_speed(0.02, 76200) / RPM == pytest.approx(3810)
     # the DN value is the one catalogue quantity not in SI: the hint must say its unit
-    with pytest.raises(ParameterError, match=r"dn_value must be positive.*mm x rpm"):
+    with pytest.raises(ParameterError, match=r"dn_value must be > 0.*mm x rpm"):
         th.dn_limit_speed(0.02, -70000)
 
 

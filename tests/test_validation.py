@@ -118,7 +118,7 @@ def test_the_checks_mechanics_and_kinematics_share():
     np.testing.assert_array_equal(v.check_nut_position([0.0, 1.2], 1.2), [0.0, 1.2])
     with pytest.raises(ParameterError, match=r"nut_position_m must lie in \[0, length_m"):
         v.check_nut_position([0.1, 1.3], 1.2)
-    with pytest.raises(ParameterError, match="length_m must be positive"):
+    with pytest.raises(ParameterError, match="length_m must be > 0"):
         v.check_nut_position(0.1, -1.0)
     assert v.check_window(5.0, 2, 1, 10) == (5, 2)
     with pytest.raises(ParameterError, match="window must be an odd integer >= 3"):

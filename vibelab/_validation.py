@@ -103,42 +103,81 @@ def check_signal(x, name="x", min_len=2) -> np.ndarray:
     return _finite(arr, name)
 
 
+def _whole(value) -> bool:
+    """Whether ``value`` is a real number (not a bool) with an integral, finite value."""
+    return not isinstance(value, bool) and isinstance(value, numbers.Real) and (
+        isinstance(value, numbers.Integral)
+        or (math.isfinite(value) and float(value).is_integer()))
+
+
+def _real(value):
+    """``value`` as a float when it is one real number (a 0-d numeric array included;
+    a bool, a string, None or an array of several refused), else None."""
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        value = value.item()
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        return None
+    return float(value)
+
+
 def check_axis(arr, axis) -> int:
     """``axis`` of ``arr`` as a non-negative int."""
-    if int(axis) != axis or not -arr.ndim <= axis < arr.ndim:
+    if not _whole(axis):
+        raise ParameterError(f"axis must be an integer, got {axis!r}")
+    if not -arr.ndim <= axis < arr.ndim:
         raise ParameterError(f"axis {axis!r} is out of range for shape {arr.shape}")
     return int(axis) % arr.ndim
 
 
-def check_positive(value, name, *, allow_zero=False, hint=None) -> float:
-    """A finite real number ``> 0`` (``>= 0`` with ``allow_zero``) as a float.
+def check_positive(value, name, *, allow_zero=False, allow_inf=False, hint=None) -> float:
+    """One finite real number ``> 0`` (``>= 0`` with ``allow_zero``) as a float;
+    ``allow_inf`` also takes ``inf`` (a rigid element's stiffness).
+
+    A bool, a string, None and an array of more than one value are refused (a 0-d
+    numeric array is one number).
 
     >>> check_positive(2, "cutoff")
     2.0
     """
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+    v = _real(value)
+    if v is None:
         raise ParameterError(f"{name} must be a number, got {value!r}", hint=hint)
-    v = float(value)
-    if not (math.isfinite(v) and (v >= 0 if allow_zero else v > 0)):
-        raise ParameterError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {v}",
-                             hint=hint)
+    if not ((math.isfinite(v) or (allow_inf and v == math.inf))
+            and (v >= 0 if allow_zero else v > 0)):
+        rigid = "; inf for rigid" if allow_inf else ""
+        need = f"positive (> 0{rigid})" if allow_inf else ">= 0" if allow_zero else "> 0"
+        raise ParameterError(f"{name} must be {need}, got {v}", hint=hint)
     return v
 
 
-def check_positive_array(value, name, *, hint=None) -> np.ndarray:
-    """Finite values ``> 0`` as a float64 array (a scalar as a 0-d one), for formulas
-    that broadcast over their arguments.
+def _numbers(value, name, hint) -> np.ndarray:
+    """``value`` as a float64 array; bools (a quantity is not True), strings, None and
+    complex values refused."""
+    try:
+        raw = np.asarray(value)
+        if raw.dtype.kind not in "iuf":
+            raise TypeError(raw.dtype)
+        return raw.astype(np.float64, copy=False)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} must hold numbers, got {value!r}", hint=hint) from None
+
+
+def check_positive_array(value, name, *, allow_zero=False, allow_inf=False,
+                         hint=None) -> np.ndarray:
+    """Finite values ``> 0`` (``>= 0`` with ``allow_zero``) as a float64 array (a scalar
+    as a 0-d one), for formulas that broadcast over their arguments; ``allow_inf`` also
+    takes ``inf`` (a rigid element's stiffness).
 
     >>> check_positive_array([0.02, 0.025], "diameter_m")
     array([0.02 , 0.025])
     """
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} must hold numbers, got {value!r}", hint=hint) from None
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+    arr = _numbers(value, name, hint)
+    finite = np.isfinite(arr) | (arr == math.inf) if allow_inf else np.isfinite(arr)
+    if not np.all(finite) or np.any(arr < 0 if allow_zero else arr <= 0):
+        need = ("positive (inf for rigid)" if allow_inf else
+                f"{'>= 0' if allow_zero else 'positive'} and finite")
         raise ParameterError(
-            f"{name} must be positive and finite, got {value!r}",
+            f"{name} must be {need}, got {value!r}",
             hint=hint or f"give {name} in SI units (m, Pa, kg/m^3 ...)",
         )
     return arr
@@ -163,8 +202,9 @@ def check_nut_position(nut_position_m, length_m) -> np.ndarray:
     >>> check_nut_position(0.25, 0.5)
     array(0.25)
     """
-    x = np.asarray(nut_position_m, dtype=np.float64)
-    length = float(check_positive_array(length_m, "length_m"))
+    length = check_positive(length_m, "length_m",
+                            hint="give the span between the supports in m")
+    x = _numbers(nut_position_m, "nut_position_m", "give the nut position(s) in m")
     if not np.all(np.isfinite(x)) or np.any(x < 0) or np.any(x > length):
         raise ParameterError(
             f"nut_position_m must lie in [0, length_m = {length}], got {nut_position_m!r}",
@@ -224,9 +264,9 @@ def check_window(window, polyorder, deriv, n) -> tuple[int, int]:
     >>> check_window(21.0, 3, 1, 1000)
     (21, 3)
     """
-    if int(window) != window or window < 3 or window % 2 == 0:
+    if not _whole(window) or window < 3 or window % 2 == 0:
         raise ParameterError(f"window must be an odd integer >= 3 samples, got {window!r}")
-    if int(polyorder) != polyorder or not deriv <= polyorder < window:
+    if not _whole(polyorder) or not deriv <= polyorder < window:
         raise ParameterError(
             f"polyorder must be an integer with {deriv} <= polyorder < window ({window}), "
             f"got {polyorder!r}"

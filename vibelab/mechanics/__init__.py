@@ -13,7 +13,8 @@
 
 Both the simulator (:mod:`vibelab.drive`) and the predictions
 (:mod:`vibelab.modal.predict`) import these; this package imports nothing of vibelab's
-but its errors.
+but its errors, the shared argument checks (:mod:`vibelab._validation`) and the rpm
+constant (:data:`vibelab.units.RAD_S_PER_RPM`).
 """
 
 from . import beam, bearing, catalogue, materials, screw, stepper, torsion

@@ -25,6 +25,7 @@ import numpy as np
 
 from .._validation import check_positive
 from ..errors import ParameterError
+from ..units import RAD_S_PER_RPM
 
 __all__ = [
     "SKF_MU_DEEP_GROOVE",
@@ -93,7 +94,7 @@ def rolling_frictional_moment(speed_rad_s, mean_diameter_m: float, radial_load_n
         raise ParameterError("a bearing needs a radial or axial load",
                              hint="give the rotor weight share and the preload")
     g_rr = r1 * dm**1.96 * load**0.54
-    n_rpm = np.abs(np.asarray(speed_rad_s, dtype=float)) * 60.0 / (2.0 * math.pi)
+    n_rpm = np.abs(np.asarray(speed_rad_s, dtype=float)) / RAD_S_PER_RPM
     return 1e-3 * g_rr * (nu * n_rpm) ** 0.6
 
 

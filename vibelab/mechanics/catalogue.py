@@ -12,9 +12,7 @@ References
 
 from __future__ import annotations
 
-import math
-
-from .._validation import check_fraction, check_nut_position, check_positive_array
+from .._validation import check_fraction, check_nut_position, check_positive
 from ..errors import ParameterError
 from ..units import RAD_S_PER_RPM  # the catalogues give speeds in rpm
 from .beam import _check_mounting, critical_speeds
@@ -87,8 +85,8 @@ def catalogue_permissible_speed(root_diameter_m: float, span_m: float, mounting:
        fixed-supported, l = 790 mm, d = 12.5 mm -> 3024 min^-1).
     """
     _check_mounting(mounting)
-    d_mm = float(check_positive_array(root_diameter_m, "root_diameter_m")) * 1e3
-    lb_mm = float(check_positive_array(span_m, "span_m")) * 1e3
+    d_mm = check_positive(root_diameter_m, "root_diameter_m") * 1e3
+    lb_mm = check_positive(span_m, "span_m") * 1e3
     return THK_LAMBDA2[mounting] * d_mm / lb_mm**2 * 1e7 * RAD_S_PER_RPM
 
 
@@ -128,7 +126,7 @@ def thk_span(length_m: float, mounting: str, nut_position_m: float | None = None
     .. [2] THK General Catalog, "Method for Mounting the Ball Screw Shaft".
     """
     _check_mounting(mounting)
-    length = float(check_positive_array(length_m, "length_m"))
+    length = check_positive(length_m, "length_m")
     if use not in ("speed", "buckling"):
         raise ParameterError(f"use must be 'speed' or 'buckling', got {use!r}")
     if nut_position_m is None:
@@ -211,13 +209,9 @@ def dn_limit_speed(diameter_m: float, dn_value: float = THK_PRECISION_DN) -> flo
     ----------
     .. [2] THK General Catalog, eqs. (8)-(17) ("N2 = 70000 / D").
     """
-    d_mm = float(check_positive_array(diameter_m, "diameter_m")) * 1e3
-    dn = float(dn_value)
-    if not 0.0 < dn < math.inf:
-        raise ParameterError(
-            f"dn_value must be positive and finite, got {dn_value!r}",
-            hint="the DN value is in mm x rpm (not SI), e.g. 70000 for THK precision screws",
-        )
+    d_mm = check_positive(diameter_m, "diameter_m") * 1e3
+    dn = check_positive(dn_value, "dn_value", hint="the DN value is in mm x rpm (not SI), "
+                        "e.g. 70000 for THK precision screws")
     return dn / d_mm * RAD_S_PER_RPM
 
 
@@ -245,6 +239,6 @@ def catalogue_buckling_load(root_diameter_m: float, span_m: float, mounting: str
     .. [3] MISUMI worked example: F15, fixed-supported, l = 820 mm, d = 12.5 mm -> 3630 N.
     """
     _check_mounting(mounting)
-    d_mm = float(check_positive_array(root_diameter_m, "root_diameter_m")) * 1e3
-    la_mm = float(check_positive_array(span_m, "span_m")) * 1e3
+    d_mm = check_positive(root_diameter_m, "root_diameter_m") * 1e3
+    la_mm = check_positive(span_m, "span_m") * 1e3
     return THK_ETA2[mounting] * d_mm**4 / la_mm**2 * 1e4

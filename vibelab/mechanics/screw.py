@@ -34,7 +34,12 @@ import math
 
 import numpy as np
 
-from .._validation import check_fraction, check_nut_position, check_positive_array
+from .._validation import (
+    check_fraction,
+    check_nut_position,
+    check_positive,
+    check_positive_array,
+)
 from ..errors import ParameterError
 from .beam import EULER_END_FACTOR, _check_mounting
 from .catalogue import THK_ALLOWABLE_STRESS_PA
@@ -242,9 +247,9 @@ def buckling_load(
     .. [2] THK General Catalog 514E p. A15-30, eq. (5).
     """
     _check_mounting(mounting)
-    d = float(check_positive_array(root_diameter_m, "root_diameter_m"))
-    la = float(check_positive_array(span_m, "span_m"))
-    e = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa"))
+    d = check_positive(root_diameter_m, "root_diameter_m")
+    la = check_positive(span_m, "span_m")
+    e = check_positive(youngs_modulus_pa, "youngs_modulus_pa")
     sf = check_fraction(safety_factor, "safety_factor", hint="THK uses 0.5")
     inertia = math.pi * d**4 / 64.0
     return sf * EULER_END_FACTOR[mounting] * math.pi**2 * e * inertia / la**2
@@ -270,8 +275,8 @@ def yield_axial_load(root_diameter_m: float,
     ----------
     .. [2] THK General Catalog 514E p. A15-30.
     """
-    d = float(check_positive_array(root_diameter_m, "root_diameter_m"))
-    sigma = float(check_positive_array(allowable_stress_pa, "allowable_stress_pa"))
+    d = check_positive(root_diameter_m, "root_diameter_m")
+    sigma = check_positive(allowable_stress_pa, "allowable_stress_pa")
     return sigma * math.pi * d**2 / 4.0
 
 
@@ -342,11 +347,10 @@ def series_stiffness(*stiffnesses) -> np.ndarray:
     """
     if not stiffnesses:
         raise ParameterError("series_stiffness needs at least one stiffness")
-    arrays = np.broadcast_arrays(*[np.asarray(k, dtype=np.float64) for k in stiffnesses])
-    for k in arrays:
-        if np.any(np.isnan(k)) or np.any(k <= 0):
-            raise ParameterError("stiffnesses must be positive (inf for rigid)",
-                                 hint="leave a rigid element out or pass inf")
+    arrays = np.broadcast_arrays(*[
+        check_positive_array(k, "stiffnesses", allow_inf=True,
+                             hint="leave a rigid element out or pass inf")
+        for k in stiffnesses])
     with np.errstate(divide="ignore"):
         compliance = sum(1.0 / k for k in arrays)
         return 1.0 / compliance
@@ -395,8 +399,8 @@ def screw_axial_stiffness(
     _check_mounting(mounting)
     x = check_nut_position(nut_position_m, length_m)
     length = float(length_m)
-    d = float(check_positive_array(diameter_m, "diameter_m"))
-    ea = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa")) * math.pi * d**2 / 4.0
+    d = check_positive(diameter_m, "diameter_m")
+    ea = check_positive(youngs_modulus_pa, "youngs_modulus_pa") * math.pi * d**2 / 4.0
     with np.errstate(divide="ignore"):
         if mounting == "fixed-fixed":
             return ea / x + ea / (length - x)
@@ -459,8 +463,8 @@ def _chain(nut_position_m, length_m, mounting, diameter_m, diameter_name, youngs
     (``diameter_m`` that of ``E A``, named ``diameter_name`` in messages)."""
     _check_mounting(mounting)
     x = check_nut_position(nut_position_m, length_m)
-    d = float(check_positive_array(diameter_m, diameter_name))
-    ea = float(check_positive_array(youngs_modulus_pa, "youngs_modulus_pa")) * math.pi * d**2 / 4.0
+    d = check_positive(diameter_m, diameter_name)
+    ea = check_positive(youngs_modulus_pa, "youngs_modulus_pa") * math.pi * d**2 / 4.0
     k_nut = float(series_stiffness(nut_stiffness_n_per_m, coupling_stiffness_n_per_m))
     k_bearing = float(series_stiffness(bearing_stiffness_n_per_m))
     out = [axial_chain(float(xi), float(length_m), mounting == "fixed-fixed", ea, k_nut,
@@ -528,9 +532,9 @@ def axial_moving_mass(
     .. [4] S. S. Rao, *Mechanical Vibrations*, sec. 2.8 (Rayleigh's energy method,
        effect of the spring's mass).
     """
-    mc = float(check_positive_array(carriage_mass_kg, "carriage_mass_kg"))
-    d = float(check_positive_array(diameter_m, "diameter_m"))
-    rho = float(check_positive_array(density_kg_m3, "density_kg_m3"))
+    mc = check_positive(carriage_mass_kg, "carriage_mass_kg")
+    d = check_positive(diameter_m, "diameter_m")
+    rho = check_positive(density_kg_m3, "density_kg_m3")
     m_per_length = rho * math.pi * d**2 / 4.0
     ds, ds_name = ((diameter_m, "diameter_m") if stiffness_diameter_m is None
                    else (stiffness_diameter_m, "stiffness_diameter_m"))
@@ -564,10 +568,8 @@ def axial_frequency(stiffness_n_per_m, mass_kg) -> np.ndarray:
     ----------
     .. [1] Cloutier 2014, eq. 2.1.
     """
-    k = np.asarray(stiffness_n_per_m, dtype=np.float64)
+    k = check_positive_array(stiffness_n_per_m, "stiffness_n_per_m", allow_inf=True)
     m = check_positive_array(mass_kg, "mass_kg")
-    if np.any(np.isnan(k)) or np.any(k <= 0):
-        raise ParameterError("stiffness_n_per_m must be positive")
     return np.sqrt(k / m) / (2.0 * math.pi)
 
 
@@ -651,9 +653,9 @@ def screw_inertia(diameter_m: float, length_m: float,
     A solid cylinder of mass ``m = rho pi d^2 L / 4`` has ``J = m d^2 / 8`` about its
     axis; a Ø20 x 1.22 m steel shaft has 1.50e-4 kg m^2.
     """
-    d = float(check_positive_array(diameter_m, "diameter_m"))
-    length = float(check_positive_array(length_m, "length_m"))
-    rho = float(check_positive_array(density_kg_m3, "density_kg_m3"))
+    d = check_positive(diameter_m, "diameter_m")
+    length = check_positive(length_m, "length_m")
+    rho = check_positive(density_kg_m3, "density_kg_m3")
     return rho * math.pi * d**4 * length / 32.0
 
 
@@ -675,7 +677,7 @@ def kinematic_coupling(lead_m: float) -> float:
     ----------
     .. [1] Cloutier 2014, eq. 3.5 (``gamma = L / 2 pi``, L the lead).
     """
-    return float(check_positive_array(lead_m, "lead_m")) / (2.0 * math.pi)
+    return check_positive(lead_m, "lead_m") / (2.0 * math.pi)
 
 
 def reflected_inertia(mass_kg: float, lead_m: float) -> float:
@@ -697,7 +699,7 @@ def reflected_inertia(mass_kg: float, lead_m: float) -> float:
     ----------
     .. [1] Cloutier 2014, eq. 3.5 (``gamma = L / 2 pi``, L the lead).
     """
-    return float(check_positive_array(mass_kg, "mass_kg")) * kinematic_coupling(lead_m)**2
+    return check_positive(mass_kg, "mass_kg") * kinematic_coupling(lead_m)**2
 
 
 def shaft_polar_moment(diameter_m: float) -> float:
@@ -716,7 +718,7 @@ def shaft_polar_moment(diameter_m: float) -> float:
     ----------
     .. [1] Cloutier 2014, eq. 3.2.
     """
-    return math.pi * diameter_m**4 / 32.0
+    return math.pi * check_positive(diameter_m, "diameter_m")**4 / 32.0
 
 
 def screw_mass(diameter_m: float, length_m: float, density_kg_m3: float) -> float:
@@ -731,7 +733,9 @@ def screw_mass(diameter_m: float, length_m: float, density_kg_m3: float) -> floa
     density_kg_m3 : float
         Density. [kg/m^3]
     """
-    return density_kg_m3 * math.pi * diameter_m**2 / 4.0 * length_m
+    d = check_positive(diameter_m, "diameter_m")
+    length = check_positive(length_m, "length_m")
+    return check_positive(density_kg_m3, "density_kg_m3") * math.pi * d**2 / 4.0 * length
 
 
 def screw_torsional_stiffness(twist_length_m, root_diameter_m: float,
@@ -751,8 +755,10 @@ def screw_torsional_stiffness(twist_length_m, root_diameter_m: float,
     -----
     Thesis eq. 3.2 ``K_T = n G J / L`` with ``n = 1`` (one twisted span).
     """
-    x = np.asarray(twist_length_m, dtype=float)
-    return shear_modulus_pa * shaft_polar_moment(root_diameter_m) / x
+    x = check_positive_array(twist_length_m, "twist_length_m", allow_zero=True)
+    g = check_positive(shear_modulus_pa, "shear_modulus_pa")
+    with np.errstate(divide="ignore"):  # no twisting length: rigid (inf)
+        return g * shaft_polar_moment(root_diameter_m) / x
 
 
 def lateral_modal_mass(diameter_m: float, length_m: float, density_kg_m3: float) -> float:

@@ -57,8 +57,8 @@ def peak_static_torque(holding_torque_nm: float, microsteps: int = 1,
     .. [5] D. W. Jones, *Stepping Motor Physics* (``K_m`` from the datasheet:
        two-phase-on holding torque ``sqrt(2) K_m I``).
     """
-    th = float(check_positive_array(holding_torque_nm, "holding_torque_nm"))
-    frac = float(check_positive_array(current_fraction, "current_fraction"))
+    th = check_positive(holding_torque_nm, "holding_torque_nm")
+    frac = check_positive(current_fraction, "current_fraction")
     microsteps = check_count(microsteps, "microsteps")
     return th * frac if microsteps == 1 else th * frac / math.sqrt(2.0)
 
@@ -92,11 +92,9 @@ def motor_stiffness(rotor_teeth: int, peak_torque_nm: float, detent_torque_nm: f
     .. [5] D. W. Jones, *Stepping Motor Physics*, "Resonance"; detent
        ``-T_d sin(4 N_r theta)``: Zribi & Chiasson 1991.
     """
-    nr = float(check_positive_array(rotor_teeth, "rotor_teeth"))
-    td = float(detent_torque_nm)
-    if not math.isfinite(td) or td < 0:
-        raise ParameterError(f"detent_torque_nm must be >= 0, got {detent_torque_nm!r}")
-    k = nr * (float(check_positive_array(peak_torque_nm, "peak_torque_nm"))
+    nr = check_count(rotor_teeth, "rotor_teeth")
+    td = check_positive(detent_torque_nm, "detent_torque_nm", allow_zero=True)
+    k = nr * (check_positive(peak_torque_nm, "peak_torque_nm")
               + (-4.0 if two_phase_on else 4.0) * td)
     if k <= 0:
         raise ParameterError(
@@ -139,7 +137,7 @@ def motor_natural_frequency(rotor_teeth: int, peak_torque_nm: float,
     .. [5] D. W. Jones, *Stepping Motor Physics*, "Resonance".
     """
     k = motor_stiffness(rotor_teeth, peak_torque_nm, detent_torque_nm)
-    j = float(check_positive_array(inertia_kg_m2, "inertia_kg_m2"))
+    j = check_positive(inertia_kg_m2, "inertia_kg_m2")
     return math.sqrt(k / j) / (2.0 * math.pi)
 
 
@@ -166,7 +164,7 @@ def resonant_step_rates(natural_frequency_hz: float, n_subharmonics: int = 3) ->
     .. [5] D. W. Jones, *Stepping Motor Physics*, "Resonance"; P. Acarnley, *Stepping
        Motors: A Guide to Theory and Practice*, 4th ed., ch. 4.
     """
-    f = float(check_positive_array(natural_frequency_hz, "natural_frequency_hz"))
+    f = check_positive(natural_frequency_hz, "natural_frequency_hz")
     n = check_count(n_subharmonics, "n_subharmonics")
     return f / np.arange(1, n + 1)
 
@@ -189,10 +187,8 @@ def step_rate_velocity(step_rate_hz, steps_per_rev: int) -> np.ndarray:
     ----------
     .. [5] D. W. Jones, *Stepping Motor Physics*; thesis section 4.1.1 (200 steps/rev).
     """
-    f = np.asarray(step_rate_hz, dtype=np.float64)
-    if np.any(~np.isfinite(f)) or np.any(f < 0):
-        raise ParameterError("step_rate_hz must be >= 0 and finite")
-    return 2.0 * math.pi * f / float(check_positive_array(steps_per_rev, "steps_per_rev"))
+    f = check_positive_array(step_rate_hz, "step_rate_hz", allow_zero=True)
+    return 2.0 * math.pi * f / check_count(steps_per_rev, "steps_per_rev")
 
 
 def motor_resonant_velocities(natural_frequency_hz: float, steps_per_rev: int,

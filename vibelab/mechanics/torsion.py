@@ -16,7 +16,12 @@ import math
 
 import numpy as np
 
-from .._validation import check_count, check_nut_position, check_positive_array
+from .._validation import (
+    check_count,
+    check_nut_position,
+    check_positive,
+    check_positive_array,
+)
 from ..errors import ParameterError
 from .materials import STEEL_DENSITY_KG_M3, STEEL_SHEAR_MODULUS_PA
 from .screw import kinematic_coupling
@@ -55,18 +60,14 @@ def chain_frequencies(inertias, stiffnesses, ground_stiffness: float = 0.0) -> n
     """
     from scipy.linalg import eigh
 
-    j = [float(v) for v in np.atleast_1d(np.asarray(inertias, dtype=np.float64))]
-    k = [float(v) for v in np.atleast_1d(np.asarray(stiffnesses, dtype=np.float64))]
+    j = [float(v) for v in np.atleast_1d(
+        check_positive_array(inertias, "inertias", allow_zero=True))]
+    k = [float(v) for v in np.atleast_1d(
+        check_positive_array(stiffnesses, "stiffnesses", allow_inf=True))]
     if len(k) != len(j) - 1:
         raise ParameterError(
             f"{len(j)} inertias need {len(j) - 1} stiffnesses, got {len(k)}")
-    if any(not math.isfinite(v) or v < 0 for v in j):
-        raise ParameterError(f"inertias must be >= 0 and finite, got {j}")
-    if any(math.isnan(v) or v <= 0 for v in k):
-        raise ParameterError(f"stiffnesses must be positive (inf for rigid), got {k}")
-    kg = float(ground_stiffness)
-    if not math.isfinite(kg) or kg < 0:
-        raise ParameterError(f"ground_stiffness must be >= 0 and finite, got {kg}")
+    kg = check_positive(ground_stiffness, "ground_stiffness", allow_zero=True)
     # merge rigid links
     merged_j, merged_k = [j[0]], []
     for ji, ki in zip(j[1:], k, strict=True):
@@ -220,26 +221,21 @@ def torsional_frequencies(
     """
     x = np.atleast_1d(check_nut_position(nut_position_m, length_m))
     length = float(length_m)
-    d = float(check_positive_array(diameter_m, "diameter_m"))
-    dm = d if inertia_diameter_m is None else float(
-        check_positive_array(inertia_diameter_m, "inertia_diameter_m"))
+    d = check_positive(diameter_m, "diameter_m")
+    dm = d if inertia_diameter_m is None else check_positive(
+        inertia_diameter_m, "inertia_diameter_m")
     gamma = kinematic_coupling(lead_m)
-    jr = float(check_positive_array(rotor_inertia_kg_m2, "rotor_inertia_kg_m2"))
-    km = float(motor_stiffness_nm_per_rad)
-    if not math.isfinite(km) or km < 0:
-        raise ParameterError(f"motor_stiffness_nm_per_rad must be >= 0, got {km}")
-    mc = float(check_positive_array(carriage_mass_kg, "carriage_mass_kg"))
-    g = float(check_positive_array(shear_modulus_pa, "shear_modulus_pa"))
-    rho = float(check_positive_array(density_kg_m3, "density_kg_m3"))
-    kc = float(coupling_stiffness_nm_per_rad)
-    jc = float(coupling_inertia_kg_m2)
-    if math.isnan(kc) or kc <= 0:
-        raise ParameterError(f"coupling_stiffness_nm_per_rad must be positive, got {kc}")
-    if not math.isfinite(jc) or jc < 0:
-        raise ParameterError(f"coupling_inertia_kg_m2 must be >= 0, got {jc}")
-    kax = np.broadcast_to(np.asarray(axial_stiffness_n_per_m, dtype=np.float64), x.shape)
-    if np.any(np.isnan(kax)) or np.any(kax <= 0):
-        raise ParameterError("axial_stiffness_n_per_m must be positive (inf for rigid)")
+    jr = check_positive(rotor_inertia_kg_m2, "rotor_inertia_kg_m2")
+    km = check_positive(motor_stiffness_nm_per_rad, "motor_stiffness_nm_per_rad",
+                        allow_zero=True)
+    mc = check_positive(carriage_mass_kg, "carriage_mass_kg")
+    g = check_positive(shear_modulus_pa, "shear_modulus_pa")
+    rho = check_positive(density_kg_m3, "density_kg_m3")
+    kc = check_positive(coupling_stiffness_nm_per_rad, "coupling_stiffness_nm_per_rad",
+                        allow_inf=True)
+    jc = check_positive(coupling_inertia_kg_m2, "coupling_inertia_kg_m2", allow_zero=True)
+    kax = np.broadcast_to(check_positive_array(
+        axial_stiffness_n_per_m, "axial_stiffness_n_per_m", allow_inf=True), x.shape)
     n_modes = check_count(n_modes, "n_modes")
     n_el = check_count(n_elements, "n_elements")
     gj = g * math.pi * d**4 / 32.0  # torsional rigidity [N m^2]
