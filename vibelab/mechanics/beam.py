@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from .._validation import check_count, check_positive_array
+from .._validation import check_count, check_fraction, check_positive, check_positive_array
 from ..errors import ParameterError
 from .materials import STEEL_DENSITY_KG_M3, STEEL_YOUNGS_MODULUS_PA
 
@@ -238,9 +238,10 @@ def unbalance_forcing(theta_s, omega_s, alpha_s, eccentricity_m: float):
     ``-e (w^2 cos theta + w' sin theta)``; its inertial (centrifugal) force per unit
     mass, ``e (w^2 cos theta + w' sin theta)``, drives the modal coordinate.
     """
+    e = check_positive(eccentricity_m, "eccentricity_m", allow_zero=True)
     th = np.asarray(theta_s, dtype=float)
     w = np.asarray(omega_s, dtype=float)
-    return eccentricity_m * (w * w * np.cos(th) + np.asarray(alpha_s) * np.sin(th))
+    return e * (w * w * np.cos(th) + np.asarray(alpha_s) * np.sin(th))
 
 
 def whirl_amplitude(omega_s, natural_frequency_hz: float, damping_ratio: float,
@@ -278,8 +279,11 @@ def whirl_amplitude(omega_s, natural_frequency_hz: float, damping_ratio: float,
     .. [4] W. T. Thomson, *Theory of Vibration with Applications*, ch. 3 (rotating
        unbalance) and the section on whirling of rotating shafts.
     """
-    r = np.asarray(omega_s, dtype=float) / (2 * math.pi * natural_frequency_hz)
-    return eccentricity_m * r * r / np.sqrt((1 - r * r) ** 2 + (2 * damping_ratio * r) ** 2)
+    f1 = check_positive(natural_frequency_hz, "natural_frequency_hz")
+    zeta = check_positive(damping_ratio, "damping_ratio", allow_zero=True)
+    e = check_positive(eccentricity_m, "eccentricity_m", allow_zero=True)
+    r = np.asarray(omega_s, dtype=float) / (2 * math.pi * f1)
+    return e * r * r / np.sqrt((1 - r * r) ** 2 + (2 * zeta * r) ** 2)
 
 
 def balance_grade_eccentricity(grade_mm_s: float, speed_rad_s: float) -> float:
@@ -305,7 +309,8 @@ def balance_grade_eccentricity(grade_mm_s: float, speed_rad_s: float) -> float:
     232 rad/s gives 27 um; at a slender screw's 30-40 rad/s, 0.15-0.2 mm, the order of
     the bow of a rolled screw over a metre or two.
     """
-    return grade_mm_s * 1e-3 / speed_rad_s
+    grade = check_positive(grade_mm_s, "grade_mm_s", allow_zero=True)
+    return grade * 1e-3 / check_positive(speed_rad_s, "speed_rad_s")
 
 
 def support_reaction(q, modal_mass_kg: float, natural_frequency_hz: float,
@@ -332,5 +337,7 @@ def support_reaction(q, modal_mass_kg: float, natural_frequency_hz: float,
     mountings (their end shear differs by tens of percent, which scales the
     accelerometer's whirl line only).
     """
-    w1 = 2.0 * math.pi * natural_frequency_hz
-    return support_fraction * modal_mass_kg * w1 * w1 * np.asarray(q, dtype=float)
+    w1 = 2.0 * math.pi * check_positive(natural_frequency_hz, "natural_frequency_hz")
+    m_q = check_positive(modal_mass_kg, "modal_mass_kg")
+    share = check_fraction(support_fraction, "support_fraction")
+    return share * m_q * w1 * w1 * np.asarray(q, dtype=float)

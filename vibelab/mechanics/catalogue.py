@@ -131,7 +131,8 @@ def thk_span(length_m: float, mounting: str, nut_position_m: float | None = None
         raise ParameterError(f"use must be 'speed' or 'buckling', got {use!r}")
     if nut_position_m is None:
         return length
-    x = float(check_nut_position(nut_position_m, length))
+    x = float(check_nut_position(
+        check_positive(nut_position_m, "nut_position_m", allow_zero=True), length))
     if mounting == "fixed-fixed":
         return max(x, length - x)
     if use == "buckling" and mounting in ("fixed-free", "fixed-supported"):

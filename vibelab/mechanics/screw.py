@@ -465,8 +465,12 @@ def _chain(nut_position_m, length_m, mounting, diameter_m, diameter_name, youngs
     x = check_nut_position(nut_position_m, length_m)
     d = check_positive(diameter_m, diameter_name)
     ea = check_positive(youngs_modulus_pa, "youngs_modulus_pa") * math.pi * d**2 / 4.0
-    k_nut = float(series_stiffness(nut_stiffness_n_per_m, coupling_stiffness_n_per_m))
-    k_bearing = float(series_stiffness(bearing_stiffness_n_per_m))
+    k_nut = float(series_stiffness(
+        check_positive(nut_stiffness_n_per_m, "nut_stiffness_n_per_m", allow_inf=True),
+        check_positive(coupling_stiffness_n_per_m, "coupling_stiffness_n_per_m",
+                       allow_inf=True)))
+    k_bearing = float(series_stiffness(check_positive(
+        bearing_stiffness_n_per_m, "bearing_stiffness_n_per_m", allow_inf=True)))
     out = [axial_chain(float(xi), float(length_m), mounting == "fixed-fixed", ea, k_nut,
                        k_bearing, mass_per_length) for xi in np.ravel(x)]
     k = np.array([o[0] for o in out]).reshape(np.shape(x))
