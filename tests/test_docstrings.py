@@ -4,7 +4,8 @@ Modelled on python-control's ``doc/test/docstrings_test.py``: for each name in a
 module's ``__all__`` that is a function defined in vibelab, the parameters of
 :func:`inspect.signature` are compared with the names the docstring's ``Parameters``
 section lists (``name : type`` lines; ``a, b : type`` documents both; ``*args`` and
-``**options`` by their starred or bare name).
+``**options`` by their starred or bare name): every parameter is documented, and the
+section documents no name the signature lacks.
 """
 
 from __future__ import annotations
@@ -72,11 +73,20 @@ def missing(func) -> list[str]:
     return [p for p in params if p not in have]
 
 
+def extra(func) -> list[str]:
+    """Names the Parameters section documents that the signature does not have (a
+    renamed or removed parameter whose description stayed)."""
+    have = documented(inspect.getdoc(func) or "") or set()
+    params = set(inspect.signature(func).parameters)
+    return sorted(have - params)
+
+
 def test_the_functions_are_found():
-    # the walk must see the packages' public functions, or the check below is vacuous
-    assert len(FUNCTIONS) > 100
-    assert "vibelab.signal.butter_filter" in FUNCTIONS
-    assert "vibelab.kinematics.velocity" in FUNCTIONS
+    # the walk must see the packages' public functions, or the checks below are vacuous
+    assert len(FUNCTIONS) > 150
+    assert {"vibelab.signal.butter_filter", "vibelab.kinematics.velocity",
+            "vibelab.spectral.find_peaks", "vibelab.mechanics.screw.screw_inertia"} <= set(
+        FUNCTIONS)
 
 
 def test_the_parser_reads_numpydoc():
@@ -100,12 +110,29 @@ def test_the_parser_reads_numpydoc():
     assert documented("No section.") is None
 
 
-def test_the_public_functions_are_found():
-    # the walk sees the package's public functions (a broken walk would pass vacuously)
-    assert len(FUNCTIONS) > 150 and "vibelab.spectral.find_peaks" in FUNCTIONS
+def test_the_checks_see_a_missing_and_an_extra_name():
+    def f(a, b, *rest, **options):
+        """Summary.
+
+        Parameters
+        ----------
+        a, gone : float
+            One documented, one that is no parameter.
+        *rest
+            More.
+        """
+
+    assert missing(f) == ["b", "options"]
+    assert extra(f) == ["gone"]
 
 
 @pytest.mark.parametrize("qualname", sorted(FUNCTIONS))
 def test_every_parameter_is_documented(qualname):
     assert not missing(FUNCTIONS[qualname]), \
         f"{qualname}: undocumented {missing(FUNCTIONS[qualname])}"
+
+
+@pytest.mark.parametrize("qualname", sorted(FUNCTIONS))
+def test_no_parameter_is_documented_that_does_not_exist(qualname):
+    assert not extra(FUNCTIONS[qualname]), \
+        f"{qualname}: documents {extra(FUNCTIONS[qualname])}, which it does not take"

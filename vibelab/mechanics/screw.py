@@ -749,7 +749,8 @@ def screw_torsional_stiffness(twist_length_m, root_diameter_m: float,
     Parameters
     ----------
     twist_length_m : array_like
-        Length that twists: coupling to nut (carriage position). [m]
+        Length that twists: coupling to nut (carriage position); ``0`` (the nut at the
+        coupling) gives ``inf``, nothing twists. [m]
     root_diameter_m : float
         Thread root diameter (THK practice for stiffness). [m]
     shear_modulus_pa : float
