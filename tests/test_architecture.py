@@ -4,7 +4,10 @@ Every module under ``vibelab`` is imported (so each one imports on its own) and 
 source parsed with ``ast``; every ``import`` and ``from ... import`` statement, at
 module level or inside a function, is an edge from the module to the vibelab module it
 names. The rules are checked on those edges; cycles are looked for among the
-module-level edges only (a function-level import runs after both modules exist).
+module-level edges only (a function-level import runs after both modules exist), and
+again counting the function-level ones. Two kinds of rule: RULES, the edges the layering
+forbids, and the allow-list, the table "Who may import what" of docs/architecture.md,
+read from the page, outside which every edge fails.
 
 Two rules on names complete the layers: each public module and package states its
 surface in ``__all__`` (a package's ``__init__`` binds nothing public beyond it), and an
