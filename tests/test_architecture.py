@@ -524,3 +524,12 @@ def test_no_private_name_crosses_a_package():
 
 def test_the_private_check_sees_what_it_should(module, source, expected):
     assert _private_uses(module, source, False) == expected
+
+
+def test_a_star_import_of_a_private_name_is_seen(monkeypatch):
+    # a module whose __all__ lists an underscored name leaks it through ``import *``
+    import sys
+
+    monkeypatch.setattr(sys.modules[__name__], "_star_names", lambda module: ["ok", "_leak"])
+    assert _private_uses("vibelab.commands.x", "from ..io.core import *\n", False) == {
+        ("vibelab.commands.x", "vibelab.io.core._leak")}
