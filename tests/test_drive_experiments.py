@@ -525,3 +525,22 @@ def test_holds_target_counts_steps_over_the_window():
     assert E.holds_target(t, cmd, slipped, 0.05, step)  # the slip is before this window
     with pytest.raises(ParameterError, match="fewer than two samples"):
         E.holds_target(t, cmd, cmd, 1e-4, step)
+
+
+def test_campaign_plot_draws_only_the_systems_with_a_max_jump_curve(tmp_path):
+    # a system without a max-jump list must neither fail nor redraw another system's points
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from vibelab.drive.experiments import MaxJump
+    from vibelab.drive.programme import CampaignResult
+
+    truth = {"motor": {"max_jump": [MaxJump(0.0, 36.0, 37.0, 5), MaxJump(8.0, 40.0, 41.0, 5)]},
+             "drive": {}}
+    ax = CampaignResult(directory=tmp_path, runs=(), truth=truth, elapsed_s=0.0,
+                        simulated_s=0.0).plot()
+    assert [line.get_label() for line in ax.get_lines()] == ["motor"]
+    assert list(ax.get_lines()[0].get_ydata()) == [36.0, 32.0]  # survived - initial
+    empty = CampaignResult(directory=tmp_path, runs=(), truth={"drive": {}}, elapsed_s=0.0,
+                           simulated_s=0.0).plot()
+    assert empty.get_lines() == [] and empty.get_legend() is None

@@ -86,13 +86,14 @@ class CampaignResult:
             _, ax = plt.subplots()
         for system, info in self.truth.items():
             mj = info.get("max_jump") or []
-            if mj:
-                ok = [m for m in mj if m.max_jump_rad_s is not None]
-            ax.plot([m.initial_velocity_rad_s for m in ok], [m.max_jump_rad_s for m in ok],
-                    "o-", label=system)
+            ok = [m for m in mj if m.max_jump_rad_s is not None]
+            if ok:  # a system without a max-jump curve draws nothing (and no legend entry)
+                ax.plot([m.initial_velocity_rad_s for m in ok], [m.max_jump_rad_s for m in ok],
+                        "o-", label=system)
         ax.set_xlabel("initial velocity [rad/s]")
         ax.set_ylabel("max jump [rad/s per step]")
-        ax.legend()
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend()
         return ax
 
 
