@@ -271,7 +271,26 @@ class ChannelSpec:
         return conv.factor, conv.unit, f"{self.unit} -> {conv.unit}"
 
     def convert(self, values: np.ndarray, file_unit: str = "") -> tuple[np.ndarray, str, str]:
-        """Convert file values to SI (a new array); see :meth:`scale`."""
+        """Convert file values to SI (a new array); see :meth:`scale`.
+
+        Parameters
+        ----------
+        values : array_like
+            The channel's samples as the file gives them (encoder counts, accelerometer
+            volts, or the direct channel's unit).
+        file_unit : str, optional
+            The SI-normalised unit the reader found for the channel; "" (default): none.
+            As in :meth:`scale`, a channel already in its SI unit is not scaled again.
+
+        Returns
+        -------
+        si : ndarray
+            ``values * factor`` as a new float64 array; ``values`` is left as it is.
+        unit : str
+            The SI unit.
+        how : str
+            A short note of the conversion, for ``history``.
+        """
         factor, unit, how = self.scale(file_unit)
         return np.multiply(values, factor, dtype=np.float64), unit, how
 
@@ -328,6 +347,25 @@ class Rig:
 
         ``source`` may be the channel name, ``"group/channel"``, or the DAQmx
         physical channel in the ``NI_ChannelName`` property (``"Dev1/ai0"``).
+
+        Parameters
+        ----------
+        file_channel : str
+            The channel's name in the file.
+        group : str, optional
+            The channel's group in the file (TDMS); None (default): none, so only
+            ``file_channel`` and ``ni_name`` are matched.
+        ni_name : str, optional
+            The channel's ``NI_ChannelName`` property (``"Dev1/ai0"``); None or ""
+            (default): not matched on.
+
+        Returns
+        -------
+        ChannelSpec or None
+            The first rig channel whose ``source`` is one of these names. Failing
+            that, names padded with spaces are compared trimmed, and the one rig
+            channel that matches so is returned; None when none does, or when more
+            than one does.
         """
         names = {file_channel}
         if group is not None:
@@ -438,7 +476,24 @@ class Rig:
                            meta=m.meta_dict())
 
     def missing_channels_error(self, wanted, available, path=None) -> ChannelError:
-        """The error for canonical channels that the file does not hold."""
+        """The error for canonical channels that the file does not hold.
+
+        Parameters
+        ----------
+        wanted : sequence of str
+            The canonical names not found; each rig channel among them is listed with
+            its ``source``.
+        available : sequence of str
+            The channels the file has (``"group/channel"`` or ``"channel"``); the hint
+            lists them and those near a wanted name or source.
+        path : str or os.PathLike, optional
+            The file, named in the message; None (default): no file named.
+
+        Returns
+        -------
+        ChannelError
+            The error, for the caller to raise.
+        """
         lines = []
         for name in wanted:
             spec = self.channels.get(name)
@@ -470,7 +525,20 @@ class RunSpec:
         return Path(self.file).stem
 
     def merged_params(self, file_properties: Mapping | None = None) -> dict:
-        """Parameters from the file's properties, overridden by the manifest's."""
+        """Parameters from the file's properties, overridden by the manifest's.
+
+        Parameters
+        ----------
+        file_properties : mapping, optional
+            Parameters read from the file (its properties); None (default): none, so
+            the result holds only the manifest's :attr:`params`.
+
+        Returns
+        -------
+        dict
+            A new dict: ``file_properties`` updated with :attr:`params`, the manifest
+            winning where both give a key.
+        """
         return {**(file_properties or {}), **self.params}
 
 

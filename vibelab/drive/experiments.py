@@ -228,6 +228,17 @@ class SimOptions:
     def replace(self, **changes) -> SimOptions:
         """A copy with ``changes`` (fields of :class:`SimOptions`), validated again.
 
+        Parameters
+        ----------
+        **changes
+            New values of :class:`SimOptions` fields, by name (e.g. ``noise=False``,
+            ``chopper="ideal"``); the other fields keep this object's values.
+
+        Returns
+        -------
+        SimOptions
+            The new options; this object is unchanged.
+
         Raises
         ------
         ParameterError
@@ -299,6 +310,23 @@ class SimulatedRun:
         run (0.1 s otherwise). A jump can lose synchronism in its transient
         (:attr:`stalled`) and still lock in at the target: the thesis counted that as
         survived.
+
+        Parameters
+        ----------
+        window_s : float, optional
+            Length of the end window judged. [s] None (default): half the run's
+            ``hold_target_s`` parameter, 0.1 s for a run without one.
+
+        Returns
+        -------
+        bool
+            True when, over the window, the rotor advanced by the commanded advance
+            within two full steps.
+
+        Raises
+        ------
+        ParameterError
+            The window holds fewer than two samples of the truth.
         """
         if window_s is None:
             window_s = 0.5 * self.params.get("hold_target_s", 0.2)
@@ -306,7 +334,26 @@ class SimulatedRun:
                             self.truth["motor_angle"], window_s, self.step_angle_rad)
 
     def write(self, path) -> Path:
-        """Write the recording with :func:`vibelab.io.write` (``.tdms`` or ``.csv``)."""
+        """Write the recording with :func:`vibelab.io.write` (``.tdms`` or ``.csv``).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The file to write; its suffix (``.tdms``, or ``.csv`` / ``.txt``) sets the
+            format. Written atomically (temporary file, then renamed).
+
+        Returns
+        -------
+        Path
+            The file written.
+
+        Raises
+        ------
+        ParameterError
+            A suffix that names no format, a recording without samples, or a target
+            that may not be written (an input of the command, a folder, a folder that
+            does not exist or cannot be written to).
+        """
         from .. import io
 
         return io.write(self.recording, path)
@@ -321,7 +368,18 @@ class SimulatedRun:
         return pd.DataFrame(cols, index=pd.Index(t, name="time_s"))
 
     def plot(self, ax=None):
-        """True motor velocity and the commanded velocity against time."""
+        """True motor velocity and the commanded velocity against time.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on. None (default): a new figure.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes drawn on: velocity [rad/s] against time [s], the stall marked.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:

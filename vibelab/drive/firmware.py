@@ -282,7 +282,19 @@ class PulseTrain:
         return self.times.size
 
     def command_at(self, t) -> np.ndarray:
-        """Commanded velocity at times ``t`` (0 before the first knot). [rad/s]"""
+        """Commanded velocity at times ``t`` (0 before the first knot). [rad/s]
+
+        Parameters
+        ----------
+        t : array_like
+            Times. [s]
+
+        Returns
+        -------
+        ndarray
+            The set-point holding at each time, shaped like ``t``: the value of the
+            last knot at or before it, 0 before the first (or without knots). [rad/s]
+        """
         t = np.asarray(t, dtype=np.float64)
         if self.command_times.size == 0:
             return np.zeros_like(t)
@@ -291,13 +303,37 @@ class PulseTrain:
         return np.where(i >= 0, out, 0.0)
 
     def steps_at(self, t) -> np.ndarray:
-        """Signed pulses issued up to and including ``t`` (cumulative). [step]"""
+        """Signed pulses issued up to and including ``t`` (cumulative). [step]
+
+        Parameters
+        ----------
+        t : array_like
+            Times. [s]
+
+        Returns
+        -------
+        ndarray
+            Sum of the DIR signs of the pulses at or before each time, shaped like
+            ``t`` (float; 0 before the first pulse). [step]
+        """
         t = np.asarray(t, dtype=np.float64)
         cum = np.concatenate([[0.0], np.cumsum(self.directions)])
         return cum[np.searchsorted(self.times, t, side="right")]
 
     def angle_at(self, t) -> np.ndarray:
-        """Commanded motor angle ``alpha * steps_at(t)``. [rad]"""
+        """Commanded motor angle ``alpha * steps_at(t)``. [rad]
+
+        Parameters
+        ----------
+        t : array_like
+            Times. [s]
+
+        Returns
+        -------
+        ndarray
+            The angle the pulses at or before each time command, from the angle at the
+            train's start, shaped like ``t``. [rad]
+        """
         return self.alpha * self.steps_at(t)
 
     def to_schedule(self):
@@ -319,7 +355,20 @@ class PulseTrain:
         )
 
     def plot(self, ax=None):
-        """Commanded velocity and the achieved pulse rate against time."""
+        """Commanded velocity and the achieved pulse rate against time.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on. None (default): a new figure.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes drawn on: the set-point [rad/s] as steps, and ``alpha`` over each
+            pulse interval (signed by DIR) at the interval's end [rad/s], against time
+            [s].
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -575,7 +624,25 @@ class FfcProgram:
         return self
 
     def rest(self, duration: float) -> FfcProgram:
-        """No pulses for ``duration`` [s] (the chain, if running, stops first)."""
+        """No pulses for ``duration`` [s] (the chain, if running, stops first).
+
+        Parameters
+        ----------
+        duration : float
+            How long nothing is issued, ``>= 0``; added to the wait before the next
+            segment's first pulse (or to the program's end). [s] A running chain's last
+            interval runs out at its velocity first, and the set-point becomes 0.
+
+        Returns
+        -------
+        FfcProgram
+            This program, for chaining.
+
+        Raises
+        ------
+        ParameterError
+            ``duration`` negative, not finite or not a number.
+        """
         d = _positive("duration", duration, allow_zero=True)
         self._stop()
         self._pending += d
@@ -970,7 +1037,28 @@ class PpfRunner:
     next_tick: float = 0.0  #: time of the next ramp update [s]
 
     def advance(self, t_a: float, t_b: float):
-        """Run from ``t_a`` to ``t_b`` [s]: pulses, and the (time, velocity) of each update."""
+        """Run from ``t_a`` to ``t_b`` [s]: pulses, and the (time, velocity) of each update.
+
+        The runner's :attr:`state`, :attr:`next_tick` and :attr:`t_last` move on, so
+        consecutive calls on adjoining intervals are one run; :attr:`u_in` is the input
+        every ramp update in the interval uses.
+
+        Parameters
+        ----------
+        t_a, t_b : float
+            Start and end of the interval, ``[t_a, t_b)``; empty when ``t_b <= t_a``.
+            [s]
+
+        Returns
+        -------
+        times : ndarray
+            Pulse times in ``[t_a, t_b)``. [s]
+        directions : ndarray
+            +1 or -1 per pulse (the DIR pin: the sign of the velocity).
+        knot_times, knot_velocities : ndarray
+            ``t_a`` and each ramp update's time in the interval, and the PPF velocity
+            (:func:`ppf_velocity`) that holds from each. [s], [rad/s]
+        """
         times, dirs, kt, kv = [], [], [], []
         t = t_a
         period = self.config.ramp_period_s

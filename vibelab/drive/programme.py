@@ -79,7 +79,20 @@ class CampaignResult:
                              for r in self.runs])
 
     def plot(self, ax=None):
-        """The max-jump curves (jump vs initial velocity) of the systems."""
+        """The max-jump curves (jump vs initial velocity) of the systems.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on. None (default): a new figure.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes drawn on: one curve per system of :attr:`truth`, the max jump
+            [rad/s per step] against the initial velocity [rad/s] of each search that
+            found one.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:

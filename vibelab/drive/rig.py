@@ -112,7 +112,21 @@ class SpecField:
     convert: Callable | None = None
 
     def read(self, spec):
-        """The value this row takes from ``spec`` (None: the spec leaves it out)."""
+        """The value this row takes from ``spec`` (None: the spec leaves it out).
+
+        Parameters
+        ----------
+        spec : MotorSpec, DriverSpec or ScrewSpec
+            The rig's section named by :attr:`section` (``getattr(rig, row.section)``).
+
+        Returns
+        -------
+        object or None
+            ``spec``'s :attr:`spec` field, or ``convert(spec)`` when the row has a
+            ``convert``, in the SI unit of the :class:`DriveParams` field it sets. None:
+            the rig does not give it, and :meth:`DriveParams.from_rig` uses ``fallback``
+            or the field's default.
+        """
         return getattr(spec, self.spec) if self.convert is None else self.convert(spec)
 
 
@@ -418,6 +432,31 @@ class DriveParams(StepperGeometry):
 
         Derived screw values (screw inertia, lateral frequency, modal mass) are
         recomputed from the geometry unless given in ``changes``.
+
+        Parameters
+        ----------
+        **changes
+            New values of :class:`DriveParams` fields, by name, in the fields' SI units
+            (e.g. ``supply_voltage_v=36.0``); the other fields keep this object's
+            values. Changing the screw geometry (``screw_diameter_m``,
+            ``screw_root_diameter_m``, ``screw_length_m``, ``mounting``,
+            ``youngs_modulus_pa``, ``density_kg_m3``) resets the derived
+            ``screw_inertia_kg_m2``, ``lateral_frequency_hz``,
+            ``lateral_modal_mass_kg`` and ``unbalance_eccentricity_m`` to None
+            (recomputed); changing ``lateral_frequency_hz`` or ``balance_grade_mm_s``
+            resets ``unbalance_eccentricity_m``. A derived value given in ``changes``
+            is kept as given.
+
+        Returns
+        -------
+        DriveParams
+            The new parameters; this object is unchanged.
+
+        Raises
+        ------
+        ParameterError
+            A name that is not a field (:meth:`check_fields`), or a value the
+            constructor refuses.
         """
         self.check_fields(changes)
         derived = ("screw_inertia_kg_m2", "lateral_frequency_hz", "lateral_modal_mass_kg",
@@ -614,6 +653,27 @@ class DriveParams(StepperGeometry):
         bearing(s) and nut in series; the shaft's mass on the nominal diameter, by
         Rayleigh) at ``nut_position_m`` (default: the carriage start), as the
         simulator uses it.
+
+        Parameters
+        ----------
+        nut_position_m : float, optional
+            Nut distance from the motor-end bearing. [m] None (default):
+            :attr:`carriage_start_m`. Clipped to ``[x_min, L - x_min]`` with
+            ``x_min = min(0.02 m, L / 4)`` of the screw length ``L``, so that no
+            shaft segment has zero length.
+
+        Returns
+        -------
+        k_ax : float
+            Axial stiffness of shaft, bearing(s) and nut in series, at the carriage.
+            [N/m]
+        m_e : float
+            Effective axial mass of the screw referred to the carriage. [kg]
+
+        Raises
+        ------
+        ParameterError
+            ``system="motor"``: the motor alone has no axial chain.
         """
         if self.system != "drive":
             raise ParameterError("the motor alone has no axial chain",
@@ -634,6 +694,24 @@ class DriveParams(StepperGeometry):
         magnetic spring about the rest position (:meth:`holding_stiffness_nm_per_rad`),
         coupling and screw twist to the nut, screw and carriage with the screw's axial
         mass: the modes the simulator's drive has, small-signal.
+
+        Parameters
+        ----------
+        nut_position_m : float, optional
+            Nut distance from the motor-end bearing. [m] None (default):
+            :attr:`carriage_start_m`. It sets the twisted length of the screw (coupling
+            and shaft torsion in series) and, clipped as in :meth:`axial_chain`, the
+            axial stiffness and mass.
+
+        Returns
+        -------
+        ndarray, shape (3,)
+            The natural frequencies, ascending. [Hz]
+
+        Raises
+        ------
+        ParameterError
+            ``system="motor"`` (:meth:`axial_chain`).
         """
         kax, me = self.axial_chain(nut_position_m)
         x = self.carriage_start_m if nut_position_m is None else float(nut_position_m)
@@ -887,7 +965,19 @@ class DriveState:
         return None if math.isnan(v) else v
 
     def commanded(self, params: DriveParams) -> float:
-        """Commanded motor angle ``microstep_index * params.microstep_angle_rad``. [rad]"""
+        """Commanded motor angle ``microstep_index * params.microstep_angle_rad``. [rad]
+
+        Parameters
+        ----------
+        params : DriveParams
+            The parameters the state is simulated with (their microstep angle [rad]).
+
+        Returns
+        -------
+        float
+            The angle the pulses issued so far command, from the rest position of
+            index 0. [rad]
+        """
         return self.microstep_index * params.microstep_angle_rad
 
     @classmethod
@@ -1046,6 +1136,18 @@ class Trajectory:
 
         Without ``ax``: a new figure with two axes (angle above, currents below). With
         ``ax``: the angles on it and the currents on a twin axis. Returns the angle axes.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw the angles [rad] on; the phase currents [A] go on a twin axis
+            (``ax.twinx()``). None (default): a new figure, angles above, currents
+            below.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes of the angles.
         """
         import matplotlib.pyplot as plt
 

@@ -91,7 +91,20 @@ class RunAnalysis:
         return pd.DataFrame([row])
 
     def plot(self, ax=None):
-        """The run's evidence figure, titled with the file and the experiment."""
+        """The run's evidence figure, titled with the file and the experiment.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on. None (default): a new 8 x 4.5 in figure.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes, with what :attr:`plotter` draws (nothing without one), the title
+            ``"<file name>: <experiment> (<system>)"`` and a legend if anything is
+            labelled.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:

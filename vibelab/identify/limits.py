@@ -393,7 +393,23 @@ class MaxJumpCurve:
     rule: str
 
     def predict(self, v0):
-        """Fitted jump and its confidence half-width at ``v0``. [rad/s]"""
+        """Fitted jump and its confidence half-width at ``v0``. [rad/s]
+
+        Parameters
+        ----------
+        v0 : float or array_like
+            Initial velocities. [rad/s]
+
+        Returns
+        -------
+        jump : ndarray
+            The fitted polynomial at each ``v0`` (at least 1-d; nan for all without a
+            fit, ``degree`` None). [rad/s]
+        half_width : ndarray
+            Half-width of the :attr:`confidence` band of the fitted mean, Student's t
+            with :attr:`dof` degrees of freedom (at least 1) times the standard error
+            from :attr:`covariance`. [rad/s]
+        """
         from scipy import stats
 
         v0 = np.atleast_1d(np.asarray(v0, dtype=np.float64))
@@ -422,7 +438,21 @@ class MaxJumpCurve:
         return pd.DataFrame(self.to_rows())
 
     def plot(self, ax=None):
-        """Bounds per initial velocity, the fit and its band (thesis Figs. 5-12/5-13)."""
+        """Bounds per initial velocity, the fit and its band (thesis Figs. 5-12/5-13).
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on. None (default): a new 7 x 4.5 in figure.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            The axes drawn on: the largest survived and smallest stalled jump [rad/s
+            per step] against the initial velocity [rad/s], the fit and its band over
+            the measured range (when there is a fit) and the safe jump (when there is
+            one). No legend is drawn; the artists are labelled for ``ax.legend()``.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:

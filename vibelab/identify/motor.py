@@ -78,7 +78,19 @@ class RingdownFit:
     decay_rate_std_s: float = float("nan")
 
     def model(self, t):
-        """The fitted curve at times ``t`` [s]. [rad]"""
+        """The fitted curve at times ``t`` [s]. [rad]
+
+        Parameters
+        ----------
+        t : array_like
+            Times on the clock of the fitted samples; ``tau = t - window_s[0]``. [s]
+
+        Returns
+        -------
+        ndarray
+            ``theta_f + A e^{-sigma tau} cos(phase(tau))`` at each time, shaped like
+            ``t``. [rad]
+        """
         return _model(np.asarray(t, dtype=np.float64) - self.window_s[0], self._p())
 
     def _p(self):

@@ -399,16 +399,50 @@ class ShortfallFit:
     rule: str
 
     def shortfall(self, v):
-        """``s(v)``. [rad/s]"""
+        """``s(v)``. [rad/s]
+
+        Parameters
+        ----------
+        v : float or array_like
+            Set-point velocities. [rad/s]
+
+        Returns
+        -------
+        float or ndarray
+            ``sum_k c_k v^k``, shaped like ``v``. [rad/s]
+        """
         v = np.asarray(v, dtype=np.float64)
         return sum(c * v ** (k + 1) for k, c in enumerate(self.coefficients))
 
     def measured(self, v_cmd):
-        """The velocity a set-point gives, ``v - s(v)``. [rad/s]"""
+        """The velocity a set-point gives, ``v - s(v)``. [rad/s]
+
+        Parameters
+        ----------
+        v_cmd : float or array_like
+            Set-point velocities. [rad/s]
+
+        Returns
+        -------
+        float or ndarray
+            The measured velocity the fit predicts for each, shaped like ``v_cmd``.
+            [rad/s]
+        """
         return np.asarray(v_cmd, dtype=np.float64) - self.shortfall(v_cmd)
 
     def command_for(self, v_wanted: float) -> float:
         """The set-point that gives ``v_wanted`` (the inverse of :meth:`measured`). [rad/s]
+
+        Parameters
+        ----------
+        v_wanted : float
+            Velocity wanted, signed. [rad/s]
+
+        Returns
+        -------
+        float
+            The set-point ``v`` with ``measured(v) = |v_wanted|`` on ``v >= 0`` (root
+            found by Brent's method), with the sign of ``v_wanted``; 0 for 0. [rad/s]
 
         Raises
         ------
