@@ -6,6 +6,11 @@ module's ``__all__`` that is a function defined in vibelab, the parameters of
 section lists (``name : type`` lines; ``a, b : type`` documents both; ``*args`` and
 ``**options`` by their starred or bare name): every parameter is documented, and the
 section documents no name the signature lacks.
+
+The same holds for the public methods of those classes: every function in a class's
+own ``vars`` whose name does not start with ``_`` (so no dunders and none of the
+methods a dataclass generates), static and class methods unwrapped, properties left
+out (they take no parameters).
 """
 
 from __future__ import annotations
@@ -63,6 +68,29 @@ def _public_functions():
 FUNCTIONS = _public_functions()
 
 
+def _public_methods():
+    seen = {}
+    for name in MODULES:
+        mod = importlib.import_module(name)
+        for attr in getattr(mod, "__all__", ()):
+            cls = getattr(mod, attr, None)
+            # a class defined in a private module (identify._base) but exported by a
+            # public one is public surface too
+            if not (inspect.isclass(cls) and cls.__module__.startswith("vibelab")):
+                continue
+            for meth, obj in vars(cls).items():
+                if meth.startswith("_"):
+                    continue
+                if isinstance(obj, staticmethod | classmethod):
+                    obj = obj.__func__
+                if inspect.isfunction(obj):
+                    seen.setdefault(f"{cls.__module__}.{cls.__qualname__}.{meth}", obj)
+    return seen
+
+
+METHODS = _public_methods()
+
+
 def missing(func) -> list[str]:
     params = [p for p in inspect.signature(func).parameters if p not in ("self", "cls")]
     if not params:
@@ -87,6 +115,17 @@ def test_the_functions_are_found():
     assert {"vibelab.signal.butter_filter", "vibelab.kinematics.velocity",
             "vibelab.spectral.find_peaks", "vibelab.mechanics.screw.screw_inertia"} <= set(
         FUNCTIONS)
+
+
+def test_the_methods_are_found():
+    # the walk must see the public classes' methods (about a hundred), or the checks
+    # below are vacuous
+    assert len(METHODS) > 80
+    assert {"vibelab.spectral.Spectrum.plot", "vibelab.recording.Recording.slice_time",
+            "vibelab.recording.Recording.from_frame"} <= set(METHODS)
+    # properties and dunders are not methods the walk checks
+    assert "vibelab.recording.Recording.duration" not in METHODS
+    assert not any(q.rsplit(".", 1)[1].startswith("_") for q in METHODS)
 
 
 def test_the_parser_reads_numpydoc():
@@ -136,3 +175,15 @@ def test_every_parameter_is_documented(qualname):
 def test_no_parameter_is_documented_that_does_not_exist(qualname):
     assert not extra(FUNCTIONS[qualname]), \
         f"{qualname}: documents {extra(FUNCTIONS[qualname])}, which it does not take"
+
+
+@pytest.mark.parametrize("qualname", sorted(METHODS))
+def test_every_method_parameter_is_documented(qualname):
+    assert not missing(METHODS[qualname]), \
+        f"{qualname}: undocumented {missing(METHODS[qualname])}"
+
+
+@pytest.mark.parametrize("qualname", sorted(METHODS))
+def test_no_method_parameter_is_documented_that_does_not_exist(qualname):
+    assert not extra(METHODS[qualname]), \
+        f"{qualname}: documents {extra(METHODS[qualname])}, which it does not take"

@@ -689,7 +689,23 @@ class CutoffSelection:
         return df
 
     def plot(self, ax=None):
-        """Why this cutoff: the residual curve with its noise line, or the PSD and its floor."""
+        """Why this cutoff: the residual curve with its noise line, or the PSD and its floor.
+
+        Residual method: ``R(fc)`` against the candidate cutoffs [Hz], the fitted noise
+        line, its intercept and fit range shaded; spectrum methods: the PSD on a log
+        axis with the noise floor. A vertical line marks :attr:`cutoff_hz` in both.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; default None: a new figure with one axes
+            (:func:`matplotlib.pyplot.subplots`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, or the new axes, drawn on.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -1199,7 +1215,22 @@ class VelocityEstimate:
         )
 
     def plot(self, ax=None):
-        """The estimate with its +/- bound band; returns the axes."""
+        """The estimate with its +/- bound band; returns the axes.
+
+        :attr:`values` against :attr:`time` [s], with ``values +/- bound`` shaded;
+        y in [rad/s] (``order=1``) or [rad/s^2] (``order=2``).
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; default None: a new figure with one axes
+            (:func:`matplotlib.pyplot.subplots`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, or the new axes, drawn on.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:

@@ -185,7 +185,23 @@ class Recording:
         return name in self.channels
 
     def index(self, name: str) -> int:
-        """Column of channel ``name``; raises :class:`ChannelError` listing the channels."""
+        """Column of channel ``name``; raises :class:`ChannelError` listing the channels.
+
+        Parameters
+        ----------
+        name : str
+            Channel name, one of :attr:`channels`.
+
+        Returns
+        -------
+        int
+            Position of the channel in :attr:`channels` (the column of :attr:`data`).
+
+        Raises
+        ------
+        ChannelError
+            No channel of that name; the hint lists the channels there are.
+        """
         try:
             return self.channels.index(name)
         except ValueError:
@@ -205,7 +221,19 @@ class Recording:
         return self.data[:, self.index(name)]
 
     def unit(self, name: str) -> str:
-        """Unit string of channel ``name``."""
+        """Unit string of channel ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Channel name, one of :attr:`channels` (an unknown name raises
+            :class:`ChannelError`, as :meth:`index`).
+
+        Returns
+        -------
+        str
+            The channel's entry in :attr:`units` (e.g. ``"rad"``).
+        """
         return self.units[self.index(name)]
 
     def __repr__(self) -> str:
@@ -221,6 +249,23 @@ class Recording:
 
         This is how every method (and :mod:`vibelab.signal`) derives a new Recording;
         ``meta`` given in ``changes`` is merged into the old one.
+
+        Parameters
+        ----------
+        step : str
+            What was done, appended to :attr:`history` (e.g. ``"select(['x'])"``).
+        **changes
+            New values of the dataclass fields (``data``, ``fs``, ``channels``, ``units``,
+            ``t0``, ``meta``, ``history``); the fields not given are the old ones. A
+            ``meta`` mapping is merged over the old meta (its keys win); a ``history``
+            given replaces the old one and ``step`` is then not appended. Any other name
+            raises :class:`TypeError`. The new fields are checked as in construction
+            (:class:`ParameterError`, :class:`TimebaseError`).
+
+        Returns
+        -------
+        Recording
+            The new recording; this one is unchanged.
         """
         if "meta" in changes:
             changes["meta"] = {**self.meta, **changes["meta"]}
@@ -266,6 +311,26 @@ class Recording:
 
         ``None`` means the beginning or the end. The new ``t0`` is the time of the
         first kept sample, so absolute time is preserved. The data is a view.
+
+        Parameters
+        ----------
+        start : float, optional
+            First time kept, absolute (on the same axis as :attr:`time`); the first
+            sample at or after it is kept. Default None: from the first sample. [s]
+        stop : float, optional
+            First time no longer kept (exclusive). Default None: to the last sample.
+            A window outside the record gives zero samples. [s]
+
+        Returns
+        -------
+        Recording
+            The samples in ``[start, stop)``, same channels, ``t0`` the first kept
+            sample's time.
+
+        Raises
+        ------
+        ParameterError
+            ``stop`` before ``start``.
         """
         n = self.n_samples
         i0 = 0 if start is None else self._first_index_at_or_after(start)
@@ -285,6 +350,38 @@ class Recording:
 
         Delegates to :func:`vibelab.signal.butter_filter` (see it for the parameters
         and the cutoff of a zero-phase filter). [Hz]
+
+        Parameters
+        ----------
+        cutoff : float or (float, float)
+            -3 dB frequency of one pass (of the whole filter with ``correct_cutoff``);
+            (low, high) for ``"bandpass"`` and ``"bandstop"``. Below :attr:`nyquist`. [Hz]
+        btype : {"lowpass", "highpass", "bandpass", "bandstop"}, optional
+            Filter type; default ``"lowpass"``.
+        order : int, optional
+            Butterworth order per pass; default 4 (the thesis's filter).
+        zero_phase : bool, optional
+            Default True: forward-backward (no phase shift, ``|H|^2``); False: one causal
+            pass from a zero initial state.
+        correct_cutoff : bool, optional
+            Default False: ``cutoff`` is the design frequency of one pass; True: the
+            design frequency is moved so the filter as applied is -3 dB at ``cutoff``.
+        channels : str or iterable of str, optional
+            Channels to filter (each once, however often named); default None: all. The
+            others are copied unchanged. An unknown name raises :class:`ChannelError`.
+
+        Returns
+        -------
+        Recording
+            Same channels, units, clock and ``t0``; the named columns filtered and the
+            filter appended to :attr:`history`.
+
+        Raises
+        ------
+        ParameterError
+            From :func:`vibelab.signal.butter_filter`: a cutoff at or above Nyquist, a
+            bad ``btype`` or ``order``, non-finite samples, a record too short for the
+            edge padding.
         """
         from .signal import butter_filter
 
@@ -316,6 +413,40 @@ class Recording:
         renaming twice. Delegates to :func:`vibelab.kinematics.differentiate`
         (``method``, ``window``, ``polyorder``, ``counts_per_rev``...; ``"central"`` and
         ``"savgol"`` are :func:`vibelab.signal.differentiate`).
+
+        Parameters
+        ----------
+        channels : str or iterable of str, optional
+            Channels to differentiate (each once, however often named); default None:
+            all. The others are copied unchanged, name and unit kept. An unknown name
+            raises :class:`ChannelError`.
+        method : {"central", "savgol", "encoder"}, optional
+            Differentiator of :func:`vibelab.kinematics.differentiate`; default
+            ``"central"``. ``"encoder"`` needs ``counts_per_rev`` in ``options``.
+        order : {1, 2}, optional
+            Derivative order; default 1. Each order renames the channel once and divides
+            its unit by s once.
+        **options
+            Keywords of :func:`vibelab.kinematics.differentiate`: ``window``,
+            ``polyorder`` (``"savgol"``), ``counts_per_rev`` and the options of
+            :func:`vibelab.kinematics.encoder_velocity` (``"encoder"``). They are also
+            written into :attr:`history`.
+
+        Returns
+        -------
+        Recording
+            The derivatives in [unit / s^order] under their new names and units; the
+            clock, ``t0`` and the other channels unchanged.
+
+        Raises
+        ------
+        ChannelError
+            A new name would repeat a channel name (e.g. ``motor_angle`` differentiated
+            while ``motor_velocity`` is kept gives ``motor_velocity`` twice); select the
+            channels first.
+        ParameterError
+            From :func:`vibelab.kinematics.differentiate`: an unknown ``method``, an
+            ``order`` other than 1 or 2, ``"encoder"`` without ``counts_per_rev``.
         """
         from .kinematics import differentiate
         from .units import derivative_unit

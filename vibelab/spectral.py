@@ -216,6 +216,22 @@ class Spectrum:
 
         Amplitude and PSD on a log magnitude axis (``db=True``: in dB re 1 unit), a
         spectrogram as an image, an FRF as its magnitude.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; default None: a new figure with one axes
+            (:func:`matplotlib.pyplot.subplots`).
+        db : bool, optional
+            True: ``|values|`` in dB re 1 :attr:`unit` on a linear axis (``10 log10`` for
+            a power quantity, ``20 log10`` otherwise). Default None (as False):
+            ``|values|`` on a log axis. A spectrogram is always drawn in dB
+            (``10 log10``) with a colour bar.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, or the new axes, drawn on.
         """
         import matplotlib.pyplot as plt
 
@@ -600,7 +616,21 @@ class ExcitationLines:
         return self.frequencies.size
 
     def near(self, frequency_hz: float, tolerance_hz: float) -> str | None:
-        """Label of the line within ``tolerance_hz`` of ``frequency_hz`` (closest), or None."""
+        """Label of the line within ``tolerance_hz`` of ``frequency_hz`` (closest), or None.
+
+        Parameters
+        ----------
+        frequency_hz : float
+            Frequency to look up (e.g. a spectral peak). [Hz]
+        tolerance_hz : float
+            Largest distance from the closest line that still counts (inclusive). [Hz]
+
+        Returns
+        -------
+        str or None
+            The :attr:`labels` entry of the closest line (``"1x"``, ``"full-step"``...),
+            or None when it is farther than ``tolerance_hz`` or there are no lines.
+        """
         if self.frequencies.size == 0:
             return None
         d = np.abs(self.frequencies - frequency_hz)
@@ -615,7 +645,22 @@ class ExcitationLines:
                              "kind": list(self.kinds)})
 
     def plot(self, ax=None):
-        """Vertical lines on ``ax`` (new figure if None); returns the axes."""
+        """Vertical lines on ``ax`` (new figure if None); returns the axes.
+
+        One dotted line per excitation frequency [Hz], labelled at the top; meant to be
+        drawn over a spectrum plotted on the same axes.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; default None: a new figure with one axes
+            (:func:`matplotlib.pyplot.subplots`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, or the new axes, drawn on.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -786,7 +831,20 @@ class Peaks:
         return np.array([p.frequency_hz for p in self.peaks])
 
     def to_frame(self, include_excluded: bool = False):
-        """One row per peak: the :class:`Peak` fields plus ``excluded``."""
+        """One row per peak: the :class:`Peak` fields plus ``excluded``.
+
+        Parameters
+        ----------
+        include_excluded : bool, optional
+            Default False: the accepted peaks only; True: also the peaks left out as
+            excitation lines, after them, with ``excluded`` True.
+
+        Returns
+        -------
+        pandas.DataFrame
+            One column per :class:`Peak` field (``frequency_hz`` [Hz], ``amplitude`` in
+            the spectrum's unit...) and ``excluded``; the accepted peaks strongest first.
+        """
         import pandas as pd
 
         rows = [{**p.__dict__, "excluded": False} for p in self.peaks]
@@ -796,7 +854,23 @@ class Peaks:
         return pd.DataFrame(rows, columns=cols)
 
     def plot(self, ax=None):
-        """The spectrum with accepted peaks (o) and excluded lines (x); returns the axes."""
+        """The spectrum with accepted peaks (o) and excluded lines (x); returns the axes.
+
+        :meth:`Spectrum.plot` of :attr:`spectrum` (when there is one), the accepted peaks
+        as ``o`` and the excluded ones as ``x`` at (frequency [Hz], amplitude), and a
+        table of them beside the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; default None: a new figure with one axes
+            (:func:`matplotlib.pyplot.subplots`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, or the new axes, drawn on.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -1656,7 +1730,22 @@ class OrderResult:
         return df
 
     def plot(self, ax=None):
-        """Order amplitudes and overall level against shaft speed; returns the axes."""
+        """Order amplitudes and overall level against shaft speed; returns the axes.
+
+        The overall RMS and each order's amplitude in [unit] against the block shaft
+        speed [rad/s], on linear axes.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; default None: a new figure with one axes
+            (:func:`matplotlib.pyplot.subplots`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, or the new axes, drawn on.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:

@@ -149,7 +149,22 @@ class ModalEstimate:
         return _modes_frame(self.modes)
 
     def plot(self, ax=None):
-        """The spectrum with the identified modes marked; returns the axes."""
+        """The spectrum with the identified modes marked; returns the axes.
+
+        :meth:`vibelab.spectral.Spectrum.plot` of :attr:`spectrum`, the modes as dashed
+        and the tones as dotted vertical lines, and a table of them beside the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; default None: a new figure with one axes
+            (:func:`matplotlib.pyplot.subplots`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, or the new axes, drawn on.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -238,7 +253,23 @@ class RunupResult:
         return pd.DataFrame(cols)
 
     def plot(self, ax=None):
-        """Level, baseline, threshold and avoid bands against speed; returns the axes."""
+        """Level, baseline, threshold and avoid bands against speed; returns the axes.
+
+        Log level [unit] against shaft speed [rad/s]: the overall level, its baseline,
+        baseline + ``threshold_db``, each tracked order, the avoid bands shaded and the
+        resonances as dashed lines, with a table of them beside the axes.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; default None: a new figure with one axes
+            (:func:`matplotlib.pyplot.subplots`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, or the new axes, drawn on.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
@@ -327,7 +358,20 @@ class RunAnalysis:
         return _modes_frame(self.modes)
 
     def plot(self, fig=None):
-        """Spectra with modes (top) and, with an encoder, level vs speed (bottom)."""
+        """Spectra with modes (top) and, with an encoder, level vs speed (bottom).
+
+        Parameters
+        ----------
+        fig : matplotlib.figure.Figure, optional
+            Figure to add the axes to (one row, two with a run-up); default None: a new
+            :func:`matplotlib.pyplot.figure` 8 in wide and 3.5 in per row.
+            :meth:`figure` passes a bare :class:`~matplotlib.figure.Figure`.
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+            ``fig``, or the new figure, laid out (``tight_layout``).
+        """
         import matplotlib.pyplot as plt
 
         rows = 2 if self.runup is not None else 1
@@ -1795,7 +1839,23 @@ class ModesVsPosition:
                                            "damping_ratio", "kind"])
 
     def plot(self, ax=None):
-        """Predicted curves (lines) with measured modes (markers); returns the axes."""
+        """Predicted curves (lines) with measured modes (markers); returns the axes.
+
+        Each measured mode as an ``x`` at its nut position [m] and frequency [Hz], over
+        :meth:`vibelab.modal.predict.DriveModes.plot` of :attr:`predicted` when there
+        is one.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; default None: a new figure with one axes
+            (:func:`matplotlib.pyplot.subplots`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, or the new axes, drawn on.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:

@@ -488,7 +488,24 @@ class DriveModes:
         return pd.DataFrame(data)
 
     def plot(self, ax=None):
-        """Predicted frequencies against nut position; lateral modes as lines."""
+        """Predicted frequencies against nut position; lateral modes as lines.
+
+        Axial (eq. 2.1) and drive-line torsional frequencies [Hz] against nut position
+        [m] on a log frequency axis; the lateral (bending) modes and the rotor's natural
+        frequency (when finite), which do not depend on the nut position, as horizontal
+        lines.
+
+        Parameters
+        ----------
+        ax : matplotlib.axes.Axes, optional
+            Axes to draw on; default None: a new figure with one axes
+            (:func:`matplotlib.pyplot.subplots`).
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+            ``ax``, or the new axes, drawn on.
+        """
         import matplotlib.pyplot as plt
 
         if ax is None:
