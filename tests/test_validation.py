@@ -309,3 +309,15 @@ def test_the_raise_count_sees_a_hand_written_check():
     src = ("def f(x):\n    if x <= 0:\n        raise ParameterError('x must be > 0')\n"
            "    def g():\n        raise ValueError\n    return x\n")
     assert _raises(src) == {("", "f"): 2, ("", "g"): 1}
+
+
+def test_check_options_returns_the_default_for_none_and_refuses_another_type():
+    from vibelab._validation import check_options
+    from vibelab.spectral import PeakCriteria
+
+    default = PeakCriteria()
+    given = PeakCriteria(fmin=5.0)
+    assert check_options(None, PeakCriteria, "criteria", default=default, hint="h") is default
+    assert check_options(given, PeakCriteria, "criteria", default=default, hint="h") is given
+    with pytest.raises(ParameterError, match=r"criteria must be a PeakCriteria or None, got dict"):
+        check_options({"fmin": 5.0}, PeakCriteria, "criteria", default=default, hint="h")

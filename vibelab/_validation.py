@@ -28,6 +28,7 @@ __all__ = [
     "check_fs",
     "check_fraction",
     "check_int",
+    "check_options",
     "check_nut_position",
     "check_positive",
     "check_positive_array",
@@ -181,6 +182,42 @@ def check_positive_array(value, name, *, allow_zero=False, allow_inf=False,
             hint=hint or f"give {name} in SI units (m, Pa, kg/m^3 ...)",
         )
     return arr
+
+
+def check_options(value, cls, name, *, default, hint, what=None):
+    """An option object (``SimOptions``, ``PeakCriteria`` ...) or ``default`` for None.
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+    cls : type
+        The option class ``value`` must be an instance of.
+    name : str
+        The argument's name, for the message.
+    default : object
+        Returned when ``value`` is None (usually ``cls()``, or a module's defaults).
+    hint : str
+        How to build one, for the message.
+    what : str, optional
+        The class as the message names it; default ``cls.__name__``.
+
+    Returns
+    -------
+    object
+        ``value``, or ``default``.
+
+    Raises
+    ------
+    ParameterError
+        ``value`` is neither None nor a ``cls``.
+    """
+    if value is None:
+        return default
+    if not isinstance(value, cls):
+        raise ParameterError(f"{name} must be a {what or cls.__name__} or None, got "
+                             f"{type(value).__name__}", hint=hint)
+    return value
 
 
 def check_fraction(value, name, *, hint=None) -> float:

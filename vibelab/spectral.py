@@ -33,6 +33,7 @@ from scipy import signal as _sig
 
 from ._validation import check_fs as _check_fs
 from ._validation import check_int as _check_int
+from ._validation import check_options
 from ._validation import check_positive as _check_positive
 from ._validation import check_signal as _check_signal
 from .errors import ParameterError
@@ -1264,12 +1265,8 @@ _DEFAULT_PEAKS = PeakCriteria()
 
 def _criteria(criteria) -> PeakCriteria:
     """``criteria`` checked to be a :class:`PeakCriteria` (None: the defaults)."""
-    if criteria is None:
-        return _DEFAULT_PEAKS
-    if not isinstance(criteria, PeakCriteria):
-        raise ParameterError(f"criteria must be a PeakCriteria, got {type(criteria).__name__}",
-                             hint="e.g. PeakCriteria(fmin=5.0, min_snr_db=10.0)")
-    return criteria
+    return check_options(criteria, PeakCriteria, "criteria", default=_DEFAULT_PEAKS,
+                         hint="e.g. PeakCriteria(fmin=5.0, min_snr_db=10.0)")
 
 
 def peaks_from_arrays(frequencies, values, criteria: PeakCriteria | None = None, *,

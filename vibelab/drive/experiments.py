@@ -40,6 +40,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .._validation import check_options
 from ..errors import ParameterError
 from ..io.manifests import load_rig, thesis_rig
 from ..recording import Recording
@@ -512,13 +513,8 @@ def _check_seed(seed, allow_none: bool = True) -> None:
 
 def _options(options) -> SimOptions:
     """``options``, or the defaults for None; anything else is refused."""
-    if options is None:
-        return SimOptions()
-    if not isinstance(options, SimOptions):
-        raise ParameterError(f"options must be a SimOptions or None, got "
-                             f"{type(options).__name__}",
-                             hint="pass options=SimOptions(noise=False, ...)")
-    return options
+    return check_options(options, SimOptions, "options", default=SimOptions(),
+                         hint="pass options=SimOptions(noise=False, ...)")
 
 
 def _setup(rig, system, params, options: SimOptions | None, seed) -> _Setup:

@@ -34,7 +34,14 @@ from types import MappingProxyType
 import numpy as np
 
 from .. import spectral as sp
-from .._validation import check_fs, check_int, check_positive, check_range, check_signal
+from .._validation import (
+    check_fs,
+    check_int,
+    check_options,
+    check_positive,
+    check_range,
+    check_signal,
+)
 from ..errors import ChannelError, ParameterError
 
 __all__ = [
@@ -691,13 +698,9 @@ def modes_from_spectrum(spectrum, criteria: sp.PeakCriteria | None = None, *,
 
 def _peak_criteria(criteria, default):
     """``criteria`` checked to be a PeakCriteria (None: ``default``)."""
-    if criteria is None:
-        return default
-    if not isinstance(criteria, sp.PeakCriteria):
-        raise ParameterError(
-            f"criteria must be a vibelab.spectral.PeakCriteria, got {type(criteria).__name__}",
-            hint="e.g. PeakCriteria(fmin=5.0, min_snr_db=10.0)")
-    return criteria
+    return check_options(criteria, sp.PeakCriteria, "criteria", default=default,
+                         what="vibelab.spectral.PeakCriteria",
+                         hint="e.g. PeakCriteria(fmin=5.0, min_snr_db=10.0)")
 
 
 def _free_decay_estimate(xv, fs, *, n_modes, fmin, fmax, min_snr_db, max_damping, channel,
@@ -1052,13 +1055,8 @@ class RunupBlocks:
 
 
 def _band_criteria(criteria) -> ResonanceCriteria:
-    if criteria is None:
-        return ResonanceCriteria()
-    if not isinstance(criteria, ResonanceCriteria):
-        raise ParameterError(f"criteria must be a ResonanceCriteria, got "
-                             f"{type(criteria).__name__}",
-                             hint="e.g. ResonanceCriteria(threshold_db=6.0, orders=(1, 2))")
-    return criteria
+    return check_options(criteria, ResonanceCriteria, "criteria", default=ResonanceCriteria(),
+                         hint="e.g. ResonanceCriteria(threshold_db=6.0, orders=(1, 2))")
 
 
 def _encoder_quantum(theta):
@@ -1235,12 +1233,8 @@ def runup_resonances(
        Mech. Syst. Signal Process. 11(2), 187-205, 1997.
     """
     c = _band_criteria(criteria)
-    if blocks is None:
-        blocks = RunupBlocks()
-    elif not isinstance(blocks, RunupBlocks):
-        raise ParameterError(f"blocks must be a RunupBlocks, got {type(blocks).__name__}",
-                             hint="e.g. RunupBlocks(method='order blocks')")
-    b = blocks
+    b = check_options(blocks, RunupBlocks, "blocks", default=RunupBlocks(),
+                      hint="e.g. RunupBlocks(method='order blocks')")
     order_peaks = c.order_peaks is not None and c.order_peaks  # None: off for a ramp
     orders_arr = np.array(c.orders)
     extra, block_opts = {}, {}
