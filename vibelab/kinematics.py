@@ -611,21 +611,6 @@ def _half_gain_frequency(g, fs):
     return float(f[1:][below[0]]) if below.size else float(fs / 2)
 
 
-# ------------------------------------------------------------ cutoff, bounds, velocity
-def _zero_phase_gain2(freqs, fs, fc, order, correct_cutoff=False):
-    """``|H|^2`` of a zero-phase Butterworth low-pass (bilinear) at ``freqs``: ``|H_1|^4``.
-
-    ``correct_cutoff``: the design frequency of :func:`butter_filter` with the same flag,
-    ``tan(pi f_d / fs) = tan(pi fc / fs) / C``.
-    """
-    wd = np.tan(np.pi * fc / fs)
-    if correct_cutoff:
-        wd = wd / cutoff_correction(order, 2)
-    ratio = np.tan(np.pi * np.minimum(freqs, fs / 2 * (1 - 1e-12)) / fs) / wd
-    h2 = 1.0 / (1.0 + ratio ** (2 * order))  # one pass, |H|^2
-    return h2 * h2  # forward-backward: |H|^4 power gain
-
-
 # --------------------------------------------------------------------------- cutoff choice
 @dataclass(frozen=True, eq=False)
 class CutoffSelection:
