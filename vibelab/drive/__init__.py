@@ -22,7 +22,15 @@ from .experiments import (
 )
 from .firmware import ControllerConfig, FfcProgram, FirmwareTiming, PpfConfig, PulseTrain
 from .programme import campaign
-from .rig import DEFAULT_DT_S, DriveParams, DriveState, StepSchedule, Trajectory, simulate
+from .rig import (
+    DEFAULT_DT_S,
+    DriveParams,
+    DriveState,
+    StepSchedule,
+    Trajectory,
+    simulate,
+    simulate_batch,
+)
 from .sensors import SensorModel
 
 __all__ = [
@@ -32,6 +40,7 @@ __all__ = [
     "StepSchedule",
     "Trajectory",
     "simulate",
+    "simulate_batch",
     "EXPERIMENT_PARAMS",
     "EXPERIMENTS",
     "SimOptions",

@@ -890,7 +890,8 @@ _screw_carriage = numba.njit(inline="always", **_JIT)(_screw_carriage_py)
 _axial_chain = numba.njit(inline="always", **_JIT)(axial_chain)
 _rotation_small = numba.njit(inline="always", **_JIT)(_rotation_small_py)
 _averaged_phase = numba.njit(inline="always", **_JIT)(_averaged_phase_py)
-run = numba.njit(**_JIT)(run_py)
+#: ``nogil``: the batch (:func:`vibelab.drive.simulate_batch`) runs it on several threads.
+run = numba.njit(nogil=True, **_JIT)(run_py)
 
 #: The same integrator as plain CPython (the benchmark's baseline): ``run_py``'s code
 #: with the pure-Python force function bound in its globals.
@@ -902,3 +903,4 @@ run_python = types.FunctionType(run_py.__code__, {**globals(), "_forces": _force
                                                      "_axial_chain": axial_chain,
                                                      "_rotation_small": _rotation_small_py},
                                 "run_python")
+

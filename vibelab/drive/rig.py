@@ -67,6 +67,7 @@ __all__ = [
     "DriveState",
     "Trajectory",
     "simulate",
+    "simulate_batch",
 ]
 
 
@@ -1101,6 +1102,9 @@ class Trajectory:
     #: first time in this run |commanded - actual| >= 4 full steps (a pole slip) [s]
     stall_time: float | None
     final_state: DriveState = field(repr=False)
+    #: True when :func:`simulate_batch` stopped the run early (its ``stop_on_stall`` or
+    #: ``stop_lag_steps``): the arrays and ``t_end`` end where it stopped
+    stopped_early: bool = False
 
     @property
     def system(self) -> str:
@@ -1259,6 +1263,226 @@ def simulate(params: DriveParams, schedule: StepSchedule, t_end: float, *,
     (``Trajectory.stall_time``) is the first pole slip: the rotor a whole electrical
     cycle (4 full steps) from the commanded angle.
     """
+    run = _prepare(params, schedule, t_end, fs_out=fs_out, dt=dt, chopper=chopper,
+                   initial_state=initial_state, t_start=t_start)
+    # run in blocks (progress), the state carried exactly: same result as one call
+    block = run.n_out if progress is None else max(1, min(run.n_out, 2000))
+    out, n_out = _integrate(run, block, progress=progress)
+    _check_finite(run)
+
+    def col(c):
+        a = out[:, c].copy()
+        a.flags.writeable = False
+        return a
+
+    return _trajectory(run, n_out, col)
+
+
+
+def _per_run(name: str, value, kind, what: str):
+    """``(values, is_sequence)``: a sequence as given, or one ``kind`` (or None) for all."""
+    if value is None or isinstance(value, kind):
+        return [value], False
+    if isinstance(value, str | bytes) or not hasattr(value, "__len__"):
+        raise ParameterError(
+            f"{name} must be {what} or a sequence of them, got {type(value).__name__}",
+            hint="pass one value per run, or one for all runs")
+    return list(value), True
+
+
+def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
+                   dt: float | None = None, chopper: str = "averaged",
+                   initial_states=None, t_start=0.0, stop_on_stall: bool = False,
+                   stop_lag_steps: float | None = None, check_every_s: float = 0.05,
+                   threads: int | None = None) -> list[Trajectory]:
+    """Simulate many runs at once, in parallel; each exactly as :func:`simulate` would.
+
+    A population of rigs (one :class:`DriveParams` per run), the motions of a suite (one
+    :class:`StepSchedule` per run), or both: an argument given once applies to every run,
+    a sequence gives one value per run (all sequences of one length). The Python set-up
+    of a run (parameter vector, microstep tables, rest state) is paid once per distinct
+    ``params`` object, and the compiled kernel integrates the runs on ``threads`` threads
+    side by side (it releases the GIL). A run that has lost synchronism can stop there
+    (``stop_on_stall``, ``stop_lag_steps``) instead of simulating the rest of its record.
+
+    Parameters
+    ----------
+    params : DriveParams or sequence of DriveParams
+        The drive of each run (:meth:`DriveParams.from_rig`).
+    schedules : StepSchedule or sequence of StepSchedule
+        The pulses of each run (``PulseTrain.to_schedule()`` for the firmware's).
+    t_end : float or sequence of float
+        End time of each run, rounded up to its output grid as in :func:`simulate`. [s]
+    fs_out : float
+        Output sample rate, the same for every run. [Hz]
+    dt : float, optional
+        Integration step, as in :func:`simulate` (the same for every run). [s]
+    chopper : str
+        Chopper model of every run (:func:`simulate`).
+    initial_states : DriveState or sequence of DriveState or None, optional
+        State each run starts from (None: at rest at ``t_start``), as ``initial_state``
+        of :func:`simulate`.
+    t_start : float or sequence of float
+        Start time of each run; must equal its initial state's ``t`` when one is given. [s]
+    stop_on_stall : bool
+        Stop a run once it has lost synchronism (a pole slip, :attr:`Trajectory.stall_time`)
+        instead of simulating the rest of its record. Off by default.
+    stop_lag_steps : float, optional
+        Stop a run once, at an output sample, its rotor is this many full steps or more
+        from the commanded angle (a verification motion that has failed). [step]
+        None (default): no such stop.
+    check_every_s : float
+        How often (simulated time) the stop conditions are checked; a stopped run ends at
+        most this long after its condition was met. Used only with a stop condition. [s]
+    threads : int, optional
+        Threads integrating runs side by side. None: one per core this process may use
+        (``os.sched_getaffinity``). For more cores than one machine has, split the list
+        across processes (each call is independent; the arguments pickle).
+
+    Returns
+    -------
+    list of Trajectory
+        One per run, in order. Without a stop condition each is bit-identical to
+        ``simulate(params_i, schedules_i, t_end_i, ...)``; a run stopped early has
+        ``stopped_early`` True, and its arrays, ``t_end`` and ``final_state`` end where it
+        stopped (identical to :func:`simulate` up to that ``t_end``). The arrays of all
+        runs are read-only views of one buffer.
+
+    Raises
+    ------
+    ParameterError
+        Sequences of different lengths, an empty batch, a bad ``stop_lag_steps``,
+        ``check_every_s`` or ``threads``, or any argument :func:`simulate` refuses (the
+        message names the run).
+    SimulationError
+        A run's integration diverged (non-finite state); the message names the run.
+
+    Notes
+    -----
+    Each run is integrated by the very function :func:`simulate` calls (the compiled
+    kernel of :mod:`vibelab.drive._kernel`, the same machine code), in blocks of
+    ``check_every_s`` when a stop condition is set, the state carried exactly between
+    blocks. That is what makes the results bit-identical: a copy of the kernel inlined
+    into a compiled ``prange`` loop is optimised again under its fast-math flags and
+    was measured to differ from single runs (by ~1e-34 rad at rest). Runs are
+    independent, so the threads change no result. A stop condition only ends a record
+    sooner: what was simulated is unchanged. ``stop_lag_steps = 4`` approximates the
+    pole slip at the output samples; ``stop_on_stall`` uses the kernel's own test at
+    every step.
+    """
+    number = int | float | np.floating
+    p_list, p_seq = _per_run("params", params, DriveParams, "a DriveParams")
+    s_list, s_seq = _per_run("schedules", schedules, StepSchedule, "a StepSchedule")
+    te_list, te_seq = _per_run("t_end", t_end, number, "a time in s")
+    is_list, is_seq = _per_run("initial_states", initial_states, DriveState, "a DriveState")
+    ts_list, ts_seq = _per_run("t_start", t_start, number, "a time in s")
+    lengths = {name: len(v) for name, v, seq in (
+        ("params", p_list, p_seq), ("schedules", s_list, s_seq), ("t_end", te_list, te_seq),
+        ("initial_states", is_list, is_seq), ("t_start", ts_list, ts_seq)) if seq}
+    if len(set(lengths.values())) > 1:
+        raise ParameterError(
+            f"simulate_batch got sequences of different lengths {lengths}",
+            hint="give one value per run in every sequence, or one value for all runs")
+    n = next(iter(lengths.values())) if lengths else 1
+    if n == 0:
+        raise ParameterError("simulate_batch got an empty batch",
+                             hint="pass at least one DriveParams and StepSchedule")
+
+    def each(values):
+        return values if len(values) == n else values * n
+
+    p_list, s_list, te_list, is_list, ts_list = map(each, (p_list, s_list, te_list, is_list,
+                                                           ts_list))
+    for name, flag in (("stop_on_stall", stop_on_stall),):
+        if not isinstance(flag, bool | np.bool_):
+            raise ParameterError(f"{name} must be True or False, got {flag!r}")
+    lag_steps = 0.0
+    if stop_lag_steps is not None:
+        if isinstance(stop_lag_steps, bool) or not isinstance(stop_lag_steps, int | float) \
+                or not (math.isfinite(stop_lag_steps) and stop_lag_steps > 0):
+            raise ParameterError(
+                f"stop_lag_steps must be a positive number of full steps, got "
+                f"{stop_lag_steps!r}", hint="e.g. stop_lag_steps=2.0, or None for no stop")
+        lag_steps = float(stop_lag_steps)
+    if isinstance(check_every_s, bool) or not isinstance(check_every_s, int | float) \
+            or not (math.isfinite(check_every_s) and check_every_s > 0):
+        raise ParameterError(f"check_every_s must be a positive time in s, got "
+                             f"{check_every_s!r}", hint="e.g. check_every_s=0.01")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int)
+                                or threads < 1):
+        raise ParameterError(f"threads must be a positive integer, got {threads!r}",
+                             hint="e.g. threads=2, or None for one per core")
+    cache: dict = {}
+    runs = []
+    for i in range(n):
+        try:
+            runs.append(_prepare(p_list[i], s_list[i], te_list[i], fs_out=fs_out, dt=dt,
+                                 chopper=chopper, initial_state=is_list[i],
+                                 t_start=ts_list[i], cache=cache))
+        except ParameterError as exc:
+            raise ParameterError(f"run {i} of the batch: {exc.message}",
+                                 hint=exc.hint) from None
+    stopping = stop_on_stall or lag_steps > 0.0
+    block = max(1, round(check_every_s * fs_out)) if stopping else None
+
+    def one(run):
+        return _integrate(run, block or run.n_out, stop_stall=bool(stop_on_stall),
+                          stop_lag=lag_steps * run.params.step_angle_rad)
+
+    workers = min(threads or _cpu_count(), n)
+    if workers > 1:
+        # the kernel releases the GIL (nogil): the threads integrate runs side by side
+        from concurrent.futures import ThreadPoolExecutor
+
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            results = list(pool.map(one, runs))
+    else:
+        results = [one(run) for run in runs]
+    trajectories = []
+    for i, (run, (out, n_done)) in enumerate(zip(runs, results, strict=True)):
+        try:
+            _check_finite(run)
+        except SimulationError as exc:
+            raise SimulationError(f"run {i} of the batch: {exc.message}",
+                                  hint=exc.hint) from None
+        # the columns at once: one transposed copy, then a read-only view per array
+        cols = np.ascontiguousarray(out[:n_done].T)
+        cols.flags.writeable = False
+        trajectories.append(_trajectory(run, n_done, cols.__getitem__,
+                                        stopped_early=n_done < run.n_out))
+    return trajectories
+
+
+@dataclass
+class _Run:
+    """One run ready for the kernel: the arrays it reads and the state it updates."""
+
+    params: DriveParams
+    chopper: str
+    fs_out: float
+    dt: float
+    m_dec: int
+    k0: int
+    n_out: int
+    pt: np.ndarray
+    pd: np.ndarray
+    tab_a: np.ndarray
+    tab_b: np.ndarray
+    p: np.ndarray
+    s: np.ndarray
+    si: np.ndarray
+    is_drive: bool
+    code: int
+    stall_before: float
+
+
+def _prepare(params, schedule, t_end, *, fs_out, dt, chopper, initial_state, t_start,
+             cache=None) -> _Run:
+    """Check one run's arguments and build what the kernel reads (:func:`simulate`).
+
+    ``cache`` (a dict) keeps the parameter vector, the microstep tables and the rest
+    state per ``params`` object across the runs of a batch.
+    """
     if not isinstance(params, DriveParams):
         raise ParameterError(f"params must be DriveParams, got {type(params).__name__}",
                              hint="build them with DriveParams.from_rig(rig, system=...)")
@@ -1274,8 +1498,15 @@ def simulate(params: DriveParams, schedule: StepSchedule, t_end: float, *,
     if not t_end > t_start:
         raise ParameterError(f"t_end = {t_end!r} must be after t_start = {t_start!r}")
     fs_out = float(fs_out)
+    shared = None
+    if cache is not None:
+        shared = cache.get((id(params), t_start if initial_state is None else None))
     if initial_state is None:
-        state = DriveState.at_rest(params, t=t_start, dt=dt, chopper=chopper, fs_out=fs_out)
+        if shared is not None:
+            state = shared[3]
+        else:
+            state = DriveState.at_rest(params, t=t_start, dt=dt, chopper=chopper,
+                                       fs_out=fs_out)
     else:
         state = initial_state
         if not isinstance(state, DriveState):
@@ -1304,59 +1535,99 @@ def simulate(params: DriveParams, schedule: StepSchedule, t_end: float, *,
     i1 = np.searchsorted(schedule.times, t_stop, side="left")
     pt = np.ascontiguousarray(schedule.times[i0:i1])
     pd_ = np.ascontiguousarray(schedule.directions[i0:i1])
-    tab_a, tab_b = distorted_table(params.microsteps, params.microstep_table_error)
-    p = params._vector()
+    if shared is None:
+        tab_a, tab_b = distorted_table(params.microsteps, params.microstep_table_error)
+        p = params._vector()
+        if cache is not None:
+            cache[(id(params), t_start if initial_state is None else None)] = (
+                params, tab_a, tab_b, state, p)
+    else:
+        _, tab_a, tab_b, _, p = shared
     s = np.array(state.values, dtype=np.float64)
     si = np.array([state.microstep_index, state.modes[0], state.modes[1], state.modes[2]],
                   dtype=np.int64)
-    out = np.empty((n_out, K.N_O))
-    is_drive = params.system == "drive"
-    code = _CHOPPER_CODES[chopper]
-    stall_before = s[K.S_STALL]
+    return _Run(params=params, chopper=chopper, fs_out=fs_out, dt=dt, m_dec=m_dec, k0=k0,
+                n_out=n_out, pt=pt, pd=pd_, tab_a=tab_a, tab_b=tab_b, p=p, s=s, si=si,
+                is_drive=params.system == "drive", code=_CHOPPER_CODES[chopper],
+                stall_before=float(s[K.S_STALL]))
 
-    # run in blocks (progress), the state carried exactly: same result as one call
-    block = n_out if progress is None else max(1, min(n_out, 2000))
+
+def _cpu_count() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+def _integrate(run: _Run, block: int, *, progress=None, stop_stall: bool = False,
+               stop_lag: float = 0.0) -> tuple[np.ndarray, int]:
+    """Integrate ``run`` in blocks of ``block`` output rows: ``(out, rows done)``.
+
+    The state is carried exactly between blocks (the same numbers as one call of the
+    kernel). After a block the run stops when ``stop_stall`` and it slipped in this run,
+    or when ``stop_lag > 0`` and at one of the block's rows the rotor is ``stop_lag``
+    [rad] or more from the commanded angle.
+    """
+    n_out, m_dec = run.n_out, run.m_dec
+    out = np.empty((n_out, K.N_O))
+    s, si = run.s, run.si
+    stop_stall = stop_stall and math.isnan(run.stall_before)
     j = 0
     ip = 0
     while j < n_out:
         nb = min(block, n_out - j)
-        ip += K.run(p, tab_a, tab_b, s, si, pt[ip:], pd_[ip:], k0 + j * m_dec, nb * m_dec,
-                    m_dec, dt, out[j:j + nb], is_drive, code)
+        ip += K.run(run.p, run.tab_a, run.tab_b, s, si, run.pt[ip:], run.pd[ip:],
+                    run.k0 + j * m_dec, nb * m_dec, m_dec, run.dt, out[j:j + nb],
+                    run.is_drive, run.code)
         j += nb
         if progress is not None:
             progress(j / n_out)
+        if stop_stall and not math.isnan(s[K.S_STALL]):
+            break
+        if stop_lag > 0.0 and np.any(np.abs(out[j - nb:j, K.O_CMD] - out[j - nb:j, K.O_TH])
+                                     >= stop_lag):
+            break
+    return out, j
+
+
+def _check_finite(run: _Run) -> None:
+    s = run.s
     if not np.all(np.isfinite(s[:K.S_TLAST])) or not np.all(np.isfinite(s[K.S_AM:])):
         raise SimulationError(
             "the integration diverged (non-finite state)",
-            hint=f"reduce dt (now {dt!r} s) or check the parameters for extreme values")
+            hint=f"reduce dt (now {run.dt!r} s) or check the parameters for extreme values")
 
+
+def _trajectory(run: _Run, n_done: int, col, stopped_early: bool = False) -> Trajectory:
+    """The :class:`Trajectory` of ``run`` after ``n_done`` output rows; ``col(c)`` gives
+    output column ``c`` (read-only)."""
+    params, dt, m_dec, k0 = run.params, run.dt, run.m_dec, run.k0
+    s, si = run.s, run.si
+    t_stop = (k0 + n_done * m_dec) * dt
     s.flags.writeable = False
-    final = DriveState(t=t_stop, step_index=k0 + n_steps, dt=dt, system=params.system,
-                       chopper=chopper, microstep_index=int(si[K.I_IDX]), values=s,
+    final = DriveState(t=t_stop, step_index=k0 + n_done * m_dec, dt=dt, system=params.system,
+                       chopper=run.chopper, microstep_index=int(si[K.I_IDX]), values=s,
                        modes=(int(si[K.I_MODEA]), int(si[K.I_MODEB]), int(si[K.I_PERIOD])))
     stall = s[K.S_STALL]
-    stall_time = None if (math.isnan(stall) or not math.isnan(stall_before)) else float(stall)
-
-    def col(c):
-        a = out[:, c].copy()
-        a.flags.writeable = False
-        return a
-
-    t_arr = (k0 + np.arange(n_out) * m_dec) * dt
+    stall_time = None if (math.isnan(stall) or not math.isnan(run.stall_before)) \
+        else float(stall)
+    t_arr = (k0 + np.arange(n_done) * m_dec) * dt
     t_arr.flags.writeable = False
+    is_drive = run.is_drive
     drive = {}
     for name, c in (("screw_angle", K.O_THS), ("screw_velocity", K.O_OMS),
                     ("carriage_position", K.O_XC), ("carriage_velocity", K.O_VC),
                     ("lateral_displacement", K.O_Q)):
         drive[name] = col(c) if is_drive else None
     return Trajectory(
-        params=params, chopper=chopper, fs_out=fs_out, dt=dt, t_start=t0, t_end=t_stop,
-        t=t_arr, motor_angle=col(K.O_TH), motor_velocity=col(K.O_OM),
+        params=params, chopper=run.chopper, fs_out=run.fs_out, dt=dt, t_start=k0 * dt,
+        t_end=t_stop, t=t_arr, motor_angle=col(K.O_TH), motor_velocity=col(K.O_OM),
         commanded_angle=col(K.O_CMD), commanded_microsteps=col(K.O_IDX),
         phase_a_current=col(K.O_IA), phase_b_current=col(K.O_IB),
         phase_a_voltage=col(K.O_VA), phase_b_voltage=col(K.O_VB), motor_torque=col(K.O_TQ),
         accel_structure=col(K.O_ACC), energy_electrical=col(K.O_EEL),
         energy_copper=col(K.O_ECU), energy_friction=col(K.O_EFR),
         energy_kinetic=col(K.O_EKIN), energy_stored=col(K.O_ESTO),
-        stall_time=stall_time, final_state=final, **drive,
+        stall_time=stall_time, final_state=final, stopped_early=stopped_early, **drive,
     )

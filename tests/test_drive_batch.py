@@ -1,0 +1,157 @@
+"""Batch simulation: many runs in one compiled loop, each exactly as a single run.
+
+The independent reference is :func:`vibelab.drive.simulate` itself, run one call per
+run: the batch must give the same floating-point numbers (``np.array_equal``, no
+tolerance: the same kernel integrates the same state). The early exit is checked
+against the full single run: the stopped record is its prefix, the stall time is the
+same, and the stop comes within one check interval of the condition.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vibelab.drive import DriveParams, StepSchedule, simulate, simulate_batch
+from vibelab.errors import ParameterError, SimulationError
+from vibelab.io.manifests import thesis_rig
+
+RIG = thesis_rig()
+MOTOR = DriveParams.from_rig(RIG, system="motor")
+DRIVE = DriveParams.from_rig(RIG, system="drive")
+ALPHA = MOTOR.microstep_angle_rad
+FIELDS = ("t", "motor_angle", "motor_velocity", "commanded_angle", "commanded_microsteps",
+          "phase_a_current", "phase_b_current", "phase_a_voltage", "phase_b_voltage",
+          "motor_torque", "accel_structure", "energy_electrical", "energy_copper",
+          "energy_friction", "energy_kinetic", "energy_stored")
+DRIVE_FIELDS = ("screw_angle", "screw_velocity", "carriage_position", "carriage_velocity",
+                "lateral_displacement")
+
+
+def ramp(v1, rate=40.0, hold_s=0.0):
+    return StepSchedule.linear_ramp(0.0, v1, rate, ALPHA, t0=0.05, hold_s=hold_s)
+
+
+def jump(v1, t_jump=0.05, duration=1.0):
+    """Pulses at ``v1`` from rest from ``t_jump`` on: above ~30 rad/s the rotor slips."""
+    return StepSchedule(t_jump + np.arange(int(duration * v1 / ALPHA)) * ALPHA / v1)
+
+
+def assert_same(batch, single, n=None):
+    """Every array of ``batch`` equals the first ``n`` samples of ``single``, bit for bit."""
+    names = FIELDS + (DRIVE_FIELDS if single.system == "drive" else ())
+    for name in names:
+        b, s = getattr(batch, name), getattr(single, name)
+        s = s if n is None else s[:n]
+        assert np.array_equal(b, s, equal_nan=True), name
+    if batch.system == "motor":
+        assert all(getattr(batch, name) is None for name in DRIVE_FIELDS)
+    assert batch.stall_time == single.stall_time
+
+
+@pytest.mark.parametrize("chopper", ["averaged", "switching"])
+@pytest.mark.parametrize("params", [MOTOR, DRIVE], ids=["motor", "drive"])
+def test_a_suite_of_motions_is_bit_identical_to_single_runs(params, chopper):
+    scheds = [ramp(10.0), ramp(30.0, hold_s=0.3), jump(45.0)]
+    t_ends = [0.6, 0.8, 0.5]
+    batch = simulate_batch(params, scheds, t_ends, chopper=chopper)
+    assert len(batch) == 3
+    for b, sched, t_end in zip(batch, scheds, t_ends, strict=True):
+        single = simulate(params, sched, t_end, chopper=chopper)
+        assert_same(b, single)
+        assert not b.stopped_early
+        assert b.t_end == single.t_end
+        assert np.array_equal(b.final_state.values, single.final_state.values,
+                              equal_nan=True)
+        assert b.final_state.microstep_index == single.final_state.microstep_index
+        assert b.final_state.modes == single.final_state.modes
+
+
+def test_a_population_of_rigs_is_bit_identical_and_threads_change_nothing():
+    pop = [DRIVE.replace(supply_voltage_v=v, rotor_inertia_kg_m2=j)
+           for v, j in ((18.0, 4.0e-5), (24.0, 5.4e-5), (36.0, 8.0e-5))]
+    sched = ramp(35.0, rate=60.0, hold_s=0.2)
+    one = simulate_batch(pop, sched, 1.0, threads=1)
+    two = simulate_batch(pop, sched, 1.0, threads=3)
+    for p, a, b in zip(pop, one, two, strict=True):
+        single = simulate(p, sched, 1.0)
+        assert_same(a, single)
+        assert_same(b, single)
+    # the population differs: the runs are not copies of one another
+    assert not np.array_equal(one[0].motor_angle, one[2].motor_angle)
+
+
+def test_a_batch_continues_from_final_states_like_simulate():
+    first = simulate_batch(MOTOR, [ramp(20.0), ramp(25.0)], 0.3)
+    second = simulate_batch(MOTOR, [ramp(20.0), ramp(25.0)], 0.6,
+                            initial_states=[f.final_state for f in first],
+                            t_start=[f.t_end for f in first])
+    for v, a, b in zip((20.0, 25.0), first, second, strict=True):
+        whole = simulate(MOTOR, ramp(v), 0.6)
+        n = a.t.size
+        assert np.array_equal(b.motor_angle, whole.motor_angle[n:])
+        assert np.array_equal(a.motor_angle, whole.motor_angle[:n])
+
+
+def test_stop_on_stall_ends_a_slipping_run_within_one_check_and_keeps_the_rest():
+    scheds = [jump(60.0), ramp(15.0, hold_s=0.5)]
+    full = [simulate(MOTOR, s, 1.0) for s in scheds]
+    assert full[0].stalled and not full[1].stalled  # the premise: one slips, one holds
+    check = 0.02
+    b = simulate_batch(MOTOR, scheds, 1.0, stop_on_stall=True, check_every_s=check)
+    assert b[0].stopped_early and not b[1].stopped_early
+    # the stall is the single run's, and the record ends within one check after it
+    assert b[0].stall_time == full[0].stall_time
+    assert full[0].stall_time <= b[0].t_end <= full[0].stall_time + check + 1e-9
+    assert b[0].final_state.t == b[0].t_end
+    assert_same(b[0], full[0], n=b[0].t.size)
+    assert_same(b[1], full[1])
+
+
+def test_stop_lag_steps_ends_a_run_when_its_lag_first_reaches_the_threshold():
+    sched = jump(60.0)
+    full = simulate(MOTOR, sched, 1.0)
+    lag = np.abs(full.commanded_angle - full.motor_angle) / MOTOR.step_angle_rad
+    # in step the lag stays under 3 full steps (tests/test_drive_synchronism.py); a run
+    # that slips passes it on its way to the 4-step pole slip
+    threshold = 3.0
+    first = int(np.flatnonzero(lag >= threshold)[0])  # the first sample at the threshold
+    rows = 10  # check_every_s * fs_out
+    (b,) = simulate_batch(MOTOR, sched, 1.0, stop_lag_steps=threshold,
+                          check_every_s=rows / 1000.0)
+    assert b.stopped_early
+    # it stops at the end of the block holding that sample
+    assert b.t.size == (first // rows + 1) * rows
+    assert_same(b, full, n=b.t.size)
+    # a threshold never reached lets the run go to its end
+    slow = simulate(MOTOR, ramp(15.0), 0.5)
+    assert np.abs(slow.commanded_angle - slow.motor_angle).max() < threshold * MOTOR.step_angle_rad
+    (held,) = simulate_batch(MOTOR, ramp(15.0), 0.5, stop_lag_steps=threshold)
+    assert not held.stopped_early and held.t.size == 500
+    assert_same(held, slow)
+
+
+def test_a_diverging_run_is_named():
+    bad = MOTOR.replace(rotor_inertia_kg_m2=1e-12)
+    with pytest.raises(SimulationError, match="run 1 of the batch"):
+        simulate_batch([MOTOR, bad], ramp(10.0), 0.2, dt=1e-3)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    (dict(params=[MOTOR, MOTOR], schedules=[ramp(5.0)] * 3), "different lengths"),
+    (dict(params=[], schedules=ramp(5.0)), "empty batch"),
+    (dict(params="motor", schedules=ramp(5.0)), "params must be a DriveParams"),
+    (dict(params=[MOTOR, "drive"], schedules=ramp(5.0)), "run 1 of the batch: params must"),
+    (dict(params=MOTOR, schedules=ramp(5.0), t_end=[0.1, -1.0]), "run 1 of the batch: t_end"),
+    (dict(params=MOTOR, schedules=ramp(5.0), stop_lag_steps=0.0), "stop_lag_steps must"),
+    (dict(params=MOTOR, schedules=ramp(5.0), stop_lag_steps=True), "stop_lag_steps must"),
+    (dict(params=MOTOR, schedules=ramp(5.0), check_every_s=0), "check_every_s must"),
+    (dict(params=MOTOR, schedules=ramp(5.0), threads=0), "threads must be a positive"),
+    (dict(params=MOTOR, schedules=ramp(5.0), threads=2.0), "threads must be a positive"),
+    (dict(params=MOTOR, schedules=ramp(5.0), stop_on_stall="yes"), "stop_on_stall must"),
+])
+def test_bad_batches_are_refused(kwargs, match):
+    kwargs.setdefault("t_end", 0.1)
+    with pytest.raises(ParameterError, match=match):
+        simulate_batch(kwargs.pop("params"), kwargs.pop("schedules"), kwargs.pop("t_end"),
+                       **kwargs)
