@@ -288,3 +288,37 @@ def test_simulate_campaign_may_rewrite_a_simulated_campaign(tmp_path, monkeypatc
     first = (out / "runs.toml").read_bytes()
     assert main(["simulate", "campaign", "--out", str(out)]) == 0  # its own output: fine
     assert (out / "runs.toml").read_bytes() == first  # same seed, same manifest
+
+
+@pytest.mark.parametrize("cached", [False, True])
+def test_simulate_says_once_on_stderr_when_it_compiles_the_kernel(tmp_path, monkeypatch,
+                                                                 capsys, cached):
+    import vibelab.drive as drive
+
+    monkeypatch.setattr(drive, "kernel_cached", lambda: cached)
+    rc = main(["simulate", "single_step", "--param", "duration_s=0.5", "--out",
+               str(tmp_path / "s.tdms")])
+    assert rc == 0
+    captured = capsys.readouterr()
+    lines = [ln for ln in captured.err.splitlines() if "compiling" in ln]
+    assert len(lines) == (0 if cached else 1)
+    assert "compiling" not in captured.out  # stdout keeps only the summary
+
+
+def test_kernel_cached_reads_numba_s_cache_without_compiling(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from vibelab.drive import DriveParams, StepSchedule, kernel_cached, simulate
+    from vibelab.io.manifests import thesis_rig
+
+    # this process has run (so cached) the kernel: its cache index has an entry
+    simulate(DriveParams.from_rig(thesis_rig(), system="motor"), StepSchedule.empty(), 0.002)
+    assert kernel_cached()
+    # a fresh cache folder holds nothing: the first simulation there would compile
+    code = "from vibelab.drive import kernel_cached; print(kernel_cached())"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=120, check=True)
+    assert res.stdout.strip() == "False"

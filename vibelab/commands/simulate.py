@@ -24,7 +24,9 @@ the first runs (:func:`vibelab.drive.programme.campaign`). Options that do not a
 suffix) are refused rather than ignored. Every error is one line, exit code 2.
 A progress bar (tqdm, on stderr) appears for simulations that take more than half a
 second, only when stderr is a terminal (a log gets no control characters); it is
-cleared before the summary line. ``--json`` prints the summary as JSON: for a run
+cleared before the summary line. The first simulation after installing (or after the
+simulator's source changed) compiles its kernel, about 10 s, and says so in one line
+on stderr first. ``--json`` prints the summary as JSON: for a run
 ``{"path", "experiment", "system", "samples", "fs_hz", "stall_time_s"}``, for a
 campaign ``{"directory", "runs": [{"file", "experiment", "system", "stalled"}],
 "files", "seed", "elapsed_s"}``. The handler only parses and calls
@@ -239,6 +241,15 @@ def _check_out_folder(out: Path, rig_spec=None) -> None:
         )
 
 
+def _say_if_compiling() -> None:
+    """One line on stderr when the simulator's kernel is not in numba's cache yet."""
+    from ..drive import kernel_cached
+
+    if not kernel_cached():
+        print("vibelab: compiling the simulator's kernel (first run only, about 10 s; "
+              "cached for later runs)", file=sys.stderr, flush=True)
+
+
 def handler(args) -> int:
     """Parse the arguments and call :mod:`vibelab.drive.experiments`."""
     from ..drive import experiments as ex
@@ -259,6 +270,7 @@ def handler(args) -> int:
                     hint="the campaign runs both systems, with noise, like a bench campaign",
                 )
         _check_out_folder(Path(args.out), rig)
+        _say_if_compiling()
         bar = _Bar("campaign")
         try:
             res = programme.campaign(rig, args.out,
@@ -295,6 +307,7 @@ def handler(args) -> int:
         from ..identify.ppf import load_ppf, simulation_params
 
         params = simulation_params(load_ppf(args.ppf), args.experiment, params)
+    _say_if_compiling()
     bar = _Bar(args.experiment)
     try:
         options = ex.SimOptions(noise=not args.no_noise, include_truth=args.truth,

@@ -28,6 +28,7 @@ from .rig import (
     DriveState,
     StepSchedule,
     Trajectory,
+    kernel_cached,
     simulate,
     simulate_batch,
 )
@@ -41,6 +42,7 @@ __all__ = [
     "Trajectory",
     "simulate",
     "simulate_batch",
+    "kernel_cached",
     "EXPERIMENT_PARAMS",
     "EXPERIMENTS",
     "SimOptions",

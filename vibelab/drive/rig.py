@@ -68,6 +68,7 @@ __all__ = [
     "Trajectory",
     "simulate",
     "simulate_batch",
+    "kernel_cached",
 ]
 
 
@@ -1175,6 +1176,31 @@ class Trajectory:
 
 
 # --------------------------------------------------------------------------- simulate
+def kernel_cached() -> bool:
+    """Whether numba's on-disk cache holds the simulator's compiled kernel.
+
+    Returns
+    -------
+    bool
+        True when the integrator (:mod:`vibelab.drive._kernel`) has been compiled for
+        this source before (in ``__pycache__`` next to it, or ``NUMBA_CACHE_DIR``), so
+        the first simulation loads it in about a second; False when that simulation
+        will compile it first (about 10 s). True as well when numba's cache cannot be
+        inspected (nothing known to announce).
+
+    Notes
+    -----
+    Reads numba's cache index for the kernel without compiling anything; the index is
+    empty when the source changed since it was written (numba's own staleness test).
+    For the command line to say once that it is compiling: library code prints nothing.
+    """
+    try:
+        cache_file = K.run._cache._cache_file
+        return bool(cache_file._load_index())
+    except Exception:  # numba's cache layout is not public API: do not guess
+        return True
+
+
 def _check_chopper(chopper):
     if chopper not in CHOPPERS:
         raise ParameterError(f"chopper = {chopper!r} is not a chopper model",
