@@ -457,3 +457,19 @@ def test_boxcar_interpolation_anywhere_between_bins(offset, amp, phase):
     p = sp.find_peaks(s, n_peaks=1)[0]
     assert p.frequency_hz == pytest.approx(f, abs=2e-3 * s.resolution)
     assert p.amplitude == pytest.approx(amp, rel=2e-3)
+
+
+@pytest.mark.parametrize("n", [2, 3, 8, 1001, 4096, 100_003])
+def test_amplitude_spectrum_hann_is_scipys_window_to_the_bit(n):
+    # vibelab builds the Hann window in one cosine pass; the reference is the plain
+    # recipe with scipy's window: the same floats, so no tolerance
+    from scipy.signal import get_window
+
+    x = np.random.default_rng(n).standard_normal(n)
+    spec = sp.amplitude_spectrum(x, 1000.0)
+    w = get_window("hann", n)
+    ref = np.abs(np.fft.rfft((x - x.mean()) * w)) / w.sum()
+    ref[1 : (n + 1) // 2] *= 2.0
+    assert np.array_equal(spec.magnitude, ref)
+    assert spec.parameters["enbw_bins"] == n * np.sum(w**2) / np.sum(w) ** 2
+    assert spec.parameters["coherent_gain"] == w.sum() / n

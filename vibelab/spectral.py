@@ -97,7 +97,24 @@ def power_unit(unit: str, density: bool = True) -> str:
     return "1/Hz" if base == "1" else f"{base}/Hz"
 
 
+def _hann(n: int) -> np.ndarray:
+    """The periodic Hann window, the same numbers as ``get_window("hann", n)``.
+
+    scipy builds it as ``0 + 0.5 cos(0 fac) + 0.5 cos(fac)`` over ``fac =
+    linspace(-pi, pi, n + 1)[:n]``: two cosine passes over the record, the first of
+    them of zeros. One pass and the same additions give the same floats, in half the
+    time (at 10^7 samples the window was a third of the spectrum's cost).
+    """
+    w = np.linspace(-np.pi, np.pi, n + 1)[:n]
+    np.cos(w, out=w)
+    w *= 0.5
+    w += 0.5
+    return w
+
+
 def _window(window, n: int) -> np.ndarray:
+    if isinstance(window, str) and window in ("hann", "hanning", "han") and n > 1:
+        return _hann(n)
     try:
         return _sig.get_window(window, n, fftbins=True)
     except (ValueError, TypeError) as exc:
@@ -322,16 +339,18 @@ def amplitude_spectrum(x, fs, *, window="hann", scaling="peak", nfft=None, detre
     if detrend:
         x = _sig.detrend(x, type=detrend)
     w = _window(window, n)
-    spec = np.abs(np.fft.rfft(x * w, nfft)) / w.sum()
+    w_sum = w.sum()
+    spec = np.abs(np.fft.rfft(x * w, nfft)) / w_sum
     spec[1 : (nfft + 1) // 2] *= 2.0  # one-sided: fold the negative frequencies
     if scaling == "rms":
         spec[1 : (nfft + 1) // 2] /= math.sqrt(2.0)
     freqs = np.fft.rfftfreq(nfft, 1.0 / fs)
-    enbw = n * np.sum(w**2) / np.sum(w) ** 2
+    w *= w  # the window is ours (a fresh array): its square in place, for the ENBW
+    enbw = n * np.sum(w) / w_sum ** 2
     return Spectrum(
         freqs, spec, channel, unit, "amplitude", scaling, _window_name(window), fs / n,
         {"fs": fs, "n": n, "nfft": nfft, "detrend": detrend, "enbw_bins": float(enbw),
-         "coherent_gain": float(w.sum() / n)},
+         "coherent_gain": float(w_sum / n)},
     )
 
 
@@ -1386,14 +1405,15 @@ def peaks_from_arrays(frequencies, values, criteria: PeakCriteria | None = None,
                                                         window_length)
     margin = 10.0 ** (crit.leakage_margin_db / 10.0)
     kept: list[tuple[float, float]] = []  # (frequency, power) of stronger accepted peaks
-    order = np.argsort(-pw[idx], kind="stable")
     # the loop's first test, for every candidate at once: a noise spectrum of 10^7 bins
     # has 10^5 prominent wiggles, and a Python loop over them cost seconds
     snr_all = np.maximum(pw[idx], tiny) / np.maximum(floor, tiny)
     np.log10(snr_all, out=snr_all)
     snr_all *= 10.0
-    keep = (snr_all >= min_snr_db) & (idx != 0) & (idx != freq.size - 1)
-    order = order[keep[order]]
+    keep = np.flatnonzero((snr_all >= min_snr_db) & (idx != 0) & (idx != freq.size - 1))
+    # strongest first among those only (a stable sort keeps their relative order, so
+    # this is the order of sorting every candidate and then dropping the others)
+    order = keep[np.argsort(-pw[idx[keep]], kind="stable")]
     for k, prom, flo in zip(idx[order], props["prominences"][order], floor[order], strict=True):
         snr = float(10.0 * np.log10(max(pw[k], tiny) / max(flo, tiny)))
         if snr < min_snr_db or k == 0 or k == freq.size - 1:
