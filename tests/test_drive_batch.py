@@ -155,3 +155,57 @@ def test_bad_batches_are_refused(kwargs, match):
     with pytest.raises(ParameterError, match=match):
         simulate_batch(kwargs.pop("params"), kwargs.pop("schedules"), kwargs.pop("t_end"),
                        **kwargs)
+
+
+# --------------------------------------------------------------------------- experiments
+SPECS = [
+    {"experiment": "single_step", "seed": 1},
+    {"experiment": "max_acceleration", "system": "drive", "seed": 2,
+     "params": {"initial_velocity_rad_s": 5.0, "target_velocity_rad_s": 30.0,
+                "hold_initial_s": 0.1, "hold_target_s": 0.2}},
+    {"experiment": "daq_validation", "seed": 3, "params": {"duration_s": 1.0}},
+    {"experiment": "step_response", "seed": 4, "params": {"duration_s": 0.3}},
+    {"experiment": "ppf_tuning", "seed": 5, "params": {"hold_s": 0.2}},
+    {"experiment": "max_acceleration", "seed": 6,
+     "params": {"target_velocity_rad_s": 60.0, "hold_target_s": 0.2}},
+]
+
+
+def test_run_experiments_gives_what_run_experiment_gives_run_by_run(tmp_path):
+    from vibelab.drive import SimOptions, run_experiment, run_experiments
+
+    options = SimOptions(include_truth=True)
+    seen = []
+    batch = run_experiments(SPECS, options=options.replace(progress=seen.append),
+                            threads=2)
+    assert seen == [pytest.approx((i + 1) / len(SPECS)) for i in range(len(SPECS))]
+    stalls = []
+    for i, (spec, got) in enumerate(zip(SPECS, batch, strict=True)):
+        want = run_experiment(spec["experiment"], None, spec.get("system", "motor"),
+                              spec.get("params"), options, seed=spec["seed"])
+        assert got.experiment == want.experiment and got.system == want.system
+        assert np.array_equal(got.recording.data, want.recording.data)
+        assert got.recording.channels == want.recording.channels
+        assert dict(got.params) == dict(want.params)
+        assert got.stall_time == want.stall_time
+        for name, values in want.truth.items():
+            assert np.array_equal(got.truth[name], values), name
+        # written, the files are the same bytes
+        a, b = got.write(tmp_path / f"b{i}.tdms"), want.write(tmp_path / f"s{i}.tdms")
+        assert a.read_bytes() == b.read_bytes()
+        stalls.append(got.stalled)
+    assert any(stalls) and not all(stalls)  # both outcomes are in the comparison
+
+
+@pytest.mark.parametrize("specs, match", [
+    ({"experiment": "single_step"}, "specs must be a sequence"),
+    (["single_step"], "spec 0 is a str"),
+    ([{"experiment": "single_step"}, {"params": {}}], "spec 1 has no 'experiment'"),
+    ([{"experiment": "single_step", "noise": False}], r"spec 0 has unknown key\(s\) \['noise'\]"),
+    ([{"experiment": "single_step", "params": {"duration_s": 0.1}}], "spec 0: parameter duration_s"),
+])
+def test_run_experiments_refuses_bad_specs(specs, match):
+    from vibelab.drive import run_experiments
+
+    with pytest.raises(ParameterError, match=match):
+        run_experiments(specs)

@@ -19,6 +19,7 @@ from .experiments import (
     SimulatedRun,
     max_jump,
     run_experiment,
+    run_experiments,
 )
 from .firmware import ControllerConfig, FfcProgram, FirmwareTiming, PpfConfig, PulseTrain
 from .programme import campaign
@@ -49,6 +50,7 @@ __all__ = [
     "SimulatedRun",
     "max_jump",
     "run_experiment",
+    "run_experiments",
     "campaign",
     "ControllerConfig",
     "FfcProgram",

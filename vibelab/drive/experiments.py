@@ -31,6 +31,7 @@ Tables 5-1 to 5-9.
 
 from __future__ import annotations
 
+import contextvars
 import dataclasses
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -60,7 +61,7 @@ from .firmware import (
     pulse_angle,
     run_ppf,
 )
-from .rig import DriveParams, StepSchedule, _check_chopper, simulate
+from .rig import DriveParams, StepSchedule, _check_chopper, simulate, simulate_batch
 from .sensors import (
     SensorModel,
     build_recording,
@@ -77,6 +78,7 @@ __all__ = [
     "SimulatedRun",
     *EXPERIMENT_NAMES,
     "run_experiment",
+    "run_experiments",
     "max_jump",
     "MaxJump",
     "holds_target",
@@ -611,8 +613,30 @@ def _finish(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, truth
     )
 
 
+#: Set by :func:`run_experiments`: a list that collects the open-loop runs' physics
+#: instead of simulating each at once (None: simulate now).
+_DEFERRED: contextvars.ContextVar = contextvars.ContextVar("_DEFERRED", default=None)
+
+
+@dataclass
+class _Pending:
+    """An open-loop run whose physics :func:`run_experiments` simulates in a batch."""
+
+    st: _Setup
+    experiment: str
+    params: dict
+    pulses: PulseTrain
+    t_end: float
+    kw: dict
+
+
 def _open_loop(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, t_end: float,
                **kw) -> SimulatedRun:
+    pending = _DEFERRED.get()
+    if pending is not None:
+        job = _Pending(st, experiment, params, pulses, t_end, kw)
+        pending.append(job)
+        return job
     traj = _simulate(st, pulses, t_end)
     truth = _truth_of(traj, st.system)
     return _finish(st, experiment, params, pulses, truth, traj.stall_time, t_end, **kw)
@@ -1144,6 +1168,98 @@ def run_experiment(experiment: str, rig=None, system: str = "motor",
             f"keywords: {sorted(kwargs)}",
             hint=f"pass params={{{', '.join(f'{k!r}: ...' for k in sorted(kwargs))}}}")
     return EXPERIMENTS[experiment](rig, system, options, seed=seed, **dict(params or {}))
+
+
+_SPEC_KEYS = ("experiment", "system", "params", "seed", "rig")
+
+
+def run_experiments(specs: Sequence[Mapping], rig=None, options: SimOptions | None = None, *,
+                    threads: int | None = None) -> list[SimulatedRun]:
+    """Run many experiments, their physics simulated together (:func:`simulate_batch`).
+
+    Each run is what :func:`run_experiment` gives for its spec, byte for byte once
+    written; the open-loop experiments (all but ``step_response``, whose controller
+    reads the encoder between chunks) are integrated in one parallel batch, after the
+    firmware of each has built its pulses.
+
+    Parameters
+    ----------
+    specs : sequence of mapping
+        One per run: ``"experiment"`` (required, one of :data:`EXPERIMENTS`),
+        ``"system"`` (``"motor"`` by default), ``"params"`` (the experiment's
+        parameters), ``"seed"`` (the noise seed, None by default) and ``"rig"`` (this
+        run's rig, default ``rig``).
+    rig : Rig, str, os.PathLike or None
+        The rig of the runs whose spec names none (:func:`run_experiment`).
+    options : SimOptions, optional
+        How every run is simulated (:class:`SimOptions`); its ``progress`` is called
+        with the fraction of the runs finished.
+    threads : int, optional
+        Threads integrating the runs side by side (:func:`simulate_batch`); None: one
+        per core.
+
+    Returns
+    -------
+    list of SimulatedRun
+        In the order of ``specs``.
+
+    Raises
+    ------
+    ParameterError
+        A spec that is not a mapping, lacks ``"experiment"`` or has an unknown key
+        (the message names the spec), or anything :func:`run_experiment` refuses for
+        it (the message names the spec).
+    """
+    options = _options(options)
+    if isinstance(specs, Mapping) or isinstance(specs, str | bytes) \
+            or not hasattr(specs, "__len__"):
+        raise ParameterError("specs must be a sequence of mappings, one per run",
+                             hint='e.g. [{"experiment": "single_step", "seed": 1}]')
+    quiet = options.replace(progress=None)
+    results: list = []
+    token = _DEFERRED.set([])
+    try:
+        for i, spec in enumerate(specs):
+            if not isinstance(spec, Mapping):
+                raise ParameterError(f"spec {i} is a {type(spec).__name__}, not a mapping",
+                                     hint='give e.g. {"experiment": "single_step"}')
+            unknown = sorted(set(spec) - set(_SPEC_KEYS))
+            if unknown or "experiment" not in spec:
+                what = f"unknown key(s) {unknown}" if unknown else "no 'experiment'"
+                raise ParameterError(f"spec {i} has {what}",
+                                     hint=f"a spec's keys are {list(_SPEC_KEYS)}")
+            try:
+                results.append(run_experiment(
+                    spec["experiment"], spec.get("rig", rig), spec.get("system", "motor"),
+                    spec.get("params"), quiet, seed=spec.get("seed")))
+            except ParameterError as exc:
+                raise ParameterError(f"spec {i}: {exc.message}", path=exc.path,
+                                     hint=exc.hint) from None
+        pending = _DEFERRED.get()
+    finally:
+        _DEFERRED.reset(token)
+    # one batch per (output rate, chopper): simulate_batch takes one of each
+    groups: dict = {}
+    for job in pending:
+        groups.setdefault((job.st.fs_out, job.st.options.chopper), []).append(job)
+    done = {}
+    for (fs_out, chopper), jobs in groups.items():
+        trajs = simulate_batch(
+            [j.st.drive for j in jobs],
+            [StepSchedule(times=j.pulses.times, directions=j.pulses.directions.astype(np.int64))
+             for j in jobs],
+            [j.t_end for j in jobs], fs_out=fs_out, chopper=chopper, threads=threads)
+        done.update({id(j): t for j, t in zip(jobs, trajs, strict=True)})
+    out = []
+    for i, res in enumerate(results):
+        if isinstance(res, _Pending):
+            traj = done[id(res)]
+            res = _finish(res.st, res.experiment, res.params, res.pulses,
+                          _truth_of(traj, res.st.system), traj.stall_time, res.t_end, **res.kw)
+        out.append(res)
+        if options.progress is not None:
+            options.progress((i + 1) / len(results))
+    return out
 
 
 # --------------------------------------------------------------------------- max jump
