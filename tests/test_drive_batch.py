@@ -137,6 +137,25 @@ def test_a_diverging_run_is_named():
         simulate_batch([MOTOR, bad], ramp(10.0), 0.2, dt=1e-3)
 
 
+def test_a_batch_over_a_process_pool_is_bit_identical_and_names_runs_in_the_whole_batch():
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    pop = [MOTOR.replace(supply_voltage_v=v) for v in (18.0, 22.0, 26.0, 30.0, 34.0)]
+    ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else None)
+    with ProcessPoolExecutor(max_workers=2, mp_context=ctx) as pool:
+        got = simulate_batch(pop, jump(45.0), 0.4, executor=pool, chunks=3,
+                             stop_on_stall=True)
+        assert len(got) == len(pop)
+        for p, b in zip(pop, got, strict=True):
+            full = simulate(p, jump(45.0), 0.4)
+            assert_same(b, full, n=b.t.size)
+            assert b.stopped_early == (full.stalled and b.t.size < full.t.size)
+        bad = [MOTOR, MOTOR, MOTOR, MOTOR.replace(rotor_inertia_kg_m2=1e-12)]
+        with pytest.raises(SimulationError, match="run 3 of the batch"):
+            simulate_batch(bad, ramp(10.0), 0.2, dt=1e-3, executor=pool, chunks=2)
+
+
 @pytest.mark.parametrize("kwargs, match", [
     (dict(params=[MOTOR, MOTOR], schedules=[ramp(5.0)] * 3), "different lengths"),
     (dict(params=[], schedules=ramp(5.0)), "empty batch"),
@@ -149,6 +168,8 @@ def test_a_diverging_run_is_named():
     (dict(params=MOTOR, schedules=ramp(5.0), threads=0), "threads must be a positive"),
     (dict(params=MOTOR, schedules=ramp(5.0), threads=2.0), "threads must be a positive"),
     (dict(params=MOTOR, schedules=ramp(5.0), stop_on_stall="yes"), "stop_on_stall must"),
+    (dict(params=MOTOR, schedules=ramp(5.0), chunks=0), "chunks must be a positive"),
+    (dict(params=MOTOR, schedules=ramp(5.0), executor=object()), "executor must have a submit"),
 ])
 def test_bad_batches_are_refused(kwargs, match):
     kwargs.setdefault("t_end", 0.1)

@@ -1320,7 +1320,8 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
                    dt: float | None = None, chopper: str = "averaged",
                    initial_states=None, t_start=0.0, stop_on_stall: bool = False,
                    stop_lag_steps: float | None = None, check_every_s: float = 0.05,
-                   threads: int | None = None) -> list[Trajectory]:
+                   threads: int | None = None, executor=None,
+                   chunks: int | None = None) -> list[Trajectory]:
     """Simulate many runs at once, in parallel; each exactly as :func:`simulate` would.
 
     A population of rigs (one :class:`DriveParams` per run), the motions of a suite (one
@@ -1362,8 +1363,15 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
         most this long after its condition was met. Used only with a stop condition. [s]
     threads : int, optional
         Threads integrating runs side by side. None: one per core this process may use
-        (``os.sched_getaffinity``). For more cores than one machine has, split the list
-        across processes (each call is independent; the arguments pickle).
+        (``os.sched_getaffinity``); with an ``executor``, threads per chunk (default 1).
+    executor : concurrent.futures.Executor or distributed.Client, optional
+        Spread the runs over processes or machines: the batch is cut into ``chunks``
+        consecutive pieces, each submitted as ``executor.submit(simulate_batch, ...)``
+        (a ``ProcessPoolExecutor``, the pool :mod:`vibelab.pipeline` uses, or a Dask
+        ``Client``: the scheduler ``identify --scheduler`` uses). None: this process.
+    chunks : int, optional
+        Pieces the batch is cut into for the ``executor`` (default: 4 per core of this
+        machine, at most one per run).
 
     Returns
     -------
@@ -1438,6 +1446,14 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
                                 or threads < 1):
         raise ParameterError(f"threads must be a positive integer, got {threads!r}",
                              hint="e.g. threads=2, or None for one per core")
+    if chunks is not None and (isinstance(chunks, bool) or not isinstance(chunks, int)
+                               or chunks < 1):
+        raise ParameterError(f"chunks must be a positive integer, got {chunks!r}",
+                             hint="e.g. chunks=8, or None for 4 per core")
+    if executor is not None and not callable(getattr(executor, "submit", None)):
+        raise ParameterError(
+            f"executor must have a submit method, got {type(executor).__name__}",
+            hint="pass a concurrent.futures.ProcessPoolExecutor or a distributed.Client")
     cache: dict = {}
     runs = []
     for i in range(n):
@@ -1448,6 +1464,18 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
         except ParameterError as exc:
             raise ParameterError(f"run {i} of the batch: {exc.message}",
                                  hint=exc.hint) from None
+    if executor is not None:
+        # every run checked here (the errors name the run); the workers integrate
+        n_chunks = min(n, chunks or 4 * _cpu_count())
+        bounds = np.linspace(0, n, n_chunks + 1).round().astype(int)
+        futures = [executor.submit(
+            _batch_chunk, int(a), p_list[a:b], s_list[a:b], te_list[a:b],
+            dict(fs_out=fs_out, dt=dt, chopper=chopper, initial_states=is_list[a:b],
+                 t_start=ts_list[a:b], stop_on_stall=stop_on_stall,
+                 stop_lag_steps=stop_lag_steps, check_every_s=check_every_s,
+                 threads=threads or 1))
+            for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
+        return [traj for fut in futures for traj in fut.result()]
     stopping = stop_on_stall or lag_steps > 0.0
     block = max(1, round(check_every_s * fs_out)) if stopping else None
 
@@ -1478,6 +1506,21 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
                                         stopped_early=n_done < run.n_out))
     return trajectories
 
+
+
+def _batch_chunk(offset: int, params, schedules, t_end, kwargs) -> list[Trajectory]:
+    """One piece of a batch, in a worker: :func:`simulate_batch` with the runs numbered
+    as in the whole batch (``offset`` is the piece's first run)."""
+    try:
+        return simulate_batch(params, schedules, t_end, **kwargs)
+    except SimulationError as exc:
+        import re
+
+        def renumber(m):
+            return f"run {int(m.group(1)) + offset} of the batch"
+
+        raise SimulationError(re.sub(r"^run (\d+) of the batch", renumber, exc.message),
+                              hint=exc.hint) from None
 
 @dataclass
 class _Run:
