@@ -246,7 +246,7 @@ def _say_if_compiling() -> None:
     from ..drive import kernel_cached
 
     if not kernel_cached():
-        print("vibelab: compiling the simulator's kernel (first run only, about 10 s; "
+        print("vibelab: compiling the simulator's kernel (first run only, 10-30 s; "
               "cached for later runs)", file=sys.stderr, flush=True)
 
 

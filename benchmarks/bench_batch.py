@@ -1,0 +1,246 @@
+"""Batch simulation: runs per second of single calls and of one batch, and the first run.
+
+A population of simulated rigs (the thesis motor with its inertia, supply voltage and
+viscous damping varied, as a calibration varies them) each runs a suite of short
+motions (1-2 s, as a PPF check runs them): a ramp and hold, a jump from rest, a
+reversal, and a ramp past the stall. Timed back to back in this process, alternately,
+so every row sees the same machine load:
+
+* ``single``: one :func:`vibelab.drive.simulate` call per run, on one thread, and on two
+  threads (a thread pool of single calls: the kernel releases the GIL);
+* ``batch``: one :func:`vibelab.drive.simulate_batch` call for all runs, ``threads=1``
+  and ``threads=2``;
+* ``batch, stop``: the same with ``stop_on_stall=True`` (a run that slipped ends there).
+
+Then whole experiments (firmware pulses, physics, sensors, recording): one
+``run_experiment`` call per run against one ``run_experiments`` call.
+
+Every batch is checked bit for bit against the single runs (the trajectories of the
+runs the stop does not cut). Then the first command: ``vibelab simulate single_step``
+in a fresh process with an empty ``NUMBA_CACHE_DIR`` (cold: the kernel is compiled)
+and again with that cache (warm). ``--spectrum 1e7,5e7`` also runs
+``bench_commands.py`` for the spectrum command (ratios against the bare script).
+
+Usage (from the repository root)::
+
+    .venv/bin/python benchmarks/bench_batch.py                 # ~1-2 min
+    .venv/bin/python benchmarks/bench_batch.py --rigs 8 --repeat 2 --no-cold
+    .venv/bin/python benchmarks/bench_batch.py --spectrum 1e7,5e7
+
+The machine's load (``os.getloadavg()``) is printed with every figure: the machine is
+shared, and wall-time ratios mean something only at the same load. CPU time
+(``time.process_time``, all threads of this process) is printed beside wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from vibelab.drive import DriveParams, StepSchedule, simulate, simulate_batch
+from vibelab.io.manifests import thesis_rig
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def load() -> str:
+    return "load " + " ".join(f"{v:.2f}" for v in os.getloadavg())
+
+
+def population(n: int) -> list[DriveParams]:
+    """``n`` motor rigs: inertia x0.8-1.2, supply 20-28 V, viscous damping x0.5-2."""
+    base = DriveParams.from_rig(thesis_rig(), system="motor")
+    rng = np.random.default_rng(22)
+    return [base.replace(rotor_inertia_kg_m2=base.rotor_inertia_kg_m2 * rng.uniform(0.8, 1.2),
+                         supply_voltage_v=rng.uniform(20.0, 28.0),
+                         motor_viscous_nm_s_per_rad=base.motor_viscous_nm_s_per_rad
+                         * rng.uniform(0.5, 2.0))
+            for _ in range(n)]
+
+
+def suite(alpha: float) -> list[tuple[str, StepSchedule, float]]:
+    """(name, pulses, t_end [s]) of the motions, 1-2 s each."""
+    def steady(v, t0, duration, direction=1):
+        k = np.arange(int(duration * v / alpha))
+        return t0 + (k + 1) * alpha / v, np.full(k.size, direction)
+
+    ramp = StepSchedule.linear_ramp(0.0, 20.0, 40.0, alpha, t0=0.05, hold_s=1.0)
+    t_j, d_j = steady(25.0, 0.05, 1.0)
+    jump = StepSchedule(t_j, d_j)
+    t_a, d_a = steady(10.0, 0.05, 0.6)
+    t_b, d_b = steady(10.0, t_a[-1] + 0.05, 0.6, -1)
+    reversal = StepSchedule(np.concatenate([t_a, t_b]), np.concatenate([d_a, d_b]))
+    past = StepSchedule.linear_ramp(0.0, 80.0, 60.0, alpha, t0=0.05)
+    return [("ramp+hold", ramp, 1.6), ("jump", jump, 1.1), ("reversal", reversal, 1.4),
+            ("ramp past stall", past, 1.4)]
+
+
+def timed(fn):
+    w0, c0 = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - w0, time.process_time() - c0
+
+
+def same(a, b) -> bool:
+    n = a.t.size
+    return all(np.array_equal(getattr(a, f), getattr(b, f)[:n], equal_nan=True)
+               for f in ("motor_angle", "motor_velocity", "phase_a_current",
+                         "energy_electrical", "accel_structure"))
+
+
+def runs_per_second(n_rigs: int, repeat: int) -> None:
+    pop = population(n_rigs)
+    motions = suite(pop[0].microstep_angle_rad)
+    params = [p for p in pop for _ in motions]
+    scheds = [m[1] for _ in pop for m in motions]
+    t_ends = [m[2] for _ in pop for m in motions]
+    n = len(params)
+    sim_s = sum(t_ends)
+    simulate_batch(params[:2], scheds[:2], 0.01)  # load the kernel (or compile it)
+
+    def singles():
+        return [simulate(p, s, t) for p, s, t in zip(params, scheds, t_ends, strict=True)]
+
+    def singles2():
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            return list(pool.map(simulate, params, scheds, t_ends))
+
+    cases = {
+        "single, 1 thread": singles,
+        "single, 2 threads": singles2,
+        "batch, 1 thread": lambda: simulate_batch(params, scheds, t_ends, threads=1),
+        "batch, 2 threads": lambda: simulate_batch(params, scheds, t_ends, threads=2),
+        "batch, 1 thread, stop": lambda: simulate_batch(params, scheds, t_ends, threads=1,
+                                                        stop_on_stall=True),
+        "batch, 2 threads, stop": lambda: simulate_batch(params, scheds, t_ends, threads=2,
+                                                         stop_on_stall=True),
+    }
+    walls = {k: [] for k in cases}
+    cpus = {k: [] for k in cases}
+    outs = {}
+    print(f"{n} runs ({n_rigs} rigs x {len(motions)} motions of "
+          f"{min(t_ends):.1f}-{max(t_ends):.1f} s, {sim_s:.0f} s simulated); {load()}")
+    for _ in range(repeat):
+        for name, fn in cases.items():
+            outs[name], w, c = timed(fn)
+            walls[name].append(w)
+            cpus[name].append(c)
+    ref = outs["single, 1 thread"]
+    stalled = sum(r.stalled for r in ref)
+    for name, got in outs.items():
+        ok = all(same(g, r) for g, r in zip(got, ref, strict=True))
+        assert ok, f"{name}: not bit-identical to the single runs"
+    print(f"{stalled} of {n} runs stall; every batch bit-identical to the single runs")
+    base_w = statistics.median(walls["single, 1 thread"])
+    print(f"{'':24s} {'wall s':>8s} {'runs/s':>8s} {'x single':>9s} {'cpu s':>8s} "
+          f"{'runs/cpu-s':>11s} {'x real time':>12s}")
+    for name in cases:
+        w = statistics.median(walls[name])
+        c = statistics.median(cpus[name])
+        print(f"{name:24s} {w:8.3f} {n / w:8.0f} {base_w / w:9.2f} {c:8.3f} {n / c:11.0f} "
+              f"{sim_s / w:12.0f}")
+    cut = sum(r.t_end - r.t_start for r in outs["batch, 1 thread, stop"])
+    print(f"with the stop: {cut:.0f} s of the {sim_s:.0f} s simulated; {load()}")
+
+
+def experiments(n_each: int, repeat: int) -> None:
+    """``run_experiment`` per spec against one ``run_experiments`` call (same runs)."""
+    from vibelab.drive import SimOptions, run_experiment, run_experiments
+
+    specs = []
+    for i in range(n_each):
+        specs += [
+            {"experiment": "single_step", "seed": i},
+            {"experiment": "max_acceleration", "seed": i,
+             "params": {"target_velocity_rad_s": 20.0 + 4.0 * i, "hold_target_s": 0.5}},
+            {"experiment": "displacement_validation", "seed": i,
+             "params": {"velocity_rad_s": 2.0 + i, "steps": 100}},
+            {"experiment": "velocity_validation", "seed": i,
+             "params": {"velocity_rad_s": 10.0 + 2.0 * i, "hold_s": 0.5}},
+        ]
+    options = SimOptions(include_truth=True)
+
+    def singles():
+        return [run_experiment(s["experiment"], None, "motor", s.get("params"), options,
+                               seed=s["seed"]) for s in specs]
+
+    cases = {"run_experiment per run": singles,
+             "run_experiments, 1 thread": lambda: run_experiments(specs, options=options,
+                                                                  threads=1),
+             "run_experiments, 2 threads": lambda: run_experiments(specs, options=options,
+                                                                   threads=2)}
+    walls = {k: [] for k in cases}
+    cpus = {k: [] for k in cases}
+    singles()  # warm-up
+    for _ in range(repeat):
+        for name, fn in cases.items():
+            out, w, c = timed(fn)
+            walls[name].append(w)
+            cpus[name].append(c)
+    sim_s = sum(r.truth["t"][-1] for r in out)
+    print(f"{len(specs)} experiments (single_step, max_acceleration, displacement and "
+          f"velocity validation; {sim_s:.0f} s simulated, sensors and recordings "
+          f"included); {load()}")
+    base = statistics.median(walls["run_experiment per run"])
+    for name in cases:
+        w, c = statistics.median(walls[name]), statistics.median(cpus[name])
+        print(f"{name:28s} {w:7.3f} s wall {len(specs) / w:6.0f} runs/s  x{base / w:5.2f}  "
+              f"cpu {c:7.3f} s")
+
+
+def first_command() -> None:
+    cache = Path(tempfile.mkdtemp(prefix="bench_batch_numba_"))
+    out = Path(tempfile.mkdtemp(prefix="bench_batch_out_"))
+    try:
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+        cmd = [sys.executable, "-m", "vibelab.cli", "simulate", "single_step", "--out"]
+        rows = []
+        for i, what in enumerate(("cold (empty NUMBA_CACHE_DIR)", "warm (cache written)",
+                                  "warm again")):
+            w0 = time.perf_counter()
+            res = subprocess.run([*cmd, str(out / f"s{i}.tdms")], env=env, cwd=ROOT,
+                                 capture_output=True, text=True, check=True)
+            rows.append((what, time.perf_counter() - w0, res.stderr.strip(), load()))
+        for what, wall, err, ld in rows:
+            said = "says: " + err if err else "says nothing on stderr"
+            print(f"first `vibelab simulate single_step`, {what}: {wall:.2f} s ({ld}); {said}")
+    finally:
+        shutil.rmtree(cache, ignore_errors=True)
+        shutil.rmtree(out, ignore_errors=True)
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--rigs", type=int, default=16, help="rigs in the population (16)")
+    ap.add_argument("--repeat", type=int, default=3, help="timed rounds (3), medians shown")
+    ap.add_argument("--no-cold", action="store_true", help="skip the cold/warm first command")
+    ap.add_argument("--spectrum", metavar="SIZES",
+                    help="also run bench_commands.py for spectrum at these sizes, e.g. 1e7,5e7")
+    args = ap.parse_args(argv)
+    print(f"{os.cpu_count()} cores; {load()}")
+    runs_per_second(args.rigs, args.repeat)
+    print()
+    experiments(max(1, args.rigs // 4), args.repeat)
+    if not args.no_cold:
+        print()
+        first_command()
+    if args.spectrum:
+        print()
+        sys.path.insert(0, str(Path(__file__).resolve().parent))
+        import bench_commands
+
+        bench_commands.main(["--sizes", args.spectrum, "--commands", "spectrum"])
+
+
+if __name__ == "__main__":
+    main()
