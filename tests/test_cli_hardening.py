@@ -277,6 +277,8 @@ def test_progress_bar_writes_nothing_into_a_log(argv, tmp_path, monkeypatch, cap
         return real(*a, **{**k, "reduced": True, "systems": ("motor",), "progress": progress})
 
     monkeypatch.setattr(programme, "campaign", slow_campaign)
+    # the one line a first run prints while it compiles the kernel is not at issue here
+    monkeypatch.setattr("vibelab.drive.kernel_cached", lambda: True)
     out = tmp_path / ("x.csv" if argv[1] != "campaign" else "c")
     assert main([*argv, "--out", str(out)]) == 0
     captured = capsys.readouterr()

@@ -1379,15 +1379,16 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
         One per run, in order. Without a stop condition each is bit-identical to
         ``simulate(params_i, schedules_i, t_end_i, ...)``; a run stopped early has
         ``stopped_early`` True, and its arrays, ``t_end`` and ``final_state`` end where it
-        stopped (identical to :func:`simulate` up to that ``t_end``). The arrays of all
-        runs are read-only views of one buffer.
+        stopped (identical to :func:`simulate` up to that ``t_end``). A run's arrays are
+        read-only views of one array of its own (one copy for all its columns).
 
     Raises
     ------
     ParameterError
-        Sequences of different lengths, an empty batch, a bad ``stop_lag_steps``,
-        ``check_every_s`` or ``threads``, or any argument :func:`simulate` refuses (the
-        message names the run).
+        Sequences of different lengths, an empty batch, a bad ``stop_on_stall``,
+        ``stop_lag_steps``, ``check_every_s``, ``threads``, ``chunks`` or ``executor``
+        (no ``submit``), or any argument :func:`simulate` refuses (the message names the
+        run).
     SimulationError
         A run's integration diverged (non-finite state); the message names the run.
 
