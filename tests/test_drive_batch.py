@@ -230,3 +230,31 @@ def test_run_experiments_refuses_bad_specs(specs, match):
 
     with pytest.raises(ParameterError, match=match):
         run_experiments(specs)
+
+
+def test_run_experiments_stop_on_stall_cuts_a_stalled_ramp_after_its_slip():
+    from vibelab.drive import SimOptions, run_experiment, run_experiments
+
+    exact = SimOptions(noise=False, include_truth=True)
+    ramp_spec = {"experiment": "max_velocity",
+                 "params": {"start_velocity_rad_s": 30.0, "end_velocity_rad_s": 70.0,
+                            "ramp_rate_rad_s2": 10.0}}
+    held_spec = {"experiment": "single_step"}
+    full = run_experiment("max_velocity", None, "motor", ramp_spec["params"], exact)
+    assert full.stalled  # the premise: the ramp passes the stall
+    check = 0.05
+    cut, held = run_experiments([ramp_spec, held_spec], options=exact, stop_on_stall=True,
+                                check_every_s=check)
+    assert cut.stall_time == full.stall_time
+    t_full, t_cut = full.truth["t"], cut.truth["t"]
+    assert t_cut[-1] < t_full[-1] - 1.0  # most of the ramp is not simulated
+    assert full.stall_time <= t_cut[-1] + 1e-3 <= full.stall_time + check + 2e-3
+    n = t_cut.size
+    assert np.array_equal(cut.truth["motor_angle"], full.truth["motor_angle"][:n])
+    # exact sensors: the recording is the full run's, cut at the same place
+    m = cut.recording.n_samples
+    assert m < full.recording.n_samples
+    assert np.array_equal(cut.recording.data, full.recording.data[:m])
+    # a run that does not slip is the whole run
+    alone = run_experiment("single_step", None, "motor", None, exact)
+    assert np.array_equal(held.recording.data, alone.recording.data)

@@ -1174,7 +1174,8 @@ _SPEC_KEYS = ("experiment", "system", "params", "seed", "rig")
 
 
 def run_experiments(specs: Sequence[Mapping], rig=None, options: SimOptions | None = None, *,
-                    threads: int | None = None) -> list[SimulatedRun]:
+                    threads: int | None = None, stop_on_stall: bool = False,
+                    check_every_s: float = 0.05) -> list[SimulatedRun]:
     """Run many experiments, their physics simulated together (:func:`simulate_batch`).
 
     Each run is what :func:`run_experiment` gives for its spec, byte for byte once
@@ -1197,11 +1198,21 @@ def run_experiments(specs: Sequence[Mapping], rig=None, options: SimOptions | No
     threads : int, optional
         Threads integrating the runs side by side (:func:`simulate_batch`); None: one
         per core.
+    stop_on_stall : bool
+        End an open-loop run at the first check after it lost synchronism (e.g. a
+        ``max_velocity`` ramp, whose answer is the stall, or a calibration's trials):
+        its recording and truth then end there (``stall_time`` is unchanged), while its
+        ``params`` still describe the whole run. Off by default: the runs are then
+        ``run_experiment``'s.
+    check_every_s : float
+        How often the stop is checked (simulated time); a stopped run ends at most
+        this long after its slip. [s]
 
     Returns
     -------
     list of SimulatedRun
-        In the order of ``specs``.
+        In the order of ``specs``. Without ``stop_on_stall``, each is byte for byte
+        the run :func:`run_experiment` gives for its spec.
 
     Raises
     ------
@@ -1248,14 +1259,16 @@ def run_experiments(specs: Sequence[Mapping], rig=None, options: SimOptions | No
             [j.st.drive for j in jobs],
             [StepSchedule(times=j.pulses.times, directions=j.pulses.directions.astype(np.int64))
              for j in jobs],
-            [j.t_end for j in jobs], fs_out=fs_out, chopper=chopper, threads=threads)
+            [j.t_end for j in jobs], fs_out=fs_out, chopper=chopper, threads=threads,
+            stop_on_stall=stop_on_stall, check_every_s=check_every_s)
         done.update({id(j): t for j, t in zip(jobs, trajs, strict=True)})
     out = []
     for i, res in enumerate(results):
         if isinstance(res, _Pending):
             traj = done[id(res)]
+            t_end = traj.t_end if traj.stopped_early else res.t_end
             res = _finish(res.st, res.experiment, res.params, res.pulses,
-                          _truth_of(traj, res.st.system), traj.stall_time, res.t_end, **res.kw)
+                          _truth_of(traj, res.st.system), traj.stall_time, t_end, **res.kw)
         out.append(res)
         if options.progress is not None:
             options.progress((i + 1) / len(results))
