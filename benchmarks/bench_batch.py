@@ -13,7 +13,8 @@ so every row sees the same machine load:
 * ``batch, stop``: the same with ``stop_on_stall=True`` (a run that slipped ends there).
 
 Then whole experiments (firmware pulses, physics, sensors, recording): one
-``run_experiment`` call per run against one ``run_experiments`` call.
+``run_experiment`` call per run against one ``run_experiments`` call; and the
+campaign's two ``max_velocity`` ramps whole and with ``stop_on_stall``.
 
 Every batch is checked bit for bit against the single runs (the trajectories of the
 runs the stop does not cut). Then the first command: ``vibelab simulate single_step``
@@ -198,6 +199,21 @@ def experiments(n_each: int, repeat: int) -> None:
               f"cpu {c:7.3f} s")
 
 
+def max_velocity_stop() -> None:
+    """The campaign's max_velocity ramps (both systems), whole and stopped at the stall."""
+    from vibelab.drive import SimOptions, run_experiments
+
+    specs = [{"experiment": "max_velocity", "system": s, "seed": 1} for s in ("motor", "drive")]
+    options = SimOptions(include_truth=True)
+    for stop in (False, True):
+        runs, w, c = timed(lambda stop=stop: run_experiments(specs, options=options,
+                                                             stop_on_stall=stop))
+        sim = sum(float(r.truth["t"][-1]) for r in runs)
+        stalls = ", ".join(f"{r.system} {r.stall_time:.3f} s" for r in runs)
+        print(f"max_velocity x2, stop_on_stall={stop!s:5s}: {w:6.2f} s wall, cpu {c:6.2f} s, "
+              f"{sim:5.1f} s simulated; stall at {stalls}; {load()}")
+
+
 def first_command() -> None:
     cache = Path(tempfile.mkdtemp(prefix="bench_batch_numba_"))
     out = Path(tempfile.mkdtemp(prefix="bench_batch_out_"))
@@ -231,6 +247,7 @@ def main(argv=None) -> None:
     runs_per_second(args.rigs, args.repeat)
     print()
     experiments(max(1, args.rigs // 4), args.repeat)
+    max_velocity_stop()
     if not args.no_cold:
         print()
         first_command()
