@@ -1203,7 +1203,9 @@ def run_experiments(specs: Sequence[Mapping], rig=None, options: SimOptions | No
         ``max_velocity`` ramp, whose answer is the stall, or a calibration's trials):
         its recording and truth then end there (``stall_time`` is unchanged), while its
         ``params`` still describe the whole run. Off by default: the runs are then
-        ``run_experiment``'s.
+        ``run_experiment``'s. The first slip is not always the answer
+        (:func:`simulate_batch`): a ``max_acceleration`` jump can lock in again, and
+        the drive's ``max_velocity`` approach slips at its low-speed resonance.
     check_every_s : float
         How often the stop is checked (simulated time); a stopped run ends at most
         this long after its slip. [s]

@@ -1353,7 +1353,10 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
         Start time of each run; must equal its initial state's ``t`` when one is given. [s]
     stop_on_stall : bool
         Stop a run once it has lost synchronism (a pole slip, :attr:`Trajectory.stall_time`)
-        instead of simulating the rest of its record. Off by default.
+        instead of simulating the rest of its record. Off by default. Only where the
+        first slip is the answer: a jump that slips in its transient can lock in again
+        at its target (which the thesis counted as survived), and a drive's ramp can
+        slip crossing a low-speed resonance long before its stall velocity.
     stop_lag_steps : float, optional
         Stop a run once, at an output sample, its rotor is this many full steps or more
         from the commanded angle (a verification motion that has failed). [step]
