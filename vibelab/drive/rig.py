@@ -1185,8 +1185,8 @@ def kernel_cached() -> bool:
         True when the integrator (:mod:`vibelab.drive._kernel`) has been compiled for
         this source before (in ``__pycache__`` next to it, or ``NUMBA_CACHE_DIR``), so
         the first simulation loads it in about a second; False when that simulation
-        will compile it first (about 10 s). True as well when numba's cache cannot be
-        inspected (nothing known to announce).
+        will compile it first (10-30 s on a 2-core machine). True as well when numba's
+        cache cannot be inspected (nothing known to announce).
 
     Notes
     -----
@@ -1302,7 +1302,6 @@ def simulate(params: DriveParams, schedule: StepSchedule, t_end: float, *,
         return a
 
     return _trajectory(run, n_out, col)
-
 
 
 def _per_run(name: str, value, kind, what: str):
