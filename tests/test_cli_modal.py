@@ -15,7 +15,8 @@ from vibelab.io.manifests import THESIS_RIG_TOML, thesis_rig
 from vibelab.modal.predict import drive_modes
 
 MODE_KEYS = ["frequency_hz", "damping_ratio", "kind", "channel", "amplitude",
-             "frequency_std_hz", "damping_std", "damping_ratio_logdec", "method"]
+             "frequency_std_hz", "damping_std", "damping_ratio_logdec", "method",
+             "unit", "note"]
 CRITICAL_KEYS = ["lateral", "permissible_speed_rad_s", "dn_limit_speed_rad_s",
                  "buckling_load_n", "axial", "torsional", "motor_natural_frequency_hz"]
 # what the text prints besides the library's result (rig, flags, dimensions)

@@ -40,7 +40,8 @@ def test_rigless_lvm_channel_in_g_gives_its_mode_and_tone(lvm_g, capsys):
     assert mode["damping_ratio"] == pytest.approx(0.02, rel=0.10)
     assert mode["channel"] == "Acceleratio" and mode["method"] == "free decay"
     (tone,) = doc["tones"]
-    assert list(tone) == ["frequency_hz", "amplitude", "channel", "reason"]
+    assert list(tone) == ["frequency_hz", "amplitude", "channel", "reason", "kind",
+                          "unit"]
     assert tone["frequency_hz"] == pytest.approx(120.0, rel=1e-3)
     # the line's 0.01 g, read into SI (m/s^2); the fit's band gain is removed
     assert tone["amplitude"] == pytest.approx(0.01 * 9.80665, rel=0.02)

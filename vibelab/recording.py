@@ -49,7 +49,7 @@ import numpy as np
 from ._validation import check_fs
 from .errors import ChannelError, ParameterError, TimebaseError
 
-__all__ = ["Recording"]
+__all__ = ["Recording", "on_one_clock"]
 
 # Column names from_frame takes as a time column in seconds, in order of preference.
 TIME_COLUMNS = ("time_s", "time", "t", "Time", "Time (s)", "X_Value")
@@ -633,3 +633,105 @@ class Recording:
             history=("from_frame",),
         )
 
+
+
+def _start_ns(rec) -> int | None:
+    """``meta["start_time"]`` (ISO 8601 UTC) in ns since the epoch, None if absent."""
+    text = rec.meta.get("start_time")
+    if not text:
+        return None
+    try:
+        return int(np.datetime64(str(text).rstrip("Zz"), "ns").astype(np.int64))
+    except ValueError:
+        return None
+
+
+def on_one_clock(recordings: Sequence[Recording], *, method: str = "linear") -> Recording:
+    """The channels of several clocks of one file on the fastest clock, for one analysis.
+
+    Parameters
+    ----------
+    recordings : sequence of Recording
+        One per clock (e.g. :func:`vibelab.io.read_all`'s values); channel names must
+        not repeat across them.
+    method : {"linear", "cubic"}
+        Interpolation of the slower clocks' samples (:func:`vibelab.signal.resample`'s).
+
+    Returns
+    -------
+    Recording
+        On the clock with the highest sample rate, cut to the time span every clock
+        covers; the slower clocks' channels interpolated at its sample times. ``meta``
+        is the fastest recording's, with ``"resampled"``: ``{"onto": group, "fs_hz",
+        "interpolated": {group: fs_hz}, "method", "span_s": [start, stop]}``; the step
+        is in :attr:`Recording.history`.
+
+    Raises
+    ------
+    ParameterError
+        No recording, repeated channel names, or clocks whose spans do not overlap.
+
+    Notes
+    -----
+    The clocks are aligned by absolute time, ``start_time + t0 + k / fs`` of each
+    (``meta["start_time"]``; without it on every clock, by ``t0`` alone). Sample
+    ``k`` of the fast clock at time ``t_k`` takes each slow channel's value
+    interpolated at ``t_k``. Interpolation adds no frequency content above the slow
+    clock's Nyquist frequency but does not recreate any either: it suits slowly
+    varying channels (an encoder angle, a command) next to a fast vibration channel,
+    which is left as sampled.
+    """
+    recs = list(recordings)
+    if not recs:
+        raise ParameterError("on_one_clock needs at least one recording")
+    names = [c for r in recs for c in r.channels]
+    if len(set(names)) != len(names):
+        dup = sorted({c for c in names if names.count(c) > 1})
+        raise ParameterError(f"channels {dup} are on more than one clock",
+                             hint="rename them, or read one clock (group) at a time")
+    if len(recs) == 1:
+        return recs[0]
+    from .signal import resample
+
+    fast = max(recs, key=lambda r: r.fs)
+    starts = [_start_ns(r) for r in recs]
+    ref = starts[recs.index(fast)]
+    offset = [0.0 if (s is None or ref is None) else (s - ref) * 1e-9 for s in starts]
+    if any(s is None for s in starts):
+        offset = [0.0] * len(recs)
+    # spans on the fast recording's relative time axis
+    lo = max(r.t0 + o for r, o in zip(recs, offset, strict=True))
+    hi = min(r.t0 + o + (r.n_samples - 1) / r.fs for r, o in zip(recs, offset, strict=True))
+    if not hi > lo:
+        raise ParameterError("the clocks' time spans do not overlap: nothing to put on one "
+                             "clock", path=fast.meta.get("source"),
+                             hint="read one clock with --group")
+    k0 = int(math.ceil((lo - fast.t0) * fast.fs - 1e-9))
+    k1 = int(math.floor((hi - fast.t0) * fast.fs + 1e-9)) + 1
+    t = fast.t0 + np.arange(k0, k1) / fast.fs
+    cols = [fast.data[k0:k1, j] for j in range(fast.data.shape[1])]
+    channels, units = list(fast.channels), list(fast.units)
+    interpolated = {}
+    for r, o in zip(recs, offset, strict=True):
+        if r is fast:
+            continue
+        tr = r.t0 + o + np.arange(r.n_samples) / r.fs
+        _, vals = resample(tr, r.data, fast.fs, method=method, t0=float(t[0]))
+        vals = vals.reshape(vals.shape[0], -1)
+        if vals.shape[0] < t.size:  # the last fast sample at the slow span's very end
+            vals = np.concatenate([vals, vals[-1:].repeat(t.size - vals.shape[0], 0)])
+        cols += [vals[: t.size, j] for j in range(vals.shape[1])]
+        channels += list(r.channels)
+        units += list(r.units)
+        interpolated[str(r.meta.get("group", "?"))] = float(r.fs)
+    data = np.empty((t.size, len(cols)))
+    for j, c in enumerate(cols):
+        data[:, j] = c
+    group = str(fast.meta.get("group", "?"))
+    info = {"onto": group, "fs_hz": float(fast.fs), "interpolated": interpolated,
+            "method": method, "span_s": [float(t[0]), float(t[-1])]}
+    step = (f"on_one_clock(onto {group} at {fast.fs:g} Hz; "
+            + ", ".join(f"{g} at {f:g} Hz" for g, f in interpolated.items())
+            + f" interpolated, {method})")
+    return Recording(_freeze(data), fast.fs, channels, units, t0=float(t[0]),
+                     meta={**fast.meta, "resampled": info}, history=fast.history + (step,))

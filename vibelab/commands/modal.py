@@ -157,7 +157,6 @@ def _fmt(value) -> str:
 
 
 def _modes(args) -> int:
-    from .. import io as vio
     from ..modal.estimate import analyse_run
 
     if not 0.0 < args.threshold_db < math.inf:  # estimate turns this into a note, exit 0
@@ -176,7 +175,7 @@ def _modes(args) -> int:
         from ..io.manifests import load_rig
 
         rig = load_rig(args.rig)
-    rec = vio.read(args.path, rig=rig, group=args.group, fs=args.fs, time_unit=args.time_unit)
+    rec = _read_one_clock(args, rig)
     result = _stored(rec, args) or analyse_run(rec, rig=rig, threshold_db=args.threshold_db,
                                                accel_channels=args.channel)
     if args.plot:
@@ -191,22 +190,31 @@ def _modes(args) -> int:
                                                    float(result.runup.speed_rad_s[-1])])
         doc.setdefault("lowest_resolved_speed_rad_s",
                        result.runup.parameters.get("lowest_speed_rad_s"))
+    resampled = _resampled_line(rec)
+    if resampled:
+        doc["resampled"] = dict(rec.meta["resampled"])
+        print(f"vibelab: note: {resampled}", file=sys.stderr)
     if result.note:  # a run without an encoder: say why there are no velocities
         print(f"vibelab: note: {result.note}", file=sys.stderr)
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
-    print(f"{args.path}: {len(doc['modes'])} mode(s), {len(doc['tones'])} tone(s) set apart")
+    n_tones = sum(t["kind"] == "tone" for t in doc["tones"])
+    n_lines = len(doc["tones"]) - n_tones
+    print(f"{args.path}: {len(doc['modes'])} mode(s), {n_tones} tone(s) set apart"
+          + (f", {n_lines} unresolved line(s)" if n_lines else ""))
     for mode in doc["modes"]:
         zeta = mode["damping_ratio"]
         z = "  n/a " if zeta is None else f"{zeta:.4f}"
         if mode["damping_std"] is not None:
             z += f" +/- {mode['damping_std']:.1g}"
         print(f"  {mode['frequency_hz']:9.2f} Hz  damping {z}  {mode['kind']}  "
-              f"[{mode['channel']}, {mode['method']}]")
+              f"[{mode['channel']}, {mode['method']}]"
+              + (f": {mode['note']}" if mode.get("note") else ""))
     for tone in doc["tones"]:
-        print(f"  tone {tone['frequency_hz']:9.2f} Hz  amplitude {tone['amplitude']:.4g}  "
-              f"[{tone['channel']}]: {tone['reason']}")
+        word = "tone" if tone["kind"] == "tone" else "line"
+        print(f"  {word} {tone['frequency_hz']:9.2f} Hz  amplitude {tone['amplitude']:.4g} "
+              f"{tone['unit']}  [{tone['channel']}]: {tone['reason']}")
     for ref in doc["refused"]:
         print(f"  not a mode: {ref['frequency_hz']:.2f} Hz [{ref['channel']}]: {ref['reason']}")
     if result.runup is not None:
@@ -226,7 +234,46 @@ def _modes(args) -> int:
             print(f"analysed from {result.runup.speed_rad_s[0]:.3g} rad/s (the lowest speed "
                   f"the encoder resolves: {lowest:.3g} rad/s) to "
                   f"{result.runup.speed_rad_s[-1]:.4g} rad/s")
+    if args.plot:
+        print(f"written: {args.plot}")
     return 0
+
+
+def _read_one_clock(args, rig):
+    """The run on one clock: ``--group``'s, or every clock resampled onto the fastest.
+
+    Without ``--group`` a file of several clocks (a 5 kHz accelerometer beside a 1 kHz
+    encoder) is read whole and its slower clocks interpolated onto the fastest one
+    (:func:`vibelab.recording.on_one_clock`), so the vibration can be order-tracked
+    against the encoder; the output says so.
+    """
+    from .. import io as vio
+    from ..errors import ParameterError
+    from ..recording import on_one_clock
+
+    if args.group is not None:
+        return vio.read(args.path, rig=rig, group=args.group, fs=args.fs,
+                        time_unit=args.time_unit)
+    recs = vio.read_all(args.path, rig=rig, fs=args.fs, time_unit=args.time_unit)
+    if len(recs) == 1:
+        return next(iter(recs.values()))
+    try:
+        return on_one_clock(list(recs.values()))
+    except ParameterError as exc:
+        raise ParameterError(exc.message, path=args.path,
+                             hint=f"pass --group, one of {list(recs)}") from None
+
+
+def _resampled_line(rec) -> str | None:
+    """What :func:`_read_one_clock` did to the clocks, as one line (None: nothing)."""
+    info = rec.meta.get("resampled")
+    if not info:
+        return None
+    slow = ", ".join(f"{g} ({f:g} Hz)" for g, f in info["interpolated"].items())
+    lo, hi = info["span_s"]
+    return (f"resampled for the analysis: {slow} interpolated ({info['method']}) onto "
+            f"{info['onto']}'s {info['fs_hz']:g} Hz clock, {lo:.4g} to {hi:.4g} s "
+            "(pass --group to analyse one clock as recorded)")
 
 
 def _stored(rec, args):

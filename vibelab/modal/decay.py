@@ -113,15 +113,19 @@ def decay_envelope_db(x, fs, n_blocks: int = 32) -> tuple[np.ndarray, np.ndarray
     return 0.5 * (edges[:-1] + edges[1:]) / fs, 20 * np.log10(np.maximum(rms, tiny))
 
 
-def is_free_decay(x, fs, *, margin_db: float = 10.0) -> bool:
+def is_free_decay(x, fs, *, margin_db: float = 10.0, max_rise_db: float = 3.0) -> bool:
     """True when ``x`` is a decaying transient (a ring-down), not a stationary response.
 
     The record's RMS envelope in 32 blocks (:func:`decay_envelope_db`) must have its
     maximum in the first third of the record and fall from there by more than
-    ``margin_db`` to the median level of the last quarter, and no block after the
-    maximum may rise again above it by more than 3 dB. A stationary random response,
-    a tone or a noise floor has a flat envelope (block scatter of about 1 dB for 1000
-    samples per block); a run-up rises.
+    ``margin_db`` to the median level of the last quarter, and it may not rise again:
+    after the maximum, no level may stand more than ``max_rise_db`` above the lowest
+    level before it (levels smoothed by a running median of three blocks, so one
+    block's scatter is no rise). A stationary random response, a tone or a noise floor
+    has a flat envelope (block scatter of about 1 dB for 1000 samples per block); a
+    run-up rises; a ramp up and down through a resonance (a run whose step rate passes
+    a mode twice) falls after its first pass and rises again at the second, and a
+    ramp-up's level rises after the pass: none of them is a ring-down.
 
     Parameters
     ----------
@@ -132,6 +136,26 @@ def is_free_decay(x, fs, *, margin_db: float = 10.0) -> bool:
         Sample rate of ``x``. [Hz]
     margin_db : float
         Fall of the envelope that makes a decay. [dB]
+    max_rise_db : float
+        Largest rise of the smoothed envelope after its maximum over the lowest level
+        reached since: a ring-down's envelope only falls (to the noise floor, whose
+        smoothed scatter is well under 3 dB). [dB]
+
+    Returns
+    -------
+    bool
+        Whether ``x`` is analysed as a free decay.
+
+    Notes
+    -----
+    With ``L_j`` the block levels [dB], ``S_j = median(L_{j-1}, L_j, L_{j+1})`` and
+    ``k = argmax L``: a decay has ``k <= n / 3``, ``L_k - median(last quarter) >
+    margin_db`` and ``S_j - min_{k <= i < j} S_i <= max_rise_db`` for every ``j > k``.
+
+    References
+    ----------
+    .. [1] D. J. Ewins, *Modal Testing*, 2nd ed., Research Studies Press 2000, sec. 4.2
+       (a free vibration decays monotonically in its envelope).
     """
     xv = np.asarray(x, dtype=np.float64)
     if xv.ndim != 1 or xv.size < 64:
@@ -141,7 +165,13 @@ def is_free_decay(x, fs, *, margin_db: float = 10.0) -> bool:
     if k > lev.size // 3:
         return False
     tail = float(np.median(lev[-max(2, lev.size // 4):]))
-    return bool(lev[k] - tail > margin_db)
+    if not lev[k] - tail > margin_db:
+        return False
+    pad = np.concatenate([lev[:1], lev, lev[-1:]])
+    smooth = np.median(np.lib.stride_tricks.sliding_window_view(pad, 3), axis=1)
+    after = smooth[k:]
+    rise = after - np.minimum.accumulate(after)
+    return bool(np.max(rise) <= max_rise_db)
 
 
 # --------------------------------------------------------------------------- fitting

@@ -66,6 +66,12 @@ __all__ = [
     "MODE_CRITERIA",
     "ResonanceCriteria",
     "RunupBlocks",
+    "TRANSIENT_LINE",
+    "UNRESOLVED_LINE",
+    "STORED_UNRESOLVED",
+    "band_envelope",
+    "is_steady_line",
+    "drive_lines",
 ]
 
 #: Classes a measured mode is put in (``"unclassified"`` when there is no prediction).
@@ -107,9 +113,11 @@ class Mode:
                 "method": self.method}
 
     def tone_dict(self) -> dict:
-        """A tone set apart: ``frequency_hz``, ``amplitude``, ``channel``, ``reason``."""
+        """A line set apart: ``frequency_hz``, ``amplitude``, ``channel``, ``reason``,
+        ``kind`` (``"tone"``, or ``"unresolved line"`` for a peak of a stored spectrum
+        too narrow to measure, which may be a tone or a lightly damped mode)."""
         return {"frequency_hz": float(self.frequency_hz), "amplitude": float(self.amplitude),
-                "channel": self.channel, "reason": self.note}
+                "channel": self.channel, "reason": self.note, "kind": self.kind}
 
 
 def _opt(value):
@@ -339,12 +347,16 @@ class RunAnalysis:
         """What ``vibelab modes --json`` prints.
 
         ``{"modes": [...], "resonant_velocities_rad_s": [...], "avoid_bands_rad_s":
-        [...], "tones": [...], "refused": [...]}``, and with a run-up ``"resonances"``
+        [...], "tones": [...], "refused": [...]}`` (each mode and tone with the
+        ``unit`` of its amplitude, the spectrum's: a density for a PSD, and each mode
+        with its ``note``, empty unless its damping is unknown for a stated
+        reason), and with a run-up ``"resonances"``
         (velocity, its speed resolution, order, frequency, kind, source) and
         ``"edge_maxima"`` (level maxima on the first or last speed point, which are
         not resonances).
         """
-        doc = {"modes": [m.to_dict() for m in self.modes]}
+        doc = {"modes": [{**m.to_dict(), "unit": self._unit(m), "note": m.note}
+                         for m in self.modes]}
         if self.runup is None:
             doc.update(resonant_velocities_rad_s=[], avoid_bands_rad_s=[])
         else:
@@ -352,13 +364,18 @@ class RunAnalysis:
                 float(v) for v in self.runup.resonant_velocities_rad_s]
             doc["avoid_bands_rad_s"] = [[float(lo), float(hi)]
                                         for lo, hi in self.runup.avoid_bands_rad_s]
-        doc["tones"] = [t.tone_dict() for t in self.tones]
+        doc["tones"] = [{**t.tone_dict(), "unit": self._unit(t)} for t in self.tones]
         doc["refused"] = [{"channel": ch, "frequency_hz": float(f), "reason": why}
                           for ch, f, why in self.refused]
         if self.runup is not None:
             doc["resonances"] = [r.to_dict() for r in self.runup.resonances]
             doc["edge_maxima"] = [e.to_dict() for e in self.runup.edge_maxima]
         return doc
+
+    def _unit(self, mode) -> str:
+        """Unit of a mode's or tone's amplitude: its channel's spectrum's."""
+        est = self.estimates.get(mode.channel)
+        return "" if est is None else str(est.spectrum.unit)
 
     def to_frame(self):
         """One row per mode."""
@@ -481,6 +498,200 @@ def _bins_above_half(power, k):
         hi += 1
     return hi - lo + 1
 
+
+def band_envelope(x, fs: float, frequency_hz: float, bandwidth_hz: float):
+    """Amplitude envelope of ``x`` in a narrow band around ``frequency_hz``.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        The record. [unit]
+    fs : float
+        Sample rate. [Hz]
+    frequency_hz : float
+        Centre of the band, below the Nyquist frequency. [Hz]
+    bandwidth_hz : float
+        Half-width of the band (the low-pass cutoff after demodulation). [Hz]
+
+    Returns
+    -------
+    (times, envelope) : ndarray, ndarray
+        Sample times of the decimated envelope [s] and the amplitude of the band's
+        content [unit] (a sine ``A cos(2 pi f t)`` in the band reads ``A``).
+
+    Notes
+    -----
+    Complex demodulation: ``y = 2 LP{x exp(-2 pi i f t)}`` with a zero-phase 4th-order
+    Butterworth low-pass at ``bandwidth_hz``, decimated to about ``10 x bandwidth_hz``;
+    ``|y|`` is the envelope of the band.
+
+    References
+    ----------
+    .. [1] J. S. Bendat and A. G. Piersol, *Random Data*, 4th ed., Wiley 2010, sec. 13.2
+       (complex demodulation and the envelope of a narrow-band signal).
+    """
+    from scipy import signal as _sig
+
+    xv = check_signal(x)
+    fs = check_fs(fs)
+    f = float(frequency_hz)
+    bw = min(float(bandwidth_hz), 0.45 * f, 0.45 * (0.5 * fs - f)) if 0 < f < fs / 2 else 0.0
+    if not bw > 0:
+        raise ParameterError(f"band {frequency_hz!r} +- {bandwidth_hz!r} Hz must lie between "
+                             f"0 Hz and the Nyquist frequency {fs / 2:g} Hz")
+    t = np.arange(xv.size) / fs
+    y = (xv - xv.mean()) * np.exp(-2j * math.pi * f * t)
+    sos = _sig.butter(4, bw, fs=fs, output="sos")
+    yb = 2.0 * (_sig.sosfiltfilt(sos, y.real) + 1j * _sig.sosfiltfilt(sos, y.imag))
+    dec = max(1, int(fs / (10.0 * bw)))
+    return t[::dec], np.abs(yb[::dec])
+
+
+def is_steady_line(x, fs: float, frequency_hz: float, resolution_hz: float, *,
+                   tolerance_db: float = 2.0, fraction: float = 0.8) -> bool:
+    """Whether a spectral line has a constant amplitude while it lasts (a tone).
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        The record. [unit]
+    fs : float
+        Sample rate. [Hz]
+    frequency_hz : float
+        The line's frequency. [Hz]
+    resolution_hz : float
+        The spectrum's resolution; the band is two resolutions either side. [Hz]
+    tolerance_db : float
+        How far from their median level a steady line's envelope samples stay. [dB]
+    fraction : float
+        Share of the time the line is present that must lie within ``tolerance_db``. [1]
+
+    Returns
+    -------
+    bool
+        True for a tone: an excitation line held at one frequency (a drive order at a
+        held speed, mains), whose band envelope (:func:`band_envelope`) is flat while
+        it lasts. False for a response that comes and goes: a mode excited as an order
+        passes it, a burst, a ring-down.
+
+    Notes
+    -----
+    The envelope is smoothed by a running mean over ``1 / resolution_hz``; the line
+    is present where it stands within 6 dB of its maximum. It is steady when it is
+    present for at least ``4 / resolution_hz`` in all (a line the spectrum resolves
+    as narrower than its resolution lasted that long) and at least ``fraction`` of
+    that time within ``tolerance_db`` of the median level there. A held tone spends
+    all of it at one level; a resonance met in passing is near its peak only
+    briefly, and a ring-down's level falls evenly through the 6 dB (half of it is
+    within 1.5 dB of the median).
+    """
+    t, env = band_envelope(x, fs, frequency_hz, 2.0 * float(resolution_hz))
+    dt = float(t[1] - t[0]) if t.size > 1 else 1.0 / fs
+    edge = max(1, int(round(0.5 / (resolution_hz * dt))))  # the filter's start-up
+    env = env[edge:-edge] if env.size > 4 * edge else env
+    w = max(1, int(round(1.0 / (resolution_hz * dt))))
+    smooth = np.convolve(env, np.ones(w) / w, mode="valid") if env.size > w else env
+    top = float(np.max(smooth))
+    if not top > 0:
+        return False
+    present = smooth[smooth >= 0.5 * top]
+    if present.size * dt < 4.0 / resolution_hz:
+        return False
+    level = 20 * np.log10(present)
+    med = float(np.median(level))
+    return bool(np.mean(np.abs(level - med) <= tolerance_db) >= fraction)
+
+
+def drive_lines(angle, fs: float, *, steps_per_rev: int = 200, microsteps: int = 1,
+                min_hold_s: float = 0.3, tolerance: float = 0.005):
+    """The stepper's excitation lines at the speeds an encoder shows held, folded to Nyquist.
+
+    Parameters
+    ----------
+    angle : array_like, shape (n,)
+        Shaft angle from the encoder, on the clock of the vibration channel. [rad]
+    fs : float
+        Sample rate of that clock. [Hz]
+    steps_per_rev : int
+        Full steps per revolution of the motor (the rig's ``steps_per_rev``). [1]
+    microsteps : int
+        Microsteps per full step of the driver. [1]
+    min_hold_s : float
+        Shortest time a speed must be held to make lines. [s]
+    tolerance : float
+        Relative speed change within which a speed counts as held. [1]
+
+    Returns
+    -------
+    vibelab.spectral.ExcitationLines or None
+        The lines of :func:`vibelab.spectral.excitation_lines` (shaft orders, the
+        electrical frequency, the full-step rate and its harmonics) at every held
+        speed, each labelled with the speed, and those above the Nyquist frequency
+        at their alias ``|f - m fs|`` (labelled "aliased from"); None when no speed
+        is held (a pure ramp) or the record is too short.
+
+    Notes
+    -----
+    The speed is the angle's change over 50 ms blocks; consecutive blocks within
+    ``tolerance`` of the first one's speed make a hold. A line the sampling folds
+    (the full-step harmonics of a 200-step motor at 60 rad/s: 1910, 3820, 5730 Hz at
+    5 kHz) shows up at ``|f - round(f / fs) fs|``.
+
+    References
+    ----------
+    .. [1] P. Acarnley, *Stepping Motors: A Guide to Theory and Practice*, 4th ed., IET
+       2002, ch. 3 (step rate and its harmonics).
+    """
+    th = check_signal(angle, "angle")
+    fs = check_fs(fs)
+    blk = max(2, int(round(0.05 * fs)))
+    nb = th.size // blk
+    if nb < 4:
+        return None
+    ends = th[np.arange(nb + 1) * blk if nb * blk < th.size else
+              np.append(np.arange(nb) * blk, th.size - 1)]
+    speed = np.diff(ends) * fs / blk
+    holds, i = [], 0
+    while i < nb:
+        j = i + 1
+        ref = speed[i]
+        while j < nb and abs(speed[j] - ref) <= tolerance * max(abs(ref), 1e-12):
+            j += 1
+        if (j - i) * blk / fs >= min_hold_s and abs(ref) > 0:
+            holds.append(float(np.mean(speed[i:j])))
+        i = j
+    if not holds:
+        return None
+    nyq = fs / 2
+    freqs, labels, kinds = [], [], []
+    for v in holds:
+        lines = sp.excitation_lines(v, steps_per_rev=steps_per_rev, microsteps=microsteps)
+        for f, lab, kind in zip(lines.frequencies, lines.labels, lines.kinds, strict=True):
+            g = abs(f - round(f / fs) * fs)
+            if g <= 0 or g >= nyq:
+                continue
+            alias = "" if f < nyq else f", aliased from {f:.5g} Hz"
+            freqs.append(g)
+            labels.append(f"{lab} ({abs(v):.4g} rad/s{alias})")
+            kinds.append(kind)
+    order = np.argsort(freqs)
+    return sp.ExcitationLines(np.array(freqs)[order], tuple(labels[k] for k in order),
+                              tuple(kinds[k] for k in order), holds[0],
+                              {"held_speeds_rad_s": holds, "steps_per_rev": int(steps_per_rev),
+                               "microsteps": int(microsteps), "fs": fs})
+
+
+#: Why a mode has no damping ratio: a line narrower than the resolution whose amplitude
+#: comes and goes (:func:`is_steady_line`), a response, not an excitation tone.
+TRANSIENT_LINE = ("narrower than the resolution but not of constant amplitude: a response "
+                  "met in passing, damping not measurable from the spectrum")
+
+#: The kind of a peak of a stored spectrum narrower than its resolution, and why: a
+#: stored spectrum has no time envelope, so a tone and a lightly damped mode look alike.
+UNRESOLVED_LINE = "unresolved line"
+STORED_UNRESOLVED = ("narrower than the resolution; a stored spectrum has no time "
+                     "envelope, so whether it is a tone or a lightly damped mode cannot "
+                     "be told")
 
 #: The peak criteria of :func:`estimate_modes` by default: a mode stands 10 dB over the
 #: noise floor and 6 dB over its valleys (a Welch PSD of a 120 s record has about 15
@@ -609,9 +820,15 @@ def estimate_modes(
         f_n, zeta, amp = p.frequency_hz, p.damping_ratio, p.amplitude
         if zeta is None and _bins_above_half(power, p.index) <= tone_bandwidth_bins:
             # unresolved and no wider than a window's main lobe: a tone (an excitation
-            # line of the drive, mains), not a mode whose damping could be measured
-            tones.append(Mode(f_n, None, amp, "tone", channel, method=method,
-                              note="narrower than the resolution: constant amplitude"))
+            # line of the drive, mains) if its amplitude is constant while it lasts,
+            # else a response that came and went (a mode met in passing): its damping
+            # is not measurable from the spectrum
+            if excitation is not None or is_steady_line(xv, fs, f_n, spec.resolution):
+                tones.append(Mode(f_n, None, amp, "tone", channel, method=method,
+                                  note="narrower than the resolution: constant amplitude"))
+            else:
+                modes.append(Mode(f_n, None, amp, "unclassified", channel, method=method,
+                                  note=TRANSIENT_LINE))
             continue
         if fit:
             z0 = zeta if zeta is not None else 3.0 * spec.resolution / max(f_n, 1e-12)
@@ -621,9 +838,14 @@ def estimate_modes(
                 f_n, zeta, peak_power = got
                 amp = peak_power if spec.is_power else math.sqrt(peak_power)
                 if 2.0 * zeta * f_n < 1.5 * spec.resolution:
-                    tones.append(Mode(f_n, None, amp, "tone", channel, method=method,
-                                      note="fitted bandwidth under 1.5 resolutions: "
-                                           "constant amplitude"))
+                    if excitation is not None or is_steady_line(xv, fs, f_n,
+                                                                spec.resolution):
+                        tones.append(Mode(f_n, None, amp, "tone", channel, method=method,
+                                          note="fitted bandwidth under 1.5 resolutions: "
+                                               "constant amplitude"))
+                    else:
+                        modes.append(Mode(f_n, None, amp, "unclassified", channel,
+                                          method=method, note=TRANSIENT_LINE))
                     continue
         if f_n < 5.0 * spec.resolution:
             refused.append((float(f_n), f"below 5 resolutions ({5 * spec.resolution:.3g} Hz): "
@@ -680,9 +902,8 @@ def modes_from_spectrum(spectrum, criteria: sp.PeakCriteria | None = None, *,
     modes, tones, refused = [], [], []
     for p in peaks:
         if p.damping_ratio is None:
-            tones.append(Mode(p.frequency_hz, None, p.amplitude, "tone", channel,
-                              method="stored spectrum",
-                              note="narrower than the resolution: constant amplitude"))
+            tones.append(Mode(p.frequency_hz, None, p.amplitude, UNRESOLVED_LINE, channel,
+                              method="stored spectrum", note=STORED_UNRESOLVED))
         elif p.frequency_hz < 5.0 * spectrum.resolution:
             refused.append((p.frequency_hz, "below 5 resolutions: its skirt runs into DC"))
         elif p.damping_ratio > max_damping:
@@ -1760,6 +1981,16 @@ def analyse_run(
             predicted = drive_modes(rig)
     channels = vibration_channels(rec, accel_channels)
     peak_criteria = replace(MODE_CRITERIA, fmin=fmin, fmax=fmax)
+    angle_name = angle_channel or next((c for c in _ANGLE_CHANNELS if c in rec.channels), None)
+    lines = None
+    if angle_name is not None and angle_name in rec.channels:
+        # the stepper's lines at the speeds the encoder shows held: tones, not modes
+        motor, driver = getattr(rig, "motor", None), getattr(rig, "driver", None)
+        lines = drive_lines(rec[angle_name], rec.fs,
+                            steps_per_rev=int(getattr(motor, "steps_per_rev", 200) or 200),
+                            microsteps=int(getattr(driver, "microsteps", 1) or 1))
+        if lines is not None:
+            peak_criteria = replace(peak_criteria, exclude=lines)
     inp = None
     if input_channel is not None:
         if input_channel not in rec.channels:
@@ -1776,7 +2007,6 @@ def analyse_run(
         modes += [replace(m, kind=classify_frequency(m.frequency_hz, predicted, tolerance),
                           channel=ch) for m in est.modes]
     modes = merge_modes(modes)
-    angle_name = angle_channel or next((c for c in _ANGLE_CHANNELS if c in rec.channels), None)
     runup, note = None, None
     if angle_name is None:
         note = ("the run has no encoder channel (screw_angle or motor_angle), so the shaft "
@@ -1808,6 +2038,8 @@ def analyse_run(
         "source": rec.meta.get("source"),
         "level_channel": None if runup is None else rec.channels[ix],
         "angle_channel": angle_name, "input_channel": input_channel, "tolerance": tolerance,
+        "held_speeds_rad_s": [] if lines is None else list(lines.parameters["held_speeds_rad_s"]),
+        "resampled": rec.meta.get("resampled"),
     })
 
 
