@@ -97,10 +97,11 @@ def test_levels_json_in_g(run_file, capsys):
     assert main(["levels", str(run_file), "--channel", "accel_bearing_y", "--unit", "g",
                  "--band", "100:150", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
-    assert list(doc) == ["file", "channels"] and doc["file"] == str(run_file)
+    assert list(doc) == ["file", "channels", "skipped"] and doc["file"] == str(run_file)
     (ch,) = doc["channels"]
     assert list(ch) == ["name", "unit", "rms", "peak", "peak_to_peak", "crest_factor",
-                        "band_rms"]
+                        "band_rms", "true_peak", "derived_peak"]
+    assert doc["skipped"] == []  # a channel named: nothing is left out silently
     assert ch["name"] == "accel_bearing_y" and ch["unit"] == "g"
     # the check: a 1 g-peak sine reads 0.7071 g RMS
     assert ch["rms"] == pytest.approx(0.70711, abs=5e-5)
@@ -147,3 +148,52 @@ def test_spectrum_scaling_and_unit(run_file, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["scaling"] == "rms"
     assert doc["peaks"][0]["amplitude"] == pytest.approx(1 / math.sqrt(2), rel=0.005)
+
+
+def test_three_peaks_of_an_offset_sine_closed_form(tmp_path, capsys):
+    # a 1 g-peak sine on a 0.25 g offset: peak about the mean A = 1 g, true peak about
+    # zero A + offset = 1.25 g (InsightCM's TruePeak), derived peak sqrt(2) x RMS =
+    # A = 1 g; a half-sine-pulse train (crest factor 2.8) tells derived from measured
+    x = sine(1.0, 123.4, offset=0.25)
+    t = np.arange(x.size) / FS
+    pulses = np.where((t % 0.1) < 0.005, np.sin(np.pi * (t % 0.1) / 0.005), 0.0)
+    rec = Recording(np.column_stack([x, pulses]), FS, ["accel_a", "accel_b"], ["g", "g"])
+    path = tmp_path / "p.tdms"
+    vio.write(rec, path)
+    assert main(["levels", str(path), "--unit", "g", "--json"]) == 0  # read into m/s^2
+    a, b = json.loads(capsys.readouterr().out)["channels"]
+    # 1234 whole-ish cycles: the sampled extremes are within 1e-4 of the closed form
+    assert a["peak"] == pytest.approx(1.0, rel=1e-4)
+    assert a["true_peak"] == pytest.approx(1.25, rel=1e-4)
+    assert a["derived_peak"] == pytest.approx(1.0, rel=1e-4)
+    # the pulses: true peak and sqrt(2) x RMS as numpy computes them (g -> m/s^2 -> g
+    # round trip: 1e-9)
+    assert b["true_peak"] == pytest.approx(np.max(np.abs(pulses)), rel=1e-9)
+    assert b["derived_peak"] == pytest.approx(math.sqrt(2) * np.std(pulses), rel=1e-9)
+    assert b["derived_peak"] < 0.5 * b["true_peak"]
+    assert main(["levels", str(path), "--unit", "g"]) == 0
+    out = capsys.readouterr().out
+    assert "true peak" in out and "derived pk" in out and "1.25" in out
+
+
+def test_levels_lists_the_channels_it_leaves_out(tmp_path, capsys):
+    # an accelerometer, a force channel and a temperature: only the first is a
+    # vibration channel; the other two are listed, not dropped silently
+    x = sine(1.0, 50.0, n=5000)
+    rec = Recording(np.column_stack([x, x, x]), FS, ["Accel", "Force", "RTD"],
+                    ["g", "N", "degC"])
+    path = tmp_path / "three.tdms"
+    vio.write(rec, path)
+    assert main(["levels", str(path), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert [c["name"] for c in doc["channels"]] == ["Accel"]
+    assert [(s["name"], s["unit"]) for s in doc["skipped"]] == [("Force", "N"),
+                                                                ("RTD", "degC")]
+    assert all("--channel" in s["reason"] for s in doc["skipped"])
+    assert main(["levels", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "skipped Force [N]: not in a vibration unit" in out
+    assert "skipped RTD [degC]" in out
+    # named, it is measured
+    assert main(["levels", str(path), "--channel", "Force", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["channels"][0]["name"] == "Force"

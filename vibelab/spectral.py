@@ -58,6 +58,7 @@ __all__ = [
     "power_unit",
     "rms",
     "peak",
+    "derived_peak",
     "peak_to_peak",
     "crest_factor",
     "band_rms",
@@ -1571,6 +1572,34 @@ def peak(x, *, remove_mean=True) -> float:
         m = arr.mean()
         return float(max(arr.max() - m, m - arr.min()))
     return float(np.max(np.abs(arr)))
+
+
+def derived_peak(x) -> float:
+    """Derived peak: ``sqrt(2) x rms(x)`` (mean removed), what vibration meters report. [unit]
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        One channel. [unit]
+
+    Returns
+    -------
+    float
+        The peak of the sine that has the channel's RMS; equal to :func:`peak` for a
+        pure sine, below it for an impulsive signal (crest factor above sqrt(2)).
+        [unit of x]
+
+    Notes
+    -----
+    ``x_pk,derived = sqrt(2) x_rms``: the peak a meter reading true RMS shows on its
+    "peak" scale, exact for a sinusoid only.
+
+    References
+    ----------
+    .. [1] ISO 2041:2018, *Mechanical vibration, shock and condition monitoring --
+       Vocabulary*, 3.1.31 (peak value) and 3.1.33 (root-mean-square value).
+    """
+    return math.sqrt(2.0) * rms(x)
 
 
 def peak_to_peak(x) -> float:

@@ -1,13 +1,18 @@
 """``vibelab levels``: overall levels of each channel (RMS, peak, peak-to-peak, crest, band RMS).
 
 ``vibelab levels PATH [--channel C] [--band LO:HI] [--unit g|m/s^2] [--rig R] [--group G]
-[--fs HZ] [--plot PNG] [--json]`` prints, per channel, the time-domain RMS (mean removed),
-the peak (largest ``|x - mean|``), the peak-to-peak, the crest factor (peak / RMS) and,
-with ``--band``, the RMS of the band from the spectrum (Hann, divided by its equivalent
-noise bandwidth) -- the figures NI InsightCM stores per channel. ``--json`` prints
-``{"file", "channels": [{"name", "unit", "rms", "peak", "peak_to_peak", "crest_factor",
-"band_rms"}]}`` with values in the unit asked for (``band_rms`` null without ``--band``).
-The functions are :func:`vibelab.spectral.rms`, :func:`~vibelab.spectral.peak`,
+[--fs HZ] [--time-unit U] [--plot PNG] [--json]`` prints, per channel, the time-domain
+RMS (mean removed), the peak (largest ``|x - mean|``), the true peak (largest ``|x|``,
+NI InsightCM's TruePeak), the derived peak (``sqrt(2)`` RMS, a vibration meter's), the
+peak-to-peak, the crest factor (peak / RMS) and, with ``--band``, the RMS of the band
+from the spectrum (Hann, divided by its equivalent noise bandwidth) -- the figures NI
+InsightCM stores per channel. Without ``--channel`` the channels left out (not in a
+vibration unit, or not read from the file) are listed with the reason. ``--json``
+prints ``{"file", "channels": [{"name", "unit", "rms", "peak", "peak_to_peak",
+"crest_factor", "band_rms", "true_peak", "derived_peak"}], "skipped": [{"name",
+"unit", "reason"}]}`` with values in the unit asked for (``band_rms`` null without
+``--band``). The functions are :func:`vibelab.spectral.rms`,
+:func:`~vibelab.spectral.peak`, :func:`~vibelab.spectral.derived_peak`,
 :func:`~vibelab.spectral.peak_to_peak`, :func:`~vibelab.spectral.crest_factor` and
 :func:`~vibelab.spectral.band_rms`.
 """
@@ -33,10 +38,11 @@ def register(subparsers) -> None:
         "levels",
         help="overall levels per channel: RMS, peak, peak-to-peak, crest factor, band RMS",
         description=(
-            "Time-domain RMS (mean removed), peak (largest |x - mean|), peak-to-peak and "
-            "crest factor (peak / RMS) of each channel, and with --band the RMS of a "
-            "frequency band from the Hann spectrum divided by its equivalent noise "
-            "bandwidth."
+            "Time-domain RMS (mean removed), peak (largest |x - mean|), true peak (largest "
+            "|x|), derived peak (sqrt(2) RMS), peak-to-peak and crest factor (peak / RMS) "
+            "of each channel, and with --band the RMS of a frequency band from the Hann "
+            "spectrum divided by its equivalent noise bandwidth. Without --channel, the "
+            "channels left out are listed with the reason."
         ),
     )
     p.add_argument("path", metavar="PATH", help="recorded or simulated run (TDMS, LVM or CSV)")
@@ -47,7 +53,9 @@ def register(subparsers) -> None:
                    help="report acceleration channels in g or m/s^2 (default: as read)")
     p.add_argument("--rig", metavar="R", help="rig.toml: canonical names and SI conversion")
     p.add_argument("--group", metavar="G", help="TDMS group (clock) to read")
-    p.add_argument("--fs", type=float, metavar="HZ", help="sample rate, if the file lacks it")
+    from .info import add_clock_arguments
+
+    add_clock_arguments(p)
     p.add_argument("--plot", metavar="PNG", help="write a figure of the channels and levels")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_levels)
@@ -77,10 +85,11 @@ def _levels(args) -> int:
 
     band = _band(args.band) if args.band else None
     rec = io.read(args.path, rig=args.rig, group=args.group, channels=args.channel,
-                  fs=args.fs)
+                  fs=args.fs, time_unit=args.time_unit)
     names = list(args.channel) if args.channel else (
         [c for c, u in zip(rec.channels, rec.units, strict=True) if u in VIBRATION_UNITS]
         or list(rec.channels))
+    skipped = [] if args.channel else _skipped(rec, names)
     if band is not None and not band[1] <= rec.fs / 2:
         raise ParameterError(f"--band upper edge {band[1]:g} Hz is above the Nyquist "
                              f"frequency {rec.fs / 2:g} Hz", hint="lower the band's HI")
@@ -91,31 +100,49 @@ def _levels(args) -> int:
             "name": name, "unit": unit, "rms": sp.rms(x), "peak": sp.peak(x),
             "peak_to_peak": sp.peak_to_peak(x), "crest_factor": _num(sp.crest_factor(x)),
             "band_rms": None if band is None else sp.band_rms(x, rec.fs, band),
+            "true_peak": sp.peak(x, remove_mean=False), "derived_peak": sp.derived_peak(x),
         })
         series.append(x)
-    doc = {"file": str(args.path), "channels": rows}
+    doc = {"file": str(args.path), "channels": rows, "skipped": skipped}
     if args.plot:
         _plot(args, rec.fs, rows, series, band)
     if args.json:
         print(json.dumps(doc))
         return 0
     print(f"{args.path}: {len(rows)} channel(s), {rec.fs:g} Hz, {rec.n_samples} samples; "
-          "RMS and peak about the mean")
-    head = f"  {'channel':<20} {'unit':<7} {'rms':>11} {'peak':>11} {'peak-peak':>11} " \
-           f"{'crest':>7}"
+          "RMS and peak about the mean, true peak about zero, derived peak sqrt(2) RMS")
+    head = f"  {'channel':<20} {'unit':<7} {'rms':>11} {'peak':>11} {'true peak':>11} " \
+           f"{'derived pk':>11} {'peak-peak':>11} {'crest':>7}"
     if band is not None:
         head += f" {'band rms ' + args.band + ' Hz':>20}"
     print(head)
     for r in rows:
         crest = "n/a" if r["crest_factor"] is None else f"{r['crest_factor']:.3f}"
         line = (f"  {r['name']:<20} {r['unit']:<7} {r['rms']:11.5g} {r['peak']:11.5g} "
+                f"{r['true_peak']:11.5g} {r['derived_peak']:11.5g} "
                 f"{r['peak_to_peak']:11.5g} {crest:>7}")
         if band is not None:
             line += f" {r['band_rms']:20.5g}"
         print(line)
+    for sk in skipped:
+        unit = f" [{sk['unit']}]" if sk["unit"] else ""
+        print(f"  skipped {sk['name']}{unit}: {sk['reason']}")
     if args.plot:
         print(f"written: {args.plot}")
     return 0
+
+
+def _skipped(rec, names) -> list[dict]:
+    """The channels ``levels`` leaves out without ``--channel``, each with the reason."""
+    from ..modal.estimate import VIBRATION_UNITS
+
+    out = [{"name": c, "unit": u,
+            "reason": f"not in a vibration unit ({', '.join(VIBRATION_UNITS)}); "
+                      f"name it with --channel {c!r} for its levels"}
+           for c, u in zip(rec.channels, rec.units, strict=True) if c not in names]
+    for name, why in (rec.meta.get("skipped_channels") or {}).items():
+        out.append({"name": str(name), "unit": "", "reason": f"not read: {why}"})
+    return out
 
 
 def _plot(args, fs, rows, series, band) -> None:
