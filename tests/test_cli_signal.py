@@ -196,7 +196,7 @@ def test_velocity_json_and_written_recording(tdms_run, rig, capsys, tmp_path, me
     doc = json.loads(capsys.readouterr().out)
     assert list(doc) == ["channel", "fs_hz", "cutoff_hz", "method", "velocity_error_bound_rad_s",
                          "input_channel", "settled_velocity_error_bound_rad_s", "edge_samples",
-                         "out"]
+                         "out", "unit"]
     assert doc["out"] == str(out) and doc["input_channel"] == "motor_angle"
     assert doc["channel"] == "motor_velocity" and doc["method"] == method
     assert doc["fs_hz"] == FS and doc["cutoff_hz"] == 20.0
@@ -257,7 +257,7 @@ def test_velocity_without_resolution_has_no_bound(tmp_path, capsys):
 
 def test_velocity_errors(lvm_run, rig, capsys):
     code = main(["velocity", str(lvm_run), "--channel", "accel_bearing_y", "--rig", str(rig)])
-    assert code == 2 and "needs an angle in rad" in capsys.readouterr().err
+    assert code == 2 and "needs an angle (rad, or counts" in capsys.readouterr().err
     code = main(["velocity", str(lvm_run), "--channel", "motor_angle", "--rig", str(rig),
                  "--cutoff", "fast"])
     assert code == 2 and "--cutoff must be" in capsys.readouterr().err

@@ -5,11 +5,14 @@ Handlers parse the arguments, read through :func:`vibelab.io.read`, call
 
 * ``vibelab velocity PATH --channel C [--rig R] [--group G] [--fs HZ] [--cutoff auto|HZ|none]
   [--method M] [--counts-per-rev N] [--out FILE] [--json]`` writes the input channel and its
-  velocity (``motor_angle`` -> ``motor_velocity``, rad/s) to ``--out`` (TDMS or CSV by
+  velocity (``motor_angle`` -> ``motor_velocity``, rad/s; a channel in counts is made an
+  angle with ``--counts-per-rev`` or the rig's ``counts_per_rev``; a position in m,
+  ``carriage_position`` -> ``carriage_velocity``, gives m/s) to ``--out`` (TDMS or CSV by
   suffix); ``--json`` prints ``{"channel", "fs_hz", "cutoff_hz", "method",
   "velocity_error_bound_rad_s", "input_channel", "settled_velocity_error_bound_rad_s",
-  "edge_samples", "out"}`` where ``channel`` is the velocity channel written and the
-  bounds are ``null`` without an encoder resolution (``--counts-per-rev`` or the rig's).
+  "edge_samples", "out", "unit"}`` where ``channel`` is the velocity channel written,
+  ``unit`` its unit (rad/s or m/s) and the bounds are ``null`` without an encoder
+  resolution (``--counts-per-rev`` or the rig's; none for a position in m).
   The bound is the largest per-sample quantisation bound over the samples written, ends
   included (:attr:`vibelab.kinematics.VelocityEstimate.max_bound`; samples of a filter
   start-up too long to bound are left out); the settled bound is the figure more than
@@ -191,48 +194,51 @@ def _velocity(args) -> int:
     import numpy as np
 
     from .. import io
-    from ..errors import ChannelError
     from ..kinematics import velocity
 
     cutoff = _cutoff(args.cutoff)
+    _check_number("--counts-per-rev", args.counts_per_rev, strict=True,
+                  hint="the encoder's counts per revolution, e.g. 2400 (600 PPR in X4)")
     _check_data_out(args.out)
     rec = _read(args)
     _check_cutoff_in_record(cutoff, rec, args.path)
     unit = rec.unit(args.channel)
-    if unit != "rad":
-        raise ChannelError(
-            f"channel {args.channel!r} is in {unit!r}; velocity needs an angle in rad",
-            path=args.path, hint="pass --rig with the encoder's counts_per_rev to convert counts",
-        )
     counts = args.counts_per_rev
     if counts is None and args.rig is not None:
         spec = io.load_rig(args.rig).channels.get(args.channel)
         counts = spec.counts_per_rev if spec is not None else None
-    est = velocity(rec[args.channel], rec.fs, args.method, cutoff=cutoff,
-                   counts_per_rev=counts)
-    name = (args.channel[: -len("_angle")] + "_velocity" if args.channel.endswith("_angle")
-            else f"{args.channel}_velocity")
+    x, unit = _position(rec[args.channel], unit, counts, args)
+    if unit == "m":  # a linear axis: no encoder resolution in counts per revolution
+        counts = None
+    est = velocity(x, rec.fs, args.method, cutoff=cutoff, counts_per_rev=counts)
+    name = _velocity_name(args.channel)
+    vunit = f"{unit}/s"
     fc = est.parameters["cutoff_hz"]
     bound = _num(est.max_bound) if counts is not None else None
     settled = _num(est.settled_bound) if counts is not None else None
     doc = {"channel": name, "fs_hz": rec.fs, "cutoff_hz": _num(fc), "method": args.method,
            "velocity_error_bound_rad_s": bound, "input_channel": args.channel,
            "settled_velocity_error_bound_rad_s": settled,
-           "edge_samples": int(est.parameters.get("edge_samples", 0)), "out": args.out}
+           "edge_samples": int(est.parameters.get("edge_samples", 0)), "out": args.out,
+           "unit": vunit}
     if args.out:
         out = rec.replace(
             f"velocity({args.channel} -> {name}, method={args.method}, cutoff={fc} Hz)",
-            data=_columns(rec[args.channel], est.values),
-            channels=(args.channel, name), units=("rad", "rad/s"),
+            data=_columns(x, est.values),
+            channels=(args.channel, name), units=(unit, vunit),
         )
         io.write(out, args.out)
     if args.json:
         print(json.dumps(doc))
         return 0
     cut = "none" if fc is None else f"{fc:.4g} Hz"
-    print(f"{name}: from {args.channel} at {rec.fs:g} Hz, method {args.method}, cutoff {cut}")
+    print(f"{name} [{vunit}]: from {args.channel} at {rec.fs:g} Hz, method {args.method}, "
+          f"cutoff {cut}")
     if bound is None:
-        print("velocity error bound: unknown (no counts per revolution)")
+        why = ("a linear position in m has no counts per revolution" if unit == "m"
+               else "no counts per revolution" if counts is None
+               else f"the filter start-up spans all {rec.n_samples} samples")
+        print(f"velocity error bound: unknown ({why})")
     else:
         line = f"velocity error bound: {bound:.4g} rad/s"
         edge = est.parameters["edge_samples"]
@@ -244,6 +250,47 @@ def _velocity(args) -> int:
     if args.out:
         print(f"written: {args.out}")
     return 0
+
+
+def _velocity_name(channel: str) -> str:
+    """``motor_angle`` -> ``motor_velocity``, ``carriage_position`` -> ``carriage_velocity``."""
+    for tail in ("_angle", "_position"):
+        if channel.endswith(tail):
+            return channel[: -len(tail)] + "_velocity"
+    return f"{channel}_velocity"
+
+
+def _position(x, unit, counts_per_rev, args):
+    """``(x, unit)`` of the channel to differentiate: an angle [rad], or a position [m].
+
+    Counts become an angle with ``counts_per_rev`` (``--counts-per-rev`` or the rig's
+    channel entry), ``counts * 2 pi / counts_per_rev``; anything else is refused,
+    naming what converts it.
+    """
+    from ..errors import ChannelError, ParameterError
+    from ..signal import counts_to_angle
+
+    if unit == "rad":
+        return x, unit
+    if unit == "m":
+        if args.counts_per_rev is not None:
+            raise ParameterError(
+                f"--counts-per-rev converts counts to an angle; channel {args.channel!r} "
+                "is a position in m", path=args.path,
+                hint="drop --counts-per-rev: a channel in m gives a velocity in m/s")
+        return x, unit
+    if unit == "count":
+        if counts_per_rev is None:
+            raise ChannelError(
+                f"channel {args.channel!r} is in counts; velocity needs the encoder's "
+                "counts per revolution to make them an angle", path=args.path,
+                hint="pass --counts-per-rev N (e.g. 2400 for 600 PPR in X4), or --rig "
+                     "with the channel's counts_per_rev")
+        return counts_to_angle(x, counts_per_rev), "rad"
+    raise ChannelError(
+        f"channel {args.channel!r} is in {unit!r}; velocity needs an angle (rad, or counts "
+        "with --counts-per-rev) or a position in m", path=args.path,
+        hint="pass an encoder or position channel, or --rig to map and convert it")
 
 
 def _columns(*cols):

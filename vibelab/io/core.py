@@ -181,20 +181,25 @@ def _resolve(rig: Rig, clocks: Sequence[ClockInfo], wanted: Sequence[str], path)
     missing = []
     for name in wanted:
         spec = rig.channels.get(name)
-        hit = None
+        hits = []
         for c in clocks:
             for ch in c.channels:
                 match = rig.match(ch, c.group, _ni_name(c, ch))
                 if (spec is not None and match is spec) or (
                         spec is None and match is None and ch == name):
-                    hit = (c, ch)
+                    hits.append((c, ch))
                     break
-            if hit:
-                break
-        if hit is None:
+        if not hits:
             missing.append(name)
+        elif len(hits) > 1:
+            # the rule without a rig: a channel several clocks hold is not picked quietly
+            raise TimebaseError(
+                f"channel {name!r} is on {len(hits)} clocks (groups "
+                f"{[c.key for c, _ in hits]})", path=path,
+                hint="pass group= (or --group) to choose one, or use vibelab.io.read_all",
+            )
         else:
-            found.append(hit)
+            found.append(hits[0])
     if missing:
         raise rig.missing_channels_error(missing, _available(clocks), path=path)
     keys = {c.key for c, _ in found}
