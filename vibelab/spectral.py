@@ -47,6 +47,7 @@ __all__ = [
     "ExcitationLines",
     "OrderResult",
     "amplitude_spectrum",
+    "envelope_spectrum",
     "welch_psd",
     "spectrogram",
     "frf",
@@ -372,6 +373,74 @@ def _resolve_nperseg(n, fs, nperseg, resolution_hz):
             hint="use a smaller nperseg (coarser resolution) or a longer record",
         )
     return nperseg
+
+
+def envelope_spectrum(x, fs, band, *, order: int = 4, scaling: str = "peak", channel="",
+                      unit="") -> Spectrum:
+    """Envelope spectrum: band-pass, Hilbert envelope, amplitude spectrum of the envelope.
+
+    The standard way to see the repetition rate of impacts (a bearing defect struck by
+    the balls, a damaged nut track) that ring a high-frequency resonance: the impacts
+    are weak in the ordinary spectrum, but the envelope of the band they excite repeats
+    at their rate.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        One channel, finite. [unit]
+    fs : float
+        Sample rate. [Hz]
+    band : (float, float)
+        Band-pass edges ``0 < lo < hi < fs / 2``: around the resonance the impacts
+        excite, well above the repetition rates looked for. [Hz]
+    order : int
+        Butterworth order of the band-pass (applied forward and backward: zero phase).
+    scaling : {"peak", "rms"}
+        Of the envelope's amplitude spectrum (:func:`amplitude_spectrum`).
+    channel, unit : str
+        Carried into the result.
+
+    Returns
+    -------
+    Spectrum
+        ``kind="amplitude"`` of the envelope (mean removed), in ``unit``;
+        ``parameters["envelope_band_hz"]`` holds the band.
+
+    Raises
+    ------
+    ParameterError
+        A band that is not ``0 < lo < hi < fs / 2``.
+
+    Notes
+    -----
+    ``e(t) = |x_b(t) + i H{x_b}(t)|`` with ``x_b`` the band-passed record and ``H`` the
+    Hilbert transform (:func:`scipy.signal.hilbert`); the spectrum is that of
+    ``e - mean(e)`` under a Hann window. Impacts at a rate ``f_d`` give lines at
+    ``f_d`` and its harmonics; a modulation by the shaft (an inner-race defect turning
+    through the load zone) adds sidebands at ``+- f_r``.
+
+    References
+    ----------
+    .. [1] R. B. Randall and J. Antoni, "Rolling element bearing diagnostics -- a
+       tutorial", Mechanical Systems and Signal Processing 25(2), 485-520, 2011, sec. 3
+       (envelope analysis).
+    """
+    xv = _check_signal(x)
+    fs = _check_fs(fs)
+    try:
+        lo, hi = (float(b) for b in band)
+    except (TypeError, ValueError):
+        raise ParameterError(f"band must be (lo, hi) in Hz, got {band!r}",
+                             hint="e.g. (2000.0, 4000.0)") from None
+    if not 0.0 < lo < hi < fs / 2:
+        raise ParameterError(f"envelope band {lo:g}:{hi:g} Hz must satisfy 0 < lo < hi < "
+                             f"fs / 2 = {fs / 2:g} Hz",
+                             hint="a band around the resonance the impacts excite")
+    xb = butter_filter(xv - xv.mean(), fs, (lo, hi), "bandpass", order=order)
+    env = np.abs(_sig.hilbert(xb))
+    spec = amplitude_spectrum(env, fs, scaling=scaling, channel=channel, unit=unit)
+    return replace(spec, parameters={**spec.parameters, "envelope_band_hz": (lo, hi),
+                                     "envelope_order": int(order)})
 
 
 def welch_psd(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",

@@ -20,11 +20,17 @@ Handlers parse the arguments, read through :func:`vibelab.io.read`, call
   must be a positive frequency with at least one period in the record.
 * ``vibelab spectrum PATH --channel C [--rig R] [--group G] [--fs HZ] [--fmin HZ] [--fmax HZ]
   [--peaks N] [--kind amplitude|psd] [--min-separation HZ] [--scaling peak|rms] [--unit g|m/s^2]
-  [--plot PNG] [--json]``; on a free decay (a ring-down) each peak's frequency and damping
-  ratio come from the time-domain fit of :func:`vibelab.modal.decay.free_decay_modes`;
-  ``--json`` prints ``{"channel", "unit", "fs_hz", "resolution_hz", "scaling",
-  "peaks": [{"frequency_hz", "amplitude", "damping_ratio"}], "kind"}``, peaks strongest
-  first. ``--peaks`` is >= 1; ``--fmin``/``--fmax``/``--min-separation``/``--resolution``
+  [--envelope LO:HI] [--bearing N:D_BALL_MM:D_PITCH_MM[:ANGLE_DEG] --shaft-rpm RPM|--shaft-speed
+  RAD_S] [--plot PNG] [--json]``; on a free decay (a ring-down) each peak's frequency and
+  damping ratio come from the time-domain fit of
+  :func:`vibelab.modal.decay.free_decay_modes`; ``--envelope`` gives the envelope
+  spectrum (:func:`vibelab.spectral.envelope_spectrum`) and ``--bearing`` the defect
+  frequencies (:func:`vibelab.mechanics.bearing.defect_frequencies`), marked on the plot
+  and named beside the peaks near their harmonics; ``--json`` prints ``{"channel",
+  "unit", "fs_hz", "resolution_hz", "scaling", "peaks": [{"frequency_hz", "amplitude",
+  "damping_ratio"}], "kind"}`` (and ``envelope_band_hz``, ``bearing_defect_frequencies_hz``
+  ``{"BPFO", "BPFI", "BSF", "FTF"}``, ``shaft_frequency_hz`` when asked for), peaks
+  strongest first. ``--peaks`` is >= 1; ``--fmin``/``--fmax``/``--min-separation``/``--resolution``
   are finite and not negative, and ``--fmin`` < ``--fmax`` when both are given.
 
 Output paths (``--out``, ``--plot``) are checked before any work and never replace an
@@ -102,6 +108,18 @@ def register(subparsers) -> None:
     s.add_argument("--x-unit", choices=("s", "Hz"),
                    help="the file's X column: 's' a time series, 'Hz' a stored spectrum "
                         "(default: from the header, LVM X_Dimension 'Frequency')")
+    s.add_argument("--envelope", metavar="LO:HI",
+                   help="envelope spectrum: band-pass LO:HI [Hz], Hilbert envelope, its "
+                        "amplitude spectrum (impacts' repetition rates, bearing defects)")
+    s.add_argument("--bearing", metavar="N:D_BALL_MM:D_PITCH_MM[:ANGLE_DEG]",
+                   help="rolling bearing geometry (balls, ball and pitch diameter [mm], "
+                        "contact angle [deg], default 0): mark its BPFO, BPFI, BSF, FTF; "
+                        "needs --shaft-speed or --shaft-rpm")
+    speed = s.add_mutually_exclusive_group()
+    speed.add_argument("--shaft-speed", type=float, metavar="RAD_S",
+                       help="shaft speed for --bearing [rad/s]")
+    speed.add_argument("--shaft-rpm", type=float, metavar="RPM",
+                       help="shaft speed for --bearing [rev/min]")
     s.add_argument("--plot", metavar="PNG", help="write a figure of the spectrum and peaks")
     s.add_argument("--json", action="store_true", help="print the result as JSON")
     s.set_defaults(func=_spectrum)
@@ -320,6 +338,8 @@ def _spectrum(args) -> int:
                   hint="0 (every peak) or a band in Hz")
     _check_number("--resolution", args.resolution, strict=True,
                   hint="the Welch resolution in Hz, e.g. 1")
+    envelope = _envelope_band(args.envelope)
+    bearing = _bearing_lines(args)
     if args.plot:
         from ..io.output import check_figure_target
 
@@ -328,8 +348,14 @@ def _spectrum(args) -> int:
     x, unit = acceleration_in(rec[args.channel], rec.unit(args.channel), args.unit,
                               args.channel)
     stored = stored_spectrum(rec, args.channel, args.x_unit, x, unit)
+    if stored is not None and envelope is not None:
+        raise ParameterError("--envelope needs a time series; the file holds a spectrum",
+                             path=args.path, hint="drop --envelope, or pass --x-unit s")
     if stored is not None:
         spec = stored
+    elif envelope is not None:
+        spec = spectral.envelope_spectrum(x, rec.fs, envelope, scaling=args.scaling,
+                                          channel=args.channel, unit=unit)
     elif args.kind == "psd":
         spec = spectral.welch_psd(x, rec.fs, resolution_hz=args.resolution,
                                   channel=args.channel, unit=unit)
@@ -342,28 +368,107 @@ def _spectrum(args) -> int:
         n_peaks=args.peaks)
     peaks = list(found)[: args.peaks]
     damping_from = None
-    if stored is None:
+    if stored is None and envelope is None:
         peaks, damping_from = _transient_damping(peaks, x, rec.fs, args, spec)
     doc = {"channel": args.channel, "unit": spec.unit,
            "fs_hz": None if stored is not None else rec.fs,
            "resolution_hz": spec.resolution, "scaling": spec.scaling,
            "peaks": [p.to_dict() for p in peaks], "kind": spec.kind}
+    if envelope is not None:
+        doc["envelope_band_hz"] = list(envelope)
+    if bearing is not None:
+        doc["bearing_defect_frequencies_hz"] = bearing.as_dict()
+        doc["shaft_frequency_hz"] = bearing.shaft_hz
     if args.plot:
-        _plot(found, args, rec.fs)
+        _plot(found, args, rec.fs, bearing)
     if args.json:
         print(json.dumps(doc))
         return 0
     out = sys.stdout
-    print(f"{args.channel}: {spec.kind} spectrum ({spec.scaling}), {rec.fs:g} Hz, "
+    what = (f"envelope spectrum of {envelope[0]:g}-{envelope[1]:g} Hz" if envelope
+            else f"{spec.kind} spectrum")
+    print(f"{args.channel}: {what} ({spec.scaling}), {rec.fs:g} Hz, "
           f"resolution {spec.resolution:.4g} Hz, unit {spec.unit}", file=out)
+    if bearing is not None:
+        print(f"bearing defect frequencies at {bearing.shaft_hz:.4g} Hz shaft: "
+              + ", ".join(f"{k} {v:.4g} Hz" for k, v in bearing.as_dict().items()), file=out)
     if damping_from:
         print(f"a free decay: {damping_from}", file=out)
     if not peaks:
         print("no peaks above the noise thresholds", file=out)
     for p in peaks:
         zeta = "-" if p.damping_ratio is None else f"{p.damping_ratio:.4g}"
-        print(f"  {p.frequency_hz:10.4f} Hz  {p.amplitude:10.4g}  damping ratio {zeta}", file=out)
+        near = "" if bearing is None else _nearest_defect(p.frequency_hz, bearing,
+                                                          spec.resolution)
+        print(f"  {p.frequency_hz:10.4f} Hz  {p.amplitude:10.4g}  damping ratio {zeta}{near}",
+              file=out)
+    if args.plot:
+        print(f"written: {args.plot}", file=out)
     return 0
+
+
+def _envelope_band(text):
+    """``--envelope LO:HI`` as ``(lo, hi)`` [Hz], or None."""
+    from ..errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        lo, hi = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise ParameterError(f"--envelope must be LO:HI in Hz, got {text!r}",
+                             hint="e.g. --envelope 2000:4000, a band around the "
+                                  "resonance the impacts excite") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0.0 < lo < hi):
+        raise ParameterError(f"--envelope {text} must have 0 < LO < HI, finite",
+                             hint="e.g. --envelope 2000:4000")
+    return lo, hi
+
+
+def _bearing_lines(args):
+    """``--bearing`` and the shaft speed as its defect frequencies (None without)."""
+    from ..errors import ParameterError
+    from ..mechanics.bearing import defect_frequencies
+    from ..units import RAD_S_PER_RPM
+
+    speed = (args.shaft_speed if args.shaft_speed is not None else
+             None if args.shaft_rpm is None else args.shaft_rpm * RAD_S_PER_RPM)
+    if args.bearing is None:
+        if speed is not None:
+            raise ParameterError("--shaft-speed / --shaft-rpm are for --bearing",
+                                 hint="add --bearing N:D_BALL_MM:D_PITCH_MM, or drop them")
+        return None
+    if speed is None:
+        raise ParameterError("--bearing needs the shaft speed for its defect frequencies",
+                             hint="add --shaft-rpm RPM or --shaft-speed RAD_S")
+    try:
+        parts = [float(v) for v in args.bearing.split(":")]
+        if len(parts) not in (3, 4):
+            raise ValueError
+    except ValueError:
+        raise ParameterError(f"--bearing must be N:D_BALL_MM:D_PITCH_MM[:ANGLE_DEG], got "
+                             f"{args.bearing!r}",
+                             hint="e.g. --bearing 9:7.94:39.04 for a 6205-2RS") from None
+    n, d_mm, big_mm = parts[:3]
+    angle = math.radians(parts[3]) if len(parts) == 4 else 0.0
+    try:
+        return defect_frequencies(speed, n, d_mm * 1e-3, big_mm * 1e-3, angle)
+    except ParameterError as exc:
+        raise ParameterError(f"--bearing {args.bearing}: {exc.message}",
+                             hint="N:D_BALL_MM:D_PITCH_MM[:ANGLE_DEG], e.g. 9:7.94:39.04") \
+            from None
+
+
+def _nearest_defect(f, bearing, resolution) -> str:
+    """``"  (BPFI x1)"`` when ``f`` is within 2 % (and two resolutions) of a harmonic 1..5
+    of a defect frequency (real bearings slip by 1-2 %), else ``""``."""
+    best = None
+    for name, fd in bearing.as_dict().items():
+        for k in range(1, 6):
+            err = abs(f - k * fd)
+            if err <= max(0.02 * k * fd, 2 * resolution) and (best is None or err < best[0]):
+                best = (err, f"{name} x{k}")
+    return "" if best is None else f"  ({best[1]})"
 
 
 def stored_spectrum(rec, channel, x_unit, values, unit):
@@ -446,8 +551,9 @@ def _transient_damping(peaks, x, fs, args, spec):
         "(ESPRIT + least squares), not half-power")
 
 
-def _plot(found, args, fs) -> None:
-    """Write the figure to ``--plot`` atomically (:func:`vibelab.io.output.save_figure`)."""
+def _plot(found, args, fs, bearing=None) -> None:
+    """Write the figure to ``--plot`` atomically (:func:`vibelab.io.output.save_figure`);
+    with ``--bearing`` its defect frequencies are dotted lines, labelled."""
     from pathlib import Path
 
     from matplotlib.figure import Figure
@@ -459,6 +565,14 @@ def _plot(found, args, fs) -> None:
     found.plot(ax=ax)
     if args.fmin is not None or args.fmax is not None:
         ax.set_xlim(args.fmin or 0.0, args.fmax or fs / 2)
-    ax.set_title(f"{Path(args.path).name}: {args.channel}", fontsize=9, loc="left")
+    if bearing is not None:
+        lo, hi = ax.get_xlim()
+        for i, (name, f) in enumerate(bearing.as_dict().items()):
+            if lo <= f <= hi:
+                ax.axvline(f, color=f"C{i + 4}", lw=0.9, ls=":")
+                ax.annotate(f"{name} {f:.4g} Hz", (f, 0.98), xycoords=("data", "axes fraction"),
+                            rotation=90, va="top", ha="right", fontsize=7, color=f"C{i + 4}")
+    env = f", envelope of {args.envelope} Hz" if args.envelope else ""
+    ax.set_title(f"{Path(args.path).name}: {args.channel}{env}", fontsize=9, loc="left")
     fig.tight_layout()
     save_figure(fig, args.plot, protect=[args.path], dpi=120)

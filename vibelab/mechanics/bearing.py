@@ -1,4 +1,7 @@
-"""Friction of rolling bearings: the sources of the simulated rotor's drag.
+"""Rolling bearings: the friction of the simulated rotor's drag, and the defect frequencies.
+
+:func:`defect_frequencies` gives the lines a damaged bearing strikes (BPFO, BPFI, BSF,
+FTF) from its geometry, the frequencies an envelope spectrum is searched for.
 
 The SKF model of the frictional moment splits it into a rolling part, which grows with
 speed and lubricant viscosity, and load-dependent sliding and seal parts. For a lightly
@@ -20,6 +23,7 @@ References
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -32,6 +36,8 @@ __all__ = [
     "rolling_frictional_moment",
     "load_frictional_moment",
     "linear_friction_fit",
+    "DefectFrequencies",
+    "defect_frequencies",
 ]
 
 #: SKF's constant coefficient of friction for deep groove ball bearings (M = 0.5 mu P d).
@@ -141,3 +147,109 @@ def linear_friction_fit(moment_fn, speed_lo_rad_s: float, speed_hi_rad_s: float,
     w = np.linspace(lo, hi, n)
     b, tc = np.polyfit(w, np.asarray(moment_fn(w), dtype=float), 1)
     return float(tc), float(b)
+
+
+@dataclass(frozen=True)
+class DefectFrequencies:
+    """The characteristic defect frequencies of a rolling bearing at one shaft speed.
+
+    Attributes
+    ----------
+    shaft_hz : float
+        Shaft (inner race) rotation frequency. [Hz]
+    bpfo_hz, bpfi_hz : float
+        Ball pass frequencies of the outer and inner race: a defect on the race is
+        struck this often. [Hz]
+    bsf_hz : float
+        Ball spin frequency (a ball defect strikes one race at this rate, both at
+        twice it). [Hz]
+    ftf_hz : float
+        Fundamental train (cage) frequency. [Hz]
+    """
+
+    shaft_hz: float
+    bpfo_hz: float
+    bpfi_hz: float
+    bsf_hz: float
+    ftf_hz: float
+
+    def as_dict(self) -> dict:
+        """``{"BPFO": Hz, "BPFI": Hz, "BSF": Hz, "FTF": Hz}``, the names bearing tables use.
+
+        Returns
+        -------
+        dict of str to float
+            The four defect frequencies. [Hz]
+        """
+        return {"BPFO": self.bpfo_hz, "BPFI": self.bpfi_hz, "BSF": self.bsf_hz,
+                "FTF": self.ftf_hz}
+
+
+def defect_frequencies(shaft_speed_rad_s: float, n_elements: int, element_diameter_m: float,
+                       pitch_diameter_m: float, contact_angle_rad: float = 0.0
+                       ) -> DefectFrequencies:
+    """BPFO, BPFI, BSF and FTF of a rolling bearing from its geometry (outer race fixed).
+
+    Parameters
+    ----------
+    shaft_speed_rad_s : float
+        Shaft (inner race) speed; its sign is ignored. [rad/s]
+    n_elements : int
+        Number of rolling elements (balls). [1]
+    element_diameter_m : float
+        Ball diameter ``d``. [m]
+    pitch_diameter_m : float
+        Pitch (mean) diameter ``D``, larger than ``d``. [m]
+    contact_angle_rad : float
+        Contact angle ``phi``, in ``[0, pi / 2)``; 0 for a radial deep-groove bearing. [rad]
+
+    Returns
+    -------
+    DefectFrequencies
+        The four frequencies and the shaft frequency. [Hz]
+
+    Raises
+    ------
+    ParameterError
+        A count below 1, a diameter not positive, ``d >= D`` or an angle outside
+        ``[0, pi / 2)``.
+
+    Notes
+    -----
+    With the shaft frequency ``f_r = |w| / 2 pi`` and ``r = (d / D) cos(phi)``:
+
+    ``FTF = f_r / 2 (1 - r)``, ``BPFO = n f_r / 2 (1 - r)``,
+    ``BPFI = n f_r / 2 (1 + r)``, ``BSF = D / (2 d) f_r (1 - r^2)``,
+
+    pure rolling without slip (real bearings slip by 1-2 %, so the measured lines sit a
+    little off these). A 6205-2RS (9 balls, d = 7.94 mm, D = 39.04 mm, phi = 0) gives
+    BPFI = 5.415, BPFO = 3.585, BSF = 2.357 and FTF = 0.398 x the shaft frequency, the
+    Case Western Reserve University bearing data centre's table.
+
+    References
+    ----------
+    .. [1] R. B. Randall and J. Antoni, "Rolling element bearing diagnostics -- a
+       tutorial", Mechanical Systems and Signal Processing 25(2), 485-520, 2011, eq. (1)-(4).
+    .. [2] Case Western Reserve University Bearing Data Center, "Bearing information"
+       (6205-2RS JEM SKF: defect frequencies in multiples of running speed).
+    """
+    speed = float(shaft_speed_rad_s)
+    if not math.isfinite(speed):
+        raise ParameterError(f"shaft_speed_rad_s must be finite, got {shaft_speed_rad_s!r}")
+    if int(n_elements) != n_elements or n_elements < 1:
+        raise ParameterError(f"n_elements must be a whole number >= 1, got {n_elements!r}",
+                             hint="the number of balls, e.g. 9 for a 6205")
+    d = check_positive(element_diameter_m, "element_diameter_m", hint=_SI)
+    big = check_positive(pitch_diameter_m, "pitch_diameter_m", hint=_SI)
+    if not d < big:
+        raise ParameterError(f"element_diameter_m {d:g} must be below pitch_diameter_m "
+                             f"{big:g}", hint="the ball sits on the pitch circle: d < D")
+    phi = float(contact_angle_rad)
+    if not 0.0 <= phi < math.pi / 2:
+        raise ParameterError(f"contact_angle_rad must be in [0, pi/2), got {contact_angle_rad!r}",
+                             hint="0 for a radial deep-groove ball bearing")
+    fr = abs(speed) / (2.0 * math.pi)
+    r = d / big * math.cos(phi)
+    n = int(n_elements)
+    return DefectFrequencies(fr, n * fr / 2 * (1 - r), n * fr / 2 * (1 + r),
+                             big / (2 * d) * fr * (1 - r * r), fr / 2 * (1 - r))
