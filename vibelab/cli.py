@@ -8,7 +8,9 @@ user should see:
 * a :class:`~vibelab.errors.VibelabError` -> one line on stderr,
   ``vibelab: error: <file>: <what is wrong> (<what to do>)``, exit code 2;
 * a usage error -> one line, ``vibelab: error: <what argparse found> (see 'vibelab
-  COMMAND --help')``, exit code 2;
+  COMMAND --help')``, exit code 2 (an unknown flag points to the command's help);
+* the Python keywords of the library's hints (``group=``, ``fs=``, ``time_unit=``) are
+  shown as the command's flags (:func:`command_line_text`);
 * a Python warning raised during the command (a damaged file read anyway, a timing
   oddity) -> one line per distinct warning, ``vibelab: warning: <file>: <what>``,
   never Python's printout with its source line; npTDMS's own log lines are silenced
@@ -26,6 +28,7 @@ import argparse
 import importlib
 import logging
 import os
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -33,7 +36,7 @@ from pathlib import Path
 from . import __version__
 from .errors import VibelabError
 
-__all__ = ["build_parser", "command_inputs", "main"]
+__all__ = ["build_parser", "command_inputs", "command_line_text", "main"]
 
 # Sub-command modules, in the order `vibelab --help` lists them.
 COMMAND_MODULES = (
@@ -49,6 +52,58 @@ COMMAND_MODULES = (
 
 #: Argument names that hold a command's inputs (files it reads and must never replace).
 INPUT_ARGS = ("path", "directory", "rig", "manifest", "runs")
+
+
+#: Python keywords of the library's hints and the command-line flag that sets each.
+KEYWORD_FLAGS = {"group": "--group", "fs": "--fs", "time_unit": "--time-unit",
+                 "channels": "--channel", "rig": "--rig"}
+
+_HINT_REWRITES = (
+    # "fs= (or --fs HZ on the command line)", "time_unit='ms' (--time-unit ms)",
+    # "group= (or --group)": the flag the parenthesis already names
+    (re.compile(r"\b(\w+)=(?:'[^']*'|\S*?)\s*\((?:or )?(--[\w-]+(?: (?:HZ|ms|us|ns|s))?)"
+                r"(?: on the command line)?\)"), r"\2"),
+    (re.compile(r"\bleave time_unit out \(--time-unit\)"), "leave --time-unit out"),
+    (re.compile(r"\btime_unit='(\w+)'"), r"--time-unit \1"),
+    (re.compile(r",? or (?:use )?vibelab\.io\.read_all"), ""),
+)
+_KEYWORD = re.compile(r"(?<![\w.-])(" + "|".join(KEYWORD_FLAGS) + r")=(?=[\s),;]|$)")
+
+
+def command_line_text(text: str, parser: argparse.ArgumentParser | None = None) -> str:
+    """A library message with its Python keywords (``group=``, ``fs=``...) put as the
+    command's flags (``--group``, ``--fs``...).
+
+    A keyword is rewritten only when ``parser`` (the sub-command's) has its flag, so a
+    hint never names a flag the command lacks; without a parser every known keyword is.
+
+    Parameters
+    ----------
+    text : str
+        An error's or warning's one line.
+    parser : argparse.ArgumentParser, optional
+        The sub-command's parser.
+
+    Returns
+    -------
+    str
+        The line as the command line should show it.
+    """
+    flags = None if parser is None else set(parser._option_string_actions)
+    out = text
+    for pattern, repl in _HINT_REWRITES:
+        def sub(m, repl=repl):
+            named = re.search(r"--[\w-]+", m.expand(repl)) if repl else None
+            flag = named.group(0) if named else ""
+            return m.group(0) if flags is not None and flag and flag not in flags else \
+                m.expand(repl)
+        out = pattern.sub(sub, out)
+
+    def keyword(m):
+        flag = KEYWORD_FLAGS[m.group(1)]
+        return flag if flags is None or flag in flags else m.group(0)
+
+    return _KEYWORD.sub(keyword, out)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -70,6 +125,14 @@ def build_parser() -> argparse.ArgumentParser:
     for name in COMMAND_MODULES:
         importlib.import_module(name).register(subparsers)
     return parser
+
+
+def _command_parser(parser, command):
+    """The sub-command's parser (None for none)."""
+    for action in parser._subparsers._group_actions if parser._subparsers else ():
+        if isinstance(action, argparse._SubParsersAction):
+            return action.choices.get(command)
+    return None
 
 
 def _manifest_files(manifest: Path) -> list[Path]:
@@ -121,12 +184,13 @@ def command_inputs(args) -> list[Path]:
 class _WarningPrinter:
     """``warnings.showwarning`` for the command line: one line per distinct warning."""
 
-    def __init__(self, path):
+    def __init__(self, path, parser=None):
         self.path = None if path is None else os.fspath(path)
+        self.parser = parser
         self.seen: set[str] = set()
 
     def __call__(self, message, category, filename, lineno, file=None, line=None):
-        text = " ".join(str(message).split())
+        text = command_line_text(" ".join(str(message).split()), self.parser)
         path = getattr(message, "path", None) or self.path
         if path is not None and not text.startswith(f"{os.fspath(path)}:"):
             text = f"{os.fspath(path)}: {text}"
@@ -145,11 +209,12 @@ def _nptdms_console_handler():
     return getattr(log_manager, "console_handler", None)
 
 
-def _run(args) -> int:
+def _run(args, parser=None) -> int:
     """Call the handler with its inputs protected and warnings turned into lines."""
     from .io.output import protecting
 
-    printer = _WarningPrinter(getattr(args, "path", None) or getattr(args, "directory", None))
+    printer = _WarningPrinter(getattr(args, "path", None) or getattr(args, "directory", None),
+                              parser)
     # npTDMS prints decoding problems through its own stderr handler, attached to each
     # of its module loggers ("[nptdms.types WARNING] Error decoding string ..."), and
     # they propagate to the root's handlers: both are cut off for the command. Logger
@@ -187,16 +252,19 @@ def main(argv: list[str] | None = None) -> int:
     """
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args, extra = parser.parse_known_args(argv)
+        sub = _command_parser(parser, getattr(args, "command", None))
+        if extra:  # an unknown flag: the command's own usage, not vibelab's
+            (sub or parser).error(f"unrecognized arguments: {' '.join(extra)}")
     except SystemExit as exc:  # argparse exits on --help, --version and usage errors
         return int(exc.code or 0)
     if getattr(args, "func", None) is None:
         parser.print_help(sys.stderr)
         return 2
     try:
-        return _run(args)
+        return _run(args, sub)
     except VibelabError as exc:
-        print(f"vibelab: error: {exc.one_line()}", file=sys.stderr)
+        print(f"vibelab: error: {command_line_text(exc.one_line(), sub)}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # `vibelab info f | head`
         return 0

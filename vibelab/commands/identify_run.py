@@ -3,7 +3,8 @@
 ::
 
     vibelab identify-run PATH [--experiment E] [--rig R] [--system motor|drive]
-                         [--param k=v ...] [--channel C] [--plot PNG] [--json]
+                         [--param k=v ...] [--channel C] [--group G] [--fs HZ]
+                         [--time-unit U] [--plot PNG] [--json]
 
 The experiment, the system and the parameters come from the file's properties when it
 has them (simulated runs do); the flags win. ``--json`` prints ``{"file", "experiment",
@@ -57,6 +58,11 @@ def register(subparsers) -> None:
                    "over the file's)")
     p.add_argument("--channel", metavar="C", default=None,
                    help="response channel of a step_response run (default motor_angle)")
+    p.add_argument("--group", metavar="G", default=None,
+                   help="read only this TDMS group (clock); default every clock")
+    from .info import add_clock_arguments
+
+    add_clock_arguments(p)
     p.add_argument("--plot", metavar="PNG", default=None, help="write the evidence figure")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=handler)
@@ -105,7 +111,8 @@ def handler(args) -> int:
 
         check_target(args.plot, protect=[args.path] + ([args.rig] if args.rig else []))
     analysis = analyse_file(args.path, experiment=args.experiment, system=args.system,
-                            params=params or None, rig=rig, channel=args.channel)
+                            params=params or None, rig=rig, channel=args.channel,
+                            group=args.group, fs=args.fs, time_unit=args.time_unit)
     if args.plot is not None:
         import matplotlib
 
@@ -128,4 +135,6 @@ def handler(args) -> int:
         if isinstance(v, list):
             v = json.dumps(v)
         print(f"  {k} = {_fmt(v)}")
+    if args.plot is not None:
+        print(f"written: {args.plot}")
     return 0

@@ -110,7 +110,8 @@ def analyse_run(recordings, *, experiment: str | None, system: str | None,
 
 def analyse_file(path, *, experiment: str | None = None, system: str | None = None,
                  params: Mapping | None = None, rig=None,
-                 channel: str | None = None) -> RunAnalysis:
+                 channel: str | None = None, group: str | None = None,
+                 fs: float | None = None, time_unit: str | None = None) -> RunAnalysis:
     """Read a run (TDMS/CSV) with the rig and analyse it (:func:`analyse_run`).
 
     Parameters
@@ -126,6 +127,13 @@ def analyse_file(path, *, experiment: str | None = None, system: str | None = No
         result says so).
     channel : str, optional
         The response channel of a step_response run (default ``motor_angle``).
+    group : str, optional
+        Read only this clock (TDMS group) instead of every clock.
+    fs : float, optional
+        Sample rate for data without a usable time base (:func:`vibelab.io.read`'s
+        ``fs=``). [Hz]
+    time_unit : {"s", "ms", "us", "ns"}, optional
+        Unit of a text file's time column when its header does not say.
 
     Returns
     -------
@@ -140,7 +148,11 @@ def analyse_file(path, *, experiment: str | None = None, system: str | None = No
         warn = "no rig given: read with the thesis rig"
     elif not hasattr(rig, "channels"):
         rig = io.load_rig(rig)
-    recs = io.read_all(path, rig=rig)
+    if group is not None:
+        rec = io.read(path, rig=rig, group=group, fs=fs, time_unit=time_unit)
+        recs = {str(rec.meta.get("group") or group): rec}
+    else:
+        recs = io.read_all(path, rig=rig, fs=fs, time_unit=time_unit)
     out = analyse_run(recs, experiment=experiment, system=system, params=params, rig=rig,
                       channel=channel, path=str(path))
     if warn is not None:
