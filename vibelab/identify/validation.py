@@ -112,11 +112,16 @@ def daq_validation(recordings, *, system: str, params: Mapping, rig=None,
           "criterion": "mean interval within two sample periods of the commanded one"}
 
     def plot(ax):
-        ax.step(t, th / alpha, where="post", lw=1, label="encoder [full steps]")
-        for x in ts:
-            ax.axvline(x, color="r", lw=0.5)
+        ax.step(t, th / alpha, where="post", lw=1, label="encoder [full steps]", zorder=3)
+        # each detected step a tick on the trace, not a line across the axes: a real
+        # log holds thousands of steps, whose lines would cover the whole plot
+        k = np.asarray(steps)
+        ax.plot(ts, th[k] / alpha, ls="none", marker="|", ms=5, mew=0.6, color="r",
+                alpha=0.7,
+                label=f"{ts.size} steps detected, mean interval {meas * 1e3:.4g} ms")
         ax.set_xlabel("time in the file [s]")
         ax.set_ylabel("full steps")
+        ax.legend(fontsize=7, loc="upper left")
 
     return RunAnalysis("daq_validation", system, res, ev, tuple(warnings), _file(path), plot)
 

@@ -189,6 +189,16 @@ class ModalEstimate:
         return ax
 
 
+def _tone_tag(tone) -> str:
+    """A tone's short label for a figure: ``"tone, full-step x2"``, ``"tone"``, ``"line"``."""
+    if tone.kind != "tone":
+        return "line, unresolved"
+    note = tone.note
+    if note.startswith("on the ") and note.endswith(" excitation line"):
+        return "tone, " + note[len("on the "): -len(" excitation line")].split(" (")[0]
+    return "tone"
+
+
 def _mark_modes(ax, modes, tones):
     """Modes as dashed lines and tones as dotted ones on ``ax``, listed beside it."""
     for m in modes:
@@ -199,8 +209,7 @@ def _mark_modes(ax, modes, tones):
     rows = [f"{m.frequency_hz:7.4g} Hz zeta "
             + (" n/a  " if m.damping_ratio is None else f"{m.damping_ratio:.4f}")
             + f" {m.kind}" + (f" [{m.channel}]" if several else "") for m in modes]
-    # the reason's last clause ("constant amplitude", "on the 1x excitation line")
-    rows += [f"{t.frequency_hz:7.4g} Hz tone, {t.note.split(': ')[-1]}"
+    rows += [f"{t.frequency_hz:7.4g} Hz {_tone_tag(t)}"
              + (f" [{t.channel}]" if several else "") for t in tones]
     sp.side_table(ax, "modes (--), tones (:)", rows)
 
