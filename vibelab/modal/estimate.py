@@ -587,24 +587,27 @@ def is_steady_line(x, fs: float, frequency_hz: float, resolution_hz: float, *,
     -----
     The envelope is smoothed by a running mean over ``1 / resolution_hz``; the line
     is present where it stands within 6 dB of its maximum. It is steady when it is
-    present for at least ``4 / resolution_hz`` in all (a line the spectrum resolves
-    as narrower than its resolution lasted that long) and at least ``fraction`` of
-    that time within ``tolerance_db`` of the median level there. A held tone spends
+    present for at least ``4 / resolution_hz`` in all, or half the record when that
+    is shorter (a line the spectrum resolves as narrower than its resolution lasted
+    that long), and at least ``fraction`` of that time within ``tolerance_db`` of the
+    median level there. A held tone spends
     all of it at one level; a resonance met in passing is near its peak only
     briefly, and a ring-down's level falls evenly through the 6 dB (half of it is
     within 1.5 dB of the median).
     """
     t, env = band_envelope(x, fs, frequency_hz, 2.0 * float(resolution_hz))
     dt = float(t[1] - t[0]) if t.size > 1 else 1.0 / fs
-    edge = max(1, int(round(0.5 / (resolution_hz * dt))))  # the filter's start-up
+    # the filter's start-up at both ends, and the smoothing: at most a tenth and a fifth
+    # of a short record
+    edge = max(1, min(int(round(0.5 / (resolution_hz * dt))), env.size // 10))
     env = env[edge:-edge] if env.size > 4 * edge else env
-    w = max(1, int(round(1.0 / (resolution_hz * dt))))
+    w = max(1, min(int(round(1.0 / (resolution_hz * dt))), env.size // 5))
     smooth = np.convolve(env, np.ones(w) / w, mode="valid") if env.size > w else env
     top = float(np.max(smooth))
     if not top > 0:
         return False
     present = smooth[smooth >= 0.5 * top]
-    if present.size * dt < 4.0 / resolution_hz:
+    if present.size * dt < min(4.0 / resolution_hz, 0.5 * smooth.size * dt):
         return False
     level = 20 * np.log10(present)
     med = float(np.median(level))
