@@ -19,7 +19,7 @@ from test_stored_spectrum import stored_fft
 from vibelab.cli import main
 from vibelab.errors import ParameterError
 from vibelab.modal import decay
-from vibelab.modal.estimate import drive_lines, is_steady_line
+from vibelab.modal.estimate import drive_lines, line_envelope
 from vibelab.recording import Recording, on_one_clock
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -72,14 +72,22 @@ def test_drive_lines_fold_the_step_harmonics_at_the_held_speed():
     assert drive_lines(0.5 * 30.0 * t[: 10000] ** 2, fs) is None
 
 
-def test_steady_line_against_a_burst():
+def test_a_held_line_a_burst_and_band_noise_are_told_apart():
     fs = 5000.0
     t = np.arange(int(6 * fs)) / fs
     noise = 0.01 * np.random.default_rng(3).standard_normal(t.size)
     held = np.where((t > 2) & (t < 4), 0.05, 0.0) * np.sin(2 * math.pi * 1910 * t)
-    assert is_steady_line(held + noise, fs, 1910.0, 2.44)
+    assert line_envelope(held + noise, fs, 1910.0, 2.44) == "steady"
+    # the whole record long, and in a record shorter than 4 / resolution
+    assert line_envelope(0.05 * np.sin(2 * math.pi * 50 * t[:2500]), fs, 50.0, 2.44) \
+        == "steady"
     burst = 0.4 * np.exp(-((t - 0.8) / 0.126) ** 2) * np.sin(2 * math.pi * 760 * t)
-    assert not is_steady_line(burst + noise, fs, 760.0, 2.44)
+    assert line_envelope(burst + noise, fs, 760.0, 2.44) == "transient"
+    # white noise alone: its smoothed band envelope scatters by a few dB and stands
+    # out nowhere, so a noise peak is never taken for a response met in passing
+    for seed in range(5):
+        white = np.random.default_rng(seed).standard_normal(t.size)
+        assert line_envelope(white, fs, 760.0, 2.44) != "transient"
 
 
 def test_on_one_clock_interpolates_the_slow_clock_at_the_fast_times():

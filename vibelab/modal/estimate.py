@@ -70,7 +70,7 @@ __all__ = [
     "UNRESOLVED_LINE",
     "STORED_UNRESOLVED",
     "band_envelope",
-    "is_steady_line",
+    "line_envelope",
     "drive_lines",
 ]
 
@@ -556,9 +556,11 @@ def band_envelope(x, fs: float, frequency_hz: float, bandwidth_hz: float):
     return t[::dec], np.abs(yb[::dec])
 
 
-def is_steady_line(x, fs: float, frequency_hz: float, resolution_hz: float, *,
-                   tolerance_db: float = 2.0, fraction: float = 0.8) -> bool:
-    """Whether a spectral line has a constant amplitude while it lasts (a tone).
+def line_envelope(x, fs: float, frequency_hz: float, resolution_hz: float, *,
+                  tolerance_db: float = 2.0, fraction: float = 0.8,
+                  burst_db: float = 20.0) -> str:
+    """How a spectral line's amplitude behaves in time: ``"steady"``, ``"transient"`` or
+    ``"fluctuating"``.
 
     Parameters
     ----------
@@ -574,14 +576,19 @@ def is_steady_line(x, fs: float, frequency_hz: float, resolution_hz: float, *,
         How far from their median level a steady line's envelope samples stay. [dB]
     fraction : float
         Share of the time the line is present that must lie within ``tolerance_db``. [1]
+    burst_db : float
+        How far a transient's envelope maximum stands above its median over the
+        record. [dB]
 
     Returns
     -------
-    bool
-        True for a tone: an excitation line held at one frequency (a drive order at a
-        held speed, mains), whose band envelope (:func:`band_envelope`) is flat while
-        it lasts. False for a response that comes and goes: a mode excited as an order
-        passes it, a burst, a ring-down.
+    str
+        ``"steady"``: a tone, an excitation line held at one frequency (a drive order at
+        a held speed, mains), whose band envelope (:func:`band_envelope`) is flat while
+        it lasts. ``"transient"``: a response that comes and goes, standing far above
+        its own level elsewhere (a mode excited as an order passes it, a burst, a
+        ring-down). ``"fluctuating"``: neither (the band of a random response, whose
+        envelope scatters, or a line too weak over the noise to tell).
 
     Notes
     -----
@@ -590,10 +597,11 @@ def is_steady_line(x, fs: float, frequency_hz: float, resolution_hz: float, *,
     present for at least ``4 / resolution_hz`` in all, or half the record when that
     is shorter (a line the spectrum resolves as narrower than its resolution lasted
     that long), and at least ``fraction`` of that time within ``tolerance_db`` of the
-    median level there. A held tone spends
-    all of it at one level; a resonance met in passing is near its peak only
-    briefly, and a ring-down's level falls evenly through the 6 dB (half of it is
-    within 1.5 dB of the median).
+    median level there. Otherwise it is transient when its maximum stands more than
+    ``burst_db`` over the median of the whole smoothed envelope: a resonance met in
+    passing is near its peak only briefly, a ring-down falls evenly through its
+    6 dB (half of it within 1.5 dB of the median) and far below it later, while the
+    smoothed envelope of stationary band noise stays within about 10 dB of its median.
     """
     t, env = band_envelope(x, fs, frequency_hz, 2.0 * float(resolution_hz))
     dt = float(t[1] - t[0]) if t.size > 1 else 1.0 / fs
@@ -605,13 +613,17 @@ def is_steady_line(x, fs: float, frequency_hz: float, resolution_hz: float, *,
     smooth = np.convolve(env, np.ones(w) / w, mode="valid") if env.size > w else env
     top = float(np.max(smooth))
     if not top > 0:
-        return False
+        return "fluctuating"
     present = smooth[smooth >= 0.5 * top]
-    if present.size * dt < min(4.0 / resolution_hz, 0.5 * smooth.size * dt):
-        return False
-    level = 20 * np.log10(present)
-    med = float(np.median(level))
-    return bool(np.mean(np.abs(level - med) <= tolerance_db) >= fraction)
+    if present.size * dt >= min(4.0 / resolution_hz, 0.5 * smooth.size * dt):
+        level = 20 * np.log10(present)
+        med = float(np.median(level))
+        if np.mean(np.abs(level - med) <= tolerance_db) >= fraction:
+            return "steady"
+    median = float(np.median(smooth))
+    if not median > 0 or 20 * math.log10(top / median) > burst_db:
+        return "transient"
+    return "fluctuating"
 
 
 def drive_lines(angle, fs: float, *, steps_per_rev: int = 200, microsteps: int = 1,
@@ -694,7 +706,7 @@ def drive_lines(angle, fs: float, *, steps_per_rev: int = 200, microsteps: int =
 
 
 #: Why a mode has no damping ratio: a line narrower than the resolution whose amplitude
-#: comes and goes (:func:`is_steady_line`), a response, not an excitation tone.
+#: comes and goes (:func:`line_envelope`), a response, not an excitation tone.
 TRANSIENT_LINE = ("narrower than the resolution but not of constant amplitude: a response "
                   "met in passing, damping not measurable from the spectrum")
 
@@ -835,12 +847,13 @@ def estimate_modes(
             # line of the drive, mains) if its amplitude is constant while it lasts,
             # else a response that came and went (a mode met in passing): its damping
             # is not measurable from the spectrum
-            if excitation is not None or is_steady_line(xv, fs, f_n, spec.resolution):
-                tones.append(Mode(f_n, None, amp, "tone", channel, method=method,
-                                  note="narrower than the resolution: constant amplitude"))
-            else:
+            if excitation is None and line_envelope(xv, fs, f_n,
+                                                    spec.resolution) == "transient":
                 modes.append(Mode(f_n, None, amp, "unclassified", channel, method=method,
                                   note=TRANSIENT_LINE))
+            else:
+                tones.append(Mode(f_n, None, amp, "tone", channel, method=method,
+                                  note="narrower than the resolution: constant amplitude"))
             continue
         if fit:
             z0 = zeta if zeta is not None else 3.0 * spec.resolution / max(f_n, 1e-12)
@@ -850,14 +863,14 @@ def estimate_modes(
                 f_n, zeta, peak_power = got
                 amp = peak_power if spec.is_power else math.sqrt(peak_power)
                 if 2.0 * zeta * f_n < 1.5 * spec.resolution:
-                    if excitation is not None or is_steady_line(xv, fs, f_n,
-                                                                spec.resolution):
+                    if excitation is None and line_envelope(xv, fs, f_n,
+                                                            spec.resolution) == "transient":
+                        modes.append(Mode(f_n, None, amp, "unclassified", channel,
+                                          method=method, note=TRANSIENT_LINE))
+                    else:
                         tones.append(Mode(f_n, None, amp, "tone", channel, method=method,
                                           note="fitted bandwidth under 1.5 resolutions: "
                                                "constant amplitude"))
-                    else:
-                        modes.append(Mode(f_n, None, amp, "unclassified", channel,
-                                          method=method, note=TRANSIENT_LINE))
                     continue
         if f_n < 5.0 * spec.resolution:
             refused.append((float(f_n), f"below 5 resolutions ({5 * spec.resolution:.3g} Hz): "
