@@ -57,7 +57,7 @@ def test_6205_defect_frequencies_match_the_published_table():
     ((0, 7.94e-3, 39e-3), "n_elements must be a whole number >= 1"),
     ((9, 40e-3, 39e-3), "must be below pitch_diameter_m"),
     ((9, -1.0, 39e-3), "element_diameter_m"),
-    ((9, 7.94e-3, 39e-3, math.pi / 2), r"contact_angle_rad must be in \[0, pi/2\)"),
+    ((9, 7.94e-3, 39e-3, 2.0), r"contact_angle_rad must be within \[0, 1.5708\]"),
 ])
 def test_defect_frequency_errors(args, match):
     with pytest.raises(ParameterError, match=match):

@@ -273,6 +273,7 @@ MECHANICS_RAISES = {
     ("beam.py", "_check_mounting"): 1,  # the mounting is one of MOUNTINGS
     ("bearing.py", "rolling_frictional_moment"): 1,  # radial or axial load, not neither
     ("bearing.py", "linear_friction_fit"): 1,  # speed_hi_rad_s > speed_lo_rad_s
+    ("bearing.py", "defect_frequencies"): 1,  # ball diameter below the pitch diameter
     ("catalogue.py", "thk_span"): 1,  # use is "speed" or "buckling"
     ("screw.py", "series_stiffness"): 1,  # at least one spring
     ("stepper.py", "motor_stiffness"): 1,  # T_pk > 4 T_d (a stable rest position)

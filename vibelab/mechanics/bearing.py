@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_positive
+from .._validation import check_count, check_positive, check_range
 from ..errors import ParameterError
 from ..units import RAD_S_PER_RPM
 
@@ -201,7 +201,7 @@ def defect_frequencies(shaft_speed_rad_s: float, n_elements: int, element_diamet
     pitch_diameter_m : float
         Pitch (mean) diameter ``D``, larger than ``d``. [m]
     contact_angle_rad : float
-        Contact angle ``phi``, in ``[0, pi / 2)``; 0 for a radial deep-groove bearing. [rad]
+        Contact angle ``phi``, in ``[0, pi / 2]``; 0 for a radial deep-groove bearing. [rad]
 
     Returns
     -------
@@ -212,7 +212,7 @@ def defect_frequencies(shaft_speed_rad_s: float, n_elements: int, element_diamet
     ------
     ParameterError
         A count below 1, a diameter not positive, ``d >= D`` or an angle outside
-        ``[0, pi / 2)``.
+        ``[0, pi / 2]``.
 
     Notes
     -----
@@ -233,23 +233,17 @@ def defect_frequencies(shaft_speed_rad_s: float, n_elements: int, element_diamet
     .. [2] Case Western Reserve University Bearing Data Center, "Bearing information"
        (6205-2RS JEM SKF: defect frequencies in multiples of running speed).
     """
-    speed = float(shaft_speed_rad_s)
-    if not math.isfinite(speed):
-        raise ParameterError(f"shaft_speed_rad_s must be finite, got {shaft_speed_rad_s!r}")
-    if int(n_elements) != n_elements or n_elements < 1:
-        raise ParameterError(f"n_elements must be a whole number >= 1, got {n_elements!r}",
-                             hint="the number of balls, e.g. 9 for a 6205")
+    speed = check_range(shaft_speed_rad_s, "shaft_speed_rad_s", -math.inf, math.inf,
+                        hint=_SI)
+    n = check_count(n_elements, "n_elements", hint="the number of balls, e.g. 9 for a 6205")
     d = check_positive(element_diameter_m, "element_diameter_m", hint=_SI)
     big = check_positive(pitch_diameter_m, "pitch_diameter_m", hint=_SI)
+    phi = check_range(contact_angle_rad, "contact_angle_rad", 0.0, math.pi / 2,
+                      hint="0 for a radial deep-groove ball bearing")
     if not d < big:
         raise ParameterError(f"element_diameter_m {d:g} must be below pitch_diameter_m "
                              f"{big:g}", hint="the ball sits on the pitch circle: d < D")
-    phi = float(contact_angle_rad)
-    if not 0.0 <= phi < math.pi / 2:
-        raise ParameterError(f"contact_angle_rad must be in [0, pi/2), got {contact_angle_rad!r}",
-                             hint="0 for a radial deep-groove ball bearing")
     fr = abs(speed) / (2.0 * math.pi)
     r = d / big * math.cos(phi)
-    n = int(n_elements)
     return DefectFrequencies(fr, n * fr / 2 * (1 - r), n * fr / 2 * (1 + r),
                              big / (2 * d) * fr * (1 - r * r), fr / 2 * (1 - r))
