@@ -47,6 +47,7 @@ __all__ = [
     "ExcitationLines",
     "OrderResult",
     "amplitude_spectrum",
+    "envelope_spectrum",
     "welch_psd",
     "spectrogram",
     "frf",
@@ -58,6 +59,7 @@ __all__ = [
     "power_unit",
     "rms",
     "peak",
+    "derived_peak",
     "peak_to_peak",
     "crest_factor",
     "band_rms",
@@ -390,6 +392,74 @@ def _resolve_nperseg(n, fs, nperseg, resolution_hz):
             hint="use a smaller nperseg (coarser resolution) or a longer record",
         )
     return nperseg
+
+
+def envelope_spectrum(x, fs, band, *, order: int = 4, scaling: str = "peak", channel="",
+                      unit="") -> Spectrum:
+    """Envelope spectrum: band-pass, Hilbert envelope, amplitude spectrum of the envelope.
+
+    The standard way to see the repetition rate of impacts (a bearing defect struck by
+    the balls, a damaged nut track) that ring a high-frequency resonance: the impacts
+    are weak in the ordinary spectrum, but the envelope of the band they excite repeats
+    at their rate.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        One channel, finite. [unit]
+    fs : float
+        Sample rate. [Hz]
+    band : (float, float)
+        Band-pass edges ``0 < lo < hi < fs / 2``: around the resonance the impacts
+        excite, well above the repetition rates looked for. [Hz]
+    order : int
+        Butterworth order of the band-pass (applied forward and backward: zero phase).
+    scaling : {"peak", "rms"}
+        Of the envelope's amplitude spectrum (:func:`amplitude_spectrum`).
+    channel, unit : str
+        Carried into the result.
+
+    Returns
+    -------
+    Spectrum
+        ``kind="amplitude"`` of the envelope (mean removed), in ``unit``;
+        ``parameters["envelope_band_hz"]`` holds the band.
+
+    Raises
+    ------
+    ParameterError
+        A band that is not ``0 < lo < hi < fs / 2``.
+
+    Notes
+    -----
+    ``e(t) = |x_b(t) + i H{x_b}(t)|`` with ``x_b`` the band-passed record and ``H`` the
+    Hilbert transform (:func:`scipy.signal.hilbert`); the spectrum is that of
+    ``e - mean(e)`` under a Hann window. Impacts at a rate ``f_d`` give lines at
+    ``f_d`` and its harmonics; a modulation by the shaft (an inner-race defect turning
+    through the load zone) adds sidebands at ``+- f_r``.
+
+    References
+    ----------
+    .. [1] R. B. Randall and J. Antoni, "Rolling element bearing diagnostics -- a
+       tutorial", Mechanical Systems and Signal Processing 25(2), 485-520, 2011, sec. 3
+       (envelope analysis).
+    """
+    xv = _check_signal(x)
+    fs = _check_fs(fs)
+    try:
+        lo, hi = (float(b) for b in band)
+    except (TypeError, ValueError):
+        raise ParameterError(f"band must be (lo, hi) in Hz, got {band!r}",
+                             hint="e.g. (2000.0, 4000.0)") from None
+    if not 0.0 < lo < hi < fs / 2:
+        raise ParameterError(f"envelope band {lo:g}:{hi:g} Hz must satisfy 0 < lo < hi < "
+                             f"fs / 2 = {fs / 2:g} Hz",
+                             hint="a band around the resonance the impacts excite")
+    xb = butter_filter(xv - xv.mean(), fs, (lo, hi), "bandpass", order=order)
+    env = np.abs(_sig.hilbert(xb))
+    spec = amplitude_spectrum(env, fs, scaling=scaling, channel=channel, unit=unit)
+    return replace(spec, parameters={**spec.parameters, "envelope_band_hz": (lo, hi),
+                                     "envelope_order": int(order)})
 
 
 def welch_psd(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",
@@ -909,13 +979,24 @@ class Peaks:
         return ax
 
 
-def side_table(ax, heading, rows, max_rows=25):
+def side_table(ax, heading, rows, max_rows=None, max_chars=36):
     """Write ``rows`` as one text block beside (right of) ``ax``: labels that cannot
-    collide with each other or cover the data, however close the peaks are."""
+    collide with each other or cover the data, however close the peaks are.
+
+    The block fits the axes: at most as many rows as its height holds (``max_rows``
+    when given), the rest summed up as "and N more", and each row cut to
+    ``max_chars`` characters, so a long list neither runs off the figure's bottom nor
+    squeezes the axes sideways."""
+    fontsize = 7
+    if max_rows is None:
+        fig = ax.get_figure()
+        height_pt = ax.get_position().height * fig.get_figheight() * 72.0
+        max_rows = max(3, int(height_pt / (fontsize * 1.25)) - 2)
     if len(rows) > max_rows:
-        rows = rows[:max_rows] + [f"... {len(rows) - max_rows} more"]
+        rows = rows[: max_rows - 1] + [f"and {len(rows) - max_rows + 1} more"]
+    rows = [r if len(r) <= max_chars else r[: max_chars - 3] + "..." for r in rows]
     text = "\n".join([heading] + (rows or ["none"]))
-    ax.text(1.02, 1.0, text, transform=ax.transAxes, va="top", ha="left", fontsize=7,
+    ax.text(1.02, 1.0, text, transform=ax.transAxes, va="top", ha="left", fontsize=fontsize,
             family="monospace")
 
 
@@ -1591,6 +1672,34 @@ def peak(x, *, remove_mean=True) -> float:
         m = arr.mean()
         return float(max(arr.max() - m, m - arr.min()))
     return float(np.max(np.abs(arr)))
+
+
+def derived_peak(x) -> float:
+    """Derived peak: ``sqrt(2) x rms(x)`` (mean removed), what vibration meters report. [unit]
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        One channel. [unit]
+
+    Returns
+    -------
+    float
+        The peak of the sine that has the channel's RMS; equal to :func:`peak` for a
+        pure sine, below it for an impulsive signal (crest factor above sqrt(2)).
+        [unit of x]
+
+    Notes
+    -----
+    ``x_pk,derived = sqrt(2) x_rms``: the peak a meter reading true RMS shows on its
+    "peak" scale, exact for a sinusoid only.
+
+    References
+    ----------
+    .. [1] ISO 2041:2018, *Mechanical vibration, shock and condition monitoring --
+       Vocabulary*, 3.1.31 (peak value) and 3.1.33 (root-mean-square value).
+    """
+    return math.sqrt(2.0) * rms(x)
 
 
 def peak_to_peak(x) -> float:
