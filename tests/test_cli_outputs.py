@@ -130,17 +130,24 @@ def test_simulate_campaign_out_refuses_its_rig_and_keeps_it_in_its_folder(tmp_pa
                                                     "systems": ("motor",)}))
     rig = tmp_path / "rig.toml"
     rig.write_text(THESIS_RIG_TOML, encoding="utf-8")
-    sha = hashlib.sha256(rig.read_bytes()).hexdigest()
-    ino = rig.stat().st_ino
     assert main(["simulate", "campaign", "--rig", str(rig), "--out", str(rig)]) == 2
     assert "is a file, not a folder" in capsys.readouterr().err
-    # the campaign folder may hold the --rig itself: it stays the same file (moved into
-    # the new campaign, not rewritten) and so do the user's own files there
+    # the campaign folder may hold the --rig itself: its bytes stay (the campaign writes
+    # them, not a re-rendering); a user's other file there is refused, never carried
+    # over (before: moved into the new campaign's folder)
     (tmp_path / "notes.txt").write_text("mine")
-    assert main(["simulate", "campaign", "--rig", str(rig), "--out", str(tmp_path)]) == 0
-    assert hashlib.sha256(rig.read_bytes()).hexdigest() == sha and rig.stat().st_ino == ino
+    assert main(["simulate", "campaign", "--rig", str(rig), "--out", str(tmp_path)]) == 2
+    assert "(notes.txt)" in capsys.readouterr().err
     assert (tmp_path / "notes.txt").read_text() == "mine"
-    assert (tmp_path / "runs.toml").is_file()
+    assert not (tmp_path / "runs.toml").exists()
+    camp = tmp_path / "camp"
+    camp.mkdir()
+    rig = camp / "rig.toml"
+    rig.write_text("# my bench\n" + THESIS_RIG_TOML, encoding="utf-8")
+    sha = hashlib.sha256(rig.read_bytes()).hexdigest()
+    assert main(["simulate", "campaign", "--rig", str(rig), "--out", str(camp)]) == 0
+    assert hashlib.sha256(rig.read_bytes()).hexdigest() == sha
+    assert (camp / "runs.toml").is_file()
 
 
 # ----------------------------------------------------------------- bad output paths
@@ -277,17 +284,18 @@ def test_staged_folder_replaces_the_old_folder_whole(tmp_path, monkeypatch, exch
         monkeypatch.setattr(output, "_exchange", lambda a, b: False)
 
     out = tmp_path / "c"
+    listed = output.WRITTEN_LIST  # the list of what vibelab wrote goes with the folder
     with staged_folder(out) as stage:
         write_text(stage / "a.txt", "one")
-    assert sorted(p.name for p in out.iterdir()) == ["a.txt"]
+    assert sorted(p.name for p in out.iterdir()) == [listed, "a.txt"]
     with pytest.raises(RuntimeError):
         with staged_folder(out) as stage:
             write_text(stage / "b.txt", "two")
             raise RuntimeError("the writer failed")
-    assert sorted(p.name for p in out.iterdir()) == ["a.txt"]  # the old one, untouched
+    assert sorted(p.name for p in out.iterdir()) == [listed, "a.txt"]  # the old one
     with staged_folder(out) as stage:
         write_text(stage / "b.txt", "two")
-    assert sorted(p.name for p in out.iterdir()) == ["b.txt"]
+    assert sorted(p.name for p in out.iterdir()) == [listed, "b.txt"]
     assert sorted(p.name for p in tmp_path.iterdir()) == [".c.lock", "c"]
 
 

@@ -258,12 +258,13 @@ def test_simulate_campaign_will_not_overwrite_a_recorded_campaign(tmp_path, monk
     assert main(["simulate", "campaign", "--out", str(bench)]) == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1
-    assert "holds a campaign that was not simulated" in err
+    assert "holds 2 file(s) that are not part of a simulated campaign (rig.toml, runs.toml)" in err
     assert (bench / "runs.toml").read_text() == manifest
     # a rig.toml alone (a bench folder before its manifest) is protected too
     (bench / "runs.toml").unlink()
     assert main(["simulate", "campaign", "--out", str(bench)]) == 2
-    assert "holds a campaign that was not simulated" in capsys.readouterr().err
+    assert "holds 1 file(s) that are not part of a simulated campaign (rig.toml)" in (
+        capsys.readouterr().err)
     # ...unless that rig.toml is the --rig itself (copied onto itself unchanged)
     from vibelab.errors import ParameterError
 

@@ -433,11 +433,9 @@ def test_true_velocity_at_stall_is_the_achieved_pulse_rate_not_the_setpoint():
 
 
 def test_runs_toml_header_is_what_the_cli_recognises_as_simulated():
-    # `vibelab simulate campaign` writes into an existing folder only if its runs.toml
-    # starts with the CLI's marker: the exported header must keep satisfying it
-    from vibelab.commands.simulate import _SIMULATED_MANIFEST
-
-    assert P.RUNS_TOML_HEADER.startswith(_SIMULATED_MANIFEST)
+    # a campaign folder written before the written list is recognised by its runs.toml
+    # starting with this header (programme._campaign_files): it must stay one comment line
+    assert P.RUNS_TOML_HEADER.startswith("# Simulated campaign")
     assert P._manifest([], None).splitlines()[0] == P.RUNS_TOML_HEADER
     assert "\n" not in P.RUNS_TOML_HEADER and P.RUNS_TOML_HEADER.startswith("# ")
 

@@ -14,9 +14,10 @@ a value must be a plain decimal number (text for ``controller``), and each is gi
 once; numbers must be finite. ``--seed`` is a whole number >= 0 (numpy's seeds).
 ``--out`` is checked before anything is simulated: its folder must exist and be
 writable, and it must not be the rig file (inputs are never overwritten); the file is
-written atomically by :func:`vibelab.io.write`. A campaign's ``DIR`` is a new folder or
-one holding a simulated campaign, never a bench's folder with its own
-``runs.toml``/``rig.toml``; the folder that holds it must be writable (checked first),
+written atomically by :func:`vibelab.io.write`. A campaign's ``DIR`` is a new or empty
+folder or one holding a simulated campaign and nothing else (a user's file in it, a
+bench's ``runs.toml``/``rig.toml``, is refused, never moved or replaced); the folder
+that holds it must be writable (checked first),
 the campaign is built in a hidden staging folder next to it and swapped into place when
 complete, and a second ``simulate campaign`` into the same ``DIR`` is refused while
 the first runs (:func:`vibelab.drive.programme.campaign`). Options that do not apply
@@ -201,21 +202,18 @@ def _check_out_file(out: Path, rig) -> None:
     check_target(out, protect=[rig_path])  # inputs, permissions
 
 
-#: First line of the runs.toml that :func:`vibelab.drive.programme.campaign` writes.
-_SIMULATED_MANIFEST = "# Simulated campaign (vibelab.drive.experiments.campaign)"
-
-
 def _check_out_folder(out: Path, rig_spec=None) -> None:
-    """The campaign's ``--out``: a new folder, or one that holds a simulated campaign.
+    """The campaign's ``--out``: new, empty, or holding a simulated campaign only.
 
-    A campaign writes ``runs.toml`` and ``rig.toml``; in a bench's data folder those are
-    the recorded campaign's inputs, so a folder with either that the simulator did not
-    write is refused (inputs are never modified). The ``--rig`` file itself may be the
-    folder's rig.toml: the campaign copies it onto itself unchanged.
+    :func:`vibelab.drive.programme.check_campaign_folder` refuses a folder with any file
+    vibelab did not write (a bench's ``runs.toml``/``rig.toml``, a user's README or
+    recordings: never moved, never replaced); the ``--rig`` file itself may be the
+    folder's rig.toml. The folder that holds it must be writable. Both are checked
+    before minutes of simulation.
     """
-    if out.exists() and not out.is_dir():
-        raise ParameterError("is a file, not a folder; a campaign writes a folder of runs",
-                             path=out, hint="give a new or existing folder")
+    from ..drive.programme import check_campaign_folder
+
+    check_campaign_folder(out, rig_spec)
     holder = out.resolve().parent
     while not holder.exists() and holder != holder.parent:
         holder = holder.parent  # missing parents are created
@@ -224,19 +222,6 @@ def _check_out_folder(out: Path, rig_spec=None) -> None:
         # of simulation, not after
         raise ParameterError("cannot write into the folder that holds it (permission denied)",
                              path=out, hint="write the campaign somewhere you may write")
-    manifest, rig_file = out / "runs.toml", out / "rig.toml"
-    if manifest.is_file():
-        with open(manifest, encoding="utf-8", errors="replace") as fh:
-            simulated = fh.readline().startswith(_SIMULATED_MANIFEST)
-    else:
-        simulated = False
-    own_rig = (getattr(rig_spec, "path", None) is not None and rig_file.exists()
-               and Path(rig_spec.path).resolve() == rig_file.resolve())
-    if (manifest.exists() or (rig_file.exists() and not own_rig)) and not simulated:
-        raise ParameterError(
-            "holds a campaign that was not simulated (its runs.toml / rig.toml would be "
-            "overwritten)", path=out, hint="write the simulated campaign to another folder",
-        )
 
 
 def handler(args) -> int:

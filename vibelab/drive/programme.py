@@ -37,7 +37,7 @@ from .firmware import FirmwareTiming, PpfConfig
 from .rig import DriveParams
 from .sensors import SensorModel
 
-__all__ = ["CampaignResult", "campaign", "JUMP_GRID", "RUNS_TOML_HEADER"]
+__all__ = ["CampaignResult", "campaign", "check_campaign_folder", "JUMP_GRID", "RUNS_TOML_HEADER"]
 
 
 @dataclass(frozen=True)
@@ -165,37 +165,88 @@ def _manifest(entries, rig_file: str | None) -> str:
 _OLD_TEMP_FILES = frozenset({"runs.toml.tmp", "rig.toml.tmp", "README.md.tmp"})
 
 
-def _carry_over(final: Path, stage: Path, rig) -> None:
-    """Move what the new campaign keeps from the folder it replaces into ``stage``.
+def _rig_input(folder: Path, rig) -> bool:
+    """Whether the ``--rig`` file is the ``rig.toml`` of ``folder``."""
+    rig_path = getattr(rig, "path", None) if isinstance(rig, Rig) else rig
+    if not isinstance(rig_path, str | os.PathLike) or not (folder / "rig.toml").is_file():
+        return False
+    try:
+        return Path(rig_path).resolve() == (folder / "rig.toml").resolve()
+    except OSError:
+        return False
 
-    Kept: every file that is not part of the old simulated campaign (the user's own
-    files in the folder), and the ``--rig`` file itself when it is the folder's
-    ``rig.toml`` (moved, so the input keeps its bytes and identity). Dropped: the old
-    campaign's manifest, README, rig copy and listed runs, and temporary files that
-    killed writers left.
+
+def _campaign_files(folder: Path, rig=None) -> set[str]:
+    """The files of ``folder`` a new campaign may replace, besides its written list.
+
+    A folder written before vibelab kept a list of what it wrote
+    (:data:`vibelab.io.output.WRITTEN_LIST`) is recognised by its ``runs.toml``, whose
+    first line is :data:`RUNS_TOML_HEADER`: that manifest, the README, the rig copy, the
+    runs it lists and the fixed-name temporary files of those writers. The ``--rig``
+    file, when it is the folder's ``rig.toml``, is taken over too (the new campaign
+    writes the same bytes in its place).
     """
     import tomllib
 
-    if not final.is_dir():
-        return
-    own = {"runs.toml", "README.md", "rig.toml"} | _OLD_TEMP_FILES
-    manifest = final / "runs.toml"
+    own: set[str] = set()
     try:
-        text = manifest.read_text(encoding="utf-8")
+        with open(folder / "runs.toml", encoding="utf-8") as fh:
+            text = fh.read(16 << 20)
         if text.startswith(RUNS_TOML_HEADER):
+            own |= {"runs.toml", "README.md", "rig.toml"} | _OLD_TEMP_FILES
             own |= {r["file"] for r in tomllib.loads(text).get("runs", [])
                     if isinstance(r, dict) and isinstance(r.get("file"), str)}
     except (OSError, ValueError):
         pass
-    for entry in final.iterdir():
-        leftover = entry.name.startswith(".") and entry.name.endswith(".tmp")
-        if entry.name in own or leftover or (stage / entry.name).exists():
-            continue
-        os.rename(entry, stage / entry.name)
-    rig_path = getattr(rig, "path", None) if isinstance(rig, Rig) else rig
-    if (isinstance(rig_path, str | os.PathLike) and (final / "rig.toml").is_file()
-            and Path(rig_path).resolve() == (final / "rig.toml").resolve()):
-        os.replace(final / "rig.toml", stage / "rig.toml")
+    if _rig_input(folder, rig):
+        own.add("rig.toml")
+    return own
+
+
+def check_campaign_folder(out_dir, rig=None) -> Path:
+    """Refuse a campaign folder that holds files vibelab did not write, before any work.
+
+    A campaign is written only into a new folder, an empty one, or one that holds a
+    previous simulated campaign and nothing else (its
+    :data:`vibelab.io.output.WRITTEN_LIST`, or for older campaigns the files their
+    ``runs.toml`` lists); the ``--rig`` file may be the folder's ``rig.toml``. A user's
+    files are never moved or deleted.
+
+    Parameters
+    ----------
+    out_dir : str or os.PathLike
+        The campaign folder.
+    rig : Rig, path or None
+        The rig the campaign is simulated for (its file may be the folder's rig.toml).
+
+    Returns
+    -------
+    pathlib.Path
+        ``out_dir`` as a path.
+
+    Raises
+    ------
+    ParameterError
+        ``out_dir`` is a file, or holds files that are not part of a simulated campaign
+        (the first few are named).
+    """
+    from ..io.output import foreign_files
+
+    out = Path(os.fspath(out_dir))
+    if out.exists() and not out.is_dir():
+        raise ParameterError("is a file, not a folder; a campaign writes a folder of runs",
+                             path=out, hint="give a new or existing folder")
+    foreign = foreign_files(out, _campaign_files(out, rig))
+    if foreign:
+        shown = ", ".join(foreign[:3]) + (f", ... ({len(foreign)} in all)"
+                                          if len(foreign) > 3 else "")
+        raise ParameterError(
+            f"holds {len(foreign)} file(s) that are not part of a simulated campaign "
+            f"({shown}); a campaign is written only into a new or empty folder or over a "
+            "previous simulated campaign, and never moves or deletes other files",
+            path=out, hint="move those files out, or write the campaign to another folder",
+        )
+    return out
 
 
 def _check_campaign_args(*, seed=0, suffix=".tdms", systems=("motor", "drive"),
@@ -215,22 +266,25 @@ def _staged(write):
 
     See :func:`vibelab.io.output.staged_folder`: readers of ``out_dir`` see the old
     campaign or the whole new one, never runs without their ``runs.toml``; a second
-    writer of the same folder is refused; a killed writer's staging folder is removed
-    by the next writer.
+    writer of the same folder is refused; ``out_dir`` must be new, empty or hold only a
+    previous simulated campaign (:func:`check_campaign_folder`), and only files vibelab
+    wrote are ever deleted.
     """
     import dataclasses
     import functools
 
-    from ..io.output import staged_folder
+    from ..io.output import staged_folder, write_bytes
 
     @functools.wraps(write)
     def wrapper(rig=None, out_dir="campaign", **kwargs):
         _check_campaign_args(**kwargs)
         rig = _ex._rig(rig)  # a bad rig is refused before the folder is touched
-        final = Path(out_dir)
-        with staged_folder(final) as stage:
+        final = check_campaign_folder(out_dir, rig)
+        with staged_folder(final, owned=lambda where: _campaign_files(where, rig)) as stage:
             result = write(rig, stage, **kwargs)
-            _carry_over(final, stage, rig)
+            if _rig_input(final, rig):
+                # the --rig file is the folder's rig.toml: its bytes, not a re-rendering
+                write_bytes(stage / "rig.toml", (final / "rig.toml").read_bytes())
         return dataclasses.replace(result, directory=final)
 
     return wrapper
@@ -248,9 +302,10 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
     rig : Rig, path or None
         The rig (None: the thesis rig).
     out_dir : str or os.PathLike
-        Folder to write: built as a hidden staging folder next to it, which replaces it
-        when the campaign is complete (files in it that are not part of an earlier
-        simulated campaign are kept); a second writer of the same folder is refused
+        Folder to write: new, empty, or holding a previous simulated campaign and
+        nothing else (:func:`check_campaign_folder`; other files are refused, never
+        moved). Built as a hidden staging folder next to it, which replaces it when the
+        campaign is complete; a second writer of the same folder is refused
         (:func:`vibelab.io.output.staged_folder`).
     systems : sequence of {"motor", "drive"}
         Which systems.

@@ -17,14 +17,21 @@ command's inputs, so every write inside is checked without passing paths around)
 
 A folder of files (a simulated campaign) is written with :func:`staged_folder`: built
 under a hidden name and swapped into place when complete, under :func:`folder_lock`,
-so readers never see half a folder and two writers never mix their files.
+so readers never see half a folder and two writers never mix their files. Every file
+written into the staging folder is listed in its :data:`WRITTEN_LIST` before it is
+created, so vibelab can tell the files it wrote from a user's: it writes only into a
+new or empty folder or one that holds nothing but what vibelab wrote, and it deletes
+only the files it listed (a staging folder a killed writer left with anything else in
+it is left alone, with a warning).
 """
 
 from __future__ import annotations
 
 import contextvars
 import os
+import re
 import tempfile
+import warnings
 from collections.abc import Iterable
 from contextlib import contextmanager
 from pathlib import Path
@@ -37,12 +44,30 @@ __all__ = [
     "check_target",
     "figure_format",
     "folder_lock",
+    "foreign_files",
     "protecting",
     "save_figure",
     "staged_folder",
     "write_bytes",
     "write_text",
+    "WRITTEN_LIST",
 ]
+
+#: Name of the list, inside a folder built by :func:`staged_folder`, of the files vibelab
+#: wrote into it (one path relative to the folder per line, each added before the file
+#: is created): what tells vibelab's files from a user's.
+WRITTEN_LIST = ".vibelab-written"
+
+#: First line of :data:`WRITTEN_LIST`.
+_WRITTEN_HEADER = "# files vibelab wrote into this folder (vibelab.io.output.staged_folder)\n"
+
+#: The temporary file of :func:`atomic_output` for a target ``name``: ``.name.XXXXXXXX.tmp``.
+_TEMP_FILE = re.compile(r"^\.(?P<name>.+)\.[A-Za-z0-9_]{8}\.tmp$")
+
+#: The staging folders being written by this process: resolved path -> its written list.
+_STAGES: contextvars.ContextVar[dict | None] = contextvars.ContextVar(
+    "vibelab_staging_folders", default=None
+)
 
 _PROTECTED: contextvars.ContextVar[frozenset[Path]] = contextvars.ContextVar(
     "vibelab_protected_inputs", default=frozenset()
@@ -145,6 +170,7 @@ def atomic_output(path, mode: str = "wb", *, protect: Iterable = ()):
     """
     path = check_target(path, protect=protect)
     folder = path.parent if str(path.parent) else Path(".")
+    _note_written(path)
     try:
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     except OSError as exc:  # a read-only folder: the user's to fix, not a bug
@@ -376,18 +402,164 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
+def _note_written(path: Path) -> None:
+    """Add ``path`` to the written list of the staging folder it is in, if any."""
+    stages = _STAGES.get()
+    if not stages:
+        return
+    try:
+        parent = path.parent.resolve()
+    except OSError:
+        return
+    for stage, listing in stages.items():
+        if parent == stage or stage in parent.parents:
+            rel = (parent / path.name).relative_to(stage).as_posix()
+            with open(listing, "a", encoding="utf-8") as fh:
+                fh.write(rel + "\n")
+            return
+
+
+def _written(folder: Path) -> set[str]:
+    """The paths the written list of ``folder`` names (empty: no list, or not vibelab's)."""
+    listing = folder / WRITTEN_LIST
+    try:
+        if listing.is_symlink() or not listing.is_file():
+            return set()
+        with open(listing, encoding="utf-8", errors="replace") as fh:
+            if fh.readline() != _WRITTEN_HEADER:
+                return set()
+            text = fh.read(64 << 20)  # a list of a million files is 64 MB at most
+    except OSError:
+        return set()
+    return {line for line in text.split("\n") if line}
+
+
+def _entries(folder: Path, prefix: str = ""):
+    """Relative paths of the files (and empty folders, with a trailing ``/``) below
+    ``folder``; symbolic links are entries, never followed."""
+    try:
+        items = sorted(os.scandir(folder), key=lambda e: e.name)
+    except OSError:
+        return
+    for item in items:
+        rel = prefix + item.name
+        if item.is_dir(follow_symlinks=False):
+            before = yield from _count(_entries(Path(item.path), rel + "/"))
+            if not before:
+                yield rel + "/"
+        else:
+            yield rel
+
+
+def _count(gen):
+    """Re-yield ``gen`` and return how many items it yielded."""
+    n = 0
+    for item in gen:
+        n += 1
+        yield item
+    return n
+
+
+def _is_owned(rel: str, owned: set[str]) -> bool:
+    if rel in owned or rel == WRITTEN_LIST:
+        return True
+    head, _, name = rel.rpartition("/")
+    m = _TEMP_FILE.match(name)  # a temporary file atomic_output left for an owned target
+    return m is not None and (f"{head}/{m['name']}" if head else m["name"]) in owned
+
+
+def foreign_files(folder, owned: Iterable = ()) -> list[str]:
+    """The files in ``folder`` that vibelab did not write: what it must never move or delete.
+
+    A file is vibelab's when the folder's :data:`WRITTEN_LIST` names it (a folder built
+    by :func:`staged_folder`), when ``owned`` names it, or when it is the temporary
+    file (``.NAME.XXXXXXXX.tmp``) of a write of such a file that was killed.
+
+    Parameters
+    ----------
+    folder : str or os.PathLike
+        The folder (a missing one holds nothing).
+    owned : iterable of str, optional
+        Further paths, relative to ``folder`` with ``/``, that count as vibelab's (e.g.
+        the files a manifest vibelab wrote before it kept a written list).
+
+    Returns
+    -------
+    list of str
+        The other entries, relative to ``folder``, sorted (an empty folder that nothing
+        owns ends in ``/``; symbolic links are entries, never followed).
+    """
+    folder = Path(os.fspath(folder))
+    if not folder.is_dir() or folder.is_symlink():
+        return []
+    mine = _written(folder) | set(owned)
+    return [rel for rel in _entries(folder) if not _is_owned(rel, mine)]
+
+
+def _remove_written(folder: Path, owned: Iterable = ()) -> list[str]:
+    """Delete the files of ``folder`` that vibelab wrote, then the folder if it is empty.
+
+    Returns what is left (the foreign files, :func:`foreign_files`), never deleted: only
+    files vibelab owns are unlinked and only emptied folders it made are removed.
+    """
+    if folder.is_symlink() or not folder.is_dir():
+        return [folder.name] if folder.is_symlink() else []
+    mine = _written(folder) | set(owned)
+    for rel in list(_entries(folder)):
+        if not rel.endswith("/") and rel != WRITTEN_LIST and _is_owned(rel, mine):
+            try:
+                os.unlink(folder / rel)
+            except FileNotFoundError:
+                pass
+    made = {str(parent) for rel in mine for parent in Path(rel).parents} - {"."}
+    for rel in sorted(made, key=lambda d: -d.count("/")):  # deepest first
+        try:
+            os.rmdir(folder / rel)  # only an empty one
+        except OSError:
+            pass
+    left = [rel for rel in _entries(folder) if rel != WRITTEN_LIST]
+    if not left:
+        try:
+            os.unlink(folder / WRITTEN_LIST)
+        except FileNotFoundError:
+            pass
+        try:
+            os.rmdir(folder)
+        except OSError:  # something appeared meanwhile: it stays
+            left = [rel for rel in _entries(folder)]
+    return left
+
+
+def _listing(names: list[str], most: int = 3) -> str:
+    shown = ", ".join(names[:most])
+    return f"{shown}, ... ({len(names)} in all)" if len(names) > most else shown
+
+
+def _left_alone(folder: Path, left: list[str], why: str) -> None:
+    warnings.warn(f"{folder}: {why}; it holds {len(left)} file(s) vibelab did not write "
+                  f"({_listing(left)}), so it was left alone: move what you want to keep "
+                  "and delete the folder", stacklevel=4)
+
+
 @contextmanager
-def staged_folder(path, *, protect: Iterable = ()):
+def staged_folder(path, *, protect: Iterable = (), owned=None):
     """Build a folder under a hidden name next to ``path``; on success it replaces ``path``.
 
     A reader of ``path`` sees the old folder or the complete new one, never a folder
     being written: the block writes into the staging folder ``.<name>.staging-XXXX``
     and, when it ends without an error, the staging folder takes the place of ``path``
     (swapped in one atomic ``renameat2(RENAME_EXCHANGE)`` where Linux offers it, else
-    two renames) and the old folder is removed. :func:`folder_lock` is held for the whole
-    block, so a second writer of the same folder is refused. On an error the staging
-    folder is removed; staging folders that killed writers left behind are removed
-    when the next writer takes the lock.
+    two renames) and the old folder's files are removed. :func:`folder_lock` is held for
+    the whole block, so a second writer of the same folder is refused.
+
+    vibelab never moves or deletes a file it did not write: every file written into the
+    staging folder (through :func:`atomic_output`) is listed in its
+    :data:`WRITTEN_LIST` first, and that list goes with the folder. ``path`` must be
+    new, empty, or hold only files vibelab wrote (:func:`foreign_files`), checked
+    before the block runs and again before the swap; an error leaves ``path`` as it
+    was. Only listed files are deleted: a staging folder that a killed writer left is
+    removed when the next writer takes the lock if it holds nothing else, and left
+    alone with a warning naming it otherwise.
 
     Parameters
     ----------
@@ -395,6 +567,10 @@ def staged_folder(path, *, protect: Iterable = ()):
         The folder to write. Its parent is created if missing.
     protect : iterable of str or os.PathLike, optional
         Inputs that must not be replaced (besides those of :func:`protecting`).
+    owned : callable, optional
+        ``owned(folder) -> iterable of str``: further paths, relative to ``folder``, that
+        count as vibelab's in an existing folder (the files of a folder vibelab wrote
+        before it kept a written list, or an input the new folder takes over).
 
     Yields
     ------
@@ -404,11 +580,9 @@ def staged_folder(path, *, protect: Iterable = ()):
     Raises
     ------
     ParameterError
-        ``path`` is an input or a file, its parent cannot be written to, or another
-        process is writing it.
+        ``path`` is an input or a file, holds files vibelab did not write, its parent
+        cannot be written to, or another process is writing it.
     """
-    import shutil
-
     given = Path(os.fspath(path))
     folder = given.resolve()  # "." and "x/.." have no name to stage under; a symlink stays
     if folder in (_PROTECTED.get() | _resolved(protect)):
@@ -424,6 +598,23 @@ def staged_folder(path, *, protect: Iterable = ()):
         # replacing it would leave this process (and the user's shell) in a removed folder
         raise ParameterError("is the current folder or holds it; the folder is replaced whole",
                              path=given, hint="run the command from outside that folder")
+
+    def owned_in(where: Path) -> set[str]:
+        return set(owned(where)) if owned is not None else set()
+
+    def check_foreign() -> set[str]:
+        mine = owned_in(folder)
+        foreign = foreign_files(folder, mine)
+        if foreign:
+            raise ParameterError(
+                f"holds {len(foreign)} file(s) vibelab did not write ({_listing(foreign)}); "
+                "vibelab writes a folder only if it is new, empty or holds only what "
+                "vibelab wrote, and never moves or deletes other files", path=given,
+                hint="move those files out, or write to a new or empty folder",
+            )
+        return mine
+
+    check_foreign()  # before the parent is created or anything is locked
     parent = folder.parent
     try:
         parent.mkdir(parents=True, exist_ok=True)
@@ -436,27 +627,46 @@ def staged_folder(path, *, protect: Iterable = ()):
             hint="write somewhere you may write",
         )
     with folder_lock(folder):
-        for stale in list(parent.glob(f".{folder.name}.staging-*")):
-            shutil.rmtree(stale, ignore_errors=True)  # left by a killed writer
+        for stale in sorted(parent.glob(f".{folder.name}.staging-*")):
+            if stale.is_symlink() or not stale.is_dir():
+                continue
+            left = _remove_written(stale, owned_in(stale))  # left by a killed writer
+            if left:
+                _left_alone(stale, left, "a staging folder left by an earlier writer")
         stage = Path(tempfile.mkdtemp(prefix=f".{folder.name}.staging-", dir=parent))
+        token = None
         try:
             umask = os.umask(0)
             os.umask(umask)
             os.chmod(stage, 0o777 & ~umask)
+            with open(stage / WRITTEN_LIST, "x", encoding="utf-8") as fh:
+                fh.write(_WRITTEN_HEADER)
+            token = _STAGES.set({**(_STAGES.get() or {}), stage.resolve(): stage / WRITTEN_LIST})
             yield stage
+            _STAGES.reset(token)
+            token = None
+            mine = check_foreign()  # again: files may have appeared while the block ran
             _fsync_dir(stage)
             if folder.exists() and _exchange(stage, folder):
-                shutil.rmtree(stage)  # now the old folder
+                old = stage  # now the old folder
+            elif folder.exists():
+                old = Path(tempfile.mkdtemp(prefix=f".{folder.name}.staging-old-",
+                                            dir=parent))
+                os.replace(folder, old)  # an empty directory is replaced
+                os.rename(stage, folder)
             else:
-                if folder.exists():
-                    old = Path(tempfile.mkdtemp(prefix=f".{folder.name}.staging-old-",
-                                                dir=parent))
-                    os.replace(folder, old)  # an empty directory is replaced
-                    os.rename(stage, folder)
-                    shutil.rmtree(old)
-                else:
-                    os.rename(stage, folder)
+                old = None
+                os.rename(stage, folder)
             _fsync_dir(parent)
+            if old is not None:
+                left = _remove_written(old, mine)
+                if left:  # appeared between the check and the swap
+                    _left_alone(old, left, f"the folder {given} held before it was replaced")
         except BaseException:
-            shutil.rmtree(stage, ignore_errors=True)
+            if token is not None:
+                _STAGES.reset(token)
+            if stage.exists():
+                left = _remove_written(stage, ())
+                if left:
+                    _left_alone(stage, left, "the staging folder of a writer that failed")
             raise
