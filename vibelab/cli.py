@@ -6,7 +6,9 @@ This file only builds the parser, dispatches, and turns what goes wrong into wha
 user should see:
 
 * a :class:`~vibelab.errors.VibelabError` -> one line on stderr,
-  ``vibelab: error: <file>: <what is wrong> (<what to do>)``, exit code 2;
+  ``vibelab: error: <file>: <what is wrong> (<what to do>)``, exit code 2; control
+  characters in it (text from a file: a group name with a line break, a terminal
+  escape) are escaped by :func:`vibelab.errors.printable`, as in warnings;
 * a usage error -> one line, ``vibelab: error: <what argparse found> (see 'vibelab
   COMMAND --help')``, exit code 2;
 * a Python warning raised during the command (a damaged file read anyway, a timing
@@ -31,7 +33,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__
-from .errors import VibelabError
+from .errors import VibelabError, printable
 
 __all__ = ["build_parser", "command_inputs", "main"]
 
@@ -55,7 +57,7 @@ class _Parser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line on stderr, exit code 2."""
 
     def error(self, message):  # noqa: D102 - argparse's hook
-        text = " ".join(str(message).split())
+        text = printable(" ".join(str(message).split()))
         self.exit(2, f"vibelab: error: {text} (see '{self.prog} --help')\n")
 
 
@@ -130,6 +132,7 @@ class _WarningPrinter:
         path = getattr(message, "path", None) or self.path
         if path is not None and not text.startswith(f"{os.fspath(path)}:"):
             text = f"{os.fspath(path)}: {text}"
+        text = printable(text)  # a file's text may hold terminal controls
         if text in self.seen:
             return
         self.seen.add(text)
@@ -196,7 +199,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _run(args)
     except VibelabError as exc:
-        print(f"vibelab: error: {exc.one_line()}", file=sys.stderr)
+        # one line whatever the message holds (a group name with a line break, ESC)
+        print(f"vibelab: error: {printable(exc.one_line())}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # `vibelab info f | head`
         return 0

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import sys
 
+from ..errors import printable
+
 __all__ = ["register"]
 
 
@@ -86,18 +88,20 @@ def handler(args) -> int:
         kind = " (internal error, please report it)" if run.bug else ""
         # a VibelabError's line starts with the file's path already; name it once
         text = run.error if run.file in (run.error or "") else f"{run.file}: {run.error}"
-        print(f"vibelab: run failed{kind}: {text}", file=sys.stderr)
+        # the file's name and the error quote the manifest: escaped, one line each
+        print(f"vibelab: run failed{kind}: {printable(text)}", file=sys.stderr)
     for system, error in res.system_errors.items():
-        print(f"vibelab: summary failed: {system}: {error}", file=sys.stderr)
+        print(f"vibelab: summary failed: {printable(system)}: {printable(error)}",
+              file=sys.stderr)
     n = len(res.runs)
     print(f"identify: {n} runs, {n - len(res.failed)} ok, {len(res.failed)} failed; "
           f"cache: {res.cache_hits} hits, {res.analysed} analysed; {res.elapsed_s:.1f} s")
     for system, entry in res.results["systems"].items():
         v = entry.get("stall_velocity_rad_s")
-        print(f"  {system}: stall velocity "
+        print(f"  {printable(system)}: stall velocity "
               f"{'none' if v is None else f'{v:.2f} rad/s'}, practical max "
               f"{_num(entry.get('practical_max_velocity_rad_s'))}, PPF "
-              f"{entry.get('ppf_file') or 'none'}")
+              f"{printable(entry.get('ppf_file') or 'none')}")
     print(f"results: {res.out / 'results.json'}; report: {res.out / 'report.html'}")
     return res.exit_code
 

@@ -19,6 +19,8 @@ import math
 import re
 import sys
 
+from ..errors import printable
+
 __all__ = ["register"]
 
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?")
@@ -119,13 +121,13 @@ def handler(args) -> int:
                     dpi=110)
     doc = analysis.to_dict()
     for w in doc["warnings"]:
-        print(f"vibelab: warning: {w}", file=sys.stderr)
+        print(f"vibelab: warning: {printable(w)}", file=sys.stderr)
     if args.json:
         print(json.dumps(doc, indent=2, allow_nan=False))
         return 0
-    print(f"{args.path}: {doc['experiment']} ({doc['system']})")
+    print(printable(f"{args.path}: {doc['experiment']} ({doc['system']})"))
     for k, v in doc["result"].items():
         if isinstance(v, list):
             v = json.dumps(v)
-        print(f"  {k} = {_fmt(v)}")
+        print(printable(f"  {k} = {_fmt(v)}"))
     return 0

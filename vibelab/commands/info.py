@@ -5,7 +5,10 @@ TDMS, so it is instant on big files) and prints: per clock, the group, sample ra
 ``t0``, samples, duration, start time, channels (name, source in the file, unit, the
 file's unit, the NI channel, a flag when its values cannot be right), skipped channels
 and the timing diagnostics; then the rig channels the file does not hold (with
-``--rig``) and the file's properties. ``--json`` prints the same under the same names:
+``--rig``) and the file's properties. Every text from the file is printed through
+:func:`vibelab.errors.printable` (a terminal control in a group, channel or property is
+shown escaped, ``\\x1b``, ``\\n``, never obeyed; ``--json`` escapes them as JSON
+does). ``--json`` prints the same under the same names:
 ``{"path", "format", "recordings": [{"group", "fs_hz", "t0_s", "samples",
 "duration_s", "start_time", "channels": [{"name", "source", "unit", "file_unit",
 "ni_channel", "flag"}], "timing": {...}, "skipped": {...}}], "file_properties": {...},
@@ -17,6 +20,8 @@ from __future__ import annotations
 import json
 import math
 import sys
+
+from ..errors import printable
 
 __all__ = ["register", "add_clock_arguments"]
 
@@ -107,22 +112,29 @@ def _timing_line(timing: dict) -> str:
 
 
 def _print_text(summary, out) -> None:
+    # every text from the file (group, channel, unit, property names and values, notes,
+    # the path) goes through printable(): a terminal control in it is shown escaped,
+    # never obeyed; the fields are escaped before they are padded, so columns align
     w = out.write
-    w(f"{summary.path}  ({summary.format.upper()}, {len(summary.recordings)} clock(s))\n")
+    e = printable
+    w(f"{e(summary.path)}  ({e(summary.format.upper())}, {len(summary.recordings)} "
+      "clock(s))\n")
     for note in summary.notes:
-        w(f"  note: {note}\n")
+        w(f"  note: {e(note)}\n")
     for r in summary.recordings:
         fs = "no time base" if r.fs_hz is None else f"{r.fs_hz:.9g} Hz"
-        w(f"\n[{r.group}]  {fs}, {r.samples} samples, duration {_fmt_s(r.duration_s)}, "
+        w(f"\n[{e(r.group)}]  {fs}, {r.samples} samples, duration {_fmt_s(r.duration_s)}, "
           f"t0 {_fmt_s(r.t0_s)}\n")
-        w(f"  start time  {r.start_time or '-'}\n")
+        w(f"  start time  {e(r.start_time or '-')}\n")
         timing = "none: the group is empty" if r.samples == 0 else _timing_line(r.timing)
-        w(f"  timing      {timing}\n")
+        w(f"  timing      {e(timing)}\n")
         if r.channels:
-            width_n = max(len(c["name"]) for c in r.channels)
-            width_s = max(len(c["source"]) for c in r.channels)
+            chans = [{k: (e(v) if isinstance(v, str) else v) for k, v in c.items()}
+                     for c in r.channels]
+            width_n = max(len(c["name"]) for c in chans)
+            width_s = max(len(c["source"]) for c in chans)
             w("  channels\n")
-            for c in r.channels:
+            for c in chans:
                 file_unit = c.get("file_unit") or ""
                 conv = f"  (file: {file_unit})" if file_unit and file_unit != c["unit"] else ""
                 ni = f"  [{c['ni_channel']}]" if c.get("ni_channel") else ""
@@ -130,17 +142,17 @@ def _print_text(summary, out) -> None:
                 w(f"    {c['name']:<{width_n}}  <- {c['source']:<{width_s}}  "
                   f"{c['unit']}{conv}{ni}{flag}\n")
         for name, why in r.skipped.items():
-            w(f"  skipped     {name}: {why}\n")
+            w(f"  skipped     {e(name)}: {e(why)}\n")
     if summary.rig_missing:
         w("\nrig channels not in this file\n")
-        width = max(len(k) for k in summary.rig_missing)
+        width = max(len(e(k)) for k in summary.rig_missing)
         for name, source in summary.rig_missing.items():
-            w(f"  {name:<{width}}  source {source!r}\n")
+            w(f"  {e(name):<{width}}  source {e(repr(source))}\n")
     if summary.file_properties:
         w("\nfile properties\n")
-        width = max(len(k) for k in summary.file_properties)
+        width = max(len(e(k)) for k in summary.file_properties)
         for k, v in summary.file_properties.items():
-            w(f"  {k:<{width}}  {v}\n")
+            w(f"  {e(k):<{width}}  {e(v)}\n")
 
 
 def _info(args) -> int:

@@ -17,6 +17,8 @@ from __future__ import annotations
 import json
 import math
 
+from ..errors import printable
+
 __all__ = ["register"]
 
 
@@ -99,8 +101,8 @@ def _levels(args) -> int:
     if args.json:
         print(json.dumps(doc))
         return 0
-    print(f"{args.path}: {len(rows)} channel(s), {rec.fs:g} Hz, {rec.n_samples} samples; "
-          "RMS and peak about the mean")
+    print(printable(f"{args.path}: {len(rows)} channel(s), {rec.fs:g} Hz, "
+                    f"{rec.n_samples} samples; RMS and peak about the mean"))
     head = f"  {'channel':<20} {'unit':<7} {'rms':>11} {'peak':>11} {'peak-peak':>11} " \
            f"{'crest':>7}"
     if band is not None:
@@ -108,7 +110,9 @@ def _levels(args) -> int:
     print(head)
     for r in rows:
         crest = "n/a" if r["crest_factor"] is None else f"{r['crest_factor']:.3f}"
-        line = (f"  {r['name']:<20} {r['unit']:<7} {r['rms']:11.5g} {r['peak']:11.5g} "
+        # channel names and units come from the file: escaped before they are padded
+        line = (f"  {printable(r['name']):<20} {printable(r['unit']):<7} {r['rms']:11.5g} "
+                f"{r['peak']:11.5g} "
                 f"{r['peak_to_peak']:11.5g} {crest:>7}")
         if band is not None:
             line += f" {r['band_rms']:20.5g}"

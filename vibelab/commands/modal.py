@@ -18,6 +18,8 @@ import json
 import math
 import sys
 
+from ..errors import printable
+
 __all__ = ["register"]
 
 
@@ -192,23 +194,25 @@ def _modes(args) -> int:
         doc.setdefault("lowest_resolved_speed_rad_s",
                        result.runup.parameters.get("lowest_speed_rad_s"))
     if result.note:  # a run without an encoder: say why there are no velocities
-        print(f"vibelab: note: {result.note}", file=sys.stderr)
+        print(f"vibelab: note: {printable(result.note)}", file=sys.stderr)
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
-    print(f"{args.path}: {len(doc['modes'])} mode(s), {len(doc['tones'])} tone(s) set apart")
+    print(printable(f"{args.path}: {len(doc['modes'])} mode(s), {len(doc['tones'])} "
+                    "tone(s) set apart"))
     for mode in doc["modes"]:
         zeta = mode["damping_ratio"]
         z = "  n/a " if zeta is None else f"{zeta:.4f}"
         if mode["damping_std"] is not None:
             z += f" +/- {mode['damping_std']:.1g}"
-        print(f"  {mode['frequency_hz']:9.2f} Hz  damping {z}  {mode['kind']}  "
-              f"[{mode['channel']}, {mode['method']}]")
+        print(printable(f"  {mode['frequency_hz']:9.2f} Hz  damping {z}  {mode['kind']}  "
+                        f"[{mode['channel']}, {mode['method']}]"))
     for tone in doc["tones"]:
-        print(f"  tone {tone['frequency_hz']:9.2f} Hz  amplitude {tone['amplitude']:.4g}  "
-              f"[{tone['channel']}]: {tone['reason']}")
+        print(printable(f"  tone {tone['frequency_hz']:9.2f} Hz  amplitude "
+                        f"{tone['amplitude']:.4g}  [{tone['channel']}]: {tone['reason']}"))
     for ref in doc["refused"]:
-        print(f"  not a mode: {ref['frequency_hz']:.2f} Hz [{ref['channel']}]: {ref['reason']}")
+        print(printable(f"  not a mode: {ref['frequency_hz']:.2f} Hz [{ref['channel']}]: "
+                        f"{ref['reason']}"))
     if result.runup is not None:
         v = ", ".join(f"{r.velocity_rad_s:.2f} (resolution {_resolution(r)}, "
                       f"{r.kind}, {r.source}"

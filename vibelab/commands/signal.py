@@ -37,6 +37,8 @@ import sys
 
 import numpy as np
 
+from ..errors import printable
+
 __all__ = ["register"]
 
 
@@ -230,7 +232,8 @@ def _velocity(args) -> int:
         print(json.dumps(doc))
         return 0
     cut = "none" if fc is None else f"{fc:.4g} Hz"
-    print(f"{name}: from {args.channel} at {rec.fs:g} Hz, method {args.method}, cutoff {cut}")
+    print(printable(f"{name}: from {args.channel} at {rec.fs:g} Hz, method {args.method}, "
+                    f"cutoff {cut}"))
     if bound is None:
         print("velocity error bound: unknown (no counts per revolution)")
     else:
@@ -307,10 +310,10 @@ def _spectrum(args) -> int:
         print(json.dumps(doc))
         return 0
     out = sys.stdout
-    print(f"{args.channel}: {spec.kind} spectrum ({spec.scaling}), {rec.fs:g} Hz, "
-          f"resolution {spec.resolution:.4g} Hz, unit {spec.unit}", file=out)
+    print(printable(f"{args.channel}: {spec.kind} spectrum ({spec.scaling}), {rec.fs:g} Hz, "
+                    f"resolution {spec.resolution:.4g} Hz, unit {spec.unit}"), file=out)
     if damping_from:
-        print(f"a free decay: {damping_from}", file=out)
+        print(f"a free decay: {printable(damping_from)}", file=out)
     if not peaks:
         print("no peaks above the noise thresholds", file=out)
     for p in peaks:
