@@ -183,10 +183,23 @@ def _check_data_out(path) -> None:
 
     if path is None:
         return
-    if os.path.splitext(path)[1].lower() not in (".tdms", ".csv", ".txt"):
+    if os.path.splitext(path)[1].lower() not in (".tdms", ".csv"):
+        # what the message says is what is accepted (.txt would be written as CSV)
         raise ParameterError(f"--out {path!r} must end in .tdms or .csv",
                              hint="the suffix chooses the file format")
     check_target(path)
+
+
+def _check_counts_per_rev(value) -> None:
+    """``--counts-per-rev``: an encoder's counts per revolution, a whole number >= 1."""
+    from ..errors import ParameterError
+
+    if value is None:
+        return
+    if not (math.isfinite(value) and value >= 1 and float(value).is_integer()):
+        raise ParameterError(f"--counts-per-rev must be a whole number >= 1, got {value:g}",
+                             hint="an encoder counts whole counts per revolution, e.g. "
+                                  "2400 for 600 PPR read in X4")
 
 
 def _velocity(args) -> int:
@@ -197,6 +210,7 @@ def _velocity(args) -> int:
     from ..kinematics import velocity
 
     cutoff = _cutoff(args.cutoff)
+    _check_counts_per_rev(args.counts_per_rev)
     _check_data_out(args.out)
     rec = _read(args)
     _check_cutoff_in_record(cutoff, rec, args.path)

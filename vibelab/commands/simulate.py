@@ -4,7 +4,7 @@
 
     vibelab simulate EXPERIMENT [--rig R] [--system motor|drive] [--param key=value ...]
                      [--seed N] [--no-noise] [--truth] [--chopper averaged] [--ppf FILE]
-                     [--json] --out PATH
+                     [--max-samples N] [--max-steps N] [--json] --out PATH
     vibelab simulate campaign [--rig R] [--seed N] [--format tdms|csv] [--json] --out DIR
 
 ``PATH`` is a ``.tdms`` or ``.csv`` file (format by suffix). ``--rig`` is a rig.toml
@@ -12,6 +12,10 @@
 parameters and ``daq_rate_hz``; an unknown one is an error that lists the valid ones,
 a value must be a plain decimal number (text for ``controller``), and each is given
 once; numbers must be finite. ``--seed`` is a whole number >= 0 (numpy's seeds).
+A run whose record would exceed ``--max-samples`` DAQ samples (default 5e7) or that
+would issue more than ``--max-steps`` step pulses or feedback updates (default 1e7) is
+refused before anything is simulated, naming the parameter that asks for it
+(``duration_s=1e+09``, ``step_interval_s=1e-12``).
 ``--out`` is checked before anything is simulated: its folder must exist and be
 writable, and it must not be the rig file (inputs are never overwritten); the file is
 written atomically by :func:`vibelab.io.write`. A campaign's ``DIR`` is a new or empty
@@ -87,6 +91,12 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True,
                    help="output file (.tdms or .csv), or the campaign's folder")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--max-samples", type=float, default=None, metavar="N",
+                   help="refuse a run whose record exceeds N samples, before simulating "
+                   "(default 5e7)")
+    p.add_argument("--max-steps", type=float, default=None, metavar="N",
+                   help="refuse a run of more than N step pulses or feedback updates "
+                   "(default 1e7)")
     p.add_argument("--ppf", metavar="FILE", default=None,
                    help="ppf_<system>.toml: run ppf_tuning / step_response with this PPF "
                    "configuration (ppf_tuning then holds its full-scale control signal "
@@ -237,7 +247,9 @@ def handler(args) -> int:
             raise ParameterError("simulate campaign takes no --param",
                                  hint="the campaign runs the thesis programme as it is")
         for flag, given in (("--system", args.system is not None), ("--truth", args.truth),
-                            ("--no-noise", args.no_noise), ("--ppf", args.ppf is not None)):
+                            ("--no-noise", args.no_noise), ("--ppf", args.ppf is not None),
+                            ("--max-samples", args.max_samples is not None),
+                            ("--max-steps", args.max_steps is not None)):
             if given:
                 raise ParameterError(
                     f"simulate campaign takes no {flag}",
@@ -282,8 +294,10 @@ def handler(args) -> int:
         params = simulation_params(load_ppf(args.ppf), args.experiment, params)
     bar = _Bar(args.experiment)
     try:
+        limits = {k: v for k, v in (("max_samples", args.max_samples),
+                                    ("max_steps", args.max_steps)) if v is not None}
         options = ex.SimOptions(noise=not args.no_noise, include_truth=args.truth,
-                                chopper=args.chopper, progress=bar)
+                                chopper=args.chopper, progress=bar, **limits)
         run = ex.run_experiment(args.experiment, rig, system, params, options,
                                 seed=args.seed)
     except MemoryError as exc:

@@ -81,6 +81,8 @@ __all__ = [
     "MaxJump",
     "holds_target",
     "DAQ_AGGREGATE_RATE_HZ",
+    "MAX_SAMPLES",
+    "MAX_STEPS",
 ]
 
 #: Parameters of every experiment and their defaults (SI, unit in the name).
@@ -127,6 +129,14 @@ _TRUTH_UNITS = {
 SIM_START_TIME = "2014-01-01T00:00:00Z"
 
 
+#: Default upper limits of one run (:class:`SimOptions` ``max_samples``, ``max_steps``):
+#: 5e7 samples is 14 h at 1 kHz or 100 s at the 500 kS/s of the DAQ (the record and the
+#: simulator's state at that rate hold several GB); 1e7 pulses is 14 h of full steps at
+#: 37 rad/s, the thesis rig's stall, or 2.8 h of 16-microsteps there.
+MAX_SAMPLES = 5e7
+MAX_STEPS = 1e7
+
+
 # --------------------------------------------------------------------------- the options
 @dataclass(frozen=True, eq=False)
 class SimOptions:
@@ -158,11 +168,19 @@ class SimOptions:
         ``{"supply_voltage_v": 36.0}``), applied by
         :meth:`DriveParams.from_rig <vibelab.drive.DriveParams.from_rig>`: the names are
         checked here, the values when the run builds its parameters.
+    max_samples : float
+        Largest record a run may ask for, in DAQ samples (its duration times
+        ``daq_rate_hz``; default :data:`MAX_SAMPLES`): a larger one is refused before
+        anything is simulated, naming the parameter that makes it long.
+    max_steps : float
+        Largest number of step pulses (or feedback updates) a run may ask for (default
+        :data:`MAX_STEPS`), refused the same way.
 
     Raises
     ------
     ParameterError
-        A field of the wrong type, an unknown ``chopper``, or a ``drive_overrides``
+        A field of the wrong type, a ``max_samples`` or ``max_steps`` that is not a
+        positive number, an unknown ``chopper``, or a ``drive_overrides``
         name that is not a string, not a :class:`~vibelab.drive.DriveParams` field
         (the message lists the valid ones) or is ``"system"`` (an argument of the
         run, not an override).
@@ -188,12 +206,21 @@ class SimOptions:
     timing: FirmwareTiming | None = None
     progress: Callable | None = None
     drive_overrides: Mapping | None = None
+    max_samples: float = MAX_SAMPLES
+    max_steps: float = MAX_STEPS
 
     def __post_init__(self):
         for name in ("noise", "include_truth"):
             if not isinstance(getattr(self, name), bool | np.bool_):
                 raise ParameterError(f"{name} must be True or False, got {getattr(self, name)!r}",
                                      hint=f"pass {name}=True or {name}=False")
+        for name in ("max_samples", "max_steps"):
+            value = getattr(self, name)
+            if (isinstance(value, bool) or not isinstance(value, int | float | np.number)
+                    or not value > 0 or not math.isfinite(value)):
+                raise ParameterError(f"{name} must be a positive number, got {value!r}",
+                                     hint=f"pass e.g. {name}=1e8 (vibelab simulate: "
+                                          f"--{name.replace('_', '-')})")
         _check_chopper(self.chopper)
         for name, kind in (("sensor", SensorModel), ("timing", FirmwareTiming)):
             value = getattr(self, name)
@@ -517,7 +544,8 @@ def _options(options) -> SimOptions:
                          hint="pass options=SimOptions(noise=False, ...)")
 
 
-def _setup(rig, system, params, options: SimOptions | None, seed) -> _Setup:
+def _setup(rig, system, params, options: SimOptions | None, seed,
+           experiment: str | None = None) -> _Setup:
     options = _options(options)
     rig = _rig(rig)
     if system not in ("motor", "drive"):
@@ -551,14 +579,106 @@ def _setup(rig, system, params, options: SimOptions | None, seed) -> _Setup:
     # interpolation error (w h)^2 / 8 of a 300 Hz oscillation below 0.05 % at 1 kHz
     fs_out = float(fs) * (10.0 if sensor.jitter_rms_s > 0 else 1.0)
     micro = int(rig.driver.microsteps)
+    alpha = pulse_angle(rig.motor.steps_per_rev, micro)
+    if experiment is not None:
+        _check_size(experiment, params, float(fs), alpha, micro, options)
     return _Setup(
         rig=rig, system=system, drive=drive,
-        alpha=pulse_angle(rig.motor.steps_per_rev, micro), microsteps=micro,
+        alpha=alpha, microsteps=micro,
         steps_per_rev=rig.motor.steps_per_rev,
         timing=options.timing if options.timing is not None else FirmwareTiming(),
         fs=float(fs), fs_out=fs_out, sensor=sensor, rng=np.random.default_rng(seed),
         seed=seed, options=options,
     )
+
+
+def _size(experiment: str, p: Mapping, alpha: float, micro: int):
+    """What a run asks for, from its parameters alone: its duration's terms [s] and its
+    step pulses' (or feedback updates') terms, each as ``(parameter, amount)``.
+
+    Upper bounds in closed form, so a run that would take hours is refused in
+    microseconds: angle / ``alpha`` pulses of a velocity profile (a ramp from ``v0`` to
+    ``v1`` at ``a`` turns ``(v1^2 - v0^2) / 2a`` rad, a hold at ``v`` for ``h`` s ``v h``).
+    """
+    g = p.get
+    if experiment == "daq_validation":
+        return ([("duration_s", g("duration_s"))],
+                [("step_interval_s", micro * g("duration_s") / g("step_interval_s"))])
+    if experiment == "single_step":
+        return ([("duration_s", g("duration_s")), ("step_time_s", g("step_time_s"))],
+                [("steps", micro)])
+    if experiment == "displacement_validation":
+        n = g("steps") * micro
+        return ([("steps", n * alpha / g("velocity_rad_s")), ("settle_s", g("settle_s"))],
+                [("steps", n)])
+    if experiment == "velocity_validation":
+        v, a, h = g("velocity_rad_s"), g("ramp_rate_rad_s2"), g("hold_s")
+        return ([("hold_s", h), ("ramp_rate_rad_s2", v / a)],
+                [("velocity_rad_s", (v * v / (2 * a) + v * h) / alpha)])
+    if experiment == "max_velocity":
+        v0, v1 = g("start_velocity_rad_s"), g("end_velocity_rad_s")
+        a0, a = g("approach_rate_rad_s2"), g("ramp_rate_rad_s2")
+        return ([("ramp_rate_rad_s2", (v1 - v0) / a), ("approach_rate_rad_s2", v0 / a0)],
+                [("end_velocity_rad_s", (v0 * v0 / (2 * a0) + (v1 * v1 - v0 * v0) / (2 * a))
+                  / alpha)])
+    if experiment == "max_acceleration":
+        v0, v1, a = (g("initial_velocity_rad_s"), g("target_velocity_rad_s"),
+                     g("approach_rate_rad_s2"))
+        hi, ht = g("hold_initial_s"), g("hold_target_s")
+        return ([("hold_initial_s", hi), ("hold_target_s", ht),
+                 ("approach_rate_rad_s2", v0 / a)],
+                [("target_velocity_rad_s", (v0 * v0 / (2 * a) + v0 * hi + v1 * ht) / alpha)])
+    if experiment == "vibration_sweep":
+        v0, v1, dv = (g("start_velocity_rad_s"), g("end_velocity_rad_s"),
+                      g("velocity_step_rad_s"))
+        n = (v1 - v0) / dv + 1
+        dwell, a = g("dwell_s"), g("ramp_rate_rad_s2")
+        return ([("velocity_step_rad_s", n * dwell) if n > 1e3 else ("dwell_s", n * dwell),
+                 ("ramp_rate_rad_s2", v1 / a)],
+                [("end_velocity_rad_s", (0.5 * (v0 + v1) * n * dwell + v1 * v1 / (2 * a))
+                  / alpha), ("velocity_step_rad_s", n)])
+    if experiment == "ppf_tuning":
+        t = 0.6 + 2 * g("hold_s")
+        v = abs(g("ppf_gain")) * g("omega_max_rad_s")
+        return [("hold_s", t)], [("omega_max_rad_s", v * t / alpha)]
+    if experiment == "step_response":
+        t = g("duration_s")
+        v = abs(g("ppf_gain")) * g("omega_max_rad_s")
+        return ([("duration_s", t)],
+                [("omega_max_rad_s", v * t / alpha),
+                 ("feedback_rate_hz", t * g("feedback_rate_hz"))])
+    return [], []
+
+
+def _check_size(experiment: str, p: Mapping, fs: float, alpha: float, micro: int,
+                options: SimOptions) -> None:
+    """Refuse a run longer than ``options.max_samples`` or with more pulses than
+    ``options.max_steps``, naming the parameter that asks for it (:func:`_size`)."""
+    try:
+        durations, steps = _size(experiment, p, alpha, micro)
+    except (TypeError, ZeroDivisionError, OverflowError):
+        return  # a parameter the experiment's own checks refuse
+    durations = [(k, float(v)) for k, v in durations if v is not None]
+    steps = [(k, float(v)) for k, v in steps if v is not None]
+    samples = sum(v for _, v in durations) * fs
+    if samples > options.max_samples:
+        name = max(durations, key=lambda kv: kv[1])[0]
+        raise ParameterError(
+            f"parameter {name}={p[name]:g} asks for a record of {samples:.3g} samples "
+            f"({samples / fs:.3g} s at daq_rate_hz={fs:g}), more than the limit of "
+            f"{options.max_samples:.3g}",
+            hint=f"change {name} or daq_rate_hz, or raise the limit with "
+                 "SimOptions(max_samples=...) or vibelab simulate --max-samples")
+    total = sum(v for _, v in steps)
+    if total > options.max_steps:
+        name = max(steps, key=lambda kv: kv[1])[0]
+        what = {"feedback_rate_hz": "feedback updates",
+                "velocity_step_rad_s": "plateaus and step pulses"}.get(name, "step pulses")
+        raise ParameterError(
+            f"parameter {name}={p[name]:g} asks for {total:.3g} {what}, more than the "
+            f"limit of {options.max_steps:.3g}",
+            hint=f"change {name}, or raise the limit with SimOptions(max_steps=...) or "
+                 "vibelab simulate --max-steps")
 
 
 def _simulate(st: _Setup, pulses: PulseTrain, t_end: float, *, initial_state=None,
@@ -655,7 +775,7 @@ def daq_validation(rig=None, system="motor", options: SimOptions | None = None, 
     p = _check_params("daq_validation", params)
     _need_positive(p, "step_interval_s", "duration_s")
     _need_positive(p, "throughput_limit_hz", allow_zero=True)
-    st = _setup(rig, system, p, options, seed)
+    st = _setup(rig, system, p, options, seed, "daq_validation")
     prog = _program(st)
     n = int(math.floor(p["duration_s"] / p["step_interval_s"] + 1e-9))
     prog.rest(p["step_interval_s"])
@@ -705,7 +825,7 @@ def single_step(rig=None, system="motor", options: SimOptions | None = None, *,
             f"parameter duration_s must be at least 0.5 s, got {p['duration_s']}",
             hint="the rotor needs about half a second to settle after a step",
         )
-    st = _setup(rig, system, p, options, seed)
+    st = _setup(rig, system, p, options, seed, "single_step")
     prog = _program(st).rest(p["step_time_s"])
     _full_step(prog, st)
     t_end = p["step_time_s"] + p["duration_s"]
@@ -741,7 +861,7 @@ def displacement_validation(rig=None, system="motor", options: SimOptions | None
     p = _check_params("displacement_validation", params)
     _need_positive(p, "steps", "velocity_rad_s")
     _need_positive(p, "settle_s", allow_zero=True)
-    st = _setup(rig, system, p, options, seed)
+    st = _setup(rig, system, p, options, seed, "displacement_validation")
     pulses = (_program(st).rest(0.1)
               .hold(p["velocity_rad_s"], steps=int(p["steps"]) * st.microsteps).build())
     t_end = pulses.t_end + p["settle_s"]
@@ -777,7 +897,7 @@ def velocity_validation(rig=None, system="motor", options: SimOptions | None = N
     """
     p = _check_params("velocity_validation", params)
     _need_positive(p, "velocity_rad_s", "ramp_rate_rad_s2", "hold_s")
-    st = _setup(rig, system, p, options, seed)
+    st = _setup(rig, system, p, options, seed, "velocity_validation")
     v, a = p["velocity_rad_s"], p["ramp_rate_rad_s2"]
     pulses = _program(st).rest(0.05).ramp(v, a).hold(v, p["hold_s"]).build()
     return _open_loop(st, "velocity_validation", p, pulses, pulses.t_end)
@@ -815,7 +935,7 @@ def max_velocity(rig=None, system="motor", options: SimOptions | None = None, *,
         raise ParameterError(
             f"end_velocity_rad_s ({p['end_velocity_rad_s']}) must exceed "
             f"start_velocity_rad_s ({p['start_velocity_rad_s']})")
-    st = _setup(rig, system, p, options, seed)
+    st = _setup(rig, system, p, options, seed, "max_velocity")
     prog = _program(st).rest(0.05)
     if p["start_velocity_rad_s"] > 0:
         prog.ramp(p["start_velocity_rad_s"], p["approach_rate_rad_s2"])
@@ -872,7 +992,7 @@ def max_acceleration(rig=None, system="motor", options: SimOptions | None = None
     p = _check_params("max_acceleration", params)
     _need_positive(p, "target_velocity_rad_s", "approach_rate_rad_s2", "hold_target_s")
     _need_positive(p, "initial_velocity_rad_s", "hold_initial_s", allow_zero=True)
-    st = _setup(rig, system, p, options, seed)
+    st = _setup(rig, system, p, options, seed, "max_acceleration")
     pulses, _ = _jump_program(st, p)
     return _open_loop(st, "max_acceleration", p, pulses, pulses.t_end)
 
@@ -910,7 +1030,7 @@ def vibration_sweep(rig=None, system="drive", options: SimOptions | None = None,
                    "dwell_s", "ramp_rate_rad_s2")
     if p["end_velocity_rad_s"] < p["start_velocity_rad_s"]:
         raise ParameterError("end_velocity_rad_s must not be below start_velocity_rad_s")
-    st = _setup(rig, system, p, options, seed)
+    st = _setup(rig, system, p, options, seed, "vibration_sweep")
     levels = np.arange(p["start_velocity_rad_s"], p["end_velocity_rad_s"] + 1e-9,
                        p["velocity_step_rad_s"])
     prog = _program(st).rest(0.05)
@@ -957,7 +1077,7 @@ def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
     p = _check_params("ppf_tuning", params)
     _need_positive(p, "hold_s", "control_signal")
     cfg = _ppf_config(p)
-    st = _setup(rig, system, p, options, seed)
+    st = _setup(rig, system, p, options, seed, "ppf_tuning")
     u, h = p["control_signal"], p["hold_s"]
     t_end = 0.1 + 2 * h + 0.5
     send_t, send_u = mippf_signal(t_end, [(0.1, u), (0.1 + h, -u), (0.1 + 2 * h, 0.0)])
@@ -1012,7 +1132,7 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
     ctrl = ControllerConfig(kind=p["controller"], kp=p["kp"], kd=p["kd"],
                             feedback_rate_hz=p["feedback_rate_hz"])
     cfg = _ppf_config(p)
-    st = _setup(rig, system, p, options, seed)
+    st = _setup(rig, system, p, options, seed, "step_response")
     enc = st.rig.channels.get("motor_angle")
     cpr = enc.counts_per_rev if enc is not None and enc.counts_per_rev else 2400.0
     setpoint_counts = float(encoder_counts(p["setpoint_rad"], cpr))

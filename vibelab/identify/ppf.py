@@ -270,15 +270,29 @@ def load_ppf(path) -> PpfConfig:
     Raises
     ------
     ConfigError
-        Not TOML, no ``[ppf]`` table, an unknown or missing key, a value of the wrong
-        type or out of range; the message names the key and the fix.
+        Not a regular file (a folder, a FIFO), larger than 1 MB, unreadable, not TOML,
+        no ``[ppf]`` table, an unknown or missing key, a value of the wrong type or out
+        of range; the message names the key and the fix.
     """
     path = Path(path)
+    if path.exists() and not path.is_file():  # a folder, a FIFO, a device: never read
+        what = "a folder" if path.is_dir() else "not a regular file"
+        raise ConfigError(f"is {what}, not a PPF configuration", path=path,
+                          hint="give the ppf_<system>.toml that vibelab identify wrote")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        with open(path, encoding="utf-8") as fh:
+            text = fh.read(1 << 20)  # a configuration is a few hundred bytes
+            if fh.read(1):
+                raise ConfigError("is larger than 1 MB, not a PPF configuration", path=path,
+                                  hint="give the ppf_<system>.toml that vibelab "
+                                       "identify wrote")
+        data = tomllib.loads(text)
     except FileNotFoundError:
         raise ConfigError("no such file", path=path,
                           hint="give the ppf_<system>.toml that vibelab identify wrote") from None
+    except PermissionError:
+        raise ConfigError("cannot be read (permission denied)", path=path,
+                          hint="give a ppf_<system>.toml you may read") from None
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"not valid TOML ({exc})", path=path,
                           hint="fix the syntax or write it again with vibelab") from None
