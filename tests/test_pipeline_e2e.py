@@ -135,3 +135,24 @@ def test_same_results_from_jobs_1_jobs_2_and_a_local_dask_cluster(tmp_path, caps
         docs.append(_without_ts(json.loads((out / "results.json").read_text())))
     assert docs[1] == docs[0]
     assert docs[2] == docs[0]
+
+
+def test_next_runs_toml_and_results_list_the_same_runs(full):
+    # `vibelab identify` proposes what to record next; the TOML is a runs.toml the
+    # project's reader takes, the same list as results.json's next_runs
+    text = (full["out"] / "next_runs.toml").read_text()
+    from vibelab.io.manifests import parse_runs
+
+    camp = parse_runs(text)
+    listed = full["results"]["next_runs"]
+    assert listed and [(r.file, r.experiment, r.system, dict(r.params)) for r in camp] == \
+        [(r["file"], r["experiment"], r["system"], r["params"]) for r in listed]
+    assert all(set(r) == {"file", "experiment", "system", "params", "why"} for r in listed)
+    assert text.count("# why: ") == len(listed)
+    # the PPF-tuning grid is centred on each system's proposed configuration
+    for system, entry in full["results"]["systems"].items():
+        config = identify.load_ppf(full["out"] / entry["ppf_file"])
+        centre = [r["params"] for r in listed if r["system"] == system
+                  and r["experiment"] == "ppf_tuning"][0]
+        assert centre["omega_max_rad_s"] == pytest.approx(config.omega_max_rad_s, abs=0.005)
+        assert centre["alpha_rate"] == pytest.approx(config.alpha_rate, abs=0.05)

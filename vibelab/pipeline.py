@@ -10,7 +10,10 @@
    write its PPF configuration (``ppf_<system>.toml`` and ``.h``);
 4. write ``results.json`` (the stable contract), ``details.json`` (evidence, warnings,
    processing history, full per-system summaries, provenance), the figures under
-   ``fig/`` and the HTML report (:mod:`vibelab.report`).
+   ``fig/`` and the HTML report (:mod:`vibelab.report`);
+5. write ``next_runs.toml``, the runs to record next to tighten what is uncertain
+   (:func:`vibelab.identify.next_runs.next_runs`), also in ``results.json`` as
+   ``next_runs``.
 
 A run that cannot be analysed (a damaged file, a missing parameter, an analysis that
 raises) is one ``"failed"`` entry with a one-line error; the others complete. Nothing
@@ -69,6 +72,8 @@ REPORT_FILE = "report.html"
 FIGURE_DIR = "fig"
 CACHE_DIR = ".cache"
 LOCK_FILE = ".lock"
+#: The runs to record next (``vibelab.identify.next_runs.NEXT_RUNS_FILE``).
+NEXT_RUNS_FILE = "next_runs.toml"
 #: Keys of a system in ``results.json``, in order (a contract, as the issue spells it).
 SYSTEM_KEYS = ("stall_velocity_rad_s", "practical_max_velocity_rad_s", "max_jump_curve",
                "acceleration_rad_s2", "dead_zone", "avoid_bands_rad_s", "best_controller",
@@ -500,7 +505,7 @@ def _check_out(out: Path, inputs: Sequence[Path], systems: Sequence[str]) -> Non
         raise ParameterError("is a file, not a folder", path=out,
                              hint="give a folder for the results (created if missing)")
     out_r = out.resolve()
-    names = [RESULTS_FILE, DETAILS_FILE, REPORT_FILE, LOCK_FILE]
+    names = [RESULTS_FILE, DETAILS_FILE, REPORT_FILE, LOCK_FILE, NEXT_RUNS_FILE]
     names += [f"ppf_{s}.{ext}" for s in systems for ext in ("toml", "h")]
     targets = {(out_r / n) for n in names}
     owned = [out_r / FIGURE_DIR, out_r / CACHE_DIR]
@@ -694,12 +699,15 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
         summaries, system_errors = _summarise(campaign, systems, outcomes, rig, out,
                                               summarise, write_ppf, created, rig_sha,
                                               written, force)
+        proposals = _next_runs(campaign, rig, summaries, systems)
+        written.append(write_text(out / NEXT_RUNS_FILE, _next_runs_text(proposals)))
         results = {
             "vibelab_version": __version__,
             "created": created,
             "rig": {"name": rig.name, "path": rig.path, "sha256": rig_sha},
             "runs": [o.to_results() for o in outcomes],
             "systems": {s: summaries[s]["results"] for s in systems},
+            "next_runs": proposals,
         }
         details = _details(campaign, rig, rig_sha, outcomes, summaries, system_errors,
                            hits, analyser_name, scheduler, jobs, created)
@@ -713,6 +721,25 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
         out=out, results=results, details=details, runs=tuple(outcomes), cache_hits=hits,
         analysed=n - hits, system_errors=system_errors, written=tuple(written),
         elapsed_s=time.perf_counter() - t_wall)
+
+
+def _next_runs_text(proposals) -> str:
+    from .identify.next_runs import next_runs_toml
+
+    return next_runs_toml(proposals)
+
+
+def _next_runs(campaign, rig, summaries, systems) -> list[dict]:
+    """What to record next (:func:`vibelab.identify.next_runs.next_runs`), from the summaries."""
+    from .identify.next_runs import next_runs
+
+    motor = getattr(rig, "motor", None)
+    steps = int(getattr(motor, "steps_per_rev", 200) or 200)
+    suffixes = [Path(spec.file).suffix.lower() for spec in campaign]
+    suffix = ".csv" if suffixes and suffixes.count(".csv") > len(suffixes) / 2 else ".tdms"
+    given = {s: summaries[s]["summary"] for s in systems
+             if isinstance(summaries[s].get("summary"), dict)}
+    return jsonable(next_runs(given, steps_per_rev=steps, suffix=suffix))
 
 
 def _outcome(spec, slot, hashed, cache_dir, fig_dir, out, analyser_name, written):

@@ -24,7 +24,10 @@ bench's ``runs.toml``/``rig.toml``, is refused, never moved or replaced); the fo
 that holds it must be writable (checked first),
 the campaign is built in a hidden staging folder next to it and swapped into place when
 complete, and a second ``simulate campaign`` into the same ``DIR`` is refused while
-the first runs (:func:`vibelab.drive.programme.campaign`). Options that do not apply
+the first runs (:func:`vibelab.drive.programme.campaign`). The campaign adapts to the
+rig as the thesis's programme did: its PPF tuning and step response grids are built on
+the practical maximum velocity identified from its own max_velocity ramps
+(:func:`identify_written_run`). Options that do not apply
 (``--system``/``--truth``/``--no-noise`` for a campaign, a ``--format`` against the
 suffix) are refused rather than ignored. Every error is one line, exit code 2.
 A progress bar (tqdm, on stderr) appears for simulations that take more than half a
@@ -47,7 +50,7 @@ from pathlib import Path
 
 from ..errors import ParameterError
 
-__all__ = ["register"]
+__all__ = ["register", "identify_written_run"]
 
 
 def register(subparsers) -> None:
@@ -234,6 +237,31 @@ def _check_out_folder(out: Path, rig_spec=None) -> None:
                              path=out, hint="write the campaign somewhere you may write")
 
 
+def identify_written_run(path, rig) -> dict:
+    """What identification concludes from a run the campaign has just written.
+
+    The adaptive programme's eyes (:func:`vibelab.drive.programme.campaign`'s
+    ``analyse``): the file is read with the rig and analysed as a recorded run would be
+    (:func:`vibelab.identify.analyse_file`), so the later grids come from the data, never
+    from the simulator's truth.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The run's file.
+    rig : Rig
+        The campaign's rig.
+
+    Returns
+    -------
+    dict
+        The analysis's ``result``.
+    """
+    from ..identify import analyse_file
+
+    return dict(analyse_file(path, rig=rig).result)
+
+
 def handler(args) -> int:
     """Parse the arguments and call :mod:`vibelab.drive.experiments`."""
     from ..drive import experiments as ex
@@ -261,7 +289,8 @@ def handler(args) -> int:
             res = programme.campaign(rig, args.out,
                                      seed=0 if args.seed is None else args.seed,
                                      suffix="." + (args.format or "tdms"),
-                                     chopper=args.chopper, progress=bar)
+                                     chopper=args.chopper, progress=bar,
+                                     analyse=identify_written_run)
         except MemoryError as exc:
             raise ParameterError(f"the campaign is too large for memory ({exc})",
                                  hint="free memory and run it again") from None

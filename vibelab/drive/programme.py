@@ -20,7 +20,7 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from types import MappingProxyType
 
@@ -63,6 +63,11 @@ class CampaignResult:
         Wall time. [s]
     simulated_s : float
         Total duration of the runs written (the max-jump searches not counted). [s]
+    plan : mapping
+        Per system, what the adaptive programme (``analyse`` given) built its PPF tuning
+        and step response grids on: ``practical_max_velocity_rad_s`` [rad/s] (None: the
+        fixed grid), ``basis`` (the rule, in words) and ``ramps`` (the max_velocity
+        files it identified). Empty without ``analyse``.
     """
 
     directory: Path
@@ -70,6 +75,7 @@ class CampaignResult:
     truth: Mapping
     elapsed_s: float
     simulated_s: float = 0.0
+    plan: Mapping = field(default_factory=lambda: MappingProxyType({}))
 
     def to_frame(self):
         """One row per run: file, experiment, system, stalled, and the parameters."""
@@ -112,7 +118,14 @@ class CampaignResult:
 
 #: The thesis's programme (section 4.2, Fig. 4-3) as run by :func:`campaign`.
 #: ``reduced`` keeps one or two points per experiment, for tests.
-def _programme(system: str, reduced: bool) -> list[tuple[str, dict]]:
+def _programme(system: str, reduced: bool, practical_max_rad_s: float | None = None
+               ) -> list[tuple[str, dict]]:
+    return _programme_head(system, reduced) + _programme_tail(system, reduced,
+                                                              practical_max_rad_s)
+
+
+def _programme_head(system: str, reduced: bool) -> list[tuple[str, dict]]:
+    """The experiments that need nothing identified first: validation, limits, sweep."""
     runs: list[tuple[str, dict]] = []
     rates = (1000.0, 333.3) if reduced else (1000.0, 333.3, 166.7)
     for r in rates:
@@ -132,17 +145,47 @@ def _programme(system: str, reduced: bool) -> list[tuple[str, dict]]:
     if system == "drive":
         runs.append(("vibration_sweep", {"end_velocity_rad_s": 10.0 if reduced else 50.0,
                                          "dwell_s": 0.2 if reduced else 0.5}))
-    ppf = ((50.0, 25.0),) if reduced else ((40.0, 25.0), (50.0, 25.0), (60.0, 25.0),
-                                           (50.0, 10.0), (50.0, 50.0))
-    for om, ar in ppf:
-        runs.append(("ppf_tuning", {"omega_max_rad_s": om, "alpha_rate": ar,
+    return runs
+
+
+#: PPF tuning grid of the adaptive programme: (omega_max as a fraction of the identified
+#: practical maximum velocity, alpha_rate). The thesis (section 4.2.3) began from the
+#: maximum velocity of the feedforward experiments, raised omega_max while the system
+#: reached it without stalling and lowered it otherwise, then tried acceleration rates.
+PPF_GRID = ((0.9, 25.0), (1.0, 25.0), (1.1, 25.0), (1.0, 10.0), (1.0, 50.0))
+
+#: The controllers of the step responses (thesis section 4.2.3: kp 0 to 10, and PD).
+CONTROLLERS = (("p", 1.0, 0.0), ("p", 2.5, 0.0), ("p", 5.0, 0.0), ("p", 7.0, 0.0),
+               ("p", 10.0, 0.0), ("pd", 4.0, 1.0), ("pd", 4.0, 5.0), ("pd", 4.0, 10.0))
+
+
+def _programme_tail(system: str, reduced: bool, practical_max_rad_s: float | None = None
+                    ) -> list[tuple[str, dict]]:
+    """PPF tuning and step responses.
+
+    Given the practical maximum velocity identified from the campaign's own max_velocity
+    runs, the grids are built around it (:data:`PPF_GRID`; the step responses' PPF
+    runs at that full scale); None: the fixed grid of the thesis rig (omega_max 40 to
+    60 rad/s, step responses at 50 rad/s), which stalls on slower rigs.
+    """
+    runs: list[tuple[str, dict]] = []
+    if practical_max_rad_s is None:
+        ppf = ((50.0, 25.0),) if reduced else ((40.0, 25.0), (50.0, 25.0), (60.0, 25.0),
+                                               (50.0, 10.0), (50.0, 50.0))
+        step_omega: dict = {}
+    else:
+        om = float(practical_max_rad_s)
+        grid = ((1.0, 25.0),) if reduced else PPF_GRID
+        ppf = tuple((round(f * om, 2), ar) for f, ar in grid)
+        step_omega = {"omega_max_rad_s": round(om, 2), "alpha_rate": 25.0}
+    for om_, ar in ppf:
+        runs.append(("ppf_tuning", {"omega_max_rad_s": om_, "alpha_rate": ar,
                                     "hold_s": 0.5 if reduced else 1.0}))
-    ctrl = ((("p", 5.0, 0.0),) if reduced else
-            (("p", 1.0, 0.0), ("p", 2.5, 0.0), ("p", 5.0, 0.0), ("p", 7.0, 0.0),
-             ("p", 10.0, 0.0), ("pd", 4.0, 1.0), ("pd", 4.0, 5.0), ("pd", 4.0, 10.0)))
+    ctrl = (("p", 5.0, 0.0),) if reduced else CONTROLLERS
     for kind, kp, kd in ctrl:
         runs.append(("step_response", {"controller": kind, "kp": kp, "kd": kd,
-                                       "duration_s": 0.6 if reduced else 2.0}))
+                                       "duration_s": 0.6 if reduced else 2.0,
+                                       **step_omega}))
     return runs
 
 
@@ -294,7 +337,8 @@ def _staged(write):
 def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor", "drive"),
              seed: int = 0, suffix: str = ".tdms", reduced: bool = False,
              chopper: str = "averaged", progress: Callable[[float, str], None] | None = None,
-             jump_tolerance_rad_s: float = 1.0) -> CampaignResult:
+             jump_tolerance_rad_s: float = 1.0,
+             analyse: Callable[[Path, Rig], Mapping] | None = None) -> CampaignResult:
     """The thesis's whole programme for both systems, written as a campaign folder.
 
     Parameters
@@ -322,6 +366,16 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         ``progress(fraction, what)`` after each run.
     jump_tolerance_rad_s : float
         Bisection tolerance of the max-jump search. [rad/s]
+    analyse : callable, optional
+        ``analyse(path, rig) -> result``: identifies a run the campaign has just written
+        (its file, read as a recorded run) and returns the identification's result
+        mapping (``vibelab simulate campaign`` passes
+        :func:`vibelab.identify.analyse_file`'s ``.result``). Given, the programme
+        adapts as the thesis's did: the max_velocity ramp's refinement starts 5 %
+        below the stall *identified* from the first ramp, and the PPF tuning and step
+        response grids are built around the practical maximum velocity identified from
+        the ramps (:func:`_programme_tail`), never from the simulator's truth. None: the
+        thesis rig's fixed grids, and the refinement from the simulated stall.
 
     Returns
     -------
@@ -337,26 +391,37 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
     velocity of :data:`JUMP_GRID` the max-jump bracket found by
     :func:`~vibelab.drive.experiments.max_jump`, written as two max-acceleration runs
     (largest survived, smallest stalled target); the vibration sweep (drive); PPF
-    tuning at five (omega_max, alpha_rate) settings; step
-    responses of P (kp 1 to 10) and PD (kp 4, kd 1 to 10) controllers.
+    tuning at five (omega_max, alpha_rate) settings (with ``analyse``: 0.9, 1.0 and 1.1
+    times the identified practical maximum at alpha_rate 25, and alpha_rate 10 and 50
+    at the practical maximum, :data:`PPF_GRID`); step responses of P (kp 1 to 10) and PD
+    (kp 4, kd 1 to 10) controllers (with ``analyse``: through a PPF whose full scale is
+    the identified practical maximum).
+
+    The practical maximum is 95 % of the lowest stall identified on a ramp (thesis
+    section 5.2.1), the rule :func:`vibelab.identify.summarise_system` applies; a slip
+    identified below the ramp's start velocity happened on the approach (a low-speed
+    resonance), not at the pull-out, and is not used. Without any ramp stall the
+    practical maximum is 95 % of the highest set-point reached in step.
     """
     t_wall = time.perf_counter()
     rig = _ex._rig(rig)  # arguments checked by _staged, before the folder is touched
+    if analyse is not None and not callable(analyse):
+        raise ParameterError(f"analyse must be callable or None, got {analyse!r}",
+                             hint="pass e.g. lambda path, rig: "
+                                  "vibelab.identify.analyse_file(path, rig=rig).result")
     suffix = suffix if suffix.startswith(".") else "." + suffix
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    plan = []
-    for system in systems:
-        for experiment, params in _programme(system, reduced):
-            plan.append((system, experiment, params))
     grids = {s: (JUMP_GRID[s][:2] if reduced else JUMP_GRID[s]) for s in systems}
-    total = len(plan) + sum(len(g) for g in grids.values())
+    total = (sum(len(_programme(s, reduced)) for s in systems)
+             + sum(len(g) for g in grids.values()))
     done = 0
     entries = []
     counters: dict = {}
     truth: dict = {s: {} for s in systems}
+    planned: dict = {}
 
-    def emit(run: SimulatedRun):
+    def emit(run: SimulatedRun) -> Path:
         key = (run.experiment, run.system)
         counters[key] = counters.get(key, 0) + 1
         name = f"{run.experiment}_{run.system}_{counters[key]:02d}{suffix}"
@@ -364,6 +429,7 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         entries.append({"file": name, "experiment": run.experiment, "system": run.system,
                         "params": dict(run.params), "stalled": run.stalled,
                         "duration_s": float(run.truth["t"][-1])})
+        return out / name
 
     def tick(what):
         nonlocal done
@@ -378,25 +444,51 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         return seed + 100000 * ("motor", "drive").index(system) + n_of[system]
 
     options = SimOptions(chopper=chopper)  # every run's; the seed is each run's own
-    for system, experiment, params in plan:
-        run = _ex.run_experiment(experiment, rig, system, params, options,
-                                 seed=next_seed(system))
-        emit(run)
-        if experiment == "max_velocity":
-            v_stall = (None if run.stall_time is None
-                       else float(run.pulses.command_at(run.stall_time)))
-            truth[system]["setpoint_at_stall_rad_s"] = v_stall
-            truth[system]["true_velocity_at_stall_rad_s"] = _true_velocity_at_stall(run)
-            truth[system]["stall_velocity_rad_s"] = v_stall  # old name of the set-point
-            if v_stall is not None and v_stall > 10.0:
-                # the thesis's refinement: start 5 % below the first estimate, ramp slower
-                emit(_ex.max_velocity(rig, system, options, seed=next_seed(system),
-                                      start_velocity_rad_s=round(0.95 * v_stall, 3),
-                                      end_velocity_rad_s=round(1.15 * v_stall, 3),
-                                      ramp_rate_rad_s2=1.0 if not reduced else 10.0,
-                                      approach_rate_rad_s2=MAX_VELOCITY_APPROACH[system][
-                                          "approach_rate_rad_s2"]))
-        tick(f"{experiment} ({system})")
+    for system in systems:
+        ramps: list = []  # (file, start velocity, identified result) of each ramp
+
+        def identified(path, params, ramps=ramps):
+            result = dict(analyse(path, rig) or {})
+            ramps.append((path.name, float(params["start_velocity_rad_s"]), result))
+            v = result.get("stall_velocity_rad_s") if result.get("stalled") else None
+            # a slip below the ramp's start happened on the approach, not at pull-out
+            return None if v is None or v <= params["start_velocity_rad_s"] else float(v)
+
+        for experiment, params in _programme_head(system, reduced):
+            run = _ex.run_experiment(experiment, rig, system, params, options,
+                                     seed=next_seed(system))
+            path = emit(run)
+            if experiment == "max_velocity":
+                v_stall = (None if run.stall_time is None
+                           else float(run.pulses.command_at(run.stall_time)))
+                truth[system]["setpoint_at_stall_rad_s"] = v_stall
+                truth[system]["true_velocity_at_stall_rad_s"] = _true_velocity_at_stall(run)
+                truth[system]["stall_velocity_rad_s"] = v_stall  # old name of the set-point
+                if analyse is not None:
+                    v_stall = identified(path, run.params)
+                if v_stall is not None and v_stall > 10.0:
+                    # the thesis's refinement: start 5 % below the first estimate, ramp slower
+                    refine = _ex.max_velocity(
+                        rig, system, options, seed=next_seed(system),
+                        start_velocity_rad_s=round(0.95 * v_stall, 3),
+                        end_velocity_rad_s=round(1.15 * v_stall, 3),
+                        ramp_rate_rad_s2=1.0 if not reduced else 10.0,
+                        approach_rate_rad_s2=MAX_VELOCITY_APPROACH[system][
+                            "approach_rate_rad_s2"])
+                    path = emit(refine)
+                    if analyse is not None:
+                        identified(path, refine.params)
+            tick(f"{experiment} ({system})")
+        practical = None
+        if analyse is not None:
+            practical, basis = _practical_max(ramps)
+            planned[system] = {"practical_max_velocity_rad_s": practical, "basis": basis,
+                               "ramps": [f for f, _, _ in ramps]}
+        for experiment, params in _programme_tail(system, reduced, practical):
+            run = _ex.run_experiment(experiment, rig, system, params, options,
+                                     seed=next_seed(system))
+            emit(run)
+            tick(f"{experiment} ({system})")
     for system in systems:
         jumps = []
         for v0 in grids[system]:
@@ -417,10 +509,36 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         write_text(out / "rig.toml", rig_text)
     write_text(out / "runs.toml", _manifest(entries, "rig.toml" if rig_text is not None else None))
     elapsed = time.perf_counter() - t_wall
-    write_text(out / "README.md", _readme(rig, truth, entries, seed, reduced, elapsed))
+    write_text(out / "README.md", _readme(rig, truth, entries, seed, reduced, elapsed,
+                                          planned))
     return CampaignResult(directory=out, runs=tuple(entries),
                           truth=MappingProxyType(truth), elapsed_s=elapsed,
-                          simulated_s=sum(e["duration_s"] for e in entries))
+                          simulated_s=sum(e["duration_s"] for e in entries),
+                          plan=MappingProxyType(planned))
+
+
+def _practical_max(ramps, margin: float = 0.05) -> tuple[float | None, str]:
+    """The practical maximum velocity the identified ramps give, and why. [rad/s]
+
+    ``(1 - margin)`` x the lowest stall identified above its ramp's start (thesis
+    5.2.1); without one, ``(1 - margin)`` x the highest set-point reached in step; None
+    (the fixed grid) when the identification gave neither.
+    """
+    stalls = [(float(r["stall_velocity_rad_s"]), f) for f, v0, r in ramps
+              if r.get("stalled") and r.get("stall_velocity_rad_s") is not None
+              and float(r["stall_velocity_rad_s"]) > v0]
+    if stalls:
+        v, f = min(stalls)
+        return (1 - margin) * v, (f"{100 * (1 - margin):g} % of the lowest stall identified "
+                                  f"on a ramp, {v:.3f} rad/s ({f})")
+    reached = [(float(r["max_setpoint_reached_rad_s"]), f) for f, _, r in ramps
+               if not r.get("stalled") and r.get("max_setpoint_reached_rad_s") is not None]
+    if reached:
+        v, f = max(reached)
+        return (1 - margin) * v, (f"no ramp stalled: {100 * (1 - margin):g} % of the highest "
+                                  f"set-point reached in step, {v:.3f} rad/s ({f})")
+    return None, ("the ramps gave no pull-out (a slip on the approach, or no result): the "
+                  "thesis rig's fixed grid")
 
 
 def _thesis_values(system: str) -> dict:
@@ -453,7 +571,7 @@ def _true_velocity_at_stall(run: SimulatedRun) -> float | None:
     return float(np.polyfit(t[sel] - ts, np.asarray(run.truth["motor_angle"])[sel], 2)[1])
 
 
-def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed) -> str:
+def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed, planned=None) -> str:
     lines = [
         "# Simulated campaign: the thesis programme on the simulated rig",
         "",
@@ -476,6 +594,21 @@ def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed) -> str:
         counts[(e["experiment"], e["system"])] = counts.get((e["experiment"], e["system"]), 0) + 1
     lines += ["| experiment | system | runs |", "|---|---|---|"]
     lines += [f"| {ex} | {sy} | {n} |" for (ex, sy), n in counts.items()]
+    lines += ["", "## How the programme adapted to the rig (thesis section 4.2.3)", ""]
+    if planned:
+        lines.append("The PPF tuning and step response grids were built from what this "
+                     "campaign's own max_velocity ramps identified (read back from their "
+                     "files and analysed as a recorded run would be), not from the "
+                     "simulator's truth:")
+        lines.append("")
+        for system, info in planned.items():
+            om = info.get("practical_max_velocity_rad_s")
+            lines.append(f"- {system}: practical maximum "
+                         f"{'none' if om is None else f'{om:.2f} rad/s'}: {info['basis']}")
+    else:
+        lines.append("Fixed grids (PPF tuning at omega_max 40 to 60 rad/s, step responses "
+                     "at 50 rad/s): the campaign was written without an identification "
+                     "of its ramps.")
     lines += ["", "## The truth the identification should recover", "",
               "Loss of synchronism (the stall) is the first pole slip: the rotor's true angle "
               "a whole electrical cycle, 4 full steps, from the commanded angle "
