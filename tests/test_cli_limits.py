@@ -72,7 +72,7 @@ def test_the_sample_count_is_duration_times_rate_and_the_limit_is_stated():
                        ramp_rate_rad_s2=20.0)
     # a sweep of 4.8e10 plateaus of 1e-12 s is short but would loop over every plateau
     with pytest.raises(ParameterError, match=r"velocity_step_rad_s=1e-09 asks for .* "
-                                             r"plateaus and step pulses"):
+                                             r"plateaus, more than the limit"):
         E.vibration_sweep(None, "drive", None, velocity_step_rad_s=1e-9, dwell_s=1e-12)
     assert E.SimOptions().max_samples == E.MAX_SAMPLES == 5e7
     assert E.SimOptions().max_steps == E.MAX_STEPS == 1e7

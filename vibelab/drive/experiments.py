@@ -594,75 +594,104 @@ def _setup(rig, system, params, options: SimOptions | None, seed,
 
 def _size(experiment: str, p: Mapping, alpha: float, micro: int):
     """What a run asks for, from its parameters alone: its duration's terms [s] and its
-    step pulses' (or feedback updates') terms, each as ``(parameter, amount)``.
+    step pulses' (or feedback updates') terms, each as ``(parameters, amount)``.
 
-    Upper bounds in closed form, so a run that would take hours is refused in
-    microseconds: angle / ``alpha`` pulses of a velocity profile (a ramp from ``v0`` to
-    ``v1`` at ``a`` turns ``(v1^2 - v0^2) / 2a`` rad, a hold at ``v`` for ``h`` s ``v h``).
+    ``parameters`` are the names the term grows with (``+name``) or shrinks with
+    (``-name``). Upper bounds in closed form, so a run that would take hours is refused
+    in microseconds: angle / ``alpha`` pulses of a velocity profile (a ramp from ``v0``
+    to ``v1`` at ``a`` turns ``(v1^2 - v0^2) / 2a`` rad, a hold at ``v`` for ``h`` s
+    ``v h``).
     """
     g = p.get
     if experiment == "daq_validation":
-        return ([("duration_s", g("duration_s"))],
-                [("step_interval_s", micro * g("duration_s") / g("step_interval_s"))])
+        return ([("+duration_s", g("duration_s"))],
+                [("+duration_s -step_interval_s",
+                  micro * g("duration_s") / g("step_interval_s"))])
     if experiment == "single_step":
-        return ([("duration_s", g("duration_s")), ("step_time_s", g("step_time_s"))],
-                [("steps", micro)])
+        return ([("+duration_s", g("duration_s")), ("+step_time_s", g("step_time_s"))],
+                [("+steps", micro)])
     if experiment == "displacement_validation":
         n = g("steps") * micro
-        return ([("steps", n * alpha / g("velocity_rad_s")), ("settle_s", g("settle_s"))],
-                [("steps", n)])
+        return ([("+steps -velocity_rad_s", n * alpha / g("velocity_rad_s")),
+                 ("+settle_s", g("settle_s"))],
+                [("+steps", n)])
     if experiment == "velocity_validation":
         v, a, h = g("velocity_rad_s"), g("ramp_rate_rad_s2"), g("hold_s")
-        return ([("hold_s", h), ("ramp_rate_rad_s2", v / a)],
-                [("velocity_rad_s", (v * v / (2 * a) + v * h) / alpha)])
+        return ([("+hold_s", h), ("+velocity_rad_s -ramp_rate_rad_s2", v / a)],
+                [("+velocity_rad_s +hold_s -ramp_rate_rad_s2",
+                  (v * v / (2 * a) + v * h) / alpha)])
     if experiment == "max_velocity":
         v0, v1 = g("start_velocity_rad_s"), g("end_velocity_rad_s")
         a0, a = g("approach_rate_rad_s2"), g("ramp_rate_rad_s2")
-        return ([("ramp_rate_rad_s2", (v1 - v0) / a), ("approach_rate_rad_s2", v0 / a0)],
-                [("end_velocity_rad_s", (v0 * v0 / (2 * a0) + (v1 * v1 - v0 * v0) / (2 * a))
-                  / alpha)])
+        return ([("+end_velocity_rad_s -ramp_rate_rad_s2", (v1 - v0) / a),
+                 ("+start_velocity_rad_s -approach_rate_rad_s2", v0 / a0)],
+                [("+end_velocity_rad_s -ramp_rate_rad_s2 -approach_rate_rad_s2",
+                  (v0 * v0 / (2 * a0) + (v1 * v1 - v0 * v0) / (2 * a)) / alpha)])
     if experiment == "max_acceleration":
         v0, v1, a = (g("initial_velocity_rad_s"), g("target_velocity_rad_s"),
                      g("approach_rate_rad_s2"))
         hi, ht = g("hold_initial_s"), g("hold_target_s")
-        return ([("hold_initial_s", hi), ("hold_target_s", ht),
-                 ("approach_rate_rad_s2", v0 / a)],
-                [("target_velocity_rad_s", (v0 * v0 / (2 * a) + v0 * hi + v1 * ht) / alpha)])
+        return ([("+hold_initial_s", hi), ("+hold_target_s", ht),
+                 ("+initial_velocity_rad_s -approach_rate_rad_s2", v0 / a)],
+                [("+target_velocity_rad_s +initial_velocity_rad_s +hold_target_s "
+                  "+hold_initial_s", (v0 * v0 / (2 * a) + v0 * hi + v1 * ht) / alpha)])
     if experiment == "vibration_sweep":
         v0, v1, dv = (g("start_velocity_rad_s"), g("end_velocity_rad_s"),
                       g("velocity_step_rad_s"))
         n = (v1 - v0) / dv + 1
         dwell, a = g("dwell_s"), g("ramp_rate_rad_s2")
-        return ([("velocity_step_rad_s", n * dwell) if n > 1e3 else ("dwell_s", n * dwell),
-                 ("ramp_rate_rad_s2", v1 / a)],
-                [("end_velocity_rad_s", (0.5 * (v0 + v1) * n * dwell + v1 * v1 / (2 * a))
-                  / alpha), ("velocity_step_rad_s", n)])
+        return ([("+dwell_s -velocity_step_rad_s +end_velocity_rad_s", n * dwell),
+                 ("+end_velocity_rad_s -ramp_rate_rad_s2", v1 / a)],
+                [("+end_velocity_rad_s +dwell_s -velocity_step_rad_s",
+                  (0.5 * (v0 + v1) * n * dwell + v1 * v1 / (2 * a)) / alpha),
+                 ("-velocity_step_rad_s +end_velocity_rad_s", n)])
     if experiment == "ppf_tuning":
         t = 0.6 + 2 * g("hold_s")
         v = abs(g("ppf_gain")) * g("omega_max_rad_s")
-        return [("hold_s", t)], [("omega_max_rad_s", v * t / alpha)]
+        return [("+hold_s", t)], [("+omega_max_rad_s +hold_s +ppf_gain", v * t / alpha)]
     if experiment == "step_response":
         t = g("duration_s")
         v = abs(g("ppf_gain")) * g("omega_max_rad_s")
-        return ([("duration_s", t)],
-                [("omega_max_rad_s", v * t / alpha),
-                 ("feedback_rate_hz", t * g("feedback_rate_hz"))])
+        return ([("+duration_s", t)],
+                [("+omega_max_rad_s +duration_s +ppf_gain", v * t / alpha),
+                 ("+feedback_rate_hz +duration_s", t * g("feedback_rate_hz"))])
     return [], []
+
+
+def _culprit(experiment: str, p: Mapping, names: str) -> str:
+    """Of a term's parameters, the one furthest from its default in the direction that
+    makes the term large (``duration_s=1e9``, ``step_interval_s=1e-12``)."""
+    defaults = EXPERIMENT_PARAMS[experiment]
+
+    def far(token: str) -> float:
+        sign, name = (1.0 if token[0] == "+" else -1.0), token[1:]
+        v, d = p.get(name), defaults.get(name)
+        if not isinstance(v, int | float) or not isinstance(d, int | float) or v <= 0 or d <= 0:
+            return -math.inf
+        return sign * math.log(v / d)
+
+    return max(names.split(), key=far)[1:]
 
 
 def _check_size(experiment: str, p: Mapping, fs: float, alpha: float, micro: int,
                 options: SimOptions) -> None:
     """Refuse a run longer than ``options.max_samples`` or with more pulses than
     ``options.max_steps``, naming the parameter that asks for it (:func:`_size`)."""
-    try:
-        durations, steps = _size(experiment, p, alpha, micro)
-    except (TypeError, ZeroDivisionError, OverflowError):
-        return  # a parameter the experiment's own checks refuse
+    with np.errstate(all="ignore"):
+        try:
+            durations, steps = _size(experiment, p, alpha, micro)
+        except (TypeError, ZeroDivisionError, OverflowError):
+            return  # a parameter the experiment's own checks refuse
     durations = [(k, float(v)) for k, v in durations if v is not None]
     steps = [(k, float(v)) for k, v in steps if v is not None]
     samples = sum(v for _, v in durations) * fs
     if samples > options.max_samples:
-        name = max(durations, key=lambda kv: kv[1])[0]
+        name = _culprit(experiment, p, max(durations, key=lambda kv: kv[1])[0])
+        if not math.isfinite(samples):
+            raise ParameterError(
+                f"parameter {name}={p[name]:g} asks for numbers too large to simulate (a "
+                f"record of more than {options.max_samples:.3g} samples)",
+                hint="give physical values, e.g. velocities of tens of rad/s")
         raise ParameterError(
             f"parameter {name}={p[name]:g} asks for a record of {samples:.3g} samples "
             f"({samples / fs:.3g} s at daq_rate_hz={fs:g}), more than the limit of "
@@ -671,9 +700,16 @@ def _check_size(experiment: str, p: Mapping, fs: float, alpha: float, micro: int
                  "SimOptions(max_samples=...) or vibelab simulate --max-samples")
     total = sum(v for _, v in steps)
     if total > options.max_steps:
-        name = max(steps, key=lambda kv: kv[1])[0]
-        what = {"feedback_rate_hz": "feedback updates",
-                "velocity_step_rad_s": "plateaus and step pulses"}.get(name, "step pulses")
+        term = max(steps, key=lambda kv: kv[1])[0]
+        name = _culprit(experiment, p, term)
+        what = {"+feedback_rate_hz +duration_s": "feedback updates",
+                "-velocity_step_rad_s +end_velocity_rad_s": "plateaus"}.get(term,
+                                                                             "step pulses")
+        if not math.isfinite(total):
+            raise ParameterError(
+                f"parameter {name}={p[name]:g} asks for numbers too large to simulate "
+                f"(more than {options.max_steps:.3g} {what})",
+                hint="give physical values, e.g. velocities of tens of rad/s")
         raise ParameterError(
             f"parameter {name}={p[name]:g} asks for {total:.3g} {what}, more than the "
             f"limit of {options.max_steps:.3g}",
