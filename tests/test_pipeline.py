@@ -148,7 +148,9 @@ def test_every_run_analysed_in_manifest_order(small, tmp_path):
     assert res.exit_code == 0 and res.cache_hits == 0 and res.analysed == len(manifest)
     # results.json holds exactly the keys, at every level
     doc = json.loads((tmp_path / "out" / "results.json").read_text())
-    assert list(doc) == ["vibelab_version", "created", "rig", "runs", "systems"]
+    assert list(doc) == ["vibelab_version", "created", "rig", "runs", "systems", "next_runs"]
+    for r in doc["next_runs"]:
+        assert list(r) == ["file", "experiment", "system", "params", "why"]
     for r in doc["runs"]:
         assert list(r) == ["file", "experiment", "system", "status", "error", "result",
                            "elapsed_s"]
