@@ -255,3 +255,20 @@ def test_a_file_that_appears_while_the_campaign_is_written_is_kept(tmp_path):
     assert (out / "late.txt").read_text() == "the user's"
     assert (out / "a.txt").read_text() == "one" and not (out / "b.txt").exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == [".c.lock", "c"]
+
+
+def test_a_written_list_cannot_point_outside_its_folder(tmp_path):
+    from vibelab.io.output import _remove_written
+
+    outside = tmp_path / "keep.txt"
+    outside.write_text("mine")
+    (tmp_path / "empty_dir").mkdir()
+    stale = tmp_path / "inner" / ".c.staging-x"
+    stale.mkdir(parents=True)
+    (stale / WRITTEN_LIST).write_text(
+        "# files vibelab wrote into this folder (vibelab.io.output.staged_folder)\n"
+        f"../../keep.txt\n{outside}\n../../empty_dir/x\nrun.tdms\n")
+    (stale / "run.tdms").write_bytes(b"x")
+    assert _remove_written(stale) == []
+    assert outside.read_text() == "mine" and (tmp_path / "empty_dir").is_dir()
+    assert not stale.exists()

@@ -431,7 +431,9 @@ def _written(folder: Path) -> set[str]:
             text = fh.read(64 << 20)  # a list of a million files is 64 MB at most
     except OSError:
         return set()
-    return {line for line in text.split("\n") if line}
+    # only paths inside the folder: a hand-edited list cannot point anywhere else
+    return {line for line in text.split("\n")
+            if line and not line.startswith("/") and ".." not in line.split("/")}
 
 
 def _entries(folder: Path, prefix: str = ""):
