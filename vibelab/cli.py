@@ -6,7 +6,9 @@ This file only builds the parser, dispatches, and turns what goes wrong into wha
 user should see:
 
 * a :class:`~vibelab.errors.VibelabError` -> one line on stderr,
-  ``vibelab: error: <file>: <what is wrong> (<what to do>)``, exit code 2;
+  ``vibelab: error: <file>: <what is wrong> (<what to do>)``, exit code 2; control
+  characters in it (text from a file: a group name with a line break, a terminal
+  escape) are escaped by :func:`vibelab.errors.printable`, as in warnings;
 * a usage error -> one line, ``vibelab: error: <what argparse found> (see 'vibelab
   COMMAND --help')``, exit code 2 (an unknown flag points to the command's help);
 * the Python keywords of the library's hints (``group=``, ``fs=``, ``time_unit=``) are
@@ -34,7 +36,7 @@ import warnings
 from pathlib import Path
 
 from . import __version__
-from .errors import VibelabError
+from .errors import VibelabError, printable
 
 __all__ = ["build_parser", "command_inputs", "command_line_text", "main"]
 
@@ -110,7 +112,7 @@ class _Parser(argparse.ArgumentParser):
     """An argument parser whose usage errors are one line on stderr, exit code 2."""
 
     def error(self, message):  # noqa: D102 - argparse's hook
-        text = " ".join(str(message).split())
+        text = printable(" ".join(str(message).split()))
         self.exit(2, f"vibelab: error: {text} (see '{self.prog} --help')\n")
 
 
@@ -194,6 +196,7 @@ class _WarningPrinter:
         path = getattr(message, "path", None) or self.path
         if path is not None and not text.startswith(f"{os.fspath(path)}:"):
             text = f"{os.fspath(path)}: {text}"
+        text = printable(text)  # a file's text may hold terminal controls
         if text in self.seen:
             return
         self.seen.add(text)
@@ -264,7 +267,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _run(args, sub)
     except VibelabError as exc:
-        print(f"vibelab: error: {command_line_text(exc.one_line(), sub)}", file=sys.stderr)
+        # one line whatever the message holds (a group name with a line break, ESC)
+        print(f"vibelab: error: {printable(command_line_text(exc.one_line(), sub))}",
+              file=sys.stderr)
         return 2
     except BrokenPipeError:  # `vibelab info f | head`
         return 0

@@ -18,6 +18,8 @@ import json
 import math
 import sys
 
+from ..errors import printable
+
 __all__ = ["register"]
 
 
@@ -195,28 +197,30 @@ def _modes(args) -> int:
         doc["resampled"] = dict(rec.meta["resampled"])
         print(f"vibelab: note: {resampled}", file=sys.stderr)
     if result.note:  # a run without an encoder: say why there are no velocities
-        print(f"vibelab: note: {result.note}", file=sys.stderr)
+        print(f"vibelab: note: {printable(result.note)}", file=sys.stderr)
     if args.json:
         print(json.dumps(doc, indent=2))
         return 0
     n_tones = sum(t["kind"] == "tone" for t in doc["tones"])
     n_lines = len(doc["tones"]) - n_tones
-    print(f"{args.path}: {len(doc['modes'])} mode(s), {n_tones} tone(s) set apart"
-          + (f", {n_lines} unresolved line(s)" if n_lines else ""))
+    print(printable(f"{args.path}: {len(doc['modes'])} mode(s), {n_tones} tone(s) set apart"
+                    + (f", {n_lines} unresolved line(s)" if n_lines else "")))
     for mode in doc["modes"]:
         zeta = mode["damping_ratio"]
         z = "  n/a " if zeta is None else f"{zeta:.4f}"
         if mode["damping_std"] is not None:
             z += f" +/- {mode['damping_std']:.1g}"
-        print(f"  {mode['frequency_hz']:9.2f} Hz  damping {z}  {mode['kind']}  "
-              f"[{mode['channel']}, {mode['method']}]"
-              + (f": {mode['note']}" if mode.get("note") else ""))
+        print(printable(f"  {mode['frequency_hz']:9.2f} Hz  damping {z}  {mode['kind']}  "
+                        f"[{mode['channel']}, {mode['method']}]"
+                        + (f": {mode['note']}" if mode.get("note") else "")))
     for tone in doc["tones"]:
         word = "tone" if tone["kind"] == "tone" else "line"
-        print(f"  {word} {tone['frequency_hz']:9.2f} Hz  amplitude {tone['amplitude']:.4g} "
-              f"{tone['unit']}  [{tone['channel']}]: {tone['reason']}")
+        print(printable(f"  {word} {tone['frequency_hz']:9.2f} Hz  amplitude "
+                        f"{tone['amplitude']:.4g} {tone['unit']}  [{tone['channel']}]: "
+                        f"{tone['reason']}"))
     for ref in doc["refused"]:
-        print(f"  not a mode: {ref['frequency_hz']:.2f} Hz [{ref['channel']}]: {ref['reason']}")
+        print(printable(f"  not a mode: {ref['frequency_hz']:.2f} Hz [{ref['channel']}]: "
+                        f"{ref['reason']}"))
     if result.runup is not None:
         v = ", ".join(f"{r.velocity_rad_s:.2f} (resolution {_resolution(r)}, "
                       f"{r.kind}, {r.source}"

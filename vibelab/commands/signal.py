@@ -46,6 +46,8 @@ import sys
 
 import numpy as np
 
+from ..errors import printable
+
 __all__ = ["register"]
 
 
@@ -202,10 +204,23 @@ def _check_data_out(path) -> None:
 
     if path is None:
         return
-    if os.path.splitext(path)[1].lower() not in (".tdms", ".csv", ".txt"):
+    if os.path.splitext(path)[1].lower() not in (".tdms", ".csv"):
+        # what the message says is what is accepted (.txt would be written as CSV)
         raise ParameterError(f"--out {path!r} must end in .tdms or .csv",
                              hint="the suffix chooses the file format")
     check_target(path)
+
+
+def _check_counts_per_rev(value) -> None:
+    """``--counts-per-rev``: an encoder's counts per revolution, a whole number >= 1."""
+    from ..errors import ParameterError
+
+    if value is None:
+        return
+    if not (math.isfinite(value) and value >= 1 and float(value).is_integer()):
+        raise ParameterError(f"--counts-per-rev must be a whole number >= 1, got {value:g}",
+                             hint="an encoder counts whole counts per revolution, e.g. "
+                                  "2400 for 600 PPR read in X4")
 
 
 def _velocity(args) -> int:
@@ -215,8 +230,7 @@ def _velocity(args) -> int:
     from ..kinematics import velocity
 
     cutoff = _cutoff(args.cutoff)
-    _check_number("--counts-per-rev", args.counts_per_rev, strict=True,
-                  hint="the encoder's counts per revolution, e.g. 2400 (600 PPR in X4)")
+    _check_counts_per_rev(args.counts_per_rev)
     _check_data_out(args.out)
     rec = _read(args)
     _check_cutoff_in_record(cutoff, rec, args.path)
@@ -250,8 +264,8 @@ def _velocity(args) -> int:
         print(json.dumps(doc))
         return 0
     cut = "none" if fc is None else f"{fc:.4g} Hz"
-    print(f"{name} [{vunit}]: from {args.channel} at {rec.fs:g} Hz, method {args.method}, "
-          f"cutoff {cut}")
+    print(printable(f"{name} [{vunit}]: from {args.channel} at {rec.fs:g} Hz, "
+                    f"method {args.method}, cutoff {cut}"))
     if bound is None:
         why = ("a linear position in m has no counts per revolution" if unit == "m"
                else "no counts per revolution" if counts is None
@@ -387,13 +401,13 @@ def _spectrum(args) -> int:
     out = sys.stdout
     what = (f"envelope spectrum of {envelope[0]:g}-{envelope[1]:g} Hz" if envelope
             else f"{spec.kind} spectrum")
-    print(f"{args.channel}: {what} ({spec.scaling}), {rec.fs:g} Hz, "
-          f"resolution {spec.resolution:.4g} Hz, unit {spec.unit}", file=out)
+    print(printable(f"{args.channel}: {what} ({spec.scaling}), {rec.fs:g} Hz, "
+                    f"resolution {spec.resolution:.4g} Hz, unit {spec.unit}"), file=out)
     if bearing is not None:
         print(f"bearing defect frequencies at {bearing.shaft_hz:.4g} Hz shaft: "
               + ", ".join(f"{k} {v:.4g} Hz" for k, v in bearing.as_dict().items()), file=out)
     if damping_from:
-        print(f"a free decay: {damping_from}", file=out)
+        print(f"a free decay: {printable(damping_from)}", file=out)
     if not peaks:
         print("no peaks above the noise thresholds", file=out)
     for p in peaks:

@@ -4,7 +4,7 @@
 
     vibelab simulate EXPERIMENT [--rig R] [--system motor|drive] [--param key=value ...]
                      [--seed N] [--no-noise] [--truth] [--chopper averaged] [--ppf FILE]
-                     [--json] --out PATH
+                     [--max-samples N] [--max-steps N] [--json] --out PATH
     vibelab simulate campaign [--rig R] [--seed N] [--format tdms|csv] [--json] --out DIR
 
 ``PATH`` is a ``.tdms`` or ``.csv`` file (format by suffix). ``--rig`` is a rig.toml
@@ -12,14 +12,22 @@
 parameters and ``daq_rate_hz``; an unknown one is an error that lists the valid ones,
 a value must be a plain decimal number (text for ``controller``), and each is given
 once; numbers must be finite. ``--seed`` is a whole number >= 0 (numpy's seeds).
+A run whose record would exceed ``--max-samples`` DAQ samples (default 5e7) or that
+would issue more than ``--max-steps`` step pulses or feedback updates (default 1e7) is
+refused before anything is simulated, naming the parameter that asks for it
+(``duration_s=1e+09``, ``step_interval_s=1e-12``).
 ``--out`` is checked before anything is simulated: its folder must exist and be
 writable, and it must not be the rig file (inputs are never overwritten); the file is
-written atomically by :func:`vibelab.io.write`. A campaign's ``DIR`` is a new folder or
-one holding a simulated campaign, never a bench's folder with its own
-``runs.toml``/``rig.toml``; the folder that holds it must be writable (checked first),
+written atomically by :func:`vibelab.io.write`. A campaign's ``DIR`` is a new or empty
+folder or one holding a simulated campaign and nothing else (a user's file in it, a
+bench's ``runs.toml``/``rig.toml``, is refused, never moved or replaced); the folder
+that holds it must be writable (checked first),
 the campaign is built in a hidden staging folder next to it and swapped into place when
 complete, and a second ``simulate campaign`` into the same ``DIR`` is refused while
-the first runs (:func:`vibelab.drive.programme.campaign`). Options that do not apply
+the first runs (:func:`vibelab.drive.programme.campaign`). The campaign adapts to the
+rig as the thesis's programme did: its PPF tuning and step response grids are built on
+the practical maximum velocity identified from its own max_velocity ramps
+(:func:`identify_written_run`). Options that do not apply
 (``--system``/``--truth``/``--no-noise`` for a campaign, a ``--format`` against the
 suffix) are refused rather than ignored. Every error is one line, exit code 2.
 A progress bar (tqdm, on stderr) appears for simulations that take more than half a
@@ -44,7 +52,7 @@ from pathlib import Path
 
 from ..errors import ParameterError
 
-__all__ = ["register"]
+__all__ = ["register", "identify_written_run"]
 
 
 def register(subparsers) -> None:
@@ -88,6 +96,12 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True,
                    help="output file (.tdms or .csv), or the campaign's folder")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--max-samples", type=float, default=None, metavar="N",
+                   help="refuse a run whose record exceeds N samples, before simulating "
+                   "(default 5e7)")
+    p.add_argument("--max-steps", type=float, default=None, metavar="N",
+                   help="refuse a run of more than N step pulses or feedback updates "
+                   "(default 1e7)")
     p.add_argument("--ppf", metavar="FILE", default=None,
                    help="ppf_<system>.toml: run ppf_tuning / step_response with this PPF "
                    "configuration (ppf_tuning then holds its full-scale control signal "
@@ -203,21 +217,18 @@ def _check_out_file(out: Path, rig) -> None:
     check_target(out, protect=[rig_path])  # inputs, permissions
 
 
-#: First line of the runs.toml that :func:`vibelab.drive.programme.campaign` writes.
-_SIMULATED_MANIFEST = "# Simulated campaign (vibelab.drive.experiments.campaign)"
-
-
 def _check_out_folder(out: Path, rig_spec=None) -> None:
-    """The campaign's ``--out``: a new folder, or one that holds a simulated campaign.
+    """The campaign's ``--out``: new, empty, or holding a simulated campaign only.
 
-    A campaign writes ``runs.toml`` and ``rig.toml``; in a bench's data folder those are
-    the recorded campaign's inputs, so a folder with either that the simulator did not
-    write is refused (inputs are never modified). The ``--rig`` file itself may be the
-    folder's rig.toml: the campaign copies it onto itself unchanged.
+    :func:`vibelab.drive.programme.check_campaign_folder` refuses a folder with any file
+    vibelab did not write (a bench's ``runs.toml``/``rig.toml``, a user's README or
+    recordings: never moved, never replaced); the ``--rig`` file itself may be the
+    folder's rig.toml. The folder that holds it must be writable. Both are checked
+    before minutes of simulation.
     """
-    if out.exists() and not out.is_dir():
-        raise ParameterError("is a file, not a folder; a campaign writes a folder of runs",
-                             path=out, hint="give a new or existing folder")
+    from ..drive.programme import check_campaign_folder
+
+    check_campaign_folder(out, rig_spec)
     holder = out.resolve().parent
     while not holder.exists() and holder != holder.parent:
         holder = holder.parent  # missing parents are created
@@ -226,19 +237,31 @@ def _check_out_folder(out: Path, rig_spec=None) -> None:
         # of simulation, not after
         raise ParameterError("cannot write into the folder that holds it (permission denied)",
                              path=out, hint="write the campaign somewhere you may write")
-    manifest, rig_file = out / "runs.toml", out / "rig.toml"
-    if manifest.is_file():
-        with open(manifest, encoding="utf-8", errors="replace") as fh:
-            simulated = fh.readline().startswith(_SIMULATED_MANIFEST)
-    else:
-        simulated = False
-    own_rig = (getattr(rig_spec, "path", None) is not None and rig_file.exists()
-               and Path(rig_spec.path).resolve() == rig_file.resolve())
-    if (manifest.exists() or (rig_file.exists() and not own_rig)) and not simulated:
-        raise ParameterError(
-            "holds a campaign that was not simulated (its runs.toml / rig.toml would be "
-            "overwritten)", path=out, hint="write the simulated campaign to another folder",
-        )
+
+
+def identify_written_run(path, rig) -> dict:
+    """What identification concludes from a run the campaign has just written.
+
+    The adaptive programme's eyes (:func:`vibelab.drive.programme.campaign`'s
+    ``analyse``): the file is read with the rig and analysed as a recorded run would be
+    (:func:`vibelab.identify.analyse_file`), so the later grids come from the data, never
+    from the simulator's truth.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        The run's file.
+    rig : Rig
+        The campaign's rig.
+
+    Returns
+    -------
+    dict
+        The analysis's ``result``.
+    """
+    from ..identify import analyse_file
+
+    return dict(analyse_file(path, rig=rig).result)
 
 
 def _say_if_compiling() -> None:
@@ -263,7 +286,9 @@ def handler(args) -> int:
             raise ParameterError("simulate campaign takes no --param",
                                  hint="the campaign runs the thesis programme as it is")
         for flag, given in (("--system", args.system is not None), ("--truth", args.truth),
-                            ("--no-noise", args.no_noise), ("--ppf", args.ppf is not None)):
+                            ("--no-noise", args.no_noise), ("--ppf", args.ppf is not None),
+                            ("--max-samples", args.max_samples is not None),
+                            ("--max-steps", args.max_steps is not None)):
             if given:
                 raise ParameterError(
                     f"simulate campaign takes no {flag}",
@@ -276,7 +301,8 @@ def handler(args) -> int:
             res = programme.campaign(rig, args.out,
                                      seed=0 if args.seed is None else args.seed,
                                      suffix="." + (args.format or "tdms"),
-                                     chopper=args.chopper, progress=bar)
+                                     chopper=args.chopper, progress=bar,
+                                     analyse=identify_written_run)
         except MemoryError as exc:
             raise ParameterError(f"the campaign is too large for memory ({exc})",
                                  hint="free memory and run it again") from None
@@ -310,8 +336,10 @@ def handler(args) -> int:
     _say_if_compiling()
     bar = _Bar(args.experiment)
     try:
+        limits = {k: v for k, v in (("max_samples", args.max_samples),
+                                    ("max_steps", args.max_steps)) if v is not None}
         options = ex.SimOptions(noise=not args.no_noise, include_truth=args.truth,
-                                chopper=args.chopper, progress=bar)
+                                chopper=args.chopper, progress=bar, **limits)
         run = ex.run_experiment(args.experiment, rig, system, params, options,
                                 seed=args.seed)
     except MemoryError as exc:
