@@ -48,7 +48,7 @@ def test_counts_become_an_angle_with_counts_per_rev(tmp_path, capsys):
     assert "is in counts" in err and "--counts-per-rev N" in err
     assert main(["velocity", str(path), "--channel", "Motor Encoder",
                  "--counts-per-rev", "0"]) == 2
-    assert "--counts-per-rev must be finite and > 0" in capsys.readouterr().err
+    assert "--counts-per-rev must be a whole number >= 1" in capsys.readouterr().err
 
 
 def test_a_position_in_metres_gives_metres_per_second(tmp_path, capsys):
