@@ -76,15 +76,45 @@ def ramp_runs():
     return out
 
 
+def _true_ramp_pull_out(run, start_rad_s):
+    """The truth of the pull-out: the first sample on the slow ramp (set-point at or
+    above its start) where the true rotor is 4 full steps off the pole it ran the
+    ramp's first 20 ms at (a rotor that slipped on the approach and locked in again
+    runs the ramp a whole number of pole pitches behind). [s] (None: no pull-out)"""
+    t = np.asarray(run.truth["t"])
+    e = (np.asarray(run.truth["commanded_angle"]) - np.asarray(run.truth["motor_angle"])) \
+        / run.step_angle_rad
+    cmd = run.pulses.command_at(t)
+    kr = int(np.flatnonzero(cmd >= start_rad_s)[0])
+    n = int(round(0.02 / (t[1] - t[0])))
+    pole = 4 * round(float(np.mean(e[kr:kr + n])) / 4)
+    hit = np.flatnonzero((np.abs(e[kr:] - pole) > 4) & (cmd[kr:] > 0))
+    return None if hit.size == 0 else float(t[kr + hit[0]])
+
+
 def test_stall_velocity_round_trip_within_3_percent(ramp_runs, tmp_path):
+    approach_slips = 0
     for i, (rig, _, run) in enumerate(ramp_runs):
-        ts = _true_pole_slip(run)
+        ts = _true_ramp_pull_out(run, 40.0)
         assert ts is not None, "the ramp must reach the stall for the test to mean anything"
         truth_v = float(run.pulses.command_at(ts))
         a = analyse_run(_read(run, tmp_path, f"mv{i}.tdms"), experiment=None, system=None,
                         rig=rig)
         r = a.result
-        assert r["stalled"]
+        assert r["stalled"] and r["slip_phase"] == "ramp"
+        first = _true_pole_slip(run)
+        if first < ts - 0.01:  # (the same event on the two time grids otherwise)
+            # the rotor slipped on the approach (a low-speed resonance), locked in again
+            # and pulled out on the ramp: the approach slip is reported, with the
+            # set-point there to one ramp sample (50 rad/s^2 x 1 ms), not taken as the stall
+            approach_slips += 1
+            slip = r["approach_slip"]
+            assert slip["velocity_rad_s"] == pytest.approx(
+                float(run.pulses.command_at(first)), abs=0.1)
+            assert slip["band_rad_s"][0] <= slip["velocity_rad_s"] <= slip["band_rad_s"][1]
+            assert any("slipped on the approach" in w for w in a.warnings)
+        else:
+            assert r["approach_slip"] is None
         # 3 %: the issue's acceptance figure; the detector works on the same pole-slip
         # definition at the DAQ's 1 ms resolution (20 rad/s^2 x 1 ms = 0.02 rad/s)
         assert r["stall_velocity_rad_s"] == pytest.approx(truth_v, rel=0.03)
@@ -92,9 +122,9 @@ def test_stall_velocity_round_trip_within_3_percent(ramp_runs, tmp_path):
         assert abs(r["stall_velocity_rad_s"] - truth_v) <= 2 * r[
             "stall_velocity_uncertainty_rad_s"] + 1e-9
         assert r["practical_max_velocity_rad_s"] == pytest.approx(0.95 * r["stall_velocity_rad_s"])
-        if truth_v > 40.0:  # on the slow ramp (one rig slips at low speed on the approach)
-            # the encoder velocity is below the set-point by the firmware's shortfall
-            assert 0.9 * truth_v < r["measured_velocity_at_stall_rad_s"] < truth_v
+        # the encoder velocity is below the set-point by the firmware's shortfall
+        assert 0.9 * truth_v < r["measured_velocity_at_stall_rad_s"] < truth_v
+    assert approach_slips == 1  # the third rig slips at 6.3 rad/s on its approach
 
 
 def test_stall_without_command_steps_uses_velocity_collapse(ramp_runs, tmp_path):

@@ -155,6 +155,35 @@ def _plot_setpoint_and_encoder(ax, t, setpoint, angle, fs, span_s):
                 label=f"encoder velocity ({1e3 * span_s:g} ms)")
 
 
+def _approach_slip(t, th, sp, err, k, k_ramp, alpha, pole_slip, fs):
+    """An approach slip at sample ``k`` (before ``k_ramp``, where the ramp starts): its
+    description, and the ramp's own slip (None: the rotor does not run the ramp in
+    step, or runs it without slipping)."""
+    e = np.asarray(err, dtype=np.float64) / alpha
+    ok = np.flatnonzero(np.abs(e[:k]) <= 1.0)
+    k_in = int(ok[-1]) if ok.size else 0
+    info = {"velocity_rad_s": float(sp[k]), "time_s": float(t[k]),
+            "band_rad_s": [float(min(abs(sp[k_in]), abs(sp[k]))),
+                           float(max(abs(sp[k_in]), abs(sp[k])))]}
+    if k_ramp >= t.size:
+        return info, None
+    n = max(3, int(round(0.02 * fs)))
+    seg = slice(k_ramp, min(t.size, k_ramp + n))
+    if seg.stop - seg.start < 3:
+        return info, None
+    v_enc = (th[seg.stop - 1] - th[seg.start]) / (t[seg.stop - 1] - t[seg.start])
+    v_sp = float(np.mean(sp[seg]))
+    if not abs(v_enc - v_sp) <= 0.1 * abs(v_sp):
+        return info, None  # the rotor does not run the ramp in step
+    if not pole_slip:
+        later = _velocity_collapse(t[k_ramp:], th[k_ramp:], sp[k_ramp:], fs)
+        return info, None if later is None else k_ramp + later
+    pole = POLE_PITCH_STEPS * round(float(np.mean(e[seg])) / POLE_PITCH_STEPS)
+    moving = np.abs(sp[k_ramp:]) > 0
+    hit = np.flatnonzero((np.abs(e[k_ramp:] - pole) > POLE_PITCH_STEPS) & moving)
+    return info, None if hit.size == 0 else k_ramp + int(hit[0])
+
+
 def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: float = 0.05,
                  path=None) -> RunAnalysis:
     """Stall velocity of a max-velocity ramp (thesis section 4.2.2, 5.2.1).
@@ -167,7 +196,10 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
     system : str
         ``"motor"`` or ``"drive"``.
     params : mapping
-        ``ramp_rate_rad_s2`` [rad/s^2] if known (else estimated from the set-point).
+        ``ramp_rate_rad_s2`` [rad/s^2] if known (else estimated from the set-point);
+        ``start_velocity_rad_s`` [rad/s], where the slow ramp starts (the approach
+        from rest before it is no part of the pull-out test; without it the whole
+        record is taken as the ramp, with a warning).
     rig : Rig, optional
         For the full-step angle (200 steps/rev without).
     margin : float
@@ -181,8 +213,12 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
         ``result``: ``stalled``, ``stall_velocity_rad_s`` (the set-point when
         synchronism was lost), ``stall_velocity_uncertainty_rad_s``,
         ``measured_velocity_at_stall_rad_s``, ``stall_time_s``,
-        ``practical_max_velocity_rad_s``; without a stall the velocity values are None
-        and ``max_setpoint_reached_rad_s`` says how far the ramp went in step.
+        ``practical_max_velocity_rad_s``, ``slip_phase`` (``"ramp"``: the pull-out,
+        ``"approach"``: a slip before the ramp started and none on it, None: no slip)
+        and ``approach_slip`` (``velocity_rad_s``, ``time_s``, ``band_rad_s``: the
+        set-points over which the following error grew from in step to the slip; None
+        without one); without a stall on the ramp the velocity values are None and
+        ``max_setpoint_reached_rad_s`` says how far the ramp went in step.
 
     Notes
     -----
@@ -196,6 +232,17 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
     the slope at ``t_s`` of a quadratic least-squares fit to the encoder angle over
     ``[t_s - 0.1, t_s - 0.02]`` s, where the rotor still follows (averaging the ringing at
     the step rate).
+
+    The stall velocity is the pull-out, which the slow ramp measures: a slip before the
+    set-point reached ``start_velocity_rad_s`` happened on the fast approach, where a
+    low-speed resonance (the step rate ``N_r omega / 2 pi`` near the rotor's natural
+    frequency or a fraction of it) can lose step far below the pull-out. Such a slip is
+    reported as ``approach_slip`` with the band of set-points from the last sample the
+    following error was within one full step of its pole to the slip, and a warning.
+    If the rotor locked in again and runs the ramp in step (encoder velocity over the
+    20 ms at the ramp's start within 10 % of the set-point), the ramp's own slip, a
+    pole pitch from the pole it runs at there, is the stall; otherwise the run gives
+    no stall.
     """
     if not 0 <= margin < 1:
         raise ParameterError(f"margin must be in [0, 1), got {margin}")
@@ -214,6 +261,30 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
         criterion = "encoder velocity (20 ms difference) fell below half the set-point"
         warnings.append("no command_steps channel: the stall is where the velocity "
                         "collapses, a few ms after the slip itself")
+    v_start = number_param(params, "start_velocity_rad_s", path=path)
+    approach = None
+    if v_start is not None and v_start > 0 and k is not None:
+        reached = np.flatnonzero(np.abs(sp) >= abs(v_start) - 1e-9)
+        k_ramp = int(reached[0]) if reached.size else t.size
+        if k < k_ramp:
+            approach, k = _approach_slip(t, th, sp, err, k, k_ramp, alpha, steps is not None,
+                                         rec.fs)
+            band = approach["band_rad_s"]
+            if k is None:
+                warnings.append(
+                    f"the rotor slipped on the approach at {approach['velocity_rad_s']:.3g} "
+                    f"rad/s set-point, before the ramp's start at {v_start:g} rad/s: a "
+                    f"low-speed resonance in {band[0]:.3g}-{band[1]:.3g} rad/s, not the "
+                    "pull-out; the run gives no stall velocity (start the ramp below the "
+                    "band or approach it more slowly)")
+            else:
+                warnings.append(
+                    f"the rotor slipped on the approach at {approach['velocity_rad_s']:.3g} "
+                    f"rad/s set-point (a low-speed resonance in {band[0]:.3g}-"
+                    f"{band[1]:.3g} rad/s), locked in again, and pulled out on the ramp")
+    elif v_start is None and k is not None:
+        warnings.append("start_velocity_rad_s not given: a slip anywhere in the record is "
+                        "taken as the ramp's pull-out")
     rate = number_param(params, "ramp_rate_rad_s2", positive=True, path=path)
     if rate is None:
         dv = np.diff(sp) * rec.fs
@@ -224,7 +295,10 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
            "stall_velocity_uncertainty_rad_s": None,
            "measured_velocity_at_stall_rad_s": None, "stall_time_s": None,
            "practical_max_velocity_rad_s": None, "margin": margin,
-           "ramp_rate_rad_s2": rate}
+           "ramp_rate_rad_s2": rate,
+           "slip_phase": "ramp" if k is not None else (
+               "approach" if approach is not None else None),
+           "approach_slip": approach}
     ev = {"criterion": criterion, "step_angle_rad": alpha, "fs_hz": rec.fs,
           "stall_sample": k}
     if k is not None:
@@ -239,10 +313,12 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
                    practical_max_velocity_rad_s=(1 - margin) * v_sp)
         ev.update(following_error_at_stall_rad=float(err[k]),
                   encoder_fit_window_s=[ts - 0.1, ts - 0.02])
-    else:
+    elif approach is None:
         res["max_setpoint_reached_rad_s"] = float(np.max(np.abs(sp)))
         warnings.append("no loss of synchronism in the run: the stall velocity is above "
                         f"{res['max_setpoint_reached_rad_s']:.3g} rad/s")
+    else:
+        res["max_setpoint_reached_rad_s"] = approach["velocity_rad_s"]
     ev["max_following_error_steps"] = float(np.max(np.abs(err)) / alpha)
 
     def plot(ax):
@@ -276,7 +352,8 @@ def max_acceleration(recordings, *, system: str, params: Mapping, rig=None,
     rig : Rig, optional
         For the full-step angle.
     window_s : float, optional
-        End window judged. [s] Default half of ``hold_target_s`` (0.3 s if unknown).
+        Without ``command_steps`` only: the end window whose mean velocity is judged.
+        [s] Default half of ``hold_target_s`` (0.3 s if unknown).
     path : str or os.PathLike, optional
         The run's file, named in the errors.
 
@@ -284,20 +361,36 @@ def max_acceleration(recordings, *, system: str, params: Mapping, rig=None,
     -------
     RunAnalysis
         ``result``: ``initial_velocity_rad_s``, ``target_velocity_rad_s``,
-        ``jump_rad_s``, ``survived``.
+        ``jump_rad_s``, ``survived``, ``slip_time_s`` (the first pole slip after the
+        jump, None without one).
+
+    Raises
+    ------
+    ParameterError
+        The record ends before its ``hold_target_s`` after the jump (a cut record
+        cannot show the target was held), or an end window of fewer than 3 samples.
 
     Notes
     -----
-    Survived means the rotor runs in step at the target at the end of the hold, as
-    the thesis judged from the encoder ("whether the motor went on at the new
-    velocity"): over the last ``window_s`` the encoder advanced by the commanded
-    advance (``command_steps``) within two full steps, half a pole pitch. A slip of a
-    pole pitch loses four full steps, a stalled rotor all of them, while the lag of a
-    rotor in step swings by up to about 1.4 full steps with speed and load: two steps
-    separate the two. Without ``command_steps`` the
-    criterion is the mean encoder velocity over the window within 5 % of the
-    set-point (above the firmware's shortfall, < 3 % at 60 rad/s, thesis Table 5-1;
-    it cannot see a single slip, a warning says so).
+    Survived means the rotor stays in step over the whole target hold, from the jump
+    to the end of the record, judged on the following error ``e = alpha n_cmd - theta``
+    (``n_cmd`` the ``command_steps``, ``alpha`` a full step): no sample of it after the
+    jump is a pole pitch (:data:`POLE_PITCH_STEPS` = 4 full steps, one electrical cycle)
+    or more from the rotor's pole before the jump, ``4 alpha round(ebar_0 / 4 alpha)``,
+    ``ebar_0`` the mean following error over the 20 ms before the jump (0 at rest). A
+    rotor in step lags its excitation by less than two full steps (the torque
+    ``-T_pk sin(N_r delta)`` reverses beyond) plus up to one step between a pulse and
+    the excitation, so its following error stays within 3 steps of its pole; one pole
+    slip moves it by 4 and a stall without bound. Every sample of the hold is judged,
+    so the verdict does not depend on where the window ends. (The simulator's
+    ``max_jump`` counts a jump that slips a pole pitch in its transient and locks in
+    again as survived, as the thesis's "went on at the new velocity" reads; such a jump
+    has lost four steps of position, which an open-loop ramp cannot make up, so here
+    it is not survived.) A slip on the approach before the jump is reported in a
+    warning and the jump judged from the pole the rotor ran at. Without
+    ``command_steps`` the criterion is the mean encoder velocity over the last
+    ``window_s`` within 5 % of the set-point (above the firmware's shortfall, < 3 % at
+    60 rad/s, thesis Table 5-1; it cannot see a single slip, a warning says so).
     """
     rec, t, th, sp = _angle_and_setpoint(recordings, "a max_acceleration analysis", path)
     alpha = step_angle(rig)
@@ -313,6 +406,16 @@ def max_acceleration(recordings, *, system: str, params: Mapping, rig=None,
         v1 = float(sp[-1])
         warnings.append("target_velocity_rad_s not given: read off the set-point")
     hold = number_param(params, "hold_target_s", positive=True, path=path)
+    t_jump = float(t[kj + 1]) if dsp.size else float(t[0])
+    held_s = float(t[-1] - t_jump) + 1.0 / rec.fs
+    if hold is not None and held_s < hold - 2.0 / rec.fs - 1e-3 * hold:
+        raise ParameterError(
+            f"the record ends {held_s:.4g} s after the jump, short of its hold_target_s = "
+            f"{hold:g} s: a cut record cannot show that the rotor held the target",
+            path=path, hint="analyse the whole record, or give the hold it really has "
+                            "as hold_target_s")
+    if hold is None:
+        warnings.append("hold_target_s not given: the record is not checked for a cut hold")
     if window_s is None:
         window_s = 0.5 * (hold if hold is not None else 0.3)
     if not window_s > 0:
@@ -322,31 +425,49 @@ def max_acceleration(recordings, *, system: str, params: Mapping, rig=None,
         raise ParameterError(f"the end window of {window_s:g} s holds fewer than three "
                              "samples", path=path, hint="record longer or sample faster")
     adv_enc = float(th[-1] - th[k])
+    slip_time = None
     if "command_steps" in rec.channels:
-        steps = np.asarray(rec["command_steps"], dtype=np.float64)
-        adv_cmd = float(steps[-1] - steps[k]) * alpha
-        lost = (adv_cmd - adv_enc) / alpha
-        survived = abs(lost) < 2.0
-        criterion = ("encoder advance within two full steps (half a pole pitch) of the "
-                     "commanded advance")
-        ev_extra = {"commanded_advance_rad": adv_cmd, "lost_steps": lost}
+        lag = following_error(t, th, None, rec["command_steps"], alpha) / alpha
+        pre = (t >= t_jump - 0.02) & (t < t_jump)
+        lag0 = float(np.mean(lag[pre])) if pre.any() else float(lag[max(kj, 0)])
+        pole = POLE_PITCH_STEPS * round(lag0 / POLE_PITCH_STEPS)
+        if pole != 0 or (kj > 0 and np.max(np.abs(lag[:kj + 1])) >= POLE_PITCH_STEPS):
+            warnings.append(f"the rotor slipped on the approach, before the jump at "
+                            f"{t_jump:.4f} s (following error {lag0:.1f} full steps there): "
+                            "the jump is judged from the pole it ran at")
+        after = np.flatnonzero(np.abs(lag[kj + 1:] - pole) >= POLE_PITCH_STEPS)
+        survived = after.size == 0
+        if not survived:
+            slip_time = float(t[kj + 1 + after[0]])
+        dev = lag[kj + 1:] - pole
+        criterion = (f"no pole slip from the jump to the end of the hold: the following "
+                     f"error stays within {POLE_PITCH_STEPS} full steps (a pole pitch) of "
+                     "the rotor's pole before the jump")
+        ev_extra = {"lag_before_jump_steps": lag0, "pole_before_jump_steps": float(pole),
+                    "max_lag_after_jump_steps": float(np.max(np.abs(dev))) if dev.size
+                    else None,
+                    "lost_steps": float(lag[-1] - pole)}
     else:
         v_mean = adv_enc / float(t[-1] - t[k])
         v_sp = float(np.mean(sp[k:]))
         survived = abs(v_mean - v_sp) <= 0.05 * abs(v_sp)
-        criterion = "mean encoder velocity within 5 % of the set-point"
-        ev_extra = {"mean_encoder_velocity_rad_s": v_mean, "mean_setpoint_rad_s": v_sp}
+        criterion = "mean encoder velocity over the end window within 5 % of the set-point"
+        ev_extra = {"mean_encoder_velocity_rad_s": v_mean, "mean_setpoint_rad_s": v_sp,
+                    "window_s": [float(t[k]), float(t[-1])]}
         warnings.append("no command_steps channel: judged by mean velocity, which cannot "
                         "see a single pole slip")
     res = {"initial_velocity_rad_s": v0, "target_velocity_rad_s": v1,
-           "jump_rad_s": v1 - v0, "survived": bool(survived)}
-    ev = {"criterion": criterion, "window_s": [float(t[k]), float(t[-1])],
+           "jump_rad_s": v1 - v0, "survived": bool(survived), "slip_time_s": slip_time}
+    ev = {"criterion": criterion, "hold_judged_s": [t_jump, float(t[-1])],
           "encoder_advance_rad": adv_enc, "jump_sample": kj + 1, **ev_extra}
 
     def plot(ax):
         _plot_setpoint_and_encoder(ax, t, sp, th, rec.fs, 0.01)
-        ax.axvspan(t[k], t[-1], color="g" if survived else "r", alpha=0.15,
-                   label="judged window: " + ("survived" if survived else "stalled"))
+        t_a = t_jump if "command_steps" in rec.channels else t[k]
+        ax.axvspan(t_a, t[-1], color="g" if survived else "r", alpha=0.15,
+                   label="judged: " + ("survived" if survived else "stalled"))
+        if slip_time is not None:
+            ax.axvline(slip_time, color="r", ls="--", label="pole slip")
         ax.set_xlabel("time [s]")
         ax.set_ylabel("velocity [rad/s]")
 

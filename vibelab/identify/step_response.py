@@ -35,7 +35,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
-from ._base import RunAnalysis, check_length, json_safe, number_param, pick_recording, step_angle
+from ._base import (
+    RunAnalysis,
+    check_length,
+    counts_per_rev,
+    json_safe,
+    number_param,
+    pick_recording,
+    step_angle,
+)
 
 __all__ = ["StepMetrics", "step_metrics", "step_response_run", "controller_table",
            "best_controller"]
@@ -54,8 +62,9 @@ class StepMetrics:
     settling_time_s : float or None
         Last exit from the ``+/- settling_band`` of the move; None if it never settles
         in the record.
-    overshoot_percent : float
-        ``100 (y_peak - y_ss) / (y_ss - y_0)``; 0 without overshoot.
+    overshoot_percent : float or None
+        ``100 (y_peak - y_ss) / (y_ss - y_0)``; 0 without overshoot (None from
+        :func:`step_response_run` when the move is too small to measure it).
     overshoot_saturation_corrected_percent : float or None
         The same over the move less the displacement made while saturated (None: no
         saturation information).
@@ -289,21 +298,35 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     RunAnalysis
         ``result``: ``peak_time_s``, ``rise_time_s``, ``settling_time_s``,
         ``overshoot_percent``, ``overshoot_saturation_corrected_percent``,
-        ``steady_state_rad``, ``steady_state_error_rad``, ``stable``, ``stability`` and
-        the controller's parameters.
+        ``steady_state_rad``, ``steady_state_error_rad``, ``steady_state_error_steps``
+        (in full steps), ``stable``, ``stability``, ``stall_reason`` (None unless a
+        stall), ``not_measurable`` (``{metric: reason}`` for the metrics left None, or
+        None) and the controller's parameters.
 
     Notes
     -----
     Saturated samples are those with ``|control_signal| >= 32767`` (the PPF then runs at
-    its maximum velocity, thesis 4.2.3). The run is a stall when the encoder fell a pole
-    pitch behind the commanded steps (:func:`vibelab.identify.limits.loss_of_synchronism`
-    on the following error, when ``command_steps`` is there) and then did not settle: a
-    slip after which the encoder-fed loop made up the lost steps and settled is stable,
-    with a warning (the thesis's unstable runs "would stall and skip"). A response still
-    moving at the end of the record (neither settled nor unstable) is measured against
-    the set-point, with a warning.
+    its maximum velocity, thesis 4.2.3). The run is a ``"stall"`` (never ``"stable"``)
+    when the rotor slipped, shown by any of: the encoder fell a pole pitch behind the
+    commanded steps (:func:`vibelab.identify.limits.loss_of_synchronism` on the
+    following error, when ``command_steps`` is there); the steady state is more than
+    one full step ``alpha`` from the set-point, ``|theta_sp - theta_ss| > alpha``
+    (a rotor in step is positioned to within a step, so a larger final error means
+    pulses were lost or never issued: the thesis's unstable runs "would stall and
+    skip"); or it stopped short of the set-point. ``result["stall_reason"]`` says which.
+    A response still moving at the end of the record (neither settled nor unstable)
+    is measured against the set-point, with a warning.
+
+    A metric the record cannot resolve is None, with the reason in
+    ``result["not_measurable"]``: every move metric (overshoot, rise, peak and
+    settling times) when the set-point move ``|theta_sp - theta_0|`` is below
+    ``max(alpha, 10 q)`` (``q`` the encoder count; a smaller move is within the
+    quantisation and the lag of a rotor in step, and a ratio to it is noise, e.g.
+    a set-point of zero), and a rise or peak time shorter than one sample period
+    ``1 / fs`` (the crossings are interpolated between samples, but an interval below
+    a sample is not resolved).
     """
-    from .limits import following_error, loss_of_synchronism
+    from .limits import POLE_PITCH_STEPS, following_error, loss_of_synchronism
     from .ppf import FULL_SCALE
 
     name = channel or "motor_angle"
@@ -320,35 +343,78 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
         saturated = np.abs(u) >= FULL_SCALE - 0.5
     else:
         warnings.append("no control_signal channel: no saturation-corrected overshoot")
+    alpha = step_angle(rig)
+    cpr = counts_per_rev(rig, name) if name == "motor_angle" else None
+    quantum = 2 * math.pi / cpr if cpr else None
+    k0 = 0 if t_step is None else int(np.searchsorted(t, t_step - 1e-12 * max(1.0, abs(t_step))))
+    y0 = float(y[min(k0, y.size - 1)])
+    min_move = max(alpha, 10 * quantum) if quantum else alpha
+    not_measurable: dict = {}
+    if abs(sp - y0) < min_move:
+        why = (f"the set-point move |{sp:g} - {y0:.4g}| rad is below {min_move:.3g} rad "
+               "(one full step, ten encoder counts): no move to measure against")
+        for key in ("overshoot_percent", "overshoot_saturation_corrected_percent",
+                    "rise_time_s", "peak_time_s", "settling_time_s"):
+            not_measurable[key] = why
     stalled = False
     k_stall = None
     if "command_steps" in rec.channels and name == "motor_angle":
-        alpha = step_angle(rig)
         err = following_error(t, y, None, rec["command_steps"], alpha)
         k_stall = loss_of_synchronism(t, err, step_angle_rad=alpha)
         stalled = k_stall is not None
-    m = step_metrics(t, y, step_time_s=t_step, settling_band=settling_band,
-                     saturated=saturated)
-    if m.stable is None:
+    try:
+        m = step_metrics(t, y, step_time_s=t_step, settling_band=settling_band,
+                         saturated=saturated)
+    except ParameterError:
+        if not not_measurable:
+            raise
+        # no move in the response either: measure against the set-point
+        m = None
+    if m is None or m.stable is None:
         # still moving at the end: its last values are no steady state; measure against
         # the set-point instead
-        m = step_metrics(t, y, step_time_s=t_step, settling_band=settling_band,
-                         saturated=saturated, final_value=sp)
-        if not stalled:
+        if not not_measurable:
+            m = step_metrics(t, y, step_time_s=t_step, settling_band=settling_band,
+                             saturated=saturated, final_value=sp)
+        elif m is None:
+            m = StepMetrics(None, None, None, float("nan"), None,
+                            float(np.median(y[-max(3, y.size // 10):])), y0, None, None,
+                            "not settled")
+        if not stalled and not not_measurable:
             warnings.append("the response neither settled nor went unstable within the "
                             "record: metrics are relative to the set-point")
+    stall_reason = None
     if stalled:
-        if m.stable is True:
-            # the loop closes on the encoder: lost steps are made up and the move settles
-            warnings.append(f"the rotor slipped a pole pitch at {t[k_stall]:.4f} s; the "
-                            "loop recovered and settled")
-        else:
-            m = dataclasses.replace(m, stable=False, stability="stall")
+        stall_reason = (f"the rotor slipped a pole pitch ({POLE_PITCH_STEPS} full steps "
+                        f"behind the commanded steps) at {t[k_stall]:.4f} s")
+    ss_err = sp - m.steady_state
+    if (stall_reason is None and m.stability not in ("divergent", "limit cycle")
+            and abs(ss_err) > alpha):
+        short = (sp - y0) * ss_err > 0 and abs(sp - y0) >= min_move
+        stall_reason = (f"the rotor {'stopped short of' if short else 'ended away from'} "
+                        f"the set-point: steady-state error {ss_err:.4g} rad = "
+                        f"{ss_err / alpha:.1f} full steps, more than one")
+    if stall_reason is not None:
+        m = dataclasses.replace(m, stable=False, stability="stall")
+        warnings.append(f"stall: {stall_reason}")
+    if not not_measurable and m.rise_time_s is not None and m.rise_time_s < 1.0 / rec.fs:
+        not_measurable["rise_time_s"] = (f"{m.rise_time_s:.3g} s is shorter than one sample "
+                                         f"period (1/{rec.fs:g} Hz): not resolved")
+    if not not_measurable and m.peak_time_s is not None and m.peak_time_s < 1.0 / rec.fs:
+        not_measurable["peak_time_s"] = (f"{m.peak_time_s:.3g} s is shorter than one sample "
+                                         f"period (1/{rec.fs:g} Hz): not resolved")
+    if not_measurable:
+        m = dataclasses.replace(m, **{k: None for k in not_measurable})
+        for k, why in not_measurable.items():
+            if k != "overshoot_saturation_corrected_percent":
+                warnings.append(f"{k} not measurable: {why}")
     res = {"peak_time_s": m.peak_time_s, "rise_time_s": m.rise_time_s,
            "settling_time_s": m.settling_time_s, "overshoot_percent": m.overshoot_percent,
            "overshoot_saturation_corrected_percent": m.overshoot_saturation_corrected_percent,
-           "steady_state_rad": m.steady_state, "steady_state_error_rad": sp - m.steady_state,
-           "setpoint_rad": sp, "stable": m.stable, "stability": m.stability}
+           "steady_state_rad": m.steady_state, "steady_state_error_rad": ss_err,
+           "steady_state_error_steps": ss_err / alpha,
+           "setpoint_rad": sp, "stable": m.stable, "stability": m.stability,
+           "stall_reason": stall_reason, "not_measurable": not_measurable or None}
     for k in ("controller", "kp", "kd", "feedback_rate_hz", "omega_max_rad_s"):
         if params.get(k) is not None:
             res[k] = params[k] if k == "controller" else float(params[k])
@@ -386,7 +452,8 @@ def controller_table(run_dicts: Sequence[Mapping]):
 
     Columns: ``controller``, ``kp``, ``kd``, ``feedback_rate_hz``, ``peak_time_s``,
     ``settling_time_s``, ``overshoot_percent``,
-    ``overshoot_saturation_corrected_percent``, ``stable``, ``stability``, ``file``;
+    ``overshoot_saturation_corrected_percent``, ``stable``, ``stability``,
+    ``steady_state_error_steps`` (set-point minus final angle [full steps]), ``file``;
     sorted by controller, ``kp``, ``kd``. (The thesis prints "NA" where there is no
     overshoot; here the overshoot is 0 and the peak time empty.)
 
@@ -416,15 +483,21 @@ def controller_table(run_dicts: Sequence[Mapping]):
                      "overshoot_saturation_corrected_percent":
                          res.get("overshoot_saturation_corrected_percent"),
                      "stable": res.get("stable"), "stability": res.get("stability"),
+                     "steady_state_error_steps": res.get("steady_state_error_steps"),
                      "file": r.get("file")})
     cols = ["controller", "kp", "kd", "feedback_rate_hz", "peak_time_s", "settling_time_s",
             "overshoot_percent", "overshoot_saturation_corrected_percent", "stable",
-            "stability", "file"]
+            "stability", "steady_state_error_steps", "file"]
     df = pd.DataFrame(rows, columns=cols)
     if len(df):
         df = df.sort_values(["controller", "kp", "kd"], na_position="last",
                             kind="stable").reset_index(drop=True)
     return df
+
+
+def _missing(value) -> bool:
+    """None or NaN (what a DataFrame makes of a missing number)."""
+    return value is None or (isinstance(value, float) and math.isnan(value))
 
 
 def best_controller(run_dicts: Sequence[Mapping], *, max_overshoot_percent: float = 5.0):
@@ -447,22 +520,27 @@ def best_controller(run_dicts: Sequence[Mapping], *, max_overshoot_percent: floa
     -----
     The thesis ranked by "fastest response, minimum overshoot, settling time, and
     stability" (section 4.2.3) and chose, for the motor, the gain with the shortest
-    settling time that was stable (kp = 7, 1.095 s, Table 5-6). Here: stable, overshoot
-    at most ``max_overshoot_percent``, then the shortest settling time; ties go to the
-    smaller gains (the gentler controller).
+    settling time that was stable (kp = 7, 1.095 s, Table 5-6). Here: stable (the
+    verdict ``"stable"``, and a steady-state error of at most one full step where the
+    run gives it: a rotor that slipped and stopped short is no candidate, whatever an
+    older analysis called it), overshoot at most ``max_overshoot_percent``, then the
+    shortest settling time; ties go to the smaller gains (the gentler controller).
     """
     if not max_overshoot_percent >= 0:
         raise ParameterError(f"max_overshoot_percent must be >= 0, got {max_overshoot_percent}")
     df = controller_table(run_dicts)
     best = None
     for row in df.to_dict("records"):
-        if row["stable"] is not True or row["settling_time_s"] is None or (
-                isinstance(row["settling_time_s"], float) and math.isnan(row["settling_time_s"])):
+        if row["stable"] is not True or row["stability"] not in (None, "stable") or \
+                _missing(row["settling_time_s"]):
+            continue
+        ess = row.get("steady_state_error_steps")
+        if not _missing(ess) and abs(ess) > 1.0:
             continue
         os_ = row["overshoot_saturation_corrected_percent"]
-        if os_ is None or (isinstance(os_, float) and math.isnan(os_)):
+        if _missing(os_):
             os_ = row["overshoot_percent"]
-        if os_ is not None and os_ > max_overshoot_percent:
+        if _missing(os_) or os_ > max_overshoot_percent:
             continue
         key = (row["settling_time_s"], row["kp"] or 0.0, row["kd"] or 0.0)
         if best is None or key < best[0]:
@@ -470,6 +548,7 @@ def best_controller(run_dicts: Sequence[Mapping], *, max_overshoot_percent: floa
     if best is None:
         return None
     out = json_safe(best[1])
-    out["criterion"] = (f"stable, overshoot <= {max_overshoot_percent:g} % (saturation-"
-                        "corrected where known), then the shortest settling time")
+    out["criterion"] = (f"stable (no pole slip, final error <= 1 full step), overshoot <= "
+                        f"{max_overshoot_percent:g} % (saturation-corrected where known), "
+                        "then the shortest settling time")
     return out
