@@ -76,7 +76,9 @@ class StepMetrics:
     stable : bool or None
         None: neither settled nor shown unstable within the record.
     stability : str
-        ``"stable"``, ``"stall"``, ``"divergent"``, ``"limit cycle"`` or ``"not settled"``.
+        ``"stable"``, ``"stall"``, ``"divergent"``, ``"limit cycle"`` or ``"not settled"``
+        (and, from :func:`step_response_run`, ``"offset"``: in step, but the final
+        error is more than a full step).
     saturated_displacement : float
         Displacement made while saturated.
     """
@@ -312,8 +314,11 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     following error, when ``command_steps`` is there); the steady state is more than
     one full step ``alpha`` from the set-point, ``|theta_sp - theta_ss| > alpha``
     (a rotor in step is positioned to within a step, so a larger final error means
-    pulses were lost or never issued: the thesis's unstable runs "would stall and
-    skip"); or it stopped short of the set-point. ``result["stall_reason"]`` says which.
+    pulses were lost: the thesis's unstable runs "would stall and skip"); or it stopped
+    short of the set-point. ``result["stall_reason"]`` says which. When
+    ``command_steps`` shows the rotor followed every step, a final error over a full
+    step is the loop's, not a slip (the commands stopped short: the dead zone or the
+    gain): ``"offset"``, not stable either.
     A response still moving at the end of the record (neither settled nor unstable)
     is measured against the set-point, with a warning.
 
@@ -386,17 +391,27 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     stall_reason = None
     if stalled:
         stall_reason = (f"the rotor slipped a pole pitch ({POLE_PITCH_STEPS} full steps "
-                        f"behind the commanded steps) at {t[k_stall]:.4f} s")
+                        f"off the commanded steps) at {t[k_stall]:.4f} s")
     ss_err = sp - m.steady_state
+    offset = None
     if (stall_reason is None and m.stability not in ("divergent", "limit cycle")
             and abs(ss_err) > alpha):
         short = (sp - y0) * ss_err > 0 and abs(sp - y0) >= min_move
-        stall_reason = (f"the rotor {'stopped short of' if short else 'ended away from'} "
-                        f"the set-point: steady-state error {ss_err:.4g} rad = "
-                        f"{ss_err / alpha:.1f} full steps, more than one")
+        what = (f"{'stopped short of' if short else 'ended away from'} the set-point: "
+                f"steady-state error {ss_err:.4g} rad = {ss_err / alpha:.1f} full steps, "
+                "more than one")
+        if k_stall is None and "command_steps" in rec.channels and name == "motor_angle":
+            # the encoder followed every commanded step: the commands stopped short
+            offset = (f"the rotor stayed in step but {what}: the loop stopped commanding "
+                      "(dead zone or gain)")
+        else:
+            stall_reason = f"the rotor {what}"
     if stall_reason is not None:
         m = dataclasses.replace(m, stable=False, stability="stall")
         warnings.append(f"stall: {stall_reason}")
+    elif offset is not None:
+        m = dataclasses.replace(m, stable=False, stability="offset")
+        warnings.append(f"offset: {offset}")
     if not not_measurable and m.rise_time_s is not None and m.rise_time_s < 1.0 / rec.fs:
         not_measurable["rise_time_s"] = (f"{m.rise_time_s:.3g} s is shorter than one sample "
                                          f"period (1/{rec.fs:g} Hz): not resolved")
