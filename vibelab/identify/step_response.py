@@ -116,7 +116,7 @@ def _peak(t, z, i):
     if 0 < i < z.size - 1:
         a, b, c = z[i - 1], z[i], z[i + 1]
         den = a - 2 * b + c
-        if den < 0:
+        if den < 0 and b > a and b > c:  # a strict maximum (not the edge of a plateau)
             d = 0.5 * (a - c) / den
             if abs(d) <= 1:
                 dt = t[i + 1] - t[i]
@@ -420,9 +420,11 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
                                          f"period (1/{rec.fs:g} Hz): not resolved")
     if not_measurable:
         m = dataclasses.replace(m, **{k: None for k in not_measurable})
+        by_reason: dict = {}
         for k, why in not_measurable.items():
-            if k != "overshoot_saturation_corrected_percent":
-                warnings.append(f"{k} not measurable: {why}")
+            by_reason.setdefault(why, []).append(k)
+        for why, keys in by_reason.items():
+            warnings.append(f"{', '.join(keys)} not measurable (null): {why}")
     res = {"peak_time_s": m.peak_time_s, "rise_time_s": m.rise_time_s,
            "settling_time_s": m.settling_time_s, "overshoot_percent": m.overshoot_percent,
            "overshoot_saturation_corrected_percent": m.overshoot_saturation_corrected_percent,

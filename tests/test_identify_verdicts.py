@@ -1,0 +1,204 @@
+"""Sound verdicts: slipped step responses, max-jump survival, approach slips, step metrics
+that the record cannot resolve.
+
+The truth is the simulator's true rotor angle (``SimOptions(include_truth=True)``): a
+pole slip is the true rotor 4 full steps (one electrical cycle) off the commanded angle,
+which no identification function computes from the truth.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from vibelab.cli import main
+from vibelab.drive import experiments as ex
+from vibelab.errors import ParameterError
+from vibelab.identify import analyse_run
+from vibelab.identify.limits import max_acceleration
+from vibelab.identify.step_response import best_controller, step_response_run
+from vibelab.io import read_all, thesis_rig
+from vibelab.recording import Recording
+
+ALPHA = 2 * math.pi / 200
+TRUTH = ex.SimOptions(include_truth=True)
+
+
+def _analyse(run, tmp_path, name, rig=None):
+    rig = rig or thesis_rig()
+    return analyse_run(read_all(run.write(tmp_path / name), rig=rig), experiment=None,
+                       system=None, rig=rig)
+
+
+def _true_slips(run, t_from=0.0):
+    """Whether the true rotor slipped a pole pitch after ``t_from`` [s]: the true lag
+    ``commanded - rotor`` moved 4 full steps from its pole at ``t_from``."""
+    t = np.asarray(run.truth["t"])
+    lag = (np.asarray(run.truth["commanded_angle"]) - np.asarray(run.truth["motor_angle"])) \
+        / run.step_angle_rad
+    k = int(np.searchsorted(t, t_from))
+    pre = lag[max(0, k - int(0.02 / (t[1] - t[0]))):k + 1]
+    pole = 4 * round(float(np.mean(pre)) / 4)
+    return bool(np.any(np.abs(lag[k:] - pole) >= 4))
+
+
+# --------------------------------------------------------------------------- step responses
+def test_slipped_step_response_is_a_stall_even_when_the_loop_made_up_the_steps(tmp_path):
+    # the example campaign's controller: omega_max 50 rad/s on a motor that pulls out at
+    # 37 rad/s. The rotor slips, the encoder-fed loop makes the steps up and ends at the
+    # set-point: the old verdict was "stable" (with a "loop recovered" warning)
+    run = ex.step_response(thesis_rig(), "motor", TRUTH, seed=1, omega_max_rad_s=50.0,
+                           kp=5.0, setpoint_rad=20.0)
+    assert _true_slips(run)
+    a = _analyse(run, tmp_path, "slip.tdms")
+    r = a.result
+    assert r["stability"] == "stall" and r["stable"] is False
+    assert "slipped a pole pitch" in r["stall_reason"]
+    # the slip is where the truth has it, to two DAQ samples (1 kHz)
+    assert a.evidence["stall_time_s"] == pytest.approx(run.stall_time, abs=2e-3)
+    runs = [{"experiment": "step_response", "file": "slip", "result": r}]
+    assert best_controller(runs) is None
+
+
+def test_step_response_in_step_is_stable_and_best(tmp_path):
+    run = ex.step_response(thesis_rig(), "motor", TRUTH, seed=1, omega_max_rad_s=30.0,
+                           kp=5.0, setpoint_rad=5.0, dead_zone=100.0, duration_s=3.0)
+    assert not _true_slips(run)
+    r = _analyse(run, tmp_path, "ok.tdms").result
+    assert r["stability"] == "stable" and r["stall_reason"] is None
+    # positioned within a full step of the set-point
+    assert abs(r["steady_state_error_steps"]) <= 1.0
+    best = best_controller([{"experiment": "step_response", "file": "ok", "result": r}])
+    assert best is not None and best["file"] == "ok"
+
+
+def _settling_move(final, n=2000, fs=1000.0, steps=None):
+    """A first-order move to ``final`` [rad] that settles well within the record."""
+    t = np.arange(n) / fs
+    y = final * (1 - np.exp(-t / 0.05))
+    cols, names, units = [y], ["motor_angle"], ["rad"]
+    if steps is not None:
+        cols.append(steps(t, y))
+        names.append("command_steps")
+        units.append("step")
+    return Recording(np.column_stack(cols), fs, tuple(names), tuple(units))
+
+
+def test_stop_short_of_the_setpoint_is_a_stall_without_command_steps():
+    # the rotor settles at 5.39 rad of a 20 rad set-point (the issue's example): 2325
+    # full steps short, a settled curve that the old code called stable
+    rec = _settling_move(5.39)
+    a = step_response_run(rec, system="motor", params={"setpoint_rad": 20.0})
+    assert a.result["stability"] == "stall" and a.result["stable"] is False
+    assert "stopped short" in a.result["stall_reason"]
+    assert a.result["steady_state_error_steps"] == pytest.approx((20 - 5.39) / ALPHA, rel=1e-3)
+    # within a full step: stable
+    ok = step_response_run(_settling_move(20.0 - 0.5 * ALPHA), system="motor",
+                           params={"setpoint_rad": 20.0})
+    assert ok.result["stability"] == "stable"
+
+
+def test_offset_in_step_is_not_stable_and_not_best():
+    # the encoder follows every commanded step, but the commands stop 10 steps short
+    # (a dead zone): no slip, yet not positioned: "offset"
+    final = 20.0 - 10 * ALPHA
+    rec = _settling_move(final, steps=lambda t, y: np.round(y / ALPHA))
+    a = step_response_run(rec, system="motor", params={"setpoint_rad": 20.0})
+    assert a.result["stability"] == "offset" and a.result["stall_reason"] is None
+    assert best_controller([{"experiment": "step_response", "file": "x",
+                             "result": a.result}]) is None
+
+
+def test_best_controller_skips_old_results_that_called_a_slip_stable():
+    # a cached result of the old analysis: stable True, but 2237 steps short
+    old = {"controller": "p", "kp": 5.0, "kd": 0.0, "feedback_rate_hz": 50.0,
+           "settling_time_s": 0.23, "overshoot_percent": 0.34,
+           "overshoot_saturation_corrected_percent": 0.34, "stable": True,
+           "stability": "stable", "steady_state_error_steps": 2237.0}
+    good = dict(old, kp=2.5, settling_time_s=1.0, steady_state_error_steps=0.4)
+    runs = [{"experiment": "step_response", "file": "slipped", "result": old},
+            {"experiment": "step_response", "file": "good", "result": good}]
+    assert best_controller(runs)["file"] == "good"
+    assert "final error <= 1 full step" in best_controller(runs)["criterion"]
+
+
+# --------------------------------------------------------------------------- unresolvable metrics
+def test_setpoint_zero_gives_null_metrics_with_the_reason(tmp_path, capsys):
+    # a record that never moves (the encoder's quantisation aside), analysed against a
+    # set-point of 0: the old code printed an overshoot of thousands of per cent
+    rng = np.random.default_rng(0)
+    q = 2 * math.pi / 2400
+    y = q * rng.integers(-1, 2, 1000)
+    rec = Recording(y[:, None], 1000.0, ("motor_angle",), ("rad",))
+    a = step_response_run(rec, system="motor", params={"setpoint_rad": 0.0})
+    r = a.result
+    for key in ("overshoot_percent", "rise_time_s", "peak_time_s", "settling_time_s"):
+        assert r[key] is None
+        assert "no move to measure" in r["not_measurable"][key]
+    assert any("not measurable" in w for w in a.warnings)
+    # the CLI the issue used
+    run = ex.step_response(thesis_rig(), "motor", seed=1, setpoint_rad=20.0, duration_s=0.5)
+    f = run.write(tmp_path / "sr.tdms")
+    assert main(["identify-run", str(f), "--experiment", "step_response", "--param",
+                 "setpoint_rad=0", "--rig", "data/rig.toml", "--json"]) == 0
+    out = capsys.readouterr().out
+    assert '"overshoot_percent": null' in out and "not_measurable" in out
+
+
+def test_rise_time_below_one_sample_is_null():
+    # a move that is done between two samples (a jump): the interpolated 10-90 % rise
+    # time is a fraction of the 1 ms sample period, which the record cannot resolve
+    y = np.r_[np.zeros(10), np.full(990, 1.0)]
+    rec = Recording(y[:, None], 1000.0, ("motor_angle",), ("rad",))
+    r = step_response_run(rec, system="motor", params={"setpoint_rad": 1.0}).result
+    assert r["rise_time_s"] is None
+    assert "shorter than one sample" in r["not_measurable"]["rise_time_s"]
+    assert r["overshoot_percent"] == 0.0  # measurable: the move is 32 steps
+
+
+# --------------------------------------------------------------------------- max_acceleration
+#: Borderline jumps of the thesis rig's motor (the example campaign's max-jump table puts
+#: the edge at 36-37 rad/s from every initial velocity): (v0, v1) pairs on both sides,
+#: among them jumps that slip a pole pitch and lock in again (4 -> 36, 8 -> 33), and
+#: jumps in step whose lag swings more than two steps across the end window (4 -> 35,
+#: 24 -> 37): the end-sample comparison judged those four wrongly.
+BORDERLINE = [(0.0, 36.0), (0.0, 37.0), (4.0, 35.0), (4.0, 36.0), (8.0, 33.0),
+              (12.0, 35.0), (12.0, 37.0), (16.0, 37.0), (16.0, 38.0), (24.0, 37.0),
+              (24.0, 38.0)]
+
+
+def _jump_time(run):
+    v0 = run.params["initial_velocity_rad_s"]
+    t0 = 0.05 + (v0 / run.params["approach_rate_rad_s2"] if v0 > 0 else 0.0)
+    return t0 + run.params["hold_initial_s"]
+
+
+def test_max_jump_verdicts_agree_with_the_true_pole_slips(tmp_path):
+    agree, truths = [], []
+    for i, (v0, v1) in enumerate(BORDERLINE):
+        run = ex.max_acceleration(thesis_rig(), "motor", TRUTH, seed=3,
+                                  initial_velocity_rad_s=v0, target_velocity_rad_s=v1)
+        truth = not _true_slips(run, _jump_time(run))
+        a = _analyse(run, tmp_path, f"j{i}.tdms")
+        agree.append(a.result["survived"] == truth)
+        truths.append(truth)
+        if not truth:
+            # the slip is found after the jump
+            assert a.result["slip_time_s"] >= _jump_time(run)
+    assert all(agree), [b for b, ok in zip(BORDERLINE, agree, strict=True) if not ok]
+    # both kinds are among them: the test would pass with a constant verdict otherwise
+    assert 0 < sum(truths) < len(truths)
+
+
+def test_a_cut_hold_is_a_failed_run(tmp_path):
+    run = ex.max_acceleration(thesis_rig(), "motor", seed=3, initial_velocity_rad_s=0.0,
+                              target_velocity_rad_s=30.0)
+    recs = read_all(run.write(tmp_path / "j.tdms"), rig=thesis_rig())
+    rec = next(iter(recs.values())) if isinstance(recs, dict) else recs
+    t_jump = _jump_time(run)
+    cut = rec.slice_time(rec.t0, t_jump + 0.05)  # 50 ms of its 300 ms hold
+    with pytest.raises(ParameterError, match=r"short of its hold_target_s = 0\.3 s"):
+        max_acceleration(cut, system="motor", params=run.params, rig=thesis_rig())
+    # the whole record is judged
+    whole = max_acceleration(rec, system="motor", params=run.params, rig=thesis_rig())
+    assert whole.result["survived"] is True
