@@ -202,3 +202,67 @@ def test_a_cut_hold_is_a_failed_run(tmp_path):
     # the whole record is judged
     whole = max_acceleration(rec, system="motor", params=run.params, rig=thesis_rig())
     assert whole.result["survived"] is True
+
+
+# --------------------------------------------------------------------------- approach vs ramp
+def _pull_out_truth(run, start):
+    """The true pull-out: first sample on the ramp 4 steps off the pole the rotor runs
+    the ramp's first 20 ms at. [rad/s of set-point]"""
+    t = np.asarray(run.truth["t"])
+    lag = (np.asarray(run.truth["commanded_angle"]) - np.asarray(run.truth["motor_angle"])) \
+        / run.step_angle_rad
+    cmd = run.pulses.command_at(t)
+    kr = int(np.flatnonzero(cmd >= start)[0])
+    pole = 4 * round(float(np.mean(lag[kr:kr + int(0.02 / (t[1] - t[0]))])) / 4)
+    hit = np.flatnonzero((np.abs(lag[kr:] - pole) >= 4) & (cmd[kr:] > 0))
+    return float(cmd[kr + hit[0]])
+
+
+def test_an_approach_slip_is_not_the_stall(tmp_path):
+    # rotor inertia 7.2e-5 kg m^2 at 36 V: the rotor slips crossing a low-speed
+    # resonance on the 100 rad/s^2 approach to the ramp's 30 rad/s start, locks in
+    # again and pulls out on the ramp (the old summary reported the 5.9 rad/s slip as the
+    # stall and wrote omega_max = 5.58)
+    opts = ex.SimOptions(include_truth=True, drive_overrides={
+        "rotor_inertia_kg_m2": 7.2e-5, "supply_voltage_v": 36.0})
+    run = ex.max_velocity(thesis_rig(), "motor", opts, seed=1, ramp_rate_rad_s2=10.0)
+    v_first = float(run.pulses.command_at(run.stall_time))
+    assert v_first < 30.0  # the truth: the first slip is on the approach
+    a = _analyse(run, tmp_path, "mv.tdms")
+    r = a.result
+    assert r["slip_phase"] == "ramp" and r["stalled"]
+    # the pull-out to the stated uncertainty (ramp rate / fs = 0.01 rad/s) plus one
+    # sample of the truth's own grid
+    assert r["stall_velocity_rad_s"] == pytest.approx(_pull_out_truth(run, 30.0),
+                                                      abs=2 * r["stall_velocity_uncertainty_rad_s"]
+                                                      + 1e-9)
+    assert r["stall_velocity_rad_s"] > 40.0
+    slip = r["approach_slip"]
+    assert slip["velocity_rad_s"] == pytest.approx(v_first, abs=0.2)  # 2 ms x 100 rad/s^2
+    lo, hi = slip["band_rad_s"]
+    assert lo <= v_first + 0.2 and hi >= v_first - 0.2 and hi - lo < 5.0
+    assert any("low-speed resonance" in w for w in a.warnings)
+
+
+def test_an_approach_slip_that_never_locks_in_gives_no_stall():
+    # synthetic: the approach (100 rad/s^2 to 30 rad/s) then the ramp (10 rad/s^2); the
+    # rotor follows the steps to 6 rad/s and then stands still
+    fs = 1000.0
+    t = np.arange(int(3.0 * fs)) / fs
+    sp = np.where(t < 0.3, 100.0 * t, 30.0 + 10.0 * (t - 0.3))
+    steps = np.floor(np.cumsum(sp) / fs / ALPHA)
+    k6 = int(np.searchsorted(sp, 6.0))
+    angle = np.minimum(steps, steps[k6]) * ALPHA
+    rec = Recording(np.column_stack([angle, sp, steps]), fs,
+                    ("motor_angle", "command_velocity", "command_steps"),
+                    ("rad", "rad/s", "step"))
+    from vibelab.identify.limits import max_velocity
+
+    a = max_velocity(rec, system="motor", params={"start_velocity_rad_s": 30.0,
+                                                  "ramp_rate_rad_s2": 10.0})
+    r = a.result
+    assert r["stalled"] is False and r["stall_velocity_rad_s"] is None
+    assert r["slip_phase"] == "approach"
+    # four steps lost at 6 rad/s take 4 alpha / 6 = 21 ms, 2.1 rad/s of the approach
+    assert 6.0 <= r["approach_slip"]["velocity_rad_s"] <= 6.0 + 2.2
+    assert any("no stall velocity" in w and "low-speed resonance in" in w for w in a.warnings)
