@@ -266,3 +266,66 @@ def test_an_approach_slip_that_never_locks_in_gives_no_stall():
     # four steps lost at 6 rad/s take 4 alpha / 6 = 21 ms, 2.1 rad/s of the approach
     assert 6.0 <= r["approach_slip"]["velocity_rad_s"] <= 6.0 + 2.2
     assert any("no stall velocity" in w and "low-speed resonance in" in w for w in a.warnings)
+
+
+# --------------------------------------------------------------------------- acceleration rule
+def test_safe_jump_is_not_set_by_the_velocity_ceiling():
+    from vibelab.identify.system import safe_jump_for_range
+
+    # every jump runs into the same 37 rad/s ceiling (the pull-out): survived = 36 - v0.
+    # The thesis's rule (the lowest survived jump) gives 12 rad/s at v0 = 24, which is the
+    # ceiling, not an acceleration limit; a ramp to omega_max = 35 never jumps from 24 by
+    # more than 11, and from 0 a jump of 35 is shown to survive
+    v0 = np.arange(0.0, 25.0, 4.0)
+    jump, binding = safe_jump_for_range(v0, 36.0 - v0, 35.0)
+    assert jump == 35.0 and binding == []  # nothing limits: full scale in one update
+    # a real acceleration limit below the ceiling binds: 10 rad/s at v0 = 8 (a resonance)
+    s = 36.0 - v0
+    s[2] = 10.0
+    assert safe_jump_for_range(v0, s, 35.0) == (10.0, [8.0])
+    # ... but not a PPF that runs only to 17 rad/s: from 8 it jumps at most 9
+    assert safe_jump_for_range(v0, s, 17.0) == (17.0, [])
+    # a velocity without any survived jump shows no jump safe from it
+    s[1] = np.nan
+    assert safe_jump_for_range(v0, s, 35.0) == (None, [4.0, 8.0])
+    assert safe_jump_for_range([], [], 35.0) == (None, [])
+
+
+def test_acceleration_rule_uses_only_in_step_ppf_runs():
+    from vibelab.identify.system import summarise_system
+
+    def run(file, exp, result):
+        return {"file": file, "experiment": exp, "system": "motor", "result": result}
+
+    runs = [run("mv", "max_velocity", {"stalled": True, "stall_velocity_rad_s": 37.0,
+                                       "stall_velocity_uncertainty_rad_s": 0.01}),
+            # in step at 40 rad/s omega_max: a measured 288 rad/s^2 over +/-36 rad/s
+            run("p1", "ppf_tuning", {"omega_max_rad_s": 40.0, "stalled": False,
+                                     "measured_max_velocity_rad_s": 35.9,
+                                     "measured_acceleration_rad_s2": 288.0}),
+            # stalled for its velocity (omega_max above the pull-out), and with a large
+            # encoder "acceleration" of a rotor that is slipping: neither is evidence
+            run("p2", "ppf_tuning", {"omega_max_rad_s": 50.0, "stalled": True,
+                                     "measured_max_velocity_rad_s": 30.0,
+                                     "measured_acceleration_rad_s2": 2608.0}),
+            run("p3", "ppf_tuning", {"omega_max_rad_s": 30.0, "stalled": True,
+                                     "measured_max_velocity_rad_s": 29.0,
+                                     "measured_acceleration_rad_s2": 3270.0})]
+    d = summarise_system("motor", runs).to_dict()
+    ev = d["ppf_acceleration_evidence"]
+    assert ev["acceleration_rad_s2"] == 288.0 and ev["runs_used"] == ["p1"]
+    reasons = {e["file"]: e["reason"] for e in ev["runs_excluded"]}
+    assert "stalled for its velocity" in reasons["p2"]
+    assert "slipping rotor" in reasons["p3"]
+    # the ramp's acceleration is at most the in-step one (old rule: 0.95 x 2608 = 2478)
+    assert d["acceleration_rad_s2"] <= 288.0
+    # measured only to 25 rad/s: the PPF's range to 35 is beyond the evidence, said so
+    runs[1]["result"]["measured_max_velocity_rad_s"] = 25.0
+    d = summarise_system("motor", runs).to_dict()
+    assert "beyond the evidence" in d["ppf_acceleration_evidence"]["note"]
+    jumps = [run(f"j{v}", "max_acceleration", {"initial_velocity_rad_s": v,
+                                               "jump_rad_s": 10.0, "survived": True})
+             for v in (0.0, 4.0, 8.0)]
+    d = summarise_system("motor", runs[:1] + jumps).to_dict()
+    assert d["acceleration_range"]["covers_ppf_range"] is False
+    assert "beyond the evidence" in d["rules"]["acceleration"]

@@ -28,7 +28,8 @@ from .limits import MaxJumpCurve, max_jump_curve
 from .ppf import FULL_SCALE, PpfConfig
 from .validation import displacement_bands, largest_clean_rate, velocity_shortfall_fit
 
-__all__ = ["SystemSummary", "summarise_system", "choose_alpha_rate", "dead_zone"]
+__all__ = ["SystemSummary", "summarise_system", "choose_alpha_rate", "dead_zone",
+           "safe_jump_for_range"]
 
 #: Ramp divisor used when no run constrains it (thesis Table 5-4).
 DEFAULT_ALPHA_RATE = 25.0
@@ -71,8 +72,9 @@ def choose_alpha_rate(omega_max_rad_s: float, *, safe_jump_rad_s: float | None =
     Each update then changes the velocity by ``2 K omega_max / alpha_rate`` in one
     step of the ramp: at most the safe jump. The ramp's mean acceleration
     ``2 K omega_max / (alpha_rate T)`` must not exceed what the PPF runs survived (the
-    caller passes the highest acceleration that ran without a slip, below the lowest
-    that slipped; with only slipped runs, the lowest less the margin).
+    caller passes the highest acceleration a ppf_tuning run held in step; a run that
+    stalled gives none: its encoder shows a slipping rotor's acceleration, and one whose
+    ``omega_max`` was above the pull-out stalled for its velocity).
     Without either constraint the thesis's 25 (Table 5-4) is kept, and without PPF runs
     it is a floor: a ramp is a staircase of jumps one ramp period apart, about a rotor
     ring-down time, so the single-jump limit alone does not show that a ramp holds.
@@ -86,8 +88,7 @@ def choose_alpha_rate(omega_max_rad_s: float, *, safe_jump_rad_s: float | None =
     if max_acceleration_rad_s2 is not None and max_acceleration_rad_s2 > 0:
         need = max(need, math.ceil(span / (max_acceleration_rad_s2 * ramp_period_s)))
         why.append(f"ramp acceleration <= {max_acceleration_rad_s2:.4g} rad/s^2 (the "
-                   "ppf_tuning runs: the highest that ran without a slip, below the lowest "
-                   "that slipped, else the lowest that slipped less the margin)")
+                   "highest a ppf_tuning run held in step)")
     if not why:
         return DEFAULT_ALPHA_RATE, "no jump or PPF runs: the thesis's 25 (Table 5-4)"
     rule = "smallest whole alpha_rate with " + " and ".join(why)
@@ -160,6 +161,82 @@ def dead_zone(velocities_rad_s, outcomes, full_scale_velocity_rad_s, avoid_bands
                          "= ceil(32767 v / (K_PPF omega_max))",
             "evidence": {"velocities_rad_s": v.tolist(),
                          "perfect": ok.tolist(), "raised_out_of_band_rad_s": raised}}
+
+
+def safe_jump_for_range(initial_velocity_rad_s, max_survived_jump_rad_s,
+                        omega_max_rad_s: float) -> tuple[float | None, list]:
+    """The largest per-update jump the max-jump evidence shows safe up to ``omega_max``.
+
+    Parameters
+    ----------
+    initial_velocity_rad_s : sequence of float
+        Initial velocities of the max-jump curve. [rad/s]
+    max_survived_jump_rad_s : sequence of float
+        The largest survived jump at each (nan or None: none survived). [rad/s]
+    omega_max_rad_s : float
+        The PPF's full-scale velocity: no ramp level exceeds it. [rad/s]
+
+    Returns
+    -------
+    jump : float or None
+        The safe jump ``delta``. [rad/s] None: no evidence, or no jump is safe.
+    binding : list of float
+        The initial velocities that limit it. [rad/s]
+
+    Notes
+    -----
+    A ramp of per-update jump ``delta`` (a full-scale reversal sweeps every level from
+    ``+omega_max`` to ``-omega_max``) jumps from a velocity ``v_0`` by ``min(delta,
+    omega_max - v_0)``: the last step is cut at full scale. So a measured ``v_0`` limits
+    ``delta`` only where its largest survived jump ``s(v_0)`` is short of the ceiling,
+    ``s(v_0) < omega_max - v_0``; a point whose survived jump reaches it (it stalled at
+    the pull-out, not for the jump) limits nothing. ``delta = min s(v_0)`` over the
+    limiting points (a point without a survived jump limits it to nothing: 0, returned
+    as None); with none, ``omega_max`` (the whole range in one update is shown to
+    hold). The thesis took the lowest survived jump over the whole range (section
+    5.2.2), which near the stall velocity is the ceiling, not an acceleration limit.
+    The jumps are measured as accelerations from ``v_0 >= 0``; the reversal's
+    decelerations are taken to hold the same, as the thesis did.
+    """
+    v = np.asarray(initial_velocity_rad_s, dtype=np.float64)
+    sj = np.asarray([np.nan if x is None else float(x) for x in max_survived_jump_rad_s])
+    if v.size == 0 or not omega_max_rad_s > 0:
+        return None, []
+    sj0 = np.where(np.isfinite(sj), sj, 0.0)  # nothing survived there: no jump is shown
+    bind = (v < omega_max_rad_s) & (sj0 < omega_max_rad_s - v - 1e-9)
+    binding = sorted(float(x) for x in v[bind])
+    if not bind.any():
+        return float(omega_max_rad_s), []
+    jump = float(np.min(sj0[bind]))
+    return (jump if jump > 0 else None), binding
+
+
+def _acceleration_evidence(pt, stall, margin):
+    """The ppf_tuning runs that fit the acceleration question: the highest in-step
+    acceleration [rad/s^2] (None without one), its velocity range [rad/s], and the runs
+    left out with the reason."""
+    used, excluded = [], []
+    for r in pt:
+        res = r["result"]
+        om = res.get("omega_max_rad_s")
+        a = res.get("measured_acceleration_rad_s2")
+        if res.get("stalled"):
+            if stall is not None and om is not None and om >= (1 - margin) * stall:
+                why = (f"stalled for its velocity: omega_max {om:g} rad/s is at or above "
+                       f"the practical maximum {(1 - margin) * stall:.4g} rad/s")
+            else:
+                why = ("stalled: the acceleration its encoder shows is a slipping rotor's, "
+                       "no limit of one in step")
+            excluded.append({"file": r.get("file"), "reason": why})
+        elif a is None:
+            excluded.append({"file": r.get("file"), "reason": "no acceleration measured"})
+        else:
+            v = res.get("measured_max_velocity_rad_s")
+            used.append((float(a), abs(float(v)) if v is not None else None, r.get("file")))
+    if not used:
+        return None, None, [], excluded
+    a, v, f = max(used)
+    return a, v, [u[2] for u in used], excluded
 
 
 @dataclass(frozen=True, eq=False)
@@ -258,7 +335,11 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
         run; the thesis took the highest, 56.7 rad/s), ``stall_velocities_rad_s``,
         ``stall_velocity_spread_rad_s`` (max - min), ``practical_max_velocity_rad_s``,
         ``max_jump_curve`` (both bounds per initial velocity), ``max_jump_fit``,
-        ``acceleration_rad_s_per_step`` and ``acceleration_rad_s2``, ``dead_zone``,
+        ``acceleration_rad_s_per_step`` (the safe jump over the PPF's range,
+        :func:`safe_jump_for_range`), ``acceleration_range`` (how far the jump evidence
+        reaches against the PPF's ``omega_max``), ``ppf_acceleration_evidence`` (the
+        ppf_tuning runs used for the ramp's acceleration and those left out, with the
+        reason) and ``acceleration_rad_s2``, ``dead_zone``,
         ``avoid_bands_rad_s``, ``controller_table``, ``best_controller``; ``ppf`` is
         None without a stall velocity.
     """
@@ -308,6 +389,28 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
         values["acceleration_rad_s_per_step"] = curve.safe_jump_rad_s
         used += [r.get("file") for r in ma]
         rules["acceleration"] = curve.rule
+        om_ppf = values["practical_max_velocity_rad_s"]
+        if om_ppf is not None:
+            jump, binding = safe_jump_for_range(curve.initial_velocity_rad_s,
+                                                curve.max_survived_jump_rad_s, om_ppf)
+            values["acceleration_rad_s_per_step"] = jump
+            ok_s = np.isfinite(curve.max_survived_jump_rad_s)
+            reach = float(np.max(curve.initial_velocity_rad_s[ok_s]
+                                 + curve.max_survived_jump_rad_s[ok_s])) if ok_s.any() else 0.0
+            rules["acceleration"] = (
+                "the largest jump safe from every measured initial velocity the ramp jumps "
+                f"from (min(jump, omega_max - v0) <= survived jump, omega_max {om_ppf:.4g} "
+                f"rad/s), limited at v0 = {binding} rad/s; points whose survived jump "
+                "reaches the velocity ceiling limit nothing (the pull-out stalled them, "
+                "not the jump)")
+            values["acceleration_range"] = {
+                "measured_up_to_rad_s": reach, "ppf_omega_max_rad_s": om_ppf,
+                "covers_ppf_range": bool(reach >= om_ppf - 1e-9),
+                "binding_initial_velocities_rad_s": binding}
+            if reach < om_ppf - 1e-9:
+                rules["acceleration"] += (f"; measured only up to {reach:.4g} rad/s: the "
+                                          f"PPF's range to {om_ppf:.4g} rad/s is beyond "
+                                          "the evidence")
     else:
         values["max_jump_curve"] = None
         values["max_jump_fit"] = None
@@ -315,9 +418,6 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
 
     # --- PPF runs
     pt = _runs(runs, "ppf_tuning")
-    ok_acc = [r["result"].get("measured_acceleration_rad_s2") for r in pt
-              if not r["result"].get("stalled")]
-    ok_acc = [a for a in ok_acc if a is not None]
     values["ppf_runs"] = [{"omega_max_rad_s": r["result"].get("omega_max_rad_s"),
                            "measured_max_velocity_rad_s":
                                r["result"].get("measured_max_velocity_rad_s"),
@@ -325,14 +425,17 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
                                r["result"].get("measured_acceleration_rad_s2"),
                            "stalled": r["result"].get("stalled"),
                            "k_ppf": r["result"].get("k_ppf")} for r in pt] or None
-    survived_acc = max(ok_acc) if ok_acc else None
-
-    bad_acc = [r["result"].get("measured_acceleration_rad_s2") for r in pt
-               if r["result"].get("stalled")]
-    bad_acc = [a for a in bad_acc if a is not None]
-    if bad_acc:
-        below = [a for a in ok_acc if a < min(bad_acc)]
-        survived_acc = max(below) if below else (1 - margin) * min(bad_acc)
+    survived_acc, acc_range, acc_used, acc_excluded = _acceleration_evidence(pt, stall, margin)
+    if pt:
+        values["ppf_acceleration_evidence"] = {
+            "acceleration_rad_s2": survived_acc, "velocity_range_rad_s": acc_range,
+            "runs_used": acc_used, "runs_excluded": acc_excluded}
+        om_ppf = values["practical_max_velocity_rad_s"]
+        if survived_acc is not None and acc_range is not None and om_ppf is not None \
+                and acc_range < om_ppf - 1e-9:
+            values["ppf_acceleration_evidence"]["note"] = (
+                f"measured over +/-{acc_range:.4g} rad/s; the PPF runs to +/-{om_ppf:.4g} "
+                "rad/s, beyond the evidence")
     used += [r.get("file") for r in pt]
 
     # --- apparatus validation
