@@ -329,3 +329,64 @@ def test_acceleration_rule_uses_only_in_step_ppf_runs():
     d = summarise_system("motor", runs[:1] + jumps).to_dict()
     assert d["acceleration_range"]["covers_ppf_range"] is False
     assert "beyond the evidence" in d["rules"]["acceleration"]
+
+
+# --------------------------------------------------------------------------- encoder scale
+def _rig_with_cpr(cpr, tmp_path):
+    from vibelab.io.manifests import parse_rig
+
+    text = open("data/rig.toml").read()
+    head, sep, tail = text.partition("[channels.motor_angle]")
+    tail = tail.replace("counts_per_rev = 2400", f"counts_per_rev = {cpr}", 1)
+    path = tmp_path / f"rig_{cpr}.toml"
+    path.write_text(head + sep + tail)
+    return parse_rig(path.read_text(), path), path
+
+
+@pytest.mark.parametrize("cpr", [2424, 2000, 2880])
+def test_a_wrong_encoder_scale_is_one_error_naming_counts_per_rev(cpr, tmp_path):
+    from vibelab.errors import ConfigError
+    from vibelab.identify.validation import displacement_validation
+
+    # the bench's encoder has 2400 counts/rev; the rig says cpr
+    run = ex.displacement_validation(thesis_rig(), "motor", seed=2, steps=200,
+                                     velocity_rad_s=1.0)
+    f = run.write(tmp_path / "d.tdms")
+    rig, _ = _rig_with_cpr(cpr, tmp_path)
+    recs = read_all(f, rig=rig)
+    with pytest.raises(ConfigError, match=rf"counts_per_rev = {cpr} in the rig is wrong; "
+                                          r"the encoder's likely value is about 2400"):
+        displacement_validation(recs, system="motor", params=run.params, rig=rig)
+    # the right scale passes, in step and perfect
+    ok = displacement_validation(read_all(f, rig=thesis_rig()), system="motor",
+                                 params=run.params, rig=thesis_rig())
+    assert ok.result["outcome"] == "perfect"
+    assert ok.evidence["encoder_scale"]["ratio"] == pytest.approx(1.0, abs=2e-3)
+
+
+def test_a_slip_is_not_taken_for_a_scale_error():
+    from vibelab.identify.validation import encoder_scale_check
+
+    # a rotor that follows 400 steps and loses a pole pitch halfway: not proportional
+    c = np.arange(401.0)
+    x = (c - 4.0 * (c > 200)) * ALPHA
+    out = encoder_scale_check(x, c, ALPHA, 2400.0)
+    assert out["max_residual_steps"] >= 2.0  # judged a slip, no error raised
+    # a 100-step move cannot show 0.5 %: no verdict
+    assert encoder_scale_check(c[:101] * ALPHA * 1.01, c[:101], ALPHA, 2400.0) is None
+
+
+def test_the_pipeline_exits_3_on_a_wrong_encoder_scale(tmp_path):
+    from vibelab.pipeline import identify_campaign
+
+    run = ex.displacement_validation(thesis_rig(), "motor", seed=2, steps=200,
+                                     velocity_rad_s=1.0)
+    run.write(tmp_path / "d.tdms")
+    _, rig_path = _rig_with_cpr(2424, tmp_path)
+    (tmp_path / "runs.toml").write_text(
+        f'rig = "{rig_path.name}"\n[[runs]]\nfile = "d.tdms"\n'
+        'experiment = "displacement_validation"\nsystem = "motor"\n')
+    res = identify_campaign(tmp_path, out=tmp_path / "out", jobs=1)
+    assert res.exit_code == 3
+    (failed,) = res.failed
+    assert "counts_per_rev = 2424" in failed.error and "2400" in failed.error

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ConfigError, ParameterError
 from ._base import (
     RunAnalysis,
     check_length,
@@ -34,6 +34,7 @@ from ._base import (
 )
 
 __all__ = ["daq_validation", "displacement_validation", "displacement_bands",
+           "encoder_scale_check", "ENCODER_SCALE_TOLERANCE",
            "velocity_validation", "steady_window", "ShortfallFit", "velocity_shortfall_fit",
            "largest_clean_rate"]
 
@@ -139,6 +140,86 @@ def largest_clean_rate(run_dicts: Sequence[Mapping]) -> float | None:
     return max(ok) if ok else None
 
 
+#: Largest mismatch between the encoder's advance and the commanded steps of a rotor in
+#: step before the rig's ``counts_per_rev`` is called wrong. [1]
+ENCODER_SCALE_TOLERANCE = 0.005
+
+
+def encoder_scale_check(angle_rad, command_steps, step_angle_rad: float,
+                        counts_per_rev: float | None = None, *,
+                        tolerance: float = ENCODER_SCALE_TOLERANCE, path=None) -> dict | None:
+    """Refuse a wrong encoder scale: the encoder's advance against the commanded steps.
+
+    Parameters
+    ----------
+    angle_rad : array_like
+        Encoder angle as the rig's ``counts_per_rev`` converts it. [rad]
+    command_steps : array_like
+        Cumulative full steps commanded. [step]
+    step_angle_rad : float
+        One full step. [rad]
+    counts_per_rev : float, optional
+        The rig's value, named in the error with the likely true one. [counts/rev]
+    tolerance : float
+        Largest ratio mismatch accepted. [1]
+    path : str or os.PathLike, optional
+        The run's file, named in the error.
+
+    Returns
+    -------
+    dict or None
+        ``ratio`` (encoder advance / commanded advance: at rest after the move, else a
+        least-squares slope over the whole record), ``max_residual_steps``; None when
+        the move is too short to tell (``tolerance`` of it under one full step).
+
+    Raises
+    ------
+    ConfigError
+        The rotor was in step (no residual of half a pole pitch from the proportional
+        fit) and the ratio is more than ``tolerance`` from 1: ``counts_per_rev`` is wrong.
+
+    Notes
+    -----
+    With a true resolution ``c_true`` read as ``c_rig``, the angle is ``theta_true
+    c_true / c_rig``, so a rotor in step advances ``r = c_true / c_rig`` times the command
+    at every sample: the following error grows in proportion to the move. A pole slip
+    instead loses four whole steps at once, which a proportional fit cannot follow
+    (its residual reaches two steps, half a pole pitch); such runs are not judged. The
+    slope ``r = sum(c x) / sum(c^2)`` (``c`` the commanded, ``x`` the measured advance),
+    or, when the record ends at rest (the last 10 % at one commanded step), the final
+    ratio ``x / c`` there (free of the lag of the moving rotor), gives the likely true
+    value ``r c_rig`` (reported rounded to a multiple of 4, as an X4 quadrature count).
+    """
+    x = np.asarray(angle_rad, dtype=np.float64)
+    c = np.asarray(command_steps, dtype=np.float64)
+    x = (x - x[0]) / step_angle_rad
+    c = c - c[0]
+    span = float(np.max(np.abs(c))) if c.size else 0.0
+    if span * tolerance < 1.0:
+        return None
+    r = float(np.dot(c, x) / np.dot(c, c))
+    resid = float(np.max(np.abs(x - r * c)))
+    k = max(3, c.size // 10)
+    if c[-k:].min() == c[-k:].max() and c[-1] != 0:
+        # the move ended and the rotor rests at its step: no dynamic lag in the ratio
+        r = float(np.mean(x[-k:]) / c[-1])
+    out = {"ratio": r, "max_residual_steps": resid, "commanded_steps": span}
+    if resid < 2.0 and abs(r - 1.0) > tolerance:
+        likely = (f"; the encoder's likely value is about {4 * round(r * counts_per_rev / 4)} "
+                  f"(measured {r * counts_per_rev:.1f}, rounded to X4: 4 x its lines)"
+                  if counts_per_rev else "")
+        raise ConfigError(
+            f"motor_angle: the encoder advanced {r:.4f} x the commanded steps of a rotor in "
+            f"step ({100 * (r - 1):+.2f} %, over {tolerance:.1%}): counts_per_rev = "
+            f"{counts_per_rev:g} in the rig is wrong{likely}" if counts_per_rev else
+            f"motor_angle: the encoder advanced {r:.4f} x the commanded steps of a rotor in "
+            f"step ({100 * (r - 1):+.2f} %, over {tolerance:.1%}): the encoder scale "
+            "(counts_per_rev) is wrong", path=path,
+            hint="set [channels.motor_angle] counts_per_rev in rig.toml to the encoder's "
+                 "counts per revolution")
+    return out
+
+
 # --------------------------------------------------------------------------- displacement
 def displacement_validation(recordings, *, system: str, params: Mapping, rig=None,
                             path=None) -> RunAnalysis:
@@ -168,7 +249,16 @@ def displacement_validation(recordings, *, system: str, params: Mapping, rig=Non
     The measured displacement is the encoder's final value (mean of the last 10 % of
     the record, after the settle) less its first. Perfect: within one full step of the
     command. A stepper that loses synchronism loses whole pole pitches (four full
-    steps) or stops, so an error of a step or more is a failed move.
+    steps) or stops, so an error of a step or more is a failed move. With
+    ``command_steps`` the encoder's scale is checked first
+    (:func:`encoder_scale_check`): a rotor in step whose encoder advances more than
+    0.5 % off the command makes the run fail with an error naming ``counts_per_rev``.
+
+    Raises
+    ------
+    ConfigError
+        The encoder's advance is off the commanded steps by more than 0.5 % on a rotor
+        in step: the rig's ``counts_per_rev`` is wrong.
     """
     rec = pick_recording(recordings, ("motor_angle",), path)
     check_length(rec, 10, "a displacement_validation analysis", path)
@@ -185,6 +275,10 @@ def displacement_validation(recordings, *, system: str, params: Mapping, rig=Non
                                  hint="give --param velocity_rad_s=VALUE or record the "
                                       "set-point")
         v = float(np.max(np.abs(rec["command_velocity"])))
+    scale = None
+    if "command_steps" in rec.channels:
+        scale = encoder_scale_check(th, rec["command_steps"], alpha,
+                                    counts_per_rev(rig), path=path)
     k = max(3, th.size // 10)
     meas = float(np.mean(th[-k:]) - th[0])
     cmd = n * alpha
@@ -193,7 +287,8 @@ def displacement_validation(recordings, *, system: str, params: Mapping, rig=Non
     res = {"velocity_rad_s": v, "commanded_displacement_rad": cmd,
            "measured_displacement_rad": meas, "error_steps": err, "outcome": outcome}
     ev = {"criterion": "perfect when within one full step of the command",
-          "final_window_s": [float(rec.time[-k]), float(rec.time[-1])]}
+          "final_window_s": [float(rec.time[-k]), float(rec.time[-1])],
+          "encoder_scale": scale}
     t = rec.time
 
     def plot(ax):
