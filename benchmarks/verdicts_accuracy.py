@@ -66,26 +66,50 @@ def jump_grid(tmp: Path) -> None:
     print(f"agree with the truth: new {n_new}/{len(rows)}, end-sample {n_old}/{len(rows)}")
 
 
-def inertia_grid(tmp: Path) -> None:
-    from vibelab.identify.motor import single_step  # noqa: F401 (through analyse_run)
+def fine_encoder_rig(rotor_inertia_kg_m2: float, supply_voltage_v: float):
+    """The thesis rig with the given rotor and supply and a 40000-count motor encoder
+    (a full step's ring-down spans 4 counts of the thesis's 2400: no estimator resolves
+    it; a ring-down is measured with a finer encoder or a vibrometer)."""
+    import dataclasses
 
-    rig = thesis_rig()
+    base = thesis_rig()
+    motor = dataclasses.replace(base.motor, rotor_inertia_kg_m2=rotor_inertia_kg_m2,
+                                supply_voltage_v=supply_voltage_v)
+    ch = dict(base.channels)
+    ch["motor_angle"] = dataclasses.replace(ch["motor_angle"], counts_per_rev=40000.0)
+    return dataclasses.replace(base, motor=motor, channels=ch)
+
+
+INERTIAS = (2e-5, 4.8e-5, 7.2e-5, 1.5e-4, 3e-4)
+VOLTAGES = (18.0, 24.0, 30.0, 36.0)
+
+
+def inertia_grid(tmp: Path, inertias=INERTIAS, voltages=VOLTAGES) -> list:
     rows = []
     t0 = time.perf_counter()
-    for j in (2e-5, 4.8e-5, 7.2e-5, 1.5e-4, 3e-4):
-        for volts in (18.0, 24.0, 30.0, 36.0):
-            opts = ex.SimOptions(drive_overrides={"rotor_inertia_kg_m2": j,
-                                                  "supply_voltage_v": volts})
-            run = ex.single_step(rig, "motor", opts, seed=1, daq_rate_hz=20000.0)
-            a = analyse_run(read_all(run.write(tmp / f"s{j}_{volts}.tdms"), rig=rig),
-                            experiment=None, system=None, rig=rig)
+    for j in inertias:
+        for volts in voltages:
+            rig = fine_encoder_rig(j, volts)
+            run = ex.single_step(rig, "motor", seed=1, daq_rate_hz=20000.0)
+            try:
+                a = analyse_run(read_all(run.write(tmp / f"s{j}_{volts}.tdms"), rig=rig),
+                                experiment=None, system=None, rig=rig)
+            except Exception as exc:  # a refusal is a result of the grid too
+                rows.append((j, volts, None, None, str(exc)))
+                continue
             est = a.result["rotor_inertia_kg_m2"]
-            rows.append((j, volts, est, est / j - 1))
+            rows.append((j, volts, est, est / j - 1, a.result["natural_frequency_hz"]))
     print(f"inertia: {len(rows)} runs in {time.perf_counter() - t0:.1f} s")
-    print(f"{'J true':>9} {'V':>4} {'J est':>10} {'error':>8}")
-    for j, volts, est, err in rows:
-        print(f"{j:9.2e} {volts:4.0f} {est:10.3e} {100 * err:7.2f} %")
-    print(f"worst |error|: {100 * max(abs(r[3]) for r in rows):.2f} %")
+    print(f"{'J true':>9} {'V':>4} {'J est':>10} {'error':>8} {'f_n [Hz]':>9}")
+    for j, volts, est, err, extra in rows:
+        if est is None:
+            print(f"{j:9.2e} {volts:4.0f} refused: {extra}")
+        else:
+            print(f"{j:9.2e} {volts:4.0f} {est:10.3e} {100 * err:7.2f} % {extra:9.1f}")
+    errs = [abs(r[3]) for r in rows if r[3] is not None]
+    if errs:
+        print(f"worst |error|: {100 * max(errs):.2f} %")
+    return rows
 
 
 def main(argv=None) -> int:
