@@ -390,3 +390,48 @@ def test_the_pipeline_exits_3_on_a_wrong_encoder_scale(tmp_path):
     assert res.exit_code == 3
     (failed,) = res.failed
     assert "counts_per_rev = 2424" in failed.error and "2400" in failed.error
+
+
+# --------------------------------------------------------------------------- single-step inertia
+def test_backbone_is_the_pendulum_elliptic_integral_without_detent():
+    from scipy.special import ellipk
+
+    from vibelab.identify.motor import backbone_ratio
+
+    # x'' = -w0^2 sin x: T = 4 K(sin^2(X/2)) / w0 (scipy's K takes m = k^2)
+    X = np.array([1e-3, 0.3, 1.0, math.pi / 2, 2.5])
+    closed = math.pi / (2 * ellipk(np.sin(X / 2) ** 2))
+    # 96-node Gauss-Legendre on a regular integrand: to 1e-9 away from the separatrix
+    np.testing.assert_allclose(backbone_ratio(X, 0.0), closed, rtol=1e-9)
+    # the detent of a two-phase-on rest (rho = -T_d / T_pk) stiffens the well at half a
+    # step and its small-signal limit is 1 by construction
+    r = backbone_ratio([1e-4, math.pi / 4], -0.05)
+    assert r[0] == pytest.approx(1.0, abs=1e-8) and r[1] > 1.03
+
+
+def _fine_rig(j, volts):
+    import dataclasses
+
+    base = thesis_rig()
+    motor = dataclasses.replace(base.motor, rotor_inertia_kg_m2=j, supply_voltage_v=volts)
+    ch = dict(base.channels)
+    ch["motor_angle"] = dataclasses.replace(ch["motor_angle"], counts_per_rev=40000.0)
+    return dataclasses.replace(base, motor=motor, channels=ch)
+
+
+@pytest.mark.parametrize("j, volts, fine", [(2e-5, 18.0, True), (3e-4, 18.0, True),
+                                            (3e-4, 36.0, True), (7.2e-5, 36.0, False)])
+def test_single_step_inertia_within_5_percent(j, volts, fine, tmp_path):
+    # corners of the grid (benchmarks/verdicts_accuracy.py runs all 20, on a 40000-count
+    # encoder) and the rotor on the thesis's 2400-count encoder (-21 % before):
+    # a full step rings at 0.1-1 step, where the frequency is off its small-signal
+    # value by up to 6 %
+    import dataclasses
+
+    rig = _fine_rig(j, volts)
+    if not fine:
+        rig = dataclasses.replace(rig, channels=thesis_rig().channels)
+    run = ex.single_step(rig, "motor", seed=1, daq_rate_hz=20000.0)
+    r = _analyse(run, tmp_path, "s.tdms", rig=rig).result
+    # 5 %: the target; the estimator's own error on these rigs is < 0.5 %
+    assert r["rotor_inertia_kg_m2"] == pytest.approx(j, rel=0.05)

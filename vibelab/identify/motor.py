@@ -1,9 +1,11 @@
 """The rotor from a single step: natural frequency, damping, inertia and viscous damping.
 
 A full step from rest makes the rotor ring about its new rest position (thesis
-Figs. 3-21, 5-10). :func:`ringdown_fit` fits that ring-down with a damped sinusoid whose
-frequency may depend on its amplitude (the torque-angle curve is not linear over a
-fraction of a step), and takes the small-amplitude limit; :func:`single_step` turns the
+Figs. 3-21, 5-10). :func:`ringdown_fit` fits that ring-down with a damped oscillation whose
+frequency depends on its amplitude as the torque-angle curve makes it
+(:func:`backbone_ratio`: the period in the sinusoidal well with its detent term, an
+elliptic-integral-like function of the amplitude; a full step rings at up to one step,
+far from the small-signal limit), and takes the small-amplitude limit; :func:`single_step` turns the
 natural frequency and damping into the inertia and viscous damping on the rotor, given
 the motor's small-signal stiffness from the rig (datasheet holding torque and detent).
 This is how the ``J`` and ``B`` a simulator otherwise has to assume are pinned down.
@@ -18,6 +20,8 @@ M. Zribi, J. Chiasson, "Position control of a PM stepper motor by exact lineariz
 IEEE Trans. Automatic Control 36(5):620-625, 1991: the detent term ``T_d sin(4 N_r theta)``.
 A. H. Nayfeh, D. T. Mook, *Nonlinear Oscillations*, Wiley, 1979, section 4.1: the
 amplitude-dependent frequency ``omega (1 + c a^2)`` of a weakly nonlinear oscillator.
+L. D. Landau, E. M. Lifshitz, *Mechanics*, 3rd ed., Pergamon, 1976, section 11: the period
+of motion in a potential well.
 """
 
 from __future__ import annotations
@@ -31,7 +35,7 @@ import numpy as np
 from ..errors import ParameterError
 from ._base import RunAnalysis, check_length, json_safe, number_param, pick_recording
 
-__all__ = ["RingdownFit", "ringdown_fit", "rotor_stiffness", "single_step"]
+__all__ = ["RingdownFit", "ringdown_fit", "backbone_ratio", "rotor_stiffness", "single_step"]
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,12 @@ class RingdownFit:
         Least-squares standard errors ``s^2 (J^T J)^{-1}`` (white residuals assumed; an
         encoder's quantisation error is not white, so take them as a lower bound).
         [Hz], [1/s]
+    rotor_teeth : int or None
+        ``N_r`` of the exact backbone (:func:`backbone_ratio`); None: the first-order
+        ``c a^2`` backbone.
+    detent_ratio : float
+        ``s T_d / T_pk`` of the exact backbone (``s = -1`` two-phase-on, ``+1``
+        one-phase-on). [1]
     """
 
     natural_frequency_hz: float
@@ -76,6 +86,8 @@ class RingdownFit:
     rms_residual_rad: float
     natural_frequency_std_hz: float = float("nan")
     decay_rate_std_s: float = float("nan")
+    rotor_teeth: int | None = None
+    detent_ratio: float = 0.0
 
     def model(self, t):
         """The fitted curve at times ``t`` [s]. [rad]
@@ -91,7 +103,15 @@ class RingdownFit:
             ``theta_f + A e^{-sigma tau} cos(phase(tau))`` at each time, shaped like
             ``t``. [rad]
         """
-        return _model(np.asarray(t, dtype=np.float64) - self.window_s[0], self._p())
+        tau = np.asarray(t, dtype=np.float64) - self.window_s[0]
+        if self.rotor_teeth is None:
+            return _model(tau, self._p())
+        # the exact backbone integrates the phase along tau: on a sorted fine grid
+        grid = np.linspace(min(0.0, float(np.min(tau))), float(np.max(tau)),
+                           max(2000, tau.size))
+        table = _backbone_table(self.detent_ratio)
+        y = _model_exact(grid, self._p()[:5], self.rotor_teeth, table)
+        return np.interp(tau, grid, y)
 
     def _p(self):
         wd = 2 * math.pi * self.damped_frequency_hz
@@ -109,8 +129,105 @@ def _model(tau, p):
     return thf + a * np.exp(-sigma * tau) * np.cos(phase)
 
 
+def backbone_ratio(amplitude_electrical_rad, detent_ratio: float = 0.0):
+    """Frequency of the rotor's free swing at an amplitude over its small-signal value. [1]
+
+    Parameters
+    ----------
+    amplitude_electrical_rad : float or array_like
+        Swing amplitude ``X = N_r a`` in electrical radians (``a`` the mechanical
+        amplitude [rad]), below the well's edge. [rad]
+    detent_ratio : float
+        ``rho = s T_d / T_pk``: ``s = -1`` for the two-phase-on rest of a full step, ``+1``
+        for a one-phase-on rest (microstep index 0). [1]
+
+    Returns
+    -------
+    ndarray
+        ``R(X) = omega(X) / omega_0``. [1]
+
+    Notes
+    -----
+    With ``x = N_r delta`` the undamped rotor obeys ``x'' = -omega_0^2 f(x)``,
+    ``f(x) = (sin x + rho sin 4x) / (1 + 4 rho)`` (the torque ``-T_pk sin(N_r delta) +
+    s T_d sin(4 N_r delta)``, normalised so that ``f'(0) = 1``). Its potential is
+    ``U(x) = (2 sin^2(x/2) + (rho/2) sin^2(2x)) / (1 + 4 rho)`` and the period at
+    amplitude ``X`` is ``T = (4 / omega_0) int_0^X dx / sqrt(2 (U(X) - U(x)))``; with
+    ``x = X sin(phi)`` the integrand is regular, ``I(X) = int_0^{pi/2} X cos(phi) /
+    sqrt(2 (U(X) - U(X sin phi))) dphi`` (Gauss-Legendre, 96 nodes), and ``R = (pi/2) /
+    I(X)``. Without detent this is the pendulum's ``R = pi / (2 K(sin(X/2)))``, ``K`` the
+    complete elliptic integral of the first kind. A full step's ring starts near one
+    step (``X ~ pi/2``), where ``R`` is 0.85-1.1: the small-signal frequency is not what
+    the rotor rings at.
+
+    References
+    ----------
+    .. [1] L. D. Landau, E. M. Lifshitz, *Mechanics*, 3rd ed., Pergamon, 1976, section 11
+       (the period of one-dimensional motion in a potential well).
+    """
+    x = np.atleast_1d(np.asarray(amplitude_electrical_rad, dtype=np.float64))
+    rho = float(detent_ratio)
+    nodes, weights = np.polynomial.legendre.leggauss(96)
+    phi = 0.25 * math.pi * (nodes + 1.0)
+    w = 0.25 * math.pi * weights
+
+    def u(v):
+        return (2.0 * np.sin(0.5 * v) ** 2 + 0.5 * rho * np.sin(2.0 * v) ** 2) / (1 + 4 * rho)
+
+    out = np.ones_like(x)
+    big = np.abs(x) > 1e-6
+    X = np.abs(x[big])[:, None]
+    diff = 2.0 * (u(X) - u(X * np.sin(phi)[None, :]))
+    integrand = X * np.cos(phi)[None, :] / np.sqrt(np.maximum(diff, 1e-300))
+    out[big] = 0.5 * math.pi / (integrand @ w)
+    return out
+
+
+_TABLES: dict = {}
+
+
+def _backbone_table(detent_ratio: float):
+    """``(X, R(X))`` on 0..3 electrical rad for interpolation (cached per ratio)."""
+    key = round(float(detent_ratio), 12)
+    if key not in _TABLES:
+        xs = np.linspace(0.0, 3.0, 601)
+        _TABLES[key] = (xs, backbone_ratio(xs, key))
+    return _TABLES[key]
+
+
+def _model_exact(tau, p, rotor_teeth, table):
+    """The ring-down with the exact backbone: phase ``omega_d int R(N_r a(s)) ds``."""
+    thf, a, sigma, wd, phi = p
+    env = a * np.exp(-sigma * tau)
+    r = np.interp(rotor_teeth * np.abs(env), table[0], table[1])
+    dtau = np.diff(tau)
+    phase = np.concatenate([[0.0], np.cumsum(0.5 * (r[1:] + r[:-1]) * dtau)])
+    phase = phase - np.interp(0.0, tau, phase) if tau[0] < 0 else phase
+    return thf + env * np.cos(wd * phase + phi)
+
+
+def _small_signal_from_periods(tau, d, rotor_teeth, table):
+    """Median small-signal ``omega_d`` [rad/s] from the full periods between alternate
+    zero crossings of the deviation ``d``, each divided by ``R`` at its amplitude (the
+    largest ``|d|`` over the period); None with fewer than three periods."""
+    s = np.signbit(d)
+    zc = np.flatnonzero(s[1:] != s[:-1])
+    if zc.size < 4:
+        return None
+    tz = tau[zc] - d[zc] * (tau[zc + 1] - tau[zc]) / (d[zc + 1] - d[zc])
+    est = []
+    for i in range(zc.size - 2):
+        period = tz[i + 2] - tz[i]
+        amp = float(np.max(np.abs(d[zc[i]:zc[i + 2] + 1])))
+        r = float(np.interp(rotor_teeth * amp, table[0], table[1]))
+        if period > 0:
+            est.append(2 * math.pi / period / r)
+    return float(np.median(est)) if len(est) >= 3 else None
+
+
 def ringdown_fit(t, angle, *, start_s: float | None = None, quantum_rad: float | None = None,
-                 max_cycles: int = 40) -> RingdownFit:
+                 max_cycles: int = 40, rotor_teeth: int | None = None,
+                 detent_ratio: float = 0.0) -> RingdownFit:
     """Fit the ring-down of an angle after a step.
 
     Parameters
@@ -125,6 +242,11 @@ def ringdown_fit(t, angle, *, start_s: float | None = None, quantum_rad: float |
         (a quantised sinusoid still changes sign there). [rad]
     max_cycles : int
         At most this many cycles are fitted.
+    rotor_teeth : int, optional
+        ``N_r``: given, the frequency's dependence on the amplitude is the exact one of
+        the stepper's torque-angle curve (:func:`backbone_ratio`), not fitted.
+    detent_ratio : float
+        ``s T_d / T_pk`` for that curve (:func:`backbone_ratio`). [1]
 
     Returns
     -------
@@ -149,6 +271,14 @@ def ringdown_fit(t, angle, *, start_s: float | None = None, quantum_rad: float |
     initial values read off the extrema: half-periods give ``omega_d``, the logarithmic
     decrement ``sigma``. Then ``omega_n = sqrt(omega_d^2 + sigma^2)``,
     ``zeta = sigma / omega_n``.
+
+    The first-order backbone holds for swings of a fraction of a step. A full step's
+    ring starts near one full step (a quarter of the electrical cycle), where the
+    frequency is off its small-signal value by -15 to +10 % and not quadratic in the
+    amplitude (the detent term stiffens the well at half a step, the sine softens it near
+    one). Given ``rotor_teeth`` the model is therefore ``theta_f + a(tau) cos(omega_d
+    int_0^tau R(N_r a(s)) ds + phi)``, ``a = A e^{-sigma tau}``, with the exact backbone
+    ``R`` of the torque-angle curve (:func:`backbone_ratio`), and five parameters.
     """
     from scipy.optimize import least_squares
     from scipy.signal import find_peaks
@@ -205,18 +335,36 @@ def ringdown_fit(t, angle, *, start_s: float | None = None, quantum_rad: float |
     if p0[1] < 0:
         p0[1], p0[4] = -p0[1], math.pi
 
-    def resid(p):
-        return _model(tau, p) - y
-
     scale = np.array([max(a0, 1e-6), max(a0, 1e-6), max(sigma0, 1.0), wd0, 1.0,
                       1.0 / max(a0, 1e-6) ** 2])
-    sol = least_squares(resid, p0, x_scale=scale, method="trf")
-    thf, a, sigma, wd, phi, c = sol.x
+    if rotor_teeth is None:
+        def resid(p):
+            return _model(tau, p) - y
+
+        sol = least_squares(resid, p0, x_scale=scale, method="trf")
+        thf, a, sigma, wd, phi, c = sol.x
+    else:
+        table = _backbone_table(detent_ratio)
+        # start from the small-signal frequency the observed periods give, each period
+        # corrected for its amplitude (a phase fit over tens of cycles started from the
+        # raw period converges to a neighbouring minimum)
+        wd_start = _small_signal_from_periods(tau, y - thf0, rotor_teeth, table)
+        if wd_start is not None:
+            p0[3] = wd_start
+        else:
+            p0[3] = wd0 / float(np.interp(rotor_teeth * a0, table[0], table[1]))
+
+        def resid(p):
+            return _model_exact(tau, p, rotor_teeth, table) - y
+
+        sol = least_squares(resid, p0[:5], x_scale=scale[:5], method="trf")
+        thf, a, sigma, wd, phi = sol.x
+        c = 0.0
     if a < 0:
         a, phi = -a, phi + math.pi
     wn = math.hypot(wd, sigma)
     rms = float(np.sqrt(np.mean(sol.fun**2)))
-    dof = max(tau.size - 6, 1)
+    dof = max(tau.size - sol.x.size, 1)
     try:
         cov = np.linalg.inv(sol.jac.T @ sol.jac) * float(sol.fun @ sol.fun) / dof
         std_wd, std_sigma = math.sqrt(abs(cov[3, 3])), math.sqrt(abs(cov[2, 2]))
@@ -228,7 +376,8 @@ def ringdown_fit(t, angle, *, start_s: float | None = None, quantum_rad: float |
                        damped_frequency_hz=wd / (2 * math.pi), decay_rate_s=float(sigma),
                        amplitude_coefficient=float(c), amplitude_rad=float(a),
                        final_value_rad=float(thf), phase_rad=float(phi),
-                       window_s=(float(t[k0]), float(t[k1 - 1])), rms_residual_rad=rms)
+                       window_s=(float(t[k0]), float(t[k1 - 1])), rms_residual_rad=rms,
+                       rotor_teeth=rotor_teeth, detent_ratio=float(detent_ratio))
 
 
 def rotor_stiffness(rig) -> tuple[float, dict]:
@@ -337,11 +486,14 @@ def single_step(recordings, *, system: str, params: Mapping, rig=None,
     if rig is not None and rig.channels.get("motor_angle") is not None:
         cpr = rig.channels["motor_angle"].counts_per_rev
     q = 2 * math.pi / cpr if cpr else None
+    k, kev = rotor_stiffness(rig)
+    sign = -1.0 if int(rig.driver.microsteps) == 1 else 1.0  # two- or one-phase-on rest
+    rho = sign * kev["detent_torque_nm"] / kev["peak_torque_nm"]
     try:
-        fit = ringdown_fit(t[sel], th[sel], quantum_rad=q)
+        fit = ringdown_fit(t[sel], th[sel], quantum_rad=q, rotor_teeth=int(kev["rotor_teeth"]),
+                           detent_ratio=rho)
     except ParameterError as exc:
         raise ParameterError(exc.message, path=path, hint=exc.hint) from None
-    k, kev = rotor_stiffness(rig)
     if kev["detent_from"] != "rig":
         warnings.append("the rig gives no detent torque: assumed 5 % of the holding torque")
     wn = 2 * math.pi * fit.natural_frequency_hz
@@ -359,7 +511,9 @@ def single_step(recordings, *, system: str, params: Mapping, rig=None,
           "amplitude_rad": fit.amplitude_rad,
           "amplitude_coefficient_per_rad2": fit.amplitude_coefficient,
           "rms_residual_rad": fit.rms_residual_rad, "encoder_quantum_rad": q,
-          "estimator": "damped sinusoid with amplitude-dependent frequency, least squares",
+          "estimator": "damped ring-down with the exact amplitude-frequency backbone of "
+                       "the torque-angle curve (detent included), least squares",
+          "detent_ratio": rho,
           **json_safe(kev)}
 
     def plot(ax):
