@@ -115,4 +115,15 @@ def test_step_response_runs_with_the_identified_ppf(identified, tmp_path, capsys
     assert main(["identify-run", str(out), "--json"]) == 0
     r = json.loads(capsys.readouterr().out)["result"]
     assert r["omega_max_rad_s"] == pytest.approx(load_ppf(toml).omega_max_rad_s)
-    assert r["stable"] is True
+    # the verdict is the truth's: this unverified PPF (no low-speed bands, no twin check)
+    # lets the rotor slip in the move, which the encoder-fed loop makes up; that is a
+    # stall, not stable (it was called stable while the slip went unnoticed)
+    params = simulation_params(load_ppf(toml), "step_response",
+                               {"kp": 5, "duration_s": 4})
+    run = ex.step_response(thesis_rig(), "motor", ex.SimOptions(include_truth=True),
+                           **params)
+    truth_path = run.write(tmp_path / "sr_truth.tdms")
+    assert main(["identify-run", str(truth_path), "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)["result"]
+    assert (r["stability"] == "stall") == run.stalled
+    assert r["stable"] is (not run.stalled)
