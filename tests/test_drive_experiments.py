@@ -491,14 +491,15 @@ def test_reduced_campaign_writes_a_readable_manifest(tmp_path):
     assert res.to_frame().shape[0] == len(res.runs)
 
 
-def test_a_jump_that_slips_in_its_transient_but_locks_in_counts_as_survived():
+def test_a_jump_that_slips_in_its_transient_and_locks_in_is_not_survived():
     # From 8 rad/s to 34 rad/s on the thesis rig: the rotor slips a pole pitch in the
-    # transient (stall_time set: the lag reached 4 full steps), yet then runs at the
-    # target in step with the pulses, as the thesis's encoder would show. To 50 rad/s it
-    # falls out for good.
+    # transient (stall_time set: the lag reached 4 full steps), then runs at the target
+    # in step with the pulses, four steps short: it did not hold the jump, although over
+    # the second half of the hold alone it runs in step. To 50 rad/s it falls out for good.
     locks = E.max_acceleration(None, "motor", EXACT, initial_velocity_rad_s=8.0,
                                target_velocity_rad_s=34.0)
-    assert locks.stalled and locks.holds_target()
+    assert locks.stalled and not locks.holds_target()
+    assert locks.holds_target(0.5 * locks.params["hold_target_s"])
     t, w = locks.truth["t"], locks.truth["motor_velocity"]
     lag = (np.asarray(locks.truth["commanded_angle"]) - locks.truth["motor_angle"]) \
         / locks.step_angle_rad
@@ -517,7 +518,7 @@ def test_holds_target_counts_steps_over_the_window():
     cmd = 10.0 * t
     step = 2 * np.pi / 200
     assert E.holds_target(t, cmd, cmd - 0.5 * step, 0.2, step)  # a steady lag is in step
-    # the in-step lag moves by up to ~1.4 full steps with speed (1.0-2.4): still in step
+    # the in-step lag moves by up to ~3 full steps with speed (1.0-2.4 here): still in step
     wobble = cmd - step * np.where(t > 0.9, 2.4, 1.0)
     assert E.holds_target(t, cmd, wobble, 0.2, step)
     slipped = cmd - np.where(t > 0.9, 4 * step, 0.0)  # one pole pitch lost in the window

@@ -307,22 +307,23 @@ class SimulatedRun:
     def holds_target(self, window_s: float | None = None) -> bool:
         """Whether the rotor ends the run in synchronism with the pulses (:func:`holds_target`).
 
-        ``window_s`` defaults to half the ``hold_target_s`` of a ``max_acceleration``
-        run (0.1 s otherwise). A jump can lose synchronism in its transient
-        (:attr:`stalled`) and still lock in at the target: the thesis counted that as
-        survived.
+        ``window_s`` defaults to the whole ``hold_target_s`` of a ``max_acceleration``
+        run (0.1 s otherwise): a jump that loses synchronism in its transient and locks
+        in again at the target has lost four steps of position, which an open-loop ramp
+        cannot make up, so it did not hold (the thesis, reading only whether the motor
+        went on at the new velocity, counted it as survived).
 
         Parameters
         ----------
         window_s : float, optional
-            Length of the end window judged. [s] None (default): half the run's
+            Length of the end window judged. [s] None (default): the run's
             ``hold_target_s`` parameter, 0.1 s for a run without one.
 
         Returns
         -------
         bool
-            True when, over the window, the rotor advanced by the commanded advance
-            within two full steps.
+            True when no sample of the window is a pole pitch off the rotor's pole at
+            its start (:func:`holds_target`).
 
         Raises
         ------
@@ -330,7 +331,7 @@ class SimulatedRun:
             The window holds fewer than two samples of the truth.
         """
         if window_s is None:
-            window_s = 0.5 * self.params.get("hold_target_s", 0.2)
+            window_s = self.params.get("hold_target_s", 0.1)
         return holds_target(self.truth["t"], self.truth["commanded_angle"],
                             self.truth["motor_angle"], window_s, self.step_angle_rad)
 
@@ -1179,7 +1180,7 @@ class MaxJump:
 
 def holds_target(t, commanded_angle, motor_angle, window_s: float,
                  step_angle_rad: float) -> bool:
-    """Whether the rotor runs in synchronism with the pulses over the last ``window_s``.
+    """Whether the rotor stays in synchronism with the pulses over the last ``window_s``.
 
     Parameters
     ----------
@@ -1194,20 +1195,24 @@ def holds_target(t, commanded_angle, motor_angle, window_s: float,
     Returns
     -------
     bool
-        True when, over the window, the rotor advanced by the commanded advance within
-        two full steps (half a pole pitch). A motor that slips a pole pitch loses four
-        full steps each time, a stalled one all of them, while the lag of a rotor in
-        step moves by up to ~1.4 full steps with speed and load (1.0-2.4 on the thesis
-        rig): two steps separate the two. This is what the thesis read off the encoder
-        to call a jump survived (section 4.2.2).
+        True when no sample of the window has the lag ``commanded - rotor`` a pole
+        pitch (4 full steps, one electrical cycle) or more from the rotor's pole at the
+        window's start, ``4 round(lag_0 / 4)`` with ``lag_0`` the mean lag over the 20 ms
+        before it. A rotor in step lags its excitation by under two full steps plus up
+        to one between a pulse and the excitation; one slip moves the lag by four. Every
+        sample counts, so the verdict does not depend on where the window ends (two end
+        samples compared within two steps misjudged in-step rotors whose lag swings by
+        2-3 steps, and rotors that slipped and locked in again).
     """
     t = np.asarray(t)
     k = int(np.searchsorted(t, t[-1] - window_s))
     if k >= t.size - 1:
         raise ParameterError(f"window_s = {window_s} s holds fewer than two samples")
-    advance_cmd = float(commanded_angle[-1] - commanded_angle[k])
-    advance_rotor = float(motor_angle[-1] - motor_angle[k])
-    return abs(advance_cmd - advance_rotor) < 2.0 * step_angle_rad
+    lag = (np.asarray(commanded_angle, dtype=np.float64)
+           - np.asarray(motor_angle, dtype=np.float64)) / step_angle_rad
+    pre = (t >= t[k] - 0.02) & (t <= t[k])
+    pole = 4.0 * round(float(np.mean(lag[pre])) / 4.0)
+    return bool(np.all(np.abs(lag[k:] - pole) < 4.0 - 1e-9))  # (rounding of an exact 4)
 
 
 def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.0,
@@ -1250,11 +1255,11 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
     -----
     The thesis found it "through several trial and error experiments" (section 4.2.2),
     judging whether the motor went on at the new velocity. Here each trial is a
-    noise-free :func:`max_acceleration` physics run judged the same way
-    (:func:`holds_target`): the rotor must run in synchronism with the pulses over the
-    second half of the target hold. A jump that slips a pole pitch in its transient
-    (the simulator's ``stall_time``: the lag reached 4 full steps) but which then locks
-    in at the target counts as survived, as it would on the bench. Survival is not
+    noise-free :func:`max_acceleration` physics run judged by :func:`holds_target`
+    over the whole target hold: no pole slip from the jump on. A jump that slips a pole
+    pitch in its transient and then locks in at the target has lost four steps of
+    position and does not count as survived (the thesis, reading the velocity only,
+    would have counted it). Survival is not
     monotone in the target: a target whose step rate meets a rotor mode can fail below
     larger ones that survive (the thesis's own 4 rad/s exception, Table 5-2; the
     simulated motor's band at 7-7.5 rad/s). The coarse search (8 rad/s steps) therefore
@@ -1289,7 +1294,7 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
         pulses, _ = _jump_program(st, {**p, "target_velocity_rad_s": v1})
         traj = _simulate(st, pulses, pulses.t_end, progress=None)
         return holds_target(traj.t, traj.commanded_angle, traj.motor_angle,
-                            0.5 * p["hold_target_s"], st.drive.step_angle_rad)
+                            p["hold_target_s"], st.drive.step_angle_rad)
 
     if v0 > 0 and not survives(v0):  # the approach and hold alone already stall
         return MaxJump(v0, None, v0, runs)

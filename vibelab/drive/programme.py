@@ -428,9 +428,9 @@ def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed) -> str:
               "steps (up to 1 between a pulse and the excitation, under 2 behind it); a "
               "ramp held "
               "2 s at a set-point below the stall velocity does not slip, one above it does "
-              "(`tests/test_drive_synchronism.py`). A max-jump survives when the rotor runs "
-              "in step over the second half of the target hold, even if it slipped a pole "
-              "pitch in the transient.", ""]
+              "(`tests/test_drive_synchronism.py`). A max-jump survives when the rotor stays "
+              "in step over the whole target hold: no pole slip from the jump on (one that "
+              "slips and locks in again has lost four steps).", ""]
     for system, info in truth.items():
         th = _thesis_values(system)
         sv = info.get("setpoint_at_stall_rad_s")

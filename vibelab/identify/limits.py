@@ -435,7 +435,7 @@ def max_acceleration(recordings, *, system: str, params: Mapping, rig=None,
             warnings.append(f"the rotor slipped on the approach, before the jump at "
                             f"{t_jump:.4f} s (following error {lag0:.1f} full steps there): "
                             "the jump is judged from the pole it ran at")
-        after = np.flatnonzero(np.abs(lag[kj + 1:] - pole) >= POLE_PITCH_STEPS)
+        after = np.flatnonzero(np.abs(lag[kj + 1:] - pole) >= POLE_PITCH_STEPS - 1e-9)
         survived = after.size == 0
         if not survived:
             slip_time = float(t[kj + 1 + after[0]])
