@@ -371,7 +371,14 @@ def test_a_slip_is_not_taken_for_a_scale_error():
     c = np.arange(401.0)
     x = (c - 4.0 * (c > 200)) * ALPHA
     out = encoder_scale_check(x, c, ALPHA, 2400.0)
-    assert out["max_residual_steps"] >= 2.0  # judged a slip, no error raised
+    assert out["max_residual_steps"] >= 1.0 and not out["in_step"]  # a slip: no error
+    # a rotor that keeps slipping, a pole pitch every 50 steps: a staircase, not a scale
+    stair = (c - 4.0 * np.floor(c / 50.0)) * ALPHA
+    assert not encoder_scale_check(stair, c, ALPHA, 2400.0)["in_step"]
+    # also after the 20 ms moving mean (here 20 samples, 20 steps) of a 1 kHz record
+    assert not encoder_scale_check(stair, c, ALPHA, 2400.0, fs=1000.0)["in_step"]
+    # a stalled rotor does not advance: ratio 0, not a scale
+    assert not encoder_scale_check(np.zeros_like(c), c, ALPHA, 2400.0)["in_step"]
     # a 100-step move cannot show 0.5 %: no verdict
     assert encoder_scale_check(c[:101] * ALPHA * 1.01, c[:101], ALPHA, 2400.0) is None
 

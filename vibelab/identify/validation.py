@@ -146,7 +146,7 @@ ENCODER_SCALE_TOLERANCE = 0.005
 
 
 def encoder_scale_check(angle_rad, command_steps, step_angle_rad: float,
-                        counts_per_rev: float | None = None, *,
+                        counts_per_rev: float | None = None, *, fs: float | None = None,
                         tolerance: float = ENCODER_SCALE_TOLERANCE, path=None) -> dict | None:
     """Refuse a wrong encoder scale: the encoder's advance against the commanded steps.
 
@@ -160,6 +160,9 @@ def encoder_scale_check(angle_rad, command_steps, step_angle_rad: float,
         One full step. [rad]
     counts_per_rev : float, optional
         The rig's value, named in the error with the likely true one. [counts/rev]
+    fs : float, optional
+        Sample rate [Hz]: the residual is judged after a 20 ms moving mean (the ring of
+        each step, up to about a step at low speed, is no slip). None: sample by sample.
     tolerance : float
         Largest ratio mismatch accepted. [1]
     path : str or os.PathLike, optional
@@ -175,16 +178,22 @@ def encoder_scale_check(angle_rad, command_steps, step_angle_rad: float,
     Raises
     ------
     ConfigError
-        The rotor was in step (no residual of half a pole pitch from the proportional
-        fit) and the ratio is more than ``tolerance`` from 1: ``counts_per_rev`` is wrong.
+        The rotor was in step (the proportional fit within one full step at every
+        sample, a ratio between 0.5 and 2) and the ratio is more than ``tolerance`` from
+        1: ``counts_per_rev`` is wrong.
 
     Notes
     -----
     With a true resolution ``c_true`` read as ``c_rig``, the angle is ``theta_true
     c_true / c_rig``, so a rotor in step advances ``r = c_true / c_rig`` times the command
-    at every sample: the following error grows in proportion to the move. A pole slip
-    instead loses four whole steps at once, which a proportional fit cannot follow
-    (its residual reaches two steps, half a pole pitch); such runs are not judged. The
+    at every sample: the following error grows in proportion to the move, and a slow
+    move has no other lag than a fraction of a step. A pole slip instead loses four
+    whole steps at once, which a proportional fit cannot follow (its residual reaches
+    about two steps; a rotor that keeps slipping makes a staircase of such steps), and a
+    stalled rotor does not advance at all: only runs whose proportional fit stays
+    within one full step of every sample, with a ratio between 0.5 and 2 (an X2/X4
+    mix-up at the extremes), are judged; a fast move whose lag exceeds a step is not
+    judged either. The
     slope ``r = sum(c x) / sum(c^2)`` (``c`` the commanded, ``x`` the measured advance),
     or, when the record ends at rest (the last 10 % at one commanded step), the final
     ratio ``x / c`` there (free of the lag of the moving rotor), gives the likely true
@@ -198,13 +207,19 @@ def encoder_scale_check(angle_rad, command_steps, step_angle_rad: float,
     if span * tolerance < 1.0:
         return None
     r = float(np.dot(c, x) / np.dot(c, c))
-    resid = float(np.max(np.abs(x - r * c)))
+    res = x - r * c
+    n = 1 if fs is None else max(1, int(round(0.02 * fs)))
+    if 1 < n < res.size:
+        res = np.convolve(res, np.ones(n) / n, mode="valid")
+    resid = float(np.max(np.abs(res)))
     k = max(3, c.size // 10)
     if c[-k:].min() == c[-k:].max() and c[-1] != 0:
         # the move ended and the rotor rests at its step: no dynamic lag in the ratio
         r = float(np.mean(x[-k:]) / c[-1])
     out = {"ratio": r, "max_residual_steps": resid, "commanded_steps": span}
-    if resid < 2.0 and abs(r - 1.0) > tolerance:
+    in_step = resid < 1.0 and 0.5 <= r <= 2.0
+    out["in_step"] = bool(in_step)
+    if in_step and abs(r - 1.0) > tolerance:
         likely = (f"; the encoder's likely value is about {4 * round(r * counts_per_rev / 4)} "
                   f"(measured {r * counts_per_rev:.1f}, rounded to X4: 4 x its lines)"
                   if counts_per_rev else "")
@@ -278,7 +293,7 @@ def displacement_validation(recordings, *, system: str, params: Mapping, rig=Non
     scale = None
     if "command_steps" in rec.channels:
         scale = encoder_scale_check(th, rec["command_steps"], alpha,
-                                    counts_per_rev(rig), path=path)
+                                    counts_per_rev(rig), fs=rec.fs, path=path)
     k = max(3, th.size // 10)
     meas = float(np.mean(th[-k:]) - th[0])
     cmd = n * alpha
