@@ -394,6 +394,9 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
             jump, binding = safe_jump_for_range(curve.initial_velocity_rad_s,
                                                 curve.max_survived_jump_rad_s, om_ppf)
             values["acceleration_rad_s_per_step"] = jump
+            none_at = [float(v) for v, x in zip(curve.initial_velocity_rad_s,
+                                                 curve.max_survived_jump_rad_s, strict=True)
+                       if np.isnan(x) and v < om_ppf]
             ok_s = np.isfinite(curve.max_survived_jump_rad_s)
             reach = float(np.max(curve.initial_velocity_rad_s[ok_s]
                                  + curve.max_survived_jump_rad_s[ok_s])) if ok_s.any() else 0.0
@@ -403,6 +406,10 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
                 f"rad/s), limited at v0 = {binding} rad/s; points whose survived jump "
                 "reaches the velocity ceiling limit nothing (the pull-out stalled them, "
                 "not the jump)")
+            if jump is None and none_at:
+                rules["acceleration"] += (f"; no jump is shown safe: no max_acceleration "
+                                          f"run survived from v0 = {none_at} rad/s (record "
+                                          "smaller jumps there)")
             values["acceleration_range"] = {
                 "measured_up_to_rad_s": reach, "ppf_omega_max_rad_s": om_ppf,
                 "covers_ppf_range": bool(reach >= om_ppf - 1e-9),
@@ -501,6 +508,9 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
         om = values["practical_max_velocity_rad_s"]
         alpha_rate, why = choose_alpha_rate(om, safe_jump_rad_s=values[
             "acceleration_rad_s_per_step"], max_acceleration_rad_s2=survived_acc)
+        if curve is not None and values["acceleration_rad_s_per_step"] is None:
+            why += ("; the max_acceleration runs show no safe jump over the PPF's range, "
+                    "so they do not constrain it")
         rules["alpha_rate"] = why
         dz = values["dead_zone"]
         dz_counts = dz["counts"] if isinstance(dz, Mapping) else 500.0
