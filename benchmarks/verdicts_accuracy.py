@@ -3,7 +3,7 @@
 * ``jump``: max_acceleration runs around the max-jump edge of the thesis rig's motor
   (every initial velocity of the campaign's grid, targets 3 below to 1 above the edge),
   judged by :func:`vibelab.identify.limits.max_acceleration` from the encoder file, and by
-  the end-sample rule it replaced (the simulator's ``holds_target``), each against the
+  the end-sample rule it replaced (:func:`end_sample_rule`), each against the
   truth: the true rotor angle's lag behind the commanded angle moved a whole electrical
   period (4 full steps) from its pole before the jump.
 * ``inertia``: the single step's rotor inertia over a grid of rotor inertias and supply
@@ -39,6 +39,17 @@ def true_slip_after(run, t_from: float) -> bool:
     return bool(np.any(np.abs(lag[k:] - pole) >= 4))
 
 
+def end_sample_rule(run) -> bool:
+    """The verdict the identification and the simulator used before: over the second
+    half of the hold, the rotor's advance between the two end samples within two full
+    steps of the commanded advance."""
+    t = np.asarray(run.truth["t"])
+    k = int(np.searchsorted(t, t[-1] - 0.5 * run.params["hold_target_s"]))
+    cmd = np.asarray(run.truth["commanded_angle"])
+    rot = np.asarray(run.truth["motor_angle"])
+    return abs((cmd[-1] - cmd[k]) - (rot[-1] - rot[k])) < 2.0 * run.step_angle_rad
+
+
 def jump_grid(tmp: Path) -> None:
     rig = thesis_rig()
     opts = ex.SimOptions(include_truth=True)
@@ -54,7 +65,7 @@ def jump_grid(tmp: Path) -> None:
             truth = not true_slip_after(run, t_jump)
             a = analyse_run(read_all(run.write(tmp / f"j{v0}_{v1}.tdms"), rig=rig),
                             experiment=None, system=None, rig=rig)
-            rows.append((v0, float(v1), truth, a.result["survived"], run.holds_target()))
+            rows.append((v0, float(v1), truth, a.result["survived"], end_sample_rule(run)))
     print(f"jump: {len(rows)} runs in {time.perf_counter() - t0:.1f} s")
     print(f"{'v0':>5} {'v1':>5} {'truth':>6} {'new':>6} {'end-sample':>10}")
     for v0, v1, tr, new, old in rows:
