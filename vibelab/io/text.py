@@ -140,29 +140,95 @@ def is_labview_text(path) -> bool:
     return head.lstrip(b"\xef\xbb\xbf").startswith(LVM_TAG.encode())
 
 
-def _to_float(cells: list[str], decimal: str, path, where: str) -> np.ndarray:
-    """Strings -> float64 (empty -> NaN), exact for repr-printed values (as ``float``)."""
-    try:  # the common case, no empty cell: Python's float, correctly rounded
-        strings = cells if decimal != "," else (c.replace(",", ".") for c in cells)
-        return np.fromiter(map(float, strings), dtype=np.float64, count=len(cells))
-    except ValueError:
-        pass
-    arr = np.array([c.strip() for c in cells], dtype=object)
-    if decimal == ",":
-        arr = np.array([c.replace(",", ".") for c in arr], dtype=object)
-    arr = np.where(arr == "", "nan", arr).astype(str)
+#: The longest text a number cell may hold. [characters] The exact decimal expansion of
+#: any float64 has at most 1074 digits after the point (2^-1074) and 309 before it
+#: (1.8e308), never both, so 1100 characters hold any number a writer can print, sign
+#: and exponent included; a longer cell is damage, and refusing it keeps a column's
+#: parsing within a small multiple of its text.
+MAX_NUMBER_CHARS = 1100
+
+
+def _number_text(cell: str) -> str | None:
+    """A cell as text Python's ``float`` may parse (padding trimmed), or None when it is
+    not a number as a CSV writer prints one.
+
+    ``float`` also reads ``1_000`` (digit grouping of Python source), full-width
+    (``１２``) and Arabic-Indic (``١٢``) digits; no CSV or LabVIEW writer produces them,
+    so a cell with an underscore or a non-ASCII character is not a number. What is left
+    is ASCII ``[sign] digits [. digits] [e [sign] digits]``, ``inf``/``infinity`` and
+    ``nan`` with a sign or not, as ``float`` defines them.
+    """
+    c = cell.strip()
+    if len(c) > MAX_NUMBER_CHARS or not c.isascii() or "_" in c:
+        return None
+    return c
+
+
+def _is_float_text(cell: str) -> bool:
+    """Whether a cell (decimal point) is a number as a CSV writer prints one."""
+    c = _number_text(cell)
+    if not c:
+        return False
     try:
-        return arr.astype(np.float64)
+        float(c)
     except ValueError:
-        for i, c in enumerate(arr):
-            try:
-                float(c)
-            except ValueError:
-                raise FileFormatError(
-                    f"{where}, row {i + 1}: {str(c)!r} is not a number", path=path,
-                    hint="every cell of a channel column must be a number (or empty)",
-                ) from None
-        raise
+        return False
+    return True
+
+
+def _cell_error(path, where: str, row: int, cell: str) -> FileFormatError:
+    """The error for a cell that is not a number: names the column and the row."""
+    if len(cell) > MAX_NUMBER_CHARS:
+        return FileFormatError(
+            f"{where}, row {row}: a cell of {len(cell)} characters, longer than any "
+            f"number can be (at most {MAX_NUMBER_CHARS})", path=path,
+            hint="the file is damaged there; fix or delete that cell",
+        )
+    shown = cell if len(cell) <= 40 else cell[:37] + "..."
+    why = ("is not a number as a CSV writer prints one (digits 0-9, '.', an exponent; "
+           "no '_' or other digits)" if not (cell.isascii() and "_" not in cell)
+           else "is not a number")
+    return FileFormatError(
+        f"{where}, row {row}: {shown!r} {why}", path=path,
+        hint="every cell of a channel column must be a number (or empty)",
+    )
+
+
+def _to_float(cells: list[str], decimal: str, path, where: str) -> np.ndarray:
+    """Strings -> float64 (empty -> NaN), exact for repr-printed values (as ``float``).
+
+    A cell must be a number as a CSV writer prints it (:func:`_number_text`); one that
+    is not, or is longer than :data:`MAX_NUMBER_CHARS`, is a :class:`FileFormatError`
+    naming the column (``where``) and the row. Memory: the values, plus (decimal comma)
+    one converted copy of the cells' text, never a fixed-width array of every cell.
+    """
+    n = len(cells)
+    if n and max(map(len, cells)) > MAX_NUMBER_CHARS:
+        i = next(i for i, c in enumerate(cells) if len(c.strip()) > MAX_NUMBER_CHARS)
+        raise _cell_error(path, where, i + 1, cells[i].strip())
+    strings = cells if decimal != "," else [c.replace(",", ".") for c in cells]
+    joined = "".join(strings)
+    strict = joined.isascii() and "_" not in joined
+    del joined
+    if strict:
+        try:  # the common case, no empty cell: Python's float, correctly rounded
+            return np.fromiter(map(float, strings), dtype=np.float64, count=n)
+        except ValueError:
+            pass
+    out = np.empty(n, dtype=np.float64)
+    for i, raw in enumerate(strings):
+        c = raw.strip()
+        if not c:
+            out[i] = math.nan
+            continue
+        text = _number_text(c)
+        try:
+            if text is None:
+                raise ValueError
+            out[i] = float(text)
+        except ValueError:
+            raise _cell_error(path, where, i + 1, cells[i].strip()) from None
+    return out
 
 
 def _empty(cells, values: np.ndarray | None = None) -> np.ndarray:
@@ -394,11 +460,7 @@ def _is_number(cell: str, decimal: str) -> bool:
     c = cell.strip()
     if decimal == ",":
         c = c.replace(",", ".")
-    try:
-        float(c)
-    except ValueError:
-        return False
-    return True
+    return _is_float_text(c)
 
 
 def _looks_numeric(line: str, sep: str, decimal: str) -> bool:
@@ -697,6 +759,10 @@ def _fast_numbers(data_lines: list[str], sep: str, decimal: str, width: int):
         return None
     if frame.shape != (len(data_lines), width):
         return None
+    for ln in data_lines:  # a cell longer than any number: the reader that names it
+        if len(ln) > MAX_NUMBER_CHARS and any(
+                len(c) > MAX_NUMBER_CHARS for c in ln.split(sep)):
+            return None
     return [frame[k].to_numpy(dtype=np.float64, copy=True) for k in range(width)]
 
 
@@ -744,11 +810,9 @@ def _words_to_float(cells, decimal: str):
     if all(w in _BOOLS or not w for w in words):
         return np.array([_BOOLS.get(w, math.nan) for w in words], dtype=np.float64)
     for w in words:
-        try:
-            float(w.replace(",", ".") if decimal == "," else w)
-        except ValueError:
-            continue
-        if w:
+        if len(w) > MAX_NUMBER_CHARS:
+            return None  # damage in a number column: the error that names the cell
+        if w and _is_float_text(w.replace(",", ".") if decimal == "," else w):
             return None
     return "text column (not numbers)"
 
