@@ -40,10 +40,10 @@ def test_info_json_keys_exactly(capsys):
     assert first["samples"] == 6000 and first["duration_s"] == 6.0 and first["t0_s"] == 0.0
     assert first["channels"][0] == {"name": "motor_angle", "source": "Encoders/Motor Encoder",
                                     "unit": "rad", "file_unit": "counts", "ni_channel": "Dev1/ctr0",
-                                    "flag": None}
+                                    "flag": None, "skew_s": None}
     assert doc["recordings"][1]["channels"] == [
         {"name": "accel_bearing_y", "source": "Analog/Accel Bearing Y", "unit": "m/s^2",
-         "file_unit": "Volts", "ni_channel": "Dev1/ai0", "flag": None}]
+         "file_unit": "Volts", "ni_channel": "Dev1/ai0", "flag": None, "skew_s": None}]
     assert "setpoint_velocity_rad_s" in doc["file_properties"]
     assert doc["rig_missing"] == {}  # the example's rig maps every channel it names
 

@@ -34,7 +34,11 @@ Conventional ``meta`` keys written by :mod:`vibelab.io` (all optional):
 ``fs_source``
     present when the caller's ``fs=`` supplied the sample rate;
 ``comments``
-    LabVIEW text files' Comment column, ``{row: text}``.
+    LabVIEW text files' Comment column, ``{row: text}``;
+``channel_skew_s``
+    ``{file channel: seconds}``: channels of one DAQ task converted in turn (a
+    multiplexed ADC) share the clock, and sample ``k`` of channel ``c`` was taken at
+    ``t0 + skew[c] + k / fs`` (present only when some skew is not 0; nothing is shifted).
 """
 
 from __future__ import annotations

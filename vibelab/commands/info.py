@@ -8,7 +8,7 @@ and the timing diagnostics; then the rig channels the file does not hold (with
 ``--rig``) and the file's properties. ``--json`` prints the same under the same names:
 ``{"path", "format", "recordings": [{"group", "fs_hz", "t0_s", "samples",
 "duration_s", "start_time", "channels": [{"name", "source", "unit", "file_unit",
-"ni_channel", "flag"}], "timing": {...}, "skipped": {...}}], "file_properties": {...},
+"ni_channel", "flag", "skew_s"}], "timing": {...}, "skipped": {...}}], "file_properties": {...},
 "notes": [...], "rig_missing": {...}}`` (``rig_missing`` only with ``--rig``).
 """
 
@@ -89,6 +89,11 @@ def _fmt_s(value) -> str:
     return f"{value:.6g} s"
 
 
+def _fmt_skew(value: float) -> str:
+    """A channel's start after its clock's [s], signed, in us (one DAQ task's skew)."""
+    return f"{value * 1e6:+.4g} us"
+
+
 def _timing_line(timing: dict) -> str:
     source = timing.get("source")
     if source is None:
@@ -127,8 +132,10 @@ def _print_text(summary, out) -> None:
                 conv = f"  (file: {file_unit})" if file_unit and file_unit != c["unit"] else ""
                 ni = f"  [{c['ni_channel']}]" if c.get("ni_channel") else ""
                 flag = f"  FLAG: {c['flag']}" if c.get("flag") else ""
+                skew = (f"  skew {_fmt_skew(c['skew_s'])}" if c.get("skew_s") is not None
+                        and any(d.get("skew_s") for d in r.channels) else "")
                 w(f"    {c['name']:<{width_n}}  <- {c['source']:<{width_s}}  "
-                  f"{c['unit']}{conv}{ni}{flag}\n")
+                  f"{c['unit']}{conv}{ni}{skew}{flag}\n")
         for name, why in r.skipped.items():
             w(f"  skipped     {name}: {why}\n")
     if summary.rig_missing:

@@ -195,6 +195,11 @@ def clock_meta(path, clock: ClockInfo, names, file_info, fs_given: bool):
         meta["timing"] = dict(clock.timing)
     if fs_given:
         meta["fs_source"] = "given (fs=)"
+    skew = {n: float(clock.skew[n]) for n in names if n in clock.skew}
+    if any(skew.values()):
+        # one DAQ task's channels, converted in turn: sample k of channel c was taken at
+        # t0 + skew[c] + k / fs (nothing is shifted)
+        meta["channel_skew_s"] = skew
     flags = {n: clock.flags[n] for n in names if n in clock.flags}
     if flags:
         meta["channel_flags"] = flags

@@ -29,7 +29,7 @@ from .output import atomic_output  # noqa: F401  (the readers' writers use it fr
 READER_KEYS = frozenset({
     "source", "group", "start_time", "file_properties", "group_properties",
     "channel_properties", "channel_sources", "unknown_units", "skipped_channels",
-    "timing", "format", "fs_source", "comments", "channel_flags",
+    "timing", "format", "fs_source", "comments", "channel_flags", "channel_skew_s",
 })
 
 class TimingWarning(UserWarning):
@@ -118,6 +118,9 @@ class ClockInfo:
     kind: str = "tdms"  #: "tdms", "lvm" or "csv"
     #: {channel: what is wrong with its values} (a scale that makes every value NaN ...)
     flags: Mapping = field(default_factory=dict)
+    #: {channel: start after the clock's first sample [s]}: channels of one DAQ task
+    #: sampled a convert period apart (only the channels that have a skew entry)
+    skew: Mapping = field(default_factory=dict)
 
     @property
     def duration(self) -> float | None:

@@ -457,13 +457,16 @@ class ClockSummary:
     samples: int
     duration_s: float | None
     start_time: str | None
-    channels: tuple  #: ({"name", "source", "unit", "file_unit", "ni_channel", "flag"}, ...)
+    #: ({"name", "source", "unit", "file_unit", "ni_channel", "flag", "skew_s"}, ...);
+    #: ``skew_s`` [s] the channel's start after the clock's (one DAQ task), else None
+    channels: tuple
     timing: dict
     skipped: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """The JSON form of one clock in ``vibelab info --json`` (the names the text uses:
-        ``skipped``, and per channel ``file_unit``, ``ni_channel`` and ``flag``)."""
+        ``skipped``, and per channel ``file_unit``, ``ni_channel``, ``flag`` and
+        ``skew_s``)."""
         return {
             "group": self.group,
             "fs_hz": self.fs_hz,
@@ -472,7 +475,7 @@ class ClockSummary:
             "duration_s": self.duration_s,
             "start_time": self.start_time,
             "channels": [{k: c.get(k) for k in ("name", "source", "unit", "file_unit",
-                                                 "ni_channel", "flag")}
+                                                 "ni_channel", "flag", "skew_s")}
                          for c in self.channels],
             "timing": dict(self.timing),
             "skipped": dict(self.skipped),
@@ -582,6 +585,7 @@ def describe(path, rig=None, fs=None, *, time_unit=None) -> FileSummary:
                 "file_unit": unit,
                 "ni_channel": ni,
                 "flag": c.flags.get(name),
+                "skew_s": c.skew.get(name),
             })
         if c.timing is not None:
             timing = dict(c.timing)

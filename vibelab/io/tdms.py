@@ -93,6 +93,7 @@ from ._common import (
     iso_to_ns,
     ns_to_iso,
     ns_to_tdms_timestamp,
+    physical_rate,
     plain,
     rates_agree,
     tdms_timestamp_to_ns,
@@ -639,6 +640,68 @@ def _timestamps_seconds(channel) -> tuple[np.ndarray, int, Fraction]:
     return rel - rel[0], first_ns, Fraction(span_ticks, 1 << 64)
 
 
+def _one_clock_per_task(clocks: dict) -> tuple[dict, dict]:
+    """Join the clocks of one group that are one DAQ task's: same rate and length, start
+    times within one sample period. ``(clocks, {channel: skew [s]})``.
+
+    A multi-channel NI task on a multiplexed ADC (the USB-6341's one converter) samples
+    its channels one convert period apart and stamps each channel's ``wf_start_time``
+    with its own first conversion, a few microseconds after the previous channel's.
+    Those channels share the task's sample clock: sample ``k`` of each is taken at
+    ``start + skew + k / fs`` with a fixed ``skew < 1 / fs``. They are one clock, timed
+    by the earliest channel; every other channel's skew is its start minus that one's
+    [s] (kept in ``meta["channel_skew_s"]``, nothing is shifted). Channels whose starts
+    differ by a sample period or more, or whose rates or lengths differ, stay apart.
+
+    References
+    ----------
+    .. [1] National Instruments, "NI 6341 Specifications" (multiplexed AI: one ADC,
+       channels converted in turn at the convert clock rate), and "Interchannel Delay
+       and Sampling Rate" (DAQmx: AI Convert Clock, the delay between the channels of
+       one sample).
+    """
+    joined: list[list] = []  # per clock: [(original key, channels), ...]
+    for key, chans in clocks.items():
+        home = next((m for m in joined if _same_task(m, key)), None)
+        if home is None:
+            joined.append([(key, chans)])
+        else:
+            home.append((key, chans))
+    out: dict = {}
+    skews: dict = {}
+    for members in joined:
+        if len(members) == 1:
+            out[members[0][0]] = members[0][1]
+            continue
+        origin = min(k[2] or 0 for k, _ in members)
+        first = min((k for k, _ in members), key=lambda k: _after(k, origin))
+        out[first] = [c for _, cs in members for c in cs]
+        for k, cs in members:
+            for c in cs:
+                skews[c.name] = _after(k, origin) - _after(first, origin)
+    return out, skews
+
+
+def _after(key, origin_ns: int) -> float:
+    """Seconds from ``origin_ns`` to the first sample of a clock key ``(fs, t0, start, n)``."""
+    return ((key[2] or 0) - origin_ns) * 1e-9 + key[1]
+
+
+def _same_task(members, key) -> bool:
+    """Whether clock ``key`` joins the clock of ``members``: same physical rate and
+    length, start time given in both or neither, all starts within one sample period."""
+    fs, _t0, start, n = key
+    k0 = members[0][0]
+    if fs is None or not physical_rate(fs) or k0[0] != fs or k0[3] != n:
+        return False
+    if any((k[2] is None) != (start is None) for k, _ in members):
+        return False
+    keys = [k for k, _ in members] + [key]
+    origin = min(k[2] or 0 for k in keys)
+    times = [_after(k, origin) for k in keys]
+    return max(times) - min(times) < 1.0 / fs
+
+
 def _group_clocks(tdms, group, *, with_timing: bool = True, path=None) -> list[ClockInfo]:
     gprops = _strip_vibelab(_plain_props(group.properties))
     exact_fs = group.properties.get(_FS_PROPERTY)
@@ -662,6 +725,7 @@ def _group_clocks(tdms, group, *, with_timing: bool = True, path=None) -> list[C
         start = _start_ns(_prop(ch, group, "wf_start_time"))
         key = (fs, t0, start, len(ch))
         clocks.setdefault(key, []).append(ch)
+    clocks, skews = _one_clock_per_task(clocks)
     out = []
     several = len(clocks) > 1
     for i, ((fs, t0, start, n), chans) in enumerate(clocks.items()):
@@ -714,6 +778,7 @@ def _group_clocks(tdms, group, *, with_timing: bool = True, path=None) -> list[C
             time_channel=time_channel,
             timing=timing,
             flags={c.name: f for c in chans if (f := _scale_flag(c, group)) is not None},
+            skew={c.name: skews[c.name] for c in chans if c.name in skews},
         ))
     if not clocks and skipped:
         out.append(ClockInfo(
