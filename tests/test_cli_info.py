@@ -35,7 +35,7 @@ def test_info_json_keys_exactly(capsys):
     assert doc["path"] == EXAMPLE and doc["format"] == "tdms"
     first = doc["recordings"][0]
     assert set(first) == {"group", "fs_hz", "t0_s", "samples", "duration_s", "start_time",
-                          "channels", "timing", "skipped"}
+                          "channels", "timing", "skipped", "frequency_axis"}
     assert first["group"] == "Encoders" and first["fs_hz"] == 1000.0
     assert first["samples"] == 6000 and first["duration_s"] == 6.0 and first["t0_s"] == 0.0
     assert first["channels"][0] == {"name": "motor_angle", "source": "Encoders/Motor Encoder",

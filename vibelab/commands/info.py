@@ -1,4 +1,6 @@
-"""``vibelab info PATH [--rig RIG] [--fs HZ] [--time-unit U] [--json]``: what a run holds.
+"""``vibelab info PATH [--rig RIG] [--fs HZ] [--time-unit U] [--db-ref REF] [--json]``: what a
+run holds (a stored spectrum: its frequency axis, ``frequency_axis`` ``{"start_hz",
+"step_hz", "bins", "span_hz"}``, instead of a rate and duration).
 
 The handler parses the arguments, calls :func:`vibelab.io.describe` (metadata only for
 TDMS, so it is instant on big files) and prints: per clock, the group, sample rate,
@@ -8,7 +10,8 @@ and the timing diagnostics; then the rig channels the file does not hold (with
 ``--rig``) and the file's properties. ``--json`` prints the same under the same names:
 ``{"path", "format", "recordings": [{"group", "fs_hz", "t0_s", "samples",
 "duration_s", "start_time", "channels": [{"name", "source", "unit", "file_unit",
-"ni_channel", "flag", "skew_s"}], "timing": {...}, "skipped": {...}}], "file_properties": {...},
+"ni_channel", "flag", "skew_s"}], "timing": {...}, "skipped": {...}, "frequency_axis"}],
+"file_properties": {...},
 "notes": [...], "rig_missing": {...}}`` (``rig_missing`` only with ``--rig``).
 """
 
@@ -18,13 +21,13 @@ import json
 import math
 import sys
 
-__all__ = ["register", "add_clock_arguments"]
+__all__ = ["register", "add_clock_arguments", "add_db_ref_argument"]
 
 
 def add_clock_arguments(p) -> None:
-    """``--fs HZ`` and ``--time-unit U``, meaning the same on every command that reads a
-    run (passed to :func:`vibelab.io.read` / :func:`vibelab.io.describe` as ``fs=``,
-    ``time_unit=``).
+    """``--fs HZ``, ``--time-unit U`` and ``--db-ref REF``, meaning the same on every
+    command that reads a run (passed to :func:`vibelab.io.read` /
+    :func:`vibelab.io.describe` as ``fs=``, ``time_unit=``, ``db_ref=``).
 
     Parameters
     ----------
@@ -37,6 +40,21 @@ def add_clock_arguments(p) -> None:
     p.add_argument("--time-unit", choices=("s", "ms", "us", "ns"), metavar="s|ms|us|ns",
                    help="unit of a text file's time column when its header does not say "
                         "(default s)")
+    add_db_ref_argument(p)
+
+
+def add_db_ref_argument(p) -> None:
+    """``--db-ref REF``: the level 0 dB stands for in a stored spectrum in dB
+    (:func:`vibelab.io.read`'s ``db_ref=``).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The sub-command's parser the option is added to.
+    """
+    p.add_argument("--db-ref", metavar="REF",
+                   help="for a stored spectrum in dB: the level 0 dB stands for, with its "
+                        "unit, e.g. 1g (dB re 1 g) or 1V")
 
 
 def register(subparsers) -> None:
@@ -117,12 +135,19 @@ def _print_text(summary, out) -> None:
     for note in summary.notes:
         w(f"  note: {note}\n")
     for r in summary.recordings:
-        fs = "no time base" if r.fs_hz is None else f"{r.fs_hz:.9g} Hz"
-        w(f"\n[{r.group}]  {fs}, {r.samples} samples, duration {_fmt_s(r.duration_s)}, "
-          f"t0 {_fmt_s(r.t0_s)}\n")
-        w(f"  start time  {r.start_time or '-'}\n")
-        timing = "none: the group is empty" if r.samples == 0 else _timing_line(r.timing)
-        w(f"  timing      {timing}\n")
+        axis = r.frequency_axis
+        if axis is not None:
+            w(f"\n[{r.group}]  stored spectrum: {axis['bins']} bins from "
+              f"{axis['start_hz']:.9g} Hz, step {axis['step_hz']:.9g} Hz, span "
+              f"{axis['span_hz']:.9g} Hz\n")
+        else:
+            fs = "no time base" if r.fs_hz is None else f"{r.fs_hz:.9g} Hz"
+            w(f"\n[{r.group}]  {fs}, {r.samples} samples, duration "
+              f"{_fmt_s(r.duration_s)}, t0 {_fmt_s(r.t0_s)}\n")
+            w(f"  start time  {r.start_time or '-'}\n")
+            timing = ("none: the group is empty" if r.samples == 0
+                      else _timing_line(r.timing))
+            w(f"  timing      {timing}\n")
         if r.channels:
             width_n = max(len(c["name"]) for c in r.channels)
             width_s = max(len(c["source"]) for c in r.channels)
@@ -153,7 +178,8 @@ def _print_text(summary, out) -> None:
 def _info(args) -> int:
     from ..io import describe
 
-    summary = describe(args.path, rig=args.rig, fs=args.fs, time_unit=args.time_unit)
+    summary = describe(args.path, rig=args.rig, fs=args.fs, time_unit=args.time_unit,
+                       db_ref=args.db_ref)
     if args.json:
         json.dump(_json_safe(summary.to_dict()), sys.stdout, indent=2)
         sys.stdout.write("\n")

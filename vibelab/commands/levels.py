@@ -48,6 +48,9 @@ def register(subparsers) -> None:
     p.add_argument("--rig", metavar="R", help="rig.toml: canonical names and SI conversion")
     p.add_argument("--group", metavar="G", help="TDMS group (clock) to read")
     p.add_argument("--fs", type=float, metavar="HZ", help="sample rate, if the file lacks it")
+    from .info import add_db_ref_argument
+
+    add_db_ref_argument(p)
     p.add_argument("--plot", metavar="PNG", help="write a figure of the channels and levels")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_levels)
@@ -77,7 +80,7 @@ def _levels(args) -> int:
 
     band = _band(args.band) if args.band else None
     rec = io.read(args.path, rig=args.rig, group=args.group, channels=args.channel,
-                  fs=args.fs)
+                  fs=args.fs, db_ref=args.db_ref)
     names = list(args.channel) if args.channel else (
         [c for c, u in zip(rec.channels, rec.units, strict=True) if u in VIBRATION_UNITS]
         or list(rec.channels))

@@ -176,7 +176,8 @@ def _modes(args) -> int:
         from ..io.manifests import load_rig
 
         rig = load_rig(args.rig)
-    rec = vio.read(args.path, rig=rig, group=args.group, fs=args.fs, time_unit=args.time_unit)
+    rec = vio.read(args.path, rig=rig, group=args.group, fs=args.fs, time_unit=args.time_unit,
+                   db_ref=args.db_ref)
     result = _stored(rec, args) or analyse_run(rec, rig=rig, threshold_db=args.threshold_db,
                                                accel_channels=args.channel)
     if args.plot:

@@ -122,7 +122,7 @@ def _read(args):
     from .. import io
 
     return io.read(args.path, rig=args.rig, group=args.group, channels=[args.channel],
-                   fs=args.fs, time_unit=args.time_unit)
+                   fs=args.fs, time_unit=args.time_unit, db_ref=args.db_ref)
 
 
 def _cutoff(text: str):
@@ -331,8 +331,9 @@ def stored_spectrum(rec, channel, x_unit, values, unit):
     from ..spectral import Spectrum
 
     props = (rec.meta.get("channel_properties") or {}).get(channel) or {}
-    in_hz = (x_unit == "Hz" or (x_unit is None and str(props.get("X_Dimension", ""))
-                                .strip().lower() in ("frequency", "hz")))
+    in_hz = (x_unit == "Hz" or (x_unit is None and (
+        rec.meta.get("x_dimension") == "frequency"
+        or str(props.get("X_Dimension", "")).strip().lower() in ("frequency", "hz"))))
     if not in_hz:
         return None
     df = 1.0 / rec.fs

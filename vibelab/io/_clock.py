@@ -19,7 +19,6 @@ import numpy as np
 from .._hints import near_hint
 from ..errors import ChannelError, FileFormatError, TimebaseError
 from ..recording import Recording
-from ..units import normalize_unit
 from ._common import (
     ClockInfo,
     FileFormatWarning,
@@ -28,6 +27,7 @@ from ._common import (
     rates_agree,
     trimmed_match,
 )
+from ._spectrum import DbConversion, apply_conversions, channel_conversion, is_spectrum_axis
 
 
 def group_pool(clocks: Sequence[ClockInfo], group: str) -> list[ClockInfo]:
@@ -159,21 +159,26 @@ def timing_summary(timing: Mapping) -> str:
     return f"{report.summary()}; allowed deviation {report.tolerance_s:.3g} s"
 
 
-def clock_meta(path, clock: ClockInfo, names, file_info, fs_given: bool):
+def clock_meta(path, clock: ClockInfo, names, file_info, fs_given: bool, db_ref=None):
     """``(meta, conversions)`` of the named channels of one clock, as every reader gives
     them: ``meta`` as documented in :mod:`vibelab.recording` (``channel_sources`` are
     ``"group/channel"`` for TDMS, the channel name for text), and per channel the
     :func:`vibelab.units.normalize_unit` conversion of its file unit to SI.
 
     A channel flagged in the file (:attr:`ClockInfo.flags`) is kept in
-    ``meta["channel_flags"]`` with a :class:`FileFormatWarning`.
+    ``meta["channel_flags"]`` with a :class:`FileFormatWarning`. A clock whose channels
+    all lie on a frequency axis (a stored spectrum, :mod:`vibelab.io._spectrum`) is
+    marked ``meta["x_dimension"] = "frequency"``; its channels in dB are converted with
+    ``db_ref`` (the parsed reference, or None) or the reference their unit states, and
+    listed in ``meta["spectrum_db"]``.
     """
     conv = []
     unknown = {}
     unit_of = dict(zip(clock.channels, clock.units, strict=True))
+    props_of = clock.channel_properties
     for name in names:
         unit = unit_of[name]
-        c = normalize_unit(unit)
+        c = channel_conversion(name, unit, props_of.get(name), db_ref, path, clock.kind)
         conv.append(c)
         if not c.known:
             unknown[name] = unit
@@ -195,6 +200,13 @@ def clock_meta(path, clock: ClockInfo, names, file_info, fs_given: bool):
         meta["timing"] = dict(clock.timing)
     if fs_given:
         meta["fs_source"] = "given (fs=)"
+    if names and all(is_spectrum_axis(n, props_of.get(n), clock.kind) for n in names):
+        meta["x_dimension"] = "frequency"
+    db = {n: {"reference": c.reference, "reference_si": c.factor, "unit": c.unit,
+              "stated_by": c.stated_by}
+          for n, c in zip(names, conv, strict=True) if isinstance(c, DbConversion)}
+    if db:
+        meta["spectrum_db"] = db
     skew = {n: float(clock.skew[n]) for n in names if n in clock.skew}
     if any(skew.values()):
         # one DAQ task's channels, converted in turn: sample k of channel c was taken at
@@ -221,9 +233,7 @@ def new_recording(data: np.ndarray, names, conversions, *, fs: float, t0: float,
     it without a copy and nothing writes into it afterwards. This is the only place
     vibelab writes into the array of a Recording.
     """
-    for j, c in enumerate(conversions):
-        if c.factor != 1.0:
-            data[:, j] *= c.factor
+    apply_conversions(data, conversions, meta.get("source"))
     channels = tuple(names)
     units = tuple(c.unit for c in conversions)
     if rig is not None:

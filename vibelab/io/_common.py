@@ -30,6 +30,7 @@ READER_KEYS = frozenset({
     "source", "group", "start_time", "file_properties", "group_properties",
     "channel_properties", "channel_sources", "unknown_units", "skipped_channels",
     "timing", "format", "fs_source", "comments", "channel_flags", "channel_skew_s",
+    "x_dimension", "spectrum_db",
 })
 
 class TimingWarning(UserWarning):

@@ -38,6 +38,7 @@ from ._common import (
     physical_rate,
     rates_agree,
 )
+from ._spectrum import is_spectrum_axis, parse_db_ref
 from .manifests import load_rig
 
 __all__ = ["read", "read_all", "iter_chunks", "write", "describe", "file_format",
@@ -231,11 +232,26 @@ def _as_list(channels):
 
 
 # ============================================================================ reading
-def _read_clock(path, clock, arrays, info, names, fs, rig=None):
+def _read_clock(path, clock, arrays, info, names, fs, rig=None, db_ref=None):
     """A text clock as a Recording (TDMS clocks are read by :mod:`vibelab.io.tdms`)."""
     return _text.text_recording(path, clock, arrays[clock.key], names,
                                 clock_rate(clock, fs, path), info,
-                                fs_given=fs is not None, rig=rig)
+                                fs_given=fs is not None, rig=rig, db_ref=db_ref)
+
+
+def _check_db_ref(db_ref):
+    """``db_ref=`` parsed (:func:`vibelab.io._spectrum.parse_db_ref`), or None."""
+    return None if db_ref is None else parse_db_ref(db_ref)
+
+
+def _check_db_used(db_ref, recs, path) -> None:
+    """A ``db_ref=`` that converted nothing is a mistake: say so."""
+    if db_ref is not None and not any(r.meta.get("spectrum_db") for r in recs):
+        raise ParameterError(
+            f"db_ref={db_ref!r} was given, but no channel read is a stored spectrum in dB",
+            path=path,
+            hint="leave db_ref (--db-ref) out for a time series or a linear spectrum",
+        )
 
 
 def _chooser(path, rig, group, channels):
@@ -259,7 +275,7 @@ def _chooser(path, rig, group, channels):
 
 
 def read(path, rig=None, group=None, channels=None, fs=None, *,
-         time_unit=None) -> Recording:
+         time_unit=None, db_ref=None) -> Recording:
     """Read one clock of a TDMS, LabVIEW text or CSV file.
 
     Parameters
@@ -282,6 +298,16 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
     time_unit : {"s", "ms", "us", "ns"}, optional
         Unit of a text file's time column when its header does not say it (a header
         ``time_ms``, ``t [ms]`` or ``Time (us)`` is read as such). Default seconds.
+    db_ref : str, optional
+        The level 0 dB stands for, with its unit (``"1g"``, ``"1 V"``,
+        ``"1e-6 m/s^2"``), for a stored spectrum in dB: an LVM or TDMS whose X axis
+        is frequency (``meta["x_dimension"] == "frequency"``) with ``dB`` in a
+        channel's unit or name, or with negative values in an amplitude unit (a
+        magnitude cannot be negative: LabVIEW's dB display keeps the unit label
+        ``g``). Its channels become ``db_ref * 10 ** (dB / 20)`` in SI. Without it
+        such a channel is refused unless its unit states the reference (``dB re 1
+        g``, ``dBg``, ``dB(V)``); with it, every amplitude channel of the spectrum is
+        read as dB. Listed in ``meta["spectrum_db"]``.
 
     Returns
     -------
@@ -303,7 +329,24 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
     ChannelError
         A channel the file does not hold (the message lists those it does).
     FileFormatError
-        The file cannot be read.
+        The file cannot be read; a stored spectrum in dB without a stated reference
+        (pass ``db_ref``).
+    ParameterError
+        A ``db_ref`` that is not a level with an amplitude unit, is of another kind
+        than the channel's unit, or converts no channel.
+
+    Notes
+    -----
+    A stored spectrum in dB re ``A_ref``: ``A = A_ref 10^(L / 20)`` [same unit as
+    ``A_ref``], the field-quantity level of IEC 60027-3 (a power spectrum's
+    ``10 log10(P / A_ref^2)`` gives the RMS amplitude by the same rule).
+
+    References
+    ----------
+    .. [1] IEC 60027-3:2002, "Letter symbols to be used in electrical technology --
+       Part 3: Logarithmic and related quantities, and their units".
+    .. [2] National Instruments, "FFT Spectrum (Mag-Phase) VI" (LabVIEW Help): the
+       magnitude in dB is ``20 log10(magnitude)`` of the signal in its own unit.
 
     Examples
     --------
@@ -312,18 +355,23 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
     """
     fs = _check_fs(fs)
     time_unit = _check_time_unit(time_unit)
+    ref = _check_db_ref(db_ref)
     rig = _rig(rig)
     choose = _chooser(path, rig, group, channels)
     # The rig converts the reader's own buffer before the Recording is made: no copy
     # of its own (text files still hold the parsed values besides that buffer).
     if _format_for(path, time_unit) == "tdms":
-        return _tdms.read_tdms(path, fs=fs, chooser=choose, rig=rig)
-    clocks, arrays, info = _text.text_clocks(path, time_unit, fs_given=fs is not None)
-    clock, names = choose(clocks)
-    return _read_clock(path, clock, arrays, info, names, fs, rig)
+        rec = _tdms.read_tdms(path, fs=fs, chooser=choose, rig=rig, db_ref=ref)
+    else:
+        clocks, arrays, info = _text.text_clocks(path, time_unit, fs_given=fs is not None)
+        clock, names = choose(clocks)
+        rec = _read_clock(path, clock, arrays, info, names, fs, rig, ref)
+    _check_db_used(db_ref, [rec], path)
+    return rec
 
 
-def read_all(path, rig=None, *, fs=None, time_unit=None) -> dict[str, Recording]:
+def read_all(path, rig=None, *, fs=None, time_unit=None,
+             db_ref=None) -> dict[str, Recording]:
     """Every clock of a file, as ``{key: Recording}`` (TDMS: keyed by group name).
 
     A group holding several clocks gives keys ``"<group> (<fs> Hz)"``.
@@ -340,6 +388,8 @@ def read_all(path, rig=None, *, fs=None, time_unit=None) -> dict[str, Recording]
         timed clocks those keep the file's rates.
     time_unit : {"s", "ms", "us", "ns"}, optional
         As for :func:`read`.
+    db_ref : str, optional
+        As for :func:`read`.
 
     Returns
     -------
@@ -355,9 +405,10 @@ def read_all(path, rig=None, *, fs=None, time_unit=None) -> dict[str, Recording]
     """
     fs = _check_fs(fs)
     time_unit = _check_time_unit(time_unit)
+    ref = _check_db_ref(db_ref)
     rig = _rig(rig)
     if _format_for(path, time_unit) == "tdms":
-        out = _tdms.read_tdms_all(path, fs=fs, rig=rig)
+        out = _tdms.read_tdms_all(path, fs=fs, rig=rig, db_ref=ref)
     else:
         clocks, arrays, info = _text.text_clocks(path, time_unit, fs_given=fs is not None)
         out = {}
@@ -365,17 +416,18 @@ def read_all(path, rig=None, *, fs=None, time_unit=None) -> dict[str, Recording]
             if clock.channels:
                 rate_fs = fs if fs_applies(clock, clocks, fs) else None
                 out[clock.key] = _read_clock(path, clock, arrays, info,
-                                             list(clock.channels), rate_fs, rig)
+                                             list(clock.channels), rate_fs, rig, ref)
     if rig is not None:
         _warn_if_rig_matches_nothing(rig, _clocks_of(out.values()), path)
     if not out:
         raise FileFormatError("the file holds no numeric channel with samples", path=path,
                               hint="see `vibelab info` for what it contains")
+    _check_db_used(db_ref, out.values(), path)
     return out
 
 
 def iter_chunks(path, channels=None, chunk_samples: int = 1 << 20, *, rig=None,
-                group=None, fs=None, time_unit=None) -> Iterator[Recording]:
+                group=None, fs=None, time_unit=None, db_ref=None) -> Iterator[Recording]:
     """Read a long file in pieces of ``chunk_samples`` samples.
 
     Each piece is a :class:`Recording` (same channels, ``t0`` of its first sample);
@@ -389,20 +441,23 @@ def iter_chunks(path, channels=None, chunk_samples: int = 1 << 20, *, rig=None,
         As for :func:`read`.
     chunk_samples : int
         Samples per piece (the last one may be shorter).
-    rig, group, fs, time_unit
+    rig, group, fs, time_unit, db_ref
         As for :func:`read`.
     """
     if int(chunk_samples) < 1:
         raise ParameterError(f"chunk_samples must be >= 1, got {chunk_samples}")
     fs = _check_fs(fs)
     time_unit = _check_time_unit(time_unit)
+    ref = _check_db_ref(db_ref)
     rig = _rig(rig)
     step = int(chunk_samples)
     if _format_for(path, time_unit) == "tdms":
         yield from _tdms.iter_tdms(path, chunk_samples=step, fs=fs, rig=rig,
-                                   chooser=_chooser(path, rig, group, channels))
+                                   chooser=_chooser(path, rig, group, channels),
+                                   db_ref=ref)
         return
-    rec = read(path, rig=rig, group=group, channels=channels, fs=fs, time_unit=time_unit)
+    rec = read(path, rig=rig, group=group, channels=channels, fs=fs, time_unit=time_unit,
+               db_ref=db_ref)
     for a in range(0, rec.n_samples, step):
         b = a + step
         yield rec.replace(f"chunk[{a}:{b}]", data=rec.data[a:b], t0=rec.t0 + a / rec.fs)
@@ -462,11 +517,14 @@ class ClockSummary:
     channels: tuple
     timing: dict
     skipped: dict = field(default_factory=dict)
+    #: a stored spectrum's axis, ``{"start_hz", "step_hz", "bins", "span_hz"}``, or None
+    #: for a time series (a spectrum has no sample rate or duration: those are None)
+    frequency_axis: dict | None = None
 
     def to_dict(self) -> dict:
         """The JSON form of one clock in ``vibelab info --json`` (the names the text uses:
-        ``skipped``, and per channel ``file_unit``, ``ni_channel``, ``flag`` and
-        ``skew_s``)."""
+        ``skipped``, ``frequency_axis``, and per channel ``file_unit``, ``ni_channel``,
+        ``flag`` and ``skew_s``)."""
         return {
             "group": self.group,
             "fs_hz": self.fs_hz,
@@ -479,6 +537,8 @@ class ClockSummary:
                          for c in self.channels],
             "timing": dict(self.timing),
             "skipped": dict(self.skipped),
+            "frequency_axis": None if self.frequency_axis is None else dict(
+                self.frequency_axis),
         }
 
 
@@ -517,6 +577,27 @@ class FileSummary:
         return pd.DataFrame(rows)
 
 
+def _describe_unit(clock, j, name, unit, ref, arrays, path, notes) -> str:
+    """The SI unit ``describe`` shows for a channel; a stored spectrum in dB that the
+    reader would refuse gets a note saying what to pass (nothing is raised)."""
+    from ._spectrum import MagnitudeConversion, channel_conversion
+
+    try:
+        conv = channel_conversion(name, unit, clock.channel_properties.get(name), ref,
+                                  path, clock.kind)
+    except (FileFormatError, ParameterError) as exc:
+        notes.append(exc.one_line())
+        return normalize_unit(unit).unit
+    if isinstance(conv, MagnitudeConversion) and arrays is not None:
+        values = arrays.get(clock.key)
+        if values is not None and values.size and values.shape[1] > j and bool(
+                (values[:, j] < 0).any()):
+            notes.append(f"channel {name!r} of a stored spectrum has negative values in "
+                         f"{unit!r}: they are dB, and reading it needs their reference "
+                         "(--db-ref 1g for dB re 1 g)")
+    return conv.unit
+
+
 def _empty_reason(fmt: str, info: dict) -> str:
     """Why a file gave no clock at all (for the error that says so)."""
     scan = info.get("scan")
@@ -530,7 +611,7 @@ def _empty_reason(fmt: str, info: dict) -> str:
     return "the file holds no channel"
 
 
-def describe(path, rig=None, fs=None, *, time_unit=None) -> FileSummary:
+def describe(path, rig=None, fs=None, *, time_unit=None, db_ref=None) -> FileSummary:
     """Summarise a file from its metadata (TDMS: no sample data is read).
 
     Parameters
@@ -544,15 +625,21 @@ def describe(path, rig=None, fs=None, *, time_unit=None) -> FileSummary:
         base, and of the file's only clock (a note says when it overrides the file's).
     time_unit : {"s", "ms", "us", "ns"}, optional
         As for :func:`read`.
+    db_ref : str, optional
+        As for :func:`read`: the SI unit a stored spectrum in dB is read in. Without
+        it, a note says which channels need it.
 
     Returns
     -------
     FileSummary
+        A stored spectrum (X axis in Hz) has ``frequency_axis`` and no ``fs_hz``,
+        ``t0_s`` or ``duration_s``.
     """
     import warnings
 
     fs = _check_fs(fs)
     time_unit = _check_time_unit(time_unit)
+    ref = _check_db_ref(db_ref)
     rig = _rig(rig)
     notes = []
     with warnings.catch_warnings(record=True) as caught:
@@ -574,14 +661,17 @@ def describe(path, rig=None, fs=None, *, time_unit=None) -> FileSummary:
             notes.append(f"{c.key!r}: the file's time base gives {rate:.3g} Hz, not a "
                          "physical sample rate (pass --fs HZ)")
         chans = []
-        for name, unit in zip(c.channels, c.units, strict=True):
+        spectrum = bool(c.channels) and all(
+            is_spectrum_axis(n, c.channel_properties.get(n), c.kind) for n in c.channels)
+        for j, (name, unit) in enumerate(zip(c.channels, c.units, strict=True)):
             ni = _ni_name(c, name)
             spec = rig.match(name, c.group, ni) if rig is not None else None
             source = f"{c.group}/{name}" if c.group else name
+            si = _describe_unit(c, j, name, unit, ref, _arrays, path, notes)
             chans.append({
                 "name": spec.name if spec else name,
                 "source": source,
-                "unit": spec.si_unit if spec else normalize_unit(unit).unit,
+                "unit": spec.si_unit if spec else si,
                 "file_unit": unit,
                 "ni_channel": ni,
                 "flag": c.flags.get(name),
@@ -597,16 +687,22 @@ def describe(path, rig=None, fs=None, *, time_unit=None) -> FileSummary:
             timing = {"source": "fs given", "uniform": True, "fs_hz": fs}
         else:
             timing = {"source": None}
+        axis = None
+        if spectrum and rate is not None:
+            step = 1.0 / rate
+            axis = {"start_hz": c.t0, "step_hz": step, "bins": c.n_samples,
+                    "span_hz": (c.n_samples - 1) * step if c.n_samples else 0.0}
         out.append(ClockSummary(
             group=c.key,
-            fs_hz=rate,
-            t0_s=c.t0,
+            fs_hz=None if axis is not None else rate,
+            t0_s=None if axis is not None else c.t0,
             samples=c.n_samples,
-            duration_s=None if rate is None else c.n_samples / rate,
+            duration_s=None if rate is None or axis is not None else c.n_samples / rate,
             start_time=c.start_time,
             channels=tuple(chans),
             timing=timing,
             skipped=dict(c.skipped),
+            frequency_axis=axis,
         ))
     missing = None
     if rig is not None:

@@ -1190,8 +1190,8 @@ def _read_columns(tdms, fh, clock, names, data: np.ndarray, start: int, path,
 
 
 def _read_range(path, tdms, fh, clock, names, rate, file_info, history, fs_given,
-                start, stop, cache=None, rig=None) -> Recording:
-    meta, conv = clock_meta(path, clock, names, file_info, fs_given)
+                start, stop, cache=None, rig=None, db_ref=None) -> Recording:
+    meta, conv = clock_meta(path, clock, names, file_info, fs_given, db_ref)
     data = np.empty((stop - start, len(names)), dtype=np.float64, order="F")
     with np.errstate(all="ignore"):  # a scale that makes NaN/inf is flagged, not a warning
         _read_columns(tdms, fh, clock, names, data, start, path, cache)
@@ -1219,7 +1219,7 @@ def _open_clock(tdms, path, chooser, fs):
 
 
 def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
-              stop: int | None = None, chooser=None, rig=None) -> Recording:
+              stop: int | None = None, chooser=None, rig=None, db_ref=None) -> Recording:
     """Read one clock of a TDMS file into a :class:`Recording` (file channel names).
 
     Parameters
@@ -1241,6 +1241,9 @@ def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
     rig : Rig, optional
         Rename and convert the channels read (:meth:`vibelab.rig.Rig.apply`), in
         the buffer just read (no second copy).
+    db_ref : tuple, optional
+        The reference of a stored spectrum in dB, as parsed by
+        :func:`vibelab.io._spectrum.parse_db_ref` (see :func:`vibelab.io.read`).
 
     Returns
     -------
@@ -1264,10 +1267,10 @@ def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
         stop = n if stop is None else min(int(stop), n)
         start = max(0, min(int(start), stop))
         return _read_range(path, tdms, fh, clock, names, rate, file_info, history,
-                           fs is not None, start, stop, rig=rig)
+                           fs is not None, start, stop, rig=rig, db_ref=db_ref)
 
 
-def read_tdms_all(path, fs=None, *, rig=None) -> dict[str, Recording]:
+def read_tdms_all(path, fs=None, *, rig=None, db_ref=None) -> dict[str, Recording]:
     """Every clock of a TDMS file, ``{clock key: Recording}``, from one pass over its metadata.
 
     Parameters
@@ -1280,6 +1283,8 @@ def read_tdms_all(path, fs=None, *, rig=None) -> dict[str, Recording]:
         (see :func:`vibelab.io.read_all`).
     rig : Rig, optional
         Rename and convert every clock's channels, as for :func:`read_tdms`.
+    db_ref : tuple, optional
+        As for :func:`read_tdms`.
 
     Returns
     -------
@@ -1303,12 +1308,12 @@ def read_tdms_all(path, fs=None, *, rig=None) -> dict[str, Recording]:
             rate = clock_rate(clock, given, path)
             out[clock.key] = _read_range(path, tdms, fh, clock, list(clock.channels), rate,
                                          file_info, history, given is not None, 0,
-                                         clock.n_samples, rig=rig)
+                                         clock.n_samples, rig=rig, db_ref=db_ref)
     return out
 
 
 def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=None, *,
-              chooser=None, rig=None) -> Iterator[Recording]:
+              chooser=None, rig=None, db_ref=None) -> Iterator[Recording]:
     """Read one clock of a TDMS file in chunks of ``chunk_samples`` samples.
 
     The file stays open between chunks; each chunk is a read-only :class:`Recording`
@@ -1331,6 +1336,8 @@ def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=
         As for :func:`read_tdms`.
     rig : Rig, optional
         Rename and convert each chunk's channels in its own buffer.
+    db_ref : tuple, optional
+        As for :func:`read_tdms`.
 
     Yields
     ------
@@ -1345,7 +1352,7 @@ def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=
         for a in range(0, clock.n_samples, step):
             b = min(clock.n_samples, a + step)
             yield _read_range(path, tdms, fh, clock, names, rate, file_info, history,
-                              fs is not None, a, b, cache, rig=rig)
+                              fs is not None, a, b, cache, rig=rig, db_ref=db_ref)
 
 
 # ============================================================================ writing

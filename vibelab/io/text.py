@@ -1093,7 +1093,8 @@ def text_clocks(path, time_unit: str | None = None, *, fs_given: bool = False):
 
 
 def text_recording(path, clock: ClockInfo, array: np.ndarray, names, rate: float,
-                   file_info: dict, *, fs_given: bool = False, rig=None) -> Recording:
+                   file_info: dict, *, fs_given: bool = False, rig=None,
+                   db_ref=None) -> Recording:
     """A read-only Recording of the named channels of one text clock, in SI.
 
     Parameters
@@ -1116,13 +1117,16 @@ def text_recording(path, clock: ClockInfo, array: np.ndarray, names, rate: float
     rig : Rig, optional
         Rename and convert the channels (:meth:`vibelab.rig.Rig.apply`) in the new
         array, before the Recording is made.
+    db_ref : tuple, optional
+        The reference of a stored spectrum in dB, as parsed by
+        :func:`vibelab.io._spectrum.parse_db_ref` (see :func:`vibelab.io.read`).
 
     Returns
     -------
     Recording
     """
     cols = [clock.channels.index(n) for n in names]
-    meta, conv = clock_meta(path, clock, names, file_info, fs_given)
+    meta, conv = clock_meta(path, clock, names, file_info, fs_given, db_ref)
     data = np.array(array[:, cols], dtype=np.float64, order="F")  # ours: converted in place
     return new_recording(data, names, conv, fs=rate, t0=clock.t0, meta=meta,
                          history=tuple(file_info.get("history", ()))
