@@ -1,4 +1,4 @@
-"""File formats: the only part of vibelab that knows TDMS, LabVIEW text and CSV.
+"""File formats: the only part of vibelab that knows TDMS, LabVIEW text, CSV and MATLAB.
 
 Public entry points:
 
@@ -6,7 +6,7 @@ Public entry points:
   (:mod:`vibelab.io.manifests`);
 * :func:`check_timing` -- timing diagnostics of a time column (:mod:`vibelab.timing`);
 * :func:`read`, :func:`read_all`, :func:`iter_chunks`, :func:`write`, :func:`describe`
-  -- recorded runs in TDMS, LabVIEW text and CSV (:mod:`vibelab.io.core`).
+  -- recorded runs in TDMS, LabVIEW text, CSV and MATLAB .mat (:mod:`vibelab.io.core`).
 """
 
 from ..rig import Campaign, Rig, RunSpec

@@ -131,6 +131,8 @@ def clock_rate(clock: ClockInfo, fs, path) -> float:
             )
         what = (f"group {clock.key!r} has no time base (no wf_increment)"
                 if clock.kind == "tdms" else
+                f"{clock.key!r}: the MAT-file has no sample rate (no variable fs, Fs, "
+                "sample_rate or dt, no time vector t)" if clock.kind == "mat" else
                 "the file has no time base (no time column, Delta_X or fs_hz header)")
         raise TimebaseError(
             what, path=path,

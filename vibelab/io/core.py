@@ -7,8 +7,9 @@
 * :func:`describe` -- what a file holds, from its metadata (``vibelab info``).
 
 The format is chosen by the file's first bytes (``TDSm``: TDMS; ``LabVIEW
-Measurement``: LabVIEW text), then by its suffix (``.tdms``, ``.lvm``, anything else
-is read as CSV). With a rig (:mod:`vibelab.io.manifests`), channels get their canonical
+Measurement``: LabVIEW text; ``MATLAB ... MAT-file``: MATLAB, :mod:`vibelab.io.matlab`),
+then by its suffix (``.tdms``, ``.lvm``, ``.mat``, anything else is read as CSV).
+With a rig (:mod:`vibelab.io.manifests`), channels get their canonical
 names and SI values (:meth:`Rig.apply`); ``channels=`` are then canonical names, and
 only the file channels they map to are read.
 """
@@ -25,6 +26,7 @@ from ..errors import FileFormatError, ParameterError, TimebaseError
 from ..recording import Recording
 from ..rig import Rig
 from ..units import TIME_UNITS, normalize_unit
+from . import matlab as _matlab
 from . import tdms as _tdms
 from . import text as _text
 from ._clock import clock_rate, find_clock, group_pool, select_names
@@ -58,7 +60,8 @@ def file_format(path) -> str:
     -------
     str
         ``"tdms"`` (``TDSm`` or ``TDSh`` first, or a ``.tdms`` suffix), ``"lvm"``
-        (``LabVIEW Measurement`` first, or ``.lvm``), else ``"csv"``.
+        (``LabVIEW Measurement`` first, or ``.lvm``), ``"mat"`` (a ``MATLAB ... MAT-file``
+        header, or ``.mat``), else ``"csv"``.
 
     Raises
     ------
@@ -79,6 +82,8 @@ def file_format(path) -> str:
         return "tdms"
     if _text.is_labview_text(p) or p.suffix.lower() == ".lvm":
         return "lvm"
+    if _matlab.is_mat_file(p) or p.suffix.lower() == ".mat":
+        return "mat"
     return "csv"
 
 
@@ -88,8 +93,15 @@ def _clocks(path, *, with_timing: bool = True, time_unit=None, fs_given: bool = 
     if fmt == "tdms":
         clocks, info = _tdms.tdms_clocks(path, with_timing=with_timing)
         return fmt, clocks, None, info
-    clocks, arrays, info = _text.text_clocks(path, time_unit, fs_given=fs_given)
+    clocks, arrays, info = _array_clocks(fmt, path, time_unit, fs_given)
     return fmt, clocks, arrays, info
+
+
+def _array_clocks(fmt: str, path, time_unit, fs_given: bool):
+    """``(clocks, arrays, file_info)`` of a file parsed whole: text or MAT-file."""
+    if fmt == "mat":
+        return _matlab.mat_clocks(path, time_unit, fs_given=fs_given)
+    return _text.text_clocks(path, time_unit, fs_given=fs_given)
 
 
 def _check_time_unit(time_unit):
@@ -276,7 +288,7 @@ def _chooser(path, rig, group, channels):
 
 def read(path, rig=None, group=None, channels=None, fs=None, *,
          time_unit=None, db_ref=None) -> Recording:
-    """Read one clock of a TDMS, LabVIEW text or CSV file.
+    """Read one clock of a TDMS, LabVIEW text, CSV or MATLAB (``.mat``) file.
 
     Parameters
     ----------
@@ -360,10 +372,11 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
     choose = _chooser(path, rig, group, channels)
     # The rig converts the reader's own buffer before the Recording is made: no copy
     # of its own (text files still hold the parsed values besides that buffer).
-    if _format_for(path, time_unit) == "tdms":
+    fmt = _format_for(path, time_unit)
+    if fmt == "tdms":
         rec = _tdms.read_tdms(path, fs=fs, chooser=choose, rig=rig, db_ref=ref)
     else:
-        clocks, arrays, info = _text.text_clocks(path, time_unit, fs_given=fs is not None)
+        clocks, arrays, info = _array_clocks(fmt, path, time_unit, fs is not None)
         clock, names = choose(clocks)
         rec = _read_clock(path, clock, arrays, info, names, fs, rig, ref)
     _check_db_used(db_ref, [rec], path)
@@ -407,10 +420,11 @@ def read_all(path, rig=None, *, fs=None, time_unit=None,
     time_unit = _check_time_unit(time_unit)
     ref = _check_db_ref(db_ref)
     rig = _rig(rig)
-    if _format_for(path, time_unit) == "tdms":
+    fmt = _format_for(path, time_unit)
+    if fmt == "tdms":
         out = _tdms.read_tdms_all(path, fs=fs, rig=rig, db_ref=ref)
     else:
-        clocks, arrays, info = _text.text_clocks(path, time_unit, fs_given=fs is not None)
+        clocks, arrays, info = _array_clocks(fmt, path, time_unit, fs is not None)
         out = {}
         for clock in clocks:
             if clock.channels:
