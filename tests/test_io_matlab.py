@@ -108,7 +108,7 @@ def test_v73_and_damaged_files_are_refused_with_the_fix(tmp_path):
         io.read(path)
     path, _ = cwru_like(tmp_path / "cut.mat")
     path.write_bytes(path.read_bytes()[:3000])
-    with pytest.raises(FileFormatError, match=r"cannot read the MAT-file"):
+    with pytest.raises(FileFormatError, match=r"MAT-file is damaged: the element at byte"):
         io.read(path, fs=12_000.0)
     empty = tmp_path / "empty.mat"
     sio.savemat(empty, {"fs": 1000.0})
@@ -131,3 +131,85 @@ def test_info_and_levels_on_a_mat_file(tmp_path, capsys):
     # RMS of the stored values (with or without the mean: N(0,1) samples have a mean
     # near 0.006, which moves the RMS by 2e-5 relative)
     assert out["channels"][0]["rms"] == pytest.approx(np.std(x), rel=1e-4)
+
+
+def _element_offsets(raw: bytes):
+    """Top-level element offsets of an uncompressed little-endian v5 MAT-file."""
+    out, p = [], 128
+    while p < len(raw):
+        out.append(p)
+        p += 8 + int.from_bytes(raw[p + 4:p + 8], "little")
+    return out
+
+
+def test_sizes_scipy_would_trust_are_checked_first(tmp_path):
+    # scipy's C reader trusts an array's declared dims and complex flag: a 1x1 scalar
+    # whose dims say 44033x1, or whose flags say complex without an imaginary part,
+    # made it read past the data (a segmentation fault, found by mutating files)
+    path = tmp_path / "s.mat"
+    sio.savemat(path, {"accel": np.arange(10.0), "fs": 10.0}, do_compression=False)
+    raw = bytearray(path.read_bytes())
+    fs_at = _element_offsets(bytes(raw))[1]
+    dims = bytearray(raw)
+    dims[fs_at + 8 + 16 + 8:fs_at + 8 + 16 + 12] = (44033).to_bytes(4, "little")
+    path.write_bytes(bytes(dims))
+    with pytest.raises(FileFormatError, match=r"damaged: a 44033x1 array holds 1 values"):
+        io.read(path)
+    # array flags 0xAC06: a double flagged complex (and global) with no imaginary part,
+    # and another variable after it: scipy 1.17 dies of SIGSEGV on this one byte
+    sio.savemat(path, {"accel": np.arange(10.0), "fs": 10.0, "s": "txt"})
+    cplx = bytearray(path.read_bytes())
+    cplx[_element_offsets(bytes(cplx))[1] + 17] = 0xAC
+    path.write_bytes(bytes(cplx))
+    with pytest.raises(FileFormatError, match=r"MAT-file is damaged: an element header"):
+        io.read(path)
+
+
+def test_a_level_4_header_that_claims_more_than_the_file_is_refused(tmp_path):
+    path = tmp_path / "v4.mat"
+    sio.savemat(path, {"accel": np.arange(100.0)}, format="4")
+    raw = bytearray(path.read_bytes())
+    raw[8:12] = (10**8).to_bytes(4, "little")  # ncols
+    path.write_bytes(bytes(raw))
+    with pytest.raises(FileFormatError, match=r"Level 4\) is damaged: a 1x100000000 matrix"):
+        io.read(path, fs=10.0)
+
+
+def test_mutated_mat_files_give_vibelab_errors_only(tmp_path):
+    # 4 layouts x 100 random byte mutations (and cuts): every outcome is a Recording or
+    # a VibelabError; no other exception, no crash of the process, no MemoryError
+    import scipy.sparse
+
+    from vibelab.errors import VibelabError
+
+    sources = []
+    for k, (kw, values) in enumerate((
+            ({}, {"a": np.arange(200.0), "b": np.ones((200, 1)), "fs": 100.0,
+                  "X1RPM": 1700.0, "s": "txt"}),
+            ({"do_compression": True}, {"a": np.arange(200.0), "fs": 100.0}),
+            ({"format": "4"}, {"a": np.arange(200.0), "fs": 100.0}),
+            ({}, {"a": np.arange(50.0), "c": np.array([[1, "x"]], dtype=object),
+                  "st": {"f": 1.0, "g": np.ones(3)}, "sp": scipy.sparse.eye(3).tocsc(),
+                  "z": np.ones(4) * 1j}))):
+        src = tmp_path / f"src{k}.mat"
+        sio.savemat(src, values, **kw)
+        sources.append(src.read_bytes())
+    rng = np.random.default_rng(20)
+    target = tmp_path / "mutated.mat"
+    outcomes = {"ok": 0, "error": 0}
+    for raw in sources:
+        for _ in range(100):
+            b = bytearray(raw)
+            for _ in range(int(rng.integers(1, 6))):
+                b[int(rng.integers(0, len(b)))] = int(rng.integers(0, 256))
+            if rng.random() < 0.2:
+                b = b[:int(rng.integers(0, len(b)))]
+            target.write_bytes(bytes(b))
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    io.read_all(target, fs=100.0)
+                outcomes["ok"] += 1
+            except VibelabError:
+                outcomes["error"] += 1
+    assert outcomes["ok"] > 0 and outcomes["error"] > 0

@@ -80,6 +80,217 @@ def is_mat_file(path) -> bool:
     return head.startswith(b"MATLAB ") and b"MAT-file" in head
 
 
+# MAT-file v5 element types: item size [bytes] of the numeric ones (miINT8 ... miUTF32)
+_MI_SIZE = {1: 1, 2: 1, 3: 2, 4: 2, 5: 4, 6: 4, 7: 4, 9: 8, 12: 8, 13: 8, 16: 1, 17: 2, 18: 4}
+_MI_MATRIX, _MI_COMPRESSED = 14, 15
+_NUMERIC_CLASSES = set(range(6, 16))  # mxDOUBLE_CLASS ... mxUINT64_CLASS
+_CHAR, _CELL, _STRUCT, _OBJECT, _SPARSE = 4, 1, 2, 3, 5
+_OPAQUE = {16, 17}  # function handles, function workspace: read by scipy as opaque
+_MAX_DEPTH = 64
+#: A compressed variable may inflate to at most this many times the file's size (and at
+#: least 256 MiB), so a "zip bomb" cannot fill memory before it is refused.
+_INFLATE_FACTOR = 64
+
+
+class _Damaged(Exception):
+    """Where the structure of a v5 MAT-file is inconsistent."""
+
+
+class _V5Checker:
+    """The structure of a MAT-file v5 checked before scipy reads it.
+
+    :func:`scipy.io.loadmat` trusts the sizes an array declares: a ``dims`` field that
+    claims more elements than the data that follow makes its C reader run past its
+    buffer (a segmentation fault that kills the process, found by mutating files).
+    Every element here must lie inside its parent; a numeric or char array's data must
+    hold exactly ``prod(dims)`` items; a cell ``prod(dims)`` arrays; a struct
+    ``prod(dims) x fields`` arrays; a sparse array ``N + 1`` column pointers and as
+    many values as row indices. See the MathWorks "MAT-File Format", chapter 1.
+    """
+
+    def __init__(self, path: Path, size: int, endian: str):
+        self.path = path
+        self.u32 = np.dtype(endian + "u4")
+        self.i32 = np.dtype(endian + "i4")
+        self.inflate_limit = max(256 << 20, _INFLATE_FACTOR * size)
+
+    def tag(self, b, p: int, end: int):
+        """``(type, data start, data end, next element)`` of the element at ``p``."""
+        if p + 8 > end:
+            raise _Damaged(f"an element header at byte {p} runs past its end ({end})")
+        w0 = int(np.frombuffer(b, self.u32, 1, p)[0])
+        if w0 >> 16:  # small element: type and size in one word, data in the next
+            mtype, n = w0 & 0xFFFF, w0 >> 16
+            if n > 4:
+                raise _Damaged(f"a small element at byte {p} declares {n} bytes (at most 4)")
+            return mtype, p + 4, p + 4 + n, p + 8
+        n = int(np.frombuffer(b, self.u32, 1, p + 4)[0])
+        if p + 8 + n > end:
+            raise _Damaged(f"the element at byte {p} declares {n} bytes, past its end")
+        return w0, p + 8, p + 8 + n, min(end, p + 8 + ((n + 7) // 8) * 8)
+
+    def items(self, mtype: int, start: int, stop: int) -> int:
+        size = _MI_SIZE.get(mtype)
+        if size is None or (stop - start) % size:
+            raise _Damaged(f"data of type {mtype} hold {stop - start} bytes")
+        return (stop - start) // size
+
+    def file(self, b) -> None:
+        p = 128
+        while p < len(b):
+            mtype, start, stop, _ = self.tag(b, p, len(b))
+            if mtype == _MI_COMPRESSED:
+                self.compressed(b[start:stop])
+            elif mtype == _MI_MATRIX:
+                self.matrix(b, start, stop, 0)
+            else:
+                raise _Damaged(f"a top-level element of type {mtype} at byte {p}")
+            p = stop  # top-level elements are not padded
+
+    def compressed(self, data) -> None:
+        import zlib
+
+        z = zlib.decompressobj()
+        try:
+            inner = z.decompress(data, self.inflate_limit)
+        except zlib.error as exc:
+            raise _Damaged(f"a compressed variable does not inflate ({exc})") from None
+        if z.unconsumed_tail:
+            raise _Damaged(f"a compressed variable inflates to more than "
+                           f"{self.inflate_limit} bytes")
+        mtype, start, stop, _ = self.tag(inner, 0, len(inner))
+        if mtype != _MI_MATRIX:
+            raise _Damaged(f"a compressed element holds type {mtype}, not an array")
+        self.matrix(inner, start, stop, 0)
+
+    def matrix(self, b, p: int, end: int, depth: int) -> None:
+        if depth > _MAX_DEPTH:
+            raise _Damaged(f"arrays nested more than {_MAX_DEPTH} deep")
+        if p == end:
+            return  # an empty array: no sub-elements at all
+        mtype, a, z, p = self.tag(b, p, end)
+        if mtype != 6 or z - a != 8:
+            raise _Damaged("an array without its array-flags element")
+        flags = np.frombuffer(b, self.u32, 2, a)
+        cls, cplx = int(flags[0]) & 0xFF, bool(int(flags[0]) & 0x0800)
+        if cls in _OPAQUE:
+            return
+        mtype, a, z, p = self.tag(b, p, end)
+        if mtype != 5 or (z - a) % 4 or (z - a) < 8:
+            raise _Damaged("an array without a dimensions element of 2 or more int32")
+        dims = [int(d) for d in np.frombuffer(b, self.i32, (z - a) // 4, a)]
+        if min(dims) < 0:
+            raise _Damaged(f"negative dimensions {dims}")
+        count = math.prod(dims)
+        mtype, a, z, p = self.tag(b, p, end)  # the name
+        if mtype not in (1, 2):
+            raise _Damaged("an array without its name element")
+        if cls in _NUMERIC_CLASSES:
+            for _part in range(2 if cplx else 1):
+                if count == 0 and p >= end:
+                    return
+                mtype, a, z, p = self.tag(b, p, end)
+                if self.items(mtype, a, z) != count:
+                    raise _Damaged(f"a {'x'.join(map(str, dims))} array holds "
+                                   f"{self.items(mtype, a, z)} values")
+        elif cls == _CHAR:
+            if count == 0 and p >= end:
+                return
+            mtype, a, z, p = self.tag(b, p, end)
+            n = self.items(mtype, a, z)
+            if (mtype != 16 and n != count) or (mtype == 16 and n < count):
+                raise _Damaged(f"a {'x'.join(map(str, dims))} char array holds {n} items")
+        elif cls == _CELL:
+            self.children(b, p, end, count, depth)
+        elif cls in (_STRUCT, _OBJECT):
+            if cls == _OBJECT:
+                mtype, a, z, p = self.tag(b, p, end)  # class name
+            mtype, a, z, p = self.tag(b, p, end)
+            if mtype != 5 or z - a != 4:
+                raise _Damaged("a struct without its field-name length")
+            length = int(np.frombuffer(b, self.i32, 1, a)[0])
+            mtype, a, z, p = self.tag(b, p, end)
+            if length <= 0 or (z - a) % length:
+                raise _Damaged("a struct whose field names do not fit their length")
+            self.children(b, p, end, count * ((z - a) // length), depth)
+        elif cls == _SPARSE:
+            if len(dims) != 2:
+                raise _Damaged("a sparse array that is not 2-D")
+            mtype, a, z, p = self.tag(b, p, end)
+            nnz = self.items(mtype, a, z)
+            mtype, a, z, p = self.tag(b, p, end)
+            if self.items(mtype, a, z) != dims[1] + 1:
+                raise _Damaged("a sparse array whose column pointers do not match its size")
+            for _part in range(2 if cplx else 1):
+                mtype, a, z, p = self.tag(b, p, end)
+                if self.items(mtype, a, z) != nnz:
+                    raise _Damaged("a sparse array with more values than row indices")
+        else:
+            raise _Damaged(f"an array of unknown class {cls}")
+
+    def children(self, b, p: int, end: int, count: int, depth: int) -> None:
+        for _ in range(count):
+            mtype, a, z, p = self.tag(b, p, end)
+            if mtype != _MI_MATRIX:
+                raise _Damaged(f"a cell or field holds type {mtype}, not an array")
+            self.matrix(b, a, z, depth + 1)
+
+
+_V4_SIZE = {0: 8, 1: 4, 2: 4, 3: 2, 4: 2, 5: 1}  # Level 4 precision digit P -> bytes
+
+
+def _check_v4(path: Path, b: bytes) -> None:
+    """Refuse a Level 4 MAT-file whose matrices declare more data than the file holds
+    (scipy would try to read, and allocate, what a damaged header claims)."""
+    p = 0
+    while p < len(b):
+        if p + 20 > len(b):
+            raise FileFormatError(f"the MAT-file (Level 4) is damaged: a matrix header at "
+                                  f"byte {p} is cut", path=path,
+                                  hint="re-save it from MATLAB")
+        head = None
+        for endian in ("<", ">"):
+            h = [int(v) for v in np.frombuffer(b, np.dtype(endian + "i4"), 5, p)]
+            mopt = h[0]
+            if 0 <= mopt < 2000 and (mopt // 100) % 10 == 0 and (mopt // 10) % 10 in _V4_SIZE \
+                    and mopt % 10 in (0, 1, 2) and min(h[1:]) >= 0 and h[3] in (0, 1):
+                head = h
+                break
+        if head is None:
+            raise FileFormatError(f"the MAT-file (Level 4) is damaged: no valid matrix "
+                                  f"header at byte {p}", path=path,
+                                  hint="re-save it from MATLAB")
+        mopt, rows, cols, imag, namlen = head
+        size = rows * cols * _V4_SIZE[(mopt // 10) % 10] * (2 if imag else 1)
+        end = p + 20 + namlen + size
+        if end > len(b):
+            raise FileFormatError(
+                f"the MAT-file (Level 4) is damaged: a {rows}x{cols} matrix at byte {p} "
+                f"needs {size} bytes, the file has {len(b) - p - 20 - namlen} left",
+                path=path, hint="re-save it from MATLAB")
+        p = end
+
+
+def _check_v5(path: Path) -> None:
+    """Refuse a MAT-file whose structure is inconsistent (:class:`_V5Checker`, and the
+    Level 4 sizes)."""
+    b = path.read_bytes()
+    if len(b) < 128 or b[:4].count(0):  # Level 4: no text header, zeros in its first word
+        _check_v4(path, b)
+        return
+    endian = {b"IM": "<", b"MI": ">"}.get(b[126:128])
+    if endian is None:
+        raise FileFormatError("the MAT-file header has no endian indicator (IM or MI)",
+                              path=path, hint="the file is damaged or not a MAT-file")
+    try:
+        _V5Checker(path, len(b), endian).file(b)
+    except _Damaged as exc:
+        raise FileFormatError(
+            f"the MAT-file is damaged: {exc}", path=path,
+            hint="re-save it from MATLAB; scipy would read past its data",
+        ) from None
+
+
 def _load(path: Path) -> dict:
     from scipy.io import loadmat
 
@@ -92,6 +303,7 @@ def _load(path: Path) -> dict:
             hint="re-save it in MATLAB with save(FILE, '-v7'), or export the vectors "
                  "to CSV (v7.3 would need h5py)",
         )
+    _check_v5(path)
     try:
         return loadmat(path, squeeze_me=False, struct_as_record=True,
                        chars_as_strings=True, simplify_cells=False)
