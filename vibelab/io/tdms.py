@@ -1189,11 +1189,34 @@ def _read_columns(tdms, fh, clock, names, data: np.ndarray, start: int, path,
 
 
 
+#: Warnings libraries give while vibelab reads a file that say nothing about the values,
+#: as ``(message regex, module regex)``. nptdms's RTD scaling (Callendar-Van Dusen)
+#: takes the square root of the quadratic form only where the resistance is at or above
+#: R0 (``np.sqrt(..., where=positive)``, no ``out=``), so numpy warns of uninitialised
+#: memory, and then overwrites every element below 0 degC with the root of the quartic
+#: form: no uninitialised value reaches the output (checked against the Callendar-Van
+#: Dusen equation from -40 to +60 degC in the tests).
+_VERIFIED_WARNINGS = (
+    (r"'where' used without 'out', expect unin?itiali[sz]ed memory", r"nptdms\.scaling"),
+)
+
+
+@contextmanager
+def _verified_library_warnings():
+    """While open: the :data:`_VERIFIED_WARNINGS` are not shown; every other warning is."""
+    with warnings.catch_warnings():
+        for message, module in _VERIFIED_WARNINGS:
+            warnings.filterwarnings("ignore", message=message, module=module)
+        yield
+
+
 def _read_range(path, tdms, fh, clock, names, rate, file_info, history, fs_given,
                 start, stop, cache=None, rig=None, db_ref=None) -> Recording:
     meta, conv = clock_meta(path, clock, names, file_info, fs_given, db_ref)
     data = np.empty((stop - start, len(names)), dtype=np.float64, order="F")
-    with np.errstate(all="ignore"):  # a scale that makes NaN/inf is flagged, not a warning
+    # a scale that makes NaN/inf is flagged, not a warning; nptdms's own warnings that
+    # do not concern the values are not shown (_verified_library_warnings)
+    with np.errstate(all="ignore"), _verified_library_warnings():
         _read_columns(tdms, fh, clock, names, data, start, path, cache)
     step = f"read({Path(path).name}, group={clock.group!r})"
     if start or stop != clock.n_samples:
