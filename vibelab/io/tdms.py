@@ -1197,7 +1197,7 @@ def _read_columns(tdms, fh, clock, names, data: np.ndarray, start: int, path,
 #: form: no uninitialised value reaches the output (checked against the Callendar-Van
 #: Dusen equation from -40 to +60 degC in the tests).
 _VERIFIED_WARNINGS = (
-    (r"'where' used without 'out', expect unin?itiali[sz]ed memory", r"nptdms\.scaling"),
+    (r"'where' used without 'out', expect uni(ni)?tiali[sz]ed memory", r"nptdms\.scaling"),
 )
 
 
