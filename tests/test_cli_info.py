@@ -197,3 +197,20 @@ def test_info_says_why_a_time_column_cannot_be_a_clock(tmp_path, capsys):
     assert ("timing      time column 'time_s' cannot be a clock: the time column never "
             "increases (pass --fs HZ)") in out
     assert "t0 0 s" in out
+
+
+def test_info_names_repeated_timestamps_and_drift_for_what_they_are(tmp_path, capsys):
+    # 25.6 kHz printed to 1 us, one row stamped twice: a repeated timestamp (not a
+    # backward step), and no drift (the median step 39 us is the printed rounding)
+    t = [f"{round(k / 25_600, 6):.6f}" for k in range(2000)]
+    t[1000] = t[999]
+    path = tmp_path / "log.csv"
+    path.write_text("time_s,a\n" + "".join(f"{x},{k % 5}\n" for k, x in enumerate(t)))
+    assert main(["info", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "1 repeated timestamp(s), 0 backward step(s)" in out
+    assert "drift below" in out and "ppm (the timestamps' resolution)" in out
+    assert main(["info", str(path), "--json"]) == 0
+    timing = json.loads(capsys.readouterr().out)["recordings"][0]["timing"]
+    assert timing["repeated_timestamps"] == 1 and timing["backward_steps"] == 0
+    assert timing["non_monotonic_steps"] == 1 and timing["drift_ppm"] == 0.0

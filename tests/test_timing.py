@@ -111,3 +111,41 @@ def test_ticked_clock_that_is_not_round_keeps_its_rate():
     rep = check_timing(np.datetime64("2024-01-01", "ns") + ticks.astype("timedelta64[ns]"))
     span_error = abs((ticks.size - 1) / rep.fs_hz - (ticks.size - 1) / fs)
     assert span_error <= 2e-9  # two ticks: the endpoints' rounding
+
+
+def test_a_repeated_timestamp_is_not_a_backward_step():
+    t = np.arange(100) / 10.0
+    t[40] = t[39]  # written twice (a logger that stamps two rows with the same time)
+    rep = check_timing(t)
+    assert (rep.repeated_timestamps, rep.backward_steps, rep.non_monotonic_steps) == (1, 0, 1)
+    assert "1 repeated timestamp(s), 0 backward step(s)" in rep.summary()
+    t = np.arange(100) / 10.0
+    t[40] = t[38]  # time going back
+    rep = check_timing(t)
+    assert (rep.repeated_timestamps, rep.backward_steps) == (0, 1)
+    assert not rep.uniform
+
+
+def test_drift_is_not_the_rounding_of_the_printed_median_step():
+    # 25.6 kHz printed to 1 us: the steps read 39 or 40 us (true 39.0625 us), so the
+    # median step is the rounding, 1600 ppm off the fitted step, with no drift at all
+    fs = 25_600.0
+    t = np.round(np.arange(20_000) / fs, 6)
+    rep = check_timing(t, atol=0.5e-6)
+    # the fit of timestamps rounded to +-0.5 us over 0.78 s: well within 1e-7 of the rate
+    assert rep.uniform and rep.fs_hz == pytest.approx(fs, rel=1e-7)
+    assert rep.drift_ppm == 0.0
+    # each timestamp within r = jitter_max + 0.5 us of the clock: a step to 2 r
+    r = rep.jitter_max_s + 0.5e-6
+    assert rep.drift_limit_ppm == pytest.approx(2 * r * fs * 1e6, rel=1e-6)
+    assert "drift below" in rep.summary()
+
+
+def test_a_real_drift_against_the_nominal_rate_is_above_the_limit():
+    # 100 ppm fast, printed to 1 us over 20 s: the fitted step is known to 2 r / m
+    # (r about 1 us, m = 20,000 slots): 0.1 ppm, so the 100 ppm drift is reported
+    t = np.round(np.arange(20_000) / 1000.1, 6)
+    rep = check_timing(t, fs_nominal=1000.0, atol=0.5e-6)
+    r = rep.jitter_max_s + 0.5e-6
+    assert rep.drift_limit_ppm == pytest.approx(2 * r / 19_999 / 1e-3 * 1e6, rel=1e-3)
+    assert rep.drift_ppm == pytest.approx(100.0, rel=1e-3)  # 1 us rounding over 20 s

@@ -36,20 +36,34 @@ class TimingReport:
     jitter_max_s: float  #: largest such deviation [s]
     gaps: tuple = field(default_factory=tuple)  #: (index, time [s], missing samples) per gap
     dropped_samples: int = 0  #: total samples missing in the gaps
-    non_monotonic_steps: int = 0  #: steps with dt <= 0
-    drift_ppm: float = 0.0  #: fitted rate vs the nominal (or median) rate [ppm]
+    non_monotonic_steps: int = 0  #: steps with dt <= 0: ``repeated + backward``
+    #: fitted rate vs the nominal (or median) rate [ppm]; 0 when the difference is within
+    #: what the timestamps' resolution and jitter explain (``drift_limit_ppm``)
+    drift_ppm: float = 0.0
     tolerance_s: float = 0.0  #: the deviation allowed for a uniform clock [s]
     uniform: bool = True  #: no gaps, no backward steps, jitter within tolerance
+    repeated_timestamps: int = 0  #: steps with dt == 0 (a timestamp written twice)
+    backward_steps: int = 0  #: steps with dt < 0 (time going back)
+    #: the smallest drift the timestamps resolve [ppm]: a rate difference below it is the
+    #: printed resolution's or the jitter's, not the clock's
+    drift_limit_ppm: float = 0.0
 
     def summary(self) -> str:
-        """One line for people: rate, jitter, gaps, drift."""
+        """One line for people: rate, jitter, gaps, repeated and backward steps, drift."""
         state = "uniform" if self.uniform else "NOT uniform"
         return (
             f"{state}: fs {self.fs_hz:.6g} Hz, jitter rms {self.jitter_rms_s:.3g} s "
             f"(max {self.jitter_max_s:.3g} s), {len(self.gaps)} gap(s) / "
-            f"{self.dropped_samples} dropped sample(s), {self.non_monotonic_steps} backward "
-            f"step(s), drift {self.drift_ppm:.3g} ppm"
+            f"{self.dropped_samples} dropped sample(s), {self.repeated_timestamps} repeated "
+            f"timestamp(s), {self.backward_steps} backward step(s), {self.drift_text()}"
         )
+
+    def drift_text(self) -> str:
+        """``"drift 100 ppm"``, or the resolution it is below (``"drift below 40 ppm, the
+        timestamps' resolution"``)."""
+        if self.drift_ppm == 0.0 and self.drift_limit_ppm > 0:
+            return f"drift below {self.drift_limit_ppm:.3g} ppm (the timestamps' resolution)"
+        return f"drift {self.drift_ppm:.3g} ppm"
 
     def to_dict(self) -> dict:
         """JSON-ready dict (gaps as lists)."""
@@ -108,6 +122,16 @@ def check_timing(time, *, fs_nominal=None, rtol=0.01, atol=0.0, max_gaps_listed=
     that fit. Drift is ``(dt_ref / dt_fit - 1) * 1e6`` with ``dt_ref = 1/fs_nominal``
     when given, else the median step.
 
+    A step ``dt = 0`` is a repeated timestamp, ``dt < 0`` a backward step; both make
+    the clock not uniform (``non_monotonic_steps`` counts the two together).
+
+    Drift is reported only beyond what the timestamps resolve. Each timestamp lies within
+    ``r = jitter_max + atol + tick`` of the fitted clock, so one step (the median) is
+    known to ``2 r`` and the fitted step to ``2 r / m`` (``m`` the slots spanned):
+    ``drift_limit_ppm = 1e6 * u / dt_fit`` with ``u = 2 r`` against the median and
+    ``u = 2 r / m`` against ``fs_nominal``. A drift within it is 0 (a median step of a
+    column printed to 1 us is the rounding, not the clock).
+
     When the timestamps are integer ticks (``datetime64``, or ``span_s`` given) and the
     clock is uniform, the rate is computed from integers, not from a float fit of seconds
     (which is a few ulps off: 999.9999999999998 for a 1 kHz clock). Each timestamp is
@@ -160,7 +184,9 @@ def check_timing(time, *, fs_nominal=None, rtol=0.01, atol=0.0, max_gaps_listed=
         dt_median = float(np.median(forward))
     if not np.isfinite(dt_median):
         dt_median = float(np.sort(forward)[forward.size // 2])
-    non_monotonic = int(np.count_nonzero(steps <= 0))
+    repeated = int(np.count_nonzero(steps == 0))
+    backward = int(np.count_nonzero(steps < 0))
+    non_monotonic = repeated + backward
 
     # Nominal slots per step: 1 for a normal step, g+1 across a gap of g samples.
     with np.errstate(over="ignore"):
@@ -197,6 +223,14 @@ def check_timing(time, *, fs_nominal=None, rtol=0.01, atol=0.0, max_gaps_listed=
         )
     dt_ref = 1.0 / fs_nominal if fs_nominal else dt_median
     drift_ppm = float((dt_ref / dt_fit - 1.0) * 1e6) if dt_fit > 0 else float("nan")
+    # what the timestamps resolve: each is within r of the clock, so a step is known
+    # to 2 r, the fitted step to 2 r over the slots spanned (plus float rounding)
+    r = jitter_max + float(atol) + float(tick_s or 0)
+    spread = 2.0 * r / (max(float(m[-1]), 1.0) if fs_nominal else 1.0)
+    spread += 4 * np.finfo(float).eps * dt_ref
+    drift_limit = float(spread / dt_fit * 1e6) if dt_fit > 0 else float("nan")
+    if np.isfinite(drift_ppm) and abs(dt_ref - dt_fit) <= spread:
+        drift_ppm = 0.0
     tolerance = rtol * dt_median + atol
     gaps = tuple(
         (int(i + 1), float(t[i + 1]), int(g))
@@ -222,4 +256,7 @@ def check_timing(time, *, fs_nominal=None, rtol=0.01, atol=0.0, max_gaps_listed=
         drift_ppm=drift_ppm,
         tolerance_s=float(tolerance),
         uniform=uniform,
+        repeated_timestamps=repeated,
+        backward_steps=backward,
+        drift_limit_ppm=drift_limit,
     )

@@ -125,8 +125,23 @@ def _timing_line(timing: dict) -> str:
     return (f"{source}: {state}, fs {timing['fs_hz']:.9g} Hz, jitter rms "
             f"{_fmt_s(timing['jitter_rms_s'])} (max {_fmt_s(timing['jitter_max_s'])}), "
             f"{len(gaps)} gap(s) / {timing.get('dropped_samples', 0)} dropped, "
-            f"{timing.get('non_monotonic_steps', 0)} backward step(s), drift "
-            f"{timing.get('drift_ppm', 0.0):.3g} ppm")
+            f"{_steps_text(timing)}, {_drift_text(timing)}")
+
+
+def _steps_text(timing: dict) -> str:
+    """Repeated timestamps and backward steps, each for what it is (a report from before
+    they were told apart gives its non-monotonic count as backward steps)."""
+    if "backward_steps" not in timing:
+        return f"{timing.get('non_monotonic_steps', 0)} backward step(s)"
+    return (f"{timing.get('repeated_timestamps', 0)} repeated timestamp(s), "
+            f"{timing['backward_steps']} backward step(s)")
+
+
+def _drift_text(timing: dict) -> str:
+    drift, limit = timing.get("drift_ppm", 0.0), timing.get("drift_limit_ppm") or 0.0
+    if drift == 0.0 and limit > 0:
+        return f"drift below {limit:.3g} ppm (the timestamps' resolution)"
+    return f"drift {drift:.3g} ppm"
 
 
 def _print_text(summary, out) -> None:
