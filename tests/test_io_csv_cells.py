@@ -120,3 +120,27 @@ def test_a_text_column_is_still_skipped_and_bools_still_read(tmp_path):
     assert rec.channels == ("flag", "a")
     np.testing.assert_array_equal(rec["flag"], [1.0, 0.0, 1.0])
     assert "label" in rec.meta["skipped_channels"]
+
+
+def test_an_index_column_is_not_a_channel(tmp_path):
+    import pandas as pd
+
+    frame = pd.DataFrame({"time_s": np.arange(6) / 10, "a": [1.0, 2, 3, 4, 5, 6]})
+    path = tmp_path / "frame.csv"
+    frame.to_csv(path)  # the index first, under an empty name
+    rec = io.read(path)
+    assert rec.channels == ("a",) and rec.fs == pytest.approx(10.0)
+    assert "index column" in rec.meta["skipped_channels"]["column 1"]
+    # read by pandas and written again: the index becomes "Unnamed: 0"
+    again = tmp_path / "again.csv"
+    pd.read_csv(path).to_csv(again)
+    rec = io.read(again)
+    assert rec.channels == ("a",) and "Unnamed: 0" in rec.meta["skipped_channels"]
+
+
+def test_an_unnamed_column_that_is_not_an_index_gets_a_name(tmp_path):
+    path = tmp_path / "unnamed.csv"
+    path.write_text("time_s,,b\n0.0,5.5,1\n0.1,6.5,2\n0.2,7.5,3\n")
+    rec = io.read(path)
+    assert rec.channels == ("column 2", "b")
+    np.testing.assert_array_equal(rec["column 2"], [5.5, 6.5, 7.5])

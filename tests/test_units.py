@@ -65,3 +65,61 @@ def test_conversions():
     assert rad_s_to_rpm(rpm_to_rad_s(1234.5)) == pytest.approx(1234.5)
     assert counts_to_rad(2400, 2400) == pytest.approx(2 * math.pi)
     assert counts_to_rad(1, 2400) == pytest.approx(0.00262, abs=1e-5)  # thesis: +/- 0.00262 rad
+
+
+@pytest.mark.parametrize(
+    "given, unit, factor",
+    [
+        # the NI DAQmx / LabVIEW spellings that were kept as written
+        ("Degrees Celsius", "degC", 1.0),
+        ("Deg C", "degC", 1.0),
+        ("deg  C", "degC", 1.0),  # runs of white space
+        ("\u2103", "degC", 1.0),  # the one-character degree Celsius sign
+        ("Ohms", "ohm", 1.0),
+        ("\u2126", "ohm", 1.0),  # the ohm sign, NFKC-equal to the Greek capital omega
+        ("kOhm", "ohm", 1e3),
+        ("lbf", "N", 4.4482216152605),  # 0.45359237 kg x 9.80665 m/s^2 (NIST SP 811)
+        ("psi", "Pa", 6894.757293168361),  # 1 lbf / (0.0254 m)^2 (NIST SP 811: 6894.757)
+        ("kgf", "N", 9.80665),
+        ("mil", "m", 25.4e-6),
+        ("in/s", "m/s", 0.0254),
+        ("kHz", "Hz", 1e3),
+        ("microstrain", "1", 1e-6),
+        ("Kelvin", "K", 1.0),
+    ],
+)
+def test_daq_spellings(given, unit, factor):
+    conv = normalize_unit(given)
+    assert conv.known and conv.unit == unit and not conv.ambiguous
+    assert conv.factor == pytest.approx(factor, rel=1e-12)
+
+
+@pytest.mark.parametrize("given, unit, word", [("C", "degC", "coulomb"),
+                                               ("Pounds", "N", "mass"),
+                                               ("lbs", "N", "mass")])
+def test_ambiguous_spellings_say_which_reading_was_taken(given, unit, word):
+    conv = normalize_unit(given)
+    assert conv.known and conv.unit == unit and word in conv.ambiguous
+    assert "ambiguous" not in repr(conv)  # the repr (and doctests) stay as they were
+
+
+def test_an_ambiguous_unit_warns_naming_the_channel(tmp_path):
+    import warnings
+
+    from vibelab import io
+    from vibelab.io import FileFormatWarning
+
+    path = tmp_path / "temps.csv"
+    path.write_text("time_s,T [C],F [Pounds],R [Ohms]\n0.0,-5,1,100\n0.5,-4,2,101\n"
+                    "1.0,-3,3,102\n")
+    with pytest.warns(FileFormatWarning) as caught:
+        rec = io.read(path)
+    texts = [str(w.message) for w in caught]
+    assert any("channel 'T': unit 'C' read as degree Celsius" in t for t in texts)
+    assert any("channel 'F': unit 'Pounds' read as pound-force" in t for t in texts)
+    assert rec.units == ("degC", "N", "ohm")
+    assert rec["F"][1] == pytest.approx(2 * 4.4482216152605, rel=1e-15)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # an unambiguous unit: no warning
+        path.write_text("time_s,T [Deg C]\n0.0,1\n1.0,2\n")
+        assert io.read(path).units == ("degC",)

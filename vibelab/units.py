@@ -10,9 +10,12 @@ flagged by the caller (``known=False``), never guessed.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+import unicodedata
+from dataclasses import dataclass, field
 
 __all__ = [
+    "NEWTON_PER_LBF",
+    "PASCAL_PER_PSI",
     "RAD_S_PER_RPM",
     "STANDARD_GRAVITY",
     "TIME_UNITS",
@@ -36,6 +39,9 @@ class UnitConversion:
     unit: str  #: the SI unit string vibelab uses (or the original string if unknown)
     factor: float  #: multiply file values by this to get SI values
     known: bool  #: False when the unit string was not recognised
+    #: why the spelling is ambiguous and which reading was taken ("" when it is not):
+    #: the reader warns with it
+    ambiguous: str = field(default="", repr=False)
 
 
 #: One rev/min in rad/s, ``2 pi / 60``. [rad/s per rev/min]
@@ -44,13 +50,26 @@ RAD_S_PER_RPM = 2.0 * math.pi / 60.0
 #: Units a time column may be given in (``time_unit=``, ``--time-unit``): seconds per unit.
 TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
 
-# Lower-cased, stripped spellings -> (SI unit, factor to SI).
-_UNIT_TABLE: dict[str, tuple[str, float]] = {}
+# The one table of unit spellings: lower-cased, NFKC-normalised, white space collapsed
+# -> (SI unit, factor to SI, "" or why the spelling is ambiguous and the reading taken).
+_UNIT_TABLE: dict[str, tuple[str, float, str]] = {}
+
+#: One pound-force in newtons: 0.45359237 kg (the international pound) x 9.80665 m/s^2.
+#: [N/lbf]
+NEWTON_PER_LBF = 0.45359237 * STANDARD_GRAVITY
+#: One pound per square inch in pascals: 1 lbf / (0.0254 m)^2. [Pa/psi]
+PASCAL_PER_PSI = NEWTON_PER_LBF / 0.0254**2
 
 
-def _add(si: str, factor: float, *spellings: str) -> None:
+def _key(unit: str) -> str:
+    """A spelling as the table stores it: NFKC (``℃`` -> ``°C``, ``Ω`` -> ``Ω``,
+    ``µ`` -> ``μ``), lower case, runs of white space as one space."""
+    return " ".join(unicodedata.normalize("NFKC", unit).lower().split())
+
+
+def _add(si: str, factor: float, *spellings: str, ambiguous: str = "") -> None:
     for s in spellings:
-        _UNIT_TABLE[s.lower()] = (si, factor)
+        _UNIT_TABLE[_key(s)] = (si, factor, ambiguous)
 
 
 _add("1", 1.0, "", "1", "-", "none", "unitless", "dimensionless")
@@ -86,7 +105,34 @@ _add("Hz", 1.0, "hz", "hertz")
 _add("Pa", 1.0, "pa", "pascal")
 _add("step", 1.0, "step", "steps")
 _add("count", 1.0, "count", "counts", "ticks", "tick", "pulses")
-_add("degC", 1.0, "degc", "°c", "deg c", "celsius")
+_add("degC", 1.0, "degc", "°c", "deg c", "deg. c", "celsius", "degree celsius",
+     "degrees celsius", "deg celsius", "degrees c", "degree c")
+_add("degC", 1.0, "c", ambiguous="read as degree Celsius (a DAQ temperature unit), "
+                                  "not the coulomb")
+_add("K", 1.0, "k", "kelvin", "kelvins", "deg k")
+_add("ohm", 1.0, "ohm", "ohms", "Ω", "Ω")
+_add("ohm", 1e3, "kohm", "kohms", "kΩ", "kiloohm", "kiloohms")
+_add("N", NEWTON_PER_LBF, "lbf", "lb-f", "lbsf", "pound-force", "pounds-force",
+     "pound force", "pounds force")
+_add("N", NEWTON_PER_LBF, "lb", "lbs", "pound", "pounds",
+     ambiguous="read as pound-force (a DAQ force unit), not the pound of mass")
+_add("N", STANDARD_GRAVITY, "kgf", "kilogram-force", "kilograms-force")
+_add("N", 1e3, "kn", "kilonewton", "kilonewtons")
+_add("Pa", 1e3, "kpa", "kilopascal", "kilopascals")
+_add("Pa", 1e6, "mpa")
+_add("Pa", 1e5, "bar")
+_add("Pa", 1e2, "mbar", "hpa")
+_add("Pa", PASCAL_PER_PSI, "psi", "lbf/in^2", "lb/in^2")
+_add("Pa", 1.0, "pascals", "n/m^2")
+_add("m/s^2", 1.0, "m/s/s", "m/sec^2", "m/sec2")
+_add("m/s^2", 1e-3, "mm/s^2", "mm/s2")
+_add("m/s", 0.0254, "in/s", "ips", "inches per second")
+_add("m", 25.4e-6, "mil", "mils")
+_add("Hz", 1e3, "khz", "kilohertz")
+_add("V", 1e-6, "uv", "μv", "microvolt", "microvolts")
+_add("A", 1e-6, "ua", "μa", "microamp", "microamps")
+_add("1", 1e-6, "microstrain", "με", "ue", "μstrain")
+_add("1", 1.0, "strain", "ε")
 
 
 def normalize_unit(unit: str | None) -> UnitConversion:
@@ -96,14 +142,31 @@ def normalize_unit(unit: str | None) -> UnitConversion:
     ----------
     unit : str or None
         The unit as written in the file (``unit_string``, ``Y_Unit_Label``...).
-        Case and surrounding white space are ignored. ``None`` means no unit.
+        Case, runs of white space and Unicode compatibility forms (``℃``, the ohm
+        sign) are ignored. ``None`` means no unit.
 
     Returns
     -------
     UnitConversion
         ``unit`` (SI string), ``factor`` (SI value = file value * factor) and
         ``known``. An unknown string comes back unchanged with factor 1 and
-        ``known=False``, so the caller can flag it instead of guessing.
+        ``known=False``, so the caller can flag it instead of guessing. A spelling
+        with two meanings (``C``: degree Celsius or coulomb; ``Pounds``: force or
+        mass) is read as DAQ software means it, with ``ambiguous`` saying so.
+
+    Notes
+    -----
+    One table of spellings (NI DAQmx's ``Volts``, ``Deg C``, ``Ohms``, ``Pounds``,
+    LabVIEW's and vendors' abbreviations) rather than a units library: the files use
+    a few dozen spellings, most of which a general registry does not know as written
+    (``Deg C``, ``g's``), and each needs one factor to SI. Temperature stays in degC
+    (an offset from kelvin is not a factor).
+
+    References
+    ----------
+    .. [1] BIPM, "The International System of Units (SI)", 9th ed., 2019 (units
+       and prefixes); NIST SP 811, 2008, Appendix B (pound-force 4.448222 N, psi
+       6894.757 Pa, mil 25.4 um).
 
     Examples
     --------
@@ -113,11 +176,11 @@ def normalize_unit(unit: str | None) -> UnitConversion:
     9.80665
     """
     key = "" if unit is None else str(unit).strip()
-    found = _UNIT_TABLE.get(key.lower())
+    found = _UNIT_TABLE.get(_key(key))
     if found is None:
         return UnitConversion(unit=key, factor=1.0, known=False)
-    si, factor = found
-    return UnitConversion(unit=si, factor=factor, known=True)
+    si, factor, ambiguous = found
+    return UnitConversion(unit=si, factor=factor, known=True, ambiguous=ambiguous)
 
 
 _DERIVATIVE = {"rad": "rad/s", "rad/s": "rad/s^2", "m": "m/s", "m/s": "m/s^2", "count": "count/s"}

@@ -184,6 +184,11 @@ def clock_meta(path, clock: ClockInfo, names, file_info, fs_given: bool, db_ref=
         conv.append(c)
         if not c.known:
             unknown[name] = unit
+        elif c.ambiguous:
+            where = name if clock.group is None else f"{clock.group}/{name}"
+            warnings.warn(f"{path}: channel '{where}': unit {unit!r} {c.ambiguous}; "
+                          "a rig channel entry with unit = \"...\" says otherwise",
+                          FileFormatWarning, stacklevel=5)
     meta = dict(file_info["meta"])
     meta.update({
         "source": os.fspath(path),

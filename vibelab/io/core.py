@@ -602,6 +602,9 @@ def _describe_unit(clock, j, name, unit, ref, arrays, path, notes) -> str:
     except (FileFormatError, ParameterError) as exc:
         notes.append(exc.one_line())
         return normalize_unit(unit).unit
+    if conv.ambiguous:
+        where = name if clock.group is None else f"{clock.group}/{name}"
+        notes.append(f"channel '{where}': unit {unit!r} {conv.ambiguous}")
     if isinstance(conv, MagnitudeConversion) and arrays is not None:
         values = arrays.get(clock.key)
         if values is not None and values.size and values.shape[1] > j and bool(

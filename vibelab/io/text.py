@@ -803,6 +803,19 @@ def _header_number(header_meta: dict, key: str, path, *, positive: bool = False)
     return value
 
 
+_UNNAMED_RE = re.compile(r"^Unnamed: ?\d+$")
+_INDEX_NOTE = "index column (0, 1, ..., n-1 without a name): row numbers, not a channel"
+
+
+def _is_row_number(values: np.ndarray) -> bool:
+    """Whether a column counts 0, 1, ..., n-1 (or 1..n): a written DataFrame's index."""
+    n = values.size
+    if n == 0 or not np.isfinite(values).all():
+        return False
+    first = values[0]
+    return first in (0.0, 1.0) and bool(np.array_equal(values, first + np.arange(n)))
+
+
 def _words_to_float(cells, decimal: str):
     """A column that is not all numbers: True/False -> 1/0 (float64), a column without any
     number -> the reason to skip it (str), a numeric column with bad cells -> None."""
@@ -903,6 +916,11 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
                 normalize_unit(u).unit == "s" and u and ("time" in n.lower() or n == "t")):
             tcol = k
             break
+    # a column without a name (pandas' to_csv index, or "Unnamed: 0" when such a file
+    # was read and written again) is a row number if it counts 0..n-1, else a channel
+    # that needs a name
+    unnamed = {k for k, n in enumerate(names) if not n.strip() or _UNNAMED_RE.match(n)}
+    names = [f"column {k + 1}" if not n.strip() else n for k, n in enumerate(names)]
     names = _unique(names)
     fs_key = "fs_hz" if header_meta.get("fs_hz") else "sample_rate_hz"
     fs_h = _header_number(header_meta, fs_key, path, positive=True)
@@ -953,6 +971,9 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
             if np.isnan(v).all() and _empty(columns[k]).all():
                 skipped[names[k]] = "empty channel (no samples)"
                 continue
+            if k in unnamed and _is_row_number(v):
+                skipped[names[k]] = _INDEX_NOTE
+                continue
             values.append(v)
             kept.append(k)
             continue
@@ -968,6 +989,9 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
             if isinstance(v, str):
                 skipped[names[k]] = v
                 continue
+        if k in unnamed and _is_row_number(v):
+            skipped[names[k]] = _INDEX_NOTE
+            continue
         values.append(v)
         kept.append(k)
     meta_extra = {}
