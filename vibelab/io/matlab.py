@@ -310,8 +310,9 @@ def _load(path: Path) -> dict:
     except MemoryError:
         raise
     except Exception as exc:  # scipy's MatReadError, ValueError, TypeError on damage
+        why = " ".join(str(exc).split())[:200]  # one line, whatever scipy says
         raise FileFormatError(
-            f"cannot read the MAT-file ({type(exc).__name__}: {exc})", path=path,
+            f"cannot read the MAT-file ({type(exc).__name__}: {why})", path=path,
             hint="the file is damaged or not a MATLAB MAT-file",
         ) from None
 

@@ -919,8 +919,10 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
     # a column without a name (pandas' to_csv index, or "Unnamed: 0" when such a file
     # was read and written again) is a row number if it counts 0..n-1, else a channel
     # that needs a name
-    unnamed = {k for k, n in enumerate(names) if not n.strip() or _UNNAMED_RE.match(n)}
-    names = [f"column {k + 1}" if not n.strip() else n for k, n in enumerate(names)]
+    # ("name [unit]" with an empty name, as vibelab writes one, keeps it)
+    blank = {k for k, raw in enumerate(raw_names) if not raw.strip()}
+    unnamed = blank | {k for k, n in enumerate(names) if _UNNAMED_RE.match(n)}
+    names = [f"column {k + 1}" if k in blank else n for k, n in enumerate(names)]
     names = _unique(names)
     fs_key = "fs_hz" if header_meta.get("fs_hz") else "sample_rate_hz"
     fs_h = _header_number(header_meta, fs_key, path, positive=True)
