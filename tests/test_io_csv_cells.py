@@ -43,12 +43,13 @@ def peak_of(fn, tmp_path):
         tracemalloc.stop()
 
 
-# A bound on the parser's peak, as a multiple of the file size: reading splits every
-# row into one Python string per cell (measured: 24x the file on these 20,000 rows,
-# 30x on 200,000; the regular, pandas-read file about 16x). The old
-# fixed-width array of every cell took rows x longest cell x 4 bytes (400x for a
-# 2,000-digit cell in 20,000 rows, 1600x at 8,000 digits), far above.
-PEAK_LIMIT = 40
+# A bound on the parser's peak, as a multiple of the file size. Measured: a damaged
+# cell is refused at 6x (the lines as strings, nothing split), a ragged file with an
+# empty cell and an extra comma reads at 11x (pandas' parser, the lines, the columns).
+# The old fixed-width array of every cell took rows x longest cell x 4 bytes: 400x for
+# a 2,000-digit cell in 20,000 rows, 1600x at 8,000 digits (5.96 GiB for the reported
+# 1.9 MB file). 20x leaves room for allocator and version changes.
+PEAK_LIMIT = 20
 
 
 def test_a_cell_longer_than_any_number_is_an_error_naming_row_and_column(tmp_path):

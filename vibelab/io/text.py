@@ -164,6 +164,21 @@ def _number_text(cell: str) -> str | None:
     return c
 
 
+_NUMBER_CHARS = frozenset("0123456789.,eE+- \t")
+
+
+def _refuse_long_number(data_lines: list[str], sep: str, names, path) -> None:
+    """A cell of number characters longer than any number (:data:`MAX_NUMBER_CHARS`) is
+    an error naming its row and column; only lines that long are split."""
+    for i, ln in enumerate(data_lines):
+        if len(ln) <= MAX_NUMBER_CHARS:
+            continue
+        for k, cell in enumerate(ln.split(sep)):
+            if len(cell) > MAX_NUMBER_CHARS and _NUMBER_CHARS.issuperset(cell):
+                name = names[k] if k < len(names) else f"column {k + 1}"
+                raise _cell_error(path, f"column {name!r}", i + 1, cell.strip())
+
+
 def _is_float_text(cell: str) -> bool:
     """Whether a cell (decimal point) is a number as a CSV writer prints one."""
     c = _number_text(cell)
@@ -739,16 +754,20 @@ def _fast_numbers(data_lines: list[str], sep: str, decimal: str, width: int):
 
     if not data_lines:
         return None
-    counts = set(map(str.count, data_lines, itertools.repeat(sep)))
-    if len(counts) != 1:
+    counts = np.fromiter(map(str.count, data_lines, itertools.repeat(sep)), dtype=np.int64,
+                         count=len(data_lines))
+    if int(counts.min()) < width - 1:
         return None
-    n_cells = counts.pop() + 1
-    if n_cells < width:
-        return None
-    if n_cells > width:  # rows that end with separators: the extra cells must be empty
-        tail = sep * (n_cells - width)
-        if not all(map(str.endswith, data_lines, itertools.repeat(tail))):
-            return None
+    if int(counts.max()) > width - 1:
+        # rows that end with separators (one row with an extra comma, or all of them):
+        # the cells after the last column must be empty, and are cut off
+        fixed = list(data_lines)
+        for i in np.flatnonzero(counts > width - 1):
+            extra = int(counts[i]) - (width - 1)
+            if not fixed[i].endswith(sep * extra):
+                return None
+            fixed[i] = fixed[i][:-extra]
+        data_lines = fixed
     try:
         frame = pd.read_csv(
             _io.StringIO("\n".join(data_lines)), sep=sep, header=None, decimal=decimal,
@@ -822,9 +841,7 @@ def _words_to_float(cells, decimal: str):
     words = [c.strip().lower() for c in cells]
     if all(w in _BOOLS or not w for w in words):
         return np.array([_BOOLS.get(w, math.nan) for w in words], dtype=np.float64)
-    for w in words:
-        if len(w) > MAX_NUMBER_CHARS:
-            return None  # damage in a number column: the error that names the cell
+    for w in words:  # a cell too long to be a number is not one (_number_text)
         if w and _is_float_text(w.replace(",", ".") if decimal == "," else w):
             return None
     return "text column (not numbers)"
@@ -869,6 +886,8 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
         unit_row = [c.strip() for c in rows[skip]]
         skip += 1
     width = len(raw_names)
+    if not quoted:  # a damaged number cell is named before any cell is split
+        _refuse_long_number(body_lines[skip:], sep, raw_names, path)
     numbers = None if quoted else _fast_numbers(body_lines[skip:], sep, decimal, width)
     if numbers is None:
         if not quoted:
