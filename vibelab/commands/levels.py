@@ -87,7 +87,7 @@ def _levels(args) -> int:
 
     band = _band(args.band) if args.band else None
     rec = io.read(args.path, rig=args.rig, group=args.group, channels=args.channel,
-                  fs=args.fs, time_unit=args.time_unit)
+                  fs=args.fs, time_unit=args.time_unit, db_ref=args.db_ref)
     names = list(args.channel) if args.channel else (
         [c for c, u in zip(rec.channels, rec.units, strict=True) if u in VIBRATION_UNITS]
         or list(rec.channels))

@@ -257,8 +257,9 @@ def _read_one_clock(args, rig):
 
     if args.group is not None:
         return vio.read(args.path, rig=rig, group=args.group, fs=args.fs,
-                        time_unit=args.time_unit)
-    recs = vio.read_all(args.path, rig=rig, fs=args.fs, time_unit=args.time_unit)
+                        time_unit=args.time_unit, db_ref=args.db_ref)
+    recs = vio.read_all(args.path, rig=rig, fs=args.fs, time_unit=args.time_unit,
+                        db_ref=args.db_ref)
     if len(recs) == 1:
         return next(iter(recs.values()))
     try:

@@ -93,6 +93,7 @@ from ._common import (
     iso_to_ns,
     ns_to_iso,
     ns_to_tdms_timestamp,
+    physical_rate,
     plain,
     rates_agree,
     tdms_timestamp_to_ns,
@@ -639,6 +640,68 @@ def _timestamps_seconds(channel) -> tuple[np.ndarray, int, Fraction]:
     return rel - rel[0], first_ns, Fraction(span_ticks, 1 << 64)
 
 
+def _one_clock_per_task(clocks: dict) -> tuple[dict, dict]:
+    """Join the clocks of one group that are one DAQ task's: same rate and length, start
+    times within one sample period. ``(clocks, {channel: skew [s]})``.
+
+    A multi-channel NI task on a multiplexed ADC (the USB-6341's one converter) samples
+    its channels one convert period apart and stamps each channel's ``wf_start_time``
+    with its own first conversion, a few microseconds after the previous channel's.
+    Those channels share the task's sample clock: sample ``k`` of each is taken at
+    ``start + skew + k / fs`` with a fixed ``skew < 1 / fs``. They are one clock, timed
+    by the earliest channel; every other channel's skew is its start minus that one's
+    [s] (kept in ``meta["channel_skew_s"]``, nothing is shifted). Channels whose starts
+    differ by a sample period or more, or whose rates or lengths differ, stay apart.
+
+    References
+    ----------
+    .. [1] National Instruments, "NI 6341 Specifications" (multiplexed AI: one ADC,
+       channels converted in turn at the convert clock rate), and "Interchannel Delay
+       and Sampling Rate" (DAQmx: AI Convert Clock, the delay between the channels of
+       one sample).
+    """
+    joined: list[list] = []  # per clock: [(original key, channels), ...]
+    for key, chans in clocks.items():
+        home = next((m for m in joined if _same_task(m, key)), None)
+        if home is None:
+            joined.append([(key, chans)])
+        else:
+            home.append((key, chans))
+    out: dict = {}
+    skews: dict = {}
+    for members in joined:
+        if len(members) == 1:
+            out[members[0][0]] = members[0][1]
+            continue
+        origin = min(k[2] or 0 for k, _ in members)
+        first = min((k for k, _ in members), key=lambda k: _after(k, origin))
+        out[first] = [c for _, cs in members for c in cs]
+        for k, cs in members:
+            for c in cs:
+                skews[c.name] = _after(k, origin) - _after(first, origin)
+    return out, skews
+
+
+def _after(key, origin_ns: int) -> float:
+    """Seconds from ``origin_ns`` to the first sample of a clock key ``(fs, t0, start, n)``."""
+    return ((key[2] or 0) - origin_ns) * 1e-9 + key[1]
+
+
+def _same_task(members, key) -> bool:
+    """Whether clock ``key`` joins the clock of ``members``: same physical rate and
+    length, start time given in both or neither, all starts within one sample period."""
+    fs, _t0, start, n = key
+    k0 = members[0][0]
+    if fs is None or not physical_rate(fs) or k0[0] != fs or k0[3] != n:
+        return False
+    if any((k[2] is None) != (start is None) for k, _ in members):
+        return False
+    keys = [k for k, _ in members] + [key]
+    origin = min(k[2] or 0 for k in keys)
+    times = [_after(k, origin) for k in keys]
+    return max(times) - min(times) < 1.0 / fs
+
+
 def _group_clocks(tdms, group, *, with_timing: bool = True, path=None) -> list[ClockInfo]:
     gprops = _strip_vibelab(_plain_props(group.properties))
     exact_fs = group.properties.get(_FS_PROPERTY)
@@ -662,6 +725,7 @@ def _group_clocks(tdms, group, *, with_timing: bool = True, path=None) -> list[C
         start = _start_ns(_prop(ch, group, "wf_start_time"))
         key = (fs, t0, start, len(ch))
         clocks.setdefault(key, []).append(ch)
+    clocks, skews = _one_clock_per_task(clocks)
     out = []
     several = len(clocks) > 1
     for i, ((fs, t0, start, n), chans) in enumerate(clocks.items()):
@@ -714,6 +778,7 @@ def _group_clocks(tdms, group, *, with_timing: bool = True, path=None) -> list[C
             time_channel=time_channel,
             timing=timing,
             flags={c.name: f for c in chans if (f := _scale_flag(c, group)) is not None},
+            skew={c.name: skews[c.name] for c in chans if c.name in skews},
         ))
     if not clocks and skipped:
         out.append(ClockInfo(
@@ -1124,11 +1189,34 @@ def _read_columns(tdms, fh, clock, names, data: np.ndarray, start: int, path,
 
 
 
+#: Warnings libraries give while vibelab reads a file that say nothing about the values,
+#: as ``(message regex, module regex)``. nptdms's RTD scaling (Callendar-Van Dusen)
+#: takes the square root of the quadratic form only where the resistance is at or above
+#: R0 (``np.sqrt(..., where=positive)``, no ``out=``), so numpy warns of uninitialised
+#: memory, and then overwrites every element below 0 degC with the root of the quartic
+#: form: no uninitialised value reaches the output (checked against the Callendar-Van
+#: Dusen equation from -40 to +60 degC in the tests).
+_VERIFIED_WARNINGS = (
+    (r"'where' used without 'out', expect uni(ni)?tiali[sz]ed memory", r"nptdms\.scaling"),
+)
+
+
+@contextmanager
+def _verified_library_warnings():
+    """While open: the :data:`_VERIFIED_WARNINGS` are not shown; every other warning is."""
+    with warnings.catch_warnings():
+        for message, module in _VERIFIED_WARNINGS:
+            warnings.filterwarnings("ignore", message=message, module=module)
+        yield
+
+
 def _read_range(path, tdms, fh, clock, names, rate, file_info, history, fs_given,
-                start, stop, cache=None, rig=None) -> Recording:
-    meta, conv = clock_meta(path, clock, names, file_info, fs_given)
+                start, stop, cache=None, rig=None, db_ref=None) -> Recording:
+    meta, conv = clock_meta(path, clock, names, file_info, fs_given, db_ref)
     data = np.empty((stop - start, len(names)), dtype=np.float64, order="F")
-    with np.errstate(all="ignore"):  # a scale that makes NaN/inf is flagged, not a warning
+    # a scale that makes NaN/inf is flagged, not a warning; nptdms's own warnings that
+    # do not concern the values are not shown (_verified_library_warnings)
+    with np.errstate(all="ignore"), _verified_library_warnings():
         _read_columns(tdms, fh, clock, names, data, start, path, cache)
     step = f"read({Path(path).name}, group={clock.group!r})"
     if start or stop != clock.n_samples:
@@ -1154,7 +1242,7 @@ def _open_clock(tdms, path, chooser, fs):
 
 
 def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
-              stop: int | None = None, chooser=None, rig=None) -> Recording:
+              stop: int | None = None, chooser=None, rig=None, db_ref=None) -> Recording:
     """Read one clock of a TDMS file into a :class:`Recording` (file channel names).
 
     Parameters
@@ -1176,6 +1264,9 @@ def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
     rig : Rig, optional
         Rename and convert the channels read (:meth:`vibelab.rig.Rig.apply`), in
         the buffer just read (no second copy).
+    db_ref : tuple, optional
+        The reference of a stored spectrum in dB, as parsed by
+        :func:`vibelab.io._spectrum.parse_db_ref` (see :func:`vibelab.io.read`).
 
     Returns
     -------
@@ -1199,10 +1290,10 @@ def read_tdms(path, group=None, channels=None, fs=None, *, start: int = 0,
         stop = n if stop is None else min(int(stop), n)
         start = max(0, min(int(start), stop))
         return _read_range(path, tdms, fh, clock, names, rate, file_info, history,
-                           fs is not None, start, stop, rig=rig)
+                           fs is not None, start, stop, rig=rig, db_ref=db_ref)
 
 
-def read_tdms_all(path, fs=None, *, rig=None) -> dict[str, Recording]:
+def read_tdms_all(path, fs=None, *, rig=None, db_ref=None) -> dict[str, Recording]:
     """Every clock of a TDMS file, ``{clock key: Recording}``, from one pass over its metadata.
 
     Parameters
@@ -1215,6 +1306,8 @@ def read_tdms_all(path, fs=None, *, rig=None) -> dict[str, Recording]:
         (see :func:`vibelab.io.read_all`).
     rig : Rig, optional
         Rename and convert every clock's channels, as for :func:`read_tdms`.
+    db_ref : tuple, optional
+        As for :func:`read_tdms`.
 
     Returns
     -------
@@ -1238,12 +1331,12 @@ def read_tdms_all(path, fs=None, *, rig=None) -> dict[str, Recording]:
             rate = clock_rate(clock, given, path)
             out[clock.key] = _read_range(path, tdms, fh, clock, list(clock.channels), rate,
                                          file_info, history, given is not None, 0,
-                                         clock.n_samples, rig=rig)
+                                         clock.n_samples, rig=rig, db_ref=db_ref)
     return out
 
 
 def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=None, *,
-              chooser=None, rig=None) -> Iterator[Recording]:
+              chooser=None, rig=None, db_ref=None) -> Iterator[Recording]:
     """Read one clock of a TDMS file in chunks of ``chunk_samples`` samples.
 
     The file stays open between chunks; each chunk is a read-only :class:`Recording`
@@ -1266,6 +1359,8 @@ def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=
         As for :func:`read_tdms`.
     rig : Rig, optional
         Rename and convert each chunk's channels in its own buffer.
+    db_ref : tuple, optional
+        As for :func:`read_tdms`.
 
     Yields
     ------
@@ -1280,7 +1375,7 @@ def iter_tdms(path, group=None, channels=None, chunk_samples: int = 1 << 20, fs=
         for a in range(0, clock.n_samples, step):
             b = min(clock.n_samples, a + step)
             yield _read_range(path, tdms, fh, clock, names, rate, file_info, history,
-                              fs is not None, a, b, cache, rig=rig)
+                              fs is not None, a, b, cache, rig=rig, db_ref=db_ref)
 
 
 # ============================================================================ writing

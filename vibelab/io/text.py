@@ -140,29 +140,110 @@ def is_labview_text(path) -> bool:
     return head.lstrip(b"\xef\xbb\xbf").startswith(LVM_TAG.encode())
 
 
-def _to_float(cells: list[str], decimal: str, path, where: str) -> np.ndarray:
-    """Strings -> float64 (empty -> NaN), exact for repr-printed values (as ``float``)."""
-    try:  # the common case, no empty cell: Python's float, correctly rounded
-        strings = cells if decimal != "," else (c.replace(",", ".") for c in cells)
-        return np.fromiter(map(float, strings), dtype=np.float64, count=len(cells))
-    except ValueError:
-        pass
-    arr = np.array([c.strip() for c in cells], dtype=object)
-    if decimal == ",":
-        arr = np.array([c.replace(",", ".") for c in arr], dtype=object)
-    arr = np.where(arr == "", "nan", arr).astype(str)
+#: The longest text a number cell may hold. [characters] The exact decimal expansion of
+#: any float64 has at most 1074 digits after the point (2^-1074) and 309 before it
+#: (1.8e308), never both, so 1100 characters hold any number a writer can print, sign
+#: and exponent included; a longer cell is damage, and refusing it keeps a column's
+#: parsing within a small multiple of its text.
+MAX_NUMBER_CHARS = 1100
+
+
+def _number_text(cell: str) -> str | None:
+    """A cell as text Python's ``float`` may parse (padding trimmed), or None when it is
+    not a number as a CSV writer prints one.
+
+    ``float`` also reads ``1_000`` (digit grouping of Python source), full-width
+    (``１２``) and Arabic-Indic (``١٢``) digits; no CSV or LabVIEW writer produces them,
+    so a cell with an underscore or a non-ASCII character is not a number. What is left
+    is ASCII ``[sign] digits [. digits] [e [sign] digits]``, ``inf``/``infinity`` and
+    ``nan`` with a sign or not, as ``float`` defines them.
+    """
+    c = cell.strip()
+    if len(c) > MAX_NUMBER_CHARS or not c.isascii() or "_" in c:
+        return None
+    return c
+
+
+_NUMBER_CHARS = frozenset("0123456789.,eE+- \t")
+
+
+def _refuse_long_number(data_lines: list[str], sep: str, names, path) -> None:
+    """A cell of number characters longer than any number (:data:`MAX_NUMBER_CHARS`) is
+    an error naming its row and column; only lines that long are split."""
+    for i, ln in enumerate(data_lines):
+        if len(ln) <= MAX_NUMBER_CHARS:
+            continue
+        for k, cell in enumerate(ln.split(sep)):
+            if len(cell) > MAX_NUMBER_CHARS and _NUMBER_CHARS.issuperset(cell):
+                name = names[k] if k < len(names) else f"column {k + 1}"
+                raise _cell_error(path, f"column {name!r}", i + 1, cell.strip())
+
+
+def _is_float_text(cell: str) -> bool:
+    """Whether a cell (decimal point) is a number as a CSV writer prints one."""
+    c = _number_text(cell)
+    if not c:
+        return False
     try:
-        return arr.astype(np.float64)
+        float(c)
     except ValueError:
-        for i, c in enumerate(arr):
-            try:
-                float(c)
-            except ValueError:
-                raise FileFormatError(
-                    f"{where}, row {i + 1}: {str(c)!r} is not a number", path=path,
-                    hint="every cell of a channel column must be a number (or empty)",
-                ) from None
-        raise
+        return False
+    return True
+
+
+def _cell_error(path, where: str, row: int, cell: str) -> FileFormatError:
+    """The error for a cell that is not a number: names the column and the row."""
+    if len(cell) > MAX_NUMBER_CHARS:
+        return FileFormatError(
+            f"{where}, row {row}: a cell of {len(cell)} characters, longer than any "
+            f"number can be (at most {MAX_NUMBER_CHARS})", path=path,
+            hint="the file is damaged there; fix or delete that cell",
+        )
+    shown = cell if len(cell) <= 40 else cell[:37] + "..."
+    why = ("is not a number as a CSV writer prints one (digits 0-9, '.', an exponent; "
+           "no '_' or other digits)" if not (cell.isascii() and "_" not in cell)
+           else "is not a number")
+    return FileFormatError(
+        f"{where}, row {row}: {shown!r} {why}", path=path,
+        hint="every cell of a channel column must be a number (or empty)",
+    )
+
+
+def _to_float(cells: list[str], decimal: str, path, where: str) -> np.ndarray:
+    """Strings -> float64 (empty -> NaN), exact for repr-printed values (as ``float``).
+
+    A cell must be a number as a CSV writer prints it (:func:`_number_text`); one that
+    is not, or is longer than :data:`MAX_NUMBER_CHARS`, is a :class:`FileFormatError`
+    naming the column (``where``) and the row. Memory: the values, plus (decimal comma)
+    one converted copy of the cells' text, never a fixed-width array of every cell.
+    """
+    n = len(cells)
+    if n and max(map(len, cells)) > MAX_NUMBER_CHARS:
+        i = next(i for i, c in enumerate(cells) if len(c.strip()) > MAX_NUMBER_CHARS)
+        raise _cell_error(path, where, i + 1, cells[i].strip())
+    strings = cells if decimal != "," else [c.replace(",", ".") for c in cells]
+    joined = "".join(strings)
+    strict = joined.isascii() and "_" not in joined
+    del joined
+    if strict:
+        try:  # the common case, no empty cell: Python's float, correctly rounded
+            return np.fromiter(map(float, strings), dtype=np.float64, count=n)
+        except ValueError:
+            pass
+    out = np.empty(n, dtype=np.float64)
+    for i, raw in enumerate(strings):
+        c = raw.strip()
+        if not c:
+            out[i] = math.nan
+            continue
+        text = _number_text(c)
+        try:
+            if text is None:
+                raise ValueError
+            out[i] = float(text)
+        except ValueError:
+            raise _cell_error(path, where, i + 1, cells[i].strip()) from None
+    return out
 
 
 def _empty(cells, values: np.ndarray | None = None) -> np.ndarray:
@@ -394,11 +475,7 @@ def _is_number(cell: str, decimal: str) -> bool:
     c = cell.strip()
     if decimal == ",":
         c = c.replace(",", ".")
-    try:
-        float(c)
-    except ValueError:
-        return False
-    return True
+    return _is_float_text(c)
 
 
 def _looks_numeric(line: str, sep: str, decimal: str) -> bool:
@@ -677,16 +754,20 @@ def _fast_numbers(data_lines: list[str], sep: str, decimal: str, width: int):
 
     if not data_lines:
         return None
-    counts = set(map(str.count, data_lines, itertools.repeat(sep)))
-    if len(counts) != 1:
+    counts = np.fromiter(map(str.count, data_lines, itertools.repeat(sep)), dtype=np.int64,
+                         count=len(data_lines))
+    if int(counts.min()) < width - 1:
         return None
-    n_cells = counts.pop() + 1
-    if n_cells < width:
-        return None
-    if n_cells > width:  # rows that end with separators: the extra cells must be empty
-        tail = sep * (n_cells - width)
-        if not all(map(str.endswith, data_lines, itertools.repeat(tail))):
-            return None
+    if int(counts.max()) > width - 1:
+        # rows that end with separators (one row with an extra comma, or all of them):
+        # the cells after the last column must be empty, and are cut off
+        fixed = list(data_lines)
+        for i in np.flatnonzero(counts > width - 1):
+            extra = int(counts[i]) - (width - 1)
+            if not fixed[i].endswith(sep * extra):
+                return None
+            fixed[i] = fixed[i][:-extra]
+        data_lines = fixed
     try:
         frame = pd.read_csv(
             _io.StringIO("\n".join(data_lines)), sep=sep, header=None, decimal=decimal,
@@ -697,6 +778,10 @@ def _fast_numbers(data_lines: list[str], sep: str, decimal: str, width: int):
         return None
     if frame.shape != (len(data_lines), width):
         return None
+    for ln in data_lines:  # a cell longer than any number: the reader that names it
+        if len(ln) > MAX_NUMBER_CHARS and any(
+                len(c) > MAX_NUMBER_CHARS for c in ln.split(sep)):
+            return None
     return [frame[k].to_numpy(dtype=np.float64, copy=True) for k in range(width)]
 
 
@@ -737,18 +822,27 @@ def _header_number(header_meta: dict, key: str, path, *, positive: bool = False)
     return value
 
 
+_UNNAMED_RE = re.compile(r"^Unnamed: ?\d+$")
+_INDEX_NOTE = "index column (0, 1, ..., n-1 without a name): row numbers, not a channel"
+
+
+def _is_row_number(values: np.ndarray) -> bool:
+    """Whether a column counts 0, 1, ..., n-1 (or 1..n): a written DataFrame's index."""
+    n = values.size
+    if n == 0 or not np.isfinite(values).all():
+        return False
+    first = values[0]
+    return first in (0.0, 1.0) and bool(np.array_equal(values, first + np.arange(n)))
+
+
 def _words_to_float(cells, decimal: str):
     """A column that is not all numbers: True/False -> 1/0 (float64), a column without any
     number -> the reason to skip it (str), a numeric column with bad cells -> None."""
     words = [c.strip().lower() for c in cells]
     if all(w in _BOOLS or not w for w in words):
         return np.array([_BOOLS.get(w, math.nan) for w in words], dtype=np.float64)
-    for w in words:
-        try:
-            float(w.replace(",", ".") if decimal == "," else w)
-        except ValueError:
-            continue
-        if w:
+    for w in words:  # a cell too long to be a number is not one (_number_text)
+        if w and _is_float_text(w.replace(",", ".") if decimal == "," else w):
             return None
     return "text column (not numbers)"
 
@@ -792,6 +886,8 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
         unit_row = [c.strip() for c in rows[skip]]
         skip += 1
     width = len(raw_names)
+    if not quoted:  # a damaged number cell is named before any cell is split
+        _refuse_long_number(body_lines[skip:], sep, raw_names, path)
     numbers = None if quoted else _fast_numbers(body_lines[skip:], sep, decimal, width)
     if numbers is None:
         if not quoted:
@@ -839,6 +935,13 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
                 normalize_unit(u).unit == "s" and u and ("time" in n.lower() or n == "t")):
             tcol = k
             break
+    # a column without a name (pandas' to_csv index, or "Unnamed: 0" when such a file
+    # was read and written again) is a row number if it counts 0..n-1, else a channel
+    # that needs a name
+    # ("name [unit]" with an empty name, as vibelab writes one, keeps it)
+    blank = {k for k, raw in enumerate(raw_names) if not raw.strip()}
+    unnamed = blank | {k for k, n in enumerate(names) if _UNNAMED_RE.match(n)}
+    names = [f"column {k + 1}" if k in blank else n for k, n in enumerate(names)]
     names = _unique(names)
     fs_key = "fs_hz" if header_meta.get("fs_hz") else "sample_rate_hz"
     fs_h = _header_number(header_meta, fs_key, path, positive=True)
@@ -889,6 +992,9 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
             if np.isnan(v).all() and _empty(columns[k]).all():
                 skipped[names[k]] = "empty channel (no samples)"
                 continue
+            if k in unnamed and _is_row_number(v):
+                skipped[names[k]] = _INDEX_NOTE
+                continue
             values.append(v)
             kept.append(k)
             continue
@@ -904,6 +1010,9 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
             if isinstance(v, str):
                 skipped[names[k]] = v
                 continue
+        if k in unnamed and _is_row_number(v):
+            skipped[names[k]] = _INDEX_NOTE
+            continue
         values.append(v)
         kept.append(k)
     meta_extra = {}
@@ -1029,7 +1138,8 @@ def text_clocks(path, time_unit: str | None = None, *, fs_given: bool = False):
 
 
 def text_recording(path, clock: ClockInfo, array: np.ndarray, names, rate: float,
-                   file_info: dict, *, fs_given: bool = False, rig=None) -> Recording:
+                   file_info: dict, *, fs_given: bool = False, rig=None,
+                   db_ref=None) -> Recording:
     """A read-only Recording of the named channels of one text clock, in SI.
 
     Parameters
@@ -1052,13 +1162,16 @@ def text_recording(path, clock: ClockInfo, array: np.ndarray, names, rate: float
     rig : Rig, optional
         Rename and convert the channels (:meth:`vibelab.rig.Rig.apply`) in the new
         array, before the Recording is made.
+    db_ref : tuple, optional
+        The reference of a stored spectrum in dB, as parsed by
+        :func:`vibelab.io._spectrum.parse_db_ref` (see :func:`vibelab.io.read`).
 
     Returns
     -------
     Recording
     """
     cols = [clock.channels.index(n) for n in names]
-    meta, conv = clock_meta(path, clock, names, file_info, fs_given)
+    meta, conv = clock_meta(path, clock, names, file_info, fs_given, db_ref)
     data = np.array(array[:, cols], dtype=np.float64, order="F")  # ours: converted in place
     return new_recording(data, names, conv, fs=rate, t0=clock.t0, meta=meta,
                          history=tuple(file_info.get("history", ()))
