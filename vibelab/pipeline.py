@@ -46,8 +46,10 @@ from pathlib import Path
 
 from . import __version__
 from .errors import ConfigError, ParameterError, VibelabError
+from .io import FileFormatWarning
 from .io.manifests import load_rig, load_runs
 from .io.output import protecting, write_bytes, write_text
+from .io.safe_read import PNG_SIGNATURE, read_inside
 from .rig import EXPERIMENTS, Campaign, Rig
 
 __all__ = [
@@ -729,7 +731,7 @@ def _outcome(spec, slot, hashed, cache_dir, fig_dir, out, analyser_name, written
     run = entry["run"]
     figure = None
     if entry.get("figure"):
-        png = _read_bytes(cache_dir / f"{key}.png")
+        png = _read_bytes(cache_dir, f"{key}.png")
         if png is not None:
             target = fig_dir / f"run{spec.index:03d}_{_safe_name(Path(spec.file).stem)}.png"
             written.append(_write_if_changed(target, png))
@@ -767,10 +769,15 @@ def _write_if_changed(path: Path, data: bytes) -> Path:
     return write_bytes(path, data)
 
 
-def _read_bytes(path: Path) -> bytes | None:
+def _read_bytes(folder: Path, name: str, png: bool = True) -> bytes | None:
+    """A cached file: a regular file inside ``folder`` (a PNG when ``png``), bounded,
+    never through a link; None, with one warning, when it is not."""
+    if not (folder / name).exists() and not (folder / name).is_symlink():
+        return None  # not cached: nothing to say
     try:
-        return path.read_bytes()
-    except OSError:
+        return read_inside(folder, name, signature=PNG_SIGNATURE if png else None)
+    except VibelabError as exc:
+        warnings.warn(f"{exc}; it is left out", FileFormatWarning, stacklevel=2)
         return None
 
 
@@ -831,7 +838,10 @@ def _restore_summary(hit: dict, system: str, out: Path, entry: dict, written: li
     if not all(p.is_file() for p in files.values()):
         return False
     for rel, src in files.items():
-        written.append(_write_if_changed(out / rel, src.read_bytes()))
+        data = _read_bytes(src.parent, src.name, png=rel.endswith(".png"))
+        if data is None:
+            return False
+        written.append(_write_if_changed(out / rel, data))
     entry.update(summary=hit["summary"], results=hit["results"], ppf=hit.get("ppf"),
                  figures=hit.get("figures", {}), cached=True)
     return True

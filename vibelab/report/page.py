@@ -11,11 +11,14 @@ import html
 import json
 import math
 import tomllib
+import warnings
 from collections.abc import Mapping
 from pathlib import Path
 
-from ..errors import FileFormatError, ParameterError
+from ..errors import FileFormatError, ParameterError, VibelabError
+from ..io import FileFormatWarning
 from ..io.output import protecting, write_text
+from ..io.safe_read import PNG_SIGNATURE, read_inside
 
 __all__ = ["load_output", "render_report", "write_report", "SECTION_IDS"]
 
@@ -73,34 +76,53 @@ def load_output(out) -> dict:
     """
     out = Path(out)
     results_path = out / "results.json"
-    if not out.is_dir() or not results_path.is_file():
+    if not out.is_dir() or not (results_path.exists() or results_path.is_symlink()):
         raise ParameterError(
             "holds no results.json", path=out,
             hint="give the --out folder of a `vibelab identify` run",
         )
-    results = _json(results_path)
+    results = _json(out, "results.json")
     details_path = out / "details.json"
-    details = _json(details_path) if details_path.is_file() else {}
+    details = (_json(out, "details.json")
+               if details_path.exists() or details_path.is_symlink() else {})
     ppf = {}
     for system, entry in (results.get("systems") or {}).items():
         name = (entry or {}).get("ppf_file")
         if name:
             path = out / name
-            try:
-                ppf[system] = tomllib.loads(path.read_text(encoding="utf-8"))
-            except FileNotFoundError:
+            if not path.exists() and not path.is_symlink():
                 ppf[system] = None
+                continue
+            try:
+                text = read_inside(out, name, max_bytes=MAX_TEXT_BYTES).decode("utf-8",
+                                                                                "replace")
+            except VibelabError as exc:
+                warnings.warn(f"{exc}; the report leaves it out", FileFormatWarning,
+                              stacklevel=2)
+                ppf[system] = None
+                continue
+            try:
+                ppf[system] = tomllib.loads(text)
             except tomllib.TOMLDecodeError as exc:
                 raise FileFormatError(f"not valid TOML: {exc}", path=path,
                                       hint="rerun vibelab identify to rewrite it") from None
     return {"results": results, "details": details, "ppf": ppf, "out": out}
 
 
-def _json(path: Path):
+#: Largest results.json, details.json or PPF file the report reads. [bytes]
+MAX_TEXT_BYTES = 256 * 1024 * 1024
+
+
+def _json(out: Path, name: str):
+    path = out / name
+    text = read_inside(out, name, max_bytes=MAX_TEXT_BYTES)
     try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except ValueError as exc:
+        return json.loads(text.decode("utf-8"))
+    except (ValueError, UnicodeDecodeError) as exc:
         raise FileFormatError(f"not valid JSON: {exc}", path=path,
+                              hint="rerun vibelab identify to rewrite it") from None
+    except RecursionError:
+        raise FileFormatError("not valid JSON: nested too deeply", path=path,
                               hint="rerun vibelab identify to rewrite it") from None
 
 
@@ -152,17 +174,24 @@ def _table(header, rows, widths=None) -> str:
 def _figure(out: Path, rel, caption: str) -> str:
     if not rel:
         return ""
-    path = out / rel
     try:
-        data = path.read_bytes()
-    except OSError:
-        return f"<p class='note'>figure {_e(rel)} is missing</p>"
-    if path.suffix.lower() == ".svg":
-        src = "data:image/svg+xml;base64," + base64.b64encode(data).decode("ascii")
-    else:
-        src = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
+        data = read_inside(out, rel, signature=PNG_SIGNATURE)
+    except VibelabError as exc:
+        if _missing(out, rel):
+            return f"<p class='note'>figure {_e(rel)} is missing</p>"
+        warnings.warn(f"{exc}; the report leaves it out", FileFormatWarning, stacklevel=2)
+        return f"<p class='note'>figure {_e(rel)} was refused: {_e(exc)}</p>"
+    src = "data:image/png;base64," + base64.b64encode(data).decode("ascii")
     return (f"<figure><img src='{src}' alt='{_e(caption)}'>"
             f"<figcaption>{_e(caption)}</figcaption></figure>")
+
+
+def _missing(out: Path, rel) -> bool:
+    """True when ``rel`` is a plain relative name with nothing (not even a link) there."""
+    if not isinstance(rel, str) or rel.startswith("/") or ".." in rel.split("/"):
+        return False
+    path = out / rel
+    return not path.exists() and not path.is_symlink()
 
 
 def _status(status) -> str:
