@@ -19,6 +19,7 @@ from ..errors import FileFormatError, ParameterError, VibelabError
 from ..io import FileFormatWarning
 from ..io.output import protecting, write_text
 from ..io.safe_read import PNG_SIGNATURE, read_inside
+from .schema import DETAILS_SCHEMA, RESULTS_SCHEMA, check_document
 
 __all__ = ["load_output", "render_report", "write_report", "SECTION_IDS"]
 
@@ -82,9 +83,11 @@ def load_output(out) -> dict:
             hint="give the --out folder of a `vibelab identify` run",
         )
     results = _json(out, "results.json")
+    check_document(results, RESULTS_SCHEMA, results_path)
     details_path = out / "details.json"
     details = (_json(out, "details.json")
                if details_path.exists() or details_path.is_symlink() else {})
+    check_document(details, DETAILS_SCHEMA, details_path)
     ppf = {}
     for system, entry in (results.get("systems") or {}).items():
         name = (entry or {}).get("ppf_file")
@@ -106,6 +109,9 @@ def load_output(out) -> dict:
             except tomllib.TOMLDecodeError as exc:
                 raise FileFormatError(f"not valid TOML: {exc}", path=path,
                                       hint="rerun vibelab identify to rewrite it") from None
+            if not isinstance(ppf[system].get("ppf", {}), Mapping):
+                raise FileFormatError("key ppf: expected a table", path=path,
+                                      hint="rerun vibelab identify to rewrite it")
     return {"results": results, "details": details, "ppf": ppf, "out": out}
 
 
