@@ -22,7 +22,20 @@ PNG = base64.b64decode("iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR4
                        "HwAFBQIAX8jx0gAAAABJRU5ErkJggg==")
 
 
-def _folder(tmp_path, *, ppf_text='[ppf]\nsystem = "motor"\nomega_max_rad_s = 55.125\n'):
+PPF_CHECK = {"verified": True, "twin": "4962ef4979311d539b2ba2caa3037e39d21767fc4b737ca8",
+             "motions": [{"name": "reversal at full scale", "held": True,
+                          "min_margin_steps": 3.25},
+                         {"name": "dead-zone creep", "held": True, "min_margin_steps": 1.5}],
+             "limits": {"omega_max_rad_s": 59.5, "alpha_rate": 19.0}}
+NEXT_RUNS = [{"file": "max_velocity_motor_03.tdms", "experiment": "max_velocity",
+              "system": "motor", "params": {"ramp_rate_rad_s2": 2.5},
+              "why": "two stall set-points differ by more than the ramp resolution"}]
+
+
+def _folder(tmp_path, *, ppf_text='[ppf]\nsystem = "motor"\nomega_max_rad_s = 55.125\n',
+            extras=False):
+    """An output folder written by hand; ``extras``: with ``ppf_check`` and
+    ``next_runs`` (the fields the twin check and the run planner add)."""
     out = tmp_path / "out"
     (out / "fig").mkdir(parents=True)
     (out / "fig" / "run000.png").write_bytes(PNG)
@@ -57,6 +70,9 @@ def _folder(tmp_path, *, ppf_text='[ppf]\nsystem = "motor"\nomega_max_rad_s = 55
                        "manifest": {"path": "runs.toml", "sha256": "ef" * 32},
                        "python": "3.11", "numpy": "2", "scipy": "1"},
     }
+    if extras:
+        results["systems"]["motor"]["ppf_check"] = PPF_CHECK
+        results["next_runs"] = NEXT_RUNS
     (out / "results.json").write_text(json.dumps(results))
     (out / "details.json").write_text(json.dumps(details))
     (out / "ppf_motor.toml").write_text(ppf_text)
@@ -88,8 +104,8 @@ def test_sections_in_order_and_values_as_written(tmp_path):
     assert ids.index("exp-max_velocity") < ids.index("failed")
     # numbers as the files hold them, to 4 significant digits; nothing derived
     assert "61.23" in page and "58.17" in page and "55.12" in page  # 55.125 from the TOML
-    assert "[[12, 14.5]]" in page
-    assert "controller = pd; kp = 4" in page
+    assert "12&ndash;14.5</span>&nbsp;rad/s" in page  # the band as a range, with its unit
+    assert "PD kp 4" in page  # the best controller as a sentence
 
 
 def test_report_follows_the_files(tmp_path):
@@ -97,7 +113,7 @@ def test_report_follows_the_files(tmp_path):
     doc = json.loads((out / "results.json").read_text())
     doc["systems"]["motor"]["stall_velocity_rad_s"] = 12.5
     (out / "results.json").write_text(json.dumps(doc))
-    row = "stall velocity [rad/s]</th><td class='num'>{}</td>"
+    row = "<td>stall velocity</td><td>{}&nbsp;rad/s</td>"
     assert row.format("61.23") in render_report(_folder(tmp_path / "a"))
     page = render_report(out)
     assert row.format("12.5") in page and row.format("61.23") not in page
