@@ -90,6 +90,8 @@ ol.compact{padding-left:1.2em}
 @media print{
 body{max-width:none;padding:0;font-size:9.5pt}
 nav{display:none}
+table.glance{font-size:.9em}
+code.key{display:none}
 h2{break-after:avoid;margin-top:1em}h3,h4{break-after:avoid}
 figure,tr,.verdict,table.inner{break-inside:avoid}
 .headline{break-inside:avoid}
@@ -331,6 +333,39 @@ def _headline(doc, system, entry) -> str:
     return "".join(parts)
 
 
+def _glance(doc, systems) -> str:
+    """One row per system: what to flash, whether it was checked, the limits."""
+    rows = []
+    for system, entry in systems.items():
+        entry = entry or {}
+        ppf = doc["ppf"].get(system)
+        section = (ppf.get("ppf", ppf) if isinstance(ppf, Mapping) else None) or {}
+        check = entry.get("ppf_check")
+        if not check:
+            verdict = "<span class='warn'>not verified</span>"
+        elif check.get("verified"):
+            motions = check.get("motions") or []
+            held = sum(1 for m in motions if m.get("held") is True)
+            verdict = f"<span class='ok'>held {held} of {len(motions)}</span>"
+        else:
+            verdict = "<span class='failed'>failed</span>"
+        flash = (f"<code>{e(entry.get('ppf_file'))}</code>" if section
+                 else "<span class='failed'>nothing</span>")
+        rows.append([f"<a href='#system-{e(system)}'>{e(system)}</a>", flash,
+                     num(section.get("omega_max_rad_s")), num(section.get("alpha_rate")),
+                     num(section.get("dead_zone")), verdict,
+                     num(entry.get("stall_velocity_rad_s")),
+                     num(entry.get("practical_max_velocity_rad_s")),
+                     num(entry.get("acceleration_rad_s2")),
+                     ranges(entry.get("avoid_bands_rad_s")) if entry.get(
+                         "avoid_bands_rad_s") is not None else "&ndash;"])
+    return table(["system", "flash", "ω_max [rad/s]", "α", "dead zone [counts]",
+                  "twin check", "stall [rad/s]", "practical max [rad/s]",
+                  "safe acceleration [rad/s²]", "avoid [rad/s]"], rows,
+                 ["7%", "13%", "8%", "5%", "8%", "10%", "8%", "9%", "11%", "21%"],
+                 cls="glance")
+
+
 def _evidence(doc, system, entry) -> str:
     """The system's supporting tables and figures, after the headlines."""
     out = doc["out"]
@@ -391,6 +426,8 @@ def _summary(doc) -> str:
     systems = results.get("systems") or {}
     if not systems:
         parts.append("<p class='note'>No system was summarised.</p>")
+    if systems:
+        parts.append(_glance(doc, systems))
     parts += [_headline(doc, s, entry or {}) for s, entry in systems.items()]
     parts += [_evidence(doc, s, entry or {}) for s, entry in systems.items()]
     parts.append("</section>")
