@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from pathlib import Path
 
 import matplotlib
 
@@ -108,3 +109,76 @@ def test_levels_figure(tmp_path, captured, capsys):
                  str(tmp_path / "l.png")]) == 0
     (fig,) = captured
     check_figure(fig, "close.tdms", "accel_table_z")
+
+
+# --------------------------------------------------------------------------- identify
+def check_inside(fig):
+    """What ``fig`` draws lies inside it (nothing clipped at an edge): each axes' title
+    from its renderer's extent, and everything drawn from the figure's tight bounding
+    box (which counts only the tick labels inside the view)."""
+    texts(fig)  # draws
+    renderer = fig.canvas.get_renderer()
+    width, height = fig.bbox.width, fig.bbox.height
+    for ax in fig.axes:
+        box = ax.title.get_window_extent(renderer)
+        assert box.x0 >= -0.5 and box.x1 <= width + 0.5, (ax.get_title(), box, width)
+        assert box.y1 <= height + 0.5, (ax.get_title(), box, height)
+    tight = fig.get_tightbbox(renderer)  # inches
+    w_in, h_in = fig.get_size_inches()
+    assert tight.x0 >= -0.01 and tight.y0 >= -0.01, tight
+    assert tight.x1 <= w_in + 0.01 and tight.y1 <= h_in + 0.01, (tight, w_in, h_in)
+
+
+@pytest.fixture(scope="module")
+def example_runs():
+    from vibelab.io import load_runs
+
+    campaign = load_runs(Path(__file__).parent.parent / "data" / "example-campaign")
+    return campaign
+
+
+def _evidence_figure(analysis, captured):
+    from vibelab import pipeline
+
+    captured.clear()
+    assert pipeline._plot_png(analysis, []) is not None  # drawn as identify draws it
+    (fig,) = captured
+    return fig
+
+
+@pytest.mark.parametrize("experiment", ["displacement_validation", "max_acceleration",
+                                        "velocity_validation", "daq_validation"])
+def test_evidence_figure_titles_fit(tmp_path, example_runs, captured, experiment):
+    """The title of a run's evidence figure, long file name included, stays inside the
+    figure (it was clipped at the right edge)."""
+    import shutil
+
+    from vibelab.identify import analyse_file
+
+    spec = next(r for r in example_runs if r.experiment == experiment)
+    long = tmp_path / f"{Path(spec.file).stem}_bench_B_second_operator_repeat.tdms"
+    shutil.copy(spec.path, long)
+    for path in (spec.path, long):
+        analysis = analyse_file(path, experiment=spec.experiment, system=spec.system,
+                                params=spec.params, rig=example_runs.rig)
+        fig = _evidence_figure(analysis, captured)
+        check_inside(fig)
+        title = fig.axes[0].get_title()
+        assert Path(path).name in title.replace("\n", " ") and experiment in title
+
+
+def test_system_figure_titles_fit(example_runs):
+    from vibelab.identify import analyse_file, summarise_system
+
+    picks = {"max_velocity": 2, "velocity_validation": 3, "max_acceleration": 6}
+    dicts = []
+    for spec in example_runs:
+        if spec.system == "motor" and picks.get(spec.experiment, 0) > 0:
+            picks[spec.experiment] -= 1
+            dicts.append(analyse_file(spec.path, experiment=spec.experiment,
+                                      system=spec.system, params=spec.params,
+                                      rig=example_runs.rig).to_dict())
+    figs = summarise_system("motor", dicts, rig=example_runs.rig).figures()
+    assert set(figs) == {"stall", "velocity", "max_jump"}
+    for fig in figs.values():
+        check_inside(fig)

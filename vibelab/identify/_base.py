@@ -18,7 +18,7 @@ import numpy as np
 from ..errors import ChannelError, ParameterError
 from ..recording import Recording
 
-__all__ = ["RunAnalysis", "json_safe", "channel", "pick_recording", "number_param",
+__all__ = ["RunAnalysis", "fit_title", "json_safe", "channel", "pick_recording", "number_param",
            "step_angle", "counts_per_rev"]
 
 
@@ -112,10 +112,59 @@ class RunAnalysis:
         if self.plotter is not None:
             self.plotter(ax)
         name = self.file.replace("\\", "/").rsplit("/", 1)[-1] if self.file else "run"
-        ax.set_title(f"{name}: {self.experiment} ({self.system})")
+        fit_title(ax, f"{name}: {self.experiment} ({self.system})")
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=8)
         return ax
+
+
+#: Average advance of a character of DejaVu Sans (matplotlib's default), in ems, with
+#: a little to spare: underscores and lower case run at 0.55-0.62 em.
+_EM_PER_CHAR = 0.64
+
+
+def fit_title(ax, text: str, *, fontsize: float = 11.0, min_fontsize: float = 6.5):
+    """Set ``text`` as the axes' title at a size that keeps it inside the axes' width.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes (its position in the figure must be final).
+    text : str
+        The title; when one line would need less than ``min_fontsize``, it is broken
+        after its first ``": "`` into two lines.
+    fontsize : float, optional
+        The largest size used [pt].
+    min_fontsize : float, optional
+        The smallest size used [pt].
+
+    Returns
+    -------
+    matplotlib.text.Text
+        The title.
+
+    Notes
+    -----
+    The width of a line of ``n`` characters at size ``s`` is taken as
+    ``0.64 n s`` [pt] (DejaVu Sans averages 0.55-0.62 em per character), so the size is
+    ``min(fontsize, w / (0.64 n))`` for an axes ``w`` points wide; two lines are also
+    kept inside the margin above the axes (line height 1.25 em, 6 pt pad).
+    """
+    fig = ax.figure
+    pos = ax.get_position()
+    width_pt = pos.width * fig.get_figwidth() * 72.0
+    top_pt = (1.0 - pos.y1) * fig.get_figheight() * 72.0
+
+    def size_for(lines):
+        return width_pt / (_EM_PER_CHAR * max(1, max(len(line) for line in lines)))
+
+    lines = [text]
+    size = size_for(lines)
+    if size < min_fontsize and ": " in text:
+        lines = text.split(": ", 1)
+        lines[0] += ":"
+        size = min(size_for(lines), (top_pt - 6.0) / (2 * 1.25))
+    return ax.set_title("\n".join(lines), fontsize=max(min_fontsize, min(fontsize, size)))
 
 
 def pick_recording(recordings, needed: tuple[str, ...], path=None) -> Recording:

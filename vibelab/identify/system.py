@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
-from ._base import json_safe
+from ._base import fit_title, json_safe
 from .limits import MaxJumpCurve, max_jump_curve
 from .ppf import FULL_SCALE, PpfConfig
 from .validation import displacement_bands, largest_clean_rate, velocity_shortfall_fit
@@ -212,7 +212,7 @@ class SystemSummary:
                            label="practical maximum")
             ax.set_xlabel("max_velocity run")
             ax.set_ylabel("velocity [rad/s]")
-            ax.set_title(f"{self.system}: stall velocity over the max_velocity runs")
+            fit_title(ax, f"{self.system}: stall velocity over the max_velocity runs")
             ax.legend(fontsize=8)
             figs["stall"] = fig
         fit = self.extras.get("velocity_fit")
@@ -224,13 +224,13 @@ class SystemSummary:
                     label=f"degree-{fit.degree} fit, R^2 = {fit.r_squared:.4f}")
             ax.set_xlabel("set-point [rad/s]")
             ax.set_ylabel("set-point - measured [rad/s]")
-            ax.set_title(f"{self.system}: velocity shortfall (thesis Fig. 5-7)")
+            fit_title(ax, f"{self.system}: velocity shortfall (thesis Fig. 5-7)")
             ax.legend(fontsize=8)
             figs["velocity"] = fig
         if self.jump_curve is not None and self.jump_curve.initial_velocity_rad_s.size:
             fig, ax = new((7, 4.5))
             self.jump_curve.plot(ax)
-            ax.set_title(f"{self.system}: max jump vs initial velocity")
+            fit_title(ax, f"{self.system}: max jump vs initial velocity")
             ax.legend(fontsize=8)
             figs["max_jump"] = fig
         return figs
