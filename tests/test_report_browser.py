@@ -11,6 +11,7 @@ missing it skips the test on a developer machine and FAILS it on CI (CI set).
 from __future__ import annotations
 
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -107,3 +108,56 @@ def test_report_in_headless_chromium(report):
     assert not too_wide, too_wide
     assert hostile == 0  # no script in the page: it formats, it does not run code
     assert shot.stat().st_size > 10_000
+
+
+#: A4 less the print stylesheet's margins (12 mm top and bottom, 11 mm each side), in CSS
+#: pixels (96 per inch): the area one printed page holds.
+PAGE_W = round((210 - 22) / 25.4 * 96)
+PAGE_H = round((297 - 24) / 25.4 * 96)
+
+
+def test_report_in_print(report):
+    """Printed (Chromium's print media, A4): every system's headline on page 1, no
+    figure taller than a page or allowed to break across one, collapsed sections shown;
+    and `--pdf` writes an A4 PDF of several pages."""
+    executable = _chromium()
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        _need("playwright", "pip install -e '.[test]'")
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=executable,
+                                    args=["--no-sandbox", "--disable-gpu"])
+        try:
+            page = browser.new_page(viewport={"width": PAGE_W, "height": PAGE_H})
+            page.emulate_media(media="print")
+            page.goto(report.as_uri(), wait_until="load")
+            found = page.evaluate("""() => ({
+                glance: document.querySelector('table.glance').getBoundingClientRect().bottom,
+                rows: document.querySelectorAll('table.glance tbody tr').length,
+                first: document.querySelector('.headline').getBoundingClientRect().top,
+                figures: [...document.querySelectorAll('figure')].map(f => ({
+                    h: f.getBoundingClientRect().height,
+                    brk: getComputedStyle(f).breakInside})),
+                hidden_runs: [...document.querySelectorAll('details.runs:not([open]) table')]
+                    .filter(t => t.getBoundingClientRect().height === 0).length,
+                closed: document.querySelectorAll('details.runs:not([open])').length,
+            })""")
+        finally:
+            browser.close()
+    assert found["rows"] >= 2 and found["glance"] < PAGE_H  # every system on page 1
+    assert found["first"] < PAGE_H  # the first system's headline starts on page 1
+    assert found["figures"] and all(f["brk"] == "avoid" and f["h"] < PAGE_H
+                                    for f in found["figures"]), found["figures"][:3]
+    assert found["closed"] > 0 and found["hidden_runs"] == 0  # collapsed, yet printed
+
+    from vibelab.cli import main
+
+    pdf = report.parent / "report.pdf"
+    assert main(["report", str(report.parent), "--pdf", str(pdf)]) == 0
+    data = pdf.read_bytes()
+    pages = len(re.findall(rb"/Type\s*/Page[^s]", data))
+    assert data.startswith(b"%PDF") and pages >= 2
+    # A4 is 595 x 842 points
+    assert re.search(rb"/MediaBox\s*\[\s*0 0 59[45]\.\d* 84[12]\.\d*", data), \
+        re.findall(rb"/MediaBox[^\]]*\]", data)[:2]
