@@ -56,6 +56,8 @@ th{background:#f3f5f7}
 td.num,.records td{font-variant-numeric:tabular-nums}
 table.inner{margin:0;font-size:.95em}table.inner th{background:#fafbfc;font-weight:500}
 table.records{font-size:.88em;table-layout:auto}
+table.records.runs{table-layout:fixed}
+.warn-text{color:#9a6700;font-size:.9em}
 tr.best td{background:#dafbe1;font-weight:600}
 code,.mono{font-family:ui-monospace,SFMono-Regular,Menlo,Consolas,monospace;font-size:.92em;
 overflow-wrap:anywhere;word-break:break-all}
@@ -91,6 +93,9 @@ ol.compact{padding-left:1.2em}
 body{max-width:none;padding:0;font-size:9.5pt}
 nav{display:none}
 table.glance{font-size:.9em}
+table.records{font-size:8pt}
+#history,#provenance details{font-size:7pt}#history ol{padding-left:1.2em}
+#history details{margin:0}
 code.key{display:none}
 h2{break-after:avoid;margin-top:1em}h3,h4{break-after:avoid}
 figure,tr,.verdict,table.inner{break-inside:avoid}
@@ -535,33 +540,40 @@ def _experiment_summary(doc, experiment, members) -> str:
     return head + body + grid
 
 
+#: Result keys shown as columns of an experiment's run table; the rest as a sentence.
+_RUN_COLUMNS = 6
+
+
 def _run_table(members) -> str:
+    """One row per run: the file (system, warnings under it), status, the first result
+    keys as columns (units in the header), the other values as one sentence."""
     keys: list[str] = []
     for r, _ in members:
         keys += [k for k in (r.get("result") or {}) if k not in keys]
-    shown = keys[:10]
+    shown, others = keys[:_RUN_COLUMNS], keys[_RUN_COLUMNS:]
     rows = []
     for r, d in members:
         res = r.get("result") or {}
-        cells = [value_html(res.get(k), 1, k) if k in res else "" for k in shown]
-        rest = {k: res[k] for k in keys[10:] if k in res}
-        if rest:
-            cells.append(value_html(rest, 1))
+        warn = "".join(f"<div class='warn-text'>{e(w)}</div>" for w in d.get("warnings") or [])
+        first = (f"<code>{e(r.get('file'))}</code> <span class='note'>"
+                 f"{e(r.get('system'))}</span>{warn}")
         if not res and r.get("error"):
-            cells = [f"<span class='failed'>{e(r.get('error'))}</span>"] + [""] * (
-                len(cells) - 1 if cells else 0)
-        warn = "<br>".join(e(w) for w in (d.get("warnings") or []))
-        rows.append([f"<code>{e(r.get('file'))}</code>", e(r.get("system")),
-                     _status(r.get("status")), *cells, warn or "&ndash;"])
-    header = ["file", "system", "status", *(label(k) for k in shown)]
-    header += ["more"] if len(keys) > 10 else []
-    header += ["warnings"]
+            cells = [f"<span class='failed'>{e(r.get('error'))}</span>"]
+            cells += [""] * (len(shown) + bool(others) - 1)
+        else:
+            cells = [value_html(res.get(k), 1, k) if k in res else "" for k in shown]
+            if others:
+                cells.append(params_sentence({k: res[k] for k in others if k in res}))
+        rows.append([first, _status(r.get("status")), *cells])
+    header = ["file", "status", *(label(k) for k in shown)] + (["other values"] if others
+                                                                else [])
     if not keys:
-        header = ["file", "system", "status", "error", "warnings"]
-        rows = [row[:3] + [e(r.get("error") or "")] + row[-1:]
-                for row, (r, _) in zip(rows, members, strict=False)]
-    return table(header, rows, ["17%", "6%", "6%"] + [""] * (len(header) - 3),
-                 cls="records")
+        header = ["file", "status", "error"]
+    n = len(header) - 2
+    rest = 100 - 24 - 8 - (22 if others else 0)
+    widths = ["24%", "8%"] + [f"{rest / max(1, n - bool(others)):.1f}%"] * (n - bool(others))
+    widths += ["22%"] if others else []
+    return table(header, rows, widths, cls="records runs")
 
 
 def _experiments(doc) -> str:
