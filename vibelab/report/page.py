@@ -60,7 +60,7 @@ table.records.runs{table-layout:fixed}
 .warn-text{color:#9a6700;font-size:.9em}
 tr.best td{background:#dafbe1;font-weight:600}
 code,.mono{font-family:ui-monospace,SFMono-Regular,Menlo,Consolas,monospace;font-size:.92em;
-overflow-wrap:anywhere;word-break:break-all}
+overflow-wrap:anywhere;word-break:normal}
 .ok{color:#1a7f37;font-weight:600}.failed{color:#cf222e;font-weight:600}
 .warn{color:#9a6700;font-weight:600}
 .grid{display:flex;flex-wrap:wrap;gap:12px}
@@ -363,7 +363,7 @@ def _glance(doc, systems) -> str:
                      num(entry.get("practical_max_velocity_rad_s")),
                      num(entry.get("acceleration_rad_s2")),
                      ranges(entry.get("avoid_bands_rad_s")) if entry.get(
-                         "avoid_bands_rad_s") is not None else "&ndash;"])
+                         "avoid_bands_rad_s") is not None else "not reported"])
     return table(["system", "flash", "ω_max [rad/s]", "α", "dead zone [counts]",
                   "twin check", "stall [rad/s]", "practical max [rad/s]",
                   "safe acceleration [rad/s²]", "avoid [rad/s]"], rows,
