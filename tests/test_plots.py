@@ -170,7 +170,8 @@ def test_evidence_figure_titles_fit(tmp_path, example_runs, captured, experiment
 def test_system_figure_titles_fit(example_runs):
     from vibelab.identify import analyse_file, summarise_system
 
-    picks = {"max_velocity": 2, "velocity_validation": 3, "max_acceleration": 6}
+    picks = {"max_velocity": 2, "velocity_validation": 3, "max_acceleration": 6,
+             "displacement_validation": 11}
     dicts = []
     for spec in example_runs:
         if spec.system == "motor" and picks.get(spec.experiment, 0) > 0:
@@ -179,6 +180,6 @@ def test_system_figure_titles_fit(example_runs):
                                       system=spec.system, params=spec.params,
                                       rig=example_runs.rig).to_dict())
     figs = summarise_system("motor", dicts, rig=example_runs.rig).figures()
-    assert set(figs) == {"stall", "velocity", "max_jump"}
+    assert set(figs) == {"stall", "velocity", "max_jump", "displacement"}
     for fig in figs.values():
         check_inside(fig)

@@ -187,7 +187,9 @@ class SystemSummary:
         return json_safe(d)
 
     def figures(self) -> dict:
-        """``{"stall", "velocity", "max_jump"}: Figure`` for what the runs give, titled.
+        """``{"stall", "velocity", "displacement", "max_jump"}: Figure`` for what the runs
+        give, titled (``displacement``: each displacement_validation move's error against
+        its velocity, with the unreliable band, as thesis Fig. 5-4).
 
         Bare :class:`matplotlib.figure.Figure` objects (``fig.savefig`` works; no pyplot
         state is touched, so a long pipeline does not collect open figures)."""
@@ -227,6 +229,23 @@ class SystemSummary:
             fit_title(ax, f"{self.system}: velocity shortfall (thesis Fig. 5-7)")
             ax.legend(fontsize=8)
             figs["velocity"] = fig
+        moves = [m for m in self.extras.get("displacement") or [] if m[1] is not None]
+        if moves:
+            fig, ax = new((6, 4))
+            for outcome, style in (("perfect", "o"), ("fails", "x")):
+                pts = [(v, err) for v, err, o in moves if (o == "perfect") == (
+                    outcome == "perfect")]
+                if pts:
+                    ax.plot(*zip(*pts, strict=True), style, label=outcome)
+            bands = self.values.get("displacement_bands") or {}
+            if bands.get("unreliable_rad_s"):
+                ax.axvspan(*bands["unreliable_rad_s"], color="0.85", label="unreliable")
+            ax.set_yscale("symlog", linthresh=1.0)
+            ax.set_xlabel("velocity [rad/s]")
+            ax.set_ylabel("displacement error [steps]")
+            fit_title(ax, f"{self.system}: displacement error vs velocity (thesis Fig. 5-4)")
+            ax.legend(fontsize=8)
+            figs["displacement"] = fig
         if self.jump_curve is not None and self.jump_curve.initial_velocity_rad_s.size:
             fig, ax = new((7, 4.5))
             self.jump_curve.plot(ax)
@@ -342,6 +361,9 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
     values["displacement_bands"] = (displacement_bands(
         [r["result"]["velocity_rad_s"] for r in dp], [r["result"]["outcome"] for r in dp])
         if dp else None)
+    if dp:
+        extras["displacement"] = [(r["result"]["velocity_rad_s"], r["result"].get("error_steps"),
+                                   r["result"]["outcome"]) for r in dp]
     # runs whose rotor lost synchronism measure the stall, not the firmware's shortfall
     vv = [r for r in _runs(runs, "velocity_validation") if r["result"].get("in_step", True)]
     values["velocity_fit"] = None

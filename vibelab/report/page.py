@@ -497,6 +497,7 @@ def _lead(experiment, system, summary, entry) -> str:
 
 #: The system figure that summarises an experiment's runs.
 _EXPERIMENT_FIGURE = {"max_velocity": "stall", "velocity_validation": "velocity",
+                      "displacement_validation": "displacement",
                       "max_acceleration": "max_jump"}
 
 
