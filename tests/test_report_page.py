@@ -58,7 +58,10 @@ def _rich(tmp_path, **kw):
             {"controller": "pd", "kp": 4.0, "kd": 1.0, "settling_time_s": 1.076,
              "file": "step_04.tdms"}],
         "displacement_bands": {"perfect_below_rad_s": 35.0, "fails_above_rad_s": 40.0,
-                               "unreliable_rad_s": [35.0, 40.0]}}
+                               "unreliable_rad_s": [35.0, 40.0]},
+        "ppf_runs": [{"omega_max_rad_s": 40.0, "measured_max_velocity_rad_s": 35.9,
+                      "stalled": False}, {"omega_max_rad_s": 50.0, "stalled": True}],
+        "rotor": {"natural_frequency_hz": 242.3, "damping_ratio": 0.0042}}
     (out / "details.json").write_text(json.dumps(det))
     return out
 

@@ -13,6 +13,7 @@ import time
 
 import pytest
 from test_report import _folder
+from test_report_page import _rich
 
 from vibelab.cli import main
 from vibelab.errors import FileFormatError
@@ -97,17 +98,18 @@ def _other_type(value, rng):
 
 
 def test_fuzz_type_mutations(tmp_path, capsys):
-    """150 seeded type mutations of a value anywhere in either file: a page (exit 0) or
-    one line naming the file (exit 2), never another exception; < 30 s."""
+    """150 seeded type mutations of a value anywhere in either file (the folder with
+    every field the page formats, twin check and next runs included): a page (exit 0)
+    or one line naming the file (exit 2), never another exception; < 30 s."""
     rng = random.Random(20241)
-    base = _folder(tmp_path / "base")
+    base = _rich(tmp_path / "base", extras=True)
     docs = {n: json.loads((base / n).read_text()) for n in ("results.json", "details.json")}
     targets = [(n, p) for n, d in docs.items() for p in _paths(d) if p]
     counts = {0: 0, 2: 0}
     t0 = time.perf_counter()
     for i in range(150):
         name, path = rng.choice(targets)
-        out = _folder(tmp_path / f"m{i}")
+        out = _rich(tmp_path / f"m{i}", extras=True)
         node = docs[name]
         for key in path:
             node = node[key]

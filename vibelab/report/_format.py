@@ -129,7 +129,11 @@ def table(header, rows, widths=None, cls: str = "", row_classes=None) -> str:
 
 def records_table(records, depth: int = 0, keys=None, marked=None) -> str:
     """A list of objects as one table, a column per key (first-seen order); the row
-    whose index is ``marked`` gets the class ``best``."""
+    whose index is ``marked`` gets the class ``best``; a list that is not all objects
+    is formatted as any other value."""
+    if not isinstance(records, list | tuple) or not all(isinstance(r, Mapping)
+                                                        for r in records):
+        return value_html(records, depth) if depth < MAX_DEPTH else e("(a list)")
     if keys is None:
         keys = []
         for r in records[:MAX_ROWS]:
