@@ -45,6 +45,8 @@ def _edit(out, name, path, value):
     ("results.json", ["systems", "motor", "stall_velocity_rad_s"], True,
      r"stall_velocity_rad_s: expected a number or null, found a boolean"),
     ("results.json", ["systems"], [], r"key systems: expected an object of objects"),
+    ("results.json", ["systems", "motor", "max_jump_curve", 0], None,
+     r"key systems\.motor\.max_jump_curve\[0\]: expected an object, found null"),
     ("results.json", ["systems", "motor", "ppf_file"], 7, r"key systems\.motor\.ppf_file"),
     ("details.json", ["runs", 0, "warnings"], "w", r"details\.json: key runs\[0\]\.warnings:"
      r" expected a list of strings or null, found a string"),

@@ -179,7 +179,8 @@ _DEAD_ZONE = _OneOf(NUM, _Obj({"counts": NUM, "velocity_rad_s": NUM, "criterion"
 
 _PPF_CHECK = _Obj({
     "verified": BOOL,
-    "motions": _List(_Obj({"name": STR, "held": BOOL, "min_margin_steps": NUM})),
+    "motions": _List(_Obj({"name": STR, "held": BOOL, "min_margin_steps": NUM},
+                          nullable=False)),
     "limits": _Obj({"omega_max_rad_s": NUM, "alpha_rate": NUM}),
     "twin": STR, "reason": STR,
 })
@@ -188,7 +189,7 @@ _SYSTEM = _Obj({
     "stall_velocity_rad_s": NUM, "practical_max_velocity_rad_s": NUM,
     "max_jump_curve": _List(_Obj({"initial_velocity_rad_s": NUM,
                                   "max_survived_jump_rad_s": NUM,
-                                  "min_stalled_jump_rad_s": NUM})),
+                                  "min_stalled_jump_rad_s": NUM}, nullable=False)),
     "acceleration_rad_s2": NUM, "dead_zone": _DEAD_ZONE,
     "avoid_bands_rad_s": _List(_List(NUM, nullable=False, length=2)),
     "best_controller": OBJ, "ppf_file": STR, "ppf_check": _PPF_CHECK,
