@@ -161,3 +161,28 @@ def test_pipeline_does_not_copy_a_cached_figure_that_is_a_link(tmp_path, outside
     for p in (out / "fig").iterdir():
         assert not p.is_symlink() and SECRET not in p.read_bytes()
     assert not _leaked((out / "report.html").read_text())
+
+
+def test_read_inside_refuses_what_is_not_a_regular_file(tmp_path, monkeypatch):
+    os.mkfifo(tmp_path / "pipe")
+    with deadline(5), pytest.raises(FileFormatError, match="pipe: is not a regular file"):
+        read_inside(tmp_path, "pipe")
+    (tmp_path / "dev").symlink_to("/dev/zero")
+    with pytest.raises(FileFormatError, match=r"dev: cannot be read \(.*links are not followed"):
+        read_inside(tmp_path, "dev")
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "via").symlink_to(tmp_path / "sub")
+    (tmp_path / "sub" / "a.png").write_bytes(PNG)
+    assert read_inside(tmp_path, "sub/a.png") == PNG
+    with pytest.raises(FileFormatError, match="'via' is not a folder inside"):
+        read_inside(tmp_path, "via/a.png")
+    # a file that grows between its size check and its read is refused too
+    real_fstat = os.fstat
+
+    def shrunk(fd):
+        st = real_fstat(fd)
+        return os.stat_result((st.st_mode, st.st_ino, st.st_dev, st.st_nlink, st.st_uid,
+                               st.st_gid, 1, st.st_atime, st.st_mtime, st.st_ctime))
+    monkeypatch.setattr(os, "fstat", shrunk)
+    with pytest.raises(FileFormatError, match="grew beyond the 10 bytes"):
+        read_inside(tmp_path, "sub/a.png", max_bytes=10)

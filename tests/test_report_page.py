@@ -210,3 +210,23 @@ def test_pdf_never_replaces_an_input(tmp_path, capsys, monkeypatch, name):
     assert (out / name).read_bytes() == before
     assert main(["report", str(out), "--pdf", str(tmp_path / "ok.pdf")]) == 0
     assert (tmp_path / "ok.pdf").read_bytes() == b"%PDF-1.4 fake"
+
+
+@pytest.mark.parametrize("script, match", [
+    ("#!/bin/sh\necho 'cannot open display' >&2\nexit 1\n",
+     r"printed no PDF \(cannot open display\)"),
+    ("#!/bin/sh\nsleep 5\n", r"took more than 0\.5 s"),
+    ("#!/nonexistent/interpreter\n", r"cannot run .*chromium"),
+])
+def test_pdf_when_the_browser_fails(tmp_path, monkeypatch, script, match):
+    from vibelab.errors import ParameterError
+    from vibelab.report import write_pdf
+
+    out = _folder(tmp_path)
+    fake = tmp_path / "chromium"
+    fake.write_text(script)
+    fake.chmod(0o755)
+    monkeypatch.setenv("VIBELAB_CHROMIUM", str(fake))
+    with pytest.raises(ParameterError, match=match):
+        write_pdf(out, tmp_path / "r.pdf", timeout_s=0.5)
+    assert not (tmp_path / "r.pdf").exists()
