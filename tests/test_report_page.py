@@ -174,6 +174,11 @@ def test_beside_the_thesis_only_on_the_thesis_bench(tmp_path):
     assert "docs/simulator.md §7" in sec
     assert re.search(r"<th>max jump, thesis \[rad/s\]</th><td>30</td><td>38</td>", sec)
     assert re.search(r"<th>largest survived jump, here \[rad/s\]</th><td>36</td>", sec)
+    # the PPF values and the controllers (Tables 5-4 to 5-9)
+    assert "<td>motor: PPF full-scale velocity ω_max</td><td>55.12&nbsp;rad/s</td><td>80" \
+        "&nbsp;rad/s (measured 58&nbsp;rad/s)</td><td>Table 5-4</td>" in sec
+    assert "P kp 7: settles in 1.095&nbsp;s" in sec
+    assert "<h4>motor: PD (Table 5-8)</h4>" in sec and sec.count("<tr>") > 30
 
 
 def test_print_stylesheet(tmp_path):

@@ -11,7 +11,7 @@ from __future__ import annotations
 from types import MappingProxyType
 
 __all__ = ["TABLE_5_1", "TABLE_5_2", "TABLE_5_3", "STALL_VELOCITY", "CHOSEN_JUMP",
-           "EQ_5_1", "FIG_5_4_BANDS"]
+           "EQ_5_1", "FIG_5_4_BANDS", "PPF_PARAMETERS", "CONTROLLERS"]
 
 #: Table 5-1 (p. 63): FFC set-point, measured velocity and their difference. [rad/s]
 #: The measured column is rounded to three figures; the difference column was computed
@@ -69,3 +69,59 @@ CHOSEN_JUMP = MappingProxyType({"motor": 27.5, "drive": 25.0,
 #: thesis's section 5.1.2 discussion of the figure). [rad/s]
 FIG_5_4_BANDS = MappingProxyType({"perfect_below_rad_s": 22.8, "fails_above_rad_s": 28.6,
                                   "source": "Cloutier 2014, Fig. 5-4, section 5.1.2"})
+
+#: Tables 5-4 (p. 72, motor alone) and 5-5 (p. 73, feed drive): the PPF parameters used
+#: in feedback, each with the velocity or acceleration measured with it. The thesis
+#: names the acceleration parameter "Acceleration Rate" (5-4) and "Maximum Acceleration"
+#: (5-5); both are the ramp divisor alpha_rate of eq. 3.14. [1, rad/s, rad/s^2]
+PPF_PARAMETERS = MappingProxyType({
+    "motor": {"alpha_rate": 25.0, "measured_acceleration_rad_s2": 400.0,
+              "omega_max_rad_s": 80.0, "measured_velocity_rad_s": 58.0},
+    "drive": {"alpha_rate": 35.0, "measured_acceleration_rad_s2": 300.0,
+              "omega_max_rad_s": 60.0, "measured_velocity_rad_s": 64.0},
+    "source": "Cloutier 2014, Tables 5-4 and 5-5, section 5.3.1",
+})
+
+#: Tables 5-6 to 5-9 (pp. 75-78): the feedback controllers, one row per gain setting:
+#: (kp, kd, peak time [s], settling time [s], overshoot [%], stability as printed).
+#: "NA" is None; Table 5-7, 5-8 and 5-9 print no peak time (None), the P tables no kd (0).
+CONTROLLERS = MappingProxyType({
+    "motor": {
+        "p": ((0.8, 0.0, None, 1.876, None, "stable"), (1.0, 0.0, None, 1.500, None, "stable"),
+              (2.5, 0.0, 1.379, 1.206, None, "stable"), (3.0, 0.0, 1.278, 1.175, None, "stable"),
+              (4.0, 0.0, 1.157, 1.171, None, "stable"), (5.0, 0.0, 1.130, 1.122, None, "stable"),
+              (7.0, 0.0, 1.103, 1.095, None, "stable"),
+              (10.0, 0.0, 1.080, 1.059, None, "unstable")),
+        "pd": ((4.0, 0.1, None, 1.171, None, "stable"), (4.0, 1.0, None, 1.190, None, "stable"),
+               (4.0, 2.0, None, 1.190, None, "stable"), (4.0, 5.0, None, 1.204, None, "stable"),
+               (4.0, 10.0, None, 1.280, None, "stable"), (4.0, 30.0, None, None, None, "stable"),
+               (4.0, 40.0, None, None, None, "unstable"),
+               (6.0, 0.1, None, 1.112, None, "stable"), (6.0, 1.0, None, 1.112, None, "stable"),
+               (6.0, 5.0, None, 1.181, None, "stable"), (6.0, 10.0, None, 1.259, None, "stable"),
+               (10.0, 0.1, None, 1.086, None, "stable"),
+               (10.0, 1.0, None, 1.091, None, "stable"),
+               (10.0, 5.0, None, 1.108, None, "stable"),
+               (10.0, 10.0, None, 1.110, None, "stable"),
+               (25.0, 5.0, None, None, None, "unstable"),
+               (50.0, 5.0, None, None, None, "unstable")),
+        "chosen": {"controller": "p", "kp": 7.0, "settling_time_s": 1.095},
+    },
+    "drive": {
+        "p": ((1.0, 0.0, None, 1.606, None, "stable"), (2.5, 0.0, None, 0.881, None, "stable"),
+              (3.0, 0.0, None, 0.758, None, "stable"), (4.0, 0.0, None, 0.593, None, "stable"),
+              (5.0, 0.0, None, 0.519, None, "stable"),
+              (7.0, 0.0, None, 1.344, 12.0, "marginally stable"),
+              (10.0, 0.0, None, 1.429, 22.0, "marginally stable")),
+        "pd": ((3.0, 1.0, None, 1.307, None, "stable"), (3.0, 2.0, None, 1.324, None, "stable"),
+               (3.0, 4.0, None, 1.463, None, "stable"), (3.0, 10.0, None, 1.487, None, "stable"),
+               (3.0, 20.0, None, 1.097, None, "stable"), (7.0, 1.0, None, 1.115, None, "stable"),
+               (7.0, 3.0, None, 1.122, None, "stable"), (7.0, 6.0, None, 1.122, None, "stable"),
+               (10.0, 1.0, None, 1.183, 21.0, "stable"),
+               (10.0, 5.0, None, 1.085, None, "stable")),
+        "chosen": {"controller": "p", "kp": 5.0, "settling_time_s": 0.519},
+    },
+    "columns": ("kp", "kd", "peak_time_s", "settling_time_s", "overshoot_percent",
+                "stability"),
+    "source": "Cloutier 2014, Tables 5-6 (motor P), 5-7 (drive P), 5-8 (motor PD) and 5-9 "
+              "(drive PD), sections 5.3.2-5.3.3",
+})

@@ -608,7 +608,8 @@ def _experiments(doc) -> str:
 
 
 def _thesis(doc) -> str:
-    """The identification beside the thesis's published values, on the thesis bench."""
+    """The identification beside the thesis's published values (Tables 5-2 to 5-9,
+    section 5.2, Fig. 5-4), on the thesis bench only."""
     rig = doc["results"].get("rig") or {}
     try:
         bench = thesis_rig().name
@@ -640,6 +641,22 @@ def _thesis(doc) -> str:
             "acceleration_rad_s_per_step"), "rad/s per step"), with_unit(
             thesis_data.CHOSEN_JUMP.get(system), "rad/s per step"), "§5.2.2",
             "docs/simulator.md §7.6"])
+        ppf = doc["ppf"].get(system)
+        section = (ppf.get("ppf", ppf) if isinstance(ppf, Mapping) else None) or {}
+        used = thesis_data.PPF_PARAMETERS.get(system) or {}
+        table_no = "Table 5-4" if system == "motor" else "Table 5-5"
+        rows.append([f"{e(system)}: PPF full-scale velocity ω_max", with_unit(section.get(
+            "omega_max_rad_s"), "rad/s"), f"{with_unit(used.get('omega_max_rad_s'), 'rad/s')}"
+            f" (measured {with_unit(used.get('measured_velocity_rad_s'), 'rad/s')})",
+            table_no, ""])
+        rows.append([f"{e(system)}: PPF ramp divisor α", num(section.get("alpha_rate")),
+                     f"{num(used.get('alpha_rate'))} (measured "
+                     f"{with_unit(used.get('measured_acceleration_rad_s2'), 'rad/s²')})",
+                     table_no, ""])
+        chosen = (thesis_data.CONTROLLERS.get(system) or {}).get("chosen") or {}
+        rows.append([f"{e(system)}: best controller", _controller_sentence(
+            entry.get("best_controller")), _controller_sentence(chosen),
+            "Table 5-6" if system == "motor" else "Table 5-7", ""])
         bands = summary.get("displacement_bands")
         if isinstance(bands, Mapping):
             rows.append([f"{e(system)}: displacement perfect below / fails above",
@@ -667,9 +684,19 @@ def _thesis(doc) -> str:
             ("initial velocity [rad/s]", [num(v) for v in v0s]),
             ("largest survived jump, here [rad/s]", [num(found.get(v)) for v in v0s]),
             ("max jump, thesis [rad/s]", [num(thesis.get(v)) for v in v0s])]))
-    parts.append("<p class='note'>The thesis's PPF values and controller tables (Tables 5-4 "
-                 "to 5-9) are not transcribed in <code>vibelab.thesis_data</code>, so they "
-                 "are not compared here.</p></section>")
+    cols = thesis_data.CONTROLLERS["columns"]
+    for system in ("motor", "drive"):
+        ref = thesis_data.CONTROLLERS.get(system) or {}
+        if system not in systems:
+            continue
+        tables = "".join(
+            f"<h4>{e(system)}: {kind.upper()} ({e(name)})</h4>"
+            + records_table([dict(zip(cols, row, strict=True)) for row in ref.get(kind, ())])
+            for kind, name in (("p", "Table 5-6" if system == "motor" else "Table 5-7"),
+                               ("pd", "Table 5-8" if system == "motor" else "Table 5-9")))
+        parts.append(f"<details><summary>The thesis's controller tables for {e(system)} "
+                     f"(compare with the step_response section)</summary>{tables}</details>")
+    parts.append("</section>")
     return "".join(parts)
 
 
