@@ -27,14 +27,20 @@ the campaign's inputs protected, and ``OUT`` is locked against a second writer.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import errno
 import functools
 import hashlib
+import hmac
 import io
 import json
 import math
 import os
 import re
+import secrets
+import stat
+import tempfile
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -61,6 +67,9 @@ __all__ = [
     "REPORT_FILE",
     "FIGURE_DIR",
     "CACHE_DIR",
+    "CacheWarning",
+    "SchedulerWarning",
+    "cache_key_file",
 ]
 
 RESULTS_FILE = "results.json"
@@ -69,12 +78,15 @@ REPORT_FILE = "report.html"
 FIGURE_DIR = "fig"
 CACHE_DIR = ".cache"
 LOCK_FILE = ".lock"
+#: The record of the files the last run wrote into OUT (signed like a cache entry).
+OUTPUTS_FILE = ".outputs.json"
 #: Keys of a system in ``results.json``, in order (a contract, as the issue spells it).
 SYSTEM_KEYS = ("stall_velocity_rad_s", "practical_max_velocity_rad_s", "max_jump_curve",
                "acceleration_rad_s2", "dead_zone", "avoid_bands_rad_s", "best_controller",
                "ppf_file")
 #: Bumped when the layout of a cache entry changes (old entries are then misses).
-_CACHE_FORMAT = 1
+#: 2: entries signed (``hmac_sha256``), a run's entry records its figure's SHA-256.
+_CACHE_FORMAT = 2
 #: How long to wait for a Dask scheduler to answer. [s]
 SCHEDULER_TIMEOUT_S = 10.0
 #: Resolution of the per-run evidence figures. [dots per inch]
@@ -118,13 +130,22 @@ def _dumps(doc) -> str:
     return json.dumps(doc, indent=2, allow_nan=False, ensure_ascii=False) + "\n"
 
 
-def _sha256_file(path: Path) -> tuple[str, int]:
+def _sha256_file(path: Path, *, follow: bool = True) -> tuple[str, int]:
+    """SHA-256 and size [bytes] of a regular file, reading no more than its size at opening
+    (a FIFO or a device is refused before any read, and a symbolic link with
+    ``follow=False``: :class:`_NotRegularFile`)."""
+    fd, size = _open_regular(path, follow=follow)
     h = hashlib.sha256()
     n = 0
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
+    try:
+        while n < size:
+            block = os.read(fd, min(1 << 20, size - n))
+            if not block:
+                break
             h.update(block)
             n += len(block)
+    finally:
+        os.close(fd)
     return h.hexdigest(), n
 
 
@@ -179,6 +200,356 @@ def cache_key(file_sha256: str, experiment: str, system: str, params: Mapping,
            "system": system, "params": jsonable(dict(params)), "rig_sha256": rig_sha256,
            "analyser": analyser, "vibelab_version": version}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+
+
+# --------------------------------------------------------------------------- bounded reads
+#: Largest cache entry (JSON) read back. [bytes] Real entries are a few kB to a few MB.
+CACHE_ENTRY_MAX_BYTES = 64 << 20
+#: Largest cached figure or PPF file read back. [bytes]
+CACHE_FILE_MAX_BYTES = 64 << 20
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+class _NotRegularFile(OSError):
+    """The path is a FIFO, a device, a socket or a folder: never read (it may block or
+    stream for ever)."""
+
+
+def _file_kind(mode: int) -> str:
+    return ("a folder" if stat.S_ISDIR(mode) else
+            "a FIFO (named pipe)" if stat.S_ISFIFO(mode) else
+            "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else
+            "a socket" if stat.S_ISSOCK(mode) else
+            "a symbolic link" if stat.S_ISLNK(mode) else "not a regular file")
+
+
+def _open_regular(path, *, follow: bool = True) -> tuple[int, int]:
+    """Open ``path`` for reading only if it is a regular file: ``(fd, size [bytes])``.
+
+    The open never blocks (``O_NONBLOCK``: a FIFO without a writer opens at once and is
+    then refused); ``follow=False`` also refuses a symbolic link (``O_NOFOLLOW``).
+    """
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    if not follow:
+        flags |= getattr(os, "O_NOFOLLOW", 0)
+    try:
+        fd = os.open(path, flags)
+    except OSError as exc:
+        if not follow and exc.errno == errno.ELOOP:
+            raise _NotRegularFile(errno.EINVAL, "is a symbolic link, not a regular file",
+                                  os.fspath(path)) from None
+        raise
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise _NotRegularFile(errno.EINVAL, f"is {_file_kind(st.st_mode)}, not a "
+                                  "regular file", os.fspath(path))
+    except BaseException:
+        os.close(fd)
+        raise
+    return fd, st.st_size
+
+
+def _read_regular(path, limit: int, *, follow: bool = False) -> bytes:
+    """The bytes of the regular file ``path``, at most ``limit`` [bytes] of them.
+
+    Raises OSError (a subclass for a file that is not regular, or larger than ``limit``).
+    """
+    fd, size = _open_regular(path, follow=follow)
+    try:
+        if size > limit:
+            raise _NotRegularFile(errno.EFBIG, f"is larger than {limit} bytes",
+                                  os.fspath(path))
+        with os.fdopen(fd, "rb", closefd=False) as fh:
+            data = fh.read(limit + 1)
+        if len(data) > limit:  # grew while being read
+            raise _NotRegularFile(errno.EFBIG, f"is larger than {limit} bytes",
+                                  os.fspath(path))
+        return data
+    finally:
+        os.close(fd)
+
+
+# --------------------------------------------------------------------------- cache integrity
+#: Environment variable naming the file of this installation's cache key (default
+#: ``$XDG_CACHE_HOME/vibelab/cache-key``, else ``~/.cache/vibelab/cache-key``).
+CACHE_KEY_ENV = "VIBELAB_CACHE_KEY_FILE"
+_KEY_BYTES = 32
+_HMAC_FIELD = "hmac_sha256"
+
+
+class CacheWarning(UserWarning):
+    """Cache entries were refused (damaged, edited, or not written by this installation)
+    and their runs analysed again; or the cache cannot be used at all."""
+
+
+def cache_key_file() -> Path:
+    """Where this installation's cache key is kept.
+
+    Returns
+    -------
+    pathlib.Path
+        ``$VIBELAB_CACHE_KEY_FILE`` if set, else ``cache-key`` in ``$XDG_CACHE_HOME/vibelab``
+        (when ``XDG_CACHE_HOME`` is an absolute path) or in ``~/.cache/vibelab``.
+    """
+    given = os.environ.get(CACHE_KEY_ENV)
+    if given:
+        return Path(given).expanduser()
+    xdg = os.environ.get("XDG_CACHE_HOME", "")
+    base = Path(xdg) if xdg and os.path.isabs(xdg) else Path.home() / ".cache"
+    return base / "vibelab" / "cache-key"
+
+
+def _load_or_make_key(path: Path) -> bytes:
+    """The key in ``path``, made (random, mode 0600, written whole, never replaced) if absent.
+
+    Raises OSError when it cannot be read or made, or is not a key.
+    """
+    try:
+        data = _read_regular(path, 4 * _KEY_BYTES, follow=False)
+    except FileNotFoundError:
+        data = None
+    if data is None:
+        path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        fd, tmp = tempfile.mkstemp(prefix=".cache-key.", dir=path.parent)  # mode 0600
+        try:
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(secrets.token_hex(_KEY_BYTES).encode("ascii") + b"\n")
+                fh.flush()
+                os.fsync(fh.fileno())
+            try:
+                os.link(tmp, path)  # atomic, and never over a key another process made
+            except FileExistsError:
+                pass
+        finally:
+            os.unlink(tmp)
+        data = _read_regular(path, 4 * _KEY_BYTES, follow=False)
+    text = data.decode("ascii", "replace").strip()
+    if not re.fullmatch(r"[0-9a-f]{64}", text):
+        raise OSError(errno.EINVAL, "is not a vibelab cache key (remove it: a new one is "
+                      "made)", os.fspath(path))
+    return bytes.fromhex(text)
+
+
+def _canonical(doc) -> bytes:
+    return json.dumps(doc, sort_keys=True, separators=(",", ":"), ensure_ascii=True,
+                      allow_nan=False).encode("ascii")
+
+
+class _CacheRefused(Exception):
+    """A cache entry that exists but is not taken (the message says why)."""
+
+
+class _Cache:
+    """The entries of ``OUT/.cache``, each signed with this installation's key.
+
+    Every entry is a JSON object with an ``hmac_sha256`` field: the HMAC-SHA256 of the
+    entry's canonical JSON (sorted keys, no spaces) and of its own file name, keyed with a
+    random key kept outside ``OUT`` (:func:`cache_key_file`). An entry that was edited,
+    copied from another installation or renamed onto another key does not verify and is
+    a miss; so is one whose content is not the structure vibelab writes. The files an entry
+    names (its figure, a summary's PPF files) are checked against the SHA-256 it records.
+    Without a key (it cannot be made or read) nothing is read from or written to the cache.
+    """
+
+    def __init__(self, out: Path, *, use: bool = True):
+        self.out = out
+        self.folder = out / CACHE_DIR
+        self.refused: list[str] = []
+        self.disabled: str | None = None
+        self._key: bytes | None = None
+        if use:
+            where = cache_key_file()
+            try:
+                self._key = _load_or_make_key(where)
+            except OSError as exc:
+                self.disabled = _one_line(f"{where}: {exc.strerror or exc}")
+
+    @property
+    def enabled(self) -> bool:
+        return self._key is not None
+
+    def _mac(self, name: str, body) -> str:
+        msg = b"vibelab cache entry\0" + name.encode("utf-8") + b"\0" + _canonical(body)
+        return hmac.new(self._key, msg, hashlib.sha256).hexdigest()
+
+    def write(self, name: str, body: dict, *, path: Path | None = None) -> None:
+        """Sign ``body`` and write it as ``OUT/.cache/<name>`` (or ``path``)."""
+        if not self.enabled:
+            return
+        body = jsonable(body)
+        doc = {**body, _HMAC_FIELD: self._mac(name, body)}
+        write_text(self.folder / name if path is None else path, _dumps(doc))
+
+    def write_file(self, name: str, data: bytes) -> None:
+        """Write ``data`` (a figure, a PPF file) as ``OUT/.cache/<name>``."""
+        if self.enabled:
+            write_bytes(self.folder / name, data)
+
+    def read(self, name: str, validate: Callable[[dict], None], *,
+             path: Path | None = None) -> dict | None:
+        """The verified entry ``name`` (in ``OUT/.cache``, or at ``path``), or None
+        (absent: silently; refused: recorded in :attr:`refused`)."""
+        if not self.enabled:
+            return None
+        path = self.folder / name if path is None else path
+        try:
+            return self._read(name, path, validate)
+        except FileNotFoundError:
+            return None
+        except _CacheRefused as exc:
+            self.refused.append(f"{path.relative_to(self.out).as_posix()}: {exc}")
+        except OSError as exc:
+            self.refused.append(f"{path.relative_to(self.out).as_posix()}: "
+                                f"{exc.strerror or exc}")
+        return None
+
+    def _read(self, name: str, path: Path, validate) -> dict:
+        raw = _read_regular(path, CACHE_ENTRY_MAX_BYTES)
+        try:
+            doc = json.loads(raw.decode("utf-8"))
+        except RecursionError:  # 200,000 brackets deep: the parser's own limit
+            raise _CacheRefused("nested too deep to be an entry") from None
+        except ValueError as exc:
+            raise _CacheRefused(f"not JSON ({_one_line(exc)})") from None
+        if not isinstance(doc, dict):
+            raise _CacheRefused("not a JSON object")
+        digest = doc.pop(_HMAC_FIELD, None)
+        if not isinstance(digest, str):
+            raise _CacheRefused(f"no {_HMAC_FIELD}")
+        try:
+            expected = self._mac(name, doc)
+        except (ValueError, TypeError, RecursionError) as exc:  # NaN, say
+            raise _CacheRefused(f"not canonical JSON ({_one_line(exc)})") from None
+        if not hmac.compare_digest(digest.encode("utf-8", "replace"),
+                                   expected.encode("ascii")):
+            raise _CacheRefused(f"{_HMAC_FIELD} does not match (edited, or written by "
+                                "another installation)")
+        try:
+            validate(doc)
+        except _BadEntry as exc:
+            raise _CacheRefused(str(exc)) from None
+        return doc
+
+    def read_file(self, name: str, sha256: str, *, png: bool = False) -> bytes | None:
+        """The bytes of ``OUT/.cache/<name>`` if they have the SHA-256 ``sha256``, else None
+        (recorded as refused unless absent)."""
+        if not self.enabled:
+            return None
+        try:
+            data = _read_regular(self.folder / name, CACHE_FILE_MAX_BYTES)
+        except FileNotFoundError:
+            return None
+        except OSError as exc:
+            self.refused.append(f"{CACHE_DIR}/{name}: {exc.strerror or exc}")
+            return None
+        if not hmac.compare_digest(hashlib.sha256(data).hexdigest(), sha256):
+            self.refused.append(f"{CACHE_DIR}/{name}: its SHA-256 is not the one its "
+                                "entry records")
+            return None
+        if png and not data.startswith(_PNG_SIGNATURE):
+            self.refused.append(f"{CACHE_DIR}/{name}: not a PNG")
+            return None
+        return data
+
+    def warn(self) -> None:
+        """One :class:`CacheWarning` for the whole run: the refused entries, or no key."""
+        if self.disabled is not None:
+            warnings.warn(CacheWarning(
+                f"the cache is not used: its key cannot be read or made ({self.disabled}; "
+                f"set {CACHE_KEY_ENV} to a file you may write)"), stacklevel=3)
+        if self.refused:
+            n = len(self.refused)
+            warnings.warn(CacheWarning(
+                f"{n} cache entr{'y' if n == 1 else 'ies'} refused and analysed again "
+                f"(first: {self.refused[0]})"), stacklevel=3)
+
+
+
+class _BadEntry(Exception):
+    """A key of a cache entry that does not hold what vibelab writes (the message names it)."""
+
+
+_HEX64 = re.compile(r"[0-9a-f]{64}")
+_SUMMARY_FILE = re.compile(r"summary-[0-9a-f]{12}-[0-9a-f]{64}")
+_FIGURE_REL = re.compile(rf"{FIGURE_DIR}/[A-Za-z0-9_][A-Za-z0-9_.-]*\.png")
+
+
+def _field(doc: dict, key: str, kinds, where: str = ""):
+    """``doc[key]`` if it is of one of ``kinds`` (``bool`` is not a number here)."""
+    name = f"{where}{key}"
+    if key not in doc:
+        raise _BadEntry(f"`{name}` is missing")
+    value = doc[key]
+    kinds = kinds if isinstance(kinds, tuple) else (kinds,)
+    ok = any(isinstance(value, k) and not (isinstance(value, bool) and k in (int, float))
+             for k in kinds)
+    if not ok:
+        want = " or ".join("null" if k is type(None) else k.__name__ for k in kinds)
+        raise _BadEntry(f"`{name}` is {type(value).__name__}, expected {want}")
+    return value
+
+
+def _check_format(doc: dict) -> None:
+    if _field(doc, "format", int) != _CACHE_FORMAT:
+        raise _BadEntry(f"`format` is {doc['format']}, expected {_CACHE_FORMAT}")
+
+
+def _validate_run_entry(doc: dict) -> None:
+    """Raise :class:`_BadEntry` naming the first key of a run's entry that is wrong."""
+    _check_format(doc)
+    for key in ("analysed_at", "analyser", "vibelab_version"):
+        _field(doc, key, str)
+    figure = _field(doc, "figure", bool)
+    sha = _field(doc, "figure_sha256", (str, type(None)))
+    if figure and (sha is None or not _HEX64.fullmatch(sha)):
+        raise _BadEntry("`figure_sha256` is not the SHA-256 of a figure (64 hex digits)")
+    run = _field(doc, "run", dict)
+    if _field(run, "status", str, "run.") not in ("ok", "failed"):
+        raise _BadEntry(f"`run.status` is {run['status']!r}, expected 'ok' or 'failed'")
+    _field(run, "error", (str, type(None)), "run.")
+    _field(run, "bug", bool, "run.")
+    _field(run, "result", dict, "run.")
+    evidence = _field(run, "evidence", dict, "run.")
+    if "history" in evidence:
+        _field(evidence, "history", list, "run.evidence.")
+    for i, w in enumerate(_field(run, "warnings", list, "run.")):
+        if not isinstance(w, str):
+            raise _BadEntry(f"`run.warnings[{i}]` is {type(w).__name__}, expected str")
+    elapsed = _field(run, "elapsed_s", (int, float), "run.")
+    if not (math.isfinite(elapsed) and elapsed >= 0):
+        raise _BadEntry(f"`run.elapsed_s` is {elapsed}, expected a duration >= 0")
+
+
+def _summary_validator(system: str) -> Callable[[dict], None]:
+    """The check of a summary's entry for ``system`` (its file names depend on it)."""
+    ppf_names = {"toml": f"ppf_{system}.toml", "header": f"ppf_{system}.h"}
+
+    def validate(doc: dict) -> None:
+        _check_format(doc)
+        _field(doc, "summary", dict)
+        results = _field(doc, "results", dict)
+        if set(results) != set(SYSTEM_KEYS):
+            raise _BadEntry(f"`results` has the keys {sorted(results)}, expected "
+                            f"{list(SYSTEM_KEYS)}")
+        ppf = _field(doc, "ppf", (dict, type(None)))
+        if ppf is not None and ppf != ppf_names:
+            raise _BadEntry(f"`ppf` is {ppf!r}, expected {ppf_names!r}")
+        figures = _field(doc, "figures", dict)
+        for name, rel in figures.items():
+            if not isinstance(rel, str) or not _FIGURE_REL.fullmatch(rel):
+                raise _BadEntry(f"`figures.{name}` is {rel!r}, expected {FIGURE_DIR}/NAME.png")
+        allowed = set(figures.values()) | (set(ppf_names.values()) if ppf else set())
+        files = _field(doc, "files", dict)
+        for rel, name in files.items():
+            if rel not in allowed:
+                raise _BadEntry(f"`files` names {rel!r}, not one of the summary's files")
+            if not isinstance(name, str) or not _SUMMARY_FILE.fullmatch(name):
+                raise _BadEntry(f"`files.{rel}` is {name!r}, expected summary-HASH-SHA256")
+        if set(files) != allowed:
+            raise _BadEntry(f"`files` lacks {sorted(allowed - set(files))}")
+
+    return validate
 
 
 # --------------------------------------------------------------------------- one run
@@ -404,7 +775,8 @@ def _run_pool(tasks, jobs, on_done):
         if all(t.get("analyse") is None for t in tasks):
             from . import identify  # noqa: F401
 
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init,
+                             initargs=(os.getpid(),)) as pool:
         futures = {pool.submit(analyse_task, t): i for i, t in enumerate(tasks)}
         for fut in as_completed(futures):
             i = futures[fut]
@@ -417,22 +789,107 @@ def _run_pool(tasks, jobs, on_done):
             on_done(i, res)
 
 
+#: Descriptors of the locks this process holds (``OUT/.lock``), closed in forked workers.
+_LOCK_FDS: set[int] = set()
+#: How often a worker without a parent-death signal looks for its parent. [s]
+PARENT_POLL_S = 0.5
+
+
+def _worker_init(parent_pid: int) -> None:
+    """Set up a pool worker: drop the parent's locks, and die with the parent.
+
+    A forked worker shares the parent's open ``OUT/.lock``, so it would hold the lock for
+    as long as it lives: it closes it. It then asks the kernel for SIGKILL when its parent
+    dies (Linux ``prctl(PR_SET_PDEATHSIG)``), and also watches the parent's pid from a
+    thread (every :data:`PARENT_POLL_S`), which covers the systems without ``prctl`` and a
+    parent that died before the request was made.
+    """
+    for fd in list(_LOCK_FDS):
+        try:
+            os.close(fd)
+        except OSError:
+            pass
+    _LOCK_FDS.clear()
+    _request_parent_death_signal()
+    _watch_parent(parent_pid)
+
+
+def _request_parent_death_signal() -> bool:
+    """Linux: have the kernel SIGKILL this process when its parent exits; False elsewhere."""
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    import ctypes
+    import signal
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        pr_set_pdeathsig = 1
+        return libc.prctl(pr_set_pdeathsig, int(signal.SIGKILL), 0, 0, 0) == 0
+    except (OSError, AttributeError):
+        return False
+
+
+def _watch_parent(parent_pid: int) -> None:
+    """Exit this process as soon as ``parent_pid`` is no longer its parent (checked now,
+    then every :data:`PARENT_POLL_S` from a daemon thread)."""
+    import threading
+
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+    def watch():
+        while True:
+            time.sleep(PARENT_POLL_S)
+            if os.getppid() != parent_pid:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="vibelab-parent-watch", daemon=True).start()
+
+
 def _worker_lost(message: str) -> dict:
     return {"status": "failed", "error": _one_line(message), "bug": True, "result": {},
             "evidence": {}, "warnings": [], "figure_png": None, "elapsed_s": 0.0}
 
 
-def _check_scheduler(address: str) -> None:
-    if address == "local" or re.fullmatch(r"(tcp|tls|inproc|ucx)://\S+", address):
+class SchedulerWarning(UserWarning):
+    """A Dask scheduler is used: it and its workers are trusted with the data and the code."""
+
+
+_SCHEDULER_HINT = "give tcp://HOST:PORT or tls://HOST:PORT of a running dask scheduler, " \
+    "or 'local' to start one"
+
+
+def _check_scheduler(address) -> None:
+    """Refuse a ``--scheduler`` that is not ``local``, ``tcp://HOST:PORT`` or
+    ``tls://HOST:PORT``, before anything is done."""
+    if address == "local":
         return
-    raise ParameterError(
-        f"--scheduler {address!r} is not a Dask scheduler address",
-        hint="give tcp://HOST:PORT of a running dask scheduler, or 'local' to start one",
-    )
+    if not isinstance(address, str) or not address:
+        raise ParameterError(f"--scheduler {address!r} is not a Dask scheduler address",
+                             hint=_SCHEDULER_HINT)
+    scheme, sep, rest = address.partition("://")
+    if sep and scheme in ("inproc", "ucx"):
+        why = ("exists only inside the Python process that made it" if scheme == "inproc"
+               else "needs the UCX transport (ucx-py), which vibelab does not use")
+        raise ParameterError(f"--scheduler {address!r}: a {scheme}:// address {why}",
+                             hint=_SCHEDULER_HINT)
+    m = re.fullmatch(r"(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})", rest)
+    if not sep or scheme not in ("tcp", "tls") or m is None or \
+            not 1 <= int(m.group(2)) <= 65535:
+        raise ParameterError(f"--scheduler {address!r} is not a Dask scheduler address",
+                             hint=_SCHEDULER_HINT)
 
 
 @contextmanager
 def _dask_client(address: str, jobs: int):
+    """A Dask client of the scheduler at ``address`` (or of a new LocalCluster), connected.
+
+    Only the address given is ever contacted (never one from the Dask configuration). A
+    remote scheduler gets one :class:`SchedulerWarning`: Dask's protocol unpickles what the
+    scheduler and its workers send, so they run code in this process and see the data.
+    """
     _check_scheduler(address)
     try:
         import distributed
@@ -453,38 +910,53 @@ def _dask_client(address: str, jobs: int):
         finally:
             cluster.close()
         return
-    try:
-        client = distributed.Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
-    except (OSError, TimeoutError) as exc:
+    security = distributed.Security()  # TLS certificates from the Dask configuration
+    if address.startswith("tls://") and \
+            security.get_connection_args("client").get("ssl_context") is None:
         raise ParameterError(
-            f"cannot reach the Dask scheduler at {address} ({_one_line(exc)})",
-            hint="start it (dask scheduler) or check the address",
+            f"--scheduler {address}: tls:// needs this client's certificates, and the Dask "
+            "configuration gives none", hint="set distributed.comm.tls.ca-file, "
+            "distributed.comm.tls.client.cert and .key (README, Parallel)")
+    warning = SchedulerWarning(
+        "the scheduler and its workers are trusted with the run files and with code run "
+        "in this process (Dask's protocol unpickles what they send); use only a cluster "
+        "you control, over tls:// on a network you do not")
+    warning.path = address
+    warnings.warn(warning, stacklevel=3)
+    try:
+        client = distributed.Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s",
+                                    security=security)
+    except Exception as exc:  # OSError, TimeoutError, and the TLS/comm layers' own
+        raise ParameterError(
+            f"cannot reach the Dask scheduler at {address} ({type(exc).__name__}: "
+            f"{_one_line(exc)})", hint="start it (dask scheduler) or check the address",
         ) from None
     with client:
         yield client
 
 
-def _run_dask(tasks, address, jobs, on_done):
+def _run_dask(tasks, client, on_done):
     import distributed
 
-    with _dask_client(address, jobs) as client:
-        futures = client.map(analyse_task, list(tasks), pure=False)
-        index = {f.key: i for i, f in enumerate(futures)}
-        for fut in distributed.as_completed(futures):
-            try:
-                res = fut.result()
-            except Exception as exc:  # a worker lost (KilledWorker ...): recorded
-                res = _worker_lost(f"the Dask task failed ({type(exc).__name__}: {exc})")
-            on_done(index[fut.key], res)
+    if not tasks:
+        return
+    futures = client.map(analyse_task, list(tasks), pure=False)
+    index = {f.key: i for i, f in enumerate(futures)}
+    for fut in distributed.as_completed(futures):
+        try:
+            res = fut.result()
+        except Exception as exc:  # a worker lost (KilledWorker ...): recorded
+            res = _worker_lost(f"the Dask task failed ({type(exc).__name__}: {exc})")
+        on_done(index[fut.key], res)
 
 
 # --------------------------------------------------------------------------- the campaign
-def _resolve_inputs(directory, rig) -> tuple[Campaign, Rig]:
+def _resolve_inputs(directory, rig, allow_outside=False) -> tuple[Campaign, Rig]:
     directory = Path(directory)
     if not directory.exists():
         raise ConfigError("campaign folder not found", path=directory,
                           hint="give the folder that holds runs.toml")
-    campaign = load_runs(directory)
+    campaign = load_runs(directory, allow_outside=allow_outside)
     if rig is None:
         if campaign.rig is None:
             raise ConfigError(
@@ -514,13 +986,26 @@ def _check_out(out: Path, inputs: Sequence[Path], systems: Sequence[str]) -> Non
 
 @contextmanager
 def _locked(out: Path):
-    """Hold an exclusive lock on ``OUT/.lock`` (refused at once if another holds it)."""
+    """Hold an exclusive lock on ``OUT/.lock`` (refused at once if another holds it).
+
+    The lock is :func:`fcntl.flock` on an open file, so it lasts while any process holds
+    that file open: the descriptor is registered in :data:`_LOCK_FDS`, which forked pool
+    workers close first thing (:func:`_worker_init`); otherwise a worker outliving a
+    killed ``identify`` would keep ``OUT`` locked.
+    """
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX: no lock
         yield
         return
-    fd = os.open(out / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fd = os.open(out / LOCK_FILE, os.O_RDWR | os.O_CREAT | getattr(os, "O_CLOEXEC", 0)
+                     | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0), 0o644)
+    except OSError as exc:
+        raise ParameterError(f"cannot create {LOCK_FILE} in the output folder "
+                             f"({exc.strerror or exc})", path=out,
+                             hint="give an --out you may write") from None
+    _LOCK_FDS.add(fd)
     try:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -529,8 +1014,13 @@ def _locked(out: Path):
                 "another vibelab identify is writing into this folder", path=out,
                 hint="wait for it to finish, or write to another --out",
             ) from None
+        except OSError as exc:  # not a file that can be locked
+            raise ParameterError(f"cannot lock {LOCK_FILE} in the output folder "
+                                 f"({exc.strerror or exc})", path=out,
+                                 hint="remove it, or give another --out") from None
         yield
     finally:
+        _LOCK_FDS.discard(fd)
         os.close(fd)
 
 
@@ -538,12 +1028,48 @@ def _safe_name(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", text).strip("._") or "run"
 
 
-def _read_cache(path: Path) -> dict | None:
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None  # absent or damaged: a miss
-    return doc if isinstance(doc, dict) and doc.get("format") == _CACHE_FORMAT else None
+@contextmanager
+def _session(out: Path, inputs: Sequence[Path], scheduler: str | None, jobs: int):
+    """Reach the scheduler, then create and lock ``OUT``; yields the Dask client or None.
+
+    Nothing is created in ``OUT`` before the scheduler has answered and ``OUT`` is known
+    to be a folder that can be made and written; a folder that cannot is a
+    :class:`ParameterError` naming it (not a traceback).
+    """
+    _check_writable(out)
+    with contextlib.ExitStack() as stack:
+        client = None if scheduler is None else stack.enter_context(
+            _dask_client(scheduler, jobs))
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ParameterError(f"cannot create the output folder ({exc.strerror or exc})",
+                                 path=out, hint="give an --out you may write") from None
+        stack.enter_context(_locked(out))
+        stack.enter_context(protecting(inputs))
+        for name in (CACHE_DIR, FIGURE_DIR):
+            try:
+                (out / name).mkdir(exist_ok=True)
+            except OSError as exc:
+                raise ParameterError(f"cannot create {name}/ in the output folder "
+                                     f"({exc.strerror or exc})", path=out,
+                                     hint="give an --out you may write") from None
+        yield client
+
+
+def _check_writable(out: Path) -> None:
+    """Refuse an ``OUT`` that cannot be made or written, before creating anything."""
+    probe = Path(os.path.abspath(out))
+    while not os.path.lexists(probe) and probe != probe.parent:
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ParameterError(f"cannot create the output folder: {probe} is not a folder",
+                             path=out, hint="give an --out you may write")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        what = "the output folder" if probe == Path(os.path.abspath(out)) else \
+            f"the output folder in {probe}"
+        raise ParameterError(f"cannot write into {what} (permission denied)", path=out,
+                             hint="give an --out you may write")
 
 
 def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
@@ -551,7 +1077,8 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
                       analyse: Callable | None = None, summarise: Callable | None = None,
                       write_ppf: Callable | None = None,
                       progress: Callable[[int, int, str], None] | None = None,
-                      report: bool = True) -> CampaignIdentification:
+                      report: bool = True,
+                      allow_outside: bool = False) -> CampaignIdentification:
     """Analyse every run of a campaign, summarise each system and write the results.
 
     Parameters
@@ -585,6 +1112,8 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
         ``progress(done, total, file)`` after each run (cache hits included).
     report : bool
         Also write ``report.html``.
+    allow_outside : bool
+        Read run files that lead outside the campaign folder (refused by default).
 
     Returns
     -------
@@ -606,23 +1135,21 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
     if scheduler is not None:
         _check_scheduler(scheduler)
     jobs = default_jobs() if jobs is None else jobs
-    campaign, rig = _resolve_inputs(directory, rig)
+    campaign, rig = _resolve_inputs(directory, rig, allow_outside)
     out = Path(out)
     inputs = [Path(campaign.path).resolve()] + [Path(r.path).resolve() for r in campaign]
     if rig.path is not None:
         inputs.append(Path(rig.path).resolve())
     systems = list(dict.fromkeys(r.system for r in campaign))
     _check_out(out, inputs, systems)
-    out.mkdir(parents=True, exist_ok=True)
     analyser_name = _callable_name(analyse) if analyse is not None else \
         "vibelab.identify.analyse_file"
     rig_sha = _rig_fingerprint(rig)
     created = datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
-    with _locked(out), protecting(inputs):
-        cache_dir = out / CACHE_DIR
+    # the scheduler is reached, and OUT checked, before anything is created in OUT
+    with _session(out, inputs, scheduler, jobs) as client:
+        cache = _Cache(out)
         fig_dir = out / FIGURE_DIR
-        cache_dir.mkdir(exist_ok=True)
-        fig_dir.mkdir(exist_ok=True)
         written: list[Path] = []
         n = len(campaign)
         slots: list = [None] * n
@@ -636,6 +1163,7 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
                 progress(done, n, campaign.runs[i].file)
 
         hashes: list = [None] * n
+        spec_of = {spec.index: spec for spec in campaign}
         rig_payload = _rig_payload(rig)
         for spec in campaign:
             i = spec.index
@@ -645,6 +1173,10 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
                 slots[i] = ("read", "run file not found (check its name in runs.toml)")
                 tick(i)
                 continue
+            except _NotRegularFile as exc:  # a FIFO or a device would block or never end
+                slots[i] = ("read", f"{exc.strerror} (copy the data into a regular file)")
+                tick(i)
+                continue
             except OSError as exc:
                 slots[i] = ("read", f"cannot read the run file ({exc.strerror or exc})")
                 tick(i)
@@ -652,7 +1184,10 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
             hashes[i] = (sha, size)
             key = cache_key(sha, spec.experiment, spec.system, spec.params, rig_sha,
                             analyser_name, file_name=str(spec.file))
-            entry = None if force else _read_cache(cache_dir / f"{key}.json")
+            entry = None if force else cache.read(f"{key}.json", _validate_run_entry)
+            if entry is not None and entry["figure"] and cache.read_file(
+                    f"{key}.png", entry["figure_sha256"], png=True) is None:
+                entry = None  # its figure is gone or not the one it names: a miss
             if entry is not None:
                 slots[i] = ("cache", entry, key)
                 tick(i)
@@ -668,18 +1203,24 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
             entry = {"format": _CACHE_FORMAT, "analysed_at": datetime.now(UTC).isoformat(
                 timespec="seconds").replace("+00:00", "Z"), "analyser": analyser_name,
                 "vibelab_version": __version__, "run": jsonable(res),
-                "figure": png is not None}
-            if png is not None:
-                write_bytes(cache_dir / f"{key}.png", png)
+                "figure": png is not None,
+                "figure_sha256": None if png is None else hashlib.sha256(png).hexdigest()}
+            figure = None
+            if png is not None:  # written now: holding every run's PNG until the end
+                # would grow memory with the campaign
+                target = _figure_target(spec_of[i], fig_dir)
+                written.append(_write_if_changed(target, png))
+                figure = target.relative_to(out).as_posix()
             if not res.get("bug"):  # a bug may be fixed without a version change
-                write_text(cache_dir / f"{key}.json", _dumps(entry))
-            slots[i] = ("new", entry, key)  # the figure is read back from the cache:
-            # holding every run's PNG until the end would grow memory with the campaign
+                if png is not None:
+                    cache.write_file(f"{key}.png", png)
+                cache.write(f"{key}.json", entry)
+            slots[i] = ("new", entry, key, figure)
             tick(i)
 
         tasks = [t for _, t, _ in todo]
-        if scheduler is not None:
-            _run_dask(tasks, scheduler, jobs, on_done)
+        if client is not None:
+            _run_dask(tasks, client, on_done)
         elif jobs == 1 or len(tasks) <= 1:
             _run_serial(tasks, on_done)
         else:
@@ -688,12 +1229,12 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
         outcomes = []
         hits = 0
         for spec in campaign:
-            outcomes.append(_outcome(spec, slots[spec.index], hashes[spec.index], cache_dir,
+            outcomes.append(_outcome(spec, slots[spec.index], hashes[spec.index], cache,
                                      fig_dir, out, analyser_name, written))
             hits += outcomes[-1].cached
         summaries, system_errors = _summarise(campaign, systems, outcomes, rig, out,
                                               summarise, write_ppf, created, rig_sha,
-                                              written, force)
+                                              written, force, cache)
         results = {
             "vibelab_version": __version__,
             "created": created,
@@ -702,20 +1243,84 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
             "systems": {s: summaries[s]["results"] for s in systems},
         }
         details = _details(campaign, rig, rig_sha, outcomes, summaries, system_errors,
-                           hits, analyser_name, scheduler, jobs, created)
+                           hits, analyser_name, scheduler, jobs, created, cache)
         written.append(write_text(out / RESULTS_FILE, _dumps(results)))
         written.append(write_text(out / DETAILS_FILE, _dumps(details)))
         if report:
             from .report import write_report
 
             written.append(write_report(out))
+        _replace_outputs(out, written, inputs, cache)
+        cache.warn()
     return CampaignIdentification(
         out=out, results=results, details=details, runs=tuple(outcomes), cache_hits=hits,
         analysed=n - hits, system_errors=system_errors, written=tuple(written),
         elapsed_s=time.perf_counter() - t_wall)
 
 
-def _outcome(spec, slot, hashed, cache_dir, fig_dir, out, analyser_name, written):
+def _validate_outputs(doc: dict) -> None:
+    """Raise :class:`_BadEntry` naming the first key of an outputs record that is wrong."""
+    if _field(doc, "format", int) != 1:
+        raise _BadEntry(f"`format` is {doc['format']}, expected 1")
+    for rel, sha in _field(doc, "files", dict).items():
+        parts = rel.split("/")
+        if rel.startswith("/") or any(p in ("", ".", "..") for p in parts) or "\\" in rel:
+            raise _BadEntry(f"`files` names {rel!r}, not a path inside the output folder")
+        if not isinstance(sha, str) or not _HEX64.fullmatch(sha):
+            raise _BadEntry(f"`files.{rel}` is {sha!r}, expected a SHA-256")
+
+
+def _replace_outputs(out: Path, written: Sequence[Path], inputs: Sequence[Path],
+                     cache: _Cache) -> list[str]:
+    """Make this run's outputs replace the previous run's as a set.
+
+    ``OUT/.outputs.json`` records each file a run wrote (relative path and SHA-256),
+    signed with the cache key. A file the previous run recorded and this one did not
+    write (``ppf_motor.h`` when ``ppf_file`` is now null, a figure of a run no longer in
+    the manifest) is removed, but only while it is still a regular file with the recorded
+    content: a file vibelab did not write, or one changed since, is never removed. Then
+    this run's record replaces the old one. Without a cache key nothing is recorded or
+    removed (:class:`CacheWarning` says the cache is not used).
+
+    Returns
+    -------
+    list of str
+        The files removed, relative to ``out``.
+    """
+    if not cache.enabled:
+        return []
+    out_abs = Path(os.path.abspath(out))
+    now: dict[str, str] = {}
+    for p in written:
+        try:
+            rel = Path(os.path.abspath(p)).relative_to(out_abs).as_posix()
+            now[rel] = _sha256_file(out_abs / rel, follow=False)[0]
+        except (ValueError, OSError):  # not under OUT, or gone: not recorded
+            continue
+    record = out / OUTPUTS_FILE
+    previous = cache.read("/" + OUTPUTS_FILE, _validate_outputs, path=record)
+    protected = {Path(p).resolve() for p in inputs}
+    removed = []
+    for rel, sha in (previous or {}).get("files", {}).items():
+        target = out_abs / rel
+        if rel in now or target.resolve() in protected:
+            continue
+        try:
+            if not hmac.compare_digest(_sha256_file(target, follow=False)[0], sha):
+                continue  # changed since vibelab wrote it: not vibelab's any more
+            os.unlink(target)
+            removed.append(rel)
+        except OSError:  # gone already, or not a regular file: left alone
+            continue
+    cache.write("/" + OUTPUTS_FILE, {"format": 1, "files": now}, path=record)
+    return removed
+
+
+def _figure_target(spec, fig_dir: Path) -> Path:
+    return fig_dir / f"run{spec.index:03d}_{_safe_name(Path(spec.file).stem)}.png"
+
+
+def _outcome(spec, slot, hashed, cache, fig_dir, out, analyser_name, written):
     sha, size = hashed if hashed else (None, None)
     base = {"index": spec.index, "file": spec.file, "experiment": spec.experiment,
             "system": spec.system, "path": spec.path, "sha256": sha, "size_bytes": size}
@@ -727,11 +1332,11 @@ def _outcome(spec, slot, hashed, cache_dir, fig_dir, out, analyser_name, written
     cached = slot[0] == "cache"
     entry, key = slot[1], slot[2]
     run = entry["run"]
-    figure = None
-    if entry.get("figure"):
-        png = _read_bytes(cache_dir / f"{key}.png")
+    figure = None if cached else slot[3]
+    if cached and entry["figure"]:
+        png = cache.read_file(f"{key}.png", entry["figure_sha256"], png=True)
         if png is not None:
-            target = fig_dir / f"run{spec.index:03d}_{_safe_name(Path(spec.file).stem)}.png"
+            target = _figure_target(spec, fig_dir)
             written.append(_write_if_changed(target, png))
             figure = target.relative_to(out).as_posix()
     history = [
@@ -760,18 +1365,12 @@ def _write_if_changed(path: Path, data: bytes) -> Path:
     most of such a rerun's time.
     """
     try:
-        if path.stat().st_size == len(data) and path.read_bytes() == data:
+        if _read_regular(path, len(data), follow=False) == data:
             return path
-    except OSError:
+    except OSError:  # absent, larger, or not a regular file: replaced
         pass
+    path.parent.mkdir(exist_ok=True)
     return write_bytes(path, data)
-
-
-def _read_bytes(path: Path) -> bytes | None:
-    try:
-        return path.read_bytes()
-    except OSError:
-        return None
 
 
 def _default_summarise(system, run_dicts, *, rig=None):
@@ -787,7 +1386,7 @@ def _default_write_ppf(config, toml_path, header_path=None, *, provenance=None):
 
 
 def _summarise(campaign, systems, outcomes, rig, out, summarise, write_ppf, created,
-               rig_sha, written, force=False):
+               rig_sha, written, force, cache):
     summariser = _callable_name(summarise) if summarise is not None else \
         "vibelab.identify.summarise_system"
     summaries: dict = {}
@@ -808,37 +1407,42 @@ def _summarise(campaign, systems, outcomes, rig, out, summarise, write_ppf, crea
             {"format": _CACHE_FORMAT, "system": system, "runs": dicts, "rig_sha256": rig_sha,
              "summariser": summariser, "vibelab_version": __version__},
             sort_keys=True).encode()).hexdigest()
-        index = out / CACHE_DIR / f"summary-{key}.json"
-        hit = None if force else _read_cache(index)
-        if hit is not None and _restore_summary(hit, system, out, entry, written):
+        index = f"summary-{key}.json"
+        hit = None if force else cache.read(index, _summary_validator(system))
+        if hit is not None and _restore_summary(hit, system, out, entry, written, cache):
             continue
         stored = _summarise_system(system, dicts, rig, out, summarise, write_ppf, created,
-                                   rig_sha, campaign, entry, written)
+                                   rig_sha, campaign, entry, written, cache)
         if entry["error"] is not None:
             errors[system] = entry["error"]
         elif stored is not None:
-            write_text(index, _dumps({"format": _CACHE_FORMAT, **stored}))
+            cache.write(index, {"format": _CACHE_FORMAT, **stored})
     return summaries, errors
 
 
-def _restore_summary(hit: dict, system: str, out: Path, entry: dict, written: list) -> bool:
-    """Write a cached summary's files again; False when one of them is gone (a miss).
+def _restore_summary(hit: dict, system: str, out: Path, entry: dict, written: list,
+                     cache) -> bool:
+    """Write a cached summary's files again; False when one of them is gone or is not the
+    file its entry records (a miss).
 
     A system whose runs' results are unchanged has the same summary, PPF files and
     figures, so a cached rerun needs neither the identification nor matplotlib.
     """
-    files = {rel: out / CACHE_DIR / name for rel, name in hit.get("files", {}).items()}
-    if not all(p.is_file() for p in files.values()):
-        return False
-    for rel, src in files.items():
-        written.append(_write_if_changed(out / rel, src.read_bytes()))
+    files = {}
+    for rel, name in hit["files"].items():  # names checked by _summary_validator
+        data = cache.read_file(name, name[-64:], png=rel.endswith(".png"))
+        if data is None:
+            return False
+        files[rel] = data
+    for rel, data in files.items():
+        written.append(_write_if_changed(out / rel, data))
     entry.update(summary=hit["summary"], results=hit["results"], ppf=hit.get("ppf"),
                  figures=hit.get("figures", {}), cached=True)
     return True
 
 
 def _summarise_system(system, dicts, rig, out, summarise, write_ppf, created, rig_sha,
-                      campaign, entry, written) -> dict | None:
+                      campaign, entry, written, cache) -> dict | None:
     """Summarise one system and write its PPF files and figures; what the cache keeps."""
     summarise = summarise or _default_summarise
     write_ppf = write_ppf or _default_write_ppf
@@ -890,16 +1494,17 @@ def _summarise_system(system, dicts, rig, out, summarise, write_ppf, created, ri
         produced.append(entry["figures"][name])
     files = {}
     for rel in produced:
+        data = _read_regular(out / rel, CACHE_FILE_MAX_BYTES)
         name = f"summary-{hashlib.sha256(rel.encode()).hexdigest()[:12]}-" \
-               f"{hashlib.sha256((out / rel).read_bytes()).hexdigest()}"
-        write_bytes(out / CACHE_DIR / name, (out / rel).read_bytes())
+               f"{hashlib.sha256(data).hexdigest()}"
+        cache.write_file(name, data)
         files[rel] = name
     return {"summary": full, "results": entry["results"], "ppf": entry["ppf"],
             "figures": entry["figures"], "files": files}
 
 
 def _details(campaign, rig, rig_sha, outcomes, summaries, system_errors, hits,
-             analyser_name, scheduler, jobs, created) -> dict:
+             analyser_name, scheduler, jobs, created, cache) -> dict:
     import platform
 
     import numpy
@@ -908,7 +1513,8 @@ def _details(campaign, rig, rig_sha, outcomes, summaries, system_errors, hits,
     manifest_sha = _sha256_file(Path(campaign.path))[0]
     return {
         "created": created,
-        "cache": {"hits": hits, "analysed": len(outcomes) - hits},
+        "cache": {"hits": hits, "analysed": len(outcomes) - hits,
+                  "refused": len(cache.refused)},
         "execution": {"scheduler": scheduler or ("serial" if jobs == 1 else "process pool"),
                       "jobs": jobs, "analyser": analyser_name},
         "experiments": list(EXPERIMENTS),

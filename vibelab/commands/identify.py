@@ -3,6 +3,7 @@
 ::
 
     vibelab identify DIR [--rig R] --out OUT [--jobs N] [--scheduler ADDRESS] [--force]
+                     [--allow-outside]
 
 Reads ``DIR/runs.toml`` and the rig it names (or ``--rig``), analyses every run, and
 writes ``OUT/results.json``, ``OUT/details.json``, ``OUT/ppf_<system>.toml`` and ``.h``,
@@ -53,6 +54,9 @@ def register(subparsers) -> None:
                    "Dask LocalCluster of --jobs workers")
     p.add_argument("--force", action="store_true",
                    help="analyse every run again, ignoring the cache")
+    p.add_argument("--allow-outside", action="store_true",
+                   help="read run files that lead outside DIR (../x, an absolute path, a "
+                   "symbolic link to elsewhere); refused by default")
     p.set_defaults(func=handler)
 
 
@@ -78,7 +82,7 @@ def handler(args) -> int:
     try:
         res = identify_campaign(args.directory, args.out, rig=args.rig, jobs=args.jobs,
                                 scheduler=args.scheduler, force=args.force,
-                                progress=progress)
+                                progress=progress, allow_outside=args.allow_outside)
     finally:
         if bar is not None:
             bar.close()

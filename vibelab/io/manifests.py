@@ -16,6 +16,7 @@ import json
 import math
 import os
 import re
+import stat
 import tomllib
 from collections.abc import Mapping
 from dataclasses import fields
@@ -58,6 +59,10 @@ __all__ = [
 
 
 
+
+
+#: Largest rig.toml or runs.toml read. [bytes] (100,000 runs take about 15 MB)
+TOML_MAX_BYTES = 32 << 20
 
 
 # --------------------------------------------------------------------------- helpers
@@ -352,10 +357,23 @@ def _read_toml_text(p: Path, what: str) -> str:
     """A TOML file's text (TOML is UTF-8 by definition); a file that is not UTF-8 (a rig
     saved as Latin-1 or UTF-16 by an editor) is a :class:`ConfigError` naming the byte."""
     try:
-        raw = p.read_bytes()
+        # never blocks (a FIFO swapped in after the check opens at once), never reads
+        # more than TOML_MAX_BYTES
+        fd = os.open(p, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0))
+        try:
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                raise ConfigError(f"the {what} is not a regular file", path=p,
+                                  hint=f"give the {what} itself")
+            with os.fdopen(fd, "rb", closefd=False) as fh:
+                raw = fh.read(TOML_MAX_BYTES + 1)
+        finally:
+            os.close(fd)
     except OSError as exc:
         raise ConfigError(f"cannot read the {what} ({exc.strerror or exc})", path=p,
                           hint="check that you may read it") from None
+    if len(raw) > TOML_MAX_BYTES:
+        raise ConfigError(f"the {what} is larger than {TOML_MAX_BYTES} bytes", path=p,
+                          hint=f"a {what} is a short text file; give the right one")
     try:
         return raw.decode("utf-8")
     except UnicodeDecodeError as exc:
@@ -403,7 +421,26 @@ def load_rig(path: str | os.PathLike | Rig) -> Rig:
 
 
 
-def parse_runs(text: str, path: str | os.PathLike | None = None) -> Campaign:
+def _resolved_run(base: Path, base_r: Path, file: str, label: str, where,
+                  allow_outside: bool) -> Path:
+    """Where a run's ``file`` leads (symbolic links followed), checked to be inside ``base``."""
+    try:
+        if "\0" in file:
+            raise ValueError("embedded null character")
+        resolved = (base / file).resolve()
+    except (OSError, ValueError, RuntimeError) as exc:  # a symlink loop, a NUL ...
+        raise ConfigError(f"{label} file {file!r} is not a usable path ({exc})",
+                          path=where, hint="give the path of the run's file") from None
+    if not allow_outside and not resolved.is_relative_to(base_r):
+        raise ConfigError(
+            f"{label} file {file!r} leads outside the campaign folder (to {resolved})",
+            path=where, hint="move the file into the campaign folder, or pass "
+            "--allow-outside to read it where it is")
+    return resolved
+
+
+def parse_runs(text: str, path: str | os.PathLike | None = None, *,
+               allow_outside: bool = False) -> Campaign:
     """Parse the text of a ``runs.toml`` (see :func:`load_runs`).
 
     Parameters
@@ -413,6 +450,9 @@ def parse_runs(text: str, path: str | os.PathLike | None = None) -> Campaign:
     path : str or os.PathLike, optional
         Where the text came from: named in errors; run files and ``rig`` are
         resolved against its folder (the current folder without it).
+    allow_outside : bool
+        Accept run files that lead outside that folder (``../x``, an absolute path,
+        a symbolic link to elsewhere); refused by default.
 
     Returns
     -------
@@ -422,10 +462,16 @@ def parse_runs(text: str, path: str | os.PathLike | None = None) -> Campaign:
     ------
     ConfigError
         Not TOML, no ``[[runs]]``, a run without ``file``/``experiment``/``system``,
-        an unknown experiment or system, a file listed twice.
+        an unknown experiment or system, a file listed twice (however it is spelt:
+        ``x.tdms``, ``./x.tdms``, its absolute path or a link to it), a file that leads
+        outside the folder (unless ``allow_outside``).
     """
     where = None if path is None else os.fspath(path)
     base = Path(where).parent if where else Path(".")
+    try:
+        base_r = base.resolve()
+    except (OSError, RuntimeError) as exc:
+        raise ConfigError(f"cannot resolve the campaign folder ({exc})", path=where) from None
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -464,12 +510,15 @@ def parse_runs(text: str, path: str | os.PathLike | None = None) -> Campaign:
         params = entry.get("params", {})
         if not isinstance(params, Mapping):
             raise ConfigError(f"{label} params must be a table ([runs.params])", path=where)
-        if entry["file"] in seen:
+        resolved = _resolved_run(base, base_r, entry["file"], label, where, allow_outside)
+        if resolved in seen:
+            n, first = seen[resolved]
+            also = "" if first == entry["file"] else f" (as {first!r})"
             raise ConfigError(
-                f"{label} file {entry['file']!r} is listed already as run #{seen[entry['file']]}",
-                path=where,
+                f"{label} file {entry['file']!r} is listed already as run #{n}{also}",
+                path=where, hint="list each run file once",
             )
-        seen[entry["file"]] = i + 1
+        seen[resolved] = (i + 1, entry["file"])
         extra = {k: v for k, v in entry.items()
                  if k not in ("file", "experiment", "system", "params")}
         runs.append(RunSpec(
@@ -485,17 +534,20 @@ def parse_runs(text: str, path: str | os.PathLike | None = None) -> Campaign:
     return Campaign(runs=tuple(runs), path=where, rig=rig_path)
 
 
-def load_runs(path: str | os.PathLike) -> Campaign:
+def load_runs(path: str | os.PathLike, *, allow_outside: bool = False) -> Campaign:
     """Read a ``runs.toml`` (README, *File contracts*).
 
     A folder is taken to hold a ``runs.toml``. Files are resolved against the
     manifest's folder but not opened: a missing file is one failed run for the
-    pipeline, not a bad manifest.
+    pipeline, not a bad manifest. A file must lead inside that folder (after
+    following symbolic links), and each file is listed once, however it is spelt.
 
     Parameters
     ----------
     path : str or os.PathLike
         The ``runs.toml`` file, or the folder that holds it.
+    allow_outside : bool
+        Accept run files that lead outside the manifest's folder.
 
     Returns
     -------
@@ -516,7 +568,7 @@ def load_runs(path: str | os.PathLike) -> Campaign:
             raise ConfigError("runs manifest not found", path=p,
                               hint="give a runs.toml or the folder that holds one") from None
         raise
-    return parse_runs(_read_toml_text(p, "runs.toml"), p)
+    return parse_runs(_read_toml_text(p, "runs.toml"), p, allow_outside=allow_outside)
 
 
 # --------------------------------------------------------------------------- the thesis rig
