@@ -423,7 +423,7 @@ def test_a_fifo_run_entry_is_a_failed_run_not_a_hang(camp, tmp_path):
 def test_a_device_run_entry_is_a_failed_run_not_a_hang(camp, tmp_path):
     c = _with_entry(camp, tmp_path / "c", "/dev/zero")
     with pytest.raises(ConfigError, match="leads outside the campaign folder"):
-        _identify(c, tmp_path / "out")
+        _bounded(lambda: _identify(c, tmp_path / "out"), 30)
     res = _bounded(lambda: _identify(c, tmp_path / "out", allow_outside=True)[0], 30)
     assert "is a device, not a regular file" in res.runs[0].error
 
@@ -577,6 +577,7 @@ def test_an_out_that_cannot_be_written_is_one_error(camp, tmp_path, monkeypatch,
             monkeypatch.setattr(os, "access", lambda p, m: Path(p) != out)
     with pytest.raises(ParameterError, match="(permission denied|Permission denied)"):
         _identify(camp, out)
+    assert not (out / ".cache").exists()  # refused before anything was made or analysed
 
 
 @pytest.mark.parametrize("out", ["/proc/vl", "/proc/vl/sub", "/dev/null/x"])

@@ -19,10 +19,18 @@ is printed here: the command line prints the outcome (:mod:`vibelab.commands.ide
 The cache (``OUT/.cache``) holds one entry per run, keyed by the SHA-256 of the run
 file's bytes, the experiment, system and manifest parameters, the rig file's content,
 the vibelab version and the analysing function. A rerun analyses only the runs whose key
-changed; touching a file without changing its bytes keeps its entry.
+changed; touching a file without changing its bytes keeps its entry. Nothing read back
+is trusted: each entry is signed with a key of this installation kept outside ``OUT``
+(:class:`_Cache`), the figures and PPF files it names are checked against the SHA-256 it
+records, and its structure is checked; anything else is a miss (one :class:`CacheWarning`).
 
-Every file is written by :mod:`vibelab.io.output` (temporary file, fsync, rename), with
-the campaign's inputs protected, and ``OUT`` is locked against a second writer.
+Only regular files are read (a FIFO or a device is refused before it can block), and no
+further than their size. Every file is written by :mod:`vibelab.io.output` (temporary
+file, fsync, rename), with the campaign's inputs protected; ``OUT`` is locked against a
+second writer, and pool workers die with the process that started them, so a killed run
+leaves no lock behind. ``OUT/.outputs.json`` records what a run wrote, and the next run
+removes what it did not write again (:func:`_replace_outputs`), so ``OUT`` never mixes
+two runs' outputs.
 """
 
 from __future__ import annotations

@@ -50,8 +50,9 @@ def register(subparsers) -> None:
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="worker processes (default: the cores); 1 runs in this process")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="tcp://HOST:PORT of a Dask scheduler, or 'local' to start a "
-                   "Dask LocalCluster of --jobs workers")
+                   help="tcp://HOST:PORT or tls://HOST:PORT of a Dask scheduler (trusted "
+                   "with the data and the code; README, Scheduler trust), or 'local' to "
+                   "start a Dask LocalCluster of --jobs workers")
     p.add_argument("--force", action="store_true",
                    help="analyse every run again, ignoring the cache")
     p.add_argument("--allow-outside", action="store_true",
