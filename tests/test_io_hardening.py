@@ -536,9 +536,13 @@ def test_a_rig_that_cannot_be_read_is_a_config_error(tmp_path, monkeypatch):
     rig = tmp_path / "rig.toml"
     rig.write_text('[rig]\nname = "r"\n')
 
-    def denied(self):
-        raise PermissionError(13, "Permission denied")
+    real_open = os.open
 
-    monkeypatch.setattr(Path, "read_bytes", denied)
+    def denied(path, *args, **kwargs):  # the reader opens with os.open (O_NONBLOCK)
+        if Path(path) == rig:
+            raise PermissionError(13, "Permission denied")
+        return real_open(path, *args, **kwargs)
+
+    monkeypatch.setattr(os, "open", denied)
     with pytest.raises(ConfigError, match=r"cannot read the rig.toml \(Permission denied\)"):
         io.load_rig(rig)
