@@ -802,3 +802,39 @@ def test_fuzz_the_manifest_reader(camp, tmp_path):
             outcomes["error"] += 1
     assert outcomes["error"] > 0 and outcomes["ok"] > 0
     assert time.monotonic() - t0 < 30
+
+
+def test_a_tls_scheduler_with_certificates_from_the_dask_configuration(camp, tmp_path):
+    """The README's recipe: a tls:// scheduler, the client's certificates given through the
+    Dask configuration keys, results equal to the process pool's."""
+    distributed = pytest.importorskip("distributed")
+    import dask
+
+    if shutil.which("openssl") is None:
+        pytest.skip("openssl makes the test certificate")
+    key, cert = tmp_path / "key.pem", tmp_path / "cert.pem"
+    made = subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes",
+                           "-keyout", str(key), "-out", str(cert), "-days", "1",
+                           "-subj", "/CN=localhost"], capture_output=True, timeout=60)
+    if made.returncode != 0:
+        pytest.skip("openssl could not make a certificate")
+    sec = distributed.Security(tls_ca_file=str(cert), tls_scheduler_cert=str(cert),
+                               tls_scheduler_key=str(key), tls_worker_cert=str(cert),
+                               tls_worker_key=str(key), tls_client_cert=str(cert),
+                               tls_client_key=str(key), require_encryption=True)
+    serial, _ = _identify(camp, tmp_path / "serial")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  protocol="tls://", security=sec,
+                                  dashboard_address=None) as cluster, \
+            dask.config.set({"distributed.comm.tls.ca-file": str(cert),
+                             "distributed.comm.tls.client.cert": str(cert),
+                             "distributed.comm.tls.client.key": str(key)}):
+        assert cluster.scheduler_address.startswith("tls://")
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = pipeline.identify_campaign(camp, tmp_path / "tls",
+                                             scheduler=cluster.scheduler_address, **DOUBLES)
+    assert res.analysed == len(res.runs) and res.exit_code == 0
+    assert [r["result"] for r in res.results["runs"]] == \
+        [r["result"] for r in serial.results["runs"]]
+    assert sum(issubclass(w.category, pipeline.SchedulerWarning) for w in caught) == 1

@@ -76,7 +76,11 @@ def _manifest_files(manifest: Path) -> list[Path]:
     """The run files and the rig a ``runs.toml`` names (best effort: none for a bad one)."""
     import tomllib
 
+    from .io.manifests import TOML_MAX_BYTES
+
     try:
+        if manifest.stat().st_size > TOML_MAX_BYTES:  # load_runs refuses it, naming it
+            return []
         doc = tomllib.loads(manifest.read_text(encoding="utf-8"))
     except (OSError, ValueError):
         return []
