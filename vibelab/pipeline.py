@@ -462,15 +462,18 @@ class _Cache:
 
     def warn(self) -> None:
         """One :class:`CacheWarning` for the whole run: the refused entries, or no key."""
+        texts = []
         if self.disabled is not None:
-            warnings.warn(CacheWarning(
-                f"the cache is not used: its key cannot be read or made ({self.disabled}; "
-                f"set {CACHE_KEY_ENV} to a file you may write)"), stacklevel=3)
+            texts.append(f"the cache is not used: its key cannot be read or made "
+                         f"({self.disabled}; set {CACHE_KEY_ENV} to a file you may write)")
         if self.refused:
             n = len(self.refused)
-            warnings.warn(CacheWarning(
-                f"{n} cache entr{'y' if n == 1 else 'ies'} refused and analysed again "
-                f"(first: {self.refused[0]})"), stacklevel=3)
+            texts.append(f"{n} cache entr{'y' if n == 1 else 'ies'} refused and analysed "
+                         f"again (first: {self.refused[0]})")
+        for text in texts:
+            warning = CacheWarning(text)
+            warning.path = os.fspath(self.out)  # the CLI names OUT, not the campaign
+            warnings.warn(warning, stacklevel=3)
 
 
 
@@ -881,7 +884,7 @@ def _check_scheduler(address) -> None:
     if sep and scheme in ("inproc", "ucx"):
         why = ("exists only inside the Python process that made it" if scheme == "inproc"
                else "needs the UCX transport (ucx-py), which vibelab does not use")
-        raise ParameterError(f"--scheduler {address!r}: a {scheme}:// address {why}",
+        raise ParameterError(f"--scheduler {address!r}: an {scheme}:// address {why}",
                              hint=_SCHEDULER_HINT)
     m = re.fullmatch(r"(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})", rest)
     if not sep or scheme not in ("tcp", "tls") or m is None or \
@@ -924,7 +927,8 @@ def _dask_client(address: str, jobs: int):
         raise ParameterError(
             f"--scheduler {address}: tls:// needs this client's certificates, and the Dask "
             "configuration gives none", hint="set distributed.comm.tls.ca-file, "
-            "distributed.comm.tls.client.cert and .key (README, Parallel)")
+            "distributed.comm.tls.client.cert and distributed.comm.tls.client.key; README, "
+            "Scheduler trust")
     warning = SchedulerWarning(
         "the scheduler and its workers are trusted with the run files and with code run "
         "in this process (Dask's protocol unpickles what they send); use only a cluster "
