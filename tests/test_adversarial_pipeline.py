@@ -14,6 +14,7 @@ import fcntl
 import hashlib
 import json
 import os
+import re
 import shutil
 import signal
 import stat
@@ -838,3 +839,24 @@ def test_a_tls_scheduler_with_certificates_from_the_dask_configuration(camp, tmp
     assert [r["result"] for r in res.results["runs"]] == \
         [r["result"] for r in serial.results["runs"]]
     assert sum(issubclass(w.category, pipeline.SchedulerWarning) for w in caught) == 1
+
+
+def test_the_summary_entry_loader_names_the_wrong_key():
+    validate = pipeline._summary_validator("motor")
+    results = dict.fromkeys(pipeline.SYSTEM_KEYS)
+    good = {"format": 2, "summary": {}, "results": results,
+            "ppf": {"toml": "ppf_motor.toml", "header": "ppf_motor.h"},
+            "figures": {"runs": "fig/motor_runs.png"},
+            "files": {"ppf_motor.toml": "summary-" + "a" * 12 + "-" + "b" * 64,
+                      "ppf_motor.h": "summary-" + "c" * 12 + "-" + "d" * 64,
+                      "fig/motor_runs.png": "summary-" + "e" * 12 + "-" + "f" * 64}}
+    validate(good)  # what vibelab writes passes
+    for change, match in [
+        ({"ppf": {"toml": "../x.toml", "header": "ppf_motor.h"}}, "`ppf.toml` is '../x.toml'"),
+        ({"figures": {"runs": "/etc/passwd"}}, "`figures.runs` is '/etc/passwd'"),
+        ({"results": {}}, "`results` has the keys"),
+        ({"files": {}}, "`files` lacks"),
+        ({"summary": []}, "`summary` is list, expected dict"),
+    ]:
+        with pytest.raises(pipeline._BadEntry, match=re.escape(match)):
+            validate({**good, **change})

@@ -544,8 +544,9 @@ def _summary_validator(system: str) -> Callable[[dict], None]:
             raise _BadEntry(f"`results` has the keys {sorted(results)}, expected "
                             f"{list(SYSTEM_KEYS)}")
         ppf = _field(doc, "ppf", (dict, type(None)))
-        if ppf is not None and ppf != ppf_names:
-            raise _BadEntry(f"`ppf` is {ppf!r}, expected {ppf_names!r}")
+        for k, name in ppf_names.items() if ppf is not None else ():
+            if ppf.get(k) != name:
+                raise _BadEntry(f"`ppf.{k}` is {ppf.get(k)!r}, expected {name!r}")
         figures = _field(doc, "figures", dict)
         for name, rel in figures.items():
             if not isinstance(rel, str) or not _FIGURE_REL.fullmatch(rel):
