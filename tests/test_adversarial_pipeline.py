@@ -860,3 +860,16 @@ def test_the_summary_entry_loader_names_the_wrong_key():
     ]:
         with pytest.raises(pipeline._BadEntry, match=re.escape(match)):
             validate({**good, **change})
+
+
+def test_the_key_is_made_without_hard_links_and_never_replaced(tmp_path, monkeypatch):
+    key = tmp_path / "k" / "cache-key"
+
+    def no_links(src, dst):
+        raise OSError(1, "Operation not permitted")
+
+    monkeypatch.setattr(os, "link", no_links)
+    first = pipeline._load_or_make_key(key)
+    assert len(first) == 32 and stat.S_IMODE(key.stat().st_mode) == 0o600
+    assert pipeline._load_or_make_key(key) == first  # read back, not made again
+    assert [p.name for p in key.parent.iterdir()] == ["cache-key"]  # no temporary left

@@ -319,16 +319,25 @@ def _load_or_make_key(path: Path) -> bytes:
         data = None
     if data is None:
         path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+        text = secrets.token_hex(_KEY_BYTES).encode("ascii") + b"\n"
         fd, tmp = tempfile.mkstemp(prefix=".cache-key.", dir=path.parent)  # mode 0600
         try:
             with os.fdopen(fd, "wb") as fh:
-                fh.write(secrets.token_hex(_KEY_BYTES).encode("ascii") + b"\n")
+                fh.write(text)
                 fh.flush()
                 os.fsync(fh.fileno())
             try:
                 os.link(tmp, path)  # atomic, and never over a key another process made
             except FileExistsError:
                 pass
+            except OSError:  # a file system without hard links: create it exclusively
+                try:
+                    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+                except FileExistsError:
+                    pass
+                else:
+                    with os.fdopen(fd, "wb") as fh:
+                        fh.write(text)
         finally:
             os.unlink(tmp)
         data = _read_regular(path, 4 * _KEY_BYTES, follow=False)
