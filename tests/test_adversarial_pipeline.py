@@ -873,3 +873,25 @@ def test_the_key_is_made_without_hard_links_and_never_replaced(tmp_path, monkeyp
     assert len(first) == 32 and stat.S_IMODE(key.stat().st_mode) == 0o600
     assert pipeline._load_or_make_key(key) == first  # read back, not made again
     assert [p.name for p in key.parent.iterdir()] == ["cache-key"]  # no temporary left
+
+
+def test_the_issue_attack_with_the_real_identification(tmp_path):
+    """`result.stall_velocity_rad_s = 99` in the max_velocity entries, rerun: the old code
+    took them ("hits") and wrote PPF_OMEGA_MAX_RAD_S 94.05f (0.95 x 99) into the header."""
+    camp = _subset(tmp_path / "c", {"max_velocity": 2})
+    out = tmp_path / "out"
+    first = pipeline.identify_campaign(camp, out, jobs=1)
+    assert first.exit_code == 0
+    header = (out / "ppf_motor.h").read_text()
+    for p in _run_entries(out):
+        doc = json.loads(p.read_text())
+        assert "stall_velocity_rad_s" in doc["run"]["result"]
+        doc["run"]["result"]["stall_velocity_rad_s"] = 99
+        p.write_text(json.dumps(doc, indent=2))
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        res = pipeline.identify_campaign(camp, out, jobs=1)
+    assert res.cache_hits == 0 and res.analysed == 2
+    assert (out / "ppf_motor.h").read_text() == header and "94.05" not in header
+    assert [str(w.message) for w in caught if w.category is pipeline.CacheWarning][0] \
+        .startswith("2 cache entries refused")
