@@ -48,7 +48,6 @@ import os
 import re
 import secrets
 import stat
-import tempfile
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -61,7 +60,7 @@ from pathlib import Path
 from . import __version__
 from .errors import ConfigError, ParameterError, VibelabError
 from .io.manifests import load_rig, load_runs
-from .io.output import protecting, write_bytes, write_text
+from .io.output import create_private, protecting, write_bytes, write_text
 from .rig import EXPERIMENTS, Campaign, Rig
 
 __all__ = [
@@ -318,28 +317,7 @@ def _load_or_make_key(path: Path) -> bytes:
     except FileNotFoundError:
         data = None
     if data is None:
-        path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
-        text = secrets.token_hex(_KEY_BYTES).encode("ascii") + b"\n"
-        fd, tmp = tempfile.mkstemp(prefix=".cache-key.", dir=path.parent)  # mode 0600
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                fh.write(text)
-                fh.flush()
-                os.fsync(fh.fileno())
-            try:
-                os.link(tmp, path)  # atomic, and never over a key another process made
-            except FileExistsError:
-                pass
-            except OSError:  # a file system without hard links: create it exclusively
-                try:
-                    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
-                except FileExistsError:
-                    pass
-                else:
-                    with os.fdopen(fd, "wb") as fh:
-                        fh.write(text)
-        finally:
-            os.unlink(tmp)
+        create_private(path, secrets.token_hex(_KEY_BYTES).encode("ascii") + b"\n")
         data = _read_regular(path, 4 * _KEY_BYTES, follow=False)
     text = data.decode("ascii", "replace").strip()
     if not re.fullmatch(r"[0-9a-f]{64}", text):

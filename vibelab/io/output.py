@@ -35,6 +35,7 @@ __all__ = [
     "atomic_output",
     "check_figure_target",
     "check_target",
+    "create_private",
     "figure_format",
     "folder_lock",
     "protecting",
@@ -460,3 +461,56 @@ def staged_folder(path, *, protect: Iterable = ()):
         except BaseException:
             shutil.rmtree(stage, ignore_errors=True)
             raise
+
+
+def create_private(path, data: bytes) -> bool:
+    """Create ``path`` holding ``data``, readable by its owner only, unless it exists.
+
+    For a secret (a key) that must never be replaced once made: the data go to a
+    temporary file (mode 0600) in the same folder, are flushed to disk, and the file is
+    hard-linked to ``path``, which fails if ``path`` exists, so two processes making it at
+    once keep one of the two, whole. On a file system without hard links ``path`` is
+    created with ``O_EXCL`` instead. The folder is created (mode 0700) if missing.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The file to create.
+    data : bytes
+        Its content.
+
+    Returns
+    -------
+    bool
+        True when this call created it, False when it existed already.
+
+    Raises
+    ------
+    OSError
+        The folder or the file cannot be made.
+    """
+    path = Path(os.fspath(path))
+    path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:  # mkstemp: mode 0600
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        try:
+            os.link(tmp, path)  # atomic, and never over a file another process made
+            return True
+        except FileExistsError:
+            return False
+        except OSError:  # no hard links here: an exclusive create
+            try:
+                fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+            except FileExistsError:
+                return False
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(data)
+                fh.flush()
+                os.fsync(fh.fileno())
+            return True
+    finally:
+        os.unlink(tmp)
