@@ -113,7 +113,9 @@ def vio_runs():
 
 def identify(camp: Path, out: Path, *opts: str) -> dict:
     """One `vibelab identify` in a fresh process; its wall time, exit code, peak memory."""
-    cmd = [sys.executable, "-c", _WRAPPER, "identify", str(camp), "--out", str(out), *opts]
+    # the campaign's runs are links to the example campaign's files: outside its folder
+    cmd = [sys.executable, "-c", _WRAPPER, "identify", str(camp), "--out", str(out),
+           "--allow-outside", *opts]
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
     lines = proc.stdout.strip().splitlines()
