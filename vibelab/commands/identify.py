@@ -3,6 +3,7 @@
 ::
 
     vibelab identify DIR [--rig R] --out OUT [--jobs N] [--scheduler ADDRESS] [--force]
+                     [--allow-outside]
 
 Reads ``DIR/runs.toml`` and the rig it names (or ``--rig``), analyses every run, and
 writes ``OUT/results.json``, ``OUT/details.json``, ``OUT/ppf_<system>.toml`` and ``.h``,
@@ -51,10 +52,14 @@ def register(subparsers) -> None:
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help="worker processes (default: the cores); 1 runs in this process")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
-                   help="tcp://HOST:PORT of a Dask scheduler, or 'local' to start a "
-                   "Dask LocalCluster of --jobs workers")
+                   help="tcp://HOST:PORT or tls://HOST:PORT of a Dask scheduler (trusted "
+                   "with the data and the code; README, Scheduler trust), or 'local' to "
+                   "start a Dask LocalCluster of --jobs workers")
     p.add_argument("--force", action="store_true",
                    help="analyse every run again, ignoring the cache")
+    p.add_argument("--allow-outside", action="store_true",
+                   help="read run files that lead outside DIR (../x, an absolute path, a "
+                   "symbolic link to elsewhere); refused by default")
     p.set_defaults(func=handler)
 
 
@@ -80,7 +85,7 @@ def handler(args) -> int:
     try:
         res = identify_campaign(args.directory, args.out, rig=args.rig, jobs=args.jobs,
                                 scheduler=args.scheduler, force=args.force,
-                                progress=progress)
+                                progress=progress, allow_outside=args.allow_outside)
     finally:
         if bar is not None:
             bar.close()
