@@ -143,7 +143,8 @@ def test_read_inside_bounds(tmp_path):
 
 def test_pipeline_does_not_copy_a_cached_figure_that_is_a_link(tmp_path, outside):
     """A ``.cache/*.png`` replaced by a link to a file outside is not copied into fig/
-    nor into the report; the rerun warns once per refused figure."""
+    nor into the report; the rerun refuses that cache entry with one warning naming it
+    (the run is analysed again and its figure drawn anew)."""
     camp = _subset(tmp_path / "camp", {"single_step": 1, "daq_validation": 1})
     out = tmp_path / "out"
     pipeline.identify_campaign(camp, out, jobs=1, **DOUBLES)
@@ -155,8 +156,8 @@ def test_pipeline_does_not_copy_a_cached_figure_that_is_a_link(tmp_path, outside
         warnings.simplefilter("always")
         with deadline(60):
             pipeline.identify_campaign(camp, out, jobs=1, **DOUBLES)
-    mine = [w for w in caught if issubclass(w.category, FileFormatWarning)
-            and "left out" in str(w.message)]
+    mine = [w for w in caught if issubclass(w.category, pipeline.CacheWarning)
+            and "refused" in str(w.message)]
     assert len(mine) == 1 and pngs[0].name in str(mine[0].message)
     for p in (out / "fig").iterdir():
         assert not p.is_symlink() and SECRET not in p.read_bytes()
