@@ -812,6 +812,10 @@ class PpfConfig:
         spreads the +30000 -> -30000 switch at 58 rad/s full scale over 0.25 s,
         425 rad/s^2 (measured 400), and Table 5-5's 35 at 64 rad/s over 0.35 s,
         335 rad/s^2 (measured 300).
+    avoid_bands_rad_s : sequence of (float, float)
+        Velocity bands ``(low, high)`` (of ``|omega|``) in which no ramp level may
+        dwell: the ramp crosses a band within one update (:func:`ppf_ramp_update`).
+        [rad/s] Empty (default): the thesis's PPF, which has none.
     """
 
     omega_max_rad_s: float = 50.0
@@ -819,6 +823,7 @@ class PpfConfig:
     dead_zone: float = 500.0
     gain: float = 1.0
     ramp_period_s: float = 0.01
+    avoid_bands_rad_s: tuple = ()
 
     def __post_init__(self):
         _positive("omega_max_rad_s", self.omega_max_rad_s)
@@ -830,6 +835,46 @@ class PpfConfig:
             raise ParameterError(f"dead_zone must be below {U_MAX}, got {dz}")
         _positive("gain", self.gain)
         _positive("ramp_period_s", self.ramp_period_s)
+        bands = []
+        try:
+            given = list(self.avoid_bands_rad_s or ())
+        except TypeError:
+            raise ParameterError(f"avoid_bands_rad_s must be a sequence of (low, high) pairs, "
+                                 f"got {self.avoid_bands_rad_s!r}") from None
+        for b in given:
+            try:
+                lo, hi = (float(x) for x in b)
+            except (TypeError, ValueError):
+                raise ParameterError(f"avoid band {b!r} must be a (low, high) pair [rad/s]",
+                                     hint="write e.g. [(6.5, 7.6)]") from None
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
+                raise ParameterError(f"avoid band {b!r} must be [low, high] with "
+                                     "0 <= low <= high [rad/s]")
+            bands.append((lo, hi))
+        merged: list = []  # overlapping bands are one band: the ramp crosses both at once
+        for lo, hi in sorted(bands):
+            if merged and lo <= merged[-1][1]:
+                merged[-1] = (merged[-1][0], max(merged[-1][1], hi))
+            else:
+                merged.append((lo, hi))
+        object.__setattr__(self, "avoid_bands_rad_s", tuple(merged))
+
+    def band_limits(self) -> tuple:
+        """The avoid bands as open intervals of the internal control signal. [1]
+
+        Returns
+        -------
+        tuple of (float, float)
+            For each band ``(low, high)`` [rad/s] the two signed intervals
+            ``(u_low, u_high)`` and ``(-u_high, -u_low)`` with
+            ``u = 32767 omega / (K_PPF omega_max)``, sorted. [1]
+        """
+        scale = U_MAX / (self.gain * self.omega_max_rad_s)
+        out = []
+        for lo, hi in self.avoid_bands_rad_s:
+            if hi > lo:
+                out += [(lo * scale, hi * scale), (-hi * scale, -lo * scale)]
+        return tuple(sorted(out))
 
 
 @dataclass(frozen=True)
@@ -914,6 +959,14 @@ def ppf_ramp_update(state: PpfState, u_in: float, config: PpfConfig) -> PpfState
     increment until it reaches the input, so any jump takes ``ceil(alpha_rate)``
     updates: a linear ramp of the velocity at
     ``K omega_max delta u / (32767 alpha_rate T_ramp)``.
+
+    Avoid bands (``config.avoid_bands_rad_s``, open intervals of ``|omega|``): a level
+    that would fall inside a band is moved to the band's far edge when the input lies
+    beyond the band (the ramp jumps over it in this one update), else to its near
+    edge (an input inside a band is served at the band's edge on the side the ramp
+    comes from: the band is never a level the PPF dwells on). The thesis's PPF has no
+    bands (section 3.3); its future work asks the PPF to avoid the resonant
+    velocities (section 6.1), which is this.
     """
     u_in = float(np.clip(_finite("u_in", u_in), -U_MAX, U_MAX))
     target, inc = state.target, state.increment
@@ -923,8 +976,21 @@ def ppf_ramp_update(state: PpfState, u_in: float, config: PpfConfig) -> PpfState
     if inc == 0.0:
         return PpfState(u=state.u, target=target, increment=0.0)
     u = state.u + inc
-    if (inc > 0 and u >= target) or (inc < 0 and u <= target):
-        return PpfState(u=target, target=target, increment=0.0)
+    done = (inc > 0 and u >= target) or (inc < 0 and u <= target)
+    if done:
+        u = target
+    limits = config.band_limits() if config.avoid_bands_rad_s else ()
+    for _ in range(len(limits)):  # overlapping bands: the edge of one may lie in the next
+        inside = [(a, b) for a, b in limits if a < u < b]
+        if not inside:
+            break
+        a, b = inside[0]
+        near, far = (a, b) if inc > 0 else (b, a)
+        beyond = target >= b if inc > 0 else target <= a
+        u = far if beyond else near
+        done = done or u == target
+    if done:
+        return PpfState(u=u, target=target, increment=0.0)
     return PpfState(u=u, target=target, increment=inc)
 
 

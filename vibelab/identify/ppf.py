@@ -107,7 +107,8 @@ class PpfConfig(_fw.PpfConfig):
         """Just the firmware's parameters."""
         return _fw.PpfConfig(omega_max_rad_s=self.omega_max_rad_s, alpha_rate=self.alpha_rate,
                              dead_zone=self.dead_zone, gain=self.gain,
-                             ramp_period_s=self.ramp_period_s)
+                             ramp_period_s=self.ramp_period_s,
+                             avoid_bands_rad_s=self.avoid_bands_rad_s)
 
     def ramp_acceleration_rad_s2(self) -> float:
         """The ramp's acceleration for a full-scale reversal. [rad/s^2]"""
