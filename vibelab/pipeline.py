@@ -856,6 +856,7 @@ def _summarise_system(system, dicts, rig, out, summarise, write_ppf, created, ri
     entry["results"]["ppf_file"] = None
     produced: list[str] = []
     config = getattr(summary, "ppf", None)
+    config = _check_on_twin(system, config, full, rig, rig_sha, entry)
     if config is not None:
         toml_path, header = out / f"ppf_{system}.toml", out / f"ppf_{system}.h"
         provenance = {"vibelab_version": __version__, "created": created,
@@ -896,6 +897,61 @@ def _summarise_system(system, dicts, rig, out, summarise, write_ppf, created, ri
         files[rel] = name
     return {"summary": full, "results": entry["results"], "ppf": entry["ppf"],
             "figures": entry["figures"], "files": files}
+
+
+def _check_on_twin(system, config, full, rig, rig_sha, entry):
+    """The proposed PPF checked (and adjusted) on the rig's simulated twin before it is
+    written (:func:`vibelab.twin.verify_ppf`): ``systems.<s>.ppf_check`` in
+    ``results.json`` (the full evidence in ``details.json``), and the configuration to
+    write, which says in its provenance whether it was verified and on which rig."""
+    from .identify import PpfConfig
+
+    if not isinstance(config, PpfConfig):
+        return config
+    from .twin import verify_ppf
+
+    rotor = full.get("rotor") if isinstance(full.get("rotor"), dict) else {}
+    try:
+        check = verify_ppf(config, rig, system, controller=full.get("best_controller"),
+                           natural_frequency_hz=rotor.get("natural_frequency_hz"),
+                           rig_sha256=rig_sha)
+    except VibelabError as exc:  # the rig's parameters cannot be simulated
+        from .twin import PpfCheck
+
+        check = PpfCheck(False, None, twin=rig_sha, reason=_one_line(str(exc)))
+    if check.config is None:  # not verifiable: written as proposed, and saying so
+        prov = {**dict(config.provenance),
+                "ppf_check": {"verified": False, "twin": rig_sha, "reason": check.reason}}
+        config = dataclasses.replace(config, provenance=prov)
+    else:
+        config = check.config
+    full_check = jsonable(check.to_dict())
+    slim = {k: full_check.get(k) for k in ("verified", "motions", "limits", "twin")}
+    slim["motions"] = [{k: m.get(k) for k in ("name", "held", "min_margin_steps")}
+                       for m in slim["motions"] or []]
+    if not check.verified:
+        slim["reason"] = check.reason
+    slim["summary"] = check.summary()
+    entry["results"]["ppf_check"] = slim
+    if check.config is not None:  # the system's values are those of the PPF written
+        res = entry["results"]
+        res["acceleration_rad_s2"] = full["acceleration_rad_s2"] = config.acceleration_rad_s2
+        res["avoid_bands_rad_s"] = full["avoid_bands_rad_s"] = [
+            list(b) for b in config.avoid_bands_rad_s]
+        if isinstance(res.get("dead_zone"), dict):
+            res["dead_zone"] = full["dead_zone"] = {**res["dead_zone"],
+                                                    "counts": config.dead_zone}
+    full["ppf_check"] = full_check
+    full["ppf"] = jsonable({
+        "system": config.system, "omega_max_rad_s": config.omega_max_rad_s,
+        "k_ppf": config.gain, "alpha_rate": config.alpha_rate,
+        "ramp_period_s": config.ramp_period_s, "dead_zone": config.dead_zone,
+        "full_scale": config.full_scale,
+        "practical_max_velocity_rad_s": config.practical_max_velocity_rad_s,
+        "acceleration_rad_s_per_step": config.acceleration_rad_s_per_step,
+        "acceleration_rad_s2": config.acceleration_rad_s2,
+        "avoid_bands_rad_s": [list(b) for b in config.avoid_bands_rad_s]})
+    return config
 
 
 def _details(campaign, rig, rig_sha, outcomes, summaries, system_errors, hits,

@@ -36,10 +36,104 @@ from ..io.manifests import toml_key, toml_value
 from ._base import RunAnalysis, channel, check_length, number_param, pick_recording, step_angle
 
 __all__ = ["PpfConfig", "write_ppf", "load_ppf", "ppf_header", "ppf_toml", "ppf_tuning",
-           "simulation_params", "FULL_SCALE"]
+           "simulation_params", "chatter_dead_zone", "FULL_SCALE", "THESIS_DEAD_ZONE"]
 
 #: Full scale of the 16-bit control signal (thesis Appendix A). [1]
 FULL_SCALE = int(_fw.U_MAX)
+#: The thesis's PPF dead zone (Fig. 3-23: -500 .. 500). [1]
+THESIS_DEAD_ZONE = 500.0
+
+
+def chatter_dead_zone(kp: float, *, counts_per_rev: float = 2400.0, steps_per_rev: int = 200,
+                      microsteps: int = 1, feedback_rate_hz: float = 50.0,
+                      omega_max_rad_s: float | None = None, gain: float = 1.0,
+                      ramp_period_s: float = 0.01, kd: float = 0.0) -> dict:
+    """The smallest dead zone at which the closed loop stops chattering about the set-point.
+
+    Parameters
+    ----------
+    kp : float
+        The controller's proportional gain (control signal per encoder count). [1/count]
+    counts_per_rev : float
+        The motor encoder's counts per revolution (2400: 600 PPR in X4). [1]
+    steps_per_rev : int
+        Full steps per revolution. [1]
+    microsteps : int
+        Pulses per full step. [1]
+    feedback_rate_hz : float
+        How often the controller updates the PPF. [Hz]
+    omega_max_rad_s : float, optional
+        The PPF's full-scale velocity (for the loop gain). [rad/s]
+    gain : float
+        ``K_PPF``. [1]
+    ramp_period_s : float
+        The ramp's update period. [s]
+    kd : float
+        Derivative gain (at rest it adds nothing; recorded). [1/count]
+
+    Returns
+    -------
+    dict
+        ``counts`` (the dead zone [1]), ``error_band_counts`` (``dead_zone / kp``: the
+        position error the loop stops within [count]), ``counts_per_pulse``,
+        ``loop_gain`` (None without ``omega_max``), ``thesis_counts`` (500) and
+        ``criterion``.
+
+    Raises
+    ------
+    ParameterError
+        A gain or resolution that is not positive.
+
+    Notes
+    -----
+    The encoder resolves finer than a step (thesis section 3.3: "the resolution of the
+    encoder is greater than the precision of the PMSM thus each step results in a large
+    overshoot of the setpoint"): one pulse moves the rotor ``c_p = N_enc / (N_s m)``
+    counts, so a P loop with no dead zone can only land on positions ``c_p`` apart and
+    steps across the set-point for ever, at the feedback rate (section 3.3). The loop
+    stops when ``|u| = |K_p e| <= dz``, i.e. within ``|e| <= dz / K_p``; that band holds
+    a rest position, whatever the rotor's phase, and is not stepped across by the last
+    pulse, when it is a pulse wide plus one count of encoder quantisation:
+
+    ``dz = ceil(K_p (c_p / 2 + 1))``.
+
+    The feedback rate sets how many pulses the PPF issues after the rotor enters the
+    band before the controller (period ``T = 1 / f_fb``) and the ramp (``T_r``) react:
+    at the band's edge, ``g (1 + T_r / T) dz / (K_p c_p)`` pulses with the loop gain
+    ``g = K_p K_PPF omega_max T N_enc / (2 pi 32767)``. That is at most the one pulse
+    the band allows while ``g (1 + T_r / T) <= 1``, whatever ``dz``; above 2 the sampled
+    loop itself oscillates and no dead zone stops it (the criterion says so). At rest
+    the derivative term of a PD loop is zero, so ``kd`` does not enter.
+
+    The thesis used 500 (Fig. 3-23, section 4.2.3) with gains 0.8 to 10 and the same
+    2400-count encoder (12 counts a full step): 35 to 70 would have stopped the chatter,
+    and 500 leaves the loop stopping up to ``500 / K_p`` counts (4 to 52 full steps)
+    short of the set-point, the loss of precision section 3.3 notes.
+    """
+    from .._validation import check_positive
+
+    kp = check_positive(kp, "kp")
+    cpr = check_positive(counts_per_rev, "counts_per_rev")
+    f_fb = check_positive(feedback_rate_hz, "feedback_rate_hz")
+    spr = int(check_positive(steps_per_rev, "steps_per_rev"))
+    micro = int(check_positive(microsteps, "microsteps"))
+    c_p = cpr / (spr * micro)
+    band = c_p / 2.0 + 1.0
+    counts = float(min(math.ceil(kp * band - 1e-9), FULL_SCALE - 1))
+    g = None
+    crit = (f"dead zone = ceil(kp (c_p / 2 + 1)) = ceil({kp:g} x ({c_p:g} / 2 + 1)): the loop "
+            "stops within half a pulse plus one encoder count of the set-point, so it "
+            "neither hunts nor steps across it")
+    if omega_max_rad_s is not None:
+        g = kp * gain * float(omega_max_rad_s) * cpr / (f_fb * 2.0 * math.pi * FULL_SCALE)
+        g_eff = g * (1.0 + ramp_period_s * f_fb)
+        if g_eff > 2.0:
+            crit += (f"; the sampled loop's gain {g_eff:.2f} exceeds 2: it oscillates "
+                     "whatever the dead zone (lower kp or raise the feedback rate)")
+    return {"counts": counts, "error_band_counts": counts / kp, "counts_per_pulse": c_p,
+            "loop_gain": g, "kp": kp, "kd": float(kd), "feedback_rate_hz": f_fb,
+            "thesis_counts": THESIS_DEAD_ZONE,
+            "thesis_error_band_counts": THESIS_DEAD_ZONE / kp, "criterion": crit}
 
 
 @dataclass(frozen=True)
@@ -203,9 +297,19 @@ def ppf_header(config: PpfConfig) -> str:
     """
     g = f"VIBELAB_PPF_{config.system.upper()}_H"
     d = config.dead_zone
+    check = dict(config.provenance).get("ppf_check")
+    if isinstance(check, Mapping) and check.get("verified"):
+        said = (f" * Verified on the simulated twin of the rig {check.get('rig') or ''} "
+                f"(sha256 {check.get('twin')}): {check.get('summary') or 'held'}.")
+    elif isinstance(check, Mapping):
+        said = (" * NOT verified on a simulated twin of the rig: "
+                f"{check.get('reason') or check.get('summary') or 'no reason given'}.")
+    else:
+        said = " * Not checked on a simulated twin of the rig."
     lines = [
         f"/* PPF configuration for the {config.system} system, written by vibelab.",
-        " * The same values as ppf_" + config.system + ".toml; regenerate, do not edit. */",
+        " * The same values as ppf_" + config.system + ".toml; regenerate, do not edit.",
+        said.replace("*/", "* /") + " */",
         f"#ifndef {g}", f"#define {g}", "",
         f"#define PPF_OMEGA_MAX_RAD_S      {config.omega_max_rad_s!r}f  /* full-scale velocity */",
         f"#define PPF_K_PPF                {float(config.gain)!r}f",

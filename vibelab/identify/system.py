@@ -162,6 +162,34 @@ def dead_zone(velocities_rad_s, outcomes, full_scale_velocity_rad_s, avoid_bands
                          "perfect": ok.tolist(), "raised_out_of_band_rad_s": raised}}
 
 
+def _closed_loop_dead_zone(best, rig, omega_max_rad_s, reliable) -> dict:
+    """The dead zone of the chosen controller (:func:`~vibelab.identify.ppf.chatter_dead_zone`)."""
+    from .ppf import chatter_dead_zone
+
+    if isinstance(best, Mapping) and best.get("kp"):
+        kp, kd = float(best["kp"]), float(best.get("kd") or 0.0)
+        f_fb = float(best.get("feedback_rate_hz") or 50.0)
+        which = f"the best controller ({best.get('controller')}, kp {kp:g})"
+    else:
+        kp, kd, f_fb = 5.0, 0.0, 50.0
+        which = "no step_response run chose a controller: a P loop with kp 5 at 50 Hz"
+    enc = getattr(rig, "channels", {}).get("motor_angle") if rig is not None else None
+    cpr = float(enc.counts_per_rev) if enc is not None and enc.counts_per_rev else 2400.0
+    motor = getattr(rig, "motor", None)
+    spr = int(motor.steps_per_rev) if motor is not None else 200
+    driver = getattr(rig, "driver", None)
+    micro = int(driver.microsteps) if driver is not None else 1
+    out = chatter_dead_zone(kp, counts_per_rev=cpr, steps_per_rev=spr, microsteps=micro,
+                            feedback_rate_hz=f_fb, omega_max_rad_s=omega_max_rad_s, kd=kd)
+    out["velocity_rad_s"] = (None if not omega_max_rad_s else
+                             float(omega_max_rad_s) * out["counts"] / FULL_SCALE)
+    out["criterion"] = f"{which}; {out['criterion']}"
+    out["evidence"] = {"lowest_reliable_velocity": reliable,
+                       "encoder_counts_per_rev": cpr, "steps_per_rev": spr,
+                       "microsteps": micro}
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class SystemSummary:
     """A system's limits and its tuned PPF (:func:`summarise_system`)."""
@@ -373,14 +401,13 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
     values["avoid_bands_rad_s"] = _union(bands) if vs else None
     values["resonant_velocities_rad_s"] = sorted(res_v) if vs else None
 
-    # --- dead-zone
-    values["dead_zone"] = None
+    # --- dead-zone: the lowest reliable velocity is evidence; the dead zone itself comes
+    # from its purpose (the closed loop's chatter), once the controller is known
+    reliable = None
     if dp:
-        values["dead_zone"] = dead_zone(
+        reliable = dead_zone(
             [r["result"]["velocity_rad_s"] for r in dp], [r["result"]["outcome"] for r in dp],
             values["practical_max_velocity_rad_s"], values["avoid_bands_rad_s"] or [])
-        if values["dead_zone"] is not None:
-            rules["dead_zone"] = values["dead_zone"]["criterion"]
 
     # --- controllers (thesis Tables 5-6 to 5-9)
     sr = _runs(runs, "step_response")
@@ -392,6 +419,12 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
         values["controller_table"] = json_safe(controller_table(sr).to_dict("records"))
         values["best_controller"] = best_controller(sr)
 
+    if stall is not None or sr:  # a PPF to configure, or a controller to configure it for
+        values["dead_zone"] = _closed_loop_dead_zone(values.get("best_controller"), rig,
+                                                     values["practical_max_velocity_rad_s"],
+                                                     reliable)
+        rules["dead_zone"] = values["dead_zone"]["criterion"]
+
     ppf = None
     values["acceleration_rad_s2"] = None
     if stall is not None:
@@ -399,11 +432,7 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
         alpha_rate, why = choose_alpha_rate(om, safe_jump_rad_s=values[
             "acceleration_rad_s_per_step"], max_acceleration_rad_s2=survived_acc)
         rules["alpha_rate"] = why
-        dz = values["dead_zone"]
-        dz_counts = dz["counts"] if isinstance(dz, Mapping) else 500.0
-        if not isinstance(dz, Mapping):
-            rules["dead_zone"] = ("no displacement_validation runs: the firmware's default "
-                                  "500 counts")
+        dz_counts = values["dead_zone"]["counts"]
         accel = 2.0 * om / (alpha_rate * RAMP_PERIOD_S)
         values["acceleration_rad_s2"] = accel
         bands = values["avoid_bands_rad_s"] or []

@@ -951,7 +951,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     limits: dict = {}
     if reason is None:
         # bring the configuration near its limits: the first failure met going outward
-        for _ in range(3):
+        for _ in range(5):
             motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
             limits = ppf_limits(cfg, twin, motions)
             counter["n"] += limits["evaluations"]
@@ -1116,15 +1116,28 @@ def _make_hold(cfg, twin, ctrl, setpoint_rad, w_low, alpha_cap, max_rounds, adju
 
 
 def _toward_limits(cfg, limits: Mapping, omega_cap: float):
-    """A configuration nearer the limits found (None: it is near enough)."""
+    """A configuration at the margins from the limits found (None: it is there)."""
     held_w = limits["omega_max_held_rad_s"]
+    if limits["omega_max_factor"] is not None and limits["omega_max_factor"] < OMEGA_MARGIN:
+        om = held_w / 1.06
+        return (_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
+                f"omega_max lowered to {om:.3f} rad/s: {limits['omega_max_rad_s']:.3f} rad/s "
+                f"failed, {held_w:.3f} rad/s is the largest that held below it, and a margin "
+                f"of x{OMEGA_MARGIN:g} is kept")
+    a_held = limits["alpha_rate_held"]
+    if limits["alpha_rate_factor"] is not None \
+            and limits["alpha_rate_factor"] > 1.0 / ACCEL_MARGIN:
+        a = float(math.ceil(1.3 * a_held))
+        if a > cfg.alpha_rate:
+            return (_replace(cfg, alpha_rate=a),
+                    f"alpha_rate raised to {a:g}: alpha_rate {limits['alpha_rate']:.3g} "
+                    f"failed, and a margin of x{ACCEL_MARGIN:g} on the acceleration is kept")
     if limits["omega_max_factor"] is not None and held_w > 1.10 * cfg.omega_max_rad_s \
             and cfg.omega_max_rad_s < omega_cap:
         om = min(omega_cap, held_w / 1.06)
         return (_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
                 f"omega_max raised back to {om:.3f} rad/s: {held_w:.3f} rad/s held (never above "
                 "the proposal, which the measured stall bounds)")
-    a_held = limits["alpha_rate_held"]
     if cfg.alpha_rate / a_held > 1.5 and cfg.alpha_rate > 1:
         a = float(max(1, math.ceil(1.3 * a_held)))
         if a < cfg.alpha_rate:
