@@ -465,3 +465,67 @@ def test_set_points_too_slow_to_time_are_refused(segment):
             prog.hold(5e-324, 1.0)
         else:
             prog.ramp(5e-324, 50.0)
+
+
+# --------------------------------------------------------------------------- avoid bands
+def _levels(cfg, u_in, n=None, start=0.0):
+    from vibelab.drive.firmware import PpfState, ppf_ramp_update, ppf_velocity
+
+    st, out = PpfState(u=start, target=start), []
+    for _ in range(n or int(cfg.alpha_rate) + 2):
+        st = ppf_ramp_update(st, u_in, cfg)
+        out.append(float(ppf_velocity(st.u, cfg)))
+    return out
+
+
+def test_ramp_jumps_over_an_avoid_band_and_still_ends_on_time():
+    from vibelab.drive.firmware import PpfConfig
+
+    # omega_max 20 rad/s, alpha 25: levels of 0.8 rad/s; 7.2 falls in the band
+    plain = PpfConfig(omega_max_rad_s=20.0, alpha_rate=25.0, dead_zone=0.0)
+    banded = PpfConfig(omega_max_rad_s=20.0, alpha_rate=25.0, dead_zone=0.0,
+                       avoid_bands_rad_s=((6.5, 7.6),))
+    lv = _levels(plain, 32767)
+    assert any(6.5 < v < 7.6 for v in lv)  # the thesis's ramp dwells there
+    lb = _levels(banded, 32767)
+    assert not any(6.5 < v < 7.6 for v in lb)
+    assert 7.6 in [round(v, 9) for v in lb]  # jumped to the far edge
+    assert lb[24] == pytest.approx(20.0) and lv[24] == pytest.approx(20.0)  # same end
+    down = _levels(banded, 0, start=32767.0)  # decelerating: to the near-zero edge
+    assert not any(6.5 < v < 7.6 for v in down)
+    assert 6.5 in [round(v, 9) for v in down] and down[-1] == 0.0
+    rev = _levels(banded, -32767, n=30, start=32767.0)  # reversal: both signs avoided
+    assert not any(6.5 < abs(v) < 7.6 for v in rev) and rev[-1] == pytest.approx(-20.0)
+
+
+def test_ramp_serves_an_input_inside_a_band_at_the_edge_it_came_from():
+    from vibelab.drive.firmware import PpfConfig
+
+    cfg = PpfConfig(omega_max_rad_s=20.0, alpha_rate=25.0, dead_zone=0.0,
+                    avoid_bands_rad_s=((6.5, 7.6),))
+    u7 = 7.0 * 32767 / 20.0
+    assert _levels(cfg, u7, n=40)[-1] == pytest.approx(6.5)  # from below: the low edge
+    assert _levels(cfg, u7, n=40, start=32767.0)[-1] == pytest.approx(7.6)  # from above
+
+
+def test_pulses_of_a_banded_ppf_never_dwell_in_the_band():
+    from vibelab.drive.firmware import PpfConfig, mippf_signal, run_ppf
+
+    cfg = PpfConfig(omega_max_rad_s=30.0, alpha_rate=50.0, avoid_bands_rad_s=((3.0, 8.0),))
+    st, su = mippf_signal(2.0, [(0.1, 32767), (0.8, -32767), (1.5, 0)])
+    train, _ = run_ppf(st, su, cfg, 2 * np.pi / 200, 2.0)
+    v = np.abs(train.command_velocity)
+    assert v.max() == pytest.approx(30.0) and not np.any((v > 3.0) & (v < 8.0))
+
+
+def test_avoid_bands_are_checked_and_merged():
+    from vibelab.drive.firmware import PpfConfig
+
+    assert PpfConfig(avoid_bands_rad_s=((5, 6), (1, 2), (5.5, 7))).avoid_bands_rad_s == (
+        (1.0, 2.0), (5.0, 7.0))
+    with pytest.raises(ParameterError, match="0 <= low <= high"):
+        PpfConfig(avoid_bands_rad_s=((3.0, 2.0),))
+    with pytest.raises(ParameterError, match=r"\(low, high\) pair"):
+        PpfConfig(avoid_bands_rad_s=((1.0, 2.0, 3.0),))
+    with pytest.raises(ParameterError, match="sequence of"):
+        PpfConfig(avoid_bands_rad_s=5.0)

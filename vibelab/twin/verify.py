@@ -82,6 +82,7 @@ __all__ = [
     "low_speed_bands",
     "dead_zone_check",
     "verify_ppf",
+    "controller_config",
 ]
 
 #: A pole slip: the rotor a whole electrical cycle (4 full steps) behind the commanded
@@ -104,15 +105,21 @@ ACCEL_MARGIN = 1.25
 FINAL_TOLERANCE_STEPS = 1.0
 #: Time each level of a motion is held after its ramp ends. [s]
 HOLD_S = 0.3
+#: The top of the low-speed range, in units of the fundamental band's velocity
+#: ``omega_1 = 2 pi f_n / N`` (step rate ``f_n``): up to a step rate of ``2 f_n`` the
+#: rotor's ring is still excited by the steps (the 3:2 and 2:1 resonances). [1]
+LOW_SPEED_TOP = 2.0
 #: A slip at a low speed outside the bands adds a band this wide each side of it. [1]
 BAND_GROWTH = 0.06
-#: A low-speed slip within this fraction of a band's edge widens that band. [1]
-BAND_JOIN = 0.3
+#: A low-speed slip within this fraction of a low-speed band's edge widens that band. [1]
+BAND_JOIN = 1.0
 #: The ramp is never made more than this much gentler than proposed. [1]
 ALPHA_CAP = 4.0
 #: A band found by the dwell scan is widened this much beyond the velocities that held
 #: on each side: the ramp may land a level on the band's edge. [1]
 BAND_EDGE = 0.03
+#: The window at rest in which the dead-zone check counts reversals. [s]
+SETTLED_S = 3.0
 #: Output rate of the twin's truth (the judge's resolution: 0.5 ms). [Hz]
 TWIN_FS_HZ = 2000.0
 
@@ -323,6 +330,9 @@ class MotionRun:
         The firmware's pulses.
     setpoint_angle : ndarray or None
         The controller's set-point at each sample (closed loop). [rad]
+    stall_time : float or None
+        The simulator's own first pole slip (:attr:`vibelab.drive.Trajectory.stall_time`),
+        kept to compare with the verdict. [s]
     """
 
     motion: Motion
@@ -333,6 +343,7 @@ class MotionRun:
     command_velocity: np.ndarray
     pulses: PulseTrain
     setpoint_angle: np.ndarray | None = None
+    stall_time: float | None = None
 
 
 def _firmware(config) -> FirmwarePpf:
@@ -349,7 +360,8 @@ def _open_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion):
     traj = simulate(twin.params, train.to_schedule(), motion.t_end, fs_out=TWIN_FS_HZ,
                     chopper=twin.chopper)
     t = np.asarray(traj.t)
-    return t, np.asarray(traj.commanded_angle), np.asarray(traj.motor_angle), train, None
+    return (t, np.asarray(traj.commanded_angle), np.asarray(traj.motor_angle), train, None,
+            traj.stall_time)
 
 
 def _closed_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion):
@@ -359,7 +371,7 @@ def _closed_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion):
     sp_v = np.array([s[1] for s in motion.setpoints], dtype=np.float64)
     runner = PpfRunner(cfg, twin.pulse_angle_rad, twin.timing)
     cstate = ControllerState()
-    state, angle = None, 0.0
+    state, angle, stall = None, 0.0, None
     ts, cmd, mot, trains = [], [], [], []
     fs = TWIN_FS_HZ
     t_a, k = 0.0, 0
@@ -384,6 +396,8 @@ def _closed_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion):
         mot.append(np.asarray(traj.motor_angle))
         state = traj.final_state
         angle = float(state.motor_angle)
+        if stall is None and traj.stall_time is not None:
+            stall = float(traj.stall_time)
         t_a = float(traj.t_end)
     t = np.concatenate(ts)
     keep = np.concatenate([[True], np.diff(t) > 1e-12])
@@ -391,7 +405,7 @@ def _closed_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion):
     j = np.searchsorted(sp_t, t + 1e-12, side="right") - 1
     setpoint = np.where(j >= 0, sp_v[np.clip(j, 0, None)], 0.0)
     return (t, np.concatenate(cmd)[keep], np.concatenate(mot)[keep],
-            concatenate_trains(trains), setpoint)
+            concatenate_trains(trains), setpoint, stall)
 
 
 def run_motions(twin: Twin, jobs: Sequence) -> list:
@@ -427,11 +441,11 @@ def run_motions(twin: Twin, jobs: Sequence) -> list:
         cfg = _firmware(config)
         if not isinstance(motion, Motion):
             raise ParameterError(f"a job's motion must be a Motion, got {type(motion).__name__}")
-        t, cmd, mot, train, sp = (_closed_loop if motion.closed_loop else _open_loop)(
+        t, cmd, mot, train, sp, stall = (_closed_loop if motion.closed_loop else _open_loop)(
             twin, cfg, motion)
         out.append(MotionRun(motion=motion, config=config, t=t, commanded_angle=cmd,
                              motor_angle=mot, command_velocity=train.command_at(t),
-                             pulses=train, setpoint_angle=sp))
+                             pulses=train, setpoint_angle=sp, stall_time=stall))
     return out
 
 
@@ -659,7 +673,7 @@ def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01
 # --------------------------------------------------------------------------- bands
 def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
                     dwell_s: float = 0.3, resolution: float = 0.015,
-                    threshold_steps: float = SLIP_ONSET_STEPS) -> dict:
+                    threshold_steps: float = 2.0) -> dict:
     """The low-speed bands where the twin loses step, by a fine dwell scan.
 
     Parameters
@@ -674,14 +688,16 @@ def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
     resolution : float
         Relative spacing of the scanned velocities. [1]
     threshold_steps : float
-        A velocity fails when the lag passes this (half a pole pitch: the slip's
-        onset). [full step]
+        A velocity fails when the lag passes this: half a pole pitch, the unstable
+        equilibrium of the full-step torque curve, so a band also holds the velocities
+        where the rotor came near slipping (a ramp level lands on a band's edge). [full step]
 
     Returns
     -------
     dict
-        ``bands_rad_s`` (``[low, high]`` per band: the failing velocities widened to
-        the neighbours that held), ``predicted_rad_s`` (the step-rate resonances
+        ``bands_rad_s`` (one ``[low, high]``: from the lowest band to the highest),
+        ``bands_scanned_rad_s`` (each band: the failing velocities widened to the
+        neighbours that held, and by 3 %), ``predicted_rad_s`` (the step-rate resonances
         ``omega_k = 2 pi f_n / (N k)``, k = 1..4), ``predicted_electrical_rad_s`` (the
         mid-range resonances, electrical frequency ``N_r omega / 2 pi`` at ``f_n`` and
         ``f_n / 2``), ``scanned_rad_s`` (the scan's range), ``natural_frequency_hz``.
@@ -694,7 +710,7 @@ def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
     full steps per revolution (``N = 4 N_r`` for a two-phase hybrid motor of ``N_r``
     teeth). The large-amplitude ring of a full step is slower than the small-signal one
     and the bands have a width set by damping, so the scan covers
-    ``0.15 omega_1 .. 1.35 omega_1`` on a geometric grid and the bands are what the
+    ``0.15 omega_1 .. 2 omega_1`` on a geometric grid and the bands are what the
     twin does there, not the prediction. The mid-range resonance, where the electrical
     frequency ``N_r omega / 2 pi`` meets ``f_n`` (Acarnley ch. 4), shows when the rotor
     decelerates through it, not from rest: :func:`verify_ppf` adds its band when a
@@ -713,7 +729,7 @@ def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
     electrical = [float(v) for v in motor_resonant_velocities(natural_frequency_hz,
                                                               twin.steps_per_rev // 4, 2)]
     w1 = predicted[0]
-    lo, hi = 0.15 * w1, 1.35 * w1
+    lo, hi = 0.15 * w1, LOW_SPEED_TOP * w1
     grid = lo * (1.0 + resolution) ** np.arange(int(math.log(hi / lo)
                                                     / math.log1p(resolution)) + 1)
     fails = []
@@ -736,7 +752,12 @@ def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
         bands.append([float(grid[max(i - 1, 0)]) * (1.0 - BAND_EDGE),
                       float(grid[min(j + 1, grid.size - 1)]) * (1.0 + BAND_EDGE)])
         i = j + 1
-    return {"bands_rad_s": _union(bands), "predicted_rad_s": predicted,
+    found = _union(bands)
+    # one band from the lowest to the highest: the gaps between low-speed bands are
+    # marginal themselves (a level on a band's edge still rings), and a ramp that jumps
+    # from below the lowest to above the highest makes the jump the scan made from rest
+    merged = [[found[0][0], found[-1][1]]] if found else []
+    return {"bands_rad_s": merged, "bands_scanned_rad_s": found, "predicted_rad_s": predicted,
             "predicted_electrical_rad_s": electrical,
             "scanned_rad_s": [float(lo), float(hi)],
             "natural_frequency_hz": float(natural_frequency_hz)}
@@ -770,15 +791,27 @@ def dead_zone_check(config, twin: Twin, controller: ControllerConfig, *,
     -------
     dict
         ``dead_zone`` [1], ``reversals_settled`` (direction reversals of the pulses in
-        the last 0.5 s), ``final_error_steps`` (from the set-point) [full step],
-        ``chatter`` (two reversals or more), ``held``.
+        the settled window), ``final_error_steps`` (from the set-point) [full step],
+        ``chatter`` (a reversal at rest: the loop hunts), ``held``.
+
+    Notes
+    -----
+    One move to ``setpoint_rad`` (20 rad is 7639 counts of a 2400-count encoder, 7
+    counts past a full step's 12: no step lands on it), then ``SETTLED_S`` at rest: a loop
+    that hunts about a set-point between the steps either side of it reverses in that
+    window, however slowly its last pulses come (near the set-point the PPF's velocity,
+    proportional to the error, is a pulse a second or slower).
     """
-    motion = motion_suite(config, controller, setpoint_rad=setpoint_rad)[-1]
+    way = setpoint_rad / (0.5 * max(config.gain * config.omega_max_rad_s, 1e-9)) \
+        + config.alpha_rate * config.ramp_period_s + 1.0
+    motion = Motion(f"dead_zone_{controller.kind}", way + SETTLED_S,
+                    setpoints=((0.0, float(setpoint_rad)),), controller=controller,
+                    settle_s=SETTLED_S)
     (run,) = run_motions(twin, [(config, motion)])
     v = judge_motion(run, twin)
     return {"dead_zone": float(config.dead_zone), "reversals_settled": v.reversals_settled,
             "final_error_steps": v.final_error_steps,
-            "chatter": bool((v.reversals_settled or 0) >= 2), "held": v.held}
+            "chatter": bool((v.reversals_settled or 0) >= 1), "held": v.held}
 
 
 # --------------------------------------------------------------------------- the check
@@ -896,7 +929,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
        does the dead zone grows x1.5.
     3. Rounds: the suite runs; the first motion that fails (or holds with less than
        :data:`MARGIN_STEPS`) is diagnosed from where its lag first passed half a pole
-       pitch: at a low speed (below ``1.35 omega_1``) a band is added around that
+       pitch: at a low speed (below ``2 omega_1``) a band is added around that
        velocity (``+-6 %``); near full scale (above ``0.85 omega_max``) ``omega_max`` is
        lowered 4 %; elsewhere on a ramp ``alpha_rate`` grows x1.25 (a gentler ramp).
     4. When the suite holds, :func:`ppf_limits`: ``omega_max`` is lowered to
@@ -917,7 +950,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     except ParameterError as exc:
         return PpfCheck(False, None, twin=rig_sha256, reason=exc.message,
                         evidence={"proposal": _cfg_dict(config)})
-    ctrl = _controller(controller)
+    ctrl = controller_config(controller)
     adjustments = []
     proposal = _cfg_dict(config)
     cfg = config
@@ -926,7 +959,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
         adjustments.append(f"alpha_rate rounded up to {cfg.alpha_rate:g} (the firmware counts "
                            "whole updates)")
     found = low_speed_bands(twin, natural_frequency_hz)
-    w_low = 1.35 * found["predicted_rad_s"][0]
+    w_low = LOW_SPEED_TOP * found["predicted_rad_s"][0]
     if found["bands_rad_s"]:
         bands = _union([*map(list, cfg.avoid_bands_rad_s), *found["bands_rad_s"]])
         cfg = _replace(cfg, avoid_bands_rad_s=tuple(tuple(b) for b in bands))
@@ -951,13 +984,15 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     limits: dict = {}
     if reason is None:
         # bring the configuration near its limits: the first failure met going outward
+        visited = {_key(cfg)}
         for _ in range(5):
             motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
             limits = ppf_limits(cfg, twin, motions)
             counter["n"] += limits["evaluations"]
             trial = _toward_limits(cfg, limits, omega_cap)
-            if trial is None:
+            if trial is None or _key(trial[0]) in visited:
                 break
+            visited.add(_key(trial[0]))
             new, why = trial
             ok = _holds_with_margins(new, twin, ctrl, setpoint_rad, counter)
             if not ok and new.alpha_rate != cfg.alpha_rate:
@@ -1016,7 +1051,19 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     return dataclasses.replace(check, config=_replace(cfg, provenance=prov))
 
 
-def _controller(c) -> ControllerConfig:
+def controller_config(c) -> ControllerConfig:
+    """The controller a check uses: a :class:`ControllerConfig` from a ``best_controller`` row.
+
+    Parameters
+    ----------
+    c : ControllerConfig or mapping or None
+        A controller, a ``best_controller`` row (``controller``, ``kp``, ``kd``,
+        ``feedback_rate_hz``), or None (P, ``kp = 5``, 50 Hz).
+
+    Returns
+    -------
+    ControllerConfig
+    """
     if c is None:
         return ControllerConfig(kind="p", kp=5.0, feedback_rate_hz=50.0)
     if isinstance(c, ControllerConfig):
@@ -1047,7 +1094,7 @@ def _diagnose(cfg: PpfConfig, bad: MotionVerdict, w_low: float,
         # a slip just outside a band widens that band (the ring of a band's edge carries
         # over to the next levels) rather than starting a new one
         for b in bands:
-            if b[0] * (1.0 - BAND_JOIN) <= v <= b[1] * (1.0 + BAND_JOIN):
+            if b[0] < w_low and b[0] * (1.0 - BAND_JOIN) <= v <= b[1] * (1.0 + BAND_JOIN):
                 lo, hi = min(lo, b[0]), max(hi, b[1])
         bands = _union([*bands, [lo, hi]])
         return (_replace(cfg, avoid_bands_rad_s=tuple(tuple(b) for b in bands)),

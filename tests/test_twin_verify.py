@@ -1,0 +1,201 @@
+"""vibelab.twin.verify: a proposed PPF checked on the rig's simulated twin.
+
+The truth is the simulator's own: its first pole slip (``Trajectory.stall_time``, the
+kernel's record, not the verdict's lag arithmetic) and the pull-out set-point of a slow
+FFC ramp on the same rig. A configuration verified held must show no pole slip in any
+motion of the suite; one with ``omega_max`` above the pull-out must be judged not held,
+and the simulator must agree.
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vibelab.drive.firmware import FfcProgram, FirmwareTiming, PulseTrain
+from vibelab.drive.rig import simulate
+from vibelab.errors import ParameterError
+from vibelab.identify import PpfConfig
+from vibelab.identify.ppf import chatter_dead_zone
+from vibelab.twin import (
+    Motion,
+    MotionRun,
+    Twin,
+    check_config,
+    dead_zone_check,
+    judge_motion,
+    motion_suite,
+    run_motions,
+    verify_ppf,
+)
+from vibelab.twin.verify import MARGIN_STEPS, POLE_SLIP_STEPS
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def rig(tmp_path_factory):
+    """data/rig.toml at 30 V (the thesis rig varied: a stall that is not the example's)."""
+    text = (REPO / "data" / "rig.toml").read_text(encoding="utf-8")
+    text = re.sub(r"supply_voltage_v = 24.0", "supply_voltage_v = 30.0", text)
+    path = tmp_path_factory.mktemp("twin") / "rig.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def pull_out(rig):
+    """The set-point at the first pole slip of a slow FFC ramp on the twin. [rad/s]"""
+    twin = Twin.of(rig, "motor")
+    prog = FfcProgram(twin.pulse_angle_rad, FirmwareTiming()).hold(20.0, 0.2).ramp(120.0, 5.0)
+    train = prog.build()
+    traj = simulate(twin.params, train.to_schedule(), train.t_end, fs_out=2000.0)
+    assert traj.stall_time is not None
+    return float(train.command_at(traj.stall_time))
+
+
+@pytest.fixture(scope="module")
+def checked(rig, pull_out):
+    """A proposal as identification makes it (95 % of the stall, the thesis's ramp)."""
+    proposal = PpfConfig(omega_max_rad_s=0.95 * pull_out, alpha_rate=25.0, dead_zone=35.0,
+                         system="motor", practical_max_velocity_rad_s=0.95 * pull_out)
+    return proposal, verify_ppf(proposal, rig, "motor", rig_sha256="abc")
+
+
+def test_verified_recommendation_holds_by_the_simulators_own_slip_record(rig, checked):
+    proposal, check = checked
+    assert check.verified, check.reason
+    twin = Twin.of(rig, "motor")
+    runs = run_motions(twin, [(check.config, m) for m in motion_suite(check.config)])
+    # the kernel's pole-slip record, independent of the verdict's lag criterion
+    assert [r.stall_time for r in runs] == [None] * len(runs)
+    for v in check.motions:
+        assert v.held and v.min_margin_steps >= MARGIN_STEPS
+    d = check.to_dict()
+    assert {"verified", "motions", "limits", "twin"} <= set(d) and d["twin"] == "abc"
+    assert {"name", "held", "min_margin_steps"} <= set(d["motions"][0])
+    assert {"omega_max_rad_s", "alpha_rate"} <= set(d["limits"])
+    assert check.config.provenance["ppf_check"]["verified"] is True
+    assert check.summary().startswith("held; fails at omega_max")
+
+
+def test_the_limit_found_is_the_rigs_pull_out(checked, pull_out):
+    _, check = checked
+    # the first omega_max that fails lies between the configuration and ~the FFC ramp's
+    # pull-out: a PPF level held at full scale slips a little below a slow ramp's
+    # set-point at slip (the ramp lags the set-point), so 15 % below to 5 % above it
+    w = check.limits["omega_max_rad_s"]
+    assert w is not None and 0.85 * pull_out <= w <= 1.05 * pull_out
+    # the targets: omega_max within 10 % of the largest that held
+    assert check.config.omega_max_rad_s >= check.limits["omega_max_held_rad_s"] / 1.10
+
+
+def test_omega_max_above_the_stall_is_not_held_and_the_simulator_agrees(rig, checked,
+                                                                          pull_out):
+    _, check = checked
+    bad = PpfConfig(omega_max_rad_s=1.25 * pull_out, alpha_rate=check.config.alpha_rate,
+                    dead_zone=35.0, system="motor",
+                    avoid_bands_rad_s=check.config.avoid_bands_rad_s)
+    twin = Twin.of(rig, "motor")
+    motions = motion_suite(bad)
+    verdicts = check_config(bad, twin, motions)
+    runs = run_motions(twin, [(bad, m) for m in motions])
+    assert not all(v.held for v in verdicts)
+    for v, r in zip(verdicts, runs, strict=True):
+        assert v.held == (r.stall_time is None), v.name
+
+
+def test_a_rig_that_cannot_be_simulated_is_not_verified_and_says_why(tmp_path):
+    text = (REPO / "data" / "rig.toml").read_text(encoding="utf-8")
+    no_motor = re.sub(r"\[motor\].*?(?=\n\[driver\])", "", text, flags=re.S)
+    path = tmp_path / "rig.toml"
+    path.write_text(no_motor, encoding="utf-8")
+    check = verify_ppf(PpfConfig(omega_max_rad_s=30.0, system="motor"), path, "motor")
+    assert not check.verified and check.config is None
+    assert "[motor]" in check.reason
+    assert check.to_dict()["reason"] == check.reason
+    check = verify_ppf(PpfConfig(omega_max_rad_s=30.0, system="motor"), None, "motor")
+    assert not check.verified and "no rig" in check.reason
+    with pytest.raises(ParameterError, match=r"no \[motor\]"):
+        Twin.of(path, "motor")
+
+
+def test_verify_ppf_refuses_a_firmware_config():
+    from vibelab.drive.firmware import PpfConfig as Fw
+
+    with pytest.raises(ParameterError, match="vibelab.identify.PpfConfig"):
+        verify_ppf(Fw(), REPO / "data" / "rig.toml", "motor")
+
+
+def _run(lag_steps, twin, setpoint=None):
+    """A MotionRun whose rotor lags the commanded angle by ``lag_steps`` (full steps)."""
+    t = np.linspace(0.0, 1.0, lag_steps.size)
+    cmd = np.linspace(0.0, 10.0, t.size)
+    train = PulseTrain(np.zeros(0), np.zeros(0), np.array([0.0]), np.array([1.0]),
+                       twin.pulse_angle_rad, 1.0)
+    return MotionRun(Motion("synthetic", 1.0, changes=((0.0, 1.0),)), PpfConfig(), t, cmd,
+                     cmd - lag_steps * twin.step_angle_rad, np.ones_like(t), train,
+                     setpoint_angle=setpoint)
+
+
+def test_judge_motion_against_a_known_lag():
+    twin = Twin.of(REPO / "data" / "rig.toml", "motor")
+    lag = np.concatenate([np.linspace(0, 2.5, 50), np.linspace(2.5, 0.2, 50)])
+    v = judge_motion(_run(lag, twin), twin)
+    assert v.held and v.min_margin_steps == pytest.approx(POLE_SLIP_STEPS - 2.5)
+    assert v.slip_time_s is None  # never past 3 full steps
+    slipped = np.concatenate([np.linspace(0, 4.2, 50), np.full(50, 4.0)])
+    v = judge_motion(_run(slipped, twin), twin)
+    assert not v.held and v.max_lag_steps == pytest.approx(4.2)
+    assert v.slip_time_s == pytest.approx(np.linspace(0, 1, 100)[36], abs=0.011)
+    ends_off = np.concatenate([np.zeros(90), np.full(10, 1.5)])  # no slip, 1.5 steps off
+    assert not judge_motion(_run(ends_off, twin), twin).held
+
+
+def test_chatter_dead_zone_closed_form():
+    # 2400 counts / 200 steps = 12 counts a pulse: kp (12 / 2 + 1)
+    assert chatter_dead_zone(5.0)["counts"] == 35.0
+    assert chatter_dead_zone(2.5)["counts"] == 18.0  # ceil(17.5)
+    assert chatter_dead_zone(5.0, microsteps=2)["counts"] == 20.0  # 6 counts a pulse
+    d = chatter_dead_zone(10.0, omega_max_rad_s=50.0)
+    # g = kp K omega_max T N / (2 pi 32767) = 10 * 50 * 0.02 * 2400 / (2 pi 32767)
+    assert d["loop_gain"] == pytest.approx(10 * 50 * 0.02 * 2400 / (2 * np.pi * 32767))
+    assert d["thesis_counts"] == 500.0 and d["thesis_error_band_counts"] == 50.0
+    assert "exceeds 2" in chatter_dead_zone(400.0, omega_max_rad_s=50.0)["criterion"]
+    with pytest.raises(ParameterError, match="kp"):
+        chatter_dead_zone(0.0)
+    with pytest.raises(ParameterError, match="counts_per_rev"):
+        chatter_dead_zone(5.0, counts_per_rev=-1)
+
+
+def test_the_derived_dead_zone_stops_the_chatter_and_none_does_not(rig, checked):
+    """The twin's closed loop: with the derived dead zone it stops within the band it
+    promises; with none it keeps stepping across the set-point; the thesis's 500 stops
+    it too, but far short (its loss of precision)."""
+    from vibelab.drive.firmware import ControllerConfig
+
+    _, check = checked
+    twin = Twin.of(rig, "motor")
+    ctrl = ControllerConfig(kind="p", kp=5.0, feedback_rate_hz=50.0)
+    dz = chatter_dead_zone(5.0)
+    base = check.config
+    with_dz = dead_zone_check(_with(base, dead_zone=dz["counts"]), twin, ctrl)
+    assert not with_dz["chatter"]
+    # within the band: dz / kp counts plus the rotor's own half pulse, in full steps
+    assert with_dz["final_error_steps"] <= (dz["error_band_counts"] + 6.0) / 12.0
+    # the set-point, 20 rad = 7639 counts, lies 7 counts past one step and 5 before the
+    # next: a band of 20 / 5 = 4 counts holds neither, so the loop hunts
+    for small in (0.0, 20.0):
+        assert dead_zone_check(_with(base, dead_zone=small), twin, ctrl)["chatter"], small
+    thesis = dead_zone_check(_with(base, dead_zone=500.0), twin, ctrl)
+    assert not thesis["chatter"] and thesis["final_error_steps"] > 3 * with_dz[
+        "final_error_steps"] + 2.0
+
+
+def _with(cfg, **kw):
+    import dataclasses
+
+    return dataclasses.replace(cfg, **kw)
