@@ -67,10 +67,36 @@ def test_example_campaign_exits_0_with_ppf_files_load_ppf_accepts(full):
     for entry in full["results"]["systems"].values():
         path = full["out"] / entry["ppf_file"]
         config = identify.load_ppf(path)
-        assert config.omega_max_rad_s == pytest.approx(entry["practical_max_velocity_rad_s"])
+        # the twin may lower omega_max from the practical maximum, never raise it
+        assert config.omega_max_rad_s <= entry["practical_max_velocity_rad_s"] * (1 + 1e-12)
         assert path.with_suffix(".h").is_file()
     assert (full["out"] / "report.html").stat().st_size > 0
     assert "cache: 0 hits" in full["stdout"]
+
+
+def test_every_ppf_written_was_checked_on_the_rigs_twin_and_says_so(full):
+    sha = full["results"]["rig"]["sha256"]
+    for system, entry in full["results"]["systems"].items():
+        check = entry["ppf_check"]
+        assert {"verified", "motions", "limits", "twin"} <= set(check), system
+        assert check["twin"] == sha
+        assert {m["name"] for m in check["motions"]} == {
+            "reversal_full", "reversal_half", "start_full", "move_p"}
+        assert all({"name", "held", "min_margin_steps"} <= set(m) for m in check["motions"])
+        assert {"omega_max_rad_s", "alpha_rate"} <= set(check["limits"])
+        assert check["verified"] is True, (system, check.get("reason"))
+        assert all(m["held"] for m in check["motions"])
+        config = identify.load_ppf(full["out"] / entry["ppf_file"])
+        assert config.provenance["ppf_check"]["verified"] is True
+        assert config.provenance["ppf_check"]["twin"] == sha
+        header = (full["out"] / entry["ppf_file"]).with_suffix(".h").read_text()
+        assert "Verified on the simulated twin" in header and sha in header
+        # results.json's values are the PPF's: its ramp, its bands, its dead zone
+        assert entry["acceleration_rad_s2"] == pytest.approx(
+            config.ramp_acceleration_rad_s2())
+        assert [tuple(b) for b in entry["avoid_bands_rad_s"]] == list(
+            config.avoid_bands_rad_s)
+        assert entry["dead_zone"]["counts"] == config.dead_zone
 
 
 def test_stall_velocity_within_3_percent_of_the_campaign_truth(full):

@@ -199,3 +199,13 @@ def _with(cfg, **kw):
     import dataclasses
 
     return dataclasses.replace(cfg, **kw)
+
+
+def test_a_full_scale_inside_a_low_speed_band_is_not_verified(rig):
+    """A stall read off a slip on the approach (a low-speed resonance) gives an
+    omega_max the ramp can never reach: not verified, and the reason says why."""
+    check = verify_ppf(PpfConfig(omega_max_rad_s=5.5, alpha_rate=25.0, dead_zone=35.0,
+                                 system="motor", avoid_bands_rad_s=((3.0, 9.0),)),
+                       rig, "motor")
+    assert not check.verified
+    assert "lies in the avoid band" in check.reason and "approach" not in check.summary()

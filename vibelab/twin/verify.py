@@ -867,8 +867,8 @@ class PpfCheck:
 
     def summary(self) -> str:
         """One line: ``held; fails at omega_max x1.08 / alpha_rate x0.7`` or why not."""
-        if self.config is None or not self.motions:
-            return f"not verified: {self.reason}"
+        if self.config is None or not self.motions or not self.limits:
+            return "held" if self.verified else f"not verified: {self.reason}"
         head = "held" if self.verified else f"not verified ({self.reason})"
         w = self.limits.get("omega_max_factor")
         a = self.limits.get("alpha_rate_factor")
@@ -979,6 +979,21 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     omega_cap = float(cfg.omega_max_rad_s)
     alpha_cap = ALPHA_CAP * max(cfg.alpha_rate, 1.0)
     counter = {"n": 0}
+    top = cfg.gain * cfg.omega_max_rad_s
+    inside = next(((lo, hi) for lo, hi in cfg.avoid_bands_rad_s if lo < top <= hi), None)
+    if inside is not None:
+        # the ramp never reaches a full scale inside a band: every motion would "hold" at
+        # the band's edge, which proves nothing about the configuration asked for
+        reason = (f"omega_max {top:.2f} rad/s lies in the avoid band [{inside[0]:.2f}, "
+                  f"{inside[1]:.2f}] rad/s, so the PPF never reaches it: the stall it came "
+                  "from is likely a slip crossing that low-speed resonance, not the pull-out")
+        verdicts = check_config(cfg, twin, motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad))
+        evidence = {"proposal": proposal, "bands": found, "dead_zone_checks": dz_log,
+                    "controller": dataclasses.asdict(ctrl), "config": _cfg_dict(cfg)}
+        prov = {**dict(cfg.provenance), "ppf_check": {"verified": False, "twin": rig_sha256,
+                                                      "reason": reason}}
+        return PpfCheck(False, _replace(cfg, provenance=prov), tuple(verdicts), {},
+                        rig_sha256, reason, tuple(adjustments), evidence)
     cfg, reason = _make_hold(cfg, twin, ctrl, setpoint_rad, w_low, alpha_cap, max_rounds,
                              adjustments, counter)
     limits: dict = {}
