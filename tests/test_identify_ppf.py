@@ -23,7 +23,8 @@ def test_toml_round_trip_is_exact(tmp_path):
     back = load_ppf(tmp_path / "ppf_motor.toml")
     assert back == cfg  # floats are written with repr: exact
     assert isinstance(back, FirmwarePpf)  # the simulator runs it as it is
-    assert back.firmware() == FirmwarePpf(55.1, 25.0, 500.0, 1.0, 0.01)
+    # the bands too: the firmware honours them (a ramp level never dwells in one)
+    assert back.firmware() == FirmwarePpf(55.1, 25.0, 500.0, 1.0, 0.01, ((12.0, 14.5),))
     assert back.provenance["runs"] == ["a.tdms", "b.tdms"]
     assert "vibelab_version" in back.provenance and "created_utc" in back.provenance
     text = (tmp_path / "ppf_motor.toml").read_text()
