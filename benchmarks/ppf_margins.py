@@ -118,7 +118,8 @@ def main() -> None:
         rig = base / f"{name}.toml"
         rig.write_text(varied_rig(text, changes))
         camp = base / name
-        run([*VIBELAB, "simulate", "campaign", "--rig", rig, "--out", camp])
+        if not (camp / "runs.toml").is_file():  # --keep DIR: a campaign simulated before
+            run([*VIBELAB, "simulate", "campaign", "--rig", rig, "--out", camp])
         run([*VIBELAB, "identify", camp, "--out", base / f"{name}-out", "--force"])
         rows += rows_of(name, base / f"{name}-out", camp / "rig.toml"
                         if (camp / "rig.toml").exists() else rig)

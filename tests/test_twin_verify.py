@@ -209,3 +209,30 @@ def test_a_full_scale_inside_a_low_speed_band_is_not_verified(rig):
                        rig, "motor")
     assert not check.verified
     assert "lies in the avoid band" in check.reason and "approach" not in check.summary()
+
+
+def test_pipeline_hook_writes_not_verified_and_why_for_a_rig_without_motor(tmp_path):
+    """identify never writes an unchecked PPF silently: with no [motor] to simulate,
+    ppf_check says not verified and why, and so does the file's provenance."""
+    from vibelab import pipeline
+    from vibelab.io.manifests import load_rig
+
+    text = (REPO / "data" / "rig.toml").read_text(encoding="utf-8")
+    path = tmp_path / "rig.toml"
+    path.write_text(re.sub(r"\[motor\].*?(?=\n\[driver\])", "", text, flags=re.S),
+                    encoding="utf-8")
+    entry = {"results": {}}
+    full = {"best_controller": None, "rotor": None}
+    config = pipeline._check_on_twin("motor", PpfConfig(omega_max_rad_s=30.0), full,
+                                     load_rig(path), "sha", entry)
+    check = entry["results"]["ppf_check"]
+    assert check["verified"] is False and "[motor]" in check["reason"]
+    assert check["twin"] == "sha" and check["motions"] == []
+    assert config.provenance["ppf_check"] == {"verified": False, "twin": "sha",
+                                              "reason": check["reason"]}
+    from vibelab.identify.ppf import ppf_header
+
+    assert "NOT verified" in ppf_header(config)
+    # a summary without a PpfConfig (a stand-in summariser) is left alone
+    assert pipeline._check_on_twin("motor", {"omega_max_rad_s": 1.0}, full, None, "s",
+                                   entry) == {"omega_max_rad_s": 1.0}
