@@ -212,6 +212,13 @@ def _summary(doc) -> str:
         rows.append(("best controller", _fmt(entry.get("best_controller"))))
         rows.append(("PPF file", _fmt(entry.get("ppf_file"))
                      + (f" and {_e(extra['ppf']['header'])}" if extra.get("ppf") else "")))
+        check = entry.get("ppf_check")
+        if isinstance(check, Mapping):
+            said = check.get("summary") or ("held" if check.get("verified") else
+                                            f"not verified: {check.get('reason')}")
+            rows.append(("PPF check on the rig's twin",
+                         f"<span class='{'ok' if check.get('verified') else 'failed'}'>"
+                         f"{_e(said)}</span>"))
         parts.append(_kv_table(rows))
         ppf = doc["ppf"].get(system)
         if ppf:
