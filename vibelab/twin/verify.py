@@ -981,6 +981,15 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     counter = {"n": 0}
     top = cfg.gain * cfg.omega_max_rad_s
     inside = next(((lo, hi) for lo, hi in cfg.avoid_bands_rad_s if lo < top <= hi), None)
+    if inside is not None and inside[0] >= w_low:
+        # a resonance band (the vibration sweep's) holds the full scale: below it, so the
+        # PPF's full scale is a velocity it may dwell at
+        om = inside[0] / cfg.gain
+        cfg = _replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om)
+        omega_cap = om
+        adjustments.append(f"omega_max lowered to {om:.3f} rad/s, the low edge of the avoid "
+                           f"band [{inside[0]:.2f}, {inside[1]:.2f}] rad/s that held it")
+        inside = None
     if inside is not None:
         # the ramp never reaches a full scale inside a band: every motion would "hold" at
         # the band's edge, which proves nothing about the configuration asked for
