@@ -960,6 +960,15 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
                            "whole updates)")
     found = low_speed_bands(twin, natural_frequency_hz)
     w_low = LOW_SPEED_TOP * found["predicted_rad_s"][0]
+    floor = found["scanned_rad_s"][0]
+    if any(lo < floor < hi for lo, hi in cfg.avoid_bands_rad_s):
+        # a band down to (near) rest would make a closed loop approach its set-point at
+        # the band's top edge and overshoot; below the scan's floor (a step rate of
+        # 0.15 f_n) each step rings out before the next, so nothing there to avoid
+        cfg = _replace(cfg, avoid_bands_rad_s=tuple(
+            (max(lo, floor), hi) for lo, hi in cfg.avoid_bands_rad_s if hi > floor))
+        adjustments.append(f"avoid bands start at {floor:.2f} rad/s (a step rate of 0.15 f_n): "
+                           "a band down to rest would make the closed loop overshoot")
     if found["bands_rad_s"]:
         bands = _union([*map(list, cfg.avoid_bands_rad_s), *found["bands_rad_s"]])
         cfg = _replace(cfg, avoid_bands_rad_s=tuple(tuple(b) for b in bands))
@@ -1004,31 +1013,39 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
         return PpfCheck(False, _replace(cfg, provenance=prov), tuple(verdicts), {},
                         rig_sha256, reason, tuple(adjustments), evidence)
     cfg, reason = _make_hold(cfg, twin, ctrl, setpoint_rad, w_low, alpha_cap, max_rounds,
-                             adjustments, counter)
+                             adjustments, counter, floor)
     limits: dict = {}
     if reason is None:
         # bring the configuration near its limits: the first failure met going outward
         visited = {_key(cfg)}
+        best = None  # the last configuration whose limits kept the margins
         for _ in range(5):
             motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
             limits = ppf_limits(cfg, twin, motions)
             counter["n"] += limits["evaluations"]
+            if _margins_ok(limits):
+                best = (cfg, limits, len(adjustments))
             trial = _toward_limits(cfg, limits, omega_cap)
             if trial is None or _key(trial[0]) in visited:
                 break
             visited.add(_key(trial[0]))
             new, why = trial
             ok = _holds_with_margins(new, twin, ctrl, setpoint_rad, counter)
-            if not ok and new.alpha_rate != cfg.alpha_rate:
-                # holding is not monotone in alpha_rate: try halfway (geometrically) once
-                mid = float(math.ceil(math.sqrt(new.alpha_rate * cfg.alpha_rate)))
-                if mid not in (new.alpha_rate, cfg.alpha_rate):
-                    new = _replace(new, alpha_rate=mid)
-                    why = (f"alpha_rate lowered to {mid:g}: halfway (geometrically) to the "
-                           f"steepest ramp that held, alpha_rate "
-                           f"{limits['alpha_rate_held']:.3g} (alpha_rate "
-                           f"{trial[0].alpha_rate:g} did not hold with the margins)")
-                    ok = _holds_with_margins(new, twin, ctrl, setpoint_rad, counter)
+            if not ok and new.alpha_rate < cfg.alpha_rate:
+                # holding is not monotone in alpha_rate: the steepest of a few ramps
+                # between the one tried and the configuration's that holds with the margins
+                lo_a, hi_a = new.alpha_rate, cfg.alpha_rate
+                steps = sorted({float(math.ceil(lo_a * (hi_a / lo_a) ** (k / 5)))
+                                for k in range(1, 5)} - {lo_a, hi_a})
+                for a in steps:
+                    new = _replace(new, alpha_rate=a)
+                    if _holds_with_margins(new, twin, ctrl, setpoint_rad, counter):
+                        ok = True
+                        why = (f"alpha_rate lowered to {a:g}: the steepest ramp between "
+                               f"{lo_a:g} and {hi_a:g} that held with the margins (the "
+                               f"steepest that held, alpha_rate "
+                               f"{limits['alpha_rate_held']:.3g}, did not with them)")
+                        break
             if not ok:
                 break
             cfg = new
@@ -1038,6 +1055,13 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
             motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
             limits = ppf_limits(cfg, twin, motions)
             counter["n"] += limits["evaluations"]
+        if not _margins_ok(limits) and best is not None and best[0] is not cfg:
+            # holding is not monotone: a step toward the limits met a failure within the
+            # margins; the last configuration that kept them is the one to write
+            cfg, limits = best[0], best[1]
+            del adjustments[best[2]:]
+            adjustments.append("the steps toward the limits that followed met a failure "
+                               "within the margins: undone")
     motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
     verdicts = check_config(cfg, twin, motions)
     counter["n"] += 1
@@ -1109,11 +1133,11 @@ def _cfg_dict(cfg) -> dict:
 
 
 def _diagnose(cfg: PpfConfig, bad: MotionVerdict, w_low: float,
-              alpha_cap: float = math.inf):
+              alpha_cap: float = math.inf, floor: float = 0.0):
     v = None if bad.slip_velocity_rad_s is None else abs(bad.slip_velocity_rad_s)
     top = cfg.gain * cfg.omega_max_rad_s
     if v is not None and 0 < v < w_low:
-        lo, hi = (1.0 - BAND_GROWTH) * v, (1.0 + BAND_GROWTH) * v
+        lo, hi = max((1.0 - BAND_GROWTH) * v, floor), (1.0 + BAND_GROWTH) * v
         bands = [list(b) for b in cfg.avoid_bands_rad_s]
         # a slip just outside a band widens that band (the ring of a band's edge carries
         # over to the next levels) rather than starting a new one
@@ -1158,7 +1182,7 @@ def _holds_with_margins(cfg, twin, ctrl, setpoint_rad, counter) -> bool:
 
 
 def _make_hold(cfg, twin, ctrl, setpoint_rad, w_low, alpha_cap, max_rounds, adjustments,
-               counter):
+               counter, floor=0.0):
     """Adjust until every motion holds with its margin, also pushed by the margins."""
     tried = set()
     for _ in range(max_rounds):
@@ -1178,7 +1202,7 @@ def _make_hold(cfg, twin, ctrl, setpoint_rad, w_low, alpha_cap, max_rounds, adju
                     break
             if bad is None:
                 return cfg, None
-        fix = _diagnose(cfg, bad, w_low, alpha_cap)
+        fix = _diagnose(cfg, bad, w_low, alpha_cap, floor)
         if fix is None or _key(fix[0]) in tried:
             return cfg, f"{bad.name} does not hold and no adjustment is left to try"
         cfg, why = fix
