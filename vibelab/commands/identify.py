@@ -97,9 +97,18 @@ def handler(args) -> int:
         print(f"  {system}: stall velocity "
               f"{'none' if v is None else f'{v:.2f} rad/s'}, practical max "
               f"{_num(entry.get('practical_max_velocity_rad_s'))}, PPF "
-              f"{entry.get('ppf_file') or 'none'}")
+              f"{entry.get('ppf_file') or 'none'}" + _check(entry.get("ppf_check")))
     print(f"results: {res.out / 'results.json'}; report: {res.out / 'report.html'}")
     return res.exit_code
+
+
+def _check(check) -> str:
+    """`` (twin: held; fails at ...)`` from ``systems.<s>.ppf_check``, or nothing."""
+    if not isinstance(check, dict):
+        return ""
+    if check.get("verified"):
+        return f" (checked on the rig's twin: {check.get('summary') or 'held'})"
+    return f" (NOT verified on the rig's twin: {check.get('reason')})"
 
 
 def _num(v) -> str:
