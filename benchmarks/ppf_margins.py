@@ -7,7 +7,8 @@ back and checks it again on the rig's twin (the motion suite of vibelab.twin.ver
 outside the pipeline's own check), and prints one row per system: the recommended
 configuration, whether every motion held, the margins to the limits found, and the two
 targets (omega_max within 10 % of the largest that holds; the ramp's acceleration within
-a factor 1.5 of the largest that holds).
+a factor 1.5 of the largest that holds), and the closed loop's error at rest with the
+dead zone (``rest_err``, full steps).
 
     .venv/bin/python benchmarks/ppf_margins.py [--rigs N] [--keep DIR]
 
@@ -65,6 +66,7 @@ def rows_of(name: str, out: Path, rig_path: Path) -> list:
     from vibelab.twin import Twin, check_config, controller_config, motion_suite
 
     res = json.loads((out / "results.json").read_text())
+    details = json.loads((out / "details.json").read_text())
     rows = []
     for system, entry in res["systems"].items():
         chk = entry.get("ppf_check") or {}
@@ -88,9 +90,17 @@ def rows_of(name: str, out: Path, rig_path: Path) -> list:
                 omega_ok=(lim.get("omega_max_factor") is not None and held_w is not None
                           and cfg.omega_max_rad_s >= held_w / 1.10),
                 accel_ok=(a_held is not None and cfg.alpha_rate <= 1.5 * a_held),
-                final_error=max((v.final_error_steps or 0.0) for v in verdicts))
+                final_error=_settled_error(details, system))
         rows.append(row)
     return rows
+
+
+def _settled_error(details, system):
+    """The closed loop's error at rest with the PPF's dead zone (the twin's dead-zone
+    check: a move, then 3 s at rest). [full step]"""
+    summary = (details.get("systems", {}).get(system) or {}).get("summary") or {}
+    checks = ((summary.get("ppf_check") or {}).get("evidence") or {}).get("dead_zone_checks")
+    return checks[-1].get("final_error_steps") if checks else None
 
 
 def fmt(v, f="{:.3g}"):
@@ -125,7 +135,7 @@ def main() -> None:
                         if (camp / "rig.toml").exists() else rig)
     head = ("campaign", "system", "omega_max", "alpha_rate", "accel", "dead_zone", "bands",
             "verified", "all_held", "min_margin", "fails_omega", "fails_alpha", "omega<=10%",
-            "accel<=1.5x", "final_err")
+            "accel<=1.5x", "rest_err")
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in rows:

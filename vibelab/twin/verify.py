@@ -925,8 +925,8 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     Notes
     -----
     1. Bands: the twin's low-speed bands (:func:`low_speed_bands`) join the proposal's.
-    2. Dead zone: the closed loop must not chatter (:func:`dead_zone_check`); if it
-       does the dead zone grows x1.5.
+    2. Dead zone (last, on the configuration that holds): the closed loop must not hunt
+       at rest (:func:`dead_zone_check`); if it does the dead zone grows x1.5.
     3. Rounds: the suite runs; the first motion that fails (or holds with less than
        :data:`MARGIN_STEPS`) is diagnosed from where its lag first passed half a pole
        pitch: at a low speed (below ``2 omega_1``) a band is added around that
@@ -975,16 +975,8 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
         adjustments.append("avoid bands where the twin loses step at low speed: "
                            + ", ".join(f"[{a:.2f}, {b:.2f}]" for a, b in found["bands_rad_s"])
                            + " rad/s")
-    dz = dead_zone_check(cfg, twin, ctrl, setpoint_rad=setpoint_rad)
-    dz_log = [dz]
-    while dz["chatter"] and cfg.dead_zone * 1.5 < U_MAX and len(dz_log) < 8:
-        cfg = _replace(cfg, dead_zone=float(math.ceil(cfg.dead_zone * 1.5)))
-        dz = dead_zone_check(cfg, twin, ctrl, setpoint_rad=setpoint_rad)
-        dz_log.append(dz)
-    if len(dz_log) > 1:
-        adjustments.append(f"dead_zone raised to {cfg.dead_zone:g}: the closed loop chattered "
-                           "about the set-point")
-    evaluations = 1 + len(dz_log)
+    dz_log: list = []
+    evaluations = 1
     omega_cap = float(cfg.omega_max_rad_s)
     alpha_cap = ALPHA_CAP * max(cfg.alpha_rate, 1.0)
     counter = {"n": 0}
@@ -1062,6 +1054,18 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
             del adjustments[best[2]:]
             adjustments.append("the steps toward the limits that followed met a failure "
                                "within the margins: undone")
+    # the dead zone on the configuration that holds: a loop that hunts at rest gets a
+    # larger one (a move that slipped says nothing about the chatter, so it is not judged)
+    dz = dead_zone_check(cfg, twin, ctrl, setpoint_rad=setpoint_rad)
+    dz_log.append(dz)
+    while dz["held"] and dz["chatter"] and cfg.dead_zone * 1.5 < U_MAX and len(dz_log) < 6:
+        cfg = _replace(cfg, dead_zone=float(math.ceil(max(cfg.dead_zone, 1.0) * 1.5)))
+        dz = dead_zone_check(cfg, twin, ctrl, setpoint_rad=setpoint_rad)
+        dz_log.append(dz)
+    if len(dz_log) > 1:
+        adjustments.append(f"dead_zone raised to {cfg.dead_zone:g}: the closed loop hunted "
+                           "about the set-point")
+    counter["n"] += len(dz_log)
     motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
     verdicts = check_config(cfg, twin, motions)
     counter["n"] += 1
