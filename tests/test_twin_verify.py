@@ -236,3 +236,24 @@ def test_pipeline_hook_writes_not_verified_and_why_for_a_rig_without_motor(tmp_p
     # a summary without a PpfConfig (a stand-in summariser) is left alone
     assert pipeline._check_on_twin("motor", {"omega_max_rad_s": 1.0}, full, None, "s",
                                    entry) == {"omega_max_rad_s": 1.0}
+
+
+def test_simulate_with_a_ppf_file_runs_its_avoid_bands(tmp_path):
+    """`vibelab simulate ppf_tuning --ppf FILE` runs the PPF as written, bands included:
+    no level of its ramp dwells in a band (the thesis's PPF, without them, does)."""
+    from vibelab.drive import experiments as ex
+    from vibelab.identify.ppf import simulation_params
+
+    cfg = PpfConfig(omega_max_rad_s=20.0, alpha_rate=25.0, dead_zone=35.0, system="motor",
+                    avoid_bands_rad_s=((6.5, 7.6),))
+    params = simulation_params(cfg, "ppf_tuning", {"hold_s": 0.4})
+    assert params["avoid_bands_rad_s"] == ((6.5, 7.6),)
+    opts = ex.SimOptions(noise=False)
+    run = ex.run_experiment("ppf_tuning", REPO / "data" / "rig.toml", "motor", params, opts)
+    v = np.abs(run.pulses.command_velocity)
+    assert v.max() == pytest.approx(20.0) and not np.any((v > 6.5) & (v < 7.6))
+    assert run.params["ppf_avoid_bands_rad_s"] == "[[6.5, 7.6]]"
+    plain = {k: x for k, x in params.items() if k != "avoid_bands_rad_s"}
+    v = np.abs(ex.run_experiment("ppf_tuning", REPO / "data" / "rig.toml", "motor", plain,
+                                 opts).pulses.command_velocity)
+    assert np.any((v > 6.5) & (v < 7.6))

@@ -920,13 +920,21 @@ def vibration_sweep(rig=None, system="drive", options: SimOptions | None = None,
     return _open_loop(st, "vibration_sweep", p, pulses, pulses.t_end)
 
 
-def _ppf_config(p: Mapping) -> PpfConfig:
+def _ppf_config(p: Mapping, avoid_bands_rad_s=()) -> PpfConfig:
     return PpfConfig(omega_max_rad_s=p["omega_max_rad_s"], alpha_rate=p["alpha_rate"],
-                     dead_zone=p["dead_zone"], gain=p["ppf_gain"])
+                     dead_zone=p["dead_zone"], gain=p["ppf_gain"],
+                     avoid_bands_rad_s=tuple(avoid_bands_rad_s or ()))
+
+
+def _with_bands(p: dict, cfg: PpfConfig) -> dict:
+    """The run's parameters, with the PPF's avoid bands as a text property when any."""
+    if cfg.avoid_bands_rad_s:
+        p = {**p, "ppf_avoid_bands_rad_s": repr([list(b) for b in cfg.avoid_bands_rad_s])}
+    return p
 
 
 def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
-               seed: int | None = None, **params) -> SimulatedRun:
+               seed: int | None = None, avoid_bands_rad_s=(), **params) -> SimulatedRun:
     """PPF tuning with the MIPPF (thesis section 4.2.3): +u to steady state, then -u.
 
     The control signal is written as the channel ``control_signal``.
@@ -941,6 +949,10 @@ def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
         ``control_signal`` [1] (30000) held ``hold_s`` [s] (1.0) positive, then
         switched at once to the negative value for ``hold_s``, then 0 for 0.5 s;
         ``daq_rate_hz`` [Hz].
+    avoid_bands_rad_s : sequence of (float, float)
+        The PPF's avoid bands (:class:`~vibelab.drive.firmware.PpfConfig`): no ramp
+        level dwells in one. [rad/s] Recorded as the text property
+        ``ppf_avoid_bands_rad_s``.
 
     Returns
     -------
@@ -956,7 +968,7 @@ def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
     """
     p = _check_params("ppf_tuning", params)
     _need_positive(p, "hold_s", "control_signal")
-    cfg = _ppf_config(p)
+    cfg = _ppf_config(p, avoid_bands_rad_s)
     st = _setup(rig, system, p, options, seed)
     u, h = p["control_signal"], p["hold_s"]
     t_end = 0.1 + 2 * h + 0.5
@@ -969,12 +981,12 @@ def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
         i = np.searchsorted(send_t, np.asarray(t) + 1e-6 / st.fs_out, side="right") - 1
         return np.where(i >= 0, send_u[np.clip(i, 0, None)], 0.0)
 
-    return _open_loop(st, "ppf_tuning", p, pulses, t_end,
+    return _open_loop(st, "ppf_tuning", _with_bands(p, cfg), pulses, t_end,
                       extra_channels={"control_signal": (control, "1")})
 
 
 def step_response(rig=None, system="motor", options: SimOptions | None = None, *,
-                  seed: int | None = None, **params) -> SimulatedRun:
+                  seed: int | None = None, avoid_bands_rad_s=(), **params) -> SimulatedRun:
     """Position step response under P or PD feedback through the PPF (thesis 4.2.3).
 
     Parameters
@@ -987,6 +999,8 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
         motor angle), ``duration_s`` [s] (2), the PPF's ``omega_max_rad_s`` [rad/s]
         (50), ``alpha_rate`` [1] (25), ``dead_zone`` [1] (500), ``ppf_gain`` [1] (1);
         ``daq_rate_hz`` [Hz].
+    avoid_bands_rad_s : sequence of (float, float)
+        The PPF's avoid bands (:class:`~vibelab.drive.firmware.PpfConfig`). [rad/s]
 
     Returns
     -------
@@ -1011,7 +1025,7 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
     _need_positive(p, "feedback_rate_hz", "duration_s")
     ctrl = ControllerConfig(kind=p["controller"], kp=p["kp"], kd=p["kd"],
                             feedback_rate_hz=p["feedback_rate_hz"])
-    cfg = _ppf_config(p)
+    cfg = _ppf_config(p, avoid_bands_rad_s)
     st = _setup(rig, system, p, options, seed)
     enc = st.rig.channels.get("motor_angle")
     cpr = enc.counts_per_rev if enc is not None and enc.counts_per_rev else 2400.0
@@ -1063,7 +1077,7 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
         i = np.searchsorted(u_m, np.asarray(t) * fs_out + 1e-6, side="right") - 1
         return np.where(i >= 0, u_v[np.clip(i, 0, None)], 0.0)
 
-    run = _finish(st, "step_response", p, pulses, truth, stall, t_end,
+    run = _finish(st, "step_response", _with_bands(p, cfg), pulses, truth, stall, t_end,
                   extra_channels={"control_signal": (control, "1")})
     return run
 

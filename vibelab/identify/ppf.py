@@ -442,9 +442,10 @@ def simulation_params(config: PpfConfig, experiment: str, given=None) -> dict:
     Returns
     -------
     dict
-        ``given`` plus ``omega_max_rad_s``, ``alpha_rate``, ``dead_zone``, ``ppf_gain``
-        and, for ppf_tuning without a ``control_signal``, the full scale (the run then
-        tests the configuration's maximum).
+        ``given`` plus ``omega_max_rad_s``, ``alpha_rate``, ``dead_zone``, ``ppf_gain``,
+        ``avoid_bands_rad_s`` when the configuration has bands and, for ppf_tuning
+        without a ``control_signal``, the full scale (the run then tests the
+        configuration's maximum).
 
     Raises
     ------
@@ -471,6 +472,8 @@ def simulation_params(config: PpfConfig, experiment: str, given=None) -> dict:
     out = {**given, "omega_max_rad_s": float(config.omega_max_rad_s),
            "alpha_rate": float(config.alpha_rate), "dead_zone": float(config.dead_zone),
            "ppf_gain": float(config.gain)}
+    if config.avoid_bands_rad_s:  # the firmware honours them (a ramp never dwells in one)
+        out["avoid_bands_rad_s"] = tuple(tuple(b) for b in config.avoid_bands_rad_s)
     if experiment == "ppf_tuning" and "control_signal" not in given:
         out["control_signal"] = float(config.full_scale)
     return out
