@@ -245,6 +245,9 @@ class Motion:
         The feedback controller (closed loop); None for an open-loop motion.
     settle_s : float
         The final window in which the motion is at rest (judged for chatter). [s]
+    hold_velocity_rad_s : float or None
+        An FFC plateau instead of the PPF: rest 20 ms, then this velocity until
+        ``t_end`` (a jump from rest held, the low-speed bands' dwell scan). [rad/s]
     """
 
     name: str
@@ -253,6 +256,7 @@ class Motion:
     setpoints: tuple = ()
     controller: ControllerConfig | None = None
     settle_s: float = 0.2
+    hold_velocity_rad_s: float | None = None
 
     @property
     def closed_loop(self) -> bool:
@@ -364,6 +368,16 @@ def _open_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion):
             traj.stall_time)
 
 
+def _ffc_hold(twin: Twin, cfg, motion: Motion):
+    prog = FfcProgram(twin.pulse_angle_rad, twin.timing).rest(0.02).hold(
+        motion.hold_velocity_rad_s, motion.t_end - 0.02)
+    train = prog.build()
+    traj = simulate(twin.params, train.to_schedule(), train.t_end, fs_out=TWIN_FS_HZ,
+                    chopper=twin.chopper)
+    return (np.asarray(traj.t), np.asarray(traj.commanded_angle),
+            np.asarray(traj.motor_angle), train, None, traj.stall_time)
+
+
 def _closed_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion):
     ctrl = motion.controller
     period = 1.0 / ctrl.feedback_rate_hz
@@ -417,7 +431,8 @@ def run_motions(twin: Twin, jobs: Sequence) -> list:
         The rig's simulated twin.
     jobs : sequence of (PpfConfig, Motion)
         What to run; the configuration may be identification's
-        :class:`~vibelab.identify.PpfConfig` or the firmware's.
+        :class:`~vibelab.identify.PpfConfig` or the firmware's (None for an FFC plateau,
+        ``Motion.hold_velocity_rad_s``).
 
     Returns
     -------
@@ -438,11 +453,14 @@ def run_motions(twin: Twin, jobs: Sequence) -> list:
     """
     out = []
     for config, motion in jobs:
-        cfg = _firmware(config)
         if not isinstance(motion, Motion):
             raise ParameterError(f"a job's motion must be a Motion, got {type(motion).__name__}")
-        t, cmd, mot, train, sp, stall = (_closed_loop if motion.closed_loop else _open_loop)(
-            twin, cfg, motion)
+        if motion.hold_velocity_rad_s is not None:  # an FFC plateau: no PPF
+            cfg, run = None, _ffc_hold
+        else:
+            cfg = _firmware(config)
+            run = _closed_loop if motion.closed_loop else _open_loop
+        t, cmd, mot, train, sp, stall = run(twin, cfg, motion)
         out.append(MotionRun(motion=motion, config=config, t=t, commanded_angle=cmd,
                              motor_angle=mot, command_velocity=train.command_at(t),
                              pulses=train, setpoint_angle=sp, stall_time=stall))
@@ -732,14 +750,10 @@ def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
     lo, hi = 0.15 * w1, LOW_SPEED_TOP * w1
     grid = lo * (1.0 + resolution) ** np.arange(int(math.log(hi / lo)
                                                     / math.log1p(resolution)) + 1)
-    fails = []
-    for v in grid:
-        prog = FfcProgram(twin.pulse_angle_rad, twin.timing).rest(0.02).hold(float(v), dwell_s)
-        train = prog.build()
-        traj = simulate(p, train.to_schedule(), train.t_end, fs_out=TWIN_FS_HZ,
-                        chopper=twin.chopper)
-        lag = np.abs(np.asarray(traj.commanded_angle) - np.asarray(traj.motor_angle))
-        fails.append(bool(np.max(lag) / twin.step_angle_rad > threshold_steps))
+    motions = [Motion(f"dwell_{v:.4g}", 0.02 + dwell_s, hold_velocity_rad_s=float(v))
+               for v in grid]
+    fails = [bool(np.max(np.abs(r.commanded_angle - r.motor_angle)) / twin.step_angle_rad
+                  > threshold_steps) for r in run_motions(twin, [(None, m) for m in motions])]
     bands = []
     i = 0
     while i < grid.size:
