@@ -198,6 +198,8 @@ def _verification(check, ppf) -> str:
     else:
         parts = [f"<p class='verdict ok'>Verified{twin_text}: held {held} of "
                  f"{len(motions)} motions.</p>"]
+    if check.get("summary"):  # how far the configuration can be pushed before a motion fails
+        parts.append(f"<p class='lead'>{e(check['summary'])}</p>")
     limits = check.get("limits") or {}
     bits = []
     if limits.get("omega_max_rad_s") is not None:
@@ -298,14 +300,25 @@ def _limits_table(entry, summary, notes) -> str:
 
 
 def _next_runs(doc, system) -> str:
+    """The runs to record next: one line per experiment (how many, and the first run's why),
+    every run listed under a collapsed ``<details>`` (``OUT/next_runs.toml`` holds them)."""
     runs = [r for r in doc["results"].get("next_runs") or [] if r.get("system") == system]
     if not runs:
         return ""
+    by_experiment: dict[str, list] = {}
+    for r in runs:
+        by_experiment.setdefault(str(r.get("experiment")), []).append(r)
+    lines = "".join(
+        f"<li><b>{e(name)}</b>: {len(group)} run{'s' if len(group) > 1 else ''} "
+        f"&mdash; {e(group[0].get('why') or '')}</li>"
+        for name, group in by_experiment.items())
     items = "".join(
         f"<li><code>{e(r.get('file'))}</code> ({e(r.get('experiment'))}"
         + (f": {params_sentence(r.get('params'))}" if r.get("params") else "")
         + f") &mdash; {e(r.get('why') or '')}</li>" for r in runs)
-    return f"<h4>Record next</h4><ol>{items}</ol>"
+    return (f"<h4>Record next</h4><ul>{lines}</ul>"
+            f"<details><summary>all {len(runs)} runs (<code>next_runs.toml</code>)</summary>"
+            f"<ol>{items}</ol></details>")
 
 
 def _headline(doc, system, entry) -> str:
