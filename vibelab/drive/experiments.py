@@ -85,6 +85,8 @@ __all__ = [
     "DAQ_AGGREGATE_RATE_HZ",
     "MAX_SAMPLES",
     "MAX_STEPS",
+    "command_program",
+    "OPEN_LOOP_EXPERIMENTS",
 ]
 
 #: Parameters of every experiment and their defaults (SI, unit in the name).
@@ -157,6 +159,13 @@ class SimOptions:
         Also write the true state as ``true_<name>`` channels, and the stall time as the
         file property ``true_stall_time_s`` (-1: none). Off by default: identification
         must find them from the data.
+    with_command : bool
+        Also write the firmware's state as channels: the set-point (the rig's
+        ``command_velocity`` channel), ``command_steps`` and, for PPF and feedback runs,
+        ``control_signal``. Off by default: a bench's DAQ records the encoders and the
+        accelerometers only (thesis section 4.1.4), the command lives in the
+        microcontroller; identification rebuilds it from the run's parameters
+        (:func:`command_program`).
     sensor : SensorModel, optional
         The sensor and DAQ model; given, it replaces the one ``noise`` chooses.
     timing : FirmwareTiming, optional
@@ -204,6 +213,7 @@ class SimOptions:
     noise: bool = True
     chopper: str = "averaged"
     include_truth: bool = False
+    with_command: bool = False
     sensor: SensorModel | None = None
     timing: FirmwareTiming | None = None
     progress: Callable | None = None
@@ -212,7 +222,7 @@ class SimOptions:
     max_steps: float = MAX_STEPS
 
     def __post_init__(self):
-        for name in ("noise", "include_truth"):
+        for name in ("noise", "include_truth", "with_command"):
             if not isinstance(getattr(self, name), bool | np.bool_):
                 raise ParameterError(f"{name} must be True or False, got {getattr(self, name)!r}",
                                      hint=f"pass {name}=True or {name}=False")
@@ -739,15 +749,22 @@ def _finish(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, truth
     at = {k: sample_at(tt, v, t_s) for k, v in truth.items() if k != "t"}
     # the encoders and the accelerometer are sampled; the set-point and step count are
     # the firmware's state at the sample time
-    extra = {"command_steps": (pulses.steps_at(t_s) / st.microsteps * 1.0, "step")}
-    for name, fn_unit in (extra_channels or {}).items():
-        fn, unit = fn_unit
-        extra[name] = (fn(t_s), unit)
+    # (only with SimOptions.with_command: a bench's DAQ does not see the firmware)
+    with_command = st.options.with_command
+    extra = {}
+    if with_command:
+        extra["command_steps"] = (pulses.steps_at(t_s) / st.microsteps * 1.0, "step")
+        for name, fn_unit in (extra_channels or {}).items():
+            fn, unit = fn_unit
+            extra[name] = (fn(t_s), unit)
     file_props = {"experiment": experiment, "system": st.system,
                   "seed": -1 if st.seed is None else int(st.seed),
                   "simulated": True}
     file_props.update({k: v for k, v in params.items() if v is not None})
     file_props["daq_rate_hz"] = st.fs
+    # the firmware's timing, which the command profile is rebuilt with
+    file_props["timer_resolution_s"] = float(st.timing.timer_resolution_s)
+    file_props["loop_overhead_s"] = float(st.timing.loop_overhead_s)
     include_truth = st.options.include_truth
     if include_truth:  # never by default: identification must find it from the data
         file_props["true_stall_time_s"] = -1.0 if stall_time is None else float(stall_time)
@@ -755,7 +772,8 @@ def _finish(st: _Setup, experiment: str, params: dict, pulses: PulseTrain, truth
                                                ("motor_angle", "screw_angle", "accel")
                                                if k in at}
     rec = build_recording(
-        st.rig, st.system, st.fs, t_s, truth_for_file, pulses.command_at(t_s),
+        st.rig, st.system, st.fs, t_s, truth_for_file,
+        pulses.command_at(t_s) if with_command else None,
         extra=extra, model=sensor, rng=st.rng,
         meta={"file_properties": file_props, "start_time": SIM_START_TIME},
         include_truth=include_truth, truth_units=_TRUTH_UNITS,
@@ -837,15 +855,20 @@ def daq_validation(rig=None, system="motor", options: SimOptions | None = None, 
     _need_positive(p, "step_interval_s", "duration_s")
     _need_positive(p, "throughput_limit_hz", allow_zero=True)
     st = _setup(rig, system, p, options, seed, "daq_validation")
+    pulses, t_end, _ = _daq_validation_program(st, p)
+    limit = p["throughput_limit_hz"] or None
+    sens = SensorModel(**{**asdict(st.sensor), "throughput_limit_hz": limit})
+    return _open_loop(st, "daq_validation", p, pulses, t_end, sensor=sens)
+
+
+def _daq_validation_program(st, p):
     prog = _program(st)
     n = int(math.floor(p["duration_s"] / p["step_interval_s"] + 1e-9))
     prog.rest(p["step_interval_s"])
     for _ in range(max(n - 1, 0)):
         _full_step(prog, st)
         prog.rest(p["step_interval_s"])
-    limit = p["throughput_limit_hz"] or None
-    sens = SensorModel(**{**asdict(st.sensor), "throughput_limit_hz": limit})
-    return _open_loop(st, "daq_validation", p, prog.build(), p["duration_s"], sensor=sens)
+    return prog.build(), p["duration_s"], None
 
 
 def _full_step(prog: FfcProgram, st: _Setup) -> None:
@@ -887,10 +910,14 @@ def single_step(rig=None, system="motor", options: SimOptions | None = None, *,
             hint="the rotor needs about half a second to settle after a step",
         )
     st = _setup(rig, system, p, options, seed, "single_step")
+    pulses, t_end, _ = _single_step_program(st, p)
+    return _open_loop(st, "single_step", p, pulses, t_end)
+
+
+def _single_step_program(st, p):
     prog = _program(st).rest(p["step_time_s"])
     _full_step(prog, st)
-    t_end = p["step_time_s"] + p["duration_s"]
-    return _open_loop(st, "single_step", p, prog.build(), t_end)
+    return prog.build(), p["step_time_s"] + p["duration_s"], None
 
 
 def displacement_validation(rig=None, system="motor", options: SimOptions | None = None, *,
@@ -923,10 +950,14 @@ def displacement_validation(rig=None, system="motor", options: SimOptions | None
     _need_positive(p, "steps", "velocity_rad_s")
     _need_positive(p, "settle_s", allow_zero=True)
     st = _setup(rig, system, p, options, seed, "displacement_validation")
+    pulses, t_end, _ = _displacement_validation_program(st, p)
+    return _open_loop(st, "displacement_validation", p, pulses, t_end)
+
+
+def _displacement_validation_program(st, p):
     pulses = (_program(st).rest(0.1)
               .hold(p["velocity_rad_s"], steps=int(p["steps"]) * st.microsteps).build())
-    t_end = pulses.t_end + p["settle_s"]
-    return _open_loop(st, "displacement_validation", p, pulses, t_end)
+    return pulses, pulses.t_end + p["settle_s"], None
 
 
 def velocity_validation(rig=None, system="motor", options: SimOptions | None = None, *,
@@ -959,9 +990,14 @@ def velocity_validation(rig=None, system="motor", options: SimOptions | None = N
     p = _check_params("velocity_validation", params)
     _need_positive(p, "velocity_rad_s", "ramp_rate_rad_s2", "hold_s")
     st = _setup(rig, system, p, options, seed, "velocity_validation")
+    pulses, t_end, _ = _velocity_validation_program(st, p)
+    return _open_loop(st, "velocity_validation", p, pulses, t_end)
+
+
+def _velocity_validation_program(st, p):
     v, a = p["velocity_rad_s"], p["ramp_rate_rad_s2"]
     pulses = _program(st).rest(0.05).ramp(v, a).hold(v, p["hold_s"]).build()
-    return _open_loop(st, "velocity_validation", p, pulses, pulses.t_end)
+    return pulses, pulses.t_end, None
 
 
 def max_velocity(rig=None, system="motor", options: SimOptions | None = None, *,
@@ -997,11 +1033,16 @@ def max_velocity(rig=None, system="motor", options: SimOptions | None = None, *,
             f"end_velocity_rad_s ({p['end_velocity_rad_s']}) must exceed "
             f"start_velocity_rad_s ({p['start_velocity_rad_s']})")
     st = _setup(rig, system, p, options, seed, "max_velocity")
+    pulses, t_end, _ = _max_velocity_program(st, p)
+    return _open_loop(st, "max_velocity", p, pulses, t_end)
+
+
+def _max_velocity_program(st, p):
     prog = _program(st).rest(0.05)
     if p["start_velocity_rad_s"] > 0:
         prog.ramp(p["start_velocity_rad_s"], p["approach_rate_rad_s2"])
     pulses = prog.ramp(p["end_velocity_rad_s"], p["ramp_rate_rad_s2"]).build()
-    return _open_loop(st, "max_velocity", p, pulses, pulses.t_end + 0.2)
+    return pulses, pulses.t_end + 0.2, None
 
 
 def _jump_program(st: _Setup, p: Mapping) -> tuple[PulseTrain, float]:
@@ -1054,8 +1095,13 @@ def max_acceleration(rig=None, system="motor", options: SimOptions | None = None
     _need_positive(p, "target_velocity_rad_s", "approach_rate_rad_s2", "hold_target_s")
     _need_positive(p, "initial_velocity_rad_s", "hold_initial_s", allow_zero=True)
     st = _setup(rig, system, p, options, seed, "max_acceleration")
+    pulses, t_end, _ = _max_acceleration_program(st, p)
+    return _open_loop(st, "max_acceleration", p, pulses, t_end)
+
+
+def _max_acceleration_program(st, p):
     pulses, _ = _jump_program(st, p)
-    return _open_loop(st, "max_acceleration", p, pulses, pulses.t_end)
+    return pulses, pulses.t_end, None
 
 
 def vibration_sweep(rig=None, system="drive", options: SimOptions | None = None, *,
@@ -1092,18 +1138,115 @@ def vibration_sweep(rig=None, system="drive", options: SimOptions | None = None,
     if p["end_velocity_rad_s"] < p["start_velocity_rad_s"]:
         raise ParameterError("end_velocity_rad_s must not be below start_velocity_rad_s")
     st = _setup(rig, system, p, options, seed, "vibration_sweep")
+    pulses, t_end, _ = _vibration_sweep_program(st, p)
+    return _open_loop(st, "vibration_sweep", p, pulses, t_end)
+
+
+def _vibration_sweep_program(st, p):
     levels = np.arange(p["start_velocity_rad_s"], p["end_velocity_rad_s"] + 1e-9,
                        p["velocity_step_rad_s"])
     prog = _program(st).rest(0.05)
     for v in levels:
         prog.ramp(float(v), p["ramp_rate_rad_s2"]).hold(float(v), p["dwell_s"])
     pulses = prog.build()
-    return _open_loop(st, "vibration_sweep", p, pulses, pulses.t_end)
+    return pulses, pulses.t_end, None
 
 
 def _ppf_config(p: Mapping) -> PpfConfig:
     return PpfConfig(omega_max_rad_s=p["omega_max_rad_s"], alpha_rate=p["alpha_rate"],
                      dead_zone=p["dead_zone"], gain=p["ppf_gain"])
+
+
+def _ppf_tuning_program(st, p):
+    u, h = p["control_signal"], p["hold_s"]
+    t_end = 0.1 + 2 * h + 0.5
+    send_t, send_u = mippf_signal(t_end, [(0.1, u), (0.1 + h, -u), (0.1 + 2 * h, 0.0)])
+    pulses, _ = run_ppf(send_t, send_u, _ppf_config(p), st.alpha, t_end, st.timing)
+    return pulses, t_end, (send_t, send_u)
+
+
+#: The experiments whose firmware program follows from their parameters alone (open
+#: loop); a step_response's pulses depend on the encoder through the feedback.
+_PROGRAMS = {
+    "daq_validation": _daq_validation_program,
+    "single_step": _single_step_program,
+    "displacement_validation": _displacement_validation_program,
+    "velocity_validation": _velocity_validation_program,
+    "max_velocity": _max_velocity_program,
+    "max_acceleration": _max_acceleration_program,
+    "vibration_sweep": _vibration_sweep_program,
+    "ppf_tuning": _ppf_tuning_program,
+}
+OPEN_LOOP_EXPERIMENTS = tuple(_PROGRAMS)
+
+
+@dataclass(frozen=True)
+class _ProgramSetup:
+    alpha: float
+    microsteps: int
+    timing: FirmwareTiming
+
+
+def command_program(experiment: str, params: Mapping, rig=None,
+                    timing: FirmwareTiming | None = None):
+    """The firmware's program of an open-loop run, rebuilt from its parameters.
+
+    What the simulator issues for the run (the same code builds both), so a bench
+    recording without the firmware's state can be given its set-point, step count and
+    control signal: the program's time 0 is when the firmware starts the run.
+
+    Parameters
+    ----------
+    experiment : str
+        One of :data:`OPEN_LOOP_EXPERIMENTS`.
+    params : mapping
+        The run's parameters (:data:`EXPERIMENT_PARAMS`; missing ones take their
+        defaults, names that are not the experiment's parameters -- file properties
+        such as ``seed`` or ``system`` -- are ignored).
+    rig : Rig, optional
+        For the pulse angle (``[motor] steps_per_rev``, ``[driver] microsteps``); None:
+        the thesis rig.
+    timing : FirmwareTiming, optional
+        The firmware's timing; None: ``timer_resolution_s`` / ``loop_overhead_s`` from
+        ``params`` when given, else :class:`~vibelab.drive.firmware.FirmwareTiming`'s
+        defaults.
+
+    Returns
+    -------
+    pulses : PulseTrain
+        The STEP pulses (``alpha`` one pulse [rad]) and the set-point [rad/s].
+    t_end : float
+        When the run's record ends in program time. [s]
+    control : tuple of ndarray or None
+        ``(send_times [s], u [1])`` of the control signal for ``ppf_tuning``; None
+        otherwise.
+
+    Raises
+    ------
+    ParameterError
+        An experiment whose program depends on the measurement (``step_response``: a
+        feedback loop), or a parameter the experiment refuses.
+    """
+    if experiment not in _PROGRAMS:
+        raise ParameterError(
+            f"the {experiment!r} program cannot be rebuilt from its parameters",
+            hint=f"rebuildable (open loop): {list(_PROGRAMS)}")
+    valid = {**EXPERIMENT_PARAMS[experiment], **COMMON_PARAMS}
+    given = {k: v for k, v in dict(params).items() if k in valid}
+    p = _check_params(experiment, given)
+    rig = _rig(rig)
+    if rig.motor is None:
+        raise ParameterError("the rig has no [motor]", path=rig.path,
+                             hint="the program's pulse angle needs [motor] steps_per_rev")
+    if timing is None:
+        q = params.get("timer_resolution_s")
+        o = params.get("loop_overhead_s")
+        d = FirmwareTiming()
+        timing = FirmwareTiming(d.timer_resolution_s if q is None else float(q),
+                                d.loop_overhead_s if o is None else float(o))
+    micro = int(rig.driver.microsteps)
+    st = _ProgramSetup(pulse_angle(rig.motor.steps_per_rev, micro), micro, timing)
+    return _PROGRAMS[experiment](st, p)
 
 
 def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
@@ -1137,12 +1280,9 @@ def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
     """
     p = _check_params("ppf_tuning", params)
     _need_positive(p, "hold_s", "control_signal")
-    cfg = _ppf_config(p)
+    _ppf_config(p)  # the PPF settings are checked before anything is set up
     st = _setup(rig, system, p, options, seed, "ppf_tuning")
-    u, h = p["control_signal"], p["hold_s"]
-    t_end = 0.1 + 2 * h + 0.5
-    send_t, send_u = mippf_signal(t_end, [(0.1, u), (0.1 + h, -u), (0.1 + 2 * h, 0.0)])
-    pulses, _ = run_ppf(send_t, send_u, cfg, st.alpha, t_end, st.timing)
+    pulses, t_end, (send_t, send_u) = _ppf_tuning_program(st, p)
 
     def control(t):
         # as in step_response: a sample within 1e-6 output periods of a send time sees it

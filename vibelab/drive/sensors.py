@@ -323,8 +323,9 @@ def build_recording(rig, system: str, fs: float, sample_times, truth: Mapping[st
         True signals at ``sample_times`` in SI: ``motor_angle`` [rad], ``screw_angle``
         [rad], ``accel`` [m/s^2] (structural acceleration), and any other true signal
         to write when ``include_truth``.
-    command_velocity : array_like
-        The firmware's set-point at ``sample_times``. [rad/s]
+    command_velocity : array_like or None
+        The firmware's set-point at ``sample_times``. [rad/s] None: no set-point
+        channel (a bench's DAQ does not record the firmware's state).
     extra : mapping, optional
         More channels ``{name: (values, unit)}``, written under their own names
         (``command_steps`` [step], ``control_signal`` [1]).
@@ -362,7 +363,7 @@ def build_recording(rig, system: str, fs: float, sample_times, truth: Mapping[st
             values = adc_quantise(volts, rig.daq.ai_range_v, rig.daq.ai_resolution_bits)
             unit = "V"
         else:  # the set-point, in the rig's unit
-            if canon != "command_velocity":
+            if canon != "command_velocity" or command_velocity is None:
                 continue
             conv = normalize_unit(spec.unit)
             values = np.asarray(command_velocity, dtype=np.float64) / conv.factor

@@ -101,11 +101,26 @@ def analyse_run(recordings, *, experiment: str | None, system: str | None,
     if experiment not in analysers:
         raise ParameterError(f"the {experiment} analysis is not available in this version",
                              path=path, hint=f"analysable: {sorted(analysers)}")
-    kw = {"system": system, "params": merged, "rig": rig,
-          "path": None if path is None else str(path)}
+    from .command import with_command
+
+    spath = None if path is None else str(path)
+    recordings, cmd_info, cmd_warnings, _ = with_command(recordings, experiment, merged,
+                                                         rig, spath)
+    kw = {"system": system, "params": merged, "rig": rig, "path": spath}
     if experiment == "step_response" and channel is not None:
         kw["channel"] = channel
-    return analysers[experiment](recordings, **kw)
+    out = analysers[experiment](recordings, **kw)
+    if cmd_info is None:
+        return out
+    if cmd_info["rebuilt_channels"]:
+        cmd_warnings = [f"no {', '.join(cmd_info['rebuilt_channels'])} channel(s): rebuilt "
+                        "from the run's parameters and aligned to the encoder's first "
+                        f"step (offset {1e3 * cmd_info['offset_s']:.2f} +/- "
+                        f"{1e3 * cmd_info['offset_uncertainty_s']:.2f} ms)",
+                        *cmd_warnings]
+    return RunAnalysis(out.experiment, out.system, out.result,
+                       {**out.evidence, "command": cmd_info},
+                       (*cmd_warnings, *out.warnings), out.file, out.plotter)
 
 
 def analyse_file(path, *, experiment: str | None = None, system: str | None = None,
