@@ -22,7 +22,7 @@ def test_simulate_writes_a_run_the_rig_reads(tmp_path, rig_toml, capsys):
     rc = main(["simulate", "max_acceleration", "--rig", str(rig_toml), "--system", "drive",
                "--param", "initial_velocity_rad_s=4", "--param", "target_velocity_rad_s=10",
                "--param", "hold_target_s=0.1", "--param", "daq_rate_hz=500",
-               "--seed", "3", "--out", str(out)])
+               "--seed", "3", "--with-command", "--out", str(out)])
     assert rc == 0
     text = capsys.readouterr().out
     assert "wrote" in text and "max_acceleration (drive)" in text

@@ -21,7 +21,7 @@ from vibelab.io.manifests import THESIS_RIG_TOML, parse_rig
 FULL = 2 * math.pi / 200
 CPR = 2400
 #: exact sampling: no accelerometer noise, no DAQ jitter or loss
-EXACT = E.SimOptions(noise=False)
+EXACT = E.SimOptions(noise=False, with_command=True)
 
 
 @pytest.fixture(scope="module")
@@ -33,8 +33,9 @@ def rig_toml(tmp_path_factory):
 
 # ----------------------------------------------------------------------------- files
 def test_simulated_file_reads_like_a_recorded_one(tmp_path, rig_toml):
-    run = E.max_acceleration(rig_toml, "drive", seed=4, initial_velocity_rad_s=5.0,
-                             target_velocity_rad_s=12.0, hold_target_s=0.1)
+    run = E.max_acceleration(rig_toml, "drive", E.SimOptions(with_command=True), seed=4,
+                             initial_velocity_rad_s=5.0, target_velocity_rad_s=12.0,
+                             hold_target_s=0.1)
     # raw channels under the rig's source names, in raw units
     assert run.recording.channels[:4] == ("Motor Encoder", "Screw Encoder", "Dev1/ai0",
                                           "Velocity Setpoint")
@@ -90,7 +91,8 @@ def test_jittered_daq_samples_the_truth_at_the_true_sample_times():
 
 
 def test_include_truth_writes_true_channels():
-    run = E.single_step(None, "motor", E.SimOptions(noise=False, include_truth=True))
+    run = E.single_step(None, "motor", E.SimOptions(noise=False, include_truth=True,
+                                                      with_command=True))
     rec = run.recording
     assert "true_motor_velocity" in rec.channels and rec.unit("true_motor_torque") == "N m"
     np.testing.assert_array_equal(rec["true_motor_angle"], run.truth["motor_angle"][:rec.n_samples])
@@ -135,7 +137,8 @@ def test_velocity_validation_falls_short_as_thesis_table_5_1():
 def test_max_velocity_command_is_the_thesis_ramp():
     # ideal firmware timing: the ATmega's overhead stretches every interval by 18 us, so a
     # ramp by step index runs late on the clock (its velocity still follows the pulses)
-    run = E.max_velocity(None, "motor", E.SimOptions(noise=False, timing=FirmwareTiming.ideal()),
+    run = E.max_velocity(None, "motor", E.SimOptions(noise=False, timing=FirmwareTiming.ideal(),
+                                                  with_command=True),
                          start_velocity_rad_s=30.0, end_velocity_rad_s=40.0,
                          ramp_rate_rad_s2=20.0)
     rec = run.recording
@@ -444,7 +447,7 @@ def test_runs_toml_header_is_what_the_cli_recognises_as_simulated():
 def test_reduced_campaign_writes_a_readable_manifest(tmp_path):
     seen = []
     res = P.campaign(None, tmp_path / "camp", reduced=True, suffix=".csv",
-                     progress=lambda f, what: seen.append(f))
+                     progress=lambda f, what: seen.append(f), with_command=True)
     assert seen[-1] == pytest.approx(1.0) and np.all(np.diff(seen) > 0)
     camp = vio.load_runs(tmp_path / "camp")
     assert len(camp) == len(res.runs)
@@ -464,7 +467,7 @@ def test_reduced_campaign_writes_a_readable_manifest(tmp_path):
                       for r in ma)
     # the same seed gives the same campaign, file for file
     again = P.campaign(None, tmp_path / "again", reduced=True, suffix=".csv",
-                       systems=("motor",))
+                       systems=("motor",), with_command=True)
     for entry in again.runs:
         assert (tmp_path / "again" / entry["file"]).read_bytes() == (
             tmp_path / "camp" / entry["file"]).read_bytes()

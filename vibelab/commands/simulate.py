@@ -3,9 +3,14 @@
 ::
 
     vibelab simulate EXPERIMENT [--rig R] [--system motor|drive] [--param key=value ...]
-                     [--seed N] [--no-noise] [--truth] [--chopper averaged] [--ppf FILE]
-                     [--max-samples N] [--max-steps N] [--json] --out PATH
-    vibelab simulate campaign [--rig R] [--seed N] [--format tdms|csv] [--json] --out DIR
+                     [--seed N] [--no-noise] [--truth] [--with-command] [--chopper averaged]
+                     [--ppf FILE] [--max-samples N] [--max-steps N] [--json] --out PATH
+    vibelab simulate campaign [--rig R] [--seed N] [--format tdms|csv] [--with-command]
+                              [--json] --out DIR
+
+A run holds what a bench's DAQ records: the encoders and the accelerometers, with the
+parameters as file properties; ``--with-command`` also writes the firmware's state (the
+set-point, ``command_steps``, ``control_signal``), ``--truth`` the true state.
 
 ``PATH`` is a ``.tdms`` or ``.csv`` file (format by suffix). ``--rig`` is a rig.toml
 (default: the thesis rig, also spelled ``thesis``). ``--param`` takes the experiment's
@@ -88,6 +93,9 @@ def register(subparsers) -> None:
                    help="no accelerometer noise, DAQ jitter or random loss")
     p.add_argument("--truth", action="store_true",
                    help="also write the true state as true_<name> channels")
+    p.add_argument("--with-command", action="store_true",
+                   help="also write the firmware's command channels (set-point, "
+                   "command_steps, control_signal); a bench records only the sensors")
     p.add_argument("--chopper", choices=("averaged", "switching", "ideal"),
                    default="averaged", help="current-regulation model of the driver")
     p.add_argument("--format", choices=("tdms", "csv"), default=None,
@@ -302,7 +310,8 @@ def handler(args) -> int:
                                      seed=0 if args.seed is None else args.seed,
                                      suffix="." + (args.format or "tdms"),
                                      chopper=args.chopper, progress=bar,
-                                     analyse=identify_written_run)
+                                     analyse=identify_written_run,
+                                     with_command=args.with_command)
         except MemoryError as exc:
             raise ParameterError(f"the campaign is too large for memory ({exc})",
                                  hint="free memory and run it again") from None
@@ -339,6 +348,7 @@ def handler(args) -> int:
         limits = {k: v for k, v in (("max_samples", args.max_samples),
                                     ("max_steps", args.max_steps)) if v is not None}
         options = ex.SimOptions(noise=not args.no_noise, include_truth=args.truth,
+                                with_command=args.with_command,
                                 chopper=args.chopper, progress=bar, **limits)
         run = ex.run_experiment(args.experiment, rig, system, params, options,
                                 seed=args.seed)

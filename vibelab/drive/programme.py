@@ -338,7 +338,8 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
              seed: int = 0, suffix: str = ".tdms", reduced: bool = False,
              chopper: str = "averaged", progress: Callable[[float, str], None] | None = None,
              jump_tolerance_rad_s: float = 1.0,
-             analyse: Callable[[Path, Rig], Mapping] | None = None) -> CampaignResult:
+             analyse: Callable[[Path, Rig], Mapping] | None = None,
+             with_command: bool = False) -> CampaignResult:
     """The thesis's whole programme for both systems, written as a campaign folder.
 
     Parameters
@@ -376,6 +377,11 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         response grids are built around the practical maximum velocity identified from
         the ramps (:func:`_programme_tail`), never from the simulator's truth. None: the
         thesis rig's fixed grids, and the refinement from the simulated stall.
+    with_command : bool
+        Also write the firmware's state as channels (the set-point, ``command_steps``,
+        ``control_signal``; :class:`~vibelab.drive.experiments.SimOptions`
+        ``with_command``). False (default): the runs hold what a bench's DAQ records,
+        the encoders and the accelerometer, with the parameters as file properties.
 
     Returns
     -------
@@ -443,7 +449,10 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         n_of[system] += 1
         return seed + 100000 * ("motor", "drive").index(system) + n_of[system]
 
-    options = SimOptions(chopper=chopper)  # every run's; the seed is each run's own
+    if not isinstance(with_command, bool):
+        raise ParameterError(f"with_command must be True or False, got {with_command!r}")
+    # every run's options; the seed is each run's own
+    options = SimOptions(chopper=chopper, with_command=with_command)
     for system in systems:
         ramps: list = []  # (file, start velocity, identified result) of each ramp
 
@@ -510,7 +519,7 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
     write_text(out / "runs.toml", _manifest(entries, "rig.toml" if rig_text is not None else None))
     elapsed = time.perf_counter() - t_wall
     write_text(out / "README.md", _readme(rig, truth, entries, seed, reduced, elapsed,
-                                          planned))
+                                          planned, with_command))
     return CampaignResult(directory=out, runs=tuple(entries),
                           truth=MappingProxyType(truth), elapsed_s=elapsed,
                           simulated_s=sum(e["duration_s"] for e in entries),
@@ -571,7 +580,18 @@ def _true_velocity_at_stall(run: SimulatedRun) -> float | None:
     return float(np.polyfit(t[sel] - ts, np.asarray(run.truth["motor_angle"])[sel], 2)[1])
 
 
-def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed, planned=None) -> str:
+def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed, planned=None,
+            with_command: bool = False) -> str:
+    channels = (
+        "Every run is what the bench logs: the encoders as counts, the accelerometer in V, "
+        "the velocity set-point in the rig's unit, plus `command_steps` (full steps "
+        "commanded, cumulative) and, for PPF/feedback runs, `control_signal` (written "
+        "with `--with-command`)." if with_command else
+        "Every run is what the bench's DAQ records (thesis section 4.1.4): the encoders as "
+        "counts and the accelerometer in V, with the run's parameters (and the firmware's "
+        "`timer_resolution_s`, `loop_overhead_s`) as file properties; the firmware's "
+        "command is not recorded: identification rebuilds it from the parameters "
+        "(`vibelab simulate campaign --with-command` also writes it).")
     lines = [
         "# Simulated campaign: the thesis programme on the simulated rig",
         "",
@@ -582,9 +602,7 @@ def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed, planned=N
         "parameters (also stored as file properties); read any of them with "
         "`vibelab.io.read(file, rig='rig.toml')`.",
         "",
-        "Every run is what the bench logs: the encoders as counts, the accelerometer in V, "
-        "the velocity set-point in the rig's unit, plus `command_steps` (full steps "
-        "commanded, cumulative) and, for PPF/feedback runs, `control_signal`.",
+        channels,
         "",
         "## What the campaign contains (thesis section 4.2)",
         "",
