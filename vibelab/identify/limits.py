@@ -37,6 +37,12 @@ __all__ = ["following_error", "loss_of_synchronism", "max_velocity", "max_accele
 #: One pole pitch of a two-phase hybrid stepper in full steps: one electrical cycle.
 POLE_PITCH_STEPS = 4
 
+#: The two stall criteria agree when the velocity collapse (a 20 ms difference below half
+#: the set-point, lasting 0.1 s) is found within this of the pole slip: the centred
+#: difference can see a stopped rotor 10 ms early, and a slipping rotor takes a few
+#: tens of ms to fall below half the set-point. [s]
+_COLLAPSE_AGREEMENT_S = 0.05
+
 
 def following_error(t, motor_angle, command_velocity, command_steps=None,
                     step_angle_rad: float = 2 * math.pi / 200):
@@ -211,7 +217,12 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
     -------
     RunAnalysis
         ``result``: ``stalled``, ``stall_velocity_rad_s`` (the set-point when
-        synchronism was lost), ``stall_velocity_uncertainty_rad_s``,
+        synchronism was lost), ``stall_velocity_uncertainty_rad_s`` (one sample of the
+        ramp, plus twice the ramp rate times the command's alignment uncertainty when
+        the command was rebuilt from the parameters), ``stall_velocity_collapse_rad_s``
+        and ``stall_time_collapse_s`` (the stall found from the measured velocity
+        collapsing, on the ramp), ``stall_methods_agree`` (both criteria within 0.05 s;
+        None without ``command_steps`` or a stall),
         ``measured_velocity_at_stall_rad_s``, ``stall_time_s``,
         ``practical_max_velocity_rad_s``, ``slip_phase`` (``"ramp"``: the pull-out,
         ``"approach"``: a slip before the ramp started and none on it, None: no slip)
@@ -301,10 +312,24 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
            "approach_slip": approach}
     ev = {"criterion": criterion, "step_angle_rad": alpha, "fs_hz": rec.fs,
           "stall_sample": k}
+    # the command's alignment to the encoder when it was rebuilt from the parameters
+    tau_unc = float((rec.meta.get("command") or {}).get("offset_uncertainty_s") or 0.0)
+    # the stall found the other way: the measured velocity collapsing on the ramp
+    k0 = 0
+    if v_start is not None and v_start > 0:
+        reached = np.flatnonzero(np.abs(sp) >= abs(v_start) - 1e-9)
+        k0 = int(reached[0]) if reached.size else t.size
+    kc = _velocity_collapse(t[k0:], th[k0:], sp[k0:], rec.fs) if k0 < t.size else None
+    kc = None if kc is None else k0 + kc
+    res.update(stall_velocity_collapse_rad_s=None if kc is None else float(sp[kc]),
+               stall_time_collapse_s=None if kc is None else float(t[kc]),
+               stall_methods_agree=None)
     if k is not None:
         ts = float(t[k])
         v_sp = float(sp[k])
-        unc = abs(rate) / rec.fs
+        # one sample, and the offset's error twice: it moves both the command the
+        # following error is taken against and the set-point read off at the stall
+        unc = abs(rate) / rec.fs + 2.0 * abs(rate) * tau_unc
         v_enc = _velocity_before(t, th, ts)
         if v_enc is None:
             warnings.append("less than 0.1 s of record before the stall: no encoder velocity")
@@ -312,7 +337,20 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
                    measured_velocity_at_stall_rad_s=v_enc, stall_time_s=ts,
                    practical_max_velocity_rad_s=(1 - margin) * v_sp)
         ev.update(following_error_at_stall_rad=float(err[k]),
-                  encoder_fit_window_s=[ts - 0.1, ts - 0.02])
+                  encoder_fit_window_s=[ts - 0.1, ts - 0.02],
+                  command_offset_uncertainty_s=tau_unc)
+        if steps is not None:
+            agree = kc is not None and abs(float(t[kc]) - ts) <= _COLLAPSE_AGREEMENT_S
+            res["stall_methods_agree"] = bool(agree)
+            ev["stall_time_difference_s"] = None if kc is None else float(t[kc]) - ts
+            if not agree:
+                warnings.append(
+                    "the two stall criteria disagree: the following error grew by a pole "
+                    f"pitch at {ts:.3f} s but the measured velocity "
+                    + ("never collapsed" if kc is None else
+                       f"collapsed at {float(t[kc]):.3f} s")
+                    + f" (agreement within {_COLLAPSE_AGREEMENT_S:g} s); check the run's "
+                    "parameters and the encoder")
     elif approach is None:
         res["max_setpoint_reached_rad_s"] = float(np.max(np.abs(sp)))
         warnings.append("no loss of synchronism in the run: the stall velocity is above "
@@ -362,7 +400,10 @@ def max_acceleration(recordings, *, system: str, params: Mapping, rig=None,
     RunAnalysis
         ``result``: ``initial_velocity_rad_s``, ``target_velocity_rad_s``,
         ``jump_rad_s``, ``survived``, ``slip_time_s`` (the first pole slip after the
-        jump, None without one).
+        jump, None without one), ``verdict_certain`` (False when the largest following
+        error after the jump is within ``|v1 - v0| tau / alpha`` of the pole pitch,
+        ``tau`` the uncertainty of a rebuilt command's alignment; None without
+        ``command_steps``).
 
     Raises
     ------
@@ -456,8 +497,24 @@ def max_acceleration(recordings, *, system: str, params: Mapping, rig=None,
                     "window_s": [float(t[k]), float(t[-1])]}
         warnings.append("no command_steps channel: judged by mean velocity, which cannot "
                         "see a single pole slip")
+    # a rebuilt command's offset error shifts the following error after the jump by
+    # (v1 - v0) tau against the pole before it
+    tau_unc = float((rec.meta.get("command") or {}).get("offset_uncertainty_s") or 0.0)
+    lag_unc = abs(v1 - v0) * tau_unc / alpha
+    certain = None
+    if "command_steps" in rec.channels:
+        worst = ev_extra["max_lag_after_jump_steps"]
+        certain = worst is None or abs(worst - POLE_PITCH_STEPS) > lag_unc
+        ev_extra["alignment_lag_uncertainty_steps"] = lag_unc
+        if not certain:
+            warnings.append(
+                f"the verdict is within the command's alignment uncertainty: the following "
+                f"error came {worst:.2f} full steps from the pole, {POLE_PITCH_STEPS} "
+                f"+/- {lag_unc:.2f} counts as a slip (record the command channels to "
+                "decide)")
     res = {"initial_velocity_rad_s": v0, "target_velocity_rad_s": v1,
-           "jump_rad_s": v1 - v0, "survived": bool(survived), "slip_time_s": slip_time}
+           "jump_rad_s": v1 - v0, "survived": bool(survived), "slip_time_s": slip_time,
+           "verdict_certain": certain}
     ev = {"criterion": criterion, "hold_judged_s": [t_jump, float(t[-1])],
           "encoder_advance_rad": adv_enc, "jump_sample": kj + 1, **ev_extra}
 
