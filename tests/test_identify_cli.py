@@ -33,7 +33,10 @@ def files(tmp_path_factory):
     runs = {
         "max_velocity": ex.max_velocity(None, "motor", seed=1, start_velocity_rad_s=50.0,
                                         end_velocity_rad_s=90.0, ramp_rate_rad_s2=20.0),
-        "max_acceleration": ex.max_acceleration(None, "motor", seed=1,
+        # with its command: the flags test below overrides a parameter the command of a
+        # bench file (rebuilt from the parameters) would follow
+        "max_acceleration": ex.max_acceleration(None, "motor",
+                                                ex.SimOptions(with_command=True), seed=1,
                                                 target_velocity_rad_s=20.0),
         "step_response": ex.step_response(None, "motor", seed=1, duration_s=1.0),
         "velocity_validation": ex.velocity_validation(None, "motor", seed=1, hold_s=0.4),

@@ -69,7 +69,8 @@ def ramp_runs():
     """Max-velocity ramps on three rigs drawn at random (seeded) within physical ranges."""
     out = []
     for rig, truth in random_rigs(3):
-        run = ex.max_velocity(rig, "motor", seed=7, start_velocity_rad_s=40.0,
+        run = ex.max_velocity(rig, "motor", ex.SimOptions(with_command=True), seed=7,
+                              start_velocity_rad_s=40.0,
                               end_velocity_rad_s=160.0, ramp_rate_rad_s2=20.0,
                               approach_rate_rad_s2=50.0)
         out.append((rig, truth, run))

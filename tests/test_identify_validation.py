@@ -169,7 +169,12 @@ def test_vibration_sweep_reuses_modal_estimate(tmp_path):
                              end_velocity_rad_s=16.0, dwell_s=0.25)
     recs = read_all(run.write(tmp_path / "s.tdms"), rig=RIG)
     a = analyse_run(recs, experiment=None, system=None, rig=RIG)
-    ref = modal_run(next(iter(recs.values())), RIG, angle_channel="motor_angle").to_dict()
+    # the bench's file has no set-point: the estimate runs on the rebuilt one
+    from vibelab.identify.command import with_command
+
+    rec = next(iter(recs.values()))
+    rec, _, _, _ = with_command(rec, "vibration_sweep", rec.meta["file_properties"], RIG)
+    ref = modal_run(rec, RIG, angle_channel="motor_angle").to_dict()
     assert a.result["avoid_bands_rad_s"] == ref["avoid_bands_rad_s"]
     assert a.result["resonant_velocities_rad_s"] == ref["resonant_velocities_rad_s"]
     ax = a.plot()

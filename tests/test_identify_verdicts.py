@@ -21,7 +21,7 @@ from vibelab.io import read_all, thesis_rig
 from vibelab.recording import Recording
 
 ALPHA = 2 * math.pi / 200
-TRUTH = ex.SimOptions(include_truth=True)
+TRUTH = ex.SimOptions(include_truth=True, with_command=True)
 
 
 def _analyse(run, tmp_path, name, rig=None):
@@ -191,8 +191,8 @@ def test_max_jump_verdicts_agree_with_the_true_pole_slips(tmp_path):
 
 
 def test_a_cut_hold_is_a_failed_run(tmp_path):
-    run = ex.max_acceleration(thesis_rig(), "motor", seed=3, initial_velocity_rad_s=0.0,
-                              target_velocity_rad_s=30.0)
+    run = ex.max_acceleration(thesis_rig(), "motor", ex.SimOptions(with_command=True),
+                              seed=3, initial_velocity_rad_s=0.0, target_velocity_rad_s=30.0)
     recs = read_all(run.write(tmp_path / "j.tdms"), rig=thesis_rig())
     rec = next(iter(recs.values())) if isinstance(recs, dict) else recs
     t_jump = _jump_time(run)
@@ -349,8 +349,8 @@ def test_a_wrong_encoder_scale_is_one_error_naming_counts_per_rev(cpr, tmp_path)
     from vibelab.identify.validation import displacement_validation
 
     # the bench's encoder has 2400 counts/rev; the rig says cpr
-    run = ex.displacement_validation(thesis_rig(), "motor", seed=2, steps=200,
-                                     velocity_rad_s=1.0)
+    run = ex.displacement_validation(thesis_rig(), "motor", ex.SimOptions(with_command=True),
+                                     seed=2, steps=200, velocity_rad_s=1.0)
     f = run.write(tmp_path / "d.tdms")
     rig, _ = _rig_with_cpr(cpr, tmp_path)
     recs = read_all(f, rig=rig)

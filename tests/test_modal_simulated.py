@@ -102,7 +102,9 @@ def test_vibration_sweep_critical_speed_within_3_percent(rig):
     # the shaft run slower than commanded (19.8 ... 35.7 rad/s): the estimator uses the
     # encoder's speed, as on the bench.
     w_true = 2 * math.pi * DriveParams.from_rig(rig, "drive").lateral_frequency_hz
-    run = ex.vibration_sweep(rig, seed=0, start_velocity_rad_s=22.0, end_velocity_rad_s=42.0,
+    # with the command channel: the estimator finds the plateaus on the set-point
+    run = ex.vibration_sweep(rig, "drive", ex.SimOptions(with_command=True), seed=0,
+                             start_velocity_rad_s=22.0, end_velocity_rad_s=42.0,
                              velocity_step_rad_s=1.0, dwell_s=3.0)
     assert run.stall_time is None
     res = es.analyse_run(rig.apply(run.recording), rig)  # what `vibelab modes` runs

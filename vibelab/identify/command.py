@@ -34,10 +34,15 @@ from ._base import channel, counts_per_rev
 __all__ = ["CommandProfile", "rebuild_command", "with_command", "REBUILDABLE",
            "RESPONSE_DELAY_S"]
 
-#: Experiments whose command is rebuilt when the run has no command channels.
-REBUILDABLE = ("daq_validation", "single_step", "displacement_validation",
-               "velocity_validation", "max_velocity", "max_acceleration",
-               "vibration_sweep", "ppf_tuning")
+#: Experiments whose command is rebuilt when the run has no command channels
+#: (``daq_validation`` needs none: its analysis reads the steps off the encoder).
+REBUILDABLE = ("single_step", "displacement_validation", "velocity_validation",
+               "max_velocity", "max_acceleration", "vibration_sweep", "ppf_tuning")
+
+#: Of those, the ones whose analysis cannot go without the command (the others use
+#: ``command_steps`` when there is one).
+_NEEDS_COMMAND = ("velocity_validation", "max_velocity", "max_acceleration",
+                  "vibration_sweep", "ppf_tuning")
 
 #: Longest time from the firmware's first STEP pulse to the encoder's first count. [s]
 #: The winding current reverses in ``L I / V`` = 7 mH x 3 A / 24 V = 0.9 ms at most
@@ -260,7 +265,14 @@ def with_command(recordings, experiment: str, params: Mapping, rig=None, path=No
     if experiment == "ppf_tuning":
         wanted.append("control_signal")
     missing = [c for c in wanted if c not in rec.channels]
-    prof = rebuild_command(rec, experiment, params, rig, path)
+    if rec.n_samples < 10:
+        return recordings, None, [], None  # the analysis refuses a record that short
+    try:
+        prof = rebuild_command(rec, experiment, params, rig, path)
+    except ChannelError:
+        if missing and experiment in _NEEDS_COMMAND:
+            raise
+        return recordings, None, [], None  # the analysis goes without it
     t = rec.time
     built = {"command_velocity": (prof.velocity_at(t), "rad/s"),
              "command_steps": (prof.steps_at(t), "step")}
