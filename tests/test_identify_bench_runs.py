@@ -35,6 +35,11 @@ CASES = [
     ("vibration_sweep", "drive", {"end_velocity_rad_s": 12.0}),
     ("ppf_tuning", "motor", {"hold_s": 0.6}),
     ("displacement_validation", "motor", {"velocity_rad_s": 5.0, "steps": 20}),
+    # closed loop: the controller is rerun on the recorded counts; the first slips (a
+    # full scale of 50 rad/s on a motor that pulls out at 37), the second does not
+    ("step_response", "motor", {"kp": 5.0, "omega_max_rad_s": 50.0}),
+    ("step_response", "drive", {"controller": "pd", "kp": 4.0, "kd": 5.0,
+                                "omega_max_rad_s": 26.0}),
 ]
 
 
@@ -140,6 +145,15 @@ def test_the_bench_file_identifies_as_the_file_with_the_command(tmp_path, experi
         for key, value in r.items():
             if isinstance(value, float):
                 assert b[key] == pytest.approx(value, rel=0.01, abs=1e-9), key
+    elif experiment == "step_response":
+        for key in ("stability", "stable", "stall_reason", "steady_state_error_steps"):
+            assert b[key] == r[key], key
+        for key in ("overshoot_percent", "overshoot_saturation_corrected_percent",
+                    "settling_time_s", "rise_time_s"):
+            assert (b[key] is None) is (r[key] is None), key
+            if r[key] is not None:
+                # the same counts drive the same controller: equal to rounding
+                assert b[key] == pytest.approx(r[key], rel=1e-6, abs=1e-9), key
     else:
         assert b["outcome"] == r["outcome"]
         assert b["error_steps"] == pytest.approx(r["error_steps"], abs=0.05)

@@ -37,7 +37,8 @@ __all__ = ["CommandProfile", "rebuild_command", "with_command", "REBUILDABLE",
 #: Experiments whose command is rebuilt when the run has no command channels
 #: (``daq_validation`` needs none: its analysis reads the steps off the encoder).
 REBUILDABLE = ("single_step", "displacement_validation", "velocity_validation",
-               "max_velocity", "max_acceleration", "vibration_sweep", "ppf_tuning")
+               "max_velocity", "max_acceleration", "vibration_sweep", "ppf_tuning",
+               "step_response")
 
 #: Of those, the ones whose analysis cannot go without the command (the others use
 #: ``command_steps`` when there is one).
@@ -189,10 +190,24 @@ def rebuild_command(rec: Recording, experiment: str, params: Mapping, rig=None,
     """
     from ..drive.experiments import command_program
 
+    if experiment == "step_response":
+        return _closed_loop(rec, params, rig, path)
     pulses, _t_end, control = command_program(experiment, params, rig)
     if pulses.n_pulses == 0:
         raise ChannelError(f"the {experiment} program issues no pulse", path=path,
                            hint="check the run's parameters")
+    offset, unc, t_on = _align(rec, float(pulses.times[0]), rig, path)
+    return CommandProfile(pulses=pulses, offset_s=offset, offset_uncertainty_s=unc,
+                          microsteps=_microsteps(rig), control=control, onset_time_s=t_on)
+
+
+def _microsteps(rig) -> int:
+    return int(rig.driver.microsteps) if rig is not None and rig.driver is not None else 1
+
+
+def _align(rec: Recording, t_first: float, rig, path) -> tuple[float, float, float]:
+    """The offset [s], its half-width [s] and the onset's time [s] (see
+    :func:`rebuild_command`) for a first pulse at program time ``t_first``."""
     t = rec.time
     th = channel(rec, "motor_angle", path)
     cpr = counts_per_rev(rig)
@@ -204,14 +219,92 @@ def rebuild_command(rec: Recording, experiment: str, params: Mapping, rig=None,
                            "be aligned to it", path=path,
                            hint="record the command channels, or check the encoder")
     k = int(moved[0])
-    tp = float(pulses.times[0])
     dt = 1.0 / rec.fs
-    hi = float(t[k]) - tp
-    lo = (float(t[k - 1]) if k > 0 else float(t[0]) - dt) - tp - RESPONSE_DELAY_S
-    micro = int(rig.driver.microsteps) if rig is not None and rig.driver is not None else 1
-    return CommandProfile(pulses=pulses, offset_s=0.5 * (lo + hi),
-                          offset_uncertainty_s=0.5 * (hi - lo), microsteps=micro,
-                          control=control, onset_time_s=float(t[k]))
+    hi = float(t[k]) - t_first
+    lo = (float(t[k - 1]) if k > 0 else float(t[0]) - dt) - t_first - RESPONSE_DELAY_S
+    return 0.5 * (lo + hi), 0.5 * (hi - lo), float(t[k])
+
+
+def _closed_loop(rec: Recording, params: Mapping, rig, path) -> CommandProfile:
+    """A step_response's pulses, rebuilt by running its controller on the encoder.
+
+    The controller reads the motor encoder's count at each update ``t_k = k T``
+    (``T = 1 / feedback_rate_hz``), computes ``u_k``
+    (:func:`vibelab.drive.firmware.controller_update`) and the PPF ramps and pulses
+    over ``[t_k, t_{k+1})`` (:class:`vibelab.drive.firmware.PpfRunner`): the firmware's
+    loop, fed with the recorded counts (the sample at ``t_k`` on the recording's
+    clock) instead of the simulated rotor. The first update's pulses do not depend on
+    the encoder (it reads 0), so they align the program as for an open-loop run.
+    """
+    from ..drive.experiments import EXPERIMENT_PARAMS
+    from ..drive.firmware import (
+        ControllerConfig,
+        ControllerState,
+        FirmwareTiming,
+        PpfConfig,
+        PpfRunner,
+        PulseTrain,
+        controller_update,
+        pulse_angle,
+    )
+
+    p = {**EXPERIMENT_PARAMS["step_response"],
+         **{k: v for k, v in params.items() if k in EXPERIMENT_PARAMS["step_response"]}}
+    ctrl = ControllerConfig(kind=str(p["controller"]), kp=float(p["kp"]), kd=float(p["kd"]),
+                            feedback_rate_hz=float(p["feedback_rate_hz"]))
+    cfg = PpfConfig(omega_max_rad_s=float(p["omega_max_rad_s"]),
+                    alpha_rate=float(p["alpha_rate"]), dead_zone=float(p["dead_zone"]),
+                    gain=float(p["ppf_gain"]))
+    d = FirmwareTiming()
+    q, o = params.get("timer_resolution_s"), params.get("loop_overhead_s")
+    timing = FirmwareTiming(d.timer_resolution_s if q is None else float(q),
+                            d.loop_overhead_s if o is None else float(o))
+    spr = rig.motor.steps_per_rev if rig is not None and rig.motor is not None else 200
+    micro = _microsteps(rig)
+    alpha = pulse_angle(spr, micro)
+    cpr = counts_per_rev(rig) or 2400.0
+    setpoint = math.floor(float(p["setpoint_rad"]) * cpr / (2 * math.pi) + 1e-9)
+    T = 1.0 / ctrl.feedback_rate_hz
+    t_end = float(p["duration_s"])
+    th = channel(rec, "motor_angle", path)
+    counts = np.floor((th - th[0]) * cpr / (2 * math.pi) + 0.5)
+    t = rec.time
+
+    def run(offset):
+        runner = PpfRunner(cfg, alpha, timing)
+        cstate = ControllerState()
+        parts, u_t, u_v = [], [], []
+        t_a, k = 0.0, 0
+        while t_a < t_end - 1e-12:
+            k += 1
+            t_b = min(k * T, t_end)
+            reading = 0.0  # the rotor is at rest until the first pulse
+            if offset is not None:
+                i = int(np.clip(np.searchsorted(t, t_a + offset + 0.5 / rec.fs) - 1, 0,
+                                t.size - 1))
+                reading = float(counts[i])
+            u, cstate = controller_update(ctrl, cstate, setpoint, reading)
+            runner.u_in = u
+            u_t.append(t_a)
+            u_v.append(u)
+            parts.append(runner.advance(t_a, t_b))
+            t_a = t_b
+            if offset is None and parts[-1][0].size:
+                break  # the first pulse is all the alignment needs
+        train = PulseTrain(np.concatenate([x[0] for x in parts]),
+                           np.concatenate([x[1] for x in parts]),
+                           np.concatenate([x[2] for x in parts]),
+                           np.concatenate([x[3] for x in parts]), alpha, t_end)
+        return train, (np.asarray(u_t), np.asarray(u_v))
+
+    first, _ = run(None)
+    if first.n_pulses == 0:
+        raise ChannelError("the step_response's controller issues no pulse", path=path,
+                           hint="check setpoint_rad and the PPF's dead_zone")
+    offset, unc, t_on = _align(rec, float(first.times[0]), rig, path)
+    pulses, control = run(offset)
+    return CommandProfile(pulses=pulses, offset_s=offset, offset_uncertainty_s=unc,
+                          microsteps=micro, control=control, onset_time_s=t_on)
 
 
 def _mismatch(recorded, rebuilt) -> float:
@@ -262,7 +355,7 @@ def with_command(recordings, experiment: str, params: Mapping, rig=None, path=No
         return recordings, None, [], None
     rec = recs[key]
     wanted = ["command_velocity", "command_steps"]
-    if experiment == "ppf_tuning":
+    if experiment in ("ppf_tuning", "step_response"):
         wanted.append("control_signal")
     missing = [c for c in wanted if c not in rec.channels]
     if rec.n_samples < 10:
