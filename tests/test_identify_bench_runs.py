@@ -16,9 +16,10 @@ import pytest
 import vibelab.io as vio
 from vibelab.drive import experiments as E
 from vibelab.drive import programme as P
-from vibelab.errors import ChannelError, ParameterError
+from vibelab.errors import ChannelError, ConfigError, ParameterError
 from vibelab.identify import analyse_run
 from vibelab.identify.command import rebuild_command, with_command
+from vibelab.io.rig import THESIS_RIG_TOML
 from vibelab.recording import Recording
 
 RIG = vio.thesis_rig()
@@ -259,3 +260,75 @@ def vio_ppf(path):
 
     doc = tomllib.loads(path.read_text(encoding="utf-8"))
     return {k: v for k, v in doc.get("ppf", doc).items() if not isinstance(v, dict)}
+
+
+# ----------------------------------------------------------------- a folder without manifest
+def _bench_folder(tmp_path):
+    """Three bench files: one that says everything, one told by its name only (its
+    properties stripped but for the parameters), one that says nothing."""
+    from vibelab.io import write
+
+    d = tmp_path / "bench"
+    d.mkdir()
+    (d / "rig.toml").write_text(THESIS_RIG_TOML)
+    run = E.max_velocity(RIG, "motor", seed=1, start_velocity_rad_s=30.0,
+                         end_velocity_rad_s=45.0, ramp_rate_rad_s2=5.0)
+    run.write(d / "max_velocity_motor_01.tdms")
+    rec = run.recording
+    props = dict(rec.meta["file_properties"])
+    named = {k: v for k, v in props.items() if k not in ("experiment", "system")}
+    write(rec.replace("properties", meta={"file_properties": named}),
+          d / "maxvel_drive_2.tdms")
+    write(rec.replace("properties", meta={"file_properties": {}}), d / "run7.tdms")
+    return d
+
+
+def test_manifest_drafts_what_the_files_say_and_names_what_is_missing(tmp_path, capsys):
+    import tomllib
+
+    from vibelab.cli import main
+
+    d = _bench_folder(tmp_path)
+    assert main(["identify", str(d), "--out", str(tmp_path / "o")]) == 2
+    assert f"vibelab manifest {d}" in capsys.readouterr().err
+    assert main(["manifest", str(d)]) == 0
+    assert "3 runs, 2 told completely" in capsys.readouterr().out
+    text = (d / "runs.toml").read_text()
+    doc = tomllib.loads(text)
+    assert doc["rig"] == "rig.toml"
+    by_file = {r["file"]: r for r in doc["runs"]}
+    assert set(by_file) == {"max_velocity_motor_01.tdms", "maxvel_drive_2.tdms"}
+    assert by_file["max_velocity_motor_01.tdms"]["experiment"] == "max_velocity"
+    # the name said the experiment and the system, the properties the parameters
+    assert by_file["maxvel_drive_2.tdms"]["experiment"] == "max_velocity"
+    assert by_file["maxvel_drive_2.tdms"]["system"] == "drive"
+    assert by_file["maxvel_drive_2.tdms"]["params"]["ramp_rate_rad_s2"] == 5.0
+    assert "# run7.tdms: missing the experiment" in text
+    # the draft is read back, and identifies
+    camp = vio.load_runs(d)
+    assert len(camp) == 2
+    assert main(["identify", str(d), "--out", str(tmp_path / "o")]) == 0
+    # a manifest is never replaced
+    assert main(["manifest", str(d)]) == 2
+    assert "already exists" in capsys.readouterr().err
+
+
+def test_manifest_names_missing_parameters_of_a_run_without_its_command(tmp_path):
+    from vibelab.identify.manifest import draft_manifest
+    from vibelab.io import write
+
+    d = tmp_path / "b"
+    d.mkdir()
+    run = E.velocity_validation(RIG, "motor", seed=1, hold_s=0.3)
+    props = {k: v for k, v in run.recording.meta["file_properties"].items()
+             if k != "ramp_rate_rad_s2"}
+    write(run.recording.replace("p", meta={"file_properties": props}), d / "v.tdms")
+    text, runs = draft_manifest(d)
+    assert runs[0].experiment == "velocity_validation"
+    assert any("ramp_rate_rad_s2" in m and "rebuilt" in m for m in runs[0].missing)
+    assert text.count("[[runs]]") == text.count("# [[runs]]") == 1
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(ConfigError, match="holds no run file"):
+        draft_manifest(tmp_path / "empty")
+    with pytest.raises(ConfigError, match="campaign folder not found"):
+        draft_manifest(tmp_path / "nowhere")

@@ -514,7 +514,9 @@ def load_runs(path: str | os.PathLike) -> Campaign:
     except ConfigError as exc:
         if exc.message == "file not found":
             raise ConfigError("runs manifest not found", path=p,
-                              hint="give a runs.toml or the folder that holds one") from None
+                              hint="give a runs.toml or the folder that holds one; "
+                                   "draft one from the files with: vibelab manifest "
+                                   f"{p.parent}") from None
         raise
     return parse_runs(_read_toml_text(p, "runs.toml"), p)
 
