@@ -387,7 +387,9 @@ def test_simulated_vibration_sweep_resonance_at_structure_mode():
     rig = parse_rig(THESIS_RIG_TOML.replace("microsteps = 1", "microsteps = 16"))
     f_s = DriveParams.from_rig(rig, "drive").structure_frequency_hz
     v_true = 2 * math.pi * f_s / rig.motor.steps_per_rev
-    run = experiments.vibration_sweep(rig, seed=0, start_velocity_rad_s=6.0,
+    # with the set-point channel: the estimator takes the plateaus from it
+    run = experiments.vibration_sweep(rig, "drive", experiments.SimOptions(with_command=True),
+                                      seed=0, start_velocity_rad_s=6.0,
                                       end_velocity_rad_s=14.0, velocity_step_rad_s=0.5,
                                       dwell_s=0.5)
     res = es.analyse_run(rig.apply(run.recording), rig)

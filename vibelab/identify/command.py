@@ -8,9 +8,10 @@ firmware's program follows from the run's parameters alone
 pulses with), so it is rebuilt here and placed on the recording's clock where the
 encoder shows the first step: :func:`rebuild_command`. A ``step_response``'s pulses
 depend on the rotor through its feedback; they are rebuilt by running the firmware's
-controller and PPF on the recorded encoder counts (no physics is simulated). :func:`with_command` gives the
-recording with the ``command_velocity``, ``command_steps`` (and, for ``ppf_tuning``,
-``control_signal``) channels the analyses use: recorded ones are kept and checked
+controller and PPF on the recorded encoder counts (no physics is simulated).
+:func:`with_command` gives the recording with the ``command_velocity``,
+``command_steps`` (and, for ``ppf_tuning`` and ``step_response``, ``control_signal``)
+channels the analyses use: recorded ones are kept and checked
 against the rebuilt profile (a mismatch is a warning naming the channel), missing ones
 are added from it.
 
