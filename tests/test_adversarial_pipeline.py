@@ -34,6 +34,7 @@ import vibelab.io as vio
 from vibelab import pipeline
 from vibelab.cli import main
 from vibelab.errors import ConfigError, ParameterError, VibelabError
+from vibelab.io.safe_read import NotRegularFile, read_regular
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -454,15 +455,15 @@ def test_sha256_reads_only_regular_files_and_no_more_than_their_size(tmp_path):
     f = tmp_path / "f"
     f.write_bytes(b"abc" * 1000)
     assert pipeline._sha256_file(f) == (hashlib.sha256(b"abc" * 1000).hexdigest(), 3000)
-    with pytest.raises(pipeline._NotRegularFile, match="is a folder"):
+    with pytest.raises(NotRegularFile, match="is a folder"):
         pipeline._sha256_file(tmp_path)
-    with pytest.raises(pipeline._NotRegularFile, match="is a device"):
+    with pytest.raises(NotRegularFile, match="is a device"):
         pipeline._sha256_file(Path("/dev/zero"))
     (tmp_path / "link").symlink_to(f)
-    with pytest.raises(pipeline._NotRegularFile, match="is a symbolic link"):
+    with pytest.raises(NotRegularFile, match="is a symbolic link"):
         pipeline._sha256_file(tmp_path / "link", follow=False)
-    with pytest.raises(pipeline._NotRegularFile, match="is larger than 10 bytes"):
-        pipeline._read_regular(f, 10)
+    with pytest.raises(NotRegularFile, match="is larger than 10 bytes"):
+        read_regular(f, 10)
 
 
 def test_manifest_and_rig_reads_are_bounded(tmp_path, monkeypatch):

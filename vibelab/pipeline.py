@@ -50,7 +50,6 @@ import math
 import os
 import re
 import secrets
-import stat
 import time
 import warnings
 from collections.abc import Callable, Mapping, Sequence
@@ -64,7 +63,7 @@ from . import __version__
 from .errors import ConfigError, ParameterError, VibelabError
 from .io.manifests import load_rig, load_runs
 from .io.output import create_private, protecting, write_bytes, write_text
-from .io.safe_read import PNG_SIGNATURE
+from .io.safe_read import PNG_SIGNATURE, NotRegularFile, open_regular, read_regular
 from .rig import EXPERIMENTS, Campaign, Rig
 
 __all__ = [
@@ -146,8 +145,8 @@ def _dumps(doc) -> str:
 def _sha256_file(path: Path, *, follow: bool = True) -> tuple[str, int]:
     """SHA-256 and size [bytes] of a regular file, reading no more than its size at opening
     (a FIFO or a device is refused before any read, and a symbolic link with
-    ``follow=False``: :class:`_NotRegularFile`)."""
-    fd, size = _open_regular(path, follow=follow)
+    ``follow=False``: :class:`NotRegularFile`)."""
+    fd, size = open_regular(path, follow=follow)
     h = hashlib.sha256()
     n = 0
     try:
@@ -222,66 +221,6 @@ CACHE_ENTRY_MAX_BYTES = 64 << 20
 CACHE_FILE_MAX_BYTES = 64 << 20
 
 
-class _NotRegularFile(OSError):
-    """The path is a FIFO, a device, a socket or a folder: never read (it may block or
-    stream for ever)."""
-
-
-def _file_kind(mode: int) -> str:
-    return ("a folder" if stat.S_ISDIR(mode) else
-            "a FIFO (named pipe)" if stat.S_ISFIFO(mode) else
-            "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else
-            "a socket" if stat.S_ISSOCK(mode) else
-            "a symbolic link" if stat.S_ISLNK(mode) else "not a regular file")
-
-
-def _open_regular(path, *, follow: bool = True) -> tuple[int, int]:
-    """Open ``path`` for reading only if it is a regular file: ``(fd, size [bytes])``.
-
-    The open never blocks (``O_NONBLOCK``: a FIFO without a writer opens at once and is
-    then refused); ``follow=False`` also refuses a symbolic link (``O_NOFOLLOW``).
-    """
-    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
-    if not follow:
-        flags |= getattr(os, "O_NOFOLLOW", 0)
-    try:
-        fd = os.open(path, flags)
-    except OSError as exc:
-        if not follow and exc.errno == errno.ELOOP:
-            raise _NotRegularFile(errno.EINVAL, "is a symbolic link, not a regular file",
-                                  os.fspath(path)) from None
-        raise
-    try:
-        st = os.fstat(fd)
-        if not stat.S_ISREG(st.st_mode):
-            raise _NotRegularFile(errno.EINVAL, f"is {_file_kind(st.st_mode)}, not a "
-                                  "regular file", os.fspath(path))
-    except BaseException:
-        os.close(fd)
-        raise
-    return fd, st.st_size
-
-
-def _read_regular(path, limit: int, *, follow: bool = False) -> bytes:
-    """The bytes of the regular file ``path``, at most ``limit`` [bytes] of them.
-
-    Raises OSError (a subclass for a file that is not regular, or larger than ``limit``).
-    """
-    fd, size = _open_regular(path, follow=follow)
-    try:
-        if size > limit:
-            raise _NotRegularFile(errno.EFBIG, f"is larger than {limit} bytes",
-                                  os.fspath(path))
-        with os.fdopen(fd, "rb", closefd=False) as fh:
-            data = fh.read(limit + 1)
-        if len(data) > limit:  # grew while being read
-            raise _NotRegularFile(errno.EFBIG, f"is larger than {limit} bytes",
-                                  os.fspath(path))
-        return data
-    finally:
-        os.close(fd)
-
-
 # --------------------------------------------------------------------------- cache integrity
 #: Environment variable naming the file of this installation's cache key (default
 #: ``$XDG_CACHE_HOME/vibelab/cache-key``, else ``~/.cache/vibelab/cache-key``).
@@ -318,12 +257,12 @@ def _load_or_make_key(path: Path) -> bytes:
     Raises OSError when it cannot be read or made, or is not a key.
     """
     try:
-        data = _read_regular(path, 4 * _KEY_BYTES, follow=False)
+        data = read_regular(path, 4 * _KEY_BYTES, follow=False)
     except FileNotFoundError:
         data = None
     if data is None:
         create_private(path, secrets.token_hex(_KEY_BYTES).encode("ascii") + b"\n")
-        data = _read_regular(path, 4 * _KEY_BYTES, follow=False)
+        data = read_regular(path, 4 * _KEY_BYTES, follow=False)
     text = data.decode("ascii", "replace").strip()
     if not re.fullmatch(r"[0-9a-f]{64}", text):
         raise OSError(errno.EINVAL, "is not a vibelab cache key (remove it: a new one is "
@@ -405,7 +344,7 @@ class _Cache:
         return None
 
     def _read(self, name: str, path: Path, validate) -> dict:
-        raw = _read_regular(path, CACHE_ENTRY_MAX_BYTES)
+        raw = read_regular(path, CACHE_ENTRY_MAX_BYTES)
         try:
             doc = json.loads(raw.decode("utf-8"))
         except RecursionError:  # 200,000 brackets deep: the parser's own limit
@@ -437,7 +376,7 @@ class _Cache:
         if not self.enabled:
             return None
         try:
-            data = _read_regular(self.folder / name, CACHE_FILE_MAX_BYTES)
+            data = read_regular(self.folder / name, CACHE_FILE_MAX_BYTES)
         except FileNotFoundError:
             return None
         except OSError as exc:
@@ -1178,7 +1117,7 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
                 slots[i] = ("read", "run file not found (check its name in runs.toml)")
                 tick(i)
                 continue
-            except _NotRegularFile as exc:  # a FIFO or a device would block or never end
+            except NotRegularFile as exc:  # a FIFO or a device would block or never end
                 slots[i] = ("read", f"{exc.strerror} (copy the data into a regular file)")
                 tick(i)
                 continue
@@ -1392,7 +1331,7 @@ def _write_if_changed(path: Path, data: bytes) -> Path:
     most of such a rerun's time.
     """
     try:
-        if _read_regular(path, len(data), follow=False) == data:
+        if read_regular(path, len(data), follow=False) == data:
             return path
     except OSError:  # absent, larger, or not a regular file: replaced
         pass
@@ -1522,7 +1461,7 @@ def _summarise_system(system, dicts, rig, out, summarise, write_ppf, created, ri
         produced.append(entry["figures"][name])
     files = {}
     for rel in produced:
-        data = _read_regular(out / rel, CACHE_FILE_MAX_BYTES)
+        data = read_regular(out / rel, CACHE_FILE_MAX_BYTES)
         name = f"summary-{hashlib.sha256(rel.encode()).hexdigest()[:12]}-" \
                f"{hashlib.sha256(data).hexdigest()}"
         cache.write_file(name, data)
