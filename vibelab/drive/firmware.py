@@ -40,6 +40,7 @@ from ..errors import ParameterError
 
 __all__ = [
     "U_MAX",
+    "RAMP_PERIOD_S",
     "FirmwareTiming",
     "PulseTrain",
     "PpfRunner",
@@ -68,6 +69,8 @@ __all__ = [
 
 #: Full scale of the 16-bit signed control signal sent to the PPF over I2C (Fig. 3-23).
 U_MAX = 32767
+#: Period of the PPF's ramp update and of the MIPPF's I2C loop (Appendix A: 10 ms). [s]
+RAMP_PERIOD_S = 0.01
 
 
 def _positive(name, value, *, allow_zero=False):
@@ -822,7 +825,7 @@ class PpfConfig:
     alpha_rate: float = 25.0
     dead_zone: float = 500.0
     gain: float = 1.0
-    ramp_period_s: float = 0.01
+    ramp_period_s: float = RAMP_PERIOD_S
     avoid_bands_rad_s: tuple = ()
 
     def __post_init__(self):
@@ -1039,7 +1042,7 @@ def ppf_pulses(t_a: float, t_b: float, velocity: float, t_last: float | None, al
 
 
 def mippf_signal(t_end: float, changes: Sequence[tuple[float, float]],
-                 send_period_s: float = 0.01, t_start: float = 0.0):
+                 send_period_s: float = RAMP_PERIOD_S, t_start: float = 0.0):
     """The control signal the MIPPF sends: user values re-sent every ``send_period_s``.
 
     Parameters

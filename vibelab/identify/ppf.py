@@ -47,7 +47,7 @@ THESIS_DEAD_ZONE = 500.0
 def chatter_dead_zone(kp: float, *, counts_per_rev: float = 2400.0, steps_per_rev: int = 200,
                       microsteps: int = 1, feedback_rate_hz: float = 50.0,
                       omega_max_rad_s: float | None = None, gain: float = 1.0,
-                      ramp_period_s: float = 0.01, kd: float = 0.0) -> dict:
+                      ramp_period_s: float = _fw.RAMP_PERIOD_S, kd: float = 0.0) -> dict:
     """The smallest dead zone at which the closed loop stops chattering about the set-point.
 
     Parameters

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..drive.firmware import RAMP_PERIOD_S
 from ..errors import ParameterError
 from ._base import fit_title, json_safe
 from .limits import MaxJumpCurve, max_jump_curve
@@ -29,12 +30,10 @@ from .ppf import FULL_SCALE, PpfConfig
 from .validation import displacement_bands, largest_clean_rate, velocity_shortfall_fit
 
 __all__ = ["SystemSummary", "summarise_system", "choose_alpha_rate", "dead_zone",
-           "safe_jump_for_range"]
+           "safe_jump_for_range", "union_bands"]
 
 #: Ramp divisor used when no run constrains it (thesis Table 5-4).
 DEFAULT_ALPHA_RATE = 25.0
-#: Ramp update period of the PPF (MIPPF I2C loop, thesis Appendix A). [s]
-RAMP_PERIOD_S = 0.01
 
 
 def _runs(run_dicts, experiment):
@@ -101,7 +100,19 @@ def choose_alpha_rate(omega_max_rad_s: float, *, safe_jump_rad_s: float | None =
     return float(need), rule
 
 
-def _union(bands):
+def union_bands(bands) -> list[list[float]]:
+    """The union of velocity bands: overlapping or touching bands merged, sorted.
+
+    Parameters
+    ----------
+    bands : iterable of (float, float)
+        Bands ``(low, high)``. [rad/s]
+
+    Returns
+    -------
+    list of [float, float]
+        Disjoint bands in increasing order. [rad/s]
+    """
     out = []
     for lo, hi in sorted((float(a), float(b)) for a, b in bands):
         if out and lo <= out[-1][1]:
@@ -530,7 +541,7 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
     for r in vs:
         bands += [tuple(b) for b in (r["result"].get("avoid_bands_rad_s") or [])]
         res_v += list(r["result"].get("resonant_velocities_rad_s") or [])
-    values["avoid_bands_rad_s"] = _union(bands) if vs else None
+    values["avoid_bands_rad_s"] = union_bands(bands) if vs else None
     values["resonant_velocities_rad_s"] = sorted(res_v) if vs else None
 
     # --- dead-zone: the lowest reliable velocity is evidence; the dead zone itself comes

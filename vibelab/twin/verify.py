@@ -61,7 +61,9 @@ from ..drive.firmware import PpfConfig as FirmwarePpf
 from ..drive.rig import DriveParams, simulate
 from ..drive.sensors import encoder_counts
 from ..errors import ParameterError
+from ..identify.limits import POLE_PITCH_STEPS
 from ..identify.ppf import PpfConfig
+from ..identify.system import union_bands
 from ..mechanics.stepper import motor_resonant_velocities
 
 __all__ = [
@@ -86,8 +88,9 @@ __all__ = [
 ]
 
 #: A pole slip: the rotor a whole electrical cycle (4 full steps) behind the commanded
-#: steps, where it locks in again a pole pitch short. [full step]
-POLE_SLIP_STEPS = 4.0
+#: steps, where it locks in again a pole pitch short (the identification's
+#: :data:`~vibelab.identify.limits.POLE_PITCH_STEPS`). [full step]
+POLE_SLIP_STEPS = float(POLE_PITCH_STEPS)
 #: Lag past which a slip has begun: beyond the lag of any rotor in step (up to about
 #: 2.7 full steps, :mod:`vibelab.drive`; 2.5 at 95 % of the thesis motor's pull-out).
 #: [full step]
@@ -766,7 +769,7 @@ def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
         bands.append([float(grid[max(i - 1, 0)]) * (1.0 - BAND_EDGE),
                       float(grid[min(j + 1, grid.size - 1)]) * (1.0 + BAND_EDGE)])
         i = j + 1
-    found = _union(bands)
+    found = union_bands(bands)
     # one band from the lowest to the highest: the gaps between low-speed bands are
     # marginal themselves (a level on a band's edge still rings), and a ramp that jumps
     # from below the lowest to above the highest makes the jump the scan made from rest
@@ -775,16 +778,6 @@ def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
             "predicted_electrical_rad_s": electrical,
             "scanned_rad_s": [float(lo), float(hi)],
             "natural_frequency_hz": float(natural_frequency_hz)}
-
-
-def _union(bands):
-    out = []
-    for lo, hi in sorted((float(a), float(b)) for a, b in bands):
-        if out and lo <= out[-1][1]:
-            out[-1][1] = max(out[-1][1], hi)
-        else:
-            out.append([lo, hi])
-    return out
 
 
 # --------------------------------------------------------------------------- dead zone
@@ -984,7 +977,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
         adjustments.append(f"avoid bands start at {floor:.2f} rad/s (a step rate of 0.15 f_n): "
                            "a band down to rest would make the closed loop overshoot")
     if found["bands_rad_s"]:
-        bands = _union([*map(list, cfg.avoid_bands_rad_s), *found["bands_rad_s"]])
+        bands = union_bands([*map(list, cfg.avoid_bands_rad_s), *found["bands_rad_s"]])
         cfg = _replace(cfg, avoid_bands_rad_s=tuple(tuple(b) for b in bands))
         adjustments.append("avoid bands where the twin loses step at low speed: "
                            + ", ".join(f"[{a:.2f}, {b:.2f}]" for a, b in found["bands_rad_s"])
@@ -1162,7 +1155,7 @@ def _diagnose(cfg: PpfConfig, bad: MotionVerdict, w_low: float,
         for b in bands:
             if b[0] < w_low and b[0] * (1.0 - BAND_JOIN) <= v <= b[1] * (1.0 + BAND_JOIN):
                 lo, hi = min(lo, b[0]), max(hi, b[1])
-        bands = _union([*bands, [lo, hi]])
+        bands = union_bands([*bands, [lo, hi]])
         return (_replace(cfg, avoid_bands_rad_s=tuple(tuple(b) for b in bands)),
                 f"{bad.name}: lost step at {v:.2f} rad/s (low speed): band [{lo:.2f}, "
                 f"{hi:.2f}] rad/s to cross without dwelling")
