@@ -852,10 +852,14 @@ def test_the_summary_entry_loader_names_the_wrong_key():
                       "ppf_motor.h": "summary-" + "c" * 12 + "-" + "d" * 64,
                       "fig/motor_runs.png": "summary-" + "e" * 12 + "-" + "f" * 64}}
     validate(good)  # what vibelab writes passes
+    # ... also with the twin check of the PPF, which every summary with a rig has: a
+    # validator that refused it analysed every summary again on every rerun
+    validate({**good, "results": {**results, "ppf_check": {"verified": True}}})
     for change, match in [
         ({"ppf": {"toml": "../x.toml", "header": "ppf_motor.h"}}, "`ppf.toml` is '../x.toml'"),
         ({"figures": {"runs": "/etc/passwd"}}, "`figures.runs` is '/etc/passwd'"),
         ({"results": {}}, "`results` has the keys"),
+        ({"results": {**results, "ppf_check": []}}, "`results.ppf_check` is list"),
         ({"files": {}}, "`files` lacks"),
         ({"summary": []}, "`summary` is list, expected dict"),
     ]:

@@ -471,9 +471,12 @@ def _summary_validator(system: str) -> Callable[[dict], None]:
         _check_format(doc)
         _field(doc, "summary", dict)
         results = _field(doc, "results", dict)
-        if set(results) != set(SYSTEM_KEYS):
+        # ``ppf_check`` is there when the proposed PPF was checked on the twin
+        if set(results) - {"ppf_check"} != set(SYSTEM_KEYS):
             raise _BadEntry(f"`results` has the keys {sorted(results)}, expected "
-                            f"{list(SYSTEM_KEYS)}")
+                            f"{list(SYSTEM_KEYS)} (and `ppf_check`)")
+        if "ppf_check" in results:
+            _field(results, "ppf_check", dict, "results.")
         ppf = _field(doc, "ppf", (dict, type(None)))
         for k, name in ppf_names.items() if ppf is not None else ():
             if ppf.get(k) != name:
