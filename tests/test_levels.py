@@ -197,3 +197,15 @@ def test_levels_lists_the_channels_it_leaves_out(tmp_path, capsys):
     # named, it is measured
     assert main(["levels", str(path), "--channel", "Force", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["channels"][0]["name"] == "Force"
+
+
+def test_levels_escapes_a_skipped_channel_name_from_the_file(tmp_path, capsys):
+    # a channel name is the file's text: a terminal escape in it is printed escaped, as
+    # in the table of measured channels, never sent to the terminal
+    x = sine(1.0, 50.0, n=5000)
+    rec = Recording(np.column_stack([x, x]), FS, ["Accel", "F\x1b[2J"], ["g", "N"])
+    path = tmp_path / "esc.tdms"
+    vio.write(rec, path)
+    assert main(["levels", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "\x1b" not in out and "skipped F\\x1b[2J [N]" in out

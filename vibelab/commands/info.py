@@ -37,7 +37,7 @@ def add_clock_arguments(p) -> None:
     Parameters
     ----------
     p : argparse.ArgumentParser
-        The sub-command's parser the two options are added to.
+        The sub-command's parser the three options are added to.
     """
     p.add_argument("--fs", type=float, metavar="HZ",
                    help="sample rate [Hz]: for data without a usable time base, and "

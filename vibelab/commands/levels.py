@@ -130,7 +130,7 @@ def _levels(args) -> int:
         print(line)
     for sk in skipped:
         unit = f" [{sk['unit']}]" if sk["unit"] else ""
-        print(f"  skipped {sk['name']}{unit}: {sk['reason']}")
+        print(printable(f"  skipped {sk['name']}{unit}: {sk['reason']}"))
     if args.plot:
         print(f"written: {args.plot}")
     return 0
