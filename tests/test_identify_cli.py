@@ -119,3 +119,14 @@ def test_missing_parameter_and_experiment(files, tmp_path, capsys):
                                ["rad", "rad/s"]), tmp_path / "short.csv")
     assert main(["identify-run", str(short), "--experiment", "max_velocity"]) == 2
     _one_line(capsys, "too short")
+
+
+def test_the_twin_check_line_is_escaped():
+    # the reason a PPF was not verified can quote the rig file's text (a key, a name):
+    # a line break or a terminal escape in it is printed escaped, the summary one line
+    from vibelab.commands.identify import _check
+
+    line = _check({"verified": False, "reason": "rig 'a\nb\x1b[2J' cannot be simulated"})
+    assert line == " (NOT verified on the rig's twin: rig 'a\\nb\\x1b[2J' cannot be simulated)"
+    assert _check({"verified": True, "summary": "held"}) == " (checked on the rig's twin: held)"
+    assert _check(None) == ""

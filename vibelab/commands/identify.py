@@ -115,9 +115,10 @@ def _check(check) -> str:
     """`` (twin: held; fails at ...)`` from ``systems.<s>.ppf_check``, or nothing."""
     if not isinstance(check, dict):
         return ""
+    # the reason may quote the rig file: escaped like the rest of the line
     if check.get("verified"):
-        return f" (checked on the rig's twin: {check.get('summary') or 'held'})"
-    return f" (NOT verified on the rig's twin: {check.get('reason')})"
+        return printable(f" (checked on the rig's twin: {check.get('summary') or 'held'})")
+    return printable(f" (NOT verified on the rig's twin: {check.get('reason')})")
 
 
 def _num(v) -> str:
