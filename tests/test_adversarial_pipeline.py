@@ -279,17 +279,21 @@ def test_a_signed_entry_of_the_wrong_structure_is_refused_naming_the_key(camp, t
     assert not (tmp_path / "escape.txt").exists()
 
 
+#: The cache entries' layout version the loader expects.
+FMT = pipeline._CACHE_FORMAT
+
+
 @pytest.mark.parametrize("doc, match", [
     ({}, "`format` is missing"),
     ({"format": True}, "`format` is bool, expected int"),
-    ({"format": 1}, "`format` is 1, expected 2"),
-    ({"format": 2, "analysed_at": "t", "analyser": "a", "vibelab_version": "v",
+    ({"format": 1}, f"`format` is 1, expected {FMT}"),
+    ({"format": FMT, "analysed_at": "t", "analyser": "a", "vibelab_version": "v",
       "figure": True, "figure_sha256": None}, "`figure_sha256` is not the SHA-256"),
-    ({"format": 2, "analysed_at": "t", "analyser": "a", "vibelab_version": "v",
+    ({"format": FMT, "analysed_at": "t", "analyser": "a", "vibelab_version": "v",
       "figure": False, "figure_sha256": None, "run": {"status": "ok", "error": None,
       "bug": False, "result": {}, "evidence": {}, "warnings": [3], "elapsed_s": 0}},
      r"`run.warnings\[0\]` is int"),
-    ({"format": 2, "analysed_at": "t", "analyser": "a", "vibelab_version": "v",
+    ({"format": FMT, "analysed_at": "t", "analyser": "a", "vibelab_version": "v",
       "figure": False, "figure_sha256": None, "run": {"status": "ok", "error": None,
       "bug": False, "result": {}, "evidence": {}, "warnings": [], "elapsed_s": -1}},
      "`run.elapsed_s` is -1, expected a duration"),
@@ -845,7 +849,7 @@ def test_a_tls_scheduler_with_certificates_from_the_dask_configuration(camp, tmp
 def test_the_summary_entry_loader_names_the_wrong_key():
     validate = pipeline._summary_validator("motor")
     results = dict.fromkeys(pipeline.SYSTEM_KEYS)
-    good = {"format": 2, "summary": {}, "results": results,
+    good = {"format": FMT, "summary": {}, "results": results,
             "ppf": {"toml": "ppf_motor.toml", "header": "ppf_motor.h"},
             "figures": {"runs": "fig/motor_runs.png"},
             "files": {"ppf_motor.toml": "summary-" + "a" * 12 + "-" + "b" * 64,

@@ -92,13 +92,16 @@ LOCK_FILE = ".lock"
 NEXT_RUNS_FILE = "next_runs.toml"
 #: The record of the files the last run wrote into OUT (signed like a cache entry).
 OUTPUTS_FILE = ".outputs.json"
-#: Keys of a system in ``results.json``, in order (a contract, as the issue spells it).
+#: Keys of a system in ``results.json``, in order (a contract: users' scripts read them).
 SYSTEM_KEYS = ("stall_velocity_rad_s", "practical_max_velocity_rad_s", "max_jump_curve",
                "acceleration_rad_s2", "dead_zone", "avoid_bands_rad_s", "best_controller",
                "ppf_file")
 #: Bumped when the layout of a cache entry changes (old entries are then misses).
-#: 2: entries signed (``hmac_sha256``), a run's entry records its figure's SHA-256.
-_CACHE_FORMAT = 2
+#: 2: entries signed (``hmac_sha256``), a run's entry records its figure's SHA-256;
+#: 3: the analyses' verdicts changed (no pole slip over a hold, slipped step responses
+#: are stalls) and a summary carries the twin check (``ppf_check``), so an older entry
+#: would bring back a PPF that was never checked.
+_CACHE_FORMAT = 3
 #: How long to wait for a Dask scheduler to answer. [s]
 SCHEDULER_TIMEOUT_S = 10.0
 #: Resolution of the per-run evidence figures. [dots per inch]

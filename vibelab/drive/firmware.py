@@ -120,8 +120,8 @@ class FirmwareTiming:
     ----------
     timer_resolution_s : float
         Resolution of the timer the delays are counted in. [s] 4 us is Arduino's
-        ``micros()`` on a 16 MHz AVR (the issue's value; on the thesis's 8 MHz
-        ATmega328 it would be 8 us). ``0`` means exact delays.
+        ``micros()`` on a 16 MHz AVR (on the thesis's 8 MHz ATmega328 it would
+        be 8 us). ``0`` means exact delays.
     loop_overhead_s : float
         Time the loop spends per pulse on top of the delay (computing the next delay,
         toggling the STEP pin, polling I2C). [s] The default 18 us is the
