@@ -287,9 +287,24 @@ def _limits_table(entry, summary, notes) -> str:
     else:
         rows.append(["dead zone", with_unit(dz, "counts"), ""])
     bands = entry.get("avoid_bands_rad_s")
+    # the identification's bands, before the twin check added its own (its proposal)
+    check = summary.get("ppf_check") if isinstance(summary.get("ppf_check"), Mapping) else {}
+    proposal = (check.get("evidence") or {}).get("proposal") if isinstance(
+        check.get("evidence"), Mapping) else None
+    swept = (proposal.get("avoid_bands_rad_s") if isinstance(proposal, Mapping)
+             else summary.get("avoid_bands_rad_s"))
+    if not bands:
+        how_bands = "no vibration_sweep result" if bands is None else ""
+    elif swept and bands == swept:
+        how_bands = "around the vibration_sweep resonances"
+    elif isinstance(entry.get("ppf_check"), Mapping):
+        how_bands = (("the vibration_sweep resonances and " if swept else "")
+                     + "the low-speed bands where the twin lost step (the ramp crosses "
+                     "them without dwelling)")
+    else:
+        how_bands = "around the vibration_sweep resonances"
     rows.append(["bands to avoid", ranges(bands, "rad/s") if bands is not None
-                 else "not reported", "around the vibration_sweep resonances" if bands
-                 else "no vibration_sweep result" if bands is None else ""])
+                 else "not reported", how_bands])
     best = entry.get("best_controller")
     rows.append(["best controller" + foot((best or {}).get("criterion")
                                           if isinstance(best, Mapping) else None),
