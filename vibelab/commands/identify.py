@@ -82,6 +82,11 @@ def handler(args) -> int:
         bar.set_postfix_str(file, refresh=False)
         bar.update(done - bar.n)
 
+    # the PPF check simulates the rig's twin: the first run after installing compiles the
+    # simulator's kernel, which is said rather than waited through in silence
+    from .simulate import _say_if_compiling
+
+    _say_if_compiling()
     try:
         res = identify_campaign(args.directory, args.out, rig=args.rig, jobs=args.jobs,
                                 scheduler=args.scheduler, force=args.force,
