@@ -70,8 +70,18 @@ def handler(args) -> int:
     bar = None
     terminal = sys.stderr.isatty()
 
+    said = False
+
     def progress(done, total, file):
-        nonlocal bar
+        nonlocal bar, said
+        if done == total and not said:
+            # every run is analysed: the PPF check simulates the rig's twin next, and the
+            # first run after installing compiles the simulator's kernel (said, not waited
+            # through in silence; nothing is said for a command refused before any run)
+            from .simulate import _say_if_compiling
+
+            said = True
+            _say_if_compiling()
         if not terminal:
             return
         if bar is None:  # created at the first run, when the total is known
@@ -82,11 +92,6 @@ def handler(args) -> int:
         bar.set_postfix_str(file, refresh=False)
         bar.update(done - bar.n)
 
-    # the PPF check simulates the rig's twin: the first run after installing compiles the
-    # simulator's kernel, which is said rather than waited through in silence
-    from .simulate import _say_if_compiling
-
-    _say_if_compiling()
     try:
         res = identify_campaign(args.directory, args.out, rig=args.rig, jobs=args.jobs,
                                 scheduler=args.scheduler, force=args.force,
