@@ -123,3 +123,12 @@ def test_an_ambiguous_unit_warns_naming_the_channel(tmp_path):
         warnings.simplefilter("error")  # an unambiguous unit: no warning
         path.write_text("time_s,T [Deg C]\n0.0,1\n1.0,2\n")
         assert io.read(path).units == ("degC",)
+
+
+def test_the_case_of_an_si_prefix_is_its_meaning():
+    """``mPa`` is 1e-3 Pa and ``MPa`` 1e6 Pa (BIPM SI brochure, prefixes milli and mega):
+    the case-blind table read both as megapascals, a factor 1e9 off for a millipascal."""
+    assert normalize_unit("mPa").factor == 1e-3 and normalize_unit("mPa").unit == "Pa"
+    assert normalize_unit("MPa").factor == 1e6
+    assert normalize_unit(" MPa ").factor == 1e6  # white space still ignored
+    assert normalize_unit("kPa").factor == 1e3  # the rest still case-blind

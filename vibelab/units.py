@@ -135,6 +135,14 @@ _add("1", 1e-6, "microstrain", "με", "ue", "μstrain")
 _add("1", 1.0, "strain", "ε")
 
 
+#: Spellings whose case is their meaning (the SI prefixes ``m`` milli and ``M`` mega):
+#: looked up as written before the case-blind table, which reads ``mpa`` as MPa.
+_CASE_SENSITIVE: dict[str, tuple[str, float, str]] = {
+    "mPa": ("Pa", 1e-3, ""),
+    "MPa": ("Pa", 1e6, ""),
+}
+
+
 def normalize_unit(unit: str | None) -> UnitConversion:
     """Map a unit string from a file to vibelab's SI unit.
 
@@ -143,7 +151,8 @@ def normalize_unit(unit: str | None) -> UnitConversion:
     unit : str or None
         The unit as written in the file (``unit_string``, ``Y_Unit_Label``...).
         Case, runs of white space and Unicode compatibility forms (``℃``, the ohm
-        sign) are ignored. ``None`` means no unit.
+        sign) are ignored, except where the case is an SI prefix (``mPa`` is a
+        millipascal, ``MPa`` a megapascal). ``None`` means no unit.
 
     Returns
     -------
@@ -176,7 +185,9 @@ def normalize_unit(unit: str | None) -> UnitConversion:
     9.80665
     """
     key = "" if unit is None else str(unit).strip()
-    found = _UNIT_TABLE.get(_key(key))
+    found = _CASE_SENSITIVE.get(" ".join(unicodedata.normalize("NFKC", key).split()))
+    if found is None:
+        found = _UNIT_TABLE.get(_key(key))
     if found is None:
         return UnitConversion(unit=key, factor=1.0, known=False)
     si, factor, ambiguous = found
