@@ -47,6 +47,7 @@ from ..io.manifests import load_rig, thesis_rig
 from ..recording import Recording
 from ..rig import EXPERIMENTS as EXPERIMENT_NAMES
 from ..rig import Rig
+from ._kernel import SLIP_STEPS
 from .firmware import (
     ControllerConfig,
     ControllerState,
@@ -1655,8 +1656,9 @@ def holds_target(t, commanded_angle, motor_angle, window_s: float,
     lag = (np.asarray(commanded_angle, dtype=np.float64)
            - np.asarray(motor_angle, dtype=np.float64)) / step_angle_rad
     pre = (t >= t[k] - 0.02) & (t <= t[k])
-    pole = 4.0 * round(float(np.mean(lag[pre])) / 4.0)
-    return bool(np.all(np.abs(lag[k:] - pole) < 4.0 - 1e-9))  # (rounding of an exact 4)
+    pole = SLIP_STEPS * round(float(np.mean(lag[pre])) / SLIP_STEPS)
+    # (1e-9: the rounding of a lag of exactly one pole pitch)
+    return bool(np.all(np.abs(lag[k:] - pole) < SLIP_STEPS - 1e-9))
 
 
 def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.0,
