@@ -39,6 +39,8 @@ import numpy as np
 
 from ._hints import near_hint
 from .errors import ChannelError, ConfigError
+from .experiments import SYSTEMS as _SYSTEMS
+from .experiments import names as _experiment_names
 from .mechanics.beam import MOUNTINGS
 from .mechanics.materials import (
     STEEL_DENSITY_KG_M3,
@@ -68,20 +70,13 @@ __all__ = [
     "Campaign",
 ]
 
-EXPERIMENTS = (
-    "daq_validation",
-    "displacement_validation",
-    "velocity_validation",
-    "max_velocity",
-    "max_acceleration",
-    "vibration_sweep",
-    "single_step",
-    "ppf_tuning",
-    "step_response",
-)
+#: The experiments' names, in programme order (thesis section 4.2): derived from the
+#: registry (:data:`vibelab.experiments.REGISTRY`), where each is defined once.
+EXPERIMENTS = _experiment_names()
 
-
-SYSTEMS = ("motor", "drive")
+#: The systems: the motor alone, or the motor with the ball screw (one home:
+#: :data:`vibelab.experiments.SYSTEMS`).
+SYSTEMS = _SYSTEMS
 
 
 CHANNEL_KINDS = ("encoder", "accelerometer", "direct")

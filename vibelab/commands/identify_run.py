@@ -54,7 +54,7 @@ def register(subparsers) -> None:
                    help="rig.toml of the bench (default: the thesis rig)")
     p.add_argument("--system", choices=("motor", "drive"), default=None,
                    help="the motor alone or with the ball screw (default: the file's, else "
-                   "motor)")
+                   "the experiment's: drive for vibration_sweep, else motor)")
     p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                    help="a run parameter, e.g. --param setpoint_rad=20 (repeatable; wins "
                    "over the file's)")

@@ -75,16 +75,23 @@ def register(subparsers) -> None:
         description="Run an experiment of the thesis programme on the simulated rig and "
         "write it as a recorded run (.tdms or .csv), or write the whole campaign.",
     )
-    from ..rig import EXPERIMENTS  # light: the parser must not import the simulator
+    from ..experiments import REGISTRY  # light: the parser must not import the simulator
+    from ..rig import EXPERIMENTS, SYSTEMS
 
     choices = (*EXPERIMENTS, "campaign")
+    by_system = {s: [n for n in EXPERIMENTS if REGISTRY[n].default_system == s]
+                 for s in SYSTEMS}
+    fewer = min(by_system, key=lambda s: len(by_system[s]))
+    more = max(by_system, key=lambda s: len(by_system[s]))
+    default_system = f"{more}; {fewer} for {', '.join(by_system[fewer])}" \
+        if by_system[fewer] else more
     p.add_argument("experiment", choices=choices, metavar="EXPERIMENT",
                    help=f"one of {', '.join(choices)}")
     p.add_argument("--rig", default="thesis",
                    help="rig.toml of the bench (default: the thesis rig, 'thesis')")
-    p.add_argument("--system", choices=("motor", "drive"), default=None,
+    p.add_argument("--system", choices=SYSTEMS, default=None,
                    help="the motor alone or the motor with the ball screw "
-                   "(default: motor; drive for vibration_sweep)")
+                   f"(default: {default_system})")
     p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",
                    help="an experiment parameter, e.g. --param target_velocity_rad_s=35 "
                    "(repeatable; daq_rate_hz too)")
@@ -126,11 +133,11 @@ def _parse_params(items, experiment: str | None = None) -> dict:
     """``KEY=VALUE`` strings to a dict: plain numbers to int/float, the rest as text.
 
     A value that is not a plain decimal number is an error for a parameter whose
-    default (``EXPERIMENT_PARAMS``) is a number; each key may be given once.
+    default (:data:`vibelab.experiments.REGISTRY`) is a number; each key may be given once.
     """
-    from ..drive.experiments import EXPERIMENT_PARAMS
+    from ..experiments import REGISTRY
 
-    defaults = EXPERIMENT_PARAMS.get(experiment, {})
+    defaults = REGISTRY[experiment].defaults() if experiment in REGISTRY else {}
     out = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -285,6 +292,7 @@ def handler(args) -> int:
     """Parse the arguments and call :mod:`vibelab.drive.experiments`."""
     from ..drive import experiments as ex
     from ..drive import programme
+    from ..experiments import REGISTRY
 
     _check_seed(args.seed)
     rig = _rig(args.rig)
@@ -337,7 +345,7 @@ def handler(args) -> int:
             f"--format {args.format} contradicts the suffix of --out {str(out)!r}",
             hint="a single run's format is its suffix; drop --format",
         )
-    system = args.system or ("drive" if args.experiment == "vibration_sweep" else "motor")
+    system = args.system or REGISTRY[args.experiment].default_system
     if args.ppf is not None:
         from ..identify.ppf import load_ppf, simulation_params
 

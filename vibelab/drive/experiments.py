@@ -43,9 +43,10 @@ import numpy as np
 
 from .._validation import check_options
 from ..errors import ParameterError
+from ..experiments import COMMON_PARAMETERS, REGISTRY, register, role_table
+from ..experiments import get as _experiment
 from ..io.manifests import load_rig, thesis_rig
 from ..recording import Recording
-from ..rig import EXPERIMENTS as EXPERIMENT_NAMES
 from ..rig import Rig
 from ._kernel import SLIP_STEPS
 from .firmware import (
@@ -71,13 +72,12 @@ from .sensors import (
     sample_at,
 )
 
-# the procedures are named by vibelab.rig.EXPERIMENTS, the one list of them
+# and the procedures registered here, named as their experiments (added below EXPERIMENTS)
 __all__ = [
     "EXPERIMENT_PARAMS",
     "EXPERIMENTS",
     "SimOptions",
     "SimulatedRun",
-    *EXPERIMENT_NAMES,
     "run_experiment",
     "run_experiments",
     "max_jump",
@@ -90,29 +90,13 @@ __all__ = [
     "OPEN_LOOP_EXPERIMENTS",
 ]
 
-#: Parameters of every experiment and their defaults (SI, unit in the name).
-#: ``None`` for ``daq_rate_hz`` means the rig's ``[daq] rate_hz``.
-EXPERIMENT_PARAMS: Mapping[str, Mapping] = MappingProxyType({
-    "daq_validation": {"step_interval_s": 0.5, "duration_s": 2.5,
-                       "throughput_limit_hz": 500.0},
-    "displacement_validation": {"steps": 200, "velocity_rad_s": 1.0, "settle_s": 0.5},
-    "velocity_validation": {"velocity_rad_s": 20.0, "ramp_rate_rad_s2": 200.0, "hold_s": 1.0},
-    "max_velocity": {"start_velocity_rad_s": 30.0, "end_velocity_rad_s": 100.0,
-                     "ramp_rate_rad_s2": 2.5, "approach_rate_rad_s2": 100.0},
-    "max_acceleration": {"initial_velocity_rad_s": 0.0, "target_velocity_rad_s": 30.0,
-                         "approach_rate_rad_s2": 100.0, "hold_initial_s": 0.3,
-                         "hold_target_s": 0.3},
-    "vibration_sweep": {"start_velocity_rad_s": 2.0, "end_velocity_rad_s": 50.0,
-                        "velocity_step_rad_s": 2.0, "dwell_s": 0.5,
-                        "ramp_rate_rad_s2": 100.0},
-    "single_step": {"duration_s": 0.5, "step_time_s": 0.02},
-    "ppf_tuning": {"omega_max_rad_s": 50.0, "alpha_rate": 25.0, "dead_zone": 500.0,
-                   "ppf_gain": 1.0, "control_signal": 30000.0, "hold_s": 1.0},
-    "step_response": {"controller": "p", "kp": 5.0, "kd": 0.0, "feedback_rate_hz": 50.0,
-                      "setpoint_rad": 20.0, "duration_s": 2.0, "omega_max_rad_s": 50.0,
-                      "alpha_rate": 25.0, "dead_zone": 500.0, "ppf_gain": 1.0},
-})
-COMMON_PARAMS: Mapping = MappingProxyType({"daq_rate_hz": None})
+#: Parameters of every experiment and their defaults (SI, unit in the name), derived from
+#: the registry (:data:`vibelab.experiments.REGISTRY`: units, ranges and meanings there).
+EXPERIMENT_PARAMS: Mapping[str, Mapping] = MappingProxyType(
+    {name: entry.defaults() for name, entry in REGISTRY.items()})
+#: The parameters every experiment takes; ``None`` for ``daq_rate_hz`` means the rig's
+#: ``[daq] rate_hz``.
+COMMON_PARAMS: Mapping = MappingProxyType({p.name: p.default for p in COMMON_PARAMETERS})
 
 #: How a max_velocity ramp reaches its start. The drive line's full-step resonance (step
 #: rate at its 105 Hz mode, 3.3 rad/s) makes the rotor slip when crossed at 100 rad/s^2,
@@ -440,14 +424,17 @@ class SimulatedRun:
 
 # --------------------------------------------------------------------------- plumbing
 def _check_params(experiment: str, given: Mapping, caller: str | None = None,
-                  extra: Sequence[str] = (), omit: Sequence[str] = ()) -> dict:
+                  extra: Sequence[str] = (), omit: Sequence[str] = (),
+                  ranges: bool = True) -> dict:
     """Defaults filled in; an unknown name is an error listing the valid ones.
 
     ``caller`` names the function in the messages (default: the experiment);
     ``extra`` are the caller's own keywords, listed among the valid names, ``omit``
-    the experiment's parameters it sets itself, left out of that list.
+    the experiment's parameters it sets itself, left out of that list. ``ranges``: each
+    value checked against its range in the registry (:meth:`Experiment.check`).
     """
-    valid = {**EXPERIMENT_PARAMS[experiment], **COMMON_PARAMS}
+    entry = _experiment(experiment)
+    valid = {**entry.defaults(), **COMMON_PARAMS}
     who = f"experiment {experiment!r}" if caller is None else caller
     unknown = sorted(set(given) - set(valid))
     options = [k for k in unknown if k in _OPTION_NAMES]
@@ -476,6 +463,8 @@ def _check_params(experiment: str, given: Mapping, caller: str | None = None,
                     raise ParameterError(f"parameter {k} must be a whole number, got {v!r}")
                 num = int(num)
             out[k] = num
+    if ranges:
+        entry.check(out)
     return out
 
 
@@ -675,7 +664,7 @@ def _size(experiment: str, p: Mapping, alpha: float, micro: int):
 def _culprit(experiment: str, p: Mapping, names: str) -> str:
     """Of a term's parameters, the one furthest from its default in the direction that
     makes the term large (``duration_s=1e9``, ``step_interval_s=1e-12``)."""
-    defaults = EXPERIMENT_PARAMS[experiment]
+    defaults = _experiment(experiment).defaults()
 
     def far(token: str) -> float:
         sign, name = (1.0 if token[0] == "+" else -1.0), token[1:]
@@ -823,6 +812,7 @@ def _program(st: _Setup) -> FfcProgram:
 
 
 # --------------------------------------------------------------------------- experiments
+@register("daq_validation", role="simulate")
 def daq_validation(rig=None, system="motor", options: SimOptions | None = None, *,
                    seed: int | None = None, **params) -> SimulatedRun:
     """DAQ validation (thesis section 4.2.1): one full step every ``step_interval_s``.
@@ -853,8 +843,6 @@ def daq_validation(rig=None, system="motor", options: SimOptions | None = None, 
         ``throughput_limit_hz``, or a bad common argument (:func:`run_experiment`).
     """
     p = _check_params("daq_validation", params)
-    _need_positive(p, "step_interval_s", "duration_s")
-    _need_positive(p, "throughput_limit_hz", allow_zero=True)
     st = _setup(rig, system, p, options, seed, "daq_validation")
     pulses, t_end, _ = _daq_validation_program(st, p)
     limit = p["throughput_limit_hz"] or None
@@ -879,6 +867,7 @@ def _full_step(prog: FfcProgram, st: _Setup) -> None:
     prog.rest(0.0)
 
 
+@register("single_step", role="simulate")
 def single_step(rig=None, system="motor", options: SimOptions | None = None, *,
                 seed: int | None = None, **params) -> SimulatedRun:
     """One full step from rest, recorded until the rotor settles (thesis Fig. 3-21, 5-10).
@@ -903,13 +892,6 @@ def single_step(rig=None, system="motor", options: SimOptions | None = None, *,
         ``step_time_s``, or a bad common argument (:func:`run_experiment`).
     """
     p = _check_params("single_step", params)
-    _need_positive(p, "duration_s")
-    _need_positive(p, "step_time_s", allow_zero=True)
-    if p["duration_s"] < 0.5:
-        raise ParameterError(
-            f"parameter duration_s must be at least 0.5 s, got {p['duration_s']}",
-            hint="the rotor needs about half a second to settle after a step",
-        )
     st = _setup(rig, system, p, options, seed, "single_step")
     pulses, t_end, _ = _single_step_program(st, p)
     return _open_loop(st, "single_step", p, pulses, t_end)
@@ -921,6 +903,7 @@ def _single_step_program(st, p):
     return prog.build(), p["step_time_s"] + p["duration_s"], None
 
 
+@register("displacement_validation", role="simulate")
 def displacement_validation(rig=None, system="motor", options: SimOptions | None = None, *,
                             seed: int | None = None, **params) -> SimulatedRun:
     """Displacement and FFC validation (thesis section 4.2.1): N full steps at a velocity.
@@ -948,8 +931,6 @@ def displacement_validation(rig=None, system="motor", options: SimOptions | None
         common argument (:func:`run_experiment`).
     """
     p = _check_params("displacement_validation", params)
-    _need_positive(p, "steps", "velocity_rad_s")
-    _need_positive(p, "settle_s", allow_zero=True)
     st = _setup(rig, system, p, options, seed, "displacement_validation")
     pulses, t_end, _ = _displacement_validation_program(st, p)
     return _open_loop(st, "displacement_validation", p, pulses, t_end)
@@ -961,6 +942,7 @@ def _displacement_validation_program(st, p):
     return pulses, pulses.t_end + p["settle_s"], None
 
 
+@register("velocity_validation", role="simulate")
 def velocity_validation(rig=None, system="motor", options: SimOptions | None = None, *,
                         seed: int | None = None, **params) -> SimulatedRun:
     """Velocity validation (thesis section 4.2.1, Table 5-1): a constant FFC set-point.
@@ -989,7 +971,6 @@ def velocity_validation(rig=None, system="motor", options: SimOptions | None = N
         (:func:`run_experiment`).
     """
     p = _check_params("velocity_validation", params)
-    _need_positive(p, "velocity_rad_s", "ramp_rate_rad_s2", "hold_s")
     st = _setup(rig, system, p, options, seed, "velocity_validation")
     pulses, t_end, _ = _velocity_validation_program(st, p)
     return _open_loop(st, "velocity_validation", p, pulses, t_end)
@@ -1001,6 +982,7 @@ def _velocity_validation_program(st, p):
     return pulses, pulses.t_end, None
 
 
+@register("max_velocity", role="simulate")
 def max_velocity(rig=None, system="motor", options: SimOptions | None = None, *,
                  seed: int | None = None, **params) -> SimulatedRun:
     """Maximum velocity (thesis section 4.2.2, Fig. 5-8): a slow ramp until the rotor stalls.
@@ -1027,8 +1009,6 @@ def max_velocity(rig=None, system="motor", options: SimOptions | None = None, *,
         not above the start, or a bad common argument (:func:`run_experiment`).
     """
     p = _check_params("max_velocity", params)
-    _need_positive(p, "end_velocity_rad_s", "ramp_rate_rad_s2", "approach_rate_rad_s2")
-    _need_positive(p, "start_velocity_rad_s", allow_zero=True)
     if p["end_velocity_rad_s"] <= p["start_velocity_rad_s"]:
         raise ParameterError(
             f"end_velocity_rad_s ({p['end_velocity_rad_s']}) must exceed "
@@ -1062,6 +1042,7 @@ def _jump_program(st: _Setup, p: Mapping) -> tuple[PulseTrain, float]:
     return pulses, t_jump
 
 
+@register("max_acceleration", role="simulate")
 def max_acceleration(rig=None, system="motor", options: SimOptions | None = None, *,
                      seed: int | None = None, **params) -> SimulatedRun:
     """Maximum acceleration (thesis section 4.2.2, Tables 5-2/5-3): a jump in one step.
@@ -1093,8 +1074,6 @@ def max_acceleration(rig=None, system="motor", options: SimOptions | None = None
         or initial hold, or a bad common argument (:func:`run_experiment`).
     """
     p = _check_params("max_acceleration", params)
-    _need_positive(p, "target_velocity_rad_s", "approach_rate_rad_s2", "hold_target_s")
-    _need_positive(p, "initial_velocity_rad_s", "hold_initial_s", allow_zero=True)
     st = _setup(rig, system, p, options, seed, "max_acceleration")
     pulses, t_end, _ = _max_acceleration_program(st, p)
     return _open_loop(st, "max_acceleration", p, pulses, t_end)
@@ -1105,6 +1084,7 @@ def _max_acceleration_program(st, p):
     return pulses, pulses.t_end, None
 
 
+@register("vibration_sweep", role="simulate")
 def vibration_sweep(rig=None, system="drive", options: SimOptions | None = None, *,
                     seed: int | None = None, **params) -> SimulatedRun:
     """Vibration sweep: constant-velocity plateaus across a velocity range.
@@ -1134,8 +1114,6 @@ def vibration_sweep(rig=None, system="drive", options: SimOptions | None = None,
         or a bad common argument (:func:`run_experiment`).
     """
     p = _check_params("vibration_sweep", params)
-    _need_positive(p, "start_velocity_rad_s", "end_velocity_rad_s", "velocity_step_rad_s",
-                   "dwell_s", "ramp_rate_rad_s2")
     if p["end_velocity_rad_s"] < p["start_velocity_rad_s"]:
         raise ParameterError("end_velocity_rad_s must not be below start_velocity_rad_s")
     st = _setup(rig, system, p, options, seed, "vibration_sweep")
@@ -1243,9 +1221,9 @@ def command_program(experiment: str, params: Mapping, rig=None,
         raise ParameterError(
             f"the {experiment!r} program cannot be rebuilt from its parameters",
             hint=f"rebuildable (open loop): {list(_PROGRAMS)}")
-    valid = {**EXPERIMENT_PARAMS[experiment], **COMMON_PARAMS}
+    valid = {**_experiment(experiment).defaults(), **COMMON_PARAMS}
     given = {k: v for k, v in dict(params).items() if k in valid}
-    p = _check_params(experiment, given)
+    p = _check_params(experiment, given, ranges=False)
     rig = _rig(rig)
     if rig.motor is None:
         raise ParameterError("the rig has no [motor]", path=rig.path,
@@ -1261,6 +1239,7 @@ def command_program(experiment: str, params: Mapping, rig=None,
     return _PROGRAMS[experiment](st, p)
 
 
+@register("ppf_tuning", role="simulate")
 def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
                seed: int | None = None, avoid_bands_rad_s=(), **params) -> SimulatedRun:
     """PPF tuning with the MIPPF (thesis section 4.2.3): +u to steady state, then -u.
@@ -1295,7 +1274,6 @@ def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
         (:func:`run_experiment`).
     """
     p = _check_params("ppf_tuning", params)
-    _need_positive(p, "hold_s", "control_signal")
     cfg = _ppf_config(p, avoid_bands_rad_s)
     st = _setup(rig, system, p, options, seed, "ppf_tuning")
     pulses, t_end, (send_t, send_u) = _ppf_tuning_program(st, p, cfg)
@@ -1310,6 +1288,7 @@ def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
                       extra_channels={"control_signal": (control, "1")})
 
 
+@register("step_response", role="simulate")
 def step_response(rig=None, system="motor", options: SimOptions | None = None, *,
                   seed: int | None = None, avoid_bands_rad_s=(), **params) -> SimulatedRun:
     """Position step response under P or PD feedback through the PPF (thesis 4.2.3).
@@ -1347,7 +1326,6 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
     integrated over the same chunk from the previous chunk's final state.
     """
     p = _check_params("step_response", params)
-    _need_positive(p, "feedback_rate_hz", "duration_s")
     ctrl = ControllerConfig(kind=p["controller"], kp=p["kp"], kd=p["kd"],
                             feedback_rate_hz=p["feedback_rate_hz"])
     cfg = _ppf_config(p, avoid_bands_rad_s)
@@ -1420,9 +1398,10 @@ def _regrid(truth: dict, fs: float, t_end: float) -> dict:
     return {"t": t, **{k: sample_at(truth["t"], v, t) for k, v in truth.items() if k != "t"}}
 
 
-#: The experiments by name (thesis section 4.2).
-EXPERIMENTS: Mapping[str, Callable[..., SimulatedRun]] = MappingProxyType(
-    {name: globals()[name] for name in EXPERIMENT_NAMES})
+#: The experiments' procedures by name (thesis section 4.2): the registry's ``simulate``
+#: role (:func:`vibelab.experiments.register`), a live read-only view in programme order.
+EXPERIMENTS: Mapping[str, Callable[..., SimulatedRun]] = role_table("simulate")
+__all__ += [name for name, fn in EXPERIMENTS.items() if globals().get(name) is fn]
 
 
 def run_experiment(experiment: str, rig=None, system: str = "motor",

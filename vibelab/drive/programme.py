@@ -27,6 +27,7 @@ from types import MappingProxyType
 import numpy as np
 
 from ..errors import ParameterError
+from ..experiments import register, role_table
 from ..io.manifests import rig_toml_text, runs_toml_text
 from ..io.output import write_text
 from ..rig import Rig
@@ -124,28 +125,56 @@ def _programme(system: str, reduced: bool, practical_max_rad_s: float | None = N
                                                               practical_max_rad_s)
 
 
+#: The experiments that need nothing identified first (validation, limits, sweep), in the
+#: order the campaign runs them; each one's grid is its ``programme`` role
+#: (:func:`vibelab.experiments.register`) below.
+_PROGRAMME_HEAD = ("daq_validation", "single_step", "displacement_validation",
+                  "velocity_validation", "max_velocity", "vibration_sweep")
+
+
 def _programme_head(system: str, reduced: bool) -> list[tuple[str, dict]]:
     """The experiments that need nothing identified first: validation, limits, sweep."""
-    runs: list[tuple[str, dict]] = []
+    grids = role_table("programme")
+    return [(name, params) for name in _PROGRAMME_HEAD for params in grids[name](system, reduced)]
+
+
+@register("daq_validation", role="programme")
+def _daq_validation_grid(system: str, reduced: bool) -> list[dict]:
     rates = (1000.0, 333.3) if reduced else (1000.0, 333.3, 166.7)
-    for r in rates:
-        runs.append(("daq_validation", {"daq_rate_hz": r,
-                                        "duration_s": 1.0 if reduced else 2.5}))
+    return [{"daq_rate_hz": r, "duration_s": 1.0 if reduced else 2.5} for r in rates]
+
+
+@register("single_step", role="programme")
+def _single_step_grid(system: str, reduced: bool) -> list[dict]:
     # the ring-down of the bare rotor is near 240 Hz: a 1 kHz DAQ gives four samples a
     # cycle, too few to fit its decay; the counter input samples the encoder at 20 kHz
-    runs.append(("single_step", {"daq_rate_hz": 20000.0}))
-    for v in ((1.0, 30.0) if reduced else (1.0, 5, 10, 15, 20, 25, 30, 35, 40, 50, 60)):
-        runs.append(("displacement_validation",
-                     {"velocity_rad_s": float(v), "steps": 20 if reduced else 200}))
-    for v in ((10.0,) if reduced else (2.0, 5, 10, 20, 30, 40)):
-        runs.append(("velocity_validation", {"velocity_rad_s": float(v),
-                                             "hold_s": 0.3 if reduced else 1.0}))
-    runs.append(("max_velocity", {**MAX_VELOCITY_APPROACH[system], "end_velocity_rad_s": 100.0,
-                                  "ramp_rate_rad_s2": 20.0 if reduced else 2.5}))
-    if system == "drive":
-        runs.append(("vibration_sweep", {"end_velocity_rad_s": 10.0 if reduced else 50.0,
-                                         "dwell_s": 0.2 if reduced else 0.5}))
-    return runs
+    return [{"daq_rate_hz": 20000.0}]
+
+
+@register("displacement_validation", role="programme")
+def _displacement_validation_grid(system: str, reduced: bool) -> list[dict]:
+    return [{"velocity_rad_s": float(v), "steps": 20 if reduced else 200}
+            for v in ((1.0, 30.0) if reduced else (1.0, 5, 10, 15, 20, 25, 30, 35, 40, 50, 60))]
+
+
+@register("velocity_validation", role="programme")
+def _velocity_validation_grid(system: str, reduced: bool) -> list[dict]:
+    return [{"velocity_rad_s": float(v), "hold_s": 0.3 if reduced else 1.0}
+            for v in ((10.0,) if reduced else (2.0, 5, 10, 20, 30, 40))]
+
+
+@register("max_velocity", role="programme")
+def _max_velocity_grid(system: str, reduced: bool) -> list[dict]:
+    return [{**MAX_VELOCITY_APPROACH[system], "end_velocity_rad_s": 100.0,
+             "ramp_rate_rad_s2": 20.0 if reduced else 2.5}]
+
+
+@register("vibration_sweep", role="programme")
+def _vibration_sweep_grid(system: str, reduced: bool) -> list[dict]:
+    if system != "drive":  # the motor alone has no structure to sweep
+        return []
+    return [{"end_velocity_rad_s": 10.0 if reduced else 50.0,
+             "dwell_s": 0.2 if reduced else 0.5}]
 
 
 #: PPF tuning grid of the adaptive programme: (omega_max as a fraction of the identified

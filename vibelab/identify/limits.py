@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..experiments import register
 from ._base import RunAnalysis, channel, check_length, number_param, pick_recording, step_angle
 
 __all__ = ["following_error", "loss_of_synchronism", "max_velocity", "max_acceleration",
@@ -190,6 +191,7 @@ def _approach_slip(t, th, sp, err, k, k_ramp, alpha, pole_slip, fs):
     return info, None if hit.size == 0 else k_ramp + int(hit[0])
 
 
+@register("max_velocity", role="analyse")
 def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: float = 0.05,
                  path=None) -> RunAnalysis:
     """Stall velocity of a max-velocity ramp (thesis section 4.2.2, 5.2.1).
@@ -373,6 +375,7 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
                        None if path is None else str(path), plot)
 
 
+@register("max_acceleration", role="analyse")
 def max_acceleration(recordings, *, system: str, params: Mapping, rig=None,
                      window_s: float | None = None, path=None) -> RunAnalysis:
     """Whether a one-step velocity jump survived (thesis section 4.2.2, Tables 5-2/5-3).

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..experiments import register
 from ._base import RunAnalysis, check_length, json_safe, number_param, pick_recording
 
 __all__ = ["RingdownFit", "ringdown_fit", "backbone_ratio", "rotor_stiffness", "single_step"]
@@ -428,6 +429,7 @@ def rotor_stiffness(rig) -> tuple[float, dict]:
                "stiffness_nm_per_rad": k}
 
 
+@register("single_step", role="analyse")
 def single_step(recordings, *, system: str, params: Mapping, rig=None,
                 path=None) -> RunAnalysis:
     """Rotor natural frequency, damping, inertia and viscous damping from a single step.

@@ -32,6 +32,7 @@ import numpy as np
 
 from ..drive import firmware as _fw
 from ..errors import ConfigError, ParameterError
+from ..experiments import register
 from ..io.manifests import toml_key, toml_value
 from ._base import RunAnalysis, channel, check_length, number_param, pick_recording, step_angle
 
@@ -494,6 +495,7 @@ def simulation_params(config: PpfConfig, experiment: str, given=None) -> dict:
 
 
 # --------------------------------------------------------------------------- ppf_tuning run
+@register("ppf_tuning", role="analyse")
 def ppf_tuning(recordings, *, system: str, params: Mapping, rig=None,
                steady_fraction: float = 0.02, path=None) -> RunAnalysis:
     """Measured max velocity and acceleration under the PPF (thesis 4.2.3, Tables 5-4/5-5).

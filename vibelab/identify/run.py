@@ -10,24 +10,23 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from ..errors import ParameterError
+from ..experiments import get as _experiment
+from ..experiments import role_table
 from ..recording import Recording
-from ..rig import EXPERIMENTS  # the nine experiments of thesis section 4.2, once
+from ..rig import EXPERIMENTS, SYSTEMS  # the vocabularies, from the registry
 from ._base import RunAnalysis
 
 __all__ = ["EXPERIMENTS", "analyse_run", "analyse_file", "run_properties"]
 
-#: The nine experiments (thesis section 4.2), in programme order.
-
-
 def _analysers():
-    from . import limits, motor, ppf, step_response, sweep, validation
+    """The analysers by experiment: the registry's ``analyse`` role (a live view).
 
-    return {"daq_validation": validation.daq_validation,
-            "displacement_validation": validation.displacement_validation,
-            "velocity_validation": validation.velocity_validation,
-            "max_velocity": limits.max_velocity, "max_acceleration": limits.max_acceleration,
-            "vibration_sweep": sweep.vibration_sweep, "single_step": motor.single_step,
-            "ppf_tuning": ppf.ppf_tuning, "step_response": step_response.step_response_run}
+    The modules that register one are imported here, on first use, so that reading a
+    run's experiment name needs no analysis.
+    """
+    from . import limits, motor, ppf, step_response, sweep, validation  # noqa: F401
+
+    return role_table("analyse")
 
 
 def run_properties(recordings) -> dict:
@@ -68,7 +67,9 @@ def analyse_run(recordings, *, experiment: str | None, system: str | None,
     recordings : Recording or dict of Recording
         SI, canonical channel names (read with the rig).
     experiment, system : str or None
-        None: from the file properties.
+        None: from the file properties; a system neither gives is the experiment's
+        default (:data:`vibelab.experiments.REGISTRY`: ``drive`` for vibration_sweep,
+        else ``motor``).
     params : mapping, optional
         Override the file properties.
     rig : Rig, optional
@@ -94,8 +95,8 @@ def analyse_run(recordings, *, experiment: str | None, system: str | None,
         raise ParameterError(f"unknown experiment {experiment!r}", path=path,
                              hint=f"experiments are {list(EXPERIMENTS)}")
     if system is None:
-        system = "motor"
-    if system not in ("motor", "drive"):
+        system = _experiment(experiment).default_system
+    if system not in SYSTEMS:
         raise ParameterError(f"system must be 'motor' or 'drive', got {system!r}", path=path)
     analysers = _analysers()
     if experiment not in analysers:

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..experiments import register
 from ._base import (
     RunAnalysis,
     check_length,
@@ -272,6 +273,7 @@ def step_metrics(t, y, *, step_time_s: float | None = None, final_value: float |
                        stability, d_sat)
 
 
+@register("step_response", role="analyse")
 def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
                       channel: str | None = None,
                       settling_band: float = 0.02, path=None) -> RunAnalysis:

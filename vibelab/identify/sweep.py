@@ -11,11 +11,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from ..experiments import register
 from ._base import RunAnalysis, pick_recording
 
 __all__ = ["vibration_sweep"]
 
 
+@register("vibration_sweep", role="analyse")
 def vibration_sweep(recordings, *, system: str, params: Mapping, rig=None, threshold_db=6.0,
                     path=None) -> RunAnalysis:
     """Resonant velocities and the bands to avoid, from a stepped sweep.

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ConfigError, ParameterError
+from ..experiments import register
 from ._base import (
     RunAnalysis,
     check_length,
@@ -44,6 +45,7 @@ def _file(path):
 
 
 # --------------------------------------------------------------------------- DAQ timing
+@register("daq_validation", role="analyse")
 def daq_validation(recordings, *, system: str, params: Mapping, rig=None,
                    path=None) -> RunAnalysis:
     """Timing error of a DAQ rate: commanded step interval vs what the encoder shows.
@@ -241,6 +243,7 @@ def encoder_scale_check(angle_rad, command_steps, step_angle_rad: float,
 
 
 # --------------------------------------------------------------------------- displacement
+@register("displacement_validation", role="analyse")
 def displacement_validation(recordings, *, system: str, params: Mapping, rig=None,
                             path=None) -> RunAnalysis:
     """Commanded vs measured displacement of an N-step move (thesis Fig. 5-4).
@@ -424,6 +427,7 @@ def steady_window(t, angle, setpoint, *, block_s: float = 0.05, tolerance: float
 IN_STEP_SHORTFALL = 0.2
 
 
+@register("velocity_validation", role="analyse")
 def velocity_validation(recordings, *, system: str, params: Mapping, rig=None,
                         path=None) -> RunAnalysis:
     """Measured vs commanded velocity over a steady window (thesis Table 5-1).
