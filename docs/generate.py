@@ -26,17 +26,48 @@ ROOT = Path(__file__).resolve().parents[1]
 def _blocks() -> dict[str, tuple[str, ...]]:
     """Block name -> the files that hold it."""
     return {
-        "experiments": ("README.md", "docs/experiments.md"),
+        "experiments": ("docs/experiments.md",),
         "experiment-parameters": ("docs/experiments.md",),
+        "commands": ("README.md", "docs/cli.md"),
+        "synopsis": ("docs/cli.md",),
     }
 
 
+def _subcommands():
+    """(name, one-line help, sub-parser) of each command, in the parser's order."""
+    import argparse
+
+    from vibelab.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions
+               if isinstance(a, argparse._SubParsersAction))
+    return [(a.dest, a.help, sub.choices[a.dest]) for a in sub._choices_actions]
+
+
+def markdown_commands() -> str:
+    """One row per command: its name and its one-line help."""
+    rows = ["| command | what it does |", "|---|---|"]
+    rows += [f"| `vibelab {name}` | {text.replace('|', chr(92) + '|')} |"
+             for name, text, _ in _subcommands()]
+    return "\n".join(rows) + "\n"
+
+
+def synopsis() -> str:
+    """Each command's usage line (argparse's, ``[-h]`` left out), in a code block."""
+    lines = []
+    for _, _, parser in _subcommands():
+        usage = " ".join(parser.format_usage().split())
+        lines.append(usage.removeprefix("usage: ").replace(" [-h]", ""))
+    return "```\n" + "\n".join(lines) + "\n```\n"
+
+
 def render(name: str) -> str:
-    """The text of a block now (from the registry)."""
+    """The text of a block now (from the registry, the command line's parser)."""
     from vibelab import experiments
 
     return {"experiments": experiments.markdown_experiments,
-            "experiment-parameters": experiments.markdown_parameters}[name]()
+            "experiment-parameters": experiments.markdown_parameters,
+            "commands": markdown_commands, "synopsis": synopsis}[name]()
 
 
 def _pattern(name: str) -> re.Pattern:

@@ -637,7 +637,7 @@ def test_an_unreachable_scheduler_creates_nothing_and_warns_once(camp, tmp_path,
 
 
 def test_readme_documents_tls_and_the_trust():
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    readme = (ROOT / "docs" / "cli.md").read_text(encoding="utf-8")  # the command reference
     assert "tls://" in readme and "distributed.Security" in readme
     assert "unpickles" in readme and "--allow-outside" in readme
 

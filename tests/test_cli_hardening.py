@@ -288,8 +288,9 @@ def test_progress_bar_writes_nothing_into_a_log(argv, tmp_path, monkeypatch, cap
 
 
 def test_readme_and_help_agree_that_simulate_has_a_default_rig(capsys):
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
-    rows = [line for line in readme.splitlines() if line.startswith("| `vibelab simulate")]
+    readme = (REPO / "docs" / "cli.md").read_text(encoding="utf-8")  # the command reference
+    # the synopsis rows (`vibelab simulate ...`), not the generated one-line table's
+    rows = [line for line in readme.splitlines() if line.startswith("| `vibelab simulate ")]
     assert len(rows) == 2 and all("[--rig R]" in r for r in rows)
     assert main(["simulate", "--help"]) == 0
     assert "default: the thesis rig" in " ".join(capsys.readouterr().out.split())

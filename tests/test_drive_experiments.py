@@ -51,7 +51,7 @@ def test_simulated_file_reads_like_a_recorded_one(tmp_path, rig_toml):
         assert np.all((err > -1e-9) & (err < 2 * np.pi / CPR))
         if suffix == ".tdms":
             props = rec.meta["file_properties"]
-            # README, File contracts: parameters as file properties of the same names
+            # docs/formats.md, File contracts: parameters as file properties of the same names
             assert props["initial_velocity_rad_s"] == 5.0
             assert props["target_velocity_rad_s"] == 12.0
             assert props["experiment"] == "max_acceleration" and props["system"] == "drive"

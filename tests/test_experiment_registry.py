@@ -118,9 +118,9 @@ def test_a_run_without_a_system_is_analysed_as_its_experiment_s_default():
 def test_the_docs_tables_are_generated_from_the_registry():
     gen = _generate()
     assert gen.stale() == [], "run .venv/bin/python docs/generate.py"
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
+    table = gen.current(ROOT / "docs/experiments.md", "experiments")
     for name, entry in X.REGISTRY.items():
-        assert f"| `{name}` | {entry.default_system} |" in readme
+        assert f"| `{name}` | {entry.default_system} |" in table
     params = gen.current(ROOT / "docs/experiments.md", "experiment-parameters")
     for entry in X.REGISTRY.values():
         for p in entry.parameters():

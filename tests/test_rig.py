@@ -10,7 +10,7 @@ from vibelab.errors import ChannelError, ConfigError, ParameterError
 from vibelab.io import load_rig, load_runs, thesis_rig
 from vibelab.io.manifests import THESIS_RIG_TOML, parse_rig, parse_runs
 
-# The rig.toml example of the README's File contracts, verbatim.
+# The rig.toml example of docs/formats.md, File contracts, verbatim.
 DESIGN_RIG = """
 [rig]
 name = "FDS bench"

@@ -17,7 +17,7 @@ their part against the name (:func:`register`):
 Everything else is derived from the registry: the vocabulary ``vibelab.rig.EXPERIMENTS``,
 ``vibelab.drive.EXPERIMENT_PARAMS``, the simulators by name
 (``vibelab.drive.experiments.EXPERIMENTS``), identification's analysers, the default
-system of ``vibelab simulate`` and the tables of ``docs/experiments.md`` and the README
+system of ``vibelab simulate`` and the tables of ``docs/experiments.md``
 (``tests/test_experiment_registry.py`` checks they agree). ``docs/architecture.md``
 shows how a new experiment is added.
 

@@ -213,7 +213,7 @@ class DaqSpec:
 class ChannelSpec:
     """One sensor of the bench ([channels.<name>] of rig.toml)."""
 
-    name: str  #: canonical name (README, *File contracts*)
+    name: str  #: canonical name (``docs/formats.md``, *File contracts*)
     source: str  #: the channel's name in the files ("group/channel" or "channel")
     kind: str  #: encoder | accelerometer | direct
     counts_per_rev: float | None = None  #: encoder counts per revolution (X4: 4 x PPR)

@@ -1,6 +1,6 @@
 """SI units per quantity and the few conversions vibelab needs at its boundaries.
 
-Inside vibelab every number is SI (README, *Reading files*). Files say their units in
+Inside vibelab every number is SI (``docs/formats.md``, *Reading files*). Files say their units in
 many spellings (``"Volts"``, ``"g"``, ``"mm"``, ``"deg"``, ``"RPM"``, ``"Newtons"``);
 :func:`normalize_unit` turns such a string into the SI unit and the factor that
 converts values to it. A unit vibelab does not know is carried as given and

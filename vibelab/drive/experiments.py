@@ -7,7 +7,8 @@ and the DAQ (:mod:`vibelab.drive.sensors`) and returns a :class:`SimulatedRun`: 
 :class:`~vibelab.recording.Recording` a bench would log (the rig's source names, counts,
 volts), the true state, and the parameters. ``run.write(path)`` writes it through
 :func:`vibelab.io.write`, with the parameters as file properties of the same names
-(README, *File contracts*), so ``vibelab.io.read(path, rig=...)`` reads it like a recorded run.
+(``docs/formats.md``, *File contracts*), so ``vibelab.io.read(path, rig=...)`` reads it
+like a recorded run.
 
 ``options`` (a :class:`SimOptions`) says how the run is simulated, the same for every
 experiment: the noise, the driver's current-regulation model, the truth channels, the

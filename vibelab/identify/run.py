@@ -1,6 +1,6 @@
 """One run: read it, merge its parameters, and dispatch to the experiment's analysis.
 
-Parameters come from the file's properties (simulated runs carry them, README
+Parameters come from the file's properties (simulated runs carry them, docs/formats.md
 *File contracts*) and are overridden by the ``params`` argument (a manifest's
 ``[runs.params]``, or ``--param`` flags); the experiment and system likewise.
 """
