@@ -11,7 +11,8 @@ from __future__ import annotations
 from types import MappingProxyType
 
 __all__ = ["TABLE_5_1", "TABLE_5_2", "TABLE_5_3", "STALL_VELOCITY", "CHOSEN_JUMP",
-           "EQ_5_1", "FIG_5_4_BANDS", "PPF_PARAMETERS", "CONTROLLERS"]
+           "EQ_5_1", "FIG_5_4_BANDS", "PPF_PARAMETERS", "CONTROLLERS",
+           "CALIBRATION_TARGETS", "TARGET_KEYS"]
 
 #: Table 5-1 (p. 63): FFC set-point, measured velocity and their difference. [rad/s]
 #: The measured column is rounded to three figures; the difference column was computed
@@ -125,3 +126,111 @@ CONTROLLERS = MappingProxyType({
     "source": "Cloutier 2014, Tables 5-6 (motor P), 5-7 (drive P), 5-8 (motor PD) and 5-9 "
               "(drive PD), sections 5.3.2-5.3.3",
 })
+
+
+# --------------------------------------------------------------------------- calibration
+#: The keys of one calibration target (:data:`CALIBRATION_TARGETS`), in order.
+TARGET_KEYS = ("name", "system", "value", "sigma", "at", "source")
+
+
+def _sigma(printed: str, *, half_grid: bool = False) -> float:
+    """The standard uncertainty a printed value carries from its print alone. [its unit]
+
+    Half a unit of the last printed place (the rounding bound: the value before
+    rounding lay within it). ``half_grid``: the max-jump tables step their trial targets
+    by 0.5 rad/s (30, 32.5, 33, 40.5, 41.5 ...), so a whole or half value there is known
+    to the 0.5 grid (sigma 0.25), and only a print with another tenths digit, or an
+    explicit ".0" (50.0, 51.0), to 0.1 (sigma 0.05). A bare power of ten ("10^-4",
+    Table 5-1) gives the order only: sigma is the value itself.
+    """
+    if "^" in printed:
+        return float(_value(printed))
+    whole, _, frac = printed.partition(".")
+    if half_grid and frac in ("", "5"):
+        return 0.25
+    return 0.5 * 10.0 ** -len(frac)
+
+
+def _value(printed: str) -> float:
+    """The number a print stands for ("10^-4" is 1e-4)."""
+    if "^" in printed:
+        base, _, exponent = printed.partition("^")
+        return float(base) ** float(exponent)
+    return float(printed)
+
+
+def _target(name: str, system: str, printed: str, source: str, at: float | None = None,
+            **kw) -> dict:
+    return {"name": name, "system": system, "value": _value(printed),
+            "sigma": _sigma(printed, **kw), "at": at, "source": source}
+
+
+#: The maximum velocities of Tables 5-2 and 5-3 as printed (the tables above hold their
+#: values): a max jump is that maximum less the initial velocity, which was set, so its
+#: uncertainty is the maximum's.
+_MAXIMA_PRINTED = {
+    "motor": ("30", "42", "32.5", "32", "33", "35", "38", "42.6", "48.2", "50.0", "51.5"),
+    "drive": ("40.5", "41.5", "42.5", "44.5", "45.5", "48.4", "51.0", "53.1", "55.0"),
+}
+#: Table 5-1's difference column as printed (its "10^-4" and "10^-3" are powers of ten).
+_SHORTFALL_PRINTED = ("0", "10^-4", "10^-3", "0.03", "0.25", "0.53", "0.83")
+
+#: What the thesis measured on its bench, as targets for calibrating the simulated twin:
+#: a tuple of plain dicts with the keys :data:`TARGET_KEYS`, SI, the unit in the name.
+#:
+#: ``value`` is as printed; ``sigma`` is the uncertainty of the print alone
+#: (:func:`_sigma`: half a unit of the last printed place; the max-jump tables' whole and
+#: half values on their 0.5 rad/s grid; a bare power of ten known to its order), a lower
+#: bound on the measurement's own uncertainty, which the thesis does not state. ``at``
+#: is where the target was measured, None when nowhere in particular:
+#:
+#: ===================================== ====== ========================================
+#: name                                  system at
+#: ===================================== ====== ========================================
+#: ``stall_velocity_rad_s``              both   None (slow ramp to the slip; 5.2.1)
+#: ``max_jump_rad_s``                    both   initial velocity [rad/s] (Tables 5-2/3)
+#: ``velocity_shortfall_rad_s``          motor  FFC set-point [rad/s] (Table 5-1)
+#: ``displacement_perfect_below_rad_s``  motor  None (Fig. 5-4)
+#: ``displacement_fails_above_rad_s``    motor  None (Fig. 5-4)
+#: ``ppf_velocity_rad_s``                both   the PPF's omega_max [rad/s] (5-4/5-5)
+#: ``ppf_acceleration_rad_s2``           both   the PPF's alpha_rate [1] (5-4/5-5)
+#: ===================================== ====== ========================================
+#:
+#: Left out, and why: Table 5-2's row at 4 rad/s (section 5.2.2: "will be ignored");
+#: Table 5-1's set-point 0 (nothing moves); the ring frequencies 35 Hz (motor) and
+#: 138 Hz (screw system), which section 6.1 says "the models adapted from the literature
+#: identified" (predictions, not measurements; no single-step ring was measured on the
+#: bench); the 13 rad/s resonance and the 74 rad/s critical velocity (section 6.1, no
+#: measurement printed with them, and 74 rad/s is eq. 3.4's value, not a whirl speed).
+#: The PPF rows come from a firmware the thesis says had "timing issues" (section 5.3.1),
+#: and the drive's 64 rad/s under the PPF exceeds its own 62.85 rad/s stall: a fit that
+#: cannot meet both should say so rather than be forced. The 400 and 300 rad/s^2 are
+#: read to the hundred (their zeros are not significant): sigma 50.
+CALIBRATION_TARGETS = (
+    _target("stall_velocity_rad_s", "motor", "56.7", "Cloutier 2014, section 5.2.1"),
+    _target("stall_velocity_rad_s", "drive", "62.85", "Cloutier 2014, section 5.2.1"),
+    *({**_target("max_jump_rad_s", system, printed,
+                 f"Cloutier 2014, {table}, section 5.2.2", at=v0, half_grid=True),
+       "value": round(_value(printed) - v0, 9)}
+      for system, table, ref in (("motor", "Table 5-2", TABLE_5_2),
+                                 ("drive", "Table 5-3", TABLE_5_3))
+      for v0, printed in zip(ref["initial_velocity_rad_s"], _MAXIMA_PRINTED[system],
+                             strict=True)
+      if v0 != ref.get("ignored_initial_velocity_rad_s")),
+    *(_target("velocity_shortfall_rad_s", "motor", printed,
+              "Cloutier 2014, Table 5-1, section 5.1.3", at=v)
+      for v, printed in zip(TABLE_5_1["setpoint_rad_s"], _SHORTFALL_PRINTED, strict=True)
+      if v > 0),
+    _target("displacement_perfect_below_rad_s", "motor", "22.8",
+            "Cloutier 2014, Fig. 5-4, section 5.1.2"),
+    _target("displacement_fails_above_rad_s", "motor", "28.6",
+            "Cloutier 2014, Fig. 5-4, section 5.1.2"),
+    _target("ppf_velocity_rad_s", "motor", "58", "Cloutier 2014, Table 5-4, section 5.3.1",
+            at=80.0),
+    _target("ppf_velocity_rad_s", "drive", "64", "Cloutier 2014, Table 5-5, section 5.3.1",
+            at=60.0),
+    {**_target("ppf_acceleration_rad_s2", "motor", "400",
+               "Cloutier 2014, Table 5-4, section 5.3.1", at=25.0), "sigma": 50.0},
+    {**_target("ppf_acceleration_rad_s2", "drive", "300",
+               "Cloutier 2014, Table 5-5, section 5.3.1", at=35.0), "sigma": 50.0},
+)
