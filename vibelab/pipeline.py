@@ -917,6 +917,58 @@ def _resolve_inputs(directory, rig, allow_outside=False) -> tuple[Campaign, Rig]
     return campaign, load_rig(rig)
 
 
+@dataclass(frozen=True)
+class _TwinRig:
+    """The rig whose simulated twin checks the PPF: the campaign's or a ``--twin`` file.
+
+    ``file`` is the path as the user gave it (None: the campaign's rig), ``sha256`` the
+    rig's fingerprint (:func:`_rig_fingerprint`)."""
+
+    rig: Rig
+    file: str | None
+    sha256: str | None = None
+
+    @property
+    def source(self) -> str:
+        """``"campaign rig"`` or ``"calibrated file"`` (the words results and report use)."""
+        return "campaign rig" if self.file is None else "calibrated file"
+
+    def to_results(self) -> dict:
+        """``details.json``'s ``provenance.twin``: ``source``, ``file``, ``name``, ``path``,
+        ``sha256``."""
+        return {"source": self.source, "file": self.file, "name": self.rig.name,
+                "path": self.rig.path, "sha256": self.sha256}
+
+
+def _twin_rig(twin, rig: Rig, systems: Sequence[str]) -> _TwinRig:
+    """The twin's rig, loaded and checked for every system of the campaign (``--twin``)."""
+    if twin is None:
+        return _TwinRig(rig, None)
+    if isinstance(twin, Rig):
+        given = twin.path if twin.path is not None else twin.name
+        loaded = twin
+    else:
+        given = os.fspath(twin)
+        try:
+            loaded = load_rig(twin)
+        except ConfigError as exc:
+            raise ConfigError(f"--twin: {exc.message}", path=exc.path,
+                              hint=exc.hint or "give the rig.toml of the calibrated twin, "
+                              "e.g. the --out of vibelab calibrate") from None
+    for system in systems:
+        if system not in ("motor", "drive"):
+            continue  # a system the twin does not simulate is not checked on any twin
+        if loaded.motor is None:
+            raise ParameterError(
+                f"--twin has no [motor]: it cannot simulate the {system} system",
+                path=given, hint="give a calibrated rig with the motor's values")
+        if system == "drive" and loaded.screw is None:
+            raise ParameterError(
+                "--twin has no [screw]: it cannot simulate the drive system the campaign "
+                "has", path=given, hint="give a calibrated rig of the motor and its screw")
+    return _TwinRig(loaded, given)
+
+
 def _check_out(out: Path, inputs: Sequence[Path], systems: Sequence[str]) -> None:
     if out.exists() and not out.is_dir():
         raise ParameterError("is a file, not a folder", path=out,
@@ -1028,7 +1080,7 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
                       write_ppf: Callable | None = None,
                       progress: Callable[[int, int, str], None] | None = None,
                       report: bool = True,
-                      allow_outside: bool = False) -> CampaignIdentification:
+                      allow_outside: bool = False, twin=None) -> CampaignIdentification:
     """Analyse every run of a campaign, summarise each system and write the results.
 
     Parameters
@@ -1064,6 +1116,12 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
         Also write ``report.html``.
     allow_outside : bool
         Read run files that lead outside the campaign folder (refused by default).
+    twin : str, os.PathLike or Rig, optional
+        The rig whose simulated twin checks each proposed PPF (a calibrated rig, e.g.
+        the ``--out`` of ``vibelab calibrate``); default the campaign's rig. The runs are
+        identified with the campaign's rig either way. ``systems.<s>.ppf_check`` records
+        its SHA-256 as ``twin`` and the path as given as ``twin_file`` (None: the
+        campaign's rig).
 
     Returns
     -------
@@ -1072,11 +1130,13 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
     Raises
     ------
     ConfigError
-        No manifest, a bad manifest, no rig or a bad rig (nothing is analysed).
+        No manifest, a bad manifest, no rig or a bad rig, a ``twin`` file that is
+        missing or not a rig.toml (nothing is analysed).
     ParameterError
         ``jobs`` < 1, a bad scheduler address or one that cannot be reached, an output
         folder that is a file or would overwrite an input, or one another run is
-        writing into.
+        writing into; a ``twin`` without a system of the campaign (no ``[motor]``, or
+        no ``[screw]`` for the drive).
     """
     t_wall = time.perf_counter()
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
@@ -1091,10 +1151,15 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
     if rig.path is not None:
         inputs.append(Path(rig.path).resolve())
     systems = list(dict.fromkeys(r.system for r in campaign))
+    twin_of = _twin_rig(twin, rig, systems)
+    if twin_of.rig.path is not None:
+        inputs.append(Path(twin_of.rig.path).resolve())
     _check_out(out, inputs, systems)
     analyser_name = _callable_name(analyse) if analyse is not None else \
         "vibelab.identify.analyse_file"
     rig_sha = _rig_fingerprint(rig)
+    twin_of = dataclasses.replace(
+        twin_of, sha256=rig_sha if twin_of.file is None else _rig_fingerprint(twin_of.rig))
     created = datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
     # the scheduler is reached, and OUT checked, before anything is created in OUT
     with _session(out, inputs, scheduler, jobs) as client:
@@ -1184,7 +1249,7 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
             hits += outcomes[-1].cached
         summaries, system_errors = _summarise(campaign, systems, outcomes, rig, out,
                                               summarise, write_ppf, created, rig_sha,
-                                              written, force, cache)
+                                              written, force, cache, twin_of)
         proposals = _next_runs(campaign, rig, summaries, systems)
         written.append(write_text(out / NEXT_RUNS_FILE, _next_runs_text(proposals)))
         results = {
@@ -1197,6 +1262,7 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
         }
         details = _details(campaign, rig, rig_sha, outcomes, summaries, system_errors,
                            hits, analyser_name, scheduler, jobs, created, cache)
+        details["provenance"]["twin"] = twin_of.to_results()
         written.append(write_text(out / RESULTS_FILE, _dumps(results)))
         written.append(write_text(out / DETAILS_FILE, _dumps(details)))
         if report:
@@ -1358,7 +1424,7 @@ def _default_write_ppf(config, toml_path, header_path=None, *, provenance=None):
 
 
 def _summarise(campaign, systems, outcomes, rig, out, summarise, write_ppf, created,
-               rig_sha, written, force, cache):
+               rig_sha, written, force, cache, twin_of=None):
     summariser = _callable_name(summarise) if summarise is not None else \
         "vibelab.identify.summarise_system"
     summaries: dict = {}
@@ -1375,8 +1441,12 @@ def _summarise(campaign, systems, outcomes, rig, out, summarise, write_ppf, crea
                  "ppf": None, "error": None, "runs_used": [o.file for o in ok],
                  "cached": False}
         summaries[system] = entry
+        twin_of = twin_of or _TwinRig(rig, None, rig_sha)
+        # the twin check is part of a summary: another twin (by content, or the same
+        # content named by another path, which results.json records) is another entry
         key = hashlib.sha256(json.dumps(
             {"format": _CACHE_FORMAT, "system": system, "runs": dicts, "rig_sha256": rig_sha,
+             "twin_sha256": twin_of.sha256, "twin_file": twin_of.file,
              "summariser": summariser, "vibelab_version": __version__},
             sort_keys=True).encode()).hexdigest()
         index = f"summary-{key}.json"
@@ -1384,7 +1454,7 @@ def _summarise(campaign, systems, outcomes, rig, out, summarise, write_ppf, crea
         if hit is not None and _restore_summary(hit, system, out, entry, written, cache):
             continue
         stored = _summarise_system(system, dicts, rig, out, summarise, write_ppf, created,
-                                   rig_sha, campaign, entry, written, cache)
+                                   rig_sha, campaign, entry, written, cache, twin_of)
         if entry["error"] is not None:
             errors[system] = entry["error"]
         elif stored is not None:
@@ -1414,7 +1484,7 @@ def _restore_summary(hit: dict, system: str, out: Path, entry: dict, written: li
 
 
 def _summarise_system(system, dicts, rig, out, summarise, write_ppf, created, rig_sha,
-                      campaign, entry, written, cache) -> dict | None:
+                      campaign, entry, written, cache, twin_of) -> dict | None:
     """Summarise one system and write its PPF files and figures; what the cache keeps."""
     summarise = summarise or _default_summarise
     write_ppf = write_ppf or _default_write_ppf
@@ -1432,11 +1502,14 @@ def _summarise_system(system, dicts, rig, out, summarise, write_ppf, created, ri
     entry["results"]["ppf_file"] = None
     produced: list[str] = []
     config = getattr(summary, "ppf", None)
-    config = _check_on_twin(system, config, full, rig, rig_sha, entry)
+    config = _check_on_twin(system, config, full, twin_of.rig, twin_of.sha256, entry,
+                            twin_file=twin_of.file)
     if config is not None:
         toml_path, header = out / f"ppf_{system}.toml", out / f"ppf_{system}.h"
         provenance = {"vibelab_version": __version__, "created": created,
                       "rig": rig.path or rig.name, "rig_sha256": rig_sha,
+                      "twin": twin_of.source, "twin_file": twin_of.file,
+                      "twin_sha256": twin_of.sha256,
                       "manifest": campaign.path, "runs": entry["runs_used"]}
         try:
             write_ppf(config, toml_path, header, provenance=provenance)
@@ -1476,11 +1549,13 @@ def _summarise_system(system, dicts, rig, out, summarise, write_ppf, created, ri
             "figures": entry["figures"], "files": files}
 
 
-def _check_on_twin(system, config, full, rig, rig_sha, entry):
+def _check_on_twin(system, config, full, rig, rig_sha, entry, twin_file=None):
     """The proposed PPF checked (and adjusted) on the rig's simulated twin before it is
     written (:func:`vibelab.twin.verify_ppf`): ``systems.<s>.ppf_check`` in
     ``results.json`` (the full evidence in ``details.json``), and the configuration to
-    write, which says in its provenance whether it was verified and on which rig."""
+    write, which says in its provenance whether it was verified and on which rig.
+    ``rig`` is the twin's rig (the campaign's, or ``--twin``), ``rig_sha`` its
+    fingerprint, ``twin_file`` the ``--twin`` path as given (None: the campaign's)."""
     from .identify import PpfConfig
 
     if not isinstance(config, PpfConfig):
@@ -1503,7 +1578,9 @@ def _check_on_twin(system, config, full, rig, rig_sha, entry):
     else:
         config = check.config
     full_check = jsonable(check.to_dict())
-    slim = {k: full_check.get(k) for k in ("verified", "motions", "limits", "twin")}
+    full_check["twin_file"] = twin_file
+    slim = {k: full_check.get(k) for k in ("verified", "motions", "limits", "twin",
+                                           "twin_file")}
     slim["motions"] = [{k: m.get(k) for k in ("name", "held", "min_margin_steps")}
                        for m in slim["motions"] or []]
     if not check.verified:

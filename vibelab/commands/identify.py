@@ -3,11 +3,14 @@
 ::
 
     vibelab identify DIR [--rig R] --out OUT [--jobs N] [--scheduler ADDRESS] [--force]
-                     [--allow-outside]
+                     [--allow-outside] [--twin RIG]
 
 Reads ``DIR/runs.toml`` and the rig it names (or ``--rig``), analyses every run, and
 writes ``OUT/results.json``, ``OUT/details.json``, ``OUT/ppf_<system>.toml`` and ``.h``,
 ``OUT/report.html`` and the figures under ``OUT/fig/`` (see :mod:`vibelab.pipeline`).
+Each proposed PPF is checked on the simulated twin of the campaign's rig, or of
+``--twin RIG`` (a calibrated rig, e.g. from ``vibelab calibrate``); the runs are
+identified with the campaign's rig either way.
 A progress bar over the runs appears on stderr when it is a terminal. Each failed run is
 one line on stderr, ``vibelab: run failed: <file>: <error>``; the last line on stdout
 says how many runs there were, how many came from the cache and where the results are.
@@ -60,6 +63,10 @@ def register(subparsers) -> None:
     p.add_argument("--allow-outside", action="store_true",
                    help="read run files that lead outside DIR (../x, an absolute path, a "
                    "symbolic link to elsewhere); refused by default")
+    p.add_argument("--twin", metavar="RIG", default=None,
+                   help="rig.toml whose simulated twin checks the proposed PPF (e.g. "
+                   "the rig_calibrated.toml of vibelab calibrate); default the "
+                   "campaign's rig")
     p.set_defaults(func=handler)
 
 
@@ -95,7 +102,8 @@ def handler(args) -> int:
     try:
         res = identify_campaign(args.directory, args.out, rig=args.rig, jobs=args.jobs,
                                 scheduler=args.scheduler, force=args.force,
-                                progress=progress, allow_outside=args.allow_outside)
+                                progress=progress, allow_outside=args.allow_outside,
+                                twin=args.twin)
     finally:
         if bar is not None:
             bar.close()
@@ -117,6 +125,10 @@ def handler(args) -> int:
               f"{'none' if v is None else f'{v:.2f} rad/s'}, practical max "
               f"{_num(entry.get('practical_max_velocity_rad_s'))}, PPF "
               f"{printable(entry.get('ppf_file') or 'none')}" + _check(entry.get("ppf_check")))
+    twin = res.details.get("provenance", {}).get("twin") or {}
+    if twin.get("file") is not None:
+        print(printable(f"twin: calibrated file {twin['file']} (sha256 "
+                        f"{(twin.get('sha256') or '')[:16]}...)"))
     print(f"results: {res.out / 'results.json'}; report: {res.out / 'report.html'}")
     return res.exit_code
 
@@ -125,10 +137,11 @@ def _check(check) -> str:
     """`` (twin: held; fails at ...)`` from ``systems.<s>.ppf_check``, or nothing."""
     if not isinstance(check, dict):
         return ""
+    which = "the rig's twin" if check.get("twin_file") is None else "the calibrated twin"
     # the reason may quote the rig file: escaped like the rest of the line
     if check.get("verified"):
-        return printable(f" (checked on the rig's twin: {check.get('summary') or 'held'})")
-    return printable(f" (NOT verified on the rig's twin: {check.get('reason')})")
+        return printable(f" (checked on {which}: {check.get('summary') or 'held'})")
+    return printable(f" (NOT verified on {which}: {check.get('reason')})")
 
 
 def _num(v) -> str:

@@ -189,6 +189,11 @@ def _verification(check, ppf) -> str:
     held = sum(1 for m in motions if m.get("held") is True)
     twin = check.get("twin")
     twin_text = f" on the twin <code>{e(twin[:16])}&hellip;</code>" if twin else ""
+    # which twin: the campaign's own rig (its sourced parameters) or a calibrated file
+    file = check.get("twin_file")
+    which = (f"<p class='lead'>Twin: the calibrated file <code>{e(file)}</code>.</p>"
+             if file else "<p class='lead'>Twin: the campaign's rig (its sourced "
+             "parameters).</p>")
     if not check.get("verified"):
         reason = check.get("reason") or "the check did not pass"
         parts = [f"<p class='verdict failed'>Not verified{twin_text}: {e(reason)}"]
@@ -198,6 +203,7 @@ def _verification(check, ppf) -> str:
     else:
         parts = [f"<p class='verdict ok'>Verified{twin_text}: held {held} of "
                  f"{len(motions)} motions.</p>"]
+    parts.append(which)
     if check.get("summary"):  # how far the configuration can be pushed before a motion fails
         parts.append(f"<p class='lead'>{e(check['summary'])}</p>")
     limits = check.get("limits") or {}

@@ -182,7 +182,7 @@ _PPF_CHECK = _Obj({
     "motions": _List(_Obj({"name": STR, "held": BOOL, "min_margin_steps": NUM},
                           nullable=False)),
     "limits": _Obj({"omega_max_rad_s": NUM, "alpha_rate": NUM}),
-    "twin": STR, "reason": STR,
+    "twin": STR, "twin_file": STR, "reason": STR,
 })
 
 _SYSTEM = _Obj({
