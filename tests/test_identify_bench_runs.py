@@ -332,3 +332,100 @@ def test_manifest_names_missing_parameters_of_a_run_without_its_command(tmp_path
         draft_manifest(tmp_path / "empty")
     with pytest.raises(ConfigError, match="campaign folder not found"):
         draft_manifest(tmp_path / "nowhere")
+
+
+# ----------------------------------------------------------------- a PPF's avoid bands
+#: Bands a PPF run is made with: the motor's low-speed band (docs/simulator.md 7.3) and
+#: one its ramp to 33 rad/s must also jump over.
+BANDS = ((3.0, 7.8), (12.0, 14.0))
+#: PPF runs whose ramp crosses both bands (alpha 4: a few levels per jump, so a level
+#: inside a band would be held for 10 ms), full scale under the 37 rad/s pull-out.
+BAND_CASES = [("ppf_tuning", {"hold_s": 0.6, "omega_max_rad_s": 33.0, "alpha_rate": 4.0,
+                              "dead_zone": 35.0}),
+              ("step_response", {"kp": 5.0, "omega_max_rad_s": 33.0, "alpha_rate": 4.0,
+                                 "dead_zone": 35.0})]
+
+
+def _banded(tmp_path, experiment, params, with_command, seed=3):
+    """The run simulated with the bands, and its motor clock as read back with the rig."""
+    run = getattr(E, experiment)(RIG, "motor", E.SimOptions(with_command=with_command),
+                                 seed=seed, avoid_bands_rad_s=BANDS, **params)
+    recs, path = _read(run, tmp_path, f"{experiment}_{with_command}.tdms")
+    rec = next(r for r in recs.values() if "motor_angle" in r.channels)
+    return run, rec, path
+
+
+@pytest.mark.parametrize(("experiment", "params"), BAND_CASES, ids=[c[0] for c in BAND_CASES])
+@pytest.mark.parametrize("form", ["text", "flat", "pairs"])
+def test_the_rebuilt_command_honours_the_runs_avoid_bands(tmp_path, experiment, params, form):
+    """The pulses rebuilt from the parameters are the simulator's, bit for bit, with the
+    bands read from the text property the simulator writes, from the flat array
+    [lo1, hi1, ...] a bench logger or a manifest holds, or from a list of pairs.
+    Without the bands the PPF ramp dwells a level inside them and the pulses differ."""
+    run, rec, _ = _banded(tmp_path, experiment, params, with_command=False)
+    props = rec.meta["file_properties"]
+    assert props["ppf_avoid_bands_rad_s"] == repr([list(b) for b in BANDS])
+    given = {"text": props["ppf_avoid_bands_rad_s"],
+             "flat": np.array([x for b in BANDS for x in b]),
+             "pairs": [list(b) for b in BANDS]}[form]
+    prof = rebuild_command(rec, experiment, {**props, "ppf_avoid_bands_rad_s": given}, RIG)
+    np.testing.assert_array_equal(prof.pulses.times, run.pulses.times)
+    np.testing.assert_array_equal(prof.pulses.command_velocity, run.pulses.command_velocity)
+    # the reference is sensitive to the bands: rebuilt without them, the program differs
+    bare = {k: v for k, v in props.items() if k != "ppf_avoid_bands_rad_s"}
+    other = rebuild_command(rec, experiment, bare, RIG)
+    assert other.pulses.n_pulses != run.pulses.n_pulses or not np.array_equal(
+        other.pulses.times, run.pulses.times)
+
+
+@pytest.mark.parametrize(("experiment", "params"), BAND_CASES, ids=[c[0] for c in BAND_CASES])
+def test_stripped_of_its_command_a_banded_run_identifies_the_same(tmp_path, experiment,
+                                                                  params):
+    """simulate (with the command channels) -> strip them -> identify: the verdict is the
+    one the recorded command gives. (Rebuilt without the bands, the step response's
+    command runs ahead of the rotor that skipped the band and reads as a pole slip.)"""
+    _, rec, path = _banded(tmp_path, experiment, params, with_command=True)
+    assert set(COMMAND) & set(rec.channels)
+    full = analyse_run(rec, experiment=None, system=None, rig=RIG, path=path).result
+    bench = analyse_run(_strip(rec), experiment=None, system=None, rig=RIG, path=path)
+    assert bench.evidence["command"]["rebuilt_channels"]
+    b = bench.result
+    if experiment == "ppf_tuning":
+        assert b["stalled"] is full["stalled"] is False
+        for key in ("measured_max_velocity_rad_s", "measured_acceleration_rad_s2", "k_ppf"):
+            # the same encoder samples and the same program: equal to rounding
+            assert b[key] == pytest.approx(full[key], rel=1e-9), key
+    else:
+        for key in ("stability", "stable", "stall_reason"):
+            assert b[key] == full[key], key
+        assert full["stall_reason"] is None  # the bands held it: no slip to agree on
+        for key in ("settling_time_s", "rise_time_s", "overshoot_percent"):
+            assert b[key] == pytest.approx(full[key], rel=1e-6, abs=1e-9), key
+
+
+@pytest.mark.parametrize("value, match", [
+    ("[[3.0, 7.8], [12.0]]", "not a list of"),
+    ("3.0 to 7.8", "not a list of"),
+    ([3.0, 7.8, 12.0], "not a list of"),
+    ([[7.8, 3.0]], "not a list of"),
+    ([[-1.0, 3.0]], "not a list of"),
+    (["a", "b"], "not a list of"),
+    ("[[3.0, inf]]", "not a list of"),
+])
+def test_unreadable_avoid_bands_are_refused_naming_the_property(value, match):
+    from vibelab.identify.command import avoid_bands
+
+    with pytest.raises(ParameterError, match=rf"ppf_avoid_bands_rad_s is {match}"):
+        avoid_bands({"ppf_avoid_bands_rad_s": value}, path="run.tdms")
+
+
+def test_avoid_bands_forms_agree():
+    from vibelab.identify.command import avoid_bands
+
+    want = ((3.0, 7.8), (12.0, 14.0))
+    assert avoid_bands({"ppf_avoid_bands_rad_s": "[[3.0, 7.8], [12.0, 14.0]]"}) == want
+    assert avoid_bands({"ppf_avoid_bands_rad_s": [3.0, 7.8, 12.0, 14.0]}) == want
+    assert avoid_bands({"ppf_avoid_bands_rad_s": np.array([3.0, 7.8, 12.0, 14.0])}) == want
+    assert avoid_bands({"ppf_avoid_bands_rad_s": "[]"}) == ()
+    assert avoid_bands({"ppf_avoid_bands_rad_s": []}) == ()
+    assert avoid_bands({}) == ()

@@ -1200,7 +1200,7 @@ class _ProgramSetup:
 
 
 def command_program(experiment: str, params: Mapping, rig=None,
-                    timing: FirmwareTiming | None = None):
+                    timing: FirmwareTiming | None = None, *, avoid_bands_rad_s=()):
     """The firmware's program of an open-loop run, rebuilt from its parameters.
 
     What the simulator issues for the run (the same code builds both), so a bench
@@ -1222,6 +1222,9 @@ def command_program(experiment: str, params: Mapping, rig=None,
         The firmware's timing; None: ``timer_resolution_s`` / ``loop_overhead_s`` from
         ``params`` when given, else :class:`~vibelab.drive.firmware.FirmwareTiming`'s
         defaults.
+    avoid_bands_rad_s : sequence of (float, float)
+        The PPF's avoid bands of a ``ppf_tuning`` run (:func:`ppf_tuning`; the other
+        programs have no PPF and ignore them). [rad/s]
 
     Returns
     -------
@@ -1258,6 +1261,8 @@ def command_program(experiment: str, params: Mapping, rig=None,
                                 d.loop_overhead_s if o is None else float(o))
     micro = int(rig.driver.microsteps)
     st = _ProgramSetup(pulse_angle(rig.motor.steps_per_rev, micro), micro, timing)
+    if experiment == "ppf_tuning" and avoid_bands_rad_s:
+        return _ppf_tuning_program(st, p, _ppf_config(p, avoid_bands_rad_s))
     return _PROGRAMS[experiment](st, p)
 
 

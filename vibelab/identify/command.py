@@ -30,12 +30,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import ChannelError
+from ..errors import ChannelError, ParameterError
 from ..recording import Recording
 from ._base import channel, counts_per_rev
 
-__all__ = ["CommandProfile", "rebuild_command", "with_command", "REBUILDABLE",
-           "RESPONSE_DELAY_S"]
+__all__ = ["CommandProfile", "rebuild_command", "with_command", "avoid_bands",
+           "REBUILDABLE", "RESPONSE_DELAY_S", "AVOID_BANDS_PROPERTY"]
 
 #: Experiments whose command is rebuilt when the run has no command channels
 #: (``daq_validation`` needs none: its analysis reads the steps off the encoder).
@@ -54,6 +54,9 @@ _NEEDS_COMMAND = ("velocity_validation", "max_velocity", "max_acceleration",
 #: ``sqrt(2 theta J / T_h)`` = 0.3 ms; the current has built up part of its torque
 #: before the reversal ends, so 1 ms bounds the delay (the simulated rig's is below 1 ms).
 RESPONSE_DELAY_S = 1e-3
+
+#: The run parameter (a file property) that holds a PPF run's avoid bands. [rad/s]
+AVOID_BANDS_PROPERTY = "ppf_avoid_bands_rad_s"
 
 #: A recorded command channel that differs from the rebuilt one by more than this
 #: (relative to its largest value) on more than 1 % of the samples is a mismatch. [1]
@@ -151,6 +154,57 @@ class CommandProfile:
                 "response_delay_bound_s": RESPONSE_DELAY_S}
 
 
+def avoid_bands(params: Mapping, path=None) -> tuple:
+    """The PPF's avoid bands a run was made with, from its ``ppf_avoid_bands_rad_s``.
+
+    Parameters
+    ----------
+    params : mapping
+        The run's parameters (file properties and manifest). The property may be the
+        text the simulator writes (``"[[3.0, 7.8], [10.5, 12.0]]"``), a flat array
+        ``[lo1, hi1, lo2, hi2, ...]`` (a TDMS or TOML array), or a list of pairs. [rad/s]
+    path : str, optional
+        The run's file, for messages.
+
+    Returns
+    -------
+    tuple of (float, float)
+        The bands in order, ``()`` when the run has none. [rad/s]
+
+    Raises
+    ------
+    ParameterError
+        A value that is none of those forms (not numbers, an odd count, a band whose
+        low edge is not below its high one, a negative or non-finite edge).
+    """
+    import ast
+
+    raw = params.get(AVOID_BANDS_PROPERTY)
+    if raw is None:
+        return ()
+    bad = ParameterError(
+        f"the run's {AVOID_BANDS_PROPERTY} is not a list of [low, high] bands: "
+        f"{str(raw)[:80]!r}", path=path,
+        hint="write it as [[lo1, hi1], ...] or a flat array [lo1, hi1, lo2, hi2] in rad/s")
+    if isinstance(raw, str):
+        try:
+            raw = ast.literal_eval(raw.strip() or "[]")
+        except (ValueError, SyntaxError, MemoryError, RecursionError):
+            raise bad from None
+    try:
+        arr = np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise bad from None
+    if arr.size == 0:
+        return ()
+    if arr.ndim == 1 and arr.size % 2 == 0:
+        arr = arr.reshape(-1, 2)
+    if arr.ndim != 2 or arr.shape[1] != 2 or not np.all(np.isfinite(arr)) \
+            or np.any(arr < 0) or np.any(arr[:, 0] >= arr[:, 1]):
+        raise bad
+    return tuple((float(lo), float(hi)) for lo, hi in arr)
+
+
 def rebuild_command(rec: Recording, experiment: str, params: Mapping, rig=None,
                     path=None) -> CommandProfile:
     """Rebuild a run's command from its parameters and align it to the encoder.
@@ -163,8 +217,9 @@ def rebuild_command(rec: Recording, experiment: str, params: Mapping, rig=None,
         One of :data:`REBUILDABLE`.
     params : mapping
         The run's parameters (file properties and manifest): the experiment's (start and
-        end velocity, ramp and approach rates, step count, holds), and the firmware's
-        ``timer_resolution_s`` / ``loop_overhead_s`` [s] when known.
+        end velocity, ramp and approach rates, step count, holds), the firmware's
+        ``timer_resolution_s`` / ``loop_overhead_s`` [s] when known, and a PPF run's
+        avoid bands ``ppf_avoid_bands_rad_s`` [rad/s] (:func:`avoid_bands`).
     rig : Rig, optional
         Steps per revolution, microsteps and the encoder's counts per revolution.
     path : str, optional
@@ -179,6 +234,8 @@ def rebuild_command(rec: Recording, experiment: str, params: Mapping, rig=None,
     ChannelError
         The encoder never moves (nothing to align the program to), or the program
         issues no pulse.
+    ParameterError
+        A ``ppf_avoid_bands_rad_s`` that is not a list of bands (:func:`avoid_bands`).
 
     Notes
     -----
@@ -195,7 +252,8 @@ def rebuild_command(rec: Recording, experiment: str, params: Mapping, rig=None,
 
     if experiment == "step_response":
         return _closed_loop(rec, params, rig, path)
-    pulses, _t_end, control = command_program(experiment, params, rig)
+    pulses, _t_end, control = command_program(experiment, params, rig,
+                                              avoid_bands_rad_s=avoid_bands(params, path))
     if pulses.n_pulses == 0:
         raise ChannelError(f"the {experiment} program issues no pulse", path=path,
                            hint="check the run's parameters")
@@ -257,7 +315,7 @@ def _closed_loop(rec: Recording, params: Mapping, rig, path) -> CommandProfile:
                             feedback_rate_hz=float(p["feedback_rate_hz"]))
     cfg = PpfConfig(omega_max_rad_s=float(p["omega_max_rad_s"]),
                     alpha_rate=float(p["alpha_rate"]), dead_zone=float(p["dead_zone"]),
-                    gain=float(p["ppf_gain"]))
+                    gain=float(p["ppf_gain"]), avoid_bands_rad_s=avoid_bands(params, path))
     d = FirmwareTiming()
     q, o = params.get("timer_resolution_s"), params.get("loop_overhead_s")
     timing = FirmwareTiming(d.timer_resolution_s if q is None else float(q),
