@@ -17,6 +17,7 @@ from nptdms import ChannelObject, TdmsFile, TdmsWriter
 
 from vibelab import io
 from vibelab.errors import ChannelError, FileFormatError, ParameterError, TimebaseError
+from vibelab.io import _nptdms_fast
 from vibelab.io import tdms as vtdms
 from vibelab.io.manifests import THESIS_RIG_TOML, thesis_rig
 
@@ -502,7 +503,7 @@ def test_more_tdms_error_paths(tmp_path, monkeypatch):
         io.read(path)
     # the bytes of a contiguous channel end early (the fast reader's own check)
     with pytest.raises(FileFormatError, match="the data ends 8 bytes early"):
-        vtdms._readinto_exact(pyio.BytesIO(bytes(8)), memoryview(bytearray(16)), path)
+        _nptdms_fast.readinto_exact(pyio.BytesIO(bytes(8)), memoryview(bytearray(16)), path)
     # nptdms gives fewer values than asked (DAQmx data goes through nptdms)
     daqmx, _ = S.daqmx_raw(tmp_path)
     import nptdms

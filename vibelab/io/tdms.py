@@ -66,7 +66,6 @@ import logging
 import math
 import os
 import struct
-import sys
 import threading
 import warnings
 from collections.abc import Iterator, Mapping
@@ -99,6 +98,16 @@ from ._common import (
     tdms_timestamp_to_ns,
     to_json,
 )
+from ._nptdms_fast import BLOCK as _BLOCK
+from ._nptdms_fast import FALLBACK as _FALLBACK
+from ._nptdms_fast import TOC_BIG_ENDIAN as _TOC_BIG_ENDIAN
+from ._nptdms_fast import TOC_META as _TOC_META
+from ._nptdms_fast import group_plans as _group_plans
+from ._nptdms_fast import oversized_segment as _oversized_segment
+from ._nptdms_fast import plan_of as _plan_of
+from ._nptdms_fast import read_blocks as _read_blocks
+from ._nptdms_fast import read_extents as _read_extents
+from ._nptdms_fast import read_rows as _read_rows
 
 __all__ = [
     "TruncatedFileWarning",
@@ -113,12 +122,6 @@ __all__ = [
 
 _LEAD_IN = 28
 _UNKNOWN_LENGTH = 0xFFFFFFFFFFFFFFFF
-_TOC_META = 1 << 1
-_TOC_RAW_DATA = 1 << 3
-_TOC_INTERLEAVED = 1 << 5
-_TOC_BIG_ENDIAN = 1 << 6
-# Samples per block when a channel is converted (dtype cast, scaling) on its way in.
-_BLOCK = 1 << 20
 # Properties vibelab writes itself, and the prefix of stored ``meta`` keys.
 _FS_PROPERTY = "vibelab.fs_hz"
 _HISTORY_PROPERTY = "vibelab.history"
@@ -484,24 +487,6 @@ def _opened_quietly(path, *, warn: bool = True):
             tdms.close()
 
 
-def _oversized_segment(tdms):
-    """``(index, byte, why)`` of the first segment whose objects declare more data per
-    chunk than the segment holds (a damaged value count: nptdms would allocate that many
-    values, GiBs, before reading), or None."""
-    try:
-        segments = tdms._reader._segments or []
-        for i, seg in enumerate(segments):
-            if not (seg.toc_mask & _TOC_RAW_DATA):
-                continue
-            held = seg.next_segment_pos - seg.data_position
-            chunk = seg._get_chunk_size()
-            if chunk > held:
-                return i, int(seg.position), (f"declares {chunk} bytes of data per chunk but "
-                                              f"holds {held}")
-    except AttributeError:  # nptdms internals changed: no check
-        return None
-    return None
-
 
 # ============================================================================ metadata
 def _plain_props(props: Mapping) -> dict:
@@ -846,258 +831,6 @@ def tdms_clocks(path, *, with_timing: bool = True) -> tuple[list[ClockInfo], dic
 
 
 # ============================================================================ data
-def _group_plans(group_obj, names) -> dict:
-    """``{name: [(positions, count, dtype)] or _FALLBACK}`` for channels of one group, from
-    ONE walk over the file's segments (a wide group of ``m`` channels in ``s`` segments
-    costs ``s * m`` steps, not ``s * m^2`` as looking each channel up in turn would).
-
-    A channel's extents list where its values lie in the file: plain numeric data in
-    contiguous (non-interleaved, non-DAQmx) segments without scaling. Any other channel
-    is ``_FALLBACK``: nptdms reads it (interleaved segments, DAQmx raw data, scaling).
-    """
-    from nptdms import scaling
-
-    plans: dict = {}
-    try:
-        channels = {n: group_obj[n] for n in names}
-        by_path = {}
-
-        def has_scale_keys(props):
-            return any(str(k).startswith("NI_Scal") or k == "NI_Number_Of_Scales"
-                       for k in props)
-
-        first = next(iter(channels.values()), None)
-        shared = first is not None and (has_scale_keys(first._group_properties)
-                                        or has_scale_keys(first._file_properties))
-        for n, ch in channels.items():
-            if not shared and not has_scale_keys(ch.properties):
-                plans[n] = []  # no scaling property anywhere: plain values
-                by_path[ch.path] = n
-                continue
-            try:
-                scaled = scaling.get_scaling(ch.properties, ch._group_properties,
-                                             ch._file_properties) is not None
-            except AttributeError:
-                raise
-            except Exception:  # damaged scaling: nptdms's reader says what is wrong
-                scaled = True
-            if scaled:
-                plans[n] = _FALLBACK
-            else:
-                plans[n] = []
-                by_path[ch.path] = n
-        if not by_path:
-            return plans
-        segments = next(iter(channels.values()))._reader._segments
-        dtypes: dict = {}  # (nptdms type, byte order) -> numpy dtype, made once
-        for seg in segments:
-            toc = seg.toc_mask
-            if not (toc & _TOC_RAW_DATA) or not seg.num_chunks:
-                continue
-            interleaved = bool(toc & _TOC_INTERLEAVED)
-            offset = 0  # byte of each channel's block in a chunk
-            in_row = 0  # byte of each channel's value in an interleaved row
-            hits = []
-            data_objs = []
-            for o in seg.ordered_objects:
-                if not o.has_data:
-                    continue
-                data_objs.append(o)
-                n = by_path.get(o.path)
-                if n is not None:
-                    hits.append((n, o, offset, in_row))
-                offset += o.data_size
-                if interleaved:
-                    in_row += getattr(o.data_type, "size", None) or 0
-            if not hits:
-                continue
-            chunk = offset
-            endian = ">" if toc & _TOC_BIG_ENDIAN else "<"
-            row_ok = False
-            if interleaved:
-                plain_objs = all(type(o).__name__ == "TdmsSegmentObject"
-                                 and o.data_type.nptype is not None for o in data_objs)
-                # interleaved rows: every channel has the same number of values per
-                # chunk, so the chunks are one run of rows of ``chunk / values`` bytes
-                per_chunk = {int(o.number_values) for o in data_objs}
-                row_ok = (plain_objs and len(per_chunk) == 1
-                          and chunk == in_row * next(iter(per_chunk)))
-            override = seg.final_chunk_lengths_override is not None
-            for n, o, off, off_row in hits:
-                plan = plans[n]
-                if plan is _FALLBACK:
-                    continue
-                dt = o.data_type
-                if (override or type(o).__name__ != "TdmsSegmentObject"
-                        or dt.nptype is None or (interleaved and not row_ok)):
-                    plans[n] = _FALLBACK
-                    continue
-                dtype = dtypes.get((dt, endian))
-                if dtype is None:
-                    dtype = dtypes[(dt, endian)] = np.dtype(dt.nptype).newbyteorder(endian)
-                if interleaved:  # one run of rows, see _plan_of
-                    values = int(o.number_values)
-                    plan.append((int(seg.data_position), 0, 1, values * int(seg.num_chunks),
-                                 dtype, chunk // values, off_row))
-                    continue
-                plan.append((int(seg.data_position), chunk, int(seg.num_chunks),
-                             int(o.number_values), dtype, 0, off))
-    except AttributeError:  # nptdms internals changed: use the public reader
-        return {n: _FALLBACK for n in names}
-    return plans
-
-
-def _readinto_exact(fh, view: memoryview, path) -> None:
-    got = 0
-    total = len(view)
-    while got < total:
-        n = fh.readinto(view[got:])
-        if not n:
-            raise FileFormatError(
-                f"the data ends {total - got} bytes early", path=path,
-                hint="the file is damaged",
-            )
-        got += n
-
-
-_NATIVE_F8 = np.dtype("<f8") if sys.byteorder == "little" else np.dtype(">f8")
-
-
-def _read_values(fh, dtype: np.dtype, dest: np.ndarray, path) -> None:
-    """Read ``len(dest)`` values of ``dtype`` at the file position into float64 ``dest``."""
-    if dtype == _NATIVE_F8:
-        _readinto_exact(fh, memoryview(dest).cast("B"), path)
-        return
-    if dtype.kind == "f" and dtype.itemsize == 8:  # float64 of the other byte order
-        _readinto_exact(fh, memoryview(dest).cast("B"), path)
-        dest.byteswap(inplace=True)
-        return
-    n = len(dest)
-    buf = np.empty(min(n, _BLOCK), dtype=dtype)
-    for i in range(0, n, _BLOCK):
-        m = min(_BLOCK, n - i)
-        part = buf[:m]
-        _readinto_exact(fh, memoryview(part.view(np.uint8)), path)
-        dest[i:i + m] = part
-
-
-_FALLBACK = object()
-
-
-def _plan_of(extents):
-    """Extents and the channel index at which each one starts.
-
-    An extent is ``(first byte, stride, chunks, values per chunk, dtype, row bytes,
-    offset)``: contiguous blocks at ``first + offset + k * stride`` for ``k < chunks``
-    (``row == 0``; ``first`` is the segment's data, ``stride`` its chunk), or one run of
-    interleaved rows of ``row`` bytes from ``first``, this channel ``offset`` bytes into
-    each row.
-    """
-    sizes = [count * chunks for _f, _s, chunks, count, _d, _r, _i in extents]
-    starts = [0]
-    for size in sizes:
-        starts.append(starts[-1] + size)
-    return extents, starts
-
-
-def _read_extents(plan, fh, dest: np.ndarray, start: int, path, rows=None,
-                  blocks=None) -> None:
-    """Samples ``start .. start + len(dest)`` of a channel whose extents are known.
-
-    Values in interleaved rows are not read here but listed in ``rows``
-    (``{(first byte, row bytes, first row, rows): [(byte in row, dtype, dest)]}``), so
-    that :func:`_read_rows` reads each run of rows once for all its channels. With
-    ``blocks`` (a dict), whole contiguous extents of chunks up to ``_CHUNK_READ`` bytes
-    are listed there the same way (``{(first, stride, chunks): [(offset, values, dtype,
-    dest)]}``) for :func:`_read_blocks`.
-    """
-    import bisect
-
-    stop = start + len(dest)
-    extents, starts = plan
-    first_extent = max(0, bisect.bisect_right(starts, start) - 1)
-    for e in range(first_extent, len(extents)):
-        first, stride, chunks, count, dtype, row, in_row = extents[e]
-        idx = starts[e]
-        if idx >= stop:
-            break
-        if not count:
-            continue
-        if row:
-            a, b = max(start, idx), min(stop, idx + count * chunks)
-            if b > a:
-                rows.setdefault((first, row, a - idx, b - a), []).append(
-                    (in_row, dtype, dest[a - start:b - start]))
-            continue
-        if (blocks is not None and stride <= _CHUNK_READ and idx >= start
-                and idx + count * chunks <= stop):
-            blocks.setdefault((first, stride, chunks), []).append(
-                (in_row, count, dtype, dest[idx - start:idx - start + count * chunks]))
-            continue
-        first += in_row
-        itemsize = dtype.itemsize
-        native = dtype == _NATIVE_F8
-        for k in range(max(0, (start - idx) // count), chunks):
-            c0 = idx + k * count
-            if c0 >= stop:
-                break
-            a = start if start > c0 else c0
-            b = min(stop, c0 + count)
-            if b <= a:
-                continue
-            fh.seek(first + k * stride + (a - c0) * itemsize)
-            part = dest[a - start:b - start]
-            if native:  # the common case, straight into the column
-                view = memoryview(part).cast("B")
-                got = fh.readinto(view)
-                if got != len(view):
-                    _readinto_exact(fh, view[got:], path)  # short read: finish, or say so
-                continue
-            _read_values(fh, dtype, part, path)
-
-
-# Largest chunk read whole to copy several channels out of it [byte]; bigger chunks are
-# read channel by channel, straight into the columns (few, long reads either way).
-_CHUNK_READ = 16 << 20
-
-
-def _read_blocks(blocks: dict, fh, path) -> None:
-    """Read each listed chunk once (one read instead of one per channel, which is what
-    costs for a wide group in many segments) and copy every channel's block out of it."""
-    for (first, stride, chunks), members in blocks.items():
-        if len(members) == 1:  # one channel: straight into its column
-            off, count, dtype, dest = members[0]
-            for k in range(chunks):
-                fh.seek(first + k * stride + off)
-                _read_values(fh, dtype, dest[k * count:(k + 1) * count], path)
-            continue
-        lo = min(off for off, _c, _d, _x in members)
-        hi = max(off + count * dtype.itemsize for off, count, dtype, _x in members)
-        buf = np.empty(hi - lo, dtype=np.uint8)
-        for k in range(chunks):
-            fh.seek(first + k * stride + lo)
-            _readinto_exact(fh, memoryview(buf), path)
-            for off, count, dtype, dest in members:
-                dest[k * count:(k + 1) * count] = np.frombuffer(buf, dtype, count, off - lo)
-
-
-def _read_rows(rows: dict, fh, path) -> None:
-    """Read runs of interleaved rows once each, in blocks of about ``8 * _BLOCK`` bytes,
-    and copy every listed channel's column out of them (see :func:`_read_extents`)."""
-    for (base, row, first, count), members in rows.items():
-        per_block = max(1, (8 * _BLOCK) // row)
-        buf = np.empty(min(count, per_block) * row, dtype=np.uint8)
-        for r in range(0, count, per_block):
-            m = min(per_block, count - r)
-            part = buf[:m * row]
-            fh.seek(base + (first + r) * row)
-            _readinto_exact(fh, memoryview(part), path)
-            for inrow, dtype, dest in members:
-                column = np.ndarray((m,), dtype=dtype, buffer=part, offset=inrow,
-                                    strides=(row,))
-                dest[r:r + m] = column
-
-
 def _read_through_nptdms(channel, dest: np.ndarray, start: int, path) -> None:
     """Samples ``start .. start + len(dest)`` of one channel by nptdms's ``read_data``."""
     stop = start + len(dest)
