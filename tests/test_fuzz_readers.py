@@ -1,4 +1,4 @@
-"""Fuzz the readers: seeded mutations of generated TDMS, LVM and CSV files.
+"""Fuzz the readers: seeded mutations of generated TDMS, LVM, CSV and .npz files.
 
 Each mutated file goes through :func:`vibelab.io.read_all` and :func:`vibelab.io.describe`;
 the only outcomes allowed are success (with or without warnings) and a
@@ -21,7 +21,7 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-# Mutations per base file (x 8 base files, each read with read_all and describe).
+# Mutations per base file (x 10 base files, each read with read_all and describe).
 MUTATIONS = 60
 SEED = 20141008
 ADDRESS_SPACE = 4 << 30  # [byte] far above what a few-kB file needs; far below a GiB bug
@@ -50,6 +50,16 @@ def _base_files(folder: Path) -> list[Path]:
     csv.write_text("# fs_hz: 100\ntime_s,motor [rad],accel [g]\n"
                    + "".join(f"{k / 100!r},{k * 0.1!r},{(-1) ** k * 0.5!r}\n" for k in range(12)))
     files.append(csv)
+    # after the others, so their mutations (one seeded stream) stay what they were
+    from vibelab import io
+    from vibelab.recording import Recording
+
+    rec = Recording(np.arange(24.0).reshape(12, 2), fs=100.0, channels=["a", "b"],
+                    units=["V", "mm"], meta={"run_id": "fuzz"})
+    files.append(io.write(rec, folder / "base.npz"))
+    packed = folder / "packed.npz"
+    np.savez_compressed(packed, data=rec.data, channels=["a", "b"], fs_hz=100.0)
+    files.append(packed)
     return files
 
 

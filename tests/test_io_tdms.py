@@ -360,7 +360,7 @@ def test_unreadable_file_is_a_file_error_not_a_crash(tmp_path, monkeypatch):
     def denied(*a, **k):
         raise PermissionError(13, "Permission denied")
 
-    monkeypatch.setattr(io.core, "open", denied, raising=False)
+    monkeypatch.setattr(io.formats, "open", denied, raising=False)
     with pytest.raises(FileFormatError, match=r"cannot open the file \(Permission denied\)"):
         io.read(path)
     with pytest.raises(FileFormatError, match="cannot open the file"):

@@ -1,4 +1,4 @@
-"""Writing: exact write -> read round trips (TDMS and CSV), atomic writes, refusals."""
+"""Writing: exact write -> read round trips (TDMS, CSV and NumPy .npz), atomic writes, refusals."""
 
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ def _same(a: Recording, b: Recording):
     assert a.channels == b.channels and a.units == b.units
 
 
-@pytest.mark.parametrize("suffix", [".tdms", ".csv"])
+@pytest.mark.parametrize("suffix", [".tdms", ".csv", ".npz"])
 def test_round_trip_exact(tmp_path, suffix):
     rec = _rec()
     path = io.write(rec, tmp_path / f"out{suffix}")
@@ -69,7 +69,7 @@ def test_round_trip_exact(tmp_path, suffix):
                 elements=st.floats(allow_nan=False, width=64)),
     fs=st.floats(1e-3, 1e7, allow_nan=False),
     t0=st.floats(-1e6, 1e6, allow_nan=False),
-    suffix=st.sampled_from([".tdms", ".csv"]),
+    suffix=st.sampled_from([".tdms", ".csv", ".npz"]),
 )
 def test_round_trip_property(data, fs, t0, suffix):
     rec = Recording(data, fs=fs, channels=[f"c{i}" for i in range(data.shape[1])],

@@ -7,8 +7,11 @@
 * :func:`describe` -- what a file holds, from its metadata (``vibelab info``).
 
 The format is chosen by the file's first bytes (``TDSm``: TDMS; ``LabVIEW
-Measurement``: LabVIEW text; ``MATLAB ... MAT-file``: MATLAB, :mod:`vibelab.io.matlab`),
-then by its suffix (``.tdms``, ``.lvm``, ``.mat``, anything else is read as CSV).
+Measurement``: LabVIEW text; ``MATLAB ... MAT-file``: MATLAB, :mod:`vibelab.io.matlab`;
+a zip of ``data``/``channels``/``fs_hz`` arrays: NumPy ``.npz``), then by its suffix
+(``.tdms``, ``.lvm``, ``.mat``, ``.npz``; anything else is read as CSV). Every format
+is an entry of :data:`vibelab.io.formats.REGISTRY`, and this module reaches the readers
+and writers only through it.
 With a rig (:mod:`vibelab.io.manifests`), channels get their canonical
 names and SI values (:meth:`Rig.apply`); ``channels=`` are then canonical names, and
 only the file channels they map to are read.
@@ -26,16 +29,13 @@ from ..errors import FileFormatError, ParameterError, TimebaseError
 from ..recording import Recording
 from ..rig import Rig
 from ..units import TIME_UNITS, normalize_unit
-from . import matlab as _matlab
-from . import tdms as _tdms
-from . import text as _text
-from ._clock import clock_rate, find_clock, group_pool, select_names
+from . import formats as _formats
+from ._clock import find_clock, group_pool, select_names
 from ._common import (
     FS_MAX_HZ,
     FS_MIN_HZ,
     ClockInfo,
     RigMatchWarning,
-    check_regular_file,
     fs_applies,
     physical_rate,
     rates_agree,
@@ -49,7 +49,7 @@ __all__ = ["read", "read_all", "iter_chunks", "write", "describe", "file_format"
 
 # ============================================================================ format
 def file_format(path) -> str:
-    """``"tdms"``, ``"lvm"`` or ``"csv"`` for a file, by its first bytes then its suffix.
+    """The name of a file's format, by its first bytes then its suffix.
 
     Parameters
     ----------
@@ -61,7 +61,9 @@ def file_format(path) -> str:
     str
         ``"tdms"`` (``TDSm`` or ``TDSh`` first, or a ``.tdms`` suffix), ``"lvm"``
         (``LabVIEW Measurement`` first, or ``.lvm``), ``"mat"`` (a ``MATLAB ... MAT-file``
-        header, or ``.mat``), else ``"csv"``.
+        header, or ``.mat``), ``"npz"`` (a zip holding ``data.npy``, ``channels.npy``
+        and ``fs_hz.npy``, or ``.npz``), else ``"csv"``
+        (:func:`vibelab.io.formats.detect`).
 
     Raises
     ------
@@ -69,39 +71,15 @@ def file_format(path) -> str:
         If the file does not exist, is a folder, or is not a regular file (a FIFO or a
         device would block reading).
     """
-    p = check_regular_file(path)
-    try:
-        with open(p, "rb") as fh:
-            head = fh.read(32)
-    except OSError as exc:  # permissions, a device that fails: the user's to fix, no bug
-        raise FileFormatError(
-            f"cannot open the file ({exc.strerror or exc})", path=p,
-            hint="check that it exists and that you may read it",
-        ) from None
-    if head[:4] in (b"TDSm", b"TDSh") or p.suffix.lower() in (".tdms", ".tdms_index"):
-        return "tdms"
-    if _text.is_labview_text(p) or p.suffix.lower() == ".lvm":
-        return "lvm"
-    if _matlab.is_mat_file(p) or p.suffix.lower() == ".mat":
-        return "mat"
-    return "csv"
+    return _formats.detect(path).name
 
 
 def _clocks(path, *, with_timing: bool = True, time_unit=None, fs_given: bool = False):
-    """(clocks, arrays or None, file_info) for any supported file."""
+    """(Format, clocks, parsed values or None, file_info) for any supported file."""
     fmt = _format_for(path, time_unit)
-    if fmt == "tdms":
-        clocks, info = _tdms.tdms_clocks(path, with_timing=with_timing)
-        return fmt, clocks, None, info
-    clocks, arrays, info = _array_clocks(fmt, path, time_unit, fs_given)
-    return fmt, clocks, arrays, info
-
-
-def _array_clocks(fmt: str, path, time_unit, fs_given: bool):
-    """``(clocks, arrays, file_info)`` of a file parsed whole: text or MAT-file."""
-    if fmt == "mat":
-        return _matlab.mat_clocks(path, time_unit, fs_given=fs_given)
-    return _text.text_clocks(path, time_unit, fs_given=fs_given)
+    found = fmt.clocks(path, time_unit=time_unit, fs_given=fs_given,
+                       with_timing=with_timing)
+    return fmt, found.clocks, found.values, found.info
 
 
 def _check_time_unit(time_unit):
@@ -116,14 +94,16 @@ def _check_time_unit(time_unit):
     return time_unit.strip()
 
 
-def _format_for(path, time_unit) -> str:
-    """The file's format; a time unit other than seconds is refused for TDMS, whose times
-    are seconds (``wf_increment``) or timestamps by definition."""
-    fmt = file_format(path)
-    if fmt == "tdms" and time_unit not in (None, "s"):
+def _format_for(path, time_unit) -> _formats.Format:
+    """The file's :class:`~vibelab.io.formats.Format`; a time unit other than seconds is
+    refused for a format without a time column (TDMS: its times are seconds,
+    ``wf_increment``, or timestamps by definition)."""
+    fmt = _formats.detect(path)
+    if not fmt.time_column and time_unit not in (None, "s"):
         raise ParameterError(
-            f"time_unit={time_unit!r} is for a text file's time column; a TDMS file gives "
-            "its times in seconds (wf_increment) or as timestamps", path=path,
+            f"time_unit={time_unit!r} is for a text file's time column; a "
+            f"{fmt.name.upper()} file gives its times in seconds (its own time base)",
+            path=path,
             hint="leave time_unit out (--time-unit), or pass fs= (--fs HZ) for the rate",
         )
     return fmt
@@ -249,13 +229,6 @@ def _as_list(channels):
 
 
 # ============================================================================ reading
-def _read_clock(path, clock, arrays, info, names, fs, rig=None, db_ref=None):
-    """A text clock as a Recording (TDMS clocks are read by :mod:`vibelab.io.tdms`)."""
-    return _text.text_recording(path, clock, arrays[clock.key], names,
-                                clock_rate(clock, fs, path), info,
-                                fs_given=fs is not None, rig=rig, db_ref=db_ref)
-
-
 def _check_db_ref(db_ref):
     """``db_ref=`` parsed (:func:`vibelab.io._spectrum.parse_db_ref`), or None."""
     return None if db_ref is None else parse_db_ref(db_ref)
@@ -378,12 +351,7 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
     # The rig converts the reader's own buffer before the Recording is made: no copy
     # of its own (text files still hold the parsed values besides that buffer).
     fmt = _format_for(path, time_unit)
-    if fmt == "tdms":
-        rec = _tdms.read_tdms(path, fs=fs, chooser=choose, rig=rig, db_ref=ref)
-    else:
-        clocks, arrays, info = _array_clocks(fmt, path, time_unit, fs is not None)
-        clock, names = choose(clocks)
-        rec = _read_clock(path, clock, arrays, info, names, fs, rig, ref)
+    rec = fmt.read(path, chooser=choose, fs=fs, rig=rig, db_ref=ref, time_unit=time_unit)
     _check_db_used(db_ref, [rec], path)
     return rec
 
@@ -426,16 +394,7 @@ def read_all(path, rig=None, *, fs=None, time_unit=None,
     ref = _check_db_ref(db_ref)
     rig = _rig(rig)
     fmt = _format_for(path, time_unit)
-    if fmt == "tdms":
-        out = _tdms.read_tdms_all(path, fs=fs, rig=rig, db_ref=ref)
-    else:
-        clocks, arrays, info = _array_clocks(fmt, path, time_unit, fs is not None)
-        out = {}
-        for clock in clocks:
-            if clock.channels:
-                rate_fs = fs if fs_applies(clock, clocks, fs) else None
-                out[clock.key] = _read_clock(path, clock, arrays, info,
-                                             list(clock.channels), rate_fs, rig, ref)
+    out = fmt.read_all(path, fs=fs, rig=rig, db_ref=ref, time_unit=time_unit)
     if rig is not None:
         _warn_if_rig_matches_nothing(rig, _clocks_of(out.values()), path)
     if not out:
@@ -469,36 +428,37 @@ def iter_chunks(path, channels=None, chunk_samples: int = 1 << 20, *, rig=None,
     time_unit = _check_time_unit(time_unit)
     ref = _check_db_ref(db_ref)
     rig = _rig(rig)
-    step = int(chunk_samples)
-    if _format_for(path, time_unit) == "tdms":
-        yield from _tdms.iter_tdms(path, chunk_samples=step, fs=fs, rig=rig,
-                                   chooser=_chooser(path, rig, group, channels),
-                                   db_ref=ref)
-        return
-    rec = read(path, rig=rig, group=group, channels=channels, fs=fs, time_unit=time_unit,
-               db_ref=db_ref)
-    for a in range(0, rec.n_samples, step):
-        b = a + step
-        yield rec.replace(f"chunk[{a}:{b}]", data=rec.data[a:b], t0=rec.t0 + a / rec.fs)
+    fmt = _format_for(path, time_unit)
+    first = True
+    for rec in fmt.iter_chunks(path, chooser=_chooser(path, rig, group, channels),
+                               chunk_samples=int(chunk_samples), fs=fs, rig=rig,
+                               db_ref=ref, time_unit=time_unit):
+        if first:
+            _check_db_used(db_ref, [rec], path)
+            first = False
+        yield rec
 
 
 # ============================================================================ writing
 def write(rec: Recording, path, *, format: str | None = None) -> Path:
-    """Write a Recording to TDMS (``.tdms``) or CSV (``.csv``, ``.txt``), atomically.
+    """Write a Recording to TDMS (``.tdms``), CSV (``.csv``, ``.txt``) or NumPy ``.npz``,
+    atomically.
 
     ``read(write(rec, path))`` gives back the same values (bit for bit), ``fs``,
     ``t0``, units, channel names and ``meta`` (JSON-representable values; tuples
     come back as lists). The file is written to a temporary file in the same folder
     and renamed over ``path`` only when complete; the file ``rec`` was read from is
-    never overwritten. See :func:`vibelab.io.tdms.write_tdms` and
-    :func:`vibelab.io.text.write_csv` for the layouts.
+    never overwritten. See :func:`vibelab.io.tdms.write_tdms`,
+    :func:`vibelab.io.text.write_csv` and :func:`vibelab.io.npz.write_npz` for the
+    layouts.
 
     Parameters
     ----------
     rec : Recording
     path : str or os.PathLike
-    format : {"tdms", "csv"}, optional
-        Default: from the suffix.
+    format : {"tdms", "csv", "npz"}, optional
+        Default: from the suffix (the formats of :mod:`vibelab.io.formats` that have a
+        writer).
     """
     if not isinstance(rec, Recording):
         raise ParameterError(f"write needs a Recording, got {type(rec).__name__}")
@@ -508,16 +468,7 @@ def write(rec: Recording, path, *, format: str | None = None) -> Path:
             "the recording has no samples; a file of it would not read back", path=p,
             hint="write a recording with at least one sample",
         )
-    fmt = (format.lower() if isinstance(format, str) else None) or {
-        ".tdms": "tdms", ".csv": "csv", ".txt": "csv"}.get(p.suffix.lower())
-    if fmt == "tdms":
-        return _tdms.write_tdms(rec, p)
-    if fmt == "csv":
-        return _text.write_csv(rec, p)
-    raise ParameterError(
-        f"cannot tell the format to write from {p.name!r}", path=p,
-        hint="use a .tdms or .csv suffix, or format='tdms' / 'csv'",
-    )
+    return _formats.writer_for(p, format).write(rec, p)
 
 
 # ============================================================================ describe
@@ -620,10 +571,10 @@ def _describe_unit(clock, j, name, unit, ref, arrays, path, notes) -> str:
     return conv.unit
 
 
-def _empty_reason(fmt: str, info: dict) -> str:
+def _empty_reason(info: dict) -> str:
     """Why a file gave no clock at all (for the error that says so)."""
     scan = info.get("scan")
-    if fmt == "tdms" and scan is not None:
+    if scan is not None:  # a TDMS scan (io.tdms.TdmsScan)
         why = f"its {scan.segments} segment(s) hold no group or channel"
         if scan.versions:
             why += (f"; it declares TDMS version {', '.join(map(str, scan.versions))}, "
@@ -702,8 +653,9 @@ def describe(path, rig=None, fs=None, *, time_unit=None, db_ref=None) -> FileSum
         if c.timing is not None:
             timing = dict(c.timing)
         elif c.fs is not None:
-            source = {"tdms": "wf_increment", "lvm": "Delta_X header"}.get(c.kind,
-                                                                         "fs_hz header")
+            # what states the rate of a clock of that kind (a .lvm that is plain CSV
+            # inside gives "csv" clocks)
+            source = _formats.REGISTRY.get(c.kind, fmt).time_base
             timing = {"source": source, "uniform": True, "fs_hz": c.fs}
         elif given:
             timing = {"source": "fs given", "uniform": True, "fs_hz": fs}
@@ -733,9 +685,9 @@ def describe(path, rig=None, fs=None, *, time_unit=None, db_ref=None) -> FileSum
             notes.append(_no_rig_match_text(rig, clocks))
     if not clocks:
         raise FileFormatError(
-            f"nothing was read: {_empty_reason(fmt, info)}", path=path,
+            f"nothing was read: {_empty_reason(info)}", path=path,
             hint="the file is damaged or not a data file vibelab reads",
         )
-    return FileSummary(path=os.fspath(path), format=fmt, recordings=tuple(out),
+    return FileSummary(path=os.fspath(path), format=fmt.name, recordings=tuple(out),
                        file_properties=dict(info.get("file_properties", {})),
                        notes=tuple(notes), rig_missing=missing)
