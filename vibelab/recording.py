@@ -53,7 +53,7 @@ import numpy as np
 from ._validation import check_fs
 from .errors import ChannelError, ParameterError, TimebaseError
 
-__all__ = ["Recording", "on_one_clock"]
+__all__ = ["Recording", "on_clock", "on_one_clock"]
 
 # Column names from_frame takes as a time column in seconds, in order of preference.
 TIME_COLUMNS = ("time_s", "time", "t", "Time", "Time (s)", "X_Value")
@@ -738,4 +738,122 @@ def on_one_clock(recordings: Sequence[Recording], *, method: str = "linear") -> 
             + ", ".join(f"{g} at {f:g} Hz" for g, f in interpolated.items())
             + f" interpolated, {method})")
     return Recording(_freeze(data), fast.fs, channels, units, t0=float(t[0]),
+                     meta={**fast.meta, "resampled": info}, history=fast.history + (step,))
+
+
+def on_clock(recordings: Sequence[Recording], fs: float, *,
+             method: str = "linear") -> Recording:
+    """The channels of one or more clocks of one file on a new uniform clock at ``fs``.
+
+    Parameters
+    ----------
+    recordings : sequence of Recording
+        One per clock (e.g. a :class:`vibelab.io.Run`'s values); channel names must not
+        repeat across them.
+    fs : float
+        The new clock's sample rate. [Hz]
+    method : {"linear", "cubic"}
+        Interpolation between samples (:func:`vibelab.signal.resample`'s).
+
+    Returns
+    -------
+    Recording
+        Sampled at ``t0 + k / fs`` over the time span every clock covers, ``t0`` the
+        latest first sample; ``meta`` is the fastest recording's, with ``"resampled"``:
+        ``{"fs_hz", "method", "clocks": {group: fs_hz}, "decimated": {group: [up,
+        down]}, "span_s": [start, stop]}``; the step is in :attr:`Recording.history`.
+
+    Raises
+    ------
+    ParameterError
+        No recording, repeated channel names, ``fs`` not a sample rate, clocks whose
+        spans do not overlap, or fewer than two samples of a clock in the span.
+
+    Notes
+    -----
+    A clock sampled faster than ``fs`` is first resampled by the rational factor
+    ``up / down ~= fs / fs_clock`` (denominator at most 1000) with a polyphase
+    anti-aliasing FIR filter (:func:`scipy.signal.resample_poly`, Kaiser window
+    ``beta = 5``, cut-off at the new Nyquist frequency ``fs / 2``), so content above
+    ``fs / 2`` is attenuated instead of folding onto lower frequencies. A clock whose
+    samples fall on the new clock's instants (same rate, offset a whole number of
+    samples) is taken as sampled, bit for bit; any other is interpolated at the new
+    instants, which low-passes a little (linear interpolation halfway between samples
+    scales a frequency ``f`` by ``cos(pi f / fs_clock)``) and adds no content above the
+    clock's own Nyquist frequency. Clocks are aligned by ``start_time + t0`` as in
+    :func:`on_one_clock`; the first and last ``~10 * down`` samples of a decimated clock
+    carry the FIR filter's edge transient.
+
+    References
+    ----------
+    .. [1] R. E. Crochiere and L. R. Rabiner, *Multirate Digital Signal Processing*,
+       Prentice-Hall, 1983, ch. 4 (polyphase sample-rate conversion by ``up / down``).
+    """
+    from fractions import Fraction
+
+    from scipy.signal import resample_poly
+
+    from .signal import resample
+
+    recs = list(recordings)
+    if not recs:
+        raise ParameterError("on_clock needs at least one recording")
+    fs = check_fs(fs, hint="give the new clock's sample rate in Hz")
+    names = [c for r in recs for c in r.channels]
+    if len(set(names)) != len(names):
+        dup = sorted({c for c in names if names.count(c) > 1})
+        raise ParameterError(f"channels {dup} are on more than one clock",
+                             hint="rename them, or select one clock's channels")
+    fast = max(recs, key=lambda r: r.fs)
+    starts = [_start_ns(r) for r in recs]
+    ref = starts[recs.index(fast)]
+    offset = [0.0 if (s is None or ref is None) else (s - ref) * 1e-9 for s in starts]
+    if any(s is None for s in starts):
+        offset = [0.0] * len(recs)
+    lo = max(r.t0 + o for r, o in zip(recs, offset, strict=True))
+    hi = min(r.t0 + o + (r.n_samples - 1) / r.fs for r, o in zip(recs, offset, strict=True))
+    if not hi >= lo:
+        raise ParameterError("the clocks' time spans do not overlap: nothing to put on one "
+                             "clock", path=fast.meta.get("source"),
+                             hint="select one clock's channels")
+    n = int(math.floor((hi - lo) * fs + 1e-9)) + 1
+    t = lo + np.arange(n) / fs
+    data = np.empty((n, len(names)))
+    clocks, decimated = {}, {}
+    col = 0
+    for r, o in zip(recs, offset, strict=True):
+        group = str(r.meta.get("group", "?"))
+        clocks[group] = float(r.fs)
+        values, rate, first = r.data, r.fs, r.t0 + o
+        if rate > fs * (1 + 1e-9):
+            ratio = Fraction(fs / rate).limit_denominator(1000)
+            up, down = ratio.numerator, ratio.denominator
+            values = resample_poly(r.data, up, down, axis=0)
+            rate = rate * up / down
+            decimated[group] = [up, down]
+        pos = (t - first) * rate
+        whole = np.rint(pos)
+        if (math.isclose(rate, fs, rel_tol=1e-12) and np.all(np.abs(pos - whole) < 1e-6)
+                and whole[-1] < values.shape[0]):
+            block = values[whole.astype(np.int64)]
+        else:
+            if values.shape[0] < 2:
+                raise ParameterError(f"clock {group!r} has fewer than two samples to "
+                                     "interpolate", path=r.meta.get("source"))
+            tr = first + np.arange(values.shape[0]) / rate
+            _, block = resample(tr, values, fs, method=method, t0=float(t[0]))
+            block = np.asarray(block).reshape(np.shape(block)[0], -1)
+            if block.shape[0] < n:  # the last instant at the clock's very end
+                block = np.concatenate([block, block[-1:].repeat(n - block.shape[0], 0)])
+            block = block[:n]
+        data[:, col:col + r.data.shape[1]] = block
+        col += r.data.shape[1]
+    units = [u for r in recs for u in r.units]
+    info = {"fs_hz": fs, "method": method, "clocks": clocks, "decimated": decimated,
+            "span_s": [float(t[0]), float(t[-1])]}
+    step = (f"on_clock({fs:g} Hz; " + ", ".join(
+        f"{g} at {f:g} Hz" + (f" decimated {decimated[g][0]}/{decimated[g][1]}"
+                               if g in decimated else "") for g, f in clocks.items())
+            + f", {method})")
+    return Recording(_freeze(data), fs, names, units, t0=float(t[0]),
                      meta={**fast.meta, "resampled": info}, history=fast.history + (step,))

@@ -42,6 +42,7 @@ from ._common import (
 )
 from ._spectrum import is_spectrum_axis, parse_db_ref
 from .manifests import load_rig
+from .run import Run
 
 __all__ = ["read", "read_all", "iter_chunks", "write", "describe", "file_format",
            "FileSummary", "ClockSummary"]
@@ -356,9 +357,9 @@ def read(path, rig=None, group=None, channels=None, fs=None, *,
     return rec
 
 
-def read_all(path, rig=None, *, fs=None, time_unit=None,
-             db_ref=None) -> dict[str, Recording]:
-    """Every clock of a file, as ``{key: Recording}`` (TDMS: keyed by group name).
+def read_all(path, rig=None, *, fs=None, time_unit=None, db_ref=None) -> Run:
+    """Every clock of a file, as a :class:`~vibelab.io.Run` ``{key: Recording}`` (TDMS:
+    keyed by group name).
 
     A group holding several clocks gives keys ``"<group> (<fs> Hz)"``.
 
@@ -379,8 +380,12 @@ def read_all(path, rig=None, *, fs=None, time_unit=None,
 
     Returns
     -------
-    dict of str to Recording
-        ``{clock key: Recording}`` (TDMS: keyed by group name), read-only.
+    Run
+        A read-only mapping ``{clock key: Recording}`` (TDMS: keyed by group name), as
+        the ``dict`` this returned before; also the file's properties, each channel's
+        :class:`~vibelab.rig.ChannelSpec` (the rig's, or ``kind="direct"``) and
+        :meth:`~vibelab.io.Run.channel`, :meth:`~vibelab.io.Run.recording`,
+        :meth:`~vibelab.io.Run.select`, :meth:`~vibelab.io.Run.resample_to`.
 
     Raises
     ------
@@ -401,7 +406,8 @@ def read_all(path, rig=None, *, fs=None, time_unit=None,
         raise FileFormatError("the file holds no numeric channel with samples", path=path,
                               hint="see `vibelab info` for what it contains")
     _check_db_used(db_ref, out.values(), path)
-    return out
+    return Run(out, path=os.fspath(path), format=fmt.name,
+               specs=None if rig is None else dict(rig.channels))
 
 
 def iter_chunks(path, channels=None, chunk_samples: int = 1 << 20, *, rig=None,
