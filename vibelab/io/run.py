@@ -81,6 +81,18 @@ class Run(dict):
                                ) from None
 
     def _read_only(self, *args, **kwargs):
+        """Refuse to change the run (``run[k] = ...``, ``del``, ``pop``, ``update`` ...).
+
+        Parameters
+        ----------
+        *args, **kwargs
+            Whatever the ``dict`` method takes; nothing is changed.
+
+        Raises
+        ------
+        TypeError
+            Always: a Run is read-only, as the Recordings it holds.
+        """
         raise TypeError("a Run is read-only: make a new one (Run({**run, key: rec}) or "
                         "run.select(...))")
 
