@@ -30,7 +30,7 @@ Conventional ``meta`` keys written by :mod:`vibelab.io` (all optional):
 ``timing``
     the :class:`vibelab.timing.TimingReport` of a time column, as a dict;
 ``format``
-    the file format read: ``"tdms"``, ``"lvm"``, ``"csv"`` or ``"mat"``;
+    the file format read: ``"tdms"``, ``"lvm"``, ``"csv"``, ``"mat"`` or ``"npz"``;
 ``fs_source``
     present when the caller's ``fs=`` supplied the sample rate;
 ``comments``
