@@ -7,7 +7,9 @@ straight from the file into one preallocated ``(n_samples, n_channels)`` array
 (column-major, so each channel is one contiguous block), from a plan made in ONE walk
 over the segments for all the channels asked for: contiguous blocks are read into their
 columns (a chunk holding several of them is read once and copied out), interleaved rows
-are read once for all their channels. Channels nptdms must decode (DAQmx raw data,
+are read once for all their channels (:mod:`vibelab.io._nptdms_fast`, the one module that
+reads nptdms's private segment index; without it, the same values come through nptdms's
+public API). Channels nptdms must decode (DAQmx raw data,
 scaling) are read in one pass over its ``data_chunks`` when whole channels are read, or
 through ``TdmsChannel.read_data`` for a range. A wide group (1,000 channels) costs what
 bare ``TdmsFile.read`` costs, not one pass over the file per channel.
