@@ -18,7 +18,7 @@ import numbers
 
 import numpy as np
 
-from .errors import ParameterError
+from .errors import ChannelError, ParameterError
 
 __all__ = [
     "as_float",
@@ -35,6 +35,10 @@ __all__ = [
     "check_range",
     "check_signal",
     "check_window",
+    "channel_input",
+    "named_channel",
+    "is_recording",
+    "recording_channel",
 ]
 
 
@@ -102,6 +106,177 @@ def check_signal(x, name="x", min_len=2) -> np.ndarray:
     if arr.size < min_len:
         raise ParameterError(f"{name} has {arr.size} sample(s); at least {min_len} are needed")
     return _finite(arr, name)
+
+
+def is_recording(x) -> bool:
+    """Whether ``x`` is a :class:`~vibelab.recording.Recording` (or has its interface).
+
+    Parameters
+    ----------
+    x : object
+        Anything an analysis function was given as its data.
+
+    Returns
+    -------
+    bool
+        True when ``x`` has the Recording's ``channels``, ``units``, ``data`` and ``fs``
+        (tested by attribute, so the analysis layers need not import the Recording,
+        which itself imports them).
+    """
+    return (not isinstance(x, np.ndarray)
+            and all(hasattr(x, a) for a in ("channels", "units", "data", "fs")))
+
+
+def recording_channel(rec, channel, role="channel") -> tuple[np.ndarray, str, str]:
+    """One channel of a Recording: its samples, name and unit.
+
+    Parameters
+    ----------
+    rec : vibelab.recording.Recording
+        The recording.
+    channel : str or None
+        The channel's name; None or "" takes the recording's only channel.
+    role : str
+        What the channel is for (``"channel"``, ``"angle"``, ``"input"``), named in
+        the error.
+
+    Returns
+    -------
+    values : ndarray, shape (n_samples,)
+        The channel's samples (a read-only view). [unit]
+    name : str
+        The channel's name.
+    unit : str
+        The channel's unit.
+
+    Raises
+    ------
+    ParameterError
+        No name given and the recording holds more than one channel, or a name that
+        is not a string.
+    ChannelError
+        The recording has no channel of that name (the hint lists those it has).
+    """
+    chans = list(rec.channels)
+    if channel is None or (isinstance(channel, str) and not channel):
+        if len(chans) != 1:
+            raise ParameterError(
+                f"the recording has {len(chans)} channels; name the {role}",
+                hint=f"e.g. one of {chans}")
+        channel = chans[0]
+    if not isinstance(channel, str):
+        raise ParameterError(f"the {role} of a Recording is named by a string, got "
+                             f"{type(channel).__name__}", hint=f"one of {chans}")
+    if channel not in chans:
+        meta = getattr(rec, "meta", None) or {}
+        raise ChannelError(f"the recording has no {role} {channel!r}",
+                           path=meta.get("source"), hint=f"channels are {chans}")
+    i = chans.index(channel)
+    return rec.data[:, i], channel, str(rec.units[i])
+
+
+def named_channel(x, value, role):
+    """A second input of an analysis (an angle, an excitation) given beside ``x``.
+
+    Parameters
+    ----------
+    x : Recording or array_like
+        The function's first input.
+    value : str or array_like
+        With a Recording ``x``: the channel's name (a str), or samples on its clock.
+        With an array ``x``: the samples.
+    role : str
+        The argument's name, in the errors (``"angle"``).
+
+    Returns
+    -------
+    ndarray or array_like
+        The named channel's samples, or ``value`` as given.
+
+    Raises
+    ------
+    ParameterError
+        A channel name given with an array ``x``, or no name for a Recording of more
+        than one channel.
+    ChannelError
+        The recording has no channel of that name.
+    """
+    if is_recording(x):
+        if value is None or isinstance(value, str):
+            return recording_channel(x, value, role)[0]
+        return value
+    if isinstance(value, str):
+        raise ParameterError(f"{role}={value!r} names a channel, which needs a Recording",
+                             hint=f"pass the Recording first, or the {role}'s samples")
+    return value
+
+
+def channel_input(x, fs=None, channel="", unit="", *, name="x"):
+    """The data of an analysis function: a Recording's channel, or an array and its rate.
+
+    A notebook passes ``f(rec, "accel_bearing_y")`` (or ``f(rec, channel=...)``) and
+    the result carries the channel's name and unit; a script passes ``f(x, fs,
+    channel=..., unit=...)`` as before.
+
+    Parameters
+    ----------
+    x : Recording or array_like
+        The recording, or the samples of one channel. [unit]
+    fs : float or str, optional
+        With an array, its sample rate [Hz] (required). With a Recording, the channel's
+        name (instead of ``channel``) or None: the rate is the recording's.
+    channel : str
+        The channel's name: with an array, carried into the result; with a Recording,
+        the channel taken (when ``fs`` does not name it).
+    unit : str
+        With an array, its unit, carried into the result. With a Recording, "" (the
+        channel's own) or the same unit.
+    name : str
+        The argument's name in the errors.
+
+    Returns
+    -------
+    values : ndarray or array_like
+        The channel's samples (checked by the caller).
+    fs : float
+        The sample rate, as given or the recording's. [Hz]
+    channel : str
+        The channel's name ("" for an unnamed array).
+    unit : str
+        The channel's unit ("" when not known).
+
+    Raises
+    ------
+    ParameterError
+        An array without ``fs``, a channel name given with an array, a Recording given
+        a rate, two different channel names, or a unit that is not the channel's.
+    ChannelError
+        The recording has no such channel.
+    """
+    if is_recording(x):
+        if fs is not None and not isinstance(fs, str):
+            raise ParameterError(
+                f"{name} is a Recording, which has its own sample rate; the argument after "
+                f"it names the channel, got {fs!r}",
+                hint='e.g. welch_psd(rec, "accel_bearing_y")')
+        if isinstance(fs, str) and channel and channel != fs:
+            raise ParameterError(f"two channel names given, {fs!r} and channel={channel!r}",
+                                 hint="name the channel once")
+        values, ch, rec_unit = recording_channel(x, fs if isinstance(fs, str) else channel)
+        if unit and unit != rec_unit:
+            raise ParameterError(
+                f"unit={unit!r} given for channel {ch!r}, which the recording holds in "
+                f"{rec_unit!r}",
+                hint="leave unit out (the recording's is used) or convert the channel first")
+        return values, float(x.fs), ch, rec_unit
+    if fs is None:
+        raise ParameterError(f"{name} is an array and no sample rate fs was given",
+                             hint="pass fs in Hz, or a Recording and a channel name")
+    if isinstance(fs, str):
+        raise ParameterError(f"channel name {fs!r} given with an array; a name picks a "
+                             "channel of a Recording",
+                             hint=f"pass the Recording, or fs in Hz and channel={fs!r}")
+    return x, fs, channel or "", unit or ""
 
 
 def _whole(value) -> bool:

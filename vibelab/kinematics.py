@@ -32,6 +32,7 @@ from numba import njit
 from scipy import signal as _sig
 from scipy.special import expit as _expit
 
+from ._display import Summary
 from ._validation import check_array as _check_array
 from ._validation import check_axis as _check_axis
 from ._validation import check_fs as _check_fs
@@ -661,6 +662,18 @@ class CutoffSelection:
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
 
+    def _summary(self) -> Summary:
+        return Summary(f"CutoffSelection {self.cutoff_hz:.4g} Hz",
+                       [("method", self.method), ("noise rms", self.noise_rms),
+                        ("fit range [Hz]", "..".join(f"{v:.4g}" for v in self.fit_range)
+                         if len(self.fit_range) == 2 else "-")])
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
+
     def to_frame(self):
         """The evidence curve: ``cutoff_hz``/``residual`` or ``frequency_hz``/``psd``."""
         import pandas as pd
@@ -1188,6 +1201,22 @@ class VelocityEstimate:
     def time(self) -> np.ndarray:
         """Sample times from the first sample. [s]"""
         return np.arange(self.values.size) / self.fs
+
+    def _summary(self) -> Summary:
+        what = "velocity [rad/s]" if self.order == 1 else f"derivative {self.order}"
+        v = self.values
+        facts = [("samples", v.size), ("fs [Hz]", self.fs),
+                 ("counts/rev", self.counts_per_rev), ("max bound", self.max_bound),
+                 ("settled bound", self.settled_bound)]
+        if v.size and np.all(np.isfinite(v)):
+            facts.insert(1, ("range", f"{v.min():.4g}..{v.max():.4g}"))
+        return Summary(f"VelocityEstimate ({what})", facts)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     def to_frame(self):
         """Columns ``value``, ``bound``, ``window``, ``truncation``, indexed by ``time_s``."""

@@ -31,9 +31,16 @@ from types import MappingProxyType
 import numpy as np
 from scipy import signal as _sig
 
+from ._display import Summary
+from ._validation import (
+    channel_input,
+    check_options,
+    is_recording,
+    named_channel,
+    recording_channel,
+)
 from ._validation import check_fs as _check_fs
 from ._validation import check_int as _check_int
-from ._validation import check_options
 from ._validation import check_positive as _check_positive
 from ._validation import check_signal as _check_signal
 from .errors import ParameterError
@@ -201,6 +208,23 @@ class Spectrum:
         """``|values|`` (the FRF gain for an FRF)."""
         return np.abs(self.values)
 
+    def _summary(self) -> Summary:
+        f = self.frequencies
+        facts = [("scaling", self.scaling), ("window", self.window),
+                 ("resolution [Hz]", self.resolution), ("bins", f.size)]
+        if f.size:
+            facts.append(("band [Hz]", f"{f[0]:.4g}..{f[-1]:.4g}"))
+        if self.times is not None:
+            facts.append(("segments", self.times.size))
+        return Summary(f"Spectrum {self.kind} of {self.channel or '(unnamed)'} "
+                       f"[{self.unit or '1'}]", facts)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
+
     def to_frame(self):
         """A DataFrame indexed by ``frequency_hz``.
 
@@ -285,16 +309,17 @@ class Spectrum:
 
 
 # --------------------------------------------------------------------------- amplitude
-def amplitude_spectrum(x, fs, *, window="hann", scaling="peak", nfft=None, detrend="constant",
+def amplitude_spectrum(x, fs=None, *, window="hann", scaling="peak", nfft=None, detrend="constant",
                        channel="", unit="") -> Spectrum:
     """One-sided amplitude spectrum with the window's amplitude (coherent-gain) correction.
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        One channel, finite. [unit]
-    fs : float
-        Sample rate. [Hz]
+    x : Recording or array_like, shape (n,)
+        A :class:`~vibelab.recording.Recording`, or one channel's samples, finite. [unit]
+    fs : float or str, optional
+        With an array, its sample rate (required). [Hz] With a Recording, the channel's
+        name (or give ``channel``); its rate is the recording's.
     window : str or tuple
         :func:`scipy.signal.get_window` spec (periodic). ``"hann"`` by default;
         ``"flattop"`` for amplitude accuracy between bins, ``"boxcar"`` for transients
@@ -310,7 +335,8 @@ def amplitude_spectrum(x, fs, *, window="hann", scaling="peak", nfft=None, detre
     detrend : {"constant", "linear", None}
         Removed before windowing.
     channel, unit : str
-        Carried into the result.
+        With an array, carried into the result. With a Recording, ``channel`` names the
+        channel (when ``fs`` does not) and ``unit`` is the channel's (leave it "").
 
     Returns
     -------
@@ -330,6 +356,7 @@ def amplitude_spectrum(x, fs, *, window="hann", scaling="peak", nfft=None, detre
     .. [1] F. J. Harris, "On the use of windows for harmonic analysis with the discrete
        Fourier transform", Proc. IEEE 66(1), 51-83, 1978.
     """
+    x, fs, channel, unit = channel_input(x, fs, channel, unit)
     fs = _check_fs(fs)
     x = _check_signal(x)
     if scaling not in ("peak", "rms"):
@@ -394,7 +421,7 @@ def _resolve_nperseg(n, fs, nperseg, resolution_hz):
     return nperseg
 
 
-def envelope_spectrum(x, fs, band, *, order: int = 4, scaling: str = "peak", channel="",
+def envelope_spectrum(x, fs=None, band=None, *, order: int = 4, scaling: str = "peak", channel="",
                       unit="") -> Spectrum:
     """Envelope spectrum: band-pass, Hilbert envelope, amplitude spectrum of the envelope.
 
@@ -405,10 +432,11 @@ def envelope_spectrum(x, fs, band, *, order: int = 4, scaling: str = "peak", cha
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        One channel, finite. [unit]
-    fs : float
-        Sample rate. [Hz]
+    x : Recording or array_like, shape (n,)
+        A :class:`~vibelab.recording.Recording`, or one channel's samples, finite. [unit]
+    fs : float or str, optional
+        With an array, its sample rate (required). [Hz] With a Recording, the channel's
+        name (or give ``channel``); its rate is the recording's.
     band : (float, float)
         Band-pass edges ``0 < lo < hi < fs / 2``: around the resonance the impacts
         excite, well above the repetition rates looked for. [Hz]
@@ -417,7 +445,8 @@ def envelope_spectrum(x, fs, band, *, order: int = 4, scaling: str = "peak", cha
     scaling : {"peak", "rms"}
         Of the envelope's amplitude spectrum (:func:`amplitude_spectrum`).
     channel, unit : str
-        Carried into the result.
+        With an array, carried into the result. With a Recording, ``channel`` names the
+        channel (when ``fs`` does not) and ``unit`` is the channel's (leave it "").
 
     Returns
     -------
@@ -444,6 +473,7 @@ def envelope_spectrum(x, fs, band, *, order: int = 4, scaling: str = "peak", cha
        tutorial", Mechanical Systems and Signal Processing 25(2), 485-520, 2011, sec. 3
        (envelope analysis).
     """
+    x, fs, channel, unit = channel_input(x, fs, channel, unit)
     xv = _check_signal(x)
     fs = _check_fs(fs)
     try:
@@ -462,16 +492,17 @@ def envelope_spectrum(x, fs, band, *, order: int = 4, scaling: str = "peak", cha
                                      "envelope_order": int(order)})
 
 
-def welch_psd(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",
+def welch_psd(x, fs=None, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",
               detrend="constant", channel="", unit="", block_samples=2**21) -> Spectrum:
     """One-sided power spectral density by Welch's method, computed in blocks.
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        One channel, finite. [unit]
-    fs : float
-        Sample rate. [Hz]
+    x : Recording or array_like, shape (n,)
+        A :class:`~vibelab.recording.Recording`, or one channel's samples, finite. [unit]
+    fs : float or str, optional
+        With an array, its sample rate (required). [Hz] With a Recording, the channel's
+        name (or give ``channel``); its rate is the recording's.
     nperseg : int, optional
         Segment length; default about n/8 (a power of two). Alternatively
     resolution_hz : float, optional
@@ -483,7 +514,9 @@ def welch_psd(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, window=
     detrend : {"constant", "linear", None}
         Per-segment detrend (as :func:`scipy.signal.welch`).
     channel, unit : str
-        Carried into the result; the PSD unit is ``power_unit(unit)``.
+        With an array, carried into the result; the PSD unit is ``power_unit(unit)``.
+        With a Recording, ``channel`` names the channel (when ``fs`` does not) and
+        ``unit`` is the channel's (leave it "").
     block_samples : int
         Segments are transformed a block of about this many samples at a time, so the
         memory used is a few blocks, not several copies of ``x``.
@@ -506,6 +539,7 @@ def welch_psd(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, window=
     .. [1] P. D. Welch, "The use of fast Fourier transform for the estimation of power
        spectra", IEEE Trans. Audio Electroacoust. 15(2), 70-73, 1967.
     """
+    x, fs, channel, unit = channel_input(x, fs, channel, unit)
     fs = _check_fs(fs)
     x = _check_signal(x)
     n = x.size
@@ -563,7 +597,7 @@ def _equivalent_averages(w, nseg, step) -> float:
     return float(nseg / (1.0 + 2.0 * corr))
 
 
-def spectrogram(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",
+def spectrogram(x, fs=None, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",
                 detrend="constant", channel="", unit="") -> Spectrum:
     """Short-time PSD (density, unit^2/Hz) of one channel.
 
@@ -572,14 +606,17 @@ def spectrogram(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, windo
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        One channel. [unit]
-    fs : float
-        Sample rate. [Hz]
+    x : Recording or array_like, shape (n,)
+        A :class:`~vibelab.recording.Recording`, or one channel's samples, finite. [unit]
+    fs : float or str, optional
+        With an array, its sample rate (required). [Hz] With a Recording, the channel's
+        name (or give ``channel``); its rate is the recording's.
     nperseg, resolution_hz, noverlap, window, detrend
         Segments, as :func:`welch_psd` (default ``nperseg`` about n/32).
     channel, unit : str
-        Name and unit of the channel, kept in the result.
+        With an array, carried into the result.
+        With a Recording, ``channel`` names the channel (when ``fs`` does not) and
+        ``unit`` is the channel's (leave it "").
 
     Returns
     -------
@@ -590,6 +627,7 @@ def spectrogram(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, windo
     -----
     Wraps :func:`scipy.signal.spectrogram` with ``scaling="density"``, ``mode="psd"``.
     """
+    x, fs, channel, unit = channel_input(x, fs, channel, unit)
     fs = _check_fs(fs)
     x = _check_signal(x)
     n = x.size
@@ -610,7 +648,7 @@ def spectrogram(x, fs, *, nperseg=None, resolution_hz=None, noverlap=None, windo
 
 
 # --------------------------------------------------------------------------- FRF
-def frf(x, y, fs, *, estimator="H1", nperseg=None, resolution_hz=None, noverlap=None,
+def frf(x, y=None, fs=None, *, estimator="H1", nperseg=None, resolution_hz=None, noverlap=None,
         window="hann", detrend="constant", input_channel="input", output_channel="output",
         input_unit="", output_unit="") -> Spectrum:
     """Frequency response function from input ``x`` to output ``y``, with coherence.
@@ -619,8 +657,11 @@ def frf(x, y, fs, *, estimator="H1", nperseg=None, resolution_hz=None, noverlap=
     ----------
     x, y : array_like, shape (n,)
         Input (excitation) and output (response) on the same clock. [their units]
-    fs : float
-        Sample rate. [Hz]
+        Or ``x`` a :class:`~vibelab.recording.Recording` and ``y`` the input channel's
+        name, ``fs`` the output's (or give ``input_channel`` and ``output_channel``):
+        the names and units are the recording's.
+    fs : float or str, optional
+        Sample rate of arrays (required). [Hz] With a Recording, the output channel.
     estimator : {"H1", "H2"}
         ``H1 = G_xy / G_xx`` (unbiased by output noise, the usual choice);
         ``H2 = G_yy / G_yx`` (unbiased by input noise; better at resonances).
@@ -641,6 +682,20 @@ def frf(x, y, fs, *, estimator="H1", nperseg=None, resolution_hz=None, noverlap=
     ----------
     .. [1] J. S. Bendat and A. G. Piersol, *Random Data*, 4th ed., Wiley 2010, sec. 9.2.
     """
+    if is_recording(x):
+        rec = x
+        in_name = y if isinstance(y, str) else input_channel
+        out_name = fs if isinstance(fs, str) else output_channel
+        if not (y is None or isinstance(y, str)) or not (fs is None or isinstance(fs, str)):
+            raise ParameterError("with a Recording, frf takes the input and output "
+                                 "channels' names", hint='e.g. frf(rec, "command_velocity", '
+                                                         '"accel_bearing_y")')
+        x, input_channel, input_unit = recording_channel(rec, in_name, "input")
+        y, output_channel, output_unit = recording_channel(rec, out_name, "output")
+        fs = rec.fs
+    elif fs is None or isinstance(fs, str) or isinstance(y, str):
+        raise ParameterError("frf of arrays needs the input, the output and fs in Hz",
+                             hint="frf(x, y, fs), or frf(rec, input_name, output_name)")
     fs = _check_fs(fs)
     x = _check_signal(x, "x (input)")
     y = _check_signal(y, "y (output)")
@@ -726,6 +781,18 @@ class ExcitationLines:
         d = np.abs(self.frequencies - frequency_hz)
         i = int(np.argmin(d))
         return self.labels[i] if d[i] <= tolerance_hz else None
+
+    def _summary(self) -> Summary:
+        rows = [(f, lab, k) for f, lab, k in zip(self.frequencies, self.labels, self.kinds,
+                                                  strict=True)]
+        return Summary(f"ExcitationLines at {self.shaft_speed:.4g} rad/s",
+                       [("lines", len(rows))], ("frequency [Hz]", "label", "kind"), rows)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     def to_frame(self):
         """DataFrame with ``frequency_hz``, ``label``, ``kind``."""
@@ -919,6 +986,25 @@ class Peaks:
     def frequencies(self) -> np.ndarray:
         """Frequencies of the accepted peaks. [Hz]"""
         return np.array([p.frequency_hz for p in self.peaks])
+
+    def _summary(self) -> Summary:
+        spec = self.spectrum
+        unit = f" [{spec.unit}]" if spec is not None and spec.unit else ""
+        of = f" of {spec.channel}" if spec is not None and spec.channel else ""
+        rows = [(p.frequency_hz, p.amplitude, p.damping_ratio, p.snr_db, p.prominence_db,
+                 p.label or "") for p in self.peaks]
+        rows += [(p.frequency_hz, p.amplitude, p.damping_ratio, p.snr_db, p.prominence_db,
+                  f"excluded: {p.label}") for p in self.excluded]
+        return Summary(f"Peaks{of}", [("accepted", len(self.peaks)),
+                                      ("excluded", len(self.excluded))],
+                       ("frequency [Hz]", f"amplitude{unit}", "damping ratio", "SNR [dB]",
+                        "prominence [dB]", "line"), rows)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     def to_frame(self, include_excluded: bool = False):
         """One row per peak: the :class:`Peak` fields plus ``excluded``.
@@ -1635,7 +1721,14 @@ def find_peaks(spectrum: Spectrum, criteria: PeakCriteria | None = None, *,
 
 
 # --------------------------------------------------------------------------- levels
-def rms(x, *, remove_mean=True) -> float:
+def _level_input(x, channel):
+    """The samples of a level: an array, or a Recording's channel ``channel``."""
+    if channel is None and not is_recording(x):
+        return _check_signal(x)
+    return _check_signal(named_channel(x, channel, "channel"))
+
+
+def rms(x, channel=None, *, remove_mean=True) -> float:
     """Root-mean-square level of one channel. [unit of x]
 
     ``sqrt(mean((x - mean(x))^2))`` with ``remove_mean`` (the AC level, what an
@@ -1644,43 +1737,49 @@ def rms(x, *, remove_mean=True) -> float:
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        One channel. [unit]
+    x : Recording or array_like, shape (n,)
+        One channel's samples, or a :class:`~vibelab.recording.Recording`. [unit]
+    channel : str, optional
+        With a Recording, the channel (None: its only one).
     remove_mean : bool
         The RMS about the mean (the AC level); False: about zero, the mean counts.
     """
-    arr = _check_signal(x)
+    arr = _level_input(x, channel)
     if remove_mean:
         arr = arr - arr.mean()
     return float(np.sqrt(np.mean(arr * arr)))
 
 
-def peak(x, *, remove_mean=True) -> float:
+def peak(x, channel=None, *, remove_mean=True) -> float:
     """Peak level: the largest ``|x - mean(x)|`` (``remove_mean``), else the largest ``|x|``.
 
     [unit of x]
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        One channel. [unit]
+    x : Recording or array_like, shape (n,)
+        One channel's samples, or a :class:`~vibelab.recording.Recording`. [unit]
+    channel : str, optional
+        With a Recording, the channel (None: its only one).
     remove_mean : bool
         The peak from the mean (the AC peak); False: from zero.
     """
-    arr = _check_signal(x)
+    arr = _level_input(x, channel)
     if remove_mean:
         m = arr.mean()
         return float(max(arr.max() - m, m - arr.min()))
     return float(np.max(np.abs(arr)))
 
 
-def derived_peak(x) -> float:
+def derived_peak(x, channel=None) -> float:
     """Derived peak: ``sqrt(2) x rms(x)`` (mean removed), what vibration meters report. [unit]
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        One channel. [unit]
+    x : Recording or array_like, shape (n,)
+        One channel's samples, or a :class:`~vibelab.recording.Recording`. [unit]
+    channel : str, optional
+        With a Recording, the channel (None: its only one).
 
     Returns
     -------
@@ -1699,22 +1798,24 @@ def derived_peak(x) -> float:
     .. [1] ISO 2041:2018, *Mechanical vibration, shock and condition monitoring --
        Vocabulary*, 3.1.31 (peak value) and 3.1.33 (root-mean-square value).
     """
-    return math.sqrt(2.0) * rms(x)
+    return math.sqrt(2.0) * rms(x, channel)
 
 
-def peak_to_peak(x) -> float:
+def peak_to_peak(x, channel=None) -> float:
     """``max(x) - min(x)``. [unit of x]
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        One channel. [unit]
+    x : Recording or array_like, shape (n,)
+        One channel's samples, or a :class:`~vibelab.recording.Recording`. [unit]
+    channel : str, optional
+        With a Recording, the channel (None: its only one).
     """
-    arr = _check_signal(x)
+    arr = _level_input(x, channel)
     return float(arr.max() - arr.min())
 
 
-def crest_factor(x, *, remove_mean=True) -> float:
+def crest_factor(x, channel=None, *, remove_mean=True) -> float:
     """``peak(x) / rms(x)`` (both with the same ``remove_mean``); sqrt(2) for a sine. [1]
 
     ``inf`` for a constant signal with ``remove_mean=False`` and zero RMS, nan for an
@@ -1722,31 +1823,36 @@ def crest_factor(x, *, remove_mean=True) -> float:
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        One channel. [unit]
+    x : Recording or array_like, shape (n,)
+        One channel's samples, or a :class:`~vibelab.recording.Recording`. [unit]
+    channel : str, optional
+        With a Recording, the channel (None: its only one).
     remove_mean : bool
         Both levels about the mean (the AC crest factor); False: both about zero.
     """
-    r = rms(x, remove_mean=remove_mean)
-    p = peak(x, remove_mean=remove_mean)
+    r = rms(x, channel, remove_mean=remove_mean)
+    p = peak(x, channel, remove_mean=remove_mean)
     if r == 0.0:
         return float("nan") if p == 0.0 else float("inf")
     return p / r
 
 
-def band_rms(x, fs, band, *, window="hann") -> float:
+def band_rms(x, fs=None, band=None, *, window="hann", channel="") -> float:
     """RMS of the content of ``x`` between ``band = (lo, hi)`` Hz, from its spectrum. [unit]
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        One channel. [unit]
-    fs : float
-        Sample rate. [Hz]
+    x : Recording or array_like, shape (n,)
+        A :class:`~vibelab.recording.Recording`, or one channel's samples, finite. [unit]
+    fs : float or str, optional
+        With an array, its sample rate (required). [Hz] With a Recording, the channel's
+        name (or give ``channel``); its rate is the recording's.
     band : (float, float)
         ``0 <= lo < hi <= fs / 2``. [Hz]
     window : str
         Window of the one FFT over the record (``"hann"``).
+    channel : str
+        With a Recording, the channel (when ``fs`` does not name it).
 
     Returns
     -------
@@ -1770,6 +1876,7 @@ def band_rms(x, fs, band, *, window="hann") -> float:
     .. [1] F. J. Harris, "On the use of windows for harmonic analysis with the discrete
        Fourier transform", Proc. IEEE 66(1), 51-83, 1978 (equivalent noise bandwidth).
     """
+    x, fs, channel, _ = channel_input(x, fs, channel)
     fs = _check_fs(fs)
     try:
         lo, hi = (float(v) for v in band)
@@ -1843,6 +1950,26 @@ class OrderResult:
         """Shaft speed in rev/s (= the frequency of order 1). [Hz]"""
         return self.speed / (2.0 * math.pi)
 
+    def _summary(self) -> Summary:
+        rows = []
+        for j, o in enumerate(self.orders):
+            a = self.amplitudes[:, j]
+            k = int(np.argmax(a)) if a.size else None
+            rows.append((o, None if k is None else a[k],
+                         None if k is None else self.speed[k]))
+        facts = [("blocks", self.speed.size), ("scaling", self.scaling)]
+        if self.speed.size:
+            facts.append(("speed [rad/s]", f"{self.speed.min():.4g}..{self.speed.max():.4g}"))
+        return Summary(f"OrderResult of {self.channel or '(unnamed)'} [{self.unit or '1'}]",
+                       facts, ("order", f"max amplitude [{self.unit or '1'}]",
+                               "at speed [rad/s]"), rows)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
+
     def to_frame(self):
         """One row per block: ``time_s``, ``speed_rad_s``, ``overall``, ``order_<o>``."""
         import pandas as pd
@@ -1885,20 +2012,21 @@ class OrderResult:
         return ax
 
 
-def order_analysis(x, angle, fs, *, orders=(1, 2, 3), revs_per_block=8, overlap=0.5,
+def order_analysis(x, angle, fs=None, *, orders=(1, 2, 3), revs_per_block=8, overlap=0.5,
                    samples_per_rev=None, min_speed=None, window="hann", scaling="peak",
                    channel="", unit="") -> OrderResult:
     """Computed order tracking of a run-up with the encoder angle as the tachometer.
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        Vibration channel (e.g. ``accel_bearing_y``). [unit]
-    angle : array_like, shape (n,)
+    x : Recording or array_like, shape (n,)
+        Vibration channel (e.g. ``accel_bearing_y``), or a
+        :class:`~vibelab.recording.Recording` holding it (named by ``channel``). [unit]
+    angle : str or array_like, shape (n,)
         Shaft angle on the same clock (encoder, quantised is fine); it must move in one
-        direction overall. [rad]
-    fs : float
-        Sample rate. [Hz]
+        direction overall; with a Recording, its channel's name. [rad]
+    fs : float, optional
+        Sample rate of an array (required); a Recording has its own. [Hz]
     orders : sequence of float
         Orders to report; each ``order * revs_per_block`` must be an integer (a bin).
     revs_per_block : int
@@ -1916,7 +2044,8 @@ def order_analysis(x, angle, fs, *, orders=(1, 2, 3), revs_per_block=8, overlap=
     scaling : {"peak", "rms"}
         Order amplitude scaling.
     channel, unit : str
-        Carried into the result.
+        With an array, carried into the result. With a Recording, ``channel`` names the
+        channel (when ``fs`` does not) and ``unit`` is the channel's (leave it "").
 
     Returns
     -------
@@ -1938,6 +2067,8 @@ def order_analysis(x, angle, fs, *, orders=(1, 2, 3), revs_per_block=8, overlap=
     .. [1] K. R. Fyfe and E. D. S. Munck, "Analysis of computed order tracking",
        Mech. Syst. Signal Process. 11(2), 187-205, 1997.
     """
+    angle = named_channel(x, angle, "angle")
+    x, fs, channel, unit = channel_input(x, fs, channel, unit)
     fs = _check_fs(fs)
     x = _check_signal(x)
     theta = _check_signal(angle, "angle")

@@ -25,7 +25,8 @@ import numpy as np
 from scipy import signal as _sig
 
 from .. import spectral as sp
-from .._validation import check_count, check_fs, check_signal
+from .._display import Summary
+from .._validation import channel_input, check_count, check_fs, check_signal
 from ..errors import ParameterError
 
 __all__ = ["DecayMode", "FreeDecay", "decay_envelope_db", "is_free_decay", "free_decay_modes"]
@@ -78,6 +79,22 @@ class FreeDecay:
 
     def __post_init__(self):
         object.__setattr__(self, "parameters", MappingProxyType(dict(self.parameters)))
+
+    def _summary(self) -> Summary:
+        rows = [(m.frequency_hz, m.frequency_std_hz, m.damping_ratio, m.damping_std,
+                 m.damping_ratio_logdec, m.amplitude, m.snr_db) for m in self.modes]
+        return Summary(f"FreeDecay of {self.spectrum.channel or '(unnamed)'}",
+                       [("modes", len(self.modes)), ("tones", len(self.tones)),
+                        ("refused", len(self.refused))],
+                       ("frequency [Hz]", "std [Hz]", "damping ratio", "std",
+                        "log decrement", f"amplitude [{self.spectrum.unit or '1'}]",
+                        "SNR [dB]"), rows)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
 
 # --------------------------------------------------------------------------- detection
@@ -272,17 +289,19 @@ def _logdec(env, fs_d, decay_db):
     return -float(slope)
 
 
-def free_decay_modes(x, fs, *, fmin=None, fmax=None, n_modes=None, min_snr_db=10.0,
+def free_decay_modes(x, fs=None, *, fmin=None, fmax=None, n_modes=None, min_snr_db=10.0,
                      max_damping=0.2, min_cycles=3.0, max_order=6,
                      max_band_samples=4000, channel="", unit="") -> FreeDecay:
     """Modes of a free decay by band-wise ESPRIT and a least-squares exponential fit.
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        The ring-down, starting at or before the strike. [unit]
-    fs : float
-        Sample rate. [Hz]
+    x : Recording or array_like, shape (n,)
+        The ring-down, starting at or before the strike [unit], or a
+        :class:`~vibelab.recording.Recording` holding it.
+    fs : float or str, optional
+        Sample rate of an array (required) [Hz]; with a Recording, the channel's name
+        (or give ``channel``).
     fmin, fmax : float, optional
         Band searched for modes. [Hz]
     n_modes : int, optional
@@ -303,7 +322,8 @@ def free_decay_modes(x, fs, *, fmin=None, fmax=None, n_modes=None, min_snr_db=10
         The band's decimated signal is cut to at most this many samples (hundreds of
         decay constants at the band rate chosen here).
     channel, unit : str
-        Carried into the spectrum.
+        With an array, carried into the spectrum. With a Recording, ``channel`` names
+        the channel (when ``fs`` does not) and the unit is the channel's.
 
     Returns
     -------
@@ -347,6 +367,7 @@ def free_decay_modes(x, fs, *, fmin=None, fmax=None, n_modes=None, min_snr_db=10
     .. [3] D. J. Ewins, *Modal Testing*, 2nd ed., Research Studies Press 2000, sec. 4.2
        (logarithmic decrement of a free vibration).
     """
+    x, fs, channel, unit = channel_input(x, fs, channel, unit)
     fs = check_fs(fs)
     xv = check_signal(x, min_len=64)
     if not 0 < max_damping < 1:

@@ -34,13 +34,18 @@ from types import MappingProxyType
 import numpy as np
 
 from .. import spectral as sp
+from .._display import Summary
 from .._validation import (
+    channel_input,
     check_fs,
     check_int,
     check_options,
     check_positive,
     check_range,
     check_signal,
+    is_recording,
+    named_channel,
+    recording_channel,
 )
 from ..errors import ChannelError, ParameterError
 
@@ -124,6 +129,16 @@ def _opt(value):
     return None if value is None or not math.isfinite(value) else float(value)
 
 
+def _mode_rows(modes, tones=()):
+    """Table rows of modes and tones for a summary."""
+    return [(m.frequency_hz, m.damping_ratio, m.amplitude, m.kind, m.channel, m.method,
+             m.note) for m in (*modes, *tones)]
+
+
+_MODE_COLUMNS = ("frequency [Hz]", "damping ratio", "amplitude", "kind", "channel", "method",
+                 "note")
+
+
 def _modes_frame(modes):
     import pandas as pd
 
@@ -158,6 +173,21 @@ class ModalEstimate:
         """NaN where not resolved. [1]"""
         return np.array([np.nan if m.damping_ratio is None else m.damping_ratio
                          for m in self.modes])
+
+    def _summary(self) -> Summary:
+        spec = self.spectrum
+        cols = (*_MODE_COLUMNS[:2], f"amplitude [{spec.unit or '1'}]", *_MODE_COLUMNS[3:])
+        return Summary(f"ModalEstimate of {spec.channel or '(unnamed)'}",
+                       [("source", self.parameters.get("source", spec.kind)),
+                        ("resolution [Hz]", spec.resolution), ("modes", len(self.modes)),
+                        ("tones", len(self.tones)), ("refused", len(self.refused))],
+                       cols, _mode_rows(self.modes, self.tones))
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     def to_frame(self):
         """One row per mode."""
@@ -265,6 +295,29 @@ class RunupResult:
     def excess_db(self) -> np.ndarray:
         """Level over baseline per block. [dB]"""
         return 20.0 * np.log10(self.level / self.baseline)
+
+    def _summary(self) -> Summary:
+        facts = [("points", self.speed_rad_s.size), ("threshold [dB]", self.threshold_db)]
+        if self.speed_rad_s.size:
+            facts.append(("speed [rad/s]", f"{self.speed_rad_s.min():.4g}.."
+                                           f"{self.speed_rad_s.max():.4g}"))
+        facts.append(("avoid [rad/s]", "; ".join(f"{lo:.4g}..{hi:.4g}" for lo, hi
+                                                 in self.avoid_bands_rad_s) or "none"))
+        rows = [(r.velocity_rad_s, r.speed_resolution_rad_s, r.excess_db, r.order,
+                 r.frequency_hz, r.kind, r.source) for r in self.resonances]
+        rows += [(r.velocity_rad_s, r.speed_resolution_rad_s, r.excess_db, r.order,
+                  r.frequency_hz, "edge maximum", r.source) for r in self.edge_maxima]
+        channel = self.parameters.get("channel") or ""
+        return Summary(f"RunupResult{' of ' + channel if channel else ''} "
+                       f"[{self.unit or '1'}]", facts,
+                       ("velocity [rad/s]", "resolution [rad/s]", "excess [dB]", "order",
+                        "frequency [Hz]", "kind", "source"), rows)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     def to_frame(self):
         """One row per block: speed, level, baseline, excess, order amplitudes."""
@@ -385,6 +438,26 @@ class RunAnalysis:
         """Unit of a mode's or tone's amplitude: its channel's spectrum's."""
         est = self.estimates.get(mode.channel)
         return "" if est is None else str(est.spectrum.unit)
+
+    def _summary(self) -> Summary:
+        facts = [("channels", ", ".join(self.estimates) or "none"), ("modes", len(self.modes)),
+                 ("tones", len(self.tones)), ("refused", len(self.refused))]
+        if self.runup is not None:
+            facts.append(("resonant velocities [rad/s]", ", ".join(
+                f"{v:.4g}" for v in self.runup.resonant_velocities_rad_s) or "none"))
+            facts.append(("avoid [rad/s]", "; ".join(
+                f"{lo:.4g}..{hi:.4g}" for lo, hi in self.runup.avoid_bands_rad_s) or "none"))
+        elif self.note:
+            facts.append(("note", self.note))
+        source = self.parameters.get("source")
+        return Summary(f"RunAnalysis{' of ' + str(source) if source else ''}", facts,
+                       _MODE_COLUMNS, _mode_rows(self.modes))
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     def to_frame(self):
         """One row per mode."""
@@ -626,16 +699,18 @@ def line_envelope(x, fs: float, frequency_hz: float, resolution_hz: float, *,
     return "fluctuating"
 
 
-def drive_lines(angle, fs: float, *, steps_per_rev: int = 200, microsteps: int = 1,
-                min_hold_s: float = 0.3, tolerance: float = 0.005):
+def drive_lines(angle, fs: float | str | None = None, *, steps_per_rev: int = 200,
+                microsteps: int = 1, min_hold_s: float = 0.3, tolerance: float = 0.005):
     """The stepper's excitation lines at the speeds an encoder shows held, folded to Nyquist.
 
     Parameters
     ----------
-    angle : array_like, shape (n,)
-        Shaft angle from the encoder, on the clock of the vibration channel. [rad]
-    fs : float
-        Sample rate of that clock. [Hz]
+    angle : Recording or array_like, shape (n,)
+        Shaft angle from the encoder, on the clock of the vibration channel [rad], or
+        a :class:`~vibelab.recording.Recording` holding it.
+    fs : float or str, optional
+        Sample rate of an array (required) [Hz]; with a Recording, the angle channel's
+        name.
     steps_per_rev : int
         Full steps per revolution of the motor (the rig's ``steps_per_rev``). [1]
     microsteps : int
@@ -666,6 +741,7 @@ def drive_lines(angle, fs: float, *, steps_per_rev: int = 200, microsteps: int =
     .. [1] P. Acarnley, *Stepping Motors: A Guide to Theory and Practice*, 4th ed., IET
        2002, ch. 3 (step rate and its harmonics).
     """
+    angle, fs, _, _ = channel_input(angle, fs, name="angle")
     th = check_signal(angle, "angle")
     fs = check_fs(fs)
     blk = max(2, int(round(0.05 * fs)))
@@ -725,7 +801,7 @@ MODE_CRITERIA = sp.PeakCriteria(min_snr_db=10.0, min_prominence_db=6.0)
 
 def estimate_modes(
     x,
-    fs: float,
+    fs: float | None = None,
     criteria: sp.PeakCriteria | None = None,
     *,
     excitation=None,
@@ -744,10 +820,12 @@ def estimate_modes(
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        Response, e.g. an accelerometer channel. [unit]
-    fs : float
-        Sample rate. [Hz]
+    x : Recording or array_like, shape (n,)
+        Response, e.g. an accelerometer channel [unit], or a
+        :class:`~vibelab.recording.Recording` holding it.
+    fs : float or str, optional
+        Sample rate of an array (required) [Hz]; with a Recording, the response
+        channel's name (or give ``channel``).
     criteria : vibelab.spectral.PeakCriteria, optional
         Search band, thresholds and drive excitation lines to leave out
         (:func:`vibelab.spectral.excitation_lines`) of the peak search
@@ -758,9 +836,10 @@ def estimate_modes(
         only the band (for the false-alarm thresholds, search the spectrum with
         :func:`~vibelab.spectral.find_peaks` or :func:`modes_from_spectrum`). A free
         decay uses its ``fmin``, ``fmax`` and ``min_snr_db``.
-    excitation : array_like, shape (n,), optional
+    excitation : str or array_like, shape (n,), optional
         Excitation on the same clock (force, motor torque or command); when given,
         modes are found in the H1 FRF ``x / excitation`` instead of the PSD of ``x``.
+        With a Recording, its channel's name (its unit is then ``input_unit``).
     n_modes : int, optional
         Keep at most this many (the strongest).
     resolution_hz : float, optional
@@ -778,7 +857,8 @@ def estimate_modes(
         main lobe is 1.4 bins wide at half power. So is a peak whose fitted bandwidth
         ``2 zeta f_n`` is under 1.5 resolutions. Tones go to ``tones``. [1]
     channel, unit, input_unit : str
-        Carried into the result.
+        With arrays, carried into the result. With a Recording, ``channel`` names the
+        response (when ``fs`` does not) and the units are the channels' own.
     transient : bool, optional
         Whether ``x`` is a free decay (ring-down); None decides by
         :func:`vibelab.modal.decay.is_free_decay`. A free decay (without ``excitation``)
@@ -806,6 +886,12 @@ def estimate_modes(
     peak/2). The fit of :func:`_fit_mode` estimates the same ``f_n, zeta`` from the whole
     peak rather than two noisy crossings.
     """
+    if is_recording(x) and isinstance(excitation, str):
+        excitation, _, input_unit = recording_channel(x, excitation, "excitation")
+    else:
+        excitation = named_channel(x, excitation, "excitation") if excitation is not None \
+            else None
+    x, fs, channel, unit = channel_input(x, fs, channel, unit)
     xv = np.asarray(x, dtype=np.float64)
     c = _peak_criteria(criteria, MODE_CRITERIA)
     # thresholds left unset are the modes' defaults, not the false-alarm ones: the same
@@ -1414,23 +1500,26 @@ def _speed_blocks(x, theta, fs, orders, *, rel_resolution, min_counts, max_block
 def runup_resonances(
     x,
     angle,
-    fs: float,
+    fs: float | None = None,
     criteria: ResonanceCriteria | None = None,
     *,
     blocks: RunupBlocks | None = None,
     predicted=None,
     unit: str = "",
+    channel: str = "",
 ) -> RunupResult:
     """Resonant velocities and avoid bands from a run-up (a ``vibration_sweep`` run).
 
     Parameters
     ----------
-    x : array_like, shape (n,)
-        Vibration (accelerometer) channel. [unit]
-    angle : array_like, shape (n,)
-        Shaft angle from the encoder, same clock. [rad]
-    fs : float
-        Sample rate. [Hz]
+    x : Recording or array_like, shape (n,)
+        Vibration (accelerometer) channel [unit], or a
+        :class:`~vibelab.recording.Recording` holding it and the angle.
+    angle : str or array_like, shape (n,)
+        Shaft angle from the encoder, same clock [rad]; with a Recording, its name.
+    fs : float or str, optional
+        Sample rate of an array (required) [Hz]; with a Recording, None (its rate) or
+        the vibration channel's name (instead of ``channel``).
     criteria : ResonanceCriteria, optional
         Orders, baseline, threshold, merging and classification tolerance; default
         ``ResonanceCriteria()`` (``order_peaks=None`` is off here).
@@ -1439,7 +1528,10 @@ def runup_resonances(
     predicted : DriveModes, optional
         For the classification (:func:`classify_velocity`).
     unit : str
-        Unit of ``x``.
+        Unit of an array ``x`` (a Recording's channel has its own).
+    channel : str
+        Name of ``x`` (kept in ``parameters["channel"]``); with a Recording, the
+        vibration channel taken.
 
     Returns
     -------
@@ -1478,6 +1570,8 @@ def runup_resonances(
     .. [1] K. R. Fyfe and E. D. S. Munck, "Analysis of computed order tracking",
        Mech. Syst. Signal Process. 11(2), 187-205, 1997.
     """
+    angle = named_channel(x, angle, "angle")
+    x, fs, channel, unit = channel_input(x, fs, channel, unit)
     c = _band_criteria(criteria)
     b = check_options(blocks, RunupBlocks, "blocks", default=RunupBlocks(),
                       hint="e.g. RunupBlocks(method='order blocks')")
@@ -1533,7 +1627,7 @@ def runup_resonances(
          "overlap": b.overlap, "baseline_points": width, **_criteria_parameters(c),
          "order_peaks": order_peaks, "rel_resolution": b.rel_resolution,
          "min_counts": b.min_counts, "max_block_s": b.max_block_s, "smooth_hz": b.smooth_hz,
-         "criteria": c, "blocks": b, **extra},
+         "criteria": c, "blocks": b, "channel": channel, **extra},
         speed_resolution_rad_s=sres, edge_maxima=edges,
     )
 
@@ -1745,14 +1839,15 @@ def plateaus(command_velocity, fs: float, *, min_dwell_s: float = 0.2,
 def sweep_resonances(
     x,
     angle,
-    command_velocity,
-    fs: float,
+    command_velocity="command_velocity",
+    fs: float | None = None,
     criteria: ResonanceCriteria | None = None,
     *,
     min_dwell_s: float = 0.2,
     settle_fraction: float = 0.2,
     predicted=None,
     unit: str = "",
+    channel: str = "",
 ) -> RunupResult:
     """Resonant velocities and avoid bands of a stepped ``vibration_sweep`` (plateaus).
 
@@ -1771,12 +1866,17 @@ def sweep_resonances(
 
     Parameters
     ----------
-    x, angle : array_like, shape (n,)
-        Vibration [unit] and encoder angle [rad] on one clock.
-    command_velocity : array_like, shape (n,)
-        Commanded velocity, same clock. [rad/s]
-    fs : float
-        Sample rate. [Hz]
+    x : Recording or array_like, shape (n,)
+        Vibration [unit], or a :class:`~vibelab.recording.Recording` holding it, the
+        angle and the command.
+    angle : str or array_like, shape (n,)
+        Encoder angle on the same clock [rad]; with a Recording, its name.
+    command_velocity : str or array_like, shape (n,)
+        Commanded velocity, same clock [rad/s]; with a Recording, its name (default
+        ``"command_velocity"``).
+    fs : float or str, optional
+        Sample rate of an array (required) [Hz]; with a Recording, None (its rate) or
+        the vibration channel's name (instead of ``channel``).
     criteria : ResonanceCriteria, optional
         Orders, baseline, threshold, merging and classification tolerance; default
         ``ResonanceCriteria()`` (``order_peaks=None`` is on here).
@@ -1787,7 +1887,10 @@ def sweep_resonances(
     predicted : DriveModes, optional
         Predicted modes of the rig, to classify each resonance against.
     unit : str
-        Unit of ``x``.
+        Unit of an array ``x`` (a Recording's channel has its own).
+    channel : str
+        Name of ``x`` (kept in ``parameters["channel"]``); with a Recording, the
+        vibration channel taken.
 
     Returns
     -------
@@ -1795,6 +1898,9 @@ def sweep_resonances(
         One point per plateau (plateaus at one speed merged); ``speed_resolution_rad_s``
         is None.
     """
+    angle = named_channel(x, angle, "angle")
+    command_velocity = named_channel(x, command_velocity, "command_velocity")
+    x, fs, channel, unit = channel_input(x, fs, channel, unit)
     c = _band_criteria(criteria)
     order_peaks = c.order_peaks is None or c.order_peaks  # None: on for plateaus
     xv = np.asarray(x, dtype=np.float64)
@@ -1843,7 +1949,7 @@ def sweep_resonances(
         {"fs": float(fs), "method": "plateaus", "n_plateaus": len(segs),
          "min_dwell_s": min_dwell_s, "settle_fraction": settle_fraction,
          "baseline_points": width, **_criteria_parameters(c), "order_peaks": order_peaks,
-         "criteria": c},
+         "criteria": c, "channel": channel},
         edge_maxima=edges,
     )
 
@@ -2076,6 +2182,19 @@ class ModesVsPosition:
     nut_positions_m: np.ndarray  #: [m]
     estimates: tuple  #: one :class:`ModalEstimate` (or sequence of Mode) per position
     predicted: object | None = None  #: DriveModes, for the overlay
+
+    def _summary(self) -> Summary:
+        rows = [(float(x), m.frequency_hz, m.damping_ratio, m.kind)
+                for x, est in zip(self.nut_positions_m, self.estimates, strict=True)
+                for m in getattr(est, "modes", est)]
+        return Summary("ModesVsPosition", [("positions", len(self.nut_positions_m))],
+                       ("nut position [m]", "frequency [Hz]", "damping ratio", "kind"), rows)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     def to_frame(self):
         """One row per (position, mode)."""

@@ -83,6 +83,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._display import Summary
 from .._validation import check_nut_position
 from ..errors import ConfigError
 from ..mechanics.beam import (
@@ -473,6 +474,28 @@ class DriveModes:
                                           strict=True)],
             "motor_natural_frequency_hz": _finite(self.motor_natural_frequency_hz),
         }
+
+    def _summary(self) -> Summary:
+        rows = [(i + 1, f, 2 * math.pi * f) for i, f in enumerate(self.lateral_frequencies_hz)]
+        ax = np.asarray(self.axial_frequencies_hz, dtype=float)
+        tor = np.asarray(self.torsional_elastic_hz, dtype=float)
+
+        def span(a):
+            a = a[np.isfinite(a)]
+            return f"{a.min():.4g}..{a.max():.4g}" if a.size else "-"
+
+        return Summary(f"DriveModes of {self.rig_name} ({self.mounting})",
+                       [("permissible speed [rad/s]", self.permissible_speed_rad_s),
+                        ("DN limit [rad/s]", self.dn_limit_speed_rad_s),
+                        ("axial [Hz]", span(ax)), ("torsional [Hz]", span(tor)),
+                        ("motor natural [Hz]", self.motor_natural_frequency_hz)],
+                       ("lateral mode", "frequency [Hz]", "critical speed [rad/s]"), rows)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     def to_frame(self):
         """Axial and torsional frequencies against nut position, one row each."""
