@@ -383,7 +383,7 @@ def test_analyse_run_takes_tolerance_zero():
     from modal_scenarios import stepped_sweep_recording
 
     rec = stepped_sweep_recording(0)
-    res = es.analyse_run(rec, tolerance=0)
+    res = es.analyse_run(rec, criteria=es.ResonanceCriteria(tolerance=0))
     assert res.parameters["tolerance"] == 0
     assert res.runup is not None and res.runup.parameters["tolerance"] == 0.0
 

@@ -157,7 +157,7 @@ def test_classify_frequency_cases():
 # --------------------------------------------------------------------------- recordings
 def test_analyse_run_with_encoder():
     rec = runup_recording(0)
-    res = es.analyse_run(rec, thesis_rig(), threshold_db=6.0)
+    res = es.analyse_run(rec, thesis_rig(), es.ResonanceCriteria(threshold_db=6.0))
     doc = res.to_dict()
     assert list(doc) == ["modes", "resonant_velocities_rad_s", "avoid_bands_rad_s", "tones",
                          "refused", "resonances", "edge_maxima"]
@@ -180,7 +180,7 @@ def test_analyse_run_refuses_a_bad_threshold(bad):
     # Even without an encoder (where the run-up step, which would check it, never runs).
     rec = runup_recording(0, with_encoder=False, duration=2.0)
     with pytest.raises(ParameterError, match="threshold_db must be (> 0|a number)"):
-        es.analyse_run(rec, threshold_db=bad)
+        es.analyse_run(rec, es.ResonanceCriteria(threshold_db=bad))
 
 
 def test_analyse_run_without_encoder_says_why():

@@ -159,7 +159,7 @@ def _fmt(value) -> str:
 
 
 def _modes(args) -> int:
-    from ..modal.estimate import analyse_run
+    from ..modal.estimate import ResonanceCriteria, analyse_run
 
     if not 0.0 < args.threshold_db < math.inf:  # estimate turns this into a note, exit 0
         from ..errors import ParameterError
@@ -178,8 +178,9 @@ def _modes(args) -> int:
 
         rig = load_rig(args.rig)
     rec = _read_one_clock(args, rig)
-    result = _stored(rec, args) or analyse_run(rec, rig=rig, threshold_db=args.threshold_db,
-                                               accel_channels=args.channel)
+    result = _stored(rec, args) or analyse_run(
+        rec, rig, ResonanceCriteria(threshold_db=args.threshold_db),
+        accel_channels=args.channel)
     if args.plot:
         from ..io.output import save_figure
 

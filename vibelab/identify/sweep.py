@@ -47,6 +47,7 @@ def vibration_sweep(recordings, *, system: str, params: Mapping, rig=None, thres
     stepped sweep, the RMS acceleration level against velocity over a running-median
     baseline; a band is where the level exceeds the baseline by ``threshold_db``.
     """
+    from ..modal.estimate import ResonanceCriteria
     from ..modal.estimate import analyse_run as modal_run
 
     rec = None
@@ -57,7 +58,8 @@ def vibration_sweep(recordings, *, system: str, params: Mapping, rig=None, thres
             break
     if rec is None:
         rec = pick_recording(recordings, ("motor_angle", "accel_bearing_y"), path)
-    out = modal_run(rec, rig, threshold_db=threshold_db, angle_channel="motor_angle")
+    out = modal_run(rec, rig, ResonanceCriteria(threshold_db=threshold_db),
+                    angle_channel="motor_angle")
     d = out.to_dict()
     res = {"resonant_velocities_rad_s": d["resonant_velocities_rad_s"],
            "avoid_bands_rad_s": d["avoid_bands_rad_s"],

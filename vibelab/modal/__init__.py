@@ -4,9 +4,18 @@
 permissible speed and its stepper resonance from the formulas in
 :mod:`vibelab.mechanics`, taking a :class:`vibelab.rig.Rig`; ``estimate`` finds modes,
 critical speeds and the velocities to avoid in recorded or simulated runs.
-``theory`` is the former name of ``predict``.
+``theory``, the former name of ``predict``, is deprecated (removed in vibelab 0.2): it
+is imported only when asked for, and warns.
 """
 
-from . import predict, theory
+from . import predict
 
-__all__ = ["predict", "theory"]
+__all__ = ["predict"]
+
+
+def __getattr__(name):
+    if name == "theory":  # deprecated: imported (and warning) only when asked for
+        import importlib
+
+        return importlib.import_module(".theory", __name__)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

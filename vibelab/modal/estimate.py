@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from types import MappingProxyType
@@ -77,6 +78,8 @@ __all__ = [
     "band_envelope",
     "line_envelope",
     "drive_lines",
+    "ANALYSE_RUN_DEPRECATED",
+    "REMOVED_IN",
 ]
 
 #: Classes a measured mode is put in (``"unclassified"`` when there is no prediction).
@@ -2035,21 +2038,63 @@ def merge_modes(modes, tolerance: float = 0.02) -> list:
     return sorted(out, key=lambda m: m.frequency_hz)
 
 
+#: Keywords :func:`analyse_run` took before its option objects, and what replaces each;
+#: they still work with a DeprecationWarning and go in vibelab 0.2.
+ANALYSE_RUN_DEPRECATED = MappingProxyType({
+    "threshold_db": "criteria=ResonanceCriteria(threshold_db=...)",
+    "orders": "criteria=ResonanceCriteria(orders=...) with step_order=False",
+    "tolerance": "criteria=ResonanceCriteria(tolerance=...)",
+    "fmin": "peak_criteria=PeakCriteria(fmin=...)",
+    "fmax": "peak_criteria=PeakCriteria(fmax=...)",
+    "revs_per_block": "blocks=RunupBlocks(revs_per_block=...)",
+})
+
+#: The release in which the deprecated keywords of :func:`analyse_run` are removed.
+REMOVED_IN = "0.2"
+
+
+def _old_keywords(deprecated, criteria, peak_criteria, blocks, step_order):
+    """The option objects that the deprecated keywords of :func:`analyse_run` stand for."""
+    unknown = sorted(set(deprecated) - set(ANALYSE_RUN_DEPRECATED))
+    if unknown:
+        raise TypeError(f"analyse_run() got unexpected keyword argument(s) {unknown}")
+    for name in deprecated:
+        warnings.warn(f"analyse_run({name}=...) is deprecated and is removed in vibelab "
+                      f"{REMOVED_IN}; pass {ANALYSE_RUN_DEPRECATED[name]}",
+                      DeprecationWarning, stacklevel=3)
+    band = {k: deprecated[k] for k in ("threshold_db", "orders", "tolerance") if k in deprecated}
+    peak = {k: deprecated[k] for k in ("fmin", "fmax") if k in deprecated}
+    for given, obj, arg in ((band, criteria, "criteria"), (peak, peak_criteria, "peak_criteria"),
+                            ({"revs_per_block": 1} if "revs_per_block" in deprecated else {},
+                             blocks, "blocks")):
+        if given and obj is not None:
+            raise ParameterError(f"{', '.join(sorted(given))} given with {arg}=; they are "
+                                 f"fields of {arg}", hint=f"set them in {arg} only")
+    if band:
+        criteria = ResonanceCriteria(**band)
+        if "orders" in band:
+            step_order = False
+    if peak:
+        peak_criteria = replace(MODE_CRITERIA, **peak)
+    if "revs_per_block" in deprecated:
+        blocks = RunupBlocks(revs_per_block=deprecated["revs_per_block"])
+    return criteria, peak_criteria, blocks, step_order
+
+
 def analyse_run(
     rec,
     rig=None,
+    criteria: ResonanceCriteria | None = None,
+    peak_criteria: sp.PeakCriteria | None = None,
     *,
-    threshold_db: float = 6.0,
+    blocks: RunupBlocks | None = None,
     accel_channels=None,
     input_channel: str | None = None,
     angle_channel: str | None = None,
     n_modes: int | None = None,
     resolution_hz: float | None = None,
-    fmin: float | None = None,
-    fmax: float | None = None,
-    orders=None,
-    revs_per_block: int = 4,
-    tolerance: float = 0.1,
+    step_order: bool = True,
+    **deprecated,
 ) -> RunAnalysis:
     """Modes, resonant velocities and avoid bands of one recorded or simulated run.
 
@@ -2061,30 +2106,35 @@ def analyse_run(
     rig : vibelab.rig.Rig, optional
         For classification against :func:`vibelab.modal.predict.drive_modes` (needs a
         ``[screw]``; a rig without one classifies nothing).
-    threshold_db : float
-        Avoid-band threshold over the baseline. [dB]
+    criteria : ResonanceCriteria, optional
+        What makes a resonance against shaft speed: the avoid-band threshold over the
+        baseline, the orders tracked, the classification tolerance...; default
+        ``ResonanceCriteria()`` (6 dB, 1x and 2x, 10 %).
+    peak_criteria : vibelab.spectral.PeakCriteria, optional
+        What makes a mode's peak (band, thresholds); default :data:`MODE_CRITERIA`. The
+        drive's lines at the speeds the encoder shows held are left out unless it
+        names its own ``exclude``.
+    blocks : RunupBlocks, optional
+        How a ramp is cut into speed points (:func:`runup_resonances`); default
+        ``RunupBlocks()``.
     accel_channels : str or sequence of str, optional
         Default: every ``accel_*`` channel.
     input_channel : str, optional
         Excitation channel; modes then come from the FRF.
     angle_channel : str, optional
         Default ``screw_angle``, else ``motor_angle``.
-    n_modes, resolution_hz, fmin, fmax
+    n_modes, resolution_hz
         See :func:`estimate_modes`.
-    orders : sequence of float, optional
-        Orders tracked (:attr:`ResonanceCriteria.orders`); default 1x and 2x, and for a
-        ramp also the full-step rate (the rig's ``steps_per_rev``, 200 without a rig),
-        whose resonances are the low-speed ones (a stepped sweep keeps 1x and 2x: its
-        order peaks may rest on single plateaus, too few points to tell a step-rate
-        resonance from scatter). [1]
-    revs_per_block : int
-        :attr:`RunupBlocks.revs_per_block`: checked and recorded in the run-up's
-        ``parameters``, but without effect on the result, because a ramp is cut into
-        speed blocks (:class:`RunupBlocks`' default ``method``) and it counts only for
-        ``"order blocks"``; for those call :func:`runup_resonances` with
-        ``RunupBlocks(method="order blocks", revs_per_block=...)``. [1]
-    tolerance : float
-        Classification tolerance (:attr:`ResonanceCriteria.tolerance`), ``>= 0``. [1]
+    step_order : bool
+        For a ramp, also track the full-step order (the rig's ``steps_per_rev``, 200
+        without a rig), whose resonances are the low-speed ones, besides
+        ``criteria.orders`` (a stepped sweep keeps ``criteria.orders``: its order peaks
+        may rest on single plateaus, too few points to tell a step-rate resonance from
+        scatter).
+    **deprecated
+        The keywords of :data:`ANALYSE_RUN_DEPRECATED` (``threshold_db``, ``orders``,
+        ``tolerance``, ``fmin``, ``fmax``, ``revs_per_block``), taken with a
+        DeprecationWarning until vibelab 0.2.
 
     Returns
     -------
@@ -2094,16 +2144,34 @@ def analyse_run(
         ``command_velocity`` holds five or more plateaus (a stepped ``vibration_sweep``)
         is analysed plateau by plateau (:func:`sweep_resonances`), any other in speed
         blocks (:func:`runup_resonances`).
+
+    Raises
+    ------
+    ParameterError
+        A ``rig`` that is not a Rig, an option object of the wrong type, or a
+        deprecated keyword given with the option object it belongs to.
+    ChannelError
+        A channel asked for that the recording lacks.
     """
-    step_order = None
-    if orders is None:
-        motor = getattr(rig, "motor", None)
-        step_order = int(motor.steps_per_rev) if motor is not None else 200
-        orders = (1, 2)
+    if rig is not None and not hasattr(rig, "screw"):
+        raise ParameterError(f"rig must be a vibelab.rig.Rig or None, got "
+                             f"{type(rig).__name__}",
+                             hint="option objects follow it: analyse_run(rec, rig, criteria) "
+                                  "or analyse_run(rec, criteria=...)")
+    if deprecated:
+        criteria, peak_criteria, blocks, step_order = _old_keywords(
+            deprecated, criteria, peak_criteria, blocks, step_order)
     # Checked here, before the run-up step turns data problems into a note: a bad
-    # threshold is the caller's mistake, not a property of the run.
-    criteria = ResonanceCriteria(threshold_db=threshold_db, orders=orders, tolerance=tolerance)
-    blocks = RunupBlocks(revs_per_block=revs_per_block)
+    # option is the caller's mistake, not a property of the run.
+    criteria = _band_criteria(criteria)
+    peak_criteria = _peak_criteria(peak_criteria, MODE_CRITERIA)
+    blocks = check_options(blocks, RunupBlocks, "blocks", default=RunupBlocks(),
+                           hint="e.g. RunupBlocks(method='order blocks')")
+    threshold_db, tolerance = criteria.threshold_db, criteria.tolerance
+    step = None
+    if step_order:
+        motor = getattr(rig, "motor", None)
+        step = int(motor.steps_per_rev) if motor is not None else 200
     predicted = None
     if rig is not None:
         if rig.screw is not None:
@@ -2111,7 +2179,6 @@ def analyse_run(
 
             predicted = drive_modes(rig)
     channels = vibration_channels(rec, accel_channels)
-    peak_criteria = replace(MODE_CRITERIA, fmin=fmin, fmax=fmax)
     angle_name = angle_channel or next((c for c in _ANGLE_CHANNELS if c in rec.channels), None)
     lines = None
     if angle_name is not None and angle_name in rec.channels:
@@ -2120,7 +2187,7 @@ def analyse_run(
         lines = drive_lines(rec[angle_name], rec.fs,
                             steps_per_rev=int(getattr(motor, "steps_per_rev", 200) or 200),
                             microsteps=int(getattr(driver, "microsteps", 1) or 1))
-        if lines is not None:
+        if lines is not None and peak_criteria.exclude is None:
             peak_criteria = replace(peak_criteria, exclude=lines)
     inp = None
     if input_channel is not None:
@@ -2158,14 +2225,16 @@ def analyse_run(
                 runup = sweep_resonances(x, ang, cmd, rec.fs, criteria, predicted=predicted,
                                          unit=rec.units[ix])
             else:
-                if step_order is not None:  # a ramp passes the low-speed step-rate ones
-                    criteria = replace(criteria, orders=(*criteria.orders, step_order))
+                if step is not None and step not in criteria.orders:
+                    # a ramp passes the low-speed step-rate ones
+                    criteria = replace(criteria, orders=(*criteria.orders, step))
                 runup = runup_resonances(x, ang, rec.fs, criteria, blocks=blocks,
                                          predicted=predicted, unit=rec.units[ix])
         except ParameterError as exc:
             note = f"no run-up analysis on {angle_name}: {exc.message}"
     return RunAnalysis(tuple(modes), estimates, runup, note, predicted, {
-        "threshold_db": threshold_db, "accel_channels": channels,
+        "threshold_db": threshold_db, "accel_channels": channels, "criteria": criteria,
+        "peak_criteria": peak_criteria, "blocks": blocks,
         "source": rec.meta.get("source"),
         "level_channel": None if runup is None else rec.channels[ix],
         "angle_channel": angle_name, "input_channel": input_channel, "tolerance": tolerance,
