@@ -216,7 +216,8 @@ def test_a_channel_mapping_cannot_be_changed_and_its_users_get_plain_meta(files)
     assert isinstance(made.units, tuple)
     # a plain copy for the Recording: what the readers and apply store is a dict
     assert m.meta_dict() == {"rig": "bench", "channel_sources": {
-        "other": "g/other", "motor_angle": "counts", "accel_bearing_y": "volts"}}
+        "other": "g/other", "motor_angle": "counts", "accel_bearing_y": "volts"},
+        "counts_per_rev": {"motor_angle": 2400.0}}
     assert type(m.meta_dict()["channel_sources"]) is dict
     for rec in (io.read(files["tdms"], rig=rig), rig.apply(io.read(files["tdms"]))):
         assert type(rec.meta["channel_sources"]) is dict

@@ -33,10 +33,12 @@ from scipy import signal as _sig
 from scipy.special import expit as _expit
 
 from ._display import Summary
+from ._validation import channel_input as _channel_input
 from ._validation import check_array as _check_array
 from ._validation import check_axis as _check_axis
 from ._validation import check_fs as _check_fs
 from ._validation import check_window as _check_window
+from ._validation import is_recording as _is_recording
 from .errors import ParameterError
 from .signal import (
     butter_filter,
@@ -1259,9 +1261,9 @@ class VelocityEstimate:
         return ax
 
 
-def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
+def velocity(angle, fs=None, method="central", *, cutoff="auto", counts_per_rev=None,
              filter_order=4, correct_cutoff=False, cutoff_method="residual", window=None,
-             polyorder=None) -> VelocityEstimate:
+             polyorder=None, channel="") -> VelocityEstimate:
     """Velocity of an angle channel: differentiate, low-pass, and bound the quantisation error.
 
     The thesis's procedure (differentiate the encoder displacement, then a fourth-order
@@ -1269,10 +1271,11 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
 
     Parameters
     ----------
-    angle : array_like, shape (n,)
-        Shaft angle. [rad]
-    fs : float
-        Sample rate. [Hz]
+    angle : Recording or array_like, shape (n,)
+        Shaft angle [rad], or a :class:`~vibelab.recording.Recording` holding it.
+    fs : float or str, optional
+        Sample rate of an array (required) [Hz]; with a Recording, the angle channel's
+        name (or give ``channel``).
     method : {"central", "savgol", "encoder"}
         Differentiator (:func:`differentiate`; ``"encoder"`` needs ``counts_per_rev``:
         the Kalman/RTS smoother of :func:`vibelab.kinematics.encoder_velocity`, the
@@ -1284,13 +1287,18 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
         None means no filter. With ``"encoder"``, ``"auto"`` means no low-pass: the
         smoother's bandwidth is already chosen by maximum likelihood.
     counts_per_rev : float, optional
-        Encoder resolution; without it the bound is None (``nan`` in the arrays).
+        Encoder resolution; without it the bound is None (``nan`` in the arrays). With a
+        Recording read through a rig, default the channel's resolution the rig gave
+        (``meta["counts_per_rev"]``).
     filter_order, correct_cutoff
         Of the low-pass (:func:`butter_filter`); the thesis used order 4.
     cutoff_method : str
         ``method`` of :func:`select_cutoff` for ``cutoff="auto"``.
     window, polyorder : int, optional
         Savitzky-Golay parameters.
+    channel : str
+        The angle's name (kept in ``parameters["channel"]``); with a Recording, the
+        channel taken (when ``fs`` does not name it).
 
     Returns
     -------
@@ -1304,13 +1312,17 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
         its response to impulses -- the first samples can err several times the
         interior figure. When that end region is longer than 1500 samples (a cutoff
         below about fs / 250 for order 4) it is not computed and ``bound`` is nan
-        there. ``parameters`` has ``method``, ``cutoff_hz`` (None when not filtered),
+        there. ``parameters`` has ``channel``, ``method``, ``cutoff_hz`` (None when not filtered),
         ``cutoff_selection`` (the evidence, or None) and ``edge_samples``.
 
     References
     ----------
     .. [1] J. Cloutier, MSc thesis, University of Guelph, 2014, sections 4.2.1, 5.1.3.
     """
+    if counts_per_rev is None and _is_recording(angle):
+        name = fs if isinstance(fs, str) else channel
+        counts_per_rev = (dict(angle.meta).get("counts_per_rev") or {}).get(name)
+    angle, fs, channel, _ = _channel_input(angle, fs, channel, name="angle")
     fs = _check_fs(fs)
     theta = _check_array(angle, "angle")
     if theta.ndim != 1:
@@ -1323,7 +1335,8 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
         est = encoder_velocity(theta, fs, counts_per_rev)
         return VelocityEstimate(
             est.values, est.bound, est.window, est.truncation, fs, float(counts_per_rev), 1,
-            {"method": method, "cutoff_hz": None, "filter_order": filter_order,
+            {"channel": channel, "method": method, "cutoff_hz": None,
+             "filter_order": filter_order,
              "correct_cutoff": correct_cutoff, "cutoff_selection": None,
              "edge_samples": est.parameters["edge_samples"], "smoother": dict(est.parameters)},
         )
@@ -1398,7 +1411,7 @@ def velocity(angle, fs, method="central", *, cutoff="auto", counts_per_rev=None,
     return VelocityEstimate(
         values, bound, win, truncation, fs,
         float("nan") if counts_per_rev is None else float(counts_per_rev), 1,
-        {"method": method, "cutoff_hz": fc, "filter_order": filter_order,
+        {"channel": channel, "method": method, "cutoff_hz": fc, "filter_order": filter_order,
          "correct_cutoff": correct_cutoff, "cutoff_selection": selection,
          "edge_samples": edge},
     )

@@ -309,7 +309,7 @@ class ChannelMapping:
     channels: tuple[str, ...]  #: names after mapping (canonical where mapped)
     units: tuple[str, ...]  #: SI units after mapping
     factors: tuple[float, ...]  #: multipliers to SI, 1.0 for unmapped channels
-    meta: Mapping  #: ``{"rig": ..., "channel_sources": {...}}``
+    meta: Mapping  #: ``{"rig": ..., "channel_sources": {...}, "counts_per_rev": {...}}``
     step: str  #: the history entry
 
     def __post_init__(self):
@@ -403,7 +403,10 @@ class Rig:
         Returns
         -------
         ChannelMapping
-            New names, SI units and per-channel factors (``si = value * factor``).
+            New names, SI units and per-channel factors (``si = value * factor``);
+            its ``meta`` keeps each mapped encoder's resolution in
+            ``meta["counts_per_rev"]`` (canonical name -> counts per revolution), so a
+            Recording read with a rig still knows it.
 
         Raises
         ------
@@ -415,6 +418,7 @@ class Rig:
         props = meta.get("channel_properties", {}) or {}
         sources = dict(meta.get("channel_sources", {}) or {})
         factors, names, new_units, notes = [], [], [], []
+        counts = dict(meta.get("counts_per_rev", {}) or {})
         for name, unit in zip(channels, units, strict=True):
             ni_name = (props.get(name) or {}).get("NI_ChannelName")
             spec = self.match(name, group, ni_name)
@@ -428,6 +432,8 @@ class Rig:
             names.append(spec.name)
             new_units.append(si_unit)
             sources[spec.name] = sources.pop(name, name)
+            if spec.kind == "encoder" and spec.counts_per_rev:
+                counts[spec.name] = float(spec.counts_per_rev)  # the resolution, kept
             notes.append(f"{name}->{spec.name} ({how})")
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
@@ -438,7 +444,8 @@ class Rig:
             )
         return ChannelMapping(
             channels=tuple(names), units=tuple(new_units), factors=tuple(factors),
-            meta={"rig": self.path or self.name, "channel_sources": sources},
+            meta={"rig": self.path or self.name, "channel_sources": sources,
+                  **({"counts_per_rev": counts} if counts else {})},
             step=f"rig({self.name}: {'; '.join(notes) or 'no channel mapped'})",
         )
 

@@ -1723,9 +1723,12 @@ def find_peaks(spectrum: Spectrum, criteria: PeakCriteria | None = None, *,
 # --------------------------------------------------------------------------- levels
 def _level_input(x, channel):
     """The samples of a level: an array, or a Recording's channel ``channel``."""
-    if channel is None and not is_recording(x):
-        return _check_signal(x)
-    return _check_signal(named_channel(x, channel, "channel"))
+    if is_recording(x):
+        return _check_signal(recording_channel(x, channel)[0])
+    if channel is not None:
+        raise ParameterError(f"channel={channel!r} names a channel of a Recording, and x is "
+                             "an array", hint="pass the Recording, or the array alone")
+    return _check_signal(x)
 
 
 def rms(x, channel=None, *, remove_mean=True) -> float:

@@ -375,6 +375,35 @@ class SimulatedRun:
         return holds_target(self.truth["t"], self.truth["commanded_angle"],
                             self.truth["motor_angle"], window_s, self.step_angle_rad)
 
+    def measured(self, rig) -> Recording:
+        """The run as the analyses read it: canonical channel names in SI units.
+
+        :attr:`recording` holds what the bench logs (the rig's source names, counts,
+        volts); this is what :func:`vibelab.io.read` with ``rig=`` gives for the file
+        :meth:`write` makes, without writing it, so
+        ``identify.analyse_run(run.measured(rig), ...)`` works on a simulated run.
+
+        Parameters
+        ----------
+        rig : vibelab.rig.Rig
+            The rig the run was simulated on (its channel map names the sources).
+
+        Returns
+        -------
+        Recording
+            :meth:`vibelab.rig.Rig.apply` of :attr:`recording`: encoders in rad,
+            accelerometers in m/s^2, each encoder's ``counts_per_rev`` in ``meta``.
+
+        Raises
+        ------
+        ParameterError
+            ``rig`` is not a :class:`~vibelab.rig.Rig`.
+        """
+        if not isinstance(rig, Rig):
+            raise ParameterError(f"measured() takes the run's rig, got {type(rig).__name__}",
+                                 hint="e.g. run.measured(vibelab.io.manifests.thesis_rig())")
+        return rig.apply(self.recording)
+
     def write(self, path) -> Path:
         """Write the recording with :func:`vibelab.io.write` (``.tdms`` or ``.csv``).
 
