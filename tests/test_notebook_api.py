@@ -252,3 +252,33 @@ def test_the_encoder_resolution_is_kept_after_reading(tmp_path):
     ref = kinematics.velocity(read["motor_angle"], read.fs, "encoder", counts_per_rev=cpr)
     assert v.counts_per_rev == cpr and v.parameters["channel"] == "motor_angle"
     np.testing.assert_array_equal(v.values, ref.values)
+
+
+# --------------------------------------------------------------------------- plot package
+def test_plot_methods_delegate_to_the_plot_package(rec):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    from vibelab.plot import modes, spectra, velocity
+
+    est = estimate.estimate_modes(rec, "accel_carriage_x")
+    r = runup_recording(0, duration=30.0)
+    v = kinematics.velocity(r, "screw_angle")
+    pairs = [(est.spectrum.plot, spectra.spectrum_plot, est.spectrum),
+             (est.peaks.plot, spectra.peaks_plot, est.peaks),
+             (est.plot, modes.modal_estimate_plot, est),
+             (v.plot, velocity.velocity_plot, v),
+             (v.parameters["cutoff_selection"].plot, velocity.cutoff_plot,
+              v.parameters["cutoff_selection"])]
+    for method, fn, obj in pairs:
+        a, b = Figure().subplots(), Figure().subplots()
+        assert method(ax=a) is a and fn(obj, ax=b) is b
+        # the same drawing: the same lines with the same data, the same labels
+        assert [ln.get_label() for ln in a.lines] == [ln.get_label() for ln in b.lines]
+        for la, lb in zip(a.lines, b.lines, strict=True):
+            np.testing.assert_array_equal(la.get_xydata(), lb.get_xydata())
+        assert [t.get_text() for t in a.texts] == [t.get_text() for t in b.texts]
+    fig = estimate.analyse_run(r).figure()
+    assert len(fig.axes) == 2  # spectra with modes, level against speed

@@ -706,27 +706,9 @@ class CutoffSelection:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from .plot.velocity import cutoff_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        if self.method == "residual":
-            ax.plot(self.cutoffs, self.residuals, "k-", label="residual R(fc)")
-            slope, icpt = self.fit
-            ax.plot(self.cutoffs, icpt + slope * self.cutoffs, "b--", label="noise line")
-            ax.axhline(icpt, color="b", lw=0.8, label=f"intercept a = {icpt:.3g}")
-            ax.axvspan(*self.fit_range, color="0.9", label="fit range")
-            ax.set_xlabel("cutoff [Hz]")
-            ax.set_ylabel("RMS residual")
-        else:
-            ax.semilogy(self.frequencies, self.psd, "k-", label="PSD")
-            ax.axhline(self.noise_floor, color="b", ls="--", label="noise floor")
-            ax.set_xlabel("frequency [Hz]")
-            ax.set_ylabel("PSD")
-        ax.axvline(self.cutoff_hz, color="C3", label=f"cutoff {self.cutoff_hz:.4g} Hz")
-        ax.set_title(f"cutoff selection ({self.method})")
-        ax.legend(fontsize=7)
-        return ax
+        return cutoff_plot(self, ax=ax)
 
 
 def _residual_power(arr, fs, max_bins):
@@ -1247,18 +1229,9 @@ class VelocityEstimate:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from .plot.velocity import velocity_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        t = self.time
-        ax.plot(t, self.values, "k-", lw=0.8, label="estimate")
-        ax.fill_between(t, self.values - self.bound, self.values + self.bound, color="C0",
-                        alpha=0.3, label="quantisation bound")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("rad/s" if self.order == 1 else "rad/s^2")
-        ax.legend()
-        return ax
+        return velocity_plot(self, ax=ax)
 
 
 def velocity(angle, fs=None, method="central", *, cutoff="auto", counts_per_rev=None,

@@ -44,6 +44,7 @@ from ._validation import check_int as _check_int
 from ._validation import check_positive as _check_positive
 from ._validation import check_signal as _check_signal
 from .errors import ParameterError
+from .plot.tables import side_table  # noqa: F401 (the figures' table, where it was)
 from .signal import butter_filter
 
 __all__ = [
@@ -277,35 +278,9 @@ class Spectrum:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from .plot.spectra import spectrum_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        label = f"{self.channel} {self.kind} ({self.scaling})"
-        if self.values.ndim == 2:
-            vals = 10 * np.log10(np.maximum(self.values, np.finfo(float).tiny))
-            mesh = ax.pcolormesh(self.times, self.frequencies, vals, shading="auto")
-            ax.figure.colorbar(mesh, ax=ax, label=f"dB re 1 {self.unit}")
-            ax.set_xlabel("time [s]")
-            ax.set_ylabel("frequency [Hz]")
-            ax.set_title(label)
-            return ax
-        mag = np.abs(self.values)
-        if db:
-            factor = 10 if self.is_power else 20
-            ax.plot(self.frequencies, factor * np.log10(np.maximum(mag, np.finfo(float).tiny)),
-                    label=label)
-            ax.set_ylabel(f"dB re 1 {self.unit}")
-        else:
-            ax.semilogy(self.frequencies, np.maximum(mag, np.finfo(float).tiny), label=label)
-            ax.set_ylabel(f"{self.kind} ({self.scaling}) [{self.unit}]")
-        ax.set_xlabel("frequency [Hz]")
-        ax.legend(fontsize=7, loc="lower left")
-        # y tick labels a little further out: the lowest one and the x axis's first
-        # ("0 Hz") otherwise touch in the corner of a narrow axes
-        ax.tick_params(axis="y", pad=8)
-        ax.set_xlim(left=0.0)  # no negative frequencies (nor their tick labels)
-        return ax
+        return spectrum_plot(self, ax=ax, db=db)
 
 
 # --------------------------------------------------------------------------- amplitude
@@ -818,16 +793,9 @@ class ExcitationLines:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from .plot.spectra import excitation_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        for f, lab in zip(self.frequencies, self.labels, strict=True):
-            ax.axvline(f, color="0.6", lw=0.8, ls=":")
-            ax.annotate(lab, (f, 1.0), xycoords=("data", "axes fraction"), rotation=90,
-                        va="top", fontsize=7)
-        ax.set_xlabel("frequency [Hz]")
-        return ax
+        return excitation_plot(self, ax=ax)
 
 
 def excitation_lines(shaft_speed, *, steps_per_rev=200, microsteps=1, n_orders=10,
@@ -1047,43 +1015,9 @@ class Peaks:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from .plot.spectra import peaks_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        if self.spectrum is not None:
-            self.spectrum.plot(ax=ax)
-        for p in self.peaks:
-            ax.plot(p.frequency_hz, p.amplitude, "o", color="C3")
-        for p in self.excluded:
-            ax.plot(p.frequency_hz, p.amplitude, "x", color="0.4")
-        rows = [f"{p.frequency_hz:9.4g} Hz  {p.amplitude:9.3g}"
-                + ("" if p.damping_ratio is None else f"  zeta {p.damping_ratio:.3g}")
-                for p in self.peaks]
-        rows += [f"{p.frequency_hz:9.4g} Hz  x {p.label}" for p in self.excluded]
-        side_table(ax, "peaks (o), lines left out (x)", rows)
-        return ax
-
-
-def side_table(ax, heading, rows, max_rows=None, max_chars=36):
-    """Write ``rows`` as one text block beside (right of) ``ax``: labels that cannot
-    collide with each other or cover the data, however close the peaks are.
-
-    The block fits the axes: at most as many rows as its height holds (``max_rows``
-    when given), the rest summed up as "and N more", and each row cut to
-    ``max_chars`` characters, so a long list neither runs off the figure's bottom nor
-    squeezes the axes sideways."""
-    fontsize = 7
-    if max_rows is None:
-        fig = ax.get_figure()
-        height_pt = ax.get_position().height * fig.get_figheight() * 72.0
-        max_rows = max(3, int(height_pt / (fontsize * 1.25)) - 2)
-    if len(rows) > max_rows:
-        rows = rows[: max_rows - 1] + [f"and {len(rows) - max_rows + 1} more"]
-    rows = [r if len(r) <= max_chars else r[: max_chars - 3] + "..." for r in rows]
-    text = "\n".join([heading] + (rows or ["none"]))
-    ax.text(1.02, 1.0, text, transform=ax.transAxes, va="top", ha="left", fontsize=fontsize,
-            family="monospace")
+        return peaks_plot(self, ax=ax)
 
 
 def _noise_floor(power: np.ndarray, floor_bins: int, averages: float = 1.0,
@@ -2002,17 +1936,9 @@ class OrderResult:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from .plot.spectra import orders_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        ax.plot(self.speed, self.overall, "k-", label="overall (rms)")
-        for j, o in enumerate(self.orders):
-            ax.plot(self.speed, self.amplitudes[:, j], label=f"order {o:g} ({self.scaling})")
-        ax.set_xlabel("shaft speed [rad/s]")
-        ax.set_ylabel(f"{self.channel} [{self.unit}]")
-        ax.legend()
-        return ax
+        return orders_plot(self, ax=ax)
 
 
 def order_analysis(x, angle, fs=None, *, orders=(1, 2, 3), revs_per_block=8, overlap=0.5,

@@ -213,38 +213,9 @@ class ModalEstimate:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from ..plot.modes import modal_estimate_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        self.spectrum.plot(ax=ax)
-        _mark_modes(ax, self.modes, self.tones)
-        return ax
-
-
-def _tone_tag(tone) -> str:
-    """A tone's short label for a figure: ``"tone, full-step x2"``, ``"tone"``, ``"line"``."""
-    if tone.kind != "tone":
-        return "line, unresolved"
-    note = tone.note
-    if note.startswith("on the ") and note.endswith(" excitation line"):
-        return "tone, " + note[len("on the "): -len(" excitation line")].split(" (")[0]
-    return "tone"
-
-
-def _mark_modes(ax, modes, tones):
-    """Modes as dashed lines and tones as dotted ones on ``ax``, listed beside it."""
-    for m in modes:
-        ax.axvline(m.frequency_hz, color="C3", lw=0.8, ls="--")
-    for t in tones:
-        ax.axvline(t.frequency_hz, color="0.6", lw=0.8, ls=":")
-    several = len({m.channel for m in (*modes, *tones)}) > 1
-    rows = [f"{m.frequency_hz:7.4g} Hz zeta "
-            + (" n/a  " if m.damping_ratio is None else f"{m.damping_ratio:.4f}")
-            + f" {m.kind}" + (f" [{m.channel}]" if several else "") for m in modes]
-    rows += [f"{t.frequency_hz:7.4g} Hz {_tone_tag(t)}"
-             + (f" [{t.channel}]" if several else "") for t in tones]
-    sp.side_table(ax, "modes (--), tones (:)", rows)
+        return modal_estimate_plot(self, ax=ax)
 
 
 @dataclass(frozen=True)
@@ -350,35 +321,9 @@ class RunupResult:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from ..plot.modes import runup_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        ax.semilogy(self.speed_rad_s, self.level, "k-", label="overall level (rms)")
-        ax.semilogy(self.speed_rad_s, self.baseline, "0.5", ls="--", label="baseline")
-        ax.semilogy(self.speed_rad_s, self.baseline * 10 ** (self.threshold_db / 20), "0.5",
-                    ls=":", label=f"baseline + {self.threshold_db:g} dB")
-        for j, o in enumerate(self.orders):
-            ax.semilogy(self.speed_rad_s, self.order_amplitudes[:, j], lw=0.8,
-                        label=f"order {o:g}")
-        for lo, hi in self.avoid_bands_rad_s:
-            ax.axvspan(lo, hi, color="C3", alpha=0.15)
-        for r in self.resonances:
-            ax.axvline(r.velocity_rad_s, color="C3", lw=0.8, ls="--")
-        rows = [f"{r.velocity_rad_s:7.3g} rad/s"
-                + ("" if r.speed_resolution_rad_s is None
-                   else f" +/- {0.5 * r.speed_resolution_rad_s:.2g}")
-                + ("" if r.order is None else f" order {r.order:g}")
-                for r in self.resonances]
-        rows += [f"{e.velocity_rad_s:7.3g} rad/s edge maximum, not a resonance"
-                 for e in self.edge_maxima]
-        rows += [f"avoid [{lo:.3g}, {hi:.3g}] rad/s" for lo, hi in self.avoid_bands_rad_s]
-        sp.side_table(ax, "resonances (--), avoid bands (shaded)", rows)
-        ax.set_xlabel("shaft speed [rad/s]")
-        ax.set_ylabel(f"level [{self.unit}]")
-        ax.tick_params(axis="y", pad=8)  # clear of the first x tick label in the corner
-        ax.legend(fontsize=7, loc="lower right")
-        return ax
+        return runup_plot(self, ax=ax)
 
 
 @dataclass(frozen=True, eq=False)
@@ -481,28 +426,9 @@ class RunAnalysis:
         matplotlib.figure.Figure
             ``fig``, or the new figure, laid out (``tight_layout``).
         """
-        import matplotlib.pyplot as plt
+        from ..plot.modes import run_analysis_plot
 
-        rows = 2 if self.runup is not None else 1
-        if fig is None:
-            fig = plt.figure(figsize=(8, 3.5 * rows))
-        ax = fig.add_subplot(rows, 1, 1)
-        for est in self.estimates.values():
-            est.spectrum.plot(ax=ax)
-        _mark_modes(ax, self.modes, self.tones)
-        from pathlib import PurePath
-
-        source = PurePath(str(self.parameters.get("source") or "")).name or "run"
-        channels = ", ".join(self.parameters.get("accel_channels") or ())
-        ax.set_title(f"{source}: modes of {channels}", fontsize=9, loc="left")
-        if self.runup is not None:
-            ax2 = fig.add_subplot(rows, 1, 2)
-            self.runup.plot(ax=ax2)
-            ax2.set_title(f"{source}: level of {self.parameters.get('level_channel')} "
-                          f"against {self.parameters.get('angle_channel')} speed", fontsize=9,
-                          loc="left")
-        fig.tight_layout()
-        return fig
+        return run_analysis_plot(self, fig=fig)
 
     def figure(self):
         """:meth:`plot` on a new bare :class:`matplotlib.figure.Figure` (no GUI backend).
@@ -2295,18 +2221,9 @@ class ModesVsPosition:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from ..plot.modes import modes_vs_position_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        if self.predicted is not None:
-            self.predicted.plot(ax=ax)
-        df = self.to_frame()
-        ax.plot(df["nut_position_m"], df["frequency_hz"], "kx", ms=6, label="measured")
-        ax.set_xlabel("nut position [m]")
-        ax.set_ylabel("frequency [Hz]")
-        ax.legend(fontsize=7)
-        return ax
+        return modes_vs_position_plot(self, ax=ax)
 
 
 def modes_vs_position(nut_positions_m: Sequence[float], estimates: Sequence,

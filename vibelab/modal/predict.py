@@ -529,27 +529,9 @@ class DriveModes:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from ..plot.modes import drive_modes_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        x = self.nut_positions_m
-        ax.plot(x, self.axial_frequencies_hz, "o-", label="axial (eq. 2.1)")
-        for i in range(self.torsional_frequencies_hz.shape[1]):
-            ax.plot(x, self.torsional_frequencies_hz[:, i], "--",
-                    label=f"drive-line mode {i + 1}")
-        for i, f in enumerate(self.lateral_frequencies_hz):
-            ax.axhline(f, color="k", lw=0.8, ls=":")
-            ax.annotate(f"lateral {i + 1}", (x[0], f), fontsize=7, va="bottom")
-        if np.isfinite(self.motor_natural_frequency_hz):
-            ax.axhline(self.motor_natural_frequency_hz, color="r", lw=0.8,
-                       label="rotor sqrt(N T/J)")
-        ax.set_xlabel("nut position [m]")
-        ax.set_ylabel("frequency [Hz]")
-        ax.set_yscale("log")
-        ax.set_title(f"{self.rig_name}: predicted modes ({self.mounting})")
-        ax.legend(fontsize=7)
-        return ax
+        return drive_modes_plot(self, ax=ax)
 
 
 def _finite(value):
