@@ -113,7 +113,7 @@ def test_the_functions_are_found():
     # the walk must see the packages' public functions, or the checks below are vacuous
     assert len(FUNCTIONS) > 150
     assert {"vibelab.signal.butter_filter", "vibelab.kinematics.velocity",
-            "vibelab.spectral.find_peaks", "vibelab.mechanics.screw.screw_inertia"} <= set(
+            "vibelab.spectral.peaks.find_peaks", "vibelab.mechanics.screw.screw_inertia"} <= set(
         FUNCTIONS)
 
 
@@ -121,7 +121,7 @@ def test_the_methods_are_found():
     # the walk must see the public classes' methods (about a hundred), or the checks
     # below are vacuous
     assert len(METHODS) > 80
-    assert {"vibelab.spectral.Spectrum.plot", "vibelab.recording.Recording.slice_time",
+    assert {"vibelab.spectral.estimators.Spectrum.plot", "vibelab.recording.Recording.slice_time",
             "vibelab.recording.Recording.from_frame"} <= set(METHODS)
     # properties and dunders are not methods the walk checks
     assert "vibelab.recording.Recording.duration" not in METHODS

@@ -33,7 +33,7 @@ WITH_EXAMPLES = [m for m in MODULES if _tests(m)]
 
 def test_the_examples_are_found():
     # the finder must see the modules known to hold examples, or the test below is vacuous
-    assert {"vibelab.units", "vibelab.spectral", "vibelab.recording",
+    assert {"vibelab.units", "vibelab.spectral.peaks", "vibelab.recording",
             "vibelab.mechanics.beam"} <= set(WITH_EXAMPLES)
 
 

@@ -11,9 +11,9 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from vibelab import io as vio
-from vibelab import spectral as sp
 from vibelab.cli import main
 from vibelab.identify.validation import daq_validation
+from vibelab.plot.tables import side_table
 from vibelab.recording import Recording
 
 
@@ -28,7 +28,7 @@ def test_a_long_side_list_is_cut_to_the_axes_with_and_n_more():
     ax.plot([0, 1], [0, 1])
     rows = [f"{100 + k:7.4g} Hz tone, on the full-step x{k} (60 rad/s, aliased from "
             f"{1000 * k} Hz) excitation line" for k in range(80)]
-    sp.side_table(ax, "modes (--), tones (:)", rows)
+    side_table(ax, "modes (--), tones (:)", rows)
     fig.tight_layout()
     renderer = _rendered(fig)
     (text,) = ax.texts
