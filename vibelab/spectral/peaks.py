@@ -17,9 +17,7 @@ from scipy import signal as _sig
 
 from .._display import Summary
 from .._validation import check_int as _check_int
-from .._validation import (
-    check_options,
-)
+from .._validation import check_options
 from .._validation import check_positive as _check_positive
 from ..errors import ParameterError
 from ..plot.tables import side_table  # noqa: F401 (the figures' table, where it was)
