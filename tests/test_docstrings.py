@@ -112,7 +112,7 @@ def extra(func) -> list[str]:
 def test_the_functions_are_found():
     # the walk must see the packages' public functions, or the checks below are vacuous
     assert len(FUNCTIONS) > 150
-    assert {"vibelab.signal.butter_filter", "vibelab.kinematics.velocity",
+    assert {"vibelab.signal.butter_filter", "vibelab.kinematics.derivative.velocity",
             "vibelab.spectral.peaks.find_peaks", "vibelab.mechanics.screw.screw_inertia"} <= set(
         FUNCTIONS)
 
