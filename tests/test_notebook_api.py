@@ -282,3 +282,34 @@ def test_plot_methods_delegate_to_the_plot_package(rec):
         assert [t.get_text() for t in a.texts] == [t.get_text() for t in b.texts]
     fig = estimate.analyse_run(r).figure()
     assert len(fig.axes) == 2  # spectra with modes, level against speed
+
+
+# --------------------------------------------------------------------------- arrays with axis=
+@pytest.mark.parametrize("fn", [spectral.welch_psd, spectral.amplitude_spectrum,
+                                spectral.spectrogram])
+def test_arrays_with_axis_give_one_named_spectrum_per_channel(rec, fn):
+    out = fn(rec.data, rec.fs, axis=0, channel=rec.channels, unit=rec.units)
+    assert isinstance(out, tuple) and len(out) == 3
+    for spec, name in zip(out, rec.channels, strict=True):
+        ref = fn(rec, name)  # the channel on its own
+        assert (spec.channel, spec.unit) == (ref.channel, ref.unit)
+        np.testing.assert_array_equal(spec.values, ref.values)
+    # the transposed array along axis 1 (or -1) is the same; one name gets an index
+    tr = fn(rec.data.T, rec.fs, axis=-1, channel="acc", unit="m/s^2")
+    assert [s.channel for s in tr] == ["acc[0]", "acc[1]", "acc[2]"]
+    np.testing.assert_array_equal(tr[1].values, out[1].values)
+
+
+def test_envelope_with_axis_and_its_errors(rec):
+    out = spectral.envelope_spectrum(rec.data[:, :2], FS, (100.0, 300.0), axis=0,
+                                     channel=["x", "y"], unit="m/s^2")
+    ref = spectral.envelope_spectrum(rec.data[:, 1], FS, (100.0, 300.0))
+    np.testing.assert_array_equal(out[1].values, ref.values)
+    with pytest.raises(ParameterError, match="2 channels for 3 channels along axis 0"):
+        spectral.welch_psd(rec.data, FS, axis=0, channel=["a", "b"])
+    with pytest.raises(ParameterError, match="axis 2 is out of range"):
+        spectral.welch_psd(rec.data, FS, axis=2)
+    with pytest.raises(ParameterError, match="axis= is for arrays"):
+        spectral.welch_psd(rec, axis=0)
+    with pytest.raises(ParameterError, match="single number"):
+        spectral.welch_psd(3.0, FS, axis=0)

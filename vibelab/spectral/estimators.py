@@ -17,13 +17,13 @@ from scipy import signal as _sig
 from .._display import Summary
 from .._validation import (
     channel_input,
+    check_axis,
     is_recording,
     recording_channel,
 )
 from .._validation import check_fs as _check_fs
 from .._validation import check_signal as _check_signal
 from ..errors import ParameterError
-from ..plot.tables import side_table  # noqa: F401 (the figures' table, where it was)
 from ..signal import butter_filter
 
 __all__ = [
@@ -241,9 +241,35 @@ class Spectrum:
         return spectrum_plot(self, ax=ax, db=db)
 
 
+def _per_channel(fn, x, fs, axis, channel, unit, **kw):
+    """``fn`` of each channel of an array along ``axis``: a tuple of Spectrum."""
+    if is_recording(x):
+        raise ParameterError("axis= is for arrays; a Recording's channels are named",
+                             hint='e.g. welch_psd(rec, "accel_bearing_y")')
+    arr = np.asarray(x, dtype=np.float64)
+    if arr.ndim == 0:
+        raise ParameterError("x is a single number; give samples along an axis")
+    ax = check_axis(arr, axis)
+    cols = np.moveaxis(arr, ax, -1).reshape(-1, arr.shape[ax])
+    m = cols.shape[0]
+
+    def each(value, what):
+        if isinstance(value, str):
+            return [value if m == 1 or not value else f"{value}[{i}]" for i in range(m)]
+        value = [str(v) for v in value]
+        if len(value) != m:
+            raise ParameterError(f"{len(value)} {what} for {m} channels along axis {ax}",
+                                 hint=f"give one {what[:-1]} per channel, or one string")
+        return value
+
+    return tuple(fn(c, fs, channel=nm, unit=u, **kw)
+                 for c, nm, u in zip(cols, each(channel, "channels"), each(unit, "units"),
+                                     strict=True))
+
+
 # --------------------------------------------------------------------------- amplitude
 def amplitude_spectrum(x, fs=None, *, window="hann", scaling="peak", nfft=None, detrend="constant",
-                       channel="", unit="") -> Spectrum:
+                       channel="", unit="", axis=None) -> Spectrum | tuple:
     """One-sided amplitude spectrum with the window's amplitude (coherent-gain) correction.
 
     Parameters
@@ -271,10 +297,16 @@ def amplitude_spectrum(x, fs=None, *, window="hann", scaling="peak", nfft=None, 
         With an array, carried into the result. With a Recording, ``channel`` names the
         channel (when ``fs`` does not) and ``unit`` is the channel's (leave it "").
 
+    axis : int, optional
+        With an array of several channels, the axis along which the samples run (0 for
+        a ``(n_samples, n_channels)`` array such as ``Recording.data``): the result is
+        then a tuple of Spectrum, one per channel, named by ``channel`` and ``unit``
+        (a sequence, one per channel, or one string). None (default): one channel.
     Returns
     -------
     Spectrum
         ``kind="amplitude"``, values in ``unit``, ``resolution = fs / n``.
+        With ``axis``, a tuple of them, one per channel.
 
     Notes
     -----
@@ -289,6 +321,9 @@ def amplitude_spectrum(x, fs=None, *, window="hann", scaling="peak", nfft=None, 
     .. [1] F. J. Harris, "On the use of windows for harmonic analysis with the discrete
        Fourier transform", Proc. IEEE 66(1), 51-83, 1978.
     """
+    if axis is not None:
+        return _per_channel(amplitude_spectrum, x, fs, axis, channel, unit,
+                            window=window, scaling=scaling, nfft=nfft, detrend=detrend)
     x, fs, channel, unit = channel_input(x, fs, channel, unit)
     fs = _check_fs(fs)
     x = _check_signal(x)
@@ -355,7 +390,7 @@ def _resolve_nperseg(n, fs, nperseg, resolution_hz):
 
 
 def envelope_spectrum(x, fs=None, band=None, *, order: int = 4, scaling: str = "peak", channel="",
-                      unit="") -> Spectrum:
+                      unit="", axis=None) -> Spectrum | tuple:
     """Envelope spectrum: band-pass, Hilbert envelope, amplitude spectrum of the envelope.
 
     The standard way to see the repetition rate of impacts (a bearing defect struck by
@@ -381,11 +416,17 @@ def envelope_spectrum(x, fs=None, band=None, *, order: int = 4, scaling: str = "
         With an array, carried into the result. With a Recording, ``channel`` names the
         channel (when ``fs`` does not) and ``unit`` is the channel's (leave it "").
 
+    axis : int, optional
+        With an array of several channels, the axis along which the samples run (0 for
+        a ``(n_samples, n_channels)`` array such as ``Recording.data``): the result is
+        then a tuple of Spectrum, one per channel, named by ``channel`` and ``unit``
+        (a sequence, one per channel, or one string). None (default): one channel.
     Returns
     -------
     Spectrum
         ``kind="amplitude"`` of the envelope (mean removed), in ``unit``;
         ``parameters["envelope_band_hz"]`` holds the band.
+        With ``axis``, a tuple of them, one per channel.
 
     Raises
     ------
@@ -406,6 +447,9 @@ def envelope_spectrum(x, fs=None, band=None, *, order: int = 4, scaling: str = "
        tutorial", Mechanical Systems and Signal Processing 25(2), 485-520, 2011, sec. 3
        (envelope analysis).
     """
+    if axis is not None:
+        return _per_channel(envelope_spectrum, x, fs, axis, channel, unit,
+                            band=band, order=order, scaling=scaling)
     x, fs, channel, unit = channel_input(x, fs, channel, unit)
     xv = _check_signal(x)
     fs = _check_fs(fs)
@@ -426,7 +470,8 @@ def envelope_spectrum(x, fs=None, band=None, *, order: int = 4, scaling: str = "
 
 
 def welch_psd(x, fs=None, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",
-              detrend="constant", channel="", unit="", block_samples=2**21) -> Spectrum:
+              detrend="constant", channel="", unit="", block_samples=2**21,
+              axis=None) -> Spectrum | tuple:
     """One-sided power spectral density by Welch's method, computed in blocks.
 
     Parameters
@@ -454,11 +499,17 @@ def welch_psd(x, fs=None, *, nperseg=None, resolution_hz=None, noverlap=None, wi
         Segments are transformed a block of about this many samples at a time, so the
         memory used is a few blocks, not several copies of ``x``.
 
+    axis : int, optional
+        With an array of several channels, the axis along which the samples run (0 for
+        a ``(n_samples, n_channels)`` array such as ``Recording.data``): the result is
+        then a tuple of Spectrum, one per channel, named by ``channel`` and ``unit``
+        (a sequence, one per channel, or one string). None (default): one channel.
     Returns
     -------
     Spectrum
         ``kind="psd"``, ``scaling="density"``, values in unit^2/Hz,
         ``resolution = fs / nperseg``.
+        With ``axis``, a tuple of them, one per channel.
 
     Notes
     -----
@@ -472,6 +523,10 @@ def welch_psd(x, fs=None, *, nperseg=None, resolution_hz=None, noverlap=None, wi
     .. [1] P. D. Welch, "The use of fast Fourier transform for the estimation of power
        spectra", IEEE Trans. Audio Electroacoust. 15(2), 70-73, 1967.
     """
+    if axis is not None:
+        return _per_channel(welch_psd, x, fs, axis, channel, unit,
+                            nperseg=nperseg, resolution_hz=resolution_hz, noverlap=noverlap,
+                            window=window, detrend=detrend, block_samples=block_samples)
     x, fs, channel, unit = channel_input(x, fs, channel, unit)
     fs = _check_fs(fs)
     x = _check_signal(x)
@@ -531,7 +586,7 @@ def _equivalent_averages(w, nseg, step) -> float:
 
 
 def spectrogram(x, fs=None, *, nperseg=None, resolution_hz=None, noverlap=None, window="hann",
-                detrend="constant", channel="", unit="") -> Spectrum:
+                detrend="constant", channel="", unit="", axis=None) -> Spectrum | tuple:
     """Short-time PSD (density, unit^2/Hz) of one channel.
 
     Each column of ``values`` is the one-sided PSD of one segment; ``times`` are
@@ -551,15 +606,25 @@ def spectrogram(x, fs=None, *, nperseg=None, resolution_hz=None, noverlap=None, 
         With a Recording, ``channel`` names the channel (when ``fs`` does not) and
         ``unit`` is the channel's (leave it "").
 
+    axis : int, optional
+        With an array of several channels, the axis along which the samples run (0 for
+        a ``(n_samples, n_channels)`` array such as ``Recording.data``): the result is
+        then a tuple of Spectrum, one per channel, named by ``channel`` and ``unit``
+        (a sequence, one per channel, or one string). None (default): one channel.
     Returns
     -------
     Spectrum
         ``kind="spectrogram"``, ``scaling="density"``, ``values`` shape (n_freq, n_times).
+        With ``axis``, a tuple of them, one per channel.
 
     Notes
     -----
     Wraps :func:`scipy.signal.spectrogram` with ``scaling="density"``, ``mode="psd"``.
     """
+    if axis is not None:
+        return _per_channel(spectrogram, x, fs, axis, channel, unit,
+                            nperseg=nperseg, resolution_hz=resolution_hz, noverlap=noverlap,
+                            window=window, detrend=detrend)
     x, fs, channel, unit = channel_input(x, fs, channel, unit)
     fs = _check_fs(fs)
     x = _check_signal(x)

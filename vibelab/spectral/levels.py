@@ -15,7 +15,6 @@ from .._validation import (
 from .._validation import check_fs as _check_fs
 from .._validation import check_signal as _check_signal
 from ..errors import ParameterError
-from ..plot.tables import side_table  # noqa: F401 (the figures' table, where it was)
 from .estimators import amplitude_spectrum
 
 __all__ = ["rms", "peak", "derived_peak", "peak_to_peak", "crest_factor", "band_rms"]

@@ -18,7 +18,6 @@ from .._validation import (
 from .._validation import check_fs as _check_fs
 from .._validation import check_signal as _check_signal
 from ..errors import ParameterError
-from ..plot.tables import side_table  # noqa: F401 (the figures' table, where it was)
 from ..signal import butter_filter
 from .estimators import _frozen, _window, _window_name
 

@@ -20,7 +20,6 @@ from .._validation import check_int as _check_int
 from .._validation import check_options
 from .._validation import check_positive as _check_positive
 from ..errors import ParameterError
-from ..plot.tables import side_table  # noqa: F401 (the figures' table, where it was)
 from .estimators import Spectrum
 from .orders import ExcitationLines
 
