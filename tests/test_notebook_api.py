@@ -313,3 +313,16 @@ def test_envelope_with_axis_and_its_errors(rec):
         spectral.welch_psd(rec, axis=0)
     with pytest.raises(ParameterError, match="single number"):
         spectral.welch_psd(3.0, FS, axis=0)
+
+
+def test_summary_cuts_long_cells_and_counts_the_rows_left_out():
+    from vibelab._display import Summary, fmt
+
+    s = Summary("T", [("n", 3)], ("a", "note"), [(1.23456789, "x" * 60)] * 15, max_rows=12)
+    text = s.text()
+    assert text.splitlines()[0] == "T (n 3)"
+    assert ("x" * 37 + "...") in text and "x" * 41 not in text
+    assert text.splitlines()[-1].strip() == "... 3 more" and "1.235" in text
+    assert "x" * 60 in s.html() and s.html().count("<tr>") == 1 + 12
+    assert (fmt(None), fmt(float("nan")), fmt(True), fmt(7), fmt(0.000123456)) == (
+        "-", "-", "True", "7", "0.0001235")

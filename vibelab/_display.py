@@ -58,14 +58,19 @@ class Summary:
         Table rows, one value per column.
     max_rows : int
         Rows shown; the rest are counted in a last line.
+    max_width : int
+        Widest cell of the text table; a longer one (a note) is cut and ends in "..."
+        (the HTML table keeps it whole).
     """
 
-    def __init__(self, title, facts=(), columns=(), rows=(), max_rows: int = 12):
+    def __init__(self, title, facts=(), columns=(), rows=(), max_rows: int = 12,
+                 max_width: int = 40):
         self.title = str(title)
         self.facts = [(str(k), fmt(v)) for k, v in facts]
         self.columns = [str(c) for c in columns]
         self.rows = [[fmt(v) for v in r] for r in rows]
         self.max_rows = int(max_rows)
+        self.max_width = int(max_width)
 
     def text(self) -> str:
         """The summary as plain text (``__repr__``).
@@ -80,7 +85,9 @@ class Summary:
             head += " (" + ", ".join(f"{k} {v}" for k, v in self.facts) + ")"
         lines = [head]
         if self.columns and self.rows:
-            shown = self.rows[: self.max_rows]
+            w = self.max_width
+            shown = [[v if len(v) <= w else v[: w - 3] + "..." for v in r]
+                     for r in self.rows[: self.max_rows]]
             widths = [max(len(c), *(len(r[j]) for r in shown))
                       for j, c in enumerate(self.columns)]
             lines.append("  " + "  ".join(c.rjust(w) for c, w in zip(self.columns, widths,
