@@ -1,5 +1,4 @@
-"""Worst-case quantisation error of a velocity from an encoder angle (:func:`velocity_error_bound`).
-"""
+"""Worst-case quantisation error of an encoder velocity (:func:`velocity_error_bound`)."""
 
 from __future__ import annotations
 

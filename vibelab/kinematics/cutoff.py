@@ -1,5 +1,4 @@
-"""The low-pass cutoff after differentiating, chosen by a stated criterion (:func:`select_cutoff`).
-"""
+"""The low-pass cutoff after differentiating, by a stated criterion (:func:`select_cutoff`)."""
 
 from __future__ import annotations
 

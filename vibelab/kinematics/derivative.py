@@ -1,5 +1,4 @@
-"""Velocity of an angle channel (:func:`velocity`) and its derivatives (:func:`differentiate`).
-"""
+"""Velocity of an angle channel (:func:`velocity`) and its derivatives (:func:`differentiate`)."""
 
 from __future__ import annotations
 

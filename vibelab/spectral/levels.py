@@ -1,5 +1,4 @@
-"""Overall levels of one channel: RMS, peak, derived peak, peak-to-peak, crest factor, band RMS.
-"""
+"""Overall levels of one channel: RMS, peak, derived peak, peak-to-peak, crest factor, band RMS."""
 
 from __future__ import annotations
 

@@ -1,5 +1,4 @@
-"""A stepper's excitation lines at a shaft speed, and computed order tracking of a run-up.
-"""
+"""A stepper's excitation lines at a shaft speed, and computed order tracking of a run-up."""
 
 from __future__ import annotations
 
