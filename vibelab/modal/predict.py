@@ -83,6 +83,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._display import Summary
 from .._validation import check_nut_position
 from ..errors import ConfigError
 from ..mechanics.beam import (
@@ -474,6 +475,28 @@ class DriveModes:
             "motor_natural_frequency_hz": _finite(self.motor_natural_frequency_hz),
         }
 
+    def _summary(self) -> Summary:
+        rows = [(i + 1, f, 2 * math.pi * f) for i, f in enumerate(self.lateral_frequencies_hz)]
+        ax = np.asarray(self.axial_frequencies_hz, dtype=float)
+        tor = np.asarray(self.torsional_elastic_hz, dtype=float)
+
+        def span(a):
+            a = a[np.isfinite(a)]
+            return f"{a.min():.4g}..{a.max():.4g}" if a.size else "-"
+
+        return Summary(f"DriveModes of {self.rig_name} ({self.mounting})",
+                       [("permissible speed [rad/s]", self.permissible_speed_rad_s),
+                        ("DN limit [rad/s]", self.dn_limit_speed_rad_s),
+                        ("axial [Hz]", span(ax)), ("torsional [Hz]", span(tor)),
+                        ("motor natural [Hz]", self.motor_natural_frequency_hz)],
+                       ("lateral mode", "frequency [Hz]", "critical speed [rad/s]"), rows)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
+
     def to_frame(self):
         """Axial and torsional frequencies against nut position, one row each."""
         import pandas as pd
@@ -506,27 +529,9 @@ class DriveModes:
         matplotlib.axes.Axes
             ``ax``, or the new axes, drawn on.
         """
-        import matplotlib.pyplot as plt
+        from ..plot.modes import drive_modes_plot
 
-        if ax is None:
-            _, ax = plt.subplots()
-        x = self.nut_positions_m
-        ax.plot(x, self.axial_frequencies_hz, "o-", label="axial (eq. 2.1)")
-        for i in range(self.torsional_frequencies_hz.shape[1]):
-            ax.plot(x, self.torsional_frequencies_hz[:, i], "--",
-                    label=f"drive-line mode {i + 1}")
-        for i, f in enumerate(self.lateral_frequencies_hz):
-            ax.axhline(f, color="k", lw=0.8, ls=":")
-            ax.annotate(f"lateral {i + 1}", (x[0], f), fontsize=7, va="bottom")
-        if np.isfinite(self.motor_natural_frequency_hz):
-            ax.axhline(self.motor_natural_frequency_hz, color="r", lw=0.8,
-                       label="rotor sqrt(N T/J)")
-        ax.set_xlabel("nut position [m]")
-        ax.set_ylabel("frequency [Hz]")
-        ax.set_yscale("log")
-        ax.set_title(f"{self.rig_name}: predicted modes ({self.mounting})")
-        ax.legend(fontsize=7)
-        return ax
+        return drive_modes_plot(self, ax=ax)
 
 
 def _finite(value):
