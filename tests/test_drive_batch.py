@@ -258,3 +258,79 @@ def test_run_experiments_stop_on_stall_cuts_a_stalled_ramp_after_its_slip():
     # a run that does not slip is the whole run
     alone = run_experiment("single_step", None, "motor", None, exact)
     assert np.array_equal(held.recording.data, alone.recording.data)
+
+
+# --------------------------------------------------------------------------- compiled PPF
+def _random_ppf(rng):
+    """A PPF configuration drawn over the ranges identification and the twin check use,
+    with 0-3 avoid bands (possibly overlapping, possibly beyond full scale)."""
+    from vibelab.drive.firmware import FirmwareTiming, PpfConfig
+
+    w = float(rng.uniform(5.0, 90.0))
+    bands = tuple(tuple(sorted(rng.uniform(0.0, 1.1 * w, 2))) for _ in range(rng.integers(0, 4)))
+    cfg = PpfConfig(omega_max_rad_s=w,
+                    alpha_rate=float(rng.choice([1.0, rng.uniform(1.0, 40.0),
+                                                 float(rng.integers(1, 40))])),
+                    dead_zone=float(rng.choice([0.0, rng.uniform(0.0, 3000.0)])),
+                    gain=float(rng.uniform(0.5, 1.5)),
+                    ramp_period_s=float(rng.choice([0.01, rng.uniform(0.002, 0.03)])),
+                    avoid_bands_rad_s=bands)
+    timing = FirmwareTiming() if rng.random() < 0.6 else FirmwareTiming(
+        timer_resolution_s=float(rng.choice([0.0, 8e-6])),
+        loop_overhead_s=float(rng.uniform(0.0, 4e-5)))
+    return cfg, timing
+
+
+def test_the_compiled_run_ppf_equals_the_python_reference_on_random_configurations():
+    # the reference is the plain-Python PPF (PpfRunner._advance_python): every pulse time,
+    # direction and knot must be the same float, no tolerance
+    from vibelab.drive.firmware import _run_ppf_python, mippf_signal, run_ppf
+
+    rng = np.random.default_rng(2214)
+    banded = pulses = 0
+    for _ in range(60):
+        cfg, timing = _random_ppf(rng)
+        t_end = float(rng.uniform(0.3, 2.0))
+        t0 = float(rng.choice([0.0, rng.uniform(0.0, 0.2)]))
+        changes = [(float(rng.uniform(0.0, 1.5)), float(rng.integers(-32767, 32768)))
+                   for _ in range(rng.integers(1, 6))]
+        st, u = mippf_signal(t_end, changes, float(rng.choice([0.01, rng.uniform(0.003, 0.02)])),
+                             t_start=t0)
+        alpha = 2.0 * np.pi / float(rng.choice([200, 400, 1600]))
+        got, (gst, gu) = run_ppf(st, u, cfg, alpha, t_end, timing, t0)
+        want, _ = _run_ppf_python(st, u, cfg, alpha, t_end, timing, t0)
+        for name in ("times", "directions", "command_times", "command_velocity"):
+            assert np.array_equal(getattr(got, name), getattr(want, name)), name
+        assert got.t_end == want.t_end and got.alpha == want.alpha
+        assert np.array_equal(gst, st) and np.array_equal(gu, u)
+        banded += bool(cfg.avoid_bands_rad_s)
+        pulses += got.n_pulses
+    assert banded >= 20 and pulses > 10_000  # the draw exercised bands and many pulses
+
+
+def test_the_compiled_ppf_runner_equals_the_python_one_chunk_by_chunk_in_a_closed_loop():
+    from vibelab.drive.firmware import PpfRunner
+
+    rng = np.random.default_rng(7)
+    for _ in range(12):
+        cfg, timing = _random_ppf(rng)
+        fast, ref = PpfRunner(cfg, ALPHA, timing), PpfRunner(cfg, ALPHA, timing)
+        t = 0.0
+        for k in range(60):  # a controller's updates at 50 Hz: new input each chunk
+            fast.u_in = ref.u_in = int(rng.integers(-32767, 32768)) if k % 5 else 0
+            got, want = fast.advance(t, t + 0.02), ref._advance_python(t, t + 0.02)
+            assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
+            assert (fast.state, fast.t_last, fast.next_tick) == \
+                (ref.state, ref.t_last, ref.next_tick)
+            t += 0.02
+
+
+def test_a_non_finite_ppf_input_is_refused_as_by_the_python_path():
+    from vibelab.drive.firmware import PpfConfig, PpfRunner, run_ppf
+
+    with pytest.raises(ParameterError, match="u_in must be finite"):
+        run_ppf([0.0, 0.01], [1000.0, np.nan], PpfConfig(), ALPHA, 0.1)
+    runner = PpfRunner(PpfConfig(), ALPHA)
+    runner.u_in = float("inf")
+    with pytest.raises(ParameterError, match="u_in must be finite"):
+        runner.advance(0.0, 0.05)

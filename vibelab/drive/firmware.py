@@ -34,6 +34,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from ..errors import ParameterError
@@ -1128,6 +1129,23 @@ class PpfRunner:
             ``t_a`` and each ramp update's time in the interval, and the PPF velocity
             (:func:`ppf_velocity`) that holds from each. [s], [rad/s]
         """
+        if not _compilable(self.u_in):
+            return self._advance_python(t_a, t_b)
+        st = np.array([self.state.u, self.state.target, self.state.increment,
+                       math.nan if self.t_last is None else self.t_last, self.next_tick],
+                      dtype=np.float64)
+        times, dirs, kt, kv, ok = _ppf_run_core(
+            np.array([t_a, t_b], dtype=np.float64), np.array([float(self.u_in)]), st,
+            *_ppf_constants(self.config, self.alpha, self.timing))
+        if not ok:  # a pulse interval the Python path refuses: let it say so
+            return self._advance_python(t_a, t_b)
+        self.state = PpfState(u=float(st[0]), target=float(st[1]), increment=float(st[2]))
+        self.t_last = None if math.isnan(st[3]) else float(st[3])
+        self.next_tick = float(st[4])
+        return times, dirs, kt, kv
+
+    def _advance_python(self, t_a: float, t_b: float):
+        """:meth:`advance` in plain Python (the reference the compiled loop equals)."""
         times, dirs, kt, kv = [], [], [], []
         t = t_a
         period = self.config.ramp_period_s
@@ -1175,7 +1193,39 @@ def run_ppf(send_times, u_values, config: PpfConfig, alpha: float, t_end: float,
         The pulses, with the PPF's (ramped) velocity as the command.
     control : tuple of ndarray
         ``(times, u)`` of the received signal, for a ``control_signal`` channel.
+
+    Notes
+    -----
+    The PPF's loop (:meth:`PpfRunner.advance` over each interval between received
+    values: ramp updates of eq. 3.14, velocities of eq. 3.13, pulses timed by
+    :func:`realise_intervals`) runs compiled (numba, no fast-math), the same operations
+    in the same order as the Python functions, so the pulses are theirs bit for bit; a
+    non-finite input goes through the Python path, which refuses it.
+
+    References
+    ----------
+    Cloutier 2014, eq. 3.13-3.14, Figs. 3-23 and 3-24, Appendix A (MIPPF loop).
     """
+    st = np.asarray(send_times, dtype=np.float64)
+    uv = np.asarray(u_values, dtype=np.float64)
+    if st.shape != uv.shape:
+        raise ParameterError("send_times and u_values must have the same length")
+    edges = np.concatenate([[t_start], st[(st > t_start) & (st < t_end)], [t_end]])
+    i = np.searchsorted(st, edges[:-1], side="right") - 1
+    u_ins = np.where(i >= 0, uv[np.clip(i, 0, None)] if uv.size else 0.0, 0.0)
+    if np.all(np.isfinite(u_ins)) and np.all(np.isfinite(edges)):
+        state = np.array([0.0, 0.0, 0.0, math.nan, t_start], dtype=np.float64)
+        times, dirs, kt, kv, ok = _ppf_run_core(edges, u_ins, state,
+                                                *_ppf_constants(config, alpha, timing))
+        if ok:
+            return PulseTrain(times, dirs, kt, kv, alpha, t_end), (st, uv)
+    # what the compiled loop does not take (a non-finite input), the reference refuses
+    return _run_ppf_python(send_times, u_values, config, alpha, t_end, timing, t_start)
+
+
+def _run_ppf_python(send_times, u_values, config: PpfConfig, alpha: float, t_end: float,
+                    timing: FirmwareTiming = FirmwareTiming(), t_start: float = 0.0):
+    """:func:`run_ppf` in plain Python on :class:`PpfRunner` (the reference)."""
     st = np.asarray(send_times, dtype=np.float64)
     uv = np.asarray(u_values, dtype=np.float64)
     if st.shape != uv.shape:
@@ -1186,13 +1236,154 @@ def run_ppf(send_times, u_values, config: PpfConfig, alpha: float, t_end: float,
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         i = np.searchsorted(st, a, side="right") - 1
         runner.u_in = float(uv[i]) if i >= 0 else 0.0
-        parts.append(runner.advance(float(a), float(b)))
+        parts.append(runner._advance_python(float(a), float(b)))
     times = np.concatenate([p[0] for p in parts])
     dirs = np.concatenate([p[1] for p in parts])
     kt = np.concatenate([p[2] for p in parts])
     kv = np.concatenate([p[3] for p in parts])
     train = PulseTrain(times, dirs, kt, kv, alpha, t_end)
     return train, (st, uv)
+
+
+# --------------------------------------------------------------------------- compiled PPF
+# The PPF's ramp updates and step loop (PpfRunner.advance, ppf_ramp_update, ppf_pulses,
+# ppf_velocity, realise_intervals) as one compiled loop over scalars, the same operations
+# in the same order with no fast-math flags: the numbers are the Python functions' bit
+# for bit (tests/test_drive_batch.py compares them on random configurations). The state
+# is ``[u, target, increment, t_last (NaN: none yet), next_tick]``.
+def _grown(a, n):
+    """``a`` if it has room for index ``n``, else a copy twice as long."""
+    if n < a.shape[0]:
+        return a
+    b = np.empty(2 * a.shape[0] + 64)
+    b[:a.shape[0]] = a
+    return b
+
+
+def _ppf_advance_core(t_a, t_b, u_in, st, gw, dead_zone, alpha_rate, period, limits, alpha,
+                      q, t_o, times, dirs, kt, kv, n_p, n_k):
+    """One :meth:`PpfRunner.advance` on ``[t_a, t_b)``: appends to the buffers from
+    ``n_p`` (pulses) and ``n_k`` (knots); returns ``(times, dirs, kt, kv, n_p, n_k, ok)``
+    (``ok`` False: a pulse interval was not finite, which the Python path refuses)."""
+    u_max = 32767.0
+    t = t_a
+    while t < t_b:
+        if st[4] <= t + 1e-12:
+            # ppf_ramp_update (eq. 3.14, avoid bands)
+            ui = min(max(u_in, -u_max), u_max)
+            u0 = st[0]
+            target = st[1]
+            inc = st[2]
+            if ui != target:
+                target = ui
+                inc = (ui - u0) / alpha_rate
+            if inc == 0.0:
+                st[1] = target
+                st[2] = 0.0
+            else:
+                u = u0 + inc
+                done = (inc > 0 and u >= target) or (inc < 0 and u <= target)
+                if done:
+                    u = target
+                nl = limits.shape[0]
+                for _ in range(nl):
+                    j = -1
+                    for m in range(nl):
+                        if limits[m, 0] < u < limits[m, 1]:
+                            j = m
+                            break
+                    if j < 0:
+                        break
+                    a = limits[j, 0]
+                    b = limits[j, 1]
+                    if inc > 0:
+                        u = b if target >= b else a
+                    else:
+                        u = a if target <= a else b
+                    done = done or u == target
+                st[0] = u
+                st[1] = target
+                st[2] = 0.0 if done else inc
+            st[4] += period
+            while st[4] <= t + 1e-12:
+                st[4] += period
+        # ppf_velocity (eq. 3.13, dead zone)
+        uc = min(max(st[0], -u_max), u_max)
+        v = gw * uc / u_max
+        if not abs(uc) > dead_zone:
+            v = 0.0
+        kt = _grown(kt, n_k)
+        kv = _grown(kv, n_k)
+        kt[n_k] = t
+        kv[n_k] = v
+        n_k += 1
+        t_next = st[4] if st[4] < t_b else t_b
+        # ppf_pulses with realise_intervals
+        if v != 0.0 and t_next > t:
+            p = alpha / abs(v)
+            if not (p < math.inf):
+                return times, dirs, kt, kv, n_p, n_k, False
+            if q > 0:
+                p = q * np.rint(p / q)
+            p = p + t_o
+            first = t
+            if st[3] == st[3]:
+                nxt = st[3] + p
+                if nxt > t:
+                    first = nxt
+            if first < t_next:
+                n = int(math.ceil((t_next - first) / p - 1e-12))
+                d = 1.0 if v >= 0 else -1.0
+                for k in range(max(n, 0)):
+                    tk = first + p * k
+                    if not tk < t_next:
+                        break
+                    times = _grown(times, n_p)
+                    dirs = _grown(dirs, n_p)
+                    times[n_p] = tk
+                    dirs[n_p] = d
+                    n_p += 1
+                    st[3] = tk
+        t = t_next
+    return times, dirs, kt, kv, n_p, n_k, True
+
+
+def _ppf_run_core(edges, u_ins, st, gw, dead_zone, alpha_rate, period, limits, alpha, q, t_o):
+    """:func:`run_ppf`'s segments, each advanced with its input: the four arrays and
+    ``ok`` (as :func:`_ppf_advance_core`)."""
+    times = np.empty(256)
+    dirs = np.empty(256)
+    kt = np.empty(64)
+    kv = np.empty(64)
+    n_p = 0
+    n_k = 0
+    for i in range(edges.shape[0] - 1):
+        times, dirs, kt, kv, n_p, n_k, ok = _ppf_advance_core(
+            edges[i], edges[i + 1], u_ins[i], st, gw, dead_zone, alpha_rate, period, limits,
+            alpha, q, t_o, times, dirs, kt, kv, n_p, n_k)
+        if not ok:
+            return times[:0], dirs[:0], kt[:0], kv[:0], False
+    return times[:n_p].copy(), dirs[:n_p].copy(), kt[:n_k].copy(), kv[:n_k].copy(), True
+
+
+_grown = numba.njit(cache=True, inline="always")(_grown)
+_ppf_advance_core = numba.njit(cache=True)(_ppf_advance_core)
+_ppf_run_core = numba.njit(cache=True, nogil=True)(_ppf_run_core)
+
+
+def _ppf_constants(config, alpha, timing):
+    """The scalars and the band array the compiled PPF reads."""
+    limits = np.array(config.band_limits() if config.avoid_bands_rad_s else (),
+                      dtype=np.float64).reshape(-1, 2)
+    return (float(config.gain * config.omega_max_rad_s), float(config.dead_zone),
+            float(config.alpha_rate), float(config.ramp_period_s), limits, float(alpha),
+            float(timing.timer_resolution_s), float(timing.loop_overhead_s))
+
+
+def _compilable(u_in) -> bool:
+    """Whether the compiled PPF takes ``u_in`` (a finite real number)."""
+    return (isinstance(u_in, int | float | np.integer | np.floating)
+            and not isinstance(u_in, bool) and math.isfinite(u_in))
 
 
 # --------------------------------------------------------------------------- FBC
