@@ -334,3 +334,67 @@ def test_a_non_finite_ppf_input_is_refused_as_by_the_python_path():
     runner.u_in = float("inf")
     with pytest.raises(ParameterError, match="u_in must be finite"):
         runner.advance(0.0, 0.05)
+
+
+# --------------------------------------------------------------------------- lean batch
+@pytest.mark.parametrize("params", [MOTOR, DRIVE], ids=["motor", "drive"])
+def test_lean_outputs_are_the_full_runs_arrays_exactly_and_nothing_else(params):
+    scheds, t_ends = [ramp(20.0, hold_s=0.2), jump(60.0)], [0.6, 0.5]
+    keep = ("motor_angle", "commanded_angle", "screw_angle")
+    lean = simulate_batch(params, scheds, t_ends, fs_out=2000.0, outputs=keep,
+                          stop_on_stall=True)
+    for b, sched, t_end in zip(lean, scheds, t_ends, strict=True):
+        full = simulate(params, sched, t_end, fs_out=2000.0)
+        n = b.t.size
+        assert np.array_equal(b.t, full.t[:n])
+        assert np.array_equal(b.motor_angle, full.motor_angle[:n])
+        assert np.array_equal(b.commanded_angle, full.commanded_angle[:n])
+        assert b.stall_time == full.stall_time
+        if params.system == "drive":
+            assert np.array_equal(b.screw_angle, full.screw_angle[:n])
+        else:
+            assert b.screw_angle is None  # the motor alone has no screw
+        assert b.motor_velocity is None and b.phase_a_current is None
+        assert b.energy_electrical is None and b.carriage_position is None
+    assert lean[1].stopped_early  # the jump slips, and the lean run stops there too
+
+
+@pytest.mark.parametrize("outputs, match", [
+    ("motor_angle", "outputs must be a sequence of array names"),
+    (("motor_angle", "rotor_angle"), r"outputs \['rotor_angle'\]: not array"),
+    ((), r"outputs \[\]: not array"),
+])
+def test_bad_outputs_are_refused(outputs, match):
+    with pytest.raises(ParameterError, match=match):
+        simulate_batch(MOTOR, ramp(5.0), 0.1, outputs=outputs)
+
+
+def test_run_motions_batches_the_open_loop_motions_and_gives_what_simulate_gives():
+    # the reference: each motion's pulses (the firmware's) simulated alone by simulate
+    from vibelab.drive.firmware import FfcProgram, PpfConfig, mippf_signal, run_ppf
+    from vibelab.twin.verify import TWIN_FS_HZ, Motion, Twin, motion_suite, run_motions
+
+    twin = Twin.of(RIG, "motor")
+    cfg = PpfConfig(omega_max_rad_s=34.0, alpha_rate=4.0, dead_zone=35.0,
+                    avoid_bands_rad_s=((3.0, 7.8),))
+    opened = [m for m in motion_suite(cfg) if not m.closed_loop]
+    holds = [Motion(f"dwell_{v}", 0.32, hold_velocity_rad_s=v) for v in (3.3, 7.4, 12.0)]
+    runs = run_motions(twin, [(cfg, m) for m in opened] + [(None, m) for m in holds])
+    assert len(runs) == len(opened) + len(holds)
+    for r in runs:
+        if r.motion.hold_velocity_rad_s is None:
+            st, u = mippf_signal(r.motion.t_end, r.motion.changes, cfg.ramp_period_s)
+            train, _ = run_ppf(st, u, cfg, twin.pulse_angle_rad, r.motion.t_end, twin.timing)
+            t_end = r.motion.t_end
+        else:
+            train = FfcProgram(twin.pulse_angle_rad, twin.timing).rest(0.02).hold(
+                r.motion.hold_velocity_rad_s, r.motion.t_end - 0.02).build()
+            t_end = train.t_end
+        alone = simulate(twin.params, train.to_schedule(), t_end, fs_out=TWIN_FS_HZ,
+                         chopper=twin.chopper)
+        assert np.array_equal(r.t, alone.t)
+        assert np.array_equal(r.motor_angle, alone.motor_angle)
+        assert np.array_equal(r.commanded_angle, alone.commanded_angle)
+        assert r.stall_time == alone.stall_time
+        assert np.array_equal(r.pulses.times, train.times)
+    assert any(r.stall_time for r in runs) and not all(r.stall_time for r in runs)

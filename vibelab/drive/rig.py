@@ -1320,7 +1320,7 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
                    initial_states=None, t_start=0.0, stop_on_stall: bool = False,
                    stop_lag_steps: float | None = None, check_every_s: float = 0.05,
                    threads: int | None = None, executor=None,
-                   chunks: int | None = None) -> list[Trajectory]:
+                   chunks: int | None = None, outputs=None) -> list[Trajectory]:
     """Simulate many runs at once, in parallel; each exactly as :func:`simulate` would.
 
     A population of rigs (one :class:`DriveParams` per run), the motions of a suite (one
@@ -1374,6 +1374,11 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
     chunks : int, optional
         Pieces the batch is cut into for the ``executor`` (default: 4 per core of this
         machine, at most one per run).
+    outputs : sequence of str, optional
+        Lean results: only these arrays of each :class:`Trajectory` (names of its
+        fields, e.g. ``("motor_angle", "commanded_angle")``; :data:`OUTPUTS`), the others
+        None; ``t``, ``stall_time`` and ``final_state`` are always there. None
+        (default): every array.
 
     Returns
     -------
@@ -1382,14 +1387,16 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
         ``simulate(params_i, schedules_i, t_end_i, ...)``; a run stopped early has
         ``stopped_early`` True, and its arrays, ``t_end`` and ``final_state`` end where it
         stopped (identical to :func:`simulate` up to that ``t_end``). A run's arrays are
-        read-only views of one array of its own (one copy for all its columns).
+        read-only views of one array of its own (one copy for all its columns, or for
+        the ``outputs`` asked for, which equal the full run's bit for bit).
 
     Raises
     ------
     ParameterError
         Sequences of different lengths, an empty batch, a bad ``stop_on_stall``,
-        ``stop_lag_steps``, ``check_every_s``, ``threads``, ``chunks`` or ``executor``
-        (no ``submit``), or any argument :func:`simulate` refuses (the message names the
+        ``stop_lag_steps``, ``check_every_s``, ``threads``, ``chunks``, ``outputs`` (a
+        name that is not an array of :class:`Trajectory`) or ``executor`` (no
+        ``submit``), or any argument :func:`simulate` refuses (the message names the
         run).
     SimulationError
         A run's integration diverged (non-finite state); the message names the run.
@@ -1453,6 +1460,7 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
                                or chunks < 1):
         raise ParameterError(f"chunks must be a positive integer, got {chunks!r}",
                              hint="e.g. chunks=8, or None for 4 per core")
+    columns = _output_columns(outputs)
     if executor is not None and not callable(getattr(executor, "submit", None)):
         raise ParameterError(
             f"executor must have a submit method, got {type(executor).__name__}",
@@ -1476,7 +1484,7 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
             dict(fs_out=fs_out, dt=dt, chopper=chopper, initial_states=is_list[a:b],
                  t_start=ts_list[a:b], stop_on_stall=stop_on_stall,
                  stop_lag_steps=stop_lag_steps, check_every_s=check_every_s,
-                 threads=threads or 1))
+                 threads=threads or 1, outputs=outputs))
             for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
         return [traj for fut in futures for traj in fut.result()]
     stopping = stop_on_stall or lag_steps > 0.0
@@ -1503,11 +1511,47 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
             raise SimulationError(f"run {i} of the batch: {exc.message}",
                                   hint=exc.hint) from None
         # the columns at once: one transposed copy, then a read-only view per array
-        cols = np.ascontiguousarray(out[:n_done].T)
-        cols.flags.writeable = False
-        trajectories.append(_trajectory(run, n_done, cols.__getitem__,
-                                        stopped_early=n_done < run.n_out))
+        if columns is None:
+            cols = np.ascontiguousarray(out[:n_done].T)
+            cols.flags.writeable = False
+            col = cols.__getitem__
+        else:
+            cols = np.ascontiguousarray(out[:n_done, columns].T)
+            cols.flags.writeable = False
+            row = {c: cols[j] for j, c in enumerate(columns)}
+            col = row.get
+        trajectories.append(_trajectory(run, n_done, col, stopped_early=n_done < run.n_out))
     return trajectories
+
+
+#: The arrays of a :class:`Trajectory` a lean :func:`simulate_batch` can return
+#: (``outputs``), and the kernel's output column of each.
+OUTPUTS = {
+    "motor_angle": K.O_TH, "motor_velocity": K.O_OM, "commanded_angle": K.O_CMD,
+    "commanded_microsteps": K.O_IDX, "phase_a_current": K.O_IA,
+    "phase_b_current": K.O_IB, "phase_a_voltage": K.O_VA, "phase_b_voltage": K.O_VB,
+    "motor_torque": K.O_TQ, "accel_structure": K.O_ACC,
+    "energy_electrical": K.O_EEL, "energy_copper": K.O_ECU, "energy_friction": K.O_EFR,
+    "energy_kinetic": K.O_EKIN, "energy_stored": K.O_ESTO, "screw_angle": K.O_THS,
+    "screw_velocity": K.O_OMS, "carriage_position": K.O_XC, "carriage_velocity": K.O_VC,
+    "lateral_displacement": K.O_Q,
+}
+
+
+def _output_columns(outputs) -> list[int] | None:
+    """The kernel columns of ``outputs`` (None: all), checked."""
+    if outputs is None:
+        return None
+    if isinstance(outputs, str | bytes) or not hasattr(outputs, "__iter__"):
+        raise ParameterError(f"outputs must be a sequence of array names, got {outputs!r}",
+                             hint='e.g. outputs=("motor_angle", "commanded_angle")')
+    names = list(outputs)
+    bad = [n for n in names if n not in OUTPUTS]
+    if bad or not names:
+        raise ParameterError(
+            f"outputs {bad or names!r}: not array(s) of a Trajectory",
+            hint=f"name some of {sorted(OUTPUTS)}, or None for all")
+    return sorted({OUTPUTS[n] for n in names})
 
 
 

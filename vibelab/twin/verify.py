@@ -447,23 +447,45 @@ def run_motions(twin: Twin, jobs: Sequence) -> list:
     Open-loop motions are one simulation each: the MIPPF's signal
     (:func:`~vibelab.drive.firmware.mippf_signal`) through the PPF
     (:func:`~vibelab.drive.firmware.run_ppf`) to pulses, integrated by
-    :func:`vibelab.drive.simulate`. Closed-loop motions run in chunks of the feedback
-    period: at each update the controller reads the twin's encoder count
-    (:func:`~vibelab.drive.sensors.encoder_counts` of the true angle), the PPF ramps and
-    pulses over the chunk while the physics is integrated from the previous chunk's
-    final state (as :func:`vibelab.drive.experiments.step_response`). The noise-free
-    physics is judged, not a recording: no sensor noise enters a verdict.
+    :func:`vibelab.drive.simulate_batch`: the open-loop motions and FFC plateaus of
+    the jobs in one batch (threads over the compiled kernel, only the two angles kept),
+    each bit-identical to a :func:`vibelab.drive.simulate` call. Closed-loop motions run
+    in chunks of the feedback period: at each update the controller reads the twin's
+    encoder count (:func:`~vibelab.drive.sensors.encoder_counts` of the true angle), the
+    PPF ramps and pulses over the chunk while the physics is integrated from the
+    previous chunk's final state (as :func:`vibelab.drive.experiments.step_response`).
+    The noise-free physics is judged, not a recording: no sensor noise enters a verdict.
     """
-    out = []
-    for config, motion in jobs:
+    from ..drive.rig import simulate_batch
+
+    jobs = list(jobs)
+    found: list = [None] * len(jobs)
+    batch = []  # (job index, pulses, end time) of the open-loop motions and plateaus
+    for j, (config, motion) in enumerate(jobs):
         if not isinstance(motion, Motion):
             raise ParameterError(f"a job's motion must be a Motion, got {type(motion).__name__}")
         if motion.hold_velocity_rad_s is not None:  # an FFC plateau: no PPF
-            cfg, run = None, _ffc_hold
-        else:
-            cfg = _firmware(config)
-            run = _closed_loop if motion.closed_loop else _open_loop
-        t, cmd, mot, train, sp, stall = run(twin, cfg, motion)
+            train = FfcProgram(twin.pulse_angle_rad, twin.timing).rest(0.02).hold(
+                motion.hold_velocity_rad_s, motion.t_end - 0.02).build()
+            batch.append((j, train, train.t_end))
+            continue
+        cfg = _firmware(config)
+        if motion.closed_loop:
+            found[j] = _closed_loop(twin, cfg, motion)
+            continue
+        send_t, send_u = mippf_signal(motion.t_end, motion.changes, cfg.ramp_period_s)
+        train, _ = run_ppf(send_t, send_u, cfg, twin.pulse_angle_rad, motion.t_end,
+                           twin.timing)
+        batch.append((j, train, motion.t_end))
+    if batch:
+        trajs = simulate_batch(twin.params, [b[1].to_schedule() for b in batch],
+                               [b[2] for b in batch], fs_out=TWIN_FS_HZ, chopper=twin.chopper,
+                               outputs=("commanded_angle", "motor_angle"))
+        for (j, train, _), traj in zip(batch, trajs, strict=True):
+            found[j] = (np.asarray(traj.t), np.asarray(traj.commanded_angle),
+                        np.asarray(traj.motor_angle), train, None, traj.stall_time)
+    out = []
+    for (config, motion), (t, cmd, mot, train, sp, stall) in zip(jobs, found, strict=True):
         out.append(MotionRun(motion=motion, config=config, t=t, commanded_angle=cmd,
                              motor_angle=mot, command_velocity=train.command_at(t),
                              pulses=train, setpoint_angle=sp, stall_time=stall))
