@@ -398,3 +398,16 @@ def test_run_motions_batches_the_open_loop_motions_and_gives_what_simulate_gives
         assert r.stall_time == alone.stall_time
         assert np.array_equal(r.pulses.times, train.times)
     assert any(r.stall_time for r in runs) and not all(r.stall_time for r in runs)
+
+
+def test_the_kernel_arrays_kept_per_params_object_follow_replace():
+    # simulate keeps the parameter vector on the (frozen) DriveParams object: a replaced
+    # copy must get its own, and the kept one must not change the result of a rerun
+    sched = ramp(20.0)
+    first = simulate(MOTOR, sched, 0.4)
+    other = simulate(MOTOR.replace(supply_voltage_v=12.0), sched, 0.4)
+    again = simulate(MOTOR, sched, 0.4)
+    assert np.array_equal(first.phase_a_voltage, again.phase_a_voltage)
+    assert not np.array_equal(first.phase_a_current, other.phase_a_current)
+    fresh = DriveParams.from_rig(RIG, system="motor")  # nothing kept yet
+    assert np.array_equal(simulate(fresh, sched, 0.4).motor_angle, first.motor_angle)

@@ -1295,13 +1295,10 @@ def simulate(params: DriveParams, schedule: StepSchedule, t_end: float, *,
     block = run.n_out if progress is None else max(1, min(run.n_out, 2000))
     out, n_out = _integrate(run, block, progress=progress)
     _check_finite(run)
-
-    def col(c):
-        a = out[:, c].copy()
-        a.flags.writeable = False
-        return a
-
-    return _trajectory(run, n_out, col)
+    # the columns at once: one transposed copy, then a read-only view per array
+    cols = np.ascontiguousarray(out.T)
+    cols.flags.writeable = False
+    return _trajectory(run, n_out, cols.__getitem__)
 
 
 def _per_run(name: str, value, kind, what: str):
@@ -1652,8 +1649,7 @@ def _prepare(params, schedule, t_end, *, fs_out, dt, chopper, initial_state, t_s
     pt = np.ascontiguousarray(schedule.times[i0:i1])
     pd_ = np.ascontiguousarray(schedule.directions[i0:i1])
     if shared is None:
-        tab_a, tab_b = distorted_table(params.microsteps, params.microstep_table_error)
-        p = params._vector()
+        tab_a, tab_b, p = _kernel_arrays(params)
         if cache is not None:
             cache[(id(params), t_start if initial_state is None else None)] = (
                 params, tab_a, tab_b, state, p)
@@ -1666,6 +1662,20 @@ def _prepare(params, schedule, t_end, *, fs_out, dt, chopper, initial_state, t_s
                 n_out=n_out, pt=pt, pd=pd_, tab_a=tab_a, tab_b=tab_b, p=p, s=s, si=si,
                 is_drive=params.system == "drive", code=_CHOPPER_CODES[chopper],
                 stall_before=float(s[K.S_STALL]))
+
+
+def _kernel_arrays(params: DriveParams):
+    """``(tab_a, tab_b, p)``: the microstep tables and parameter vector of ``params``,
+    built once per object (a frozen ``DriveParams`` cannot change, and ``replace`` makes
+    a new object; the kernel only reads them, and they stay writeable so that it runs
+    its one compiled signature). A closed loop calls :func:`simulate` once per feedback
+    period with the same ``params``."""
+    got = params.__dict__.get("_kernel_arrays")
+    if got is None:
+        tab_a, tab_b = distorted_table(params.microsteps, params.microstep_table_error)
+        got = (tab_a, tab_b, params._vector())
+        object.__setattr__(params, "_kernel_arrays", got)
+    return got
 
 
 def _cpu_count() -> int:
