@@ -3,14 +3,25 @@
 A population of simulated rigs (the thesis motor with its inertia, supply voltage and
 viscous damping varied, as a calibration varies them) each runs a suite of short
 motions (1-2 s, as a PPF check runs them): a ramp and hold, a jump from rest, a
-reversal, and a ramp past the stall. Timed back to back in this process, alternately,
-so every row sees the same machine load:
+reversal, and a ramp past the stall, sampled at the twin check's 2 kHz. Timed back to
+back in this process, alternately, so every row sees the same machine load:
 
 * ``single``: one :func:`vibelab.drive.simulate` call per run, on one thread, and on two
   threads (a thread pool of single calls: the kernel releases the GIL);
 * ``batch``: one :func:`vibelab.drive.simulate_batch` call for all runs, ``threads=1``
   and ``threads=2``;
-* ``batch, stop``: the same with ``stop_on_stall=True`` (a run that slipped ends there).
+* ``batch, stop``: the same with ``stop_on_stall=True`` (a run that slipped ends there);
+* ``lean``: the same with ``outputs=("motor_angle", "commanded_angle")`` (what the twin
+  check reads).
+
+Then the twin check's own runs (``--ppf``): the open-loop motions of the PPF check's
+suite for a population of PPF configurations, the firmware model included, as before
+(the PPF in Python, :func:`vibelab.drive.firmware._run_ppf_python`, and one
+``simulate`` per motion) against :func:`vibelab.twin.run_motions` now (the compiled
+PPF and one batch); and the wall time of the example campaign's whole PPF check
+(:func:`vibelab.twin.verify_ppf` for both systems, from the proposals of
+``vibelab identify data/example-campaign``), before and after, with the verdicts
+compared.
 
 Then whole experiments (firmware pulses, physics, sensors, recording): one
 ``run_experiment`` call per run against one ``run_experiments`` call; and the
@@ -24,8 +35,9 @@ and again with that cache (warm). ``--spectrum 1e7,5e7`` also runs
 
 Usage (from the repository root)::
 
-    .venv/bin/python benchmarks/bench_batch.py                 # ~1-2 min
+    .venv/bin/python benchmarks/bench_batch.py                 # ~3-5 min
     .venv/bin/python benchmarks/bench_batch.py --rigs 8 --repeat 2 --no-cold
+    .venv/bin/python benchmarks/bench_batch.py --only ppf --details OUT/details.json
     .venv/bin/python benchmarks/bench_batch.py --spectrum 1e7,5e7
 
 The machine's load (``os.getloadavg()``) is printed with every figure: the machine is
@@ -36,6 +48,7 @@ shared, and wall-time ratios mean something only at the same load. CPU time
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import shutil
 import statistics
@@ -44,6 +57,7 @@ import sys
 import tempfile
 import time
 from concurrent.futures import ThreadPoolExecutor
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -94,12 +108,16 @@ def timed(fn):
 
 def same(a, b) -> bool:
     n = a.t.size
-    return all(np.array_equal(getattr(a, f), getattr(b, f)[:n], equal_nan=True)
-               for f in ("motor_angle", "motor_velocity", "phase_a_current",
-                         "energy_electrical", "accel_structure"))
+    return all(getattr(a, f) is None
+               or np.array_equal(getattr(a, f), getattr(b, f)[:n], equal_nan=True)
+               for f in ("motor_angle", "commanded_angle", "motor_velocity",
+                         "phase_a_current", "energy_electrical", "accel_structure"))
 
 
-def runs_per_second(n_rigs: int, repeat: int) -> None:
+LEAN = ("motor_angle", "commanded_angle")
+
+
+def runs_per_second(n_rigs: int, repeat: int, fs: float = 2000.0) -> None:
     pop = population(n_rigs)
     motions = suite(pop[0].microstep_angle_rad)
     params = [p for p in pop for _ in motions]
@@ -110,27 +128,34 @@ def runs_per_second(n_rigs: int, repeat: int) -> None:
     simulate_batch(params[:2], scheds[:2], 0.01)  # load the kernel (or compile it)
 
     def singles():
-        return [simulate(p, s, t) for p, s, t in zip(params, scheds, t_ends, strict=True)]
+        return [simulate(p, s, t, fs_out=fs)
+                for p, s, t in zip(params, scheds, t_ends, strict=True)]
 
     def singles2():
         with ThreadPoolExecutor(max_workers=2) as pool:
-            return list(pool.map(simulate, params, scheds, t_ends))
+            return list(pool.map(lambda a: simulate(*a, fs_out=fs),
+                                 zip(params, scheds, t_ends, strict=True)))
+
+    def batch(threads, **kw):
+        return lambda: simulate_batch(params, scheds, t_ends, fs_out=fs, threads=threads, **kw)
 
     cases = {
         "single, 1 thread": singles,
         "single, 2 threads": singles2,
-        "batch, 1 thread": lambda: simulate_batch(params, scheds, t_ends, threads=1),
-        "batch, 2 threads": lambda: simulate_batch(params, scheds, t_ends, threads=2),
-        "batch, 1 thread, stop": lambda: simulate_batch(params, scheds, t_ends, threads=1,
-                                                        stop_on_stall=True),
-        "batch, 2 threads, stop": lambda: simulate_batch(params, scheds, t_ends, threads=2,
-                                                         stop_on_stall=True),
+        "batch, 1 thread": batch(1),
+        "batch, 2 threads": batch(2),
+        "batch, 1 thread, lean": batch(1, outputs=LEAN),
+        "batch, 2 threads, lean": batch(2, outputs=LEAN),
+        "batch, 1 thread, stop": batch(1, stop_on_stall=True),
+        "batch, 2 threads, stop": batch(2, stop_on_stall=True),
+        "batch, 2 threads, lean+stop": batch(2, stop_on_stall=True, outputs=LEAN),
     }
     walls = {k: [] for k in cases}
     cpus = {k: [] for k in cases}
     outs = {}
     print(f"{n} runs ({n_rigs} rigs x {len(motions)} motions of "
-          f"{min(t_ends):.1f}-{max(t_ends):.1f} s, {sim_s:.0f} s simulated); {load()}")
+          f"{min(t_ends):.1f}-{max(t_ends):.1f} s, {sim_s:.0f} s simulated, {fs:.0f} Hz out); "
+          f"{load()}")
     for _ in range(repeat):
         for name, fn in cases.items():
             outs[name], w, c = timed(fn)
@@ -143,15 +168,181 @@ def runs_per_second(n_rigs: int, repeat: int) -> None:
         assert ok, f"{name}: not bit-identical to the single runs"
     print(f"{stalled} of {n} runs stall; every batch bit-identical to the single runs")
     base_w = statistics.median(walls["single, 1 thread"])
-    print(f"{'':24s} {'wall s':>8s} {'runs/s':>8s} {'x single':>9s} {'cpu s':>8s} "
+    print(f"{'':28s} {'wall s':>8s} {'runs/s':>8s} {'x single':>9s} {'cpu s':>8s} "
           f"{'runs/cpu-s':>11s} {'x real time':>12s}")
     for name in cases:
         w = statistics.median(walls[name])
         c = statistics.median(cpus[name])
-        print(f"{name:24s} {w:8.3f} {n / w:8.0f} {base_w / w:9.2f} {c:8.3f} {n / c:11.0f} "
+        print(f"{name:28s} {w:8.3f} {n / w:8.0f} {base_w / w:9.2f} {c:8.3f} {n / c:11.0f} "
               f"{sim_s / w:12.0f}")
     cut = sum(r.t_end - r.t_start for r in outs["batch, 1 thread, stop"])
     print(f"with the stop: {cut:.0f} s of the {sim_s:.0f} s simulated; {load()}")
+
+
+# --------------------------------------------------------------------------- the twin check
+def _run_motions_before(twin, jobs):
+    """``run_motions`` as it was: one ``simulate`` call per motion, in order."""
+    from vibelab.twin import verify as V
+
+    out = []
+    for config, motion in jobs:
+        if motion.hold_velocity_rad_s is not None:
+            cfg, run = None, V._ffc_hold
+        else:
+            cfg = V._firmware(config)
+            run = V._closed_loop if motion.closed_loop else V._open_loop
+        t, cmd, mot, train, sp, stall = run(twin, cfg, motion)
+        out.append(V.MotionRun(motion=motion, config=config, t=t, commanded_angle=cmd,
+                               motor_angle=mot, command_velocity=train.command_at(t),
+                               pulses=train, setpoint_angle=sp, stall_time=stall))
+    return out
+
+
+@contextmanager
+def before():
+    """The twin check as it was: the PPF in Python, one ``simulate`` per motion, and the
+    kernel's parameter vector and tables built on every call."""
+    from vibelab.drive import firmware as F
+    from vibelab.drive import rig as R
+    from vibelab.twin import verify as V
+
+    def kernel_arrays(params):
+        tab_a, tab_b = R.distorted_table(params.microsteps, params.microstep_table_error)
+        return tab_a, tab_b, params._vector()
+
+    saved = V.run_ppf, F.PpfRunner.advance, V.run_motions, R._kernel_arrays
+    V.run_ppf, F.PpfRunner.advance = F._run_ppf_python, F.PpfRunner._advance_python
+    V.run_motions, R._kernel_arrays = _run_motions_before, kernel_arrays
+    try:
+        yield
+    finally:
+        V.run_ppf, F.PpfRunner.advance, V.run_motions, R._kernel_arrays = saved
+
+
+@contextmanager
+def cores(n: int):
+    """Run on ``n`` of this process's cores (``simulate_batch`` then uses ``n`` threads)."""
+    mine = sorted(os.sched_getaffinity(0))
+    os.sched_setaffinity(0, mine[:n])
+    try:
+        yield
+    finally:
+        os.sched_setaffinity(0, mine)
+
+
+def twin_motions(n_configs: int, repeat: int) -> None:
+    """The PPF check's motions on the motor's twin: before against now, on 1 and 2 cores."""
+    from vibelab.drive.firmware import PpfConfig
+    from vibelab.twin import verify as V
+
+    twin = V.Twin.of(thesis_rig(), "motor")
+    rng = np.random.default_rng(22)
+    cfgs = [PpfConfig(omega_max_rad_s=float(rng.uniform(25.0, 40.0)),
+                      alpha_rate=float(rng.uniform(2.0, 25.0)), dead_zone=35.0,
+                      avoid_bands_rad_s=((3.0, 7.8),)) for _ in range(n_configs)]
+    suites = [(c, V.motion_suite(c)) for c in cfgs]
+    opened = [(c, m) for c, ms in suites for m in ms if not m.closed_loop]
+    closed = [(c, m) for c, ms in suites[:max(1, n_configs // 4)] for m in ms if m.closed_loop]
+    V.run_motions(twin, opened[:3] + closed[:1])  # compile / load
+
+    def old(jobs):
+        def fn():
+            with before():
+                return _run_motions_before(twin, jobs)
+        return fn
+
+    def new(jobs, n_cores):
+        def fn():
+            with cores(n_cores):
+                return V.run_motions(twin, jobs)
+        return fn
+
+    for label, jobs in (("open-loop (reversals, start)", opened),
+                        ("closed-loop (P move, 50 Hz chunks)", closed)):
+        cases = {"before (Python PPF, simulate each)": old(jobs),
+                 "now, 1 core": new(jobs, 1), "now, 2 cores": new(jobs, 2)}
+        walls = {k: [] for k in cases}
+        cpus = {k: [] for k in cases}
+        outs = {}
+        for _ in range(repeat):
+            for name, fn in cases.items():
+                outs[name], w, c = timed(fn)
+                walls[name].append(w)
+                cpus[name].append(c)
+        ref = outs["before (Python PPF, simulate each)"]
+        for name, got in outs.items():
+            assert all(np.array_equal(a.motor_angle, b.motor_angle)
+                       and np.array_equal(a.pulses.times, b.pulses.times)
+                       for a, b in zip(got, ref, strict=True)), name
+        sim_s = sum(float(r.t[-1]) for r in ref)
+        base = statistics.median(walls["before (Python PPF, simulate each)"])
+        base_c = statistics.median(cpus["before (Python PPF, simulate each)"])
+        print(f"twin check, {label}: {len(jobs)} motions, {sim_s:.0f} s simulated, every "
+              f"one identical before and now; {load()}")
+        for name in cases:
+            w, c = statistics.median(walls[name]), statistics.median(cpus[name])
+            print(f"  {name:36s} {w:7.3f} s wall {len(jobs) / w:7.1f} motions/s  "
+                  f"x{base / w:5.2f}   cpu {c:7.3f} s  x{base_c / c:5.2f}")
+
+
+def ppf_check(details: Path | None, repeat: int) -> None:
+    """The example campaign's PPF check (both systems), before and now, verdicts compared."""
+    from vibelab.identify import PpfConfig
+    from vibelab.twin import verify as V
+
+    if details is None:
+        out = Path(tempfile.mkdtemp(prefix="bench_batch_identify_"))
+        w0 = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "vibelab.cli", "identify",
+                        str(ROOT / "data" / "example-campaign"), "--out", str(out)],
+                       cwd=ROOT, capture_output=True, text=True, check=True)
+        print(f"vibelab identify data/example-campaign (now, fresh process): "
+              f"{time.perf_counter() - w0:.1f} s wall; {load()}")
+        details = out / "details.json"
+    systems = json.loads(Path(details).read_text())["systems"]
+    rig = ROOT / "data" / "example-campaign" / "rig.toml"
+    args = []
+    for system, entry in systems.items():
+        summary = entry["summary"]
+        prop = summary["ppf_check"]["evidence"]["proposal"]
+        config = PpfConfig(system=system, omega_max_rad_s=prop["omega_max_rad_s"],
+                           alpha_rate=prop["alpha_rate"], dead_zone=prop["dead_zone"],
+                           gain=prop["k_ppf"], ramp_period_s=prop["ramp_period_s"],
+                           avoid_bands_rad_s=tuple(map(tuple, prop["avoid_bands_rad_s"])),
+                           practical_max_velocity_rad_s=prop["omega_max_rad_s"])
+        args.append((system, config, dict(
+            controller=summary.get("best_controller"),
+            natural_frequency_hz=(summary.get("rotor") or {}).get("natural_frequency_hz"))))
+
+    def check_all():
+        out = {}
+        for system, config, kw in args:
+            c = V.verify_ppf(config, rig, system, **kw).to_dict()
+            c["evidence"].pop("elapsed_s", None)
+            out[system] = json.dumps(c, sort_keys=True, default=str)
+        return out
+
+    def old():
+        with before():
+            return check_all()
+
+    check_all()  # compile / load
+    walls = {"before": [], "now": []}
+    cpus = {"before": [], "now": []}
+    outs = {}
+    for _ in range(repeat):
+        for name, fn in (("before", old), ("now", check_all)):
+            outs[name], w, c = timed(fn)
+            walls[name].append(w)
+            cpus[name].append(c)
+    same = outs["before"] == outs["now"]
+    b, n = statistics.median(walls["before"]), statistics.median(walls["now"])
+    bc, nc = statistics.median(cpus["before"]), statistics.median(cpus["now"])
+    print(f"PPF check of the example campaign ({', '.join(outs['now'])}; verify_ppf in "
+          f"this process): before {b:.2f} s, now {n:.2f} s wall, x{b / n:.2f}; cpu "
+          f"{bc:.2f} s vs {nc:.2f} s, x{bc / nc:.2f} (medians of {repeat}); every verdict, "
+          f"limit and adjustment {'the same' if same else 'DIFFERENT'}; {load()}")
+    assert same, "the PPF check changed"
 
 
 def experiments(n_each: int, repeat: int) -> None:
@@ -242,10 +433,22 @@ def main(argv=None) -> None:
     ap.add_argument("--no-cold", action="store_true", help="skip the cold/warm first command")
     ap.add_argument("--spectrum", metavar="SIZES",
                     help="also run bench_commands.py for spectrum at these sizes, e.g. 1e7,5e7")
+    ap.add_argument("--only", choices=("runs", "ppf"),
+                    help="only the simulator's runs/s (runs) or only the twin check (ppf)")
+    ap.add_argument("--details", type=Path, metavar="DETAILS_JSON",
+                    help="details.json of `vibelab identify data/example-campaign` (the "
+                         "PPF proposals); default: run identify first (~1 min)")
     args = ap.parse_args(argv)
     print(f"{os.cpu_count()} cores; {load()}")
-    runs_per_second(args.rigs, args.repeat)
-    print()
+    if args.only != "ppf":
+        runs_per_second(args.rigs, args.repeat)
+        print()
+    if args.only != "runs":
+        twin_motions(args.rigs, args.repeat)
+        ppf_check(args.details, args.repeat)
+        print()
+    if args.only:
+        return
     experiments(max(1, args.rigs // 4), args.repeat)
     max_velocity_stop()
     if not args.no_cold:
