@@ -411,3 +411,29 @@ def test_the_kernel_arrays_kept_per_params_object_follow_replace():
     assert not np.array_equal(first.phase_a_current, other.phase_a_current)
     fresh = DriveParams.from_rig(RIG, system="motor")  # nothing kept yet
     assert np.array_equal(simulate(fresh, sched, 0.4).motor_angle, first.motor_angle)
+
+
+@pytest.mark.parametrize("name", ["ppf_tuning_motor_01.tdms", "ppf_tuning_drive_01.tdms",
+                                  "single_step_motor_01.tdms"])
+def test_the_example_campaigns_recordings_are_regenerated_sample_for_sample(name):
+    # the pin of "today's runs": data/example-campaign was recorded before the PPF was
+    # compiled and simulate's set-up was cached; the same experiment with the seed in the
+    # file must give the same samples (the accelerometer channel is the kernel's float
+    # truth plus seeded noise, so a changed bit of the physics shows; the ppf_tuning runs
+    # go through run_ppf). Like the campaign's own byte-identical regeneration, this
+    # holds on the machine the data was made on (fast-math code can differ per CPU).
+    import tomllib
+    from pathlib import Path
+
+    import vibelab.io as vio
+    from vibelab.drive import SimOptions, run_experiment
+
+    camp = Path(__file__).resolve().parents[1] / "data" / "example-campaign"
+    spec = next(r for r in tomllib.loads((camp / "runs.toml").read_text())["runs"]
+                if r["file"] == name)
+    stored = vio.read(camp / name)
+    run = run_experiment(spec["experiment"], vio.load_runs(camp).rig, spec["system"],
+                         dict(spec["params"]), SimOptions(),
+                         seed=stored.meta["file_properties"]["seed"])
+    assert run.recording.channels == stored.channels
+    assert np.array_equal(run.recording.data, stored.data)
