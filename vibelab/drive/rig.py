@@ -1182,21 +1182,24 @@ def kernel_cached() -> bool:
     Returns
     -------
     bool
-        True when the integrator (:mod:`vibelab.drive._kernel`) has been compiled for
-        this source before (in ``__pycache__`` next to it, or ``NUMBA_CACHE_DIR``), so
-        the first simulation loads it in about a second; False when that simulation
-        will compile it first (10-30 s on a 2-core machine). True as well when numba's
+        True when the integrator (:mod:`vibelab.drive._kernel`) and the compiled PPF
+        (:func:`vibelab.drive.firmware.run_ppf`) have been compiled for this source
+        before (in ``__pycache__`` next to them, or ``NUMBA_CACHE_DIR``), so the first
+        simulation loads them in about a second; False when it will compile one first
+        (kernel 10-30 s, PPF ~6 s of CPU on a 2-core machine). True as well when numba's
         cache cannot be inspected (nothing known to announce).
 
     Notes
     -----
-    Reads numba's cache index for the kernel without compiling anything; the index is
-    empty when the source changed since it was written (numba's own staleness test).
-    For the command line to say once that it is compiling: library code prints nothing.
+    Reads numba's cache index of each without compiling anything; an index is empty
+    when the source changed since it was written (numba's own staleness test). For
+    the command line to say once that it is compiling: library code prints nothing.
     """
+    from . import firmware
+
     try:
-        cache_file = K.run._cache._cache_file
-        return bool(cache_file._load_index())
+        return all(bool(f._cache._cache_file._load_index())
+                   for f in (K.run, firmware._ppf_run_core))
     except Exception:  # numba's cache layout is not public API: do not guess
         return True
 
