@@ -442,10 +442,10 @@ def test_the_example_campaigns_recordings_are_regenerated_sample_for_sample(name
 def test_kernel_cached_is_false_while_the_compiled_ppf_is_not_in_the_cache(monkeypatch):
     # the compiled PPF is the second thing a first identify compiles (~6 s of CPU): the
     # compile notice must come when either is missing
-    from vibelab.drive import firmware, kernel_cached
+    from vibelab.drive import _ppf_kernel, firmware, kernel_cached
 
     firmware.run_ppf([0.0], [1000.0], firmware.PpfConfig(), ALPHA, 0.05)
     simulate(MOTOR, StepSchedule.empty(), 0.002)
     assert kernel_cached()
-    monkeypatch.setattr(firmware._ppf_run_core._cache._cache_file, "_load_index", dict)
+    monkeypatch.setattr(_ppf_kernel._ppf_run_core._cache._cache_file, "_load_index", dict)
     assert not kernel_cached()

@@ -1195,11 +1195,11 @@ def kernel_cached() -> bool:
     when the source changed since it was written (numba's own staleness test). For
     the command line to say once that it is compiling: library code prints nothing.
     """
-    from . import firmware
+    from . import _ppf_kernel
 
     try:
         return all(bool(f._cache._cache_file._load_index())
-                   for f in (K.run, firmware._ppf_run_core))
+                   for f in (K.run, _ppf_kernel._ppf_run_core))
     except Exception:  # numba's cache layout is not public API: do not guess
         return True
 
