@@ -449,3 +449,19 @@ def test_kernel_cached_is_false_while_the_compiled_ppf_is_not_in_the_cache(monke
     assert kernel_cached()
     monkeypatch.setattr(_ppf_kernel._ppf_run_core._cache._cache_file, "_load_index", dict)
     assert not kernel_cached()
+
+
+def test_unsorted_pulses_are_still_refused_by_the_cheaper_checks():
+    # StepSchedule and PulseTrain check their times with array methods now (one of each
+    # per feedback period of a closed loop); the refusals are the same
+    from vibelab.drive.firmware import PulseTrain
+
+    with pytest.raises(ParameterError, match="pulse times must be sorted"):
+        PulseTrain([0.1, 0.3, 0.2], [1, 1, 1], [0.0], [1.0], ALPHA, 1.0)
+    with pytest.raises(ParameterError, match="StepSchedule times must be sorted"):
+        StepSchedule([0.1, 0.05])
+    with pytest.raises(ParameterError, match="StepSchedule times must be finite"):
+        StepSchedule([0.1, np.nan])
+    with pytest.raises(ParameterError, match="directions must be"):
+        StepSchedule([0.1, 0.2], [1, 2])
+    assert PulseTrain([0.1, 0.1, 0.2], [1, -1, 1], [0.0], [1.0], ALPHA, 1.0).n_pulses == 3

@@ -273,7 +273,8 @@ class PulseTrain:
         d = np.asarray(self.directions, dtype=np.float64)
         if t.shape != d.shape:
             raise ParameterError("times and directions must have the same length")
-        if np.any(np.diff(t) < 0):
+        # array methods on the usual 1-d times (one train per feedback period of a loop)
+        if (t[1:] < t[:-1]).any() if t.ndim == 1 else np.any(np.diff(t) < 0):
             raise ParameterError("pulse times must be sorted")
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "directions", d)

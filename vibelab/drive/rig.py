@@ -847,11 +847,13 @@ class StepSchedule:
     directions: np.ndarray = 1
 
     def __post_init__(self):
+        # array methods, not np.all/np.diff: a closed loop builds one schedule per
+        # feedback period, and the function wrappers cost more than the checks
         t = np.array(self.times, dtype=np.float64).ravel()
-        if t.size and not np.all(np.isfinite(t)):
+        if t.size and not np.isfinite(t).all():
             raise ParameterError("StepSchedule times must be finite",
                                  hint="remove NaN/inf pulse times")
-        if t.size > 1 and np.any(np.diff(t) < 0):
+        if t.size > 1 and (t[1:] < t[:-1]).any():
             raise ParameterError("StepSchedule times must be sorted",
                                  hint="sort the pulse times (np.sort) before building the schedule")
         d = np.asarray(self.directions)
@@ -862,7 +864,7 @@ class StepSchedule:
             raise ParameterError(
                 f"StepSchedule has {t.size} time(s) but {d.size} direction(s)",
                 hint="give one direction per pulse, or one for all")
-        if d.size and not np.all(np.abs(d) == 1):
+        if d.size and (np.abs(d) != 1).any():
             raise ParameterError("StepSchedule directions must be +1 or -1",
                                  hint="the DIR line is +1 (forward) or -1 (reverse)")
         t.flags.writeable = False
@@ -1722,7 +1724,7 @@ def _integrate(run: _Run, block: int, *, progress=None, stop_stall: bool = False
 
 def _check_finite(run: _Run) -> None:
     s = run.s
-    if not np.all(np.isfinite(s[:K.S_TLAST])) or not np.all(np.isfinite(s[K.S_AM:])):
+    if not np.isfinite(s[:K.S_TLAST]).all() or not np.isfinite(s[K.S_AM:]).all():
         raise SimulationError(
             "the integration diverged (non-finite state)",
             hint=f"reduce dt (now {run.dt!r} s) or check the parameters for extreme values")
