@@ -258,3 +258,210 @@ def test_run_experiments_stop_on_stall_cuts_a_stalled_ramp_after_its_slip():
     # a run that does not slip is the whole run
     alone = run_experiment("single_step", None, "motor", None, exact)
     assert np.array_equal(held.recording.data, alone.recording.data)
+
+
+# --------------------------------------------------------------------------- compiled PPF
+def _random_ppf(rng):
+    """A PPF configuration drawn over the ranges identification and the twin check use,
+    with 0-3 avoid bands (possibly overlapping, possibly beyond full scale)."""
+    from vibelab.drive.firmware import FirmwareTiming, PpfConfig
+
+    w = float(rng.uniform(5.0, 90.0))
+    bands = tuple(tuple(sorted(rng.uniform(0.0, 1.1 * w, 2))) for _ in range(rng.integers(0, 4)))
+    cfg = PpfConfig(omega_max_rad_s=w,
+                    alpha_rate=float(rng.choice([1.0, rng.uniform(1.0, 40.0),
+                                                 float(rng.integers(1, 40))])),
+                    dead_zone=float(rng.choice([0.0, rng.uniform(0.0, 3000.0)])),
+                    gain=float(rng.uniform(0.5, 1.5)),
+                    ramp_period_s=float(rng.choice([0.01, rng.uniform(0.002, 0.03)])),
+                    avoid_bands_rad_s=bands)
+    timing = FirmwareTiming() if rng.random() < 0.6 else FirmwareTiming(
+        timer_resolution_s=float(rng.choice([0.0, 8e-6])),
+        loop_overhead_s=float(rng.uniform(0.0, 4e-5)))
+    return cfg, timing
+
+
+def test_the_compiled_run_ppf_equals_the_python_reference_on_random_configurations():
+    # the reference is the plain-Python PPF (PpfRunner._advance_python): every pulse time,
+    # direction and knot must be the same float, no tolerance
+    from vibelab.drive.firmware import _run_ppf_python, mippf_signal, run_ppf
+
+    rng = np.random.default_rng(2214)
+    banded = pulses = 0
+    for _ in range(60):
+        cfg, timing = _random_ppf(rng)
+        t_end = float(rng.uniform(0.3, 2.0))
+        t0 = float(rng.choice([0.0, rng.uniform(0.0, 0.2)]))
+        changes = [(float(rng.uniform(0.0, 1.5)), float(rng.integers(-32767, 32768)))
+                   for _ in range(rng.integers(1, 6))]
+        st, u = mippf_signal(t_end, changes, float(rng.choice([0.01, rng.uniform(0.003, 0.02)])),
+                             t_start=t0)
+        alpha = 2.0 * np.pi / float(rng.choice([200, 400, 1600]))
+        got, (gst, gu) = run_ppf(st, u, cfg, alpha, t_end, timing, t0)
+        want, _ = _run_ppf_python(st, u, cfg, alpha, t_end, timing, t0)
+        for name in ("times", "directions", "command_times", "command_velocity"):
+            assert np.array_equal(getattr(got, name), getattr(want, name)), name
+        assert got.t_end == want.t_end and got.alpha == want.alpha
+        assert np.array_equal(gst, st) and np.array_equal(gu, u)
+        banded += bool(cfg.avoid_bands_rad_s)
+        pulses += got.n_pulses
+    assert banded >= 20 and pulses > 10_000  # the draw exercised bands and many pulses
+
+
+def test_the_compiled_ppf_runner_equals_the_python_one_chunk_by_chunk_in_a_closed_loop():
+    from vibelab.drive.firmware import PpfRunner
+
+    rng = np.random.default_rng(7)
+    for _ in range(12):
+        cfg, timing = _random_ppf(rng)
+        fast, ref = PpfRunner(cfg, ALPHA, timing), PpfRunner(cfg, ALPHA, timing)
+        t = 0.0
+        for k in range(60):  # a controller's updates at 50 Hz: new input each chunk
+            fast.u_in = ref.u_in = int(rng.integers(-32767, 32768)) if k % 5 else 0
+            got, want = fast.advance(t, t + 0.02), ref._advance_python(t, t + 0.02)
+            assert all(np.array_equal(a, b) for a, b in zip(got, want, strict=True))
+            assert (fast.state, fast.t_last, fast.next_tick) == \
+                (ref.state, ref.t_last, ref.next_tick)
+            t += 0.02
+
+
+def test_a_non_finite_ppf_input_is_refused_as_by_the_python_path():
+    from vibelab.drive.firmware import PpfConfig, PpfRunner, run_ppf
+
+    with pytest.raises(ParameterError, match="u_in must be finite"):
+        run_ppf([0.0, 0.01], [1000.0, np.nan], PpfConfig(), ALPHA, 0.1)
+    runner = PpfRunner(PpfConfig(), ALPHA)
+    runner.u_in = float("inf")
+    with pytest.raises(ParameterError, match="u_in must be finite"):
+        runner.advance(0.0, 0.05)
+
+
+# --------------------------------------------------------------------------- lean batch
+@pytest.mark.parametrize("params", [MOTOR, DRIVE], ids=["motor", "drive"])
+def test_lean_outputs_are_the_full_runs_arrays_exactly_and_nothing_else(params):
+    scheds, t_ends = [ramp(20.0, hold_s=0.2), jump(60.0)], [0.6, 0.5]
+    keep = ("motor_angle", "commanded_angle", "screw_angle")
+    lean = simulate_batch(params, scheds, t_ends, fs_out=2000.0, outputs=keep,
+                          stop_on_stall=True)
+    for b, sched, t_end in zip(lean, scheds, t_ends, strict=True):
+        full = simulate(params, sched, t_end, fs_out=2000.0)
+        n = b.t.size
+        assert np.array_equal(b.t, full.t[:n])
+        assert np.array_equal(b.motor_angle, full.motor_angle[:n])
+        assert np.array_equal(b.commanded_angle, full.commanded_angle[:n])
+        assert b.stall_time == full.stall_time
+        if params.system == "drive":
+            assert np.array_equal(b.screw_angle, full.screw_angle[:n])
+        else:
+            assert b.screw_angle is None  # the motor alone has no screw
+        assert b.motor_velocity is None and b.phase_a_current is None
+        assert b.energy_electrical is None and b.carriage_position is None
+    assert lean[1].stopped_early  # the jump slips, and the lean run stops there too
+
+
+@pytest.mark.parametrize("outputs, match", [
+    ("motor_angle", "outputs must be a sequence of array names"),
+    (("motor_angle", "rotor_angle"), r"outputs \['rotor_angle'\]: not array"),
+    ((), r"outputs \[\]: not array"),
+])
+def test_bad_outputs_are_refused(outputs, match):
+    with pytest.raises(ParameterError, match=match):
+        simulate_batch(MOTOR, ramp(5.0), 0.1, outputs=outputs)
+
+
+def test_run_motions_batches_the_open_loop_motions_and_gives_what_simulate_gives():
+    # the reference: each motion's pulses (the firmware's) simulated alone by simulate
+    from vibelab.drive.firmware import FfcProgram, PpfConfig, mippf_signal, run_ppf
+    from vibelab.twin.verify import TWIN_FS_HZ, Motion, Twin, motion_suite, run_motions
+
+    twin = Twin.of(RIG, "motor")
+    cfg = PpfConfig(omega_max_rad_s=34.0, alpha_rate=4.0, dead_zone=35.0,
+                    avoid_bands_rad_s=((3.0, 7.8),))
+    opened = [m for m in motion_suite(cfg) if not m.closed_loop]
+    holds = [Motion(f"dwell_{v}", 0.32, hold_velocity_rad_s=v) for v in (3.3, 7.4, 12.0)]
+    runs = run_motions(twin, [(cfg, m) for m in opened] + [(None, m) for m in holds])
+    assert len(runs) == len(opened) + len(holds)
+    for r in runs:
+        if r.motion.hold_velocity_rad_s is None:
+            st, u = mippf_signal(r.motion.t_end, r.motion.changes, cfg.ramp_period_s)
+            train, _ = run_ppf(st, u, cfg, twin.pulse_angle_rad, r.motion.t_end, twin.timing)
+            t_end = r.motion.t_end
+        else:
+            train = FfcProgram(twin.pulse_angle_rad, twin.timing).rest(0.02).hold(
+                r.motion.hold_velocity_rad_s, r.motion.t_end - 0.02).build()
+            t_end = train.t_end
+        alone = simulate(twin.params, train.to_schedule(), t_end, fs_out=TWIN_FS_HZ,
+                         chopper=twin.chopper)
+        assert np.array_equal(r.t, alone.t)
+        assert np.array_equal(r.motor_angle, alone.motor_angle)
+        assert np.array_equal(r.commanded_angle, alone.commanded_angle)
+        assert r.stall_time == alone.stall_time
+        assert np.array_equal(r.pulses.times, train.times)
+    assert any(r.stall_time for r in runs) and not all(r.stall_time for r in runs)
+
+
+def test_the_kernel_arrays_kept_per_params_object_follow_replace():
+    # simulate keeps the parameter vector on the (frozen) DriveParams object: a replaced
+    # copy must get its own, and the kept one must not change the result of a rerun
+    sched = ramp(20.0)
+    first = simulate(MOTOR, sched, 0.4)
+    other = simulate(MOTOR.replace(supply_voltage_v=12.0), sched, 0.4)
+    again = simulate(MOTOR, sched, 0.4)
+    assert np.array_equal(first.phase_a_voltage, again.phase_a_voltage)
+    assert not np.array_equal(first.phase_a_current, other.phase_a_current)
+    fresh = DriveParams.from_rig(RIG, system="motor")  # nothing kept yet
+    assert np.array_equal(simulate(fresh, sched, 0.4).motor_angle, first.motor_angle)
+
+
+@pytest.mark.parametrize("name", ["ppf_tuning_motor_01.tdms", "ppf_tuning_drive_01.tdms",
+                                  "single_step_motor_01.tdms"])
+def test_the_example_campaigns_recordings_are_regenerated_sample_for_sample(name):
+    # the pin of "today's runs": data/example-campaign was recorded before the PPF was
+    # compiled and simulate's set-up was cached; the same experiment with the seed in the
+    # file must give the same samples (the accelerometer channel is the kernel's float
+    # truth plus seeded noise, so a changed bit of the physics shows; the ppf_tuning runs
+    # go through run_ppf). Like the campaign's own byte-identical regeneration, this
+    # holds on the machine the data was made on (fast-math code can differ per CPU).
+    import tomllib
+    from pathlib import Path
+
+    import vibelab.io as vio
+    from vibelab.drive import SimOptions, run_experiment
+
+    camp = Path(__file__).resolve().parents[1] / "data" / "example-campaign"
+    spec = next(r for r in tomllib.loads((camp / "runs.toml").read_text())["runs"]
+                if r["file"] == name)
+    stored = vio.read(camp / name)
+    run = run_experiment(spec["experiment"], vio.load_runs(camp).rig, spec["system"],
+                         dict(spec["params"]), SimOptions(),
+                         seed=stored.meta["file_properties"]["seed"])
+    assert run.recording.channels == stored.channels
+    assert np.array_equal(run.recording.data, stored.data)
+
+
+def test_kernel_cached_is_false_while_the_compiled_ppf_is_not_in_the_cache(monkeypatch):
+    # the compiled PPF is the second thing a first identify compiles (~6 s of CPU): the
+    # compile notice must come when either is missing
+    from vibelab.drive import _ppf_kernel, firmware, kernel_cached
+
+    firmware.run_ppf([0.0], [1000.0], firmware.PpfConfig(), ALPHA, 0.05)
+    simulate(MOTOR, StepSchedule.empty(), 0.002)
+    assert kernel_cached()
+    monkeypatch.setattr(_ppf_kernel._ppf_run_core._cache._cache_file, "_load_index", dict)
+    assert not kernel_cached()
+
+
+def test_unsorted_pulses_are_still_refused_by_the_cheaper_checks():
+    # StepSchedule and PulseTrain check their times with array methods now (one of each
+    # per feedback period of a closed loop); the refusals are the same
+    from vibelab.drive.firmware import PulseTrain
+
+    with pytest.raises(ParameterError, match="pulse times must be sorted"):
+        PulseTrain([0.1, 0.3, 0.2], [1, 1, 1], [0.0], [1.0], ALPHA, 1.0)
+    with pytest.raises(ParameterError, match="StepSchedule times must be sorted"):
+        StepSchedule([0.1, 0.05])
+    with pytest.raises(ParameterError, match="StepSchedule times must be finite"):
+        StepSchedule([0.1, np.nan])
+    with pytest.raises(ParameterError, match="directions must be"):
+        StepSchedule([0.1, 0.2], [1, 2])
+    assert PulseTrain([0.1, 0.1, 0.2], [1, -1, 1], [0.0], [1.0], ALPHA, 1.0).n_pulses == 3

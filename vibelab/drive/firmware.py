@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
+from ._ppf_kernel import _ppf_run_core
 
 __all__ = [
     "U_MAX",
@@ -272,7 +273,8 @@ class PulseTrain:
         d = np.asarray(self.directions, dtype=np.float64)
         if t.shape != d.shape:
             raise ParameterError("times and directions must have the same length")
-        if np.any(np.diff(t) < 0):
+        # array methods on the usual 1-d times (one train per feedback period of a loop)
+        if (t[1:] < t[:-1]).any() if t.ndim == 1 else np.any(np.diff(t) < 0):
             raise ParameterError("pulse times must be sorted")
         object.__setattr__(self, "times", t)
         object.__setattr__(self, "directions", d)
@@ -1128,6 +1130,23 @@ class PpfRunner:
             ``t_a`` and each ramp update's time in the interval, and the PPF velocity
             (:func:`ppf_velocity`) that holds from each. [s], [rad/s]
         """
+        if not _compilable(self.u_in):
+            return self._advance_python(t_a, t_b)
+        st = np.array([self.state.u, self.state.target, self.state.increment,
+                       math.nan if self.t_last is None else self.t_last, self.next_tick],
+                      dtype=np.float64)
+        times, dirs, kt, kv, ok = _ppf_run_core(
+            np.array([t_a, t_b], dtype=np.float64), np.array([float(self.u_in)]), st,
+            *_ppf_constants(self.config, self.alpha, self.timing))
+        if not ok:  # a pulse interval the Python path refuses: let it say so
+            return self._advance_python(t_a, t_b)
+        self.state = PpfState(u=float(st[0]), target=float(st[1]), increment=float(st[2]))
+        self.t_last = None if math.isnan(st[3]) else float(st[3])
+        self.next_tick = float(st[4])
+        return times, dirs, kt, kv
+
+    def _advance_python(self, t_a: float, t_b: float):
+        """:meth:`advance` in plain Python (the reference the compiled loop equals)."""
         times, dirs, kt, kv = [], [], [], []
         t = t_a
         period = self.config.ramp_period_s
@@ -1175,7 +1194,39 @@ def run_ppf(send_times, u_values, config: PpfConfig, alpha: float, t_end: float,
         The pulses, with the PPF's (ramped) velocity as the command.
     control : tuple of ndarray
         ``(times, u)`` of the received signal, for a ``control_signal`` channel.
+
+    Notes
+    -----
+    The PPF's loop (:meth:`PpfRunner.advance` over each interval between received
+    values: ramp updates of eq. 3.14, velocities of eq. 3.13, pulses timed by
+    :func:`realise_intervals`) runs compiled (numba, no fast-math), the same operations
+    in the same order as the Python functions, so the pulses are theirs bit for bit; a
+    non-finite input goes through the Python path, which refuses it.
+
+    References
+    ----------
+    Cloutier 2014, eq. 3.13-3.14, Figs. 3-23 and 3-24, Appendix A (MIPPF loop).
     """
+    st = np.asarray(send_times, dtype=np.float64)
+    uv = np.asarray(u_values, dtype=np.float64)
+    if st.shape != uv.shape:
+        raise ParameterError("send_times and u_values must have the same length")
+    edges = np.concatenate([[t_start], st[(st > t_start) & (st < t_end)], [t_end]])
+    i = np.searchsorted(st, edges[:-1], side="right") - 1
+    u_ins = np.where(i >= 0, uv[np.clip(i, 0, None)] if uv.size else 0.0, 0.0)
+    if np.all(np.isfinite(u_ins)) and np.all(np.isfinite(edges)):
+        state = np.array([0.0, 0.0, 0.0, math.nan, t_start], dtype=np.float64)
+        times, dirs, kt, kv, ok = _ppf_run_core(edges, u_ins, state,
+                                                *_ppf_constants(config, alpha, timing))
+        if ok:
+            return PulseTrain(times, dirs, kt, kv, alpha, t_end), (st, uv)
+    # what the compiled loop does not take (a non-finite input), the reference refuses
+    return _run_ppf_python(send_times, u_values, config, alpha, t_end, timing, t_start)
+
+
+def _run_ppf_python(send_times, u_values, config: PpfConfig, alpha: float, t_end: float,
+                    timing: FirmwareTiming = FirmwareTiming(), t_start: float = 0.0):
+    """:func:`run_ppf` in plain Python on :class:`PpfRunner` (the reference)."""
     st = np.asarray(send_times, dtype=np.float64)
     uv = np.asarray(u_values, dtype=np.float64)
     if st.shape != uv.shape:
@@ -1186,13 +1237,28 @@ def run_ppf(send_times, u_values, config: PpfConfig, alpha: float, t_end: float,
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         i = np.searchsorted(st, a, side="right") - 1
         runner.u_in = float(uv[i]) if i >= 0 else 0.0
-        parts.append(runner.advance(float(a), float(b)))
+        parts.append(runner._advance_python(float(a), float(b)))
     times = np.concatenate([p[0] for p in parts])
     dirs = np.concatenate([p[1] for p in parts])
     kt = np.concatenate([p[2] for p in parts])
     kv = np.concatenate([p[3] for p in parts])
     train = PulseTrain(times, dirs, kt, kv, alpha, t_end)
     return train, (st, uv)
+
+
+def _ppf_constants(config, alpha, timing):
+    """The scalars and the band array the compiled PPF reads."""
+    limits = np.array(config.band_limits() if config.avoid_bands_rad_s else (),
+                      dtype=np.float64).reshape(-1, 2)
+    return (float(config.gain * config.omega_max_rad_s), float(config.dead_zone),
+            float(config.alpha_rate), float(config.ramp_period_s), limits, float(alpha),
+            float(timing.timer_resolution_s), float(timing.loop_overhead_s))
+
+
+def _compilable(u_in) -> bool:
+    """Whether the compiled PPF takes ``u_in`` (a finite real number)."""
+    return (isinstance(u_in, int | float | np.integer | np.floating)
+            and not isinstance(u_in, bool) and math.isfinite(u_in))
 
 
 # --------------------------------------------------------------------------- FBC

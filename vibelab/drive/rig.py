@@ -847,11 +847,13 @@ class StepSchedule:
     directions: np.ndarray = 1
 
     def __post_init__(self):
+        # array methods, not np.all/np.diff: a closed loop builds one schedule per
+        # feedback period, and the function wrappers cost more than the checks
         t = np.array(self.times, dtype=np.float64).ravel()
-        if t.size and not np.all(np.isfinite(t)):
+        if t.size and not np.isfinite(t).all():
             raise ParameterError("StepSchedule times must be finite",
                                  hint="remove NaN/inf pulse times")
-        if t.size > 1 and np.any(np.diff(t) < 0):
+        if t.size > 1 and (t[1:] < t[:-1]).any():
             raise ParameterError("StepSchedule times must be sorted",
                                  hint="sort the pulse times (np.sort) before building the schedule")
         d = np.asarray(self.directions)
@@ -862,7 +864,7 @@ class StepSchedule:
             raise ParameterError(
                 f"StepSchedule has {t.size} time(s) but {d.size} direction(s)",
                 hint="give one direction per pulse, or one for all")
-        if d.size and not np.all(np.abs(d) == 1):
+        if d.size and (np.abs(d) != 1).any():
             raise ParameterError("StepSchedule directions must be +1 or -1",
                                  hint="the DIR line is +1 (forward) or -1 (reverse)")
         t.flags.writeable = False
@@ -1182,21 +1184,24 @@ def kernel_cached() -> bool:
     Returns
     -------
     bool
-        True when the integrator (:mod:`vibelab.drive._kernel`) has been compiled for
-        this source before (in ``__pycache__`` next to it, or ``NUMBA_CACHE_DIR``), so
-        the first simulation loads it in about a second; False when that simulation
-        will compile it first (10-30 s on a 2-core machine). True as well when numba's
+        True when the integrator (:mod:`vibelab.drive._kernel`) and the compiled PPF
+        (:func:`vibelab.drive.firmware.run_ppf`) have been compiled for this source
+        before (in ``__pycache__`` next to them, or ``NUMBA_CACHE_DIR``), so the first
+        simulation loads them in about a second; False when it will compile one first
+        (kernel 10-30 s, PPF ~6 s of CPU on a 2-core machine). True as well when numba's
         cache cannot be inspected (nothing known to announce).
 
     Notes
     -----
-    Reads numba's cache index for the kernel without compiling anything; the index is
-    empty when the source changed since it was written (numba's own staleness test).
-    For the command line to say once that it is compiling: library code prints nothing.
+    Reads numba's cache index of each without compiling anything; an index is empty
+    when the source changed since it was written (numba's own staleness test). For
+    the command line to say once that it is compiling: library code prints nothing.
     """
+    from . import _ppf_kernel
+
     try:
-        cache_file = K.run._cache._cache_file
-        return bool(cache_file._load_index())
+        return all(bool(f._cache._cache_file._load_index())
+                   for f in (K.run, _ppf_kernel._ppf_run_core))
     except Exception:  # numba's cache layout is not public API: do not guess
         return True
 
@@ -1295,13 +1300,10 @@ def simulate(params: DriveParams, schedule: StepSchedule, t_end: float, *,
     block = run.n_out if progress is None else max(1, min(run.n_out, 2000))
     out, n_out = _integrate(run, block, progress=progress)
     _check_finite(run)
-
-    def col(c):
-        a = out[:, c].copy()
-        a.flags.writeable = False
-        return a
-
-    return _trajectory(run, n_out, col)
+    # the columns at once: one transposed copy, then a read-only view per array
+    cols = np.ascontiguousarray(out.T)
+    cols.flags.writeable = False
+    return _trajectory(run, n_out, cols.__getitem__)
 
 
 def _per_run(name: str, value, kind, what: str):
@@ -1320,7 +1322,7 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
                    initial_states=None, t_start=0.0, stop_on_stall: bool = False,
                    stop_lag_steps: float | None = None, check_every_s: float = 0.05,
                    threads: int | None = None, executor=None,
-                   chunks: int | None = None) -> list[Trajectory]:
+                   chunks: int | None = None, outputs=None) -> list[Trajectory]:
     """Simulate many runs at once, in parallel; each exactly as :func:`simulate` would.
 
     A population of rigs (one :class:`DriveParams` per run), the motions of a suite (one
@@ -1374,6 +1376,11 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
     chunks : int, optional
         Pieces the batch is cut into for the ``executor`` (default: 4 per core of this
         machine, at most one per run).
+    outputs : sequence of str, optional
+        Lean results: only these arrays of each :class:`Trajectory` (names of its
+        fields, e.g. ``("motor_angle", "commanded_angle")``; :data:`OUTPUTS`), the others
+        None; ``t``, ``stall_time`` and ``final_state`` are always there. None
+        (default): every array.
 
     Returns
     -------
@@ -1382,14 +1389,16 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
         ``simulate(params_i, schedules_i, t_end_i, ...)``; a run stopped early has
         ``stopped_early`` True, and its arrays, ``t_end`` and ``final_state`` end where it
         stopped (identical to :func:`simulate` up to that ``t_end``). A run's arrays are
-        read-only views of one array of its own (one copy for all its columns).
+        read-only views of one array of its own (one copy for all its columns, or for
+        the ``outputs`` asked for, which equal the full run's bit for bit).
 
     Raises
     ------
     ParameterError
         Sequences of different lengths, an empty batch, a bad ``stop_on_stall``,
-        ``stop_lag_steps``, ``check_every_s``, ``threads``, ``chunks`` or ``executor``
-        (no ``submit``), or any argument :func:`simulate` refuses (the message names the
+        ``stop_lag_steps``, ``check_every_s``, ``threads``, ``chunks``, ``outputs`` (a
+        name that is not an array of :class:`Trajectory`) or ``executor`` (no
+        ``submit``), or any argument :func:`simulate` refuses (the message names the
         run).
     SimulationError
         A run's integration diverged (non-finite state); the message names the run.
@@ -1453,6 +1462,7 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
                                or chunks < 1):
         raise ParameterError(f"chunks must be a positive integer, got {chunks!r}",
                              hint="e.g. chunks=8, or None for 4 per core")
+    columns = _output_columns(outputs)
     if executor is not None and not callable(getattr(executor, "submit", None)):
         raise ParameterError(
             f"executor must have a submit method, got {type(executor).__name__}",
@@ -1476,7 +1486,7 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
             dict(fs_out=fs_out, dt=dt, chopper=chopper, initial_states=is_list[a:b],
                  t_start=ts_list[a:b], stop_on_stall=stop_on_stall,
                  stop_lag_steps=stop_lag_steps, check_every_s=check_every_s,
-                 threads=threads or 1))
+                 threads=threads or 1, outputs=outputs))
             for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
         return [traj for fut in futures for traj in fut.result()]
     stopping = stop_on_stall or lag_steps > 0.0
@@ -1503,11 +1513,47 @@ def simulate_batch(params, schedules, t_end, *, fs_out: float = 1000.0,
             raise SimulationError(f"run {i} of the batch: {exc.message}",
                                   hint=exc.hint) from None
         # the columns at once: one transposed copy, then a read-only view per array
-        cols = np.ascontiguousarray(out[:n_done].T)
-        cols.flags.writeable = False
-        trajectories.append(_trajectory(run, n_done, cols.__getitem__,
-                                        stopped_early=n_done < run.n_out))
+        if columns is None:
+            cols = np.ascontiguousarray(out[:n_done].T)
+            cols.flags.writeable = False
+            col = cols.__getitem__
+        else:
+            cols = np.ascontiguousarray(out[:n_done, columns].T)
+            cols.flags.writeable = False
+            row = {c: cols[j] for j, c in enumerate(columns)}
+            col = row.get
+        trajectories.append(_trajectory(run, n_done, col, stopped_early=n_done < run.n_out))
     return trajectories
+
+
+#: The arrays of a :class:`Trajectory` a lean :func:`simulate_batch` can return
+#: (``outputs``), and the kernel's output column of each.
+OUTPUTS = {
+    "motor_angle": K.O_TH, "motor_velocity": K.O_OM, "commanded_angle": K.O_CMD,
+    "commanded_microsteps": K.O_IDX, "phase_a_current": K.O_IA,
+    "phase_b_current": K.O_IB, "phase_a_voltage": K.O_VA, "phase_b_voltage": K.O_VB,
+    "motor_torque": K.O_TQ, "accel_structure": K.O_ACC,
+    "energy_electrical": K.O_EEL, "energy_copper": K.O_ECU, "energy_friction": K.O_EFR,
+    "energy_kinetic": K.O_EKIN, "energy_stored": K.O_ESTO, "screw_angle": K.O_THS,
+    "screw_velocity": K.O_OMS, "carriage_position": K.O_XC, "carriage_velocity": K.O_VC,
+    "lateral_displacement": K.O_Q,
+}
+
+
+def _output_columns(outputs) -> list[int] | None:
+    """The kernel columns of ``outputs`` (None: all), checked."""
+    if outputs is None:
+        return None
+    if isinstance(outputs, str | bytes) or not hasattr(outputs, "__iter__"):
+        raise ParameterError(f"outputs must be a sequence of array names, got {outputs!r}",
+                             hint='e.g. outputs=("motor_angle", "commanded_angle")')
+    names = list(outputs)
+    bad = [n for n in names if n not in OUTPUTS]
+    if bad or not names:
+        raise ParameterError(
+            f"outputs {bad or names!r}: not array(s) of a Trajectory",
+            hint=f"name some of {sorted(OUTPUTS)}, or None for all")
+    return sorted({OUTPUTS[n] for n in names})
 
 
 
@@ -1608,8 +1654,7 @@ def _prepare(params, schedule, t_end, *, fs_out, dt, chopper, initial_state, t_s
     pt = np.ascontiguousarray(schedule.times[i0:i1])
     pd_ = np.ascontiguousarray(schedule.directions[i0:i1])
     if shared is None:
-        tab_a, tab_b = distorted_table(params.microsteps, params.microstep_table_error)
-        p = params._vector()
+        tab_a, tab_b, p = _kernel_arrays(params)
         if cache is not None:
             cache[(id(params), t_start if initial_state is None else None)] = (
                 params, tab_a, tab_b, state, p)
@@ -1622,6 +1667,20 @@ def _prepare(params, schedule, t_end, *, fs_out, dt, chopper, initial_state, t_s
                 n_out=n_out, pt=pt, pd=pd_, tab_a=tab_a, tab_b=tab_b, p=p, s=s, si=si,
                 is_drive=params.system == "drive", code=_CHOPPER_CODES[chopper],
                 stall_before=float(s[K.S_STALL]))
+
+
+def _kernel_arrays(params: DriveParams):
+    """``(tab_a, tab_b, p)``: the microstep tables and parameter vector of ``params``,
+    built once per object (a frozen ``DriveParams`` cannot change, and ``replace`` makes
+    a new object; the kernel only reads them, and they stay writeable so that it runs
+    its one compiled signature). A closed loop calls :func:`simulate` once per feedback
+    period with the same ``params``."""
+    got = params.__dict__.get("_kernel_arrays")
+    if got is None:
+        tab_a, tab_b = distorted_table(params.microsteps, params.microstep_table_error)
+        got = (tab_a, tab_b, params._vector())
+        object.__setattr__(params, "_kernel_arrays", got)
+    return got
 
 
 def _cpu_count() -> int:
@@ -1665,7 +1724,7 @@ def _integrate(run: _Run, block: int, *, progress=None, stop_stall: bool = False
 
 def _check_finite(run: _Run) -> None:
     s = run.s
-    if not np.all(np.isfinite(s[:K.S_TLAST])) or not np.all(np.isfinite(s[K.S_AM:])):
+    if not np.isfinite(s[:K.S_TLAST]).all() or not np.isfinite(s[K.S_AM:]).all():
         raise SimulationError(
             "the integration diverged (non-finite state)",
             hint=f"reduce dt (now {run.dt!r} s) or check the parameters for extreme values")
