@@ -55,7 +55,7 @@ import re
 import sys
 from pathlib import Path
 
-from ..errors import ParameterError
+from ..errors import ParameterError, VibelabError
 
 __all__ = ["register", "identify_written_run"]
 
@@ -272,6 +272,68 @@ def identify_written_run(path, rig) -> dict:
     return dict(analyse_file(path, rig=rig).result)
 
 
+def tune_written_runs(system: str, run_dicts: list, rig) -> dict | None:
+    """The PPF ``vibelab identify`` would propose from a campaign's runs so far.
+
+    ``vibelab simulate campaign`` calls it (:func:`vibelab.drive.programme.campaign`'s
+    ``tune``) once a system's PPF tuning runs are written, and runs the step responses
+    with the PPF it returns (thesis section 4.2.3: the PPF tuned first, the controllers
+    tested with it).
+
+    Parameters
+    ----------
+    system : {"motor", "drive"}
+        The system.
+    run_dicts : list of dict
+        The system's runs written so far, each identified from its file
+        (:func:`identify_written_run`): ``file``, ``experiment``, ``system``,
+        ``params``, ``result``.
+    rig : Rig
+        The campaign's rig: the twin the proposal is checked on.
+
+    Returns
+    -------
+    dict or None
+        ``omega_max_rad_s`` [rad/s], ``alpha_rate`` [1], ``dead_zone`` [1] (for
+        ``dead_zone_kp``, the controller it was derived for), ``avoid_bands_rad_s``
+        ([[lo, hi], ...] [rad/s]), ``verified`` and ``basis``; None when the runs
+        identify no stall velocity (no PPF to propose).
+
+    Notes
+    -----
+    The proposal of :func:`vibelab.identify.summarise_system` (full scale at the
+    practical maximum, ``alpha_rate`` from the safe jump and the in-step ppf_tuning
+    acceleration, the chatter dead zone of a P loop with kp 5 at 50 Hz, the sweep's
+    bands), then checked and adjusted on the rig's twin
+    (:func:`vibelab.twin.verify_ppf`, with the single-step ring frequency identified
+    from the runs), as ``vibelab identify`` does before it writes ``ppf_<system>.toml``.
+    """
+    from ..identify import summarise_system
+    from ..twin import verify_ppf
+
+    summary = summarise_system(system, run_dicts, rig=rig)
+    cfg = summary.ppf
+    if cfg is None:
+        return None
+    rotor = summary.values.get("rotor") or {}
+    try:
+        check = verify_ppf(cfg, rig, system,
+                           natural_frequency_hz=rotor.get("natural_frequency_hz"))
+    except VibelabError as exc:  # the rig's parameters cannot be simulated: as proposed
+        from ..twin import PpfCheck
+
+        check = PpfCheck(False, None, reason=str(exc).splitlines()[0])
+    use = check.config if check.config is not None else cfg
+    kp = (check.evidence.get("controller") or {}).get("kp", 5.0)
+    basis = ("vibelab identify's proposal from these runs, checked on the rig's twin: "
+             + check.summary() if check.config is not None else
+             f"vibelab identify's proposal from these runs, not verified ({check.reason})")
+    return {"omega_max_rad_s": use.omega_max_rad_s, "alpha_rate": use.alpha_rate,
+            "dead_zone": use.dead_zone, "dead_zone_kp": float(kp), "gain": use.gain,
+            "avoid_bands_rad_s": [list(b) for b in use.avoid_bands_rad_s],
+            "verified": bool(check.verified), "basis": basis}
+
+
 def _say_if_compiling() -> None:
     """One line on stderr when the simulator's kernel is not in numba's cache yet."""
     from ..drive import kernel_cached
@@ -311,6 +373,7 @@ def handler(args) -> int:
                                      suffix="." + (args.format or "tdms"),
                                      chopper=args.chopper, progress=bar,
                                      analyse=identify_written_run,
+                                     tune=tune_written_runs,
                                      with_command=args.with_command)
         except MemoryError as exc:
             raise ParameterError(f"the campaign is too large for memory ({exc})",

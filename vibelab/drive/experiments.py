@@ -1160,9 +1160,13 @@ def _ppf_config(p: Mapping, avoid_bands_rad_s=()) -> PpfConfig:
 
 
 def _with_bands(p: dict, cfg: PpfConfig) -> dict:
-    """The run's parameters, with the PPF's avoid bands as a text property when any."""
+    """The run's parameters, with the PPF's avoid bands when any: the numeric property
+    ``ppf_avoid_bands_rad_s``, a flat list ``[lo1, hi1, lo2, hi2, ...]`` [rad/s] (a
+    TDMS property holds no nested list; ``runs.toml`` gets the same numbers), so a
+    rebuild of the run's command can run the PPF it ran with."""
     if cfg.avoid_bands_rad_s:
-        p = {**p, "ppf_avoid_bands_rad_s": repr([list(b) for b in cfg.avoid_bands_rad_s])}
+        p = {**p, "ppf_avoid_bands_rad_s": [float(x) for b in cfg.avoid_bands_rad_s
+                                             for x in b]}
     return p
 
 
@@ -1279,8 +1283,8 @@ def ppf_tuning(rig=None, system="motor", options: SimOptions | None = None, *,
         ``daq_rate_hz`` [Hz].
     avoid_bands_rad_s : sequence of (float, float)
         The PPF's avoid bands (:class:`~vibelab.drive.firmware.PpfConfig`): no ramp
-        level dwells in one. [rad/s] Recorded as the text property
-        ``ppf_avoid_bands_rad_s``.
+        level dwells in one. [rad/s] Recorded as the property
+        ``ppf_avoid_bands_rad_s``, a flat list ``[lo1, hi1, lo2, hi2, ...]``.
 
     Returns
     -------
@@ -1326,6 +1330,8 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
         ``daq_rate_hz`` [Hz].
     avoid_bands_rad_s : sequence of (float, float)
         The PPF's avoid bands (:class:`~vibelab.drive.firmware.PpfConfig`). [rad/s]
+        Recorded as the property ``ppf_avoid_bands_rad_s``, a flat list ``[lo1, hi1,
+        lo2, hi2, ...]``.
 
     Returns
     -------

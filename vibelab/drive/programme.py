@@ -17,6 +17,7 @@ Tables 5-2 and 5-3.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -26,7 +27,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from ..errors import ParameterError
+from ..errors import ParameterError, VibelabError
 from ..io.manifests import rig_toml_text, runs_toml_text
 from ..io.output import write_text
 from ..rig import Rig
@@ -166,8 +167,60 @@ def _programme_tail(system: str, reduced: bool, practical_max_rad_s: float | Non
     Given the practical maximum velocity identified from the campaign's own max_velocity
     runs, the grids are built around it (:data:`PPF_GRID`; the step responses' PPF
     runs at that full scale); None: the fixed grid of the thesis rig (omega_max 40 to
-    60 rad/s, step responses at 50 rad/s), which stalls on slower rigs.
+    60 rad/s, step responses at 50 rad/s), which stalls on slower rigs. A tuned PPF
+    (:func:`_step_response_ppf`) replaces the step responses' PPF in :func:`campaign`.
     """
+    return _ppf_tuning_runs(system, reduced, practical_max_rad_s) + _step_response_runs(
+        system, reduced, practical_max_rad_s)
+
+
+def _ppf_tuning_runs(system: str, reduced: bool, practical_max_rad_s: float | None = None
+                     ) -> list[tuple[str, dict]]:
+    """The PPF tuning runs of :func:`_programme_tail`."""
+    return [r for r in _tail(system, reduced, practical_max_rad_s) if r[0] == "ppf_tuning"]
+
+
+def _step_response_runs(system: str, reduced: bool, practical_max_rad_s: float | None = None,
+                        ppf: Mapping | None = None) -> list[tuple[str, dict]]:
+    """The step responses of :func:`_programme_tail`; ``ppf`` (a tuned PPF,
+    :func:`_step_response_ppf`) gives each its PPF: ``omega_max_rad_s``,
+    ``alpha_rate``, the avoid bands and the dead zone scaled to its own ``kp``."""
+    runs = [r for r in _tail(system, reduced, practical_max_rad_s) if r[0] == "step_response"]
+    if ppf is None:
+        return runs
+    return [(e, {**p, **_step_response_ppf(ppf, p["kp"])}) for e, p in runs]
+
+
+def _step_response_ppf(ppf: Mapping, kp: float) -> dict:
+    """A step response's PPF parameters from a tuned PPF (what :func:`campaign`'s ``tune``
+    returns), its dead zone scaled to the run's gain.
+
+    Notes
+    -----
+    The dead zone stops the closed loop chattering about the set-point (thesis sections
+    3.3, 4.2.3): the loop rests once ``|K_p e| <= dz``, so the error band ``dz / K_p``
+    must hold a pulse (``ceil(K_p (c_p / 2 + 1))``,
+    :func:`vibelab.identify.ppf.chatter_dead_zone`), and the dead zone tuned for the
+    gain ``K_ref`` (``dead_zone_kp``) is ``ceil(dz K_p / K_ref)`` for ``K_p``: the same
+    error band, whatever the gain. Without ``dead_zone_kp`` every run gets ``dz``.
+    """
+    dz = float(ppf["dead_zone"])
+    ref = ppf.get("dead_zone_kp")
+    if ref:
+        dz = float(math.ceil(dz * float(kp) / float(ref) - 1e-9))
+    out = {"omega_max_rad_s": float(ppf["omega_max_rad_s"]),
+           "alpha_rate": float(ppf["alpha_rate"]),
+           "dead_zone": min(max(dz, 0.0), 32766.0)}
+    if ppf.get("gain") is not None:
+        out["ppf_gain"] = float(ppf["gain"])
+    bands = [(float(lo), float(hi)) for lo, hi in ppf.get("avoid_bands_rad_s") or ()]
+    if bands:
+        out["avoid_bands_rad_s"] = tuple(bands)
+    return out
+
+
+def _tail(system: str, reduced: bool, practical_max_rad_s: float | None = None
+          ) -> list[tuple[str, dict]]:
     runs: list[tuple[str, dict]] = []
     if practical_max_rad_s is None:
         ppf = ((50.0, 25.0),) if reduced else ((40.0, 25.0), (50.0, 25.0), (60.0, 25.0),
@@ -293,7 +346,12 @@ def check_campaign_folder(out_dir, rig=None) -> Path:
 
 
 def _check_campaign_args(*, seed=0, suffix=".tdms", systems=("motor", "drive"),
-                         chopper="averaged", **_) -> None:
+                         chopper="averaged", analyse=None, tune=None, **_) -> None:
+    if tune is not None and (not callable(tune) or analyse is None):
+        raise ParameterError(f"tune must be a callable given with analyse, got "
+                             f"tune={tune!r} with analyse={analyse!r}",
+                             hint="tune summarises the runs analyse identified: give both, "
+                                  "or neither")
     _ex._check_seed(seed, allow_none=False)
     SimOptions(chopper=chopper)  # a bad chopper is refused before minutes of simulation
     suffix = suffix if suffix.startswith(".") else "." + suffix
@@ -339,7 +397,9 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
              chopper: str = "averaged", progress: Callable[[float, str], None] | None = None,
              jump_tolerance_rad_s: float = 1.0,
              analyse: Callable[[Path, Rig], Mapping] | None = None,
-             with_command: bool = False) -> CampaignResult:
+             with_command: bool = False,
+             tune: Callable[[str, list, Rig], Mapping | None] | None = None
+             ) -> CampaignResult:
     """The thesis's whole programme for both systems, written as a campaign folder.
 
     Parameters
@@ -382,6 +442,22 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
         ``control_signal``; :class:`~vibelab.drive.experiments.SimOptions`
         ``with_command``). False (default): the runs hold what a bench's DAQ records,
         the encoders and the accelerometer, with the parameters as file properties.
+    tune : callable, optional
+        ``tune(system, run_dicts, rig) -> ppf``, with ``analyse``: tunes the PPF from
+        the system's runs written so far, every one identified with ``analyse``
+        (``run_dicts``: ``file``, ``experiment``, ``system``, ``params``, ``result``;
+        validation, single step, max velocity, vibration sweep, max acceleration and
+        PPF tuning), and returns ``omega_max_rad_s`` [rad/s], ``alpha_rate`` [1],
+        ``dead_zone`` [1], ``avoid_bands_rad_s`` (``[[lo, hi], ...]`` [rad/s]) and
+        optionally ``dead_zone_kp`` (the gain the dead zone is for), ``verified`` and
+        ``basis`` (in words), or None when the runs give no PPF. The step responses
+        then run with it, as the thesis tested its controllers with the PPF it had
+        tuned (section 4.2.3), each with the dead zone scaled to its own ``kp``
+        (:func:`_step_response_ppf`); ``vibelab simulate campaign`` passes
+        :func:`vibelab.commands.simulate.tune_written_runs` (the summary of
+        ``vibelab identify`` and its check on the rig's twin). None: the step
+        responses' PPF is the practical maximum at alpha_rate 25, the dead zone 500
+        and no avoid band.
 
     Returns
     -------
@@ -393,15 +469,17 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
     validation at 1 kHz, 333.3 Hz and 166.7 Hz; one single step; displacement
     validation (200 steps) from 1 to 60 rad/s; velocity validation at 2 to 40 rad/s;
     one max-velocity ramp 30 -> 100 rad/s at 2.5 rad/s^2 (Fig. 5-8) and its refinement
-    from 5 % below the stall found, at 1 rad/s^2 (section 4.2.2); for each initial
-    velocity of :data:`JUMP_GRID` the max-jump bracket found by
-    :func:`~vibelab.drive.experiments.max_jump`, written as two max-acceleration runs
-    (largest survived, smallest stalled target); the vibration sweep (drive); PPF
-    tuning at five (omega_max, alpha_rate) settings (with ``analyse``: 0.9, 1.0 and 1.1
-    times the identified practical maximum at alpha_rate 25, and alpha_rate 10 and 50
-    at the practical maximum, :data:`PPF_GRID`); step responses of P (kp 1 to 10) and PD
-    (kp 4, kd 1 to 10) controllers (with ``analyse``: through a PPF whose full scale is
-    the identified practical maximum).
+    from 5 % below the stall found, at 1 rad/s^2 (section 4.2.2); the vibration sweep
+    (drive); for each initial velocity of :data:`JUMP_GRID` the max-jump bracket found
+    by :func:`~vibelab.drive.experiments.max_jump`, written as two max-acceleration
+    runs (largest survived, smallest stalled target); PPF tuning at five (omega_max,
+    alpha_rate) settings (with ``analyse``: 0.9, 1.0 and 1.1 times the identified
+    practical maximum at alpha_rate 25, and alpha_rate 10 and 50 at the practical
+    maximum, :data:`PPF_GRID`); step responses of P (kp 1 to 10) and PD (kp 4, kd 1 to
+    10) controllers (with ``analyse``: through a PPF whose full scale is the identified
+    practical maximum; with ``tune`` too: through the PPF tuned from every run before
+    them). The order is the thesis's (Fig. 4-3): the limits, then the PPF, then the
+    controllers tested with it.
 
     The practical maximum is 95 % of the lowest stall identified on a ramp (thesis
     section 5.2.1), the rule :func:`vibelab.identify.summarise_system` applies; a slip
@@ -455,13 +533,27 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
     options = SimOptions(chopper=chopper, with_command=with_command)
     for system in systems:
         ramps: list = []  # (file, start velocity, identified result) of each ramp
+        analysed: list = []  # the run dicts the tuning summarises (with ``tune``)
+        unanalysed: list = []  # (file, reason) of the runs the identification refused
 
-        def identified(path, params, ramps=ramps):
+        def identified(path, params, ramps=ramps, analysed=analysed):
             result = dict(analyse(path, rig) or {})
             ramps.append((path.name, float(params["start_velocity_rad_s"]), result))
+            if tune is not None:
+                analysed.append(_run_dict(path, entries[-1], result))
             v = result.get("stall_velocity_rad_s") if result.get("stalled") else None
             # a slip below the ramp's start happened on the approach, not at pull-out
             return None if v is None or v <= params["start_velocity_rad_s"] else float(v)
+
+        def identify_for_tune(path, analysed=analysed, unanalysed=unanalysed):
+            if tune is None:
+                return
+            try:
+                result = dict(analyse(path, rig) or {})
+            except VibelabError as exc:  # as identify: one run refused, the rest summarised
+                unanalysed.append({"file": path.name, "reason": str(exc).splitlines()[0]})
+                return
+            analysed.append(_run_dict(path, entries[-1], result))
 
         for experiment, params in _programme_head(system, reduced):
             run = _ex.run_experiment(experiment, rig, system, params, options,
@@ -487,18 +579,11 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
                     path = emit(refine)
                     if analyse is not None:
                         identified(path, refine.params)
+            else:
+                identify_for_tune(path)
             tick(f"{experiment} ({system})")
-        practical = None
-        if analyse is not None:
-            practical, basis = _practical_max(ramps)
-            planned[system] = {"practical_max_velocity_rad_s": practical, "basis": basis,
-                               "ramps": [f for f, _, _ in ramps]}
-        for experiment, params in _programme_tail(system, reduced, practical):
-            run = _ex.run_experiment(experiment, rig, system, params, options,
-                                     seed=next_seed(system))
-            emit(run)
-            tick(f"{experiment} ({system})")
-    for system in systems:
+        # the max-jump curve before the PPF is tuned (thesis Fig. 4-3: maximum velocity,
+        # maximum acceleration, then PPF tuning and the controllers)
         jumps = []
         for v0 in grids[system]:
             mj = _ex.max_jump(rig, system, v0, options,
@@ -507,12 +592,33 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
             for v1 in (mj.survived_rad_s, mj.stalled_rad_s):
                 if v1 is None or v1 <= v0:
                     continue  # no jump to write (a jump of zero is not a max_acceleration run)
-                emit(_ex.max_acceleration(rig, system, options, seed=next_seed(system),
-                                          initial_velocity_rad_s=v0,
-                                          target_velocity_rad_s=round(v1, 6)))
+                identify_for_tune(emit(_ex.max_acceleration(
+                    rig, system, options, seed=next_seed(system),
+                    initial_velocity_rad_s=v0, target_velocity_rad_s=round(v1, 6))))
             tick(f"max_acceleration v0={v0:g} ({system})")
         truth[system]["max_jump"] = jumps
         truth[system]["drive_params"] = DriveParams.from_rig(rig, system=system)
+        practical = None
+        if analyse is not None:
+            practical, basis = _practical_max(ramps)
+            planned[system] = {"practical_max_velocity_rad_s": practical, "basis": basis,
+                               "ramps": [f for f, _, _ in ramps]}
+        for experiment, params in _ppf_tuning_runs(system, reduced, practical):
+            run = _ex.run_experiment(experiment, rig, system, params, options,
+                                     seed=next_seed(system))
+            identify_for_tune(emit(run))
+            tick(f"{experiment} ({system})")
+        ppf = None
+        if tune is not None:
+            ppf, why = _tuned(tune, system, analysed, rig)
+            planned[system]["step_response_ppf"] = ppf
+            planned[system]["step_response_basis"] = why
+            planned[system]["unanalysed"] = unanalysed
+        for experiment, params in _step_response_runs(system, reduced, practical, ppf):
+            run = _ex.run_experiment(experiment, rig, system, params, options,
+                                     seed=next_seed(system))
+            emit(run)
+            tick(f"{experiment} ({system})")
     rig_text = rig_toml_text(rig)
     if rig_text is not None:
         write_text(out / "rig.toml", rig_text)
@@ -524,6 +630,48 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
                           truth=MappingProxyType(truth), elapsed_s=elapsed,
                           simulated_s=sum(e["duration_s"] for e in entries),
                           plan=MappingProxyType(planned))
+
+
+def _run_dict(path: Path, entry: Mapping, result: Mapping) -> dict:
+    """A run written and identified, as the identification's summaries take it
+    (:meth:`vibelab.identify.RunAnalysis.to_dict`: file, experiment, system, params,
+    result)."""
+    return {"file": path.name, "experiment": entry["experiment"], "system": entry["system"],
+            "params": dict(entry["params"]), "result": dict(result)}
+
+
+#: The keys a ``tune`` callable of :func:`campaign` returns (``dead_zone_kp``,
+#: ``verified`` and ``basis`` are optional).
+TUNED_PPF_KEYS = ("omega_max_rad_s", "alpha_rate", "dead_zone", "avoid_bands_rad_s")
+
+
+def _tuned(tune, system: str, run_dicts: list, rig) -> tuple[dict | None, str]:
+    """The PPF ``tune`` identified from a system's runs, rounded as the runs record it.
+
+    Returns ``(ppf, basis)``; ``ppf`` None (the step responses keep the practical
+    maximum's PPF) when ``tune`` found none, with the reason in ``basis``.
+    """
+    got = tune(system, list(run_dicts), rig)
+    if not got:
+        return None, ("the runs gave no PPF to tune (no stall identified on a ramp): the "
+                      "step responses run at the practical maximum, alpha_rate 25")
+    missing = [k for k in TUNED_PPF_KEYS if k not in got]
+    if missing:
+        raise ParameterError(f"tune returned no {', '.join(missing)}",
+                             hint="tune(system, run_dicts, rig) returns a mapping with "
+                                  f"{', '.join(TUNED_PPF_KEYS)}")
+    bands = [[round(float(lo), 4), round(float(hi), 4)]
+             for lo, hi in got.get("avoid_bands_rad_s") or ()]
+    ppf = {"omega_max_rad_s": round(float(got["omega_max_rad_s"]), 4),
+           "alpha_rate": float(got["alpha_rate"]),
+           "dead_zone": float(got["dead_zone"]),
+           "dead_zone_kp": (None if got.get("dead_zone_kp") is None
+                            else float(got["dead_zone_kp"])),
+           "avoid_bands_rad_s": bands,
+           "verified": got.get("verified")}
+    basis = str(got.get("basis") or "the PPF identified from the runs before the step "
+                                    "responses")
+    return ppf, basis
 
 
 def _practical_max(ramps, margin: float = 0.05) -> tuple[float | None, str]:
@@ -623,6 +771,32 @@ def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed, planned=N
             om = info.get("practical_max_velocity_rad_s")
             lines.append(f"- {system}: practical maximum "
                          f"{'none' if om is None else f'{om:.2f} rad/s'}: {info['basis']}")
+        tuned = {s: i for s, i in planned.items() if "step_response_basis" in i}
+        if tuned:
+            lines += ["", "The step responses ran with the PPF tuned from every run of the "
+                      "system before them (validation, single step, ramps, sweep, max "
+                      "jumps, PPF tuning; each identified from its file, the basis says "
+                      "how the PPF was tuned), as the thesis tested its controllers with "
+                      "its tuned PPF; each run's dead zone is scaled to its own kp (the "
+                      "same chatter band; the file properties `omega_max_rad_s`, "
+                      "`alpha_rate`, `dead_zone` and `ppf_avoid_bands_rad_s` record it):",
+                      "", "| system | omega_max [rad/s] | alpha_rate | dead zone (at kp) | "
+                      "avoid bands [rad/s] | verified on the twin | basis |",
+                      "|---|---|---|---|---|---|---|"]
+            for system, info in tuned.items():
+                ppf = info.get("step_response_ppf")
+                if ppf is None:
+                    lines.append(f"| {system} | - | - | - | - | - | "
+                                 f"{info['step_response_basis']} |")
+                    continue
+                bands = ", ".join(f"{lo:.2f}-{hi:.2f}" for lo, hi in ppf["avoid_bands_rad_s"]
+                                  ) or "none"
+                kp = ppf.get("dead_zone_kp")
+                dz = f"{ppf['dead_zone']:g}" + ("" if kp is None else f" (kp {kp:g})")
+                ver = {True: "yes", False: "no", None: "-"}[ppf.get("verified")]
+                lines.append(f"| {system} | {ppf['omega_max_rad_s']:.2f} | "
+                             f"{ppf['alpha_rate']:g} | {dz} | {bands} | {ver} | "
+                             f"{info['step_response_basis']} |")
     else:
         lines.append("Fixed grids (PPF tuning at omega_max 40 to 60 rad/s, step responses "
                      "at 50 rad/s): the campaign was written without an identification "
