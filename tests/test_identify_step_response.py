@@ -203,3 +203,110 @@ def test_controller_table_and_best_gains():
     assert best_controller([]) is None
     with pytest.raises(ParameterError, match="max_overshoot_percent"):
         best_controller(runs, max_overshoot_percent=-1)
+
+
+# --- verdicts on re-simulated closed-loop runs, judged against the true rotor angle ----
+
+RIG = __import__("pathlib").Path(__file__).resolve().parent.parent / "data" / "rig.toml"
+#: the thesis's procedure on the thesis rig: full scale at the practical maximum, alpha 25,
+#: the firmware's dead zone 500, no avoid band (what the campaign ran before)
+THESIS_PPF = {"motor": {"omega_max_rad_s": 35.26, "alpha_rate": 25.0, "dead_zone": 500.0},
+              "drive": {"omega_max_rad_s": 26.33, "alpha_rate": 25.0, "dead_zone": 500.0}}
+#: the PPF `vibelab identify` verifies on the same rig's twin (omega_max, alpha_rate, the
+#: low-speed and sweep bands); the dead zone is the chatter dead zone of the run's kp
+TUNED_PPF = {"motor": {"omega_max_rad_s": 33.85, "alpha_rate": 4.0,
+                       "avoid_bands_rad_s": ((3.01, 7.80),)},
+             "drive": {"omega_max_rad_s": 26.33, "alpha_rate": 10.0,
+                       "avoid_bands_rad_s": ((0.49, 4.74), (6.87, 11.24), (19.39, 21.52),
+                                             (21.96, 24.51))}}
+CASES = [("motor", "thesis", 5.0), ("motor", "tuned", 10.0), ("motor", "tuned", 5.0),
+         ("drive", "thesis", 5.0), ("drive", "tuned", 10.0), ("drive", "tuned", 5.0)]
+
+
+def _true_outcome(run, setpoint_rad):
+    """What the true rotor angle did, independent of the verdict code: the largest lag
+    behind the commanded steps [full steps], the final error [full steps] and the
+    settling time of the true angle (last exit from the 2 % band of its own final value,
+    the median of the last 10 % of the record) [s]."""
+    t = np.asarray(run.truth["t"])
+    th = np.asarray(run.truth["motor_angle"])
+    cmd = run.pulses.steps_at(t) * run.pulses.alpha
+    a = run.step_angle_rad
+    lag = float(np.max(np.abs(cmd - th)) / a)
+    yss = float(np.median(th[-max(3, th.size // 10):]))
+    out = np.flatnonzero(np.abs(th - yss) > 0.02 * abs(yss - th[0]))
+    settle = float(t[out[-1] + 1]) if out.size and out[-1] + 1 < t.size else None
+    return lag, float((setpoint_rad - th[-1]) / a), settle
+
+
+@pytest.fixture(scope="module")
+def resimulated(tmp_path_factory):
+    from vibelab.drive import experiments as ex
+    from vibelab.identify import analyse_file
+    from vibelab.identify.ppf import chatter_dead_zone
+
+    root = tmp_path_factory.mktemp("sr")
+    rows = []
+    for i, (system, which, kp) in enumerate(CASES):
+        ppf = dict(THESIS_PPF[system] if which == "thesis" else TUNED_PPF[system])
+        if which == "tuned":
+            ppf["dead_zone"] = chatter_dead_zone(kp)["counts"]
+        params = {"controller": "p", "kp": kp, "duration_s": 2.0, **ppf}
+        # the command channels recorded: the verdict reads the commanded steps as the
+        # firmware issued them (no rebuild from the parameters)
+        run = ex.run_experiment("step_response", RIG, system, params,
+                                ex.SimOptions(with_command=True), seed=100 + i)
+        path = run.write(root / f"sr_{i}.tdms")
+        res = analyse_file(path, rig=RIG).result
+        rows.append({"case": (system, which, kp), "truth": _true_outcome(run, 20.0),
+                     "stall_time": run.stall_time, "result": res,
+                     "dict": {"experiment": "step_response", "file": path.name,
+                              "result": res}})
+    return rows
+
+
+def test_a_slipped_step_response_is_a_stall_and_a_held_one_stable_with_its_settling_time(
+        resimulated):
+    """A rotor that fell a pole pitch (4 full steps) behind its commanded steps is a
+    stall; one that stayed within it and ended within a full step of the set-point is
+    stable, with the settling time of its true angle; one that held but is still more
+    than a step short when the record ends is not stable (it has not settled)."""
+    seen = set()
+    for row in resimulated:
+        lag, final, settle = row["truth"]
+        res = row["result"]
+        if lag >= 4.0:  # slipped (the simulator's pole slip agrees)
+            assert row["stall_time"] is not None, row["case"]
+            assert res["stability"] == "stall" and res["stable"] is False, row["case"]
+            seen.add("slipped")
+        elif abs(final) <= 1.0:
+            assert res["stability"] == "stable" and res["stable"] is True, row["case"]
+            # 20 ms: the encoder's 1-count quantisation (2.6 mrad) over the approach's
+            # ~0.3 rad/s near the 0.4 rad band edge moves the crossing ~10 ms, and the
+            # DAQ samples every 1 ms
+            assert res["settling_time_s"] == pytest.approx(settle, abs=0.02), row["case"]
+            assert abs(res["steady_state_error_steps"] - final) <= 1.0, row["case"]
+            seen.add("held")
+        else:  # in step, still short: neither stable nor a settled position
+            assert res["stable"] is not True, row["case"]
+            assert res["stability"] in ("not settled", "offset"), row["case"]
+            assert res["steady_state_error_steps"] > 1.0, row["case"]
+            seen.add("short")
+    # the thesis's procedure slips on both systems, the tuned PPF at kp 10 holds on both:
+    # the cases cover every verdict (a test whose cases all agreed trivially could not fail)
+    assert seen == {"slipped", "held", "short"}
+    assert [r["case"] for r in resimulated if r["truth"][0] >= 4.0] == [
+        ("motor", "thesis", 5.0), ("drive", "thesis", 5.0)]
+
+
+def test_best_controller_is_a_run_that_held(resimulated):
+    for system in ("motor", "drive"):
+        rows = [r for r in resimulated if r["case"][0] == system]
+        best = best_controller([r["dict"] for r in rows])
+        assert best is not None, system
+        chosen = next(r for r in rows if r["dict"]["file"] == best["file"])
+        lag, final, _ = chosen["truth"]
+        assert lag < 4.0 and abs(final) <= 1.0, (system, chosen["case"])
+        # the slipped run is never a candidate, whatever its settling time
+        slipped = [r["dict"] for r in rows if r["truth"][0] >= 4.0]
+        assert best_controller(slipped) is None

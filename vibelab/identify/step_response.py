@@ -320,7 +320,12 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     step is the loop's, not a slip (the commands stopped short: the dead zone or the
     gain): ``"offset"``, not stable either.
     A response still moving at the end of the record (neither settled nor unstable)
-    is measured against the set-point, with a warning.
+    is measured against the set-point, with a warning; its steady state and error are
+    where the rotor is at the end (the median of the last three samples), and if that
+    is more than a full step from the set-point while the rotor followed every
+    commanded step, it is ``"not settled"`` (stable None, no settling time): inside
+    the settling band but still being driven toward the set-point, so no settled
+    position is shown.
 
     A metric the record cannot resolve is None, with the reason in
     ``result["not_measurable"]``: every move metric (overshoot, rise, peak and
@@ -375,12 +380,14 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
             raise
         # no move in the response either: measure against the set-point
         m = None
+    against_setpoint = False
     if m is None or m.stable is None:
         # still moving at the end: its last values are no steady state; measure against
         # the set-point instead
         if not not_measurable:
             m = step_metrics(t, y, step_time_s=t_step, settling_band=settling_band,
                              saturated=saturated, final_value=sp)
+            against_setpoint = True
         elif m is None:
             m = StepMetrics(None, None, None, float("nan"), None,
                             float(np.median(y[-max(3, y.size // 10):])), y0, None, None,
@@ -392,9 +399,23 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     if stalled:
         stall_reason = (f"the rotor slipped a pole pitch ({POLE_PITCH_STEPS} full steps "
                         f"off the commanded steps) at {t[k_stall]:.4f} s")
-    ss_err = sp - m.steady_state
+    y_end = m.steady_state
+    if against_setpoint:
+        # the set-point stood in for a steady state the record does not reach: the error
+        # is where the rotor is at the end (the last samples), not the set-point's zero
+        y_end = float(np.median(y[-3:]))
+        m = dataclasses.replace(m, steady_state=y_end)
+    ss_err = sp - y_end
     offset = None
-    if (stall_reason is None and m.stability not in ("divergent", "limit cycle")
+    creeping = None
+    followed = "command_steps" in rec.channels and name == "motor_angle"
+    if (stall_reason is None and followed and against_setpoint
+            and m.stability == "stable" and abs(ss_err) > alpha):
+        # inside the settling band, but still moving and more than a step from the
+        # set-point when the record ends: not settled (a rotor in step, still commanded)
+        creeping = (f"still {ss_err / alpha:.1f} full steps from the set-point when the "
+                    "record ends, and moving")
+    elif (stall_reason is None and m.stability not in ("divergent", "limit cycle")
             and abs(ss_err) > alpha):
         short = (sp - y0) * ss_err > 0 and abs(sp - y0) >= min_move
         what = (f"{'stopped short of' if short else 'ended away from'} the set-point: "
@@ -412,6 +433,9 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     elif offset is not None:
         m = dataclasses.replace(m, stable=False, stability="offset")
         warnings.append(f"offset: {offset}")
+    elif creeping is not None:
+        m = dataclasses.replace(m, stable=None, stability="not settled", settling_time_s=None)
+        warnings.append(f"not settled: {creeping}")
     if not not_measurable and m.rise_time_s is not None and m.rise_time_s < 1.0 / rec.fs:
         not_measurable["rise_time_s"] = (f"{m.rise_time_s:.3g} s is shorter than one sample "
                                          f"period (1/{rec.fs:g} Hz): not resolved")
