@@ -8,6 +8,9 @@ drive stalls near 28 rad/s) every drive ppf_tuning run asked for more than the r
 
 from __future__ import annotations
 
+import json
+import tomllib
+
 import pytest
 
 from vibelab.cli import main
@@ -88,10 +91,88 @@ def test_a_slower_rig_gets_grids_below_its_own_stall(tmp_path, capsys, monkeypat
     ppf = [r.params["omega_max_rad_s"] for r in camp if r.experiment == "ppf_tuning"]
     step = [r.params["omega_max_rad_s"] for r in camp if r.experiment == "step_response"]
     # planned on 95 % of the identified stall (rounded to 0.01 rad/s), below the fixed 40
-    assert ppf == [pytest.approx(0.95 * lowest, abs=0.006)] and step == ppf
+    assert ppf == [pytest.approx(0.95 * lowest, abs=0.006)]
     assert ppf[0] < 40.0
+    # the step responses ran with the PPF tuned from the runs: the twin check may lower
+    # the full scale from the practical maximum, never raise it
+    assert len(step) == 1 and step[0] <= ppf[0] + 0.006
 
 
 def test_analyse_must_be_callable(tmp_path):
     with pytest.raises(ParameterError, match="analyse must be callable or None"):
         programme.campaign(None, tmp_path / "c", reduced=True, analyse=3)
+
+
+def test_tune_needs_analyse(tmp_path):
+    with pytest.raises(ParameterError, match="tune must be a callable given with analyse"):
+        programme.campaign(None, tmp_path / "c", reduced=True, tune=lambda *a: None)
+    assert not (tmp_path / "c").exists()  # refused before the folder is touched
+
+
+def test_the_step_responses_run_with_the_ppf_tuned_from_the_campaigns_own_runs(tmp_path):
+    """Thesis 4.2.3: the PPF tuned first, the controllers tested with it. A stand-in
+    tuning (not the truth) sees every earlier run of the system, identified from its
+    file, and the step responses run with what it returns, recording it."""
+    seen = {}
+    fake_ppf = {"motor": (30.0, 6.0, [[3.0, 7.5]]), "drive": (24.0, 12.0, [[0.5, 4.5],
+                                                                           [7.0, 11.0]])}
+
+    def analyse(path, rig):
+        return {"stalled": True, "stall_velocity_rad_s": 35.0 if "motor" in path.name
+                else 25.0, "from_file": path.name}
+
+    def tune(system, run_dicts, rig):
+        seen[system] = run_dicts
+        om, ar, bands = fake_ppf[system]
+        return {"omega_max_rad_s": om, "alpha_rate": ar, "dead_zone": 35.0,
+                "dead_zone_kp": 5.0, "avoid_bands_rad_s": bands, "verified": True,
+                "basis": "stand-in"}
+
+    res = programme.campaign(None, tmp_path / "c", reduced=True, analyse=analyse, tune=tune)
+    for system, (om, ar, bands) in fake_ppf.items():
+        before = [r for r in res.runs if r["system"] == system
+                  and r["experiment"] != "step_response"]
+        # every run written before the step responses, in order, each identified from its
+        # file (the thesis's order: limits, max jumps, then PPF tuning)
+        assert [d["file"] for d in seen[system]] == [r["file"] for r in before]
+        assert all(d["result"]["from_file"] == d["file"] for d in seen[system])
+        exps = [d["experiment"] for d in seen[system]]
+        assert exps.index("max_acceleration") < exps.index("ppf_tuning")
+        assert "step_response" not in exps
+        (step,) = [r for r in res.runs if r["system"] == system
+                   and r["experiment"] == "step_response"]
+        p = step["params"]
+        assert (p["omega_max_rad_s"], p["alpha_rate"]) == (om, ar)
+        # reduced programme: P, kp 5, the gain the dead zone was tuned for
+        assert p["kp"] == 5.0 and p["dead_zone"] == 35.0
+        assert p["ppf_avoid_bands_rad_s"] == [x for b in bands for x in b]
+        assert res.plan[system]["step_response_ppf"]["avoid_bands_rad_s"] == bands
+    manifest = tomllib.loads((tmp_path / "c" / "runs.toml").read_text())
+    (m,) = [r for r in manifest["runs"] if r["file"] == "step_response_drive_01.tdms"]
+    assert m["params"]["ppf_avoid_bands_rad_s"] == [0.5, 4.5, 7.0, 11.0]  # numbers, not text
+    from vibelab.io import read
+
+    rec = read(tmp_path / "c" / "step_response_drive_01.tdms")
+    rec = rec if not isinstance(rec, dict) else next(iter(rec.values()))
+    props = rec.meta["file_properties"]
+    assert props["omega_max_rad_s"] == 24.0 and props["alpha_rate"] == 12.0
+    assert json.loads(props["ppf_avoid_bands_rad_s"]) == [0.5, 4.5, 7.0, 11.0]
+    readme = (tmp_path / "c" / "README.md").read_text()
+    assert "| drive | 24.00 | 12 | 35 (kp 5) | 0.50-4.50, 7.00-11.00 | yes | stand-in |" in readme
+
+
+@pytest.mark.parametrize("kp", [1.0, 2.5, 4.0, 5.0, 7.0, 10.0])
+def test_each_step_response_gets_the_dead_zone_of_its_own_gain(kp):
+    """The dead zone tuned for kp 5 scales to the run's kp: the chatter dead zone of that
+    gain, ceil(kp (c_p / 2 + 1)) (vibelab.identify.ppf.chatter_dead_zone), on the thesis
+    rig's 2400-count encoder and 200-step motor."""
+    from vibelab.identify.ppf import chatter_dead_zone
+
+    tuned = {"omega_max_rad_s": 30.0, "alpha_rate": 6.0, "avoid_bands_rad_s": [],
+             "dead_zone": chatter_dead_zone(5.0)["counts"], "dead_zone_kp": 5.0}
+    got = programme._step_response_ppf(tuned, kp)
+    assert got["dead_zone"] == chatter_dead_zone(kp)["counts"]
+    assert "avoid_bands_rad_s" not in got  # no band: the PPF's own (none)
+    # a dead zone not tied to a gain is the same for every run
+    assert programme._step_response_ppf({**tuned, "dead_zone_kp": None}, kp)[
+        "dead_zone"] == tuned["dead_zone"]

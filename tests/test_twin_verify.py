@@ -252,7 +252,7 @@ def test_simulate_with_a_ppf_file_runs_its_avoid_bands(tmp_path):
     run = ex.run_experiment("ppf_tuning", REPO / "data" / "rig.toml", "motor", params, opts)
     v = np.abs(run.pulses.command_velocity)
     assert v.max() == pytest.approx(20.0) and not np.any((v > 6.5) & (v < 7.6))
-    assert run.params["ppf_avoid_bands_rad_s"] == "[[6.5, 7.6]]"
+    assert run.params["ppf_avoid_bands_rad_s"] == [6.5, 7.6]  # flat [lo, hi, ...], numbers
     plain = {k: x for k, x in params.items() if k != "avoid_bands_rad_s"}
     v = np.abs(ex.run_experiment("ppf_tuning", REPO / "data" / "rig.toml", "motor", plain,
                                  opts).pulses.command_velocity)
