@@ -258,7 +258,9 @@ def resimulated(tmp_path_factory):
                                 ex.SimOptions(with_command=True), seed=100 + i)
         path = run.write(root / f"sr_{i}.tdms")
         res = analyse_file(path, rig=RIG).result
+        last = run.pulses.steps_at(np.array([1.8, 2.0]))
         rows.append({"case": (system, which, kp), "truth": _true_outcome(run, 20.0),
+                     "issued_steps": float(last[1] - last[0]),
                      "stall_time": run.stall_time, "result": res,
                      "dict": {"experiment": "step_response", "file": path.name,
                               "result": res}})
@@ -289,8 +291,12 @@ def test_a_slipped_step_response_is_a_stall_and_a_held_one_stable_with_its_settl
             seen.add("held")
         else:  # in step, still short: neither stable nor a settled position
             assert res["stable"] is not True, row["case"]
-            assert res["stability"] in ("not settled", "offset"), row["case"]
             assert res["steady_state_error_steps"] > 1.0, row["case"]
+            # the firmware still issued steps toward the set-point over the last tenth
+            # of the record (its pulse train): the record ended before the loop did
+            assert row["issued_steps"] > 0, row["case"]
+            assert res["stability"] == "not settled", row["case"]
+            assert res["settling_time_s"] is None, row["case"]
             seen.add("short")
     # the thesis's procedure slips on both systems, the tuned PPF at kp 10 holds on both:
     # the cases cover every verdict (a test whose cases all agreed trivially could not fail)

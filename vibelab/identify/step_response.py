@@ -325,7 +325,10 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     is more than a full step from the set-point while the rotor followed every
     commanded step, it is ``"not settled"`` (stable None, no settling time): inside
     the settling band but still being driven toward the set-point, so no settled
-    position is shown.
+    position is shown. So is a final error over a full step of a rotor in step while
+    the loop still issues steps toward the set-point over the final tenth of the
+    record (``command_steps``): the record ended before the loop did; ``"offset"`` is
+    a loop that stopped commanding short of it.
 
     A metric the record cannot resolve is None, with the reason in
     ``result["not_measurable"]``: every move metric (overshoot, rise, peak and
@@ -421,7 +424,18 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
         what = (f"{'stopped short of' if short else 'ended away from'} the set-point: "
                 f"steady-state error {ss_err:.4g} rad = {ss_err / alpha:.1f} full steps, "
                 "more than one")
-        if k_stall is None and "command_steps" in rec.channels and name == "motor_angle":
+        tail_n = max(3, y.size // 10)
+        issued = 0.0
+        if followed:
+            cs = np.asarray(rec["command_steps"], dtype=np.float64)
+            issued = float(cs[-1] - cs[-tail_n])
+        if followed and issued * ss_err > 0:
+            # in step and the loop still issuing steps toward the set-point over the
+            # final window: the record ends before the loop does (an offset is at rest)
+            creeping = (f"still {ss_err / alpha:.1f} full steps from the set-point when the "
+                        f"record ends, the loop still stepping toward it ({abs(issued):g} "
+                        f"full steps over the last {float(t[-1] - t[-tail_n]):.3g} s)")
+        elif followed:
             # the encoder followed every commanded step: the commands stopped short
             offset = (f"the rotor stayed in step but {what}: the loop stopped commanding "
                       "(dead zone or gain)")
@@ -433,7 +447,7 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     elif offset is not None:
         m = dataclasses.replace(m, stable=False, stability="offset")
         warnings.append(f"offset: {offset}")
-    elif creeping is not None:
+    if stall_reason is None and offset is None and creeping is not None:
         m = dataclasses.replace(m, stable=None, stability="not settled", settling_time_s=None)
         warnings.append(f"not settled: {creeping}")
     if not not_measurable and m.rise_time_s is not None and m.rise_time_s < 1.0 / rec.fs:
