@@ -316,3 +316,29 @@ def test_best_controller_is_a_run_that_held(resimulated):
         # the slipped run is never a candidate, whatever its settling time
         slipped = [r["dict"] for r in rows if r["truth"][0] >= 4.0]
         assert best_controller(slipped) is None
+
+
+def test_an_encoder_only_step_response_is_judged_with_the_bands_it_ran_with(tmp_path):
+    """A bench records no command: identification rebuilds the closed loop's steps from
+    the run's parameters, and the PPF's avoid bands (``ppf_avoid_bands_rad_s``) are part
+    of them. Rebuilt without them, a run that held looks like a slip (every run of a
+    campaign with bands was a 'stall'); the verdict must be the one the recorded command
+    gives, and the true rotor held."""
+    from vibelab.drive import experiments as ex
+    from vibelab.identify import analyse_file
+
+    params = {"controller": "p", "kp": 10.0, "duration_s": 2.0, "dead_zone": 70.0,
+              **TUNED_PPF["motor"]}
+    run = ex.run_experiment("step_response", RIG, "motor", params, seed=7)
+    assert run.params["ppf_avoid_bands_rad_s"] == [3.01, 7.80]
+    lag, final, settle = _true_outcome(run, 20.0)
+    assert lag < 4.0 and abs(final) <= 1.0  # held: the truth
+    path = run.write(tmp_path / "sr.tdms")  # the bands as the TDMS property's JSON text
+    res = analyse_file(path, rig=RIG).result
+    assert res["stability"] == "stable", res.get("stall_reason")
+    assert res["settling_time_s"] == pytest.approx(settle, abs=0.02)
+    # the runs.toml form (numbers) gives the same verdict
+    same = analyse_file(path, rig=RIG, params={"ppf_avoid_bands_rad_s": [3.01, 7.80]})
+    assert same.result["stability"] == "stable"
+    with pytest.raises(ParameterError, match="ppf_avoid_bands_rad_s must be a flat list"):
+        analyse_file(path, rig=RIG, params={"ppf_avoid_bands_rad_s": [3.01, 7.80, 9.0]})

@@ -204,6 +204,48 @@ def rebuild_command(rec: Recording, experiment: str, params: Mapping, rig=None,
                           microsteps=_microsteps(rig), control=control, onset_time_s=t_on)
 
 
+def _recorded_avoid_bands(params: Mapping, path=None) -> tuple:
+    """The PPF avoid bands a run recorded it ran with (``ppf_avoid_bands_rad_s``).
+
+    Parameters
+    ----------
+    params : mapping
+        The run's parameters: ``ppf_avoid_bands_rad_s`` a flat list ``[lo1, hi1, lo2,
+        hi2, ...]`` [rad/s] (``runs.toml``), or its JSON text (a TDMS property holds
+        no list); absent: no band.
+    path : str, optional
+        The run's file, named in the error.
+
+    Returns
+    -------
+    tuple of (float, float)
+        The bands ``(lo, hi)``. [rad/s]
+
+    Raises
+    ------
+    ParameterError
+        A value that is not a flat list of an even number of numbers.
+    """
+    import json
+
+    from ..errors import ParameterError
+
+    v = params.get("ppf_avoid_bands_rad_s")
+    if v is None or v == "":
+        return ()
+    try:
+        if isinstance(v, str):
+            v = json.loads(v)
+        flat = [float(x) for x in v]
+    except (TypeError, ValueError):
+        flat = None
+    if flat is None or len(flat) % 2:
+        raise ParameterError(f"ppf_avoid_bands_rad_s must be a flat list [lo1, hi1, lo2, "
+                             f"hi2, ...] of rad/s, got {v!r}", path=path,
+                             hint="give each band's low and high edge, in order")
+    return tuple(zip(flat[::2], flat[1::2], strict=True))
+
+
 def _microsteps(rig) -> int:
     return int(rig.driver.microsteps) if rig is not None and rig.driver is not None else 1
 
@@ -257,7 +299,8 @@ def _closed_loop(rec: Recording, params: Mapping, rig, path) -> CommandProfile:
                             feedback_rate_hz=float(p["feedback_rate_hz"]))
     cfg = PpfConfig(omega_max_rad_s=float(p["omega_max_rad_s"]),
                     alpha_rate=float(p["alpha_rate"]), dead_zone=float(p["dead_zone"]),
-                    gain=float(p["ppf_gain"]))
+                    gain=float(p["ppf_gain"]),
+                    avoid_bands_rad_s=_recorded_avoid_bands(params, path))
     d = FirmwareTiming()
     q, o = params.get("timer_resolution_s"), params.get("loop_overhead_s")
     timing = FirmwareTiming(d.timer_resolution_s if q is None else float(q),
