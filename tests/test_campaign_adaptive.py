@@ -176,3 +176,25 @@ def test_each_step_response_gets_the_dead_zone_of_its_own_gain(kp):
     # a dead zone not tied to a gain is the same for every run
     assert programme._step_response_ppf({**tuned, "dead_zone_kp": None}, kp)[
         "dead_zone"] == tuned["dead_zone"]
+
+
+def test_the_full_programme_tests_every_controller_with_the_tuned_ppf():
+    """The full programme's eight controllers each run through the tuned PPF, for 4 s
+    (the tuned full scale is below the thesis's 80 rad/s, so its loop is slower; see
+    TUNED_STEP_RESPONSE_S), with the dead zone of their own kp; without a tuned PPF
+    the grid is as before (2 s, the practical maximum, dead zone 500)."""
+    from vibelab.identify.ppf import chatter_dead_zone
+
+    tuned = {"omega_max_rad_s": 33.85, "alpha_rate": 4.0, "dead_zone": 35.0,
+             "dead_zone_kp": 5.0, "avoid_bands_rad_s": [[3.01, 7.8]]}
+    runs = programme._step_response_runs("motor", False, 35.26, tuned)
+    assert len(runs) == len(programme.CONTROLLERS) == 8
+    for (_, p), (kind, kp, kd) in zip(runs, programme.CONTROLLERS, strict=True):
+        assert (p["controller"], p["kp"], p["kd"]) == (kind, kp, kd)
+        assert p["duration_s"] == programme.TUNED_STEP_RESPONSE_S == 4.0
+        assert (p["omega_max_rad_s"], p["alpha_rate"]) == (33.85, 4.0)
+        assert p["avoid_bands_rad_s"] == ((3.01, 7.8),)
+        assert p["dead_zone"] == chatter_dead_zone(kp)["counts"]
+    plain = programme._step_response_runs("motor", False, 35.26)
+    assert all(p["duration_s"] == 2.0 and p["omega_max_rad_s"] == 35.26
+               and "dead_zone" not in p for _, p in plain)

@@ -188,7 +188,19 @@ def _step_response_runs(system: str, reduced: bool, practical_max_rad_s: float |
     runs = [r for r in _tail(system, reduced, practical_max_rad_s) if r[0] == "step_response"]
     if ppf is None:
         return runs
-    return [(e, {**p, **_step_response_ppf(ppf, p["kp"])}) for e, p in runs]
+    longer = {} if reduced else {"duration_s": TUNED_STEP_RESPONSE_S}
+    return [(e, {**p, **longer, **_step_response_ppf(ppf, p["kp"])}) for e, p in runs]
+
+
+#: Record length of the step responses run with a tuned PPF. [s] The P loop approaches
+#: the set-point with the time constant ``tau = 2 pi 32767 / (K_p K_PPF omega_max N_enc)``
+#: (velocity ``K_PPF omega_max K_p e / 32767``, ``e`` in encoder counts): 0.51 s at kp 5
+#: through the thesis rig's tuned 33.85 rad/s full scale with its 2400-count encoder,
+#: 2.4 times the thesis's 0.21 s at its 80 rad/s (Table 5-4). The thesis's 2 s records
+#: (settling up to 1.9 s, Table 5-6) thus become 4 s, in which the gains from kp 4 up come
+#: within a full step of the set-point (from the 2 % band, 12.7 steps of a 20 rad move,
+#: to one step takes ``tau ln 12.7``, 1.3 s at kp 5).
+TUNED_STEP_RESPONSE_S = 4.0
 
 
 def _step_response_ppf(ppf: Mapping, kp: float) -> dict:
