@@ -182,3 +182,38 @@ def test_next_runs_toml_and_results_list_the_same_runs(full):
                   and r["experiment"] == "ppf_tuning"][0]
         assert centre["omega_max_rad_s"] == pytest.approx(config.omega_max_rad_s, abs=0.005)
         assert centre["alpha_rate"] == pytest.approx(config.alpha_rate, abs=0.05)
+
+
+def test_the_best_controller_of_each_system_is_a_step_response_that_truly_held(full):
+    """The example campaign's step responses run with the PPF tuned from its own runs
+    (thesis 4.2.3), so a controller is chosen for both systems, and the chosen run is
+    judged from the true rotor angle of its re-simulation (its parameters, PPF and seed
+    as the files record them), not from the verdict: never 4 full steps (a pole slip)
+    from the commanded steps, and within one full step of the set-point at the end."""
+    import tomllib
+
+    import numpy as np
+
+    from vibelab.drive import experiments as ex
+
+    runs = {r["file"]: r for r in tomllib.loads(
+        (full["camp"] / "runs.toml").read_text())["runs"]}
+    for system, entry in full["results"]["systems"].items():
+        best = entry["best_controller"]
+        assert best is not None, system
+        spec = runs[best["file"]]
+        params = dict(spec["params"])
+        flat = params.pop("ppf_avoid_bands_rad_s", None)
+        assert flat, system  # it ran with the tuned PPF's avoid bands
+        params["avoid_bands_rad_s"] = tuple(zip(flat[::2], flat[1::2], strict=True))
+        params.pop("daq_rate_hz")
+        rec = vio.read(full["camp"] / best["file"], rig=full["camp"] / "rig.toml")
+        rec = rec if not isinstance(rec, dict) else next(iter(rec.values()))
+        run = ex.run_experiment("step_response", full["camp"] / "rig.toml", system, params,
+                                seed=int(rec.meta["file_properties"]["seed"]))
+        t = np.asarray(run.truth["t"])
+        th = np.asarray(run.truth["motor_angle"])
+        a = run.step_angle_rad
+        assert run.stall_time is None, system
+        assert np.max(np.abs(run.pulses.steps_at(t) * run.pulses.alpha - th)) < 4 * a, system
+        assert abs(params["setpoint_rad"] - th[-1]) <= a, system
