@@ -882,7 +882,5 @@ def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed, planned=N
         "- DAQ validation runs lose samples evenly above a 500 Hz logging throughput (so 1 kHz "
         "files run fast, as the thesis saw); all other runs sample exactly.",
         "",
-        f"Wall time to write: {elapsed:.1f} s.",
-        "",
     ]
     return "\n".join(lines)
