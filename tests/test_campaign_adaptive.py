@@ -198,3 +198,10 @@ def test_the_full_programme_tests_every_controller_with_the_tuned_ppf():
     plain = programme._step_response_runs("motor", False, 35.26)
     assert all(p["duration_s"] == 2.0 and p["omega_max_rad_s"] == 35.26
                and "dead_zone" not in p for _, p in plain)
+
+
+def test_a_tune_that_returns_too_little_is_refused_and_none_keeps_the_plain_grid():
+    with pytest.raises(ParameterError, match="tune returned no alpha_rate, dead_zone"):
+        programme._tuned(lambda *a: {"omega_max_rad_s": 30.0}, "motor", [], None)
+    ppf, why = programme._tuned(lambda *a: None, "motor", [], None)
+    assert ppf is None and "no PPF to tune" in why

@@ -68,7 +68,11 @@ class CampaignResult:
         Per system, what the adaptive programme (``analyse`` given) built its PPF tuning
         and step response grids on: ``practical_max_velocity_rad_s`` [rad/s] (None: the
         fixed grid), ``basis`` (the rule, in words) and ``ramps`` (the max_velocity
-        files it identified). Empty without ``analyse``.
+        files it identified); with ``tune`` also ``step_response_ppf`` (the PPF the
+        step responses ran with: ``omega_max_rad_s``, ``alpha_rate``, ``dead_zone``,
+        ``dead_zone_kp``, ``avoid_bands_rad_s``, ``verified``; None: none tuned),
+        ``step_response_basis`` (how, in words) and ``unanalysed`` (runs the
+        identification refused: ``file``, ``reason``). Empty without ``analyse``.
     """
 
     directory: Path
