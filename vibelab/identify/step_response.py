@@ -322,7 +322,15 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     step is the loop's, not a slip (the commands stopped short: the dead zone or the
     gain): ``"offset"``, not stable either.
     A response still moving at the end of the record (neither settled nor unstable)
-    is measured against the set-point, with a warning.
+    is measured against the set-point, with a warning; its steady state and error are
+    where the rotor is at the end (the median of the last three samples), and if that
+    is more than a full step from the set-point while the rotor followed every
+    commanded step, it is ``"not settled"`` (stable None, no settling time): inside
+    the settling band but still being driven toward the set-point, so no settled
+    position is shown. So is a final error over a full step of a rotor in step while
+    the loop still issues steps toward the set-point over the final tenth of the
+    record (``command_steps``): the record ended before the loop did; ``"offset"`` is
+    a loop that stopped commanding short of it.
 
     A metric the record cannot resolve is None, with the reason in
     ``result["not_measurable"]``: every move metric (overshoot, rise, peak and
@@ -377,12 +385,14 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
             raise
         # no move in the response either: measure against the set-point
         m = None
+    against_setpoint = False
     if m is None or m.stable is None:
         # still moving at the end: its last values are no steady state; measure against
         # the set-point instead
         if not not_measurable:
             m = step_metrics(t, y, step_time_s=t_step, settling_band=settling_band,
                              saturated=saturated, final_value=sp)
+            against_setpoint = True
         elif m is None:
             m = StepMetrics(None, None, None, float("nan"), None,
                             float(np.median(y[-max(3, y.size // 10):])), y0, None, None,
@@ -394,15 +404,40 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     if stalled:
         stall_reason = (f"the rotor slipped a pole pitch ({POLE_PITCH_STEPS} full steps "
                         f"off the commanded steps) at {t[k_stall]:.4f} s")
-    ss_err = sp - m.steady_state
+    y_end = m.steady_state
+    if against_setpoint:
+        # the set-point stood in for a steady state the record does not reach: the error
+        # is where the rotor is at the end (the last samples), not the set-point's zero
+        y_end = float(np.median(y[-3:]))
+        m = dataclasses.replace(m, steady_state=y_end)
+    ss_err = sp - y_end
     offset = None
-    if (stall_reason is None and m.stability not in ("divergent", "limit cycle")
+    creeping = None
+    followed = "command_steps" in rec.channels and name == "motor_angle"
+    if (stall_reason is None and followed and against_setpoint
+            and m.stability == "stable" and abs(ss_err) > alpha):
+        # inside the settling band, but still moving and more than a step from the
+        # set-point when the record ends: not settled (a rotor in step, still commanded)
+        creeping = (f"still {ss_err / alpha:.1f} full steps from the set-point when the "
+                    "record ends, and moving")
+    elif (stall_reason is None and m.stability not in ("divergent", "limit cycle")
             and abs(ss_err) > alpha):
         short = (sp - y0) * ss_err > 0 and abs(sp - y0) >= min_move
         what = (f"{'stopped short of' if short else 'ended away from'} the set-point: "
                 f"steady-state error {ss_err:.4g} rad = {ss_err / alpha:.1f} full steps, "
                 "more than one")
-        if k_stall is None and "command_steps" in rec.channels and name == "motor_angle":
+        tail_n = max(3, y.size // 10)
+        issued = 0.0
+        if followed:
+            cs = np.asarray(rec["command_steps"], dtype=np.float64)
+            issued = float(cs[-1] - cs[-tail_n])
+        if followed and issued * ss_err > 0:
+            # in step and the loop still issuing steps toward the set-point over the
+            # final window: the record ends before the loop does (an offset is at rest)
+            creeping = (f"still {ss_err / alpha:.1f} full steps from the set-point when the "
+                        f"record ends, the loop still stepping toward it ({abs(issued):g} "
+                        f"full steps over the last {float(t[-1] - t[-tail_n]):.3g} s)")
+        elif followed:
             # the encoder followed every commanded step: the commands stopped short
             offset = (f"the rotor stayed in step but {what}: the loop stopped commanding "
                       "(dead zone or gain)")
@@ -414,6 +449,9 @@ def step_response_run(recordings, *, system: str, params: Mapping, rig=None,
     elif offset is not None:
         m = dataclasses.replace(m, stable=False, stability="offset")
         warnings.append(f"offset: {offset}")
+    if stall_reason is None and offset is None and creeping is not None:
+        m = dataclasses.replace(m, stable=None, stability="not settled", settling_time_s=None)
+        warnings.append(f"not settled: {creeping}")
     if not not_measurable and m.rise_time_s is not None and m.rise_time_s < 1.0 / rec.fs:
         not_measurable["rise_time_s"] = (f"{m.rise_time_s:.3g} s is shorter than one sample "
                                          f"period (1/{rec.fs:g} Hz): not resolved")
