@@ -356,16 +356,19 @@ def _banded(tmp_path, experiment, params, with_command, seed=3):
 
 
 @pytest.mark.parametrize(("experiment", "params"), BAND_CASES, ids=[c[0] for c in BAND_CASES])
-@pytest.mark.parametrize("form", ["text", "flat", "pairs"])
+@pytest.mark.parametrize("form", ["text", "pairs_text", "flat", "pairs"])
 def test_the_rebuilt_command_honours_the_runs_avoid_bands(tmp_path, experiment, params, form):
     """The pulses rebuilt from the parameters are the simulator's, bit for bit, with the
-    bands read from the text property the simulator writes, from the flat array
+    bands read from the text property the simulator writes (and the pairs' text older
+    runs hold), from the flat array
     [lo1, hi1, ...] a bench logger or a manifest holds, or from a list of pairs.
     Without the bands the PPF ramp dwells a level inside them and the pulses differ."""
     run, rec, _ = _banded(tmp_path, experiment, params, with_command=False)
     props = rec.meta["file_properties"]
-    assert props["ppf_avoid_bands_rad_s"] == repr([list(b) for b in BANDS])
+    # the simulator writes the flat list's JSON text (a TDMS property holds no list)
+    assert json.loads(props["ppf_avoid_bands_rad_s"]) == [x for b in BANDS for x in b]
     given = {"text": props["ppf_avoid_bands_rad_s"],
+             "pairs_text": repr([list(b) for b in BANDS]),
              "flat": np.array([x for b in BANDS for x in b]),
              "pairs": [list(b) for b in BANDS]}[form]
     prof = rebuild_command(rec, experiment, {**props, "ppf_avoid_bands_rad_s": given}, RIG)
@@ -400,7 +403,10 @@ def test_stripped_of_its_command_a_banded_run_identifies_the_same(tmp_path, expe
             assert b[key] == full[key], key
         assert full["stall_reason"] is None  # the bands held it: no slip to agree on
         for key in ("settling_time_s", "rise_time_s", "overshoot_percent"):
-            assert b[key] == pytest.approx(full[key], rel=1e-6, abs=1e-9), key
+            # None (a response that has not settled in its record) on both sides, or equal
+            assert (b[key] is None) is (full[key] is None), key
+            if full[key] is not None:
+                assert b[key] == pytest.approx(full[key], rel=1e-6, abs=1e-9), key
 
 
 @pytest.mark.parametrize("value, match", [
