@@ -257,3 +257,72 @@ def test_simulate_with_a_ppf_file_runs_its_avoid_bands(tmp_path):
     v = np.abs(ex.run_experiment("ppf_tuning", REPO / "data" / "rig.toml", "motor", plain,
                                  opts).pulses.command_velocity)
     assert np.any((v > 6.5) & (v < 7.6))
+
+
+def _varied_rig(tmp_path, **keys):
+    """data/rig.toml with ``key = value`` lines replaced (each key is unique in it)."""
+    text = (REPO / "data" / "rig.toml").read_text(encoding="utf-8")
+    for key, value in keys.items():
+        text, n = re.subn(rf"(?m)^{key}\s*=.*$", f"{key} = {value}", text)
+        assert n == 1, key
+    path = tmp_path / "rig.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _pole_slips(twin, runs):
+    """The independent criterion: the simulator's own slip record, and the true rotor
+    angle a pole pitch (4 full steps) off the commanded steps, from the arrays."""
+    return [(r.stall_time is not None)
+            or bool(np.max(np.abs(r.commanded_angle - r.motor_angle)) / twin.step_angle_rad
+                    >= 4.0) for r in runs]
+
+
+@pytest.mark.parametrize("case", ["inertia+50%_36V", "lead10mm_carriage3kg"])
+def test_a_closed_loop_braking_below_the_old_scan_floor_holds(tmp_path, case):
+    """The two rigs whose P-loop move slipped at 0.4-0.7 rad/s braking to its set-point,
+    below the old dwell scan's floor (0.15 omega_1, where the subharmonic resonances
+    f_n / k with k > 6 were never looked for): the scan now reaches the slowest level the
+    PPF dwells at, the move holds by the twin's own pole-slip record, and every motion
+    of the suite holds. Proposals as identification made them on those campaigns."""
+    from vibelab.twin import dwell_floor, low_speed_bands
+
+    if case == "inertia+50%_36V":
+        rig = _varied_rig(tmp_path, rotor_inertia_kg_m2="7.2e-5", supply_voltage_v="36.0")
+        system, f_n, bands = "motor", 195.08, ()
+        proposal = PpfConfig(omega_max_rad_s=41.63, alpha_rate=12.0, dead_zone=35.0,
+                             system=system, practical_max_velocity_rad_s=41.63)
+    else:
+        rig = _varied_rig(tmp_path, lead_m="0.010", carriage_mass_kg="3.0")
+        system, f_n = "drive", 106.88
+        bands = ((6.86, 11.24), (19.13, 21.52), (22.43, 24.35))  # the vibration sweep's
+        proposal = PpfConfig(omega_max_rad_s=26.43, alpha_rate=26.0, dead_zone=35.0,
+                             system=system, practical_max_velocity_rad_s=26.43,
+                             avoid_bands_rad_s=bands)
+    twin = Twin.of(rig, system)
+    # the physics first: a plateau below the old floor loses step on this twin (the
+    # lowest band of the new scan lies below 0.15 omega_1), so a band is there to find
+    scan = low_speed_bands(twin, f_n, floor_rad_s=dwell_floor(proposal))
+    old_floor = 0.15 * scan["predicted_rad_s"][0]
+    assert scan["scanned_rad_s"][0] == pytest.approx(dwell_floor(proposal))
+    low = scan["bands_rad_s"][0][0]
+    assert low < old_floor
+    slow = [v for v in np.geomspace(low, old_floor, 25)
+            if any(a < v < b for a, b in scan["bands_scanned_rad_s"])]
+    plateaus = [Motion(f"p{v:.3f}", 0.02 + max(0.3, 10 * twin.step_angle_rad / v),
+                       hold_velocity_rad_s=float(v)) for v in slow]
+    lag = [np.max(np.abs(r.commanded_angle - r.motor_angle)) / twin.step_angle_rad
+           for r in run_motions(twin, [(None, m) for m in plateaus])]
+    assert max(lag) > 2.0  # at least one of them comes within half a pole pitch of slipping
+
+    check = verify_ppf(proposal, rig, system, natural_frequency_hz=f_n)
+    assert check.verified, check.reason
+    cfg = check.config
+    runs = run_motions(twin, [(cfg, m) for m in motion_suite(cfg)])
+    assert _pole_slips(twin, runs) == [False] * len(runs)
+    move = runs[-1]
+    assert move.motion.closed_loop
+    # it ends at its set-point after braking through rest: within the dead zone's error
+    # band dz / kp counts (12 counts a full step) plus the full step the rotor rests in
+    band = (cfg.dead_zone / 5.0 / 12.0 + 1.0) * twin.step_angle_rad
+    assert abs(move.setpoint_angle[-1] - move.motor_angle[-1]) < band

@@ -82,6 +82,7 @@ __all__ = [
     "check_config",
     "ppf_limits",
     "low_speed_bands",
+    "dwell_floor",
     "dead_zone_check",
     "verify_ppf",
     "controller_config",
@@ -121,6 +122,9 @@ ALPHA_CAP = 4.0
 #: A band found by the dwell scan is widened this much beyond the velocities that held
 #: on each side: the ramp may land a level on the band's edge. [1]
 BAND_EDGE = 0.03
+#: Fewest full steps each velocity of the low-speed dwell scan is held for (at a few
+#: steps a second 0.3 s would hold one or none). [1]
+DWELL_STEPS = 10.0
 #: The window at rest in which the dead-zone check counts reversals. [s]
 SETTLED_S = 3.0
 #: Output rate of the twin's truth (the judge's resolution: 0.5 ms). [Hz]
@@ -692,9 +696,28 @@ def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01
 
 
 # --------------------------------------------------------------------------- bands
+def dwell_floor(config) -> float:
+    """The lowest velocity the PPF can dwell at: the edge of its dead zone. [rad/s]
+
+    Parameters
+    ----------
+    config : PpfConfig
+        The configuration (``omega_max``, ``K_PPF``, dead zone).
+
+    Returns
+    -------
+    float
+        ``K_PPF omega_max max(dz, 1) / 32767``: a control signal just past the dead zone
+        ``dz`` (or of one count, without one) is the slowest level a closed loop serves
+        on its way to rest (eq. 3.13 with the dead zone of Fig. 3-24). [rad/s]
+    """
+    return float(config.gain * config.omega_max_rad_s * max(float(config.dead_zone), 1.0)
+                 / U_MAX)
+
+
 def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
                     dwell_s: float = 0.3, resolution: float = 0.015,
-                    threshold_steps: float = 2.0) -> dict:
+                    threshold_steps: float = 2.0, floor_rad_s: float | None = None) -> dict:
     """The low-speed bands where the twin loses step, by a fine dwell scan.
 
     Parameters
@@ -705,13 +728,18 @@ def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
         own small-signal frequency (:func:`vibelab.mechanics.stepper.motor_natural_frequency`,
         motor alone). [Hz]
     dwell_s : float
-        How long each velocity is held (from rest). [s]
+        How long each velocity is held (from rest), at least :data:`DWELL_STEPS` full
+        steps. [s]
     resolution : float
         Relative spacing of the scanned velocities. [1]
     threshold_steps : float
         A velocity fails when the lag passes this: half a pole pitch, the unstable
         equilibrium of the full-step torque curve, so a band also holds the velocities
         where the rotor came near slipping (a ramp level lands on a band's edge). [full step]
+    floor_rad_s : float, optional
+        The lowest velocity scanned. :func:`verify_ppf` gives the lowest level its PPF
+        can dwell at (:func:`dwell_floor`), so every level a closed loop serves on its
+        way to rest is scanned. None: ``0.15 omega_1``. [rad/s]
 
     Returns
     -------
@@ -730,12 +758,17 @@ def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
     ``f_n / k`` (Acarnley ch. 4), i.e. ``omega_k = 2 pi f_n / (N k)`` with ``N`` the
     full steps per revolution (``N = 4 N_r`` for a two-phase hybrid motor of ``N_r``
     teeth). The large-amplitude ring of a full step is slower than the small-signal one
-    and the bands have a width set by damping, so the scan covers
-    ``0.15 omega_1 .. 2 omega_1`` on a geometric grid and the bands are what the
-    twin does there, not the prediction. The mid-range resonance, where the electrical
-    frequency ``N_r omega / 2 pi`` meets ``f_n`` (Acarnley ch. 4), shows when the rotor
-    decelerates through it, not from rest: :func:`verify_ppf` adds its band when a
-    motion slips near it.
+    and the bands have a width set by damping, so the scan covers ``floor .. 2 omega_1``
+    on a geometric grid and the bands are what the twin does there, not the
+    prediction. The resonances ``f_n / k`` go on below ``omega_4``: as long as the ring
+    (decay rate ``sigma``) has not died out between steps, ``exp(-sigma / f_s)`` not
+    small, the next step meets it, and on a lightly damped rotor (``sigma`` ~ 8 1/s,
+    :mod:`vibelab.drive`) that holds down to a few steps a second. So the scan goes
+    down to the slowest level the firmware dwells at, each velocity held for at least
+    :data:`DWELL_STEPS` steps (a resonance builds up over about ``f_s / sigma`` of them).
+    The mid-range resonance, where the electrical frequency ``N_r omega / 2 pi`` meets
+    ``f_n`` (Acarnley ch. 4), shows when the rotor decelerates through it, not from
+    rest: :func:`verify_ppf` adds its band when a motion slips near it.
     """
     from ..mechanics.stepper import motor_natural_frequency, peak_static_torque
 
@@ -750,12 +783,20 @@ def low_speed_bands(twin: Twin, natural_frequency_hz: float | None = None, *,
     electrical = [float(v) for v in motor_resonant_velocities(natural_frequency_hz,
                                                               twin.steps_per_rev // 4, 2)]
     w1 = predicted[0]
-    lo, hi = 0.15 * w1, LOW_SPEED_TOP * w1
+    hi = LOW_SPEED_TOP * w1
+    if floor_rad_s is None:
+        lo = 0.15 * w1
+    elif not (isinstance(floor_rad_s, int | float) and 0 < floor_rad_s < hi):
+        raise ParameterError(f"floor_rad_s must be > 0 and below the scan's top "
+                             f"{hi:.3g} rad/s, got {floor_rad_s!r}")
+    else:
+        lo = float(floor_rad_s)
     grid = lo * (1.0 + resolution) ** np.arange(int(math.log(hi / lo)
                                                     / math.log1p(resolution)) + 1)
-    motions = [Motion(f"dwell_{v:.4g}", 0.02 + dwell_s, hold_velocity_rad_s=float(v))
-               for v in grid]
-    fails = [bool(np.max(np.abs(r.commanded_angle - r.motor_angle)) / twin.step_angle_rad
+    step = twin.step_angle_rad
+    motions = [Motion(f"dwell_{v:.4g}", 0.02 + max(dwell_s, DWELL_STEPS * step / v),
+                      hold_velocity_rad_s=float(v)) for v in grid]
+    fails = [bool(np.max(np.abs(r.commanded_angle - r.motor_angle)) / step
                   > threshold_steps) for r in run_motions(twin, [(None, m) for m in motions])]
     bands = []
     i = 0
@@ -965,17 +1006,17 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
         cfg = _replace(cfg, alpha_rate=float(math.ceil(cfg.alpha_rate)))
         adjustments.append(f"alpha_rate rounded up to {cfg.alpha_rate:g} (the firmware counts "
                            "whole updates)")
-    found = low_speed_bands(twin, natural_frequency_hz)
+    floor = dwell_floor(cfg)
+    found = low_speed_bands(twin, natural_frequency_hz, floor_rad_s=floor)
     w_low = LOW_SPEED_TOP * found["predicted_rad_s"][0]
-    floor = found["scanned_rad_s"][0]
-    if any(lo < floor < hi for lo, hi in cfg.avoid_bands_rad_s):
-        # a band down to (near) rest would make a closed loop approach its set-point at
-        # the band's top edge and overshoot; below the scan's floor (a step rate of
-        # 0.15 f_n) each step rings out before the next, so nothing there to avoid
+    if any(lo < floor for lo, _ in cfg.avoid_bands_rad_s):
+        # below the dead zone's edge the PPF issues no pulses: a band there is no level
+        # it could dwell at, and one reaching down to rest would stop a closed loop at
+        # the band's top edge short of its set-point
         cfg = _replace(cfg, avoid_bands_rad_s=tuple(
             (max(lo, floor), hi) for lo, hi in cfg.avoid_bands_rad_s if hi > floor))
-        adjustments.append(f"avoid bands start at {floor:.2f} rad/s (a step rate of 0.15 f_n): "
-                           "a band down to rest would make the closed loop overshoot")
+        adjustments.append(f"avoid bands start at {floor:.3f} rad/s, the slowest level the "
+                           "PPF dwells at (the dead zone's edge)")
     if found["bands_rad_s"]:
         bands = union_bands([*map(list, cfg.avoid_bands_rad_s), *found["bands_rad_s"]])
         cfg = _replace(cfg, avoid_bands_rad_s=tuple(tuple(b) for b in bands))
