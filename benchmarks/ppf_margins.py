@@ -7,8 +7,12 @@ back and checks it again on the rig's twin (the motion suite of vibelab.twin.ver
 outside the pipeline's own check), and prints one row per system: the recommended
 configuration, whether every motion held, the margins to the limits found, and the two
 targets (omega_max within 10 % of the largest that holds; the ramp's acceleration within
-a factor 1.5 of the largest that holds), and the closed loop's error at rest with the
-dead zone (``rest_err``, full steps).
+a factor 1.5 of the largest that holds, i.e. alpha_rate within 1.5x of the smallest whole
+divisor of the held set), and the closed loop's error at rest with the dead zone
+(``rest_err``, full steps). The targets are relative to the stated margins: a verified
+configuration still holds at omega_max x1.05 and acceleration x1.25, so the best it can
+reach is 1/1.05 and 1/1.25 of the limits. Where a target is not met, the row says why
+(``ppf_check.limits.targets``).
 
     .venv/bin/python benchmarks/ppf_margins.py [--rigs N] [--keep DIR]
 
@@ -90,7 +94,8 @@ def rows_of(name: str, out: Path, rig_path: Path) -> list:
                 omega_ok=(lim.get("omega_max_factor") is not None and held_w is not None
                           and cfg.omega_max_rad_s >= held_w / 1.10),
                 accel_ok=(a_held is not None and cfg.alpha_rate <= 1.5 * a_held),
-                final_error=_settled_error(details, system))
+                final_error=_settled_error(details, system),
+                why=[t["why"] for t in (lim.get("targets") or {}).values() if t.get("why")])
         rows.append(row)
     return rows
 
@@ -149,6 +154,8 @@ def main() -> None:
             fmt(r.get("accel_ok")), fmt(r.get("final_error"), "{:.2f}")]) + " |")
         if r.get("reason"):
             print(f"|  | reason: {r['reason']} |")
+        for why in r.get("why") or ():
+            print(f"|  | target: {why} |")
     n = len(rows)
     print(f"\n{sum(bool(r.get('all_held')) for r in rows)}/{n} recommendations hold on their "
           f"twin; {sum(bool(r.get('verified')) for r in rows)}/{n} verified; omega target "

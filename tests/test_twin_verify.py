@@ -326,3 +326,44 @@ def test_a_closed_loop_braking_below_the_old_scan_floor_holds(tmp_path, case):
     # band dz / kp counts (12 counts a full step) plus the full step the rotor rests in
     band = (cfg.dead_zone / 5.0 / 12.0 + 1.0) * twin.step_angle_rad
     assert abs(move.setpoint_angle[-1] - move.motor_angle[-1]) < band
+
+    # near the limits, by the same independent criterion on the final suite: every whole
+    # alpha_rate up to the configuration's, and omega_max at the limits reported
+    suite = motion_suite(cfg)
+    held = [a for a in range(1, int(cfg.alpha_rate) + 1)
+            if not any(_pole_slips(twin, run_motions(
+                twin, [(_with(cfg, alpha_rate=float(a)), m) for m in suite])))]
+    assert check.limits["alpha_rates_held"] == [float(a) for a in held]
+    targets = check.limits["targets"]
+    assert cfg.alpha_rate <= 1.5 * min(held) or targets["acceleration"]["why"]
+    w_held, w_bad = check.limits["omega_max_held_rad_s"], check.limits["omega_max_rad_s"]
+    assert not any(_pole_slips(twin, run_motions(
+        twin, [(_with(cfg, omega_max_rad_s=w_held), m) for m in suite])))
+    assert any(_pole_slips(twin, run_motions(
+        twin, [(_with(cfg, omega_max_rad_s=w_bad), m) for m in suite])))
+    assert cfg.omega_max_rad_s >= w_held / 1.10 or targets["omega_max"]["why"]
+
+
+def test_the_alpha_rate_limit_is_searched_over_the_whole_held_set(tmp_path):
+    """Holding is not monotone in alpha_rate: on this twin a ramp of 12 updates holds,
+    6 slips, 3-5 hold again (the levels of each divisor are other velocities). The
+    limits report the whole held set, equal to the one found independently (every whole
+    divisor run, judged by the pole-slip criterion on the arrays), and the steepest ramp
+    that holds is its smallest member, not the edge of the first failure met."""
+    from vibelab.twin import ppf_limits
+
+    rig = _varied_rig(tmp_path, rotor_inertia_kg_m2="7.2e-5", supply_voltage_v="36.0")
+    twin = Twin.of(rig, "motor")
+    cfg = PpfConfig(omega_max_rad_s=39.96, alpha_rate=12.0, dead_zone=35.0, system="motor",
+                    avoid_bands_rad_s=((0.342, 8.147),))
+    suite = motion_suite(cfg)
+    held = [a for a in range(1, 13)
+            if not any(_pole_slips(twin, run_motions(
+                twin, [(_with(cfg, alpha_rate=float(a)), m) for m in suite])))]
+    gaps = [a for a in range(min(held), 13) if a not in held]
+    assert gaps, "the premise: a failing divisor between two that hold"
+    lim = ppf_limits(cfg, twin, suite)
+    assert lim["alpha_rates_held"] == [float(a) for a in held]
+    assert lim["alpha_rates_failed"] == [float(a) for a in range(1, 13) if a not in held]
+    assert lim["alpha_rate_held"] == min(held)  # below the gap
+    assert lim["alpha_rate"] == max(gaps)  # the first failure going to steeper ramps

@@ -606,9 +606,14 @@ def check_config(config, twin: Twin, motions: Sequence, *, stop_at_failure: bool
     return out
 
 
-def _holds(config, twin, motions) -> bool:
-    verdicts = check_config(config, twin, motions, stop_at_failure=True)
-    return len(verdicts) == len(motions) and all(v.held for v in verdicts)
+def _holds(config, twin, motions, cache: dict | None = None) -> bool:
+    if cache is None:
+        verdicts = check_config(config, twin, motions, stop_at_failure=True)
+        return len(verdicts) == len(motions) and all(v.held for v in verdicts)
+    key = (_firmware(config), tuple(motions))
+    if key not in cache:
+        cache[key] = _holds(config, twin, motions)
+    return cache[key]
 
 
 def _search(holds, factors, tol: float):
@@ -629,7 +634,8 @@ def _search(holds, factors, tol: float):
     return ok, None
 
 
-def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01) -> dict:
+def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01,
+               cache: dict | None = None) -> dict:
     """How far ``omega_max`` and the ramp's acceleration can be pushed before a motion fails.
 
     Parameters
@@ -640,55 +646,71 @@ def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01
     motions : sequence of Motion
         The suite (kept fixed while the parameters move).
     tolerance : float
-        Relative width of the final bracket. [1]
+        Relative width of the final ``omega_max`` bracket. [1]
+    cache : dict, optional
+        Verdicts already found, ``(firmware config, motions) -> held``; filled in (a
+        search that calls this again with the same ``omega_max`` simulates nothing
+        twice).
 
     Returns
     -------
     dict
         ``omega_max_rad_s`` / ``omega_max_factor``: the lowest ``omega_max`` found to fail
         (None: none up to x1.6); ``omega_max_held_rad_s``: the largest found to hold;
-        ``alpha_rate`` / ``alpha_rate_factor``: the largest ``alpha_rate`` below the
-        configuration's found to fail (a steeper ramp; None: none down to 1) and
-        ``alpha_rate_held``: the smallest that holds; ``acceleration_held_rad_s2``: the
-        ramp's full-scale reversal acceleration there; ``evaluations``.
+        ``alpha_rates_held`` / ``alpha_rates_failed``: every whole ``alpha_rate`` from 1
+        to the configuration's (the held set; the configuration's own counted held);
+        ``alpha_rate`` / ``alpha_rate_factor``: the largest of them below the
+        configuration's that fails (the first failure met going to steeper ramps; None:
+        none fails) and ``alpha_rate_held``: the smallest that holds, the steepest ramp;
+        ``acceleration_held_rad_s2``: its full-scale reversal acceleration;
+        ``evaluations``.
 
     Notes
     -----
-    Holding is not monotone in the parameters (a ramp level can land on a resonance),
-    so each search scans outward in steps (``omega_max`` x1.02, 1.05, 1.10 ... 1.6;
-    ``alpha_rate`` x0.9, 0.8 ... down to 1) and bisects between the last factor that held
-    and the first that failed: the limit is the edge of the first failure met going
-    outward, the honest meaning of "fails at omega_max x1.08".
+    Holding is not monotone in the parameters: a ramp level can land on a resonance,
+    and the ramp's levels, ``u_k = k delta u / alpha_rate`` (eq. 3.14), are a different
+    set of velocities for each divisor, so a steeper ramp can hold where a gentler one
+    slipped (rotor inertia 7.2e-5 kg m^2 at 36 V: held at 5 and 7, slipped at 6, as
+    the velocity it passes on its way to a reversal falls on its band). ``alpha_rate``
+    is a whole number of updates, so the held set is found whole: every divisor from 1
+    to the configuration's is run, and the steepest ramp that holds is the smallest
+    divisor in the set; a bisection would assume the set is an interval and could
+    stop at either end of a gap. ``omega_max`` is continuous; it scans outward in steps
+    (x1.02, 1.05, 1.10 ... 1.6) and bisects between the last factor that held and the
+    first that failed: the limit is the edge of the first failure met going outward,
+    the honest meaning of "fails at omega_max x1.08".
     """
     cfg = _firmware(config)
     n = 0
 
-    def holds_omega(f):
+    def holds(c):
         nonlocal n
-        n += 1
-        return _holds(dataclasses.replace(cfg, omega_max_rad_s=cfg.omega_max_rad_s * f),
-                      twin, motions)
+        key = (c, tuple(motions))
+        if cache is None or key not in cache:
+            n += 1
+        return _holds(c, twin, motions, cache)
 
-    def holds_alpha(f):
-        nonlocal n
-        n += 1
-        return _holds(dataclasses.replace(cfg, alpha_rate=max(1.0, cfg.alpha_rate * f)),
-                      twin, motions)
+    def holds_omega(f):
+        return holds(dataclasses.replace(cfg, omega_max_rad_s=cfg.omega_max_rad_s * f))
 
     ok_w, bad_w = _search(holds_omega, (1.02, 1.05, 1.10, 1.15, 1.2, 1.3, 1.45, 1.6),
                           tolerance)
-    floor = 1.0 / cfg.alpha_rate
-    steps = [f for f in (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.15, 0.1, 0.05)
-             if f > floor] + [floor]
-    ok_a, bad_a = _search(holds_alpha, steps if cfg.alpha_rate > 1 else (), tolerance)
-    a_held = max(1.0, cfg.alpha_rate * ok_a)
+    top = float(cfg.alpha_rate)
+    held_set, failed = [top], []
+    for a in range(int(math.ceil(top)) - 1, 0, -1):
+        (held_set if holds(dataclasses.replace(cfg, alpha_rate=float(a)))
+         else failed).append(float(a))
+    bad_a = max(failed) if failed else None
+    a_held = min(held_set)
     return {
         "omega_max_rad_s": None if bad_w is None else cfg.omega_max_rad_s * bad_w,
         "omega_max_factor": bad_w,
         "omega_max_held_rad_s": cfg.omega_max_rad_s * ok_w,
-        "alpha_rate": None if bad_a is None else max(1.0, cfg.alpha_rate * bad_a),
-        "alpha_rate_factor": bad_a,
+        "alpha_rate": bad_a,
+        "alpha_rate_factor": None if bad_a is None else bad_a / top,
         "alpha_rate_held": a_held,
+        "alpha_rates_held": sorted(held_set),
+        "alpha_rates_failed": sorted(failed),
         "acceleration_held_rad_s2": 2.0 * cfg.gain * cfg.omega_max_rad_s
         / (a_held * cfg.ramp_period_s),
         "evaluations": n,
@@ -920,8 +942,19 @@ class PpfCheck:
         head = "held" if self.verified else f"not verified ({self.reason})"
         w = self.limits.get("omega_max_factor")
         a = self.limits.get("alpha_rate_factor")
-        return (f"{head}; fails at omega_max " + ("> x1.6" if w is None else f"x{w:.2f}")
+        line = (f"{head}; fails at omega_max " + ("> x1.6" if w is None else f"x{w:.2f}")
                 + " / alpha_rate " + ("< 1 (none)" if a is None else f"x{a:.2f}"))
+        targets = self.limits.get("targets") or {}
+        acc = targets.get("acceleration") or {}
+        if acc and not acc.get("met"):
+            line += (f"; alpha_rate is {acc['ratio']:.2f}x the steepest that holds "
+                     f"({acc['steepest_alpha_rate_held']:g}): none steeper held with the "
+                     "margins")
+        om = targets.get("omega_max") or {}
+        if om and not om.get("met"):
+            line += (f"; omega_max more than 10 % under the largest that held "
+                     f"({om['largest_held_rad_s']:.2f} rad/s)")
+        return line
 
 
 def _replace(config: PpfConfig, **kw) -> PpfConfig:
@@ -982,11 +1015,18 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
        lowered 4 %; elsewhere on a ramp ``alpha_rate`` grows x1.25 (a gentler ramp).
     4. When the suite holds, :func:`ppf_limits`: ``omega_max`` is lowered to
        ``held / 1.06`` if it is not :data:`OMEGA_MARGIN` below the largest that held;
-       ``alpha_rate`` is set to ``ceil(1.3 alpha_held)`` (the ramp's acceleration 1/1.3
-       of the largest that held) when the acceleration margin is under
-       :data:`ACCEL_MARGIN` or over 1.5 (a ramp needlessly gentle); then the suite runs
+       ``alpha_rate`` moves within the held set (every whole divisor up to the
+       configuration's, holding being not monotone in it) to the steepest divisor
+       with no failing one within :data:`ACCEL_MARGIN` of its acceleration that holds
+       with the margins, when the configuration's keeps no such margin or is more than
+       1.5x the smallest that holds (a ramp needlessly gentle); then the suite runs
        again. ``omega_max`` is never raised above the proposal: the twin is a model
-       and the measured stall bounds it.
+       and the measured stall bounds it. ``limits["targets"]`` says whether
+       ``omega_max`` is within 10 % of the largest that held and ``alpha_rate`` within
+       1.5x of the smallest that holds, and why not where not.
+    5. The targets relative to the margins: a verified configuration holds at
+       ``omega_max`` x1.05 and acceleration x1.25, so the best it can reach is 1/1.05
+       of the largest ``omega_max`` and 1/1.25 of the steepest ramp that hold.
     """
     t_start = time.perf_counter()
     system = system or getattr(config, "system", "motor")
@@ -1055,45 +1095,33 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     cfg, reason = _make_hold(cfg, twin, ctrl, setpoint_rad, w_low, alpha_cap, max_rounds,
                              adjustments, counter, floor)
     limits: dict = {}
+    cache: dict = {}  # (firmware config, motions) -> held, for every search of this check
     if reason is None:
         # bring the configuration near its limits: the first failure met going outward
         visited = {_key(cfg)}
         best = None  # the last configuration whose limits kept the margins
-        for _ in range(5):
+        stale = False
+        for _ in range(6):
             motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
-            limits = ppf_limits(cfg, twin, motions)
+            limits = ppf_limits(cfg, twin, motions, cache=cache)
             counter["n"] += limits["evaluations"]
+            stale = False
             if _margins_ok(limits):
                 best = (cfg, limits, len(adjustments))
-            trial = _toward_limits(cfg, limits, omega_cap)
-            if trial is None or _key(trial[0]) in visited:
+            moved = False
+            for new, why in _toward_limits(cfg, limits, omega_cap):
+                if _key(new) in visited:
+                    continue
+                visited.add(_key(new))
+                if _holds_with_margins(new, twin, ctrl, setpoint_rad, counter, cache):
+                    cfg, moved, stale = new, True, True
+                    adjustments.append(why)
+                    break
+            if not moved:
                 break
-            visited.add(_key(trial[0]))
-            new, why = trial
-            ok = _holds_with_margins(new, twin, ctrl, setpoint_rad, counter)
-            if not ok and new.alpha_rate < cfg.alpha_rate:
-                # holding is not monotone in alpha_rate: the steepest of a few ramps
-                # between the one tried and the configuration's that holds with the margins
-                lo_a, hi_a = new.alpha_rate, cfg.alpha_rate
-                steps = sorted({float(math.ceil(lo_a * (hi_a / lo_a) ** (k / 5)))
-                                for k in range(1, 5)} - {lo_a, hi_a})
-                for a in steps:
-                    new = _replace(new, alpha_rate=a)
-                    if _holds_with_margins(new, twin, ctrl, setpoint_rad, counter):
-                        ok = True
-                        why = (f"alpha_rate lowered to {a:g}: the steepest ramp between "
-                               f"{lo_a:g} and {hi_a:g} that held with the margins (the "
-                               f"steepest that held, alpha_rate "
-                               f"{limits['alpha_rate_held']:.3g}, did not with them)")
-                        break
-            if not ok:
-                break
-            cfg = new
-            adjustments.append(why)
-            limits = {}
-        if not limits:
+        if stale:
             motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
-            limits = ppf_limits(cfg, twin, motions)
+            limits = ppf_limits(cfg, twin, motions, cache=cache)
             counter["n"] += limits["evaluations"]
         if not _margins_ok(limits) and best is not None and best[0] is not cfg:
             # holding is not monotone: a step toward the limits met a failure within the
@@ -1124,11 +1152,13 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
         reason = (f"{bad.name} does not hold with {MARGIN_STEPS:g} full step of margin"
                   if bad else "the margins to the limits are not met")
     if not limits and all(v.held for v in verdicts):
-        limits = ppf_limits(cfg, twin, motions)
+        limits = ppf_limits(cfg, twin, motions, cache=cache)
         counter["n"] += limits["evaluations"]
     evaluations += counter["n"]
     limits = {**limits, "omega_max_rad_s": limits.get("omega_max_rad_s"),
               "alpha_rate": limits.get("alpha_rate")}
+    if "omega_max_held_rad_s" in limits:
+        limits["targets"] = _targets(cfg, limits, omega_cap)
     evidence = {"proposal": proposal, "bands": found, "dead_zone_checks": dz_log,
                 "controller": dataclasses.asdict(ctrl), "evaluations": evaluations,
                 "elapsed_s": round(time.perf_counter() - t_start, 3),
@@ -1220,7 +1250,7 @@ def _margin_points(cfg):
             _replace(cfg, alpha_rate=max(1.0, cfg.alpha_rate / ACCEL_MARGIN)))
 
 
-def _holds_with_margins(cfg, twin, ctrl, setpoint_rad, counter) -> bool:
+def _holds_with_margins(cfg, twin, ctrl, setpoint_rad, counter, cache=None) -> bool:
     motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
     counter["n"] += 1
     if not all(v.held_with_margin for v in check_config(cfg, twin, motions,
@@ -1228,7 +1258,7 @@ def _holds_with_margins(cfg, twin, ctrl, setpoint_rad, counter) -> bool:
         return False
     for pushed in _margin_points(cfg):
         counter["n"] += 1
-        if not _holds(pushed, twin, motions):
+        if not _holds(pushed, twin, motions, cache):
             return False
     return True
 
@@ -1262,36 +1292,83 @@ def _make_hold(cfg, twin, ctrl, setpoint_rad, w_low, alpha_cap, max_rounds, adju
     return cfg, f"not held with the margins after {max_rounds} rounds of adjustment"
 
 
-def _toward_limits(cfg, limits: Mapping, omega_cap: float):
-    """A configuration at the margins from the limits found (None: it is there)."""
+def _toward_limits(cfg, limits: Mapping, omega_cap: float) -> list:
+    """Configurations at the margins from the limits found, in the order to try them
+    (empty: it is there).
+
+    ``omega_max`` first: if a failure lies within x:data:`OMEGA_MARGIN`, ``held / 1.06``.
+    Then ``alpha_rate``, from the held set of :func:`ppf_limits`: a divisor qualifies when
+    no divisor that fails lies within the acceleration margin of it (``[a / 1.25, a)``);
+    when the configuration's does not qualify, or is more than 1.5x the smallest that
+    holds (a ramp needlessly gentle), the qualifying ones are tried steepest first, and
+    when none does, the gentlest needed, ``floor(1.25 alpha_failed) + 1``. Last,
+    ``omega_max`` raised back toward the largest that held (never above the proposal).
+    """
     held_w = limits["omega_max_held_rad_s"]
     if limits["omega_max_factor"] is not None and limits["omega_max_factor"] < OMEGA_MARGIN:
         om = held_w / 1.06
-        return (_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
-                f"omega_max lowered to {om:.3f} rad/s: {limits['omega_max_rad_s']:.3f} rad/s "
-                f"failed, {held_w:.3f} rad/s is the largest that held below it, and a margin "
-                f"of x{OMEGA_MARGIN:g} is kept")
-    a_held = limits["alpha_rate_held"]
-    if limits["alpha_rate_factor"] is not None \
-            and limits["alpha_rate_factor"] > 1.0 / ACCEL_MARGIN:
-        a = float(math.ceil(1.3 * a_held))
-        if a > cfg.alpha_rate:
-            return (_replace(cfg, alpha_rate=a),
-                    f"alpha_rate raised to {a:g}: alpha_rate {limits['alpha_rate']:.3g} "
-                    f"failed, and a margin of x{ACCEL_MARGIN:g} on the acceleration is kept")
+        return [(_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
+                 f"omega_max lowered to {om:.3f} rad/s: {limits['omega_max_rad_s']:.3f} rad/s "
+                 f"failed, {held_w:.3f} rad/s is the largest that held below it, and a margin "
+                 f"of x{OMEGA_MARGIN:g} is kept")]
+    out = []
+    a_now = float(cfg.alpha_rate)
+    held = [float(a) for a in limits.get("alpha_rates_held") or (a_now,)]
+    failed = [float(a) for a in limits.get("alpha_rates_failed") or ()]
+    a_min = min(held)
+
+    def qualifies(a):
+        return not any(a / ACCEL_MARGIN <= f < a for f in failed)
+
+    if not qualifies(a_now) or a_now > 1.5 * a_min:
+        for a in sorted(x for x in held if x < a_now and qualifies(x)):
+            out.append((_replace(cfg, alpha_rate=a),
+                        f"alpha_rate set to {a:g}: the steepest ramp of the held set "
+                        f"(alpha_rate {', '.join(f'{x:g}' for x in sorted(held))}) with no "
+                        f"failing divisor within x{ACCEL_MARGIN:g} of its acceleration"))
+        if not qualifies(a_now):
+            a = float(math.floor(ACCEL_MARGIN * max(failed)) + 1)
+            if a > a_now:
+                out.append((_replace(cfg, alpha_rate=a),
+                            f"alpha_rate raised to {a:g}: alpha_rate {max(failed):g} failed, "
+                            f"and a margin of x{ACCEL_MARGIN:g} on the acceleration is kept"))
     if limits["omega_max_factor"] is not None and held_w > 1.10 * cfg.omega_max_rad_s \
             and cfg.omega_max_rad_s < omega_cap:
         om = min(omega_cap, held_w / 1.06)
-        return (_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
-                f"omega_max raised back to {om:.3f} rad/s: {held_w:.3f} rad/s held (never above "
-                "the proposal, which the measured stall bounds)")
-    if cfg.alpha_rate / a_held > 1.5 and cfg.alpha_rate > 1:
-        a = float(max(1, math.ceil(1.3 * a_held)))
-        if a < cfg.alpha_rate:
-            return (_replace(cfg, alpha_rate=a),
-                    f"alpha_rate lowered to {a:g}: a ramp 1/{a / a_held:.2f} as steep as the "
-                    f"steepest that held (alpha_rate {a_held:.3g})")
-    return None
+        out.append((_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
+                    f"omega_max raised back to {om:.3f} rad/s: {held_w:.3f} rad/s held (never "
+                    "above the proposal, which the measured stall bounds)"))
+    return out
+
+
+def _targets(cfg, limits: Mapping, omega_cap: float) -> dict:
+    """Whether ``omega_max`` is within 10 % of the largest that held and the ramp's
+    acceleration within 1.5x of the steepest of the held set; why not where not."""
+    held_w = float(limits["omega_max_held_rad_s"])
+    w_met = bool(cfg.omega_max_rad_s >= held_w / 1.10)
+    w_why = None
+    if not w_met:
+        w_why = (f"omega_max is kept at the proposal, {omega_cap:.3f} rad/s: the measured "
+                 f"stall bounds it, though the twin held to {held_w:.3f} rad/s"
+                 if cfg.omega_max_rad_s >= omega_cap - 1e-9 else
+                 f"omega_max {cfg.omega_max_rad_s:.3f} rad/s keeps the x{OMEGA_MARGIN:g} "
+                 f"margin and the acceleration's: {held_w:.3f} rad/s held")
+    held = [float(a) for a in limits.get("alpha_rates_held") or (cfg.alpha_rate,)]
+    failed = [float(a) for a in limits.get("alpha_rates_failed") or ()]
+    a_min = min(held)
+    a_met = bool(cfg.alpha_rate <= 1.5 * a_min)
+    a_why = None
+    if not a_met:
+        steeper = [a for a in held if a < cfg.alpha_rate]
+        a_why = (f"alpha_rate {a_min:g} holds (the steepest of the held set "
+                 f"{', '.join(f'{a:g}' for a in held)}), but no divisor from "
+                 f"{min(steeper):g} to {max(steeper):g} held with the margins (one full "
+                 f"step of lag, x{OMEGA_MARGIN:g} omega_max and x{ACCEL_MARGIN:g} "
+                 "acceleration with no failing divisor within it"
+                 + (f"; {', '.join(f'{f:g}' for f in failed)} fail)" if failed else ")"))
+    return {"omega_max": {"met": w_met, "largest_held_rad_s": held_w, "why": w_why},
+            "acceleration": {"met": a_met, "steepest_alpha_rate_held": a_min,
+                             "ratio": float(cfg.alpha_rate / a_min), "why": a_why}}
 
 
 def _key(cfg) -> tuple:
