@@ -94,6 +94,8 @@ def rows_of(name: str, out: Path, rig_path: Path) -> list:
                 omega_ok=(lim.get("omega_max_factor") is not None and held_w is not None
                           and cfg.omega_max_rad_s >= held_w / 1.10),
                 accel_ok=(a_held is not None and cfg.alpha_rate <= 1.5 * a_held),
+                accel_margin_ok=((lim.get("targets") or {}).get("acceleration") or {}).get(
+                    "met_with_margins"),
                 final_error=_settled_error(details, system),
                 why=[t["why"] for t in (lim.get("targets") or {}).values() if t.get("why")])
         rows.append(row)
@@ -140,7 +142,7 @@ def main() -> None:
                         if (camp / "rig.toml").exists() else rig)
     head = ("campaign", "system", "omega_max", "alpha_rate", "accel", "dead_zone", "bands",
             "verified", "all_held", "min_margin", "fails_omega", "fails_alpha", "omega<=10%",
-            "accel<=1.5x", "rest_err")
+            "accel<=1.5x", "with margins", "rest_err")
     print("| " + " | ".join(head) + " |")
     print("|" + "---|" * len(head))
     for r in rows:
@@ -151,7 +153,8 @@ def main() -> None:
             fmt(r.get("all_held")), fmt(r.get("min_margin"), "{:.2f}"),
             "x" + fmt(r.get("fails_omega"), "{:.2f}"),
             "x" + fmt(r.get("fails_alpha"), "{:.2f}"), fmt(r.get("omega_ok")),
-            fmt(r.get("accel_ok")), fmt(r.get("final_error"), "{:.2f}")]) + " |")
+            fmt(r.get("accel_ok")), fmt(r.get("accel_margin_ok")),
+            fmt(r.get("final_error"), "{:.2f}")]) + " |")
         if r.get("reason"):
             print(f"|  | reason: {r['reason']} |")
         for why in r.get("why") or ():
@@ -160,7 +163,9 @@ def main() -> None:
     print(f"\n{sum(bool(r.get('all_held')) for r in rows)}/{n} recommendations hold on their "
           f"twin; {sum(bool(r.get('verified')) for r in rows)}/{n} verified; omega target "
           f"{sum(bool(r.get('omega_ok')) for r in rows)}/{n}; acceleration target "
-          f"{sum(bool(r.get('accel_ok')) for r in rows)}/{n}; {time.perf_counter() - t0:.0f} s "
+          f"{sum(bool(r.get('accel_ok')) for r in rows)}/{n} (relative to the steepest ramp "
+          f"that holds with the margins: {sum(bool(r.get('accel_margin_ok')) for r in rows)}/{n}"
+          f"); {time.perf_counter() - t0:.0f} s "
           f"(campaigns in {base})")
 
 

@@ -336,6 +336,20 @@ def test_a_closed_loop_braking_below_the_old_scan_floor_holds(tmp_path, case):
     assert check.limits["alpha_rates_held"] == [float(a) for a in held]
     targets = check.limits["targets"]
     assert cfg.alpha_rate <= 1.5 * min(held) or targets["acceleration"]["why"]
+    # every steeper ramp of the held set misses a margin, by the arrays: a failing divisor
+    # within x1.25 of its acceleration, a lag within a full step of a pole slip (3 of
+    # 4), or a slip at omega_max x1.05 or at the acceleration x1.25
+    for a in (a for a in held if a < cfg.alpha_rate):
+        steeper = _with(cfg, alpha_rate=float(a))
+        own = motion_suite(steeper)
+        lags = [np.max(np.abs(r.commanded_angle - r.motor_angle)) / twin.step_angle_rad
+                for r in run_motions(twin, [(steeper, m) for m in own])]
+        pushed = [_with(steeper, omega_max_rad_s=1.05 * cfg.omega_max_rad_s),
+                  _with(steeper, alpha_rate=max(1.0, a / 1.25))]
+        assert (any(a / 1.25 <= f < a for f in range(1, a) if f not in held)
+                or max(lags) > 3.0
+                or any(any(_pole_slips(twin, run_motions(twin, [(c, m) for m in own])))
+                       for c in pushed)), a
     w_held, w_bad = check.limits["omega_max_held_rad_s"], check.limits["omega_max_rad_s"]
     assert not any(_pole_slips(twin, run_motions(
         twin, [(_with(cfg, omega_max_rad_s=w_held), m) for m in suite])))
@@ -367,3 +381,21 @@ def test_the_alpha_rate_limit_is_searched_over_the_whole_held_set(tmp_path):
     assert lim["alpha_rates_failed"] == [float(a) for a in range(1, 13) if a not in held]
     assert lim["alpha_rate_held"] == min(held)  # below the gap
     assert lim["alpha_rate"] == max(gaps)  # the first failure going to steeper ramps
+
+
+def test_low_speed_bands_refuses_a_floor_outside_the_scan():
+    from vibelab.twin import low_speed_bands
+
+    twin = Twin.of(REPO / "data" / "rig.toml", "motor")
+    for bad in (0.0, -1.0, 1e3, "1"):
+        with pytest.raises(ParameterError, match="floor_rad_s must be > 0"):
+            low_speed_bands(twin, 200.0, floor_rad_s=bad)
+
+
+def test_dwell_floor_is_the_dead_zone_edge_of_eq_3_13():
+    from vibelab.twin import dwell_floor
+
+    cfg = PpfConfig(omega_max_rad_s=40.0, dead_zone=35.0, gain=0.725, system="motor")
+    assert dwell_floor(cfg) == pytest.approx(0.725 * 40.0 * 35.0 / 32767.0)
+    # without a dead zone the slowest level is one count of the 16-bit signal
+    assert dwell_floor(_with(cfg, dead_zone=0.0)) == pytest.approx(0.725 * 40.0 / 32767.0)

@@ -948,8 +948,11 @@ class PpfCheck:
         acc = targets.get("acceleration") or {}
         if acc and not acc.get("met"):
             line += (f"; alpha_rate is {acc['ratio']:.2f}x the steepest that holds "
-                     f"({acc['steepest_alpha_rate_held']:g}): none steeper held with the "
-                     "margins")
+                     f"({acc['steepest_alpha_rate_held']:g}): "
+                     + ("none steeper held with the margins"
+                        if acc.get("steepest_alpha_rate_with_margins", 0)
+                        >= self.config.alpha_rate else
+                        f"{acc['steepest_alpha_rate_with_margins']:g} held with the margins"))
         om = targets.get("omega_max") or {}
         if om and not om.get("met"):
             line += (f"; omega_max more than 10 % under the largest that held "
@@ -1096,6 +1099,8 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
                              adjustments, counter, floor)
     limits: dict = {}
     cache: dict = {}  # (firmware config, motions) -> held, for every search of this check
+    margin_log: dict = {}  # _key(config) -> held with the margins
+    with_margins: dict = {}  # alpha_rate -> held with the margins, at the final omega_max
     if reason is None:
         # bring the configuration near its limits: the first failure met going outward
         visited = {_key(cfg)}
@@ -1113,7 +1118,8 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
                 if _key(new) in visited:
                     continue
                 visited.add(_key(new))
-                if _holds_with_margins(new, twin, ctrl, setpoint_rad, counter, cache):
+                if _holds_with_margins(new, twin, ctrl, setpoint_rad, counter, cache,
+                                       margin_log):
                     cfg, moved, stale = new, True, True
                     adjustments.append(why)
                     break
@@ -1130,6 +1136,16 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
             del adjustments[best[2]:]
             adjustments.append("the steps toward the limits that followed met a failure "
                                "within the margins: undone")
+        # the steeper ramps of the held set, each with the margins (the target's reference)
+        failed = limits.get("alpha_rates_failed") or []
+        for a in limits.get("alpha_rates_held") or []:
+            if a >= cfg.alpha_rate:
+                continue
+            if any(a / ACCEL_MARGIN <= f < a for f in failed):
+                with_margins[a] = False
+            else:
+                with_margins[a] = _holds_with_margins(_replace(cfg, alpha_rate=a), twin, ctrl,
+                                                      setpoint_rad, counter, cache, margin_log)
     # the dead zone on the configuration that holds: a loop that hunts at rest gets a
     # larger one (a move that slipped says nothing about the chatter, so it is not judged)
     dz = dead_zone_check(cfg, twin, ctrl, setpoint_rad=setpoint_rad)
@@ -1150,7 +1166,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     if not verified and reason is None:
         bad = next((v for v in verdicts if not v.held_with_margin), None)
         reason = (f"{bad.name} does not hold with {MARGIN_STEPS:g} full step of margin"
-                  if bad else "the margins to the limits are not met")
+                  if bad else _margins_why(cfg, limits))
     if not limits and all(v.held for v in verdicts):
         limits = ppf_limits(cfg, twin, motions, cache=cache)
         counter["n"] += limits["evaluations"]
@@ -1158,7 +1174,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     limits = {**limits, "omega_max_rad_s": limits.get("omega_max_rad_s"),
               "alpha_rate": limits.get("alpha_rate")}
     if "omega_max_held_rad_s" in limits:
-        limits["targets"] = _targets(cfg, limits, omega_cap)
+        limits["targets"] = _targets(cfg, limits, omega_cap, with_margins)
     evidence = {"proposal": proposal, "bands": found, "dead_zone_checks": dz_log,
                 "controller": dataclasses.asdict(ctrl), "evaluations": evaluations,
                 "elapsed_s": round(time.perf_counter() - t_start, 3),
@@ -1250,7 +1266,12 @@ def _margin_points(cfg):
             _replace(cfg, alpha_rate=max(1.0, cfg.alpha_rate / ACCEL_MARGIN)))
 
 
-def _holds_with_margins(cfg, twin, ctrl, setpoint_rad, counter, cache=None) -> bool:
+def _holds_with_margins(cfg, twin, ctrl, setpoint_rad, counter, cache=None,
+                        log: dict | None = None) -> bool:
+    if log is not None:
+        if _key(cfg) not in log:
+            log[_key(cfg)] = _holds_with_margins(cfg, twin, ctrl, setpoint_rad, counter, cache)
+        return log[_key(cfg)]
     motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
     counter["n"] += 1
     if not all(v.held_with_margin for v in check_config(cfg, twin, motions,
@@ -1306,11 +1327,18 @@ def _toward_limits(cfg, limits: Mapping, omega_cap: float) -> list:
     """
     held_w = limits["omega_max_held_rad_s"]
     if limits["omega_max_factor"] is not None and limits["omega_max_factor"] < OMEGA_MARGIN:
-        om = held_w / 1.06
-        return [(_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
-                 f"omega_max lowered to {om:.3f} rad/s: {limits['omega_max_rad_s']:.3f} rad/s "
-                 f"failed, {held_w:.3f} rad/s is the largest that held below it, and a margin "
-                 f"of x{OMEGA_MARGIN:g} is kept")]
+        # held / 1.06, and a little lower: holding is not monotone in omega_max either
+        # (the ramp's levels are fractions of it), so the first may land levels badly
+        out = []
+        for k in range(4):
+            om = held_w / 1.06 * (1.0 - 0.03 * k)
+            out.append((_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
+                        f"omega_max lowered to {om:.3f} rad/s: {limits['omega_max_rad_s']:.3f} "
+                        f"rad/s failed, {held_w:.3f} rad/s is the largest that held below it, "
+                        f"and a margin of x{OMEGA_MARGIN:g}"
+                        + (" is kept" if k == 0 else f" (held/1.06 x{1 - 0.03 * k:.2f}: the "
+                           "higher ones did not hold with the margins) is kept")))
+        return out
     out = []
     a_now = float(cfg.alpha_rate)
     held = [float(a) for a in limits.get("alpha_rates_held") or (a_now,)]
@@ -1341,9 +1369,10 @@ def _toward_limits(cfg, limits: Mapping, omega_cap: float) -> list:
     return out
 
 
-def _targets(cfg, limits: Mapping, omega_cap: float) -> dict:
+def _targets(cfg, limits: Mapping, omega_cap: float, with_margins: Mapping) -> dict:
     """Whether ``omega_max`` is within 10 % of the largest that held and the ramp's
-    acceleration within 1.5x of the steepest of the held set; why not where not."""
+    acceleration within 1.5x of the steepest of the held set (and of the steepest that
+    held with the margins, ``with_margins``: alpha_rate -> bool); why not where not."""
     held_w = float(limits["omega_max_held_rad_s"])
     w_met = bool(cfg.omega_max_rad_s >= held_w / 1.10)
     w_why = None
@@ -1357,22 +1386,41 @@ def _targets(cfg, limits: Mapping, omega_cap: float) -> dict:
     failed = [float(a) for a in limits.get("alpha_rates_failed") or ()]
     a_min = min(held)
     a_met = bool(cfg.alpha_rate <= 1.5 * a_min)
+    a_margin = min([float(cfg.alpha_rate)] + [a for a, ok in with_margins.items() if ok])
     a_why = None
     if not a_met:
-        steeper = [a for a in held if a < cfg.alpha_rate]
+        refused = sorted(a for a, ok in with_margins.items() if not ok)
         a_why = (f"alpha_rate {a_min:g} holds (the steepest of the held set "
-                 f"{', '.join(f'{a:g}' for a in held)}), but no divisor from "
-                 f"{min(steeper):g} to {max(steeper):g} held with the margins (one full "
-                 f"step of lag, x{OMEGA_MARGIN:g} omega_max and x{ACCEL_MARGIN:g} "
-                 "acceleration with no failing divisor within it"
-                 + (f"; {', '.join(f'{f:g}' for f in failed)} fail)" if failed else ")"))
+                 f"{', '.join(f'{a:g}' for a in held)}), but "
+                 + (f"{', '.join(f'{a:g}' for a in refused)} did not hold with the margins"
+                    if refused else "no steeper divisor was checked with the margins")
+                 + f" (one full step of lag, x{OMEGA_MARGIN:g} omega_max and "
+                 f"x{ACCEL_MARGIN:g} acceleration with no failing divisor within it"
+                 + (f"; {', '.join(f'{f:g}' for f in failed)} fail)" if failed else ")")
+                 + (f": {cfg.alpha_rate:g} is the steepest that does"
+                    if a_margin >= cfg.alpha_rate else f": {a_margin:g} does"))
     return {"omega_max": {"met": w_met, "largest_held_rad_s": held_w, "why": w_why},
             "acceleration": {"met": a_met, "steepest_alpha_rate_held": a_min,
-                             "ratio": float(cfg.alpha_rate / a_min), "why": a_why}}
+                             "ratio": float(cfg.alpha_rate / a_min),
+                             "steepest_alpha_rate_with_margins": a_margin,
+                             "met_with_margins": bool(cfg.alpha_rate <= 1.5 * a_margin),
+                             "why": a_why}}
 
 
 def _key(cfg) -> tuple:
     return (round(cfg.omega_max_rad_s, 6), cfg.alpha_rate, cfg.avoid_bands_rad_s)
+
+
+def _margins_why(cfg, limits: Mapping) -> str:
+    """Which margin to the limits is not met, in one line."""
+    parts = []
+    w, a = limits.get("omega_max_factor"), limits.get("alpha_rate_factor")
+    if w is not None and w < OMEGA_MARGIN:
+        parts.append(f"omega_max x{w:.2f} fails (the margin is x{OMEGA_MARGIN:g})")
+    if a is not None and a > 1.0 / ACCEL_MARGIN:
+        parts.append(f"alpha_rate {limits['alpha_rate']:g} fails, within x{ACCEL_MARGIN:g} of "
+                     f"the acceleration of {cfg.alpha_rate:g}")
+    return "the margins to the limits are not met: " + ("; ".join(parts) or "none found")
 
 
 def _margins_ok(limits: Mapping) -> bool:
