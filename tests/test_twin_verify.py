@@ -327,12 +327,14 @@ def test_a_closed_loop_braking_below_the_old_scan_floor_holds(tmp_path, case):
     band = (cfg.dead_zone / 5.0 / 12.0 + 1.0) * twin.step_angle_rad
     assert abs(move.setpoint_angle[-1] - move.motor_angle[-1]) < band
 
-    # near the limits, by the same independent criterion on the final suite: every whole
-    # alpha_rate up to the configuration's, and omega_max at the limits reported
+    # near the limits, by the same independent criterion: every whole alpha_rate up to
+    # the configuration's, each on its own suite, and omega_max at the limits reported
     suite = motion_suite(cfg)
-    held = [a for a in range(1, int(cfg.alpha_rate) + 1)
-            if not any(_pole_slips(twin, run_motions(
-                twin, [(_with(cfg, alpha_rate=float(a)), m) for m in suite])))]
+    held = []
+    for a in range(1, int(cfg.alpha_rate) + 1):
+        c = _with(cfg, alpha_rate=float(a))
+        if not any(_pole_slips(twin, run_motions(twin, [(c, m) for m in motion_suite(c)]))):
+            held.append(a)
     assert check.limits["alpha_rates_held"] == [float(a) for a in held]
     targets = check.limits["targets"]
     assert cfg.alpha_rate <= 1.5 * min(held) or targets["acceleration"]["why"]

@@ -635,7 +635,7 @@ def _search(holds, factors, tol: float):
 
 
 def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01,
-               cache: dict | None = None) -> dict:
+               cache: dict | None = None, suite_of=None) -> dict:
     """How far ``omega_max`` and the ramp's acceleration can be pushed before a motion fails.
 
     Parameters
@@ -651,6 +651,13 @@ def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01
         Verdicts already found, ``(firmware config, motions) -> held``; filled in (a
         search that calls this again with the same ``omega_max`` simulates nothing
         twice).
+    suite_of : callable, optional
+        ``config -> motions``: each ``alpha_rate`` of the held set is judged on its own
+        suite (:func:`motion_suite`: each level held ``alpha_rate T_ramp + 0.3 s``, what
+        a check of that divisor runs); None: on ``motions``. A ramp that holds when the
+        reversal comes 30 ms later can slip when it comes on time (the rotor still
+        rings from the jump before), so the held set is that of the motions each
+        divisor would really be checked with.
 
     Returns
     -------
@@ -690,6 +697,12 @@ def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01
             n += 1
         return _holds(c, twin, motions, cache)
 
+    def _counted_holds(c, own):
+        nonlocal n
+        if cache is None or (c, tuple(own)) not in cache:
+            n += 1
+        return _holds(c, twin, own, cache)
+
     def holds_omega(f):
         return holds(dataclasses.replace(cfg, omega_max_rad_s=cfg.omega_max_rad_s * f))
 
@@ -698,8 +711,9 @@ def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01
     top = float(cfg.alpha_rate)
     held_set, failed = [top], []
     for a in range(int(math.ceil(top)) - 1, 0, -1):
-        (held_set if holds(dataclasses.replace(cfg, alpha_rate=float(a)))
-         else failed).append(float(a))
+        c = dataclasses.replace(cfg, alpha_rate=float(a))
+        ok = holds(c) if suite_of is None else _counted_holds(c, suite_of(c))
+        (held_set if ok else failed).append(float(a))
     bad_a = max(failed) if failed else None
     a_held = min(held_set)
     return {
@@ -1101,6 +1115,10 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     cache: dict = {}  # (firmware config, motions) -> held, for every search of this check
     margin_log: dict = {}  # _key(config) -> held with the margins
     with_margins: dict = {}  # alpha_rate -> held with the margins, at the final omega_max
+
+    def suite_of(c):
+        return motion_suite(c, ctrl, setpoint_rad=setpoint_rad)
+
     if reason is None:
         # bring the configuration near its limits: the first failure met going outward
         visited = {_key(cfg)}
@@ -1108,7 +1126,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
         stale = False
         for _ in range(6):
             motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
-            limits = ppf_limits(cfg, twin, motions, cache=cache)
+            limits = ppf_limits(cfg, twin, motions, cache=cache, suite_of=suite_of)
             counter["n"] += limits["evaluations"]
             stale = False
             if _margins_ok(limits):
@@ -1127,7 +1145,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
                 break
         if stale:
             motions = motion_suite(cfg, ctrl, setpoint_rad=setpoint_rad)
-            limits = ppf_limits(cfg, twin, motions, cache=cache)
+            limits = ppf_limits(cfg, twin, motions, cache=cache, suite_of=suite_of)
             counter["n"] += limits["evaluations"]
         if not _margins_ok(limits) and best is not None and best[0] is not cfg:
             # holding is not monotone: a step toward the limits met a failure within the
@@ -1168,7 +1186,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
         reason = (f"{bad.name} does not hold with {MARGIN_STEPS:g} full step of margin"
                   if bad else _margins_why(cfg, limits))
     if not limits and all(v.held for v in verdicts):
-        limits = ppf_limits(cfg, twin, motions, cache=cache)
+        limits = ppf_limits(cfg, twin, motions, cache=cache, suite_of=suite_of)
         counter["n"] += limits["evaluations"]
     evaluations += counter["n"]
     limits = {**limits, "omega_max_rad_s": limits.get("omega_max_rad_s"),
