@@ -677,8 +677,9 @@ def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01
     Holding is not monotone in the parameters: a ramp level can land on a resonance,
     and the ramp's levels, ``u_k = k delta u / alpha_rate`` (eq. 3.14), are a different
     set of velocities for each divisor, so a steeper ramp can hold where a gentler one
-    slipped (rotor inertia 7.2e-5 kg m^2 at 36 V: held at 5 and 7, slipped at 6, as
-    the velocity it passes on its way to a reversal falls on its band). ``alpha_rate``
+    slipped (rotor inertia 7.2e-5 kg m^2 at 36 V, on the suite of alpha_rate 12: held
+    at 5 and 7, slipped at 6), and when each reversal comes matters too (the rotor still
+    rings from the jump before: ``suite_of``). ``alpha_rate``
     is a whole number of updates, so the held set is found whole: every divisor from 1
     to the configuration's is run, and the steepest ramp that holds is the smallest
     divisor in the set; a bisection would assume the set is an interval and could
