@@ -30,6 +30,7 @@ def _blocks() -> dict[str, tuple[str, ...]]:
         "experiment-parameters": ("docs/experiments.md",),
         "commands": ("README.md", "docs/cli.md"),
         "synopsis": ("docs/cli.md",),
+        "rig-parameters": ("docs/formats.md",),
     }
 
 
@@ -62,11 +63,12 @@ def synopsis() -> str:
 
 
 def render(name: str) -> str:
-    """The text of a block now (from the registry, the command line's parser)."""
-    from vibelab import experiments
+    """The text of a block now (from the registries, the rig's specs, the command line's parser)."""
+    from vibelab import experiments, rig
 
     return {"experiments": experiments.markdown_experiments,
             "experiment-parameters": experiments.markdown_parameters,
+            "rig-parameters": rig.markdown_rig_parameters,
             "commands": markdown_commands, "synopsis": synopsis}[name]()
 
 

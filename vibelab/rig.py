@@ -29,16 +29,19 @@ References
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Mapping
+import numbers
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
+from typing import Any, NamedTuple
 
 import numpy as np
 
 from ._hints import near_hint
-from .errors import ChannelError, ConfigError
+from .errors import ChannelError, ConfigError, ParameterError
 from .experiments import SYSTEMS as _SYSTEMS
 from .experiments import names as _experiment_names
 from .mechanics.beam import MOUNTINGS
@@ -59,6 +62,10 @@ __all__ = [
     "CHANNEL_KINDS",
     "MICROSTEPS",
     "StepperGeometry",
+    "RigParameter",
+    "spec_field",
+    "SPECS",
+    "markdown_rig_parameters",
     "MotorSpec",
     "DriverSpec",
     "ScrewSpec",
@@ -107,27 +114,284 @@ class StepperGeometry:
         return step_angle(self.steps_per_rev)
 
 
+# --------------------------------------------------------------- rig parameters
+class RigParameter(NamedTuple):
+    """One key of ``rig.toml``, as its spec dataclass field declares it (:func:`spec_field`).
+
+    ``kind`` is ``"int"``, ``"float"`` or ``"str"`` (from the field's annotation),
+    ``required`` whether the key must be given, ``default`` the value when it is not
+    (None: what ``none`` says applies), ``gt``/``ge``/``lt``/``le`` the bounds (None:
+    none), ``choices`` the allowed values (empty: any), ``hint`` why they are there.
+    """
+
+    section: str
+    name: str
+    kind: str
+    required: bool
+    default: Any
+    unit: str
+    doc: str
+    gt: float | None = None
+    ge: float | None = None
+    lt: float | None = None
+    le: float | None = None
+    choices: tuple = ()
+    hint: str | None = None
+
+    def range_text(self) -> str:
+        """The allowed values in words (``> 0``, ``>= -0.5, <= 0.5``, ``1, 2, 8, 16``; ``any``).
+
+        Returns
+        -------
+        str
+            The choices, or the bounds joined by ``,``, or ``any``.
+        """
+        if self.choices:
+            return ", ".join(str(c) for c in self.choices)
+        parts = [f"{op} {bound:g}" for op, bound in ((">", self.gt), (">=", self.ge),
+                                                    ("<", self.lt), ("<=", self.le))
+                 if bound is not None]
+        return ", ".join(parts) or "any"
+
+    def _unit(self) -> str:
+        return "" if self.unit in ("", "1") else f" [{self.unit}]"
+
+    def check(self, value, where: str | None = None):
+        """The value, refused when it is not of the key's type or out of its range.
+
+        Parameters
+        ----------
+        value : int or float or str or None
+            The value, as given (a TOML value or a Python one). [the key's unit]
+        where : str, optional
+            How the message names the key (``"[motor] resistance_ohm"``); None
+            (default): ``section.name``.
+
+        Returns
+        -------
+        int or float or str or None
+            The value as stored: a whole number as ``int`` for an ``int`` key, a number
+            as ``float`` for a ``float`` key; None where the key may be left out and
+            has no default.
+
+        Raises
+        ------
+        ParameterError
+            Naming the key, the bound and its unit: a value of another type (a bool
+            is not a number), not finite, not whole for an ``int`` key, out of its
+            bounds or not one of its choices; None for a key that must have a value.
+        """
+        where = where or f"{self.section}.{self.name}"
+        given = value
+        if value is None:
+            if not self.required and self.default is None:
+                return None
+            raise ParameterError(f"{where} must be given, got None",
+                                 hint=f"give {self.name} a value{self._unit()}")
+        if self.kind == "str":
+            if not isinstance(value, str):
+                raise ParameterError(f"{where} must be a string, got {value!r}")
+        else:
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise ParameterError(f"{where} must be a number, got {value!r}")
+            v = float(value)
+            if not math.isfinite(v):
+                raise ParameterError(f"{where} must be finite, got {value!r}")
+            if self.kind == "int":
+                if not v.is_integer():
+                    raise ParameterError(f"{where} must be a whole number, got {value!r}")
+                value = int(v)
+            else:
+                value = v
+        if self.choices:
+            if value not in self.choices:
+                raise ParameterError(f"{where} = {given!r} is not one of {list(self.choices)}",
+                                     hint=self.hint)
+            return value
+        if self.kind == "str":
+            return value
+        for op, bound, ok in ((">", self.gt, lambda b: value > b),
+                              (">=", self.ge, lambda b: value >= b),
+                              ("<", self.lt, lambda b: value < b),
+                              ("<=", self.le, lambda b: value <= b)):
+            if bound is not None and not ok(bound):
+                raise ParameterError(f"{where} must be {op} {bound:g}{self._unit()}, "
+                                     f"got {given!r}", hint=self.hint)
+        return value
+
+
+def spec_field(doc: str, *, unit: str, default=dataclasses.MISSING,
+               gt: float | None = None, ge: float | None = None, lt: float | None = None,
+               le: float | None = None, choices: tuple = (), hint: str | None = None):
+    """A field of a rig spec dataclass: its unit, range, default and meaning, once.
+
+    The spec's ``__post_init__`` checks the value against them, the ``rig.toml``
+    parser (:mod:`vibelab.io.manifests`) reads the key with them and the rig.toml
+    table of ``docs/formats.md`` is written from them (``docs/generate.py``).
+
+    Parameters
+    ----------
+    doc : str
+        What the key is, one sentence; for a key that may be left out with no default,
+        what applies then (``"None: 0, an ideal motor"``).
+    unit : str
+        The SI unit (``"1"`` dimensionless, ``""`` for a text).
+    default : int or float or str or None, optional
+        The value when the key is not given; left out: the key is required. [unit]
+    gt, ge, lt, le : float, optional
+        Bounds: greater than, at least, less than, at most. [unit]
+    choices : tuple
+        The allowed values (texts, or whole numbers for an ``int`` key).
+    hint : str, optional
+        Why the bounds are there: the hint of the error a value out of them gives.
+
+    Returns
+    -------
+    dataclasses.Field
+        The field, with the unit, bounds and doc in its metadata.
+    """
+    meta = MappingProxyType({"unit": unit, "doc": doc, "gt": gt, "ge": ge, "lt": lt,
+                             "le": le, "choices": tuple(choices), "hint": hint})
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def _kind(annotation) -> str:
+    text = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", "")
+    head = text.split("|")[0].strip()
+    if head not in ("int", "float", "str"):
+        raise ParameterError(f"rig parameter type {text!r} is not int, float or str",
+                             hint="annotate a spec field as int, float or str (| None)")
+    return head
+
+
+class _Spec:
+    """Base of the rig's spec dataclasses: each field checked against its :func:`spec_field`.
+
+    A subclass is a frozen dataclass with a ``section`` (its ``rig.toml`` table) whose
+    fields are declared with :func:`spec_field`; making one refuses a value out of range
+    (``MotorSpec(..., rated_current_a=-3, ...)`` raises
+    :class:`~vibelab.errors.ParameterError`) and stores numbers as the field's type. A
+    rule between fields goes in :meth:`_check_fields`.
+    """
+
+    __slots__ = ()
+    section = ""  #: the spec's table in rig.toml
+
+    def __post_init__(self):
+        name = type(self).__name__
+        given = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        for key, value in self.checked(given, lambda k: f"{name}.{k}").items():
+            if value is not given[key]:
+                object.__setattr__(self, key, value)
+
+    @classmethod
+    def checked(cls, values: Mapping, where: Callable[[str], str]) -> dict:
+        """The values checked against the fields' metadata and the rules between fields.
+
+        Parameters
+        ----------
+        values : mapping
+            Field name -> value; a field left out takes its default (a required one
+            left out is an error).
+        where : callable
+            ``where(name)`` names a field in a message (``"[motor] steps_per_rev"`` for
+            the rig.toml parser, ``"MotorSpec.steps_per_rev"`` for the class).
+
+        Returns
+        -------
+        dict
+            Every field's value as stored (numbers as the field's type).
+
+        Raises
+        ------
+        ParameterError
+            The first value of the wrong type or out of range, a required field left
+            out, or a rule between fields broken; the message names the field.
+        """
+        out = {}
+        for p in cls.parameters():
+            if p.name not in values:
+                if p.required:
+                    raise ParameterError(f"{where(p.name)} is missing",
+                                         hint=f"give {p.name}{p._unit()}")
+                out[p.name] = p.default
+            else:
+                out[p.name] = p.check(values[p.name], where(p.name))
+        cls._check_fields(out, where)
+        return out
+
+    @classmethod
+    def _check_fields(cls, values: dict, where: Callable[[str], str]) -> None:
+        """Rules between fields (none by default); raise ParameterError naming them."""
+
+    @classmethod
+    def parameters(cls) -> tuple[RigParameter, ...]:
+        """Its rig.toml keys, in field order.
+
+        Returns
+        -------
+        tuple of RigParameter
+            Section, name, type, default, unit, doc and bounds of each field.
+        """
+        out = []
+        for f in dataclasses.fields(cls):
+            m = f.metadata
+            if "unit" not in m:
+                raise ParameterError(f"rig parameter {cls.__name__}.{f.name} is not "
+                                     "declared with spec_field()",
+                                     hint="declare it as name: float = spec_field(doc, unit=...)")
+            required = f.default is dataclasses.MISSING
+            out.append(RigParameter(cls.section, f.name, _kind(f.type), required,
+                                    None if required else f.default, m["unit"], m["doc"],
+                                    m["gt"], m["ge"], m["lt"], m["le"], m["choices"],
+                                    m["hint"]))
+        return tuple(out)
+
+
 @dataclass(frozen=True)
-class MotorSpec(StepperGeometry):
+class MotorSpec(_Spec, StepperGeometry):
     """Two-phase hybrid stepper, datasheet values in SI ([motor] of rig.toml).
 
     ``holding_torque_nm`` is the datasheet holding torque with **two phases at rated
-    current**; see :attr:`torque_constant_nm_per_a`.
+    current**; see :attr:`torque_constant_nm_per_a`. Each field's unit, range and
+    meaning is its :func:`spec_field`; ``steps_per_rev`` is also a multiple of 4.
     """
 
-    steps_per_rev: int  #: full steps per revolution (200 for a 1.8 deg motor)
-    rated_current_a: float  #: rated phase current [A]
-    resistance_ohm: float  #: phase resistance [ohm]
-    inductance_h: float  #: phase inductance [H]
-    holding_torque_nm: float  #: holding torque, two phases at rated current [N m]
-    supply_voltage_v: float  #: driver supply (bus) voltage [V]
-    rotor_inertia_kg_m2: float | None = None  #: rotor inertia [kg m^2]
-    damping_nm_s_per_rad: float | None = None  #: viscous friction [N m s/rad]
-    detent_torque_nm: float | None = None  #: detent (cogging) torque amplitude [N m]
-    coulomb_friction_nm: float | None = None  #: dry friction torque [N m]
-    #: cogging component once per tooth pitch (one electrical cycle), ``-T_d1 sin(N_r th)``,
-    #: from rotor eccentricity or magnet/tooth asymmetry [N m]; None: 0 (ideal motor)
-    detent_electrical_harmonic_nm: float | None = None
+    section = "motor"
+
+    steps_per_rev: int = spec_field(
+        "full steps per revolution, a multiple of 4 (200 for a 1.8 deg motor)", unit="step",
+        gt=0)
+    rated_current_a: float = spec_field("rated phase current", unit="A", gt=0.0)
+    resistance_ohm: float = spec_field("phase resistance", unit="ohm", gt=0.0)
+    inductance_h: float = spec_field("phase inductance", unit="H", gt=0.0)
+    holding_torque_nm: float = spec_field(
+        "datasheet holding torque, TWO phases at rated current", unit="N m", gt=0.0)
+    supply_voltage_v: float = spec_field("driver supply (bus) voltage", unit="V", gt=0.0)
+    rotor_inertia_kg_m2: float | None = spec_field(
+        "rotor inertia (None: the simulator's default)", unit="kg m^2", default=None, gt=0.0)
+    damping_nm_s_per_rad: float | None = spec_field(
+        "viscous friction of the rotor (None: the simulator's default)", unit="N m s/rad",
+        default=None, ge=0.0)
+    detent_torque_nm: float | None = spec_field(
+        "detent (cogging) torque amplitude (None: 5 % of the holding torque)", unit="N m",
+        default=None, ge=0.0)
+    coulomb_friction_nm: float | None = spec_field(
+        "dry friction torque (None: the simulator's default)", unit="N m", default=None,
+        ge=0.0)
+    detent_electrical_harmonic_nm: float | None = spec_field(
+        "cogging once per tooth pitch (one electrical cycle), -T_d1 sin(N_r th), from rotor "
+        "eccentricity or magnet/tooth asymmetry (None: 0, an ideal motor)", unit="N m",
+        default=None, ge=0.0)
+
+    @classmethod
+    def _check_fields(cls, values: dict, where: Callable[[str], str]) -> None:
+        steps = values["steps_per_rev"]
+        if steps % 4:
+            raise ParameterError(
+                f"{where('steps_per_rev')} = {steps} is not a multiple of 4",
+                hint="a two-phase hybrid stepper has 4 full steps per rotor tooth "
+                     "(200 for 1.8 deg)")
 
     @property
     def torque_constant_nm_per_a(self) -> float:
@@ -146,48 +410,96 @@ class MotorSpec(StepperGeometry):
 
 
 @dataclass(frozen=True)
-class DriverSpec:
+class DriverSpec(_Spec):
     """Chopper driver settings ([driver] of rig.toml, optional; TB6560-like)."""
 
-    microsteps: int = 1  #: microsteps per full step: 1, 2, 8 or 16
-    standstill_current_fraction: float = 1.0  #: standstill current / set-point (1: none)
-    current_a: float | None = None  #: current set-point [A]; None: the motor's rated current
-    chopper_frequency_hz: float | None = None  #: PWM chopping frequency [Hz]
-    decay: str = "mixed"  #: current decay mode: "slow", "fast" or "mixed"
-    fast_decay_fraction: float | None = None  #: share of the off time in fast decay (mixed)
-    #: DC offset of phase A's regulated current (sense-amplifier / comparator offset) [A];
-    #: None: 0 (ideal driver)
-    phase_current_offset_a: float | None = None
-    #: gain mismatch of the two phases' current regulation: i_A x (1 + e/2), i_B x
-    #: (1 - e/2) [1]; None: 0 (ideal driver)
-    phase_current_imbalance: float | None = None
-    #: third-harmonic error h of the microstep sine table, ``a = cos + h cos 3 phi``,
-    #: ``b = sin - h sin 3 phi``, ``|h| <= 0.2`` [1]; None: 0 (ideal table)
-    microstep_table_error: float | None = None
-    #: on-resistance of the bridge in the phase circuit (upper + lower switch) [ohm];
-    #: None: 0.6 (Toshiba TB6560AHQ datasheet, R_on(U+L) typical)
-    bridge_resistance_ohm: float | None = None
+    section = "driver"
+
+    microsteps: int = spec_field(
+        "microsteps per full step", unit="1", default=1, choices=MICROSTEPS,
+        hint="the TB6560 drives full (1), half (2), 1/8 (8) and 1/16 (16) steps")
+    standstill_current_fraction: float = spec_field(
+        "standstill current / set-point (1: no reduction)", unit="1", default=1.0, gt=0.0,
+        le=1.0)
+    current_a: float | None = spec_field(
+        "current set-point (None: the motor's rated current)", unit="A", default=None,
+        gt=0.0)
+    chopper_frequency_hz: float | None = spec_field(
+        "PWM chopping frequency (None: the simulator's default)", unit="Hz", default=None,
+        gt=0.0)
+    decay: str = spec_field("current decay mode", unit="", default="mixed",
+                            choices=("slow", "fast", "mixed"))
+    fast_decay_fraction: float | None = spec_field(
+        "share of the off time in fast decay, mixed decay (None: the simulator's default)",
+        unit="1", default=None, ge=0.0, le=1.0)
+    phase_current_offset_a: float | None = spec_field(
+        "DC offset of phase A's regulated current, sense-amplifier / comparator offset "
+        "(None: 0, an ideal driver)", unit="A", default=None)
+    phase_current_imbalance: float | None = spec_field(
+        "gain mismatch e of the two phases' current regulation: i_A (1 + e/2), "
+        "i_B (1 - e/2) (None: 0, an ideal driver)", unit="1", default=None, ge=-0.5,
+        le=0.5)
+    microstep_table_error: float | None = spec_field(
+        "third-harmonic error h of the microstep sine table, a = cos + h cos 3 phi, "
+        "b = sin - h sin 3 phi (None: 0, an ideal table)", unit="1", default=None,
+        ge=-0.2, le=0.2)
+    bridge_resistance_ohm: float | None = spec_field(
+        "on-resistance of the bridge in the phase circuit, upper + lower switch "
+        "(None: 0.6, Toshiba TB6560AHQ datasheet R_on(U+L) typical)", unit="ohm",
+        default=None, ge=0.0)
 
 
 @dataclass(frozen=True)
-class ScrewSpec:
-    """Ball screw ([screw] of rig.toml). Absent: the motor runs alone."""
+class ScrewSpec(_Spec):
+    """Ball screw ([screw] of rig.toml). Absent: the motor runs alone.
 
-    lead_m: float  #: lead, travel per revolution [m]
-    diameter_m: float  #: nominal diameter [m]
-    length_m: float  #: span between the supports [m]
-    mounting: str  #: fixed-free | supported-supported | fixed-supported | fixed-fixed
-    root_diameter_m: float | None = None  #: thread root (minor) diameter [m]
-    youngs_modulus_pa: float = STEEL_YOUNGS_MODULUS_PA  #: [Pa] (THK, screw steel)
-    density_kg_m3: float = STEEL_DENSITY_KG_M3  #: [kg/m^3] (THK catalogue value)
-    shear_modulus_pa: float = STEEL_SHEAR_MODULUS_PA  #: [Pa] (steel, E / (2 (1 + 0.3)))
-    nut_efficiency: float = 0.9  #: forward efficiency of the nut (typical ball nut)
-    carriage_mass_kg: float = 1.0  #: carriage + nut + payload [kg]
-    ball_circle_diameter_m: float | None = None  #: ball centre-to-centre diameter, for DN [m]
-    nut_axial_stiffness_n_per_m: float | None = None  #: [N/m]
-    bearing_axial_stiffness_n_per_m: float | None = None  #: support bearing [N/m]
-    coupling_torsional_stiffness_nm_per_rad: float | None = None  #: [N m/rad]
-    coupling_inertia_kg_m2: float | None = None  #: [kg m^2]
+    ``root_diameter_m``, when given, is at most ``diameter_m``.
+    """
+
+    section = "screw"
+
+    lead_m: float = spec_field("lead, travel per revolution", unit="m", gt=0.0)
+    diameter_m: float = spec_field("nominal diameter", unit="m", gt=0.0)
+    length_m: float = spec_field("span between the supports", unit="m", gt=0.0)
+    mounting: str = spec_field("end fixity of the supports", unit="", choices=MOUNTINGS)
+    root_diameter_m: float | None = spec_field(
+        "thread root (minor) diameter, at most diameter_m (None: the nominal diameter)",
+        unit="m", default=None, gt=0.0)
+    youngs_modulus_pa: float = spec_field(
+        "Young's modulus of the screw (THK, screw steel)", unit="Pa",
+        default=STEEL_YOUNGS_MODULUS_PA, gt=0.0)
+    density_kg_m3: float = spec_field("density of the screw (THK catalogue value)",
+                                      unit="kg/m^3", default=STEEL_DENSITY_KG_M3, gt=0.0)
+    shear_modulus_pa: float = spec_field(
+        "shear modulus of the screw (steel, E / (2 (1 + 0.3)))", unit="Pa",
+        default=STEEL_SHEAR_MODULUS_PA, gt=0.0)
+    nut_efficiency: float = spec_field("forward efficiency of the nut (typical ball nut)",
+                                       unit="1", default=0.9, gt=0.0, le=1.0)
+    carriage_mass_kg: float = spec_field("carriage + nut + payload", unit="kg", default=1.0,
+                                         gt=0.0)
+    ball_circle_diameter_m: float | None = spec_field(
+        "ball centre-to-centre diameter, for the DN speed limit (None: not checked)",
+        unit="m", default=None, gt=0.0)
+    nut_axial_stiffness_n_per_m: float | None = spec_field(
+        "axial stiffness of the nut (None: the simulator's default)", unit="N/m",
+        default=None, gt=0.0)
+    bearing_axial_stiffness_n_per_m: float | None = spec_field(
+        "axial stiffness of the support bearing (None: the simulator's default)",
+        unit="N/m", default=None, gt=0.0)
+    coupling_torsional_stiffness_nm_per_rad: float | None = spec_field(
+        "torsional stiffness of the motor-screw coupling (None: the simulator's default)",
+        unit="N m/rad", default=None, gt=0.0)
+    coupling_inertia_kg_m2: float | None = spec_field(
+        "inertia of the coupling (None: the simulator's default)", unit="kg m^2",
+        default=None, gt=0.0)
+
+    @classmethod
+    def _check_fields(cls, values: dict, where: Callable[[str], str]) -> None:
+        root, nominal = values["root_diameter_m"], values["diameter_m"]
+        if root is not None and root > nominal:
+            raise ParameterError(
+                f"{where('root_diameter_m')} = {root} is larger than diameter_m = {nominal}",
+                hint="root_diameter_m is the thread's minor diameter, below the nominal one")
 
     @property
     def effective_diameter_m(self) -> float:
@@ -201,12 +513,43 @@ class ScrewSpec:
 
 
 @dataclass(frozen=True)
-class DaqSpec:
+class DaqSpec(_Spec):
     """Acquisition settings ([daq] of rig.toml, optional; NI USB-6341 defaults)."""
 
-    rate_hz: float = 1000.0  #: sample rate per channel [Hz]
-    ai_range_v: float = 10.0  #: analogue input range, +/- [V]
-    ai_resolution_bits: int = 16  #: ADC resolution [bit]
+    section = "daq"
+
+    rate_hz: float = spec_field("sample rate per channel", unit="Hz", default=1000.0,
+                                gt=0.0)
+    ai_range_v: float = spec_field("analogue input range, +/-", unit="V", default=10.0,
+                                   gt=0.0)
+    ai_resolution_bits: int = spec_field("ADC resolution", unit="bit", default=16, gt=0,
+                                         le=32)
+
+
+#: The spec dataclasses, by their rig.toml table, in the file's order.
+SPECS = MappingProxyType({cls.section: cls for cls in (MotorSpec, DriverSpec, ScrewSpec,
+                                                       DaqSpec)})
+
+
+def markdown_rig_parameters() -> str:
+    """The table of every ``rig.toml`` key of the specs (unit, default, range, meaning).
+
+    Returns
+    -------
+    str
+        A Markdown table, one row per key, in the order of :data:`SPECS` and their
+        fields; ``required`` where the key has no default.
+    """
+    rows = ["| table | key | unit | default | range | meaning |", "|---|---|---|---|---|---|"]
+    for cls in SPECS.values():
+        for p in cls.parameters():
+            default = ("required" if p.required else "-" if p.default is None
+                       else f"`{p.default!r}`" if isinstance(p.default, str)
+                       else f"{p.default:g}")
+            meaning = p.doc.replace("|", "\\|")
+            rows.append(f"| `[{p.section}]` | `{p.name}` | {p.unit or '-'} | {default} | "
+                        f"{p.range_text().replace('|', chr(92) + '|')} | {meaning} |")
+    return "\n".join(rows) + "\n"
 
 
 @dataclass(frozen=True)

@@ -27,8 +27,6 @@ from ..errors import ConfigError, ParameterError
 from ..rig import (
     CHANNEL_KINDS,
     EXPERIMENTS,
-    MICROSTEPS,
-    MOUNTINGS,
     SYSTEMS,
     Campaign,
     ChannelSpec,
@@ -162,105 +160,38 @@ class _Section:
 
 
 
+def _parse_spec(path, cls, table):
+    """One spec table of rig.toml (``[motor]`` ...) into ``cls``, with its fields' checks.
+
+    The keys, their types, ranges and defaults and the rules between them are the
+    spec's (:func:`vibelab.rig.spec_field`); a value they refuse is a ConfigError naming
+    the file and the key as ``[section] key``.
+    """
+    s = _Section(path, cls.section, table)
+    s.check_keys(cls)
+    for p in cls.parameters():
+        if p.required and p.name not in s.table:
+            s._absent(p.name, True, None, '"..."' if p.kind == "str" else "<value>")
+    try:
+        return cls(**cls.checked(s.table, s._where))
+    except ParameterError as exc:
+        raise ConfigError(exc.message, path=path, hint=exc.hint) from None
+
+
 def _parse_motor(path, table) -> MotorSpec:
-    s = _Section(path, "motor", table)
-    s.check_keys(MotorSpec)
-    steps = s.number("steps_per_rev", required=True, integer=True)
-    if steps % 4:
-        raise ConfigError(
-            f"[motor] steps_per_rev = {steps} is not a multiple of 4",
-            path=path,
-            hint="a two-phase hybrid stepper has 4 full steps per rotor tooth (200 for 1.8 deg)",
-        )
-    return MotorSpec(
-        steps_per_rev=steps,
-        rated_current_a=s.number("rated_current_a", required=True),
-        resistance_ohm=s.number("resistance_ohm", required=True),
-        inductance_h=s.number("inductance_h", required=True),
-        holding_torque_nm=s.number("holding_torque_nm", required=True),
-        supply_voltage_v=s.number("supply_voltage_v", required=True),
-        rotor_inertia_kg_m2=s.number("rotor_inertia_kg_m2"),
-        damping_nm_s_per_rad=s.number("damping_nm_s_per_rad", positive=False, minimum=0.0),
-        detent_torque_nm=s.number("detent_torque_nm", positive=False, minimum=0.0),
-        coulomb_friction_nm=s.number("coulomb_friction_nm", positive=False, minimum=0.0),
-        detent_electrical_harmonic_nm=s.number("detent_electrical_harmonic_nm",
-                                               positive=False, minimum=0.0),
-    )
+    return _parse_spec(path, MotorSpec, table)
 
 
 def _parse_driver(path, table) -> DriverSpec:
-    s = _Section(path, "driver", table)
-    s.check_keys(DriverSpec)
-    micro = s.number("microsteps", default=1, integer=True)
-    if micro not in MICROSTEPS:
-        raise ConfigError(
-            f"[driver] microsteps = {micro} is not one of {list(MICROSTEPS)}",
-            path=path,
-            hint="the TB6560 drives full (1), half (2), 1/8 (8) and 1/16 (16) steps",
-        )
-    return DriverSpec(
-        microsteps=micro,
-        standstill_current_fraction=s.number(
-            "standstill_current_fraction", default=1.0, maximum=1.0
-        ),
-        current_a=s.number("current_a"),
-        chopper_frequency_hz=s.number("chopper_frequency_hz"),
-        decay=s.string("decay", default="mixed", choices=("slow", "fast", "mixed")),
-        fast_decay_fraction=s.number(
-            "fast_decay_fraction", positive=False, minimum=0.0, maximum=1.0
-        ),
-        phase_current_offset_a=s.number("phase_current_offset_a", positive=False),
-        phase_current_imbalance=s.number("phase_current_imbalance", positive=False,
-                                         minimum=-0.5, maximum=0.5),
-        microstep_table_error=s.number("microstep_table_error", positive=False,
-                                       minimum=-0.2, maximum=0.2),
-        bridge_resistance_ohm=s.number("bridge_resistance_ohm", positive=False, minimum=0.0),
-    )
+    return _parse_spec(path, DriverSpec, table)
 
 
 def _parse_screw(path, table) -> ScrewSpec:
-    s = _Section(path, "screw", table)
-    s.check_keys(ScrewSpec)
-    defaults = ScrewSpec(lead_m=1, diameter_m=1, length_m=1, mounting="fixed-free")
-    spec = ScrewSpec(
-        lead_m=s.number("lead_m", required=True),
-        diameter_m=s.number("diameter_m", required=True),
-        length_m=s.number("length_m", required=True),
-        mounting=s.string("mounting", required=True, choices=MOUNTINGS),
-        root_diameter_m=s.number("root_diameter_m"),
-        youngs_modulus_pa=s.number("youngs_modulus_pa", default=defaults.youngs_modulus_pa),
-        density_kg_m3=s.number("density_kg_m3", default=defaults.density_kg_m3),
-        shear_modulus_pa=s.number("shear_modulus_pa", default=defaults.shear_modulus_pa),
-        nut_efficiency=s.number("nut_efficiency", default=defaults.nut_efficiency, maximum=1.0),
-        carriage_mass_kg=s.number("carriage_mass_kg", default=defaults.carriage_mass_kg),
-        ball_circle_diameter_m=s.number("ball_circle_diameter_m"),
-        nut_axial_stiffness_n_per_m=s.number("nut_axial_stiffness_n_per_m"),
-        bearing_axial_stiffness_n_per_m=s.number("bearing_axial_stiffness_n_per_m"),
-        coupling_torsional_stiffness_nm_per_rad=s.number(
-            "coupling_torsional_stiffness_nm_per_rad"
-        ),
-        coupling_inertia_kg_m2=s.number("coupling_inertia_kg_m2"),
-    )
-    if spec.root_diameter_m is not None and spec.root_diameter_m > spec.diameter_m:
-        raise ConfigError(
-            f"[screw] root_diameter_m = {spec.root_diameter_m} is larger than "
-            f"diameter_m = {spec.diameter_m}",
-            path=path,
-            hint="root_diameter_m is the thread's minor diameter, below the nominal one",
-        )
-    return spec
+    return _parse_spec(path, ScrewSpec, table)
 
 
 def _parse_daq(path, table) -> DaqSpec:
-    s = _Section(path, "daq", table)
-    s.check_keys(DaqSpec)
-    return DaqSpec(
-        rate_hz=s.number("rate_hz", default=DaqSpec.rate_hz),
-        ai_range_v=s.number("ai_range_v", default=DaqSpec.ai_range_v),
-        ai_resolution_bits=s.number(
-            "ai_resolution_bits", default=DaqSpec.ai_resolution_bits, integer=True, maximum=32
-        ),
-    )
+    return _parse_spec(path, DaqSpec, table)
 
 
 def _parse_channel(path, name, table) -> ChannelSpec:
