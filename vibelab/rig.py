@@ -256,7 +256,10 @@ def spec_field(doc: str, *, unit: str, default=dataclasses.MISSING,
 
 
 def _kind(annotation) -> str:
-    text = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", "")
+    # a string under ``from __future__ import annotations``; a type or ``float | None``
+    # otherwise
+    text = (annotation if isinstance(annotation, str) else annotation.__name__
+            if isinstance(annotation, type) else str(annotation))
     head = text.split("|")[0].strip()
     if head not in ("int", "float", "str"):
         raise ParameterError(f"rig parameter type {text!r} is not int, float or str",
@@ -531,17 +534,23 @@ SPECS = MappingProxyType({cls.section: cls for cls in (MotorSpec, DriverSpec, Sc
                                                        DaqSpec)})
 
 
-def markdown_rig_parameters() -> str:
+def markdown_rig_parameters(specs=None) -> str:
     """The table of every ``rig.toml`` key of the specs (unit, default, range, meaning).
+
+    Parameters
+    ----------
+    specs : iterable of type, optional
+        The spec dataclasses to list; None (default): :data:`SPECS`.
 
     Returns
     -------
     str
-        A Markdown table, one row per key, in the order of :data:`SPECS` and their
-        fields; ``required`` where the key has no default.
+        A Markdown table, one row per key, in the order of the specs and their
+        fields; ``required`` where the key has no default, ``-`` where it may be left
+        out (its meaning says what applies then).
     """
     rows = ["| table | key | unit | default | range | meaning |", "|---|---|---|---|---|---|"]
-    for cls in SPECS.values():
+    for cls in (SPECS.values() if specs is None else specs):
         for p in cls.parameters():
             default = ("required" if p.required else "-" if p.default is None
                        else f"`{p.default!r}`" if isinstance(p.default, str)
