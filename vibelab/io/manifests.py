@@ -101,8 +101,8 @@ class _Section:
             )
         return default
 
-    def number(self, key, *, required=False, default=None, positive=True, minimum=None,
-               maximum=None, integer=False):
+    def number(self, key, *, required=False, default=None):
+        """A positive finite number (a channel's ``counts_per_rev``, ``sensitivity_v_per_g``)."""
         if key not in self.table:
             return self._absent(key, required, default, "<value>")
         value = self.table[key]
@@ -110,24 +110,12 @@ class _Section:
             raise ConfigError(
                 f"{self._where(key)} must be a number, got {value!r}", path=self.path
             )
-        if integer and (not float(value).is_integer()):
-            raise ConfigError(
-                f"{self._where(key)} must be a whole number, got {value!r}", path=self.path
-            )
-        value = int(value) if integer else float(value)
+        value = float(value)
         if not math.isfinite(value):
             raise ConfigError(f"{self._where(key)} must be finite, got {value}", path=self.path)
-        if positive and value <= 0:
+        if value <= 0:
             raise ConfigError(
                 f"{self._where(key)} must be positive, got {value}", path=self.path
-            )
-        if minimum is not None and value < minimum:
-            raise ConfigError(
-                f"{self._where(key)} must be >= {minimum}, got {value}", path=self.path
-            )
-        if maximum is not None and value > maximum:
-            raise ConfigError(
-                f"{self._where(key)} must be <= {maximum}, got {value}", path=self.path
             )
         return value
 
@@ -176,22 +164,6 @@ def _parse_spec(path, cls, table):
         return cls(**cls.checked(s.table, s._where))
     except ParameterError as exc:
         raise ConfigError(exc.message, path=path, hint=exc.hint) from None
-
-
-def _parse_motor(path, table) -> MotorSpec:
-    return _parse_spec(path, MotorSpec, table)
-
-
-def _parse_driver(path, table) -> DriverSpec:
-    return _parse_spec(path, DriverSpec, table)
-
-
-def _parse_screw(path, table) -> ScrewSpec:
-    return _parse_spec(path, ScrewSpec, table)
-
-
-def _parse_daq(path, table) -> DaqSpec:
-    return _parse_spec(path, DaqSpec, table)
 
 
 def _parse_channel(path, name, table) -> ChannelSpec:
@@ -266,10 +238,10 @@ def parse_rig(text: str, path: str | os.PathLike | None = None) -> Rig:
     name = rig_table.get("name", Path(where).stem if where else "rig")
     if not isinstance(name, str):
         raise ConfigError(f"[rig] name must be a string, got {name!r}", path=where)
-    motor = _parse_motor(where, doc["motor"]) if "motor" in doc else None
-    driver = _parse_driver(where, doc.get("driver", {}))
-    screw = _parse_screw(where, doc["screw"]) if "screw" in doc else None
-    daq = _parse_daq(where, doc.get("daq", {}))
+    motor = _parse_spec(where, MotorSpec, doc["motor"]) if "motor" in doc else None
+    driver = _parse_spec(where, DriverSpec, doc.get("driver", {}))
+    screw = _parse_spec(where, ScrewSpec, doc["screw"]) if "screw" in doc else None
+    daq = _parse_spec(where, DaqSpec, doc.get("daq", {}))
     chan_table = _Section(where, "channels", doc.get("channels", {})).table
     channels = {n: _parse_channel(where, n, t) for n, t in chan_table.items()}
     sources = [c.source for c in channels.values()]
