@@ -81,7 +81,7 @@ def test_critical_speed_errors(tmp_path, capsys):
                    encoding="utf-8")
     assert cli.main(["critical-speed", "--rig", str(bad)]) == 2
     err = capsys.readouterr().err
-    assert "[screw] length_m must be positive" in err and str(bad) in err
+    assert "[screw] length_m must be > 0 [m], got -1.22" in err and str(bad) in err
     assert err.count("\n") == 1
 
 
