@@ -340,5 +340,5 @@ def test_an_encoder_only_step_response_is_judged_with_the_bands_it_ran_with(tmp_
     # the runs.toml form (numbers) gives the same verdict
     same = analyse_file(path, rig=RIG, params={"ppf_avoid_bands_rad_s": [3.01, 7.80]})
     assert same.result["stability"] == "stable"
-    with pytest.raises(ParameterError, match="ppf_avoid_bands_rad_s must be a flat list"):
+    with pytest.raises(ParameterError, match="ppf_avoid_bands_rad_s is not a list of"):
         analyse_file(path, rig=RIG, params={"ppf_avoid_bands_rad_s": [3.01, 7.80, 9.0]})
