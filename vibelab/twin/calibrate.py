@@ -1,0 +1,1189 @@
+"""Calibrate the rig's twin to what a campaign measured.
+
+The parameters of a rig that a user cannot look up in a datasheet (the rotor's viscous
+damping, the detent torque, the effective phase current the driver delivers, the rotor
+and load inertia) are fitted so that the simulated twin reproduces measured
+:class:`Target` values: the single-step ring frequency and damping, the stall velocity
+of each system, the max-jump curve, the velocity shortfall. Each evaluation simulates
+the experiments that measure the targets (the firmware's own programs,
+:func:`vibelab.drive.experiments.command_program`) on the candidate rig, many runs at
+once through :func:`vibelab.drive.simulate_batch` (threads in this process, or the
+process pool / Dask client that ``vibelab identify`` uses).
+
+The stall velocity is not monotone in the damping (mid-band instability; a Hopf-type
+cliff near 5e-3 N m s/rad on the thesis rig), and the jump and stall answers are
+piecewise constant in the parameters, so the fit starts from a coarse scan of the whole
+bounded box (a scrambled Sobol sample of the log-parameters) and refines the best few
+points with a bounded least-squares descent whose Jacobian is a finite difference at a
+step wider than the answers' resolution. The uncertainty of each fitted value is the
+Gauss-Newton covariance ``s^2 (J^T J)^-1`` of that Jacobian.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from .. import thesis_data
+from ..drive import DriveParams, simulate_batch
+from ..drive.experiments import (
+    EXPERIMENT_PARAMS,
+    MAX_VELOCITY_APPROACH,
+    command_program,
+    holds_target,
+)
+from ..drive.sensors import encoder_counts
+from ..errors import ConfigError, ParameterError
+from ..identify.motor import ringdown_fit
+from ..identify.validation import steady_window
+from ..io.manifests import load_rig, parse_rig, toml_value
+from ..rig import Rig
+
+__all__ = [
+    "Target",
+    "Parameter",
+    "PARAMETERS",
+    "TARGET_NAMES",
+    "FittedParameter",
+    "TargetFit",
+    "Calibration",
+    "campaign_targets",
+    "thesis_targets",
+    "simulate_targets",
+    "calibrate",
+    "calibrated_rig_text",
+]
+
+SYSTEMS = ("motor", "drive")
+
+#: The targets the twin can simulate: ``name: (needs "at", what "at" is, model
+#: resolution)``. The resolution is what the simulated answer can tell apart (a
+#: bisection's bracket, a fit's precision), added in quadrature to a target's sigma so
+#: that a tiny measurement uncertainty does not ask the twin for more than it resolves.
+TARGET_NAMES = MappingProxyType({
+    "stall_velocity_rad_s": (False, None, ("rel", 0.005)),
+    "ring_frequency_hz": (False, None, ("rel", 0.005)),
+    "ring_decay_ratio": (False, None, ("rel", 0.05)),
+    "max_jump_rad_s": (True, "initial velocity [rad/s]", ("abs", 0.5)),
+    "velocity_shortfall_rad_s": (True, "set-point [rad/s]", ("abs", 0.005)),
+})
+
+#: Residual (in sigmas) given to a target the twin's run could not measure (a ring-down
+#: too short to fit): large, finite, so the descent moves away from it.
+UNMEASURED_RESIDUAL = 10.0
+#: A target is met when the twin is within this many (combined) sigmas of it.
+MET_SIGMAS = 2.0
+#: Lag, in full steps, at which a max_velocity ramp's run is stopped; the stall is the
+#: first pole slip (4 full steps) past the pole held when the slow ramp starts.
+_STOP_LAG_STEPS = 40.0
+_SLIP_STEPS = 4.0
+
+
+# --------------------------------------------------------------------------- targets
+@dataclass(frozen=True)
+class Target:
+    """One measured value the twin must reproduce.
+
+    Parameters
+    ----------
+    name : str
+        What is measured, the unit in the name (:data:`TARGET_NAMES`):
+        ``stall_velocity_rad_s`` (the max_velocity ramp's set-point at the stall)
+        [rad/s], ``ring_frequency_hz`` (single-step natural frequency) [Hz],
+        ``ring_decay_ratio`` (its damping ratio ``zeta = sigma / omega_n``) [1],
+        ``max_jump_rad_s`` (largest one-step jump survived from ``at``) [rad/s],
+        ``velocity_shortfall_rad_s`` (set-point minus the steady measured velocity at
+        the set-point ``at``) [rad/s].
+    system : str
+        ``"motor"`` or ``"drive"``.
+    value : float
+        The measured value, in the unit of ``name``.
+    sigma : float
+        Its standard uncertainty (> 0), same unit.
+    at : float, optional
+        The initial velocity of a ``max_jump_rad_s`` or the set-point of a
+        ``velocity_shortfall_rad_s`` [rad/s]; None for the others.
+    source : str
+        Where the value comes from (a run file, a thesis table).
+    params : mapping, optional
+        Parameters of the experiment the twin runs to measure it (e.g. the ramp of a
+        max_velocity run); None: the thesis procedure's defaults.
+
+    Raises
+    ------
+    ParameterError
+        An unknown name or system, a value or sigma that is not finite, a sigma <= 0,
+        ``at`` missing where the name needs it or given where it does not.
+    """
+
+    name: str
+    system: str
+    value: float
+    sigma: float
+    at: float | None = None
+    source: str = ""
+    params: Mapping | None = None
+
+    def __post_init__(self):
+        if self.name not in TARGET_NAMES:
+            raise ParameterError(f"target name {self.name!r} is not one the twin simulates",
+                                 hint=f"use one of {list(TARGET_NAMES)}")
+        if self.system not in SYSTEMS:
+            raise ParameterError(f"target {self.name}: system {self.system!r} is not "
+                                 "'motor' or 'drive'", hint="set system to motor or drive")
+        for what in ("value", "sigma"):
+            v = getattr(self, what)
+            if isinstance(v, bool) or not isinstance(v, int | float | np.floating) \
+                    or not math.isfinite(v):
+                raise ParameterError(f"target {self.name} ({self.system}): {what} must be "
+                                     f"a finite number, got {v!r}",
+                                     hint=f"give {what} in the unit of the name")
+            object.__setattr__(self, what, float(v))
+        if not self.sigma > 0:
+            raise ParameterError(f"target {self.name} ({self.system}): sigma must be > 0, "
+                                 f"got {self.sigma!r}",
+                                 hint="give the measurement's standard uncertainty")
+        needs_at, what_at, _ = TARGET_NAMES[self.name]
+        if needs_at and self.at is None:
+            raise ParameterError(f"target {self.name} ({self.system}) needs 'at', the "
+                                 f"{what_at}", hint="e.g. at = 8.0")
+        if not needs_at and self.at is not None:
+            raise ParameterError(f"target {self.name} ({self.system}) takes no 'at'",
+                                 hint="leave 'at' out")
+        if self.at is not None:
+            if isinstance(self.at, bool) or not isinstance(self.at, int | float | np.floating) \
+                    or not (math.isfinite(self.at) and self.at >= 0):
+                raise ParameterError(f"target {self.name} ({self.system}): at must be a "
+                                     f"velocity >= 0 in rad/s, got {self.at!r}")
+            object.__setattr__(self, "at", float(self.at))
+        if self.params is not None:
+            if not isinstance(self.params, Mapping):
+                raise ParameterError(f"target {self.name}: params must be a mapping, got "
+                                     f"{type(self.params).__name__}")
+            object.__setattr__(self, "params", MappingProxyType(dict(self.params)))
+
+    @classmethod
+    def from_dict(cls, d: Mapping) -> Target:
+        """A target from a mapping with the constructor's keys.
+
+        Parameters
+        ----------
+        d : mapping
+            ``name``, ``system``, ``value``, ``sigma`` (required), ``at``, ``source``,
+            ``params`` (optional).
+
+        Returns
+        -------
+        Target
+
+        Raises
+        ------
+        ParameterError
+            Not a mapping, a key missing or unknown, or a value the constructor refuses.
+        """
+        if not isinstance(d, Mapping):
+            raise ParameterError(f"a target must be a mapping, got {type(d).__name__}",
+                                 hint="give {'name': ..., 'system': ..., 'value': ..., "
+                                      "'sigma': ...}")
+        keys = [f.name for f in dataclasses.fields(cls)]
+        unknown = sorted(set(d) - set(keys))
+        missing = [k for k in ("name", "system", "value", "sigma") if k not in d]
+        if unknown or missing:
+            what = f"unknown key(s) {unknown}" if unknown else f"no {missing}"
+            raise ParameterError(f"target {dict(d).get('name', '?')!r} has {what}",
+                                 hint=f"a target's keys are {keys}")
+        return cls(**dict(d))
+
+    @property
+    def label(self) -> str:
+        """``name (system[, at X])``: the target in words."""
+        at = "" if self.at is None else f" at {self.at:g} rad/s"
+        return f"{self.name} ({self.system}{at})"
+
+    def combined_sigma(self) -> float:
+        """``sqrt(sigma^2 + r^2)`` with ``r`` the twin's resolution of this quantity.
+
+        Returns
+        -------
+        float
+            The scale of this target's residual, in the unit of its name.
+        """
+        kind, r = TARGET_NAMES[self.name][2]
+        res = r * abs(self.value) if kind == "rel" else r
+        return math.hypot(self.sigma, res)
+
+    def to_dict(self) -> dict:
+        """The target as a JSON-ready dict (the constructor's keys)."""
+        d = dataclasses.asdict(self)
+        d["params"] = None if self.params is None else dict(self.params)
+        return d
+
+
+def _number(x):
+    return isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _load_results(results) -> dict:
+    import json
+
+    if isinstance(results, str | Path):
+        p = Path(results)
+        if p.is_dir():
+            p = p / "results.json"
+        try:
+            text = p.read_text(encoding="utf-8")
+        except OSError as exc:
+            raise ConfigError(f"cannot read the identification results "
+                              f"({exc.strerror or exc})", path=str(p),
+                              hint="give an identify output folder (vibelab identify DIR "
+                                   "--out OUT) or its results.json") from None
+        try:
+            results = json.loads(text)
+        except ValueError as exc:
+            raise ConfigError(f"not a JSON file ({exc})", path=str(p),
+                              hint="give the results.json that vibelab identify wrote") \
+                from None
+    if not isinstance(results, Mapping):
+        raise ParameterError(f"results must be a mapping or a path, got "
+                             f"{type(results).__name__}",
+                             hint="pass results.json's path or its parsed content")
+    return dict(results)
+
+
+def campaign_targets(results) -> list[Target]:
+    """The targets an identification measured, with its own uncertainties.
+
+    Parameters
+    ----------
+    results : str, os.PathLike or mapping
+        ``vibelab identify``'s output folder or ``results.json`` (its path, or the
+        parsed mapping with ``"runs"`` and ``"systems"``), or just the ``"systems"``
+        summaries (a mapping of system to summary).
+
+    Returns
+    -------
+    list of Target
+        Per system: ``stall_velocity_rad_s`` (the lowest stall identified on a
+        max_velocity ramp, as the summary takes it; sigma the identification's
+        uncertainty and the spread of the ramps), ``ring_frequency_hz`` and
+        ``ring_decay_ratio`` (mean of the single_step runs; sigma the fit's standard
+        error and their spread), ``max_jump_rad_s`` per initial velocity of the
+        max-jump curve (sigma half the bracket between the largest survived and the
+        smallest stalled jump), ``velocity_shortfall_rad_s`` per velocity_validation
+        set-point in step (sigma one encoder count over the averaging window). Only
+        what the results hold.
+
+    Raises
+    ------
+    ConfigError
+        A path that cannot be read or is not JSON.
+    ParameterError
+        ``results`` of the wrong type, or results holding no target at all.
+    """
+    doc = _load_results(results)
+    if "systems" in doc or "runs" in doc:
+        systems = doc.get("systems") or {}
+        runs = doc.get("runs") or []
+    else:
+        systems, runs = doc, []
+    targets: list[Target] = []
+    ok = [r for r in runs if isinstance(r, Mapping) and r.get("status") == "ok"
+          and isinstance(r.get("result"), Mapping)]
+    for system in SYSTEMS:
+        mine = [r for r in ok if r.get("system") == system]
+        summary = systems.get(system) if isinstance(systems, Mapping) else None
+        summary = summary if isinstance(summary, Mapping) else {}
+        # stall: the lowest ramp (the summary's rule), with its run's parameters
+        ramps = [r for r in mine if r.get("experiment") == "max_velocity"
+                 and r["result"].get("stalled") and _number(r["result"].get(
+                     "stall_velocity_rad_s"))]
+        stall = summary.get("stall_velocity_rad_s")
+        if ramps:
+            best = min(ramps, key=lambda r: r["result"]["stall_velocity_rad_s"])
+            values = [r["result"]["stall_velocity_rad_s"] for r in ramps]
+            u = best["result"].get("stall_velocity_uncertainty_rad_s")
+            u = u if _number(u) else 0.0
+            spread = float(np.std(values, ddof=1)) if len(values) > 1 else 0.0
+            targets.append(Target(
+                "stall_velocity_rad_s", system, float(best["result"]["stall_velocity_rad_s"]),
+                max(math.hypot(u, spread), 1e-3), source=str(best.get("file", "")),
+                params=_run_params(best, "max_velocity")))
+        elif _number(stall):
+            targets.append(Target("stall_velocity_rad_s", system, float(stall),
+                                  max(0.01 * stall, 1e-3), source="summary"))
+        # ring-down
+        rings = [r for r in mine if r.get("experiment") == "single_step"
+                 and _number(r["result"].get("natural_frequency_hz"))]
+        if rings:
+            f = np.array([r["result"]["natural_frequency_hz"] for r in rings])
+            fs = np.array([r["result"].get("natural_frequency_std_hz") for r in rings],
+                          dtype=float)
+            z = np.array([r["result"].get("damping_ratio") for r in rings], dtype=float)
+            zs = np.array([r["result"].get("damping_ratio_std") for r in rings], dtype=float)
+            src = ", ".join(str(r.get("file", "")) for r in rings)
+            sf = math.hypot(_rms(fs), float(np.std(f, ddof=1)) if f.size > 1 else 0.0)
+            targets.append(Target("ring_frequency_hz", system, float(np.mean(f)),
+                                  max(sf, 1e-3 * float(np.mean(f))), source=src,
+                                  params=_run_params(rings[0], "single_step")))
+            if np.all(np.isfinite(z)) and np.mean(z) > 0:
+                sz = math.hypot(_rms(zs), float(np.std(z, ddof=1)) if z.size > 1 else 0.0)
+                targets.append(Target("ring_decay_ratio", system, float(np.mean(z)),
+                                      max(sz, 0.02 * float(np.mean(z))), source=src,
+                                      params=_run_params(rings[0], "single_step")))
+        # max-jump curve
+        jumps = {r["result"].get("initial_velocity_rad_s"): r for r in mine
+                 if r.get("experiment") == "max_acceleration"}
+        for pt in summary.get("max_jump_curve") or []:
+            if not isinstance(pt, Mapping):
+                continue
+            v0, jump = pt.get("initial_velocity_rad_s"), pt.get("max_survived_jump_rad_s")
+            if not (_number(v0) and _number(jump)):
+                continue
+            hi = pt.get("min_stalled_jump_rad_s")
+            sigma = 0.5 * (hi - jump) if _number(hi) and hi > jump else 0.5
+            run = jumps.get(v0)
+            targets.append(Target("max_jump_rad_s", system, float(jump), max(sigma, 0.05),
+                                  at=float(v0), source="max_jump_curve",
+                                  params=None if run is None else
+                                  _run_params(run, "max_acceleration")))
+        # velocity shortfall
+        for r in mine:
+            if r.get("experiment") != "velocity_validation":
+                continue
+            res = r["result"]
+            sp, short = res.get("setpoint_velocity_rad_s"), res.get("shortfall_rad_s")
+            win = res.get("window_s")
+            if not (_number(sp) and _number(short)) or not res.get("in_step", True):
+                continue
+            span = (win[1] - win[0]) if isinstance(win, Sequence) and len(win) == 2 else 0.5
+            q = 2 * math.pi / 2400.0  # one count of the thesis's 600 PPR X4 encoder
+            targets.append(Target("velocity_shortfall_rad_s", system, float(short),
+                                  q / max(span, 1e-3), at=float(sp),
+                                  source=str(r.get("file", "")),
+                                  params=_run_params(r, "velocity_validation")))
+    if not targets:
+        raise ParameterError("the identification results hold no target the twin can "
+                             "simulate (no stall, ring-down, max-jump or velocity "
+                             "validation result)",
+                             hint="identify a campaign with max_velocity, single_step, "
+                                  "max_acceleration or velocity_validation runs")
+    return targets
+
+
+def _rms(x) -> float:
+    x = np.asarray(x, dtype=float)
+    x = x[np.isfinite(x)]
+    return float(np.sqrt(np.mean(x * x))) if x.size else 0.0
+
+
+def _run_params(run: Mapping, experiment: str) -> dict | None:
+    """The experiment's parameters of a run entry (results.json keeps them in the
+    result where it keeps them at all)."""
+    p = run.get("params")
+    if isinstance(p, Mapping):
+        valid = EXPERIMENT_PARAMS[experiment]
+        return {k: v for k, v in p.items() if k in valid} or None
+    return None
+
+
+def thesis_targets() -> list[Target]:
+    """The thesis's published measurements as targets.
+
+    Returns
+    -------
+    list of Target
+        One per entry of ``vibelab.thesis_data.CALIBRATION_TARGETS`` (stall velocities,
+        the max-jump tables, the ring frequencies ... with their sources).
+
+    Raises
+    ------
+    ParameterError
+        ``vibelab.thesis_data`` holds no ``CALIBRATION_TARGETS`` (yet), or an entry the
+        constructor refuses.
+    """
+    entries = getattr(thesis_data, "CALIBRATION_TARGETS", None)
+    if not entries:
+        raise ParameterError("vibelab.thesis_data has no CALIBRATION_TARGETS",
+                             hint="calibrate to a campaign instead: vibelab calibrate DIR "
+                                  "--rig R --out OUT")
+    return [Target.from_dict(d) for d in entries]
+
+
+# --------------------------------------------------------------------------- parameters
+@dataclass(frozen=True)
+class Parameter:
+    """A rig value the calibration may fit, its rig.toml key and its plausible range.
+
+    Parameters
+    ----------
+    name : str
+        The :class:`~vibelab.drive.DriveParams` field.
+    section, key : str
+        Where rig.toml holds it (``[section] key``).
+    bounds : callable
+        ``bounds(rig) -> (lower, upper)`` in the field's SI unit.
+    source : str
+        Why those bounds.
+    systems : tuple of str
+        The systems whose runs it changes.
+    """
+
+    name: str
+    section: str
+    key: str
+    bounds: Callable
+    source: str
+    systems: tuple = SYSTEMS
+
+    def start(self, rig: Rig) -> float:
+        """The rig's value (or the simulator's documented default) of this field.
+
+        Parameters
+        ----------
+        rig : Rig
+            The rig to calibrate.
+
+        Returns
+        -------
+        float
+            ``DriveParams.from_rig(rig)``'s value, in SI.
+        """
+        system = "drive" if rig.screw is not None else "motor"
+        return float(getattr(DriveParams.from_rig(rig, system), self.name))
+
+
+def _holding(rig):
+    return DriveParams.from_rig(rig, "motor").holding_torque_nm
+
+
+def _default(name):
+    return {f.name: f.default for f in dataclasses.fields(DriveParams)}[name]
+
+
+#: The parameters a user cannot look up, with their bounds and the bounds' sources.
+PARAMETERS = MappingProxyType({p.name: p for p in (
+    Parameter("motor_viscous_nm_s_per_rad", "motor", "damping_nm_s_per_rad",
+              lambda rig: (2e-6, 2e-2),
+              "from a tenth of the rotor bearings' SKF friction (2.1e-5 N m s/rad, "
+              "docs/simulator.md section 4) to twice the thesis's own Cm = 0.01 "
+              "(Appendix code): bearings alone up to bearings plus a large iron loss"),
+    Parameter("detent_torque_nm", "motor", "detent_torque_nm",
+              lambda rig: (0.01 * _holding(rig), 0.15 * _holding(rig)),
+              "1-15 % of the holding torque: Zribi & Chiasson (1991) give 5-10 % for "
+              "hybrid steppers, widened by half on each side"),
+    Parameter("current_a", "driver", "current_a",
+              lambda rig: (0.25 * rig.motor.rated_current_a,
+                           1.2 * rig.motor.rated_current_a),
+              "0.25-1.2 x the rated current: a chopper driver set below the rating "
+              "(TB6560AHQ selector down to 20 %) up to its maximum (TB6560AHQ 3.5 A, "
+              "1.17 x a 3 A motor)"),
+    Parameter("rotor_inertia_kg_m2", "motor", "rotor_inertia_kg_m2",
+              lambda rig: (0.5 * _rig_value(rig, "rotor_inertia_kg_m2"),
+                           4.0 * _rig_value(rig, "rotor_inertia_kg_m2")),
+              "0.5-4 x the rig's (or the assumed 4.8e-5 kg m^2): NEMA 23 datasheets of "
+              "2-3 N m motors give 260-800 g cm^2; a coupling or pulley on the shaft adds"),
+    Parameter("carriage_mass_kg", "screw", "carriage_mass_kg",
+              lambda rig: (0.25 * _rig_value(rig, "carriage_mass_kg"),
+                           4.0 * _rig_value(rig, "carriage_mass_kg")),
+              "0.25-4 x the rig's carriage + nut + payload (the load inertia on the "
+              "screw, M (lead / 2 pi)^2): an unweighed carriage is known to a factor of "
+              "a few", systems=("drive",)),
+)})
+
+
+def _rig_value(rig: Rig, name: str) -> float:
+    system = "drive" if rig.screw is not None else "motor"
+    v = getattr(DriveParams.from_rig(rig, system), name)
+    if v is None:
+        raise ParameterError(f"the rig gives no {name} to bound the calibration of",
+                             path=rig.path, hint="give it in the rig.toml")
+    return float(v)
+
+
+# --------------------------------------------------------------------------- the twin's runs
+def _program(experiment: str, params: Mapping, rig: Rig):
+    pulses, t_end, _ = command_program(experiment, params, rig)
+    return pulses, float(t_end)
+
+
+def _setpoint_at(pulses, t: float) -> float:
+    k = int(np.searchsorted(pulses.command_times, t, side="right")) - 1
+    return float(pulses.command_velocity[max(k, 0)])
+
+
+def _stall(drive, target: Target, rig: Rig):
+    """Generator: the set-point at the stall of a max_velocity ramp. [rad/s]"""
+    p = {**EXPERIMENT_PARAMS["max_velocity"], **MAX_VELOCITY_APPROACH[target.system],
+         **dict(target.params or {})}
+    pulses, t_end = _program("max_velocity", p, rig)
+    (traj,) = yield [(drive, pulses.to_schedule(), t_end, rig.daq.rate_hz, _STOP_LAG_STEPS)]
+    lag = (traj.commanded_angle - traj.motor_angle) / drive.step_angle_rad
+    v0 = p["start_velocity_rad_s"]
+    # the slow ramp starts where the set-point reaches the start velocity; a slip on
+    # the approach that locks in again (the drive's low-speed resonance) is not the stall
+    hit = np.flatnonzero(pulses.command_velocity >= v0 - 1e-9)
+    t_ramp = float(pulses.command_times[hit[0]]) if hit.size else 0.0
+    k0 = int(np.searchsorted(traj.t, t_ramp))
+    if k0 >= traj.t.size:
+        return float("nan")
+    pole = _SLIP_STEPS * round(float(lag[k0]) / _SLIP_STEPS)
+    over = np.flatnonzero(np.abs(lag[k0:] - pole) >= _SLIP_STEPS - 1e-9)
+    if over.size == 0:  # never stalled: the ramp's end set-point bounds it below
+        return float(p["end_velocity_rad_s"])
+    return _setpoint_at(pulses, float(traj.t[k0 + over[0]]))
+
+
+def _ring(drive, target: Target, rig: Rig):
+    """Generator: ``(natural frequency [Hz], damping ratio [1])`` of a single step."""
+    p = {**EXPERIMENT_PARAMS["single_step"], **dict(target.params or {})}
+    pulses, t_end = _program("single_step", p, rig)
+    (traj,) = yield [(drive, pulses.to_schedule(), t_end, 20000.0, None)]
+    sel = traj.t >= p["step_time_s"]
+    rho = (-1.0 if drive.microsteps == 1 else 1.0) * drive.detent_torque_nm \
+        / drive.peak_static_torque_nm
+    angle, q = _encoder(traj.motor_angle, rig)
+    try:
+        fit = ringdown_fit(traj.t[sel], angle[sel], quantum_rad=q,
+                           rotor_teeth=drive.rotor_teeth, detent_ratio=rho)
+    except ParameterError:
+        return (float("nan"), float("nan"))
+    return (fit.natural_frequency_hz, fit.damping_ratio)
+
+
+def _jump(drive, target: Target, rig: Rig, tolerance_rad_s: float = 1.0,
+          limit_rad_s: float = 150.0):
+    """Generator: the largest jump survived from ``target.at``, exactly as
+    :func:`vibelab.drive.max_jump` searches it (coarse 8 rad/s steps looking two steps
+    past a failure, then bisection). [rad/s]"""
+    base = {**EXPERIMENT_PARAMS["max_acceleration"], **dict(target.params or {})}
+    base.pop("target_velocity_rad_s", None)
+    v0 = target.at
+    hold = base["hold_target_s"]
+
+    def trial(v1):
+        pulses, _ = _program("max_acceleration",
+                             {**base, "initial_velocity_rad_s": v0,
+                              "target_velocity_rad_s": v1}, rig)
+        return (drive, pulses.to_schedule(), pulses.t_end, rig.daq.rate_hz, None)
+
+    def held(traj):
+        return holds_target(traj.t, traj.commanded_angle, traj.motor_angle, hold,
+                            drive.step_angle_rad)
+
+    if v0 > 0:
+        (traj,) = yield [trial(v0)]
+        if not held(traj):
+            return 0.0  # the initial velocity itself is not held: no jump survives
+    lo, hi, step = v0, None, 8.0
+    v = v0 + step
+    while v <= limit_rad_s:
+        (traj,) = yield [trial(v)]
+        if held(traj):
+            lo = v
+            v += step
+            continue
+        ahead = None
+        for u in (v + step, v + 2 * step):
+            if u > limit_rad_s:
+                break
+            (traj,) = yield [trial(u)]
+            if held(traj):
+                ahead = u
+                break
+        if ahead is None:
+            hi = v
+            break
+        lo = ahead
+        v = ahead + step
+    if hi is None:
+        return lo - v0
+    while hi - lo > tolerance_rad_s:
+        mid = 0.5 * (lo + hi)
+        (traj,) = yield [trial(mid)]
+        if held(traj):
+            lo = mid
+        else:
+            hi = mid
+    return lo - v0
+
+
+def _encoder(angle, rig: Rig):
+    """The angle as the rig's motor encoder reports it (counts, back in rad) and its
+    quantum [rad]; the true angle and None without an encoder in the rig."""
+    ch = rig.channels.get("motor_angle")
+    cpr = getattr(ch, "counts_per_rev", None)
+    if not cpr:
+        return np.asarray(angle, dtype=np.float64), None
+    q = 2 * math.pi / cpr
+    return encoder_counts(angle, cpr) * q, q
+
+
+def _shortfall(drive, target: Target, rig: Rig):
+    """Generator: set-point minus the encoder's mean velocity over the steady window
+    the identification uses (:func:`vibelab.identify.validation.steady_window`). [rad/s]"""
+    p = {**EXPERIMENT_PARAMS["velocity_validation"], **dict(target.params or {}),
+         "velocity_rad_s": target.at}
+    pulses, t_end = _program("velocity_validation", p, rig)
+    (traj,) = yield [(drive, pulses.to_schedule(), t_end, rig.daq.rate_hz, None)]
+    k = np.searchsorted(pulses.command_times, traj.t, side="right") - 1
+    setpoint = np.where(k >= 0, pulses.command_velocity[np.maximum(k, 0)], 0.0)
+    angle, q = _encoder(traj.motor_angle, rig)
+    try:
+        i0, i1 = steady_window(traj.t, angle, setpoint, quantum_rad=q)
+    except ParameterError:
+        return float("nan")
+    v = (angle[i1 - 1] - angle[i0]) / (traj.t[i1 - 1] - traj.t[i0])
+    return float(setpoint[i1 - 1] - v)
+
+
+_MEASURES = {"stall_velocity_rad_s": _stall, "ring_frequency_hz": _ring,
+             "ring_decay_ratio": _ring, "max_jump_rad_s": _jump,
+             "velocity_shortfall_rad_s": _shortfall}
+
+
+def _run_generators(gens, *, executor=None, threads=None) -> list:
+    """Drive measurement generators in lock step: each round gathers every pending
+    run request into one :func:`simulate_batch` call per (rate, stop) and sends each
+    generator its trajectories. Returns the generators' return values."""
+    out = [None] * len(gens)
+    waiting = {}
+    for i, g in enumerate(gens):
+        try:
+            waiting[i] = next(g)
+        except StopIteration as stop:
+            out[i] = stop.value
+    while waiting:
+        groups: dict = {}
+        for i, reqs in waiting.items():
+            for j, (params, sched, t_end, fs, stop) in enumerate(reqs):
+                groups.setdefault((float(fs), stop), []).append((i, j, params, sched, t_end))
+        got: dict = {i: [None] * len(reqs) for i, reqs in waiting.items()}
+        for (fs, stop), items in groups.items():
+            trajs = simulate_batch([it[2] for it in items], [it[3] for it in items],
+                                   [it[4] for it in items], fs_out=fs,
+                                   stop_lag_steps=stop, executor=executor, threads=threads)
+            for it, traj in zip(items, trajs, strict=True):
+                got[it[0]][it[1]] = traj
+        nxt = {}
+        for i in waiting:
+            try:
+                nxt[i] = gens[i].send(got[i])
+            except StopIteration as stop:
+                out[i] = stop.value
+        waiting = nxt
+    return out
+
+
+def _unique_measures(targets: Sequence[Target]):
+    """The distinct runs the targets need: one ring-down per system serves both of its
+    targets; ``(key, factory)`` pairs and each target's key."""
+    keys, index = [], []
+    for t in targets:
+        if t.name in ("ring_frequency_hz", "ring_decay_ratio"):
+            key = ("ring", t.system, tuple(sorted((t.params or {}).items())))
+        else:
+            key = (t.name, t.system, t.at, tuple(sorted((t.params or {}).items())))
+        if key not in keys:
+            keys.append(key)
+        index.append(keys.index(key))
+    return keys, index
+
+
+def _evaluate(rig: Rig, targets: Sequence[Target], override_sets: Sequence[Mapping], *,
+              executor=None, threads=None) -> np.ndarray:
+    """The twin's value of every target for every set of DriveParams overrides:
+    ``(n_sets, n_targets)``, NaN where a run could not measure."""
+    keys, index = _unique_measures(targets)
+    first = {k: targets[index.index(n)] for n, k in enumerate(keys)}
+    gens, owner = [], []
+    for s, overrides in enumerate(override_sets):
+        drives = {}
+        for n, key in enumerate(keys):
+            t = first[key]
+            if t.system not in drives:
+                ov = {k: v for k, v in overrides.items()
+                      if t.system in PARAMETERS[k].systems or k not in PARAMETERS}
+                drives[t.system] = DriveParams.from_rig(rig, t.system, **ov)
+            gens.append(_MEASURES[t.name](drives[t.system], t, rig))
+            owner.append((s, n))
+    values = _run_generators(gens, executor=executor, threads=threads)
+    per = np.full((len(override_sets), len(keys)), None, dtype=object)
+    for (s, n), v in zip(owner, values, strict=True):
+        per[s, n] = v
+    out = np.full((len(override_sets), len(targets)), np.nan)
+    for s in range(len(override_sets)):
+        for i, t in enumerate(targets):
+            v = per[s, index[i]]
+            if t.name == "ring_frequency_hz":
+                v = v[0]
+            elif t.name == "ring_decay_ratio":
+                v = v[1]
+            out[s, i] = float(v) if v is not None else np.nan
+    return out
+
+
+def simulate_targets(rig, targets: Sequence[Target], overrides: Mapping | None = None, *,
+                     executor=None, threads: int | None = None) -> list[float]:
+    """What the twin of ``rig`` gives for each target, measured as the calibration does.
+
+    Parameters
+    ----------
+    rig : Rig or str or os.PathLike
+        The rig (its ``[motor]``, and ``[screw]`` for drive targets).
+    targets : sequence of Target
+        What to measure (their values and sigmas are not used).
+    overrides : mapping, optional
+        :class:`~vibelab.drive.DriveParams` fields to change, in SI.
+    executor : concurrent.futures.Executor or distributed.Client, optional
+        Where the runs are integrated (:func:`vibelab.drive.simulate_batch`); None:
+        threads in this process.
+    threads : int, optional
+        Threads per batch (:func:`vibelab.drive.simulate_batch`).
+
+    Returns
+    -------
+    list of float
+        One per target, in its unit (NaN: the run could not measure it, e.g. a
+        ring-down too short to fit).
+
+    Raises
+    ------
+    ParameterError
+        A bad rig, target or override.
+    """
+    rig = _as_rig(rig)
+    targets = _check_targets(targets, rig)
+    return [float(v) for v in _evaluate(rig, targets, [dict(overrides or {})],
+                                        executor=executor, threads=threads)[0]]
+
+
+def _as_rig(rig) -> Rig:
+    if isinstance(rig, Rig):
+        return rig
+    if isinstance(rig, str | Path) or hasattr(rig, "__fspath__"):
+        return load_rig(rig)
+    raise ParameterError(f"rig must be a Rig or a path, got {type(rig).__name__}",
+                         hint="pass the rig.toml's path")
+
+
+def _check_targets(targets, rig: Rig) -> list[Target]:
+    if isinstance(targets, Target | Mapping) or not hasattr(targets, "__len__"):
+        raise ParameterError("targets must be a sequence of Target",
+                             hint="e.g. campaign_targets('OUT/results.json')")
+    out = [t if isinstance(t, Target) else Target.from_dict(t) for t in targets]
+    if not out:
+        raise ParameterError("no targets to calibrate to",
+                             hint="give at least one Target (campaign_targets, "
+                                  "thesis_targets)")
+    if rig.motor is None:
+        raise ParameterError("the rig has no [motor]", path=rig.path,
+                             hint="the twin needs the motor's datasheet values")
+    if rig.screw is None and any(t.system == "drive" for t in out):
+        raise ParameterError("drive targets need the rig's [screw]", path=rig.path,
+                             hint="add the ball screw to the rig, or give motor targets")
+    return out
+
+
+# --------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class FittedParameter:
+    """One fitted value.
+
+    Attributes
+    ----------
+    name, section, key : str
+        DriveParams field and its ``[section] key`` in rig.toml.
+    value, start : float
+        Fitted and starting (the rig's) value, SI.
+    std : float
+        Standard uncertainty (Gauss-Newton), SI; ``inf``: the targets do not determine it.
+    lower, upper : float
+        The bounds, SI; ``bounds_source`` says why.
+    at_bound : str or None
+        ``"lower"`` or ``"upper"`` when the fit ends on a bound (the targets ask for a
+        value outside the plausible range), else None.
+    """
+
+    name: str
+    section: str
+    key: str
+    value: float
+    std: float
+    start: float
+    lower: float
+    upper: float
+    bounds_source: str
+    at_bound: str | None
+
+    def to_dict(self) -> dict:
+        """JSON-ready (``std`` None when not determined)."""
+        d = dataclasses.asdict(self)
+        d["std"] = self.std if math.isfinite(self.std) else None
+        return d
+
+
+@dataclass(frozen=True)
+class TargetFit:
+    """A target and the calibrated twin's value of it.
+
+    Attributes
+    ----------
+    target : Target
+    model : float
+        The calibrated twin's value (NaN: not measurable), in the target's unit.
+    start : float
+        The uncalibrated twin's value.
+    residual : float
+        ``model - target.value``, in the target's unit.
+    normalised : float
+        ``residual / target.combined_sigma()``. [1]
+    met : bool
+        ``|normalised| <= MET_SIGMAS``.
+    """
+
+    target: Target
+    model: float
+    start: float
+    residual: float
+    normalised: float
+    met: bool
+
+    def to_dict(self) -> dict:
+        """JSON-ready."""
+        def num(x):
+            return float(x) if math.isfinite(x) else None
+        return {**self.target.to_dict(), "model": num(self.model), "start": num(self.start),
+                "residual": num(self.residual), "normalised_residual": num(self.normalised),
+                "combined_sigma": self.target.combined_sigma(), "met": self.met}
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """What :func:`calibrate` found.
+
+    Attributes
+    ----------
+    parameters : tuple of FittedParameter
+    targets : tuple of TargetFit
+    cost, start_cost : float
+        ``sum(normalised^2) / 2`` at the fit and at the rig's own values. [1]
+    evaluations : int
+        Parameter sets simulated (each all the targets' runs).
+    elapsed_s : float
+        Wall time. [s]
+    overrides : mapping
+        The fitted DriveParams fields (what :func:`simulate_targets` takes).
+    """
+
+    parameters: tuple
+    targets: tuple
+    cost: float
+    start_cost: float
+    evaluations: int
+    elapsed_s: float
+    overrides: Mapping = field(default_factory=dict)
+
+    @property
+    def unmet(self) -> tuple:
+        """The targets the calibrated twin does not meet (:class:`TargetFit`)."""
+        return tuple(t for t in self.targets if not t.met)
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary: parameters, targets (with residuals), costs, counts."""
+        return {"parameters": [p.to_dict() for p in self.parameters],
+                "targets": [t.to_dict() for t in self.targets],
+                "unmet": [t.target.label for t in self.unmet],
+                "at_bound": [p.name for p in self.parameters if p.at_bound],
+                "cost": self.cost, "start_cost": self.start_cost,
+                "evaluations": self.evaluations, "elapsed_s": self.elapsed_s}
+
+
+# --------------------------------------------------------------------------- the fit
+def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | None = None,
+              executor=None, threads: int | None = None, scan_points: int = 32,
+              local_starts: int = 2, max_iterations: int = 8, seed: int = 0,
+              progress: Callable[[int, int, str], None] | None = None) -> Calibration:
+    """Fit the rig's unknown parameters so that its twin reproduces the targets.
+
+    Parameters
+    ----------
+    rig : Rig or str or os.PathLike
+        The rig to calibrate (its values are the starting point and scale the bounds).
+    targets : sequence of Target
+        What the twin must reproduce (:func:`campaign_targets`, :func:`thesis_targets`).
+    parameters : sequence of str, optional
+        Names of :data:`PARAMETERS` to fit; default all of them that the targets'
+        systems use (``carriage_mass_kg`` only with drive targets).
+    executor : concurrent.futures.Executor or distributed.Client, optional
+        Where the runs are integrated (:func:`vibelab.drive.simulate_batch`): the
+        process pool or Dask client ``vibelab identify`` uses; None: threads here.
+    threads : int, optional
+        Threads per batch (None: one per core; with an executor, 1 per chunk).
+    scan_points : int
+        Points of the coarse scan (a scrambled Sobol sample of the log-parameter box,
+        rounded up to a power of two), besides the rig's own values.
+    local_starts : int
+        Best scan points refined by the local descent.
+    max_iterations : int
+        Jacobian evaluations allowed per local descent.
+    seed : int
+        Seed of the Sobol scrambling (the fit is deterministic for a seed).
+    progress : callable, optional
+        ``progress(done, total, stage)`` after each batch of parameter sets.
+
+    Returns
+    -------
+    Calibration
+
+    Raises
+    ------
+    ParameterError
+        A bad rig, target, parameter name or count; a parameter the targets do not
+        involve.
+
+    Notes
+    -----
+    The fitted variables are ``u_i = ln(p_i / lo_i) / ln(hi_i / lo_i)`` in ``[0, 1]``
+    (positive parameters spanning decades), the residuals ``r_j = (m_j(p) - y_j) /
+    s_j`` with ``s_j`` the target's sigma and the twin's resolution in quadrature
+    (:meth:`Target.combined_sigma`). The scan's best ``local_starts`` points start a
+    bounded trust-region least squares (``scipy.optimize.least_squares``, ``trf``)
+    whose Jacobian is a forward difference of step 0.03 in ``u`` (3-30 % of a
+    parameter): the answers are piecewise constant at finer steps, and the
+    difference's ``n`` parameter sets are simulated as one batch. The uncertainty is
+    ``cov(ln p) = s^2 (J_ln^T J_ln)^+`` with ``s^2 = max(1, 2 cost / (m - n))`` (the
+    residuals' scatter when it exceeds the sigmas), ``std(p) = p sqrt(cov_ii)``; a
+    parameter whose column of ``J`` is zero is not determined (``inf``).
+
+    References
+    ----------
+    .. [1] J. Nocedal and S. J. Wright, *Numerical Optimization*, 2nd ed., Springer,
+       2006, ch. 10 (nonlinear least squares, Gauss-Newton covariance).
+    .. [2] I. M. Sobol', "On the distribution of points in a cube and the approximate
+       evaluation of integrals", USSR Comput. Math. Math. Phys. 7(4):86-112, 1967.
+    """
+    from scipy.optimize import least_squares
+    from scipy.stats import qmc
+
+    t_wall = time.perf_counter()
+    rig = _as_rig(rig)
+    targets = _check_targets(targets, rig)
+    for name, v, lo in (("scan_points", scan_points, 1), ("local_starts", local_starts, 1),
+                        ("max_iterations", max_iterations, 1)):
+        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+            raise ParameterError(f"{name} must be a whole number >= {lo}, got {v!r}")
+    systems = {t.system for t in targets}
+    if parameters is None:
+        names = [n for n, p in PARAMETERS.items() if systems & set(p.systems)]
+    else:
+        if isinstance(parameters, str) or not hasattr(parameters, "__iter__"):
+            raise ParameterError("parameters must be a sequence of names",
+                                 hint=f"choose from {list(PARAMETERS)}")
+        names = list(parameters)
+        unknown = [n for n in names if n not in PARAMETERS]
+        if unknown or not names or len(set(names)) != len(names):
+            raise ParameterError(f"cannot fit {names}: unknown or repeated names "
+                                 f"{unknown}" if unknown else f"cannot fit {names}",
+                                 hint=f"choose distinct names from {list(PARAMETERS)}")
+        idle = [n for n in names if not systems & set(PARAMETERS[n].systems)]
+        if idle:
+            raise ParameterError(f"no target involves {idle} (only "
+                                 f"{sorted(PARAMETERS[idle[0]].systems)} runs do)",
+                                 hint="leave it out, or add targets of that system")
+    params = [PARAMETERS[n] for n in names]
+    start = np.array([p.start(rig) for p in params])
+    lo, hi = map(np.array, zip(*(p.bounds(rig) for p in params), strict=True))
+    span = np.log(hi / lo)
+    u_start = np.clip(np.log(start / lo) / span, 0.0, 1.0)
+    y = np.array([t.value for t in targets])
+    s = np.array([t.combined_sigma() for t in targets])
+    n, m = len(params), len(targets)
+    n_scan = 2 ** math.ceil(math.log2(scan_points))
+    budget = 1 + n_scan + local_starts * max_iterations * (n + 2)
+    done = 0
+    cache: dict = {}
+
+    def to_params(u):
+        return lo * np.exp(np.clip(u, 0.0, 1.0) * span)
+
+    def residuals_many(us, stage):
+        nonlocal done
+        todo = [u for u in us if tuple(np.round(u, 12)) not in cache]
+        if todo:
+            sets = [dict(zip(names, map(float, to_params(u)), strict=True)) for u in todo]
+            vals = _evaluate(rig, targets, sets, executor=executor, threads=threads)
+            for u, v in zip(todo, vals, strict=True):
+                cache[tuple(np.round(u, 12))] = v
+            done += len(todo)
+            if progress is not None:
+                progress(min(done, budget), budget, stage)
+        return [cache[tuple(np.round(u, 12))] for u in us]
+
+    def norm(values):
+        r = (values - y) / s
+        return np.where(np.isfinite(r), r, UNMEASURED_RESIDUAL)
+
+    # coarse scan: the rig's own values and a Sobol sample of the whole box
+    sobol = qmc.Sobol(d=n, scramble=True, seed=seed).random(n_scan)
+    scan = [u_start] + list(sobol)
+    scan_vals = residuals_many(scan, "scan")
+    costs = [0.5 * float(np.sum(norm(v) ** 2)) for v in scan_vals]
+    start_values = scan_vals[0]
+    order = np.argsort(costs, kind="stable")
+    h = 0.03
+
+    def jac_at(u):
+        base = np.clip(u, 0.0, 1.0)
+        steps = []
+        for i in range(n):
+            e = base.copy()
+            # step inward at the upper bound
+            e[i] = base[i] + h if base[i] + h <= 1.0 else base[i] - h
+            steps.append(e)
+        vals = residuals_many([base] + steps, "refine")
+        r0 = norm(vals[0])
+        jac = np.empty((m, n))
+        for i in range(n):
+            jac[:, i] = (norm(vals[i + 1]) - r0) / (steps[i][i] - base[i])
+        return jac
+
+    best_u, best_cost = scan[order[0]], costs[order[0]]
+    for k in order[:local_starts]:
+        res = least_squares(lambda u: norm(residuals_many([u], "refine")[0]), scan[k],
+                            jac=lambda u: jac_at(u), bounds=(0.0, 1.0), method="trf",
+                            x_scale=1.0, max_nfev=max_iterations, xtol=1e-3, ftol=1e-4)
+        c = 0.5 * float(np.sum(norm(residuals_many([res.x], "refine")[0]) ** 2))
+        if c < best_cost:
+            best_u, best_cost = res.x, c
+    best_u = np.clip(best_u, 0.0, 1.0)
+    final = residuals_many([best_u], "refine")[0]
+    jac_u = jac_at(best_u)
+    jac_ln = jac_u / span  # d r / d ln p
+    dof = m - n
+    s2 = max(1.0, 2 * best_cost / dof) if dof > 0 else 1.0
+    cov = np.linalg.pinv(jac_ln.T @ jac_ln) * s2
+    value = to_params(best_u)
+    fitted = []
+    for i, p in enumerate(params):
+        determined = bool(np.any(jac_ln[:, i] != 0))
+        std = float(value[i] * math.sqrt(max(cov[i, i], 0.0))) if determined else math.inf
+        edge = "lower" if best_u[i] <= 0.005 else "upper" if best_u[i] >= 0.995 else None
+        fitted.append(FittedParameter(p.name, p.section, p.key, float(value[i]), std,
+                                      float(start[i]), float(lo[i]), float(hi[i]),
+                                      p.source, edge))
+    fits = []
+    r_final = norm(final)
+    for j, t in enumerate(targets):
+        model = float(final[j])
+        fits.append(TargetFit(t, model, float(start_values[j]), model - t.value,
+                              float(r_final[j]), bool(abs(r_final[j]) <= MET_SIGMAS)))
+    if progress is not None:
+        progress(budget, budget, "done")
+    return Calibration(tuple(fitted), tuple(fits), best_cost, costs[0], done,
+                       time.perf_counter() - t_wall,
+                       MappingProxyType({p.name: p.value for p in fitted}))
+
+
+# --------------------------------------------------------------------------- the rig file
+def _fmt(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def calibrated_rig_text(rig_text: str, calibration: Calibration, *,
+                        source: str = "") -> str:
+    """The rig.toml text with the fitted values replaced, each with its uncertainty.
+
+    Parameters
+    ----------
+    rig_text : str
+        The input rig.toml's text (kept: its other lines, comments and order).
+    calibration : Calibration
+        What :func:`calibrate` found.
+    source : str
+        What the targets came from, named in the header comment.
+
+    Returns
+    -------
+    str
+        The new rig.toml: each fitted key set to its value with a comment ``calibrated:
+        V +/- S (was X)`` (and ``AT ITS LOWER/UPPER BOUND`` where it ended on one), a
+        header saying what was fitted, and a comment block at the end listing every
+        target, the twin's value, the residual and whether it is met. Readable by
+        :func:`vibelab.io.manifests.load_rig` (comments only, no new keys).
+
+    Raises
+    ------
+    ConfigError
+        ``rig_text`` is not a rig.toml :func:`vibelab.io.manifests.parse_rig` accepts,
+        before or after the change.
+    """
+    parse_rig(rig_text)
+    lines = rig_text.splitlines()
+    for p in calibration.parameters:
+        std = "not determined by the targets" if not math.isfinite(p.std) else \
+            f"+/- {_fmt(p.std)}"
+        edge = p.lower if p.at_bound == "lower" else p.upper
+        bound = f"; AT ITS {p.at_bound.upper()} BOUND {_fmt(edge)}" if p.at_bound else ""
+        new = (f"{p.key} = {toml_value(float(f'{p.value:.6g}'))}  # calibrated: "
+               f"{_fmt(p.value)} {std} (was {_fmt(p.start)}; bounds {_fmt(p.lower)}-"
+               f"{_fmt(p.upper)}{bound})")
+        lines = _set_key(lines, p.section, p.key, new)
+    when = datetime.now(UTC).isoformat(timespec="seconds").replace("+00:00", "Z")
+    from .. import __version__
+
+    head = [f"# Calibrated by vibelab {__version__} (vibelab calibrate) on {when}"
+            + (f" to {source}" if source else "") + ".",
+            "# Fitted: " + ", ".join(f"[{p.section}] {p.key}" for p in calibration.parameters)
+            + f"; cost {calibration.cost:.4g} (uncalibrated {calibration.start_cost:.4g}), "
+            f"{calibration.evaluations} parameter sets simulated."]
+    for p in calibration.parameters:
+        if p.at_bound:
+            head.append(f"# {p.key} ended AT ITS {p.at_bound.upper()} BOUND: the targets ask "
+                        f"for a value outside {_fmt(p.lower)}-{_fmt(p.upper)} "
+                        f"({p.bounds_source}).")
+    tail = ["", "# ---- calibration: target, measured +/- sigma, twin (uncalibrated -> "
+                "calibrated), residual, met"]
+    for f in calibration.targets:
+        t = f.target
+        tail.append(f"# {t.label}: {_fmt(t.value)} +/- {_fmt(t.sigma)}; twin "
+                    f"{_fmt(f.start)} -> {_fmt(f.model)}; residual {_fmt(f.residual)} "
+                    f"({f.normalised:+.2f} sigma); {'met' if f.met else 'NOT MET'}")
+    if calibration.unmet:
+        tail.append("# the model cannot meet: " + "; ".join(f.target.label
+                                                            for f in calibration.unmet))
+    text = "\n".join(head + lines + tail) + "\n"
+    parse_rig(text)
+    return text
+
+
+def _set_key(lines: list, section: str, key: str, new: str) -> list:
+    """Replace ``key = ...`` in ``[section]`` (or add it, or add the section)."""
+    header = re.compile(r"^\s*\[\s*([A-Za-z0-9_.\"-]+)\s*\]\s*(#.*)?$")
+    keyline = re.compile(rf"^\s*{re.escape(key)}\s*=")
+    start = end = None
+    for i, ln in enumerate(lines):
+        m = header.match(ln)
+        if m:
+            if start is not None and end is None:
+                end = i
+            if m.group(1) == section:
+                start, end = i, None
+    if start is None:
+        return lines + ["", f"[{section}]", new]
+    end = len(lines) if end is None else end
+    last = start
+    for i in range(start + 1, end):
+        if keyline.match(lines[i]):
+            return lines[:i] + [new] + lines[i + 1:]
+        if lines[i].strip() and not lines[i].lstrip().startswith("#"):
+            last = i
+    return lines[:last + 1] + [new] + lines[last + 1:]
