@@ -49,6 +49,7 @@ COMMAND_MODULES = (
     "vibelab.commands.simulate",
     "vibelab.commands.identify_run",
     "vibelab.commands.identify",
+    "vibelab.commands.calibrate",
     "vibelab.commands.manifest",
     "vibelab.commands.report",
 )

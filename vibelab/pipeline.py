@@ -72,6 +72,7 @@ __all__ = [
     "identify_campaign",
     "cache_key",
     "default_jobs",
+    "simulation_executor",
     "RESULTS_FILE",
     "DETAILS_FILE",
     "REPORT_FILE",
@@ -883,6 +884,50 @@ def _dask_client(address: str, jobs: int):
         ) from None
     with client:
         yield client
+
+
+@contextmanager
+def simulation_executor(jobs: int | None = None, scheduler: str | None = None):
+    """The workers ``identify`` uses, for :func:`vibelab.drive.simulate_batch`'s ``executor``.
+
+    Parameters
+    ----------
+    jobs : int, optional
+        Worker processes (default: the cores this process may use); 1 yields None (the
+        runs stay in this process). With ``scheduler="local"``, the Dask workers.
+    scheduler : str, optional
+        ``"tcp://HOST:PORT"``/``"tls://HOST:PORT"`` of a running Dask scheduler, or
+        ``"local"`` for a new :class:`distributed.LocalCluster`; None: a process pool.
+
+    Yields
+    ------
+    concurrent.futures.ProcessPoolExecutor or distributed.Client or None
+        The pool (forked workers that die with this process, as ``identify``'s), the
+        connected Dask client, or None for ``jobs == 1`` without a scheduler.
+
+    Raises
+    ------
+    ParameterError
+        ``jobs`` < 1, or a scheduler address that is bad or cannot be reached.
+    """
+    import multiprocessing as mp
+
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+        raise ParameterError(f"jobs must be a whole number >= 1, got {jobs!r}",
+                             hint="give the number of worker processes, e.g. --jobs 2")
+    jobs = default_jobs() if jobs is None else jobs
+    if scheduler is not None:
+        with _dask_client(scheduler, jobs) as client:
+            yield client
+        return
+    if jobs == 1:
+        yield None
+        return
+    methods = mp.get_all_start_methods()
+    ctx = mp.get_context("fork" if "fork" in methods else None)
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init,
+                             initargs=(os.getpid(),)) as pool:
+        yield pool
 
 
 def _run_dask(tasks, client, on_done):

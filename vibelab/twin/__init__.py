@@ -5,9 +5,13 @@ a start from rest, a closed-loop move) through the firmware model with a propose
 :class:`~vibelab.identify.PpfConfig` on the rig's simulator, judges each by the rotor's
 true angle against the commanded steps, adjusts the configuration until every motion
 holds with a margin, and finds how far each parameter can be pushed before one fails.
+:mod:`vibelab.twin.calibrate` fits the rig's unknowns (damping, detent, effective current,
+inertias) so that the twin reproduces what a campaign (or the thesis) measured.
 """
 
+from . import calibrate as calibrate
 from . import verify as verify
+from .calibrate import Calibration, Target, campaign_targets, simulate_targets, thesis_targets
 from .verify import (
     Motion,
     MotionRun,
@@ -26,6 +30,12 @@ from .verify import (
 )
 
 __all__ = [
+    "calibrate",
+    "Calibration",
+    "Target",
+    "campaign_targets",
+    "simulate_targets",
+    "thesis_targets",
     "verify",
     "Motion",
     "MotionRun",

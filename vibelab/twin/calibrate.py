@@ -25,6 +25,7 @@ import dataclasses
 import math
 import re
 import time
+import warnings
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -78,8 +79,8 @@ TARGET_NAMES = MappingProxyType({
 })
 
 #: Residual (in sigmas) given to a target the twin's run could not measure (a ring-down
-#: too short to fit): large, finite, so the descent moves away from it.
-UNMEASURED_RESIDUAL = 10.0
+#: too short to fit): worse than any measured miss, finite, so the fit moves away.
+UNMEASURED_RESIDUAL = 1e3
 #: A target is met when the twin is within this many (combined) sigmas of it.
 MET_SIGMAS = 2.0
 #: Lag, in full steps, at which a max_velocity ramp's run is stopped; the stall is the
@@ -510,9 +511,21 @@ def _rig_value(rig: Rig, name: str) -> float:
 
 
 # --------------------------------------------------------------------------- the twin's runs
+_PROGRAM_CACHE: dict = {}
+
+
 def _program(experiment: str, params: Mapping, rig: Rig):
-    pulses, t_end, _ = command_program(experiment, params, rig)
-    return pulses, float(t_end)
+    """The firmware's pulses of a run (they depend on the pulse angle only, not on the
+    physics: cached across the parameter sets of a fit)."""
+    key = (experiment, tuple(sorted(params.items())), rig.motor.steps_per_rev,
+           int(rig.driver.microsteps))
+    hit = _PROGRAM_CACHE.get(key)
+    if hit is None:
+        if len(_PROGRAM_CACHE) > 4096:
+            _PROGRAM_CACHE.clear()
+        pulses, t_end, _ = command_program(experiment, params, rig)
+        hit = _PROGRAM_CACHE[key] = (pulses, float(t_end))
+    return hit
 
 
 def _setpoint_at(pulses, t: float) -> float:
@@ -533,8 +546,8 @@ def _stall(drive, target: Target, rig: Rig):
     hit = np.flatnonzero(pulses.command_velocity >= v0 - 1e-9)
     t_ramp = float(pulses.command_times[hit[0]]) if hit.size else 0.0
     k0 = int(np.searchsorted(traj.t, t_ramp))
-    if k0 >= traj.t.size:
-        return float("nan")
+    if k0 >= traj.t.size:  # lost on the approach, and never locked in again
+        k0 = 0
     pole = _SLIP_STEPS * round(float(lag[k0]) / _SLIP_STEPS)
     over = np.flatnonzero(np.abs(lag[k0:] - pole) >= _SLIP_STEPS - 1e-9)
     if over.size == 0:  # never stalled: the ramp's end set-point bounds it below
@@ -552,8 +565,21 @@ def _ring(drive, target: Target, rig: Rig):
         / drive.peak_static_torque_nm
     angle, q = _encoder(traj.motor_angle, rig)
     try:
-        fit = ringdown_fit(traj.t[sel], angle[sel], quantum_rad=q,
-                           rotor_teeth=drive.rotor_teeth, detent_ratio=rho)
+        # a candidate far from the bench can ring oddly: scipy's trust-region solver
+        # inside the fit then warns of 0/0 steps; the fit's answer (or its refusal) is
+        # what counts here, not a warning to the user about a rig they did not give
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore", RuntimeWarning)
+            try:
+                fit = ringdown_fit(traj.t[sel], angle[sel], quantum_rad=q,
+                                   rotor_teeth=drive.rotor_teeth, detent_ratio=rho)
+            except ParameterError:
+                if q is None:
+                    raise
+                # a ring too small for the encoder's counts (a light rotor): the true
+                # angle's, so that the fit sees a continuous answer, not a hole
+                fit = ringdown_fit(traj.t[sel], traj.motor_angle[sel],
+                                   rotor_teeth=drive.rotor_teeth, detent_ratio=rho)
     except ParameterError:
         return (float("nan"), float("nan"))
     return (fit.natural_frequency_hz, fit.damping_ratio)

@@ -1,0 +1,404 @@
+"""The twin's calibration: targets, the twin's measurements, the fit, the rig it writes.
+
+The measurements are checked against independent references: the simulator's own
+``max_jump`` search (a second implementation of the same question), the closed-form
+natural frequency of the rotor on its magnetic spring, and the identification of a
+simulated max_velocity run read back from its file. The fit is checked on simulated rigs
+whose true parameters are known (recovered within the tolerances stated per test).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+import pytest
+
+from vibelab import thesis_data
+from vibelab.cli import main
+from vibelab.drive import DriveParams, SimOptions, max_jump, simulate_batch
+from vibelab.drive.experiments import command_program, run_experiment
+from vibelab.errors import ConfigError, ParameterError
+from vibelab.io.manifests import load_rig, parse_rig
+from vibelab.pipeline import simulation_executor
+from vibelab.twin.calibrate import (
+    PARAMETERS,
+    Target,
+    calibrate,
+    calibrated_rig_text,
+    campaign_targets,
+    simulate_targets,
+    thesis_targets,
+)
+
+RIG = "data/rig.toml"
+
+
+@pytest.fixture(scope="module")
+def rig():
+    return load_rig(RIG)
+
+
+# --------------------------------------------------------------------------- targets
+def test_target_from_dict_and_defaults():
+    t = Target.from_dict({"name": "max_jump_rad_s", "system": "drive", "value": 40,
+                          "sigma": 0.5, "at": 8, "source": "Table 5-3"})
+    assert (t.value, t.sigma, t.at, t.source) == (40.0, 0.5, 8.0, "Table 5-3")
+    assert t.label == "max_jump_rad_s (drive at 8 rad/s)"
+    # resolution 0.5 rad/s of the bisection in quadrature with the sigma
+    assert t.combined_sigma() == pytest.approx(math.hypot(0.5, 0.5))
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(name="stall_rpm", system="motor", value=1.0, sigma=1.0), "not one the twin"),
+    (dict(name="stall_velocity_rad_s", system="carriage", value=1.0, sigma=1.0),
+     "not 'motor' or 'drive'"),
+    (dict(name="stall_velocity_rad_s", system="motor", value=float("nan"), sigma=1.0),
+     "value must be a finite number"),
+    (dict(name="stall_velocity_rad_s", system="motor", value=1.0, sigma=0.0),
+     "sigma must be > 0"),
+    (dict(name="max_jump_rad_s", system="motor", value=1.0, sigma=1.0), "needs 'at'"),
+    (dict(name="ring_frequency_hz", system="motor", value=1.0, sigma=1.0, at=3.0),
+     "takes no 'at'"),
+    (dict(name="max_jump_rad_s", system="motor", value=1.0, sigma=1.0, at=-1.0),
+     "at must be a velocity"),
+    (dict(name="ring_frequency_hz", system="motor", value=1.0, sigma=1.0, params=3),
+     "params must be a mapping"),
+])
+def test_target_refuses(kw, match):
+    with pytest.raises(ParameterError, match=match):
+        Target(**kw)
+
+
+def test_target_from_dict_refuses():
+    with pytest.raises(ParameterError, match="must be a mapping"):
+        Target.from_dict([1, 2])
+    with pytest.raises(ParameterError, match="unknown key"):
+        Target.from_dict({"name": "ring_frequency_hz", "system": "motor", "value": 1,
+                          "sigma": 1, "unit": "Hz"})
+    with pytest.raises(ParameterError, match="no \\['sigma'\\]"):
+        Target.from_dict({"name": "ring_frequency_hz", "system": "motor", "value": 1})
+
+
+def _results():
+    return {
+        "runs": [
+            {"file": "ss1.tdms", "experiment": "single_step", "system": "motor",
+             "status": "ok", "result": {"natural_frequency_hz": 238.0,
+                                        "natural_frequency_std_hz": 0.3,
+                                        "damping_ratio": 0.004, "damping_ratio_std": 0.001}},
+            {"file": "ss2.tdms", "experiment": "single_step", "system": "motor",
+             "status": "ok", "result": {"natural_frequency_hz": 240.0,
+                                        "natural_frequency_std_hz": 0.4,
+                                        "damping_ratio": 0.006, "damping_ratio_std": 0.001}},
+            {"file": "mv1.tdms", "experiment": "max_velocity", "system": "motor",
+             "status": "ok", "params": {"ramp_rate_rad_s2": 5.0, "seed": 3},
+             "result": {"stalled": True, "stall_velocity_rad_s": 37.0,
+                        "stall_velocity_uncertainty_rad_s": 0.03}},
+            {"file": "mv2.tdms", "experiment": "max_velocity", "system": "motor",
+             "status": "failed", "result": {}},
+            {"file": "vv.tdms", "experiment": "velocity_validation", "system": "drive",
+             "status": "ok", "result": {"setpoint_velocity_rad_s": 20.0,
+                                        "shortfall_rad_s": 0.24, "window_s": [0.5, 1.0],
+                                        "in_step": True}},
+            {"file": "vv2.tdms", "experiment": "velocity_validation", "system": "drive",
+             "status": "ok", "result": {"setpoint_velocity_rad_s": 60.0,
+                                        "shortfall_rad_s": 40.0, "window_s": [0.5, 1.0],
+                                        "in_step": False}},
+        ],
+        "systems": {
+            "motor": {"stall_velocity_rad_s": 37.0, "max_jump_curve": [
+                {"initial_velocity_rad_s": 0.0, "max_survived_jump_rad_s": 36.0,
+                 "min_stalled_jump_rad_s": 37.0},
+                {"initial_velocity_rad_s": 8.0, "max_survived_jump_rad_s": 23.0,
+                 "min_stalled_jump_rad_s": None}]},
+            "drive": {"stall_velocity_rad_s": 27.7},
+        },
+    }
+
+
+def test_campaign_targets_from_results(tmp_path):
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps(_results()))
+    ts = {t.label: t for t in campaign_targets(tmp_path)}  # the folder, as identify writes
+    ring = ts["ring_frequency_hz (motor)"]
+    # mean of the runs; sigma: rms of the fit errors and the runs' spread in quadrature
+    assert ring.value == 239.0
+    assert ring.sigma == pytest.approx(math.hypot(math.sqrt((0.09 + 0.16) / 2),
+                                                  np.std([238, 240], ddof=1)))
+    assert ts["ring_decay_ratio (motor)"].value == pytest.approx(0.005)
+    stall = ts["stall_velocity_rad_s (motor)"]
+    assert (stall.value, stall.sigma, stall.source) == (37.0, 0.03, "mv1.tdms")
+    assert dict(stall.params) == {"ramp_rate_rad_s2": 5.0}  # the run's, seed left out
+    # half the bracket; 0.5 rad/s without a stalled jump
+    assert ts["max_jump_rad_s (motor at 0 rad/s)"].sigma == 0.5
+    assert ts["max_jump_rad_s (motor at 8 rad/s)"].value == 23.0
+    # the drive's stall from its summary (no ramp run), 1 %
+    assert ts["stall_velocity_rad_s (drive)"].sigma == pytest.approx(0.277)
+    short = ts["velocity_shortfall_rad_s (drive at 20 rad/s)"]
+    assert short.sigma == pytest.approx(2 * math.pi / 2400 / 0.5)  # one count per window
+    assert "velocity_shortfall_rad_s (drive at 60 rad/s)" not in ts  # not in step
+    # the summaries alone
+    only = campaign_targets(_results()["systems"])
+    assert sorted(t.label for t in only) == [
+        "max_jump_rad_s (motor at 0 rad/s)", "max_jump_rad_s (motor at 8 rad/s)",
+        "stall_velocity_rad_s (drive)", "stall_velocity_rad_s (motor)"]
+
+
+def test_campaign_targets_refuses(tmp_path):
+    with pytest.raises(ParameterError, match="no target the twin can simulate"):
+        campaign_targets({"runs": [], "systems": {}})
+    with pytest.raises(ConfigError, match="cannot read the identification results"):
+        campaign_targets(tmp_path / "missing.json")
+    bad = tmp_path / "results.json"
+    bad.write_text("{not json")
+    with pytest.raises(ConfigError, match="not a JSON file"):
+        campaign_targets(bad)
+    with pytest.raises(ParameterError, match="results must be a mapping or a path"):
+        campaign_targets(3)
+
+
+def test_thesis_targets(monkeypatch):
+    monkeypatch.setattr(thesis_data, "CALIBRATION_TARGETS", (
+        {"name": "stall_velocity_rad_s", "system": "motor", "value": 56.7, "sigma": 1.0,
+         "source": "section 5.2.1"},
+        {"name": "max_jump_rad_s", "system": "drive", "value": 40.5, "sigma": 1.0,
+         "at": 0.0, "source": "Table 5-3"}), raising=False)
+    ts = thesis_targets()
+    assert [t.label for t in ts] == ["stall_velocity_rad_s (motor)",
+                                     "max_jump_rad_s (drive at 0 rad/s)"]
+    monkeypatch.setattr(thesis_data, "CALIBRATION_TARGETS", (), raising=False)
+    with pytest.raises(ParameterError, match="no CALIBRATION_TARGETS"):
+        thesis_targets()
+
+
+# --------------------------------------------------------------------------- the twin's runs
+def test_twin_max_jump_is_the_simulators_search(rig):
+    # the lock-step batch search must give exactly what drive.max_jump's sequential
+    # search gives (same trials, same physics, same verdicts): equality, no tolerance
+    ts = [Target("max_jump_rad_s", "motor", 1.0, 1.0, at=v0) for v0 in (0.0, 8.0)]
+    got = simulate_targets(rig, ts, threads=2)
+    for t, v in zip(ts, got, strict=True):
+        ref = max_jump(rig, "motor", t.at, tolerance_rad_s=1.0).max_jump_rad_s
+        assert v == ref
+
+
+def test_twin_ring_frequency_closed_form(rig):
+    # omega_n = sqrt(N_r (T_pk - 4 T_d) / J) for the motor alone; the fit of the
+    # quantised ring-down recovers it within 0.3 % (docs/simulator.md 7.2: 238.7 vs
+    # 238.6 Hz on the true angle; the encoder's counts add ~0.1 %)
+    d = DriveParams.from_rig(rig, "motor")
+    for j in (4.8e-5, 9.6e-5):
+        f, = simulate_targets(rig, [Target("ring_frequency_hz", "motor", 1.0, 1.0)],
+                              {"rotor_inertia_kg_m2": j})
+        k = d.rotor_teeth * (d.peak_static_torque_nm - 4 * d.detent_torque_nm)
+        assert f == pytest.approx(math.sqrt(k / j) / (2 * math.pi), rel=3e-3)
+
+
+def test_twin_stall_matches_the_kernels_first_slip(rig):
+    # the motor alone has no slip on its approach, so the twin's stall (its own lag test
+    # past the ramp's start, on a run stopped early) must be the set-point at the
+    # kernel's first pole slip of the full max_velocity experiment: within one ramp
+    # increment of the 1 kHz output grid (20 rad/s^2 x 1 ms = 0.02 rad/s) plus the set-point
+    # update, 0.05 rad/s
+    params = {"start_velocity_rad_s": 30.0, "end_velocity_rad_s": 60.0,
+              "ramp_rate_rad_s2": 20.0, "approach_rate_rad_s2": 100.0}
+    run = run_experiment("max_velocity", rig, "motor", params, SimOptions(noise=False))
+    k = np.searchsorted(run.pulses.command_times, run.stall_time, side="right") - 1
+    ref = float(run.pulses.command_velocity[k])
+    twin, = simulate_targets(rig, [Target("stall_velocity_rad_s", "motor", 1.0, 1.0,
+                                          params=params)])
+    assert 33.0 < ref < 45.0  # the mid-band stall, not an approach slip
+    assert twin == pytest.approx(ref, abs=0.05)
+
+
+# --------------------------------------------------------------------------- the fit
+def _truth_targets(rig, names, truth, rel_sigma=0.002):
+    vals = simulate_targets(rig, names, truth)
+    return [Target(t.name, t.system, v, rel_sigma * abs(v), at=t.at)
+            for t, v in zip(names, vals, strict=True)]
+
+
+def test_fit_recovers_the_rotor_inertia(rig):
+    # truth J = 7e-5 (the rig says 4.8e-5): the ring frequency goes as J^-1/2, so a
+    # 0.5 % frequency resolution gives J to ~1 %; recovered within 3 % and within three
+    # of its stated standard uncertainties
+    truth = {"rotor_inertia_kg_m2": 7.0e-5}
+    ts = _truth_targets(rig, [Target("ring_frequency_hz", "motor", 1.0, 1.0),
+                              Target("stall_velocity_rad_s", "motor", 1.0, 1.0)], truth)
+    cal = calibrate(rig, ts, parameters=["rotor_inertia_kg_m2"], scan_points=8,
+                    local_starts=1, max_iterations=5)
+    (p,) = cal.parameters
+    assert p.value == pytest.approx(7.0e-5, rel=0.03)
+    assert abs(p.value - 7.0e-5) <= 3 * p.std
+    assert p.at_bound is None and p.start == 4.8e-5
+    assert cal.cost < cal.start_cost
+    assert all(f.met for f in cal.targets)
+
+
+def test_fit_two_parameters_meets_the_targets(rig):
+    # current x0.8 and J x1.3: the twin fitted to ring frequency, stall and the jump from
+    # rest must reproduce each within 5 % (the round trip's criterion)
+    truth = {"current_a": 2.4, "rotor_inertia_kg_m2": 6.24e-5}
+    names = [Target("ring_frequency_hz", "motor", 1.0, 1.0),
+             Target("stall_velocity_rad_s", "motor", 1.0, 1.0),
+             Target("max_jump_rad_s", "motor", 1.0, 1.0, at=0.0)]
+    ts = _truth_targets(rig, names, truth, rel_sigma=0.01)
+    cal = calibrate(rig, ts, parameters=["current_a", "rotor_inertia_kg_m2"],
+                    scan_points=16, local_starts=1, max_iterations=6, threads=2)
+    again = simulate_targets(rig, names, cal.overrides)
+    for t, v in zip(ts, again, strict=True):
+        assert v == pytest.approx(t.value, rel=0.05)
+
+
+def test_fit_at_bound_is_said(rig, tmp_path):
+    # the thesis's 35 Hz ring needs J ~ 2.2e-3 kg m^2, far above 4 x 4.8e-5
+    ts = [Target("ring_frequency_hz", "motor", 35.0, 0.5)]
+    cal = calibrate(rig, ts, parameters=["rotor_inertia_kg_m2"], scan_points=4,
+                    local_starts=1, max_iterations=3)
+    (p,) = cal.parameters
+    # "at the bound" is within 0.005 of the log-range of it: ln(4 / 0.5) x 0.005 = 1 %
+    assert p.at_bound == "upper" and p.value == pytest.approx(p.upper, rel=0.011)
+    assert [f.target.label for f in cal.unmet] == ["ring_frequency_hz (motor)"]
+    text = calibrated_rig_text(open(RIG, encoding="utf-8").read(), cal, source="test")
+    assert "AT ITS UPPER BOUND" in text and "NOT MET" in text
+    assert "# the model cannot meet: ring_frequency_hz (motor)" in text
+    got = parse_rig(text)
+    assert got.motor.rotor_inertia_kg_m2 == pytest.approx(p.value, rel=1e-5)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(parameters=["stiffness"]), "unknown or repeated"),
+    (dict(parameters=["current_a", "current_a"]), "cannot fit"),
+    (dict(parameters="current_a"), "sequence of names"),
+    (dict(parameters=["carriage_mass_kg"]), "no target involves"),
+    (dict(scan_points=0), "scan_points must be"),
+    (dict(max_iterations=True), "max_iterations must be"),
+])
+def test_calibrate_refuses(rig, kw, match):
+    ts = [Target("ring_frequency_hz", "motor", 200.0, 1.0)]
+    with pytest.raises(ParameterError, match=match):
+        calibrate(rig, ts, **kw)
+
+
+def test_calibrate_refuses_targets(rig, tmp_path):
+    with pytest.raises(ParameterError, match="no targets"):
+        calibrate(rig, [])
+    with pytest.raises(ParameterError, match="sequence of Target"):
+        calibrate(rig, Target("ring_frequency_hz", "motor", 200.0, 1.0))
+    motor_only = tmp_path / "motor.toml"
+    text = open(RIG, encoding="utf-8").read()
+    motor_only.write_text(text[:text.index("[screw]")] + text[text.index("[daq]"):])
+    with pytest.raises(ParameterError, match="drive targets need the rig's \\[screw\\]"):
+        calibrate(motor_only, [Target("ring_frequency_hz", "drive", 100.0, 1.0)])
+    with pytest.raises(ParameterError, match="rig must be a Rig or a path"):
+        simulate_targets(3, [Target("ring_frequency_hz", "motor", 200.0, 1.0)])
+
+
+def test_parameter_bounds_hold_the_rig_values(rig):
+    # every bound is a plausible range around the rig's own value
+    for p in PARAMETERS.values():
+        lo, hi = p.bounds(rig)
+        assert 0 < lo < p.start(rig) < hi, p.name
+        assert p.source
+
+
+# --------------------------------------------------------------------------- the rig file
+def _fake(values, rig):
+    from vibelab.twin.calibrate import Calibration, FittedParameter, TargetFit
+
+    params = []
+    for name, (v, std, edge) in values.items():
+        p = PARAMETERS[name]
+        lo, hi = p.bounds(rig)
+        params.append(FittedParameter(name, p.section, p.key, v, std, p.start(rig), lo, hi,
+                                      p.source, edge))
+    t = Target("ring_frequency_hz", "motor", 200.0, 1.0)
+    return Calibration(tuple(params), (TargetFit(t, 201.0, 238.0, 1.0, 0.9, True),),
+                       0.4, 700.0, 10, 1.0, {})
+
+
+def test_rig_text_replaces_inserts_and_appends(rig):
+    text = open(RIG, encoding="utf-8").read()
+    cal = _fake({"motor_viscous_nm_s_per_rad": (3e-3, 4e-4, None),
+                 "current_a": (2.5, 0.1, None),
+                 "carriage_mass_kg": (2.0, math.inf, None)}, rig)
+    out = calibrated_rig_text(text, cal)
+    new = parse_rig(out)
+    assert new.motor.damping_nm_s_per_rad == 3e-3  # replaced in [motor]
+    assert new.driver.current_a == 2.5  # inserted into [driver]
+    assert new.screw.carriage_mass_kg == 2.0
+    assert "not determined by the targets" in out
+    assert "+/- 0.0004" in out and "was 2.1e-05" in out
+    # untouched values and the channel map are kept
+    assert new.motor.holding_torque_nm == rig.motor.holding_torque_nm
+    assert new.channels.keys() == rig.channels.keys()
+    # a rig without [driver]: the section is appended
+    bare = text.replace("[driver]                      # TB6560 board\nmicrosteps = 1\n"
+                        "standstill_current_fraction = 1.0\n", "")
+    assert "[driver]" not in bare
+    assert parse_rig(calibrated_rig_text(bare, cal)).driver.current_a == 2.5
+    with pytest.raises(ConfigError):
+        calibrated_rig_text("[motor]\nsteps_per_rev = 'x'\n", cal)
+
+
+# --------------------------------------------------------------------------- the executor
+def test_simulation_executor(rig):
+    with pytest.raises(ParameterError, match="jobs must be a whole number"):
+        with simulation_executor(0):
+            pass
+    with simulation_executor(1) as ex:
+        assert ex is None
+    d = DriveParams.from_rig(rig, "motor")
+    pulses, t_end, _ = command_program("max_acceleration", {"target_velocity_rad_s": 20.0},
+                                       rig)
+    here = simulate_batch([d, d], pulses.to_schedule(), t_end, threads=1)
+    with simulation_executor(2) as ex:
+        assert isinstance(ex, ProcessPoolExecutor)
+        there = simulate_batch([d, d], pulses.to_schedule(), t_end, executor=ex)
+    for a, b in zip(here, there, strict=True):  # the pool's runs are bit-identical
+        assert np.array_equal(a.motor_angle, b.motor_angle)
+
+
+# --------------------------------------------------------------------------- the command
+def test_cli_calibrates_to_results(tmp_path, capsys):
+    res = tmp_path / "ident"
+    res.mkdir()
+    (res / "results.json").write_text(json.dumps({"runs": [], "systems": {"motor": {
+        "max_jump_curve": [{"initial_velocity_rad_s": 0.0, "max_survived_jump_rad_s": 33.0,
+                            "min_stalled_jump_rad_s": 34.0}]}}}))
+    out = tmp_path / "cal.toml"
+    rc = main(["calibrate", str(res), "--rig", RIG, "--out", str(out), "--jobs", "1",
+               "--json"])
+    assert rc == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["out"] == str(out)
+    assert {p["name"] for p in doc["parameters"]} == {
+        "motor_viscous_nm_s_per_rad", "detent_torque_nm", "current_a", "rotor_inertia_kg_m2"}
+    assert [t["name"] for t in doc["targets"]] == ["max_jump_rad_s"]
+    rig = load_rig(out)  # readable by vibelab.io
+    assert rig.motor.holding_torque_nm == load_rig(RIG).motor.holding_torque_nm
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["calibrate", "--rig", RIG, "--out", "X.toml"], "no DIR to calibrate to"),
+    (["calibrate", "nowhere", "--rig", RIG, "--out", "X.toml"], "no such folder"),
+    (["calibrate", "data", "--rig", RIG, "--out", "X.toml", "--jobs", "0"],
+     "--jobs must be >= 1"),
+    (["calibrate", "data", "--thesis", "--rig", RIG, "--out", "X.toml"], "takes no DIR"),
+    (["calibrate", "data", "--rig", RIG, "--out", "X.txt"], "is not a .toml file"),
+    (["calibrate", "data", "--rig", RIG, "--out", "X.toml"],
+     "neither results.json nor runs.toml"),
+    (["calibrate", "data", "--out", "X.toml"], "--rig"),
+    (["calibrate", "data", "--rig", "missing.toml", "--out", "X.toml"], "missing.toml"),
+    (["calibrate", "data", "--rig", RIG, "--out", RIG], "data/rig.toml"),
+])
+def test_cli_refuses(argv, match, capsys, tmp_path, monkeypatch):
+    argv = [a if a != "X.toml" else str(tmp_path / "x.toml") for a in argv]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("vibelab: error:") and match in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x.toml").exists()
