@@ -147,6 +147,18 @@ def test_campaign_targets_from_results(tmp_path):
         "stall_velocity_rad_s (drive)", "stall_velocity_rad_s (motor)"]
 
 
+def test_campaign_targets_take_the_runs_parameters(tmp_path):
+    # the manifest's parameters (a reduced campaign's 20 rad/s^2 ramp) reach the target,
+    # so the twin runs the experiment the bench ran
+    (tmp_path / "runs.toml").write_text(
+        '[[runs]]\nfile = "mv1.tdms"\nexperiment = "max_velocity"\nsystem = "motor"\n'
+        '[runs.params]\nramp_rate_rad_s2 = 20.0\nstart_velocity_rad_s = 30.0\n')
+    doc = _results()
+    ts = {t.label: t for t in campaign_targets(doc, tmp_path)}
+    assert dict(ts["stall_velocity_rad_s (motor)"].params) == {
+        "ramp_rate_rad_s2": 20.0, "start_velocity_rad_s": 30.0}
+
+
 def test_campaign_targets_refuses(tmp_path):
     with pytest.raises(ParameterError, match="no target the twin can simulate"):
         campaign_targets({"runs": [], "systems": {}})

@@ -83,9 +83,10 @@ def _targets(args, rig_path: Path):
                           hint="give an identify output folder (results.json) or a "
                                "campaign folder (runs.toml)")
     if d.is_file() and d.suffix == ".json":
-        return campaign_targets(d), str(d)
+        return campaign_targets(d, _identified_campaign(d.parent)), str(d)
     if (d / "results.json").is_file():
-        return campaign_targets(d / "results.json"), str(d / "results.json")
+        return (campaign_targets(d / "results.json", _identified_campaign(d)),
+                str(d / "results.json"))
     if not (d / "runs.toml").is_file():
         raise ConfigError("the folder holds neither results.json nor runs.toml", path=d,
                           hint="run vibelab identify DIR --out OUT and calibrate OUT, or "
@@ -97,7 +98,18 @@ def _targets(args, rig_path: Path):
     with tempfile.TemporaryDirectory(prefix="vibelab-calibrate-") as tmp:
         res = identify_campaign(d, Path(tmp) / "out", rig=rig_path, jobs=args.jobs,
                                 scheduler=args.scheduler, report=False)
-        return campaign_targets(res.results), f"{d} (identified)"
+        return campaign_targets(res.results, d), f"{d} (identified)"
+
+
+def _identified_campaign(out: Path):
+    """The runs.toml an identify output folder names in its details.json, if it is still
+    there (its runs' parameters make the twin run the same experiments); else None."""
+    try:
+        doc = json.loads((out / "details.json").read_text(encoding="utf-8"))
+        path = Path(doc["provenance"]["manifest"]["path"])
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    return path if path.is_file() else None
 
 
 def handler(args) -> int:

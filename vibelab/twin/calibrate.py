@@ -260,7 +260,7 @@ def _load_results(results) -> dict:
     return dict(results)
 
 
-def campaign_targets(results) -> list[Target]:
+def campaign_targets(results, campaign=None) -> list[Target]:
     """The targets an identification measured, with its own uncertainties.
 
     Parameters
@@ -269,6 +269,11 @@ def campaign_targets(results) -> list[Target]:
         ``vibelab identify``'s output folder or ``results.json`` (its path, or the
         parsed mapping with ``"runs"`` and ``"systems"``), or just the ``"systems"``
         summaries (a mapping of system to summary).
+    campaign : str, os.PathLike or Campaign, optional
+        The campaign identified (its folder or ``runs.toml``): each target's run
+        parameters (a max_velocity ramp's rate, a jump's holds) are then the runs', so
+        the twin runs the same experiments. None: the runs' ``params`` in ``results``
+        where given, else the thesis procedure's defaults.
 
     Returns
     -------
@@ -296,6 +301,17 @@ def campaign_targets(results) -> list[Target]:
         runs = doc.get("runs") or []
     else:
         systems, runs = doc, []
+    if campaign is not None:
+        from ..io.manifests import load_runs
+        from ..rig import Campaign
+
+        if not isinstance(campaign, Campaign):
+            p = Path(campaign)
+            campaign = load_runs(p / "runs.toml" if p.is_dir() else p, allow_outside=True)
+        by_file = {str(spec.file): dict(spec.params) for spec in campaign}
+        runs = [{**r, "params": by_file[str(r.get("file"))]}
+                if isinstance(r, Mapping) and str(r.get("file")) in by_file else r
+                for r in runs]
     targets: list[Target] = []
     ok = [r for r in runs if isinstance(r, Mapping) and r.get("status") == "ok"
           and isinstance(r.get("result"), Mapping)]
