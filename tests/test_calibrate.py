@@ -25,6 +25,7 @@ from vibelab.io.manifests import load_rig, parse_rig
 from vibelab.pipeline import simulation_executor
 from vibelab.twin.calibrate import (
     PARAMETERS,
+    CalibrationWarning,
     Target,
     calibrate,
     calibrated_rig_text,
@@ -176,13 +177,21 @@ def test_thesis_targets(monkeypatch):
     monkeypatch.setattr(thesis_data, "CALIBRATION_TARGETS", (
         {"name": "stall_velocity_rad_s", "system": "motor", "value": 56.7, "sigma": 1.0,
          "source": "section 5.2.1"},
+        {"name": "low_speed_band_rad_s", "system": "motor", "value": 13.0, "sigma": 1.0},
         {"name": "max_jump_rad_s", "system": "drive", "value": 40.5, "sigma": 1.0,
          "at": 0.0, "source": "Table 5-3"}), raising=False)
-    ts = thesis_targets()
+    with pytest.warns(CalibrationWarning, match="low_speed_band_rad_s"):
+        ts = thesis_targets()
     assert [t.label for t in ts] == ["stall_velocity_rad_s (motor)",
                                      "max_jump_rad_s (drive at 0 rad/s)"]
     monkeypatch.setattr(thesis_data, "CALIBRATION_TARGETS", (), raising=False)
     with pytest.raises(ParameterError, match="no CALIBRATION_TARGETS"):
+        thesis_targets()
+    monkeypatch.setattr(thesis_data, "CALIBRATION_TARGETS", (
+        {"name": "low_speed_band_rad_s", "system": "motor", "value": 13.0, "sigma": 1.0},),
+        raising=False)
+    with pytest.warns(CalibrationWarning), \
+            pytest.raises(ParameterError, match="none of the thesis's"):
         thesis_targets()
 
 
@@ -224,6 +233,26 @@ def test_twin_stall_matches_the_kernels_first_slip(rig):
                                           params=params)])
     assert 33.0 < ref < 45.0  # the mid-band stall, not an approach slip
     assert twin == pytest.approx(ref, abs=0.05)
+
+
+def test_twin_displacement_band_matches_the_experiment(rig):
+    # the highest velocity with every 200-step move perfect, bisected to 0.25 rad/s: the
+    # full displacement_validation experiment (its true angle at the end of the settle)
+    # is perfect there and fails one bisection step above. The motor's edge is its
+    # low-speed resonance (docs/simulator.md 7.3: slips at 6.75-7.25 rad/s)
+    v, = simulate_targets(rig, [Target("displacement_perfect_below_rad_s", "motor", 22.8,
+                                       1.0)])
+    assert 5.0 < v < 7.5
+
+    def error_steps(vel):
+        run = run_experiment("displacement_validation", rig, "motor",
+                             {"velocity_rad_s": vel}, SimOptions(noise=False,
+                                                                 include_truth=True))
+        th = run.truth["motor_angle"]
+        return (th[-1] - th[0]) / run.step_angle_rad - 200
+
+    assert abs(error_steps(v)) < 1.0
+    assert abs(error_steps(v + 0.25)) >= 1.0
 
 
 # --------------------------------------------------------------------------- the fit
@@ -383,7 +412,7 @@ def test_cli_calibrates_to_results(tmp_path, capsys):
                             "min_stalled_jump_rad_s": 34.0}]}}}))
     out = tmp_path / "cal.toml"
     rc = main(["calibrate", str(res), "--rig", RIG, "--out", str(out), "--jobs", "1",
-               "--json"])
+               "--scan-points", "4", "--max-iterations", "2", "--json"])
     assert rc == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc["out"] == str(out)
@@ -401,6 +430,10 @@ def test_cli_calibrates_to_results(tmp_path, capsys):
      "--jobs must be >= 1"),
     (["calibrate", "data", "--thesis", "--rig", RIG, "--out", "X.toml"], "takes no DIR"),
     (["calibrate", "data", "--rig", RIG, "--out", "X.txt"], "is not a .toml file"),
+    (["calibrate", "data", "--rig", RIG, "--out", "X.toml", "--scan-points", "0"],
+     "--scan-points must be >= 1"),
+    (["calibrate", "data", "--rig", RIG, "--out", "X.toml", "--jobs", "two"],
+     "invalid int value"),
     (["calibrate", "data", "--rig", RIG, "--out", "X.toml"],
      "neither results.json nor runs.toml"),
     (["calibrate", "data", "--out", "X.toml"], "--rig"),
@@ -414,3 +447,19 @@ def test_cli_refuses(argv, match, capsys, tmp_path, monkeypatch):
     assert err.startswith("vibelab: error:") and match in err
     assert len(err.strip().splitlines()) == 1
     assert not (tmp_path / "x.toml").exists()
+
+
+def test_cli_thesis(tmp_path, capsys, monkeypatch):
+    monkeypatch.delattr(thesis_data, "CALIBRATION_TARGETS", raising=False)
+    out = tmp_path / "thesis-rig.toml"
+    assert main(["calibrate", "--thesis", "--rig", RIG, "--out", str(out)]) == 2
+    assert "no CALIBRATION_TARGETS" in capsys.readouterr().err
+    monkeypatch.setattr(thesis_data, "CALIBRATION_TARGETS", (
+        {"name": "ring_frequency_hz", "system": "motor", "value": 200.0, "sigma": 1.0,
+         "source": "test"},), raising=False)
+    assert main(["calibrate", "--thesis", "--rig", RIG, "--out", str(out), "--jobs",
+                 "1", "--scan-points", "4", "--max-iterations", "2"]) == 0
+    text = out.read_text()
+    assert "the thesis's published measurements" in text
+    assert "ring_frequency_hz (motor): 200 +/- 1" in text
+    assert load_rig(out).motor.rotor_inertia_kg_m2 is not None

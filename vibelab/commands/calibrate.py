@@ -3,7 +3,7 @@
 ::
 
     vibelab calibrate DIR --rig R --out rig_calibrated.toml [--jobs N] [--scheduler ADDRESS]
-                      [--json]
+                      [--scan-points N] [--max-iterations N] [--json]
     vibelab calibrate --thesis --rig data/rig.toml --out data/thesis-rig.toml [--json]
 
 ``DIR`` is an ``identify`` output folder (its ``results.json``), or a campaign folder
@@ -60,6 +60,10 @@ def register(subparsers) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="tcp://HOST:PORT or tls://HOST:PORT of a Dask scheduler, or "
                    "'local' for a Dask LocalCluster of --jobs workers")
+    p.add_argument("--scan-points", type=int, default=32, metavar="N",
+                   help="points of the coarse scan of the parameter box (default 32)")
+    p.add_argument("--max-iterations", type=int, default=8, metavar="N",
+                   help="Jacobian evaluations per local descent (default 8)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.set_defaults(func=handler)
 
@@ -122,6 +126,11 @@ def handler(args) -> int:
     if args.jobs is not None and args.jobs < 1:
         raise ParameterError(f"--jobs must be >= 1, got {args.jobs}",
                              hint="give the number of worker processes, e.g. --jobs 2")
+    for flag, value in (("--scan-points", args.scan_points),
+                        ("--max-iterations", args.max_iterations)):
+        if value < 1:
+            raise ParameterError(f"{flag} must be >= 1, got {value}",
+                                 hint=f"e.g. {flag} 8")
     rig_path = Path(args.rig)
     out = Path(args.out)
     if out.suffix != ".toml":
@@ -149,7 +158,8 @@ def handler(args) -> int:
         with simulation_executor(args.jobs, args.scheduler) as executor:
             cal = calibrate(rig, targets, executor=executor,
                             threads=None if executor is not None else args.jobs,
-                            progress=progress)
+                            scan_points=args.scan_points,
+                            max_iterations=args.max_iterations, progress=progress)
     finally:
         if bar is not None:
             bar.close()

@@ -57,6 +57,7 @@ __all__ = [
     "FittedParameter",
     "TargetFit",
     "Calibration",
+    "CalibrationWarning",
     "campaign_targets",
     "thesis_targets",
     "simulate_targets",
@@ -76,6 +77,7 @@ TARGET_NAMES = MappingProxyType({
     "ring_decay_ratio": (False, None, ("rel", 0.05)),
     "max_jump_rad_s": (True, "initial velocity [rad/s]", ("abs", 0.5)),
     "velocity_shortfall_rad_s": (True, "set-point [rad/s]", ("abs", 0.005)),
+    "displacement_perfect_below_rad_s": (False, None, ("abs", 0.25)),
 })
 
 #: Residual (in sigmas) given to a target the twin's run could not measure (a ring-down
@@ -103,7 +105,9 @@ class Target:
         ``ring_decay_ratio`` (its damping ratio ``zeta = sigma / omega_n``) [1],
         ``max_jump_rad_s`` (largest one-step jump survived from ``at``) [rad/s],
         ``velocity_shortfall_rad_s`` (set-point minus the steady measured velocity at
-        the set-point ``at``) [rad/s].
+        the set-point ``at``) [rad/s], ``displacement_perfect_below_rad_s`` (every
+        200-step displacement_validation move up to it ends within one full step of
+        the command, thesis Fig. 5-4) [rad/s].
     system : str
         ``"motor"`` or ``"drive"``.
     value : float
@@ -419,7 +423,9 @@ def thesis_targets() -> list[Target]:
     -------
     list of Target
         One per entry of ``vibelab.thesis_data.CALIBRATION_TARGETS`` (stall velocities,
-        the max-jump tables, the ring frequencies ... with their sources).
+        the max-jump tables, the ring frequencies ... with their sources) whose name
+        the twin simulates (:data:`TARGET_NAMES`); the others are left out with a
+        :class:`CalibrationWarning` naming them.
 
     Raises
     ------
@@ -432,7 +438,21 @@ def thesis_targets() -> list[Target]:
         raise ParameterError("vibelab.thesis_data has no CALIBRATION_TARGETS",
                              hint="calibrate to a campaign instead: vibelab calibrate DIR "
                                   "--rig R --out OUT")
-    return [Target.from_dict(d) for d in entries]
+    known = [d for d in entries if isinstance(d, Mapping) and d.get("name") in TARGET_NAMES]
+    left = sorted({str(d.get("name")) for d in entries if isinstance(d, Mapping)}
+                  - set(TARGET_NAMES))
+    if left:
+        warnings.warn(CalibrationWarning(
+            f"the twin does not simulate the thesis targets {left}: left out of the fit "
+            f"(it simulates {list(TARGET_NAMES)})"), stacklevel=2)
+    if not known:
+        raise ParameterError("none of the thesis's CALIBRATION_TARGETS is one the twin "
+                             "simulates", hint=f"the twin simulates {list(TARGET_NAMES)}")
+    return [Target.from_dict(d) for d in known]
+
+
+class CalibrationWarning(UserWarning):
+    """A target given that the twin cannot simulate (left out of the fit)."""
 
 
 # --------------------------------------------------------------------------- parameters
@@ -687,9 +707,51 @@ def _shortfall(drive, target: Target, rig: Rig):
     return float(setpoint[i1 - 1] - v)
 
 
+def _displacement(drive, target: Target, rig: Rig, step_rad_s: float = 1.0,
+                  tolerance_rad_s: float = 0.25):
+    """Generator: the highest velocity up to which every displacement_validation move
+    is perfect (within one full step, :func:`vibelab.identify.validation.
+    displacement_validation`'s rule, on the encoder's counts): a 1 rad/s grid from
+    1 rad/s, then bisection of the first failure to ``tolerance_rad_s``. [rad/s]"""
+    p = {**EXPERIMENT_PARAMS["displacement_validation"], **dict(target.params or {})}
+    p.pop("velocity_rad_s", None)
+    top = min(max(2.0 * target.value, target.value + 10.0), 150.0)
+    grid = np.arange(step_rad_s, top + 1e-9, step_rad_s)
+    alpha = drive.step_angle_rad
+
+    def trial(v):
+        pulses, t_end = _program("displacement_validation", {**p, "velocity_rad_s": float(v)},
+                                 rig)
+        return (drive, pulses.to_schedule(), t_end, rig.daq.rate_hz, None)
+
+    def perfect(traj):
+        th, _ = _encoder(traj.motor_angle, rig)
+        k = max(3, th.size // 10)
+        err = (float(np.mean(th[-k:]) - th[0]) - p["steps"] * alpha) / alpha
+        return abs(err) < 1.0
+
+    trajs = yield [trial(v) for v in grid]
+    ok = [perfect(tr) for tr in trajs]
+    if all(ok):
+        return float(grid[-1])
+    first = ok.index(False)
+    if first == 0:
+        return 0.0
+    lo, hi = float(grid[first - 1]), float(grid[first])
+    while hi - lo > tolerance_rad_s:
+        mid = 0.5 * (lo + hi)
+        (tr,) = yield [trial(mid)]
+        if perfect(tr):
+            lo = mid
+        else:
+            hi = mid
+    return lo
+
+
 _MEASURES = {"stall_velocity_rad_s": _stall, "ring_frequency_hz": _ring,
              "ring_decay_ratio": _ring, "max_jump_rad_s": _jump,
-             "velocity_shortfall_rad_s": _shortfall}
+             "velocity_shortfall_rad_s": _shortfall,
+             "displacement_perfect_below_rad_s": _displacement}
 
 
 def _run_generators(gens, *, executor=None, threads=None) -> list:
