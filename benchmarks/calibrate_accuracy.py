@@ -7,8 +7,8 @@ analyses; ``calibrate`` fits the twin to those results, starting from
 fitted twin's stall, ring frequency and max-jump curve against the perturbed rig's own
 twin (each measured the same way, :func:`vibelab.twin.calibrate.simulate_targets`;
 target: within 5 %); the wall time of each calibration with ``--jobs 2`` (the process
-pool ``identify`` uses) and the machine's load; with ``--dask``, the same calibration on
-a Dask ``LocalCluster`` of 2 workers and its speed-up.
+pool ``identify`` uses) and the machine's load; with ``--dask``, the first rig's
+calibration again on a Dask ``LocalCluster`` of 2 workers, and its speed-up.
 
     .venv/bin/python benchmarks/calibrate_accuracy.py [--rigs 1-3] [--dask] [--quick]
 
@@ -106,7 +106,7 @@ def main() -> int:
             walls.append(wall)
             print(f"  calibrate --jobs 2: {wall:.0f} s, {cal.evaluations} parameter sets, "
                   f"cost {cal.start_cost:.3g} -> {cal.cost:.3g}; {load()}")
-            if args.dask:
+            if args.dask and n == 1:  # the scheduler's overhead, measured once
                 t0 = time.perf_counter()
                 with simulation_executor(2, "local") as ex:
                     t1 = time.perf_counter()

@@ -1063,7 +1063,10 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     bounded trust-region least squares (``scipy.optimize.least_squares``, ``trf``)
     whose Jacobian is a forward difference of step 0.03 in ``u`` (3-30 % of a
     parameter): the answers are piecewise constant at finer steps, and the
-    difference's ``n`` parameter sets are simulated as one batch. The uncertainty is
+    difference's ``n`` parameter sets are simulated as one batch. A compass search
+    (the ``2 n`` neighbours at +/- 0.05 in ``u`` as one batch, the step halved down to
+    0.0125 when none is better) then polishes each descent's end, where the jump and
+    stall answers' steps stall a gradient method. The uncertainty is
     ``cov(ln p) = s^2 (J_ln^T J_ln)^+`` with ``s^2 = max(1, 2 cost / (m - n))`` (the
     residuals' scatter when it exceeds the sigmas), ``std(p) = p sqrt(cov_ii)``; a
     parameter whose column of ``J`` is zero is not determined (``inf``).
@@ -1112,7 +1115,7 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     s = np.array([t.combined_sigma() for t in targets])
     n, m = len(params), len(targets)
     n_scan = 2 ** math.ceil(math.log2(scan_points))
-    budget = 1 + n_scan + local_starts * max_iterations * (n + 2)
+    budget = 1 + n_scan + local_starts * max_iterations * (3 * n + 2)
     done = 0
     cache: dict = {}
 
@@ -1160,14 +1163,42 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
             jac[:, i] = (norm(vals[i + 1]) - r0) / (steps[i][i] - base[i])
         return jac
 
+    def cost_of(u):
+        return 0.5 * float(np.sum(norm(residuals_many([u], "refine")[0]) ** 2))
+
+    def compass(u, c):
+        """Derivative-free polish: the 2n neighbours at +/- step along each axis as
+        one batch, move to the best one that lowers the cost, else halve the step."""
+        step = 0.05
+        for _ in range(max_iterations):
+            if step < 0.01:
+                break
+            cands = []
+            for i in range(n):
+                for sgn in (1.0, -1.0):
+                    e = u.copy()
+                    e[i] = min(1.0, max(0.0, u[i] + sgn * step))
+                    if e[i] != u[i]:
+                        cands.append(e)
+            if not cands:
+                break
+            cs = [0.5 * float(np.sum(norm(v) ** 2)) for v in residuals_many(cands, "polish")]
+            j = int(np.argmin(cs))
+            if cs[j] < c - 1e-9:
+                u, c = cands[j], cs[j]
+            else:
+                step *= 0.5
+        return u, c
+
     best_u, best_cost = scan[order[0]], costs[order[0]]
     for k in order[:local_starts]:
         res = least_squares(lambda u: norm(residuals_many([u], "refine")[0]), scan[k],
                             jac=lambda u: jac_at(u), bounds=(0.0, 1.0), method="trf",
                             x_scale=1.0, max_nfev=max_iterations, xtol=1e-3, ftol=1e-4)
-        c = 0.5 * float(np.sum(norm(residuals_many([res.x], "refine")[0]) ** 2))
+        u_k = np.clip(res.x, 0.0, 1.0)
+        u_k, c = compass(u_k, cost_of(u_k))
         if c < best_cost:
-            best_u, best_cost = res.x, c
+            best_u, best_cost = u_k, c
     best_u = np.clip(best_u, 0.0, 1.0)
     final = residuals_many([best_u], "refine")[0]
     jac_u = jac_at(best_u)
