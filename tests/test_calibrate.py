@@ -255,6 +255,19 @@ def test_twin_displacement_band_matches_the_experiment(rig):
     assert abs(error_steps(v + 0.25)) >= 1.0
 
 
+def test_twin_takes_any_drive_override(rig):
+    # not only the fitted fields: a 36 V supply raises the motor's stall from 37 to
+    # ~45.5 rad/s (docs/simulator.md section 4 table); a screw field leaves the motor alone
+    t = [Target("stall_velocity_rad_s", "motor", 1.0, 1.0)]
+    base, = simulate_targets(rig, t)
+    hi, = simulate_targets(rig, t, {"supply_voltage_v": 36.0})
+    assert hi == pytest.approx(45.5, abs=1.5) and base == pytest.approx(37.1, abs=0.5)
+    same, = simulate_targets(rig, t, {"carriage_mass_kg": 9.0})
+    assert same == base
+    with pytest.raises(ParameterError, match="unknown DriveParams field"):
+        simulate_targets(rig, t, {"stiffness": 1.0})
+
+
 # --------------------------------------------------------------------------- the fit
 def _truth_targets(rig, names, truth, rel_sigma=0.002):
     vals = simulate_targets(rig, names, truth)

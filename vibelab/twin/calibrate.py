@@ -814,8 +814,10 @@ def _evaluate(rig: Rig, targets: Sequence[Target], override_sets: Sequence[Mappi
         for n, key in enumerate(keys):
             t = first[key]
             if t.system not in drives:
+                # a fitted parameter of the other system only (the carriage) is left
+                # out; any other DriveParams field applies to both
                 ov = {k: v for k, v in overrides.items()
-                      if t.system in PARAMETERS[k].systems or k not in PARAMETERS}
+                      if k not in PARAMETERS or t.system in PARAMETERS[k].systems}
                 drives[t.system] = DriveParams.from_rig(rig, t.system, **ov)
             gens.append(_MEASURES[t.name](drives[t.system], t, rig))
             owner.append((s, n))
