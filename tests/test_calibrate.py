@@ -468,11 +468,11 @@ def test_cli_thesis(tmp_path, capsys, monkeypatch):
     assert main(["calibrate", "--thesis", "--rig", RIG, "--out", str(out)]) == 2
     assert "no CALIBRATION_TARGETS" in capsys.readouterr().err
     monkeypatch.setattr(thesis_data, "CALIBRATION_TARGETS", (
-        {"name": "ring_frequency_hz", "system": "motor", "value": 200.0, "sigma": 1.0,
+        {"name": "stall_velocity_rad_s", "system": "motor", "value": 40.0, "sigma": 1.0,
          "source": "test"},), raising=False)
     assert main(["calibrate", "--thesis", "--rig", RIG, "--out", str(out), "--jobs",
                  "1", "--scan-points", "4", "--max-iterations", "2"]) == 0
     text = out.read_text()
     assert "the thesis's published measurements" in text
-    assert "ring_frequency_hz (motor): 200 +/- 1" in text
+    assert "stall_velocity_rad_s (motor): 40 +/- 1" in text
     assert load_rig(out).motor.rotor_inertia_kg_m2 is not None

@@ -54,6 +54,7 @@ __all__ = [
     "Parameter",
     "PARAMETERS",
     "TARGET_NAMES",
+    "ZOOM_WIDTHS",
     "FittedParameter",
     "TargetFit",
     "Calibration",
@@ -83,6 +84,9 @@ TARGET_NAMES = MappingProxyType({
 #: Residual (in sigmas) given to a target the twin's run could not measure (a ring-down
 #: too short to fit): worse than any measured miss, finite, so the fit moves away.
 UNMEASURED_RESIDUAL = 1e3
+#: Half-widths (in the normalised log-parameters ``u``) of the scan's zoomed levels
+#: about the best point so far.
+ZOOM_WIDTHS = (0.15, 0.05)
 #: A target is met when the twin is within this many (combined) sigmas of it.
 MET_SIGMAS = 2.0
 #: Lag, in full steps, at which a max_velocity ramp's run is stopped; the stall is the
@@ -1036,7 +1040,8 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
         Threads per batch (None: one per core; with an executor, 1 per chunk).
     scan_points : int
         Points of the coarse scan (a scrambled Sobol sample of the log-parameter box,
-        rounded up to a power of two), besides the rig's own values.
+        rounded up to a power of two), besides the rig's own values; as many again in
+        each zoomed level (:data:`ZOOM_WIDTHS`).
     local_starts : int
         Best scan points refined by the local descent.
     max_iterations : int
@@ -1061,7 +1066,9 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     The fitted variables are ``u_i = ln(p_i / lo_i) / ln(hi_i / lo_i)`` in ``[0, 1]``
     (positive parameters spanning decades), the residuals ``r_j = (m_j(p) - y_j) /
     s_j`` with ``s_j`` the target's sigma and the twin's resolution in quadrature
-    (:meth:`Target.combined_sigma`). The scan's best ``local_starts`` points start a
+    (:meth:`Target.combined_sigma`). The scan is repeated in boxes of half-width
+    0.15 and 0.05 in ``u`` about the best point so far. The scan's best
+    ``local_starts`` points start a
     bounded trust-region least squares (``scipy.optimize.least_squares``, ``trf``)
     whose Jacobian is a forward difference of step 0.03 in ``u`` (3-30 % of a
     parameter): the answers are piecewise constant at finer steps, and the
@@ -1117,7 +1124,7 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     s = np.array([t.combined_sigma() for t in targets])
     n, m = len(params), len(targets)
     n_scan = 2 ** math.ceil(math.log2(scan_points))
-    budget = 1 + n_scan + local_starts * max_iterations * (3 * n + 2)
+    budget = 1 + n_scan * (1 + len(ZOOM_WIDTHS)) + local_starts * max_iterations * (3 * n + 2)
     done = 0
     cache: dict = {}
 
@@ -1141,12 +1148,21 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
         r = (values - y) / s
         return np.where(np.isfinite(r), r, UNMEASURED_RESIDUAL)
 
-    # coarse scan: the rig's own values and a Sobol sample of the whole box
-    sobol = qmc.Sobol(d=n, scramble=True, seed=seed).random(n_scan)
-    scan = [u_start] + list(sobol)
+    # coarse scan: the rig's own values and a Sobol sample of the whole box, then the
+    # same sample shrunk about the best point so far (the answers are rough at every
+    # scale: the mid-band stall and the jump verdicts), each level one batch
+    sampler = qmc.Sobol(d=n, scramble=True, seed=seed)
+    scan = [u_start] + list(sampler.random(n_scan))
     scan_vals = residuals_many(scan, "scan")
     costs = [0.5 * float(np.sum(norm(v) ** 2)) for v in scan_vals]
     start_values = scan_vals[0]
+    for width in ZOOM_WIDTHS:
+        centre = scan[int(np.argmin(costs))]
+        level = [np.clip(centre + width * (2.0 * x - 1.0), 0.0, 1.0)
+                 for x in sampler.random(n_scan)]
+        vals = residuals_many(level, "zoom")
+        scan += level
+        costs += [0.5 * float(np.sum(norm(v) ** 2)) for v in vals]
     order = np.argsort(costs, kind="stable")
     h = 0.03
 
@@ -1193,7 +1209,13 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
         return u, c
 
     best_u, best_cost = scan[order[0]], costs[order[0]]
-    for k in order[:local_starts]:
+    starts: list = []  # the best points at least 0.1 apart in u (not one basin twice)
+    for k in order:
+        if len(starts) == local_starts:
+            break
+        if all(np.max(np.abs(scan[k] - scan[j])) >= 0.1 for j in starts):
+            starts.append(k)
+    for k in starts:
         res = least_squares(lambda u: norm(residuals_many([u], "refine")[0]), scan[k],
                             jac=lambda u: jac_at(u), bounds=(0.0, 1.0), method="trf",
                             x_scale=1.0, max_nfev=max_iterations, xtol=1e-3, ftol=1e-4)
