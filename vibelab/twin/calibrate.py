@@ -1077,8 +1077,12 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     0.0125 when none is better) then polishes each descent's end, where the jump and
     stall answers' steps stall a gradient method. The uncertainty is
     ``cov(ln p) = s^2 (J_ln^T J_ln)^+`` with ``s^2 = max(1, 2 cost / (m - n))`` (the
-    residuals' scatter when it exceeds the sigmas), ``std(p) = p sqrt(cov_ii)``; a
-    parameter whose column of ``J`` is zero is not determined (``inf``).
+    residuals' scatter when it exceeds the sigmas), ``std(p) = p sqrt(cov_ii)``, but
+    at least half the spread of ``ln p`` over every simulated set within
+    ``delta chi^2 = 1`` of the best, and at least the descent's finest step (0.0125 in
+    ``u``): a difference across one of the answers' steps makes ``J`` huge and the
+    Gauss-Newton value meaninglessly small. A parameter whose column of ``J`` is zero
+    is not determined (``inf``).
 
     References
     ----------
@@ -1231,10 +1235,19 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     s2 = max(1.0, 2 * best_cost / dof) if dof > 0 else 1.0
     cov = np.linalg.pinv(jac_ln.T @ jac_ln) * s2
     value = to_params(best_u)
+    # the answers are steps (a jump verdict, a stall): a difference across one makes
+    # J^T J huge and the Gauss-Newton std absurdly small. The std is therefore at least
+    # half the spread of every parameter set simulated within delta-chi^2 = 1 of the
+    # best (cost within s^2 / 2), and at least the finest step the fit took (0.0125 u)
+    near = [np.array(k) for k, v in cache.items()
+            if 0.5 * float(np.sum(norm(v) ** 2)) <= best_cost + 0.5 * s2]
+    spread = 0.5 * (np.max(near, axis=0) - np.min(near, axis=0)) if near else np.zeros(n)
     fitted = []
     for i, p in enumerate(params):
         determined = bool(np.any(jac_ln[:, i] != 0))
-        std = float(value[i] * math.sqrt(max(cov[i, i], 0.0))) if determined else math.inf
+        sd_ln = max(math.sqrt(max(cov[i, i], 0.0)), float(spread[i]) * span[i],
+                    0.0125 * span[i])
+        std = float(value[i] * sd_ln) if determined else math.inf
         edge = "lower" if best_u[i] <= 0.005 else "upper" if best_u[i] >= 0.995 else None
         fitted.append(FittedParameter(p.name, p.section, p.key, float(value[i]), std,
                                       float(start[i]), float(lo[i]), float(hi[i]),
