@@ -290,6 +290,9 @@ def test_fit_recovers_the_rotor_inertia(rig):
     assert p.at_bound is None and p.start == 4.8e-5
     assert cal.cost < cal.start_cost
     assert all(f.met for f in cal.targets)
+    # the uncalibrated column is the rig's own twin, exactly (the stall is chaotic: a
+    # round-off change of the parameters moves it by ~2 %)
+    assert [f.start for f in cal.targets] == simulate_targets(rig, ts)
 
 
 def test_fit_two_parameters_meets_the_targets(rig):

@@ -73,7 +73,9 @@ SYSTEMS = ("motor", "drive")
 #: bisection's bracket, a fit's precision), added in quadrature to a target's sigma so
 #: that a tiny measurement uncertainty does not ask the twin for more than it resolves.
 TARGET_NAMES = MappingProxyType({
-    "stall_velocity_rad_s": (False, None, ("rel", 0.005)),
+    # the mid-band stall is chaotic: a round-off change of the parameters (1e-16)
+    # moved the thesis rig's motor stall from 37.11 to 37.78 rad/s, 1.8 %
+    "stall_velocity_rad_s": (False, None, ("rel", 0.01)),
     "ring_frequency_hz": (False, None, ("rel", 0.005)),
     "ring_decay_ratio": (False, None, ("rel", 0.05)),
     "max_jump_rad_s": (True, "initial velocity [rad/s]", ("abs", 0.5)),
@@ -1135,11 +1137,20 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     def to_params(u):
         return lo * np.exp(np.clip(u, 0.0, 1.0) * span)
 
+    start_key = tuple(np.round(u_start, 12))
+
+    def values_at(u):
+        # the rig's own values exactly at its own point (the stall is chaotic: a
+        # round-off difference moves it)
+        if tuple(np.round(u, 12)) == start_key and np.all((start >= lo) & (start <= hi)):
+            return start
+        return to_params(u)
+
     def residuals_many(us, stage):
         nonlocal done
         todo = [u for u in us if tuple(np.round(u, 12)) not in cache]
         if todo:
-            sets = [dict(zip(names, map(float, to_params(u)), strict=True)) for u in todo]
+            sets = [dict(zip(names, map(float, values_at(u)), strict=True)) for u in todo]
             vals = _evaluate(rig, targets, sets, executor=executor, threads=threads)
             for u, v in zip(todo, vals, strict=True):
                 cache[tuple(np.round(u, 12))] = v
@@ -1234,7 +1245,7 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     dof = m - n
     s2 = max(1.0, 2 * best_cost / dof) if dof > 0 else 1.0
     cov = np.linalg.pinv(jac_ln.T @ jac_ln) * s2
-    value = to_params(best_u)
+    value = values_at(best_u)
     # the answers are steps (a jump verdict, a stall): a difference across one makes
     # J^T J huge and the Gauss-Newton std absurdly small. The std is therefore at least
     # half the spread of every parameter set simulated within delta-chi^2 = 1 of the
