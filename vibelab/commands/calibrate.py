@@ -60,8 +60,8 @@ def register(subparsers) -> None:
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="tcp://HOST:PORT or tls://HOST:PORT of a Dask scheduler, or "
                    "'local' for a Dask LocalCluster of --jobs workers")
-    p.add_argument("--scan-points", type=int, default=32, metavar="N",
-                   help="points of the coarse scan of the parameter box (default 32)")
+    p.add_argument("--scan-points", type=int, default=64, metavar="N",
+                   help="points of the coarse scan of the parameter box (default 64)")
     p.add_argument("--max-iterations", type=int, default=8, metavar="N",
                    help="Jacobian evaluations per local descent (default 8)")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")

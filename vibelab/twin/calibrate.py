@@ -1021,8 +1021,8 @@ class Calibration:
 
 # --------------------------------------------------------------------------- the fit
 def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | None = None,
-              executor=None, threads: int | None = None, scan_points: int = 32,
-              local_starts: int = 2, max_iterations: int = 8, seed: int = 0,
+              executor=None, threads: int | None = None, scan_points: int = 64,
+              local_starts: int = 3, max_iterations: int = 8, seed: int = 0,
               progress: Callable[[int, int, str], None] | None = None) -> Calibration:
     """Fit the rig's unknown parameters so that its twin reproduces the targets.
 
@@ -1043,9 +1043,10 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     scan_points : int
         Points of the coarse scan (a scrambled Sobol sample of the log-parameter box,
         rounded up to a power of two), besides the rig's own values; as many again in
-        each zoomed level (:data:`ZOOM_WIDTHS`).
+        each zoomed level (:data:`ZOOM_WIDTHS`), shared among the basins.
     local_starts : int
-        Best scan points refined by the local descent.
+        Basins (best scan points at least 0.1 apart in ``u``) zoomed into and refined
+        by the local descent.
     max_iterations : int
         Jacobian evaluations allowed per local descent.
     seed : int
@@ -1069,8 +1070,8 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     (positive parameters spanning decades), the residuals ``r_j = (m_j(p) - y_j) /
     s_j`` with ``s_j`` the target's sigma and the twin's resolution in quadrature
     (:meth:`Target.combined_sigma`). The scan is repeated in boxes of half-width
-    0.15 and 0.05 in ``u`` about the best point so far. The scan's best
-    ``local_starts`` points start a
+    0.15 and 0.05 in ``u`` about the best point of each of the ``local_starts`` best
+    basins (points at least 0.1 apart in ``u``), whose best points then start a
     bounded trust-region least squares (``scipy.optimize.least_squares``, ``trf``)
     whose Jacobian is a forward difference of step 0.03 in ``u`` (3-30 % of a
     parameter): the answers are piecewise constant at finer steps, and the
@@ -1171,10 +1172,23 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     scan_vals = residuals_many(scan, "scan")
     costs = [0.5 * float(np.sum(norm(v) ** 2)) for v in scan_vals]
     start_values = scan_vals[0]
+    def basins(k_max):
+        """The best scan points at least 0.1 apart in u (not one basin twice)."""
+        picked: list = []
+        for k in np.argsort(costs, kind="stable"):
+            if len(picked) == k_max:
+                break
+            if all(np.max(np.abs(scan[k] - scan[j])) >= 0.1 for j in picked):
+                picked.append(int(k))
+        return picked
+
     for width in ZOOM_WIDTHS:
-        centre = scan[int(np.argmin(costs))]
-        level = [np.clip(centre + width * (2.0 * x - 1.0), 0.0, 1.0)
-                 for x in sampler.random(n_scan)]
+        # about the best point of each of the best basins: a rough answer can put the
+        # global minimum in the second-best basin of a coarse scan
+        level = []
+        for k in basins(local_starts):
+            level += [np.clip(scan[k] + width * (2.0 * x - 1.0), 0.0, 1.0)
+                      for x in sampler.random(max(1, n_scan // local_starts))]
         vals = residuals_many(level, "zoom")
         scan += level
         costs += [0.5 * float(np.sum(norm(v) ** 2)) for v in vals]
@@ -1224,13 +1238,7 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
         return u, c
 
     best_u, best_cost = scan[order[0]], costs[order[0]]
-    starts: list = []  # the best points at least 0.1 apart in u (not one basin twice)
-    for k in order:
-        if len(starts) == local_starts:
-            break
-        if all(np.max(np.abs(scan[k] - scan[j])) >= 0.1 for j in starts):
-            starts.append(k)
-    for k in starts:
+    for k in basins(local_starts):
         res = least_squares(lambda u: norm(residuals_many([u], "refine")[0]), scan[k],
                             jac=lambda u: jac_at(u), bounds=(0.0, 1.0), method="trf",
                             x_scale=1.0, max_nfev=max_iterations, xtol=1e-3, ftol=1e-4)
