@@ -29,8 +29,8 @@ from ._validation import check_array as _check_array
 from ._validation import check_axis as _check_axis
 from ._validation import check_fs as _check_fs
 from ._validation import check_window as _check_window
-from .errors import ParameterError, TimebaseError
-from .units import counts_to_rad
+from .errors import ChannelError, ParameterError, TimebaseError
+from .units import STANDARD_GRAVITY, counts_to_rad
 
 __all__ = [
     "butter_sos",
@@ -42,6 +42,7 @@ __all__ = [
     "detrend",
     "resample",
     "counts_to_angle",
+    "convert_acceleration",
 ]
 
 _BTYPES = ("lowpass", "highpass", "bandpass", "bandstop")
@@ -651,3 +652,58 @@ def counts_to_angle(counts, counts_per_rev, *, counter_bits=None):
             raise ParameterError(f"counter_bits must be an integer 1..64, got {counter_bits!r}")
         c = np.unwrap(c, period=float(2 ** int(counter_bits)), axis=0)
     return counts_to_rad(c, float(counts_per_rev))
+
+
+#: The acceleration units :func:`convert_acceleration` converts between.
+_ACCELERATION_UNITS = ("m/s^2", "g")
+
+
+def convert_acceleration(x, unit, to=None, *, channel=""):
+    """An acceleration in ``unit`` expressed in ``to`` (``"g"`` or ``"m/s^2"``).
+
+    Parameters
+    ----------
+    x : array_like or float
+        The acceleration. [unit]
+    unit : str
+        Its unit: ``"m/s^2"`` or ``"g"`` (anything else is refused unless ``to`` is
+        None or equals it).
+    to : {None, "g", "m/s^2"}
+        The unit wanted; None (or ``unit`` itself) returns ``x`` unchanged.
+    channel : str
+        The channel's name, for the error message.
+
+    Returns
+    -------
+    x : ndarray or float
+        The acceleration in ``to``; ``x`` itself (not a copy) when nothing converts. [to]
+    unit : str
+        ``to`` (or ``unit`` when ``to`` is None).
+
+    Raises
+    ------
+    ChannelError
+        ``unit`` or ``to`` is not an acceleration (m/s^2 or g), e.g. volts before the
+        sensitivity of a rig converted them.
+
+    Notes
+    -----
+    ``a [m/s^2] = a [g] * g_n`` with the standard acceleration of gravity
+    ``g_n = 9.80665 m/s^2`` (exact by definition), and ``a [g] = a [m/s^2] / g_n``.
+
+    References
+    ----------
+    .. [1] BIPM, *The International System of Units (SI)*, 9th ed., 2019, section 5.4
+       (``g_n = 9.80665 m/s^2``, adopted by the 3rd CGPM, 1901).
+    """
+    if to is None or to == unit:
+        return x, unit
+    if unit == "m/s^2" and to == "g":
+        return x / STANDARD_GRAVITY, "g"
+    if unit == "g" and to == "m/s^2":
+        return x * STANDARD_GRAVITY, "m/s^2"
+    name = f"channel {channel!r}" if channel else "the acceleration"
+    raise ChannelError(f"{name} is in {unit!r}; converting it to {to!r} needs both units "
+                       f"to be accelerations ({' or '.join(_ACCELERATION_UNITS)})",
+                       hint="convert volts with a rig (sensitivity) first, or leave the "
+                            "unit as it is")

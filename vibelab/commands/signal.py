@@ -44,8 +44,6 @@ import math
 import os
 import sys
 
-import numpy as np
-
 from ..errors import printable
 
 __all__ = ["register"]
@@ -486,84 +484,40 @@ def _nearest_defect(f, bearing, resolution) -> str:
 
 
 def stored_spectrum(rec, channel, x_unit, values, unit):
-    """The channel as a :class:`~vibelab.spectral.Spectrum` when the file holds a spectrum.
+    """The channel as a Spectrum when the file holds one
+    (:func:`vibelab.spectral.stored_spectrum`), else None."""
+    from ..spectral import stored_spectrum as _stored
 
-    A LabVIEW FFT result is an LVM whose X axis is frequency (``X_Dimension`` =
-    ``Frequency``, X0 the first bin and Delta_X the bin spacing, which the reader takes
-    as a time base): with that header, or ``x_unit="Hz"``, the bins are
-    ``X0 + k Delta_X`` [Hz] and the values are magnitudes (amplitude, peak scaling
-    assumed: LabVIEW's default). ``x_unit="s"`` forces a time series. None otherwise.
-    """
-    from ..spectral import Spectrum
-
-    props = (rec.meta.get("channel_properties") or {}).get(channel) or {}
-    in_hz = (x_unit == "Hz" or (x_unit is None and (
-        rec.meta.get("x_dimension") == "frequency"
-        or str(props.get("X_Dimension", "")).strip().lower() in ("frequency", "hz"))))
-    if not in_hz:
-        return None
-    df = 1.0 / rec.fs
-    f = rec.t0 + df * np.arange(values.size)
-    return Spectrum(f, np.abs(values), channel, unit, "amplitude", "peak", "stored", df,
-                    {"fs": 2.0 * float(f[-1]), "n": values.size, "stored": True})
+    return _stored(rec, channel, x_unit, values=values, unit=unit)
 
 
 def acceleration_in(x, unit, wanted, channel):
-    """``(x, unit)`` of an acceleration channel converted to ``wanted`` (g or m/s^2).
-
-    ``wanted`` None keeps the channel as it is. Anything but an acceleration is refused.
-    """
+    """``(x, unit)`` of an acceleration channel converted to ``--unit`` ``wanted``
+    (:func:`vibelab.signal.convert_acceleration`), the refusal naming the flag."""
     from ..errors import ChannelError
-    from ..units import STANDARD_GRAVITY
+    from ..signal import convert_acceleration
 
-    if wanted is None or wanted == unit:
-        return x, unit
-    if unit == "m/s^2" and wanted == "g":
-        return x / STANDARD_GRAVITY, "g"
-    if unit == "g" and wanted == "m/s^2":
-        return x * STANDARD_GRAVITY, "m/s^2"
-    raise ChannelError(f"channel {channel!r} is in {unit!r}; --unit {wanted} needs an "
-                       "acceleration in m/s^2 or g",
-                       hint="convert volts with a rig (sensitivity) first, or drop --unit")
+    try:
+        return convert_acceleration(x, unit, wanted, channel=channel)
+    except ChannelError:
+        raise ChannelError(f"channel {channel!r} is in {unit!r}; --unit {wanted} needs an "
+                           "acceleration in m/s^2 or g",
+                           hint="convert volts with a rig (sensitivity) first, or drop --unit"
+                           ) from None
 
 
 def _transient_damping(peaks, x, fs, args, spec):
-    """Peaks of a free decay with frequency and damping from the time-domain fit.
+    """``(peaks, note)``: on a free decay the peaks of
+    :func:`vibelab.modal.decay.free_decay_peaks` and what they come from; the spectral
+    peaks and None on a stationary record."""
+    from ..modal.decay import free_decay_peaks
 
-    Half-power bandwidth on the spectrum of a transient measures the window and the
-    record as much as the structure. On a free decay each mode of
-    :func:`vibelab.modal.decay.free_decay_modes` is a peak (its frequency and damping
-    ratio, the amplitude the shown spectrum reads there); a spectral peak further than
-    two resolutions (and 1 %) from every mode stays, with no damping. Strongest first.
-    Returns ``(peaks, note)``, note None for a stationary record.
-    """
-    from dataclasses import replace
-
-    import numpy as np
-
-    from ..modal.decay import free_decay_modes, is_free_decay
-    from ..spectral import Peak
-
-    if not is_free_decay(x, fs):
+    found = free_decay_peaks(x, fs, spec, peaks, fmin=args.fmin, fmax=args.fmax,
+                             n_peaks=args.peaks)
+    if found is None:
         return peaks, None
-    fd = free_decay_modes(x, fs, fmin=args.fmin, fmax=args.fmax)
-    mag = spec.magnitude
-    out = []
-    for m in fd.modes:
-        k = int(round(m.frequency_hz / (spec.frequencies[1] - spec.frequencies[0])))
-        k = min(max(k, 0), mag.size - 1)
-        lo, hi = max(k - 2, 0), min(k + 3, mag.size)  # the top of the peak near f_n
-        out.append(Peak(m.frequency_hz, float(np.max(mag[lo:hi])), m.damping_ratio,
-                        2 * m.damping_ratio * m.frequency_hz, m.snr_db, float("nan"), k,
-                        "free decay"))
-    for p in peaks:
-        tol = max(2 * spec.resolution, 0.01 * p.frequency_hz)
-        if all(abs(m.frequency_hz - p.frequency_hz) > tol for m in fd.modes):
-            out.append(replace(p, damping_ratio=None, bandwidth_hz=None))
-    out.sort(key=lambda p: -p.amplitude)
-    return out[: args.peaks] if args.peaks else out, (
-        "frequency and damping ratio from a time-domain fit of damped exponentials "
-        "(ESPRIT + least squares), not half-power")
+    return found, ("frequency and damping ratio from a time-domain fit of damped exponentials "
+                   "(ESPRIT + least squares), not half-power")
 
 
 def _plot(found, args, fs, bearing=None) -> None:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
 import numpy as np
@@ -29,7 +29,8 @@ from .._display import Summary
 from .._validation import channel_input, check_count, check_fs, check_signal
 from ..errors import ParameterError
 
-__all__ = ["DecayMode", "FreeDecay", "decay_envelope_db", "is_free_decay", "free_decay_modes"]
+__all__ = ["DecayMode", "FreeDecay", "decay_envelope_db", "is_free_decay", "free_decay_modes",
+           "free_decay_peaks"]
 
 
 @dataclass(frozen=True)
@@ -487,6 +488,71 @@ def free_decay_modes(x, fs=None, *, fmin=None, fmax=None, n_modes=None, min_snr_
         "max_damping": max_damping, "min_cycles": min_cycles, "max_order": max_order,
         "method": "ESPRIT + least-squares exponential fit",
     })
+
+
+def free_decay_peaks(x, fs, spectrum, peaks=(), *, fmin=None, fmax=None, n_peaks=None):
+    """The peaks of a free decay, frequency and damping from the time-domain fit.
+
+    Half-power bandwidth on the spectrum of a transient measures the window and the
+    record as much as the structure. On a free decay (:func:`is_free_decay`) each mode
+    of :func:`free_decay_modes` becomes a peak: its frequency and damping ratio, and the
+    amplitude the spectrum shows there; a spectral peak further than two resolutions
+    (and 1 %) from every mode stays, with no damping. Strongest first.
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        The record, starting at or before the strike. [unit]
+    fs : float
+        Its sample rate. [Hz]
+    spectrum : Spectrum
+        The spectrum of ``x`` the peaks were found in (its bins give each mode's
+        amplitude). [unit]
+    peaks : sequence of Peak
+        The spectral peaks (:func:`vibelab.spectral.find_peaks`).
+    fmin, fmax : float, optional
+        Band searched for modes. [Hz]
+    n_peaks : int, optional
+        Keep at most this many (the strongest); None keeps all.
+
+    Returns
+    -------
+    list of Peak or None
+        None when ``x`` is not a free decay (a stationary record: keep ``peaks``).
+        Otherwise the modes as peaks (``label="free decay"``, ``damping_ratio = zeta``,
+        ``bandwidth_hz = 2 zeta f_n``, ``snr_db`` the mode's, ``prominence_db`` NaN,
+        ``index`` the bin nearest ``f_n``), then the spectral peaks no mode explains
+        (``damping_ratio`` and ``bandwidth_hz`` None), by amplitude, largest first.
+
+    Notes
+    -----
+    A mode's amplitude is the largest spectrum value in bins ``k - 2 .. k + 2`` about
+    ``k = round(f_n / Delta f)`` (the top of the peak near ``f_n``). A damping ratio
+    ``zeta`` gives the half-power bandwidth ``f_2 - f_1 = 2 zeta f_n`` [1]_.
+
+    References
+    ----------
+    .. [1] D. J. Ewins, *Modal Testing: Theory, Practice and Application*, 2nd ed.,
+       Research Studies Press, 2000, section 4.3 (half-power points).
+    """
+    if not is_free_decay(x, fs):
+        return None
+    fd = free_decay_modes(x, fs, fmin=fmin, fmax=fmax)
+    mag = spectrum.magnitude
+    out = []
+    for m in fd.modes:
+        k = int(round(m.frequency_hz / (spectrum.frequencies[1] - spectrum.frequencies[0])))
+        k = min(max(k, 0), mag.size - 1)
+        lo, hi = max(k - 2, 0), min(k + 3, mag.size)  # the top of the peak near f_n
+        out.append(sp.Peak(m.frequency_hz, float(np.max(mag[lo:hi])), m.damping_ratio,
+                           2 * m.damping_ratio * m.frequency_hz, m.snr_db, float("nan"), k,
+                           "free decay"))
+    for p in peaks:
+        tol = max(2 * spectrum.resolution, 0.01 * p.frequency_hz)
+        if all(abs(m.frequency_hz - p.frequency_hz) > tol for m in fd.modes):
+            out.append(replace(p, damping_ratio=None, bandwidth_hz=None))
+    out.sort(key=lambda p: -p.amplitude)
+    return out[:n_peaks] if n_peaks else out
 
 
 def _gain(sos, w_offset, fs):

@@ -35,6 +35,7 @@ from .estimators import (
     frf,
     power_unit,
     spectrogram,
+    stored_spectrum,
     welch_psd,
 )
 from .levels import band_rms, crest_factor, derived_peak, peak, peak_to_peak, rms
@@ -55,5 +56,6 @@ __all__ = [
     "Spectrum", "Peak", "Peaks", "PeakCriteria", "ExcitationLines", "OrderResult",
     "amplitude_spectrum", "envelope_spectrum", "welch_psd", "spectrogram", "frf", "find_peaks",
     "peaks_from_arrays", "snr_threshold_db", "excitation_lines", "order_analysis",
-    "power_unit", "rms", "peak", "derived_peak", "peak_to_peak", "crest_factor", "band_rms",
+    "power_unit", "stored_spectrum", "rms", "peak", "derived_peak", "peak_to_peak",
+    "crest_factor", "band_rms",
 ]

@@ -28,7 +28,7 @@ from ..signal import butter_filter
 
 __all__ = [
     "Spectrum", "amplitude_spectrum", "envelope_spectrum", "welch_psd", "spectrogram", "frf",
-    "power_unit",
+    "power_unit", "stored_spectrum",
 ]
 
 
@@ -265,6 +265,74 @@ def _per_channel(fn, x, fs, axis, channel, unit, **kw):
     return tuple(fn(c, fs, channel=nm, unit=u, **kw)
                  for c, nm, u in zip(cols, each(channel, "channels"), each(unit, "units"),
                                      strict=True))
+
+
+# --------------------------------------------------------------------------- stored
+def stored_spectrum(rec, channel, x_unit=None, *, values=None, unit=None) -> Spectrum | None:
+    """The channel as a :class:`Spectrum` when the file holds a spectrum, else None.
+
+    A LabVIEW FFT result is an LVM file whose X axis is frequency (``X_Dimension`` =
+    ``Frequency``; ``X0`` the first bin and ``Delta_X`` the bin spacing, which the reader
+    takes as the time base ``t0`` and ``1 / fs``).
+
+    Parameters
+    ----------
+    rec : Recording
+        The recording read from the file (its ``meta``, ``fs`` and ``t0``).
+    channel : str
+        The channel's name in ``rec``.
+    x_unit : {None, "Hz", "s"}
+        ``"Hz"``: the X axis is frequency whatever the header says; ``"s"``: a time
+        series (None is returned); None: as the file's header says (``x_dimension`` of
+        the recording or the channel's ``X_Dimension`` property).
+    values : array_like, optional
+        The channel's values to use (e.g. converted to another unit). [unit] Default:
+        ``rec[channel]``.
+    unit : str, optional
+        The unit of ``values``. Default: ``rec.unit(channel)``.
+
+    Returns
+    -------
+    Spectrum or None
+        ``kind="amplitude"``, ``scaling="peak"`` (LabVIEW's default), ``window="stored"``,
+        bins ``X0 + k Delta_X`` [Hz], magnitudes ``|values|`` [unit], ``resolution =
+        Delta_X`` [Hz], ``parameters = {"fs": 2 f_last, "n": n, "stored": True}``. None when
+        the X axis is time.
+
+    Raises
+    ------
+    ParameterError
+        ``x_unit`` is not None, ``"Hz"`` or ``"s"``.
+
+    Notes
+    -----
+    Bin ``k`` of a stored spectrum of ``n`` bins is at ``f_k = X0 + k Delta_X`` for
+    ``k = 0 .. n - 1``; the sample rate it stands for is ``2 f_{n-1}`` (the last bin
+    taken as Nyquist).
+
+    References
+    ----------
+    .. [1] National Instruments, "Specification for the LabVIEW Measurement File (.lvm)",
+       the header keys ``X_Dimension``, ``X0`` and ``Delta_X``.
+    """
+    if x_unit not in (None, "Hz", "s"):
+        raise ParameterError(f"x_unit must be None, 'Hz' or 's', got {x_unit!r}",
+                             hint="'Hz' for a stored spectrum, 's' for a time series")
+    props = (rec.meta.get("channel_properties") or {}).get(channel) or {}
+    in_hz = (x_unit == "Hz" or (x_unit is None and (
+        rec.meta.get("x_dimension") == "frequency"
+        or str(props.get("X_Dimension", "")).strip().lower() in ("frequency", "hz"))))
+    if not in_hz:
+        return None
+    if values is None:
+        values = rec[channel]
+    if unit is None:
+        unit = rec.unit(channel)
+    values = np.asarray(values)
+    df = 1.0 / rec.fs
+    f = rec.t0 + df * np.arange(values.size)
+    return Spectrum(f, np.abs(values), channel, unit, "amplitude", "peak", "stored", df,
+                    {"fs": 2.0 * float(f[-1]), "n": values.size, "stored": True})
 
 
 # --------------------------------------------------------------------------- amplitude
