@@ -60,6 +60,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from . import __version__
+from ._json import json_safe
 from .errors import ConfigError, ParameterError, VibelabError
 from .io.manifests import load_rig, load_runs
 from .io.output import create_private, protecting, write_bytes, write_text
@@ -117,28 +118,8 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def jsonable(value):
-    """``value`` as plain JSON types: numpy scalars/arrays to Python, NaN and inf to None.
-
-    Mappings keep their (string) keys, tuples and arrays become lists; anything else
-    that JSON cannot hold becomes its ``str``.
-    """
-    if value is None or isinstance(value, bool | str):
-        return value
-    if isinstance(value, int):
-        return int(value)
-    if isinstance(value, float):
-        return float(value) if math.isfinite(value) else None
-    if isinstance(value, Mapping):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple | set | frozenset):
-        return [jsonable(v) for v in value]
-    tolist = getattr(value, "tolist", None)  # numpy scalars and arrays
-    if callable(tolist):
-        return jsonable(tolist())
-    if isinstance(value, os.PathLike):
-        return os.fspath(value)
-    return str(value)
+#: ``value`` as plain JSON types (:func:`vibelab._json.json_safe`, the one sanitiser).
+jsonable = json_safe
 
 
 def _dumps(doc) -> str:

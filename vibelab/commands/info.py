@@ -21,9 +21,9 @@ does). ``--json`` prints the same under the same names:
 from __future__ import annotations
 
 import json
-import math
 import sys
 
+from .._json import json_safe
 from ..errors import printable
 
 __all__ = ["register", "add_clock_arguments", "add_db_ref_argument"]
@@ -86,16 +86,6 @@ def register(subparsers) -> None:
     add_clock_arguments(p)
     p.add_argument("--json", action="store_true", help="print the description as JSON")
     p.set_defaults(func=_info)
-
-
-def _json_safe(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_json_safe(v) for v in value]
-    return value
 
 
 def _fmt_s(value) -> str:
@@ -208,7 +198,7 @@ def _info(args) -> int:
     summary = describe(args.path, rig=args.rig, fs=args.fs, time_unit=args.time_unit,
                        db_ref=args.db_ref)
     if args.json:
-        json.dump(_json_safe(summary.to_dict()), sys.stdout, indent=2)
+        json.dump(json_safe(summary.to_dict()), sys.stdout, indent=2)
         sys.stdout.write("\n")
     else:
         _print_text(summary, sys.stdout)

@@ -15,31 +15,12 @@ from types import MappingProxyType
 
 import numpy as np
 
+from .._json import json_safe
 from ..errors import ChannelError, ParameterError
 from ..recording import Recording
 
 __all__ = ["RunAnalysis", "fit_title", "json_safe", "channel", "pick_recording", "number_param",
            "step_angle", "counts_per_rev"]
-
-
-def json_safe(value):
-    """A plain-Python, JSON-safe copy: NaN and inf become None, arrays become lists."""
-    if isinstance(value, Mapping):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return [json_safe(v) for v in value.tolist()]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    if value is None or isinstance(value, str):
-        return value
-    return str(value)
 
 
 @dataclass(frozen=True, eq=False)

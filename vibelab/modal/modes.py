@@ -16,6 +16,7 @@ import numpy as np
 
 from .. import spectral as sp
 from .._display import Summary
+from .._json import json_safe
 from .._validation import (
     channel_input,
     check_fs,
@@ -74,7 +75,8 @@ class Mode:
 
 
 def _opt(value):
-    return None if value is None or not math.isfinite(value) else float(value)
+    """An optional number as a JSON float: None where unknown, NaN or infinite."""
+    return None if value is None else json_safe(float(value))
 
 
 def _mode_rows(modes, tones=()):
