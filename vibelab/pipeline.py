@@ -65,7 +65,7 @@ from .errors import ConfigError, ParameterError, VibelabError
 from .io.manifests import load_rig, load_runs
 from .io.output import create_private, protecting, write_bytes, write_text
 from .io.safe_read import PNG_SIGNATURE, NotRegularFile, open_regular, read_regular
-from .rig import EXPERIMENTS, Campaign, Rig
+from .rig import EXPERIMENTS, SYSTEMS, Campaign, Rig
 
 __all__ = [
     "CampaignIdentification",
@@ -937,7 +937,7 @@ def _twin_rig(twin, rig: Rig, systems: Sequence[str]) -> _TwinRig:
                               hint=exc.hint or "give the rig.toml of the calibrated twin, "
                               "e.g. the --out of vibelab calibrate") from None
     for system in systems:
-        if system not in ("motor", "drive"):
+        if system not in SYSTEMS:
             continue  # a system the twin does not simulate is not checked on any twin
         if loaded.motor is None:
             raise ParameterError(

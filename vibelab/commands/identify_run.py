@@ -36,7 +36,7 @@ def register(subparsers) -> None:
         What :func:`vibelab.cli.build_parser`'s ``add_subparsers()`` returned: ``identify-run``
         is added to it.
     """
-    from ..rig import EXPERIMENTS  # light: the parser must not import the identification
+    from ..rig import EXPERIMENTS, SYSTEMS  # light: the parser must not import the identification
 
     p = subparsers.add_parser(
         "identify-run",
@@ -52,7 +52,7 @@ def register(subparsers) -> None:
                    help=f"one of {', '.join(EXPERIMENTS)} (default: the file's)")
     p.add_argument("--rig", metavar="R", default=None,
                    help="rig.toml of the bench (default: the thesis rig)")
-    p.add_argument("--system", choices=("motor", "drive"), default=None,
+    p.add_argument("--system", choices=SYSTEMS, default=None,
                    help="the motor alone or with the ball screw (default: the file's, else "
                    "the experiment's: drive for vibration_sweep, else motor)")
     p.add_argument("--param", action="append", default=[], metavar="KEY=VALUE",

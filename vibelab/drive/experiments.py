@@ -48,7 +48,7 @@ from ..experiments import COMMON_PARAMETERS, REGISTRY, register, role_table
 from ..experiments import get as _experiment
 from ..io.manifests import load_rig, thesis_rig
 from ..recording import Recording
-from ..rig import Rig
+from ..rig import SYSTEMS, Rig
 from ._kernel import SLIP_STEPS
 from .firmware import (
     ControllerConfig,
@@ -581,8 +581,8 @@ def _setup(rig, system, params, options: SimOptions | None, seed,
            experiment: str | None = None) -> _Setup:
     options = _options(options)
     rig = _rig(rig)
-    if system not in ("motor", "drive"):
-        raise ParameterError(f"system must be 'motor' or 'drive', got {system!r}")
+    if system not in SYSTEMS:
+        raise ParameterError(f"system must be {' or '.join(map(repr, SYSTEMS))}, got {system!r}")
     if rig.motor is None:
         raise ParameterError("the rig has no [motor]", path=rig.path,
                              hint="a simulation needs the motor's datasheet values")

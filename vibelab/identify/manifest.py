@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import ConfigError, VibelabError
-from ..rig import EXPERIMENTS
+from ..rig import EXPERIMENTS, SYSTEMS
 
 __all__ = ["DraftRun", "draft_manifest", "RUN_SUFFIXES"]
 
@@ -111,10 +111,10 @@ def _draft_one(path: Path, rig) -> DraftRun:
             run.experiment, run.source["experiment"] = exp, "name"
     sysp = props.get("system")
     tokens = set(re.split(r"[_\W]+", path.stem.lower()))
-    if sysp in ("motor", "drive"):
+    if sysp in SYSTEMS:
         run.system, run.source["system"] = sysp, "property"
-    elif len(tokens & {"motor", "drive"}) == 1:
-        run.system, run.source["system"] = (tokens & {"motor", "drive"}).pop(), "name"
+    elif len(tokens & set(SYSTEMS)) == 1:
+        run.system, run.source["system"] = (tokens & set(SYSTEMS)).pop(), "name"
     elif "screw_angle" in channels:
         run.system, run.source["system"] = "drive", "channels"
     if run.experiment is None:

@@ -35,6 +35,7 @@ from collections.abc import Mapping, Sequence
 
 from ..errors import ParameterError
 from ..io.manifests import runs_toml_text
+from ..rig import SYSTEMS
 
 __all__ = ["NEXT_RUNS_FILE", "NEXT_RUNS_HEADER", "next_runs", "next_runs_toml"]
 
@@ -241,8 +242,9 @@ def next_runs(summaries: Mapping[str, Mapping], *, steps_per_rev: int = 200,
         raise ParameterError(f"suffix must be '.tdms' or '.csv', got {suffix!r}")
     out: list[dict] = []
     for system, summary in summaries.items():
-        if system not in ("motor", "drive"):
-            raise ParameterError(f"system must be 'motor' or 'drive', got {system!r}")
+        if system not in SYSTEMS:
+            raise ParameterError(
+                f"system must be {' or '.join(map(repr, SYSTEMS))}, got {system!r}")
         if not isinstance(summary, Mapping):
             continue
         runs = (_sweeps(system, summary, steps_per_rev) + _displacement(system, summary)

@@ -24,6 +24,7 @@ import numpy as np
 
 from ..drive.firmware import RAMP_PERIOD_S
 from ..errors import ParameterError
+from ..rig import SYSTEMS
 from ._base import fit_title, json_safe
 from .limits import MaxJumpCurve, max_jump_curve
 from .ppf import FULL_SCALE, PpfConfig
@@ -401,8 +402,8 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
         ``avoid_bands_rad_s``, ``controller_table``, ``best_controller``; ``ppf`` is
         None without a stall velocity.
     """
-    if system not in ("motor", "drive"):
-        raise ParameterError(f"system must be 'motor' or 'drive', got {system!r}")
+    if system not in SYSTEMS:
+        raise ParameterError(f"system must be {' or '.join(map(repr, SYSTEMS))}, got {system!r}")
     if not 0 <= margin < 1:
         raise ParameterError(f"margin must be in [0, 1), got {margin}")
     runs = [r for r in run_dicts if isinstance(r, Mapping) and r.get("system") == system]

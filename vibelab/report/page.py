@@ -19,6 +19,7 @@ from ..io import FileFormatWarning
 from ..io.manifests import thesis_rig
 from ..io.output import protecting, write_text
 from ..io.safe_read import PNG_SIGNATURE, read_inside
+from ..rig import SYSTEMS
 from ._format import (
     e,
     is_range,
@@ -659,7 +660,7 @@ def _thesis(doc) -> str:
              "<code>docs/simulator.md</code> §7 (7.1 stall velocity, 7.6 max-jump "
              "curve).</p>"]
     rows = []
-    for system in ("motor", "drive"):
+    for system in SYSTEMS:
         entry = systems.get(system) if isinstance(systems.get(system), Mapping) else None
         if entry is None:
             continue
@@ -719,7 +720,7 @@ def _thesis(doc) -> str:
             ("largest survived jump, here [rad/s]", [num(found.get(v)) for v in v0s]),
             ("max jump, thesis [rad/s]", [num(thesis.get(v)) for v in v0s])]))
     cols = thesis_data.CONTROLLERS["columns"]
-    for system in ("motor", "drive"):
+    for system in SYSTEMS:
         ref = thesis_data.CONTROLLERS.get(system) or {}
         if system not in systems:
             continue
