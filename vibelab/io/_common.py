@@ -296,8 +296,3 @@ def check_target(rec, path: Path) -> None:
                 path=path,
                 hint="write to another path; vibelab never modifies its input files",
             )
-
-
-def file_error(path, message: str, hint: str | None = None) -> FileFormatError:
-    """A :class:`FileFormatError` for ``path``."""
-    return FileFormatError(message, path=path, hint=hint)
