@@ -50,6 +50,7 @@ import numpy as np
 
 from vibelab.drive import DriveParams, StepSchedule, simulate, simulate_batch
 from vibelab.io.manifests import thesis_rig
+from vibelab.rig import SYSTEMS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -203,7 +204,7 @@ def max_velocity_stop() -> None:
     """The campaign's max_velocity ramps (both systems), whole and stopped at the stall."""
     from vibelab.drive import SimOptions, run_experiments
 
-    specs = [{"experiment": "max_velocity", "system": s, "seed": 1} for s in ("motor", "drive")]
+    specs = [{"experiment": "max_velocity", "system": s, "seed": 1} for s in SYSTEMS]
     options = SimOptions(include_truth=True)
     for stop in (False, True):
         runs, w, c = timed(lambda stop=stop: run_experiments(specs, options=options,

@@ -23,6 +23,8 @@ import time
 import tomllib
 from pathlib import Path
 
+from vibelab.rig import SYSTEMS
+
 VIBELAB = [sys.executable, "-m", "vibelab"]
 PPF_KEYS = ("omega_max_rad_s", "k_ppf", "alpha_rate", "dead_zone",
             "acceleration_rad_s_per_step", "acceleration_rad_s2")
@@ -57,12 +59,12 @@ def main(argv=None) -> int:
             wall = time.perf_counter() - t0
             res = json.loads((tmp / f"out_{form}" / "results.json").read_text())
             ppf = {s: tomllib.loads((tmp / f"out_{form}" / f"ppf_{s}.toml").read_text())
-                   .get("ppf", {}) for s in ("motor", "drive")
+                   .get("ppf", {}) for s in SYSTEMS
                    if (tmp / f"out_{form}" / f"ppf_{s}.toml").is_file()}
             out[form] = (res, ppf, wall)
         print(f"identify wall time: with command {out['command'][2]:.1f} s, encoder only "
               f"{out['bench'][2]:.1f} s")
-        for system in ("motor", "drive"):
+        for system in SYSTEMS:
             full, bench = (out[f][0]["systems"][system] for f in ("command", "bench"))
             print(f"\n{system}")
             rows = [("stall_velocity_rad_s", full["stall_velocity_rad_s"],

@@ -15,6 +15,7 @@ import numpy as np
 
 from vibelab.drive import DriveParams, StepSchedule, simulate
 from vibelab.io.manifests import thesis_rig
+from vibelab.rig import SYSTEMS
 
 DTS = (100e-6, 50e-6, 25e-6, 10e-6, 5e-6)
 DT_REF = 1e-6
@@ -60,7 +61,7 @@ def main():
     print(f"{'system':7s} {'dt [us]':>8s} {'step: max|dth| [% step]':>24s} "
           f"{'ring f [Hz]':>12s} {'ramp: stall v [rad/s]':>22s} "
           f"{'ramp: energy resid [% of E_mech]':>33s} {'wall [s]':>9s}")
-    for system in ("motor", "drive"):
+    for system in SYSTEMS:
         p = DriveParams.from_rig(rig, system=system)
         ref_step = single_step(p, DT_REF)
         ref_ramp = ramp(p, DT_REF)

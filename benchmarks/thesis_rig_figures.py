@@ -26,6 +26,7 @@ from vibelab.io.manifests import thesis_rig
 from vibelab.io.output import save_figure
 from vibelab.mechanics.beam import lateral_frequencies
 from vibelab.mechanics.screw import screw_inertia
+from vibelab.rig import SYSTEMS
 
 RIG = thesis_rig()
 FIG_DIR = Path(__file__).resolve().parents[1] / "docs" / "figures"
@@ -198,7 +199,7 @@ def main(argv=None):
     if max_jump is None or "--no-jump" in argv:
         return
     print("max jump (largest target survived) [rad/s] from 0, 8, 16, 24, 32 rad/s")
-    for system in ("motor", "drive"):
+    for system in SYSTEMS:
         for v in (24.0, 36.0):
             row = [max_jump(RIG, system, v0,
                             SimOptions(drive_overrides={"supply_voltage_v": v})).survived_rad_s
