@@ -64,8 +64,9 @@ STUBS = {"analyse": stub_analyse, "summarise": stub_summarise, "report": True, "
 
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):
-    """One motor and one drive run with the sourced rig, and a twin at 36 V (another
-    verdict on the same proposal: the sourced twin holds it, the 36 V one does not)."""
+    """One motor and one drive run with the sourced rig, and a twin at 12 V (another
+    verdict on the same proposal: the sourced twin holds 30 rad/s, the 12 V one, whose
+    pull-out falls with the supply (31.5 rad/s already at 18 V), does not)."""
     root = tmp_path_factory.mktemp("twin")
     camp = root / "camp"
     camp.mkdir()
@@ -79,7 +80,7 @@ def campaign(tmp_path_factory):
     (camp / "runs.toml").write_text("\n".join(text) + "\n", encoding="utf-8")
     rig_text = (REPO / "data" / "rig.toml").read_text(encoding="utf-8")
     twin = root / "rig_calibrated.toml"
-    twin.write_text(rig_text.replace("supply_voltage_v = 24.0", "supply_voltage_v = 36.0"),
+    twin.write_text(rig_text.replace("supply_voltage_v = 24.0", "supply_voltage_v = 12.0"),
                     encoding="utf-8")
     assert twin.read_text(encoding="utf-8") != rig_text
     return camp, twin
@@ -97,10 +98,26 @@ def _sha(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+def _approx_equal(got, want, where="limits") -> None:
+    """Nested dicts and lists equal, floats to 1e-6 relative (JSON's round trip)."""
+    if isinstance(want, dict):
+        assert isinstance(got, dict) and set(got) == set(want), where
+        for k in want:
+            _approx_equal(got[k], want[k], f"{where}.{k}")
+    elif isinstance(want, (list, tuple)):
+        assert isinstance(got, (list, tuple)) and len(got) == len(want), where
+        for i, (g, w) in enumerate(zip(got, want, strict=True)):
+            _approx_equal(g, w, f"{where}[{i}]")
+    elif isinstance(want, float):
+        assert got == pytest.approx(want, rel=1e-6), where
+    else:
+        assert got == want, where
+
+
 def _same_check(recorded: dict, check) -> None:
     ref = check.to_dict()
     assert recorded["verified"] is check.verified
-    assert recorded["limits"] == pytest.approx(ref["limits"])
+    _approx_equal(recorded["limits"], ref["limits"])
     assert [m["name"] for m in recorded["motions"]] == [m["name"] for m in ref["motions"]]
     assert [m["held"] for m in recorded["motions"]] == [m["held"] for m in ref["motions"]]
 
