@@ -17,8 +17,6 @@ from vibelab.rig import SYSTEMS
 ROOT = Path(__file__).resolve().parents[1]
 #: The home of the vocabulary.
 HOME = {"vibelab/experiments.py"}
-#: Modules that still spell the pair out while they are changed on other branches.
-PENDING = {"vibelab/drive/programme.py", "vibelab/identify/ppf.py", "vibelab/twin/verify.py"}
 
 
 def retyped_systems(source: str) -> list[int]:
@@ -42,7 +40,7 @@ def test_no_module_retypes_the_systems():
     found = []
     for path in sorted((ROOT / "vibelab").rglob("*.py")):
         rel = path.relative_to(ROOT).as_posix()
-        if rel in HOME | PENDING:
+        if rel in HOME:
             continue
         found += [f"{rel}:{n}" for n in retyped_systems(path.read_text(encoding="utf-8"))]
     assert not found, "use vibelab.rig.SYSTEMS instead of spelling the systems: " + \

@@ -31,7 +31,7 @@ from ..errors import ParameterError, VibelabError
 from ..experiments import register, role_table
 from ..io.manifests import rig_toml_text, runs_toml_text
 from ..io.output import write_text
-from ..rig import Rig
+from ..rig import SYSTEMS, Rig
 from ..thesis_data import STALL_VELOCITY, TABLE_5_2, TABLE_5_3
 from . import experiments as _ex
 from .experiments import MAX_VELOCITY_APPROACH, SimOptions, SimulatedRun
@@ -390,7 +390,7 @@ def check_campaign_folder(out_dir, rig=None) -> Path:
     return out
 
 
-def _check_campaign_args(*, seed=0, suffix=".tdms", systems=("motor", "drive"),
+def _check_campaign_args(*, seed=0, suffix=".tdms", systems=SYSTEMS,
                          chopper="averaged", analyse=None, tune=None, **_) -> None:
     if tune is not None and (not callable(tune) or analyse is None):
         raise ParameterError(f"tune must be a callable given with analyse, got "
@@ -403,7 +403,7 @@ def _check_campaign_args(*, seed=0, suffix=".tdms", systems=("motor", "drive"),
     if suffix not in (".tdms", ".csv"):
         raise ParameterError(f"suffix must be '.tdms' or '.csv', got {suffix!r}")
     for s in systems:
-        if s not in ("motor", "drive"):
+        if s not in SYSTEMS:
             raise ParameterError(f"system must be 'motor' or 'drive', got {s!r}")
 
 
@@ -437,7 +437,7 @@ def _staged(write):
 
 
 @_staged
-def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor", "drive"),
+def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = SYSTEMS,
              seed: int = 0, suffix: str = ".tdms", reduced: bool = False,
              chopper: str = "averaged", progress: Callable[[float, str], None] | None = None,
              jump_tolerance_rad_s: float = 1.0,
@@ -570,7 +570,7 @@ def campaign(rig=None, out_dir="campaign", *, systems: Sequence[str] = ("motor",
 
     def next_seed(system):
         n_of[system] += 1
-        return seed + 100000 * ("motor", "drive").index(system) + n_of[system]
+        return seed + 100000 * SYSTEMS.index(system) + n_of[system]
 
     if not isinstance(with_command, bool):
         raise ParameterError(f"with_command must be True or False, got {with_command!r}")

@@ -34,6 +34,7 @@ from ..drive import firmware as _fw
 from ..errors import ConfigError, ParameterError
 from ..experiments import register
 from ..io.manifests import toml_key, toml_value
+from ..rig import SYSTEMS
 from ._base import RunAnalysis, channel, check_length, number_param, pick_recording, step_angle
 
 __all__ = ["PpfConfig", "write_ppf", "load_ppf", "ppf_header", "ppf_toml", "ppf_tuning",
@@ -173,7 +174,7 @@ class PpfConfig(_fw.PpfConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        if self.system not in ("motor", "drive"):
+        if self.system not in SYSTEMS:
             raise ParameterError(f"system must be 'motor' or 'drive', got {self.system!r}")
         if self.full_scale != FULL_SCALE:
             raise ParameterError(f"full_scale must be {FULL_SCALE} (the 16-bit signal), "
@@ -416,7 +417,7 @@ def load_ppf(path) -> PpfConfig:
     kw = {}
     for k, v in ppf.items():
         if k == "system":
-            if v not in ("motor", "drive"):
+            if v not in SYSTEMS:
                 raise ConfigError(f"[ppf] system must be \"motor\" or \"drive\", got {v!r}",
                                   path=path, hint='write system = "motor"')
             kw["system"] = v

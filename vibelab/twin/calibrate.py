@@ -47,7 +47,7 @@ from ..errors import ConfigError, ParameterError
 from ..identify.motor import ringdown_fit
 from ..identify.validation import steady_window
 from ..io.manifests import load_rig, parse_rig, toml_value
-from ..rig import Rig
+from ..rig import SYSTEMS, Rig
 
 __all__ = [
     "Target",
@@ -65,8 +65,6 @@ __all__ = [
     "calibrate",
     "calibrated_rig_text",
 ]
-
-SYSTEMS = ("motor", "drive")
 
 #: The targets the twin can simulate: ``name: (needs "at", what "at" is, model
 #: resolution)``. The resolution is what the simulated answer can tell apart (a

@@ -65,6 +65,7 @@ from ..identify.limits import POLE_PITCH_STEPS
 from ..identify.ppf import PpfConfig
 from ..identify.system import union_bands
 from ..mechanics.stepper import motor_resonant_velocities
+from ..rig import SYSTEMS
 
 __all__ = [
     "POLE_SLIP_STEPS",
@@ -203,7 +204,7 @@ class Twin:
             raise ParameterError("no rig to simulate: the PPF cannot be verified",
                                  hint="give the rig.toml of the bench (--rig)")
         rig = load_rig(rig)
-        if system not in ("motor", "drive"):
+        if system not in SYSTEMS:
             raise ParameterError(f"system must be 'motor' or 'drive', got {system!r}")
         if rig.motor is None:
             raise ParameterError("the rig has no [motor]: it cannot be simulated, so the PPF "
