@@ -847,7 +847,7 @@ def _dask_client(address: str, jobs: int):
         raise ParameterError(
             f"--scheduler {address}: tls:// needs this client's certificates, and the Dask "
             "configuration gives none", hint="set distributed.comm.tls.ca-file, "
-            "distributed.comm.tls.client.cert and distributed.comm.tls.client.key; README, "
+            "distributed.comm.tls.client.cert and distributed.comm.tls.client.key; docs/cli.md, "
             "Scheduler trust")
     warning = SchedulerWarning(
         "the scheduler and its workers are trusted with the run files and with code run "

@@ -89,7 +89,7 @@ class Recording:
     fs : float
         Sample rate. [Hz]
     channels : sequence of str
-        Channel names, unique (the README's canonical names where known).
+        Channel names, unique (the canonical names of docs/formats.md where known).
     units : sequence of str
         One unit string per channel (SI, e.g. ``"rad"``, ``"m/s^2"``).
     t0 : float

@@ -56,7 +56,7 @@ def register(subparsers) -> None:
                    help="worker processes (default: the cores); 1 runs in this process")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="tcp://HOST:PORT or tls://HOST:PORT of a Dask scheduler (trusted "
-                   "with the data and the code; README, Scheduler trust), or 'local' to "
+                   "with the data and the code; docs/cli.md, Scheduler trust), or 'local' to "
                    "start a Dask LocalCluster of --jobs workers")
     p.add_argument("--force", action="store_true",
                    help="analyse every run again, ignoring the cache")

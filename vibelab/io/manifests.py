@@ -1,6 +1,6 @@
 """``rig.toml`` and ``runs.toml``: the apparatus, its channel mapping, and a campaign's runs.
 
-The file formats are the contracts in the README's *File contracts*. A rig describes every
+The file formats are the contracts in docs/formats.md, *File contracts*. A rig describes every
 sensor of the bench and maps file channels (``source``) to canonical names; a
 given file holds some of them. Reading with a rig maps the channels that are
 present and leaves the rest out; a file channel the rig does not mention keeps
@@ -289,7 +289,7 @@ def _read_toml_text(p: Path, what: str) -> str:
 
 
 def load_rig(path: str | os.PathLike | Rig) -> Rig:
-    """Read a ``rig.toml`` (README, *File contracts*); a :class:`Rig` passes through.
+    """Read a ``rig.toml`` (docs/formats.md, *File contracts*); a :class:`Rig` passes through.
 
     Parameters
     ----------
@@ -438,7 +438,7 @@ def parse_runs(text: str, path: str | os.PathLike | None = None, *,
 
 
 def load_runs(path: str | os.PathLike, *, allow_outside: bool = False) -> Campaign:
-    """Read a ``runs.toml`` (README, *File contracts*).
+    """Read a ``runs.toml`` (docs/formats.md, *File contracts*).
 
     A folder is taken to hold a ``runs.toml``. Files are resolved against the
     manifest's folder but not opened: a missing file is one failed run for the
