@@ -22,6 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vibelab.rig import SYSTEMS
+
 
 def _truth(campaign: Path, entry: dict) -> dict:
     import vibelab.io as vio
@@ -61,7 +63,7 @@ def main(argv=None) -> int:
     truths = {}
     print(f"{'file':30s} {'kp':>5} {'kd':>5} {'dz':>5} {'verdict':12s} {'settle_s':>8} | "
           f"{'true lag':>8} {'final':>7} truth")
-    for system in ("motor", "drive"):
+    for system in SYSTEMS:
         table = {r["file"]: r for r in (details["systems"].get(system, {}).get(
             "summary", {}).get("controller_table") or [])}
         for e in runs:

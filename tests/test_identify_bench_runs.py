@@ -435,3 +435,29 @@ def test_avoid_bands_forms_agree():
     assert avoid_bands({"ppf_avoid_bands_rad_s": "[]"}) == ()
     assert avoid_bands({"ppf_avoid_bands_rad_s": []}) == ()
     assert avoid_bands({}) == ()
+
+
+def test_manifest_takes_a_run_in_every_registered_format(tmp_path):
+    """A run saved in any format vibelab reads is drafted (here NumPy .npz, registered in
+    vibelab.io.formats after the manifest's own list was written); a TDMS index is not
+    a run of its own."""
+    from vibelab.identify.manifest import RUN_SUFFIXES, draft_manifest
+    from vibelab.io.formats import REGISTRY
+
+    registered = {s for fmt in REGISTRY.values() for s in fmt.suffixes}
+    assert set(RUN_SUFFIXES) == registered - {".tdms_index"}
+    rec = Recording(np.zeros((64, 2)), 1000.0, ["motor_angle", "screw_angle"],
+                    units=["rad", "rad"])
+    vio.write(rec, tmp_path / "daq_validation_drive_01.npz")
+    text, runs = draft_manifest(tmp_path)
+    assert [r.file for r in runs] == ["daq_validation_drive_01.npz"]
+    assert 'file = "daq_validation_drive_01.npz"' in text
+
+
+def test_a_zero_width_band_reads_as_the_firmware_takes_it():
+    """The firmware's PpfConfig accepts lo == hi, so a run made with one is identified."""
+    from vibelab.drive.firmware import PpfConfig
+    from vibelab.identify.command import avoid_bands
+
+    PpfConfig(omega_max_rad_s=30.0, alpha_rate=4.0, avoid_bands_rad_s=((5.0, 5.0),))
+    assert avoid_bands({"ppf_avoid_bands_rad_s": "[5.0, 5.0]"}) == ((5.0, 5.0),)

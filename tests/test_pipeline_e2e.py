@@ -74,6 +74,30 @@ def test_example_campaign_exits_0_with_ppf_files_load_ppf_accepts(full):
     assert "cache: 0 hits" in full["stdout"]
 
 
+def test_the_ppf_file_agrees_with_results_and_says_what_the_twin_changed(full):
+    """The practical maximum stays the measured one (5 % under the stall) in the file and
+    in results.json, and a value the twin check moved says so in [provenance] rules."""
+    import tomllib
+
+    for entry in full["results"]["systems"].values():
+        doc = tomllib.loads((full["out"] / entry["ppf_file"]).read_text(encoding="utf-8"))
+        ppf, rules = doc["ppf"], doc["provenance"]["rules"]
+        assert ppf["practical_max_velocity_rad_s"] == pytest.approx(
+            entry["practical_max_velocity_rad_s"], rel=1e-12)
+        assert ppf["practical_max_velocity_rad_s"] == pytest.approx(
+            0.95 * entry["stall_velocity_rad_s"], rel=1e-9)
+        proposal = entry["ppf_check"]
+        for key, rule in (("omega_max_rad_s", "omega_max"), ("alpha_rate", "alpha_rate")):
+            moved = "then the twin check" in rules[rule]
+            # the proposal's omega_max is the practical maximum; its alpha_rate is in
+            # the rule's own text: moved exactly when the written value differs
+            if key == "omega_max_rad_s":
+                assert moved is (ppf[key] < ppf["practical_max_velocity_rad_s"]), rules[rule]
+            elif moved:
+                assert f"set {ppf[key]:g}" in rules[rule]
+        assert proposal["verified"] is True
+
+
 def test_every_ppf_written_was_checked_on_the_rigs_twin_and_says_so(full):
     sha = full["results"]["rig"]["sha256"]
     for system, entry in full["results"]["systems"].items():

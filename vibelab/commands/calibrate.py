@@ -19,6 +19,7 @@ on stderr when it is a terminal.
 from __future__ import annotations
 
 import json
+import math
 import sys
 import tempfile
 from pathlib import Path
@@ -173,7 +174,8 @@ def handler(args) -> int:
           f"{cal.evaluations} parameter sets in {cal.elapsed_s:.1f} s; cost "
           f"{cal.cost:.3g} (uncalibrated {cal.start_cost:.3g})")
     for p in cal.parameters:
-        std = "not determined" if p.std == float("inf") else f"+/- {p.std:.3g}"
+        std = f"+/- {p.std:.3g}" if p.std is not None and math.isfinite(p.std) \
+            else "not determined"
         edge = f", AT ITS {p.at_bound.upper()} BOUND" if p.at_bound else ""
         print(f"  [{p.section}] {p.key} = {p.value:.4g} {std} (was {p.start:.4g}{edge})")
     for f in cal.targets:

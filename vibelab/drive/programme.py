@@ -791,8 +791,8 @@ def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed, planned=N
         "Written by `vibelab.drive.campaign` (`vibelab simulate campaign`) "
         f"for the rig *{rig.name}*, base seed {seed}"
         + (" (reduced programme, for tests)" if reduced else "") + ".",
-        f"{len(entries)} runs, listed in `runs.toml` (docs/formats.md, *File contracts*) with their "
-        "parameters (also stored as file properties); read any of them with "
+        f"{len(entries)} runs, listed in `runs.toml` (docs/formats.md, *File contracts*) "
+        "with their parameters (also stored as file properties); read any of them with "
         "`vibelab.io.read(file, rig='rig.toml')`.",
         "",
         channels,

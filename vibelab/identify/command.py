@@ -161,7 +161,8 @@ def avoid_bands(params: Mapping, path=None) -> tuple:
     ----------
     params : mapping
         The run's parameters (file properties and manifest). The property may be the
-        text the simulator writes (``"[[3.0, 7.8], [10.5, 12.0]]"``), a flat array
+        text the simulator writes (the flat list's JSON, ``"[3.0, 7.8, 10.5, 12.0]"``),
+        older runs' text of pairs (``"[[3.0, 7.8], [10.5, 12.0]]"``), a flat array
         ``[lo1, hi1, lo2, hi2, ...]`` (a TDMS or TOML array), or a list of pairs. [rad/s]
     path : str, optional
         The run's file, for messages.
@@ -175,7 +176,8 @@ def avoid_bands(params: Mapping, path=None) -> tuple:
     ------
     ParameterError
         A value that is none of those forms (not numbers, an odd count, a band whose
-        low edge is not below its high one, a negative or non-finite edge).
+        low edge is above its high one, a negative or non-finite edge). A zero-width
+        band is taken, as the firmware's ``PpfConfig`` takes it.
     """
     import ast
 
@@ -200,7 +202,7 @@ def avoid_bands(params: Mapping, path=None) -> tuple:
     if arr.ndim == 1 and arr.size % 2 == 0:
         arr = arr.reshape(-1, 2)
     if arr.ndim != 2 or arr.shape[1] != 2 or not np.all(np.isfinite(arr)) \
-            or np.any(arr < 0) or np.any(arr[:, 0] >= arr[:, 1]):
+            or np.any(arr < 0) or np.any(arr[:, 0] > arr[:, 1]):
         raise bad
     return tuple((float(lo), float(hi)) for lo, hi in arr)
 

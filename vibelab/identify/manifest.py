@@ -22,12 +22,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import ConfigError, VibelabError
+from ..io.formats import REGISTRY as FORMATS
 from ..rig import EXPERIMENTS, SYSTEMS
 
 __all__ = ["DraftRun", "draft_manifest", "RUN_SUFFIXES"]
 
-#: File suffixes taken as runs.
-RUN_SUFFIXES = (".tdms", ".csv", ".txt", ".lvm", ".mat")
+#: File suffixes taken as runs: those of every registered file format, but a TDMS index
+#: (it accompanies its ``.tdms`` file).
+RUN_SUFFIXES = tuple(s for fmt in FORMATS.values() for s in fmt.suffixes
+                     if s != ".tdms_index")
 
 #: Short forms of the experiments' names in file names (besides the names themselves).
 _ALIASES = {

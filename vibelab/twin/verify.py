@@ -1115,7 +1115,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
         # a resonance band (the vibration sweep's) holds the full scale: below it, so the
         # PPF's full scale is a velocity it may dwell at
         om = inside[0] / cfg.gain
-        cfg = _replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om)
+        cfg = _replace(cfg, omega_max_rad_s=om)
         omega_cap = om
         adjustments.append(f"omega_max lowered to {om:.3f} rad/s, the low edge of the avoid "
                            f"band [{inside[0]:.2f}, {inside[1]:.2f}] rad/s that held it")
@@ -1228,6 +1228,7 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
                               f"and acceleration x{ACCEL_MARGIN:g}"),
                 "config": _cfg_dict(cfg), "acceleration_rad_s2": _accel(cfg)}
     prov = dict(cfg.provenance)
+    prov["rules"] = _rules_after_check(prov.get("rules"), config, cfg)
     prov["ppf_check"] = {"verified": verified, "twin": rig_sha256,
                          "rig": getattr(twin.rig, "path", None) or getattr(twin.rig, "name",
                                                                           None),
@@ -1290,7 +1291,7 @@ def _diagnose(cfg: PpfConfig, bad: MotionVerdict, w_low: float,
                 f"{hi:.2f}] rad/s to cross without dwelling")
     if v is not None and v > 0.85 * top and not bad.slip_on_ramp:
         om = 0.96 * cfg.omega_max_rad_s
-        return (_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
+        return (_replace(cfg, omega_max_rad_s=om),
                 f"{bad.name}: lost step at {v:.2f} rad/s near full scale: omega_max lowered "
                 f"to {om:.3f} rad/s")
     a = float(math.ceil(cfg.alpha_rate * 1.25))
@@ -1374,7 +1375,7 @@ def _toward_limits(cfg, limits: Mapping, omega_cap: float) -> list:
         out = []
         for k in range(4):
             om = held_w / 1.06 * (1.0 - 0.03 * k)
-            out.append((_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
+            out.append((_replace(cfg, omega_max_rad_s=om),
                         f"omega_max lowered to {om:.3f} rad/s: {limits['omega_max_rad_s']:.3f} "
                         f"rad/s failed, {held_w:.3f} rad/s is the largest that held below it, "
                         f"and a margin of x{OMEGA_MARGIN:g}"
@@ -1405,7 +1406,7 @@ def _toward_limits(cfg, limits: Mapping, omega_cap: float) -> list:
     if limits["omega_max_factor"] is not None and held_w > 1.10 * cfg.omega_max_rad_s \
             and cfg.omega_max_rad_s < omega_cap:
         om = min(omega_cap, held_w / 1.06)
-        out.append((_replace(cfg, omega_max_rad_s=om, practical_max_velocity_rad_s=om),
+        out.append((_replace(cfg, omega_max_rad_s=om),
                     f"omega_max raised back to {om:.3f} rad/s: {held_w:.3f} rad/s held (never "
                     "above the proposal, which the measured stall bounds)"))
     return out
@@ -1447,6 +1448,27 @@ def _targets(cfg, limits: Mapping, omega_cap: float, with_margins: Mapping) -> d
                              "steepest_alpha_rate_with_margins": a_margin,
                              "met_with_margins": bool(cfg.alpha_rate <= 1.5 * a_margin),
                              "why": a_why}}
+
+
+def _rules_after_check(rules, proposal: PpfConfig, cfg: PpfConfig):
+    """The provenance's rules, each value the twin check changed saying so: the rule
+    that proposed it stays, then what the check set (the twin's evidence, not a run's)."""
+    if not isinstance(rules, Mapping):
+        return rules
+    rules = dict(rules)
+    if cfg.alpha_rate != proposal.alpha_rate:
+        rules["alpha_rate"] = (
+            f"{rules.get('alpha_rate', 'the proposal')} (proposed: {proposal.alpha_rate:g}); "
+            f"then the twin check set {cfg.alpha_rate:g} (a ramp of {_accel(cfg):.1f} "
+            f"rad/s^2, against {_accel(proposal):.1f}): the steepest whole divisor that held "
+            "on the twin with the margins (the twin's evidence, not a recorded run's)")
+    if cfg.omega_max_rad_s != proposal.omega_max_rad_s:
+        rules["omega_max"] = (
+            f"{rules.get('omega_max', 'the proposal')} (proposed: "
+            f"{proposal.omega_max_rad_s:.2f} rad/s); then the twin check lowered it to "
+            f"{cfg.omega_max_rad_s:.2f} rad/s (a motion of the suite slipped above it, or "
+            "did not hold at the margin x1.05)")
+    return rules
 
 
 def _key(cfg) -> tuple:
