@@ -41,7 +41,7 @@ FULL = dataclasses.replace(
                     coupling_torsional_stiffness_nm_per_rad=810.0,
                     coupling_inertia_kg_m2=6.1e-6, youngs_modulus_pa=2.0e11,
                     density_kg_m3=7800.0, shear_modulus_pa=7.7e10, nut_efficiency=0.85,
-                    carriage_mass_kg=2.3),
+                    carriage_mass_kg=2.3, bearing_viscous_nm_s_per_rad=7.3e-4),
 )
 #: what FULL must give, field by field, written out (not read from SPEC_FIELDS)
 FULL_EXPECTED = {
@@ -59,6 +59,7 @@ FULL_EXPECTED = {
     "nut_efficiency": 0.85, "carriage_mass_kg": 2.3,
     "nut_axial_stiffness_n_per_m": 1.1e8, "bearing_axial_stiffness_n_per_m": 3.3e8,
     "coupling_stiffness_nm_per_rad": 810.0, "coupling_inertia_kg_m2": 6.1e-6,
+    "screw_bearing_viscous_nm_s_per_rad": 7.3e-4,
     # derived: one PWM period, half of one, mid-span
     "current_loop_time_constant_s": 1.0 / 27e3, "off_time_s": 0.5 / 27e3,
     "carriage_start_m": 0.465,

@@ -72,6 +72,7 @@ EXPECTED = {
     ("screw", "bearing_axial_stiffness_n_per_m"): ("float", False, 0, None, None, ()),
     ("screw", "coupling_torsional_stiffness_nm_per_rad"): ("float", False, 0, None, None, ()),
     ("screw", "coupling_inertia_kg_m2"): ("float", False, 0, None, None, ()),
+    ("screw", "bearing_viscous_nm_s_per_rad"): ("float", False, None, 0, None, ()),
     ("daq", "rate_hz"): ("float", False, 0, None, None, ()),
     ("daq", "ai_range_v"): ("float", False, 0, None, None, ()),
     ("daq", "ai_resolution_bits"): ("int", False, 0, None, 32, ()),
@@ -251,3 +252,25 @@ def test_the_worked_example_adds_a_rig_parameter_with_one_field(tmp_path):
     for name in ("SPEC_FIELDS", "UNSIMULATED_SPEC_FIELDS"):
         assert name in doc and hasattr(drive_rig, name)
     assert "docs/generate.py" in doc and (ROOT / "docs/generate.py").is_file()
+
+
+def test_the_screw_bearing_damping_reaches_the_simulator():
+    # C_BB (thesis eq. 3.3): without the key the simulator's assumed 5e-4 N m s/rad
+    # (the DriveParams default, written out); with it, the rig's value, exactly
+    key = "bearing_viscous_nm_s_per_rad"
+    plain = parse_rig(_rig_text("screw", {}), "bench.toml")
+    assert plain.screw.bearing_viscous_nm_s_per_rad is None
+    assert drive_rig.DriveParams.from_rig(plain, "drive").screw_bearing_viscous_nm_s_per_rad \
+        == 5e-4
+    rig = parse_rig(_rig_text("screw", {key: 0.0117}), "bench.toml")
+    assert drive_rig.DriveParams.from_rig(rig, "drive").screw_bearing_viscous_nm_s_per_rad \
+        == 0.0117
+    # zero is allowed (an undamped screw, the thesis's own assumption), negative is not
+    zero = parse_rig(_rig_text("screw", {key: 0.0}), "bench.toml")
+    assert drive_rig.DriveParams.from_rig(zero, "drive").screw_bearing_viscous_nm_s_per_rad \
+        == 0.0
+    with pytest.raises(ConfigError, match=rf"^bench.toml: \[screw\] {key} must be >= 0 "
+                                          r"\[N m s/rad\], got -0.001"):
+        parse_rig(_rig_text("screw", {key: -1e-3}), "bench.toml")
+    with pytest.raises(ConfigError, match=rf"\[screw\] {key} must be a number, got 'high'"):
+        parse_rig(_rig_text("screw", {key: "high"}), "bench.toml")

@@ -495,6 +495,10 @@ class ScrewSpec(_Spec):
     coupling_inertia_kg_m2: float | None = spec_field(
         "inertia of the coupling (None: the simulator's default)", unit="kg m^2",
         default=None, gt=0.0)
+    bearing_viscous_nm_s_per_rad: float | None = spec_field(
+        "viscous damping C_BB of the screw's bearings, nut and seals, on the screw "
+        "(thesis eq. 3.3; None: the simulator's assumed 5e-4)", unit="N m s/rad",
+        default=None, ge=0.0)
 
     @classmethod
     def _check_fields(cls, values: dict, where: Callable[[str], str]) -> None:

@@ -179,6 +179,7 @@ SPEC_FIELDS: tuple[SpecField, ...] = (
     _row("screw", "bearing_axial_stiffness_n_per_m"),
     _row("screw", "coupling_torsional_stiffness_nm_per_rad", "coupling_stiffness_nm_per_rad"),
     _row("screw", "coupling_inertia_kg_m2"),
+    _row("screw", "bearing_viscous_nm_s_per_rad", "screw_bearing_viscous_nm_s_per_rad"),
 )
 
 #: Fields that follow from another field the rig set: ``name: (source, rule)``, applied
