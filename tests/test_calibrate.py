@@ -310,6 +310,50 @@ def test_fit_two_parameters_meets_the_targets(rig):
         assert v == pytest.approx(t.value, rel=0.05)
 
 
+def test_fit_recovers_the_screw_bearing_damping(rig):
+    # truth C_BB = 5e-3 N m s/rad, ten times the rig's assumed 5e-4, nothing else
+    # changed: the drive's single-step damping ratio rises ~linearly with C_BB (0.0127
+    # -> 0.0307; d zeta / d C_BB ~ 3.9 per N m s/rad), so a 0.2 % sigma on it gives C_BB
+    # to ~0.3 %; recovered within 3 % (the descent's finest step, 0.0125 in u, is 7 %
+    # of a value in the 1e-4 - 4e-2 log-range: the 3 % says the least squares refined
+    # past the grid) and within three of its stated standard uncertainties
+    name = "screw_bearing_viscous_nm_s_per_rad"
+    truth = {name: 5e-3}
+    names = [Target("ring_decay_ratio", "drive", 1.0, 1.0),
+             Target("ring_frequency_hz", "drive", 1.0, 1.0)]
+    ts = _truth_targets(rig, names, truth)
+    # the truth differs from the rig's twin: the drive's decay by more than 100 sigma
+    assert abs(ts[0].value - simulate_targets(rig, names)[0]) > 100 * ts[0].sigma
+    cal = calibrate(rig, ts, parameters=[name], scan_points=8, local_starts=1,
+                    max_iterations=5)
+    (p,) = cal.parameters
+    assert (p.section, p.key, p.start) == ("screw", "bearing_viscous_nm_s_per_rad", 5e-4)
+    assert (p.lower, p.upper) == (1e-4, 4e-2)  # docs/simulator.md section 7.8's scan
+    assert p.value == pytest.approx(5e-3, rel=0.03)
+    assert abs(p.value - 5e-3) <= 3 * p.std and p.at_bound is None
+    assert all(f.met for f in cal.targets)
+    # the rig written with it reads back: the key reaches the simulator
+    text = calibrated_rig_text(open(RIG, encoding="utf-8").read(), cal)
+    back = parse_rig(text)
+    assert back.screw.bearing_viscous_nm_s_per_rad == pytest.approx(p.value, rel=1e-5)
+    assert DriveParams.from_rig(back, "drive").screw_bearing_viscous_nm_s_per_rad \
+        == back.screw.bearing_viscous_nm_s_per_rad
+
+
+def test_screw_damping_is_fitted_only_with_drive_targets(rig):
+    # the motor runs alone: C_BB cannot change its decay (bit for bit), so a motor-only
+    # campaign leaves it out of the default set and refuses it by name
+    motor = [Target("ring_decay_ratio", "motor", 1.0, 1.0)]
+    name = "screw_bearing_viscous_nm_s_per_rad"
+    assert simulate_targets(rig, motor, {name: 1e-2}) == simulate_targets(rig, motor)
+    cal = calibrate(rig, [Target("ring_frequency_hz", "motor", 238.8, 1.0)], scan_points=1,
+                    local_starts=1, max_iterations=1)
+    assert name not in [p.name for p in cal.parameters]
+    assert "carriage_mass_kg" not in [p.name for p in cal.parameters]
+    with pytest.raises(ParameterError, match=rf"no target involves \['{name}'\]"):
+        calibrate(rig, motor, parameters=[name])
+
+
 def test_fit_at_bound_is_said(rig, tmp_path):
     # the thesis's 35 Hz ring needs J ~ 2.2e-3 kg m^2, far above 4 x 4.8e-5
     ts = [Target("ring_frequency_hz", "motor", 35.0, 0.5)]

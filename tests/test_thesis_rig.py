@@ -47,9 +47,19 @@ def test_it_is_the_sourced_rig_with_only_the_fitted_values_changed():
 
 def test_every_fitted_value_lies_inside_its_bounds():
     rig = vio.load_rig(THESIS_RIG)
+    # the keys the header says were fitted (a parameter added to PARAMETERS after the
+    # file was written is not among them until the file is regenerated)
+    head = next(line for line in THESIS_RIG.read_text(encoding="utf-8").splitlines()
+                if line.startswith("# Fitted: "))
+    fitted = set(re.findall(r"\[(\w+)\] (\w+)", head.split(";")[0]))
+    assert fitted and fitted <= FITTED, fitted - FITTED
+    sourced = vio.load_rig(SOURCED_RIG)
     for p in PARAMETERS.values():
-        lo, hi = p.bounds(vio.load_rig(SOURCED_RIG))  # the bounds the fit had
         value = getattr(getattr(rig, p.section), p.key)
+        if (p.section, p.key) not in fitted:  # then it is the sourced rig's, unchanged
+            assert value == getattr(getattr(sourced, p.section), p.key), p.key
+            continue
+        lo, hi = p.bounds(sourced)  # the bounds the fit had
         assert lo <= value <= hi, (p.key, value, lo, hi)
 
 

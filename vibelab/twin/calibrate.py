@@ -2,12 +2,12 @@
 
 The parameters of a rig that a user cannot look up in a datasheet (the rotor's viscous
 damping, the detent torque, the effective phase current the driver delivers, the rotor
-and load inertia) are fitted so that the simulated twin reproduces measured
-:class:`Target` values: the single-step ring frequency and damping, the stall velocity
-of each system, the max-jump curve, the velocity shortfall. Each evaluation simulates
-the experiments that measure the targets (the firmware's own programs,
-:func:`vibelab.drive.experiments.command_program`) on the candidate rig, many runs at
-once through :func:`vibelab.drive.simulate_batch` (threads in this process, or the
+and load inertia, the screw bearings' viscous damping) are fitted so that the simulated
+twin reproduces measured :class:`Target` values: the single-step ring frequency and
+damping, the stall velocity of each system, the max-jump curve, the velocity shortfall.
+Each evaluation simulates the experiments that measure the targets (the firmware's own
+programs, :func:`vibelab.drive.experiments.command_program`) on the candidate rig, many
+runs at once through :func:`vibelab.drive.simulate_batch` (threads in this process, or the
 process pool / Dask client that ``vibelab identify`` uses).
 
 The stall velocity is not monotone in the damping (mid-band instability; a Hopf-type
@@ -538,6 +538,12 @@ PARAMETERS = MappingProxyType({p.name: p for p in (
               "0.25-4 x the rig's carriage + nut + payload (the load inertia on the "
               "screw, M (lead / 2 pi)^2): an unweighed carriage is known to a factor of "
               "a few", systems=("drive",)),
+    Parameter("screw_bearing_viscous_nm_s_per_rad", "screw", "bearing_viscous_nm_s_per_rad",
+              lambda rig: (1e-4, 4e-2),
+              "1e-4 to 4e-2 N m s/rad, the forward scan of docs/simulator.md section 7.8 "
+              "(start: the assumed 5e-4): no catalogue gives a viscous C_BB (thesis eq. "
+              "3.3) for the nut, seals and bearings; 4e-2 is 2.5 N m (160 W) of drag at "
+              "the thesis's 62.85 rad/s, past any plausible bench", systems=("drive",)),
 )})
 
 
@@ -1032,7 +1038,8 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
         What the twin must reproduce (:func:`campaign_targets`, :func:`thesis_targets`).
     parameters : sequence of str, optional
         Names of :data:`PARAMETERS` to fit; default all of them that the targets'
-        systems use (``carriage_mass_kg`` only with drive targets).
+        systems use (``carriage_mass_kg`` and ``screw_bearing_viscous_nm_s_per_rad``
+        only with drive targets).
     executor : concurrent.futures.Executor or distributed.Client, optional
         Where the runs are integrated (:func:`vibelab.drive.simulate_batch`): the
         process pool or Dask client ``vibelab identify`` uses; None: threads here.
@@ -1124,7 +1131,7 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     start = np.array([p.start(rig) for p in params])
     lo, hi = map(np.array, zip(*(p.bounds(rig) for p in params), strict=True))
     span = np.log(hi / lo)
-    u_start = np.clip(np.log(start / lo) / span, 0.0, 1.0)
+    u_start = np.clip(np.log(np.maximum(start, lo) / lo) / span, 0.0, 1.0)  # 0: the floor
     y = np.array([t.value for t in targets])
     s = np.array([t.combined_sigma() for t in targets])
     n, m = len(params), len(targets)
