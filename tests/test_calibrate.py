@@ -9,8 +9,10 @@ whose true parameters are known (recovered within the tolerances stated per test
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -352,6 +354,20 @@ def test_screw_damping_is_fitted_only_with_drive_targets(rig):
     assert "carriage_mass_kg" not in [p.name for p in cal.parameters]
     with pytest.raises(ParameterError, match=rf"no target involves \['{name}'\]"):
         calibrate(rig, motor, parameters=[name])
+
+
+def test_a_rig_with_zero_screw_damping_starts_at_the_lower_bound(rig, tmp_path):
+    # C_BB = 0 is a valid rig (the thesis's undamped screw): its start is the floor of
+    # the log-box, not log(0) (which warned and relied on the clip of -inf)
+    zero = dataclasses.replace(rig, screw=dataclasses.replace(
+        rig.screw, bearing_viscous_nm_s_per_rad=0.0))
+    ts = [Target("ring_decay_ratio", "drive", 0.02, 0.001)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RuntimeWarning)
+        cal = calibrate(zero, ts, parameters=["screw_bearing_viscous_nm_s_per_rad"],
+                        scan_points=1, local_starts=1, max_iterations=1)
+    (p,) = cal.parameters
+    assert p.start == 0.0 and p.lower <= p.value <= p.upper
 
 
 def test_fit_at_bound_is_said(rig, tmp_path):
