@@ -60,7 +60,8 @@ def test_every_fitted_value_lies_inside_its_bounds():
             assert value == getattr(getattr(sourced, p.section), p.key), p.key
             continue
         lo, hi = p.bounds(sourced)  # the bounds the fit had
-        assert lo <= value <= hi, (p.key, value, lo, hi)
+        # the file prints 6 significant figures: a value at its bound rounds across it
+        assert lo * (1 - 1e-6) <= value <= hi * (1 + 1e-6), (p.key, value, lo, hi)
 
 
 def _recorded(name: str, system: str, at: float | None) -> float:
