@@ -118,6 +118,8 @@ def main() -> int:
             print(f"  {'parameter':30s} {'truth':>10s} {'fitted':>10s} {'+/- std':>10s} "
                   f"{'fit/truth':>9s}")
             for p in cal.parameters:
+                # a parameter not perturbed has the base rig's value
+                truth.setdefault(p.name, PARAMETERS[p.name].start(base))
                 std = "undeterm." if not math.isfinite(p.std) else f"{p.std:.3g}"
                 edge = f" (at {p.at_bound} bound)" if p.at_bound else ""
                 print(f"  {p.name:30s} {truth[p.name]:10.4g} {p.value:10.4g} {std:>10s} "
