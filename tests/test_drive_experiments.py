@@ -546,3 +546,37 @@ def test_campaign_plot_draws_only_the_systems_with_a_max_jump_curve(tmp_path):
     empty = CampaignResult(directory=tmp_path, runs=(), truth={"drive": {}}, elapsed_s=0.0,
                            simulated_s=0.0).plot()
     assert empty.get_lines() == [] and empty.get_legend() is None
+
+
+def test_jump_search_brackets_a_known_edge_and_steps_over_a_narrow_band():
+    """The search driven by a survival rule with a known answer: targets held below
+    41.3 rad/s except a band at 16-20 rad/s narrower than two coarse steps, which the
+    coarse search must step over; the bracket ends within the tolerance of 41.3."""
+    from vibelab.drive.experiments import jump_search
+
+    def held(v):
+        return v < 41.3 and not 16.0 <= v <= 20.0
+
+    search, tried = jump_search(4.0, tolerance_rad_s=0.25), []
+    v = next(search)
+    try:
+        while True:
+            tried.append(v)
+            v = search.send(held(v))
+    except StopIteration as done:
+        lo, hi = done.value
+    assert held(lo) and not held(hi) and 0 < hi - lo <= 0.25
+    assert lo < 41.3 <= hi
+    assert 20.0 in tried and 28.0 in tried  # the band was met, then stepped over
+    # the initial velocity not held: no bracket; every target held: no upper edge
+    s = jump_search(5.0)
+    assert next(s) == 5.0
+    with pytest.raises(StopIteration) as stop:
+        s.send(False)
+    assert stop.value.value == (None, 5.0)
+    s = jump_search(0.0, limit_rad_s=30.0)
+    v = next(s)
+    with pytest.raises(StopIteration) as stop:
+        while True:
+            v = s.send(True)
+    assert stop.value.value == (24.0, None)

@@ -84,6 +84,7 @@ __all__ = [
     "max_jump",
     "MaxJump",
     "holds_target",
+    "jump_search",
     "DAQ_AGGREGATE_RATE_HZ",
     "MAX_SAMPLES",
     "MAX_STEPS",
@@ -1762,33 +1763,81 @@ def max_jump(rig=None, system: str = "motor", initial_velocity_rad_s: float = 0.
         return holds_target(traj.t, traj.commanded_angle, traj.motor_angle,
                             p["hold_target_s"], st.drive.step_angle_rad)
 
-    if v0 > 0 and not survives(v0):  # the approach and hold alone already stall
-        return MaxJump(v0, None, v0, runs)
-    lo, hi = v0, None
-    step = 8.0
+    search = jump_search(v0, limit_rad_s=limit_rad_s, tolerance_rad_s=tolerance_rad_s)
+    try:
+        target = next(search)
+        while True:
+            target = search.send(survives(target))
+    except StopIteration as done:
+        lo, hi = done.value
+    return MaxJump(v0, lo, hi, runs)
+
+
+def jump_search(initial_velocity_rad_s: float, *, limit_rad_s: float = 150.0,
+                tolerance_rad_s: float = 0.5, coarse_step_rad_s: float = 8.0):
+    """Generator: the max-jump search of :func:`max_jump`, apart from how a trial runs.
+
+    It yields each target velocity to try and is sent back whether the rotor held it;
+    callers that batch their trials (the twin's calibration) drive it as
+    :func:`max_jump` does with one simulation per trial.
+
+    Parameters
+    ----------
+    initial_velocity_rad_s : float
+        Velocity the jump starts from. [rad/s]
+    limit_rad_s : float
+        Highest target tried. [rad/s]
+    tolerance_rad_s : float
+        Bisection stops when the bracket is this narrow. [rad/s]
+    coarse_step_rad_s : float
+        Step of the coarse search up from the initial velocity. [rad/s]
+
+    Returns
+    -------
+    (float or None, float or None)
+        On ``StopIteration``: the largest target held and the smallest that failed
+        above it [rad/s]. ``(None, v0)``: the initial velocity itself was not held;
+        ``(lo, None)``: every target up to ``limit_rad_s`` held.
+
+    Notes
+    -----
+    Survival is not monotone in the target (a step rate at a rotor mode fails below
+    larger targets that survive), so after a failure the coarse search looks one and
+    two steps on before it brackets; the bisection then assumes monotony (the
+    :func:`max_jump` Notes).
+    """
+    v0 = initial_velocity_rad_s
+    if v0 > 0 and not (yield v0):  # the approach and hold alone already stall
+        return None, v0
+    lo, hi, step = v0, None, coarse_step_rad_s
     v = v0 + step
     while v <= limit_rad_s:  # bracket: coarse steps up
-        if survives(v):
+        if (yield v):
             lo = v
             v += step
             continue
         # a low-speed resonance band (a step rate at the rotor's natural frequency) can
         # fail a target below larger ones that survive: look one and two coarse steps on
-        ahead = next((u for u in (v + step, v + 2 * step)
-                      if u <= limit_rad_s and survives(u)), None)
+        ahead = None
+        for u in (v + step, v + 2 * step):
+            if u > limit_rad_s:
+                break
+            if (yield u):
+                ahead = u
+                break
         if ahead is None:
             hi = v
             break
         lo = ahead
         v = ahead + step
     if hi is None:
-        return MaxJump(v0, lo, None, runs)
+        return lo, None
     while hi - lo > tolerance_rad_s:
         mid = 0.5 * (lo + hi)
-        if survives(mid):
+        if (yield mid):
             lo = mid
         else:
             hi = mid
-    return MaxJump(v0, lo, hi, runs)
+    return lo, hi
 
 

@@ -41,6 +41,7 @@ from ..drive.experiments import (
     MAX_VELOCITY_APPROACH,
     command_program,
     holds_target,
+    jump_search,
 )
 from ..drive.sensors import encoder_counts
 from ..errors import ConfigError, ParameterError
@@ -633,9 +634,9 @@ def _ring(drive, target: Target, rig: Rig):
 
 def _jump(drive, target: Target, rig: Rig, tolerance_rad_s: float = 1.0,
           limit_rad_s: float = 150.0):
-    """Generator: the largest jump survived from ``target.at``, exactly as
-    :func:`vibelab.drive.max_jump` searches it (coarse 8 rad/s steps looking two steps
-    past a failure, then bisection). [rad/s]"""
+    """Generator: the largest jump survived from ``target.at``, searched by
+    :func:`vibelab.drive.experiments.jump_search` (as :func:`vibelab.drive.max_jump`),
+    each trial yielded for the batch. [rad/s]"""
     base = {**EXPERIMENT_PARAMS["max_acceleration"], **dict(target.params or {})}
     base.pop("target_velocity_rad_s", None)
     v0 = target.at
@@ -651,41 +652,15 @@ def _jump(drive, target: Target, rig: Rig, tolerance_rad_s: float = 1.0,
         return holds_target(traj.t, traj.commanded_angle, traj.motor_angle, hold,
                             drive.step_angle_rad)
 
-    if v0 > 0:
-        (traj,) = yield [trial(v0)]
-        if not held(traj):
-            return 0.0  # the initial velocity itself is not held: no jump survives
-    lo, hi, step = v0, None, 8.0
-    v = v0 + step
-    while v <= limit_rad_s:
-        (traj,) = yield [trial(v)]
-        if held(traj):
-            lo = v
-            v += step
-            continue
-        ahead = None
-        for u in (v + step, v + 2 * step):
-            if u > limit_rad_s:
-                break
-            (traj,) = yield [trial(u)]
-            if held(traj):
-                ahead = u
-                break
-        if ahead is None:
-            hi = v
-            break
-        lo = ahead
-        v = ahead + step
-    if hi is None:
-        return lo - v0
-    while hi - lo > tolerance_rad_s:
-        mid = 0.5 * (lo + hi)
-        (traj,) = yield [trial(mid)]
-        if held(traj):
-            lo = mid
-        else:
-            hi = mid
-    return lo - v0
+    search = jump_search(v0, limit_rad_s=limit_rad_s, tolerance_rad_s=tolerance_rad_s)
+    try:
+        v = next(search)
+        while True:
+            (traj,) = yield [trial(v)]
+            v = search.send(held(traj))
+    except StopIteration as done:
+        lo, _ = done.value
+    return 0.0 if lo is None else lo - v0
 
 
 def _encoder(angle, rig: Rig):
