@@ -364,12 +364,12 @@ def amplitude_spectrum(x, fs=None, *, window="hann", scaling="peak", nfft=None, 
     channel, unit : str
         With an array, carried into the result. With a Recording, ``channel`` names the
         channel (when ``fs`` does not) and ``unit`` is the channel's (leave it "").
-
     axis : int, optional
         With an array of several channels, the axis along which the samples run (0 for
         a ``(n_samples, n_channels)`` array such as ``Recording.data``): the result is
         then a tuple of Spectrum, one per channel, named by ``channel`` and ``unit``
         (a sequence, one per channel, or one string). None (default): one channel.
+
     Returns
     -------
     Spectrum
@@ -483,12 +483,12 @@ def envelope_spectrum(x, fs=None, band=None, *, order: int = 4, scaling: str = "
     channel, unit : str
         With an array, carried into the result. With a Recording, ``channel`` names the
         channel (when ``fs`` does not) and ``unit`` is the channel's (leave it "").
-
     axis : int, optional
         With an array of several channels, the axis along which the samples run (0 for
         a ``(n_samples, n_channels)`` array such as ``Recording.data``): the result is
         then a tuple of Spectrum, one per channel, named by ``channel`` and ``unit``
         (a sequence, one per channel, or one string). None (default): one channel.
+
     Returns
     -------
     Spectrum
@@ -572,6 +572,7 @@ def welch_psd(x, fs=None, *, nperseg=None, resolution_hz=None, noverlap=None, wi
         a ``(n_samples, n_channels)`` array such as ``Recording.data``): the result is
         then a tuple of Spectrum, one per channel, named by ``channel`` and ``unit``
         (a sequence, one per channel, or one string). None (default): one channel.
+
     Returns
     -------
     Spectrum
@@ -673,12 +674,12 @@ def spectrogram(x, fs=None, *, nperseg=None, resolution_hz=None, noverlap=None, 
         With an array, carried into the result.
         With a Recording, ``channel`` names the channel (when ``fs`` does not) and
         ``unit`` is the channel's (leave it "").
-
     axis : int, optional
         With an array of several channels, the axis along which the samples run (0 for
         a ``(n_samples, n_channels)`` array such as ``Recording.data``): the result is
         then a tuple of Spectrum, one per channel, named by ``channel`` and ``unit``
         (a sequence, one per channel, or one string). None (default): one channel.
+
     Returns
     -------
     Spectrum
