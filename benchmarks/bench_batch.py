@@ -185,14 +185,21 @@ def _run_motions_before(twin, jobs):
     """``run_motions`` as it was: one ``simulate`` call per motion, in order."""
     from vibelab.twin import verify as V
 
+    def one(train, t_end):
+        traj = simulate(twin.params, train.to_schedule(), t_end, fs_out=V.TWIN_FS_HZ,
+                        chopper=twin.chopper)
+        return (np.asarray(traj.t), np.asarray(traj.commanded_angle),
+                np.asarray(traj.motor_angle), train, None, traj.stall_time)
+
     out = []
     for config, motion in jobs:
         if motion.hold_velocity_rad_s is not None:
-            cfg, run = None, V._ffc_hold
+            run = one(*V._ffc_train(twin, motion))
+        elif motion.closed_loop:
+            run = V._closed_loop(twin, V._firmware(config), motion)
         else:
-            cfg = V._firmware(config)
-            run = V._closed_loop if motion.closed_loop else V._open_loop
-        t, cmd, mot, train, sp, stall = run(twin, cfg, motion)
+            run = one(*V._open_loop_train(twin, V._firmware(config), motion))
+        t, cmd, mot, train, sp, stall = run
         out.append(V.MotionRun(motion=motion, config=config, t=t, commanded_angle=cmd,
                                motor_angle=mot, command_velocity=train.command_at(t),
                                pulses=train, setpoint_angle=sp, stall_time=stall))

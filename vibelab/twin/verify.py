@@ -366,24 +366,20 @@ def _firmware(config) -> FirmwarePpf:
     raise ParameterError(f"config must be a PpfConfig, got {type(config).__name__}")
 
 
-def _open_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion):
+def _open_loop_train(twin: Twin, cfg: FirmwarePpf, motion: Motion):
+    """The pulses of an open-loop motion: the MIPPF's signal through the PPF; and its
+    end time. [s]"""
     send_t, send_u = mippf_signal(motion.t_end, motion.changes, cfg.ramp_period_s)
     train, _ = run_ppf(send_t, send_u, cfg, twin.pulse_angle_rad, motion.t_end, twin.timing)
-    traj = simulate(twin.params, train.to_schedule(), motion.t_end, fs_out=TWIN_FS_HZ,
-                    chopper=twin.chopper)
-    t = np.asarray(traj.t)
-    return (t, np.asarray(traj.commanded_angle), np.asarray(traj.motor_angle), train, None,
-            traj.stall_time)
+    return train, motion.t_end
 
 
-def _ffc_hold(twin: Twin, cfg, motion: Motion):
-    prog = FfcProgram(twin.pulse_angle_rad, twin.timing).rest(0.02).hold(
-        motion.hold_velocity_rad_s, motion.t_end - 0.02)
-    train = prog.build()
-    traj = simulate(twin.params, train.to_schedule(), train.t_end, fs_out=TWIN_FS_HZ,
-                    chopper=twin.chopper)
-    return (np.asarray(traj.t), np.asarray(traj.commanded_angle),
-            np.asarray(traj.motor_angle), train, None, traj.stall_time)
+def _ffc_train(twin: Twin, motion: Motion):
+    """The pulses of an FFC plateau (20 ms at rest, then the hold velocity); and its end
+    time. [s]"""
+    train = FfcProgram(twin.pulse_angle_rad, twin.timing).rest(0.02).hold(
+        motion.hold_velocity_rad_s, motion.t_end - 0.02).build()
+    return train, train.t_end
 
 
 def _closed_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion):
@@ -470,18 +466,13 @@ def run_motions(twin: Twin, jobs: Sequence) -> list:
         if not isinstance(motion, Motion):
             raise ParameterError(f"a job's motion must be a Motion, got {type(motion).__name__}")
         if motion.hold_velocity_rad_s is not None:  # an FFC plateau: no PPF
-            train = FfcProgram(twin.pulse_angle_rad, twin.timing).rest(0.02).hold(
-                motion.hold_velocity_rad_s, motion.t_end - 0.02).build()
-            batch.append((j, train, train.t_end))
+            batch.append((j, *_ffc_train(twin, motion)))
             continue
         cfg = _firmware(config)
         if motion.closed_loop:
             found[j] = _closed_loop(twin, cfg, motion)
             continue
-        send_t, send_u = mippf_signal(motion.t_end, motion.changes, cfg.ramp_period_s)
-        train, _ = run_ppf(send_t, send_u, cfg, twin.pulse_angle_rad, motion.t_end,
-                           twin.timing)
-        batch.append((j, train, motion.t_end))
+        batch.append((j, *_open_loop_train(twin, cfg, motion)))
     if batch:
         trajs = simulate_batch(twin.params, [b[1].to_schedule() for b in batch],
                                [b[2] for b in batch], fs_out=TWIN_FS_HZ, chopper=twin.chopper,
