@@ -20,7 +20,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import re
 import sys
 import tempfile
 import time
@@ -34,6 +33,7 @@ from vibelab.io.manifests import load_rig  # noqa: E402
 from vibelab.pipeline import identify_campaign, simulation_executor  # noqa: E402
 from vibelab.twin.calibrate import (  # noqa: E402
     PARAMETERS,
+    _set_key,
     calibrate,
     campaign_targets,
     simulate_targets,
@@ -52,13 +52,9 @@ PERTURBED = (
 
 
 def set_key(text: str, section: str, key: str, value: float) -> str:
-    """rig.toml text with ``[section] key = value`` (replaced, or added after the header)."""
-    pat = re.compile(rf"(^\[{section}\][^\[]*?^){key}\s*=.*?$", re.M | re.S)
-    if pat.search(text):
-        return pat.sub(lambda m: f"{m.group(1)}{key} = {value!r}", text, count=1)
-    return re.sub(rf"^\[{section}\].*?$", lambda m: f"{m.group(0)}\n{key} = {value!r}",
-                  text, count=1, flags=re.M)
-
+    """rig.toml text with ``[section] key = value`` (replaced, or added), written as the
+    calibration writes its fitted values."""
+    return "\n".join(_set_key(text.splitlines(), section, key, f"{key} = {value!r}")) + "\n"
 
 def load() -> str:
     try:
