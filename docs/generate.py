@@ -62,13 +62,25 @@ def synopsis() -> str:
     return "```\n" + "\n".join(lines) + "\n```\n"
 
 
+def rig_parameters() -> str:
+    """The rig.toml keys, with the simulator's field each sets and its default there."""
+    import dataclasses
+
+    from vibelab import rig
+    from vibelab.drive import DriveParams
+
+    defaults = {f.name: f.default for f in dataclasses.fields(DriveParams)
+                if f.default is not dataclasses.MISSING}
+    return rig.markdown_rig_parameters(sim_defaults=defaults)
+
+
 def render(name: str) -> str:
     """The text of a block now (from the registries, the rig's specs, the command line's parser)."""
-    from vibelab import experiments, rig
+    from vibelab import experiments
 
     return {"experiments": experiments.markdown_experiments,
             "experiment-parameters": experiments.markdown_parameters,
-            "rig-parameters": rig.markdown_rig_parameters,
+            "rig-parameters": rig_parameters,
             "commands": markdown_commands, "synopsis": synopsis}[name]()
 
 

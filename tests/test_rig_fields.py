@@ -207,16 +207,28 @@ def test_the_docs_rig_example_parses():
 
 
 # ------------------------------------------------------------------ the worked example
-def _worked_example():
-    doc = (ROOT / "docs/architecture.md").read_text(encoding="utf-8")
-    blocks = re.findall(r"<!-- rig parameter example: MotorSpec -->\n```python\n(.*?)```",
+def _example_block(doc, name):
+    blocks = re.findall(rf"<!-- rig parameter example: {name} -->\n```python\n(.*?)```",
                         doc, re.S)
     assert len(blocks) == 1
+    return textwrap.indent(textwrap.dedent(blocks[0]), "    ")
+
+
+def _worked_example():
+    doc = (ROOT / "docs/architecture.md").read_text(encoding="utf-8")
     src = ("@dataclass(frozen=True)\nclass MotorWithTempco(MotorSpec):\n"
-           + textwrap.indent(textwrap.dedent(blocks[0]), "    "))
+           + _example_block(doc, "MotorSpec"))
     ns = dict(vars(R))
     exec(compile(src, "docs/architecture.md", "exec"), ns)  # a test-local subclass only
     return ns["MotorWithTempco"], doc
+
+
+def _worked_example_params(doc):
+    src = ("@dataclass(frozen=True)\nclass ParamsWithTempco(DriveParams):\n"
+           + _example_block(doc, "DriveParams"))
+    ns = {"dataclass": dataclasses.dataclass, "DriveParams": drive_rig.DriveParams}
+    exec(compile(src, "docs/architecture.md", "exec"), ns)  # a test-local subclass only
+    return ns["ParamsWithTempco"]
 
 
 def test_the_worked_example_adds_a_rig_parameter_with_one_field(tmp_path):
@@ -252,6 +264,93 @@ def test_the_worked_example_adds_a_rig_parameter_with_one_field(tmp_path):
     for name in ("SPEC_FIELDS", "UNSIMULATED_SPEC_FIELDS"):
         assert name in doc and hasattr(drive_rig, name)
     assert "docs/generate.py" in doc and (ROOT / "docs/generate.py").is_file()
+
+
+def test_the_worked_example_reaches_the_simulator_with_one_more_field():
+    # the simulated parameter is the spec field (sim=) plus the DriveParams field: no row
+    # written anywhere else
+    cls, doc = _worked_example()
+    params_cls = _worked_example_params(doc)
+    key = "phase_resistance_tempco_per_k"
+    rows = drive_rig.spec_fields(cls)
+    assert (rows[-1].section, rows[-1].spec, rows[-1].param) == ("motor", key, key)
+    assert rows[:-1] == drive_rig.spec_fields(R.MotorSpec)  # the others unchanged
+    # the rig's value reaches the field exactly; left out, the field's default (0)
+    thesis = manifests.thesis_rig()
+    given = dataclasses.replace(thesis, motor=cls(**MOTOR, **{key: 0.00393}))
+    assert getattr(params_cls.from_rig(given, "motor"), key) == 0.00393
+    left_out = dataclasses.replace(thesis, motor=cls(**MOTOR))
+    assert getattr(params_cls.from_rig(left_out, "motor"), key) == 0.0
+    # the rest of the parameters are what the plain classes give
+    plain = drive_rig.DriveParams.from_rig(
+        dataclasses.replace(thesis, motor=R.MotorSpec(**MOTOR)), "motor")
+    got = params_cls.from_rig(given, "motor")
+    assert all(getattr(got, f.name) == getattr(plain, f.name)
+               for f in dataclasses.fields(drive_rig.DriveParams))
+    # the docs table names the field and its value when left out
+    table = R.markdown_rig_parameters([cls], sim_defaults={key: 0.0})
+    assert f"| `[motor]` | `{key}` |" in table
+    assert table.splitlines()[-1].endswith(f"| `{key}`; None: 0 |")
+    # DriveParams without the field refuses the rig, naming the key and the fix
+    with pytest.raises(ParameterError, match=rf"^rig parameter \[motor\] {key} sets "
+                                             rf"DriveParams field '{key}', which "
+                                             "DriveParams does not have") as err:
+        drive_rig.DriveParams.from_rig(given, "motor")
+    assert "MotorWithTempco" in err.value.hint
+
+
+def test_spec_fields_metadata_is_the_table_of_the_simulator():
+    # the rows the metadata gives, against the mapping written out (section, key ->
+    # DriveParams field) as it stood in drive/rig.py before the metadata
+    renamed = {("motor", "holding_torque_nm"): "torque_constant_nm_per_a",
+               ("motor", "damping_nm_s_per_rad"): "motor_viscous_nm_s_per_rad",
+               ("motor", "coulomb_friction_nm"): "motor_coulomb_nm",
+               ("screw", "length_m"): "screw_length_m",
+               ("screw", "diameter_m"): "screw_diameter_m",
+               ("screw", "root_diameter_m"): "screw_root_diameter_m",
+               ("screw", "coupling_torsional_stiffness_nm_per_rad"):
+                   "coupling_stiffness_nm_per_rad",
+               ("screw", "bearing_viscous_nm_s_per_rad"):
+                   "screw_bearing_viscous_nm_s_per_rad"}
+    unused = {("screw", "ball_circle_diameter_m")}
+    want = {(s, k): renamed.get((s, k), k) for (s, k) in EXPECTED
+            if s != "daq" and (s, k) not in unused}
+    assert {(r.section, r.spec): r.param for r in drive_rig.SPEC_FIELDS} == want
+    assert set(drive_rig.UNSIMULATED_SPEC_FIELDS) == unused
+    assert {(r.section, r.spec) for r in drive_rig.SPEC_FIELDS if r.fallback} == {
+        ("motor", "detent_torque_nm"), ("driver", "current_a"), ("screw", "root_diameter_m")}
+    assert [(r.section, r.spec) for r in drive_rig.SPEC_FIELDS if r.convert] == [
+        ("motor", "holding_torque_nm")]
+    # the docs table's last column says the same, from the same metadata
+    table = R.markdown_rig_parameters()
+    assert ("| `[motor]` | `detent_torque_nm` |" in table
+            and "| `detent_torque_nm`; None: 5 % of [motor] holding_torque_nm" in table)
+    assert "not simulated: enters only the DN speed limit" in table
+
+
+def _assumed(rig):
+    """a rule with a docstring"""
+    return 1.0
+
+
+def test_spec_field_refuses_a_simulator_rule_it_cannot_apply_or_document():
+    with pytest.raises(ParameterError, match=r"spec_field\(fallback=...\) needs sim="):
+        R.spec_field("x", unit="1", default=None, fallback=_assumed)
+    with pytest.raises(ParameterError, match=r"spec_field\(convert=...\) needs sim="):
+        R.spec_field("x", unit="1", convert=_assumed)
+    with pytest.raises(ParameterError, match=r"spec_field fallback=\S*<lambda> is not a "
+                                             "function with a docstring"):
+        R.spec_field("x", unit="1", default=None, sim="x", fallback=lambda rig: 1.0)
+    with pytest.raises(ParameterError, match=r"spec_field convert=2.0 is not a function"):
+        R.spec_field("x", unit="1", sim="x", convert=2.0)
+    with pytest.raises(ParameterError, match=r"needs default=None, got 1.0"):
+        R.spec_field("x", unit="1", default=1.0, sim="x", fallback=_assumed)
+    with pytest.raises(ParameterError, match=r"spec_field\(sim='x'\) cannot also be "
+                                             "unsimulated"):
+        R.spec_field("x", unit="1", sim="x", unsimulated="a rating")
+    # a documented rule is taken, and the docs show its docstring's first line
+    f = R.spec_field("x", unit="1", default=None, sim="x", fallback=_assumed)
+    assert f.metadata["fallback"] is _assumed and f.metadata["sim"] == "x"
 
 
 def test_the_screw_bearing_damping_reaches_the_simulator():

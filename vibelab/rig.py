@@ -122,6 +122,9 @@ class RigParameter(NamedTuple):
     ``required`` whether the key must be given, ``default`` the value when it is not
     (None: what ``none`` says applies), ``gt``/``ge``/``lt``/``le`` the bounds (None:
     none), ``choices`` the allowed values (empty: any), ``hint`` why they are there.
+    ``sim`` is the simulator's field the value sets (None: not simulated, and
+    ``unsimulated`` says why), ``fallback(rig)`` its value when the key is None and
+    ``convert(spec)`` the value when it is computed from the spec (:func:`spec_field`).
     """
 
     section: str
@@ -137,6 +140,57 @@ class RigParameter(NamedTuple):
     le: float | None = None
     choices: tuple = ()
     hint: str | None = None
+    sim: str | None = None
+    fallback: Callable | None = None
+    convert: Callable | None = None
+    unsimulated: str | None = None
+
+    def read(self, spec):
+        """The value the simulator takes from ``spec`` (None: the rig leaves it out).
+
+        Parameters
+        ----------
+        spec : MotorSpec or DriverSpec or ScrewSpec
+            The rig's spec of this key's section.
+
+        Returns
+        -------
+        int or float or str or None
+            The key's value, or ``convert(spec)`` when the key has a conversion, in
+            the SI unit of the simulator field :attr:`sim`; None when the rig does not
+            give it (then :attr:`fallback`, or the field's own default, applies).
+        """
+        return getattr(spec, self.name) if self.convert is None else self.convert(spec)
+
+    def simulator_text(self, defaults: Mapping | None = None) -> str:
+        """What the simulator makes of the key, in words (the docs table's last column).
+
+        Parameters
+        ----------
+        defaults : mapping, optional
+            Simulator field -> its default (``DriveParams``' own), to name the value a
+            key left out gives; None (default): said as "its default".
+
+        Returns
+        -------
+        str
+            ``not simulated: <why>``; or the simulator field, ``= <conversion>`` if the
+            value is computed, and ``; None: <fallback>`` for a key that may be None;
+            ``-`` for a key the simulator neither uses nor explains.
+        """
+        if self.sim is None:
+            return f"not simulated: {self.unsimulated}" if self.unsimulated else "-"
+        text = f"`{self.sim}`"
+        if self.convert is not None:
+            text += f" = {_rule_text(self.convert)}"
+        if not self.required and self.default is None:
+            if self.fallback is not None:
+                text += f"; None: {_rule_text(self.fallback)}"
+            elif defaults is not None and defaults.get(self.sim) is not None:
+                text += f"; None: {defaults[self.sim]:g}"
+            else:
+                text += "; None: its default"
+        return text
 
     def range_text(self) -> str:
         """The allowed values in words (``> 0``, ``>= -0.5, <= 0.5``, ``1, 2, 8, 16``; ``any``).
@@ -222,7 +276,9 @@ class RigParameter(NamedTuple):
 
 def spec_field(doc: str, *, unit: str, default=dataclasses.MISSING,
                gt: float | None = None, ge: float | None = None, lt: float | None = None,
-               le: float | None = None, choices: tuple = (), hint: str | None = None):
+               le: float | None = None, choices: tuple = (), hint: str | None = None,
+               sim: str | None = None, fallback: Callable | None = None,
+               convert: Callable | None = None, unsimulated: str | None = None):
     """A field of a rig spec dataclass: its unit, range, default and meaning, once.
 
     The spec's ``__post_init__`` checks the value against them, the ``rig.toml``
@@ -244,15 +300,89 @@ def spec_field(doc: str, *, unit: str, default=dataclasses.MISSING,
         The allowed values (texts, or whole numbers for an ``int`` key).
     hint : str, optional
         Why the bounds are there: the hint of the error a value out of them gives.
+    sim : str, optional
+        The field of the simulator's parameters (:class:`vibelab.drive.DriveParams`) the
+        value sets; None (default): the simulator does not use it (say why in
+        ``unsimulated``).
+    fallback : callable, optional
+        ``fallback(rig)``: the simulator's value when the key is None, a rule of the
+        rig (its docstring's first line says which, for the docs). None (default): the
+        simulator's field keeps its own documented default. Needs ``sim`` and
+        ``default=None``.
+    convert : callable, optional
+        ``convert(spec)``: the simulator's value when it is not the key's own (the motor
+        constant from the holding torque), in the simulator field's SI unit; its
+        docstring's first line says what it computes. None (default): the value as it
+        is. Needs ``sim``.
+    unsimulated : str, optional
+        Why the simulator does not use the key (it enters a rating, not the dynamics);
+        only without ``sim``.
 
     Returns
     -------
     dataclasses.Field
-        The field, with the unit, bounds and doc in its metadata.
+        The field, with the unit, bounds, doc and simulator rule in its metadata.
+
+    Raises
+    ------
+    ParameterError
+        ``fallback`` or ``convert`` without ``sim``, or not a function with a
+        docstring; ``fallback`` on a key whose default is not None; ``sim`` together
+        with ``unsimulated``.
     """
+    for name, rule in (("fallback", fallback), ("convert", convert)):
+        if rule is None:
+            continue
+        if sim is None:
+            raise ParameterError(f"spec_field({name}=...) needs sim=, the simulator "
+                                 "field the value sets",
+                                 hint=f'give sim="<DriveParams field>" with {name}=')
+        if not callable(rule) or not (getattr(rule, "__doc__", None) or "").strip():
+            shown = getattr(rule, "__qualname__", None) or repr(rule)
+            raise ParameterError(f"spec_field {name}={shown} is not a function with a "
+                                 "docstring",
+                                 hint=f"name the {name} rule as a function whose docstring's "
+                                      "first line says what it gives (the docs show it)")
+    if fallback is not None and default is not None:
+        raise ParameterError(f"spec_field(fallback=...) needs default=None, got {default!r}",
+                             hint="a fallback applies when the key's value is None")
+    if sim is not None and unsimulated is not None:
+        raise ParameterError(f"spec_field(sim={sim!r}) cannot also be unsimulated",
+                             hint="give sim= (the simulator uses it) or unsimulated= (why not)")
     meta = MappingProxyType({"unit": unit, "doc": doc, "gt": gt, "ge": ge, "lt": lt,
-                             "le": le, "choices": tuple(choices), "hint": hint})
+                             "le": le, "choices": tuple(choices), "hint": hint, "sim": sim,
+                             "fallback": fallback, "convert": convert,
+                             "unsimulated": unsimulated})
     return dataclasses.field(default=default, metadata=meta)
+
+
+def _rule_text(rule) -> str:
+    """The first line of a fallback's or conversion's docstring (what the docs show)."""
+    return rule.__doc__.strip().splitlines()[0].strip().rstrip(".")
+
+
+# ------------------------------------------------------------ the simulator's rules
+# What the simulator takes when a spec value is None, or computes from it; named
+# functions so the rig.toml table can say what each does (spec_field(fallback=,
+# convert=)). They read only the rig model.
+def _assumed_detent_torque(rig) -> float:
+    """5 % of [motor] holding_torque_nm (assumed; Zribi & Chiasson give 5-10 %)."""
+    return 0.05 * rig.motor.holding_torque_nm
+
+
+def _motor_rated_current(rig) -> float:
+    """[motor] rated_current_a."""
+    return rig.motor.rated_current_a
+
+
+def _screw_nominal_diameter(rig) -> float:
+    """[screw] diameter_m (stiffness and bending use the root diameter)."""
+    return rig.screw.diameter_m
+
+
+def _motor_torque_constant(motor) -> float:
+    """T_H / (sqrt(2) I_rated), the motor constant K_m (holding_torque_nm gives T_H back)."""
+    return motor.torque_constant_nm_per_a
 
 
 def _kind(annotation) -> str:
@@ -347,7 +477,8 @@ class _Spec:
             out.append(RigParameter(cls.section, f.name, _kind(f.type), required,
                                     None if required else f.default, m["unit"], m["doc"],
                                     m["gt"], m["ge"], m["lt"], m["le"], m["choices"],
-                                    m["hint"]))
+                                    m["hint"], m.get("sim"), m.get("fallback"),
+                                    m.get("convert"), m.get("unsimulated")))
         return tuple(out)
 
 
@@ -362,30 +493,37 @@ class MotorSpec(_Spec, StepperGeometry):
 
     section = "motor"
 
+    # sim=: the simulator's field (vibelab.drive.DriveParams) the value sets; fallback=:
+    # the simulator's value when the key is None (otherwise that field's own default)
     steps_per_rev: int = spec_field(
         "full steps per revolution, a multiple of 4 (200 for a 1.8 deg motor)", unit="step",
-        gt=0)
-    rated_current_a: float = spec_field("rated phase current", unit="A", gt=0.0)
-    resistance_ohm: float = spec_field("phase resistance", unit="ohm", gt=0.0)
-    inductance_h: float = spec_field("phase inductance", unit="H", gt=0.0)
+        gt=0, sim="steps_per_rev")
+    rated_current_a: float = spec_field("rated phase current", unit="A", gt=0.0,
+                                        sim="rated_current_a")
+    resistance_ohm: float = spec_field("phase resistance", unit="ohm", gt=0.0,
+                                       sim="resistance_ohm")
+    inductance_h: float = spec_field("phase inductance", unit="H", gt=0.0, sim="inductance_h")
     holding_torque_nm: float = spec_field(
-        "datasheet holding torque, TWO phases at rated current", unit="N m", gt=0.0)
-    supply_voltage_v: float = spec_field("driver supply (bus) voltage", unit="V", gt=0.0)
+        "datasheet holding torque, TWO phases at rated current", unit="N m", gt=0.0,
+        sim="torque_constant_nm_per_a", convert=_motor_torque_constant)
+    supply_voltage_v: float = spec_field("driver supply (bus) voltage", unit="V", gt=0.0,
+                                         sim="supply_voltage_v")
     rotor_inertia_kg_m2: float | None = spec_field(
-        "rotor inertia (None: the simulator's default)", unit="kg m^2", default=None, gt=0.0)
+        "rotor inertia (None: the simulator's default)", unit="kg m^2", default=None, gt=0.0,
+        sim="rotor_inertia_kg_m2")
     damping_nm_s_per_rad: float | None = spec_field(
         "viscous friction of the rotor (None: the simulator's default)", unit="N m s/rad",
-        default=None, ge=0.0)
+        default=None, ge=0.0, sim="motor_viscous_nm_s_per_rad")
     detent_torque_nm: float | None = spec_field(
         "detent (cogging) torque amplitude (None: 5 % of the holding torque)", unit="N m",
-        default=None, ge=0.0)
+        default=None, ge=0.0, sim="detent_torque_nm", fallback=_assumed_detent_torque)
     coulomb_friction_nm: float | None = spec_field(
         "dry friction torque (None: the simulator's default)", unit="N m", default=None,
-        ge=0.0)
+        ge=0.0, sim="motor_coulomb_nm")
     detent_electrical_harmonic_nm: float | None = spec_field(
         "cogging once per tooth pitch (one electrical cycle), -T_d1 sin(N_r th), from rotor "
         "eccentricity or magnet/tooth asymmetry (None: 0, an ideal motor)", unit="N m",
-        default=None, ge=0.0)
+        default=None, ge=0.0, sim="detent_electrical_harmonic_nm")
 
     @classmethod
     def _check_fields(cls, values: dict, where: Callable[[str], str]) -> None:
@@ -420,36 +558,37 @@ class DriverSpec(_Spec):
 
     microsteps: int = spec_field(
         "microsteps per full step", unit="1", default=1, choices=MICROSTEPS,
-        hint="the TB6560 drives full (1), half (2), 1/8 (8) and 1/16 (16) steps")
+        hint="the TB6560 drives full (1), half (2), 1/8 (8) and 1/16 (16) steps",
+        sim="microsteps")
     standstill_current_fraction: float = spec_field(
         "standstill current / set-point (1: no reduction)", unit="1", default=1.0, gt=0.0,
-        le=1.0)
+        le=1.0, sim="standstill_current_fraction")
     current_a: float | None = spec_field(
         "current set-point (None: the motor's rated current)", unit="A", default=None,
-        gt=0.0)
+        gt=0.0, sim="current_a", fallback=_motor_rated_current)
     chopper_frequency_hz: float | None = spec_field(
         "PWM chopping frequency (None: the simulator's default)", unit="Hz", default=None,
-        gt=0.0)
+        gt=0.0, sim="chopper_frequency_hz")
     decay: str = spec_field("current decay mode", unit="", default="mixed",
-                            choices=("slow", "fast", "mixed"))
+                            choices=("slow", "fast", "mixed"), sim="decay")
     fast_decay_fraction: float | None = spec_field(
         "share of the off time in fast decay, mixed decay (None: the simulator's default)",
-        unit="1", default=None, ge=0.0, le=1.0)
+        unit="1", default=None, ge=0.0, le=1.0, sim="fast_decay_fraction")
     phase_current_offset_a: float | None = spec_field(
         "DC offset of phase A's regulated current, sense-amplifier / comparator offset "
-        "(None: 0, an ideal driver)", unit="A", default=None)
+        "(None: 0, an ideal driver)", unit="A", default=None, sim="phase_current_offset_a")
     phase_current_imbalance: float | None = spec_field(
         "gain mismatch e of the two phases' current regulation: i_A (1 + e/2), "
         "i_B (1 - e/2) (None: 0, an ideal driver)", unit="1", default=None, ge=-0.5,
-        le=0.5)
+        le=0.5, sim="phase_current_imbalance")
     microstep_table_error: float | None = spec_field(
         "third-harmonic error h of the microstep sine table, a = cos + h cos 3 phi, "
         "b = sin - h sin 3 phi (None: 0, an ideal table)", unit="1", default=None,
-        ge=-0.2, le=0.2)
+        ge=-0.2, le=0.2, sim="microstep_table_error")
     bridge_resistance_ohm: float | None = spec_field(
         "on-resistance of the bridge in the phase circuit, upper + lower switch "
         "(None: 0.6, Toshiba TB6560AHQ datasheet R_on(U+L) typical)", unit="ohm",
-        default=None, ge=0.0)
+        default=None, ge=0.0, sim="bridge_resistance_ohm")
 
 
 @dataclass(frozen=True)
@@ -461,44 +600,52 @@ class ScrewSpec(_Spec):
 
     section = "screw"
 
-    lead_m: float = spec_field("lead, travel per revolution", unit="m", gt=0.0)
-    diameter_m: float = spec_field("nominal diameter", unit="m", gt=0.0)
-    length_m: float = spec_field("span between the supports", unit="m", gt=0.0)
-    mounting: str = spec_field("end fixity of the supports", unit="", choices=MOUNTINGS)
+    lead_m: float = spec_field("lead, travel per revolution", unit="m", gt=0.0, sim="lead_m")
+    diameter_m: float = spec_field("nominal diameter", unit="m", gt=0.0,
+                                   sim="screw_diameter_m")
+    length_m: float = spec_field("span between the supports", unit="m", gt=0.0,
+                                 sim="screw_length_m")
+    mounting: str = spec_field("end fixity of the supports", unit="", choices=MOUNTINGS,
+                               sim="mounting")
     root_diameter_m: float | None = spec_field(
         "thread root (minor) diameter, at most diameter_m (None: the nominal diameter)",
-        unit="m", default=None, gt=0.0)
+        unit="m", default=None, gt=0.0, sim="screw_root_diameter_m",
+        fallback=_screw_nominal_diameter)
     youngs_modulus_pa: float = spec_field(
         "Young's modulus of the screw (THK, screw steel)", unit="Pa",
-        default=STEEL_YOUNGS_MODULUS_PA, gt=0.0)
-    density_kg_m3: float = spec_field("density of the screw (THK catalogue value)",
-                                      unit="kg/m^3", default=STEEL_DENSITY_KG_M3, gt=0.0)
+        default=STEEL_YOUNGS_MODULUS_PA, gt=0.0, sim="youngs_modulus_pa")
+    density_kg_m3: float = spec_field(
+        "density of the screw (THK catalogue value)", unit="kg/m^3",
+        default=STEEL_DENSITY_KG_M3, gt=0.0, sim="density_kg_m3")
     shear_modulus_pa: float = spec_field(
         "shear modulus of the screw (steel, E / (2 (1 + 0.3)))", unit="Pa",
-        default=STEEL_SHEAR_MODULUS_PA, gt=0.0)
-    nut_efficiency: float = spec_field("forward efficiency of the nut (typical ball nut)",
-                                       unit="1", default=0.9, gt=0.0, le=1.0)
+        default=STEEL_SHEAR_MODULUS_PA, gt=0.0, sim="shear_modulus_pa")
+    nut_efficiency: float = spec_field(
+        "forward efficiency of the nut (typical ball nut)", unit="1", default=0.9, gt=0.0,
+        le=1.0, sim="nut_efficiency")
     carriage_mass_kg: float = spec_field("carriage + nut + payload", unit="kg", default=1.0,
-                                         gt=0.0)
+                                         gt=0.0, sim="carriage_mass_kg")
     ball_circle_diameter_m: float | None = spec_field(
         "ball centre-to-centre diameter, for the DN speed limit (None: not checked)",
-        unit="m", default=None, gt=0.0)
+        unit="m", default=None, gt=0.0,
+        unsimulated="enters only the DN speed limit of the catalogue (a rating, not the "
+                    "dynamics)")
     nut_axial_stiffness_n_per_m: float | None = spec_field(
         "axial stiffness of the nut (None: the simulator's default)", unit="N/m",
-        default=None, gt=0.0)
+        default=None, gt=0.0, sim="nut_axial_stiffness_n_per_m")
     bearing_axial_stiffness_n_per_m: float | None = spec_field(
         "axial stiffness of the support bearing (None: the simulator's default)",
-        unit="N/m", default=None, gt=0.0)
+        unit="N/m", default=None, gt=0.0, sim="bearing_axial_stiffness_n_per_m")
     coupling_torsional_stiffness_nm_per_rad: float | None = spec_field(
         "torsional stiffness of the motor-screw coupling (None: the simulator's default)",
-        unit="N m/rad", default=None, gt=0.0)
+        unit="N m/rad", default=None, gt=0.0, sim="coupling_stiffness_nm_per_rad")
     coupling_inertia_kg_m2: float | None = spec_field(
         "inertia of the coupling (None: the simulator's default)", unit="kg m^2",
-        default=None, gt=0.0)
+        default=None, gt=0.0, sim="coupling_inertia_kg_m2")
     bearing_viscous_nm_s_per_rad: float | None = spec_field(
         "viscous damping C_BB of the screw's bearings, nut and seals, on the screw "
         "(thesis eq. 3.3; None: the simulator's assumed 5e-4)", unit="N m s/rad",
-        default=None, ge=0.0)
+        default=None, ge=0.0, sim="screw_bearing_viscous_nm_s_per_rad")
 
     @classmethod
     def _check_fields(cls, values: dict, where: Callable[[str], str]) -> None:
@@ -538,30 +685,37 @@ SPECS = MappingProxyType({cls.section: cls for cls in (MotorSpec, DriverSpec, Sc
                                                        DaqSpec)})
 
 
-def markdown_rig_parameters(specs=None) -> str:
-    """The table of every ``rig.toml`` key of the specs (unit, default, range, meaning).
+def markdown_rig_parameters(specs=None, sim_defaults: Mapping | None = None) -> str:
+    """The table of every ``rig.toml`` key of the specs (unit, default, range, meaning, simulator).
 
     Parameters
     ----------
     specs : iterable of type, optional
         The spec dataclasses to list; None (default): :data:`SPECS`.
+    sim_defaults : mapping, optional
+        The simulator's field -> its default (``DriveParams``' own), for the value a
+        key left out gives there; None (default): said as "its default".
 
     Returns
     -------
     str
         A Markdown table, one row per key, in the order of the specs and their
         fields; ``required`` where the key has no default, ``-`` where it may be left
-        out (its meaning says what applies then).
+        out (its meaning says what applies then); the last column is the
+        ``DriveParams`` field the key sets, from the field's metadata
+        (:meth:`RigParameter.simulator_text`).
     """
-    rows = ["| table | key | unit | default | range | meaning |", "|---|---|---|---|---|---|"]
+    rows = ["| table | key | unit | default | range | meaning | `DriveParams` field |",
+            "|---|---|---|---|---|---|---|"]
     for cls in (SPECS.values() if specs is None else specs):
         for p in cls.parameters():
             default = ("required" if p.required else "-" if p.default is None
                        else f"`{p.default!r}`" if isinstance(p.default, str)
                        else f"{p.default:g}")
-            meaning = p.doc.replace("|", "\\|")
+            cells = [p.range_text(), p.doc, p.simulator_text(sim_defaults)]
+            rng, meaning, sim = (c.replace("|", chr(92) + "|") for c in cells)
             rows.append(f"| `[{p.section}]` | `{p.name}` | {p.unit or '-'} | {default} | "
-                        f"{p.range_text().replace('|', chr(92) + '|')} | {meaning} |")
+                        f"{rng} | {meaning} | {sim} |")
     return "\n".join(rows) + "\n"
 
 

@@ -20,6 +20,7 @@ PWM state and the energy counters) in :class:`DriveState`.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import os
 from collections.abc import Callable
@@ -45,6 +46,7 @@ from ..mechanics.screw import (
 )
 from ..mechanics.stepper import holding_torque, motor_stiffness, peak_static_torque
 from ..rig import MICROSTEPS, SYSTEMS, StepperGeometry
+from ..rig import SPECS as _RIG_SPECS
 from . import _kernel as K
 from .ballscrew import first_lateral_frequency
 from .driver import (
@@ -61,6 +63,7 @@ __all__ = [
     "DriveParams",
     "SpecField",
     "SPEC_FIELDS",
+    "spec_fields",
     "DERIVED_FIELDS",
     "UNSIMULATED_SPEC_FIELDS",
     "StepSchedule",
@@ -88,6 +91,10 @@ _CHOPPER_CODES = {"averaged": K.CH_AVERAGED, "switching": K.CH_SWITCHING,
 @dataclass(frozen=True)
 class SpecField:
     """How one value of the rig's specs becomes a :class:`DriveParams` field.
+
+    A view of the spec field's metadata (:func:`vibelab.rig.spec_field` ``sim=``,
+    ``fallback=``, ``convert=``), where each rule is written once; :data:`SPEC_FIELDS`
+    lists one per simulated key.
 
     Parameters
     ----------
@@ -132,55 +139,37 @@ class SpecField:
         return getattr(spec, self.spec) if self.convert is None else self.convert(spec)
 
 
-def _row(section: str, spec: str, param: str | None = None, **kw) -> SpecField:
-    return SpecField(section, spec, spec if param is None else param, **kw)
+#: The rig's specs the simulator reads (the :class:`~vibelab.rig.Rig` attributes); the
+#: ``[daq]`` reaches the sensor model whole (:mod:`vibelab.drive.sensors`).
+_SIMULATED_SECTIONS = ("motor", "driver", "screw")
+
+@functools.cache
+def spec_fields(spec_cls: type) -> tuple[SpecField, ...]:
+    """The rows of one spec dataclass the simulator uses, from its fields' metadata.
+
+    Parameters
+    ----------
+    spec_cls : type
+        A spec dataclass of :mod:`vibelab.rig` (:class:`~vibelab.rig.MotorSpec`, a
+        subclass of it ...), whose fields are declared with
+        :func:`~vibelab.rig.spec_field`.
+
+    Returns
+    -------
+    tuple of SpecField
+        One per field declared with ``sim=``, in field order: the spec's section and
+        field, the :class:`DriveParams` field it sets, its fallback and conversion.
+    """
+    return tuple(SpecField(p.section, p.name, p.sim, p.fallback, p.convert)
+                 for p in spec_cls.parameters() if p.sim is not None)
 
 
-#: Every rig value the simulator uses, and the :class:`DriveParams` field it sets
-#: (the one mapping :meth:`DriveParams.from_rig` applies).
-SPEC_FIELDS: tuple[SpecField, ...] = (
-    _row("motor", "steps_per_rev"),
-    _row("motor", "rated_current_a"),
-    _row("motor", "resistance_ohm"),
-    _row("motor", "inductance_h"),
-    # K_m = T_H / (sqrt(2) I_rated); DriveParams.holding_torque_nm gives T_H back
-    _row("motor", "holding_torque_nm", "torque_constant_nm_per_a",
-         convert=lambda m: m.torque_constant_nm_per_a),
-    _row("motor", "supply_voltage_v"),
-    _row("motor", "rotor_inertia_kg_m2"),
-    _row("motor", "damping_nm_s_per_rad", "motor_viscous_nm_s_per_rad"),
-    _row("motor", "coulomb_friction_nm", "motor_coulomb_nm"),
-    # assumed 5 % of the holding torque (Zribi & Chiasson: 5-10 %)
-    _row("motor", "detent_torque_nm", fallback=lambda rig: 0.05 * rig.motor.holding_torque_nm),
-    _row("motor", "detent_electrical_harmonic_nm"),
-    _row("driver", "microsteps"),
-    _row("driver", "standstill_current_fraction"),
-    _row("driver", "current_a", fallback=lambda rig: rig.motor.rated_current_a),
-    _row("driver", "chopper_frequency_hz"),
-    _row("driver", "decay"),
-    _row("driver", "fast_decay_fraction"),
-    _row("driver", "phase_current_offset_a"),
-    _row("driver", "phase_current_imbalance"),
-    _row("driver", "microstep_table_error"),
-    _row("driver", "bridge_resistance_ohm"),
-    _row("screw", "lead_m"),
-    _row("screw", "length_m", "screw_length_m"),
-    _row("screw", "mounting"),
-    _row("screw", "diameter_m", "screw_diameter_m"),
-    # stiffness and bending use the root diameter; the nominal one if it is not given
-    _row("screw", "root_diameter_m", "screw_root_diameter_m",
-         fallback=lambda rig: rig.screw.diameter_m),
-    _row("screw", "youngs_modulus_pa"),
-    _row("screw", "density_kg_m3"),
-    _row("screw", "shear_modulus_pa"),
-    _row("screw", "nut_efficiency"),
-    _row("screw", "carriage_mass_kg"),
-    _row("screw", "nut_axial_stiffness_n_per_m"),
-    _row("screw", "bearing_axial_stiffness_n_per_m"),
-    _row("screw", "coupling_torsional_stiffness_nm_per_rad", "coupling_stiffness_nm_per_rad"),
-    _row("screw", "coupling_inertia_kg_m2"),
-    _row("screw", "bearing_viscous_nm_s_per_rad", "screw_bearing_viscous_nm_s_per_rad"),
-)
+#: Every rig value the simulator uses, and the :class:`DriveParams` field it sets (the
+#: one mapping :meth:`DriveParams.from_rig` applies), in the specs' field order:
+#: derived from the fields' metadata (``spec_field(..., sim=, fallback=, convert=)``
+#: in :mod:`vibelab.rig`), where each is written once.
+SPEC_FIELDS: tuple[SpecField, ...] = tuple(
+    row for section in _SIMULATED_SECTIONS for row in spec_fields(_RIG_SPECS[section]))
 
 #: Fields that follow from another field the rig set: ``name: (source, rule)``, applied
 #: by :meth:`DriveParams.from_rig` before its overrides. The averaged chopper's current
@@ -192,11 +181,12 @@ DERIVED_FIELDS = MappingProxyType({
     "carriage_start_m": ("screw_length_m", lambda length: 0.5 * length),
 })
 
-#: Rig values the simulator does not use, and why (``(section, field): reason``).
+#: Rig values the simulator does not use, and why (``(section, field): reason``), from
+#: the fields' metadata (``spec_field(..., unsimulated=reason)``).
 UNSIMULATED_SPEC_FIELDS = MappingProxyType({
-    ("screw", "ball_circle_diameter_m"):
-        "enters only the DN speed limit of the catalogue (a rating, not the dynamics)",
-})
+    (p.section, p.name): p.unsimulated
+    for section in _SIMULATED_SECTIONS for p in _RIG_SPECS[section].parameters()
+    if p.unsimulated is not None})
 
 
 # --------------------------------------------------------------------------- parameters
@@ -358,14 +348,17 @@ class DriveParams(StepperGeometry):
         ------
         ParameterError
             ``rig`` is not a Rig or a path, the rig has no ``[motor]``, an unknown
-            system or override, or ``"drive"`` without a ``[screw]``.
+            system or override, ``"drive"`` without a ``[screw]``, or a spec field
+            whose ``sim=`` names a field this class does not have.
 
         Notes
         -----
-        Each rig value reaches its field through one row of :data:`SPEC_FIELDS`; a
-        value the rig leaves out takes the row's fallback (the field's documented
-        *assumed* default, or a rule of the rig); :data:`DERIVED_FIELDS` then sets the
-        fields that follow from others; ``overrides`` come last. The rig values the
+        Each rig value reaches its field through one row of :data:`SPEC_FIELDS` (the
+        rows of the rig's own spec classes, :func:`spec_fields`, from the metadata of
+        their fields); a value the rig leaves out takes the row's fallback (a rule of
+        the rig) or the field's documented *assumed* default; :data:`DERIVED_FIELDS`
+        then sets the fields that follow from others; ``overrides`` come last. The rig
+        values the
         simulator does not use are :data:`UNSIMULATED_SPEC_FIELDS`.
         """
         from ..io.manifests import load_rig
@@ -391,14 +384,23 @@ class DriveParams(StepperGeometry):
         cls.check_fields(overrides)
         defaults = {f.name: f.default for f in dataclasses.fields(cls)}
         kw = {"system": system}
-        for row in SPEC_FIELDS:
-            spec = getattr(rig, row.section)
+        for section in _SIMULATED_SECTIONS:
+            spec = getattr(rig, section)
             if spec is None:
                 continue  # no [screw]: its fields keep their None defaults
-            value = row.read(spec)
-            if value is None:
-                value = defaults[row.param] if row.fallback is None else row.fallback(rig)
-            kw[row.param] = value
+            # the spec's own rows: a subclass's new field reaches its DriveParams field
+            for row in spec_fields(type(spec)):
+                if row.param not in defaults:
+                    raise ParameterError(
+                        f"rig parameter [{section}] {row.spec} sets {cls.__name__} field "
+                        f"{row.param!r}, which {cls.__name__} does not have",
+                        hint=f"add the field {row.param} to {cls.__name__}, or correct "
+                             f"spec_field(sim=...) of {type(spec).__name__}.{row.spec}")
+                value = row.read(spec)
+                if value is None:
+                    value = (defaults[row.param] if row.fallback is None
+                             else row.fallback(rig))
+                kw[row.param] = value
         for name, (source, rule) in DERIVED_FIELDS.items():
             if source in kw:
                 kw[name] = rule(kw[source])
