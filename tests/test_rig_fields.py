@@ -224,10 +224,15 @@ def _worked_example():
 
 
 def _worked_example_params(doc):
-    src = ("@dataclass(frozen=True)\nclass ParamsWithTempco(DriveParams):\n"
-           + _example_block(doc, "DriveParams"))
-    ns = {"dataclass": dataclasses.dataclass, "DriveParams": drive_rig.DriveParams}
-    exec(compile(src, "docs/architecture.md", "exec"), ns)  # a test-local subclass only
+    # the field added to the motor's group of DriveParams: a test-local MotorParams with
+    # it, and DriveParams made of that group
+    src = ("@dataclass(frozen=True)\nclass MotorParamsWithTempco(MotorParams):\n"
+           + _example_block(doc, "MotorParams")
+           + "\n\n@dataclass(frozen=True)\n"
+             "class ParamsWithTempco(DriveParams, MotorParamsWithTempco):\n    pass\n")
+    ns = {"dataclass": dataclasses.dataclass, "DriveParams": drive_rig.DriveParams,
+          "MotorParams": drive_rig.MotorParams}
+    exec(compile(src, "docs/architecture.md", "exec"), ns)  # test-local subclasses only
     return ns["ParamsWithTempco"]
 
 
@@ -281,7 +286,9 @@ def test_the_worked_example_reaches_the_simulator_with_one_more_field():
     assert getattr(params_cls.from_rig(given, "motor"), key) == 0.00393
     left_out = dataclasses.replace(thesis, motor=cls(**MOTOR))
     assert getattr(params_cls.from_rig(left_out, "motor"), key) == 0.0
-    # the rest of the parameters are what the plain classes give
+    # the field sits with the motor's, and the rest are what the plain classes give
+    names = [f.name for f in dataclasses.fields(params_cls)]
+    assert names.index(key) == names.index("coulomb_smoothing_rad_s") + 1
     plain = drive_rig.DriveParams.from_rig(
         dataclasses.replace(thesis, motor=R.MotorSpec(**MOTOR)), "motor")
     got = params_cls.from_rig(given, "motor")

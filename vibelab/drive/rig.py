@@ -61,6 +61,12 @@ __all__ = [
     "SYSTEMS",
     "DEFAULT_DT_S",
     "DriveParams",
+    "MotorParams",
+    "DriverParams",
+    "ScrewParams",
+    "WhirlParams",
+    "StructureParams",
+    "PARAM_GROUPS",
     "SpecField",
     "SPEC_FIELDS",
     "spec_fields",
@@ -190,19 +196,18 @@ UNSIMULATED_SPEC_FIELDS = MappingProxyType({
 
 
 # --------------------------------------------------------------------------- parameters
+# The parameters in groups, one frozen dataclass per part of the rig; DriveParams is
+# their union (the fields of each, in this order) and gives each back as an attribute
+# (``params.motor``, ``params.screw`` ...). Each group checks its own fields
+# (``_validate``); the rules across groups are DriveParams' own.
 @dataclass(frozen=True)
-class DriveParams(StepperGeometry):
-    """Every physical parameter of the simulated drive, in SI.
+class MotorParams(StepperGeometry):
+    """The stepper's parameters in the simulator (rig ``[motor]``), in SI.
 
-    Build it with :meth:`from_rig`; change any field with ``overrides`` there or with
-    :meth:`replace`. Values the rig does not give take the typical values documented
-    per field (marked *assumed*, with their source); they are what the thesis does not
-    report. Screw fields are ``None`` when the rig has no ``[screw]``; they are unused
-    when ``system == "motor"``.
+    A part of :class:`DriveParams` (``params.motor``); its fields are DriveParams' fields
+    of the same names, and making one checks them as DriveParams does.
     """
 
-    system: str  #: "motor" (stepper alone) or "drive" (stepper + screw + carriage)
-    # ---- motor (rig [motor])
     steps_per_rev: int  #: full steps per revolution [1]
     resistance_ohm: float  #: phase resistance R [ohm]
     inductance_h: float  #: phase inductance L [H]
@@ -227,7 +232,35 @@ class DriveParams(StepperGeometry):
     load_torque_nm: float = 0.0  #: constant external torque on the motor shaft [N m]
     #: width of the smooth sign of every Coulomb term (stepper.smooth_sign) [rad/s]
     coulomb_smoothing_rad_s: float = 0.05
-    # ---- driver (rig [driver])
+
+    def __post_init__(self):
+        self._validate()
+
+    def _validate(self) -> None:
+        if (isinstance(self.steps_per_rev, bool) or int(self.steps_per_rev) != self.steps_per_rev
+                or self.steps_per_rev < 4 or self.steps_per_rev % 4):
+            raise ParameterError(
+                f"steps_per_rev = {self.steps_per_rev!r} must be a positive multiple of 4",
+                hint="a two-phase hybrid stepper has 4 full steps per rotor tooth (200, 400)",
+            )
+        for name in ("resistance_ohm", "inductance_h", "torque_constant_nm_per_a",
+                     "rated_current_a", "supply_voltage_v", "rotor_inertia_kg_m2",
+                     "coulomb_smoothing_rad_s"):
+            _check(name, getattr(self, name), lower=0.0, strict=True)
+        for name in ("motor_viscous_nm_s_per_rad", "motor_coulomb_nm", "detent_torque_nm",
+                     "detent_electrical_harmonic_nm"):
+            _check(name, getattr(self, name), lower=0.0)
+        _check("load_torque_nm", self.load_torque_nm)
+
+
+@dataclass(frozen=True)
+class DriverParams:
+    """The chopper driver's parameters in the simulator (rig ``[driver]``), in SI.
+
+    A part of :class:`DriveParams` (``params.driver``); its fields are DriveParams'
+    fields of the same names, and making one checks them as DriveParams does.
+    """
+
     microsteps: int = 1  #: microsteps per full step; one STEP pulse = one microstep
     current_a: float = 3.0  #: current set-point I (DriverSpec.current_a, else rated) [A]
     standstill_current_fraction: float = 1.0  #: set-point factor at standstill (1: none)
@@ -259,7 +292,45 @@ class DriveParams(StepperGeometry):
     #: current droops by ``g e`` (electrical damping ``K_m^2 g``); None: derived from the
     #: decay (:attr:`averaged_decay_conductance_s`); 0 turns it off
     decay_conductance_s: float | None = None
-    # ---- screw (rig [screw]); None without a screw
+
+    def __post_init__(self):
+        self._validate()
+
+    def _validate(self) -> None:
+        if self.microsteps not in MICROSTEPS or isinstance(self.microsteps, bool):
+            raise ParameterError(f"microsteps = {self.microsteps!r} is not a driver step mode",
+                                 hint=f"use one of {list(MICROSTEPS)}")
+        if self.decay not in DECAYS:
+            raise ParameterError(f"decay = {self.decay!r} is not a decay mode",
+                                 hint=f"use one of {list(DECAYS)}")
+        if self.chopper_mode not in CHOPPER_MODES:
+            raise ParameterError(f"chopper_mode = {self.chopper_mode!r} is not known",
+                                 hint=f"use one of {list(CHOPPER_MODES)}")
+        for name in ("standstill_delay_s", "chopper_frequency_hz", "off_time_s",
+                     "current_loop_time_constant_s"):
+            _check(name, getattr(self, name), lower=0.0, strict=True)
+        if self.decay_conductance_s is not None:
+            _check("decay_conductance_s", self.decay_conductance_s, lower=0.0)
+        _check("phase_current_offset_a", self.phase_current_offset_a)
+        _check("phase_current_imbalance", self.phase_current_imbalance, lower=-0.5, upper=0.5)
+        _check("microstep_table_error", self.microstep_table_error, lower=-0.2, upper=0.2)
+        for name in ("bridge_resistance_ohm", "current_a"):
+            _check(name, getattr(self, name), lower=0.0)
+        _check("standstill_current_fraction", self.standstill_current_fraction, lower=0.0,
+               upper=1.0)
+        _check("fast_decay_fraction", self.fast_decay_fraction, lower=0.0, upper=1.0)
+
+
+@dataclass(frozen=True)
+class ScrewParams:
+    """The coupling, ball screw and carriage in the simulator (rig ``[screw]``), in SI.
+
+    A part of :class:`DriveParams` (``params.screw``); its fields are DriveParams'
+    fields of the same names. All ``None`` geometry (the default): no screw, nothing
+    checked; with a lead, making one checks the fields as DriveParams does and computes
+    ``screw_inertia_kg_m2`` when it is None.
+    """
+
     lead_m: float | None = None  #: lead [m]
     screw_length_m: float | None = None  #: span between supports [m]
     mounting: str | None = None  #: fixed-free | supported-supported | fixed-supported | fixed-fixed
@@ -292,7 +363,42 @@ class DriveParams(StepperGeometry):
     linear_bearing_damping_n_s_per_m: float = 20.0
     linear_bearing_friction_n: float = 1.0  #: linear bearing dry friction [N]; assumed
     carriage_start_m: float | None = None  #: nut distance from the motor-end bearing at t=0 [m]
-    # ---- lateral whirl and the structure the accelerometer sits on
+
+    def __post_init__(self):
+        self._validate()
+
+    def _validate(self) -> None:
+        if self.lead_m is None:
+            return  # no screw
+        for name in ("lead_m", "screw_length_m", "screw_diameter_m",
+                     "screw_root_diameter_m", "youngs_modulus_pa", "density_kg_m3",
+                     "shear_modulus_pa", "carriage_mass_kg", "coupling_inertia_kg_m2",
+                     "coupling_stiffness_nm_per_rad", "nut_axial_stiffness_n_per_m",
+                     "bearing_axial_stiffness_n_per_m"):
+            _check(name, getattr(self, name), lower=0.0, strict=True)
+        for name in ("torsional_damping_ratio", "screw_bearing_viscous_nm_s_per_rad",
+                     "screw_bearing_coulomb_nm", "axial_damping_ratio",
+                     "linear_bearing_damping_n_s_per_m", "linear_bearing_friction_n"):
+            _check(name, getattr(self, name), lower=0.0)
+        _check("nut_efficiency", self.nut_efficiency, lower=0.0, upper=1.0, strict=True)
+        _check("carriage_start_m", self.carriage_start_m, lower=0.0,
+               upper=self.screw_length_m)
+        if self.screw_inertia_kg_m2 is None:
+            object.__setattr__(self, "screw_inertia_kg_m2", screw_inertia(
+                self.screw_diameter_m, self.screw_length_m, self.density_kg_m3))
+        _check("screw_inertia_kg_m2", self.screw_inertia_kg_m2, lower=0.0, strict=True)
+
+
+@dataclass(frozen=True)
+class WhirlParams:
+    """The screw's first bending mode and the frame it shakes, in the simulator, in SI.
+
+    A part of :class:`DriveParams` (``params.whirl``); its fields are DriveParams'
+    fields of the same names. The values left None (frequency, modal mass,
+    eccentricity) follow from the screw, so DriveParams computes them; making one
+    checks the fields as DriveParams does (only with a screw there).
+    """
+
     lateral_frequency_hz: float | None = None  #: first bending mode (mechanics.beam) [Hz]
     #: damping ratio of the first bending mode [1]; assumed 0.02 (no measured value for
     #: this rig, none in the thesis): a bare steel shaft in rolling bearings is lightly
@@ -319,12 +425,81 @@ class DriveParams(StepperGeometry):
     #: frame (the whirl then reaches the accelerometer only through the bearing block's
     #: own stiff mode)
     whirl_structure_mass_kg: float = 15.0
+
+    def __post_init__(self):
+        self._validate()
+
+    def _validate(self) -> None:
+        for name in ("lateral_damping_ratio", "support_force_fraction"):
+            _check(name, getattr(self, name), lower=0.0)
+        _check("balance_grade_mm_s", self.balance_grade_mm_s, lower=0.0)
+        _check_mass("whirl_structure_mass_kg", self.whirl_structure_mass_kg)
+        for name in ("lateral_frequency_hz", "lateral_modal_mass_kg"):
+            if getattr(self, name) is not None:
+                _check(name, getattr(self, name), lower=0.0, strict=True)
+        if self.unbalance_eccentricity_m is not None:
+            _check("unbalance_eccentricity_m", self.unbalance_eccentricity_m, lower=0.0)
+
+
+@dataclass(frozen=True)
+class StructureParams:
+    """The bearing block the accelerometer sits on, in the simulator, in SI.
+
+    A part of :class:`DriveParams` (``params.structure``); its fields are DriveParams'
+    fields of the same names, and making one checks them as DriveParams does.
+    """
+
     #: bearing block / frame mode seen by the accelerometer [Hz]; assumed 300
     structure_frequency_hz: float = 300.0
     structure_damping_ratio: float = 0.05  #: [1]; assumed
     structure_mass_kg: float = 1.0  #: effective mass of the bearing block [kg]; assumed
     #: force on the block per N m of motor reaction torque [N/(N m)]; assumed 5 (0.2 m lever)
     reaction_force_per_torque_n_per_nm: float = 5.0
+
+    def __post_init__(self):
+        self._validate()
+
+    def _validate(self) -> None:
+        for name in ("structure_frequency_hz", "structure_mass_kg"):
+            _check(name, getattr(self, name), lower=0.0, strict=True)
+        for name in ("structure_damping_ratio", "reaction_force_per_torque_n_per_nm"):
+            _check(name, getattr(self, name), lower=0.0)
+
+
+#: The groups of :class:`DriveParams`, by the attribute that gives each, in field order.
+PARAM_GROUPS = MappingProxyType({"motor": MotorParams, "driver": DriverParams,
+                                 "screw": ScrewParams, "whirl": WhirlParams,
+                                 "structure": StructureParams})
+
+
+@dataclass(frozen=True)
+class _System:
+    system: str  #: "motor" (stepper alone) or "drive" (stepper + screw + carriage)
+
+
+# the bases in reverse: a dataclass takes its bases' fields from the last in the MRO to
+# the first, so the fields stay in the order system, motor, driver, screw, whirl,
+# structure (what the positional order and repr have always been)
+@dataclass(frozen=True)
+class DriveParams(StructureParams, WhirlParams, ScrewParams, DriverParams, MotorParams,
+                  _System):
+    """Every physical parameter of the simulated drive, in SI.
+
+    Build it with :meth:`from_rig`; change any field with ``overrides`` there or with
+    :meth:`replace`. Values the rig does not give take the typical values documented
+    per field (marked *assumed*, with their source); they are what the thesis does not
+    report. Screw fields are ``None`` when the rig has no ``[screw]``; they are unused
+    when ``system == "motor"``.
+
+    The fields come in groups, one frozen dataclass per part of the rig
+    (:data:`PARAM_GROUPS`): :class:`MotorParams`, :class:`DriverParams`,
+    :class:`ScrewParams`, :class:`WhirlParams` and :class:`StructureParams`, each
+    defining and checking its own fields. ``params.motor`` ... give each group as
+    its own object, :meth:`compose` builds the parameters from them, and every field
+    is also an attribute of DriveParams itself (``params.rotor_inertia_kg_m2``), as
+    :meth:`replace`, ``overrides`` and ``drive_overrides`` name them; the kernel's
+    vector (:meth:`_vector`) is built from the fields.
+    """
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -476,48 +651,85 @@ class DriveParams(StepperGeometry):
             # the eccentricity of a balance grade follows the critical speed
             base["unbalance_eccentricity_m"] = None
         base.update(changes)
-        return DriveParams(**base)
+        return type(self)(**base)
+
+    @classmethod
+    def compose(cls, system: str, motor: MotorParams, driver: DriverParams | None = None,
+                screw: ScrewParams | None = None, whirl: WhirlParams | None = None,
+                structure: StructureParams | None = None) -> DriveParams:
+        """The parameters made of their groups (the inverse of ``params.motor`` ...).
+
+        Parameters
+        ----------
+        system : {"motor", "drive"}
+            The motor alone, or with coupling, screw and carriage.
+        motor : MotorParams
+            The stepper.
+        driver, screw, whirl, structure : group, optional
+            The other groups (:class:`DriverParams`, :class:`ScrewParams`,
+            :class:`WhirlParams`, :class:`StructureParams`); None (default): the
+            group's defaults (no screw, for ``screw``).
+
+        Returns
+        -------
+        DriveParams
+            Every field of the groups, checked together (``system="drive"`` needs the
+            screw; the bending mode follows from it where the whirl leaves it None).
+
+        Raises
+        ------
+        ParameterError
+            A group that is not of its class, or values the constructor refuses.
+        """
+        given = {"motor": motor, "driver": driver, "screw": screw, "whirl": whirl,
+                 "structure": structure}
+        kw = {"system": system}
+        for name, group_cls in PARAM_GROUPS.items():
+            part = given[name]
+            if part is None and name != "motor":
+                part = group_cls()
+            if not isinstance(part, group_cls):
+                raise ParameterError(
+                    f"{name} must be a {group_cls.__name__}, got {type(part).__name__}",
+                    hint=f"build it as {group_cls.__name__}(...), or take params.{name}")
+            kw.update({f.name: getattr(part, f.name) for f in dataclasses.fields(group_cls)})
+        return cls(**kw)
+
+    def _group(self, group_cls):
+        return group_cls(**{f.name: getattr(self, f.name)
+                            for f in dataclasses.fields(group_cls)})
+
+    @property
+    def motor(self) -> MotorParams:
+        """The stepper's fields as their own group (:class:`MotorParams`)."""
+        return self._group(MotorParams)
+
+    @property
+    def driver(self) -> DriverParams:
+        """The driver's fields as their own group (:class:`DriverParams`)."""
+        return self._group(DriverParams)
+
+    @property
+    def screw(self) -> ScrewParams:
+        """The coupling's, screw's and carriage's fields as a group (:class:`ScrewParams`)."""
+        return self._group(ScrewParams)
+
+    @property
+    def whirl(self) -> WhirlParams:
+        """The bending mode's and frame's fields as their own group (:class:`WhirlParams`)."""
+        return self._group(WhirlParams)
+
+    @property
+    def structure(self) -> StructureParams:
+        """The bearing block's fields as their own group (:class:`StructureParams`)."""
+        return self._group(StructureParams)
 
     def __post_init__(self):
         if self.system not in SYSTEMS:
             raise ParameterError(f"system = {self.system!r} is not 'motor' or 'drive'")
-        if self.microsteps not in MICROSTEPS or isinstance(self.microsteps, bool):
-            raise ParameterError(f"microsteps = {self.microsteps!r} is not a driver step mode",
-                                 hint=f"use one of {list(MICROSTEPS)}")
-        if (isinstance(self.steps_per_rev, bool) or int(self.steps_per_rev) != self.steps_per_rev
-                or self.steps_per_rev < 4 or self.steps_per_rev % 4):
-            raise ParameterError(
-                f"steps_per_rev = {self.steps_per_rev!r} must be a positive multiple of 4",
-                hint="a two-phase hybrid stepper has 4 full steps per rotor tooth (200, 400)",
-            )
-        if self.decay not in DECAYS:
-            raise ParameterError(f"decay = {self.decay!r} is not a decay mode",
-                                 hint=f"use one of {list(DECAYS)}")
-        if self.chopper_mode not in CHOPPER_MODES:
-            raise ParameterError(f"chopper_mode = {self.chopper_mode!r} is not known",
-                                 hint=f"use one of {list(CHOPPER_MODES)}")
-        positive = ("resistance_ohm", "inductance_h", "torque_constant_nm_per_a",
-                    "rated_current_a", "supply_voltage_v", "rotor_inertia_kg_m2",
-                    "coulomb_smoothing_rad_s", "standstill_delay_s", "chopper_frequency_hz",
-                    "off_time_s", "current_loop_time_constant_s", "structure_frequency_hz",
-                    "structure_mass_kg")
-        if self.decay_conductance_s is not None:
-            _check("decay_conductance_s", self.decay_conductance_s, lower=0.0)
-        _check("phase_current_offset_a", self.phase_current_offset_a)
-        _check("phase_current_imbalance", self.phase_current_imbalance, lower=-0.5, upper=0.5)
-        _check("microstep_table_error", self.microstep_table_error, lower=-0.2, upper=0.2)
-        non_negative = ("motor_viscous_nm_s_per_rad", "motor_coulomb_nm", "detent_torque_nm",
-                        "detent_electrical_harmonic_nm", "bridge_resistance_ohm",
-                        "current_a", "structure_damping_ratio",
-                        "reaction_force_per_torque_n_per_nm")
-        for name in positive:
-            _check(name, getattr(self, name), lower=0.0, strict=True)
-        for name in non_negative:
-            _check(name, getattr(self, name), lower=0.0)
-        _check("load_torque_nm", self.load_torque_nm)
-        _check("standstill_current_fraction", self.standstill_current_fraction, lower=0.0,
-               upper=1.0)
-        _check("fast_decay_fraction", self.fast_decay_fraction, lower=0.0, upper=1.0)
+        MotorParams._validate(self)
+        DriverParams._validate(self)
+        StructureParams._validate(self)
         if self.system == "drive":
             needed = ("lead_m", "screw_length_m", "mounting", "screw_diameter_m",
                       "screw_root_diameter_m", "carriage_mass_kg", "carriage_start_m")
@@ -528,25 +740,8 @@ class DriveParams(StepperGeometry):
                     hint="build the parameters with DriveParams.from_rig from a rig with [screw]",
                 )
         if self.lead_m is not None:
-            for name in ("lead_m", "screw_length_m", "screw_diameter_m",
-                         "screw_root_diameter_m", "youngs_modulus_pa", "density_kg_m3",
-                         "shear_modulus_pa", "carriage_mass_kg", "coupling_inertia_kg_m2",
-                         "coupling_stiffness_nm_per_rad", "nut_axial_stiffness_n_per_m",
-                         "bearing_axial_stiffness_n_per_m"):
-                _check(name, getattr(self, name), lower=0.0, strict=True)
-            for name in ("torsional_damping_ratio", "screw_bearing_viscous_nm_s_per_rad",
-                         "screw_bearing_coulomb_nm", "axial_damping_ratio",
-                         "linear_bearing_damping_n_s_per_m", "linear_bearing_friction_n",
-                         "lateral_damping_ratio", "support_force_fraction"):
-                _check(name, getattr(self, name), lower=0.0)
-            _check("balance_grade_mm_s", self.balance_grade_mm_s, lower=0.0)
-            _check_mass("whirl_structure_mass_kg", self.whirl_structure_mass_kg)
-            _check("nut_efficiency", self.nut_efficiency, lower=0.0, upper=1.0, strict=True)
-            _check("carriage_start_m", self.carriage_start_m, lower=0.0,
-                   upper=self.screw_length_m)
-            if self.screw_inertia_kg_m2 is None:
-                object.__setattr__(self, "screw_inertia_kg_m2", screw_inertia(
-                    self.screw_diameter_m, self.screw_length_m, self.density_kg_m3))
+            ScrewParams._validate(self)  # computes the screw inertia when None
+            # the bending mode follows from the screw's geometry
             if self.lateral_frequency_hz is None:
                 object.__setattr__(self, "lateral_frequency_hz", first_lateral_frequency(
                     self.screw_root_diameter_m, self.screw_length_m, self.mounting,
@@ -554,12 +749,11 @@ class DriveParams(StepperGeometry):
             if self.lateral_modal_mass_kg is None:
                 object.__setattr__(self, "lateral_modal_mass_kg", lateral_modal_mass(
                     self.screw_diameter_m, self.screw_length_m, self.density_kg_m3))
-            for name in ("screw_inertia_kg_m2", "lateral_frequency_hz", "lateral_modal_mass_kg"):
-                _check(name, getattr(self, name), lower=0.0, strict=True)
+            WhirlParams._validate(self)
             if self.unbalance_eccentricity_m is None:
                 object.__setattr__(self, "unbalance_eccentricity_m", balance_grade_eccentricity(
                     self.balance_grade_mm_s, 2.0 * math.pi * self.lateral_frequency_hz))
-            _check("unbalance_eccentricity_m", self.unbalance_eccentricity_m, lower=0.0)
+                _check("unbalance_eccentricity_m", self.unbalance_eccentricity_m, lower=0.0)
 
     # ------------------------------------------------------------------ derived values
     # rotor_teeth and step_angle_rad: vibelab.rig.StepperGeometry
