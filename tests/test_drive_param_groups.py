@@ -155,6 +155,25 @@ def test_flat_attributes_replace_and_overrides_still_name_the_fields():
     assert isinstance(p, MotorParams) and isinstance(p, DriverParams)  # a union of them
 
 
+def test_replace_takes_a_group_and_changes_what_differs_in_it():
+    p = DriveParams.from_rig(RIG, "drive")
+    faster = dataclasses.replace(p.driver, chopper_frequency_hz=40e3)
+    assert p.replace(driver=faster) == p.replace(chopper_frequency_hz=40e3)
+    # a longer screw through its group: the derived inertia and bending mode follow, as
+    # when the length is given by name (the group still holds the old inertia)
+    longer = dataclasses.replace(p.screw, screw_length_m=1.5)
+    assert longer.screw_inertia_kg_m2 == p.screw_inertia_kg_m2
+    q = p.replace(screw=longer)
+    assert q == p.replace(screw_length_m=1.5) and q.screw_inertia_kg_m2 > p.screw_inertia_kg_m2
+    assert p.replace(motor=p.motor, structure=p.structure) == p  # nothing differs
+    with pytest.raises(ParameterError, match=r"^driver must be a DriverParams, got "
+                                             "ScrewParams"):
+        p.replace(driver=longer)
+    with pytest.raises(ParameterError, match=r"^chopper_frequency_hz is given both by name "
+                                             "and in driver="):
+        p.replace(driver=faster, chopper_frequency_hz=30e3)
+
+
 def test_a_group_checks_its_own_fields_as_drive_params_does():
     motor = DriveParams.from_rig(RIG, "motor").motor
     with pytest.raises(ParameterError, match=r"^resistance_ohm must be > 0.0, got -1.0"):

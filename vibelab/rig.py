@@ -145,23 +145,6 @@ class RigParameter(NamedTuple):
     convert: Callable | None = None
     unsimulated: str | None = None
 
-    def read(self, spec):
-        """The value the simulator takes from ``spec`` (None: the rig leaves it out).
-
-        Parameters
-        ----------
-        spec : MotorSpec or DriverSpec or ScrewSpec
-            The rig's spec of this key's section.
-
-        Returns
-        -------
-        int or float or str or None
-            The key's value, or ``convert(spec)`` when the key has a conversion, in
-            the SI unit of the simulator field :attr:`sim`; None when the rig does not
-            give it (then :attr:`fallback`, or the field's own default, applies).
-        """
-        return getattr(spec, self.name) if self.convert is None else self.convert(spec)
-
     def simulator_text(self, defaults: Mapping | None = None) -> str:
         """What the simulator makes of the key, in words (the docs table's last column).
 

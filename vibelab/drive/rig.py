@@ -625,7 +625,9 @@ class DriveParams(StructureParams, WhirlParams, ScrewParams, DriverParams, Motor
             ``lateral_modal_mass_kg`` and ``unbalance_eccentricity_m`` to None
             (recomputed); changing ``lateral_frequency_hz`` or ``balance_grade_mm_s``
             resets ``unbalance_eccentricity_m``. A derived value given in ``changes``
-            is kept as given.
+            is kept as given. A group by its name (``driver=DriverParams(...)``, see
+            :data:`PARAM_GROUPS`) changes the fields of it that differ from this
+            object's.
 
         Returns
         -------
@@ -635,9 +637,23 @@ class DriveParams(StructureParams, WhirlParams, ScrewParams, DriverParams, Motor
         Raises
         ------
         ParameterError
-            A name that is not a field (:meth:`check_fields`), or a value the
+            A name that is not a field (:meth:`check_fields`) or a group, a group of
+            another class, a field given both by name and in its group, or a value the
             constructor refuses.
         """
+        for name in [n for n in changes if n in PARAM_GROUPS]:
+            part, group_cls = changes.pop(name), PARAM_GROUPS[name]
+            if not isinstance(part, group_cls):
+                raise ParameterError(
+                    f"{name} must be a {group_cls.__name__}, got {type(part).__name__}",
+                    hint=f"change params.{name} with dataclasses.replace and pass that")
+            for f in dataclasses.fields(group_cls):
+                value = getattr(part, f.name)
+                if f.name in changes:
+                    raise ParameterError(f"{f.name} is given both by name and in {name}=",
+                                         hint=f"give {f.name} once")
+                if value != getattr(self, f.name):
+                    changes[f.name] = value
         self.check_fields(changes)
         derived = ("screw_inertia_kg_m2", "lateral_frequency_hz", "lateral_modal_mass_kg",
                    "unbalance_eccentricity_m")
