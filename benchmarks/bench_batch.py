@@ -315,7 +315,7 @@ def ppf_check(details: Path | None, repeat: int) -> None:
         prop = summary["ppf_check"]["evidence"]["proposal"]
         config = PpfConfig(system=system, omega_max_rad_s=prop["omega_max_rad_s"],
                            alpha_rate=prop["alpha_rate"], dead_zone=prop["dead_zone"],
-                           gain=prop["k_ppf"], ramp_period_s=prop["ramp_period_s"],
+                           k_ppf=prop["k_ppf"], ramp_period_s=prop["ramp_period_s"],
                            avoid_bands_rad_s=tuple(map(tuple, prop["avoid_bands_rad_s"])),
                            practical_max_velocity_rad_s=prop["omega_max_rad_s"])
         args.append((system, config, dict(

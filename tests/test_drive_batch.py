@@ -272,7 +272,7 @@ def _random_ppf(rng):
                     alpha_rate=float(rng.choice([1.0, rng.uniform(1.0, 40.0),
                                                  float(rng.integers(1, 40))])),
                     dead_zone=float(rng.choice([0.0, rng.uniform(0.0, 3000.0)])),
-                    gain=float(rng.uniform(0.5, 1.5)),
+                    k_ppf=float(rng.uniform(0.5, 1.5)),
                     ramp_period_s=float(rng.choice([0.01, rng.uniform(0.002, 0.03)])),
                     avoid_bands_rad_s=bands)
     timing = FirmwareTiming() if rng.random() < 0.6 else FirmwareTiming(

@@ -230,7 +230,7 @@ def test_pulse_train_frame_and_plot():
 
 # ----------------------------------------------------------------------------- PPF
 def test_ppf_velocity_is_linear_with_a_dead_zone_and_saturates():
-    cfg = PpfConfig(omega_max_rad_s=60.0, dead_zone=500.0, gain=1.0)
+    cfg = PpfConfig(omega_max_rad_s=60.0, dead_zone=500.0, k_ppf=1.0)
     u = np.array([-40000, -U_MAX, -501, -500, 0, 500, 501, U_MAX / 2, U_MAX, 40000])
     v = ppf_velocity(u, cfg)
     np.testing.assert_allclose(v[[3, 4, 5]], 0.0)  # inside the dead-zone
@@ -239,7 +239,7 @@ def test_ppf_velocity_is_linear_with_a_dead_zone_and_saturates():
     assert v[8] == v[9] == 60.0 and v[0] == v[1] == -60.0  # saturation
     np.testing.assert_allclose(ppf_pulse_frequency(U_MAX, cfg, FULL), 60.0 / FULL)
     # K_PPF scales the whole line
-    assert ppf_velocity(U_MAX, PpfConfig(omega_max_rad_s=60.0, gain=0.5)) == pytest.approx(30)
+    assert ppf_velocity(U_MAX, PpfConfig(omega_max_rad_s=60.0, k_ppf=0.5)) == pytest.approx(30)
 
 
 def test_ppf_ramp_spreads_a_jump_over_alpha_rate_updates():
@@ -268,7 +268,7 @@ def test_ppf_ramp_of_the_mippf_switch_against_thesis_tables_5_4_and_5_5(
     # The PPF value of omega_max with K_PPF = measured / PPF value (eq. 3.13, "determined
     # experimentally") makes the full-scale velocity the measured one. The ramp is run
     # through the real PPF program (mippf_signal -> run_ppf), not recomputed.
-    cfg = PpfConfig(omega_max_rad_s=omega_ppf, gain=v_meas / omega_ppf, alpha_rate=alpha_rate,
+    cfg = PpfConfig(omega_max_rad_s=omega_ppf, k_ppf=v_meas / omega_ppf, alpha_rate=alpha_rate,
                     dead_zone=500.0)
     assert ppf_velocity(U_MAX, cfg) == pytest.approx(v_meas, rel=1e-12)
     t_switch = 0.5

@@ -184,7 +184,7 @@ def test_the_simulator_refuses_what_the_registry_documents(experiment, p):
 
 @pytest.mark.parametrize("field, config_name",
                          [("omega_max_rad_s", "omega_max_rad_s"), ("alpha_rate", "alpha_rate"),
-                          ("dead_zone", "dead_zone"), ("ppf_gain", "gain")])
+                          ("dead_zone", "dead_zone"), ("ppf_gain", "k_ppf")])
 def test_the_ppf_ranges_are_the_firmware_s(field, config_name):
     """An independent implementation of the same bounds: the firmware's PpfConfig."""
     from vibelab.drive.firmware import PpfConfig

@@ -8,7 +8,7 @@ from vibelab.identify import PpfConfig, load_ppf, write_ppf
 
 
 def _cfg(**kw):
-    base = dict(omega_max_rad_s=55.1, alpha_rate=25.0, dead_zone=500.0, gain=1.0,
+    base = dict(omega_max_rad_s=55.1, alpha_rate=25.0, dead_zone=500.0, k_ppf=1.0,
                 ramp_period_s=0.01, system="motor", practical_max_velocity_rad_s=55.1,
                 acceleration_rad_s_per_step=24.0, acceleration_rad_s2=440.8,
                 avoid_bands_rad_s=((12.0, 14.5),))
@@ -94,6 +94,8 @@ def test_config_validation():
     with pytest.raises(ParameterError, match="acceleration_rad_s2"):
         _cfg(acceleration_rad_s2=-1.0)
     with pytest.raises(ParameterError, match="must be a vibelab.identify.PpfConfig"):
+        write_ppf({"omega_max_rad_s": 50.0}, "x.toml")
+    with pytest.raises(ParameterError, match="no system"):  # the file is named for it
         write_ppf(FirmwarePpf(), "x.toml")
     assert _cfg().k_ppf == 1.0
     assert _cfg().ramp_acceleration_rad_s2() == pytest.approx(2 * 55.1 / 0.25)

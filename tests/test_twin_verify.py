@@ -123,11 +123,10 @@ def test_a_rig_that_cannot_be_simulated_is_not_verified_and_says_why(tmp_path):
         Twin.of(path, "motor")
 
 
-def test_verify_ppf_refuses_a_firmware_config():
-    from vibelab.drive.firmware import PpfConfig as Fw
-
+def test_verify_ppf_refuses_what_is_not_a_ppf_config():
+    # the firmware's PpfConfig is identification's (one class): only another type is refused
     with pytest.raises(ParameterError, match="vibelab.identify.PpfConfig"):
-        verify_ppf(Fw(), REPO / "data" / "rig.toml", "motor")
+        verify_ppf({"omega_max_rad_s": 30.0}, REPO / "data" / "rig.toml", "motor")
 
 
 def _run(lag_steps, twin, setpoint=None):
@@ -223,7 +222,8 @@ def test_pipeline_hook_writes_not_verified_and_why_for_a_rig_without_motor(tmp_p
                     encoding="utf-8")
     entry = {"results": {}}
     full = {"best_controller": None, "rotor": None}
-    config = pipeline._check_on_twin("motor", PpfConfig(omega_max_rad_s=30.0), full,
+    config = pipeline._check_on_twin("motor", PpfConfig(omega_max_rad_s=30.0, system="motor"),
+                                     full,
                                      load_rig(path), "sha", entry)
     check = entry["results"]["ppf_check"]
     assert check["verified"] is False and "[motor]" in check["reason"]
@@ -397,7 +397,7 @@ def test_low_speed_bands_refuses_a_floor_outside_the_scan():
 def test_dwell_floor_is_the_dead_zone_edge_of_eq_3_13():
     from vibelab.twin import dwell_floor
 
-    cfg = PpfConfig(omega_max_rad_s=40.0, dead_zone=35.0, gain=0.725, system="motor")
+    cfg = PpfConfig(omega_max_rad_s=40.0, dead_zone=35.0, k_ppf=0.725, system="motor")
     assert dwell_floor(cfg) == pytest.approx(0.725 * 40.0 * 35.0 / 32767.0)
     # without a dead zone the slowest level is one count of the 16-bit signal
     assert dwell_floor(_with(cfg, dead_zone=0.0)) == pytest.approx(0.725 * 40.0 / 32767.0)

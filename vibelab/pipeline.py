@@ -1624,7 +1624,7 @@ def _check_on_twin(system, config, full, rig, rig_sha, entry, twin_file=None):
     full["ppf_check"] = full_check
     full["ppf"] = jsonable({
         "system": config.system, "omega_max_rad_s": config.omega_max_rad_s,
-        "k_ppf": config.gain, "alpha_rate": config.alpha_rate,
+        "k_ppf": config.k_ppf, "alpha_rate": config.alpha_rate,
         "ramp_period_s": config.ramp_period_s, "dead_zone": config.dead_zone,
         "full_scale": config.full_scale,
         "practical_max_velocity_rad_s": config.practical_max_velocity_rad_s,

@@ -1164,7 +1164,7 @@ def _vibration_sweep_program(st, p):
 
 def _ppf_config(p: Mapping, avoid_bands_rad_s=()) -> PpfConfig:
     return PpfConfig(omega_max_rad_s=p["omega_max_rad_s"], alpha_rate=p["alpha_rate"],
-                     dead_zone=p["dead_zone"], gain=p["ppf_gain"],
+                     dead_zone=p["dead_zone"], k_ppf=p["ppf_gain"],
                      avoid_bands_rad_s=tuple(avoid_bands_rad_s or ()))
 
 

@@ -317,7 +317,7 @@ def _closed_loop(rec: Recording, params: Mapping, rig, path) -> CommandProfile:
                             feedback_rate_hz=float(p["feedback_rate_hz"]))
     cfg = PpfConfig(omega_max_rad_s=float(p["omega_max_rad_s"]),
                     alpha_rate=float(p["alpha_rate"]), dead_zone=float(p["dead_zone"]),
-                    gain=float(p["ppf_gain"]), avoid_bands_rad_s=avoid_bands(params, path))
+                    k_ppf=float(p["ppf_gain"]), avoid_bands_rad_s=avoid_bands(params, path))
     d = FirmwareTiming()
     q, o = params.get("timer_resolution_s"), params.get("loop_overhead_s")
     timing = FirmwareTiming(d.timer_resolution_s if q is None else float(q),

@@ -4,8 +4,8 @@ The PPF (thesis section 3.3, Figs. 3-23/3-24, eq. 3.13/3.14) maps a controller's
 signal ``u`` (-32767..32767) to a step-pulse frequency: a dead-zone, a full-scale
 velocity ``omega_max``, a gain ``K_PPF`` and a ramp that spreads a jump of ``u`` over
 ``alpha_rate`` updates. :class:`PpfConfig` is the firmware's
-:class:`vibelab.drive.firmware.PpfConfig` (so the simulator runs it as it is) plus what
-identification found: the system, the practical maximum velocity, the safe
+:class:`vibelab.drive.firmware.PpfConfig` (so the simulator runs it as it is), which also
+holds what identification found: the system, the practical maximum velocity, the safe
 acceleration and the velocities to avoid. :func:`write_ppf` writes it as
 ``ppf_<system>.toml`` (with a ``[provenance]`` table) and a C header for the ATmega
 firmware; :func:`load_ppf` reads and validates the TOML.
@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -48,8 +47,9 @@ THESIS_DEAD_ZONE = 500.0
 
 def chatter_dead_zone(kp: float, *, counts_per_rev: float = 2400.0, steps_per_rev: int = 200,
                       microsteps: int = 1, feedback_rate_hz: float = 50.0,
-                      omega_max_rad_s: float | None = None, gain: float = 1.0,
-                      ramp_period_s: float = _fw.RAMP_PERIOD_S, kd: float = 0.0) -> dict:
+                      omega_max_rad_s: float | None = None, k_ppf: float | None = None,
+                      ramp_period_s: float = _fw.RAMP_PERIOD_S, kd: float = 0.0,
+                      gain: float | None = None) -> dict:
     """The smallest dead zone at which the closed loop stops chattering about the set-point.
 
     Parameters
@@ -66,12 +66,14 @@ def chatter_dead_zone(kp: float, *, counts_per_rev: float = 2400.0, steps_per_re
         How often the controller updates the PPF. [Hz]
     omega_max_rad_s : float, optional
         The PPF's full-scale velocity (for the loop gain). [rad/s]
-    gain : float
-        ``K_PPF``. [1]
+    k_ppf : float, optional
+        ``K_PPF``; None: 1. [1]
     ramp_period_s : float
         The ramp's update period. [s]
     kd : float
         Derivative gain (at rest it adds nothing; recorded). [1/count]
+    gain : float, optional
+        Deprecated name of ``k_ppf`` (removed in 0.2; a ``DeprecationWarning``). [1]
 
     Returns
     -------
@@ -84,7 +86,7 @@ def chatter_dead_zone(kp: float, *, counts_per_rev: float = 2400.0, steps_per_re
     Raises
     ------
     ParameterError
-        A gain or resolution that is not positive.
+        A gain or resolution that is not positive, or both ``k_ppf`` and ``gain``.
 
     Notes
     -----
@@ -114,6 +116,7 @@ def chatter_dead_zone(kp: float, *, counts_per_rev: float = 2400.0, steps_per_re
     """
     from .._validation import check_positive
 
+    gain = _k_ppf_keyword(k_ppf, gain, "chatter_dead_zone")
     kp = check_positive(kp, "kp")
     cpr = check_positive(counts_per_rev, "counts_per_rev")
     f_fb = check_positive(feedback_rate_hz, "feedback_rate_hz")
@@ -138,77 +141,52 @@ def chatter_dead_zone(kp: float, *, counts_per_rev: float = 2400.0, steps_per_re
             "thesis_error_band_counts": THESIS_DEAD_ZONE / kp, "criterion": crit}
 
 
-@dataclass(frozen=True)
-class PpfConfig(_fw.PpfConfig):
-    """A tuned PPF: the firmware's parameters and what identification found.
+def _k_ppf_keyword(k_ppf: float | None, gain: float | None, where: str) -> float:
+    """``K_PPF`` from a function's ``k_ppf`` keyword or its deprecated old name ``gain``.
 
     Parameters
     ----------
-    omega_max_rad_s, alpha_rate, dead_zone, gain, ramp_period_s
-        The firmware's (:class:`vibelab.drive.firmware.PpfConfig`); ``gain`` is
-        ``K_PPF`` (also :attr:`k_ppf`). [rad/s], [1], [1], [1], [s]
-    system : str
-        ``"motor"`` or ``"drive"``.
-    full_scale : int
-        Control-signal full scale (32767). [1]
-    practical_max_velocity_rad_s : float or None
-        Stall velocity less the margin. [rad/s]
-    acceleration_rad_s_per_step : float or None
-        Safe one-step velocity jump. [rad/s]
-    acceleration_rad_s2 : float or None
-        Acceleration of the PPF's ramp for a full-scale reversal,
-        ``2 K omega_max / (alpha_rate T_ramp)``. [rad/s^2]
-    avoid_bands_rad_s : tuple of (float, float)
-        Velocity bands to pass through, not dwell in. [rad/s]
-    provenance : mapping
-        Where it came from (version, time, rig, runs, rules).
+    k_ppf : float or None
+        The keyword's value; None: not given. [1]
+    gain : float or None
+        The old keyword's value; None: not given (else a ``DeprecationWarning``: it is
+        removed in vibelab 0.2). [1]
+    where : str
+        The function's name, for the messages.
+
+    Returns
+    -------
+    float
+        The one given, else 1. [1]
+
+    Raises
+    ------
+    ParameterError
+        Both given.
     """
+    if gain is None:
+        return 1.0 if k_ppf is None else k_ppf
+    import warnings
 
-    system: str = "motor"
-    full_scale: int = FULL_SCALE
-    practical_max_velocity_rad_s: float | None = None
-    acceleration_rad_s_per_step: float | None = None
-    acceleration_rad_s2: float | None = None
-    avoid_bands_rad_s: tuple = ()
-    provenance: Mapping = field(default_factory=dict, compare=False)
+    warnings.warn(f"{where}(gain=...) is deprecated and is removed in vibelab 0.2; use "
+                  "k_ppf=", DeprecationWarning, stacklevel=3)
+    if k_ppf is not None:
+        raise ParameterError(f"{where} got both k_ppf and gain (its old name)",
+                             hint="give k_ppf only")
+    return gain
 
-    def __post_init__(self):
-        super().__post_init__()
-        if self.system not in SYSTEMS:
-            raise ParameterError(f"system must be 'motor' or 'drive', got {self.system!r}")
-        if self.full_scale != FULL_SCALE:
-            raise ParameterError(f"full_scale must be {FULL_SCALE} (the 16-bit signal), "
-                                 f"got {self.full_scale}")
-        for name in ("practical_max_velocity_rad_s", "acceleration_rad_s_per_step",
-                     "acceleration_rad_s2"):
-            v = getattr(self, name)
-            if v is not None and not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"{name} must be > 0, got {v!r}")
-        bands = []
-        for b in self.avoid_bands_rad_s:
-            lo, hi = (float(x) for x in b)
-            if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
-                raise ParameterError(f"avoid band {b!r} must be [low, high] with "
-                                     "0 <= low <= high")
-            bands.append((lo, hi))
-        object.__setattr__(self, "avoid_bands_rad_s", tuple(bands))
-        object.__setattr__(self, "provenance", dict(self.provenance))
 
-    @property
-    def k_ppf(self) -> float:
-        """``K_PPF`` of eq. 3.13 (the firmware's ``gain``). [1]"""
-        return self.gain
+#: The PPF's configuration: the firmware's parameters and what identification found
+#: (system, practical maximum, accelerations, provenance): one class,
+#: :class:`vibelab.drive.firmware.PpfConfig`, which the simulator runs as it is.
+PpfConfig = _fw.PpfConfig
 
-    def firmware(self) -> _fw.PpfConfig:
-        """Just the firmware's parameters."""
-        return _fw.PpfConfig(omega_max_rad_s=self.omega_max_rad_s, alpha_rate=self.alpha_rate,
-                             dead_zone=self.dead_zone, gain=self.gain,
-                             ramp_period_s=self.ramp_period_s,
-                             avoid_bands_rad_s=self.avoid_bands_rad_s)
 
-    def ramp_acceleration_rad_s2(self) -> float:
-        """The ramp's acceleration for a full-scale reversal. [rad/s^2]"""
-        return 2.0 * self.gain * self.omega_max_rad_s / (self.alpha_rate * self.ramp_period_s)
+def _check_system(config: PpfConfig) -> None:
+    """A configuration written to a file says its system (the file's name and guard do)."""
+    if config.system is None:
+        raise ParameterError("the PPF configuration has no system, so no file can be "
+                             "named for it", hint="give PpfConfig(system='motor') or 'drive'")
 
 
 _KEYS = ("system", "omega_max_rad_s", "k_ppf", "alpha_rate", "ramp_period_s", "dead_zone",
@@ -220,7 +198,7 @@ _COMMENTS = {"omega_max_rad_s": "full-scale velocity", "alpha_rate": "ramp divis
 
 def _values(config: PpfConfig) -> dict:
     return {"system": config.system, "omega_max_rad_s": float(config.omega_max_rad_s),
-            "k_ppf": float(config.gain), "alpha_rate": float(config.alpha_rate),
+            "k_ppf": float(config.k_ppf), "alpha_rate": float(config.alpha_rate),
             "ramp_period_s": float(config.ramp_period_s),
             "dead_zone": int(round(config.dead_zone)) if float(config.dead_zone).is_integer()
             else float(config.dead_zone),
@@ -249,6 +227,7 @@ def ppf_toml(config: PpfConfig, provenance: Mapping | None = None) -> str:
     """
     from .. import __version__
 
+    _check_system(config)
     prov = {"vibelab_version": __version__,
             "created_utc": datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")}
     prov.update(dict(config.provenance))
@@ -297,6 +276,7 @@ def ppf_header(config: PpfConfig) -> str:
     str
         The header's text, with an include guard named for the system.
     """
+    _check_system(config)
     g = f"VIBELAB_PPF_{config.system.upper()}_H"
     d = config.dead_zone
     check = dict(config.provenance).get("ppf_check")
@@ -314,7 +294,7 @@ def ppf_header(config: PpfConfig) -> str:
         said.replace("*/", "* /") + " */",
         f"#ifndef {g}", f"#define {g}", "",
         f"#define PPF_OMEGA_MAX_RAD_S      {config.omega_max_rad_s!r}f  /* full-scale velocity */",
-        f"#define PPF_K_PPF                {float(config.gain)!r}f",
+        f"#define PPF_K_PPF                {float(config.k_ppf)!r}f",
         f"#define PPF_ALPHA_RATE           {int(round(config.alpha_rate))}     "
         "/* ramp updates per jump, eq. 3.14 */",
         f"#define PPF_RAMP_PERIOD_US       {int(round(config.ramp_period_s * 1e6))}UL",
@@ -432,7 +412,7 @@ def load_ppf(path) -> PpfConfig:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
                 raise ConfigError(f"[ppf] {k} must be a number, got {v!r}", path=path,
                                   hint=f"write {k} = <number>")
-            kw["gain" if k == "k_ppf" else k] = int(v) if k == "full_scale" else float(v)
+            kw[k] = int(v) if k == "full_scale" else float(v)
     prov = data.get("provenance", {})
     if not isinstance(prov, dict):
         raise ConfigError("[provenance] must be a table", path=path)
@@ -487,7 +467,7 @@ def simulation_params(config: PpfConfig, experiment: str, given=None) -> dict:
             hint=f"set ramp_period_s = {_Fw().ramp_period_s} in the file")
     out = {**given, "omega_max_rad_s": float(config.omega_max_rad_s),
            "alpha_rate": float(config.alpha_rate), "dead_zone": float(config.dead_zone),
-           "ppf_gain": float(config.gain)}
+           "ppf_gain": float(config.k_ppf)}
     if config.avoid_bands_rad_s:  # the firmware honours them (a ramp never dwells in one)
         out["avoid_bands_rad_s"] = tuple(tuple(b) for b in config.avoid_bands_rad_s)
     if experiment == "ppf_tuning" and "control_signal" not in given:

@@ -27,7 +27,7 @@ from ..errors import ParameterError
 from ..rig import SYSTEMS
 from ._base import fit_title, json_safe
 from .limits import MaxJumpCurve, max_jump_curve
-from .ppf import FULL_SCALE, PpfConfig
+from .ppf import FULL_SCALE, PpfConfig, _k_ppf_keyword
 from .validation import displacement_bands, largest_clean_rate, velocity_shortfall_fit
 
 __all__ = ["SystemSummary", "summarise_system", "choose_alpha_rate", "dead_zone",
@@ -43,8 +43,9 @@ def _runs(run_dicts, experiment):
 
 
 def choose_alpha_rate(omega_max_rad_s: float, *, safe_jump_rad_s: float | None = None,
-                      max_acceleration_rad_s2: float | None = None, gain: float = 1.0,
-                      ramp_period_s: float = RAMP_PERIOD_S) -> tuple[float, str]:
+                      max_acceleration_rad_s2: float | None = None,
+                      k_ppf: float | None = None, ramp_period_s: float = RAMP_PERIOD_S,
+                      gain: float | None = None) -> tuple[float, str]:
     """The smallest whole ramp divisor that keeps a full-scale reversal safe.
 
     Parameters
@@ -55,10 +56,12 @@ def choose_alpha_rate(omega_max_rad_s: float, *, safe_jump_rad_s: float | None =
         Safe one-step jump (max-jump curve). [rad/s]
     max_acceleration_rad_s2 : float, optional
         Highest ramp acceleration the PPF runs survived. [rad/s^2]
-    gain : float
-        ``K_PPF``. [1]
+    k_ppf : float, optional
+        ``K_PPF``; None: 1. [1]
     ramp_period_s : float
         Ramp update period. [s]
+    gain : float, optional
+        Deprecated name of ``k_ppf`` (removed in 0.2; a ``DeprecationWarning``). [1]
 
     Returns
     -------
@@ -79,6 +82,7 @@ def choose_alpha_rate(omega_max_rad_s: float, *, safe_jump_rad_s: float | None =
     it is a floor: a ramp is a staircase of jumps one ramp period apart, about a rotor
     ring-down time, so the single-jump limit alone does not show that a ramp holds.
     """
+    gain = _k_ppf_keyword(k_ppf, gain, "choose_alpha_rate")
     span = 2.0 * gain * omega_max_rad_s
     need, why = 1.0, []
     if safe_jump_rad_s is not None and safe_jump_rad_s > 0:
@@ -124,7 +128,7 @@ def union_bands(bands) -> list[list[float]]:
 
 
 def dead_zone(velocities_rad_s, outcomes, full_scale_velocity_rad_s, avoid_bands_rad_s=(),
-              *, gain: float = 1.0) -> dict | None:
+              *, k_ppf: float | None = None, gain: float | None = None) -> dict | None:
     """The smallest control signal that gives reliable motion. [counts]
 
     Parameters
@@ -135,8 +139,10 @@ def dead_zone(velocities_rad_s, outcomes, full_scale_velocity_rad_s, avoid_bands
         The PPF's ``omega_max`` (velocity at 32767). [rad/s] None: no counts.
     avoid_bands_rad_s : sequence of (lo, hi)
         Resonance bands. [rad/s]
-    gain : float
-        ``K_PPF``. [1]
+    k_ppf : float, optional
+        ``K_PPF``; None: 1. [1]
+    gain : float, optional
+        Deprecated name of ``k_ppf`` (removed in 0.2; a ``DeprecationWarning``). [1]
 
     Returns
     -------
@@ -153,6 +159,7 @@ def dead_zone(velocities_rad_s, outcomes, full_scale_velocity_rad_s, avoid_bands
     that velocity, ``ceil(32767 v_dz / (K_PPF omega_max))``. Below ``v_dz`` nothing shows
     the motion is reliable, so the PPF gives none (thesis Fig. 3-24).
     """
+    gain = _k_ppf_keyword(k_ppf, gain, "dead_zone")
     v = np.asarray(velocities_rad_s, dtype=np.float64)
     ok = np.asarray([o == "perfect" for o in outcomes])
     if not ok.any():
@@ -294,7 +301,7 @@ class SystemSummary:
         d = dict(self.values)
         d["ppf"] = None if self.ppf is None else json_safe({
             "system": self.ppf.system, "omega_max_rad_s": self.ppf.omega_max_rad_s,
-            "k_ppf": self.ppf.gain, "alpha_rate": self.ppf.alpha_rate,
+            "k_ppf": self.ppf.k_ppf, "alpha_rate": self.ppf.alpha_rate,
             "ramp_period_s": self.ppf.ramp_period_s, "dead_zone": self.ppf.dead_zone,
             "full_scale": self.ppf.full_scale,
             "practical_max_velocity_rad_s": self.ppf.practical_max_velocity_rad_s,
@@ -589,7 +596,7 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
                 "rig_file": getattr(rig, "path", None),
                 "runs": [u for u in used if u], "rules": rules}
         ppf = PpfConfig(omega_max_rad_s=om, alpha_rate=alpha_rate,
-                        dead_zone=float(min(dz_counts, FULL_SCALE - 1)), gain=1.0,
+                        dead_zone=float(min(dz_counts, FULL_SCALE - 1)), k_ppf=1.0,
                         ramp_period_s=RAMP_PERIOD_S, system=system,
                         practical_max_velocity_rad_s=om,
                         acceleration_rad_s_per_step=values["acceleration_rad_s_per_step"],

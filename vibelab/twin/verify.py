@@ -315,7 +315,7 @@ def motion_suite(config, controller: ControllerConfig | None = None, *,
         suite.append(Motion(name, t0 + 3 * leg, changes=((t0, u), (t0 + leg, -u),
                                                          (t0 + 2 * leg, 0.0))))
     suite.append(Motion("start_full", t0 + 2 * leg, changes=((t0, full), (t0 + leg, 0.0))))
-    v = max(float(config.gain) * float(config.omega_max_rad_s), 1e-9)
+    v = max(float(config.k_ppf) * float(config.omega_max_rad_s), 1e-9)
     way = setpoint_rad / (0.5 * v) + t_r + 1.0
     suite.append(Motion(f"move_{controller.kind}", 2 * way,
                         setpoints=((0.0, float(setpoint_rad)), (way, 0.0)),
@@ -359,10 +359,8 @@ class MotionRun:
 
 
 def _firmware(config) -> FirmwarePpf:
-    if isinstance(config, PpfConfig):
+    if isinstance(config, PpfConfig):  # the firmware's class (identify's is the same)
         return config.firmware()
-    if isinstance(config, FirmwarePpf):
-        return config
     raise ParameterError(f"config must be a PpfConfig, got {type(config).__name__}")
 
 
@@ -740,7 +738,7 @@ def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01
         "alpha_rate_held": a_held,
         "alpha_rates_held": sorted(held_set),
         "alpha_rates_failed": sorted(failed),
-        "acceleration_held_rad_s2": 2.0 * cfg.gain * cfg.omega_max_rad_s
+        "acceleration_held_rad_s2": 2.0 * cfg.k_ppf * cfg.omega_max_rad_s
         / (a_held * cfg.ramp_period_s),
         "evaluations": n,
     }
@@ -762,7 +760,7 @@ def dwell_floor(config) -> float:
         ``dz`` (or of one count, without one) is the slowest level a closed loop serves
         on its way to rest (eq. 3.13 with the dead zone of Fig. 3-24). [rad/s]
     """
-    return float(config.gain * config.omega_max_rad_s * max(float(config.dead_zone), 1.0)
+    return float(config.k_ppf * config.omega_max_rad_s * max(float(config.dead_zone), 1.0)
                  / U_MAX)
 
 
@@ -901,7 +899,7 @@ def dead_zone_check(config, twin: Twin, controller: ControllerConfig, *,
     window, however slowly its last pulses come (near the set-point the PPF's velocity,
     proportional to the error, is a pulse a second or slower).
     """
-    way = setpoint_rad / (0.5 * max(config.gain * config.omega_max_rad_s, 1e-9)) \
+    way = setpoint_rad / (0.5 * max(config.k_ppf * config.omega_max_rad_s, 1e-9)) \
         + config.alpha_rate * config.ramp_period_s + 1.0
     motion = Motion(f"dead_zone_{controller.kind}", way + SETTLED_S,
                     setpoints=((0.0, float(setpoint_rad)),), controller=controller,
@@ -996,7 +994,7 @@ def _replace(config: PpfConfig, **kw) -> PpfConfig:
 
 
 def _accel(cfg) -> float:
-    return 2.0 * cfg.gain * cfg.omega_max_rad_s / (cfg.alpha_rate * cfg.ramp_period_s)
+    return 2.0 * cfg.k_ppf * cfg.omega_max_rad_s / (cfg.alpha_rate * cfg.ramp_period_s)
 
 
 def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
@@ -1035,6 +1033,12 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
         ``config`` is the configuration to write: the proposal with the bands found,
         and the adjustments made (``adjustments`` says which and why).
 
+    Raises
+    ------
+    ParameterError
+        ``config`` is not a :class:`~vibelab.identify.PpfConfig`, or no system is given
+        and the configuration names none.
+
     Notes
     -----
     1. Bands: the twin's low-speed bands (:func:`low_speed_bands`) join the proposal's.
@@ -1061,10 +1065,13 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
        of the largest ``omega_max`` and 1/1.25 of the steepest ramp that hold.
     """
     t_start = time.perf_counter()
-    system = system or getattr(config, "system", "motor")
     if not isinstance(config, PpfConfig):
         raise ParameterError(f"config must be a vibelab.identify.PpfConfig, got "
                              f"{type(config).__name__}")
+    system = system or config.system
+    if system is None:
+        raise ParameterError("verify_ppf: the configuration names no system and none is "
+                             "given", hint="pass system='motor' or 'drive'")
     try:
         twin = Twin.of(rig, system, sha256=rig_sha256, chopper=chopper)
     except ParameterError as exc:
@@ -1100,12 +1107,12 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
     omega_cap = float(cfg.omega_max_rad_s)
     alpha_cap = ALPHA_CAP * max(cfg.alpha_rate, 1.0)
     counter = {"n": 0}
-    top = cfg.gain * cfg.omega_max_rad_s
+    top = cfg.k_ppf * cfg.omega_max_rad_s
     inside = next(((lo, hi) for lo, hi in cfg.avoid_bands_rad_s if lo < top <= hi), None)
     if inside is not None and inside[0] >= w_low:
         # a resonance band (the vibration sweep's) holds the full scale: below it, so the
         # PPF's full scale is a velocity it may dwell at
-        om = inside[0] / cfg.gain
+        om = inside[0] / cfg.k_ppf
         cfg = _replace(cfg, omega_max_rad_s=om)
         omega_cap = om
         adjustments.append(f"omega_max lowered to {om:.3f} rad/s, the low edge of the avoid "
@@ -1259,7 +1266,7 @@ def controller_config(c) -> ControllerConfig:
 
 def _cfg_dict(cfg) -> dict:
     return {"omega_max_rad_s": float(cfg.omega_max_rad_s), "alpha_rate": float(cfg.alpha_rate),
-            "dead_zone": float(cfg.dead_zone), "k_ppf": float(cfg.gain),
+            "dead_zone": float(cfg.dead_zone), "k_ppf": float(cfg.k_ppf),
             "ramp_period_s": float(cfg.ramp_period_s),
             "avoid_bands_rad_s": [list(b) for b in cfg.avoid_bands_rad_s]}
 
@@ -1267,7 +1274,7 @@ def _cfg_dict(cfg) -> dict:
 def _diagnose(cfg: PpfConfig, bad: MotionVerdict, w_low: float,
               alpha_cap: float = math.inf, floor: float = 0.0):
     v = None if bad.slip_velocity_rad_s is None else abs(bad.slip_velocity_rad_s)
-    top = cfg.gain * cfg.omega_max_rad_s
+    top = cfg.k_ppf * cfg.omega_max_rad_s
     if v is not None and 0 < v < w_low:
         lo, hi = max((1.0 - BAND_GROWTH) * v, floor), (1.0 + BAND_GROWTH) * v
         bands = [list(b) for b in cfg.avoid_bands_rad_s]

@@ -18,12 +18,14 @@ Figs. 3-23 and 3-24), Tables 5-4 and 5-5, Appendix A (the MIPPF loop).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ...errors import ParameterError
+from ...rig import SYSTEMS
 from .._ppf_kernel import _ppf_run_core
 from .ffc import FirmwareTiming, PulseTrain, _finite, _positive, realise_intervals
 
@@ -47,9 +49,24 @@ U_MAX = 32767
 RAMP_PERIOD_S = 0.01
 
 
-@dataclass(frozen=True)
+#: The version in which the deprecated names of the PPF gain (``gain``) are removed.
+_GAIN_REMOVED_IN = "0.2"
+
+
+def _gain_deprecated(what: str) -> None:
+    warnings.warn(f"PpfConfig {what} 'gain' is deprecated and is removed in vibelab "
+                  f"{_GAIN_REMOVED_IN}; use 'k_ppf' (K_PPF, as in ppf_<system>.toml and "
+                  "results.json)", DeprecationWarning, stacklevel=3)
+
+
+@dataclass(frozen=True, init=False)
 class PpfConfig:
-    """Configuration of the pre-processing filter (thesis Fig. 3-23).
+    """Configuration of the pre-processing filter (thesis Fig. 3-23), and what identified it.
+
+    The firmware runs the first six parameters; the rest are what identification found
+    (:mod:`vibelab.identify.ppf` writes them to ``ppf_<system>.toml``): the firmware
+    ignores them, and :meth:`firmware` drops them. ``vibelab.identify.PpfConfig`` is
+    this class.
 
     Parameters
     ----------
@@ -60,12 +77,14 @@ class PpfConfig:
         ``alpha_rate`` ramp updates (>= 1; 1 = no ramp). [1]
     dead_zone : float
         Control signals with ``|u| <= dead_zone`` give no motion (Fig. 3-24). [1]
-    gain : float
+    k_ppf : float
         ``K_PPF`` of eq. 3.13 (experimentally determined; 1 makes ``omega_max`` the
         full-scale velocity in rad/s). [1] The thesis's tuned PPF values (Tables 5-4,
         5-5: ``omega_max`` 80 and 60) gave 58 and 64 rad/s measured, i.e.
         ``K_PPF = 0.725`` (motor) and ``1.07`` (drive): the thesis does not report its
-        gains, and blames timing in the three-stage chain (section 5.3.1).
+        gains, and blames timing in the three-stage chain (section 5.3.1). The key
+        ``k_ppf`` of ``ppf_<system>.toml`` and ``results.json``, ``PPF_K_PPF`` of the C
+        header; the experiments' parameter is ``ppf_gain``. None: 1.
     ramp_period_s : float
         Time between ramp updates. [s] 10 ms is the MIPPF's I2C period (Appendix A:
         ``delayMicroseconds(10000 - ...)``). With it, Table 5-4's ``alpha_rate = 25``
@@ -75,15 +94,73 @@ class PpfConfig:
     avoid_bands_rad_s : sequence of (float, float)
         Velocity bands ``(low, high)`` (of ``|omega|``) in which no ramp level may
         dwell: the ramp crosses a band within one update (:func:`ppf_ramp_update`).
-        [rad/s] Empty (default): the thesis's PPF, which has none.
+        [rad/s] Empty (default): the thesis's PPF, which has none. Overlapping bands
+        are merged.
+    system : {"motor", "drive"} or None
+        The system the configuration was identified for; None: not said (a
+        configuration that is only run, not written to a file).
+    full_scale : int
+        Control-signal full scale, the 16-bit signal's 32767 (the only value). [1]
+    practical_max_velocity_rad_s : float or None
+        Identified: the stall velocity less the margin. [rad/s]
+    acceleration_rad_s_per_step : float or None
+        Identified: the safe one-step velocity jump. [rad/s]
+    acceleration_rad_s2 : float or None
+        Identified: the acceleration of the PPF's ramp for a full-scale reversal,
+        ``2 K omega_max / (alpha_rate T_ramp)``. [rad/s^2]
+    provenance : mapping
+        Where it came from (version, time, rig, runs, rules); not compared.
+    gain : float, optional
+        Deprecated name of ``k_ppf`` (removed in 0.2; a ``DeprecationWarning``). [1]
+
+    Raises
+    ------
+    ParameterError
+        A value out of its range, or both ``k_ppf`` and ``gain`` given.
+
+    References
+    ----------
+    Cloutier 2014, section 3.3, eq. 3.13-3.14, Figs. 3-23 and 3-24, Tables 5-4 and 5-5.
     """
 
     omega_max_rad_s: float = 50.0
     alpha_rate: float = 25.0
     dead_zone: float = 500.0
-    gain: float = 1.0
+    k_ppf: float = 1.0
     ramp_period_s: float = RAMP_PERIOD_S
     avoid_bands_rad_s: tuple = ()
+    system: str | None = None
+    full_scale: int = U_MAX
+    practical_max_velocity_rad_s: float | None = None
+    acceleration_rad_s_per_step: float | None = None
+    acceleration_rad_s2: float | None = None
+    provenance: Mapping = field(default_factory=dict, compare=False)
+
+    def __init__(self, omega_max_rad_s: float = 50.0, alpha_rate: float = 25.0,
+                 dead_zone: float = 500.0, k_ppf: float | None = None,
+                 ramp_period_s: float = RAMP_PERIOD_S, avoid_bands_rad_s=(),
+                 system: str | None = None, full_scale: int = U_MAX,
+                 practical_max_velocity_rad_s: float | None = None,
+                 acceleration_rad_s_per_step: float | None = None,
+                 acceleration_rad_s2: float | None = None, provenance: Mapping | None = None,
+                 *, gain: float | None = None):
+        if gain is not None:
+            _gain_deprecated("keyword")
+            if k_ppf is not None:
+                raise ParameterError("PpfConfig got both k_ppf and gain (its old name)",
+                                     hint="give k_ppf only")
+            k_ppf = gain
+        values = {"omega_max_rad_s": omega_max_rad_s, "alpha_rate": alpha_rate,
+                  "dead_zone": dead_zone, "k_ppf": 1.0 if k_ppf is None else k_ppf,
+                  "ramp_period_s": ramp_period_s, "avoid_bands_rad_s": avoid_bands_rad_s,
+                  "system": system, "full_scale": full_scale,
+                  "practical_max_velocity_rad_s": practical_max_velocity_rad_s,
+                  "acceleration_rad_s_per_step": acceleration_rad_s_per_step,
+                  "acceleration_rad_s2": acceleration_rad_s2,
+                  "provenance": {} if provenance is None else provenance}
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+        self.__post_init__()
 
     def __post_init__(self):
         _positive("omega_max_rad_s", self.omega_max_rad_s)
@@ -93,7 +170,7 @@ class PpfConfig:
         dz = _positive("dead_zone", self.dead_zone, allow_zero=True)
         if dz >= U_MAX:
             raise ParameterError(f"dead_zone must be below {U_MAX}, got {dz}")
-        _positive("gain", self.gain)
+        _positive("k_ppf", self.k_ppf)
         _positive("ramp_period_s", self.ramp_period_s)
         bands = []
         try:
@@ -118,6 +195,51 @@ class PpfConfig:
             else:
                 merged.append((lo, hi))
         object.__setattr__(self, "avoid_bands_rad_s", tuple(merged))
+        if self.system is not None and self.system not in SYSTEMS:
+            raise ParameterError(f"system must be 'motor' or 'drive', got {self.system!r}")
+        if self.full_scale != U_MAX:
+            raise ParameterError(f"full_scale must be {U_MAX} (the 16-bit signal), "
+                                 f"got {self.full_scale}")
+        for name in ("practical_max_velocity_rad_s", "acceleration_rad_s_per_step",
+                     "acceleration_rad_s2"):
+            v = getattr(self, name)
+            if v is not None and not (math.isfinite(v) and v > 0):
+                raise ParameterError(f"{name} must be > 0, got {v!r}")
+        if not isinstance(self.provenance, Mapping):
+            raise ParameterError(f"provenance must be a mapping, got "
+                                 f"{type(self.provenance).__name__}")
+        object.__setattr__(self, "provenance", dict(self.provenance))
+
+    @property
+    def gain(self) -> float:
+        """Deprecated name of :attr:`k_ppf` (removed in 0.2). [1]"""
+        _gain_deprecated("attribute")
+        return self.k_ppf
+
+    def firmware(self) -> PpfConfig:
+        """Just the firmware's parameters: the identification's findings dropped.
+
+        Returns
+        -------
+        PpfConfig
+            The same ``omega_max_rad_s``, ``alpha_rate``, ``dead_zone``, ``k_ppf``,
+            ``ramp_period_s`` and ``avoid_bands_rad_s``; no system, no findings, no
+            provenance (so two proposals the firmware runs alike compare equal).
+        """
+        return PpfConfig(self.omega_max_rad_s, self.alpha_rate, self.dead_zone, self.k_ppf,
+                         self.ramp_period_s, self.avoid_bands_rad_s)
+
+    def ramp_acceleration_rad_s2(self) -> float:
+        """The ramp's acceleration for a full-scale reversal. [rad/s^2]
+
+        Returns
+        -------
+        float
+            ``2 K_PPF omega_max / (alpha_rate T_ramp)``: the velocity swings from
+            ``+K omega_max`` to ``-K omega_max`` over ``alpha_rate`` updates (eq. 3.14).
+            [rad/s^2]
+        """
+        return 2.0 * self.k_ppf * self.omega_max_rad_s / (self.alpha_rate * self.ramp_period_s)
 
     def band_limits(self) -> tuple:
         """The avoid bands as open intervals of the internal control signal. [1]
@@ -129,7 +251,7 @@ class PpfConfig:
             ``(u_low, u_high)`` and ``(-u_high, -u_low)`` with
             ``u = 32767 omega / (K_PPF omega_max)``, sorted. [1]
         """
-        scale = U_MAX / (self.gain * self.omega_max_rad_s)
+        scale = U_MAX / (self.k_ppf * self.omega_max_rad_s)
         out = []
         for lo, hi in self.avoid_bands_rad_s:
             if hi > lo:
@@ -154,7 +276,7 @@ def ppf_velocity(u, config: PpfConfig) -> np.ndarray:
     u : array_like
         Control signal, clipped to ``[-32767, 32767]``. [1]
     config : PpfConfig
-        ``omega_max``, gain and dead-zone.
+        ``omega_max``, ``k_ppf`` and dead-zone.
 
     Returns
     -------
@@ -171,7 +293,7 @@ def ppf_velocity(u, config: PpfConfig) -> np.ndarray:
     which is what is implemented.
     """
     u = np.clip(np.asarray(u, dtype=np.float64), -U_MAX, U_MAX)
-    v = config.gain * config.omega_max_rad_s * u / U_MAX
+    v = config.k_ppf * config.omega_max_rad_s * u / U_MAX
     return np.where(np.abs(u) > config.dead_zone, v, 0.0)
 
 
@@ -183,7 +305,7 @@ def ppf_pulse_frequency(u, config: PpfConfig, alpha: float) -> np.ndarray:
     u : float or array_like
         Control signal, in the PPF's 16-bit counts (full scale ``U_MAX``). [1]
     config : PpfConfig
-        The PPF's ``omega_max_rad_s``, ``dead_zone`` and ``gain``.
+        The PPF's ``omega_max_rad_s``, ``dead_zone`` and ``k_ppf``.
     alpha : float
         Motor angle of one pulse. [rad]
 
@@ -505,7 +627,7 @@ def _ppf_constants(config, alpha, timing):
     """The scalars and the band array the compiled PPF reads."""
     limits = np.array(config.band_limits() if config.avoid_bands_rad_s else (),
                       dtype=np.float64).reshape(-1, 2)
-    return (float(config.gain * config.omega_max_rad_s), float(config.dead_zone),
+    return (float(config.k_ppf * config.omega_max_rad_s), float(config.dead_zone),
             float(config.alpha_rate), float(config.ramp_period_s), limits, float(alpha),
             float(timing.timer_resolution_s), float(timing.loop_overhead_s))
 
