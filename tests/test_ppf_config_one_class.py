@@ -112,3 +112,12 @@ def test_the_file_read_back_writes_the_same_text(tmp_path):
     assert "#define PPF_K_PPF                0.9f" in (tmp_path / "ppf_motor.h").read_text()
     # the experiments' parameter keeps its name: simulate --ppf sets ppf_gain
     assert id_ppf.simulation_params(back, "step_response")["ppf_gain"] == 0.9
+
+
+def test_simulate_ppf_refuses_a_ramp_period_the_simulated_firmware_lacks():
+    # the simulated firmware's ramp runs at the MIPPF's 10 ms (thesis Appendix A)
+    cfg = PpfConfig(omega_max_rad_s=30.0, ramp_period_s=0.02, system="motor")
+    with pytest.raises(ParameterError, match=r"ramp runs every 0\.01 s"):
+        id_ppf.simulation_params(cfg, "ppf_tuning")
+    assert id_ppf.simulation_params(dataclasses.replace(cfg, ramp_period_s=0.01),
+                                    "ppf_tuning")["control_signal"] == U_MAX

@@ -449,8 +449,6 @@ def simulation_params(config: PpfConfig, experiment: str, given=None) -> dict:
         Another experiment, a PPF parameter given twice, or a ramp period the simulated
         firmware does not have.
     """
-    from ..drive.firmware import PpfConfig as _Fw
-
     if experiment not in ("ppf_tuning", "step_response"):
         raise ParameterError(f"--ppf applies to ppf_tuning and step_response, not {experiment}",
                              hint="drop --ppf, or simulate ppf_tuning / step_response")
@@ -460,11 +458,11 @@ def simulation_params(config: PpfConfig, experiment: str, given=None) -> dict:
     if twice:
         raise ParameterError(f"--param {', '.join(twice)} given besides --ppf",
                              hint="the PPF configuration file sets them; edit it instead")
-    if not math.isclose(config.ramp_period_s, _Fw().ramp_period_s, rel_tol=1e-9):
+    if not math.isclose(config.ramp_period_s, _fw.RAMP_PERIOD_S, rel_tol=1e-9):
         raise ParameterError(
             f"ramp_period_s = {config.ramp_period_s} s: the simulated firmware's ramp runs "
-            f"every {_Fw().ramp_period_s} s (the MIPPF's I2C period)",
-            hint=f"set ramp_period_s = {_Fw().ramp_period_s} in the file")
+            f"every {_fw.RAMP_PERIOD_S} s (the MIPPF's I2C period)",
+            hint=f"set ramp_period_s = {_fw.RAMP_PERIOD_S} in the file")
     out = {**given, "omega_max_rad_s": float(config.omega_max_rad_s),
            "alpha_rate": float(config.alpha_rate), "dead_zone": float(config.dead_zone),
            "ppf_gain": float(config.k_ppf)}
