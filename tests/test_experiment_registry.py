@@ -355,6 +355,9 @@ for v in (5.0, 60.0):
         assert main(["identify-run", str(f), "--json"]) == 0
     res[f"{v:g}"] = json.loads(buf.getvalue())["result"]
 res["manifest"] = [r.experiment for r in load_runs(out / "runs.toml").runs]
+from vibelab import identify
+a = identify.analyse_file(out / "rt_5.tdms")
+res["result_type"] = [type(a.result).__name__, a.result.kept_step, list(a.result)]
 print(json.dumps(res))
 '''
 
@@ -378,6 +381,8 @@ def test_the_worked_example_adds_an_experiment_in_three_blocks(tmp_path):
     # 60 rad/s, twice the largest jump from rest of Table 5-2 (30 rad/s), loses at least
     # a pole pitch (4 full steps) on the way out
     slow, fast = res["5"], res["60"]
+    # the typed result declared beside the analyser: attributes and the same keys
+    assert res["result_type"] == ["RoundTripResult", slow["kept_step"], list(slow)]
     assert slow["kept_step"] and abs(slow["out_error_steps"]) < 0.5
     assert abs(slow["return_error_steps"]) < 0.5
     assert not fast["kept_step"] and fast["out_error_steps"] <= -4.0

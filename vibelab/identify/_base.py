@@ -4,23 +4,235 @@ A run is analysed from a :class:`~vibelab.recording.Recording` (or the ``{clock:
 Recording}`` dict that :func:`vibelab.io.read_all` gives) in SI units with canonical
 channel names. :class:`RunAnalysis` is the one result type of a run: the numbers
 (``result``), what they were found from (``evidence``), ``warnings``, and a figure.
+
+Each experiment's numbers are a typed :class:`RunResult`, declared beside its analyser
+(``class MaxVelocityResult(RunResult, experiment="max_velocity")``): a frozen dataclass
+whose fields are the keys the analyser writes (SI, the unit in each name), read as
+attributes (``a.result.stall_velocity_rad_s``) and still a read-only mapping
+(``a.result["stall_velocity_rad_s"]``, ``dict(a.result)``) in the order the analyser
+wrote them, so :meth:`RunAnalysis.to_dict` and every JSON file are unchanged. A key
+its type does not declare is refused (:class:`~vibelab.errors.ParameterError`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from collections.abc import Callable, Mapping
+import numbers
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
 import numpy as np
 
+from .._display import Summary, fmt
 from .._json import json_safe
 from ..errors import ChannelError, ParameterError
 from ..recording import Recording
 
-__all__ = ["RunAnalysis", "fit_title", "json_safe", "channel", "pick_recording", "number_param",
-           "step_angle", "counts_per_rev"]
+__all__ = ["RunAnalysis", "RunResult", "unit_of", "fit_title",
+           "json_safe", "channel", "pick_recording", "number_param", "step_angle",
+           "counts_per_rev"]
+
+#: The unit a key's name ends in, longest suffix first (``unit_of``).
+_UNIT_SUFFIXES = (
+    ("_nm_s_per_rad", "N m s/rad"), ("_per_rad2", "1/rad^2"), ("_kg_m2", "kg m^2"),
+    ("_rad_s2", "rad/s^2"), ("_rad_s_per_step", "rad/s"), ("_rad_s", "rad/s"),
+    ("_rad", "rad"), ("_percent", "%"), ("_steps", "step"), ("_hz", "Hz"), ("_s", "s"),
+)
+
+
+def unit_of(name: str) -> str:
+    """The SI unit a result key's name ends in (``stall_velocity_rad_s`` -> ``rad/s``).
+
+    Parameters
+    ----------
+    name : str
+        A key of a result (the unit is the end of the name, docs/formats.md).
+
+    Returns
+    -------
+    str
+        The unit (``rad/s``, ``rad/s^2``, ``s``, ``Hz``, ``%``, ``step``...), or ``""``
+        for a name without one (a ratio, a flag, a text).
+    """
+    for suffix, unit in _UNIT_SUFFIXES:
+        if name.endswith(suffix):
+            return unit
+    return ""
+
+
+def _cell(value) -> str:
+    """One value of a result for its table: no arrays, no nested dumps."""
+    if isinstance(value, Mapping):
+        keys = list(value)
+        return "{" + ", ".join(map(str, keys[:3])) + (", ..." if len(keys) > 3 else "") + "}"
+    if isinstance(value, list | tuple | np.ndarray):
+        seq = list(np.asarray(value, dtype=object).ravel()) if isinstance(
+            value, np.ndarray) else list(value)
+        if len(seq) <= 4 and all(v is None or isinstance(v, numbers.Number | str)
+                                 for v in seq):
+            return "[" + ", ".join(fmt(v) for v in seq) + "]"
+        return f"{len(seq)} values"
+    return fmt(value)
+
+
+#: The typed result of each experiment, by name (:class:`RunResult` subclasses).
+_RESULT_TYPES: dict[str, type] = {}
+
+
+class RunResult(Mapping):
+    """The numbers of one run: attributes, and a read-only mapping of the same keys.
+
+    A subclass declares one experiment's result, beside its analyser::
+
+        class RoundTripResult(RunResult, experiment="round_trip"):
+            out_steps: float | None = None
+            kept_step: bool | None = None
+
+    and is made a frozen dataclass (every field defaults to None) registered for the
+    experiment: :class:`RunAnalysis` turns the analyser's dict into it
+    (:meth:`from_mapping`). The fields are the keys the analyser may write, SI with the
+    unit in the name; the mapping holds the keys it did write, in its order (a field
+    it left out reads None as an attribute and is not a key). ``RunResult`` itself
+    holds the result of an experiment without a declared type, any keys, read the
+    same two ways.
+    """
+
+    #: The experiment whose result this is (None: the generic holder).
+    experiment = None
+
+    def __init_subclass__(cls, *, experiment: str | None = None, **kwargs):
+        super().__init_subclass__(**kwargs)
+        for name in cls.__dict__.get("__annotations__", {}):
+            if name.startswith("_"):
+                raise ParameterError(f"{cls.__name__}.{name}: a result field cannot start "
+                                     "with an underscore", hint="name it as its JSON key")
+            if name not in cls.__dict__:
+                setattr(cls, name, None)  # a key the analyser did not write reads None
+        dataclasses.dataclass(frozen=True, eq=False, repr=False)(cls)
+        if experiment is not None:
+            old = _RESULT_TYPES.get(experiment)
+            if old is not None and (old.__module__, old.__qualname__) != (
+                    cls.__module__, cls.__qualname__):
+                raise ParameterError(
+                    f"experiment {experiment!r} already has a result type: "
+                    f"{old.__module__}.{old.__qualname__}", hint="declare one per experiment")
+            cls.experiment = experiment
+            _RESULT_TYPES[experiment] = cls
+
+    def __post_init__(self):
+        object.__setattr__(self, "_keys", tuple(f.name for f in dataclasses.fields(self)))
+        object.__setattr__(self, "_extra", {})
+
+    @classmethod
+    def fields(cls) -> tuple[str, ...]:
+        """The keys the type declares, in field order.
+
+        Returns
+        -------
+        tuple of str
+            The field names (empty for the generic :class:`RunResult`).
+        """
+        if not dataclasses.is_dataclass(cls):
+            return ()
+        return tuple(f.name for f in dataclasses.fields(cls))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping, *, path=None) -> RunResult:
+        """The result of a dict of the analyser's keys, their order kept.
+
+        Parameters
+        ----------
+        values : mapping
+            Key -> value, as the analyser wrote them (a result of this type is
+            returned as it is).
+        path : str, optional
+            The run's file, for the message.
+
+        Returns
+        -------
+        RunResult
+            Of this type; its mapping holds exactly ``values``' keys, in their order.
+
+        Raises
+        ------
+        ParameterError
+            A key the type does not declare (the analyser and its type drifted apart).
+        """
+        if type(values) is cls:
+            return values
+        if not isinstance(values, Mapping):
+            raise ParameterError(f"a result must be a mapping of its keys, got "
+                                 f"{type(values).__name__}", path=path)
+        values = dict(values)
+        if cls is RunResult:
+            obj = object.__new__(RunResult)
+            object.__setattr__(obj, "_extra", {str(k): v for k, v in values.items()})
+            object.__setattr__(obj, "_keys", tuple(obj._extra))
+            return obj
+        names = set(cls.fields())
+        unknown = [k for k in values if k not in names]
+        if unknown:
+            raise ParameterError(
+                f"{cls.__name__} has no field {', '.join(map(repr, unknown))}", path=path,
+                hint=f"declare every key the {cls.experiment} analyser writes as a field "
+                     f"of {cls.__module__}.{cls.__name__}")
+        obj = cls(**values)
+        object.__setattr__(obj, "_keys", tuple(values))
+        return obj
+
+    def __getattr__(self, name):  # only the generic holder's keys reach here
+        if not name.startswith("_"):
+            extra = self.__dict__.get("_extra") or {}
+            if name in extra:
+                return extra[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def __setattr__(self, name, value):
+        raise dataclasses.FrozenInstanceError(f"cannot assign to field {name!r}")
+
+    def __getitem__(self, key):
+        if key not in self._keys:
+            raise KeyError(key)
+        return self._extra[key] if key in self._extra else getattr(self, key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._keys)
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def __contains__(self, key) -> bool:
+        return key in self._keys
+
+    def __reduce__(self):
+        return (_rebuild_result, (type(self), dict(self)))
+
+    def to_dict(self) -> dict:
+        """The keys the analyser wrote and their values, JSON-safe, in its order.
+
+        Returns
+        -------
+        dict
+            As ``RunAnalysis.to_dict()["result"]``.
+        """
+        return json_safe(dict(self))
+
+    def _summary(self, title=None) -> Summary:
+        rows = [(k, _cell(v), unit_of(k)) for k, v in self.items()]
+        return Summary(title or f"{type(self).__name__}", columns=("key", "value", "unit"),
+                       rows=rows, max_rows=40)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
+
+
+def _rebuild_result(cls, values):
+    return cls.from_mapping(values)
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,8 +243,10 @@ class RunAnalysis:
     ----------
     experiment, system : str
         Experiment name and ``"motor"`` or ``"drive"``.
-    result : mapping
-        The numbers, SI, the unit in each key's name.
+    result : RunResult
+        The numbers, SI, the unit in each key's name: the experiment's typed result
+        (:func:`vibelab.identify.result_type`; a mapping given is turned into the type
+        declared for the experiment), read as attributes or as a mapping.
     evidence : mapping
         Which samples, thresholds and intermediate values gave them.
     warnings : tuple of str
@@ -53,7 +267,11 @@ class RunAnalysis:
     plotter: Callable | None = None
 
     def __post_init__(self):
-        object.__setattr__(self, "result", MappingProxyType(dict(self.result)))
+        res = self.result
+        if not isinstance(res, RunResult):  # the analyser's dict: into its declared type
+            res = _RESULT_TYPES.get(self.experiment, RunResult).from_mapping(res,
+                                                                            path=self.file)
+        object.__setattr__(self, "result", res)
         object.__setattr__(self, "evidence", MappingProxyType(dict(self.evidence)))
         object.__setattr__(self, "warnings", tuple(str(w) for w in self.warnings))
 
@@ -62,6 +280,21 @@ class RunAnalysis:
         return {"file": self.file, "experiment": self.experiment, "system": self.system,
                 "result": json_safe(self.result), "evidence": json_safe(self.evidence),
                 "warnings": list(self.warnings)}
+
+    def _summary(self) -> Summary:
+        name = self.file.replace("\\", "/").rsplit("/", 1)[-1] if self.file else None
+        title = f"RunAnalysis of {self.experiment} ({self.system})" + (
+            f": {name}" if name else "")
+        return Summary(title, facts=[("warnings", len(self.warnings))],
+                       columns=("key", "value", "unit"),
+                       rows=[(k, _cell(v), unit_of(k)) for k, v in self.result.items()],
+                       max_rows=40)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     def to_frame(self):
         """The result as a one-row DataFrame (list values kept as objects)."""

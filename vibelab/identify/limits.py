@@ -30,9 +30,18 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..experiments import register
-from ._base import RunAnalysis, channel, check_length, number_param, pick_recording, step_angle
+from ._base import (
+    RunAnalysis,
+    RunResult,
+    channel,
+    check_length,
+    number_param,
+    pick_recording,
+    step_angle,
+)
 
-__all__ = ["following_error", "loss_of_synchronism", "max_velocity", "max_acceleration",
+__all__ = ["MaxVelocityResult", "MaxAccelerationResult",
+           "following_error", "loss_of_synchronism", "max_velocity", "max_acceleration",
            "MaxJumpCurve", "max_jump_curve", "POLE_PITCH_STEPS"]
 
 #: One pole pitch of a two-phase hybrid stepper in full steps: one electrical cycle.
@@ -189,6 +198,53 @@ def _approach_slip(t, th, sp, err, k, k_ramp, alpha, pole_slip, fs):
     moving = np.abs(sp[k_ramp:]) > 0
     hit = np.flatnonzero((np.abs(e[k_ramp:] - pole) > POLE_PITCH_STEPS) & moving)
     return info, None if hit.size == 0 else k_ramp + int(hit[0])
+
+
+class MaxVelocityResult(RunResult, experiment="max_velocity"):
+    """What a ``max_velocity`` run gives (:func:`max_velocity`).
+
+    Attributes
+    ----------
+    stalled : bool
+        The rotor lost synchronism on the ramp.
+    stall_velocity_rad_s, stall_velocity_uncertainty_rad_s : float or None
+        Set-point at the loss of synchronism and its uncertainty. [rad/s]
+    measured_velocity_at_stall_rad_s : float or None
+        Encoder velocity just before the stall. [rad/s]
+    stall_time_s : float or None
+        When synchronism was lost. [s]
+    practical_max_velocity_rad_s : float or None
+        ``(1 - margin)`` x the stall velocity. [rad/s]
+    margin : float
+        The practical maximum's margin. [1]
+    ramp_rate_rad_s2 : float
+        The slow ramp's rate (given or estimated). [rad/s^2]
+    slip_phase : {"ramp", "approach"} or None
+        Where the rotor slipped.
+    approach_slip : dict or None
+        ``velocity_rad_s``, ``time_s``, ``band_rad_s`` of a slip on the approach.
+    stall_velocity_collapse_rad_s, stall_time_collapse_s : float or None
+        The stall found from the measured velocity collapsing. [rad/s], [s]
+    stall_methods_agree : bool or None
+        Both criteria within 0.05 s (None without ``command_steps`` or a stall).
+    max_setpoint_reached_rad_s : float or None
+        How far the ramp went in step, written only without a stall on it. [rad/s]
+    """
+
+    stalled: bool | None = None
+    stall_velocity_rad_s: float | None = None
+    stall_velocity_uncertainty_rad_s: float | None = None
+    measured_velocity_at_stall_rad_s: float | None = None
+    stall_time_s: float | None = None
+    practical_max_velocity_rad_s: float | None = None
+    margin: float | None = None
+    ramp_rate_rad_s2: float | None = None
+    slip_phase: str | None = None
+    approach_slip: dict | None = None
+    stall_velocity_collapse_rad_s: float | None = None
+    stall_time_collapse_s: float | None = None
+    stall_methods_agree: bool | None = None
+    max_setpoint_reached_rad_s: float | None = None
 
 
 @register("max_velocity", role="analyse")
@@ -373,6 +429,32 @@ def max_velocity(recordings, *, system: str, params: Mapping, rig=None, margin: 
 
     return RunAnalysis("max_velocity", system, res, ev, tuple(warnings),
                        None if path is None else str(path), plot)
+
+
+class MaxAccelerationResult(RunResult, experiment="max_acceleration"):
+    """What a ``max_acceleration`` run gives (:func:`max_acceleration`).
+
+    Attributes
+    ----------
+    initial_velocity_rad_s, target_velocity_rad_s : float
+        Velocity before and after the one-step jump. [rad/s]
+    jump_rad_s : float
+        ``target - initial``. [rad/s]
+    survived : bool
+        No pole slip from the jump to the end of the hold.
+    slip_time_s : float or None
+        When the rotor slipped (None: it did not, or no ``command_steps``). [s]
+    verdict_certain : bool or None
+        The verdict lies outside the command's alignment uncertainty (None without
+        ``command_steps``).
+    """
+
+    initial_velocity_rad_s: float | None = None
+    target_velocity_rad_s: float | None = None
+    jump_rad_s: float | None = None
+    survived: bool | None = None
+    slip_time_s: float | None = None
+    verdict_certain: bool | None = None
 
 
 @register("max_acceleration", role="analyse")

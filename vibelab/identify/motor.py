@@ -34,9 +34,10 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..experiments import register
-from ._base import RunAnalysis, check_length, json_safe, number_param, pick_recording
+from ._base import RunAnalysis, RunResult, check_length, json_safe, number_param, pick_recording
 
-__all__ = ["RingdownFit", "ringdown_fit", "backbone_ratio", "rotor_stiffness", "single_step"]
+__all__ = ["SingleStepResult",
+           "RingdownFit", "ringdown_fit", "backbone_ratio", "rotor_stiffness", "single_step"]
 
 
 @dataclass(frozen=True)
@@ -427,6 +428,30 @@ def rotor_stiffness(rig) -> tuple[float, dict]:
     return k, {"rotor_teeth": m.rotor_teeth, "peak_torque_nm": t_pk, "detent_torque_nm": t_d,
                "detent_from": "rig" if td_given else "assumed 5 % of the holding torque",
                "stiffness_nm_per_rad": k}
+
+
+class SingleStepResult(RunResult, experiment="single_step"):
+    """What a ``single_step`` run gives (:func:`single_step`).
+
+    Attributes
+    ----------
+    natural_frequency_hz, damped_frequency_hz, natural_frequency_std_hz : float
+        The rotor's ring-down: natural and damped frequency, standard error. [Hz]
+    damping_ratio, damping_ratio_std : float
+        Damping ratio and its standard error. [1]
+    rotor_inertia_kg_m2 : float
+        Inertia from the stiffness and the natural frequency. [kg m^2]
+    viscous_damping_nm_s_per_rad : float
+        Viscous friction. [N m s/rad]
+    """
+
+    natural_frequency_hz: float | None = None
+    damping_ratio: float | None = None
+    rotor_inertia_kg_m2: float | None = None
+    viscous_damping_nm_s_per_rad: float | None = None
+    damped_frequency_hz: float | None = None
+    natural_frequency_std_hz: float | None = None
+    damping_ratio_std: float | None = None
 
 
 @register("single_step", role="analyse")

@@ -35,9 +35,18 @@ from ..errors import ConfigError, ParameterError
 from ..experiments import register
 from ..io.manifests import toml_key, toml_value
 from ..rig import SYSTEMS
-from ._base import RunAnalysis, channel, check_length, number_param, pick_recording, step_angle
+from ._base import (
+    RunAnalysis,
+    RunResult,
+    channel,
+    check_length,
+    number_param,
+    pick_recording,
+    step_angle,
+)
 
-__all__ = ["PpfConfig", "write_ppf", "load_ppf", "ppf_header", "ppf_toml", "ppf_tuning",
+__all__ = ["PpfTuningResult",
+           "PpfConfig", "write_ppf", "load_ppf", "ppf_header", "ppf_toml", "ppf_tuning",
            "simulation_params", "chatter_dead_zone", "FULL_SCALE", "THESIS_DEAD_ZONE"]
 
 #: Full scale of the 16-bit control signal (thesis Appendix A). [1]
@@ -496,6 +505,30 @@ def simulation_params(config: PpfConfig, experiment: str, given=None) -> dict:
 
 
 # --------------------------------------------------------------------------- ppf_tuning run
+class PpfTuningResult(RunResult, experiment="ppf_tuning"):
+    """What a ``ppf_tuning`` (MIPPF) run gives (:func:`ppf_tuning`).
+
+    Attributes
+    ----------
+    measured_max_velocity_rad_s : float
+        The +u plateau's velocity. [rad/s]
+    measured_acceleration_rad_s2 : float or None
+        10-90 % of the +u -> -u reversal. [rad/s^2]
+    stalled : bool
+        The rotor lost synchronism.
+    k_ppf : float or None
+        Measured ``K_PPF`` = plateau / ``omega_max``. [1]
+    omega_max_rad_s : float
+        The PPF's full-scale velocity. [rad/s]
+    """
+
+    measured_max_velocity_rad_s: float | None = None
+    measured_acceleration_rad_s2: float | None = None
+    stalled: bool | None = None
+    k_ppf: float | None = None
+    omega_max_rad_s: float | None = None
+
+
 @register("ppf_tuning", role="analyse")
 def ppf_tuning(recordings, *, system: str, params: Mapping, rig=None,
                steady_fraction: float = 0.02, path=None) -> RunAnalysis:

@@ -8,15 +8,17 @@ Parameters come from the file's properties (simulated runs carry them, docs/form
 from __future__ import annotations
 
 from collections.abc import Mapping
+from types import MappingProxyType
 
 from ..errors import ParameterError
 from ..experiments import get as _experiment
 from ..experiments import role_table
 from ..recording import Recording
 from ..rig import EXPERIMENTS, SYSTEMS  # the vocabularies, from the registry
-from ._base import RunAnalysis
+from ._base import _RESULT_TYPES, RunAnalysis, RunResult
 
-__all__ = ["EXPERIMENTS", "analyse_run", "analyse_file", "run_properties"]
+__all__ = ["EXPERIMENTS", "analyse_run", "analyse_file", "run_properties", "result_type",
+           "result_types"]
 
 def _analysers():
     """The analysers by experiment: the registry's ``analyse`` role (a live view).
@@ -27,6 +29,37 @@ def _analysers():
     from . import limits, motor, ppf, step_response, sweep, validation  # noqa: F401
 
     return role_table("analyse")
+
+
+def result_type(experiment: str) -> type:
+    """The typed result of an experiment's runs.
+
+    Parameters
+    ----------
+    experiment : str
+        The experiment's name.
+
+    Returns
+    -------
+    type
+        The :class:`~vibelab.identify.RunResult` subclass declared beside its analyser
+        (the analysers' modules are imported first); ``RunResult`` itself, the generic
+        holder, for an experiment without one.
+    """
+    _analysers()
+    return _RESULT_TYPES.get(experiment, RunResult)
+
+
+def result_types() -> Mapping[str, type]:
+    """Every declared result type by experiment (the analysers' modules imported).
+
+    Returns
+    -------
+    Mapping of str to type
+        Read-only: experiment name -> its :class:`~vibelab.identify.RunResult` subclass.
+    """
+    _analysers()
+    return MappingProxyType(_RESULT_TYPES)
 
 
 def run_properties(recordings) -> dict:

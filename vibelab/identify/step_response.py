@@ -38,6 +38,7 @@ from ..errors import ParameterError
 from ..experiments import register
 from ._base import (
     RunAnalysis,
+    RunResult,
     check_length,
     counts_per_rev,
     json_safe,
@@ -46,7 +47,8 @@ from ._base import (
     step_angle,
 )
 
-__all__ = ["StepMetrics", "step_metrics", "step_response_run", "controller_table",
+__all__ = ["StepResponseResult",
+           "StepMetrics", "step_metrics", "step_response_run", "controller_table",
            "best_controller"]
 
 
@@ -271,6 +273,57 @@ def step_metrics(t, y, *, step_time_s: float | None = None, final_value: float |
         stability, stable = "not settled", None
     return StepMetrics(peak_time, rise, settle, os_pct, os_corr, yss, y0, peak_value, stable,
                        stability, d_sat)
+
+
+class StepResponseResult(RunResult, experiment="step_response"):
+    """What a ``step_response`` run gives (:func:`step_response_run`).
+
+    Attributes
+    ----------
+    peak_time_s, rise_time_s, settling_time_s : float or None
+        From the step (None: not reached or not measurable). [s]
+    overshoot_percent, overshoot_saturation_corrected_percent : float or None
+        Overshoot over the final value, and corrected for the PPF's saturation. [%]
+    steady_state_rad, setpoint_rad : float
+        Final value and set-point of the response channel. [rad]
+    steady_state_error_rad, steady_state_error_steps : float
+        Set-point - final value. [rad], [step]
+    stable : bool or None
+        Settled at the set-point (None: not settled).
+    stability : str
+        ``stable``, ``not settled``, ``offset`` or ``stall``...
+    stall_reason : str or None
+        Why the run counts as a stall.
+    not_measurable : dict or None
+        Metrics left null, with the reason.
+    controller : str
+        ``p`` or ``pd`` (written when the run's parameters give it, as the next four).
+    kp, kd : float
+        Gains. [1/count]
+    feedback_rate_hz : float
+        Controller rate. [Hz]
+    omega_max_rad_s : float
+        The PPF's full-scale velocity. [rad/s]
+    """
+
+    peak_time_s: float | None = None
+    rise_time_s: float | None = None
+    settling_time_s: float | None = None
+    overshoot_percent: float | None = None
+    overshoot_saturation_corrected_percent: float | None = None
+    steady_state_rad: float | None = None
+    steady_state_error_rad: float | None = None
+    steady_state_error_steps: float | None = None
+    setpoint_rad: float | None = None
+    stable: bool | None = None
+    stability: str | None = None
+    stall_reason: str | None = None
+    not_measurable: dict | None = None
+    controller: str | None = None
+    kp: float | None = None
+    kd: float | None = None
+    feedback_rate_hz: float | None = None
+    omega_max_rad_s: float | None = None
 
 
 @register("step_response", role="analyse")

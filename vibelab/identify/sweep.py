@@ -12,9 +12,27 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from ..experiments import register
-from ._base import RunAnalysis, pick_recording
+from ._base import RunAnalysis, RunResult, pick_recording
 
-__all__ = ["vibration_sweep"]
+__all__ = ["VibrationSweepResult", "vibration_sweep"]
+
+
+class VibrationSweepResult(RunResult, experiment="vibration_sweep"):
+    """What a ``vibration_sweep`` run gives (:func:`vibration_sweep`).
+
+    Attributes
+    ----------
+    resonant_velocities_rad_s : list of float
+        Velocities whose vibration stands out. [rad/s]
+    avoid_bands_rad_s : list of [float, float]
+        Velocity bands to avoid. [rad/s]
+    modes : list of dict
+        ``frequency_hz`` [Hz] and ``damping_ratio`` [1] of each mode found.
+    """
+
+    resonant_velocities_rad_s: list | None = None
+    avoid_bands_rad_s: list | None = None
+    modes: list | None = None
 
 
 @register("vibration_sweep", role="analyse")

@@ -27,6 +27,7 @@ from ..errors import ConfigError, ParameterError
 from ..experiments import register
 from ._base import (
     RunAnalysis,
+    RunResult,
     check_length,
     counts_per_rev,
     number_param,
@@ -34,7 +35,8 @@ from ._base import (
     step_angle,
 )
 
-__all__ = ["daq_validation", "displacement_validation", "displacement_bands",
+__all__ = ["DaqValidationResult", "DisplacementValidationResult", "VelocityValidationResult",
+           "daq_validation", "displacement_validation", "displacement_bands",
            "encoder_scale_check", "ENCODER_SCALE_TOLERANCE",
            "velocity_validation", "steady_window", "ShortfallFit", "velocity_shortfall_fit",
            "largest_clean_rate"]
@@ -45,6 +47,28 @@ def _file(path):
 
 
 # --------------------------------------------------------------------------- DAQ timing
+class DaqValidationResult(RunResult, experiment="daq_validation"):
+    """What a ``daq_validation`` run gives (:func:`daq_validation`).
+
+    Attributes
+    ----------
+    daq_rate_hz : float
+        The run's sample rate. [Hz]
+    step_interval_s, measured_interval_s : float
+        Commanded and measured time between the steps. [s]
+    timing_error_percent : float
+        ``100 (measured - commanded) / commanded``. [%]
+    clean : bool
+        Mean interval within two sample periods of the commanded one.
+    """
+
+    daq_rate_hz: float | None = None
+    step_interval_s: float | None = None
+    measured_interval_s: float | None = None
+    timing_error_percent: float | None = None
+    clean: bool | None = None
+
+
 @register("daq_validation", role="analyse")
 def daq_validation(recordings, *, system: str, params: Mapping, rig=None,
                    path=None) -> RunAnalysis:
@@ -243,6 +267,28 @@ def encoder_scale_check(angle_rad, command_steps, step_angle_rad: float,
 
 
 # --------------------------------------------------------------------------- displacement
+class DisplacementValidationResult(RunResult, experiment="displacement_validation"):
+    """What a ``displacement_validation`` run gives (:func:`displacement_validation`).
+
+    Attributes
+    ----------
+    velocity_rad_s : float
+        Velocity of the move. [rad/s]
+    commanded_displacement_rad, measured_displacement_rad : float
+        The move commanded and measured. [rad]
+    error_steps : float
+        Measured - commanded. [step]
+    outcome : {"perfect", "fails"}
+        Within one full step of the command or not.
+    """
+
+    velocity_rad_s: float | None = None
+    commanded_displacement_rad: float | None = None
+    measured_displacement_rad: float | None = None
+    error_steps: float | None = None
+    outcome: str | None = None
+
+
 @register("displacement_validation", role="analyse")
 def displacement_validation(recordings, *, system: str, params: Mapping, rig=None,
                             path=None) -> RunAnalysis:
@@ -425,6 +471,28 @@ def steady_window(t, angle, setpoint, *, block_s: float = 0.05, tolerance: float
 #: Largest shortfall, as a fraction of the set-point, of a rotor still in step: six times
 #: the firmware's worst in-step shortfall (thesis Table 5-1), far below a stalled rotor's.
 IN_STEP_SHORTFALL = 0.2
+
+
+class VelocityValidationResult(RunResult, experiment="velocity_validation"):
+    """What a ``velocity_validation`` run gives (:func:`velocity_validation`).
+
+    Attributes
+    ----------
+    setpoint_velocity_rad_s, measured_velocity_rad_s : float
+        Commanded and measured plateau velocity. [rad/s]
+    shortfall_rad_s : float
+        Set-point - measured. [rad/s]
+    window_s : list of float
+        The plateau's window ``[start, end]``. [s]
+    in_step : bool
+        The shortfall is below 0.2 x the set-point (the rotor kept step).
+    """
+
+    setpoint_velocity_rad_s: float | None = None
+    measured_velocity_rad_s: float | None = None
+    shortfall_rad_s: float | None = None
+    window_s: list | None = None
+    in_step: bool | None = None
 
 
 @register("velocity_validation", role="analyse")
