@@ -140,3 +140,56 @@ def test_the_displays_are_a_short_table_with_units_and_no_arrays(one_of_each):
     assert f"{len(vs.modes)} values" in repr(vs) or len(vs.modes) <= 4
     text = repr(one_of_each["max_velocity"].result)
     assert "stall_velocity_rad_s" in text and "rad/s^2" in text
+
+
+# --------------------------------------------------------------------------- per system
+@pytest.fixture(scope="module")
+def motor_summary():
+    rig = vio.load_rig(f"{CAMPAIGN}/rig.toml")
+    dicts = [identify.analyse_file(r.path, experiment=r.experiment, system=r.system,
+                                   params=dict(r.params), rig=rig).to_dict()
+             for r in vio.load_runs(CAMPAIGN) if r.system == "motor"]
+    return dicts, identify.summarise_system("motor", dicts, rig=rig)
+
+
+def test_the_system_summary_reads_as_attributes(motor_summary):
+    from vibelab.identify.step_response import best_controller, controller_table
+    from vibelab.identify.system import BestController, DeadZone, SystemLimits
+
+    dicts, s = motor_summary
+    assert isinstance(s.limits, SystemLimits) and s.limits is s.values
+    assert isinstance(s.best_controller, BestController)
+    assert isinstance(s.dead_zone, DeadZone)
+    doc = s.to_dict()
+    # the attributes are the dict's values; the dict's keys keep their order
+    assert list(doc)[:-1] == list(s.limits) and list(doc)[-1] == "ppf"
+    for key in ("stall_velocity_rad_s", "practical_max_velocity_rad_s", "acceleration_rad_s2"):
+        assert getattr(s.limits, key) == doc[key]
+    # independent of the summary: the best controller recomputed from the run dicts
+    assert s.best_controller.to_dict() == doc["best_controller"] == best_controller(dicts)
+    # ... and it is the stable row with the shortest settling time of the table
+    rows = [r for r in controller_table(dicts).to_dict("records") if r["stable"] is True
+            and r["stability"] == "stable" and abs(r["steady_state_error_steps"]) <= 1
+            and (r["overshoot_saturation_corrected_percent"] or 0) <= 5.0]
+    assert s.best_controller.settling_time_s == min(r["settling_time_s"] for r in rows)
+    assert s.dead_zone.counts == doc["dead_zone"]["counts"] == s.ppf.dead_zone
+    assert s.dead_zone.kp == s.best_controller.kp
+    json.dumps(doc, allow_nan=False)
+
+
+def test_the_system_summary_display_is_short(motor_summary):
+    _, s = motor_summary
+    text = repr(s)
+    assert text.startswith("SystemSummary of motor (runs ") and "omega_max" in text
+    assert len(text) < 4000 and "array(" not in text and "stall_velocity_rad_s" in text
+    assert "<table>" in s._repr_html_()
+    assert repr(s.best_controller).startswith("BestController")
+
+
+def test_a_system_key_the_type_lacks_is_refused(motor_summary):
+    from vibelab.identify.system import SystemLimits, SystemSummary
+
+    _, s = motor_summary
+    with pytest.raises(ParameterError, match=r"SystemLimits has no field 'new_limit_rad_s'"):
+        SystemSummary("motor", {**s.limits, "new_limit_rad_s": 1.0}, s.ppf)
+    assert SystemLimits.from_mapping(dict(s.limits)) == s.limits

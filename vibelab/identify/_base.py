@@ -30,7 +30,7 @@ from .._json import json_safe
 from ..errors import ChannelError, ParameterError
 from ..recording import Recording
 
-__all__ = ["RunAnalysis", "RunResult", "unit_of", "fit_title",
+__all__ = ["RunAnalysis", "RunResult", "KeyedResult", "unit_of", "fit_title",
            "json_safe", "channel", "pick_recording", "number_param", "step_angle",
            "counts_per_rev"]
 
@@ -38,7 +38,8 @@ __all__ = ["RunAnalysis", "RunResult", "unit_of", "fit_title",
 _UNIT_SUFFIXES = (
     ("_nm_s_per_rad", "N m s/rad"), ("_per_rad2", "1/rad^2"), ("_kg_m2", "kg m^2"),
     ("_rad_s2", "rad/s^2"), ("_rad_s_per_step", "rad/s"), ("_rad_s", "rad/s"),
-    ("_rad", "rad"), ("_percent", "%"), ("_steps", "step"), ("_hz", "Hz"), ("_s", "s"),
+    ("_rad", "rad"), ("_percent", "%"), ("_steps", "step"), ("counts", "count"),
+    ("_hz", "Hz"), ("_s", "s"),
 )
 
 
@@ -81,49 +82,34 @@ def _cell(value) -> str:
 _RESULT_TYPES: dict[str, type] = {}
 
 
-class RunResult(Mapping):
-    """The numbers of one run: attributes, and a read-only mapping of the same keys.
+class KeyedResult(Mapping):
+    """Named numbers read two ways: as attributes, and as a read-only mapping.
 
-    A subclass declares one experiment's result, beside its analyser::
-
-        class RoundTripResult(RunResult, experiment="round_trip"):
-            out_steps: float | None = None
-            kept_step: bool | None = None
-
-    and is made a frozen dataclass (every field defaults to None) registered for the
-    experiment: :class:`RunAnalysis` turns the analyser's dict into it
-    (:meth:`from_mapping`). The fields are the keys the analyser may write, SI with the
-    unit in the name; the mapping holds the keys it did write, in its order (a field
-    it left out reads None as an attribute and is not a key). ``RunResult`` itself
-    holds the result of an experiment without a declared type, any keys, read the
-    same two ways.
+    A subclass is made a frozen dataclass whose fields (every one defaulting to None)
+    are the keys a result may hold, SI with the unit in the name. Built from a dict
+    (:meth:`from_mapping`), the mapping holds that dict's keys in its order, so
+    ``dict(result)`` and :func:`~vibelab._json.json_safe` give what the dict gave; a
+    field the dict left out reads None as an attribute and is not a key, and a key the
+    type does not declare is refused. A subclass without fields holds any keys.
     """
 
-    #: The experiment whose result this is (None: the generic holder).
-    experiment = None
-
-    def __init_subclass__(cls, *, experiment: str | None = None, **kwargs):
+    def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
         for name in cls.__dict__.get("__annotations__", {}):
             if name.startswith("_"):
                 raise ParameterError(f"{cls.__name__}.{name}: a result field cannot start "
                                      "with an underscore", hint="name it as its JSON key")
             if name not in cls.__dict__:
-                setattr(cls, name, None)  # a key the analyser did not write reads None
+                setattr(cls, name, None)  # a key the dict did not hold reads None
         dataclasses.dataclass(frozen=True, eq=False, repr=False)(cls)
-        if experiment is not None:
-            old = _RESULT_TYPES.get(experiment)
-            if old is not None and (old.__module__, old.__qualname__) != (
-                    cls.__module__, cls.__qualname__):
-                raise ParameterError(
-                    f"experiment {experiment!r} already has a result type: "
-                    f"{old.__module__}.{old.__qualname__}", hint="declare one per experiment")
-            cls.experiment = experiment
-            _RESULT_TYPES[experiment] = cls
 
     def __post_init__(self):
         object.__setattr__(self, "_keys", tuple(f.name for f in dataclasses.fields(self)))
         object.__setattr__(self, "_extra", {})
+
+    @classmethod
+    def _drift_hint(cls) -> str:
+        return f"declare every key it is given as a field of {cls.__module__}.{cls.__name__}"
 
     @classmethod
     def fields(cls) -> tuple[str, ...]:
@@ -132,33 +118,31 @@ class RunResult(Mapping):
         Returns
         -------
         tuple of str
-            The field names (empty for the generic :class:`RunResult`).
+            The field names (empty for a type that holds any keys).
         """
-        if not dataclasses.is_dataclass(cls):
-            return ()
         return tuple(f.name for f in dataclasses.fields(cls))
 
     @classmethod
-    def from_mapping(cls, values: Mapping, *, path=None) -> RunResult:
-        """The result of a dict of the analyser's keys, their order kept.
+    def from_mapping(cls, values: Mapping, *, path=None) -> KeyedResult:
+        """The result of a dict of keys, their order kept.
 
         Parameters
         ----------
         values : mapping
-            Key -> value, as the analyser wrote them (a result of this type is
+            Key -> value, as the analysis wrote them (a result of this type is
             returned as it is).
         path : str, optional
             The run's file, for the message.
 
         Returns
         -------
-        RunResult
+        KeyedResult
             Of this type; its mapping holds exactly ``values``' keys, in their order.
 
         Raises
         ------
         ParameterError
-            A key the type does not declare (the analyser and its type drifted apart).
+            A key the type does not declare (the analysis and its type drifted apart).
         """
         if type(values) is cls:
             return values
@@ -166,18 +150,17 @@ class RunResult(Mapping):
             raise ParameterError(f"a result must be a mapping of its keys, got "
                                  f"{type(values).__name__}", path=path)
         values = dict(values)
-        if cls is RunResult:
-            obj = object.__new__(RunResult)
+        names = set(cls.fields())
+        if not names:  # holds any keys
+            obj = cls()
             object.__setattr__(obj, "_extra", {str(k): v for k, v in values.items()})
             object.__setattr__(obj, "_keys", tuple(obj._extra))
             return obj
-        names = set(cls.fields())
         unknown = [k for k in values if k not in names]
         if unknown:
             raise ParameterError(
                 f"{cls.__name__} has no field {', '.join(map(repr, unknown))}", path=path,
-                hint=f"declare every key the {cls.experiment} analyser writes as a field "
-                     f"of {cls.__module__}.{cls.__name__}")
+                hint=cls._drift_hint())
         obj = cls(**values)
         object.__setattr__(obj, "_keys", tuple(values))
         return obj
@@ -229,6 +212,45 @@ class RunResult(Mapping):
 
     def _repr_html_(self) -> str:
         return self._summary().html()
+
+
+class RunResult(KeyedResult):
+    """The numbers of one run: attributes, and a read-only mapping of the same keys.
+
+    A subclass declares one experiment's result, beside its analyser::
+
+        class RoundTripResult(RunResult, experiment="round_trip"):
+            out_steps: float | None = None
+            kept_step: bool | None = None
+
+    and is made a frozen dataclass (every field defaults to None) registered for the
+    experiment: :class:`RunAnalysis` turns the analyser's dict into it
+    (:meth:`~KeyedResult.from_mapping`). The fields are the keys the analyser may
+    write, SI with the unit in the name; the mapping holds the keys it did write, in
+    its order (a field it left out reads None as an attribute and is not a key).
+    ``RunResult`` itself holds the result of an experiment without a declared type,
+    any keys, read the same two ways.
+    """
+
+    #: The experiment whose result this is (None: the generic holder).
+    experiment = None
+
+    def __init_subclass__(cls, *, experiment: str | None = None, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if experiment is not None:
+            old = _RESULT_TYPES.get(experiment)
+            if old is not None and (old.__module__, old.__qualname__) != (
+                    cls.__module__, cls.__qualname__):
+                raise ParameterError(
+                    f"experiment {experiment!r} already has a result type: "
+                    f"{old.__module__}.{old.__qualname__}", hint="declare one per experiment")
+            cls.experiment = experiment
+            _RESULT_TYPES[experiment] = cls
+
+    @classmethod
+    def _drift_hint(cls) -> str:
+        return (f"declare every key the {cls.experiment} analyser writes as a field of "
+                f"{cls.__module__}.{cls.__name__}")
 
 
 def _rebuild_result(cls, values):

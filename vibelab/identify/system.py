@@ -22,15 +22,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._display import Summary
 from ..drive.firmware import RAMP_PERIOD_S
 from ..errors import ParameterError
 from ..rig import SYSTEMS
-from ._base import fit_title, json_safe
+from ._base import KeyedResult, _cell, fit_title, json_safe, unit_of
 from .limits import MaxJumpCurve, max_jump_curve
 from .ppf import FULL_SCALE, PpfConfig
 from .validation import displacement_bands, largest_clean_rate, velocity_shortfall_fit
 
-__all__ = ["SystemSummary", "summarise_system", "choose_alpha_rate", "dead_zone",
+__all__ = ["SystemSummary", "SystemLimits", "BestController", "DeadZone", "summarise_system",
+           "choose_alpha_rate", "dead_zone",
            "safe_jump_for_range", "union_bands"]
 
 #: Ramp divisor used when no run constrains it (thesis Table 5-4).
@@ -279,15 +281,224 @@ def _closed_loop_dead_zone(best, rig, omega_max_rad_s, reliable) -> dict:
     return out
 
 
+class BestController(KeyedResult):
+    """The best controller of a system's step_response runs (:func:`best_controller`).
+
+    Attributes
+    ----------
+    controller : {"p", "pd"}
+        Controller kind.
+    kp, kd : float
+        Gains. [1/count]
+    feedback_rate_hz : float
+        Controller rate. [Hz]
+    peak_time_s, settling_time_s : float or None
+        Of its step response. [s]
+    overshoot_percent, overshoot_saturation_corrected_percent : float or None
+        Overshoot, and corrected for the PPF's saturation. [%]
+    stable : bool
+        Settled at the set-point.
+    stability : str
+        The verdict (``stable``).
+    steady_state_error_steps : float or None
+        Set-point - final angle. [step]
+    file : str or None
+        The run it comes from.
+    criterion : str
+        How it was chosen.
+    """
+
+    controller: str | None = None
+    kp: float | None = None
+    kd: float | None = None
+    feedback_rate_hz: float | None = None
+    peak_time_s: float | None = None
+    settling_time_s: float | None = None
+    overshoot_percent: float | None = None
+    overshoot_saturation_corrected_percent: float | None = None
+    stable: bool | None = None
+    stability: str | None = None
+    steady_state_error_steps: float | None = None
+    file: str | None = None
+    criterion: str | None = None
+
+
+class DeadZone(KeyedResult):
+    """The PPF's dead zone for the chosen controller (:func:`.ppf.chatter_dead_zone`).
+
+    Attributes
+    ----------
+    counts : float
+        The dead zone of the control signal. [count]
+    error_band_counts : float
+        Encoder error it spans, ``counts / kp``. [count]
+    counts_per_pulse : float
+        Encoder counts per step pulse. [count]
+    loop_gain : float
+        Pulses per count per feedback period. [1]
+    kp, kd : float
+        The controller's gains. [1/count]
+    feedback_rate_hz : float
+        Controller rate. [Hz]
+    thesis_counts, thesis_error_band_counts : float
+        The thesis's 500 and its error band, for comparison. [count]
+    criterion : str
+        The rule.
+    velocity_rad_s : float or None
+        The velocity the dead zone commands. [rad/s]
+    evidence : dict
+        The lowest reliable velocity and the rig's resolutions used.
+    """
+
+    counts: float | None = None
+    error_band_counts: float | None = None
+    counts_per_pulse: float | None = None
+    loop_gain: float | None = None
+    kp: float | None = None
+    kd: float | None = None
+    feedback_rate_hz: float | None = None
+    thesis_counts: float | None = None
+    thesis_error_band_counts: float | None = None
+    criterion: str | None = None
+    velocity_rad_s: float | None = None
+    evidence: dict | None = None
+
+
+class SystemLimits(KeyedResult):
+    """A system's limits as :func:`summarise_system` found them (SI, units in the names).
+
+    Every key of :meth:`SystemSummary.to_dict` but ``ppf``, in its order; None (or
+    absent) for what the runs do not give. ``dead_zone`` is a :class:`DeadZone` and
+    ``best_controller`` a :class:`BestController`, both mappings too.
+
+    Attributes
+    ----------
+    system : str
+        ``motor`` or ``drive``.
+    n_runs : int
+        Runs of the system.
+    stall_velocity_rad_s, practical_max_velocity_rad_s : float or None
+        Lowest set-point at loss of synchronism, and ``(1 - margin)`` x it. [rad/s]
+    stall_velocities_rad_s, measured_velocities_at_stall_rad_s : list of float
+        Per max_velocity run. [rad/s]
+    stall_velocity_spread_rad_s : float or None
+        Max - min stall velocity. [rad/s]
+    margin : float
+        [1]
+    max_jump_curve : list of dict or None
+        Both bounds per initial velocity. [rad/s]
+    max_jump_fit : dict or None
+        The curve's fit.
+    acceleration_rad_s_per_step : float or None
+        The safe one-update jump over the PPF's range. [rad/s]
+    acceleration_range : dict
+        How far the jump evidence reaches (written with a PPF range).
+    acceleration_rad_s2 : float or None
+        The PPF ramp's acceleration. [rad/s^2]
+    ppf_runs, ppf_acceleration_evidence : list or dict or None
+        The ppf_tuning runs and what their accelerations show.
+    largest_clean_daq_rate_hz : float or None
+        [Hz]
+    displacement_bands, velocity_fit, rotor : dict or None
+        The apparatus validation and the rotor from single steps.
+    avoid_bands_rad_s : list of [float, float] or None
+        [rad/s]
+    resonant_velocities_rad_s : list of float or None
+        [rad/s]
+    dead_zone : DeadZone or None
+        The dead zone (counts) and its rule.
+    controller_table : list of dict or None
+        The step_response runs (thesis Tables 5-6 to 5-9).
+    best_controller : BestController or None
+        The chosen gains.
+    rules : dict
+        Each value's rule, in words.
+    """
+
+    system: str | None = None
+    n_runs: int | None = None
+    dead_zone: DeadZone | None = None
+    avoid_bands_rad_s: list | None = None
+    stall_velocities_rad_s: list | None = None
+    measured_velocities_at_stall_rad_s: list | None = None
+    stall_velocity_rad_s: float | None = None
+    stall_velocity_spread_rad_s: float | None = None
+    practical_max_velocity_rad_s: float | None = None
+    margin: float | None = None
+    max_jump_curve: list | None = None
+    max_jump_fit: dict | None = None
+    acceleration_rad_s_per_step: float | None = None
+    acceleration_range: dict | None = None
+    ppf_runs: list | None = None
+    ppf_acceleration_evidence: dict | None = None
+    largest_clean_daq_rate_hz: float | None = None
+    displacement_bands: dict | None = None
+    velocity_fit: dict | None = None
+    rotor: dict | None = None
+    resonant_velocities_rad_s: list | None = None
+    controller_table: list | None = None
+    best_controller: BestController | None = None
+    acceleration_rad_s2: float | None = None
+    rules: dict | None = None
+
+
 @dataclass(frozen=True, eq=False)
 class SystemSummary:
-    """A system's limits and its tuned PPF (:func:`summarise_system`)."""
+    """A system's limits and its tuned PPF (:func:`summarise_system`).
+
+    Attributes
+    ----------
+    system : str
+        ``motor`` or ``drive``.
+    values : SystemLimits
+        The limits (a mapping given is turned into one); also :attr:`limits`.
+    ppf : PpfConfig or None
+        The tuned PPF (None without a stall velocity).
+    jump_curve : MaxJumpCurve or None
+        The max-jump curve.
+    extras : mapping
+        What the figures draw beyond the values.
+    """
 
     system: str
     values: Mapping
     ppf: PpfConfig | None
     jump_curve: MaxJumpCurve | None = None
     extras: Mapping = field(default_factory=dict)
+
+    def __post_init__(self):
+        object.__setattr__(self, "values", SystemLimits.from_mapping(self.values))
+
+    @property
+    def limits(self) -> SystemLimits:
+        """The limits: ``summary.limits.stall_velocity_rad_s``, ``summary.limits["rules"]``."""
+        return self.values
+
+    @property
+    def best_controller(self) -> BestController | None:
+        """The best controller of the step_response runs (None without one)."""
+        return self.values.best_controller
+
+    @property
+    def dead_zone(self) -> DeadZone | None:
+        """The PPF's dead zone and its rule (None without a PPF or a controller)."""
+        return self.values.dead_zone
+
+    def _summary(self) -> Summary:
+        rows = [(k, _cell(v), unit_of(k)) for k, v in self.values.items()
+                if k not in ("system", "n_runs", "rules")]
+        facts = [("runs", self.values.n_runs),
+                 ("PPF", "none" if self.ppf is None else
+                  f"omega_max {self.ppf.omega_max_rad_s:.4g} rad/s, alpha_rate "
+                  f"{self.ppf.alpha_rate:g}, dead zone {self.ppf.dead_zone:g}")]
+        return Summary(f"SystemSummary of {self.system}", facts=facts,
+                       columns=("key", "value", "unit"), rows=rows, max_rows=40)
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()
 
     def to_dict(self) -> dict:
         """The contract's keys (None for what the runs do not give) and more, JSON-safe."""
@@ -561,12 +772,13 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
         from .step_response import best_controller, controller_table
 
         values["controller_table"] = json_safe(controller_table(sr).to_dict("records"))
-        values["best_controller"] = best_controller(sr)
+        best = best_controller(sr)
+        values["best_controller"] = None if best is None else BestController.from_mapping(best)
 
     if stall is not None or sr:  # a PPF to configure, or a controller to configure it for
-        values["dead_zone"] = _closed_loop_dead_zone(values.get("best_controller"), rig,
-                                                     values["practical_max_velocity_rad_s"],
-                                                     reliable)
+        values["dead_zone"] = DeadZone.from_mapping(_closed_loop_dead_zone(
+            values.get("best_controller"), rig, values["practical_max_velocity_rad_s"],
+            reliable))
         rules["dead_zone"] = values["dead_zone"]["criterion"]
 
     ppf = None
