@@ -2,7 +2,7 @@
 
 The file imitates what LabVIEW/DAQmx logs on the thesis bench (Cloutier 2014, chapter 4)
 during a velocity run of the motor and screw, with the channel names of
-:data:`vibelab.io.rig.THESIS_RIG_TOML`:
+:data:`vibelab.io.manifests.THESIS_RIG_TOML`:
 
 * group ``Encoders`` at 1 kHz: ``Motor Encoder`` and ``Screw Encoder`` as int32 X4 counts
   (2400 counts/rev), and ``Velocity Setpoint`` in rad/s, with ``wf_increment``,
@@ -140,8 +140,8 @@ def make(out_dir: Path) -> Path:
 
 
 def write_rig(path: Path) -> Path:
-    """``data/rig.toml``: exactly :data:`vibelab.io.rig.THESIS_RIG_TOML`."""
-    from vibelab.io.rig import THESIS_RIG_TOML
+    """``data/rig.toml``: exactly :data:`vibelab.io.manifests.THESIS_RIG_TOML`."""
+    from vibelab.io.manifests import THESIS_RIG_TOML
 
     path.write_text(THESIS_RIG_TOML, encoding="utf-8")
     return path

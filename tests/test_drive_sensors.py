@@ -135,7 +135,7 @@ def test_build_recording_uses_rig_sources_and_raw_units_and_rig_apply_inverts_it
     assert rec.meta["group"] == DAQ_GROUP and rec.fs == fs
     np.testing.assert_array_equal(rec["Motor Encoder"], np.floor(3.0 * t * 2400 / (2 * np.pi)
                                                                  + 1e-9))
-    # the rig's own conversion (vibelab.io.rig) takes the raw channels back to SI
+    # the rig's own conversion (vibelab.rig.Rig.apply) takes the raw channels back to SI
     si = rig.apply(rec.select(["Motor Encoder", "Dev1/ai0", "Velocity Setpoint"]))
     assert si.channels == ("motor_angle", "accel_bearing_y", "command_velocity")
     q = 2 * np.pi / 2400

@@ -19,7 +19,7 @@ from vibelab.drive import programme as P
 from vibelab.errors import ChannelError, ConfigError, ParameterError
 from vibelab.identify import analyse_run
 from vibelab.identify.command import rebuild_command, with_command
-from vibelab.io.rig import THESIS_RIG_TOML
+from vibelab.io.manifests import THESIS_RIG_TOML
 from vibelab.recording import Recording
 
 RIG = vio.thesis_rig()

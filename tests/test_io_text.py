@@ -599,9 +599,16 @@ def test_time_column_errors_name_the_file_and_column(tmp_path):
     assert io.read(p, fs=2.0).fs == 2.0  # a column that cannot be a clock: fs= gives it
 
 
-def test_the_former_module_name_binds_the_text_readers():
-    import vibelab.io.csv as former
+def test_the_former_module_name_binds_the_text_readers_and_warns():
+    import importlib
+    import sys
+
     import vibelab.io.text as text
+
+    sys.modules.pop("vibelab.io.csv", None)
+    with pytest.warns(DeprecationWarning, match=r"vibelab\.io\.csv is deprecated and is "
+                                                r"removed in vibelab 0\.2; import vibelab\.io\.text"):
+        former = importlib.import_module("vibelab.io.csv")
 
     assert former.read_text is text.read_text and former.write_csv is text.write_csv
     assert former.__all__ == text.__all__

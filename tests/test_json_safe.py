@@ -1,5 +1,5 @@
 """One JSON sanitiser (:func:`vibelab._json.json_safe`) behind every JSON vibelab writes:
-``identify`` results, the campaign's files (``pipeline.jsonable``), ``vibelab info --json``
+``identify`` results, the campaign's files (``pipeline``), ``vibelab info --json``
 and a mode's ``to_dict``."""
 
 from __future__ import annotations
@@ -52,7 +52,8 @@ def test_json_safe_leaves_the_input_alone_and_str_of_the_unknown():
 
 
 def test_every_caller_is_the_one_sanitiser():
-    assert pipeline.jsonable is json_safe
+    with pytest.warns(DeprecationWarning, match=r"pipeline\.jsonable is deprecated"):
+        assert pipeline.jsonable is json_safe
     assert _base.json_safe is json_safe
     assert info.json_safe is json_safe
 

@@ -28,7 +28,7 @@ import numpy as np
 from vibelab import _kernels, signal
 from vibelab.drive import DriveParams, StepSchedule, simulate
 from vibelab.drive import _kernel as K
-from vibelab.io.rig import thesis_rig
+from vibelab.io.manifests import thesis_rig
 
 x = np.random.default_rng(0).standard_normal(1000)
 signal.butter_filter(x, 1000.0, 50.0)

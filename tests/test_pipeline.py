@@ -402,7 +402,10 @@ def test_no_manifest_no_rig_bad_out(tmp_path, small):
 
 
 def test_jsonable():
-    assert pipeline.jsonable({"a": np.float64(1.5), "b": np.arange(2), "c": (np.inf, 1),
+    with pytest.warns(DeprecationWarning, match=r"pipeline\.jsonable is deprecated and is "
+                                                r"removed in vibelab 0\.2; use .*json_safe"):
+        jsonable = pipeline.jsonable
+    assert jsonable({"a": np.float64(1.5), "b": np.arange(2), "c": (np.inf, 1),
                               "d": Path("x"), 3: np.bool_(True)}) == {
         "a": 1.5, "b": [0, 1], "c": [None, 1], "d": "x", "3": True}
 

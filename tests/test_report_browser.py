@@ -19,7 +19,7 @@ import pytest
 from test_pipeline import _damage, _subset  # the tests folder
 
 from vibelab import pipeline
-from vibelab.io.rig import EXPERIMENTS
+from vibelab.rig import EXPERIMENTS
 
 REPO = Path(__file__).resolve().parent.parent
 ARTEFACTS = REPO / "reports" / "test-artefacts"

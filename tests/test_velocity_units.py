@@ -12,7 +12,7 @@ from nptdms import ChannelObject, TdmsWriter
 
 from vibelab import io as vio
 from vibelab.cli import main
-from vibelab.io.rig import THESIS_RIG_TOML
+from vibelab.io.manifests import THESIS_RIG_TOML
 from vibelab.recording import Recording
 
 FS = 1000.0

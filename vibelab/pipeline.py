@@ -119,8 +119,15 @@ def default_jobs() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-#: ``value`` as plain JSON types (:func:`vibelab._json.json_safe`, the one sanitiser).
-jsonable = json_safe
+def __getattr__(name):
+    if name == "jsonable":  # deprecated: the one sanitiser under its old name
+        import warnings
+
+        warnings.warn("vibelab.pipeline.jsonable is deprecated and is removed in vibelab 0.2; "
+                      "use vibelab._json.json_safe (the same function)", DeprecationWarning,
+                      stacklevel=2)
+        return json_safe
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _dumps(doc) -> str:
@@ -194,7 +201,7 @@ def cache_key(file_sha256: str, experiment: str, system: str, params: Mapping,
     """
     doc = {"format": _CACHE_FORMAT, "file_sha256": file_sha256, "file_name": file_name,
            "experiment": experiment,
-           "system": system, "params": jsonable(dict(params)), "rig_sha256": rig_sha256,
+           "system": system, "params": json_safe(dict(params)), "rig_sha256": rig_sha256,
            "analyser": analyser, "vibelab_version": version}
     return hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
 
@@ -301,7 +308,7 @@ class _Cache:
         """Sign ``body`` and write it as ``OUT/.cache/<name>`` (or ``path``)."""
         if not self.enabled:
             return
-        body = jsonable(body)
+        body = json_safe(body)
         doc = {**body, _HMAC_FIELD: self._mac(name, body)}
         write_text(self.folder / name if path is None else path, _dumps(doc))
 
@@ -518,7 +525,7 @@ def analyse_task(task: Mapping) -> dict:
             analysis = analyse(task["path"], experiment=task["experiment"],
                                system=task["system"], params=dict(task["params"]),
                                rig=rig)
-            doc = jsonable(analysis.to_dict())
+            doc = json_safe(analysis.to_dict())
             out["result"] = doc.get("result") or {}
             out["evidence"] = doc.get("evidence") or {}
             out["warnings"] = [_one_line(w) for w in doc.get("warnings") or []]
@@ -1243,7 +1250,7 @@ def identify_campaign(directory, out, *, rig=None, jobs: int | None = None,
             png = res.pop("figure_png", None)
             entry = {"format": _CACHE_FORMAT, "analysed_at": datetime.now(UTC).isoformat(
                 timespec="seconds").replace("+00:00", "Z"), "analyser": analyser_name,
-                "vibelab_version": __version__, "run": jsonable(res),
+                "vibelab_version": __version__, "run": json_safe(res),
                 "figure": png is not None,
                 "figure_sha256": None if png is None else hashlib.sha256(png).hexdigest()}
             figure = None
@@ -1319,7 +1326,7 @@ def _next_runs(campaign, rig, summaries, systems) -> list[dict]:
     suffix = ".csv" if suffixes and suffixes.count(".csv") > len(suffixes) / 2 else ".tdms"
     given = {s: summaries[s]["summary"] for s in systems
              if isinstance(summaries[s].get("summary"), dict)}
-    return jsonable(next_runs(given, steps_per_rev=steps, suffix=suffix))
+    return json_safe(next_runs(given, steps_per_rev=steps, suffix=suffix))
 
 
 def _validate_outputs(doc: dict) -> None:
@@ -1406,7 +1413,7 @@ def _outcome(spec, slot, hashed, cache, fig_dir, out, analyser_name, written):
     history = [
         f"read {spec.file} ({size} bytes, sha256 {sha})",
         f"analysed by {analyser_name} as {spec.experiment} ({spec.system}) with "
-        f"parameters {json.dumps(jsonable(dict(spec.params)), sort_keys=True)}, vibelab "
+        f"parameters {json.dumps(json_safe(dict(spec.params)), sort_keys=True)}, vibelab "
         f"{entry.get('vibelab_version')}, at {entry.get('analysed_at')} in "
         f"{run.get('elapsed_s', 0.0):.3f} s",
     ]
@@ -1462,7 +1469,7 @@ def _summarise(campaign, systems, outcomes, rig, out, summarise, write_ppf, crea
                  for o in ok]
         # as the cache stores them (JSON, NaN as null): a fresh run and a cached rerun of
         # the same results must give the same summary key
-        dicts = json.loads(_dumps(jsonable(dicts)))
+        dicts = json.loads(_dumps(json_safe(dicts)))
         entry = {"results": {k: None for k in SYSTEM_KEYS}, "summary": None, "figures": {},
                  "ppf": None, "error": None, "runs_used": [o.file for o in ok],
                  "cached": False}
@@ -1516,7 +1523,7 @@ def _summarise_system(system, dicts, rig, out, summarise, write_ppf, created, ri
     write_ppf = write_ppf or _default_write_ppf
     try:
         summary = summarise(system, dicts, rig=rig)
-        full = jsonable(summary.to_dict())
+        full = json_safe(summary.to_dict())
     except VibelabError as exc:
         entry["error"] = _one_line(str(exc))
         return None
@@ -1603,7 +1610,7 @@ def _check_on_twin(system, config, full, rig, rig_sha, entry, twin_file=None):
         config = dataclasses.replace(config, provenance=prov)
     else:
         config = check.config
-    full_check = jsonable(check.to_dict())
+    full_check = json_safe(check.to_dict())
     full_check["twin_file"] = twin_file
     slim = {k: full_check.get(k) for k in ("verified", "motions", "limits", "twin",
                                            "twin_file")}
@@ -1622,7 +1629,7 @@ def _check_on_twin(system, config, full, rig, rig_sha, entry, twin_file=None):
             res["dead_zone"] = full["dead_zone"] = {**res["dead_zone"],
                                                     "counts": config.dead_zone}
     full["ppf_check"] = full_check
-    full["ppf"] = jsonable({
+    full["ppf"] = json_safe({
         "system": config.system, "omega_max_rad_s": config.omega_max_rad_s,
         "k_ppf": config.gain, "alpha_rate": config.alpha_rate,
         "ramp_period_s": config.ramp_period_s, "dead_zone": config.dead_zone,
