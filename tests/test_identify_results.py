@@ -193,3 +193,22 @@ def test_a_system_key_the_type_lacks_is_refused(motor_summary):
     with pytest.raises(ParameterError, match=r"SystemLimits has no field 'new_limit_rad_s'"):
         SystemSummary("motor", {**s.limits, "new_limit_rad_s": 1.0}, s.ppf)
     assert SystemLimits.from_mapping(dict(s.limits)) == s.limits
+
+
+def test_the_python_doc_example_runs(monkeypatch):
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    doc = (root / "docs/python.md").read_text(encoding="utf-8")
+    (code,) = re.findall(r"<!-- example: typed results -->\n```python\n(.*?)```", doc, re.S)
+    assert len(code.strip().splitlines()) <= 12  # a ten-line notebook example
+    monkeypatch.chdir(root)
+    ns: dict = {}
+    exec(compile(code, "docs/python.md", "exec"), ns)
+    assert ns["v"] == ns["mv"].result["stall_velocity_rad_s"] and ns["t"] > 0
+    s = ns["summary"]
+    # thesis 5.2.1: practical maximum = 95 % of the (lowest) stall velocity
+    assert s.limits.practical_max_velocity_rad_s == pytest.approx(
+        0.95 * s.limits.stall_velocity_rad_s)
+    assert s.best_controller.kp == s.to_dict()["best_controller"]["kp"]
