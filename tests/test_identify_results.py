@@ -118,6 +118,8 @@ def test_declaring_a_type_twice_or_a_private_field_is_refused():
              experiment="max_velocity")
     with pytest.raises(ParameterError, match=r"cannot start with an underscore"):
         type("Bad", (RunResult,), {"__annotations__": {"_x": "float"}})
+    with pytest.raises(ParameterError, match=r"Bad.items: .* name of a mapping method"):
+        type("Bad", (RunResult,), {"__annotations__": {"items": "list"}})
 
 
 @pytest.mark.parametrize(("name", "unit"), [

@@ -99,6 +99,10 @@ class KeyedResult(Mapping):
             if name.startswith("_"):
                 raise ParameterError(f"{cls.__name__}.{name}: a result field cannot start "
                                      "with an underscore", hint="name it as its JSON key")
+            if callable(getattr(KeyedResult, name, None)):
+                raise ParameterError(f"{cls.__name__}.{name}: a result field cannot take the "
+                                     "name of a mapping method",
+                                     hint="give the key its unit, e.g. values_rad_s")
             if name not in cls.__dict__:
                 setattr(cls, name, None)  # a key the dict did not hold reads None
         dataclasses.dataclass(frozen=True, eq=False, repr=False)(cls)
