@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
+from ._closed_loop_kernel import controller_law
 from ._ppf_kernel import _ppf_run_core
 
 __all__ = [
@@ -1333,8 +1334,8 @@ def controller_update(config: ControllerConfig, state: ControllerState, setpoint
     """
     e = _finite("setpoint_counts", setpoint_counts) - _finite("measured_counts",
                                                                measured_counts)
-    u = config.kp * e
-    if config.kind == "pd" and state.previous_error is not None:
-        u += config.kd * (e - state.previous_error)
-    u = int(np.clip(round(u), -U_MAX, U_MAX))
-    return u, ControllerState(previous_error=e)
+    # the one law, also compiled into the closed loop (vibelab.drive._closed_loop_kernel)
+    prev = state.previous_error
+    u = controller_law(config.kind == "pd", config.kp, config.kd, e,
+                       0.0 if prev is None else prev, prev is not None)
+    return int(u), ControllerState(previous_error=e)

@@ -119,8 +119,31 @@ def encoder_counts(angle, counts_per_rev: float, offset_counts: int = 0) -> np.n
     """
     if not counts_per_rev > 0:
         raise ParameterError(f"counts_per_rev must be > 0, got {counts_per_rev!r}")
-    x = np.asarray(angle, dtype=np.float64) * (counts_per_rev / (2.0 * math.pi))
-    return np.floor(x + 1e-9) + float(offset_counts)
+    return _encoder_count_law(np.asarray(angle, dtype=np.float64),
+                             counts_per_rev / (2.0 * math.pi), float(offset_counts))
+
+
+def _encoder_count_law(angle, counts_per_rad, offset_counts):
+    """The X4 decoder's count of an angle: :func:`encoder_counts` without its checks.
+
+    Plain arithmetic on numbers or arrays, so the compiled closed loop
+    (:mod:`vibelab.drive._closed_loop_kernel`) reads the encoder with this same code.
+
+    Parameters
+    ----------
+    angle : float or ndarray
+        True shaft angle. [rad]
+    counts_per_rad : float
+        ``counts_per_rev / (2 pi)``. [count/rad]
+    offset_counts : float
+        Counter value at angle 0. [count]
+
+    Returns
+    -------
+    float or ndarray
+        ``floor(theta N / (2 pi) + 1e-9) + offset``. [count]
+    """
+    return np.floor(angle * counts_per_rad + 1e-9) + offset_counts
 
 
 def accelerometer_volts(accel, sensitivity_v_per_g: float, noise_v_rms: float = 0.0,

@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..drive._closed_loop import run_closed_loop
 from ..drive.firmware import (
     U_MAX,
     ControllerConfig,
@@ -382,11 +383,30 @@ def _ffc_train(twin: Twin, motion: Motion):
     return train, train.t_end
 
 
-def _closed_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion):
+def _closed_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion, *, _compiled: bool = True):
+    """A closed-loop move: ``(t, commanded, motor angle, pulses, set-point, stall)``.
+
+    Compiled in one call (:func:`vibelab.drive._closed_loop.run_closed_loop`); the
+    chunked loop below (``_compiled=False``) is the reference it equals bit for bit, and
+    runs what the compiled one does not take (it raises the error).
+    """
     ctrl = motion.controller
     period = 1.0 / ctrl.feedback_rate_hz
     sp_t = np.array([s[0] for s in motion.setpoints], dtype=np.float64)
     sp_v = np.array([s[1] for s in motion.setpoints], dtype=np.float64)
+    if _compiled:
+        got = run_closed_loop(twin.params, ctrl, cfg, twin.pulse_angle_rad, twin.timing,
+                              sp_t, sp_v, twin.counts_per_rev, motion.t_end,
+                              fs_out=TWIN_FS_HZ, chopper=twin.chopper)
+        if got is not None:
+            t = got.t
+            keep = np.concatenate([[True], np.diff(t) > 1e-12])
+            t = t[keep]
+            j = np.searchsorted(sp_t, t + 1e-12, side="right") - 1
+            setpoint = np.where(j >= 0, sp_v[np.clip(j, 0, None)], 0.0)
+            return (t, got.column("commanded_angle")[keep],
+                    got.column("motor_angle")[keep], got.pulses,
+                    setpoint, got.stall_time)
     runner = PpfRunner(cfg, twin.pulse_angle_rad, twin.timing)
     cstate = ControllerState()
     state, angle, stall = None, 0.0, None
