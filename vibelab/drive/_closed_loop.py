@@ -19,7 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._closed_loop_kernel import OK, _closed_loop_core
+from . import _kernel as K
+from ._closed_loop_kernel import OK, core
 from .firmware import ControllerConfig, FirmwareTiming, PpfConfig, PulseTrain, _ppf_constants
 from .rig import _CHOPPER_CODES, OUTPUTS, DriveParams, DriveState, _kernel_arrays
 
@@ -119,8 +120,8 @@ def run_closed_loop(params: DriveParams, controller: ControllerConfig, ppf: PpfC
     sp_v = np.ascontiguousarray(setpoint_angles, dtype=np.float64)
     st = np.array([0.0, 0.0, 0.0, math.nan, 0.0], dtype=np.float64)
     (rows, t_rows, n_rows, times, dirs, kt, kv, chunk_ta, chunk_u, _, t_train, stall,
-     status) = _closed_loop_core(
-        sp_t, sp_v, float(counts_per_rev) / (2.0 * math.pi), controller.kind == "pd",
+     status) = core()(
+        K.run, sp_t, sp_v, float(counts_per_rev) / (2.0 * math.pi), controller.kind == "pd",
         float(controller.kp), float(controller.kd), 1.0 / controller.feedback_rate_hz,
         float(fs_out), float(t_end), st, *_ppf_constants(ppf, alpha, timing),
         p, tab_a, tab_b, s, si, state.step_index, dt, m_dec, params.system == "drive",

@@ -28,7 +28,10 @@ from __future__ import annotations
 import math
 
 import numba
+import numba.core.imputils
+import numba.extending
 import numpy as np
+from numba import types
 
 from . import _kernel as K
 from ._ppf_kernel import _grown, _ppf_advance_core
@@ -89,11 +92,28 @@ def _grown_rows(a, n):
     return b
 
 
-def _closed_loop_core(sp_t, sp_v, enc_scale, pd, kp, kd, period_fb, fs, t_end,
+@numba.extending.intrinsic
+def _contiguous(typingctx, arr, read_only):
+    """The array typed C-contiguous (read-only if ``read_only``, a literal): the same
+    data, no copy; for a slice of whole rows of a C-contiguous array."""
+    ro = bool(getattr(read_only, "literal_value", False))
+    ty = arr.copy(layout="C", readonly=ro)
+
+    def codegen(context, builder, signature, args):
+        return numba.core.imputils.impl_ret_borrowed(context, builder, ty, args[0])
+
+    return ty(arr, read_only), codegen
+
+
+def _closed_loop_core(integrate, sp_t, sp_v, enc_scale, pd, kp, kd, period_fb, fs, t_end,
                       st, gw, dead_zone, alpha_rate, ramp_period, limits, alpha, q, t_o,
                       p, tab_a, tab_b, s, si, k_start, dt, m_dec, is_drive, chopper):
     """The chunked closed loop from ``t = k_start dt`` to ``t_end``, one compiled call.
 
+    ``integrate`` is the integrator (:data:`vibelab.drive._kernel.run`), passed as a
+    function pointer so that the loop calls the very machine code
+    :func:`vibelab.drive.simulate` runs: linked into this function, its fast-math
+    arithmetic is optimised anew and differs in the last bits (:func:`core`).
     ``sp_t``/``sp_v``: set-point times [s] and motor angles [rad]; ``enc_scale`` the
     encoder's counts per radian; ``st`` the PPF state (as :func:`_ppf_advance_core`);
     ``p``..``si`` the integrator's parameter vector, tables and state (updated in place).
@@ -182,8 +202,9 @@ def _closed_loop_core(sp_t, sp_v, enc_scale, pd, kp, kd, period_fb, fs, t_end,
         for j in range(n_out):
             t_rows[n_rows + j] = (k0 + j * m_dec) * dt
         stall_before = s[K.S_STALL]
-        K.run(p, tab_a, tab_b, s, si, times[i0:i1], pulse_d[:npc], k0, n_steps, m_dec, dt,
-              out[n_rows:n_rows + n_out], is_drive, chopper)
+        integrate(p, tab_a, tab_b, s, si, _contiguous(times[i0:i1], True),
+                  _contiguous(pulse_d[:npc], True), k0, n_steps, m_dec, dt,
+                  _contiguous(out[n_rows:n_rows + n_out], False), is_drive, chopper)
         n_rows += n_out
         for c in range(K.N_S):
             if (c < K.S_TLAST or c >= K.S_AM) and not math.isfinite(s[c]):
@@ -203,4 +224,34 @@ def _closed_loop_core(sp_t, sp_v, enc_scale, pd, kp, kd, period_fb, fs, t_end,
 _controller_law = numba.njit(cache=True, inline="always")(controller_law)
 _encoder_count = numba.njit(cache=True, inline="always")(_encoder_count_law)
 _grown_rows = numba.njit(cache=True, inline="always")(_grown_rows)
-_closed_loop_core = numba.njit(cache=True, nogil=True)(_closed_loop_core)
+_closed_loop_core_py = _closed_loop_core
+
+
+def _array(dtype, ndim=1, read_only=False):
+    return types.Array(dtype, ndim, "C", readonly=read_only)
+
+
+#: The integrator's argument types as :func:`vibelab.drive.simulate` calls it (the pulses
+#: read-only, as a :class:`~vibelab.drive.StepSchedule` holds them).
+RUN_ARGS = (_array(types.float64), _array(types.float64), _array(types.float64),
+            _array(types.float64), _array(types.int64), _array(types.float64, read_only=True),
+            _array(types.int64, read_only=True), types.int64, types.int64, types.int64,
+            types.float64, _array(types.float64, 2), types.boolean, types.int64)
+
+_CORE: list = []
+
+
+def core():
+    """:func:`_closed_loop_core` compiled (once; numba's cache keeps it on disk) with the
+    integrator as a first-class function of :data:`RUN_ARGS`: called through its address,
+    not linked in and optimised again."""
+    if not _CORE:
+        K.run.compile(RUN_ARGS)
+        ret = K.run.overloads[RUN_ARGS].signature.return_type
+        f8, i8, b1 = types.float64, types.int64, types.boolean
+        v = _array(f8)
+        args = (types.FunctionType(ret(*RUN_ARGS)), v, v, f8, b1, f8, f8, f8, f8, f8,
+                v, f8, f8, f8, f8, _array(f8, 2), f8, f8, f8,
+                v, v, v, v, _array(i8), i8, f8, i8, b1, i8)
+        _CORE.append(numba.njit(args, cache=True, nogil=True)(_closed_loop_core_py))
+    return _CORE[0]

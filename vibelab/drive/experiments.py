@@ -49,6 +49,7 @@ from ..experiments import get as _experiment
 from ..io.manifests import load_rig, thesis_rig
 from ..recording import Recording
 from ..rig import SYSTEMS, Rig
+from ._closed_loop import run_closed_loop
 from ._kernel import SLIP_STEPS
 from .firmware import (
     ControllerConfig,
@@ -1365,7 +1366,9 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
     reads the motor encoder's count (:func:`~vibelab.drive.sensors.encoder_counts`),
     computes ``u_k`` (:func:`~vibelab.drive.firmware.controller_update`) and sends it to
     the PPF, which ramps and pulses over ``[t_k, t_k + T)`` while the physics is
-    integrated over the same chunk from the previous chunk's final state.
+    integrated over the same chunk from the previous chunk's final state. The whole
+    loop runs in one compiled call (:mod:`vibelab.drive._closed_loop`), bit for bit the
+    chunk-by-chunk Python loop, which stays as its reference.
     """
     p = _check_params("step_response", params)
     ctrl = ControllerConfig(kind=p["controller"], kp=p["kp"], kd=p["kd"],
@@ -1374,9 +1377,55 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
     st = _setup(rig, system, p, options, seed, "step_response")
     enc = st.rig.channels.get("motor_angle")
     cpr = enc.counts_per_rev if enc is not None and enc.counts_per_rev else 2400.0
-    setpoint_counts = float(encoder_counts(p["setpoint_rad"], cpr))
-    T = 1.0 / p["feedback_rate_hz"]
     t_end = p["duration_s"]
+    got = None
+    if _COMPILED_CLOSED_LOOP:
+        got = _step_compiled(st, ctrl, cfg, p["setpoint_rad"], cpr, t_end)
+    if got is None:  # the reference (and what the compiled loop does not take)
+        got = _step_chunked(st, ctrl, cfg, p["setpoint_rad"], cpr, t_end)
+    pulses, truth, stall, u_m, u_v = got
+    fs_out = st.fs_out
+
+    def control(t):
+        # a sample at (or within 1e-6 output periods of) update m sees that update; the
+        # tolerance is far above rounding and far below any DAQ jitter (<= 0.45 / fs)
+        i = np.searchsorted(u_m, np.asarray(t) * fs_out + 1e-6, side="right") - 1
+        return np.where(i >= 0, u_v[np.clip(i, 0, None)], 0.0)
+
+    run = _finish(st, "step_response", _with_bands(p, cfg), pulses, truth, stall, t_end,
+                  extra_channels={"control_signal": (control, "1")})
+    return run
+
+
+#: Whether :func:`step_response` runs its loop compiled (:mod:`vibelab.drive._closed_loop`);
+#: the chunked Python loop (False) is the reference it equals bit for bit.
+_COMPILED_CLOSED_LOOP = True
+
+
+def _step_compiled(st: _Setup, ctrl, cfg, setpoint_rad: float, cpr: float, t_end: float):
+    """:func:`_step_chunked` in one compiled call, or None when that refuses the input."""
+    run = run_closed_loop(st.drive, ctrl, cfg, st.alpha, st.timing, [0.0], [setpoint_rad],
+                          cpr, t_end, fs_out=st.fs_out, chopper=st.options.chopper)
+    if run is None:
+        return None
+    names = ["motor_angle", "motor_velocity", "commanded_angle", "phase_a_current",
+             "phase_b_current", "phase_a_voltage", "phase_b_voltage", "motor_torque"]
+    if st.system == "drive":
+        names += ["screw_angle", "screw_velocity", "carriage_position", "carriage_velocity"]
+    part = {"t": run.t, **{n: run.column(n) for n in names},
+            "accel": run.column("accel_structure")}
+    truth = _regrid(_join([part]), st.fs_out, t_end)
+    if st.options.progress is not None:
+        st.options.progress(min(1.0, float(run.pulses.t_end) / t_end))
+    return (run.pulses, truth, run.stall_time, np.rint(run.update_times * st.fs_out),
+            run.control)
+
+
+def _step_chunked(st: _Setup, ctrl, cfg, setpoint_rad: float, cpr: float, t_end: float):
+    """The step response's loop, one :func:`simulate` per feedback period: ``(pulses,
+    truth, stall time, update indices on the output grid, control values)``."""
+    setpoint_counts = float(encoder_counts(setpoint_rad, cpr))
+    T = 1.0 / ctrl.feedback_rate_hz
     runner = PpfRunner(cfg, st.alpha, st.timing)
     cstate = ControllerState()
     state, angle, stall = None, 0.0, None
@@ -1415,16 +1464,7 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
     pulses = concatenate_trains(trains)
     truth = _regrid(_join(parts), fs_out, t_end)
     u_m, u_v = np.asarray(u_m, dtype=np.float64), np.asarray(u_v, dtype=np.float64)
-
-    def control(t):
-        # a sample at (or within 1e-6 output periods of) update m sees that update; the
-        # tolerance is far above rounding and far below any DAQ jitter (<= 0.45 / fs)
-        i = np.searchsorted(u_m, np.asarray(t) * fs_out + 1e-6, side="right") - 1
-        return np.where(i >= 0, u_v[np.clip(i, 0, None)], 0.0)
-
-    run = _finish(st, "step_response", _with_bands(p, cfg), pulses, truth, stall, t_end,
-                  extra_channels={"control_signal": (control, "1")})
-    return run
+    return pulses, truth, stall, u_m, u_v
 
 
 def _final_angle(traj) -> float:
