@@ -14,11 +14,14 @@ back in this process, alternately, so every row sees the same machine load:
 * ``lean``: the same with ``outputs=("motor_angle", "commanded_angle")`` (what the twin
   check reads).
 
-Then the twin check's own runs (``--ppf``): the open-loop motions of the PPF check's
+Then the twin check's own runs (``--only ppf``): the open-loop motions of the PPF check's
 suite for a population of PPF configurations, the firmware model included, as before
 (the PPF in Python, :func:`vibelab.drive.firmware._run_ppf_python`, and one
 ``simulate`` per motion) against :func:`vibelab.twin.run_motions` now (the compiled
-PPF and one batch); and the wall time of the example campaign's whole PPF check
+PPF and one batch); its closed-loop P and PD moves on both systems, the chunked loop (one
+``simulate`` per feedback period, ``verify._closed_loop(..., _compiled=False)``) against
+one compiled call per move, and ``step_response`` likewise; and the wall time of the
+example campaign's whole PPF check
 (:func:`vibelab.twin.verify_ppf` for both systems, from the proposals of
 ``vibelab identify data/example-campaign``), before and after, with the verdicts
 compared.
@@ -195,8 +198,8 @@ def _run_motions_before(twin, jobs):
     for config, motion in jobs:
         if motion.hold_velocity_rad_s is not None:
             run = one(*V._ffc_train(twin, motion))
-        elif motion.closed_loop:
-            run = V._closed_loop(twin, V._firmware(config), motion)
+        elif motion.closed_loop:  # the chunked loop: one simulate per feedback period
+            run = V._closed_loop(twin, V._firmware(config), motion, _compiled=False)
         else:
             run = one(*V._open_loop_train(twin, V._firmware(config), motion))
         t, cmd, mot, train, sp, stall = run
@@ -208,8 +211,9 @@ def _run_motions_before(twin, jobs):
 
 @contextmanager
 def before():
-    """The twin check as it was: the PPF in Python, one ``simulate`` per motion, and the
-    kernel's parameter vector and tables built on every call."""
+    """The twin check as it was: the PPF in Python, one ``simulate`` per motion (and per
+    feedback period of a closed-loop move), and the kernel's parameter vector and tables
+    built on every call."""
     from vibelab.drive import firmware as F
     from vibelab.drive import rig as R
     from vibelab.twin import verify as V
@@ -291,6 +295,70 @@ def twin_motions(n_configs: int, repeat: int) -> None:
             w, c = statistics.median(walls[name]), statistics.median(cpus[name])
             print(f"  {name:36s} {w:7.3f} s wall {len(jobs) / w:7.1f} motions/s  "
                   f"x{base / w:5.2f}   cpu {c:7.3f} s  x{base_c / c:5.2f}")
+
+
+def closed_loop_moves(repeat: int) -> None:
+    """Closed-loop moves (P and PD, motor and drive): the chunked loop (one controller
+    update, ``PpfRunner.advance`` and ``simulate`` per feedback period) against the
+    compiled loop (one call per move), bit for bit; and the same for ``step_response``."""
+    from vibelab.drive import experiments as E
+    from vibelab.drive.firmware import ControllerConfig
+    from vibelab.identify import PpfConfig
+    from vibelab.twin import verify as V
+
+    cfg = PpfConfig(omega_max_rad_s=30.0, alpha_rate=10.0, dead_zone=35.0)
+    ctrls = {"P, kp 5, 50 Hz": ControllerConfig("p", kp=5.0),
+             "PD, kp 3 kd 10, 50 Hz": ControllerConfig("pd", kp=3.0, kd=10.0)}
+    print(f"closed-loop moves of the PPF check's suite (out 20 rad and back, "
+          f"{V.TWIN_FS_HZ:.0f} Hz out); {load()}")
+    for system in SYSTEMS:
+        twin = V.Twin.of(ROOT / "data" / "rig.toml", system)
+        for label, ctrl in ctrls.items():
+            move = next(m for m in V.motion_suite(cfg, ctrl) if m.closed_loop)
+            fw = V._firmware(cfg)
+            V._closed_loop(twin, fw, move)  # compile / load
+            cases = {"chunked": lambda t=twin, f=fw, m=move: V._closed_loop(t, f, m,
+                                                                             _compiled=False),
+                     "compiled": lambda t=twin, f=fw, m=move: V._closed_loop(t, f, m)}
+            walls = {k: [] for k in cases}
+            cpus = {k: [] for k in cases}
+            outs = {}
+            for _ in range(repeat):
+                for name, fn in cases.items():
+                    outs[name], w, c = timed(fn)
+                    walls[name].append(w)
+                    cpus[name].append(c)
+            a, b = outs["chunked"], outs["compiled"]
+            assert all(np.array_equal(x, y) for x, y in zip(a[:3], b[:3], strict=True))
+            assert np.array_equal(a[3].times, b[3].times) and a[5] == b[5]
+            n_chunks = int(round(move.t_end * ctrl.feedback_rate_hz))
+            w0, w1 = statistics.median(walls["chunked"]), statistics.median(walls["compiled"])
+            c0, c1 = statistics.median(cpus["chunked"]), statistics.median(cpus["compiled"])
+            slip = "slips" if a[5] is not None else "holds"
+            print(f"  {system:5s} {label:22s} {move.t_end:5.2f} s ({n_chunks} chunks, {slip}):"
+                  f" chunked {w0 * 1e3:7.1f} ms, compiled {w1 * 1e3:6.1f} ms wall, "
+                  f"x{w0 / w1:5.2f}; cpu x{c0 / c1:5.2f}; "
+                  f"{(w0 - w1) / n_chunks * 1e3:.3f} ms saved per chunk; identical")
+    for system in SYSTEMS:
+        def sr(flag, system=system):
+            E._COMPILED_CLOSED_LOOP = flag
+            try:
+                return E.step_response(None, system, E.SimOptions(include_truth=True),
+                                       seed=1)
+            finally:
+                E._COMPILED_CLOSED_LOOP = True
+        sr(True)
+        walls = {False: [], True: []}
+        outs = {}
+        for _ in range(repeat):
+            for flag in (False, True):
+                outs[flag], w, _c = timed(lambda flag=flag: sr(flag))
+                walls[flag].append(w)
+        assert np.array_equal(outs[False].recording.data, outs[True].recording.data)
+        w0, w1 = statistics.median(walls[False]), statistics.median(walls[True])
+        print(f"  step_response {system:5s} (2 s, P kp 5, sensors and recording included): "
+              f"chunked {w0 * 1e3:6.1f} ms, compiled {w1 * 1e3:6.1f} ms, x{w0 / w1:4.2f}; "
+              f"recording identical; {load()}")
 
 
 def ppf_check(details: Path | None, repeat: int) -> None:
@@ -453,6 +521,7 @@ def main(argv=None) -> None:
         print()
     if args.only != "runs":
         twin_motions(args.rigs, args.repeat)
+        closed_loop_moves(args.repeat)
         ppf_check(args.details, args.repeat)
         print()
     if args.only:

@@ -316,6 +316,9 @@ def test_kernel_cached_reads_numba_s_cache_without_compiling(tmp_path):
 
     # this process has run (so cached) the kernel: its cache index has an entry
     simulate(DriveParams.from_rig(thesis_rig(), system="motor"), StepSchedule.empty(), 0.002)
+    from vibelab.drive.experiments import step_response
+
+    step_response(duration_s=0.05)  # and the compiled closed loop
     assert kernel_cached()
     # a fresh cache folder holds nothing: the first simulation there would compile
     code = "from vibelab.drive import kernel_cached; print(kernel_cached())"

@@ -1,4 +1,4 @@
-"""The compiled closed loop (vibelab.drive._closed_loop): one numba call per move.
+"""The compiled closed loop (vibelab.drive.closed_loop): one numba call per move.
 
 The reference is the chunked Python loop it replaces (one controller update, one
 ``PpfRunner.advance`` and one ``simulate`` per feedback period, kept behind

@@ -443,11 +443,30 @@ def test_kernel_cached_is_false_while_the_compiled_ppf_is_not_in_the_cache(monke
     # the compiled PPF is the second thing a first identify compiles (~6 s of CPU): the
     # compile notice must come when either is missing
     from vibelab.drive import _ppf_kernel, firmware, kernel_cached
+    from vibelab.drive.experiments import step_response
 
     firmware.run_ppf([0.0], [1000.0], firmware.PpfConfig(), ALPHA, 0.05)
     simulate(MOTOR, StepSchedule.empty(), 0.002)
+    step_response(duration_s=0.05)  # the compiled closed loop, the third kernel
     assert kernel_cached()
     monkeypatch.setattr(_ppf_kernel._ppf_run_core._cache._cache_file, "_load_index", dict)
+    assert not kernel_cached()
+
+
+def test_kernel_cached_is_false_while_the_compiled_closed_loop_is_not_in_the_cache(
+        monkeypatch):
+    # a first step response or PPF check compiles the closed loop (~20 s of CPU)
+    from types import SimpleNamespace
+
+    from vibelab.drive import _closed_loop_kernel, kernel_cached
+    from vibelab.drive.experiments import step_response
+
+    simulate(MOTOR, StepSchedule.empty(), 0.002)
+    step_response(duration_s=0.05)
+    assert kernel_cached()
+    empty = SimpleNamespace(_cache=SimpleNamespace(_cache_file=SimpleNamespace(
+        _load_index=dict)))
+    monkeypatch.setattr(_closed_loop_kernel, "cache_probe", lambda: empty)
     assert not kernel_cached()
 
 

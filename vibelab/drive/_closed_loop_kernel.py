@@ -255,3 +255,9 @@ def core():
                 v, v, v, v, _array(i8), i8, f8, i8, b1, i8)
         _CORE.append(numba.njit(args, cache=True, nogil=True)(_closed_loop_core_py))
     return _CORE[0]
+
+
+def cache_probe():
+    """A dispatcher of :func:`_closed_loop_core` that compiles nothing: its numba cache
+    (the one :func:`core` writes) is what :func:`vibelab.drive.kernel_cached` reads."""
+    return numba.njit(cache=True)(_closed_loop_core_py)

@@ -49,8 +49,8 @@ from ..experiments import get as _experiment
 from ..io.manifests import load_rig, thesis_rig
 from ..recording import Recording
 from ..rig import SYSTEMS, Rig
-from ._closed_loop import run_closed_loop
 from ._kernel import SLIP_STEPS
+from .closed_loop import run_closed_loop
 from .firmware import (
     ControllerConfig,
     ControllerState,
@@ -1367,7 +1367,7 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
     computes ``u_k`` (:func:`~vibelab.drive.firmware.controller_update`) and sends it to
     the PPF, which ramps and pulses over ``[t_k, t_k + T)`` while the physics is
     integrated over the same chunk from the previous chunk's final state. The whole
-    loop runs in one compiled call (:mod:`vibelab.drive._closed_loop`), bit for bit the
+    loop runs in one compiled call (:mod:`vibelab.drive.closed_loop`), bit for bit the
     chunk-by-chunk Python loop, which stays as its reference.
     """
     p = _check_params("step_response", params)
@@ -1397,7 +1397,7 @@ def step_response(rig=None, system="motor", options: SimOptions | None = None, *
     return run
 
 
-#: Whether :func:`step_response` runs its loop compiled (:mod:`vibelab.drive._closed_loop`);
+#: Whether :func:`step_response` runs its loop compiled (:mod:`vibelab.drive.closed_loop`);
 #: the chunked Python loop (False) is the reference it equals bit for bit.
 _COMPILED_CLOSED_LOOP = True
 

@@ -1185,8 +1185,9 @@ def kernel_cached() -> bool:
     Returns
     -------
     bool
-        True when the integrator (:mod:`vibelab.drive._kernel`) and the compiled PPF
-        (:func:`vibelab.drive.firmware.run_ppf`) have been compiled for this source
+        True when the integrator (:mod:`vibelab.drive._kernel`), the compiled PPF
+        (:func:`vibelab.drive.firmware.run_ppf`) and the compiled closed loop
+        (:func:`vibelab.drive.closed_loop.run_closed_loop`) have been compiled for this source
         before (in ``__pycache__`` next to them, or ``NUMBA_CACHE_DIR``), so the first
         simulation loads them in about a second; False when it will compile one first
         (kernel 10-30 s, PPF ~6 s of CPU on a 2-core machine). True as well when numba's
@@ -1198,11 +1199,12 @@ def kernel_cached() -> bool:
     when the source changed since it was written (numba's own staleness test). For
     the command line to say once that it is compiling: library code prints nothing.
     """
-    from . import _ppf_kernel
+    from . import _closed_loop_kernel, _ppf_kernel
 
     try:
         return all(bool(f._cache._cache_file._load_index())
-                   for f in (K.run, _ppf_kernel._ppf_run_core))
+                   for f in (K.run, _ppf_kernel._ppf_run_core,
+                             _closed_loop_kernel.cache_probe()))
     except Exception:  # numba's cache layout is not public API: do not guess
         return True
 

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..drive._closed_loop import run_closed_loop
+from ..drive.closed_loop import run_closed_loop
 from ..drive.firmware import (
     U_MAX,
     ControllerConfig,
@@ -386,7 +386,7 @@ def _ffc_train(twin: Twin, motion: Motion):
 def _closed_loop(twin: Twin, cfg: FirmwarePpf, motion: Motion, *, _compiled: bool = True):
     """A closed-loop move: ``(t, commanded, motor angle, pulses, set-point, stall)``.
 
-    Compiled in one call (:func:`vibelab.drive._closed_loop.run_closed_loop`); the
+    Compiled in one call (:func:`vibelab.drive.closed_loop.run_closed_loop`); the
     chunked loop below (``_compiled=False``) is the reference it equals bit for bit, and
     runs what the compiled one does not take (it raises the error).
     """

@@ -1,5 +1,5 @@
 """A closed-loop move in one compiled call: the Python side of
-:mod:`vibelab.drive._closed_loop_kernel` (the arguments it reads, the results it gives).
+``vibelab.drive._closed_loop_kernel`` (the arguments it reads, the results it gives).
 
 Used by the PPF check's closed-loop moves (:mod:`vibelab.twin.verify`) and by
 :func:`vibelab.drive.experiments.step_response`; each keeps its chunked Python loop as
@@ -58,8 +58,19 @@ class ClosedLoopRun:
     final: np.ndarray
 
     def column(self, name: str) -> np.ndarray:
-        """The array ``name`` of a :class:`~vibelab.drive.Trajectory` (e.g.
-        ``"motor_angle"``), one value per row: the same numbers its chunks hold."""
+        """One output of every row.
+
+        Parameters
+        ----------
+        name : str
+            An array of a :class:`~vibelab.drive.Trajectory`, e.g. ``"motor_angle"``.
+
+        Returns
+        -------
+        ndarray
+            Its value at each of :attr:`t`, in its unit (rad, rad/s, A, V ...): the
+            numbers the chunks' trajectories hold, joined.
+        """
         return np.ascontiguousarray(self.rows[:, OUTPUTS[name]])
 
 
