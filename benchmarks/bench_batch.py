@@ -41,6 +41,7 @@ Usage (from the repository root)::
     .venv/bin/python benchmarks/bench_batch.py                 # ~3-5 min
     .venv/bin/python benchmarks/bench_batch.py --rigs 8 --repeat 2 --no-cold
     .venv/bin/python benchmarks/bench_batch.py --only ppf --details OUT/details.json
+    .venv/bin/python benchmarks/bench_batch.py --only closed     # the closed loops, ~20 s
     .venv/bin/python benchmarks/bench_batch.py --spectrum 1e7,5e7
 
 The machine's load (``os.getloadavg()``) is printed with every figure: the machine is
@@ -306,14 +307,17 @@ def closed_loop_moves(repeat: int) -> None:
     from vibelab.identify import PpfConfig
     from vibelab.twin import verify as V
 
-    cfg = PpfConfig(omega_max_rad_s=30.0, alpha_rate=10.0, dead_zone=35.0)
-    ctrls = {"P, kp 5, 50 Hz": ControllerConfig("p", kp=5.0),
-             "PD, kp 3 kd 10, 50 Hz": ControllerConfig("pd", kp=3.0, kd=10.0)}
-    print(f"closed-loop moves of the PPF check's suite (out 20 rad and back, "
-          f"{V.TWIN_FS_HZ:.0f} Hz out); {load()}")
+    slow = PpfConfig(omega_max_rad_s=15.0, alpha_rate=25.0, dead_zone=35.0)
+    fast = PpfConfig(omega_max_rad_s=30.0, alpha_rate=10.0, dead_zone=35.0)
+    cases_ = {"P kp 1, omega 15": (ControllerConfig("p", kp=1.0), slow),
+              "PD kp 1 kd 5, omega 15": (ControllerConfig("pd", kp=1.0, kd=5.0), slow),
+              "P kp 5, omega 30": (ControllerConfig("p", kp=5.0), fast),
+              "PD kp 3 kd 10, omega 30": (ControllerConfig("pd", kp=3.0, kd=10.0), fast)}
+    print(f"closed-loop moves of the PPF check's suite (out 20 rad and back at 50 Hz "
+          f"feedback, {V.TWIN_FS_HZ:.0f} Hz out, data/rig.toml); {load()}")
     for system in SYSTEMS:
         twin = V.Twin.of(ROOT / "data" / "rig.toml", system)
-        for label, ctrl in ctrls.items():
+        for label, (ctrl, cfg) in cases_.items():
             move = next(m for m in V.motion_suite(cfg, ctrl) if m.closed_loop)
             fw = V._firmware(cfg)
             V._closed_loop(twin, fw, move)  # compile / load
@@ -335,7 +339,7 @@ def closed_loop_moves(repeat: int) -> None:
             w0, w1 = statistics.median(walls["chunked"]), statistics.median(walls["compiled"])
             c0, c1 = statistics.median(cpus["chunked"]), statistics.median(cpus["compiled"])
             slip = "slips" if a[5] is not None else "holds"
-            print(f"  {system:5s} {label:22s} {move.t_end:5.2f} s ({n_chunks} chunks, {slip}):"
+            print(f"  {system:5s} {label:24s} {move.t_end:5.2f} s ({n_chunks} chunks, {slip}):"
                   f" chunked {w0 * 1e3:7.1f} ms, compiled {w1 * 1e3:6.1f} ms wall, "
                   f"x{w0 / w1:5.2f}; cpu x{c0 / c1:5.2f}; "
                   f"{(w0 - w1) / n_chunks * 1e3:.3f} ms saved per chunk; identical")
@@ -509,13 +513,17 @@ def main(argv=None) -> None:
     ap.add_argument("--no-cold", action="store_true", help="skip the cold/warm first command")
     ap.add_argument("--spectrum", metavar="SIZES",
                     help="also run bench_commands.py for spectrum at these sizes, e.g. 1e7,5e7")
-    ap.add_argument("--only", choices=("runs", "ppf"),
-                    help="only the simulator's runs/s (runs) or only the twin check (ppf)")
+    ap.add_argument("--only", choices=("runs", "ppf", "closed"),
+                    help="only the simulator's runs/s (runs), only the twin check (ppf) or "
+                         "only its closed-loop moves and step_response (closed)")
     ap.add_argument("--details", type=Path, metavar="DETAILS_JSON",
                     help="details.json of `vibelab identify data/example-campaign` (the "
                          "PPF proposals); default: run identify first (~1 min)")
     args = ap.parse_args(argv)
     print(f"{os.cpu_count()} cores; {load()}")
+    if args.only == "closed":
+        closed_loop_moves(args.repeat)
+        return
     if args.only != "ppf":
         runs_per_second(args.rigs, args.repeat)
         print()

@@ -474,7 +474,10 @@ def run_motions(twin: Twin, jobs: Sequence) -> list:
     in chunks of the feedback period: at each update the controller reads the twin's
     encoder count (:func:`~vibelab.drive.sensors.encoder_counts` of the true angle), the
     PPF ramps and pulses over the chunk while the physics is integrated from the
-    previous chunk's final state (as :func:`vibelab.drive.experiments.step_response`).
+    previous chunk's final state (as :func:`vibelab.drive.experiments.step_response`);
+    the whole move is one compiled call
+    (:func:`vibelab.drive.closed_loop.run_closed_loop`), bit for bit the chunk-by-chunk
+    loop of controller updates, PPF runs and ``simulate`` calls.
     The noise-free physics is judged, not a recording: no sensor noise enters a verdict.
     """
     from ..drive.rig import simulate_batch
