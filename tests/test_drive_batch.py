@@ -414,7 +414,12 @@ def test_the_kernel_arrays_kept_per_params_object_follow_replace():
 
 
 @pytest.mark.parametrize("name", ["ppf_tuning_motor_01.tdms", "ppf_tuning_drive_01.tdms",
-                                  "single_step_motor_01.tdms"])
+                                  "single_step_motor_01.tdms",
+                                  # closed loops, recorded with the chunked loop: now one
+                                  # compiled call (vibelab.drive.closed_loop)
+                                  "step_response_motor_01.tdms",
+                                  "step_response_drive_01.tdms",
+                                  "step_response_drive_08.tdms"])
 def test_the_example_campaigns_recordings_are_regenerated_sample_for_sample(name):
     # the pin of "today's runs": data/example-campaign was recorded before the PPF was
     # compiled and simulate's set-up was cached; the same experiment with the seed in the
@@ -432,9 +437,18 @@ def test_the_example_campaigns_recordings_are_regenerated_sample_for_sample(name
     spec = next(r for r in tomllib.loads((camp / "runs.toml").read_text())["runs"]
                 if r["file"] == name)
     stored = vio.read(camp / name)
-    run = run_experiment(spec["experiment"], vio.load_runs(camp).rig, spec["system"],
-                         dict(spec["params"]), SimOptions(),
-                         seed=stored.meta["file_properties"]["seed"])
+    params = dict(spec["params"])
+    seed = stored.meta["file_properties"]["seed"]
+    if spec["experiment"] == "step_response":  # its PPF's bands are recorded flat
+        from vibelab.drive.experiments import step_response
+
+        flat = params.pop("ppf_avoid_bands_rad_s", [])
+        run = step_response(vio.load_runs(camp).rig, spec["system"], SimOptions(), seed=seed,
+                            avoid_bands_rad_s=tuple(zip(flat[0::2], flat[1::2], strict=True)),
+                            **params)
+    else:
+        run = run_experiment(spec["experiment"], vio.load_runs(camp).rig, spec["system"],
+                             params, SimOptions(), seed=seed)
     assert run.recording.channels == stored.channels
     assert np.array_equal(run.recording.data, stored.data)
 
