@@ -16,11 +16,19 @@ import numpy as np
 import pytest
 
 import vibelab.drive.experiments as E
+from vibelab.drive.closed_loop import run_closed_loop
 from vibelab.drive.experiments import SimOptions, step_response
 from vibelab.drive.firmware import ControllerConfig, ControllerState, controller_update
 from vibelab.errors import ParameterError
 from vibelab.identify import PpfConfig
-from vibelab.twin.verify import Motion, Twin, _closed_loop, _firmware, motion_suite
+from vibelab.twin.verify import (
+    TWIN_FS_HZ,
+    Motion,
+    Twin,
+    _closed_loop,
+    _firmware,
+    motion_suite,
+)
 
 REPO = Path(__file__).resolve().parent.parent
 RIG = REPO / "data" / "rig.toml"
@@ -65,6 +73,13 @@ def test_a_compiled_move_is_the_chunked_loops_bit_for_bit(twin, ctrl, ppf):
     assert np.array_equal(sp, want[4])
     assert stall == want[5]
     assert pulses.n_pulses > 0
+    # and the compiled loop did run (it hands over to the reference only on bad input)
+    sp = np.array(move.setpoints, dtype=np.float64)
+    run = run_closed_loop(twin.params, move.controller, cfg, twin.pulse_angle_rad,
+                          twin.timing, sp[:, 0], sp[:, 1], twin.counts_per_rev, move.t_end,
+                          fs_out=TWIN_FS_HZ, chopper=twin.chopper)
+    assert run is not None and np.array_equal(run.t, want[0])
+    assert np.array_equal(run.column("motor_angle"), want[2])
 
 
 def test_the_cases_cover_moves_that_slip_and_moves_that_hold():
@@ -89,9 +104,14 @@ def test_the_cases_cover_moves_that_slip_and_moves_that_hold():
 ])
 def test_a_compiled_step_response_is_the_chunked_one_bit_for_bit(monkeypatch, system, params):
     opts = SimOptions(include_truth=True, with_command=True)
+    calls = []
+    monkeypatch.setattr(E, "_step_chunked", lambda *a, _f=E._step_chunked: calls.append(1)
+                        or _f(*a))
     got = step_response(None, system, opts, seed=3, **params)
+    assert not calls  # the compiled loop ran, not the reference
     monkeypatch.setattr(E, "_COMPILED_CLOSED_LOOP", False)
     want = step_response(None, system, opts, seed=3, **params)
+    assert calls
     assert got.recording.channels == want.recording.channels
     assert np.array_equal(got.recording.data, want.recording.data)  # incl. control_signal
     assert set(got.truth) == set(want.truth)
