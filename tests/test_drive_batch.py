@@ -414,7 +414,12 @@ def test_the_kernel_arrays_kept_per_params_object_follow_replace():
 
 
 @pytest.mark.parametrize("name", ["ppf_tuning_motor_01.tdms", "ppf_tuning_drive_01.tdms",
-                                  "single_step_motor_01.tdms"])
+                                  "single_step_motor_01.tdms",
+                                  # closed loops, recorded with the chunked loop: now one
+                                  # compiled call (vibelab.drive.closed_loop)
+                                  "step_response_motor_01.tdms",
+                                  "step_response_drive_01.tdms",
+                                  "step_response_drive_08.tdms"])
 def test_the_example_campaigns_recordings_are_regenerated_sample_for_sample(name):
     # the pin of "today's runs": data/example-campaign was recorded before the PPF was
     # compiled and simulate's set-up was cached; the same experiment with the seed in the
@@ -432,9 +437,18 @@ def test_the_example_campaigns_recordings_are_regenerated_sample_for_sample(name
     spec = next(r for r in tomllib.loads((camp / "runs.toml").read_text())["runs"]
                 if r["file"] == name)
     stored = vio.read(camp / name)
-    run = run_experiment(spec["experiment"], vio.load_runs(camp).rig, spec["system"],
-                         dict(spec["params"]), SimOptions(),
-                         seed=stored.meta["file_properties"]["seed"])
+    params = dict(spec["params"])
+    seed = stored.meta["file_properties"]["seed"]
+    if spec["experiment"] == "step_response":  # its PPF's bands are recorded flat
+        from vibelab.drive.experiments import step_response
+
+        flat = params.pop("ppf_avoid_bands_rad_s", [])
+        run = step_response(vio.load_runs(camp).rig, spec["system"], SimOptions(), seed=seed,
+                            avoid_bands_rad_s=tuple(zip(flat[0::2], flat[1::2], strict=True)),
+                            **params)
+    else:
+        run = run_experiment(spec["experiment"], vio.load_runs(camp).rig, spec["system"],
+                             params, SimOptions(), seed=seed)
     assert run.recording.channels == stored.channels
     assert np.array_equal(run.recording.data, stored.data)
 
@@ -443,11 +457,30 @@ def test_kernel_cached_is_false_while_the_compiled_ppf_is_not_in_the_cache(monke
     # the compiled PPF is the second thing a first identify compiles (~6 s of CPU): the
     # compile notice must come when either is missing
     from vibelab.drive import _ppf_kernel, firmware, kernel_cached
+    from vibelab.drive.experiments import step_response
 
     firmware.run_ppf([0.0], [1000.0], firmware.PpfConfig(), ALPHA, 0.05)
     simulate(MOTOR, StepSchedule.empty(), 0.002)
+    step_response(duration_s=0.05)  # the compiled closed loop, the third kernel
     assert kernel_cached()
     monkeypatch.setattr(_ppf_kernel._ppf_run_core._cache._cache_file, "_load_index", dict)
+    assert not kernel_cached()
+
+
+def test_kernel_cached_is_false_while_the_compiled_closed_loop_is_not_in_the_cache(
+        monkeypatch):
+    # a first step response or PPF check compiles the closed loop (~20 s of CPU)
+    from types import SimpleNamespace
+
+    from vibelab.drive import _closed_loop_kernel, kernel_cached
+    from vibelab.drive.experiments import step_response
+
+    simulate(MOTOR, StepSchedule.empty(), 0.002)
+    step_response(duration_s=0.05)
+    assert kernel_cached()
+    empty = SimpleNamespace(_cache=SimpleNamespace(_cache_file=SimpleNamespace(
+        _load_index=dict)))
+    monkeypatch.setattr(_closed_loop_kernel, "cache_probe", lambda: empty)
     assert not kernel_cached()
 
 
