@@ -91,8 +91,8 @@ def test_the_fast_path_is_what_reads_a_plain_file(tmp_path, monkeypatch):
     def no_public_reader(*args, **kwargs):
         raise AssertionError("a plain channel was read through nptdms's public API")
 
-    monkeypatch.setattr(vtdms, "_read_through_nptdms", no_public_reader)
-    monkeypatch.setattr(vtdms, "_read_group_through_nptdms", no_public_reader)
+    monkeypatch.setattr(vtdms._fastread, "_read_through_nptdms", no_public_reader)
+    monkeypatch.setattr(vtdms._fastread, "_read_group_through_nptdms", no_public_reader)
     rec = io.read(path)
     np.testing.assert_array_equal(rec.data, expected)
 

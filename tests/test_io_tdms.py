@@ -56,9 +56,16 @@ def test_fast_reader_matches_nptdms_reader(tmp_path, name, monkeypatch):
     """The direct byte reader and nptdms's read_data path give identical arrays."""
     path, expected = S.SCENARIOS[name](tmp_path)
     fast = io.read_all(path)
-    monkeypatch.setattr(vtdms, "_group_plans",
-                        lambda group, names: dict.fromkeys(names, vtdms._FALLBACK))
+    asked = []
+
+    def all_fallback(group, names):
+        asked.extend(names)
+        return dict.fromkeys(names, vtdms._FALLBACK)
+
+    # patched where _read_columns looks it up (the package re-exports it)
+    monkeypatch.setattr(vtdms._fastread, "_group_plans", all_fallback)
     slow = io.read_all(path)
+    assert sorted(asked) == sorted(c for r in fast.values() for c in r.channels)
     for key in fast:
         np.testing.assert_array_equal(fast[key].data, slow[key].data)
 
@@ -86,7 +93,7 @@ def test_fast_path_is_used_for_plain_segments(tmp_path, monkeypatch):
         calls.append({n: p is not vtdms._FALLBACK for n, p in out.items()})
         return out
 
-    monkeypatch.setattr(vtdms, "_group_plans", spy)
+    monkeypatch.setattr(vtdms._fastread, "_group_plans", spy)
     io.read(path)
     assert len(calls) == 1 and list(calls[0].values()) == [True, True]
 
@@ -241,7 +248,7 @@ def test_channel_subset_reads_only_those_channels(tmp_path, monkeypatch):
         read.extend(names)
         return real(group, names)
 
-    monkeypatch.setattr(vtdms, "_group_plans", spy)
+    monkeypatch.setattr(vtdms._fastread, "_group_plans", spy)
     rec = io.read(path, channels=["odd", "disp"])
     assert read == ["odd", "disp"] and rec.channels == ("odd", "disp")
 
@@ -250,7 +257,7 @@ def test_describe_reads_no_sample_data(monkeypatch):
     def boom(*a, **k):
         raise AssertionError("sample data read")
 
-    monkeypatch.setattr(vtdms, "_read_columns", boom)
+    monkeypatch.setattr(vtdms.reader, "_read_columns", boom)
     info = io.describe(EXAMPLE, rig=RIG)
     assert [r.group for r in info.recordings] == ["Encoders", "Analog"]
 
@@ -520,7 +527,7 @@ def test_more_tdms_error_paths(tmp_path, monkeypatch):
         yield next(iter(real_chunks(self)))
 
     monkeypatch.setattr(nptdms.TdmsFile, "data_chunks", first_chunk_only)
-    monkeypatch.setattr(vtdms, "_group_plans",
+    monkeypatch.setattr(vtdms._fastread, "_group_plans",
                         lambda group, names: dict.fromkeys(names, vtdms._FALLBACK))
     frag, _ = S.fragmented(tmp_path, 3)
     with pytest.raises(FileFormatError, match=r"channel 'G/x' gave 17 of 51 samples"):
@@ -644,3 +651,42 @@ def test_channels_nptdms_must_decode_are_read_in_one_pass(tmp_path, monkeypatch)
     (key, exp), = expected.items()
     for name, (values, _unit) in exp.channels.items():
         np.testing.assert_allclose(recs[key][name], values, rtol=1e-15, atol=0)  # scale: 1 op
+
+
+# ----------------------------------------------------------------------------- the package
+#: Every name the single module ``vibelab/io/tdms.py`` defined (or bound from
+#: ``io._nptdms_fast``) before it became a package, and the submodule that holds it now.
+_FORMER_NAMES = {
+    "scan": ("TruncatedFileWarning", "TdmsScan", "scan_segments", "_LEAD_IN",
+             "_UNKNOWN_LENGTH", "_TYPE_SIZES", "_TYPE_STRING", "_U32", "_metadata_problem",
+             "_LimitedFile", "_nptdms_errors", "_NptdmsLogFilter", "_LOG_FILTER",
+             "_nptdms_logging", "_opened", "_opened_quietly", "_TOC_BIG_ENDIAN",
+             "_TOC_META", "_oversized_segment"),
+    "metadata": ("tdms_clocks", "_FS_PROPERTY", "_HISTORY_PROPERTY", "_JSON_KEYS_PROPERTY",
+                 "_META_PREFIX", "_plain_props", "_strip_vibelab", "_skip_reason",
+                 "_scale_flag", "_check_declared_length", "_prop", "_start_ns", "_rate",
+                 "_timestamps_seconds", "_one_clock_per_task", "_after", "_same_task",
+                 "_group_clocks", "_file_meta"),
+    "_fastread": ("_read_through_nptdms", "_read_group_through_nptdms", "_read_columns",
+                  "_VERIFIED_WARNINGS", "_verified_library_warnings", "_BLOCK", "_FALLBACK",
+                  "_group_plans", "_plan_of", "_read_blocks", "_read_extents", "_read_rows"),
+    "reader": ("read_tdms", "read_tdms_all", "iter_tdms", "_read_range", "_file_clocks",
+               "_open_clock"),
+    "writer": ("write_tdms", "_WAVEFORM_PROPS", "_property_value", "_is_scaling"),
+}
+
+
+@pytest.mark.parametrize("module", sorted(_FORMER_NAMES))
+def test_every_former_name_is_still_importable_from_vibelab_io_tdms(module):
+    import importlib
+
+    sub = importlib.import_module(f"vibelab.io.tdms.{module}")
+    for name in _FORMER_NAMES[module]:
+        assert getattr(vtdms, name) is getattr(sub, name), name
+
+
+def test_the_public_surface_of_vibelab_io_tdms_is_unchanged():
+    assert sorted(vtdms.__all__) == sorted([
+        "TruncatedFileWarning", "TdmsScan", "scan_segments", "tdms_clocks", "read_tdms",
+        "read_tdms_all", "iter_tdms", "write_tdms"])
+    from vibelab.io.tdms import read_tdms, write_tdms  # noqa: F401
