@@ -213,7 +213,7 @@ def test_replace_and_normalised_fields():
     assert (d.fmin, d.fmax, c.fmax) == (5.0, 400.0, None)
     with pytest.raises(ParameterError, match="must be below fmax"):
         dataclasses.replace(d, fmin=500.0)  # replace runs the checks again
-    lines = sp.excitation_lines(10.0)
+    lines = es.excitation_lines(10.0)
     assert PC(exclude=lines).exclude is lines
     r = RC(orders=[1, 2, 200])
     assert r.orders == (1.0, 2.0, 200.0)

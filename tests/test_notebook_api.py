@@ -162,7 +162,7 @@ def test_reprs_are_short_tables_not_arrays(rec):
     r = runup_recording(0, duration=30.0)
     ana = estimate.analyse_run(r)
     objects = [est.spectrum, est.peaks, ana, ana.runup,
-               spectral.excitation_lines(50.0),
+               estimate.excitation_lines(50.0),
                spectral.order_analysis(r, "screw_angle", channel="accel_bearing_y"),
                kinematics.velocity(r, "screw_angle"),
                kinematics.velocity(r, "screw_angle").parameters["cutoff_selection"],

@@ -14,6 +14,7 @@ from scipy import signal as ss
 
 from vibelab import spectral as sp
 from vibelab.errors import ParameterError
+from vibelab.modal.excitation import excitation_lines
 
 
 def tone(f, a, fs, n, phase=0.3):
@@ -306,26 +307,6 @@ def test_peak_search_errors():
 
 
 # ----------------------------------------------------------------- excitation lines
-def test_excitation_lines_of_a_200_step_motor():
-    lines = sp.excitation_lines(2 * np.pi * 5.0, steps_per_rev=200, microsteps=8, n_orders=3,
-                                n_step_harmonics=2)
-    got = dict(zip(lines.labels, lines.frequencies, strict=True))
-    # 5 rev/s: orders 5/10/15 Hz, electrical 50 teeth x 5 = 250 Hz, full step 1000 Hz
-    assert got == pytest.approx({"1x": 5.0, "2x": 10.0, "3x": 15.0, "electrical": 250.0,
-                                 "full-step": 1000.0, "full-step x2": 2000.0,
-                                 "microstep": 8000.0})
-    assert lines.near(1001.0, 2.0) == "full-step" and lines.near(600.0, 2.0) is None
-    assert np.all(np.diff(lines.frequencies) > 0)
-    assert sp.excitation_lines(-2 * np.pi * 5.0, fmax=20).frequencies.max() <= 20
-    assert list(lines.to_frame().columns) == ["frequency_hz", "label", "kind"]
-    with pytest.raises(ParameterError, match="steps_per_rev"):
-        sp.excitation_lines(1.0, steps_per_rev=0)
-    with pytest.raises(ParameterError, match="microsteps"):
-        sp.excitation_lines(1.0, microsteps=0)
-    with pytest.raises(ParameterError, match="finite"):
-        sp.excitation_lines(float("nan"))
-
-
 def test_drive_lines_are_left_out_of_the_modes():
     fs, n = 4000.0, 40_000
     speed = 2 * np.pi * 2.0  # 2 rev/s: full-step 400 Hz, electrical 100 Hz
@@ -333,7 +314,7 @@ def test_drive_lines_are_left_out_of_the_modes():
     x = (tone(400.0, 2.0, fs, n) + tone(100.0, 1.0, fs, n) + tone(733.0, 1.5, fs, n)
          + 0.01 * rng.standard_normal(n))
     spec = sp.amplitude_spectrum(x, fs)
-    peaks = sp.find_peaks(spec, sp.PeakCriteria(exclude=sp.excitation_lines(speed)))
+    peaks = sp.find_peaks(spec, sp.PeakCriteria(exclude=excitation_lines(speed)))
     assert [round(p.frequency_hz) for p in peaks] == [733]
     assert sorted(p.label for p in peaks.excluded) == ["electrical", "full-step"]
     df = peaks.to_frame(include_excluded=True)
@@ -404,7 +385,7 @@ def test_results_plot_and_frame(tmp_path):
     assert df.index.name == "frequency_hz" and df.attrs["scaling"] == "peak"
     assert df.attrs["unit"] == "m/s^2"
     for obj in (s, sp.welch_psd(x, fs), sp.spectrogram(x, fs),
-                sp.find_peaks(s), sp.excitation_lines(10.0)):
+                sp.find_peaks(s), excitation_lines(10.0)):
         ax = obj.plot()
         assert ax is not None
     ax = s.plot(db=True)

@@ -42,6 +42,7 @@ from .._display import Summary
 from .._validation import check_options
 from ..errors import ChannelError, ParameterError
 from .classify import KINDS, classify_frequency, classify_velocity
+from .excitation import drive_lines, excitation_lines
 from .modes import (
     _MODE_COLUMNS,
     MODE_CRITERIA,
@@ -54,7 +55,6 @@ from .modes import (
     _modes_frame,
     _peak_criteria,
     band_envelope,
-    drive_lines,
     estimate_modes,
     line_envelope,
     modes_from_spectrum,
@@ -76,7 +76,7 @@ __all__ = [
     "runup_resonances", "plateaus", "sweep_resonances", "classify_frequency",
     "classify_velocity", "analyse_run", "modes_vs_position", "modes_from_spectrum",
     "MODE_CRITERIA", "ResonanceCriteria", "RunupBlocks", "TRANSIENT_LINE", "UNRESOLVED_LINE",
-    "STORED_UNRESOLVED", "band_envelope", "line_envelope", "drive_lines",
+    "STORED_UNRESOLVED", "band_envelope", "line_envelope", "drive_lines", "excitation_lines",
     "ANALYSE_RUN_DEPRECATED", "REMOVED_IN",
 ]
 

@@ -2,7 +2,8 @@
 
 :func:`estimate_modes` (peaks by :func:`vibelab.spectral.find_peaks`, each refined by a
 single-mode fit), :func:`modes_from_spectrum` for a stored spectrum, and the lines the
-drive excites (:func:`drive_lines`, :func:`line_envelope`), which are tones, not modes.
+drive excites (:func:`line_envelope`; :func:`drive_lines` is
+:mod:`vibelab.modal.excitation`'s), which are tones, not modes.
 """
 
 from __future__ import annotations
@@ -27,6 +28,7 @@ from .._validation import (
     recording_channel,
 )
 from ..errors import ParameterError
+from .excitation import drive_lines
 
 __all__ = [
     "Mode", "ModalEstimate", "estimate_modes", "modes_from_spectrum", "MODE_CRITERIA",
@@ -345,90 +347,6 @@ def line_envelope(x, fs: float, frequency_hz: float, resolution_hz: float, *,
     if not median > 0 or 20 * math.log10(top / median) > burst_db:
         return "transient"
     return "fluctuating"
-
-
-def drive_lines(angle, fs: float | str | None = None, *, steps_per_rev: int = 200,
-                microsteps: int = 1, min_hold_s: float = 0.3, tolerance: float = 0.005):
-    """The stepper's excitation lines at the speeds an encoder shows held, folded to Nyquist.
-
-    Parameters
-    ----------
-    angle : Recording or array_like, shape (n,)
-        Shaft angle from the encoder, on the clock of the vibration channel [rad], or
-        a :class:`~vibelab.recording.Recording` holding it.
-    fs : float or str, optional
-        Sample rate of an array (required) [Hz]; with a Recording, the angle channel's
-        name.
-    steps_per_rev : int
-        Full steps per revolution of the motor (the rig's ``steps_per_rev``). [1]
-    microsteps : int
-        Microsteps per full step of the driver. [1]
-    min_hold_s : float
-        Shortest time a speed must be held to make lines. [s]
-    tolerance : float
-        Relative speed change within which a speed counts as held. [1]
-
-    Returns
-    -------
-    vibelab.spectral.ExcitationLines or None
-        The lines of :func:`vibelab.spectral.excitation_lines` (shaft orders, the
-        electrical frequency, the full-step rate and its harmonics) at every held
-        speed, each labelled with the speed, and those above the Nyquist frequency
-        at their alias ``|f - m fs|`` (labelled "aliased from"); None when no speed
-        is held (a pure ramp) or the record is too short.
-
-    Notes
-    -----
-    The speed is the angle's change over 50 ms blocks; consecutive blocks within
-    ``tolerance`` of the first one's speed make a hold. A line the sampling folds
-    (the full-step harmonics of a 200-step motor at 60 rad/s: 1910, 3820, 5730 Hz at
-    5 kHz) shows up at ``|f - round(f / fs) fs|``.
-
-    References
-    ----------
-    .. [1] P. Acarnley, *Stepping Motors: A Guide to Theory and Practice*, 4th ed., IET
-       2002, ch. 3 (step rate and its harmonics).
-    """
-    angle, fs, _, _ = channel_input(angle, fs, name="angle")
-    th = check_signal(angle, "angle")
-    fs = check_fs(fs)
-    blk = max(2, int(round(0.05 * fs)))
-    nb = th.size // blk
-    if nb < 4:
-        return None
-    ends = th[np.arange(nb + 1) * blk if nb * blk < th.size else
-              np.append(np.arange(nb) * blk, th.size - 1)]
-    speed = np.diff(ends) * fs / blk
-    holds, i = [], 0
-    while i < nb:
-        j = i + 1
-        ref = speed[i]
-        while j < nb and abs(speed[j] - ref) <= tolerance * max(abs(ref), 1e-12):
-            j += 1
-        if (j - i) * blk / fs >= min_hold_s and abs(ref) > 0:
-            holds.append(float(np.mean(speed[i:j])))
-        i = j
-    if not holds:
-        return None
-    nyq = fs / 2
-    freqs, labels, kinds = [], [], []
-    for v in holds:
-        lines = sp.excitation_lines(v, steps_per_rev=steps_per_rev, microsteps=microsteps)
-        for f, lab, kind in zip(lines.frequencies, lines.labels, lines.kinds, strict=True):
-            g = abs(f - round(f / fs) * fs)
-            if g <= 0 or g >= nyq:
-                continue
-            alias = "" if f < nyq else f", aliased from {f:.5g} Hz"
-            freqs.append(g)
-            labels.append(f"{lab} ({abs(v):.4g} rad/s{alias})")
-            kinds.append(kind)
-    order = np.argsort(freqs)
-    return sp.ExcitationLines(np.array(freqs)[order], tuple(labels[k] for k in order),
-                              tuple(kinds[k] for k in order), holds[0],
-                              {"held_speeds_rad_s": holds, "steps_per_rev": int(steps_per_rev),
-                               "microsteps": int(microsteps), "fs": fs})
-
-
 #: Why a mode has no damping ratio: a line narrower than the resolution whose amplitude
 #: comes and goes (:func:`line_envelope`), a response, not an excitation tone.
 TRANSIENT_LINE = ("narrower than the resolution but not of constant amplitude: a response "
@@ -480,7 +398,7 @@ def estimate_modes(
         channel's name (or give ``channel``).
     criteria : vibelab.spectral.PeakCriteria, optional
         Search band, thresholds and drive excitation lines to leave out
-        (:func:`vibelab.spectral.excitation_lines`) of the peak search
+        (:func:`vibelab.modal.excitation.excitation_lines`) of the peak search
         (:func:`vibelab.spectral.find_peaks`); default :data:`MODE_CRITERIA`. An unset
         (None) ``min_snr_db`` or ``min_prominence_db`` is taken from
         :data:`MODE_CRITERIA` (10 dB and 6 dB), not the false-alarm thresholds of

@@ -1,4 +1,8 @@
-"""A stepper's excitation lines at a shaft speed, and computed order tracking of a run-up."""
+"""Labelled excitation lines (left out of peak picking) and computed order tracking of a run-up.
+
+The lines of a stepper drive (its step rate, shaft orders, microsteps) are made above
+this layer, by :mod:`vibelab.modal.excitation`; :class:`ExcitationLines` holds any lines.
+"""
 
 from __future__ import annotations
 
@@ -20,13 +24,17 @@ from ..errors import ParameterError
 from ..signal import butter_filter
 from .estimators import _frozen, _window, _window_name
 
-__all__ = ["ExcitationLines", "OrderResult", "excitation_lines", "order_analysis"]
+__all__ = ["ExcitationLines", "OrderResult", "order_analysis"]
 
 
 # --------------------------------------------------------------------------- excitation
 @dataclass(frozen=True, eq=False)
 class ExcitationLines:
-    """Frequencies a stepper drive excites at one shaft speed.
+    """Frequencies a drive excites at one shaft speed, each with a label and a kind.
+
+    Made for a stepper by :func:`vibelab.modal.excitation.excitation_lines` (and
+    :func:`~vibelab.modal.excitation.drive_lines`); left out of the peak search by
+    :class:`~vibelab.spectral.PeakCriteria` ``exclude=``.
 
     Attributes
     ----------
@@ -116,85 +124,6 @@ class ExcitationLines:
         from ..plot.spectra import excitation_plot
 
         return excitation_plot(self, ax=ax)
-
-
-def excitation_lines(shaft_speed, *, steps_per_rev=200, microsteps=1, n_orders=10,
-                     n_step_harmonics=3, electrical=True, fmax=None) -> ExcitationLines:
-    """Known drive excitation lines at a shaft speed, to leave out of automatic mode picking.
-
-    Parameters
-    ----------
-    shaft_speed : float
-        Shaft speed (sign ignored). [rad/s]
-    steps_per_rev : int
-        Full steps per revolution (200 for a 1.8 deg hybrid stepper).
-    microsteps : int
-        Microsteps per full step of the driver (1 = full stepping).
-    n_orders : int
-        Shaft orders 1x .. n_orders x.
-    n_step_harmonics : int
-        Harmonics of the full-step rate (1 = the full-step rate only).
-    electrical : bool
-        Include the electrical (phase-current) frequency ``steps_per_rev / 4`` x rev/s.
-    fmax : float, optional
-        Drop lines above this. [Hz]
-
-    Returns
-    -------
-    ExcitationLines
-
-    Notes
-    -----
-    With shaft speed ``n = |omega| / (2 pi)`` [rev/s]: shaft orders ``k n``; the
-    full-step rate ``f_step = steps_per_rev n`` (thesis section 2: the rotor advances
-    one tooth pitch / 4 per full step) and its harmonics; the electrical frequency
-    ``N_r n = f_step / 4`` (one current cycle per rotor tooth, four full steps);
-    the microstep rate ``microsteps f_step``, where the driver's current staircase
-    repeats. Lines that fall on the same frequency keep the first label in this order.
-
-    References
-    ----------
-    .. [1] P. Acarnley, *Stepping Motors: A Guide to Theory and Practice*, 4th ed., IET
-       2002, ch. 3 (step rate, resonance and its harmonics).
-    .. [2] J. Cloutier, *Simulation and Control of a Ball Screw System Actuated by a
-       Stepper Motor with Feedback*, MSc thesis, University of Guelph, 2014, Table 4-3.
-    """
-    speed = float(shaft_speed)
-    if not math.isfinite(speed):
-        raise ParameterError(f"shaft_speed must be finite, got {shaft_speed!r}")
-    if int(steps_per_rev) != steps_per_rev or steps_per_rev <= 0:
-        raise ParameterError(f"steps_per_rev must be a positive integer, got {steps_per_rev!r}")
-    if int(microsteps) != microsteps or microsteps < 1:
-        raise ParameterError(f"microsteps must be an integer >= 1, got {microsteps!r}")
-    rev_s = abs(speed) / (2.0 * math.pi)
-    f_step = steps_per_rev * rev_s
-    lines: list[tuple[float, str, str]] = []
-    for k in range(1, int(n_orders) + 1):
-        lines.append((k * rev_s, f"{k}x", "order"))
-    if electrical:
-        lines.append((f_step / 4.0, "electrical", "electrical"))
-    for k in range(1, int(n_step_harmonics) + 1):
-        lines.append((k * f_step, "full-step" if k == 1 else f"full-step x{k}", "step"))
-    if microsteps > 1:
-        lines.append((microsteps * f_step, "microstep", "microstep"))
-    out: list[tuple[float, str, str]] = []
-    for f, lab, kind in lines:
-        if f <= 0 or (fmax is not None and f > fmax):
-            continue
-        if any(abs(f - g) <= 1e-9 * max(f, 1.0) for g, _, _ in out):
-            continue
-        out.append((f, lab, kind))
-    out.sort(key=lambda t: t[0])
-    return ExcitationLines(
-        np.array([o[0] for o in out]), tuple(o[1] for o in out), tuple(o[2] for o in out),
-        speed,
-        {"steps_per_rev": int(steps_per_rev), "microsteps": int(microsteps),
-         "n_orders": int(n_orders), "n_step_harmonics": int(n_step_harmonics),
-         "electrical": bool(electrical), "fmax": fmax},
-    )
-
-
-# --------------------------------------------------------------------------- orders
 @dataclass(frozen=True, eq=False)
 class OrderResult:
     """Order amplitudes and overall level against shaft speed (one row per block).

@@ -413,9 +413,9 @@ class PeakCriteria:
         Wanted probability of a noise peak per spectrum, in (0, 1) (for the default SNR
         and prominence thresholds). [1]
     exclude : ExcitationLines or tuple of float or None
-        Drive excitation lines (:func:`excitation_lines`) or bare frequencies to leave
-        out; a sequence is kept as a sorted tuple of float (a string or a bare number
-        is refused: give ``[50.0]``). [Hz]
+        Drive excitation lines (:func:`vibelab.modal.excitation.excitation_lines`) or
+        bare frequencies to leave out; a sequence is kept as a sorted tuple of float (a
+        string or a bare number is refused: give ``[50.0]``). [Hz]
     exclude_tolerance_hz : float or None
         Distance to a line that counts as on it; None: two resolutions. [Hz]
     interpolation : {"parabolic", "hann", "boxcar"} or None
@@ -510,7 +510,8 @@ class PeakCriteria:
             except (TypeError, ValueError):
                 raise ParameterError(
                     f"exclude must be ExcitationLines or a sequence of frequencies in Hz, "
-                    f"got {self.exclude!r}", hint="e.g. excitation_lines(speed) or [50.0]"
+                    f"got {self.exclude!r}",
+                    hint="e.g. modal.excitation.excitation_lines(speed) or [50.0]"
                 ) from None
             if lines.ndim != 1 or not np.all(np.isfinite(lines)):
                 raise ParameterError(f"exclude must hold finite frequencies in Hz, got "
