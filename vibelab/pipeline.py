@@ -62,6 +62,7 @@ from pathlib import Path
 from . import __version__
 from ._json import json_safe
 from .errors import ConfigError, ParameterError, VibelabError
+from .identify.next_runs import NEXT_RUNS_FILE  # the runs to record next (one home)
 from .io.manifests import load_rig, load_runs
 from .io.output import create_private, protecting, write_bytes, write_text
 from .io.safe_read import PNG_SIGNATURE, NotRegularFile, open_regular, read_regular
@@ -90,8 +91,6 @@ REPORT_FILE = "report.html"
 FIGURE_DIR = "fig"
 CACHE_DIR = ".cache"
 LOCK_FILE = ".lock"
-#: The runs to record next (``vibelab.identify.next_runs.NEXT_RUNS_FILE``).
-NEXT_RUNS_FILE = "next_runs.toml"
 #: The record of the files the last run wrote into OUT (signed like a cache entry).
 OUTPUTS_FILE = ".outputs.json"
 #: Keys of a system in ``results.json``, in order (a contract: users' scripts read them).

@@ -50,6 +50,7 @@ import numba
 import numpy as np
 
 from ..mechanics.screw import axial_chain
+from ..mechanics.stepper import STEPS_PER_ELECTRICAL_CYCLE
 
 # ---- parameter vector indices
 P_R = 0
@@ -154,11 +155,10 @@ I_IDX = 0
 I_MODEA = 1
 I_MODEB = 2
 I_PERIOD = 3
-N_I = 4
 
 #: Loss of synchronism (pole slip): the rotor this many full steps (one electrical
 #: cycle, ``2 pi / N_r``) from the commanded angle.
-SLIP_STEPS = 4.0
+SLIP_STEPS = float(STEPS_PER_ELECTRICAL_CYCLE)
 
 # ---- chopper codes
 CH_AVERAGED = 0

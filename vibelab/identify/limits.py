@@ -30,13 +30,14 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..experiments import register
+from ..mechanics.stepper import STEPS_PER_ELECTRICAL_CYCLE
 from ._base import RunAnalysis, channel, check_length, number_param, pick_recording, step_angle
 
 __all__ = ["following_error", "loss_of_synchronism", "max_velocity", "max_acceleration",
            "MaxJumpCurve", "max_jump_curve", "POLE_PITCH_STEPS"]
 
 #: One pole pitch of a two-phase hybrid stepper in full steps: one electrical cycle.
-POLE_PITCH_STEPS = 4
+POLE_PITCH_STEPS = STEPS_PER_ELECTRICAL_CYCLE
 
 #: The two stall criteria agree when the velocity collapse (a 20 ms difference below half
 #: the set-point, lasting 0.1 s) is found within this of the pole slip: the centred

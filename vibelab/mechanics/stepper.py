@@ -23,7 +23,13 @@ from ..errors import ParameterError
 __all__ = ["peak_static_torque", "motor_stiffness",
            "motor_natural_frequency", "resonant_step_rates", "step_rate_velocity",
            "motor_resonant_velocities", "torque_constant", "holding_torque",
-           "natural_frequency", "rotor_teeth", "step_angle"]
+           "natural_frequency", "rotor_teeth", "step_angle", "STEPS_PER_ELECTRICAL_CYCLE"]
+
+#: Full steps per electrical cycle of a two-phase hybrid stepper (A+, B+, A-, B-): one
+#: rotor tooth pitch, so the rotor has ``steps_per_rev / 4`` teeth, and a rotor this many
+#: full steps from the command has slipped a pole (D. W. Jones, *Stepping Motor Physics*,
+#: "Hybrid motors"). [step]
+STEPS_PER_ELECTRICAL_CYCLE = 4
 
 
 def peak_static_torque(holding_torque_nm: float, microsteps: int = 1,
@@ -299,7 +305,7 @@ def rotor_teeth(steps_per_rev: int) -> int:
     ----------
     .. [1] D. W. Jones, *Stepping Motor Physics*, "Hybrid motors".
     """
-    return steps_per_rev // 4
+    return steps_per_rev // STEPS_PER_ELECTRICAL_CYCLE
 
 
 def step_angle(steps_per_rev: int) -> float:

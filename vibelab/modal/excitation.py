@@ -15,6 +15,7 @@ import numpy as np
 
 from .._validation import channel_input, check_fs, check_signal
 from ..errors import ParameterError
+from ..mechanics.stepper import STEPS_PER_ELECTRICAL_CYCLE
 from ..spectral import ExcitationLines
 
 __all__ = ["excitation_lines", "drive_lines"]
@@ -74,7 +75,7 @@ def excitation_lines(shaft_speed, *, steps_per_rev=200, microsteps=1, n_orders=1
     for k in range(1, int(n_orders) + 1):
         lines.append((k * rev_s, f"{k}x", "order"))
     if electrical:
-        lines.append((f_step / 4.0, "electrical", "electrical"))
+        lines.append((f_step / STEPS_PER_ELECTRICAL_CYCLE, "electrical", "electrical"))
     for k in range(1, int(n_step_harmonics) + 1):
         lines.append((k * f_step, "full-step" if k == 1 else f"full-step x{k}", "step"))
     if microsteps > 1:

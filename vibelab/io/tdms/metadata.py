@@ -7,9 +7,7 @@ waveform property means is in the module docstring of :mod:`vibelab.io.tdms`.
 
 References
 ----------
-.. [1] National Instruments, "TDMS File Format Internal Structure",
-   https://www.ni.com/en/support/documentation/supplemental/07/tdms-file-format-internal-structure.html
-.. [2] A. Reeve et al., npTDMS documentation, "Reading TDMS files",
+.. [1] A. Reeve et al., npTDMS documentation, "Reading TDMS files",
    https://nptdms.readthedocs.io/en/stable/reading.html (repository adamreeve/npTDMS).
 """
 

@@ -1,0 +1,55 @@
+"""Constants written once: every other module imports them from their one home."""
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import vibelab
+from vibelab import pipeline
+from vibelab.drive import _kernel
+from vibelab.identify import limits, next_runs
+from vibelab.mechanics import stepper
+
+PACKAGE = Path(vibelab.__file__).parent
+
+
+def _code_constants(value):
+    """``(file, line)`` of each literal ``value`` in vibelab's code (docstrings are not code)."""
+    found = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        docs = {id(n.body[0].value) for n in ast.walk(tree)
+                if isinstance(n, ast.Module | ast.ClassDef | ast.FunctionDef
+                              | ast.AsyncFunctionDef)
+                and n.body and isinstance(n.body[0], ast.Expr)
+                and isinstance(n.body[0].value, ast.Constant)}
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Constant) and id(node) not in docs
+                    and type(node.value) is type(value) and node.value == value):
+                found.append((path.relative_to(PACKAGE).as_posix(), node.lineno))
+    return found
+
+
+def test_the_next_runs_file_name_has_one_home():
+    assert pipeline.NEXT_RUNS_FILE == next_runs.NEXT_RUNS_FILE == "next_runs.toml"
+    assert [f for f, _ in _code_constants("next_runs.toml")] == ["identify/next_runs.py"]
+
+
+def test_the_pole_pitch_of_a_two_phase_stepper_has_one_home():
+    # four full steps per electrical cycle: the rotor's teeth, the simulator's pole slip
+    # and the identification's pole pitch are the one constant of mechanics.stepper
+    assert stepper.STEPS_PER_ELECTRICAL_CYCLE == 4
+    assert _kernel.SLIP_STEPS == limits.POLE_PITCH_STEPS == stepper.STEPS_PER_ELECTRICAL_CYCLE
+    assert stepper.rotor_teeth(200) == 50 and stepper.rotor_teeth(400) == 100
+    for name in ("SLIP_STEPS", "POLE_PITCH_STEPS"):
+        for path in sorted(PACKAGE.rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if (isinstance(node, ast.Assign) and any(
+                        isinstance(t, ast.Name) and t.id == name for t in node.targets)):
+                    assert not isinstance(node.value, ast.Constant), (path, name)
+
+
+@pytest.mark.parametrize("name", ["N_I"])
+def test_dead_kernel_constants_are_gone(name):
+    assert not hasattr(_kernel, name)
