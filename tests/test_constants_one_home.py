@@ -53,3 +53,23 @@ def test_the_pole_pitch_of_a_two_phase_stepper_has_one_home():
 @pytest.mark.parametrize("name", ["N_I"])
 def test_dead_kernel_constants_are_gone(name):
     assert not hasattr(_kernel, name)
+
+
+def test_the_control_signal_full_scale_has_one_home():
+    from vibelab import experiments
+    from vibelab.drive import _ppf_kernel, firmware
+    from vibelab.identify import ppf
+
+    assert experiments.CONTROL_FULL_SCALE == 32767  # 2^15 - 1, thesis Fig. 3-23
+    assert firmware.U_MAX == ppf.FULL_SCALE == _ppf_kernel._U_MAX == 32767
+    dz = next(p for p in experiments.get("ppf_tuning").parameters() if p.name == "dead_zone")
+    assert dz.lt == 32767.0 and dz.range_text() == ">= 0, < 32767"
+    assert [f for f, _ in _code_constants(32767)] == ["experiments.py"]
+    assert _code_constants(32767.0) == []
+
+
+def test_the_default_ramp_divisor_is_the_ppfs():
+    from vibelab.drive import firmware
+    from vibelab.identify import system
+
+    assert system.DEFAULT_ALPHA_RATE == firmware.PpfConfig().alpha_rate == 25.0

@@ -67,7 +67,14 @@ __all__ = [
     "SingleStepParams",
     "PpfTuningParams",
     "StepResponseParams",
+    "CONTROL_FULL_SCALE",
 ]
+
+#: Full scale of the 16-bit signed control signal the PPF reads over I2C (thesis
+#: Fig. 3-23): ``u`` in ``[-32767, 32767]``. Its one home, the lowest layer that needs
+#: it (the PPF's ``dead_zone`` range below); the firmware model and its compiled loop
+#: (:mod:`vibelab.drive`) import it. [1]
+CONTROL_FULL_SCALE = 32767
 
 #: The systems an experiment runs on: the motor alone (the thesis's "PMSM" runs) or the
 #: motor with coupling, ball screw and carriage.
@@ -710,7 +717,7 @@ def _ppf_fields():
         "alpha_rate": param(25.0, "PPF ramp updates from 0 to full scale", unit="1",
                             ge=1.0),
         "dead_zone": param(500.0, "PPF dead zone of the control signal", unit="1",
-                           ge=0.0, lt=32767.0),
+                           ge=0.0, lt=float(CONTROL_FULL_SCALE)),
         "ppf_gain": param(1.0, "PPF gain K_PPF", unit="1", gt=0.0),
     }
 

@@ -18,6 +18,11 @@ import math
 import numba
 import numpy as np
 
+from ..experiments import CONTROL_FULL_SCALE
+
+#: The control signal's full scale as the compiled loop uses it (a float). [1]
+_U_MAX = float(CONTROL_FULL_SCALE)
+
 
 # The PPF's ramp updates and step loop (PpfRunner.advance, ppf_ramp_update, ppf_pulses,
 # ppf_velocity, realise_intervals) as one compiled loop over scalars, the same operations
@@ -38,7 +43,7 @@ def _ppf_advance_core(t_a, t_b, u_in, st, gw, dead_zone, alpha_rate, period, lim
     """One :meth:`PpfRunner.advance` on ``[t_a, t_b)``: appends to the buffers from
     ``n_p`` (pulses) and ``n_k`` (knots); returns ``(times, dirs, kt, kv, n_p, n_k, ok)``
     (``ok`` False: a pulse interval was not finite, which the Python path refuses)."""
-    u_max = 32767.0
+    u_max = _U_MAX
     t = t_a
     while t < t_b:
         if st[4] <= t + 1e-12:

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import ParameterError
+from ..experiments import CONTROL_FULL_SCALE
 from ._ppf_kernel import _ppf_run_core
 
 __all__ = [
@@ -69,7 +70,7 @@ __all__ = [
 ]
 
 #: Full scale of the 16-bit signed control signal sent to the PPF over I2C (Fig. 3-23).
-U_MAX = 32767
+U_MAX = CONTROL_FULL_SCALE
 #: Period of the PPF's ramp update and of the MIPPF's I2C loop (Appendix A: 10 ms). [s]
 RAMP_PERIOD_S = 0.01
 

@@ -33,8 +33,9 @@ from .validation import displacement_bands, largest_clean_rate, velocity_shortfa
 __all__ = ["SystemSummary", "summarise_system", "choose_alpha_rate", "dead_zone",
            "safe_jump_for_range", "union_bands"]
 
-#: Ramp divisor used when no run constrains it (thesis Table 5-4).
-DEFAULT_ALPHA_RATE = 25.0
+#: Ramp divisor used when no run constrains it: the PPF's default, the thesis's 25
+#: (Table 5-4).
+DEFAULT_ALPHA_RATE = PpfConfig.alpha_rate
 
 
 def _runs(run_dicts, experiment):
