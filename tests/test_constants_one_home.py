@@ -42,7 +42,7 @@ def test_the_pole_pitch_of_a_two_phase_stepper_has_one_home():
     assert stepper.STEPS_PER_ELECTRICAL_CYCLE == 4
     assert _kernel.SLIP_STEPS == limits.POLE_PITCH_STEPS == stepper.STEPS_PER_ELECTRICAL_CYCLE
     assert stepper.rotor_teeth(200) == 50 and stepper.rotor_teeth(400) == 100
-    for name in ("SLIP_STEPS", "POLE_PITCH_STEPS"):
+    for name in ("SLIP_STEPS", "_SLIP_STEPS", "POLE_SLIP_STEPS", "POLE_PITCH_STEPS"):
         for path in sorted(PACKAGE.rglob("*.py")):
             for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
                 if (isinstance(node, ast.Assign) and any(

@@ -48,6 +48,7 @@ from ..errors import ConfigError, ParameterError
 from ..identify.motor import ringdown_fit
 from ..identify.validation import steady_window
 from ..io.manifests import load_rig, parse_rig, toml_value
+from ..mechanics.stepper import STEPS_PER_ELECTRICAL_CYCLE
 from ..rig import SYSTEMS, Rig
 
 __all__ = [
@@ -93,7 +94,7 @@ MET_SIGMAS = 2.0
 #: Lag, in full steps, at which a max_velocity ramp's run is stopped; the stall is the
 #: first pole slip (4 full steps) past the pole held when the slow ramp starts.
 _STOP_LAG_STEPS = 40.0
-_SLIP_STEPS = 4.0
+_SLIP_STEPS = float(STEPS_PER_ELECTRICAL_CYCLE)
 
 
 # --------------------------------------------------------------------------- targets
