@@ -33,12 +33,13 @@ import numba.extending
 import numpy as np
 from numba import types
 
+from ..experiments import CONTROL_FULL_SCALE
 from . import _kernel as K
 from ._ppf_kernel import _grown, _ppf_advance_core
 from .sensors import _encoder_count_law
 
 #: Largest control value the PPF takes (16-bit signed). [1]
-U_LIMIT = 32767.0
+U_LIMIT = float(CONTROL_FULL_SCALE)
 
 #: Status of :func:`_closed_loop_core`: done; a pulse interval the PPF refuses; the
 #: integration diverged; a non-finite set-point or reading. Anything but OK: the caller

@@ -35,8 +35,9 @@ __all__ = ["SystemSummary", "SystemLimits", "BestController", "DeadZone", "summa
            "choose_alpha_rate", "dead_zone",
            "safe_jump_for_range", "union_bands"]
 
-#: Ramp divisor used when no run constrains it (thesis Table 5-4).
-DEFAULT_ALPHA_RATE = 25.0
+#: Ramp divisor used when no run constrains it: the PPF's default, the thesis's 25
+#: (Table 5-4).
+DEFAULT_ALPHA_RATE = PpfConfig.alpha_rate
 
 
 def _runs(run_dicts, experiment):
