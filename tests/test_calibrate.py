@@ -162,6 +162,16 @@ def test_campaign_targets_take_the_runs_parameters(tmp_path):
         "ramp_rate_rad_s2": 20.0, "start_velocity_rad_s": 30.0}
 
 
+def test_target_with_params_to_dict_round_trips():
+    # a campaign's targets carry their runs' parameters (a read-only mapping):
+    # dataclasses.asdict could not deep-copy it
+    t = Target("stall_velocity_rad_s", "motor", 37.0, 0.03, source="mv1.tdms",
+               params={"ramp_rate_rad_s2": 20.0})
+    d = json.loads(json.dumps(t.to_dict()))
+    assert d["params"] == {"ramp_rate_rad_s2": 20.0}
+    assert Target.from_dict(d) == t
+
+
 def test_campaign_targets_refuses(tmp_path):
     with pytest.raises(ParameterError, match="no target the twin can simulate"):
         campaign_targets({"runs": [], "systems": {}})

@@ -233,7 +233,9 @@ class Target:
 
     def to_dict(self) -> dict:
         """The target as a JSON-ready dict (the constructor's keys)."""
-        d = dataclasses.asdict(self)
+        # not dataclasses.asdict: it deep-copies the params' read-only mapping, which
+        # cannot be copied
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
         d["params"] = None if self.params is None else dict(self.params)
         return d
 
