@@ -23,6 +23,7 @@ from vibelab.cli import main
 from vibelab.drive import DriveParams, SimOptions, max_jump, simulate_batch
 from vibelab.drive.experiments import command_program, run_experiment
 from vibelab.errors import ConfigError, ParameterError
+from vibelab.identify import analyse_file
 from vibelab.io.manifests import load_rig, parse_rig
 from vibelab.pipeline import simulation_executor
 from vibelab.twin.calibrate import (
@@ -32,6 +33,7 @@ from vibelab.twin.calibrate import (
     calibrate,
     calibrated_rig_text,
     campaign_targets,
+    low_speed_band,
     simulate_targets,
     thesis_targets,
 )
@@ -265,6 +267,75 @@ def test_twin_displacement_band_matches_the_experiment(rig):
 
     assert abs(error_steps(v)) < 1.0
     assert abs(error_steps(v + 0.25)) >= 1.0
+
+
+def test_campaign_displacement_bands_are_targets_the_twin_reproduces(rig, tmp_path):
+    # a campaign's displacement_validation moves (200 steps each) on a grid through the
+    # motor's low-speed resonance (docs/simulator.md 7.3: it slips at 6.75-7.25 rad/s)
+    # and past its largest jump from rest (36.5 rad/s), written and identified from
+    # their files as a bench's would be
+    grid = (2.0, 5.0, 7.0, 10.0, 20.0, 30.0, 40.0, 50.0)
+    runs, held = [], []
+    for i, v in enumerate(grid):
+        run = run_experiment("displacement_validation", rig, "motor", {"velocity_rad_s": v},
+                             SimOptions(include_truth=True), seed=10 + i)
+        th = run.truth["motor_angle"]
+        held.append(abs((th[-1] - th[0]) / run.step_angle_rad - 200) < 1.0)
+        a = analyse_file(run.write(tmp_path / f"dv{i}.tdms"), rig=rig).to_dict()
+        runs.append({**a, "status": "ok", "params": {"velocity_rad_s": v, "steps": 200}})
+    # the band the true angles give (thesis Fig. 5-4's rule), independent of the encoder
+    first_fail = held.index(False)
+    last_held = max(i for i, h in enumerate(held) if h)
+    assert 0 < first_fail and last_held + 1 < len(grid), held  # both edges inside
+    ts = {t.name: t for t in campaign_targets({"runs": runs, "systems": {}})
+          if t.name.startswith(("displacement_", "low_speed_"))}
+    below, above = ts["displacement_perfect_below_rad_s"], ts["displacement_fails_above_rad_s"]
+    assert below.value == grid[first_fail - 1] and above.value == grid[last_held + 1]
+    # sigma: half the grid's gap across each edge
+    assert below.sigma == 0.5 * (grid[first_fail] - grid[first_fail - 1])
+    assert above.sigma == 0.5 * (grid[last_held + 1] - grid[last_held])
+    assert below.params["velocities_rad_s"] == grid and below.params["steps"] == 200
+    # the low-speed band: the failing moves below the last perfect one (the resonance)
+    low = [v for v, h in zip(grid, held, strict=True) if not h and v < grid[last_held]]
+    assert low and max(low) < 10.0, held  # the 7 rad/s resonance, not the high-speed limit
+    lo, hi = ts["low_speed_band_low_rad_s"], ts["low_speed_band_high_rad_s"]
+    assert (lo.value, hi.value) == (min(low), max(low))
+    # sigma: half the gap to the perfect move beyond each edge
+    i_lo, i_hi = grid.index(min(low)), grid.index(max(low))
+    assert lo.sigma == 0.5 * (grid[i_lo] - grid[i_lo - 1])
+    assert hi.sigma == 0.5 * (grid[i_hi + 1] - grid[i_hi])
+    # the twin makes the campaign's moves and reads them by the same rule
+    four = [below, above, lo, hi]
+    assert simulate_targets(rig, four) == [t.value for t in four]
+
+
+def test_low_speed_band_rule():
+    # failures below the last perfect move are the band (one, lowest to highest); a
+    # failure above every perfect move is the high-speed limit
+    assert low_speed_band([1, 5, 7, 10, 20, 40], [True, False, True, False, True, False]) \
+        == (5.0, 10.0)
+    assert low_speed_band([1, 5, 40], [True, True, False]) is None
+    assert low_speed_band([1, 5, 40], [False, True, False]) == (1.0, 1.0)
+    assert low_speed_band([1, 5], [False, False]) is None
+
+
+def test_twin_displacement_fails_above_is_bisected(rig):
+    # without a grid (a published band): the first velocity failing after the last
+    # perfect one, bisected to 0.25 rad/s: the experiment fails there and holds one
+    # bisection step below it
+    v, = simulate_targets(rig, [Target("displacement_fails_above_rad_s", "motor", 28.6,
+                                       0.05)])
+    assert 30.0 < v < 40.0  # past the largest jump from rest, 36.5 rad/s
+
+    def error_steps(vel):
+        run = run_experiment("displacement_validation", rig, "motor",
+                             {"velocity_rad_s": vel}, SimOptions(noise=False,
+                                                                 include_truth=True))
+        th = run.truth["motor_angle"]
+        return (th[-1] - th[0]) / run.step_angle_rad - 200
+
+    assert abs(error_steps(v)) >= 1.0
+    assert abs(error_steps(v - 0.25)) < 1.0
 
 
 def test_twin_takes_any_drive_override(rig):

@@ -46,7 +46,7 @@ from ..drive.experiments import (
 from ..drive.sensors import encoder_counts
 from ..errors import ConfigError, ParameterError
 from ..identify.motor import ringdown_fit
-from ..identify.validation import steady_window
+from ..identify.validation import displacement_bands, steady_window
 from ..io.manifests import load_rig, parse_rig, toml_value
 from ..rig import SYSTEMS, Rig
 
@@ -61,6 +61,7 @@ __all__ = [
     "Calibration",
     "CalibrationWarning",
     "campaign_targets",
+    "low_speed_band",
     "thesis_targets",
     "simulate_targets",
     "calibrate",
@@ -80,14 +81,30 @@ TARGET_NAMES = MappingProxyType({
     "max_jump_rad_s": (True, "initial velocity [rad/s]", ("abs", 0.5)),
     "velocity_shortfall_rad_s": (True, "set-point [rad/s]", ("abs", 0.005)),
     "displacement_perfect_below_rad_s": (False, None, ("abs", 0.25)),
+    "displacement_fails_above_rad_s": (False, None, ("abs", 0.25)),
+    "low_speed_band_low_rad_s": (False, None, ("abs", 0.25)),
+    "low_speed_band_high_rad_s": (False, None, ("abs", 0.25)),
 })
 
 #: Residual (in sigmas) given to a target the twin's run could not measure (a ring-down
 #: too short to fit): worse than any measured miss, finite, so the fit moves away.
 UNMEASURED_RESIDUAL = 1e3
+#: Residual (in sigmas) of a band edge the twin's moves do not have (no low-speed band,
+#: no perfect move below the first failure): a clear miss, on the scale of the grid's
+#: resolution that is its sigma, not an unmeasurable run.
+ABSENT_RESIDUAL = 3.0
+#: The finest bisection of the twin's max-jump search: it bisects to the target's
+#: sigma (half the measured bracket), at most 1 rad/s and at least this. [rad/s]
+JUMP_TOLERANCE_FLOOR = 0.25
 #: Half-widths (in the normalised log-parameters ``u``) of the scan's zoomed levels
 #: about the best point so far.
 ZOOM_WIDTHS = (0.15, 0.05)
+#: The glide along the smooth targets' manifold (:func:`calibrate`): its first and its
+#: finest step, in the normalised log-parameters ``u``.
+GLIDE_STEPS = (0.2, 0.0125)
+#: The targets whose answers are smooth in the parameters (the ring-down's fit), which
+#: the glide keeps met while it moves.
+_SMOOTH = ("ring_frequency_hz", "ring_decay_ratio")
 #: A target is met when the twin is within this many (combined) sigmas of it.
 MET_SIGMAS = 2.0
 #: Lag, in full steps, at which a max_velocity ramp's run is stopped; the stall is the
@@ -112,7 +129,11 @@ class Target:
         ``velocity_shortfall_rad_s`` (set-point minus the steady measured velocity at
         the set-point ``at``) [rad/s], ``displacement_perfect_below_rad_s`` (every
         200-step displacement_validation move up to it ends within one full step of
-        the command, thesis Fig. 5-4) [rad/s].
+        the command, thesis Fig. 5-4) [rad/s], ``displacement_fails_above_rad_s``
+        (every such move from it on fails) [rad/s], ``low_speed_band_low_rad_s`` /
+        ``low_speed_band_high_rad_s`` (the lowest / highest velocity whose move fails
+        below one that is perfect: where the rotor cannot be held at low speed,
+        :func:`low_speed_band`) [rad/s].
     system : str
         ``"motor"`` or ``"drive"``.
     value : float
@@ -126,7 +147,9 @@ class Target:
         Where the value comes from (a run file, a thesis table).
     params : mapping, optional
         Parameters of the experiment the twin runs to measure it (e.g. the ramp of a
-        max_velocity run); None: the thesis procedure's defaults.
+        max_velocity run); None: the thesis procedure's defaults. A displacement band's
+        may hold ``velocities_rad_s``, the campaign's grid of moves [rad/s]: the twin
+        then makes those moves (without: a 1 rad/s grid, each edge bisected).
 
     Raises
     ------
@@ -296,8 +319,14 @@ def campaign_targets(results, campaign=None) -> list[Target]:
         error and their spread), ``max_jump_rad_s`` per initial velocity of the
         max-jump curve (sigma half the bracket between the largest survived and the
         smallest stalled jump), ``velocity_shortfall_rad_s`` per velocity_validation
-        set-point in step (sigma one encoder count over the averaging window). Only
-        what the results hold.
+        set-point in step (sigma one encoder count over the averaging window),
+        ``displacement_perfect_below_rad_s`` and ``displacement_fails_above_rad_s``
+        of the displacement_validation runs (the identification's rule, on their grid
+        of velocities, which the targets' params carry; sigma half the grid's gap at
+        the edge) and, where moves fail below a perfect one, the low-speed band's
+        ``low_speed_band_low_rad_s`` and ``low_speed_band_high_rad_s``
+        (:func:`low_speed_band`; sigma half the gap to the perfect move beyond each
+        edge). Only what the results hold.
 
     Raises
     ------
@@ -383,6 +412,9 @@ def campaign_targets(results, campaign=None) -> list[Target]:
                                   at=float(v0), source="max_jump_curve",
                                   params=None if run is None else
                                   _run_params(run, "max_acceleration")))
+        # displacement-validation bands, on the campaign's grid of velocities
+        targets += _displacement_targets(system, [r for r in mine if r.get("experiment")
+                                                  == "displacement_validation"])
         # velocity shortfall
         for r in mine:
             if r.get("experiment") != "velocity_validation":
@@ -405,6 +437,91 @@ def campaign_targets(results, campaign=None) -> list[Target]:
                              hint="identify a campaign with max_velocity, single_step, "
                                   "max_acceleration or velocity_validation runs")
     return targets
+
+
+def low_speed_band(velocities_rad_s, held) -> tuple | None:
+    """The low-speed band of a grid of moves: where the rotor cannot be held below
+    velocities where it can.
+
+    Parameters
+    ----------
+    velocities_rad_s : sequence of float
+        The moves' velocities. [rad/s]
+    held : sequence of bool
+        Whether each move ended perfect (displacement_validation's rule).
+
+    Returns
+    -------
+    tuple of float or None
+        ``(lowest, highest)`` failing velocity below the highest perfect move (one band
+        from the lowest to the highest, as the twin check merges its low-speed bands)
+        [rad/s]; None when no move fails below a perfect one.
+
+    Notes
+    -----
+    A move that fails above every perfect one is the high-speed limit
+    (``fails_above_rad_s`` of :func:`vibelab.identify.validation.displacement_bands`),
+    not a low-speed band.
+    """
+    v = np.asarray(velocities_rad_s, dtype=np.float64)
+    ok = np.asarray(held, dtype=bool)
+    order = np.argsort(v, kind="stable")
+    v, ok = v[order], ok[order]
+    if not ok.any():
+        return None
+    top = int(np.flatnonzero(ok)[-1])
+    bad = np.flatnonzero(~ok[:top])
+    if not bad.size:
+        return None
+    return (float(v[bad[0]]), float(v[bad[-1]]))
+
+
+def _displacement_targets(system: str, runs: Sequence[Mapping]) -> list[Target]:
+    """``displacement_perfect_below_rad_s`` / ``displacement_fails_above_rad_s`` of a
+    system's displacement_validation runs (:func:`vibelab.identify.validation.
+    displacement_bands`), the grid of velocities in the targets' params.
+
+    The sigma is the grid's resolution at the edge: an edge on the grid's velocity
+    ``v_i`` stands for a true edge between ``v_i`` and its neighbour across the band
+    boundary (the next velocity for perfect below, the previous for fails above; the
+    other neighbour where the edge ends the grid), so half that gap."""
+    runs = [r for r in runs if _number(r["result"].get("velocity_rad_s"))
+            and r["result"].get("outcome") in ("perfect", "fails")]
+    if not runs:
+        return []
+    v = [float(r["result"]["velocity_rad_s"]) for r in runs]
+    grid = sorted(set(v))
+    bands = displacement_bands(v, [r["result"]["outcome"] for r in runs])
+    params = {k: val for k, val in (_run_params(runs[0], "displacement_validation")
+                                    or {}).items() if k != "velocity_rad_s"}
+    params["velocities_rad_s"] = tuple(grid)
+    src = ", ".join(str(r.get("file", "")) for r in runs)
+    out = []
+    for name, key, side in (("displacement_perfect_below_rad_s", "perfect_below_rad_s", 1),
+                            ("displacement_fails_above_rad_s", "fails_above_rad_s", -1)):
+        edge = bands[key]
+        if edge is None:
+            continue
+        i = grid.index(edge)
+        j = i + side if 0 <= i + side < len(grid) else i - side
+        gap = abs(grid[j] - grid[i]) if 0 <= j < len(grid) else 0.0
+        out.append(Target(name, system, edge, max(0.5 * gap, 0.05), source=src,
+                          params=params))
+    held = [r["result"]["outcome"] == "perfect" for r in runs]
+    band = low_speed_band(v, held)
+    if band is not None:
+        # each edge is known to half the gap to the perfect move beyond it (the lower
+        # edge on the grid's first velocity: to half that velocity, from rest)
+        ok = sorted(x for x, h in zip(v, held, strict=True) if h)
+        below = [x for x in ok if x < band[0]]
+        above = [x for x in ok if x > band[1]]
+        s_lo = 0.5 * (band[0] - below[-1]) if below else 0.5 * band[0]
+        s_hi = 0.5 * (above[0] - band[1])
+        for name, edge, sig in (("low_speed_band_low_rad_s", band[0], s_lo),
+                                ("low_speed_band_high_rad_s", band[1], s_hi)):
+            out.append(Target(name, system, edge, max(sig, 0.05), source=src,
+                              params=params))
+    return out
 
 
 def _rms(x) -> float:
@@ -654,7 +771,11 @@ def _jump(drive, target: Target, rig: Rig, tolerance_rad_s: float = 1.0,
         return holds_target(traj.t, traj.commanded_angle, traj.motor_angle, hold,
                             drive.step_angle_rad)
 
-    search = jump_search(v0, limit_rad_s=limit_rad_s, tolerance_rad_s=tolerance_rad_s)
+    # the bisection resolves the target's own bracket (a campaign's 1 rad/s grid: 0.5),
+    # not coarser: a twin quantised at 1 rad/s misses a 1 rad/s-grid target by 1.4 sigma
+    # at random, and a fit cannot tell two rigs apart closer than that
+    tol = min(tolerance_rad_s, max(JUMP_TOLERANCE_FLOOR, target.sigma))
+    search = jump_search(v0, limit_rad_s=limit_rad_s, tolerance_rad_s=tol)
     try:
         v = next(search)
         while True:
@@ -696,14 +817,23 @@ def _shortfall(drive, target: Target, rig: Rig):
 
 def _displacement(drive, target: Target, rig: Rig, step_rad_s: float = 1.0,
                   tolerance_rad_s: float = 0.25):
-    """Generator: the highest velocity up to which every displacement_validation move
-    is perfect (within one full step, :func:`vibelab.identify.validation.
-    displacement_validation`'s rule, on the encoder's counts): a 1 rad/s grid from
-    1 rad/s, then bisection of the first failure to ``tolerance_rad_s``. [rad/s]"""
+    """Generator: ``(perfect below, fails above, low-speed band's low and high edge)``
+    of the displacement_validation moves [rad/s] (:func:`low_speed_band`; NaN where
+    there is none), each move judged by :func:`vibelab.identify.validation.
+    displacement_validation`'s rule (within one full step of the command, on the
+    encoder's counts) and the bands by :func:`vibelab.identify.validation.
+    displacement_bands`' rule.
+
+    With ``velocities_rad_s`` in the target's params (a campaign's grid), the moves are
+    those velocities, as the campaign ran them: an edge the rule leaves undefined is
+    NaN. Without (a published band), a 1 rad/s grid from 1 rad/s, then each edge bisected
+    to ``tolerance_rad_s``: the first failure (perfect below: the last velocity held
+    before it; 0 when the first move fails) and the last perfect move (fails above: the
+    first velocity failing after it; the grid's top when none fails); the low-speed band
+    on the 1 rad/s grid."""
     p = {**EXPERIMENT_PARAMS["displacement_validation"], **dict(target.params or {})}
     p.pop("velocity_rad_s", None)
-    top = min(max(2.0 * target.value, target.value + 10.0), 150.0)
-    grid = np.arange(step_rad_s, top + 1e-9, step_rad_s)
+    given = p.pop("velocities_rad_s", None)
     alpha = drive.step_angle_rad
 
     def trial(v):
@@ -717,28 +847,46 @@ def _displacement(drive, target: Target, rig: Rig, step_rad_s: float = 1.0,
         err = (float(np.mean(th[-k:]) - th[0]) - p["steps"] * alpha) / alpha
         return abs(err) < 1.0
 
+    if given is not None:
+        grid = sorted(float(v) for v in given)
+        trajs = yield [trial(v) for v in grid]
+        ok = [perfect(tr) for tr in trajs]
+        bands = displacement_bands(grid, ["perfect" if o else "fails" for o in ok])
+        band = low_speed_band(grid, ok) or (float("nan"), float("nan"))
+        return tuple(float("nan") if bands[k] is None else float(bands[k])
+                     for k in ("perfect_below_rad_s", "fails_above_rad_s")) + band
+    top = min(max(2.0 * target.value, target.value + 10.0), 150.0)
+    grid = np.arange(step_rad_s, top + 1e-9, step_rad_s)
     trajs = yield [trial(v) for v in grid]
     ok = [perfect(tr) for tr in trajs]
-    if all(ok):
-        return float(grid[-1])
-    first = ok.index(False)
-    if first == 0:
-        return 0.0
-    lo, hi = float(grid[first - 1]), float(grid[first])
-    while hi - lo > tolerance_rad_s:
-        mid = 0.5 * (lo + hi)
-        (tr,) = yield [trial(mid)]
-        if perfect(tr):
-            lo = mid
-        else:
-            hi = mid
-    return lo
+    band = low_speed_band(grid, ok) or (float("nan"), float("nan"))
+    # brackets [held, failed] of the first failure and of the failure after the last hold
+    first = ok.index(False) if not all(ok) else None
+    last = max((i for i, o in enumerate(ok) if o), default=None)
+    below = (None if first is None or first == 0
+             else [float(grid[first - 1]), float(grid[first])])
+    above = (None if last is None or last == grid.size - 1
+             else [float(grid[last]), float(grid[last + 1])])
+    while any(b is not None and b[1] - b[0] > tolerance_rad_s for b in (below, above)):
+        live = [b for b in (below, above) if b is not None and b[1] - b[0] > tolerance_rad_s]
+        got = yield [trial(0.5 * (b[0] + b[1])) for b in live]
+        for b, tr in zip(live, got, strict=True):
+            mid = 0.5 * (b[0] + b[1])
+            b[0 if perfect(tr) else 1] = mid
+    perfect_below = (float(grid[-1]) if first is None else 0.0 if below is None
+                     else below[0])
+    fails_above = (float(grid[0]) if last is None else float(grid[-1]) if above is None
+                   else above[1])
+    return (perfect_below, fails_above) + band
 
 
 _MEASURES = {"stall_velocity_rad_s": _stall, "ring_frequency_hz": _ring,
              "ring_decay_ratio": _ring, "max_jump_rad_s": _jump,
              "velocity_shortfall_rad_s": _shortfall,
-             "displacement_perfect_below_rad_s": _displacement}
+             "displacement_perfect_below_rad_s": _displacement,
+             "displacement_fails_above_rad_s": _displacement,
+             "low_speed_band_low_rad_s": _displacement,
+             "low_speed_band_high_rad_s": _displacement}
 
 
 def _run_generators(gens, *, executor=None, threads=None) -> list:
@@ -774,6 +922,13 @@ def _run_generators(gens, *, executor=None, threads=None) -> list:
     return out
 
 
+_DISPLACEMENT = ("displacement_perfect_below_rad_s", "displacement_fails_above_rad_s",
+                 "low_speed_band_low_rad_s", "low_speed_band_high_rad_s")
+#: Which element of a measure's tuple each target is.
+_ELEMENT = {"ring_frequency_hz": 0, "ring_decay_ratio": 1,
+            **{name: i for i, name in enumerate(_DISPLACEMENT)}}
+
+
 def _unique_measures(targets: Sequence[Target]):
     """The distinct runs the targets need: one ring-down per system serves both of its
     targets; ``(key, factory)`` pairs and each target's key."""
@@ -781,6 +936,8 @@ def _unique_measures(targets: Sequence[Target]):
     for t in targets:
         if t.name in ("ring_frequency_hz", "ring_decay_ratio"):
             key = ("ring", t.system, tuple(sorted((t.params or {}).items())))
+        elif t.name in _DISPLACEMENT:  # one set of moves serves both edges
+            key = ("displacement", t.system, tuple(sorted((t.params or {}).items())))
         else:
             key = (t.name, t.system, t.at, tuple(sorted((t.params or {}).items())))
         if key not in keys:
@@ -816,10 +973,8 @@ def _evaluate(rig: Rig, targets: Sequence[Target], override_sets: Sequence[Mappi
     for s in range(len(override_sets)):
         for i, t in enumerate(targets):
             v = per[s, index[i]]
-            if t.name == "ring_frequency_hz":
-                v = v[0]
-            elif t.name == "ring_decay_ratio":
-                v = v[1]
+            if t.name in _ELEMENT:
+                v = v[_ELEMENT[t.name]]
             out[s, i] = float(v) if v is not None else np.nan
     return out
 
@@ -1028,7 +1183,8 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
         each zoomed level (:data:`ZOOM_WIDTHS`), shared among the basins.
     local_starts : int
         Basins (best scan points at least 0.1 apart in ``u``) zoomed into and refined
-        by the local descent.
+        by the local descent; up to as many again are descended while the best fit
+        leaves a target unmet.
     max_iterations : int
         Jacobian evaluations allowed per local descent.
     seed : int
@@ -1057,10 +1213,22 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     bounded trust-region least squares (``scipy.optimize.least_squares``, ``trf``)
     whose Jacobian is a forward difference of step 0.03 in ``u`` (3-30 % of a
     parameter): the answers are piecewise constant at finer steps, and the
-    difference's ``n`` parameter sets are simulated as one batch. A compass search
-    (the ``2 n`` neighbours at +/- 0.05 in ``u`` as one batch, the step halved down to
-    0.0125 when none is better) then polishes each descent's end, where the jump and
-    stall answers' steps stall a gradient method. The uncertainty is
+    difference's ``n`` parameter sets are simulated as one batch. The ring-down's
+    frequency and damping (fitted to 0.1-2 %) then pin the parameters to a manifold
+    (current, detent and inertia giving the same ring) along which only the rough
+    answers (stall, jumps) differ: a glide searches along it, stepping in the null
+    space of the ring residuals' Jacobian ``J_s`` (its basis vectors and, with two or
+    more, the first two's diagonals, +/-; steps 0.2 halved to 0.0125 in ``u``), each
+    candidate pulled back by two Gauss-Newton steps ``u <- u - J_s^+ r_s(u)`` on the
+    ring targets alone (their runs are short), ``J_s`` re-linearised at each accepted
+    move. A compass search (the ``2 n`` neighbours at +/- 0.05 in ``u`` as one batch,
+    the step halved down to 0.0125 when none is better) then polishes the end, where
+    the jump and stall answers' steps stall a gradient method. When the best end
+    still leaves a target unmet (beyond :data:`MET_SIGMAS`), the next basins of the
+    scan (up to ``2 local_starts`` in all) are descended too, one at a time until one
+    meets every target. A band edge the twin does not have (no low-speed band) counts
+    :data:`ABSENT_RESIDUAL` sigmas; a run that cannot measure
+    :data:`UNMEASURED_RESIDUAL`. The uncertainty is
     ``cov(ln p) = s^2 (J_ln^T J_ln)^+`` with ``s^2 = max(1, 2 cost / (m - n))`` (the
     residuals' scatter when it exceeds the sigmas), ``std(p) = p sqrt(cov_ii)``, but
     at least half the spread of ``ln p`` over every simulated set within
@@ -1110,6 +1278,8 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     span = np.log(hi / lo)
     u_start = np.clip(np.log(np.maximum(start, lo) / lo) / span, 0.0, 1.0)  # 0: the floor
     y = np.array([t.value for t in targets])
+    absent = np.array([ABSENT_RESIDUAL if t.name in _DISPLACEMENT else UNMEASURED_RESIDUAL
+                       for t in targets])
     s = np.array([t.combined_sigma() for t in targets])
     n, m = len(params), len(targets)
     n_scan = 2 ** math.ceil(math.log2(scan_points))
@@ -1144,7 +1314,7 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
 
     def norm(values):
         r = (values - y) / s
-        return np.where(np.isfinite(r), r, UNMEASURED_RESIDUAL)
+        return np.where(np.isfinite(r), r, absent)
 
     # coarse scan: the rig's own values and a Sobol sample of the whole box, then the
     # same sample shrunk about the best point so far (the answers are rough at every
@@ -1219,13 +1389,93 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
                 step *= 0.5
         return u, c
 
-    best_u, best_cost = scan[order[0]], costs[order[0]]
-    for k in basins(local_starts):
+    # the smooth targets (the ring-down's frequency and decay, fitted to 0.1-2 %) pin the
+    # parameters to a manifold (current, detent and inertia that give the same ring);
+    # along it only the rough answers (stall, jumps) tell the candidates apart, and an
+    # axis step of the compass leaves it by hundreds of sigmas. The glide moves along it:
+    # steps in the null space of the smooth residuals' Jacobian, each pulled back onto
+    # the manifold by Gauss-Newton on the smooth targets alone (their runs are short)
+    smooth = [j for j, t in enumerate(targets) if t.name in _SMOOTH]
+    smooth_targets = [targets[j] for j in smooth]
+    smooth_cache: dict = {}
+
+    def smooth_many(us):
+        """Normalised smooth residuals at each u (only their runs simulated)."""
+        out = []
+        todo = [u for u in us if tuple(np.round(u, 12)) not in cache
+                and tuple(np.round(u, 12)) not in smooth_cache]
+        if todo:
+            sets = [dict(zip(names, map(float, values_at(u)), strict=True)) for u in todo]
+            vals = _evaluate(rig, smooth_targets, sets, executor=executor, threads=threads)
+            for u, v in zip(todo, vals, strict=True):
+                smooth_cache[tuple(np.round(u, 12))] = v
+        for u in us:
+            key = tuple(np.round(u, 12))
+            v = cache[key][smooth] if key in cache else smooth_cache[key]
+            r = (v - y[smooth]) / s[smooth]
+            out.append(np.where(np.isfinite(r), r, UNMEASURED_RESIDUAL))
+        return out
+
+    def smooth_jac(u):
+        steps = []
+        for i in range(n):
+            e = u.copy()
+            e[i] = u[i] + h if u[i] + h <= 1.0 else u[i] - h
+            steps.append(e)
+        r = smooth_many([u] + steps)
+        return np.column_stack([(r[i + 1] - r[0]) / (steps[i][i] - u[i]) for i in range(n)])
+
+    def glide(u, c):
+        """Compass search along the smooth targets' manifold (see above): the moves
+        are the null-space directions of their Jacobian (and the diagonals of the first
+        two), at steps 0.2 halved to 0.0125 in u, each candidate corrected twice."""
+        if not smooth:
+            return u, c
+        step, it = GLIDE_STEPS[0], 0
+        jac_s = smooth_jac(u)
+        while step >= GLIDE_STEPS[1] and it < 3 * max_iterations:
+            it += 1
+            _, sv, vt = np.linalg.svd(jac_s)
+            rank = int(np.sum(sv > 1e-3 * sv[0])) if sv.size and sv[0] > 0 else 0
+            null = list(vt[rank:])
+            if not null:
+                break
+            dirs = null + ([(null[0] + null[1]) / math.sqrt(2),
+                            (null[0] - null[1]) / math.sqrt(2)] if len(null) >= 2 else [])
+            cands = [np.clip(u + sgn * step * d, 0.0, 1.0) for d in dirs for sgn in (1, -1)]
+            pinv = np.linalg.pinv(jac_s)
+            for _ in range(2):
+                rs = smooth_many(cands)
+                cands = [np.clip(e - pinv @ r, 0.0, 1.0) for e, r in zip(cands, rs,
+                                                                           strict=True)]
+            cs = [0.5 * float(np.sum(norm(v) ** 2)) for v in residuals_many(cands, "polish")]
+            j = int(np.argmin(cs))
+            if cs[j] < c - 1e-9:
+                u, c = cands[j], cs[j]
+                jac_s = smooth_jac(u)
+            else:
+                step *= 0.5
+        return u, c
+
+    def descend(k):
         res = least_squares(lambda u: norm(residuals_many([u], "refine")[0]), scan[k],
                             jac=lambda u: jac_at(u), bounds=(0.0, 1.0), method="trf",
                             x_scale=1.0, max_nfev=max_iterations, xtol=1e-3, ftol=1e-4)
         u_k = np.clip(res.x, 0.0, 1.0)
-        u_k, c = compass(u_k, cost_of(u_k))
+        u_k, c = glide(u_k, cost_of(u_k))
+        return compass(u_k, c)
+
+    def unmet(u):
+        return bool(np.any(np.abs(norm(residuals_many([u], "refine")[0])) > MET_SIGMAS))
+
+    best_u, best_cost = scan[order[0]], costs[order[0]]
+    starts = basins(2 * local_starts)
+    for i, k in enumerate(starts):
+        # the further basins only while the best so far leaves a target unmet: a rough
+        # answer can put the true basin below a coarse scan's best few
+        if i >= local_starts and not unmet(best_u):
+            break
+        u_k, c = descend(k)
         if c < best_cost:
             best_u, best_cost = u_k, c
     best_u = np.clip(best_u, 0.0, 1.0)
