@@ -393,6 +393,32 @@ def test_fit_two_parameters_meets_the_targets(rig):
         assert v == pytest.approx(t.value, rel=0.05)
 
 
+def test_fit_glides_along_the_ring_manifold(rig):
+    # current, inertia and detent all set the single step's ring (frequency and decay,
+    # fitted to 0.2 %): the parameter sets that ring as the truth does form a curve,
+    # along which only the stall and the jumps (rough answers) tell them apart. An axis
+    # step leaves the curve by hundreds of sigmas, so a descent plus a compass search
+    # stops wherever the scan landed on it: without the glide (``_SMOOTH`` emptied) this
+    # fit ended at cost 678 with the inertia x2.25, the current x1.14 and the detent x0.32
+    # of the truth's. Gliding along the curve, it recovers each within 4 % (the jump
+    # targets' 0.5 rad/s bracket and the stall's 1 % resolution leave a few % of slack
+    # along the curve) and meets every target.
+    truth = {"current_a": 2.1, "rotor_inertia_kg_m2": 7.68e-5, "detent_torque_nm": 0.189}
+    names = [Target("ring_frequency_hz", "motor", 1.0, 1.0),
+             Target("ring_decay_ratio", "motor", 1.0, 1.0),
+             Target("stall_velocity_rad_s", "motor", 1.0, 1.0),
+             Target("max_jump_rad_s", "motor", 1.0, 1.0, at=0.0),
+             Target("max_jump_rad_s", "motor", 1.0, 1.0, at=4.0)]
+    vals = simulate_targets(rig, names, truth)
+    ts = [Target(t.name, t.system, v, 0.5 if t.name == "max_jump_rad_s" else 0.002 * abs(v),
+                 at=t.at) for t, v in zip(names, vals, strict=True)]
+    cal = calibrate(rig, ts, parameters=list(truth), scan_points=8, local_starts=1,
+                    max_iterations=4, threads=2)
+    for p in cal.parameters:
+        assert p.value == pytest.approx(truth[p.name], rel=0.04), p.name
+    assert all(f.met for f in cal.targets)
+
+
 def test_fit_recovers_the_screw_bearing_damping(rig):
     # truth C_BB = 5e-3 N m s/rad, ten times the rig's assumed 5e-4, nothing else
     # changed: the drive's single-step damping ratio rises ~linearly with C_BB (0.0127

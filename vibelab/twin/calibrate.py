@@ -4,7 +4,8 @@ The parameters of a rig that a user cannot look up in a datasheet (the rotor's v
 damping, the detent torque, the effective phase current the driver delivers, the rotor
 and load inertia, the screw bearings' viscous damping) are fitted so that the simulated
 twin reproduces measured :class:`Target` values: the single-step ring frequency and
-damping, the stall velocity of each system, the max-jump curve, the velocity shortfall.
+damping, the stall velocity of each system, the max-jump curve, the velocity shortfall,
+the displacement-validation bands and the low-speed band where the rotor cannot be held.
 Each evaluation simulates the experiments that measure the targets (the firmware's own
 programs, :func:`vibelab.drive.experiments.command_program`) on the candidate rig, many
 runs at once through :func:`vibelab.drive.simulate_batch` (threads in this process, or the
@@ -15,7 +16,8 @@ cliff near 5e-3 N m s/rad on the thesis rig), and the jump and stall answers are
 piecewise constant in the parameters, so the fit starts from a coarse scan of the whole
 bounded box (a scrambled Sobol sample of the log-parameters) and refines the best few
 points with a bounded least-squares descent whose Jacobian is a finite difference at a
-step wider than the answers' resolution. The uncertainty of each fitted value is the
+step wider than the answers' resolution, then glides along the manifold the smooth
+ring-down targets pin the parameters to. The uncertainty of each fitted value is the
 Gauss-Newton covariance ``s^2 (J^T J)^-1`` of that Jacobian.
 """
 
