@@ -213,11 +213,18 @@ def test_thesis_targets(monkeypatch):
 def test_twin_max_jump_is_the_simulators_search(rig):
     # the lock-step batch search must give exactly what drive.max_jump's sequential
     # search gives (same trials, same physics, same verdicts): equality, no tolerance
-    ts = [Target("max_jump_rad_s", "motor", 1.0, 1.0, at=v0) for v0 in (0.0, 8.0)]
+    # the bisection resolves the target's own bracket: to 1 rad/s for a sigma of 1 or
+    # more, to the sigma below it (a campaign's 1 rad/s grid: 0.5), at least 0.25
+    ts = [Target("max_jump_rad_s", "motor", 1.0, sigma, at=v0)
+          for v0, sigma in ((0.0, 1.0), (8.0, 1.0), (8.0, 0.5), (8.0, 0.1))]
     got = simulate_targets(rig, ts, threads=2)
     for t, v in zip(ts, got, strict=True):
-        ref = max_jump(rig, "motor", t.at, tolerance_rad_s=1.0).max_jump_rad_s
-        assert v == ref
+        tol = min(1.0, max(0.25, t.sigma))
+        ref = max_jump(rig, "motor", t.at, tolerance_rad_s=tol).max_jump_rad_s
+        assert v == ref, t
+    # from 8 rad/s the finer search moves the answer off the 1 rad/s grid (23 -> 23.5
+    # on the sourced rig, docs/simulator.md 4: 23.5 at 0.5 rad/s bisection)
+    assert got[2] != got[1] or got[3] != got[1]
 
 
 def test_twin_ring_frequency_closed_form(rig):

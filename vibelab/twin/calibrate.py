@@ -753,6 +753,12 @@ def _ring(drive, target: Target, rig: Rig):
     return (fit.natural_frequency_hz, fit.damping_ratio)
 
 
+def _jump_tolerance(target: Target, coarsest_rad_s: float = 1.0) -> float:
+    """The bisection tolerance of the twin's max-jump search for ``target``: its sigma,
+    within ``[JUMP_TOLERANCE_FLOOR, coarsest_rad_s]``. [rad/s]"""
+    return min(coarsest_rad_s, max(JUMP_TOLERANCE_FLOOR, target.sigma))
+
+
 def _jump(drive, target: Target, rig: Rig, tolerance_rad_s: float = 1.0,
           limit_rad_s: float = 150.0):
     """Generator: the largest jump survived from ``target.at``, searched by
@@ -776,7 +782,7 @@ def _jump(drive, target: Target, rig: Rig, tolerance_rad_s: float = 1.0,
     # the bisection resolves the target's own bracket (a campaign's 1 rad/s grid: 0.5),
     # not coarser: a twin quantised at 1 rad/s misses a 1 rad/s-grid target by 1.4 sigma
     # at random, and a fit cannot tell two rigs apart closer than that
-    tol = min(tolerance_rad_s, max(JUMP_TOLERANCE_FLOOR, target.sigma))
+    tol = _jump_tolerance(target, tolerance_rad_s)
     search = jump_search(v0, limit_rad_s=limit_rad_s, tolerance_rad_s=tol)
     try:
         v = next(search)
@@ -940,6 +946,9 @@ def _unique_measures(targets: Sequence[Target]):
             key = ("ring", t.system, tuple(sorted((t.params or {}).items())))
         elif t.name in _DISPLACEMENT:  # one set of moves serves both edges
             key = ("displacement", t.system, tuple(sorted((t.params or {}).items())))
+        elif t.name == "max_jump_rad_s":  # searched to the target's own bracket
+            key = (t.name, t.system, t.at, tuple(sorted((t.params or {}).items())),
+                   _jump_tolerance(t))
         else:
             key = (t.name, t.system, t.at, tuple(sorted((t.params or {}).items())))
         if key not in keys:
