@@ -23,6 +23,7 @@ from vibelab.cli import main
 from vibelab.drive import DriveParams, SimOptions, max_jump, simulate_batch
 from vibelab.drive.experiments import command_program, run_experiment
 from vibelab.errors import ConfigError, ParameterError
+from vibelab.identify import analyse_file
 from vibelab.io.manifests import load_rig, parse_rig
 from vibelab.pipeline import simulation_executor
 from vibelab.twin.calibrate import (
@@ -32,6 +33,7 @@ from vibelab.twin.calibrate import (
     calibrate,
     calibrated_rig_text,
     campaign_targets,
+    low_speed_band,
     simulate_targets,
     thesis_targets,
 )
@@ -162,6 +164,16 @@ def test_campaign_targets_take_the_runs_parameters(tmp_path):
         "ramp_rate_rad_s2": 20.0, "start_velocity_rad_s": 30.0}
 
 
+def test_target_with_params_to_dict_round_trips():
+    # a campaign's targets carry their runs' parameters (a read-only mapping):
+    # dataclasses.asdict could not deep-copy it
+    t = Target("stall_velocity_rad_s", "motor", 37.0, 0.03, source="mv1.tdms",
+               params={"ramp_rate_rad_s2": 20.0})
+    d = json.loads(json.dumps(t.to_dict()))
+    assert d["params"] == {"ramp_rate_rad_s2": 20.0}
+    assert Target.from_dict(d) == t
+
+
 def test_campaign_targets_refuses(tmp_path):
     with pytest.raises(ParameterError, match="no target the twin can simulate"):
         campaign_targets({"runs": [], "systems": {}})
@@ -201,11 +213,18 @@ def test_thesis_targets(monkeypatch):
 def test_twin_max_jump_is_the_simulators_search(rig):
     # the lock-step batch search must give exactly what drive.max_jump's sequential
     # search gives (same trials, same physics, same verdicts): equality, no tolerance
-    ts = [Target("max_jump_rad_s", "motor", 1.0, 1.0, at=v0) for v0 in (0.0, 8.0)]
+    # the bisection resolves the target's own bracket: to 1 rad/s for a sigma of 1 or
+    # more, to the sigma below it (a campaign's 1 rad/s grid: 0.5), at least 0.25
+    ts = [Target("max_jump_rad_s", "motor", 1.0, sigma, at=v0)
+          for v0, sigma in ((0.0, 1.0), (8.0, 1.0), (8.0, 0.5), (8.0, 0.1))]
     got = simulate_targets(rig, ts, threads=2)
     for t, v in zip(ts, got, strict=True):
-        ref = max_jump(rig, "motor", t.at, tolerance_rad_s=1.0).max_jump_rad_s
-        assert v == ref
+        tol = min(1.0, max(0.25, t.sigma))
+        ref = max_jump(rig, "motor", t.at, tolerance_rad_s=tol).max_jump_rad_s
+        assert v == ref, t
+    # from 8 rad/s the finer search moves the answer off the 1 rad/s grid (23 -> 23.5
+    # on the sourced rig, docs/simulator.md 4: 23.5 at 0.5 rad/s bisection)
+    assert got[2] != got[1] or got[3] != got[1]
 
 
 def test_twin_ring_frequency_closed_form(rig):
@@ -255,6 +274,75 @@ def test_twin_displacement_band_matches_the_experiment(rig):
 
     assert abs(error_steps(v)) < 1.0
     assert abs(error_steps(v + 0.25)) >= 1.0
+
+
+def test_campaign_displacement_bands_are_targets_the_twin_reproduces(rig, tmp_path):
+    # a campaign's displacement_validation moves (200 steps each) on a grid through the
+    # motor's low-speed resonance (docs/simulator.md 7.3: it slips at 6.75-7.25 rad/s)
+    # and past its largest jump from rest (36.5 rad/s), written and identified from
+    # their files as a bench's would be
+    grid = (2.0, 5.0, 7.0, 10.0, 20.0, 30.0, 40.0, 50.0)
+    runs, held = [], []
+    for i, v in enumerate(grid):
+        run = run_experiment("displacement_validation", rig, "motor", {"velocity_rad_s": v},
+                             SimOptions(include_truth=True), seed=10 + i)
+        th = run.truth["motor_angle"]
+        held.append(abs((th[-1] - th[0]) / run.step_angle_rad - 200) < 1.0)
+        a = analyse_file(run.write(tmp_path / f"dv{i}.tdms"), rig=rig).to_dict()
+        runs.append({**a, "status": "ok", "params": {"velocity_rad_s": v, "steps": 200}})
+    # the band the true angles give (thesis Fig. 5-4's rule), independent of the encoder
+    first_fail = held.index(False)
+    last_held = max(i for i, h in enumerate(held) if h)
+    assert 0 < first_fail and last_held + 1 < len(grid), held  # both edges inside
+    ts = {t.name: t for t in campaign_targets({"runs": runs, "systems": {}})
+          if t.name.startswith(("displacement_", "low_speed_"))}
+    below, above = ts["displacement_perfect_below_rad_s"], ts["displacement_fails_above_rad_s"]
+    assert below.value == grid[first_fail - 1] and above.value == grid[last_held + 1]
+    # sigma: half the grid's gap across each edge
+    assert below.sigma == 0.5 * (grid[first_fail] - grid[first_fail - 1])
+    assert above.sigma == 0.5 * (grid[last_held + 1] - grid[last_held])
+    assert below.params["velocities_rad_s"] == grid and below.params["steps"] == 200
+    # the low-speed band: the failing moves below the last perfect one (the resonance)
+    low = [v for v, h in zip(grid, held, strict=True) if not h and v < grid[last_held]]
+    assert low and max(low) < 10.0, held  # the 7 rad/s resonance, not the high-speed limit
+    lo, hi = ts["low_speed_band_low_rad_s"], ts["low_speed_band_high_rad_s"]
+    assert (lo.value, hi.value) == (min(low), max(low))
+    # sigma: half the gap to the perfect move beyond each edge
+    i_lo, i_hi = grid.index(min(low)), grid.index(max(low))
+    assert lo.sigma == 0.5 * (grid[i_lo] - grid[i_lo - 1])
+    assert hi.sigma == 0.5 * (grid[i_hi + 1] - grid[i_hi])
+    # the twin makes the campaign's moves and reads them by the same rule
+    four = [below, above, lo, hi]
+    assert simulate_targets(rig, four) == [t.value for t in four]
+
+
+def test_low_speed_band_rule():
+    # failures below the last perfect move are the band (one, lowest to highest); a
+    # failure above every perfect move is the high-speed limit
+    assert low_speed_band([1, 5, 7, 10, 20, 40], [True, False, True, False, True, False]) \
+        == (5.0, 10.0)
+    assert low_speed_band([1, 5, 40], [True, True, False]) is None
+    assert low_speed_band([1, 5, 40], [False, True, False]) == (1.0, 1.0)
+    assert low_speed_band([1, 5], [False, False]) is None
+
+
+def test_twin_displacement_fails_above_is_bisected(rig):
+    # without a grid (a published band): the first velocity failing after the last
+    # perfect one, bisected to 0.25 rad/s: the experiment fails there and holds one
+    # bisection step below it
+    v, = simulate_targets(rig, [Target("displacement_fails_above_rad_s", "motor", 28.6,
+                                       0.05)])
+    assert 30.0 < v < 40.0  # past the largest jump from rest, 36.5 rad/s
+
+    def error_steps(vel):
+        run = run_experiment("displacement_validation", rig, "motor",
+                             {"velocity_rad_s": vel}, SimOptions(noise=False,
+                                                                 include_truth=True))
+        th = run.truth["motor_angle"]
+        return (th[-1] - th[0]) / run.step_angle_rad - 200
+
+    assert abs(error_steps(v)) >= 1.0
+    assert abs(error_steps(v - 0.25)) < 1.0
 
 
 def test_twin_takes_any_drive_override(rig):
@@ -310,6 +398,32 @@ def test_fit_two_parameters_meets_the_targets(rig):
     again = simulate_targets(rig, names, cal.overrides)
     for t, v in zip(ts, again, strict=True):
         assert v == pytest.approx(t.value, rel=0.05)
+
+
+def test_fit_glides_along_the_ring_manifold(rig):
+    # current, inertia and detent all set the single step's ring (frequency and decay,
+    # fitted to 0.2 %): the parameter sets that ring as the truth does form a curve,
+    # along which only the stall and the jumps (rough answers) tell them apart. An axis
+    # step leaves the curve by hundreds of sigmas, so a descent plus a compass search
+    # stops wherever the scan landed on it: without the glide (``_SMOOTH`` emptied) this
+    # fit ended at cost 678 with the inertia x2.25, the current x1.14 and the detent x0.32
+    # of the truth's. Gliding along the curve, it recovers each within 4 % (the jump
+    # targets' 0.5 rad/s bracket and the stall's 1 % resolution leave a few % of slack
+    # along the curve) and meets every target.
+    truth = {"current_a": 2.1, "rotor_inertia_kg_m2": 7.68e-5, "detent_torque_nm": 0.189}
+    names = [Target("ring_frequency_hz", "motor", 1.0, 1.0),
+             Target("ring_decay_ratio", "motor", 1.0, 1.0),
+             Target("stall_velocity_rad_s", "motor", 1.0, 1.0),
+             Target("max_jump_rad_s", "motor", 1.0, 1.0, at=0.0),
+             Target("max_jump_rad_s", "motor", 1.0, 1.0, at=4.0)]
+    vals = simulate_targets(rig, names, truth)
+    ts = [Target(t.name, t.system, v, 0.5 if t.name == "max_jump_rad_s" else 0.002 * abs(v),
+                 at=t.at) for t, v in zip(names, vals, strict=True)]
+    cal = calibrate(rig, ts, parameters=list(truth), scan_points=8, local_starts=1,
+                    max_iterations=4, threads=2)
+    for p in cal.parameters:
+        assert p.value == pytest.approx(truth[p.name], rel=0.04), p.name
+    assert all(f.met for f in cal.targets)
 
 
 def test_fit_recovers_the_screw_bearing_damping(rig):
