@@ -73,3 +73,17 @@ def test_the_default_ramp_divisor_is_the_ppfs():
     from vibelab.identify import system
 
     assert system.DEFAULT_ALPHA_RATE == firmware.PpfConfig().alpha_rate == 25.0
+
+
+def test_the_largest_dead_zone_is_derived_from_the_full_scale():
+    # the largest dead zone the PPF takes is the full scale less one: no literal 32766
+    assert _code_constants(32766) == [] and _code_constants(32766.0) == []
+
+
+def test_the_compiled_loops_share_one_float_full_scale():
+    # the compiled PPF step and the compiled closed loop read the same float constant
+    from vibelab.drive import _closed_loop_kernel, _ppf_kernel
+
+    assert not hasattr(_closed_loop_kernel, "U_LIMIT")
+    assert _closed_loop_kernel._U_MAX is _ppf_kernel._U_MAX
+

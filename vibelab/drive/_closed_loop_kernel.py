@@ -33,13 +33,9 @@ import numba.extending
 import numpy as np
 from numba import types
 
-from ..experiments import CONTROL_FULL_SCALE
 from . import _kernel as K
-from ._ppf_kernel import _grown, _ppf_advance_core
+from ._ppf_kernel import _U_MAX, _grown, _ppf_advance_core
 from .sensors import _encoder_count_law
-
-#: Largest control value the PPF takes (16-bit signed). [1]
-U_LIMIT = float(CONTROL_FULL_SCALE)
 
 #: Status of :func:`_closed_loop_core`: done; a pulse interval the PPF refuses; the
 #: integration diverged; a non-finite set-point or reading. Anything but OK: the caller
@@ -81,7 +77,7 @@ def controller_law(pd, kp, kd, e, previous_e, has_previous):
     if pd and has_previous:
         u += kd * (e - previous_e)
     r = np.rint(u)
-    return min(max(r, -U_LIMIT), U_LIMIT)
+    return min(max(r, -_U_MAX), _U_MAX)
 
 
 def _grown_rows(a, n):

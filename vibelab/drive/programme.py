@@ -35,7 +35,7 @@ from ..rig import SYSTEMS, Rig
 from ..thesis_data import STALL_VELOCITY, TABLE_5_2, TABLE_5_3
 from . import experiments as _ex
 from .experiments import MAX_VELOCITY_APPROACH, SimOptions, SimulatedRun
-from .firmware import FirmwareTiming, PpfConfig
+from .firmware import U_MAX, FirmwareTiming, PpfConfig
 from .rig import DriveParams
 from .sensors import SensorModel
 
@@ -255,7 +255,7 @@ def _step_response_ppf(ppf: Mapping, kp: float) -> dict:
         dz = float(math.ceil(dz * float(kp) / float(ref) - 1e-9))
     out = {"omega_max_rad_s": float(ppf["omega_max_rad_s"]),
            "alpha_rate": float(ppf["alpha_rate"]),
-           "dead_zone": min(max(dz, 0.0), 32766.0)}
+           "dead_zone": min(max(dz, 0.0), float(U_MAX - 1))}
     if ppf.get("gain") is not None:
         out["ppf_gain"] = float(ppf["gain"])
     bands = [(float(lo), float(hi)) for lo, hi in ppf.get("avoid_bands_rad_s") or ()]
