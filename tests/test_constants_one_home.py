@@ -87,3 +87,13 @@ def test_the_compiled_loops_share_one_float_full_scale():
     assert not hasattr(_closed_loop_kernel, "U_LIMIT")
     assert _closed_loop_kernel._U_MAX is _ppf_kernel._U_MAX
 
+
+def test_the_ppf_ramp_acceleration_has_one_home():
+    # 2 K_PPF omega_max / (alpha_rate T_ramp) is PpfConfig.ramp_acceleration_rad_s2:
+    # neither the PPF check nor the system summary writes the formula again
+    from vibelab.twin import verify
+
+    assert not hasattr(verify, "_accel")
+    for module in ("twin/verify.py", "identify/system.py"):
+        src = (PACKAGE / module).read_text(encoding="utf-8")
+        assert "* cfg.ramp_period_s)" not in src and "* RAMP_PERIOD_S)" not in src, module

@@ -800,7 +800,9 @@ def summarise_system(system: str, run_dicts: Sequence[Mapping], *, rig=None,
                     "so they do not constrain it")
         rules["alpha_rate"] = why
         dz_counts = values["dead_zone"]["counts"]
-        accel = 2.0 * om / (alpha_rate * RAMP_PERIOD_S)
+        # the ramp's acceleration for a full-scale reversal: the PPF's own formula
+        accel = PpfConfig(omega_max_rad_s=om, alpha_rate=alpha_rate, k_ppf=1.0,
+                          ramp_period_s=RAMP_PERIOD_S).ramp_acceleration_rad_s2()
         values["acceleration_rad_s2"] = accel
         bands = values["avoid_bands_rad_s"] or []
         rules["omega_max"] = ("full scale = practical maximum (K_PPF = 1): no control "

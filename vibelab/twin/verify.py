@@ -761,8 +761,8 @@ def ppf_limits(config, twin: Twin, motions: Sequence, *, tolerance: float = 0.01
         "alpha_rate_held": a_held,
         "alpha_rates_held": sorted(held_set),
         "alpha_rates_failed": sorted(failed),
-        "acceleration_held_rad_s2": 2.0 * cfg.k_ppf * cfg.omega_max_rad_s
-        / (a_held * cfg.ramp_period_s),
+        "acceleration_held_rad_s2": dataclasses.replace(
+            cfg, alpha_rate=a_held).ramp_acceleration_rad_s2(),
         "evaluations": n,
     }
 
@@ -1016,10 +1016,6 @@ def _replace(config: PpfConfig, **kw) -> PpfConfig:
     return type(config)(**fields)
 
 
-def _accel(cfg) -> float:
-    return 2.0 * cfg.k_ppf * cfg.omega_max_rad_s / (cfg.alpha_rate * cfg.ramp_period_s)
-
-
 def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
                controller: ControllerConfig | Mapping | None = None,
                natural_frequency_hz: float | None = None, rig_sha256: str | None = None,
@@ -1247,14 +1243,15 @@ def verify_ppf(config: PpfConfig, rig, system: str | None = None, *,
                               f"verified: every motion held with {MARGIN_STEPS:g} full step "
                               f"of margin, and still held at omega_max x{OMEGA_MARGIN:g} "
                               f"and acceleration x{ACCEL_MARGIN:g}"),
-                "config": _cfg_dict(cfg), "acceleration_rad_s2": _accel(cfg)}
+                "config": _cfg_dict(cfg),
+                "acceleration_rad_s2": cfg.ramp_acceleration_rad_s2()}
     prov = dict(cfg.provenance)
     prov["rules"] = _rules_after_check(prov.get("rules"), config, cfg)
     prov["ppf_check"] = {"verified": verified, "twin": rig_sha256,
                          "rig": getattr(twin.rig, "path", None) or getattr(twin.rig, "name",
                                                                           None),
                          "summary": None}
-    cfg = _replace(cfg, acceleration_rad_s2=_accel(cfg), provenance=prov)
+    cfg = _replace(cfg, acceleration_rad_s2=cfg.ramp_acceleration_rad_s2(), provenance=prov)
     check = PpfCheck(verified, cfg, tuple(verdicts), limits, rig_sha256,
                      None if verified else reason, tuple(adjustments), evidence)
     prov["ppf_check"]["summary"] = check.summary()
@@ -1480,8 +1477,9 @@ def _rules_after_check(rules, proposal: PpfConfig, cfg: PpfConfig):
     if cfg.alpha_rate != proposal.alpha_rate:
         rules["alpha_rate"] = (
             f"{rules.get('alpha_rate', 'the proposal')} (proposed: {proposal.alpha_rate:g}); "
-            f"then the twin check set {cfg.alpha_rate:g} (a ramp of {_accel(cfg):.1f} "
-            f"rad/s^2, against {_accel(proposal):.1f}): the steepest whole divisor that held "
+            f"then the twin check set {cfg.alpha_rate:g} (a ramp of "
+            f"{cfg.ramp_acceleration_rad_s2():.1f} rad/s^2, against "
+            f"{proposal.ramp_acceleration_rad_s2():.1f}): the steepest whole divisor that held "
             "on the twin with the margins (the twin's evidence, not a recorded run's)")
     if cfg.omega_max_rad_s != proposal.omega_max_rad_s:
         rules["omega_max"] = (
