@@ -214,3 +214,30 @@ def test_the_python_doc_example_runs(monkeypatch):
     assert s.limits.practical_max_velocity_rad_s == pytest.approx(
         0.95 * s.limits.stall_velocity_rad_s)
     assert s.best_controller.kp == s.to_dict()["best_controller"]["kp"]
+
+
+@pytest.mark.parametrize("experiment, key, typed", [
+    ("single_step", "natural_frequency_hz", "SingleStepResult"),
+    ("step_response", "peak_time_s", "StepResponseResult"),
+    ("vibration_sweep", "modes", "VibrationSweepResult"),
+])
+def test_a_result_is_typed_whatever_was_imported_before(experiment, key, typed):
+    # a fresh interpreter that imported only vibelab.identify (not the analysers' modules
+    # that declare the types): RunAnalysis still turns the dict into the declared type,
+    # and still refuses a key that type lacks
+    import subprocess
+    import sys
+
+    code = (
+        "from vibelab.identify import RunAnalysis\n"
+        "from vibelab.errors import ParameterError\n"
+        f"a = RunAnalysis({experiment!r}, 'motor', {{{key!r}: 1.0}})\n"
+        "print(type(a.result).__name__)\n"
+        "try:\n"
+        f"    RunAnalysis({experiment!r}, 'motor', {{'not_a_key_s': 1.0}})\n"
+        "    print('accepted')\n"
+        "except ParameterError:\n"
+        "    print('refused')\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout.split()
+    assert out == [typed, "refused"]

@@ -11,6 +11,9 @@ One module per question (thesis sections 3.3, 4.2.2-4.2.3, 5.2-5.3):
 * :mod:`~vibelab.identify.system` -- :func:`summarise_system`, one system's runs.
 """
 
+# every analyser's module, so that each experiment's result type is declared whatever
+# a caller imported first (RunAnalysis types a result by the declared types)
+from . import limits, motor, step_response, sweep, validation  # noqa: F401
 from ._base import RunAnalysis, RunResult
 from .ppf import PpfConfig, load_ppf, write_ppf
 from .run import EXPERIMENTS, analyse_file, analyse_run, result_type, result_types
