@@ -3,8 +3,9 @@
 Everything here is pure: it turns what the firmware is asked (a velocity profile, a
 control signal, an encoder reading) into STEP/DIR pulse times, with the timing
 imperfections of the ATmega that generated them. No physics is integrated here; the
-closed loop that couples a controller to the simulated motor lives in
-:mod:`vibelab.drive.experiments`.
+closed loop that couples a controller to the simulated motor is
+:mod:`vibelab.drive.closed_loop` (compiled in one call; used by
+:func:`vibelab.drive.experiments.step_response` and :mod:`vibelab.twin.verify`).
 
 Three programs of the thesis (Cloutier 2014, sections 3.3, 4.1.3 and Appendix A):
 

@@ -1,8 +1,9 @@
 """The firmware's feedback controller (FBC): P or PD on the encoder counts.
 
 :func:`controller_update` runs at its own, slower rate than the PPF it drives; the
-closed loop that couples it to the simulated motor lives in
-:mod:`vibelab.drive.experiments`.
+closed loop that couples it to the simulated motor is :mod:`vibelab.drive.closed_loop`
+(its compiled form calls :func:`~vibelab.drive._closed_loop_kernel.controller_law`, the
+law this module's :func:`controller_update` calls too).
 
 References
 ----------
