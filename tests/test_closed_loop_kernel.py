@@ -154,3 +154,17 @@ def test_a_non_finite_set_point_is_refused_as_by_the_chunked_loop():
                   controller=ControllerConfig("p", kp=1.0))
     with pytest.raises(ParameterError, match="setpoint_counts must be finite"):
         _closed_loop(twin, _firmware(PPFS["slow"]), move)
+
+
+def test_a_compiled_step_response_with_the_switching_chopper_is_the_chunked_ones(
+        monkeypatch):
+    # the PWM chopper carries more integer state (modes, period) between chunks than the
+    # averaged one the cases above use; a short record keeps its small time step cheap
+    opts = SimOptions(include_truth=True, with_command=True, chopper="switching")
+    got = step_response(None, "motor", opts, seed=3, controller="p", kp=5.0, duration_s=0.15)
+    monkeypatch.setattr(E, "_COMPILED_CLOSED_LOOP", False)
+    want = step_response(None, "motor", opts, seed=3, controller="p", kp=5.0, duration_s=0.15)
+    assert got.pulses.n_pulses > 0
+    assert np.array_equal(got.recording.data, want.recording.data)
+    assert all(np.array_equal(got.truth[k], want.truth[k]) for k in want.truth)
+    assert _equal_trains(got.pulses, want.pulses)
