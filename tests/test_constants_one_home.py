@@ -73,3 +73,27 @@ def test_the_default_ramp_divisor_is_the_ppfs():
     from vibelab.identify import system
 
     assert system.DEFAULT_ALPHA_RATE == firmware.PpfConfig().alpha_rate == 25.0
+
+
+def test_the_largest_dead_zone_is_derived_from_the_full_scale():
+    # the largest dead zone the PPF takes is the full scale less one: no literal 32766
+    assert _code_constants(32766) == [] and _code_constants(32766.0) == []
+
+
+def test_the_compiled_loops_share_one_float_full_scale():
+    # the compiled PPF step and the compiled closed loop read the same float constant
+    from vibelab.drive import _closed_loop_kernel, _ppf_kernel
+
+    assert not hasattr(_closed_loop_kernel, "U_LIMIT")
+    assert _closed_loop_kernel._U_MAX is _ppf_kernel._U_MAX
+
+
+def test_the_ppf_ramp_acceleration_has_one_home():
+    # 2 K_PPF omega_max / (alpha_rate T_ramp) is PpfConfig.ramp_acceleration_rad_s2:
+    # neither the PPF check nor the system summary writes the formula again
+    from vibelab.twin import verify
+
+    assert not hasattr(verify, "_accel")
+    for module in ("twin/verify.py", "identify/system.py"):
+        src = (PACKAGE / module).read_text(encoding="utf-8")
+        assert "* cfg.ramp_period_s)" not in src and "* RAMP_PERIOD_S)" not in src, module
