@@ -205,3 +205,18 @@ def test_a_tune_that_returns_too_little_is_refused_and_none_keeps_the_plain_grid
         programme._tuned(lambda *a: {"omega_max_rad_s": 30.0}, "motor", [], None)
     ppf, why = programme._tuned(lambda *a: None, "motor", [], None)
     assert ppf is None and "no PPF to tune" in why
+
+
+def test_a_tuned_k_ppf_reaches_the_step_responses_and_the_default_adds_no_parameter():
+    """The tune's K_PPF (thesis eq. 3.14) goes through _tuned into every step response as
+    ``ppf_gain``; the firmware's default gain (1) adds nothing, so a campaign tuned at
+    K_PPF = 1 records the same parameters as before."""
+    base = {"omega_max_rad_s": 30.0, "alpha_rate": 6.0, "dead_zone": 35.0,
+            "avoid_bands_rad_s": []}
+    ppf, _ = programme._tuned(lambda *a: {**base, "k_ppf": 1.5}, "motor", [], None)
+    assert ppf["k_ppf"] == 1.5
+    assert programme._step_response_ppf(ppf, 5.0)["ppf_gain"] == 1.5
+    ppf, _ = programme._tuned(lambda *a: {**base, "k_ppf": 1.0}, "motor", [], None)
+    assert "ppf_gain" not in programme._step_response_ppf(ppf, 5.0)
+    ppf, _ = programme._tuned(lambda *a: dict(base), "motor", [], None)
+    assert ppf["k_ppf"] is None and "ppf_gain" not in programme._step_response_ppf(ppf, 5.0)

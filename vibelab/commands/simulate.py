@@ -336,7 +336,7 @@ def tune_written_runs(system: str, run_dicts: list, rig) -> dict | None:
              + check.summary() if check.config is not None else
              f"vibelab identify's proposal from these runs, not verified ({check.reason})")
     return {"omega_max_rad_s": use.omega_max_rad_s, "alpha_rate": use.alpha_rate,
-            "dead_zone": use.dead_zone, "dead_zone_kp": float(kp), "gain": use.k_ppf,
+            "dead_zone": use.dead_zone, "dead_zone_kp": float(kp), "k_ppf": use.k_ppf,
             "avoid_bands_rad_s": [list(b) for b in use.avoid_bands_rad_s],
             "verified": bool(check.verified), "basis": basis}
 

@@ -256,8 +256,11 @@ def _step_response_ppf(ppf: Mapping, kp: float) -> dict:
     out = {"omega_max_rad_s": float(ppf["omega_max_rad_s"]),
            "alpha_rate": float(ppf["alpha_rate"]),
            "dead_zone": min(max(dz, 0.0), float(U_MAX - 1))}
-    if ppf.get("gain") is not None:
-        out["ppf_gain"] = float(ppf["gain"])
+    # K_PPF only when tuned away from the firmware's default: a run records the
+    # parameters it was given, and the default needs no entry
+    k_ppf = ppf.get("k_ppf")
+    if k_ppf is not None and float(k_ppf) != PpfConfig().k_ppf:
+        out["ppf_gain"] = float(k_ppf)
     bands = [(float(lo), float(hi)) for lo, hi in ppf.get("avoid_bands_rad_s") or ()]
     if bands:
         out["avoid_bands_rad_s"] = tuple(bands)
@@ -685,7 +688,7 @@ def _run_dict(path: Path, entry: Mapping, result: Mapping) -> dict:
             "params": dict(entry["params"]), "result": dict(result)}
 
 
-#: The keys a ``tune`` callable of :func:`campaign` returns (``dead_zone_kp``,
+#: The keys a ``tune`` callable of :func:`campaign` returns (``dead_zone_kp``, ``k_ppf``,
 #: ``verified`` and ``basis`` are optional).
 TUNED_PPF_KEYS = ("omega_max_rad_s", "alpha_rate", "dead_zone", "avoid_bands_rad_s")
 
@@ -713,6 +716,7 @@ def _tuned(tune, system: str, run_dicts: list, rig) -> tuple[dict | None, str]:
            "dead_zone_kp": (None if got.get("dead_zone_kp") is None
                             else float(got["dead_zone_kp"])),
            "avoid_bands_rad_s": bands,
+           "k_ppf": None if got.get("k_ppf") is None else float(got["k_ppf"]),
            "verified": got.get("verified")}
     basis = str(got.get("basis") or "the PPF identified from the runs before the step "
                                     "responses")
