@@ -97,3 +97,31 @@ def test_the_ppf_ramp_acceleration_has_one_home():
     for module in ("twin/verify.py", "identify/system.py"):
         src = (PACKAGE / module).read_text(encoding="utf-8")
         assert "* cfg.ramp_period_s)" not in src and "* RAMP_PERIOD_S)" not in src, module
+
+
+def test_the_ppf_defaults_have_one_home():
+    """PpfConfig's defaults (fields and constructor), the experiments' PPF parameters and
+    identification's default ramp divisor all read experiments.PPF_DEFAULTS."""
+    import inspect
+
+    from vibelab.drive.firmware import PpfConfig
+    from vibelab.experiments import PPF_DEFAULTS, REGISTRY
+    from vibelab.identify.system import DEFAULT_ALPHA_RATE
+
+    cfg = PpfConfig()
+    sig = inspect.signature(PpfConfig.__init__).parameters
+    for name in ("omega_max_rad_s", "alpha_rate", "dead_zone", "k_ppf"):
+        assert getattr(cfg, name) == PPF_DEFAULTS[name]
+        if name != "k_ppf":  # None in the signature: the deprecated 'gain' may stand in
+            assert sig[name].default == PPF_DEFAULTS[name]
+        assert PpfConfig.__dataclass_fields__[name].default == PPF_DEFAULTS[name]
+    assert DEFAULT_ALPHA_RATE == PPF_DEFAULTS["alpha_rate"]
+    seen = 0
+    for entry in REGISTRY.values():
+        fields = entry.params.__dataclass_fields__
+        for name, key in (("omega_max_rad_s", "omega_max_rad_s"), ("alpha_rate", "alpha_rate"),
+                          ("dead_zone", "dead_zone"), ("ppf_gain", "k_ppf")):
+            if name in fields:
+                assert fields[name].default == PPF_DEFAULTS[key], (entry.name, name)
+                seen += 1
+    assert seen >= 4

@@ -68,6 +68,7 @@ __all__ = [
     "PpfTuningParams",
     "StepResponseParams",
     "CONTROL_FULL_SCALE",
+    "PPF_DEFAULTS",
 ]
 
 #: Full scale of the 16-bit signed control signal the PPF reads over I2C (thesis
@@ -75,6 +76,13 @@ __all__ = [
 #: it (the PPF's ``dead_zone`` range below); the firmware model and its compiled loop
 #: (:mod:`vibelab.drive`) import it. [1]
 CONTROL_FULL_SCALE = 32767
+
+#: The PPF's settings when none are given (thesis section 3.3, the campaign's Table 5-4
+#: centre): full-scale velocity [rad/s], ramp updates from 0 to full scale, dead zone
+#: of the control signal, gain K_PPF. Their one home: the experiments' parameters and
+#: :class:`vibelab.drive.firmware.PpfConfig` both default to them.
+PPF_DEFAULTS = MappingProxyType({"omega_max_rad_s": 50.0, "alpha_rate": 25.0,
+                                 "dead_zone": 500.0, "k_ppf": 1.0})
 
 #: The systems an experiment runs on: the motor alone (the thesis's "PMSM" runs) or the
 #: motor with coupling, ball screw and carriage.
@@ -713,12 +721,12 @@ class SingleStepParams(ExperimentParams):
 def _ppf_fields():
     """The PPF's settings (:class:`vibelab.drive.firmware.PpfConfig`'s ranges)."""
     return {
-        "omega_max_rad_s": param(50.0, "PPF full-scale velocity", unit="rad/s", gt=0.0),
-        "alpha_rate": param(25.0, "PPF ramp updates from 0 to full scale", unit="1",
+        "omega_max_rad_s": param(PPF_DEFAULTS["omega_max_rad_s"], "PPF full-scale velocity", unit="rad/s", gt=0.0),
+        "alpha_rate": param(PPF_DEFAULTS["alpha_rate"], "PPF ramp updates from 0 to full scale", unit="1",
                             ge=1.0),
-        "dead_zone": param(500.0, "PPF dead zone of the control signal", unit="1",
+        "dead_zone": param(PPF_DEFAULTS["dead_zone"], "PPF dead zone of the control signal", unit="1",
                            ge=0.0, lt=float(CONTROL_FULL_SCALE)),
-        "ppf_gain": param(1.0, "PPF gain K_PPF", unit="1", gt=0.0),
+        "ppf_gain": param(PPF_DEFAULTS["k_ppf"], "PPF gain K_PPF", unit="1", gt=0.0),
     }
 
 

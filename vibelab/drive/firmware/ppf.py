@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ...errors import ParameterError
-from ...experiments import CONTROL_FULL_SCALE
+from ...experiments import CONTROL_FULL_SCALE, PPF_DEFAULTS
 from ...rig import SYSTEMS
 from .._ppf_kernel import _ppf_run_core
 from .ffc import FirmwareTiming, PulseTrain, _finite, _positive, realise_intervals
@@ -124,10 +124,10 @@ class PpfConfig:
     Cloutier 2014, section 3.3, eq. 3.13-3.14, Figs. 3-23 and 3-24, Tables 5-4 and 5-5.
     """
 
-    omega_max_rad_s: float = 50.0
-    alpha_rate: float = 25.0
-    dead_zone: float = 500.0
-    k_ppf: float = 1.0
+    omega_max_rad_s: float = PPF_DEFAULTS["omega_max_rad_s"]
+    alpha_rate: float = PPF_DEFAULTS["alpha_rate"]
+    dead_zone: float = PPF_DEFAULTS["dead_zone"]
+    k_ppf: float = PPF_DEFAULTS["k_ppf"]
     ramp_period_s: float = RAMP_PERIOD_S
     avoid_bands_rad_s: tuple = ()
     system: str | None = None
@@ -137,8 +137,9 @@ class PpfConfig:
     acceleration_rad_s2: float | None = None
     provenance: Mapping = field(default_factory=dict, compare=False)
 
-    def __init__(self, omega_max_rad_s: float = 50.0, alpha_rate: float = 25.0,
-                 dead_zone: float = 500.0, k_ppf: float | None = None,
+    def __init__(self, omega_max_rad_s: float = PPF_DEFAULTS["omega_max_rad_s"],
+                 alpha_rate: float = PPF_DEFAULTS["alpha_rate"],
+                 dead_zone: float = PPF_DEFAULTS["dead_zone"], k_ppf: float | None = None,
                  ramp_period_s: float = RAMP_PERIOD_S, avoid_bands_rad_s=(),
                  system: str | None = None, full_scale: int = U_MAX,
                  practical_max_velocity_rad_s: float | None = None,
@@ -152,7 +153,7 @@ class PpfConfig:
                                      hint="give k_ppf only")
             k_ppf = gain
         values = {"omega_max_rad_s": omega_max_rad_s, "alpha_rate": alpha_rate,
-                  "dead_zone": dead_zone, "k_ppf": 1.0 if k_ppf is None else k_ppf,
+                  "dead_zone": dead_zone, "k_ppf": PPF_DEFAULTS["k_ppf"] if k_ppf is None else k_ppf,
                   "ramp_period_s": ramp_period_s, "avoid_bands_rad_s": avoid_bands_rad_s,
                   "system": system, "full_scale": full_scale,
                   "practical_max_velocity_rad_s": practical_max_velocity_rad_s,
