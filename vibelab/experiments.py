@@ -721,11 +721,12 @@ class SingleStepParams(ExperimentParams):
 def _ppf_fields():
     """The PPF's settings (:class:`vibelab.drive.firmware.PpfConfig`'s ranges)."""
     return {
-        "omega_max_rad_s": param(PPF_DEFAULTS["omega_max_rad_s"], "PPF full-scale velocity", unit="rad/s", gt=0.0),
-        "alpha_rate": param(PPF_DEFAULTS["alpha_rate"], "PPF ramp updates from 0 to full scale", unit="1",
-                            ge=1.0),
-        "dead_zone": param(PPF_DEFAULTS["dead_zone"], "PPF dead zone of the control signal", unit="1",
-                           ge=0.0, lt=float(CONTROL_FULL_SCALE)),
+        "omega_max_rad_s": param(PPF_DEFAULTS["omega_max_rad_s"], "PPF full-scale velocity",
+                                 unit="rad/s", gt=0.0),
+        "alpha_rate": param(PPF_DEFAULTS["alpha_rate"], "PPF ramp updates from 0 to full "
+                            "scale", unit="1", ge=1.0),
+        "dead_zone": param(PPF_DEFAULTS["dead_zone"], "PPF dead zone of the control signal",
+                           unit="1", ge=0.0, lt=float(CONTROL_FULL_SCALE)),
         "ppf_gain": param(PPF_DEFAULTS["k_ppf"], "PPF gain K_PPF", unit="1", gt=0.0),
     }
 

@@ -153,7 +153,8 @@ class PpfConfig:
                                      hint="give k_ppf only")
             k_ppf = gain
         values = {"omega_max_rad_s": omega_max_rad_s, "alpha_rate": alpha_rate,
-                  "dead_zone": dead_zone, "k_ppf": PPF_DEFAULTS["k_ppf"] if k_ppf is None else k_ppf,
+                  "dead_zone": dead_zone,
+                  "k_ppf": PPF_DEFAULTS["k_ppf"] if k_ppf is None else k_ppf,
                   "ramp_period_s": ramp_period_s, "avoid_bands_rad_s": avoid_bands_rad_s,
                   "system": system, "full_scale": full_scale,
                   "practical_max_velocity_rad_s": practical_max_velocity_rad_s,
