@@ -832,9 +832,20 @@ def _dask_client(address: str, jobs: int):
     import logging
 
     if address == "local":
-        cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1,
-                                           processes=True, dashboard_address=None,
-                                           silence_logs=logging.ERROR)
+        import dask
+
+        # quiet workers: no statistical profiler (it samples the task's stack every 10 ms
+        # under the GIL: ~20 % of a calibration task's CPU time here, and nobody reads it
+        # without a dashboard), and the event loop's health tick, memory and system
+        # monitors at 1-5 s instead of 20-500 ms: each wake-up takes the GIL from the
+        # task, and on a loaded machine waits for a core while the task waits for it
+        with dask.config.set({"distributed.worker.profile.enabled": False,
+                              "distributed.admin.tick.interval": "1s",
+                              "distributed.worker.memory.monitor-interval": "1s",
+                              "distributed.admin.system-monitor.interval": "5s"}):
+            cluster = distributed.LocalCluster(n_workers=jobs, threads_per_worker=1,
+                                               processes=True, dashboard_address=None,
+                                               silence_logs=logging.ERROR)
         try:
             with distributed.Client(cluster) as client:
                 yield client
@@ -899,6 +910,12 @@ def simulation_executor(jobs: int | None = None, scheduler: str | None = None):
     jobs = default_jobs() if jobs is None else jobs
     if scheduler is not None:
         with _dask_client(scheduler, jobs) as client:
+            # each Dask worker is a fresh process: it imports the simulator and loads its
+            # compiled kernel here, all at once, not in its first task of the first round
+            try:
+                client.run(_warm_simulator)
+            except Exception:  # noqa: BLE001 - a worker that cannot simulate fails its
+                pass  # first task with the real error; warming is only a head start
             yield client
         return
     if jobs == 1:
@@ -909,6 +926,15 @@ def simulation_executor(jobs: int | None = None, scheduler: str | None = None):
     with ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init,
                              initargs=(os.getpid(),)) as pool:
         yield pool
+
+
+def _warm_simulator() -> None:
+    """Import the simulator and load its compiled kernel in this process (a Dask worker:
+    ``client.run``), with a 2 ms run of the thesis rig's motor."""
+    from .drive import DriveParams, StepSchedule, simulate
+    from .io.manifests import thesis_rig
+
+    simulate(DriveParams.from_rig(thesis_rig(), "motor"), StepSchedule([0.0005]), 0.002)
 
 
 def _run_dask(tasks, client, on_done):

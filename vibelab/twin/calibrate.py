@@ -23,9 +23,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import re
 import time
 import warnings
+import weakref
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -790,25 +792,21 @@ def _unique_measures(targets: Sequence[Target]):
 def _evaluate(rig: Rig, targets: Sequence[Target], override_sets: Sequence[Mapping], *,
               executor=None, threads=None) -> np.ndarray:
     """The twin's value of every target for every set of DriveParams overrides:
-    ``(n_sets, n_targets)``, NaN where a run could not measure."""
+    ``(n_sets, n_targets)``, NaN where a run could not measure.
+
+    Without an executor every measurement's generator runs here, their runs batched
+    (:func:`_run_generators`, ``threads`` threads); with one, the ``(set, measurement)``
+    pairs are dealt into a few tasks per worker (:func:`_dispatch`), each a whole
+    measurement done in the worker. Either way each run is the same
+    :func:`simulate_batch` run, so the values are bit-identical."""
     keys, index = _unique_measures(targets)
-    first = {k: targets[index.index(n)] for n, k in enumerate(keys)}
-    gens, owner = [], []
-    for s, overrides in enumerate(override_sets):
-        drives = {}
-        for n, key in enumerate(keys):
-            t = first[key]
-            if t.system not in drives:
-                # a fitted parameter of the other system only (the carriage) is left
-                # out; any other DriveParams field applies to both
-                ov = {k: v for k, v in overrides.items()
-                      if k not in PARAMETERS or t.system in PARAMETERS[k].systems}
-                drives[t.system] = DriveParams.from_rig(rig, t.system, **ov)
-            gens.append(_MEASURES[t.name](drives[t.system], t, rig))
-            owner.append((s, n))
-    values = _run_generators(gens, executor=executor, threads=threads)
+    jobs = [(s, n) for s in range(len(override_sets)) for n in range(len(keys))]
+    if executor is None:
+        values = _measure(rig, targets, override_sets, jobs, threads=threads)
+    else:
+        values = _dispatch(executor, rig, targets, override_sets, jobs, threads=threads)
     per = np.full((len(override_sets), len(keys)), None, dtype=object)
-    for (s, n), v in zip(owner, values, strict=True):
+    for (s, n), v in zip(jobs, values, strict=True):
         per[s, n] = v
     out = np.full((len(override_sets), len(targets)), np.nan)
     for s in range(len(override_sets)):
@@ -820,6 +818,136 @@ def _evaluate(rig: Rig, targets: Sequence[Target], override_sets: Sequence[Mappi
                 v = v[1]
             out[s, i] = float(v) if v is not None else np.nan
     return out
+
+
+def _measure(rig: Rig, targets: Sequence[Target], override_sets, jobs, *,
+             threads=None) -> list:
+    """The value of each ``(set, measurement)`` job (``override_sets`` a sequence, or a
+    mapping of the sets the jobs name), its runs batched in this process."""
+    keys, index = _unique_measures(targets)
+    first = {k: targets[index.index(n)] for n, k in enumerate(keys)}
+    gens, drives = [], {}
+    for s, n in jobs:
+        t = first[keys[n]]
+        if (s, t.system) not in drives:
+            # a fitted parameter of the other system only (the carriage) is left
+            # out; any other DriveParams field applies to both
+            ov = {k: v for k, v in override_sets[s].items()
+                  if k not in PARAMETERS or t.system in PARAMETERS[k].systems}
+            drives[s, t.system] = DriveParams.from_rig(rig, t.system, **ov)
+        gens.append(_MEASURES[t.name](drives[s, t.system], t, rig))
+    return _run_generators(gens, threads=threads)
+
+
+# --------------------------------------------------------------------------- the workers
+#: Tasks per worker in one evaluation: more than one lets a worker that drew the short
+#: measurements take another task, few enough that the per-task round trip (a Dask task
+#: ~10 ms here) stays small against a task's work (one measurement: 10 ms to 1 s).
+TASKS_PER_WORKER = 2
+
+
+def _proxy(d: dict) -> MappingProxyType:
+    """Unpickle a mapping proxy (:func:`_parcel`)."""
+    return MappingProxyType(d)
+
+
+def _parcel(obj) -> bytes:
+    """``obj`` pickled, its read-only mappings (a Rig's channels, a Target's params)
+    as :func:`_proxy` calls: ``pickle`` cannot take a ``mappingproxy``."""
+    import copyreg
+    import io
+    import pickle
+
+    class _Pickler(pickle.Pickler):
+        dispatch_table = {**copyreg.dispatch_table,
+                          MappingProxyType: lambda m: (_proxy, (dict(m),))}
+
+    buf = io.BytesIO()
+    _Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL).dump(obj)
+    return buf.getvalue()
+
+
+#: In a worker: the last (rig, targets) parcels unpickled, by their bytes.
+_UNPARCELLED: dict = {}
+
+
+def _measure_task(parcel: bytes, sets: Mapping, jobs, threads) -> list:
+    """A worker's task: the values of ``jobs`` (:func:`_measure`) for the rig and the
+    targets of ``parcel`` (:func:`_parcel`), unpickled once per worker."""
+    import pickle
+
+    hit = _UNPARCELLED.get(parcel)
+    if hit is None:
+        if len(_UNPARCELLED) >= 4:
+            _UNPARCELLED.clear()
+        hit = _UNPARCELLED[parcel] = pickle.loads(parcel)
+    rig, targets = hit
+    return _measure(rig, targets, sets, jobs, threads=threads)
+
+
+def _workers(executor) -> int:
+    """How many tasks ``executor`` runs at once: a Dask client's worker threads, a
+    pool's processes (else the cores here)."""
+    if callable(getattr(executor, "nthreads", None)):
+        try:
+            return max(1, sum(executor.nthreads().values()))
+        except Exception:  # an unusual client: assume the cores here
+            pass
+    n = getattr(executor, "_max_workers", None)
+    return n if isinstance(n, int) and n > 0 else (os.cpu_count() or 1)
+
+
+#: A Dask client's copy of the last parcel sent (:func:`_shared`): ``client -> (parcel,
+#: future)``; a fit sends the same rig and targets in every round.
+_SCATTERED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+
+
+def _shared(executor, parcel: bytes):
+    """What a task is given for ``parcel``: for a Dask client, a future of it scattered
+    to every worker once (``broadcast=True``; the same future while the parcel is the
+    same); for a process pool, the bytes (a few kB, pickled with each task)."""
+    if not callable(getattr(executor, "scatter", None)):
+        return parcel
+    try:
+        hit = _SCATTERED.get(executor)
+    except TypeError:  # not weak-referenceable: scatter each time
+        hit = None
+    if hit is not None and hit[0] == parcel:
+        return hit[1]
+    # a fresh key each time (hash=False): re-scattering bytes whose future was just
+    # released raced the release in Dask here ("Could not find data", then a hang)
+    future = executor.scatter(parcel, broadcast=True, hash=False)
+    try:
+        _SCATTERED[executor] = (parcel, future)
+    except TypeError:
+        pass
+    return future
+
+
+def _dispatch(executor, rig: Rig, targets: Sequence[Target], override_sets, jobs, *,
+              threads=None) -> list:
+    """The values of ``jobs`` computed on ``executor``: one round trip per task, not one
+    per round of every measurement's runs.
+
+    The jobs are sorted by measurement and dealt round-robin into at most
+    :data:`TASKS_PER_WORKER` tasks per worker, so that each task has a share of every
+    kind (a jump search's chain of trials, a ring-down's fit, a stall's long ramp);
+    the rig and the targets travel once per evaluation (:func:`_shared`), the
+    overrides of only the sets a task needs, and only the values come back."""
+    n_tasks = max(1, min(len(jobs), TASKS_PER_WORKER * _workers(executor)))
+    order = sorted(range(len(jobs)), key=lambda i: (jobs[i][1], jobs[i][0]))
+    ref = _shared(executor, _parcel((rig, list(targets))))
+    deals = [order[k::n_tasks] for k in range(n_tasks)]
+    futures = []
+    for deal in deals:
+        mine = [jobs[i] for i in deal]
+        sets = {s: dict(override_sets[s]) for s in sorted({s for s, _ in mine})}
+        futures.append(executor.submit(_measure_task, ref, sets, mine, threads or 1))
+    values = [None] * len(jobs)
+    for deal, fut in zip(deals, futures, strict=True):
+        for i, v in zip(deal, fut.result(), strict=True):
+            values[i] = v
+    return values
 
 
 def simulate_targets(rig, targets: Sequence[Target], overrides: Mapping | None = None, *,
