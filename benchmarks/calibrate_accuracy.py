@@ -8,7 +8,8 @@ fitted twin's stall, ring frequency and max-jump curve against the perturbed rig
 twin (each measured the same way, :func:`vibelab.twin.calibrate.simulate_targets`;
 target: within 5 %); the wall time of each calibration with ``--jobs 2`` (the process
 pool ``identify`` uses) and the machine's load; with ``--dask``, the first rig's
-calibration again on a Dask ``LocalCluster`` of 2 workers, and its speed-up.
+calibration again on a Dask ``LocalCluster`` of 2 workers and on 2 threads in this
+process, the ratios, and what two processes of pure CPU work gain here at the time.
 
     .venv/bin/python benchmarks/calibrate_accuracy.py [--rigs 1-3] [--dask] [--quick]
 
@@ -27,6 +28,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from bench_pipeline import machine_speedup  # noqa: E402
 
 from vibelab.drive import campaign  # noqa: E402
 from vibelab.io.manifests import load_rig  # noqa: E402
@@ -102,7 +105,7 @@ def main() -> int:
             walls.append(wall)
             print(f"  calibrate --jobs 2: {wall:.0f} s, {cal.evaluations} parameter sets, "
                   f"cost {cal.start_cost:.3g} -> {cal.cost:.3g}; {load()}")
-            if args.dask and n == 1:  # the scheduler's overhead, measured once
+            if args.dask and n == 1:  # the dispatch's overhead, measured once
                 t0 = time.perf_counter()
                 with simulation_executor(2, "local") as ex:
                     t1 = time.perf_counter()
@@ -110,7 +113,16 @@ def main() -> int:
                 wall_d = time.perf_counter() - t1
                 print(f"  calibrate on a Dask LocalCluster (2 workers): {wall_d:.0f} s "
                       f"(+{t1 - t0:.0f} s start-up), speed-up x{wall / wall_d:.2f} over "
-                      f"the process pool; same fit: {cal_d.overrides == cal.overrides}")
+                      f"the process pool; same fit: {cal_d.overrides == cal.overrides}; "
+                      f"{load()}")
+                t0 = time.perf_counter()
+                cal_t = calibrate(base, targets, threads=2, **fit_kw)
+                wall_t = time.perf_counter() - t0
+                print(f"  calibrate on 2 threads in this process: {wall_t:.0f} s, the pool "
+                      f"x{wall_t / wall:.2f} and Dask x{wall_t / wall_d:.2f} its speed; same "
+                      f"fit: {cal_t.overrides == cal.overrides}; two processes of pure CPU "
+                      f"work gain x{machine_speedup(5_000_000):.2f} over one here now; "
+                      f"{load()}")
             print(f"  {'parameter':30s} {'truth':>10s} {'fitted':>10s} {'+/- std':>10s} "
                   f"{'fit/truth':>9s}")
             for p in cal.parameters:

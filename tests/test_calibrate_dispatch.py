@@ -148,9 +148,26 @@ def test_parcel_round_trip(rig, targets):
         back_rig.channels["x"] = None
 
 
+def _worker_state():
+    import sys
+
+    import dask
+
+    return (dask.config.get("distributed.worker.profile.enabled"),
+            dask.config.get("distributed.admin.tick.interval"),
+            # the kernel compiled or loaded from numba's cache (importing does neither)
+            bool("vibelab.drive._kernel" in sys.modules
+                 and sys.modules["vibelab.drive._kernel"].run.signatures))
+
+
 def test_dask_local_cluster_is_bit_identical(rig, targets, serial):
     pytest.importorskip("distributed")
     with simulation_executor(2, "local") as client:
+        # the workers come up quiet (no profiler sampling the tasks, a 1 s health tick)
+        # and warm (the simulator imported and its kernel loaded before the first task)
+        states = client.run(_worker_state)
+        assert len(states) == 2
+        assert all(st == (False, "1s", True) for st in states.values()), states
         got = cal._evaluate(rig, targets, SETS, executor=client)
         again = cal._evaluate(rig, targets, SETS[2:], executor=client)
     assert np.array_equal(got, serial)

@@ -963,10 +963,12 @@ def simulate_targets(rig, targets: Sequence[Target], overrides: Mapping | None =
     overrides : mapping, optional
         :class:`~vibelab.drive.DriveParams` fields to change, in SI.
     executor : concurrent.futures.Executor or distributed.Client, optional
-        Where the runs are integrated (:func:`vibelab.drive.simulate_batch`); None:
-        threads in this process.
+        Where the measurements run: a few tasks per worker, each measuring a share of
+        the targets in full (the values are bit-identical to this process's); None:
+        here, the runs batched by :func:`vibelab.drive.simulate_batch`.
     threads : int, optional
-        Threads per batch (:func:`vibelab.drive.simulate_batch`).
+        Threads per batch (:func:`vibelab.drive.simulate_batch`; with an executor,
+        per task, default 1).
 
     Returns
     -------
