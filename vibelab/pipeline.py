@@ -930,7 +930,12 @@ def simulation_executor(jobs: int | None = None, scheduler: str | None = None):
 
 def _warm_simulator() -> None:
     """Import the simulator and load its compiled kernel in this process (a Dask worker:
-    ``client.run``), with a 2 ms run of the thesis rig's motor."""
+    ``client.run``), with a 2 ms run of the thesis rig's motor; import what the twin's
+    measurements use (the calibration, the ring-down fit's scipy: seconds per worker)."""
+    import scipy.optimize  # noqa: F401
+    import scipy.signal  # noqa: F401
+
+    from . import twin  # noqa: F401
     from .drive import DriveParams, StepSchedule, simulate
     from .io.manifests import thesis_rig
 
