@@ -180,3 +180,32 @@ def test_on_clock_refuses_what_it_cannot_do():
     late = Recording(np.zeros((10, 1)), fs=10.0, channels=["z"], units=["V"], t0=100.0)
     with pytest.raises(ParameterError, match="do not overlap"):
         on_clock([r["A"], late], 100.0)
+
+
+def test_on_one_clock_and_on_clock_share_one_alignment():
+    """Both put clocks on a common span from one rule: the offset of each clock is its
+    ``start_time`` minus the fastest clock's (all 0 unless every clock has one), the span
+    the latest first sample to the earliest last sample. Closed form: a 1 kHz clock from
+    t0 = 0.013 s (1000 samples, last at 1.012 s) and a 100 Hz one starting 50.5 ms later
+    (130 samples, last 1.29 s after its own start); tolerance 1e-12 s (round-off of the
+    ns -> s conversion and the sums)."""
+    from vibelab.recording import _aligned_spans, on_one_clock
+
+    fast = Recording(np.zeros((1000, 1)), 1000.0, ["a"], ["g"], t0=0.013,
+                     meta={"start_time": "2024-01-01T00:00:00.000Z"})
+    slow = Recording(np.zeros((130, 1)), 100.0, ["c"], ["rad"],
+                     meta={"start_time": "2024-01-01T00:00:00.0505Z"})
+    got, offset, lo, hi = _aligned_spans([slow, fast])
+    assert got is fast
+    assert offset[1] == 0.0 and abs(offset[0] - 0.0505) < 1e-12
+    assert abs(lo - 0.0505) < 1e-12 and abs(hi - 1.012) < 1e-12
+    # without a start time on every clock, the clocks are aligned by t0 alone
+    bare = Recording(np.zeros((130, 1)), 100.0, ["c"], ["rad"], t0=0.2)
+    _, offset, lo, hi = _aligned_spans([fast, bare])
+    assert offset == [0.0, 0.0] and lo == 0.2 and abs(hi - 1.012) < 1e-12
+    # both callers cut the same span
+    one = on_one_clock([fast, slow])
+    new = on_clock([fast, slow], 1000.0)
+    assert one.t0 >= 0.0505 - 1e-12 and abs(new.t0 - 0.0505) < 1e-12
+    assert abs(one.t0 + (one.n_samples - 1) / one.fs - 1.012) < 1e-9
+    assert abs(new.t0 + (new.n_samples - 1) / new.fs - 1.012) < 1e-3

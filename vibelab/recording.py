@@ -650,6 +650,26 @@ def _start_ns(rec) -> int | None:
         return None
 
 
+def _aligned_spans(recs):
+    """The fastest recording, each one's offset onto it [s] and the span all cover [s].
+
+    Offsets come from ``meta["start_time"]`` (:func:`_start_ns`) relative to the
+    fastest recording, all 0 unless every recording has one. ``lo`` is the latest
+    first sample and ``hi`` the earliest last sample on the fastest recording's
+    relative time axis (``t0 + offset`` of each); the caller decides whether
+    ``hi > lo`` is enough.
+    """
+    fast = max(recs, key=lambda r: r.fs)
+    starts = [_start_ns(r) for r in recs]
+    ref = starts[recs.index(fast)]
+    offset = [0.0 if (s is None or ref is None) else (s - ref) * 1e-9 for s in starts]
+    if any(s is None for s in starts):
+        offset = [0.0] * len(recs)
+    lo = max(r.t0 + o for r, o in zip(recs, offset, strict=True))
+    hi = min(r.t0 + o + (r.n_samples - 1) / r.fs for r, o in zip(recs, offset, strict=True))
+    return fast, offset, lo, hi
+
+
 def on_one_clock(recordings: Sequence[Recording], *, method: str = "linear") -> Recording:
     """The channels of several clocks of one file on the fastest clock, for one analysis.
 
@@ -697,15 +717,7 @@ def on_one_clock(recordings: Sequence[Recording], *, method: str = "linear") -> 
         return recs[0]
     from .signal import resample
 
-    fast = max(recs, key=lambda r: r.fs)
-    starts = [_start_ns(r) for r in recs]
-    ref = starts[recs.index(fast)]
-    offset = [0.0 if (s is None or ref is None) else (s - ref) * 1e-9 for s in starts]
-    if any(s is None for s in starts):
-        offset = [0.0] * len(recs)
-    # spans on the fast recording's relative time axis
-    lo = max(r.t0 + o for r, o in zip(recs, offset, strict=True))
-    hi = min(r.t0 + o + (r.n_samples - 1) / r.fs for r, o in zip(recs, offset, strict=True))
+    fast, offset, lo, hi = _aligned_spans(recs)
     if not hi > lo:
         raise ParameterError("the clocks' time spans do not overlap: nothing to put on one "
                              "clock", path=fast.meta.get("source"),
@@ -804,14 +816,7 @@ def on_clock(recordings: Sequence[Recording], fs: float, *,
         dup = sorted({c for c in names if names.count(c) > 1})
         raise ParameterError(f"channels {dup} are on more than one clock",
                              hint="rename them, or select one clock's channels")
-    fast = max(recs, key=lambda r: r.fs)
-    starts = [_start_ns(r) for r in recs]
-    ref = starts[recs.index(fast)]
-    offset = [0.0 if (s is None or ref is None) else (s - ref) * 1e-9 for s in starts]
-    if any(s is None for s in starts):
-        offset = [0.0] * len(recs)
-    lo = max(r.t0 + o for r, o in zip(recs, offset, strict=True))
-    hi = min(r.t0 + o + (r.n_samples - 1) / r.fs for r, o in zip(recs, offset, strict=True))
+    fast, offset, lo, hi = _aligned_spans(recs)
     if not hi >= lo:
         raise ParameterError("the clocks' time spans do not overlap: nothing to put on one "
                              "clock", path=fast.meta.get("source"),
