@@ -992,24 +992,19 @@ def _plain_clocks(path: Path, lines: list[str], time_unit: str | None = None,
             if np.isnan(v).all() and _empty(columns[k]).all():
                 skipped[names[k]] = "empty channel (no samples)"
                 continue
-            if k in unnamed and _is_row_number(v):
-                skipped[names[k]] = _INDEX_NOTE
+        else:
+            if _empty(columns[k]).all():
+                skipped[names[k]] = "empty channel (no samples)"
                 continue
-            values.append(v)
-            kept.append(k)
-            continue
-        if _empty(columns[k]).all():
-            skipped[names[k]] = "empty channel (no samples)"
-            continue
-        try:
-            v = _to_float(list(columns[k]), decimal, path, f"column {names[k]!r}")
-        except FileFormatError:
-            v = _words_to_float(columns[k], decimal)
-            if v is None:
-                raise
-            if isinstance(v, str):
-                skipped[names[k]] = v
-                continue
+            try:
+                v = _to_float(list(columns[k]), decimal, path, f"column {names[k]!r}")
+            except FileFormatError:
+                v = _words_to_float(columns[k], decimal)
+                if v is None:
+                    raise
+                if isinstance(v, str):
+                    skipped[names[k]] = v
+                    continue
         if k in unnamed and _is_row_number(v):
             skipped[names[k]] = _INDEX_NOTE
             continue
