@@ -35,7 +35,7 @@ from numba import types
 
 from ..experiments import CONTROL_FULL_SCALE
 from . import _kernel as K
-from ._ppf_kernel import _grown, _ppf_advance_core
+from ._ppf_kernel import _grown, _ppf_advance_core, _ppf_buffers
 from .sensors import _encoder_count_law
 
 #: Largest control value the PPF takes (16-bit signed). [1]
@@ -123,10 +123,7 @@ def _closed_loop_core(integrate, sp_t, sp_v, enc_scale, pd, kp, kd, period_fb, f
     chunk's start [s] and control value, the last chunk's end (the train's ``t_end``),
     the first pole slip (NaN: none) and a status (:data:`OK` ...).
     """
-    times = np.empty(256)
-    dirs = np.empty(256)
-    kt = np.empty(64)
-    kv = np.empty(64)
+    times, dirs, kt, kv = _ppf_buffers()
     n_p = 0
     n_k = 0
     n_rows_guess = int(t_end * fs) + int(t_end / period_fb) + 16

@@ -126,13 +126,16 @@ def _ppf_advance_core(t_a, t_b, u_in, st, gw, dead_zone, alpha_rate, period, lim
     return times, dirs, kt, kv, n_p, n_k, True
 
 
+def _ppf_buffers():
+    """Empty pulse and knot buffers for :func:`_ppf_advance_core`, which grows them
+    (:func:`_grown`): ``(times, dirs, kt, kv)``, 256 pulses and 64 knots."""
+    return np.empty(256), np.empty(256), np.empty(64), np.empty(64)
+
+
 def _ppf_run_core(edges, u_ins, st, gw, dead_zone, alpha_rate, period, limits, alpha, q, t_o):
     """:func:`run_ppf`'s segments, each advanced with its input: the four arrays and
     ``ok`` (as :func:`_ppf_advance_core`)."""
-    times = np.empty(256)
-    dirs = np.empty(256)
-    kt = np.empty(64)
-    kv = np.empty(64)
+    times, dirs, kt, kv = _ppf_buffers()
     n_p = 0
     n_k = 0
     for i in range(edges.shape[0] - 1):
@@ -145,5 +148,6 @@ def _ppf_run_core(edges, u_ins, st, gw, dead_zone, alpha_rate, period, limits, a
 
 
 _grown = numba.njit(cache=True, inline="always")(_grown)
+_ppf_buffers = numba.njit(cache=True, inline="always")(_ppf_buffers)
 _ppf_advance_core = numba.njit(cache=True)(_ppf_advance_core)
 _ppf_run_core = numba.njit(cache=True, nogil=True)(_ppf_run_core)
