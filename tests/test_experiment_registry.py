@@ -386,3 +386,20 @@ def test_the_worked_example_adds_an_experiment_in_three_blocks(tmp_path):
     assert slow["kept_step"] and abs(slow["out_error_steps"]) < 0.5
     assert abs(slow["return_error_steps"]) < 0.5
     assert not fast["kept_step"] and fast["out_error_steps"] <= -4.0
+
+
+def test_range_text_one_home_for_experiments_and_rig_keys():
+    """Experiment parameters and rig.toml keys word their ranges with one function;
+    expected texts written out by hand from the bounds."""
+    from vibelab.experiments import range_text
+    from vibelab.rig import SPECS
+
+    assert range_text() == "any"
+    assert range_text(gt=0) == "> 0"
+    assert range_text(ge=0, lt=32767) == ">= 0, < 32767"
+    assert range_text(ge=-0.5, le=0.5) == ">= -0.5, <= 0.5"
+    assert range_text(choices=("p", "pd"), gt=0) == "p, pd"
+    assert range_text(choices=(1, 2, 8, 16)) == "1, 2, 8, 16"
+    for cls in SPECS.values():
+        for p in cls.parameters():
+            assert p.range_text() == range_text(p.choices, p.gt, p.ge, p.lt, p.le)

@@ -84,6 +84,29 @@ SYSTEMS = ("motor", "drive")
 ROLES = ("simulate", "analyse", "programme")
 
 
+def range_text(choices=(), gt=None, ge=None, lt=None, le=None) -> str:
+    """A parameter's or rig key's allowed values in words (``> 0``, ``p, pd``; ``any``).
+
+    Parameters
+    ----------
+    choices : sequence, optional
+        The allowed values (empty: any); when given, they are the text.
+    gt, ge, lt, le : float or None, optional
+        The bounds ``>``, ``>=``, ``<``, ``<=`` (None: none). [the quantity's unit]
+
+    Returns
+    -------
+    str
+        The choices joined by ``,``, else the bounds joined by ``,`` (e.g. ``>= 0, <
+        32767``), else ``any``.
+    """
+    if choices:
+        return ", ".join(str(c) for c in choices)
+    parts = [f"{op} {bound:g}" for op, bound in ((">", gt), (">=", ge), ("<", lt), ("<=", le))
+             if bound is not None]
+    return ", ".join(parts) or "any"
+
+
 class Parameter(NamedTuple):
     """One parameter of an experiment, as its dataclass field declares it.
 
@@ -111,12 +134,7 @@ class Parameter(NamedTuple):
         str
             The bounds joined by ``,`` (e.g. ``>= 0, < 32767``), or ``any``.
         """
-        if self.choices:
-            return ", ".join(self.choices)
-        parts = [f"{op} {bound:g}" for op, bound in ((">", self.gt), (">=", self.ge),
-                                                    ("<", self.lt), ("<=", self.le))
-                 if bound is not None]
-        return ", ".join(parts) or "any"
+        return range_text(self.choices, self.gt, self.ge, self.lt, self.le)
 
     def _need(self) -> str:
         if self.choices:

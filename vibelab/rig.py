@@ -44,6 +44,7 @@ from ._hints import near_hint
 from .errors import ChannelError, ConfigError, ParameterError
 from .experiments import SYSTEMS as _SYSTEMS
 from .experiments import names as _experiment_names
+from .experiments import range_text as _range_text
 from .mechanics.beam import MOUNTINGS
 from .mechanics.materials import (
     STEEL_DENSITY_KG_M3,
@@ -183,12 +184,7 @@ class RigParameter(NamedTuple):
         str
             The choices, or the bounds joined by ``,``, or ``any``.
         """
-        if self.choices:
-            return ", ".join(str(c) for c in self.choices)
-        parts = [f"{op} {bound:g}" for op, bound in ((">", self.gt), (">=", self.ge),
-                                                    ("<", self.lt), ("<=", self.le))
-                 if bound is not None]
-        return ", ".join(parts) or "any"
+        return _range_text(self.choices, self.gt, self.ge, self.lt, self.le)
 
     def _unit(self) -> str:
         return "" if self.unit in ("", "1") else f" [{self.unit}]"
