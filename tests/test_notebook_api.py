@@ -176,6 +176,28 @@ def test_reprs_are_short_tables_not_arrays(rec):
     assert "rad/s" in repr(ana.runup) and "accel_bearing_y" in repr(ana)
 
 
+def test_every_result_takes_its_repr_from_one_mixin():
+    """The summary repr has one home, ``_display.Summarised``: every class that uses it
+    keeps it (a dataclass declared without ``repr=False`` would put its generated
+    ``__repr__`` of every field, arrays in full, in front of it)."""
+    import vibelab.identify  # noqa: F401  (registers the result classes)
+    from vibelab._display import Summarised
+
+    def subclasses(cls):
+        for c in cls.__subclasses__():
+            yield c
+            yield from subclasses(c)
+
+    found = {c.__qualname__ for c in subclasses(Summarised)}
+    assert {"Spectrum", "Peaks", "ModalEstimate", "RunAnalysis", "RunupResult",
+            "FreeDecay", "DriveModes", "VelocityEstimate", "CutoffSelection",
+            "OrderResult", "ExcitationLines", "ModesVsPosition", "KeyedResult",
+            "SystemSummary"} <= found
+    for c in subclasses(Summarised):
+        assert c.__repr__ is Summarised.__repr__, c
+        assert c._repr_html_ is Summarised._repr_html_, c
+
+
 # --------------------------------------------------------------------------- analyse_run
 def test_analyse_run_takes_option_objects_and_warns_on_the_old_keywords():
     r = stepped_sweep_recording(0)

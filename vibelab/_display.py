@@ -12,7 +12,7 @@ import html
 import math
 import numbers
 
-__all__ = ["fmt", "Summary"]
+__all__ = ["fmt", "Summary", "Summarised"]
 
 
 def fmt(value, digits: int = 4) -> str:
@@ -121,3 +121,21 @@ class Summary:
             if len(self.rows) > len(shown):
                 out.append(f"<p><small>... {len(self.rows) - len(shown)} more</small></p>")
         return "".join(out)
+
+
+class Summarised:
+    """Mixin: ``__repr__`` and ``_repr_html_`` of a result from its ``_summary()``.
+
+    The class defines ``_summary()`` returning a :class:`Summary`; ``print(result)``
+    shows its text, a notebook its HTML. A dataclass using it is declared with
+    ``repr=False``, else the generated ``__repr__`` (every field, arrays in full)
+    would hide this one.
+    """
+
+    __slots__ = ()
+
+    def __repr__(self) -> str:
+        return self._summary().text()
+
+    def _repr_html_(self) -> str:
+        return self._summary().html()

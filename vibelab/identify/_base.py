@@ -25,7 +25,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .._display import Summary, fmt
+from .._display import Summarised, Summary, fmt
 from .._json import json_safe
 from ..errors import ChannelError, ParameterError
 from ..recording import Recording
@@ -82,7 +82,7 @@ def _cell(value) -> str:
 _RESULT_TYPES: dict[str, type] = {}
 
 
-class KeyedResult(Mapping):
+class KeyedResult(Mapping, Summarised):
     """Named numbers read two ways: as attributes, and as a read-only mapping.
 
     A subclass is made a frozen dataclass whose fields (every one defaulting to None)
@@ -211,12 +211,6 @@ class KeyedResult(Mapping):
         return Summary(title or f"{type(self).__name__}", columns=("key", "value", "unit"),
                        rows=rows, max_rows=40)
 
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
-
 
 class RunResult(KeyedResult):
     """The numbers of one run: attributes, and a read-only mapping of the same keys.
@@ -261,8 +255,8 @@ def _rebuild_result(cls, values):
     return cls.from_mapping(values)
 
 
-@dataclass(frozen=True, eq=False)
-class RunAnalysis:
+@dataclass(frozen=True, eq=False, repr=False)
+class RunAnalysis(Summarised):
     """The identification of one run.
 
     Attributes
@@ -315,12 +309,6 @@ class RunAnalysis:
                        columns=("key", "value", "unit"),
                        rows=[(k, _cell(v), unit_of(k)) for k, v in self.result.items()],
                        max_rows=40)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """The result as a one-row DataFrame (list values kept as objects)."""

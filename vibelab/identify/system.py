@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._display import Summary
+from .._display import Summarised, Summary
 from ..drive.firmware import RAMP_PERIOD_S
 from ..errors import ParameterError
 from ..rig import SYSTEMS
@@ -450,8 +450,8 @@ class SystemLimits(KeyedResult):
     rules: dict | None = None
 
 
-@dataclass(frozen=True, eq=False)
-class SystemSummary:
+@dataclass(frozen=True, eq=False, repr=False)
+class SystemSummary(Summarised):
     """A system's limits and its tuned PPF (:func:`summarise_system`).
 
     Attributes
@@ -501,12 +501,6 @@ class SystemSummary:
                   f"{self.ppf.alpha_rate:g}, dead zone {self.ppf.dead_zone:g}")]
         return Summary(f"SystemSummary of {self.system}", facts=facts,
                        columns=("key", "value", "unit"), rows=rows, max_rows=40)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_dict(self) -> dict:
         """The contract's keys (None for what the runs do not give) and more, JSON-safe."""

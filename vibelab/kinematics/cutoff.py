@@ -11,7 +11,7 @@ from types import MappingProxyType
 import numpy as np
 from scipy.special import expit as _expit
 
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._validation import check_array as _check_array
 from .._validation import check_fs as _check_fs
 from ..errors import ParameterError
@@ -22,8 +22,8 @@ __all__ = ["select_cutoff", "CutoffSelection"]
 
 
 # --------------------------------------------------------------------------- cutoff choice
-@dataclass(frozen=True, eq=False)
-class CutoffSelection:
+@dataclass(frozen=True, eq=False, repr=False)
+class CutoffSelection(Summarised):
     """Chosen low-pass cutoff and the evidence for it.
 
     Attributes
@@ -76,12 +76,6 @@ class CutoffSelection:
                        [("method", self.method), ("noise rms", self.noise_rms),
                         ("fit range [Hz]", "..".join(f"{v:.4g}" for v in self.fit_range)
                          if len(self.fit_range) == 2 else "-")])
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """The evidence curve: ``cutoff_hz``/``residual`` or ``frequency_hz``/``psd``."""

@@ -15,7 +15,7 @@ from types import MappingProxyType
 import numpy as np
 from numba import njit
 
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._validation import check_array as _check_array
 from .._validation import check_fs as _check_fs
 from ..errors import ParameterError
@@ -571,8 +571,8 @@ def _half_gain_frequency(g, fs):
     return float(f[1:][below[0]]) if below.size else float(fs / 2)
 
 
-@dataclass(frozen=True, eq=False)
-class VelocityEstimate:
+@dataclass(frozen=True, eq=False, repr=False)
+class VelocityEstimate(Summarised):
     """Derivative of a quantised encoder angle, with its quantisation error bound.
 
     Attributes
@@ -647,12 +647,6 @@ class VelocityEstimate:
         if v.size and np.all(np.isfinite(v)):
             facts.insert(1, ("range", f"{v.min():.4g}..{v.max():.4g}"))
         return Summary(f"VelocityEstimate ({what})", facts)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """Columns ``value``, ``bound``, ``window``, ``truncation``, indexed by ``time_s``."""

@@ -25,7 +25,7 @@ import numpy as np
 from scipy import signal as _sig
 
 from .. import spectral as sp
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._validation import channel_input, check_count, check_fs, check_signal
 from ..errors import ParameterError
 
@@ -67,8 +67,8 @@ class DecayMode:
     snr_db: float
 
 
-@dataclass(frozen=True, eq=False)
-class FreeDecay:
+@dataclass(frozen=True, eq=False, repr=False)
+class FreeDecay(Summarised):
     """Modes of a free decay, with what was refused and why."""
 
     modes: tuple  #: :class:`DecayMode`, ascending frequency
@@ -90,12 +90,6 @@ class FreeDecay:
                        ("frequency [Hz]", "std [Hz]", "damping ratio", "std",
                         "log decrement", f"amplitude [{self.spectrum.unit or '1'}]",
                         "SNR [dB]"), rows)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
 
 # --------------------------------------------------------------------------- detection

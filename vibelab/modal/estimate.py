@@ -38,7 +38,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .. import spectral as sp
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._validation import check_options
 from ..errors import ChannelError, ParameterError
 from .classify import KINDS, classify_frequency, classify_velocity
@@ -84,8 +84,8 @@ __all__ = [
 _ANGLE_CHANNELS = ("screw_angle", "motor_angle")
 
 
-@dataclass(frozen=True, eq=False)
-class RunAnalysis:
+@dataclass(frozen=True, eq=False, repr=False)
+class RunAnalysis(Summarised):
     """What ``vibelab modes`` reports for one run."""
 
     modes: tuple  #: :class:`Mode` over all accelerometer channels, ascending frequency
@@ -158,12 +158,6 @@ class RunAnalysis:
         source = self.parameters.get("source")
         return Summary(f"RunAnalysis{' of ' + str(source) if source else ''}", facts,
                        _MODE_COLUMNS, _mode_rows(self.modes))
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """One row per mode."""
@@ -492,8 +486,8 @@ def analyse_run(
 
 
 # --------------------------------------------------------------------------- vs position
-@dataclass(frozen=True, eq=False)
-class ModesVsPosition:
+@dataclass(frozen=True, eq=False, repr=False)
+class ModesVsPosition(Summarised):
     """Measured modes at several carriage positions, with the predicted curves."""
 
     nut_positions_m: np.ndarray  #: [m]
@@ -506,12 +500,6 @@ class ModesVsPosition:
                 for m in getattr(est, "modes", est)]
         return Summary("ModesVsPosition", [("positions", len(self.nut_positions_m))],
                        ("nut position [m]", "frequency [Hz]", "damping ratio", "kind"), rows)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """One row per (position, mode)."""

@@ -16,7 +16,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .. import spectral as sp
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._json import json_safe
 from .._validation import (
     channel_input,
@@ -98,8 +98,8 @@ def _modes_frame(modes):
     return pd.DataFrame([{c: getattr(m, c) for c in cols} for m in modes], columns=cols)
 
 
-@dataclass(frozen=True, eq=False)
-class ModalEstimate:
+@dataclass(frozen=True, eq=False, repr=False)
+class ModalEstimate(Summarised):
     """Modes of one channel, with the spectrum and the peaks they came from."""
 
     modes: tuple  #: :class:`Mode`, ascending frequency
@@ -134,12 +134,6 @@ class ModalEstimate:
                         ("resolution [Hz]", spec.resolution), ("modes", len(self.modes)),
                         ("tones", len(self.tones)), ("refused", len(self.refused))],
                        cols, _mode_rows(self.modes, self.tones))
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """One row per mode."""

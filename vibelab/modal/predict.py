@@ -83,7 +83,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._validation import check_nut_position
 from ..errors import ConfigError
 from ..mechanics.beam import (
@@ -421,8 +421,8 @@ def rig_torsional_frequencies(rig, nut_position_m) -> np.ndarray:
     )
 
 
-@dataclass(frozen=True)
-class DriveModes:
+@dataclass(frozen=True, repr=False)
+class DriveModes(Summarised):
     """Predicted modes and speed limits of a rig (:func:`drive_modes`)."""
 
     rig_name: str
@@ -490,12 +490,6 @@ class DriveModes:
                         ("axial [Hz]", span(ax)), ("torsional [Hz]", span(tor)),
                         ("motor natural [Hz]", self.motor_natural_frequency_hz)],
                        ("lateral mode", "frequency [Hz]", "critical speed [rad/s]"), rows)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """Axial and torsional frequencies against nut position, one row each."""

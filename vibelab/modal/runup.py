@@ -16,7 +16,7 @@ from types import MappingProxyType
 import numpy as np
 
 from .. import spectral as sp
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._validation import (
     channel_input,
     check_fs,
@@ -59,8 +59,8 @@ class Resonance:
                 "source": self.source}
 
 
-@dataclass(frozen=True, eq=False)
-class RunupResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class RunupResult(Summarised):
     """Vibration level against shaft speed, resonances and avoid bands of a run-up."""
 
     speed_rad_s: np.ndarray  #: block shaft speeds (absolute) [rad/s]
@@ -105,12 +105,6 @@ class RunupResult:
                        f"[{self.unit or '1'}]", facts,
                        ("velocity [rad/s]", "resolution [rad/s]", "excess [dB]", "order",
                         "frequency [Hz]", "kind", "source"), rows)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """One row per block: speed, level, baseline, excess, order amplitudes."""

@@ -14,7 +14,7 @@ from types import MappingProxyType
 import numpy as np
 from scipy import signal as _sig
 
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._validation import (
     channel_input,
     check_axis,
@@ -97,8 +97,8 @@ def _window_name(window) -> str:
 
 
 # --------------------------------------------------------------------------- Spectrum
-@dataclass(frozen=True, eq=False)
-class Spectrum:
+@dataclass(frozen=True, eq=False, repr=False)
+class Spectrum(Summarised):
     """A spectrum that says what it is.
 
     Attributes
@@ -177,12 +177,6 @@ class Spectrum:
             facts.append(("segments", self.times.size))
         return Summary(f"Spectrum {self.kind} of {self.channel or '(unnamed)'} "
                        f"[{self.unit or '1'}]", facts)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """A DataFrame indexed by ``frequency_hz``.

@@ -13,7 +13,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._validation import (
     channel_input,
     named_channel,
@@ -28,8 +28,8 @@ __all__ = ["ExcitationLines", "OrderResult", "order_analysis"]
 
 
 # --------------------------------------------------------------------------- excitation
-@dataclass(frozen=True, eq=False)
-class ExcitationLines:
+@dataclass(frozen=True, eq=False, repr=False)
+class ExcitationLines(Summarised):
     """Frequencies a drive excites at one shaft speed, each with a label and a kind.
 
     Made for a stepper by :func:`vibelab.modal.excitation.excitation_lines` (and
@@ -91,12 +91,6 @@ class ExcitationLines:
         return Summary(f"ExcitationLines at {self.shaft_speed:.4g} rad/s",
                        [("lines", len(rows))], ("frequency [Hz]", "label", "kind"), rows)
 
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
-
     def to_frame(self):
         """DataFrame with ``frequency_hz``, ``label``, ``kind``."""
         import pandas as pd
@@ -124,8 +118,8 @@ class ExcitationLines:
         from ..plot.spectra import excitation_plot
 
         return excitation_plot(self, ax=ax)
-@dataclass(frozen=True, eq=False)
-class OrderResult:
+@dataclass(frozen=True, eq=False, repr=False)
+class OrderResult(Summarised):
     """Order amplitudes and overall level against shaft speed (one row per block).
 
     Attributes
@@ -186,12 +180,6 @@ class OrderResult:
         return Summary(f"OrderResult of {self.channel or '(unnamed)'} [{self.unit or '1'}]",
                        facts, ("order", f"max amplitude [{self.unit or '1'}]",
                                "at speed [rad/s]"), rows)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """One row per block: ``time_s``, ``speed_rad_s``, ``overall``, ``order_<o>``."""

@@ -15,7 +15,7 @@ from types import MappingProxyType
 import numpy as np
 from scipy import signal as _sig
 
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._validation import check_int as _check_int
 from .._validation import check_options
 from .._validation import check_positive as _check_positive
@@ -69,8 +69,8 @@ class Peak:
                 "damping_ratio": self.damping_ratio}
 
 
-@dataclass(frozen=True, eq=False)
-class Peaks:
+@dataclass(frozen=True, eq=False, repr=False)
+class Peaks(Summarised):
     """Peaks found in a spectrum, strongest first, and those left out as drive excitation.
 
     Attributes
@@ -119,12 +119,6 @@ class Peaks:
                                       ("excluded", len(self.excluded))],
                        ("frequency [Hz]", f"amplitude{unit}", "damping ratio", "SNR [dB]",
                         "prominence [dB]", "line"), rows)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self, include_excluded: bool = False):
         """One row per peak: the :class:`Peak` fields plus ``excluded``.
