@@ -159,3 +159,17 @@ def test_velocity_command_method_encoder(tmp_path, capsys):
     got = vio.read(out)["motor_velocity"]
     assert rms(got - v) <= 0.01
     assert doc["velocity_error_bound_rad_s"] >= np.max(np.abs(got - v)) * 0.0  # reported
+
+
+def test_smoother_adjoint_products_have_one_home():
+    """The adjoint rows of the Kalman-RTS smoother take ``M.T @ v`` from one compiled
+    helper; it equals numpy's product (second implementation) to 1e-12 relative (the
+    two sum the same terms, numpy possibly in another order: a few ulp)."""
+    from vibelab.kinematics.encoder import _transposed_times
+
+    rng = np.random.default_rng(7)
+    for d in (1, 2, 3, 5):
+        m, v = rng.normal(size=(d, d)), rng.normal(size=d)
+        got = _transposed_times(m, v)
+        assert got.shape == (d,)
+        np.testing.assert_allclose(got, m.T @ v, rtol=1e-12, atol=1e-12)

@@ -185,6 +185,19 @@ def _edge_interpolated(theta, q):
     return out
 
 
+@njit(cache=True, inline="always")
+def _transposed_times(m, v):  # pragma: no cover - compiled
+    """``m.T @ v`` for a square ``m``, each element summed over ``b`` in index order."""
+    d = v.size
+    out = np.zeros(d)
+    for a in range(d):
+        acc = 0.0
+        for b in range(d):
+            acc += m[b, a] * v[b]
+        out[a] = acc
+    return out
+
+
 @njit(cache=True)
 def _adjoint_row(i, n, lo, hi, pinit, f, k, c, col, w):  # pragma: no cover - compiled
     """Row i of the smoother's operator (d output_i / d z_j) for j in [lo, hi), by the
@@ -206,18 +219,8 @@ def _adjoint_row(i, n, lo, hi, pinit, f, k, c, col, w):  # pragma: no cover - co
             for a in range(d):
                 mu[j - lo, a] += lam[a]
             break
-        for a in range(d):
-            acc = 0.0
-            for b in range(d):
-                acc += icf[b, a] * lam[b]
-            mu[j - lo, a] += acc
-        new = np.zeros(d)
-        for a in range(d):
-            acc = 0.0
-            for b in range(d):
-                acc += c[b, a] * lam[b]
-            new[a] = acc
-        lam = new
+        mu[j - lo] += _transposed_times(icf, lam)
+        lam = _transposed_times(c, lam)
     g = np.zeros(d)
     for j in range(hi - 1, lo - 1, -1):
         new = np.zeros(d)
@@ -232,12 +235,7 @@ def _adjoint_row(i, n, lo, hi, pinit, f, k, c, col, w):  # pragma: no cover - co
             acc += k[a] * g[a]
         w[j - lo] = acc
     if lo == 0:  # the start state x0 = pinit z[:m] enters through x_f[0] = Af x0 + K z0
-        gx = np.zeros(d)
-        for a in range(d):
-            acc = 0.0
-            for b in range(d):
-                acc += af[b, a] * g[b]
-            gx[a] = acc
+        gx = _transposed_times(af, g)
         for j in range(min(m, hi)):
             acc = 0.0
             for a in range(d):
