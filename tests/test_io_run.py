@@ -209,3 +209,15 @@ def test_on_one_clock_and_on_clock_share_one_alignment():
     assert one.t0 >= 0.0505 - 1e-12 and abs(new.t0 - 0.0505) < 1e-12
     assert abs(one.t0 + (one.n_samples - 1) / one.fs - 1.012) < 1e-9
     assert abs(new.t0 + (new.n_samples - 1) / new.fs - 1.012) < 1e-3
+
+
+def test_both_clock_mergers_refuse_a_channel_on_two_clocks_with_their_own_hint():
+    """One check of repeated names serves on_one_clock and on_clock; each keeps its hint."""
+    from vibelab.recording import on_one_clock
+
+    a = Recording(np.zeros((10, 2)), 10.0, ["x", "y"], ["g", "g"])
+    b = Recording(np.zeros((5, 1)), 5.0, ["x"], ["g"])
+    with pytest.raises(ParameterError, match=r"channels \['x'\] .*read one clock \(group\)"):
+        on_one_clock([a, b])
+    with pytest.raises(ParameterError, match=r"channels \['x'\] .*select one clock's"):
+        on_clock([a, b], 10.0)

@@ -650,6 +650,16 @@ def _start_ns(rec) -> int | None:
         return None
 
 
+def _distinct_channels(recs, hint: str) -> list:
+    """The channel names of all ``recs`` in order; ParameterError (with ``hint``) if a
+    name stands on more than one clock."""
+    names = [c for r in recs for c in r.channels]
+    if len(set(names)) != len(names):
+        dup = sorted({c for c in names if names.count(c) > 1})
+        raise ParameterError(f"channels {dup} are on more than one clock", hint=hint)
+    return names
+
+
 def _aligned_spans(recs):
     """The fastest recording, each one's offset onto it [s] and the span all cover [s].
 
@@ -708,11 +718,7 @@ def on_one_clock(recordings: Sequence[Recording], *, method: str = "linear") -> 
     recs = list(recordings)
     if not recs:
         raise ParameterError("on_one_clock needs at least one recording")
-    names = [c for r in recs for c in r.channels]
-    if len(set(names)) != len(names):
-        dup = sorted({c for c in names if names.count(c) > 1})
-        raise ParameterError(f"channels {dup} are on more than one clock",
-                             hint="rename them, or read one clock (group) at a time")
+    _distinct_channels(recs, "rename them, or read one clock (group) at a time")
     if len(recs) == 1:
         return recs[0]
     from .signal import resample
@@ -811,11 +817,7 @@ def on_clock(recordings: Sequence[Recording], fs: float, *,
     if not recs:
         raise ParameterError("on_clock needs at least one recording")
     fs = check_fs(fs, hint="give the new clock's sample rate in Hz")
-    names = [c for r in recs for c in r.channels]
-    if len(set(names)) != len(names):
-        dup = sorted({c for c in names if names.count(c) > 1})
-        raise ParameterError(f"channels {dup} are on more than one clock",
-                             hint="rename them, or select one clock's channels")
+    names = _distinct_channels(recs, "rename them, or select one clock's channels")
     fast, offset, lo, hi = _aligned_spans(recs)
     if not hi >= lo:
         raise ParameterError("the clocks' time spans do not overlap: nothing to put on one "
