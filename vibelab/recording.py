@@ -650,6 +650,36 @@ def _start_ns(rec) -> int | None:
         return None
 
 
+def _distinct_channels(recs, hint: str) -> list:
+    """The channel names of all ``recs`` in order; ParameterError (with ``hint``) if a
+    name stands on more than one clock."""
+    names = [c for r in recs for c in r.channels]
+    if len(set(names)) != len(names):
+        dup = sorted({c for c in names if names.count(c) > 1})
+        raise ParameterError(f"channels {dup} are on more than one clock", hint=hint)
+    return names
+
+
+def _aligned_spans(recs):
+    """The fastest recording, each one's offset onto it [s] and the span all cover [s].
+
+    Offsets come from ``meta["start_time"]`` (:func:`_start_ns`) relative to the
+    fastest recording, all 0 unless every recording has one. ``lo`` is the latest
+    first sample and ``hi`` the earliest last sample on the fastest recording's
+    relative time axis (``t0 + offset`` of each); the caller decides whether
+    ``hi > lo`` is enough.
+    """
+    fast = max(recs, key=lambda r: r.fs)
+    starts = [_start_ns(r) for r in recs]
+    ref = starts[recs.index(fast)]
+    offset = [0.0 if (s is None or ref is None) else (s - ref) * 1e-9 for s in starts]
+    if any(s is None for s in starts):
+        offset = [0.0] * len(recs)
+    lo = max(r.t0 + o for r, o in zip(recs, offset, strict=True))
+    hi = min(r.t0 + o + (r.n_samples - 1) / r.fs for r, o in zip(recs, offset, strict=True))
+    return fast, offset, lo, hi
+
+
 def on_one_clock(recordings: Sequence[Recording], *, method: str = "linear") -> Recording:
     """The channels of several clocks of one file on the fastest clock, for one analysis.
 
@@ -688,24 +718,12 @@ def on_one_clock(recordings: Sequence[Recording], *, method: str = "linear") -> 
     recs = list(recordings)
     if not recs:
         raise ParameterError("on_one_clock needs at least one recording")
-    names = [c for r in recs for c in r.channels]
-    if len(set(names)) != len(names):
-        dup = sorted({c for c in names if names.count(c) > 1})
-        raise ParameterError(f"channels {dup} are on more than one clock",
-                             hint="rename them, or read one clock (group) at a time")
+    _distinct_channels(recs, "rename them, or read one clock (group) at a time")
     if len(recs) == 1:
         return recs[0]
     from .signal import resample
 
-    fast = max(recs, key=lambda r: r.fs)
-    starts = [_start_ns(r) for r in recs]
-    ref = starts[recs.index(fast)]
-    offset = [0.0 if (s is None or ref is None) else (s - ref) * 1e-9 for s in starts]
-    if any(s is None for s in starts):
-        offset = [0.0] * len(recs)
-    # spans on the fast recording's relative time axis
-    lo = max(r.t0 + o for r, o in zip(recs, offset, strict=True))
-    hi = min(r.t0 + o + (r.n_samples - 1) / r.fs for r, o in zip(recs, offset, strict=True))
+    fast, offset, lo, hi = _aligned_spans(recs)
     if not hi > lo:
         raise ParameterError("the clocks' time spans do not overlap: nothing to put on one "
                              "clock", path=fast.meta.get("source"),
@@ -799,19 +817,8 @@ def on_clock(recordings: Sequence[Recording], fs: float, *,
     if not recs:
         raise ParameterError("on_clock needs at least one recording")
     fs = check_fs(fs, hint="give the new clock's sample rate in Hz")
-    names = [c for r in recs for c in r.channels]
-    if len(set(names)) != len(names):
-        dup = sorted({c for c in names if names.count(c) > 1})
-        raise ParameterError(f"channels {dup} are on more than one clock",
-                             hint="rename them, or select one clock's channels")
-    fast = max(recs, key=lambda r: r.fs)
-    starts = [_start_ns(r) for r in recs]
-    ref = starts[recs.index(fast)]
-    offset = [0.0 if (s is None or ref is None) else (s - ref) * 1e-9 for s in starts]
-    if any(s is None for s in starts):
-        offset = [0.0] * len(recs)
-    lo = max(r.t0 + o for r, o in zip(recs, offset, strict=True))
-    hi = min(r.t0 + o + (r.n_samples - 1) / r.fs for r, o in zip(recs, offset, strict=True))
+    names = _distinct_channels(recs, "rename them, or select one clock's channels")
+    fast, offset, lo, hi = _aligned_spans(recs)
     if not hi >= lo:
         raise ParameterError("the clocks' time spans do not overlap: nothing to put on one "
                              "clock", path=fast.meta.get("source"),

@@ -15,7 +15,7 @@ from types import MappingProxyType
 import numpy as np
 from numba import njit
 
-from .._display import Summary
+from .._display import Summarised, Summary
 from .._validation import check_array as _check_array
 from .._validation import check_fs as _check_fs
 from ..errors import ParameterError
@@ -185,6 +185,19 @@ def _edge_interpolated(theta, q):
     return out
 
 
+@njit(cache=True, inline="always")
+def _transposed_times(m, v):  # pragma: no cover - compiled
+    """``m.T @ v`` for a square ``m``, each element summed over ``b`` in index order."""
+    d = v.size
+    out = np.zeros(d)
+    for a in range(d):
+        acc = 0.0
+        for b in range(d):
+            acc += m[b, a] * v[b]
+        out[a] = acc
+    return out
+
+
 @njit(cache=True)
 def _adjoint_row(i, n, lo, hi, pinit, f, k, c, col, w):  # pragma: no cover - compiled
     """Row i of the smoother's operator (d output_i / d z_j) for j in [lo, hi), by the
@@ -206,18 +219,8 @@ def _adjoint_row(i, n, lo, hi, pinit, f, k, c, col, w):  # pragma: no cover - co
             for a in range(d):
                 mu[j - lo, a] += lam[a]
             break
-        for a in range(d):
-            acc = 0.0
-            for b in range(d):
-                acc += icf[b, a] * lam[b]
-            mu[j - lo, a] += acc
-        new = np.zeros(d)
-        for a in range(d):
-            acc = 0.0
-            for b in range(d):
-                acc += c[b, a] * lam[b]
-            new[a] = acc
-        lam = new
+        mu[j - lo] += _transposed_times(icf, lam)
+        lam = _transposed_times(c, lam)
     g = np.zeros(d)
     for j in range(hi - 1, lo - 1, -1):
         new = np.zeros(d)
@@ -232,12 +235,7 @@ def _adjoint_row(i, n, lo, hi, pinit, f, k, c, col, w):  # pragma: no cover - co
             acc += k[a] * g[a]
         w[j - lo] = acc
     if lo == 0:  # the start state x0 = pinit z[:m] enters through x_f[0] = Af x0 + K z0
-        gx = np.zeros(d)
-        for a in range(d):
-            acc = 0.0
-            for b in range(d):
-                acc += af[b, a] * g[b]
-            gx[a] = acc
+        gx = _transposed_times(af, g)
         for j in range(min(m, hi)):
             acc = 0.0
             for a in range(d):
@@ -571,8 +569,8 @@ def _half_gain_frequency(g, fs):
     return float(f[1:][below[0]]) if below.size else float(fs / 2)
 
 
-@dataclass(frozen=True, eq=False)
-class VelocityEstimate:
+@dataclass(frozen=True, eq=False, repr=False)
+class VelocityEstimate(Summarised):
     """Derivative of a quantised encoder angle, with its quantisation error bound.
 
     Attributes
@@ -647,12 +645,6 @@ class VelocityEstimate:
         if v.size and np.all(np.isfinite(v)):
             facts.insert(1, ("range", f"{v.min():.4g}..{v.max():.4g}"))
         return Summary(f"VelocityEstimate ({what})", facts)
-
-    def __repr__(self) -> str:
-        return self._summary().text()
-
-    def _repr_html_(self) -> str:
-        return self._summary().html()
 
     def to_frame(self):
         """Columns ``value``, ``bound``, ``window``, ``truncation``, indexed by ``time_s``."""
