@@ -69,6 +69,7 @@ __all__ = [
     "StepResponseParams",
     "CONTROL_FULL_SCALE",
     "PPF_DEFAULTS",
+    "range_text",
 ]
 
 #: Full scale of the 16-bit signed control signal the PPF reads over I2C (thesis
