@@ -221,3 +221,23 @@ def test_both_clock_mergers_refuse_a_channel_on_two_clocks_with_their_own_hint()
         on_one_clock([a, b])
     with pytest.raises(ParameterError, match=r"channels \['x'\] .*select one clock's"):
         on_clock([a, b], 10.0)
+
+
+@pytest.mark.parametrize("slow_t0, later_ms", [(0.0, 37), (0.0, 50), (0.0, 87), (0.037, 50)])
+def test_on_one_clock_when_the_slow_clock_starts_on_a_fast_sample(slow_t0, later_ms):
+    """A slow clock whose absolute start lands exactly on a fast-clock sample: the common
+    span starts there, and the first fast instant (rounded within 1e-9 of a sample) may
+    come out an ulp before it. The slow channel (a ramp of 1 per slow sample) reads 0
+    there and rises by fs_slow / fs_fast per fast sample."""
+    from vibelab.recording import on_one_clock
+
+    ns0 = 1_700_000_000_000_000_000
+    fast = Recording(np.zeros((1000, 1)), 1000.0, ["a"], ["V"], t0=0.013,
+                     meta={"start_time": np.datetime64(ns0, "ns"), "group": "f"})
+    slow = Recording(np.arange(50.0)[:, None], 100.0, ["b"], ["V"], t0=slow_t0,
+                     meta={"start_time": np.datetime64(ns0 + later_ms * 1_000_000, "ns"),
+                           "group": "s"})
+    got = on_one_clock([fast, slow])
+    assert got.t0 == pytest.approx(slow_t0 + later_ms * 1e-3, abs=1e-12)
+    # linear interpolation of a ramp is exact up to rounding of the sample times
+    np.testing.assert_allclose(got.data[:5, 1], np.arange(5) * 0.1, atol=1e-9)

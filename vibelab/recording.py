@@ -738,7 +738,10 @@ def on_one_clock(recordings: Sequence[Recording], *, method: str = "linear") -> 
         if r is fast:
             continue
         tr = r.t0 + o + np.arange(r.n_samples) / r.fs
-        _, vals = resample(tr, r.data, fast.fs, method=method, t0=float(t[0]))
+        # k0 rounds within 1e-9 of a fast sample, so t[0] may fall an ulp before the
+        # slow clock's first sample, which resample refuses: start there instead
+        _, vals = resample(tr, r.data, fast.fs, method=method,
+                           t0=max(float(t[0]), float(tr[0])))
         vals = vals.reshape(vals.shape[0], -1)
         if vals.shape[0] < t.size:  # the last fast sample at the slow span's very end
             vals = np.concatenate([vals, vals[-1:].repeat(t.size - vals.shape[0], 0)])
@@ -848,7 +851,9 @@ def on_clock(recordings: Sequence[Recording], fs: float, *,
                 raise ParameterError(f"clock {group!r} has fewer than two samples to "
                                      "interpolate", path=r.meta.get("source"))
             tr = first + np.arange(values.shape[0]) / rate
-            _, block = resample(tr, values, fs, method=method, t0=float(t[0]))
+            # t[0] may fall an ulp before this clock's first sample (see on_one_clock)
+            _, block = resample(tr, values, fs, method=method,
+                                t0=max(float(t[0]), float(tr[0])))
             block = np.asarray(block).reshape(np.shape(block)[0], -1)
             if block.shape[0] < n:  # the last instant at the clock's very end
                 block = np.concatenate([block, block[-1:].repeat(n - block.shape[0], 0)])
