@@ -345,6 +345,20 @@ def test_twin_displacement_fails_above_is_bisected(rig):
     assert abs(error_steps(v - 0.25)) < 1.0
 
 
+def test_twin_displacement_bands_do_not_depend_on_the_targets_order(rig):
+    # the band targets share one set of moves; its grid (without a campaign's) must reach
+    # every target's edge whichever is listed first: a low-speed band's edge (2 rad/s)
+    # listed first made the grid stop at 12 rad/s, so the twin's "fails above" read 12
+    # instead of the 37 it gives in the other order
+    pb = Target("displacement_perfect_below_rad_s", "motor", 22.8, 1.0)
+    fa = Target("displacement_fails_above_rad_s", "motor", 28.6, 1.0)
+    lo = Target("low_speed_band_low_rad_s", "motor", 2.0, 0.5)
+    a = simulate_targets(rig, [pb, fa, lo], threads=2)
+    b = simulate_targets(rig, [lo, pb, fa], threads=2)
+    assert a[1] > 30.0  # past the largest jump from rest, 36.5 rad/s
+    assert b == [a[2], a[0], a[1]]
+
+
 def test_twin_takes_any_drive_override(rig):
     # not only the fitted fields: a 36 V supply raises the motor's stall from 37 to
     # ~45.5 rad/s (docs/simulator.md section 4 table); a screw field leaves the motor alone

@@ -827,7 +827,7 @@ def _shortfall(drive, target: Target, rig: Rig):
 
 
 def _displacement(drive, target: Target, rig: Rig, step_rad_s: float = 1.0,
-                  tolerance_rad_s: float = 0.25):
+                  tolerance_rad_s: float = 0.25, top_rad_s: float | None = None):
     """Generator: ``(perfect below, fails above, low-speed band's low and high edge)``
     of the displacement_validation moves [rad/s] (:func:`low_speed_band`; NaN where
     there is none), each move judged by :func:`vibelab.identify.validation.
@@ -841,7 +841,8 @@ def _displacement(drive, target: Target, rig: Rig, step_rad_s: float = 1.0,
     to ``tolerance_rad_s``: the first failure (perfect below: the last velocity held
     before it; 0 when the first move fails) and the last perfect move (fails above: the
     first velocity failing after it; the grid's top when none fails); the low-speed band
-    on the 1 rad/s grid."""
+    on the 1 rad/s grid. The grid's top is ``top_rad_s`` (:func:`_displacement_top`, from
+    every band target the moves serve; None: from ``target`` alone). [rad/s]"""
     p = {**EXPERIMENT_PARAMS["displacement_validation"], **dict(target.params or {})}
     p.pop("velocity_rad_s", None)
     given = p.pop("velocities_rad_s", None)
@@ -866,7 +867,7 @@ def _displacement(drive, target: Target, rig: Rig, step_rad_s: float = 1.0,
         band = low_speed_band(grid, ok) or (float("nan"), float("nan"))
         return tuple(float("nan") if bands[k] is None else float(bands[k])
                      for k in ("perfect_below_rad_s", "fails_above_rad_s")) + band
-    top = min(max(2.0 * target.value, target.value + 10.0), 150.0)
+    top = _displacement_top([target]) if top_rad_s is None else float(top_rad_s)
     grid = np.arange(step_rad_s, top + 1e-9, step_rad_s)
     trajs = yield [trial(v) for v in grid]
     ok = [perfect(tr) for tr in trajs]
@@ -889,6 +890,18 @@ def _displacement(drive, target: Target, rig: Rig, step_rad_s: float = 1.0,
     fails_above = (float(grid[0]) if last is None else float(grid[-1]) if above is None
                    else above[1])
     return (perfect_below, fails_above) + band
+
+
+def _displacement_top(targets: Sequence[Target]) -> float:
+    """The top of the 1 rad/s grid of moves that serves the band ``targets`` (one
+    system's, sharing their params): twice the first edge in :data:`_DISPLACEMENT`'s
+    order (perfect below, fails above, the low-speed band's), at least 10 rad/s past it
+    and past every other edge, at most 150 rad/s. Taken from all of them, not from the
+    first listed: a low-speed band's edge alone would stop the grid below the others.
+    [rad/s]"""
+    ranked = sorted(targets, key=lambda t: _DISPLACEMENT.index(t.name))
+    v = ranked[0].value
+    return min(max(2.0 * v, v + 10.0, *(t.value + 10.0 for t in ranked)), 150.0)
 
 
 _MEASURES = {"stall_velocity_rad_s": _stall, "ring_frequency_hz": _ring,
@@ -995,6 +1008,10 @@ def _measure(rig: Rig, targets: Sequence[Target], override_sets, jobs, *,
     mapping of the sets the jobs name), its runs batched in this process."""
     keys, index = _unique_measures(targets)
     first = {k: targets[index.index(n)] for n, k in enumerate(keys)}
+    # the band targets' shared moves reach every one of their edges
+    extra = {n: {"top_rad_s": _displacement_top([t for t, i in zip(targets, index,
+                                                                    strict=True) if i == n])}
+             for n, k in enumerate(keys) if k[0] == "displacement"}
     gens, drives = [], {}
     for s, n in jobs:
         t = first[keys[n]]
@@ -1004,7 +1021,7 @@ def _measure(rig: Rig, targets: Sequence[Target], override_sets, jobs, *,
             ov = {k: v for k, v in override_sets[s].items()
                   if k not in PARAMETERS or t.system in PARAMETERS[k].systems}
             drives[s, t.system] = DriveParams.from_rig(rig, t.system, **ov)
-        gens.append(_MEASURES[t.name](drives[s, t.system], t, rig))
+        gens.append(_MEASURES[t.name](drives[s, t.system], t, rig, **extra.get(n, {})))
     return _run_generators(gens, threads=threads)
 
 
