@@ -128,13 +128,40 @@ def test_deal_shares_every_kind():
 
 
 def test_client_scatters_the_rig_once(rig, targets, serial):
-    ex = Counting(workers=2, client=True)
-    a = cal._evaluate(rig, targets, SETS, executor=ex)
-    b = cal._evaluate(rig, targets, SETS[:1], executor=ex)
+    # one fit's evaluations share the scattered parcels (calibrate's cache)
+    ex, shared = Counting(workers=2, client=True), {}
+    a = cal._evaluate(rig, targets, SETS, executor=ex, scattered=shared)
+    b = cal._evaluate(rig, targets, SETS[:1], executor=ex, scattered=shared)
     assert np.array_equal(a, serial) and np.array_equal(b, serial[:1])
     assert ex.scatters == 1  # the same rig and targets: the same scattered future
-    cal._evaluate(rig, targets[:2], SETS[:1], executor=ex)
+    cal._evaluate(rig, targets[:2], SETS[:1], executor=ex, scattered=shared)
     assert ex.scatters == 2  # other targets: sent again
+    # the glide alternates the ring targets alone with all of them: each parcel is
+    # sent once, not again at every switch
+    cal._evaluate(rig, targets, SETS[:1], executor=ex, scattered=shared)
+    cal._evaluate(rig, targets[:2], SETS[:1], executor=ex, scattered=shared)
+    assert ex.scatters == 2
+
+
+def test_scattered_parcels_do_not_outlive_the_fit(rig, targets):
+    # a Dask future holds its client: a module-level cache of the last scattered future
+    # kept every client (and its parcel on the cluster) alive after it was closed
+    import gc
+    import weakref
+
+    class Client(Counting):
+        def _scatter(self, data, broadcast=False, hash=True):
+            fut = super()._scatter(data, broadcast=broadcast, hash=hash)
+            fut.client = self  # as distributed.Future does
+            return fut
+
+    ex = Client(workers=1, client=True)
+    cal._evaluate(rig, targets[:2], SETS[:1], executor=ex)
+    ex._pool.shutdown()
+    gone = weakref.ref(ex)
+    del ex
+    gc.collect()
+    assert gone() is None
 
 
 def test_parcel_round_trip(rig, targets):

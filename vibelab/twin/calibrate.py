@@ -29,7 +29,6 @@ import os
 import re
 import time
 import warnings
-import weakref
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -974,7 +973,7 @@ def _unique_measures(targets: Sequence[Target]):
 
 
 def _evaluate(rig: Rig, targets: Sequence[Target], override_sets: Sequence[Mapping], *,
-              executor=None, threads=None) -> np.ndarray:
+              executor=None, threads=None, scattered: dict | None = None) -> np.ndarray:
     """The twin's value of every target for every set of DriveParams overrides:
     ``(n_sets, n_targets)``, NaN where a run could not measure.
 
@@ -982,13 +981,15 @@ def _evaluate(rig: Rig, targets: Sequence[Target], override_sets: Sequence[Mappi
     (:func:`_run_generators`, ``threads`` threads); with one, the ``(set, measurement)``
     pairs are dealt into a few tasks per worker (:func:`_dispatch`), each a whole
     measurement done in the worker. Either way each run is the same
-    :func:`simulate_batch` run, so the values are bit-identical."""
+    :func:`simulate_batch` run, so the values are bit-identical. ``scattered``: the
+    caller's cache of the parcels a Dask client was sent (:func:`_shared`)."""
     keys, index = _unique_measures(targets)
     jobs = [(s, n) for s in range(len(override_sets)) for n in range(len(keys))]
     if executor is None:
         values = _measure(rig, targets, override_sets, jobs, threads=threads)
     else:
-        values = _dispatch(executor, rig, targets, override_sets, jobs, threads=threads)
+        values = _dispatch(executor, rig, targets, override_sets, jobs, threads=threads,
+                           scattered=scattered)
     per = np.full((len(override_sets), len(keys)), None, dtype=object)
     for (s, n), v in zip(jobs, values, strict=True):
         per[s, n] = v
@@ -1083,35 +1084,28 @@ def _workers(executor) -> int:
     return n if isinstance(n, int) and n > 0 else (os.cpu_count() or 1)
 
 
-#: A Dask client's copy of the last parcel sent (:func:`_shared`): ``client -> (parcel,
-#: future)``; a fit sends the same rig and targets in every round.
-_SCATTERED: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-
-
-def _shared(executor, parcel: bytes):
+def _shared(executor, parcel: bytes, scattered: dict | None = None):
     """What a task is given for ``parcel``: for a Dask client, a future of it scattered
-    to every worker once (``broadcast=True``; the same future while the parcel is the
-    same); for a process pool, the bytes (a few kB, pickled with each task)."""
+    to every worker (``broadcast=True``), kept in ``scattered`` (the caller's cache,
+    ``parcel -> future``: one fit's evaluations send each parcel once) when given; for a
+    process pool, the bytes (a few kB, pickled with each task).
+
+    The cache is the caller's, not this module's: a Dask future holds its client, so a
+    module-level one kept every client, and its parcel on the cluster, alive for good."""
     if not callable(getattr(executor, "scatter", None)):
         return parcel
-    try:
-        hit = _SCATTERED.get(executor)
-    except TypeError:  # not weak-referenceable: scatter each time
-        hit = None
-    if hit is not None and hit[0] == parcel:
-        return hit[1]
+    if scattered is not None and parcel in scattered:
+        return scattered[parcel]
     # a fresh key each time (hash=False): re-scattering bytes whose future was just
     # released raced the release in Dask here ("Could not find data", then a hang)
     future = executor.scatter(parcel, broadcast=True, hash=False)
-    try:
-        _SCATTERED[executor] = (parcel, future)
-    except TypeError:
-        pass
+    if scattered is not None:
+        scattered[parcel] = future
     return future
 
 
 def _dispatch(executor, rig: Rig, targets: Sequence[Target], override_sets, jobs, *,
-              threads=None) -> list:
+              threads=None, scattered: dict | None = None) -> list:
     """The values of ``jobs`` computed on ``executor``: one round trip per task, not one
     per round of every measurement's runs.
 
@@ -1122,7 +1116,7 @@ def _dispatch(executor, rig: Rig, targets: Sequence[Target], override_sets, jobs
     overrides of only the sets a task needs, and only the values come back."""
     n_tasks = max(1, min(len(jobs), TASKS_PER_WORKER * _workers(executor)))
     order = sorted(range(len(jobs)), key=lambda i: (jobs[i][1], jobs[i][0]))
-    ref = _shared(executor, _parcel((rig, list(targets))))
+    ref = _shared(executor, _parcel((rig, list(targets))), scattered)
     deals = [order[k::n_tasks] for k in range(n_tasks)]
     futures = []
     for deal in deals:
@@ -1445,6 +1439,9 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
     budget = 1 + n_scan * (1 + len(ZOOM_WIDTHS)) + local_starts * max_iterations * (3 * n + 2)
     done = 0
     cache: dict = {}
+    # the parcels a Dask client was sent (all the targets, the ring targets alone): once
+    # each for the whole fit, released when it ends
+    scattered: dict = {}
 
     def to_params(u):
         return lo * np.exp(np.clip(u, 0.0, 1.0) * span)
@@ -1463,7 +1460,8 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
         todo = [u for u in us if tuple(np.round(u, 12)) not in cache]
         if todo:
             sets = [dict(zip(names, map(float, values_at(u)), strict=True)) for u in todo]
-            vals = _evaluate(rig, targets, sets, executor=executor, threads=threads)
+            vals = _evaluate(rig, targets, sets, executor=executor, threads=threads,
+                             scattered=scattered)
             for u, v in zip(todo, vals, strict=True):
                 cache[tuple(np.round(u, 12))] = v
             done += len(todo)
@@ -1565,7 +1563,8 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
                 and tuple(np.round(u, 12)) not in smooth_cache]
         if todo:
             sets = [dict(zip(names, map(float, values_at(u)), strict=True)) for u in todo]
-            vals = _evaluate(rig, smooth_targets, sets, executor=executor, threads=threads)
+            vals = _evaluate(rig, smooth_targets, sets, executor=executor, threads=threads,
+                             scattered=scattered)
             for u, v in zip(todo, vals, strict=True):
                 smooth_cache[tuple(np.round(u, 12))] = v
         for u in us:
