@@ -125,3 +125,18 @@ def test_the_ppf_defaults_have_one_home():
                 assert fields[name].default == PPF_DEFAULTS[key], (entry.name, name)
                 seen += 1
     assert seen >= 4
+
+
+def test_identification_reads_the_ppf_defaults_too():
+    # the thesis's dead zone (500) and K_PPF (1) are PPF_DEFAULTS': the identification's
+    # THESIS_DEAD_ZONE and the next runs' fallbacks for a PPF without them read it
+    from vibelab.experiments import PPF_DEFAULTS
+    from vibelab.identify import ppf
+
+    assert ppf.THESIS_DEAD_ZONE == PPF_DEFAULTS["dead_zone"]
+    assert [f for f, _ in _code_constants(500.0) if f.startswith("identify/")] == []
+    grid = next_runs._ppf_grid("motor", {"ppf": {"omega_max_rad_s": 40.0,
+                                                 "alpha_rate": 20.0}})
+    assert grid and all(g["params"]["dead_zone"] == PPF_DEFAULTS["dead_zone"]
+                        and g["params"]["ppf_gain"] == PPF_DEFAULTS["k_ppf"] for g in grid)
+    assert '"ppf_gain": 1.0' not in (PACKAGE / "identify/next_runs.py").read_text()

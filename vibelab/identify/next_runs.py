@@ -34,6 +34,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 from ..errors import ParameterError
+from ..experiments import PPF_DEFAULTS
 from ..io.manifests import runs_toml_text
 from ..rig import SYSTEMS
 
@@ -163,8 +164,8 @@ def _ppf_grid(system: str, summary: Mapping) -> list[dict]:
         return []
     dz = _num(ppf.get("dead_zone"))
     gain = _num(ppf.get("k_ppf"))
-    base = {"dead_zone": 500.0 if dz is None else _r(dz, 1),
-            "ppf_gain": 1.0 if gain is None else _r(gain, 4),
+    base = {"dead_zone": PPF_DEFAULTS["dead_zone"] if dz is None else _r(dz, 1),
+            "ppf_gain": PPF_DEFAULTS["k_ppf"] if gain is None else _r(gain, 4),
             "control_signal": 30000.0, "hold_s": 1.0}
     out = []
     for f_om, f_ar, what in ((1.0, 1.0, "the proposed configuration itself"),

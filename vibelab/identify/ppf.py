@@ -31,7 +31,7 @@ import numpy as np
 
 from ..drive import firmware as _fw
 from ..errors import ConfigError, ParameterError
-from ..experiments import register
+from ..experiments import PPF_DEFAULTS, register
 from ..io.manifests import toml_key, toml_value
 from ..rig import SYSTEMS
 from ._base import (
@@ -50,8 +50,8 @@ __all__ = ["PpfTuningResult",
 
 #: Full scale of the 16-bit control signal (thesis Appendix A). [1]
 FULL_SCALE = int(_fw.U_MAX)
-#: The thesis's PPF dead zone (Fig. 3-23: -500 .. 500). [1]
-THESIS_DEAD_ZONE = 500.0
+#: The thesis's PPF dead zone (Fig. 3-23: -500 .. 500), the PPF's default. [1]
+THESIS_DEAD_ZONE = PPF_DEFAULTS["dead_zone"]
 
 
 def chatter_dead_zone(kp: float, *, counts_per_rev: float = 2400.0, steps_per_rev: int = 200,
