@@ -851,9 +851,7 @@ def on_clock(recordings: Sequence[Recording], fs: float, *,
                 raise ParameterError(f"clock {group!r} has fewer than two samples to "
                                      "interpolate", path=r.meta.get("source"))
             tr = first + np.arange(values.shape[0]) / rate
-            # t[0] may fall an ulp before this clock's first sample (see on_one_clock)
-            _, block = resample(tr, values, fs, method=method,
-                                t0=max(float(t[0]), float(tr[0])))
+            _, block = resample(tr, values, fs, method=method, t0=float(t[0]))
             block = np.asarray(block).reshape(np.shape(block)[0], -1)
             if block.shape[0] < n:  # the last instant at the clock's very end
                 block = np.concatenate([block, block[-1:].repeat(n - block.shape[0], 0)])
