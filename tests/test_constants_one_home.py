@@ -140,3 +140,22 @@ def test_identification_reads_the_ppf_defaults_too():
     assert grid and all(g["params"]["dead_zone"] == PPF_DEFAULTS["dead_zone"]
                         and g["params"]["ppf_gain"] == PPF_DEFAULTS["k_ppf"] for g in grid)
     assert '"ppf_gain": 1.0' not in (PACKAGE / "identify/next_runs.py").read_text()
+
+
+def test_the_default_controller_has_one_home():
+    """The P loop a PPF is checked with when no step response chose one (kp 5, 50 Hz) is
+    drive.firmware.DEFAULT_CONTROLLER: the twin's motion suite, its controller reader and
+    identification's dead zone all take it."""
+    from vibelab.drive.firmware import DEFAULT_CONTROLLER, PpfConfig
+    from vibelab.identify.system import _closed_loop_dead_zone
+    from vibelab.twin import verify
+
+    assert (DEFAULT_CONTROLLER.kind, DEFAULT_CONTROLLER.kp,
+            DEFAULT_CONTROLLER.feedback_rate_hz) == ("p", 5.0, 50.0)
+    suite = verify.motion_suite(PpfConfig(omega_max_rad_s=30.0))
+    assert [m.controller for m in suite if m.closed_loop] == [DEFAULT_CONTROLLER]
+    assert verify.controller_config(None) is DEFAULT_CONTROLLER
+    assert verify.controller_config({"controller": "p"}) == DEFAULT_CONTROLLER
+    got = _closed_loop_dead_zone(None, None, 30.0, None)
+    assert "kp 5 at 50 Hz" in got["criterion"]
+    assert got["counts"] == _closed_loop_dead_zone({"kp": 5.0}, None, 30.0, None)["counts"]

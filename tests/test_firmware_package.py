@@ -13,6 +13,8 @@ OLD_PUBLIC = ["U_MAX", "RAMP_PERIOD_S", "FirmwareTiming", "PulseTrain", "PpfRunn
               "ramp_pulse_times", "concatenate_trains", "ppf_velocity",
               "ppf_pulse_frequency", "ppf_ramp_update", "ppf_pulses", "mippf_signal",
               "run_ppf", "controller_update"]
+#: Added since the split.
+NEW_PUBLIC = ["DEFAULT_CONTROLLER"]
 OLD_PRIVATE = ["_finite", "_positive", "_whole", "_set_point", "_MAX_PULSE_INTERVAL_S",
                "_run_ppf_python", "_ppf_constants", "_compilable"]
 SEAMS = {"ffc": {"FirmwareTiming", "PulseTrain", "FfcProgram", "pulse_angle",
@@ -22,11 +24,12 @@ SEAMS = {"ffc": {"FirmwareTiming", "PulseTrain", "FfcProgram", "pulse_angle",
          "ppf": {"U_MAX", "RAMP_PERIOD_S", "PpfConfig", "PpfState", "PpfRunner",
                  "ppf_velocity", "ppf_pulse_frequency", "ppf_ramp_update", "ppf_pulses",
                  "mippf_signal", "run_ppf"},
-         "controller": {"ControllerConfig", "ControllerState", "controller_update"}}
+         "controller": {"ControllerConfig", "ControllerState", "controller_update",
+                        "DEFAULT_CONTROLLER"}}
 
 
 def test_the_package_keeps_every_name_of_the_module():
-    assert sorted(fw.__all__) == sorted(OLD_PUBLIC)
+    assert sorted(fw.__all__) == sorted(OLD_PUBLIC + NEW_PUBLIC)
     for name in OLD_PUBLIC + OLD_PRIVATE:
         assert hasattr(fw, name), name
 
@@ -40,6 +43,6 @@ def test_each_name_lives_in_its_seam_once():
             assert getattr(fw, n) is getattr(mod, n), n  # re-exported, not copied
         assert not seen & names
         seen |= names
-    assert seen == set(OLD_PUBLIC)
+    assert seen == set(OLD_PUBLIC + NEW_PUBLIC)
     # the PPF's runner is the PPF's: the compiled loop's constants come from one place
     assert fw._ppf_constants is importlib.import_module("vibelab.drive.firmware.ppf")._ppf_constants

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._display import Summarised, Summary
-from ..drive.firmware import RAMP_PERIOD_S
+from ..drive.firmware import DEFAULT_CONTROLLER, RAMP_PERIOD_S
 from ..errors import ParameterError
 from ..rig import SYSTEMS
 from ._base import KeyedResult, _cell, fit_title, json_safe, unit_of
@@ -267,11 +267,13 @@ def _closed_loop_dead_zone(best, rig, omega_max_rad_s, reliable) -> dict:
 
     if isinstance(best, Mapping) and best.get("kp"):
         kp, kd = float(best["kp"]), float(best.get("kd") or 0.0)
-        f_fb = float(best.get("feedback_rate_hz") or 50.0)
+        f_fb = float(best.get("feedback_rate_hz") or DEFAULT_CONTROLLER.feedback_rate_hz)
         which = f"the best controller ({best.get('controller')}, kp {kp:g})"
     else:
-        kp, kd, f_fb = 5.0, 0.0, 50.0
-        which = "no step_response run chose a controller: a P loop with kp 5 at 50 Hz"
+        d = DEFAULT_CONTROLLER
+        kp, kd, f_fb = d.kp, d.kd, d.feedback_rate_hz
+        which = (f"no step_response run chose a controller: a P loop with kp {kp:g} at "
+                 f"{f_fb:g} Hz")
     enc = getattr(rig, "channels", {}).get("motor_angle") if rig is not None else None
     cpr = float(enc.counts_per_rev) if enc is not None and enc.counts_per_rev else 2400.0
     motor = getattr(rig, "motor", None)

@@ -45,6 +45,7 @@ import numpy as np
 
 from ..drive.closed_loop import run_closed_loop
 from ..drive.firmware import (
+    DEFAULT_CONTROLLER,
     U_MAX,
     ControllerConfig,
     ControllerState,
@@ -304,7 +305,7 @@ def motion_suite(config, controller: ControllerConfig | None = None, *,
     falls).
     """
     if controller is None:
-        controller = ControllerConfig(kind="p", kp=5.0, feedback_rate_hz=50.0)
+        controller = DEFAULT_CONTROLLER
     if not (isinstance(setpoint_rad, int | float) and setpoint_rad > 0):
         raise ParameterError(f"setpoint_rad must be > 0, got {setpoint_rad!r}")
     t_r = float(config.alpha_rate) * float(config.ramp_period_s)
@@ -1272,14 +1273,16 @@ def controller_config(c) -> ControllerConfig:
     ControllerConfig
     """
     if c is None:
-        return ControllerConfig(kind="p", kp=5.0, feedback_rate_hz=50.0)
+        return DEFAULT_CONTROLLER
     if isinstance(c, ControllerConfig):
         return c
     if isinstance(c, Mapping):
         kind = c.get("controller") or c.get("kind") or "p"
         kd = float(c.get("kd") or 0.0) if kind == "pd" else 0.0
-        return ControllerConfig(kind=kind, kp=float(c.get("kp") or 5.0), kd=kd,
-                                feedback_rate_hz=float(c.get("feedback_rate_hz") or 50.0))
+        d = DEFAULT_CONTROLLER
+        return ControllerConfig(kind=kind, kp=float(c.get("kp") or d.kp), kd=kd,
+                                feedback_rate_hz=float(c.get("feedback_rate_hz")
+                                                       or d.feedback_rate_hz))
     raise ParameterError(f"controller must be a ControllerConfig or a mapping, got "
                          f"{type(c).__name__}")
 

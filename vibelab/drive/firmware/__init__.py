@@ -37,7 +37,7 @@ FFC programs), :mod:`~vibelab.drive.firmware.ppf` (PPF, MIPPF and their runner) 
 from . import controller as controller
 from . import ffc as ffc
 from . import ppf as ppf
-from .controller import ControllerConfig, ControllerState, controller_update
+from .controller import DEFAULT_CONTROLLER, ControllerConfig, ControllerState, controller_update
 from .ffc import _MAX_PULSE_INTERVAL_S as _MAX_PULSE_INTERVAL_S
 from .ffc import (
     FfcProgram,
@@ -84,6 +84,7 @@ __all__ = [
     "PpfConfig",
     "PpfState",
     "ControllerConfig",
+    "DEFAULT_CONTROLLER",
     "ControllerState",
     "pulse_angle",
     "realise_intervals",

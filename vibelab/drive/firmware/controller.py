@@ -20,7 +20,7 @@ from ...errors import ParameterError
 from .._closed_loop_kernel import controller_law
 from .ffc import _finite, _positive
 
-__all__ = ["ControllerConfig", "ControllerState", "controller_update"]
+__all__ = ["ControllerConfig", "ControllerState", "controller_update", "DEFAULT_CONTROLLER"]
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,12 @@ class ControllerConfig:
                 f"a P controller has no derivative gain, got kd={self.kd}",
                 hint="use kind='pd' or kd=0",
             )
+
+
+#: The controller a PPF is checked and its dead zone sized with when no step response
+#: chose one: a P loop, ``K_p = 5`` on the error in encoder counts (inside the thesis's
+#: 0.8 to 10), at 50 Hz feedback (thesis section 4.2.3).
+DEFAULT_CONTROLLER = ControllerConfig(kind="p", kp=5.0, feedback_rate_hz=50.0)
 
 
 @dataclass(frozen=True)
