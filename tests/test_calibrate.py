@@ -667,3 +667,17 @@ def test_cli_thesis(tmp_path, capsys, monkeypatch):
     assert "the thesis's published measurements" in text
     assert "stall_velocity_rad_s (motor): 40 +/- 1" in text
     assert load_rig(out).motor.rotor_inertia_kg_m2 is not None
+
+
+def test_progress_never_stands_at_full_before_the_fit_ends(rig):
+    # a ring frequency the twin cannot reach keeps the target unmet, so the extra basins
+    # and the glide run past the first estimate of the parameter sets: the bar's total
+    # grows instead of the count standing at it
+    ts = [Target("ring_frequency_hz", "motor", 5000.0, 1.0)]
+    seen = []
+    calibrate(rig, ts, parameters=["rotor_inertia_kg_m2"], scan_points=2, local_starts=1,
+              max_iterations=1, threads=2, progress=lambda d, t, s: seen.append((d, t, s)))
+    assert seen[-1][0] == seen[-1][1] and seen[-1][2] == "done"
+    assert all(d < t for d, t, _ in seen[:-1]), seen
+    assert all(a[1] <= b[1] for a, b in zip(seen[:-1], seen[1:], strict=True)), seen
+    assert seen[-1][1] > seen[0][1]  # it ran past the first estimate

@@ -152,6 +152,8 @@ def handler(args) -> int:
 
             bar = tqdm(total=total, desc="calibrate", unit="set", file=sys.stderr,
                        leave=False)
+        if bar.total != total:  # the fit ran past its estimate
+            bar.total = total
         bar.set_postfix_str(stage, refresh=False)
         bar.update(done - bar.n)
 

@@ -1456,7 +1456,7 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
         return to_params(u)
 
     def residuals_many(us, stage):
-        nonlocal done
+        nonlocal done, budget
         todo = [u for u in us if tuple(np.round(u, 12)) not in cache]
         if todo:
             sets = [dict(zip(names, map(float, values_at(u)), strict=True)) for u in todo]
@@ -1466,7 +1466,12 @@ def calibrate(rig, targets: Sequence[Target], *, parameters: Sequence[str] | Non
                 cache[tuple(np.round(u, 12))] = v
             done += len(todo)
             if progress is not None:
-                progress(min(done, budget), budget, stage)
+                # the glide and the extra basins run while targets stay unmet, past the
+                # estimate: a budget reached grows by a quarter, so the bar never stands
+                # at 100 % while the fit goes on
+                if done >= budget:
+                    budget = done + max(1, budget // 4)
+                progress(done, budget, stage)
         return [cache[tuple(np.round(u, 12))] for u in us]
 
     def norm(values):
