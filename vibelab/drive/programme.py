@@ -28,14 +28,14 @@ from types import MappingProxyType
 import numpy as np
 
 from ..errors import ParameterError, VibelabError
-from ..experiments import register, role_table
+from ..experiments import PPF_DEFAULTS, register, role_table
 from ..io.manifests import rig_toml_text, runs_toml_text
 from ..io.output import write_text
 from ..rig import SYSTEMS, Rig
 from ..thesis_data import STALL_VELOCITY, TABLE_5_2, TABLE_5_3
 from . import experiments as _ex
 from .experiments import MAX_VELOCITY_APPROACH, SimOptions, SimulatedRun
-from .firmware import U_MAX, FirmwareTiming, PpfConfig
+from .firmware import RAMP_PERIOD_S, U_MAX, FirmwareTiming
 from .rig import DriveParams
 from .sensors import SensorModel
 
@@ -259,7 +259,7 @@ def _step_response_ppf(ppf: Mapping, kp: float) -> dict:
     # K_PPF only when tuned away from the firmware's default: a run records the
     # parameters it was given, and the default needs no entry
     k_ppf = ppf.get("k_ppf")
-    if k_ppf is not None and float(k_ppf) != PpfConfig().k_ppf:
+    if k_ppf is not None and float(k_ppf) != PPF_DEFAULTS["k_ppf"]:
         out["ppf_gain"] = float(k_ppf)
     bands = [(float(lo), float(hi)) for lo, hi in ppf.get("avoid_bands_rad_s") or ()]
     if bands:
@@ -911,7 +911,7 @@ def _readme(rig: Rig, truth: Mapping, entries, seed, reduced, elapsed, planned=N
         f"- FFC timing: timer resolution {ft.timer_resolution_s * 1e6:g} us, loop overhead "
         f"{ft.loop_overhead_s * 1e6:g} us per pulse (fitted to thesis Table 5-1).",
         "- PPF: velocity = gain * omega_max * u / 32767 outside the dead-zone; a jump of u is "
-        f"ramped over alpha_rate updates of {PpfConfig().ramp_period_s * 1e3:g} ms.",
+        f"ramped over alpha_rate updates of {RAMP_PERIOD_S * 1e3:g} ms.",
         "- Controllers: u = kp e (+ kd (e - e_prev)), e in motor-encoder counts, at "
         "feedback_rate_hz; set-point in motor rad.",
         f"- Accelerometer noise {sm.accel_noise_v_rms * 1e3:g} mV rms; ADC "
